@@ -1,0 +1,37 @@
+"""Small helpers shared by the rasterizer tests (window <-> clip conversions, scene builders)."""
+import numpy as np
+
+
+def win_to_clip(points, width, height, z=0.0, w=1.0):
+    """Window-space (x, y) points (pixels, y down) -> (n,4) float32 clip-space vertices.
+
+    ``z`` is NDC depth and ``w`` the clip w (scalars or per-point arrays); x, y, z are multiplied
+    by w so that the perspective divide gives back the window position.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n = len(p)
+    w = np.broadcast_to(np.asarray(w, dtype=np.float64), (n,))
+    z = np.broadcast_to(np.asarray(z, dtype=np.float64), (n,))
+    x_ndc = p[:, 0] / width * 2 - 1
+    y_ndc = 1 - p[:, 1] / height * 2
+    return np.stack([x_ndc * w, y_ndc * w, z * w, w], axis=1).astype(np.float32)
+
+
+def fixed_to_clip(X, Y, width, height, z=0.0, w=1.0):
+    """Fixed-point window coords (1/256 px ints) -> clip vertices that snap back exactly.
+
+    Exact when width/height are powers of two and w is a power of two (all steps are then exact
+    binary scalings representable in float32 for the image sizes used in the tests).
+    """
+    pts = np.stack([np.asarray(X, dtype=np.float64) / 256, np.asarray(Y, dtype=np.float64) / 256], axis=1)
+    return win_to_clip(pts, width, height, z=z, w=w)
+
+
+def sample_positions(width, height, offsets):
+    """(H, W, S) int64 fixed-point sample coordinates SX, SY."""
+    off = np.asarray(offsets, dtype=np.int64)
+    ii = np.arange(width, dtype=np.int64)
+    jj = np.arange(height, dtype=np.int64)
+    SX = ii[None, :, None] * 256 + off[None, None, :, 0]
+    SY = jj[:, None, None] * 256 + off[None, None, :, 1]
+    return np.broadcast_arrays(SX, SY)
