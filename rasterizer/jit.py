@@ -1,0 +1,52 @@
+"""Kernel dispatch bookkeeping: which compiled variants ran, and JIT compile vs cache-load time.
+
+Before a kernel runs with argument types it has not seen in this process, the variant is compiled
+(or loaded from the on-disk cache) explicitly so that its cost is measured apart from frame time.
+"""
+import time
+
+from . import _env  # noqa: F401
+
+import numba
+
+_seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
+_used: set = set()        # (name, signature) used since the last reset_used()
+
+
+def _signature(args):
+    return tuple(numba.typeof(a) for a in args)
+
+
+def call(name, dispatcher, *args):
+    sig = _signature(args)
+    key = (name, str(sig))
+    if key not in _seen:
+        hits = sum(dispatcher.stats.cache_hits.values())
+        t0 = time.perf_counter()
+        dispatcher.compile(sig)
+        dt = time.perf_counter() - t0
+        source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
+        _seen[key] = {"seconds": dt, "source": source}
+    _used.add(key)
+    return dispatcher(*args)
+
+
+def reset_used():
+    _used.clear()
+
+
+def used_variants():
+    """[(kernel name, signature string)] used since reset_used(), sorted."""
+    return sorted(_used)
+
+
+def jit_times(keys=None):
+    """(compile seconds, cache-load seconds) over the given variant keys (default: all seen)."""
+    keys = _seen.keys() if keys is None else keys
+    comp = sum(_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "compiled")
+    load = sum(_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "cache")
+    return comp, load
+
+
+def seen():
+    return dict(_seen)

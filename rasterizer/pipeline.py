@@ -1,0 +1,114 @@
+"""Geometry -> visibility: clip + setup -> binning -> per-tile raster, with explicit buffers and stats.
+
+`visibility()` is the fast path the renderer uses; `rasterizer.reference.visibility` is the slow
+NumPy oracle with the same signature and result.
+"""
+import time
+
+import numpy as np
+
+from . import binning, raster, setup
+from .buffers import Visibility
+from .jit import call
+from .samples import sample_offsets
+
+DEFAULT_TILE = 32
+
+
+def tile_order(ntiles: int) -> np.ndarray:
+    """Even tiles first, then odd: interleaves the static prange halves for load balance."""
+    return np.concatenate([np.arange(0, ntiles, 2), np.arange(1, ntiles, 2)]).astype(np.int64)
+
+
+class VisibilityBuffers:
+    """Reusable visibility buffers for one (width, height, spp); avoids page faults every frame."""
+
+    def __init__(self, width, height, spp):
+        n = width * height * spp
+        self.key = (width, height, spp)
+        self.tri_id = np.zeros(n, np.int32)
+        self.zkey = np.empty(n, np.float32)
+        self.b0 = np.zeros(n, np.float32)
+        self.b1 = np.zeros(n, np.float32)
+
+
+def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
+               tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None) -> Visibility:
+    """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility)."""
+    clip = np.ascontiguousarray(clip, dtype=np.float32)
+    faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
+    width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
+    cull_code = {"none": 0, "back": 1, "front": 2}[cull]
+    ortho = projection == "orthographic"
+    stats = {} if stats is None else stats
+    timings = {} if timings is None else timings
+    offs = sample_offsets(spp)
+    nf = faces.shape[0]
+
+    # --- clip + setup -------------------------------------------------------------------
+    t0 = time.perf_counter()
+    gx = 2.0 * setup.GUARD_BAND_PX / width
+    gy = 2.0 * setup.GUARD_BAND_PX / height
+    status = np.empty(nf, np.int8)
+    if nf:
+        call("setup.classify", setup.classify, clip, faces, gx, gy, status)
+    which = np.flatnonzero(status == setup.ST_CLIP).astype(np.int64)
+    slot = np.full(nf, -1, np.int64)
+    nsub = np.zeros(max(len(which), 1), np.int32)
+    sub = None
+    t1 = time.perf_counter()
+    if len(which):
+        slot[which] = np.arange(len(which))
+        sub = np.zeros((len(which), setup.MAX_SUB, 3, 4), np.float64)
+        call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub, nsub)
+    t2 = time.perf_counter()
+    off = call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub)
+    ne = int(off[-1])
+    orig = np.empty(ne, np.int32)
+    edges = np.empty((ne, 9), np.int64)
+    bbox = np.empty((ne, 4), np.int32)
+    zplane = np.empty((ne, 5), np.float64)
+    estat = np.empty(ne, np.int8)
+    if nf:
+        call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub, nsub,
+             off, width, height, cull_code, ortho, orig, edges, bbox, zplane, estat)
+    t3 = time.perf_counter()
+
+    # --- binning ------------------------------------------------------------------------
+    tiles_x = -(-width // tile_size)
+    tiles_y = -(-height // tile_size)
+    bin_off, bin_items = call("binning.bin_entries", binning.bin_entries, estat, edges, bbox,
+                              tile_size, tiles_x, tiles_y, width, height)
+    t4 = time.perf_counter()
+
+    # --- raster -------------------------------------------------------------------------
+    if buffers is None or buffers.key != (width, height, spp):
+        buffers = VisibilityBuffers(width, height, spp)
+    counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
+    call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
+         bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
+         height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters)
+    t5 = time.perf_counter()
+
+    timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
+    st = np.bincount(status.astype(np.int64), minlength=4) if nf else np.zeros(4, np.int64)
+    es = np.bincount(estat.astype(np.int64), minlength=4) if ne else np.zeros(4, np.int64)
+    stats.update(
+        triangles_in=nf,
+        triangles_outside=int(st[setup.ST_REJECTED]),
+        triangles_nonfinite=int(st[setup.ST_NONFINITE]),
+        triangles_clipped=int(st[setup.ST_CLIP]),
+        clip_pass_ran=bool(len(which)),
+        setup_entries=ne,
+        culled_zero_area=int(es[setup.E_ZERO_AREA]),
+        culled_facing=int(es[setup.E_CULLED]),
+        culled_offscreen=int(es[setup.E_OFFSCREEN]),
+        rasterized=int(es[setup.E_OK]),
+        bin_refs=int(bin_items.shape[0]),
+        tiles=tiles_x * tiles_y,
+        samples_covered=int(counters[:, 0].sum()),
+        bary_clamped=int(counters[:, 1].sum()),
+    )
+    shape = (height, width, spp)
+    return Visibility(buffers.tri_id.reshape(shape), buffers.zkey.reshape(shape),
+                      buffers.b0.reshape(shape), buffers.b1.reshape(shape), stats)

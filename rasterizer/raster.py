@@ -1,0 +1,143 @@
+"""Per-tile coverage + depth into the visibility buffer (prange over tiles, each tile owns its pixels).
+
+Buffers are flat, index (y*W + x)*S + s. For every binned entry the kernel walks the entry's bbox
+inside the tile, evaluates the three int64 edge equations per sample (incrementally along the row)
+and depth-tests covered samples with a strict `<`, so on equal depth the earlier (lower index)
+triangle keeps the sample. A second pass turns each winner into the original triangle id and its
+perspective-correct barycentrics, computed from the unclipped clip-space triangle.
+"""
+from . import _env  # noqa: F401
+
+import numpy as np
+from numba import njit, prange
+
+ZMAX = np.float32(np.finfo(np.float32).max)
+
+
+@njit(cache=True)
+def _barycentric(clip, faces, f, sx, sy, width, height, out):
+    # 2D homogeneous edge functions of the original triangle at the sample's NDC position:
+    # a_i are affine in (px, py) and b_i = a_i / sum(a) is already perspective-correct (no 1/w divide).
+    px = 2.0 * sx / width - 1.0
+    py = 1.0 - 2.0 * sy / height
+    i0 = faces[f, 0]
+    i1 = faces[f, 1]
+    i2 = faces[f, 2]
+    u0 = np.float64(clip[i0, 0]) - px * np.float64(clip[i0, 3])
+    v0 = np.float64(clip[i0, 1]) - py * np.float64(clip[i0, 3])
+    u1 = np.float64(clip[i1, 0]) - px * np.float64(clip[i1, 3])
+    v1 = np.float64(clip[i1, 1]) - py * np.float64(clip[i1, 3])
+    u2 = np.float64(clip[i2, 0]) - px * np.float64(clip[i2, 3])
+    v2 = np.float64(clip[i2, 1]) - py * np.float64(clip[i2, 3])
+    a0 = u1 * v2 - v1 * u2
+    a1 = u2 * v0 - v2 * u0
+    a2 = u0 * v1 - v0 * u1
+    s = a0 + a1 + a2
+    clamped = 0
+    if s != 0.0 and np.isfinite(s):
+        b0 = a0 / s
+        b1 = a1 / s
+        b2 = a2 / s
+    else:
+        b0 = 1.0 / 3.0
+        b1 = 1.0 / 3.0
+        b2 = 1.0 / 3.0
+        clamped = 1
+    # last defence: samples of the snapped triangle may sit a fraction of a sub-pixel outside the
+    # exact one; clamp and renormalise (counted, tests check it stays rare)
+    if b0 < 0.0 or b1 < 0.0 or b2 < 0.0 or b0 > 1.0 or b1 > 1.0 or b2 > 1.0:
+        clamped = 1
+        b0 = min(max(b0, 0.0), 1.0)
+        b1 = min(max(b1, 0.0), 1.0)
+        b2 = min(max(b2, 0.0), 1.0)
+        t = b0 + b1 + b2
+        b0 /= t
+        b1 /= t
+    out[0] = b0
+    out[1] = b1
+    return clamped
+
+
+@njit(parallel=True, cache=True)
+def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
+                 tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters):
+    S = offs.shape[0]
+    for it in prange(order.shape[0]):
+        t = order[it]
+        px0 = (t % tiles_x) * tile
+        py0 = (t // tiles_x) * tile
+        px1 = min(px0 + tile, width)
+        py1 = min(py0 + tile, height)
+        for y in range(py0, py1):
+            base = (y * width + px0) * S
+            for i in range((px1 - px0) * S):
+                vis_id[base + i] = 0
+                vis_z[base + i] = ZMAX
+        so = np.empty((3, S), np.int64)
+        for j in range(bin_off[t], bin_off[t + 1]):
+            e = bin_items[j]
+            A0 = edges[e, 0]
+            B0 = edges[e, 1]
+            C0 = edges[e, 2]
+            A1 = edges[e, 3]
+            B1 = edges[e, 4]
+            C1 = edges[e, 5]
+            A2 = edges[e, 6]
+            B2 = edges[e, 7]
+            C2 = edges[e, 8]
+            for s in range(S):
+                so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
+                so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
+                so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
+            k0 = zplane[e, 0]
+            dzdx = zplane[e, 1]
+            dzdy = zplane[e, 2]
+            X0 = np.int64(zplane[e, 3])
+            Y0 = np.int64(zplane[e, 4])
+            x0 = max(np.int64(bbox[e, 0]), px0)
+            y0 = max(np.int64(bbox[e, 1]), py0)
+            x1 = min(np.int64(bbox[e, 2]), px1 - 1)
+            y1 = min(np.int64(bbox[e, 3]), py1 - 1)
+            for y in range(y0, y1 + 1):
+                SYb = y * 256
+                r0 = A0 * (x0 * 256) + B0 * SYb + C0
+                r1 = A1 * (x0 * 256) + B1 * SYb + C1
+                r2 = A2 * (x0 * 256) + B2 * SYb + C2
+                for x in range(x0, x1 + 1):
+                    pix = (y * width + x) * S
+                    for s in range(S):
+                        w0 = r0 + so[0, s]
+                        w1 = r1 + so[1, s]
+                        w2 = r2 + so[2, s]
+                        if (w0 | w1 | w2) >= 0:
+                            dx = np.float64(x * 256 + offs[s, 0] - X0) / 256.0
+                            dy = np.float64(SYb + offs[s, 1] - Y0) / 256.0
+                            z = np.float32(k0 + dzdx * dx + dzdy * dy)
+                            if z < vis_z[pix + s]:
+                                vis_z[pix + s] = z
+                                vis_id[pix + s] = e + 1
+                    r0 += A0 * 256
+                    r1 += A1 * 256
+                    r2 += A2 * 256
+        bary = np.empty(2)
+        covered = 0
+        clamped = 0
+        for y in range(py0, py1):
+            for x in range(px0, px1):
+                pix = (y * width + x) * S
+                for s in range(S):
+                    e = vis_id[pix + s] - 1
+                    if e < 0:
+                        vis_b0[pix + s] = 0.0
+                        vis_b1[pix + s] = 0.0
+                        continue
+                    f = orig[e]
+                    sx = (x * 256 + offs[s, 0]) / 256.0
+                    sy = (y * 256 + offs[s, 1]) / 256.0
+                    clamped += _barycentric(clip, faces, f, sx, sy, width, height, bary)
+                    covered += 1
+                    vis_id[pix + s] = f + 1
+                    vis_b0[pix + s] = np.float32(bary[0])
+                    vis_b1[pix + s] = np.float32(bary[1])
+        counters[t, 0] = covered
+        counters[t, 1] = clamped

@@ -1,0 +1,28 @@
+"""Fixed sub-pixel sample patterns.
+
+Offsets are in 1/256 pixel units from the pixel's top-left corner (x right, y down), so a sample
+lands exactly on the 8-bit fixed-point grid the coverage test uses. 4/8/16 are the D3D standard
+patterns (defined on a 1/16 px grid), 64 is a regular 8x8 grid.
+"""
+import numpy as np
+
+SUPPORTED_SPP = (1, 4, 8, 16, 64)
+
+_D3D = {
+    1: [(0, 0)],
+    4: [(-2, -6), (6, -2), (-6, 2), (2, 6)],
+    8: [(1, -3), (-1, 3), (5, 1), (-3, -5), (-5, 5), (-7, -1), (3, 7), (7, -7)],
+    16: [(1, 1), (-1, -3), (-3, 2), (4, -1), (-5, -2), (2, 5), (5, 3), (3, -5),
+         (-2, 6), (0, -7), (-4, -6), (-6, 4), (-8, 0), (7, -4), (6, 7), (-7, -8)],
+}
+
+
+def sample_offsets(spp: int) -> np.ndarray:
+    """(S, 2) int64 sample offsets in 1/256 px from the pixel corner."""
+    if spp in _D3D:
+        return np.array(_D3D[spp], dtype=np.int64) * 16 + 128
+    if spp == 64:
+        k = 16 + 32 * np.arange(8, dtype=np.int64)
+        yy, xx = np.meshgrid(k, k, indexing="ij")
+        return np.stack([xx.ravel(), yy.ravel()], axis=1)
+    raise ValueError(f"samples per pixel must be one of {SUPPORTED_SPP}, got {spp}")

@@ -1,0 +1,233 @@
+"""Clip + triangle setup: clip-space triangles -> fixed-point edge equations, depth planes, bboxes.
+
+Per triangle: classify against the near/far planes and the x/y guard band; only triangles that cross
+a plane go through the (slow, float64) Sutherland-Hodgman clipper. Every surviving (sub)triangle is
+snapped to 8 sub-pixel bits, culled exactly on its int64 area, turned counter-clockwise (in window
+coordinates) and gets three edge equations E(S) = A*SX + B*SY + C with the top-left rule folded into
+C. Entries stay in submission order (sub-triangles right after one another, at their original place).
+"""
+from . import _env  # noqa: F401
+
+import numpy as np
+from numba import njit, prange
+
+SUBPIXEL_BITS = 8
+SUBPIXEL = 1 << SUBPIXEL_BITS
+GUARD_BAND_PX = 1 << 21           # |x_win - W/2| <= 2^21 px keeps every int64 product < 2^62
+MAX_SUB = 7                        # a triangle clipped by 6 planes is at most a 9-gon -> 7 fan triangles
+
+# status codes per input triangle
+ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
+# status codes per setup entry
+E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN = 0, 1, 2, 3
+
+
+@njit(parallel=True, cache=True)
+def classify(clip, faces, gx, gy, status):
+    """Outcodes per vertex; AND of codes != 0 -> outside one plane, OR != 0 -> needs clipping."""
+    for f in prange(faces.shape[0]):
+        all_out = 63
+        any_out = 0
+        finite = True
+        for k in range(3):
+            v = faces[f, k]
+            x = np.float64(clip[v, 0])
+            y = np.float64(clip[v, 1])
+            z = np.float64(clip[v, 2])
+            w = np.float64(clip[v, 3])
+            if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)):
+                finite = False
+            code = 0
+            if z + w < 0.0:
+                code |= 1
+            if w - z < 0.0:
+                code |= 2
+            if gx * w - x < 0.0:
+                code |= 4
+            if gx * w + x < 0.0:
+                code |= 8
+            if gy * w - y < 0.0:
+                code |= 16
+            if gy * w + y < 0.0:
+                code |= 32
+            all_out &= code
+            any_out |= code
+        if not finite:
+            status[f] = ST_NONFINITE
+        elif all_out != 0:
+            status[f] = ST_REJECTED
+        elif any_out != 0:
+            status[f] = ST_CLIP
+        else:
+            status[f] = ST_INSIDE
+
+
+@njit(cache=True)
+def _plane_dist(p, i, plane, gx, gy):
+    x, y, z, w = p[i, 0], p[i, 1], p[i, 2], p[i, 3]
+    if plane == 0:
+        return z + w
+    if plane == 1:
+        return w - z
+    if plane == 2:
+        return gx * w - x
+    if plane == 3:
+        return gx * w + x
+    if plane == 4:
+        return gy * w - y
+    return gy * w + y
+
+
+@njit(parallel=True, cache=True)
+def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
+    """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles."""
+    for j in prange(which.shape[0]):
+        f = which[j]
+        a = np.empty((12, 4))
+        b = np.empty((12, 4))
+        for k in range(3):
+            for c in range(4):
+                a[k, c] = np.float64(clip[faces[f, k], c])
+        n = 3
+        for plane in range(6):
+            m = 0
+            for i in range(n):
+                i2 = (i + 1) % n
+                da = _plane_dist(a, i, plane, gx, gy)
+                db = _plane_dist(a, i2, plane, gx, gy)
+                if da >= 0.0:
+                    for c in range(4):
+                        b[m, c] = a[i, c]
+                    m += 1
+                if (da >= 0.0) != (db >= 0.0):
+                    t = da / (da - db)
+                    for c in range(4):
+                        b[m, c] = a[i, c] + t * (a[i2, c] - a[i, c])
+                    m += 1
+            n = m
+            for i in range(n):
+                for c in range(4):
+                    a[i, c] = b[i, c]
+            if n < 3:
+                break
+        cnt = 0
+        if n >= 3:
+            for k in range(1, n - 1):
+                for c in range(4):
+                    sub[j, cnt, 0, c] = a[0, c]
+                    sub[j, cnt, 1, c] = a[k, c]
+                    sub[j, cnt, 2, c] = a[k + 1, c]
+                cnt += 1
+        nsub[j] = cnt
+
+
+@njit(cache=True)
+def entry_offsets(status, slot, nsub):
+    """Prefix sum of entries per input triangle: 1 if inside, nsub if clipped, 0 otherwise."""
+    nf = status.shape[0]
+    off = np.empty(nf + 1, np.int64)
+    off[0] = 0
+    for f in range(nf):
+        s = status[f]
+        c = 0
+        if s == ST_INSIDE:
+            c = 1
+        elif s == ST_CLIP:
+            c = nsub[slot[f]]
+        off[f + 1] = off[f] + c
+    return off
+
+
+@njit(cache=True)
+def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
+    # v: (3,4) float64 clip coordinates of this (sub)triangle
+    X = np.empty(3, np.int64)
+    Y = np.empty(3, np.int64)
+    K = np.empty(3)
+    for k in range(3):
+        iw = v[k, 3]
+        xw = (v[k, 0] / iw * 0.5 + 0.5) * width
+        yw = (0.5 - v[k, 1] / iw * 0.5) * height
+        X[k] = np.int64(np.rint(xw * 256.0))
+        Y[k] = np.int64(np.rint(yw * 256.0))
+        if ortho:
+            K[k] = v[k, 2] / iw
+        else:
+            K[k] = -1.0 / iw
+    area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0])
+    if area == 0:
+        estat[e] = E_ZERO_AREA
+        return
+    # front-facing = CCW on screen with y up = negative area in y-down window coordinates
+    if (cull == 1 and area > 0) or (cull == 2 and area < 0):
+        estat[e] = E_CULLED
+        return
+    if area < 0:
+        X[1], X[2] = X[2], X[1]
+        Y[1], Y[2] = Y[2], Y[1]
+        K[1], K[2] = K[2], K[1]
+    xmin = min(X[0], min(X[1], X[2])) >> SUBPIXEL_BITS
+    xmax = max(X[0], max(X[1], X[2])) >> SUBPIXEL_BITS
+    ymin = min(Y[0], min(Y[1], Y[2])) >> SUBPIXEL_BITS
+    ymax = max(Y[0], max(Y[1], Y[2])) >> SUBPIXEL_BITS
+    xmin = max(xmin, 0)
+    ymin = max(ymin, 0)
+    xmax = min(xmax, width - 1)
+    ymax = min(ymax, height - 1)
+    if xmin > xmax or ymin > ymax:
+        estat[e] = E_OFFSCREEN
+        return
+    for k in range(3):
+        k2 = (k + 1) % 3
+        dX = X[k2] - X[k]
+        dY = Y[k2] - Y[k]
+        A = -dY
+        B = dX
+        # top-left rule: left edges (dY < 0) and top edges (dY == 0, dX > 0) own their samples;
+        # the others lose the E == 0 samples through the -1 bias (exact in integers)
+        bias = 0 if (dY < 0 or (dY == 0 and dX > 0)) else -1
+        edges[e, 3 * k] = A
+        edges[e, 3 * k + 1] = B
+        edges[e, 3 * k + 2] = -(A * X[k] + B * Y[k]) + bias
+    x0 = X[0] / 256.0
+    y0 = Y[0] / 256.0
+    x1 = X[1] / 256.0 - x0
+    y1 = Y[1] / 256.0 - y0
+    x2 = X[2] / 256.0 - x0
+    y2 = Y[2] / 256.0 - y0
+    A2 = x1 * y2 - x2 * y1
+    zplane[e, 0] = K[0]
+    zplane[e, 1] = ((K[1] - K[0]) * y2 - (K[2] - K[0]) * y1) / A2
+    zplane[e, 2] = ((K[2] - K[0]) * x1 - (K[1] - K[0]) * x2) / A2
+    zplane[e, 3] = X[0]
+    zplane[e, 4] = Y[0]
+    bbox[e, 0] = xmin
+    bbox[e, 1] = ymin
+    bbox[e, 2] = xmax
+    bbox[e, 3] = ymax
+    estat[e] = E_OK
+
+
+@njit(parallel=True, cache=True)
+def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cull, ortho,
+                    orig, edges, bbox, zplane, estat):
+    """Fill entry arrays (orig index, edges (E,9) int64, bbox (E,4) int32, zplane (E,5), estat).
+
+    `sub` is None when no triangle needed clipping (the clipping branch is then compiled out).
+    """
+    for f in prange(status.shape[0]):
+        e = off[f]
+        s = status[f]
+        if s == ST_INSIDE:
+            v = np.empty((3, 4))
+            for k in range(3):
+                for c in range(4):
+                    v[k, c] = np.float64(clip[faces[f, k], c])
+            orig[e] = f
+            _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat)
+        elif s == ST_CLIP:
+            if sub is not None:
+                j = slot[f]
+                for t in range(nsub[j]):
+                    orig[e + t] = f
+                    _setup_one(sub[j, t], e + t, width, height, cull, ortho, edges, bbox, zplane, estat)
