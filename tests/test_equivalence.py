@@ -1,0 +1,157 @@
+"""The fast path (rasterizer.pipeline) against the oracle (rasterizer.reference), on random scenes.
+
+tri_id and zkey must match exactly, b0/b1 to 1e-5. Scenes are clip-space triangle soups mixing
+ordinary triangles, vertices behind the camera (near-plane clipping), vertices far beyond the
+guard band, slivers, degenerate triangles, shared vertices (depth ties) and big overlapping
+triangles. The fast path must also be bitwise deterministic over thread counts and tile sizes.
+"""
+import numba
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rasterizer import pipeline as P
+from rasterizer import reference as R
+
+SPPS = [1, 4, 8, 16]
+CULLS = ["none", "back", "front"]
+PROJECTIONS = ["perspective", "orthographic"]
+
+
+def random_scene(seed, n=24):
+    """(clip (V,4) float32, faces (F,3) int32) with a bit of everything."""
+    rng = np.random.default_rng(seed)
+    tris = []
+
+    def vert(w=None, spread=1.3, zspread=1.2):
+        if w is None:
+            w = rng.uniform(0.3, 4.0) if rng.random() < 0.85 else rng.uniform(-2.0, 0.3)
+        x, y = rng.uniform(-spread, spread, 2) * abs(w if w != 0 else 1.0)
+        z = rng.uniform(-zspread, zspread) * abs(w if w != 0 else 1.0)
+        return [x, y, z, w]
+
+    for _ in range(n):
+        kind = rng.choice(["plain", "near", "guard", "sliver", "degenerate", "big"],
+                          p=[0.35, 0.2, 0.08, 0.15, 0.1, 0.12])
+        if kind == "plain":
+            w = rng.uniform(0.5, 3.0)
+            tris.append([vert(w * rng.uniform(0.8, 1.25), spread=1.0, zspread=0.95) for _ in range(3)])
+        elif kind == "near":      # some vertices behind the camera / the near plane (or beyond far)
+            t = [vert(zspread=2.5) for _ in range(3)]
+            if rng.random() < 0.5:
+                t[0][3] = -abs(t[0][3])
+            tris.append(t)
+        elif kind == "guard":     # a vertex millions of pixels away: guard-band clipping
+            t = [vert(spread=1.0, zspread=0.9) for _ in range(3)]
+            t[rng.integers(3)][0] *= rng.choice([-1, 1]) * 10.0 ** rng.uniform(4.5, 7)
+            tris.append(t)
+        elif kind == "sliver":
+            a = np.array(vert(spread=1.0, zspread=0.9))
+            b = np.array(vert(a[3], spread=1.0, zspread=0.9))
+            c = a + (b - a) * rng.uniform(0, 1) + rng.normal(0, 10.0 ** rng.uniform(-5, -2), 4) * [1, 1, 0, 0]
+            tris.append([a, b, c])
+        elif kind == "degenerate":
+            a = np.array(vert(1.0, spread=1.0, zspread=0.9))
+            b = np.array(vert(1.0, spread=1.0, zspread=0.9))
+            tris.append([a, b, a if rng.random() < 0.5 else (a + b) / 2])
+        else:                     # big overlapping triangles at various depths
+            w = rng.uniform(0.5, 3.0)
+            z = rng.uniform(-0.9, 0.9, 3) * w
+            pts = rng.uniform(-4, 4, (3, 2)) * w
+            tris.append([[pts[k, 0], pts[k, 1], z[k], w] for k in range(3)])
+    clip = np.asarray(tris, dtype=np.float64).reshape(-1, 4)
+    faces = np.arange(len(clip)).reshape(-1, 3)
+    # shared vertices: some triangles reuse a neighbour's vertices (ties, shared edges); duplicates
+    for f in range(1, len(faces)):
+        r = rng.random()
+        if r < 0.15:
+            faces[f, :2] = faces[f - 1, [1, 0]]
+        elif r < 0.2:
+            faces[f] = faces[f - 1][rng.permutation(3)]
+    return clip.astype(np.float32), faces.astype(np.int32)
+
+
+def assert_same(fast, ref, label=""):
+    bad = fast.tri_id != ref.tri_id
+    assert not bad.any(), f"{label} tri_id differs at {int(bad.sum())} samples, first {np.argwhere(bad)[0]}"
+    zbad = fast.zkey.view(np.int32) != ref.zkey.view(np.int32)
+    assert not zbad.any(), (f"{label} zkey differs at {int(zbad.sum())} samples, first "
+                            f"{np.argwhere(zbad)[0]}: {fast.zkey[zbad][0]!r} vs {ref.zkey[zbad][0]!r}")
+    for name in ("b0", "b1"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        err = np.abs(a.astype(np.float64) - b)
+        assert np.all(err <= 1e-5), f"{label} {name} max error {err.max()} at {np.argwhere(err > 1e-5)[0]}"
+
+
+def fast_visibility(*args, **kw):
+    vis = P.visibility(*args, **kw)
+    return type(vis)(vis.tri_id.copy(), vis.zkey.copy(), vis.b0.copy(), vis.b1.copy())
+
+
+sizes = st.tuples(st.integers(1, 48), st.integers(1, 40))
+
+
+@pytest.mark.parametrize("projection", PROJECTIONS)
+@pytest.mark.parametrize("cull", CULLS)
+@pytest.mark.parametrize("spp", SPPS)
+@given(seed=st.integers(0, 2 ** 32 - 1), size=sizes, n=st.integers(1, 24))
+def test_fast_path_matches_reference(spp, cull, projection, seed, size, n):
+    W, H = size
+    clip, faces = random_scene(seed, n)
+    ref = R.visibility(clip, faces, W, H, spp=spp, cull=cull, projection=projection)
+    fast = fast_visibility(clip, faces, W, H, spp=spp, cull=cull, projection=projection)
+    assert_same(fast, ref, f"seed={seed} W={W} H={H} n={n}")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fixed_scenes_larger_image(seed):
+    # odd-sized image spanning several tiles, many triangles, every option once
+    W, H = 97, 61
+    clip, faces = random_scene(1000 + seed, 60)
+    spp = SPPS[seed]
+    cull = CULLS[seed % 3]
+    proj = PROJECTIONS[seed % 2]
+    ref = R.visibility(clip, faces, W, H, spp=spp, cull=cull, projection=proj)
+    fast = fast_visibility(clip, faces, W, H, spp=spp, cull=cull, projection=proj)
+    assert (ref.tri_id > 0).mean() > 0.2      # the scene really covers something
+    assert_same(fast, ref, f"seed={1000 + seed}")
+
+
+def test_empty_and_all_culled_scenes():
+    clip = np.zeros((0, 4), np.float32)
+    faces = np.zeros((0, 3), np.int32)
+    for impl in (R.visibility, fast_visibility):
+        vis = impl(clip, faces, 5, 3, spp=4)
+        assert vis.tri_id.shape == (3, 5, 4) and not vis.tri_id.any()
+    clip, faces = random_scene(5, 10)
+    behind = clip.copy()
+    behind[:, 2] = -2 * np.abs(behind[:, 3]) - 1      # all behind the near plane
+    assert_same(fast_visibility(behind, faces, 9, 7), R.visibility(behind, faces, 9, 7))
+
+
+def _bitwise_equal(a, b):
+    return all(np.array_equal(getattr(a, f).view(np.int32), getattr(b, f).view(np.int32))
+               for f in ("tri_id", "zkey", "b0", "b1"))
+
+
+@pytest.fixture
+def restore_threads():
+    n = numba.get_num_threads()
+    yield
+    numba.set_num_threads(n)
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_fast_path_deterministic_over_threads_and_tiles(seed, restore_threads):
+    W, H = 83, 57
+    clip, faces = random_scene(seed, 80)
+    outs = []
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        numba.set_num_threads(threads)
+        for tile in (8, 16, 32, 64):
+            outs.append(((threads, tile), fast_visibility(clip, faces, W, H, spp=4, tile_size=tile)))
+    base_key, base = outs[0]
+    for key, vis in outs[1:]:
+        assert _bitwise_equal(base, vis), f"{key} differs from {base_key}"
+    assert_same(base, R.visibility(clip, faces, W, H, spp=4))
