@@ -26,11 +26,39 @@ class Visibility:
         return self.tri_id.shape
 
 
-@dataclass
+def zkey_to_depth(zkey, cam):
+    """Depth key -> view-space distance along the view axis (positive in front); 0 where empty."""
+    zkey = np.asarray(zkey, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if cam.type == "orthographic":
+            d = (zkey * (cam.far - cam.near) + (cam.far + cam.near)) / 2.0
+        else:
+            d = -1.0 / zkey
+    return np.where(zkey == ZKEY_EMPTY, 0.0, d)
+
+
 class Frame:
-    """One rendered frame. color is linear float32 (H, W, 3); depth is view-space distance (0 = empty)."""
-    color: np.ndarray
-    depth: np.ndarray
-    aovs: dict
-    stats: dict
-    visibility: Visibility | None = None
+    """One rendered frame, plain NumPy arrays.
+
+    color: (H, W, 3) float32 linear radiance (before exposure/transfer).
+    depth: (H, W) float32 view-space distance of each pixel's nearest sample, 0 where empty
+           (computed on first access).
+    aovs: name -> array; stats: counters, per-stage timings (seconds), effects, kernels used.
+    Arrays may be views of a Renderer's reusable buffers: valid until that Renderer renders again.
+    """
+
+    def __init__(self, color, aovs, stats, visibility=None, camera=None):
+        self.color = color
+        self.aovs = aovs
+        self.stats = stats
+        self.visibility = visibility
+        self.camera = camera
+        self._depth = None
+
+    @property
+    def depth(self):
+        if self._depth is None:
+            v = self.visibility
+            zk = v.zkey.min(axis=2)
+            self._depth = zkey_to_depth(zk, self.camera).astype(np.float32)
+        return self._depth

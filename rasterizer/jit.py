@@ -11,6 +11,7 @@ import numba
 
 _seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
 _used: set = set()        # (name, signature) used since the last reset_used()
+_new: set = set()         # variants first compiled/loaded since the last reset_used()
 
 
 def _signature(args):
@@ -27,12 +28,19 @@ def call(name, dispatcher, *args):
         dt = time.perf_counter() - t0
         source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
         _seen[key] = {"seconds": dt, "source": source}
+        _new.add(key)
     _used.add(key)
     return dispatcher(*args)
 
 
 def reset_used():
     _used.clear()
+    _new.clear()
+
+
+def new_variants():
+    """Variants compiled or loaded from the cache since reset_used()."""
+    return sorted(_new)
 
 
 def used_variants():

@@ -1,0 +1,337 @@
+"""Renderer: scene -> geometry -> visibility -> interpolate -> shade -> resolve -> Frame.
+
+A Renderer prepares the static data of a scene once (world-space vertices, attribute arrays the
+materials need, texture mip chains) and keeps every frame buffer between frames, so turntables,
+batches and benchmarks pay for allocation and JIT once.
+"""
+import time
+
+import numpy as np
+
+from . import effects as fx
+from . import geometry, interpolate, pipeline, resolve, shade
+from .buffers import Frame, zkey_to_depth
+from .errors import RenderError
+from .jit import call, jit_times, new_variants, reset_used, used_variants
+from .samples import sample_offsets
+
+F32 = np.float32
+_FILTERS = {"nearest": shade.FILTER_NEAREST, "bilinear": shade.FILTER_BILINEAR,
+            "trilinear": shade.FILTER_TRILINEAR}
+_WRAPS = {"repeat": shade.WRAP_REPEAT, "clamp": shade.WRAP_CLAMP, "mirror": shade.WRAP_MIRROR}
+MAX_SAMPLES_TOTAL = 1 << 28      # width * height * spp; ~10 GiB of per-sample buffers at the limit
+
+
+def _rgb(x):
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)), dtype=F32)
+
+
+class _GPUTexture:
+    """All mip levels of one texture flattened into one float32 array + a level table."""
+
+    def __init__(self, tex, mipmaps):
+        levels = tex.mips() if mipmaps else [tex.image()]
+        table = np.zeros((len(levels), 4), np.int64)
+        parts, off = [], 0
+        for i, img in enumerate(levels):
+            img = np.ascontiguousarray(img, dtype=F32)
+            h, w, c = img.shape
+            table[i] = (off, w, h, c)
+            parts.append(img.ravel())
+            off += img.size
+        self.data = np.concatenate(parts)
+        self.levels = table
+        self.filter = _FILTERS[tex.filter]
+        self.wrap = _WRAPS[tex.wrap]
+
+
+class _MaterialPlan:
+    def __init__(self, index, mat, eff):
+        self.index = index
+        self.mat = mat
+        self.eff = eff
+        self.base = _rgb(mat.color)
+        self.ka = _rgb(mat.ka)
+        self.ks = _rgb(mat.ks) if eff.specular else None
+        self.shininess = F32(mat.shininess)
+        self.texture = _GPUTexture(mat.texture, eff.mipmaps) if eff.texture else None
+
+
+class Renderer:
+    def __init__(self, scene, aovs=()):
+        self.scene = scene
+        for a in aovs:
+            if a not in fx.AOV_NAMES:
+                raise RenderError(f"unknown AOV {a!r}; allowed: {', '.join(fx.AOV_NAMES)}")
+        self.aovs = tuple(aovs)
+        self.effects = fx.derive(scene, self.aovs)
+        self._prepare()
+        self._vis_buffers = None
+        self._color = None
+        self._image = None
+        self._attr = {}
+
+    # ------------------------------------------------------------------ static scene data
+    def _prepare(self):
+        t0 = time.perf_counter()
+        scene = self.scene
+        need = set(self.effects.attributes)
+        mats, plans = {}, []
+        pos, nrm, uv, col, faces, tri_mat = [], [], [], [], [], []
+        base = 0
+        for i, obj in enumerate(scene.objects):
+            m = obj.mesh
+            key = id(obj.material)
+            if key not in mats:
+                mats[key] = len(plans)
+                eff = self.effects.materials[len(plans)]
+                plans.append(_MaterialPlan(len(plans), obj.material, eff))
+            eff = plans[mats[key]].eff
+            if "uv" in eff.attributes and m.uvs is None:
+                raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
+                                  "samples a texture but the mesh has no UVs")
+            if "color" in eff.attributes and m.colors is None:
+                raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
+                                  "uses vertex colours but the mesh has none")
+            pos.append(geometry.transform_points(obj.model, m.positions).astype(F32))
+            if "normal" in need:
+                n = m.normals
+                if n is None:
+                    from .meshes import smooth_normals
+                    n = smooth_normals(m.positions, m.faces)
+                nrm.append(geometry.transform_normals(obj.model, n))
+            if "uv" in need:
+                uv.append(m.uvs if m.uvs is not None else np.zeros((m.vertex_count, 2), F32))
+            if "color" in need:
+                col.append(m.colors if m.colors is not None else np.zeros((m.vertex_count, 3), F32))
+            faces.append(m.faces.astype(np.int64) + base)
+            tri_mat.append(np.full(m.triangle_count, mats[key], np.int32))
+            base += m.vertex_count
+
+        def cat(parts, width):
+            if not parts:
+                return None
+            return np.ascontiguousarray(np.concatenate(parts), dtype=F32).reshape(-1, width)
+
+        self.positions = cat(pos, 3) if pos else np.zeros((0, 3), F32)
+        self.normals = cat(nrm, 3)
+        self.uvs = cat(uv, 2)
+        self.colors = cat(col, 3)
+        self.faces = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
+                      else np.zeros((0, 3), np.int32))
+        self.tri_mat = (np.concatenate(tri_mat) if tri_mat else np.zeros(0, np.int32))
+        self.plans = plans
+        if self.normals is not None:
+            p = self.positions.astype(np.float64)
+            fn = np.cross(p[self.faces[:, 1]] - p[self.faces[:, 0]], p[self.faces[:, 2]] - p[self.faces[:, 0]])
+            ln = np.linalg.norm(fn, axis=1, keepdims=True)
+            self.face_normals = np.ascontiguousarray(
+                np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=F32)
+        else:
+            self.face_normals = None
+        lights = scene.lights.points
+        self.light_pos = np.ascontiguousarray([l.position for l in lights], dtype=F32).reshape(-1, 3)
+        self.light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
+        self.ambient = _rgb(scene.lights.ambient)
+        self.prepare_seconds = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ per-frame helpers
+    def _buf(self, name, rows, n):
+        """(rows, n) float32 view of a reusable flat buffer (contiguous)."""
+        b = self._attr.get(name)
+        if b is None or b.size < rows * n:
+            b = np.empty(max(rows * n, 1), F32)
+            self._attr[name] = b
+        return b[: rows * n].reshape(rows, n)
+
+    def matrices(self, camera=None):
+        cam = camera or self.scene.camera
+        r = self.scene.render
+        aspect = r.width / r.height
+        view = geometry.look_at(cam.eye, cam.target, cam.up)
+        if cam.type == "orthographic":
+            proj = geometry.orthographic(cam.height, aspect, cam.near, cam.far)
+        else:
+            proj = geometry.perspective(cam.fov, aspect, cam.near, cam.far)
+        return view, proj, np.asarray(cam.eye, dtype=np.float64)
+
+    # ------------------------------------------------------------------ the frame
+    def render(self, camera=None, threads=None) -> Frame:
+        import numba
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
+        if W * H * S > MAX_SAMPLES_TOTAL:
+            raise RenderError(f"{W}x{H} at {S} spp needs {W * H * S:,} samples; the limit is "
+                              f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
+        if threads is not None:
+            numba.set_num_threads(int(threads))
+        reset_used()
+        timings, stats = {}, {}
+        t_start = time.perf_counter()
+        cam = camera or self.scene.camera
+        view, proj, eye = self.matrices(camera)
+        clip = geometry.to_clip(proj @ view, self.positions)
+        t_vertex = time.perf_counter()
+        timings["vertex"] = t_vertex - t_start
+
+        if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
+            self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
+            self._color = np.empty(W * H * S * 3, F32)
+            self._image = np.empty(W * H * 3, F32) if S > 1 else None
+        vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
+                                  buffers=self._vis_buffers, stats=stats, timings=timings)
+        tri = self._vis_buffers.tri_id
+        b0 = self._vis_buffers.b0
+        b1 = self._vis_buffers.b1
+
+        t0 = time.perf_counter()
+        nmat = max(len(self.plans), 1)
+        idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
+                         self.tri_mat, nmat, 1 << 14)
+        call("resolve.fill_background", resolve.fill_background, self._color,
+             _rgb(r.background), W * H * S)
+        affine_w = (np.ascontiguousarray(clip[:, 3]) if r.interpolation == "affine" else None)
+        t_interp = t_shade = 0.0
+        for plan in self.plans:
+            sub = idx[moff[plan.index]: moff[plan.index + 1]]
+            n = sub.shape[0]
+            if n == 0:
+                continue
+            eff = plan.eff
+            ta = time.perf_counter()
+            a = eff.attributes
+            out_pos = self._buf("pos", 3, n) if "position" in a else self._buf("dummy", 3, 0)
+            out_nrm = self._buf("nrm", 3, n) if "normal" in a else self._buf("dummy", 3, 0)
+            out_uv = self._buf("uv", 2, n) if "uv" in a else self._buf("dummy2", 2, 0)
+            out_col = self._buf("col", 3, n) if "color" in a else self._buf("dummy", 3, 0)
+            if a:
+                call("interpolate.interpolate", interpolate.interpolate, sub, tri, b0, b1,
+                     self.faces, affine_w,
+                     self.face_normals if "normal" in a else None,
+                     self.positions if "position" in a else None,
+                     self.normals if "normal" in a else None,
+                     self.uvs if "uv" in a else None,
+                     self.colors if "color" in a else None,
+                     out_pos, out_nrm, out_uv, out_col)
+            duv = None
+            if eff.mipmaps:
+                duv = self._buf("duv", 4, n)
+                call("interpolate.uv_derivatives", interpolate.uv_derivatives, sub, tri,
+                     self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
+            tb = time.perf_counter()
+            t_interp += tb - ta
+            self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
+            t_shade += time.perf_counter() - tb
+        timings["interpolate"] = t_interp
+        timings["shade"] = t_shade
+        t1 = time.perf_counter()
+        timings["compact"] = (t1 - t0) - t_interp - t_shade
+        if S > 1:
+            call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image)
+            color = self._image.reshape(H, W, 3)
+        else:
+            color = self._color.reshape(H, W, 3)
+        t2 = time.perf_counter()
+        if S > 1:
+            timings["resolve"] = t2 - t1
+        aovs = self._aovs(vis, clip, cam) if self.aovs else {}
+        t3 = time.perf_counter()
+        if self.aovs:
+            timings["aov"] = t3 - t2
+        timings["frame"] = t3 - t_start
+        used = used_variants()
+        comp, load = jit_times(new_variants())
+        # first-use compile / cache-load time is measured apart from the stage times above
+        timings["frame"] -= comp + load
+        stats["samples_shaded"] = int(idx.shape[0])
+        stats["jit_compile_s"] = comp
+        stats["jit_cache_load_s"] = load
+        stats["kernels"] = [f"{n}{sig}" for n, sig in used]
+        stats["effects"] = self.effects.as_dict()
+        stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
+                                           "compact", "interpolate", "shade", "resolve", "aov")
+                               if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]
+        stats["threads"] = numba.get_num_threads()
+        stats["timings"] = timings
+        return Frame(color=color, aovs=aovs, stats=stats, visibility=vis, camera=cam)
+
+    def _shade(self, plan, sub, pos, nrm, uv, col, duv, eye, vis):
+        eff = plan.eff
+        tex = plan.texture
+        color = self._color
+        if eff.shader == "normal":
+            call("shade.shade_normal", shade.shade_normal, sub, nrm, color)
+            return
+        if eff.shader == "depth":
+            self._shade_depth(sub, vis)
+            return
+        tdata = tex.data if tex else None
+        tlev = tex.levels if tex else np.zeros((1, 4), np.int64)
+        filt = tex.filter if tex else 0
+        wrap = tex.wrap if tex else 0
+        colv = col if "color" in eff.attributes else None
+        uvv = uv if tex else None
+        if eff.shader == "color":
+            call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, colv, tdata, tlev, uvv,
+                 duv, filt, wrap, color)
+            return
+        call("shade.shade_blinn_phong", shade.shade_blinn_phong, sub, pos, nrm, plan.base, colv,
+             tdata, tlev, uvv, duv, filt, wrap, plan.ka, plan.ks, plan.shininess, self.ambient,
+             self.light_pos, self.light_int, eye.astype(F32), color)
+
+    def _shade_depth(self, sub, vis):
+        cam = self.scene.camera
+        d = zkey_to_depth(vis.zkey.reshape(-1)[sub], cam)
+        g = 1.0 - (d - cam.near) / (cam.far - cam.near)
+        g = np.clip(g, 0.0, 1.0).astype(F32)
+        c = self._color.reshape(-1, 3)
+        c[sub] = g[:, None]
+
+    def _aovs(self, vis, clip, cam):
+        """Per-pixel AOVs taken from each pixel's nearest sample."""
+        H, W, S = vis.shape
+        zk = vis.zkey.reshape(H * W, S)
+        s_near = np.argmin(zk, axis=1) if S > 1 else np.zeros(H * W, np.int64)
+        flat = np.arange(H * W) * S + s_near
+        tid = vis.tri_id.reshape(-1)[flat]
+        out = {}
+        if "triangle_id" in self.aovs:
+            out["triangle_id"] = tid.reshape(H, W).astype(np.int32)
+        if "depth" in self.aovs:
+            d = zkey_to_depth(vis.zkey.reshape(-1)[flat], cam)
+            out["depth"] = np.where(tid > 0, d, 0.0).astype(F32).reshape(H, W)
+        want = [a for a in ("normal", "uv", "position") if a in self.aovs]
+        if want:
+            vis_idx = flat[tid > 0].astype(np.int64)
+            n = vis_idx.shape[0]
+            bufs = {a: np.zeros((2 if a == "uv" else 3, n), F32) for a in want}
+            dummy3 = np.zeros((3, 0), F32)
+            dummy2 = np.zeros((2, 0), F32)
+            if "uv" in want and self.uvs is None:
+                raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
+            if "normal" in want and self.normals is None:
+                raise RenderError("AOV 'normal' needs normals, which this scene's materials do not use")
+            call("interpolate.interpolate", interpolate.interpolate, vis_idx,
+                 self._vis_buffers.tri_id, self._vis_buffers.b0, self._vis_buffers.b1, self.faces,
+                 None, self.face_normals if "normal" in want else None,
+                 self.positions if "position" in want else None,
+                 self.normals if "normal" in want else None,
+                 self.uvs if "uv" in want else None, None,
+                 bufs.get("position", dummy3), bufs.get("normal", dummy3),
+                 bufs.get("uv", dummy2), dummy3)
+            mask = tid > 0
+            for a in want:
+                c = bufs[a].shape[0]
+                img = np.zeros((H * W, c), F32)
+                v = bufs[a].T
+                if a == "normal":
+                    ln = np.linalg.norm(v, axis=1, keepdims=True)
+                    v = np.divide(v, ln, out=np.zeros_like(v), where=ln > 0)
+                img[mask] = v
+                out[a] = img.reshape(H, W, c)
+        return out
+
+
+def render(scene, aovs=(), threads=None, camera=None) -> Frame:
+    """Render one frame of a loaded scene (see rasterizer.load_scene)."""
+    return Renderer(scene, aovs).render(camera=camera, threads=threads)

@@ -1,0 +1,57 @@
+"""Resolve samples to pixels and encode linear colour for output (flat, vectorisable passes)."""
+from . import _env  # noqa: F401
+
+import numpy as np
+from numba import njit, prange
+
+F = np.float32
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def fill_background(color, bg, spp_pixels):
+    """color: flat (N*3) per-sample colour, set to the background everywhere."""
+    for i in prange(spp_pixels):
+        color[3 * i] = bg[0]
+        color[3 * i + 1] = bg[1]
+        color[3 * i + 2] = bg[2]
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def resolve_box(samples, spp, out):
+    """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3)."""
+    inv = F(1) / F(spp)
+    for p in prange(out.shape[0] // 3):
+        r = F(0)
+        g = F(0)
+        b = F(0)
+        base = p * spp * 3
+        for s in range(spp):
+            r += samples[base + 3 * s]
+            g += samples[base + 3 * s + 1]
+            b += samples[base + 3 * s + 2]
+        out[3 * p] = r * inv
+        out[3 * p + 1] = g * inv
+        out[3 * p + 2] = b * inv
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def encode_linear8(color, scale, out):
+    """uint8 = round(clamp(c * scale, 0, 1) * 255). NaN -> 0."""
+    for i in prange(color.shape[0]):
+        c = color[i] * scale
+        c = min(max(c, F(0)), F(1)) if c == c else F(0)
+        out[i] = np.uint8(c * F(255) + F(0.5))
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def encode_srgb8(color, scale, out):
+    """uint8 = round(255 * srgb(clamp(c * scale, 0, 1))), IEC 61966-2-1 transfer. NaN -> 0."""
+    for i in prange(color.shape[0]):
+        c = color[i] * scale
+        c = min(max(c, F(0)), F(1)) if c == c else F(0)
+        if c <= F(0.0031308):
+            s = c * F(12.92)
+        else:
+            s = F(1.055) * c ** F(1.0 / 2.4) - F(0.055)
+        out[i] = np.uint8(min(max(s, F(0)), F(1)) * F(255) + F(0.5))

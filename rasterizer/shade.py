@@ -1,0 +1,272 @@
+"""Shading of visible samples: normal visualisation, unlit colour, Blinn-Phong; texture sampling.
+
+Every kernel reads (C, n) attribute rows for a batch of visible samples and writes linear RGB into
+the flat per-sample colour buffer at the samples' indices. Optional inputs (vertex colours, texture,
+uv derivatives for mipmapping, specular) are None when a material does not use them, so their code
+is absent from that specialisation. Lighting is in world space: lights, eye and positions are world
+coordinates, normals went through the inverse-transpose model matrix.
+"""
+from . import _env  # noqa: F401
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+F = np.float32
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2
+WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
+
+
+# ---------------------------------------------------------------------------------------------
+# texture sampling. UV: v = 0 is the bottom row of the image; texel centres at (i + 0.5) / W.
+# data holds every mip level flat (row 0 = top, C channels); levels[l] = (offset, w, h, C).
+# ---------------------------------------------------------------------------------------------
+@njit(cache=True, fastmath=FASTMATH)
+def _wrap_index(i, n, wrap):
+    if wrap == WRAP_REPEAT:
+        i = i % n
+        if i < 0:
+            i += n
+        return i
+    if wrap == WRAP_CLAMP:
+        return min(max(i, 0), n - 1)
+    m = i % (2 * n)
+    if m < 0:
+        m += 2 * n
+    return m if m < n else 2 * n - 1 - m
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _reduce(u, wrap):
+    # keep coordinates small (and NaN/inf harmless) before they become texel indices
+    if not (u == u) or math.isinf(u):
+        return F(0)
+    if wrap == WRAP_REPEAT:
+        return u - F(math.floor(u))
+    if wrap == WRAP_MIRROR:
+        return u - F(2) * F(math.floor(u * F(0.5)))
+    return min(max(u, F(-1)), F(2))
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _texel(data, levels, l, x, y, c):
+    off = levels[l, 0]
+    w = levels[l, 1]
+    ch = levels[l, 3]
+    return data[off + (y * w + x) * ch + min(c, ch - 1)]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _lerp2(data, levels, l, x0, x1, y0, y1, c, fx, fy):
+    t00 = _texel(data, levels, l, x0, y0, c)
+    t10 = _texel(data, levels, l, x1, y0, c)
+    t01 = _texel(data, levels, l, x0, y1, c)
+    t11 = _texel(data, levels, l, x1, y1, c)
+    top = t00 + (t10 - t00) * fx
+    bot = t01 + (t11 - t01) * fx
+    return top + (bot - top) * fy
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _bilinear(data, levels, l, u, v, wrap):
+    w = levels[l, 1]
+    h = levels[l, 2]
+    x = u * F(w) - F(0.5)
+    y = (F(1) - v) * F(h) - F(0.5)
+    xf = F(math.floor(x))
+    yf = F(math.floor(y))
+    fx = x - xf
+    fy = y - yf
+    x0 = _wrap_index(np.int64(xf), w, wrap)
+    x1 = _wrap_index(np.int64(xf) + 1, w, wrap)
+    y0 = _wrap_index(np.int64(yf), h, wrap)
+    y1 = _wrap_index(np.int64(yf) + 1, h, wrap)
+    return (_lerp2(data, levels, l, x0, x1, y0, y1, 0, fx, fy),
+            _lerp2(data, levels, l, x0, x1, y0, y1, 1, fx, fy),
+            _lerp2(data, levels, l, x0, x1, y0, y1, 2, fx, fy))
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def sample_texture(data, levels, u, v, lod, filt, wrap):
+    """(r, g, b) at (u, v). lod < 0 means level 0 (no mip selection)."""
+    u = _reduce(u, wrap)
+    v = _reduce(v, wrap)
+    if filt == FILTER_NEAREST:
+        w = levels[0, 1]
+        h = levels[0, 2]
+        x = _wrap_index(np.int64(math.floor(u * F(w))), w, wrap)
+        y = _wrap_index(np.int64(math.floor((F(1) - v) * F(h))), h, wrap)
+        return (_texel(data, levels, 0, x, y, 0), _texel(data, levels, 0, x, y, 1),
+                _texel(data, levels, 0, x, y, 2))
+    if filt == FILTER_BILINEAR or lod <= F(0) or levels.shape[0] == 1:
+        return _bilinear(data, levels, 0, u, v, wrap)
+    lod = min(lod, F(levels.shape[0] - 1))
+    l0 = np.int64(math.floor(lod))
+    t = lod - F(l0)
+    r, g, b = _bilinear(data, levels, l0, u, v, wrap)
+    if t > F(0) and l0 + 1 < levels.shape[0]:
+        r1, g1, b1 = _bilinear(data, levels, l0 + 1, u, v, wrap)
+        r += (r1 - r) * t
+        g += (g1 - g) * t
+        b += (b1 - b) * t
+    return r, g, b
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _lod(duv, k, w, h):
+    # isotropic mip level from the longer screen-space footprint axis, in level-0 texels
+    ax = duv[0, k] * F(w)
+    ay = duv[1, k] * F(h)
+    bx = duv[2, k] * F(w)
+    by = duv[3, k] * F(h)
+    rho2 = max(ax * ax + ay * ay, bx * bx + by * by)
+    if not (rho2 > F(0)) or math.isinf(rho2):
+        return F(0)
+    return F(0.5) * F(math.log2(rho2))
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def sample_batch(data, levels, uv, duv, filt, wrap, out):
+    """Texture lookups for a batch of uvs (2, n) -> out (3, n); duv (4, n) or None (level 0)."""
+    for k in prange(uv.shape[1]):
+        lod = F(-1)
+        if duv is not None:
+            lod = _lod(duv, k, levels[0, 1], levels[0, 2])
+        r, g, b = sample_texture(data, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        out[0, k] = r
+        out[1, k] = g
+        out[2, k] = b
+
+
+# ---------------------------------------------------------------------------------------------
+# shaders
+# ---------------------------------------------------------------------------------------------
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def shade_normal(idx, nrm, color):
+    """GAMES101 normal shader: (n + 1) / 2 of the unit world-space normal."""
+    for k in prange(idx.shape[0]):
+        nx = nrm[0, k]
+        ny = nrm[1, k]
+        nz = nrm[2, k]
+        l2 = nx * nx + ny * ny + nz * nz
+        inv = F(1) / F(math.sqrt(l2)) if l2 > F(1e-30) else F(0)
+        i = idx[k] * 3
+        color[i] = (nx * inv + F(1)) * F(0.5)
+        color[i + 1] = (ny * inv + F(1)) * F(0.5)
+        color[i + 2] = (nz * inv + F(1)) * F(0.5)
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def shade_unlit(idx, base, col, tex, levels, uv, duv, filt, wrap, color):
+    """Flat colour: constant `base`, vertex colour `col`, or a texture times `base`."""
+    for k in prange(idx.shape[0]):
+        r = base[0]
+        g = base[1]
+        b = base[2]
+        if col is not None:
+            r = col[0, k]
+            g = col[1, k]
+            b = col[2, k]
+        if tex is not None:
+            lod = F(-1)
+            if duv is not None:
+                lod = _lod(duv, k, levels[0, 1], levels[0, 2])
+            tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+            r *= tr
+            g *= tg
+            b *= tb
+        i = idx[k] * 3
+        color[i] = r
+        color[i + 1] = g
+        color[i + 2] = b
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap,
+                      ka, ks, shininess, ambient, light_pos, light_int, eye, color):
+    """L = ka*Ia + sum_lights [ kd*(I/r^2)*max(0, n.l) + ks*(I/r^2)*max(0, n.h)^p ]
+
+    kd is `base`, the vertex colour, or base * texel. ks is None when the material has no specular
+    (that term is compiled out). A light exactly at the shading point has no direction and adds
+    nothing; zero-length vectors normalise to zero, so no NaN/inf can reach the image.
+    """
+    nl = light_pos.shape[0]
+    for k in prange(idx.shape[0]):
+        kr = base[0]
+        kg = base[1]
+        kb = base[2]
+        if col is not None:
+            kr = col[0, k]
+            kg = col[1, k]
+            kb = col[2, k]
+        if tex is not None:
+            lod = F(-1)
+            if duv is not None:
+                lod = _lod(duv, k, levels[0, 1], levels[0, 2])
+            tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+            kr *= tr
+            kg *= tg
+            kb *= tb
+        px = pos[0, k]
+        py = pos[1, k]
+        pz = pos[2, k]
+        nx = nrm[0, k]
+        ny = nrm[1, k]
+        nz = nrm[2, k]
+        n2 = nx * nx + ny * ny + nz * nz
+        ninv = F(1) / F(math.sqrt(n2)) if n2 > F(1e-30) else F(0)
+        nx *= ninv
+        ny *= ninv
+        nz *= ninv
+        vx = eye[0] - px
+        vy = eye[1] - py
+        vz = eye[2] - pz
+        v2 = vx * vx + vy * vy + vz * vz
+        vinv = F(1) / F(math.sqrt(v2)) if v2 > F(1e-30) else F(0)
+        vx *= vinv
+        vy *= vinv
+        vz *= vinv
+        r = ka[0] * ambient[0]
+        g = ka[1] * ambient[1]
+        b = ka[2] * ambient[2]
+        for j in range(nl):
+            lx = light_pos[j, 0] - px
+            ly = light_pos[j, 1] - py
+            lz = light_pos[j, 2] - pz
+            r2 = lx * lx + ly * ly + lz * lz
+            if not (r2 > F(1e-30)):
+                continue
+            linv = F(1) / F(math.sqrt(r2))
+            lx *= linv
+            ly *= linv
+            lz *= linv
+            att = F(1) / r2
+            # capped so that enormous intensities stay finite (inf * 0 would be NaN)
+            ir = min(light_int[j, 0] * att, F(1e30))
+            ig = min(light_int[j, 1] * att, F(1e30))
+            ib = min(light_int[j, 2] * att, F(1e30))
+            ndl = max(F(0), nx * lx + ny * ly + nz * lz)
+            r += kr * ir * ndl
+            g += kg * ig * ndl
+            b += kb * ib * ndl
+            if ks is not None:
+                hx = lx + vx
+                hy = ly + vy
+                hz = lz + vz
+                h2 = hx * hx + hy * hy + hz * hz
+                hinv = F(1) / F(math.sqrt(h2)) if h2 > F(1e-30) else F(0)
+                ndh = max(F(0), (nx * hx + ny * hy + nz * hz) * hinv)
+                spec = F(math.pow(ndh, shininess))
+                r += ks[0] * ir * spec
+                g += ks[1] * ig * spec
+                b += ks[2] * ib * spec
+        i = idx[k] * 3
+        r = min(r, F(1e37))
+        g = min(g, F(1e37))
+        b = min(b, F(1e37))
+        color[i] = r
+        color[i + 1] = g
+        color[i + 2] = b
