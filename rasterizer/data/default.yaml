@@ -1,0 +1,126 @@
+# raster — the built-in default scene (rendered by `raster render` with no scene file).
+# It doubles as the documented example of the scene format: every key is explained here.
+# Only procedural geometry and textures are used, so it needs no external assets.
+# Conventions: world space is right-handed with +Y up; colours are linear RGB floats.
+
+render:
+  width: 960              # image width in pixels, integer 1..16384
+  height: 540             # image height in pixels; width*height*samples must be <= 2**28
+  samples: 4              # samples per pixel (MSAA): one of 1, 4, 8, 16, 64
+  background: [0.02, 0.025, 0.035]   # linear RGB clear colour (one number = grey)
+  output: render.png      # default output file, relative to the current directory
+  color_space: srgb       # output transfer: srgb (encode for display) or linear (raw values)
+  exposure: 0.0           # in stops: colour *= 2**exposure before the transfer
+  cull: back              # none | back | front — back-face culling (front = counter-clockwise)
+  interpolation: perspective   # perspective (correct) | affine (the course's shortcut)
+
+camera:
+  type: perspective       # perspective | orthographic
+  eye: [0.0, 2.2, 7.5]    # camera position (world)
+  target: [0.0, 0.6, 0.0] # point looked at
+  up: [0, 1, 0]           # approximate up direction (must not be parallel to target - eye)
+  fov: 40                 # vertical field of view in degrees, 0 < fov < 180 (perspective only)
+  height: 2.0             # vertical extent of the view in world units (orthographic only)
+  near: 0.1               # near clipping plane distance, > 0
+  far: 50                 # far clipping plane distance, > near
+
+lights:
+  ambient: 0.6            # ambient intensity Ia, scalar or RGB (>= 0); adds ka*Ia
+  points:                 # point lights: any number (0 included); falloff is 1/r^2
+    - position: [5, 7, 6]        # world position
+      intensity: [70, 62, 52]    # warm key light, scalar or RGB (>= 0)
+    - position: [-6, 4, 3]
+      intensity: [14, 20, 34]    # cool fill light
+    - position: [0, 5, -6]
+      intensity: [30, 30, 30]    # rim light from behind
+
+textures:                 # named textures, referenced by name from materials
+  ground_checker:
+    type: checker         # image | checker | grid | noise (procedural types need no file)
+    size: 1024            # procedural resolution in texels: an integer or [width, height]
+    scale: 16             # number of checks along each side
+    colors: [[0.75, 0.75, 0.72], [0.08, 0.08, 0.09]]   # the two linear RGB colours
+    filter: trilinear     # nearest | bilinear | trilinear (mip-mapped, best at grazing angles)
+    wrap: repeat          # repeat | clamp | mirror
+  box_grid:
+    type: grid            # grid lines: colors[0] = background, colors[1] = lines
+    size: 512
+    scale: 4              # cells per side
+    colors: [[0.15, 0.35, 0.8], [0.95, 0.95, 0.95]]
+    line_width: 0.08      # line width as a fraction of a cell (grid only)
+    filter: trilinear
+    wrap: repeat
+  # An image texture would look like:
+  #   wood: {type: image, file: textures/wood.png, srgb: true, filter: trilinear, wrap: repeat}
+  # `file` is resolved against this file's folder, then --assets folders, then RASTER_ASSETS.
+  # `srgb: true` (default) decodes 8/16-bit sRGB-encoded colour images to linear.
+
+materials:                # named materials, referenced by name from objects
+  red_plastic:
+    shader: blinn_phong   # normal | color | depth | blinn_phong
+    color: [0.85, 0.22, 0.08]   # kd: RGB, "vertex" (mesh vertex colours) or a texture name/mapping
+    ka: 0.05              # ambient coefficient, scalar or RGB
+    ks: 0.6               # specular coefficient, scalar or RGB
+    shininess: 80         # Blinn-Phong exponent p, >= 0
+  gold:
+    shader: blinn_phong
+    color: [0.9, 0.62, 0.18]
+    ka: 0.05
+    ks: [0.9, 0.75, 0.45]
+    shininess: 150
+  ground:
+    shader: blinn_phong
+    color: ground_checker # the named texture above supplies kd
+    ka: 0.05
+    ks: 0.1
+    shininess: 20
+  blue_box:
+    shader: blinn_phong
+    color: box_grid
+    ka: 0.05
+    ks: 0.3
+    shininess: 40
+
+objects:                  # drawn in this order (on equal depth the earlier object wins)
+  - name: ground
+    primitive: {type: plane, size: 14, divisions: 1}   # XZ plane facing +Y; size or [sx, sz]
+    material: ground
+  - name: sphere
+    primitive: {type: uv_sphere, radius: 1.0, segments: 96, rings: 48}
+    transform:
+      translate: [-0.6, 1.0, 0.0]   # world position
+      rotate: [0, 0, 0]             # degrees about X, Y, Z; R = Rz*Ry*Rx (X applied first)
+      scale: 1.0                    # uniform, or [sx, sy, sz]; model = T*R*S
+    material: red_plastic
+  - name: torus
+    primitive: {type: torus, major: 0.8, minor: 0.28, segments: 96, rings: 48}
+    transform:
+      translate: [1.3, 0.75, 0.9]
+      rotate: [62, 0, 25]
+    material: gold
+  - name: box
+    primitive: {type: cube, size: 1.3}
+    transform:
+      translate: [1.9, 0.65, -1.4]
+      rotate: [0, 35, 0]
+    material: blue_box
+  - name: cylinder
+    primitive: {type: cylinder, radius: 0.45, height: 1.6, segments: 64}
+    transform:
+      translate: [-2.6, 0.8, -1.2]
+    material:               # an inline material instead of a name
+      shader: blinn_phong
+      color:                # an inline texture instead of a name
+        type: noise
+        size: 256
+        scale: 6
+        colors: [[0.1, 0.45, 0.15], [0.6, 0.85, 0.3]]
+        seed: 7             # noise only: lattice seed (deterministic)
+        octaves: 4          # noise only: number of octaves
+      ka: 0.05
+      ks: 0.2
+      shininess: 30
+  # A mesh file instead of a primitive:
+  #   - name: cow
+  #     mesh: spot/spot_triangulated_good.obj   # OBJ/PLY/STL/OFF/GLB, resolved like texture files
+  #     material: red_plastic                     # omitted material = the normal shader
