@@ -1,0 +1,50 @@
+# GAMES101 assignment 3 set-up (texture shader): Spot the cow, 700×700, as in the course's main.cpp.
+# Needs the Spot assets: run with --assets <folder containing spot/> or set RASTER_ASSETS.
+# See README.md here for the course quirks that are deliberately NOT reproduced.
+render:
+  width: 700
+  height: 700
+  samples: 1               # the course takes one sample per pixel
+  background: [0, 0, 0]
+  color_space: linear      # the course writes shaded values straight to 8 bits (no sRGB encode)
+  cull: none
+camera:
+  type: perspective
+  eye: [0, 0, 10]          # eye_pos = (0, 0, 10)
+  target: [0, 0, 0]
+  up: [0, 1, 0]
+  fov: 45                  # get_projection_matrix(45, 1, 0.1, 50)
+  near: 0.1
+  far: 50
+lights:
+  # The course adds ka*Ia once per light inside its light loop; with Ia = 10 and two lights that is
+  # ka*20 in total, so ambient 20 (with ka = 0.005) matches its images.
+  ambient: 20
+  points:
+    # The course gives (20, 20, 20) and (-20, 20, 0) in view space; with the view a pure translation
+    # by -eye, these are (20, 20, 30) and (-20, 20, 10) in world space.
+    - position: [20, 20, 30]
+      intensity: 500
+    - position: [-20, 20, 10]
+      intensity: 500
+textures:
+  spot:
+    type: image
+    file: spot/spot_texture.png
+    srgb: false            # the course uses the 8-bit values as they are (no sRGB decode)
+    filter: bilinear       # the course's getColorBilinear (its default getColor is nearest)
+    wrap: clamp
+materials:
+  spot:
+    shader: blinn_phong
+    color: spot            # kd = texture colour
+    ka: 0.005
+    ks: 0.7937
+    shininess: 150
+objects:
+  - name: spot
+    mesh: spot/spot_triangulated_good.obj
+    transform:
+      rotate: [0, 140, 0]  # get_model_matrix(140): R_y(140°)·S(2.5), no translation
+      scale: 2.5
+    material: spot
