@@ -107,10 +107,19 @@ def reference_clip(clip, faces, width=None, height=None):
 
 # --------------------------------------------------------------------------- rule 2: snapping
 def snap(verts, width, height):
-    """(n,4) float64 clip verts -> (X, Y) int64 fixed-point window coords (1/256 px)."""
+    """(n,4) float64 clip verts -> (X, Y) int64 fixed-point window coords (1/256 px).
+
+    Returns None when a position is not finite. The spec leaves this undefined; it can only
+    happen for a clipped vertex that lands exactly on the clip-space origin (0, 0, 0, 0) -- every
+    clip plane passes through it -- e.g. after underflow with |w| ~ 1e-20. Such a sub-triangle
+    has no meaningful screen position and is dropped.
+    """
     x, y, w = verts[:, 0], verts[:, 1], verts[:, 3]
-    xw = (x / w * 0.5 + 0.5) * width
-    yw = (0.5 - y / w * 0.5) * height
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xw = (x / w * 0.5 + 0.5) * width
+        yw = (0.5 - y / w * 0.5) * height
+    if not (np.isfinite(xw).all() and np.isfinite(yw).all()):
+        return None
     return np.rint(xw * 256).astype(np.int64), np.rint(yw * 256).astype(np.int64)
 
 
@@ -123,7 +132,10 @@ def _raster_subtriangles(clip, faces, width, height, spp, cull, projection):
         raise ValueError(f"projection must be one of {_PROJECTIONS}, got {projection!r}")
     off = np.asarray(sample_offsets(spp), dtype=np.int64)
     for orig, sub in reference_clip(clip, faces, width, height):
-        X, Y = snap(sub, width, height)
+        snapped = snap(sub, width, height)
+        if snapped is None:
+            continue
+        X, Y = snapped
         # rule 3: exact integer area, cull, make counter-clockwise in y-down (area > 0)
         area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0])
         if area == 0:
