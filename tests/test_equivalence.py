@@ -155,3 +155,31 @@ def test_fast_path_deterministic_over_threads_and_tiles(seed, restore_threads):
     for key, vis in outs[1:]:
         assert _bitwise_equal(base, vis), f"{key} differs from {base_key}"
     assert_same(base, R.visibility(clip, faces, W, H, spp=4))
+
+
+_W0_SCRIPT = """
+import numpy as np
+from rasterizer import pipeline as P, reference as R
+clip = np.array([[0.1, 0.1, 0.0, 1.0], [-0.1, -0.1, 0.0, -1.0], [0.5, -0.2, 0.0, 1.0]] * 8, np.float32)
+clip[3:, 2] += np.repeat(np.arange(1, 8), 3).astype(np.float32) * 1e-3 * clip[3:, 3]
+faces = np.arange(24, dtype=np.int32).reshape(-1, 3)
+fast = P.visibility(clip, faces, 16, 16)
+ref = R.visibility(clip, faces, 16, 16)
+assert np.array_equal(fast.tri_id, ref.tri_id) and np.array_equal(fast.zkey, ref.zkey)
+print("OK")
+"""
+
+
+@pytest.mark.xfail(reason="fast path raises ZeroDivisionError inside a prange (SystemError, "
+                          "sometimes a segfault) for a clipped vertex at the clip-space origin",
+                   strict=False)
+def test_fast_path_survives_clipped_vertex_at_clip_origin():
+    # run in a subprocess: the failure mode can be a segfault that would kill the test session
+    import os
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+    r = subprocess.run([sys.executable, "-c", _W0_SCRIPT], capture_output=True, text=True, timeout=120,
+                       env=env)
+    assert r.returncode == 0 and "OK" in r.stdout, (r.returncode, r.stderr[-500:])

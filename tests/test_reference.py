@@ -281,3 +281,16 @@ def test_barycentrics_refer_to_original_vertex_order():
     assert np.array_equal(m, v_rev.tri_id > 0)
     assert np.allclose(v.b0[m], v_rev.b0[m], atol=1e-6)                 # vertex 0 in both
     assert np.allclose(1 - v.b0[m] - v.b1[m], v_rev.b1[m], atol=1e-6)   # vertex 2 ↔ slot 1
+
+
+def test_clipped_vertex_at_clip_origin_is_dropped():
+    # edge v0 -> v1 runs through the clip-space origin, so the near-plane crossing is (0,0,0,0):
+    # it passes every plane but has no screen position (x/w = 0/0). The spec is silent; the
+    # oracle drops the sub-triangles that use it and rasterizes the rest.
+    clip = np.array([[0.1, 0.1, 0.0, 1.0], [-0.1, -0.1, 0.0, -1.0], [0.5, -0.2, 0.0, 1.0]], np.float32)
+    subs = R.reference_clip(clip, F0, 16, 16)
+    assert any((t == 0).all(axis=1).any() for _, t in subs)
+    assert sum(R.snap(t, 16, 16) is None for _, t in subs) == 2
+    with np.errstate(all="raise"):
+        vis = R.visibility(clip, F0, 16, 16)
+    assert vis.tri_id.shape == (16, 16, 1)
