@@ -172,8 +172,10 @@ def uv_sphere(radius: float = 1.0, segments: int = 64, rings: int = 32) -> Mesh:
     Vertex (i, j), i = 0..rings (top to bottom), j = 0..segments: θ = π·i/rings (from +Y),
     φ = 2π·j/segments − π, position r·(sinθ sinφ, cosθ, sinθ cosφ), uv = (j/segments, 1 − i/rings).
     Column j = segments duplicates column 0 (the seam, at −Z) with u = 1.  Pole rows hold one vertex
-    per segment with u = min((j + 0.5)/segments, 1) (the last one is unused), and pole quads emit a single triangle, so no triangle
-    is degenerate.  V = (rings+1)(segments+1), F = 2·segments·(rings−1).
+    per segment with u at the segment centre (top: j = 0..segments−1, u = (j + 0.5)/segments;
+    bottom: j = 1..segments, u = (j − 0.5)/segments), and pole quads emit a single triangle, so no
+    triangle is degenerate.  Vertex order is row-major (i, j) without the two unused pole vertices
+    ((0, segments) and (rings, 0)): V = (rings+1)(segments+1) − 2, F = 2·segments·(rings−1).
     """
     radius = _check_pos("radius", radius)
     segments = _check_int("segments", segments, 3)
@@ -187,12 +189,17 @@ def uv_sphere(radius: float = 1.0, segments: int = 64, rings: int = 32) -> Mesh:
     n[0] = (0.0, 1.0, 0.0)
     n[-1] = (0.0, -1.0, 0.0)
     u = np.broadcast_to(j / segments, (rings + 1, segments + 1)).copy()
-    u[0, :] = u[-1, :] = np.minimum((np.arange(segments + 1) + 0.5) / segments, 1.0)
+    u[0, :] = (np.arange(segments + 1) + 0.5) / segments     # top pole: used by j = 0..segments-1
+    u[-1, :] = (np.arange(segments + 1) - 0.5) / segments    # bottom pole: used by j = 1..segments
     v = np.broadcast_to(1.0 - i / rings, (rings + 1, segments + 1))
     normals = n.reshape(-1, 3)
     uvs = np.stack([u, v], axis=-1).reshape(-1, 2)
     faces = _grid_faces(rings, segments, skip_first_upper=True, skip_last_lower=True)
-    return Mesh(normals * radius, faces, normals, uvs, None, "uv_sphere")
+    # one vertex of each pole row is referenced by no triangle: drop both
+    keep = np.ones(normals.shape[0], dtype=bool)
+    keep[[segments, rings * (segments + 1)]] = False
+    remap = np.cumsum(keep) - 1
+    return Mesh(normals[keep] * radius, remap[faces], normals[keep], uvs[keep], None, "uv_sphere")
 
 
 def icosphere(radius: float = 1.0, subdivisions: int = 3) -> Mesh:
