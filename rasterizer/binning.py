@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tile_rejected(edges, e, px0, py0, px1, py1):
     # px1/py1 exclusive pixel bounds; samples lie in [px0*256, px1*256 - 1]
     for k in range(3):
@@ -24,7 +24,7 @@ def _tile_rejected(edges, e, px0, py0, px1, py1):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _walk(estat, edges, bbox, tile, tiles_x, width, height, counts, items, cursor):
     # one walk over the entries; counts when items is None, fills otherwise (same decisions)
     for e in range(estat.shape[0]):
@@ -51,7 +51,7 @@ def _walk(estat, edges, bbox, tile, tiles_x, width, height, counts, items, curso
                     cursor[t] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bin_entries(estat, edges, bbox, tile, tiles_x, tiles_y, width, height):
     """-> (offsets (ntiles+1,) int64, items (total,) int32) CSR bins."""
     ntiles = tiles_x * tiles_y

@@ -13,7 +13,7 @@ F = np.float32
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def compact_visible(tri_id, tri_mat, nmat, chunk):
     """Counting sort of covered sample indices by material: -> (indices int64, offsets (nmat+1))."""
     n = tri_id.shape[0]
@@ -45,14 +45,16 @@ def compact_visible(tri_id, tri_mat, nmat, chunk):
     return out, offsets
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
-def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, col,
-                out_pos, out_nrm, out_uv, out_col):
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
+def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, col, tan, uvlen,
+                out_pos, out_nrm, out_uv, out_col, out_tan, out_uvlen):
     """attr(sample) = b0*a[v0] + b1*a[v1] + b2*a[v2] for each requested attribute.
 
     affine_w: clip w per vertex to turn the perspective-correct weights into screen-space (affine)
     ones, the course's shortcut (accuracy knob); None for perspective-correct.
     A normal that interpolates to (near) zero length is replaced by the triangle's face normal.
+    tan (V,4): tangent xyz + handedness (the sign of the provoking vertex is kept); uvlen (V,2):
+    |dP/du|, |dP/dv| for physically scaled bump mapping.
     """
     for k in prange(idx.shape[0]):
         i = idx[k]
@@ -93,9 +95,16 @@ def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, 
         if col is not None:
             for c in range(3):
                 out_col[c, k] = b0 * col[i0, c] + b1 * col[i1, c] + b2 * col[i2, c]
+        if tan is not None:
+            for c in range(3):
+                out_tan[c, k] = b0 * tan[i0, c] + b1 * tan[i1, c] + b2 * tan[i2, c]
+            out_tan[3, k] = F(1) if tan[i0, 3] >= F(0) else F(-1)
+        if uvlen is not None:
+            for c in range(2):
+                out_uvlen[c, k] = b0 * uvlen[i0, c] + b1 * uvlen[i1, c] + b2 * uvlen[i2, c]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def uv_derivatives(idx, tri_id, faces, clip, uv, offs, width, height, out):
     """Analytic screen-space derivatives of the perspective-correct uv at each sample.
 

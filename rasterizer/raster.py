@@ -14,7 +14,7 @@ from numba import njit, prange
 ZMAX = np.float32(np.finfo(np.float32).max)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _barycentric(clip, faces, f, sx, sy, width, height, out):
     # 2D homogeneous edge functions of the original triangle at the sample's NDC position:
     # a_i are affine in (px, py) and b_i = a_i / sum(a) is already perspective-correct (no 1/w divide).
@@ -58,7 +58,7 @@ def _barycentric(clip, faces, f, sx, sy, width, height, out):
     return clamped
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
                  tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters):
     S = offs.shape[0]
@@ -68,11 +68,24 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
         py0 = (t // tiles_x) * tile
         px1 = min(px0 + tile, width)
         py1 = min(py0 + tile, height)
-        for y in range(py0, py1):
-            base = (y * width + px0) * S
-            for i in range((px1 - px0) * S):
-                vis_id[base + i] = 0
-                vis_z[base + i] = ZMAX
+        tw = px1 - px0
+        if bin_off[t] == bin_off[t + 1]:
+            for y in range(py0, py1):
+                base = (y * width + px0) * S
+                for i in range(tw * S):
+                    vis_id[base + i] = 0
+                    vis_z[base + i] = ZMAX
+                    vis_b0[base + i] = 0.0
+                    vis_b1[base + i] = 0.0
+            counters[t, 0] = 0
+            counters[t, 1] = 0
+            continue
+        # tile-local depth and id buffers stay in L1; the frame buffers are written once at the end
+        n_local = tw * (py1 - py0) * S
+        zt = np.empty(n_local, np.float32)
+        et = np.zeros(n_local, np.int32)
+        for i in range(n_local):
+            zt[i] = ZMAX
         so = np.empty((3, S), np.int64)
         for j in range(bin_off[t], bin_off[t + 1]):
             e = bin_items[j]
@@ -103,8 +116,9 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                 r0 = A0 * (x0 * 256) + B0 * SYb + C0
                 r1 = A1 * (x0 * 256) + B1 * SYb + C1
                 r2 = A2 * (x0 * 256) + B2 * SYb + C2
+                row = ((y - py0) * tw - px0) * S
                 for x in range(x0, x1 + 1):
-                    pix = (y * width + x) * S
+                    pix = row + x * S
                     for s in range(S):
                         w0 = r0 + so[0, s]
                         w1 = r1 + so[1, s]
@@ -113,9 +127,9 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                             dx = np.float64(x * 256 + offs[s, 0] - X0) / 256.0
                             dy = np.float64(SYb + offs[s, 1] - Y0) / 256.0
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)
-                            if z < vis_z[pix + s]:
-                                vis_z[pix + s] = z
-                                vis_id[pix + s] = e + 1
+                            if z < zt[pix + s]:
+                                zt[pix + s] = z
+                                et[pix + s] = e + 1
                     r0 += A0 * 256
                     r1 += A1 * 256
                     r2 += A2 * 256
@@ -124,10 +138,13 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
         clamped = 0
         for y in range(py0, py1):
             for x in range(px0, px1):
+                lp = ((y - py0) * tw + (x - px0)) * S
                 pix = (y * width + x) * S
                 for s in range(S):
-                    e = vis_id[pix + s] - 1
+                    e = et[lp + s] - 1
+                    vis_z[pix + s] = zt[lp + s]
                     if e < 0:
+                        vis_id[pix + s] = 0
                         vis_b0[pix + s] = 0.0
                         vis_b1[pix + s] = 0.0
                         continue

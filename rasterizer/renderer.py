@@ -212,7 +212,8 @@ class Renderer:
                      self.normals if "normal" in a else None,
                      self.uvs if "uv" in a else None,
                      self.colors if "color" in a else None,
-                     out_pos, out_nrm, out_uv, out_col)
+                     None, None,
+                     out_pos, out_nrm, out_uv, out_col, out_nrm, out_uv)
             duv = None
             if eff.mipmaps:
                 duv = self._buf("duv", 4, n)
@@ -316,9 +317,9 @@ class Renderer:
                  None, self.face_normals if "normal" in want else None,
                  self.positions if "position" in want else None,
                  self.normals if "normal" in want else None,
-                 self.uvs if "uv" in want else None, None,
+                 self.uvs if "uv" in want else None, None, None, None,
                  bufs.get("position", dummy3), bufs.get("normal", dummy3),
-                 bufs.get("uv", dummy2), dummy3)
+                 bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
             mask = tid > 0
             for a in want:
                 c = bufs[a].shape[0]

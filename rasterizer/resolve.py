@@ -8,7 +8,7 @@ F = np.float32
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def fill_background(color, bg, spp_pixels):
     """color: flat (N*3) per-sample colour, set to the background everywhere."""
     for i in prange(spp_pixels):
@@ -17,7 +17,7 @@ def fill_background(color, bg, spp_pixels):
         color[3 * i + 2] = bg[2]
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def resolve_box(samples, spp, out):
     """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3)."""
     inv = F(1) / F(spp)
@@ -35,7 +35,7 @@ def resolve_box(samples, spp, out):
         out[3 * p + 2] = b * inv
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def encode_linear8(color, scale, out):
     """uint8 = round(clamp(c * scale, 0, 1) * 255). NaN -> 0."""
     for i in prange(color.shape[0]):
@@ -44,7 +44,7 @@ def encode_linear8(color, scale, out):
         out[i] = np.uint8(c * F(255) + F(0.5))
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def encode_srgb8(color, scale, out):
     """uint8 = round(255 * srgb(clamp(c * scale, 0, 1))), IEC 61966-2-1 transfer. NaN -> 0."""
     for i in prange(color.shape[0]):

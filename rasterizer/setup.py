@@ -22,7 +22,7 @@ ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
 E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN = 0, 1, 2, 3
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def classify(clip, faces, gx, gy, status):
     """Outcodes per vertex; AND of codes != 0 -> outside one plane, OR != 0 -> needs clipping."""
     for f in prange(faces.shape[0]):
@@ -62,7 +62,7 @@ def classify(clip, faces, gx, gy, status):
             status[f] = ST_INSIDE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plane_dist(p, i, plane, gx, gy):
     x, y, z, w = p[i, 0], p[i, 1], p[i, 2], p[i, 3]
     if plane == 0:
@@ -78,7 +78,7 @@ def _plane_dist(p, i, plane, gx, gy):
     return gy * w + y
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
     """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles."""
     for j in prange(which.shape[0]):
@@ -121,7 +121,7 @@ def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
         nsub[j] = cnt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def entry_offsets(status, slot, nsub):
     """Prefix sum of entries per input triangle: 1 if inside, nsub if clipped, 0 otherwise."""
     nf = status.shape[0]
@@ -138,7 +138,7 @@ def entry_offsets(status, slot, nsub):
     return off
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
     # v: (3,4) float64 clip coordinates of this (sub)triangle
     X = np.empty(3, np.int64)
@@ -146,6 +146,10 @@ def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
     K = np.empty(3)
     for k in range(3):
         iw = v[k, 3]
+        if not (iw > 0.0):
+            # only (0,0,0,0) survives near+far clipping with w <= 0: a degenerate point
+            estat[e] = E_ZERO_AREA
+            return
         xw = (v[k, 0] / iw * 0.5 + 0.5) * width
         yw = (0.5 - v[k, 1] / iw * 0.5) * height
         X[k] = np.int64(np.rint(xw * 256.0))
@@ -208,7 +212,7 @@ def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
     estat[e] = E_OK
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cull, ortho,
                     orig, edges, bbox, zplane, estat):
     """Fill entry arrays (orig index, edges (E,9) int64, bbox (E,4) int32, zplane (E,5), estat).

@@ -24,7 +24,7 @@ WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
 # texture sampling. UV: v = 0 is the bottom row of the image; texel centres at (i + 0.5) / W.
 # data holds every mip level flat (row 0 = top, C channels); levels[l] = (offset, w, h, C).
 # ---------------------------------------------------------------------------------------------
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _wrap_index(i, n, wrap):
     if wrap == WRAP_REPEAT:
         i = i % n
@@ -39,7 +39,7 @@ def _wrap_index(i, n, wrap):
     return m if m < n else 2 * n - 1 - m
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _reduce(u, wrap):
     # keep coordinates small (and NaN/inf harmless) before they become texel indices
     if not (u == u) or math.isinf(u):
@@ -51,7 +51,7 @@ def _reduce(u, wrap):
     return min(max(u, F(-1)), F(2))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _texel(data, levels, l, x, y, c):
     off = levels[l, 0]
     w = levels[l, 1]
@@ -59,7 +59,7 @@ def _texel(data, levels, l, x, y, c):
     return data[off + (y * w + x) * ch + min(c, ch - 1)]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _lerp2(data, levels, l, x0, x1, y0, y1, c, fx, fy):
     t00 = _texel(data, levels, l, x0, y0, c)
     t10 = _texel(data, levels, l, x1, y0, c)
@@ -70,7 +70,7 @@ def _lerp2(data, levels, l, x0, x1, y0, y1, c, fx, fy):
     return top + (bot - top) * fy
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _bilinear(data, levels, l, u, v, wrap):
     w = levels[l, 1]
     h = levels[l, 2]
@@ -89,7 +89,7 @@ def _bilinear(data, levels, l, u, v, wrap):
             _lerp2(data, levels, l, x0, x1, y0, y1, 2, fx, fy))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def sample_texture(data, levels, u, v, lod, filt, wrap):
     """(r, g, b) at (u, v). lod < 0 means level 0 (no mip selection)."""
     u = _reduce(u, wrap)
@@ -115,7 +115,7 @@ def sample_texture(data, levels, u, v, lod, filt, wrap):
     return r, g, b
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _lod(duv, k, w, h):
     # isotropic mip level from the longer screen-space footprint axis, in level-0 texels
     ax = duv[0, k] * F(w)
@@ -128,7 +128,7 @@ def _lod(duv, k, w, h):
     return F(0.5) * F(math.log2(rho2))
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def sample_batch(data, levels, uv, duv, filt, wrap, out):
     """Texture lookups for a batch of uvs (2, n) -> out (3, n); duv (4, n) or None (level 0)."""
     for k in prange(uv.shape[1]):
@@ -144,7 +144,7 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out):
 # ---------------------------------------------------------------------------------------------
 # shaders
 # ---------------------------------------------------------------------------------------------
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_normal(idx, nrm, color):
     """GAMES101 normal shader: (n + 1) / 2 of the unit world-space normal."""
     for k in prange(idx.shape[0]):
@@ -159,7 +159,7 @@ def shade_normal(idx, nrm, color):
         color[i + 2] = (nz * inv + F(1)) * F(0.5)
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_unlit(idx, base, col, tex, levels, uv, duv, filt, wrap, color):
     """Flat colour: constant `base`, vertex colour `col`, or a texture times `base`."""
     for k in prange(idx.shape[0]):
@@ -184,7 +184,7 @@ def shade_unlit(idx, base, col, tex, levels, uv, duv, filt, wrap, color):
         color[i + 2] = b
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap,
                       ka, ks, shininess, ambient, light_pos, light_int, eye, color):
     """L = ka*Ia + sum_lights [ kd*(I/r^2)*max(0, n.l) + ks*(I/r^2)*max(0, n.h)^p ]
@@ -270,3 +270,129 @@ def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap
         color[i] = r
         color[i + 1] = g
         color[i + 2] = b
+
+
+# ---------------------------------------------------------------------------------------------
+# surface detail: normal maps and bump maps perturb the interpolated normals in place
+# ---------------------------------------------------------------------------------------------
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _frame(nx, ny, nz, tx, ty, tz, per_pixel):
+    """Unit n and t (t squared up against n per pixel, or just normalised per vertex)."""
+    n2 = nx * nx + ny * ny + nz * nz
+    ninv = F(1) / F(math.sqrt(n2)) if n2 > F(1e-30) else F(0)
+    nx *= ninv
+    ny *= ninv
+    nz *= ninv
+    if per_pixel:
+        d = nx * tx + ny * ty + nz * tz
+        tx -= d * nx
+        ty -= d * ny
+        tz -= d * nz
+    t2 = tx * tx + ty * ty + tz * tz
+    if not (t2 > F(1e-12)):
+        # no usable tangent: Duff et al. 2017 orthonormal basis around n
+        sgn = F(1) if nz >= F(0) else F(-1)
+        a = F(-1) / (sgn + nz)
+        bb = nx * ny * a
+        tx = F(1) + sgn * nx * nx * a
+        ty = sgn * bb
+        tz = -sgn * nx
+        t2 = tx * tx + ty * ty + tz * tz
+    tinv = F(1) / F(math.sqrt(t2))
+    return nx, ny, nz, tx * tinv, ty * tinv, tz * tinv
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
+def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, levels, filt, wrap, strength,
+                     flip_green, per_pixel, obj_nmat, tri_obj):
+    """n' = normalize(TBN . m) with m = 2*rgb - 1 (tangent space), or the object-space normal
+    m taken to world space by the object's normal matrix when obj_nmat is given.
+    The map is linear data; strength scales m.xy; flip_green converts the DirectX convention."""
+    for k in prange(idx.shape[0]):
+        lod = F(-1)
+        if duv is not None:
+            lod = _lod(duv, k, levels[0, 1], levels[0, 2])
+        r, g, b = sample_texture(data, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        mx = F(2) * r - F(1)
+        my = F(2) * g - F(1)
+        mz = F(2) * b - F(1)
+        if flip_green:
+            my = -my
+        if obj_nmat is not None:
+            o = tri_obj[tri_id[idx[k]] - 1]
+            ox = obj_nmat[o, 0, 0] * mx + obj_nmat[o, 0, 1] * my + obj_nmat[o, 0, 2] * mz
+            oy = obj_nmat[o, 1, 0] * mx + obj_nmat[o, 1, 1] * my + obj_nmat[o, 1, 2] * mz
+            oz = obj_nmat[o, 2, 0] * mx + obj_nmat[o, 2, 1] * my + obj_nmat[o, 2, 2] * mz
+            o2 = ox * ox + oy * oy + oz * oz
+            if o2 > F(1e-30):
+                oinv = F(1) / F(math.sqrt(o2))
+                nrm[0, k] = ox * oinv
+                nrm[1, k] = oy * oinv
+                nrm[2, k] = oz * oinv
+            continue
+        mx *= strength
+        my *= strength
+        if mx == F(0) and my == F(0) and mz > F(0):
+            continue          # the identity perturbation leaves the normal bit-exact
+        nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
+                                        tan[2, k], per_pixel)
+        w = tan[3, k]
+        bx = w * (ny * tz - nz * ty)
+        by = w * (nz * tx - nx * tz)
+        bz = w * (nx * ty - ny * tx)
+        px = mx * tx + my * bx + mz * nx
+        py = mx * ty + my * by + mz * ny
+        pz = mx * tz + my * bz + mz * nz
+        p2 = px * px + py * py + pz * pz
+        if p2 > F(1e-30):
+            pinv = F(1) / F(math.sqrt(p2))
+            nrm[0, k] = px * pinv
+            nrm[1, k] = py * pinv
+            nrm[2, k] = pz * pinv
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
+def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, pos, disp):
+    """Seed section 5: dp/du = c1*[h(u+1/w,v) - h(u,v)], dp/dv = c2*[h(u,v+1/h) - h(u,v)],
+    n' = normalize(TBN . (-dp/du, -dp/dv, 1)). With uvlen (|dP/du|, |dP/dv| per sample) c1, c2 are
+    height_scale * texels and the slope is a true world-space one. With pos given, the shading
+    point also moves by disp * h * n (the course's shading-only 'displacement')."""
+    hw = levels[0, 1]
+    hh = levels[0, 2]
+    du = F(1) / F(hw)
+    dv = F(1) / F(hh)
+    for k in prange(idx.shape[0]):
+        u = uv[0, k]
+        v = uv[1, k]
+        h0, _a, _b = sample_texture(data, levels, u, v, F(-1), FILTER_BILINEAR, wrap)
+        hu, _c, _d = sample_texture(data, levels, u + du, v, F(-1), FILTER_BILINEAR, wrap)
+        hv, _e, _f = sample_texture(data, levels, u, v + dv, F(-1), FILTER_BILINEAR, wrap)
+        cu = c1
+        cv = c2
+        if uvlen is not None:
+            lu = uvlen[0, k]
+            lv = uvlen[1, k]
+            cu = c1 / lu if lu > F(1e-30) else F(0)
+            cv = c2 / lv if lv > F(1e-30) else F(0)
+        dpdu = cu * (hu - h0)
+        dpdv = cv * (hv - h0)
+        nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
+                                        tan[2, k], per_pixel)
+        if pos is not None:
+            pos[0, k] += disp * h0 * nx
+            pos[1, k] += disp * h0 * ny
+            pos[2, k] += disp * h0 * nz
+        if dpdu == F(0) and dpdv == F(0):
+            continue          # flat height: the normal stays bit-exact
+        w = tan[3, k]
+        bx = w * (ny * tz - nz * ty)
+        by = w * (nz * tx - nx * tz)
+        bz = w * (nx * ty - ny * tx)
+        px = -dpdu * tx - dpdv * bx + nx
+        py = -dpdu * ty - dpdv * by + ny
+        pz = -dpdu * tz - dpdv * bz + nz
+        p2 = px * px + py * py + pz * pz
+        pinv = F(1) / F(math.sqrt(p2)) if p2 > F(1e-30) else F(0)
+        nrm[0, k] = px * pinv
+        nrm[1, k] = py * pinv
+        nrm[2, k] = pz * pinv

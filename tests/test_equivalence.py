@@ -170,11 +170,10 @@ print("OK")
 """
 
 
-@pytest.mark.xfail(reason="fast path raises ZeroDivisionError inside a prange (SystemError, "
-                          "sometimes a segfault) for a clipped vertex at the clip-space origin",
-                   strict=False)
 def test_fast_path_survives_clipped_vertex_at_clip_origin():
-    # run in a subprocess: the failure mode can be a segfault that would kill the test session
+    # bug found by this suite: a clipped vertex at (0,0,0,0) made setup divide by w = 0 inside a
+    # prange (SystemError, sometimes a segfault). Run in a subprocess so a regression cannot kill
+    # the test session.
     import os
     import subprocess
     import sys
