@@ -169,8 +169,12 @@ def _kind(v) -> str:
 
 
 def _suggest(word, choices) -> str:
-    m = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f' (did you mean "{m[0]}"?)' if m else ""
+    """' (did you mean "x"?)' for the closest choice (difflib, case-insensitive), or ''."""
+    lower = {}
+    for c in choices:
+        lower.setdefault(str(c).lower(), str(c))
+    m = difflib.get_close_matches(str(word).lower(), list(lower), n=1, cutoff=0.6)
+    return f' (did you mean "{lower[m[0]]}"?)' if m and lower[m[0]] != str(word) else ""
 
 
 class _Ctx:
@@ -295,6 +299,7 @@ def _apply_override(data: dict, text: str, ctx: _Ctx):
                          f'{getattr(exc, "problem", None) or exc}', key=_fmt(tokens)) from None
     cur = data
     done: list = []
+    created: list = []
     for n, tok in enumerate(tokens):
         last = n == len(tokens) - 1
         here = _fmt(done) or "the scene"
@@ -309,6 +314,7 @@ def _apply_override(data: dict, text: str, ctx: _Ctx):
                     raise SceneError(f'bad --set override "{text}": {_fmt(done + [tok])} is '
                                      f'{_kind(cur[tok])}, not a mapping or list', key=_fmt(tokens))
                 cur[tok] = [] if isinstance(tokens[n + 1], int) else {}
+                created.append(tuple(done + [tok]))
         else:
             if not isinstance(cur, list):
                 raise SceneError(f'bad --set override "{text}": {here} is {_kind(cur)}, not a list, '
@@ -323,6 +329,7 @@ def _apply_override(data: dict, text: str, ctx: _Ctx):
                 cur[tok] = value
             elif not isinstance(cur[tok], (dict, list)):
                 cur[tok] = [] if isinstance(tokens[n + 1], int) else {}
+                created.append(tuple(done + [tok]))
         done.append(tok)
         if not last:
             cur = cur[tok]
@@ -332,6 +339,8 @@ def _apply_override(data: dict, text: str, ctx: _Ctx):
     for p in [p for p in ctx.tags if p[:len(key)] == key]:
         del ctx.tags[p]
     ctx.tags[key] = text
+    for c in created:                 # containers this override had to create
+        ctx.tags.setdefault(c, text)
 
 
 # ----------------------------------------------------------------------------- value checkers
@@ -353,8 +362,9 @@ class _V:
         for k in value:
             if k not in allowed:
                 extra = hint(k) if hint else ""
-                self.fail(tuple(path) + (k,), f'unknown key "{k}"{_suggest(k, allowed)}{extra}; '
-                          f'allowed: {", ".join(allowed)}')
+                extra = extra or _suggest(k, allowed)
+                self.fail(tuple(path) + (k,), f'unknown key "{k}"{extra}; '
+                          f'allowed: {", ".join(str(a) for a in allowed)}')
         for k in required:
             if k not in value:
                 self.fail(path, f'missing required key "{k}"{what}')
