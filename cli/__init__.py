@@ -1,0 +1,1 @@
+"""The `raster` command line (click).  Entry point: ``cli.main:main``."""

@@ -1,0 +1,77 @@
+"""raster info: what a scene contains and what rendering it will involve."""
+from __future__ import annotations
+
+import click
+
+from .common import echo_json, load, scene_label, scene_options
+
+
+def _v(x) -> str:
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(_v(e) for e in x) + "]"
+    if isinstance(x, float):
+        return f"{x:g}"
+    return str(x)
+
+
+def info_lines(summary: dict, effects: dict) -> list[str]:
+    s, r, c, L = summary, summary["render"], summary["camera"], summary["lights"]
+    tot = s["totals"]
+    out = [f"scene: {scene_label(s['file'])}",
+           f"render: {r['width']}x{r['height']}, {r['samples']} spp, background {_v(r['background'])}, "
+           f"output {r['output']}, {r['color_space']}, exposure {_v(r['exposure'])}, cull {r['cull']}, "
+           f"interpolation {r['interpolation']}"]
+    if c["type"] == "orthographic":
+        lens = f"height {_v(c['height'])}"
+    else:
+        lens = f"fov {_v(c['fov'])}"
+    out.append(f"camera: {c['type']}, eye {_v(c['eye'])}, target {_v(c['target'])}, up {_v(c['up'])}, "
+               f"{lens}, near {_v(c['near'])}, far {_v(c['far'])}")
+    out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s)")
+    for p in L["points"]:
+        out.append(f"  point at {_v(p['position'])}, intensity {_v(p['intensity'])}")
+    out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
+               f"{tot['meshes']} distinct mesh source(s))")
+    for o in s["objects"]:
+        tex = f", texture {o['texture']}" if o["texture"] else ""
+        out.append(f"  {o['name']}: {o['source']}, {o['triangles']:,} triangles, {o['vertices']:,} "
+                   f"vertices, attributes [{', '.join(o['attributes'])}], material {o['material']} "
+                   f"({o['shader']}{tex})")
+    out.append(f"materials: {len(s['materials'])}")
+    for m in s["materials"]:
+        col = _v(m["color"]) if "color" in m else (m.get("texture") or m["color_source"])
+        out.append(f"  {m['name']}: {m['shader']}, color {col}, ka {_v(m['ka'])}, ks {_v(m['ks'])}, "
+                   f"shininess {_v(m['shininess'])}")
+    out.append(f"textures: {len(s['textures'])}")
+    for t in s["textures"]:
+        what = t.get("file") if t["type"] == "image" else ", ".join(
+            f"{k} {_v(v)}" for k, v in t.get("params", {}).items())
+        out.append(f"  {t['name']}: {t['type']} ({what}), filter {t['filter']}, wrap {t['wrap']}")
+    e = effects
+    out.append(f"effects: projection {e['projection']}, cull {e['cull']}, samples {e['samples']}, "
+               f"interpolation {e['interpolation']}, lights {e['lights']}, attributes "
+               f"[{', '.join(e['attributes'])}], textures {'yes' if e['textures'] else 'no'}, "
+               f"mipmaps {'yes' if e['mipmaps'] else 'no'}, resolve {'yes' if e['resolve'] else 'no'}")
+    out.append("stages:")
+    out += [f"  {i + 1}. {st}" for i, st in enumerate(e["stages"])]
+    return out
+
+
+@click.command(short_help="Describe a scene: meshes, lights, materials, effects.")
+@click.argument("scene", required=False, type=click.Path(dir_okay=False))
+@scene_options
+@click.option("--json", "as_json", is_flag=True, help="Print the description as JSON.")
+def info(scene, overrides, assets, as_json):
+    """Describe SCENE (default: the built-in scene) after applying --set overrides: meshes
+    (triangle/vertex counts, attributes), lights, materials, textures, camera, render settings,
+    and the effect set / stages a render will run."""
+    from rasterizer import effects
+    from rasterizer.scene import scene_summary
+
+    sc = load(scene, overrides, assets)
+    summary = scene_summary(sc)
+    eff = effects.derive(sc).as_dict()
+    if as_json:
+        echo_json({**summary, "effects": eff})
+    else:
+        click.echo("\n".join(info_lines(summary, eff)))

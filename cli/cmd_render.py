@@ -1,0 +1,385 @@
+"""render, render-batch, turntable, warmup."""
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from .common import (IMAGE_OUTPUTS, CliFailure, Staging, check_writable_file, collect_overrides,
+                     echo_json, find_scenes, is_missing_asset, is_tty, load, maybe_compile_note,
+                     note, parse_aovs, progress, scene_label, scene_options, shipped_scenes_dir,
+                     size_options, stdout_console)
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _validate_out(ctx, param, value):
+    if value is not None and Path(value).suffix.lower() not in IMAGE_OUTPUTS:
+        raise click.BadParameter(f"{value}: unsupported extension "
+                                 f"'{Path(value).suffix or 'none'}'; use one of "
+                                 f"{', '.join(IMAGE_OUTPUTS)}", ctx=ctx, param=param)
+    return value
+
+
+def aov_paths(out: Path, aov: str) -> tuple[Path, Path]:
+    return out.with_name(f"{out.stem}.{aov}.png"), out.with_name(f"{out.stem}.{aov}.npy")
+
+
+def _ms(s) -> str:
+    return f"{s * 1000:.1f} ms"
+
+
+def summary_line(scene, frame, out) -> str:
+    r, st = scene.render, frame.stats
+    t = st.get("timings", {})
+    return (f"{r.width}x{r.height}  {r.samples} spp  {st.get('triangles_in', 0):,} triangles  "
+            f"{st.get('samples_covered', 0):,} samples covered  frame {_ms(t.get('frame', 0.0))}  "
+            f"JIT compile {st.get('jit_compile_s', 0.0):.2f} s / cache load "
+            f"{st.get('jit_cache_load_s', 0.0):.2f} s  -> {out}")
+
+
+def write_frame(staging: Staging, scene, frame, out: Path, aovs=()) -> dict:
+    """Stage the colour image and the AOV files of one frame; -> {aov: {png, npy}}."""
+    from rasterizer import output
+    r = scene.render
+    output.write_image(staging.temp_for(out), frame.color, r.color_space, r.exposure)
+    aov_out = {}
+    for name in aovs:
+        png, npy = aov_paths(out, name)
+        arr = frame.aovs[name]
+        output.write_png8(staging.temp_for(png), output.visualise_aov(name, arr))
+        output.write_array(staging.temp_for(npy), arr)
+        aov_out[name] = {"png": str(png), "npy": str(npy)}
+    return aov_out
+
+
+def _explain_before(R) -> list[str]:
+    eff = R.effects
+    d = eff.as_dict()
+    lines = ["effect set:",
+             f"  projection {d['projection']}, cull {d['cull']}, samples {d['samples']}, "
+             f"interpolation {d['interpolation']}, lights {d['lights']}",
+             f"  attributes: {', '.join(d['attributes']) or '(none)'}; textures: "
+             f"{'yes' if d['textures'] else 'no'}; mipmaps: {'yes' if d['mipmaps'] else 'no'}; "
+             f"resolve: {'yes' if d['resolve'] else 'no'}; AOVs: {', '.join(d['aovs']) or '(none)'}"]
+    for m in d["materials"]:
+        extra = []
+        if m["texture"]:
+            extra.append(f"texture {m['texture']}/{m['wrap']}" + (" +mipmaps" if m["mipmaps"] else ""))
+        if m["specular"]:
+            extra.append("specular")
+        if m["lights"]:
+            extra.append(f"{m['lights']} lights")
+        lines.append(f"  material {m['name']}: shader {m['shader']}, colour {m['color_source']}, "
+                     f"attributes [{', '.join(m['attributes'])}]" + (", " + ", ".join(extra) if extra else ""))
+    lines.append("stages that will run:")
+    lines += [f"  {i + 1}. {s}" for i, s in enumerate(eff.stages())]
+    return lines
+
+
+def _explain_after(frame) -> list[str]:
+    st = frame.stats
+    lines = ["stages run: " + ", ".join(st.get("stages_run", []))]
+    lines.append(f"kernel variants used ({len(st.get('kernels', []))}):")
+    lines += [f"  {k}" for k in st.get("kernels", [])]
+    return lines
+
+
+# ----------------------------------------------------------------------------- render
+
+@click.command(short_help="Render a scene to an image (plus optional AOVs).")
+@click.argument("scene", required=False, type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out", default=None, callback=_validate_out, metavar="OUT",
+              type=click.Path(dir_okay=False),
+              help="Output file (.png .jpg .exr .npy .tif); default: the scene's render.output.")
+@size_options
+@scene_options
+@click.option("--aov", "aov", multiple=True, callback=parse_aovs, metavar="LIST",
+              help="Extra outputs, comma-separated: depth,normal,triangle_id,uv,position. Each writes "
+                   "<out stem>.<aov>.png (visualised) and <out stem>.<aov>.npy (exact values).")
+@click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success (errors still go to stderr).")
+@click.option("--json", "as_json", is_flag=True, help="Print statistics and output paths as JSON.")
+@click.option("--explain", is_flag=True,
+              help="Print the effect set, the stages that will run and the kernel variants used.")
+def render(scene, out, width, height, samples, overrides, assets, aov, threads, quiet, as_json,
+           explain):
+    """Render SCENE (a YAML file; default: the built-in scene) to OUT.
+
+    \b
+    Examples:
+      raster render                                  # built-in scene -> render.png
+      raster render scenes/lights.yaml -o lights.png --samples 16
+      raster render scenes/normals.yaml --set camera.fov=30 --aov depth,normal
+    """
+    import rasterizer
+    from rasterizer import output
+
+    sc = load(scene, collect_overrides(overrides, width, height, samples), assets)
+    out = Path(out if out is not None else sc.render.output)
+    output.check_output_path(out)
+    R = rasterizer.Renderer(sc, aovs=aov)
+    if explain and not as_json:
+        click.echo("\n".join(_explain_before(R)))
+    maybe_compile_note(quiet)
+    frame = R.render(threads=threads)
+    with Staging() as st:
+        aov_out = write_frame(st, sc, frame, out, aov)
+    if as_json:
+        echo_json({"scene": str(sc.path) if sc.path else None, "output": str(out),
+                   "aov_outputs": aov_out, "width": sc.render.width, "height": sc.render.height,
+                   "samples": sc.render.samples, "stats": frame.stats})
+        return
+    if explain:
+        click.echo("\n".join(_explain_after(frame)))
+    if not quiet:
+        click.echo(summary_line(sc, frame, out))
+        for name, p in aov_out.items():
+            click.echo(f"  aov {name}: {p['png']}, {p['npy']}")
+
+
+# ----------------------------------------------------------------------------- render-batch
+
+def _batch_names(scenes) -> list[str]:
+    stems = [Path(s).stem for s in scenes]
+    out = []
+    for s, stem in zip(scenes, stems):
+        if stems.count(stem) > 1:
+            stem = "__".join(Path(s).with_suffix("").parts).lstrip("._") or stem
+        out.append(stem)
+    seen: dict = {}
+    for i, n in enumerate(out):   # still clashing (same path twice): number them
+        if n in seen:
+            out[i] = f"{n}-{i}"
+        seen[n] = i
+    return out
+
+
+@click.command("render-batch", short_help="Render several scenes into a folder.")
+@click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--out-dir", required=True, type=click.Path(file_okay=False),
+              help="Folder for the images (<scene name>.png); created if missing.")
+@size_options
+@scene_options
+@click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
+@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json):
+    """Render every SCENE into --out-dir, continuing past failures.
+
+    Prints a summary table at the end; exit status 1 if any scene failed.
+    """
+    import rasterizer
+    from rasterizer import output
+    from rasterizer.errors import RenderError, SceneError
+
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CliFailure(f"{out_dir}: cannot create the output folder: {e.strerror or e}")
+    ov = collect_overrides(overrides, width, height, samples)
+    results = []
+    with progress() as bar:
+        task = bar.add_task("rendering", total=len(scenes))
+        for path, name in zip(scenes, _batch_names(scenes)):
+            out = out_dir / f"{name}.png"
+            res = {"scene": path, "output": None, "ok": False}
+            t0 = time.perf_counter()
+            try:
+                sc = load(path, ov, assets)
+                output.check_output_path(out)
+                maybe_compile_note()
+                frame = rasterizer.Renderer(sc).render(threads=threads)
+                output.write_image(out, frame.color, sc.render.color_space, sc.render.exposure)
+                st = frame.stats
+                res.update(ok=True, output=str(out), width=sc.render.width, height=sc.render.height,
+                           samples=sc.render.samples, triangles=st.get("triangles_in", 0),
+                           frame_ms=st.get("timings", {}).get("frame", 0.0) * 1000)
+            except (SceneError, RenderError, OSError) as e:
+                if isinstance(e, OSError):
+                    msg = f"{getattr(e, 'filename', '') or out}: {e.strerror or e}"
+                else:
+                    msg = str(e)
+                res["error"] = " ".join(msg.split())
+                res["exit_code"] = 2 if isinstance(e, SceneError) else 1
+            res["seconds"] = time.perf_counter() - t0
+            results.append(res)
+            bar.advance(task)
+    failed = [r for r in results if not r["ok"]]
+    if as_json:
+        echo_json({"results": results, "ok": len(results) - len(failed), "failed": len(failed)})
+    else:
+        _batch_table(results)
+    return 1 if failed else 0
+
+
+def _batch_table(results):
+    rows = []
+    for r in results:
+        if r["ok"]:
+            rows.append(("ok", r["scene"], f"{r['width']}x{r['height']}", str(r["samples"]),
+                         f"{r['triangles']:,}", f"{r['frame_ms']:.1f}", r["output"]))
+        else:
+            rows.append(("FAILED", r["scene"], "", "", "", "", r["error"]))
+    head = ("status", "scene", "size", "spp", "triangles", "frame ms", "output / error")
+    n_fail = sum(1 for r in results if not r["ok"])
+    foot = f"{len(results) - n_fail} rendered, {n_fail} failed"
+    if is_tty(sys.stdout):
+        from rich.table import Table
+        t = Table(*head, title="render-batch", caption=foot)
+        for row in rows:
+            t.add_row(*row, style="red" if row[0] == "FAILED" else None)
+        stdout_console().print(t)
+        return
+    widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head[:-1])]
+    def line(cells):
+        return "  ".join(c.ljust(w) for c, w in zip(cells[:-1], widths)) + "  " + cells[-1]
+    click.echo(line(head))
+    for row in rows:
+        click.echo(line(row))
+    click.echo(foot)
+
+
+# ----------------------------------------------------------------------------- turntable
+
+def orbit_eye(eye, target, up, angle_rad):
+    """Rotate eye about the axis through target along `up` (right-handed, counter-clockwise
+    seen from above)."""
+    import numpy as np
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    k = up / np.linalg.norm(up)
+    v = eye - target
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return target + v * c + np.cross(k, v) * s + k * np.dot(k, v) * (1 - c)
+
+
+@click.command(short_help="Render a camera orbit to a GIF or MP4.")
+@click.argument("scene", required=False, type=click.Path(dir_okay=False))
+@click.option("--frames", required=True, type=click.IntRange(1, 10000), help="Number of frames.")
+@click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
+              help="spin.gif or spin.mp4 (MP4 needs the imageio-ffmpeg package).")
+@click.option("--fps", type=click.FloatRange(0.1, 240), default=24.0, show_default=True,
+              help="Frames per second.")
+@click.option("--degrees", type=float, default=360.0, show_default=True,
+              help="Total rotation over all frames.")
+@size_options
+@scene_options
+@click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+def turntable(scene, frames, out, fps, degrees, width, height, samples, overrides, assets, threads,
+              quiet, as_json):
+    """Orbit the camera about the vertical axis (camera up) through its target.
+
+    One renderer (buffers, compiled kernels) is reused for all frames; the file is written only
+    when every frame is done.
+    """
+    import numpy as np
+    import rasterizer
+    from rasterizer import output
+
+    out = check_writable_file(out, (".gif", ".mp4"))
+    ext = out.suffix.lower()
+    if ext == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise CliFailure(f"{out}: writing MP4 needs the imageio-ffmpeg package "
+                         "(pip install imageio-ffmpeg); or write a .gif")
+    sc = load(scene, collect_overrides(overrides, width, height, samples), assets)
+    cam = sc.camera
+    R = rasterizer.Renderer(sc)
+    maybe_compile_note(quiet)
+    images = []
+    t0 = time.perf_counter()
+    frame_s = 0.0
+    with progress() as bar:
+        task = bar.add_task("turntable", total=frames)
+        for i in range(frames):
+            ang = math.radians(degrees) * i / frames
+            c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
+            f = R.render(camera=c, threads=threads)
+            frame_s += f.stats.get("timings", {}).get("frame", 0.0)
+            images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
+            bar.advance(task)
+    stack = np.stack(images)
+    with Staging() as st:
+        tmp = st.temp_for(out)
+        if ext == ".gif":
+            import imageio.v3 as iio
+            iio.imwrite(tmp, stack, extension=".gif", plugin="pillow",
+                        duration=max(1, round(1000 / fps)), loop=0)
+        else:
+            import imageio.v2 as iio2
+            iio2.mimwrite(tmp, list(stack), format="FFMPEG", fps=fps)
+    total = time.perf_counter() - t0
+    if as_json:
+        echo_json({"output": str(out), "frames": frames, "width": sc.render.width,
+                   "height": sc.render.height, "fps": fps, "seconds": total,
+                   "frame_ms_mean": frame_s / frames * 1000})
+    elif not quiet:
+        click.echo(f"{frames} frames {sc.render.width}x{sc.render.height} at {fps:g} fps, "
+                   f"{frame_s / frames * 1000:.1f} ms/frame, {total:.2f} s total -> {out}")
+
+
+# ----------------------------------------------------------------------------- warmup
+
+@click.command(short_help="Precompile the kernel variants scenes need.")
+@click.argument("scenes", nargs=-1, type=click.Path(dir_okay=False))
+@scene_options
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+def warmup(scenes, overrides, assets, as_json):
+    """Render each SCENE once at 32x32 (keeping its samples) so every kernel variant it needs is
+    compiled into the on-disk cache. Default: all shipped scenes (scenes/) plus the built-in scene.
+    """
+    import rasterizer
+    from rasterizer import _env, jit, output
+    from rasterizer.errors import RenderError, SceneError
+
+    if scenes:
+        todo = list(scenes)
+    else:
+        d = shipped_scenes_dir()
+        todo = [None] + ([str(p) for p in find_scenes(d)] if d else [])
+    ov = list(overrides) + ["render.width=32", "render.height=32"]
+    done, skipped, failed = [], [], []
+    before = set(jit.seen())
+    maybe_compile_note()
+    with progress(transient=True) as bar:
+        task = bar.add_task("warming up", total=len(todo))
+        for s in todo:
+            label = scene_label(s)
+            try:
+                sc = load(s, ov, assets)
+                f = rasterizer.Renderer(sc).render()
+                output.encode8(f.color, sc.render.color_space, sc.render.exposure)
+                done.append(label)
+            except SceneError as e:
+                if is_missing_asset(e):
+                    skipped.append(label)
+                    note(f"skipped {label}: {' '.join(str(e).split())}")
+                else:
+                    failed.append(label)
+                    note(f"failed {label}: {' '.join(str(e).split())}")
+            except RenderError as e:
+                failed.append(label)
+                note(f"failed {label}: {' '.join(str(e).split())}")
+            bar.advance(task)
+    new = [k for k in jit.seen() if k not in before]
+    comp, load_s = jit.jit_times(new)
+    compiled = sum(1 for k in new if jit.seen()[k]["source"] == "compiled")
+    info = {"cache_dir": _env.CACHE_DIR, "scenes": done, "skipped": skipped, "failed": failed,
+            "variants": len(new), "compiled": compiled, "loaded_from_cache": len(new) - compiled,
+            "compile_s": comp, "cache_load_s": load_s}
+    if as_json:
+        echo_json(info)
+    else:
+        click.echo(f"warmed up {len(done)} scene(s)"
+                   + (f", skipped {len(skipped)}" if skipped else "")
+                   + (f", {len(failed)} failed" if failed else ""))
+        click.echo(f"kernel variants: {len(new)} ({compiled} compiled in {comp:.2f} s, "
+                   f"{len(new) - compiled} loaded from cache in {load_s:.2f} s)")
+        click.echo(f"cache dir: {_env.CACHE_DIR}")
+    return 1 if failed else 0

@@ -1,0 +1,265 @@
+"""Shared helpers for the commands: scene options, console output, JSON, staged file writes."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import click
+
+AOV_CHOICES = ("depth", "normal", "triangle_id", "uv", "position")
+IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
+
+
+# ----------------------------------------------------------------------------- errors
+
+class CliFailure(Exception):
+    """A failure the CLI reports as one line; `code` is the exit status (1 runtime, 2 usage)."""
+
+    def __init__(self, message: str, code: int = 1):
+        super().__init__(message)
+        self.message = message
+        self.code = code
+
+    def __str__(self):
+        return self.message
+
+
+# ----------------------------------------------------------------------------- scene options
+
+def scene_options(f):
+    """--set, --assets and the --width/--height/--samples sugar (applied after --set)."""
+    opts = [
+        click.option("--set", "overrides", multiple=True, metavar="KEY.PATH=VALUE",
+                     help="Override a scene value, e.g. --set camera.fov=35 "
+                          "--set 'render.background=[1,0,0]' (repeatable; value parsed as YAML)."),
+        click.option("--assets", "assets", multiple=True, metavar="DIR",
+                     type=click.Path(file_okay=False),
+                     help="Extra asset folder searched after the scene's folder and before "
+                          "RASTER_ASSETS (repeatable)."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def size_options(f):
+    opts = [
+        click.option("--width", type=click.IntRange(1, 16384), default=None,
+                     help="Image width (same as --set render.width=N)."),
+        click.option("--height", type=click.IntRange(1, 16384), default=None,
+                     help="Image height (same as --set render.height=N)."),
+        click.option("--samples", type=click.Choice(["1", "4", "8", "16", "64"]), default=None,
+                     help="Samples per pixel (same as --set render.samples=N)."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def collect_overrides(overrides, width=None, height=None, samples=None) -> list[str]:
+    out = list(overrides)
+    if width is not None:
+        out.append(f"render.width={width}")
+    if height is not None:
+        out.append(f"render.height={height}")
+    if samples is not None:
+        out.append(f"render.samples={samples}")
+    return out
+
+
+def load(scene, overrides=(), assets=()):
+    import rasterizer
+    return rasterizer.load_scene(scene, overrides=list(overrides), assets=list(assets))
+
+
+def scene_label(scene_path) -> str:
+    return str(scene_path) if scene_path is not None else "(built-in default scene)"
+
+
+def parse_aovs(ctx, param, values):
+    out = []
+    for v in values:
+        for name in v.split(","):
+            name = name.strip()
+            if not name:
+                continue
+            if name not in AOV_CHOICES:
+                raise click.BadParameter(f"unknown AOV {name!r}; choose from {', '.join(AOV_CHOICES)}",
+                                         ctx=ctx, param=param)
+            if name not in out:
+                out.append(name)
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------- shipped scenes
+
+def repo_root_guess() -> Path:
+    return Path(__file__).resolve().parent.parent
+
+
+def shipped_scenes_dir() -> Path | None:
+    """./scenes when it exists, else the scenes/ folder next to the installed cli package."""
+    for d in (Path.cwd() / "scenes", repo_root_guess() / "scenes"):
+        if d.is_dir():
+            return d
+    return None
+
+
+def find_scenes(root: Path) -> list[Path]:
+    return sorted(p for p in Path(root).rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
+
+
+def is_missing_asset(exc) -> bool:
+    return "file not found" in getattr(exc, "message", str(exc)) and "scene file" not in str(exc)
+
+
+# ----------------------------------------------------------------------------- console
+
+def _no_color() -> bool:
+    return bool(os.environ.get("NO_COLOR"))
+
+
+def stdout_console():
+    from rich.console import Console
+    return Console(file=sys.stdout, no_color=_no_color(), highlight=False, soft_wrap=True)
+
+
+def stderr_console():
+    from rich.console import Console
+    return Console(file=sys.stderr, no_color=_no_color(), highlight=False, soft_wrap=True)
+
+
+def is_tty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def progress(transient=True):
+    """A rich progress bar on stderr, disabled unless stderr is a terminal."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), console=stderr_console(), transient=transient,
+                    disable=not is_tty(sys.stderr))
+
+
+def note(msg: str):
+    """An informational line on stderr."""
+    click.echo(msg, err=True)
+
+
+# ----------------------------------------------------------------------------- JSON
+
+def _jsonable(o):
+    import numpy as np
+    if isinstance(o, dict):
+        return {str(k): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple, set)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
+    if isinstance(o, np.generic):
+        return _jsonable(o.item())
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, (str, int, bool)) or o is None:
+        return o
+    if isinstance(o, os.PathLike):
+        return str(o)
+    return str(o)
+
+
+def dump_json(obj) -> str:
+    return json.dumps(_jsonable(obj), indent=2, allow_nan=False)
+
+
+def echo_json(obj):
+    click.echo(dump_json(obj))
+
+
+# ----------------------------------------------------------------------------- staged writes
+
+@dataclass
+class Staging:
+    """Write several outputs to temporary files next to their targets, then rename them all at
+    once: an interrupted or failed command leaves neither partial nor half-updated output sets."""
+    pending: list = field(default_factory=list)     # (tmp, final)
+
+    def temp_for(self, final) -> Path:
+        final = Path(final)
+        parent = final.parent if str(final.parent) else Path(".")
+        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=parent)
+        os.close(fd)
+        self.pending.append((Path(tmp), final))
+        return Path(tmp)
+
+    def commit(self):
+        for tmp, final in self.pending:
+            os.replace(tmp, final)
+        self.pending.clear()
+
+    def rollback(self):
+        for tmp, _ in self.pending:
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+        self.pending.clear()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.commit()
+        else:
+            self.rollback()
+        return False
+
+
+def check_writable_file(path, allowed) -> Path:
+    """Early check of an output path for non-image outputs (GIF/MP4/diff PNGs)."""
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in allowed:
+        raise CliFailure(f"{p}: cannot write '{ext or 'no extension'}' files here; "
+                         f"allowed: {', '.join(allowed)}", code=2)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise CliFailure(f"{p}: output folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CliFailure(f"{p}: output folder {parent} is not writable")
+    if p.is_dir():
+        raise CliFailure(f"{p}: is a directory, expected an output file path")
+    return p
+
+
+# ----------------------------------------------------------------------------- JIT cache
+
+def cache_is_cold() -> bool:
+    """True when the numba cache dir holds no index files, i.e. kernels will be compiled."""
+    from rasterizer import _env
+    d = Path(_env.CACHE_DIR) if _env.CACHE_DIR else None
+    if d is None or not d.is_dir():
+        return True
+    return not any(d.rglob("*.nbi"))
+
+
+_compile_note_done = False
+
+
+def maybe_compile_note(quiet=False):
+    """Print the first-run note once per process, before the first render, on a cold cache."""
+    global _compile_note_done
+    if _compile_note_done:
+        return
+    _compile_note_done = True
+    from rasterizer import jit
+    if not quiet and not jit.seen() and cache_is_cold():
+        note("compiling kernels (first run, cached afterwards)…")

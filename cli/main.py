@@ -1,0 +1,140 @@
+"""`raster` — command line for the rasterizer.
+
+Exit status: 0 success, 1 runtime failure (RenderError, OSError while writing, compare/golden
+outside thresholds), 2 usage or scene error (bad option, bad --set, SceneError), 130 interrupted.
+Errors are one line on stderr, ``raster: error: <file>:<line>: <key>: <message>``; ``--debug``
+shows the traceback as well.
+
+Shell completion (bash; zsh/fish likewise with zsh_source/fish_source):
+    eval "$(_RASTER_COMPLETE=bash_source raster)"
+"""
+from __future__ import annotations
+
+import sys
+import traceback
+
+import click
+
+from .common import CliFailure
+
+PROG = "raster"
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("raster")
+    except Exception:  # not installed (PYTHONPATH use): ask the package
+        import rasterizer
+        return rasterizer.__version__
+
+
+def _one_line(msg: str) -> str:
+    return " ".join(str(msg).split("\n")).strip()
+
+
+def _classify(exc: BaseException) -> tuple[int, str] | None:
+    """-> (exit code, message) for errors reported as one line; None = unexpected."""
+    errors = sys.modules.get("rasterizer.errors")
+    if errors is not None:
+        if isinstance(exc, errors.SceneError):
+            return 2, str(exc)
+        if isinstance(exc, errors.RenderError):
+            return 1, str(exc)
+    if isinstance(exc, CliFailure):
+        return exc.code, exc.message
+    if isinstance(exc, click.UsageError):
+        msg = exc.format_message()
+        ctx = exc.ctx
+        if ctx is not None:
+            msg += f" (see '{ctx.command_path} --help')"
+        return 2, msg
+    if isinstance(exc, click.ClickException):
+        return exc.exit_code, exc.format_message()
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        return 1, f"{where}{exc.strerror or exc}"
+    return None
+
+
+class RasterGroup(click.Group):
+    """A group whose main() turns every failure into one stderr line and an exit status."""
+
+    debug = False
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise _Interrupted() from None
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        RasterGroup.debug = False
+        if args is None:
+            args = sys.argv[1:]
+        args = list(args)
+        # --debug is needed even when parsing fails, so look before click does
+        for a in args:
+            if a == "--debug":
+                RasterGroup.debug = True
+            if not a.startswith("-"):
+                break
+        code = 0
+        try:
+            rv = super().main(args=args, prog_name=prog_name or PROG, complete_var=complete_var,
+                              standalone_mode=False, **extra)
+            code = rv if isinstance(rv, int) else 0
+        except (_Interrupted, KeyboardInterrupt, click.Abort):
+            click.echo(f"{PROG}: interrupted", err=True)
+            code = 130
+        except click.exceptions.Exit as e:
+            code = e.exit_code
+        except Exception as exc:  # noqa: BLE001 - the one place errors become exit codes
+            known = _classify(exc)
+            if RasterGroup.debug or known is None:
+                traceback.print_exc(file=sys.stderr)
+            if known is None:
+                known = 1, f"internal error: {type(exc).__name__}: {exc} (rerun with --debug " \
+                           "and report it)"
+            code, msg = known
+            click.echo(f"{PROG}: error: {_one_line(msg)}", err=True)
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+
+@click.group(cls=RasterGroup, context_settings={"help_option_names": ["-h", "--help"]},
+             help="raster: a CPU tile rasterizer (Python + Numba).\n\n"
+                  "Run 'raster COMMAND --help' for each command. Exit status: 0 ok, 1 runtime "
+                  "failure, 2 usage or scene error, 130 interrupted.\n\n"
+                  "Shell completion (bash): eval \"$(_RASTER_COMPLETE=bash_source raster)\"")
+@click.version_option(version=_version(), prog_name=PROG,
+                      message="%(prog)s %(version)s")
+@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+def cli(debug):
+    if debug:
+        RasterGroup.debug = True
+
+
+from . import cmd_compare, cmd_info, cmd_render, cmd_golden  # noqa: E402
+
+cli.add_command(cmd_render.render)
+cli.add_command(cmd_render.render_batch)
+cli.add_command(cmd_render.turntable)
+cli.add_command(cmd_render.warmup)
+cli.add_command(cmd_info.info)
+cli.add_command(cmd_compare.compare)
+cli.add_command(cmd_golden.golden)
+
+
+def main(argv=None):
+    """Console-script entry point."""
+    return cli.main(args=argv, prog_name=PROG)
+
+
+if __name__ == "__main__":
+    main()
