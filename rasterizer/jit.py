@@ -12,6 +12,13 @@ import numba
 _seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
 _used: set = set()        # (name, signature) used since the last reset_used()
 _new: set = set()         # variants first compiled/loaded since the last reset_used()
+_jit_total = [0.0]        # seconds spent compiling/loading in this process
+
+
+def clock() -> float:
+    """perf_counter() minus all JIT compile/cache-load time so far: stage timers built on it
+    report execution time only, even on a frame that had to compile."""
+    return time.perf_counter() - _jit_total[0]
 
 
 def _signature(args):
@@ -29,6 +36,7 @@ def call(name, dispatcher, *args):
         source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
         _seen[key] = {"seconds": dt, "source": source}
         _new.add(key)
+        _jit_total[0] += dt
     _used.add(key)
     return dispatcher(*args)
 

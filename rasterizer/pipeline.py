@@ -9,7 +9,7 @@ import numpy as np
 
 from . import binning, raster, setup
 from .buffers import Visibility
-from .jit import call
+from .jit import call, clock
 from .samples import sample_offsets
 
 DEFAULT_TILE = 32
@@ -46,7 +46,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     nf = faces.shape[0]
 
     # --- clip + setup -------------------------------------------------------------------
-    t0 = time.perf_counter()
+    t0 = clock()
     gx = 2.0 * setup.GUARD_BAND_PX / width
     gy = 2.0 * setup.GUARD_BAND_PX / height
     status = np.empty(nf, np.int8)
@@ -56,12 +56,12 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     slot = np.full(nf, -1, np.int64)
     nsub = np.zeros(max(len(which), 1), np.int32)
     sub = None
-    t1 = time.perf_counter()
+    t1 = clock()
     if len(which):
         slot[which] = np.arange(len(which))
         sub = np.zeros((len(which), setup.MAX_SUB, 3, 4), np.float64)
         call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub, nsub)
-    t2 = time.perf_counter()
+    t2 = clock()
     off = call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub)
     ne = int(off[-1])
     orig = np.empty(ne, np.int32)
@@ -72,14 +72,14 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     if nf:
         call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub, nsub,
              off, width, height, cull_code, ortho, orig, edges, bbox, zplane, estat)
-    t3 = time.perf_counter()
+    t3 = clock()
 
     # --- binning ------------------------------------------------------------------------
     tiles_x = -(-width // tile_size)
     tiles_y = -(-height // tile_size)
     bin_off, bin_items = call("binning.bin_entries", binning.bin_entries, estat, edges, bbox,
                               tile_size, tiles_x, tiles_y, width, height)
-    t4 = time.perf_counter()
+    t4 = clock()
 
     # --- raster -------------------------------------------------------------------------
     if buffers is None or buffers.key != (width, height, spp):
@@ -88,7 +88,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
          height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters)
-    t5 = time.perf_counter()
+    t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
     st = np.bincount(status.astype(np.int64), minlength=4) if nf else np.zeros(4, np.int64)

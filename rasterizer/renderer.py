@@ -12,7 +12,7 @@ from . import effects as fx
 from . import geometry, interpolate, pipeline, resolve, shade
 from .buffers import Frame, zkey_to_depth
 from .errors import RenderError
-from .jit import call, jit_times, new_variants, reset_used, used_variants
+from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from .samples import sample_offsets
 
 F32 = np.float32
@@ -73,7 +73,7 @@ class Renderer:
 
     # ------------------------------------------------------------------ static scene data
     def _prepare(self):
-        t0 = time.perf_counter()
+        t0 = clock()
         scene = self.scene
         need = set(self.effects.attributes)
         mats, plans = {}, []
@@ -133,7 +133,7 @@ class Renderer:
         self.light_pos = np.ascontiguousarray([l.position for l in lights], dtype=F32).reshape(-1, 3)
         self.light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
         self.ambient = _rgb(scene.lights.ambient)
-        self.prepare_seconds = time.perf_counter() - t0
+        self.prepare_seconds = clock() - t0
 
     # ------------------------------------------------------------------ per-frame helpers
     def _buf(self, name, rows, n):
@@ -167,11 +167,11 @@ class Renderer:
             numba.set_num_threads(int(threads))
         reset_used()
         timings, stats = {}, {}
-        t_start = time.perf_counter()
+        t_start = clock()
         cam = camera or self.scene.camera
         view, proj, eye = self.matrices(camera)
         clip = geometry.to_clip(proj @ view, self.positions)
-        t_vertex = time.perf_counter()
+        t_vertex = clock()
         timings["vertex"] = t_vertex - t_start
 
         if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
@@ -184,7 +184,7 @@ class Renderer:
         b0 = self._vis_buffers.b0
         b1 = self._vis_buffers.b1
 
-        t0 = time.perf_counter()
+        t0 = clock()
         nmat = max(len(self.plans), 1)
         idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
                          self.tri_mat, nmat, 1 << 14)
@@ -198,7 +198,7 @@ class Renderer:
             if n == 0:
                 continue
             eff = plan.eff
-            ta = time.perf_counter()
+            ta = clock()
             a = eff.attributes
             out_pos = self._buf("pos", 3, n) if "position" in a else self._buf("dummy", 3, 0)
             out_nrm = self._buf("nrm", 3, n) if "normal" in a else self._buf("dummy", 3, 0)
@@ -219,31 +219,30 @@ class Renderer:
                 duv = self._buf("duv", 4, n)
                 call("interpolate.uv_derivatives", interpolate.uv_derivatives, sub, tri,
                      self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
-            tb = time.perf_counter()
+            tb = clock()
             t_interp += tb - ta
             self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
-            t_shade += time.perf_counter() - tb
+            t_shade += clock() - tb
         timings["interpolate"] = t_interp
         timings["shade"] = t_shade
-        t1 = time.perf_counter()
+        t1 = clock()
         timings["compact"] = (t1 - t0) - t_interp - t_shade
         if S > 1:
             call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image)
             color = self._image.reshape(H, W, 3)
         else:
             color = self._color.reshape(H, W, 3)
-        t2 = time.perf_counter()
+        t2 = clock()
         if S > 1:
             timings["resolve"] = t2 - t1
         aovs = self._aovs(vis, clip, cam) if self.aovs else {}
-        t3 = time.perf_counter()
+        t3 = clock()
         if self.aovs:
             timings["aov"] = t3 - t2
         timings["frame"] = t3 - t_start
         used = used_variants()
         comp, load = jit_times(new_variants())
-        # first-use compile / cache-load time is measured apart from the stage times above
-        timings["frame"] -= comp + load
+        # stage timers run on jit.clock(): first-use compile / cache-load time is reported apart
         stats["samples_shaded"] = int(idx.shape[0])
         stats["jit_compile_s"] = comp
         stats["jit_cache_load_s"] = load

@@ -26,17 +26,23 @@ WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
 # ---------------------------------------------------------------------------------------------
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _wrap_index(i, n, wrap):
-    if wrap == WRAP_REPEAT:
-        i = i % n
-        if i < 0:
-            i += n
-        return i
+    # i is within [-n, 3n) because _reduce() already brought the coordinate into [0, 1] (repeat)
+    # or [0, 2] (mirror); clamp accepts anything. Compares instead of integer modulo (~10x faster).
     if wrap == WRAP_CLAMP:
         return min(max(i, 0), n - 1)
-    m = i % (2 * n)
-    if m < 0:
-        m += 2 * n
-    return m if m < n else 2 * n - 1 - m
+    if wrap == WRAP_REPEAT:
+        if i < 0:
+            i += n
+        elif i >= n:
+            i -= n
+        return min(max(i, 0), n - 1)
+    if i < 0:
+        i = -1 - i
+    if i >= 2 * n:
+        i -= 2 * n
+    if i >= n:
+        i = 2 * n - 1 - i
+    return min(max(i, 0), n - 1)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
