@@ -101,7 +101,7 @@ objects:                  # drawn in this order (on equal depth the earlier obje
   - name: box
     primitive: {type: cube, size: 1.3}
     transform:
-      translate: [1.9, 0.65, -1.4]
+      translate: [2.9, 0.65, -1.6]
       rotate: [0, 35, 0]
     material: blue_box
   - name: cylinder
