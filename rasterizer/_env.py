@@ -32,4 +32,12 @@ if "numba" not in sys.modules and "NUMBA_CACHE_DIR" not in os.environ:
         os.makedirs(_dir, exist_ok=True)
     os.environ["NUMBA_CACHE_DIR"] = _dir
 
+elif "numba" in sys.modules and "NUMBA_CACHE_DIR" not in os.environ:
+    # numba was imported first (e.g. by a test): its config is already read, so set it directly;
+    # the cache locator reads config.CACHE_DIR when each kernel is decorated
+    _dir = _cache_dir()
+    os.makedirs(_dir, exist_ok=True)
+    os.environ["NUMBA_CACHE_DIR"] = _dir
+    sys.modules["numba"].config.CACHE_DIR = _dir
+
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")

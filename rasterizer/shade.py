@@ -51,9 +51,9 @@ def _reduce(u, wrap):
     if not (u == u) or math.isinf(u):
         return F(0)
     if wrap == WRAP_REPEAT:
-        return u - F(math.floor(u))
+        return u - F(np.floor(u))
     if wrap == WRAP_MIRROR:
-        return u - F(2) * F(math.floor(u * F(0.5)))
+        return u - F(2) * F(np.floor(u * F(0.5)))
     return min(max(u, F(-1)), F(2))
 
 
@@ -78,18 +78,19 @@ def _lerp2(data, levels, l, x0, x1, y0, y1, c, fx, fy):
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _bilinear(data, levels, l, u, v, wrap):
+    # texel centres at i + 0.5; rows g counted from the bottom (v = 0), array row = h - 1 - g
     w = levels[l, 1]
     h = levels[l, 2]
     x = u * F(w) - F(0.5)
-    y = (F(1) - v) * F(h) - F(0.5)
-    xf = F(math.floor(x))
-    yf = F(math.floor(y))
+    y = v * F(h) - F(0.5)
+    xf = F(np.floor(x))
+    yf = F(np.floor(y))
     fx = x - xf
     fy = y - yf
     x0 = _wrap_index(np.int64(xf), w, wrap)
     x1 = _wrap_index(np.int64(xf) + 1, w, wrap)
-    y0 = _wrap_index(np.int64(yf), h, wrap)
-    y1 = _wrap_index(np.int64(yf) + 1, h, wrap)
+    y0 = h - 1 - _wrap_index(np.int64(yf), h, wrap)
+    y1 = h - 1 - _wrap_index(np.int64(yf) + 1, h, wrap)
     return (_lerp2(data, levels, l, x0, x1, y0, y1, 0, fx, fy),
             _lerp2(data, levels, l, x0, x1, y0, y1, 1, fx, fy),
             _lerp2(data, levels, l, x0, x1, y0, y1, 2, fx, fy))
@@ -103,14 +104,15 @@ def sample_texture(data, levels, u, v, lod, filt, wrap):
     if filt == FILTER_NEAREST:
         w = levels[0, 1]
         h = levels[0, 2]
-        x = _wrap_index(np.int64(math.floor(u * F(w))), w, wrap)
-        y = _wrap_index(np.int64(math.floor((F(1) - v) * F(h))), h, wrap)
+        # texel column floor(u*w); row counted from the bottom floor(v*h), stored top-down
+        x = _wrap_index(np.int64(np.floor(u * F(w))), w, wrap)
+        y = h - 1 - _wrap_index(np.int64(np.floor(v * F(h))), h, wrap)
         return (_texel(data, levels, 0, x, y, 0), _texel(data, levels, 0, x, y, 1),
                 _texel(data, levels, 0, x, y, 2))
     if filt == FILTER_BILINEAR or lod <= F(0) or levels.shape[0] == 1:
         return _bilinear(data, levels, 0, u, v, wrap)
     lod = min(lod, F(levels.shape[0] - 1))
-    l0 = np.int64(math.floor(lod))
+    l0 = np.int64(np.floor(lod))
     t = lod - F(l0)
     r, g, b = _bilinear(data, levels, l0, u, v, wrap)
     if t > F(0) and l0 + 1 < levels.shape[0]:
