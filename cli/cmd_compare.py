@@ -26,8 +26,12 @@ def load_image(path) -> np.ndarray:
         if p.suffix.lower() == ".npy":
             a = np.load(p, allow_pickle=False)
         else:
+            import warnings
+
             import imageio.v3 as iio
-            a = iio.imread(p)
+            with warnings.catch_warnings():      # imageio's plugin probing warns on non-images
+                warnings.simplefilter("ignore")
+                a = iio.imread(p)
     except Exception as e:  # noqa: BLE001 - any decoder failure is "bad input"
         raise CliFailure(f"{p}: cannot read image: {' '.join(str(e).split()) or type(e).__name__}",
                          code=2) from None
