@@ -26,6 +26,12 @@ class MaterialEffects:
     mipmaps: bool = False
     specular: bool = False
     lights: int = 0
+    normal_map: str | None = None     # 'tangent' | 'object'
+    bump: str | None = None           # 'course' (kh*kn) | 'scaled' (height_scale, world units)
+    displacement: str | None = None   # 'geometry' | 'shading'
+    tessellation: str | None = None   # e.g. 'uniform x3' | 'adaptive <=4px (max 6)'
+    tangents: bool = False
+    tangent_frame: str = "per_pixel"
 
 
 @dataclass
@@ -60,12 +66,31 @@ class EffectSet:
     def mipmaps(self) -> bool:
         return any(m.mipmaps for m in self.materials)
 
+    @property
+    def tangents(self) -> bool:
+        return any(m.tangents for m in self.materials)
+
     def stages(self) -> list:
-        s = ["vertex", "clip+setup (clip pass only when a triangle crosses near/far/guard band)",
-             "bin", "raster"]
+        s = []
+        tess = sorted({m.tessellation for m in self.materials if m.tessellation})
+        if tess:
+            s.append("tessellate+displace[" + ",".join(tess) + "]")
+        if self.tangents:
+            s.append("tangents[" + ",".join(sorted({m.tangent_frame for m in self.materials
+                                                    if m.tangents})) + "]")
+        s += ["vertex", "clip+setup (clip pass only when a triangle crosses near/far/guard band)",
+              "bin", "raster"]
         if any(m.shader != "depth" for m in self.materials) or "normal" in self.aovs:
             s.append("interpolate[" + ",".join(self.attributes) + "]" if self.attributes
                      else "interpolate[]")
+        nm = sorted({m.normal_map for m in self.materials if m.normal_map})
+        if nm:
+            s.append("normal_map[" + ",".join(nm) + "]")
+        bump = sorted({m.bump for m in self.materials if m.bump})
+        if bump:
+            s.append("bump[" + ",".join(bump) + "]")
+        if any(m.displacement == "shading" for m in self.materials):
+            s.append("displace_shading_point")
         s.append("shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]")
         if self.textures:
             s.append("texture[" + ",".join(sorted({m.texture for m in self.materials if m.texture}))
@@ -98,11 +123,32 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
             texture, wrap = mat.texture.filter, mat.texture.wrap
             mip = texture == "trilinear"
     specular = mat.shader == "blinn_phong" and n_lights > 0 and bool((mat.ks > 0).any())
+    lit = mat.shader in ("normal", "blinn_phong")     # shaders that look at the normal
+    nmap = getattr(mat, "normal_map", None) if lit else None
+    bump = getattr(mat, "bump", None) if lit else None
+    disp = getattr(mat, "displacement", None)
+    extra = {}
+    if nmap is not None:
+        extra["normal_map"] = nmap.space
+        attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
+    if bump is not None:
+        extra["bump"] = "scaled" if bump.height_scale is not None else "course"
+        attrs += ["uv", "normal", "tangent"] + (["uvlen"] if bump.height_scale is not None else [])
+    if disp is not None:
+        extra["displacement"] = disp.mode
+        if disp.mode == "shading":
+            attrs += ["uv", "normal", "tangent", "uvlen"] + (["position"] if mat.shader == "blinn_phong" else [])
+        else:
+            extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"
+                                     if disp.budget_px else f"uniform x{disp.subdivisions}")
+    if "tangent" in attrs:
+        extra["tangents"] = True
+        extra["tangent_frame"] = getattr(mat, "tangent_frame", "per_pixel")
     return MaterialEffects(
         name=mat.name, shader=mat.shader, attributes=tuple(sorted(set(attrs))),
         color_source=mat.color_source if mat.shader in ("color", "blinn_phong") else "none",
         texture=texture, wrap=wrap, mipmaps=mip, specular=specular,
-        lights=n_lights if mat.shader == "blinn_phong" else 0)
+        lights=n_lights if mat.shader == "blinn_phong" else 0, **extra)
 
 
 def derive(scene, aovs=()) -> EffectSet:

@@ -14,6 +14,7 @@ from .buffers import Frame, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from .samples import sample_offsets
+from .textures import build_mips
 
 F32 = np.float32
 _FILTERS = {"nearest": shade.FILTER_NEAREST, "bilinear": shade.FILTER_BILINEAR,
@@ -29,12 +30,17 @@ def _rgb(x):
 class _GPUTexture:
     """All mip levels of one texture flattened into one float32 array + a level table."""
 
-    def __init__(self, tex, mipmaps):
-        levels = tex.mips() if mipmaps else [tex.image()]
+    def __init__(self, tex, mipmaps, image=None):
+        if image is not None:
+            levels = build_mips(image) if mipmaps else [image]
+        else:
+            levels = tex.mips() if mipmaps else [tex.image()]
         table = np.zeros((len(levels), 4), np.int64)
         parts, off = [], 0
         for i, img in enumerate(levels):
             img = np.ascontiguousarray(img, dtype=F32)
+            if img.ndim == 2:
+                img = img[:, :, None]
             h, w, c = img.shape
             table[i] = (off, w, h, c)
             parts.append(img.ravel())
@@ -43,6 +49,36 @@ class _GPUTexture:
         self.levels = table
         self.filter = _FILTERS[tex.filter]
         self.wrap = _WRAPS[tex.wrap]
+
+
+def height_image(tex) -> np.ndarray:
+    """Single-channel float32 height: the channel itself, or Rec. 709 luminance of RGB(A)."""
+    img = tex.image()
+    if img.shape[2] == 1:
+        return np.ascontiguousarray(img[:, :, 0], dtype=F32)
+    return np.ascontiguousarray(img[:, :, :3] @ np.array([0.2126, 0.7152, 0.0722]), dtype=F32)
+
+
+def uv_lengths(positions, uvs, faces) -> np.ndarray:
+    """(V, 2) |dP/du|, |dP/dv| per vertex (area-weighted over faces with a usable UV mapping)."""
+    p = positions.astype(np.float64)
+    t = uvs.astype(np.float64)
+    f = faces
+    e1, e2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
+    d1, d2 = t[f[:, 1]] - t[f[:, 0]], t[f[:, 2]] - t[f[:, 0]]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    ok = np.abs(det) > 1e-20
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
+    dpdu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * inv
+    dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
+    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1) * ok
+    acc = np.zeros((len(p), 2))
+    wsum = np.zeros(len(p))
+    lens = np.stack([np.linalg.norm(dpdu, axis=1), np.linalg.norm(dpdv, axis=1)], axis=1)
+    for k in range(3):
+        np.add.at(acc, f[:, k], lens * area[:, None])
+        np.add.at(wsum, f[:, k], area)
+    return np.ascontiguousarray(acc / np.maximum(wsum, 1e-300)[:, None], dtype=F32)
 
 
 class _MaterialPlan:
@@ -55,6 +91,26 @@ class _MaterialPlan:
         self.ks = _rgb(mat.ks) if eff.specular else None
         self.shininess = F32(mat.shininess)
         self.texture = _GPUTexture(mat.texture, eff.mipmaps) if eff.texture else None
+        nm = getattr(mat, "normal_map", None)
+        self.normal_map = None
+        if eff.normal_map:
+            self.normal_map = _GPUTexture(nm.texture, nm.texture.filter == "trilinear")
+        self.bump = None        # (texture, c1, c2, per-sample uvlen?, displacement, midlevel)
+        b = getattr(mat, "bump", None)
+        d = getattr(mat, "displacement", None)
+        if eff.bump:
+            tex = _GPUTexture(b.texture, False, image=height_image(b.texture))
+            w, h = tex.levels[0, 1], tex.levels[0, 2]
+            if b.height_scale is not None:
+                self.bump = (tex, F32(b.height_scale * w), F32(b.height_scale * h), True, None, 0.0)
+            else:
+                self.bump = (tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False, None, 0.0)
+        elif eff.displacement == "shading":
+            tex = _GPUTexture(d.texture, False, image=height_image(d.texture))
+            w, h = tex.levels[0, 1], tex.levels[0, 2]
+            self.bump = (tex, F32(d.scale * w), F32(d.scale * h), True, F32(d.scale),
+                         F32(d.midlevel))
+        self.per_pixel = getattr(mat, "tangent_frame", "per_pixel") == "per_pixel"
 
 
 class Renderer:
@@ -77,7 +133,9 @@ class Renderer:
         scene = self.scene
         need = set(self.effects.attributes)
         mats, plans = {}, []
-        pos, nrm, uv, col, faces, tri_mat = [], [], [], [], [], []
+        pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat = ([] for _ in range(10))
+        self.geometry_stats = {"tessellated_triangles": 0, "tangent_fallback_vertices": 0,
+                               "tangent_degenerate_triangles": 0}
         base = 0
         for i, obj in enumerate(scene.objects):
             m = obj.mesh
@@ -93,19 +151,30 @@ class Renderer:
             if "color" in eff.attributes and m.colors is None:
                 raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
                                   "uses vertex colours but the mesh has none")
+            if eff.displacement == "geometry":
+                m = self._displace(i, obj, m)
             pos.append(geometry.transform_points(obj.model, m.positions).astype(F32))
-            if "normal" in need:
+            n = None
+            if "normal" in need or "tangent" in need:
                 n = m.normals
                 if n is None:
                     from .meshes import smooth_normals
                     n = smooth_normals(m.positions, m.faces)
+            if "normal" in need:
                 nrm.append(geometry.transform_normals(obj.model, n))
             if "uv" in need:
                 uv.append(m.uvs if m.uvs is not None else np.zeros((m.vertex_count, 2), F32))
             if "color" in need:
                 col.append(m.colors if m.colors is not None else np.zeros((m.vertex_count, 3), F32))
+            if "tangent" in need:
+                tan.append(self._tangents(obj, m, n, "tangent" in eff.attributes))
+            if "uvlen" in need:
+                uvl.append(uv_lengths(pos[-1], m.uvs, m.faces) if "uvlen" in eff.attributes
+                           else np.zeros((m.vertex_count, 2), F32))
             faces.append(m.faces.astype(np.int64) + base)
             tri_mat.append(np.full(m.triangle_count, mats[key], np.int32))
+            tri_obj.append(np.full(m.triangle_count, i, np.int32))
+            obj_nmat.append(geometry.normal_matrix(obj.model))
             base += m.vertex_count
 
         def cat(parts, width):
@@ -117,6 +186,10 @@ class Renderer:
         self.normals = cat(nrm, 3)
         self.uvs = cat(uv, 2)
         self.colors = cat(col, 3)
+        self.tangents = cat(tan, 4)
+        self.uvlen = cat(uvl, 2)
+        self.tri_obj = np.concatenate(tri_obj) if tri_obj else np.zeros(0, np.int32)
+        self.obj_nmat = np.ascontiguousarray(obj_nmat, dtype=F32).reshape(-1, 3, 3)
         self.faces = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
                       else np.zeros((0, 3), np.int32))
         self.tri_mat = (np.concatenate(tri_mat) if tri_mat else np.zeros(0, np.int32))
@@ -134,6 +207,47 @@ class Renderer:
         self.light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
         self.ambient = _rgb(scene.lights.ambient)
         self.prepare_seconds = clock() - t0
+
+    def _displace(self, i, obj, m):
+        """Displacement mapping of the real geometry: tessellate, move vertices along the smooth
+        normal by the height map, recompute normals (crack-free across UV seams)."""
+        from . import tessellate
+        from .textures import sample_reference
+        d = obj.material.displacement
+        himg = height_image(d.texture)
+        wrap = d.texture.wrap
+        if d.budget_px:
+            view, proj, _ = self.matrices()
+            r = self.scene.render
+            mvp = proj @ view @ obj.model
+
+            def project(p):
+                c = geometry.to_clip(mvp, p).astype(np.float64)
+                w = c[:, 3:4]
+                ndc = np.where(w > 1e-9, c[:, :2] / np.where(w > 1e-9, w, 1.0), np.nan)
+                return geometry.viewport(ndc, r.width, r.height)
+            mt = tessellate.adaptive(m, project, d.budget_px, max_levels=d.subdivisions)
+        else:
+            mt = tessellate.subdivide(m, d.subdivisions) if d.subdivisions else m
+
+        def height(uvs):
+            return sample_reference(himg, uvs[:, 0], uvs[:, 1], "bilinear", wrap)[..., 0]
+        md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+        self.geometry_stats["tessellated_triangles"] += md.triangle_count
+        return md
+
+    def _tangents(self, obj, m, n, needed):
+        if not needed:
+            return np.zeros((m.vertex_count, 4), F32)
+        from .tangents import compute_tangents
+        res = compute_tangents(m.positions, n, m.uvs, m.faces)
+        self.geometry_stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
+        self.geometry_stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)
+        t = res.tangents.astype(np.float64)
+        tw = t[:, :3] @ obj.model[:3, :3].T     # tangents are directions: the model matrix itself
+        ln = np.linalg.norm(tw, axis=1, keepdims=True)
+        tw = np.divide(tw, ln, out=np.zeros_like(tw), where=ln > 0)
+        return np.ascontiguousarray(np.concatenate([tw, t[:, 3:4]], axis=1), dtype=F32)
 
     # ------------------------------------------------------------------ per-frame helpers
     def _buf(self, name, rows, n):
@@ -204,6 +318,8 @@ class Renderer:
             out_nrm = self._buf("nrm", 3, n) if "normal" in a else self._buf("dummy", 3, 0)
             out_uv = self._buf("uv", 2, n) if "uv" in a else self._buf("dummy2", 2, 0)
             out_col = self._buf("col", 3, n) if "color" in a else self._buf("dummy", 3, 0)
+            out_tan = self._buf("tan", 4, n) if "tangent" in a else self._buf("dummy4", 4, 0)
+            out_uvl = self._buf("uvl", 2, n) if "uvlen" in a else self._buf("dummy2", 2, 0)
             if a:
                 call("interpolate.interpolate", interpolate.interpolate, sub, tri, b0, b1,
                      self.faces, affine_w,
@@ -212,8 +328,9 @@ class Renderer:
                      self.normals if "normal" in a else None,
                      self.uvs if "uv" in a else None,
                      self.colors if "color" in a else None,
-                     None, None,
-                     out_pos, out_nrm, out_uv, out_col, out_nrm, out_uv)
+                     self.tangents if "tangent" in a else None,
+                     self.uvlen if "uvlen" in a else None,
+                     out_pos, out_nrm, out_uv, out_col, out_tan, out_uvl)
             duv = None
             if eff.mipmaps:
                 duv = self._buf("duv", 4, n)
@@ -221,6 +338,8 @@ class Renderer:
                      self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
             tb = clock()
             t_interp += tb - ta
+            if plan.normal_map is not None or plan.bump is not None:
+                self._surface_detail(plan, sub, out_pos, out_nrm, out_uv, out_tan, out_uvl, duv)
             self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
             t_shade += clock() - tb
         timings["interpolate"] = t_interp
@@ -244,6 +363,7 @@ class Renderer:
         comp, load = jit_times(new_variants())
         # stage timers run on jit.clock(): first-use compile / cache-load time is reported apart
         stats["samples_shaded"] = int(idx.shape[0])
+        stats.update(self.geometry_stats)
         stats["jit_compile_s"] = comp
         stats["jit_cache_load_s"] = load
         stats["kernels"] = [f"{n}{sig}" for n, sig in used]
@@ -254,6 +374,24 @@ class Renderer:
         stats["threads"] = numba.get_num_threads()
         stats["timings"] = timings
         return Frame(color=color, aovs=aovs, stats=stats, visibility=vis, camera=cam)
+
+    def _surface_detail(self, plan, sub, pos, nrm, uv, tan, uvl, duv):
+        """Normal map and/or bump perturb the interpolated normals in place (before shading)."""
+        if plan.normal_map is not None:
+            t = plan.normal_map
+            nm = plan.mat.normal_map
+            obj = nm.space == "object"
+            call("shade.apply_normal_map", shade.apply_normal_map, sub, self._vis_buffers.tri_id,
+                 nrm, tan if not obj else self._buf("dummy4", 4, 0), uv,
+                 duv if t.filter == shade.FILTER_TRILINEAR else None, t.data, t.levels, t.filter,
+                 t.wrap, F32(nm.strength), bool(nm.flip_green), plan.per_pixel,
+                 self.obj_nmat if obj else None, self.tri_obj)
+        if plan.bump is not None:
+            t, c1, c2, scaled, disp, mid = plan.bump
+            call("shade.apply_bump", shade.apply_bump, sub, nrm, tan, uv, uvl if scaled else None,
+                 t.data, t.levels, t.wrap, c1, c2, plan.per_pixel,
+                 pos if (disp is not None and "position" in plan.eff.attributes) else None,
+                 F32(disp if disp is not None else 0.0), F32(mid))
 
     def _shade(self, plan, sub, pos, nrm, uv, col, duv, eye, vis):
         eff = plan.eff

@@ -360,11 +360,11 @@ def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, levels, filt, wrap, s
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, pos, disp):
+def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, pos, disp, mid):
     """Seed section 5: dp/du = c1*[h(u+1/w,v) - h(u,v)], dp/dv = c2*[h(u,v+1/h) - h(u,v)],
     n' = normalize(TBN . (-dp/du, -dp/dv, 1)). With uvlen (|dP/du|, |dP/dv| per sample) c1, c2 are
     height_scale * texels and the slope is a true world-space one. With pos given, the shading
-    point also moves by disp * h * n (the course's shading-only 'displacement')."""
+    point also moves by disp * (h - mid) * n (the course's shading-only 'displacement')."""
     hw = levels[0, 1]
     hh = levels[0, 2]
     du = F(1) / F(hw)
@@ -387,9 +387,10 @@ def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, 
         nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
                                         tan[2, k], per_pixel)
         if pos is not None:
-            pos[0, k] += disp * h0 * nx
-            pos[1, k] += disp * h0 * ny
-            pos[2, k] += disp * h0 * nz
+            dh = disp * (h0 - mid)
+            pos[0, k] += dh * nx
+            pos[1, k] += dh * ny
+            pos[2, k] += dh * nz
         if dpdu == F(0) and dpdv == F(0):
             continue          # flat height: the normal stays bit-exact
         w = tan[3, k]
