@@ -46,6 +46,13 @@ objects:
 """
 
 
+@pytest.fixture(autouse=True)
+def _no_first_run_note(monkeypatch):
+    """The cold-cache note is printed once per process; keep it out of the stderr assertions."""
+    from cli import common
+    monkeypatch.setattr(common, "_compile_note_done", True)
+
+
 def run(*args, **kw):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False, **kw)
 
@@ -238,6 +245,19 @@ def test_cold_cache_detection(tmp_path, monkeypatch):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "mod.f-1.py311.nbi").write_bytes(b"")
     assert not common.cache_is_cold()
+
+
+def test_first_run_note_on_cold_cache(tiny, monkeypatch):
+    from cli import common
+    from rasterizer import jit
+    monkeypatch.setattr(common, "_compile_note_done", False)
+    monkeypatch.setattr(common, "cache_is_cold", lambda: True)
+    monkeypatch.setattr(jit, "seen", lambda: {})
+    res = run("render", tiny, "-o", "n.png")
+    assert res.exit_code == 0
+    assert res.stderr == "compiling kernels (first run, cached afterwards)…\n"
+    res = run("render", tiny, "-o", "n.png")          # once per process
+    assert res.stderr == ""
 
 
 # ----------------------------------------------------------------------------- info
