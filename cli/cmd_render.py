@@ -43,17 +43,47 @@ def summary_line(scene, frame, out) -> str:
             f"{st.get('jit_cache_load_s', 0.0):.2f} s  -> {out}")
 
 
+def _staged(staging: Staging, final: Path, write):
+    """Write to a staged temp file; errors name the real output path, not the temp file."""
+    from rasterizer.errors import RenderError
+    tmp = staging.temp_for(final)
+    try:
+        write(tmp)
+    except RenderError as e:
+        msg = str(e).replace(f".{tmp.name}", final.name).replace(tmp.name, final.name)
+        msg = msg.replace(str(tmp.parent / final.name), str(final))
+        raise RenderError(msg) from None
+    except OSError as e:
+        raise CliFailure(f"{final}: cannot write: {e.strerror or e}") from None
+
+
+def check_exr_support(out: Path):
+    """Fail before rendering when no installed imageio plugin can write EXR."""
+    import tempfile
+
+    import numpy as np
+    from rasterizer import output
+    from rasterizer.errors import RenderError
+    with tempfile.TemporaryDirectory() as d:
+        try:
+            output.write_image(Path(d) / "probe.exr", np.zeros((1, 1, 3), np.float32))
+        except RenderError:
+            raise RenderError(f"{out}: cannot write EXR here: no imageio plugin with EXR support is "
+                              "installed (e.g. imageio's freeimage backend); write .npy for exact "
+                              "float output") from None
+
+
 def write_frame(staging: Staging, scene, frame, out: Path, aovs=()) -> dict:
     """Stage the colour image and the AOV files of one frame; -> {aov: {png, npy}}."""
     from rasterizer import output
     r = scene.render
-    output.write_image(staging.temp_for(out), frame.color, r.color_space, r.exposure)
+    _staged(staging, out, lambda t: output.write_image(t, frame.color, r.color_space, r.exposure))
     aov_out = {}
     for name in aovs:
         png, npy = aov_paths(out, name)
         arr = frame.aovs[name]
-        output.write_png8(staging.temp_for(png), output.visualise_aov(name, arr))
-        output.write_array(staging.temp_for(npy), arr)
+        _staged(staging, png, lambda t: output.write_png8(t, output.visualise_aov(name, arr)))
+        _staged(staging, npy, lambda t: output.write_array(t, arr))
         aov_out[name] = {"png": str(png), "npy": str(npy)}
     return aov_out
 
@@ -123,6 +153,8 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
     sc = load(scene, collect_overrides(overrides, width, height, samples), assets)
     out = Path(out if out is not None else sc.render.output)
     output.check_output_path(out)
+    if out.suffix.lower() == ".exr":
+        check_exr_support(out)
     R = rasterizer.Renderer(sc, aovs=aov)
     if explain and not as_json:
         click.echo("\n".join(_explain_before(R)))

@@ -186,6 +186,20 @@ def test_render_bad_input_one_line_no_output(tiny, args, code, needle):
     assert set(os.listdir(tiny.parent)) == before       # nothing written, no temp files
 
 
+def test_render_exr_without_a_plugin_fails_before_rendering(tiny, monkeypatch):
+    from cli import cmd_render
+    try:
+        cmd_render.check_exr_support(Path("probe.exr"))
+    except rasterizer.RenderError:
+        pass
+    else:
+        pytest.skip("an EXR-capable imageio plugin is installed")
+    monkeypatch.setattr(rasterizer.Renderer, "render", lambda *a, **k: pytest.fail("rendered"))
+    before = set(os.listdir(tiny.parent))
+    assert_one_line_error(run("render", tiny, "-o", "t.exr"), 1, "t.exr: cannot write EXR here")
+    assert set(os.listdir(tiny.parent)) == before
+
+
 def test_debug_shows_traceback(tiny):
     res = run("--debug", "render", tiny, "--set", "nonsense")
     assert res.exit_code == 2
