@@ -60,11 +60,13 @@ def _staged(staging: Staging, final: Path, write):
 def check_exr_support(out: Path):
     """Fail before rendering when no installed imageio plugin can write EXR."""
     import tempfile
+    import warnings
 
     import numpy as np
     from rasterizer import output
     from rasterizer.errors import RenderError
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d, warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # imageio's plugin probing warns on the way
         try:
             output.write_image(Path(d) / "probe.exr", np.zeros((1, 1, 3), np.float32))
         except RenderError:
