@@ -166,6 +166,16 @@ def _check_pos(name, value):
 
 # ----------------------------------------------------------------------------- primitives
 
+def _seam_trig(angle):
+    """sin, cos of a closed loop of angles whose last entry repeats the first (−π … π): the seam
+    copies are made bit-identical (sin(π) and sin(−π) differ in the last bits), so that vertices on
+    both sides of a UV seam weld by exact position and displacement cannot open a crack."""
+    s, c = np.sin(angle), np.cos(angle)
+    s[..., -1] = s[..., 0]
+    c[..., -1] = c[..., 0]
+    return s, c
+
+
 def uv_sphere(radius: float = 1.0, segments: int = 64, rings: int = 32) -> Mesh:
     """Latitude/longitude sphere centred at the origin.
 
@@ -185,7 +195,8 @@ def uv_sphere(radius: float = 1.0, segments: int = 64, rings: int = 32) -> Mesh:
     theta = np.pi * i / rings
     phi = 2.0 * np.pi * j / segments - np.pi
     st, ct = np.sin(theta), np.cos(theta)
-    n = np.stack(np.broadcast_arrays(st * np.sin(phi), ct, st * np.cos(phi)), axis=-1)
+    sp, cp = _seam_trig(phi)
+    n = np.stack(np.broadcast_arrays(st * sp, ct, st * cp), axis=-1)
     n[0] = (0.0, 1.0, 0.0)
     n[-1] = (0.0, -1.0, 0.0)
     u = np.broadcast_to(j / segments, (rings + 1, segments + 1)).copy()
@@ -308,9 +319,11 @@ def torus(major: float = 1.0, minor: float = 0.25, segments: int = 64, rings: in
     j = np.arange(segments + 1, dtype=np.float64)[None, :]
     phi = 2.0 * np.pi * j / segments - np.pi
     theta = 2.0 * np.pi * k / rings - np.pi
-    n = np.stack(np.broadcast_arrays(np.cos(theta) * np.sin(phi), np.sin(theta),
-                                     np.cos(theta) * np.cos(phi)), axis=-1)
-    centre = np.stack(np.broadcast_arrays(major * np.sin(phi), 0.0 * phi, major * np.cos(phi)), axis=-1)
+    sp, cp = _seam_trig(phi)
+    stt, ctt = _seam_trig(theta.T)
+    stt, ctt = stt.T, ctt.T
+    n = np.stack(np.broadcast_arrays(ctt * sp, stt, ctt * cp), axis=-1)
+    centre = np.stack(np.broadcast_arrays(major * sp, 0.0 * phi, major * cp), axis=-1)
     positions = (centre + minor * n).reshape(-1, 3)
     uvs = np.stack(np.broadcast_arrays(j / segments, k / rings), axis=-1).reshape(-1, 2)
     # rows k increase upward on the outer side, so flip the grid's "row below" convention
@@ -332,7 +345,7 @@ def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 64) -> Me
     h = height / 2.0
     j = np.arange(segments + 1, dtype=np.float64)
     phi = 2.0 * np.pi * j / segments - np.pi
-    sx, cz = np.sin(phi), np.cos(phi)
+    sx, cz = _seam_trig(phi)
     ring = np.stack([sx, np.zeros_like(sx), cz], axis=-1)
     pos = [ring * radius + (0, h, 0), ring * radius + (0, -h, 0)]
     nrm = [ring, ring]

@@ -32,9 +32,17 @@ class VisibilityBuffers:
         self.b1 = np.zeros(n, np.float32)
 
 
+COVERAGE = ("fixed8", "fixed4", "float")
+
+
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
-               tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None) -> Visibility:
-    """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility)."""
+               tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None,
+               coverage="fixed8") -> Visibility:
+    """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility).
+
+    coverage: fixed8 (int64, 8 sub-pixel bits, top-left rule: the exact default), fixed4 (4 bits)
+    or float (float32 edge functions without a tie rule) - the latter two only as accuracy knobs.
+    """
     clip = np.ascontiguousarray(clip, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
@@ -69,9 +77,13 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     bbox = np.empty((ne, 4), np.int32)
     zplane = np.empty((ne, 5), np.float64)
     estat = np.empty(ne, np.int8)
+    fverts = np.zeros((ne, 6), np.float32) if coverage == "float" else None
+    snap = 16 if coverage == "fixed4" else 1
     if nf:
         call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub, nsub,
-             off, width, height, cull_code, ortho, orig, edges, bbox, zplane, estat)
+             off, width, height, cull_code, ortho, snap, orig, edges, bbox, zplane, estat, fverts)
+    if fverts is not None:
+        edges[:] = 0   # the tile-reject test in binning is skipped (all edges pass)
     t3 = clock()
 
     # --- binning ------------------------------------------------------------------------
@@ -87,7 +99,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
     call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
-         height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters)
+         height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts)
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)

@@ -58,9 +58,25 @@ def _barycentric(clip, faces, f, sx, sy, width, height, out):
     return clamped
 
 
+@njit(cache=True, error_model="numpy")
+def _inside_float(fv, e, px, py):
+    inside = True
+    for k in range(3):
+        k2 = (k + 1) % 3
+        ax = fv[e, 2 * k]
+        ay = fv[e, 2 * k + 1]
+        bx = fv[e, 2 * k2]
+        by = fv[e, 2 * k2 + 1]
+        if (bx - ax) * (py - ay) - (by - ay) * (px - ax) < np.float32(0):
+            inside = False
+    return inside
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
 def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
-                 tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters):
+                 tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters, fverts):
+    """fverts is None for the exact int64 path; (E,6) float32 window coordinates select the
+    accuracy-ladder variant with float32 edge functions and no tie rule (cracks/double hits)."""
     S = offs.shape[0]
     for it in prange(order.shape[0]):
         t = order[it]
@@ -123,7 +139,12 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                         w0 = r0 + so[0, s]
                         w1 = r1 + so[1, s]
                         w2 = r2 + so[2, s]
-                        if (w0 | w1 | w2) >= 0:
+                        if fverts is None:
+                            inside = (w0 | w1 | w2) >= 0
+                        else:
+                            inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / 256.0),
+                                                   np.float32(y + offs[s, 1] / 256.0))
+                        if inside:
                             dx = np.float64(x * 256 + offs[s, 0] - X0) / 256.0
                             dy = np.float64(SYb + offs[s, 1] - Y0) / 256.0
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)

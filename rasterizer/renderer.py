@@ -293,7 +293,9 @@ class Renderer:
             self._color = np.empty(W * H * S * 3, F32)
             self._image = np.empty(W * H * 3, F32) if S > 1 else None
         vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
-                                  buffers=self._vis_buffers, stats=stats, timings=timings)
+                                  tile_size=getattr(r, "tile_size", pipeline.DEFAULT_TILE),
+                                  buffers=self._vis_buffers, stats=stats, timings=timings,
+                                  coverage=getattr(r, "coverage", "fixed8"))
         tri = self._vis_buffers.tri_id
         b0 = self._vis_buffers.b0
         b1 = self._vis_buffers.b1

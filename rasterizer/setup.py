@@ -139,8 +139,61 @@ def entry_offsets(status, slot, nsub):
 
 
 @njit(cache=True, error_model="numpy")
-def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
-    # v: (3,4) float64 clip coordinates of this (sub)triangle
+def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
+    # accuracy-ladder variant: float32 window coordinates, float edge functions, no tie rule
+    xs = np.empty(3, np.float32)
+    ys = np.empty(3, np.float32)
+    K = np.empty(3)
+    for k in range(3):
+        iw = v[k, 3]
+        if not (iw > 0.0):
+            estat[e] = E_ZERO_AREA
+            return
+        xs[k] = np.float32((v[k, 0] / iw * 0.5 + 0.5) * width)
+        ys[k] = np.float32((0.5 - v[k, 1] / iw * 0.5) * height)
+        K[k] = v[k, 2] / iw if ortho else -1.0 / iw
+    area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
+    if area == 0:
+        estat[e] = E_ZERO_AREA
+        return
+    if (cull == 1 and area > 0) or (cull == 2 and area < 0):
+        estat[e] = E_CULLED
+        return
+    if area < 0:
+        xs[1], xs[2] = xs[2], xs[1]
+        ys[1], ys[2] = ys[2], ys[1]
+        K[1], K[2] = K[2], K[1]
+    xmin = max(np.int64(np.floor(min(xs[0], min(xs[1], xs[2])))), 0)
+    ymin = max(np.int64(np.floor(min(ys[0], min(ys[1], ys[2])))), 0)
+    xmax = min(np.int64(np.floor(max(xs[0], max(xs[1], xs[2])))), width - 1)
+    ymax = min(np.int64(np.floor(max(ys[0], max(ys[1], ys[2])))), height - 1)
+    if xmin > xmax or ymin > ymax:
+        estat[e] = E_OFFSCREEN
+        return
+    x1 = np.float64(xs[1]) - xs[0]
+    y1 = np.float64(ys[1]) - ys[0]
+    x2 = np.float64(xs[2]) - xs[0]
+    y2 = np.float64(ys[2]) - ys[0]
+    A2 = x1 * y2 - x2 * y1
+    zplane[e, 0] = K[0]
+    zplane[e, 1] = ((K[1] - K[0]) * y2 - (K[2] - K[0]) * y1) / A2
+    zplane[e, 2] = ((K[2] - K[0]) * x1 - (K[1] - K[0]) * x2) / A2
+    zplane[e, 3] = np.float64(xs[0]) * 256.0
+    zplane[e, 4] = np.float64(ys[0]) * 256.0
+    for k in range(3):
+        fverts[e, 2 * k] = xs[k]
+        fverts[e, 2 * k + 1] = ys[k]
+    bbox[e, 0] = xmin
+    bbox[e, 1] = ymin
+    bbox[e, 2] = xmax
+    bbox[e, 3] = ymax
+    estat[e] = E_OK
+
+
+@njit(cache=True, error_model="numpy")
+def _setup_one(v, e, width, height, cull, ortho, snap, edges, bbox, zplane, estat):
+    # v: (3,4) float64 clip coordinates of this (sub)triangle; snap: 1 (8 sub-pixel bits) or 16
+    # (4 bits, accuracy ladder): positions are rounded to multiples of `snap` 1/256-px units
     X = np.empty(3, np.int64)
     Y = np.empty(3, np.int64)
     K = np.empty(3)
@@ -152,8 +205,12 @@ def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
             return
         xw = (v[k, 0] / iw * 0.5 + 0.5) * width
         yw = (0.5 - v[k, 1] / iw * 0.5) * height
-        X[k] = np.int64(np.rint(xw * 256.0))
-        Y[k] = np.int64(np.rint(yw * 256.0))
+        if snap == 1:
+            X[k] = np.int64(np.rint(xw * 256.0))
+            Y[k] = np.int64(np.rint(yw * 256.0))
+        else:
+            X[k] = np.int64(np.rint(xw * 256.0 / snap)) * snap
+            Y[k] = np.int64(np.rint(yw * 256.0 / snap)) * snap
         if ortho:
             K[k] = v[k, 2] / iw
         else:
@@ -214,10 +271,11 @@ def _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cull, ortho,
-                    orig, edges, bbox, zplane, estat):
+                    snap, orig, edges, bbox, zplane, estat, fverts):
     """Fill entry arrays (orig index, edges (E,9) int64, bbox (E,4) int32, zplane (E,5), estat).
 
-    `sub` is None when no triangle needed clipping (the clipping branch is then compiled out).
+    `sub` is None when no triangle needed clipping (the clipping branch is then compiled out);
+    `fverts` is None except for the float32 coverage variant (accuracy ladder).
     """
     for f in prange(status.shape[0]):
         e = off[f]
@@ -228,10 +286,18 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
                 for c in range(4):
                     v[k, c] = np.float64(clip[faces[f, k], c])
             orig[e] = f
-            _setup_one(v, e, width, height, cull, ortho, edges, bbox, zplane, estat)
+            if fverts is None:
+                _setup_one(v, e, width, height, cull, ortho, snap, edges, bbox, zplane, estat)
+            else:
+                _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts)
         elif s == ST_CLIP:
             if sub is not None:
                 j = slot[f]
                 for t in range(nsub[j]):
                     orig[e + t] = f
-                    _setup_one(sub[j, t], e + t, width, height, cull, ortho, edges, bbox, zplane, estat)
+                    if fverts is None:
+                        _setup_one(sub[j, t], e + t, width, height, cull, ortho, snap, edges,
+                                   bbox, zplane, estat)
+                    else:
+                        _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
+                                     estat, fverts)
