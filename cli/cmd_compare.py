@@ -119,7 +119,8 @@ def fmt_metrics(m) -> str:
               help="Per-pixel error (max over channels, values in [0, 1]) that counts as changed.")
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON.")
 def compare(a, b, diff_path, max_rmse, min_psnr, max_pixels, threshold, as_json):
-    """Compare images A and B (PNG/JPEG/TIFF/EXR, 8-bit read as [0, 1], or .npy arrays).
+    """Compare images A and B: PNG/JPEG/TIFF or anything imageio reads (8/16-bit scaled to
+    [0, 1]), or .npy arrays (values as stored).
 
     Exit status 0 when within the limits, 1 outside, 2 on bad input. Without any of --max-rmse,
     --min-psnr, --max-pixels, every pixel must be within --threshold.
