@@ -127,6 +127,34 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
             y0 = max(np.int64(bbox[e, 1]), py0)
             x1 = min(np.int64(bbox[e, 2]), px1 - 1)
             y1 = min(np.int64(bbox[e, 3]), py1 - 1)
+            if S == 1 and fverts is None:
+                # one sample per pixel: the covered part of a row is one span (convexity), so the
+                # walk stops at the first outside pixel after the span
+                ox = offs[0, 0]
+                oy = offs[0, 1]
+                for y in range(y0, y1 + 1):
+                    SY = y * 256 + oy
+                    SX = x0 * 256 + ox
+                    r0 = A0 * SX + B0 * SY + C0
+                    r1 = A1 * SX + B1 * SY + C1
+                    r2 = A2 * SX + B2 * SY + C2
+                    lp = (y - py0) * tw - px0
+                    dy = np.float64(SY - Y0) / 256.0
+                    entered = False
+                    for x in range(x0, x1 + 1):
+                        if (r0 | r1 | r2) >= 0:
+                            entered = True
+                            dx = np.float64(x * 256 + ox - X0) / 256.0
+                            z = np.float32(k0 + dzdx * dx + dzdy * dy)
+                            if z < zt[lp + x]:
+                                zt[lp + x] = z
+                                et[lp + x] = e + 1
+                        elif entered:
+                            break
+                        r0 += A0 * 256
+                        r1 += A1 * 256
+                        r2 += A2 * 256
+                continue
             for y in range(y0, y1 + 1):
                 SYb = y * 256
                 r0 = A0 * (x0 * 256) + B0 * SYb + C0
