@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .common import CliFailure, check_writable_file, echo_json
+from .common import CliFailure, check_writable_file, echo_json, write_one
 
 # heat-map colour ramp: black -> blue -> magenta -> orange -> yellow -> white
 _RAMP_T = np.array([0.0, 0.2, 0.45, 0.7, 0.9, 1.0])
@@ -132,7 +132,8 @@ def compare(a, b, diff_path, max_rmse, min_psnr, max_pixels, threshold, as_json)
     why = verdict(m, max_rmse, min_psnr, max_pixels)
     if diff_path is not None:
         from rasterizer.output import write_png8
-        write_png8(diff_path, heat_map(ia, ib, threshold))
+        heat = heat_map(ia, ib, threshold)
+        write_one(diff_path, lambda t: write_png8(t, heat))
     if as_json:
         echo_json({"a": str(a), "b": str(b), **m, "identical": m["max_abs"] == 0.0,
                    "ok": not why, "failures": why,

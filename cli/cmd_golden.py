@@ -9,7 +9,7 @@ import click
 
 from .cmd_compare import fmt_metrics, heat_map, load_image, metrics, verdict
 from .common import (CliFailure, echo_json, find_scenes, is_missing_asset, load, maybe_compile_note,
-                     progress, scene_options)
+                     progress, scene_options, write_one)
 
 GOLDEN_WIDTH = 160
 
@@ -90,7 +90,7 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
                 continue
             res.update(width=gw, height=gh, samples=sc.render.samples)
             if action == "update":
-                output.write_png8(gpath, img8)
+                write_one(gpath, lambda t: output.write_png8(t, img8))
                 res["status"] = "updated"
                 continue
             if not gpath.is_file():
@@ -145,9 +145,10 @@ def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
     ddir.mkdir(parents=True, exist_ok=True)
     stem = name[:-4]
     actual = ddir / f"{stem}.actual.png"
-    write_png8(actual, img8)
+    write_one(actual, lambda t: write_png8(t, img8))
     res["actual"] = str(actual)
     if pair is not None:
         diff = ddir / f"{stem}.diff.png"
-        write_png8(diff, heat_map(pair[0], pair[1], threshold))
+        heat = heat_map(pair[0], pair[1], threshold)
+        write_one(diff, lambda t: write_png8(t, heat))
         res["diff"] = str(diff)

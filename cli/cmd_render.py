@@ -13,7 +13,7 @@ import click
 from .common import (IMAGE_OUTPUTS, CliFailure, Staging, check_writable_file, collect_overrides,
                      echo_json, find_scenes, is_missing_asset, is_tty, load, maybe_compile_note,
                      note, parse_aovs, progress, scene_label, scene_options, shipped_scenes_dir,
-                     size_options, stdout_console)
+                     size_options, stdout_console, write_one)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -229,7 +229,8 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
                 output.check_output_path(out)
                 maybe_compile_note()
                 frame = rasterizer.Renderer(sc).render(threads=threads)
-                output.write_image(out, frame.color, sc.render.color_space, sc.render.exposure)
+                write_one(out, lambda t: output.write_image(t, frame.color, sc.render.color_space,
+                                                            sc.render.exposure))
                 st = frame.stats
                 res.update(ok=True, output=str(out), width=sc.render.width, height=sc.render.height,
                            samples=sc.render.samples, triangles=st.get("triangles_in", 0),

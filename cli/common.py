@@ -185,6 +185,21 @@ def echo_json(obj):
 
 # ----------------------------------------------------------------------------- staged writes
 
+def _usual_mode(tmp: Path, final: Path):
+    """mkstemp files are 0600; give the result the mode a plain open() would (the existing file's
+    mode when replacing one, else 0666 minus the umask)."""
+    try:
+        mode = final.stat().st_mode & 0o777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        mode = 0o666 & ~mask
+    try:
+        os.chmod(tmp, mode)
+    except OSError:
+        pass
+
+
 @dataclass
 class Staging:
     """Write several outputs to temporary files next to their targets, then rename them all at
@@ -201,6 +216,7 @@ class Staging:
 
     def commit(self):
         for tmp, final in self.pending:
+            _usual_mode(tmp, final)
             os.replace(tmp, final)
         self.pending.clear()
 
@@ -221,6 +237,13 @@ class Staging:
         else:
             self.rollback()
         return False
+
+
+def write_one(final, write):
+    """write(tmp_path) into a staged temp file, then rename it over `final` (usual file mode)."""
+    with Staging() as st:
+        write(st.temp_for(final))
+    return Path(final)
 
 
 def check_writable_file(path, allowed) -> Path:

@@ -109,6 +109,16 @@ def test_render_tiny_scene(tiny):
         assert s in line
 
 
+def test_render_output_gets_the_usual_file_mode(tiny):
+    mask = os.umask(0o022)
+    try:
+        assert run("render", tiny, "-o", "m.png", "--aov", "depth", "-q").exit_code == 0
+    finally:
+        os.umask(mask)
+    for f in ("m.png", "m.depth.png", "m.depth.npy"):
+        assert (tiny.parent / f).stat().st_mode & 0o777 == 0o644, f
+
+
 def test_render_default_output_comes_from_the_scene(tiny):
     res = run("render", tiny, "-q")
     assert res.exit_code == 0, res.stderr
