@@ -1,0 +1,116 @@
+"""Simulate only the effects a scene calls for: the effect set drives which stages and kernels run.
+
+The specialisation checks run in a fresh interpreter, where the dispatchers' compiled signatures
+show exactly which kernel variants a render needed.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import rasterizer
+from rasterizer import effects
+
+ROOT = Path(__file__).resolve().parent.parent
+
+_PROBE = r"""
+import json, sys
+import rasterizer
+from rasterizer import shade, interpolate
+scene = rasterizer.load_scene(json.loads(sys.argv[1]))
+frame = rasterizer.render(scene)
+sigs = {name: [[str(t) for t in s] for s in getattr(mod, name).signatures]
+        for mod, names in ((shade, ["shade_normal", "shade_unlit", "shade_blinn_phong",
+                                    "apply_normal_map", "apply_bump", "sample_batch"]),
+                           (interpolate, ["interpolate", "uv_derivatives"]))
+        for name in names}
+print(json.dumps({"sigs": sigs, "modules": sorted(m for m in sys.modules if m.startswith("rasterizer")),
+                  "stages": frame.stats["effects"]["stages"], "kernels": frame.stats["kernels"]}))
+"""
+
+
+def _probe(scene: dict) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(scene)], capture_output=True,
+                         text=True, env=env, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _scene(material, samples=1, lights=None):
+    return {"render": {"width": 48, "height": 32, "samples": samples},
+            "camera": {"eye": [0, 0, 4]},
+            "lights": lights or {"ambient": 0.1, "points": [{"position": [2, 2, 4], "intensity": 20}]},
+            "objects": [{"primitive": {"type": "uv_sphere", "segments": 16, "rings": 8},
+                         "material": material}]}
+
+
+def test_normal_shader_compiles_no_texture_tangent_or_tessellation_code():
+    r = _probe(_scene({"shader": "normal"}))
+    sigs = r["sigs"]
+    assert sigs["shade_normal"], "the normal shader must have run"
+    for k in ("shade_unlit", "shade_blinn_phong", "apply_normal_map", "apply_bump", "sample_batch",
+              "uv_derivatives"):
+        assert sigs[k] == [], f"{k} was compiled for a normal-shaded scene"
+    # interpolation was specialised with every optional attribute but the normal absent (None)
+    (sig,) = sigs["interpolate"]
+    assert sig.count("none") == 6          # affine_w, pos, uv, col, tan, uvlen
+    assert "rasterizer.tangents" not in r["modules"]
+    assert "rasterizer.tessellate" not in r["modules"]
+    assert not any("texture" in s or "tangent" in s or "resolve" in s for s in r["stages"])
+
+
+def test_untextured_blinn_phong_has_no_texture_branch_in_its_variant():
+    r = _probe(_scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2]}))
+    (args,) = r["sigs"]["shade_blinn_phong"]
+    # texture data, uv and uv derivatives are typed None: the sampling code is pruned
+    assert args[5] == "none" and args[7] == "none" and args[8] == "none"
+    assert r["sigs"]["uv_derivatives"] == []
+
+
+def test_stages_follow_the_effect_set():
+    base = rasterizer.load_scene(_scene({"shader": "blinn_phong"}))
+    aa = rasterizer.load_scene(_scene({"shader": "blinn_phong"}, samples=4))
+    tex = rasterizer.load_scene(_scene({"shader": "blinn_phong",
+                                        "color": {"type": "checker", "size": 16, "filter": "trilinear"}}))
+    f_base = rasterizer.render(base)
+    f_aa = rasterizer.render(aa)
+    f_tex = rasterizer.render(tex)
+    assert "resolve" not in f_base.stats["stages_run"] and "resolve" in f_aa.stats["stages_run"]
+    assert not any(s.startswith("texture") for s in f_base.stats["effects"]["stages"])
+    assert any(s.startswith("texture[") and "mipmaps" in s for s in f_tex.stats["effects"]["stages"])
+    assert f_base.stats["clip_pass_ran"] is False and "clip" not in f_base.stats["stages_run"]
+    # specular off (ks = 0) removes the specular term from the variant: ks is passed as None
+    nospec = rasterizer.load_scene(_scene({"shader": "blinn_phong", "ks": 0}))
+    eff = effects.derive(nospec)
+    assert eff.materials[0].specular is False
+    assert effects.derive(base).materials[0].specular is True
+
+
+def test_no_lights_no_specular_and_lights_counted():
+    dark = rasterizer.load_scene(_scene({"shader": "blinn_phong"}, lights={"ambient": 1.0}))
+    eff = effects.derive(dark)
+    assert eff.lights == 0 and eff.materials[0].specular is False
+    two = rasterizer.load_scene(_scene({"shader": "blinn_phong"}, lights={
+        "points": [{"position": [1, 1, 1]}, {"position": [-1, 1, 1]}]}))
+    assert effects.derive(two).lights == 2
+
+
+def test_clip_pass_runs_only_when_a_triangle_crosses_the_near_plane():
+    s = _scene({"shader": "normal"})
+    s["camera"] = {"eye": [0, 0, 0.5], "near": 0.1}       # inside the unit sphere: crosses near
+    frame = rasterizer.render(rasterizer.load_scene(s))
+    assert frame.stats["clip_pass_ran"] is True and frame.stats["triangles_clipped"] > 0
+    assert "clip" in frame.stats["stages_run"]
+
+
+@pytest.mark.parametrize("aov", ["depth", "normal", "triangle_id"])
+def test_aov_buffers_only_when_requested(aov):
+    scene = rasterizer.load_scene(_scene({"shader": "normal"}))
+    plain = rasterizer.render(scene)
+    assert plain.aovs == {} and "aov" not in plain.stats["stages_run"]
+    frame = rasterizer.render(scene, aovs=(aov,))
+    assert set(frame.aovs) == {aov} and "aov" in frame.stats["stages_run"]
