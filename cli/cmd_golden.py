@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .cmd_compare import fmt_metrics, heat_map, load_image, metrics, verdict
+from .cmd_compare import heat_map, load_image, metrics, verdict
 from .common import (CliFailure, echo_json, find_scenes, is_missing_asset, load, maybe_compile_note,
                      progress, scene_options, write_one)
 
