@@ -59,8 +59,8 @@ def used_variants():
 def jit_times(keys=None):
     """(compile seconds, cache-load seconds) over the given variant keys (default: all seen)."""
     keys = _seen.keys() if keys is None else keys
-    comp = sum(_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "compiled")
-    load = sum(_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "cache")
+    comp = sum((_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "compiled"), 0.0)
+    load = sum((_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "cache"), 0.0)
     return comp, load
 
 

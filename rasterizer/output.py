@@ -49,6 +49,9 @@ def _atomic(path: Path, write):
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)       # mkstemp makes 0600; outputs get the usual mode
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -75,8 +78,8 @@ def write_image(path, color, color_space="srgb", exposure=0.0):
         except RenderError:
             raise
         except Exception as e:  # no EXR-capable plugin installed
-            raise RenderError(f"{p}: cannot write EXR here ({type(e).__name__}: {e}); "
-                              "install imageio's freeimage/OpenEXR support or use .npy") from None
+            raise RenderError(f"{p}: cannot write EXR here ({type(e).__name__}); install an "
+                              "imageio EXR plugin (e.g. imageio[freeimage]) or use .npy") from None
         return p
     data = encode8(color, color_space, exposure)
     _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))

@@ -340,9 +340,14 @@ class Renderer:
                      self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
             tb = clock()
             t_interp += tb - ta
-            if plan.normal_map is not None or plan.bump is not None:
-                self._surface_detail(plan, sub, out_pos, out_nrm, out_uv, out_tan, out_uvl, duv)
-            self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
+            if getattr(r, "precision", "float32") == "float64" and eff.shader != "depth":
+                from .reference_shade import shade_samples
+                rgb = shade_samples(self, plan, sub, clip, eye)
+                self._color.reshape(-1, 3)[sub] = rgb.astype(F32)
+            else:
+                if plan.normal_map is not None or plan.bump is not None:
+                    self._surface_detail(plan, sub, out_pos, out_nrm, out_uv, out_tan, out_uvl, duv)
+                self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
             t_shade += clock() - tb
         timings["interpolate"] = t_interp
         timings["shade"] = t_shade

@@ -1,0 +1,189 @@
+"""Float64 NumPy shading: the slow, obviously-correct twin of interpolate.py + shade.py.
+
+It recomputes every visible sample from scratch in float64 (perspective-correct barycentrics from
+the original clip-space triangle, attributes, uv derivatives, normal/bump maps, Blinn-Phong with
+`textures.sample_reference`). The renderer uses it for `render.precision: float64` (the accuracy
+reference of the shading-arithmetic knob) and the tests use it as the oracle of the fast kernels.
+"""
+import numpy as np
+
+from .samples import sample_offsets
+from .textures import sample_reference
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 1e-300)
+
+
+def _duff(n):
+    """Orthonormal tangent around unit n (Duff et al. 2017)."""
+    s = np.where(n[:, 2] >= 0, 1.0, -1.0)
+    a = -1.0 / (s + n[:, 2])
+    b = n[:, 0] * n[:, 1] * a
+    return np.stack([1 + s * n[:, 0] ** 2 * a, s * b, -s * n[:, 0]], axis=1)
+
+
+def barycentrics(clip, faces, tri, sx, sy, width, height):
+    """(n,3) float64 perspective-correct weights of the original triangles at window (sx, sy)."""
+    px = 2.0 * sx / width - 1.0
+    py = 1.0 - 2.0 * sy / height
+    c = clip.astype(np.float64)[faces[tri]]                 # (n, 3, 4)
+    u = c[:, :, 0] - px[:, None] * c[:, :, 3]
+    v = c[:, :, 1] - py[:, None] * c[:, :, 3]
+    a = np.stack([u[:, 1] * v[:, 2] - v[:, 1] * u[:, 2],
+                  u[:, 2] * v[:, 0] - v[:, 2] * u[:, 0],
+                  u[:, 0] * v[:, 1] - v[:, 0] * u[:, 1]], axis=1)
+    s = a.sum(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b = np.where(np.isfinite(s) & (s != 0), a / s, 1.0 / 3.0)
+    b = np.clip(b, 0.0, 1.0)
+    return b / b.sum(axis=1, keepdims=True), c, px, py, u, v, s
+
+
+def shade_samples(r, plan, idx, clip, eye):
+    """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan` of Renderer r."""
+    sc = r.scene.render
+    W, H, S = sc.width, sc.height, sc.samples
+    offs = sample_offsets(S)
+    vis = r._vis_buffers
+    s = idx % S
+    p = idx // S
+    sx = ((p % W) * 256 + offs[s, 0]) / 256.0
+    sy = ((p // W) * 256 + offs[s, 1]) / 256.0
+    tri = vis.tri_id[idx].astype(np.int64) - 1
+    b, c, px, py, uu, vv, ssum = barycentrics(clip, r.faces, tri, sx, sy, W, H)
+    if sc.interpolation == "affine":
+        a = b * c[:, :, 3]
+        ok = (a >= 0).all(axis=1) & (a.sum(axis=1) > 0)
+        b = np.where(ok[:, None], a / np.where(ok, a.sum(axis=1), 1.0)[:, None], b)
+    fv = r.faces[tri]
+
+    def lerp(attr):
+        return np.einsum("nk,nkc->nc", b, attr.astype(np.float64)[fv])
+
+    eff = plan.eff
+    mat = plan.mat
+    a = eff.attributes
+    n = t = None
+    if "normal" in a:
+        n = lerp(r.normals)
+        zero = (n ** 2).sum(axis=1) < 1e-12
+        n[zero] = r.face_normals[tri[zero]]
+    uv = lerp(r.uvs) if "uv" in a else None
+    pos = lerp(r.positions) if "position" in a else None
+    duv = None
+    if eff.mipmaps:
+        # d/dpx of a_i: -w_j v_k + v_j w_k ; d/dpy: -u_j w_k + w_j u_k  (cyclic i, j, k)
+        w = c[:, :, 3]
+        j, k = [1, 2, 0], [2, 0, 1]
+        dax = -w[:, j] * vv[:, k] + vv[:, j] * w[:, k]
+        day = -uu[:, j] * w[:, k] + w[:, j] * uu[:, k]
+        bb = np.stack([uu[:, 1] * vv[:, 2] - vv[:, 1] * uu[:, 2], uu[:, 2] * vv[:, 0] - vv[:, 2] * uu[:, 0],
+                       uu[:, 0] * vv[:, 1] - vv[:, 0] * uu[:, 1]], axis=1) / ssum
+        dbx = (dax - bb * dax.sum(axis=1, keepdims=True)) / ssum * (2.0 / W)
+        dby = (day - bb * day.sum(axis=1, keepdims=True)) / ssum * (-2.0 / H)
+        tuv = r.uvs.astype(np.float64)[fv]
+        duv = (np.einsum("nk,nkc->nc", dbx, tuv), np.einsum("nk,nkc->nc", dby, tuv))
+
+    def lod_of(tex_img):
+        if duv is None:
+            return None
+        h, w_ = tex_img.shape[:2]
+        ax = duv[0] * (w_, h)
+        ay = duv[1] * (w_, h)
+        rho2 = np.maximum((ax ** 2).sum(axis=1), (ay ** 2).sum(axis=1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lod = np.where(rho2 > 0, 0.5 * np.log2(rho2), 0.0)
+        return np.where(np.isfinite(lod), lod, 0.0)
+
+    if "tangent" in a:
+        t4 = lerp(r.tangents)
+        t = t4[:, :3]
+        hand = np.where(r.tangents[fv[:, 0], 3] >= 0, 1.0, -1.0)[:, None]
+
+    def frame(n):
+        nu = _unit(n)
+        tt = t - nu * (nu * t).sum(axis=1, keepdims=True) if plan.per_pixel else t.copy()
+        bad = (tt ** 2).sum(axis=1) <= 1e-12
+        tt[bad] = _duff(nu[bad]) if bad.any() else tt[bad]
+        tt = _unit(tt)
+        return nu, tt, hand * np.cross(nu, tt)
+
+    nm = getattr(mat, "normal_map", None)
+    if eff.normal_map:
+        tex = nm.texture
+        src = tex.mips() if tex.filter == "trilinear" else tex.image()
+        rgb = sample_reference(src, uv[:, 0], uv[:, 1], tex.filter, tex.wrap,
+                               lod_of(tex.image()))[:, :3]
+        m = 2 * rgb - 1
+        if nm.flip_green:
+            m[:, 1] = -m[:, 1]
+        if nm.space == "object":
+            nmat = r.obj_nmat.astype(np.float64)[r.tri_obj[tri]]
+            o = np.einsum("nij,nj->ni", nmat, m)
+            ok = (o ** 2).sum(axis=1) > 1e-30
+            n[ok] = _unit(o[ok])
+        else:
+            m[:, :2] *= nm.strength
+            ident = (m[:, 0] == 0) & (m[:, 1] == 0) & (m[:, 2] > 0)
+            nu, tt, bt = frame(n)
+            pn = m[:, :1] * tt + m[:, 1:2] * bt + m[:, 2:3] * nu
+            ok = ~ident & ((pn ** 2).sum(axis=1) > 1e-30)
+            n[ok] = _unit(pn[ok])
+    if plan.bump is not None:
+        from .renderer import height_image
+        btex, c1, c2, scaled, disp, mid = plan.bump
+        src = getattr(mat, "bump", None) or mat.displacement
+        himg = height_image(src.texture)
+        hh, hw = himg.shape
+        wrap = src.texture.wrap
+
+        def hgt(du, dv):
+            return sample_reference(himg, uv[:, 0] + du, uv[:, 1] + dv, "bilinear", wrap)[..., 0]
+        h0, hu, hv = hgt(0, 0), hgt(1.0 / hw, 0), hgt(0, 1.0 / hh)
+        cu = np.full(len(idx), float(c1))
+        cv = np.full(len(idx), float(c2))
+        if scaled:
+            ul = lerp(r.uvlen)
+            cu = np.where(ul[:, 0] > 1e-30, c1 / np.where(ul[:, 0] > 1e-30, ul[:, 0], 1), 0.0)
+            cv = np.where(ul[:, 1] > 1e-30, c2 / np.where(ul[:, 1] > 1e-30, ul[:, 1], 1), 0.0)
+        dpdu = cu * (hu - h0)
+        dpdv = cv * (hv - h0)
+        nu, tt, bt = frame(n)
+        if disp is not None and pos is not None:
+            pos = pos + (float(disp) * (h0 - float(mid)))[:, None] * nu
+        pn = -dpdu[:, None] * tt - dpdv[:, None] * bt + nu
+        flat = (dpdu == 0) & (dpdv == 0)
+        n = np.where(flat[:, None], n, _unit(pn))
+
+    if eff.shader == "normal":
+        return (_unit(n) + 1.0) * 0.5
+    kd = np.broadcast_to(mat.color.astype(np.float64), (len(idx), 3)).copy()
+    if eff.color_source == "vertex":
+        kd = lerp(r.colors)
+    if eff.texture:
+        tex = mat.texture
+        src = tex.mips() if tex.filter == "trilinear" else tex.image()
+        rgb = sample_reference(src, uv[:, 0], uv[:, 1], tex.filter, tex.wrap, lod_of(tex.image()))
+        rgb = np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
+        kd = kd * rgb
+    if eff.shader == "color":
+        return kd
+    n = _unit(n)
+    v = _unit(np.asarray(eye, np.float64) - pos)
+    out = np.broadcast_to(mat.ka * r.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
+    for light in r.scene.lights.points:
+        lvec = light.position - pos
+        r2 = (lvec ** 2).sum(axis=1)
+        lit = r2 > 1e-30
+        l = _unit(lvec)
+        att = np.where(lit, 1.0 / np.where(lit, r2, 1.0), 0.0)[:, None]
+        intensity = np.minimum(light.intensity[None, :] * att, 1e30)
+        ndl = np.maximum(0.0, (n * l).sum(axis=1))[:, None]
+        out = out + kd * intensity * ndl
+        if eff.specular:
+            h = _unit(l + v)
+            ndh = np.maximum(0.0, (n * h).sum(axis=1))
+            out = out + mat.ks * intensity * (ndh ** mat.shininess)[:, None]
+    return np.minimum(out, 1e37)
