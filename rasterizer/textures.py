@@ -20,13 +20,13 @@ from .errors import RenderError
 
 __all__ = [
     "FILTERS", "WRAPS", "TEXTURE_TYPES", "srgb_to_linear", "linear_to_srgb", "load_image", "to_rgb",
-    "checker", "grid", "noise_height", "noise", "build_mips", "mip_sizes", "sample_reference",
-    "Texture",
+    "checker", "grid", "noise_height", "noise", "bricks_normal", "waves", "luminance", "build_mips",
+    "mip_sizes", "sample_reference", "Texture",
 ]
 
 FILTERS = ("nearest", "bilinear", "trilinear")
 WRAPS = ("repeat", "clamp", "mirror")
-TEXTURE_TYPES = ("image", "checker", "grid", "noise")
+TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
 
 
 # ----------------------------------------------------------------------------- transfer functions
@@ -217,7 +217,63 @@ def noise(size=512, scale=8, colors=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), seed=0, 
     return np.ascontiguousarray(a + (b - a) * t, dtype=np.float32)
 
 
-PROCEDURAL = {"checker": checker, "grid": grid, "noise": noise}
+def bricks_normal(size=512, scale=4, mortar=0.08) -> np.ndarray:
+    """Tangent-space normal map of a running-bond brick wall, (H, W, 3) float32, ENCODED as
+    rgb = n·0.5 + 0.5 (like a normal-map image; linear data, never sRGB).
+
+    Tangent space: x = +u (right), y = +v (up in the image), z = out of the surface (OpenGL-style
+    green; a DirectX-style consumer sets flip_green).  Lengths are in units of the brick height:
+    `scale` bricks (2 units wide, 1 tall) across u, 2·scale rows across v, odd rows shifted by half a
+    brick (so an integer scale tiles under wrap=repeat).  With d = (distance of the texel centre to
+    the nearest brick edge) − mortar/2: d < 0 is the mortar groove floor and d >= mortar the brick
+    face, both n = (0, 0, 1); in the bevel 0 <= d < mortar the normal leans 45° away from the brick,
+    towards its nearest edge (left edge → (−1, 0, 1)/√2, top edge → (0, 1, 1)/√2, ...).
+    """
+    w, h = _size(size)
+    if not mortar > 0:
+        raise ValueError(f"mortar must be > 0, got {mortar!r}")
+    u, v = _texel_uv(w, h)
+    y = np.broadcast_to(v * (2.0 * scale), (h, w))
+    row = np.floor(y)
+    fy = y - row
+    fx = np.mod(u * (2.0 * scale) + np.mod(row, 2.0), 2.0)
+    dist = np.stack([fx, 2.0 - fx, fy, 1.0 - fy])           # left, right, bottom, top edge
+    lean = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
+    nearest = np.argmin(dist, axis=0)
+    d = np.min(dist, axis=0) - 0.5 * mortar
+    bevel = (d >= 0) & (d < mortar)
+    n = np.zeros((h, w, 3))
+    n[:, :, 2] = 1.0
+    n[:, :, :2] = np.where(bevel[:, :, None], lean[nearest], 0.0)
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    return np.ascontiguousarray(n * 0.5 + 0.5, dtype=np.float32)
+
+
+def waves(size=512, scale=8, axis="u") -> np.ndarray:
+    """Height field h = 0.5 + 0.5·sin(2π·scale·t) at texel centres, t = u (axis "u": ridges run
+    along v) or t = v (axis "v"); (H, W, 1) float32 in [0, 1]; an integer scale tiles."""
+    w, h = _size(size)
+    if axis not in ("u", "v"):
+        raise ValueError(f"axis must be 'u' or 'v', got {axis!r}")
+    u, v = _texel_uv(w, h)
+    t = np.broadcast_to(u if axis == "u" else v, (h, w))
+    return np.ascontiguousarray((0.5 + 0.5 * np.sin(2.0 * np.pi * scale * t))[:, :, None], dtype=np.float32)
+
+
+def luminance(img) -> np.ndarray:
+    """Height from a texture image: (H, W[, C]) -> (H, W) float32.  One channel is taken as is;
+    RGB(A) gives the Rec. 709 luminance 0.2126·R + 0.7152·G + 0.0722·B of the (linear) values."""
+    img = np.asarray(img)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    if img.shape[2] < 3:
+        return np.ascontiguousarray(img[:, :, 0], dtype=np.float32)
+    rgb = img[:, :, :3].astype(np.float64)
+    return np.ascontiguousarray(rgb @ np.array([0.2126, 0.7152, 0.0722]), dtype=np.float32)
+
+
+PROCEDURAL = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal,
+              "waves": waves}
 
 
 # ----------------------------------------------------------------------------- mip maps
@@ -392,7 +448,8 @@ class Texture:
     """A named texture.  `image()` loads/generates once and caches; `mips()` caches the chain.
 
     type 'image' reads `path` (RenderError if it is missing/corrupt at that time); procedural types
-    call checker/grid/noise with `params` (size, scale, colors, and line_width / seed, octaves).
+    call checker/grid/noise/bricks_normal/waves with `params` (size, scale, and colors, line_width /
+    seed, octaves / mortar / axis).
     """
     name: str
     type: str = "image"
