@@ -26,9 +26,11 @@ from .meshes import PRIMITIVES, Mesh, load_mesh, make_primitive
 from .textures import FILTERS, TEXTURE_TYPES, WRAPS, Texture
 
 __all__ = [
-    "RenderSettings", "Camera", "PointLight", "Lights", "Texture", "Material", "SceneObject", "Scene",
+    "RenderSettings", "Camera", "PointLight", "Lights", "Texture", "NormalMap", "Bump", "Displacement",
+    "Material", "SceneObject", "Scene",
     "load_scene", "scene_summary", "model_matrix", "asset_search_path", "DEFAULT_SCENE",
-    "SHADERS", "SAMPLE_COUNTS", "MAX_SAMPLES_TOTAL",
+    "SHADERS", "SAMPLE_COUNTS", "MAX_SAMPLES_TOTAL", "COVERAGE_MODES", "TILE_SIZES",
+    "NORMAL_MAP_SPACES", "DISPLACEMENT_MODES", "TANGENT_FRAMES",
 ]
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "data" / "default.yaml"
@@ -36,6 +38,12 @@ SHADERS = ("normal", "color", "depth", "blinn_phong")
 SAMPLE_COUNTS = (1, 4, 8, 16, 64)
 MAX_SAMPLES_TOTAL = 2 ** 28
 MAX_SIZE = 16384
+COVERAGE_MODES = ("fixed8", "fixed4", "float")   # 8 / 4 sub-pixel bits, or float32 edge functions
+TILE_SIZES = (8, 16, 32, 64, 128)
+NORMAL_MAP_SPACES = ("tangent", "object")
+DISPLACEMENT_MODES = ("geometry", "shading")
+TANGENT_FRAMES = ("per_pixel", "per_vertex")
+MAX_SUBDIVISIONS = 7
 
 
 # ----------------------------------------------------------------------------- dataclasses
@@ -51,6 +59,9 @@ class RenderSettings:
     exposure: float = 0.0
     cull: str = "none"
     interpolation: str = "perspective"
+    coverage: str = "fixed8"                  # fixed8 | fixed4 | float (edge-function precision)
+    tile_size: int = 32                       # one of TILE_SIZES
+    threads: int | None = None                # None = all cores
 
 
 @dataclass
@@ -78,6 +89,36 @@ class Lights:
 
 
 @dataclass(eq=False)
+class NormalMap:
+    """A normal map; `texture` holds encoded normals rgb = n·0.5 + 0.5, read as linear data."""
+    texture: Texture
+    space: str = "tangent"                    # 'tangent' | 'object'
+    strength: float = 1.0                     # >= 0, scales the decoded x and y
+    flip_green: bool = False                  # True for DirectX-style maps (y down)
+
+
+@dataclass(eq=False)
+class Bump:
+    """Bump mapping from a height map (one channel, or the luminance of RGB; linear data).
+    Slopes: height_scale (world units per unit of height) if not None, else the course's kh, kn."""
+    texture: Texture
+    kh: float = 0.2
+    kn: float = 0.1
+    height_scale: float | None = None
+
+
+@dataclass(eq=False)
+class Displacement:
+    """Displacement along the normal by scale·(h − midlevel) world units (h: height map value)."""
+    texture: Texture
+    scale: float = 0.05
+    midlevel: float = 0.0
+    mode: str = "geometry"                    # 'geometry' (tessellate, move vertices) | 'shading'
+    subdivisions: int = 3                     # uniform levels 0..7; the maximum level if budget_px
+    budget_px: float | None = None            # > 0: adaptive tessellation to this edge length
+
+
+@dataclass(eq=False)
 class Material:
     name: str = "default"
     shader: str = "normal"
@@ -87,6 +128,14 @@ class Material:
     ka: np.ndarray = field(default_factory=lambda: np.full(3, 0.005))
     ks: np.ndarray = field(default_factory=lambda: np.full(3, 0.7937))
     shininess: float = 150.0
+    normal_map: NormalMap | None = None
+    bump: Bump | None = None
+    displacement: Displacement | None = None
+    tangent_frame: str = "per_pixel"          # 'per_pixel' | 'per_vertex'
+
+    def map_features(self) -> list[str]:
+        """Names of the parts that need UVs and tangents: normal_map, bump, displacement."""
+        return [k for k in ("normal_map", "bump", "displacement") if getattr(self, k) is not None]
 
 
 @dataclass(eq=False)
@@ -413,7 +462,8 @@ class _V:
     def choice(self, path, v, allowed):
         if v not in allowed or isinstance(v, bool):
             shown = ", ".join(str(a) for a in allowed)
-            self.fail(path, f"expected one of {shown}, got {_show(v)}{_suggest(v, allowed)}")
+            hint = _suggest(v, allowed) if isinstance(v, str) else ""     # no "did you mean 8" for 48
+            self.fail(path, f"expected one of {shown}, got {_show(v)}{hint}")
         return v
 
     def vec3(self, path, v, what="3 numbers [x, y, z]"):
@@ -435,11 +485,15 @@ class _V:
 # ----------------------------------------------------------------------------- schema
 
 RENDER_KEYS = ("width", "height", "samples", "background", "output", "color_space", "exposure", "cull",
-               "interpolation")
+               "interpolation", "coverage", "tile_size", "threads")
 CAMERA_KEYS = ("type", "eye", "target", "up", "fov", "height", "near", "far")
 LIGHTS_KEYS = ("ambient", "points")
 POINT_KEYS = ("position", "intensity")
-MATERIAL_KEYS = ("shader", "color", "ka", "ks", "shininess")
+MATERIAL_KEYS = ("shader", "color", "ka", "ks", "shininess", "normal_map", "bump", "displacement",
+                 "tangent_frame")
+NORMAL_MAP_KEYS = ("texture", "space", "strength", "flip_green")
+BUMP_KEYS = ("texture", "kh", "kn", "height_scale")
+DISPLACEMENT_KEYS = ("texture", "scale", "midlevel", "mode", "subdivisions", "budget_px")
 OBJECT_KEYS = ("name", "mesh", "primitive", "transform", "material")
 TRANSFORM_KEYS = ("translate", "rotate", "scale")
 TOP_KEYS = ("render", "camera", "lights", "materials", "textures", "objects")
@@ -448,7 +502,10 @@ TEXTURE_KEYS = {
     "checker": ("type", "size", "scale", "colors", "filter", "wrap"),
     "grid": ("type", "size", "scale", "colors", "line_width", "filter", "wrap"),
     "noise": ("type", "size", "scale", "colors", "seed", "octaves", "filter", "wrap"),
+    "bricks_normal": ("type", "size", "scale", "mortar", "filter", "wrap"),
+    "waves": ("type", "size", "scale", "axis", "filter", "wrap"),
 }
+_TEX_SCALE = {"bricks_normal": 4.0}
 _TEX_COLORS = {"checker": [[0.9, 0.9, 0.9], [0.1, 0.1, 0.1]], "grid": [[0.9, 0.9, 0.9], [0.1, 0.1, 0.1]],
                "noise": [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]}
 
@@ -471,10 +528,15 @@ def asset_search_path(scene_dir=None, assets=()) -> list[Path]:
 
 
 class _Builder:
-    def __init__(self, ctx: _Ctx, search: list[Path]):
+    def __init__(self, ctx: _Ctx, search: list[Path], data=None):
         self.ctx = ctx
         self.v = _V(ctx)
         self.search = search
+        data = data if isinstance(data, dict) else {}
+        tex = data.get("textures")
+        self.texture_data = tex if isinstance(tex, dict) else {}   # raw: was srgb given explicitly?
+        self.color_uses = _color_texture_names(data)                # named textures used as `color`
+        self.linear: dict = {}                                      # name -> linear copy for map use
 
     # -- files
     def resolve(self, path, value, kind):
@@ -516,6 +578,18 @@ class _Builder:
             r.cull = v.choice(P + ("cull",), d["cull"], ("none", "back", "front"))
         if "interpolation" in d:
             r.interpolation = v.choice(P + ("interpolation",), d["interpolation"], ("perspective", "affine"))
+        if "coverage" in d:
+            r.coverage = v.choice(P + ("coverage",), d["coverage"], COVERAGE_MODES)
+        if "tile_size" in d:
+            t = d["tile_size"]
+            if isinstance(t, float) and t.is_integer():
+                t = int(t)
+            r.tile_size = int(v.choice(P + ("tile_size",), t, TILE_SIZES))
+        if d.get("threads") is not None:
+            t = d["threads"]
+            if isinstance(t, bool) or not isinstance(t, int) or t < 1:
+                v.fail(P + ("threads",), f"expected an integer >= 1 or null (all cores), got {_show(t)}")
+            r.threads = int(t)
         total = r.width * r.height * r.samples
         if total > MAX_SAMPLES_TOTAL:
             key = "samples" if "samples" in d else ("width" if "width" in d else "height")
@@ -598,7 +672,9 @@ class _Builder:
                 tex.srgb = v.boolean(path + ("srgb",), d["srgb"])
             return tex
         tex.srgb = False
-        params: dict = {"size": 512, "scale": 8.0, "colors": _TEX_COLORS[ttype]}
+        params: dict = {"size": 512, "scale": _TEX_SCALE.get(ttype, 8.0)}
+        if ttype in _TEX_COLORS:
+            params["colors"] = _TEX_COLORS[ttype]
         if "size" in d:
             s = d["size"]
             if isinstance(s, list) and len(s) == 2:
@@ -620,6 +696,10 @@ class _Builder:
             params["seed"] = v.integer(path + ("seed",), d["seed"], 0, 2 ** 32 - 1)
         if "octaves" in d:
             params["octaves"] = v.integer(path + ("octaves",), d["octaves"], 1, 16)
+        if "mortar" in d:
+            params["mortar"] = v.number(path + ("mortar",), d["mortar"], 0, 0.5, lo_open=True, hi_open=True)
+        if ttype == "waves":
+            params["axis"] = v.choice(path + ("axis",), d["axis"], ("u", "v")) if "axis" in d else "u"
         tex.params = params
         return tex
 
@@ -657,7 +737,100 @@ class _Builder:
             m.ks = v.rgb(path + ("ks",), d["ks"])
         if "shininess" in d:
             m.shininess = v.number(path + ("shininess",), d["shininess"], 0)
+        if "tangent_frame" in d:
+            m.tangent_frame = v.choice(path + ("tangent_frame",), d["tangent_frame"], TANGENT_FRAMES)
+        if d.get("normal_map") is not None:
+            m.normal_map = self.normal_map(path + ("normal_map",), d["normal_map"], textures)
+        if d.get("bump") is not None:
+            m.bump = self.bump(path + ("bump",), d["bump"], textures)
+        if d.get("displacement") is not None:
+            m.displacement = self.displacement(path + ("displacement",), d["displacement"], textures)
         return m
+
+    # -- normal / bump / displacement maps (linear data)
+    def _part(self, path, d, keys, what):
+        if isinstance(d, str):
+            self.v.fail(path, f"expected a mapping for {what} like {{texture: {d}}}, got a string {_show(d)}")
+        return self.v.mapping(path, d, keys, required=("texture",), what=f" for {what}")
+
+    def map_texture(self, path, value, use, textures):
+        """The Texture for a normal/height map at `path` (a name or an inline mapping), linear."""
+        v = self.v
+        if isinstance(value, str):
+            if value not in textures:
+                defined = ", ".join(textures) if textures else "none"
+                v.fail(path, f'unknown texture "{value}"{_suggest(value, textures)}; expected a texture '
+                       f'name (defined: {defined}) or an inline texture mapping')
+            raw = self.texture_data.get(value)
+            if isinstance(raw, dict) and raw.get("srgb") is True:
+                v.fail(("textures", value, "srgb"), f'texture "{value}" is used as a {use} by {_fmt(path)}; '
+                       f'normal/height maps are linear data; set srgb: false')
+            tex = textures[value]
+            if tex.srgb:                        # srgb only defaulted: read the map as linear data
+                if value in self.color_uses:    # also a colour texture: a separate linear object
+                    if value not in self.linear:
+                        self.linear[value] = Texture(name=f"{value} (linear)", type=tex.type, path=tex.path,
+                                                     params=copy.deepcopy(tex.params), srgb=False,
+                                                     filter=tex.filter, wrap=tex.wrap)
+                    return self.linear[value]
+                tex.srgb = False
+            return tex
+        if isinstance(value, dict):
+            tex = self.texture(path, value, _fmt(path))
+            if value.get("srgb") is True:
+                v.fail(path + ("srgb",), f"this inline texture is used as a {use}; normal/height maps are "
+                       f"linear data; set srgb: false")
+            tex.srgb = False
+            return tex
+        v.fail(path, f"expected a texture name or an inline texture mapping, got {_kind(value)} {_show(value)}")
+
+    def normal_map(self, path, d, textures):
+        v = self.v
+        d = self._part(path, d, NORMAL_MAP_KEYS, "a normal map")
+        nm = NormalMap(texture=self.map_texture(path + ("texture",), d["texture"], "normal map", textures))
+        if "space" in d:
+            nm.space = v.choice(path + ("space",), d["space"], NORMAL_MAP_SPACES)
+        if "strength" in d:
+            nm.strength = v.number(path + ("strength",), d["strength"], 0)
+        if "flip_green" in d:
+            nm.flip_green = v.boolean(path + ("flip_green",), d["flip_green"])
+        return nm
+
+    def bump(self, path, d, textures):
+        v = self.v
+        d = self._part(path, d, BUMP_KEYS, "bump mapping")
+        b = Bump(texture=self.map_texture(path + ("texture",), d["texture"], "height map", textures))
+        if d.get("height_scale") is not None:
+            given = [k for k in ("kh", "kn") if k in d]
+            if given:
+                v.fail(path + ("height_scale",), f'height_scale and {"/".join(given)} are mutually exclusive: '
+                       f'give either height_scale (world units per unit of height) or the course '
+                       f'parameters kh, kn')
+            b.height_scale = v.number(path + ("height_scale",), d["height_scale"])
+        for k in ("kh", "kn"):
+            if k in d:
+                setattr(b, k, v.number(path + (k,), d[k]))
+        return b
+
+    def displacement(self, path, d, textures):
+        v = self.v
+        d = self._part(path, d, DISPLACEMENT_KEYS, "displacement")
+        dp = Displacement(texture=self.map_texture(path + ("texture",), d["texture"], "height map", textures))
+        if "scale" in d:
+            dp.scale = v.number(path + ("scale",), d["scale"])
+        if "midlevel" in d:
+            dp.midlevel = v.number(path + ("midlevel",), d["midlevel"])
+        if "mode" in d:
+            dp.mode = v.choice(path + ("mode",), d["mode"], DISPLACEMENT_MODES)
+        if "subdivisions" in d:
+            dp.subdivisions = v.integer(path + ("subdivisions",), d["subdivisions"], 0, MAX_SUBDIVISIONS)
+        if d.get("budget_px") is not None:
+            bp = d["budget_px"]
+            if isinstance(bp, bool) or not isinstance(bp, (int, float)) or not math.isfinite(bp) or bp <= 0:
+                v.fail(path + ("budget_px",), f"expected a number > 0 (pixels) or null (uniform "
+                       f"subdivision), got {_show(bp)}")
+            dp.budget_px = float(bp)
+        return dp
 
     def named(self, key, d):
         if d is None:
@@ -717,6 +890,18 @@ class _Builder:
         return model_matrix(t, r, s)
 
 
+def _color_texture_names(data: dict) -> set:
+    """Names used as `color: <texture name>` anywhere (named and inline materials), from raw data."""
+    mats = []
+    m = data.get("materials")
+    if isinstance(m, dict):
+        mats += list(m.values())
+    objs = data.get("objects")
+    if isinstance(objs, list):
+        mats += [o.get("material") for o in objs if isinstance(o, dict)]
+    return {d["color"] for d in mats if isinstance(d, dict) and isinstance(d.get("color"), str)}
+
+
 def _read_source(source):
     """-> (data, lines, display file name or None, scene Path or None)."""
     if source is None:
@@ -763,7 +948,7 @@ def load_scene(source=None, *, overrides=(), assets=()) -> Scene:
         _apply_override(data, o, ctx)
 
     search = asset_search_path(spath.parent if spath is not None else None, assets)
-    b = _Builder(ctx, search)
+    b = _Builder(ctx, search, data)
     v = b.v
     v.mapping((), data, TOP_KEYS)
     if "objects" not in data:
@@ -836,6 +1021,12 @@ def load_scene(source=None, *, overrides=(), assets=()) -> Scene:
             except ValueError as exc:
                 v.fail(P + ("primitive",), str(exc))
             source = f"primitive:{src[1]}"
+        feats = material.map_features()
+        if feats and mesh.uvs is None:
+            what = f'mesh "{src[1]}"' if src[0] == "mesh" else f"primitive {src[1]}"
+            v.fail(P + ("material",), f'object "{name}" uses {", ".join(feats)} (material '
+                   f'"{material.name}"), which need{"s" if len(feats) == 1 else ""} UVs, but its {what} '
+                   f'has none')
         objects.append(SceneObject(name=name, mesh=mesh, model=model, material=material, source=source))
 
     return Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
@@ -861,7 +1052,26 @@ def _material_info(m: Material) -> dict:
     if m.texture is not None:
         info["texture"] = m.texture.name
     info.update(ka=m.ka.tolist(), ks=m.ks.tolist(), shininess=m.shininess)
+    if m.normal_map is not None:
+        n = m.normal_map
+        info["normal_map"] = {"texture": n.texture.name, "space": n.space, "strength": n.strength,
+                              "flip_green": n.flip_green}
+    if m.bump is not None:
+        b = m.bump
+        info["bump"] = ({"texture": b.texture.name, "height_scale": b.height_scale}
+                        if b.height_scale is not None else {"texture": b.texture.name, "kh": b.kh, "kn": b.kn})
+    if m.displacement is not None:
+        d = m.displacement
+        info["displacement"] = {"texture": d.texture.name, "scale": d.scale, "midlevel": d.midlevel,
+                                "mode": d.mode, "subdivisions": d.subdivisions, "budget_px": d.budget_px}
+    if m.map_features():
+        info["tangent_frame"] = m.tangent_frame
     return info
+
+
+def _material_textures(m: Material) -> list:
+    out = [m.texture] if m.texture is not None else []
+    return out + [getattr(m, k).texture for k in m.map_features()]
 
 
 def scene_summary(scene: Scene) -> dict:
@@ -875,19 +1085,20 @@ def scene_summary(scene: Scene) -> dict:
             "material": o.material.name, "shader": o.material.shader,
             "texture": o.material.texture.name if o.material.texture is not None else None,
         })
-    textures = {t.name: t for t in scene.textures.values()}
-    for o in scene.objects:            # inline textures too
-        if o.material.texture is not None:
-            textures.setdefault(o.material.texture.name, o.material.texture)
     materials = {m.name: m for m in scene.materials.values()}
     for o in scene.objects:
         materials.setdefault(o.material.name, o.material)
+    textures = {t.name: t for t in scene.textures.values()}
+    for m in materials.values():       # inline textures and linear copies of map textures too
+        for t in _material_textures(m):
+            textures.setdefault(t.name, t)
     meshes = sorted({o.source for o in scene.objects})
     return {
         "file": str(scene.path) if scene.path is not None else None,
         "render": {"width": r.width, "height": r.height, "samples": r.samples,
                    "background": r.background.tolist(), "output": r.output, "color_space": r.color_space,
-                   "exposure": r.exposure, "cull": r.cull, "interpolation": r.interpolation},
+                   "exposure": r.exposure, "cull": r.cull, "interpolation": r.interpolation,
+                   "coverage": r.coverage, "tile_size": r.tile_size, "threads": r.threads},
         "camera": {"type": c.type, "eye": c.eye.tolist(), "target": c.target.tolist(), "up": c.up.tolist(),
                    "fov": c.fov, "height": c.height, "near": c.near, "far": c.far},
         "lights": {"ambient": scene.lights.ambient.tolist(), "count": len(scene.lights.points),

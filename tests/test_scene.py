@@ -465,3 +465,405 @@ def test_summary_spot(assets_dir):
     assert info["totals"] == {"objects": 1, "meshes": 1, "vertices": 3225, "triangles": 5856}
     assert info["objects"][0]["attributes"] == ["normals", "uvs"]
     assert info["textures"][0]["file"].endswith("spot_texture.png")
+
+
+# ----------------------------------------------------------------------------- surface detail maps
+
+from rasterizer.scene import Bump, Displacement, NormalMap  # noqa: E402
+from rasterizer.textures import bricks_normal, luminance, waves  # noqa: E402
+
+DETAIL = """\
+textures:
+  bricks_n: {type: bricks_normal, size: 16, scale: 2, mortar: 0.2}
+  hmap: {type: noise, size: 8}
+  ridges: {type: waves, size: [8, 4], scale: 2, axis: v}
+materials:
+  m:
+    normal_map: {texture: bricks_n, space: object, strength: 0.5, flip_green: true}
+    bump: {texture: hmap, kh: 0.3, kn: 0.2}
+    displacement: {texture: ridges, scale: -0.1, midlevel: 0.5, mode: shading, subdivisions: 5,
+                   budget_px: 2}
+    tangent_frame: per_vertex
+objects:
+  - primitive: {type: cube}
+    material: m
+"""
+
+
+def test_detail_maps_parsed(tmp_path):
+    s = load_scene(write(tmp_path, DETAIL))
+    m = s.materials["m"]
+    assert s.objects[0].material is m
+    assert isinstance(m.normal_map, NormalMap) and isinstance(m.bump, Bump)
+    assert isinstance(m.displacement, Displacement)
+    n, b, d = m.normal_map, m.bump, m.displacement
+    assert (n.texture, n.space, n.strength, n.flip_green) == (s.textures["bricks_n"], "object", 0.5, True)
+    assert (b.texture, b.kh, b.kn, b.height_scale) == (s.textures["hmap"], 0.3, 0.2, None)
+    assert (d.texture, d.scale, d.midlevel, d.mode, d.subdivisions, d.budget_px) == \
+        (s.textures["ridges"], -0.1, 0.5, "shading", 5, 2.0)
+    assert isinstance(d.subdivisions, int) and isinstance(d.budget_px, float)
+    assert m.tangent_frame == "per_vertex" and m.map_features() == ["normal_map", "bump", "displacement"]
+    assert s.textures["bricks_n"].params == {"size": 16, "scale": 2.0, "mortar": 0.2}
+    assert s.textures["ridges"].params == {"size": [8, 4], "scale": 2.0, "axis": "v"}
+    assert s.textures["bricks_n"].image().shape == (16, 16, 3)
+    assert s.textures["ridges"].image().shape == (4, 8, 1)
+
+
+def test_detail_map_defaults(tmp_path):
+    s = load_scene(write(tmp_path, """\
+        textures:
+          h: {type: noise}
+          w: {type: waves}
+          b: {type: bricks_normal}
+        materials:
+          plain: {}
+          m:
+            normal_map: {texture: b}
+            bump: {texture: h}
+            displacement: {texture: h}
+          nulls: {normal_map: null, bump: null, displacement: null}
+        objects: []
+        """))
+    plain, m, off = (s.materials[k] for k in ("plain", "m", "nulls"))
+    for x in (plain, off):
+        assert (x.normal_map, x.bump, x.displacement, x.tangent_frame) == (None, None, None, "per_pixel")
+        assert x.map_features() == []
+    n, b, d = m.normal_map, m.bump, m.displacement
+    assert (n.space, n.strength, n.flip_green) == ("tangent", 1.0, False)
+    assert (b.kh, b.kn, b.height_scale) == (0.2, 0.1, None)
+    assert (d.scale, d.midlevel, d.mode, d.subdivisions, d.budget_px) == (0.05, 0.0, "geometry", 3, None)
+    assert m.tangent_frame == "per_pixel"
+    assert s.textures["w"].params == {"size": 512, "scale": 8.0, "axis": "u"}
+    assert s.textures["b"].params == {"size": 512, "scale": 4.0}
+    assert all(not t.srgb for t in s.textures.values())
+
+
+def test_bump_height_scale_and_inline_textures(tmp_path):
+    s = load_scene(write(tmp_path, """\
+        objects:
+          - primitive: {type: uv_sphere}
+            material:
+              bump: {texture: {type: waves, size: 4}, height_scale: 0.02}
+              normal_map: {texture: {type: bricks_normal, size: 4}}
+        """))
+    m = s.objects[0].material
+    assert m.bump.height_scale == 0.02 and (m.bump.kh, m.bump.kn) == (0.2, 0.1)
+    assert m.bump.texture.name == "objects[0].material.bump.texture" and m.bump.texture.type == "waves"
+    assert m.normal_map.texture.type == "bricks_normal" and not m.normal_map.texture.srgb
+
+
+def test_render_new_settings(tmp_path):
+    r = load_scene(write(tmp_path, "objects: []\n")).render
+    assert (r.coverage, r.tile_size, r.threads) == ("fixed8", 32, None)
+    r = load_scene(write(tmp_path, "render: {coverage: float, tile_size: 128, threads: 3}\nobjects: []\n")).render
+    assert (r.coverage, r.tile_size, r.threads) == ("float", 128, 3)
+    assert isinstance(r.tile_size, int)
+    r = load_scene(write(tmp_path, "render: {coverage: fixed4, tile_size: 8.0, threads: null}\nobjects: []\n")).render
+    assert (r.coverage, r.tile_size, r.threads) == ("fixed4", 8, None) and type(r.tile_size) is int
+
+
+NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - primitive: {type: cube}\n" \
+     "    material:\n"
+
+
+@pytest.mark.parametrize("text, where, message", [
+    ("render:\n  coverage: fixed16\nobjects: []\n", "2: render.coverage",
+     'expected one of fixed8, fixed4, float, got "fixed16" (did you mean "fixed8"?)'),
+    ("render:\n  tile_size: 48\nobjects: []\n", "2: render.tile_size",
+     "expected one of 8, 16, 32, 64, 128, got 48"),
+    ("render:\n  tile_size: true\nobjects: []\n", "2: render.tile_size",
+     "expected one of 8, 16, 32, 64, 128, got true"),
+    ("render:\n  threads: 0\nobjects: []\n", "2: render.threads",
+     "expected an integer >= 1 or null (all cores), got 0"),
+    ("render:\n  threads: all\nobjects: []\n", "2: render.threads",
+     'expected an integer >= 1 or null (all cores), got "all"'),
+    ("render:\n  tile: 32\nobjects: []\n", "2: render.tile",
+     'unknown key "tile" (did you mean "tile_size"?); allowed: width, height, samples, background, output, '
+     'color_space, exposure, cull, interpolation, coverage, tile_size, threads'),
+    (NM + "      normal_maps: {texture: b}\n", "7: objects[0].material.normal_maps",
+     'unknown key "normal_maps" (did you mean "normal_map"?); allowed: shader, color, ka, ks, shininess, '
+     'normal_map, bump, displacement, tangent_frame'),
+    (NM + "      normal_map: b\n", "7: objects[0].material.normal_map",
+     'expected a mapping for a normal map like {texture: b}, got a string "b"'),
+    (NM + "      normal_map: {space: tangent}\n", "7: objects[0].material.normal_map",
+     'missing required key "texture" for a normal map'),
+    (NM + "      normal_map: {texture: c}\n", "7: objects[0].material.normal_map.texture",
+     'unknown texture "c"; expected a texture name (defined: b, h) or an inline texture mapping'),
+    (NM + "      normal_map: {texture: bb}\n", "7: objects[0].material.normal_map.texture",
+     'unknown texture "bb" (did you mean "b"?); expected a texture name (defined: b, h) or an inline '
+     'texture mapping'),
+    (NM + "      normal_map: {texture: 3}\n", "7: objects[0].material.normal_map.texture",
+     "expected a texture name or an inline texture mapping, got a number 3"),
+    (NM + "      normal_map: {texture: b, space: world}\n", "7: objects[0].material.normal_map.space",
+     'expected one of tangent, object, got "world"'),
+    (NM + "      normal_map: {texture: b, strength: -1}\n", "7: objects[0].material.normal_map.strength",
+     "expected a number >= 0, got -1"),
+    (NM + "      normal_map: {texture: b, flip_green: 1}\n", "7: objects[0].material.normal_map.flip_green",
+     "expected true or false, got 1"),
+    (NM + "      normal_map: {texture: b, flip_gren: true}\n", "7: objects[0].material.normal_map.flip_gren",
+     'unknown key "flip_gren" (did you mean "flip_green"?); allowed: texture, space, strength, flip_green'),
+    (NM + "      bump: {texture: h, kh: 0.2, height_scale: 0.1}\n", "7: objects[0].material.bump.height_scale",
+     "height_scale and kh are mutually exclusive: give either height_scale (world units per unit of height) "
+     "or the course parameters kh, kn"),
+    (NM + "      bump: {texture: h, kh: 0.2, kn: 1, height_scale: 0.1}\n",
+     "7: objects[0].material.bump.height_scale",
+     "height_scale and kh/kn are mutually exclusive: give either height_scale (world units per unit of "
+     "height) or the course parameters kh, kn"),
+    (NM + "      bump: {texture: h, kn: x}\n", "7: objects[0].material.bump.kn", 'expected a number, got "x"'),
+    (NM + "      bump: {texture: h, height: 1}\n", "7: objects[0].material.bump.height",
+     'unknown key "height" (did you mean "height_scale"?); allowed: texture, kh, kn, height_scale'),
+    (NM + "      bump: {}\n", "7: objects[0].material.bump", 'missing required key "texture" for bump mapping'),
+    (NM + "      displacement: {texture: h, mode: vertex}\n", "7: objects[0].material.displacement.mode",
+     'expected one of geometry, shading, got "vertex"'),
+    (NM + "      displacement: {texture: h, subdivisions: 8}\n",
+     "7: objects[0].material.displacement.subdivisions", "expected an integer 0..7, got 8"),
+    (NM + "      displacement: {texture: h, budget_px: 0}\n", "7: objects[0].material.displacement.budget_px",
+     "expected a number > 0 (pixels) or null (uniform subdivision), got 0"),
+    (NM + "      displacement: {texture: h, scale: .inf}\n", "7: objects[0].material.displacement.scale",
+     "expected a number, got Infinity"),
+    (NM + "      displacement: {texture: h, midlevel: [0]}\n", "7: objects[0].material.displacement.midlevel",
+     "expected a number, got [0]"),
+    (NM + "      displacement: [h]\n", "7: objects[0].material.displacement",
+     'expected a mapping for displacement, got a list ["h"]'),
+    (NM + "      tangent_frame: per-pixel\n", "7: objects[0].material.tangent_frame",
+     'expected one of per_pixel, per_vertex, got "per-pixel" (did you mean "per_pixel"?)'),
+    ("textures:\n  w: {type: waves, axis: x}\nobjects: []\n", "2: textures.w.axis", 'expected one of u, v, got "x"'),
+    ("textures:\n  b: {type: bricks_normal, mortar: 0.5}\nobjects: []\n", "2: textures.b.mortar",
+     "expected a number > 0 and < 0.5, got 0.5"),
+    ("textures:\n  b: {type: bricks_normal, colors: [0, 1]}\nobjects: []\n", "2: textures.b.colors",
+     'unknown key "colors" ("colors" is for type checker / grid / noise, this texture is type bricks_normal); '
+     'allowed: type, size, scale, mortar, filter, wrap'),
+    ("textures:\n  c: {type: checker, axis: u}\nobjects: []\n", "2: textures.c.axis",
+     'unknown key "axis" ("axis" is for type waves, this texture is type checker); '
+     'allowed: type, size, scale, colors, filter, wrap'),
+    ("textures:\n  c: {type: wave}\nobjects: []\n", "2: textures.c.type",
+     'expected one of image, checker, grid, noise, bricks_normal, waves, got "wave" (did you mean "waves"?)'),
+])
+def test_detail_error_messages_exact(tmp_path, text, where, message):
+    p = write(tmp_path, text)
+    e = error_of(p)
+    assert str(e) == f"{p}:{where}: {message}"
+
+
+IMG_SCENE = """\
+textures:
+  t: {file: tex/a.png%s}
+materials:
+  colour: {color: t}
+  mapped: {bump: {texture: t}}
+objects:
+  - primitive: {type: cube}
+    material: %s
+"""
+
+
+def test_height_map_srgb_explicit_true_is_an_error(tmp_path):
+    make_assets(tmp_path)
+    p = write(tmp_path, IMG_SCENE % (", srgb: true", "mapped"))
+    e = error_of(p)
+    assert str(e) == (f'{p}:2: textures.t.srgb: texture "t" is used as a height map by '
+                      f'materials.mapped.bump.texture; normal/height maps are linear data; set srgb: false')
+    p = write(tmp_path, "objects:\n  - primitive: {type: cube}\n    material:\n      normal_map:\n"
+                        "        texture: {file: tex/a.png, srgb: true}\n")
+    assert str(error_of(p)) == (f"{p}:5: objects[0].material.normal_map.texture.srgb: this inline texture "
+                                f"is used as a normal map; normal/height maps are linear data; set srgb: false")
+    e = error_of(write(tmp_path, IMG_SCENE % ("", "mapped")), overrides=["textures.t.srgb=true"])
+    assert str(e).endswith("set srgb: false (from --set textures.t.srgb=true)")
+
+
+def test_height_map_srgb_default_becomes_linear(tmp_path):
+    make_assets(tmp_path)
+    # also used as a colour (by material "colour"): the map gets a separate linear object and the
+    # colour texture stays sRGB
+    s = load_scene(write(tmp_path, IMG_SCENE % ("", "mapped")))
+    t, bt = s.textures["t"], s.materials["mapped"].bump.texture
+    assert t.srgb and s.materials["colour"].texture is t
+    assert bt is not t and not bt.srgb and bt.path == t.path and bt.name == "t (linear)"
+    assert (bt.filter, bt.wrap) == (t.filter, t.wrap)
+    # used only as a map: the named texture itself becomes linear
+    text = IMG_SCENE.replace("  colour: {color: t}\n", "") % ("", "mapped")
+    s = load_scene(write(tmp_path, text))
+    assert s.materials["mapped"].bump.texture is s.textures["t"] and not s.textures["t"].srgb
+    # several map uses of a colour texture share one linear copy; explicit srgb: false is kept
+    s = load_scene(write(tmp_path, IMG_SCENE.replace("mapped: {bump: {texture: t}}",
+                                                     "mapped: {bump: {texture: t}, displacement: {texture: t}}")
+                         % ("", "mapped")))
+    m = s.materials["mapped"]
+    assert m.bump.texture is m.displacement.texture and not m.bump.texture.srgb
+    s = load_scene(write(tmp_path, IMG_SCENE % (", srgb: false", "colour")))
+    assert s.materials["mapped"].bump.texture is s.textures["t"] is s.materials["colour"].texture
+    # an inline image map defaults to linear too
+    s = load_scene(write(tmp_path, "objects:\n  - primitive: {type: cube}\n    material:\n"
+                                   "      displacement: {texture: {file: tex/a.png}}\n"))
+    assert not s.objects[0].material.displacement.texture.srgb
+
+
+def test_colour_use_by_inline_object_material_counts(tmp_path):
+    make_assets(tmp_path)
+    s = load_scene(write(tmp_path, """\
+        textures:
+          t: {file: tex/a.png}
+        materials:
+          mapped: {normal_map: {texture: t}}
+        objects:
+          - {primitive: {type: cube}, material: mapped}
+          - {primitive: {type: cube}, material: {color: t}}
+        """))
+    assert s.textures["t"].srgb and s.objects[1].material.texture is s.textures["t"]
+    assert not s.objects[0].material.normal_map.texture.srgb
+
+
+def test_detail_overrides(tmp_path):
+    p = write(tmp_path, DETAIL)
+    s = load_scene(p, overrides=["materials.m.normal_map.strength=2", "materials.m.bump.kn=0.5",
+                                 "materials.m.displacement.mode=geometry",
+                                 "materials.m.displacement.budget_px=null",
+                                 "materials.m.tangent_frame=per_pixel", "render.coverage=float",
+                                 "render.tile_size=16", "render.threads=2",
+                                 "textures.bricks_n.mortar=0.05"])
+    m = s.materials["m"]
+    assert (m.normal_map.strength, m.bump.kn, m.displacement.mode, m.displacement.budget_px) == \
+        (2.0, 0.5, "geometry", None)
+    assert m.tangent_frame == "per_pixel" and s.textures["bricks_n"].params["mortar"] == 0.05
+    assert (s.render.coverage, s.render.tile_size, s.render.threads) == ("float", 16, 2)
+    s = load_scene(p, overrides=["materials.m.bump={texture: hmap, height_scale: 0.01}",
+                                 "materials.m.normal_map=null", "render.threads=null"])
+    m = s.materials["m"]
+    assert m.bump.height_scale == 0.01 and m.normal_map is None and s.render.threads is None
+    s = load_scene(write(tmp_path, MINI, "mini.yaml"),
+                   overrides=["objects[0].material.displacement.texture={type: waves}"])
+    assert s.objects[0].material.displacement.texture.type == "waves"
+    e = error_of(p, overrides=["materials.m.bump.height_scale=0.1"])
+    assert str(e) == ("materials.m.bump.height_scale: height_scale and kh/kn are mutually exclusive: give "
+                      "either height_scale (world units per unit of height) or the course parameters kh, kn "
+                      "(from --set materials.m.bump.height_scale=0.1)")
+    e = error_of(p, overrides=["materials.m.displacement.subdivisions=9"])
+    assert str(e) == ("materials.m.displacement.subdivisions: expected an integer 0..7, got 9 "
+                      "(from --set materials.m.displacement.subdivisions=9)")
+
+
+def test_detail_maps_need_uvs(tmp_path):
+    make_assets(tmp_path)                               # meshes/m.obj has no vt lines
+    p = write(tmp_path, """\
+        textures:
+          h: {type: noise}
+        materials:
+          rough: {bump: {texture: h}, displacement: {texture: h}}
+        objects:
+          - name: box
+            mesh: meshes/m.obj
+            material: rough
+        """)
+    e = error_of(p)
+    assert str(e) == (f'{p}:8: objects[0].material: object "box" uses bump, displacement (material "rough"), '
+                      f'which need UVs, but its mesh "{tmp_path / "meshes" / "m.obj"}" has none')
+    p = write(tmp_path, "objects:\n  - name: box\n    mesh: meshes/m.obj\n"
+                        "    material: {normal_map: {texture: {type: bricks_normal}}}\n")
+    assert str(error_of(p)).endswith('objects[0].material: object "box" uses normal_map (material '
+                                     '"box.material"), which needs UVs, but its mesh '
+                                     f'"{tmp_path / "meshes" / "m.obj"}" has none')
+    assert load_scene(write(tmp_path, "objects:\n  - mesh: meshes/m.obj\n    material: {shader: blinn_phong}\n"))
+
+
+def test_detail_summary(tmp_path):
+    make_assets(tmp_path)
+    s = load_scene(write(tmp_path, DETAIL.replace("  hmap: {type: noise, size: 8}\n",
+                                                  "  hmap: {file: tex/a.png}\n")
+                         + "  - primitive: {type: cube}\n    material: {color: hmap}\n"))
+    info = scene_summary(s)
+    json.dumps(info)
+    assert {k: info["render"][k] for k in ("coverage", "tile_size", "threads")} == \
+        {"coverage": "fixed8", "tile_size": 32, "threads": None}
+    m = next(x for x in info["materials"] if x["name"] == "m")
+    assert m["normal_map"] == {"texture": "bricks_n", "space": "object", "strength": 0.5, "flip_green": True}
+    assert m["bump"] == {"texture": "hmap (linear)", "kh": 0.3, "kn": 0.2}
+    assert m["displacement"] == {"texture": "ridges", "scale": -0.1, "midlevel": 0.5, "mode": "shading",
+                                 "subdivisions": 5, "budget_px": 2.0}
+    assert m["tangent_frame"] == "per_vertex"
+    tex = {t["name"]: t for t in info["textures"]}
+    assert tex["hmap"]["srgb"] is True and tex["hmap (linear)"]["srgb"] is False
+    plain = next(x for x in info["materials"] if x["name"] != "m")
+    assert not {"normal_map", "bump", "displacement", "tangent_frame"} & set(plain)
+    s = load_scene(write(tmp_path, "objects:\n  - primitive: {type: cube}\n    material:\n"
+                                   "      bump: {texture: {type: waves}, height_scale: 0.5}\n"))
+    info = scene_summary(s)
+    assert info["materials"][0]["bump"] == {"texture": "objects[0].material.bump.texture", "height_scale": 0.5}
+    assert info["textures"][0]["type"] == "waves"
+
+
+@pytest.mark.parametrize("name", ["normal_map", "bump", "displacement"])
+def test_detail_example_scenes(name):
+    s = load_scene(SCENES / f"{name}.yaml")
+    mats = [o.material for o in s.objects]
+    assert all(name in m.map_features() for m in mats)
+    assert all(o.source.startswith("primitive:") for o in s.objects)
+    if name == "normal_map":
+        assert {o.source for o in s.objects} == {"primitive:plane", "primitive:uv_sphere"}
+        assert mats[0].normal_map.texture.type == "bricks_normal" and mats[0].shader == "blinn_phong"
+        assert len(s.lights.points) == 2
+    elif name == "bump":
+        assert mats[0].bump.texture.type == "noise"
+    else:
+        d = mats[0].displacement
+        assert (d.mode, d.subdivisions) == ("geometry", 4)
+
+
+@pytest.mark.parametrize("name", ["bump", "displacement"])
+def test_games101_detail_scenes(assets_dir, name):
+    s = load_scene(SCENES / "games101" / f"{name}.yaml", assets=[assets_dir])
+    ref = load_scene(SCENES / "games101" / "phong.yaml", assets=[assets_dir])
+    (obj,), (robj,) = s.objects, ref.objects
+    np.testing.assert_array_equal(obj.model, robj.model)
+    assert obj.mesh.triangle_count == 5856 and obj.mesh.uvs is not None
+    m, r = obj.material, robj.material
+    for k in ("ka", "ks", "color"):
+        np.testing.assert_array_equal(getattr(m, k), getattr(r, k))
+    assert (m.shader, m.shininess, m.color_source) == ("blinn_phong", 150, "constant")
+    assert scene_summary(s)["render"] == scene_summary(ref)["render"]
+    np.testing.assert_array_equal(s.lights.ambient, ref.lights.ambient)
+    part = getattr(m, name)
+    assert part.texture.path == assets_dir / "spot" / "hmap.jpg" and part.texture.srgb is False
+    if name == "bump":
+        assert m.bump.kh == 0.2 and m.bump.height_scale is None
+    else:
+        assert (part.mode, part.subdivisions, part.midlevel) == ("geometry", 2, 0.0)
+        assert 0 < part.scale <= 0.1
+
+
+# ----------------------------------------------------------------------------- procedural maps
+
+def test_bricks_normal_generator():
+    n = bricks_normal(64, 2, 0.2)
+    assert n.shape == (64, 64, 3) and n.dtype == np.float32
+    dec = n.astype(np.float64) * 2 - 1
+    np.testing.assert_allclose(np.linalg.norm(dec, axis=2), 1, atol=1e-6)
+    assert (dec[:, :, 2] > 0).all()                        # never leans past the horizon
+    # rows are 16 texels tall: the top two rows are mortar (flat), then a bevel facing up (+v = green)
+    col = dec[:6, 5]
+    np.testing.assert_allclose(col[:2], [[0, 0, 1]] * 2, atol=1e-6)
+    np.testing.assert_allclose(col[2], [0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-6)
+    # along a row: a right-hand bevel (+x) before the vertical joint, a left-hand one (−x) after it
+    row = dec[8, :, 0]
+    assert row.max() > 0.7 and row.min() < -0.7
+    assert np.argmax(row > 0.7) < np.argmax(row < -0.7)
+    big = bricks_normal(64, 2, 0.1)
+    np.testing.assert_allclose(big[:, :32], big[:, 32:])  # integer scale: periodic in u (tiles)
+    with pytest.raises(ValueError):
+        bricks_normal(8, 2, 0)
+
+
+def test_waves_and_luminance():
+    h = waves([8, 4], scale=1, axis="u")
+    assert h.shape == (4, 8, 1) and h.dtype == np.float32
+    u = (np.arange(8) + 0.5) / 8
+    np.testing.assert_allclose(h[2, :, 0], 0.5 + 0.5 * np.sin(2 * np.pi * u), atol=1e-6)
+    hv = waves([2, 4], scale=1, axis="v")
+    v = 1 - (np.arange(4) + 0.5) / 4
+    np.testing.assert_allclose(hv[:, 1, 0], 0.5 + 0.5 * np.sin(2 * np.pi * v), atol=1e-6)
+    with pytest.raises(ValueError):
+        waves(4, 1, "w")
+    assert luminance(h).shape == (4, 8) and np.array_equal(luminance(h), h[:, :, 0])
+    rgb = np.zeros((1, 3, 3), np.float32)
+    rgb[0, 0, 0] = rgb[0, 1, 1] = rgb[0, 2, 2] = 1
+    np.testing.assert_allclose(luminance(rgb)[0], [0.2126, 0.7152, 0.0722], rtol=1e-6)
+    np.testing.assert_allclose(luminance(np.ones((2, 2, 4))), 1, rtol=1e-6)
