@@ -13,6 +13,9 @@ render:
   exposure: 0.0           # in stops: colour *= 2**exposure before the transfer
   cull: back              # none | back | front — back-face culling (front = counter-clockwise)
   interpolation: perspective   # perspective (correct) | affine (the course's shortcut)
+  # coverage: fixed8      # edge functions: fixed8 / fixed4 (8 or 4 sub-pixel bits) | float (float32)
+  # tile_size: 32         # binning tile in pixels: 8, 16, 32, 64 or 128
+  # threads: null         # worker threads, integer >= 1, or null = all cores
 
 camera:
   type: perspective       # perspective | orthographic
@@ -54,6 +57,10 @@ textures:                 # named textures, referenced by name from materials
   #   wood: {type: image, file: textures/wood.png, srgb: true, filter: trilinear, wrap: repeat}
   # `file` is resolved against this file's folder, then --assets folders, then RASTER_ASSETS.
   # `srgb: true` (default) decodes 8/16-bit sRGB-encoded colour images to linear.
+  # Normal and height maps are linear data: a texture used by normal_map / bump / displacement is
+  # read with srgb: false (an explicit srgb: true there is an error).  Procedural map textures:
+  #   bricks: {type: bricks_normal, size: 1024, scale: 8, mortar: 0.1}   # tangent-space normal map
+  #   ridges: {type: waves, size: 512, scale: 8, axis: u}     # height 0.5 + 0.5*sin(2*pi*scale*u)
 
 materials:                # named materials, referenced by name from objects
   red_plastic:
@@ -62,6 +69,16 @@ materials:                # named materials, referenced by name from objects
     ka: 0.05              # ambient coefficient, scalar or RGB
     ks: 0.6               # specular coefficient, scalar or RGB
     shininess: 80         # Blinn-Phong exponent p, >= 0
+    # Optional surface detail (all need a mesh with UVs; see scenes/normal_map.yaml, bump.yaml,
+    # displacement.yaml):
+    # normal_map: {texture: bricks, space: tangent, strength: 1.0, flip_green: false}
+    #                       # space tangent | object; strength >= 0 scales xy; flip_green for DirectX maps
+    # bump: {texture: ridges, kh: 0.2, kn: 0.1}   # course slopes kh*kn*(h(u+1/w) - h(u)) ...
+    #   or  {texture: ridges, height_scale: 0.02} # world units per unit of height (not with kh/kn)
+    # displacement: {texture: ridges, scale: 0.05, midlevel: 0.0, mode: geometry, subdivisions: 3,
+    #                budget_px: null}   # mode geometry (tessellate, move vertices) | shading;
+    #                                   # subdivisions 0..7; budget_px > 0: adaptive, edges <= budget_px
+    # tangent_frame: per_pixel          # per_pixel (re-orthonormalised per sample) | per_vertex
   gold:
     shader: blinn_phong
     color: [0.9, 0.62, 0.18]
