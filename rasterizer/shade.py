@@ -47,14 +47,16 @@ def _wrap_index(i, n, wrap):
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _reduce(u, wrap):
-    # keep coordinates small (and NaN/inf harmless) before they become texel indices
-    if not (u == u) or math.isinf(u):
-        return F(0)
+    # keep coordinates small (and NaN/inf harmless) before they become texel indices; float64,
+    # because in float32 u - floor(u) rounds to exactly 1.0 for tiny negative u (wrong texel)
+    x = np.float64(u)
+    if not (x == x) or math.isinf(x):
+        return 0.0
     if wrap == WRAP_REPEAT:
-        return u - F(np.floor(u))
+        return x - np.floor(x)
     if wrap == WRAP_MIRROR:
-        return u - F(2) * F(np.floor(u * F(0.5)))
-    return min(max(u, F(-1)), F(2))
+        return x - 2.0 * np.floor(x * 0.5)
+    return min(max(x, -1.0), 2.0)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -99,16 +101,18 @@ def _bilinear(data, levels, l, u, v, wrap):
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def sample_texture(data, levels, u, v, lod, filt, wrap):
     """(r, g, b) at (u, v). lod < 0 means level 0 (no mip selection)."""
-    u = _reduce(u, wrap)
-    v = _reduce(v, wrap)
+    ud = _reduce(u, wrap)
+    vd = _reduce(v, wrap)
     if filt == FILTER_NEAREST:
         w = levels[0, 1]
         h = levels[0, 2]
         # texel column floor(u*w); row counted from the bottom floor(v*h), stored top-down
-        x = _wrap_index(np.int64(np.floor(u * F(w))), w, wrap)
-        y = h - 1 - _wrap_index(np.int64(np.floor(v * F(h))), h, wrap)
+        x = _wrap_index(np.int64(np.floor(ud * w)), w, wrap)
+        y = h - 1 - _wrap_index(np.int64(np.floor(vd * h)), h, wrap)
         return (_texel(data, levels, 0, x, y, 0), _texel(data, levels, 0, x, y, 1),
                 _texel(data, levels, 0, x, y, 2))
+    u = F(ud)
+    v = F(vd)
     if filt == FILTER_BILINEAR or lod <= F(0) or levels.shape[0] == 1:
         return _bilinear(data, levels, 0, u, v, wrap)
     lod = min(lod, F(levels.shape[0] - 1))

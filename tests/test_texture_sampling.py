@@ -115,15 +115,12 @@ def test_one_by_one_is_constant():
             np.testing.assert_allclose(got, np.broadcast_to(c[0, 0], got.shape), atol=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "LIBRARY BUG (shade._reduce, repeat): for float32 u in (-2^-25, 0), u - floor(u) rounds to "
-    "exactly 1.0, which then indexes column/row 0 (the first texel) instead of the last, which "
-    "sample_reference (float64: 1 - 1e-9) returns; nearest only, bilinear is continuous there"))
 def test_tiny_negative_uv_repeat_nearest():
     """u = −1e-9 wraps to 0.999999999 under repeat: the last column (the oracle's answer).
     In float32, u − floor(u) rounds to exactly 1.0 for |u| < 2^-25; the index wrap must still give
     the last texel, not the first (float32 precision at the wrap seam).  (u = −1e-30 rounds to 1.0
-    in float64 too, so there both agree on column 0.)"""
+    in float64 too, so there both agree on column 0.)  Bug found by this test: the fast sampler
+    reduced coordinates in float32; it now reduces them in float64."""
     img = np.arange(7 * 5 * 3, dtype=np.float64).reshape(5, 7, 3) / 105.0
     tex = _tex(img, "nearest", "repeat")
     uv = np.array([[-1e-9, 0.5, -1e-30], [0.5, -1e-9, 0.5]], F32)
@@ -281,3 +278,61 @@ def test_uv_derivatives_match_finite_differences():
                            (uv_at(x, y + h) - uv_at(x, y - h)) / (2 * h)], axis=1)
     # measured: 1.9e-9 absolute (max |d| = 0.049): the analytic derivatives are exact to float32
     np.testing.assert_allclose(out.T, fine, atol=1e-6 * np.abs(fine).max())
+
+
+# ----------------------------------------------------------------------------- through the renderer
+
+def _plane_render(filt, wrap, shader, W=32, H=32, size=8.0, tex_size=64, uv_scale=None):
+    """A camera-facing quad (z = 0, eye (0, 0, 5), fov 45) with a procedural noise texture; returns
+    the frame, the texture object and the float64 uv of each pixel centre (uv = 0.5 + (x, y)/size)."""
+    import rasterizer
+    sc = rasterizer.load_scene({
+        "render": {"width": W, "height": H, "color_space": "linear"},
+        "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov": 45},
+        # blinn_phong: ka·Ia does not involve kd, so kd is seen through one light at the eye
+        "lights": {"ambient": 0.0, "points": [{"position": [0, 0, 5], "intensity": 25.0}]},
+        "textures": {"t": {"type": "noise", "size": tex_size, "scale": 4, "seed": 3,
+                           "colors": [[0.1, 0.9, 0.3], [0.8, 0.2, 1.0]], "filter": filt, "wrap": wrap}},
+        "objects": [{"primitive": {"type": "plane", "size": size}, "transform": {"rotate": [90, 0, 0]},
+                     "material": {"shader": shader, "color": "t", "ka": 0.0, "ks": 0}}],
+    })
+    # replace the primitive by a quad large enough to fill the view whose uv = 0.5 + (x, y)/size
+    # (so uv leaves [0, 1] when size is small: wrapping is exercised)
+    q = np.array([[-6.0, -6.0, 0.0], [6.0, -6.0, 0.0], [6.0, 6.0, 0.0], [-6.0, 6.0, 0.0]])
+    obj = sc.objects[0]
+    obj.mesh = meshes.Mesh(q, np.array([[0, 1, 2], [0, 2, 3]]), np.tile([0.0, 0.0, 1.0], (4, 1)),
+                           0.5 + q[:, :2] / size, None, "quad")
+    obj.model = np.eye(4)
+    f = rasterizer.render(sc)
+    t = math.tan(math.radians(45) / 2)
+    xs = ((np.arange(W) + 0.5) / W * 2 - 1) * t * W / H * 5
+    ys = (1 - (np.arange(H) + 0.5) / H * 2) * t * 5
+    u = np.broadcast_to(0.5 + xs[None, :] / size, (H, W))
+    v = np.broadcast_to(0.5 + ys[:, None] / size, (H, W))
+    # the light's irradiance factor (I/r²)·(n·l) at each pixel's point, 1 for the unlit shader
+    x, y = np.meshgrid(xs, ys)
+    r2 = x * x + y * y + 25.0
+    E = (25.0 / r2 * 5.0 / np.sqrt(r2))[..., None] if shader == "blinn_phong" else 1.0
+    return f, sc.textures["t"], u, v, 2 * t * 5 / H / size, E      # k: uv units per pixel
+
+
+@pytest.mark.parametrize("shader", ["color", "blinn_phong"])
+@pytest.mark.parametrize("filt", ["nearest", "bilinear"])
+def test_textured_plane_render_matches_reference(filt, shader):
+    """End to end: kd = texel (unlit: colour = texel; blinn_phong: texel·(I/r²)·(n·l), ka = ks = 0)."""
+    f, tex, u, v, _, E = _plane_render(filt, "mirror", shader, size=3.0)   # uv spans [-0.2, 1.2]
+    want = sample_reference(tex.image(), u, v, filt, "mirror") * E
+    np.testing.assert_allclose(f.color, want, atol=TOL)
+
+
+@pytest.mark.parametrize("size", [8.0, 1.0])
+def test_trilinear_render_uses_the_pixel_footprint(size):
+    """Fronto-parallel plane: uv changes by k = 2·5·tan(22.5°)/(H·size) per pixel in x and y, so
+    lod = log2(k · 256) exactly (size 8: lod ≈ 2.05; size 1: lod ≈ 5.05)."""
+    f, tex, u, v, k, _ = _plane_render("trilinear", "repeat", "color", tex_size=256, size=size)
+    lod = math.log2(k * 256)
+    want = sample_reference(tex.mips(), u, v, "trilinear", "repeat", lod)
+    np.testing.assert_allclose(f.color, want, atol=TOL)
+    # and it is not level 0
+    lvl0 = sample_reference(tex.image(), u, v, "bilinear", "repeat")
+    assert np.abs(want - lvl0).max() > 0.01
