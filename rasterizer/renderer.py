@@ -277,8 +277,9 @@ class Renderer:
         if W * H * S > MAX_SAMPLES_TOTAL:
             raise RenderError(f"{W}x{H} at {S} spp needs {W * H * S:,} samples; the limit is "
                               f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
+        threads = threads if threads is not None else getattr(r, "threads", None)
         if threads is not None:
-            numba.set_num_threads(int(threads))
+            numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
         reset_used()
         timings, stats = {}, {}
         t_start = clock()
@@ -293,9 +294,9 @@ class Renderer:
             self._color = np.empty(W * H * S * 3, F32)
             self._image = np.empty(W * H * 3, F32) if S > 1 else None
         vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
-                                  tile_size=getattr(r, "tile_size", pipeline.DEFAULT_TILE),
+                                  tile_size=r.tile_size,
                                   buffers=self._vis_buffers, stats=stats, timings=timings,
-                                  coverage=getattr(r, "coverage", "fixed8"))
+                                  coverage=r.coverage)
         tri = self._vis_buffers.tri_id
         b0 = self._vis_buffers.b0
         b1 = self._vis_buffers.b1
@@ -340,7 +341,7 @@ class Renderer:
                      self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
             tb = clock()
             t_interp += tb - ta
-            if getattr(r, "precision", "float32") == "float64" and eff.shader != "depth":
+            if r.precision == "float64" and eff.shader != "depth":
                 from .reference_shade import shade_samples
                 rgb = shade_samples(self, plan, sub, clip, eye)
                 self._color.reshape(-1, 3)[sub] = rgb.astype(F32)

@@ -60,6 +60,7 @@ class RenderSettings:
     cull: str = "none"
     interpolation: str = "perspective"
     coverage: str = "fixed8"                  # fixed8 | fixed4 | float (edge-function precision)
+    precision: str = "float32"                # float32 (Numba kernels) | float64 (NumPy reference)
     tile_size: int = 32                       # one of TILE_SIZES
     threads: int | None = None                # None = all cores
 
@@ -485,7 +486,7 @@ class _V:
 # ----------------------------------------------------------------------------- schema
 
 RENDER_KEYS = ("width", "height", "samples", "background", "output", "color_space", "exposure", "cull",
-               "interpolation", "coverage", "tile_size", "threads")
+               "interpolation", "coverage", "precision", "tile_size", "threads")
 CAMERA_KEYS = ("type", "eye", "target", "up", "fov", "height", "near", "far")
 LIGHTS_KEYS = ("ambient", "points")
 POINT_KEYS = ("position", "intensity")
@@ -580,6 +581,8 @@ class _Builder:
             r.interpolation = v.choice(P + ("interpolation",), d["interpolation"], ("perspective", "affine"))
         if "coverage" in d:
             r.coverage = v.choice(P + ("coverage",), d["coverage"], COVERAGE_MODES)
+        if "precision" in d:
+            r.precision = v.choice(P + ("precision",), d["precision"], ("float32", "float64"))
         if "tile_size" in d:
             t = d["tile_size"]
             if isinstance(t, float) and t.is_integer():
@@ -1098,7 +1101,8 @@ def scene_summary(scene: Scene) -> dict:
         "render": {"width": r.width, "height": r.height, "samples": r.samples,
                    "background": r.background.tolist(), "output": r.output, "color_space": r.color_space,
                    "exposure": r.exposure, "cull": r.cull, "interpolation": r.interpolation,
-                   "coverage": r.coverage, "tile_size": r.tile_size, "threads": r.threads},
+                   "coverage": r.coverage, "precision": r.precision, "tile_size": r.tile_size,
+                   "threads": r.threads},
         "camera": {"type": c.type, "eye": c.eye.tolist(), "target": c.target.tolist(), "up": c.up.tolist(),
                    "fov": c.fov, "height": c.height, "near": c.near, "far": c.far},
         "lights": {"ambient": scene.lights.ambient.tolist(), "count": len(scene.lights.points),
