@@ -1,0 +1,107 @@
+"""Our side: timed frames of a rasterizer.Renderer (frame.stats timings exclude JIT)."""
+import time
+
+import numpy as np
+
+from .stats import median, summary
+
+STAGES = ("vertex", "clip_setup", "bin", "raster", "compact", "interpolate", "shade", "resolve",
+          "encode")
+
+
+def usable_threads(n):
+    import numba
+    return max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+
+
+class Ours:
+    """One Renderer for a scene; ``frames()`` appends timed samples, ``result()`` summarises."""
+
+    def __init__(self, scene):
+        import rasterizer
+        t0 = time.perf_counter()
+        self.scene = scene
+        self.R = rasterizer.Renderer(scene)
+        self.prepare_s = time.perf_counter() - t0
+        self.triangles = int(self.R.faces.shape[0])
+        self.samples = {}          # threads -> {"frame": [...], "encode": [...], ...}
+        self.first = None          # the first frame's JIT stats
+        self.last_image = None
+
+    def _one(self, threads):
+        from rasterizer.output import encode8
+        r = self.scene.render
+        t0 = time.perf_counter()
+        f = self.R.render(threads=threads)
+        t1 = time.perf_counter()
+        img = encode8(f.color, r.color_space, r.exposure)
+        t2 = time.perf_counter()
+        return f, img, t1 - t0, t2 - t1
+
+    def prime(self, threads):
+        """Untimed first frame (JIT compile or cache load, buffer allocation)."""
+        t0 = time.perf_counter()
+        f, img, _, _ = self._one(threads)
+        if self.first is None:
+            self.first = {"wall_s": round(time.perf_counter() - t0, 4),
+                          "jit_compile_s": round(float(f.stats.get("jit_compile_s", 0.0)), 4),
+                          "jit_cache_load_s": round(float(f.stats.get("jit_cache_load_s", 0.0)), 4),
+                          "frame_s": round(float(f.stats["timings"]["frame"]), 5)}
+        return f
+
+    def frames(self, threads, warmup, n):
+        for _ in range(max(0, warmup)):
+            self._one(threads)
+        s = self.samples.setdefault(threads, {"frame": [], "encode": [], "wall": [], "rounds": [],
+                                              "stages": {}, "jit_in_timed_s": 0.0})
+        rnd = []
+        for _ in range(n):
+            f, img, wall, enc = self._one(threads)
+            t = f.stats["timings"]
+            s["frame"].append(t["frame"] * 1e3)
+            s["encode"].append(enc * 1e3)
+            s["wall"].append(wall * 1e3)
+            rnd.append(t["frame"] * 1e3)
+            for k, v in t.items():
+                if k != "frame":
+                    s["stages"].setdefault(k, []).append(v * 1e3)
+            s["stages"].setdefault("encode", []).append(enc * 1e3)
+            s["jit_in_timed_s"] += float(f.stats.get("jit_compile_s", 0.0)) + \
+                float(f.stats.get("jit_cache_load_s", 0.0))
+            s["threads_reported"] = f.stats.get("threads")
+            self.last_image = img
+        s["rounds"].append(round(median(rnd), 4) if rnd else None)
+
+    def result(self, threads):
+        s = self.samples.get(threads)
+        if not s or not s["frame"]:
+            return None
+        out = dict(summary(s["frame"]))
+        out["round_medians_ms"] = s["rounds"]
+        with_enc = [a + b for a, b in zip(s["frame"], s["encode"])]
+        out["with_encode"] = summary(with_enc)
+        out["encode_median_ms"] = round(median(s["encode"]), 4)
+        out["wall_median_ms"] = round(median(s["wall"]), 4)
+        out["stages_ms"] = {k: round(median(v), 4) for k, v in s["stages"].items()}
+        out["threads"] = s.get("threads_reported", threads)
+        out["jit_during_timed_s"] = round(s["jit_in_timed_s"], 4)
+        if self.last_image is not None:
+            out["covered_px"] = int(np.count_nonzero(self.last_image.any(axis=-1)))
+        return out
+
+
+def image_diff(ours_rgb8, peer_png):
+    """Compare our 8-bit frame with the peer's PNG: mean |Δ|, p99 |Δ| (0..255), share of pixels
+    with some channel off by more than 8/255."""
+    try:
+        import imageio.v3 as iio
+        p = iio.imread(peer_png)[..., :3].astype(np.int16)
+    except Exception as e:  # noqa: BLE001 - reporting only
+        return {"error": f"{type(e).__name__}: {e}"}
+    o = np.asarray(ours_rgb8)[..., :3].astype(np.int16)
+    if o.shape != p.shape:
+        return {"error": f"shape {o.shape} vs {p.shape}"}
+    d = np.abs(o - p)
+    m = d.max(axis=-1)
+    return {"mean_abs": round(float(d.mean()), 3), "p99_abs": float(np.percentile(m, 99)),
+            "frac_gt_8": round(float((m > 8).mean()), 5)}
