@@ -23,14 +23,14 @@ FOV = 45.0
 # ----------------------------------------------------------------------------- helpers
 
 def _scene(material, lights=(), ambient=0.0, W=32, H=32, eye=EYE, target=(0, 0, 0),
-           obj=None, rotate=(90, 0, 0)):
+           obj=None, rotate=(90, 0, 0), spp=1):
     """A plane of size 8 in z = 0 facing +Z (plane primitive rotated 90° about X) filling the view."""
     mat = {"shader": "blinn_phong", **material}
     if obj is None:
         obj = {"primitive": {"type": "plane", "size": 8}, "transform": {"rotate": list(rotate)}}
     obj = {**obj, "material": mat}
     return rasterizer.load_scene({
-        "render": {"width": W, "height": H, "samples": 1, "color_space": "linear",
+        "render": {"width": W, "height": H, "samples": spp, "color_space": "linear",
                    "background": [0, 0, 0]},
         "camera": {"eye": list(eye), "target": list(target), "up": [0, 1, 0], "fov": FOV,
                    "near": 0.1, "far": 50},
@@ -40,8 +40,9 @@ def _scene(material, lights=(), ambient=0.0, W=32, H=32, eye=EYE, target=(0, 0, 
     })
 
 
-def _rays(W, H, eye=EYE, target=(0, 0, 0), up=(0, 1, 0), fov=FOV):
-    """(H, W, 3) unit world directions of the primary rays through the pixel centres."""
+def _rays(W, H, eye=EYE, target=(0, 0, 0), up=(0, 1, 0), fov=FOV, offset=(0.5, 0.5)):
+    """(H, W, 3) unit world directions of the primary rays through the pixel centres (or through
+    the point `offset` pixels from each pixel's top-left corner)."""
     eye, target, up = (np.asarray(v, float) for v in (eye, target, up))
     f = target - eye
     f /= np.linalg.norm(f)
@@ -49,16 +50,17 @@ def _rays(W, H, eye=EYE, target=(0, 0, 0), up=(0, 1, 0), fov=FOV):
     s /= np.linalg.norm(s)
     u = np.cross(s, f)
     t = math.tan(math.radians(fov) / 2)
-    xn = (np.arange(W) + 0.5) / W * 2 - 1
-    yn = 1 - (np.arange(H) + 0.5) / H * 2
+    xn = (np.arange(W) + offset[0]) / W * 2 - 1
+    yn = 1 - (np.arange(H) + offset[1]) / H * 2
     d = (f[None, None] + (xn[None, :, None] * t * W / H) * s[None, None]
          + (yn[:, None, None] * t) * u[None, None])
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-def _plane_points(W, H, eye=EYE, target=(0, 0, 0), point=(0, 0, 0), normal=(0, 0, 1)):
-    """World positions where the pixel-centre rays hit the plane (point, normal)."""
-    d = _rays(W, H, eye, target)
+def _plane_points(W, H, eye=EYE, target=(0, 0, 0), point=(0, 0, 0), normal=(0, 0, 1),
+                  offset=(0.5, 0.5)):
+    """World positions where the pixel-centre (or `offset`) rays hit the plane (point, normal)."""
+    d = _rays(W, H, eye, target, offset=offset)
     e = np.asarray(eye, float)
     n = np.asarray(normal, float)
     t = ((np.asarray(point, float) - e) @ n) / (d @ n)
@@ -292,3 +294,22 @@ def test_extreme_intensities_finite(intensity):
                                        atol=1e-6)
         else:                       # enormous light: lit pixels are enormous, not inf/NaN
             assert f.color[16, 16].min() > 1e20
+
+
+@pytest.mark.parametrize("spp", [4, 16])
+def test_msaa_shades_every_sample_and_box_resolves(spp):
+    """With MSAA every sample is shaded at its own position, the pixel is the plain mean
+    (box resolve): expected = mean of the formula over the sample-pattern points."""
+    from rasterizer.samples import sample_offsets
+    sc = _scene(MAT, L2, ambient=0.7, W=24, H=24, spp=spp)
+    f = rasterizer.render(sc)
+    want = np.zeros((24, 24, 3))
+    for ox, oy in sample_offsets(spp):
+        P = _plane_points(24, 24, offset=(ox / 256.0, oy / 256.0))
+        want += blinn_phong(P, (0, 0, 1), MAT["color"], MAT["ka"], MAT["ks"], 20, 0.7, L2)
+    want /= spp
+    assert f.stats["samples_shaded"] == 24 * 24 * spp
+    _check(f, want, pixels=[(12, 12), (0, 0), (23, 5)])
+    # it differs measurably from shading once at the pixel centre
+    centre = blinn_phong(_plane_points(24, 24), (0, 0, 1), MAT["color"], MAT["ka"], MAT["ks"], 20, 0.7, L2)
+    assert np.abs(want - centre).max() > 10 * TOL

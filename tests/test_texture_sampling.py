@@ -132,7 +132,8 @@ def test_tiny_negative_uv_repeat_nearest():
 # ----------------------------------------------------------------------------- trilinear
 
 def _lod_numpy(duv, w, h):
-    """The rule in rasterizer.shade._lod: rho² = max((du/dx·W)² + (dv/dx·H)², (du/dy·W)² + (dv/dy·H)²),
+    """The rule in rasterizer.shade._lod:
+    rho² = max((du/dx·W)² + (dv/dx·H)², (du/dy·W)² + (dv/dy·H)²),
     lod = ½·log2(rho²), and 0 when rho² is not > 0 or is inf/NaN (the sampler then reads level 0)."""
     d = np.asarray(duv, np.float64)
     ax, ay, bx, by = d[0] * w, d[1] * h, d[2] * w, d[3] * h
@@ -282,7 +283,7 @@ def test_uv_derivatives_match_finite_differences():
 
 # ----------------------------------------------------------------------------- through the renderer
 
-def _plane_render(filt, wrap, shader, W=32, H=32, size=8.0, tex_size=64, uv_scale=None):
+def _plane_render(filt, wrap, shader, W=32, H=32, size=8.0, tex_size=64):
     """A camera-facing quad (z = 0, eye (0, 0, 5), fov 45) with a procedural noise texture; returns
     the frame, the texture object and the float64 uv of each pixel centre (uv = 0.5 + (x, y)/size)."""
     import rasterizer
