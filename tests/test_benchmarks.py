@@ -1,0 +1,63 @@
+"""The benchmark suite runs end to end on a tiny workload and writes the documented JSON schema.
+No assertions on timings (the machine is shared)."""
+import json
+
+import pytest
+
+import benchmarks
+from benchmarks import suite
+
+
+def _summary_ok(s):
+    assert set(s) >= {"median_ms", "min_ms", "max_ms", "q1_ms", "q3_ms", "n"}
+    assert s["n"] >= 1
+    assert s["min_ms"] <= s["median_ms"] <= s["max_ms"]
+
+
+def test_quick_json_schema(tmp_path, capsys):
+    from benchmarks.scenes import find_assets
+    name = "spot-normal-700" if find_assets(suite.REPO) else "tiny-phong-128"
+    out = tmp_path / "bench.json"
+    rc = benchmarks.main(["--quick", "--only", name, "--frames", "2", "--warmup", "0",
+                          "--json", str(out)])
+    assert rc == 0
+    md = capsys.readouterr().out
+    assert "# raster benchmarks" in md and name in md and "load average" in md
+
+    res = json.loads(out.read_text())
+    assert res["schema"] == suite.SCHEMA
+    for key in ("machine", "peer", "config", "load_before", "load_after", "workloads", "sweeps",
+                "jit", "effects", "notes"):
+        assert key in res
+    assert res["machine"]["logical_cpus"] >= 1 and res["machine"]["numba"]
+    assert res["config"]["selected"] == [name]
+    (w,) = res["workloads"]
+    assert w["name"] == name and w["skipped"] is None and w["triangles"] > 0
+    assert w["ours"], "no timed configurations"
+    for key, o in w["ours"].items():
+        assert key.startswith("threads_")
+        _summary_ok(o)
+        _summary_ok(o["with_encode"])
+        assert o["n"] == 2
+        assert {"raster", "shade", "encode"} <= set(o["stages_ms"])
+        assert o["jit_during_timed_s"] == 0.0
+    if res["peer"]["available"] and name.startswith("spot"):
+        for key, p in w["peer"].items():
+            if "error" in p:
+                continue
+            assert p["median_ms"] > 0 and p["readback_median_ms"] > 0
+        assert all(isinstance(v, float) or v is None for v in w["ratios"].values())
+    else:
+        assert "peer skipped" in md or "skipped" in json.dumps(w["peer"])
+
+
+def test_only_rejects_unknown_name():
+    with pytest.raises(SystemExit) as e:
+        benchmarks.main(["--only", "no-such-workload"])
+    assert e.value.code == 2
+
+
+def test_list_names(capsys):
+    assert benchmarks.main(["--list"]) == 0
+    names = capsys.readouterr().out.split()
+    assert "spot-normal-700" in names and "effects" in names and "jit" in names
