@@ -1,0 +1,1 @@
+"""Named hard cases for the rasterizer (see README.md in this folder)."""
