@@ -101,15 +101,18 @@ def workloads(res):
         lines += ["", "Image check (first round, 8-bit, ours vs peer): covered pixels, mean and p99 of "
                   "|Δ| in 0..255, share of pixels off by more than 8/255.", ""]
         lines.append(_table(["workload", "covered ours", "covered peer", "mean |Δ|", "p99 |Δ|", "> 8/255"], img))
-    lines += ["", "## Per-stage breakdown (ours, 2 threads, median ms)", ""]
-    srows = []
-    for w in ws:
-        o = (w.get("ours") or {}).get("threads_2") or (w.get("ours") or {}).get("threads_1")
-        if not o:
-            continue
-        st = o["stages_ms"]
-        srows.append([w["name"]] + [_ms(st.get(k)) if k in st else "–" for k in STAGES] + [_ms(o["median_ms"])])
-    lines.append(_table(["workload"] + list(STAGES) + ["frame"], srows))
+    for key, label in (("threads_2", "2 threads"), ("threads_1", "1 thread")):
+        srows = []
+        for w in ws:
+            o = (w.get("ours") or {}).get(key)
+            if not o:
+                continue
+            st = o["stages_ms"]
+            srows.append([w["name"]] + [_ms(st.get(k)) if k in st else "–" for k in STAGES]
+                         + [_ms(o["median_ms"])])
+        if srows:
+            lines += ["", f"## Per-stage breakdown (ours, {label}, median ms)", ""]
+            lines.append(_table(["workload"] + list(STAGES) + ["frame"], srows))
     lines += skipped and ([""] + skipped) or []
     return lines
 
@@ -118,7 +121,9 @@ def sweeps(res):
     sw = res.get("sweeps") or {}
     lines = []
     t = sw.get("triangles")
-    if t:
+    if t and t.get("skipped"):
+        lines += ["", f"## Scaling: triangles — skipped: {t['skipped']}"]
+    elif t:
         lines += ["", f"## Scaling: triangles (UV sphere, {t['width']}×{t['height']}, Blinn-Phong, "
                   "ours 2 threads vs peer default)", ""]
         rows = []
@@ -126,7 +131,7 @@ def sweeps(res):
             o = p.get("ours")
             mtri = (p["triangles"] / (o["median_ms"] * 1e3)) if o and o["median_ms"] else None
             rows.append([f"{p['triangles']:,}", _spread(o), _spread(p.get("peer")), _x(p.get("ratio")),
-                         f"{mtri:.1f}" if mtri else "–",
+                         f"{mtri:.3g}" if mtri else "–",
                          _ms((p.get("ours_stages_ms") or {}).get("raster")),
                          _ms((p.get("ours_stages_ms") or {}).get("shade"))])
         lines.append(_table(["triangles", "ours ms", "peer ms", "ours/peer", "ours Mtri/s",
@@ -141,7 +146,7 @@ def sweeps(res):
             o = p.get("ours")
             mpx = (p["pixels"] / (o["median_ms"] * 1e3)) if o and o["median_ms"] else None
             rows.append([f"{p['size']}²", f"{p['pixels']:,}", _spread(o), _spread(p.get("peer")),
-                         _x(p.get("ratio")), f"{mpx:.0f}" if mpx else "–"])
+                         _x(p.get("ratio")), f"{mpx:.3g}" if mpx else "–"])
         if rows:
             lines.append(_table(["size", "pixels", "ours ms", "peer ms", "ours/peer", "ours Mpx/s"], rows))
     th = sw.get("threads")
@@ -169,6 +174,8 @@ def jit(res):
     j = res.get("jit")
     if not j:
         return []
+    if j.get("skipped"):
+        return ["", f"## JIT — skipped: {j['skipped']}"]
     lines = ["", f"## JIT: fresh processes, {j['scene']} ({j['command']})", ""]
     rows = []
     for r in j["runs"]:
@@ -189,6 +196,8 @@ def effects(res):
     e = res.get("effects")
     if not e:
         return []
+    if e.get("skipped"):
+        return ["", f"## Effect cost — skipped: {e['skipped']}"]
     lines = ["", f"## Effect cost (procedural sphere, {e['width']}×{e['height']}, effects added one at a time, "
              "ours 2 threads)", ""]
     rows = []
@@ -201,13 +210,19 @@ def effects(res):
                      r.get("note") or ""])
     lines.append(_table(["step", "triangles", "spp", "lights", "prepare s", "frame ms",
                          "added ms", "note"], rows))
+    srows = [[r["step"]] + [_ms(r["stages_ms"].get(k)) if k in r["stages_ms"] else "–" for k in STAGES]
+             + [_ms(r["frame"]["median_ms"])] for r in e["rows"] if not r.get("skipped")]
+    if srows:
+        lines += ["", "Effect cost per stage (median ms; 'prepare' = Renderer() set-up incl. "
+                  "tessellation, not in the frame):", ""]
+        lines.append(_table(["step"] + list(STAGES) + ["frame"], srows))
     return lines
 
 
 def markdown(res):
     lines = header(res)
     lines += workloads(res) + sweeps(res) + effects(res) + jit(res)
-    notes = [n for n in res.get("notes", []) if n]
+    notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:
         lines += ["", "Notes:"] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"

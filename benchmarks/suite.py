@@ -238,14 +238,16 @@ def run_pair(ctx, wl, pairs, rounds, frames, warmup, compare_image=True):
 
 # ------------------------------------------------------------------------------------ sweeps
 
-def sweep_triangles(ctx):
+def sweep_triangles(ctx, done):
     from . import scenes
     pts = SWEEP_TRIS_QUICK if ctx.args.quick else SWEEP_TRIS
     rows = []
     for n in pts:
         wl = Workload(f"sphere-{int(n)}", "phong", 1920, 1080, sphere=n)
-        r = run_pair(ctx, wl, _threads_pairs()[:1], 1, ctx.args.frames, ctx.args.warmup,
-                     compare_image=False)
+        r = done.get("sphere-1m-1080") if n == 1e6 else None      # same configuration: reuse
+        if r is None or r.get("skipped"):
+            r = run_pair(ctx, wl, _threads_pairs()[:1], 1, ctx.args.frames, ctx.args.warmup,
+                         compare_image=False)
         rows.append(_sweep_row(r, {"requested": int(n), "triangles": scenes.sphere_triangles(n)}))
     return {"width": 1920, "height": 1080, "shader": "phong", "points": rows}
 
@@ -440,22 +442,35 @@ def main(argv=None) -> int:
            "effects": None, "notes": ctx.notes}
     done = {}
     t_start = time.perf_counter()
+    def guarded(name, fn, *a):
+        """One workload/section; a failure (the library is edited concurrently) is recorded and
+        the suite goes on."""
+        try:
+            return fn(*a)
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as e:  # noqa: BLE001
+            ctx.note(f"{name}: failed: {type(e).__name__}: {e}"[:400])
+            return {"name": name, "skipped": f"failed: {type(e).__name__}: {e}"[:400]}
+
     try:
         for wl in WORKLOADS:
             if wl.name in chosen:
-                r = run_pair(ctx, wl, _threads_pairs(), args.rounds, args.frames, args.warmup)
-                done[wl.name] = r
+                r = guarded(wl.name, run_pair, ctx, wl, _threads_pairs(), args.rounds, args.frames,
+                            args.warmup)
+                if "ours" in r:
+                    done[wl.name] = r
                 out["workloads"].append(r)
         if "sweep-triangles" in chosen:
-            out["sweeps"]["triangles"] = sweep_triangles(ctx)
+            out["sweeps"]["triangles"] = guarded("sweep-triangles", sweep_triangles, ctx, done)
         if "sweep-resolution" in chosen:
-            out["sweeps"]["resolution"] = sweep_resolution(ctx)
+            out["sweeps"]["resolution"] = guarded("sweep-resolution", sweep_resolution, ctx)
         if "sweep-threads" in chosen:
-            out["sweeps"]["threads"] = sweep_threads(ctx, done)
+            out["sweeps"]["threads"] = guarded("sweep-threads", sweep_threads, ctx, done)
         if "effects" in chosen:
-            out["effects"] = effects(ctx)
+            out["effects"] = guarded("effects", effects, ctx)
         if "jit" in chosen:
-            out["jit"] = jit(ctx)
+            out["jit"] = guarded("jit", jit, ctx)
     except KeyboardInterrupt:
         ctx.note("interrupted: partial results")
         out["interrupted"] = True
