@@ -419,11 +419,14 @@ EFFECT_SIZE = (EFFECT_BASE["render"]["width"], EFFECT_BASE["render"]["height"])
 # ------------------------------------------------------------------------------------ main
 
 def main(argv=None) -> int:
-    args, ap = parse_args(sys.argv[1:] if argv is None else list(argv))
-    if args.list:
-        print("\n".join(all_names()))
-        return 0
-    chosen = select(args, ap)
+    try:        # usage errors and --help: an exit code, not SystemExit (raster bench calls this)
+        args, ap = parse_args(sys.argv[1:] if argv is None else list(argv))
+        if args.list:
+            print("\n".join(all_names()))
+            return 0
+        chosen = select(args, ap)
+    except SystemExit as e:
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
     ctx = Ctx(args)
     load_before = machine.loadavg()
     info = machine.describe(REPO)

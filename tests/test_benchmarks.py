@@ -2,8 +2,6 @@
 No assertions on timings (the machine is shared)."""
 import json
 
-import pytest
-
 import benchmarks
 from benchmarks import suite
 
@@ -51,10 +49,9 @@ def test_quick_json_schema(tmp_path, capsys):
         assert "peer skipped" in md or "skipped" in json.dumps(w["peer"])
 
 
-def test_only_rejects_unknown_name():
-    with pytest.raises(SystemExit) as e:
-        benchmarks.main(["--only", "no-such-workload"])
-    assert e.value.code == 2
+def test_only_rejects_unknown_name(capsys):
+    assert benchmarks.main(["--only", "no-such-workload"]) == 2
+    assert "matches nothing" in capsys.readouterr().err
 
 
 def test_list_names(capsys):
