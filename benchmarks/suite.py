@@ -23,7 +23,7 @@ from pathlib import Path
 
 from . import machine, report
 from .peer import Peer, combine, workload_args
-from .stats import median, ratio, summary
+from .stats import ratio
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = "raster-bench/1"
