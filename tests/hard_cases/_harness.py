@@ -201,13 +201,16 @@ class SceneCase:
     check: Callable | None = None             # check(frame, scene) for anything bespoke
     camera: Callable | None = None            # camera(scene) -> camera passed to render()
     xfail: str | None = None                  # known library bug: reason (strict xfail)
+    full_checks: bool = True                  # False: only colour finiteness (huge images)
 
     def __str__(self):
         return self.name
 
 
-def check_frame(frame):
+def check_frame(frame, full=True):
     assert np.isfinite(frame.color).all(), "non-finite colour"
+    if not full:
+        return
     assert np.isfinite(frame.depth).all(), "non-finite depth"
     for k, a in frame.aovs.items():
         assert np.isfinite(a).all(), f"non-finite AOV {k}"
@@ -234,7 +237,7 @@ def run_scene_case(case: SceneCase, tmp_path):
     sc = rasterizer.load_scene(src)
     R = rasterizer.Renderer(sc, aovs=case.aovs)
     frame = R.render(camera=case.camera(sc) if case.camera else None)
-    check_frame(frame)
+    check_frame(frame, case.full_checks)
     n = frame.stats["samples_covered"]
     if case.covered is not None:
         assert n == case.covered, f"covered {n}, expected {case.covered}"
@@ -254,3 +257,20 @@ def all_case_names(modules) -> list[str]:
 
 def isclose(a, b, tol=1e-6):
     return math.isclose(float(a), float(b), rel_tol=tol, abs_tol=tol)
+
+
+def check_thread_independence(case: ArrayCase, threads=(1, 2)):
+    """Bitwise identical buffers for every thread count (numba.set_num_threads)."""
+    import numba
+    before = numba.get_num_threads()
+    outs = []
+    try:
+        for n in threads:
+            numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+            (t, z, b0, b1), _ = fast(case, case.tile_sizes[0])
+            outs.append((t, z.view(np.uint32), b0.view(np.uint32), b1.view(np.uint32)))
+    finally:
+        numba.set_num_threads(before)
+    for o in outs[1:]:
+        for a, b in zip(outs[0], o):
+            assert np.array_equal(a, b), "buffers depend on the thread count"
