@@ -248,19 +248,14 @@ def write_one(final, write):
 
 def check_writable_file(path, allowed) -> Path:
     """Early check of an output path for non-image outputs (GIF/MP4/diff PNGs)."""
-    p = Path(path)
-    ext = p.suffix.lower()
-    if ext not in allowed:
-        raise CliFailure(f"{p}: cannot write '{ext or 'no extension'}' files here; "
-                         f"allowed: {', '.join(allowed)}", code=2)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise CliFailure(f"{p}: output folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise CliFailure(f"{p}: output folder {parent} is not writable")
-    if p.is_dir():
-        raise CliFailure(f"{p}: is a directory, expected an output file path")
-    return p
+    from rasterizer import output
+    from rasterizer.errors import RenderError
+    try:
+        return output.check_output_path(path, allowed)
+    except output.UnsupportedOutput as e:
+        raise CliFailure(str(e) + " here", code=2) from None
+    except RenderError as e:
+        raise CliFailure(str(e)) from None
 
 
 # ----------------------------------------------------------------------------- JIT cache

@@ -40,6 +40,9 @@ def _one_line(msg: str) -> str:
 def _classify(exc: BaseException) -> tuple[int, str] | None:
     """-> (exit code, message) for errors reported as one line; None = unexpected."""
     errors = sys.modules.get("rasterizer.errors")
+    output = sys.modules.get("rasterizer.output")
+    if output is not None and isinstance(exc, output.UnsupportedOutput):
+        return 2, str(exc)                 # an output type we cannot write: a usage error
     if errors is not None:
         if isinstance(exc, errors.SceneError):
             return 2, str(exc)
@@ -121,6 +124,7 @@ def cli(debug):
 
 
 from . import cmd_compare, cmd_info, cmd_render, cmd_golden  # noqa: E402
+from . import cmd_accuracy  # noqa: E402
 
 cli.add_command(cmd_render.render)
 cli.add_command(cmd_render.render_batch)
@@ -129,6 +133,7 @@ cli.add_command(cmd_render.warmup)
 cli.add_command(cmd_info.info)
 cli.add_command(cmd_compare.compare)
 cli.add_command(cmd_golden.golden)
+cli.add_command(cmd_accuracy.accuracy)
 
 
 def main(argv=None):

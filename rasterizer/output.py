@@ -16,6 +16,10 @@ from .jit import call
 WRITABLE = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
 
 
+class UnsupportedOutput(RenderError, ValueError):
+    """An output file type this writer cannot produce (a usage error, not a runtime failure)."""
+
+
 def encode8(color, color_space="srgb", exposure=0.0) -> np.ndarray:
     """Linear float (H, W, 3) -> uint8 (H, W, 3) with exposure (stops), clamp and transfer."""
     c = np.ascontiguousarray(color, dtype=np.float32)
@@ -26,13 +30,14 @@ def encode8(color, color_space="srgb", exposure=0.0) -> np.ndarray:
     return out.reshape(c.shape)
 
 
-def check_output_path(path) -> Path:
-    """Fail early (before rendering) on an output path that cannot be written."""
+def check_output_path(path, allowed=WRITABLE) -> Path:
+    """Fail early (before rendering) on an output path that cannot be written.
+    An unsupported extension is a ValueError (a usage error); folder problems are RenderErrors."""
     p = Path(path)
     ext = p.suffix.lower()
-    if ext not in WRITABLE:
-        raise RenderError(f"{p}: cannot write '{ext or 'no extension'}' files; "
-                          f"allowed: {', '.join(WRITABLE)}")
+    if ext not in allowed:
+        raise UnsupportedOutput(f"{p}: cannot write '{ext or 'no extension'}' files; "
+                                f"allowed: {', '.join(allowed)}")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise RenderError(f"{p}: output folder {parent} does not exist")

@@ -139,6 +139,27 @@ def entry_offsets(status, slot, nsub):
 
 
 @njit(cache=True, error_model="numpy")
+def _finish(e, K, x0, y0, xa, ya, xb, yb, unit, xmin, ymin, xmax, ymax, bbox, zplane, estat):
+    """Depth plane over window positions (x0,y0), (xa,ya), (xb,yb) in pixels, and the bbox.
+    zplane = (k0, dk/dx, dk/dy, x0*unit, y0*unit): the reference point in 1/256 px."""
+    x1 = xa - x0
+    y1 = ya - y0
+    x2 = xb - x0
+    y2 = yb - y0
+    A2 = x1 * y2 - x2 * y1
+    zplane[e, 0] = K[0]
+    zplane[e, 1] = ((K[1] - K[0]) * y2 - (K[2] - K[0]) * y1) / A2
+    zplane[e, 2] = ((K[2] - K[0]) * x1 - (K[1] - K[0]) * x2) / A2
+    zplane[e, 3] = x0 * unit
+    zplane[e, 4] = y0 * unit
+    bbox[e, 0] = xmin
+    bbox[e, 1] = ymin
+    bbox[e, 2] = xmax
+    bbox[e, 3] = ymax
+    estat[e] = E_OK
+
+
+@njit(cache=True, error_model="numpy")
 def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
     # accuracy-ladder variant: float32 window coordinates, float edge functions, no tie rule
     xs = np.empty(3, np.float32)
@@ -170,24 +191,11 @@ def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
     if xmin > xmax or ymin > ymax:
         estat[e] = E_OFFSCREEN
         return
-    x1 = np.float64(xs[1]) - xs[0]
-    y1 = np.float64(ys[1]) - ys[0]
-    x2 = np.float64(xs[2]) - xs[0]
-    y2 = np.float64(ys[2]) - ys[0]
-    A2 = x1 * y2 - x2 * y1
-    zplane[e, 0] = K[0]
-    zplane[e, 1] = ((K[1] - K[0]) * y2 - (K[2] - K[0]) * y1) / A2
-    zplane[e, 2] = ((K[2] - K[0]) * x1 - (K[1] - K[0]) * x2) / A2
-    zplane[e, 3] = np.float64(xs[0]) * 256.0
-    zplane[e, 4] = np.float64(ys[0]) * 256.0
     for k in range(3):
         fverts[e, 2 * k] = xs[k]
         fverts[e, 2 * k + 1] = ys[k]
-    bbox[e, 0] = xmin
-    bbox[e, 1] = ymin
-    bbox[e, 2] = xmax
-    bbox[e, 3] = ymax
-    estat[e] = E_OK
+    _finish(e, K, np.float64(xs[0]), np.float64(ys[0]), np.float64(xs[1]), np.float64(ys[1]),
+            np.float64(xs[2]), np.float64(ys[2]), 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 
 
 @njit(cache=True, error_model="numpy")
@@ -250,23 +258,8 @@ def _setup_one(v, e, width, height, cull, ortho, snap, edges, bbox, zplane, esta
         edges[e, 3 * k] = A
         edges[e, 3 * k + 1] = B
         edges[e, 3 * k + 2] = -(A * X[k] + B * Y[k]) + bias
-    x0 = X[0] / 256.0
-    y0 = Y[0] / 256.0
-    x1 = X[1] / 256.0 - x0
-    y1 = Y[1] / 256.0 - y0
-    x2 = X[2] / 256.0 - x0
-    y2 = Y[2] / 256.0 - y0
-    A2 = x1 * y2 - x2 * y1
-    zplane[e, 0] = K[0]
-    zplane[e, 1] = ((K[1] - K[0]) * y2 - (K[2] - K[0]) * y1) / A2
-    zplane[e, 2] = ((K[2] - K[0]) * x1 - (K[1] - K[0]) * x2) / A2
-    zplane[e, 3] = X[0]
-    zplane[e, 4] = Y[0]
-    bbox[e, 0] = xmin
-    bbox[e, 1] = ymin
-    bbox[e, 2] = xmax
-    bbox[e, 3] = ymax
-    estat[e] = E_OK
+    _finish(e, K, X[0] / 256.0, Y[0] / 256.0, X[1] / 256.0, Y[1] / 256.0, X[2] / 256.0,
+            Y[2] / 256.0, 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")

@@ -171,25 +171,32 @@ def shade_normal(idx, nrm, color):
         color[i + 2] = (nz * inv + F(1)) * F(0.5)
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _albedo(k, base, col, tex, levels, uv, duv, filt, wrap):
+    """kd of sample k: constant `base`, vertex colour `col`, times the texel when textured."""
+    r = base[0]
+    g = base[1]
+    b = base[2]
+    if col is not None:
+        r = col[0, k]
+        g = col[1, k]
+        b = col[2, k]
+    if tex is not None:
+        lod = F(-1)
+        if duv is not None:
+            lod = _lod(duv, k, levels[0, 1], levels[0, 2])
+        tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        r *= tr
+        g *= tg
+        b *= tb
+    return r, g, b
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_unlit(idx, base, col, tex, levels, uv, duv, filt, wrap, color):
     """Flat colour: constant `base`, vertex colour `col`, or a texture times `base`."""
     for k in prange(idx.shape[0]):
-        r = base[0]
-        g = base[1]
-        b = base[2]
-        if col is not None:
-            r = col[0, k]
-            g = col[1, k]
-            b = col[2, k]
-        if tex is not None:
-            lod = F(-1)
-            if duv is not None:
-                lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-            tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
-            r *= tr
-            g *= tg
-            b *= tb
+        r, g, b = _albedo(k, base, col, tex, levels, uv, duv, filt, wrap)
         i = idx[k] * 3
         color[i] = r
         color[i + 1] = g
@@ -207,21 +214,7 @@ def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap
     """
     nl = light_pos.shape[0]
     for k in prange(idx.shape[0]):
-        kr = base[0]
-        kg = base[1]
-        kb = base[2]
-        if col is not None:
-            kr = col[0, k]
-            kg = col[1, k]
-            kb = col[2, k]
-        if tex is not None:
-            lod = F(-1)
-            if duv is not None:
-                lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-            tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
-            kr *= tr
-            kg *= tg
-            kb *= tb
+        kr, kg, kb = _albedo(k, base, col, tex, levels, uv, duv, filt, wrap)
         px = pos[0, k]
         py = pos[1, k]
         pz = pos[2, k]

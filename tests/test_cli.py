@@ -185,7 +185,7 @@ def test_render_explain(tiny):
     (["tiny.yaml", "-o", "x.bmp"], 2, ".bmp"),
     (["tiny.yaml", "--aov", "colour"], 2, "unknown AOV 'colour'"),
     (["tiny.yaml", "-o", "no/such/dir/x.png"], 1, "does not exist"),
-    (["tiny.yaml", "--set", "render.output=x.gif"], 1, ".gif"),
+    (["tiny.yaml", "--set", "render.output=x.gif"], 2, ".gif"),     # unsupported type: usage
 ])
 def test_render_bad_input_one_line_no_output(tiny, args, code, needle):
     (tiny.parent / "broken.yaml").write_text(BROKEN)
