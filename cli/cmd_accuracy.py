@@ -1,0 +1,89 @@
+"""raster accuracy: what accuracy costs in time (sweep the accuracy knobs against a reference)."""
+from __future__ import annotations
+
+import click
+
+from .common import (collect_overrides, echo_json, maybe_compile_note, note, progress,
+                     scene_options)
+
+KNOB_NAMES = ("samples", "filter", "interpolation", "coverage", "precision", "tessellation",
+              "tangent_frame")
+
+
+def parse_knobs(ctx, param, values):
+    out = []
+    for v in values:
+        for name in v.split(","):
+            name = name.strip()
+            if not name:
+                continue
+            if name not in KNOB_NAMES:
+                raise click.BadParameter(f"unknown knob {name!r}; allowed: "
+                                         f"{', '.join(KNOB_NAMES)}", ctx=ctx, param=param)
+            if name not in out:
+                out.append(name)
+    return tuple(out)
+
+
+@click.command(short_help="What accuracy costs in time: sweep accuracy knobs vs a reference.")
+@click.argument("scene", type=click.Path(dir_okay=False))
+@click.option("--knob", "knobs", multiple=True, callback=parse_knobs, metavar="NAME",
+              help="Knob(s) to sweep (repeatable or comma-separated): " + ", ".join(KNOB_NAMES)
+                   + ". Default: every knob that applies to the scene.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Output folder (default ./accuracy-<scene stem>): accuracy.md, accuracy.json, "
+                   "pareto.png, heat_<knob>_<setting>.png.")
+@scene_options
+@click.option("--width", type=click.IntRange(1, 16384), default=None,
+              help="Image width (same as --set render.width=N).")
+@click.option("--height", type=click.IntRange(1, 16384), default=None,
+              help="Image height (same as --set render.height=N).")
+@click.option("--frames", type=click.IntRange(1), default=5, show_default=True,
+              help="Timed frames per setting (after one untimed warm-up frame).")
+@click.option("--analytic", is_flag=True,
+              help="Also run the analytic references (coverage area, checkerboard integral, UV "
+                   "projection, displaced-sphere silhouette) and print their tables.")
+@click.option("--threads", type=click.IntRange(1), default=None,
+              help="Render threads for the timed frames (default: all cores).")
+@click.option("--cache-dir", type=click.Path(file_okay=False), default=None,
+              help="Where reference images are cached (default: the user cache dir).")
+@click.option("--no-cache", is_flag=True, help="Recompute the reference image (and re-cache it).")
+@click.option("--json", "as_json", is_flag=True, help="Print the result document as JSON.")
+def accuracy(scene, knobs, out_dir, overrides, assets, width, height, frames, analytic,
+             threads, cache_dir, no_cache, as_json):
+    """Sweep each accuracy knob of SCENE one setting at a time from the scene as written, time
+    every setting (median frame time, JIT excluded) and measure its error against a reference
+    with every knob at its most accurate setting (64 spp, bilinear, perspective-correct, fixed8,
+    float64 shading, highest tessellation, per-pixel tangent frames).
+
+    Prints the Markdown table; writes accuracy.md, accuracy.json, pareto.png (needs matplotlib)
+    and one heat map per setting ([reference | setting | |error| x 8]) into --out.
+    """
+    from rasterizer import accuracy as acc
+    ov = collect_overrides(overrides, width, height)
+    maybe_compile_note(quiet=as_json)
+    with progress() as bar:
+        task = bar.add_task("accuracy", total=None)
+
+        def cb(done, total, what):
+            bar.update(task, completed=done, total=total, description=f"accuracy: {what}")
+        doc = acc.study(scene, knobs=list(knobs) or None, out_dir=out_dir, overrides=ov,
+                        assets=assets, frames=frames, progress=cb, analytic=analytic,
+                        cache_dir=cache_dir, use_cache=not no_cache,
+                        threads=threads)
+    if as_json:
+        echo_json(doc)
+    else:
+        click.echo(acc.markdown_table(doc["rows"]))
+        if doc.get("analytic"):
+            click.echo("")
+            click.echo(acc.analytic_markdown(doc["analytic"]))
+    for k, why in doc["skipped"].items():
+        note(f"skipped knob {k}: {why}")
+    if doc["outputs"].get("plot_note"):
+        note(doc["outputs"]["plot_note"])
+    note(f"wrote {doc['outputs']['dir']}/ (accuracy.md, accuracy.json"
+         + (", pareto.png" if doc["outputs"].get("plot") else "")
+         + f", {len(doc['outputs']['heat_maps'])} heat maps); reference "
+         + ("from cache" if doc["reference"]["cache"]["hit"] else "rendered and cached"))
+    return 0
