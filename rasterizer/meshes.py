@@ -451,8 +451,8 @@ def _part_arrays(m):
 def load_mesh(path, name: str | None = None) -> Mesh:
     """Load a triangle mesh from OBJ, PLY, STL, OFF or GLB/glTF via trimesh.
 
-    ``trimesh.load(path, process=False, maintain_order=True)``: vertex order and per-vertex normals
-    and UVs are kept exactly as in the file (OBJ corners with differing v/vt/vn are split by trimesh
+    ``trimesh.load(path, process=False, maintain_order=True)``: vertex order and per-vertex normal
+    directions and UVs are kept exactly as in the file (normals made unit length) (OBJ corners with differing v/vt/vn are split by trimesh
     in face order).  Files without normals get area-weighted smooth normals (`smooth_normals`).
     8-bit vertex colours are treated as sRGB and decoded to linear RGB.  Multi-mesh files (glTF
     scenes) are flattened with their node transforms; an attribute is kept only if every part has it.
@@ -494,5 +494,15 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     if normals is None or not np.isfinite(normals).all():
         mesh.normals = smooth_normals(mesh.positions, mesh.faces)
     else:
-        mesh.normals = np.ascontiguousarray(normals, dtype=np.float32)
+        # unit file normals are kept bit for bit; clearly non-unit ones are normalised and
+        # zero-length ones replaced by the smooth normal at that vertex
+        n = np.array(normals, dtype=np.float32)
+        ln = np.linalg.norm(n.astype(np.float64), axis=1)
+        fix = np.abs(ln - 1.0) > 1e-4
+        if fix.any():
+            zero = ln < 1e-20
+            n[fix & ~zero] /= ln[fix & ~zero, None].astype(np.float32)
+            if zero.any():
+                n[zero] = smooth_normals(mesh.positions, mesh.faces)[zero]
+        mesh.normals = np.ascontiguousarray(n)
     return mesh.validate(file=fname)

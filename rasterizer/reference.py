@@ -63,6 +63,8 @@ def clip_polygon(tri, width=None, height=None):
     (p0, ..., pn-1) is fan-triangulated (p0, pk, pk+1).
     """
     tri = np.asarray(tri, dtype=np.float64)
+    if not np.isfinite(tri).all():
+        return []            # a triangle with a NaN/inf coordinate is dropped (and counted) whole
     planes = _plane_distances(width, height)
     dists = [plane(tri) for plane in planes]
     if all((d >= 0).all() for d in dists):
