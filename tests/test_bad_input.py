@@ -1,0 +1,308 @@
+"""Bad inputs end to end through the `raster` CLI (cli.main:main): click's CliRunner for most, real
+`python -m cli.main` subprocesses for a few, and a real SIGINT during a long render.
+
+Every case asserts:
+  * the exit status: 2 for usage and scene errors, 1 for runtime failures (130 for Ctrl-C);
+  * exactly one line on stderr, ``raster: error: ...``, naming the file / key / value and what is
+    allowed (the case's `needles`); nothing on stdout; no "Traceback" anywhere;
+  * no partial output: the folder holds exactly the files it held before (no output, no temp
+    files), and an existing output file is left byte-identical.
+
+Unwritable outputs: the tests run as root, and root ignores permission bits (chmod 0o555 does not
+stop it), so an unwritable folder is simulated with /proc (a kernel filesystem where files cannot
+be created) and with a regular file used as a folder ("scene.yaml/out.png").
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cli.main import cli
+
+REPO = Path(__file__).resolve().parents[1]
+DIR = object()          # marker in Bad.files: create a directory
+
+SCENE = """\
+render: {width: 8, height: 8, samples: 1}
+camera: {eye: [0, 0, 4], target: [0, 0, 0]}
+objects:
+  - primitive: {type: cube}
+"""
+
+
+def tex_scene(file):
+    return ("render: {width: 8, height: 8}\nobjects:\n  - primitive: {type: cube}\n"
+            f"    material: {{shader: color, color: {{type: image, file: {file}}}}}\n")
+
+
+def mesh_scene(file):
+    return f"render: {{width: 8, height: 8}}\nobjects:\n  - mesh: {file}\n"
+
+
+@dataclass
+class Bad:
+    name: str
+    files: dict                     # relative path -> str | bytes | DIR
+    args: list                      # after `raster render`
+    code: int
+    needles: tuple                  # substrings of the one stderr line
+    out: str | None = "out.png"     # -o OUT (pre-existing, must survive); None: args have it
+    xfail: str | None = None
+
+    def __str__(self):
+        return self.name
+
+
+CORRUPT_PNG = b"\x89PNG\r\n\x1a\n" + b"\x00\x00\x00\rIHDR" + b"garbage" * 20
+CORRUPT_JPG = b"\xff\xd8\xff\xe0\x00\x10JFIF\x00" + b"garbage" * 20
+
+CASES = [
+    # --------------------------------------------------------------- scene file (exit 2)
+    Bad("malformed_yaml", {"s.yaml": "render: {width: 8\nobjects: [\n"}, ["s.yaml"], 2,
+        ("s.yaml:2", "invalid YAML")),
+    Bad("scene_is_a_list", {"s.yaml": "- render\n- objects\n"}, ["s.yaml"], 2,
+        ("s.yaml:1", "expected a mapping at the top level", "got a list")),
+    Bad("empty_scene_file", {"s.yaml": ""}, ["s.yaml"], 2,
+        ("s.yaml", "the scene is empty", '"objects"')),
+    Bad("scene_file_missing", {}, ["nowhere.yaml"], 2, ("nowhere.yaml", "scene file not found")),
+    Bad("scene_not_utf8", {"s.yaml": b"\xff\xfe\x00\x80garbage"}, ["s.yaml"], 2,
+        ("s.yaml", "not UTF-8")),
+    Bad("scene_is_a_directory", {"sdir": DIR}, ["sdir"], 2, ("sdir", "is a directory")),
+    Bad("yaml_python_tag_refused", {"s.yaml": "render: !!python/object:os.system {}\nobjects: []\n"},
+        ["s.yaml"], 2, ("s.yaml:1", "invalid YAML", "python/object")),
+    Bad("duplicate_key", {"s.yaml": "render: {width: 8}\nrender: {width: 9}\nobjects: []\n"},
+        ["s.yaml"], 2, ("s.yaml:2", 'duplicate key "render"')),
+    Bad("unknown_top_level_key", {"s.yaml": "rendr: {width: 8}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("s.yaml:1", "rendr", 'did you mean "render"', "allowed:")),
+    Bad("unknown_nested_key", {"s.yaml": "render: {widht: 8}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("render.widht", 'did you mean "width"', "allowed:")),
+    Bad("wrong_type_width", {"s.yaml": "render: {width: abc}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("s.yaml:1", "render.width", "expected an integer 1..16384", '"abc"')),
+    Bad("wrong_type_objects_mapping", {"s.yaml": "objects: {a: 1}\n"}, ["s.yaml"], 2,
+        ("objects", "expected a list of objects", "mapping")),
+    Bad("negative_resolution", {"s.yaml": "render: {width: -3}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("render.width", "1..16384", "-3")),
+    Bad("samples_3", {"s.yaml": "render: {samples: 3}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("render.samples", "one of 1, 4, 8, 16, 64", "got 3")),
+    Bad("fov_0", {"s.yaml": "camera: {fov: 0}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("camera.fov", "> 0 and < 180", "got 0")),
+    Bad("fov_nan", {"s.yaml": "camera: {fov: .nan}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("camera.fov", "NaN")),
+    Bad("unknown_material_name",
+        {"s.yaml": "materials: {red: {color: [1, 0, 0]}}\nobjects:\n  - primitive: {type: cube}\n"
+                   "    material: rde\n"}, ["s.yaml"], 2,
+        ("s.yaml:4", 'unknown material "rde"', 'did you mean "red"')),
+    # --------------------------------------------------------------- assets
+    Bad("missing_mesh_file", {"s.yaml": mesh_scene("nope.obj")}, ["s.yaml"], 2,
+        ("s.yaml:3", "objects[0].mesh", '"nope.obj"', "not found", "--assets")),
+    Bad("missing_texture_file", {"s.yaml": tex_scene("nope.png")}, ["s.yaml"], 2,
+        ("objects[0].material.color.file", '"nope.png"', "not found")),
+    Bad("mesh_path_is_a_directory", {"s.yaml": mesh_scene("adir"), "adir": DIR}, ["s.yaml"], 2,
+        ("objects[0].mesh", "adir", "directory"),
+        xfail="a directory given as a mesh file is reported as 'mesh file not found' (the scene "
+              "file says 'is a directory')"),
+    Bad("texture_path_is_a_directory", {"s.yaml": tex_scene("tdir"), "tdir": DIR}, ["s.yaml"], 2,
+        ("color.file", "tdir", "directory"),
+        xfail="a directory given as a texture file is reported as 'texture file not found'"),
+    Bad("corrupt_png_texture", {"s.yaml": tex_scene("bad.png"), "bad.png": CORRUPT_PNG},
+        ["s.yaml"], 1, ("bad.png", "cannot read image")),
+    Bad("corrupt_jpeg_texture", {"s.yaml": tex_scene("bad.jpg"), "bad.jpg": CORRUPT_JPG},
+        ["s.yaml"], 1, ("bad.jpg", "cannot read image")),
+    Bad("texture_not_an_image", {"s.yaml": tex_scene("notes.txt"), "notes.txt": "hello"},
+        ["s.yaml"], 1, ("notes.txt", "cannot read image")),
+    Bad("mesh_without_faces", {"s.yaml": mesh_scene("m.obj"),
+                               "m.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\n"}, ["s.yaml"], 2,
+        ("s.yaml:3", "objects[0].mesh", "m.obj", "no faces")),
+    Bad("mesh_index_out_of_range", {"s.yaml": mesh_scene("m.obj"),
+                                    "m.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n"}, ["s.yaml"], 2,
+        ("m.obj", "out of range")),
+    Bad("mesh_with_nan", {"s.yaml": mesh_scene("m.obj"),
+                          "m.obj": "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"}, ["s.yaml"], 2,
+        ("m.obj", "NaN or infinite", "vertex 1")),
+    Bad("mesh_unsupported_format", {"s.yaml": mesh_scene("m.xyz"), "m.xyz": "v 0 0 0\n"},
+        ["s.yaml"], 2, ("m.xyz", "unsupported mesh format", ".obj", ".ply")),
+    Bad("mesh_corrupt_glb", {"s.yaml": mesh_scene("m.glb"), "m.glb": b"glTF\x02\x00\x00\x00junk"},
+        ["s.yaml"], 2, ("m.glb", "cannot read mesh")),
+    # --------------------------------------------------------------- output path
+    Bad("output_in_missing_directory", {"s.yaml": SCENE}, ["s.yaml", "-o", "nodir/x.png"], 1,
+        ("nodir/x.png", "does not exist"), out=None),
+    Bad("output_parent_is_a_file", {"s.yaml": SCENE}, ["s.yaml", "-o", "s.yaml/x.png"], 1,
+        ("s.yaml/x.png",), out=None),
+    Bad("output_unwritable_proc", {"s.yaml": SCENE}, ["s.yaml", "-o", "/proc/raster_x.png"], 1,
+        ("/proc/raster_x.png",), out=None,
+        xfail="when the temp file next to the output cannot be created, the error names the "
+              "temp file (/proc/.raster_x.png.XXXX.png), not the output path"),
+    Bad("output_extension_xyz", {"s.yaml": SCENE}, ["s.yaml", "-o", "out.xyz"], 2,
+        ("out.xyz", "'.xyz'", ".png", ".npy"), out=None),
+    Bad("output_is_a_directory", {"s.yaml": SCENE, "odir": DIR}, ["s.yaml", "-o", "odir"], 2,
+        ("odir", "is a directory"), out=None),
+    # --------------------------------------------------------------- --set and options
+    Bad("set_bad_path", {"s.yaml": SCENE}, ["s.yaml", "--set", "render.widht=3"], 2,
+        ("render.widht", 'did you mean "width"', "--set render.widht=3")),
+    Bad("set_bad_value", {"s.yaml": SCENE}, ["s.yaml", "--set", "render.width=abc"], 2,
+        ("render.width", "1..16384", '"abc"', "--set")),
+    Bad("set_unparsable_value", {"s.yaml": SCENE}, ["s.yaml", "--set", "camera.fov=[1,"], 2,
+        ("camera.fov", "cannot parse the value")),
+    Bad("set_without_equals", {"s.yaml": SCENE}, ["s.yaml", "--set", "nokey"], 2,
+        ("bad --set override", '"nokey"', "key.path=value")),
+    Bad("set_index_out_of_range", {"s.yaml": SCENE}, ["s.yaml", "--set", "objects[5].name=x"], 2,
+        ("objects[5]", "out of range", "1 item")),
+    Bad("absurd_resolution_memory_guard", {"s.yaml": SCENE},
+        ["s.yaml", "--width", "16384", "--height", "16384", "--samples", "64"], 2,
+        ("render.samples", "memory guard", "2**28")),
+    Bad("samples_option_3", {"s.yaml": SCENE}, ["s.yaml", "--samples", "3"], 2,
+        ("--samples", "'3'", "'64'")),
+    Bad("width_option_0", {"s.yaml": SCENE}, ["s.yaml", "--width", "0"], 2,
+        ("--width", "1<=x<=16384")),
+    Bad("unknown_option", {"s.yaml": SCENE}, ["s.yaml", "--bogus"], 2, ("--bogus",)),
+]
+
+
+@pytest.fixture(autouse=True)
+def _no_first_run_note(monkeypatch):
+    """The cold-cache note goes to stderr once per process; keep it out of the one-line check."""
+    from cli import common
+    monkeypatch.setattr(common, "_compile_note_done", True)
+
+
+def existing_png(path):
+    iio.imwrite(path, np.full((2, 3, 3), 77, np.uint8))
+    return Path(path).read_bytes()
+
+
+def listing(root):
+    return sorted(str(p.relative_to(root)) for p in Path(root).rglob("*"))
+
+
+def setup_case(case, tmp_path):
+    for rel, content in case.files.items():
+        p = tmp_path / rel
+        if content is DIR:
+            p.mkdir()
+        elif isinstance(content, bytes):
+            p.write_bytes(content)
+        else:
+            p.write_text(content)
+    old = existing_png(tmp_path / case.out) if case.out else None
+    args = list(case.args) + (["-o", case.out] if case.out else [])
+    return args, old
+
+
+def assert_clean_failure(code, stdout, stderr, case, tmp_path, before, old):
+    assert code == case.code, (code, stdout, stderr)
+    assert "Traceback" not in stderr and "Traceback" not in stdout
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, f"expected one stderr line, got {stderr!r}"
+    line = lines[0]
+    assert line.startswith("raster: error: "), line
+    for n in case.needles:
+        assert n in line, f"{n!r} not in {line!r}"
+    assert stdout == ""
+    assert listing(tmp_path) == before, "files appeared or vanished (partial output / temp file)"
+    if old is not None:
+        assert (tmp_path / case.out).read_bytes() == old, "the existing output was modified"
+
+
+def params(cases):
+    return [pytest.param(c, id=c.name, marks=[pytest.mark.xfail(strict=True, reason=c.xfail)]
+                         if c.xfail else []) for c in cases]
+
+
+@pytest.mark.parametrize("case", params(CASES))
+def test_bad_input(case, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args, old = setup_case(case, tmp_path)
+    before = listing(tmp_path)
+    res = CliRunner().invoke(cli, ["render", *args])
+    assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
+    assert_clean_failure(res.exit_code, res.stdout, res.stderr, case, tmp_path, before, old)
+
+
+# ----------------------------------------------------------------------------- real processes
+
+SUBPROCESS_CASES = ["malformed_yaml", "missing_mesh_file", "corrupt_png_texture",
+                    "output_extension_xyz", "absurd_resolution_memory_guard", "set_bad_path"]
+
+
+def run_raster(args, cwd, timeout=120):
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    return subprocess.run([sys.executable, "-m", "cli.main", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("name", SUBPROCESS_CASES)
+def test_bad_input_subprocess(name, tmp_path):
+    """The same cases in a real process (`python -m cli.main render -q ...`): -q keeps the
+    first-run compile note off stderr on a cold kernel cache; errors are still printed."""
+    case = next(c for c in CASES if c.name == name)
+    args, old = setup_case(case, tmp_path)
+    before = listing(tmp_path)
+    p = run_raster(["render", "-q", *args], tmp_path)
+    assert_clean_failure(p.returncode, p.stdout, p.stderr, case, tmp_path, before, old)
+
+
+LONG_SCENE = """\
+render: {width: 4096, height: 4096, samples: 1}
+lights: {ambient: 0.2, points: [{position: [2, 3, 4], intensity: 20}]}
+materials:
+  m: {shader: blinn_phong, color: [0.8, 0.3, 0.2], ks: 0.5, shininess: 30}
+objects:
+  - primitive: {type: uv_sphere, radius: 3, segments: 1024, rings: 512}
+    material: m
+"""
+
+
+def test_ctrl_c_during_a_long_render(tmp_path):
+    """SIGINT ~1.5 s into a multi-second render (1M triangles at 4096x4096): exit 130, one line
+    'raster: interrupted', no traceback, no output or temp file, the old output untouched."""
+    (tmp_path / "long.yaml").write_text(LONG_SCENE)
+    old = existing_png(tmp_path / "long.png")
+    before = listing(tmp_path)
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    p = subprocess.Popen([sys.executable, "-m", "cli.main", "render", "-q", "long.yaml",
+                          "-o", "long.png"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    if p.poll() is not None:
+        pytest.skip(f"the render finished within 1.5 s (rc {p.returncode}); nothing to interrupt")
+    p.send_signal(signal.SIGINT)
+    try:
+        out, err = p.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        raise
+    assert p.returncode == 130, (p.returncode, err)
+    assert "Traceback" not in err and "Traceback" not in out
+    assert err.strip().splitlines() == ["raster: interrupted"], err
+    assert listing(tmp_path) == before
+    assert (tmp_path / "long.png").read_bytes() == old
+
+
+def test_keyboard_interrupt_in_process(tmp_path, monkeypatch):
+    """KeyboardInterrupt raised inside the renderer (deterministic Ctrl-C): same contract."""
+    import rasterizer
+
+    def interrupted(self, *a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(rasterizer.Renderer, "render", interrupted)
+    (tmp_path / "s.yaml").write_text(SCENE)
+    old = existing_png(tmp_path / "out.png")
+    before = listing(tmp_path)
+    res = CliRunner().invoke(cli, ["render", "s.yaml", "-o", "out.png"])
+    assert res.exit_code == 130
+    assert res.stderr.strip().splitlines() == ["raster: interrupted"]
+    assert "Traceback" not in res.stderr + res.stdout
+    assert listing(tmp_path) == before
+    assert (tmp_path / "out.png").read_bytes() == old
