@@ -501,15 +501,29 @@ def _plot(path, rows, title) -> str | None:
     fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
     xs, ys = zip(*pts) if pts else ((), ())
     ax.scatter(xs, ys, s=18, color="tab:blue", zorder=3)
-    for (x, y), lab in zip(pts, labels):
-        ax.annotate(lab, (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.autoscale_view()
+    # place each label at the first vertical offset where its box (display points, ~4.3 pt per
+    # character at size 7) overlaps no label placed before it
+    boxes = []
+    scale = fig.dpi / 72.0
+    for (x, y), lab in sorted(zip(pts, labels)):
+        X, Y = ax.transData.transform((x, y)) / scale
+        w = 4.3 * len(lab)
+        for dy in [3] + [s * k for k in range(10, 120, 10) for s in (-1, 1)]:
+            box = (X + 4, Y + dy, X + 4 + w, Y + dy + 8)
+            if not any(box[0] < q[2] and q[0] < box[2] and box[1] < q[3] and q[1] < box[3]
+                       for q in boxes):
+                break
+        boxes.append(box)
+        ax.annotate(lab, (x, y), fontsize=7, xytext=(4, dy), textcoords="offset points",
+                    arrowprops={"arrowstyle": "-", "lw": 0.4, "color": "0.6"} if dy != 3 else None)
     front = pareto_front(pts)
     if front:
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "-", color="tab:red",
                 lw=1.5, zorder=2, label="Pareto front")
         ax.legend(loc="upper right", fontsize=8)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
     ax.set_xlabel("frame time (ms, median)")
     ax.set_ylabel("RMSE vs reference (linear, clamped)")
     ax.set_title(title, fontsize=9)
