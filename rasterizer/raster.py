@@ -35,9 +35,10 @@ def _barycentric(clip, faces, f, sx, sy, width, height, out):
     s = a0 + a1 + a2
     clamped = 0
     if s != 0.0 and np.isfinite(s):
-        b0 = a0 / s
-        b1 = a1 / s
-        b2 = a2 / s
+        inv = 1.0 / s
+        b0 = a0 * inv
+        b1 = a1 * inv
+        b2 = a2 * inv
     else:
         b0 = 1.0 / 3.0
         b1 = 1.0 / 3.0

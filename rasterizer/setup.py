@@ -199,31 +199,41 @@ def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
 
 
 @njit(cache=True, error_model="numpy")
-def _setup_one(v, e, width, height, cull, ortho, snap, edges, bbox, zplane, estat):
-    # v: (3,4) float64 clip coordinates of this (sub)triangle; snap: 1 (8 sub-pixel bits) or 16
-    # (4 bits, accuracy ladder): positions are rounded to multiples of `snap` 1/256-px units
-    X = np.empty(3, np.int64)
-    Y = np.empty(3, np.int64)
-    K = np.empty(3)
-    for k in range(3):
-        iw = v[k, 3]
-        if not (iw > 0.0):
-            # only (0,0,0,0) survives near+far clipping with w <= 0: a degenerate point
-            estat[e] = E_ZERO_AREA
-            return
-        xw = (v[k, 0] / iw * 0.5 + 0.5) * width
-        yw = (0.5 - v[k, 1] / iw * 0.5) * height
-        if snap == 1:
-            X[k] = np.int64(np.rint(xw * 256.0))
-            Y[k] = np.int64(np.rint(yw * 256.0))
-        else:
-            X[k] = np.int64(np.rint(xw * 256.0 / snap)) * snap
-            Y[k] = np.int64(np.rint(yw * 256.0 / snap)) * snap
-        if ortho:
-            K[k] = v[k, 2] / iw
-        else:
-            K[k] = -1.0 / iw
-    area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0])
+def _snap(c, w, size, snap):
+    # NDC -> window -> fixed point (1/256 px), rounded to multiples of `snap` units
+    win = c / w * 0.5 + 0.5 if size > 0 else 0.5 - c / w * 0.5
+    win *= abs(size)
+    if snap == 1:
+        return np.int64(np.rint(win * 256.0))
+    return np.int64(np.rint(win * 256.0 / snap)) * snap
+
+
+@njit(cache=True, error_model="numpy")
+def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, edges, bbox, zplane, estat):
+    # rows i0, i1, i2 of p are the clip coordinates of this (sub)triangle (scalars only: no
+    # allocation per triangle); snap: 1 (8 sub-pixel bits) or 16 (4 bits, accuracy ladder)
+    w0 = np.float64(p[i0, 3])
+    w1 = np.float64(p[i1, 3])
+    w2 = np.float64(p[i2, 3])
+    if not (w0 > 0.0 and w1 > 0.0 and w2 > 0.0):
+        # only (0,0,0,0) survives near+far clipping with w <= 0: a degenerate point
+        estat[e] = E_ZERO_AREA
+        return
+    X0 = _snap(np.float64(p[i0, 0]), w0, width, snap)
+    X1 = _snap(np.float64(p[i1, 0]), w1, width, snap)
+    X2 = _snap(np.float64(p[i2, 0]), w2, width, snap)
+    Y0 = _snap(np.float64(p[i0, 1]), w0, -height, snap)
+    Y1 = _snap(np.float64(p[i1, 1]), w1, -height, snap)
+    Y2 = _snap(np.float64(p[i2, 1]), w2, -height, snap)
+    if ortho:
+        K0 = np.float64(p[i0, 2]) / w0
+        K1 = np.float64(p[i1, 2]) / w1
+        K2 = np.float64(p[i2, 2]) / w2
+    else:
+        K0 = -1.0 / w0
+        K1 = -1.0 / w1
+        K2 = -1.0 / w2
+    area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if area == 0:
         estat[e] = E_ZERO_AREA
         return
@@ -232,34 +242,35 @@ def _setup_one(v, e, width, height, cull, ortho, snap, edges, bbox, zplane, esta
         estat[e] = E_CULLED
         return
     if area < 0:
-        X[1], X[2] = X[2], X[1]
-        Y[1], Y[2] = Y[2], Y[1]
-        K[1], K[2] = K[2], K[1]
-    xmin = min(X[0], min(X[1], X[2])) >> SUBPIXEL_BITS
-    xmax = max(X[0], max(X[1], X[2])) >> SUBPIXEL_BITS
-    ymin = min(Y[0], min(Y[1], Y[2])) >> SUBPIXEL_BITS
-    ymax = max(Y[0], max(Y[1], Y[2])) >> SUBPIXEL_BITS
-    xmin = max(xmin, 0)
-    ymin = max(ymin, 0)
-    xmax = min(xmax, width - 1)
-    ymax = min(ymax, height - 1)
+        X1, X2 = X2, X1
+        Y1, Y2 = Y2, Y1
+        K1, K2 = K2, K1
+    xmin = max(min(X0, min(X1, X2)) >> SUBPIXEL_BITS, 0)
+    xmax = min(max(X0, max(X1, X2)) >> SUBPIXEL_BITS, width - 1)
+    ymin = max(min(Y0, min(Y1, Y2)) >> SUBPIXEL_BITS, 0)
+    ymax = min(max(Y0, max(Y1, Y2)) >> SUBPIXEL_BITS, height - 1)
     if xmin > xmax or ymin > ymax:
         estat[e] = E_OFFSCREEN
         return
-    for k in range(3):
-        k2 = (k + 1) % 3
-        dX = X[k2] - X[k]
-        dY = Y[k2] - Y[k]
-        A = -dY
-        B = dX
-        # top-left rule: left edges (dY < 0) and top edges (dY == 0, dX > 0) own their samples;
-        # the others lose the E == 0 samples through the -1 bias (exact in integers)
-        bias = 0 if (dY < 0 or (dY == 0 and dX > 0)) else -1
-        edges[e, 3 * k] = A
-        edges[e, 3 * k + 1] = B
-        edges[e, 3 * k + 2] = -(A * X[k] + B * Y[k]) + bias
-    _finish(e, K, X[0] / 256.0, Y[0] / 256.0, X[1] / 256.0, Y[1] / 256.0, X[2] / 256.0,
-            Y[2] / 256.0, 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
+    _edge(edges, e, 0, X0, Y0, X1, Y1)
+    _edge(edges, e, 1, X1, Y1, X2, Y2)
+    _edge(edges, e, 2, X2, Y2, X0, Y0)
+    _finish(e, (K0, K1, K2), X0 / 256.0, Y0 / 256.0, X1 / 256.0, Y1 / 256.0, X2 / 256.0,
+            Y2 / 256.0, 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
+
+
+@njit(cache=True, error_model="numpy")
+def _edge(edges, e, k, aX, aY, bX, bY):
+    dX = bX - aX
+    dY = bY - aY
+    A = -dY
+    B = dX
+    # top-left rule: left edges (dY < 0) and top edges (dY == 0, dX > 0) own their samples;
+    # the others lose the E == 0 samples through the -1 bias (exact in integers)
+    bias = 0 if (dY < 0 or (dY == 0 and dX > 0)) else -1
+    edges[e, 3 * k] = A
+    edges[e, 3 * k + 1] = B
+    edges[e, 3 * k + 2] = -(A * aX + B * aY) + bias
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -274,14 +285,15 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
         e = off[f]
         s = status[f]
         if s == ST_INSIDE:
-            v = np.empty((3, 4))
-            for k in range(3):
-                for c in range(4):
-                    v[k, c] = np.float64(clip[faces[f, k], c])
             orig[e] = f
             if fverts is None:
-                _setup_one(v, e, width, height, cull, ortho, snap, edges, bbox, zplane, estat)
+                _setup_one(clip, faces[f, 0], faces[f, 1], faces[f, 2], e, width, height, cull,
+                           ortho, snap, edges, bbox, zplane, estat)
             else:
+                v = np.empty((3, 4))
+                for k in range(3):
+                    for c in range(4):
+                        v[k, c] = np.float64(clip[faces[f, k], c])
                 _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts)
         elif s == ST_CLIP:
             if sub is not None:
@@ -289,8 +301,8 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
                 for t in range(nsub[j]):
                     orig[e + t] = f
                     if fverts is None:
-                        _setup_one(sub[j, t], e + t, width, height, cull, ortho, snap, edges,
-                                   bbox, zplane, estat)
+                        _setup_one(sub[j, t], 0, 1, 2, e + t, width, height, cull, ortho, snap,
+                                   edges, bbox, zplane, estat)
                     else:
                         _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
                                      estat, fverts)
