@@ -78,6 +78,9 @@ CASES = [
     Bad("scene_not_utf8", {"s.yaml": b"\xff\xfe\x00\x80garbage"}, ["s.yaml"], 2,
         ("s.yaml", "not UTF-8")),
     Bad("scene_is_a_directory", {"sdir": DIR}, ["sdir"], 2, ("sdir", "is a directory")),
+    Bad("scene_path_empty", {}, [""], 2, ("scene", "empty"),
+        xfail="an empty scene path gives 'raster: error: is a directory, not a scene file' (Path('') "
+              "is '.', and the empty file name is dropped from the message)"),
     Bad("yaml_python_tag_refused", {"s.yaml": "render: !!python/object:os.system {}\nobjects: []\n"},
         ["s.yaml"], 2, ("s.yaml:1", "invalid YAML", "python/object")),
     Bad("duplicate_key", {"s.yaml": "render: {width: 8}\nrender: {width: 9}\nobjects: []\n"},

@@ -99,7 +99,7 @@ CASES = [
                                        "f 1/1 2/2 3/3\n")),
               error=SceneError, message=("nan_uv.obj", "uvs contain NaN")),
     SceneCase("zero_length_normals_render_finite",
-              "OBJ normals (0,0,0): Blinn-Phong colour and normal AOV finite (normals -> zero)",
+              "OBJ normals (0,0,0): Blinn-Phong colour and normal AOV finite",
               lambda t: mesh_scene(obj(t, "zn.obj", TRI + "vn 0 0 0\nf 1//1 2//1 3//1\n")),
               aovs=AOVS_UV[:3] + ("position",), covered_min=1),
     SceneCase("non_unit_normals_render_finite",
@@ -193,9 +193,9 @@ def test_non_unit_normals_shade_like_unit_normals(tmp_path):
     np.testing.assert_allclose(frames[0].aovs["normal"], frames[1].aovs["normal"], atol=1e-6)
 
 
-@pytest.mark.xfail(strict=True, reason="load_mesh keeps file normals as given: zero-length and "
-                   "non-unit normals reach Mesh.normals, which SPEC.md requires to be unit")
 @pytest.mark.parametrize("vn", ["0 0 5", "0 0 0"])
 def test_loaded_mesh_normals_are_unit(tmp_path, vn):
+    """Regression (found here, fixed in 1d4c0bf): load_mesh kept zero-length and non-unit file
+    normals in Mesh.normals, which SPEC.md requires to be unit."""
     m = load_mesh(obj(tmp_path, "n.obj", TRI + f"vn {vn}\nf 1//1 2//1 3//1\n"))
     np.testing.assert_allclose(np.linalg.norm(m.normals, axis=1), 1.0, atol=1e-6)

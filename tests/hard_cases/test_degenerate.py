@@ -117,8 +117,7 @@ CASES = [
     ArrayCase("nonfinite_vertices_dropped",
               "NaN/inf in x, y, z or w: those triangles are dropped and counted "
               "(triangles_nonfinite=4); the good one is drawn as alone",
-              _nan_tris, soup(5), winner=1, stats={"triangles_nonfinite": 4},
-              compare_reference=False),   # the oracle disagrees: see test below
+              _nan_tris, soup(5), winner=1, stats={"triangles_nonfinite": 4}),
 ]
 
 
@@ -136,9 +135,9 @@ def test_nonfinite_good_triangle_unaffected():
     assert np.array_equal(t_all, t_one)
 
 
-@pytest.mark.xfail(strict=True, reason="reference.visibility draws a triangle with a w=+inf vertex "
-                   "(x/w = 0 snaps to the centre) while the fast path drops it as non-finite")
 def test_reference_drops_nonfinite_like_the_fast_path():
+    """Regression (found here, fixed in 1d4c0bf): the oracle drew a triangle with a w=+inf vertex
+    (x/w = 0 snaps to the centre) while the fast path drops it as non-finite."""
     clip = np.array([[0, 0, 0, np.inf], [0.5, -0.5, 0, 1], [0.5, 0.5, 0, 1]], np.float32)
     with np.errstate(all="ignore"):
         ref = reference.visibility(clip, [[0, 1, 2]], 32, 32)
