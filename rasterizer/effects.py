@@ -130,6 +130,7 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
     extra = {}
     if nmap is not None:
         extra["normal_map"] = nmap.space
+        mip = mip or nmap.texture.filter == "trilinear"      # uv derivatives serve both maps
         attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
     if bump is not None:
         extra["bump"] = "scaled" if bump.height_scale is not None else "course"

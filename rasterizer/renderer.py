@@ -151,9 +151,12 @@ class Renderer:
             if "color" in eff.attributes and m.colors is None:
                 raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
                                   "uses vertex colours but the mesh has none")
+            model = obj.model
             if eff.displacement == "geometry":
+                # displaced in world space, so `scale` is in world units whatever the transform
                 m = self._displace(i, obj, m)
-            pos.append(geometry.transform_points(obj.model, m.positions).astype(F32))
+                model = np.eye(4)
+            pos.append(geometry.transform_points(model, m.positions).astype(F32))
             n = None
             if "normal" in need or "tangent" in need:
                 n = m.normals
@@ -161,13 +164,13 @@ class Renderer:
                     from .meshes import smooth_normals
                     n = smooth_normals(m.positions, m.faces)
             if "normal" in need:
-                nrm.append(geometry.transform_normals(obj.model, n))
+                nrm.append(geometry.transform_normals(model, n))
             if "uv" in need:
                 uv.append(m.uvs if m.uvs is not None else np.zeros((m.vertex_count, 2), F32))
             if "color" in need:
                 col.append(m.colors if m.colors is not None else np.zeros((m.vertex_count, 3), F32))
             if "tangent" in need:
-                tan.append(self._tangents(obj, m, n, "tangent" in eff.attributes))
+                tan.append(self._tangents(model, m, n, "tangent" in eff.attributes))
             if "uvlen" in need:
                 uvl.append(uv_lengths(pos[-1], m.uvs, m.faces) if "uvlen" in eff.attributes
                            else np.zeros((m.vertex_count, 2), F32))
@@ -209,26 +212,31 @@ class Renderer:
         self.prepare_seconds = clock() - t0
 
     def _displace(self, i, obj, m):
-        """Displacement mapping of the real geometry: tessellate, move vertices along the smooth
-        normal by the height map, recompute normals (crack-free across UV seams)."""
+        """Displacement mapping of the real geometry, in world space: tessellate, move vertices
+        along the smooth normal by scale * (height - midlevel) world units, recompute normals
+        (crack-free across UV seams: tessellate.displace welds seam vertices)."""
         from . import tessellate
+        from .meshes import Mesh, smooth_normals
         from .textures import sample_reference
         d = obj.material.displacement
         himg = height_image(d.texture)
         wrap = d.texture.wrap
+        n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
+        mw = Mesh(geometry.transform_points(obj.model, m.positions).astype(F32), m.faces,
+                  geometry.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
         if d.budget_px:
             view, proj, _ = self.matrices()
             r = self.scene.render
-            mvp = proj @ view @ obj.model
+            mvp = proj @ view
 
             def project(p):
                 c = geometry.to_clip(mvp, p).astype(np.float64)
                 w = c[:, 3:4]
                 ndc = np.where(w > 1e-9, c[:, :2] / np.where(w > 1e-9, w, 1.0), np.nan)
                 return geometry.viewport(ndc, r.width, r.height)
-            mt = tessellate.adaptive(m, project, d.budget_px, max_levels=d.subdivisions)
+            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions)
         else:
-            mt = tessellate.subdivide(m, d.subdivisions) if d.subdivisions else m
+            mt = tessellate.subdivide(mw, d.subdivisions) if d.subdivisions else mw
 
         def height(uvs):
             return sample_reference(himg, uvs[:, 0], uvs[:, 1], "bilinear", wrap)[..., 0]
@@ -236,7 +244,7 @@ class Renderer:
         self.geometry_stats["tessellated_triangles"] += md.triangle_count
         return md
 
-    def _tangents(self, obj, m, n, needed):
+    def _tangents(self, model, m, n, needed):
         if not needed:
             return np.zeros((m.vertex_count, 4), F32)
         from .tangents import compute_tangents
@@ -244,7 +252,7 @@ class Renderer:
         self.geometry_stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
         self.geometry_stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)
         t = res.tangents.astype(np.float64)
-        tw = t[:, :3] @ obj.model[:3, :3].T     # tangents are directions: the model matrix itself
+        tw = t[:, :3] @ model[:3, :3].T     # tangents are directions: the model matrix itself
         ln = np.linalg.norm(tw, axis=1, keepdims=True)
         tw = np.divide(tw, ln, out=np.zeros_like(tw), where=ln > 0)
         return np.ascontiguousarray(np.concatenate([tw, t[:, 3:4]], axis=1), dtype=F32)

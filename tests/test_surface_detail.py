@@ -288,12 +288,8 @@ def test_constant_displacement_is_a_bigger_sphere(h, scale, midlevel, subdivisio
     assert np.abs(f.color[both] - g.color[both]).max() < 0.02
 
 
-@pytest.mark.xfail(strict=True, reason="geometry-mode displacement applies `scale` in model units "
-                   "(Renderer._displace displaces the object-space mesh, then the model matrix scales the "
-                   "offset too), while Displacement documents world units, shading mode uses world units and "
-                   "scenes/games101/README.md says 0.05 world = 0.02 model units for Spot (scale 2.5)")
 def test_displacement_scale_is_in_world_units_on_scaled_objects():
-    """A unit sphere scaled by 2 and displaced by scale 0.4 at constant height 0.5 should have world
+    """Bug found by this test (fixed: the renderer now displaces in world space). A unit sphere scaled by 2 and displaced by scale 0.4 at constant height 0.5 should have world
     radius 2 + 0.4·0.5 = 2.2 (Displacement: "scale·(h − midlevel) world units"); it gets 2·1.2 = 2.4."""
     W, cam_h = 128, 6.0
     mat = {"shader": "normal", "displacement": {"texture": _const([0.5] * 3), "scale": 0.4, "subdivisions": 0}}
@@ -532,12 +528,8 @@ def test_mixed_detail_materials_repeat_renders_identical():
     assert np.array_equal(a, b)
 
 
-@pytest.mark.xfail(strict=True, reason="a normal map's `filter: trilinear` is ignored unless the colour "
-                   "texture is trilinear too: uv derivatives (duv) are computed only when eff.mipmaps, which "
-                   "effects.material_effects sets from the colour texture alone, so apply_normal_map gets "
-                   "duv=None and samples mip level 0 (same in reference_shade.lod_of)")
 def test_normal_map_trilinear_filter_is_used_without_a_colour_texture():
-    """The normal map's own filter decides its mip selection: a trilinear bricks map on a minified
+    """Bug found by this test (fixed: uv derivatives are computed for any trilinear map). The normal map's own filter decides its mip selection: a trilinear bricks map on a minified
     sphere shades the same with a constant white colour as with a white trilinear colour texture
     (kd = 1 either way), and differs from the bilinear map."""
     nm = {"texture": {"type": "bricks_normal", "size": 256, "scale": 8, "filter": "trilinear"}}
