@@ -748,6 +748,10 @@ class _Builder:
             m.bump = self.bump(path + ("bump",), d["bump"], textures)
         if d.get("displacement") is not None:
             m.displacement = self.displacement(path + ("displacement",), d["displacement"], textures)
+            if m.bump is not None and m.displacement.mode == "shading":
+                v.fail(path + ("displacement", "mode"), "shading-mode displacement bends the normal "
+                       "from its own height map, so it cannot be combined with bump; use one of "
+                       "them, or mode: geometry")
         return m
 
     # -- normal / bump / displacement maps (linear data)

@@ -867,3 +867,10 @@ def test_waves_and_luminance():
     rgb[0, 0, 0] = rgb[0, 1, 1] = rgb[0, 2, 2] = 1
     np.testing.assert_allclose(luminance(rgb)[0], [0.2126, 0.7152, 0.0722], rtol=1e-6)
     np.testing.assert_allclose(luminance(np.ones((2, 2, 4))), 1, rtol=1e-6)
+
+
+def test_bump_with_shading_displacement_is_rejected():
+    with pytest.raises(SceneError, match="cannot be combined with bump"):
+        load_scene({"objects": [{"primitive": {"type": "uv_sphere"}, "material": {
+            "bump": {"texture": {"type": "noise"}},
+            "displacement": {"texture": {"type": "noise"}, "mode": "shading"}}}]})
