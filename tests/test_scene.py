@@ -481,7 +481,7 @@ materials:
   m:
     normal_map: {texture: bricks_n, space: object, strength: 0.5, flip_green: true}
     bump: {texture: hmap, kh: 0.3, kn: 0.2}
-    displacement: {texture: ridges, scale: -0.1, midlevel: 0.5, mode: shading, subdivisions: 5,
+    displacement: {texture: ridges, scale: -0.1, midlevel: 0.5, mode: geometry, subdivisions: 5,
                    budget_px: 2}
     tangent_frame: per_vertex
 objects:
@@ -500,7 +500,7 @@ def test_detail_maps_parsed(tmp_path):
     assert (n.texture, n.space, n.strength, n.flip_green) == (s.textures["bricks_n"], "object", 0.5, True)
     assert (b.texture, b.kh, b.kn, b.height_scale) == (s.textures["hmap"], 0.3, 0.2, None)
     assert (d.texture, d.scale, d.midlevel, d.mode, d.subdivisions, d.budget_px) == \
-        (s.textures["ridges"], -0.1, 0.5, "shading", 5, 2.0)
+        (s.textures["ridges"], -0.1, 0.5, "geometry", 5, 2.0)
     assert isinstance(d.subdivisions, int) and isinstance(d.budget_px, float)
     assert m.tangent_frame == "per_vertex" and m.map_features() == ["normal_map", "bump", "displacement"]
     assert s.textures["bricks_n"].params == {"size": 16, "scale": 2.0, "mortar": 0.2}
@@ -777,7 +777,7 @@ def test_detail_summary(tmp_path):
     m = next(x for x in info["materials"] if x["name"] == "m")
     assert m["normal_map"] == {"texture": "bricks_n", "space": "object", "strength": 0.5, "flip_green": True}
     assert m["bump"] == {"texture": "hmap (linear)", "kh": 0.3, "kn": 0.2}
-    assert m["displacement"] == {"texture": "ridges", "scale": -0.1, "midlevel": 0.5, "mode": "shading",
+    assert m["displacement"] == {"texture": "ridges", "scale": -0.1, "midlevel": 0.5, "mode": "geometry",
                                  "subdivisions": 5, "budget_px": 2.0}
     assert m["tangent_frame"] == "per_vertex"
     tex = {t["name"]: t for t in info["textures"]}
