@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer.errors import SceneError
+from rasterizer.errors import RenderError, SceneError
 from rasterizer.meshes import load_mesh
 
 from ._harness import SceneCase, base_scene, params, run_scene_case
@@ -98,6 +98,12 @@ CASES = [
               lambda t: mesh_scene(obj(t, "nan_uv.obj", TRI + "vt nan 0\nvt 1 0\nvt 0 1\n"
                                        "f 1/1 2/2 3/3\n")),
               error=SceneError, message=("nan_uv.obj", "uvs contain NaN")),
+    SceneCase("uv_aov_without_any_uvs",
+              "AOV uv on a scene whose only mesh has no UVs: RenderError 'no mesh in the scene has UVs'",
+              lambda t: mesh_scene(obj(t, "no_uv.obj", TRI + "f 1 2 3\n")),
+              aovs=("uv",), error=RenderError, message=("uv", "no mesh in the scene has UVs"),
+              xfail="the renderer zero-fills missing UVs before its check, so the uv AOV of a "
+                    "scene without any UVs is silently all zeros (the RenderError never fires)"),
     SceneCase("zero_length_normals_render_finite",
               "OBJ normals (0,0,0): Blinn-Phong colour and normal AOV finite",
               lambda t: mesh_scene(obj(t, "zn.obj", TRI + "vn 0 0 0\nf 1//1 2//1 3//1\n")),
