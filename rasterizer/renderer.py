@@ -212,9 +212,10 @@ class Renderer:
         self.prepare_seconds = clock() - t0
 
     def _displace(self, i, obj, m):
-        """Displacement mapping of the real geometry, in world space: tessellate, move vertices
-        along the smooth normal by scale * (height - midlevel) world units, recompute normals
-        (crack-free across UV seams: tessellate.displace welds seam vertices)."""
+        """Displacement mapping of the real geometry, in world space: tessellate (Phong-curved
+        midpoints, so smooth surfaces converge to the surface, not to the base polyhedron), move
+        vertices along the smooth normal by scale * (height - midlevel) world units, recompute
+        normals (crack-free across UV seams: tessellate.displace welds seam vertices)."""
         from . import tessellate
         from .meshes import Mesh, smooth_normals
         from .textures import sample_reference
@@ -234,9 +235,9 @@ class Renderer:
                 w = c[:, 3:4]
                 ndc = np.where(w > 1e-9, c[:, :2] / np.where(w > 1e-9, w, 1.0), np.nan)
                 return geometry.viewport(ndc, r.width, r.height)
-            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions)
+            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions, curved=True)
         else:
-            mt = tessellate.subdivide(mw, d.subdivisions) if d.subdivisions else mw
+            mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
 
         def height(uvs):
             return sample_reference(himg, uvs[:, 0], uvs[:, 1], "bilinear", wrap)[..., 0]

@@ -107,10 +107,38 @@ def _midpoint_attrs(mesh: Mesh, lo, hi):
     return out
 
 
-def _refine(mesh: Mesh, E: _Edges, split_pos: np.ndarray) -> Mesh:
+PHONG_ALPHA = 0.5     # Phong-tessellation shape factor: 1/2 puts sphere midpoints on the sphere
+                      # to O(theta^4), where 3/4 (the paper's default) overshoots
+
+
+def _curved_midpoints(mesh: Mesh, E: _Edges, psel):
+    """Phong tessellation (Boubekeur & Alexa 2008) at edge midpoints: m + alpha * mean of the
+    projections of m onto the tangent planes of both ends, minus m. Only edges whose two ends are
+    smooth (every split vertex of the position has the same normal) are curved, so creases such
+    as cube edges stay straight; the correction depends only on the welded edge (crack-free)."""
+    n = mesh.normals.astype(np.float64)
+    gsum = np.zeros((E.ng, 3))
+    np.add.at(gsum, E.g, n)
+    cnt = np.bincount(E.g, minlength=E.ng)
+    gn = gsum / np.maximum(cnt, 1)[:, None]
+    spread = np.zeros(E.ng)
+    np.maximum.at(spread, E.g, np.linalg.norm(n - gn[E.g], axis=1))
+    ln = np.linalg.norm(gn, axis=1)
+    smooth = (spread < 1e-4) & (ln > 0.5)
+    gn = np.divide(gn, ln[:, None], out=np.zeros_like(gn), where=ln[:, None] > 0)
+    lo, hi = E.plo[psel], E.phi[psel]
+    a, b = E.rep_pos[lo], E.rep_pos[hi]
+    d = b - a
+    na, nb = gn[lo], gn[hi]
+    corr = -PHONG_ALPHA / 4.0 * ((d * na).sum(1)[:, None] * na - (d * nb).sum(1)[:, None] * nb)
+    corr[~(smooth[lo] & smooth[hi])] = 0.0
+    return (a + b) * 0.5 + corr
+
+
+def _refine(mesh: Mesh, E: _Edges, split_pos: np.ndarray, curved: bool = False) -> Mesh:
     """Split the positional edges flagged in split_pos (bool per positional edge) and
     re-triangulate every face by red–green rules (1/2/3/4 children).  Children of a face stay
-    contiguous and in parent order."""
+    contiguous and in parent order. curved: Phong-tessellated midpoints (needs normals)."""
     nv = mesh.positions.shape[0]
     f = mesh.faces.astype(np.int64)
     nf = f.shape[0]
@@ -122,7 +150,10 @@ def _refine(mesh: Mesh, E: _Edges, split_pos: np.ndarray) -> Mesh:
     # midpoint positions: once per positional edge, canonical order (plo < phi)
     psel = np.flatnonzero(split_pos)
     pmid = np.zeros((split_pos.size, 3), np.float32)
-    pmid[psel] = ((E.rep_pos[E.plo[psel]] + E.rep_pos[E.phi[psel]]) * 0.5).astype(np.float32)
+    if curved and mesh.normals is not None:
+        pmid[psel] = _curved_midpoints(mesh, E, psel).astype(np.float32)
+    else:
+        pmid[psel] = ((E.rep_pos[E.plo[psel]] + E.rep_pos[E.phi[psel]]) * 0.5).astype(np.float32)
 
     lo, hi = E.alo[sel], E.ahi[sel]
     positions = np.concatenate([mesh.positions, pmid[E.p_of_attr[sel]]])
@@ -199,7 +230,7 @@ def _edge_greater(E: _Edges, pa, pb):
 
 # ----------------------------------------------------------------------------- public API
 
-def subdivide(mesh: Mesh, levels: int = 1) -> Mesh:
+def subdivide(mesh: Mesh, levels: int = 1, curved: bool = False) -> Mesh:
     """Uniform midpoint subdivision: every triangle becomes 4 per level (F·4^levels faces).
 
     Per level, each positional edge (pair of welded position groups) gets ONE midpoint position
@@ -209,17 +240,18 @@ def subdivide(mesh: Mesh, levels: int = 1) -> Mesh:
     keeps its split vertices and their positions stay bit-identical.  Original vertices keep their
     indices; new vertices are appended; the 4 children of face i (corners a, b, c, midpoints ab, bc,
     ca) are (a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca) at rows 4i..4i+3, all CCW like the
-    parent.
+    parent. curved=True places midpoints by Phong tessellation (see _curved_midpoints), so a
+    sphere refines towards the sphere rather than towards its base polyhedron.
     """
     if isinstance(levels, bool) or int(levels) != levels or levels < 0:
         raise ValueError(f"levels must be an integer >= 0, got {levels!r}")
     for _ in range(int(levels)):
         E = _Edges(mesh)
-        mesh = _refine(mesh, E, np.ones(E.n_pos_edges, bool))
+        mesh = _refine(mesh, E, np.ones(E.n_pos_edges, bool), curved)
     return mesh
 
 
-def adaptive(mesh: Mesh, project, budget_px: float, max_levels: int = 6) -> Mesh:
+def adaptive(mesh: Mesh, project, budget_px: float, max_levels: int = 6, curved: bool = False) -> Mesh:
     """Screen-adaptive red–green refinement.
 
     project: callable (N,3) float64 world positions -> (N,2) window positions in pixels; it may
@@ -248,7 +280,7 @@ def adaptive(mesh: Mesh, project, budget_px: float, max_levels: int = 6) -> Mesh
         split = np.isfinite(length) & (length > budget)
         if not split.any():
             break
-        mesh = _refine(mesh, E, split)
+        mesh = _refine(mesh, E, split, curved)
     return mesh
 
 

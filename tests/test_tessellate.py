@@ -285,3 +285,28 @@ def test_adaptive_perspective_near_splits_more_and_behind_camera_never():
     near = (c[:, 2] < -0.5) & (c[:, 2] > -3)
     far = c[:, 2] < -8
     assert area[near].mean() < area[far].mean() / 4
+
+
+def test_curved_subdivision_converges_to_the_sphere_not_the_polyhedron():
+    """Phong-curved midpoints: a coarse UV sphere refines towards the unit sphere (radius error
+    2e-3 at 16x8 segments, against 3.7e-2 for flat midpoints), crease-free meshes only."""
+    from rasterizer.meshes import uv_sphere
+    base = uv_sphere(1.0, 16, 8)
+    flat = np.linalg.norm(subdivide(base, 2).positions, axis=1)
+    curved = np.linalg.norm(subdivide(base, 2, curved=True).positions, axis=1)
+    assert 1 - flat.min() > 0.03
+    assert 1 - curved.min() < 0.003 and curved.max() < 1 + 1e-6
+    # watertight as before: every welded edge shared by exactly two faces
+    m = subdivide(base, 2, curved=True)
+    g, _ = weld_positions(m.positions)
+    f = g[m.faces]
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    assert (counts == 2).all()
+
+
+def test_curved_subdivision_keeps_creases_straight():
+    from rasterizer.meshes import cube
+    c = cube(2.0)
+    m = subdivide(c, 2, curved=True)
+    assert np.abs(m.positions).max() <= 1.0 + 1e-6      # cube edges do not bulge
