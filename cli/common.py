@@ -209,7 +209,10 @@ class Staging:
     def temp_for(self, final) -> Path:
         final = Path(final)
         parent = final.parent if str(final.parent) else Path(".")
-        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=parent)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=parent)
+        except OSError as e:         # name the output the user asked for, not our temp file
+            raise CliFailure(f"{final}: cannot write: {e.strerror or e}") from None
         os.close(fd)
         self.pending.append((Path(tmp), final))
         return Path(tmp)

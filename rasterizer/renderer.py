@@ -120,6 +120,8 @@ class Renderer:
             if a not in fx.AOV_NAMES:
                 raise RenderError(f"unknown AOV {a!r}; allowed: {', '.join(fx.AOV_NAMES)}")
         self.aovs = tuple(aovs)
+        if "uv" in self.aovs and not any(o.mesh.uvs is not None for o in scene.objects):
+            raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
         self.effects = fx.derive(scene, self.aovs)
         self._prepare()
         self._vis_buffers = None
@@ -286,9 +288,19 @@ class Renderer:
         if W * H * S > MAX_SAMPLES_TOTAL:
             raise RenderError(f"{W}x{H} at {S} spp needs {W * H * S:,} samples; the limit is "
                               f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
-        threads = threads if threads is not None else getattr(r, "threads", None)
-        if threads is not None:
-            numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+        threads = threads if threads is not None else r.threads
+        previous = numba.get_num_threads()
+        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS)
+                              if threads is not None else numba.config.NUMBA_NUM_THREADS)
+        try:
+            return self._render(camera)
+        finally:
+            numba.set_num_threads(previous)     # a scene's thread count never leaks into the next
+
+    def _render(self, camera):
+        import numba
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
         reset_used()
         timings, stats = {}, {}
         t_start = clock()

@@ -546,11 +546,16 @@ class _Builder:
         if p.is_absolute():
             if p.is_file():
                 return p
+            if p.is_dir():
+                self.v.fail(path, f'"{value}" is a directory, expected a {kind} file')
             self.v.fail(path, f'{kind} file not found: "{value}"')
         tried = [d / p for d in self.search]
         for cand in tried:
             if cand.is_file():
                 return cand
+        dirs = [t for t in tried if t.is_dir()]
+        if dirs:
+            self.v.fail(path, f'"{value}" is a directory ({dirs[0]}), expected a {kind} file')
         self.v.fail(path, f'{kind} file not found: "{value}"; looked in: '
                     + ", ".join(str(t) for t in tried)
                     + " (add a folder with --assets or RASTER_ASSETS)")
@@ -916,6 +921,9 @@ def _read_source(source):
     if isinstance(source, dict):
         return copy.deepcopy(source), {}, None, None
     if isinstance(source, (str, os.PathLike)):
+        if str(source) == "":
+            raise SceneError('empty scene path ""; give a scene file (or no argument for the '
+                             'built-in default scene)')
         path = Path(os.path.expanduser(str(source)))
         name = str(source)
         try:

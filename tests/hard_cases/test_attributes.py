@@ -101,9 +101,7 @@ CASES = [
     SceneCase("uv_aov_without_any_uvs",
               "AOV uv on a scene whose only mesh has no UVs: RenderError 'no mesh in the scene has UVs'",
               lambda t: mesh_scene(obj(t, "no_uv.obj", TRI + "f 1 2 3\n")),
-              aovs=("uv",), error=RenderError, message=("uv", "no mesh in the scene has UVs"),
-              xfail="the renderer zero-fills missing UVs before its check, so the uv AOV of a "
-                    "scene without any UVs is silently all zeros (the RenderError never fires)"),
+              aovs=("uv",), error=RenderError, message=("uv", "no mesh in the scene has UVs")),
     SceneCase("zero_length_normals_render_finite",
               "OBJ normals (0,0,0): Blinn-Phong colour and normal AOV finite",
               lambda t: mesh_scene(obj(t, "zn.obj", TRI + "vn 0 0 0\nf 1//1 2//1 3//1\n")),

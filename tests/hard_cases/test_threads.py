@@ -87,9 +87,7 @@ CASES = [
               base_scene(render={"threads": 64}), check=threads_clamped),
     SceneCase("threads_do_not_leak_into_next_scene",
               "render.threads: 1 in one scene must not make the next (threads: null = all cores) "
-              "render single-threaded", base_scene(), check=default_threads_after_threads_1,
-              xfail="Renderer.render calls numba.set_num_threads(render.threads) and never restores "
-                    "it: the process stays at 1 thread for every later scene"),
+              "render single-threaded", base_scene(), check=default_threads_after_threads_1),
 ]
 
 
