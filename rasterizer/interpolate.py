@@ -14,8 +14,9 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def compact_visible(tri_id, tri_mat, nmat, chunk):
-    """Counting sort of covered sample indices by material: -> (indices int64, offsets (nmat+1))."""
+def compact_visible(tri_id, tri_mat, nmat, chunk, color, bg):
+    """Counting sort of covered sample indices by material: -> (indices int64, offsets (nmat+1)).
+    The same pass writes the background colour into the empty samples of `color` (flat RGB)."""
     n = tri_id.shape[0]
     nchunks = (n + chunk - 1) // chunk
     counts = np.zeros((nchunks, nmat), np.int64)
@@ -24,6 +25,10 @@ def compact_visible(tri_id, tri_mat, nmat, chunk):
             t = tri_id[i]
             if t > 0:
                 counts[c, tri_mat[t - 1]] += 1
+            else:
+                color[3 * i] = bg[0]
+                color[3 * i + 1] = bg[1]
+                color[3 * i + 2] = bg[2]
     starts = np.empty((nchunks, nmat), np.int64)
     offsets = np.zeros(nmat + 1, np.int64)
     total = 0

@@ -8,6 +8,7 @@ import time
 from . import _env  # noqa: F401
 
 import numba
+import numpy as np
 
 _seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
 _used: set = set()        # (name, signature) used since the last reset_used()
@@ -25,9 +26,22 @@ def _signature(args):
     return tuple(numba.typeof(a) for a in args)
 
 
+def _cheap_key(args):
+    # what numba dispatches on, without numba.typeof (~6 us per argument): dtype, rank, layout
+    return tuple((a.dtype.num, a.ndim, a.flags.c_contiguous) if isinstance(a, np.ndarray)
+                 else type(a) for a in args)
+
+
+_keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)
+
+
 def call(name, dispatcher, *args):
-    sig = _signature(args)
-    key = (name, str(sig))
+    ck = (name, _cheap_key(args))
+    hit = _keys.get(ck)
+    if hit is None:
+        sig = _signature(args)
+        hit = _keys[ck] = ((name, str(sig)), sig)
+    key, sig = hit
     if key not in _seen:
         hits = sum(dispatcher.stats.cache_hits.values())
         t0 = time.perf_counter()

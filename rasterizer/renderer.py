@@ -325,9 +325,7 @@ class Renderer:
         t0 = clock()
         nmat = max(len(self.plans), 1)
         idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
-                         self.tri_mat, nmat, 1 << 14)
-        call("resolve.fill_background", resolve.fill_background, self._color,
-             _rgb(r.background), W * H * S)
+                         self.tri_mat, nmat, 1 << 14, self._color, _rgb(r.background))
         affine_w = (np.ascontiguousarray(clip[:, 3]) if r.interpolation == "affine" else None)
         t_interp = t_shade = 0.0
         for plan in self.plans:

@@ -9,15 +9,6 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def fill_background(color, bg, spp_pixels):
-    """color: flat (N*3) per-sample colour, set to the background everywhere."""
-    for i in prange(spp_pixels):
-        color[3 * i] = bg[0]
-        color[3 * i + 1] = bg[1]
-        color[3 * i + 2] = bg[2]
-
-
-@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def resolve_box(samples, spp, out):
     """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3)."""
     inv = F(1) / F(spp)
