@@ -30,6 +30,17 @@ class VisibilityBuffers:
         self.zkey = np.empty(n, np.float32)
         self.b0 = np.zeros(n, np.float32)
         self.b1 = np.zeros(n, np.float32)
+        self._entries = {}
+
+    def entries(self, name, shape, dtype):
+        """A reusable (capacity-grown) array for per-triangle setup data: fresh 100 MB arrays
+        every frame cost more in page faults than the setup kernel itself on 1M triangles."""
+        n = int(np.prod(shape))
+        buf = self._entries.get(name)
+        if buf is None or buf.size < n or buf.dtype != dtype:
+            buf = np.empty(max(n, 1), dtype)
+            self._entries[name] = buf
+        return buf[:n].reshape(shape)
 
 
 COVERAGE = ("fixed8", "fixed4", "float")
@@ -57,7 +68,9 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     t0 = clock()
     gx = 2.0 * setup.GUARD_BAND_PX / width
     gy = 2.0 * setup.GUARD_BAND_PX / height
-    status = np.empty(nf, np.int8)
+    if buffers is None or buffers.key != (width, height, spp):
+        buffers = VisibilityBuffers(width, height, spp)
+    status = buffers.entries("status", (nf,), np.int8)
     if nf:
         call("setup.classify", setup.classify, clip, faces, gx, gy, status)
     which = np.flatnonzero(status == setup.ST_CLIP).astype(np.int64)
@@ -72,16 +85,17 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     t2 = clock()
     off = call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub)
     ne = int(off[-1])
-    orig = np.empty(ne, np.int32)
-    edges = np.empty((ne, 9), np.int64)
-    bbox = np.empty((ne, 4), np.int32)
-    zplane = np.empty((ne, 5), np.float64)
-    estat = np.empty(ne, np.int8)
+    orig = buffers.entries("orig", (ne,), np.int32)
+    edges = buffers.entries("edges", (ne, 9), np.int64)
+    bbox = buffers.entries("bbox", (ne, 4), np.int32)
+    zplane = buffers.entries("zplane", (ne, 5), np.float64)
+    estat = buffers.entries("estat", (ne,), np.int8)
     fverts = np.zeros((ne, 6), np.float32) if coverage == "float" else None
     snap = 16 if coverage == "fixed4" else 1
     if nf:
         call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub, nsub,
-             off, width, height, cull_code, ortho, snap, orig, edges, bbox, zplane, estat, fverts)
+             off, width, height, cull_code, ortho, snap, offs, orig, edges, bbox, zplane, estat,
+             fverts)
     if fverts is not None:
         edges[:] = 0   # the tile-reject test in binning is skipped (all edges pass)
     t3 = clock()
@@ -94,8 +108,6 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     t4 = clock()
 
     # --- raster -------------------------------------------------------------------------
-    if buffers is None or buffers.key != (width, height, spp):
-        buffers = VisibilityBuffers(width, height, spp)
     counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
     call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
@@ -103,8 +115,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
-    st = np.bincount(status.astype(np.int64), minlength=4) if nf else np.zeros(4, np.int64)
-    es = np.bincount(estat.astype(np.int64), minlength=4) if ne else np.zeros(4, np.int64)
+    st = np.bincount(status, minlength=4) if nf else np.zeros(4, np.int64)
+    es = np.bincount(estat, minlength=5) if ne else np.zeros(5, np.int64)
     stats.update(
         triangles_in=nf,
         triangles_outside=int(st[setup.ST_REJECTED]),
@@ -115,6 +127,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         culled_zero_area=int(es[setup.E_ZERO_AREA]),
         culled_facing=int(es[setup.E_CULLED]),
         culled_offscreen=int(es[setup.E_OFFSCREEN]),
+        culled_no_sample=int(es[setup.E_NO_SAMPLE]),
         rasterized=int(es[setup.E_OK]),
         bin_refs=int(bin_items.shape[0]),
         tiles=tiles_x * tiles_y,

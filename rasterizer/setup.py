@@ -19,7 +19,7 @@ MAX_SUB = 7                        # a triangle clipped by 6 planes is at most a
 # status codes per input triangle
 ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
 # status codes per setup entry
-E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN = 0, 1, 2, 3
+E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN, E_NO_SAMPLE = 0, 1, 2, 3, 4
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -204,12 +204,21 @@ def _snap(c, w, size, snap):
     win = c / w * 0.5 + 0.5 if size > 0 else 0.5 - c / w * 0.5
     win *= abs(size)
     if snap == 1:
-        return np.int64(np.rint(win * 256.0))
-    return np.int64(np.rint(win * 256.0 / snap)) * snap
+        return _rint(win * 256.0)
+    return _rint(win * 256.0 / snap) * snap
 
 
 @njit(cache=True, error_model="numpy")
-def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, edges, bbox, zplane, estat):
+def _rint(x):
+    # round half to even exactly like np.rint, for |x| < 2^51 (ours are < 2^31): adding and
+    # subtracting 1.5 * 2^52 leaves the nearest integer (no fastmath here, so it is not folded)
+    M = 6755399441055744.0
+    return np.int64((x + M) - M)
+
+
+@njit(cache=True, error_model="numpy")
+def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, offs, edges, bbox, zplane,
+               estat):
     # rows i0, i1, i2 of p are the clip coordinates of this (sub)triangle (scalars only: no
     # allocation per triangle); snap: 1 (8 sub-pixel bits) or 16 (4 bits, accuracy ladder)
     w0 = np.float64(p[i0, 3])
@@ -245,12 +254,29 @@ def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, edges, bbox, 
         X1, X2 = X2, X1
         Y1, Y2 = Y2, Y1
         K1, K2 = K2, K1
-    xmin = max(min(X0, min(X1, X2)) >> SUBPIXEL_BITS, 0)
-    xmax = min(max(X0, max(X1, X2)) >> SUBPIXEL_BITS, width - 1)
-    ymin = max(min(Y0, min(Y1, Y2)) >> SUBPIXEL_BITS, 0)
-    ymax = min(max(Y0, max(Y1, Y2)) >> SUBPIXEL_BITS, height - 1)
+    fx0 = min(X0, min(X1, X2))
+    fx1 = max(X0, max(X1, X2))
+    fy0 = min(Y0, min(Y1, Y2))
+    fy1 = max(Y0, max(Y1, Y2))
+    xmin = max(fx0 >> SUBPIXEL_BITS, 0)
+    xmax = min(fx1 >> SUBPIXEL_BITS, width - 1)
+    ymin = max(fy0 >> SUBPIXEL_BITS, 0)
+    ymax = min(fy1 >> SUBPIXEL_BITS, height - 1)
     if xmin > xmax or ymin > ymax:
         estat[e] = E_OFFSCREEN
+        return
+    # small-triangle cull: no sample position of the pattern inside the fixed-point bbox
+    # (floor((max - o)/256) < ceil((min - o)/256) on either axis) -> nothing can be covered
+    hit = False
+    for s in range(offs.shape[0]):
+        ox = offs[s, 0]
+        oy = offs[s, 1]
+        if ((fx1 - ox) >> 8) >= ((fx0 - ox + 255) >> 8) and \
+                ((fy1 - oy) >> 8) >= ((fy0 - oy + 255) >> 8):
+            hit = True
+            break
+    if not hit:
+        estat[e] = E_NO_SAMPLE
         return
     _edge(edges, e, 0, X0, Y0, X1, Y1)
     _edge(edges, e, 1, X1, Y1, X2, Y2)
@@ -275,7 +301,7 @@ def _edge(edges, e, k, aX, aY, bX, bY):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cull, ortho,
-                    snap, orig, edges, bbox, zplane, estat, fverts):
+                    snap, offs, orig, edges, bbox, zplane, estat, fverts):
     """Fill entry arrays (orig index, edges (E,9) int64, bbox (E,4) int32, zplane (E,5), estat).
 
     `sub` is None when no triangle needed clipping (the clipping branch is then compiled out);
@@ -288,7 +314,7 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
             orig[e] = f
             if fverts is None:
                 _setup_one(clip, faces[f, 0], faces[f, 1], faces[f, 2], e, width, height, cull,
-                           ortho, snap, edges, bbox, zplane, estat)
+                           ortho, snap, offs, edges, bbox, zplane, estat)
             else:
                 v = np.empty((3, 4))
                 for k in range(3):
@@ -302,7 +328,7 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
                     orig[e + t] = f
                     if fverts is None:
                         _setup_one(sub[j, t], 0, 1, 2, e + t, width, height, cull, ortho, snap,
-                                   edges, bbox, zplane, estat)
+                                   offs, edges, bbox, zplane, estat)
                     else:
                         _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
                                      estat, fverts)
