@@ -40,10 +40,12 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
               help="Fail a scene if more than N pixels differ by more than --threshold.")
 @click.option("--threshold", type=click.FloatRange(0), default=1 / 255, show_default="1/255",
               help="Per-pixel error counted as changed (for --max-pixels and the report).")
+@click.option("--builtin/--no-builtin", default=True, show_default=True,
+              help="Include the built-in default scene (as default.png).")
 @scene_options
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, max_pixels,
-           threshold, overrides, assets, as_json):
+           threshold, builtin, overrides, assets, as_json):
     """Render every scene under --scenes at a reduced size and compare it with (check) or write
     it as (update) its golden PNG. Scenes whose assets are missing are skipped with a note
     (--assets / RASTER_ASSETS apply). Exit status 1 if any scene fails.
@@ -58,6 +60,8 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
     scenes = find_scenes(root)
     if not scenes:
         raise CliFailure(f"{root}: no *.yaml scenes found", code=2)
+    if builtin:
+        scenes = [None] + scenes          # the built-in default scene, as default.png
     gdir, ddir = Path(golden_dir), Path(diff_dir)
     if action == "update":
         gdir.mkdir(parents=True, exist_ok=True)
@@ -65,14 +69,14 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
     with progress() as bar:
         task = bar.add_task(f"golden {action}", total=len(scenes))
         for path in scenes:
-            rel = path.relative_to(root)
-            name = golden_name(rel)
+            name = golden_name(path.relative_to(root)) if path is not None else "default.png"
             gpath = gdir / name
-            res = {"scene": str(path), "golden": str(gpath)}
+            res = {"scene": str(path) if path is not None else "(built-in default)",
+                   "golden": str(gpath)}
             results.append(res)
             bar.advance(task)
             try:
-                sc = load(str(path), overrides, assets)
+                sc = load(str(path) if path is not None else None, overrides, assets)
                 gw, gh = golden_size(sc.render.width, sc.render.height, width)
                 sc.render = dataclasses.replace(sc.render, width=gw, height=gh)
                 maybe_compile_note()
@@ -113,7 +117,7 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
                 _write_failure(ddir, name, img8, (actual, ref), threshold, res)
             else:
                 res["status"] = "ok"
-    known = {golden_name(p.relative_to(root)) for p in scenes}
+    known = {golden_name(p.relative_to(root)) if p is not None else "default.png" for p in scenes}
     stale = sorted(p.name for p in gdir.glob("*.png") if p.name not in known) if gdir.is_dir() else []
     counts = {s: sum(1 for r in results if r["status"] == s)
               for s in ("ok", "updated", "failed", "skipped")}

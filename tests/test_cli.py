@@ -449,10 +449,11 @@ def test_golden_check_update_cycle(tmp_path, monkeypatch):
     assert iio.imread(golden).shape == (24, 32, 3)           # 32 wide, aspect kept
     assert "skipped" in res.stdout and "needs_asset.yaml" in res.stdout
     assert not (tmp_path / "tests" / "golden" / "needs_asset.png").exists()
+    assert (tmp_path / "tests" / "golden" / "default.png").is_file()    # --builtin (default)
     res = run("golden", "check", *args, "--json")
     assert res.exit_code == 0, res.stdout
     d = json.loads(res.stdout)
-    assert (d["ok"], d["failed"], d["skipped"]) == (1, 0, 1)
+    assert (d["ok"], d["failed"], d["skipped"]) == (2, 0, 1)        # + the built-in scene
     # break the golden: check fails and writes actual + diff images
     g = iio.imread(golden)
     g[:12] = 255 - g[:12]
