@@ -82,3 +82,42 @@ def threading_layer():
         return numba.threading_layer()
     except ValueError:            # no parallel region has run yet
         return None
+
+
+class CpuMeter:
+    """Share of the machine's CPU time used by *other* processes (and stolen by the hypervisor)
+    between start() and stop(): /proc/stat busy time minus this process's and its waited-for
+    children's CPU time. Our own threads raise the load average, so this is the fairer signal."""
+
+    def __init__(self):
+        self.tck = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        self.start()
+
+    @staticmethod
+    def _stat():
+        try:
+            with open("/proc/stat") as fh:
+                f = [int(x) for x in fh.readline().split()[1:9]]
+        except (OSError, ValueError):
+            return None
+        user, nice, system, idle, iowait, irq, softirq, steal = f
+        return {"busy": user + nice + system + irq + softirq, "steal": steal, "total": sum(f)}
+
+    @staticmethod
+    def _ours():
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
+    def start(self):
+        self.s0, self.o0 = self._stat(), self._ours()
+
+    def stop(self):
+        s1, o1 = self._stat(), self._ours()
+        if not self.s0 or not s1 or s1["total"] <= self.s0["total"]:
+            return None
+        total = (s1["total"] - self.s0["total"]) / self.tck
+        busy = (s1["busy"] - self.s0["busy"]) / self.tck
+        steal = (s1["steal"] - self.s0["steal"]) / self.tck
+        ours = o1 - self.o0
+        return {"others_share": round(max(0.0, busy - ours) / total, 3),
+                "steal_share": round(steal / total, 3), "ours_share": round(min(ours, total) / total, 3)}

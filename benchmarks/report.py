@@ -33,6 +33,12 @@ def _x(r):
     return "–" if r is None else f"{r:.2f}×"
 
 
+def _others(cpu):
+    if not cpu:
+        return "?"
+    return f"{100 * cpu['others_share']:.0f}%/{100 * cpu['steal_share']:.0f}%"
+
+
 def _table(head, rows):
     out = ["| " + " | ".join(head) + " |",
            "|" + "|".join("---" if i == 0 else "---:" for i in range(len(head))) + "|"]
@@ -59,6 +65,11 @@ def header(res):
         lines.append(f"- peer skipped: {p.get('reason')}")
     lines.append(f"- load average (1/5/15 min): before {_load(res.get('load_before'))}, "
                  f"after {_load(res.get('load_after'))}; elapsed {res.get('elapsed_s', '?')} s")
+    cpu = res.get("cpu")
+    if cpu:
+        lines.append(f"- CPU time during the run: others {100 * cpu['others_share']:.0f}%, hypervisor steal "
+                     f"{100 * cpu['steal_share']:.0f}%, this suite {100 * cpu['ours_share']:.0f}% of "
+                     f"{m['logical_cpus']} CPUs (the load average includes our own threads)")
     lines.append(f"- method: per workload {c['rounds']} interleaved round(s) of [ours 2 threads, peer "
                  f"default, ours 1 thread, peer LP_NUM_THREADS=0], each {c['warmup']} warm-up + "
                  f"{c['frames']} timed frames (peer: one process per block). Times in ms: "
@@ -85,7 +96,7 @@ def workloads(res):
         pd, p0 = p.get("default"), p.get("lp_threads_0")
         rows.append([w["name"], f"{w.get('triangles', 0):,}", size, w["spp"], _spread(o2), _spread(pd),
                      _x(r.get("threads_2_vs_default")), _spread(o1), _spread(p0),
-                     _x(r.get("threads_1_vs_lp_threads_0"))])
+                     _x(r.get("threads_1_vs_lp_threads_0")), _others(w.get("cpu"))])
         rows8.append([w["name"], _enc(o2), _readback(pd), _x(r.get("threads_2_vs_default_with_encode_vs_readback")),
                       _enc(o1), _readback(p0), _x(r.get("threads_1_vs_lp_threads_0_with_encode_vs_readback"))])
         ic = w.get("image_check")
@@ -93,7 +104,7 @@ def workloads(res):
             img.append([w["name"], f"{ic.get('covered_px_ours'):,}", f"{ic.get('covered_px_peer') or 0:,}",
                         f"{ic['mean_abs']:.2f}", f"{ic['p99_abs']:.0f}", f"{100 * ic['frac_gt_8']:.2f}%"])
     lines.append(_table(["workload", "triangles", "size", "spp", "ours 2 thr", "peer default",
-                         "ours/peer", "ours 1 thr", "peer LP=0", "ours/peer"], rows))
+                         "ours/peer", "ours 1 thr", "peer LP=0", "ours/peer", "others/steal CPU"], rows))
     lines += ["", "## Workloads: including the 8-bit output", ""]
     lines.append(_table(["workload", "ours 2 thr +8-bit", "peer default +readback", "ours/peer",
                          "ours 1 thr +8-bit", "peer LP=0 +readback", "ours/peer"], rows8))
@@ -133,9 +144,9 @@ def sweeps(res):
             rows.append([f"{p['triangles']:,}", _spread(o), _spread(p.get("peer")), _x(p.get("ratio")),
                          f"{mtri:.3g}" if mtri else "–",
                          _ms((p.get("ours_stages_ms") or {}).get("raster")),
-                         _ms((p.get("ours_stages_ms") or {}).get("shade"))])
+                         _ms((p.get("ours_stages_ms") or {}).get("shade")), _others(p.get("cpu"))])
         lines.append(_table(["triangles", "ours ms", "peer ms", "ours/peer", "ours Mtri/s",
-                             "ours raster", "ours shade"], rows))
+                             "ours raster", "ours shade", "others/steal CPU"], rows))
     r = sw.get("resolution")
     if r:
         lines += ["", "## Scaling: resolution (Spot, normal shader, ours 2 threads vs peer default)", ""]
@@ -146,9 +157,10 @@ def sweeps(res):
             o = p.get("ours")
             mpx = (p["pixels"] / (o["median_ms"] * 1e3)) if o and o["median_ms"] else None
             rows.append([f"{p['size']}²", f"{p['pixels']:,}", _spread(o), _spread(p.get("peer")),
-                         _x(p.get("ratio")), f"{mpx:.3g}" if mpx else "–"])
+                         _x(p.get("ratio")), f"{mpx:.3g}" if mpx else "–", _others(p.get("cpu"))])
         if rows:
-            lines.append(_table(["size", "pixels", "ours ms", "peer ms", "ours/peer", "ours Mpx/s"], rows))
+            lines.append(_table(["size", "pixels", "ours ms", "peer ms", "ours/peer", "ours Mpx/s",
+                                 "others/steal CPU"], rows))
     th = sw.get("threads")
     if th:
         lines += ["", "## Threads: 1 vs 2 (spot 1920×1080 texture)", ""]

@@ -181,6 +181,7 @@ def run_pair(ctx, wl, pairs, rounds, frames, warmup, compare_image=True):
         ctx.note(f"{wl.name}: skipped: {res['skipped']}")
         return res
     res["load_before"] = machine.loadavg()
+    meter = machine.CpuMeter()
     scene = _scene_for(ctx, wl)
     ours = Ours(scene)
     res["triangles"] = ours.triangles
@@ -233,6 +234,7 @@ def run_pair(ctx, wl, pairs, rounds, frames, warmup, compare_image=True):
             res["ratios"][key + "_with_encode_vs_readback"] = ratio(o["with_encode"]["median_ms"],
                                                                     p["readback_median_ms"])
     res["load_after"] = machine.loadavg()
+    res["cpu"] = meter.stop()
     return res
 
 
@@ -273,7 +275,7 @@ def _sweep_row(r, extra):
     row.update({"triangles": r.get("triangles", extra.get("triangles")), "ours": o,
                 "ours_threads": o["threads"] if o else None,
                 "peer": p, "ratio": ratio(o["median_ms"], p["median_ms"]) if o and p else None,
-                "load": r.get("load_after")})
+                "load": r.get("load_after"), "cpu": r.get("cpu")})
     if o:
         row["ours_stages_ms"] = o["stages_ms"]
     return row
@@ -445,6 +447,7 @@ def main(argv=None) -> int:
            "effects": None, "notes": ctx.notes}
     done = {}
     t_start = time.perf_counter()
+    meter = machine.CpuMeter()
     def guarded(name, fn, *a):
         """One workload/section; a failure (the library is edited concurrently) is recorded and
         the suite goes on."""
@@ -481,6 +484,7 @@ def main(argv=None) -> int:
         shutil.rmtree(ctx.tmp, ignore_errors=True)
     info["numba_threading_layer"] = machine.threading_layer()
     out["load_after"] = machine.loadavg()
+    out["cpu"] = meter.stop()
     out["elapsed_s"] = round(time.perf_counter() - t_start, 1)
     print(report.markdown(out))
     if args.json:
