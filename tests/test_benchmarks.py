@@ -31,6 +31,7 @@ def test_quick_json_schema(tmp_path, capsys):
     assert res["config"]["selected"] == [name]
     (w,) = res["workloads"]
     assert w["name"] == name and w["skipped"] is None and w["triangles"] > 0
+    assert "cpu" in w and "load_before" in w and "load_after" in w
     assert w["ours"], "no timed configurations"
     for key, o in w["ours"].items():
         assert key.startswith("threads_")
