@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from . import effects as fx
-from . import geometry, interpolate, pipeline, resolve, shade
+from . import geometry, interpolate, pipeline, raster, resolve, shade
 from .buffers import Frame, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
@@ -324,8 +324,13 @@ class Renderer:
 
         t0 = clock()
         nmat = max(len(self.plans), 1)
+        per_pixel = S > 1 and r.shading == "pixel"
         idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
-                         self.tri_mat, nmat, 1 << 14, self._color, _rgb(r.background))
+                         self.tri_mat, nmat, 1 << 14, self._color, _rgb(r.background),
+                         S if per_pixel else 1)
+        if per_pixel:
+            call("raster.recenter_barycentrics", raster.recenter_barycentrics, idx, tri, clip,
+                 self.faces, S, W, H, b0, b1)
         affine_w = (np.ascontiguousarray(clip[:, 3]) if r.interpolation == "affine" else None)
         t_interp = t_shade = 0.0
         for plan in self.plans:
@@ -374,7 +379,8 @@ class Renderer:
         t1 = clock()
         timings["compact"] = (t1 - t0) - t_interp - t_shade
         if S > 1:
-            call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image)
+            call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image,
+                 tri if per_pixel else None)
             color = self._image.reshape(H, W, 3)
         else:
             color = self._color.reshape(H, W, 3)
@@ -436,6 +442,8 @@ class Renderer:
         wrap = tex.wrap if tex else 0
         colv = col if "color" in eff.attributes else None
         uvv = uv if tex else None
+        if tex is not None and duv is None:
+            duv = self._buf("dummy4", 4, 0)
         if eff.shader == "color":
             call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, colv, tdata, tlev, uvv,
                  duv, filt, wrap, color)

@@ -183,7 +183,9 @@ def _albedo(k, base, col, tex, levels, uv, duv, filt, wrap):
         b = col[2, k]
     if tex is not None:
         lod = F(-1)
-        if duv is not None:
+        # duv is an empty (4, 0) array for unmipmapped textures: one compiled variant serves
+        # every filter (a runtime branch here costs less than a second shader compile)
+        if duv is not None and duv.shape[1] > 0:
             lod = _lod(duv, k, levels[0, 1], levels[0, 2])
         tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
         r *= tr
