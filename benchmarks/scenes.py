@@ -36,6 +36,8 @@ def games101(repo, shader, width, height, spp, assets):
     import rasterizer
     path = repo / "scenes" / "games101" / f"{shader}.yaml"
     ov = [f"render.width={width}", f"render.height={height}", f"render.samples={spp}"]
+    if spp > 1:
+        ov.append("render.shading=pixel")   # MSAA like the peer: shade once per pixel/triangle
     return rasterizer.load_scene(str(path), overrides=ov, assets=[str(assets)])
 
 
@@ -118,6 +120,7 @@ def _displacement(d):
 
 def _spp4(d):
     d["render"]["samples"] = 4
+    d["render"]["shading"] = "pixel"
 
 
 def _lights(d):

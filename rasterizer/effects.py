@@ -43,6 +43,7 @@ class EffectSet:
     lights: int
     materials: list = field(default_factory=list)
     aovs: tuple = ()
+    shading: str = "sample"           # 'sample' (supersampling) | 'pixel' (MSAA shading rate)
 
     @property
     def attributes(self) -> tuple:
@@ -96,7 +97,8 @@ class EffectSet:
             s.append("texture[" + ",".join(sorted({m.texture for m in self.materials if m.texture}))
                      + (",mipmaps" if self.mipmaps else "") + "]")
         if self.resolve:
-            s.append(f"resolve[{self.samples} spp box]")
+            rate = "shaded per pixel" if self.shading == "pixel" else "shaded per sample"
+            s.append(f"resolve[{self.samples} spp box, {rate}]")
         if self.aovs:
             s.append("aov[" + ",".join(self.aovs) + "]")
         return s
@@ -163,5 +165,6 @@ def derive(scene, aovs=()) -> EffectSet:
     return EffectSet(
         projection=scene.camera.type, cull=scene.render.cull, samples=scene.render.samples,
         interpolation=scene.render.interpolation,
+        shading=scene.render.shading if scene.render.samples > 1 else "sample",
         lights=n_lights if any(m.shader == "blinn_phong" for m in mats) else 0,
         materials=mats, aovs=tuple(aovs))

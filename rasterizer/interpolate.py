@@ -13,10 +13,23 @@ F = np.float32
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
+@njit(cache=True, error_model="numpy")
+def _first_of_triangle(tri_id, i, spp):
+    # True when sample i is the first sample of its pixel covered by its triangle
+    t = tri_id[i]
+    for j in range(i - i % spp, i):
+        if tri_id[j] == t:
+            return False
+    return True
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
-def compact_visible(tri_id, tri_mat, nmat, chunk, color, bg):
+def compact_visible(tri_id, tri_mat, nmat, chunk, color, bg, pixel_spp):
     """Counting sort of covered sample indices by material: -> (indices int64, offsets (nmat+1)).
-    The same pass writes the background colour into the empty samples of `color` (flat RGB)."""
+    The same pass writes the background colour into the empty samples of `color` (flat RGB).
+    pixel_spp > 1 selects per-pixel shading (MSAA): only the first sample of each triangle in a
+    pixel is listed; resolve_box gives the other samples of that triangle its colour.
+    chunk must be a multiple of the samples per pixel."""
     n = tri_id.shape[0]
     nchunks = (n + chunk - 1) // chunk
     counts = np.zeros((nchunks, nmat), np.int64)
@@ -24,7 +37,8 @@ def compact_visible(tri_id, tri_mat, nmat, chunk, color, bg):
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             t = tri_id[i]
             if t > 0:
-                counts[c, tri_mat[t - 1]] += 1
+                if pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp):
+                    counts[c, tri_mat[t - 1]] += 1
             else:
                 color[3 * i] = bg[0]
                 color[3 * i + 1] = bg[1]
@@ -43,7 +57,7 @@ def compact_visible(tri_id, tri_mat, nmat, chunk, color, bg):
         cur = starts[c].copy()
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             t = tri_id[i]
-            if t > 0:
+            if t > 0 and (pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp)):
                 m = tri_mat[t - 1]
                 out[cur[m]] = i
                 cur[m] += 1

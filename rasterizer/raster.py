@@ -208,3 +208,23 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                     vis_b1[pix + s] = np.float32(bary[1])
         counters[t, 0] = covered
         counters[t, 1] = clamped
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def recenter_barycentrics(idx, tri_id, clip, faces, spp, width, height, vis_b0, vis_b1):
+    """Per-pixel (MSAA) shading: move each listed representative sample's barycentrics to the
+    pixel centre when the centre lies inside its triangle (else keep the covered sample's own,
+    like centroid sampling), so a fully covered pixel is shaded exactly at its centre."""
+    n = idx.shape[0]
+    nchunks = (n + 4095) // 4096
+    for c in prange(nchunks):
+        bary = np.empty(2)          # one scratch per chunk: shared scratch would race
+        for k in range(c * 4096, min(n, (c + 1) * 4096)):
+            i = idx[k]
+            p = i // spp
+            sx = (p % width) + 0.5
+            sy = (p // width) + 0.5
+            f = tri_id[i] - 1
+            if _barycentric(clip, faces, f, sx, sy, width, height, bary) == 0:
+                vis_b0[i] = np.float32(bary[0])
+                vis_b1[i] = np.float32(bary[1])

@@ -9,18 +9,28 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def resolve_box(samples, spp, out):
-    """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3)."""
+def resolve_box(samples, spp, out, tri_id):
+    """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3).
+    With tri_id (per-pixel shading), a covered sample takes the colour of the first sample of
+    its pixel covered by the same triangle (the one that was shaded)."""
     inv = F(1) / F(spp)
     for p in prange(out.shape[0] // 3):
         r = F(0)
         g = F(0)
         b = F(0)
-        base = p * spp * 3
+        base = p * spp
         for s in range(spp):
-            r += samples[base + 3 * s]
-            g += samples[base + 3 * s + 1]
-            b += samples[base + 3 * s + 2]
+            j = base + s
+            if tri_id is not None:
+                t = tri_id[j]
+                if t > 0:
+                    for k in range(base, j):
+                        if tri_id[k] == t:
+                            j = k
+                            break
+            r += samples[3 * j]
+            g += samples[3 * j + 1]
+            b += samples[3 * j + 2]
         out[3 * p] = r * inv
         out[3 * p + 1] = g * inv
         out[3 * p + 2] = b * inv

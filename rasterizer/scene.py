@@ -61,6 +61,8 @@ class RenderSettings:
     interpolation: str = "perspective"
     coverage: str = "fixed8"                  # fixed8 | fixed4 | float (edge-function precision)
     precision: str = "float32"                # float32 (Numba kernels) | float64 (NumPy reference)
+    shading: str = "sample"                   # sample (supersampling) | pixel (MSAA: once per
+                                              # pixel and triangle, at its first covered sample)
     tile_size: int = 32                       # one of TILE_SIZES
     threads: int | None = None                # None = all cores
 
@@ -486,7 +488,7 @@ class _V:
 # ----------------------------------------------------------------------------- schema
 
 RENDER_KEYS = ("width", "height", "samples", "background", "output", "color_space", "exposure", "cull",
-               "interpolation", "coverage", "precision", "tile_size", "threads")
+               "interpolation", "coverage", "precision", "shading", "tile_size", "threads")
 CAMERA_KEYS = ("type", "eye", "target", "up", "fov", "height", "near", "far")
 LIGHTS_KEYS = ("ambient", "points")
 POINT_KEYS = ("position", "intensity")
@@ -588,6 +590,8 @@ class _Builder:
             r.coverage = v.choice(P + ("coverage",), d["coverage"], COVERAGE_MODES)
         if "precision" in d:
             r.precision = v.choice(P + ("precision",), d["precision"], ("float32", "float64"))
+        if "shading" in d:
+            r.shading = v.choice(P + ("shading",), d["shading"], ("sample", "pixel"))
         if "tile_size" in d:
             t = d["tile_size"]
             if isinstance(t, float) and t.is_integer():
@@ -1113,7 +1117,8 @@ def scene_summary(scene: Scene) -> dict:
         "render": {"width": r.width, "height": r.height, "samples": r.samples,
                    "background": r.background.tolist(), "output": r.output, "color_space": r.color_space,
                    "exposure": r.exposure, "cull": r.cull, "interpolation": r.interpolation,
-                   "coverage": r.coverage, "precision": r.precision, "tile_size": r.tile_size,
+                   "coverage": r.coverage, "precision": r.precision, "shading": r.shading,
+                   "tile_size": r.tile_size,
                    "threads": r.threads},
         "camera": {"type": c.type, "eye": c.eye.tolist(), "target": c.target.tolist(), "up": c.up.tolist(),
                    "fov": c.fov, "height": c.height, "near": c.near, "far": c.far},

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import rasterizer
@@ -114,3 +115,21 @@ def test_aov_buffers_only_when_requested(aov):
     assert plain.aovs == {} and "aov" not in plain.stats["stages_run"]
     frame = rasterizer.render(scene, aovs=(aov,))
     assert set(frame.aovs) == {aov} and "aov" in frame.stats["stages_run"]
+
+
+def test_per_pixel_shading_rate_matches_supersampling_where_it_must():
+    """render.shading: pixel (MSAA) shades once per pixel and triangle; with flat colours the
+    image equals per-sample shading exactly, and with lighting it stays close while shading far
+    fewer samples."""
+    flat = _scene({"shader": "color", "color": [0.2, 0.6, 0.9]}, samples=4)
+    lit = _scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2]}, samples=4)
+    for sc, exact in ((flat, True), (lit, False)):
+        a = rasterizer.render(rasterizer.load_scene(sc))
+        sc = dict(sc, render=dict(sc["render"], shading="pixel"))
+        b = rasterizer.render(rasterizer.load_scene(sc))
+        assert b.stats["samples_shaded"] < a.stats["samples_shaded"] / 2
+        assert any("shaded per pixel" in s for s in b.stats["effects"]["stages"])
+        if exact:
+            assert np.array_equal(a.color, b.color)
+        else:
+            assert np.sqrt(((a.color - b.color) ** 2).mean()) < 0.01

@@ -579,7 +579,7 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
      'expected an integer >= 1 or null (all cores), got "all"'),
     ("render:\n  tile: 32\nobjects: []\n", "2: render.tile",
      'unknown key "tile" (did you mean "tile_size"?); allowed: width, height, samples, background, output, '
-     'color_space, exposure, cull, interpolation, coverage, precision, tile_size, threads'),
+     'color_space, exposure, cull, interpolation, coverage, precision, shading, tile_size, threads'),
     (NM + "      normal_maps: {texture: b}\n", "7: objects[0].material.normal_maps",
      'unknown key "normal_maps" (did you mean "normal_map"?); allowed: shader, color, ka, ks, shininess, '
      'normal_map, bump, displacement, tangent_frame'),

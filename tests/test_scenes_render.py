@@ -69,7 +69,13 @@ def test_default_scene_renders_small():
     scene = rasterizer.load_scene(None, overrides=SMALL)
     frame = rasterizer.render(scene)
     _check_frame(frame, scene)
-    assert frame.stats["samples_shaded"] == int((frame.visibility.tri_id > 0).sum())
+    tid = frame.visibility.tri_id
+    if scene.render.shading == "pixel":
+        # MSAA shading rate: one shaded sample per (pixel, covering triangle)
+        pairs = sum(len(set(px[px > 0].tolist())) for px in tid.reshape(-1, tid.shape[2]))
+        assert frame.stats["samples_shaded"] == pairs < int((tid > 0).sum())
+    else:
+        assert frame.stats["samples_shaded"] == int((tid > 0).sum())
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,9 @@
 render:
   width: 960              # image width in pixels, integer 1..16384
   height: 540             # image height in pixels; width*height*samples must be <= 2**28
-  samples: 4              # samples per pixel (MSAA): one of 1, 4, 8, 16, 64
+  samples: 4              # samples per pixel: one of 1, 4, 8, 16, 64
+  shading: pixel          # sample: shade every sample (supersampling) | pixel: shade once per
+                          # pixel and triangle and share it with its covered samples (MSAA)
   background: [0.02, 0.025, 0.035]   # linear RGB clear colour (one number = grey)
   output: render.png      # default output file, relative to the current directory
   color_space: srgb       # output transfer: srgb (encode for display) or linear (raw values)
