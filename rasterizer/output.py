@@ -87,8 +87,17 @@ def write_image(path, color, color_space="srgb", exposure=0.0):
                               "imageio EXR plugin (e.g. imageio[freeimage]) or use .npy") from None
         return p
     data = encode8(color, color_space, exposure)
-    _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))
+    if ext == ".png":
+        _atomic(p, lambda t: _save_png(t, data))
+    else:
+        _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))
     return p
+
+
+def _save_png(path, rgb8):
+    # Pillow directly: imageio's plugin discovery costs ~35 ms per process for the same bytes
+    from PIL import Image
+    Image.fromarray(np.ascontiguousarray(rgb8)).save(path, format="PNG")
 
 
 def write_array(path, array):
@@ -130,7 +139,6 @@ def visualise_aov(name, a) -> np.ndarray:
 
 
 def write_png8(path, rgb8):
-    import imageio.v3 as iio
     p = Path(path)
-    _atomic(p, lambda t: iio.imwrite(t, rgb8, extension=".png"))
+    _atomic(p, lambda t: _save_png(t, rgb8))
     return p
