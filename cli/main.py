@@ -124,7 +124,7 @@ def cli(debug):
 
 
 from . import cmd_compare, cmd_info, cmd_render, cmd_golden  # noqa: E402
-from . import cmd_accuracy  # noqa: E402
+from . import cmd_accuracy, cmd_bench  # noqa: E402
 
 cli.add_command(cmd_render.render)
 cli.add_command(cmd_render.render_batch)
@@ -134,6 +134,7 @@ cli.add_command(cmd_info.info)
 cli.add_command(cmd_compare.compare)
 cli.add_command(cmd_golden.golden)
 cli.add_command(cmd_accuracy.accuracy)
+cli.add_command(cmd_bench.bench)
 
 
 def main(argv=None):

@@ -70,8 +70,9 @@ __all__ = [
     "markdown_table", "analytic_markdown",
 ]
 
-KNOBS = ("samples", "filter", "interpolation", "coverage", "precision", "tessellation",
+KNOBS = ("samples", "shading", "filter", "interpolation", "coverage", "precision", "tessellation",
          "tangent_frame")
+SHADING_RATES = ("sample", "pixel")
 SAMPLES = (1, 4, 16, 64)
 FILTERS = ("nearest", "bilinear", "trilinear")
 INTERPOLATIONS = ("perspective", "affine")
@@ -96,6 +97,7 @@ REFERENCE_SETTINGS = {
     "interpolation": "perspective",
     "coverage": "fixed8",
     "precision": "float64",
+    "shading": "sample",
     "tessellation": {"subdivisions": max(TESS_LEVELS), "budget_px": None},
     "tangent_frame": "per_pixel",
     "resolve": "box",
@@ -149,8 +151,8 @@ def _precision(scene) -> str:
 def _config(scene) -> tuple:
     """Everything a knob can change, as a hashable tuple (equal tuple = same render)."""
     r = scene.render
-    return (r.samples, tuple(t.filter for t in _colour_textures(scene)), r.interpolation,
-            r.coverage, _precision(scene),
+    return (r.samples, r.shading, tuple(t.filter for t in _colour_textures(scene)),
+            r.interpolation, r.coverage, _precision(scene),
             tuple((d.subdivisions, d.budget_px) for d in _displacements(scene)),
             tuple(m.tangent_frame for m in _tangent_materials(scene)))
 
@@ -158,8 +160,8 @@ def _config(scene) -> tuple:
 def _settings(scene) -> dict:
     """The effective knob settings of a scene, JSON-friendly."""
     r = scene.render
-    out = {"samples": r.samples, "interpolation": r.interpolation, "coverage": r.coverage,
-           "precision": _precision(scene)}
+    out = {"samples": r.samples, "shading": r.shading, "interpolation": r.interpolation,
+           "coverage": r.coverage, "precision": _precision(scene)}
     tex = _colour_textures(scene)
     if tex:
         out["filter"] = {t.name: t.filter for t in tex}
@@ -177,6 +179,10 @@ def _apply(scene, knob, value):
     """Set one knob on a (copied) loaded scene."""
     if knob == "samples":
         scene.render.samples = int(value)
+    elif knob == "shading":
+        spp, rate = value
+        scene.render.samples = int(spp)
+        scene.render.shading = rate
     elif knob == "filter":
         for t in _colour_textures(scene):
             t.filter = value
@@ -209,6 +215,10 @@ def _knob_settings(scene, knob) -> tuple[list, str | None]:
     if knob == "samples":
         top = _max_spp(scene)
         return [(str(s), s) for s in SAMPLES if s <= top], None
+    if knob == "shading":
+        # the shading rate only exists with several samples: the scene's spp, or 4
+        spp = scene.render.samples if scene.render.samples > 1 else 4
+        return [(f"{spp}spp/{v}", (spp, v)) for v in SHADING_RATES], None
     if knob == "filter":
         if not _colour_textures(scene):
             return [], "no colour textures"
@@ -247,6 +257,7 @@ def reference_scene(scene):
     _apply(ref, "tessellation", (_reference_levels(scene), None))
     _apply(ref, "tangent_frame", REFERENCE_SETTINGS["tangent_frame"])
     ref.render.precision = "float64"
+    ref.render.shading = "sample"
     return ref
 
 
