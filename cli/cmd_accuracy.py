@@ -6,8 +6,8 @@ import click
 from .common import (collect_overrides, echo_json, maybe_compile_note, note, progress,
                      scene_options)
 
-KNOB_NAMES = ("samples", "filter", "interpolation", "coverage", "precision", "tessellation",
-              "tangent_frame")
+KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
+              "tessellation", "tangent_frame")     # = rasterizer.accuracy.KNOBS (kept import-free)
 
 
 def parse_knobs(ctx, param, values):

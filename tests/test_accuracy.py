@@ -74,7 +74,8 @@ def test_sweep_writes_every_output(sweep):
                 "rows", "pareto", "outputs"):
         assert key in on_disk, key
     assert on_disk["size"] == [W, H]
-    assert set(on_disk["knobs"]) == {"samples", "filter", "interpolation", "coverage", "precision"}
+    assert set(on_disk["knobs"]) == {"samples", "shading", "filter", "interpolation", "coverage",
+                                     "precision"}
     assert set(on_disk["skipped"]) == {"tessellation", "tangent_frame"}
     ref = on_disk["reference"]["settings"]
     assert (ref["samples"], ref["filter"], ref["interpolation"], ref["coverage"],
@@ -235,6 +236,11 @@ def test_pareto_and_mask_helpers():
 
 def run(*args):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_cli_knob_names_match_the_library():
+    from cli.cmd_accuracy import KNOB_NAMES
+    assert tuple(KNOB_NAMES) == tuple(A.KNOBS)
 
 
 def test_cli_bad_knob_exits_2_with_allowed_list(tmp_path):
