@@ -24,43 +24,59 @@ def _first_of_triangle(tri_id, i, spp):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def compact_visible(tri_id, tri_mat, nmat, chunk, color, bg, pixel_spp):
-    """Counting sort of covered sample indices by material: -> (indices int64, offsets (nmat+1)).
-    The same pass writes the background colour into the empty samples of `color` (flat RGB).
-    pixel_spp > 1 selects per-pixel shading (MSAA): only the first sample of each triangle in a
-    pixel is listed; resolve_box gives the other samples of that triangle its colour.
-    chunk must be a multiple of the samples per pixel."""
-    n = tri_id.shape[0]
-    nchunks = (n + chunk - 1) // chunk
-    counts = np.zeros((nchunks, nmat), np.int64)
-    for c in prange(nchunks):
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
-            t = tri_id[i]
-            if t > 0:
-                if pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp):
-                    counts[c, tri_mat[t - 1]] += 1
-            else:
-                color[3 * i] = bg[0]
-                color[3 * i + 1] = bg[1]
-                color[3 * i + 2] = bg[2]
-    starts = np.empty((nchunks, nmat), np.int64)
+def compact_visible(tri_id, tri_mat, nmat, color, bg, pixel_spp, spp, tile, tiles_x, width,
+                    height, covered, color_clean):
+    """Counting sort of covered sample indices by material, tile by tile:
+    -> (indices int64, offsets (nmat+1)). The same pass writes the background colour into the
+    empty samples of `color` (flat RGB). covered[t] (from the raster stage) lets empty tiles skip
+    the scan; color_clean[t] = 1 marks tiles whose colour already is all background, which are
+    then not touched at all. pixel_spp > 1 selects per-pixel shading (MSAA): only the first
+    sample of each triangle in a pixel is listed; resolve_box shares its colour."""
+    ntiles = covered.shape[0]
+    counts = np.zeros((ntiles, nmat), np.int64)
+    for t in prange(ntiles):
+        if covered[t] == 0:
+            continue
+        px0 = (t % tiles_x) * tile
+        py0 = (t // tiles_x) * tile
+        px1 = min(px0 + tile, width)
+        py1 = min(py0 + tile, height)
+        for y in range(py0, py1):
+            for i in range((y * width + px0) * spp, (y * width + px1) * spp):
+                tt = tri_id[i]
+                if tt > 0 and (pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp)):
+                    counts[t, tri_mat[tt - 1]] += 1
+    starts = np.empty((ntiles, nmat), np.int64)
     offsets = np.zeros(nmat + 1, np.int64)
     total = 0
     for m in range(nmat):
         offsets[m] = total
-        for c in range(nchunks):
-            starts[c, m] = total
-            total += counts[c, m]
+        for t in range(ntiles):
+            starts[t, m] = total
+            total += counts[t, m]
     offsets[nmat] = total
     out = np.empty(total, np.int64)
-    for c in prange(nchunks):
-        cur = starts[c].copy()
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
-            t = tri_id[i]
-            if t > 0 and (pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp)):
-                m = tri_mat[t - 1]
-                out[cur[m]] = i
-                cur[m] += 1
+    for t in prange(ntiles):
+        if covered[t] == 0 and color_clean[t]:
+            continue
+        px0 = (t % tiles_x) * tile
+        py0 = (t // tiles_x) * tile
+        px1 = min(px0 + tile, width)
+        py1 = min(py0 + tile, height)
+        cur = starts[t].copy()
+        for y in range(py0, py1):
+            for i in range((y * width + px0) * spp, (y * width + px1) * spp):
+                tt = tri_id[i]
+                if tt > 0:
+                    if pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp):
+                        m = tri_mat[tt - 1]
+                        out[cur[m]] = i
+                        cur[m] += 1
+                else:
+                    color[3 * i] = bg[0]
+                    color[3 * i + 1] = bg[1]
+                    color[3 * i + 2] = bg[2]
+        color_clean[t] = 1 if covered[t] == 0 else 0
     return out, offsets
 
 

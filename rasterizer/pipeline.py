@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from . import binning, raster, setup
-from .buffers import Visibility
+from .buffers import ZKEY_EMPTY, Visibility
 from .jit import call, clock
 from .samples import sample_offsets
 
@@ -27,10 +27,25 @@ class VisibilityBuffers:
         n = width * height * spp
         self.key = (width, height, spp)
         self.tri_id = np.zeros(n, np.int32)
-        self.zkey = np.empty(n, np.float32)
+        self.zkey = np.full(n, ZKEY_EMPTY, np.float32)
         self.b0 = np.zeros(n, np.float32)
         self.b1 = np.zeros(n, np.float32)
         self._entries = {}
+        self._clean = None            # (tile size, per-tile flags)
+        self._fresh = True
+
+    def clean_tiles(self, tile, ntiles):
+        """Per-tile flags "this tile holds only empty samples" for this tile size. The buffers
+        start empty (all clean); switching tile size forgets the state (all unknown)."""
+        if self._clean is None or self._clean[0] != tile:
+            flags = np.full(ntiles, 1 if self._fresh else 0, np.int8)
+            self._clean = (tile, flags)
+        self._fresh = False
+        return self._clean[1]
+
+    def invalidate(self):
+        if self._clean is not None:
+            self._clean[1][:] = 0
 
     def entries(self, name, shape, dtype):
         """A reusable (capacity-grown) array for per-triangle setup data: fresh 100 MB arrays
@@ -111,7 +126,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
     call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
-         height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts)
+         height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
+         buffers.clean_tiles(tile_size, tiles_x * tiles_y))
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
@@ -132,8 +148,10 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         bin_refs=int(bin_items.shape[0]),
         tiles=tiles_x * tiles_y,
         samples_covered=int(counters[:, 0].sum()),
+        tile_size=tile_size, tiles_x=tiles_x, tiles_y=tiles_y,
         bary_clamped=int(counters[:, 1].sum()),
     )
+    buffers.tile_covered = counters[:, 0]
     shape = (height, width, spp)
     return Visibility(buffers.tri_id.reshape(shape), buffers.zkey.reshape(shape),
                       buffers.b0.reshape(shape), buffers.b1.reshape(shape), stats)

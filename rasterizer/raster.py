@@ -75,9 +75,12 @@ def _inside_float(fv, e, px, py):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
-                 tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters, fverts):
+                 tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters, fverts,
+                 clean):
     """fverts is None for the exact int64 path; (E,6) float32 window coordinates select the
-    accuracy-ladder variant with float32 edge functions and no tie rule (cracks/double hits)."""
+    accuracy-ladder variant with float32 edge functions and no tie rule (cracks/double hits).
+    clean[t] = 1 when tile t of the (reused) frame buffers already holds only empty samples:
+    an empty bin then leaves the tile untouched instead of clearing it again."""
     S = offs.shape[0]
     for it in prange(order.shape[0]):
         t = order[it]
@@ -87,6 +90,11 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
         py1 = min(py0 + tile, height)
         tw = px1 - px0
         if bin_off[t] == bin_off[t + 1]:
+            counters[t, 0] = 0
+            counters[t, 1] = 0
+            if clean[t]:
+                continue
+            clean[t] = 1
             for y in range(py0, py1):
                 base = (y * width + px0) * S
                 for i in range(tw * S):
@@ -94,8 +102,6 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                     vis_z[base + i] = ZMAX
                     vis_b0[base + i] = 0.0
                     vis_b1[base + i] = 0.0
-            counters[t, 0] = 0
-            counters[t, 1] = 0
             continue
         # tile-local depth and id buffers stay in L1; the frame buffers are written once at the end
         n_local = tw * (py1 - py0) * S
@@ -208,6 +214,7 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                     vis_b1[pix + s] = np.float32(bary[1])
         counters[t, 0] = covered
         counters[t, 1] = clamped
+        clean[t] = 1 if covered == 0 else 0
 
 
 @njit(parallel=True, cache=True, error_model="numpy")

@@ -126,6 +126,8 @@ class Renderer:
         self._prepare()
         self._vis_buffers = None
         self._color = None
+        self._color_clean = None
+        self._color_bg = None
         self._image = None
         self._attr = {}
 
@@ -313,6 +315,7 @@ class Renderer:
         if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
             self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
             self._color = np.empty(W * H * S * 3, F32)
+            self._color_clean = None
             self._image = np.empty(W * H * 3, F32) if S > 1 else None
         vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
                                   tile_size=r.tile_size,
@@ -325,9 +328,16 @@ class Renderer:
         t0 = clock()
         nmat = max(len(self.plans), 1)
         per_pixel = S > 1 and r.shading == "pixel"
+        bg = _rgb(r.background)
+        ntiles = stats["tiles_x"] * stats["tiles_y"]
+        if (self._color_clean is None or self._color_clean.shape[0] != ntiles
+                or not np.array_equal(bg, self._color_bg)):
+            self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown
+            self._color_bg = bg
         idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
-                         self.tri_mat, nmat, 1 << 14, self._color, _rgb(r.background),
-                         S if per_pixel else 1)
+                         self.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S,
+                         stats["tile_size"], stats["tiles_x"], W, H,
+                         self._vis_buffers.tile_covered, self._color_clean)
         if per_pixel:
             call("raster.recenter_barycentrics", raster.recenter_barycentrics, idx, tri, clip,
                  self.faces, S, W, H, b0, b1)

@@ -182,3 +182,47 @@ def test_fast_path_survives_clipped_vertex_at_clip_origin():
     r = subprocess.run([sys.executable, "-c", _W0_SCRIPT], capture_output=True, text=True, timeout=120,
                        env=env)
     assert r.returncode == 0 and "OK" in r.stdout, (r.returncode, r.stderr[-500:])
+
+
+def test_reused_buffers_give_the_same_result_as_fresh_ones():
+    """Frame buffers are reused across frames and tiles that stay empty are not cleared again:
+    rendering soup A, then soup B (and B at another tile size) into the same buffers must equal
+    rendering B into fresh buffers, bit for bit."""
+    rng = np.random.default_rng(7)
+    W, H = 96, 64
+
+    def soup(n, spread):
+        c = np.concatenate([rng.uniform(-spread, spread, (n * 3, 2)), rng.uniform(-0.5, 0.5, (n * 3, 1)),
+                            np.ones((n * 3, 1))], axis=1).astype(np.float32)
+        return c, np.arange(n * 3, dtype=np.int32).reshape(-1, 3)
+
+    a, fa = soup(40, 1.0)            # covers most tiles
+    b, fb = soup(3, 0.3)             # covers a few tiles in the middle
+    for spp in (1, 4):
+        bufs = P.VisibilityBuffers(W, H, spp)
+        P.visibility(a, fa, W, H, spp, buffers=bufs)
+        for tile in (32, 16, 32):
+            got = P.visibility(b, fb, W, H, spp, tile_size=tile, buffers=bufs)
+            want = P.visibility(b, fb, W, H, spp, tile_size=tile)
+            for k in ("tri_id", "zkey", "b0", "b1"):
+                assert np.array_equal(getattr(got, k), getattr(want, k)), (spp, tile, k)
+
+
+def test_renderer_reuse_across_cameras_matches_a_fresh_renderer():
+    import copy
+    import rasterizer
+    scene = rasterizer.load_scene({
+        "render": {"width": 80, "height": 60, "samples": 4, "shading": "pixel",
+                   "background": [0.2, 0.1, 0.05]},
+        "camera": {"eye": [0, 0, 4]},
+        "lights": {"ambient": 0.2, "points": [{"position": [2, 3, 4], "intensity": 20}]},
+        "objects": [{"primitive": {"type": "uv_sphere", "segments": 24, "rings": 12},
+                     "material": {"shader": "blinn_phong",
+                                  "color": {"type": "checker", "size": 32, "filter": "trilinear"}}}]})
+    far = copy.deepcopy(scene.camera)
+    far.eye = np.array([3.0, 1.0, 9.0])
+    R = rasterizer.Renderer(scene)
+    R.render()
+    reused = R.render(camera=far).color.copy()
+    fresh = rasterizer.Renderer(scene).render(camera=far).color
+    assert np.array_equal(reused, fresh)
