@@ -68,21 +68,19 @@ def _texel(data, levels, l, x, y, c):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _lerp2(data, levels, l, x0, x1, y0, y1, c, fx, fy):
-    t00 = _texel(data, levels, l, x0, y0, c)
-    t10 = _texel(data, levels, l, x1, y0, c)
-    t01 = _texel(data, levels, l, x0, y1, c)
-    t11 = _texel(data, levels, l, x1, y1, c)
-    top = t00 + (t10 - t00) * fx
-    bot = t01 + (t11 - t01) * fx
+def _lerp4(data, i00, i10, i01, i11, fx, fy):
+    top = data[i00] + (data[i10] - data[i00]) * fx
+    bot = data[i01] + (data[i11] - data[i01]) * fx
     return top + (bot - top) * fy
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _bilinear(data, levels, l, u, v, wrap):
     # texel centres at i + 0.5; rows g counted from the bottom (v = 0), array row = h - 1 - g
+    off = levels[l, 0]
     w = levels[l, 1]
     h = levels[l, 2]
+    ch = levels[l, 3]
     x = u * F(w) - F(0.5)
     y = v * F(h) - F(0.5)
     xf = F(np.floor(x))
@@ -93,9 +91,16 @@ def _bilinear(data, levels, l, u, v, wrap):
     x1 = _wrap_index(np.int64(xf) + 1, w, wrap)
     y0 = h - 1 - _wrap_index(np.int64(yf), h, wrap)
     y1 = h - 1 - _wrap_index(np.int64(yf) + 1, h, wrap)
-    return (_lerp2(data, levels, l, x0, x1, y0, y1, 0, fx, fy),
-            _lerp2(data, levels, l, x0, x1, y0, y1, 1, fx, fy),
-            _lerp2(data, levels, l, x0, x1, y0, y1, 2, fx, fy))
+    # element index of channel 0 of the four taps; single-channel textures replicate to RGB
+    i00 = off + (y0 * w + x0) * ch
+    i10 = off + (y0 * w + x1) * ch
+    i01 = off + (y1 * w + x0) * ch
+    i11 = off + (y1 * w + x1) * ch
+    r = _lerp4(data, i00, i10, i01, i11, fx, fy)
+    if ch == 1:
+        return r, r, r
+    return (r, _lerp4(data, i00 + 1, i10 + 1, i01 + 1, i11 + 1, fx, fy),
+            _lerp4(data, i00 + 2, i10 + 2, i01 + 2, i11 + 2, fx, fy))
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
