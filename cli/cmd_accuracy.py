@@ -3,26 +3,14 @@ from __future__ import annotations
 
 import click
 
-from .common import (collect_overrides, echo_json, maybe_compile_note, note, progress,
+from .common import (collect_overrides, comma_choices, echo_json, maybe_compile_note, note, progress,
                      scene_options)
 
 KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
               "tessellation", "tangent_frame")     # = rasterizer.accuracy.KNOBS (kept import-free)
 
 
-def parse_knobs(ctx, param, values):
-    out = []
-    for v in values:
-        for name in v.split(","):
-            name = name.strip()
-            if not name:
-                continue
-            if name not in KNOB_NAMES:
-                raise click.BadParameter(f"unknown knob {name!r}; allowed: "
-                                         f"{', '.join(KNOB_NAMES)}", ctx=ctx, param=param)
-            if name not in out:
-                out.append(name)
-    return tuple(out)
+parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
 
 
 @click.command(short_help="What accuracy costs in time: sweep accuracy knobs vs a reference.")

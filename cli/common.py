@@ -81,19 +81,26 @@ def scene_label(scene_path) -> str:
     return str(scene_path) if scene_path is not None else "(built-in default scene)"
 
 
-def parse_aovs(ctx, param, values):
-    out = []
-    for v in values:
-        for name in v.split(","):
-            name = name.strip()
-            if not name:
-                continue
-            if name not in AOV_CHOICES:
-                raise click.BadParameter(f"unknown AOV {name!r}; choose from {', '.join(AOV_CHOICES)}",
-                                         ctx=ctx, param=param)
-            if name not in out:
-                out.append(name)
-    return tuple(out)
+def comma_choices(choices, what, verb="choose from"):
+    """click callback: repeatable, comma-separated names checked against `choices`, de-duplicated
+    in order of first appearance."""
+    def parse(ctx, param, values):
+        out = []
+        for v in values:
+            for name in v.split(","):
+                name = name.strip()
+                if not name:
+                    continue
+                if name not in choices:
+                    raise click.BadParameter(f"unknown {what} {name!r}; {verb} "
+                                             f"{', '.join(choices)}", ctx=ctx, param=param)
+                if name not in out:
+                    out.append(name)
+        return tuple(out)
+    return parse
+
+
+parse_aovs = comma_choices(AOV_CHOICES, "AOV")
 
 
 # ----------------------------------------------------------------------------- shipped scenes
@@ -157,21 +164,8 @@ def note(msg: str):
 # ----------------------------------------------------------------------------- JSON
 
 def _jsonable(o):
-    import numpy as np
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple, set)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, np.generic):
-        return _jsonable(o.item())
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, (str, int, bool)) or o is None:
-        return o
-    if isinstance(o, os.PathLike):
-        return str(o)
+    from rasterizer.output import to_jsonable
+    return to_jsonable(o)
     return str(o)
 
 

@@ -319,19 +319,8 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
 
 
 def _jsonable(o):
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple, set)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, np.generic):
-        return _jsonable(o.item())
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, (str, int, bool)) or o is None:
-        return o
-    return str(o)
+    from .output import to_jsonable
+    return to_jsonable(o)
 
 
 def _asset_files(scene) -> list:

@@ -142,3 +142,24 @@ def write_png8(path, rgb8):
     p = Path(path)
     _atomic(p, lambda t: _save_png(t, rgb8))
     return p
+
+
+def to_jsonable(o):
+    """Plain JSON types for stats/results: numpy scalars and arrays become Python numbers and
+    lists, paths strings, and non-finite floats null (JSON has no inf/NaN)."""
+    import math
+    if isinstance(o, dict):
+        return {str(k): to_jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple, set)):
+        return [to_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return to_jsonable(o.tolist())
+    if isinstance(o, np.generic):
+        return to_jsonable(o.item())
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, (str, int, bool)) or o is None:
+        return o
+    if isinstance(o, os.PathLike):
+        return str(o)
+    return str(o)

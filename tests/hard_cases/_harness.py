@@ -25,19 +25,11 @@ import numpy as np
 from rasterizer import pipeline, reference
 from rasterizer.buffers import ZKEY_EMPTY
 from rasterizer.samples import sample_offsets
+from raster_helpers import win_to_clip as win  # noqa: F401  (shared with the other tests)
 
 # ----------------------------------------------------------------------------- geometry helpers
 
 
-def win(points, width, height, z=0.0, w=1.0) -> np.ndarray:
-    """Window-space (x, y) pixels (y down) -> (n, 4) float32 clip vertices (x, y, z scaled by w)."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    n = len(p)
-    w = np.broadcast_to(np.asarray(w, dtype=np.float64), (n,))
-    z = np.broadcast_to(np.asarray(z, dtype=np.float64), (n,))
-    x_ndc = p[:, 0] / width * 2 - 1
-    y_ndc = 1 - p[:, 1] / height * 2
-    return np.stack([x_ndc * w, y_ndc * w, z * w, w], axis=1).astype(np.float32)
 
 
 def soup(n):
