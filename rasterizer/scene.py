@@ -295,7 +295,8 @@ def _scalar_key(knode):
 
 def _parse_yaml(text: str, file: str):
     try:
-        loader = yaml.SafeLoader(text)
+        # libyaml's C loader when PyYAML has it (same safe constructors and marks, ~10x faster)
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)(text)
         try:
             node = loader.get_single_node()
             lines: dict = {}

@@ -43,7 +43,7 @@ lights:
 textures:                 # named textures, referenced by name from materials
   ground_checker:
     type: checker         # image | checker | grid | noise (procedural types need no file)
-    size: 1024            # procedural resolution in texels: an integer or [width, height]
+    size: 512             # procedural resolution in texels: an integer or [width, height]
     scale: 16             # number of checks along each side
     colors: [[0.75, 0.75, 0.72], [0.08, 0.08, 0.09]]   # the two linear RGB colours
     filter: trilinear     # nearest | bilinear | trilinear (mip-mapped, best at grazing angles)
