@@ -210,6 +210,29 @@ def shade_unlit(idx, base, col, tex, levels, uv, duv, filt, wrap, color):
         color[i + 2] = b
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _spec_pow(x, p):
+    """x**p for x in [0, 1]: binary exponentiation for the integer part of p (log2(p) multiplies
+    instead of a powf call), powf only for a fractional rest. Each squaring doubles the rounding
+    error, so the relative error is about p * 2^-24 (tests bound it; 1e-5 at p = 150). Squares
+    below 2^-60 flush to 0 (far below anything visible), so no denormal arithmetic is hit."""
+    n = np.int64(p)
+    frac = p - F(n)
+    r = F(1)
+    b = x
+    while n > 0:
+        if n & 1:
+            r *= b
+        n >>= 1
+        if n > 0:
+            b *= b
+            if b < F(8.6736174e-19):
+                b = F(0)
+    if frac > F(0):
+        r *= F(math.pow(x, frac))
+    return r
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap,
                       ka, ks, shininess, ambient, light_pos, light_int, eye, color):
@@ -271,7 +294,7 @@ def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap
                 h2 = hx * hx + hy * hy + hz * hz
                 hinv = F(1) / F(math.sqrt(h2)) if h2 > F(1e-30) else F(0)
                 ndh = max(F(0), (nx * hx + ny * hy + nz * hz) * hinv)
-                spec = F(math.pow(ndh, shininess))
+                spec = _spec_pow(ndh, shininess)
                 r += ks[0] * ir * spec
                 g += ks[1] * ig * spec
                 b += ks[2] * ib * spec

@@ -313,3 +313,27 @@ def test_msaa_shades_every_sample_and_box_resolves(spp):
     # it differs measurably from shading once at the pixel centre
     centre = blinn_phong(_plane_points(24, 24), (0, 0, 1), MAT["color"], MAT["ka"], MAT["ks"], 20, 0.7, L2)
     assert np.abs(want - centre).max() > 10 * TOL
+
+
+def test_specular_power_accuracy():
+    """shade._spec_pow (binary exponentiation) against float64 pow: exact for p = 0 and 1,
+    relative error below (p + 4) * 2^-24 wherever the result is >= 1e-6."""
+    from numba import njit
+    from rasterizer import shade
+
+    @njit
+    def run(x, p, out):
+        for i in range(x.shape[0]):
+            out[i] = shade._spec_pow(x[i], p)
+
+    x = np.concatenate([np.linspace(0, 1, 20001), [0.0, 1.0]]).astype(np.float32)
+    for p in (0.0, 1.0, 2.0, 7.5, 20.0, 150.0, 150.3, 1e4):
+        got = np.empty_like(x)
+        run(x, np.float32(p), got)
+        want = x.astype(np.float64) ** np.float64(np.float32(p))
+        if p in (0.0, 1.0):
+            assert np.array_equal(got, want.astype(np.float32))
+        big = want >= 1e-6
+        rel = np.abs(got[big] - want[big]) / want[big]
+        assert rel.max() <= (p + 4) * 2.0 ** -24, (p, rel.max())
+        assert np.all(np.abs(got[~big] - want[~big]) <= 1e-6)
