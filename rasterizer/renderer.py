@@ -31,6 +31,17 @@ class _GPUTexture:
     """All mip levels of one texture flattened into one float32 array + a level table."""
 
     def __init__(self, tex, mipmaps, image=None):
+        self.lut = None
+        raw8 = tex.image8() if (image is None and not mipmaps) else None
+        if raw8 is not None:
+            # 8-bit file, one level: keep the bytes and the exact decode table
+            img8, self.lut = raw8
+            h, w, c = img8.shape
+            self.data = img8.ravel()
+            self.levels = np.array([[0, w, h, c]], np.int64)
+            self.filter = _FILTERS[tex.filter]
+            self.wrap = _WRAPS[tex.wrap]
+            return
         if image is not None:
             levels = build_mips(image) if mipmaps else [image]
         else:
@@ -426,7 +437,8 @@ class Renderer:
             obj = nm.space == "object"
             call("shade.apply_normal_map", shade.apply_normal_map, sub, self._vis_buffers.tri_id,
                  nrm, tan if not obj else self._buf("dummy4", 4, 0), uv,
-                 duv if t.filter == shade.FILTER_TRILINEAR else None, t.data, t.levels, t.filter,
+                 duv if t.filter == shade.FILTER_TRILINEAR else None, t.data, t.lut, t.levels,
+                 t.filter,
                  t.wrap, F32(nm.strength), bool(nm.flip_green), plan.per_pixel,
                  self.obj_nmat if obj else None, self.tri_obj)
         if plan.bump is not None:
@@ -447,6 +459,7 @@ class Renderer:
             self._shade_depth(sub, vis)
             return
         tdata = tex.data if tex else None
+        tlut = tex.lut if tex else None
         tlev = tex.levels if tex else np.zeros((1, 4), np.int64)
         filt = tex.filter if tex else 0
         wrap = tex.wrap if tex else 0
@@ -455,11 +468,11 @@ class Renderer:
         if tex is not None and duv is None:
             duv = self._buf("dummy4", 4, 0)
         if eff.shader == "color":
-            call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, colv, tdata, tlev, uvv,
-                 duv, filt, wrap, color)
+            call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, colv, tdata, tlut, tlev,
+                 uvv, duv, filt, wrap, color)
             return
         call("shade.shade_blinn_phong", shade.shade_blinn_phong, sub, pos, nrm, plan.base, colv,
-             tdata, tlev, uvv, duv, filt, wrap, plan.ka, plan.ks, plan.shininess, self.ambient,
+             tdata, tlut, tlev, uvv, duv, filt, wrap, plan.ka, plan.ks, plan.shininess, self.ambient,
              self.light_pos, self.light_int, eye.astype(F32), color)
 
     def _shade_depth(self, sub, vis):

@@ -60,22 +60,36 @@ def _reduce(u, wrap):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _texel(data, levels, l, x, y, c):
+def _texel(data, lut, levels, l, x, y, c):
     off = levels[l, 0]
     w = levels[l, 1]
     ch = levels[l, 3]
-    return data[off + (y * w + x) * ch + min(c, ch - 1)]
+    cc = min(c, ch - 1)
+    return _fetch(data, lut, off + (y * w + x) * ch + cc, cc)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _lerp4(data, i00, i10, i01, i11, fx, fy):
-    top = data[i00] + (data[i10] - data[i00]) * fx
-    bot = data[i01] + (data[i11] - data[i01]) * fx
+def _fetch(data, lut, i, c):
+    # float32 texels, or 8-bit texels decoded through their exact per-channel table (lut[c, k]):
+    # the same values as the float image, a quarter of the memory traffic
+    if lut is None:
+        return data[i]
+    return lut[c, data[i]]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _lerp4(data, lut, c, i00, i10, i01, i11, fx, fy):
+    t00 = _fetch(data, lut, i00, c)
+    t10 = _fetch(data, lut, i10, c)
+    t01 = _fetch(data, lut, i01, c)
+    t11 = _fetch(data, lut, i11, c)
+    top = t00 + (t10 - t00) * fx
+    bot = t01 + (t11 - t01) * fx
     return top + (bot - top) * fy
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _bilinear(data, levels, l, u, v, wrap):
+def _bilinear(data, lut, levels, l, u, v, wrap):
     # texel centres at i + 0.5; rows g counted from the bottom (v = 0), array row = h - 1 - g
     off = levels[l, 0]
     w = levels[l, 1]
@@ -96,16 +110,17 @@ def _bilinear(data, levels, l, u, v, wrap):
     i10 = off + (y0 * w + x1) * ch
     i01 = off + (y1 * w + x0) * ch
     i11 = off + (y1 * w + x1) * ch
-    r = _lerp4(data, i00, i10, i01, i11, fx, fy)
+    r = _lerp4(data, lut, 0, i00, i10, i01, i11, fx, fy)
     if ch == 1:
         return r, r, r
-    return (r, _lerp4(data, i00 + 1, i10 + 1, i01 + 1, i11 + 1, fx, fy),
-            _lerp4(data, i00 + 2, i10 + 2, i01 + 2, i11 + 2, fx, fy))
+    return (r, _lerp4(data, lut, 1, i00 + 1, i10 + 1, i01 + 1, i11 + 1, fx, fy),
+            _lerp4(data, lut, 2, i00 + 2, i10 + 2, i01 + 2, i11 + 2, fx, fy))
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def sample_texture(data, levels, u, v, lod, filt, wrap):
-    """(r, g, b) at (u, v). lod < 0 means level 0 (no mip selection)."""
+def sample_texture(data, lut, levels, u, v, lod, filt, wrap):
+    """(r, g, b) at (u, v). lod < 0 means level 0 (no mip selection). lut: None for float32
+    data, else the (C, 256) decode table of 8-bit data (single-level textures only)."""
     ud = _reduce(u, wrap)
     vd = _reduce(v, wrap)
     if filt == FILTER_NEAREST:
@@ -114,18 +129,18 @@ def sample_texture(data, levels, u, v, lod, filt, wrap):
         # texel column floor(u*w); row counted from the bottom floor(v*h), stored top-down
         x = _wrap_index(np.int64(np.floor(ud * w)), w, wrap)
         y = h - 1 - _wrap_index(np.int64(np.floor(vd * h)), h, wrap)
-        return (_texel(data, levels, 0, x, y, 0), _texel(data, levels, 0, x, y, 1),
-                _texel(data, levels, 0, x, y, 2))
+        return (_texel(data, lut, levels, 0, x, y, 0), _texel(data, lut, levels, 0, x, y, 1),
+                _texel(data, lut, levels, 0, x, y, 2))
     u = F(ud)
     v = F(vd)
     if filt == FILTER_BILINEAR or lod <= F(0) or levels.shape[0] == 1:
-        return _bilinear(data, levels, 0, u, v, wrap)
+        return _bilinear(data, lut, levels, 0, u, v, wrap)
     lod = min(lod, F(levels.shape[0] - 1))
     l0 = np.int64(np.floor(lod))
     t = lod - F(l0)
-    r, g, b = _bilinear(data, levels, l0, u, v, wrap)
+    r, g, b = _bilinear(data, lut, levels, l0, u, v, wrap)
     if t > F(0) and l0 + 1 < levels.shape[0]:
-        r1, g1, b1 = _bilinear(data, levels, l0 + 1, u, v, wrap)
+        r1, g1, b1 = _bilinear(data, lut, levels, l0 + 1, u, v, wrap)
         r += (r1 - r) * t
         g += (g1 - g) * t
         b += (b1 - b) * t
@@ -146,13 +161,13 @@ def _lod(duv, k, w, h):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def sample_batch(data, levels, uv, duv, filt, wrap, out):
+def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
     """Texture lookups for a batch of uvs (2, n) -> out (3, n); duv (4, n) or None (level 0)."""
     for k in prange(uv.shape[1]):
         lod = F(-1)
         if duv is not None:
             lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-        r, g, b = sample_texture(data, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        r, g, b = sample_texture(data, lut, levels, uv[0, k], uv[1, k], lod, filt, wrap)
         out[0, k] = r
         out[1, k] = g
         out[2, k] = b
@@ -177,7 +192,7 @@ def shade_normal(idx, nrm, color):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _albedo(k, base, col, tex, levels, uv, duv, filt, wrap):
+def _albedo(k, base, col, tex, lut, levels, uv, duv, filt, wrap):
     """kd of sample k: constant `base`, vertex colour `col`, times the texel when textured."""
     r = base[0]
     g = base[1]
@@ -192,7 +207,7 @@ def _albedo(k, base, col, tex, levels, uv, duv, filt, wrap):
         # every filter (a runtime branch here costs less than a second shader compile)
         if duv is not None and duv.shape[1] > 0:
             lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-        tr, tg, tb = sample_texture(tex, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        tr, tg, tb = sample_texture(tex, lut, levels, uv[0, k], uv[1, k], lod, filt, wrap)
         r *= tr
         g *= tg
         b *= tb
@@ -200,10 +215,10 @@ def _albedo(k, base, col, tex, levels, uv, duv, filt, wrap):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_unlit(idx, base, col, tex, levels, uv, duv, filt, wrap, color):
+def shade_unlit(idx, base, col, tex, lut, levels, uv, duv, filt, wrap, color):
     """Flat colour: constant `base`, vertex colour `col`, or a texture times `base`."""
     for k in prange(idx.shape[0]):
-        r, g, b = _albedo(k, base, col, tex, levels, uv, duv, filt, wrap)
+        r, g, b = _albedo(k, base, col, tex, lut, levels, uv, duv, filt, wrap)
         i = idx[k] * 3
         color[i] = r
         color[i + 1] = g
@@ -234,7 +249,7 @@ def _spec_pow(x, p):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap,
+def shade_blinn_phong(idx, pos, nrm, base, col, tex, lut, levels, uv, duv, filt, wrap,
                       ka, ks, shininess, ambient, light_pos, light_int, eye, color):
     """L = ka*Ia + sum_lights [ kd*(I/r^2)*max(0, n.l) + ks*(I/r^2)*max(0, n.h)^p ]
 
@@ -244,7 +259,7 @@ def shade_blinn_phong(idx, pos, nrm, base, col, tex, levels, uv, duv, filt, wrap
     """
     nl = light_pos.shape[0]
     for k in prange(idx.shape[0]):
-        kr, kg, kb = _albedo(k, base, col, tex, levels, uv, duv, filt, wrap)
+        kr, kg, kb = _albedo(k, base, col, tex, lut, levels, uv, duv, filt, wrap)
         px = pos[0, k]
         py = pos[1, k]
         pz = pos[2, k]
@@ -338,7 +353,7 @@ def _frame(nx, ny, nz, tx, ty, tz, per_pixel):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, levels, filt, wrap, strength,
+def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, lut, levels, filt, wrap, strength,
                      flip_green, per_pixel, obj_nmat, tri_obj):
     """n' = normalize(TBN . m) with m = 2*rgb - 1 (tangent space), or the object-space normal
     m taken to world space by the object's normal matrix when obj_nmat is given.
@@ -347,7 +362,7 @@ def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, levels, filt, wrap, s
         lod = F(-1)
         if duv is not None:
             lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-        r, g, b = sample_texture(data, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        r, g, b = sample_texture(data, lut, levels, uv[0, k], uv[1, k], lod, filt, wrap)
         mx = F(2) * r - F(1)
         my = F(2) * g - F(1)
         mz = F(2) * b - F(1)
@@ -399,9 +414,9 @@ def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, 
     for k in prange(idx.shape[0]):
         u = uv[0, k]
         v = uv[1, k]
-        h0, _a, _b = sample_texture(data, levels, u, v, F(-1), FILTER_BILINEAR, wrap)
-        hu, _c, _d = sample_texture(data, levels, u + du, v, F(-1), FILTER_BILINEAR, wrap)
-        hv, _e, _f = sample_texture(data, levels, u, v + dv, F(-1), FILTER_BILINEAR, wrap)
+        h0, _a, _b = sample_texture(data, None, levels, u, v, F(-1), FILTER_BILINEAR, wrap)
+        hu, _c, _d = sample_texture(data, None, levels, u + du, v, F(-1), FILTER_BILINEAR, wrap)
+        hv, _e, _f = sample_texture(data, None, levels, u, v + dv, F(-1), FILTER_BILINEAR, wrap)
         cu = c1
         cv = c2
         if uvlen is not None:

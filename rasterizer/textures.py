@@ -87,6 +87,26 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     return np.ascontiguousarray(out, dtype=np.float32)
 
 
+def load_image8(path, srgb: bool = True):
+    """The 8-bit form of an image file, or None when it is not 8-bit RGB(A)/grey:
+    (uint8 (H, W, C) C-contiguous, (C, 256) float32 table) such that table[c, raw[..., c]] equals
+    load_image(path, srgb)[..., c] exactly (the table is the same conversion applied to 0..255)."""
+    import imageio.v3 as iio
+    try:
+        arr = np.asarray(iio.imread(Path(path)))
+    except Exception:
+        return None
+    if arr.ndim == 4:
+        arr = arr[0]
+    if arr.ndim == 2:
+        arr = arr[:, :, None]
+    if arr.dtype != np.uint8 or arr.ndim != 3 or arr.shape[2] not in (1, 3, 4):
+        return None
+    ramp = np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], arr.shape[2], axis=2)
+    table = _normalise_pixels(ramp, srgb)[0].T          # (C, 256), the exact per-channel values
+    return np.ascontiguousarray(arr), np.ascontiguousarray(table, dtype=np.float32)
+
+
 def load_image(path, srgb: bool = True) -> np.ndarray:
     """Read an image with imageio (PNG, JPEG, TIFF, BMP, ...; EXR if an EXR plugin is installed).
 
@@ -460,6 +480,7 @@ class Texture:
     wrap: str = "repeat"
     _image: np.ndarray | None = field(default=None, repr=False)
     _mips: list | None = field(default=None, repr=False)
+    _image8: tuple | None = field(default=None, repr=False)
 
     def image(self) -> np.ndarray:
         if self._image is None:
@@ -472,6 +493,15 @@ class Texture:
             else:
                 raise RenderError(f"texture {self.name!r}: unknown type {self.type!r}")
         return self._image
+
+    def image8(self):
+        """(uint8 image, (C, 256) decode table) for 8-bit image files, else None (see
+        load_image8); lets single-level textures be sampled with a quarter of the memory."""
+        if self.type != "image" or self.path is None:
+            return None
+        if self._image8 is None:
+            self._image8 = load_image8(self.path, self.srgb) or ()
+        return self._image8 or None
 
     def mips(self) -> list[np.ndarray]:
         if self._mips is None:

@@ -337,3 +337,29 @@ def test_trilinear_render_uses_the_pixel_footprint(size):
     # and it is not level 0
     lvl0 = sample_reference(tex.image(), u, v, "bilinear", "repeat")
     assert np.abs(want - lvl0).max() > 0.01
+
+
+def test_8bit_texture_table_gives_the_float_image_exactly(tmp_path):
+    """8-bit image files are sampled from their bytes through an exact per-channel table:
+    identical to sampling the float32 image (both sRGB-decoded and linear)."""
+    import imageio.v3 as iio
+    from rasterizer.renderer import _GPUTexture
+    from rasterizer.textures import Texture, load_image
+    rng = np.random.default_rng(3)
+    raw = rng.integers(0, 256, (9, 13, 4), dtype=np.uint8)
+    path = tmp_path / "t.png"
+    iio.imwrite(path, raw)
+    uv = np.concatenate([_random_uvs(rng, 500), _special_uvs()], axis=1)
+    for srgb in (True, False):
+        for filt in ("nearest", "bilinear"):
+            tex = Texture("t", type="image", path=path, srgb=srgb, filter=filt, wrap="repeat")
+            g8 = _GPUTexture(tex, False)
+            assert g8.data.dtype == np.uint8 and g8.lut.shape == (4, 256)
+            assert np.array_equal(g8.lut[np.arange(4)[None, None, :], raw], load_image(path, srgb))
+            gf = _GPUTexture(Texture("f", type="image", path=path, srgb=srgb, filter=filt,
+                                     wrap="repeat"), False, image=load_image(path, srgb))
+            a = np.empty((3, uv.shape[1]), F32)
+            b = np.empty_like(a)
+            shade.sample_batch(g8.data, g8.levels, uv, None, g8.filter, g8.wrap, a, g8.lut)
+            shade.sample_batch(gf.data, gf.levels, uv, None, gf.filter, gf.wrap, b)
+            assert np.array_equal(a, b)
