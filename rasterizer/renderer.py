@@ -458,22 +458,25 @@ class Renderer:
         if eff.shader == "depth":
             self._shade_depth(sub, vis)
             return
-        tdata = tex.data if tex else None
-        tlut = tex.lut if tex else None
-        tlev = tex.levels if tex else np.zeros((1, 4), np.int64)
-        filt = tex.filter if tex else 0
-        wrap = tex.wrap if tex else 0
-        colv = col if "color" in eff.attributes else None
-        uvv = uv if tex else None
-        if tex is not None and duv is None:
-            duv = self._buf("dummy4", 4, 0)
+        kd = col if "color" in eff.attributes else None
+        if tex is not None:
+            # texture lookups as their own flat pass into a per-sample kd buffer
+            n = sub.shape[0]
+            texel = self._buf("kd", 3, n)
+            call("shade.sample_batch", shade.sample_batch, tex.data, tex.levels, uv,
+                 duv if eff.mipmaps and tex.filter == shade.FILTER_TRILINEAR else None,
+                 tex.filter, tex.wrap, texel, tex.lut)
+            if kd is not None:
+                texel *= kd                       # vertex colour times texel
+            elif not (plan.base == 1).all():
+                texel *= plan.base[:, None]
+            kd = texel
         if eff.shader == "color":
-            call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, colv, tdata, tlut, tlev,
-                 uvv, duv, filt, wrap, color)
+            call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, kd, color)
             return
-        call("shade.shade_blinn_phong", shade.shade_blinn_phong, sub, pos, nrm, plan.base, colv,
-             tdata, tlut, tlev, uvv, duv, filt, wrap, plan.ka, plan.ks, plan.shininess, self.ambient,
-             self.light_pos, self.light_int, eye.astype(F32), color)
+        call("shade.shade_blinn_phong", shade.shade_blinn_phong, sub, pos, nrm, plan.base, kd,
+             plan.ka, plan.ks, plan.shininess, self.ambient, self.light_pos, self.light_int,
+             eye.astype(F32), color)
 
     def _shade_depth(self, sub, vis):
         cam = self.scene.camera

@@ -191,38 +191,19 @@ def shade_normal(idx, nrm, color):
         color[i + 2] = (nz * inv + F(1)) * F(0.5)
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _albedo(k, base, col, tex, lut, levels, uv, duv, filt, wrap):
-    """kd of sample k: constant `base`, vertex colour `col`, times the texel when textured."""
-    r = base[0]
-    g = base[1]
-    b = base[2]
-    if col is not None:
-        r = col[0, k]
-        g = col[1, k]
-        b = col[2, k]
-    if tex is not None:
-        lod = F(-1)
-        # duv is an empty (4, 0) array for unmipmapped textures: one compiled variant serves
-        # every filter (a runtime branch here costs less than a second shader compile)
-        if duv is not None and duv.shape[1] > 0:
-            lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-        tr, tg, tb = sample_texture(tex, lut, levels, uv[0, k], uv[1, k], lod, filt, wrap)
-        r *= tr
-        g *= tg
-        b *= tb
-    return r, g, b
-
-
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_unlit(idx, base, col, tex, lut, levels, uv, duv, filt, wrap, color):
-    """Flat colour: constant `base`, vertex colour `col`, or a texture times `base`."""
+def shade_unlit(idx, base, col, color):
+    """Flat colour: constant `base`, or per-sample kd `col` (vertex colour and/or texel)."""
     for k in prange(idx.shape[0]):
-        r, g, b = _albedo(k, base, col, tex, lut, levels, uv, duv, filt, wrap)
         i = idx[k] * 3
-        color[i] = r
-        color[i + 1] = g
-        color[i + 2] = b
+        if col is not None:
+            color[i] = col[0, k]
+            color[i + 1] = col[1, k]
+            color[i + 2] = col[2, k]
+        else:
+            color[i] = base[0]
+            color[i + 1] = base[1]
+            color[i + 2] = base[2]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -249,17 +230,25 @@ def _spec_pow(x, p):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_blinn_phong(idx, pos, nrm, base, col, tex, lut, levels, uv, duv, filt, wrap,
-                      ka, ks, shininess, ambient, light_pos, light_int, eye, color):
+def shade_blinn_phong(idx, pos, nrm, base, col, ka, ks, shininess, ambient, light_pos, light_int,
+                      eye, color):
     """L = ka*Ia + sum_lights [ kd*(I/r^2)*max(0, n.l) + ks*(I/r^2)*max(0, n.h)^p ]
 
-    kd is `base`, the vertex colour, or base * texel. ks is None when the material has no specular
-    (that term is compiled out). A light exactly at the shading point has no direction and adds
+    kd is `base`, or the per-sample `col` (vertex colour and/or texel, looked up by sample_batch
+    in its own pass: a separate flat pass is ~2x cheaper than sampling inside this loop). ks is
+    None when the material has no specular (that term is compiled out). A light exactly at the shading point has no direction and adds
     nothing; zero-length vectors normalise to zero, so no NaN/inf can reach the image.
     """
     nl = light_pos.shape[0]
     for k in prange(idx.shape[0]):
-        kr, kg, kb = _albedo(k, base, col, tex, lut, levels, uv, duv, filt, wrap)
+        if col is not None:
+            kr = col[0, k]
+            kg = col[1, k]
+            kb = col[2, k]
+        else:
+            kr = base[0]
+            kg = base[1]
+            kb = base[2]
         px = pos[0, k]
         py = pos[1, k]
         pz = pos[2, k]

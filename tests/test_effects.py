@@ -67,9 +67,9 @@ def test_normal_shader_compiles_no_texture_tangent_or_tessellation_code():
 def test_untextured_blinn_phong_has_no_texture_branch_in_its_variant():
     r = _probe(_scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2]}))
     (args,) = r["sigs"]["shade_blinn_phong"]
-    # texture data, its 8-bit table, uv and uv derivatives are typed None: sampling is pruned
-    assert args[5] == "none" and args[6] == "none" and args[8] == "none" and args[9] == "none"
-    assert r["sigs"]["uv_derivatives"] == []
+    # no per-sample kd (col is None): constant colour, no texture pass, no uv derivatives
+    assert args[4] == "none"
+    assert r["sigs"]["sample_batch"] == [] and r["sigs"]["uv_derivatives"] == []
 
 
 def test_stages_follow_the_effect_set():
