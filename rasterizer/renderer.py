@@ -464,7 +464,8 @@ class Renderer:
             n = sub.shape[0]
             texel = self._buf("kd", 3, n)
             call("shade.sample_batch", shade.sample_batch, tex.data, tex.levels, uv,
-                 duv if eff.mipmaps and tex.filter == shade.FILTER_TRILINEAR else None,
+                 duv if eff.mipmaps and tex.filter == shade.FILTER_TRILINEAR
+                 else self._buf("dummy4", 4, 0),
                  tex.filter, tex.wrap, texel, tex.lut)
             if kd is not None:
                 texel *= kd                       # vertex colour times texel

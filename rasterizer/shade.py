@@ -162,10 +162,12 @@ def _lod(duv, k, w, h):
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
-    """Texture lookups for a batch of uvs (2, n) -> out (3, n); duv (4, n) or None (level 0)."""
+    """Texture lookups for a batch of uvs (2, n) -> out (3, n); duv (4, n) uv derivatives for the
+    mip level, or None / an empty (4, 0) array for level 0 (the renderer passes the empty array,
+    so one compiled variant serves mipmapped and plain textures)."""
     for k in prange(uv.shape[1]):
         lod = F(-1)
-        if duv is not None:
+        if duv is not None and duv.shape[1] > 0:
             lod = _lod(duv, k, levels[0, 1], levels[0, 2])
         r, g, b = sample_texture(data, lut, levels, uv[0, k], uv[1, k], lod, filt, wrap)
         out[0, k] = r
