@@ -7,7 +7,7 @@ arrays are sized exactly by the count pass.
 from . import _env  # noqa: F401
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 @njit(cache=True, error_model="numpy")
@@ -25,9 +25,9 @@ def _tile_rejected(edges, e, px0, py0, px1, py1):
 
 
 @njit(cache=True, error_model="numpy")
-def _walk(estat, edges, bbox, tile, tiles_x, width, height, counts, items, cursor):
-    # one walk over the entries; counts when items is None, fills otherwise (same decisions)
-    for e in range(estat.shape[0]):
+def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, items, cursor):
+    # one walk over entries e0..e1-1; counts when items is None, fills otherwise (same decisions)
+    for e in range(e0, e1):
         if estat[e] != 0:
             continue
         tx0 = bbox[e, 0] // tile
@@ -51,16 +51,32 @@ def _walk(estat, edges, bbox, tile, tiles_x, width, height, counts, items, curso
                     cursor[t] += 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(parallel=True, cache=True, error_model="numpy")
 def bin_entries(estat, edges, bbox, tile, tiles_x, tiles_y, width, height):
-    """-> (offsets (ntiles+1,) int64, items (total,) int32) CSR bins."""
+    """-> (offsets (ntiles+1,) int64, items (total,) int32) CSR bins.
+
+    The entries are cut into chunks walked in parallel: per-chunk tile counts, then a prefix sum
+    that puts chunk c's entries of a tile after those of chunks < c, so every bin stays in
+    submission order and the result is the same for any thread count."""
     ntiles = tiles_x * tiles_y
-    counts = np.zeros(ntiles, np.int64)
-    _walk(estat, edges, bbox, tile, tiles_x, width, height, counts, None, counts)
+    ne = estat.shape[0]
+    nch = max(1, min(64, ne // 4096))
+    size = (ne + nch - 1) // nch
+    counts = np.zeros((nch, ntiles), np.int64)
+    for c in prange(nch):
+        _walk(estat, edges, bbox, tile, tiles_x, width, height, c * size, min(ne, (c + 1) * size),
+              counts[c], None, counts[c])
     offsets = np.zeros(ntiles + 1, np.int64)
+    cursor = np.empty((nch, ntiles), np.int64)
+    total = 0
     for t in range(ntiles):
-        offsets[t + 1] = offsets[t] + counts[t]
-    items = np.empty(offsets[ntiles], np.int32)
-    cursor = offsets[:ntiles].copy()
-    _walk(estat, edges, bbox, tile, tiles_x, width, height, counts, items, cursor)
+        offsets[t] = total
+        for c in range(nch):
+            cursor[c, t] = total
+            total += counts[c, t]
+    offsets[ntiles] = total
+    items = np.empty(total, np.int32)
+    for c in prange(nch):
+        _walk(estat, edges, bbox, tile, tiles_x, width, height, c * size, min(ne, (c + 1) * size),
+              counts[c], items, cursor[c])
     return offsets, items
