@@ -272,7 +272,6 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     -> {"color" (H,W,3) float32 linear, "triangle_id" (H,W) int32, "object_id" (H,W) int32
     (-1 = background), "depth" (H,W) float32, "seconds"}.
     """
-    from . import geometry
     from .buffers import zkey_to_depth
     from .reference_shade import shade_samples
     from .renderer import Renderer
@@ -289,7 +288,7 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     tid = frame.aovs["triangle_id"].copy()
     depth = frame.aovs["depth"].copy()
     view, proj, eye = R.matrices()
-    clip = geometry.to_clip(proj @ view, R.positions)
+    clip = R.clip_coords(proj @ view)
     tri = R._vis_buffers.tri_id                # the buffer shade_samples reads
     covered = np.flatnonzero(tri > 0).astype(np.int64)
     mat = R.tri_mat[tri[covered] - 1]

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from . import effects as fx
-from . import geometry, interpolate, pipeline, raster, resolve, shade
+from . import geometry, interpolate, pipeline, raster, resolve, shade, vertex
 from .buffers import Frame, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
@@ -139,6 +139,7 @@ class Renderer:
         self._color = None
         self._color_clean = None
         self._color_bg = None
+        self._clip = None
         self._image = None
         self._attr = {}
 
@@ -293,6 +294,15 @@ class Renderer:
             proj = geometry.perspective(cam.fov, aspect, cam.near, cam.far)
         return view, proj, np.asarray(cam.eye, dtype=np.float64)
 
+    def clip_coords(self, mvp):
+        """(V, 4) float32 clip coordinates of the prepared world-space vertices (vertex stage)."""
+        n = self.positions.shape[0]
+        if self._clip is None or self._clip.shape[0] != n:
+            self._clip = np.empty((n, 4), F32)
+        call("vertex.to_clip", vertex.to_clip, self.positions,
+             np.ascontiguousarray(mvp, dtype=np.float64), self._clip)
+        return self._clip
+
     # ------------------------------------------------------------------ the frame
     def render(self, camera=None, threads=None) -> Frame:
         import numba
@@ -319,7 +329,7 @@ class Renderer:
         t_start = clock()
         cam = camera or self.scene.camera
         view, proj, eye = self.matrices(camera)
-        clip = geometry.to_clip(proj @ view, self.positions)
+        clip = self.clip_coords(proj @ view)
         t_vertex = clock()
         timings["vertex"] = t_vertex - t_start
 
