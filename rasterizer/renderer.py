@@ -138,6 +138,7 @@ class Renderer:
         self._vis_buffers = None
         self._color = None
         self._color_clean = None
+        self._image_clean = None
         self._color_bg = None
         self._clip = None
         self._image = None
@@ -354,6 +355,7 @@ class Renderer:
         if (self._color_clean is None or self._color_clean.shape[0] != ntiles
                 or not np.array_equal(bg, self._color_bg)):
             self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown
+            self._image_clean = np.zeros(ntiles, np.int8)     # resolved image likewise
             self._color_bg = bg
         idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
                          self.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S,
@@ -411,7 +413,8 @@ class Renderer:
         timings["compact"] = (t1 - t0) - t_interp - t_shade
         if S > 1:
             call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image,
-                 tri if per_pixel else None)
+                 tri if per_pixel else None, stats["tile_size"], stats["tiles_x"], W, H,
+                 self._vis_buffers.tile_covered, self._image_clean)
             color = self._image.reshape(H, W, 3)
         else:
             color = self._color.reshape(H, W, 3)

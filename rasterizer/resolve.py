@@ -8,32 +8,47 @@ F = np.float32
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _resolve_pixel(samples, spp, inv, p, out, tri_id):
+    r = F(0)
+    g = F(0)
+    b = F(0)
+    base = p * spp
+    for s in range(spp):
+        j = base + s
+        if tri_id is not None:
+            t = tri_id[j]
+            if t > 0:
+                for k in range(base, j):
+                    if tri_id[k] == t:
+                        j = k
+                        break
+        r += samples[3 * j]
+        g += samples[3 * j + 1]
+        b += samples[3 * j + 2]
+    out[3 * p] = r * inv
+    out[3 * p + 1] = g * inv
+    out[3 * p + 2] = b * inv
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def resolve_box(samples, spp, out, tri_id):
+def resolve_box(samples, spp, out, tri_id, tile, tiles_x, width, height, covered, image_clean):
     """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3).
     With tri_id (per-pixel shading), a covered sample takes the colour of the first sample of
-    its pixel covered by the same triangle (the one that was shaded)."""
+    its pixel covered by the same triangle (the one that was shaded). Tile by tile: a tile with
+    no coverage whose output already holds the resolved background (image_clean) is skipped."""
     inv = F(1) / F(spp)
-    for p in prange(out.shape[0] // 3):
-        r = F(0)
-        g = F(0)
-        b = F(0)
-        base = p * spp
-        for s in range(spp):
-            j = base + s
-            if tri_id is not None:
-                t = tri_id[j]
-                if t > 0:
-                    for k in range(base, j):
-                        if tri_id[k] == t:
-                            j = k
-                            break
-            r += samples[3 * j]
-            g += samples[3 * j + 1]
-            b += samples[3 * j + 2]
-        out[3 * p] = r * inv
-        out[3 * p + 1] = g * inv
-        out[3 * p + 2] = b * inv
+    for t in prange(covered.shape[0]):
+        if covered[t] == 0 and image_clean[t]:
+            continue
+        px0 = (t % tiles_x) * tile
+        py0 = (t // tiles_x) * tile
+        px1 = min(px0 + tile, width)
+        py1 = min(py0 + tile, height)
+        for y in range(py0, py1):
+            for x in range(px0, px1):
+                _resolve_pixel(samples, spp, inv, y * width + x, out, tri_id)
+        image_clean[t] = 1 if covered[t] == 0 else 0
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
