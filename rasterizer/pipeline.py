@@ -63,11 +63,13 @@ COVERAGE = ("fixed8", "fixed4", "float")
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
                tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None,
-               coverage="fixed8") -> Visibility:
+               coverage="fixed8", barycentrics=True) -> Visibility:
     """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility).
 
     coverage: fixed8 (int64, 8 sub-pixel bits, top-left rule: the exact default), fixed4 (4 bits)
     or float (float32 edge functions without a tie rule) - the latter two only as accuracy knobs.
+    barycentrics=False leaves b0/b1 of covered samples unset: the caller fills them for the
+    samples it shades (raster.fill_barycentrics; the renderer does so for per-pixel shading).
     """
     clip = np.ascontiguousarray(clip, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
@@ -127,7 +129,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
          height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
-         buffers.clean_tiles(tile_size, tiles_x * tiles_y))
+         buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics))
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)

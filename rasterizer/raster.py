@@ -76,11 +76,13 @@ def _inside_float(fv, e, px, py):
 @njit(parallel=True, cache=True, error_model="numpy")
 def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
                  tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters, fverts,
-                 clean):
+                 clean, with_bary):
     """fverts is None for the exact int64 path; (E,6) float32 window coordinates select the
     accuracy-ladder variant with float32 edge functions and no tie rule (cracks/double hits).
     clean[t] = 1 when tile t of the (reused) frame buffers already holds only empty samples:
-    an empty bin then leaves the tile untouched instead of clearing it again."""
+    an empty bin then leaves the tile untouched instead of clearing it again. with_bary False
+    leaves the barycentrics of covered samples to fill_barycentrics (per-pixel shading needs
+    them for one sample per pixel and triangle only)."""
     S = offs.shape[0]
     for it in prange(order.shape[0]):
         t = order[it]
@@ -205,33 +207,44 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                         vis_b1[pix + s] = 0.0
                         continue
                     f = orig[e]
-                    sx = (x * 256 + offs[s, 0]) / 256.0
-                    sy = (y * 256 + offs[s, 1]) / 256.0
-                    clamped += _barycentric(clip, faces, f, sx, sy, width, height, bary)
                     covered += 1
                     vis_id[pix + s] = f + 1
-                    vis_b0[pix + s] = np.float32(bary[0])
-                    vis_b1[pix + s] = np.float32(bary[1])
+                    if with_bary:
+                        sx = (x * 256 + offs[s, 0]) / 256.0
+                        sy = (y * 256 + offs[s, 1]) / 256.0
+                        clamped += _barycentric(clip, faces, f, sx, sy, width, height, bary)
+                        vis_b0[pix + s] = np.float32(bary[0])
+                        vis_b1[pix + s] = np.float32(bary[1])
         counters[t, 0] = covered
         counters[t, 1] = clamped
         clean[t] = 1 if covered == 0 else 0
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def recenter_barycentrics(idx, tri_id, clip, faces, spp, width, height, vis_b0, vis_b1):
-    """Per-pixel (MSAA) shading: move each listed representative sample's barycentrics to the
-    pixel centre when the centre lies inside its triangle (else keep the covered sample's own,
-    like centroid sampling), so a fully covered pixel is shaded exactly at its centre."""
+def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis_b1, centre):
+    """Barycentrics of the listed covered samples (after a raster pass without them). centre:
+    per-pixel (MSAA) shading evaluates them at the pixel centre when the centre lies inside the
+    triangle (else at the covered sample itself, like centroid sampling), so a fully covered
+    pixel is shaded exactly at its centre. -> number of clamped samples."""
+    spp = offs.shape[0]
     n = idx.shape[0]
     nchunks = (n + 4095) // 4096
+    clamped = 0
     for c in prange(nchunks):
         bary = np.empty(2)          # one scratch per chunk: shared scratch would race
         for k in range(c * 4096, min(n, (c + 1) * 4096)):
             i = idx[k]
             p = i // spp
-            sx = (p % width) + 0.5
-            sy = (p // width) + 0.5
+            s = i % spp
             f = tri_id[i] - 1
-            if _barycentric(clip, faces, f, sx, sy, width, height, bary) == 0:
-                vis_b0[i] = np.float32(bary[0])
-                vis_b1[i] = np.float32(bary[1])
+            x = p % width
+            y = p // width
+            inside = False
+            if centre:
+                inside = _barycentric(clip, faces, f, x + 0.5, y + 0.5, width, height, bary) == 0
+            if not inside:
+                clamped += _barycentric(clip, faces, f, (x * 256 + offs[s, 0]) / 256.0,
+                                        (y * 256 + offs[s, 1]) / 256.0, width, height, bary)
+            vis_b0[i] = np.float32(bary[0])
+            vis_b1[i] = np.float32(bary[1])
+    return clamped

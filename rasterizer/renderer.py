@@ -339,17 +339,17 @@ class Renderer:
             self._color = np.empty(W * H * S * 3, F32)
             self._color_clean = None
             self._image = np.empty(W * H * 3, F32) if S > 1 else None
+        per_pixel = S > 1 and r.shading == "pixel"
         vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
                                   tile_size=r.tile_size,
                                   buffers=self._vis_buffers, stats=stats, timings=timings,
-                                  coverage=r.coverage)
+                                  coverage=r.coverage, barycentrics=not per_pixel)
         tri = self._vis_buffers.tri_id
         b0 = self._vis_buffers.b0
         b1 = self._vis_buffers.b1
 
         t0 = clock()
         nmat = max(len(self.plans), 1)
-        per_pixel = S > 1 and r.shading == "pixel"
         bg = _rgb(r.background)
         ntiles = stats["tiles_x"] * stats["tiles_y"]
         if (self._color_clean is None or self._color_clean.shape[0] != ntiles
@@ -362,8 +362,9 @@ class Renderer:
                          stats["tile_size"], stats["tiles_x"], W, H,
                          self._vis_buffers.tile_covered, self._color_clean)
         if per_pixel:
-            call("raster.recenter_barycentrics", raster.recenter_barycentrics, idx, tri, clip,
-                 self.faces, S, W, H, b0, b1)
+            stats["bary_clamped"] = int(call(
+                "raster.fill_barycentrics", raster.fill_barycentrics, idx, tri, clip, self.faces,
+                sample_offsets(S), W, H, b0, b1, True))
         affine_w = (np.ascontiguousarray(clip[:, 3]) if r.interpolation == "affine" else None)
         t_interp = t_shade = 0.0
         for plan in self.plans:
@@ -516,6 +517,11 @@ class Renderer:
         want = [a for a in ("normal", "uv", "position") if a in self.aovs]
         if want:
             vis_idx = flat[tid > 0].astype(np.int64)
+            if self.scene.render.shading == "pixel" and S > 1:
+                # raster skipped barycentrics: evaluate them at each AOV sample itself
+                call("raster.fill_barycentrics", raster.fill_barycentrics, vis_idx,
+                     self._vis_buffers.tri_id, clip, self.faces, sample_offsets(S), W, H,
+                     self._vis_buffers.b0, self._vis_buffers.b1, False)
             n = vis_idx.shape[0]
             bufs = {a: np.zeros((2 if a == "uv" else 3, n), F32) for a in want}
             dummy3 = np.zeros((3, 0), F32)

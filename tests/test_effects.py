@@ -133,3 +133,17 @@ def test_per_pixel_shading_rate_matches_supersampling_where_it_must():
             assert np.array_equal(a.color, b.color)
         else:
             assert np.sqrt(((a.color - b.color) ** 2).mean()) < 0.01
+
+
+def test_per_pixel_shading_keeps_exact_aovs():
+    """With render.shading: pixel the raster pass skips barycentrics (filled only for shaded
+    samples); the AOVs, taken at each pixel's nearest sample, must still equal the per-sample
+    mode's bit for bit."""
+    base = _scene({"shader": "blinn_phong", "color": {"type": "checker", "size": 16}}, samples=4)
+    aovs = ("normal", "uv", "position", "depth", "triangle_id")
+    a = rasterizer.render(rasterizer.load_scene(base), aovs=aovs)
+    b = rasterizer.render(rasterizer.load_scene(dict(base, render=dict(base["render"],
+                                                                         shading="pixel"))),
+                          aovs=aovs)
+    for k in aovs:
+        assert np.array_equal(a.aovs[k], b.aovs[k]), k
