@@ -4,6 +4,7 @@ A Renderer prepares the static data of a scene once (world-space vertices, attri
 materials need, texture mip chains) and keeps every frame buffer between frames, so turntables,
 batches and benchmarks pay for allocation and JIT once.
 """
+import copy
 import time
 
 import numpy as np
@@ -141,6 +142,8 @@ class Renderer:
         self._image_clean = None
         self._color_bg = None
         self._clip = None
+        self._matrices = None
+        self._effects_dict = None
         self._image = None
         self._attr = {}
 
@@ -287,6 +290,16 @@ class Renderer:
     def matrices(self, camera=None):
         cam = camera or self.scene.camera
         r = self.scene.render
+        key = (cam.type, tuple(np.asarray(cam.eye, float)), tuple(np.asarray(cam.target, float)),
+               tuple(np.asarray(cam.up, float)), cam.fov, cam.height, cam.near, cam.far,
+               r.width, r.height)
+        if self._matrices is not None and self._matrices[0] == key:
+            return self._matrices[1]
+        out = self._compute_matrices(cam, r)
+        self._matrices = (key, out)
+        return out
+
+    def _compute_matrices(self, cam, r):
         aspect = r.width / r.height
         view = geometry.look_at(cam.eye, cam.target, cam.up)
         if cam.type == "orthographic":
@@ -435,7 +448,9 @@ class Renderer:
         stats["jit_compile_s"] = comp
         stats["jit_cache_load_s"] = load
         stats["kernels"] = [f"{n}{sig}" for n, sig in used]
-        stats["effects"] = self.effects.as_dict()
+        if self._effects_dict is None:          # static per renderer; copied per frame
+            self._effects_dict = self.effects.as_dict()
+        stats["effects"] = copy.deepcopy(self._effects_dict)
         stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
                                            "compact", "interpolate", "shade", "resolve", "aov")
                                if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]
