@@ -135,17 +135,17 @@ class Renderer:
         if "uv" in self.aovs and not any(o.mesh.uvs is not None for o in scene.objects):
             raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
         self.effects = fx.derive(scene, self.aovs)
-        self._prepare()
         self._vis_buffers = None
         self._color = None
         self._color_clean = None
         self._image_clean = None
         self._color_bg = None
         self._clip = None
-        self._matrices = None
-        self._effects_dict = None
+        self._matrices = None          # (camera key, (view, proj, eye)): adaptive tessellation
+        self._effects_dict = None      # in _prepare() already asks for the matrices
         self._image = None
         self._attr = {}
+        self._prepare()
 
     # ------------------------------------------------------------------ static scene data
     def _prepare(self):
