@@ -1,6 +1,8 @@
 """Interpolate only the attributes a material uses, for the visible samples only (flat SoA batches).
 
-Input: the flat visibility buffer and a list of sample indices. Output: (C, n) float32 arrays, one
+compact_visible lists the covered samples per material (one per pixel and triangle with
+per-pixel shading), tile by tile, skipping tiles that are empty. Input of the other kernels: the
+flat visibility buffer and such a list of sample indices. Output: (C, n) float32 arrays, one
 row per component, so the shading loops read contiguous rows. Optional attributes are passed as
 None and their code is compiled out of that specialisation.
 """

@@ -3,8 +3,10 @@
 Buffers are flat, index (y*W + x)*S + s. For every binned entry the kernel walks the entry's bbox
 inside the tile, evaluates the three int64 edge equations per sample (incrementally along the row)
 and depth-tests covered samples with a strict `<`, so on equal depth the earlier (lower index)
-triangle keeps the sample. A second pass turns each winner into the original triangle id and its
-perspective-correct barycentrics, computed from the unclipped clip-space triangle.
+triangle keeps the sample. Depth and ids live in tile-local buffers; a second pass writes each
+winner's original triangle id and (unless the caller fills them later for the samples it shades,
+fill_barycentrics) its perspective-correct barycentrics, computed from the unclipped triangle.
+Tiles that stay empty between frames are not touched again (per-tile clean flags).
 """
 from . import _env  # noqa: F401
 

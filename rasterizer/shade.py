@@ -1,9 +1,11 @@
-"""Shading of visible samples: normal visualisation, unlit colour, Blinn-Phong; texture sampling.
+"""Shading of visible samples: texture sampling, normal/bump maps, normal visualisation, unlit
+colour, Blinn-Phong.
 
-Every kernel reads (C, n) attribute rows for a batch of visible samples and writes linear RGB into
-the flat per-sample colour buffer at the samples' indices. Optional inputs (vertex colours, texture,
-uv derivatives for mipmapping, specular) are None when a material does not use them, so their code
-is absent from that specialisation. Lighting is in world space: lights, eye and positions are world
+Every kernel reads (C, n) attribute rows for a batch of visible samples. sample_batch looks the
+colour texture up into a per-sample kd batch (its own flat pass); the shaders write linear RGB into
+the flat per-sample colour buffer at the samples' indices. Optional inputs (per-sample kd,
+specular, object-space normal matrices, 8-bit decode tables) are None when a material does not use
+them, so their code is absent from that specialisation. Lighting is in world space: lights, eye and positions are world
 coordinates, normals went through the inverse-transpose model matrix.
 """
 from . import _env  # noqa: F401
