@@ -139,6 +139,19 @@ def entry_offsets(status, slot, nsub):
 
 
 @njit(cache=True, error_model="numpy")
+def _culled(area, cull, e, estat):
+    # exact zero-area cull; then facing: front-facing = CCW on screen with y up = negative area
+    # in y-down window coordinates (cull 1 = back, 2 = front)
+    if area == 0:
+        estat[e] = E_ZERO_AREA
+        return True
+    if (cull == 1 and area > 0) or (cull == 2 and area < 0):
+        estat[e] = E_CULLED
+        return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
 def _finish(e, K, x0, y0, xa, ya, xb, yb, unit, xmin, ymin, xmax, ymax, bbox, zplane, estat):
     """Depth plane over window positions (x0,y0), (xa,ya), (xb,yb) in pixels, and the bbox.
     zplane = (k0, dk/dx, dk/dy, x0*unit, y0*unit): the reference point in 1/256 px."""
@@ -174,11 +187,7 @@ def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
         ys[k] = np.float32((0.5 - v[k, 1] / iw * 0.5) * height)
         K[k] = v[k, 2] / iw if ortho else -1.0 / iw
     area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0])
-    if area == 0:
-        estat[e] = E_ZERO_AREA
-        return
-    if (cull == 1 and area > 0) or (cull == 2 and area < 0):
-        estat[e] = E_CULLED
+    if _culled(area, cull, e, estat):
         return
     if area < 0:
         xs[1], xs[2] = xs[2], xs[1]
@@ -243,12 +252,7 @@ def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, offs, edges, 
         K1 = -1.0 / w1
         K2 = -1.0 / w2
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
-    if area == 0:
-        estat[e] = E_ZERO_AREA
-        return
-    # front-facing = CCW on screen with y up = negative area in y-down window coordinates
-    if (cull == 1 and area > 0) or (cull == 2 and area < 0):
-        estat[e] = E_CULLED
+    if _culled(area, cull, e, estat):
         return
     if area < 0:
         X1, X2 = X2, X1

@@ -345,6 +345,18 @@ def _frame(nx, ny, nz, tx, ty, tz, per_pixel):
     return nx, ny, nz, tx * tinv, ty * tinv, tz * tinv
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, w):
+    """p = TBN . m with b = w * (n x t): tangent-space vector m to world space; -> (p, |p|^2)."""
+    bx = w * (ny * tz - nz * ty)
+    by = w * (nz * tx - nx * tz)
+    bz = w * (nx * ty - ny * tx)
+    px = mx * tx + my * bx + mz * nx
+    py = mx * ty + my * by + mz * ny
+    pz = mx * tz + my * bz + mz * nz
+    return px, py, pz, px * px + py * py + pz * pz
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, lut, levels, filt, wrap, strength,
                      flip_green, per_pixel, obj_nmat, tri_obj):
@@ -379,14 +391,7 @@ def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, lut, levels, filt, wr
             continue          # the identity perturbation leaves the normal bit-exact
         nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
                                         tan[2, k], per_pixel)
-        w = tan[3, k]
-        bx = w * (ny * tz - nz * ty)
-        by = w * (nz * tx - nx * tz)
-        bz = w * (nx * ty - ny * tx)
-        px = mx * tx + my * bx + mz * nx
-        py = mx * ty + my * by + mz * ny
-        pz = mx * tz + my * bz + mz * nz
-        p2 = px * px + py * py + pz * pz
+        px, py, pz, p2 = _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, tan[3, k])
         if p2 > F(1e-30):
             pinv = F(1) / F(math.sqrt(p2))
             nrm[0, k] = px * pinv
@@ -428,14 +433,7 @@ def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, 
             pos[2, k] += dh * nz
         if dpdu == F(0) and dpdv == F(0):
             continue          # flat height: the normal stays bit-exact
-        w = tan[3, k]
-        bx = w * (ny * tz - nz * ty)
-        by = w * (nz * tx - nx * tz)
-        bz = w * (nx * ty - ny * tx)
-        px = -dpdu * tx - dpdv * bx + nx
-        py = -dpdu * ty - dpdv * by + ny
-        pz = -dpdu * tz - dpdv * bz + nz
-        p2 = px * px + py * py + pz * pz
+        px, py, pz, p2 = _tbn(-dpdu, -dpdv, F(1), nx, ny, nz, tx, ty, tz, tan[3, k])
         pinv = F(1) / F(math.sqrt(p2)) if p2 > F(1e-30) else F(0)
         nrm[0, k] = px * pinv
         nrm[1, k] = py * pinv
