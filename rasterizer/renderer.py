@@ -394,7 +394,8 @@ class Renderer:
             out_col = self._buf("col", 3, n) if "color" in a else self._buf("dummy", 3, 0)
             out_tan = self._buf("tan", 4, n) if "tangent" in a else self._buf("dummy4", 4, 0)
             out_uvl = self._buf("uvl", 2, n) if "uvlen" in a else self._buf("dummy2", 2, 0)
-            if a:
+            reference = r.precision == "float64" and eff.shader != "depth"
+            if a and not reference:     # the float64 reference shader interpolates itself
                 call("interpolate.interpolate", interpolate.interpolate, sub, tri, b0, b1,
                      self.faces, affine_w,
                      self.face_normals if "normal" in a else None,
@@ -406,13 +407,13 @@ class Renderer:
                      self.uvlen if "uvlen" in a else None,
                      out_pos, out_nrm, out_uv, out_col, out_tan, out_uvl)
             duv = None
-            if eff.mipmaps:
+            if eff.mipmaps and not reference:
                 duv = self._buf("duv", 4, n)
                 call("interpolate.uv_derivatives", interpolate.uv_derivatives, sub, tri,
                      self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
             tb = clock()
             t_interp += tb - ta
-            if r.precision == "float64" and eff.shader != "depth":
+            if reference:
                 from .reference_shade import shade_samples
                 rgb = shade_samples(self, plan, sub, clip, eye)
                 self._color.reshape(-1, 3)[sub] = rgb.astype(F32)
