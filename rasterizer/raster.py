@@ -17,23 +17,47 @@ ZMAX = np.float32(np.finfo(np.float32).max)
 
 
 @njit(cache=True, error_model="numpy")
-def _barycentric(clip, faces, f, sx, sy, width, height, out):
-    # 2D homogeneous edge functions of the original triangle at the sample's NDC position:
-    # a_i are affine in (px, py) and b_i = a_i / sum(a) is already perspective-correct (no 1/w divide).
-    px = 2.0 * sx / width - 1.0
-    py = 1.0 - 2.0 * sy / height
+def _bary_plane(clip, faces, f, width, height, pl, r):
+    # 2D homogeneous edge functions of the original triangle: with u_i = x_i - px*w_i and
+    # v_i = y_i - py*w_i at the NDC sample position (px, py), a0 = u1*v2 - v1*u2 (and cyclic) is
+    # affine in (px, py); b_i = a_i / sum(a) is already perspective-correct (no 1/w divide).
+    # pl[r] <- a_i = pl[r,3i] + pl[r,3i+1]*sx + pl[r,3i+2]*sy in pixel coordinates.
+    # float32 inputs make every product below exact in float64; each coefficient rounds once.
+    ax = 2.0 / width
+    ay = -2.0 / height
     i0 = faces[f, 0]
     i1 = faces[f, 1]
     i2 = faces[f, 2]
-    u0 = np.float64(clip[i0, 0]) - px * np.float64(clip[i0, 3])
-    v0 = np.float64(clip[i0, 1]) - py * np.float64(clip[i0, 3])
-    u1 = np.float64(clip[i1, 0]) - px * np.float64(clip[i1, 3])
-    v1 = np.float64(clip[i1, 1]) - py * np.float64(clip[i1, 3])
-    u2 = np.float64(clip[i2, 0]) - px * np.float64(clip[i2, 3])
-    v2 = np.float64(clip[i2, 1]) - py * np.float64(clip[i2, 3])
-    a0 = u1 * v2 - v1 * u2
-    a1 = u2 * v0 - v2 * u0
-    a2 = u0 * v1 - v0 * u1
+    x0 = np.float64(clip[i0, 0])
+    y0 = np.float64(clip[i0, 1])
+    w0 = np.float64(clip[i0, 3])
+    x1 = np.float64(clip[i1, 0])
+    y1 = np.float64(clip[i1, 1])
+    w1 = np.float64(clip[i1, 3])
+    x2 = np.float64(clip[i2, 0])
+    y2 = np.float64(clip[i2, 1])
+    w2 = np.float64(clip[i2, 3])
+    _plane_row(pl, r, 0, x1, y1, w1, x2, y2, w2, ax, ay)
+    _plane_row(pl, r, 3, x2, y2, w2, x0, y0, w0, ax, ay)
+    _plane_row(pl, r, 6, x0, y0, w0, x1, y1, w1, ax, ay)
+
+
+@njit(cache=True, error_model="numpy")
+def _plane_row(pl, r, c, xj, yj, wj, xk, yk, wk, ax, ay):
+    K = xj * yk - yj * xk
+    P = yj * wk - wj * yk              # d a / d px
+    Q = wj * xk - xj * wk              # d a / d py
+    pl[r, c] = K - P + Q               # px = ax*sx - 1, py = ay*sy + 1
+    pl[r, c + 1] = P * ax
+    pl[r, c + 2] = Q * ay
+
+
+@njit(cache=True, error_model="numpy")
+def _bary_eval(pl, r, sx, sy):
+    """-> (b0, b1, clamped) of plane row r at pixel-space sample (sx, sy)."""
+    a0 = pl[r, 0] + pl[r, 1] * sx + pl[r, 2] * sy
+    a1 = pl[r, 3] + pl[r, 4] * sx + pl[r, 5] * sy
+    a2 = pl[r, 6] + pl[r, 7] * sx + pl[r, 8] * sy
     s = a0 + a1 + a2
     clamped = 0
     if s != 0.0 and np.isfinite(s):
@@ -56,9 +80,7 @@ def _barycentric(clip, faces, f, sx, sy, width, height, out):
         t = b0 + b1 + b2
         b0 /= t
         b1 /= t
-    out[0] = b0
-    out[1] = b1
-    return clamped
+    return b0, b1, clamped
 
 
 @njit(cache=True, error_model="numpy")
@@ -114,8 +136,10 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
         for i in range(n_local):
             zt[i] = ZMAX
         so = np.empty((3, S), np.int64)
-        for j in range(bin_off[t], bin_off[t + 1]):
+        jb = bin_off[t]
+        for j in range(jb, bin_off[t + 1]):
             e = bin_items[j]
+            jl = np.int32(j - jb + 1)       # et holds the bin position: planes are per entry
             A0 = edges[e, 0]
             B0 = edges[e, 1]
             C0 = edges[e, 2]
@@ -159,7 +183,7 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)
                             if z < zt[lp + x]:
                                 zt[lp + x] = z
-                                et[lp + x] = e + 1
+                                et[lp + x] = jl
                         elif entered:
                             break
                         r0 += A0 * 256
@@ -189,11 +213,13 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)
                             if z < zt[pix + s]:
                                 zt[pix + s] = z
-                                et[pix + s] = e + 1
+                                et[pix + s] = jl
                     r0 += A0 * 256
                     r1 += A1 * 256
                     r2 += A2 * 256
-        bary = np.empty(2)
+        # barycentric planes, computed once per bin entry that won a sample
+        pl = np.empty((bin_off[t + 1] - jb, 9))
+        have = np.zeros(bin_off[t + 1] - jb, np.bool_)
         covered = 0
         clamped = 0
         for y in range(py0, py1):
@@ -201,22 +227,26 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                 lp = ((y - py0) * tw + (x - px0)) * S
                 pix = (y * width + x) * S
                 for s in range(S):
-                    e = et[lp + s] - 1
+                    j = et[lp + s] - 1
                     vis_z[pix + s] = zt[lp + s]
-                    if e < 0:
+                    if j < 0:
                         vis_id[pix + s] = 0
                         vis_b0[pix + s] = 0.0
                         vis_b1[pix + s] = 0.0
                         continue
-                    f = orig[e]
+                    f = orig[bin_items[jb + j]]
                     covered += 1
                     vis_id[pix + s] = f + 1
                     if with_bary:
+                        if not have[j]:
+                            _bary_plane(clip, faces, f, width, height, pl, j)
+                            have[j] = True
                         sx = (x * 256 + offs[s, 0]) / 256.0
                         sy = (y * 256 + offs[s, 1]) / 256.0
-                        clamped += _barycentric(clip, faces, f, sx, sy, width, height, bary)
-                        vis_b0[pix + s] = np.float32(bary[0])
-                        vis_b1[pix + s] = np.float32(bary[1])
+                        b0, b1, c = _bary_eval(pl, j, sx, sy)
+                        clamped += c
+                        vis_b0[pix + s] = np.float32(b0)
+                        vis_b1[pix + s] = np.float32(b1)
         counters[t, 0] = covered
         counters[t, 1] = clamped
         clean[t] = 1 if covered == 0 else 0
@@ -233,20 +263,25 @@ def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis
     nchunks = (n + 4095) // 4096
     clamped = 0
     for c in prange(nchunks):
-        bary = np.empty(2)          # one scratch per chunk: shared scratch would race
+        pl = np.empty((1, 9))       # per-chunk scratch: shared scratch would race
+        lastf = -1
         for k in range(c * 4096, min(n, (c + 1) * 4096)):
             i = idx[k]
             p = i // spp
             s = i % spp
             f = tri_id[i] - 1
+            if f != lastf:
+                _bary_plane(clip, faces, f, width, height, pl, 0)
+                lastf = f
             x = p % width
             y = p // width
-            inside = False
+            cl = 1
             if centre:
-                inside = _barycentric(clip, faces, f, x + 0.5, y + 0.5, width, height, bary) == 0
-            if not inside:
-                clamped += _barycentric(clip, faces, f, (x * 256 + offs[s, 0]) / 256.0,
-                                        (y * 256 + offs[s, 1]) / 256.0, width, height, bary)
-            vis_b0[i] = np.float32(bary[0])
-            vis_b1[i] = np.float32(bary[1])
+                b0, b1, cl = _bary_eval(pl, 0, x + 0.5, y + 0.5)
+            if cl:
+                b0, b1, cl = _bary_eval(pl, 0, (x * 256 + offs[s, 0]) / 256.0,
+                                       (y * 256 + offs[s, 1]) / 256.0)
+                clamped += cl
+            vis_b0[i] = np.float32(b0)
+            vis_b1[i] = np.float32(b1)
     return clamped
