@@ -27,13 +27,16 @@ def _tile_rejected(edges, e, px0, py0, px1, py1):
 @njit(cache=True, error_model="numpy")
 def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, items, cursor):
     # one walk over entries e0..e1-1; counts when items is None, fills otherwise (same decisions)
+    sh = 0                      # tile is a power of two: shifts, not four integer divides
+    while (1 << sh) < tile:
+        sh += 1
     for e in range(e0, e1):
         if estat[e] != 0:
             continue
-        tx0 = bbox[e, 0] // tile
-        ty0 = bbox[e, 1] // tile
-        tx1 = bbox[e, 2] // tile
-        ty1 = bbox[e, 3] // tile
+        tx0 = bbox[e, 0] >> sh
+        ty0 = bbox[e, 1] >> sh
+        tx1 = bbox[e, 2] >> sh
+        ty1 = bbox[e, 3] >> sh
         single = tx0 == tx1 and ty0 == ty1
         for ty in range(ty0, ty1 + 1):
             for tx in range(tx0, tx1 + 1):

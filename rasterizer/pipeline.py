@@ -74,6 +74,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     clip = np.ascontiguousarray(clip, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
+    if tile_size < 1 or tile_size & (tile_size - 1):
+        raise ValueError(f"tile_size must be a power of two, got {tile_size}")
     cull_code = {"none": 0, "back": 1, "front": 2}[cull]
     ortho = projection == "orthographic"
     stats = {} if stats is None else stats
