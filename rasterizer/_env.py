@@ -1,6 +1,6 @@
 """Process set-up that must happen before numba is imported anywhere.
 
-numba reads NUMBA_CACHE_DIR when it is first imported; the in-tree __pycache__ default
+numba reads NUMBA_CACHE_DIR (and the threading-layer priority) when it is first imported; the in-tree __pycache__ default
 breaks on read-only installs (see notes), so compiled kernels go to the user cache dir.
 RASTER_CACHE_DIR overrides; an explicit NUMBA_CACHE_DIR is left alone.
 """
@@ -39,5 +39,10 @@ elif "numba" in sys.modules and "NUMBA_CACHE_DIR" not in os.environ:
     os.makedirs(_dir, exist_ok=True)
     os.environ["NUMBA_CACHE_DIR"] = _dir
     sys.modules["numba"].config.CACHE_DIR = _dir
+
+if "numba" not in sys.modules:
+    # OpenMP first when present: the lowest launch cost, and no failed TBB probe (~5-80 ms) in
+    # every process on machines without TBB; tbb and workqueue stay as fallbacks
+    os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
 
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")

@@ -27,13 +27,15 @@ def _first_of_triangle(tri_id, i, spp):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def compact_visible(tri_id, tri_mat, nmat, color, bg, pixel_spp, spp, tile, tiles_x, width,
-                    height, covered, color_clean):
+                    height, covered, color_clean, out):
     """Counting sort of covered sample indices by material, tile by tile:
     -> (indices int64, offsets (nmat+1)). The same pass writes the background colour into the
     empty samples of `color` (flat RGB). covered[t] (from the raster stage) lets empty tiles skip
     the scan; color_clean[t] = 1 marks tiles whose colour already is all background, which are
     then not touched at all. pixel_spp > 1 selects per-pixel shading (MSAA): only the first
-    sample of each triangle in a pixel is listed; resolve_box shares its colour."""
+    sample of each triangle in a pixel is listed; resolve_box shares its colour. `out` is the
+    caller's reusable index buffer (a fresh 10 MB array per frame costs its page faults every
+    frame); the indices returned are a view of it (a new array only if it is too small)."""
     ntiles = covered.shape[0]
     counts = np.zeros((ntiles, nmat), np.int64)
     for t in prange(ntiles):
@@ -57,7 +59,8 @@ def compact_visible(tri_id, tri_mat, nmat, color, bg, pixel_spp, spp, tile, tile
             starts[t, m] = total
             total += counts[t, m]
     offsets[nmat] = total
-    out = np.empty(total, np.int64)
+    if out.shape[0] < total:
+        out = np.empty(total, np.int64)
     for t in prange(ntiles):
         if covered[t] == 0 and color_clean[t]:
             continue
@@ -79,7 +82,7 @@ def compact_visible(tri_id, tri_mat, nmat, color, bg, pixel_spp, spp, tile, tile
                     color[3 * i + 1] = bg[1]
                     color[3 * i + 2] = bg[2]
         color_clean[t] = 1 if covered[t] == 0 else 0
-    return out, offsets
+    return out[:total], offsets
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")

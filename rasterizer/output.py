@@ -75,8 +75,8 @@ def write_image(path, color, color_space="srgb", exposure=0.0):
         data = np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure)
         _atomic(p, lambda t: np.save(open(t, "wb"), data))
         return p
-    import imageio.v3 as iio
     if ext == ".exr":
+        import imageio.v3 as iio
         data = np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure)
         try:
             _atomic(p, lambda t: iio.imwrite(t, data, extension=".exr"))
@@ -90,14 +90,16 @@ def write_image(path, color, color_space="srgb", exposure=0.0):
     if ext == ".png":
         _atomic(p, lambda t: _save_png(t, data))
     else:
+        import imageio.v3 as iio
         _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))
     return p
 
 
 def _save_png(path, rgb8):
     # Pillow directly: imageio's plugin discovery costs ~35 ms per process for the same bytes
+    # zlib level 1: 2.5x faster than the default 6 (16 vs 40 ms at 960x540), ~25 % larger files
     from PIL import Image
-    Image.fromarray(np.ascontiguousarray(rgb8)).save(path, format="PNG")
+    Image.fromarray(np.ascontiguousarray(rgb8)).save(path, format="PNG", compress_level=1)
 
 
 def write_array(path, array):

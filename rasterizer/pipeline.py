@@ -90,19 +90,23 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     if buffers is None or buffers.key != (width, height, spp):
         buffers = VisibilityBuffers(width, height, spp)
     status = buffers.entries("status", (nf,), np.int8)
+    n_rej = n_clip = n_bad = 0
     if nf:
-        call("setup.classify", setup.classify, clip, faces, gx, gy, status)
-    which = np.flatnonzero(status == setup.ST_CLIP).astype(np.int64)
-    slot = np.full(nf, -1, np.int64)
-    nsub = np.zeros(max(len(which), 1), np.int32)
+        n_rej, n_clip, n_bad = call("setup.classify", setup.classify, clip, faces, gx, gy, status)
+    # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all set
+    # here: the reused buffer needs no clearing
+    slot = buffers.entries("slot", (nf,), np.int64)
+    nsub = np.zeros(max(n_clip, 1), np.int32)
     sub = None
     t1 = clock()
-    if len(which):
-        slot[which] = np.arange(len(which))
-        sub = np.zeros((len(which), setup.MAX_SUB, 3, 4), np.float64)
+    if n_clip:
+        which = np.flatnonzero(status == setup.ST_CLIP).astype(np.int64)
+        slot[which] = np.arange(n_clip)
+        sub = np.zeros((n_clip, setup.MAX_SUB, 3, 4), np.float64)
         call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub, nsub)
     t2 = clock()
-    off = call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub)
+    off = buffers.entries("off", (nf + 1,), np.int64)
+    call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
     ne = int(off[-1])
     orig = buffers.entries("orig", (ne,), np.int32)
     edges = buffers.entries("edges", (ne, 9), np.int64)
@@ -111,10 +115,11 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     estat = buffers.entries("estat", (ne,), np.int8)
     fverts = np.zeros((ne, 6), np.float32) if coverage == "float" else None
     snap = 16 if coverage == "fixed4" else 1
+    es = (0, 0, 0, 0, 0)
     if nf:
-        call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub, nsub,
-             off, width, height, cull_code, ortho, snap, offs, orig, edges, bbox, zplane, estat,
-             fverts)
+        es = call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub,
+                  nsub, off, width, height, cull_code, ortho, snap, offs, orig, edges, bbox,
+                  zplane, estat, fverts)
     if fverts is not None:
         edges[:] = 0   # the tile-reject test in binning is skipped (all edges pass)
     t3 = clock()
@@ -135,14 +140,12 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
-    st = np.bincount(status, minlength=4) if nf else np.zeros(4, np.int64)
-    es = np.bincount(estat, minlength=5) if ne else np.zeros(5, np.int64)
     stats.update(
         triangles_in=nf,
-        triangles_outside=int(st[setup.ST_REJECTED]),
-        triangles_nonfinite=int(st[setup.ST_NONFINITE]),
-        triangles_clipped=int(st[setup.ST_CLIP]),
-        clip_pass_ran=bool(len(which)),
+        triangles_outside=int(n_rej),
+        triangles_nonfinite=int(n_bad),
+        triangles_clipped=int(n_clip),
+        clip_pass_ran=bool(n_clip),
         setup_entries=ne,
         culled_zero_area=int(es[setup.E_ZERO_AREA]),
         culled_facing=int(es[setup.E_CULLED]),

@@ -4,7 +4,6 @@ A Renderer prepares the static data of a scene once (world-space vertices, attri
 materials need, texture mip chains) and keeps every frame buffer between frames, so turntables,
 batches and benchmarks pay for allocation and JIT once.
 """
-import copy
 import time
 
 import numpy as np
@@ -26,6 +25,15 @@ MAX_SAMPLES_TOTAL = 1 << 28      # width * height * spp; ~10 GiB of per-sample b
 
 def _rgb(x):
     return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)), dtype=F32)
+
+
+def _plain_copy(x):
+    """Copy of nested dict/list/tuple data (copy.deepcopy's generality costs ~50 us a frame)."""
+    if isinstance(x, dict):
+        return {k: _plain_copy(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return type(x)(_plain_copy(v) for v in x)
+    return x
 
 
 class _GPUTexture:
@@ -350,6 +358,7 @@ class Renderer:
         if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
             self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
             self._color = np.empty(W * H * S * 3, F32)
+            self._idx = np.empty(W * H * S, np.int64)      # compact_visible's sample list
             self._color_clean = None
             self._image = np.empty(W * H * 3, F32) if S > 1 else None
         per_pixel = S > 1 and r.shading == "pixel"
@@ -373,7 +382,7 @@ class Renderer:
         idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
                          self.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S,
                          stats["tile_size"], stats["tiles_x"], W, H,
-                         self._vis_buffers.tile_covered, self._color_clean)
+                         self._vis_buffers.tile_covered, self._color_clean, self._idx)
         if per_pixel:
             stats["bary_clamped"] = int(call(
                 "raster.fill_barycentrics", raster.fill_barycentrics, idx, tri, clip, self.faces,
@@ -451,7 +460,7 @@ class Renderer:
         stats["kernels"] = [f"{n}{sig}" for n, sig in used]
         if self._effects_dict is None:          # static per renderer; copied per frame
             self._effects_dict = self.effects.as_dict()
-        stats["effects"] = copy.deepcopy(self._effects_dict)
+        stats["effects"] = _plain_copy(self._effects_dict)
         stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
                                            "compact", "interpolate", "shade", "resolve", "aov")
                                if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]

@@ -24,7 +24,11 @@ E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN, E_NO_SAMPLE = 0, 1, 2, 3, 4
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def classify(clip, faces, gx, gy, status):
-    """Outcodes per vertex; AND of codes != 0 -> outside one plane, OR != 0 -> needs clipping."""
+    """Outcodes per vertex; AND of codes != 0 -> outside one plane, OR != 0 -> needs clipping.
+    -> (rejected, to clip, non-finite) triangle counts."""
+    n_rej = 0
+    n_clip = 0
+    n_bad = 0
     for f in prange(faces.shape[0]):
         all_out = 63
         any_out = 0
@@ -54,12 +58,16 @@ def classify(clip, faces, gx, gy, status):
             any_out |= code
         if not finite:
             status[f] = ST_NONFINITE
+            n_bad += 1
         elif all_out != 0:
             status[f] = ST_REJECTED
+            n_rej += 1
         elif any_out != 0:
             status[f] = ST_CLIP
+            n_clip += 1
         else:
             status[f] = ST_INSIDE
+    return n_rej, n_clip, n_bad
 
 
 @njit(cache=True, error_model="numpy")
@@ -122,10 +130,10 @@ def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
 
 
 @njit(cache=True, error_model="numpy")
-def entry_offsets(status, slot, nsub):
-    """Prefix sum of entries per input triangle: 1 if inside, nsub if clipped, 0 otherwise."""
+def entry_offsets(status, slot, nsub, off):
+    """Prefix sum of entries per input triangle into off (nf+1): 1 if inside, nsub if clipped,
+    0 otherwise."""
     nf = status.shape[0]
-    off = np.empty(nf + 1, np.int64)
     off[0] = 0
     for f in range(nf):
         s = status[f]
@@ -135,7 +143,6 @@ def entry_offsets(status, slot, nsub):
         elif s == ST_CLIP:
             c = nsub[slot[f]]
         off[f + 1] = off[f] + c
-    return off
 
 
 @njit(cache=True, error_model="numpy")
@@ -310,7 +317,13 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
 
     `sub` is None when no triangle needed clipping (the clipping branch is then compiled out);
     `fverts` is None except for the float32 coverage variant (accuracy ladder).
+    -> entry counts (ok, zero area, culled by facing, offscreen, no sample).
     """
+    n_ok = 0
+    n_zero = 0
+    n_facing = 0
+    n_off = 0
+    n_nosample = 0
     for f in prange(status.shape[0]):
         e = off[f]
         s = status[f]
@@ -336,3 +349,11 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
                     else:
                         _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
                                      estat, fverts)
+        for t in range(e, off[f + 1]):
+            st = estat[t]
+            n_ok += 1 if st == E_OK else 0
+            n_zero += 1 if st == E_ZERO_AREA else 0
+            n_facing += 1 if st == E_CULLED else 0
+            n_off += 1 if st == E_OFFSCREEN else 0
+            n_nosample += 1 if st == E_NO_SAMPLE else 0
+    return n_ok, n_zero, n_facing, n_off, n_nosample
