@@ -136,7 +136,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
          height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
-         buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics))
+         buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics),
+         offs[0].copy() if spp == 1 and fverts is None else None)
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)

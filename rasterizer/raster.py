@@ -37,9 +37,10 @@ def _bary_plane(clip, faces, f, width, height, pl, r):
     x2 = np.float64(clip[i2, 0])
     y2 = np.float64(clip[i2, 1])
     w2 = np.float64(clip[i2, 3])
-    _plane_row(pl, r, 0, x1, y1, w1, x2, y2, w2, ax, ay)
-    _plane_row(pl, r, 3, x2, y2, w2, x0, y0, w0, ax, ay)
-    _plane_row(pl, r, 6, x0, y0, w0, x1, y1, w1, ax, ay)
+    # constants as np.int64: a bare 0/3/6 would compile one Literal[int] variant per value
+    _plane_row(pl, r, np.int64(0), x1, y1, w1, x2, y2, w2, ax, ay)
+    _plane_row(pl, r, np.int64(3), x2, y2, w2, x0, y0, w0, ax, ay)
+    _plane_row(pl, r, np.int64(6), x0, y0, w0, x1, y1, w1, ax, ay)
 
 
 @njit(cache=True, error_model="numpy")
@@ -100,13 +101,15 @@ def _inside_float(fv, e, px, py):
 @njit(parallel=True, cache=True, error_model="numpy")
 def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
                  tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters, fverts,
-                 clean, with_bary):
+                 clean, with_bary, span):
     """fverts is None for the exact int64 path; (E,6) float32 window coordinates select the
     accuracy-ladder variant with float32 edge functions and no tie rule (cracks/double hits).
     clean[t] = 1 when tile t of the (reused) frame buffers already holds only empty samples:
     an empty bin then leaves the tile untouched instead of clearing it again. with_bary False
     leaves the barycentrics of covered samples to fill_barycentrics (per-pixel shading needs
-    them for one sample per pixel and triangle only)."""
+    them for one sample per pixel and triangle only). span: the (2,) sample offset at 1 spp
+    with exact coverage (the row-span walk; the general per-sample loop is then compiled out),
+    else None (and the span walk is compiled out)."""
     S = offs.shape[0]
     for it in prange(order.shape[0]):
         t = order[it]
@@ -162,11 +165,11 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
             y0 = max(np.int64(bbox[e, 1]), py0)
             x1 = min(np.int64(bbox[e, 2]), px1 - 1)
             y1 = min(np.int64(bbox[e, 3]), py1 - 1)
-            if S == 1 and fverts is None:
+            if span is not None:
                 # one sample per pixel: the covered part of a row is one span (convexity), so the
                 # walk stops at the first outside pixel after the span
-                ox = offs[0, 0]
-                oy = offs[0, 1]
+                ox = span[0]
+                oy = span[1]
                 for y in range(y0, y1 + 1):
                     SY = y * 256 + oy
                     SX = x0 * 256 + ox
@@ -189,34 +192,34 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                         r0 += A0 * 256
                         r1 += A1 * 256
                         r2 += A2 * 256
-                continue
-            for y in range(y0, y1 + 1):
-                SYb = y * 256
-                r0 = A0 * (x0 * 256) + B0 * SYb + C0
-                r1 = A1 * (x0 * 256) + B1 * SYb + C1
-                r2 = A2 * (x0 * 256) + B2 * SYb + C2
-                row = ((y - py0) * tw - px0) * S
-                for x in range(x0, x1 + 1):
-                    pix = row + x * S
-                    for s in range(S):
-                        w0 = r0 + so[0, s]
-                        w1 = r1 + so[1, s]
-                        w2 = r2 + so[2, s]
-                        if fverts is None:
-                            inside = (w0 | w1 | w2) >= 0
-                        else:
-                            inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / 256.0),
-                                                   np.float32(y + offs[s, 1] / 256.0))
-                        if inside:
-                            dx = np.float64(x * 256 + offs[s, 0] - X0) / 256.0
-                            dy = np.float64(SYb + offs[s, 1] - Y0) / 256.0
-                            z = np.float32(k0 + dzdx * dx + dzdy * dy)
-                            if z < zt[pix + s]:
-                                zt[pix + s] = z
-                                et[pix + s] = jl
-                    r0 += A0 * 256
-                    r1 += A1 * 256
-                    r2 += A2 * 256
+            else:
+                for y in range(y0, y1 + 1):
+                    SYb = y * 256
+                    r0 = A0 * (x0 * 256) + B0 * SYb + C0
+                    r1 = A1 * (x0 * 256) + B1 * SYb + C1
+                    r2 = A2 * (x0 * 256) + B2 * SYb + C2
+                    row = ((y - py0) * tw - px0) * S
+                    for x in range(x0, x1 + 1):
+                        pix = row + x * S
+                        for s in range(S):
+                            w0 = r0 + so[0, s]
+                            w1 = r1 + so[1, s]
+                            w2 = r2 + so[2, s]
+                            if fverts is None:
+                                inside = (w0 | w1 | w2) >= 0
+                            else:
+                                inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / 256.0),
+                                                       np.float32(y + offs[s, 1] / 256.0))
+                            if inside:
+                                dx = np.float64(x * 256 + offs[s, 0] - X0) / 256.0
+                                dy = np.float64(SYb + offs[s, 1] - Y0) / 256.0
+                                z = np.float32(k0 + dzdx * dx + dzdy * dy)
+                                if z < zt[pix + s]:
+                                    zt[pix + s] = z
+                                    et[pix + s] = jl
+                        r0 += A0 * 256
+                        r1 += A1 * 256
+                        r2 += A2 * 256
         # barycentric planes, computed once per bin entry that won a sample
         pl = np.empty((bin_off[t + 1] - jb, 9))
         have = np.zeros(bin_off[t + 1] - jb, np.bool_)
@@ -264,6 +267,7 @@ def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis
     clamped = 0
     for c in prange(nchunks):
         pl = np.empty((1, 9))       # per-chunk scratch: shared scratch would race
+        zero = np.int64(0)
         lastf = -1
         for k in range(c * 4096, min(n, (c + 1) * 4096)):
             i = idx[k]
@@ -271,15 +275,15 @@ def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis
             s = i % spp
             f = tri_id[i] - 1
             if f != lastf:
-                _bary_plane(clip, faces, f, width, height, pl, 0)
+                _bary_plane(clip, faces, f, width, height, pl, zero)
                 lastf = f
             x = p % width
             y = p // width
             cl = 1
             if centre:
-                b0, b1, cl = _bary_eval(pl, 0, x + 0.5, y + 0.5)
+                b0, b1, cl = _bary_eval(pl, zero, x + 0.5, y + 0.5)
             if cl:
-                b0, b1, cl = _bary_eval(pl, 0, (x * 256 + offs[s, 0]) / 256.0,
+                b0, b1, cl = _bary_eval(pl, zero, (x * 256 + offs[s, 0]) / 256.0,
                                        (y * 256 + offs[s, 1]) / 256.0)
                 clamped += cl
             vis_b0[i] = np.float32(b0)

@@ -289,9 +289,9 @@ def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, offs, edges, 
     if not hit:
         estat[e] = E_NO_SAMPLE
         return
-    _edge(edges, e, 0, X0, Y0, X1, Y1)
-    _edge(edges, e, 1, X1, Y1, X2, Y2)
-    _edge(edges, e, 2, X2, Y2, X0, Y0)
+    _edge(edges, e, np.int64(0), X0, Y0, X1, Y1)
+    _edge(edges, e, np.int64(1), X1, Y1, X2, Y2)
+    _edge(edges, e, np.int64(2), X2, Y2, X0, Y0)
     _finish(e, (K0, K1, K2), X0 / 256.0, Y0 / 256.0, X1 / 256.0, Y1 / 256.0, X2 / 256.0,
             Y2 / 256.0, 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 

@@ -102,11 +102,12 @@ def _bilinear(data, lut, levels, l, u, v, wrap):
     i10 = off + (y0 * w + x1) * ch
     i01 = off + (y1 * w + x0) * ch
     i11 = off + (y1 * w + x1) * ch
-    r = _lerp4(data, lut, 0, i00, i10, i01, i11, fx, fy)
+    # channel numbers as np.int64: bare literals would compile one variant per value
+    r = _lerp4(data, lut, np.int64(0), i00, i10, i01, i11, fx, fy)
     if ch == 1:
         return r, r, r
-    return (r, _lerp4(data, lut, 1, i00 + 1, i10 + 1, i01 + 1, i11 + 1, fx, fy),
-            _lerp4(data, lut, 2, i00 + 2, i10 + 2, i01 + 2, i11 + 2, fx, fy))
+    return (r, _lerp4(data, lut, np.int64(1), i00 + 1, i10 + 1, i01 + 1, i11 + 1, fx, fy),
+            _lerp4(data, lut, np.int64(2), i00 + 2, i10 + 2, i01 + 2, i11 + 2, fx, fy))
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -121,12 +122,14 @@ def sample_texture(data, lut, levels, u, v, lod, filt, wrap):
         # texel column floor(u*w); row counted from the bottom floor(v*h), stored top-down
         x = _wrap_index(np.int64(np.floor(ud * w)), w, wrap)
         y = h - 1 - _wrap_index(np.int64(np.floor(vd * h)), h, wrap)
-        return (_texel(data, lut, levels, 0, x, y, 0), _texel(data, lut, levels, 0, x, y, 1),
-                _texel(data, lut, levels, 0, x, y, 2))
+        l0 = np.int64(0)
+        return (_texel(data, lut, levels, l0, x, y, l0),
+                _texel(data, lut, levels, l0, x, y, np.int64(1)),
+                _texel(data, lut, levels, l0, x, y, np.int64(2)))
     u = F(ud)
     v = F(vd)
     if filt == FILTER_BILINEAR or lod <= F(0) or levels.shape[0] == 1:
-        return _bilinear(data, lut, levels, 0, u, v, wrap)
+        return _bilinear(data, lut, levels, np.int64(0), u, v, wrap)
     lod = min(lod, F(levels.shape[0] - 1))
     l0 = np.int64(np.floor(lod))
     t = lod - F(l0)
@@ -457,12 +460,13 @@ def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, 
     hh = levels[0, 2]
     du = F(1) / F(hw)
     dv = F(1) / F(hh)
+    bil = np.int64(FILTER_BILINEAR)     # not a Literal[int]: one sample_texture variant
     for k in prange(idx.shape[0]):
         u = uv[0, k]
         v = uv[1, k]
-        h0, _a, _b = sample_texture(data, None, levels, u, v, F(-1), FILTER_BILINEAR, wrap)
-        hu, _c, _d = sample_texture(data, None, levels, u + du, v, F(-1), FILTER_BILINEAR, wrap)
-        hv, _e, _f = sample_texture(data, None, levels, u, v + dv, F(-1), FILTER_BILINEAR, wrap)
+        h0, _a, _b = sample_texture(data, None, levels, u, v, F(-1), bil, wrap)
+        hu, _c, _d = sample_texture(data, None, levels, u + du, v, F(-1), bil, wrap)
+        hv, _e, _f = sample_texture(data, None, levels, u, v + dv, F(-1), bil, wrap)
         cu = c1
         cv = c2
         if uvlen is not None:
