@@ -152,15 +152,16 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
     import rasterizer
     from rasterizer import output
 
-    sc = load(scene, collect_overrides(overrides, width, height, samples), assets)
+    ov = collect_overrides(overrides, width, height, samples)
+    sc = load(scene, ov, assets)
     out = Path(out if out is not None else sc.render.output)
     output.check_output_path(out)
     if out.suffix.lower() == ".exr":
         check_exr_support(out)
+    maybe_compile_note(quiet, [(scene, ov, assets)])
     R = rasterizer.Renderer(sc, aovs=aov)
     if explain and not as_json:
         click.echo("\n".join(_explain_before(R)))
-    maybe_compile_note(quiet)
     frame = R.render(threads=threads)
     with Staging() as st:
         aov_out = write_frame(st, sc, frame, out, aov)
@@ -218,6 +219,7 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
         raise CliFailure(f"{out_dir}: cannot create the output folder: {e.strerror or e}")
     ov = collect_overrides(overrides, width, height, samples)
     results = []
+    maybe_compile_note(specs=[(p, ov, assets) for p in scenes])
     with progress() as bar:
         task = bar.add_task("rendering", total=len(scenes))
         for path, name in zip(scenes, _batch_names(scenes)):
@@ -227,7 +229,6 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
             try:
                 sc = load(path, ov, assets)
                 output.check_output_path(out)
-                maybe_compile_note()
                 frame = rasterizer.Renderer(sc).render(threads=threads)
                 write_one(out, lambda t: output.write_image(t, frame.color, sc.render.color_space,
                                                             sc.render.exposure))
@@ -323,10 +324,11 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
     if ext == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
         raise CliFailure(f"{out}: writing MP4 needs the imageio-ffmpeg package "
                          "(pip install imageio-ffmpeg); or write a .gif")
-    sc = load(scene, collect_overrides(overrides, width, height, samples), assets)
+    ov = collect_overrides(overrides, width, height, samples)
+    sc = load(scene, ov, assets)
     cam = sc.camera
+    maybe_compile_note(quiet, [(scene, ov, assets)])
     R = rasterizer.Renderer(sc)
-    maybe_compile_note(quiet)
     images = []
     t0 = time.perf_counter()
     frame_s = 0.0
@@ -381,7 +383,7 @@ def warmup(scenes, overrides, assets, as_json):
     ov = list(overrides) + ["render.width=32", "render.height=32"]
     done, skipped, failed = [], [], []
     before = set(jit.seen())
-    maybe_compile_note()
+    maybe_compile_note(specs=[(s, ov, assets) for s in todo])
     with progress(transient=True) as bar:
         task = bar.add_task("warming up", total=len(todo))
         for s in todo:

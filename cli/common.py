@@ -269,12 +269,22 @@ def cache_is_cold() -> bool:
 _compile_note_done = False
 
 
-def maybe_compile_note(quiet=False):
-    """Print the first-run note once per process, before the first render, on a cold cache."""
+def maybe_compile_note(quiet=False, specs=()):
+    """Once per process, before the first render, on a cold cache: print the first-run note and
+    start the helper process that compiles the shading kernels of `specs` ([(scene, overrides,
+    assets)], the scenes about to be rendered) meanwhile (rasterizer.precompile; RASTER_PRECOMPILE=0
+    turns it off)."""
     global _compile_note_done
     if _compile_note_done:
         return
     _compile_note_done = True
     from rasterizer import jit
-    if not quiet and not jit.seen() and cache_is_cold():
-        note("compiling kernels (first run, cached afterwards)…")
+    if jit.seen() or not cache_is_cold():
+        return
+    helper = None
+    if specs and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
+        from rasterizer import precompile
+        helper = precompile.start(specs)
+    if not quiet:
+        note("compiling kernels (first run, cached afterwards"
+             + ("; shading kernels in a helper process" if helper else "") + ")…")

@@ -35,6 +35,35 @@ def _cheap_key(args):
 _keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)
 
 
+_deferred: list = []      # [(helper process, kernel name prefixes it compiles)]
+
+
+def defer(process, prefixes):
+    """Kernels whose name starts with one of `prefixes` are being compiled into the on-disk cache
+    by `process` (a subprocess.Popen; rasterizer.precompile): before compiling one of them here,
+    wait for it, so the variant is loaded instead of compiled twice. The wait counts as JIT
+    compile time."""
+    _deferred.append((process, tuple(prefixes)))
+
+
+def _wait_for_helpers(name):
+    for item in list(_deferred):
+        process, prefixes = item
+        if not name.startswith(prefixes):
+            continue
+        _deferred.remove(item)
+        t0 = time.perf_counter()
+        try:
+            process.wait(timeout=600)
+        except Exception:           # stuck or gone: compile here instead
+            process.kill()
+        dt = time.perf_counter() - t0
+        key = ("precompile.helper", f"wait {len(_seen)}")
+        _seen[key] = {"seconds": dt, "source": "compiled"}
+        _new.add(key)
+        _jit_total[0] += dt
+
+
 def call(name, dispatcher, *args):
     ck = (name, _cheap_key(args))
     hit = _keys.get(ck)
@@ -43,6 +72,8 @@ def call(name, dispatcher, *args):
         hit = _keys[ck] = ((name, str(sig)), sig)
     key, sig = hit
     if key not in _seen:
+        if _deferred:
+            _wait_for_helpers(name)
         hits = sum(dispatcher.stats.cache_hits.values())
         t0 = time.perf_counter()
         dispatcher.compile(sig)

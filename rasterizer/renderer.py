@@ -10,9 +10,10 @@ import numpy as np
 
 from . import effects as fx
 from . import geometry, interpolate, pipeline, raster, resolve, shade, vertex
-from .buffers import Frame, zkey_to_depth
+from .buffers import Frame, Visibility, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
+from .jit import seen as jit_seen
 from .samples import sample_offsets
 from .textures import build_mips
 
@@ -355,12 +356,7 @@ class Renderer:
         t_vertex = clock()
         timings["vertex"] = t_vertex - t_start
 
-        if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
-            self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
-            self._color = np.empty(W * H * S * 3, F32)
-            self._idx = np.empty(W * H * S, np.int64)      # compact_visible's sample list
-            self._color_clean = None
-            self._image = np.empty(W * H * 3, F32) if S > 1 else None
+        self._frame_buffers(W, H, S)
         per_pixel = S > 1 and r.shading == "pixel"
         vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
                                   tile_size=r.tile_size,
@@ -371,28 +367,134 @@ class Renderer:
         b1 = self._vis_buffers.b1
 
         t0 = clock()
+        tile, tiles_x = stats["tile_size"], stats["tiles_x"]
+        covered = self._vis_buffers.tile_covered
+        idx, moff = self._compact(tri, tile, tiles_x, tiles_x * stats["tiles_y"], covered,
+                                  per_pixel)
+        if per_pixel:
+            stats["bary_clamped"] = int(self._fill_barycentrics(idx, tri, clip, b0, b1))
+        t_interp, t_shade = self._shade_plans(idx, moff, tri, b0, b1, clip, eye, vis)
+        timings["interpolate"] = t_interp
+        timings["shade"] = t_shade
+        t1 = clock()
+        timings["compact"] = (t1 - t0) - t_interp - t_shade
+        color = self._resolve(tri, per_pixel, tile, tiles_x, covered)
+        t2 = clock()
+        if S > 1:
+            timings["resolve"] = t2 - t1
+        aovs = self._aovs(vis, clip, cam) if self.aovs else {}
+        t3 = clock()
+        if self.aovs:
+            timings["aov"] = t3 - t2
+        timings["frame"] = t3 - t_start
+        used = used_variants()
+        new = new_variants()
+        comp, load = jit_times(new)
+        # stage timers run on jit.clock(): first-use compile / cache-load time is reported apart
+        stats["samples_shaded"] = int(idx.shape[0])
+        stats.update(self.geometry_stats)
+        stats["jit_compile_s"] = comp
+        stats["jit_cache_load_s"] = load
+        # variants first needed by this frame: compiled here, loaded from the cache, or (with
+        # the cold-start helper process) the time spent waiting for it as "precompile.helper"
+        seen = jit_seen()
+        stats["jit_variants"] = [{"kernel": k[0], "source": seen[k]["source"],
+                                  "seconds": round(seen[k]["seconds"], 4)} for k in new]
+        stats["kernels"] = [f"{n}{sig}" for n, sig in used]
+        if self._effects_dict is None:          # static per renderer; copied per frame
+            self._effects_dict = self.effects.as_dict()
+        stats["effects"] = _plain_copy(self._effects_dict)
+        stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
+                                           "compact", "interpolate", "shade", "resolve", "aov")
+                               if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]
+        stats["threads"] = numba.get_num_threads()
+        stats["timings"] = timings
+        return Frame(color=color, aovs=aovs, stats=stats, visibility=vis, camera=cam)
+
+    def _frame_buffers(self, W, H, S):
+        if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
+            self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
+            self._color = np.empty(W * H * S * 3, F32)
+            self._idx = np.empty(W * H * S, np.int64)      # compact_visible's sample list
+            self._color_clean = None
+            self._image = np.empty(W * H * 3, F32) if S > 1 else None
+
+    def _fill_barycentrics(self, idx, tri, clip, b0, b1):
+        r = self.scene.render
+        return call("raster.fill_barycentrics", raster.fill_barycentrics, idx, tri, clip,
+                    self.faces, sample_offsets(r.samples), r.width, r.height, b0, b1, True)
+
+    def _resolve(self, tri, per_pixel, tile, tiles_x, covered):
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
+        if S == 1:
+            return self._color.reshape(H, W, 3)
+        call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image,
+             tri if per_pixel else None, tile, tiles_x, W, H, covered, self._image_clean)
+        return self._image.reshape(H, W, 3)
+
+    def compile_shading(self, with_compaction=True):
+        """Compile (or load from the cache) every kernel variant the second half of a frame
+        needs - compaction and barycentrics (unless with_compaction is False), interpolation,
+        surface detail, shading, resolve, 8-bit encode - by running it over an empty visibility
+        buffer: no raster kernel runs, and the variants are the same as a real frame's. A helper
+        process does this while a cold-cache first frame compiles the rest (rasterizer.precompile)."""
+        from . import output
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
+        self._frame_buffers(W, H, S)
+        vb = self._vis_buffers
+        tile = r.tile_size
+        tiles_x, tiles_y = -(-W // tile), -(-H // tile)
+        ntiles = tiles_x * tiles_y
+        counters = np.zeros((ntiles, 2), np.int64)      # same layout as pipeline.visibility's
+        per_pixel = S > 1 and r.shading == "pixel"
+        # claim every tile holds background, so the dry passes touch no pixel; forgotten below
+        self._color_clean = np.ones(ntiles, np.int8)
+        self._image_clean = np.ones(ntiles, np.int8)
+        self._color_bg = _rgb(r.background)
+        if with_compaction:
+            self._compact(vb.tri_id, tile, tiles_x, ntiles, counters[:, 0], per_pixel)
+        clip = np.zeros((self.positions.shape[0], 4), F32)
+        idx = self._idx[:0]
+        if per_pixel and with_compaction:
+            self._fill_barycentrics(idx, vb.tri_id, clip, vb.b0, vb.b1)
+        shape = (H, W, S)
+        vis = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape), vb.b0.reshape(shape),
+                         vb.b1.reshape(shape), {})
+        _, _, eye = self.matrices()
+        self._shade_plans(idx, np.zeros(len(self.plans) + 1, np.int64), vb.tri_id, vb.b0, vb.b1,
+                          clip, eye, vis, dry=True)
+        color = self._resolve(vb.tri_id, per_pixel, tile, tiles_x, counters[:, 0])
+        output.encode8(color[:1, :1], r.color_space, r.exposure)
+        self._color_clean = None            # colour buffer state unknown again
+
+    def _compact(self, tri, tile, tiles_x, ntiles, covered, per_pixel):
+        """Visible samples listed per material (+ background into the empty samples)."""
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
         nmat = max(len(self.plans), 1)
         bg = _rgb(r.background)
-        ntiles = stats["tiles_x"] * stats["tiles_y"]
         if (self._color_clean is None or self._color_clean.shape[0] != ntiles
                 or not np.array_equal(bg, self._color_bg)):
             self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown
             self._image_clean = np.zeros(ntiles, np.int8)     # resolved image likewise
             self._color_bg = bg
-        idx, moff = call("interpolate.compact_visible", interpolate.compact_visible, tri,
-                         self.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S,
-                         stats["tile_size"], stats["tiles_x"], W, H,
-                         self._vis_buffers.tile_covered, self._color_clean, self._idx)
-        if per_pixel:
-            stats["bary_clamped"] = int(call(
-                "raster.fill_barycentrics", raster.fill_barycentrics, idx, tri, clip, self.faces,
-                sample_offsets(S), W, H, b0, b1, True))
+        return call("interpolate.compact_visible", interpolate.compact_visible, tri,
+                    self.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S, tile, tiles_x,
+                    W, H, covered, self._color_clean, self._idx)
+
+    def _shade_plans(self, idx, moff, tri, b0, b1, clip, eye, vis, dry=False):
+        """Interpolate, surface detail and shade each material's samples -> (interp s, shade s).
+        dry: also run materials without samples (compile_shading: every variant gets compiled)."""
+        r = self.scene.render
+        S = r.samples
         affine_w = (np.ascontiguousarray(clip[:, 3]) if r.interpolation == "affine" else None)
         t_interp = t_shade = 0.0
         for plan in self.plans:
             sub = idx[moff[plan.index]: moff[plan.index + 1]]
             n = sub.shape[0]
-            if n == 0:
+            if n == 0 and not dry:
                 continue
             eff = plan.eff
             ta = clock()
@@ -419,54 +521,20 @@ class Renderer:
             if eff.mipmaps and not reference:
                 duv = self._buf("duv", 4, n)
                 call("interpolate.uv_derivatives", interpolate.uv_derivatives, sub, tri,
-                     self.faces, clip, self.uvs, sample_offsets(S), W, H, duv)
+                     self.faces, clip, self.uvs, sample_offsets(S), r.width, r.height, duv)
             tb = clock()
             t_interp += tb - ta
             if reference:
-                from .reference_shade import shade_samples
-                rgb = shade_samples(self, plan, sub, clip, eye)
-                self._color.reshape(-1, 3)[sub] = rgb.astype(F32)
+                if not dry:
+                    from .reference_shade import shade_samples
+                    rgb = shade_samples(self, plan, sub, clip, eye)
+                    self._color.reshape(-1, 3)[sub] = rgb.astype(F32)
             else:
                 if plan.normal_map is not None or plan.bump is not None:
                     self._surface_detail(plan, sub, out_pos, out_nrm, out_uv, out_tan, out_uvl, duv)
                 self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
             t_shade += clock() - tb
-        timings["interpolate"] = t_interp
-        timings["shade"] = t_shade
-        t1 = clock()
-        timings["compact"] = (t1 - t0) - t_interp - t_shade
-        if S > 1:
-            call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image,
-                 tri if per_pixel else None, stats["tile_size"], stats["tiles_x"], W, H,
-                 self._vis_buffers.tile_covered, self._image_clean)
-            color = self._image.reshape(H, W, 3)
-        else:
-            color = self._color.reshape(H, W, 3)
-        t2 = clock()
-        if S > 1:
-            timings["resolve"] = t2 - t1
-        aovs = self._aovs(vis, clip, cam) if self.aovs else {}
-        t3 = clock()
-        if self.aovs:
-            timings["aov"] = t3 - t2
-        timings["frame"] = t3 - t_start
-        used = used_variants()
-        comp, load = jit_times(new_variants())
-        # stage timers run on jit.clock(): first-use compile / cache-load time is reported apart
-        stats["samples_shaded"] = int(idx.shape[0])
-        stats.update(self.geometry_stats)
-        stats["jit_compile_s"] = comp
-        stats["jit_cache_load_s"] = load
-        stats["kernels"] = [f"{n}{sig}" for n, sig in used]
-        if self._effects_dict is None:          # static per renderer; copied per frame
-            self._effects_dict = self.effects.as_dict()
-        stats["effects"] = _plain_copy(self._effects_dict)
-        stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
-                                           "compact", "interpolate", "shade", "resolve", "aov")
-                               if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]
-        stats["threads"] = numba.get_num_threads()
-        stats["timings"] = timings
-        return Frame(color=color, aovs=aovs, stats=stats, visibility=vis, camera=cam)
+        return t_interp, t_shade
 
     def _surface_detail(self, plan, sub, pos, nrm, uv, tan, uvl, duv):
         """Normal map and/or bump perturb the interpolated normals in place (before shading)."""

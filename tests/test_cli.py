@@ -277,11 +277,29 @@ def test_first_run_note_on_cold_cache(tiny, monkeypatch):
     monkeypatch.setattr(common, "_compile_note_done", False)
     monkeypatch.setattr(common, "cache_is_cold", lambda: True)
     monkeypatch.setattr(jit, "seen", lambda: {})
+    monkeypatch.setenv("RASTER_PRECOMPILE", "0")
     res = run("render", tiny, "-o", "n.png")
     assert res.exit_code == 0
     assert res.stderr == "compiling kernels (first run, cached afterwards)…\n"
     res = run("render", tiny, "-o", "n.png")          # once per process
     assert res.stderr == ""
+
+
+def test_cold_cache_starts_the_helper_with_the_scenes_to_render(tiny, monkeypatch):
+    """On a cold cache the shading half is handed to a helper process (rasterizer.precompile)
+    with exactly the scene, overrides and asset folders about to be rendered."""
+    from cli import common
+    from rasterizer import jit, precompile
+    started = []
+    monkeypatch.setattr(common, "_compile_note_done", False)
+    monkeypatch.setattr(common, "cache_is_cold", lambda: True)
+    monkeypatch.setattr(jit, "seen", lambda: {})
+    monkeypatch.setattr(precompile, "start", lambda specs: started.append(specs) or object())
+    res = run("render", tiny, "-o", "n.png", "--set", "render.width=20", "--assets", tiny.parent)
+    assert res.exit_code == 0, res.stderr
+    assert res.stderr == ("compiling kernels (first run, cached afterwards; shading kernels in a "
+                          "helper process)…\n")
+    assert started == [[(str(tiny), ["render.width=20"], (str(tiny.parent),))]]
 
 
 # ----------------------------------------------------------------------------- info

@@ -1,0 +1,114 @@
+"""Cold start on two cores: the helper process compiles the shading half of the kernels.
+
+Renderer.compile_shading() must hit exactly the kernel variants a real frame uses (otherwise the
+helper compiles useless variants and the main process compiles the real ones itself), must
+leave the renderer's frames unchanged, and a cold-cache `raster render` must load - not compile -
+every helper kernel and write the same image.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rasterizer
+from rasterizer import jit, output, precompile
+
+REPO = Path(__file__).resolve().parents[1]
+SCENES = REPO / "scenes"
+
+
+def _helper_kernel(name):
+    return name.startswith(precompile.HELPER_KERNELS)
+
+
+def _frame_variants(R):
+    f = R.render()
+    return f, set(f.stats["kernels"])
+
+
+def _dry_variants(R, with_compaction):
+    jit.reset_used()
+    R.compile_shading(with_compaction=with_compaction)
+    return {f"{n}{sig}" for n, sig in jit.used_variants()}
+
+
+SHIPPED = [None, "normal_map.yaml", "bump.yaml", "textured_sphere.yaml", "checker_plane.yaml",
+           "displacement.yaml", "lights.yaml", "normals.yaml"]
+
+
+@pytest.mark.parametrize("scene", SHIPPED, ids=lambda s: s or "default")
+def test_compile_shading_hits_the_variants_of_a_real_frame(scene):
+    sc = rasterizer.load_scene(None if scene is None else SCENES / scene,
+                               overrides=["render.width=48", "render.height=32"])
+    R = rasterizer.Renderer(sc)
+    helper = _dry_variants(R, with_compaction=False)
+    full = _dry_variants(R, with_compaction=True)
+    f, used = _frame_variants(R)
+    want = {k for k in used if _helper_kernel(k)}
+    assert want and want <= helper, sorted(want - helper)
+    # the helper's half and the main process's half share no kernel
+    assert all(_helper_kernel(k) for k in helper)
+    # with compaction: also the compaction (and MSAA barycentrics) of the main half
+    assert {k for k in used if k.startswith(("interpolate.compact_visible",
+                                             "raster.fill_barycentrics"))} <= full
+    # a renderer that ran the dry pass renders exactly what a fresh one renders
+    fresh = rasterizer.Renderer(sc).render()
+    assert np.array_equal(f.color, fresh.color)
+    assert np.array_equal(f.visibility.tri_id, fresh.visibility.tri_id)
+
+
+def test_compile_shading_msaa_per_pixel_and_per_sample():
+    for shading in ("pixel", "sample"):
+        sc = rasterizer.load_scene(None, overrides=["render.width=40", "render.height=24",
+                                                    "render.samples=4", f"render.shading={shading}"])
+        R = rasterizer.Renderer(sc)
+        helper = _dry_variants(R, with_compaction=False)
+        full = _dry_variants(R, with_compaction=True)
+        f, used = _frame_variants(R)
+        assert {k for k in used if _helper_kernel(k)} <= helper
+        assert {k for k in used if k.startswith(("interpolate.compact", "raster.fill"))} <= full
+        assert np.array_equal(f.color, rasterizer.Renderer(sc).render().color)
+
+
+TINY = """\
+render: {width: 40, height: 30, samples: 1}
+camera: {eye: [0, 0, 4], target: [0, 0, 0], fov: 45}
+lights: {ambient: 0.1, points: [{position: [2, 3, 4], intensity: 25}]}
+textures:
+  chk: {type: checker, size: 64, scale: 4, filter: bilinear}
+materials:
+  m: {shader: blinn_phong, color: chk, ks: 0.4, shininess: 24}
+objects:
+  - {name: ball, primitive: {type: uv_sphere, radius: 1, segments: 24, rings: 12}, material: m}
+"""
+
+
+def test_cold_cache_render_with_the_helper_process(tmp_path):
+    """A real cold start in a fresh process: the helper compiles the shading half, the render
+    loads those variants from the cache (compiling none of them itself), and the image is the
+    same as an in-process render."""
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY)
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "RASTER_PRECOMPILE")}
+    env["RASTER_CACHE_DIR"] = str(tmp_path / "cache")
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    out = tmp_path / "cold.png"
+    r = subprocess.run([sys.executable, "-m", "cli.main", "render", str(scene), "-o", str(out),
+                        "--json"], capture_output=True, text=True, env=env, cwd=tmp_path,
+                       timeout=900)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "shading kernels in a helper process" in r.stderr
+    st = json.loads(r.stdout)["stats"]
+    variants = st["jit_variants"]
+    helper_side = [v for v in variants if _helper_kernel(v["kernel"])]
+    assert helper_side and all(v["source"] == "cache" for v in helper_side), helper_side
+    assert any(v["source"] == "compiled" and v["kernel"].startswith("raster.") for v in variants)
+    assert [v for v in variants if v["kernel"] == "precompile.helper"]
+    sc = rasterizer.load_scene(scene)
+    want = tmp_path / "want.png"
+    output.write_image(want, rasterizer.render(sc).color, sc.render.color_space, sc.render.exposure)
+    assert out.read_bytes() == want.read_bytes()
