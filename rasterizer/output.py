@@ -25,8 +25,11 @@ def encode8(color, color_space="srgb", exposure=0.0) -> np.ndarray:
     c = np.ascontiguousarray(color, dtype=np.float32)
     out = np.empty(c.size, np.uint8)
     scale = np.float32(2.0 ** exposure)
-    kernel = resolve.encode_srgb8 if color_space == "srgb" else resolve.encode_linear8
-    call(f"resolve.{kernel.__name__}", kernel, c.reshape(-1), scale, out)
+    if color_space == "srgb":
+        call("resolve.encode_srgb8", resolve.encode_srgb8, c.reshape(-1), scale, out,
+             resolve.SRGB8_BASE, resolve.SRGB8_THR)
+    else:
+        call("resolve.encode_linear8", resolve.encode_linear8, c.reshape(-1), scale, out)
     return out.reshape(c.shape)
 
 
