@@ -90,9 +90,17 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     if buffers is None or buffers.key != (width, height, spp):
         buffers = VisibilityBuffers(width, height, spp)
     status = buffers.entries("status", (nf,), np.int8)
+    nv = clip.shape[0]
+    code = buffers.entries("vcode", (nv,), np.int8)
+    vX = buffers.entries("vX", (nv,), np.int64)
+    vY = buffers.entries("vY", (nv,), np.int64)
+    vK = buffers.entries("vK", (nv,), np.float64)
+    snap = 16 if coverage == "fixed4" else 1
     n_rej = n_clip = n_bad = 0
     if nf:
-        n_rej, n_clip, n_bad = call("setup.classify", setup.classify, clip, faces, gx, gy, status)
+        call("setup.project_vertices", setup.project_vertices, clip, gx, gy, width, height, snap,
+             ortho, code, vX, vY, vK)
+        n_rej, n_clip, n_bad = call("setup.classify", setup.classify, faces, code, status)
     # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all set
     # here: the reused buffer needs no clearing
     slot = buffers.entries("slot", (nf,), np.int64)
@@ -114,12 +122,11 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     zplane = buffers.entries("zplane", (ne, 5), np.float64)
     estat = buffers.entries("estat", (ne,), np.int8)
     fverts = np.zeros((ne, 6), np.float32) if coverage == "float" else None
-    snap = 16 if coverage == "fixed4" else 1
     es = (0, 0, 0, 0, 0)
     if nf:
         es = call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub,
                   nsub, off, width, height, cull_code, ortho, snap, offs, orig, edges, bbox,
-                  zplane, estat, fverts)
+                  zplane, estat, fverts, vX, vY, vK)
     if fverts is not None:
         edges[:] = 0   # the tile-reject test in binning is skipped (all edges pass)
     t3 = clock()

@@ -22,47 +22,62 @@ ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
 E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN, E_NO_SAMPLE = 0, 1, 2, 3, 4
 
 
+CODE_NONFINITE = 64
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
-def classify(clip, faces, gx, gy, status):
-    """Outcodes per vertex; AND of codes != 0 -> outside one plane, OR != 0 -> needs clipping.
+def project_vertices(clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK):
+    """Once per vertex (a closed mesh shares each vertex among ~6 triangles): the outcode (bits
+    0-5: outside near, far, +x, -x, +y, -y guard band; CODE_NONFINITE) and, for w > 0, the
+    snapped window position in 1/256 px (vX, vY) and the depth key vK; vK = NaN marks w <= 0.
+    Triangles that need no clipping are set up from these, exactly as _setup_one would."""
+    for v in prange(clip.shape[0]):
+        x = np.float64(clip[v, 0])
+        y = np.float64(clip[v, 1])
+        z = np.float64(clip[v, 2])
+        w = np.float64(clip[v, 3])
+        vK[v] = np.nan
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)):
+            code[v] = CODE_NONFINITE
+            continue
+        c = 0
+        if z + w < 0.0:
+            c |= 1
+        if w - z < 0.0:
+            c |= 2
+        if gx * w - x < 0.0:
+            c |= 4
+        if gx * w + x < 0.0:
+            c |= 8
+        if gy * w - y < 0.0:
+            c |= 16
+        if gy * w + y < 0.0:
+            c |= 32
+        code[v] = c
+        if c == 0 and w > 0.0:
+            vX[v] = _snap(x, w, width, snap)
+            vY[v] = _snap(y, w, -height, snap)
+            vK[v] = z / w if ortho else -1.0 / w
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def classify(faces, code, status):
+    """AND of the vertex outcodes != 0 -> outside one plane, OR != 0 -> needs clipping.
     -> (rejected, to clip, non-finite) triangle counts."""
     n_rej = 0
     n_clip = 0
     n_bad = 0
     for f in prange(faces.shape[0]):
-        all_out = 63
-        any_out = 0
-        finite = True
-        for k in range(3):
-            v = faces[f, k]
-            x = np.float64(clip[v, 0])
-            y = np.float64(clip[v, 1])
-            z = np.float64(clip[v, 2])
-            w = np.float64(clip[v, 3])
-            if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)):
-                finite = False
-            code = 0
-            if z + w < 0.0:
-                code |= 1
-            if w - z < 0.0:
-                code |= 2
-            if gx * w - x < 0.0:
-                code |= 4
-            if gx * w + x < 0.0:
-                code |= 8
-            if gy * w - y < 0.0:
-                code |= 16
-            if gy * w + y < 0.0:
-                code |= 32
-            all_out &= code
-            any_out |= code
-        if not finite:
+        c0 = code[faces[f, 0]]
+        c1 = code[faces[f, 1]]
+        c2 = code[faces[f, 2]]
+        if (c0 | c1 | c2) & CODE_NONFINITE:
             status[f] = ST_NONFINITE
             n_bad += 1
-        elif all_out != 0:
+        elif c0 & c1 & c2:
             status[f] = ST_REJECTED
             n_rej += 1
-        elif any_out != 0:
+        elif c0 | c1 | c2:
             status[f] = ST_CLIP
             n_clip += 1
         else:
@@ -233,31 +248,30 @@ def _rint(x):
 
 
 @njit(cache=True, error_model="numpy")
-def _setup_one(p, i0, i1, i2, e, width, height, cull, ortho, snap, offs, edges, bbox, zplane,
-               estat):
-    # rows i0, i1, i2 of p are the clip coordinates of this (sub)triangle (scalars only: no
-    # allocation per triangle); snap: 1 (8 sub-pixel bits) or 16 (4 bits, accuracy ladder)
-    w0 = np.float64(p[i0, 3])
-    w1 = np.float64(p[i1, 3])
-    w2 = np.float64(p[i2, 3])
+def _setup_one(p, e, width, height, cull, ortho, snap, offs, edges, bbox, zplane, estat):
+    # p: (3, 4) float64 clip coordinates of a clipped sub-triangle; snap: 1 (8 sub-pixel bits)
+    # or 16 (4 bits, accuracy ladder)
+    w0 = p[0, 3]
+    w1 = p[1, 3]
+    w2 = p[2, 3]
     if not (w0 > 0.0 and w1 > 0.0 and w2 > 0.0):
         # only (0,0,0,0) survives near+far clipping with w <= 0: a degenerate point
         estat[e] = E_ZERO_AREA
         return
-    X0 = _snap(np.float64(p[i0, 0]), w0, width, snap)
-    X1 = _snap(np.float64(p[i1, 0]), w1, width, snap)
-    X2 = _snap(np.float64(p[i2, 0]), w2, width, snap)
-    Y0 = _snap(np.float64(p[i0, 1]), w0, -height, snap)
-    Y1 = _snap(np.float64(p[i1, 1]), w1, -height, snap)
-    Y2 = _snap(np.float64(p[i2, 1]), w2, -height, snap)
     if ortho:
-        K0 = np.float64(p[i0, 2]) / w0
-        K1 = np.float64(p[i1, 2]) / w1
-        K2 = np.float64(p[i2, 2]) / w2
+        K0, K1, K2 = p[0, 2] / w0, p[1, 2] / w1, p[2, 2] / w2
     else:
-        K0 = -1.0 / w0
-        K1 = -1.0 / w1
-        K2 = -1.0 / w2
+        K0, K1, K2 = -1.0 / w0, -1.0 / w1, -1.0 / w2
+    _setup_snapped(_snap(p[0, 0], w0, width, snap), _snap(p[0, 1], w0, -height, snap), K0,
+                   _snap(p[1, 0], w1, width, snap), _snap(p[1, 1], w1, -height, snap), K1,
+                   _snap(p[2, 0], w2, width, snap), _snap(p[2, 1], w2, -height, snap), K2,
+                   e, width, height, cull, offs, edges, bbox, zplane, estat)
+
+
+@njit(cache=True, error_model="numpy")
+def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, offs, edges, bbox,
+                   zplane, estat):
+    # snapped window positions (1/256 px) and depth keys of the three vertices
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if _culled(area, cull, e, estat):
         return
@@ -312,8 +326,9 @@ def _edge(edges, e, k, aX, aY, bX, bY):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cull, ortho,
-                    snap, offs, orig, edges, bbox, zplane, estat, fverts):
+                    snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK):
     """Fill entry arrays (orig index, edges (E,9) int64, bbox (E,4) int32, zplane (E,5), estat).
+    Unclipped triangles use the per-vertex snapped positions of project_vertices (vX, vY, vK).
 
     `sub` is None when no triangle needed clipping (the clipping branch is then compiled out);
     `fverts` is None except for the float32 coverage variant (accuracy ladder).
@@ -330,8 +345,17 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
         if s == ST_INSIDE:
             orig[e] = f
             if fverts is None:
-                _setup_one(clip, faces[f, 0], faces[f, 1], faces[f, 2], e, width, height, cull,
-                           ortho, snap, offs, edges, bbox, zplane, estat)
+                i0 = faces[f, 0]
+                i1 = faces[f, 1]
+                i2 = faces[f, 2]
+                K0 = vK[i0]
+                K1 = vK[i1]
+                K2 = vK[i2]
+                if not (K0 == K0 and K1 == K1 and K2 == K2):
+                    estat[e] = E_ZERO_AREA        # a vertex with w <= 0: a degenerate point
+                else:
+                    _setup_snapped(vX[i0], vY[i0], K0, vX[i1], vY[i1], K1, vX[i2], vY[i2], K2,
+                                   e, width, height, cull, offs, edges, bbox, zplane, estat)
             else:
                 v = np.empty((3, 4))
                 for k in range(3):
@@ -344,8 +368,8 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
                 for t in range(nsub[j]):
                     orig[e + t] = f
                     if fverts is None:
-                        _setup_one(sub[j, t], 0, 1, 2, e + t, width, height, cull, ortho, snap,
-                                   offs, edges, bbox, zplane, estat)
+                        _setup_one(sub[j, t], e + t, width, height, cull, ortho, snap, offs,
+                                   edges, bbox, zplane, estat)
                     else:
                         _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
                                      estat, fverts)
