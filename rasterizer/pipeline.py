@@ -3,6 +3,7 @@
 `visibility()` is the fast path the renderer uses; `rasterizer.reference.visibility` is the slow
 NumPy oracle with the same signature and result.
 """
+import math
 import time
 
 import numpy as np
@@ -50,7 +51,7 @@ class VisibilityBuffers:
     def entries(self, name, shape, dtype):
         """A reusable (capacity-grown) array for per-triangle setup data: fresh 100 MB arrays
         every frame cost more in page faults than the setup kernel itself on 1M triangles."""
-        n = int(np.prod(shape))
+        n = math.prod(shape)
         buf = self._entries.get(name)
         if buf is None or buf.size < n or buf.dtype != dtype:
             buf = np.empty(max(n, 1), dtype)

@@ -538,22 +538,39 @@ class Renderer:
 
     def _surface_detail(self, plan, sub, pos, nrm, uv, tan, uvl, duv):
         """Normal map and/or bump perturb the interpolated normals in place (before shading)."""
+        n = sub.shape[0]
         if plan.normal_map is not None:
             t = plan.normal_map
             nm = plan.mat.normal_map
             obj = nm.space == "object"
+            texel = self._buf("nmap", 3, n)
+            self._sample(t, uv, duv if t.filter == shade.FILTER_TRILINEAR else None, t.filter,
+                         texel)
             call("shade.apply_normal_map", shade.apply_normal_map, sub, self._vis_buffers.tri_id,
-                 nrm, tan if not obj else self._buf("dummy4", 4, 0), uv,
-                 duv if t.filter == shade.FILTER_TRILINEAR else None, t.data, t.lut, t.levels,
-                 t.filter,
-                 t.wrap, F32(nm.strength), bool(nm.flip_green), plan.per_pixel,
-                 self.obj_nmat if obj else None, self.tri_obj)
+                 nrm, tan if not obj else self._buf("dummy4", 4, 0), texel, F32(nm.strength),
+                 bool(nm.flip_green), plan.per_pixel, self.obj_nmat if obj else None,
+                 self.tri_obj)
         if plan.bump is not None:
             t, c1, c2, scaled, disp, mid = plan.bump
-            call("shade.apply_bump", shade.apply_bump, sub, nrm, tan, uv, uvl if scaled else None,
-                 t.data, t.levels, t.wrap, c1, c2, plan.per_pixel,
+            # h at (u, v), (u + 1/w, v), (u, v + 1/h): three vectorized bilinear passes
+            shifted = self._buf("uvshift", 2, n)
+            h = [self._buf(f"bump{i}", 3, n) for i in range(3)]
+            self._sample(t, uv, None, shade.FILTER_BILINEAR, h[0])
+            np.copyto(shifted, uv)
+            shifted[0] += F32(1) / F32(t.levels[0, 1])
+            self._sample(t, shifted, None, shade.FILTER_BILINEAR, h[1])
+            np.copyto(shifted, uv)
+            shifted[1] += F32(1) / F32(t.levels[0, 2])
+            self._sample(t, shifted, None, shade.FILTER_BILINEAR, h[2])
+            call("shade.apply_bump", shade.apply_bump, sub, nrm, tan, h[0], h[1], h[2],
+                 uvl if scaled else None, c1, c2, plan.per_pixel,
                  pos if (disp is not None and "position" in plan.eff.attributes) else None,
                  F32(disp if disp is not None else 0.0), F32(mid))
+
+    def _sample(self, tex, uv, duv, filt, out):
+        """tex sampled at uv (2, n) -> out (3, n) (shade.sample_batch; duv only for trilinear)."""
+        call("shade.sample_batch", shade.sample_batch, tex.data, tex.levels, uv,
+             duv if duv is not None else self._buf("dummy4", 4, 0), filt, tex.wrap, out, tex.lut)
 
     def _shade(self, plan, sub, pos, nrm, uv, col, duv, eye, vis):
         eff = plan.eff
@@ -570,10 +587,8 @@ class Renderer:
             # texture lookups as their own flat pass into a per-sample kd buffer
             n = sub.shape[0]
             texel = self._buf("kd", 3, n)
-            call("shade.sample_batch", shade.sample_batch, tex.data, tex.levels, uv,
-                 duv if eff.mipmaps and tex.filter == shade.FILTER_TRILINEAR
-                 else self._buf("dummy4", 4, 0),
-                 tex.filter, tex.wrap, texel, tex.lut)
+            self._sample(tex, uv, duv if eff.mipmaps and tex.filter == shade.FILTER_TRILINEAR
+                         else None, tex.filter, texel)
             if kd is not None:
                 texel *= kd                       # vertex colour times texel
             elif not (plan.base == 1).all():

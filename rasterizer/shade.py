@@ -52,94 +52,12 @@ def _reduce(u, wrap):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _texel(data, lut, levels, l, x, y, c):
-    off = levels[l, 0]
-    w = levels[l, 1]
-    ch = levels[l, 3]
-    cc = min(c, ch - 1)
-    return _fetch(data, lut, off + (y * w + x) * ch + cc, cc)
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _fetch(data, lut, i, c):
     # float32 texels, or 8-bit texels decoded through their exact per-channel table (lut[c, k]):
     # the same values as the float image, a quarter of the memory traffic
     if lut is None:
         return data[i]
     return lut[c, data[i]]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _lerp4(data, lut, c, i00, i10, i01, i11, fx, fy):
-    t00 = _fetch(data, lut, i00, c)
-    t10 = _fetch(data, lut, i10, c)
-    t01 = _fetch(data, lut, i01, c)
-    t11 = _fetch(data, lut, i11, c)
-    top = t00 + (t10 - t00) * fx
-    bot = t01 + (t11 - t01) * fx
-    return top + (bot - top) * fy
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _bilinear(data, lut, levels, l, u, v, wrap):
-    # texel centres at i + 0.5; rows g counted from the bottom (v = 0), array row = h - 1 - g
-    off = levels[l, 0]
-    w = levels[l, 1]
-    h = levels[l, 2]
-    ch = levels[l, 3]
-    x = u * F(w) - F(0.5)
-    y = v * F(h) - F(0.5)
-    xf = F(np.floor(x))
-    yf = F(np.floor(y))
-    fx = x - xf
-    fy = y - yf
-    x0 = _wrap_index(np.int64(xf), w, wrap)
-    x1 = _wrap_index(np.int64(xf) + 1, w, wrap)
-    y0 = h - 1 - _wrap_index(np.int64(yf), h, wrap)
-    y1 = h - 1 - _wrap_index(np.int64(yf) + 1, h, wrap)
-    # element index of channel 0 of the four taps; single-channel textures replicate to RGB
-    i00 = off + (y0 * w + x0) * ch
-    i10 = off + (y0 * w + x1) * ch
-    i01 = off + (y1 * w + x0) * ch
-    i11 = off + (y1 * w + x1) * ch
-    # channel numbers as np.int64: bare literals would compile one variant per value
-    r = _lerp4(data, lut, np.int64(0), i00, i10, i01, i11, fx, fy)
-    if ch == 1:
-        return r, r, r
-    return (r, _lerp4(data, lut, np.int64(1), i00 + 1, i10 + 1, i01 + 1, i11 + 1, fx, fy),
-            _lerp4(data, lut, np.int64(2), i00 + 2, i10 + 2, i01 + 2, i11 + 2, fx, fy))
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def sample_texture(data, lut, levels, u, v, lod, filt, wrap):
-    """(r, g, b) at (u, v). lod < 0 means level 0 (no mip selection). lut: None for float32
-    data, else the (C, 256) decode table of 8-bit data (single-level textures only)."""
-    ud = _reduce(u, wrap)
-    vd = _reduce(v, wrap)
-    if filt == FILTER_NEAREST:
-        w = levels[0, 1]
-        h = levels[0, 2]
-        # texel column floor(u*w); row counted from the bottom floor(v*h), stored top-down
-        x = _wrap_index(np.int64(np.floor(ud * w)), w, wrap)
-        y = h - 1 - _wrap_index(np.int64(np.floor(vd * h)), h, wrap)
-        l0 = np.int64(0)
-        return (_texel(data, lut, levels, l0, x, y, l0),
-                _texel(data, lut, levels, l0, x, y, np.int64(1)),
-                _texel(data, lut, levels, l0, x, y, np.int64(2)))
-    u = F(ud)
-    v = F(vd)
-    if filt == FILTER_BILINEAR or lod <= F(0) or levels.shape[0] == 1:
-        return _bilinear(data, lut, levels, np.int64(0), u, v, wrap)
-    lod = min(lod, F(levels.shape[0] - 1))
-    l0 = np.int64(np.floor(lod))
-    t = lod - F(l0)
-    r, g, b = _bilinear(data, lut, levels, l0, u, v, wrap)
-    if t > F(0) and l0 + 1 < levels.shape[0]:
-        r1, g1, b1 = _bilinear(data, lut, levels, l0 + 1, u, v, wrap)
-        r += (r1 - r) * t
-        g += (g1 - g) * t
-        b += (b1 - b) * t
-    return r, g, b
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -164,9 +82,13 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
     mip level, or None / an empty (4, 0) array for level 0 (the renderer passes the empty array,
     so one compiled variant serves mipmapped and plain textures).
 
-    Same result as sample_texture per sample, computed in blocks: tap indices and weights of a
-    block first, then one gather + lerp loop per channel (and per mip level for trilinear);
-    every loop is branch-free so LLVM vectorizes it (~1.7x faster than sample by sample)."""
+    Nearest: texel column floor(u*w) and row floor(v*h) from the bottom. Bilinear: texel
+    centres at (i + 0.5) / w, four taps. Trilinear: bilinear in mip levels floor(lod) and the
+    next, blended by the fraction (lod < 0 or a single level: level 0). The same results as
+    the NumPy reference sampler (textures.sample_reference, tested), computed in blocks: tap
+    indices and weights of a block first, then one gather + lerp loop per channel (and per mip
+    level for trilinear); every loop is branch-free so LLVM vectorizes it (~1.7x faster than
+    sample by sample). Single-channel textures replicate to RGB."""
     n = uv.shape[1]
     nlev = levels.shape[0]
     tri = filt == FILTER_TRILINEAR and nlev > 1
@@ -196,7 +118,7 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
                 ud = _reduce(uv[0, k], wrap)
                 vd = _reduce(uv[1, k], wrap)
                 if filt == FILTER_NEAREST:
-                    # texel column floor(u*w) (float64, as sample_texture); fx = fy = 0
+                    # texel column floor(u*w) in float64 (as the reference sampler); fx = fy = 0
                     x0 = _wrap_index(np.int64(np.floor(ud * w)), w, wrap)
                     y0 = h - 1 - _wrap_index(np.int64(np.floor(vd * h)), h, wrap)
                     x1, y1 = x0, y0
@@ -218,17 +140,19 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
                 taps[1, i] = off + (y0 * w + x1) * ch
                 taps[2, i] = off + (y1 * w + x0) * ch
                 taps[3, i] = off + (y1 * w + x1) * ch
-            for cc in range(3):
-                c2 = min(cc, ch - 1)          # single-channel textures replicate to RGB
+            for cc in range(min(ch, 3)):
                 for i in range(m):
-                    t00 = _fetch(data, lut, taps[0, i] + c2, c2)
-                    t10 = _fetch(data, lut, taps[1, i] + c2, c2)
-                    t01 = _fetch(data, lut, taps[2, i] + c2, c2)
-                    t11 = _fetch(data, lut, taps[3, i] + c2, c2)
+                    t00 = _fetch(data, lut, taps[0, i] + cc, cc)
+                    t10 = _fetch(data, lut, taps[1, i] + cc, cc)
+                    t01 = _fetch(data, lut, taps[2, i] + cc, cc)
+                    t11 = _fetch(data, lut, taps[3, i] + cc, cc)
                     top = t00 + (t10 - t00) * wts[0, i]
                     bot = t01 + (t11 - t01) * wts[0, i]
                     wl = wts[2, i] if second == 0 else F(1) - wts[2, i]
                     out[cc, k0 + i] += (top + (bot - top) * wts[1, i]) * wl
+        for cc in range(ch, 3):               # fewer than 3 channels: the last one repeats
+            for i in range(m):
+                out[cc, k0 + i] = out[ch - 1, k0 + i]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -409,16 +333,16 @@ def _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, w):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, lut, levels, filt, wrap, strength,
-                     flip_green, per_pixel, obj_nmat, tri_obj):
+def apply_normal_map(idx, tri_id, nrm, tan, texel, strength, flip_green, per_pixel, obj_nmat,
+                     tri_obj):
     """n' = normalize(TBN . m) with m = 2*rgb - 1 (tangent space), or the object-space normal
     m taken to world space by the object's normal matrix when obj_nmat is given.
+    texel (3, n): the map sampled at each sample (sample_batch, vectorized, in its own pass).
     The map is linear data; strength scales m.xy; flip_green converts the DirectX convention."""
     for k in prange(idx.shape[0]):
-        lod = F(-1)
-        if duv is not None:
-            lod = _lod(duv, k, levels[0, 1], levels[0, 2])
-        r, g, b = sample_texture(data, lut, levels, uv[0, k], uv[1, k], lod, filt, wrap)
+        r = texel[0, k]
+        g = texel[1, k]
+        b = texel[2, k]
         mx = F(2) * r - F(1)
         my = F(2) * g - F(1)
         mz = F(2) * b - F(1)
@@ -451,22 +375,17 @@ def apply_normal_map(idx, tri_id, nrm, tan, uv, duv, data, lut, levels, filt, wr
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def apply_bump(idx, nrm, tan, uv, uvlen, data, levels, wrap, c1, c2, per_pixel, pos, disp, mid):
+def apply_bump(idx, nrm, tan, h0s, hus, hvs, uvlen, c1, c2, per_pixel, pos, disp, mid):
     """Seed section 5: dp/du = c1*[h(u+1/w,v) - h(u,v)], dp/dv = c2*[h(u,v+1/h) - h(u,v)],
-    n' = normalize(TBN . (-dp/du, -dp/dv, 1)). With uvlen (|dP/du|, |dP/dv| per sample) c1, c2 are
-    height_scale * texels and the slope is a true world-space one. With pos given, the shading
-    point also moves by disp * (h - mid) * n (the course's shading-only 'displacement')."""
-    hw = levels[0, 1]
-    hh = levels[0, 2]
-    du = F(1) / F(hw)
-    dv = F(1) / F(hh)
-    bil = np.int64(FILTER_BILINEAR)     # not a Literal[int]: one sample_texture variant
+    n' = normalize(TBN . (-dp/du, -dp/dv, 1)). h0s, hus, hvs: the height map sampled (bilinear,
+    by sample_batch in its own vectorized passes; row 0 used) at (u, v), (u + 1/w, v) and
+    (u, v + 1/h). With uvlen (|dP/du|, |dP/dv| per sample) c1, c2 are height_scale * texels
+    and the slope is a true world-space one. With pos given, the shading point also moves by
+    disp * (h - mid) * n (the course's shading-only 'displacement')."""
     for k in prange(idx.shape[0]):
-        u = uv[0, k]
-        v = uv[1, k]
-        h0, _a, _b = sample_texture(data, None, levels, u, v, F(-1), bil, wrap)
-        hu, _c, _d = sample_texture(data, None, levels, u + du, v, F(-1), bil, wrap)
-        hv, _e, _f = sample_texture(data, None, levels, u, v + dv, F(-1), bil, wrap)
+        h0 = h0s[0, k]
+        hu = hus[0, k]
+        hv = hvs[0, k]
         cu = c1
         cv = c2
         if uvlen is not None:
