@@ -13,6 +13,7 @@ from numba import njit, prange
 
 F = np.float32
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+SAMPLE_BLOCK = 1024
 
 
 @njit(cache=True, error_model="numpy")
@@ -96,52 +97,56 @@ def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, 
     tan (V,4): tangent xyz + handedness (the sign of the provoking vertex is kept); uvlen (V,2):
     |dP/du|, |dP/dv| for physically scaled bump mapping.
     """
-    for k in prange(idx.shape[0]):
-        i = idx[k]
-        f = tri_id[i] - 1
-        i0 = faces[f, 0]
-        i1 = faces[f, 1]
-        i2 = faces[f, 2]
-        b0 = vb0[i]
-        b1 = vb1[i]
-        b2 = F(1) - b0 - b1
-        if affine_w is not None:
-            # screen-space weights are proportional to b_i * w_i
-            a0 = b0 * affine_w[i0]
-            a1 = b1 * affine_w[i1]
-            a2 = b2 * affine_w[i2]
-            s = a0 + a1 + a2
-            if s > F(0) and a0 >= F(0) and a1 >= F(0) and a2 >= F(0):
-                b0 = a0 / s
-                b1 = a1 / s
-                b2 = a2 / s
-        if pos is not None:
-            for c in range(3):
-                out_pos[c, k] = b0 * pos[i0, c] + b1 * pos[i1, c] + b2 * pos[i2, c]
-        if nrm is not None:
-            nx = b0 * nrm[i0, 0] + b1 * nrm[i1, 0] + b2 * nrm[i2, 0]
-            ny = b0 * nrm[i0, 1] + b1 * nrm[i1, 1] + b2 * nrm[i2, 1]
-            nz = b0 * nrm[i0, 2] + b1 * nrm[i1, 2] + b2 * nrm[i2, 2]
-            if nx * nx + ny * ny + nz * nz < F(1e-12):
-                nx = face_nrm[f, 0]
-                ny = face_nrm[f, 1]
-                nz = face_nrm[f, 2]
-            out_nrm[0, k] = nx
-            out_nrm[1, k] = ny
-            out_nrm[2, k] = nz
-        if uv is not None:
-            for c in range(2):
-                out_uv[c, k] = b0 * uv[i0, c] + b1 * uv[i1, c] + b2 * uv[i2, c]
-        if col is not None:
-            for c in range(3):
-                out_col[c, k] = b0 * col[i0, c] + b1 * col[i1, c] + b2 * col[i2, c]
-        if tan is not None:
-            for c in range(3):
-                out_tan[c, k] = b0 * tan[i0, c] + b1 * tan[i1, c] + b2 * tan[i2, c]
-            out_tan[3, k] = F(1) if tan[i0, 3] >= F(0) else F(-1)
-        if uvlen is not None:
-            for c in range(2):
-                out_uvlen[c, k] = b0 * uvlen[i0, c] + b1 * uvlen[i1, c] + b2 * uvlen[i2, c]
+    n = idx.shape[0]
+    # fixed blocks of samples, not prange's per-thread chunks: a vectorized fastmath loop may
+    # round its vector body and scalar remainder differently, which must not depend on threads
+    for blk in prange((n + SAMPLE_BLOCK - 1) // SAMPLE_BLOCK):
+        for k in range(blk * SAMPLE_BLOCK, min(n, (blk + 1) * SAMPLE_BLOCK)):
+            i = idx[k]
+            f = tri_id[i] - 1
+            i0 = faces[f, 0]
+            i1 = faces[f, 1]
+            i2 = faces[f, 2]
+            b0 = vb0[i]
+            b1 = vb1[i]
+            b2 = F(1) - b0 - b1
+            if affine_w is not None:
+                # screen-space weights are proportional to b_i * w_i
+                a0 = b0 * affine_w[i0]
+                a1 = b1 * affine_w[i1]
+                a2 = b2 * affine_w[i2]
+                s = a0 + a1 + a2
+                if s > F(0) and a0 >= F(0) and a1 >= F(0) and a2 >= F(0):
+                    b0 = a0 / s
+                    b1 = a1 / s
+                    b2 = a2 / s
+            if pos is not None:
+                for c in range(3):
+                    out_pos[c, k] = b0 * pos[i0, c] + b1 * pos[i1, c] + b2 * pos[i2, c]
+            if nrm is not None:
+                nx = b0 * nrm[i0, 0] + b1 * nrm[i1, 0] + b2 * nrm[i2, 0]
+                ny = b0 * nrm[i0, 1] + b1 * nrm[i1, 1] + b2 * nrm[i2, 1]
+                nz = b0 * nrm[i0, 2] + b1 * nrm[i1, 2] + b2 * nrm[i2, 2]
+                if nx * nx + ny * ny + nz * nz < F(1e-12):
+                    nx = face_nrm[f, 0]
+                    ny = face_nrm[f, 1]
+                    nz = face_nrm[f, 2]
+                out_nrm[0, k] = nx
+                out_nrm[1, k] = ny
+                out_nrm[2, k] = nz
+            if uv is not None:
+                for c in range(2):
+                    out_uv[c, k] = b0 * uv[i0, c] + b1 * uv[i1, c] + b2 * uv[i2, c]
+            if col is not None:
+                for c in range(3):
+                    out_col[c, k] = b0 * col[i0, c] + b1 * col[i1, c] + b2 * col[i2, c]
+            if tan is not None:
+                for c in range(3):
+                    out_tan[c, k] = b0 * tan[i0, c] + b1 * tan[i1, c] + b2 * tan[i2, c]
+                out_tan[3, k] = F(1) if tan[i0, 3] >= F(0) else F(-1)
+            if uvlen is not None:
+                for c in range(2):
+                    out_uvlen[c, k] = b0 * uvlen[i0, c] + b1 * uvlen[i1, c] + b2 * uvlen[i2, c]
 
 
 @njit(parallel=True, cache=True, error_model="numpy")

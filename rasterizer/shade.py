@@ -73,6 +73,11 @@ def _lod(duv, k, w, h):
     return F(0.5) * F(math.log2(rho2))
 
 
+# Every per-sample loop runs over fixed blocks of SHADE_BLOCK samples (prange over blocks). LLVM
+# vectorizes these loops, and with fastmath the vector body and the scalar remainder may round
+# differently (approximate sqrt/reciprocal in vector code): a loop over prange's per-thread chunk
+# would then give samples near the chunk edges results that depend on the thread count. With
+# block bounds fixed by sample index, every sample takes the same path for any thread count.
 SHADE_BLOCK = 1024
 
 
@@ -161,31 +166,35 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_normal(idx, nrm, color):
     """GAMES101 normal shader: (n + 1) / 2 of the unit world-space normal."""
-    for k in prange(idx.shape[0]):
-        nx = nrm[0, k]
-        ny = nrm[1, k]
-        nz = nrm[2, k]
-        l2 = nx * nx + ny * ny + nz * nz
-        inv = F(1) / F(math.sqrt(l2)) if l2 > F(1e-30) else F(0)
-        i = idx[k] * 3
-        color[i] = (nx * inv + F(1)) * F(0.5)
-        color[i + 1] = (ny * inv + F(1)) * F(0.5)
-        color[i + 2] = (nz * inv + F(1)) * F(0.5)
+    n = idx.shape[0]
+    for blk in prange((n + SHADE_BLOCK - 1) // SHADE_BLOCK):   # fixed blocks: see SHADE_BLOCK
+        for k in range(blk * SHADE_BLOCK, min(n, (blk + 1) * SHADE_BLOCK)):
+            nx = nrm[0, k]
+            ny = nrm[1, k]
+            nz = nrm[2, k]
+            l2 = nx * nx + ny * ny + nz * nz
+            inv = F(1) / F(math.sqrt(l2)) if l2 > F(1e-30) else F(0)
+            i = idx[k] * 3
+            color[i] = (nx * inv + F(1)) * F(0.5)
+            color[i + 1] = (ny * inv + F(1)) * F(0.5)
+            color[i + 2] = (nz * inv + F(1)) * F(0.5)
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_unlit(idx, base, col, color):
     """Flat colour: constant `base`, or per-sample kd `col` (vertex colour and/or texel)."""
-    for k in prange(idx.shape[0]):
-        i = idx[k] * 3
-        if col is not None:
-            color[i] = col[0, k]
-            color[i + 1] = col[1, k]
-            color[i + 2] = col[2, k]
-        else:
-            color[i] = base[0]
-            color[i + 1] = base[1]
-            color[i + 2] = base[2]
+    n = idx.shape[0]
+    for blk in prange((n + SHADE_BLOCK - 1) // SHADE_BLOCK):   # fixed blocks: see SHADE_BLOCK
+        for k in range(blk * SHADE_BLOCK, min(n, (blk + 1) * SHADE_BLOCK)):
+            i = idx[k] * 3
+            if col is not None:
+                color[i] = col[0, k]
+                color[i + 1] = col[1, k]
+                color[i + 2] = col[2, k]
+            else:
+                color[i] = base[0]
+                color[i + 1] = base[1]
+                color[i + 2] = base[2]
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -339,39 +348,41 @@ def apply_normal_map(idx, tri_id, nrm, tan, texel, strength, flip_green, per_pix
     m taken to world space by the object's normal matrix when obj_nmat is given.
     texel (3, n): the map sampled at each sample (sample_batch, vectorized, in its own pass).
     The map is linear data; strength scales m.xy; flip_green converts the DirectX convention."""
-    for k in prange(idx.shape[0]):
-        r = texel[0, k]
-        g = texel[1, k]
-        b = texel[2, k]
-        mx = F(2) * r - F(1)
-        my = F(2) * g - F(1)
-        mz = F(2) * b - F(1)
-        if flip_green:
-            my = -my
-        if obj_nmat is not None:
-            o = tri_obj[tri_id[idx[k]] - 1]
-            ox = obj_nmat[o, 0, 0] * mx + obj_nmat[o, 0, 1] * my + obj_nmat[o, 0, 2] * mz
-            oy = obj_nmat[o, 1, 0] * mx + obj_nmat[o, 1, 1] * my + obj_nmat[o, 1, 2] * mz
-            oz = obj_nmat[o, 2, 0] * mx + obj_nmat[o, 2, 1] * my + obj_nmat[o, 2, 2] * mz
-            o2 = ox * ox + oy * oy + oz * oz
-            if o2 > F(1e-30):
-                oinv = F(1) / F(math.sqrt(o2))
-                nrm[0, k] = ox * oinv
-                nrm[1, k] = oy * oinv
-                nrm[2, k] = oz * oinv
-            continue
-        mx *= strength
-        my *= strength
-        if mx == F(0) and my == F(0) and mz > F(0):
-            continue          # the identity perturbation leaves the normal bit-exact
-        nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
-                                        tan[2, k], per_pixel)
-        px, py, pz, p2 = _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, tan[3, k])
-        if p2 > F(1e-30):
-            pinv = F(1) / F(math.sqrt(p2))
-            nrm[0, k] = px * pinv
-            nrm[1, k] = py * pinv
-            nrm[2, k] = pz * pinv
+    n = idx.shape[0]
+    for blk in prange((n + SHADE_BLOCK - 1) // SHADE_BLOCK):   # fixed blocks: see SHADE_BLOCK
+        for k in range(blk * SHADE_BLOCK, min(n, (blk + 1) * SHADE_BLOCK)):
+            r = texel[0, k]
+            g = texel[1, k]
+            b = texel[2, k]
+            mx = F(2) * r - F(1)
+            my = F(2) * g - F(1)
+            mz = F(2) * b - F(1)
+            if flip_green:
+                my = -my
+            if obj_nmat is not None:
+                o = tri_obj[tri_id[idx[k]] - 1]
+                ox = obj_nmat[o, 0, 0] * mx + obj_nmat[o, 0, 1] * my + obj_nmat[o, 0, 2] * mz
+                oy = obj_nmat[o, 1, 0] * mx + obj_nmat[o, 1, 1] * my + obj_nmat[o, 1, 2] * mz
+                oz = obj_nmat[o, 2, 0] * mx + obj_nmat[o, 2, 1] * my + obj_nmat[o, 2, 2] * mz
+                o2 = ox * ox + oy * oy + oz * oz
+                if o2 > F(1e-30):
+                    oinv = F(1) / F(math.sqrt(o2))
+                    nrm[0, k] = ox * oinv
+                    nrm[1, k] = oy * oinv
+                    nrm[2, k] = oz * oinv
+                continue
+            mx *= strength
+            my *= strength
+            if mx == F(0) and my == F(0) and mz > F(0):
+                continue          # the identity perturbation leaves the normal bit-exact
+            nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
+                                            tan[2, k], per_pixel)
+            px, py, pz, p2 = _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, tan[3, k])
+            if p2 > F(1e-30):
+                pinv = F(1) / F(math.sqrt(p2))
+                nrm[0, k] = px * pinv
+                nrm[1, k] = py * pinv
+                nrm[2, k] = pz * pinv
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -382,30 +393,32 @@ def apply_bump(idx, nrm, tan, h0s, hus, hvs, uvlen, c1, c2, per_pixel, pos, disp
     (u, v + 1/h). With uvlen (|dP/du|, |dP/dv| per sample) c1, c2 are height_scale * texels
     and the slope is a true world-space one. With pos given, the shading point also moves by
     disp * (h - mid) * n (the course's shading-only 'displacement')."""
-    for k in prange(idx.shape[0]):
-        h0 = h0s[0, k]
-        hu = hus[0, k]
-        hv = hvs[0, k]
-        cu = c1
-        cv = c2
-        if uvlen is not None:
-            lu = uvlen[0, k]
-            lv = uvlen[1, k]
-            cu = c1 / lu if lu > F(1e-30) else F(0)
-            cv = c2 / lv if lv > F(1e-30) else F(0)
-        dpdu = cu * (hu - h0)
-        dpdv = cv * (hv - h0)
-        nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
-                                        tan[2, k], per_pixel)
-        if pos is not None:
-            dh = disp * (h0 - mid)
-            pos[0, k] += dh * nx
-            pos[1, k] += dh * ny
-            pos[2, k] += dh * nz
-        if dpdu == F(0) and dpdv == F(0):
-            continue          # flat height: the normal stays bit-exact
-        px, py, pz, p2 = _tbn(-dpdu, -dpdv, F(1), nx, ny, nz, tx, ty, tz, tan[3, k])
-        pinv = F(1) / F(math.sqrt(p2)) if p2 > F(1e-30) else F(0)
-        nrm[0, k] = px * pinv
-        nrm[1, k] = py * pinv
-        nrm[2, k] = pz * pinv
+    n = idx.shape[0]
+    for blk in prange((n + SHADE_BLOCK - 1) // SHADE_BLOCK):   # fixed blocks: see SHADE_BLOCK
+        for k in range(blk * SHADE_BLOCK, min(n, (blk + 1) * SHADE_BLOCK)):
+            h0 = h0s[0, k]
+            hu = hus[0, k]
+            hv = hvs[0, k]
+            cu = c1
+            cv = c2
+            if uvlen is not None:
+                lu = uvlen[0, k]
+                lv = uvlen[1, k]
+                cu = c1 / lu if lu > F(1e-30) else F(0)
+                cv = c2 / lv if lv > F(1e-30) else F(0)
+            dpdu = cu * (hu - h0)
+            dpdv = cv * (hv - h0)
+            nx, ny, nz, tx, ty, tz = _frame(nrm[0, k], nrm[1, k], nrm[2, k], tan[0, k], tan[1, k],
+                                            tan[2, k], per_pixel)
+            if pos is not None:
+                dh = disp * (h0 - mid)
+                pos[0, k] += dh * nx
+                pos[1, k] += dh * ny
+                pos[2, k] += dh * nz
+            if dpdu == F(0) and dpdv == F(0):
+                continue          # flat height: the normal stays bit-exact
+            px, py, pz, p2 = _tbn(-dpdu, -dpdv, F(1), nx, ny, nz, tx, ty, tz, tan[3, k])
+            pinv = F(1) / F(math.sqrt(p2)) if p2 > F(1e-30) else F(0)
+            nrm[0, k] = px * pinv
+            nrm[1, k] = py * pinv
+            nrm[2, k] = pz * pinv
