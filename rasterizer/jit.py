@@ -3,9 +3,10 @@
 Before a kernel runs with argument types it has not seen in this process, the variant is compiled
 (or loaded from the on-disk cache) explicitly so that its cost is measured apart from frame time.
 """
+import os
 import time
 
-from . import _env  # noqa: F401
+from . import _env
 
 import numba
 import numpy as np
@@ -64,6 +65,40 @@ def _wait_for_helpers(name):
         _jit_total[0] += dt
 
 
+try:
+    import fcntl
+except ImportError:         # not POSIX: no inter-process lock
+    fcntl = None
+
+
+class _CompileLock:
+    """Exclusive inter-process lock per kernel name in the cache folder, held while a variant is
+    compiled (or loaded). numba's cache index is not safe against two processes saving different
+    variants of one function at the same time (both pick the same data file name, so one index
+    entry can end up pointing at the other's code); with the lock the second process waits and
+    then loads the first one's variant from the cache. Kernels of different names share no
+    cached callee with a different signature, so they need not wait for each other (the
+    cold-start helper process relies on that)."""
+
+    def __init__(self, name):
+        self.fd = None
+        if fcntl is None or not _env.CACHE_DIR:
+            return
+        try:
+            self.fd = os.open(os.path.join(_env.CACHE_DIR, f".compile-{name}.lock"),
+                              os.O_CREAT | os.O_RDWR, 0o644)
+            fcntl.flock(self.fd, fcntl.LOCK_EX)
+        except OSError:
+            self.close()
+
+    def close(self):
+        if self.fd is not None:
+            try:
+                os.close(self.fd)       # closing releases the flock
+            finally:
+                self.fd = None
+
+
 def call(name, dispatcher, *args):
     ck = (name, _cheap_key(args))
     hit = _keys.get(ck)
@@ -76,7 +111,11 @@ def call(name, dispatcher, *args):
             _wait_for_helpers(name)
         hits = sum(dispatcher.stats.cache_hits.values())
         t0 = time.perf_counter()
-        dispatcher.compile(sig)
+        lock = _CompileLock(name)
+        try:
+            dispatcher.compile(sig)
+        finally:
+            lock.close()
         dt = time.perf_counter() - t0
         source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
         _seen[key] = {"seconds": dt, "source": source}

@@ -112,3 +112,52 @@ def test_cold_cache_render_with_the_helper_process(tmp_path):
     want = tmp_path / "want.png"
     output.write_image(want, rasterizer.render(sc).color, sc.render.color_space, sc.render.exposure)
     assert out.read_bytes() == want.read_bytes()
+
+
+_LOCKER = r"""
+import sys, time
+from rasterizer import jit
+print("ready", flush=True)
+t0 = time.perf_counter()
+lock = jit._CompileLock(sys.argv[1])
+print(f"{time.perf_counter() - t0:.3f}", lock.fd is not None, flush=True)
+lock.close()
+"""
+
+
+@pytest.mark.skipif(jit.fcntl is None, reason="inter-process compile lock needs fcntl (POSIX)")
+def test_compile_lock_excludes_other_processes_per_kernel(tmp_path):
+    """Two processes never compile (and save) variants of one kernel at the same time: numba's
+    cache index could otherwise map one variant's key to the other's code. Other kernels'
+    locks are independent, so the cold-start helper never waits for the main process."""
+    import time
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["RASTER_CACHE_DIR"] = str(tmp_path)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    from rasterizer import _env
+    old = _env.CACHE_DIR
+    _env.CACHE_DIR = str(tmp_path)
+
+    def locker(name):
+        p = subprocess.Popen([sys.executable, "-c", _LOCKER, name], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=env)
+        assert p.stdout.readline().strip() == "ready", p.stderr.read()[-1500:]
+        return p
+
+    def waited(p):
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err[-1500:]
+        t, ok = out.split()
+        assert ok == "True"
+        return float(t)
+    try:
+        held = jit._CompileLock("shade.shade_unlit")
+        assert held.fd is not None
+        other = locker("shade.shade_normal")          # a different kernel: no waiting
+        assert waited(other) < 0.5
+        same = locker("shade.shade_unlit")            # the same kernel: waits for the release
+        time.sleep(0.8)
+        held.close()
+        assert waited(same) > 0.5
+    finally:
+        _env.CACHE_DIR = old
