@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit, prange
 
 F = np.float32
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+FASTMATH = {"contract"}      # why not more: see shade.py
 SAMPLE_BLOCK = 1024
 
 
@@ -98,8 +98,7 @@ def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, 
     |dP/du|, |dP/dv| for physically scaled bump mapping.
     """
     n = idx.shape[0]
-    # fixed blocks of samples, not prange's per-thread chunks: a vectorized fastmath loop may
-    # round its vector body and scalar remainder differently, which must not depend on threads
+    # fixed blocks of samples, not prange's per-thread chunks (see shade.SHADE_BLOCK)
     for blk in prange((n + SAMPLE_BLOCK - 1) // SAMPLE_BLOCK):
         for k in range(blk * SAMPLE_BLOCK, min(n, (blk + 1) * SAMPLE_BLOCK)):
             i = idx[k]

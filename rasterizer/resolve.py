@@ -5,14 +5,15 @@ import numpy as np
 from numba import njit, prange
 
 F = np.float32
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+FASTMATH = {"contract"}      # why not more: see shade.py
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _resolve_pixel(samples, spp, inv, p, out, tri_id):
-    r = F(0)
-    g = F(0)
-    b = F(0)
+    # float64 sums: in order (no reassociation), exact to well under a float32 ulp up to 64 spp
+    r = 0.0
+    g = 0.0
+    b = 0.0
     base = p * spp
     for s in range(spp):
         j = base + s
@@ -26,9 +27,9 @@ def _resolve_pixel(samples, spp, inv, p, out, tri_id):
         r += samples[3 * j]
         g += samples[3 * j + 1]
         b += samples[3 * j + 2]
-    out[3 * p] = r * inv
-    out[3 * p + 1] = g * inv
-    out[3 * p + 2] = b * inv
+    out[3 * p] = F(r * inv)
+    out[3 * p + 1] = F(g * inv)
+    out[3 * p + 2] = F(b * inv)
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -37,7 +38,7 @@ def resolve_box(samples, spp, out, tri_id, tile, tiles_x, width, height, covered
     With tri_id (per-pixel shading), a covered sample takes the colour of the first sample of
     its pixel covered by the same triangle (the one that was shaded). Tile by tile: a tile with
     no coverage whose output already holds the resolved background (image_clean) is skipped."""
-    inv = F(1) / F(spp)
+    inv = 1.0 / spp
     for t in prange(covered.shape[0]):
         if covered[t] == 0 and image_clean[t]:
             continue

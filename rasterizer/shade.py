@@ -16,7 +16,13 @@ import numpy as np
 from numba import njit, prange
 
 F = np.float32
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# Only FMA contraction. LLVM vectorizes these loops and picks the vector or the scalar version at
+# run time (alias checks on the buffer addresses); with 'afn'/'arcp' (approximate sqrt and
+# reciprocal) or 'reassoc' the two versions round differently, so colours changed by an ulp with
+# where the buffers happened to lie - not deterministic. 'contract' alone is as fast here (Blinn-
+# Phong 0.30 vs 0.31 ms, texture sampling 0.74 vs 0.77 ms, Spot 700^2, 2 threads) and keeps
+# every NaN/inf check exact.
+FASTMATH = {"contract"}
 
 FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2
 WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
@@ -73,11 +79,9 @@ def _lod(duv, k, w, h):
     return F(0.5) * F(math.log2(rho2))
 
 
-# Every per-sample loop runs over fixed blocks of SHADE_BLOCK samples (prange over blocks). LLVM
-# vectorizes these loops, and with fastmath the vector body and the scalar remainder may round
-# differently (approximate sqrt/reciprocal in vector code): a loop over prange's per-thread chunk
-# would then give samples near the chunk edges results that depend on the thread count. With
-# block bounds fixed by sample index, every sample takes the same path for any thread count.
+# Every per-sample loop runs over fixed blocks of SHADE_BLOCK samples (prange over blocks), so
+# which samples go through a loop's vector body and which through its scalar remainder depends
+# on the sample index only, never on the thread count (belt and braces with FASTMATH above).
 SHADE_BLOCK = 1024
 
 

@@ -145,9 +145,10 @@ def test_compile_lock_excludes_other_processes_per_kernel(tmp_path):
         return p
 
     def waited(p):
-        out, err = p.communicate(timeout=120)
-        assert p.returncode == 0, err[-1500:]
-        t, ok = out.split()
+        line = p.stdout.readline()          # not communicate(): readline() may have buffered it
+        p.wait(timeout=120)
+        assert p.returncode == 0, p.stderr.read()[-1500:]
+        t, ok = line.split()
         assert ok == "True"
         return float(t)
     try:
