@@ -42,6 +42,9 @@ def compact_visible(tri_id, tri_mat, nmat, color, bg, pixel_spp, spp, tile, tile
     for t in prange(ntiles):
         if covered[t] == 0:
             continue
+        if nmat == 1 and pixel_spp == 1:
+            counts[t, 0] = covered[t]         # one material, every covered sample: known
+            continue
         px0 = (t % tiles_x) * tile
         py0 = (t // tiles_x) * tile
         px1 = min(px0 + tile, width)
