@@ -194,9 +194,16 @@ def jit(res):
         if "error" in r:
             rows.append([r["run"], "–", "–", "–", r.get("wall_s", "–"), r["error"]])
             continue
+        note = []
+        if "variants_compiled" in r:
+            note.append(f"{r['variants_compiled']} variants compiled here, "
+                        f"{r['variants_loaded']} loaded")
+        if r.get("helper_process"):
+            note.append(f"shading half compiled by the helper process (waited "
+                        f"{r['helper_wait_s']:.2f} s for it)")
         rows.append([r["run"] + (" (empty RASTER_CACHE_DIR)" if r["run"] == "cold" else " (cache from the cold run)"),
                      f"{r['jit_compile_s']:.2f}", f"{r['jit_cache_load_s']:.2f}",
-                     _ms(r["frame_s"] * 1e3), f"{r['wall_s']:.2f}", ""])
+                     _ms(r["frame_s"] * 1e3), f"{r['wall_s']:.2f}", "; ".join(note)])
     lines.append(_table(["process", "first-frame compile s", "cache load s", "frame ms (excl. JIT)",
                          "process wall s", "note"], rows))
     if j.get("import_rasterizer_s") is not None:

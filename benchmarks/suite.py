@@ -334,7 +334,13 @@ def _jit_process(cmd, env, label):
     except ValueError:
         return {"run": label, "error": "no JSON on stdout", "wall_s": round(wall, 3)}
     st = data.get("stats", {})
+    variants = st.get("jit_variants", [])
+    waits = [v["seconds"] for v in variants if v.get("kernel") == "precompile.helper"]
     return {"run": label, "wall_s": round(wall, 3),
+            "helper_process": bool(waits), "helper_wait_s": round(float(sum(waits)), 3),
+            "variants_compiled": sum(1 for v in variants if v.get("source") == "compiled"
+                                     and v.get("kernel") != "precompile.helper"),
+            "variants_loaded": sum(1 for v in variants if v.get("source") == "cache"),
             "jit_compile_s": round(float(st.get("jit_compile_s", 0.0)), 3),
             "jit_cache_load_s": round(float(st.get("jit_cache_load_s", 0.0)), 3),
             "frame_s": round(float(st.get("timings", {}).get("frame", 0.0)), 4)}
