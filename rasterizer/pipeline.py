@@ -6,6 +6,9 @@ NumPy oracle with the same signature and result.
 import math
 import time
 
+from . import _env  # noqa: F401  (before numba)
+
+import numba
 import numpy as np
 
 from . import binning, raster, setup
@@ -16,9 +19,18 @@ from .samples import sample_offsets
 DEFAULT_TILE = 32
 
 
-def tile_order(ntiles: int) -> np.ndarray:
-    """Even tiles first, then odd: interleaves the static prange halves for load balance."""
-    return np.concatenate([np.arange(0, ntiles, 2), np.arange(1, ntiles, 2)]).astype(np.int64)
+def tile_order(bin_off: np.ndarray, threads: int) -> np.ndarray:
+    """Tile visiting order for raster_tiles' prange, whose static schedule gives each of the
+    `threads` threads one contiguous slice of the order. Tiles are dealt round-robin by estimated
+    cost (bin entries + 8 for the write-out of a non-empty tile), each thread's share kept in
+    tile order for locality: the slices get about equal work (Spot at 1080p: raster 2.46 ->
+    2.35 ms, 2 threads). The order only decides which thread rasterizes a tile - every tile
+    writes only its own pixels - so the image does not depend on it."""
+    work = np.diff(bin_off)
+    cost = work + 8 * (work > 0)
+    ranked = np.argsort(-cost, kind="stable")
+    threads = max(1, int(threads))
+    return np.concatenate([np.sort(ranked[k::threads]) for k in range(threads)]).astype(np.int64)
 
 
 class VisibilityBuffers:
@@ -141,7 +153,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
 
     # --- raster -------------------------------------------------------------------------
     counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
-    call("raster.raster_tiles", raster.raster_tiles, tile_order(tiles_x * tiles_y), bin_off,
+    call("raster.raster_tiles", raster.raster_tiles, tile_order(bin_off, numba.get_num_threads()), bin_off,
          bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
          height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
          buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics),
