@@ -28,9 +28,10 @@ def _signature(args):
 
 
 def _cheap_key(args):
-    # what numba dispatches on, without numba.typeof (~6 us per argument): dtype, rank, layout
-    return tuple((a.dtype.num, a.ndim, a.flags.c_contiguous) if isinstance(a, np.ndarray)
-                 else type(a) for a in args)
+    # what numba dispatches on, without numba.typeof (~6 us per argument): dtype, rank, layout,
+    # read-only flag
+    return tuple((a.dtype.num, a.ndim, a.flags.c_contiguous, a.flags.writeable)
+                 if isinstance(a, np.ndarray) else type(a) for a in args)
 
 
 _keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)

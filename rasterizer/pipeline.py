@@ -76,13 +76,14 @@ COVERAGE = ("fixed8", "fixed4", "float")
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
                tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None,
-               coverage="fixed8", barycentrics=True) -> Visibility:
+               coverage="fixed8", barycentrics=True, threads=None) -> Visibility:
     """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility).
 
     coverage: fixed8 (int64, 8 sub-pixel bits, top-left rule: the exact default), fixed4 (4 bits)
     or float (float32 edge functions without a tie rule) - the latter two only as accuracy knobs.
     barycentrics=False leaves b0/b1 of covered samples unset: the caller fills them for the
     samples it shades (raster.fill_barycentrics; the renderer does so for per-pixel shading).
+    threads: the numba thread count in effect (None: ask numba), for the tile order.
     """
     clip = np.ascontiguousarray(clip, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
@@ -153,11 +154,13 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
 
     # --- raster -------------------------------------------------------------------------
     counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
-    call("raster.raster_tiles", raster.raster_tiles, tile_order(bin_off, numba.get_num_threads()), bin_off,
-         bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
-         height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
-         buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics),
-         offs[0].copy() if spp == 1 and fverts is None else None)
+    n_covered, n_clamped = call(
+        "raster.raster_tiles", raster.raster_tiles,
+        tile_order(bin_off, numba.get_num_threads() if threads is None else threads), bin_off,
+        bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
+        height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
+        buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics),
+        offs[0].copy() if spp == 1 and fverts is None else None)
     t5 = clock()
 
     timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
@@ -175,9 +178,9 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         rasterized=int(es[setup.E_OK]),
         bin_refs=int(bin_items.shape[0]),
         tiles=tiles_x * tiles_y,
-        samples_covered=int(counters[:, 0].sum()),
+        samples_covered=int(n_covered),
         tile_size=tile_size, tiles_x=tiles_x, tiles_y=tiles_y,
-        bary_clamped=int(counters[:, 1].sum()),
+        bary_clamped=int(n_clamped),
     )
     buffers.tile_covered = counters[:, 0]
     shape = (height, width, spp)

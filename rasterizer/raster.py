@@ -109,8 +109,10 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
     leaves the barycentrics of covered samples to fill_barycentrics (per-pixel shading needs
     them for one sample per pixel and triangle only). span: the (2,) sample offset at 1 spp
     with exact coverage (the row-span walk; the general per-sample loop is then compiled out),
-    else None (and the span walk is compiled out)."""
+    else None (and the span walk is compiled out). -> (covered samples, clamped barycentrics)."""
     S = offs.shape[0]
+    total_covered = 0
+    total_clamped = 0
     for it in prange(order.shape[0]):
         t = order[it]
         px0 = (t % tiles_x) * tile
@@ -253,6 +255,9 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
         counters[t, 0] = covered
         counters[t, 1] = clamped
         clean[t] = 1 if covered == 0 else 0
+        total_covered += covered
+        total_clamped += clamped
+    return total_covered, total_clamped
 
 
 @njit(parallel=True, cache=True, error_model="numpy")

@@ -4,6 +4,7 @@ A Renderer prepares the static data of a scene once (world-space vertices, attri
 materials need, texture mip chains) and keeps every frame buffer between frames, so turntables,
 batches and benchmarks pay for allocation and JIT once.
 """
+import pickle
 import time
 
 import numpy as np
@@ -26,15 +27,6 @@ MAX_SAMPLES_TOTAL = 1 << 28      # width * height * spp; ~10 GiB of per-sample b
 
 def _rgb(x):
     return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)), dtype=F32)
-
-
-def _plain_copy(x):
-    """Copy of nested dict/list/tuple data (copy.deepcopy's generality costs ~50 us a frame)."""
-    if isinstance(x, dict):
-        return {k: _plain_copy(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return type(x)(_plain_copy(v) for v in x)
-    return x
 
 
 class _GPUTexture:
@@ -152,6 +144,7 @@ class Renderer:
         self._clip = None
         self._matrices = None          # (camera key, (view, proj, eye)): adaptive tessellation
         self._effects_dict = None      # in _prepare() already asks for the matrices
+        self._bg_key = self._bg = None
         self._image = None
         self._attr = {}
         self._prepare()
@@ -336,15 +329,15 @@ class Renderer:
                               f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
         threads = threads if threads is not None else r.threads
         previous = numba.get_num_threads()
-        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS)
-                              if threads is not None else numba.config.NUMBA_NUM_THREADS)
+        n = (min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None
+             else numba.config.NUMBA_NUM_THREADS)
+        numba.set_num_threads(n)
         try:
-            return self._render(camera)
+            return self._render(camera, n)
         finally:
             numba.set_num_threads(previous)     # a scene's thread count never leaks into the next
 
-    def _render(self, camera):
-        import numba
+    def _render(self, camera, threads):
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
         reset_used()
@@ -361,7 +354,8 @@ class Renderer:
         vis = pipeline.visibility(clip, self.faces, W, H, S, r.cull, cam.type,
                                   tile_size=r.tile_size,
                                   buffers=self._vis_buffers, stats=stats, timings=timings,
-                                  coverage=r.coverage, barycentrics=not per_pixel)
+                                  coverage=r.coverage, barycentrics=not per_pixel,
+                                  threads=threads)
         tri = self._vis_buffers.tri_id
         b0 = self._vis_buffers.b0
         b1 = self._vis_buffers.b1
@@ -397,17 +391,17 @@ class Renderer:
         stats["jit_cache_load_s"] = load
         # variants first needed by this frame: compiled here, loaded from the cache, or (with
         # the cold-start helper process) the time spent waiting for it as "precompile.helper"
-        seen = jit_seen()
+        seen = jit_seen() if new else {}
         stats["jit_variants"] = [{"kernel": k[0], "source": seen[k]["source"],
                                   "seconds": round(seen[k]["seconds"], 4)} for k in new]
         stats["kernels"] = [f"{n}{sig}" for n, sig in used]
-        if self._effects_dict is None:          # static per renderer; copied per frame
-            self._effects_dict = self.effects.as_dict()
-        stats["effects"] = _plain_copy(self._effects_dict)
+        if self._effects_dict is None:          # static per renderer; a fresh copy per frame
+            self._effects_dict = pickle.dumps(self.effects.as_dict(), pickle.HIGHEST_PROTOCOL)
+        stats["effects"] = pickle.loads(self._effects_dict)
         stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
                                            "compact", "interpolate", "shade", "resolve", "aov")
                                if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]
-        stats["threads"] = numba.get_num_threads()
+        stats["threads"] = threads
         stats["timings"] = timings
         return Frame(color=color, aovs=aovs, stats=stats, visibility=vis, camera=cam)
 
@@ -474,7 +468,10 @@ class Renderer:
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
         nmat = max(len(self.plans), 1)
-        bg = _rgb(r.background)
+        key = tuple(np.ravel(r.background).tolist())
+        if self._bg_key != key:
+            self._bg_key, self._bg = key, _rgb(r.background)
+        bg = self._bg
         if (self._color_clean is None or self._color_clean.shape[0] != ntiles
                 or not np.array_equal(bg, self._color_bg)):
             self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown

@@ -17,12 +17,23 @@ _D3D = {
 }
 
 
+_CACHE: dict = {}
+
+
 def sample_offsets(spp: int) -> np.ndarray:
-    """(S, 2) int64 sample offsets in 1/256 px from the pixel corner."""
+    """(S, 2) int64 sample offsets in 1/256 px from the pixel corner. One shared array per count
+    (every frame asks several times; do not modify it). Not flagged read-only: numba compiles a
+    separate variant for read-only arrays."""
+    offs = _CACHE.get(spp)
+    if offs is not None:
+        return offs
     if spp in _D3D:
-        return np.array(_D3D[spp], dtype=np.int64) * 16 + 128
-    if spp == 64:
+        offs = np.array(_D3D[spp], dtype=np.int64) * 16 + 128
+    elif spp == 64:
         k = 16 + 32 * np.arange(8, dtype=np.int64)
         yy, xx = np.meshgrid(k, k, indexing="ij")
-        return np.stack([xx.ravel(), yy.ravel()], axis=1)
-    raise ValueError(f"samples per pixel must be one of {SUPPORTED_SPP}, got {spp}")
+        offs = np.ascontiguousarray(np.stack([xx.ravel(), yy.ravel()], axis=1))
+    else:
+        raise ValueError(f"samples per pixel must be one of {SUPPORTED_SPP}, got {spp}")
+    _CACHE[spp] = offs
+    return offs
