@@ -239,7 +239,7 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                         vis_b0[pix + s] = 0.0
                         vis_b1[pix + s] = 0.0
                         continue
-                    f = orig[bin_items[jb + j]]
+                    f = np.int64(orig[bin_items[jb + j]])
                     covered += 1
                     vis_id[pix + s] = f + 1
                     if with_bary:
