@@ -404,12 +404,16 @@ def warmup(scenes, overrides, assets, as_json):
                 failed.append(label)
                 note(f"failed {label}: {' '.join(str(e).split())}")
             bar.advance(task)
-    new = [k for k in jit.seen() if k not in before]
+    seen = jit.seen()
+    waits = [k for k in seen if k not in before and k[0] == "precompile.helper"]
+    new = [k for k in seen if k not in before and k[0] != "precompile.helper"]
     comp, load_s = jit.jit_times(new)
-    compiled = sum(1 for k in new if jit.seen()[k]["source"] == "compiled")
+    wait_s = sum(seen[k]["seconds"] for k in waits)
+    compiled = sum(1 for k in new if seen[k]["source"] == "compiled")
     info = {"cache_dir": _env.CACHE_DIR, "scenes": done, "skipped": skipped, "failed": failed,
             "variants": len(new), "compiled": compiled, "loaded_from_cache": len(new) - compiled,
-            "compile_s": comp, "cache_load_s": load_s}
+            "compile_s": comp, "cache_load_s": load_s, "helper_process": bool(waits),
+            "helper_wait_s": wait_s}
     if as_json:
         echo_json(info)
     else:
@@ -417,6 +421,8 @@ def warmup(scenes, overrides, assets, as_json):
                    + (f", skipped {len(skipped)}" if skipped else "")
                    + (f", {len(failed)} failed" if failed else ""))
         click.echo(f"kernel variants: {len(new)} ({compiled} compiled in {comp:.2f} s, "
-                   f"{len(new) - compiled} loaded from cache in {load_s:.2f} s)")
+                   f"{len(new) - compiled} loaded from cache in {load_s:.2f} s)"
+                   + (f"; the helper process compiled the shading kernels (waited "
+                      f"{wait_s:.2f} s for it)" if waits else ""))
         click.echo(f"cache dir: {_env.CACHE_DIR}")
     return 1 if failed else 0
