@@ -140,11 +140,10 @@ class Renderer:
         self._color = None
         self._color_clean = None
         self._image_clean = None
-        self._color_bg = None
         self._clip = None
         self._matrices = None          # (camera key, (view, proj, eye)): adaptive tessellation
         self._effects_dict = None      # in _prepare() already asks for the matrices
-        self._bg_key = self._bg = None
+        self._bg_key = self._bg = None    # background the clean colour tiles hold, float32 RGB
         self._image = None
         self._attr = {}
         self._prepare()
@@ -446,7 +445,7 @@ class Renderer:
         # claim every tile holds background, so the dry passes touch no pixel; forgotten below
         self._color_clean = np.ones(ntiles, np.int8)
         self._image_clean = np.ones(ntiles, np.int8)
-        self._color_bg = _rgb(r.background)
+        self._bg_key, self._bg = tuple(np.ravel(r.background).tolist()), _rgb(r.background)
         if with_compaction:
             self._compact(vb.tri_id, tile, tiles_x, ntiles, counters[:, 0], per_pixel)
         clip = np.zeros((self.positions.shape[0], 4), F32)
@@ -469,14 +468,12 @@ class Renderer:
         W, H, S = r.width, r.height, r.samples
         nmat = max(len(self.plans), 1)
         key = tuple(np.ravel(r.background).tolist())
-        if self._bg_key != key:
-            self._bg_key, self._bg = key, _rgb(r.background)
-        bg = self._bg
         if (self._color_clean is None or self._color_clean.shape[0] != ntiles
-                or not np.array_equal(bg, self._color_bg)):
+                or key != self._bg_key):
             self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown
             self._image_clean = np.zeros(ntiles, np.int8)     # resolved image likewise
-            self._color_bg = bg
+            self._bg_key, self._bg = key, _rgb(r.background)
+        bg = self._bg
         return call("interpolate.compact_visible", interpolate.compact_visible, tri,
                     self.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S, tile, tiles_x,
                     W, H, covered, self._color_clean, self._idx)
