@@ -78,8 +78,12 @@ def write_image(path, color, color_space="srgb", exposure=0.0):
         data = np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure)
         _atomic(p, lambda t: np.save(open(t, "wb"), data))
         return p
+    if ext == ".png":       # Pillow directly, no imageio import on the common path
+        data = encode8(color, color_space, exposure)
+        _atomic(p, lambda t: _save_png(t, data))
+        return p
+    import imageio.v3 as iio
     if ext == ".exr":
-        import imageio.v3 as iio
         data = np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure)
         try:
             _atomic(p, lambda t: iio.imwrite(t, data, extension=".exr"))
@@ -90,11 +94,7 @@ def write_image(path, color, color_space="srgb", exposure=0.0):
                               "imageio EXR plugin (e.g. imageio[freeimage]) or use .npy") from None
         return p
     data = encode8(color, color_space, exposure)
-    if ext == ".png":
-        _atomic(p, lambda t: _save_png(t, data))
-    else:
-        import imageio.v3 as iio
-        _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))
+    _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))
     return p
 
 

@@ -4,7 +4,6 @@
 NumPy oracle with the same signature and result.
 """
 import math
-import time
 
 from . import _env  # noqa: F401  (before numba)
 

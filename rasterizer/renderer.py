@@ -5,7 +5,6 @@ materials need, texture mip chains) and keeps every frame buffer between frames,
 batches and benchmarks pay for allocation and JIT once.
 """
 import pickle
-import time
 
 import numpy as np
 
