@@ -10,8 +10,8 @@ from pathlib import Path
 
 import click
 
-AOV_CHOICES = ("depth", "normal", "triangle_id", "uv", "position")
-IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
+from rasterizer.limits import AOV_NAMES as AOV_CHOICES
+from rasterizer.limits import IMAGE_OUTPUTS
 
 
 # ----------------------------------------------------------------------------- errors

@@ -63,6 +63,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .limits import MAX_SAMPLES_TOTAL
+
 __all__ = [
     "KNOBS", "REFERENCE_SETTINGS", "study", "image_metrics", "silhouette_mask", "render_reference",
     "reference_scene", "coverage_area_study", "shared_edge_double_hits", "checker_filter_study",
@@ -89,7 +91,6 @@ HEAT_GAIN = 8.0                 # heat maps show |error| x 8 (so 1/8 saturates)
 DEPTH_JUMP = 0.10               # relative depth step that counts as a silhouette
 REFERENCE_VERSION = 1           # bump when the reference recipe changes (invalidates caches)
 SCHEMA = "raster.accuracy/1"
-MAX_SAMPLES_TOTAL = 1 << 28
 
 REFERENCE_SETTINGS = {
     "samples": 64,

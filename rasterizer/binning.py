@@ -9,16 +9,18 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .limits import BIN_CHUNK, E_OK, MAX_BIN_CHUNKS, SUBPIXEL
+
 
 @njit(cache=True, error_model="numpy")
 def _tile_rejected(edges, e, px0, py0, px1, py1):
-    # px1/py1 exclusive pixel bounds; samples lie in [px0*256, px1*256 - 1]
+    # px1/py1 exclusive pixel bounds; samples lie in [px0*SUBPIXEL, px1*SUBPIXEL - 1]
     for k in range(3):
         A = edges[e, 3 * k]
         B = edges[e, 3 * k + 1]
         C = edges[e, 3 * k + 2]
-        sx = px1 * 256 - 1 if A > 0 else px0 * 256
-        sy = py1 * 256 - 1 if B > 0 else py0 * 256
+        sx = px1 * SUBPIXEL - 1 if A > 0 else px0 * SUBPIXEL
+        sy = py1 * SUBPIXEL - 1 if B > 0 else py0 * SUBPIXEL
         if A * sx + B * sy + C < 0:
             return True
     return False
@@ -31,7 +33,7 @@ def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, item
     while (1 << sh) < tile:
         sh += 1
     for e in range(e0, e1):
-        if estat[e] != 0:
+        if estat[e] != E_OK:
             continue
         tx0 = bbox[e, 0] >> sh
         ty0 = bbox[e, 1] >> sh
@@ -63,7 +65,7 @@ def bin_entries(estat, edges, bbox, tile, tiles_x, tiles_y, width, height):
     submission order and the result is the same for any thread count."""
     ntiles = tiles_x * tiles_y
     ne = estat.shape[0]
-    nch = max(1, min(64, ne // 4096))
+    nch = max(1, min(MAX_BIN_CHUNKS, ne // BIN_CHUNK))
     size = (ne + nch - 1) // nch
     counts = np.zeros((nch, ntiles), np.int64)
     for c in prange(nch):

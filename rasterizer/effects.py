@@ -5,7 +5,7 @@ Every stage and every kernel variant the renderer runs follows from this set; `r
 """
 from dataclasses import asdict, dataclass, field
 
-AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
+from .limits import AOV_NAMES  # noqa: F401
 
 _SHADER_ATTRS = {
     "normal": ("normal",),

@@ -11,9 +11,11 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .limits import SHADE_BLOCK, SUBPIXEL, SUBPIXEL_F
+
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
-SAMPLE_BLOCK = 1024
+SAMPLE_BLOCK = SHADE_BLOCK
 
 
 @njit(cache=True, error_model="numpy")
@@ -166,8 +168,8 @@ def uv_derivatives(idx, tri_id, faces, clip, uv, offs, width, height, out):
         p = i // S
         x = p % width
         y = p // width
-        sx = (x * 256 + offs[s, 0]) / 256.0
-        sy = (y * 256 + offs[s, 1]) / 256.0
+        sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
+        sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
         px = 2.0 * sx / width - 1.0
         py = 1.0 - 2.0 * sy / height
         f = tri_id[i] - 1

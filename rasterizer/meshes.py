@@ -21,7 +21,7 @@ __all__ = [
     "PRIMITIVES", "make_primitive", "load_mesh", "MESH_EXTENSIONS",
 ]
 
-MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+from .limits import MESH_EXTENSIONS  # noqa: E402
 
 
 @dataclass(eq=False)

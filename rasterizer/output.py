@@ -13,7 +13,7 @@ from . import resolve
 from .errors import RenderError
 from .jit import call
 
-WRITABLE = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
+from .limits import IMAGE_OUTPUTS as WRITABLE  # noqa: E402
 
 
 class UnsupportedOutput(RenderError, ValueError):

@@ -13,9 +13,9 @@ import numpy as np
 from . import binning, raster, setup
 from .buffers import ZKEY_EMPTY, Visibility
 from .jit import call, clock
+from .limits import (COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
+                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB, ST_CLIP)
 from .samples import sample_offsets
-
-DEFAULT_TILE = 32
 
 
 def tile_order(bin_off: np.ndarray, threads: int) -> np.ndarray:
@@ -70,7 +70,7 @@ class VisibilityBuffers:
         return buf[:n].reshape(shape)
 
 
-COVERAGE = ("fixed8", "fixed4", "float")
+COVERAGE = COVERAGE_MODES
 
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
@@ -89,7 +89,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
-    cull_code = {"none": 0, "back": 1, "front": 2}[cull]
+    cull_code = CULL_MODES.index(cull)
     ortho = projection == "orthographic"
     stats = {} if stats is None else stats
     timings = {} if timings is None else timings
@@ -98,8 +98,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
 
     # --- clip + setup -------------------------------------------------------------------
     t0 = clock()
-    gx = 2.0 * setup.GUARD_BAND_PX / width
-    gy = 2.0 * setup.GUARD_BAND_PX / height
+    gx = 2.0 * GUARD_BAND_PX / width
+    gy = 2.0 * GUARD_BAND_PX / height
     if buffers is None or buffers.key != (width, height, spp):
         buffers = VisibilityBuffers(width, height, spp)
     status = buffers.entries("status", (nf,), np.int8)
@@ -121,9 +121,9 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     sub = None
     t1 = clock()
     if n_clip:
-        which = np.flatnonzero(status == setup.ST_CLIP).astype(np.int64)
+        which = np.flatnonzero(status == ST_CLIP).astype(np.int64)
         slot[which] = np.arange(n_clip)
-        sub = np.zeros((n_clip, setup.MAX_SUB, 3, 4), np.float64)
+        sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
         call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub, nsub)
     t2 = clock()
     off = buffers.entries("off", (nf + 1,), np.int64)
@@ -170,11 +170,11 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         triangles_clipped=int(n_clip),
         clip_pass_ran=bool(n_clip),
         setup_entries=ne,
-        culled_zero_area=int(es[setup.E_ZERO_AREA]),
-        culled_facing=int(es[setup.E_CULLED]),
-        culled_offscreen=int(es[setup.E_OFFSCREEN]),
-        culled_no_sample=int(es[setup.E_NO_SAMPLE]),
-        rasterized=int(es[setup.E_OK]),
+        culled_zero_area=int(es[E_ZERO_AREA]),
+        culled_facing=int(es[E_CULLED]),
+        culled_offscreen=int(es[E_OFFSCREEN]),
+        culled_no_sample=int(es[E_NO_SAMPLE]),
+        rasterized=int(es[E_OK]),
         bin_refs=int(bin_items.shape[0]),
         tiles=tiles_x * tiles_y,
         samples_covered=int(n_covered),

@@ -13,6 +13,8 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .limits import FILL_BLOCK, SUBPIXEL, SUBPIXEL_F
+
 ZMAX = np.float32(np.finfo(np.float32).max)
 
 
@@ -173,33 +175,33 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                 ox = span[0]
                 oy = span[1]
                 for y in range(y0, y1 + 1):
-                    SY = y * 256 + oy
-                    SX = x0 * 256 + ox
+                    SY = y * SUBPIXEL + oy
+                    SX = x0 * SUBPIXEL + ox
                     r0 = A0 * SX + B0 * SY + C0
                     r1 = A1 * SX + B1 * SY + C1
                     r2 = A2 * SX + B2 * SY + C2
                     lp = (y - py0) * tw - px0
-                    dy = np.float64(SY - Y0) / 256.0
+                    dy = np.float64(SY - Y0) / SUBPIXEL_F
                     entered = False
                     for x in range(x0, x1 + 1):
                         if (r0 | r1 | r2) >= 0:
                             entered = True
-                            dx = np.float64(x * 256 + ox - X0) / 256.0
+                            dx = np.float64(x * SUBPIXEL + ox - X0) / SUBPIXEL_F
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)
                             if z < zt[lp + x]:
                                 zt[lp + x] = z
                                 et[lp + x] = jl
                         elif entered:
                             break
-                        r0 += A0 * 256
-                        r1 += A1 * 256
-                        r2 += A2 * 256
+                        r0 += A0 * SUBPIXEL
+                        r1 += A1 * SUBPIXEL
+                        r2 += A2 * SUBPIXEL
             else:
                 for y in range(y0, y1 + 1):
-                    SYb = y * 256
-                    r0 = A0 * (x0 * 256) + B0 * SYb + C0
-                    r1 = A1 * (x0 * 256) + B1 * SYb + C1
-                    r2 = A2 * (x0 * 256) + B2 * SYb + C2
+                    SYb = y * SUBPIXEL
+                    r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
+                    r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
+                    r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
                     row = ((y - py0) * tw - px0) * S
                     for x in range(x0, x1 + 1):
                         pix = row + x * S
@@ -210,18 +212,18 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                             if fverts is None:
                                 inside = (w0 | w1 | w2) >= 0
                             else:
-                                inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / 256.0),
-                                                       np.float32(y + offs[s, 1] / 256.0))
+                                inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
+                                                       np.float32(y + offs[s, 1] / SUBPIXEL_F))
                             if inside:
-                                dx = np.float64(x * 256 + offs[s, 0] - X0) / 256.0
-                                dy = np.float64(SYb + offs[s, 1] - Y0) / 256.0
+                                dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
+                                dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
                                 z = np.float32(k0 + dzdx * dx + dzdy * dy)
                                 if z < zt[pix + s]:
                                     zt[pix + s] = z
                                     et[pix + s] = jl
-                        r0 += A0 * 256
-                        r1 += A1 * 256
-                        r2 += A2 * 256
+                        r0 += A0 * SUBPIXEL
+                        r1 += A1 * SUBPIXEL
+                        r2 += A2 * SUBPIXEL
         # barycentric planes, computed once per bin entry that won a sample
         pl = np.empty((bin_off[t + 1] - jb, 9))
         have = np.zeros(bin_off[t + 1] - jb, np.bool_)
@@ -246,8 +248,8 @@ def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, fac
                         if not have[j]:
                             _bary_plane(clip, faces, f, width, height, pl, j)
                             have[j] = True
-                        sx = (x * 256 + offs[s, 0]) / 256.0
-                        sy = (y * 256 + offs[s, 1]) / 256.0
+                        sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
+                        sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
                         b0, b1, c = _bary_eval(pl, j, sx, sy)
                         clamped += c
                         vis_b0[pix + s] = np.float32(b0)
@@ -268,13 +270,13 @@ def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis
     pixel is shaded exactly at its centre. -> number of clamped samples."""
     spp = offs.shape[0]
     n = idx.shape[0]
-    nchunks = (n + 4095) // 4096
+    nchunks = (n + FILL_BLOCK - 1) // FILL_BLOCK
     clamped = 0
     for c in prange(nchunks):
         pl = np.empty((1, 9))       # per-chunk scratch: shared scratch would race
         zero = np.int64(0)
         lastf = -1
-        for k in range(c * 4096, min(n, (c + 1) * 4096)):
+        for k in range(c * FILL_BLOCK, min(n, (c + 1) * FILL_BLOCK)):
             i = idx[k]
             p = i // spp
             s = i % spp
@@ -288,8 +290,8 @@ def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis
             if centre:
                 b0, b1, cl = _bary_eval(pl, zero, x + 0.5, y + 0.5)
             if cl:
-                b0, b1, cl = _bary_eval(pl, zero, (x * 256 + offs[s, 0]) / 256.0,
-                                       (y * 256 + offs[s, 1]) / 256.0)
+                b0, b1, cl = _bary_eval(pl, zero, (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F,
+                                       (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F)
                 clamped += cl
             vis_b0[i] = np.float32(b0)
             vis_b1[i] = np.float32(b1)

@@ -22,16 +22,18 @@ from __future__ import annotations
 import numpy as np
 
 from .buffers import Visibility
+from . import limits
 from .samples import sample_offsets
 
 __all__ = ["visibility", "reference_clip", "coverage", "covered_sample_count",
            "clip_polygon", "snap", "GUARD_BAND_PX"]
 
 #: half-width of the guard band in pixels: |x_win - W/2| <= 2^21 after clipping
-GUARD_BAND_PX = 2.0 ** 21
+GUARD_BAND_PX = float(limits.GUARD_BAND_PX)
 _EMPTY_Z = np.finfo(np.float32).max
-_CULL_MODES = ("none", "back", "front")
-_PROJECTIONS = ("perspective", "orthographic")
+_CULL_MODES = limits.CULL_MODES
+_PROJECTIONS = limits.CAMERA_TYPES
+SUBPIXEL = limits.SUBPIXEL     # window coordinates in 1/256 px
 
 
 # --------------------------------------------------------------------------- rule 1: clipping
@@ -109,7 +111,7 @@ def reference_clip(clip, faces, width=None, height=None):
 
 # --------------------------------------------------------------------------- rule 2: snapping
 def snap(verts, width, height):
-    """(n,4) float64 clip verts -> (X, Y) int64 fixed-point window coords (1/256 px).
+    """(n,4) float64 clip verts -> (X, Y) int64 fixed-point window coords (1/SUBPIXEL px).
 
     Returns None when a position is not finite. The spec leaves this undefined; it can only
     happen for a clipped vertex that lands exactly on the clip-space origin (0, 0, 0, 0) -- every
@@ -122,7 +124,7 @@ def snap(verts, width, height):
         yw = (0.5 - y / w * 0.5) * height
     if not (np.isfinite(xw).all() and np.isfinite(yw).all()):
         return None
-    return np.rint(xw * 256).astype(np.int64), np.rint(yw * 256).astype(np.int64)
+    return np.rint(xw * SUBPIXEL).astype(np.int64), np.rint(yw * SUBPIXEL).astype(np.int64)
 
 
 # --------------------------------------------------------------------------- rules 3-5
@@ -150,16 +152,16 @@ def _raster_subtriangles(clip, faces, width, height, spp, cull, projection):
         X, Y, sub = X[order], Y[order], sub[order]
 
         # bounding box in pixels (a superset; the edge functions decide), clamped to the image
-        i0 = max(0, int(X.min()) // 256 - 1)
-        i1 = min(width - 1, int(X.max()) // 256 + 1)
-        j0 = max(0, int(Y.min()) // 256 - 1)
-        j1 = min(height - 1, int(Y.max()) // 256 + 1)
+        i0 = max(0, int(X.min()) // SUBPIXEL - 1)
+        i1 = min(width - 1, int(X.max()) // SUBPIXEL + 1)
+        j0 = max(0, int(Y.min()) // SUBPIXEL - 1)
+        j1 = min(height - 1, int(Y.max()) // SUBPIXEL + 1)
         if i0 > i1 or j0 > j1:
             continue
         ii = np.arange(i0, i1 + 1, dtype=np.int64)
         jj = np.arange(j0, j1 + 1, dtype=np.int64)
-        SX = ii[None, :, None] * 256 + off[None, None, :, 0]          # (1, ni, S)
-        SY = jj[:, None, None] * 256 + off[None, None, :, 1]          # (nj, 1, S)
+        SX = ii[None, :, None] * SUBPIXEL + off[None, None, :, 0]          # (1, ni, S)
+        SY = jj[:, None, None] * SUBPIXEL + off[None, None, :, 1]          # (nj, 1, S)
         SX, SY = np.broadcast_arrays(SX, SY)                          # (nj, ni, S)
 
         # rule 4: edge functions with the top-left bias
@@ -180,12 +182,12 @@ def _raster_subtriangles(clip, faces, width, height, spp, cull, projection):
             kz = -1.0 / sub[:, 3]
         else:
             kz = sub[:, 2] / sub[:, 3]
-        x = X.astype(np.float64) / 256
-        y = Y.astype(np.float64) / 256
+        x = X.astype(np.float64) / SUBPIXEL
+        y = Y.astype(np.float64) / SUBPIXEL
         A = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
         dzdx = ((kz[1] - kz[0]) * (y[2] - y[0]) - (kz[2] - kz[0]) * (y[1] - y[0])) / A
         dzdy = ((kz[2] - kz[0]) * (x[1] - x[0]) - (kz[1] - kz[0]) * (x[2] - x[0])) / A
-        z = (kz[0] + dzdx * (SX / 256 - x[0]) + dzdy * (SY / 256 - y[0])).astype(np.float32)
+        z = (kz[0] + dzdx * (SX / SUBPIXEL - x[0]) + dzdy * (SY / SUBPIXEL - y[0])).astype(np.float32)
         yield orig, (j0, j1 + 1, i0, i1 + 1), covered, z
 
 
@@ -199,10 +201,10 @@ def _barycentrics(clip, faces, tri_id, width, height, spp):
     if jj.size == 0:
         return b0, b1
     off = np.asarray(sample_offsets(spp), dtype=np.int64)
-    SX = ii.astype(np.int64) * 256 + off[ss, 0]
-    SY = jj.astype(np.int64) * 256 + off[ss, 1]
-    px = 2 * (SX / 256) / width - 1
-    py = 1 - 2 * (SY / 256) / height
+    SX = ii.astype(np.int64) * SUBPIXEL + off[ss, 0]
+    SY = jj.astype(np.int64) * SUBPIXEL + off[ss, 1]
+    px = 2 * (SX / SUBPIXEL) / width - 1
+    py = 1 - 2 * (SY / SUBPIXEL) / height
     tri = clip.astype(np.float64)[faces[tri_id[jj, ii, ss] - 1]]      # (n, 3, 4)
     u = tri[:, :, 0] - px[:, None] * tri[:, :, 3]
     v = tri[:, :, 1] - py[:, None] * tri[:, :, 3]

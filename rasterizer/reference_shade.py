@@ -7,6 +7,7 @@ reference of the shading-arithmetic knob) and the tests use it as the oracle of 
 """
 import numpy as np
 
+from .limits import SUBPIXEL
 from .samples import sample_offsets
 from .textures import sample_reference
 
@@ -49,8 +50,8 @@ def shade_samples(r, plan, idx, clip, eye):
     vis = r._vis_buffers
     s = idx % S
     p = idx // S
-    sx = ((p % W) * 256 + offs[s, 0]) / 256.0
-    sy = ((p // W) * 256 + offs[s, 1]) / 256.0
+    sx = ((p % W) * SUBPIXEL + offs[s, 0]) / float(SUBPIXEL)
+    sy = ((p // W) * SUBPIXEL + offs[s, 1]) / float(SUBPIXEL)
     tri = vis.tri_id[idx].astype(np.int64) - 1
     b, c, px, py, uu, vv, ssum = barycentrics(clip, r.faces, tri, sx, sy, W, H)
     if sc.interpolation == "affine":

@@ -17,11 +17,11 @@ from .jit import seen as jit_seen
 from .samples import sample_offsets
 from .textures import build_mips
 
+from .limits import AOV_NAMES, FILTERS, MAX_SAMPLES_TOTAL, WRAPS
+
 F32 = np.float32
-_FILTERS = {"nearest": shade.FILTER_NEAREST, "bilinear": shade.FILTER_BILINEAR,
-            "trilinear": shade.FILTER_TRILINEAR}
-_WRAPS = {"repeat": shade.WRAP_REPEAT, "clamp": shade.WRAP_CLAMP, "mirror": shade.WRAP_MIRROR}
-MAX_SAMPLES_TOTAL = 1 << 28      # width * height * spp; ~10 GiB of per-sample buffers at the limit
+_FILTERS = {name: code for code, name in enumerate(FILTERS)}     # = limits.FILTER_* codes
+_WRAPS = {name: code for code, name in enumerate(WRAPS)}         # = limits.WRAP_* codes
 
 
 def _rgb(x):
@@ -129,8 +129,8 @@ class Renderer:
     def __init__(self, scene, aovs=()):
         self.scene = scene
         for a in aovs:
-            if a not in fx.AOV_NAMES:
-                raise RenderError(f"unknown AOV {a!r}; allowed: {', '.join(fx.AOV_NAMES)}")
+            if a not in AOV_NAMES:
+                raise RenderError(f"unknown AOV {a!r}; allowed: {', '.join(AOV_NAMES)}")
         self.aovs = tuple(aovs)
         if "uv" in self.aovs and not any(o.mesh.uvs is not None for o in scene.objects):
             raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")

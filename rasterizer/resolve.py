@@ -4,6 +4,8 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .limits import ENCODE_BLOCK
+
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
 
@@ -82,7 +84,6 @@ def _srgb8_tables():
 
 SRGB8_SHIFT = 15
 SRGB8_THRESHOLDS, SRGB8_BASE, SRGB8_THR = _srgb8_tables()
-ENCODE_BLOCK = 4096
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")

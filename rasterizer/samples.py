@@ -6,7 +6,9 @@ patterns (defined on a 1/16 px grid), 64 is a regular 8x8 grid.
 """
 import numpy as np
 
-SUPPORTED_SPP = (1, 4, 8, 16, 64)
+from .limits import SAMPLE_COUNTS, SUBPIXEL
+
+SUPPORTED_SPP = SAMPLE_COUNTS
 
 _D3D = {
     1: [(0, 0)],
@@ -28,9 +30,10 @@ def sample_offsets(spp: int) -> np.ndarray:
     if offs is not None:
         return offs
     if spp in _D3D:
-        offs = np.array(_D3D[spp], dtype=np.int64) * 16 + 128
+        # D3D offsets are in 1/16 px from the pixel centre
+        offs = np.array(_D3D[spp], dtype=np.int64) * (SUBPIXEL // 16) + SUBPIXEL // 2
     elif spp == 64:
-        k = 16 + 32 * np.arange(8, dtype=np.int64)
+        k = SUBPIXEL // 16 + (SUBPIXEL // 8) * np.arange(8, dtype=np.int64)
         yy, xx = np.meshgrid(k, k, indexing="ij")
         offs = np.ascontiguousarray(np.stack([xx.ravel(), yy.ravel()], axis=1))
     else:

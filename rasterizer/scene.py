@@ -34,16 +34,9 @@ __all__ = [
 ]
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "data" / "default.yaml"
-SHADERS = ("normal", "color", "depth", "blinn_phong")
-SAMPLE_COUNTS = (1, 4, 8, 16, 64)
-MAX_SAMPLES_TOTAL = 2 ** 28
-MAX_SIZE = 16384
-COVERAGE_MODES = ("fixed8", "fixed4", "float")   # 8 / 4 sub-pixel bits, or float32 edge functions
-TILE_SIZES = (8, 16, 32, 64, 128)
-NORMAL_MAP_SPACES = ("tangent", "object")
-DISPLACEMENT_MODES = ("geometry", "shading")
-TANGENT_FRAMES = ("per_pixel", "per_vertex")
-MAX_SUBDIVISIONS = 7
+from .limits import (COVERAGE_MODES, DISPLACEMENT_MODES, MAX_SAMPLES_TOTAL, MAX_SIZE,  # noqa: E402
+                     MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, SAMPLE_COUNTS, SHADERS, TANGENT_FRAMES,
+                     TILE_SIZES)
 
 
 # ----------------------------------------------------------------------------- dataclasses

@@ -11,18 +11,10 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
-SUBPIXEL_BITS = 8
-SUBPIXEL = 1 << SUBPIXEL_BITS
-GUARD_BAND_PX = 1 << 21           # |x_win - W/2| <= 2^21 px keeps every int64 product < 2^62
-MAX_SUB = 7                        # a triangle clipped by 6 planes is at most a 9-gon -> 7 fan triangles
-
-# status codes per input triangle
-ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
-# status codes per setup entry
-E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN, E_NO_SAMPLE = 0, 1, 2, 3, 4
-
-
-CODE_NONFINITE = 64
+from .limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CULLED,  # noqa: F401
+                     E_NO_SAMPLE, E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB,
+                     ST_CLIP, ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS,
+                     SUBPIXEL_F, SUBPIXEL_MASK)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -167,7 +159,7 @@ def _culled(area, cull, e, estat):
     if area == 0:
         estat[e] = E_ZERO_AREA
         return True
-    if (cull == 1 and area > 0) or (cull == 2 and area < 0):
+    if (cull == CULL_BACK and area > 0) or (cull == CULL_FRONT and area < 0):
         estat[e] = E_CULLED
         return True
     return False
@@ -226,7 +218,7 @@ def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
         fverts[e, 2 * k] = xs[k]
         fverts[e, 2 * k + 1] = ys[k]
     _finish(e, K, np.float64(xs[0]), np.float64(ys[0]), np.float64(xs[1]), np.float64(ys[1]),
-            np.float64(xs[2]), np.float64(ys[2]), 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
+            np.float64(xs[2]), np.float64(ys[2]), SUBPIXEL_F, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,8 +227,8 @@ def _snap(c, w, size, snap):
     win = c / w * 0.5 + 0.5 if size > 0 else 0.5 - c / w * 0.5
     win *= abs(size)
     if snap == 1:
-        return _rint(win * 256.0)
-    return _rint(win * 256.0 / snap) * snap
+        return _rint(win * SUBPIXEL_F)
+    return _rint(win * SUBPIXEL_F / snap) * snap
 
 
 @njit(cache=True, error_model="numpy")
@@ -296,8 +288,8 @@ def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, o
     for s in range(offs.shape[0]):
         ox = offs[s, 0]
         oy = offs[s, 1]
-        if ((fx1 - ox) >> 8) >= ((fx0 - ox + 255) >> 8) and \
-                ((fy1 - oy) >> 8) >= ((fy0 - oy + 255) >> 8):
+        if ((fx1 - ox) >> SUBPIXEL_BITS) >= ((fx0 - ox + SUBPIXEL_MASK) >> SUBPIXEL_BITS) and \
+                ((fy1 - oy) >> SUBPIXEL_BITS) >= ((fy0 - oy + SUBPIXEL_MASK) >> SUBPIXEL_BITS):
             hit = True
             break
     if not hit:
@@ -306,8 +298,8 @@ def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, o
     _edge(edges, e, np.int64(0), X0, Y0, X1, Y1)
     _edge(edges, e, np.int64(1), X1, Y1, X2, Y2)
     _edge(edges, e, np.int64(2), X2, Y2, X0, Y0)
-    _finish(e, (K0, K1, K2), X0 / 256.0, Y0 / 256.0, X1 / 256.0, Y1 / 256.0, X2 / 256.0,
-            Y2 / 256.0, 256.0, xmin, ymin, xmax, ymax, bbox, zplane, estat)
+    _finish(e, (K0, K1, K2), X0 / SUBPIXEL_F, Y0 / SUBPIXEL_F, X1 / SUBPIXEL_F, Y1 / SUBPIXEL_F,
+            X2 / SUBPIXEL_F, Y2 / SUBPIXEL_F, SUBPIXEL_F, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 
 
 @njit(cache=True, error_model="numpy")

@@ -24,8 +24,8 @@ F = np.float32
 # every NaN/inf check exact.
 FASTMATH = {"contract"}
 
-FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2
-WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
+from .limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR,  # noqa: F401,E402
+                     SHADE_BLOCK, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -82,7 +82,6 @@ def _lod(duv, k, w, h):
 # Every per-sample loop runs over fixed blocks of SHADE_BLOCK samples (prange over blocks), so
 # which samples go through a loop's vector body and which through its scalar remainder depends
 # on the sample index only, never on the thread count (belt and braces with FASTMATH above).
-SHADE_BLOCK = 1024
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")

@@ -24,9 +24,7 @@ __all__ = [
     "mip_sizes", "sample_reference", "Texture",
 ]
 
-FILTERS = ("nearest", "bilinear", "trilinear")
-WRAPS = ("repeat", "clamp", "mirror")
-TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
+from .limits import FILTERS, TEXTURE_TYPES, WRAPS  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- transfer functions

@@ -136,7 +136,8 @@ def test_compile_lock_excludes_other_processes_per_kernel(tmp_path):
     env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     from rasterizer import _env
     old = _env.CACHE_DIR
-    _env.CACHE_DIR = str(tmp_path)
+    _env.CACHE_DIR = str(tmp_path / _env.source_hash())   # the folder the lockers will use
+    os.makedirs(_env.CACHE_DIR, exist_ok=True)
 
     def locker(name):
         p = subprocess.Popen([sys.executable, "-c", _LOCKER, name], stdout=subprocess.PIPE,

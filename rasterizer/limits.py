@@ -1,0 +1,63 @@
+"""Every limit, constant and choice list of the renderer, in one place.
+
+Kernels import these names directly: numba freezes module globals into the compiled code, and the
+kernel cache folder is keyed by a hash of the package's sources (rasterizer._env), so a change
+here recompiles every kernel that uses it. Pure Python: no numpy, no numba.
+"""
+
+# --- fixed-point coverage --------------------------------------------------------------------
+SUBPIXEL_BITS = 8                  # window coordinates in 1/256 px (int64), as llvmpipe
+SUBPIXEL = 1 << SUBPIXEL_BITS
+SUBPIXEL_F = float(SUBPIXEL)
+SUBPIXEL_MASK = SUBPIXEL - 1
+GUARD_BAND_PX = 1 << 21            # |x_win - W/2| <= 2^21 px keeps every int64 product < 2^62
+MAX_SUB = 7                        # a triangle clipped by 6 planes is at most a 9-gon -> 7 fans
+
+# --- images and samples ----------------------------------------------------------------------
+SAMPLE_COUNTS = (1, 4, 8, 16, 64)  # D3D patterns for 4/8/16, a regular 8x8 grid for 64
+MAX_SIZE = 16384                   # image width/height and procedural texture size, pixels
+MAX_SAMPLES_TOTAL = 1 << 28        # width * height * spp; ~10 GiB of per-sample buffers
+TILE_SIZES = (8, 16, 32, 64, 128)  # powers of two (binning shifts)
+DEFAULT_TILE = 32
+
+# --- kernel block sizes (fixed by sample index: results never depend on the thread count) -----
+SHADE_BLOCK = 1024                 # samples per shading / interpolation / sampling block
+ENCODE_BLOCK = 4096                # values per 8-bit encode block
+FILL_BLOCK = 4096                  # samples per barycentric fill chunk
+BIN_CHUNK = 4096                   # setup entries per parallel binning chunk (at most 64 chunks)
+MAX_BIN_CHUNKS = 64
+
+# --- geometry --------------------------------------------------------------------------------
+MAX_SUBDIVISIONS = 7               # tessellation levels (displacement, icosphere)
+UP_PARALLEL_EPS = 1e-9             # |f x up| <= eps * |f| * |up|: up is parallel to the view
+
+# --- scene choices (user-facing enumerations) ------------------------------------------------
+SHADERS = ("normal", "color", "depth", "blinn_phong")
+COVERAGE_MODES = ("fixed8", "fixed4", "float")   # 8 / 4 sub-pixel bits, or float32 edges
+CULL_MODES = ("none", "back", "front")
+INTERPOLATIONS = ("perspective", "affine")
+PRECISIONS = ("float32", "float64")
+SHADING_RATES = ("sample", "pixel")
+COLOR_SPACES = ("srgb", "linear")
+CAMERA_TYPES = ("perspective", "orthographic")
+NORMAL_MAP_SPACES = ("tangent", "object")
+DISPLACEMENT_MODES = ("geometry", "shading")
+TANGENT_FRAMES = ("per_pixel", "per_vertex")
+FILTERS = ("nearest", "bilinear", "trilinear")
+WRAPS = ("repeat", "clamp", "mirror")
+TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
+AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
+
+# --- files -----------------------------------------------------------------------------------
+IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
+MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+
+# --- kernel codes shared between stages ------------------------------------------------------
+FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2
+WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
+CULL_NONE, CULL_BACK, CULL_FRONT = 0, 1, 2
+# per input triangle (setup.classify)
+ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
+# per setup entry (setup -> binning -> raster)
+E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN, E_NO_SAMPLE = 0, 1, 2, 3, 4
+CODE_NONFINITE = 64                # vertex outcode bit: a non-finite clip coordinate
