@@ -23,7 +23,7 @@ class Ours:
         self.scene = scene
         self.R = rasterizer.Renderer(scene)
         self.prepare_s = time.perf_counter() - t0
-        self.triangles = int(self.R.faces.shape[0])
+        self.triangles = self.R.prepared.triangle_count
         self.samples = {}          # threads -> {"frame": [...], "encode": [...], ...}
         self.first = None          # the first frame's JIT stats
         self.last_image = None

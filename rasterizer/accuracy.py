@@ -288,24 +288,26 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
         r.precision = wanted
     tid = frame.aovs["triangle_id"].copy()
     depth = frame.aovs["depth"].copy()
+    ps = R.prepared
     view, proj, eye = R.matrices()
     clip = R.clip_coords(proj @ view)
-    tri = R._vis_buffers.tri_id                # the buffer shade_samples reads
+    tri = frame.visibility.tri_id.reshape(-1)
+    zkey = frame.visibility.zkey.reshape(-1)
     covered = np.flatnonzero(tri > 0).astype(np.int64)
-    mat = R.tri_mat[tri[covered] - 1]
+    mat = ps.tri_mat[tri[covered] - 1]
     acc = np.zeros((W * H, 3), np.float64)
     count = np.zeros(W * H, np.float64)
     cam = ref_scene.camera
-    for plan in R.plans:
+    for plan in ps.plans:
         sub = covered[mat == plan.index]
         for k in range(0, sub.shape[0], chunk):
             part = sub[k: k + chunk]
-            if plan.eff.shader == "depth":
-                d = zkey_to_depth(R._vis_buffers.zkey[part], cam)
+            if plan.effects.shader == "depth":
+                d = zkey_to_depth(zkey[part], cam)
                 g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0)
                 rgb = np.repeat(g[:, None], 3, axis=1)
             else:
-                rgb = shade_samples(R, plan, part, clip, eye)
+                rgb = shade_samples(ps, plan, tri, part, clip, eye)
             pix = part // S
             for c in range(3):
                 acc[:, c] += np.bincount(pix, weights=rgb[:, c], minlength=W * H)
@@ -313,7 +315,7 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     bg = np.asarray(r.background, np.float64)
     acc += (S - count)[:, None] * bg[None, :]
     color = (acc / S).reshape(H, W, 3).astype(np.float32)
-    obj = np.where(tid > 0, R.tri_obj[np.maximum(tid, 1) - 1], -1).astype(np.int32)
+    obj = np.where(tid > 0, ps.tri_obj[np.maximum(tid, 1) - 1], -1).astype(np.int32)
     return {"color": color, "triangle_id": tid.astype(np.int32), "object_id": obj,
             "depth": depth.astype(np.float32), "seconds": time.perf_counter() - t0}
 
@@ -443,7 +445,7 @@ def _measure(scene, frames, threads=None) -> dict:
         f = R.render(threads=threads)
         times.append(float(f.stats["timings"]["frame"]) * 1e3)
     return {"times_ms": times, "time_ms": float(np.median(times)), "prepare_ms": prepare * 1e3,
-            "color": f.color.copy(), "triangles": int(R.faces.shape[0]),
+            "color": f.color.copy(), "triangles": R.prepared.triangle_count,
             "threads": f.stats.get("threads")}
 
 
@@ -1162,7 +1164,7 @@ def displaced_sphere_study(levels=TESS_LEVELS, size=128, spp=16, radius=1.0, hei
         img = rr.render().color
         area = float(img[..., 0].astype(np.float64).sum())
         rad = math.sqrt(area / math.pi)
-        out["levels"].append({"level": int(L), "triangles": int(rr.faces.shape[0]),
+        out["levels"].append({"level": int(L), "triangles": rr.prepared.triangle_count,
                               "radius_px": rad, "error_px": rad - analytic,
                               "rel_error": (rad - analytic) / analytic})
     return out

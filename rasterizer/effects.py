@@ -154,14 +154,20 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         lights=n_lights if mat.shader == "blinn_phong" else 0, **extra)
 
 
-def derive(scene, aovs=()) -> EffectSet:
-    n_lights = len(scene.lights.points)
-    mats = []
-    seen = set()
+def unique_materials(scene) -> list:
+    """The scene's distinct materials (by identity) in order of first use by an object. The
+    effect set's materials and the prepared scene's material plans both follow this order."""
+    out, seen = [], set()
     for obj in scene.objects:
         if id(obj.material) not in seen:
             seen.add(id(obj.material))
-            mats.append(material_effects(obj.material, n_lights))
+            out.append(obj.material)
+    return out
+
+
+def derive(scene, aovs=()) -> EffectSet:
+    n_lights = len(scene.lights.points)
+    mats = [material_effects(m, n_lights) for m in unique_materials(scene)]
     return EffectSet(
         projection=scene.camera.type, cull=scene.render.cull, samples=scene.render.samples,
         interpolation=scene.render.interpolation,

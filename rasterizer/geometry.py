@@ -99,6 +99,17 @@ def orthographic(height: float, aspect: float, near: float, far: float) -> np.nd
     return m
 
 
+def camera_matrices(cam, width: int, height: int):
+    """(view, projection, eye) float64 of a scene camera for a width x height image."""
+    aspect = width / height
+    view = look_at(cam.eye, cam.target, cam.up)
+    if cam.type == "orthographic":
+        proj = orthographic(cam.height, aspect, cam.near, cam.far)
+    else:
+        proj = perspective(cam.fov, aspect, cam.near, cam.far)
+    return view, proj, np.asarray(cam.eye, dtype=np.float64)
+
+
 def normal_matrix(model: np.ndarray) -> np.ndarray:
     """Inverse transpose of the upper 3x3 (normals stay perpendicular under non-uniform scale)."""
     return np.linalg.inv(model[:3, :3]).T

@@ -9,7 +9,7 @@ import numpy as np
 
 from .limits import SUBPIXEL
 from .samples import sample_offsets
-from .textures import sample_reference
+from .textures import luminance, sample_reference
 
 
 def _unit(v):
@@ -42,37 +42,39 @@ def barycentrics(clip, faces, tri, sx, sy, width, height):
     return b / b.sum(axis=1, keepdims=True), c, px, py, u, v, s
 
 
-def shade_samples(r, plan, idx, clip, eye):
-    """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan` of Renderer r."""
-    sc = r.scene.render
+def shade_samples(ps, plan, tri_id, idx, clip, eye):
+    """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan`.
+
+    ps: the PreparedScene; tri_id: the frame's flat visibility ids (triangle + 1 per sample,
+    index (y*W + x)*S + s); clip: the frame's clip coordinates; eye: world-space eye."""
+    sc = ps.scene.render
     W, H, S = sc.width, sc.height, sc.samples
     offs = sample_offsets(S)
-    vis = r._vis_buffers
     s = idx % S
     p = idx // S
     sx = ((p % W) * SUBPIXEL + offs[s, 0]) / float(SUBPIXEL)
     sy = ((p // W) * SUBPIXEL + offs[s, 1]) / float(SUBPIXEL)
-    tri = vis.tri_id[idx].astype(np.int64) - 1
-    b, c, px, py, uu, vv, ssum = barycentrics(clip, r.faces, tri, sx, sy, W, H)
+    tri = np.asarray(tri_id).reshape(-1)[idx].astype(np.int64) - 1
+    b, c, px, py, uu, vv, ssum = barycentrics(clip, ps.faces, tri, sx, sy, W, H)
     if sc.interpolation == "affine":
         a = b * c[:, :, 3]
         ok = (a >= 0).all(axis=1) & (a.sum(axis=1) > 0)
         b = np.where(ok[:, None], a / np.where(ok, a.sum(axis=1), 1.0)[:, None], b)
-    fv = r.faces[tri]
+    fv = ps.faces[tri]
 
     def lerp(attr):
         return np.einsum("nk,nkc->nc", b, attr.astype(np.float64)[fv])
 
-    eff = plan.eff
-    mat = plan.mat
+    eff = plan.effects
+    mat = plan.material
     a = eff.attributes
     n = t = None
     if "normal" in a:
-        n = lerp(r.normals)
+        n = lerp(ps.normals)
         zero = (n ** 2).sum(axis=1) < 1e-12
-        n[zero] = r.face_normals[tri[zero]]
-    uv = lerp(r.uvs) if "uv" in a else None
-    pos = lerp(r.positions) if "position" in a else None
+        n[zero] = ps.face_normals[tri[zero]]
+    uv = lerp(ps.uvs) if "uv" in a else None
+    pos = lerp(ps.positions) if "position" in a else None
     duv = None
     if eff.mipmaps:
         # d/dpx of a_i: -w_j v_k + v_j w_k ; d/dpy: -u_j w_k + w_j u_k  (cyclic i, j, k)
@@ -84,7 +86,7 @@ def shade_samples(r, plan, idx, clip, eye):
                        uu[:, 0] * vv[:, 1] - vv[:, 0] * uu[:, 1]], axis=1) / ssum
         dbx = (dax - bb * dax.sum(axis=1, keepdims=True)) / ssum * (2.0 / W)
         dby = (day - bb * day.sum(axis=1, keepdims=True)) / ssum * (-2.0 / H)
-        tuv = r.uvs.astype(np.float64)[fv]
+        tuv = ps.uvs.astype(np.float64)[fv]
         duv = (np.einsum("nk,nkc->nc", dbx, tuv), np.einsum("nk,nkc->nc", dby, tuv))
 
     def lod_of(tex_img):
@@ -99,13 +101,13 @@ def shade_samples(r, plan, idx, clip, eye):
         return np.where(np.isfinite(lod), lod, 0.0)
 
     if "tangent" in a:
-        t4 = lerp(r.tangents)
+        t4 = lerp(ps.tangents)
         t = t4[:, :3]
-        hand = np.where(r.tangents[fv[:, 0], 3] >= 0, 1.0, -1.0)[:, None]
+        hand = np.where(ps.tangents[fv[:, 0], 3] >= 0, 1.0, -1.0)[:, None]
 
     def frame(n):
         nu = _unit(n)
-        tt = t - nu * (nu * t).sum(axis=1, keepdims=True) if plan.per_pixel else t.copy()
+        tt = t - nu * (nu * t).sum(axis=1, keepdims=True) if plan.per_pixel_frame else t.copy()
         bad = (tt ** 2).sum(axis=1) <= 1e-12
         tt[bad] = _duff(nu[bad]) if bad.any() else tt[bad]
         tt = _unit(tt)
@@ -121,7 +123,7 @@ def shade_samples(r, plan, idx, clip, eye):
         if nm.flip_green:
             m[:, 1] = -m[:, 1]
         if nm.space == "object":
-            nmat = r.obj_nmat.astype(np.float64)[r.tri_obj[tri]]
+            nmat = ps.obj_nmat.astype(np.float64)[ps.tri_obj[tri]]
             o = np.einsum("nij,nj->ni", nmat, m)
             ok = (o ** 2).sum(axis=1) > 1e-30
             n[ok] = _unit(o[ok])
@@ -133,10 +135,10 @@ def shade_samples(r, plan, idx, clip, eye):
             ok = ~ident & ((pn ** 2).sum(axis=1) > 1e-30)
             n[ok] = _unit(pn[ok])
     if plan.bump is not None:
-        from .renderer import height_image
-        btex, c1, c2, scaled, disp, mid = plan.bump
+        bp = plan.bump
+        c1, c2, scaled, disp, mid = bp.c_u, bp.c_v, bp.world_scaled, bp.displace, bp.midlevel
         src = getattr(mat, "bump", None) or mat.displacement
-        himg = height_image(src.texture)
+        himg = luminance(src.texture.image())
         hh, hw = himg.shape
         wrap = src.texture.wrap
 
@@ -146,7 +148,7 @@ def shade_samples(r, plan, idx, clip, eye):
         cu = np.full(len(idx), float(c1))
         cv = np.full(len(idx), float(c2))
         if scaled:
-            ul = lerp(r.uvlen)
+            ul = lerp(ps.uvlen)
             cu = np.where(ul[:, 0] > 1e-30, c1 / np.where(ul[:, 0] > 1e-30, ul[:, 0], 1), 0.0)
             cv = np.where(ul[:, 1] > 1e-30, c2 / np.where(ul[:, 1] > 1e-30, ul[:, 1], 1), 0.0)
         dpdu = cu * (hu - h0)
@@ -162,7 +164,7 @@ def shade_samples(r, plan, idx, clip, eye):
         return (_unit(n) + 1.0) * 0.5
     kd = np.broadcast_to(mat.color.astype(np.float64), (len(idx), 3)).copy()
     if eff.color_source == "vertex":
-        kd = lerp(r.colors)
+        kd = lerp(ps.colors)
     if eff.texture:
         tex = mat.texture
         src = tex.mips() if tex.filter == "trilinear" else tex.image()
@@ -173,8 +175,8 @@ def shade_samples(r, plan, idx, clip, eye):
         return kd
     n = _unit(n)
     v = _unit(np.asarray(eye, np.float64) - pos)
-    out = np.broadcast_to(mat.ka * r.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
-    for light in r.scene.lights.points:
+    out = np.broadcast_to(mat.ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
+    for light in ps.scene.lights.points:
         lvec = light.position - pos
         r2 = (lvec ** 2).sum(axis=1)
         lit = r2 > 1e-30

@@ -1,7 +1,7 @@
 """The fast Numba sampler (rasterizer.shade.sample_batch) against the NumPy oracle
 (rasterizer.textures.sample_reference), and the analytic uv derivatives that drive mip selection.
 
-Textures are flattened into (data, levels) exactly as the renderer does (renderer._GPUTexture).
+Textures are flattened into (data, levels) exactly as the renderer does (prepare.pack_texture).
 The same float32 uv values go to both samplers (the oracle promotes them to float64).
 """
 import math
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from rasterizer import geometry, interpolate, meshes, pipeline, shade
-from rasterizer.renderer import _GPUTexture
+from rasterizer.prepare import pack_texture
 from rasterizer.samples import sample_offsets
 from rasterizer.scene import model_matrix
 from rasterizer.textures import Texture, build_mips, sample_reference
@@ -27,7 +27,7 @@ def _tex(img, filt, wrap):
 
 
 def _fast(tex, uv, duv=None):
-    g = _GPUTexture(tex, mipmaps=tex.filter == "trilinear")
+    g = pack_texture(tex, mipmaps=tex.filter == "trilinear")
     uv = np.ascontiguousarray(uv, dtype=F32)
     out = np.full((3, uv.shape[1]), np.nan, F32)
     d = None if duv is None else np.ascontiguousarray(duv, dtype=F32)
@@ -343,7 +343,7 @@ def test_8bit_texture_table_gives_the_float_image_exactly(tmp_path):
     """8-bit image files are sampled from their bytes through an exact per-channel table:
     identical to sampling the float32 image (both sRGB-decoded and linear)."""
     import imageio.v3 as iio
-    from rasterizer.renderer import _GPUTexture
+    from rasterizer.prepare import pack_texture
     from rasterizer.textures import Texture, load_image
     rng = np.random.default_rng(3)
     raw = rng.integers(0, 256, (9, 13, 4), dtype=np.uint8)
@@ -353,10 +353,10 @@ def test_8bit_texture_table_gives_the_float_image_exactly(tmp_path):
     for srgb in (True, False):
         for filt in ("nearest", "bilinear"):
             tex = Texture("t", type="image", path=path, srgb=srgb, filter=filt, wrap="repeat")
-            g8 = _GPUTexture(tex, False)
+            g8 = pack_texture(tex, False)
             assert g8.data.dtype == np.uint8 and g8.lut.shape == (4, 256)
             assert np.array_equal(g8.lut[np.arange(4)[None, None, :], raw], load_image(path, srgb))
-            gf = _GPUTexture(Texture("f", type="image", path=path, srgb=srgb, filter=filt,
+            gf = pack_texture(Texture("f", type="image", path=path, srgb=srgb, filter=filt,
                                      wrap="repeat"), False, image=load_image(path, srgb))
             a = np.empty((3, uv.shape[1]), F32)
             b = np.empty_like(a)
