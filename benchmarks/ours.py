@@ -91,17 +91,21 @@ class Ours:
 
 
 def image_diff(ours_rgb8, peer_png):
-    """Compare our 8-bit frame with the peer's PNG: mean |Δ|, p99 |Δ| (0..255), share of pixels
-    with some channel off by more than 8/255."""
+    """Compare our 8-bit frame with the peer's PNG (rasterizer.metrics, in 8-bit levels): mean
+    |Δ| over channels, p99 of the per-pixel max |Δ| (0..255), share of pixels with some channel
+    off by more than 8 levels."""
+    from rasterizer import metrics
     try:
         import imageio.v3 as iio
-        p = iio.imread(peer_png)[..., :3].astype(np.int16)
+        peer = np.ascontiguousarray(iio.imread(peer_png)[..., :3])
     except Exception as e:  # noqa: BLE001 - reporting only
         return {"error": f"{type(e).__name__}: {e}"}
-    o = np.asarray(ours_rgb8)[..., :3].astype(np.int16)
-    if o.shape != p.shape:
-        return {"error": f"shape {o.shape} vs {p.shape}"}
-    d = np.abs(o - p)
-    m = d.max(axis=-1)
-    return {"mean_abs": round(float(d.mean()), 3), "p99_abs": float(np.percentile(m, 99)),
-            "frac_gt_8": round(float((m > 8).mean()), 5)}
+    ours = np.ascontiguousarray(np.asarray(ours_rgb8)[..., :3])
+    try:
+        m = metrics.compare(ours, peer, threshold=8 / 255)
+        px, _ = metrics.error_map(ours, peer)
+    except metrics.ImageError as e:
+        return {"error": str(e)}
+    return {"mean_abs": round(m["mean_abs"] * 255, 3),
+            "p99_abs": float(np.percentile(px * 255, 99)),
+            "frac_gt_8": round(m["share_over"], 5)}

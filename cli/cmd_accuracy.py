@@ -7,7 +7,7 @@ from .common import (collect_overrides, comma_choices, echo_json, maybe_compile_
                      scene_options)
 
 KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
-              "tessellation", "tangent_frame")     # = rasterizer.accuracy.KNOBS (kept import-free)
+              "tessellation", "tangent_frame")     # = accuracy.KNOBS (kept import-free)
 
 
 parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
@@ -47,7 +47,7 @@ def accuracy(scene, knobs, out_dir, overrides, assets, width, height, frames, an
     Prints the Markdown table; writes accuracy.md, accuracy.json, pareto.png (needs matplotlib)
     and one heat map per setting ([reference | setting | |error| x 8]) into --out.
     """
-    from rasterizer import accuracy as acc
+    import accuracy as acc
     ov = collect_overrides(overrides, width, height)
     maybe_compile_note(quiet=as_json)
     with progress() as bar:

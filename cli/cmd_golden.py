@@ -7,9 +7,9 @@ from pathlib import Path
 
 import click
 
-from .cmd_compare import heat_map, load_image, metrics, verdict
-from .common import (CliFailure, echo_json, find_scenes, is_missing_asset, load, maybe_compile_note,
-                     progress, scene_options, write_one)
+from .cmd_compare import THRESHOLD_HELP, compare_pixels, load_image
+from .common import (CliFailure, echo_json, find_scenes, finite_float, is_missing_asset, load,
+                     maybe_compile_note, progress, scene_options, write_one)
 
 GOLDEN_WIDTH = 160
 
@@ -33,13 +33,13 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
               show_default=True, help="Folder searched recursively for *.yaml scenes.")
 @click.option("--width", type=click.IntRange(1, 16384), default=GOLDEN_WIDTH, show_default=True,
               help="Render width (height follows the scene's aspect; samples are kept).")
-@click.option("--max-rmse", type=click.FloatRange(0), default=0.01, show_default=True,
+@click.option("--max-rmse", type=finite_float(0), default=0.01, show_default=True,
               help="Fail a scene if RMSE against its golden > X.")
-@click.option("--min-psnr", type=float, default=None, help="Fail a scene if PSNR < Y dB.")
+@click.option("--min-psnr", type=finite_float(), default=None, help="Fail a scene if PSNR < Y dB.")
 @click.option("--max-pixels", type=click.IntRange(0), default=None,
               help="Fail a scene if more than N pixels differ by more than --threshold.")
-@click.option("--threshold", type=click.FloatRange(0), default=1 / 255, show_default="1/255",
-              help="Per-pixel error counted as changed (for --max-pixels and the report).")
+@click.option("--threshold", type=finite_float(0), default=1 / 255, show_default="1/255",
+              help="Counted as changed (for --max-pixels and the report): " + THRESHOLD_HELP)
 @click.option("--builtin/--no-builtin", default=True, show_default=True,
               help="Include the built-in default scene (as default.png).")
 @scene_options
@@ -51,7 +51,7 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
     (--assets / RASTER_ASSETS apply). Exit status 1 if any scene fails.
     """
     import rasterizer
-    from rasterizer import output
+    from rasterizer import metrics, output
     from rasterizer.errors import RenderError, SceneError
 
     root = Path(scenes_dir)
@@ -94,7 +94,7 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
                 continue
             res.update(width=gw, height=gh, samples=sc.render.samples)
             if action == "update":
-                write_one(gpath, lambda t: output.write_png8(t, img8))
+                write_one(gpath, lambda t: output.save_png8(t, img8))
                 res["status"] = "updated"
                 continue
             if not gpath.is_file():
@@ -102,15 +102,15 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
                            reason=f"no golden image {gpath} (run 'raster golden update')")
                 _write_failure(ddir, name, img8, None, threshold, res)
                 continue
-            actual = img8.astype("float64") / 255.0
+            actual = metrics.as_pixels(img8)
             try:
                 ref = load_image(gpath)
-                m = metrics(actual, ref, threshold)
+                m = compare_pixels(actual, ref, threshold)
             except CliFailure as e:
                 res.update(status="failed", reason=f"{e.message} (run 'raster golden update')")
                 _write_failure(ddir, name, img8, None, threshold, res)
                 continue
-            why = verdict(m, max_rmse, min_psnr, max_pixels)
+            why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
             res.update({k: m[k] for k in ("rmse", "psnr", "max_abs", "pixels_over", "share_over")})
             if why:
                 res.update(status="failed", reason="; ".join(why))
@@ -145,14 +145,15 @@ def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, 
 
 
 def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
-    from rasterizer.output import write_png8
+    from rasterizer.output import save_png8
     ddir.mkdir(parents=True, exist_ok=True)
     stem = name[:-4]
     actual = ddir / f"{stem}.actual.png"
-    write_one(actual, lambda t: write_png8(t, img8))
+    write_one(actual, lambda t: save_png8(t, img8))
     res["actual"] = str(actual)
     if pair is not None:
         diff = ddir / f"{stem}.diff.png"
-        heat = heat_map(pair[0], pair[1], threshold)
-        write_one(diff, lambda t: write_png8(t, heat))
+        from rasterizer import metrics
+        heat = metrics.heat_map(pair[0], pair[1], threshold)
+        write_one(diff, lambda t: save_png8(t, heat))
         res["diff"] = str(diff)

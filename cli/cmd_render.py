@@ -10,10 +10,10 @@ from pathlib import Path
 
 import click
 
-from .common import (IMAGE_OUTPUTS, CliFailure, Staging, check_writable_file, collect_overrides,
+from .common import (IMAGE_OUTPUTS, CliFailure, check_writable_file, collect_overrides,
                      echo_json, find_scenes, is_missing_asset, is_tty, load, maybe_compile_note,
-                     note, parse_aovs, progress, scene_label, scene_options, shipped_scenes_dir,
-                     size_options, stdout_console, write_one)
+                     note, output_set, parse_aovs, progress, scene_label, scene_options,
+                     shipped_scenes_dir, size_options, stdout_console, write_one)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -43,20 +43,6 @@ def summary_line(scene, frame, out) -> str:
             f"{st.get('jit_cache_load_s', 0.0):.2f} s  -> {out}")
 
 
-def _staged(staging: Staging, final: Path, write):
-    """Write to a staged temp file; errors name the real output path, not the temp file."""
-    from rasterizer.errors import RenderError
-    tmp = staging.temp_for(final)
-    try:
-        write(tmp)
-    except RenderError as e:
-        msg = str(e).replace(f".{tmp.name}", final.name).replace(tmp.name, final.name)
-        msg = msg.replace(str(tmp.parent / final.name), str(final))
-        raise RenderError(msg) from None
-    except OSError as e:
-        raise CliFailure(f"{final}: cannot write: {e.strerror or e}") from None
-
-
 def check_exr_support(out: Path):
     """Fail before rendering when no installed imageio plugin can write EXR."""
     import tempfile
@@ -75,17 +61,18 @@ def check_exr_support(out: Path):
                               "float output") from None
 
 
-def write_frame(staging: Staging, scene, frame, out: Path, aovs=()) -> dict:
-    """Stage the colour image and the AOV files of one frame; -> {aov: {png, npy}}."""
+def write_frame(staging, scene, frame, out: Path, aovs=()) -> dict:
+    """Stage the colour image and the AOV files of one frame in an OutputSet;
+    -> {aov: {png, npy}}."""
     from rasterizer import output
     r = scene.render
-    _staged(staging, out, lambda t: output.write_image(t, frame.color, r.color_space, r.exposure))
+    staging.write(out, lambda t: output.save_image(t, frame.color, r.color_space, r.exposure))
     aov_out = {}
     for name in aovs:
         png, npy = aov_paths(out, name)
         arr = frame.aovs[name]
-        _staged(staging, png, lambda t: output.write_png8(t, output.visualise_aov(name, arr)))
-        _staged(staging, npy, lambda t: output.write_array(t, arr))
+        staging.write(png, lambda t: output.save_png8(t, output.visualise_aov(name, arr)))
+        staging.write(npy, lambda t: output.save_array(t, arr))
         aov_out[name] = {"png": str(png), "npy": str(npy)}
     return aov_out
 
@@ -163,7 +150,7 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
     if explain and not as_json:
         click.echo("\n".join(_explain_before(R)))
     frame = R.render(threads=threads)
-    with Staging() as st:
+    with output_set() as st:
         aov_out = write_frame(st, sc, frame, out, aov)
     if as_json:
         echo_json({"scene": str(sc.path) if sc.path else None, "output": str(out),
@@ -230,8 +217,8 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
                 sc = load(path, ov, assets)
                 output.check_output_path(out)
                 frame = rasterizer.Renderer(sc).render(threads=threads)
-                write_one(out, lambda t: output.write_image(t, frame.color, sc.render.color_space,
-                                                            sc.render.exposure))
+                write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
+                                                           sc.render.exposure))
                 st = frame.stats
                 res.update(ok=True, output=str(out), width=sc.render.width, height=sc.render.height,
                            samples=sc.render.samples, triangles=st.get("triangles_in", 0),
@@ -342,8 +329,7 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
             images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
             bar.advance(task)
     stack = np.stack(images)
-    with Staging() as st:
-        tmp = st.temp_for(out)
+    def save(tmp):
         if ext == ".gif":
             import imageio.v3 as iio
             iio.imwrite(tmp, stack, extension=".gif", plugin="pillow",
@@ -351,6 +337,7 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
         else:
             import imageio.v2 as iio2
             iio2.mimwrite(tmp, list(stack), format="FFMPEG", fps=fps)
+    write_one(out, save)
     total = time.perf_counter() - t0
     if as_json:
         echo_json({"output": str(out), "frames": frames, "width": sc.render.width,

@@ -4,8 +4,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import click
@@ -78,6 +76,35 @@ def load(scene, overrides=(), assets=()):
 
 def scene_label(scene_path) -> str:
     return str(scene_path) if scene_path is not None else "(built-in default scene)"
+
+
+class FiniteFloat(click.ParamType):
+    """A float option that refuses NaN and infinities (and values outside [lo, hi])."""
+    name = "number"
+
+    def __init__(self, lo=None, hi=None):
+        self.lo, self.hi = lo, hi
+
+    def convert(self, value, param, ctx):
+        import math
+        if isinstance(value, float) and math.isfinite(value):
+            v = value
+        else:
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                self.fail(f"{value!r} is not a number", param, ctx)
+            if not math.isfinite(v):
+                self.fail(f"{value!r} is not a finite number", param, ctx)
+        if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
+            rng = (f">= {self.lo:g}" if self.hi is None else f"<= {self.hi:g}" if self.lo is None
+                   else f"in [{self.lo:g}, {self.hi:g}]")
+            self.fail(f"{value!r} is not {rng}", param, ctx)
+        return v
+
+
+def finite_float(lo=None, hi=None) -> FiniteFloat:
+    return FiniteFloat(lo, hi)
 
 
 def comma_choices(choices, what, verb="choose from"):
@@ -178,68 +205,16 @@ def echo_json(obj):
 
 # ----------------------------------------------------------------------------- staged writes
 
-def _usual_mode(tmp: Path, final: Path):
-    """mkstemp files are 0600; give the result the mode a plain open() would (the existing file's
-    mode when replacing one, else 0666 minus the umask)."""
-    try:
-        mode = final.stat().st_mode & 0o777
-    except OSError:
-        mask = os.umask(0)
-        os.umask(mask)
-        mode = 0o666 & ~mask
-    try:
-        os.chmod(tmp, mode)
-    except OSError:
-        pass
-
-
-@dataclass
-class Staging:
-    """Write several outputs to temporary files next to their targets, then rename them all at
-    once: an interrupted or failed command leaves neither partial nor half-updated output sets."""
-    pending: list = field(default_factory=list)     # (tmp, final)
-
-    def temp_for(self, final) -> Path:
-        final = Path(final)
-        parent = final.parent if str(final.parent) else Path(".")
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=parent)
-        except OSError as e:         # name the output the user asked for, not our temp file
-            raise CliFailure(f"{final}: cannot write: {e.strerror or e}") from None
-        os.close(fd)
-        self.pending.append((Path(tmp), final))
-        return Path(tmp)
-
-    def commit(self):
-        for tmp, final in self.pending:
-            _usual_mode(tmp, final)
-            os.replace(tmp, final)
-        self.pending.clear()
-
-    def rollback(self):
-        for tmp, _ in self.pending:
-            try:
-                tmp.unlink()
-            except OSError:
-                pass
-        self.pending.clear()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is None:
-            self.commit()
-        else:
-            self.rollback()
-        return False
+def output_set():
+    """All output files of one command, committed together or not at all (rasterizer.atomic)."""
+    from rasterizer.atomic import OutputSet
+    return OutputSet()
 
 
 def write_one(final, write):
-    """write(tmp_path) into a staged temp file, then rename it over `final` (usual file mode)."""
-    with Staging() as st:
-        write(st.temp_for(final))
-    return Path(final)
+    """write(tmp_path) into a temporary file, then rename it over `final` (rasterizer.atomic)."""
+    from rasterizer.atomic import write_file
+    return write_file(final, write)
 
 
 def check_writable_file(path, allowed) -> Path:

@@ -3,16 +3,38 @@
     scene = rasterizer.load_scene("scenes/normals.yaml", overrides=["camera.fov=35"])
     frame = rasterizer.render(scene, aovs=("depth",))
     frame.color   # (H, W, 3) float32 linear;  frame.depth, frame.aovs, frame.stats
+
+Names are imported on first use, so `import rasterizer.limits` (or the CLI's --help) does not load
+numba or the kernels.
 """
+import importlib
+
 from . import _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
 
 __version__ = "0.1.0"
 
-from .buffers import Frame, Visibility  # noqa: E402
-from .errors import RenderError, SceneError  # noqa: E402
-from .renderer import Renderer, render  # noqa: E402
-from .scene import load_scene  # noqa: E402
-from .output import write_image  # noqa: E402
+_EXPORTS = {
+    "load_scene": "scene", "render": "renderer", "Renderer": "renderer", "Frame": "buffers",
+    "Visibility": "buffers", "SceneError": "errors", "RenderError": "errors",
+    "write_image": "output",
+}
 
-__all__ = ["load_scene", "render", "Renderer", "Frame", "Visibility", "SceneError", "RenderError",
-           "write_image", "__version__"]
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name):
+    module = _EXPORTS.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as e:
+        if e.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -1,19 +1,19 @@
-"""Image output: the scene's transfer (exposure, clamp, sRGB or linear) and atomic file writes.
+"""Image output: the scene's transfer (exposure, clamp, sRGB or linear) and image files.
 
-Nothing is ever half-written: data goes to a temporary file in the destination folder, which is
-renamed over the target only when complete, so an existing output survives any failure.
+save_* functions write one file at exactly the path given (the format from its extension), for
+use inside an atomic.OutputSet; write_* functions are the same wrapped in atomic.write_file, so
+nothing is ever half-written and an existing output survives any failure.
 """
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from . import resolve
+from .atomic import write_file
 from .errors import RenderError
 from .jit import call
-
-from .limits import IMAGE_OUTPUTS as WRITABLE  # noqa: E402
+from .limits import IMAGE_OUTPUTS as WRITABLE
 
 
 class UnsupportedOutput(RenderError, ValueError):
@@ -51,51 +51,47 @@ def check_output_path(path, allowed=WRITABLE) -> Path:
     return p
 
 
-def _atomic(path: Path, write):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)       # mkstemp makes 0600; outputs get the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
-def write_image(path, color, color_space="srgb", exposure=0.0):
-    """Write a linear (H, W, 3) float image. .npy and .exr keep float32 linear values (exposure
-    applied, no clamp); PNG/JPEG/TIFF get the 8-bit transfer."""
-    p = check_output_path(path)
-    ext = p.suffix.lower()
+def save_image(path, color, color_space="srgb", exposure=0.0):
+    """Write a linear (H, W, 3) float image to exactly `path` (format from its extension).
+    .npy and .exr keep float32 linear values (exposure applied, no clamp); PNG/JPEG/TIFF get
+    the 8-bit transfer."""
+    ext = Path(path).suffix.lower()
+    if ext not in WRITABLE:
+        raise UnsupportedOutput(f"cannot write '{ext or 'no extension'}' files; "
+                                f"allowed: {', '.join(WRITABLE)}")
     if ext == ".npy":
-        data = np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure)
-        _atomic(p, lambda t: np.save(open(t, "wb"), data))
-        return p
+        save_array(path, np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure))
+        return
     if ext == ".png":       # Pillow directly, no imageio import on the common path
-        data = encode8(color, color_space, exposure)
-        _atomic(p, lambda t: _save_png(t, data))
-        return p
+        _save_png(path, encode8(color, color_space, exposure))
+        return
     import imageio.v3 as iio
     if ext == ".exr":
         data = np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure)
         try:
-            _atomic(p, lambda t: iio.imwrite(t, data, extension=".exr"))
-        except RenderError:
-            raise
+            iio.imwrite(path, data, extension=".exr")
         except Exception as e:  # no EXR-capable plugin installed
-            raise RenderError(f"{p}: cannot write EXR here ({type(e).__name__}); install an "
-                              "imageio EXR plugin (e.g. imageio[freeimage]) or use .npy") from None
-        return p
-    data = encode8(color, color_space, exposure)
-    _atomic(p, lambda t: iio.imwrite(t, data, extension=ext))
-    return p
+            raise RenderError(f"cannot write EXR here ({type(e).__name__}); install an imageio "
+                              "EXR plugin (e.g. imageio[freeimage]) or use .npy") from None
+        return
+    iio.imwrite(path, encode8(color, color_space, exposure), extension=ext)
+
+
+def write_image(path, color, color_space="srgb", exposure=0.0):
+    """save_image, atomically, after checking the path (see check_output_path)."""
+    p = check_output_path(path)
+    return write_file(p, lambda t: save_image(t, color, color_space, exposure))
+
+
+def save_array(path, array):
+    """An exact array as .npy at exactly `path`."""
+    with open(path, "wb") as f:
+        np.save(f, np.asarray(array))
+
+
+def write_array(path, array):
+    """Write an exact array (.npy) atomically."""
+    return write_file(path, lambda t: save_array(t, array))
 
 
 def _save_png(path, rgb8):
@@ -103,13 +99,6 @@ def _save_png(path, rgb8):
     # zlib level 1: 2.5x faster than the default 6 (16 vs 40 ms at 960x540), ~25 % larger files
     from PIL import Image
     Image.fromarray(np.ascontiguousarray(rgb8)).save(path, format="PNG", compress_level=1)
-
-
-def write_array(path, array):
-    """Write an exact array (.npy) atomically."""
-    p = Path(path)
-    _atomic(p, lambda t: np.save(open(t, "wb"), np.asarray(array)))
-    return p
 
 
 def visualise_aov(name, a) -> np.ndarray:
@@ -143,10 +132,12 @@ def visualise_aov(name, a) -> np.ndarray:
     raise ValueError(name)
 
 
+def save_png8(path, rgb8):
+    _save_png(path, rgb8)
+
+
 def write_png8(path, rgb8):
-    p = Path(path)
-    _atomic(p, lambda t: _save_png(t, rgb8))
-    return p
+    return write_file(path, lambda t: _save_png(t, rgb8))
 
 
 def to_jsonable(o):

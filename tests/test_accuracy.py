@@ -1,4 +1,4 @@
-"""rasterizer.accuracy / `raster accuracy`: the knob sweep on tiny scenes and the analytic references.
+"""accuracy (the package) / `raster accuracy`: the knob sweep on tiny scenes and the analytic references.
 
 Small on purpose (48x32 images, 1 timed frame): the point is the machinery, the schema and the
 properties the analytic references must show, not the timings.
@@ -13,7 +13,7 @@ from click.testing import CliRunner
 
 import rasterizer
 from cli.main import cli
-from rasterizer import accuracy as A
+import accuracy as A
 
 W, H = 48, 32
 
@@ -138,7 +138,7 @@ def test_float64_reference_vs_itself_is_zero():
     ref = A.reference_scene(rasterizer.load_scene(tiny_scene()))
     a = A.render_reference(ref)
     b = A.render_reference(ref, chunk=97)        # chunking does not change a single bit
-    disp_a, disp_b = A._display(a["color"]), A._display(b["color"])
+    disp_a, disp_b = A.display(a["color"]), A.display(b["color"])
     m = A.image_metrics(disp_b, disp_a)
     assert m["rmse"] == 0.0 and m["max_abs"] == 0.0 and math.isinf(m["psnr"])
     # and it is the renderer's own float64 path (which shades all samples in one go)

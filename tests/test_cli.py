@@ -245,7 +245,7 @@ def test_failure_while_writing_leaves_no_partial_set(tiny, monkeypatch):
 
     def full_disk(path, arr):
         raise OSError(28, "No space left on device", str(path))
-    monkeypatch.setattr(output, "write_array", full_disk)
+    monkeypatch.setattr(output, "save_array", full_disk)
     before = set(os.listdir(tiny.parent))
     res = run("render", tiny, "-o", out, "--aov", "depth")
     assert_one_line_error(res, 1, "No space left on device")
@@ -377,10 +377,15 @@ def test_compare_json_and_diff(images):
     assert d["rmse"] == pytest.approx(np.sqrt((10 / 255) ** 2 / (24 * 32 * 3)))
     assert isinstance(d["psnr"], float) and d["ok"] is False and d["failures"]
     assert d["diff"] == "d.png"
-    heat = iio.imread("d.png")
-    assert heat.shape == (24, 32, 3)
+    pic = iio.imread("d.png")
+    heat = pic[:24, :32]                          # the map; below it a labelled colour scale
     changed = np.argwhere(np.any(heat != heat[0, 0], axis=2) & (heat.max(axis=2) > 80))
-    assert [5, 7] in changed.tolist()
+    assert changed.tolist() == [[5, 7]]
+    from rasterizer import metrics
+    bar = pic[24 + 4: 24 + 14, 4: pic.shape[1] - 4]     # the ramp from 0 to the largest error
+    assert pic.shape[0] > 24 + 14 and np.array_equal(bar[0], bar[-1])
+    np.testing.assert_allclose(bar[5, [0, -1]] / 255.0, metrics.error_colors([0.0, 1.0]), atol=0.01)
+    assert np.array_equal(heat[5, 7], np.uint8(metrics.error_colors(1.0) * 255 + 0.5))
     d = json.loads(run("compare", "a.png", "a2.png", "--json").stdout)
     assert d["psnr"] is None and d["identical"] is True and d["ok"] is True   # inf -> null
 

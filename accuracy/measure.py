@@ -1,0 +1,66 @@
+"""Timing a configuration like the benchmarks, and its error against the reference (the display
+transform, image metrics through rasterizer.metrics, the silhouette mask of edge pixels)."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .knobs import DEPTH_JUMP, THRESHOLD
+
+def display(color, exposure=0.0) -> np.ndarray:
+    c = np.asarray(color, np.float64) * (2.0 ** exposure)
+    return np.clip(np.nan_to_num(c, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
+
+def image_metrics(img, ref, threshold=THRESHOLD, mask=None) -> dict:
+    """Metrics of img vs ref (both already linear, clamped to [0, 1], (H, W, 3)): rmse, psnr,
+    max_abs, share_over and, with mask (H, W) bool, edge_rmse (rasterizer.metrics.compare)."""
+    from rasterizer import metrics
+    c = metrics.compare(np.asarray(img, np.float64), np.asarray(ref, np.float64), threshold,
+                        mask=mask)
+    out = {k: c[k] for k in ("rmse", "psnr", "max_abs", "share_over")}
+    if mask is not None:
+        out["edge_rmse"] = c["edge_rmse"]
+    return out
+
+
+def silhouette_mask(triangle_id, object_id=None, depth=None, jump=DEPTH_JUMP) -> np.ndarray:
+    """(H, W) bool: pixels within 1 px of a silhouette of the triangle_id AOV (see module doc)."""
+    t = np.asarray(triangle_id)
+    o = np.asarray(object_id) if object_id is not None else (t > 0).astype(np.int32)
+    d = np.asarray(depth, np.float64) if depth is not None else None
+    H, W = t.shape
+    edge = np.zeros((H, W), bool)
+    for axis in (0, 1):
+        sl0 = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
+        sl1 = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
+        t0, t1 = t[sl0], t[sl1]
+        sil = (t0 != t1) & ((t0 == 0) | (t1 == 0) | (o[sl0] != o[sl1]))
+        if d is not None:
+            d0, d1 = d[sl0], d[sl1]
+            sil |= (t0 != t1) & (np.abs(d0 - d1) > jump * np.minimum(d0, d1))
+        edge[sl0] |= sil
+        edge[sl1] |= sil
+    # within 1 px: dilate with a 3x3 box
+    out = edge.copy()
+    out[1:, :] |= edge[:-1, :]
+    out[:-1, :] |= edge[1:, :]
+    e2 = out.copy()
+    out[:, 1:] |= e2[:, :-1]
+    out[:, :-1] |= e2[:, 1:]
+    return out
+
+def measure(scene, frames, threads=None) -> dict:
+    from rasterizer.renderer import Renderer
+    t0 = time.perf_counter()
+    R = Renderer(scene)
+    prepare = time.perf_counter() - t0
+    R.render(threads=threads)                    # warm-up: JIT compile / cache load, buffers
+    times = []
+    f = None
+    for _ in range(frames):
+        f = R.render(threads=threads)
+        times.append(float(f.stats["timings"]["frame"]) * 1e3)
+    return {"times_ms": times, "time_ms": float(np.median(times)), "prepare_ms": prepare * 1e3,
+            "color": f.color.copy(), "triangles": R.prepared.triangle_count,
+            "threads": f.stats.get("threads")}

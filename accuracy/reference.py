@@ -1,0 +1,118 @@
+"""The converged reference image of a scene: exact visibility, float64 NumPy shading of every
+covered sample (rasterizer.reference_shade), box-resolved in float64; cached on disk by a key over
+the scene data, overrides, size, recipe version and asset files."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rasterizer.atomic import write_file
+from rasterizer.output import to_jsonable
+
+from .knobs import REFERENCE_SETTINGS, REFERENCE_VERSION, precision_of, unique_materials
+
+def render_reference(ref_scene, chunk=1 << 20) -> dict:
+    """Render a reference scene: the fast exact visibility pass, then float64 NumPy shading
+    (rasterizer.reference_shade.shade_samples) of every covered sample in chunks of `chunk`
+    samples (the renderer's own float64 path shades all samples at once, which needs tens of
+    GB at 700x700x64), box-resolved in float64.
+
+    -> {"color" (H,W,3) float32 linear, "triangle_id" (H,W) int32, "object_id" (H,W) int32
+    (-1 = background), "depth" (H,W) float32, "seconds"}.
+    """
+    from rasterizer.buffers import zkey_to_depth
+    from rasterizer.reference_shade import shade_samples
+    from rasterizer.renderer import Renderer
+    t0 = time.perf_counter()
+    r = ref_scene.render
+    W, H, S = r.width, r.height, r.samples
+    wanted = precision_of(ref_scene)
+    r.precision = "float32"                  # visibility + AOVs from the fast path
+    try:
+        R = Renderer(ref_scene, aovs=("triangle_id", "depth"))
+        frame = R.render()
+    finally:
+        r.precision = wanted
+    tid = frame.aovs["triangle_id"].copy()
+    depth = frame.aovs["depth"].copy()
+    ps = R.prepared
+    view, proj, eye = R.matrices()
+    clip = R.clip_coords(proj @ view)
+    tri = frame.visibility.tri_id.reshape(-1)
+    zkey = frame.visibility.zkey.reshape(-1)
+    covered = np.flatnonzero(tri > 0).astype(np.int64)
+    mat = ps.tri_mat[tri[covered] - 1]
+    acc = np.zeros((W * H, 3), np.float64)
+    count = np.zeros(W * H, np.float64)
+    cam = ref_scene.camera
+    for plan in ps.plans:
+        sub = covered[mat == plan.index]
+        for k in range(0, sub.shape[0], chunk):
+            part = sub[k: k + chunk]
+            if plan.effects.shader == "depth":
+                d = zkey_to_depth(zkey[part], cam)
+                g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0)
+                rgb = np.repeat(g[:, None], 3, axis=1)
+            else:
+                rgb = shade_samples(ps, plan, tri, part, clip, eye)
+            pix = part // S
+            for c in range(3):
+                acc[:, c] += np.bincount(pix, weights=rgb[:, c], minlength=W * H)
+            count += np.bincount(pix, minlength=W * H)
+    bg = np.asarray(r.background, np.float64)
+    acc += (S - count)[:, None] * bg[None, :]
+    color = (acc / S).reshape(H, W, 3).astype(np.float32)
+    obj = np.where(tid > 0, ps.tri_obj[np.maximum(tid, 1) - 1], -1).astype(np.int32)
+    return {"color": color, "triangle_id": tid.astype(np.int32), "object_id": obj,
+            "depth": depth.astype(np.float32), "seconds": time.perf_counter() - t0}
+
+def asset_files(scene) -> list:
+    files = set()
+    for o in scene.objects:
+        if not str(o.source).startswith("primitive:"):
+            files.add(str(o.source))
+    for m in unique_materials(scene):
+        for t in [m.texture] + [getattr(getattr(m, k, None), "texture", None)
+                                for k in ("normal_map", "bump", "displacement")]:
+            if t is not None and getattr(t, "path", None) is not None:
+                files.add(str(t.path))
+    out = []
+    for f in sorted(files):
+        try:
+            st = os.stat(f)
+            out.append([f, st.st_size, st.st_mtime_ns])
+        except OSError:
+            out.append([f, None, None])
+    return out
+
+def reference_key(scene, overrides=()) -> str:
+    """Cache key of a scene's reference image (hex SHA-256)."""
+    from rasterizer import __version__
+    r = scene.render
+    doc = {"data": to_jsonable(scene.data), "overrides": list(overrides),
+           "size": [r.width, r.height], "reference_version": REFERENCE_VERSION,
+           "reference": to_jsonable(REFERENCE_SETTINGS), "rasterizer": __version__,
+           "assets": asset_files(scene)}
+    blob = json.dumps(doc, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+def default_cache_dir() -> Path:
+    import platformdirs
+    return Path(platformdirs.user_cache_dir("raster")) / "accuracy"
+
+def load_cached(path: Path):
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k].copy() for k in ("color", "triangle_id", "object_id", "depth")}
+    except Exception:  # noqa: BLE001 - a broken cache file is just a miss
+        return None
+
+def save_cached(path: Path, ref: dict):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k: ref[k] for k in ("color", "triangle_id", "object_id", "depth")}
+    write_file(path, lambda t: np.savez_compressed(t, **arrays))

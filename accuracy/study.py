@@ -1,0 +1,198 @@
+"""The accuracy study: plan the sweep, render the reference (cached), time and score every distinct
+configuration once, write accuracy.md, accuracy.json, pareto.png and the heat maps (atomically)."""
+from __future__ import annotations
+
+import copy
+import json
+import os
+import time
+from pathlib import Path
+
+from rasterizer.atomic import write_file
+from rasterizer.output import to_jsonable
+
+from .analytic import analytic_studies
+from .knobs import (KNOBS, REFERENCE_SETTINGS, SCHEMA, apply_knob, config_key, plan_sweep,
+                    reference_scene, settings_of)
+from .measure import display, image_metrics, measure, silhouette_mask
+from .reference import default_cache_dir, load_cached, reference_key, render_reference, save_cached
+from .report import heat_panel, markdown_document, pareto_front, plot_pareto, safe_name
+
+
+def write_text(path: Path, text: str):
+    write_file(path, lambda t: Path(t).write_text(text, encoding="utf-8"))
+
+
+def load(scene, overrides, assets):
+    from rasterizer.scene import Scene, load_scene
+    if isinstance(scene, Scene):
+        if overrides:
+            raise ValueError("overrides apply to a scene path or dict, not to a loaded Scene")
+        return scene
+    return load_scene(scene, overrides=list(overrides), assets=list(assets))
+
+def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, progress=None, *,
+          analytic=False, cache_dir=None, use_cache=True, heat_maps=True, threads=None) -> dict:
+    """Sweep the accuracy knobs of `scene` (path, dict or loaded Scene) and write the outputs.
+
+    knobs: names from KNOBS (None = all that apply to the scene); out_dir: default
+    ./accuracy-<scene stem>; frames: timed frames per setting (after one warm-up frame);
+    progress(done, total, label): optional callback; analytic: also run `analytic_studies`;
+    cache_dir: where reference images are cached (default: the user cache dir), use_cache=False
+    recomputes (and rewrites) it; threads: render threads (None = numba's default).
+    Returns the JSON document written to accuracy.json.
+    """
+    t_start = time.perf_counter()
+    if knobs is None or len(knobs) == 0:
+        knobs = list(KNOBS)
+    knobs = list(dict.fromkeys(knobs))
+    bad = [k for k in knobs if k not in KNOBS]
+    if bad:
+        raise ValueError(f"unknown knob {bad[0]!r}; allowed: {', '.join(KNOBS)}")
+    frames = int(frames)
+    if frames < 1:
+        raise ValueError("frames must be >= 1")
+    base = load(scene, overrides, assets)
+    if isinstance(scene, (str, os.PathLike)):
+        stem, label = Path(scene).stem, str(scene)
+    else:
+        stem = base.path.stem if base.path is not None else "scene"
+        label = str(base.path) if base.path is not None else "(scene dict)"
+    out = Path(out_dir) if out_dir is not None else Path.cwd() / f"accuracy-{stem}"
+    out.mkdir(parents=True, exist_ok=True)
+
+    plan, skipped = plan_sweep(base, knobs)
+    variants, order, plan_cfg = {}, [], []
+    for knob, lab, changes in plan:
+        sc = copy.deepcopy(base)
+        for k, v in changes:
+            apply_knob(sc, k, v)
+        cfg = config_key(sc)
+        plan_cfg.append(cfg)
+        if cfg not in variants:
+            variants[cfg] = (sc, f"{knob}={lab}" if knob != "baseline" else "baseline")
+            order.append(cfg)
+    total = len(order) + 1 + (1 if analytic else 0)
+    done = [0]
+
+    def tick(what):
+        if progress is not None:
+            progress(done[0], total, what)
+
+    # --- reference (cached)
+    tick("reference")
+    key = reference_key(base, overrides)
+    cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    cpath = cdir / f"reference-{key[:24]}.npz"
+    ref = load_cached(cpath) if use_cache else None
+    hit = ref is not None
+    ref_seconds = None
+    ref_sc = reference_scene(base)
+    if ref is None:
+        ref = render_reference(ref_sc)
+        ref_seconds = ref["seconds"]
+        try:
+            save_cached(cpath, ref)
+        except OSError:
+            pass
+    ref_settings_eff = settings_of(ref_sc)
+    ref_spp = ref_sc.render.samples
+    del ref_sc
+    done[0] += 1
+    r0 = base.render
+    ref_disp = display(ref["color"], r0.exposure)
+    mask = silhouette_mask(ref["triangle_id"], ref["object_id"], ref["depth"])
+
+    # --- sweep (each distinct configuration once; its scene copy is dropped afterwards)
+    measured = {}
+    for i, cfg in enumerate(order):
+        sc, what = variants.pop(cfg)
+        tick(what)
+        m = measure(sc, frames, threads)
+        disp = display(m.pop("color"), r0.exposure)
+        m.update(image_metrics(disp, ref_disp, mask=mask))
+        m["settings"] = settings_of(sc)
+        del sc
+        m["config_id"] = i
+        if heat_maps:
+            m["heat"] = heat_panel(ref_disp, disp, r0.color_space)
+        measured[cfg] = m
+        done[0] += 1
+    base_cfg = config_key(base)
+    t_base = measured[base_cfg]["time_ms"]
+    rows = []
+    for (knob, lab, changes), cfg in zip(plan, plan_cfg):
+        m = measured[cfg]
+        name = ("heat_baseline.png" if knob == "baseline"
+                else f"heat_{safe_name(knob)}_{safe_name(lab)}.png")
+        row = {"knob": knob, "setting": lab,
+               "label": "baseline" if knob == "baseline" else f"{knob}={lab}",
+               "changes": {k: v for k, v in changes}, "settings": m["settings"],
+               "is_baseline": cfg == base_cfg, "config_id": m["config_id"],
+               "time_ms": m["time_ms"], "times_ms": m["times_ms"], "prepare_ms": m["prepare_ms"],
+               "relative_time": m["time_ms"] / t_base if t_base else None,
+               "rmse": m["rmse"], "psnr": m["psnr"], "max_abs": m["max_abs"],
+               "share_over": m["share_over"], "edge_rmse": m.get("edge_rmse"),
+               "triangles": m["triangles"], "heat_map": name if heat_maps else None}
+        if knob == "tessellation":
+            row["changes"] = {"subdivisions": changes[0][1][0], "budget_px": changes[0][1][1]}
+        rows.append(row)
+        if heat_maps:
+            from rasterizer.output import write_png8
+            write_png8(out / name, m["heat"])
+
+    ana = None
+    if analytic:
+        tick("analytic references")
+        ana = analytic_studies()
+        done[0] += 1
+    tick("writing outputs")
+
+    threads = next(iter(measured.values()))["threads"] if measured else None
+    ref_settings = dict(REFERENCE_SETTINGS)
+    ref_settings["samples"] = ref_spp
+    ref_settings["effective"] = ref_settings_eff
+    doc = {
+        "schema": SCHEMA,
+        "scene": label,
+        "size": [r0.width, r0.height],
+        "overrides": list(overrides),
+        "frames": frames,
+        "warmup_frames": 1,
+        "threads": threads,
+        "timing": "median of frame.stats['timings']['frame'] over the timed frames (JIT, "
+                  "Renderer construction and tessellation excluded: see prepare_ms)",
+        "metrics": "linear colour * 2^exposure clamped to [0, 1] vs the reference; share_over: "
+                   "pixels whose max channel error > 1/255; edge_rmse: pixels within 1 px of a "
+                   "reference silhouette",
+        "knobs": [k for k in knobs if k not in skipped],
+        "skipped": skipped,
+        "baseline": {"settings": settings_of(base), "time_ms": t_base},
+        "reference": {"settings": ref_settings, "cache": {"key": key, "path": str(cpath),
+                                                         "hit": hit},
+                      "render_s": ref_seconds,
+                      "edge_pixels": int(mask.sum()), "pixels": int(mask.size)},
+        "rows": rows,
+        "pareto": [],
+        "analytic": ana,
+        "outputs": {},
+    }
+    uniq = {}
+    for r in rows:
+        uniq.setdefault(r["config_id"], r)
+    ids = list(uniq)
+    front = pareto_front([(uniq[i]["time_ms"], uniq[i]["rmse"]) for i in ids])
+    doc["pareto"] = [uniq[ids[i]]["label"] for i in front]
+
+    md_path, js_path, png_path = out / "accuracy.md", out / "accuracy.json", out / "pareto.png"
+    note = plot_pareto(png_path, rows, f"{label} {r0.width}x{r0.height}: time vs error "
+                                 f"(reference: {ref_spp} spp, float64)")
+    doc["outputs"] = {"dir": str(out), "markdown": str(md_path), "json": str(js_path),
+                      "plot": None if note else str(png_path), "plot_note": note,
+                      "heat_maps": [r["heat_map"] for r in rows] if heat_maps else []}
+    doc["seconds"] = time.perf_counter() - t_start
+    write_text(md_path, markdown_document(doc))
+    write_text(js_path, json.dumps(to_jsonable(doc), indent=2, allow_nan=False) + "\n")
+    done[0] = total
+    tick("done")
+    return doc
