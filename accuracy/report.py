@@ -34,59 +34,111 @@ def pareto_front(points) -> list:
             best = points[i][1]
     return out
 
-def plot_pareto(path, rows, title) -> str | None:
-    """pareto.png; returns None, or a note when matplotlib is missing."""
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return "matplotlib is not installed (pip install 'raster[plot]'): pareto.png skipped"
-    pts, labels, seen = [], [], {}
+def _unique_points(rows):
+    """[(time ms, rmse, label)] once per distinct configuration, in row order."""
+    pts, seen = [], set()
     for r in rows:
-        k = r["config_id"]
-        if k in seen:
+        if r["config_id"] in seen:
             continue
-        seen[k] = len(pts)
-        floor = 1e-7
-        pts.append((max(r["time_ms"], 1e-3), max(r["rmse"], floor)))
-        labels.append(r["label"])
-    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
-    xs, ys = zip(*pts) if pts else ((), ())
-    ax.scatter(xs, ys, s=18, color="tab:blue", zorder=3)
+        seen.add(r["config_id"])
+        pts.append((max(r["time_ms"], 1e-3), r["rmse"], r["label"]))
+    return pts
+
+
+def _place_labels(fig, ax, xy, labels, avoid):
+    """Annotate each point at the first offset (a spiral of candidates, in points) whose measured
+    text box overlaps no label placed before, no marker and stays inside the axes. -> boxes."""
+    from matplotlib.text import Text
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    placed = list(avoid)
+    cands = [(5, 3)] + sorted({(dx, sy * r * 9) for r in range(0, 24) for sy in (1, -1)
+                               for dx in (8, 24, 48, -8, -24, -48) if (r, dx) != (0, 8)},
+                              key=lambda c: (abs(c[0]) * 0.6) ** 2 + c[1] ** 2)
+    boxes = []
+    order = sorted(range(len(xy)), key=lambda i: (xy[i][0], -xy[i][1]))
+    for i in order:
+        for k, (dx, dy) in enumerate(cands):
+            ha = "left" if dx >= 0 else "right"
+            ann = ax.annotate(labels[i], xy[i], xytext=(dx, dy), textcoords="offset points",
+                              fontsize=7, ha=ha, va="center",
+                              arrowprops={"arrowstyle": "-", "lw": 0.5, "color": "0.55"}
+                              if k else None)
+            ann.update_positions(renderer)
+            bb = Text.get_window_extent(ann, renderer).expanded(1.04, 1.2)   # text, no arrow
+            inside = (bb.x0 >= frame.x0 and bb.x1 <= frame.x1 and bb.y0 >= frame.y0
+                      and bb.y1 <= frame.y1)
+            if inside and not any(bb.overlaps(q) for q in placed):
+                break
+            if k < len(cands) - 1:
+                ann.remove()
+        placed.append(bb)
+        boxes.append(bb)
+    return boxes
+
+
+def pareto_figure(rows, title):
+    """The time-vs-error figure (matplotlib, Agg) -> (figure, label boxes in display units).
+    Log-log; configurations with no error at all (the reference configuration itself) sit on a
+    marked floor band below the smallest error instead of stretching the axis to zero."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.transforms import Bbox
+    pts = _unique_points(rows)
+    pos = [e for _, e, _ in pts if e > 0]
+    lo = min(pos) if pos else 1e-3
+    hi = max(pos) if pos else 1.0
+    floor = lo / 4.0
+    fig, ax = plt.subplots(figsize=(8.5, 5.6), dpi=110)
+    xs = [t for t, _, _ in pts]
+    ys = [e if e > 0 else floor for _, e, _ in pts]
+    exact = [e <= 0 for _, e, _ in pts]
+    ax.scatter([x for x, z in zip(xs, exact) if not z], [y for y, z in zip(ys, exact) if not z],
+               s=20, color="tab:blue", zorder=3)
+    if any(exact):
+        ax.scatter([x for x, z in zip(xs, exact) if z], [floor] * sum(exact), s=34, marker="v",
+                   color="tab:green", zorder=3, label="= reference (RMSE 0)")
+        ax.axhspan(floor / 1.6, floor * 1.6, color="tab:green", alpha=0.08, lw=0)
+    labels = [lab for _, _, lab in pts]
+    front = pareto_front([(t, e) for t, e, _ in pts])
+    if front:
+        ax.plot([xs[i] for i in front], [ys[i] for i in front], "-", color="tab:red", lw=1.4,
+                zorder=2, label="Pareto front")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.autoscale_view()
-    # place each label at the first vertical offset where its box (display points, ~4.3 pt per
-    # character at size 7) overlaps no label placed before it
-    boxes = []
-    scale = fig.dpi / 72.0
-    for (x, y), lab in sorted(zip(pts, labels)):
-        X, Y = ax.transData.transform((x, y)) / scale
-        w = 4.3 * len(lab)
-        for dy in [3] + [s * k for k in range(10, 120, 10) for s in (-1, 1)]:
-            box = (X + 4, Y + dy, X + 4 + w, Y + dy + 8)
-            if not any(box[0] < q[2] and q[0] < box[2] and box[1] < q[3] and q[1] < box[3]
-                       for q in boxes):
-                break
-        boxes.append(box)
-        ax.annotate(lab, (x, y), fontsize=7, xytext=(4, dy), textcoords="offset points",
-                    arrowprops={"arrowstyle": "-", "lw": 0.4, "color": "0.6"} if dy != 3 else None)
-    front = pareto_front(pts)
-    if front:
-        ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "-", color="tab:red",
-                lw=1.5, zorder=2, label="Pareto front")
-        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlim(min(xs) / 1.5, max(xs) * 2.2)
+    ax.set_ylim(floor / 2.5, hi * 6.0)
     ax.set_xlabel("frame time (ms, median)")
     ax.set_ylabel("RMSE vs reference (linear, clamped)")
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    avoid = [ax.get_legend().get_window_extent(renderer)]
+    for x, y in zip(xs, ys):                   # the markers themselves
+        X, Y = ax.transData.transform((x, y))
+        avoid.append(Bbox([[X - 4, Y - 4], [X + 4, Y + 4]]))
+    boxes = _place_labels(fig, ax, list(zip(xs, ys)), labels, avoid)
+    return fig, boxes
+
+
+def plot_pareto(path, rows, title) -> str | None:
+    """pareto.png (atomically); returns None, or a note when matplotlib is missing."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return "matplotlib is not installed (pip install 'raster[plot]'): pareto.png skipped"
+    import matplotlib.pyplot as plt
+    fig, _ = pareto_figure(rows, title)
     try:
         write_file(path, lambda t: fig.savefig(t, format="png"))
     finally:
         plt.close(fig)
     return None
+
 
 def _f(x, fmt):
     if x is None:

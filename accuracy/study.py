@@ -19,6 +19,16 @@ from .reference import default_cache_dir, load_cached, reference_key, render_ref
 from .report import heat_panel, markdown_document, pareto_front, plot_pareto, safe_name
 
 
+def display_path(p) -> str:
+    """A scene path as a reader wants it in a title: relative to the current folder when inside
+    it, else the last two parts (never an absolute path of this machine)."""
+    p = Path(p)
+    try:
+        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return Path(*p.parts[-2:]).as_posix() if len(p.parts) > 1 else p.name
+
+
 def write_text(path: Path, text: str):
     write_file(path, lambda t: Path(t).write_text(text, encoding="utf-8"))
 
@@ -54,10 +64,10 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
         raise ValueError("frames must be >= 1")
     base = load(scene, overrides, assets)
     if isinstance(scene, (str, os.PathLike)):
-        stem, label = Path(scene).stem, str(scene)
+        stem, label = Path(scene).stem, display_path(scene)
     else:
         stem = base.path.stem if base.path is not None else "scene"
-        label = str(base.path) if base.path is not None else "(scene dict)"
+        label = display_path(base.path) if base.path is not None else "(scene dict)"
     out = Path(out_dir) if out_dir is not None else Path.cwd() / f"accuracy-{stem}"
     out.mkdir(parents=True, exist_ok=True)
 

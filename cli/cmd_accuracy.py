@@ -18,9 +18,10 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
 @click.option("--knob", "knobs", multiple=True, callback=parse_knobs, metavar="NAME",
               help="Knob(s) to sweep (repeatable or comma-separated): " + ", ".join(KNOB_NAMES)
                    + ". Default: every knob that applies to the scene.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+@click.option("--out-dir", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Output folder (default ./accuracy-<scene stem>): accuracy.md, accuracy.json, "
                    "pareto.png, heat_<knob>_<setting>.png.")
+@click.option("--out", "old_out_dir", type=click.Path(file_okay=False), default=None, hidden=True)
 @scene_options
 @click.option("--width", type=click.IntRange(1, 16384), default=None,
               help="Image width (same as --set render.width=N).")
@@ -37,16 +38,17 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
               help="Where reference images are cached (default: the user cache dir).")
 @click.option("--no-cache", is_flag=True, help="Recompute the reference image (and re-cache it).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result document as JSON.")
-def accuracy(scene, knobs, out_dir, overrides, assets, width, height, frames, analytic,
-             threads, cache_dir, no_cache, as_json):
+def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, height, frames,
+             analytic, threads, cache_dir, no_cache, as_json):
     """Sweep each accuracy knob of SCENE one setting at a time from the scene as written, time
     every setting (median frame time, JIT excluded) and measure its error against a reference
     with every knob at its most accurate setting (64 spp, bilinear, perspective-correct, fixed8,
     float64 shading, highest tessellation, per-pixel tangent frames).
 
     Prints the Markdown table; writes accuracy.md, accuracy.json, pareto.png (needs matplotlib)
-    and one heat map per setting ([reference | setting | |error| x 8]) into --out.
+    and one heat map per setting ([reference | setting | |error| x 8]) into --out-dir.
     """
+    out_dir = out_dir or old_out_dir            # --out: the name before 0.2
     import accuracy as acc
     ov = collect_overrides(overrides, width, height)
     maybe_compile_note(quiet=as_json)

@@ -25,8 +25,10 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
 
 @click.command(short_help="Check or update the golden images of the shipped scenes.")
 @click.argument("action", type=click.Choice(["check", "update"]))
-@click.option("--dir", "golden_dir", type=click.Path(file_okay=False), default="tests/golden",
-              show_default=True, help="Folder of golden PNGs (<path with / -> __>.png).")
+@click.option("--golden-dir", "golden_dir", type=click.Path(file_okay=False),
+              default="tests/golden", show_default=True,
+              help="Folder of golden PNGs (<path with / -> __>.png).")
+@click.option("--dir", "old_golden_dir", type=click.Path(file_okay=False), default=None, hidden=True)
 @click.option("--diff-dir", type=click.Path(file_okay=False), default="tests/_failures",
               show_default=True, help="Where check writes <name>.actual.png / .diff.png on failure.")
 @click.option("--scenes", "scenes_dir", type=click.Path(file_okay=False), default="scenes",
@@ -44,12 +46,16 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
               help="Include the built-in default scene (as default.png).")
 @scene_options
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
-def golden(action, golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr, max_pixels,
-           threshold, builtin, overrides, assets, as_json):
+def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr,
+           max_pixels, threshold, builtin, overrides, assets, as_json):
     """Render every scene under --scenes at a reduced size and compare it with (check) or write
     it as (update) its golden PNG. Scenes whose assets are missing are skipped with a note
     (--assets / RASTER_ASSETS apply). Exit status 1 if any scene fails.
+
+    The folders are relative to the current directory: in your own project pass --scenes and
+    --golden-dir (e.g. `raster golden check --scenes my_scenes --golden-dir my_goldens`).
     """
+    golden_dir = old_golden_dir or golden_dir     # --dir: the name before 0.2
     import rasterizer
     from rasterizer import metrics, output
     from rasterizer.errors import RenderError, SceneError

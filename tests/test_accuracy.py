@@ -6,6 +6,7 @@ properties the analytic references must show, not the timings.
 import importlib.util
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -244,7 +245,7 @@ def test_cli_knob_names_match_the_library():
 
 
 def test_cli_bad_knob_exits_2_with_allowed_list(tmp_path):
-    res = run("accuracy", "scenes/checker_plane.yaml", "--knob", "sampels", "--out", tmp_path)
+    res = run("accuracy", "scenes/checker_plane.yaml", "--knob", "sampels", "--out-dir", tmp_path)
     assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("raster: error: "), res.stderr
@@ -254,7 +255,7 @@ def test_cli_bad_knob_exits_2_with_allowed_list(tmp_path):
 
 
 def test_cli_missing_scene_exits_2(tmp_path):
-    res = run("accuracy", tmp_path / "nope.yaml", "--out", tmp_path / "o")
+    res = run("accuracy", tmp_path / "nope.yaml", "--out-dir", tmp_path / "o")
     assert res.exit_code == 2
     assert "scene file not found" in res.stderr
 
@@ -263,14 +264,42 @@ def test_cli_runs_and_prints_the_table(tmp_path):
     import yaml
     p = tmp_path / "tiny.yaml"
     p.write_text(yaml.safe_dump(tiny_scene()))
-    res = run("accuracy", p, "--knob", "interpolation", "--frames", "1", "--out",
+    res = run("accuracy", p, "--knob", "interpolation", "--frames", "1", "--out-dir",
               tmp_path / "out", "--cache-dir", tmp_path / "cache", "--json")
     assert res.exit_code == 0, res.stderr
     doc = json.loads(res.stdout)
     assert doc["schema"] == A.SCHEMA and doc["knobs"] == ["interpolation"]
-    res = run("accuracy", p, "--knob", "interpolation", "--frames", "1", "--out",
+    res = run("accuracy", p, "--knob", "interpolation", "--frames", "1", "--out-dir",
               tmp_path / "out", "--cache-dir", tmp_path / "cache")
     assert res.exit_code == 0, res.stderr
     assert res.stdout.startswith("| knob | setting |")
     assert "interpolation | affine" in res.stdout
     assert "reference from cache" in res.stderr
+
+
+def test_pareto_plot_is_readable():
+    """#18: labels of a tight cluster do not collide, the zero-error reference point sits on a
+    floor band instead of squashing the axis, and the title carries no absolute path."""
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+    from accuracy.report import pareto_figure
+    from accuracy.study import display_path
+    pts = [("baseline", 10.0, 0.0058), ("interpolation=affine", 7.9, 0.0058),
+           ("coverage=fixed4", 7.9, 0.00577), ("coverage=float", 9.6, 0.00579),
+           ("filter=trilinear", 10.2, 0.00587), ("filter=nearest", 7.7, 0.0067),
+           ("samples=4", 38.9, 0.0021), ("samples=64", 388.2, 0.0)]
+    rows = [{"config_id": i, "time_ms": t, "rmse": e, "label": lab} for i, (lab, t, e) in enumerate(pts)]
+    fig, boxes = pareto_figure(rows, "t")
+    try:
+        assert len(boxes) == len(pts)
+        assert not [(i, j) for i, a in enumerate(boxes) for j, b in enumerate(boxes) if i < j and a.overlaps(b)]
+        ax = fig.axes[0]
+        frame = ax.get_window_extent(fig.canvas.get_renderer())
+        assert all(frame.x0 <= b.x0 and b.x1 <= frame.x1 and frame.y0 <= b.y0 and b.y1 <= frame.y1
+                   for b in boxes)
+        lo, hi = ax.get_ylim()
+        assert 0 < lo < 0.0021 / 4 and hi > 0.0067          # floor just below the smallest error
+    finally:
+        plt.close(fig)
+    assert display_path(Path.cwd() / "scenes" / "x.yaml") == "scenes/x.yaml"
+    assert not display_path("/somewhere/else/scenes/x.yaml").startswith("/")
