@@ -40,17 +40,32 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     out.append(f"materials: {len(s['materials'])}")
     for m in s["materials"]:
         col = _v(m["color"]) if "color" in m else (m.get("texture") or m["color_source"])
+        detail = ""
+        if "normal_map" in m:
+            n = m["normal_map"]
+            detail += f", normal map {n['texture']} ({n['space']}, strength {_v(n['strength'])})"
+        if "bump" in m:
+            b = m["bump"]
+            detail += (f", bump {b['texture']} (height_scale {_v(b['height_scale'])})"
+                       if b.get("height_scale") is not None else
+                       f", bump {b['texture']} (kh {_v(b['kh'])}, kn {_v(b['kn'])})")
+        if "displacement" in m:
+            d = m["displacement"]
+            detail += (f", displacement {d['texture']} ({d['mode']}, scale {_v(d['scale'])}, "
+                       f"{d['subdivisions']} levels"
+                       + (f", <= {_v(d['budget_px'])} px" if d.get("budget_px") else "") + ")")
         out.append(f"  {m['name']}: {m['shader']}, color {col}, ka {_v(m['ka'])}, ks {_v(m['ks'])}, "
-                   f"shininess {_v(m['shininess'])}")
+                   f"shininess {_v(m['shininess'])}{detail}")
     out.append(f"textures: {len(s['textures'])}")
     for t in s["textures"]:
         what = t.get("file") if t["type"] == "image" else ", ".join(
             f"{k} {_v(v)}" for k, v in t.get("params", {}).items())
         out.append(f"  {t['name']}: {t['type']} ({what}), filter {t['filter']}, wrap {t['wrap']}")
     e = effects
+    tex = ", ".join(f"{k.replace('_', ' ')} ({'/'.join(v)})" for k, v in e["texture_uses"].items())
     out.append(f"effects: projection {e['projection']}, cull {e['cull']}, samples {e['samples']}, "
                f"interpolation {e['interpolation']}, lights {e['lights']}, attributes "
-               f"[{', '.join(e['attributes'])}], textures {'yes' if e['textures'] else 'no'}, "
+               f"[{', '.join(e['attributes'])}], textures {tex or 'none'}, "
                f"mipmaps {'yes' if e['mipmaps'] else 'no'}, resolve {'yes' if e['resolve'] else 'no'}")
     out.append("stages:")
     out += [f"  {i + 1}. {st}" for i, st in enumerate(e["stages"])]

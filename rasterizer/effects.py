@@ -7,6 +7,8 @@ from dataclasses import asdict, dataclass, field
 
 from .limits import AOV_NAMES  # noqa: F401
 
+HEIGHT_FILTER = "bilinear"        # height maps are sampled bilinearly (at u, u + 1/w, v + 1/h)
+
 _SHADER_ATTRS = {
     "normal": ("normal",),
     "depth": (),
@@ -32,6 +34,8 @@ class MaterialEffects:
     tessellation: str | None = None   # e.g. 'uniform x3' | 'adaptive <=4px (max 6)'
     tangents: bool = False
     tangent_frame: str = "per_pixel"
+    normal_map_filter: str | None = None   # filter of the normal map's texture
+    height_filter: str | None = None      # filter the height map is sampled with
 
 
 @dataclass
@@ -61,7 +65,20 @@ class EffectSet:
 
     @property
     def textures(self) -> bool:
-        return any(m.texture for m in self.materials)
+        """Any texture is sampled: colour textures, normal maps or height maps."""
+        return bool(self.texture_uses)
+
+    @property
+    def texture_uses(self) -> dict:
+        """{use: sorted filters} for the textures a frame samples: 'color', 'normal_map',
+        'height' (bump and shading-mode displacement)."""
+        uses: dict = {}
+        for m in self.materials:
+            for use, filt in (("color", m.texture), ("normal_map", m.normal_map_filter),
+                              ("height", m.height_filter)):
+                if filt:
+                    uses.setdefault(use, set()).add(filt)
+        return {k: sorted(v) for k, v in uses.items()}
 
     @property
     def mipmaps(self) -> bool:
@@ -72,6 +89,7 @@ class EffectSet:
         return any(m.tangents for m in self.materials)
 
     def stages(self) -> list:
+        """The stages a frame runs, in order, with what each computes for this scene."""
         s = []
         tess = sorted({m.tessellation for m in self.materials if m.tessellation})
         if tess:
@@ -81,21 +99,27 @@ class EffectSet:
                                                     if m.tangents})) + "]")
         s += ["vertex", "clip+setup (clip pass only when a triangle crosses near/far/guard band)",
               "bin", "raster"]
+        rate = " (one sample per pixel and triangle)" if self.resolve and self.shading == "pixel" \
+            else ""
+        s.append(f"compact[visible samples per material{rate}]")
         if any(m.shader != "depth" for m in self.materials) or "normal" in self.aovs:
             s.append("interpolate[" + ",".join(self.attributes) + "]" if self.attributes
                      else "interpolate[]")
+        if self.mipmaps:
+            s.append("uv_derivatives[mip levels]")
+        uses = self.texture_uses
         nm = sorted({m.normal_map for m in self.materials if m.normal_map})
         if nm:
-            s.append("normal_map[" + ",".join(nm) + "]")
+            s.append("normal_map[" + ",".join(nm + uses.get("normal_map", [])) + "]")
         bump = sorted({m.bump for m in self.materials if m.bump})
         if bump:
-            s.append("bump[" + ",".join(bump) + "]")
+            s.append("bump[" + ",".join(bump + uses.get("height", [])) + "]")
         if any(m.displacement == "shading" for m in self.materials):
-            s.append("displace_shading_point")
+            s.append("displace_shading_point[" + ",".join(uses.get("height", [])) + "]")
+        if "color" in uses:
+            s.append("texture[" + ",".join(uses["color"]) + (",mipmaps" if any(
+                m.mipmaps and m.texture for m in self.materials) else "") + "]")
         s.append("shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]")
-        if self.textures:
-            s.append("texture[" + ",".join(sorted({m.texture for m in self.materials if m.texture}))
-                     + (",mipmaps" if self.mipmaps else "") + "]")
         if self.resolve:
             rate = "shaded per pixel" if self.shading == "pixel" else "shaded per sample"
             s.append(f"resolve[{self.samples} spp box, {rate}]")
@@ -108,6 +132,7 @@ class EffectSet:
         d["attributes"] = list(self.attributes)
         d["resolve"] = self.resolve
         d["textures"] = self.textures
+        d["texture_uses"] = self.texture_uses
         d["mipmaps"] = self.mipmaps
         d["stages"] = self.stages()
         return d
@@ -132,14 +157,17 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
     extra = {}
     if nmap is not None:
         extra["normal_map"] = nmap.space
+        extra["normal_map_filter"] = nmap.texture.filter
         mip = mip or nmap.texture.filter == "trilinear"      # uv derivatives serve both maps
         attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
     if bump is not None:
         extra["bump"] = "scaled" if bump.height_scale is not None else "course"
+        extra["height_filter"] = HEIGHT_FILTER
         attrs += ["uv", "normal", "tangent"] + (["uvlen"] if bump.height_scale is not None else [])
     if disp is not None:
         extra["displacement"] = disp.mode
         if disp.mode == "shading":
+            extra["height_filter"] = HEIGHT_FILTER
             attrs += ["uv", "normal", "tangent", "uvlen"] + (["position"] if mat.shader == "blinn_phong" else [])
         else:
             extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"
