@@ -29,7 +29,30 @@ MAX_BIN_CHUNKS = 64
 
 # --- geometry --------------------------------------------------------------------------------
 MAX_SUBDIVISIONS = 7               # tessellation levels (displacement, icosphere)
+MAX_SEGMENTS = 4096                # primitive segments / rings / plane divisions
 UP_PARALLEL_EPS = 1e-9             # |f x up| <= eps * |f| * |up|: up is parallel to the view
+RIGID_EPS = 1e-6                   # a camera's world_to_camera rotation: |R^T R - I| <= this
+
+# --- scene values ----------------------------------------------------------------------------
+MAX_EXPOSURE = 64                  # render.exposure in stops, -64..64
+MAX_TEXTURE_SCALE = 4096           # procedural texture scale (cells / checks / frequency)
+MAX_OCTAVES = 16                   # noise octaves
+MAX_SEED = 2 ** 32 - 1             # noise seed
+
+# --- hostile input: files, YAML, memory ------------------------------------------------------
+MAX_SCENE_BYTES = 4 << 20          # a scene (YAML) file is read only when at most 4 MiB
+MAX_MESH_BYTES = 1 << 30           # a mesh file, and each file it references (glTF buffers)
+MAX_IMAGE_BYTES = 256 << 20        # a texture image file
+MAX_YAML_ALIASES = 1000            # alias uses (*name, <<: *name) in one scene file
+MAX_YAML_DEPTH = 64                # nesting of mappings and lists in one scene file
+MAX_YAML_NODES = 200_000           # nodes of the document with every alias expanded
+MEMORY_SHARE = 0.5                 # default render.memory_limit: this share of MemAvailable
+FALLBACK_MEMORY = 4 << 30          # ... or of this when the available memory cannot be read
+# resource estimate (rasterizer.scene.budget): bytes the renderer holds per unit
+BUDGET_SAMPLE_BYTES = 64           # visibility 16 + colour 12 + sample index 8 + attributes ~28
+BUDGET_VERTEX_BYTES = 96           # world position/normal/uv/colour/tangent, clip + window coords
+BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bin entries
+BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept + float64 while built
 
 # --- scene choices (user-facing enumerations) ------------------------------------------------
 SHADERS = ("normal", "color", "depth", "blinn_phong")
