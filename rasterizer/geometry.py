@@ -11,47 +11,17 @@ import math
 
 import numpy as np
 
-
-def translate(t) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, 3] = t
-    return m
+from .limits import UP_PARALLEL_EPS
 
 
-def scale(s) -> np.ndarray:
-    s = np.broadcast_to(np.asarray(s, dtype=np.float64), (3,))
-    return np.diag([s[0], s[1], s[2], 1.0])
-
-
-def rotate_x(deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    m = np.eye(4)
-    m[1, 1], m[1, 2], m[2, 1], m[2, 2] = c, -s, s, c
-    return m
-
-
-def rotate_y(deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    m = np.eye(4)
-    m[0, 0], m[0, 2], m[2, 0], m[2, 2] = c, s, -s, c
-    return m
-
-
-def rotate_z(deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    m = np.eye(4)
-    m[0, 0], m[0, 1], m[1, 0], m[1, 1] = c, -s, s, c
-    return m
-
-
-def euler_xyz(deg) -> np.ndarray:
-    """Rotation applied about X first, then Y, then Z: R = Rz . Ry . Rx (degrees)."""
-    return rotate_z(deg[2]) @ rotate_y(deg[1]) @ rotate_x(deg[0])
-
-
-def model_matrix(translation=(0, 0, 0), rotation=(0, 0, 0), scaling=1.0) -> np.ndarray:
-    """M = T . R . S"""
-    return translate(translation) @ euler_xyz(rotation) @ scale(scaling)
+def up_parallel(forward, up) -> bool:
+    """True when `up` is zero or parallel to `forward` (no usable camera frame):
+    |forward × up| <= UP_PARALLEL_EPS·|forward|·|up|.  The scene check and look_at share this test,
+    so a camera the scene accepts is never given a substitute up."""
+    f = np.asarray(forward, dtype=np.float64)
+    u = np.asarray(up, dtype=np.float64)
+    nu = float(np.linalg.norm(u))
+    return not nu > 0 or float(np.linalg.norm(np.cross(f, u))) <= UP_PARALLEL_EPS * float(np.linalg.norm(f)) * nu
 
 
 def look_at(eye, target, up) -> np.ndarray:
@@ -61,12 +31,13 @@ def look_at(eye, target, up) -> np.ndarray:
     fn = np.linalg.norm(f)
     if not fn > 0:
         raise ValueError("camera eye and target coincide")
+    degenerate = up_parallel(f, up)
     f = f / fn
+    if degenerate:
+        # only for cameras the scene check never saw (e.g. made by hand): pick the world axis
+        # least aligned with f
+        up = np.eye(3)[int(np.argmin(np.abs(f)))]
     s = np.cross(f, up)
-    if np.linalg.norm(s) < 1e-9 * max(np.linalg.norm(up), 1e-300):
-        # up is parallel to the view direction: pick the world axis least aligned with f
-        alt = np.eye(3)[int(np.argmin(np.abs(f)))]
-        s = np.cross(f, alt)
     s = s / np.linalg.norm(s)
     u = np.cross(s, f)
     m = np.eye(4)
@@ -96,6 +67,23 @@ def orthographic(height: float, aspect: float, near: float, far: float) -> np.nd
     m[1, 1] = 2.0 / height
     m[2, 2] = -2.0 / (far - near)
     m[2, 3] = -(far + near) / (far - near)
+    return m
+
+
+def projection(camera, width: int, height: int) -> np.ndarray:
+    """The projection matrix of a scene Camera for a width x height image: perspective(fov, aspect)
+    or orthographic(height, aspect), where aspect = camera.aspect or width/height, then the lens
+    shift: NDC x += shift[0], y += shift[1] (a principal point off the image centre)."""
+    aspect = camera.aspect if getattr(camera, "aspect", None) is not None else width / height
+    if camera.type == "orthographic":
+        m = orthographic(camera.height, aspect, camera.near, camera.far)
+    else:
+        m = perspective(camera.fov, aspect, camera.near, camera.far)
+    sx, sy = (float(v) for v in getattr(camera, "shift", (0.0, 0.0)))
+    if sx or sy:
+        # x_ndc = (m0·p)/w + shift with w = m3·p: add shift·(row 3) to rows 0 and 1
+        m[0] += sx * m[3]
+        m[1] += sy * m[3]
     return m
 
 

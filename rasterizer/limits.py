@@ -30,7 +30,9 @@ MAX_BIN_CHUNKS = 64
 # --- geometry --------------------------------------------------------------------------------
 MAX_SUBDIVISIONS = 7               # tessellation levels (displacement, icosphere)
 MAX_SEGMENTS = 4096                # primitive segments / rings / plane divisions
-UP_PARALLEL_EPS = 1e-9             # |f x up| <= eps * |f| * |up|: up is parallel to the view
+UP_PARALLEL_EPS = 1e-12            # |f x up| <= eps * |f| * |up|: up is parallel to the view
+                                   # (the scene check and geometry.look_at use this one test; at
+                                   # 1e-12 the frame's direction is still good to ~1e-4 rad)
 RIGID_EPS = 1e-6                   # a camera's world_to_camera rotation: |R^T R - I| <= this
 
 # --- scene values ----------------------------------------------------------------------------
@@ -73,7 +75,7 @@ AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
 
 # --- files -----------------------------------------------------------------------------------
 IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
-MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".npz")
 
 # --- kernel codes shared between stages ------------------------------------------------------
 FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2

@@ -1,45 +1,115 @@
-"""Triangle meshes: the `Mesh` container, procedural primitives and file loading (via trimesh).
+"""Triangle meshes: the `Mesh` container and the procedural primitives.
 
-Conventions (SPEC.md): faces are counter-clockwise when seen from the front, i.e. the right-hand-rule
+Conventions (README "Conventions"): faces are counter-clockwise when seen from the front, i.e. the right-hand-rule
 normal ``cross(p1 - p0, p2 - p0)`` points outward; normals are unit per-vertex vectors; UVs have
 u to the right and v = 0 at the bottom of the image.  Every primitive is built so that, seen from
 outside with +Y up, u increases to the right and v upward (textures are not mirrored).
+
+`PRIMITIVE_KEYS` declares every scene key of every primitive once (defaults are the builders' own
+keyword defaults).  Mesh files are read by mesh_files.py.
 
 Pure NumPy / trimesh: this module never imports numba.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
+import inspect
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import SceneError
+from .keys import Int, Key, Number, OneOrList
 
 __all__ = [
     "Mesh", "smooth_normals", "uv_sphere", "icosphere", "plane", "cube", "torus", "cylinder",
-    "PRIMITIVES", "make_primitive", "load_mesh", "MESH_EXTENSIONS",
+    "PRIMITIVES", "PRIMITIVE_KEYS", "make_primitive", "primitive_size",
 ]
 
-from .limits import MESH_EXTENSIONS  # noqa: E402
+from .limits import MAX_SEGMENTS, MAX_SUBDIVISIONS  # noqa: E402
+
+_INT32 = np.iinfo(np.int32)
 
 
-@dataclass(eq=False)
+def _real_array(a, arg: str, cols: int, what: str):
+    """a as an (N, cols) real array (structure only: values are checked by validate())."""
+    try:
+        arr = np.asarray(a)
+    except (ValueError, TypeError) as exc:
+        raise SceneError(f"{arg} must be an ({what}, {cols}) array of numbers ({exc})", key="Mesh") from None
+    if arr.dtype.kind not in "iuf":
+        raise SceneError(f"{arg} must be an ({what}, {cols}) array of numbers, got dtype {arr.dtype} "
+                         f"(shape {arr.shape})", key="Mesh")
+    if arr.ndim != 2 or arr.shape[1] != cols:
+        raise SceneError(f"{arg} must have shape ({what}, {cols}), got {arr.shape}", key="Mesh")
+    return arr
+
+
+@dataclass(eq=False, init=False)
 class Mesh:
-    positions: np.ndarray            # (V,3) float32
-    faces: np.ndarray                # (F,3) int32, CCW = front
-    normals: np.ndarray | None = None   # (V,3) float32 unit, per vertex
-    uvs: np.ndarray | None = None       # (V,2) float32
-    colors: np.ndarray | None = None    # (V,3) float32 linear RGB
-    name: str = ""
+    """A triangle mesh: positions (V, 3) float32, faces (F, 3) int32 (CCW = front), optional
+    per-vertex normals (V, 3), uvs (V, 2) and linear RGB colors (V, 3), all float32.
 
-    def __post_init__(self):
-        self.positions = np.ascontiguousarray(self.positions, dtype=np.float32)
-        self.faces = np.ascontiguousarray(self.faces, dtype=np.int32)
-        for attr in ("normals", "uvs", "colors"):
-            val = getattr(self, attr)
+        Mesh(vertices, faces, uv=uv, normals=None, colors=None)
+        Mesh(positions, faces, normals, uvs, colors, name)          # the field order
+
+    Construction checks the structure (shapes, dtypes, attribute lengths, face indices that fit
+    int32) and raises SceneError naming the argument; `validate()` checks the values (finite,
+    indices in range, not empty).  `load_report` holds what mesh_files.load_mesh repaired or
+    dropped.
+    """
+    positions: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None = None
+    uvs: np.ndarray | None = None
+    colors: np.ndarray | None = None
+    name: str = ""
+    load_report: dict = field(default_factory=dict)
+
+    def __init__(self, positions=None, faces=None, normals=None, uvs=None, colors=None, name="",
+                 *, vertices=None, uv=None, load_report=None):
+        pname, uname = "positions", "uvs"
+        if vertices is not None:
+            if positions is not None:
+                raise SceneError("give positions or vertices, not both", key="Mesh")
+            positions, pname = vertices, "vertices"
+        if uv is not None:
+            if uvs is not None:
+                raise SceneError("give uvs or uv, not both", key="Mesh")
+            uvs, uname = uv, "uv"
+        if positions is None or faces is None:
+            raise SceneError("a mesh needs vertices (V, 3) and faces (F, 3)", key="Mesh")
+        p = _real_array(positions, pname, 3, "V")
+        f = _real_array(faces, "faces", 3, "F")
+        if f.dtype.kind == "f" and f.size and not (np.isfinite(f).all() and (f == np.floor(f)).all()):
+            raise SceneError(f"faces must be integer vertex indices, got non-integral values "
+                             f"(dtype {f.dtype})", key="Mesh")
+        if f.size and (int(f.min()) < _INT32.min or int(f.max()) > _INT32.max):
+            bad = int(f.max()) if int(f.max()) > _INT32.max else int(f.min())
+            raise SceneError(f"faces hold vertex index {bad}, outside int32", key="Mesh")
+        self.positions = np.ascontiguousarray(p, dtype=np.float32)
+        self.faces = np.ascontiguousarray(f, dtype=np.int32)
+        v = self.positions.shape[0]
+        for attr, arg, val, cols in (("normals", "normals", normals, 3), ("uvs", uname, uvs, 2),
+                                     ("colors", "colors", colors, 3)):
             if val is not None:
-                setattr(self, attr, np.ascontiguousarray(val, dtype=np.float32))
+                a = _real_array(val, arg, cols, "V")
+                if a.shape[0] != v:
+                    raise SceneError(f"{arg} must have shape ({v}, {cols}) (one row per vertex), got "
+                                     f"{a.shape}", key="Mesh")
+                val = np.ascontiguousarray(a, dtype=np.float32)
+            setattr(self, attr, val)
+        self.name = "" if name is None else str(name)
+        self.load_report = dict(load_report or {})
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """Alias of positions."""
+        return self.positions
+
+    @property
+    def uv(self):
+        """Alias of uvs."""
+        return self.uvs
 
     @property
     def vertex_count(self) -> int:
@@ -372,14 +442,55 @@ def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 64) -> Me
     return Mesh(positions, faces, normals, np.vstack(uv), None, "cylinder")
 
 
-PRIMITIVES = {
-    "uv_sphere": (uv_sphere, {"radius": 1.0, "segments": 64, "rings": 32}),
-    "icosphere": (icosphere, {"radius": 1.0, "subdivisions": 3}),
-    "plane": (plane, {"size": 1.0, "divisions": 1}),
-    "cube": (cube, {"size": 1.0}),
-    "torus": (torus, {"major": 1.0, "minor": 0.25, "segments": 64, "rings": 32}),
-    "cylinder": (cylinder, {"radius": 0.5, "height": 1.0, "segments": 64}),
+_BUILDERS = {"uv_sphere": uv_sphere, "icosphere": icosphere, "plane": plane, "cube": cube,
+             "torus": torus, "cylinder": cylinder}
+PRIMITIVES = {t: (fn, {n: p.default for n, p in inspect.signature(fn).parameters.items()})
+              for t, fn in _BUILDERS.items()}
+"""{type: (builder, {parameter: default})}: the defaults are the builders' keyword defaults."""
+
+_POS = Number(0, lo_open=True)
+_SEG = Int(3, MAX_SEGMENTS)
+_PARAMS = {
+    "uv_sphere": {"radius": (_POS, "radius"), "segments": (_SEG, "columns around the Y axis"),
+                  "rings": (Int(2, MAX_SEGMENTS), "rows from pole to pole")},
+    "icosphere": {"radius": (_POS, "radius"),
+                  "subdivisions": (Int(0, MAX_SUBDIVISIONS), "subdivisions (20·4^n triangles)")},
+    "plane": {"size": (OneOrList(_POS, 2, "a number > 0 or [sx, sz]"), "edge length or [sx, sz]; "
+                       "in the XZ plane facing +Y"),
+              "divisions": (Int(1, MAX_SEGMENTS), "grid cells per side")},
+    "cube": {"size": (_POS, "edge length")},
+    "torus": {"major": (_POS, "ring radius"), "minor": (_POS, "tube radius"),
+              "segments": (_SEG, "columns around the Y axis"),
+              "rings": (Int(3, MAX_SEGMENTS), "columns around the tube")},
+    "cylinder": {"radius": (_POS, "radius"), "height": (_POS, "height along Y"),
+                 "segments": (_SEG, "columns around the Y axis")},
 }
+PRIMITIVE_KEYS = {t: {k: Key(kind, PRIMITIVES[t][1][k], doc) for k, (kind, doc) in params.items()}
+                  for t, params in _PARAMS.items()}
+"""{type: {parameter: Key}}: every scene key of every primitive (besides `type`)."""
+
+
+def primitive_size(type: str, params: dict) -> tuple[int, int]:
+    """(vertices, triangles) make_primitive(type, **params) will have, computed without building it
+    (icosphere vertices are an upper bound: seam vertices are split)."""
+    p = {**PRIMITIVES[type][1], **params}
+    if type == "uv_sphere":
+        s, r = int(p["segments"]), int(p["rings"])
+        return (r + 1) * (s + 1) - 2, 2 * s * (r - 1)
+    if type == "icosphere":
+        n = int(p["subdivisions"])
+        f = 20 * 4 ** n
+        return f // 2 + 2 + 8 * 2 ** n, f
+    if type == "plane":
+        d = int(p["divisions"])
+        return (d + 1) ** 2, 2 * d * d
+    if type == "cube":
+        return 24, 12
+    if type == "torus":
+        s, r = int(p["segments"]), int(p["rings"])
+        return (r + 1) * (s + 1), 2 * r * s
+    s = int(p["segments"])                              # cylinder
+    return 4 * (s + 1), 4 * s
 
 
 def make_primitive(type: str, **params) -> Mesh:
@@ -393,116 +504,3 @@ def make_primitive(type: str, **params) -> Mesh:
     mesh = fn(**{**defaults, **params})
     mesh.name = type
     return mesh
-
-
-# ----------------------------------------------------------------------------- loading
-
-def _srgb_u8_to_linear(c):
-    from .textures import srgb_to_linear
-    return srgb_to_linear(np.asarray(c, dtype=np.float64) / 255.0)
-
-
-def _parts_of(loaded):
-    """Trimesh geometry list (world-transformed for scenes)."""
-    import trimesh
-
-    if isinstance(loaded, trimesh.Trimesh):
-        return [loaded]
-    if isinstance(loaded, trimesh.Scene):
-        parts = []
-        for node in loaded.graph.nodes_geometry:
-            transform, geom_name = loaded.graph[node]
-            geom = loaded.geometry[geom_name]
-            if isinstance(geom, trimesh.Trimesh):
-                g = geom.copy()
-                had_normals = "vertex_normals" in geom._cache
-                normals = np.asarray(geom.vertex_normals) if had_normals else None
-                g.apply_transform(transform)
-                if normals is not None:
-                    lin = np.asarray(transform, dtype=np.float64)[:3, :3]
-                    nt = normals @ np.linalg.inv(lin)  # inverse-transpose, row vectors
-                    nt /= np.maximum(np.linalg.norm(nt, axis=1, keepdims=True), 1e-300)
-                    g._extra_normals = nt
-                parts.append(g)
-        return parts
-    return []
-
-
-def _part_arrays(m):
-    positions = np.asarray(m.vertices, dtype=np.float64)
-    faces = np.asarray(m.faces, dtype=np.int64).reshape(-1, 3)
-    normals = getattr(m, "_extra_normals", None)
-    if normals is None and "vertex_normals" in m._cache:   # normals read from the file
-        normals = np.asarray(m._cache["vertex_normals"], dtype=np.float64)
-    uvs = colors = None
-    visual = getattr(m, "visual", None)
-    kind = getattr(visual, "kind", None)
-    if kind == "texture" and getattr(visual, "uv", None) is not None and len(visual.uv) == len(positions):
-        uvs = np.asarray(visual.uv, dtype=np.float64)[:, :2]
-    elif kind == "vertex":
-        vc = np.asarray(visual.vertex_colors)
-        if vc.shape[0] == len(positions):
-            colors = _srgb_u8_to_linear(vc[:, :3])
-    if normals is not None and normals.shape != positions.shape:
-        normals = None
-    return positions, faces, normals, uvs, colors
-
-
-def load_mesh(path, name: str | None = None) -> Mesh:
-    """Load a triangle mesh from OBJ, PLY, STL, OFF or GLB/glTF via trimesh.
-
-    ``trimesh.load(path, process=False, maintain_order=True)``: vertex order and per-vertex normal
-    directions and UVs are kept exactly as in the file (normals made unit length) (OBJ corners with differing v/vt/vn are split by trimesh
-    in face order).  Files without normals get area-weighted smooth normals (`smooth_normals`).
-    8-bit vertex colours are treated as sRGB and decoded to linear RGB.  Multi-mesh files (glTF
-    scenes) are flattened with their node transforms; an attribute is kept only if every part has it.
-    Raises SceneError(file=path) for a missing/unreadable file, no faces, indices out of range or
-    NaN/inf positions.
-    """
-    import trimesh
-
-    path = Path(path)
-    fname = str(path)
-    if not path.is_file():
-        raise SceneError("mesh file not found" if not path.exists() else "not a file", file=fname)
-    ext = path.suffix.lower()
-    if ext not in MESH_EXTENSIONS:
-        raise SceneError(f"unsupported mesh format {ext or '(no extension)'!r}; "
-                         f"supported: {', '.join(MESH_EXTENSIONS)}", file=fname)
-    try:
-        loaded = trimesh.load(fname, process=False, maintain_order=True)
-    except IndexError as exc:
-        raise SceneError(f"face references a vertex index out of range ({exc})", file=fname) from None
-    except Exception as exc:  # trimesh raises many types for corrupt input
-        raise SceneError(f"cannot read mesh: {type(exc).__name__}: {exc}", file=fname) from None
-    parts = _parts_of(loaded)
-    arrays = [_part_arrays(m) for m in parts]
-    arrays = [a for a in arrays if a[1].shape[0] > 0]
-    if not arrays:
-        raise SceneError("mesh has no faces (triangles)", file=fname)
-    offsets = np.cumsum([0] + [a[0].shape[0] for a in arrays])
-    positions = np.vstack([a[0] for a in arrays])
-    faces = np.vstack([a[1] + off for a, off in zip(arrays, offsets)])
-
-    def joined(k):
-        vals = [a[k] for a in arrays]
-        return None if any(x is None for x in vals) else np.vstack(vals)
-
-    normals, uvs, colors = joined(2), joined(3), joined(4)
-    mesh = Mesh(positions, faces, None, uvs, colors, name or path.stem)
-    mesh.validate(file=fname)
-    if normals is None or not np.isfinite(normals).all():
-        mesh.normals = smooth_normals(mesh.positions, mesh.faces)
-    else:
-        # unit file normals are kept bit for bit; clearly non-unit ones are normalised and
-        # zero-length ones replaced by the smooth normal at that vertex
-        n = np.array(normals, dtype=np.float32)
-        ln = np.linalg.norm(n.astype(np.float64), axis=1)
-        fix = np.abs(ln - 1.0) > 1e-4
-        if fix.any():
-            zero = ln < 1e-20
-            n[fix & ~zero] /= ln[fix & ~zero, None].astype(np.float32)
-            if zero.any():
-                n[zero] = smooth_normals(mesh.positions, mesh.faces)[zero]
-        mesh.normals = np.ascontiguousarray(n)
-    return mesh.validate(file=fname)

@@ -1,10 +1,10 @@
 """Slow, obviously-correct NumPy reference rasterizer: the oracle of the tests.
 
-This module implements the "Exact coverage rules" of the design spec literally and
-readably; the fast Numba path (`rasterizer.pipeline`) must reproduce it bit for bit in
-``tri_id`` and ``zkey`` (``b0``/``b1`` to 1e-5).  It is deliberately simple: a Python loop
-over (sub)triangles, each one vectorised with NumPy over the samples of its bounding box.
-No numba here, on purpose -- the oracle must not share machinery with what it checks.
+This module implements the coverage rules (README "How it renders": fixed-point snapping, exact
+edge functions, the top-left rule) literally and readably; the fast Numba path
+(`rasterizer.pipeline`) must reproduce it bit for bit in ``tri_id`` and ``zkey`` (``b0``/``b1``
+to 1e-5).  It is deliberately simple: a Python loop over (sub)triangles, each one vectorised
+with NumPy over the samples of its bounding box.  No numba here, on purpose -- the oracle must not share machinery with what it checks.
 
 Public functions
 ----------------

@@ -22,7 +22,9 @@ import numpy as np
 import yaml
 
 from .errors import SceneError
-from .meshes import PRIMITIVES, Mesh, load_mesh, make_primitive
+from .geometry import up_parallel
+from .mesh_files import load_mesh
+from .meshes import PRIMITIVES, Mesh, make_primitive
 from .textures import FILTERS, TEXTURE_TYPES, WRAPS, Texture
 
 __all__ = [
@@ -629,7 +631,7 @@ class _Builder:
         if np.linalg.norm(fwd) == 0:
             v.fail(P + ("target",) if "target" in d else P + ("eye",),
                    f"target equals eye {_show(c.eye.tolist())}: no view direction")
-        if np.linalg.norm(np.cross(fwd, c.up)) <= 1e-12 * np.linalg.norm(fwd) * max(np.linalg.norm(c.up), 1e-300):
+        if up_parallel(fwd, c.up):
             v.fail(P + ("up",) if "up" in d else P, "up is zero or parallel to the view direction "
                    f"(target − eye = {_show(fwd.tolist())})")
         return c

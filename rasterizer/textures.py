@@ -1,30 +1,44 @@
-"""Textures: image loading, sRGB decoding, procedural textures, mip chains and a reference sampler.
+"""Textures: image loading, sRGB decoding, mip chains, a reference sampler and the Texture object
+(procedural patterns are in procedural.py, re-exported here).
 
 Every image this module returns is float32, shape (H, W, C) with C in {1, 3, 4}, C-contiguous,
 linear values, **row 0 = top of the image** (as stored in the file).
 
-UV convention (SPEC.md): u to the right, v = 0 at the BOTTOM row, v = 1 at the top.  Internally the
+UV convention (see README "Conventions"): u to the right, v = 0 at the BOTTOM row, v = 1 at the top.  Internally the
 samplers work in "GL space" where t = v and GL row g counts from the bottom; array row = H − 1 − g.
 
 `sample_reference` is the slow, obviously-correct oracle for the fast Numba sampler; its exact
-formulas are in its docstring.  Pure NumPy: this module never imports numba.
+formulas are in its docstring.  `Texture` is the model object scenes and the Python API share:
+built from an (H, W[, C]) array, an image file or procedural parameters (`TEXTURE_KEYS` declares
+every scene key of a texture once).  Files are read through `files.read_checked` (regular files
+within MAX_IMAGE_BYTES only).  Pure NumPy: this module never imports numba.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import inspect
+import io
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import RenderError
+from .errors import RenderError, SceneError
+from .files import BadFile, check_file, open_checked, read_checked
+from .keys import (REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg,
+                   show)
+from .procedural import PROCEDURAL, bricks_normal, checker, grid, noise, noise_height, waves
 
 __all__ = [
     "FILTERS", "WRAPS", "TEXTURE_TYPES", "srgb_to_linear", "linear_to_srgb", "load_image", "to_rgb",
     "checker", "grid", "noise_height", "noise", "bricks_normal", "waves", "luminance", "build_mips",
-    "mip_sizes", "sample_reference", "Texture",
+    "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
 ]
 
-from .limits import FILTERS, TEXTURE_TYPES, WRAPS  # noqa: E402
+from .limits import (FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,  # noqa: E402
+                     MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
+
+_GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-exported
 
 
 # ----------------------------------------------------------------------------- transfer functions
@@ -85,48 +99,102 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     return np.ascontiguousarray(out, dtype=np.float32)
 
 
-def load_image8(path, srgb: bool = True):
-    """The 8-bit form of an image file, or None when it is not 8-bit RGB(A)/grey:
-    (uint8 (H, W, C) C-contiguous, (C, 256) float32 table) such that table[c, raw[..., c]] equals
-    load_image(path, srgb)[..., c] exactly (the table is the same conversion applied to 0..255)."""
+def _read_pixels(path) -> np.ndarray:
+    """Decode an image file read with read_checked; .npy files hold a float/uint array."""
+    path = Path(path)
+    try:
+        data = read_checked(path, MAX_IMAGE_BYTES, "texture")
+    except BadFile as e:
+        raise RenderError(e.message, file=path) from None
+    if path.suffix.lower() == ".npy":
+        try:
+            return np.load(io.BytesIO(data), allow_pickle=False)
+        except Exception as exc:
+            raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}", file=path) from None
     import imageio.v3 as iio
     try:
-        arr = np.asarray(iio.imread(Path(path)))
-    except Exception:
-        return None
+        return iio.imread(data, extension=path.suffix.lower() or None)
+    except Exception as exc:
+        hint = " (EXR needs an imageio EXR plugin, e.g. imageio[freeimage] or OpenEXR)" \
+            if path.suffix.lower() == ".exr" else ""
+        raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}{hint}", file=path) from None
+
+
+def _table8(channels: int, srgb: bool) -> np.ndarray:
+    """(C, 256) float32: the exact per-channel values _normalise_pixels gives each 8-bit code."""
+    ramp = np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], channels, axis=2)
+    return np.ascontiguousarray(_normalise_pixels(ramp, srgb)[0].T, dtype=np.float32)
+
+
+def _as8(arr):
+    arr = np.asarray(arr)
     if arr.ndim == 4:
         arr = arr[0]
     if arr.ndim == 2:
         arr = arr[:, :, None]
     if arr.dtype != np.uint8 or arr.ndim != 3 or arr.shape[2] not in (1, 3, 4):
         return None
-    ramp = np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], arr.shape[2], axis=2)
-    table = _normalise_pixels(ramp, srgb)[0].T          # (C, 256), the exact per-channel values
-    return np.ascontiguousarray(arr), np.ascontiguousarray(table, dtype=np.float32)
+    return np.ascontiguousarray(arr)
+
+
+def load_image8(path, srgb: bool = True):
+    """The 8-bit form of an image file, or None when it is not 8-bit RGB(A)/grey:
+    (uint8 (H, W, C) C-contiguous, (C, 256) float32 table) such that table[c, raw[..., c]] equals
+    load_image(path, srgb)[..., c] exactly (the table is the same conversion applied to 0..255)."""
+    try:
+        arr = _as8(_read_pixels(path))
+    except RenderError:
+        return None
+    if arr is None:
+        return None
+    return arr, _table8(arr.shape[2], srgb)
 
 
 def load_image(path, srgb: bool = True) -> np.ndarray:
-    """Read an image with imageio (PNG, JPEG, TIFF, BMP, ...; EXR if an EXR plugin is installed).
+    """Read an image with imageio (PNG, JPEG, TIFF, BMP, ...; EXR if an EXR plugin is installed;
+    .npy arrays with NumPy).
 
     8-bit data is divided by 255, 16-bit by 65535; if `srgb`, colour channels (not alpha) are then
     decoded with `srgb_to_linear`.  Float images are taken as linear and never decoded.  Grey images
-    give C = 1, grey+alpha is expanded to RGBA.  Raises RenderError naming the file on failure.
+    give C = 1, grey+alpha is expanded to RGBA.  Raises RenderError naming the file on failure
+    (including a file that is not a regular file or is over MAX_IMAGE_BYTES).
     """
-    import imageio.v3 as iio
-
     path = Path(path)
-    if not path.is_file():
-        raise RenderError("texture file not found", file=path)
-    try:
-        arr = iio.imread(path)
-    except Exception as exc:
-        hint = " (EXR needs an imageio EXR plugin, e.g. imageio[freeimage] or OpenEXR)" \
-            if path.suffix.lower() == ".exr" else ""
-        raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}{hint}", file=path) from None
+    arr = _read_pixels(path)
     try:
         return _normalise_pixels(arr, srgb)
     except ValueError as exc:
         raise RenderError(str(exc), file=path) from None
+
+
+def image_header(path):
+    """(H, W, C) of an image file from its header (nothing decoded), or None when unknown.
+    Raises BadFile for a file that is not a regular file within MAX_IMAGE_BYTES."""
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        with open_checked(path, MAX_IMAGE_BYTES, "texture") as f:
+            try:
+                version = np.lib.format.read_magic(f)
+                shape = np.lib.format._read_array_header(f, version)[0]
+            except Exception:
+                return None
+        shape = tuple(int(x) for x in shape)
+        if len(shape) == 2:
+            return shape + (1,)
+        return shape if len(shape) == 3 else None
+    from PIL import Image
+    with open_checked(path, MAX_IMAGE_BYTES, "texture") as f:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None   # we check the size
+                try:
+                    with Image.open(f) as im:
+                        return int(im.size[1]), int(im.size[0]), len(im.getbands())
+                finally:
+                    Image.MAX_IMAGE_PIXELS = limit
+        except Exception:
+            return None
 
 
 def to_rgb(img: np.ndarray) -> np.ndarray:
@@ -139,145 +207,6 @@ def to_rgb(img: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(img[:, :, :3])
 
 
-# ----------------------------------------------------------------------------- procedural
-
-def _size(size) -> tuple[int, int]:
-    """size -> (W, H): an int or [w, h]."""
-    if np.ndim(size) == 0:
-        w = h = int(size)
-    else:
-        w, h = (int(s) for s in size)
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise ValueError(f"texture size must be 1..16384, got {size!r}")
-    return w, h
-
-
-def _texel_uv(w: int, h: int):
-    """u, v of texel centres: u = (i + 0.5)/W (columns), v = 1 − (j + 0.5)/H (rows, row 0 = top)."""
-    u = (np.arange(w) + 0.5) / w
-    v = 1.0 - (np.arange(h) + 0.5) / h
-    return u[None, :], v[:, None]
-
-
-def _two_colors(colors):
-    c = np.asarray(colors, dtype=np.float64)
-    if c.ndim == 1:              # two grey values
-        c = np.repeat(c[:, None], 3, axis=1)
-    if c.shape != (2, 3):
-        raise ValueError(f"colors must be two RGB colours, got shape {c.shape}")
-    return c[0], c[1]
-
-
-def checker(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1))) -> np.ndarray:
-    """Checkerboard: texel (u, v) at its centre gets colors[0] if floor(u·scale) + floor(v·scale) is
-    even, else colors[1].  (H, W, 3) float32; with an integer scale it tiles under wrap=repeat."""
-    w, h = _size(size)
-    a, b = _two_colors(colors)
-    u, v = _texel_uv(w, h)
-    odd = (np.floor(u * scale) + np.floor(v * scale)) % 2 == 1
-    return np.ascontiguousarray(np.where(odd[:, :, None], b, a), dtype=np.float32)
-
-
-def grid(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1)), line_width=0.05) -> np.ndarray:
-    """Grid lines: `scale` cells per side; a texel is colors[1] (line) if its centre lies within
-    line_width/2 (fraction of a cell) of a cell border in u or v, else colors[0] (background)."""
-    w, h = _size(size)
-    a, b = _two_colors(colors)
-    u, v = _texel_uv(w, h)
-    half = line_width / 2.0
-
-    def near(t):
-        f = (t * scale) % 1.0
-        return (f < half) | (f > 1.0 - half)
-
-    line = near(u) | near(v)
-    return np.ascontiguousarray(np.where(line[:, :, None], b, a), dtype=np.float32)
-
-
-def noise_height(size=512, scale=8, seed=0, octaves=4) -> np.ndarray:
-    """Deterministic tileable value noise in [0, 1], shape (H, W) float32.
-
-    Octave o has an n×n lattice, n = max(1, round(scale·2^o)), of uniform values from
-    numpy.random.default_rng([seed, o]); it is sampled at texel centres with periodic smoothstep
-    (3t² − 2t³) bilinear interpolation, weighted 0.5^o; the sum is divided by the total weight.
-    """
-    w, h = _size(size)
-    u, v = _texel_uv(w, h)
-    total = np.zeros((h, w))
-    wsum = 0.0
-    for o in range(int(octaves)):
-        n = max(1, int(round(scale * 2 ** o)))
-        lattice = np.random.default_rng([int(seed), o]).random((n, n))
-        x = u[0] * n
-        y = (1.0 - v[:, 0]) * n         # lattice row 0 at the top, like the image
-        x0 = np.floor(x).astype(np.int64)
-        y0 = np.floor(y).astype(np.int64)
-        tx = x - x0
-        ty = y - y0
-        tx = tx * tx * (3 - 2 * tx)
-        ty = ty * ty * (3 - 2 * ty)
-        x0 %= n
-        y0 %= n
-        x1 = (x0 + 1) % n
-        y1 = (y0 + 1) % n
-        top = lattice[y0][:, x0] * (1 - tx) + lattice[y0][:, x1] * tx
-        bot = lattice[y1][:, x0] * (1 - tx) + lattice[y1][:, x1] * tx
-        amp = 0.5 ** o
-        total += amp * (top * (1 - ty)[:, None] + bot * ty[:, None])
-        wsum += amp
-    return np.ascontiguousarray(total / max(wsum, 1e-300), dtype=np.float32)
-
-
-def noise(size=512, scale=8, colors=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), seed=0, octaves=4) -> np.ndarray:
-    """Noise colour texture: lerp(colors[0], colors[1], noise_height(...)), (H, W, 3) float32."""
-    a, b = _two_colors(colors)
-    t = noise_height(size, scale, seed, octaves).astype(np.float64)[:, :, None]
-    return np.ascontiguousarray(a + (b - a) * t, dtype=np.float32)
-
-
-def bricks_normal(size=512, scale=4, mortar=0.08) -> np.ndarray:
-    """Tangent-space normal map of a running-bond brick wall, (H, W, 3) float32, ENCODED as
-    rgb = n·0.5 + 0.5 (like a normal-map image; linear data, never sRGB).
-
-    Tangent space: x = +u (right), y = +v (up in the image), z = out of the surface (OpenGL-style
-    green; a DirectX-style consumer sets flip_green).  Lengths are in units of the brick height:
-    `scale` bricks (2 units wide, 1 tall) across u, 2·scale rows across v, odd rows shifted by half a
-    brick (so an integer scale tiles under wrap=repeat).  With d = (distance of the texel centre to
-    the nearest brick edge) − mortar/2: d < 0 is the mortar groove floor and d >= mortar the brick
-    face, both n = (0, 0, 1); in the bevel 0 <= d < mortar the normal leans 45° away from the brick,
-    towards its nearest edge (left edge → (−1, 0, 1)/√2, top edge → (0, 1, 1)/√2, ...).
-    """
-    w, h = _size(size)
-    if not mortar > 0:
-        raise ValueError(f"mortar must be > 0, got {mortar!r}")
-    u, v = _texel_uv(w, h)
-    y = np.broadcast_to(v * (2.0 * scale), (h, w))
-    row = np.floor(y)
-    fy = y - row
-    fx = np.mod(u * (2.0 * scale) + np.mod(row, 2.0), 2.0)
-    dist = np.stack([fx, 2.0 - fx, fy, 1.0 - fy])           # left, right, bottom, top edge
-    lean = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
-    nearest = np.argmin(dist, axis=0)
-    d = np.min(dist, axis=0) - 0.5 * mortar
-    bevel = (d >= 0) & (d < mortar)
-    n = np.zeros((h, w, 3))
-    n[:, :, 2] = 1.0
-    n[:, :, :2] = np.where(bevel[:, :, None], lean[nearest], 0.0)
-    n /= np.linalg.norm(n, axis=2, keepdims=True)
-    return np.ascontiguousarray(n * 0.5 + 0.5, dtype=np.float32)
-
-
-def waves(size=512, scale=8, axis="u") -> np.ndarray:
-    """Height field h = 0.5 + 0.5·sin(2π·scale·t) at texel centres, t = u (axis "u": ridges run
-    along v) or t = v (axis "v"); (H, W, 1) float32 in [0, 1]; an integer scale tiles."""
-    w, h = _size(size)
-    if axis not in ("u", "v"):
-        raise ValueError(f"axis must be 'u' or 'v', got {axis!r}")
-    u, v = _texel_uv(w, h)
-    t = np.broadcast_to(u if axis == "u" else v, (h, w))
-    return np.ascontiguousarray((0.5 + 0.5 * np.sin(2.0 * np.pi * scale * t))[:, :, None], dtype=np.float32)
-
-
 def luminance(img) -> np.ndarray:
     """Height from a texture image: (H, W[, C]) -> (H, W) float32.  One channel is taken as is;
     RGB(A) gives the Rec. 709 luminance 0.2126·R + 0.7152·G + 0.0722·B of the (linear) values."""
@@ -288,10 +217,6 @@ def luminance(img) -> np.ndarray:
         return np.ascontiguousarray(img[:, :, 0], dtype=np.float32)
     rgb = img[:, :, :3].astype(np.float64)
     return np.ascontiguousarray(rgb @ np.array([0.2126, 0.7152, 0.0722]), dtype=np.float32)
-
-
-PROCEDURAL = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal,
-              "waves": waves}
 
 
 # ----------------------------------------------------------------------------- mip maps
@@ -459,30 +384,158 @@ def sample_reference(img_or_mips, u, v, filter: str = "bilinear", wrap: str = "r
     return (1 - t) * a + t * b
 
 
+# ----------------------------------------------------------------------------- scene keys
+
+def _signature_defaults(fn) -> dict:
+    return {n: p.default for n, p in inspect.signature(fn).parameters.items()
+            if p.default is not inspect.Parameter.empty}
+
+
+PROCEDURAL_DEFAULTS = {t: _signature_defaults(fn) for t, fn in PROCEDURAL.items()}
+"""{type: {parameter: default}}: the defaults of procedural textures are the generators' own."""
+
+_PROC = tuple(PROCEDURAL)
+
+TEXTURE_KEYS = {
+    "type": Key(Choice(TEXTURE_TYPES), "image",
+                "an image file or a procedural pattern (bricks_normal: a tangent-space brick normal map; "
+                "waves: height 0.5 + 0.5·sin(2π·scale·u or v))"),
+    "file": Key(Custom("an image file path"), REQUIRED,
+                "the image (PNG, JPEG, TIFF, ..., or a .npy array), found like mesh files", ("image",)),
+    "srgb": Key(Bool(), True, "decode 8/16-bit sRGB-encoded colours to linear (float images are "
+                "linear; normal and height maps are always read as linear data)", ("image",)),
+    "size": Key(TexSize(MAX_SIZE), REQUIRED, "resolution in texels", _PROC),
+    "scale": Key(Number(0, MAX_TEXTURE_SCALE, lo_open=True), REQUIRED,
+                 "checks / grid cells / bricks across u / noise frequency / wave periods", _PROC),
+    "colors": Key(Colors2(), REQUIRED, "the two linear RGB colours (grid: background, lines)",
+                  ("checker", "grid", "noise")),
+    "line_width": Key(Number(0, 1, lo_open=True), REQUIRED, "line width as a fraction of a cell",
+                      ("grid",)),
+    "seed": Key(Int(0, MAX_SEED), REQUIRED, "lattice seed (deterministic)", ("noise",)),
+    "octaves": Key(Int(1, MAX_OCTAVES), REQUIRED, "number of octaves", ("noise",)),
+    "mortar": Key(Number(0, 0.5, lo_open=True, hi_open=True), REQUIRED,
+                  "mortar width as a fraction of a brick", ("bricks_normal",)),
+    "axis": Key(Choice(("u", "v")), REQUIRED, "the coordinate the waves run along", ("waves",)),
+    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, or trilinear (mip-mapped)"),
+    "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
+}
+"""Every scene key of a texture. Procedural parameters take their defaults from the generator
+signatures (PROCEDURAL_DEFAULTS); `only` lists the types a key belongs to."""
+
+PARAM_KEYS = tuple(k for k, d in TEXTURE_KEYS.items() if set(d.only) & set(_PROC))
+
+
+def texture_keys(ttype: str) -> tuple:
+    """The keys a texture of type `ttype` accepts, in declaration order."""
+    return tuple(k for k, d in TEXTURE_KEYS.items() if not d.only or ttype in d.only)
+
+
+def procedural_params(ttype: str, given: dict, where="Texture") -> dict:
+    """Complete, validated parameters of a procedural texture (defaults filled in)."""
+    if ttype not in PROCEDURAL:
+        raise SceneError(f"expected a procedural type ({', '.join(PROCEDURAL)}), got {show(ttype)}",
+                         key=f"{where}(type)")
+    allowed = [k for k in PARAM_KEYS if ttype in TEXTURE_KEYS[k].only]
+    out = {}
+    for k, v in (given or {}).items():
+        if k not in allowed:
+            raise SceneError(f'unknown parameter "{k}" for a {ttype} texture; allowed: '
+                             f'{", ".join(allowed)}', key=f"{where}(params)")
+        out[k] = parse_arg(TEXTURE_KEYS[k].kind, v, where, f"params.{k}")
+    for k in allowed:
+        if k not in out:
+            out[k] = TEXTURE_KEYS[k].kind.parse(PROCEDURAL_DEFAULTS[ttype][k])
+    return {k: out[k] for k in allowed}
+
+
 # ----------------------------------------------------------------------------- Texture object
 
-@dataclass(eq=False)
-class Texture:
-    """A named texture.  `image()` loads/generates once and caches; `mips()` caches the chain.
+_ARRAY_KINDS = {np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float16), np.dtype(np.float32),
+                np.dtype(np.float64)}
 
-    type 'image' reads `path` (RenderError if it is missing/corrupt at that time); procedural types
-    call checker/grid/noise/bricks_normal/waves with `params` (size, scale, and colors, line_width /
-    seed, octaves / mortar / axis).
+
+def _check_array(a, where="Texture", name="image") -> np.ndarray:
+    if not isinstance(a, np.ndarray):
+        a = np.asarray(a)
+    if a.dtype not in _ARRAY_KINDS:
+        raise SceneError(f"expected an (H, W, 1|3|4) array of uint8, uint16 or float, got dtype "
+                         f"{a.dtype} (shape {a.shape})", key=f"{where}({name})")
+    if a.ndim == 2:
+        a = a[:, :, None]
+    if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or a.shape[0] == 0 or a.shape[1] == 0:
+        raise SceneError(f"expected an (H, W, 1|3|4) array, got shape {a.shape}", key=f"{where}({name})")
+    if a.shape[0] > MAX_SIZE or a.shape[1] > MAX_SIZE:
+        raise SceneError(f"expected at most {MAX_SIZE}x{MAX_SIZE} texels, got shape {a.shape}",
+                         key=f"{where}({name})")
+    if a.dtype.kind == "f" and not np.isfinite(a).all():
+        raise SceneError(f"the {a.shape} array contains NaN or infinite values", key=f"{where}({name})")
+    return np.ascontiguousarray(a)
+
+
+@dataclass(eq=False, init=False)
+class Texture:
+    """A texture: an image (a file or an array) or a procedural pattern.
+
+        Texture(array)                      # (H, W[, 1|3|4]) uint8 / uint16 / float
+        Texture("wood.png", srgb=True, filter="trilinear", wrap="repeat")
+        Texture(type="checker", params={"scale": 4})
+
+    uint8/uint16 data are scaled to [0, 1] and, with srgb (the default), decoded from sRGB to
+    linear, exactly as an image file with the same pixels; float arrays are linear values.
+    `image()` converts/loads/generates once and caches; `mips()` caches the chain.  A missing or
+    corrupt file found only when `image()` runs raises RenderError.
     """
-    name: str
-    type: str = "image"
-    path: Path | None = None
-    params: dict = field(default_factory=dict)
-    srgb: bool = True
-    filter: str = "bilinear"
-    wrap: str = "repeat"
-    _image: np.ndarray | None = field(default=None, repr=False)
-    _mips: list | None = field(default=None, repr=False)
-    _image8: tuple | None = field(default=None, repr=False)
+    name: str | None
+    type: str
+    path: Path | None
+    params: dict
+    srgb: bool
+    filter: str
+    wrap: str
+
+    def __init__(self, source=None, *, name=None, type=None, path=None, params=None, srgb=None,
+                 filter=None, wrap=None):
+        self._image = self._mips = self._image8 = self._array = self._linear = None
+        self.name = name
+        self.srgb_given = srgb is not None
+        if source is not None:
+            if type not in (None, "image") or path is not None or params:
+                raise SceneError("give either an image (array or file) or type/path/params",
+                                 key="Texture")
+            if isinstance(source, (str, Path)) or hasattr(source, "__fspath__"):
+                path = Path(source)
+                try:
+                    check_file(path, MAX_IMAGE_BYTES, "texture")
+                except BadFile as e:
+                    raise SceneError(f'"{path}" {e.message}' if not e.message.endswith("not found")
+                                     else f'texture file not found: "{path}"', key="Texture(path)") from None
+            else:
+                self._array = _check_array(source)
+            type = "image"
+        type = "image" if type is None else parse_arg(TEXTURE_KEYS["type"].kind, type, "Texture", "type")
+        self.type = type
+        self.path = Path(path) if path is not None else None
+        self.params = dict(params or {})
+        if type in PROCEDURAL:
+            self.params = procedural_params(type, self.params)
+        self.srgb = parse_arg(Bool(), TEXTURE_KEYS["srgb"].default if srgb is None else srgb,
+                              "Texture", "srgb")
+        self.filter = parse_arg(TEXTURE_KEYS["filter"].kind,
+                                TEXTURE_KEYS["filter"].default if filter is None else filter,
+                                "Texture", "filter")
+        self.wrap = parse_arg(TEXTURE_KEYS["wrap"].kind,
+                              TEXTURE_KEYS["wrap"].default if wrap is None else wrap, "Texture", "wrap")
+
+    @property
+    def array(self):
+        """The array this texture was built from (None for files and procedural textures)."""
+        return self._array
 
     def image(self) -> np.ndarray:
         if self._image is None:
-            if self.type == "image":
+            if self._array is not None:
+                self._image = _normalise_pixels(self._array, self.srgb)
+            elif self.type == "image":
                 if self.path is None:
                     raise RenderError(f"texture {self.name!r} has no file")
                 self._image = load_image(self.path, self.srgb)
@@ -493,12 +546,18 @@ class Texture:
         return self._image
 
     def image8(self):
-        """(uint8 image, (C, 256) decode table) for 8-bit image files, else None (see
-        load_image8); lets single-level textures be sampled with a quarter of the memory."""
-        if self.type != "image" or self.path is None:
+        """(uint8 image, (C, 256) decode table) for 8-bit images (files and uint8 arrays), else
+        None (see load_image8); lets single-level textures be sampled with a quarter of the memory."""
+        if self.type != "image":
             return None
         if self._image8 is None:
-            self._image8 = load_image8(self.path, self.srgb) or ()
+            if self._array is not None:
+                a8 = _as8(self._array)
+                self._image8 = (a8, _table8(a8.shape[2], self.srgb)) if a8 is not None else ()
+            elif self.path is not None:
+                self._image8 = load_image8(self.path, self.srgb) or ()
+            else:
+                self._image8 = ()
         return self._image8 or None
 
     def mips(self) -> list[np.ndarray]:
@@ -506,7 +565,22 @@ class Texture:
             self._mips = build_mips(self.image())
         return self._mips
 
-    def sample(self, u, v, lod=None):
-        """Reference lookup with this texture's filter and wrap (see sample_reference)."""
-        src = self.mips() if self.filter == "trilinear" else self.image()
-        return sample_reference(src, u, v, self.filter, self.wrap, lod)
+    def linear(self) -> "Texture":
+        """This texture read as linear data (srgb off): itself when srgb is off, else a copy kept
+        with this texture (for use as a normal or height map)."""
+        if not self.srgb:
+            return self
+        if self._linear is None:
+            t = Texture(name=f"{self.name} (linear)" if self.name else None, type=self.type,
+                        path=self.path, params=self.params, srgb=False, filter=self.filter,
+                        wrap=self.wrap)
+            t._array = self._array
+            t.linear_of = self
+            self._linear = t
+        return self._linear
+
+    def __repr__(self):
+        what = (f"array {self._array.shape} {self._array.dtype}" if self._array is not None
+                else str(self.path) if self.type == "image" else f"{self.type} {self.params}")
+        return (f"Texture(name={self.name!r}, {what}, srgb={self.srgb}, filter={self.filter!r}, "
+                f"wrap={self.wrap!r})")

@@ -4,7 +4,8 @@ import pytest
 import trimesh
 
 from rasterizer.errors import SceneError
-from rasterizer.meshes import (PRIMITIVES, Mesh, cube, cylinder, icosphere, load_mesh, make_primitive,
+from rasterizer.mesh_files import load_mesh
+from rasterizer.meshes import (PRIMITIVES, Mesh, cube, cylinder, icosphere, make_primitive,
                                plane, smooth_normals, torus, uv_sphere)
 
 SMALL = {

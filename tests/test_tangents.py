@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rasterizer import meshes
+from rasterizer import mesh_files, meshes
 from rasterizer.tangents import compute_tangents, frame_from_normal
 
 SPOT = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "spot" / "spot_triangulated_good.obj"
@@ -172,7 +172,7 @@ def test_frame_from_normal_orthonormal_right_handed():
 
 @pytest.mark.skipif(not SPOT.is_file(), reason="Spot assets not found")
 def test_spot_tangents():
-    m = meshes.load_mesh(SPOT)
+    m = mesh_files.load_mesh(SPOT)
     res = compute_tangents(m.positions, m.normals, m.uvs, m.faces)
     check_frame(res, m.normals)
     assert res.fallback_vertices < 0.01 * m.vertex_count

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rasterizer import geometry, meshes, textures
+from rasterizer import geometry, mesh_files, meshes, textures
 from rasterizer.meshes import Mesh
 from rasterizer.tessellate import adaptive, displace, perspective_projector, subdivide, weld_positions
 
@@ -24,7 +24,7 @@ def exact_seam(mesh: Mesh) -> Mesh:
 def closed_meshes():
     out = [meshes.icosphere(1.0, 2), exact_seam(meshes.uv_sphere(1.0, 24, 12)), meshes.cube(1.0)]
     if SPOT.is_file():
-        out.append(meshes.load_mesh(SPOT))
+        out.append(mesh_files.load_mesh(SPOT))
     return out
 
 

@@ -21,9 +21,7 @@ WRAPS = ("repeat", "clamp", "mirror")
 
 
 def _tex(img, filt, wrap):
-    t = Texture(name="t", type="image", filter=filt, wrap=wrap)
-    t._image = np.ascontiguousarray(img, dtype=F32)       # bypass loading: an in-memory image
-    return t
+    return Texture(np.ascontiguousarray(img, dtype=F32), name="t", filter=filt, wrap=wrap)
 
 
 def _fast(tex, uv, duv=None):
@@ -352,11 +350,11 @@ def test_8bit_texture_table_gives_the_float_image_exactly(tmp_path):
     uv = np.concatenate([_random_uvs(rng, 500), _special_uvs()], axis=1)
     for srgb in (True, False):
         for filt in ("nearest", "bilinear"):
-            tex = Texture("t", type="image", path=path, srgb=srgb, filter=filt, wrap="repeat")
+            tex = Texture(name="t", type="image", path=path, srgb=srgb, filter=filt, wrap="repeat")
             g8 = _GPUTexture(tex, False)
             assert g8.data.dtype == np.uint8 and g8.lut.shape == (4, 256)
             assert np.array_equal(g8.lut[np.arange(4)[None, None, :], raw], load_image(path, srgb))
-            gf = _GPUTexture(Texture("f", type="image", path=path, srgb=srgb, filter=filt,
+            gf = _GPUTexture(Texture(name="f", type="image", path=path, srgb=srgb, filter=filt,
                                      wrap="repeat"), False, image=load_image(path, srgb))
             a = np.empty((3, uv.shape[1]), F32)
             b = np.empty_like(a)

@@ -197,12 +197,12 @@ def test_mips_preserve_mean_and_constants():
 
 
 def test_texture_object_caches():
-    t = Texture("c", "checker", params={"size": 16, "scale": 2})
+    t = Texture(name="c", type="checker", params={"size": 16, "scale": 2})
     assert t.image() is t.image()
     assert t.mips() is t.mips() and t.mips()[0] is t.image()
     assert len(t.mips()) == 5
     with pytest.raises(RenderError, match="no file"):
-        Texture("x", "image").image()
+        Texture(name="x", type="image").image()
 
 
 # ----------------------------------------------------------------------------- reference sampler

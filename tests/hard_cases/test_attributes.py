@@ -7,7 +7,7 @@ import pytest
 
 import rasterizer
 from rasterizer.errors import RenderError, SceneError
-from rasterizer.meshes import load_mesh
+from rasterizer.mesh_files import load_mesh
 
 from ._harness import SceneCase, base_scene, params, run_scene_case
 
@@ -200,6 +200,6 @@ def test_non_unit_normals_shade_like_unit_normals(tmp_path):
 @pytest.mark.parametrize("vn", ["0 0 5", "0 0 0"])
 def test_loaded_mesh_normals_are_unit(tmp_path, vn):
     """Regression (found here, fixed in 1d4c0bf): load_mesh kept zero-length and non-unit file
-    normals in Mesh.normals, which SPEC.md requires to be unit."""
+    normals in Mesh.normals, which the Mesh contract (unit per-vertex normals) forbids."""
     m = load_mesh(obj(tmp_path, "n.obj", TRI + f"vn {vn}\nf 1//1 2//1 3//1\n"))
     np.testing.assert_allclose(np.linalg.norm(m.normals, axis=1), 1.0, atol=1e-6)
