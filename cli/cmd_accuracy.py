@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import click
 
-from .common import (collect_overrides, comma_choices, echo_json, maybe_compile_note, note, progress,
-                     scene_options)
+from .common import (collect_overrides, comma_choices, echo_json, load, maybe_compile_note, note,
+                     progress, scene_options)
 
 KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
               "tessellation", "tangent_frame")     # = rasterizer.accuracy.KNOBS (kept import-free)
@@ -49,13 +49,14 @@ def accuracy(scene, knobs, out_dir, overrides, assets, width, height, frames, an
     """
     from rasterizer import accuracy as acc
     ov = collect_overrides(overrides, width, height)
+    base = load(scene, ov, assets)            # --confine / --memory-limit apply here
     maybe_compile_note(quiet=as_json)
     with progress() as bar:
         task = bar.add_task("accuracy", total=None)
 
         def cb(done, total, what):
             bar.update(task, completed=done, total=total, description=f"accuracy: {what}")
-        doc = acc.study(scene, knobs=list(knobs) or None, out_dir=out_dir, overrides=ov,
+        doc = acc.study(base, knobs=list(knobs) or None, out_dir=out_dir,
                         assets=assets, frames=frames, progress=cb, analytic=analytic,
                         cache_dir=cache_dir, use_cache=not no_cache,
                         threads=threads)

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .common import CliFailure, check_writable_file, echo_json, write_one
+from .common import CliFailure, FiniteFloat, check_writable_file, echo_json, write_one
 
 # heat-map colour ramp: black -> blue -> magenta -> orange -> yellow -> white
 _RAMP_T = np.array([0.0, 0.2, 0.45, 0.7, 0.9, 1.0])
@@ -111,11 +111,11 @@ def fmt_metrics(m) -> str:
 @click.argument("b", type=click.Path(dir_okay=True))
 @click.option("--diff", "diff_path", type=click.Path(dir_okay=False), default=None,
               help="Write a heat map of the per-pixel error to this PNG.")
-@click.option("--max-rmse", type=click.FloatRange(0), default=None, help="Fail if RMSE > X.")
-@click.option("--min-psnr", type=float, default=None, help="Fail if PSNR < Y dB.")
+@click.option("--max-rmse", type=FiniteFloat(0), default=None, help="Fail if RMSE > X.")
+@click.option("--min-psnr", type=FiniteFloat(), default=None, help="Fail if PSNR < Y dB.")
 @click.option("--max-pixels", type=click.IntRange(0), default=None,
               help="Fail if more than N pixels differ by more than --threshold.")
-@click.option("--threshold", type=click.FloatRange(0), default=1 / 255, show_default="1/255",
+@click.option("--threshold", type=FiniteFloat(0), default=1 / 255, show_default="1/255",
               help="Per-pixel error (max over channels, values in [0, 1]) that counts as changed.")
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON.")
 def compare(a, b, diff_path, max_rmse, min_psnr, max_pixels, threshold, as_json):

@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from .cmd_compare import heat_map, load_image, metrics, verdict
-from .common import (CliFailure, echo_json, find_scenes, is_missing_asset, load, maybe_compile_note,
-                     progress, scene_options, write_one)
+from .common import (CliFailure, FiniteFloat, echo_json, find_scenes, is_missing_asset, load,
+                     maybe_compile_note, progress, scene_options, write_one)
 
 GOLDEN_WIDTH = 160
 
@@ -33,12 +33,12 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
               show_default=True, help="Folder searched recursively for *.yaml scenes.")
 @click.option("--width", type=click.IntRange(1, 16384), default=GOLDEN_WIDTH, show_default=True,
               help="Render width (height follows the scene's aspect; samples are kept).")
-@click.option("--max-rmse", type=click.FloatRange(0), default=0.01, show_default=True,
+@click.option("--max-rmse", type=FiniteFloat(0), default=0.01, show_default=True,
               help="Fail a scene if RMSE against its golden > X.")
-@click.option("--min-psnr", type=float, default=None, help="Fail a scene if PSNR < Y dB.")
+@click.option("--min-psnr", type=FiniteFloat(), default=None, help="Fail a scene if PSNR < Y dB.")
 @click.option("--max-pixels", type=click.IntRange(0), default=None,
               help="Fail a scene if more than N pixels differ by more than --threshold.")
-@click.option("--threshold", type=click.FloatRange(0), default=1 / 255, show_default="1/255",
+@click.option("--threshold", type=FiniteFloat(0), default=1 / 255, show_default="1/255",
               help="Per-pixel error counted as changed (for --max-pixels and the report).")
 @click.option("--builtin/--no-builtin", default=True, show_default=True,
               help="Include the built-in default scene (as default.png).")

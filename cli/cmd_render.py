@@ -10,8 +10,9 @@ from pathlib import Path
 
 import click
 
-from .common import (IMAGE_OUTPUTS, CliFailure, Staging, check_writable_file, collect_overrides,
-                     echo_json, find_scenes, is_missing_asset, is_tty, load, maybe_compile_note,
+from .common import (IMAGE_OUTPUTS, CliFailure, FiniteFloat, Staging, check_writable_file,
+                     collect_overrides, echo_json, find_scenes, is_missing_asset, is_tty, load,
+                     maybe_compile_note,
                      note, parse_aovs, progress, scene_label, scene_options, shipped_scenes_dir,
                      size_options, stdout_console, write_one)
 
@@ -299,9 +300,9 @@ def orbit_eye(eye, target, up, angle_rad):
 @click.option("--frames", required=True, type=click.IntRange(1, 10000), help="Number of frames.")
 @click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
               help="spin.gif or spin.mp4 (MP4 needs the imageio-ffmpeg package).")
-@click.option("--fps", type=click.FloatRange(0.1, 240), default=24.0, show_default=True,
+@click.option("--fps", type=FiniteFloat(0.1, 240), default=24.0, show_default=True,
               help="Frames per second.")
-@click.option("--degrees", type=float, default=360.0, show_default=True,
+@click.option("--degrees", type=FiniteFloat(), default=360.0, show_default=True,
               help="Total rotation over all frames.")
 @size_options
 @scene_options

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import tempfile
@@ -28,10 +29,48 @@ class CliFailure(Exception):
         return self.message
 
 
+# ----------------------------------------------------------------------------- numbers
+
+class FiniteFloat(click.FloatRange):
+    """A float option (optionally within a range) that refuses NaN and infinities: click's own
+    FLOAT and FloatRange accept 'nan' and 'inf' (NaN even passes every range check)."""
+
+    name = "float"
+
+    def convert(self, value, param, ctx):
+        v = super().convert(value, param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return v
+
+
+class ByteSizeParam(click.ParamType):
+    """A memory size: bytes, or a number with a unit (512MiB, 8 GB); see keys.ByteSize."""
+
+    name = "size"
+
+    def convert(self, value, param, ctx):
+        from rasterizer.keys import ByteSize, Invalid
+        try:
+            return ByteSize().parse(value)
+        except Invalid as e:
+            self.fail(e.message, param, ctx)
+
+
 # ----------------------------------------------------------------------------- scene options
 
+def _meta(key):
+    def store(ctx, param, value):
+        if value is not None:
+            ctx.meta[key] = value
+        return value
+    return store
+
+
 def scene_options(f):
-    """--set, --assets and the --width/--height/--samples sugar (applied after --set)."""
+    """--set, --assets, --confine, --memory-limit and the --width/--height/--samples sugar
+    (applied after --set). --confine and --memory-limit are kept in the click context and read
+    by load(), so commands do not pass them along."""
     opts = [
         click.option("--set", "overrides", multiple=True, metavar="KEY.PATH=VALUE",
                      help="Override a scene value, e.g. --set camera.fov=35 "
@@ -40,6 +79,14 @@ def scene_options(f):
                      type=click.Path(file_okay=False),
                      help="Extra asset folder searched after the scene's folder and before "
                           "RASTER_ASSETS (repeatable)."),
+        click.option("--confine/--no-confine", default=None, expose_value=False,
+                     callback=_meta("raster_confine"),
+                     help="Refuse absolute paths and files outside the scene folder and the "
+                          "asset folders (symlinks resolved)."),
+        click.option("--memory-limit", type=ByteSizeParam(), default=None, expose_value=False,
+                     callback=_meta("raster_memory_limit"), metavar="SIZE",
+                     help="Memory budget for a scene (e.g. 8GiB); default: the scene's "
+                          "render.memory_limit, else half the available memory."),
     ]
     for o in reversed(opts):
         f = o(f)
@@ -72,8 +119,21 @@ def collect_overrides(overrides, width=None, height=None, samples=None) -> list[
 
 
 def load(scene, overrides=(), assets=()):
+    """load_scene with the command's --confine / --memory-limit; prints one warning line when
+    loading meshes repaired or dropped something."""
     import rasterizer
-    return rasterizer.load_scene(scene, overrides=list(overrides), assets=list(assets))
+    from rasterizer.mesh_files import report_line
+    ctx = click.get_current_context(silent=True)
+    meta = ctx.meta if ctx is not None else {}
+    confine = meta.get("raster_confine", meta.get("raster_confine_default", False))
+    ov = list(overrides)
+    if meta.get("raster_memory_limit") is not None:
+        ov.append(f"render.memory_limit={meta['raster_memory_limit']}")
+    sc = rasterizer.load_scene(scene, overrides=ov, assets=list(assets), confine=confine)
+    notes = [f"{src}: {line}" for src, rep in sc.load_reports() if (line := report_line(rep))]
+    if notes:
+        click.echo(f"raster: warning: {'; '.join(notes)}", err=True)
+    return sc
 
 
 def scene_label(scene_path) -> str:

@@ -8,6 +8,12 @@ Every case asserts:
   * no partial output: the folder holds exactly the files it held before (no output, no temp
     files), and an existing output file is left byte-identical.
 
+Hostile input (issue 17) ends the file: alias bombs, huge and deep YAML, devices and FIFOs
+anywhere a file is read, numbers no float can hold, paths outside the scene under --confine, mesh
+files that trimesh would read wrongly, and scenes over the memory budget. Cases that could hang or
+allocate if they regressed run in real processes with a timeout and a bound on the child's peak
+RSS (os.wait4's resource usage of that child).
+
 Unwritable outputs: the tests run as root, and root ignores permission bits (chmod 0o555 does not
 stop it), so an unwritable folder is simulated with /proc (a kernel filesystem where files cannot
 be created) and with a regular file used as a folder ("scene.yaml/out.png").
@@ -19,7 +25,7 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -31,6 +37,17 @@ from cli.main import cli
 
 REPO = Path(__file__).resolve().parents[1]
 DIR = object()          # marker in Bad.files: create a directory
+FIFO = object()         # ... a named pipe (reading it would block forever)
+
+
+@dataclass
+class Sparse:           # ... a sparse file of this many bytes (nothing written)
+    size: int
+
+
+@dataclass
+class Link:             # ... a symlink to this path (relative to the case folder)
+    target: str
 
 SCENE = """\
 render: {width: 8, height: 8, samples: 1}
@@ -58,6 +75,7 @@ class Bad:
     needles: tuple                  # substrings of the one stderr line
     out: str | None = "out.png"     # -o OUT (pre-existing, must survive); None: args have it
     xfail: str | None = None
+    command: str = "render"
 
     def __str__(self):
         return self.name
@@ -183,8 +201,16 @@ def listing(root):
 def setup_case(case, tmp_path):
     for rel, content in case.files.items():
         p = tmp_path / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
         if content is DIR:
             p.mkdir()
+        elif content is FIFO:
+            os.mkfifo(p)
+        elif isinstance(content, Sparse):
+            with open(p, "wb") as f:
+                f.truncate(content.size)
+        elif isinstance(content, Link):
+            p.symlink_to(tmp_path / content.target)
         elif isinstance(content, bytes):
             p.write_bytes(content)
         else:
@@ -219,7 +245,7 @@ def test_bad_input(case, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     args, old = setup_case(case, tmp_path)
     before = listing(tmp_path)
-    res = CliRunner().invoke(cli, ["render", *args])
+    res = CliRunner().invoke(cli, [case.command, *args])
     assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
     assert_clean_failure(res.exit_code, res.stdout, res.stderr, case, tmp_path, before, old)
 
@@ -302,3 +328,218 @@ def test_keyboard_interrupt_in_process(tmp_path, monkeypatch):
     assert "Traceback" not in res.stderr + res.stdout
     assert listing(tmp_path) == before
     assert (tmp_path / "out.png").read_bytes() == old
+
+
+# ============================================================================= hostile input
+
+def alias_bomb(levels=9, fan=9):
+    """A 1 KB YAML whose nine anchors each list nine aliases of the previous one: 9**9 values."""
+    lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * fan) + "]" for i in range(1, levels + 1)]
+    return "\n".join(lines) + "\nobjects: []\n"
+
+
+BIG = "9" * 400
+PNG = None
+
+
+def png_bytes():
+    global PNG
+    if PNG is None:
+        PNG = iio.imwrite("<bytes>", np.zeros((2, 2, 3), np.uint8), extension=".png")
+    return PNG
+
+
+def stl_wrong_count():
+    import trimesh
+    b = bytearray(trimesh.creation.icosphere(1).export(file_type="stl"))
+    b[80:84] = (999).to_bytes(4, "little")
+    return bytes(b)
+
+
+def gltf_files(buffer_name="buf.bin"):
+    """{name: bytes} of a cube as .gltf with one external buffer named buffer_name."""
+    import json
+
+    import trimesh
+    files = trimesh.creation.box().export(file_type="gltf")
+    doc = json.loads(files["model.gltf"])
+    data = b"".join(files[b["uri"]] for b in doc["buffers"])
+    offsets = np.cumsum([0] + [b["byteLength"] for b in doc["buffers"]])
+    for v in doc["bufferViews"]:
+        v["byteOffset"] = int(v.get("byteOffset", 0) + offsets[v["buffer"]])
+        v["buffer"] = 0
+    doc["buffers"] = [{"uri": buffer_name, "byteLength": len(data)}]
+    return {"model.gltf": json.dumps(doc), "buf.bin": data}
+
+
+CONFINED_TEX = tex_scene("../outside/tex.png")
+ICO_DISPLACED = ("render: {width: 8, height: 8}\nobjects:\n  - primitive: {type: icosphere, subdivisions: 7}\n"
+                 "    material: {displacement: {texture: {type: noise, size: 8}, subdivisions: 7}}\n")
+NOISE_BOMB = ("render: {width: 8, height: 8}\ntextures:\n  n: {type: noise, size: 4, octaves: 16}\n"
+              "objects:\n  - primitive: {type: cube}\n    material: {color: n}\n")
+
+HOSTILE = [
+    # --------------------------------------------------------------- YAML and scene files
+    Bad("yaml_alias_bomb_9x9", {"s.yaml": alias_bomb()}, ["s.yaml"], 2,
+        ("s.yaml:", "expands to more than 200000 values")),
+    Bad("yaml_nesting_100k", {"s.yaml": "objects: " + "[" * 100000 + "]" * 100000 + "\n"}, ["s.yaml"], 2,
+        ("s.yaml:1", "nesting deeper than 64 levels")),
+    Bad("yaml_recursive_alias", {"s.yaml": "a: &a [*a]\nobjects: []\n"}, ["s.yaml"], 2,
+        ("s.yaml:1", "recursive alias")),
+    Bad("yaml_5000_digit_int", {"s.yaml": f"camera: {{fov: {'9' * 5000}}}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("s.yaml", "invalid YAML", "more than 4300 digits")),
+    Bad("scene_50mb", {"s.yaml": Sparse(50 << 20)}, ["s.yaml"], 2,
+        ("s.yaml", "is 50.0 MiB", "scene files are read only up to 4.0 MiB")),
+    Bad("scene_dev_zero", {}, ["/dev/zero"], 2, ("/dev/zero", "is a character device", "regular scene file")),
+    Bad("scene_fifo", {"s.yaml": FIFO}, ["s.yaml"], 2, ("s.yaml", "is a FIFO (named pipe)")),
+    # --------------------------------------------------------------- numbers
+    Bad("fov_400_digit_int", {"s.yaml": f"camera: {{fov: {BIG}}}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("s.yaml:1", "camera.fov", "> 0 and < 180", "an integer of 401 digits")),
+    Bad("eye_400_digit_int", {"s.yaml": f"camera: {{eye: [0, 0, {BIG}]}}\nobjects: []\n"}, ["s.yaml"], 2,
+        ("camera.eye", "3 numbers [x, y, z]")),
+    Bad("intensity_400_digit_int",
+        {"s.yaml": f"lights: {{points: [{{position: [0, 0, 1], intensity: {BIG}}}]}}\nobjects: []\n"},
+        ["s.yaml"], 2, ("lights.points[0].intensity", "RGB", "an integer of 401 digits")),
+    Bad("samples_nan", {"s.yaml": SCENE}, ["s.yaml", "--set", "render.samples=.nan"], 2,
+        ("render.samples", "one of 1, 4, 8, 16, 64", "NaN")),
+    Bad("turntable_degrees_nan", {"s.yaml": SCENE}, ["s.yaml", "--frames", "2", "--degrees", "nan"], 2,
+        ("--degrees", "'nan' is not a finite number"), out="spin.gif", command="turntable"),
+    Bad("turntable_degrees_inf", {"s.yaml": SCENE}, ["s.yaml", "--frames", "2", "--degrees", "inf"], 2,
+        ("--degrees", "'inf' is not a finite number"), out="spin.gif", command="turntable"),
+    Bad("turntable_fps_nan", {"s.yaml": SCENE}, ["s.yaml", "--frames", "2", "--fps", "nan"], 2,
+        ("--fps", "'nan' is not a finite number"), out="spin.gif", command="turntable"),
+    Bad("golden_threshold_nan", {}, ["check", "--threshold", "nan"], 2,
+        ("--threshold", "'nan' is not a finite number"), out=None, command="golden"),
+    Bad("golden_max_rmse_inf", {}, ["check", "--max-rmse", "inf"], 2,
+        ("--max-rmse", "'inf' is not a finite number"), out=None, command="golden"),
+    # --------------------------------------------------------------- paths
+    Bad("texture_outside_confined", {"sc/s.yaml": CONFINED_TEX, "outside/tex.png": png_bytes()},
+        ["sc/s.yaml", "--confine"], 2,
+        ("sc/s.yaml:4", "color.file", '"../outside/tex.png"', "outside the scene folder", "--confine")),
+    Bad("texture_absolute_confined", {"sc/s.yaml": tex_scene("/etc/hostname")}, ["sc/s.yaml", "--confine"], 2,
+        ("color.file", '"/etc/hostname" is an absolute path', "--confine")),
+    Bad("texture_symlink_escape_confined",
+        {"sc/s.yaml": tex_scene("link.png"), "outside/tex.png": png_bytes(), "sc/link.png": Link("outside/tex.png")},
+        ["sc/s.yaml", "--confine"], 2, ('"link.png" resolves to', "outside/tex.png", "--confine")),
+    Bad("texture_fifo", {"s.yaml": tex_scene("t.png"), "t.png": FIFO}, ["s.yaml"], 2,
+        ("s.yaml:4", "color.file", "is a FIFO (named pipe), not a regular texture file")),
+    Bad("mesh_fifo", {"s.yaml": mesh_scene("m.obj"), "m.obj": FIFO}, ["s.yaml"], 2,
+        ("s.yaml:3", "objects[0].mesh", "FIFO")),
+    Bad("mesh_dev_zero", {"s.yaml": mesh_scene("/dev/zero")}, ["s.yaml"], 2,
+        ("objects[0].mesh", "character device")),
+    Bad("gltf_buffer_fifo", {"s.yaml": mesh_scene("model.gltf"), "model.gltf": gltf_files()["model.gltf"],
+                             "buf.bin": FIFO}, ["s.yaml"], 2,
+        ("objects[0].mesh", 'file "buf.bin" named by the mesh', "FIFO")),
+    Bad("gltf_buffer_outside_confined",
+        {"sc/s.yaml": mesh_scene("model.gltf"), "sc/model.gltf": gltf_files("../buf.bin")["model.gltf"],
+         "buf.bin": gltf_files()["buf.bin"]}, ["sc/s.yaml", "--confine"], 2,
+        ('file "../buf.bin" named by the mesh resolves to', "--confine")),
+    # --------------------------------------------------------------- mesh files
+    Bad("obj_face_index_0", {"s.yaml": mesh_scene("m.obj"),
+                             "m.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"}, ["s.yaml"], 2,
+        ("objects[0].mesh", "m.obj", "line 4: face index 0", "start at 1")),
+    Bad("stl_wrong_triangle_count", {"s.yaml": mesh_scene("m.stl"), "m.stl": stl_wrong_count()}, ["s.yaml"], 2,
+        ("objects[0].mesh", "m.stl", "binary STL header declares 999 triangles", "4084 bytes")),
+    # --------------------------------------------------------------- the memory budget
+    Bad("budget_icosphere_7_displacement_7", {"s.yaml": ICO_DISPLACED}, ["s.yaml"], 2,
+        ("s.yaml:4", "objects[0].material.displacement.subdivisions", "estimated 1.0 TiB",
+         "5,368,709,120 triangles", "the limit is", "--memory-limit")),
+    Bad("budget_noise_16_octaves", {"s.yaml": NOISE_BOMB}, ["s.yaml"], 2,
+        ("s.yaml:3", "textures.n.octaves", "estimated 512.0 GiB", "16 octaves", "the limit is")),
+    Bad("memory_limit_option_lowers_the_budget", {"s.yaml": SCENE},
+        ["s.yaml", "--width", "64", "--height", "64", "--memory-limit", "100KiB"], 2,
+        ("s.yaml:1", "render.samples", "frame buffers (64x64 at 1 spp)", "the limit is 100.0 KiB")),
+    Bad("memory_limit_option_not_a_size", {"s.yaml": SCENE}, ["s.yaml", "--memory-limit", "lots"], 2,
+        ("--memory-limit", "expected a size", '"lots"')),
+    Bad("set_len_on_a_mapping", {"s.yaml": SCENE}, ["s.yaml", "--set", "render[len]=1"], 2,
+        ("render[len]", "not a list", "[len]")),
+]
+
+
+@pytest.mark.parametrize("case", params([c for c in HOSTILE if FIFO not in c.files.values()]))
+def test_hostile_input(case, tmp_path, monkeypatch):
+    """In process (CliRunner); the FIFO cases run only in test_hostile_input_bounded, where a
+    regression would time out instead of hanging the suite."""
+    test_bad_input(case, tmp_path, monkeypatch)
+
+
+# A child's ru_maxrss includes the memory of the process it was forked from (until exec), so the
+# CLI is started by a small wrapper process, which reports the wait4 resource usage of its child.
+_WRAPPER = """import os, subprocess, sys
+p = subprocess.Popen(sys.argv[2:])
+_, status, usage = os.wait4(p.pid, 0)
+open(sys.argv[1], "w").write(str(usage.ru_maxrss))
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
+def run_measured(args, cwd, timeout=20.0):
+    """(returncode, stdout, stderr, peak RSS in bytes, seconds) of `python -m cli.main ARGS`; the
+    child is killed (and the test fails) after `timeout` seconds, so a hang cannot stall the suite."""
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    side = cwd.parent
+    rss_file = side / f"{cwd.name}.rss"
+    with open(side / f"{cwd.name}.out", "w+") as out, open(side / f"{cwd.name}.err", "w+") as err:
+        t0 = time.perf_counter()
+        p = subprocess.Popen([sys.executable, "-c", _WRAPPER, str(rss_file), sys.executable, "-m",
+                              "cli.main", *args], cwd=cwd, env=env, stdout=out, stderr=err,
+                             stdin=subprocess.DEVNULL, start_new_session=True)
+        try:
+            p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            pytest.fail(f"raster {' '.join(args)} still running after {timeout} s")
+        seconds = time.perf_counter() - t0
+        out.seek(0)
+        err.seek(0)
+        return p.returncode, out.read(), err.read(), int(rss_file.read_text()) * 1024, seconds
+
+
+PEAK_RSS_LIMIT = 400 << 20      # the CLI with numpy, numba and trimesh imported is ~110 MiB here
+BOUNDED = ["yaml_alias_bomb_9x9", "yaml_nesting_100k", "scene_50mb", "scene_dev_zero", "scene_fifo",
+           "texture_fifo", "mesh_fifo", "gltf_buffer_fifo", "budget_icosphere_7_displacement_7",
+           "budget_noise_16_octaves"]
+
+
+@pytest.mark.parametrize("name", BOUNDED)
+def test_hostile_input_bounded(name, tmp_path):
+    """The same cases in a real process: one stderr line, exit 2, under 10 s, bounded peak RSS."""
+    case = next(c for c in HOSTILE if c.name == name)
+    work = tmp_path / "w"
+    work.mkdir()
+    args, old = setup_case(case, work)
+    before = listing(work)
+    code, out, err, rss, seconds = run_measured([case.command, "-q", *args], work)
+    assert_clean_failure(code, out, err, case, work, before, old)
+    assert seconds < 10, f"{seconds:.1f} s"
+    assert rss < PEAK_RSS_LIMIT, f"peak RSS {rss / 2**20:.0f} MiB"
+
+
+def test_obj_mtllib_fifo_is_never_opened(tmp_path):
+    """Materials a mesh names are not read, so an OBJ whose mtllib is a FIFO renders (exit 0)."""
+    work = tmp_path / "w"
+    work.mkdir()
+    (work / "m.obj").write_text("mtllib pipe.mtl\nusemtl x\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    os.mkfifo(work / "pipe.mtl")
+    (work / "s.yaml").write_text("render: {width: 8, height: 8}\ncamera: {eye: [0.3, 0.3, 3], "
+                                 "target: [0.3, 0.3, 0]}\nobjects:\n  - mesh: m.obj\n")
+    code, out, err, rss, seconds = run_measured(["render", "-q", "s.yaml", "-o", "o.png"], work, timeout=120)
+    assert (code, err) == (0, ""), err
+    assert iio.imread(work / "o.png").max() > 0
+
+
+def test_dropped_faces_are_reported_in_one_warning_line(tmp_path, monkeypatch):
+    """A 2-vertex face among good faces: rendered, and one 'raster: warning:' line says so."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4\nf 2 4 3\n")
+    (tmp_path / "s.yaml").write_text("render: {width: 8, height: 8}\ncamera: {eye: [0.5, 0.5, 3], "
+                                     "target: [0.5, 0.5, 0]}\nobjects:\n  - mesh: m.obj\n")
+    res = CliRunner().invoke(cli, ["info", "s.yaml", "--json"])
+    assert res.exit_code == 0
+    assert res.stderr.splitlines() == [f"raster: warning: {tmp_path / 'm.obj'}: 1 face(s) with fewer "
+                                       f"than 3 vertices dropped"]
+    import json
+    obj = json.loads(res.stdout)["objects"][0]
+    assert obj["triangles"] == 2 and obj["load_report"] == {"faces_dropped": 1, "normals_generated": True}

@@ -138,7 +138,7 @@ def test_transform_from_yaml(tmp_path):
     ("render:\n  background: [1, -1, 0]\nobjects: []\n", "2: render.background",
      "expected a number >= 0 or a list of 3 numbers >= 0 (RGB), got [1, -1, 0]"),
     ("camera:\n  fvo: 30\nobjects: []\n", "2: camera.fvo",
-     'unknown key "fvo" (did you mean "fov"?); allowed: type, eye, target, up, fov, height, near, far'),
+     'unknown key "fvo" (did you mean "fov"?); allowed: type, eye, target, up, fov, height, near, far, shift, aspect'),
     ("camera:\n  fov: 180\nobjects: []\n", "2: camera.fov", "expected a number > 0 and < 180, got 180"),
     ("camera:\n  near: 1\n  far: 0.5\nobjects: []\n", "3: camera.far",
      "expected far > near, got near = 1, far = 0.5"),
@@ -304,7 +304,7 @@ def test_overrides(tmp_path):
 
 @pytest.mark.parametrize("override, message", [
     ("camera.fvo=30", 'camera.fvo: unknown key "fvo" (did you mean "fov"?); allowed: type, eye, target, up, '
-                      'fov, height, near, far (from --set camera.fvo=30)'),
+                      'fov, height, near, far, shift, aspect (from --set camera.fvo=30)'),
     ("render.width=0", "render.width: expected an integer 1..16384, got 0 (from --set render.width=0)"),
     ("objects[3].name=x", 'objects[3].name: bad --set override "objects[3].name=x": index [3] is out of '
                           'range (objects has 1 item; [1] appends)'),
@@ -433,9 +433,9 @@ def test_vertex_colors(tmp_path):
 
 
 def test_validation_happens_before_mesh_loading(tmp_path, monkeypatch):
-    import rasterizer.scene as scene_mod
+    import rasterizer.mesh_files
     calls = []
-    monkeypatch.setattr(scene_mod, "load_mesh", lambda path: calls.append(path))
+    monkeypatch.setattr(rasterizer.mesh_files, "load_mesh", lambda *a, **k: calls.append(a))
     make_assets(tmp_path)
     p = write(tmp_path, "objects:\n  - mesh: meshes/m.obj\n  - primitive: {type: cube, size: -1}\n")
     error_of(p)
@@ -534,7 +534,7 @@ def test_detail_map_defaults(tmp_path):
     assert (d.scale, d.midlevel, d.mode, d.subdivisions, d.budget_px) == (0.05, 0.0, "geometry", 3, None)
     assert m.tangent_frame == "per_pixel"
     assert s.textures["w"].params == {"size": 512, "scale": 8.0, "axis": "u"}
-    assert s.textures["b"].params == {"size": 512, "scale": 4.0}
+    assert s.textures["b"].params == {"size": 512, "scale": 4.0, "mortar": 0.08}   # every parameter
     assert all(not t.srgb for t in s.textures.values())
 
 
@@ -579,7 +579,8 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
      'expected an integer >= 1 or null (all cores), got "all"'),
     ("render:\n  tile: 32\nobjects: []\n", "2: render.tile",
      'unknown key "tile" (did you mean "tile_size"?); allowed: width, height, samples, background, output, '
-     'color_space, exposure, cull, interpolation, coverage, precision, shading, tile_size, threads'),
+     'color_space, exposure, cull, interpolation, coverage, precision, shading, tile_size, threads, '
+     'memory_limit'),
     (NM + "      normal_maps: {texture: b}\n", "7: objects[0].material.normal_maps",
      'unknown key "normal_maps" (did you mean "normal_map"?); allowed: shader, color, ka, ks, shininess, '
      'normal_map, bump, displacement, tangent_frame'),
@@ -874,3 +875,239 @@ def test_bump_with_shading_displacement_is_rejected():
         load_scene({"objects": [{"primitive": {"type": "uv_sphere"}, "material": {
             "bump": {"texture": {"type": "noise"}},
             "displacement": {"texture": {"type": "noise"}, "mode": "shading"}}}]})
+
+
+# ----------------------------------------------------------------------------- [len], numbers
+
+def test_set_len_appends(tmp_path):
+    p = write(tmp_path, MINI)
+    s = load_scene(p, overrides=["objects[len]={primitive: {type: uv_sphere}, name: ball}",
+                                 "objects[len]={primitive: {type: cube}}", "lights.points[len]={position: [1, 2, 3]}"])
+    assert [o.name for o in s.objects] == ["object0", "ball", "object2"]
+    assert len(s.lights.points) == 1
+    e = error_of(p, overrides=["render[len]=1"])
+    assert str(e) == ('render[len]: bad --set override "render[len]=1": render is a mapping, not a list, '
+                      'so it has no item [len]')
+    e = error_of(p, overrides=["objects[len].name=x"])
+    assert str(e) == ('objects[1]: object "x" needs exactly one of "mesh" (a file) or "primitive" '
+                      '(from --set objects[len].name=x)')
+
+
+@pytest.mark.parametrize("text, check", [
+    ("render: {samples: 4.0, width: 64.0, tile_size: 16.0}",
+     lambda s: (s.render.samples, s.render.width, s.render.tile_size) == (4, 64, 16)
+     and all(type(x) is int for x in (s.render.samples, s.render.width, s.render.tile_size))),
+    ("textures: {n: {type: noise, seed: 3.0, octaves: 2.0, size: [8.0, 4]}}",
+     lambda s: s.textures["n"].params["seed"] == 3 and type(s.textures["n"].params["octaves"]) is int
+     and s.textures["n"].params["size"] == [8, 4]),
+])
+def test_integral_floats_are_integers_everywhere(tmp_path, text, check):
+    assert check(load_scene(write(tmp_path, text + "\nobjects: []\n")))
+
+
+BIG = "9" * 400
+
+
+@pytest.mark.parametrize("text, where, message", [
+    (f"camera: {{fov: {BIG}}}", "camera.fov", "expected a number > 0 and < 180, got <an integer of 401 digits>"),
+    (f"camera: {{eye: [0, 0, {BIG}]}}", "camera.eye", "expected 3 numbers [x, y, z], got [0, 0, <an integer"),
+    (f"lights: {{points: [{{position: [0, 0, 1], intensity: {BIG}}}]}}", "lights.points[0].intensity",
+     "expected a number >= 0 or a list of 3 numbers >= 0 (RGB), got <an integer of 401 digits>"),
+    (f"render: {{width: {BIG}}}", "render.width", "expected an integer 1..16384, got <an integer"),
+    (f"render: {{samples: {BIG}}}", "render.samples", "expected one of 1, 4, 8, 16, 64, got <an integer"),
+    (f"textures: {{t: {{type: checker, scale: {BIG}}}}}", "textures.t.scale", "expected a number > 0"),
+    (f"textures: {{t: {{type: noise, seed: {BIG}}}}}", "textures.t.seed", "expected an integer 0..4294967295"),
+    ("render: {exposure: .nan}", "render.exposure", "got NaN"),
+    ("render: {samples: .inf}", "render.samples", "got Infinity"),
+    ("render: {width: 1e400}", "render.width", 'got "1e400" (YAML reads this as text'),
+])
+def test_huge_and_non_finite_numbers_are_rejected_with_the_key(tmp_path, text, where, message):
+    e = error_of(write(tmp_path, text + "\nobjects: []\n"))
+    assert e.key == where and message in e.message, str(e)
+
+
+def test_huge_values_in_primitives_and_transforms(tmp_path):
+    e = error_of(write(tmp_path, f"objects:\n  - primitive: {{type: uv_sphere, radius: {BIG}}}\n"))
+    assert e.key == "objects[0].primitive.radius" and "an integer of 401 digits" in e.message
+    e = error_of(write(tmp_path, f"objects:\n  - primitive: {{type: cube}}\n    transform: {{scale: [1, 1, {BIG}]}}\n"))
+    assert e.key == "objects[0].transform.scale"
+
+
+# ----------------------------------------------------------------------------- hostile YAML
+
+def bomb(levels=9, fan=9):
+    lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    for i in range(1, levels + 1):
+        lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * fan) + "]")
+    return "\n".join(lines) + "\nobjects: []\n"
+
+
+def test_alias_bomb_fails_fast(tmp_path):
+    import time
+    t = time.perf_counter()
+    e = error_of(write(tmp_path, bomb()))
+    assert time.perf_counter() - t < 2
+    assert "expands to more than 200000 values" in e.message and e.line is not None
+
+
+def test_alias_caps(tmp_path):
+    from rasterizer.limits import MAX_YAML_ALIASES
+    many = "base: &b 1\nlist: [" + ", ".join(["*b"] * (MAX_YAML_ALIASES + 1)) + "]\nobjects: []\n"
+    assert f"more than {MAX_YAML_ALIASES} aliases" in error_of(write(tmp_path, many)).message
+    assert "nesting deeper than 64" in error_of(write(tmp_path, "objects: " + "[" * 200000 + "]" * 200000)).message
+    assert "recursive alias" in error_of(write(tmp_path, "a: &a [*a]\nobjects: []\n")).message
+    assert "more than 4300 digits" in error_of(write(tmp_path, f"x: {'9' * 5000}\nobjects: []\n")).message
+
+
+def test_aliases_and_merges_still_work_and_errors_point_at_the_alias(tmp_path):
+    p = write(tmp_path, """\
+        materials:
+          base: &base {shader: blinn_phong, shininess: 10}
+          shiny: {<<: *base, shininess: 80}
+          copy: *base
+        objects:
+          - {primitive: {type: cube}, material: shiny}
+        """)
+    s = load_scene(p)
+    assert s.materials["shiny"].shininess == 80 and s.materials["copy"].shininess == 10
+    p = write(tmp_path, "materials:\n  ok: &m {shader: blinn_phong}\nobjects: []\nrender: *m\n")
+    e = error_of(p)            # the alias' own keys have no lines: its key's line is used
+    assert (e.key, e.line) == ("render.shader", 4) and 'unknown key "shader"' in e.message
+
+
+def test_scene_file_limits_checked_before_reading(tmp_path):
+    from rasterizer.limits import MAX_SCENE_BYTES
+    big = tmp_path / "big.yaml"
+    with open(big, "wb") as f:
+        f.truncate(MAX_SCENE_BYTES + 1)              # sparse: nothing would be read fast
+    assert "scene files are read only up to 4.0 MiB" in str(error_of(big))
+    assert str(error_of("/dev/zero")) == "/dev/zero: is a character device, not a regular scene file"
+    fifo = tmp_path / "f.yaml"
+    os.mkfifo(fifo)
+    assert "is a FIFO (named pipe), not a regular scene file" in str(error_of(fifo))
+
+
+# ----------------------------------------------------------------------------- the path policy
+
+def confine_tree(root):
+    (root / "scene").mkdir()
+    (root / "outside").mkdir()
+    make_assets(root / "outside")
+    make_assets(root / "assets")
+    (root / "scene" / "link.png").symlink_to(root / "outside" / "tex" / "a.png")
+    return root / "scene"
+
+
+@pytest.mark.parametrize("file, allowed, message", [
+    ("../outside/tex/a.png", False, "resolves to {root}/outside/tex/a.png, outside the scene folder"),
+    ("link.png", False, "resolves to {root}/outside/tex/a.png"),
+    ("{root}/outside/tex/a.png", False, "is an absolute path; with --confine"),
+    ("tex/a.png", True, None),                      # found in an --assets folder
+])
+def test_confine(tmp_path, file, allowed, message):
+    scene = confine_tree(tmp_path)
+    text = f"objects:\n  - primitive: {{type: cube}}\n    material: {{color: {{file: {file.format(root=tmp_path)}}}}}\n"
+    p = write(scene, text)
+    load_scene(p, assets=[tmp_path / "assets"])     # not confined: everything is readable
+    if allowed:
+        assert load_scene(p, assets=[tmp_path / "assets"], confine=True)
+        return
+    e = error_of(p, assets=[tmp_path / "assets"], confine=True)
+    assert e.key == "objects[0].material.color.file" and message.format(root=tmp_path) in e.message
+
+
+def test_fifo_and_device_assets_are_refused_not_read(tmp_path):
+    os.mkfifo(tmp_path / "t.png")
+    os.mkfifo(tmp_path / "m.obj")
+    e = error_of(write(tmp_path, "objects:\n  - primitive: {type: cube}\n    material: {color: {file: t.png}}\n"))
+    assert e.key == "objects[0].material.color.file" and "FIFO" in e.message
+    e = error_of(write(tmp_path, "objects:\n  - mesh: m.obj\n"))
+    assert e.key == "objects[0].mesh" and "FIFO" in e.message
+    e = error_of(write(tmp_path, "objects:\n  - mesh: /dev/zero\n"))
+    assert "is a character device, not a regular mesh file" in e.message
+
+
+def gltf_with_buffer(root, buffer_name="buf.bin"):
+    tm = trimesh.Trimesh(cube(1.0).positions, cube(1.0).faces, process=False)
+    files = tm.export(file_type="gltf")
+    doc = json.loads(files["model.gltf"])
+    data = b"".join(files[b["uri"]] for b in doc["buffers"])
+    offsets = np.cumsum([0] + [b["byteLength"] for b in doc["buffers"]])
+    for v in doc["bufferViews"]:
+        v["byteOffset"] = int(v.get("byteOffset", 0) + offsets[v["buffer"]])
+        v["buffer"] = 0
+    doc["buffers"] = [{"uri": buffer_name, "byteLength": len(data)}]
+    (root / "model.gltf").write_text(json.dumps(doc))
+    return data
+
+
+def test_gltf_buffers_follow_the_policy(tmp_path):
+    (tmp_path / "s").mkdir()
+    data = gltf_with_buffer(tmp_path / "s")
+    (tmp_path / "s" / "buf.bin").write_bytes(data)
+    p = write(tmp_path / "s", "objects:\n  - mesh: model.gltf\n")
+    assert load_scene(p, confine=True).objects[0].mesh.triangle_count == 12
+    (tmp_path / "s" / "buf.bin").unlink()
+    os.mkfifo(tmp_path / "s" / "buf.bin")
+    e = error_of(p)
+    assert e.key == "objects[0].mesh" and 'file "buf.bin" named by the mesh' in e.message and "FIFO" in e.message
+    gltf_with_buffer(tmp_path / "s", "../outside.bin")
+    (tmp_path / "outside.bin").write_bytes(data)
+    assert load_scene(p).objects[0].mesh.triangle_count == 12
+    e = error_of(p, confine=True)
+    assert 'file "../outside.bin" named by the mesh resolves to' in e.message and "--confine" in e.message
+
+
+# ----------------------------------------------------------------------------- mesh files
+
+def test_mesh_load_reports(tmp_path):
+    (tmp_path / "two.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4\nf 2 4 3\n"
+                                      "vn 0 0 2\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\n")
+    s = load_scene(write(tmp_path, "objects:\n  - mesh: two.obj\n"))
+    o = s.objects[0]
+    assert o.mesh.triangle_count == 2
+    assert o.load_report["faces_dropped"] == 1
+    from rasterizer.mesh_files import report_line
+    assert report_line(o.load_report) == "1 face(s) with fewer than 3 vertices dropped"
+    assert s.load_reports() == [(o.source, o.load_report)]
+    assert scene_summary(s)["objects"][0]["load_report"] == o.load_report
+
+
+def test_obj_index_zero_and_bad_stl_are_refused(tmp_path):
+    (tmp_path / "z.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 0 1 2\n")
+    e = error_of(write(tmp_path, "objects:\n  - mesh: z.obj\n"))
+    assert "line 5: face index 0 (OBJ vertex indices start at 1" in e.message
+    b = bytearray(trimesh.creation.icosphere(1).export(file_type="stl"))
+    b[80:84] = (999).to_bytes(4, "little")
+    (tmp_path / "b.stl").write_bytes(bytes(b))
+    e = error_of(write(tmp_path, "objects:\n  - mesh: b.stl\n"))
+    assert "binary STL header declares 999 triangles" in e.message and "the file has 4084 bytes" in e.message
+
+
+# ----------------------------------------------------------------------------- the budget
+
+@pytest.mark.parametrize("text, key, needle", [
+    ("objects:\n  - primitive: {type: icosphere, subdivisions: 7}\n"
+     "    material: {displacement: {texture: {type: noise, size: 8}, subdivisions: 7}}\n",
+     "objects[0].material.displacement.subdivisions", "5,368,709,120 triangles after 7 displacement"),
+    ("textures:\n  n: {type: noise, size: 4, octaves: 16}\nobjects:\n  - primitive: {type: cube}\n"
+     "    material: {color: n}\n", "textures.n.octaves", "16 octaves"),
+    ("objects:\n  - primitive: {type: uv_sphere, segments: 4096, rings: 4096}\n",
+     "objects[0].primitive", "33,546,240 triangles"),
+    ("render: {width: 16384, height: 16384}\nobjects: []\n", "render.samples", "frame buffers"),
+])
+def test_budget_refuses_before_allocating(tmp_path, text, key, needle):
+    p = write(tmp_path, text)
+    e = error_of(p, overrides=["render.memory_limit=2GiB"])
+    assert e.key == key and needle in e.message and "the limit is 2.0 GiB (render.memory_limit)" in e.message
+    assert "estimated" in e.message
+
+
+def test_memory_limit_raises_and_lowers_the_budget(tmp_path):
+    p = write(tmp_path, "render: {width: 64, height: 64}\nobjects:\n  - primitive: {type: cube}\n")
+    assert load_scene(p).render.memory_limit is None
+    e = error_of(p, overrides=["render.memory_limit=100KB"])
+    assert e.key == "render.samples" and "the limit is 97.7 KiB" in e.message
+    big = "render: {width: 8192, height: 8192, samples: 4}\nobjects: []\n"
+    assert load_scene(write(tmp_path, big), overrides=["render.memory_limit=1 TiB"]).render.memory_limit == 1 << 40
+    assert "expected a size" in error_of(p, overrides=["render.memory_limit=lots"]).message

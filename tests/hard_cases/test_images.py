@@ -88,8 +88,11 @@ def test_scene_case(case, tmp_path):
 
 
 def test_memory_guard_boundary_in_loader():
-    """width*height*samples == 2**28 is allowed, one sample count more is refused."""
-    ok = rasterizer.load_scene(base_scene(render={"width": 16384, "height": 16384, "samples": 1}))
+    """width*height*samples == 2**28 is allowed, one sample count more is refused. (The resource
+    budget would refuse 2**28 samples on most machines: its limit is raised here so that the
+    sample guard itself is what is tested.)"""
+    ok = rasterizer.load_scene(base_scene(render={"width": 16384, "height": 16384, "samples": 1,
+                                                  "memory_limit": "1 TiB"}))
     assert ok.render.width * ok.render.height == 2 ** 28
     with pytest.raises(SceneError, match="memory guard"):
         rasterizer.load_scene(base_scene(render={"width": 16384, "height": 16384, "samples": 4}))

@@ -1,0 +1,38 @@
+"""Scene files and the scene model: ``load_scene`` (YAML or a dict -> validated model),
+``save_scene`` (model -> YAML), ``scene_summary``, and the model classes the Python API builds by
+hand. Layout (each module's docstring says what it does and touches):
+
+    model.py     the dataclasses; every scene key declared once as a field
+    schema.py    keys of the sections that are not dataclasses (top level, objects, transform)
+    yamlmap.py   checked reading, safe YAML with alias/size caps, key path -> line, located errors
+    overrides.py --set key.path=value
+    assets.py    asset search path and the one path policy (confine)
+    budget.py    the resource estimate checked before anything large is allocated
+    build.py     load_scene: validate, locate, load meshes, check the budget, build
+    summary.py   scene_summary (raster info)
+    save.py      save_scene
+    reference.py the README's scene reference tables, generated from the declarations
+
+    scene = load_scene("scenes/lights.yaml", overrides=["camera.fov=35"], assets=["~/assets"])
+
+Pure Python/NumPy (no numba).
+"""
+from ..limits import (COVERAGE_MODES, DISPLACEMENT_MODES, MAX_SAMPLES_TOTAL,  # noqa: F401
+                      NORMAL_MAP_SPACES, SAMPLE_COUNTS, SHADERS, TANGENT_FRAMES, TILE_SIZES)
+from ..mesh_files import load_mesh  # noqa: F401
+from ..meshes import Mesh
+from ..textures import Texture
+from .assets import asset_search_path
+from .build import DEFAULT_SCENE, load_scene
+from .model import (Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight,
+                    RenderSettings, Scene, SceneObject, model_matrix)
+from .save import save_scene
+from .summary import scene_summary
+
+__all__ = [
+    "RenderSettings", "Camera", "PointLight", "Lights", "Texture", "NormalMap", "Bump", "Displacement",
+    "Material", "SceneObject", "Scene", "Mesh",
+    "load_scene", "save_scene", "scene_summary", "model_matrix", "asset_search_path", "DEFAULT_SCENE",
+    "SHADERS", "SAMPLE_COUNTS", "MAX_SAMPLES_TOTAL", "COVERAGE_MODES", "TILE_SIZES",
+    "NORMAL_MAP_SPACES", "DISPLACEMENT_MODES", "TANGENT_FRAMES",
+]

@@ -1,0 +1,173 @@
+"""The resource budget: an estimate of the memory a scene will need, checked before anything
+large is allocated (before primitives are built, textures decoded, buffers made).
+
+Counted: frame buffers (width·height·samples), every object's triangles and vertices after
+tessellation (primitive parameters, displacement subdivisions), and the texels of every texture an
+object samples, with its mip chain (image headers, procedural sizes, the noise lattices). The
+per-unit costs are limits.BUDGET_*; the estimate is deliberately simple and errs high. The limit is
+render.memory_limit when set, else limits.MEMORY_SHARE of the available memory (MemAvailable in
+/proc/meminfo, else sysconf, else limits.FALLBACK_MEMORY). Over it: one SceneError naming the key
+of the largest item, the estimate and the limit.
+
+Touches: reads /proc/meminfo and image headers (textures.image_header).
+"""
+from __future__ import annotations
+
+import os
+
+from ..files import BadFile, size_text
+from ..limits import (BUDGET_SAMPLE_BYTES, BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES,
+                      BUDGET_VERTEX_BYTES, FALLBACK_MEMORY, MEMORY_SHARE)
+from ..textures import PROCEDURAL_DEFAULTS, image_header
+
+__all__ = ["memory_available", "default_limit", "Budget", "scene_budget"]
+
+_CHANNELS = {"checker": 3, "grid": 3, "noise": 3, "bricks_normal": 3, "waves": 1}
+
+
+def memory_available() -> int:
+    """Bytes of memory available to new allocations (MemAvailable; sysconf; a fallback)."""
+    try:
+        with open("/proc/meminfo", "rb") as f:
+            for line in f.read(65536).decode("ascii", "replace").splitlines():
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return FALLBACK_MEMORY
+
+
+def default_limit() -> int:
+    return int(MEMORY_SHARE * memory_available())
+
+
+def _tex_size(params) -> tuple[int, int]:
+    s = params.get("size", 512)
+    return (int(s[0]), int(s[1])) if isinstance(s, (list, tuple)) else (int(s), int(s))
+
+
+def texture_bytes(tex) -> tuple[int, str]:
+    """(estimated bytes, description) of one texture, its mip chain and the work to build it."""
+    mips = 4 / 3 if tex.filter == "trilinear" else 1.0
+    if tex.type == "image":
+        if tex.array is not None:
+            h, w, c = tex.array.shape[0], tex.array.shape[1], tex.array.shape[2] if tex.array.ndim == 3 else 1
+        else:
+            try:
+                hdr = image_header(tex.path) if tex.path is not None else None
+            except BadFile:
+                hdr = None
+            if hdr is None:         # unknown format: assume 4 bytes of pixels per byte of file
+                try:
+                    n = os.stat(tex.path).st_size * 4
+                except (OSError, TypeError):
+                    n = 0
+                return int(n * BUDGET_TEXEL_BYTES * mips), f"texture {tex.name!r}"
+            h, w, c = hdr
+        texels = h * w * c
+        return int(texels * BUDGET_TEXEL_BYTES * mips), f"texture {tex.name!r} ({w}x{h}x{c} texels)"
+    w, h = _tex_size(tex.params)
+    c = _CHANNELS.get(tex.type, 4)
+    n = int(w * h * c * BUDGET_TEXEL_BYTES * mips)
+    what = f"texture {tex.name!r} ({w}x{h}x{c} texels)"
+    if tex.type == "noise":
+        p = {**PROCEDURAL_DEFAULTS["noise"], **tex.params}
+        peak = 0
+        for o in range(int(p["octaves"])):
+            lat = max(1, int(round(float(p["scale"]) * 2 ** o)))
+            peak = max(peak, (lat * lat + 2 * h * lat) * 8)     # the lattice, two gathered rows
+        n += peak + 6 * w * h * 8
+        what = (f"noise texture {tex.name!r} ({w}x{h}, {p['octaves']} octaves: lattices up to "
+                f"{max(1, int(round(float(p['scale']) * 2 ** (int(p['octaves']) - 1))))}² values)")
+    return n, what
+
+
+def _base_bytes(tex) -> int:
+    w, h = _tex_size(tex.params)
+    return w * h * _CHANNELS.get(tex.type, 4) * BUDGET_TEXEL_BYTES
+
+
+def tessellated(vertices: int, triangles: int, material) -> tuple[int, int, int]:
+    """(vertices, triangles, levels) after the material's geometry displacement (each level splits
+    every triangle in four and adds about 1.5 vertices per triangle)."""
+    d = getattr(material, "displacement", None)
+    if d is None or d.mode != "geometry":
+        return vertices, triangles, 0
+    v, f = vertices, triangles
+    for _ in range(int(d.subdivisions)):
+        v, f = v + (3 * f) // 2, 4 * f
+    return v, f, int(d.subdivisions)
+
+
+class Budget:
+    """Items (key path, bytes, description) summed and compared with the limit."""
+
+    def __init__(self):
+        self.items: list = []
+        self._textures: set = set()
+
+    def add(self, path, nbytes: int, what: str):
+        self.items.append((tuple(path), int(nbytes), what))
+
+    def frame(self, path, render):
+        w, h, s = render.width, render.height, render.samples
+        n = w * h * s * BUDGET_SAMPLE_BYTES + (w * h * 3 * 4 if s > 1 else 0)
+        self.add(path, n, f"frame buffers ({w}x{h} at {s} spp)")
+
+    def mesh(self, path, vertices: int, triangles: int, material, what: str):
+        v, f, levels = tessellated(vertices, triangles, material)
+        n = v * BUDGET_VERTEX_BYTES + f * BUDGET_TRIANGLE_BYTES
+        if levels:
+            what = f"{what}: {f:,} triangles after {levels} displacement subdivisions"
+        else:
+            what = f"{what}: {f:,} triangles"
+        self.add(path, n, what)
+
+    def texture(self, tex, path):
+        """One texture (counted once per scene), keyed at its definition: the file of an image,
+        the octaves of a noise texture whose lattices dominate, else the size."""
+        if id(tex) in self._textures:
+            return
+        self._textures.add(id(tex))
+        n, what = texture_bytes(tex)
+        if tex.type == "image":
+            sub = ("file",) if tex.path is not None else ()
+        elif tex.type == "noise" and "octaves" in what and n > 2 * _base_bytes(tex):
+            sub = ("octaves",)
+        else:
+            sub = ("size",)
+        self.add(tuple(path) + sub, n, what)
+
+    def total(self) -> int:
+        return sum(n for _, n, _ in self.items)
+
+    def check(self, limit: int | None, fail):
+        """fail(path, message) when the total is over `limit` (None: default_limit())."""
+        given = limit is not None
+        if limit is None:
+            limit = default_limit()
+        total = self.total()
+        if total <= limit or not self.items:
+            return
+        path, n, what = max(self.items, key=lambda it: it[1])
+        source = "render.memory_limit" if given else \
+            f"{MEMORY_SHARE:.0%} of the available memory"
+        fail(path, f"the scene needs an estimated {size_text(total)} of memory, most of it for "
+                   f"{what} ({size_text(n)}); the limit is {size_text(limit)} ({source}); "
+                   f"raise it with render.memory_limit or --memory-limit")
+
+
+def scene_budget(scene) -> Budget:
+    """The budget of a built scene (a Scene made or changed in Python): frame buffers, each
+    object's mesh after tessellation, the textures its material samples."""
+    b = Budget()
+    b.frame(("render", "samples"), scene.render)
+    for i, o in enumerate(scene.objects):
+        b.mesh(("objects", i), o.mesh.vertex_count, o.mesh.triangle_count, o.material,
+               f'object "{o.name}"')
+        for tex in o.material.textures():
+            b.texture(tex, ("objects", i, "material"))
+    return b
