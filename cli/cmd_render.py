@@ -207,11 +207,14 @@ def _batch_names(scenes) -> list[str]:
 def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json):
     """Render every SCENE into --out-dir, continuing past failures.
 
-    Prints a summary table at the end; exit status 1 if any scene failed.
+    Prints a summary table at the end; exit status 1 if any scene failed. Confined by default
+    (--no-confine to lift it): scenes may read only files inside their folder and the asset folders.
     """
     import rasterizer
     from rasterizer import output
     from rasterizer.errors import RenderError, SceneError
+
+    click.get_current_context().meta.setdefault("raster_confine_default", True)
 
     out_dir = Path(out_dir)
     try:

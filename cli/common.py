@@ -82,7 +82,7 @@ def scene_options(f):
         click.option("--confine/--no-confine", default=None, expose_value=False,
                      callback=_meta("raster_confine"),
                      help="Refuse absolute paths and files outside the scene folder and the "
-                          "asset folders (symlinks resolved)."),
+                          "asset folders (symlinks resolved). Default: off (on for render-batch)."),
         click.option("--memory-limit", type=ByteSizeParam(), default=None, expose_value=False,
                      callback=_meta("raster_memory_limit"), metavar="SIZE",
                      help="Memory budget for a scene (e.g. 8GiB); default: the scene's "

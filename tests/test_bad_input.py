@@ -543,3 +543,22 @@ def test_dropped_faces_are_reported_in_one_warning_line(tmp_path, monkeypatch):
     import json
     obj = json.loads(res.stdout)["objects"][0]
     assert obj["triangles"] == 2 and obj["load_report"] == {"faces_dropped": 1, "normals_generated": True}
+
+
+def test_render_batch_confines_by_default(tmp_path, monkeypatch):
+    """render-batch renders scenes written by others: a texture outside the scene's folder is
+    refused unless --no-confine is given."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "outside" / "tex.png").write_bytes(png_bytes())
+    (tmp_path / "sc").mkdir()
+    (tmp_path / "sc" / "s.yaml").write_text(CONFINED_TEX)
+    import json
+    res = CliRunner().invoke(cli, ["render-batch", "sc/s.yaml", "--out-dir", "out", "--json"])
+    assert res.exit_code == 1
+    r = json.loads(res.stdout)["results"][0]
+    assert not r["ok"] and "outside the scene folder" in r["error"] and "--confine" in r["error"]
+    assert not (tmp_path / "out" / "s.png").exists()
+    res = CliRunner().invoke(cli, ["render-batch", "sc/s.yaml", "--out-dir", "out", "--no-confine"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "out" / "s.png").is_file()
