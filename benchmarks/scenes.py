@@ -20,15 +20,11 @@ def sphere_triangles(n_tris: float) -> int:
 
 
 def find_assets(repo: Path, extra=()):
-    """The folder holding spot/ (extra --assets dirs, RASTER_ASSETS, ../shared/assets), or None."""
-    import os
-    cands = [Path(p) for p in extra]
-    cands += [Path(p) for p in os.environ.get("RASTER_ASSETS", "").split(os.pathsep) if p]
-    cands.append(repo.parent / "shared" / "assets")
-    for c in cands:
-        if (c / SPOT_OBJ).is_file() and (c / "spot" / "spot_texture.png").is_file():
-            return c.resolve()
-    return None
+    """The folder holding spot/ (extra --assets dirs, RASTER_ASSETS, ../shared/assets), or None
+    (rasterizer.scene.assets.find_asset_folder, the one asset search)."""
+    from rasterizer.scene.assets import find_asset_folder
+    return find_asset_folder(SPOT_OBJ, "spot/spot_texture.png", extra=extra,
+                             fallbacks=[repo.parent / "shared" / "assets"])
 
 
 def games101(repo, shader, width, height, spp, assets):

@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .common import CliFailure, check_writable_file, echo_json, finite_float, write_one
+from .common import CliFailure, FiniteFloat, check_writable_file, echo_json, write_one
 
 THRESHOLD_HELP = ("Per-pixel error (max over channels) that counts as changed, in [0, 1] units: "
                   "for two 8-bit images 1/255 is one level (compared in integers), for two "
@@ -55,11 +55,11 @@ def compare_pixels(a, b, threshold):
 @click.argument("b", type=click.Path(dir_okay=True))
 @click.option("--diff", "diff_path", type=click.Path(dir_okay=False), default=None,
               help="Write a heat map of the per-pixel error (with a colour scale) to this PNG.")
-@click.option("--max-rmse", type=finite_float(0), default=None, help="Fail if RMSE > X.")
-@click.option("--min-psnr", type=finite_float(), default=None, help="Fail if PSNR < Y dB.")
+@click.option("--max-rmse", type=FiniteFloat(0), default=None, help="Fail if RMSE > X.")
+@click.option("--min-psnr", type=FiniteFloat(), default=None, help="Fail if PSNR < Y dB.")
 @click.option("--max-pixels", type=click.IntRange(0), default=None,
               help="Fail if more than N pixels differ by more than --threshold.")
-@click.option("--threshold", type=finite_float(0), default=1 / 255, show_default="1/255",
+@click.option("--threshold", type=FiniteFloat(0), default=1 / 255, show_default="1/255",
               help=THRESHOLD_HELP)
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON.")
 def compare(a, b, diff_path, max_rmse, min_psnr, max_pixels, threshold, as_json):

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import click
 
-from .common import (IMAGE_OUTPUTS, CliFailure, check_writable_file, collect_overrides,
-                     echo_json, find_scenes, is_missing_asset, is_tty, load, maybe_compile_note,
-                     note, output_set, parse_aovs, progress, scene_label, scene_options,
-                     shipped_scenes_dir, size_options, stdout_console, write_one)
+from .common import (IMAGE_OUTPUTS, CliFailure, FiniteFloat, check_writable_file,
+                     collect_overrides, echo_json, find_scenes, is_missing_asset, is_tty, load,
+                     maybe_compile_note, note, output_set, parse_aovs, progress, scene_label,
+                     scene_options, shipped_scenes_dir, size_options, stdout_console, write_one)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -193,11 +193,14 @@ def _batch_names(scenes) -> list[str]:
 def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json):
     """Render every SCENE into --out-dir, continuing past failures.
 
-    Prints a summary table at the end; exit status 1 if any scene failed.
+    Prints a summary table at the end; exit status 1 if any scene failed. Confined by default
+    (--no-confine to lift it): scenes may read only files inside their folder and the asset folders.
     """
     import rasterizer
     from rasterizer import output
     from rasterizer.errors import RenderError, SceneError
+
+    click.get_current_context().meta.setdefault("raster_confine_default", True)
 
     out_dir = Path(out_dir)
     try:
@@ -286,9 +289,9 @@ def orbit_eye(eye, target, up, angle_rad):
 @click.option("--frames", required=True, type=click.IntRange(1, 10000), help="Number of frames.")
 @click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
               help="spin.gif or spin.mp4 (MP4 needs the imageio-ffmpeg package).")
-@click.option("--fps", type=click.FloatRange(0.1, 240), default=24.0, show_default=True,
+@click.option("--fps", type=FiniteFloat(0.1, 240), default=24.0, show_default=True,
               help="Frames per second.")
-@click.option("--degrees", type=float, default=360.0, show_default=True,
+@click.option("--degrees", type=FiniteFloat(), default=360.0, show_default=True,
               help="Total rotation over all frames.")
 @size_options
 @scene_options

@@ -4,6 +4,12 @@
     frame = rasterizer.render(scene, aovs=("depth",))
     frame.color   # (H, W, 3) float32 linear;  frame.depth, frame.aovs, frame.stats
 
+Scenes can also be built by hand (README "Building scenes in Python"):
+
+    scene = rasterizer.Scene(width=640, height=480)
+    scene.add(rasterizer.Mesh(vertices, faces), material=rasterizer.Material(color=(0.8, 0.3, 0.2)))
+    scene.camera = rasterizer.Camera.look_at(eye=(0, 1, 5), target=(0, 0, 0))
+
 Names are imported on first use, so `import rasterizer.limits` (or the CLI's --help) does not load
 numba or the kernels.
 """
@@ -14,9 +20,11 @@ from . import _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "load_scene": "scene", "render": "renderer", "Renderer": "renderer", "Frame": "buffers",
-    "Visibility": "buffers", "SceneError": "errors", "RenderError": "errors",
-    "write_image": "output",
+    "render": "renderer", "Renderer": "renderer", "Frame": "buffers", "Visibility": "buffers",
+    "SceneError": "errors", "RenderError": "errors", "write_image": "output",
+    **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
+                                  "Texture", "Camera", "PointLight", "Lights", "NormalMap", "Bump",
+                                  "Displacement", "RenderSettings", "SceneObject")},
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -246,9 +246,11 @@ def _cat(parts, width):
 
 def prepare(scene, aovs=()) -> PreparedScene:
     """Build the PreparedScene of `scene` for a renderer that will produce `aovs`.
-    Raises RenderError when an object lacks an attribute its material needs (UVs, colours)."""
+    Raises SceneError when the scene breaks a rule load_scene enforces (scenes built or changed in
+    Python), RenderError when an object lacks an attribute its material needs (UVs, colours)."""
     t0 = time.perf_counter()
-    effects = fx.derive(scene, aovs)
+    scene.check()            # the loader's checks (limits, camera, meshes, budget) for scenes
+    effects = fx.derive(scene, aovs)     # built or changed in Python
     need = set(effects.attributes)
     index = {}                          # id(material) -> plan index
     plans = []

@@ -63,7 +63,8 @@ class Renderer:
         r = self.scene.render
         key = (cam.type, tuple(np.asarray(cam.eye, float)), tuple(np.asarray(cam.target, float)),
                tuple(np.asarray(cam.up, float)), cam.fov, cam.height, cam.near, cam.far,
-               r.width, r.height)
+               tuple(np.asarray(getattr(cam, "shift", (0.0, 0.0)), float)),
+               getattr(cam, "aspect", None), r.width, r.height)
         if self._matrices is not None and self._matrices[0] == key:
             return self._matrices[1]
         out = geometry.camera_matrices(cam, r.width, r.height)

@@ -13,20 +13,23 @@ settings.load_profile("ci")
 
 
 # --- shared assets (Spot the cow) -----------------------------------------------------------
-# The assets live outside the repo at <repo>/../shared/assets (override with RASTER_TEST_ASSETS).
-import os as _os  # noqa: E402
+# Found by the renderer's own asset search (RASTER_ASSETS, as README and .ci/run say), falling
+# back to the development layout <repo>/../shared/assets.
 from pathlib import Path as _Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-ASSETS_DIR = _Path(_os.environ.get("RASTER_TEST_ASSETS",
-                                   _Path(__file__).resolve().parents[1].parent / "shared" / "assets"))
+from rasterizer.scene.assets import find_asset_folder  # noqa: E402
+
+SPOT_FILES = ("spot/spot_triangulated_good.obj", "spot/spot_texture.png")
+ASSETS_DIR = find_asset_folder(*SPOT_FILES,
+                               fallbacks=[_Path(__file__).resolve().parents[1].parent / "shared"
+                                          / "assets"])
 
 
 @pytest.fixture(scope="session")
 def assets_dir():
     """Folder that contains spot/; tests needing it are skipped when it is absent."""
-    if not (ASSETS_DIR / "spot" / "spot_triangulated_good.obj").is_file():
-        pytest.skip(f"Spot assets not found in {ASSETS_DIR} (set RASTER_TEST_ASSETS to the folder "
-                    f"that contains spot/)")
+    if ASSETS_DIR is None:
+        pytest.skip("Spot assets not found (set RASTER_ASSETS to the folder that contains spot/)")
     return ASSETS_DIR

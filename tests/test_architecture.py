@@ -12,8 +12,10 @@ PKG = ROOT / "rasterizer"
 
 # rank of each module of rasterizer/: a module may import modules of its own rank or lower
 STAGES = {
-    0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples"),  # foundation
-    1: ("scene", "meshes", "textures", "geometry", "tessellate", "tangents"),          # scene model
+    0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
+        "keys", "files"),
+    1: ("scene", "meshes", "mesh_files", "textures", "procedural", "geometry",        # scene model
+        "tessellate", "tangents"),
     2: ("effects", "prepare"),                                                         # prepare
     3: ("vertex", "setup"),                                                            # clip + setup
     4: ("binning",),                                                                   # binning

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_shipped_scenes_match_goldens(monkeypatch):
     from conftest import ASSETS_DIR
     monkeypatch.chdir(ROOT)
-    if (ASSETS_DIR / "spot").is_dir():      # without the assets, the Spot scenes are skipped
+    if ASSETS_DIR is not None:              # without the assets, the Spot scenes are skipped
         monkeypatch.setenv("RASTER_ASSETS", str(ASSETS_DIR))
     res = CliRunner().invoke(cli, ["golden", "check"])
     failures = sorted(p.name for p in (ROOT / "tests" / "_failures").glob("*.diff.png")) \

@@ -88,18 +88,21 @@ def test_scene_case(case, tmp_path):
 
 
 def test_memory_guard_boundary_in_loader():
-    """width*height*samples == 2**28 is allowed, one sample count more is refused."""
-    ok = rasterizer.load_scene(base_scene(render={"width": 16384, "height": 16384, "samples": 1}))
+    """width*height*samples == 2**28 is allowed, one sample count more is refused. (The resource
+    budget would refuse 2**28 samples on most machines: its limit is raised here so that the
+    sample guard itself is what is tested.)"""
+    ok = rasterizer.load_scene(base_scene(render={"width": 16384, "height": 16384, "samples": 1,
+                                                  "memory_limit": "1 TiB"}))
     assert ok.render.width * ok.render.height == 2 ** 28
     with pytest.raises(SceneError, match="memory guard"):
         rasterizer.load_scene(base_scene(render={"width": 16384, "height": 16384, "samples": 4}))
 
 
 def test_memory_guard_in_renderer():
-    """A scene object changed after loading (no loader check) is refused by Renderer.render with
-    RenderError before any buffer is allocated."""
+    """A scene changed after loading is refused by the Renderer with the loader's own check
+    (the prepare stage runs Scene.check) before any buffer is allocated."""
     sc = rasterizer.load_scene(base_scene())
     sc.render = dataclasses.replace(sc.render, width=16384, height=16384, samples=64)
-    with pytest.raises(RenderError, match="limit") as ei:
+    with pytest.raises(SceneError, match="memory guard") as ei:
         rasterizer.Renderer(sc).render()
-    assert "16384x16384" in str(ei.value) and "64 spp" in str(ei.value)
+    assert ei.value.key == "render.samples" and "16384*16384*64" in str(ei.value)
