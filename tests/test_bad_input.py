@@ -284,30 +284,41 @@ objects:
 """
 
 
-def test_ctrl_c_during_a_long_render(tmp_path):
-    """SIGINT ~1.5 s into a multi-second render (1M triangles at 4096x4096): exit 130, one line
-    'raster: interrupted', no traceback, no output or temp file, the old output untouched."""
+@pytest.mark.parametrize("command", ["render", "turntable"])
+def test_ctrl_c_during_a_long_render(tmp_path, command):
+    """SIGINT while frames of a 1M-triangle scene are being rendered (a 4096x4096 render, or a
+    1000-frame turntable at 512x512, which cannot finish within the wait): exit 130, one line
+    'raster: interrupted', no traceback, no output or temp file, the old output untouched. The
+    turntable is still rendering when the signal comes on any machine; the single render can
+    finish first on a fast one (then the test says so and skips)."""
     (tmp_path / "long.yaml").write_text(LONG_SCENE)
-    old = existing_png(tmp_path / "long.png")
+    out_name = "long.png" if command == "render" else "long.gif"
+    old = existing_png(tmp_path / out_name)
     before = listing(tmp_path)
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    p = subprocess.Popen([sys.executable, "-m", "cli.main", "render", "-q", "long.yaml",
-                          "-o", "long.png"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    time.sleep(1.5)
+    args = (["render", "long.yaml", "-o", out_name] if command == "render" else
+            ["turntable", "long.yaml", "--frames", "1000", "--width", "512", "--height", "512",
+             "-o", out_name])
+    p = subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=tmp_path, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0 if command == "render" else 4.0)
     if p.poll() is not None:
-        pytest.skip(f"the render finished within 1.5 s (rc {p.returncode}); nothing to interrupt")
+        pytest.skip(f"{command} finished before the signal (rc {p.returncode}); nothing to "
+                    "interrupt")
     p.send_signal(signal.SIGINT)
     try:
         out, err = p.communicate(timeout=120)
     except subprocess.TimeoutExpired:
         p.kill()
         raise
+    if command == "render" and p.returncode == 0:
+        pytest.skip("the render finished as the signal arrived; nothing to interrupt")
     assert p.returncode == 130, (p.returncode, err)
     assert "Traceback" not in err and "Traceback" not in out
-    assert err.strip().splitlines() == ["raster: interrupted"], err
+    assert err.strip().splitlines()[-1] == "raster: interrupted", err
+    assert len(err.strip().splitlines()) <= 2, err        # at most the first-run compile note
     assert listing(tmp_path) == before
-    assert (tmp_path / "long.png").read_bytes() == old
+    assert (tmp_path / out_name).read_bytes() == old
 
 
 def test_keyboard_interrupt_in_process(tmp_path, monkeypatch):
