@@ -157,3 +157,13 @@ def test_graph_reader_sees_known_edges():
     """The checker itself: it must see the edges it is meant to police."""
     assert "prepare" in GRAPH["renderer"] and "setup" in GRAPH["pipeline"]
     assert "textures" in GRAPH["reference_shade"] and "limits" in GRAPH["setup"]
+
+
+MAX_MODULE_LINES = 600
+
+
+@pytest.mark.parametrize("path", sorted(p.relative_to(ROOT).as_posix() for p in PKG.rglob("*.py")))
+def test_modules_stay_readable(path):
+    """No module of the core over ~600 lines: a stage that grows splits by what it does."""
+    n = len((ROOT / path).read_text().splitlines())
+    assert n <= MAX_MODULE_LINES, f"{path} has {n} lines; split it (limit {MAX_MODULE_LINES})"
