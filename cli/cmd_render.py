@@ -10,6 +10,7 @@ from pathlib import Path
 
 import click
 
+from . import dist
 from .common import (IMAGE_OUTPUTS, CliFailure, check_writable_file, collect_overrides,
                      echo_json, find_scenes, is_missing_asset, is_tty, load, maybe_compile_note,
                      note, output_set, parse_aovs, progress, scene_label, scene_options,
@@ -183,75 +184,82 @@ def _batch_names(scenes) -> list[str]:
 
 
 @click.command("render-batch", short_help="Render several scenes into a folder.")
-@click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("scenes", nargs=-1, required=True, type=click.Path())
 @click.option("--out-dir", required=True, type=click.Path(file_okay=False),
               help="Folder for the images (<scene name>.png); created if missing.")
 @size_options
 @scene_options
 @click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
-def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json):
-    """Render every SCENE into --out-dir, continuing past failures.
+@dist.cluster_options
+@dist.shard_option
+@dist.resume_option
+def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json,
+                 workers, scheduler, scheduler_file, shard, resume):
+    """Render every SCENE (a file, or a folder: every *.yaml below it) into --out-dir,
+    continuing past failures.
 
-    Prints a summary table at the end; exit status 1 if any scene failed.
+    Outputs are named <scene stem>.png; scenes that share a stem are named by their path with
+    '/' replaced by '__' (a/x.yaml -> a__x.png). Prints a summary table at the end; exit status
+    1 if any scene failed.
     """
-    import rasterizer
-    from rasterizer import output
-    from rasterizer.errors import RenderError, SceneError
-
+    d = dist.Dist(workers, scheduler, scheduler_file)
+    scenes = dist.expand_scenes(scenes)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise CliFailure(f"{out_dir}: cannot create the output folder: {e.strerror or e}")
     ov = collect_overrides(overrides, width, height, samples)
-    results = []
-    maybe_compile_note(specs=[(p, ov, assets) for p in scenes])
-    with progress() as bar:
-        task = bar.add_task("rendering", total=len(scenes))
-        for path, name in zip(scenes, _batch_names(scenes)):
-            out = out_dir / f"{name}.png"
-            res = {"scene": path, "output": None, "ok": False}
-            t0 = time.perf_counter()
-            try:
-                sc = load(path, ov, assets)
-                output.check_output_path(out)
-                frame = rasterizer.Renderer(sc).render(threads=threads)
-                write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
-                                                           sc.render.exposure))
-                st = frame.stats
-                res.update(ok=True, output=str(out), width=sc.render.width, height=sc.render.height,
-                           samples=sc.render.samples, triangles=st.get("triangles_in", 0),
-                           frame_ms=st.get("timings", {}).get("frame", 0.0) * 1000)
-            except (SceneError, RenderError, OSError) as e:
-                if isinstance(e, OSError):
-                    msg = f"{getattr(e, 'filename', '') or out}: {e.strerror or e}"
-                else:
-                    msg = str(e)
-                res["error"] = " ".join(msg.split())
-                res["exit_code"] = 2 if isinstance(e, SceneError) else 1
-            res["seconds"] = time.perf_counter() - t0
-            results.append(res)
-            bar.advance(task)
+    jobs = [(path, name, out_dir / f"{name}.png") for path, name in zip(scenes, _batch_names(scenes))]
+    jobs = dist.take_shard(jobs, shard, key=lambda j: j[1])
+    if not d.enabled:
+        maybe_compile_note(specs=[(p, ov, assets) for p, _, _ in jobs])
+    results, info = dist.render_batch(jobs, ov, assets, threads, d, resume, out_dir,
+                                      _render_one)
     failed = [r for r in results if not r["ok"]]
     if as_json:
-        echo_json({"results": results, "ok": len(results) - len(failed), "failed": len(failed)})
+        echo_json({"results": results, "ok": len(results) - len(failed), "failed": len(failed),
+                   **info})
     else:
         _batch_table(results)
+        if d.enabled and not as_json:
+            w = info.get("workers", {})
+            note(f"{len(w)} worker(s): " + ", ".join(
+                f"{a} {v['tasks']} task(s)" for a, v in w.items()))
     return 1 if failed else 0
+
+
+def _render_one(sc, out, threads) -> dict:
+    """One scene of a batch, in this process: render and write its image."""
+    import rasterizer
+    from rasterizer import output
+    frame = rasterizer.Renderer(sc).render(threads=threads)
+    write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
+                                               sc.render.exposure))
+    st = frame.stats
+    return {"ok": True, "stats": {"width": sc.render.width, "height": sc.render.height,
+                                  "samples": sc.render.samples,
+                                  "triangles": st.get("triangles_in", 0),
+                                  "frame_ms": st.get("timings", {}).get("frame", 0.0) * 1000}}
 
 
 def _batch_table(results):
     rows = []
     for r in results:
-        if r["ok"]:
+        if r.get("skipped"):
+            rows.append(("skipped", r["scene"], f"{r['width']}x{r['height']}", str(r["samples"]),
+                         f"{r['triangles']:,}", "", r["output"] + " (up to date)"))
+        elif r["ok"]:
             rows.append(("ok", r["scene"], f"{r['width']}x{r['height']}", str(r["samples"]),
                          f"{r['triangles']:,}", f"{r['frame_ms']:.1f}", r["output"]))
         else:
             rows.append(("FAILED", r["scene"], "", "", "", "", r["error"]))
     head = ("status", "scene", "size", "spp", "triangles", "frame ms", "output / error")
     n_fail = sum(1 for r in results if not r["ok"])
-    foot = f"{len(results) - n_fail} rendered, {n_fail} failed"
+    n_skip = sum(1 for r in results if r.get("skipped"))
+    foot = f"{len(results) - n_fail - n_skip} rendered, {n_fail} failed" + (
+        f", {n_skip} up to date" if n_skip else "")
     if is_tty(sys.stdout):
         from rich.table import Table
         t = Table(*head, title="render-batch", caption=foot)

@@ -13,7 +13,7 @@ PKG = ROOT / "rasterizer"
 # rank of each module of rasterizer/: a module may import modules of its own rank or lower
 STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples"),  # foundation
-    1: ("scene", "meshes", "textures", "geometry", "tessellate", "tangents"),          # scene model
+    1: ("scene", "meshes", "textures", "geometry", "tessellate", "tangents", "bundle"),  # scene model
     2: ("effects", "prepare"),                                                         # prepare
     3: ("vertex", "setup"),                                                            # clip + setup
     4: ("binning",),                                                                   # binning
@@ -22,7 +22,7 @@ STAGES = {
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
 ORACLE_MAX_RANK = 1
-TOOLS = ("cli", "benchmarks", "accuracy")       # built on the core; the core never imports them
+TOOLS = ("cli", "benchmarks", "accuracy", "raster_dask")  # built on the core; never imported by it
 
 
 def _rank_of(mod: str):

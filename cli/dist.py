@@ -1,0 +1,331 @@
+"""The command-line side of distributed rendering: the --workers/--scheduler/--scheduler-file,
+--shard and --resume options, folders of scenes, the resume manifest, a cluster-wide progress bar,
+and the drivers that run render-batch, golden check, turntable and accuracy on Dask.
+
+Nothing here imports Dask at module level: raster_dask (and through it dask.distributed) is
+imported only when a distributed option is given.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from .common import CliFailure, find_scenes, is_tty, stderr_console
+
+MANIFEST = ".raster-manifest.json"
+MANIFEST_SCHEMA = "raster.batch-manifest/1"
+
+
+# ----------------------------------------------------------------------------- options
+
+def _parse_shard(ctx, param, value):
+    if value is None:
+        return None
+    try:
+        i, n = (int(x) for x in value.split("/"))
+    except ValueError:
+        raise click.BadParameter(f"{value!r}: expected i/n, e.g. 1/4", ctx=ctx, param=param)
+    if n < 1 or not 1 <= i <= n:
+        raise click.BadParameter(f"{value!r}: need 1 <= i <= n", ctx=ctx, param=param)
+    return i, n
+
+
+def cluster_options(f):
+    """--workers, --scheduler (RASTER_SCHEDULER) and --scheduler-file."""
+    opts = [
+        click.option("--workers", type=click.IntRange(1, 1024), default=None, metavar="N",
+                     help="Render on an embedded Dask cluster of N single-threaded worker "
+                          "processes on 127.0.0.1 (N = 1: in this process, no Dask)."),
+        click.option("--scheduler", envvar="RASTER_SCHEDULER", default=None, metavar="ADDRESS",
+                     help="Render on an existing Dask cluster (tcp://host:8786 or tls://...; "
+                          "also RASTER_SCHEDULER). TLS: Dask's distributed.comm.tls config."),
+        click.option("--scheduler-file", type=click.Path(dir_okay=False), default=None,
+                     metavar="FILE", help="Render on the Dask cluster whose scheduler wrote FILE "
+                                          "(dask scheduler --scheduler-file FILE)."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def shard_option(f):
+    return click.option("--shard", callback=_parse_shard, default=None, metavar="I/N",
+                        help="Render only share I of N (1-based) of the scenes: for CI matrices; "
+                             "the N shards together render every scene once.")(f)
+
+
+def resume_option(f):
+    return click.option("--resume", is_flag=True,
+                        help=f"Skip outputs whose entry in OUT_DIR/{MANIFEST} matches (same scene "
+                             "data, asset bytes, overrides and renderer version, file intact).")(f)
+
+
+class Dist:
+    """Where to render: in this process (enabled False), a local cluster or a scheduler."""
+
+    def __init__(self, workers=None, scheduler=None, scheduler_file=None):
+        if scheduler and scheduler_file:
+            raise click.UsageError("give --scheduler or --scheduler-file, not both")
+        self.workers = workers
+        self.scheduler = scheduler or None
+        self.scheduler_file = scheduler_file
+        self.enabled = bool(self.scheduler or self.scheduler_file or (workers or 1) > 1)
+
+    def where(self) -> str:
+        if self.scheduler_file:
+            return f"the cluster of {self.scheduler_file}"
+        if self.scheduler:
+            return self.scheduler
+        return f"{self.workers} local workers"
+
+
+@contextlib.contextmanager
+def cluster(d: Dist):
+    """A distributed.Client for `d`; connection problems become one-line CLI errors."""
+    from raster_dask.cluster import ClusterError, connect, wait_for_workers
+    try:
+        with connect(d.workers, d.scheduler, d.scheduler_file) as client:
+            wait_for_workers(client, 1)
+            yield client
+    except ClusterError as e:
+        raise CliFailure(str(e)) from None
+
+
+# ----------------------------------------------------------------------------- scenes, shards
+
+def expand_scenes(args) -> list[str]:
+    """Scene arguments with every folder replaced by the *.yaml/*.yml files below it (sorted)."""
+    out = []
+    for a in args:
+        p = Path(a)
+        if p.is_dir():
+            found = find_scenes(p)
+            if not found:
+                raise CliFailure(f"{a}: no *.yaml scenes in this folder", code=2)
+            out += [str(s) for s in found]
+        else:
+            out.append(str(a))
+    return out
+
+
+def take_shard(items: list, shard, key=lambda x: x) -> list:
+    """Share i of n: the items at positions i-1, i-1+n, ... of the list sorted by key (the order
+    of the arguments does not matter; items keep their relative order)."""
+    if shard is None:
+        return list(items)
+    i, n = shard
+    order = sorted(range(len(items)), key=lambda k: (key(items[k]), k))
+    mine = set(order[i - 1::n])
+    return [x for k, x in enumerate(items) if k in mine]
+
+
+# ----------------------------------------------------------------------------- manifest
+
+class Manifest:
+    """OUT_DIR/.raster-manifest.json: per output, the key it was rendered from (see
+    rasterizer.bundle.scene_key) and the SHA-256 of its bytes. Rewritten atomically, at most every
+    `every` seconds while a batch runs and once at the end (also on Ctrl-C)."""
+
+    def __init__(self, out_dir: Path, every=0.5):
+        self.path = Path(out_dir) / MANIFEST
+        self.every = every
+        self.entries = {}
+        self._dirty = False
+        self._last = 0.0
+        try:
+            doc = json.loads(self.path.read_text(encoding="utf-8"))
+            if doc.get("schema") == MANIFEST_SCHEMA and isinstance(doc.get("outputs"), dict):
+                self.entries = doc["outputs"]
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def fresh(self, name: str, key: str, out: Path):
+        """The entry when `out` is up to date for `key`, else None."""
+        from rasterizer.bundle import file_sha256
+        e = self.entries.get(name)
+        if not isinstance(e, dict) or e.get("key") != key:
+            return None
+        try:
+            return e if file_sha256(out) == e.get("sha256") else None
+        except OSError:
+            return None
+
+    def record(self, name: str, key: str, data: bytes | None, out: Path, info: dict):
+        import hashlib
+
+        from rasterizer.bundle import file_sha256
+        sha = hashlib.sha256(data).hexdigest() if data is not None else file_sha256(out)
+        self.entries[name] = {"key": key, "sha256": sha, **info}
+        self._dirty = True
+        self.flush(force=False)
+
+    def drop(self, name: str):
+        if self.entries.pop(name, None) is not None:
+            self._dirty = True
+
+    def flush(self, force=True):
+        if not self._dirty or (not force and time.monotonic() - self._last < self.every):
+            return
+        from rasterizer.atomic import write_file
+        from rasterizer.bundle import renderer_version
+        doc = {"schema": MANIFEST_SCHEMA, "renderer": renderer_version(),
+               "outputs": dict(sorted(self.entries.items()))}
+        text = json.dumps(doc, indent=1, sort_keys=False) + "\n"
+        write_file(self.path, lambda t: Path(t).write_text(text, encoding="utf-8"))
+        self._dirty = False
+        self._last = time.monotonic()
+
+
+# ----------------------------------------------------------------------------- progress
+
+class ClusterProgress:
+    """done/total, failures and frames/s across the cluster, on stderr when it is a terminal."""
+
+    def __init__(self, what: str, total: int):
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                   TimeElapsedColumn)
+        self.t0 = time.perf_counter()
+        self.frames = 0
+        self.failed = 0
+        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("{task.fields[extra]}"), TimeElapsedColumn(),
+                            console=stderr_console(), transient=True,
+                            disable=not is_tty(sys.stderr))
+        self.task = self.bar.add_task(what, total=total, extra="")
+
+    def __enter__(self):
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.bar.__exit__(*exc)
+
+    def advance(self, ok=True, frames=1, n=1):
+        self.frames += frames if ok else 0
+        self.failed += 0 if ok else n
+        dt = max(1e-9, time.perf_counter() - self.t0)
+        extra = f"{self.frames / dt:.1f} frames/s" + (f"  {self.failed} failed" if self.failed else "")
+        self.bar.update(self.task, advance=n, extra=extra)
+
+
+def _error_text(e) -> str:
+    if isinstance(e, OSError):
+        return f"{getattr(e, 'filename', '') or ''}: {e.strerror or e}".lstrip(": ")
+    return " ".join(str(e).split())
+
+
+# ----------------------------------------------------------------------------- render-batch
+
+def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path, render_local):
+    """Render [(scene path, name, output path)] in order; -> (results, info). Outputs are written
+    atomically as they arrive; the manifest records each so --resume skips it next time.
+    render_local(scene, out) renders in this process when `d` is not distributed."""
+    from rasterizer import bundle as bmod
+    from rasterizer import output
+    from rasterizer.errors import RenderError, SceneError
+
+    from .common import load, write_one
+
+    manifest = Manifest(out_dir)
+    results = [{"scene": p, "output": None, "ok": False} for p, _, _ in jobs]
+    keys = {}
+    info = {"skipped": 0}
+    bar = ClusterProgress(f"rendering on {d.where()}" if d.enabled else "rendering", len(jobs))
+
+    def prepared(i):
+        """(scene, bundle, local files, key) of job i, or None (failed / up to date)."""
+        path, name, out = jobs[i]
+        res = results[i]
+        try:
+            sc = load(path, ov, assets)
+            output.check_output_path(out)
+            b, local = bmod.bundle_scene(sc, assets)
+        except (SceneError, RenderError, OSError) as e:
+            res.update(error=_error_text(e), exit_code=2 if isinstance(e, SceneError) else 1)
+            manifest.drop(out.name)
+            bar.advance(ok=False)
+            return None
+        key = bmod.scene_key(b, ov, output=".png")
+        keys[i] = key
+        hit = manifest.fresh(out.name, key, out) if resume else None
+        if hit is not None:
+            res.update(ok=True, skipped=True, output=str(out), width=sc.render.width,
+                       height=sc.render.height, samples=sc.render.samples,
+                       triangles=hit.get("triangles", 0), frame_ms=hit.get("frame_ms", 0.0))
+            info["skipped"] += 1
+            bar.advance(ok=True, frames=0)
+            return None
+        return sc, b, local, key
+
+    def done(i, r, data=None):
+        path, name, out = jobs[i]
+        res = results[i]
+        if r.get("ok") and data is not None:
+            try:
+                write_one(out, lambda t: Path(t).write_bytes(data))
+            except (RenderError, OSError) as e:
+                r = {"ok": False, "error": _error_text(e), "exit_code": 1}
+        if r.get("seconds") is not None:
+            res["seconds"] = r["seconds"]
+        if r.get("ok"):
+            st = r["stats"]
+            res.update(ok=True, output=str(out), **{k: st[k] for k in (
+                "width", "height", "samples", "triangles", "frame_ms")})
+            if r.get("worker"):
+                res["worker"] = r["worker"].get("address")
+            manifest.record(out.name, keys[i], data, out,
+                            {"scene": path, "triangles": st["triangles"],
+                             "frame_ms": st["frame_ms"]})
+        else:
+            res.update(error=r["error"], exit_code=r.get("exit_code", 1))
+            manifest.drop(out.name)
+        bar.advance(ok=bool(r.get("ok")))
+
+    t_start = time.perf_counter()
+    try:
+        with bar:
+            if not d.enabled:
+                for i, (path, name, out) in enumerate(jobs):
+                    t0 = time.perf_counter()
+                    p = prepared(i)
+                    if p is not None:
+                        try:
+                            done(i, render_local(p[0], out, threads))
+                        except (SceneError, RenderError, OSError) as e:
+                            done(i, {"ok": False, "error": _error_text(e),
+                                     "exit_code": 2 if isinstance(e, SceneError) else 1})
+                    results[i]["seconds"] = time.perf_counter() - t0
+            else:
+                from raster_dask import worker
+                from raster_dask.cluster import describe
+                from raster_dask.run import Runner, Task
+                with cluster(d) as client:
+                    runner = Runner(client, lambda task, r: done(task.index, r, r.get("data")))
+                    try:
+                        for i, (path, name, out) in enumerate(jobs):
+                            p = prepared(i)
+                            if p is not None:
+                                runner.submit(Task(i, worker.render_image,
+                                                   {"bundle": p[1], "label": path, "ext": ".png"},
+                                                   p[2]))
+                        runner.drain()
+                    except BaseException:
+                        runner.cancel()
+                        raise
+                    for r in results:
+                        r.setdefault("seconds", None)
+                    info.update(cluster=describe(client), workers=runner.worker_summary(),
+                                traffic=runner.traffic())
+                    runner.close()
+    finally:
+        manifest.flush()
+    info["seconds"] = time.perf_counter() - t_start
+    info["frames_per_s"] = (sum(1 for r in results if r["ok"] and not r.get("skipped"))
+                            / max(1e-9, info["seconds"]))
+    return results, info

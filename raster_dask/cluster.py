@@ -1,0 +1,90 @@
+"""Connecting to Dask: an embedded LocalCluster of single-threaded worker processes on 127.0.0.1,
+or an existing scheduler (address or scheduler file) with Dask's own security configuration
+(distributed.comm.tls.* in the Dask config or DASK_DISTRIBUTED__COMM__TLS__* variables)."""
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+
+CONNECT_TIMEOUT = 30          # seconds to reach a scheduler or start the local cluster
+CLOSE_TIMEOUT = 20
+
+
+class ClusterError(Exception):
+    """The cluster cannot be reached or started (a one-line message)."""
+
+
+def _quiet_logs():
+    for name in ("distributed", "distributed.nanny", "distributed.worker", "distributed.scheduler",
+                 "distributed.core", "distributed.comm", "distributed.client", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def local_cluster(n_workers: int, **kw):
+    """n single-threaded worker processes (numba limited to 1 thread) bound to 127.0.0.1, no
+    dashboard."""
+    import dask
+    from distributed import LocalCluster
+    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+           "OPENBLAS_NUM_THREADS": "1"}
+    # keep file blobs on every worker that fetched them (no replica reduction)
+    with dask.config.set({"distributed.scheduler.active-memory-manager.start": False}):
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", scheduler_port=0, dashboard_address=None,
+                            worker_dashboard_address=None, silence_logs=logging.CRITICAL,
+                            env=env, **kw)
+
+
+@contextlib.contextmanager
+def connect(workers: int | None = None, scheduler: str | None = None,
+            scheduler_file: str | None = None):
+    """-> a distributed.Client: to `scheduler` (an address such as tcp://host:8786 or
+    tls://host:8786) or the one in `scheduler_file`, else to a new LocalCluster of `workers`
+    processes. The local cluster is shut down on exit, an existing one left running."""
+    _quiet_logs()
+    from distributed import Client
+    cluster = None
+    try:
+        if scheduler_file:
+            if not os.path.isfile(scheduler_file):
+                raise ClusterError(f"{scheduler_file}: scheduler file not found")
+            client = Client(scheduler_file=scheduler_file, timeout=CONNECT_TIMEOUT,
+                            set_as_default=False)
+        elif scheduler:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+        else:
+            cluster = local_cluster(int(workers))
+            client = Client(cluster, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except ClusterError:
+        raise
+    except (OSError, TimeoutError, ValueError, TypeError) as e:
+        if cluster is not None:
+            cluster.close(timeout=CLOSE_TIMEOUT)
+        where = scheduler_file or scheduler or "a local cluster"
+        raise ClusterError(f"cannot connect to the Dask scheduler at {where}: "
+                           f"{' '.join(str(e).split()) or type(e).__name__}") from None
+    try:
+        yield client
+    finally:
+        with contextlib.suppress(Exception):
+            client.close(timeout=CLOSE_TIMEOUT)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=CLOSE_TIMEOUT)
+
+
+def describe(client) -> dict:
+    """Scheduler address and the workers (address -> host, threads) at this moment."""
+    info = client.scheduler_info()
+    return {"scheduler": info.get("address"),
+            "workers": {a: {"host": w.get("host"), "nthreads": w.get("nthreads"),
+                            "name": w.get("name")} for a, w in info.get("workers", {}).items()}}
+
+
+def wait_for_workers(client, n=1, timeout=CONNECT_TIMEOUT):
+    try:
+        client.wait_for_workers(n, timeout=timeout)
+    except (TimeoutError, OSError) as e:
+        raise ClusterError(f"no Dask worker joined the scheduler within {timeout} s "
+                           f"({type(e).__name__})") from None

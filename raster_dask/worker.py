@@ -1,0 +1,206 @@
+"""What runs on a Dask worker: rebuild a scene bundle (rasterizer.bundle) in the worker's private
+folder from content-addressed blobs, render it single-threaded and return encoded bytes (PNG
+images, or turntable frames), never writing anything the client will read from disk.
+
+Every task returns {"ok": False, "error", "exit_code"} for a scene or render error (deterministic:
+retrying would fail again); anything else raises, and Dask retries the task elsewhere.
+"""
+from __future__ import annotations
+
+import io
+import os
+import socket
+import tempfile
+import threading
+import time
+from collections import OrderedDict
+from pathlib import Path
+
+# One render at a time per process, whatever the worker's thread count: renders use one numba
+# thread each, and the kernels' bookkeeping (rasterizer.jit) is per process.
+_LOCK = threading.Lock()
+_RENDERERS: OrderedDict = OrderedDict()      # (bundle key, what) -> (scene, Renderer)
+_KEEP_RENDERERS = 2
+_BASE: list = []
+
+
+def blob(data: bytes) -> bytes:
+    """The task behind each file blob: its run spec carries the bytes, so the scheduler can
+    recompute a copy lost with a worker."""
+    return data
+
+
+def _workdir() -> Path:
+    if not _BASE:
+        try:
+            from distributed import get_worker
+            base = Path(get_worker().local_directory)     # removed by Dask with the worker
+        except (ImportError, ValueError):
+            base = Path(tempfile.mkdtemp(prefix="raster-worker-"))
+        _BASE.append(base / "raster")
+    return _BASE[0]
+
+
+def worker_info() -> dict:
+    try:
+        from distributed import get_worker
+        addr = get_worker().address
+    except (ImportError, ValueError):
+        addr = None
+    return {"address": addr, "host": socket.gethostname(), "pid": os.getpid()}
+
+
+def _store(sha: str, data: bytes) -> Path:
+    """The blob in this worker's content-addressed store (written once per worker process)."""
+    import hashlib
+    path = _workdir() / "blobs" / sha
+    if not path.is_file():
+        if hashlib.sha256(data).hexdigest() != sha:
+            raise RuntimeError(f"blob {sha[:12]} arrived corrupted")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{sha}.{os.getpid()}.{threading.get_ident()}")
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    return path
+
+
+def load(bundle, blobs):
+    """The scene of a bundle, from blob bytes given in bundle.blobs() order."""
+    from rasterizer import bundle as bmod
+    from rasterizer import load_scene
+    paths = {sha: _store(sha, data) for sha, data in zip(bundle.blobs(), blobs)}
+    root = _workdir() / "scenes" / bundle.key[:32]
+    scene_file = bmod.materialize(bundle, root, paths.__getitem__)
+    return load_scene(str(scene_file)), str(scene_file)
+
+
+def _failure(exc, label, scene_file) -> dict:
+    from rasterizer.errors import SceneError
+    msg = " ".join(str(exc).split())
+    if scene_file:
+        msg = msg.replace(scene_file, label)
+    return {"ok": False, "error": msg, "exit_code": 2 if isinstance(exc, SceneError) else 1,
+            "worker": worker_info()}
+
+
+def _frame_stats(scene, frame) -> dict:
+    st = frame.stats
+    return {"width": scene.render.width, "height": scene.render.height,
+            "samples": scene.render.samples, "triangles": int(st.get("triangles_in", 0)),
+            "frame_ms": float(st.get("timings", {}).get("frame", 0.0)) * 1000,
+            "jit_compile_s": float(st.get("jit_compile_s", 0.0)),
+            "jit_cache_load_s": float(st.get("jit_cache_load_s", 0.0))}
+
+
+def render_image(job: dict, *blobs) -> dict:
+    """Render job["bundle"] once and return the image encoded for job["ext"] (".png" unless
+    given) as bytes, with the frame's statistics."""
+    from rasterizer import Renderer, output
+    from rasterizer.errors import RenderError, SceneError
+    t0 = time.perf_counter()
+    scene_file = None
+    with _LOCK:
+        try:
+            scene, scene_file = load(job["bundle"], blobs)
+            frame = Renderer(scene).render(threads=job.get("threads", 1))
+            tmp = _workdir() / f"out-{os.getpid()}-{threading.get_ident()}{job.get('ext', '.png')}"
+            try:
+                output.save_image(tmp, frame.color, scene.render.color_space,
+                                  scene.render.exposure)
+                data = tmp.read_bytes()
+            finally:
+                tmp.unlink(missing_ok=True)
+        except (SceneError, RenderError) as e:
+            return _failure(e, job.get("label", "scene"), scene_file)
+    return {"ok": True, "data": data, "stats": _frame_stats(scene, frame),
+            "seconds": time.perf_counter() - t0, "worker": worker_info()}
+
+
+def _renderer(bundle, blobs):
+    from rasterizer import Renderer
+    key = bundle.key
+    if key in _RENDERERS:
+        _RENDERERS.move_to_end(key)
+        return _RENDERERS[key]
+    scene, scene_file = load(bundle, blobs)
+    entry = (scene, Renderer(scene), scene_file)
+    _RENDERERS[key] = entry
+    while len(_RENDERERS) > _KEEP_RENDERERS:
+        _RENDERERS.popitem(last=False)
+    return entry
+
+
+def gif_frame_png(rgb8) -> bytes:
+    """A frame as Pillow's GIF writer would quantise it (adaptive palette), stored losslessly as
+    a palette PNG: assembling these gives the same GIF bytes as writing the RGB frames."""
+    from PIL import Image
+    buf = io.BytesIO()
+    Image.fromarray(rgb8).convert("P", palette=Image.Palette.ADAPTIVE).save(
+        buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+def rgb_frame_png(rgb8) -> bytes:
+    from PIL import Image
+    buf = io.BytesIO()
+    Image.fromarray(rgb8).save(buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+def render_frames(job: dict, *blobs) -> dict:
+    """Turntable frames job["start"]..job["stop"]-1 of job["frames"] over job["degrees"], with
+    one Renderer kept per scene in this process; -> PNG bytes per frame (palette-quantised for
+    GIF when job["gif"], else RGB)."""
+    import dataclasses
+    import math
+
+    from cli.cmd_render import orbit_eye
+    from rasterizer import output
+    from rasterizer.errors import RenderError, SceneError
+    t0 = time.perf_counter()
+    scene_file = None
+    encode = gif_frame_png if job.get("gif", True) else rgb_frame_png
+    out, frame_s = [], 0.0
+    with _LOCK:
+        try:
+            scene, R, scene_file = _renderer(job["bundle"], blobs)
+            cam = scene.camera
+            for i in range(job["start"], job["stop"]):
+                ang = math.radians(job["degrees"]) * i / job["frames"]
+                c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
+                f = R.render(camera=c, threads=job.get("threads", 1))
+                frame_s += f.stats.get("timings", {}).get("frame", 0.0)
+                out.append(encode(output.encode8(f.color, scene.render.color_space,
+                                                 scene.render.exposure)))
+        except (SceneError, RenderError) as e:
+            return _failure(e, job.get("label", "scene"), scene_file)
+    return {"ok": True, "frames": out, "frame_s": frame_s, "seconds": time.perf_counter() - t0,
+            "worker": worker_info()}
+
+
+def accuracy_task(job: dict, *blobs) -> dict:
+    """One configuration of the accuracy study (job["changes"]: knob settings applied to the
+    bundle's scene, timed over job["frames"] frames), or with job["reference"] the reference
+    render; -> the accuracy package's measure()/render_reference() result."""
+    import copy
+
+    from accuracy.knobs import apply_knob, reference_scene
+    from accuracy.measure import measure
+    from accuracy.reference import render_reference
+    from rasterizer.errors import RenderError, SceneError
+    t0 = time.perf_counter()
+    scene_file = None
+    with _LOCK:
+        try:
+            base, scene_file = load(job["bundle"], blobs)
+            if job.get("reference"):
+                res = render_reference(reference_scene(base))
+            else:
+                sc = copy.deepcopy(base)
+                for k, v in job["changes"]:
+                    apply_knob(sc, k, v)
+                res = measure(sc, job["frames"], job.get("threads", 1))
+        except (SceneError, RenderError) as e:
+            return _failure(e, job.get("label", "scene"), scene_file)
+    return {"ok": True, "result": res, "seconds": time.perf_counter() - t0,
+            "worker": worker_info()}
