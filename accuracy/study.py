@@ -42,14 +42,19 @@ def load(scene, overrides, assets):
     return load_scene(scene, overrides=list(overrides), assets=list(assets))
 
 def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, progress=None, *,
-          analytic=False, cache_dir=None, use_cache=True, heat_maps=True, threads=None) -> dict:
+          analytic=False, cache_dir=None, use_cache=True, heat_maps=True, threads=None,
+          remote=None) -> dict:
     """Sweep the accuracy knobs of `scene` (path, dict or loaded Scene) and write the outputs.
 
     knobs: names from KNOBS (None = all that apply to the scene); out_dir: default
     ./accuracy-<scene stem>; frames: timed frames per setting (after one warm-up frame);
     progress(done, total, label): optional callback; analytic: also run `analytic_studies`;
     cache_dir: where reference images are cached (default: the user cache dir), use_cache=False
-    recomputes (and rewrites) it; threads: render threads (None = numba's default).
+    recomputes (and rewrites) it; threads: render threads (None = numba's default);
+    remote(base, reference, configs, frames): optional, renders elsewhere (e.g. on a Dask
+    cluster) the reference (when `reference`, else None) and every configuration (a list of
+    [(knob, value)] changes applied to the base scene) -> (reference dict or None, [measure()
+    results]), called once before the sweep.
     Returns the JSON document written to accuracy.json.
     """
     t_start = time.perf_counter()
@@ -72,7 +77,7 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     out.mkdir(parents=True, exist_ok=True)
 
     plan, skipped = plan_sweep(base, knobs)
-    variants, order, plan_cfg = {}, [], []
+    variants, order, plan_cfg, cfg_changes = {}, [], [], {}
     for knob, lab, changes in plan:
         sc = copy.deepcopy(base)
         for k, v in changes:
@@ -81,6 +86,7 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
         plan_cfg.append(cfg)
         if cfg not in variants:
             variants[cfg] = (sc, f"{knob}={lab}" if knob != "baseline" else "baseline")
+            cfg_changes[cfg] = list(changes)
             order.append(cfg)
     total = len(order) + 1 + (1 if analytic else 0)
     done = [0]
@@ -98,6 +104,18 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     hit = ref is not None
     ref_seconds = None
     ref_sc = reference_scene(base)
+    remote_measured = None
+    if remote is not None:
+        remote_ref, remote_measured = remote(base, ref is None, [cfg_changes[c] for c in order],
+                                             frames)
+        remote_measured = dict(zip(order, remote_measured))
+        if ref is None:
+            ref = remote_ref
+            ref_seconds = ref["seconds"]
+            try:
+                save_cached(cpath, ref)
+            except OSError:
+                pass
     if ref is None:
         ref = render_reference(ref_sc)
         ref_seconds = ref["seconds"]
@@ -118,7 +136,7 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     for i, cfg in enumerate(order):
         sc, what = variants.pop(cfg)
         tick(what)
-        m = measure(sc, frames, threads)
+        m = remote_measured[cfg] if remote_measured is not None else measure(sc, frames, threads)
         disp = display(m.pop("color"), r0.exposure)
         m.update(image_metrics(disp, ref_disp, mask=mask))
         m["settings"] = settings_of(sc)

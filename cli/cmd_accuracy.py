@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import click
 
+from . import dist
 from .common import (collect_overrides, comma_choices, echo_json, maybe_compile_note, note, progress,
                      scene_options)
 
@@ -38,8 +39,9 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
               help="Where reference images are cached (default: the user cache dir).")
 @click.option("--no-cache", is_flag=True, help="Recompute the reference image (and re-cache it).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result document as JSON.")
+@dist.cluster_options
 def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, height, frames,
-             analytic, threads, cache_dir, no_cache, as_json):
+             analytic, threads, cache_dir, no_cache, as_json, workers, scheduler, scheduler_file):
     """Sweep each accuracy knob of SCENE one setting at a time from the scene as written, time
     every setting (median frame time, JIT excluded) and measure its error against a reference
     with every knob at its most accurate setting (64 spp, bilinear, perspective-correct, fixed8,
@@ -47,11 +49,16 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
 
     Prints the Markdown table; writes accuracy.md, accuracy.json, pareto.png (needs matplotlib)
     and one heat map per setting ([reference | setting | |error| x 8]) into --out-dir.
+
+    With --workers or --scheduler the reference and each setting are rendered as tasks on the
+    cluster; times are then single-threaded frame times on the workers.
     """
     out_dir = out_dir or old_out_dir            # --out: the name before 0.2
     import accuracy as acc
+    d = dist.Dist(workers, scheduler, scheduler_file)
     ov = collect_overrides(overrides, width, height)
-    maybe_compile_note(quiet=as_json)
+    if not d.enabled:
+        maybe_compile_note(quiet=as_json)
     with progress() as bar:
         task = bar.add_task("accuracy", total=None)
 
@@ -60,7 +67,8 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
         doc = acc.study(scene, knobs=list(knobs) or None, out_dir=out_dir, overrides=ov,
                         assets=assets, frames=frames, progress=cb, analytic=analytic,
                         cache_dir=cache_dir, use_cache=not no_cache,
-                        threads=threads)
+                        threads=threads,
+                        remote=dist.accuracy_remote(d, assets, scene) if d.enabled else None)
     if as_json:
         echo_json(doc)
     else:

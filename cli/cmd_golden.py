@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from . import dist
 from .cmd_compare import THRESHOLD_HELP, compare_pixels, load_image
 from .common import (CliFailure, echo_json, find_scenes, finite_float, is_missing_asset, load,
                      maybe_compile_note, progress, scene_options, write_one)
@@ -46,8 +47,11 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
               help="Include the built-in default scene (as default.png).")
 @scene_options
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+@dist.cluster_options
+@dist.shard_option
 def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_rmse, min_psnr,
-           max_pixels, threshold, builtin, overrides, assets, as_json):
+           max_pixels, threshold, builtin, overrides, assets, as_json, workers, scheduler,
+           scheduler_file, shard):
     """Render every scene under --scenes at a reduced size and compare it with (check) or write
     it as (update) its golden PNG. Scenes whose assets are missing are skipped with a note
     (--assets / RASTER_ASSETS apply). Exit status 1 if any scene fails.
@@ -56,9 +60,7 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
     --golden-dir (e.g. `raster golden check --scenes my_scenes --golden-dir my_goldens`).
     """
     golden_dir = old_golden_dir or golden_dir     # --dir: the name before 0.2
-    import rasterizer
     from rasterizer import metrics, output
-    from rasterizer.errors import RenderError, SceneError
 
     root = Path(scenes_dir)
     if not root.is_dir():
@@ -71,59 +73,44 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
     gdir, ddir = Path(golden_dir), Path(diff_dir)
     if action == "update":
         gdir.mkdir(parents=True, exist_ok=True)
+    d = dist.Dist(workers, scheduler, scheduler_file)
+    names = {p: golden_name(p.relative_to(root)) if p is not None else "default.png" for p in scenes}
+    scenes = dist.take_shard(scenes, shard, key=lambda p: names[p])
     results = []
-    with progress() as bar:
-        task = bar.add_task(f"golden {action}", total=len(scenes))
-        for path in scenes:
-            name = golden_name(path.relative_to(root)) if path is not None else "default.png"
-            gpath = gdir / name
-            res = {"scene": str(path) if path is not None else "(built-in default)",
-                   "golden": str(gpath)}
-            results.append(res)
-            bar.advance(task)
-            try:
-                sc = load(str(path) if path is not None else None, overrides, assets)
-                gw, gh = golden_size(sc.render.width, sc.render.height, width)
-                sc.render = dataclasses.replace(sc.render, width=gw, height=gh)
-                maybe_compile_note()
-                frame = rasterizer.Renderer(sc).render()
-                img8 = output.encode8(frame.color, sc.render.color_space, sc.render.exposure)
-            except SceneError as e:
-                msg = " ".join(str(e).split())
-                if is_missing_asset(e):
-                    res.update(status="skipped", reason=msg)
-                else:
-                    res.update(status="failed", reason=msg)
-                continue
-            except RenderError as e:
-                res.update(status="failed", reason=" ".join(str(e).split()))
-                continue
-            res.update(width=gw, height=gh, samples=sc.render.samples)
-            if action == "update":
-                write_one(gpath, lambda t: output.save_png8(t, img8))
-                res["status"] = "updated"
-                continue
-            if not gpath.is_file():
-                res.update(status="failed",
-                           reason=f"no golden image {gpath} (run 'raster golden update')")
-                _write_failure(ddir, name, img8, None, threshold, res)
-                continue
-            actual = metrics.as_pixels(img8)
-            try:
-                ref = load_image(gpath)
-                m = compare_pixels(actual, ref, threshold)
-            except CliFailure as e:
-                res.update(status="failed", reason=f"{e.message} (run 'raster golden update')")
-                _write_failure(ddir, name, img8, None, threshold, res)
-                continue
-            why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
-            res.update({k: m[k] for k in ("rmse", "psnr", "max_abs", "pixels_over", "share_over")})
-            if why:
-                res.update(status="failed", reason="; ".join(why))
-                _write_failure(ddir, name, img8, (actual, ref), threshold, res)
-            else:
-                res["status"] = "ok"
-    known = {golden_name(p.relative_to(root)) if p is not None else "default.png" for p in scenes}
+    rendered = _render_goldens(scenes, names, gdir, overrides, assets, width, d, f"golden {action}")
+    for path, (res, img8) in zip(scenes, rendered):
+        name = names[path]
+        gpath = gdir / name
+        results.append(res)
+        if img8 is None:
+            continue
+        gw, gh = res.pop("_render")
+        res.update(width=gw, height=gh, samples=res.pop("_samples"))
+        if action == "update":
+            write_one(gpath, lambda t: output.save_png8(t, img8))
+            res["status"] = "updated"
+            continue
+        if not gpath.is_file():
+            res.update(status="failed",
+                       reason=f"no golden image {gpath} (run 'raster golden update')")
+            _write_failure(ddir, name, img8, None, threshold, res)
+            continue
+        actual = metrics.as_pixels(img8)
+        try:
+            ref = load_image(gpath)
+            m = compare_pixels(actual, ref, threshold)
+        except CliFailure as e:
+            res.update(status="failed", reason=f"{e.message} (run 'raster golden update')")
+            _write_failure(ddir, name, img8, None, threshold, res)
+            continue
+        why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
+        res.update({k: m[k] for k in ("rmse", "psnr", "max_abs", "pixels_over", "share_over")})
+        if why:
+            res.update(status="failed", reason="; ".join(why))
+            _write_failure(ddir, name, img8, (actual, ref), threshold, res)
+        else:
+            res["status"] = "ok"
+    known = set(names.values())
     stale = sorted(p.name for p in gdir.glob("*.png") if p.name not in known) if gdir.is_dir() else []
     counts = {s: sum(1 for r in results if r["status"] == s)
               for s in ("ok", "updated", "failed", "skipped")}
@@ -163,3 +150,54 @@ def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
         heat = metrics.heat_map(pair[0], pair[1], threshold)
         write_one(diff, lambda t: save_png8(t, heat))
         res["diff"] = str(diff)
+
+
+def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
+    """-> [(result dict, uint8 image or None)] per scene, rendered at the golden size in this
+    process or on the cluster; a scene that fails or lacks assets gets its status here."""
+    import rasterizer
+    from rasterizer import output
+    from rasterizer.errors import RenderError, SceneError
+
+    out = []
+    todo = []                         # (index, scene, bundle, local files) for the cluster
+    with progress() as bar:
+        task = bar.add_task(what, total=len(scenes))
+        for path in scenes:
+            res = {"scene": str(path) if path is not None else "(built-in default)",
+                   "golden": str(gdir / names[path])}
+            out.append([res, None])
+            try:
+                sc = load(str(path) if path is not None else None, overrides, assets)
+                gw, gh = golden_size(sc.render.width, sc.render.height, width)
+                res["_render"], res["_samples"] = (gw, gh), sc.render.samples
+                if d.enabled:
+                    from rasterizer.bundle import bundle_scene
+                    b, local = bundle_scene(sc, assets)
+                    todo.append((len(out) - 1, path, dist.resized(b, gw, gh), local))
+                    continue
+                sc.render = dataclasses.replace(sc.render, width=gw, height=gh)
+                maybe_compile_note()
+                frame = rasterizer.Renderer(sc).render()
+                out[-1][1] = output.encode8(frame.color, sc.render.color_space,
+                                            sc.render.exposure)
+            except SceneError as e:
+                msg = " ".join(str(e).split())
+                res.update(status="skipped" if is_missing_asset(e) else "failed", reason=msg)
+            except RenderError as e:
+                res.update(status="failed", reason=" ".join(str(e).split()))
+            finally:
+                bar.advance(task)
+    if todo:
+        for i, r in dist.render_images(d, [(b, out[k][0]["scene"], local)
+                                           for k, _, b, local in todo], what):
+            k = todo[i][0]
+            if r.get("ok"):
+                out[k][1] = dist.decode_png(r["data"])
+            else:
+                out[k][0].update(status="failed", reason=r["error"])
+    for res, img in out:
+        if img is None:
+            res.pop("_render", None)
+            res.pop("_samples", None)
+    return [tuple(x) for x in out]

@@ -303,17 +303,20 @@ def orbit_eye(eye, target, up, angle_rad):
 @click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+@dist.cluster_options
 def turntable(scene, frames, out, fps, degrees, width, height, samples, overrides, assets, threads,
-              quiet, as_json):
+              quiet, as_json, workers, scheduler, scheduler_file):
     """Orbit the camera about the vertical axis (camera up) through its target.
 
-    One renderer (buffers, compiled kernels) is reused for all frames; the file is written only
-    when every frame is done.
+    One renderer (buffers, compiled kernels) is reused for all frames (with --workers or
+    --scheduler: one per worker, frames rendered in chunks and quantised for the GIF on the
+    workers); the file is written only when every frame is done.
     """
     import numpy as np
     import rasterizer
     from rasterizer import output
 
+    d = dist.Dist(workers, scheduler, scheduler_file)
     out = check_writable_file(out, (".gif", ".mp4"))
     ext = out.suffix.lower()
     if ext == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
@@ -322,35 +325,44 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
     ov = collect_overrides(overrides, width, height, samples)
     sc = load(scene, ov, assets)
     cam = sc.camera
-    maybe_compile_note(quiet, [(scene, ov, assets)])
-    R = rasterizer.Renderer(sc)
-    images = []
     t0 = time.perf_counter()
     frame_s = 0.0
-    with progress() as bar:
-        task = bar.add_task("turntable", total=frames)
-        for i in range(frames):
-            ang = math.radians(degrees) * i / frames
-            c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
-            f = R.render(camera=c, threads=threads)
-            frame_s += f.stats.get("timings", {}).get("frame", 0.0)
-            images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
-            bar.advance(task)
-    stack = np.stack(images)
+    info = {}
+    pngs = None
+    if d.enabled:
+        pngs, frame_s, info = dist.turntable(d, sc, assets, frames, degrees, ext == ".gif",
+                                             scene_label(scene))
+    else:
+        maybe_compile_note(quiet, [(scene, ov, assets)])
+        R = rasterizer.Renderer(sc)
+        images = []
+        with progress() as bar:
+            task = bar.add_task("turntable", total=frames)
+            for i in range(frames):
+                ang = math.radians(degrees) * i / frames
+                c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
+                f = R.render(camera=c, threads=threads)
+                frame_s += f.stats.get("timings", {}).get("frame", 0.0)
+                images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
+                bar.advance(task)
+        stack = np.stack(images)
     def save(tmp):
-        if ext == ".gif":
+        if ext == ".gif" and pngs is not None:
+            dist.save_gif_frames(tmp, pngs, fps)
+        elif ext == ".gif":
             import imageio.v3 as iio
             iio.imwrite(tmp, stack, extension=".gif", plugin="pillow",
                         duration=max(1, round(1000 / fps)), loop=0)
         else:
             import imageio.v2 as iio2
-            iio2.mimwrite(tmp, list(stack), format="FFMPEG", fps=fps)
+            frames_rgb = stack if pngs is None else dist.decode_frames(pngs)
+            iio2.mimwrite(tmp, list(frames_rgb), format="FFMPEG", fps=fps)
     write_one(out, save)
     total = time.perf_counter() - t0
     if as_json:
         echo_json({"output": str(out), "frames": frames, "width": sc.render.width,
                    "height": sc.render.height, "fps": fps, "seconds": total,
-                   "frame_ms_mean": frame_s / frames * 1000})
+                   "frame_ms_mean": frame_s / frames * 1000, **info})
     elif not quiet:
         click.echo(f"{frames} frames {sc.render.width}x{sc.render.height} at {fps:g} fps, "
                    f"{frame_s / frames * 1000:.1f} ms/frame, {total:.2f} s total -> {out}")

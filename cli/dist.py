@@ -329,3 +329,158 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
     info["frames_per_s"] = (sum(1 for r in results if r["ok"] and not r.get("skipped"))
                             / max(1e-9, info["seconds"]))
     return results, info
+
+
+# ----------------------------------------------------------------------------- turntable
+
+def turntable(d: Dist, scene, assets, frames: int, degrees: float, gif: bool, label: str):
+    """The frames of a turntable rendered in chunks across the cluster; -> (list of PNG bytes
+    per frame in order — palette-quantised for GIF — , summed frame seconds, info)."""
+    from rasterizer import bundle as bmod
+    from raster_dask import worker
+    from raster_dask.cluster import describe
+    from raster_dask.run import Runner, Task
+
+    b, local = bmod.bundle_scene(scene, assets)
+    pngs: list = [None] * frames
+    frame_s = [0.0]
+    errors = []
+    with ClusterProgress(f"turntable on {d.where()}", frames) as bar:
+        def done(task, r):
+            if r.get("ok"):
+                pngs[task.job["start"]:task.job["stop"]] = r["frames"]
+                frame_s[0] += r["frame_s"]
+            else:
+                errors.append(r["error"])
+            bar.advance(ok=bool(r.get("ok")), frames=task.frames, n=task.frames)
+
+        with cluster(d) as client:
+            n_workers = max(1, len(client.nthreads()))
+            chunk = max(1, min(16, frames // (4 * n_workers)))
+            runner = Runner(client, done)
+            try:
+                for k, start in enumerate(range(0, frames, chunk)):
+                    stop = min(frames, start + chunk)
+                    runner.submit(Task(k, worker.render_frames,
+                                       {"bundle": b, "label": label, "start": start, "stop": stop,
+                                        "frames": frames, "degrees": degrees, "gif": gif},
+                                       local, frames=stop - start))
+                runner.drain()
+            except BaseException:
+                runner.cancel()
+                raise
+            info = {"cluster": describe(client), "workers": runner.worker_summary(),
+                    "traffic": runner.traffic(), "chunk": chunk}
+            runner.close()
+    if errors:
+        raise CliFailure(errors[0], code=1)
+    return pngs, frame_s[0], info
+
+
+def save_gif_frames(tmp, pngs, fps):
+    """Assemble palette PNG frames into a GIF exactly as imageio's pillow plugin writes the RGB
+    frames (same palettes, same bytes)."""
+    import io
+
+    from PIL import Image
+    ims = []
+    for data in pngs:
+        im = Image.open(io.BytesIO(data))
+        im.load()
+        ims.append(im)
+    ims[0].save(tmp, format="GIF", save_all=True, append_images=ims[1:],
+                duration=max(1, round(1000 / fps)), loop=0)
+
+
+def decode_frames(pngs):
+    import io
+
+    import numpy as np
+    from PIL import Image
+    return np.stack([np.asarray(Image.open(io.BytesIO(p)).convert("RGB")) for p in pngs])
+
+
+# ----------------------------------------------------------------------------- single images
+
+def resized(bundle, width: int, height: int):
+    """The bundle with render.width/height replaced (golden check renders at a reduced size)."""
+    import copy
+    import hashlib
+
+    from rasterizer.bundle import Bundle
+    data = copy.deepcopy(bundle.data)
+    r = data.get("render")
+    data["render"] = dict(r) if isinstance(r, dict) else {}
+    data["render"].update(width=int(width), height=int(height))
+    key = hashlib.sha256(json.dumps({"data": data, "files": bundle.files}, sort_keys=True,
+                                    default=str).encode()).hexdigest()
+    return Bundle(data=data, files=bundle.files, key=key, nbytes=bundle.nbytes)
+
+
+def render_images(d: Dist, items, what: str) -> list:
+    """[(bundle, label, local files)] rendered once each on the cluster; -> [(index, result)]
+    in the order of items (result: see raster_dask.worker.render_image)."""
+    from raster_dask import worker
+    from raster_dask.run import Runner, Task
+    out = {}
+    with ClusterProgress(f"{what} on {d.where()}", len(items)) as bar:
+        def done(task, r):
+            out[task.index] = r
+            bar.advance(ok=bool(r.get("ok")))
+        with cluster(d) as client:
+            runner = Runner(client, done)
+            try:
+                for i, (b, label, local) in enumerate(items):
+                    runner.submit(Task(i, worker.render_image,
+                                       {"bundle": b, "label": label, "ext": ".png"}, local))
+                runner.drain()
+            except BaseException:
+                runner.cancel()
+                raise
+            runner.close()
+    return sorted(out.items())
+
+
+def decode_png(data: bytes):
+    """PNG bytes -> uint8 (H, W, 3)."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
+
+
+# ----------------------------------------------------------------------------- accuracy
+
+def accuracy_remote(d: Dist, assets, label: str):
+    """A `remote` for accuracy.study: the reference and every configuration as tasks (timed
+    single-threaded on the workers)."""
+    def remote(base, reference, configs, frames):
+        from rasterizer.bundle import bundle_scene
+        from raster_dask import worker
+        from raster_dask.run import Runner, Task
+        b, local = bundle_scene(base, assets)
+        jobs = ([{"reference": True}] if reference else []) + [
+            {"changes": c, "frames": frames} for c in configs]
+        out: dict = {}
+        with ClusterProgress(f"accuracy on {d.where()}", len(jobs)) as bar:
+            def done(task, r):
+                out[task.index] = r
+                bar.advance(ok=bool(r.get("ok")), frames=(frames + 1) if r.get("ok") else 0)
+            with cluster(d) as client:
+                runner = Runner(client, done)
+                try:
+                    for i, j in enumerate(jobs):
+                        runner.submit(Task(i, worker.accuracy_task,
+                                           {"bundle": b, "label": label, **j}, local))
+                    runner.drain()
+                except BaseException:
+                    runner.cancel()
+                    raise
+                runner.close()
+        bad = [r for r in out.values() if not r.get("ok")]
+        if bad:
+            raise CliFailure(bad[0]["error"], code=bad[0].get("exit_code", 1))
+        res = [out[i]["result"] for i in range(len(jobs))]
+        return (res[0] if reference else None), (res[1:] if reference else res)
+    return remote
