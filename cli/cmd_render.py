@@ -223,10 +223,11 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
                    **info})
     else:
         _batch_table(results)
-        if d.enabled and not as_json:
+        if d.enabled:
             w = info.get("workers", {})
             note(f"{len(w)} worker(s): " + ", ".join(
-                f"{a} {v['tasks']} task(s)" for a, v in w.items()))
+                f"{a} {v['tasks']} task(s)" + ("" if v["connected"] else " (lost)")
+                for a, v in w.items()))
     return 1 if failed else 0
 
 

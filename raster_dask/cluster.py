@@ -7,7 +7,8 @@ import contextlib
 import logging
 import os
 
-CONNECT_TIMEOUT = 30          # seconds to reach a scheduler or start the local cluster
+# seconds to reach a scheduler, start the local cluster or see a first worker
+CONNECT_TIMEOUT = float(os.environ.get("RASTER_CONNECT_TIMEOUT", "30"))
 CLOSE_TIMEOUT = 20
 
 
@@ -56,6 +57,8 @@ def connect(workers: int | None = None, scheduler: str | None = None,
         else:
             cluster = local_cluster(int(workers))
             client = Client(cluster, timeout=CONNECT_TIMEOUT, set_as_default=False)
+            from .worker import ignore_sigint_plugin
+            client.register_plugin(ignore_sigint_plugin())
     except ClusterError:
         raise
     except (OSError, TimeoutError, ValueError, TypeError) as e:

@@ -144,8 +144,15 @@ class Runner:
         self.blob_futures.clear()
 
     def worker_summary(self) -> dict:
+        """Per worker that returned results: host, pids, tasks, frames, busy seconds and whether
+        it was still connected at the end (False: lost during the run)."""
+        try:
+            alive = set(self.client.nthreads())
+        except Exception:  # noqa: BLE001 - scheduler gone: report what we know
+            alive = set(self.workers)
         return {a: {"host": t.host, "pids": sorted(p for p in t.pids if p is not None),
-                    "tasks": t.tasks, "frames": t.frames, "busy_s": round(t.busy_s, 4)}
+                    "tasks": t.tasks, "frames": t.frames, "busy_s": round(t.busy_s, 4),
+                    "connected": a in alive}
                 for a, t in sorted(self.workers.items())}
 
     def traffic(self) -> dict:

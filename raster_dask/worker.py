@@ -204,3 +204,19 @@ def accuracy_task(job: dict, *blobs) -> dict:
             return _failure(e, job.get("label", "scene"), scene_file)
     return {"ok": True, "result": res, "seconds": time.perf_counter() - t0,
             "worker": worker_info()}
+
+
+def ignore_sigint_plugin():
+    """A worker plugin for the embedded cluster: its worker processes share the terminal's
+    process group, so Ctrl-C reaches them too; they ignore it and the client shuts them down."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class IgnoreSigint(WorkerPlugin):
+        name = "raster-ignore-sigint"
+
+        def setup(self, worker):
+            import signal
+            if threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    return IgnoreSigint()

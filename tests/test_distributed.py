@@ -1,0 +1,418 @@
+"""Distributed rendering (raster_dask, cli/dist.py): scene bundles rebuilt without the original
+files, and a 2-worker LocalCluster on 127.0.0.1 shared by the module — batch outputs bit-identical
+to in-process renders, a worker killed by PID mid-batch, --shard, --resume, a failing scene,
+Ctrl-C, turntable / golden check / accuracy on the cluster, no Dask import without the flags.
+
+The CLI runs as a subprocess against the module's scheduler (--scheduler), as it would against a
+remote cluster; one test starts its own embedded cluster (--workers 2). Scenes are tiny.
+"""
+import glob
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cli.main import cli
+
+REPO = Path(__file__).resolve().parents[1]
+
+SCENE = """\
+render: {{width: {w}, height: {h}, samples: {spp}}}
+camera: {{eye: [0, 0, 4], target: [0, 0, 0], fov: 45}}
+lights:
+  ambient: 0.2
+  points:
+    - {{position: [2, 3, 4], intensity: 20}}
+materials:
+  m: {{shader: blinn_phong, color: [{r}, 0.3, 0.2], ks: 0.5, shininess: 30}}
+objects:
+  - name: ball
+    primitive: {{type: uv_sphere, radius: 1, segments: {seg}, rings: {ring}}}
+    material: m
+"""
+
+BROKEN = "objects:\n  - primitive: {type: cube}\n    material: {shader: phong}\n"
+
+OBJ = """\
+mtllib quad.mtl
+v -1 -1 0
+v 1 -1 0
+v 1 1 0
+v -1 1 0
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 0 1
+usemtl skin
+f 1/1/1 2/2/1 3/3/1
+f 1/1/1 3/3/1 4/4/1
+"""
+
+MESH_SCENE = """\
+render: {width: 40, height: 30}
+camera: {eye: [0, 0, 4], target: [0, 0, 0], fov: 45}
+lights: {ambient: 0.2, points: [{position: [2, 3, 4], intensity: 20}]}
+textures:
+  tex: {file: maps/checks.png, filter: nearest}
+materials:
+  m: {shader: blinn_phong, color: tex, ks: 0.2, shininess: 10}
+objects:
+  - {name: quad, mesh: meshes/quad.obj, material: m}
+  - {name: blob, mesh: meshes/blob.gltf, transform: {scale: 0.4, translate: [0.5, 0, 0.5]}}
+"""
+
+
+def env():
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
+    e["RASTER_PRECOMPILE"] = "0"
+    e.pop("RASTER_SCHEDULER", None)
+    return e
+
+
+def raster(*args, cwd, timeout=120, **kw):
+    """The CLI in a subprocess (as a user or a CI job runs it)."""
+    return subprocess.run([sys.executable, "-m", "cli.main", *map(str, args)], cwd=cwd,
+                          env=env(), capture_output=True, text=True, timeout=timeout, **kw)
+
+
+def raster_in_process(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def write_scenes(folder: Path, n: int, size=(32, 24), spp=1, seg=16, ring=8, prefix="s"):
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for i in range(n):
+        p = folder / f"{prefix}{i:02d}.yaml"
+        p.write_text(SCENE.format(w=size[0], h=size[1], spp=spp, r=round(0.1 + 0.8 * i / max(1, n), 3),
+                                  seg=seg, ring=ring))
+        out.append(p)
+    return out
+
+
+def pngs(folder: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(Path(folder).glob("*.png"))}
+
+
+def leftovers(folder: Path) -> list:
+    """Anything in an output folder that is not a finished PNG or the manifest."""
+    return sorted(p.name for p in Path(folder).iterdir()
+                  if not (p.suffix == ".png" and not p.name.startswith("."))
+                  and p.name != ".raster-manifest.json")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """2 single-threaded worker processes on 127.0.0.1 for the whole module (closed after)."""
+    from distributed import Client
+
+    from raster_dask.cluster import local_cluster
+    c = local_cluster(2)
+    client = Client(c, set_as_default=False, timeout=60)
+    client.wait_for_workers(2, timeout=60)
+    yield c, client
+    client.close(timeout=20)
+    c.close(timeout=20)
+
+
+# ----------------------------------------------------------------------------- bundles
+
+def _mesh_scene(tmp_path: Path) -> Path:
+    import trimesh
+    from PIL import Image
+    d = tmp_path / "proj"
+    (d / "meshes").mkdir(parents=True)
+    (d / "maps").mkdir()
+    (d / "meshes" / "quad.obj").write_text(OBJ)
+    (d / "meshes" / "quad.mtl").write_text("newmtl skin\nKd 1 1 1\nmap_Kd ../maps/skin.png\n")
+    rgb = np.zeros((8, 8, 3), np.uint8)
+    rgb[::2, ::2] = (250, 40, 40)
+    Image.fromarray(rgb).save(d / "maps" / "checks.png")
+    Image.fromarray(rgb[::-1]).save(d / "maps" / "skin.png")
+    files = trimesh.exchange.gltf.export_gltf(trimesh.creation.icosphere(subdivisions=1))
+    for name, data in files.items():
+        (d / "meshes" / ("blob.gltf" if name.endswith(".gltf") else name)).write_bytes(data)
+    (d / "scene.yaml").write_text(MESH_SCENE)
+    return d / "scene.yaml"
+
+
+def test_bundle_carries_every_file_and_renders_without_the_originals(tmp_path):
+    import rasterizer
+    from rasterizer import bundle
+    scene_path = _mesh_scene(tmp_path)
+    sc = rasterizer.load_scene(scene_path)
+    want = rasterizer.Renderer(sc).render(threads=1).color
+    b, local = bundle.bundle_scene(sc)
+    kinds = sorted(Path(rel).suffix for rel, _ in b.files)
+    assert kinds == [".bin", ".bin", ".gltf", ".mtl", ".obj", ".png", ".png"], b.files
+    assert b.data["objects"][0]["mesh"] != "meshes/quad.obj"       # rewritten into the bundle
+    assert set(b.blobs()) == set(local) and b.nbytes == sum(p.stat().st_size for p in local.values())
+    blobs = {sha: p.read_bytes() for sha, p in local.items()}
+    shutil.rmtree(scene_path.parent)                                 # no shared file system
+    store = tmp_path / "store"
+    store.mkdir()
+    for sha, data in blobs.items():
+        (store / sha).write_bytes(data)
+    rebuilt = bundle.materialize(b, tmp_path / "worker", lambda sha: store / sha)
+    got = rasterizer.Renderer(rasterizer.load_scene(rebuilt)).render(threads=1).color
+    assert np.array_equal(got, want)
+    # the MTL's map sits where the OBJ's relative path expects it, above the mesh folder
+    mtl = next(rel for rel, _ in b.files if rel.endswith(".mtl"))
+    skin = next(rel for rel, _ in b.files if rel.endswith("skin.png"))
+    assert (tmp_path / "worker" / Path(mtl).parent / "../maps/skin.png").resolve() == \
+        (tmp_path / "worker" / skin).resolve()
+    # the key follows content: same data and bytes, same key; one changed byte, another key
+    assert bundle.scene_key(b) == bundle.scene_key(b)
+    assert bundle.scene_key(b, ["camera.fov=30"]) != bundle.scene_key(b)
+
+
+def test_take_shard_union_is_the_whole_and_order_free():
+    from cli.dist import take_shard
+    items = [f"scene{i}" for i in (5, 3, 9, 1, 7, 2, 8, 0, 6, 4, 10)]
+    for n in (1, 2, 3, 4, 11, 15):
+        parts = [take_shard(items, (i, n)) for i in range(1, n + 1)]
+        flat = [x for p in parts for x in p]
+        assert sorted(flat) == sorted(items) and len(flat) == len(items)
+        assert max(map(len, parts)) - min(map(len, parts)) <= 1
+        assert [take_shard(list(reversed(items)), (i, n)) for i in range(1, n + 1)] == \
+            [list(reversed(p)) for p in parts]
+
+
+# ----------------------------------------------------------------------------- in process
+
+def test_shard_union_equals_the_whole_batch(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    write_scenes(tmp_path / "scenes", 5)
+    write_scenes(tmp_path / "scenes" / "sub", 2)                    # stems s00, s01 clash
+    assert raster_in_process("render-batch", "scenes", "--out-dir", "whole").exit_code == 0
+    whole = pngs(tmp_path / "whole")
+    assert sorted(whole) == ["s02.png", "s03.png", "s04.png", "scenes__s00.png",
+                             "scenes__s01.png", "scenes__sub__s00.png", "scenes__sub__s01.png"]
+    union = {}
+    for i in (1, 2, 3):
+        res = raster_in_process("render-batch", "scenes", "--out-dir", f"shard{i}",
+                                "--shard", f"{i}/3", "--json")
+        assert res.exit_code == 0, res.output
+        part = pngs(tmp_path / f"shard{i}")
+        assert part and not set(part) & set(union)
+        assert json.loads(res.stdout)["ok"] == len(part)
+        union.update(part)
+    assert union == whole
+    res = raster_in_process("render-batch", "scenes", "--out-dir", "x", "--shard", "4/3")
+    assert res.exit_code == 2 and "--shard" in res.stderr and "1 <= i <= n" in res.stderr
+
+
+def test_no_dask_import_without_distributed_options(tmp_path):
+    write_scenes(tmp_path, 1)
+    code = ("import sys; from cli.main import main\n"
+            "try:\n    main(['render-batch', 's00.yaml', '--out-dir', 'o', '-h'])\n"
+            "except SystemExit: pass\n"
+            "from click.testing import CliRunner; from cli.main import cli\n"
+            "r = CliRunner().invoke(cli, ['render-batch', 's00.yaml', '--out-dir', 'o'])\n"
+            "assert r.exit_code == 0, r.output\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('dask', 'distributed', 'raster_dask'))\n"
+            "print('LOADED', bad)\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env(), capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "LOADED []" in p.stdout, p.stdout
+
+
+# ----------------------------------------------------------------------------- on the cluster
+
+def test_batch_on_cluster_is_bit_identical_and_reports_failures(tmp_path, cluster, monkeypatch):
+    c, _ = cluster
+    monkeypatch.chdir(tmp_path)
+    write_scenes(tmp_path / "scenes", 4)
+    mesh_scene = _mesh_scene(tmp_path)
+    (tmp_path / "scenes" / "broken.yaml").write_text(BROKEN)
+    args = ["scenes", str(mesh_scene), "--width", 40]
+    local = raster_in_process("render-batch", *args, "--out-dir", "local")
+    assert local.exit_code == 1
+    res = raster("render-batch", *args, "--out-dir", "remote", "--scheduler",
+                 c.scheduler_address, "--json", cwd=tmp_path)
+    assert res.returncode == 1, res.stderr
+    doc = json.loads(res.stdout)
+    assert (doc["ok"], doc["failed"]) == (5, 1)
+    bad = next(r for r in doc["results"] if not r["ok"])
+    assert bad["scene"] == "scenes/broken.yaml" and bad["exit_code"] == 2
+    assert "broken.yaml:3: objects[0].material.shader" in bad["error"]
+    assert pngs(tmp_path / "remote") == pngs(tmp_path / "local")
+    assert len(pngs(tmp_path / "remote")) == 5 and leftovers(tmp_path / "remote") == []
+    assert {r["worker"] for r in doc["results"] if r["ok"]} <= set(doc["workers"])
+    assert sum(w["tasks"] for w in doc["workers"].values()) == 5
+    # every file of the mesh scene went to the cluster, once
+    assert doc["traffic"]["blob_bytes"] == sum(
+        p.stat().st_size for p in (tmp_path / "proj").rglob("*") if p.is_file()
+        and p.name != "scene.yaml")
+    manifest = json.loads((tmp_path / "remote" / ".raster-manifest.json").read_text())
+    assert sorted(manifest["outputs"]) == sorted(pngs(tmp_path / "remote"))
+
+
+def test_worker_killed_mid_batch_is_survived(tmp_path, cluster):
+    c, client = cluster
+    scenes = write_scenes(tmp_path / "scenes", 16, size=(160, 120), spp=4, seg=96, ring=48)
+    assert raster_in_process("render-batch", *scenes, "--out-dir", tmp_path / "local").exit_code == 0
+    pids = client.run(os.getpid)
+    out = tmp_path / "remote"
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "render-batch", "scenes",
+                             "--out-dir", out, "--scheduler", c.scheduler_address, "--json"],
+                            cwd=tmp_path, env=env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    victim, t0 = None, time.monotonic()
+    try:
+        while victim is None and time.monotonic() - t0 < 60 and proc.poll() is None:
+            if glob.glob(str(out / "*.png")):
+                busy = [a for a, keys in client.processing().items()
+                        if any(k.startswith("raster-render-image") for k in keys)]
+                if busy:
+                    victim = busy[0]
+                    os.kill(pids[victim], signal.SIGKILL)          # fault injection
+            time.sleep(0.01)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert victim is not None, "the batch finished before a worker could be killed"
+    assert proc.returncode == 0, stderr
+    doc = json.loads(stdout)
+    assert (doc["ok"], doc["failed"]) == (16, 0)
+    assert pngs(out) == pngs(tmp_path / "local") and leftovers(out) == []
+    with pytest.raises(ProcessLookupError):
+        os.kill(pids[victim], 0)
+    if victim in doc["workers"]:
+        assert doc["workers"][victim]["connected"] is False
+    client.wait_for_workers(2, timeout=60)                   # the nanny restarted it
+
+
+def test_resume_renders_only_what_is_missing(tmp_path, cluster):
+    c, _ = cluster
+    write_scenes(tmp_path / "scenes", 6)
+    addr = ["--scheduler", c.scheduler_address]
+    first = raster("render-batch", "scenes", "--out-dir", "out", "--json", *addr, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    before = pngs(tmp_path / "out")
+    (tmp_path / "out" / "s01.png").unlink()                             # lost in a crash
+    (tmp_path / "out" / "s02.png").write_bytes(b"truncated")            # clobbered
+    sc = tmp_path / "scenes" / "s03.yaml"
+    sc.write_text(sc.read_text().replace("shininess: 30", "shininess: 31"))   # edited
+    mtime = (tmp_path / "out" / "s00.png").stat().st_mtime_ns
+    res = raster("render-batch", "scenes", "--out-dir", "out", "--json", "--resume", *addr,
+                 cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    skipped = sorted(Path(r["output"]).name for r in doc["results"] if r.get("skipped"))
+    assert skipped == ["s00.png", "s04.png", "s05.png"] and doc["skipped"] == 3
+    assert doc["traffic"]["tasks"] == 3
+    after = pngs(tmp_path / "out")
+    assert after["s01.png"] == before["s01.png"] and after["s02.png"] == before["s02.png"]
+    assert after["s03.png"] != before["s03.png"]
+    assert (tmp_path / "out" / "s00.png").stat().st_mtime_ns == mtime
+    # --set changes the key: nothing is up to date any more
+    res = raster("render-batch", "scenes", "--out-dir", "out", "--json", "--resume",
+                 "--set", "camera.fov=40", *addr, cwd=tmp_path)
+    assert json.loads(res.stdout)["skipped"] == 0
+
+
+def test_ctrl_c_cancels_and_leaves_no_partial_files(tmp_path, cluster):
+    c, client = cluster
+    write_scenes(tmp_path / "scenes", 40, size=(160, 120), spp=4, seg=96, ring=48)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "render-batch", "scenes",
+                             "--out-dir", out, "--scheduler", c.scheduler_address],
+                            cwd=tmp_path, env=env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    try:
+        while not glob.glob(str(out / "*.png")) and time.monotonic() - t0 < 60:
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1] == "raster: interrupted" and "Traceback" not in stderr
+    done = pngs(out)
+    assert 0 < len(done) < 40 and leftovers(out) == []
+    # what was written is complete and correct
+    ref = raster_in_process("render-batch", *[tmp_path / "scenes" / n.replace(".png", ".yaml")
+                                              for n in done], "--out-dir", tmp_path / "ref")
+    assert ref.exit_code == 0 and pngs(tmp_path / "ref") == done
+    # the cluster drops the cancelled tasks
+    deadline = time.monotonic() + 20
+    while any(client.processing().values()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(client.processing().values())
+    manifest = json.loads((out / ".raster-manifest.json").read_text())["outputs"]
+    assert set(manifest) <= set(done)
+
+
+def test_turntable_on_an_embedded_cluster_matches_in_process(tmp_path):
+    write_scenes(tmp_path, 1, size=(48, 36))
+    local = raster_in_process("turntable", tmp_path / "s00.yaml", "--frames", 10,
+                              "-o", tmp_path / "local.gif")
+    assert local.exit_code == 0, local.output
+    res = raster("turntable", "s00.yaml", "--frames", 10, "-o", "spin.gif", "--workers", 2,
+                 "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["frames"] == 10 and sum(w["frames"] for w in doc["workers"].values()) == 10
+    assert all(a.startswith("tcp://127.0.0.1:") for a in doc["workers"])
+    assert (tmp_path / "spin.gif").read_bytes() == (tmp_path / "local.gif").read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["local.gif", "s00.yaml", "spin.gif"]
+
+
+def test_golden_check_and_accuracy_on_cluster(tmp_path, cluster, monkeypatch):
+    c, _ = cluster
+    monkeypatch.chdir(tmp_path)
+    write_scenes(tmp_path / "scenes", 3, size=(64, 48))
+    assert raster_in_process("golden", "update", "--no-builtin", "--width", 32).exit_code == 0
+    (tmp_path / "scenes" / "s01.yaml").write_text(
+        (tmp_path / "scenes" / "s01.yaml").read_text().replace("0.3, 0.2", "0.9, 0.9"))
+    local = raster_in_process("golden", "check", "--no-builtin", "--width", 32, "--json")
+    res = raster("golden", "check", "--no-builtin", "--width", 32, "--json", "--diff-dir",
+                 "fail2", "--scheduler", c.scheduler_address, cwd=tmp_path)
+    assert local.exit_code == 1 and res.returncode == 1, res.stderr
+    a, b = json.loads(local.stdout), json.loads(res.stdout)
+    assert [(r["status"], r.get("rmse")) for r in a["results"]] == \
+        [(r["status"], r.get("rmse")) for r in b["results"]]
+    assert [r["status"] for r in b["results"]] == ["ok", "failed", "ok"]
+    assert (tmp_path / "fail2" / "s01.actual.png").read_bytes() == \
+        (tmp_path / "tests" / "_failures" / "s01.actual.png").read_bytes()
+    args = ["accuracy", "scenes/s00.yaml", "--knob", "samples", "--width", 24, "--height", 16,
+            "--frames", 1, "--no-cache", "--json"]
+    local = raster_in_process(*args, "--out-dir", "acc1")
+    res = raster(*args, "--out-dir", "acc2", "--scheduler", c.scheduler_address, cwd=tmp_path)
+    assert local.exit_code == 0 and res.returncode == 0, res.stderr
+    rows1, rows2 = json.loads(local.stdout)["rows"], json.loads(res.stdout)["rows"]
+    assert [(r["label"], r["rmse"]) for r in rows1] == [(r["label"], r["rmse"]) for r in rows2]
+    assert len(rows2) == 5            # baseline + 1, 4, 16, 64 spp
+
+
+def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
+    write_scenes(tmp_path, 1)
+    e = env()
+    e["RASTER_CONNECT_TIMEOUT"] = "2"
+    e["RASTER_SCHEDULER"] = "tcp://127.0.0.1:9"
+    p = subprocess.run([sys.executable, "-m", "cli.main", "render-batch", "s00.yaml",
+                        "--out-dir", "o"], cwd=tmp_path, env=e, capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 1
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "raster: error: cannot connect to the Dask scheduler at tcp://127.0.0.1:9"), p.stderr
+    res = raster("render-batch", "s00.yaml", "--out-dir", "o", "--scheduler", "tcp://x:1",
+                 "--scheduler-file", "f.json", cwd=tmp_path)
+    assert res.returncode == 2 and "not both" in res.stderr
