@@ -241,6 +241,8 @@ def effects(res):
 def markdown(res):
     lines = header(res)
     lines += workloads(res) + sweeps(res) + effects(res) + jit(res)
+    from .distributed import markdown as distributed_markdown
+    lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:
         lines += ["", "Notes:"] + [f"- {n}" for n in notes]

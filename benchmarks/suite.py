@@ -8,6 +8,8 @@ Sections (select with --only, shell-style patterns allowed):
   sweep-threads    1 vs 2 threads on spot 1920x1080 texture (ours and the peer)
   jit              fresh processes: cold (empty RASTER_CACHE_DIR) and warm cache, default scene
   effects          procedural scene, effects added one at a time
+  distributed      2 Dask workers vs 1 process with 2 threads: 240-frame turntable, 50-scene
+                   batch, scheduler overhead and bytes per task (benchmarks/distributed.py)
 """
 import argparse
 import fnmatch
@@ -50,7 +52,8 @@ WORKLOADS = [
     Workload("sphere-1m-1080", "phong", 1920, 1080, sphere=1e6),
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
-SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects"]
+SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
+            "distributed"]
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
@@ -483,6 +486,9 @@ def main(argv=None) -> int:
             out["effects"] = guarded("effects", effects, ctx)
         if "jit" in chosen:
             out["jit"] = guarded("jit", jit, ctx)
+        if "distributed" in chosen:
+            from . import distributed
+            out["distributed"] = guarded("distributed", distributed.run, ctx)
     except KeyboardInterrupt:
         ctx.note("interrupted: partial results")
         out["interrupted"] = True

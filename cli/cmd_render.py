@@ -173,7 +173,9 @@ def _batch_names(scenes) -> list[str]:
     out = []
     for s, stem in zip(scenes, stems):
         if stems.count(stem) > 1:
-            stem = "__".join(Path(s).with_suffix("").parts).lstrip("._") or stem
+            p = Path(s).with_suffix("")
+            parts = p.parts[1:] if p.anchor else p.parts     # never an absolute output name
+            stem = "__".join(parts).lstrip("._") or stem
         out.append(stem)
     seen: dict = {}
     for i, n in enumerate(out):   # still clashing (same path twice): number them

@@ -71,7 +71,11 @@ class Dist:
 
     def __init__(self, workers=None, scheduler=None, scheduler_file=None):
         if scheduler and scheduler_file:
-            raise click.UsageError("give --scheduler or --scheduler-file, not both")
+            raise click.UsageError("give --scheduler (or RASTER_SCHEDULER) or --scheduler-file, "
+                                   "not both")
+        if (workers or 1) > 1 and (scheduler or scheduler_file):
+            raise click.UsageError("--workers starts a local cluster; it cannot be combined with "
+                                   "--scheduler, RASTER_SCHEDULER or --scheduler-file")
         self.workers = workers
         self.scheduler = scheduler or None
         self.scheduler_file = scheduler_file
@@ -214,9 +218,9 @@ class ClusterProgress:
         self.bar.update(self.task, advance=n, extra=extra)
 
 
-def _error_text(e) -> str:
+def _error_text(e, out=None) -> str:
     if isinstance(e, OSError):
-        return f"{getattr(e, 'filename', '') or ''}: {e.strerror or e}".lstrip(": ")
+        return f"{getattr(e, 'filename', '') or out or ''}: {e.strerror or e}".lstrip(": ")
     return " ".join(str(e).split())
 
 
@@ -247,7 +251,7 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
             output.check_output_path(out)
             b, local = bmod.bundle_scene(sc, assets)
         except (SceneError, RenderError, OSError) as e:
-            res.update(error=_error_text(e), exit_code=2 if isinstance(e, SceneError) else 1)
+            res.update(error=_error_text(e, out), exit_code=2 if isinstance(e, SceneError) else 1)
             manifest.drop(out.name)
             bar.advance(ok=False)
             return None
@@ -270,7 +274,7 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
             try:
                 write_one(out, lambda t: Path(t).write_bytes(data))
             except (RenderError, OSError) as e:
-                r = {"ok": False, "error": _error_text(e), "exit_code": 1}
+                r = {"ok": False, "error": _error_text(e, out), "exit_code": 1}
         if r.get("seconds") is not None:
             res["seconds"] = r["seconds"]
         if r.get("ok"):
@@ -298,7 +302,7 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
                         try:
                             done(i, render_local(p[0], out, threads))
                         except (SceneError, RenderError, OSError) as e:
-                            done(i, {"ok": False, "error": _error_text(e),
+                            done(i, {"ok": False, "error": _error_text(e, out),
                                      "exit_code": 2 if isinstance(e, SceneError) else 1})
                     results[i]["seconds"] = time.perf_counter() - t0
             else:

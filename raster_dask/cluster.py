@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import time
 
 # seconds to reach a scheduler, start the local cluster or see a first worker
 CONNECT_TIMEOUT = float(os.environ.get("RASTER_CONNECT_TIMEOUT", "30"))
@@ -37,6 +38,16 @@ def local_cluster(n_workers: int, **kw):
                             env=env, **kw)
 
 
+def _check_tls(address):
+    from distributed.security import Security
+    sec = Security()                       # from the Dask configuration
+    if not (sec.tls_ca_file and sec.tls_client_cert):
+        raise ClusterError(f"cannot connect to the Dask scheduler at {address}: tls:// needs "
+                           "Dask's TLS configuration (distributed.comm.tls.ca-file, "
+                           ".client.cert and .client.key, e.g. DASK_DISTRIBUTED__COMM__TLS__"
+                           "CA_FILE=ca.pem)")
+
+
 @contextlib.contextmanager
 def connect(workers: int | None = None, scheduler: str | None = None,
             scheduler_file: str | None = None):
@@ -48,11 +59,17 @@ def connect(workers: int | None = None, scheduler: str | None = None,
     cluster = None
     try:
         if scheduler_file:
+            deadline = time.monotonic() + CONNECT_TIMEOUT      # a scheduler starting meanwhile
+            while not os.path.isfile(scheduler_file) and time.monotonic() < deadline:
+                time.sleep(0.1)
             if not os.path.isfile(scheduler_file):
-                raise ClusterError(f"{scheduler_file}: scheduler file not found")
+                raise ClusterError(f"{scheduler_file}: scheduler file not found (waited "
+                                   f"{CONNECT_TIMEOUT:g} s)")
             client = Client(scheduler_file=scheduler_file, timeout=CONNECT_TIMEOUT,
                             set_as_default=False)
         elif scheduler:
+            if scheduler.startswith("tls://"):
+                _check_tls(scheduler)
             client = Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
         else:
             cluster = local_cluster(int(workers))

@@ -8,6 +8,7 @@ distributed.scheduler.allowed-failures deaths per task), and a task that raised 
 """
 from __future__ import annotations
 
+import pickle
 import time
 import uuid
 import warnings
@@ -53,6 +54,7 @@ class Runner:
         self.ac = as_completed(loop=client.loop)
         self.blob_bytes = 0
         self.result_bytes = 0
+        self.payload_bytes = 0
         self.tasks_submitted = 0
         self.workers: dict = {}
         self._last_worker_seen = time.monotonic()
@@ -72,6 +74,8 @@ class Runner:
 
     def submit(self, task: Task):
         b = task.job["bundle"]
+        # so that worker-side errors name the client's files
+        task.job.setdefault("origins", {rel: str(task.local[sha]) for rel, sha in b.files})
         blobs = [self._blob(sha, task.local[sha]) for sha in b.blobs()]
         name = task.fn.__name__.replace("_", "-")
         fut = self.client.submit(task.fn, task.job, *blobs, pure=False, retries=self.retries,
@@ -79,6 +83,7 @@ class Runner:
         self.pending[fut.key] = (fut, task)
         self.ac.add(fut)
         self.tasks_submitted += 1
+        self.payload_bytes += len(pickle.dumps(task.job, protocol=pickle.HIGHEST_PROTOCOL))
         self.drain(block=False)
 
     def _handle(self, fut):
@@ -158,6 +163,7 @@ class Runner:
     def traffic(self) -> dict:
         n = max(1, self.tasks_submitted)
         return {"tasks": self.tasks_submitted, "blob_bytes": self.blob_bytes,
-                "result_bytes": self.result_bytes,
+                "payload_bytes": self.payload_bytes, "result_bytes": self.result_bytes,
+                "payload_bytes_per_task": self.payload_bytes / n,
                 "blob_bytes_per_task": self.blob_bytes / n,
                 "result_bytes_per_task": self.result_bytes / n}

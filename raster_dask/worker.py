@@ -24,6 +24,18 @@ _KEEP_RENDERERS = 2
 _BASE: list = []
 
 
+def forget_renderers() -> int:
+    """Drop the Renderers kept for turntable chunks (benchmarks start each round cold)."""
+    n = len(_RENDERERS)
+    _RENDERERS.clear()
+    return n
+
+
+def noop(x=None):
+    """An empty task (measures the scheduler's per-task overhead)."""
+    return x
+
+
 def blob(data: bytes) -> bytes:
     """The task behind each file blob: its run spec carries the bytes, so the scheduler can
     recompute a copy lost with a worker."""
@@ -64,21 +76,51 @@ def _store(sha: str, data: bytes) -> Path:
     return path
 
 
+_COLD_CHECKED: list = []
+
+
+def _cold_cache_helper(scene_file: str):
+    """Once per worker process: on a machine whose kernel cache is empty, start the precompile
+    helper (rasterizer.precompile) for this scene, so the shading half of the kernels compiles
+    in parallel with the raster half this worker compiles; workers on one host share the cache
+    and its per-kernel compile lock, so every variant is compiled once per machine."""
+    if _COLD_CHECKED:
+        return
+    _COLD_CHECKED.append(True)
+    from rasterizer import _env, jit
+    d = Path(_env.CACHE_DIR) if _env.CACHE_DIR else None
+    cold = d is None or not d.is_dir() or not any(d.rglob("*.nbi"))
+    if cold and not jit.seen() and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
+        from rasterizer import precompile
+        precompile.start([(scene_file, [], [])])
+
+
+def _root(bundle) -> Path:
+    return _workdir() / "scenes" / bundle.key[:32]
+
+
 def load(bundle, blobs):
     """The scene of a bundle, from blob bytes given in bundle.blobs() order."""
     from rasterizer import bundle as bmod
     from rasterizer import load_scene
     paths = {sha: _store(sha, data) for sha, data in zip(bundle.blobs(), blobs)}
-    root = _workdir() / "scenes" / bundle.key[:32]
+    root = _root(bundle)
     scene_file = bmod.materialize(bundle, root, paths.__getitem__)
-    return load_scene(str(scene_file)), str(scene_file)
+    scene = load_scene(str(scene_file))
+    _cold_cache_helper(str(scene_file))
+    return scene, str(scene_file)
 
 
-def _failure(exc, label, scene_file) -> dict:
+def _failure(exc, job) -> dict:
+    """A scene/render error as a result, its worker paths replaced by the client's names."""
+    from rasterizer.bundle import SCENE_FILE
     from rasterizer.errors import SceneError
     msg = " ".join(str(exc).split())
-    if scene_file:
-        msg = msg.replace(scene_file, label)
+    root = _root(job["bundle"])
+    names = {str(root / SCENE_FILE): job.get("label", "scene")}
+    names.update({str(root / rel): orig for rel, orig in (job.get("origins") or {}).items()})
+    for path in sorted(names, key=len, reverse=True):
+        msg = msg.replace(path, names[path])
     return {"ok": False, "error": msg, "exit_code": 2 if isinstance(exc, SceneError) else 1,
             "worker": worker_info()}
 
@@ -98,10 +140,9 @@ def render_image(job: dict, *blobs) -> dict:
     from rasterizer import Renderer, output
     from rasterizer.errors import RenderError, SceneError
     t0 = time.perf_counter()
-    scene_file = None
     with _LOCK:
         try:
-            scene, scene_file = load(job["bundle"], blobs)
+            scene, _ = load(job["bundle"], blobs)
             frame = Renderer(scene).render(threads=job.get("threads", 1))
             tmp = _workdir() / f"out-{os.getpid()}-{threading.get_ident()}{job.get('ext', '.png')}"
             try:
@@ -111,7 +152,7 @@ def render_image(job: dict, *blobs) -> dict:
             finally:
                 tmp.unlink(missing_ok=True)
         except (SceneError, RenderError) as e:
-            return _failure(e, job.get("label", "scene"), scene_file)
+            return _failure(e, job)
     return {"ok": True, "data": data, "stats": _frame_stats(scene, frame),
             "seconds": time.perf_counter() - t0, "worker": worker_info()}
 
@@ -158,12 +199,11 @@ def render_frames(job: dict, *blobs) -> dict:
     from rasterizer import output
     from rasterizer.errors import RenderError, SceneError
     t0 = time.perf_counter()
-    scene_file = None
     encode = gif_frame_png if job.get("gif", True) else rgb_frame_png
     out, frame_s = [], 0.0
     with _LOCK:
         try:
-            scene, R, scene_file = _renderer(job["bundle"], blobs)
+            scene, R, _ = _renderer(job["bundle"], blobs)
             cam = scene.camera
             for i in range(job["start"], job["stop"]):
                 ang = math.radians(job["degrees"]) * i / job["frames"]
@@ -173,7 +213,7 @@ def render_frames(job: dict, *blobs) -> dict:
                 out.append(encode(output.encode8(f.color, scene.render.color_space,
                                                  scene.render.exposure)))
         except (SceneError, RenderError) as e:
-            return _failure(e, job.get("label", "scene"), scene_file)
+            return _failure(e, job)
     return {"ok": True, "frames": out, "frame_s": frame_s, "seconds": time.perf_counter() - t0,
             "worker": worker_info()}
 
@@ -189,10 +229,9 @@ def accuracy_task(job: dict, *blobs) -> dict:
     from accuracy.reference import render_reference
     from rasterizer.errors import RenderError, SceneError
     t0 = time.perf_counter()
-    scene_file = None
     with _LOCK:
         try:
-            base, scene_file = load(job["bundle"], blobs)
+            base, _ = load(job["bundle"], blobs)
             if job.get("reference"):
                 res = render_reference(reference_scene(base))
             else:
@@ -201,7 +240,7 @@ def accuracy_task(job: dict, *blobs) -> dict:
                     apply_knob(sc, k, v)
                 res = measure(sc, job["frames"], job.get("threads", 1))
         except (SceneError, RenderError) as e:
-            return _failure(e, job.get("label", "scene"), scene_file)
+            return _failure(e, job)
     return {"ok": True, "result": res, "seconds": time.perf_counter() - t0,
             "worker": worker_info()}
 

@@ -237,23 +237,36 @@ def test_batch_on_cluster_is_bit_identical_and_reports_failures(tmp_path, cluste
     write_scenes(tmp_path / "scenes", 4)
     mesh_scene = _mesh_scene(tmp_path)
     (tmp_path / "scenes" / "broken.yaml").write_text(BROKEN)
-    args = ["scenes", str(mesh_scene), "--width", 40]
-    local = raster_in_process("render-batch", *args, "--out-dir", "local")
+    # a corrupt texture passes the client's checks and fails on the worker, at render time
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "junk.png").write_bytes(b"not a png at all")
+    (tmp_path / "bad" / "corrupt.yaml").write_text(
+        MESH_SCENE.replace("maps/checks.png", "junk.png").replace(
+            "  - {name: quad, mesh: meshes/quad.obj, material: m}\n", "").replace(
+            "  - {name: blob, mesh: meshes/blob.gltf,", "  - {name: ball, primitive: {type: "
+            "uv_sphere}, material: m,"))
+    args = ["scenes", str(mesh_scene), "bad/corrupt.yaml", "--width", 40]
+    local = raster_in_process("render-batch", *args, "--out-dir", "local", "--json")
     assert local.exit_code == 1
     res = raster("render-batch", *args, "--out-dir", "remote", "--scheduler",
                  c.scheduler_address, "--json", cwd=tmp_path)
     assert res.returncode == 1, res.stderr
     doc = json.loads(res.stdout)
-    assert (doc["ok"], doc["failed"]) == (5, 1)
-    bad = next(r for r in doc["results"] if not r["ok"])
+    assert (doc["ok"], doc["failed"]) == (5, 2)
+    bad, corrupt = [r for r in doc["results"] if not r["ok"]]
     assert bad["scene"] == "scenes/broken.yaml" and bad["exit_code"] == 2
     assert "broken.yaml:3: objects[0].material.shader" in bad["error"]
+    assert corrupt["scene"] == "bad/corrupt.yaml" and corrupt["exit_code"] == 1
+    # the worker's message names the client's file, as the in-process render does
+    assert corrupt["error"] == [r for r in json.loads(local.stdout)["results"]
+                                if not r["ok"]][1]["error"]
+    assert str(tmp_path / "bad" / "junk.png") in corrupt["error"], corrupt["error"]
     assert pngs(tmp_path / "remote") == pngs(tmp_path / "local")
     assert len(pngs(tmp_path / "remote")) == 5 and leftovers(tmp_path / "remote") == []
     assert {r["worker"] for r in doc["results"] if r["ok"]} <= set(doc["workers"])
-    assert sum(w["tasks"] for w in doc["workers"].values()) == 5
-    # every file of the mesh scene went to the cluster, once
-    assert doc["traffic"]["blob_bytes"] == sum(
+    assert sum(w["tasks"] for w in doc["workers"].values()) == 6      # + the corrupt texture
+    # every file the scenes use went to the cluster, once
+    assert doc["traffic"]["blob_bytes"] == len(b"not a png at all") + sum(
         p.stat().st_size for p in (tmp_path / "proj").rglob("*") if p.is_file()
         and p.name != "scene.yaml")
     manifest = json.loads((tmp_path / "remote" / ".raster-manifest.json").read_text())
@@ -416,3 +429,55 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
     res = raster("render-batch", "s00.yaml", "--out-dir", "o", "--scheduler", "tcp://x:1",
                  "--scheduler-file", "f.json", cwd=tmp_path)
     assert res.returncode == 2 and "not both" in res.stderr
+
+
+def test_tls_scheduler_with_dask_security_config(tmp_path):
+    """--scheduler tls://... takes its certificates from Dask's own configuration
+    (DASK_DISTRIBUTED__COMM__TLS__* here); without them the connection is refused."""
+    from distributed import Client, LocalCluster
+    from distributed.security import Security
+    sec = Security.temporary()
+    for name, pem in (("ca.pem", sec.tls_ca_file), ("cert.pem", sec.tls_client_cert),
+                      ("key.pem", sec.tls_client_key)):
+        (tmp_path / name).write_text(pem)
+    write_scenes(tmp_path / "scenes", 2)
+    c = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                     protocol="tls", security=sec, dashboard_address=None, scheduler_port=0)
+    try:
+        client = Client(c, security=sec, set_as_default=False)
+        client.wait_for_workers(1, timeout=60)
+        assert c.scheduler_address.startswith("tls://127.0.0.1:")
+        e = env()
+        e.update(RASTER_CONNECT_TIMEOUT="3",
+                 DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION="True",
+                 DASK_DISTRIBUTED__COMM__TLS__CA_FILE=str(tmp_path / "ca.pem"),
+                 DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT=str(tmp_path / "cert.pem"),
+                 DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY=str(tmp_path / "key.pem"))
+        args = [sys.executable, "-m", "cli.main", "render-batch", "scenes", "--out-dir", "out",
+                "--scheduler", c.scheduler_address]
+        p = subprocess.run(args, cwd=tmp_path, env=e, capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        assert sorted(pngs(tmp_path / "out")) == ["s00.png", "s01.png"]
+        for k in [k for k in e if k.startswith("DASK_DISTRIBUTED__COMM__TLS")]:
+            del e[k]
+        p = subprocess.run(args, cwd=tmp_path, env=e, capture_output=True, text=True, timeout=120)
+        assert p.returncode == 1 and "cannot connect to the Dask scheduler at tls://" in p.stderr
+        assert "distributed.comm.tls.ca-file" in p.stderr
+        assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+        client.close(timeout=20)
+    finally:
+        c.close(timeout=20)
+
+
+def test_batch_names_stay_inside_the_output_folder(tmp_path, monkeypatch):
+    """Two scenes with one stem given by absolute paths (or a folder given absolutely): named by
+    their paths without the leading '/', written inside --out-dir."""
+    monkeypatch.chdir(tmp_path)
+    a, b = write_scenes(tmp_path / "a", 1), write_scenes(tmp_path / "b", 1)
+    res = raster_in_process("render-batch", a[0].resolve(), b[0].resolve(), "--out-dir", "out",
+                            "--json")
+    assert res.exit_code == 0, res.output
+    outs = [Path(r["output"]) for r in json.loads(res.stdout)["results"]]
+    assert all(o.parent == Path("out") for o in outs), outs
+    assert sorted(o.name for o in outs) == sorted(
+        "__".join(p.resolve().with_suffix("").parts[1:]) + ".png" for p in (a[0], b[0]))
