@@ -88,7 +88,7 @@ def scheduler_overhead(client, n=NOOP_TASKS) -> dict:
     for _ in range(3):
         t0 = time.perf_counter()
         futs = [client.submit(worker.noop, i, pure=False) for i in range(n)]
-        for f in as_completed(futs):
+        for f in as_completed(futs, loop=client.loop):
             f.result()
         per.append((time.perf_counter() - t0) / n * 1e3)
         del futs

@@ -481,3 +481,36 @@ def test_batch_names_stay_inside_the_output_folder(tmp_path, monkeypatch):
     assert all(o.parent == Path("out") for o in outs), outs
     assert sorted(o.name for o in outs) == sorted(
         "__".join(p.resolve().with_suffix("").parts[1:]) + ".png" for p in (a[0], b[0]))
+
+
+def _readme_blocks(section: str) -> list[str]:
+    """Indented code blocks of one README section (### title), as shell scripts."""
+    import re
+    text = (REPO / "README.md").read_text()
+    start = text.index(f"### {section}\n")
+    end = text.find("\n#", start + 4)
+    body = text[start:end if end > 0 else None]
+    return ["\n".join(line[4:] for line in b.splitlines())
+            for b in re.findall(r"\n\n((?:    .*\n)+)", body)]
+
+
+def test_readme_real_cluster_commands_run(tmp_path):
+    """The README's scheduler + workers example, verbatim, with `raster` on PATH."""
+    (block,) = _readme_blocks("On a real cluster")
+    assert "dask scheduler" in block and "dask worker" in block
+    shutil.copytree(REPO / "scenes", tmp_path / "scenes")
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    (bindir / "raster").write_text(f'#!/bin/sh\nexec "{sys.executable}" -m cli.main "$@"\n')
+    (bindir / "raster").chmod(0o755)
+    e = env()
+    e["PATH"] = f"{bindir}{os.pathsep}{Path(sys.executable).parent}{os.pathsep}{e['PATH']}"
+    p = subprocess.run(["bash", "-e", "-c", block], cwd=tmp_path, env=e, capture_output=True,
+                       text=True, timeout=180)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "2 rendered, 0 failed" in p.stdout
+    assert sorted(pngs(tmp_path / "cluster-out")) == ["lights.png", "normals.png"]
+    local = raster_in_process("render-batch", tmp_path / "scenes" / "normals.yaml",
+                              tmp_path / "scenes" / "lights.yaml", "--width", 64, "--height", 48,
+                              "--out-dir", tmp_path / "local")
+    assert local.exit_code == 0 and pngs(tmp_path / "local") == pngs(tmp_path / "cluster-out")
