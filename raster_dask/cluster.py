@@ -35,6 +35,9 @@ def local_cluster(n_workers: int, **kw):
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                             host="127.0.0.1", scheduler_port=0, dashboard_address=None,
                             worker_dashboard_address=None, silence_logs=logging.CRITICAL,
+                            # the scheduler's HTTP routes (health, metrics) on a free port of
+                            # 127.0.0.1 rather than a fixed :8787 another cluster may hold
+                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                             env=env, **kw)
 
 

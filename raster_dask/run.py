@@ -135,17 +135,23 @@ class Runner:
                 time.sleep(0.02)
 
     def cancel(self):
-        """Cancel every task of this run on the cluster (pending tasks and file blobs)."""
-        futs = [f for f, _ in self.pending.values()] + list(self.blob_futures.values())
+        """Cancel every task of this run on the cluster. File blobs are only released: another
+        client of the same cluster may share them (their keys are content hashes)."""
+        futs = [f for f, _ in self.pending.values()]
         self.pending.clear()
         if futs:
             try:
                 self.client.cancel(futs, force=True)
             except Exception:  # noqa: BLE001 - the cluster is going away anyway
                 pass
+        self.close()
 
     def close(self):
-        self.cancel()
+        for f in self.blob_futures.values():
+            try:
+                f.release()
+            except Exception:  # noqa: BLE001
+                pass
         self.blob_futures.clear()
 
     def worker_summary(self) -> dict:

@@ -442,7 +442,8 @@ def test_tls_scheduler_with_dask_security_config(tmp_path):
         (tmp_path / name).write_text(pem)
     write_scenes(tmp_path / "scenes", 2)
     c = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                     protocol="tls", security=sec, dashboard_address=None, scheduler_port=0)
+                     protocol="tls", security=sec, dashboard_address=None, scheduler_port=0,
+                     scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     try:
         client = Client(c, security=sec, set_as_default=False)
         client.wait_for_workers(1, timeout=60)
@@ -514,3 +515,14 @@ def test_readme_real_cluster_commands_run(tmp_path):
                               tmp_path / "scenes" / "lights.yaml", "--width", 64, "--height", 48,
                               "--out-dir", tmp_path / "local")
     assert local.exit_code == 0 and pngs(tmp_path / "local") == pngs(tmp_path / "cluster-out")
+
+
+def test_embedded_cluster_listens_on_loopback_only(cluster):
+    import psutil
+    me = psutil.Process()
+    procs = [me] + me.children(recursive=True)
+    listening = [(p.pid, c.laddr) for p in procs for c in p.net_connections(kind="inet")
+                 if c.status == psutil.CONN_LISTEN]
+    assert len(listening) >= 4                      # scheduler, its HTTP routes, 2 workers, ...
+    assert all(addr.ip == "127.0.0.1" for _, addr in listening), listening
+    assert all(addr.port != 8787 for _, addr in listening), listening
