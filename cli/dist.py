@@ -309,24 +309,36 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
                 from raster_dask import worker
                 from raster_dask.cluster import describe
                 from raster_dask.run import Runner, Task
-                with cluster(d) as client:
-                    runner = Runner(client, lambda task, r: done(task.index, r, r.get("data")))
+                # the cluster is reached at the first scene that needs rendering: a --resume
+                # with everything up to date (or a batch of broken scenes) never starts one
+                with contextlib.ExitStack() as stack:
+                    runner = None
                     try:
                         for i, (path, name, out) in enumerate(jobs):
                             p = prepared(i)
-                            if p is not None:
-                                runner.submit(Task(i, worker.render_image,
-                                                   {"bundle": p[1], "label": path, "ext": ".png"},
-                                                   p[2]))
-                        runner.drain()
+                            if p is None:
+                                continue
+                            if runner is None:
+                                client = stack.enter_context(cluster(d))
+                                runner = Runner(client, lambda task, r: done(task.index, r,
+                                                                             r.get("data")))
+                            runner.submit(Task(i, worker.render_image,
+                                               {"bundle": p[1], "label": path, "ext": ".png"},
+                                               p[2]))
+                        if runner is not None:
+                            runner.drain()
                     except BaseException:
-                        runner.cancel()
+                        if runner is not None:
+                            runner.cancel()
                         raise
                     for r in results:
                         r.setdefault("seconds", None)
-                    info.update(cluster=describe(client), workers=runner.worker_summary(),
-                                traffic=runner.traffic())
-                    runner.close()
+                    if runner is not None:
+                        info.update(cluster=describe(client), workers=runner.worker_summary(),
+                                    traffic=runner.traffic())
+                        runner.close()
+                    else:
+                        info.update(cluster=None, workers={}, traffic={"tasks": 0})
     finally:
         manifest.flush()
     info["seconds"] = time.perf_counter() - t_start

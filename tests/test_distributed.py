@@ -210,6 +210,10 @@ def test_shard_union_equals_the_whole_batch(tmp_path, monkeypatch):
     assert union == whole
     res = raster_in_process("render-batch", "scenes", "--out-dir", "x", "--shard", "4/3")
     assert res.exit_code == 2 and "--shard" in res.stderr and "1 <= i <= n" in res.stderr
+    (tmp_path / "empty").mkdir()
+    res = raster_in_process("render-batch", "empty", "--out-dir", "x")
+    assert res.exit_code == 2 and "empty: no *.yaml scenes in this folder" in res.stderr
+    assert not (tmp_path / "x").exists()
 
 
 def test_no_dask_import_without_distributed_options(tmp_path):
@@ -332,6 +336,11 @@ def test_resume_renders_only_what_is_missing(tmp_path, cluster):
     assert after["s01.png"] == before["s01.png"] and after["s02.png"] == before["s02.png"]
     assert after["s03.png"] != before["s03.png"]
     assert (tmp_path / "out" / "s00.png").stat().st_mtime_ns == mtime
+    # all up to date: no cluster needed (an unreachable scheduler is never contacted)
+    res = raster("render-batch", "scenes", "--out-dir", "out", "--json", "--resume",
+                 "--scheduler", "tcp://127.0.0.1:9", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["skipped"] == 6
     # --set changes the key: nothing is up to date any more
     res = raster("render-batch", "scenes", "--out-dir", "out", "--json", "--resume",
                  "--set", "camera.fov=40", *addr, cwd=tmp_path)
