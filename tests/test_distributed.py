@@ -535,3 +535,24 @@ def test_embedded_cluster_listens_on_loopback_only(cluster):
     assert len(listening) >= 4                      # scheduler, its HTTP routes, 2 workers, ...
     assert all(addr.ip == "127.0.0.1" for _, addr in listening), listening
     assert all(addr.port != 8787 for _, addr in listening), listening
+
+
+def test_file_blob_lost_with_its_worker_is_recomputed(cluster):
+    """File bytes travel as tasks of their own (not scattered data): when the only worker
+    holding one dies, the scheduler recomputes it from its task and dependants still run."""
+    import uuid
+
+    from raster_dask import worker
+    _, client = cluster
+    client.wait_for_workers(2, timeout=60)
+    pids = client.run(os.getpid)
+    holder = sorted(pids)[0]
+    data = os.urandom(100_000)
+    blob = client.submit(worker.blob, data, key=f"raster-blob-test-{uuid.uuid4().hex}",
+                         pure=False, workers=[holder], allow_other_workers=True)
+    blob.result(timeout=30)
+    assert set(client.who_has([blob])[blob.key]) == {holder}
+    os.kill(pids[holder], signal.SIGKILL)
+    assert client.submit(len, blob, pure=False).result(timeout=60) == len(data)
+    assert holder not in client.who_has([blob])[blob.key]         # recomputed elsewhere
+    client.wait_for_workers(2, timeout=60)
