@@ -10,6 +10,7 @@ from pathlib import Path
 
 import click
 
+from . import dist
 from .common import (IMAGE_OUTPUTS, CliFailure, FiniteFloat, check_writable_file,
                      collect_overrides, echo_json, find_scenes, is_missing_asset, is_tty, load,
                      maybe_compile_note, note, output_set, parse_aovs, progress, scene_label,
@@ -172,7 +173,9 @@ def _batch_names(scenes) -> list[str]:
     out = []
     for s, stem in zip(scenes, stems):
         if stems.count(stem) > 1:
-            stem = "__".join(Path(s).with_suffix("").parts).lstrip("._") or stem
+            p = Path(s).with_suffix("")
+            parts = p.parts[1:] if p.anchor else p.parts     # never an absolute output name
+            stem = "__".join(parts).lstrip("._") or stem
         out.append(stem)
     seen: dict = {}
     for i, n in enumerate(out):   # still clashing (same path twice): number them
@@ -183,78 +186,85 @@ def _batch_names(scenes) -> list[str]:
 
 
 @click.command("render-batch", short_help="Render several scenes into a folder.")
-@click.argument("scenes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("scenes", nargs=-1, required=True, type=click.Path())
 @click.option("--out-dir", required=True, type=click.Path(file_okay=False),
               help="Folder for the images (<scene name>.png); created if missing.")
 @size_options
 @scene_options
 @click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
-def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json):
-    """Render every SCENE into --out-dir, continuing past failures.
+@dist.cluster_options
+@dist.shard_option
+@dist.resume_option
+def render_batch(scenes, out_dir, width, height, samples, overrides, assets, threads, as_json,
+                 workers, scheduler, scheduler_file, shard, resume):
+    """Render every SCENE (a file, or a folder: every *.yaml below it) into --out-dir,
+    continuing past failures.
 
-    Prints a summary table at the end; exit status 1 if any scene failed. Confined by default
-    (--no-confine to lift it): scenes may read only files inside their folder and the asset folders.
+    Outputs are named <scene stem>.png; scenes that share a stem are named by their path with
+    '/' replaced by '__' (a/x.yaml -> a__x.png). Prints a summary table at the end; exit status
+    1 if any scene failed. Confined by default (--no-confine to lift it): scenes may read only
+    files inside their folder and the asset folders.
     """
-    import rasterizer
-    from rasterizer import output
-    from rasterizer.errors import RenderError, SceneError
-
     click.get_current_context().meta.setdefault("raster_confine_default", True)
-
+    d = dist.Dist(workers, scheduler, scheduler_file)
+    scenes = dist.expand_scenes(scenes)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise CliFailure(f"{out_dir}: cannot create the output folder: {e.strerror or e}")
     ov = collect_overrides(overrides, width, height, samples)
-    results = []
-    maybe_compile_note(specs=[(p, ov, assets) for p in scenes])
-    with progress() as bar:
-        task = bar.add_task("rendering", total=len(scenes))
-        for path, name in zip(scenes, _batch_names(scenes)):
-            out = out_dir / f"{name}.png"
-            res = {"scene": path, "output": None, "ok": False}
-            t0 = time.perf_counter()
-            try:
-                sc = load(path, ov, assets)
-                output.check_output_path(out)
-                frame = rasterizer.Renderer(sc).render(threads=threads)
-                write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
-                                                           sc.render.exposure))
-                st = frame.stats
-                res.update(ok=True, output=str(out), width=sc.render.width, height=sc.render.height,
-                           samples=sc.render.samples, triangles=st.get("triangles_in", 0),
-                           frame_ms=st.get("timings", {}).get("frame", 0.0) * 1000)
-            except (SceneError, RenderError, OSError) as e:
-                if isinstance(e, OSError):
-                    msg = f"{getattr(e, 'filename', '') or out}: {e.strerror or e}"
-                else:
-                    msg = str(e)
-                res["error"] = " ".join(msg.split())
-                res["exit_code"] = 2 if isinstance(e, SceneError) else 1
-            res["seconds"] = time.perf_counter() - t0
-            results.append(res)
-            bar.advance(task)
+    jobs = [(path, name, out_dir / f"{name}.png") for path, name in zip(scenes, _batch_names(scenes))]
+    jobs = dist.take_shard(jobs, shard, key=lambda j: j[1])
+    if not d.enabled:
+        maybe_compile_note(specs=[(p, ov, assets) for p, _, _ in jobs])
+    results, info = dist.render_batch(jobs, ov, assets, threads, d, resume, out_dir,
+                                      _render_one)
     failed = [r for r in results if not r["ok"]]
     if as_json:
-        echo_json({"results": results, "ok": len(results) - len(failed), "failed": len(failed)})
+        echo_json({"results": results, "ok": len(results) - len(failed), "failed": len(failed),
+                   **info})
     else:
         _batch_table(results)
+        if d.enabled:
+            w = info.get("workers", {})
+            note(f"{len(w)} worker(s): " + ", ".join(
+                f"{a} {v['tasks']} task(s)" + ("" if v["connected"] else " (lost)")
+                for a, v in w.items()))
     return 1 if failed else 0
+
+
+def _render_one(sc, out, threads) -> dict:
+    """One scene of a batch, in this process: render and write its image."""
+    import rasterizer
+    from rasterizer import output
+    frame = rasterizer.Renderer(sc).render(threads=threads)
+    write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
+                                               sc.render.exposure))
+    st = frame.stats
+    return {"ok": True, "stats": {"width": sc.render.width, "height": sc.render.height,
+                                  "samples": sc.render.samples,
+                                  "triangles": st.get("triangles_in", 0),
+                                  "frame_ms": st.get("timings", {}).get("frame", 0.0) * 1000}}
 
 
 def _batch_table(results):
     rows = []
     for r in results:
-        if r["ok"]:
+        if r.get("skipped"):
+            rows.append(("skipped", r["scene"], f"{r['width']}x{r['height']}", str(r["samples"]),
+                         f"{r['triangles']:,}", "", r["output"] + " (up to date)"))
+        elif r["ok"]:
             rows.append(("ok", r["scene"], f"{r['width']}x{r['height']}", str(r["samples"]),
                          f"{r['triangles']:,}", f"{r['frame_ms']:.1f}", r["output"]))
         else:
             rows.append(("FAILED", r["scene"], "", "", "", "", r["error"]))
     head = ("status", "scene", "size", "spp", "triangles", "frame ms", "output / error")
     n_fail = sum(1 for r in results if not r["ok"])
-    foot = f"{len(results) - n_fail} rendered, {n_fail} failed"
+    n_skip = sum(1 for r in results if r.get("skipped"))
+    foot = f"{len(results) - n_fail - n_skip} rendered, {n_fail} failed" + (
+        f", {n_skip} up to date" if n_skip else "")
     if is_tty(sys.stdout):
         from rich.table import Table
         t = Table(*head, title="render-batch", caption=foot)
@@ -298,17 +308,20 @@ def orbit_eye(eye, target, up, angle_rad):
 @click.option("--threads", type=click.IntRange(1), default=None, help="Number of render threads.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+@dist.cluster_options
 def turntable(scene, frames, out, fps, degrees, width, height, samples, overrides, assets, threads,
-              quiet, as_json):
+              quiet, as_json, workers, scheduler, scheduler_file):
     """Orbit the camera about the vertical axis (camera up) through its target.
 
-    One renderer (buffers, compiled kernels) is reused for all frames; the file is written only
-    when every frame is done.
+    One renderer (buffers, compiled kernels) is reused for all frames (with --workers or
+    --scheduler: one per worker, frames rendered in chunks and quantised for the GIF on the
+    workers); the file is written only when every frame is done.
     """
     import numpy as np
     import rasterizer
     from rasterizer import output
 
+    d = dist.Dist(workers, scheduler, scheduler_file)
     out = check_writable_file(out, (".gif", ".mp4"))
     ext = out.suffix.lower()
     if ext == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
@@ -317,35 +330,44 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
     ov = collect_overrides(overrides, width, height, samples)
     sc = load(scene, ov, assets)
     cam = sc.camera
-    maybe_compile_note(quiet, [(scene, ov, assets)])
-    R = rasterizer.Renderer(sc)
-    images = []
     t0 = time.perf_counter()
     frame_s = 0.0
-    with progress() as bar:
-        task = bar.add_task("turntable", total=frames)
-        for i in range(frames):
-            ang = math.radians(degrees) * i / frames
-            c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
-            f = R.render(camera=c, threads=threads)
-            frame_s += f.stats.get("timings", {}).get("frame", 0.0)
-            images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
-            bar.advance(task)
-    stack = np.stack(images)
+    info = {}
+    pngs = None
+    if d.enabled:
+        pngs, frame_s, info = dist.turntable(d, sc, assets, frames, degrees, ext == ".gif",
+                                             scene_label(scene))
+    else:
+        maybe_compile_note(quiet, [(scene, ov, assets)])
+        R = rasterizer.Renderer(sc)
+        images = []
+        with progress() as bar:
+            task = bar.add_task("turntable", total=frames)
+            for i in range(frames):
+                ang = math.radians(degrees) * i / frames
+                c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
+                f = R.render(camera=c, threads=threads)
+                frame_s += f.stats.get("timings", {}).get("frame", 0.0)
+                images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
+                bar.advance(task)
+        stack = np.stack(images)
     def save(tmp):
-        if ext == ".gif":
+        if ext == ".gif" and pngs is not None:
+            dist.save_gif_frames(tmp, pngs, fps)
+        elif ext == ".gif":
             import imageio.v3 as iio
             iio.imwrite(tmp, stack, extension=".gif", plugin="pillow",
                         duration=max(1, round(1000 / fps)), loop=0)
         else:
             import imageio.v2 as iio2
-            iio2.mimwrite(tmp, list(stack), format="FFMPEG", fps=fps)
+            frames_rgb = stack if pngs is None else dist.decode_frames(pngs)
+            iio2.mimwrite(tmp, list(frames_rgb), format="FFMPEG", fps=fps)
     write_one(out, save)
     total = time.perf_counter() - t0
     if as_json:
         echo_json({"output": str(out), "frames": frames, "width": sc.render.width,
                    "height": sc.render.height, "fps": fps, "seconds": total,
-                   "frame_ms_mean": frame_s / frames * 1000})
+                   "frame_ms_mean": frame_s / frames * 1000, **info})
     elif not quiet:
         click.echo(f"{frames} frames {sc.render.width}x{sc.render.height} at {fps:g} fps, "
                    f"{frame_s / frames * 1000:.1f} ms/frame, {total:.2f} s total -> {out}")

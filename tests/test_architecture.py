@@ -15,7 +15,7 @@ STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
         "keys", "files"),
     1: ("scene", "meshes", "mesh_files", "textures", "procedural", "geometry",        # scene model
-        "tessellate", "tangents"),
+        "tessellate", "tangents", "bundle"),
     2: ("effects", "prepare"),                                                         # prepare
     3: ("vertex", "setup"),                                                            # clip + setup
     4: ("binning",),                                                                   # binning
@@ -24,7 +24,7 @@ STAGES = {
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
 ORACLE_MAX_RANK = 1
-TOOLS = ("cli", "benchmarks", "accuracy")       # built on the core; the core never imports them
+TOOLS = ("cli", "benchmarks", "accuracy", "raster_dask")  # built on the core; never imported by it
 
 
 def _rank_of(mod: str):
