@@ -73,6 +73,9 @@ WRAPS = ("repeat", "clamp", "mirror")
 TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
 AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
 
+# --- caches -------------------------------------------------------------------------------------
+MEMO_BYTES = 256 << 20            # decoded/generated assets kept per process (rasterizer.memo)
+
 # --- files -----------------------------------------------------------------------------------
 IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
 MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".npz")

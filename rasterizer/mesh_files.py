@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import memo
 from .errors import SceneError
 from .files import BadFile, open_checked, read_checked
 from .limits import MAX_MESH_BYTES, MESH_EXTENSIONS
@@ -277,6 +278,26 @@ def _finish_normals(mesh: Mesh, normals, report: dict):
 
 
 def load_mesh(path, name: str | None = None, *, check_path=None) -> Mesh:
+    """Load a triangle mesh file (see _load_mesh_file for formats and checks). Files that name no
+    other file (everything but glTF) are parsed once per process and content (rasterizer.memo);
+    each call gets its own arrays."""
+    if Path(path).suffix.lower() in (".gltf", ".glb"):
+        return _load_mesh_file(path, name, check_path=check_path)   # side files: policy per call
+    return memo.cached(memo.file_key("mesh", path, name),
+                       lambda: _load_mesh_file(path, name, check_path=check_path), copy_mesh,
+                       lambda m: sum(a.nbytes for a in (m.positions, m.faces, m.normals, m.uvs,
+                                                        m.colors) if a is not None))
+
+
+def copy_mesh(m: Mesh) -> Mesh:
+    """A Mesh with its own copies of m's arrays and load report."""
+    import copy
+    c = [None if a is None else a.copy() for a in (m.normals, m.uvs, m.colors)]
+    return Mesh(m.positions.copy(), m.faces.copy(), c[0], c[1], c[2], m.name,
+                load_report=copy.deepcopy(m.load_report))
+
+
+def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
     """Load a triangle mesh from OBJ, PLY, STL, OFF, GLB/glTF (via trimesh) or .npz (the arrays
     positions, faces[, normals, uvs, colors], taken exactly as stored).
 

@@ -13,8 +13,8 @@ PKG = ROOT / "rasterizer"
 # rank of each module of rasterizer/: a module may import modules of its own rank or lower
 STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
-        "keys", "files"),
-    1: ("scene", "meshes", "mesh_files", "textures", "procedural", "geometry",        # scene model
+        "keys", "files", "memo"),
+    1: ("scene", "meshes", "mesh_files", "textures", "procedural", "sampler", "geometry",  # scene
         "tessellate", "tangents", "bundle"),
     2: ("effects", "prepare"),                                                         # prepare
     3: ("vertex", "setup"),                                                            # clip + setup
