@@ -1,12 +1,22 @@
-"""Our side: timed frames of a rasterizer.Renderer (frame.stats timings exclude JIT)."""
+"""Our side: timed frames of a rasterizer.Renderer (frame.stats timings exclude JIT).
+
+Per timed frame pair: a plain frame (linear float image; compared with the peer's render +
+glFinish) and a frame with the 8-bit image written in the tile loop (Renderer.render(encode8=True);
+compared with the peer's render + glReadPixels). The per-stage breakdown: the front end's stages
+(wall time) and the tile loop itself, then the tile loop's phases from a few extra frames of its
+instrumented variant (time stamp counter ticks around each phase, summed over tiles and workers,
+so the phases add up to the loop's CPU time, not its wall time).
+"""
 import time
 
 import numpy as np
 
 from .stats import median, summary
 
-STAGES = ("vertex", "clip_setup", "bin", "raster", "compact", "interpolate", "shade", "resolve",
-          "encode")
+FRONT = ("vertex", "clip_setup", "bin", "tiles")
+PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
+STAGES = FRONT + PHASES
+PROFILED_FRAMES = 3
 
 
 def usable_threads(n):
@@ -28,48 +38,52 @@ class Ours:
         self.first = None          # the first frame's JIT stats
         self.last_image = None
 
-    def _one(self, threads):
-        from rasterizer.output import encode8
-        r = self.scene.render
+    def _one(self, threads, encode8=False, profile=False):
         t0 = time.perf_counter()
-        f = self.R.render(threads=threads)
-        t1 = time.perf_counter()
-        img = encode8(f.color, r.color_space, r.exposure)
-        t2 = time.perf_counter()
-        return f, img, t1 - t0, t2 - t1
+        f = self.R.render(threads=threads, encode8=encode8, profile=profile)
+        return f, time.perf_counter() - t0
 
     def prime(self, threads):
-        """Untimed first frame (JIT compile or cache load, buffer allocation)."""
+        """Untimed first frames (JIT compile or cache load, buffer allocation) of every variant
+        the timed frames use."""
         t0 = time.perf_counter()
-        f, img, _, _ = self._one(threads)
+        f, _ = self._one(threads)
         if self.first is None:
             self.first = {"wall_s": round(time.perf_counter() - t0, 4),
                           "jit_compile_s": round(float(f.stats.get("jit_compile_s", 0.0)), 4),
                           "jit_cache_load_s": round(float(f.stats.get("jit_cache_load_s", 0.0)), 4),
                           "frame_s": round(float(f.stats["timings"]["frame"]), 5)}
+        self._one(threads, encode8=True)
+        self._one(threads, encode8=True, profile=True)
         return f
 
     def frames(self, threads, warmup, n):
         for _ in range(max(0, warmup)):
             self._one(threads)
-        s = self.samples.setdefault(threads, {"frame": [], "encode": [], "wall": [], "rounds": [],
-                                              "stages": {}, "jit_in_timed_s": 0.0})
+            self._one(threads, encode8=True)
+        s = self.samples.setdefault(threads, {"frame": [], "with_encode": [], "wall": [],
+                                              "rounds": [], "stages": {}, "jit_in_timed_s": 0.0})
         rnd = []
         for _ in range(n):
-            f, img, wall, enc = self._one(threads)
+            f, wall = self._one(threads)
+            f8, _ = self._one(threads, encode8=True)
             t = f.stats["timings"]
             s["frame"].append(t["frame"] * 1e3)
-            s["encode"].append(enc * 1e3)
+            s["with_encode"].append(f8.stats["timings"]["frame"] * 1e3)
             s["wall"].append(wall * 1e3)
             rnd.append(t["frame"] * 1e3)
-            for k, v in t.items():
-                if k != "frame":
-                    s["stages"].setdefault(k, []).append(v * 1e3)
-            s["stages"].setdefault("encode", []).append(enc * 1e3)
-            s["jit_in_timed_s"] += float(f.stats.get("jit_compile_s", 0.0)) + \
-                float(f.stats.get("jit_cache_load_s", 0.0))
+            for k in FRONT:
+                if k in t:
+                    s["stages"].setdefault(k, []).append(t[k] * 1e3)
+            for g in (f, f8):
+                s["jit_in_timed_s"] += float(g.stats.get("jit_compile_s", 0.0)) + \
+                    float(g.stats.get("jit_cache_load_s", 0.0))
             s["threads_reported"] = f.stats.get("threads")
-            self.last_image = img
+            self.last_image = f8.image8
+        for _ in range(PROFILED_FRAMES):
+            f, _ = self._one(threads, encode8=True, profile=True)
+            for k, v in f.stats["tile_phases_s"].items():
+                s["stages"].setdefault(k, []).append(v * 1e3)
         s["rounds"].append(round(median(rnd), 4) if rnd else None)
 
     def result(self, threads):
@@ -78,9 +92,8 @@ class Ours:
             return None
         out = dict(summary(s["frame"]))
         out["round_medians_ms"] = s["rounds"]
-        with_enc = [a + b for a, b in zip(s["frame"], s["encode"])]
-        out["with_encode"] = summary(with_enc)
-        out["encode_median_ms"] = round(median(s["encode"]), 4)
+        out["with_encode"] = summary(s["with_encode"])
+        out["encode_median_ms"] = round(median(s["with_encode"]) - median(s["frame"]), 4)
         out["wall_median_ms"] = round(median(s["wall"]), 4)
         out["stages_ms"] = {k: round(median(v), 4) for k, v in s["stages"].items()}
         out["threads"] = s.get("threads_reported", threads)

@@ -75,8 +75,9 @@ def header(res):
                  f"{c['frames']} timed frames (peer: one process per block). Times in ms: "
                  "median [min–max]; peer median = median of per-process medians.")
     lines.append("- ours 'frame' = frame.stats timings['frame'] (render to the linear float buffer, "
-                 "JIT excluded); peer 'frame' = render + glFinish. '+8-bit' = ours frame + "
-                 "output.encode8 vs the peer's render + glReadPixels.")
+                 "JIT excluded); peer 'frame' = render + glFinish. '+8-bit' = ours frame with the "
+                 "8-bit image written in the tile loop (render(encode8=True)) vs the peer's render + "
+                 "glReadPixels.")
     return lines
 
 
@@ -122,7 +123,10 @@ def workloads(res):
             srows.append([w["name"]] + [_ms(st.get(k)) if k in st else "–" for k in STAGES]
                          + [_ms(o["median_ms"])])
         if srows:
-            lines += ["", f"## Per-stage breakdown (ours, {label}, median ms)", ""]
+            lines += ["", f"## Per-stage breakdown (ours, {label}, median ms)", "",
+                      "vertex, clip_setup, bin, tiles: wall time of the front end's stages and of "
+                      "the tile loop; raster … resolve: the tile loop's phases (instrumented "
+                      "frames, 8-bit output on), CPU time summed over tiles and workers.", ""]
             lines.append(_table(["workload"] + list(STAGES) + ["frame"], srows))
     lines += skipped and ([""] + skipped) or []
     return lines
@@ -146,7 +150,7 @@ def sweeps(res):
                          _ms((p.get("ours_stages_ms") or {}).get("raster")),
                          _ms((p.get("ours_stages_ms") or {}).get("shade")), _others(p.get("cpu"))])
         lines.append(_table(["triangles", "ours ms", "peer ms", "ours/peer", "ours Mtri/s",
-                             "ours raster", "ours shade", "others/steal CPU"], rows))
+                             "ours raster (CPU)", "ours shade (CPU)", "others/steal CPU"], rows))
     r = sw.get("resolution")
     if r:
         lines += ["", "## Scaling: resolution (Spot, normal shader, ours 2 threads vs peer default)", ""]

@@ -86,8 +86,7 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
                 gw, gh = golden_size(sc.render.width, sc.render.height, width)
                 sc.render = dataclasses.replace(sc.render, width=gw, height=gh)
                 maybe_compile_note()
-                frame = rasterizer.Renderer(sc).render()
-                img8 = output.encode8(frame.color, sc.render.color_space, sc.render.exposure)
+                img8 = rasterizer.Renderer(sc).render(encode8=True).image8
             except SceneError as e:
                 msg = " ".join(str(e).split())
                 if is_missing_asset(e):

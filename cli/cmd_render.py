@@ -66,7 +66,8 @@ def write_frame(staging, scene, frame, out: Path, aovs=()) -> dict:
     -> {aov: {png, npy}}."""
     from rasterizer import output
     r = scene.render
-    staging.write(out, lambda t: output.save_image(t, frame.color, r.color_space, r.exposure))
+    staging.write(out, lambda t: output.save_image(t, frame.color, r.color_space, r.exposure,
+                                                   getattr(frame, "image8", None)))
     aov_out = {}
     for name in aovs:
         png, npy = aov_paths(out, name)
@@ -145,11 +146,16 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
     output.check_output_path(out)
     if out.suffix.lower() == ".exr":
         check_exr_support(out)
-    maybe_compile_note(quiet, [(scene, ov, assets)])
+    prog = maybe_compile_note(quiet, [(scene, ov, assets)])
     R = rasterizer.Renderer(sc, aovs=aov)
+    if prog is not None:
+        from rasterizer import precompile
+        prog.set_total(precompile.expected_kernels(R))
     if explain and not as_json:
         click.echo("\n".join(_explain_before(R)))
-    frame = R.render(threads=threads)
+    frame = R.render(threads=threads, encode8=output.is_8bit(out))
+    if prog is not None:
+        prog.finish()
     with output_set() as st:
         aov_out = write_frame(st, sc, frame, out, aov)
     if as_json:
@@ -216,9 +222,9 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
             try:
                 sc = load(path, ov, assets)
                 output.check_output_path(out)
-                frame = rasterizer.Renderer(sc).render(threads=threads)
+                frame = rasterizer.Renderer(sc).render(threads=threads, encode8=True)
                 write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
-                                                           sc.render.exposure))
+                                                           sc.render.exposure, frame.image8))
                 st = frame.stats
                 res.update(ok=True, output=str(out), width=sc.render.width, height=sc.render.height,
                            samples=sc.render.samples, triangles=st.get("triangles_in", 0),
@@ -304,7 +310,6 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
     """
     import numpy as np
     import rasterizer
-    from rasterizer import output
 
     out = check_writable_file(out, (".gif", ".mp4"))
     ext = out.suffix.lower()
@@ -324,9 +329,9 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
         for i in range(frames):
             ang = math.radians(degrees) * i / frames
             c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
-            f = R.render(camera=c, threads=threads)
+            f = R.render(camera=c, threads=threads, encode8=True)
             frame_s += f.stats.get("timings", {}).get("frame", 0.0)
-            images.append(output.encode8(f.color, sc.render.color_space, sc.render.exposure))
+            images.append(f.image8.copy())
             bar.advance(task)
     stack = np.stack(images)
     def save(tmp):
@@ -359,7 +364,7 @@ def warmup(scenes, overrides, assets, as_json):
     compiled into the on-disk cache. Default: all shipped scenes (scenes/) plus the built-in scene.
     """
     import rasterizer
-    from rasterizer import _env, jit, output
+    from rasterizer import _env, jit
     from rasterizer.errors import RenderError, SceneError
 
     if scenes:
@@ -377,8 +382,7 @@ def warmup(scenes, overrides, assets, as_json):
             label = scene_label(s)
             try:
                 sc = load(s, ov, assets)
-                f = rasterizer.Renderer(sc).render()
-                output.encode8(f.color, sc.render.color_space, sc.render.exposure)
+                rasterizer.Renderer(sc).render(encode8=True)
                 done.append(label)
             except SceneError as e:
                 if is_missing_asset(e):

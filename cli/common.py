@@ -243,22 +243,63 @@ def cache_is_cold() -> bool:
 _compile_note_done = False
 
 
+class CompileProgress:
+    """The first-run note, and on a terminal a live "kernels done / total" count after it;
+    finish() ends it with the kernels and seconds it took."""
+
+    def __init__(self, text, quiet):
+        import time
+        self.text, self.quiet = text, quiet
+        self.tty = is_tty(sys.stderr)
+        self.names, self.total, self.t0 = set(), None, time.perf_counter()
+        if not quiet:
+            click.echo(text if not self.tty else text + " …", err=True, nl=not self.tty)
+
+    def set_total(self, n):
+        self.total = n
+        self._show()
+
+    def update(self, name, source, seconds):
+        if source in ("compiled", "helper", "cache"):
+            self.names.add(name)
+            self._show()
+
+    def _show(self):
+        if self.quiet or not self.tty or self.total is None:
+            return
+        done = len(self.names)
+        self.total = max(self.total, done)
+        click.echo(f"\r{self.text} {done}/{self.total} kernels", err=True, nl=False)
+
+    def finish(self):
+        import time
+        if self.quiet:
+            return
+        if self.tty:
+            click.echo("", err=True)
+        if self.names:
+            click.echo(f"compiled {len(self.names)} kernels in {time.perf_counter() - self.t0:.1f} s",
+                       err=True)
+
+
 def maybe_compile_note(quiet=False, specs=()):
     """Once per process, before the first render, on a cold cache: print the first-run note and
     start the helper process that compiles the shading kernels of `specs` ([(scene, overrides,
     assets)], the scenes about to be rendered) meanwhile (rasterizer.precompile; RASTER_PRECOMPILE=0
-    turns it off)."""
+    turns it off). -> a CompileProgress (set_total / finish) on a cold cache, else None."""
     global _compile_note_done
     if _compile_note_done:
-        return
+        return None
     _compile_note_done = True
     from rasterizer import jit
     if jit.seen() or not cache_is_cold():
-        return
+        return None
     helper = None
     if specs and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
         from rasterizer import precompile
         helper = precompile.start(specs)
-    if not quiet:
-        note("compiling kernels (first run, cached afterwards"
-             + ("; shading kernels in a helper process" if helper else "") + ")…")
+    prog = CompileProgress("compiling kernels (first run, cached afterwards"
+                           + ("; shading kernels in a helper process" if helper else "") + ")…",
+                           quiet)
+    jit.on_progress(prog.update)
+    return prog

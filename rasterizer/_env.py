@@ -97,9 +97,88 @@ if "NUMBA_CACHE_DIR" not in os.environ:
         # directly; the cache locator reads config.CACHE_DIR when each kernel is decorated
         sys.modules["numba"].config.CACHE_DIR = _dir
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on: its affinity mask (taskset, cpusets), capped by a
+    cgroup CPU quota (containers: cgroup v2 cpu.max, v1 cpu.cfs_quota_us / cfs_period_us),
+    rounded up. Not os.cpu_count(), which counts the machine's CPUs."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    quota = _cgroup_quota()
+    if quota is not None:
+        n = min(n, max(1, int(-(-quota // 1))))
+    return max(1, n)
+
+
+def _cgroup_quota():
+    """CPU quota of this process's cgroup (and its parents) in CPUs, or None."""
+    best = None
+    try:
+        with open("/proc/self/cgroup") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        ctrl, path = parts[1], parts[2]
+        if ctrl == "":                                   # cgroup v2
+            roots, files = ["/sys/fs/cgroup"], ("cpu.max",)
+        elif "cpu" in ctrl.split(","):                   # cgroup v1
+            roots = [f"/sys/fs/cgroup/{c}" for c in (ctrl, "cpu", "cpu,cpuacct")]
+            files = ("cpu.cfs_quota_us", "cpu.cfs_period_us")
+        else:
+            continue
+        for root in roots:
+            if not os.path.isdir(root):
+                continue
+            p = path
+            while True:
+                q = _read_quota(os.path.join(root, p.lstrip("/")), files)
+                if q is not None:
+                    best = q if best is None else min(best, q)
+                if p in ("/", ""):
+                    break
+                p = os.path.dirname(p)
+            break
+    return best
+
+
+def _read_quota(folder, files):
+    try:
+        if len(files) == 1:
+            with open(os.path.join(folder, files[0])) as f:
+                quota, period = f.read().split()[:2]
+            if quota == "max":
+                return None
+        else:
+            with open(os.path.join(folder, files[0])) as f:
+                quota = f.read().strip()
+            with open(os.path.join(folder, files[1])) as f:
+                period = f.read().strip()
+            if int(quota) <= 0:
+                return None
+        return int(quota) / int(period)
+    except (OSError, ValueError):
+        return None
+
+
+# Render threads: NUMBA_NUM_THREADS when the user set it, else the CPUs this process may use
+# (numba itself would take every CPU of the machine). --threads / render.threads lower it per
+# render.
+DEFAULT_THREADS = usable_cpus()
 if "numba" not in sys.modules:
     # OpenMP first when present: the lowest launch cost, and no failed TBB probe (~5-80 ms) in
     # every process on machines without TBB; tbb and workqueue stay as fallbacks
     os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+    # Idle OpenMP threads sleep instead of spinning: one parallel region per frame, so waking
+    # them costs microseconds, while spinning threads take the cores a neighbour needs and stall
+    # every region when the machine is shared (see README, "Sharing the cores")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(DEFAULT_THREADS))
+if os.environ.get("NUMBA_NUM_THREADS", "").strip().isdigit():
+    DEFAULT_THREADS = max(1, int(os.environ["NUMBA_NUM_THREADS"]))
 
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")

@@ -1,15 +1,21 @@
 """Tile binning: setup entries -> CSR bins (count -> prefix sum -> fill), in submission order.
 
+The count pass runs right after each chunk's triangle setup (setup_worker); bin_prefix and
+fill_worker do the prefix sum and the fill.
+
 A tile gets an entry when the entry's pixel bbox overlaps it and no edge rejects the whole tile
 (the edge's maximum over the tile's sample area is below zero). Nothing is ever dropped: the CSR
 arrays are sized exactly by the count pass.
 """
 from . import _env  # noqa: F401
 
-import numpy as np
-from numba import njit, prange
 
-from .limits import BIN_CHUNK, E_OK, MAX_BIN_CHUNKS, SUBPIXEL
+from numba import njit
+
+from .limits import E_OK, SUBPIXEL
+from .sched import NEXT, enter, fetch_add
+from .setup import F_SETUP_FACES
+from .stages import invoke
 
 
 @njit(cache=True, error_model="numpy")
@@ -56,23 +62,19 @@ def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, item
                     cursor[t] += 1
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def bin_entries(estat, edges, bbox, tile, tiles_x, tiles_y, width, height):
-    """-> (offsets (ntiles+1,) int64, items (total,) int32) CSR bins.
+@njit(cache=True, error_model="numpy")
+def count_range(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts):
+    """counts[t] += number of entries e0..e1-1 binned to tile t (the count pass)."""
+    _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, None, counts)
 
-    The entries are cut into chunks walked in parallel: per-chunk tile counts, then a prefix sum
-    that puts chunk c's entries of a tile after those of chunks < c, so every bin stays in
-    submission order and the result is the same for any thread count."""
-    ntiles = tiles_x * tiles_y
-    ne = estat.shape[0]
-    nch = max(1, min(MAX_BIN_CHUNKS, ne // BIN_CHUNK))
-    size = (ne + nch - 1) // nch
-    counts = np.zeros((nch, ntiles), np.int64)
-    for c in prange(nch):
-        _walk(estat, edges, bbox, tile, tiles_x, width, height, c * size, min(ne, (c + 1) * size),
-              counts[c], None, counts[c])
-    offsets = np.zeros(ntiles + 1, np.int64)
-    cursor = np.empty((nch, ntiles), np.int64)
+
+@njit(cache=True, error_model="numpy")
+def bin_prefix(counts, nch, offsets, cursor):
+    """The prefix sum between the two passes: chunk c's entries of a tile go after those of
+    chunks < c, so every bin lists its entries in submission order and the bins are the same for
+    any thread count. offsets (ntiles+1,) <- CSR offsets, cursor[c, t] <- where chunk c's first
+    entry of tile t goes. -> total bin references."""
+    ntiles = offsets.shape[0] - 1
     total = 0
     for t in range(ntiles):
         offsets[t] = total
@@ -80,8 +82,48 @@ def bin_entries(estat, edges, bbox, tile, tiles_x, tiles_y, width, height):
             cursor[c, t] = total
             total += counts[c, t]
     offsets[ntiles] = total
-    items = np.empty(total, np.int32)
-    for c in prange(nch):
-        _walk(estat, edges, bbox, tile, tiles_x, width, height, c * size, min(ne, (c + 1) * size),
+    return total
+
+
+@njit(nogil=True, cache=True, error_model="numpy")
+def fill_worker(state, w, estat, edges, bbox, tile, tiles_x, width, height, nch, bounds, counts,
+                items, cursor):
+    """The fill pass as a worker of the pool: chunk c (bounds[c]..bounds[c+1]-1, from the shared
+    counter) writes its entries into the bins at cursor[c]."""
+    if not enter(state):
+        return False
+    while True:
+        c = fetch_add(state, NEXT, 1)
+        if c >= nch:
+            break
+        _walk(estat, edges, bbox, tile, tiles_x, width, height, bounds[c], bounds[c + 1],
               counts[c], items, cursor[c])
-    return offsets, items
+    return True
+
+
+@njit(nogil=True, cache=True, error_model="numpy")
+def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, off, width, height,
+                 cull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
+                 tile, tiles_x, chunk, est, counts):
+    """Triangle setup (setup._setup_faces, a stage of tab) and the first binning pass in one, as
+    a worker of the pool: chunk c (from the shared counter) sets up triangles [c*chunk,
+    (c+1)*chunk) and counts its entries' tiles into counts[c] (count_range).
+    est (nch, 5): entry counts per chunk."""
+    if not enter(state):
+        return False
+    nf = faces.shape[0]
+    nch = -(-nf // chunk)
+    while True:
+        c = fetch_add(state, NEXT, 1)
+        if c >= nch:
+            break
+        f0 = c * chunk
+        f1 = min(nf, f0 + chunk)
+        est[c, :] = 0
+        counts[c, :] = 0
+        invoke(tab, F_SETUP_FACES, (f0, f1, direct, clip, faces, status, slot, sub, nsub, off,
+                                    width, height, cull, ortho, snap, offs, orig, edges, bbox,
+                                    zplane, estat, fverts, vX, vY, vK, est[c]))
+        count_range(estat, edges, bbox, tile, tiles_x, width, height, f0 if direct else off[f0],
+                    f1 if direct else off[f1], counts[c])
+    return True

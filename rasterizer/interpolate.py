@@ -1,10 +1,10 @@
-"""Interpolate only the attributes a material uses, for the visible samples only (flat SoA batches).
+"""Interpolate only the attributes a material uses, for the visible samples only (flat SoA rows).
 
-compact_visible lists the covered samples per material (one per pixel and triangle with
-per-pixel shading), tile by tile, skipping tiles that are empty. Input of the other kernels: the
-flat visibility buffer and such a list of sample indices. Output: (C, n) float32 arrays, one
-row per component, so the shading loops read contiguous rows. Optional attributes are passed as
-None and their code is compiled out of that specialisation.
+The tile loop (rasterizer.tiles) calls the block kernels for one block of one material's samples:
+per-sample triangle f and barycentrics b0, b1 in, (C, >= m) float32 rows out, one row per
+component, so the shading loops read contiguous rows. `interpolate` does the same over a list of
+samples of the frame-wide visibility buffer (AOVs, accuracy studies). Optional attributes are
+passed as None and their code is compiled out of that specialisation.
 """
 from . import _env  # noqa: F401
 
@@ -18,77 +18,75 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 SAMPLE_BLOCK = SHADE_BLOCK
 
 
-@njit(cache=True, error_model="numpy")
-def _first_of_triangle(tri_id, i, spp):
-    # True when sample i is the first sample of its pixel covered by its triangle
-    t = tri_id[i]
-    for j in range(i - i % spp, i):
-        if tri_id[j] == t:
-            return False
-    return True
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def weights_block(m, f, b0s, b1s, faces, affine_w, w0, w1, w2):
+    """Interpolation weights (b0, b1, b2 = 1 - b0 - b1) of samples :m. affine_w: clip w per
+    vertex to turn the perspective-correct weights into screen-space (affine) ones, the course's
+    shortcut (accuracy knob); None for perspective-correct."""
+    for k in range(m):
+        b0 = b0s[k]
+        b1 = b1s[k]
+        b2 = F(1) - b0 - b1
+        if affine_w is not None:
+            # screen-space weights are proportional to b_i * w_i
+            t = f[k]
+            a0 = b0 * affine_w[faces[t, 0]]
+            a1 = b1 * affine_w[faces[t, 1]]
+            a2 = b2 * affine_w[faces[t, 2]]
+            s = a0 + a1 + a2
+            if s > F(0) and a0 >= F(0) and a1 >= F(0) and a2 >= F(0):
+                b0 = a0 / s
+                b1 = a1 / s
+                b2 = a2 / s
+        w0[k] = b0
+        w1[k] = b1
+        w2[k] = b2
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def compact_visible(tri_id, tri_mat, nmat, color, bg, pixel_spp, spp, tile, tiles_x, width,
-                    height, covered, color_clean, out):
-    """Counting sort of covered sample indices by material, tile by tile:
-    -> (indices int64, offsets (nmat+1)). The same pass writes the background colour into the
-    empty samples of `color` (flat RGB). covered[t] (from the raster stage) lets empty tiles skip
-    the scan; color_clean[t] = 1 marks tiles whose colour already is all background, which are
-    then not touched at all. pixel_spp > 1 selects per-pixel shading (MSAA): only the first
-    sample of each triangle in a pixel is listed; resolve_box shares its colour. `out` is the
-    caller's reusable index buffer (a fresh 10 MB array per frame costs its page faults every
-    frame); the indices returned are a view of it (a new array only if it is too small)."""
-    ntiles = covered.shape[0]
-    counts = np.zeros((ntiles, nmat), np.int64)
-    for t in prange(ntiles):
-        if covered[t] == 0:
-            continue
-        if nmat == 1 and pixel_spp == 1:
-            counts[t, 0] = covered[t]         # one material, every covered sample: known
-            continue
-        px0 = (t % tiles_x) * tile
-        py0 = (t // tiles_x) * tile
-        px1 = min(px0 + tile, width)
-        py1 = min(py0 + tile, height)
-        for y in range(py0, py1):
-            for i in range((y * width + px0) * spp, (y * width + px1) * spp):
-                tt = tri_id[i]
-                if tt > 0 and (pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp)):
-                    counts[t, tri_mat[tt - 1]] += 1
-    starts = np.empty((ntiles, nmat), np.int64)
-    offsets = np.zeros(nmat + 1, np.int64)
-    total = 0
-    for m in range(nmat):
-        offsets[m] = total
-        for t in range(ntiles):
-            starts[t, m] = total
-            total += counts[t, m]
-    offsets[nmat] = total
-    if out.shape[0] < total:
-        out = np.empty(total, np.int64)
-    for t in prange(ntiles):
-        if covered[t] == 0 and color_clean[t]:
-            continue
-        px0 = (t % tiles_x) * tile
-        py0 = (t // tiles_x) * tile
-        px1 = min(px0 + tile, width)
-        py1 = min(py0 + tile, height)
-        cur = starts[t].copy()
-        for y in range(py0, py1):
-            for i in range((y * width + px0) * spp, (y * width + px1) * spp):
-                tt = tri_id[i]
-                if tt > 0:
-                    if pixel_spp == 1 or _first_of_triangle(tri_id, i, pixel_spp):
-                        m = tri_mat[tt - 1]
-                        out[cur[m]] = i
-                        cur[m] += 1
-                else:
-                    color[3 * i] = bg[0]
-                    color[3 * i + 1] = bg[1]
-                    color[3 * i + 2] = bg[2]
-        color_clean[t] = 1 if covered[t] == 0 else 0
-    return out[:total], offsets
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def lerp_block(m, f, faces, w0, w1, w2, attr, out):
+    """out[c, k] = b0*a[v0, c] + b1*a[v1, c] + b2*a[v2, c] for every component c of attr (V, C)."""
+    for c in range(attr.shape[1]):
+        for k in range(m):
+            t = f[k]
+            out[c, k] = (w0[k] * attr[faces[t, 0], c] + w1[k] * attr[faces[t, 1], c]
+                         + w2[k] * attr[faces[t, 2], c])
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def normal_block(m, f, faces, w0, w1, w2, nrm, face_nrm, out):
+    """Interpolated normals; one that interpolates to (near) zero length is replaced by the
+    triangle's face normal."""
+    for k in range(m):
+        t = f[k]
+        i0 = faces[t, 0]
+        i1 = faces[t, 1]
+        i2 = faces[t, 2]
+        b0 = w0[k]
+        b1 = w1[k]
+        b2 = w2[k]
+        nx = b0 * nrm[i0, 0] + b1 * nrm[i1, 0] + b2 * nrm[i2, 0]
+        ny = b0 * nrm[i0, 1] + b1 * nrm[i1, 1] + b2 * nrm[i2, 1]
+        nz = b0 * nrm[i0, 2] + b1 * nrm[i1, 2] + b2 * nrm[i2, 2]
+        if nx * nx + ny * ny + nz * nz < F(1e-12):
+            nx = face_nrm[t, 0]
+            ny = face_nrm[t, 1]
+            nz = face_nrm[t, 2]
+        out[0, k] = nx
+        out[1, k] = ny
+        out[2, k] = nz
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def tangent_block(m, f, faces, w0, w1, w2, tan, out):
+    """tan (V,4): tangent xyz interpolated + handedness (the sign of the provoking vertex)."""
+    for c in range(3):
+        for k in range(m):
+            t = f[k]
+            out[c, k] = (w0[k] * tan[faces[t, 0], c] + w1[k] * tan[faces[t, 1], c]
+                         + w2[k] * tan[faces[t, 2], c])
+    for k in range(m):
+        out[3, k] = F(1) if tan[faces[f[k], 0], 3] >= F(0) else F(-1)
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -153,16 +151,17 @@ def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, 
                     out_uvlen[c, k] = b0 * uvlen[i0, c] + b1 * uvlen[i1, c] + b2 * uvlen[i2, c]
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def uv_derivatives(idx, tri_id, faces, clip, uv, offs, width, height, out):
-    """Analytic screen-space derivatives of the perspective-correct uv at each sample.
+@njit(cache=True, error_model="numpy")
+def uv_derivatives_block(m, f, idx, faces, clip, uv, offs, width, height, out):
+    """Analytic screen-space derivatives of the perspective-correct uv at samples :m (triangle
+    f[k], frame sample index idx[k] = (y * W + x) * S + s).
 
     With a_i(px, py) the 2D homogeneous edge functions (affine in NDC px, py) and b_i = a_i / sum(a):
     db_i/dpx = (da_i/dpx - b_i * sum_j da_j/dpx) / sum(a); then d(uv)/dx = sum uv_i db_i/dpx * 2/W and
     d(uv)/dy = sum uv_i db_i/dpy * (-2/H). out rows: du/dx, dv/dx, du/dy, dv/dy (in uv units per pixel).
     """
     S = offs.shape[0]
-    for k in prange(idx.shape[0]):
+    for k in range(m):
         i = idx[k]
         s = i % S
         p = i // S
@@ -172,10 +171,10 @@ def uv_derivatives(idx, tri_id, faces, clip, uv, offs, width, height, out):
         sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
         px = 2.0 * sx / width - 1.0
         py = 1.0 - 2.0 * sy / height
-        f = tri_id[i] - 1
-        ia = faces[f, 0]
-        ib = faces[f, 1]
-        ic = faces[f, 2]
+        t = f[k]
+        ia = faces[t, 0]
+        ib = faces[t, 1]
+        ic = faces[t, 2]
         xa, ya, wa = np.float64(clip[ia, 0]), np.float64(clip[ia, 1]), np.float64(clip[ia, 3])
         xb, yb, wb = np.float64(clip[ib, 0]), np.float64(clip[ib, 1]), np.float64(clip[ib, 3])
         xc, yc, wc = np.float64(clip[ic, 0]), np.float64(clip[ic, 1]), np.float64(clip[ic, 3])
@@ -216,3 +215,15 @@ def uv_derivatives(idx, tri_id, faces, clip, uv, offs, width, height, out):
             tc = np.float64(uv[ic, c])
             out[c, k] = F(ta * db0x + tb * db1x + tc * db2x)
             out[2 + c, k] = F(ta * db0y + tb * db1y + tc * db2y)
+
+
+def uv_derivatives(idx, tri_id, faces, clip, uv, offs, width, height, out):
+    """uv_derivatives_block over listed samples of a visibility buffer, from Python (tests)."""
+    idx = np.ascontiguousarray(idx, dtype=np.int64)
+    f = (np.asarray(tri_id).reshape(-1)[idx] - 1).astype(np.int64)
+    n = idx.shape[0]
+    res = np.zeros((4, max(n, 1)), F)
+    uv_derivatives_block(n, f, idx, np.ascontiguousarray(faces, dtype=np.int32),
+                         np.ascontiguousarray(clip, dtype=F), np.ascontiguousarray(uv, dtype=F),
+                         offs, width, height, res)
+    out[:, :n] = res[:, :n]

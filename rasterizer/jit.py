@@ -108,22 +108,70 @@ def call(name, dispatcher, *args):
         hit = _keys[ck] = ((name, str(sig)), sig)
     key, sig = hit
     if key not in _seen:
-        if _deferred:
-            _wait_for_helpers(name)
-        hits = sum(dispatcher.stats.cache_hits.values())
-        t0 = time.perf_counter()
-        lock = _CompileLock(name)
-        try:
-            dispatcher.compile(sig)
-        finally:
-            lock.close()
-        dt = time.perf_counter() - t0
-        source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
-        _seen[key] = {"seconds": dt, "source": source}
-        _new.add(key)
-        _jit_total[0] += dt
+        compile_variant(name, dispatcher, sig, key)
     _used.add(key)
     return dispatcher(*args)
+
+
+def call_parallel(name, kernel, workers, *args):
+    """kernel(state, w, *args) on `workers` threads of the worker pool (rasterizer.sched)."""
+    from . import sched
+    ck = (name, _cheap_key(args))
+    hit = _keys.get(ck)
+    if hit is None:
+        sig = (numba.typeof(sched.new_state()), numba.typeof(0)) + _signature(args)
+        hit = _keys[ck] = ((name, str(sig)), sig)
+    key, sig = hit
+    if key not in _seen:
+        compile_variant(name, kernel, sig, key)
+    _used.add(key)
+    sched.POOL.run(kernel, args, workers)
+
+
+def compile_variant(name, dispatcher, sig, key=None):
+    """Compile (or load from the cache) dispatcher's variant for the argument types `sig`,
+    timed and under the inter-process lock; -> numba's CompileResult."""
+    sig = tuple(sig)
+    key = key or (name, str(sig))
+    if key in _seen:
+        _used.add(key)
+        return dispatcher.overloads[sig]
+    if _deferred:
+        _wait_for_helpers(name)
+    hits = sum(dispatcher.stats.cache_hits.values())
+    t0 = time.perf_counter()
+    lock = _CompileLock(name.split("/")[0])
+    try:
+        dispatcher.compile(sig)
+    finally:
+        lock.close()
+    dt = time.perf_counter() - t0
+    source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
+    _seen[key] = {"seconds": dt, "source": source}
+    _new.add(key)
+    _used.add(key)
+    _jit_total[0] += dt
+    report_progress(name, source, dt)
+    return dispatcher.overloads[sig]
+
+
+_progress: list = []        # callbacks fn(kernel name, "compiled"|"cache"|"helper", seconds)
+
+
+def on_progress(fn):
+    """fn(kernel name, source, seconds) after each kernel variant is compiled or loaded here
+    ("compiled", "cache") or by the cold-start helper process ("helper")."""
+    _progress.append(fn)
+
+
+def report_progress(name, source, seconds):
+    for fn in list(_progress):
+        fn(name, source, seconds)
+
+
+def mark_used(name, sig):
+    """Count a variant compiled earlier as used by the current frame."""
+    _used.add((name, str(tuple(sig))))
 
 
 def reset_used():

@@ -24,8 +24,9 @@ DEFAULT_TILE = 32
 SHADE_BLOCK = 1024                 # samples per shading / interpolation / sampling block
 ENCODE_BLOCK = 4096                # values per 8-bit encode block
 FILL_BLOCK = 4096                  # samples per barycentric fill chunk
-BIN_CHUNK = 4096                   # setup entries per parallel binning chunk (at most 64 chunks)
-MAX_BIN_CHUNKS = 64
+BIN_CHUNK = 4096                   # triangles per parallel setup + binning chunk (at most 64
+MAX_BIN_CHUNKS = 64                # chunks; fewer than PARALLEL_MIN_FACES triangles: serial)
+PARALLEL_MIN_FACES = 16384
 
 # --- geometry --------------------------------------------------------------------------------
 MAX_SUBDIVISIONS = 7               # tessellation levels (displacement, icosphere)
@@ -61,3 +62,28 @@ ST_INSIDE, ST_REJECTED, ST_CLIP, ST_NONFINITE = 0, 1, 2, 3
 # per setup entry (setup -> binning -> raster)
 E_OK, E_ZERO_AREA, E_CULLED, E_OFFSCREEN, E_NO_SAMPLE = 0, 1, 2, 3, 4
 CODE_NONFINITE = 64                # vertex outcode bit: a non-finite clip coordinate
+
+# --- the tile loop's material and texture tables (rasterizer.pack -> rasterizer.tiles) --------
+TILE_BLOCK = 256                   # samples per shading block inside a tile (L1/L2-sized rows)
+VERTEX_CHUNK = 16384               # vertices per parallel chunk of the vertex stage (serial below 2)
+# shader codes (SHADERS order) and the float64 reference (render.precision: float64, shaded in
+# NumPy after the tile loop)
+SHADER_NORMAL, SHADER_COLOR, SHADER_DEPTH, SHADER_BLINN_PHONG, SHADER_REFERENCE = 0, 1, 2, 3, 4
+# attribute bits of a material
+ATTR_POSITION, ATTR_NORMAL, ATTR_UV, ATTR_COLOR, ATTR_TANGENT, ATTR_UVLEN = 1, 2, 4, 8, 16, 32
+# integer columns of the material table
+(MI_SHADER, MI_ATTRS, MI_KD_TEX, MI_KD_MULT, MI_MIPMAPS, MI_SPECULAR, MI_NMAP_TEX, MI_NMAP_OBJECT,
+ MI_NMAP_FLIP, MI_PER_PIXEL, MI_BUMP_TEX, MI_BUMP_SCALED, MI_BUMP_MOVES, MI_COLUMNS) = range(14)
+KD_MULT_NONE, KD_MULT_VERTEX, KD_MULT_BASE = 0, 1, 2   # texel * nothing / vertex colour / colour
+# float32 columns of the material table
+MF_BASE, MF_KA, MF_KS = 0, 3, 6    # RGB triples
+MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID, MF_COLUMNS = range(9, 16)
+# texture table columns: first row in the level table, level count, filter, wrap, decode table
+# row of 8-bit texels (-1: float32 texels)
+TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_COLUMNS = range(6)
+# per-frame counters of the tile loop (per tile)
+(TS_COVERED, TS_CLAMPED, TS_SHADED, TS_TEXTURED, TS_NORMAL_MAPPED, TS_BUMPED, TS_LIT,
+ TS_COLUMNS) = range(8)
+# phases of the instrumented tile loop (time stamp counter ticks summed over tiles)
+PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
+(PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)

@@ -51,14 +51,31 @@ def check_output_path(path, allowed=WRITABLE) -> Path:
     return p
 
 
-def save_image(path, color, color_space="srgb", exposure=0.0):
+EIGHT_BIT = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
+
+
+def is_8bit(path) -> bool:
+    """True when `path` gets the 8-bit transfer (PNG/JPEG/TIFF), so the renderer may encode it
+    in its tile loop (Renderer.render(encode8=True))."""
+    return Path(path).suffix.lower() in EIGHT_BIT
+
+
+def save_image(path, color, color_space="srgb", exposure=0.0, rgb8=None):
     """Write a linear (H, W, 3) float image to exactly `path` (format from its extension).
     .npy and .exr keep float32 linear values (exposure applied, no clamp); PNG/JPEG/TIFF get
-    the 8-bit transfer."""
+    the 8-bit transfer - `rgb8`, when given, is that image already encoded (Frame.image8: the
+    same bytes as encode8)."""
     ext = Path(path).suffix.lower()
     if ext not in WRITABLE:
         raise UnsupportedOutput(f"cannot write '{ext or 'no extension'}' files; "
                                 f"allowed: {', '.join(WRITABLE)}")
+    if rgb8 is not None and ext in EIGHT_BIT:
+        if ext == ".png":
+            _save_png(path, rgb8)
+            return
+        import imageio.v3 as iio
+        iio.imwrite(path, rgb8, extension=ext)
+        return
     if ext == ".npy":
         save_array(path, np.asarray(color, dtype=np.float32) * np.float32(2.0 ** exposure))
         return
@@ -77,10 +94,10 @@ def save_image(path, color, color_space="srgb", exposure=0.0):
     iio.imwrite(path, encode8(color, color_space, exposure), extension=ext)
 
 
-def write_image(path, color, color_space="srgb", exposure=0.0):
+def write_image(path, color, color_space="srgb", exposure=0.0, rgb8=None):
     """save_image, atomically, after checking the path (see check_output_path)."""
     p = check_output_path(path)
-    return write_file(p, lambda t: save_image(t, color, color_space, exposure))
+    return write_file(p, lambda t: save_image(t, color, color_space, exposure, rgb8))
 
 
 def save_array(path, array):

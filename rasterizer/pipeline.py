@@ -1,58 +1,63 @@
-"""Geometry -> visibility: clip + setup -> binning -> per-tile raster, with explicit buffers and stats.
+"""Geometry -> bins -> tiles: vertex stage, clip + setup, binning, and the visibility-only tile loop.
 
-`visibility()` is the fast path the renderer uses; `rasterizer.reference.visibility` is the slow
-NumPy oracle with the same signature and result.
+`front_end()` runs everything before the tile loop (rasterizer.tiles): the vertex stage (world ->
+clip when given positions, outcodes and snapped window positions in one pass), classification and
+the float64 clipper only when some vertex lies outside a plane, triangle setup fused with the
+first binning pass, and the bin fill. Each of these runs serially for small meshes and as one
+dynamically scheduled parallel region for large ones, so a small scene's frame has a single
+parallel region: the tile loop. `visibility()` is front_end + the tile loop writing only the
+per-sample visibility buffer; `rasterizer.reference.visibility` is the slow NumPy oracle with
+the same signature and result.
 """
 import math
+from dataclasses import dataclass
 
 from . import _env  # noqa: F401  (before numba)
 
-import numba
 import numpy as np
 
-from . import binning, raster, setup
+from . import binning, setup, stages, tiles
 from .buffers import ZKEY_EMPTY, Visibility
-from .jit import call, clock
-from .limits import (COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
-                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB, ST_CLIP)
+from .jit import call, call_parallel, clock
+from .pack import pack
+from .resolve import SRGB8_BASE, SRGB8_THR
+from .limits import (BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
+                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS, MAX_SUB,
+                     PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED,
+                     VERTEX_CHUNK)
 from .samples import sample_offsets
 
 
-def tile_order(bin_off: np.ndarray, threads: int) -> np.ndarray:
-    """Tile visiting order for raster_tiles' prange, whose static schedule gives each of the
-    `threads` threads one contiguous slice of the order. Tiles are dealt round-robin by estimated
-    cost (bin entries + 8 for the write-out of a non-empty tile), each thread's share kept in
-    tile order for locality: the slices get about equal work (Spot at 1080p: raster 2.46 ->
-    2.35 ms, 2 threads). The order only decides which thread rasterizes a tile - every tile
-    writes only its own pixels - so the image does not depend on it."""
-    work = np.diff(bin_off)
-    cost = work + 8 * (work > 0)
-    ranked = np.argsort(-cost, kind="stable")
-    threads = max(1, int(threads))
-    return np.concatenate([np.sort(ranked[k::threads]) for k in range(threads)]).astype(np.int64)
-
-
 class VisibilityBuffers:
-    """Reusable visibility buffers for one (width, height, spp); avoids page faults every frame."""
+    """Reusable per-frame buffers for one (width, height, spp): the per-triangle setup arrays of
+    the front end (fresh 100 MB arrays every frame cost more in page faults than the setup kernel
+    itself on 1M triangles) and, allocated on first use, the per-sample visibility buffer."""
 
     def __init__(self, width, height, spp):
-        n = width * height * spp
         self.key = (width, height, spp)
-        self.tri_id = np.zeros(n, np.int32)
-        self.zkey = np.full(n, ZKEY_EMPTY, np.float32)
-        self.b0 = np.zeros(n, np.float32)
-        self.b1 = np.zeros(n, np.float32)
+        self.n = width * height * spp
+        self.tri_id = self.zkey = self.b0 = self.b1 = None
         self._entries = {}
         self._clean = None            # (tile size, per-tile flags)
-        self._fresh = True
+        self.bins = None              # (offsets, items) of the last frame
+        self.items = np.zeros(0, np.int32)
+
+    def visibility_arrays(self):
+        """The (tri_id, zkey, b0, b1) sample buffers, allocated empty on first use."""
+        if self.tri_id is None:
+            self.tri_id = np.zeros(self.n, np.int32)
+            self.zkey = np.full(self.n, ZKEY_EMPTY, np.float32)
+            self.b0 = np.zeros(self.n, np.float32)
+            self.b1 = np.zeros(self.n, np.float32)
+            self._clean = None
+        return self.tri_id, self.zkey, self.b0, self.b1
 
     def clean_tiles(self, tile, ntiles):
         """Per-tile flags "this tile holds only empty samples" for this tile size. The buffers
         start empty (all clean); switching tile size forgets the state (all unknown)."""
         if self._clean is None or self._clean[0] != tile:
-            flags = np.full(ntiles, 1 if self._fresh else 0, np.int8)
-            self._clean = (tile, flags)
-        self._fresh = False
+            fresh = self._clean is None
+            self._clean = (tile, np.full(ntiles, 1 if fresh else 0, np.int8))
         return self._clean[1]
 
     def invalidate(self):
@@ -60,8 +65,7 @@ class VisibilityBuffers:
             self._clean[1][:] = 0
 
     def entries(self, name, shape, dtype):
-        """A reusable (capacity-grown) array for per-triangle setup data: fresh 100 MB arrays
-        every frame cost more in page faults than the setup kernel itself on 1M triangles."""
+        """A reusable (capacity-grown) array."""
         n = math.prod(shape)
         buf = self._entries.get(name)
         if buf is None or buf.size < n or buf.dtype != dtype:
@@ -73,96 +77,126 @@ class VisibilityBuffers:
 COVERAGE = COVERAGE_MODES
 
 
-def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
-               tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None,
-               coverage="fixed8", barycentrics=True, threads=None) -> Visibility:
-    """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility).
+@dataclass
+class Bins:
+    """The front end's output: setup entries (E rows) and CSR bins over the tiles."""
+    bin_off: np.ndarray        # (ntiles + 1,) int64
+    bin_items: np.ndarray      # (refs,) int32 entry ids, submission order per tile
+    orig: np.ndarray           # (E,) int32 input triangle of each entry
+    edges: np.ndarray          # (E, 9) int64
+    bbox: np.ndarray           # (E, 4) int32
+    zplane: np.ndarray         # (E, 5) float64
+    fverts: np.ndarray | None  # (E, 6) float32 for coverage "float", else None
+    offs: np.ndarray           # (S, 2) sample offsets
+    tile: int
+    tiles_x: int
+    tiles_y: int
 
-    coverage: fixed8 (int64, 8 sub-pixel bits, top-left rule: the exact default), fixed4 (4 bits)
-    or float (float32 edge functions without a tie rule) - the latter two only as accuracy knobs.
-    barycentrics=False leaves b0/b1 of covered samples unset: the caller fills them for the
-    samples it shades (raster.fill_barycentrics; the renderer does so for per-pixel shading).
-    threads: the numba thread count in effect (None: ask numba), for the tile order.
-    """
-    clip = np.ascontiguousarray(clip, dtype=np.float32)
-    faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
+
+def _face_chunk(nf):
+    if nf < PARALLEL_MIN_FACES:
+        return max(nf, 1)
+    return max(BIN_CHUNK, -(-nf // MAX_BIN_CHUNKS))
+
+
+def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers, coverage,
+              stats, timings, positions=None, mvp=None) -> Bins:
+    """Vertex stage, clip + setup and binning. With `positions` (V,3) float32 and `mvp`, the
+    vertex stage also transforms them into `clip` (V,4) float32 (written in place)."""
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
     cull_code = CULL_MODES.index(cull)
     ortho = projection == "orthographic"
-    stats = {} if stats is None else stats
-    timings = {} if timings is None else timings
     offs = sample_offsets(spp)
     nf = faces.shape[0]
+    nv = clip.shape[0]
+    B = buffers
+    workers = _workers()
 
-    # --- clip + setup -------------------------------------------------------------------
     t0 = clock()
     gx = 2.0 * GUARD_BAND_PX / width
     gy = 2.0 * GUARD_BAND_PX / height
-    if buffers is None or buffers.key != (width, height, spp):
-        buffers = VisibilityBuffers(width, height, spp)
-    status = buffers.entries("status", (nf,), np.int8)
-    nv = clip.shape[0]
-    code = buffers.entries("vcode", (nv,), np.int8)
-    vX = buffers.entries("vX", (nv,), np.int64)
-    vY = buffers.entries("vY", (nv,), np.int64)
-    vK = buffers.entries("vK", (nv,), np.float64)
+    code = B.entries("vcode", (nv,), np.int8)
+    vX = B.entries("vX", (nv,), np.int64)
+    vY = B.entries("vY", (nv,), np.int64)
+    vK = B.entries("vK", (nv,), np.float64)
     snap = 16 if coverage == "fixed4" else 1
+    transform = positions is not None
+    nvch = max(1, -(-nv // VERTEX_CHUNK))
+    per_chunk = B.entries("vchunks", (nvch,), np.int64)
+    outside = 0
+    if nv:
+        call_parallel("setup.vertex_worker", setup.vertex_worker, min(workers, nvch // 2 or 1),
+                      transform, positions if transform else _NO_POS,
+                      mvp if transform else _NO_MVP, clip, gx, gy, width, height, snap, ortho,
+                      code, vX, vY, vK, VERTEX_CHUNK, per_chunk)
+        outside = int(per_chunk.sum())
+    t_vertex = clock()
     n_rej = n_clip = n_bad = 0
-    if nf:
-        call("setup.project_vertices", setup.project_vertices, clip, gx, gy, width, height, snap,
-             ortho, code, vX, vY, vK)
+    direct = outside == 0
+    status, slot, sub, nsub, off = _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF
+    t1 = t2 = t_vertex
+    if not direct and nf:
+        status = B.entries("status", (nf,), np.int8)
         n_rej, n_clip, n_bad = call("setup.classify", setup.classify, faces, code, status)
-    # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all set
-    # here: the reused buffer needs no clearing
-    slot = buffers.entries("slot", (nf,), np.int64)
-    nsub = np.zeros(max(n_clip, 1), np.int32)
-    sub = None
-    t1 = clock()
-    if n_clip:
-        which = np.flatnonzero(status == ST_CLIP).astype(np.int64)
-        slot[which] = np.arange(n_clip)
-        sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
-        call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub, nsub)
-    t2 = clock()
-    off = buffers.entries("off", (nf + 1,), np.int64)
-    call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
-    ne = int(off[-1])
-    orig = buffers.entries("orig", (ne,), np.int32)
-    edges = buffers.entries("edges", (ne, 9), np.int64)
-    bbox = buffers.entries("bbox", (ne, 4), np.int32)
-    zplane = buffers.entries("zplane", (ne, 5), np.float64)
-    estat = buffers.entries("estat", (ne,), np.int8)
-    fverts = np.zeros((ne, 6), np.float32) if coverage == "float" else None
-    es = (0, 0, 0, 0, 0)
-    if nf:
-        es = call("setup.setup_triangles", setup.setup_triangles, clip, faces, status, slot, sub,
-                  nsub, off, width, height, cull_code, ortho, snap, offs, orig, edges, bbox,
-                  zplane, estat, fverts, vX, vY, vK)
-    if fverts is not None:
-        edges[:] = 0   # the tile-reject test in binning is skipped (all edges pass)
-    t3 = clock()
-
-    # --- binning ------------------------------------------------------------------------
+        # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all
+        # set here: the reused buffer needs no clearing
+        slot = B.entries("slot", (nf,), np.int64)
+        t1 = clock()
+        if n_clip:
+            which = np.flatnonzero(status == ST_CLIP).astype(np.int64)
+            slot[which] = np.arange(n_clip)
+            sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
+            nsub = np.zeros(n_clip, np.int32)
+            call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub,
+                 nsub)
+        t2 = clock()
+        off = B.entries("off", (nf + 1,), np.int64)
+        call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
+        ne = int(off[-1])
+    else:
+        ne = nf
+    orig = B.entries("orig", (ne,), np.int32)
+    edges = B.entries("edges", (ne, 9), np.int64)
+    bbox = B.entries("bbox", (ne, 4), np.int32)
+    zplane = B.entries("zplane", (ne, 5), np.float64)
+    estat = B.entries("estat", (ne,), np.int8)
+    fverts = None
+    if coverage == "float":
+        fverts = np.zeros((ne, 6), np.float32)
+        edges[:] = 0   # never set by the float setup: the tile-reject test in binning passes all
     tiles_x = -(-width // tile_size)
     tiles_y = -(-height // tile_size)
-    bin_off, bin_items = call("binning.bin_entries", binning.bin_entries, estat, edges, bbox,
-                              tile_size, tiles_x, tiles_y, width, height)
+    ntiles = tiles_x * tiles_y
+    chunk = _face_chunk(nf)
+    nch = max(1, -(-nf // chunk))
+    est = B.entries("est", (nch, 5), np.int64)
+    counts = B.entries("bincounts", (nch, ntiles), np.int64)
+    bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)
+    if nf:
+        tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
+        call_parallel("binning.setup_worker", binning.setup_worker, min(workers, nch), tab, direct,
+                      clip, faces, status, slot, sub, nsub, off, width, height, cull_code, ortho,
+                      snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
+                      tile_size, tiles_x, chunk, est, counts)
+        es = est.sum(axis=0)
+    else:
+        counts[:] = 0
+        es = np.zeros(5, np.int64)
+    t3 = clock()
+    bounds = _bounds(direct, off, chunk, nch, nf)
+    cursor = B.entries("cursor", (nch, ntiles), np.int64)
+    total = int(call("binning.bin_prefix", binning.bin_prefix, counts, nch, bin_off, cursor))
+    if B.items.shape[0] < total:      # kept (grown when too small) for the next frame
+        B.items = np.empty(max(total, 2 * B.items.shape[0]), np.int32)
+    call_parallel("binning.fill_worker", binning.fill_worker, min(workers, nch), estat, edges,
+                  bbox, tile_size, tiles_x, width, height, nch, bounds, counts, B.items, cursor)
+    bin_items = B.items[:total]
+    B.bins = (bin_off, bin_items)
     t4 = clock()
-
-    # --- raster -------------------------------------------------------------------------
-    counters = np.zeros((tiles_x * tiles_y, 2), np.int64)
-    n_covered, n_clamped = call(
-        "raster.raster_tiles", raster.raster_tiles,
-        tile_order(bin_off, numba.get_num_threads() if threads is None else threads), bin_off,
-        bin_items, edges, bbox, zplane, orig, clip, faces, offs, tile_size, tiles_x, width,
-        height, buffers.tri_id, buffers.zkey, buffers.b0, buffers.b1, counters, fverts,
-        buffers.clean_tiles(tile_size, tiles_x * tiles_y), bool(barycentrics),
-        offs[0].copy() if spp == 1 and fverts is None else None)
-    t5 = clock()
-
-    timings.update(clip_setup=(t1 - t0) + (t3 - t2), clip=t2 - t1, bin=t4 - t3, raster=t5 - t4)
+    timings.update(vertex=t_vertex - t0, clip_setup=(t1 - t_vertex) + (t3 - t2), clip=t2 - t1,
+                   bin=t4 - t3)
     stats.update(
         triangles_in=nf,
         triangles_outside=int(n_rej),
@@ -175,13 +209,98 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         culled_offscreen=int(es[E_OFFSCREEN]),
         culled_no_sample=int(es[E_NO_SAMPLE]),
         rasterized=int(es[E_OK]),
-        bin_refs=int(bin_items.shape[0]),
-        tiles=tiles_x * tiles_y,
-        samples_covered=int(n_covered),
+        bin_refs=int(total),
+        tiles=ntiles,
         tile_size=tile_size, tiles_x=tiles_x, tiles_y=tiles_y,
-        bary_clamped=int(n_clamped),
     )
-    buffers.tile_covered = counters[:, 0]
+    return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
+                tiles_y)
+
+
+def _workers():
+    import numba
+    return numba.get_num_threads()
+
+
+def _bounds(direct, off, chunk, nch, nf):
+    f = np.minimum(np.arange(nch + 1, dtype=np.int64) * chunk, nf)
+    return f if direct else np.ascontiguousarray(off[f])
+
+
+# stand-ins for arrays a run does not read (same types as the real ones: one compiled variant)
+_NO_POS = np.zeros((0, 3), np.float32)
+_NO_MVP = np.eye(4)
+_NO_STATUS = np.zeros(1, np.int8)
+_NO_SLOT = np.zeros(1, np.int64)
+_NO_SUB = np.zeros((1, MAX_SUB, 3, 4), np.float64)
+_NO_NSUB = np.zeros(1, np.int32)
+_NO_OFF = np.zeros(1, np.int64)
+
+
+def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
+               tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None,
+               coverage="fixed8") -> Visibility:
+    """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility):
+    the front end and the tile loop with shading off.
+
+    coverage: fixed8 (int64, 8 sub-pixel bits, top-left rule: the exact default), fixed4 (4 bits)
+    or float (float32 edge functions without a tie rule) - the latter two only as accuracy knobs.
+    """
+    clip = np.ascontiguousarray(clip, dtype=np.float32)
+    faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
+    width, height, spp = int(width), int(height), int(spp)
+    stats = {} if stats is None else stats
+    timings = {} if timings is None else timings
+    if buffers is None or buffers.key != (width, height, spp):
+        buffers = VisibilityBuffers(width, height, spp)
+    bins = front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers,
+                     coverage, stats, timings)
+    t0 = clock()
+    vis = buffers.visibility_arrays() + (buffers.clean_tiles(bins.tile, bins.tiles_x * bins.tiles_y),)
+    tstats = run_tiles(bins, clip, faces, width, height, False, None, None, None, vis, None)
+    timings["raster"] = clock() - t0
+    stats["samples_covered"] = int(tstats[:, TS_COVERED].sum())
+    stats["bary_clamped"] = int(tstats[:, TS_CLAMPED].sum())
     shape = (height, width, spp)
     return Visibility(buffers.tri_id.reshape(shape), buffers.zkey.reshape(shape),
                       buffers.b0.reshape(shape), buffers.b1.reshape(shape), stats)
+
+
+def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, image8,
+              prof=None, nmat=1):
+    """One call of the tile loop (tiles.tiles_worker on every worker) over the front end's bins. attrs, mats and
+    outp None: visibility only (no shading). -> the per-tile counters (ntiles, TS_COLUMNS)."""
+    ntiles = bins.tiles_x * bins.tiles_y
+    shade_on = outp is not None
+    if not shade_on:
+        attrs, mats = _NO_ATTRS, _NO_MATS
+        tstats = np.zeros((ntiles, TS_COLUMNS), np.int64)
+        outp = (_NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, True, np.float32(1), SRGB8_BASE,
+                SRGB8_THR, tstats)
+    import numba
+    workers = numba.config.NUMBA_NUM_THREADS
+    lens = np.diff(bins.bin_off)
+    scr = tiles.SCRATCH.get(workers, bins.tile, bins.offs.shape[0], nmat,
+                            int(lens.max()) if lens.size else 0)
+    geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
+           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on)
+    tab = stages.table_for(tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof,
+                                            shade_on))
+    call_parallel("tiles.tiles_worker", tiles.tiles_worker, _workers(), tab,
+                  tiles.tile_order(bins.bin_off), geo, attrs, mats, outp, scr, bins.fverts, vis,
+                  image8, prof)
+    return outp[8]
+
+
+_F0 = np.zeros((0,), np.float32)
+_NO_ATTRS = (np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros((1, 3, 3), np.float32),
+             np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+             np.zeros((0, 3), np.float32), np.zeros((0, 2), np.float32),
+             np.zeros((0, 3), np.float32), np.zeros((0, 4), np.float32),
+             np.zeros((0, 2), np.float32), _F0, False)
+_NO_MATS = pack([]).arrays() + (np.zeros(3, np.float32), np.zeros((0, 3), np.float32),
+                                 np.zeros((0, 3), np.float32), np.zeros(3, np.float32),
+                                 np.zeros(3, np.float64))
+_NO_COLOR = np.zeros((0, 0, 3), np.float32)
+_NO_BG = np.zeros(3, np.float32)
+_NO_FLAGS = np.zeros(1, np.int8)

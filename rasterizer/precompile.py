@@ -1,23 +1,52 @@
-"""Cold-cache start-up on two cores: a helper process compiles the shading half of the kernels.
+"""Cold-cache start-up on two cores: a helper process compiles half of a frame's kernels.
 
-Numba compiles one kernel at a time per process (a global compiler lock), and a cold first run
-spends ~20 s doing so. start() launches `python -m rasterizer.precompile`, which loads the same
-scenes and runs Renderer.compile_shading(with_compaction=False) - interpolation, uv derivatives,
-texture sampling, surface detail, shading, resolve and 8-bit encode, over an empty visibility
-buffer - while this process renders and compiles vertex, setup, binning, raster and compaction.
-jit.call() waits for the helper before it would compile one of the helper's kernels, so each
-variant is compiled once, by one process, and then loaded from the cache. The two halves share
-no jitted function, so the two processes never write the same cache index.
+Numba compiles one kernel at a time per process (a global compiler lock). A frame's kernels are
+separately compiled units (the tile loop's stages, rasterizer.stages, and the front end's
+kernels), so two processes can compile them at the same time into the shared on-disk cache.
+start() launches `python -m rasterizer.precompile`, which prepares the same scenes and compiles
+the shading stages their materials use (HELPER_KERNELS: interpolation, texture sampling, surface
+detail, shaders, resolve, 8-bit encode) straight from their declared signatures - no frame is
+rendered - while this process renders and compiles the front end, raster, sample listing and the
+tile loop itself. jit.compile_variant() waits for the helper before it would compile one of the
+helper's kernels, so each is compiled once, by one process, and then loaded from the cache. The
+helper reports each kernel it finished on its stdout, which feeds this process's progress count.
 """
 import atexit
 import json
 import os
 import subprocess
 import sys
+import threading
 
 from . import jit
 
-HELPER_KERNELS = ("interpolate.interpolate", "interpolate.uv_derivatives", "shade.", "resolve.")
+HELPER_KERNELS = ("tiles.interpolate_rows", "tiles.shade_material", "tiles.shade_depth",
+                  "tiles.resolve_tile", "tiles.encode_tile", "shade.")
+
+
+def helper_slots(R, encode8=True):
+    """The stages of renderer R's frames that the helper compiles (declared signatures)."""
+    from . import tiles
+    from .stages import STAGES
+    packed = R._packed()
+    slots = tiles.stages_for(packed.mat_i, packed.tables[2], None, True if encode8 else None,
+                             None, None)
+    return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
+
+
+def expected_kernels(R, encode8=True):
+    """How many kernel variants a first frame of R compiles or loads (the progress total): the
+    front end's kernels, the tile loop's worker and stages; the three kernels of the clipping
+    path are not counted (whether a frame needs them shows only once its vertices are
+    projected)."""
+    from . import tiles
+    packed = R._packed()
+    r = R.scene.render
+    slots = tiles.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
+                             True if encode8 else None,
+                             True if r.coverage == "float" else None, None)
+    front = 6          # vertex, setup + its stage, prefix, fill, tile worker
+    return front + len(slots) + (1 if R.aovs else 0)
 
 
 def start(specs):
@@ -27,15 +56,27 @@ def start(specs):
                           for s, o, a_ in specs])
     try:
         proc = subprocess.Popen([sys.executable, "-m", "rasterizer.precompile"],
-                                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, env=os.environ.copy())
-        proc.stdin.write(payload.encode())
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, env=os.environ.copy(), text=True)
+        proc.stdin.write(payload)
         proc.stdin.close()
     except Exception:
         return None
     jit.defer(proc, HELPER_KERNELS)
+    threading.Thread(target=_relay, args=(proc,), daemon=True).start()
     atexit.register(_stop, proc)      # an interrupted render leaves no helper behind
     return proc
+
+
+def _relay(proc):
+    """Each "done <kernel>" line of the helper -> jit's progress callbacks."""
+    try:
+        for line in proc.stdout:
+            parts = line.split()
+            if len(parts) == 2 and parts[0] == "done":
+                jit.report_progress(parts[1], "helper", 0.0)
+    except (OSError, ValueError):
+        pass
 
 
 def _stop(proc):
@@ -44,14 +85,19 @@ def _stop(proc):
 
 
 def _main():
-    from . import load_scene
+    from . import load_scene, stages
     from .renderer import Renderer
+    done = set()
     for source, overrides, assets in json.load(sys.stdin):
         try:
-            Renderer(load_scene(source, overrides=overrides, assets=assets)).compile_shading(
-                with_compaction=False)
+            R = Renderer(load_scene(source, overrides=overrides, assets=assets))
         except Exception:           # the main process reports scene errors itself
             continue
+        for slot in helper_slots(R):
+            if slot not in done:
+                stages.address(slot)
+                done.add(slot)
+                print("done", stages.STAGES[slot].name, flush=True)
     return 0
 
 

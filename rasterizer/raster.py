@@ -1,19 +1,18 @@
-"""Per-tile coverage + depth into the visibility buffer (prange over tiles, each tile owns its pixels).
+"""Coverage + depth of one tile (called by the tile loop, rasterizer.tiles) and barycentric planes.
 
-Buffers are flat, index (y*W + x)*S + s. For every binned entry the kernel walks the entry's bbox
-inside the tile, evaluates the three int64 edge equations per sample (incrementally along the row)
-and depth-tests covered samples with a strict `<`, so on equal depth the earlier (lower index)
-triangle keeps the sample. Depth and ids live in tile-local buffers; a second pass writes each
-winner's original triangle id and (unless the caller fills them later for the samples it shades,
-fill_barycentrics) its perspective-correct barycentrics, computed from the unclipped triangle.
-Tiles that stay empty between frames are not touched again (per-tile clean flags).
+For every binned entry of the tile, raster_tile walks the entry's bbox inside the tile, evaluates
+the three int64 edge equations per sample (incrementally along the row) and depth-tests covered
+samples with a strict `<`, so on equal depth the earlier (lower index) triangle keeps the sample.
+Depth and the winner's bin position live in tile-local buffers (tile-major: ((y - py0) * tw +
+x - px0) * S + s). Perspective-correct barycentrics of a winner come from its unclipped triangle
+(_bary_plane, _bary_eval), evaluated by the tile loop for the samples it shades.
 """
 from . import _env  # noqa: F401
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from .limits import FILL_BLOCK, SUBPIXEL, SUBPIXEL_F
+from .limits import SUBPIXEL, SUBPIXEL_F
 
 ZMAX = np.float32(np.finfo(np.float32).max)
 
@@ -100,199 +99,99 @@ def _inside_float(fv, e, px, py):
     return inside
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def raster_tiles(order, bin_off, bin_items, edges, bbox, zplane, orig, clip, faces, offs,
-                 tile, tiles_x, width, height, vis_id, vis_z, vis_b0, vis_b1, counters, fverts,
-                 clean, with_bary, span):
-    """fverts is None for the exact int64 path; (E,6) float32 window coordinates select the
-    accuracy-ladder variant with float32 edge functions and no tie rule (cracks/double hits).
-    clean[t] = 1 when tile t of the (reused) frame buffers already holds only empty samples:
-    an empty bin then leaves the tile untouched instead of clearing it again. with_bary False
-    leaves the barycentrics of covered samples to fill_barycentrics (per-pixel shading needs
-    them for one sample per pixel and triangle only). span: the (2,) sample offset at 1 spp
-    with exact coverage (the row-span walk; the general per-sample loop is then compiled out),
-    else None (and the span walk is compiled out). -> (covered samples, clamped barycentrics)."""
+@njit(cache=True, error_model="numpy")
+def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et,
+                so):
+    """Coverage and depth of bin entries j0..j1-1 (bin_items) over the pixels [px0, px1) x
+    [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
+    j - j0 + 1 of its winner (0 where empty). fverts is None for the exact int64 path; (E,6)
+    float32 window coordinates select the accuracy-ladder variant with float32 edge functions
+    and no tie rule (cracks/double hits). so: (3, >= S) int64 scratch. At one sample per pixel
+    with exact coverage, each row is walked as one span (the general per-sample loop is skipped)."""
     S = offs.shape[0]
-    total_covered = 0
-    total_clamped = 0
-    for it in prange(order.shape[0]):
-        t = order[it]
-        px0 = (t % tiles_x) * tile
-        py0 = (t // tiles_x) * tile
-        px1 = min(px0 + tile, width)
-        py1 = min(py0 + tile, height)
-        tw = px1 - px0
-        if bin_off[t] == bin_off[t + 1]:
-            counters[t, 0] = 0
-            counters[t, 1] = 0
-            if clean[t]:
-                continue
-            clean[t] = 1
-            for y in range(py0, py1):
-                base = (y * width + px0) * S
-                for i in range(tw * S):
-                    vis_id[base + i] = 0
-                    vis_z[base + i] = ZMAX
-                    vis_b0[base + i] = 0.0
-                    vis_b1[base + i] = 0.0
-            continue
-        # tile-local depth and id buffers stay in L1; the frame buffers are written once at the end
-        n_local = tw * (py1 - py0) * S
-        zt = np.empty(n_local, np.float32)
-        et = np.zeros(n_local, np.int32)
-        for i in range(n_local):
-            zt[i] = ZMAX
-        so = np.empty((3, S), np.int64)
-        jb = bin_off[t]
-        for j in range(jb, bin_off[t + 1]):
-            e = bin_items[j]
-            jl = np.int32(j - jb + 1)       # et holds the bin position: planes are per entry
-            A0 = edges[e, 0]
-            B0 = edges[e, 1]
-            C0 = edges[e, 2]
-            A1 = edges[e, 3]
-            B1 = edges[e, 4]
-            C1 = edges[e, 5]
-            A2 = edges[e, 6]
-            B2 = edges[e, 7]
-            C2 = edges[e, 8]
-            for s in range(S):
-                so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
-                so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
-                so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
-            k0 = zplane[e, 0]
-            dzdx = zplane[e, 1]
-            dzdy = zplane[e, 2]
-            X0 = np.int64(zplane[e, 3])
-            Y0 = np.int64(zplane[e, 4])
-            x0 = max(np.int64(bbox[e, 0]), px0)
-            y0 = max(np.int64(bbox[e, 1]), py0)
-            x1 = min(np.int64(bbox[e, 2]), px1 - 1)
-            y1 = min(np.int64(bbox[e, 3]), py1 - 1)
-            if span is not None:
-                # one sample per pixel: the covered part of a row is one span (convexity), so the
-                # walk stops at the first outside pixel after the span
-                ox = span[0]
-                oy = span[1]
-                for y in range(y0, y1 + 1):
-                    SY = y * SUBPIXEL + oy
-                    SX = x0 * SUBPIXEL + ox
-                    r0 = A0 * SX + B0 * SY + C0
-                    r1 = A1 * SX + B1 * SY + C1
-                    r2 = A2 * SX + B2 * SY + C2
-                    lp = (y - py0) * tw - px0
-                    dy = np.float64(SY - Y0) / SUBPIXEL_F
-                    entered = False
-                    for x in range(x0, x1 + 1):
-                        if (r0 | r1 | r2) >= 0:
-                            entered = True
-                            dx = np.float64(x * SUBPIXEL + ox - X0) / SUBPIXEL_F
+    tw = px1 - px0
+    n_local = tw * (py1 - py0) * S
+    for i in range(n_local):
+        zt[i] = ZMAX
+        et[i] = 0
+    span = S == 1 and fverts is None
+    for j in range(j0, j1):
+        e = bin_items[j]
+        jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
+        A0 = edges[e, 0]
+        B0 = edges[e, 1]
+        C0 = edges[e, 2]
+        A1 = edges[e, 3]
+        B1 = edges[e, 4]
+        C1 = edges[e, 5]
+        A2 = edges[e, 6]
+        B2 = edges[e, 7]
+        C2 = edges[e, 8]
+        for s in range(S):
+            so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
+            so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
+            so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
+        k0 = zplane[e, 0]
+        dzdx = zplane[e, 1]
+        dzdy = zplane[e, 2]
+        X0 = np.int64(zplane[e, 3])
+        Y0 = np.int64(zplane[e, 4])
+        x0 = max(np.int64(bbox[e, 0]), px0)
+        y0 = max(np.int64(bbox[e, 1]), py0)
+        x1 = min(np.int64(bbox[e, 2]), px1 - 1)
+        y1 = min(np.int64(bbox[e, 3]), py1 - 1)
+        if span:
+            # one sample per pixel: the covered part of a row is one span (convexity), so the
+            # walk stops at the first outside pixel after the span
+            ox = offs[0, 0]
+            oy = offs[0, 1]
+            for y in range(y0, y1 + 1):
+                SY = y * SUBPIXEL + oy
+                SX = x0 * SUBPIXEL + ox
+                r0 = A0 * SX + B0 * SY + C0
+                r1 = A1 * SX + B1 * SY + C1
+                r2 = A2 * SX + B2 * SY + C2
+                lp = (y - py0) * tw - px0
+                dy = np.float64(SY - Y0) / SUBPIXEL_F
+                entered = False
+                for x in range(x0, x1 + 1):
+                    if (r0 | r1 | r2) >= 0:
+                        entered = True
+                        dx = np.float64(x * SUBPIXEL + ox - X0) / SUBPIXEL_F
+                        z = np.float32(k0 + dzdx * dx + dzdy * dy)
+                        if z < zt[lp + x]:
+                            zt[lp + x] = z
+                            et[lp + x] = jl
+                    elif entered:
+                        break
+                    r0 += A0 * SUBPIXEL
+                    r1 += A1 * SUBPIXEL
+                    r2 += A2 * SUBPIXEL
+        else:
+            for y in range(y0, y1 + 1):
+                SYb = y * SUBPIXEL
+                r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
+                r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
+                r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
+                row = ((y - py0) * tw - px0) * S
+                for x in range(x0, x1 + 1):
+                    pix = row + x * S
+                    for s in range(S):
+                        w0 = r0 + so[0, s]
+                        w1 = r1 + so[1, s]
+                        w2 = r2 + so[2, s]
+                        if fverts is None:
+                            inside = (w0 | w1 | w2) >= 0
+                        else:
+                            inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
+                                                   np.float32(y + offs[s, 1] / SUBPIXEL_F))
+                        if inside:
+                            dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
+                            dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)
-                            if z < zt[lp + x]:
-                                zt[lp + x] = z
-                                et[lp + x] = jl
-                        elif entered:
-                            break
-                        r0 += A0 * SUBPIXEL
-                        r1 += A1 * SUBPIXEL
-                        r2 += A2 * SUBPIXEL
-            else:
-                for y in range(y0, y1 + 1):
-                    SYb = y * SUBPIXEL
-                    r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
-                    r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
-                    r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
-                    row = ((y - py0) * tw - px0) * S
-                    for x in range(x0, x1 + 1):
-                        pix = row + x * S
-                        for s in range(S):
-                            w0 = r0 + so[0, s]
-                            w1 = r1 + so[1, s]
-                            w2 = r2 + so[2, s]
-                            if fverts is None:
-                                inside = (w0 | w1 | w2) >= 0
-                            else:
-                                inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
-                                                       np.float32(y + offs[s, 1] / SUBPIXEL_F))
-                            if inside:
-                                dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
-                                dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
-                                z = np.float32(k0 + dzdx * dx + dzdy * dy)
-                                if z < zt[pix + s]:
-                                    zt[pix + s] = z
-                                    et[pix + s] = jl
-                        r0 += A0 * SUBPIXEL
-                        r1 += A1 * SUBPIXEL
-                        r2 += A2 * SUBPIXEL
-        # barycentric planes, computed once per bin entry that won a sample
-        pl = np.empty((bin_off[t + 1] - jb, 9))
-        have = np.zeros(bin_off[t + 1] - jb, np.bool_)
-        covered = 0
-        clamped = 0
-        for y in range(py0, py1):
-            for x in range(px0, px1):
-                lp = ((y - py0) * tw + (x - px0)) * S
-                pix = (y * width + x) * S
-                for s in range(S):
-                    j = et[lp + s] - 1
-                    vis_z[pix + s] = zt[lp + s]
-                    if j < 0:
-                        vis_id[pix + s] = 0
-                        vis_b0[pix + s] = 0.0
-                        vis_b1[pix + s] = 0.0
-                        continue
-                    f = np.int64(orig[bin_items[jb + j]])
-                    covered += 1
-                    vis_id[pix + s] = f + 1
-                    if with_bary:
-                        if not have[j]:
-                            _bary_plane(clip, faces, f, width, height, pl, j)
-                            have[j] = True
-                        sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
-                        sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
-                        b0, b1, c = _bary_eval(pl, j, sx, sy)
-                        clamped += c
-                        vis_b0[pix + s] = np.float32(b0)
-                        vis_b1[pix + s] = np.float32(b1)
-        counters[t, 0] = covered
-        counters[t, 1] = clamped
-        clean[t] = 1 if covered == 0 else 0
-        total_covered += covered
-        total_clamped += clamped
-    return total_covered, total_clamped
-
-
-@njit(parallel=True, cache=True, error_model="numpy")
-def fill_barycentrics(idx, tri_id, clip, faces, offs, width, height, vis_b0, vis_b1, centre):
-    """Barycentrics of the listed covered samples (after a raster pass without them). centre:
-    per-pixel (MSAA) shading evaluates them at the pixel centre when the centre lies inside the
-    triangle (else at the covered sample itself, like centroid sampling), so a fully covered
-    pixel is shaded exactly at its centre. -> number of clamped samples."""
-    spp = offs.shape[0]
-    n = idx.shape[0]
-    nchunks = (n + FILL_BLOCK - 1) // FILL_BLOCK
-    clamped = 0
-    for c in prange(nchunks):
-        pl = np.empty((1, 9))       # per-chunk scratch: shared scratch would race
-        zero = np.int64(0)
-        lastf = -1
-        for k in range(c * FILL_BLOCK, min(n, (c + 1) * FILL_BLOCK)):
-            i = idx[k]
-            p = i // spp
-            s = i % spp
-            f = tri_id[i] - 1
-            if f != lastf:
-                _bary_plane(clip, faces, f, width, height, pl, zero)
-                lastf = f
-            x = p % width
-            y = p // width
-            cl = 1
-            if centre:
-                b0, b1, cl = _bary_eval(pl, zero, x + 0.5, y + 0.5)
-            if cl:
-                b0, b1, cl = _bary_eval(pl, zero, (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F,
-                                       (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F)
-                clamped += cl
-            vis_b0[i] = np.float32(b0)
-            vis_b1[i] = np.float32(b1)
-    return clamped
+                            if z < zt[pix + s]:
+                                zt[pix + s] = z
+                                et[pix + s] = jl
+                    r0 += A0 * SUBPIXEL
+                    r1 += A1 * SUBPIXEL
+                    r2 += A2 * SUBPIXEL

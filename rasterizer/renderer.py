@@ -1,22 +1,26 @@
-"""Renderer: prepared scene -> vertex -> visibility -> interpolate -> shade -> resolve -> Frame.
+"""Renderer: prepared scene -> front end (vertex, setup, bins) -> tile loop -> Frame.
 
 The static data comes from the prepare stage (rasterizer.prepare); the renderer runs the frame's
-stages over it and owns the frame buffers, kept between frames.
+stages over it and owns the frame buffers, kept between frames. The front end is
+rasterizer.pipeline, the tile loop (raster, shading, resolve, 8-bit encode per tile) is
+rasterizer.tiles over the materials packed by rasterizer.pack.
 """
 import pickle
 
 import numpy as np
 
-from . import effects as fx
-from . import geometry, interpolate, pipeline, raster, resolve, shade, vertex
+from . import _env
+from . import geometry, interpolate, pipeline, setup
 from .buffers import Frame, Visibility, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from .jit import seen as jit_seen
-from .samples import sample_offsets
+from .pack import pack
 from .prepare import prepare, rgb32
+from .resolve import SRGB8_BASE, SRGB8_THR
 
-from .limits import AOV_NAMES, MAX_SAMPLES_TOTAL
+from .limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COLUMNS,
+                     TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
 
 F32 = np.float32
 
@@ -50,14 +54,6 @@ class Renderer:
         self._attr = {}
 
     # ------------------------------------------------------------------ per-frame helpers
-    def _buf(self, name, rows, n):
-        """(rows, n) float32 view of a reusable flat buffer (contiguous)."""
-        b = self._attr.get(name)
-        if b is None or b.size < rows * n:
-            b = np.empty(max(rows * n, 1), F32)
-            self._attr[name] = b
-        return b[: rows * n].reshape(rows, n)
-
     def matrices(self, camera=None):
         cam = camera or self.scene.camera
         r = self.scene.render
@@ -75,12 +71,18 @@ class Renderer:
         n = self.prepared.positions.shape[0]
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
-        call("vertex.to_clip", vertex.to_clip, self.prepared.positions,
-             np.ascontiguousarray(mvp, dtype=np.float64), self._clip)
+        call("setup._vertex_range", setup._vertex_range, self.prepared.positions,
+             np.ascontiguousarray(mvp, dtype=np.float64), self._clip, 0, n)
         return self._clip
 
     # ------------------------------------------------------------------ the frame
-    def render(self, camera=None, threads=None) -> Frame:
+    def render(self, camera=None, threads=None, visibility=False, encode8=False,
+               profile=False) -> Frame:
+        """Render one frame. visibility: keep the per-sample visibility buffer (Frame.visibility,
+        Frame.depth; always kept with AOVs). encode8: also write the 8-bit image (exposure and
+        render.color_space applied, the bytes of output.encode8) into Frame.image8, inside the
+        tile loop. profile: time the tile loop's phases (stats["tile_phases_s"], summed over
+        tiles; an instrumented variant of the loop)."""
         import numba
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
@@ -89,15 +91,15 @@ class Renderer:
                               f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
         threads = threads if threads is not None else r.threads
         previous = numba.get_num_threads()
-        n = (min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None
-             else numba.config.NUMBA_NUM_THREADS)
+        limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
+        n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
         numba.set_num_threads(n)
         try:
-            return self._render(camera, n)
+            return self._render(camera, n, visibility, encode8, profile)
         finally:
             numba.set_num_threads(previous)     # a scene's thread count never leaks into the next
 
-    def _render(self, camera, threads):
+    def _render(self, camera, threads, keep_vis, encode8, profile):
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
         reset_used()
@@ -105,47 +107,71 @@ class Renderer:
         t_start = clock()
         cam = camera or self.scene.camera
         view, proj, eye = self.matrices(camera)
-        clip = self.clip_coords(proj @ view)
-        t_vertex = clock()
-        timings["vertex"] = t_vertex - t_start
-
-        self._frame_buffers(W, H, S)
+        reference = r.precision == "float64"
+        keep_vis = keep_vis or bool(self.aovs) or reference
         per_pixel = S > 1 and r.shading == "pixel"
-        vis = pipeline.visibility(clip, self.prepared.faces, W, H, S, r.cull, cam.type,
-                                  tile_size=r.tile_size,
-                                  buffers=self._vis_buffers, stats=stats, timings=timings,
-                                  coverage=r.coverage, barycentrics=not per_pixel,
-                                  threads=threads)
-        tri = self._vis_buffers.tri_id
-        b0 = self._vis_buffers.b0
-        b1 = self._vis_buffers.b1
-
+        self._frame_buffers(W, H, S)
+        vb = self._vis_buffers
+        n = self.prepared.positions.shape[0]
+        if self._clip is None or self._clip.shape[0] != n:
+            self._clip = np.empty((n, 4), F32)
+        clip = self._clip
+        bins = pipeline.front_end(clip, self.prepared.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
+                                  r.coverage, stats, timings, positions=self.prepared.positions,
+                                  mvp=np.ascontiguousarray(proj @ view, dtype=np.float64))
         t0 = clock()
-        tile, tiles_x = stats["tile_size"], stats["tiles_x"]
-        covered = self._vis_buffers.tile_covered
-        idx, moff = self._compact(tri, tile, tiles_x, tiles_x * stats["tiles_y"], covered,
-                                  per_pixel)
-        if per_pixel:
-            stats["bary_clamped"] = int(self._fill_barycentrics(idx, tri, clip, b0, b1))
-        t_interp, t_shade = self._shade_plans(idx, moff, tri, b0, b1, clip, eye, vis)
-        timings["interpolate"] = t_interp
-        timings["shade"] = t_shade
+        ntiles = bins.tiles_x * bins.tiles_y
+        vis = None
+        if keep_vis:
+            vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, ntiles),)
+        image8 = None
+        if encode8 and not reference:
+            if self._image is None:
+                self._image = np.empty((H, W, 3), np.uint8)
+            image8 = self._image
+        outp = self._outputs(bins, ntiles)
+        prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
+        packed = self._packed()
+        tstats = pipeline.run_tiles(bins, clip, self.prepared.faces, W, H, per_pixel, self._attrs(),
+                                    packed.mats(eye, cam), outp, vis, image8, prof,
+                                    packed.mat_i.shape[0])
         t1 = clock()
-        timings["compact"] = (t1 - t0) - t_interp - t_shade
-        color = self._resolve(tri, per_pixel, tile, tiles_x, covered)
-        t2 = clock()
-        if S > 1:
-            timings["resolve"] = t2 - t1
-        aovs = self._aovs(vis, clip, cam) if self.aovs else {}
+        timings["tiles"] = t1 - t0
+        tot = tstats.sum(axis=0)
+        stats["samples_covered"] = int(tot[TS_COVERED])
+        stats["bary_clamped"] = int(tot[TS_CLAMPED])
+        stats["samples_shaded"] = int(tot[TS_SHADED])
+        stats["samples_textured"] = int(tot[TS_TEXTURED])
+        stats["samples_normal_mapped"] = int(tot[TS_NORMAL_MAPPED])
+        stats["samples_bumped"] = int(tot[TS_BUMPED])
+        stats["samples_lit"] = int(tot[TS_LIT])
+        if prof is not None:
+            from .sched import cycles_per_second
+            rate = cycles_per_second() or 1.0
+            stats["tile_phases_s"] = {ph: float(v) / rate for ph, v in zip(PHASES, prof.sum(axis=0))}
+        shape = (H, W, S)
+        visb = None
+        if keep_vis:
+            visb = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape),
+                              vb.b0.reshape(shape), vb.b1.reshape(shape), stats)
+        color = self._color
+        if reference:
+            # render.precision float64: the float64 NumPy shader over the visibility buffer
+            t2 = clock()
+            color = self._reference_frame(vb, clip, eye, cam, per_pixel)
+            timings["reference"] = clock() - t2
+            if encode8:
+                from .output import encode8 as enc
+                self._image = enc(color, r.color_space, r.exposure)
+        aovs = self._aovs(visb, clip, cam) if self.aovs else {}
         t3 = clock()
         if self.aovs:
-            timings["aov"] = t3 - t2
+            timings["aov"] = t3 - t1
         timings["frame"] = t3 - t_start
         used = used_variants()
         new = new_variants()
         comp, load = jit_times(new)
         # stage timers run on jit.clock(): first-use compile / cache-load time is reported apart
-        stats["samples_shaded"] = int(idx.shape[0])
         stats.update(self.prepared.stats)
         stats["jit_compile_s"] = comp
         stats["jit_cache_load_s"] = load
@@ -158,214 +184,117 @@ class Renderer:
         if self._effects_dict is None:          # static per renderer; a fresh copy per frame
             self._effects_dict = pickle.dumps(self.effects.as_dict(), pickle.HIGHEST_PROTOCOL)
         stats["effects"] = pickle.loads(self._effects_dict)
-        stats["stages_run"] = [k for k in ("vertex", "clip", "clip_setup", "bin", "raster",
-                                           "compact", "interpolate", "shade", "resolve", "aov")
-                               if k in timings and (k != "clip" or stats.get("clip_pass_ran"))]
+        stats["stages_run"] = self._stages_run(stats, timings, S)
         stats["threads"] = threads
         stats["timings"] = timings
-        return Frame(color=color, aovs=aovs, stats=stats, visibility=vis, camera=cam)
+        return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
+                     image8=self._image if encode8 else None)
+
+    @staticmethod
+    def _stages_run(stats, timings, S):
+        """The stages that did work this frame (the tile loop's from its counters)."""
+        out = ["vertex", "clip_setup"] + (["clip"] if stats.get("clip_pass_ran") else [])
+        out += ["bin", "raster"]
+        if stats["samples_shaded"]:
+            out.append("interpolate+shade")
+        for key, name in (("samples_textured", "texture"), ("samples_normal_mapped", "normal_map"),
+                          ("samples_bumped", "bump"), ("samples_lit", "lighting")):
+            if stats[key]:
+                out.append(name)
+        if S > 1:
+            out.append("resolve")
+        if "aov" in timings:
+            out.append("aov")
+        return out
 
     def _frame_buffers(self, W, H, S):
         if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
             self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
-            self._color = np.empty(W * H * S * 3, F32)
-            self._idx = np.empty(W * H * S, np.int64)      # compact_visible's sample list
+            self._color = np.empty((H, W, 3), F32)
             self._color_clean = None
-            self._image = np.empty(W * H * 3, F32) if S > 1 else None
+            self._image = None
 
-    def _fill_barycentrics(self, idx, tri, clip, b0, b1):
+    def _outputs(self, bins, ntiles):
+        """The tile loop's output tuple: the frame colour and its per-tile "holds the background"
+        flags (reset when the tiling or the background changes), the 8-bit transfer."""
         r = self.scene.render
-        return call("raster.fill_barycentrics", raster.fill_barycentrics, idx, tri, clip,
-                    self.prepared.faces, sample_offsets(r.samples), r.width, r.height, b0, b1, True)
-
-    def _resolve(self, tri, per_pixel, tile, tiles_x, covered):
-        r = self.scene.render
-        W, H, S = r.width, r.height, r.samples
-        if S == 1:
-            return self._color.reshape(H, W, 3)
-        call("resolve.resolve_box", resolve.resolve_box, self._color, S, self._image,
-             tri if per_pixel else None, tile, tiles_x, W, H, covered, self._image_clean)
-        return self._image.reshape(H, W, 3)
-
-    def compile_shading(self, with_compaction=True):
-        """Compile (or load from the cache) every kernel variant the second half of a frame
-        needs - compaction and barycentrics (unless with_compaction is False), interpolation,
-        surface detail, shading, resolve, 8-bit encode - by running it over an empty visibility
-        buffer: no raster kernel runs, and the variants are the same as a real frame's. A helper
-        process does this while a cold-cache first frame compiles the rest (rasterizer.precompile)."""
-        from . import output
-        r = self.scene.render
-        W, H, S = r.width, r.height, r.samples
-        self._frame_buffers(W, H, S)
-        vb = self._vis_buffers
-        tile = r.tile_size
-        tiles_x, tiles_y = -(-W // tile), -(-H // tile)
-        ntiles = tiles_x * tiles_y
-        counters = np.zeros((ntiles, 2), np.int64)      # same layout as pipeline.visibility's
-        per_pixel = S > 1 and r.shading == "pixel"
-        # claim every tile holds background, so the dry passes touch no pixel; forgotten below
-        self._color_clean = np.ones(ntiles, np.int8)
-        self._image_clean = np.ones(ntiles, np.int8)
-        self._bg_key, self._bg = tuple(np.ravel(r.background).tolist()), rgb32(r.background)
-        if with_compaction:
-            self._compact(vb.tri_id, tile, tiles_x, ntiles, counters[:, 0], per_pixel)
-        clip = np.zeros((self.prepared.positions.shape[0], 4), F32)
-        idx = self._idx[:0]
-        if per_pixel and with_compaction:
-            self._fill_barycentrics(idx, vb.tri_id, clip, vb.b0, vb.b1)
-        shape = (H, W, S)
-        vis = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape), vb.b0.reshape(shape),
-                         vb.b1.reshape(shape), {})
-        _, _, eye = self.matrices()
-        self._shade_plans(idx, np.zeros(len(self.prepared.plans) + 1, np.int64), vb.tri_id, vb.b0, vb.b1,
-                          clip, eye, vis, dry=True)
-        color = self._resolve(vb.tri_id, per_pixel, tile, tiles_x, counters[:, 0])
-        output.encode8(color[:1, :1], r.color_space, r.exposure)
-        self._color_clean = None            # colour buffer state unknown again
-
-    def _compact(self, tri, tile, tiles_x, ntiles, covered, per_pixel):
-        """Visible samples listed per material (+ background into the empty samples)."""
-        r = self.scene.render
-        W, H, S = r.width, r.height, r.samples
-        nmat = max(len(self.prepared.plans), 1)
-        key = tuple(np.ravel(r.background).tolist())
-        if (self._color_clean is None or self._color_clean.shape[0] != ntiles
-                or key != self._bg_key):
+        key = (bins.tile, ntiles, tuple(np.ravel(r.background).tolist()))
+        if self._color_clean is None or self._bg_key != key:
             self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown
-            self._image_clean = np.zeros(ntiles, np.int8)     # resolved image likewise
+            self._image_clean = np.zeros(ntiles, np.int8)     # 8-bit image likewise
             self._bg_key, self._bg = key, rgb32(r.background)
-        bg = self._bg
-        return call("interpolate.compact_visible", interpolate.compact_visible, tri,
-                    self.prepared.tri_mat, nmat, self._color, bg, S if per_pixel else 1, S, tile, tiles_x,
-                    W, H, covered, self._color_clean, self._idx)
+        tstats = self._attr.get("tstats")
+        if tstats is None or tstats.shape[0] != ntiles:
+            tstats = self._attr["tstats"] = np.zeros((ntiles, TS_COLUMNS), np.int64)
+        return (self._color, self._bg, self._color_clean, self._image_clean,
+                r.color_space == "srgb", np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR,
+                tstats)
 
-    def _shade_plans(self, idx, moff, tri, b0, b1, clip, eye, vis, dry=False):
-        """Interpolate, surface detail and shade each material's samples -> (interp s, shade s).
-        dry: also run materials without samples (compile_shading: every variant gets compiled)."""
+    # ------------------------------------------------------------------ prepared data adapter
+    def _attrs(self):
+        """The tile loop's attribute tuple (absent attributes as empty arrays: never read)."""
+        a = self._attr.get("attrs")
+        if a is None:
+            def arr(x, width):
+                return x if x is not None else np.zeros((0, width), F32)
+            p = self.prepared
+            affine = self.scene.render.interpolation == "affine"
+            tri_mat = np.ascontiguousarray(p.tri_mat, dtype=np.int32)
+            tri_obj = np.ascontiguousarray(p.tri_obj, dtype=np.int32)
+            a = (tri_mat, tri_obj, np.ascontiguousarray(p.obj_nmat, dtype=F32), p.positions,
+                 arr(p.normals, 3), arr(p.face_normals, 3), arr(p.uvs, 2), arr(p.colors, 3),
+                 arr(p.tangents, 4), arr(p.uvlen, 2), np.zeros(0, F32), affine)
+            self._attr["attrs"] = a
+        if a[11]:
+            w = self._clip[:, 3] if self._clip is not None else np.zeros(0, F32)
+            a = a[:10] + (np.ascontiguousarray(w), True)
+        return a
+
+    def _packed(self):
+        p = self._attr.get("packed")
+        if p is None:
+            p = self._attr["packed"] = _FrameMaterials(self)
+        return p
+
+    def _reference_frame(self, vb, clip, eye, cam, per_pixel):
+        """render.precision float64: every covered sample that is shaded (one per pixel and
+        triangle with per-pixel shading) through reference_shade.shade_samples, the depth
+        shader as in the tile loop, then the box resolve in float64 in sample order (the tile
+        loop's arithmetic) -> (H, W, 3) float32."""
+        from .reference_shade import shade_samples
         r = self.scene.render
-        S = r.samples
-        affine_w = (np.ascontiguousarray(clip[:, 3]) if r.interpolation == "affine" else None)
-        t_interp = t_shade = 0.0
+        W, H, S = r.width, r.height, r.samples
+        tri = vb.tri_id.reshape(W * H, S)
+        shaded = tri > 0
+        src = np.broadcast_to(np.arange(S), tri.shape).copy()
+        if per_pixel:
+            for s in range(1, S):
+                for k in range(s - 1, -1, -1):
+                    same = (tri[:, k] == tri[:, s]) & shaded[:, s]
+                    src[same, s] = k
+            shaded = shaded & (src == np.arange(S))
+        idx = np.flatnonzero(shaded.reshape(-1)).astype(np.int64)
+        col = np.empty((W * H * S, 3), F32)
+        col[:] = self._bg
+        mat = self.prepared.tri_mat[vb.tri_id[idx] - 1]
         for plan in self.prepared.plans:
-            sub = idx[moff[plan.index]: moff[plan.index + 1]]
-            n = sub.shape[0]
-            if n == 0 and not dry:
+            sub = idx[mat == plan.index]
+            if sub.size == 0:
                 continue
-            eff = plan.effects
-            ta = clock()
-            a = eff.attributes
-            out_pos = self._buf("pos", 3, n) if "position" in a else self._buf("dummy", 3, 0)
-            out_nrm = self._buf("nrm", 3, n) if "normal" in a else self._buf("dummy", 3, 0)
-            out_uv = self._buf("uv", 2, n) if "uv" in a else self._buf("dummy2", 2, 0)
-            out_col = self._buf("col", 3, n) if "color" in a else self._buf("dummy", 3, 0)
-            out_tan = self._buf("tan", 4, n) if "tangent" in a else self._buf("dummy4", 4, 0)
-            out_uvl = self._buf("uvl", 2, n) if "uvlen" in a else self._buf("dummy2", 2, 0)
-            reference = r.precision == "float64" and eff.shader != "depth"
-            if a and not reference:     # the float64 reference shader interpolates itself
-                call("interpolate.interpolate", interpolate.interpolate, sub, tri, b0, b1,
-                     self.prepared.faces, affine_w,
-                     self.prepared.face_normals if "normal" in a else None,
-                     self.prepared.positions if "position" in a else None,
-                     self.prepared.normals if "normal" in a else None,
-                     self.prepared.uvs if "uv" in a else None,
-                     self.prepared.colors if "color" in a else None,
-                     self.prepared.tangents if "tangent" in a else None,
-                     self.prepared.uvlen if "uvlen" in a else None,
-                     out_pos, out_nrm, out_uv, out_col, out_tan, out_uvl)
-            duv = None
-            if eff.mipmaps and not reference:
-                duv = self._buf("duv", 4, n)
-                call("interpolate.uv_derivatives", interpolate.uv_derivatives, sub, tri,
-                     self.prepared.faces, clip, self.prepared.uvs, sample_offsets(S), r.width, r.height, duv)
-            tb = clock()
-            t_interp += tb - ta
-            if reference:
-                if not dry:
-                    from .reference_shade import shade_samples
-                    rgb = shade_samples(self.prepared, plan, self._vis_buffers.tri_id, sub, clip,
-                                        eye)
-                    self._color.reshape(-1, 3)[sub] = rgb.astype(F32)
+            if plan.effects.shader == "depth":
+                d = zkey_to_depth(vb.zkey[sub], cam)
+                g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0).astype(F32)
+                col[sub] = g[:, None]
             else:
-                if plan.normal_map is not None or plan.bump is not None:
-                    self._surface_detail(plan, sub, out_pos, out_nrm, out_uv, out_tan, out_uvl, duv)
-                self._shade(plan, sub, out_pos, out_nrm, out_uv, out_col, duv, eye, vis)
-            t_shade += clock() - tb
-        return t_interp, t_shade
-
-    def _surface_detail(self, plan, sub, pos, nrm, uv, tan, uvl, duv):
-        """Normal map and/or bump perturb the interpolated normals in place (before shading)."""
-        n = sub.shape[0]
-        if plan.normal_map is not None:
-            t = plan.normal_map
-            nm = plan.material.normal_map
-            obj = nm.space == "object"
-            texel = self._buf("nmap", 3, n)
-            self._sample(t, uv, duv if t.filter == shade.FILTER_TRILINEAR else None, t.filter,
-                         texel)
-            call("shade.apply_normal_map", shade.apply_normal_map, sub, self._vis_buffers.tri_id,
-                 nrm, tan if not obj else self._buf("dummy4", 4, 0), texel, F32(nm.strength),
-                 bool(nm.flip_green), plan.per_pixel_frame, self.prepared.obj_nmat if obj else None,
-                 self.prepared.tri_obj)
-        if plan.bump is not None:
-            bp = plan.bump
-            t = bp.height
-            # h at (u, v), (u + 1/w, v), (u, v + 1/h): three vectorized bilinear passes
-            shifted = self._buf("uvshift", 2, n)
-            h = [self._buf(f"bump{i}", 3, n) for i in range(3)]
-            self._sample(t, uv, None, shade.FILTER_BILINEAR, h[0])
-            np.copyto(shifted, uv)
-            shifted[0] += F32(1) / F32(t.width)
-            self._sample(t, shifted, None, shade.FILTER_BILINEAR, h[1])
-            np.copyto(shifted, uv)
-            shifted[1] += F32(1) / F32(t.height)
-            self._sample(t, shifted, None, shade.FILTER_BILINEAR, h[2])
-            disp = bp.displace
-            call("shade.apply_bump", shade.apply_bump, sub, nrm, tan, h[0], h[1], h[2],
-                 uvl if bp.world_scaled else None, bp.c_u, bp.c_v, plan.per_pixel_frame,
-                 pos if (disp is not None and "position" in plan.effects.attributes) else None,
-                 F32(disp if disp is not None else 0.0), F32(bp.midlevel))
-
-    def _sample(self, tex, uv, duv, filt, out):
-        """tex sampled at uv (2, n) -> out (3, n) (shade.sample_batch; duv only for trilinear)."""
-        call("shade.sample_batch", shade.sample_batch, tex.data, tex.levels, uv,
-             duv if duv is not None else self._buf("dummy4", 4, 0), filt, tex.wrap, out, tex.lut)
-
-    def _shade(self, plan, sub, pos, nrm, uv, col, duv, eye, vis):
-        eff = plan.effects
-        tex = plan.texture
-        color = self._color
-        if eff.shader == "normal":
-            call("shade.shade_normal", shade.shade_normal, sub, nrm, color)
-            return
-        if eff.shader == "depth":
-            self._shade_depth(sub, vis)
-            return
-        kd = col if "color" in eff.attributes else None
-        if tex is not None:
-            # texture lookups as their own flat pass into a per-sample kd buffer
-            n = sub.shape[0]
-            texel = self._buf("kd", 3, n)
-            self._sample(tex, uv, duv if eff.mipmaps and tex.filter == shade.FILTER_TRILINEAR
-                         else None, tex.filter, texel)
-            if kd is not None:
-                texel *= kd                       # vertex colour times texel
-            elif not (plan.base == 1).all():
-                texel *= plan.base[:, None]
-            kd = texel
-        if eff.shader == "color":
-            call("shade.shade_unlit", shade.shade_unlit, sub, plan.base, kd, color)
-            return
-        call("shade.shade_blinn_phong", shade.shade_blinn_phong, sub, pos, nrm, plan.base, kd,
-             plan.ka, plan.ks, plan.shininess, self.prepared.ambient, self.prepared.light_pos, self.prepared.light_int,
-             eye.astype(F32), color)
-
-    def _shade_depth(self, sub, vis):
-        cam = self.scene.camera
-        d = zkey_to_depth(vis.zkey.reshape(-1)[sub], cam)
-        g = 1.0 - (d - cam.near) / (cam.far - cam.near)
-        g = np.clip(g, 0.0, 1.0).astype(F32)
-        c = self._color.reshape(-1, 3)
-        c[sub] = g[:, None]
+                col[sub] = shade_samples(self.prepared, plan, vb.tri_id, sub, clip,
+                                         eye).astype(F32)
+        if S == 1:
+            return col.reshape(H, W, 3)
+        col = col.reshape(W * H, S, 3)[np.arange(W * H)[:, None], src]
+        acc = np.zeros((W * H, 3))
+        for s in range(S):
+            acc += col[:, s]
+        return (acc * (1.0 / S)).astype(F32).reshape(H, W, 3)
 
     def _aovs(self, vis, clip, cam):
         """Per-pixel AOVs taken from each pixel's nearest sample."""
@@ -382,12 +311,8 @@ class Renderer:
             out["depth"] = np.where(tid > 0, d, 0.0).astype(F32).reshape(H, W)
         want = [a for a in ("normal", "uv", "position") if a in self.aovs]
         if want:
+            # the visibility buffer holds every covered sample's own barycentrics
             vis_idx = flat[tid > 0].astype(np.int64)
-            if self.scene.render.shading == "pixel" and S > 1:
-                # raster skipped barycentrics: evaluate them at each AOV sample itself
-                call("raster.fill_barycentrics", raster.fill_barycentrics, vis_idx,
-                     self._vis_buffers.tri_id, clip, self.prepared.faces, sample_offsets(S), W, H,
-                     self._vis_buffers.b0, self._vis_buffers.b1, False)
             n = vis_idx.shape[0]
             bufs = {a: np.zeros((2 if a == "uv" else 3, n), F32) for a in want}
             dummy3 = np.zeros((3, 0), F32)
@@ -396,12 +321,13 @@ class Renderer:
                 raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
             if "normal" in want and self.prepared.normals is None:
                 raise RenderError("AOV 'normal' needs normals, which this scene's materials do not use")
+            p = self.prepared
             call("interpolate.interpolate", interpolate.interpolate, vis_idx,
-                 self._vis_buffers.tri_id, self._vis_buffers.b0, self._vis_buffers.b1, self.prepared.faces,
-                 None, self.prepared.face_normals if "normal" in want else None,
-                 self.prepared.positions if "position" in want else None,
-                 self.prepared.normals if "normal" in want else None,
-                 self.prepared.uvs if "uv" in want else None, None, None, None,
+                 self._vis_buffers.tri_id, self._vis_buffers.b0, self._vis_buffers.b1, p.faces,
+                 None, p.face_normals if "normal" in want else None,
+                 p.positions if "position" in want else None,
+                 p.normals if "normal" in want else None,
+                 p.uvs if "uv" in want else None, None, None, None,
                  bufs.get("position", dummy3), bufs.get("normal", dummy3),
                  bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
             mask = tid > 0
@@ -417,6 +343,35 @@ class Renderer:
         return out
 
 
-def render(scene, aovs=(), threads=None, camera=None) -> Frame:
-    """Render one frame of a loaded scene (see rasterizer.load_scene)."""
-    return Renderer(scene, aovs).render(camera=camera, threads=threads)
+def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False) -> Frame:
+    """Render one frame of a loaded scene (see rasterizer.load_scene and Renderer.render)."""
+    return Renderer(scene, aovs).render(camera=camera, threads=threads, visibility=visibility,
+                                        encode8=encode8)
+
+
+def numba_threads():
+    import numba
+    return numba.config.NUMBA_NUM_THREADS
+
+
+class _FrameMaterials:
+    """The renderer's material plans, textures and lights packed for the tile loop (pack.py),
+    once per renderer; mats() adds the per-frame eye and camera depth range."""
+
+    def __init__(self, R):
+        prep = R.prepared
+        p = pack(prep.plans, R.scene.render.precision)
+        self.mat_i = p.mat_i
+        self.tables = p.arrays()
+        self.lights = (np.ascontiguousarray(prep.ambient, dtype=F32),
+                       np.ascontiguousarray(prep.light_pos, dtype=F32).reshape(-1, 3),
+                       np.ascontiguousarray(prep.light_int, dtype=F32).reshape(-1, 3))
+        self._key = self._mats = None
+
+    def mats(self, eye, cam):
+        key = (tuple(np.asarray(eye, float).tolist()), cam.type, cam.near, cam.far)
+        if key != self._key:
+            depth = np.array([cam.near, cam.far, 1.0 if cam.type == "orthographic" else 0.0])
+            self._mats = self.tables + self.lights + (np.ascontiguousarray(eye, dtype=F32), depth)
+            self._key = key
+        return self._mats

@@ -1,4 +1,8 @@
-"""Resolve samples to pixels and encode linear colour for output (flat, vectorisable passes)."""
+"""Encode linear colour for 8-bit output: exposure, clamp, sRGB or linear transfer.
+
+encode_srgb8 / encode_linear8 encode a whole flat image (output.encode8); the tile loop encodes
+each tile row with the same per-value arithmetic (encode_row), so both give the same bytes.
+(The MSAA resolve itself happens per tile in rasterizer.tiles.)"""
 from . import _env  # noqa: F401
 
 import numpy as np
@@ -8,50 +12,6 @@ from .limits import ENCODE_BLOCK
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _resolve_pixel(samples, spp, inv, p, out, tri_id):
-    # float64 sums: in order (no reassociation), exact to well under a float32 ulp up to 64 spp
-    r = 0.0
-    g = 0.0
-    b = 0.0
-    base = p * spp
-    for s in range(spp):
-        j = base + s
-        if tri_id is not None:
-            t = tri_id[j]
-            if t > 0:
-                for k in range(base, j):
-                    if tri_id[k] == t:
-                        j = k
-                        break
-        r += samples[3 * j]
-        g += samples[3 * j + 1]
-        b += samples[3 * j + 2]
-    out[3 * p] = F(r * inv)
-    out[3 * p + 1] = F(g * inv)
-    out[3 * p + 2] = F(b * inv)
-
-
-@njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def resolve_box(samples, spp, out, tri_id, tile, tiles_x, width, height, covered, image_clean):
-    """Box filter: each pixel is the mean of its spp samples. samples (P*spp*3), out (P*3).
-    With tri_id (per-pixel shading), a covered sample takes the colour of the first sample of
-    its pixel covered by the same triangle (the one that was shaded). Tile by tile: a tile with
-    no coverage whose output already holds the resolved background (image_clean) is skipped."""
-    inv = 1.0 / spp
-    for t in prange(covered.shape[0]):
-        if covered[t] == 0 and image_clean[t]:
-            continue
-        px0 = (t % tiles_x) * tile
-        py0 = (t // tiles_x) * tile
-        px1 = min(px0 + tile, width)
-        py1 = min(py0 + tile, height)
-        for y in range(py0, py1):
-            for x in range(px0, px1):
-                _resolve_pixel(samples, spp, inv, y * width + x, out, tri_id)
-        image_clean[t] = 1 if covered[t] == 0 else 0
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -105,3 +65,22 @@ def encode_srgb8(color, scale, out, base, thr):
         for i in range(m):
             b = bits[i] >> SRGB8_SHIFT
             out[i0 + i] = base[b] + (np.uint8(1) if c[i] >= thr[b] else np.uint8(0))
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def encode_row(color, n, srgb, scale, base, thr, tmp, out):
+    """color[:n] (float32) -> out[:n] (uint8), exactly as encode_srgb8 (srgb) / encode_linear8.
+    tmp: float32 scratch of >= n values (the clamped values, read back as bit patterns)."""
+    if srgb:
+        for i in range(n):
+            v = color[i] * scale
+            tmp[i] = min(v, F(1)) if v > F(0) else F(0)
+        bits = tmp.view(np.uint32)
+        for i in range(n):
+            b = bits[i] >> SRGB8_SHIFT
+            out[i] = base[b] + (np.uint8(1) if tmp[i] >= thr[b] else np.uint8(0))
+    else:
+        for i in range(n):
+            c = color[i] * scale
+            c = min(max(c, F(0)), F(1)) if c == c else F(0)
+            out[i] = np.uint8(c * F(255) + F(0.5))

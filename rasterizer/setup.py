@@ -15,15 +15,31 @@ from .limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CULLED,  # noqa: F
                      E_NO_SAMPLE, E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB,
                      ST_CLIP, ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS,
                      SUBPIXEL_F, SUBPIXEL_MASK)
+from .stages import (BOOL, F32_2, F64_1, F64_2, F64_4, I8_1, I32_1, I32_2, I64, I64_1, I64_2, NONE,
+                     declare_family)
+from .sched import NEXT, enter, fetch_add
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def project_vertices(clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK):
+@njit(cache=True, error_model="numpy")
+def _vertex_range(pos, mvp, clip, v0, v1):
+    """clip[i] = float32(M @ (p_i, 1)) in float64 arithmetic; pos (V,3) float32, mvp (4,4)."""
+    for i in range(v0, v1):
+        x = np.float64(pos[i, 0])
+        y = np.float64(pos[i, 1])
+        z = np.float64(pos[i, 2])
+        for r in range(4):
+            clip[i, r] = np.float32(mvp[r, 0] * x + mvp[r, 1] * y + mvp[r, 2] * z + mvp[r, 3])
+
+
+@njit(cache=True, error_model="numpy")
+def _project_range(clip, v0, v1, gx, gy, width, height, snap, ortho, code, vX, vY, vK):
     """Once per vertex (a closed mesh shares each vertex among ~6 triangles): the outcode (bits
     0-5: outside near, far, +x, -x, +y, -y guard band; CODE_NONFINITE) and, for w > 0, the
     snapped window position in 1/256 px (vX, vY) and the depth key vK; vK = NaN marks w <= 0.
-    Triangles that need no clipping are set up from these, exactly as _setup_one would."""
-    for v in prange(clip.shape[0]):
+    Triangles that need no clipping are set up from these, exactly as _setup_one would.
+    -> number of vertices with a non-zero outcode."""
+    outside = 0
+    for v in range(v0, v1):
         x = np.float64(clip[v, 0])
         y = np.float64(clip[v, 1])
         z = np.float64(clip[v, 2])
@@ -31,6 +47,7 @@ def project_vertices(clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK)
         vK[v] = np.nan
         if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)):
             code[v] = CODE_NONFINITE
+            outside += 1
             continue
         c = 0
         if z + w < 0.0:
@@ -46,20 +63,48 @@ def project_vertices(clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK)
         if gy * w + y < 0.0:
             c |= 32
         code[v] = c
+        outside += 1 if c != 0 else 0
         if c == 0 and w > 0.0:
             vX[v] = _snap(x, w, width, snap)
             vY[v] = _snap(y, w, -height, snap)
             vK[v] = z / w if ortho else -1.0 / w
+    return outside
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(nogil=True, cache=True, error_model="numpy")
+def vertex_worker(state, w, transform, pos, mvp, clip, gx, gy, width, height, snap, ortho, code,
+                  vX, vY, vK, chunk, per_chunk):
+    """The vertex stage, one pass per vertex, as a worker of the pool (rasterizer.sched): chunks
+    of `chunk` vertices from the shared counter; with `transform` world positions -> clip
+    coordinates (into clip), then outcodes and snapped window positions (_project_range).
+    per_chunk[c] <- vertices of chunk c outside some plane (all 0: no triangle needs
+    classifying)."""
+    if not enter(state):
+        return False
+    nv = clip.shape[0]
+    nch = -(-nv // chunk)
+    while True:
+        c = fetch_add(state, NEXT, 1)
+        if c >= nch:
+            break
+        v0 = c * chunk
+        v1 = min(nv, v0 + chunk)
+        if transform:
+            _vertex_range(pos, mvp, clip, v0, v1)
+        per_chunk[c] = _project_range(clip, v0, v1, gx, gy, width, height, snap, ortho, code,
+                                      vX, vY, vK)
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def classify(faces, code, status):
     """AND of the vertex outcodes != 0 -> outside one plane, OR != 0 -> needs clipping.
-    -> (rejected, to clip, non-finite) triangle counts."""
+    -> (rejected, to clip, non-finite) triangle counts. Only runs when some vertex lies outside
+    a plane (vertex_worker), so it is serial."""
     n_rej = 0
     n_clip = 0
     n_bad = 0
-    for f in prange(faces.shape[0]):
+    for f in range(faces.shape[0]):
         c0 = code[faces[f, 0]]
         c1 = code[faces[f, 1]]
         c2 = code[faces[f, 2]]
@@ -316,24 +361,19 @@ def _edge(edges, e, k, aX, aY, bX, bY):
     edges[e, 3 * k + 2] = -(A * aX + B * aY) + bias
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cull, ortho,
-                    snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK):
-    """Fill entry arrays (orig index, edges (E,9) int64, bbox (E,4) int32, zplane (E,5), estat).
-    Unclipped triangles use the per-vertex snapped positions of project_vertices (vX, vY, vK).
-
-    `sub` is None when no triangle needed clipping (the clipping branch is then compiled out);
-    `fverts` is None except for the float32 coverage variant (accuracy ladder).
-    -> entry counts (ok, zero area, culled by facing, offscreen, no sample).
-    """
-    n_ok = 0
-    n_zero = 0
-    n_facing = 0
-    n_off = 0
-    n_nosample = 0
-    for f in prange(status.shape[0]):
-        e = off[f]
-        s = status[f]
+@njit(cache=True, error_model="numpy")
+def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, width, height, cull,
+                 ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK, est):
+    """Fill the entries of input triangles f0..f1-1: orig index, edges (E,9) int64, bbox (E,4)
+    int32, zplane (E,5), estat. direct: no vertex lies outside any plane, so every triangle is
+    inside and entry e = triangle f (status, slot, sub, nsub and off are not read); else the
+    entries of triangle f are off[f]..off[f+1]-1 (sub-triangles of a clipped one in `sub`).
+    Unclipped triangles use the per-vertex snapped positions (vX, vY, vK). `fverts` is None
+    except for the float32 coverage variant (accuracy ladder). est[:5] += entry counts (ok,
+    zero area, culled by facing, offscreen, no sample)."""
+    for f in range(f0, f1):
+        e = f if direct else off[f]
+        s = ST_INSIDE if direct else status[f]
         if s == ST_INSIDE:
             orig[e] = f
             if fverts is None:
@@ -355,21 +395,27 @@ def setup_triangles(clip, faces, status, slot, sub, nsub, off, width, height, cu
                         v[k, c] = np.float64(clip[faces[f, k], c])
                 _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts)
         elif s == ST_CLIP:
-            if sub is not None:
-                j = slot[f]
-                for t in range(nsub[j]):
-                    orig[e + t] = f
-                    if fverts is None:
-                        _setup_one(sub[j, t], e + t, width, height, cull, ortho, snap, offs,
-                                   edges, bbox, zplane, estat)
-                    else:
-                        _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
-                                     estat, fverts)
-        for t in range(e, off[f + 1]):
+            j = slot[f]
+            for t in range(nsub[j]):
+                orig[e + t] = f
+                if fverts is None:
+                    _setup_one(sub[j, t], e + t, width, height, cull, ortho, snap, offs, edges,
+                               bbox, zplane, estat)
+                else:
+                    _setup_float(sub[j, t], e + t, width, height, cull, ortho, bbox, zplane,
+                                 estat, fverts)
+        e1 = f + 1 if direct else off[f + 1]
+        for t in range(e, e1):
             st = estat[t]
-            n_ok += 1 if st == E_OK else 0
-            n_zero += 1 if st == E_ZERO_AREA else 0
-            n_facing += 1 if st == E_CULLED else 0
-            n_off += 1 if st == E_OFFSCREEN else 0
-            n_nosample += 1 if st == E_NO_SAMPLE else 0
-    return n_ok, n_zero, n_facing, n_off, n_nosample
+            est[0] += 1 if st == E_OK else 0
+            est[1] += 1 if st == E_ZERO_AREA else 0
+            est[2] += 1 if st == E_CULLED else 0
+            est[3] += 1 if st == E_OFFSCREEN else 0
+            est[4] += 1 if st == E_NO_SAMPLE else 0
+
+
+_SETUP_HEAD = (I64, I64, BOOL, F32_2, I32_2, I8_1, I64_1, F64_4, I32_1, I64_1, I64, I64, I64,
+               BOOL, I64, I64_2, I32_1, I64_2, I32_2, F64_2, I8_1)
+F_SETUP_FACES, SETUP_FACES = declare_family(
+    "setup._setup_faces", _setup_faces,
+    [_SETUP_HEAD + (fv, I64_1, I64_1, F64_1, I64_1) for fv in (NONE, F32_2)])

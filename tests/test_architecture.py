@@ -12,12 +12,13 @@ PKG = ROOT / "rasterizer"
 
 # rank of each module of rasterizer/: a module may import modules of its own rank or lower
 STAGES = {
-    0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples"),  # foundation
+    0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
+        "sched", "stages"),
     1: ("scene", "meshes", "textures", "geometry", "tessellate", "tangents"),          # scene model
-    2: ("effects", "prepare"),                                                         # prepare
-    3: ("vertex", "setup"),                                                            # clip + setup
+    2: ("effects", "prepare", "pack"),                                                 # prepare
+    3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
-    5: ("raster", "interpolate", "shade", "resolve"),                                  # per-tile work
+    5: ("raster", "interpolate", "shade", "resolve", "tiles"),                         # per-tile work
     6: ("pipeline", "output", "renderer", "precompile", "__init__"),                   # the frame
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only

@@ -38,7 +38,7 @@ def test_quick_json_schema(tmp_path, capsys):
         _summary_ok(o)
         _summary_ok(o["with_encode"])
         assert o["n"] == 2
-        assert {"raster", "shade", "encode"} <= set(o["stages_ms"])
+        assert {"vertex", "bin", "tiles", "raster", "shade", "resolve"} <= set(o["stages_ms"])
         assert o["jit_during_timed_s"] == 0.0
     if res["peer"]["available"] and name.startswith("spot"):
         for key, p in w["peer"].items():

@@ -4,6 +4,7 @@ Renders are tiny (<= 64x48) and share one material setup so that few kernel vari
 """
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -172,7 +173,7 @@ def test_render_explain(tiny):
     out = res.stdout
     assert "effect set:" in out and "shader blinn_phong" in out
     assert "stages that will run:" in out and "vertex" in out
-    assert "kernel variants used" in out and "raster.raster_tiles(" in out
+    assert "kernel variants used" in out and "tiles.tiles_worker(" in out
 
 
 @pytest.mark.parametrize("args, code, needle", [
@@ -280,7 +281,10 @@ def test_first_run_note_on_cold_cache(tiny, monkeypatch):
     monkeypatch.setenv("RASTER_PRECOMPILE", "0")
     res = run("render", tiny, "-o", "n.png")
     assert res.exit_code == 0
-    assert res.stderr == "compiling kernels (first run, cached afterwards)…\n"
+    first, *done = res.stderr.splitlines()
+    assert first == "compiling kernels (first run, cached afterwards)…"
+    # then how many kernels it took (none when this process had them all loaded already)
+    assert len(done) <= 1 and all(re.fullmatch(r"compiled \d+ kernels in [\d.]+ s", d) for d in done)
     res = run("render", tiny, "-o", "n.png")          # once per process
     assert res.stderr == ""
 
@@ -297,8 +301,8 @@ def test_cold_cache_starts_the_helper_with_the_scenes_to_render(tiny, monkeypatc
     monkeypatch.setattr(precompile, "start", lambda specs: started.append(specs) or object())
     res = run("render", tiny, "-o", "n.png", "--set", "render.width=20", "--assets", tiny.parent)
     assert res.exit_code == 0, res.stderr
-    assert res.stderr == ("compiling kernels (first run, cached afterwards; shading kernels in a "
-                          "helper process)…\n")
+    assert res.stderr.splitlines()[0] == ("compiling kernels (first run, cached afterwards; "
+                                          "shading kernels in a helper process)…")
     assert started == [[(str(tiny), ["render.width=20"], (str(tiny.parent),))]]
 
 

@@ -40,26 +40,35 @@ def batch():
     return n, pos, nrm, kd, uv
 
 
-def test_blinn_phong_same_bits_for_separate_and_adjacent_buffers(batch):
-    n, pos, nrm, kd, _ = batch
-    idx = np.arange(n, dtype=np.int64)
+def _blinn_phong(pos, nrm, kd, ks, m=None):
+    n = pos.shape[1] if m is None else m
     lp = np.array([[3, 4, 5], [-4, 2, 1]], F)
     li = np.array([[30, 30, 30], [10, 20, 30]], F)
-    args = dict(base=np.array([0.5, 0.4, 0.3], F), ka=np.full(3, 0.05, F), ks=np.full(3, 0.7, F),
-                shininess=F(37.5), ambient=np.full(3, 0.2, F), light_pos=lp, light_int=li,
-                eye=np.array([0, 0, 8], F))
-    results = []
-    for p, q, k, color in (
-            (pos, nrm, kd, np.zeros(3 * n, F)),
-            tuple(_packed(pos, nrm, kd, np.zeros(3 * n, F)))):
-        for col in (k, None):
-            c = color.copy() if col is None else color
-            c[:] = 0
-            shade.shade_blinn_phong(idx, p, q, args["base"], col, args["ka"], args["ks"],
-                                    args["shininess"], args["ambient"], lp, li, args["eye"], c)
-            results.append(c.copy())
-    assert np.array_equal(results[0].view(np.uint32), results[2].view(np.uint32))
-    assert np.array_equal(results[1].view(np.uint32), results[3].view(np.uint32))
+    rgb = np.zeros((3, pos.shape[1]), F)
+    shade.shade_blinn_phong(n, pos, nrm, kd, np.full(3, 0.05, F), ks, F(37.5),
+                            np.full(3, 0.2, F), lp, li, np.array([0, 0, 8], F),
+                            np.zeros((12, pos.shape[1]), F), rgb)
+    return rgb[:, :n]
+
+
+def test_blinn_phong_same_bits_for_separate_and_adjacent_buffers(batch):
+    n, pos, nrm, kd, _ = batch
+    for ks in (np.full(3, 0.7, F), None):
+        a = _blinn_phong(pos, nrm, kd, ks)
+        p, q, k = _packed(pos, nrm, kd)
+        b = _blinn_phong(p, q, k, ks)
+        assert np.array_equal(a.view(np.uint32), b.view(np.uint32))
+
+
+def test_blinn_phong_same_bits_for_any_block_size(batch):
+    """The tile loop shades blocks of up to TILE_BLOCK samples, so where a sample falls in the
+    vectorized body or the scalar remainder changes with the block: its bits must not."""
+    n, pos, nrm, kd, _ = batch
+    ks = np.full(3, 0.7, F)
+    whole = _blinn_phong(pos, nrm, kd, ks)
+    for m in (1, 3, 17, 256, 1000):
+        part = _blinn_phong(pos[:, :m].copy(), nrm[:, :m].copy(), kd[:, :m].copy(), ks)
+        assert np.array_equal(part.view(np.uint32), whole[:, :m].view(np.uint32)), m
 
 
 def test_texture_sampling_same_bits_for_separate_and_adjacent_buffers(batch):

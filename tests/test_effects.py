@@ -20,16 +20,18 @@ ROOT = Path(__file__).resolve().parent.parent
 _PROBE = r"""
 import json, sys
 import rasterizer
-from rasterizer import shade, interpolate
+from rasterizer import shade, tiles
 scene = rasterizer.load_scene(json.loads(sys.argv[1]))
 frame = rasterizer.render(scene)
 sigs = {name: [[str(t) for t in s] for s in getattr(mod, name).signatures]
-        for mod, names in ((shade, ["shade_normal", "shade_unlit", "shade_blinn_phong",
-                                    "apply_normal_map", "apply_bump", "sample_batch"]),
-                           (interpolate, ["interpolate", "uv_derivatives"]))
+        for mod, names in ((shade, ["shade_normal", "shade_blinn_phong", "apply_normal_map",
+                                    "apply_bump", "sample_block"]),
+                           (tiles, ["interpolate_rows", "shade_depth", "encode_tile",
+                                    "tiles_worker"]))
         for name in names}
 print(json.dumps({"sigs": sigs, "modules": sorted(m for m in sys.modules if m.startswith("rasterizer")),
-                  "stages": frame.stats["effects"]["stages"], "kernels": frame.stats["kernels"]}))
+                  "stages": frame.stats["effects"]["stages"], "kernels": frame.stats["kernels"],
+                  "stats": {k: v for k, v in frame.stats.items() if k.startswith("samples_")}}))
 """
 
 
@@ -50,26 +52,45 @@ def _scene(material, samples=1, lights=None):
 
 
 def test_normal_shader_compiles_no_texture_tangent_or_tessellation_code():
+    """The tile loop's stages are compiled (or loaded) only when a material uses them: a
+    normal-shaded frame never touches the sampler, the lighting or the surface-detail code, and
+    the big optional outputs (visibility buffer, 8-bit image, float coverage, phase profile) are
+    None in the tile loop's signature, so their code is absent."""
     r = _probe(_scene({"shader": "normal"}))
     sigs = r["sigs"]
     assert sigs["shade_normal"], "the normal shader must have run"
-    for k in ("shade_unlit", "shade_blinn_phong", "apply_normal_map", "apply_bump", "sample_batch",
-              "uv_derivatives"):
+    assert sigs["interpolate_rows"], "normals are interpolated"
+    for k in ("shade_blinn_phong", "apply_normal_map", "apply_bump", "sample_block", "shade_depth",
+              "encode_tile"):
         assert sigs[k] == [], f"{k} was compiled for a normal-shaded scene"
-    # interpolation was specialised with every optional attribute but the normal absent (None)
-    (sig,) = sigs["interpolate"]
-    assert sig.count("none") == 6          # affine_w, pos, uv, col, tan, uvlen
+    (worker,) = sigs["tiles_worker"]
+    assert worker[-4:] == ["none"] * 4          # fverts, vis, image8, prof
+    assert r["stats"]["samples_shaded"] > 0 and r["stats"]["samples_textured"] == 0
+    assert r["stats"]["samples_lit"] == 0
     assert "rasterizer.tangents" not in r["modules"]
     assert "rasterizer.tessellate" not in r["modules"]
     assert not any("texture" in s or "tangent" in s or "resolve" in s for s in r["stages"])
 
 
-def test_untextured_blinn_phong_has_no_texture_branch_in_its_variant():
+def test_untextured_blinn_phong_has_no_texture_code_and_specular_is_a_variant():
     r = _probe(_scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2]}))
     (args,) = r["sigs"]["shade_blinn_phong"]
-    # no per-sample kd (col is None): constant colour, no texture pass, no uv derivatives
-    assert args[4] == "none"
-    assert r["sigs"]["sample_batch"] == [] and r["sigs"]["uv_derivatives"] == []
+    assert args[5] != "none"                    # ks given: the specular variant
+    assert r["sigs"]["sample_block"] == []
+    assert r["stats"]["samples_lit"] == r["stats"]["samples_shaded"] > 0
+    assert r["stats"]["samples_textured"] == 0
+    # ks = 0: the diffuse-only variant (ks None), the specular term compiled out
+    r = _probe(_scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2], "ks": 0}))
+    (args,) = r["sigs"]["shade_blinn_phong"]
+    assert args[5] == "none"
+
+
+def test_textured_scene_compiles_the_sampler_it_uses():
+    r = _probe(_scene({"shader": "blinn_phong",
+                       "color": {"type": "checker", "size": 16, "filter": "bilinear"}}))
+    (args,) = r["sigs"]["sample_block"]
+    assert args[0] == "array(float32, 1d, C)" and args[1] == "none"   # float texels, no table
+    assert r["stats"]["samples_textured"] == r["stats"]["samples_shaded"] > 0
 
 
 def test_stages_follow_the_effect_set():
@@ -81,6 +102,7 @@ def test_stages_follow_the_effect_set():
     f_aa = rasterizer.render(aa)
     f_tex = rasterizer.render(tex)
     assert "resolve" not in f_base.stats["stages_run"] and "resolve" in f_aa.stats["stages_run"]
+    assert "texture" in f_tex.stats["stages_run"] and "texture" not in f_base.stats["stages_run"]
     assert not any(s.startswith("texture") for s in f_base.stats["effects"]["stages"])
     assert any(s.startswith("texture[") and "mipmaps" in s for s in f_tex.stats["effects"]["stages"])
     assert f_base.stats["clip_pass_ran"] is False and "clip" not in f_base.stats["stages_run"]

@@ -229,34 +229,33 @@ def test_renderer_reuse_across_cameras_matches_a_fresh_renderer():
 
 
 def test_parallel_binning_keeps_submission_order_on_many_triangles():
-    """> 4096 entries are binned in parallel chunks: every bin must still list its triangles in
-    submission order, and the image must equal the reference (ids, depth) for 1 and 2 threads."""
-    from rasterizer import binning
+    """>= PARALLEL_MIN_FACES triangles are set up and binned in parallel chunks: every bin must
+    still list its triangles in submission order, and the image must equal the reference (ids,
+    depth) for 1 and 2 threads."""
+    from rasterizer.limits import PARALLEL_MIN_FACES
     rng = np.random.default_rng(11)
-    n, W, H = 12000, 128, 96
+    n, W, H = PARALLEL_MIN_FACES + 3000, 128, 96
     centre = rng.uniform(-1, 1, (n, 1, 2))
     xy = centre + rng.normal(0, 0.03, (n, 3, 2))
     z = rng.uniform(-0.9, 0.9, (n, 1, 1)).repeat(3, axis=1)
     clip = np.concatenate([xy, z, np.ones((n, 3, 1))], axis=2).reshape(-1, 4).astype(np.float32)
     faces = np.arange(3 * n, dtype=np.int32).reshape(-1, 3)
     ref = R.visibility(clip, faces, W, H)
+    bins = []
     for threads in (1, 2):
         numba.set_num_threads(threads)
         try:
             st = {}
-            got = P.visibility(clip, faces, W, H, stats=st)
+            buf = P.VisibilityBuffers(W, H, 1)
+            got = P.visibility(clip, faces, W, H, stats=st, buffers=buf)
+            bins.append(tuple(a.copy() for a in buf.bins))
         finally:
             numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         assert np.array_equal(got.tri_id, ref.tri_id) and np.array_equal(got.zkey, ref.zkey)
-        assert st["setup_entries"] > 4096
-    # the bins themselves: ascending entry ids within every tile
-    buf = P.VisibilityBuffers(W, H, 1)
-    st = {}
-    P.visibility(clip, faces, W, H, buffers=buf, stats=st)
-    ne = st["setup_entries"]
-    off, items = binning.bin_entries(buf.entries("estat", (ne,), np.int8),
-                                     buf.entries("edges", (ne, 9), np.int64),
-                                     buf.entries("bbox", (ne, 4), np.int32), 32, 4, 3, W, H)
+        assert st["setup_entries"] >= PARALLEL_MIN_FACES
+    # the bins themselves: the same for 1 and 2 threads, ascending entry ids within every tile
+    assert all(np.array_equal(a, b) for a, b in zip(*bins))
+    off, items = bins[1]
     assert len(items) == st["bin_refs"]
     for t in range(len(off) - 1):
         seg = items[off[t]:off[t + 1]]

@@ -12,7 +12,8 @@ _PROBE = r"""
 import sys, rasterizer
 from rasterizer import _env
 f = rasterizer.render(rasterizer.load_scene({"render": {"width": 16, "height": 12},
-                                             "objects": [{"primitive": {"type": "cube"}}]}))
+                                             "objects": [{"primitive": {"type": "cube"}}]}),
+                      visibility=True)
 print(_env.CACHE_DIR)
 print(int((f.visibility.tri_id > 0).sum()))
 """

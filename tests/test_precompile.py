@@ -1,9 +1,8 @@
-"""Cold start on two cores: the helper process compiles the shading half of the kernels.
+"""Cold start on two cores: the helper process compiles the shading stages of a frame.
 
-Renderer.compile_shading() must hit exactly the kernel variants a real frame uses (otherwise the
-helper compiles useless variants and the main process compiles the real ones itself), must
-leave the renderer's frames unchanged, and a cold-cache `raster render` must load - not compile -
-every helper kernel and write the same image.
+precompile.helper_slots() must name exactly the helper-side stages a real frame uses (otherwise the
+helper compiles useless variants and the main process compiles the real ones itself), and a
+cold-cache `raster render` must load - not compile - every helper kernel and write the same image.
 """
 import json
 import os
@@ -11,11 +10,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import rasterizer
 from rasterizer import jit, output, precompile
+from rasterizer.stages import STAGES
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
@@ -25,53 +24,23 @@ def _helper_kernel(name):
     return name.startswith(precompile.HELPER_KERNELS)
 
 
-def _frame_variants(R):
-    f = R.render()
-    return f, set(f.stats["kernels"])
-
-
-def _dry_variants(R, with_compaction):
-    jit.reset_used()
-    R.compile_shading(with_compaction=with_compaction)
-    return {f"{n}{sig}" for n, sig in jit.used_variants()}
-
-
 SHIPPED = [None, "normal_map.yaml", "bump.yaml", "textured_sphere.yaml", "checker_plane.yaml",
            "displacement.yaml", "lights.yaml", "normals.yaml"]
 
 
 @pytest.mark.parametrize("scene", SHIPPED, ids=lambda s: s or "default")
-def test_compile_shading_hits_the_variants_of_a_real_frame(scene):
+def test_helper_stages_are_the_shading_stages_of_a_real_frame(scene):
     sc = rasterizer.load_scene(None if scene is None else SCENES / scene,
                                overrides=["render.width=48", "render.height=32"])
     R = rasterizer.Renderer(sc)
-    helper = _dry_variants(R, with_compaction=False)
-    full = _dry_variants(R, with_compaction=True)
-    f, used = _frame_variants(R)
-    want = {k for k in used if _helper_kernel(k)}
-    assert want and want <= helper, sorted(want - helper)
-    # the helper's half and the main process's half share no kernel
-    assert all(_helper_kernel(k) for k in helper)
-    # with compaction: also the compaction (and MSAA barycentrics) of the main half
-    assert {k for k in used if k.startswith(("interpolate.compact_visible",
-                                             "raster.fill_barycentrics"))} <= full
-    # a renderer that ran the dry pass renders exactly what a fresh one renders
-    fresh = rasterizer.Renderer(sc).render()
-    assert np.array_equal(f.color, fresh.color)
-    assert np.array_equal(f.visibility.tri_id, fresh.visibility.tri_id)
-
-
-def test_compile_shading_msaa_per_pixel_and_per_sample():
-    for shading in ("pixel", "sample"):
-        sc = rasterizer.load_scene(None, overrides=["render.width=40", "render.height=24",
-                                                    "render.samples=4", f"render.shading={shading}"])
-        R = rasterizer.Renderer(sc)
-        helper = _dry_variants(R, with_compaction=False)
-        full = _dry_variants(R, with_compaction=True)
-        f, used = _frame_variants(R)
-        assert {k for k in used if _helper_kernel(k)} <= helper
-        assert {k for k in used if k.startswith(("interpolate.compact", "raster.fill"))} <= full
-        assert np.array_equal(f.color, rasterizer.Renderer(sc).render().color)
+    helper = {STAGES[s].name for s in precompile.helper_slots(R)}
+    f = R.render(encode8=True)
+    used = {k.split("(")[0] for k in f.stats["kernels"]}
+    assert helper and helper == {k for k in used if _helper_kernel(k)}, (helper, used)
+    # the progress total counts every variant the frame needed, but the three of the clipping
+    # path (known only once the vertices are projected)
+    clipping = {"setup.classify", "setup.clip_triangles", "setup.entry_offsets"}
+    assert precompile.expected_kernels(R) == len(used - clipping)
 
 
 TINY = """\
@@ -102,11 +71,14 @@ def test_cold_cache_render_with_the_helper_process(tmp_path):
                        timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "shading kernels in a helper process" in r.stderr
+    assert "compiled" in r.stderr and "kernels in" in r.stderr
     st = json.loads(r.stdout)["stats"]
     variants = st["jit_variants"]
     helper_side = [v for v in variants if _helper_kernel(v["kernel"])]
     assert helper_side and all(v["source"] == "cache" for v in helper_side), helper_side
     assert any(v["source"] == "compiled" and v["kernel"].startswith("raster.") for v in variants)
+    assert any(v["source"] == "compiled" and v["kernel"] == "tiles.tiles_worker"
+               for v in variants)
     assert [v for v in variants if v["kernel"] == "precompile.helper"]
     sc = rasterizer.load_scene(scene)
     want = tmp_path / "want.png"
@@ -153,11 +125,11 @@ def test_compile_lock_excludes_other_processes_per_kernel(tmp_path):
         assert ok == "True"
         return float(t)
     try:
-        held = jit._CompileLock("shade.shade_unlit")
+        held = jit._CompileLock("shade.shade_blinn_phong")
         assert held.fd is not None
         other = locker("shade.shade_normal")          # a different kernel: no waiting
         assert waited(other) < 0.5
-        same = locker("shade.shade_unlit")            # the same kernel: waits for the release
+        same = locker("shade.shade_blinn_phong")      # the same kernel: waits for the release
         time.sleep(0.8)
         held.close()
         assert waited(same) > 0.5

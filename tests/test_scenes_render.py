@@ -62,12 +62,12 @@ def test_scene_renders_small(name, request):
     if _external_files(name):
         assets = (request.getfixturevalue("assets_dir"),)     # skips cleanly when absent
     scene = rasterizer.load_scene(SCENES_DIR / name, overrides=SMALL, assets=assets)
-    _check_frame(rasterizer.render(scene), scene)
+    _check_frame(rasterizer.render(scene, visibility=True), scene)
 
 
 def test_default_scene_renders_small():
     scene = rasterizer.load_scene(None, overrides=SMALL)
-    frame = rasterizer.render(scene)
+    frame = rasterizer.render(scene, visibility=True)
     _check_frame(frame, scene)
     tid = frame.visibility.tri_id
     if scene.render.shading == "pixel":
@@ -85,7 +85,7 @@ def games101_175(assets_dir):
         sc = rasterizer.load_scene(SCENES_DIR / "games101" / f"{name}.yaml",
                                    overrides=["render.width=175", "render.height=175"],
                                    assets=[assets_dir])
-        f = rasterizer.render(sc)
+        f = rasterizer.render(sc, visibility=True)
         out[name] = (sc, f.color.copy(), f.visibility.tri_id[..., 0].copy())
     return out
 
@@ -115,6 +115,6 @@ def test_games101_normal_shader_values(games101_175):
 def test_games101_normal_700_coverage_matches_llvmpipe(assets_dir):
     sc = rasterizer.load_scene(SCENES_DIR / "games101" / "normal.yaml", assets=[assets_dir])
     assert (sc.render.width, sc.render.height, sc.render.samples) == (700, 700, 1)
-    f = rasterizer.render(sc)
+    f = rasterizer.render(sc, visibility=True)
     assert np.isfinite(f.color).all()
     assert int((f.visibility.tri_id > 0).sum()) == LLVMPIPE_NORMAL_700_COVERED

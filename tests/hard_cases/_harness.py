@@ -220,7 +220,7 @@ def run_scene_case(case: SceneCase, tmp_path):
         with pytest.raises(case.error) as ei:
             sc = rasterizer.load_scene(src)
             rasterizer.Renderer(sc, aovs=case.aovs).render(
-                camera=case.camera(sc) if case.camera else None)
+                camera=case.camera(sc) if case.camera else None, visibility=True)
         msg = str(ei.value)
         for m in case.message:
             assert m in msg, f"{m!r} not in error message {msg!r}"
@@ -228,7 +228,7 @@ def run_scene_case(case: SceneCase, tmp_path):
         return None, None
     sc = rasterizer.load_scene(src)
     R = rasterizer.Renderer(sc, aovs=case.aovs)
-    frame = R.render(camera=case.camera(sc) if case.camera else None)
+    frame = R.render(camera=case.camera(sc) if case.camera else None, visibility=True)
     check_frame(frame, case.full_checks)
     n = frame.stats["samples_covered"]
     if case.covered is not None:

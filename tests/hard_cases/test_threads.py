@@ -47,7 +47,7 @@ def same_for_1_and_2_threads(frame, sc):
     R = rasterizer.Renderer(sc, aovs=tuple(frame.aovs))
     outs = []
     for n in (1, 2):
-        f = R.render(threads=n)
+        f = R.render(threads=n, visibility=True)
         outs.append((f.color.copy(), {k: v.copy() for k, v in f.aovs.items()},
                      f.visibility.tri_id.copy(), f.stats["samples_covered"]))
     (c1, a1, t1, n1), (c2, a2, t2, n2) = outs
