@@ -18,7 +18,7 @@ from .setup import F_SETUP_FACES
 from .stages import invoke
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def _tile_rejected(edges, e, px0, py0, px1, py1):
     # px1/py1 exclusive pixel bounds; samples lie in [px0*SUBPIXEL, px1*SUBPIXEL - 1]
     for k in range(3):
@@ -32,7 +32,7 @@ def _tile_rejected(edges, e, px0, py0, px1, py1):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, items, cursor):
     # one walk over entries e0..e1-1; counts when items is None, fills otherwise (same decisions)
     sh = 0                      # tile is a power of two: shifts, not four integer divides
@@ -62,13 +62,13 @@ def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, item
                     cursor[t] += 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def count_range(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts):
     """counts[t] += number of entries e0..e1-1 binned to tile t (the count pass)."""
     _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, None, counts)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def bin_prefix(counts, nch, offsets, cursor):
     """The prefix sum between the two passes: chunk c's entries of a tile go after those of
     chunks < c, so every bin lists its entries in submission order and the bins are the same for
@@ -85,7 +85,7 @@ def bin_prefix(counts, nch, offsets, cursor):
     return total
 
 
-@njit(nogil=True, cache=True, error_model="numpy")
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def fill_worker(state, w, estat, edges, bbox, tile, tiles_x, width, height, nch, bounds, counts,
                 items, cursor):
     """The fill pass as a worker of the pool: chunk c (bounds[c]..bounds[c+1]-1, from the shared
@@ -101,7 +101,7 @@ def fill_worker(state, w, estat, edges, bbox, tile, tiles_x, width, height, nch,
     return True
 
 
-@njit(nogil=True, cache=True, error_model="numpy")
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, off, width, height,
                  cull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
                  tile, tiles_x, chunk, est, counts):

@@ -18,7 +18,7 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 SAMPLE_BLOCK = SHADE_BLOCK
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def weights_block(m, f, b0s, b1s, faces, affine_w, w0, w1, w2):
     """Interpolation weights (b0, b1, b2 = 1 - b0 - b1) of samples :m. affine_w: clip w per
     vertex to turn the perspective-correct weights into screen-space (affine) ones, the course's
@@ -43,7 +43,7 @@ def weights_block(m, f, b0s, b1s, faces, affine_w, w0, w1, w2):
         w2[k] = b2
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def lerp_block(m, f, faces, w0, w1, w2, attr, out):
     """out[c, k] = b0*a[v0, c] + b1*a[v1, c] + b2*a[v2, c] for every component c of attr (V, C)."""
     for c in range(attr.shape[1]):
@@ -53,7 +53,7 @@ def lerp_block(m, f, faces, w0, w1, w2, attr, out):
                          + w2[k] * attr[faces[t, 2], c])
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def normal_block(m, f, faces, w0, w1, w2, nrm, face_nrm, out):
     """Interpolated normals; one that interpolates to (near) zero length is replaced by the
     triangle's face normal."""
@@ -77,7 +77,7 @@ def normal_block(m, f, faces, w0, w1, w2, nrm, face_nrm, out):
         out[2, k] = nz
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def tangent_block(m, f, faces, w0, w1, w2, tan, out):
     """tan (V,4): tangent xyz interpolated + handedness (the sign of the provoking vertex)."""
     for c in range(3):
@@ -151,7 +151,7 @@ def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, 
                     out_uvlen[c, k] = b0 * uvlen[i0, c] + b1 * uvlen[i1, c] + b2 * uvlen[i2, c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def uv_derivatives_block(m, f, idx, faces, clip, uv, offs, width, height, out):
     """Analytic screen-space derivatives of the perspective-correct uv at samples :m (triangle
     f[k], frame sample index idx[k] = (y * W + x) * S + s).

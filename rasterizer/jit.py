@@ -169,9 +169,10 @@ def report_progress(name, source, seconds):
         fn(name, source, seconds)
 
 
-def mark_used(name, sig):
-    """Count a variant compiled earlier as used by the current frame."""
-    _used.add((name, str(tuple(sig))))
+def mark_used(keys):
+    """Count variants compiled earlier (their (name, signature string) keys) as used by the
+    current frame."""
+    _used.update(keys)
 
 
 def reset_used():

@@ -35,6 +35,7 @@ class Stage:
     dispatcher: object
     argtypes: tuple            # numba types, exactly as callers pass them
     tag: int                   # a hash of name and types: the table entry's check
+    key: tuple = ()            # (name, signature string) as jit records variants
 
 
 # Every stage's slot and every family's number, fixed here: compiled (and cached) callers hold
@@ -63,7 +64,9 @@ def _tag(name, argtypes) -> int:
 def declare(name, dispatcher, argtypes) -> int:
     """Register a stage (its name must be in SLOT_NAMES); -> its slot (a constant for invoke)."""
     slot = SLOT_NAMES.index(name)
-    STAGES[slot] = Stage(name, dispatcher, tuple(argtypes), _tag(name, tuple(argtypes)))
+    argtypes = tuple(argtypes)
+    STAGES[slot] = Stage(name, dispatcher, argtypes, _tag(name, argtypes),
+                         (name, str(argtypes)))
     return slot
 
 
@@ -160,7 +163,7 @@ def address(slot) -> int:
     if a is None:
         from .jit import compile_variant
         st = STAGES[slot]
-        cres = compile_variant(st.name, st.dispatcher, st.argtypes)
+        cres = compile_variant(st.name, st.dispatcher, st.argtypes, st.key)
         a = _ADDRESS[slot] = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
     return a
 
@@ -178,6 +181,5 @@ def table_for(slots) -> np.ndarray:
             tab[2 * s] = address(s)
             tab[2 * s + 1] = STAGES[s].tag
         _TABLES[key] = tab
-    for s in key:
-        jit.mark_used(STAGES[s].name, STAGES[s].argtypes)
+    jit.mark_used([STAGES[s].key for s in key])
     return tab

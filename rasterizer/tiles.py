@@ -26,6 +26,11 @@ decided per tile or per block at run time, so one compiled loop serves every sce
 The stages are separately compiled units called through an address table (rasterizer.stages):
 a frame's table holds only the stages its materials use (stages_for), so a scene without
 textures never compiles or loads the texture sampler, and no stage is compiled twice.
+
+The tile loop's kernels never allocate, so numba's reference counting is off for them
+(_nrt=False): with it on, every array taken out of the argument tuples or sliced cost an atomic
+increment and decrement on its allocation's count - shared by all workers, so the cache line
+moved between cores - about 1.9 us per tile call even for an empty tile.
 """
 from . import _env  # noqa: F401
 
@@ -58,12 +63,11 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 
 # rows of a worker's float32 block scratch (TILE_BLOCK columns each)
 R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
-R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_B0, R_B1, R_Z, R_WTS = (27, 30, 33, 36, 38, 50, 53,
-                                                                     56, 57, 58, 59)
-BLOCK_ROWS = 62
-# rows of a worker's int64 block scratch: triangle, frame sample index, object, taps, mip level
-I_F, I_IDX, I_OBJ, I_TAPS, I_LEV = 0, 1, 2, 3, 7
-BLOCK_IROWS = 8
+R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS = 27, 30, 33, 36, 38, 50, 53, 56
+BLOCK_ROWS = 59
+# rows of a worker's int64 block scratch: object index, texture taps, mip level
+I_OBJ, I_TAPS, I_LEV = 0, 1, 5
+BLOCK_IROWS = 6
 MAX_SPP = 64
 
 # the tuples the tile loop passes around (types as declared for the stages)
@@ -76,13 +80,14 @@ MATS = tuple_of(I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2, F3
 VIS = tuple_of(I32_1, F32_1, F32_1, F32_1, I8_1)   # tri_id, zkey, b0, b1, clean flags
 OUTP = tuple_of(F32_3, F32_1, I8_1, I8_1, BOOL, F32, U8_1, F32_1, I64_2)
 #               colour, background, clean flags (colour, 8-bit), sRGB?, exposure, tables, counters
-SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_2)  # see Scratch
+SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_2,
+               I64_3)           # see Scratch
 
 
 # ---------------------------------------------------------------------------------------------
 # 2. list the samples to shade
 # ---------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, offs, width,
                  height, pixel_rate, pl, have, L_i, L_f, L_w, slot, vis, res):
     """Turn the tile's winners (et) into the list of samples to shade: L_i frame sample index
@@ -164,7 +169,7 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, o
 # ---------------------------------------------------------------------------------------------
 # 3. shade: the stages of one block of one material
 # ---------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width, height, B):
     """The attributes in `bits` (ATTR_*) of samples :m into their rows of B, and with `mip` the
     uv derivatives (interpolate.py block kernels)."""
@@ -191,7 +196,7 @@ def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, wid
         uv_derivatives_block(m, f, idx, faces, clip, uvs, offs, width, height, B[R_DUV:R_DUV + 4])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def shade_depth(m, z, near, far, ortho, rgb):
     """Depth shader: grey = 1 - (d - near) / (far - near), d the view distance from the depth
     key (float64, as buffers.zkey_to_depth), clamped to [0, 1]."""
@@ -208,7 +213,7 @@ def shade_depth(m, z, near, far, ortho, rgb):
 # ---------------------------------------------------------------------------------------------
 # 4. resolve and write out
 # ---------------------------------------------------------------------------------------------
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
     """Box filter: each pixel is the mean of its S samples (float64 sums in sample order, exact
     to well under a float32 ulp up to 64 spp); a sample's colour is its list entry's (shared
@@ -247,7 +252,7 @@ def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
             color[y, x, 2] = F(b * inv)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def fill_tile(px0, py0, px1, py1, bg, color):
     for y in range(py0, py1):
         for x in range(px0, px1):
@@ -256,7 +261,7 @@ def fill_tile(px0, py0, px1, py1, bg, color):
             color[y, x, 2] = bg[2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def encode_tile(px0, py0, px1, py1, color, image8, srgb, scale, base, thr, tmp):
     """The tile's rows of color -> image8 (resolve.encode_row: the bytes of output.encode8)."""
     n = (px1 - px0) * 3
@@ -311,7 +316,7 @@ S_BLINN_PHONG_DIFFUSE = st.declare("shade.shade_blinn_phong/diffuse", shade_blin
                                    _BP_HEAD + (NONE,) + _BP_TAIL)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def _tick(prof, w, ph, c0):
     # phase ph of worker w ran since c0: add its ticks (prof None: not profiling)
     if prof is None:
@@ -321,7 +326,7 @@ def _tick(prof, w, ph, c0):
     return c1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     """Texture row ti of the packed tables sampled at uv[:, :m] -> out[:, :m]."""
     tex_i, levels = mats[2], mats[3]
@@ -339,10 +344,10 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
                                out, taps, wts, BI[I_LEV]))
 
 
-@njit(cache=True, error_model="numpy")
-def shade_material(tab, mt, m, geo, attrs, mats, B, BI, counts, prof, w):
-    """Shade samples :m of material mt (BI rows I_F triangle, I_IDX frame sample index; B rows
-    R_B0, R_B1, R_Z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
+@njit(_nrt=False, cache=True, error_model="numpy")
+def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
+    """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
+    depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
     counts: the tile's stats row (which effects ran)."""
     clip, faces, offs, width, height = geo[6], geo[7], geo[8], geo[9], geo[10]
     tri_obj, obj_nmat = attrs[1], attrs[2]
@@ -356,12 +361,11 @@ def shade_material(tab, mt, m, geo, attrs, mats, B, BI, counts, prof, w):
                 rgb[c, k] = F(0)
         return
     c0 = cycles() if prof is not None else 0
-    f = BI[I_F]
     bits = mat_i[mt, MI_ATTRS]
     mip = mat_i[mt, MI_MIPMAPS] != 0
     if bits != 0:
-        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, BI[I_IDX], B[R_B0], B[R_B1], attrs, clip,
-                                    faces, offs, width, height, B))
+        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width,
+                                    height, B))
     c0 = _tick(prof, w, PH_INTERPOLATE, c0)
     pos, nrm, uv = B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_UV:R_UV + 2]
     col, tan, uvl = B[R_COL:R_COL + 3], B[R_TAN:R_TAN + 4], B[R_UVL:R_UVL + 2]
@@ -424,7 +428,7 @@ def shade_material(tab, mt, m, geo, attrs, mats, B, BI, counts, prof, w):
         return
     if code == SHADER_DEPTH:
         c0 = _tick(prof, w, PH_TEXTURE, c0)
-        invoke(tab, S_DEPTH, (m, B[R_Z], depth[0], depth[1], depth[2] != 0.0, rgb))
+        invoke(tab, S_DEPTH, (m, z, depth[0], depth[1], depth[2] != 0.0, rgb))
         _tick(prof, w, PH_SHADE, c0)
         return
     # kd per sample: the texel (times the vertex colour or the material colour), the vertex
@@ -472,21 +476,23 @@ def shade_material(tab, mt, m, geo, attrs, mats, B, BI, counts, prof, w):
     _tick(prof, w, PH_SHADE, c0)
 
 
-_SM = (I64_1, I64, I64, GEO, ATTRS, MATS, F32_2, I64_2, I64_1)
+_SM = (I64_1, I64, I64, I64_1, I64_1, F32_1, F32_1, F32_1, GEO, ATTRS, MATS, F32_2, I64_2,
+       I64_1)
 F_SHADE_MATERIAL, SHADE_MATERIAL = st.declare_family("tiles.shade_material", shade_material,
                                                      [_SM + (NONE, I64), _SM + (I64_2, I64)])
 
 
-@njit(cache=True, error_model="numpy")
-def shade_tile(tab, n, L_i, L_f, L_w, geo, attrs, mats, order, moff, lc, B, BI, counts, prof,
-               w):
-    """Shade the tile's n listed samples: grouped by material (counting sort into `order`),
-    TILE_BLOCK at a time -> lc[:, q] linear RGB of list entry q."""
+@njit(_nrt=False, cache=True, error_model="numpy")
+def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff, sorted_i,
+               sorted_f, sorted_w, lc, B, BI, counts, prof, w):
+    """Shade the tile's n listed samples -> lc[:, q] linear RGB of list entry q. With several
+    materials the list is first sorted by material (counting sort) into the sorted_* arrays
+    and the tile's slots (nloc samples) renumbered to match, so every material's samples are one
+    contiguous run, shaded TILE_BLOCK at a time."""
     tri_mat = attrs[0]
     nmat = moff.shape[0] - 1
+    src_i, src_f, src_w = L_i, L_f, L_w
     if nmat == 1:
-        for q in range(n):
-            order[q] = q
         moff[0] = 0
         moff[1] = n
     else:
@@ -496,37 +502,40 @@ def shade_tile(tab, n, L_i, L_f, L_w, geo, attrs, mats, order, moff, lc, B, BI, 
             moff[tri_mat[L_f[q]] + 1] += 1
         for mt in range(nmat):
             moff[mt + 1] += moff[mt]
-        for q in range(n):
+        for q in range(n):                  # order[q] <- the sorted position of entry q
             mt = tri_mat[L_f[q]]
-            order[moff[mt]] = q
-            moff[mt] += 1
+            p = moff[mt]
+            order[q] = p
+            moff[mt] = p + 1
+            sorted_i[p] = L_i[q]
+            sorted_f[p] = L_f[q]
+            sorted_w[0, p] = L_w[0, q]
+            sorted_w[1, p] = L_w[1, q]
+            sorted_w[2, p] = L_w[2, q]
         for mt in range(nmat, 0, -1):
             moff[mt] = moff[mt - 1]
         moff[0] = 0
-    fb, ib, b0b, b1b, zb = BI[I_F], BI[I_IDX], B[R_B0], B[R_B1], B[R_Z]
+        for k in range(nloc):
+            if slot[k] >= 0:
+                slot[k] = order[slot[k]]
+        src_i, src_f, src_w = sorted_i, sorted_f, sorted_w
     rgb = B[R_RGB:R_RGB + 3]
     for mt in range(nmat):
         for q0 in range(moff[mt], moff[mt + 1], TILE_BLOCK):
             m = min(TILE_BLOCK, moff[mt + 1] - q0)
-            for k in range(m):
-                q = order[q0 + k]
-                fb[k] = L_f[q]
-                ib[k] = L_i[q]
-                b0b[k] = L_w[0, q]
-                b1b[k] = L_w[1, q]
-                zb[k] = L_w[2, q]
-            invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, geo, attrs, mats, B, BI, counts, prof, w))
-            for k in range(m):
-                q = order[q0 + k]
-                lc[0, q] = rgb[0, k]
-                lc[1, q] = rgb[1, k]
-                lc[2, q] = rgb[2, k]
+            q1 = q0 + m
+            invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, src_f[q0:q1], src_i[q0:q1],
+                                           src_w[0][q0:q1], src_w[1][q0:q1], src_w[2][q0:q1],
+                                           geo, attrs, mats, B, BI, counts, prof, w))
+            for c in range(3):
+                for k in range(m):
+                    lc[c, q0 + k] = rgb[c, k]
 
 
 # ---------------------------------------------------------------------------------------------
 # one tile, and the loop over tiles
 # ---------------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@njit(_nrt=False, cache=True, error_model="numpy")
 def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
     """All of tile t's work, on worker w's scratch (see the module docstring)."""
     (bin_off, bin_items, orig, edges, bbox, zplane, clip, faces, offs, width, height, tile,
@@ -575,8 +584,9 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         c0 = _tick(prof, w, PH_LIST, c0)
         if shade_on and covered > 0:
             B, BI, moff = scr[6][w], scr[7][w], scr[8][w]
-            shade_tile(tab, res[2], L_i, L_f, lw, geo, attrs, mats, order, moff, lc, B, BI,
-                       counts, prof, w)
+            s2 = scr[10][w]
+            shade_tile(tab, res[2], L_i, L_f, lw, slot, (px1 - px0) * (py1 - py0) * S, geo, attrs,
+                       mats, order, moff, s2[0], s2[1], sf[7:10], lc, B, BI, counts, prof, w)
             c0 = cycles() if prof is not None else 0
             invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, slot, lc, bg, color))
             color_clean[t] = 0
@@ -617,7 +627,7 @@ F_RENDER_TILE, RENDER_TILE = st.declare_family(
      for k in range(16)])
 
 
-@njit(nogil=True, cache=True, error_model="numpy")
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
     """The frame's tile loop as a worker of the pool (rasterizer.sched): the next tile of `order`
     from the shared counter until all are done."""
@@ -651,7 +661,7 @@ class Scratch:
         if self.key != key:
             self.key = key
             self.bin_cap = 0
-            self.arrays = [np.zeros((workers, 7, ts), F),         # zt, b0/b1/z, list colours
+            self.arrays = [np.zeros((workers, 10, ts), F),        # zt, b0/b1/z, colours, sorted
                            np.zeros((workers, 3, ts), np.int32),  # winners, slots, order
                            np.zeros((workers, 3, ts), np.int64),  # list: sample index, triangle; counts
                            None, None,
@@ -659,7 +669,8 @@ class Scratch:
                            np.zeros((workers, BLOCK_ROWS, TILE_BLOCK), F),
                            np.zeros((workers, BLOCK_IROWS, TILE_BLOCK), np.int64),
                            np.zeros((workers, nmat + 1), np.int64),
-                           np.zeros((workers, tile * 3), F)]
+                           np.zeros((workers, tile * 3), F),
+                           np.zeros((workers, 2, ts), np.int64)]   # sorted: sample index, triangle
         if bin_len > self.bin_cap or self.arrays[3] is None:
             self.bin_cap = max(bin_len, 2 * self.bin_cap, 64)
             self.arrays[3] = np.zeros((workers, self.bin_cap, 9))
