@@ -97,7 +97,7 @@ if "NUMBA_CACHE_DIR" not in os.environ:
         # directly; the cache locator reads config.CACHE_DIR when each kernel is decorated
         sys.modules["numba"].config.CACHE_DIR = _dir
 
-def usable_cpus() -> int:
+def usable_cpus(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup") -> int:
     """The CPUs this process may run on: its affinity mask (taskset, cpusets), capped by a
     cgroup CPU quota (containers: cgroup v2 cpu.max, v1 cpu.cfs_quota_us / cfs_period_us),
     rounded up. Not os.cpu_count(), which counts the machine's CPUs."""
@@ -105,17 +105,17 @@ def usable_cpus() -> int:
         n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         n = os.cpu_count() or 1
-    quota = _cgroup_quota()
+    quota = cgroup_quota(proc_cgroup, cgroup_root)
     if quota is not None:
         n = min(n, max(1, int(-(-quota // 1))))
     return max(1, n)
 
 
-def _cgroup_quota():
-    """CPU quota of this process's cgroup (and its parents) in CPUs, or None."""
+def cgroup_quota(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup"):
+    """CPU quota of this process's cgroup (and its parents, the smallest) in CPUs, or None."""
     best = None
     try:
-        with open("/proc/self/cgroup") as f:
+        with open(proc_cgroup) as f:
             lines = f.read().splitlines()
     except OSError:
         return None
@@ -125,9 +125,9 @@ def _cgroup_quota():
             continue
         ctrl, path = parts[1], parts[2]
         if ctrl == "":                                   # cgroup v2
-            roots, files = ["/sys/fs/cgroup"], ("cpu.max",)
+            roots, files = [cgroup_root], ("cpu.max",)
         elif "cpu" in ctrl.split(","):                   # cgroup v1
-            roots = [f"/sys/fs/cgroup/{c}" for c in (ctrl, "cpu", "cpu,cpuacct")]
+            roots = [os.path.join(cgroup_root, c) for c in (ctrl, "cpu", "cpu,cpuacct")]
             files = ("cpu.cfs_quota_us", "cpu.cfs_period_us")
         else:
             continue

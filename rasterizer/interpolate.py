@@ -18,21 +18,30 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 SAMPLE_BLOCK = SHADE_BLOCK
 
 
+@njit(_nrt=False, cache=True, error_model="numpy")
+def vertex_rows(m, f, faces, v):
+    """v[0..2, k] <- the vertex indices of triangle f[k] (read once per block, not per attribute)."""
+    for k in range(m):
+        t = f[k]
+        v[0, k] = faces[t, 0]
+        v[1, k] = faces[t, 1]
+        v[2, k] = faces[t, 2]
+
+
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def weights_block(m, f, b0s, b1s, faces, affine_w, w0, w1, w2):
-    """Interpolation weights (b0, b1, b2 = 1 - b0 - b1) of samples :m. affine_w: clip w per
-    vertex to turn the perspective-correct weights into screen-space (affine) ones, the course's
-    shortcut (accuracy knob); None for perspective-correct."""
+def weights_block(m, v, b0s, b1s, affine_w, w0, w1, w2):
+    """Interpolation weights (b0, b1, b2 = 1 - b0 - b1) of samples :m (vertex rows v). affine_w:
+    clip w per vertex to turn the perspective-correct weights into screen-space (affine) ones,
+    the course's shortcut (accuracy knob); None for perspective-correct."""
     for k in range(m):
         b0 = b0s[k]
         b1 = b1s[k]
         b2 = F(1) - b0 - b1
         if affine_w is not None:
             # screen-space weights are proportional to b_i * w_i
-            t = f[k]
-            a0 = b0 * affine_w[faces[t, 0]]
-            a1 = b1 * affine_w[faces[t, 1]]
-            a2 = b2 * affine_w[faces[t, 2]]
+            a0 = b0 * affine_w[v[0, k]]
+            a1 = b1 * affine_w[v[1, k]]
+            a2 = b2 * affine_w[v[2, k]]
             s = a0 + a1 + a2
             if s > F(0) and a0 >= F(0) and a1 >= F(0) and a2 >= F(0):
                 b0 = a0 / s
@@ -44,24 +53,22 @@ def weights_block(m, f, b0s, b1s, faces, affine_w, w0, w1, w2):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def lerp_block(m, f, faces, w0, w1, w2, attr, out):
+def lerp_block(m, v, w0, w1, w2, attr, out):
     """out[c, k] = b0*a[v0, c] + b1*a[v1, c] + b2*a[v2, c] for every component c of attr (V, C)."""
     for c in range(attr.shape[1]):
         for k in range(m):
-            t = f[k]
-            out[c, k] = (w0[k] * attr[faces[t, 0], c] + w1[k] * attr[faces[t, 1], c]
-                         + w2[k] * attr[faces[t, 2], c])
+            out[c, k] = (w0[k] * attr[v[0, k], c] + w1[k] * attr[v[1, k], c]
+                         + w2[k] * attr[v[2, k], c])
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def normal_block(m, f, faces, w0, w1, w2, nrm, face_nrm, out):
+def normal_block(m, f, v, w0, w1, w2, nrm, face_nrm, out):
     """Interpolated normals; one that interpolates to (near) zero length is replaced by the
     triangle's face normal."""
     for k in range(m):
-        t = f[k]
-        i0 = faces[t, 0]
-        i1 = faces[t, 1]
-        i2 = faces[t, 2]
+        i0 = v[0, k]
+        i1 = v[1, k]
+        i2 = v[2, k]
         b0 = w0[k]
         b1 = w1[k]
         b2 = w2[k]
@@ -69,6 +76,7 @@ def normal_block(m, f, faces, w0, w1, w2, nrm, face_nrm, out):
         ny = b0 * nrm[i0, 1] + b1 * nrm[i1, 1] + b2 * nrm[i2, 1]
         nz = b0 * nrm[i0, 2] + b1 * nrm[i1, 2] + b2 * nrm[i2, 2]
         if nx * nx + ny * ny + nz * nz < F(1e-12):
+            t = f[k]
             nx = face_nrm[t, 0]
             ny = face_nrm[t, 1]
             nz = face_nrm[t, 2]
@@ -78,15 +86,14 @@ def normal_block(m, f, faces, w0, w1, w2, nrm, face_nrm, out):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def tangent_block(m, f, faces, w0, w1, w2, tan, out):
+def tangent_block(m, v, w0, w1, w2, tan, out):
     """tan (V,4): tangent xyz interpolated + handedness (the sign of the provoking vertex)."""
     for c in range(3):
         for k in range(m):
-            t = f[k]
-            out[c, k] = (w0[k] * tan[faces[t, 0], c] + w1[k] * tan[faces[t, 1], c]
-                         + w2[k] * tan[faces[t, 2], c])
+            out[c, k] = (w0[k] * tan[v[0, k], c] + w1[k] * tan[v[1, k], c]
+                         + w2[k] * tan[v[2, k], c])
     for k in range(m):
-        out[3, k] = F(1) if tan[faces[f[k], 0], 3] >= F(0) else F(-1)
+        out[3, k] = F(1) if tan[v[0, k], 3] >= F(0) else F(-1)
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")

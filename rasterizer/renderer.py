@@ -118,7 +118,7 @@ class Renderer:
         clip = self._clip
         bins = pipeline.front_end(clip, self.prepared.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
                                   r.coverage, stats, timings, positions=self.prepared.positions,
-                                  mvp=np.ascontiguousarray(proj @ view, dtype=np.float64))
+                                  mvp=self._mvp(view, proj))
         t0 = clock()
         ntiles = bins.tiles_x * bins.tiles_y
         vis = None
@@ -189,6 +189,14 @@ class Renderer:
         stats["timings"] = timings
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
                      image8=self._image if encode8 else None)
+
+    def _mvp(self, view, proj):
+        """proj @ view, once per camera: a matrix product per frame wakes NumPy's BLAS threads,
+        which then spin on the cores the tile loop is using."""
+        mv = self._attr.get("mvp")
+        if mv is None or mv[0] is not view or mv[1] is not proj:
+            mv = self._attr["mvp"] = (view, proj, np.ascontiguousarray(proj @ view, np.float64))
+        return mv[2]
 
     @staticmethod
     def _stages_run(stats, timings, S):

@@ -39,7 +39,7 @@ from numba import njit
 
 from . import stages as st
 from .interpolate import (lerp_block, normal_block, tangent_block, uv_derivatives_block,
-                          weights_block)
+                          vertex_rows, weights_block)
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
@@ -65,9 +65,9 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
 R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS = 27, 30, 33, 36, 38, 50, 53, 56
 BLOCK_ROWS = 59
-# rows of a worker's int64 block scratch: object index, texture taps, mip level
-I_OBJ, I_TAPS, I_LEV = 0, 1, 5
-BLOCK_IROWS = 6
+# rows of a worker's int64 block scratch: object index, texture taps, mip level, vertex indices
+I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
+BLOCK_IROWS = 9
 MAX_SPP = 64
 
 # the tuples the tile loop passes around (types as declared for the stages)
@@ -170,28 +170,31 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, o
 # 3. shade: the stages of one block of one material
 # ---------------------------------------------------------------------------------------------
 @njit(_nrt=False, cache=True, error_model="numpy")
-def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width, height, B):
+def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width, height, B,
+                     BI):
     """The attributes in `bits` (ATTR_*) of samples :m into their rows of B, and with `mip` the
     uv derivatives (interpolate.py block kernels)."""
     (tri_mat, tri_obj, obj_nmat, positions, normals, face_normals, uvs, colors, tangents, uvlen,
      affine_w, affine) = attrs
+    v = BI[I_V:I_V + 3]
+    vertex_rows(m, f, faces, v)
     w0, w1, w2 = B[R_W], B[R_W + 1], B[R_W + 2]
     if affine:
-        weights_block(m, f, b0, b1, faces, affine_w, w0, w1, w2)
+        weights_block(m, v, b0, b1, affine_w, w0, w1, w2)
     else:
-        weights_block(m, f, b0, b1, faces, None, w0, w1, w2)
+        weights_block(m, v, b0, b1, None, w0, w1, w2)
     if bits & ATTR_POSITION:
-        lerp_block(m, f, faces, w0, w1, w2, positions, B[R_POS:R_POS + 3])
+        lerp_block(m, v, w0, w1, w2, positions, B[R_POS:R_POS + 3])
     if bits & ATTR_NORMAL:
-        normal_block(m, f, faces, w0, w1, w2, normals, face_normals, B[R_NRM:R_NRM + 3])
+        normal_block(m, f, v, w0, w1, w2, normals, face_normals, B[R_NRM:R_NRM + 3])
     if bits & ATTR_UV:
-        lerp_block(m, f, faces, w0, w1, w2, uvs, B[R_UV:R_UV + 2])
+        lerp_block(m, v, w0, w1, w2, uvs, B[R_UV:R_UV + 2])
     if bits & ATTR_COLOR:
-        lerp_block(m, f, faces, w0, w1, w2, colors, B[R_COL:R_COL + 3])
+        lerp_block(m, v, w0, w1, w2, colors, B[R_COL:R_COL + 3])
     if bits & ATTR_TANGENT:
-        tangent_block(m, f, faces, w0, w1, w2, tangents, B[R_TAN:R_TAN + 4])
+        tangent_block(m, v, w0, w1, w2, tangents, B[R_TAN:R_TAN + 4])
     if bits & ATTR_UVLEN:
-        lerp_block(m, f, faces, w0, w1, w2, uvlen, B[R_UVL:R_UVL + 2])
+        lerp_block(m, v, w0, w1, w2, uvlen, B[R_UVL:R_UVL + 2])
     if mip:
         uv_derivatives_block(m, f, idx, faces, clip, uvs, offs, width, height, B[R_DUV:R_DUV + 4])
 
@@ -287,7 +290,7 @@ S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
                       (I64, I64, I64, I64, F32_3, U8_3, BOOL, F32, U8_1, F32_1, F32_1))
 S_INTERPOLATE = st.declare("tiles.interpolate_rows", interpolate_rows,
                            (I64, I64, BOOL, I64_1, I64_1, F32_1, F32_1, ATTRS, F32_2, I32_2,
-                            I64_2, I64, I64, F32_2))
+                            I64_2, I64, I64, F32_2, I64_2))
 _SAMPLE_TAIL = (I64_2, I64, I64, I64, I64, F32_2, F32_2, BOOL, I64, F32_2, I64_2, F32_2, I64_1)
 S_SAMPLE = st.declare("shade.sample_block", sample_block, (F32_1, NONE) + _SAMPLE_TAIL)
 S_SAMPLE_U8 = st.declare("shade.sample_block/u8", sample_block, (U8_1, F32_2) + _SAMPLE_TAIL)
@@ -365,7 +368,7 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     mip = mat_i[mt, MI_MIPMAPS] != 0
     if bits != 0:
         invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width,
-                                    height, B))
+                                    height, B, BI))
     c0 = _tick(prof, w, PH_INTERPOLATE, c0)
     pos, nrm, uv = B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_UV:R_UV + 2]
     col, tan, uvl = B[R_COL:R_COL + 3], B[R_TAN:R_TAN + 4], B[R_UVL:R_UVL + 2]
