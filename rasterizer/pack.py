@@ -126,6 +126,15 @@ class _Atlas:
         return self.index[key]
 
 
+def _join(parts, dtype):
+    """One flat array of all parts; a single texture is used as it is (no copy)."""
+    if not parts:
+        return np.zeros(1, dtype)
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate(parts)
+
+
 def pack(plans, precision="float32") -> Packed:
     """-> Packed tables for the given material plans (in material index order). precision
     float64 marks every material but the depth shader for the NumPy reference shader."""
@@ -172,8 +181,8 @@ def pack(plans, precision="float32") -> Packed:
             mat_f[m, MF_MID] = p.bump_mid
     tex_i = (np.stack(atlas.rows) if atlas.rows else np.zeros((1, TI_COLUMNS), np.int64))
     levels = (np.concatenate(atlas.levels) if atlas.levels else np.zeros((1, 4), np.int64))
-    atlas_f = np.concatenate(atlas.f_parts) if atlas.f_parts else np.zeros(1, F32)
-    atlas_u8 = np.concatenate(atlas.u8_parts) if atlas.u8_parts else np.zeros(1, np.uint8)
+    atlas_f = _join(atlas.f_parts, F32)
+    atlas_u8 = _join(atlas.u8_parts, np.uint8)
     luts = np.stack(atlas.luts) if atlas.luts else np.zeros((1, 4, 256), F32)
     return Packed(np.ascontiguousarray(mat_i), np.ascontiguousarray(mat_f),
                   np.ascontiguousarray(tex_i), np.ascontiguousarray(levels),

@@ -10,6 +10,7 @@ per-sample visibility buffer; `rasterizer.reference.visibility` is the slow NumP
 the same signature and result.
 """
 import math
+import threading
 from dataclasses import dataclass
 
 from . import _env  # noqa: F401  (before numba)
@@ -28,19 +29,25 @@ from .limits import (BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULL
 from .samples import sample_offsets
 
 
+# The front end's per-triangle and per-vertex work arrays, shared by every renderer of the process
+# (frames take turns: FRAME_LOCK), grown when too small: a new renderer's first frame then finds
+# them allocated and paged in (fresh 100 MB arrays cost more in page faults than the setup kernel
+# itself on 1M triangles).
+_ENTRIES: dict = {}
+FRAME_LOCK = threading.RLock()
+
+
 class VisibilityBuffers:
-    """Reusable per-frame buffers for one (width, height, spp): the per-triangle setup arrays of
-    the front end (fresh 100 MB arrays every frame cost more in page faults than the setup kernel
-    itself on 1M triangles) and, allocated on first use, the per-sample visibility buffer."""
+    """Reusable per-frame buffers for one (width, height, spp): the front end's work arrays
+    (entries(), process-wide) and, allocated on first use, the per-sample visibility buffer."""
 
     def __init__(self, width, height, spp):
         self.key = (width, height, spp)
         self.n = width * height * spp
         self.tri_id = self.zkey = self.b0 = self.b1 = None
-        self._entries = {}
+        self._entries = _ENTRIES
         self._clean = None            # (tile size, per-tile flags)
         self.bins = None              # (offsets, items) of the last frame
-        self.items = np.zeros(0, np.int32)
 
     def visibility_arrays(self):
         """The (tri_id, zkey, b0, b1) sample buffers, allocated empty on first use."""
@@ -188,11 +195,12 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     bounds = _bounds(direct, off, chunk, nch, nf)
     cursor = B.entries("cursor", (nch, ntiles), np.int64)
     total = int(call("binning.bin_prefix", binning.bin_prefix, counts, nch, bin_off, cursor))
-    if B.items.shape[0] < total:      # kept (grown when too small) for the next frame
-        B.items = np.empty(max(total, 2 * B.items.shape[0]), np.int32)
+    items = _ENTRIES.get("bin_items")
+    if items is None or items.shape[0] < total:     # kept (grown when too small) for next frames
+        items = _ENTRIES["bin_items"] = np.empty(max(total, 1 << 16), np.int32)
     call_parallel("binning.fill_worker", binning.fill_worker, min(workers, nch), estat, edges,
-                  bbox, tile_size, tiles_x, width, height, nch, bounds, counts, B.items, cursor)
-    bin_items = B.items[:total]
+                  bbox, tile_size, tiles_x, width, height, nch, bounds, counts, items, cursor)
+    bin_items = items[:total]
     B.bins = (bin_off, bin_items)
     t4 = clock()
     timings.update(vertex=t_vertex - t0, clip_setup=(t1 - t_vertex) + (t3 - t2), clip=t2 - t1,
@@ -253,12 +261,14 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     timings = {} if timings is None else timings
     if buffers is None or buffers.key != (width, height, spp):
         buffers = VisibilityBuffers(width, height, spp)
-    bins = front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers,
-                     coverage, stats, timings)
-    t0 = clock()
-    vis = buffers.visibility_arrays() + (buffers.clean_tiles(bins.tile, bins.tiles_x * bins.tiles_y),)
-    tstats = run_tiles(bins, clip, faces, width, height, False, None, None, None, vis, None)
-    timings["raster"] = clock() - t0
+    with FRAME_LOCK:
+        bins = front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers,
+                         coverage, stats, timings)
+        t0 = clock()
+        vis = buffers.visibility_arrays() + (buffers.clean_tiles(bins.tile,
+                                                                 bins.tiles_x * bins.tiles_y),)
+        tstats = run_tiles(bins, clip, faces, width, height, False, None, None, None, vis, None)
+        timings["raster"] = clock() - t0
     stats["samples_covered"] = int(tstats[:, TS_COVERED].sum())
     stats["bary_clamped"] = int(tstats[:, TS_CLAMPED].sum())
     shape = (height, width, spp)

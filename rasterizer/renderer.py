@@ -10,17 +10,17 @@ import pickle
 import numpy as np
 
 from . import _env
-from . import geometry, interpolate, pipeline, setup
+from . import framebuffers, geometry, interpolate, pipeline, setup
 from .buffers import Frame, Visibility, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from .jit import seen as jit_seen
 from .pack import pack
-from .prepare import prepare, rgb32
+from .prepare import prepare
 from .resolve import SRGB8_BASE, SRGB8_THR
 
-from .limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COLUMNS,
-                     TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
+from .limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COVERED,
+                     TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
 
 F32 = np.float32
 
@@ -42,16 +42,10 @@ class Renderer:
         self.prepared = prepare(scene, self.aovs)
         self.prepare_seconds = clock() - t0
         self.effects = self.prepared.effects
-        self._vis_buffers = None
-        self._color = None
-        self._color_clean = None
-        self._image_clean = None
         self._clip = None
         self._matrices = None          # (camera key, (view, proj, eye))
         self._effects_dict = None
-        self._bg_key = self._bg = None    # background the clean colour tiles hold, float32 RGB
-        self._image = None
-        self._attr = {}
+        self._attr = {}                # frame buffers (framebuffers.py), packed inputs, caches
 
     # ------------------------------------------------------------------ per-frame helpers
     def matrices(self, camera=None):
@@ -93,11 +87,12 @@ class Renderer:
         previous = numba.get_num_threads()
         limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
-        numba.set_num_threads(n)
-        try:
-            return self._render(camera, n, visibility, encode8, profile)
-        finally:
-            numba.set_num_threads(previous)     # a scene's thread count never leaks into the next
+        with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
+            numba.set_num_threads(n)
+            try:
+                return self._render(camera, n, visibility, encode8, profile)
+            finally:
+                numba.set_num_threads(previous)     # a scene's thread count never leaks
 
     def _render(self, camera, threads, keep_vis, encode8, profile):
         r = self.scene.render
@@ -110,8 +105,8 @@ class Renderer:
         reference = r.precision == "float64"
         keep_vis = keep_vis or bool(self.aovs) or reference
         per_pixel = S > 1 and r.shading == "pixel"
-        self._frame_buffers(W, H, S)
-        vb = self._vis_buffers
+        fb = self._frame_buffers(W, H, S)
+        vb = fb.vis
         n = self.prepared.positions.shape[0]
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
@@ -124,12 +119,13 @@ class Renderer:
         vis = None
         if keep_vis:
             vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, ntiles),)
+        color_clean, image_clean = fb.outputs(bins.tile, ntiles, r.background,
+                                              (r.color_space, float(r.exposure)))
         image8 = None
         if encode8 and not reference:
-            if self._image is None:
-                self._image = np.empty((H, W, 3), np.uint8)
-            image8 = self._image
-        outp = self._outputs(bins, ntiles)
+            image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
+        outp = (fb.color, fb.bg, color_clean, image_clean, r.color_space == "srgb",
+                np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
         tstats = pipeline.run_tiles(bins, clip, self.prepared.faces, W, H, per_pixel, self._attrs(),
@@ -154,15 +150,15 @@ class Renderer:
         if keep_vis:
             visb = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape),
                               vb.b0.reshape(shape), vb.b1.reshape(shape), stats)
-        color = self._color
+        color = fb.color
         if reference:
             # render.precision float64: the float64 NumPy shader over the visibility buffer
             t2 = clock()
-            color = self._reference_frame(vb, clip, eye, cam, per_pixel)
+            color = self._reference_frame(vb, fb.bg, clip, eye, cam, per_pixel)
             timings["reference"] = clock() - t2
             if encode8:
                 from .output import encode8 as enc
-                self._image = enc(color, r.color_space, r.exposure)
+                image8 = enc(color, r.color_space, r.exposure)
         aovs = self._aovs(visb, clip, cam) if self.aovs else {}
         t3 = clock()
         if self.aovs:
@@ -188,7 +184,7 @@ class Renderer:
         stats["threads"] = threads
         stats["timings"] = timings
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
-                     image8=self._image if encode8 else None)
+                     image8=image8)
 
     def _mvp(self, view, proj):
         """proj @ view, once per camera: a matrix product per frame wakes NumPy's BLAS threads,
@@ -216,27 +212,12 @@ class Renderer:
         return out
 
     def _frame_buffers(self, W, H, S):
-        if self._vis_buffers is None or self._vis_buffers.key != (W, H, S):
-            self._vis_buffers = pipeline.VisibilityBuffers(W, H, S)
-            self._color = np.empty((H, W, 3), F32)
-            self._color_clean = None
-            self._image = None
-
-    def _outputs(self, bins, ntiles):
-        """The tile loop's output tuple: the frame colour and its per-tile "holds the background"
-        flags (reset when the tiling or the background changes), the 8-bit transfer."""
-        r = self.scene.render
-        key = (bins.tile, ntiles, tuple(np.ravel(r.background).tolist()))
-        if self._color_clean is None or self._bg_key != key:
-            self._color_clean = np.zeros(ntiles, np.int8)     # colour buffer state unknown
-            self._image_clean = np.zeros(ntiles, np.int8)     # 8-bit image likewise
-            self._bg_key, self._bg = key, rgb32(r.background)
-        tstats = self._attr.get("tstats")
-        if tstats is None or tstats.shape[0] != ntiles:
-            tstats = self._attr["tstats"] = np.zeros((ntiles, TS_COLUMNS), np.int64)
-        return (self._color, self._bg, self._color_clean, self._image_clean,
-                r.color_space == "srgb", np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR,
-                tstats)
+        """This renderer's output buffers (rasterizer.framebuffers: taken over from an earlier
+        renderer of the same size when nothing uses them any more)."""
+        fb = self._attr.get("buffers")
+        if fb is None or fb.key != (W, H, S):
+            fb = self._attr["buffers"] = framebuffers.acquire(W, H, S)
+        return fb
 
     # ------------------------------------------------------------------ prepared data adapter
     def _attrs(self):
@@ -264,7 +245,7 @@ class Renderer:
             p = self._attr["packed"] = _FrameMaterials(self)
         return p
 
-    def _reference_frame(self, vb, clip, eye, cam, per_pixel):
+    def _reference_frame(self, vb, bg, clip, eye, cam, per_pixel):
         """render.precision float64: every covered sample that is shaded (one per pixel and
         triangle with per-pixel shading) through reference_shade.shade_samples, the depth
         shader as in the tile loop, then the box resolve in float64 in sample order (the tile
@@ -283,7 +264,7 @@ class Renderer:
             shaded = shaded & (src == np.arange(S))
         idx = np.flatnonzero(shaded.reshape(-1)).astype(np.int64)
         col = np.empty((W * H * S, 3), F32)
-        col[:] = self._bg
+        col[:] = bg
         mat = self.prepared.tri_mat[vb.tri_id[idx] - 1]
         for plan in self.prepared.plans:
             sub = idx[mat == plan.index]
@@ -331,7 +312,7 @@ class Renderer:
                 raise RenderError("AOV 'normal' needs normals, which this scene's materials do not use")
             p = self.prepared
             call("interpolate.interpolate", interpolate.interpolate, vis_idx,
-                 self._vis_buffers.tri_id, self._vis_buffers.b0, self._vis_buffers.b1, p.faces,
+                 vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
                  None, p.face_normals if "normal" in want else None,
                  p.positions if "position" in want else None,
                  p.normals if "normal" in want else None,

@@ -257,11 +257,15 @@ def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
 
 @njit(_nrt=False, cache=True, error_model="numpy")
 def fill_tile(px0, py0, px1, py1, bg, color):
+    """The background into the tile's pixels, row by row as flat runs of floats."""
+    n = (px1 - px0) * 3
+    b0, b1, b2 = bg[0], bg[1], bg[2]
     for y in range(py0, py1):
-        for x in range(px0, px1):
-            color[y, x, 0] = bg[0]
-            color[y, x, 1] = bg[1]
-            color[y, x, 2] = bg[2]
+        row = color[y, px0:px1].reshape(n)
+        for i in range(0, n, 3):
+            row[i] = b0
+            row[i + 1] = b1
+            row[i + 2] = b2
 
 
 @njit(_nrt=False, cache=True, error_model="numpy")

@@ -19,7 +19,7 @@ STAGES = {
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
     5: ("raster", "interpolate", "shade", "resolve", "tiles"),                         # per-tile work
-    6: ("pipeline", "output", "renderer", "precompile", "__init__"),                   # the frame
+    6: ("pipeline", "framebuffers", "output", "renderer", "precompile", "__init__"),   # the frame
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
 ORACLE_MAX_RANK = 1
