@@ -242,9 +242,34 @@ def effects(res):
     return lines
 
 
+def contention(res):
+    c = res.get("contention")
+    if not c:
+        return []
+    if c.get("skipped"):
+        return ["", f"## Shared cores — skipped: {c['skipped']}"]
+    lines = ["", f"## Shared cores: {c['workload']}, ours {c['threads']} threads vs llvmpipe "
+             "default threads, under neighbours started by the suite", "",
+             f"{c['rounds']} interleaved rounds × ({c['warmup']} warm-up + {c['frames']} timed "
+             "frames); per round and condition the neighbours are started, our block runs, then "
+             "one peer process, then the neighbours are ended. Median [min–max] over all rounds' "
+             "frames; peer = median of its per-process medians.", ""]
+    rows = []
+    for r in c["rows"]:
+        load = r.get("load_1m") or []
+        rows.append([r["neighbour"], _spread(r["ours"]), _spread(r["peer"]), _x(r.get("ratio")),
+                     _x(r.get("ours_slowdown")), _x(r.get("peer_slowdown")),
+                     " / ".join(f"{v:.3g}" for v in r.get("ours_round_medians_ms") or []),
+                     f"{min(load):.2f}–{max(load):.2f}" if load else "?"])
+    lines.append(_table(["neighbour on the same cores", "ours ms", "llvmpipe ms", "ours/llvmpipe",
+                         "ours vs idle", "llvmpipe vs idle", "ours per round", "load 1 min"],
+                        rows))
+    return lines
+
+
 def markdown(res):
     lines = header(res)
-    lines += workloads(res) + sweeps(res) + effects(res) + jit(res)
+    lines += workloads(res) + sweeps(res) + effects(res) + jit(res) + contention(res)
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:
         lines += ["", "Notes:"] + [f"- {n}" for n in notes]

@@ -8,6 +8,8 @@ Sections (select with --only, shell-style patterns allowed):
   sweep-threads    1 vs 2 threads on spot 1920x1080 texture (ours and the peer)
   jit              fresh processes: cold (empty RASTER_CACHE_DIR) and warm cache, default scene
   effects          procedural scene, effects added one at a time
+  contention       Spot 700^2 texture under neighbours started here (one and two busy loops, a
+                   second raster process rendering 1080p): ours vs peer in interleaved rounds
 """
 import argparse
 import fnmatch
@@ -50,7 +52,8 @@ WORKLOADS = [
     Workload("sphere-1m-1080", "phong", 1920, 1080, sphere=1e6),
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
-SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects"]
+SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
+            "contention"]
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
@@ -123,6 +126,8 @@ class Ctx:
         self.assets = find_assets(REPO, args.assets)
         self.peer = Peer(REPO, args.peer_python, args.peer_script, disabled=args.no_peer)
         self.tmp = Path(tempfile.mkdtemp(prefix="raster-bench-"))
+        self.repo = REPO
+        self.log = log
         self.notes = []
         self.peer_note_printed = False
 
@@ -450,7 +455,7 @@ def main(argv=None) -> int:
                       "rounds": args.rounds, "selected": chosen,
                       "assets": str(ctx.assets) if ctx.assets else None},
            "load_before": load_before, "workloads": [], "sweeps": {}, "jit": None,
-           "effects": None, "notes": ctx.notes}
+           "effects": None, "contention": None, "notes": ctx.notes}
     done = {}
     t_start = time.perf_counter()
     meter = machine.CpuMeter()
@@ -483,6 +488,10 @@ def main(argv=None) -> int:
             out["effects"] = guarded("effects", effects, ctx)
         if "jit" in chosen:
             out["jit"] = guarded("jit", jit, ctx)
+        if "contention" in chosen:
+            from . import contention
+            out["contention"] = guarded("contention", contention.run, ctx, args.rounds,
+                                        args.frames, args.warmup)
     except KeyboardInterrupt:
         ctx.note("interrupted: partial results")
         out["interrupted"] = True

@@ -25,7 +25,7 @@ def test_quick_json_schema(tmp_path, capsys):
     res = json.loads(out.read_text())
     assert res["schema"] == suite.SCHEMA
     for key in ("machine", "peer", "config", "load_before", "load_after", "workloads", "sweeps",
-                "jit", "effects", "notes"):
+                "jit", "effects", "contention", "notes"):
         assert key in res
     assert res["machine"]["logical_cpus"] >= 1 and res["machine"]["numba"]
     assert res["config"]["selected"] == [name]
@@ -59,3 +59,24 @@ def test_list_names(capsys):
     assert benchmarks.main(["--list"]) == 0
     names = capsys.readouterr().out.split()
     assert "spot-normal-700" in names and "effects" in names and "jit" in names
+
+
+def test_contention_neighbours_are_started_and_ended_by_pid():
+    """The contention section's neighbours run until stopped (or their own deadline) and are
+    ended by their PIDs: nothing outlives the section."""
+    import os
+    import time
+    from benchmarks import contention
+    nb = contention.Neighbours(("busy", "busy"), suite.REPO, None)
+    pids = [p.pid for p in nb.procs]
+    assert len(pids) == 2 and all(p.poll() is None for p in nb.procs)
+    t0 = time.process_time()
+    nb.stop()
+    assert nb.procs == [] and time.process_time() - t0 < 1
+    for pid in pids:
+        try:
+            os.kill(pid, 0)
+            alive = True
+        except ProcessLookupError:
+            alive = False
+        assert not alive, pid

@@ -103,3 +103,21 @@ def test_float64_precision_shades_the_same_samples_in_numpy():
     assert f.visibility is not None and f.color.shape == g.color.shape
     assert np.abs(f.color - g.color).max() < 1e-4
     assert np.array_equal(f.image8, output.encode8(f.color, "srgb", 0.0))
+
+
+def test_pooled_buffers_never_change_a_frame_still_in_use():
+    """rasterizer.render() takes over the buffers of renderers that are gone - but only when no
+    frame (or view of one) still uses them."""
+    from rasterizer import framebuffers
+    a = rasterizer.render(_scene())
+    keep = a.color.copy()
+    view = a.image8 if a.image8 is not None else a.color[3:9]
+    b = rasterizer.render(_scene(material={"shader": "normal"}, background=(0.0, 0.0, 0.0)))
+    assert b.color is not a.color
+    assert np.array_equal(a.color, keep) and not np.array_equal(b.color, keep)
+    base = a.color
+    del a, view
+    c = rasterizer.render(_scene())
+    assert np.array_equal(c.color, keep)
+    # the idle buffers were taken over, with their tile state
+    assert c.color is base or any(fb.color is base for fb in framebuffers._POOL)
