@@ -12,13 +12,14 @@ from . import _env  # noqa: F401
 
 from numba import njit
 
+from .jit import INTERNAL
 from .limits import E_OK, SUBPIXEL
 from .sched import NEXT, enter, fetch_add
 from .setup import F_SETUP_FACES
 from .stages import invoke
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _tile_rejected(edges, e, px0, py0, px1, py1):
     # px1/py1 exclusive pixel bounds; samples lie in [px0*SUBPIXEL, px1*SUBPIXEL - 1]
     for k in range(3):
@@ -32,7 +33,7 @@ def _tile_rejected(edges, e, px0, py0, px1, py1):
     return False
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, items, cursor):
     # one walk over entries e0..e1-1; counts when items is None, fills otherwise (same decisions)
     sh = 0                      # tile is a power of two: shifts, not four integer divides
@@ -62,7 +63,7 @@ def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, item
                     cursor[t] += 1
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def count_range(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts):
     """counts[t] += number of entries e0..e1-1 binned to tile t (the count pass)."""
     _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, None, counts)

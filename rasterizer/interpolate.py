@@ -11,6 +11,7 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .jit import INTERNAL
 from .limits import SHADE_BLOCK, SUBPIXEL, SUBPIXEL_F
 
 F = np.float32
@@ -18,7 +19,7 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 SAMPLE_BLOCK = SHADE_BLOCK
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def vertex_rows(m, f, faces, v):
     """v[0..2, k] <- the vertex indices of triangle f[k] (read once per block, not per attribute)."""
     for k in range(m):
@@ -28,7 +29,7 @@ def vertex_rows(m, f, faces, v):
         v[2, k] = faces[t, 2]
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def weights_block(m, v, b0s, b1s, affine_w, w0, w1, w2):
     """Interpolation weights (b0, b1, b2 = 1 - b0 - b1) of samples :m (vertex rows v). affine_w:
     clip w per vertex to turn the perspective-correct weights into screen-space (affine) ones,
@@ -52,7 +53,7 @@ def weights_block(m, v, b0s, b1s, affine_w, w0, w1, w2):
         w2[k] = b2
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def lerp_block(m, v, w0, w1, w2, attr, out):
     """out[c, k] = b0*a[v0, c] + b1*a[v1, c] + b2*a[v2, c] for every component c of attr (V, C)."""
     for c in range(attr.shape[1]):
@@ -61,7 +62,7 @@ def lerp_block(m, v, w0, w1, w2, attr, out):
                          + w2[k] * attr[v[2, k], c])
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def normal_block(m, f, v, w0, w1, w2, nrm, face_nrm, out):
     """Interpolated normals; one that interpolates to (near) zero length is replaced by the
     triangle's face normal."""
@@ -85,7 +86,7 @@ def normal_block(m, f, v, w0, w1, w2, nrm, face_nrm, out):
         out[2, k] = nz
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def tangent_block(m, v, w0, w1, w2, tan, out):
     """tan (V,4): tangent xyz interpolated + handedness (the sign of the provoking vertex)."""
     for c in range(3):

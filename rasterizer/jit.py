@@ -4,12 +4,21 @@ Before a kernel runs with argument types it has not seen in this process, the va
 (or loaded from the on-disk cache) explicitly so that its cost is measured apart from frame time.
 """
 import os
+import threading
 import time
 
 from . import _env
 
 import numba
 import numpy as np
+
+# numba options of a kernel only ever called from other kernels (stages, helpers): no Python or
+# C entry wrapper (never called from Python: ~30 % of a small kernel's compile time), no reference
+# counting (it never allocates; see rasterizer.tiles). INTERNAL_NRT: the same for the few setup
+# helpers that allocate small scratch arrays.
+INTERNAL_NRT = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "cache": True,
+                "error_model": "numpy"}
+INTERNAL = dict(INTERNAL_NRT, _nrt=False)
 
 _seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
 _used: set = set()        # (name, signature) used since the last reset_used()
@@ -37,33 +46,61 @@ def _cheap_key(args):
 _keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)
 
 
-_deferred: list = []      # [(helper process, kernel name prefixes it compiles)]
+_deferred: list = []      # [_Helper]: helper processes and the kernels they compile
+
+
+class _Helper:
+    def __init__(self, process, prefixes):
+        self.process = process
+        self.prefixes = tuple(prefixes)
+        self.done = set()                     # kernel names it reported finished
+        self.cv = threading.Condition()
 
 
 def defer(process, prefixes):
     """Kernels whose name starts with one of `prefixes` are being compiled into the on-disk cache
-    by `process` (a subprocess.Popen; rasterizer.precompile): before compiling one of them here,
-    wait for it, so the variant is loaded instead of compiled twice. The wait counts as JIT
-    compile time."""
-    _deferred.append((process, tuple(prefixes)))
+    by `process` (a subprocess.Popen; rasterizer.precompile), which reports each one it finished
+    through helper_done(): before compiling one of them here, wait until the helper has it (or
+    has exited), so the variant is loaded instead of compiled twice. The wait counts as JIT
+    compile time. -> a handle for helper_done."""
+    h = _Helper(process, prefixes)
+    _deferred.append(h)
+    return h
+
+
+def helper_done(handle, name):
+    """The helper process finished compiling kernel `name` (None: it exited)."""
+    with handle.cv:
+        if name is not None:
+            handle.done.add(name)
+        handle.cv.notify_all()
+    if name is not None:
+        report_progress(name, "helper", 0.0)
 
 
 def _wait_for_helpers(name):
-    for item in list(_deferred):
-        process, prefixes = item
-        if not name.startswith(prefixes):
+    for h in list(_deferred):
+        if not name.startswith(h.prefixes):
             continue
-        _deferred.remove(item)
         t0 = time.perf_counter()
-        try:
-            process.wait(timeout=600)
-        except Exception:           # stuck or gone: compile here instead
-            process.kill()
+        with h.cv:
+            ok = h.cv.wait_for(lambda: name in h.done or h.process.poll() is not None,
+                               timeout=600)
+        if not ok:                  # stuck: compile here instead
+            h.process.kill()
+        if h.process.poll() is not None:
+            _deferred.remove(h)
         dt = time.perf_counter() - t0
-        key = ("precompile.helper", f"wait {len(_seen)}")
-        _seen[key] = {"seconds": dt, "source": "compiled"}
-        _new.add(key)
-        _jit_total[0] += dt
+        if dt > 1e-3:
+            key = ("precompile.helper", f"wait {len(_seen)}")
+            _seen[key] = {"seconds": dt, "source": "compiled"}
+            _new.add(key)
+            _jit_total[0] += dt
+
+
+def deferred(name) -> bool:
+    """True when a helper process is (still) to compile kernel `name`."""
+    return any(name.startswith(h.prefixes) and name not in h.done for h in _deferred)
 
 
 try:
@@ -116,6 +153,13 @@ def call(name, dispatcher, *args):
 def call_parallel(name, kernel, workers, *args):
     """kernel(state, w, *args) on `workers` threads of the worker pool (rasterizer.sched)."""
     from . import sched
+    compile_parallel(name, kernel, *args)
+    sched.POOL.run(kernel, args, workers)
+
+
+def compile_parallel(name, kernel, *args):
+    """Compile (or load) the variant call_parallel(name, kernel, ..., *args) runs; count it used."""
+    from . import sched
     ck = (name, _cheap_key(args))
     hit = _keys.get(ck)
     if hit is None:
@@ -125,7 +169,6 @@ def call_parallel(name, kernel, workers, *args):
     if key not in _seen:
         compile_variant(name, kernel, sig, key)
     _used.add(key)
-    sched.POOL.run(kernel, args, workers)
 
 
 def compile_variant(name, dispatcher, sig, key=None):

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import binning, setup, stages, tiles
 from .buffers import ZKEY_EMPTY, Visibility
-from .jit import call, call_parallel, clock
+from .jit import call, call_parallel, clock, compile_parallel, deferred
 from .pack import pack
 from .resolve import SRGB8_BASE, SRGB8_THR
 from .limits import (BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
@@ -294,11 +294,16 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
                             int(lens.max()) if lens.size else 0)
     geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
            bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on)
-    tab = stages.table_for(tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof,
-                                            shade_on))
-    call_parallel("tiles.tiles_worker", tiles.tiles_worker, _workers(), tab,
-                  tiles.tile_order(bins.bin_off), geo, attrs, mats, outp, scr, bins.fverts, vis,
-                  image8, prof)
+    slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on)
+    args = (tiles.tile_order(bins.bin_off), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
+            prof)
+    if any(deferred(stages.STAGES[s].name) for s in slots):
+        # cold start with a helper process: this process's own stages and the worker first,
+        # the helper's last (by then it should have them in the cache)
+        own = stages.table_for([s for s in slots if not deferred(stages.STAGES[s].name)])
+        compile_parallel("tiles.tiles_worker", tiles.tiles_worker, own, *args)
+    tab = stages.table_for(slots)
+    call_parallel("tiles.tiles_worker", tiles.tiles_worker, _workers(), tab, *args)
     return outp[8]
 
 

@@ -62,21 +62,23 @@ def start(specs):
         proc.stdin.close()
     except Exception:
         return None
-    jit.defer(proc, HELPER_KERNELS)
-    threading.Thread(target=_relay, args=(proc,), daemon=True).start()
+    handle = jit.defer(proc, HELPER_KERNELS)
+    threading.Thread(target=_relay, args=(proc, handle), daemon=True).start()
     atexit.register(_stop, proc)      # an interrupted render leaves no helper behind
     return proc
 
 
-def _relay(proc):
-    """Each "done <kernel>" line of the helper -> jit's progress callbacks."""
+def _relay(proc, handle):
+    """Each "done <kernel>" line of the helper -> jit (waiting compiles, progress)."""
     try:
         for line in proc.stdout:
             parts = line.split()
             if len(parts) == 2 and parts[0] == "done":
-                jit.report_progress(parts[1], "helper", 0.0)
+                jit.helper_done(handle, parts[1])
     except (OSError, ValueError):
         pass
+    proc.wait()
+    jit.helper_done(handle, None)
 
 
 def _stop(proc):

@@ -12,12 +12,13 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit
 
+from .jit import INTERNAL
 from .limits import SUBPIXEL, SUBPIXEL_F
 
 ZMAX = np.float32(np.finfo(np.float32).max)
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _bary_plane(clip, faces, f, width, height, pl, r):
     # 2D homogeneous edge functions of the original triangle: with u_i = x_i - px*w_i and
     # v_i = y_i - py*w_i at the NDC sample position (px, py), a0 = u1*v2 - v1*u2 (and cyclic) is
@@ -44,7 +45,7 @@ def _bary_plane(clip, faces, f, width, height, pl, r):
     _plane_row(pl, r, np.int64(6), x0, y0, w0, x1, y1, w1, ax, ay)
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _plane_row(pl, r, c, xj, yj, wj, xk, yk, wk, ax, ay):
     K = xj * yk - yj * xk
     P = yj * wk - wj * yk              # d a / d px
@@ -54,7 +55,7 @@ def _plane_row(pl, r, c, xj, yj, wj, xk, yk, wk, ax, ay):
     pl[r, c + 2] = Q * ay
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _bary_eval(pl, r, sx, sy):
     """-> (b0, b1, clamped) of plane row r at pixel-space sample (sx, sy)."""
     a0 = pl[r, 0] + pl[r, 1] * sx + pl[r, 2] * sy
@@ -85,7 +86,7 @@ def _bary_eval(pl, r, sx, sy):
     return b0, b1, clamped
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _inside_float(fv, e, px, py):
     inside = True
     for k in range(3):
@@ -99,7 +100,7 @@ def _inside_float(fv, e, px, py):
     return inside
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et,
                 so):
     """Coverage and depth of bin entries j0..j1-1 (bin_items) over the pixels [px0, px1) x

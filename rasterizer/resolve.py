@@ -8,6 +8,7 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .jit import INTERNAL
 from .limits import ENCODE_BLOCK
 
 F = np.float32
@@ -67,7 +68,7 @@ def encode_srgb8(color, scale, out, base, thr):
             out[i0 + i] = base[b] + (np.uint8(1) if c[i] >= thr[b] else np.uint8(0))
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def encode_row(color, n, srgb, scale, base, thr, tmp, out):
     """color[:n] (float32) -> out[:n] (uint8), exactly as encode_srgb8 (srgb) / encode_linear8.
     tmp: float32 scratch of >= n values (the clamped values, read back as bit patterns)."""

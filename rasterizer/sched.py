@@ -94,7 +94,7 @@ CLOSED = 1 << 40
 STATE_SIZE = 16
 
 
-@njit(nogil=True, cache=True)
+@njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, nogil=True, cache=True)
 def enter(state):
     """A worker's first step: True if it may take items (the gate is still open)."""
     return fetch_add(state, GATE, 1) < CLOSED

@@ -11,6 +11,7 @@ from . import _env  # noqa: F401
 import numpy as np
 from numba import njit, prange
 
+from .jit import INTERNAL_NRT
 from .limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CULLED,  # noqa: F401
                      E_NO_SAMPLE, E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB,
                      ST_CLIP, ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS,
@@ -31,7 +32,7 @@ def _vertex_range(pos, mvp, clip, v0, v1):
             clip[i, r] = np.float32(mvp[r, 0] * x + mvp[r, 1] * y + mvp[r, 2] * z + mvp[r, 3])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _project_range(clip, v0, v1, gx, gy, width, height, snap, ortho, code, vX, vY, vK):
     """Once per vertex (a closed mesh shares each vertex among ~6 triangles): the outcode (bits
     0-5: outside near, far, +x, -x, +y, -y guard band; CODE_NONFINITE) and, for w > 0, the
@@ -122,7 +123,7 @@ def classify(faces, code, status):
     return n_rej, n_clip, n_bad
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _plane_dist(p, i, plane, gx, gy):
     x, y, z, w = p[i, 0], p[i, 1], p[i, 2], p[i, 3]
     if plane == 0:
@@ -197,7 +198,7 @@ def entry_offsets(status, slot, nsub, off):
         off[f + 1] = off[f] + c
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _culled(area, cull, e, estat):
     # exact zero-area cull; then facing: front-facing = CCW on screen with y up = negative area
     # in y-down window coordinates (cull 1 = back, 2 = front)
@@ -210,7 +211,7 @@ def _culled(area, cull, e, estat):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _finish(e, K, x0, y0, xa, ya, xb, yb, unit, xmin, ymin, xmax, ymax, bbox, zplane, estat):
     """Depth plane over window positions (x0,y0), (xa,ya), (xb,yb) in pixels, and the bbox.
     zplane = (k0, dk/dx, dk/dy, x0*unit, y0*unit): the reference point in 1/256 px."""
@@ -231,7 +232,7 @@ def _finish(e, K, x0, y0, xa, ya, xb, yb, unit, xmin, ymin, xmax, ymax, bbox, zp
     estat[e] = E_OK
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
     # accuracy-ladder variant: float32 window coordinates, float edge functions, no tie rule
     xs = np.empty(3, np.float32)
@@ -266,7 +267,7 @@ def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
             np.float64(xs[2]), np.float64(ys[2]), SUBPIXEL_F, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _snap(c, w, size, snap):
     # NDC -> window -> fixed point (1/256 px), rounded to multiples of `snap` units
     win = c / w * 0.5 + 0.5 if size > 0 else 0.5 - c / w * 0.5
@@ -276,7 +277,7 @@ def _snap(c, w, size, snap):
     return _rint(win * SUBPIXEL_F / snap) * snap
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _rint(x):
     # round half to even exactly like np.rint, for |x| < 2^51 (ours are < 2^31): adding and
     # subtracting 1.5 * 2^52 leaves the nearest integer (no fastmath here, so it is not folded)
@@ -284,7 +285,7 @@ def _rint(x):
     return np.int64((x + M) - M)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _setup_one(p, e, width, height, cull, ortho, snap, offs, edges, bbox, zplane, estat):
     # p: (3, 4) float64 clip coordinates of a clipped sub-triangle; snap: 1 (8 sub-pixel bits)
     # or 16 (4 bits, accuracy ladder)
@@ -305,7 +306,7 @@ def _setup_one(p, e, width, height, cull, ortho, snap, offs, edges, bbox, zplane
                    e, width, height, cull, offs, edges, bbox, zplane, estat)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, offs, edges, bbox,
                    zplane, estat):
     # snapped window positions (1/256 px) and depth keys of the three vertices
@@ -347,7 +348,7 @@ def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, o
             X2 / SUBPIXEL_F, Y2 / SUBPIXEL_F, SUBPIXEL_F, xmin, ymin, xmax, ymax, bbox, zplane, estat)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _edge(edges, e, k, aX, aY, bX, bY):
     dX = bX - aX
     dY = bY - aY
@@ -361,7 +362,7 @@ def _edge(edges, e, k, aX, aY, bX, bY):
     edges[e, 3 * k + 2] = -(A * aX + B * aY) + bias
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INTERNAL_NRT)
 def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, width, height, cull,
                  ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK, est):
     """Fill the entries of input triangles f0..f1-1: orig index, edges (E,9) int64, bbox (E,4)

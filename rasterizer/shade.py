@@ -28,6 +28,7 @@ F = np.float32
 # every NaN/inf check exact.
 FASTMATH = {"contract"}
 
+from .jit import INTERNAL  # noqa: E402
 from .limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR,  # noqa: F401,E402
                      SHADE_BLOCK, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
 
@@ -36,7 +37,7 @@ from .limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR,  # noqa:
 # texture sampling. UV: v = 0 is the bottom row of the image; texel centres at (i + 0.5) / W.
 # data holds every mip level flat (row 0 = top, C channels); levels[l] = (offset, w, h, C).
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _wrap_index(i, n, wrap):
     # i is within [-n, 3n) because _reduce() already brought the coordinate into [0, 1] (repeat)
     # or [0, 2] (mirror); clamp accepts anything. Selects, no branches or integer modulo, so
@@ -50,7 +51,7 @@ def _wrap_index(i, n, wrap):
     return min(max(j, 0), n - 1)
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _reduce(u, wrap):
     # keep coordinates small (and NaN/inf harmless) before they become texel indices; float64,
     # because in float32 u - floor(u) rounds to exactly 1.0 for tiny negative u (wrong texel)
@@ -61,7 +62,7 @@ def _reduce(u, wrap):
     return rep if wrap == WRAP_REPEAT else (mir if wrap == WRAP_MIRROR else min(max(x, -1.0), 2.0))
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _fetch(data, lut, i, c):
     # float32 texels, or 8-bit texels decoded through their exact per-channel table (lut[c, k]):
     # the same values as the float image, a quarter of the memory traffic
@@ -70,7 +71,7 @@ def _fetch(data, lut, i, c):
     return lut[c, data[i]]
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _lod(duv, k, w, h):
     # isotropic mip level from the longer screen-space footprint axis, in level-0 texels
     ax = duv[0, k] * F(w)
@@ -172,7 +173,7 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
 # ---------------------------------------------------------------------------------------------
 # shaders: results into rgb[:, :m]
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def shade_normal(m, nrm, rgb):
     """GAMES101 normal shader: (n + 1) / 2 of the unit world-space normal."""
     for k in range(m):
@@ -248,7 +249,7 @@ def shade_blinn_phong(m, pos, nrm, kd, ka, ks, shininess, ambient, light_pos, li
         rgb[2, k] = min(B[k], F(1e37))
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _spec_pow_block(x, out, m, pn, frac):
     """out[i] = x[i]**(pn + frac) for x in [0, 1], all samples at once: binary exponentiation
     (log2(p) multiplies, the bit loop outside the sample loop so the latter vectorizes), powf
@@ -275,7 +276,7 @@ def _spec_pow_block(x, out, m, pn, frac):
 # ---------------------------------------------------------------------------------------------
 # surface detail: normal maps and bump maps perturb the interpolated normals in place
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _frame(nx, ny, nz, tx, ty, tz, per_pixel):
     """Unit n and t (t squared up against n per pixel, or just normalised per vertex)."""
     n2 = nx * nx + ny * ny + nz * nz
@@ -302,7 +303,7 @@ def _frame(nx, ny, nz, tx, ty, tz, per_pixel):
     return nx, ny, nz, tx * tinv, ty * tinv, tz * tinv
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, w):
     """p = TBN . m with b = w * (n x t): tangent-space vector m to world space; -> (p, |p|^2)."""
     bx = w * (ny * tz - nz * ty)
@@ -314,7 +315,7 @@ def _tbn(mx, my, mz, nx, ny, nz, tx, ty, tz, w):
     return px, py, pz, px * px + py * py + pz * pz
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def apply_normal_map(m, nrm, tan, texel, strength, flip_green, per_pixel, obj_nmat, obj):
     """n' = normalize(TBN . m) with m = 2*rgb - 1 (tangent space), or the object-space normal
     m taken to world space by the object's normal matrix when obj_nmat is given (obj: each
@@ -356,7 +357,7 @@ def apply_normal_map(m, nrm, tan, texel, strength, flip_green, per_pixel, obj_nm
             nrm[2, k] = pz * pinv
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def apply_bump(m, nrm, tan, h0s, hus, hvs, uvlen, c1, c2, per_pixel, pos, disp, mid):
     """Seed section 5: dp/du = c1*[h(u+1/w,v) - h(u,v)], dp/dv = c2*[h(u,v+1/h) - h(u,v)],
     n' = normalize(TBN . (-dp/du, -dp/dv, 1)). h0s, hus, hvs: the height map sampled (bilinear,

@@ -177,7 +177,8 @@ def table_for(slots) -> np.ndarray:
     tab = _TABLES.get(key)
     if tab is None:
         tab = np.zeros(2 * len(STAGES), np.int64)
-        for s in key:
+        # stages a cold-start helper process compiles last: by then it should have them
+        for s in sorted(key, key=lambda s: jit.deferred(STAGES[s].name)):
             tab[2 * s] = address(s)
             tab[2 * s + 1] = STAGES[s].tag
         _TABLES[key] = tab

@@ -28,9 +28,9 @@ a frame's table holds only the stages its materials use (stages_for), so a scene
 textures never compiles or loads the texture sampler, and no stage is compiled twice.
 
 The tile loop's kernels never allocate, so numba's reference counting is off for them
-(_nrt=False): with it on, every array taken out of the argument tuples or sliced cost an atomic
-increment and decrement on its allocation's count - shared by all workers, so the cache line
-moved between cores - about 1.9 us per tile call even for an empty tile.
+(jit.INTERNAL: _nrt=False): with it on, every array taken out of the argument tuples or sliced
+cost an atomic increment and decrement on its allocation's count - shared by all workers, so the
+cache line moved between cores - about 1.9 us per tile call even for an empty tile.
 """
 from . import _env  # noqa: F401
 
@@ -40,6 +40,7 @@ from numba import njit
 from . import stages as st
 from .interpolate import (lerp_block, normal_block, tangent_block, uv_derivatives_block,
                           vertex_rows, weights_block)
+from .jit import INTERNAL
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
@@ -87,7 +88,7 @@ SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_
 # ---------------------------------------------------------------------------------------------
 # 2. list the samples to shade
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, offs, width,
                  height, pixel_rate, pl, have, L_i, L_f, L_w, slot, vis, res):
     """Turn the tile's winners (et) into the list of samples to shade: L_i frame sample index
@@ -169,7 +170,7 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, o
 # ---------------------------------------------------------------------------------------------
 # 3. shade: the stages of one block of one material
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width, height, B,
                      BI):
     """The attributes in `bits` (ATTR_*) of samples :m into their rows of B, and with `mip` the
@@ -199,7 +200,7 @@ def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, wid
         uv_derivatives_block(m, f, idx, faces, clip, uvs, offs, width, height, B[R_DUV:R_DUV + 4])
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def shade_depth(m, z, near, far, ortho, rgb):
     """Depth shader: grey = 1 - (d - near) / (far - near), d the view distance from the depth
     key (float64, as buffers.zkey_to_depth), clamped to [0, 1]."""
@@ -216,7 +217,7 @@ def shade_depth(m, z, near, far, ortho, rgb):
 # ---------------------------------------------------------------------------------------------
 # 4. resolve and write out
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, **INTERNAL)
 def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
     """Box filter: each pixel is the mean of its S samples (float64 sums in sample order, exact
     to well under a float32 ulp up to 64 spp); a sample's colour is its list entry's (shared
@@ -255,7 +256,7 @@ def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
             color[y, x, 2] = F(b * inv)
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def fill_tile(px0, py0, px1, py1, bg, color):
     """The background into the tile's pixels, row by row as flat runs of floats."""
     n = (px1 - px0) * 3
@@ -268,7 +269,7 @@ def fill_tile(px0, py0, px1, py1, bg, color):
             row[i + 2] = b2
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def encode_tile(px0, py0, px1, py1, color, image8, srgb, scale, base, thr, tmp):
     """The tile's rows of color -> image8 (resolve.encode_row: the bytes of output.encode8)."""
     n = (px1 - px0) * 3
@@ -323,7 +324,7 @@ S_BLINN_PHONG_DIFFUSE = st.declare("shade.shade_blinn_phong/diffuse", shade_blin
                                    _BP_HEAD + (NONE,) + _BP_TAIL)
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def _tick(prof, w, ph, c0):
     # phase ph of worker w ran since c0: add its ticks (prof None: not profiling)
     if prof is None:
@@ -333,7 +334,7 @@ def _tick(prof, w, ph, c0):
     return c1
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     """Texture row ti of the packed tables sampled at uv[:, :m] -> out[:, :m]."""
     tex_i, levels = mats[2], mats[3]
@@ -351,7 +352,7 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
                                out, taps, wts, BI[I_LEV]))
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
     """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
     depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
@@ -489,7 +490,7 @@ F_SHADE_MATERIAL, SHADE_MATERIAL = st.declare_family("tiles.shade_material", sha
                                                      [_SM + (NONE, I64), _SM + (I64_2, I64)])
 
 
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff, sorted_i,
                sorted_f, sorted_w, lc, B, BI, counts, prof, w):
     """Shade the tile's n listed samples -> lc[:, q] linear RGB of list entry q. With several
@@ -542,7 +543,7 @@ def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff,
 # ---------------------------------------------------------------------------------------------
 # one tile, and the loop over tiles
 # ---------------------------------------------------------------------------------------------
-@njit(_nrt=False, cache=True, error_model="numpy")
+@njit(**INTERNAL)
 def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
     """All of tile t's work, on worker w's scratch (see the module docstring)."""
     (bin_off, bin_items, orig, edges, bbox, zplane, clip, faces, offs, width, height, tile,

@@ -79,7 +79,6 @@ def test_cold_cache_render_with_the_helper_process(tmp_path):
     assert any(v["source"] == "compiled" and v["kernel"].startswith("raster.") for v in variants)
     assert any(v["source"] == "compiled" and v["kernel"] == "tiles.tiles_worker"
                for v in variants)
-    assert [v for v in variants if v["kernel"] == "precompile.helper"]
     sc = rasterizer.load_scene(scene)
     want = tmp_path / "want.png"
     output.write_image(want, rasterizer.render(sc).color, sc.render.color_space, sc.render.exposure)
