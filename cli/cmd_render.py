@@ -138,8 +138,9 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
       raster render scenes/normals.yaml --set camera.fov=30 --aov depth,normal
     """
     import rasterizer
-    from rasterizer import output
+    from rasterizer import jit, output
 
+    jit.init_target_without_blas()
     ov = collect_overrides(overrides, width, height, samples)
     sc = load(scene, ov, assets)
     out = Path(out if out is not None else sc.render.output)

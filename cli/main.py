@@ -33,6 +33,13 @@ def _version() -> str:
         return rasterizer.__version__
 
 
+def _show_version(ctx, value):
+    # looked up only when asked for: importlib.metadata costs ~18 ms of every command's start
+    if value and not ctx.resilient_parsing:
+        click.echo(f"{PROG} {_version()}")
+        ctx.exit()
+
+
 def _one_line(msg: str) -> str:
     return " ".join(str(msg).split("\n")).strip()
 
@@ -115,8 +122,9 @@ class RasterGroup(click.Group):
                   "Run 'raster COMMAND --help' for each command. Exit status: 0 ok, 1 runtime "
                   "failure, 2 usage or scene error, 130 interrupted.\n\n"
                   "Shell completion (bash): eval \"$(_RASTER_COMPLETE=bash_source raster)\"")
-@click.version_option(version=_version(), prog_name=PROG,
-                      message="%(prog)s %(version)s")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True,
+              callback=lambda ctx, param, value: _show_version(ctx, value),
+              help="Show the version and exit.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def cli(debug):
     if debug:

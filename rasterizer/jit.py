@@ -26,6 +26,30 @@ _new: set = set()         # variants first compiled/loaded since the last reset_
 _jit_total = [0.0]        # seconds spent compiling/loading in this process
 
 
+def init_target_without_blas():
+    """Initialise numba's CPU target now, without its BLAS/LAPACK bindings. The first kernel a
+    process compiles or loads makes numba set up its target, and that imports scipy.linalg for
+    numba's np.dot/linalg support when SciPy is installed - 0.2-0.3 s of a 0.6 s warm
+    `raster render`. The renderer's kernels use no BLAS, so command-line processes (cli, the
+    cold-start helper) call this first: scipy.linalg.cython_blas is hidden while the target is
+    set up (numba then leaves out its BLAS-backed functions) and visible again afterwards, for
+    anything else in the process. Library users are not affected: import rasterizer does not
+    call it."""
+    import sys
+    from numba.core.registry import cpu_target
+    name = "scipy.linalg.cython_blas"
+    missing = object()
+    saved = sys.modules.get(name, missing)
+    if saved is not missing:            # already imported: nothing to spare
+        cpu_target.target_context.refresh()
+        return
+    sys.modules[name] = None            # "import scipy.linalg.cython_blas" raises ImportError
+    try:
+        cpu_target.target_context.refresh()
+    finally:
+        del sys.modules[name]
+
+
 def clock() -> float:
     """perf_counter() minus all JIT compile/cache-load time so far: stage timers built on it
     report execution time only, even on a frame that had to compile."""
@@ -243,3 +267,9 @@ def jit_times(keys=None):
 
 def seen():
     return dict(_seen)
+
+
+def records(keys):
+    """[{"kernel", "source", "seconds"}] of the given variant keys (see new_variants)."""
+    return [{"kernel": k[0], "source": _seen[k]["source"], "seconds": round(_seen[k]["seconds"], 4)}
+            for k in keys if k in _seen]

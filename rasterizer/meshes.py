@@ -459,8 +459,6 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     Raises SceneError(file=path) for a missing/unreadable file, no faces, indices out of range or
     NaN/inf positions.
     """
-    import trimesh
-
     path = Path(path)
     fname = str(path)
     if not path.is_file():
@@ -469,6 +467,19 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     if ext not in MESH_EXTENSIONS:
         raise SceneError(f"unsupported mesh format {ext or '(no extension)'!r}; "
                          f"supported: {', '.join(MESH_EXTENSIONS)}", file=fname)
+    from . import meshcache
+    key = meshcache.key_of(path)
+    cached = meshcache.load(key)
+    if cached is not None:
+        return Mesh(cached["positions"], cached["faces"], cached.get("normals"),
+                    cached.get("uvs"), cached.get("colors"), name or path.stem)
+    mesh = _load_with_trimesh(path, fname, name)
+    meshcache.store(key, {k: getattr(mesh, k) for k in meshcache.FIELDS})
+    return mesh
+
+
+def _load_with_trimesh(path, fname, name):
+    import trimesh
     try:
         loaded = trimesh.load(fname, process=False, maintain_order=True)
     except IndexError as exc:

@@ -107,9 +107,10 @@ def _face_chunk(nf):
 
 
 def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers, coverage,
-              stats, timings, positions=None, mvp=None) -> Bins:
+              stats, timings, positions=None, mvp=None, workers=None) -> Bins:
     """Vertex stage, clip + setup and binning. With `positions` (V,3) float32 and `mvp`, the
-    vertex stage also transforms them into `clip` (V,4) float32 (written in place)."""
+    vertex stage also transforms them into `clip` (V,4) float32 (written in place). workers:
+    threads of the worker pool to use (None: numba's current thread count)."""
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
@@ -119,7 +120,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     nf = faces.shape[0]
     nv = clip.shape[0]
     B = buffers
-    workers = _workers()
+    workers = _workers() if workers is None else workers
 
     t0 = clock()
     gx = 2.0 * GUARD_BAND_PX / width
@@ -226,6 +227,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
 
 
 def _workers():
+    # pipeline.visibility() called directly follows numba's thread count (set_num_threads)
     import numba
     return numba.get_num_threads()
 
@@ -277,7 +279,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
 
 
 def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, image8,
-              prof=None, nmat=1):
+              prof=None, nmat=1, workers=None):
     """One call of the tile loop (tiles.tiles_worker on every worker) over the front end's bins. attrs, mats and
     outp None: visibility only (no shading). -> the per-tile counters (ntiles, TS_COLUMNS)."""
     ntiles = bins.tiles_x * bins.tiles_y
@@ -303,7 +305,8 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
         own = stages.table_for([s for s in slots if not deferred(stages.STAGES[s].name)])
         compile_parallel("tiles.tiles_worker", tiles.tiles_worker, own, *args)
     tab = stages.table_for(slots)
-    call_parallel("tiles.tiles_worker", tiles.tiles_worker, _workers(), tab, *args)
+    call_parallel("tiles.tiles_worker", tiles.tiles_worker,
+                  _workers() if workers is None else workers, tab, *args)
     return outp[8]
 
 

@@ -89,6 +89,7 @@ def _stop(proc):
 def _main():
     from . import load_scene, stages
     from .renderer import Renderer
+    jit.init_target_without_blas()
     done = set()
     for source, overrides, assets in json.load(sys.stdin):
         try:

@@ -14,7 +14,7 @@ from . import framebuffers, geometry, interpolate, pipeline, setup
 from .buffers import Frame, Visibility, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
-from .jit import seen as jit_seen
+from .jit import records as jit_records
 from .pack import pack
 from .prepare import prepare
 from .resolve import SRGB8_BASE, SRGB8_THR
@@ -84,15 +84,12 @@ class Renderer:
             raise RenderError(f"{W}x{H} at {S} spp needs {W * H * S:,} samples; the limit is "
                               f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
         threads = threads if threads is not None else r.threads
-        previous = numba.get_num_threads()
+        # the frame's workers (rasterizer.sched's pool; numba's own threading layer is not
+        # started: it runs only the AOV pass, _aovs); a scene's count never leaks into the next
         limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
         with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
-            numba.set_num_threads(n)
-            try:
-                return self._render(camera, n, visibility, encode8, profile)
-            finally:
-                numba.set_num_threads(previous)     # a scene's thread count never leaks
+            return self._render(camera, n, visibility, encode8, profile)
 
     def _render(self, camera, threads, keep_vis, encode8, profile):
         r = self.scene.render
@@ -113,7 +110,7 @@ class Renderer:
         clip = self._clip
         bins = pipeline.front_end(clip, self.prepared.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
                                   r.coverage, stats, timings, positions=self.prepared.positions,
-                                  mvp=self._mvp(view, proj))
+                                  mvp=self._mvp(view, proj), workers=threads)
         t0 = clock()
         ntiles = bins.tiles_x * bins.tiles_y
         vis = None
@@ -130,7 +127,7 @@ class Renderer:
         packed = self._packed()
         tstats = pipeline.run_tiles(bins, clip, self.prepared.faces, W, H, per_pixel, self._attrs(),
                                     packed.mats(eye, cam), outp, vis, image8, prof,
-                                    packed.mat_i.shape[0])
+                                    packed.mat_i.shape[0], workers=threads)
         t1 = clock()
         timings["tiles"] = t1 - t0
         tot = tstats.sum(axis=0)
@@ -159,7 +156,7 @@ class Renderer:
             if encode8:
                 from .output import encode8 as enc
                 image8 = enc(color, r.color_space, r.exposure)
-        aovs = self._aovs(visb, clip, cam) if self.aovs else {}
+        aovs = self._aovs(visb, clip, cam, threads) if self.aovs else {}
         t3 = clock()
         if self.aovs:
             timings["aov"] = t3 - t1
@@ -173,9 +170,7 @@ class Renderer:
         stats["jit_cache_load_s"] = load
         # variants first needed by this frame: compiled here, loaded from the cache, or (with
         # the cold-start helper process) the time spent waiting for it as "precompile.helper"
-        seen = jit_seen() if new else {}
-        stats["jit_variants"] = [{"kernel": k[0], "source": seen[k]["source"],
-                                  "seconds": round(seen[k]["seconds"], 4)} for k in new]
+        stats["jit_variants"] = jit_records(new)
         stats["kernels"] = [f"{n}{sig}" for n, sig in used]
         if self._effects_dict is None:          # static per renderer; a fresh copy per frame
             self._effects_dict = pickle.dumps(self.effects.as_dict(), pickle.HIGHEST_PROTOCOL)
@@ -285,7 +280,7 @@ class Renderer:
             acc += col[:, s]
         return (acc * (1.0 / S)).astype(F32).reshape(H, W, 3)
 
-    def _aovs(self, vis, clip, cam):
+    def _aovs(self, vis, clip, cam, threads):
         """Per-pixel AOVs taken from each pixel's nearest sample."""
         H, W, S = vis.shape
         zk = vis.zkey.reshape(H * W, S)
@@ -310,15 +305,13 @@ class Renderer:
                 raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
             if "normal" in want and self.prepared.normals is None:
                 raise RenderError("AOV 'normal' needs normals, which this scene's materials do not use")
-            p = self.prepared
-            call("interpolate.interpolate", interpolate.interpolate, vis_idx,
-                 vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
-                 None, p.face_normals if "normal" in want else None,
-                 p.positions if "position" in want else None,
-                 p.normals if "normal" in want else None,
-                 p.uvs if "uv" in want else None, None, None, None,
-                 bufs.get("position", dummy3), bufs.get("normal", dummy3),
-                 bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
+            import numba
+            previous = numba.get_num_threads()
+            numba.set_num_threads(threads)
+            try:
+                self._interpolate_aovs(vis, vis_idx, want, bufs, dummy3, dummy2)
+            finally:
+                numba.set_num_threads(previous)
             mask = tid > 0
             for a in want:
                 c = bufs[a].shape[0]
@@ -330,6 +323,18 @@ class Renderer:
                 img[mask] = v
                 out[a] = img.reshape(H, W, c)
         return out
+
+    def _interpolate_aovs(self, vis, vis_idx, want, bufs, dummy3, dummy2):
+        """The AOV attributes at each pixel's nearest sample (interpolate.interpolate)."""
+        p = self.prepared
+        call("interpolate.interpolate", interpolate.interpolate, vis_idx,
+             vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
+             None, p.face_normals if "normal" in want else None,
+             p.positions if "position" in want else None,
+             p.normals if "normal" in want else None,
+             p.uvs if "uv" in want else None, None, None, None,
+             bufs.get("position", dummy3), bufs.get("normal", dummy3),
+             bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
 
 
 def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False) -> Frame:

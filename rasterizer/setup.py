@@ -9,7 +9,7 @@ C. Entries stay in submission order (sub-triangles right after one another, at t
 from . import _env  # noqa: F401
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .jit import INTERNAL_NRT
 from .limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CULLED,  # noqa: F401
@@ -139,10 +139,11 @@ def _plane_dist(p, i, plane, gx, gy):
     return gy * w + y
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
-    """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles."""
-    for j in prange(which.shape[0]):
+    """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles.
+    Serial: only triangles crossing a plane come here, a small share of any real mesh."""
+    for j in range(which.shape[0]):
         f = which[j]
         a = np.empty((12, 4))
         b = np.empty((12, 4))

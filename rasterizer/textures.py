@@ -85,13 +85,28 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     return np.ascontiguousarray(out, dtype=np.float32)
 
 
+def _read_pixels(path):
+    """The pixel array of an image file as imageio.v3.imread gives it. 8-bit grey, RGB and RGBA
+    PNG/JPEG/BMP files are read with Pillow directly (the same array: imageio hands these modes
+    over unchanged), which spares the ~130 ms of importing imageio in a warm `raster render`."""
+    if Path(path).suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"):
+        try:
+            from PIL import Image
+            with Image.open(path) as im:
+                if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
+                    return np.array(im)
+        except Exception:       # anything unusual: imageio decides (and reports) below
+            pass
+    import imageio.v3 as iio
+    return iio.imread(path)
+
+
 def load_image8(path, srgb: bool = True):
     """The 8-bit form of an image file, or None when it is not 8-bit RGB(A)/grey:
     (uint8 (H, W, C) C-contiguous, (C, 256) float32 table) such that table[c, raw[..., c]] equals
     load_image(path, srgb)[..., c] exactly (the table is the same conversion applied to 0..255)."""
-    import imageio.v3 as iio
     try:
-        arr = np.asarray(iio.imread(Path(path)))
+        arr = np.asarray(_read_pixels(Path(path)))
     except Exception:
         return None
     if arr.ndim == 4:
@@ -112,13 +127,11 @@ def load_image(path, srgb: bool = True) -> np.ndarray:
     decoded with `srgb_to_linear`.  Float images are taken as linear and never decoded.  Grey images
     give C = 1, grey+alpha is expanded to RGBA.  Raises RenderError naming the file on failure.
     """
-    import imageio.v3 as iio
-
     path = Path(path)
     if not path.is_file():
         raise RenderError("texture file not found", file=path)
     try:
-        arr = iio.imread(path)
+        arr = _read_pixels(path)
     except Exception as exc:
         hint = " (EXR needs an imageio EXR plugin, e.g. imageio[freeimage] or OpenEXR)" \
             if path.suffix.lower() == ".exr" else ""

@@ -14,7 +14,8 @@ PKG = ROOT / "rasterizer"
 STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
         "sched", "stages"),
-    1: ("scene", "meshes", "textures", "geometry", "tessellate", "tangents"),          # scene model
+    1: ("scene", "meshes", "meshcache", "textures", "geometry", "tessellate",          # scene model
+        "tangents"),
     2: ("effects", "prepare", "pack"),                                                 # prepare
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning

@@ -1,0 +1,89 @@
+"""Warm start-up: a mesh file is loaded from its cached arrays (no trimesh import) with the very
+arrays trimesh gave; 8-bit images are read with Pillow directly, equal to imageio's; the CLI
+initialises numba without its BLAS bindings, which leaves SciPy and the kernels working."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rasterizer import meshcache, meshes, textures
+
+ROOT = Path(__file__).resolve().parent.parent
+
+OBJ = """v 0 0 0
+v 1 0 0
+v 0 1 0
+v 1 1 0.5
+vt 0 0
+vt 1 0
+vt 0 1
+vt 1 1
+vn 0 0 1
+f 1/1/1 2/2/1 3/3/1
+f 2/2/1 4/4/1 3/3/1
+"""
+
+
+def test_mesh_cache_gives_the_trimesh_arrays(tmp_path):
+    path = tmp_path / "quad.obj"
+    path.write_text(OBJ)
+    first = meshes.load_mesh(path)                 # trimesh, then cached
+    key = meshcache.key_of(path)
+    assert meshcache.load(key) is not None
+    again = meshes.load_mesh(path, name="q")
+    assert again.name == "q"
+    for k in meshcache.FIELDS:
+        a, b = getattr(first, k), getattr(again, k)
+        assert (a is None) == (b is None), k
+        if a is not None:
+            assert a.dtype == b.dtype and np.array_equal(a, b), k
+    path.write_text(OBJ.replace("0.5", "0.25"))    # another file content: another key
+    assert meshcache.key_of(path) != key
+    assert meshes.load_mesh(path).positions[3, 2] == np.float32(0.25)
+
+
+def test_warm_mesh_load_does_not_import_trimesh(tmp_path):
+    path = tmp_path / "quad.obj"
+    path.write_text(f"# {os.urandom(8).hex()}\n" + OBJ)      # a file the cache has not seen
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    code = ("import sys; from rasterizer import meshes; m = meshes.load_mesh(sys.argv[1]); "
+            "print(m.triangle_count, 'trimesh' in sys.modules)")
+    first = subprocess.run([sys.executable, "-c", code, str(path)], env=env, capture_output=True,
+                           text=True, check=True).stdout.split()
+    warm = subprocess.run([sys.executable, "-c", code, str(path)], env=env, capture_output=True,
+                          text=True, check=True).stdout.split()
+    assert first == ["2", "True"] and warm == ["2", "False"]
+
+
+@pytest.mark.parametrize("mode", ["L", "RGB", "RGBA"])
+def test_pillow_fast_path_equals_imageio(tmp_path, mode):
+    import imageio.v3 as iio
+    from PIL import Image
+    rng = np.random.default_rng(1)
+    shape = (7, 5) if mode == "L" else (7, 5, len(mode))
+    arr = rng.integers(0, 256, shape, dtype=np.uint8)
+    path = tmp_path / "t.png"
+    Image.fromarray(arr, mode).save(path)
+    got = textures._read_pixels(path)
+    want = iio.imread(path)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    assert got.flags.writeable and got.flags.c_contiguous
+    for srgb in (True, False):
+        raw, lut = textures.load_image8(path, srgb)
+        assert np.array_equal(lut[np.arange(raw.shape[2])[None, None, :], raw],
+                              textures.load_image(path, srgb))
+
+
+def test_numba_without_blas_still_renders_and_scipy_imports():
+    code = ("from rasterizer import jit; jit.init_target_without_blas(); "
+            "import sys; assert 'scipy.linalg.cython_blas' not in sys.modules; "
+            "import rasterizer; f = rasterizer.render(rasterizer.load_scene({'render': "
+            "{'width': 16, 'height': 12}, 'objects': [{'primitive': {'type': 'cube'}}]})); "
+            "import scipy.linalg; print(float(f.color.sum()) > 0, scipy.linalg.det([[2.0]]))")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert out.stdout.split() == ["True", "2.0"]
