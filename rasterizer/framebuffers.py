@@ -32,7 +32,7 @@ class FrameBuffers:
         self.image_clean = None
         self.transfer = None                # (color space, exposure) image_clean is for
         self.zeroed = True                  # color (and image) not written since allocation
-        self.tstats = None
+        self.tstats = None                  # per-tile counters (tiles.render_tile)
 
     def arrays(self):
         out = [self.color, self.image, self.color_clean, self.image_clean, self.tstats]
@@ -56,6 +56,7 @@ class FrameBuffers:
             self.image_clean = np.full(ntiles, 1 if zero and self.image is not None else 0,
                                        np.int8)
             self.tiling = key
+            self.tstats = None      # a clean tile's counters are zero (its tile is skipped)
         elif self.transfer != transfer:
             self.image_clean[:] = 0
         self.transfer = transfer

@@ -290,14 +290,18 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
         outp = (_NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, True, np.float32(1), SRGB8_BASE,
                 SRGB8_THR, tstats)
     import numba
-    workers = numba.config.NUMBA_NUM_THREADS
     lens = np.diff(bins.bin_off)
-    scr = tiles.SCRATCH.get(workers, bins.tile, bins.offs.shape[0], nmat,
+    # scratch for every worker the process may run (any frame's thread count reuses it)
+    scr = tiles.SCRATCH.get(numba.config.NUMBA_NUM_THREADS, bins.tile, bins.offs.shape[0], nmat,
                             int(lens.max()) if lens.size else 0)
     geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
            bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on)
     slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on)
-    args = (tiles.tile_order(bins.bin_off), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
+    # tiles that stay empty and already hold what an empty tile writes are not visited (their
+    # counters are zero: a clean flag is only ever set together with zeroed counters)
+    clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \
+        ([vis[4]] if vis is not None else [])
+    args = (tiles.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
             prof)
     if any(deferred(stages.STAGES[s].name) for s in slots):
         # cold start with a helper process: this process's own stages and the worker first,

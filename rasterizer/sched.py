@@ -120,6 +120,7 @@ class Pool:
         self._cv = threading.Condition()
         self._done = {}                        # id(state) -> workers done after entering
         self._errors = []
+        self.last_entered = 0                  # workers that entered the last phase's gate
 
     def _grow(self, n):
         while len(self._threads) < n:
@@ -152,6 +153,7 @@ class Pool:
         workers = max(1, int(workers))
         if workers == 1:
             fn(state, 0, *args)
+            self.last_entered = 1
             return
         with self._lock:
             self._grow(workers - 1)
@@ -166,6 +168,7 @@ class Pool:
                 with self._cv:
                     self._cv.wait_for(lambda: self._done[key] + 1 >= entered)
                     del self._done[key]
+                self.last_entered = entered
             if self._errors:
                 raise self._errors.pop()
 

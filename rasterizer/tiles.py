@@ -689,13 +689,21 @@ class Scratch:
 SCRATCH = Scratch()
 
 
-def tile_order(bin_off: np.ndarray) -> np.ndarray:
+def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     """Tiles by estimated cost, dearest first (bin entries + 8 for the write-out of a non-empty
     tile): the workers take them in this order, so the last tiles handed out are the cheap ones
-    and the workers finish together. The order decides only which worker renders a tile."""
+    and the workers finish together. The order decides only which worker renders a tile.
+    clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
+    the frame writes; a tile with an empty bin that is clean in all of them is left out."""
     work = np.diff(bin_off)
     cost = work + 8 * (work > 0)
-    return np.argsort(-cost, kind="stable").astype(np.int64)
+    order = np.argsort(-cost, kind="stable")
+    if clean:
+        done = work == 0
+        for flags in clean:
+            done &= flags.view(np.bool_)
+        order = order[~done[order]]
+    return order.astype(np.int64)
 
 
 def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True):

@@ -121,3 +121,15 @@ def test_pooled_buffers_never_change_a_frame_still_in_use():
     assert np.array_equal(c.color, keep)
     # the idle buffers were taken over, with their tile state
     assert c.color is base or any(fb.color is base for fb in framebuffers._POOL)
+
+
+def test_thread_count_is_the_number_of_workers_the_tile_loop_may_use():
+    from rasterizer import sched
+    R = rasterizer.Renderer(_scene())
+    one = R.render(threads=1, encode8=True)
+    assert sched.POOL.last_entered == 1
+    one8 = one.image8.copy()
+    two = R.render(threads=2, encode8=True)
+    # a second worker that is not scheduled before the tiles run out never enters the gate
+    assert 1 <= sched.POOL.last_entered <= 2
+    assert np.array_equal(two.image8, one8)
