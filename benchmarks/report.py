@@ -75,8 +75,9 @@ def header(res):
                  f"{c['frames']} timed frames (peer: one process per block). Times in ms: "
                  "median [min–max]; peer median = median of per-process medians.")
     lines.append("- ours 'frame' = frame.stats timings['frame'] (render to the linear float buffer, "
-                 "JIT excluded); peer 'frame' = render + glFinish. '+8-bit' = ours frame + "
-                 "output.encode8 vs the peer's render + glReadPixels.")
+                 "JIT excluded); peer 'frame' = render + glFinish. '+8-bit' = ours frame with the "
+                 "8-bit image written in the tile loop (render(encode8=True)) vs the peer's render + "
+                 "glReadPixels.")
     return lines
 
 
@@ -122,7 +123,10 @@ def workloads(res):
             srows.append([w["name"]] + [_ms(st.get(k)) if k in st else "–" for k in STAGES]
                          + [_ms(o["median_ms"])])
         if srows:
-            lines += ["", f"## Per-stage breakdown (ours, {label}, median ms)", ""]
+            lines += ["", f"## Per-stage breakdown (ours, {label}, median ms)", "",
+                      "vertex, clip_setup, bin, tiles: wall time of the front end's stages and of "
+                      "the tile loop; raster … resolve: the tile loop's phases (instrumented "
+                      "frames, 8-bit output on), CPU time summed over tiles and workers.", ""]
             lines.append(_table(["workload"] + list(STAGES) + ["frame"], srows))
     lines += skipped and ([""] + skipped) or []
     return lines
@@ -146,7 +150,7 @@ def sweeps(res):
                          _ms((p.get("ours_stages_ms") or {}).get("raster")),
                          _ms((p.get("ours_stages_ms") or {}).get("shade")), _others(p.get("cpu"))])
         lines.append(_table(["triangles", "ours ms", "peer ms", "ours/peer", "ours Mtri/s",
-                             "ours raster", "ours shade", "others/steal CPU"], rows))
+                             "ours raster (CPU)", "ours shade (CPU)", "others/steal CPU"], rows))
     r = sw.get("resolution")
     if r:
         lines += ["", "## Scaling: resolution (Spot, normal shader, ours 2 threads vs peer default)", ""]
@@ -238,9 +242,34 @@ def effects(res):
     return lines
 
 
+def contention(res):
+    c = res.get("contention")
+    if not c:
+        return []
+    if c.get("skipped"):
+        return ["", f"## Shared cores — skipped: {c['skipped']}"]
+    lines = ["", f"## Shared cores: {c['workload']}, ours {c['threads']} threads vs llvmpipe "
+             "default threads, under neighbours started by the suite", "",
+             f"{c['rounds']} interleaved rounds × ({c['warmup']} warm-up + {c['frames']} timed "
+             "frames); per round and condition the neighbours are started, our block runs, then "
+             "one peer process, then the neighbours are ended. Median [min–max] over all rounds' "
+             "frames; peer = median of its per-process medians.", ""]
+    rows = []
+    for r in c["rows"]:
+        load = r.get("load_1m") or []
+        rows.append([r["neighbour"], _spread(r["ours"]), _spread(r["peer"]), _x(r.get("ratio")),
+                     _x(r.get("ours_slowdown")), _x(r.get("peer_slowdown")),
+                     " / ".join(f"{v:.3g}" for v in r.get("ours_round_medians_ms") or []),
+                     f"{min(load):.2f}–{max(load):.2f}" if load else "?"])
+    lines.append(_table(["neighbour on the same cores", "ours ms", "llvmpipe ms", "ours/llvmpipe",
+                         "ours vs idle", "llvmpipe vs idle", "ours per round", "load 1 min"],
+                        rows))
+    return lines
+
+
 def markdown(res):
     lines = header(res)
-    lines += workloads(res) + sweeps(res) + effects(res) + jit(res)
+    lines += workloads(res) + sweeps(res) + effects(res) + jit(res) + contention(res)
     from .distributed import markdown as distributed_markdown
     lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]

@@ -10,6 +10,8 @@ Sections (select with --only, shell-style patterns allowed):
   effects          procedural scene, effects added one at a time
   distributed      2 Dask workers vs 1 process with 2 threads: 240-frame turntable, 50-scene
                    batch, scheduler overhead and bytes per task (benchmarks/distributed.py)
+  contention       Spot 700^2 texture under neighbours started here (one and two busy loops, a
+                   second raster process rendering 1080p): ours vs peer in interleaved rounds
 """
 import argparse
 import fnmatch
@@ -53,7 +55,7 @@ WORKLOADS = [
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
-            "distributed"]
+            "distributed", "contention"]
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
@@ -126,6 +128,8 @@ class Ctx:
         self.assets = find_assets(REPO, args.assets)
         self.peer = Peer(REPO, args.peer_python, args.peer_script, disabled=args.no_peer)
         self.tmp = Path(tempfile.mkdtemp(prefix="raster-bench-"))
+        self.repo = REPO
+        self.log = log
         self.notes = []
         self.peer_note_printed = False
 
@@ -453,7 +457,7 @@ def main(argv=None) -> int:
                       "rounds": args.rounds, "selected": chosen,
                       "assets": str(ctx.assets) if ctx.assets else None},
            "load_before": load_before, "workloads": [], "sweeps": {}, "jit": None,
-           "effects": None, "notes": ctx.notes}
+           "effects": None, "contention": None, "notes": ctx.notes}
     done = {}
     t_start = time.perf_counter()
     meter = machine.CpuMeter()
@@ -489,6 +493,10 @@ def main(argv=None) -> int:
         if "distributed" in chosen:
             from . import distributed
             out["distributed"] = guarded("distributed", distributed.run, ctx)
+        if "contention" in chosen:
+            from . import contention
+            out["contention"] = guarded("contention", contention.run, ctx, args.rounds,
+                                        args.frames, args.warmup)
     except KeyboardInterrupt:
         ctx.note("interrupted: partial results")
         out["interrupted"] = True

@@ -178,9 +178,7 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
                     continue
                 sc.render = dataclasses.replace(sc.render, width=gw, height=gh)
                 maybe_compile_note()
-                frame = rasterizer.Renderer(sc).render()
-                out[-1][1] = output.encode8(frame.color, sc.render.color_space,
-                                            sc.render.exposure)
+                out[-1][1] = rasterizer.Renderer(sc).render(encode8=True).image8
             except SceneError as e:
                 msg = " ".join(str(e).split())
                 res.update(status="skipped" if is_missing_asset(e) else "failed", reason=msg)

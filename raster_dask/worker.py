@@ -143,11 +143,13 @@ def render_image(job: dict, *blobs) -> dict:
     with _LOCK:
         try:
             scene, _ = load(job["bundle"], blobs)
-            frame = Renderer(scene).render(threads=job.get("threads", 1))
-            tmp = _workdir() / f"out-{os.getpid()}-{threading.get_ident()}{job.get('ext', '.png')}"
+            ext = job.get("ext", ".png")
+            frame = Renderer(scene).render(threads=job.get("threads", 1),
+                                           encode8=output.is_8bit(ext))
+            tmp = _workdir() / f"out-{os.getpid()}-{threading.get_ident()}{ext}"
             try:
                 output.save_image(tmp, frame.color, scene.render.color_space,
-                                  scene.render.exposure)
+                                  scene.render.exposure, frame.image8)
                 data = tmp.read_bytes()
             finally:
                 tmp.unlink(missing_ok=True)
@@ -208,10 +210,9 @@ def render_frames(job: dict, *blobs) -> dict:
             for i in range(job["start"], job["stop"]):
                 ang = math.radians(job["degrees"]) * i / job["frames"]
                 c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
-                f = R.render(camera=c, threads=job.get("threads", 1))
+                f = R.render(camera=c, threads=job.get("threads", 1), encode8=True)
                 frame_s += f.stats.get("timings", {}).get("frame", 0.0)
-                out.append(encode(output.encode8(f.color, scene.render.color_space,
-                                                 scene.render.exposure)))
+                out.append(encode(f.image8))
         except (SceneError, RenderError) as e:
             return _failure(e, job)
     return {"ok": True, "frames": out, "frame_s": frame_s, "seconds": time.perf_counter() - t0,

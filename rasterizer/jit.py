@@ -4,6 +4,7 @@ Before a kernel runs with argument types it has not seen in this process, the va
 (or loaded from the on-disk cache) explicitly so that its cost is measured apart from frame time.
 """
 import os
+import threading
 import time
 
 from . import _env
@@ -11,10 +12,42 @@ from . import _env
 import numba
 import numpy as np
 
+# numba options of a kernel only ever called from other kernels (stages, helpers): no Python or
+# C entry wrapper (never called from Python: ~30 % of a small kernel's compile time), no reference
+# counting (it never allocates; see rasterizer.tiles). INTERNAL_NRT: the same for the few setup
+# helpers that allocate small scratch arrays.
+INTERNAL_NRT = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "cache": True,
+                "error_model": "numpy"}
+INTERNAL = dict(INTERNAL_NRT, _nrt=False)
+
 _seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
 _used: set = set()        # (name, signature) used since the last reset_used()
 _new: set = set()         # variants first compiled/loaded since the last reset_used()
 _jit_total = [0.0]        # seconds spent compiling/loading in this process
+
+
+def init_target_without_blas():
+    """Initialise numba's CPU target now, without its BLAS/LAPACK bindings. The first kernel a
+    process compiles or loads makes numba set up its target, and that imports scipy.linalg for
+    numba's np.dot/linalg support when SciPy is installed - 0.2-0.3 s of a 0.6 s warm
+    `raster render`. The renderer's kernels use no BLAS, so command-line processes (cli, the
+    cold-start helper) call this first: scipy.linalg.cython_blas is hidden while the target is
+    set up (numba then leaves out its BLAS-backed functions) and visible again afterwards, for
+    anything else in the process. Library users are not affected: import rasterizer does not
+    call it."""
+    import sys
+    from numba.core.registry import cpu_target
+    name = "scipy.linalg.cython_blas"
+    missing = object()
+    saved = sys.modules.get(name, missing)
+    if saved is not missing:            # already imported: nothing to spare
+        cpu_target.target_context.refresh()
+        return
+    sys.modules[name] = None            # "import scipy.linalg.cython_blas" raises ImportError
+    try:
+        cpu_target.target_context.refresh()
+    finally:
+        del sys.modules[name]
 
 
 def clock() -> float:
@@ -37,33 +70,61 @@ def _cheap_key(args):
 _keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)
 
 
-_deferred: list = []      # [(helper process, kernel name prefixes it compiles)]
+_deferred: list = []      # [_Helper]: helper processes and the kernels they compile
+
+
+class _Helper:
+    def __init__(self, process, prefixes):
+        self.process = process
+        self.prefixes = tuple(prefixes)
+        self.done = set()                     # kernel names it reported finished
+        self.cv = threading.Condition()
 
 
 def defer(process, prefixes):
     """Kernels whose name starts with one of `prefixes` are being compiled into the on-disk cache
-    by `process` (a subprocess.Popen; rasterizer.precompile): before compiling one of them here,
-    wait for it, so the variant is loaded instead of compiled twice. The wait counts as JIT
-    compile time."""
-    _deferred.append((process, tuple(prefixes)))
+    by `process` (a subprocess.Popen; rasterizer.precompile), which reports each one it finished
+    through helper_done(): before compiling one of them here, wait until the helper has it (or
+    has exited), so the variant is loaded instead of compiled twice. The wait counts as JIT
+    compile time. -> a handle for helper_done."""
+    h = _Helper(process, prefixes)
+    _deferred.append(h)
+    return h
+
+
+def helper_done(handle, name):
+    """The helper process finished compiling kernel `name` (None: it exited)."""
+    with handle.cv:
+        if name is not None:
+            handle.done.add(name)
+        handle.cv.notify_all()
+    if name is not None:
+        report_progress(name, "helper", 0.0)
 
 
 def _wait_for_helpers(name):
-    for item in list(_deferred):
-        process, prefixes = item
-        if not name.startswith(prefixes):
+    for h in list(_deferred):
+        if not name.startswith(h.prefixes):
             continue
-        _deferred.remove(item)
         t0 = time.perf_counter()
-        try:
-            process.wait(timeout=600)
-        except Exception:           # stuck or gone: compile here instead
-            process.kill()
+        with h.cv:
+            ok = h.cv.wait_for(lambda: name in h.done or h.process.poll() is not None,
+                               timeout=600)
+        if not ok:                  # stuck: compile here instead
+            h.process.kill()
+        if h.process.poll() is not None:
+            _deferred.remove(h)
         dt = time.perf_counter() - t0
-        key = ("precompile.helper", f"wait {len(_seen)}")
-        _seen[key] = {"seconds": dt, "source": "compiled"}
-        _new.add(key)
-        _jit_total[0] += dt
+        if dt > 1e-3:
+            key = ("precompile.helper", f"wait {len(_seen)}")
+            _seen[key] = {"seconds": dt, "source": "compiled"}
+            _new.add(key)
+            _jit_total[0] += dt
+
+
+def deferred(name) -> bool:
+    """True when a helper process is (still) to compile kernel `name`."""
+    return any(name.startswith(h.prefixes) and name not in h.done for h in _deferred)
 
 
 try:
@@ -108,22 +169,77 @@ def call(name, dispatcher, *args):
         hit = _keys[ck] = ((name, str(sig)), sig)
     key, sig = hit
     if key not in _seen:
-        if _deferred:
-            _wait_for_helpers(name)
-        hits = sum(dispatcher.stats.cache_hits.values())
-        t0 = time.perf_counter()
-        lock = _CompileLock(name)
-        try:
-            dispatcher.compile(sig)
-        finally:
-            lock.close()
-        dt = time.perf_counter() - t0
-        source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
-        _seen[key] = {"seconds": dt, "source": source}
-        _new.add(key)
-        _jit_total[0] += dt
+        compile_variant(name, dispatcher, sig, key)
     _used.add(key)
     return dispatcher(*args)
+
+
+def call_parallel(name, kernel, workers, *args):
+    """kernel(state, w, *args) on `workers` threads of the worker pool (rasterizer.sched)."""
+    from . import sched
+    compile_parallel(name, kernel, *args)
+    sched.POOL.run(kernel, args, workers)
+
+
+def compile_parallel(name, kernel, *args):
+    """Compile (or load) the variant call_parallel(name, kernel, ..., *args) runs; count it used."""
+    from . import sched
+    ck = (name, _cheap_key(args))
+    hit = _keys.get(ck)
+    if hit is None:
+        sig = (numba.typeof(sched.new_state()), numba.typeof(0)) + _signature(args)
+        hit = _keys[ck] = ((name, str(sig)), sig)
+    key, sig = hit
+    if key not in _seen:
+        compile_variant(name, kernel, sig, key)
+    _used.add(key)
+
+
+def compile_variant(name, dispatcher, sig, key=None):
+    """Compile (or load from the cache) dispatcher's variant for the argument types `sig`,
+    timed and under the inter-process lock; -> numba's CompileResult."""
+    sig = tuple(sig)
+    key = key or (name, str(sig))
+    if key in _seen:
+        _used.add(key)
+        return dispatcher.overloads[sig]
+    if _deferred:
+        _wait_for_helpers(name)
+    hits = sum(dispatcher.stats.cache_hits.values())
+    t0 = time.perf_counter()
+    lock = _CompileLock(name.split("/")[0])
+    try:
+        dispatcher.compile(sig)
+    finally:
+        lock.close()
+    dt = time.perf_counter() - t0
+    source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
+    _seen[key] = {"seconds": dt, "source": source}
+    _new.add(key)
+    _used.add(key)
+    _jit_total[0] += dt
+    report_progress(name, source, dt)
+    return dispatcher.overloads[sig]
+
+
+_progress: list = []        # callbacks fn(kernel name, "compiled"|"cache"|"helper", seconds)
+
+
+def on_progress(fn):
+    """fn(kernel name, source, seconds) after each kernel variant is compiled or loaded here
+    ("compiled", "cache") or by the cold-start helper process ("helper")."""
+    _progress.append(fn)
+
+
+def report_progress(name, source, seconds):
+    for fn in list(_progress):
+        fn(name, source, seconds)
+
+
+def mark_used(keys):
+    """Count variants compiled earlier (their (name, signature string) keys) as used by the
+    current frame."""
+    _used.update(keys)
 
 
 def reset_used():
@@ -151,3 +267,9 @@ def jit_times(keys=None):
 
 def seen():
     return dict(_seen)
+
+
+def records(keys):
+    """[{"kernel", "source", "seconds"}] of the given variant keys (see new_variants)."""
+    return [{"kernel": k[0], "source": _seen[k]["source"], "seconds": round(_seen[k]["seconds"], 4)}
+            for k in keys if k in _seen]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import memo
+from . import memo, meshcache
 from .errors import SceneError
 from .files import BadFile, open_checked, read_checked
 from .limits import MAX_MESH_BYTES, MESH_EXTENSIONS
@@ -315,8 +315,6 @@ def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
     size disagrees with its header, no faces, indices out of range or NaN/inf positions.  What was
     repaired or dropped is counted in the mesh's `load_report` (see `report_line`).
     """
-    import trimesh
-
     path = Path(path)
     fname = str(path)
     if not path.exists():
@@ -334,10 +332,18 @@ def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
         mesh = _load_npz(data, fname)
         mesh.name = name or path.stem
         return mesh.validate(file=fname)
+    disk_key = None if ext in (".gltf", ".glb") else meshcache.key_of(data)
+    hit = meshcache.load(disk_key) if disk_key else None
+    if hit is not None:           # these bytes passed this code's checks before: the same arrays
+        mesh = Mesh(hit["positions"], hit["faces"], hit.get("normals"), hit.get("uvs"),
+                    hit.get("colors"), name or path.stem,
+                    load_report=json.loads(str(hit["report"])) if "report" in hit else None)
+        return mesh.validate(file=fname)
     if ext == ".obj":
         _scan_obj(data, fname, report)
     elif ext == ".stl":
         _check_stl(data, fname)
+    import trimesh
     resolver = _CheckedResolver(path, check_path)
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=ext[1:], resolver=resolver.resolver,
@@ -380,7 +386,11 @@ def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
     mesh.validate(file=fname)
     _finish_normals(mesh, normals, report)
     mesh.load_report = report
-    return mesh.validate(file=fname)
+    mesh.validate(file=fname)
+    if disk_key:
+        meshcache.store(disk_key, {**{k: getattr(mesh, k) for k in meshcache.FIELDS},
+                                   "report": np.array(json.dumps(report))})
+    return mesh
 
 
 _REPAIRS = (("faces_dropped", "{} face(s) with fewer than 3 vertices dropped"),

@@ -112,6 +112,16 @@ def _read_pixels(path) -> np.ndarray:
             return np.load(io.BytesIO(data), allow_pickle=False)
         except Exception as exc:
             raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}", file=path) from None
+    if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"):
+        # 8-bit grey, RGB and RGBA with Pillow directly: the same array imageio gives for these
+        # modes, without the ~130 ms of importing imageio in a warm `raster render`
+        try:
+            from PIL import Image
+            with Image.open(io.BytesIO(data)) as im:
+                if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
+                    return np.array(im)
+        except Exception:       # anything unusual: imageio decides (and reports) below
+            pass
     import imageio.v3 as iio
     try:
         return iio.imread(data, extension=path.suffix.lower() or None)

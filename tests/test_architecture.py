@@ -13,14 +13,14 @@ PKG = ROOT / "rasterizer"
 # rank of each module of rasterizer/: a module may import modules of its own rank or lower
 STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
-        "keys", "files", "memo"),
-    1: ("scene", "meshes", "mesh_files", "textures", "procedural", "sampler", "geometry",  # scene
-        "tessellate", "tangents", "bundle"),
-    2: ("effects", "prepare"),                                                         # prepare
-    3: ("vertex", "setup"),                                                            # clip + setup
+        "keys", "files", "memo", "sched", "stages"),
+    1: ("scene", "meshes", "mesh_files", "meshcache", "textures", "procedural", "sampler",  # scene
+        "geometry", "tessellate", "tangents", "bundle"),
+    2: ("effects", "prepare", "pack"),                                                 # prepare
+    3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
-    5: ("raster", "interpolate", "shade", "resolve"),                                  # per-tile work
-    6: ("pipeline", "output", "renderer", "precompile", "__init__"),                   # the frame
+    5: ("raster", "interpolate", "shade", "resolve", "tiles"),                         # per-tile work
+    6: ("pipeline", "framebuffers", "output", "renderer", "precompile", "__init__"),   # the frame
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
 ORACLE_MAX_RANK = 1
