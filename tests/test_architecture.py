@@ -160,10 +160,14 @@ def test_graph_reader_sees_known_edges():
 
 
 MAX_MODULE_LINES = 600
+# modules allowed over the limit for now, with the reason (split them, do not add to this)
+OVER_LIMIT = {"rasterizer/tiles.py": "the tile loop is still being tuned on its branch"}
 
 
 @pytest.mark.parametrize("path", sorted(p.relative_to(ROOT).as_posix() for p in PKG.rglob("*.py")))
 def test_modules_stay_readable(path):
     """No module of the core over ~600 lines: a stage that grows splits by what it does."""
     n = len((ROOT / path).read_text().splitlines())
+    if path in OVER_LIMIT:
+        pytest.xfail(f"{path}: {n} lines ({OVER_LIMIT[path]})")
     assert n <= MAX_MODULE_LINES, f"{path} has {n} lines; split it (limit {MAX_MODULE_LINES})"

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rasterizer import meshcache, meshes, textures
+from rasterizer import memo, meshcache, mesh_files, textures
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -30,10 +30,12 @@ f 2/2/1 4/4/1 3/3/1
 def test_mesh_cache_gives_the_trimesh_arrays(tmp_path):
     path = tmp_path / "quad.obj"
     path.write_text(OBJ)
-    first = meshes.load_mesh(path)                 # trimesh, then cached
-    key = meshcache.key_of(path)
+    memo.CACHE.clear()                             # the in-process cache would answer first
+    first = mesh_files.load_mesh(path)             # trimesh, then cached on disk
+    key = meshcache.key_of(path.read_bytes())
     assert meshcache.load(key) is not None
-    again = meshes.load_mesh(path, name="q")
+    memo.CACHE.clear()
+    again = mesh_files.load_mesh(path, name="q")
     assert again.name == "q"
     for k in meshcache.FIELDS:
         a, b = getattr(first, k), getattr(again, k)
@@ -41,15 +43,15 @@ def test_mesh_cache_gives_the_trimesh_arrays(tmp_path):
         if a is not None:
             assert a.dtype == b.dtype and np.array_equal(a, b), k
     path.write_text(OBJ.replace("0.5", "0.25"))    # another file content: another key
-    assert meshcache.key_of(path) != key
-    assert meshes.load_mesh(path).positions[3, 2] == np.float32(0.25)
+    assert meshcache.key_of(path.read_bytes()) != key
+    assert mesh_files.load_mesh(path).positions[3, 2] == np.float32(0.25)
 
 
 def test_warm_mesh_load_does_not_import_trimesh(tmp_path):
     path = tmp_path / "quad.obj"
     path.write_text(f"# {os.urandom(8).hex()}\n" + OBJ)      # a file the cache has not seen
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    code = ("import sys; from rasterizer import meshes; m = meshes.load_mesh(sys.argv[1]); "
+    code = ("import sys; from rasterizer import mesh_files; m = mesh_files.load_mesh(sys.argv[1]); "
             "print(m.triangle_count, 'trimesh' in sys.modules)")
     first = subprocess.run([sys.executable, "-c", code, str(path)], env=env, capture_output=True,
                            text=True, check=True).stdout.split()
