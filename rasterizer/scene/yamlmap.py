@@ -94,6 +94,14 @@ def _scan_events(text: str, file: str):
                 if aliases > MAX_YAML_ALIASES:
                     raise SceneError(f"more than {MAX_YAML_ALIASES} aliases", file=file,
                                      line=ev.start_mark.line + 1)
+    except yaml.MarkedYAMLError as exc:
+        # libyaml >= 0.2.6 has a nesting limit of its own (1000), reached while scanning ahead
+        # of the event our own limit would stop at: the same error, our words
+        if "maximum nesting depth" not in str(exc.problem):
+            raise
+        mark = exc.problem_mark or exc.context_mark
+        raise SceneError(f"nesting deeper than {MAX_YAML_DEPTH} levels", file=file,
+                         line=None if mark is None else mark.line + 1) from None
     finally:
         parser.dispose()
 
