@@ -55,11 +55,11 @@ def measure(scene, frames, threads=None) -> dict:
     t0 = time.perf_counter()
     R = Renderer(scene)
     prepare = time.perf_counter() - t0
-    R.render(threads=threads)                    # warm-up: JIT compile / cache load, buffers
+    R.render(threads=threads, reuse=True)        # warm-up: JIT compile / cache load, buffers
     times = []
     f = None
     for _ in range(frames):
-        f = R.render(threads=threads)
+        f = R.render(threads=threads, reuse=True)
         times.append(float(f.stats["timings"]["frame"]) * 1e3)
     return {"times_ms": times, "time_ms": float(np.median(times)), "prepare_ms": prepare * 1e3,
             "color": f.color.copy(), "triangles": R.prepared.triangle_count,

@@ -32,10 +32,10 @@ import rasterizer
 sc = rasterizer.load_scene(sys.argv[2], assets=[sys.argv[3]],
                            overrides=["render.width=1920", "render.height=1080"])
 R = rasterizer.Renderer(sc)
-R.render()
+R.render(reuse=True)
 print("ready", flush=True)
 while time.time() < t_end:
-    R.render()
+    R.render(reuse=True)
 """
 
 
@@ -92,9 +92,9 @@ def run(ctx, rounds, frames, warmup):
             try:
                 samples[key]["load"].append(machine.loadavg())
                 for _ in range(warmup):
-                    ours.R.render(threads=threads)
+                    ours.R.render(threads=threads, reuse=True)
                 for _ in range(frames):
-                    f = ours.R.render(threads=threads)
+                    f = ours.R.render(threads=threads, reuse=True)
                     samples[key]["ours"].append(f.stats["timings"]["frame"] * 1e3)
                 if use_peer:
                     out = ctx.peer.run(base + ["--frames", frames, "--warmup", warmup])

@@ -40,7 +40,7 @@ class Ours:
 
     def _one(self, threads, encode8=False, profile=False):
         t0 = time.perf_counter()
-        f = self.R.render(threads=threads, encode8=encode8, profile=profile)
+        f = self.R.render(threads=threads, encode8=encode8, profile=profile, reuse=True)
         return f, time.perf_counter() - t0
 
     def prime(self, threads):

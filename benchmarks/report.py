@@ -271,6 +271,8 @@ def markdown(res):
     lines = header(res)
     lines += workloads(res) + sweeps(res) + effects(res) + jit(res) + contention(res)
     from .distributed import markdown as distributed_markdown
+    from .moving import markdown as moving_markdown
+    lines += moving_markdown(res.get("moving"))
     lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:

@@ -12,6 +12,8 @@ Sections (select with --only, shell-style patterns allowed):
                    batch, scheduler overhead and bytes per task (benchmarks/distributed.py)
   contention       Spot 700^2 texture under neighbours started here (one and two busy loops, a
                    second raster process rendering 1080p): ours vs peer in interleaved rounds
+  moving           Spot 700^2 texture: static frames vs a moving camera vs camera + an object
+                   moved every frame with Renderer.render(transforms=) (benchmarks/moving.py)
 """
 import argparse
 import fnmatch
@@ -55,7 +57,7 @@ WORKLOADS = [
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
-            "distributed", "contention"]
+            "distributed", "contention", "moving"]
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
@@ -493,6 +495,10 @@ def main(argv=None) -> int:
         if "distributed" in chosen:
             from . import distributed
             out["distributed"] = guarded("distributed", distributed.run, ctx)
+        if "moving" in chosen:
+            from . import moving
+            out["moving"] = guarded("moving", moving.run, ctx, args.rounds, args.frames,
+                                    args.warmup)
         if "contention" in chosen:
             from . import contention
             out["contention"] = guarded("contention", contention.run, ctx, args.rounds,

@@ -352,7 +352,7 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
             for i in range(frames):
                 ang = math.radians(degrees) * i / frames
                 c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
-                f = R.render(camera=c, threads=threads, encode8=True)
+                f = R.render(camera=c, threads=threads, encode8=True, reuse=True)
                 frame_s += f.stats.get("timings", {}).get("frame", 0.0)
                 images.append(f.image8.copy())
                 bar.advance(task)

@@ -210,7 +210,8 @@ def render_frames(job: dict, *blobs) -> dict:
             for i in range(job["start"], job["stop"]):
                 ang = math.radians(job["degrees"]) * i / job["frames"]
                 c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
-                f = R.render(camera=c, threads=job.get("threads", 1), encode8=True)
+                f = R.render(camera=c, threads=job.get("threads", 1), encode8=True,
+                             reuse=True)
                 frame_s += f.stats.get("timings", {}).get("frame", 0.0)
                 out.append(encode(f.image8))
         except (SceneError, RenderError) as e:

@@ -20,7 +20,7 @@ from . import _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "render": "renderer", "Renderer": "renderer", "Frame": "buffers", "Visibility": "buffers",
+    "render": "renderer", "Renderer": "renderer", "Frame": "frame", "Visibility": "buffers",
     "SceneError": "errors", "RenderError": "errors", "write_image": "output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
                                   "Texture", "Camera", "PointLight", "Lights", "NormalMap", "Bump",

@@ -35,39 +35,3 @@ def zkey_to_depth(zkey, cam):
         else:
             d = -1.0 / zkey
     return np.where(zkey == ZKEY_EMPTY, 0.0, d)
-
-
-class Frame:
-    """One rendered frame, plain NumPy arrays.
-
-    color: (H, W, 3) float32 linear radiance (before exposure/transfer).
-    image8: (H, W, 3) uint8 with the scene's exposure and transfer, when asked for
-            (Renderer.render(encode8=True)), else None.
-    visibility: the per-sample visibility buffer, when asked for (render(visibility=True), any
-            AOV, render.precision float64), else None.
-    depth: (H, W) float32 view-space distance of each pixel's nearest sample, 0 where empty
-           (computed on first access; needs the visibility buffer).
-    aovs: name -> array; stats: counters, per-stage timings (seconds), effects, kernels used.
-    Arrays may be views of a Renderer's reusable buffers: valid until that Renderer renders again.
-    """
-
-    def __init__(self, color, aovs, stats, visibility=None, camera=None, image8=None):
-        self.color = color
-        self.aovs = aovs
-        self.stats = stats
-        self.visibility = visibility
-        self.camera = camera
-        self.image8 = image8
-        self._depth = None
-
-    @property
-    def depth(self):
-        if self._depth is None:
-            v = self.visibility
-            if v is None:
-                from .errors import RenderError
-                raise RenderError("Frame.depth needs the visibility buffer: render with "
-                                  "visibility=True or the 'depth' AOV")
-            zk = v.zkey.min(axis=2)
-            self._depth = zkey_to_depth(zk, self.camera).astype(np.float32)
-        return self._depth

@@ -85,10 +85,20 @@ def _idle(fb) -> bool:
     return sys.getrefcount(fb) <= 3 and all(sys.getrefcount(a) <= 4 for a in fb.arrays())
 
 
+def held_outside(fb) -> bool:
+    """True when something besides `fb` itself (a Frame, a view of an array) still references
+    one of its arrays: a frame the caller keeps."""
+    # the array's FrameBuffers attribute, the list arrays() builds, the loop variable and
+    # getrefcount's argument account for 4 references
+    return any(sys.getrefcount(a) > 4 for a in fb.arrays())
+
+
 def acquire(width, height, spp) -> FrameBuffers:
     """An idle FrameBuffers of this size from the pool, or a new one (added to the pool)."""
     key = (width, height, spp)
-    for i in range(len(_POOL)):         # (not enumerate: its result tuple holds a reference)
+    # the most recently used idle one (its memory is the warmest): a loop that keeps each frame
+    # until it has the next alternates between two buffer sets
+    for i in range(len(_POOL) - 1, -1, -1):   # (not enumerate: its tuple holds a reference)
         if _POOL[i].key == key and _idle(_POOL[i]):
             fb = _POOL.pop(i)
             _POOL.append(fb)                    # most recently used last

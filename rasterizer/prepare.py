@@ -142,6 +142,27 @@ def plan_material(index, mat, eff) -> MaterialPlan:
 
 
 @dataclass(eq=False)
+class ObjectRange:
+    """Where one scene object's data sit in the prepared arrays, and what re-placing it needs
+    (place_object): vertices v0:v1, faces f0:f1, the model matrix the arrays were made with and
+    its object-space sources (the mesh's own positions and normals, the object-space tangents).
+    baked: displaced geometry tessellated in world space (the arrays are its object space for
+    the identity; a new model applies as model . old_model^-1)."""
+    v0: int
+    v1: int
+    f0: int
+    f1: int
+    model: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray | None
+    tangents: np.ndarray | None          # (V, 4) object space, handedness in w
+    uvs: np.ndarray | None
+    faces: np.ndarray                    # the mesh's own (object-local) faces
+    baked: bool = False
+    uvlen: bool = False                  # its material uses |dP/du| (recomputed when placed)
+
+
+@dataclass(eq=False)
 class PreparedScene:
     """Everything static a frame of `scene` reads. Per-vertex arrays are (V, C) float32 in world
     space over all objects; an attribute no material uses is None. faces (F, 3) int32 index them;
@@ -163,6 +184,7 @@ class PreparedScene:
     colors: np.ndarray | None = None
     tangents: np.ndarray | None = None   # (V, 4): world tangent xyz + handedness
     uvlen: np.ndarray | None = None      # (V, 2): |dP/du|, |dP/dv|
+    objects: list = field(default_factory=list)     # ObjectRange per scene object
     stats: dict = field(default_factory=dict)
     seconds: float = 0.0
 
@@ -227,15 +249,29 @@ def _displace(obj, m, scene, stats):
 
 
 def _tangents(model, m, n, stats):
+    """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
     from .tangents import compute_tangents
     res = compute_tangents(m.positions, n, m.uvs, m.faces)
     stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
     stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)
-    t = res.tangents.astype(np.float64)
+    return world_tangents(model, res.tangents), res.tangents
+
+
+def world_tangents(model, tangents) -> np.ndarray:
+    """Object-space tangents (V, 4) -> unit world tangents, handedness kept (float32)."""
+    t = np.asarray(tangents).astype(np.float64)
     tw = t[:, :3] @ model[:3, :3].T     # tangents are directions: the model matrix itself
     ln = np.linalg.norm(tw, axis=1, keepdims=True)
     tw = np.divide(tw, ln, out=np.zeros_like(tw), where=ln > 0)
     return np.ascontiguousarray(np.concatenate([tw, t[:, 3:4]], axis=1), dtype=F32)
+
+
+def face_normals_of(positions, faces) -> np.ndarray:
+    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces)."""
+    p = positions.astype(np.float64)
+    fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    ln = np.linalg.norm(fn, axis=1, keepdims=True)
+    return np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=F32)
 
 
 def _cat(parts, width):
@@ -259,7 +295,7 @@ def prepare(scene, aovs=()) -> PreparedScene:
         plans.append(plan_material(len(plans), mat, eff))
     stats = {"tessellated_triangles": 0, "tangent_fallback_vertices": 0,
              "tangent_degenerate_triangles": 0}
-    pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat = ([] for _ in range(10))
+    pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = ([] for _ in range(11))
     base = 0
     for i, obj in enumerate(scene.objects):
         m = obj.mesh
@@ -289,9 +325,13 @@ def prepare(scene, aovs=()) -> PreparedScene:
             uv.append(m.uvs if m.uvs is not None else np.zeros((m.vertex_count, 2), F32))
         if "color" in need:
             col.append(m.colors if m.colors is not None else np.zeros((m.vertex_count, 3), F32))
+        t_obj = None
         if "tangent" in need:
-            tan.append(_tangents(model, m, n, stats) if "tangent" in a
-                       else np.zeros((m.vertex_count, 4), F32))
+            if "tangent" in a:
+                tw, t_obj = _tangents(model, m, n, stats)
+                tan.append(tw)
+            else:
+                tan.append(np.zeros((m.vertex_count, 4), F32))
         if "uvlen" in need:
             uvl.append(uv_lengths(pos[-1], m.uvs, m.faces) if "uvlen" in a
                        else np.zeros((m.vertex_count, 2), F32))
@@ -299,19 +339,20 @@ def prepare(scene, aovs=()) -> PreparedScene:
         tri_mat.append(np.full(m.triangle_count, plan.index, np.int32))
         tri_obj.append(np.full(m.triangle_count, i, np.int32))
         obj_nmat.append(geometry.normal_matrix(obj.model))
+        f0 = sum(len(f) for f in faces[:-1])
+        baked = plan.effects.displacement == "geometry"
+        ranges.append(ObjectRange(base, base + m.vertex_count, f0, f0 + m.triangle_count,
+                                  np.array(obj.model, dtype=np.float64),
+                                  None if baked else m.positions, None if baked else n,
+                                  None if baked else t_obj, m.uvs, m.faces, baked,
+                                  "uvlen" in a))
         base += m.vertex_count
 
     positions = _cat(pos, 3) if pos else np.zeros((0, 3), F32)
     face_arr = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
                 else np.zeros((0, 3), np.int32))
     normals = _cat(nrm, 3)
-    face_normals = None
-    if normals is not None:
-        p = positions.astype(np.float64)
-        fn = np.cross(p[face_arr[:, 1]] - p[face_arr[:, 0]], p[face_arr[:, 2]] - p[face_arr[:, 0]])
-        ln = np.linalg.norm(fn, axis=1, keepdims=True)
-        face_normals = np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0),
-                                            dtype=F32)
+    face_normals = face_normals_of(positions, face_arr) if normals is not None else None
     lights = scene.lights.points
     with np.errstate(over="ignore"):     # intensities beyond float32 become inf (shade caps them)
         light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
@@ -323,5 +364,61 @@ def prepare(scene, aovs=()) -> PreparedScene:
         light_pos=np.ascontiguousarray([l.position for l in lights], dtype=F32).reshape(-1, 3),
         light_int=light_int, ambient=rgb32(scene.lights.ambient),
         normals=normals, face_normals=face_normals, uvs=_cat(uv, 2), colors=_cat(col, 3),
-        tangents=_cat(tan, 4), uvlen=_cat(uvl, 2), stats=stats,
+        tangents=_cat(tan, 4), uvlen=_cat(uvl, 2), objects=ranges, stats=stats,
         seconds=time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- moving objects
+
+def movable_copy(ps: PreparedScene) -> PreparedScene:
+    """A PreparedScene sharing everything with `ps` but owning the arrays that placing an
+    object rewrites (positions, normals, face normals, tangents, |dP/du|, normal matrices)."""
+    import dataclasses
+
+    def own(a):
+        return None if a is None else a.copy()
+    return dataclasses.replace(ps, positions=ps.positions.copy(), normals=own(ps.normals),
+                               face_normals=own(ps.face_normals), tangents=own(ps.tangents),
+                               uvlen=own(ps.uvlen), obj_nmat=ps.obj_nmat.copy(),
+                               objects=list(ps.objects))
+
+
+def place_object(ps: PreparedScene, i: int, model) -> None:
+    """Rewrite object i's ranges of ps's arrays (a movable_copy) for the model matrix `model`,
+    with the prepare stage's own arithmetic: a scene prepared with that model gives the same
+    bytes. Displaced (baked) objects move by model . prepared_model^-1 instead."""
+    o = ps.objects[i]
+    model = np.asarray(model, dtype=np.float64)
+    v, f = slice(o.v0, o.v1), slice(o.f0, o.f1)
+    if o.baked:
+        base = ps.scene.objects[i].model          # what the baked arrays were made with
+        delta = model @ np.linalg.inv(base)
+        if o.positions is None:                   # first move: keep the baked arrays as source
+            import dataclasses
+            o = ps.objects[i] = dataclasses.replace(
+                o, positions=ps.positions[v].copy(),
+                normals=None if ps.normals is None else ps.normals[v].copy(),
+                tangents=None if ps.tangents is None else ps.tangents[v].copy())
+        if np.array_equal(model, base):          # back where it was prepared: the exact arrays
+            ps.positions[v] = o.positions
+            if ps.normals is not None and o.normals is not None:
+                ps.normals[v] = o.normals
+            if ps.tangents is not None and o.tangents is not None:
+                ps.tangents[v] = o.tangents
+        else:
+            ps.positions[v] = geometry.transform_points(delta, o.positions).astype(F32)
+            if ps.normals is not None and o.normals is not None:
+                ps.normals[v] = geometry.transform_normals(delta, o.normals)
+            if ps.tangents is not None and o.tangents is not None:
+                ps.tangents[v] = world_tangents(delta, o.tangents)
+    else:
+        ps.positions[v] = geometry.transform_points(model, o.positions).astype(F32)
+        if ps.normals is not None and o.normals is not None:
+            ps.normals[v] = geometry.transform_normals(model, o.normals)
+        if ps.tangents is not None and o.tangents is not None:
+            ps.tangents[v] = world_tangents(model, o.tangents)
+    if ps.uvlen is not None and o.uvlen:
+        ps.uvlen[v] = uv_lengths(ps.positions[v], o.uvs, o.faces)
+    if ps.face_normals is not None:
+        ps.face_normals[f] = face_normals_of(ps.positions[v], o.faces)
+    ps.obj_nmat[i] = geometry.normal_matrix(model).astype(F32)

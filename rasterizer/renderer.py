@@ -11,12 +11,14 @@ import numpy as np
 
 from . import _env
 from . import framebuffers, geometry, interpolate, pipeline, setup
-from .buffers import Frame, Visibility, zkey_to_depth
-from .errors import RenderError
+from .buffers import Visibility, zkey_to_depth
+from .frame import Frame
+from .errors import RenderError, SceneError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from .jit import records as jit_records
 from .pack import pack
-from .prepare import prepare
+from .prepare import movable_copy, place_object, prepare
+from .scene.model import parse_transform
 from .resolve import SRGB8_BASE, SRGB8_THR
 
 from .limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COVERED,
@@ -42,6 +44,9 @@ class Renderer:
         self.prepared = prepare(scene, self.aovs)
         self.prepare_seconds = clock() - t0
         self.effects = self.prepared.effects
+        self._geo = self.prepared           # the geometry the next frame renders (see _place)
+        self._placed_models = None
+        self.geometry_version = 0           # +1 whenever render(transforms=) moves an object
         self._clip = None
         self._matrices = None          # (camera key, (view, proj, eye))
         self._effects_dict = None
@@ -63,21 +68,31 @@ class Renderer:
 
     def clip_coords(self, mvp):
         """(V, 4) float32 clip coordinates of the prepared world-space vertices (vertex stage)."""
-        n = self.prepared.positions.shape[0]
+        n = self._geo.positions.shape[0]
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
-        call("setup._vertex_range", setup._vertex_range, self.prepared.positions,
+        call("setup._vertex_range", setup._vertex_range, self._geo.positions,
              np.ascontiguousarray(mvp, dtype=np.float64), self._clip, 0, n)
         return self._clip
 
     # ------------------------------------------------------------------ the frame
     def render(self, camera=None, threads=None, visibility=False, encode8=False,
-               profile=False) -> Frame:
-        """Render one frame. visibility: keep the per-sample visibility buffer (Frame.visibility,
+               profile=False, transforms=None, reuse=False) -> Frame:
+        """Render one frame.
+
+        camera: a scene Camera for this frame (default: the scene's). transforms: {object name
+        or index: model matrix (4x4, or a mapping of translate / rotate / scale)} placing those
+        objects for this frame (the others where the scene puts them), without preparing the
+        scene again. visibility: keep the per-sample visibility buffer (Frame.visibility,
         Frame.depth; always kept with AOVs). encode8: also write the 8-bit image (exposure and
         render.color_space applied, the bytes of output.encode8) into Frame.image8, inside the
         tile loop. profile: time the tile loop's phases (stats["tile_phases_s"], summed over
-        tiles; an instrumented variant of the loop)."""
+        tiles; an instrumented variant of the loop).
+
+        reuse: frames own their arrays by default - a frame you keep is never overwritten by a
+        later one (the renderer takes other buffers while an earlier frame's are still
+        referenced, so a loop that drops each frame costs nothing extra). reuse=True always
+        renders into the same buffers, like a GL context: the previous frame's arrays change."""
         import numba
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
@@ -89,10 +104,51 @@ class Renderer:
         # started: it runs only the AOV pass, _aovs); a scene's count never leaks into the next
         limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
+        self._place(transforms)
         with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
-            return self._render(camera, n, visibility, encode8, profile)
+            return self._render(camera, n, visibility, encode8, profile, reuse)
 
-    def _render(self, camera, threads, keep_vis, encode8, profile):
+    @property
+    def geometry(self):
+        """The prepared scene as the last frame placed it (rasterizer.prepare): `prepared`
+        itself until an object is moved with render(transforms=...)."""
+        return self._geo
+
+    def _place(self, transforms):
+        """Put every object where this frame wants it: transforms override the scene's model
+        matrices for this frame; objects whose placement did not change are not touched."""
+        objs = self.scene.objects
+        want = {}
+        for key, m in (transforms or {}).items():
+            if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+                if not 0 <= int(key) < len(objs):
+                    raise SceneError(f"no object {int(key)}; the scene has {len(objs)}",
+                                     key=f"Renderer.render(transforms[{int(key)}])")
+                i = int(key)
+            else:
+                hits = [j for j, o in enumerate(objs) if o.name == key]
+                if len(hits) != 1:
+                    names = ", ".join(repr(o.name) for o in objs) or "none"
+                    raise SceneError((f"no object named {key!r}" if not hits else
+                                      f"{len(hits)} objects are named {key!r}; use an index")
+                                     + f" (objects: {names})",
+                                     key=f"Renderer.render(transforms[{key!r}])")
+                i = hits[0]
+            want[i], _ = parse_transform(m, "Renderer.render", f"transforms[{key!r}]")
+        if not want and self._geo is self.prepared:
+            return
+        if self._geo is self.prepared:
+            self._geo = movable_copy(self.prepared)
+            self._placed_models = [o.model for o in objs]
+            self._attr.pop("attrs", None)
+        for i, o in enumerate(objs):
+            m = want.get(i, o.model)
+            if not np.array_equal(m, self._placed_models[i]):
+                place_object(self._geo, i, m)
+                self._placed_models[i] = np.array(m, dtype=np.float64)
+                self.geometry_version += 1
+
+    def _render(self, camera, threads, keep_vis, encode8, profile, reuse):
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
         reset_used()
@@ -103,14 +159,15 @@ class Renderer:
         reference = r.precision == "float64"
         keep_vis = keep_vis or bool(self.aovs) or reference
         per_pixel = S > 1 and r.shading == "pixel"
-        fb = self._frame_buffers(W, H, S)
+        fb = self._frame_buffers(W, H, S, reuse)
         vb = fb.vis
-        n = self.prepared.positions.shape[0]
+        geo = self._geo
+        n = geo.positions.shape[0]
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
         clip = self._clip
-        bins = pipeline.front_end(clip, self.prepared.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
-                                  r.coverage, stats, timings, positions=self.prepared.positions,
+        bins = pipeline.front_end(clip, geo.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
+                                  r.coverage, stats, timings, positions=geo.positions,
                                   mvp=self._mvp(view, proj), workers=threads)
         t0 = clock()
         ntiles = bins.tiles_x * bins.tiles_y
@@ -126,7 +183,7 @@ class Renderer:
                 np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
-        tstats = pipeline.run_tiles(bins, clip, self.prepared.faces, W, H, per_pixel, self._attrs(),
+        tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
                                     packed.mats(eye, cam), outp, vis, image8, prof,
                                     packed.mat_i.shape[0], workers=threads)
         t1 = clock()
@@ -180,7 +237,7 @@ class Renderer:
         stats["threads"] = threads
         stats["timings"] = timings
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
-                     image8=image8)
+                     image8=image8, transfer=(r.color_space, float(r.exposure)))
 
     def _mvp(self, view, proj):
         """proj @ view, once per camera: a matrix product per frame wakes NumPy's BLAS threads,
@@ -207,11 +264,12 @@ class Renderer:
             out.append("aov")
         return out
 
-    def _frame_buffers(self, W, H, S):
+    def _frame_buffers(self, W, H, S, reuse=True):
         """This renderer's output buffers (rasterizer.framebuffers: taken over from an earlier
-        renderer of the same size when nothing uses them any more)."""
+        renderer of the same size when nothing uses them any more). Without reuse, buffers an
+        earlier frame's arrays still reference are left to that frame."""
         fb = self._attr.get("buffers")
-        if fb is None or fb.key != (W, H, S):
+        if fb is None or fb.key != (W, H, S) or (not reuse and framebuffers.held_outside(fb)):
             fb = self._attr["buffers"] = framebuffers.acquire(W, H, S)
         return fb
 
@@ -222,7 +280,7 @@ class Renderer:
         if a is None:
             def arr(x, width):
                 return x if x is not None else np.zeros((0, width), F32)
-            p = self.prepared
+            p = self._geo
             affine = self.scene.render.interpolation == "affine"
             tri_mat = np.ascontiguousarray(p.tri_mat, dtype=np.int32)
             tri_obj = np.ascontiguousarray(p.tri_obj, dtype=np.int32)
@@ -261,8 +319,8 @@ class Renderer:
         idx = np.flatnonzero(shaded.reshape(-1)).astype(np.int64)
         col = np.empty((W * H * S, 3), F32)
         col[:] = bg
-        mat = self.prepared.tri_mat[vb.tri_id[idx] - 1]
-        for plan in self.prepared.plans:
+        mat = self._geo.tri_mat[vb.tri_id[idx] - 1]
+        for plan in self._geo.plans:
             sub = idx[mat == plan.index]
             if sub.size == 0:
                 continue
@@ -271,7 +329,7 @@ class Renderer:
                 g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0).astype(F32)
                 col[sub] = g[:, None]
             else:
-                col[sub] = shade_samples(self.prepared, plan, vb.tri_id, sub, clip,
+                col[sub] = shade_samples(self._geo, plan, vb.tri_id, sub, clip,
                                          eye).astype(F32)
         if S == 1:
             return col.reshape(H, W, 3)
@@ -327,7 +385,7 @@ class Renderer:
 
     def _interpolate_aovs(self, vis, vis_idx, want, bufs, dummy3, dummy2):
         """The AOV attributes at each pixel's nearest sample (interpolate.interpolate)."""
-        p = self.prepared
+        p = self._geo
         call("interpolate.interpolate", interpolate.interpolate, vis_idx,
              vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
              None, p.face_normals if "normal" in want else None,

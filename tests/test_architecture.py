@@ -20,7 +20,8 @@ STAGES = {
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
     5: ("raster", "interpolate", "shade", "resolve", "tiles"),                         # per-tile work
-    6: ("pipeline", "framebuffers", "output", "renderer", "precompile", "__init__"),   # the frame
+    6: ("pipeline", "framebuffers", "output", "frame", "renderer", "precompile",      # the frame
+        "__init__"),
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
 ORACLE_MAX_RANK = 1

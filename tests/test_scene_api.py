@@ -320,12 +320,3 @@ def test_api_scene_renders_like_yaml(assets_dir):
     np.testing.assert_array_equal(s.objects[0].model, yo.model)
     a, b = rz.render(ys).color, rz.render(s).color
     assert (a > 0).any() and np.array_equal(a, b)
-
-
-def test_readme_python_block_runs(tmp_path, monkeypatch):
-    """The README's "Building scenes in Python" example, as written."""
-    text = (REPO / "README.md").read_text()
-    block = text.split("### Building scenes in Python", 1)[1].split("```python", 1)[1].split("```", 1)[0]
-    monkeypatch.chdir(tmp_path)
-    exec(compile(textwrap.dedent(block), "README.md", "exec"), {})
-    assert (tmp_path / "triangles.yaml").is_file()

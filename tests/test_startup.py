@@ -84,8 +84,13 @@ def test_numba_without_blas_still_renders_and_scipy_imports():
             "import sys; assert 'scipy.linalg.cython_blas' not in sys.modules; "
             "import rasterizer; f = rasterizer.render(rasterizer.load_scene({'render': "
             "{'width': 16, 'height': 12}, 'objects': [{'primitive': {'type': 'cube'}}]})); "
-            "import scipy.linalg; print(float(f.color.sum()) > 0, scipy.linalg.det([[2.0]]))")
+            "import importlib.util as u; has = u.find_spec('scipy') is not None; "
+            "d = __import__('scipy.linalg', fromlist=['det']).det([[2.0]]) if has else 'none'; "
+            "print(float(f.color.sum()) > 0, d)")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-1500:]
-    assert out.stdout.split() == ["True", "2.0"]
+    import importlib.util
+    # SciPy is no dependency (a fresh `pip install .[test]` has none): checked when present
+    want = "2.0" if importlib.util.find_spec("scipy") is not None else "none"
+    assert out.stdout.split() == ["True", want]

@@ -33,7 +33,7 @@ from .camera import Camera
 from .schema import TRANSFORM_KEYS
 
 __all__ = ["RenderSettings", "Camera", "PointLight", "Lights", "NormalMap", "Bump", "Displacement",
-           "Material", "SceneObject", "Scene", "model_matrix", "transform_matrix"]
+           "Material", "SceneObject", "Scene", "model_matrix", "transform_matrix", "parse_transform"]
 
 
 # ----------------------------------------------------------------------------- render
@@ -333,6 +333,23 @@ def model_matrix(translate=(0, 0, 0), rotate=(0, 0, 0), scale=1.0) -> np.ndarray
     return t @ r @ s
 
 
+def parse_transform(transform, where: str, arg: str = "transform"):
+    """A transform given in Python: None (identity), a 4x4 affine matrix, or a mapping of the
+    transform keys (translate, rotate, scale, matrix) -> (4x4 float64 model matrix, the mapping
+    parsed or None). SceneError naming `where(arg)` for anything else."""
+    if transform is None:
+        return np.eye(4), None
+    if isinstance(transform, dict):
+        spec = {}
+        for k, v in transform.items():
+            if k not in TRANSFORM_KEYS:
+                raise SceneError(f'unknown key "{k}"{suggest(k, TRANSFORM_KEYS)}; allowed: '
+                                 f'{", ".join(TRANSFORM_KEYS)}', key=f"{where}({arg})")
+            spec[k] = parse_arg(TRANSFORM_KEYS[k].kind, v, where, f"{arg}.{k}")
+        return transform_matrix(spec), spec
+    return parse_arg(TRANSFORM_KEYS["matrix"].kind, transform, where, arg), None
+
+
 def transform_matrix(values: dict) -> np.ndarray:
     """The model matrix of parsed transform keys (matrix, or translate/rotate/scale)."""
     if values.get("matrix") is not None:
@@ -449,19 +466,7 @@ class Scene:
         if material.name is None:
             material.name = f"{name}.material"
         _name_textures(material, f"objects[{i}].material")
-        spec = None
-        if transform is None:
-            model = np.eye(4)
-        elif isinstance(transform, dict):
-            spec = {}
-            for k, v in transform.items():
-                if k not in TRANSFORM_KEYS:
-                    raise SceneError(f'unknown key "{k}"{suggest(k, TRANSFORM_KEYS)}; allowed: '
-                                     f'{", ".join(TRANSFORM_KEYS)}', key=f"{where}(transform)")
-                spec[k] = parse_arg(TRANSFORM_KEYS[k].kind, v, where, f"transform.{k}")
-            model = transform_matrix(spec)
-        else:
-            model = parse_arg(TRANSFORM_KEYS["matrix"].kind, transform, where, "transform")
+        model, spec = parse_transform(transform, where)
         for problem in object_problems(name, mesh, material, f"{source} mesh"):
             raise SceneError(problem, key=f"{where}(material)")
         obj = SceneObject(name=name, mesh=mesh, model=model, material=material, source=source,

@@ -1,0 +1,31 @@
+"""Every ```python block of README.md runs, in document order and one namespace (like a
+notebook: later blocks use what earlier ones made), in a temporary folder: the Python API docs
+cannot rot. Blocks use the Spot assets through the renderer's own asset search."""
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+BLOCK = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
+
+
+def python_blocks():
+    text = (REPO / "README.md").read_text()
+    return [(text[:m.start()].count("\n") + 2, m.group(1)) for m in BLOCK.finditer(text)]
+
+
+def test_readme_has_python_blocks():
+    assert len(python_blocks()) >= 4
+
+
+def test_readme_python_blocks_run(tmp_path, monkeypatch, assets_dir):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("RASTER_ASSETS", str(assets_dir))
+    ns: dict = {"__name__": "readme"}
+    for line, code in python_blocks():
+        # line numbers in tracebacks are README's own
+        exec(compile("\n" * (line - 1) + code, str(REPO / "README.md"), "exec"), ns)
+    assert (tmp_path / "triangles.yaml").is_file() and (tmp_path / "spot-orbit.gif").is_file()
+    assert os.path.getsize(tmp_path / "spot-orbit.gif") > 1000
