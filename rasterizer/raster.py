@@ -1,8 +1,12 @@
 """Coverage + depth of one tile (called by the tile loop, rasterizer.tiles) and barycentric planes.
 
 For every binned entry of the tile, raster_tile walks the entry's bbox inside the tile, evaluates
-the three int64 edge equations per sample (incrementally along the row) and depth-tests covered
-samples with a strict `<`, so on equal depth the earlier (lower index) triangle keeps the sample.
+the three int64 edge equations per sample and depth-tests covered samples with a strict `<`, so
+on equal depth the earlier (lower index) triangle keeps the sample. The exact path does each row
+in runs of LANES samples with LLVM vector instructions and no branches (depth_run: numba leaves
+such short rows scalar, and the tests at a span's ends and the depth test mispredict often);
+every lane does the scalar formula's IEEE operations in its order, so the result is bit for bit
+the same.
 Depth and the winner's bin position live in tile-local buffers (tile-major: ((y - py0) * tw +
 x - px0) * S + s). Perspective-correct barycentrics of a winner come from its unclipped triangle
 (_bary_plane, _bary_eval), evaluated by the tile loop for the samples it shades.
@@ -10,12 +14,122 @@ x - px0) * S + s). Perspective-correct barycentrics of a winner come from its un
 from . import _env  # noqa: F401
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from .jit import INTERNAL
 from .limits import SUBPIXEL, SUBPIXEL_F
 
 ZMAX = np.float32(np.finfo(np.float32).max)
+LANES = 8                   # pixels of a row per depth_run (zt, et: LANES elements of slack)
+
+
+def _vtypes():
+    L = LANES
+    return (ir.VectorType(ir.IntType(64), L), ir.VectorType(ir.DoubleType(), L),
+            ir.VectorType(ir.FloatType(), L), ir.VectorType(ir.IntType(32), L))
+
+
+def _splat(builder, v, vty):
+    u = builder.insert_element(ir.Constant(vty, ir.Undefined), v, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(u, ir.Constant(vty, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
+def _vptr(context, builder, ty, val, at, vty):
+    data = context.make_array(ty)(context, builder, val).data
+    return builder.bitcast(builder.gep(data, [at]), vty.as_pointer())
+
+
+def _emit_run(context, builder, aty, args, rs, eoff, dxi, dzdy_dy, n, k0, dzdx, jl):
+    # the common part of both runs: inside, depth key, depth test, selects, stores
+    vi64, vf64, vf32, vi32 = _vtypes()
+    L = LANES
+    inside = None
+    for r, off in zip(rs, eoff):
+        v = builder.add(_splat(builder, r, vi64), off)
+        inside = v if inside is None else builder.or_(inside, v)
+    inside = builder.icmp_signed(">=", inside, ir.Constant(vi64, [0] * L))
+    lane = ir.Constant(vi64, list(range(L)))
+    inside = builder.and_(inside, builder.icmp_signed("<", lane, _splat(builder, n, vi64)))
+    dx = builder.fdiv(builder.sitofp(dxi, vf64), ir.Constant(vf64, [SUBPIXEL_F] * L))
+    z = builder.fadd(builder.fadd(_splat(builder, k0, vf64),
+                                  builder.fmul(_splat(builder, dzdx, vf64), dx)), dzdy_dy)
+    z = builder.fptrunc(z, vf32)
+    zp = _vptr(context, builder, aty[0], args[0], args[2], vf32)
+    ep = _vptr(context, builder, aty[1], args[1], args[2], vi32)
+    old = builder.load(zp, align=4)
+    win = builder.and_(inside, builder.fcmp_ordered("<", z, old))
+    builder.store(builder.select(win, z, old), zp, align=4)
+    eold = builder.load(ep, align=4)
+    builder.store(builder.select(win, _splat(builder, jl, vi32), eold), ep, align=4)
+
+
+def _arr1(a, dt):
+    return isinstance(a, types.Array) and a.dtype == dt and a.layout == "C" and a.ndim == 1
+
+
+@intrinsic
+def depth_run(typingctx, zt, et, base, r0, r1, r2, d0, d1, d2, n, DX, k0, dzdx, zy, jl):
+    """One sample per pixel: pixels base .. base+LANES-1 of a row as LLVM vector operations, no
+    branches. Lane i is inside when r_k + i*d_k >= 0 for all three edges and i < n; its depth
+    key is float32((k0 + dzdx*dx) + zy), dx = (DX + i*SUBPIXEL) / SUBPIXEL_F, zy = dzdy*dy -
+    the scalar loop's IEEE operations in its order, so bit for bit the same; inside and nearer
+    (strict <) -> zt <- z, et <- jl, else the old values are written back. zt float32 / et
+    int32 arrays need LANES elements from base."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)):
+        return None
+    sig = types.void(zt, et, i64, i64, i64, i64, i64, i64, i64, i64, i64, f64, f64, f64,
+                     types.int32)
+
+    def codegen(context, builder, signature, args):
+        base_, r0_, r1_, r2_, d0_, d1_, d2_, n_, DX_, k0_, dzdx_, zy_, jl_ = args[2:]
+        vi64, vf64 = _vtypes()[:2]
+        lane = ir.Constant(vi64, list(range(LANES)))
+        eoff = [builder.mul(lane, _splat(builder, d, vi64)) for d in (d0_, d1_, d2_)]
+        dxi = builder.add(_splat(builder, DX_, vi64),
+                          builder.mul(lane, ir.Constant(vi64, [SUBPIXEL] * LANES)))
+        _emit_run(context, builder, signature.args, args, (r0_, r1_, r2_), eoff, dxi,
+                  _splat(builder, zy_, vf64), n_, k0_, dzdx_, jl_)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def depth_run_table(typingctx, zt, et, base, r0, r1, r2, lw0, lw1, lw2, ldx, ldy, o, n, DX, DY,
+                    k0, dzdx, dzdy, jl):
+    """depth_run for several samples per pixel: lane i is the lane tables' sample o+i, with
+    edge values r_k + lw_k[o+i], dx = (DX + ldx[o+i]) / SUBPIXEL_F and
+    dy = (DY + ldy[o+i]) / SUBPIXEL_F (depth key float32((k0 + dzdx*dx) + dzdy*dy)).
+    lw_k, ldx, ldy: int64 arrays with LANES elements from o."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)
+            and all(_arr1(a, i64) for a in (lw0, lw1, lw2, ldx, ldy))):
+        return None
+    sig = types.void(zt, et, i64, i64, i64, i64, lw0, lw1, lw2, ldx, ldy, i64, i64, i64, i64,
+                     f64, f64, f64, types.int32)
+
+    def codegen(context, builder, signature, args):
+        r0_, r1_, r2_ = args[3:6]
+        o_, n_, DX_, DY_, k0_, dzdx_, dzdy_, jl_ = args[11:]
+        vi64, vf64 = _vtypes()[:2]
+        aty = signature.args
+
+        def lanes(k):
+            return builder.load(_vptr(context, builder, aty[k], args[k], o_, vi64), align=8)
+
+        sub = ir.Constant(vf64, [SUBPIXEL_F] * LANES)
+        dxi = builder.add(_splat(builder, DX_, vi64), lanes(9))
+        dy = builder.fdiv(builder.sitofp(builder.add(_splat(builder, DY_, vi64), lanes(10)),
+                                         vf64), sub)
+        _emit_run(context, builder, aty, args, (r0_, r1_, r2_), [lanes(6), lanes(7), lanes(8)],
+                  dxi, builder.fmul(_splat(builder, dzdy_, vf64), dy), n_, k0_, dzdx_, jl_)
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @njit(**INTERNAL)
@@ -107,15 +221,17 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
     [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
     j - j0 + 1 of its winner (0 where empty). fverts is None for the exact int64 path; (E,6)
     float32 window coordinates select the accuracy-ladder variant with float32 edge functions
-    and no tie rule (cracks/double hits). so: (3, >= S) int64 scratch. At one sample per pixel
-    with exact coverage, each row is walked as one span (the general per-sample loop is skipped)."""
+    and no tie rule (cracks/double hits). so: (5, >= max(S, LANES)) int64 scratch. The exact
+    path evaluates each bbox row in vector runs of LANES samples (depth_run); zt and et need
+    LANES elements of slack past the tile's samples."""
     S = offs.shape[0]
     tw = px1 - px0
     n_local = tw * (py1 - py0) * S
     for i in range(n_local):
         zt[i] = ZMAX
         et[i] = 0
-    span = S == 1 and fverts is None
+    G = max(S, LANES)
+    P = G // S                          # pixels per lane group (sample counts: powers of two)
     for j in range(j0, j1):
         e = bin_items[j]
         jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
@@ -128,10 +244,6 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
         A2 = edges[e, 6]
         B2 = edges[e, 7]
         C2 = edges[e, 8]
-        for s in range(S):
-            so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
-            so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
-            so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
         k0 = zplane[e, 0]
         dzdx = zplane[e, 1]
         dzdy = zplane[e, 2]
@@ -141,9 +253,11 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
         y0 = max(np.int64(bbox[e, 1]), py0)
         x1 = min(np.int64(bbox[e, 2]), px1 - 1)
         y1 = min(np.int64(bbox[e, 3]), py1 - 1)
-        if span:
-            # one sample per pixel: the covered part of a row is one span (convexity), so the
-            # walk stops at the first outside pixel after the span
+        nx = x1 - x0 + 1
+        d0 = A0 * SUBPIXEL
+        d1 = A1 * SUBPIXEL
+        d2 = A2 * SUBPIXEL
+        if fverts is None and S == 1:
             ox = offs[0, 0]
             oy = offs[0, 1]
             for y in range(y0, y1 + 1):
@@ -152,23 +266,43 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
                 r0 = A0 * SX + B0 * SY + C0
                 r1 = A1 * SX + B1 * SY + C1
                 r2 = A2 * SX + B2 * SY + C2
-                lp = (y - py0) * tw - px0
-                dy = np.float64(SY - Y0) / SUBPIXEL_F
-                entered = False
-                for x in range(x0, x1 + 1):
-                    if (r0 | r1 | r2) >= 0:
-                        entered = True
-                        dx = np.float64(x * SUBPIXEL + ox - X0) / SUBPIXEL_F
-                        z = np.float32(k0 + dzdx * dx + dzdy * dy)
-                        if z < zt[lp + x]:
-                            zt[lp + x] = z
-                            et[lp + x] = jl
-                    elif entered:
-                        break
-                    r0 += A0 * SUBPIXEL
-                    r1 += A1 * SUBPIXEL
-                    r2 += A2 * SUBPIXEL
+                lp = (y - py0) * tw + (x0 - px0)
+                zy = dzdy * (np.float64(SY - Y0) / SUBPIXEL_F)
+                for c in range(0, nx, LANES):
+                    depth_run(zt, et, lp + c, r0 + c * d0, r1 + c * d1, r2 + c * d2, d0, d1, d2,
+                              nx - c, SX - X0 + c * SUBPIXEL, k0, dzdx, zy, jl)
+        elif fverts is None:
+            # lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
+            # q = p*S + s holds pixel p's sample s relative to the group's first pixel - its
+            # edge offsets (so[0..2]), sub-pixel x and y (so[3], so[4])
+            for p in range(P):
+                for s in range(S):
+                    q = p * S + s
+                    so[0, q] = p * d0 + A0 * offs[s, 0] + B0 * offs[s, 1]
+                    so[1, q] = p * d1 + A1 * offs[s, 0] + B1 * offs[s, 1]
+                    so[2, q] = p * d2 + A2 * offs[s, 0] + B2 * offs[s, 1]
+                    so[3, q] = p * SUBPIXEL + offs[s, 0]
+                    so[4, q] = offs[s, 1]
+            ns = nx * S
+            for y in range(y0, y1 + 1):
+                SYb = y * SUBPIXEL
+                r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
+                r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
+                r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
+                row = ((y - py0) * tw + (x0 - px0)) * S
+                DX = x0 * SUBPIXEL - X0
+                DY = SYb - Y0
+                for g in range(0, nx, P):
+                    for o in range(0, G, LANES):
+                        q0 = g * S + o
+                        depth_run_table(zt, et, row + q0, r0 + g * d0, r1 + g * d1, r2 + g * d2,
+                                        so[0], so[1], so[2], so[3], so[4], o, ns - q0,
+                                        DX + g * SUBPIXEL, DY, k0, dzdx, dzdy, jl)
         else:
+            for s in range(S):
+                so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
+                so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
+                so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
             for y in range(y0, y1 + 1):
                 SYb = y * SUBPIXEL
                 r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
@@ -181,18 +315,14 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
                         w0 = r0 + so[0, s]
                         w1 = r1 + so[1, s]
                         w2 = r2 + so[2, s]
-                        if fverts is None:
-                            inside = (w0 | w1 | w2) >= 0
-                        else:
-                            inside = _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
-                                                   np.float32(y + offs[s, 1] / SUBPIXEL_F))
-                        if inside:
+                        if _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
+                                         np.float32(y + offs[s, 1] / SUBPIXEL_F)):
                             dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
                             dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
                             z = np.float32(k0 + dzdx * dx + dzdy * dy)
                             if z < zt[pix + s]:
                                 zt[pix + s] = z
                                 et[pix + s] = jl
-                    r0 += A0 * SUBPIXEL
-                    r1 += A1 * SUBPIXEL
-                    r2 += A2 * SUBPIXEL
+                    r0 += d0
+                    r1 += d1
+                    r2 += d2

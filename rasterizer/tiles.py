@@ -51,7 +51,7 @@ from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_
                      SHADER_NORMAL, SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_FILTER, TI_LEVEL0,
                      TI_LUT, TI_NLEVELS, TI_WRAP, TILE_BLOCK, TS_BUMPED, TS_CLAMPED, TS_COLUMNS,
                      TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
-from .raster import ZMAX, _bary_eval, _bary_plane, raster_tile
+from .raster import LANES, ZMAX, _bary_eval, _bary_plane, raster_tile
 from .resolve import encode_row
 from .sched import NEXT, cycles, enter, fetch_add
 from .shade import apply_bump, apply_normal_map, sample_block, shade_blinn_phong, shade_normal
@@ -669,11 +669,12 @@ class Scratch:
         if self.key != key:
             self.key = key
             self.bin_cap = 0
-            self.arrays = [np.zeros((workers, 10, ts), F),        # zt, b0/b1/z, colours, sorted
-                           np.zeros((workers, 3, ts), np.int32),  # winners, slots, order
+            pad = ts + LANES            # raster.depth_run may reach LANES - 1 past the tile
+            self.arrays = [np.zeros((workers, 10, pad), F),       # zt, b0/b1/z, colours, sorted
+                           np.zeros((workers, 3, pad), np.int32),  # winners, slots, order
                            np.zeros((workers, 3, ts), np.int64),  # list: sample index, triangle; counts
                            None, None,
-                           np.zeros((workers, 3, MAX_SPP), np.int64),
+                           np.zeros((workers, 5, MAX_SPP), np.int64),     # raster lane tables
                            np.zeros((workers, BLOCK_ROWS, TILE_BLOCK), F),
                            np.zeros((workers, BLOCK_IROWS, TILE_BLOCK), np.int64),
                            np.zeros((workers, nmat + 1), np.int64),

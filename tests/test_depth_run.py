@@ -1,0 +1,78 @@
+"""raster.depth_run / depth_run_table (LLVM vector runs of LANES samples) against the scalar
+formula they replace: same inside test, same float32 depth key bits, strict < (ties keep the
+old winner), lanes past n and outside samples written back unchanged."""
+import numpy as np
+from numba import njit
+
+from rasterizer.limits import SUBPIXEL, SUBPIXEL_F
+from rasterizer.raster import LANES, depth_run, depth_run_table
+
+
+@njit(cache=False)
+def _run(zt, et, base, r, d, n, DX, k0, dzdx, zy, jl):
+    depth_run(zt, et, base, r[0], r[1], r[2], d[0], d[1], d[2], n, DX, k0, dzdx, zy, jl)
+
+
+@njit(cache=False)
+def _run_table(zt, et, base, r, lt, o, n, DX, DY, k0, dzdx, dzdy, jl):
+    depth_run_table(zt, et, base, r[0], r[1], r[2], lt[0], lt[1], lt[2], lt[3], lt[4], o, n,
+                    DX, DY, k0, dzdx, dzdy, jl)
+
+
+def _scalar(zt, et, base, w, dxi, dyterm, n, k0, dzdx, jl):
+    zt, et = zt.copy(), et.copy()
+    for i in range(LANES):
+        if i < n and w[0][i] >= 0 and w[1][i] >= 0 and w[2][i] >= 0:
+            z = np.float32(k0 + dzdx * (np.float64(dxi[i]) / SUBPIXEL_F) + dyterm[i])
+            if z < zt[base + i]:
+                zt[base + i] = z
+                et[base + i] = jl
+    return zt, et
+
+
+def test_one_sample_runs_match_the_scalar_loop():
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        zt = rng.uniform(-1, 1, 40).astype(np.float32)
+        zt[rng.integers(0, 40, 5)] = np.float32(np.finfo(np.float32).max)
+        et = rng.integers(0, 9, 40).astype(np.int32)
+        base = int(rng.integers(0, 40 - LANES))
+        r = rng.integers(-3 * SUBPIXEL, 3 * SUBPIXEL, 3).astype(np.int64)
+        d = rng.integers(-SUBPIXEL, SUBPIXEL, 3).astype(np.int64)
+        n = int(rng.integers(0, LANES + 3))
+        DX = int(rng.integers(-2000, 2000))
+        k0, dzdx, dzdy = rng.normal(size=3)
+        zy = dzdy * rng.normal()
+        if trial % 7 == 0:          # ties with the stored depth keep the old winner
+            zt[base:base + LANES] = np.float32(k0 + dzdx * (DX / SUBPIXEL_F) + zy)
+        w = [r[k] + np.arange(LANES) * d[k] for k in range(3)]
+        dxi = DX + np.arange(LANES) * SUBPIXEL
+        want = _scalar(zt, et, base, w, dxi, [zy] * LANES, n, k0, dzdx, 5)
+        z2, e2 = zt.copy(), et.copy()
+        _run(z2, e2, base, r, d, n, DX, k0, dzdx, zy, np.int32(5))
+        assert np.array_equal(z2.view(np.int32), want[0].view(np.int32))
+        assert np.array_equal(e2, want[1])
+
+
+def test_lane_table_runs_match_the_scalar_loop():
+    rng = np.random.default_rng(8)
+    for trial in range(300):
+        zt = rng.uniform(-1, 1, 40).astype(np.float32)
+        et = rng.integers(0, 9, 40).astype(np.int32)
+        base = int(rng.integers(0, 40 - LANES))
+        lt = np.zeros((5, 16), np.int64)
+        lt[:3] = rng.integers(-2 * SUBPIXEL, 2 * SUBPIXEL, (3, 16))
+        lt[3:] = rng.integers(0, SUBPIXEL, (2, 16))
+        o = int(rng.integers(0, 16 - LANES + 1))
+        r = rng.integers(-SUBPIXEL, SUBPIXEL, 3).astype(np.int64)
+        n = int(rng.integers(0, LANES + 2))
+        DX, DY = (int(v) for v in rng.integers(-3000, 3000, 2))
+        k0, dzdx, dzdy = rng.normal(size=3)
+        sl = slice(o, o + LANES)
+        w = [r[k] + lt[k, sl] for k in range(3)]
+        dyterm = dzdy * ((DY + lt[4, sl]).astype(np.float64) / SUBPIXEL_F)
+        want = _scalar(zt, et, base, w, DX + lt[3, sl], dyterm, n, k0, dzdx, 3)
+        z2, e2 = zt.copy(), et.copy()
+        _run_table(z2, e2, base, r, lt, o, n, DX, DY, k0, dzdx, dzdy, np.int32(3))
+        assert np.array_equal(z2.view(np.int32), want[0].view(np.int32))
+        assert np.array_equal(e2, want[1])
