@@ -10,12 +10,13 @@ arrays are sized exactly by the count pass.
 from . import _env  # noqa: F401
 
 
+import numpy as np
 from numba import njit
 
 from .jit import INTERNAL
 from .limits import E_OK, SUBPIXEL
-from .sched import NEXT, enter, fetch_add
-from .setup import F_SETUP_FACES
+from .sched import NEXT, cycles, enter, fetch_add
+from .setup import F_SETUP_FACES, _project_range, _vertex_range
 from .stages import invoke
 
 
@@ -128,3 +129,44 @@ def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, of
         count_range(estat, edges, bbox, tile, tiles_x, width, height, f0 if direct else off[f0],
                     f1 if direct else off[f1], counts[c])
     return True
+
+
+@njit(_nrt=False, cache=True, error_model="numpy")
+def front_serial(tab, transform, pos, mvp, clip, gx, gy, width, height, snap, ortho, code, vX,
+                 vY, vK, faces, status, slot, sub, nsub, off, cull, offs, orig, edges, bbox,
+                 zplane, estat, fverts, tile, tiles_x, est, counts, bin_off, cursor, items,
+                 ticks):
+    """A small mesh's whole front end in one call (no pool phases, no Python in between): the
+    vertex stage over all vertices, and when none lies outside a plane (the direct case) the
+    setup of every triangle (entry e = triangle e), the count pass, the prefix sum and the fill,
+    as one chunk - the same steps and bins as vertex_worker, setup_worker, bin_prefix and
+    fill_worker with one chunk. -> (vertices outside some plane, total bin references); with
+    outside > 0 only the vertex stage ran, and with total > len(items) the fill did not run
+    (the caller classifies and clips, or grows items and fills). status .. off: the clip
+    path's arrays (placeholders: not read in the direct case). ticks[:4] <- time stamps
+    (sched.cycles) at the start, after the vertex stage, after setup + count, at the end."""
+    nv = clip.shape[0]
+    nf = faces.shape[0]
+    ticks[0] = cycles()
+    if transform:
+        _vertex_range(pos, mvp, clip, 0, nv)
+    outside = _project_range(clip, 0, nv, gx, gy, width, height, snap, ortho, code, vX, vY, vK)
+    ticks[1] = cycles()
+    if outside:
+        ticks[2] = ticks[3] = ticks[1]
+        return outside, 0
+    est[0, :] = 0
+    counts[0, :] = 0
+    if nf:
+        invoke(tab, F_SETUP_FACES, (np.int64(0), np.int64(nf), True, clip, faces, status, slot,
+                                    sub, nsub, off, width, height, cull,
+                                    ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts,
+                                    vX, vY, vK, est[0]))
+        count_range(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0])
+    ticks[2] = cycles()
+    total = bin_prefix(counts, 1, bin_off, cursor)
+    if total <= items.shape[0]:
+        _walk(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0], items,
+              cursor[0])
+    ticks[3] = cycles()
+    return outside, total

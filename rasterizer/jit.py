@@ -11,6 +11,7 @@ from . import _env
 
 import numba
 import numpy as np
+from numba._dispatcher import compute_fingerprint as _fingerprint
 
 # numba options of a kernel only ever called from other kernels (stages, helpers): no Python or
 # C entry wrapper (never called from Python: ~30 % of a small kernel's compile time), no reference
@@ -61,10 +62,15 @@ def _signature(args):
 
 
 def _cheap_key(args):
-    # what numba dispatches on, without numba.typeof (~6 us per argument): dtype, rank, layout,
-    # read-only flag
-    return tuple((a.dtype.num, a.ndim, a.flags.c_contiguous, a.flags.writeable)
-                 if isinstance(a, np.ndarray) else type(a) for a in args)
+    # what numba dispatches on, without numba.typeof (~6 us per argument): numba's own C
+    # fingerprint of the argument tuple (types, ranks, layouts, read-only flags, tuple contents;
+    # ~0.2 us for a whole kernel's arguments); values it has no fingerprint for fall back to
+    # dtype, rank, layout and read-only flag
+    try:
+        return _fingerprint(args)
+    except (NotImplementedError, ValueError, TypeError):
+        return tuple((a.dtype.num, a.ndim, a.flags.c_contiguous, a.flags.writeable)
+                     if isinstance(a, np.ndarray) else type(a) for a in args)
 
 
 _keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)

@@ -131,13 +131,25 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     vK = B.entries("vK", (nv,), np.float64)
     snap = 16 if coverage == "fixed4" else 1
     transform = positions is not None
+    pos = positions if transform else _NO_POS
+    mvp = mvp if transform else _NO_MVP
+    tiles_x = -(-width // tile_size)
+    tiles_y = -(-height // tile_size)
+    ntiles = tiles_x * tiles_y
     nvch = max(1, -(-nv // VERTEX_CHUNK))
-    per_chunk = B.entries("vchunks", (nvch,), np.int64)
     outside = 0
-    if nv:
+    if nv and serial_front(nf, nv):
+        # a small mesh: the whole front end in one serial call when no vertex is outside
+        done = _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, gx, gy,
+                             transform, pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles,
+                             coverage, stats, timings, t0)
+        if not isinstance(done, int):
+            return done
+        outside = done                  # only the vertex stage ran: classify and clip below
+    elif nv:
+        per_chunk = B.entries("vchunks", (nvch,), np.int64)
         call_parallel("setup.vertex_worker", setup.vertex_worker, min(workers, nvch // 2 or 1),
-                      transform, positions if transform else _NO_POS,
-                      mvp if transform else _NO_MVP, clip, gx, gy, width, height, snap, ortho,
+                      transform, pos, mvp, clip, gx, gy, width, height, snap, ortho,
                       code, vX, vY, vK, VERTEX_CHUNK, per_chunk)
         outside = int(per_chunk.sum())
     t_vertex = clock()
@@ -170,13 +182,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     bbox = B.entries("bbox", (ne, 4), np.int32)
     zplane = B.entries("zplane", (ne, 5), np.float64)
     estat = B.entries("estat", (ne,), np.int8)
-    fverts = None
-    if coverage == "float":
-        fverts = np.zeros((ne, 6), np.float32)
-        edges[:] = 0   # never set by the float setup: the tile-reject test in binning passes all
-    tiles_x = -(-width // tile_size)
-    tiles_y = -(-height // tile_size)
-    ntiles = tiles_x * tiles_y
+    fverts = _fverts(coverage, ne, edges)
     chunk = _face_chunk(nf)
     nch = max(1, -(-nf // chunk))
     est = B.entries("est", (nch, 5), np.int64)
@@ -206,6 +212,27 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     t4 = clock()
     timings.update(vertex=t_vertex - t0, clip_setup=(t1 - t_vertex) + (t3 - t2), clip=t2 - t1,
                    bin=t4 - t3)
+    _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
+                 tiles_y)
+    return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
+                tiles_y)
+
+
+def serial_front(nf, nv) -> bool:
+    """Whether a mesh is small enough for binning.front_serial (its stages would run serially
+    anyway: below the parallel thresholds)."""
+    return nf < PARALLEL_MIN_FACES and nv < 4 * VERTEX_CHUNK
+
+
+def _fverts(coverage, ne, edges):
+    if coverage != "float":
+        return None
+    edges[:] = 0   # never set by the float setup: the tile-reject test in binning passes all
+    return np.zeros((ne, 6), np.float32)
+
+
+def _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
+                 tiles_y):
     stats.update(
         triangles_in=nf,
         triangles_outside=int(n_rej),
@@ -222,8 +249,59 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
         tiles=ntiles,
         tile_size=tile_size, tiles_x=tiles_x, tiles_y=tiles_y,
     )
+
+
+_TICKS = np.zeros(4, np.int64)
+
+
+def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, gx, gy, transform,
+                  pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles, coverage, stats,
+                  timings, t0):
+    """binning.front_serial: -> the frame's Bins, or (int) the number of vertices outside some
+    plane when there are any (then only the vertex stage ran)."""
+    nf = faces.shape[0]
+    orig = B.entries("orig", (nf,), np.int32)
+    edges = B.entries("edges", (nf, 9), np.int64)
+    bbox = B.entries("bbox", (nf, 4), np.int32)
+    zplane = B.entries("zplane", (nf, 5), np.float64)
+    estat = B.entries("estat", (nf,), np.int8)
+    fverts = _fverts(coverage, nf, edges)
+    est = B.entries("est", (1, 5), np.int64)
+    counts = B.entries("bincounts", (1, ntiles), np.int64)
+    bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)
+    cursor = B.entries("cursor", (1, ntiles), np.int64)
+    items = _ENTRIES.get("bin_items")
+    if items is None:
+        items = _ENTRIES["bin_items"] = np.empty(1 << 16, np.int32)
+    tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
+    outside, total = call("binning.front_serial", binning.front_serial, tab, transform, pos, mvp,
+                          clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK, faces,
+                          _NO_STATUS, _NO_SLOT,
+                          _NO_SUB, _NO_NSUB, _NO_OFF, cull_code, offs, orig, edges, bbox, zplane,
+                          estat, fverts, tile_size, tiles_x, est, counts, bin_off, cursor, items,
+                          _TICKS)
+    t_end = clock()
+    if outside:
+        return int(outside)
+    if total > items.shape[0]:      # grown (kept for the next frames), then the fill pass
+        items = _ENTRIES["bin_items"] = np.empty(max(total, 2 * items.shape[0]), np.int32)
+        cursor[0] = bin_off[:-1]
+        call_parallel("binning.fill_worker", binning.fill_worker, 1, estat, edges, bbox,
+                      tile_size, tiles_x, width, height, 1, _bounds(True, None, nf, 1, nf),
+                      counts, items, cursor)
+        t_end = clock()
+    bin_items = items[:total]
+    B.bins = (bin_off, bin_items)
+    # one call: its wall time split between the stages by their time stamp counts
+    tk = np.diff(_TICKS)
+    wall = t_end - t0
+    share = tk / tk.sum() if tk.sum() > 0 else np.array([1.0, 0.0, 0.0])
+    timings.update(vertex=wall * share[0], clip_setup=wall * share[1], clip=0.0,
+                   bin=wall * share[2])
+    _front_stats(stats, nf, 0, 0, 0, nf, est[0], total, ntiles, tile_size, tiles_x,
+                 -(-height // tile_size))
     return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                tiles_y)
+                -(-height // tile_size))
 
 
 def _workers():

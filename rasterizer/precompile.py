@@ -36,16 +36,18 @@ def helper_slots(R, encode8=True):
 
 def expected_kernels(R, encode8=True):
     """How many kernel variants a first frame of R compiles or loads (the progress total): the
-    front end's kernels, the tile loop's worker and stages; the three kernels of the clipping
-    path are not counted (whether a frame needs them shows only once its vertices are
-    projected)."""
-    from . import tiles
+    front end's kernels, the tile loop's worker and stages; the kernels of the clipping path
+    are not counted (whether a frame needs them shows only once its vertices are projected)."""
+    from . import pipeline, tiles
     packed = R._packed()
     r = R.scene.render
     slots = tiles.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
                              True if encode8 else None,
                              True if r.coverage == "float" else None, None)
-    front = 6          # vertex, setup + its stage, prefix, fill, tile worker
+    # a small mesh: the serial front end and the setup stage; else vertex, setup + its stage,
+    # prefix, fill; and the tile worker
+    front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
+                                            R.prepared.positions.shape[0]) else 5)
     return front + len(slots) + (1 if R.aovs else 0)
 
 

@@ -260,3 +260,30 @@ def test_parallel_binning_keeps_submission_order_on_many_triangles():
     for t in range(len(off) - 1):
         seg = items[off[t]:off[t + 1]]
         assert np.all(np.diff(seg) > 0)
+
+
+@pytest.mark.parametrize("spp,coverage", [(1, "fixed8"), (4, "fixed4"), (1, "float")])
+def test_serial_front_end_gives_the_general_front_ends_bins(monkeypatch, spp, coverage):
+    """A small mesh's front end runs as one serial call (binning.front_serial): its entries,
+    bins and statistics must be those of the general path (vertex, setup + count, prefix, fill
+    kernels), and so must the visibility."""
+    rng = np.random.default_rng(5)
+    n, W, H = 900, 150, 110
+    centre = rng.uniform(-1, 1, (n, 1, 2))
+    xy = centre + rng.normal(0, 0.08, (n, 3, 2))
+    z = rng.uniform(-0.9, 0.9, (n, 3, 1))
+    clip = np.concatenate([xy, z, np.ones((n, 3, 1))], axis=2).reshape(-1, 4).astype(np.float32)
+    faces = np.arange(3 * n, dtype=np.int32).reshape(-1, 3)
+    runs = []
+    for serial in (True, False):
+        monkeypatch.setattr(P, "serial_front", lambda nf, nv, s=serial: s)
+        st = {}
+        buf = P.VisibilityBuffers(W, H, spp)
+        got = P.visibility(clip, faces, W, H, spp=spp, coverage=coverage, stats=st, buffers=buf)
+        runs.append(([a.copy() for a in buf.bins], got, st))
+    (b1, v1, s1), (b2, v2, s2) = runs
+    assert all(np.array_equal(a, b) for a, b in zip(b1, b2)) and len(b1[1]) > n
+    for k in ("tri_id", "zkey", "b0", "b1"):
+        assert np.array_equal(getattr(v1, k), getattr(v2, k))
+    keys = ("setup_entries", "rasterized", "culled_no_sample", "culled_zero_area", "bin_refs")
+    assert {k: s1[k] for k in keys} == {k: s2[k] for k in keys}
