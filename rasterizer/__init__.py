@@ -23,7 +23,8 @@ _EXPORTS = {
     "render": "renderer", "Renderer": "renderer", "Frame": "buffers", "Visibility": "buffers",
     "SceneError": "errors", "RenderError": "errors", "write_image": "output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
-                                  "Texture", "Camera", "PointLight", "Lights", "NormalMap", "Bump",
+                                  "Texture", "Camera", "PointLight", "DirectionalLight",
+                                  "SpotLight", "Shadow", "Lights", "NormalMap", "Bump",
                                   "Displacement", "RenderSettings", "SceneObject")},
 }
 

@@ -48,6 +48,8 @@ class EffectSet:
     materials: list = field(default_factory=list)
     aovs: tuple = ()
     shading: str = "sample"           # 'sample' (supersampling) | 'pixel' (MSAA shading rate)
+    light_types: dict = field(default_factory=dict)   # {'point': n, 'directional': n, 'spot': n}
+    shadows: list = field(default_factory=list)       # one line per shadow pass (shadow_passes)
 
     @property
     def attributes(self) -> tuple:
@@ -90,7 +92,7 @@ class EffectSet:
 
     def stages(self) -> list:
         """The stages a frame runs, in order, with what each computes for this scene."""
-        s = []
+        s = ["shadow_map[" + p + "]" for p in self.shadows]
         tess = sorted({m.tessellation for m in self.materials if m.tessellation})
         if tess:
             s.append("tessellate+displace[" + ",".join(tess) + "]")
@@ -119,7 +121,15 @@ class EffectSet:
         if "color" in uses:
             s.append("texture[" + ",".join(uses["color"]) + (",mipmaps" if any(
                 m.mipmaps and m.texture for m in self.materials) else "") + "]")
-        s.append("shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]")
+        if self.shadows:
+            pcf = sorted({p.split("pcf ")[1].split(",")[0] for p in self.shadows})
+            s.append("shadow_lookup[" + ",".join(f"pcf {p}" for p in pcf) + "]")
+        lit = [f"{n} {t}" for t, n in self.light_types.items() if n]
+        shade = "shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]"
+        if self.lights and (self.light_types.get("directional") or self.light_types.get("spot")
+                            or self.shadows):
+            shade += "[lights: " + ", ".join(lit) + "]"
+        s.append(shade)
         if self.resolve:
             rate = "shaded per pixel" if self.shading == "pixel" else "shaded per sample"
             s.append(f"resolve[{self.samples} spp box, {rate}]")
@@ -193,12 +203,32 @@ def unique_materials(scene) -> list:
     return out
 
 
+def shadow_passes(lights) -> list:
+    """One description per shadowed light: type, maps x resolution², filter and biases."""
+    out = []
+    for i, l in enumerate(lights.all()):
+        s = l.shadow
+        if s is None:
+            continue
+        kind = {"PointLight": "point", "DirectionalLight": "directional",
+                "SpotLight": "spot"}[type(l).__name__]
+        maps = {"point": "cube 6x", "directional": "ortho ", "spot": "perspective "}[kind]
+        out.append(f"{kind} light {i}: {maps}{s.resolution}², pcf {s.pcf}x{s.pcf}, "
+                   f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
+    return out
+
+
 def derive(scene, aovs=()) -> EffectSet:
-    n_lights = len(scene.lights.points)
+    lights = scene.lights
+    n_lights = len(lights.points) + len(getattr(lights, "directional", ())) + \
+        len(getattr(lights, "spots", ()))
     mats = [material_effects(m, n_lights) for m in unique_materials(scene)]
+    lit = any(m.shader == "blinn_phong" for m in mats)
     return EffectSet(
         projection=scene.camera.type, cull=scene.render.cull, samples=scene.render.samples,
         interpolation=scene.render.interpolation,
         shading=scene.render.shading if scene.render.samples > 1 else "sample",
-        lights=n_lights if any(m.shader == "blinn_phong" for m in mats) else 0,
-        materials=mats, aovs=tuple(aovs))
+        lights=n_lights if lit else 0, materials=mats, aovs=tuple(aovs),
+        light_types={"point": len(lights.points), "directional": len(lights.directional),
+                     "spot": len(lights.spots)} if lit else {},
+        shadows=shadow_passes(lights) if lit else [])

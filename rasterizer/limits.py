@@ -115,3 +115,22 @@ TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_COLUMNS = range(6)
 # phases of the instrumented tile loop (time stamp counter ticks summed over tiles)
 PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 (PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)
+
+# --- lights and shadows (rasterizer.scene.lights, lighting, shadows) --------------------------
+LIGHT_TYPES = ("point", "directional", "spot")
+LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT = 0, 1, 2
+SHADOW_PCF = (1, 3, 5)             # percentage-closer filter widths: 1, 3x3, 5x5 taps
+MIN_SHADOW_RESOLUTION = 16
+MAX_SHADOW_RESOLUTION = 8192       # per map (a point light has six of them)
+MAX_SPOT_ANGLE = 89.0              # the spot map is a perspective projection of the outer cone
+MAX_SLOPE_TAN = 100.0              # slope-scaled bias: tan(angle to the light) capped (~89.4°)
+SHADOW_MARGIN = 1e-3               # fitted map volumes grow by this share of the scene's size
+# columns of the light table the lighting stage reads (one float32 row per light)
+(LX_TYPE, LX_PX, LX_PY, LX_PZ, LX_DX, LX_DY, LX_DZ, LX_R, LX_G, LX_B, LX_COS_OUTER, LX_COS_INNER,
+ LX_SHADOW, LX_PCF, LX_BIAS, LX_SLOPE, LX_COLUMNS) = range(17)
+# columns of the shadow map table (one float64 row per map; a point light has six, face
+# 2*axis + (component < 0)): the map's view-projection (16, row-major), its linear-depth row (4),
+# texel size at depth d = TEXEL_A + TEXEL_B * d (world units), resolution, offset of its texels
+(SM_VP, SM_DEPTH, SM_TEXEL_A, SM_TEXEL_B, SM_RES, SM_OFFSET, SM_COLUMNS) = (0, 16, 20, 21, 22, 23,
+                                                                           24)
+BUDGET_SHADOW_TEXEL_BYTES = 20     # per shadow texel: depth map 4 + visibility buffer 16

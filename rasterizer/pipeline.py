@@ -17,13 +17,14 @@ from . import _env  # noqa: F401  (before numba)
 
 import numpy as np
 
-from . import binning, setup, stages, tiles
+from . import binning, lighting, setup, stages, tiles
 from .buffers import ZKEY_EMPTY, Visibility
 from .jit import call, call_parallel, clock, compile_parallel, deferred
 from .pack import pack
 from .resolve import SRGB8_BASE, SRGB8_THR
 from .limits import (BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
                      E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS, MAX_SUB,
+                     MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG,
                      PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED,
                      VERTEX_CHUNK)
 from .samples import sample_offsets
@@ -297,6 +298,10 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
            bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on)
     slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on)
+    if shade_on:
+        slots = sorted(set(slots) | set(lighting.stages_for(
+            [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],
+            mats[12], mats[13])))
     # tiles that stay empty and already hold what an empty tile writes are not visited (their
     # counters are zero: a clean flag is only ever set together with zeroed counters)
     clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \
@@ -322,7 +327,7 @@ _NO_ATTRS = (np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros((1, 3, 3), n
              np.zeros((0, 2), np.float32), _F0, False)
 _NO_MATS = pack([]).arrays() + (np.zeros(3, np.float32), np.zeros((0, 3), np.float32),
                                  np.zeros((0, 3), np.float32), np.zeros(3, np.float32),
-                                 np.zeros(3, np.float64))
+                                 np.zeros(3, np.float64)) + lighting.NO_LIGHTS
 _NO_COLOR = np.zeros((0, 0, 3), np.float32)
 _NO_BG = np.zeros(3, np.float32)
 _NO_FLAGS = np.zeros(1, np.int8)

@@ -7,7 +7,8 @@ reference of the shading-arithmetic knob) and the tests use it as the oracle of 
 """
 import numpy as np
 
-from .limits import SUBPIXEL
+from .limits import (LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE, LX_TYPE,
+                     MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL)
 from .samples import sample_offsets
 from .textures import luminance, sample_reference
 
@@ -42,11 +43,13 @@ def barycentrics(clip, faces, tri, sx, sy, width, height):
     return b / b.sum(axis=1, keepdims=True), c, px, py, u, v, s
 
 
-def shade_samples(ps, plan, tri_id, idx, clip, eye):
+def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None):
     """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan`.
 
     ps: the PreparedScene; tri_id: the frame's flat visibility ids (triangle + 1 per sample,
-    index (y*W + x)*S + s); clip: the frame's clip coordinates; eye: world-space eye."""
+    index (y*W + x)*S + s); clip: the frame's clip coordinates; eye: world-space eye; lights:
+    None for a scene of unshadowed point lights, else the frame's (light table, shadow maps,
+    map table) - every light type, shadowed by the same maps (light_terms)."""
     sc = ps.scene.render
     W, H, S = sc.width, sc.height, sc.samples
     offs = sample_offsets(S)
@@ -176,13 +179,8 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye):
     n = _unit(n)
     v = _unit(np.asarray(eye, np.float64) - pos)
     out = np.broadcast_to(mat.ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
-    for light in ps.scene.lights.points:
-        lvec = light.position - pos
-        r2 = (lvec ** 2).sum(axis=1)
-        lit = r2 > 1e-30
-        l = _unit(lvec)
-        att = np.where(lit, 1.0 / np.where(lit, r2, 1.0), 0.0)[:, None]
-        intensity = np.minimum(light.intensity[None, :] * att, 1e30)
+    gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
+    for l, intensity in light_terms(ps.scene.lights, pos, gn, lights):
         ndl = np.maximum(0.0, (n * l).sum(axis=1))[:, None]
         out = out + kd * intensity * ndl
         if eff.specular:
@@ -190,3 +188,78 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye):
             ndh = np.maximum(0.0, (n * h).sum(axis=1))
             out = out + mat.ks * intensity * (ndh ** mat.shininess)[:, None]
     return np.minimum(out, 1e37)
+
+
+def light_terms(scene_lights, pos, gn=None, lights=None):
+    """(l, E) per light, float64: l (n, 3) the unit direction to the light, E (n, 3) what
+    arrives (point I/r², directional E, spot I/r² · smoothstep(cos outer, cos inner, -l·d)),
+    times the shadow factor when `lights` = (light table, maps, map table) of the frame
+    (rasterizer.lighting / rasterizer.shadows) is given; gn: geometric normals (slope bias)."""
+    rows = scene_lights.all() if lights is not None else scene_lights.points
+    for j, light in enumerate(rows):
+        kind = type(light).__name__
+        if kind == "DirectionalLight":
+            d = np.asarray(light.direction, np.float64)
+            l = np.broadcast_to(-d / np.linalg.norm(d), pos.shape)
+            e = np.broadcast_to(np.minimum(light.irradiance, 1e30), pos.shape).copy()
+        else:
+            lvec = light.position - pos
+            r2 = (lvec ** 2).sum(axis=1)
+            ok = r2 > 1e-30
+            l = _unit(lvec)
+            att = np.where(ok, 1.0 / np.where(ok, r2, 1.0), 0.0)[:, None]
+            e = np.minimum(light.intensity[None, :] * att, 1e30)
+            if kind == "SpotLight":
+                d = np.asarray(light.direction, np.float64)
+                cd = -(l @ (d / np.linalg.norm(d)))
+                co, ci = light.cos_cone
+                if ci > co:
+                    t = np.clip((cd - co) / (ci - co), 0.0, 1.0)
+                else:
+                    t = (cd >= co).astype(np.float64)
+                e = e * (t * t * (3.0 - 2.0 * t))[:, None]
+        if lights is not None and light.shadow is not None:
+            table, smap, sinfo = lights
+            e = e * shadow_factor(pos, np.abs((gn * l).sum(axis=1)), table[j], smap, sinfo)[:, None]
+        yield l, e
+
+
+def shadow_factor(pos, cos_t, light, smap, sinfo):
+    """lighting.shadow_visibility for many points in float64 NumPy: the lit share of the
+    pcf x pcf taps around each point's texel (see rasterizer.lighting for the bias)."""
+    pos = np.asarray(pos, np.float64)
+    m = np.full(len(pos), int(light[LX_SHADOW]), np.int64)
+    if int(light[LX_TYPE]) == LIGHT_POINT:
+        v = pos - light[LX_PX:LX_PZ + 1].astype(np.float64)
+        a = np.abs(v)
+        axis = np.where((a[:, 0] >= a[:, 1]) & (a[:, 0] >= a[:, 2]), 0,
+                        np.where(a[:, 1] >= a[:, 2], 1, 2))
+        m += 2 * axis + (v[np.arange(len(v)), axis] < 0)
+    rows = sinfo[m]
+    h = np.concatenate([pos, np.ones((len(pos), 1))], axis=1)
+    vp = rows[:, :16].reshape(-1, 4, 4)
+    c = np.einsum("nij,nj->ni", vp, h)
+    d = np.einsum("nj,nj->n", rows[:, SM_DEPTH:SM_DEPTH + 4], h)
+    res = rows[:, SM_RES].astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (c[:, 0] / c[:, 3] * 0.5 + 0.5) * res
+        vv = (0.5 - c[:, 1] / c[:, 3] * 0.5) * res
+    inside = (c[:, 3] > 0) & (u >= 0) & (u < res) & (vv >= 0) & (vv < res)
+    u = np.where(inside, u, 0.0)
+    vv = np.where(inside, vv, 0.0)
+    cc = np.clip(cos_t, 0.0, 1.0)
+    s = np.sqrt(np.maximum(1.0 - cc * cc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan_t = np.where(s < MAX_SLOPE_TAN * cc, s / cc, MAX_SLOPE_TAN)
+    r = int(light[LX_PCF]) // 2
+    texel = rows[:, SM_TEXEL_A] + rows[:, SM_TEXEL_B] * d
+    ref = d - texel * (float(light[LX_BIAS]) + float(light[LX_SLOPE]) * (r + 1) * tan_t)
+    i0, j0 = u.astype(np.int64), vv.astype(np.int64)
+    off = rows[:, SM_OFFSET].astype(np.int64)
+    lit = np.zeros(len(pos))
+    for dj in range(-r, r + 1):
+        jj = np.clip(j0 + dj, 0, res - 1)
+        for di in range(-r, r + 1):
+            ii = np.clip(i0 + di, 0, res - 1)
+            lit += ref <= smap[off + jj * res + ii].astype(np.float64)
+    return np.where(inside, lit / (2 * r + 1) ** 2, 1.0)

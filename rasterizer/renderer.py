@@ -15,6 +15,7 @@ from .buffers import Frame, Visibility, zkey_to_depth
 from .errors import RenderError
 from .jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from .jit import records as jit_records
+from .lighting import NO_LIGHTS, light_key, light_table, needs_table
 from .pack import pack
 from .prepare import prepare
 from .resolve import SRGB8_BASE, SRGB8_THR
@@ -109,6 +110,7 @@ class Renderer:
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
         clip = self._clip
+        lit = self._lights(threads, stats, timings)      # shadow maps first: they share the
         bins = pipeline.front_end(clip, self.prepared.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
                                   r.coverage, stats, timings, positions=self.prepared.positions,
                                   mvp=self._mvp(view, proj), workers=threads)
@@ -127,7 +129,7 @@ class Renderer:
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
         tstats = pipeline.run_tiles(bins, clip, self.prepared.faces, W, H, per_pixel, self._attrs(),
-                                    packed.mats(eye, cam), outp, vis, image8, prof,
+                                    packed.mats(eye, cam) + lit, outp, vis, image8, prof,
                                     packed.mat_i.shape[0], workers=threads)
         t1 = clock()
         timings["tiles"] = t1 - t0
@@ -152,7 +154,7 @@ class Renderer:
         if reference:
             # render.precision float64: the float64 NumPy shader over the visibility buffer
             t2 = clock()
-            color = self._reference_frame(vb, fb.bg, clip, eye, cam, per_pixel)
+            color = self._reference_frame(vb, fb.bg, clip, eye, cam, per_pixel, lit)
             timings["reference"] = clock() - t2
             if encode8:
                 from .output import encode8 as enc
@@ -182,6 +184,33 @@ class Renderer:
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
                      image8=image8)
 
+    def _lights(self, threads, stats, timings):
+        """The frame's light table, shadow maps and map table (rasterizer.lighting): empty for a
+        scene of unshadowed point lights (the seed's Blinn-Phong kernel runs), the maps rendered
+        only when a light changed since the last frame (rasterizer.shadows, imported only for
+        a scene with a shadowed light)."""
+        lights = self.scene.lights
+        if not self.effects.lights or not needs_table(lights):
+            return NO_LIGHTS
+        if not lights.shadowed():
+            key = light_key(lights)
+            t = self._attr.get("light_table")
+            if t is None or t[0] != key:
+                t = self._attr["light_table"] = (key, (light_table(lights, [-1] * len(key)),)
+                                                 + NO_LIGHTS[1:])
+            return t[1]
+        sm = self._attr.get("shadows")
+        if sm is None:
+            from .shadows import ShadowMaps
+            sm = self._attr["shadows"] = ShadowMaps(self.prepared)
+        return sm.update(lights, self.scene.render.tile_size, threads, stats, timings,
+                         nmat=self._packed().mat_i.shape[0])
+
+    @property
+    def shadow_maps(self):
+        """The renderer's ShadowMaps (rasterizer.shadows) after a frame that used them, or None."""
+        return self._attr.get("shadows")
+
     def _mvp(self, view, proj):
         """proj @ view, once per camera: a matrix product per frame wakes NumPy's BLAS threads,
         which then spin on the cores the tile loop is using."""
@@ -193,7 +222,8 @@ class Renderer:
     @staticmethod
     def _stages_run(stats, timings, S):
         """The stages that did work this frame (the tile loop's from its counters)."""
-        out = ["vertex", "clip_setup"] + (["clip"] if stats.get("clip_pass_ran") else [])
+        out = ["shadow_maps"] if stats.get("shadow_maps_rendered") else []
+        out += ["vertex", "clip_setup"] + (["clip"] if stats.get("clip_pass_ran") else [])
         out += ["bin", "raster"]
         if stats["samples_shaded"]:
             out.append("interpolate+shade")
@@ -241,7 +271,7 @@ class Renderer:
             p = self._attr["packed"] = _FrameMaterials(self)
         return p
 
-    def _reference_frame(self, vb, bg, clip, eye, cam, per_pixel):
+    def _reference_frame(self, vb, bg, clip, eye, cam, per_pixel, lit):
         """render.precision float64: every covered sample that is shaded (one per pixel and
         triangle with per-pixel shading) through reference_shade.shade_samples, the depth
         shader as in the tile loop, then the box resolve in float64 in sample order (the tile
@@ -271,8 +301,8 @@ class Renderer:
                 g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0).astype(F32)
                 col[sub] = g[:, None]
             else:
-                col[sub] = shade_samples(self.prepared, plan, vb.tri_id, sub, clip,
-                                         eye).astype(F32)
+                col[sub] = shade_samples(self.prepared, plan, vb.tri_id, sub, clip, eye,
+                                         lit if lit[0].shape[0] else None).astype(F32)
         if S == 1:
             return col.reshape(H, W, 3)
         col = col.reshape(W * H, S, 3)[np.arange(W * H)[:, None], src]
@@ -364,6 +394,8 @@ class _FrameMaterials:
         self._key = self._mats = None
 
     def mats(self, eye, cam):
+        """The material, texture and point-light tables, eye and depth range (the light table
+        and shadow maps of rasterizer.lighting follow them in the tile loop's tuple)."""
         key = (tuple(np.asarray(eye, float).tolist()), cam.type, cam.near, cam.far)
         if key != self._key:
             depth = np.array([cam.near, cam.far, 1.0 if cam.type == "orthographic" else 0.0])

@@ -48,7 +48,8 @@ SLOT_NAMES = (
      "shade.apply_normal_map", "shade.apply_normal_map/object", "shade.apply_bump",
      "shade.apply_bump/scaled", "shade.apply_bump/moves", "shade.apply_bump/scaled+moves",
      "shade.shade_normal", "tiles.shade_depth", "shade.shade_blinn_phong",
-     "shade.shade_blinn_phong/diffuse")
+     "shade.shade_blinn_phong/diffuse", "lighting.shade_lights", "lighting.shade_lights/diffuse",
+     "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n)))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types

@@ -41,6 +41,7 @@ from . import stages as st
 from .interpolate import (lerp_block, normal_block, tangent_block, uv_derivatives_block,
                           vertex_rows, weights_block)
 from .jit import INTERNAL
+from .lighting import shade_lit
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
@@ -77,7 +78,9 @@ GEO = tuple_of(I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I32_2, I64_2, I6
 ATTRS = tuple_of(I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_1,
                  BOOL)          # tri_mat, tri_obj, obj_nmat, vertex attributes, affine w
 MATS = tuple_of(I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2, F32_2, F32_1,
-                F64_1)          # packed tables (rasterizer.pack), ambient, lights, eye, depth
+                F64_1, F32_2, F32_1, F64_2)
+#               packed tables (rasterizer.pack), ambient, point lights, eye, depth, the light
+#               table of rasterizer.lighting (no rows: point lights only), shadow maps and table
 VIS = tuple_of(I32_1, F32_1, F32_1, F32_1, I8_1)   # tri_id, zkey, b0, b1, clean flags
 OUTP = tuple_of(F32_3, F32_1, I8_1, I8_1, BOOL, F32, U8_1, F32_1, I64_2)
 #               colour, background, clean flags (colour, 8-bit), sRGB?, exposure, tables, counters
@@ -474,7 +477,10 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
         row = mat_f[mt]
         ka, ks, shin = row[MF_KA:MF_KA + 3], row[MF_KS:MF_KS + 3], row[MF_SHININESS]
         blk = B[R_BLK:R_BLK + 12]
-        if mat_i[mt, MI_SPECULAR]:
+        if mats[12].shape[0] > 0:          # directional / spot lights or shadows
+            shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs[5], kd, ka, ks,
+                      shin, ambient, mats[12], eye, mats[13], mats[14], blk, rgb)
+        elif mat_i[mt, MI_SPECULAR]:
             invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, ambient, light_pos,
                                         light_int, eye, blk, rgb))
         else:

@@ -26,6 +26,7 @@ from .assets import AssetPolicy, asset_search_path
 from .budget import Budget
 from .model import (Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight,
                     RenderSettings, Scene, SceneObject, object_problems, transform_matrix)
+from .lights import LIGHT_CLASSES, Shadow, light_problems
 from .overrides import apply_override
 from .schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from .yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -123,14 +124,27 @@ class _Builder:
     def lights(self, d):
         P = ("lights",)
         keys = keys_of(Lights)
-        vals = self.v.section(P, d, keys, skip=("points",))
-        pts = (d or {}).get("points")
-        pts = [] if pts is None else pts
-        if not isinstance(pts, list):
-            self.v.fail(P + ("points",), f"expected a list of point lights, got {kind_of(pts)} {show(pts)}")
-        points = [PointLight(**self.v.section(P + ("points", i), pl, keys_of(PointLight)))
-                  for i, pl in enumerate(pts)]
-        return Lights(points=points, **vals)
+        lists = tuple(LIGHT_CLASSES)
+        vals = self.v.section(P, d, keys, skip=lists)
+        for name, cls in LIGHT_CLASSES.items():
+            items = (d or {}).get(name)
+            items = [] if items is None else items
+            what = {"points": "point", "directional": "directional", "spots": "spot"}[name]
+            if not isinstance(items, list):
+                self.v.fail(P + (name,), f"expected a list of {what} lights, got {kind_of(items)} "
+                            f"{show(items)}")
+            vals[name] = [self.light(P + (name, i), item, cls) for i, item in enumerate(items)]
+        return Lights(**vals)
+
+    def light(self, path, d, cls):
+        vals = self.v.section(path, d, keys_of(cls), skip=("shadow",))
+        for k, msg in light_problems(cls, vals):
+            self.v.fail(path + (k,), msg)
+        sh = (d or {}).get("shadow")
+        if sh is not None:
+            vals["shadow"] = Shadow(**self.v.section(path + ("shadow",), sh, keys_of(Shadow),
+                                                     what=" for a shadow map"))
+        return cls(**vals)
 
     def texture(self, path, d, name):
         v = self.v

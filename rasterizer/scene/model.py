@@ -30,9 +30,11 @@ from ..mesh_files import from_trimesh
 from ..meshes import Mesh
 from ..textures import Texture
 from .camera import Camera
+from .lights import DirectionalLight, Lights, PointLight, Shadow, SpotLight
 from .schema import TRANSFORM_KEYS
 
-__all__ = ["RenderSettings", "Camera", "PointLight", "Lights", "NormalMap", "Bump", "Displacement",
+__all__ = ["RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLight", "Shadow",
+           "Lights", "NormalMap", "Bump", "Displacement",
            "Material", "SceneObject", "Scene", "model_matrix", "transform_matrix"]
 
 
@@ -85,58 +87,6 @@ class RenderSettings:
                         f"exceeds the memory guard of 2**28 = {MAX_SAMPLES_TOTAL} samples; lower the "
                         f"resolution or the sample count")]
         return []
-
-
-# ----------------------------------------------------------------------------- lights
-
-@dataclass(eq=False)
-class PointLight:
-    position: np.ndarray = key(Vec(3), REQUIRED, "world position")
-    intensity: np.ndarray = key(RGB(), 1.0, "scalar or RGB intensity I >= 0; the falloff is 1/r²")
-
-    def __post_init__(self):
-        coerce(self, "PointLight")
-
-
-def _as_light(p):
-    return p if isinstance(p, PointLight) else PointLight(**p)
-
-
-_POINTS = Custom("a list of point lights",
-                 accept=lambda v: isinstance(v, (list, tuple))
-                 and all(isinstance(p, (PointLight, dict)) for p in v),
-                 convert=lambda v: [_as_light(p) for p in v],
-                 doc="a list of point lights (lights.points[i])")
-
-
-@dataclass(eq=False)
-class Lights:
-    """Ambient light plus a list of point lights; list-like over the points
-    (``scene.lights.append(PointLight(...))``, ``len(scene.lights)``, iteration)."""
-    ambient: np.ndarray = key(RGB(), 0.0, "ambient intensity Ia, scalar or RGB (a material adds "
-                              "ka·Ia)")
-    points: list = key(_POINTS, [], "point lights in world space (any number, none included)")
-
-    def __post_init__(self):
-        coerce(self, "Lights")
-
-    def append(self, light):
-        if not isinstance(light, PointLight):
-            raise SceneError(f"expected a PointLight, got {type(light).__name__}", key="Lights.append")
-        self.points.append(light)
-
-    def extend(self, lights):
-        for p in lights:
-            self.append(p)
-
-    def __len__(self):
-        return len(self.points)
-
-    def __iter__(self):
-        return iter(self.points)
-
-    def __getitem__(self, i):
-        return self.points[i]
 
 
 # ----------------------------------------------------------------------------- materials
@@ -405,9 +355,9 @@ class Scene:
         if lights is None:
             lights = Lights()
         elif isinstance(lights, (list, tuple)):
-            lights = Lights(points=list(lights))
+            lights = Lights.of(lights)
         if not isinstance(lights, Lights):
-            raise SceneError(f"expected a Lights or a list of PointLight, got {type(lights).__name__}",
+            raise SceneError(f"expected a Lights or a list of lights, got {type(lights).__name__}",
                              key="Scene(lights)")
         if ambient is not None:
             lights.ambient = parse_arg(RGB(), ambient, "Scene", "ambient")

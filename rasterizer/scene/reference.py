@@ -16,6 +16,7 @@ from pathlib import Path
 from ..keys import REQUIRED, keys_of, plain
 from ..meshes import PRIMITIVE_KEYS
 from ..textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
+from .lights import DirectionalLight, Shadow, SpotLight
 from .model import (Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight,
                     RenderSettings)
 from .schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -92,6 +93,14 @@ def markdown() -> str:
         ("camera", "", _table(keys_of(Camera))),
         ("lights", "", _table(keys_of(Lights))),
         ("lights.points[i]", "A point light:", _table(keys_of(PointLight))),
+        ("lights.directional[i]", "A directional light (at infinity):",
+         _table(keys_of(DirectionalLight))),
+        ("lights.spots[i]", "A spot light (direction and angles: world space, degrees):",
+         _table(keys_of(SpotLight))),
+        ("shadow", "In any light: `shadow: {resolution, bias, slope_bias, pcf}` (absent: the "
+         "light casts no shadows and no shadow code runs). Depth bias in world units = texel · "
+         "(bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size at that depth.",
+         _table(keys_of(Shadow))),
         ("textures", "Named textures, referenced by name from a material's `color` or a map's "
          "`texture` (or written inline there). Procedural defaults are the generators' own.",
          _texture_table()),

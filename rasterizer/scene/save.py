@@ -23,7 +23,8 @@ import yaml
 from ..errors import SceneError
 from ..keys import keys_of, plain
 from ..textures import PARAM_KEYS, Texture
-from .model import Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight, RenderSettings
+from .lights import LIGHT_CLASSES, Shadow
+from .model import Bump, Camera, Displacement, Lights, Material, NormalMap, RenderSettings
 from .model import Scene, transform_matrix
 from .schema import TRANSFORM_KEYS
 
@@ -131,14 +132,30 @@ def _transform_spec(o):
     return {"matrix": np.asarray(o.model, dtype=np.float64).tolist()}
 
 
+def _light_spec(light) -> dict:
+    d = _section(light, type(light), skip=("shadow",))
+    if light.shadow is not None:
+        d["shadow"] = _section(light.shadow, Shadow)
+    return d
+
+
+def _lights_spec(lights) -> dict:
+    """ambient, points as before; directional and spot lists only when there are some."""
+    d = _section(lights, Lights, skip=tuple(LIGHT_CLASSES))
+    for name in LIGHT_CLASSES:
+        items = getattr(lights, name)
+        if items or name == "points":
+            d[name] = [_light_spec(x) for x in items]
+    return d
+
+
 def scene_data(scene: Scene, folder, stem="scene") -> tuple[dict, dict]:
     """(the plain scene dict, {file name: bytes} to write beside it) for a file in `folder`."""
     w = _Writer(Path(folder), stem)
     data: dict = {
         "render": _section(scene.render, RenderSettings),
         "camera": _section(scene.camera, Camera),
-        "lights": {**_section(scene.lights, Lights, skip=("points",)),
-                   "points": [_section(p, PointLight) for p in scene.lights.points]},
+        "lights": _lights_spec(scene.lights),
     }
     if scene.textures:
         data["textures"] = {}

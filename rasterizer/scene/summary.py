@@ -9,6 +9,7 @@ import copy
 
 from ..keys import keys_of
 from ..textures import Texture
+from .lights import Shadow
 from .model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
 
 __all__ = ["scene_summary"]
@@ -57,6 +58,27 @@ def _material_info(m: Material) -> dict:
     return info
 
 
+def _light_info(light) -> dict:
+    d = {k: key.kind.plain(getattr(light, k)) for k, key in keys_of(type(light)).items()
+         if k != "shadow"}
+    if light.shadow is not None:
+        d["shadow"] = _section(light.shadow, Shadow)
+    return d
+
+
+def _lights_info(lights) -> dict:
+    """ambient, count (point lights, as before), the point lights; directional and spot lights
+    and the shadowed count when there are any."""
+    out = {"ambient": lights.ambient.tolist(), "count": len(lights.points),
+           "points": [_light_info(p) for p in lights.points]}
+    if lights.directional or lights.spots:
+        out["directional"] = [_light_info(p) for p in lights.directional]
+        out["spots"] = [_light_info(p) for p in lights.spots]
+    if lights.shadowed():
+        out["shadowed"] = len(lights.shadowed())
+    return out
+
+
 def scene_summary(scene: Scene) -> dict:
     """Plain, JSON-serialisable description of a loaded scene (for ``raster info``)."""
     objects = []
@@ -81,9 +103,7 @@ def scene_summary(scene: Scene) -> dict:
         "file": str(scene.path) if scene.path is not None else None,
         "render": _section(scene.render, RenderSettings),
         "camera": _section(scene.camera, Camera),
-        "lights": {"ambient": scene.lights.ambient.tolist(), "count": len(scene.lights.points),
-                   "points": [{"position": p.position.tolist(), "intensity": p.intensity.tolist()}
-                              for p in scene.lights.points]},
+        "lights": _lights_info(scene.lights),
         "meshes": meshes,
         "objects": objects,
         "materials": [_material_info(m) for m in materials.values()],

@@ -1,0 +1,188 @@
+"""The lights of the scene model: ambient, point, directional and spot lights, each with an
+optional shadow map (`shadow:`).
+
+Every key is one `key(kind, default, doc)` declaration (validation, `--set`, defaults, the
+summary, save_scene and the README reference read it). Checks that relate several keys or need
+more than a kind (a zero direction, cone angles out of order) are `light_problems`, run by the
+loader at the key's path and by the constructors. Pure Python + NumPy: imports keys, limits,
+errors.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SceneError
+from ..keys import REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce, key
+from ..limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION, SHADOW_PCF)
+
+__all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "Lights", "light_problems"]
+
+
+@dataclass(eq=False)
+class Shadow:
+    """A light's shadow map: rendered depth-only by the tile rasterizer (a cube of six maps for
+    a point light, an orthographic map fitted to the scene for a directional light, a
+    perspective map of the cone for a spot light) and looked up per shading sample:
+    shadowed when the map holds something nearer than depth - bias, with
+    bias = texel · (bias + slope_bias · (pcf + 1)/2 · tan θ) (texel: the map's texel size in
+    world units at that depth, θ: the angle between the surface and the light direction)."""
+    resolution: int = key(Int(MIN_SHADOW_RESOLUTION, MAX_SHADOW_RESOLUTION), 1024,
+                          "texels per side of each map (a point light renders six)")
+    bias: float = key(Number(0, unit="texels"), 0.5, "constant depth bias, in texels of the map")
+    slope_bias: float = key(Number(0, unit="texels"), 1.0,
+                            "slope-scaled bias: texels per unit of tan θ and of the filter's "
+                            "reach (θ: angle between the surface normal and the light)")
+    pcf: int = key(Choice(SHADOW_PCF), 3, "percentage-closer filter: 1 tap, 3×3 or 5×5 taps "
+                   "(the lit share of the taps)")
+
+    def __post_init__(self):
+        coerce(self, "Shadow")
+
+
+def _shadow_kind():
+    return OrNull(Custom("a Shadow or a mapping of its keys",
+                         accept=lambda v: isinstance(v, (Shadow, dict)),
+                         convert=lambda v: v if isinstance(v, Shadow) else Shadow(**v),
+                         doc="a mapping (shadow below)"), "no shadows")
+
+
+def light_problems(cls, vals: dict) -> list:
+    """[(key, message)] for what a kind cannot check: a zero direction, cone angles out of
+    order. vals: the light's (parsed) keys."""
+    out = []
+    d = vals.get("direction")
+    if d is not None and not np.linalg.norm(np.asarray(d, np.float64)) > 0:
+        out.append(("direction", "expected a non-zero direction [x, y, z], got [0, 0, 0]"))
+    if cls is SpotLight:
+        ks = SpotLight.__dataclass_fields__
+        inner = vals.get("inner_angle", ks["inner_angle"].default)
+        outer = vals.get("outer_angle", ks["outer_angle"].default)
+        if inner > outer:
+            which = "inner_angle" if "inner_angle" in vals else "outer_angle"
+            out.append((which, f"expected inner_angle <= outer_angle (degrees), got inner_angle = "
+                               f"{inner:g}, outer_angle = {outer:g}"))
+    return out
+
+
+def _check(obj):
+    name = type(obj).__name__
+    coerce(obj, name)
+    vals = {k: getattr(obj, k) for k in obj.__dataclass_fields__}
+    for k, msg in light_problems(type(obj), vals):
+        raise SceneError(msg, key=f"{name}({k})")
+
+
+@dataclass(eq=False)
+class PointLight:
+    position: np.ndarray = key(Vec(3), REQUIRED, "world position")
+    intensity: np.ndarray = key(RGB(), 1.0, "scalar or RGB intensity I >= 0; the falloff is 1/r²")
+    shadow: Shadow | None = key(_shadow_kind(), None, "a cube shadow map (six faces)")
+
+    def __post_init__(self):
+        _check(self)
+
+
+@dataclass(eq=False)
+class DirectionalLight:
+    """A light at infinity (the sun): every surface sees the same direction and irradiance."""
+    direction: np.ndarray = key(Vec(3), REQUIRED, "the direction the light travels (towards the "
+                                "scene), any non-zero length")
+    irradiance: np.ndarray = key(RGB(), 1.0, "scalar or RGB irradiance E >= 0 on a surface facing "
+                                 "the light; no falloff")
+    shadow: Shadow | None = key(_shadow_kind(), None, "an orthographic shadow map fitted to the "
+                                "scene's bounds")
+
+    def __post_init__(self):
+        _check(self)
+
+
+@dataclass(eq=False)
+class SpotLight:
+    """A point light limited to a cone: full intensity inside inner_angle, a smooth (smoothstep
+    in cos) falloff to zero at outer_angle, 1/r² with distance."""
+    position: np.ndarray = key(Vec(3), REQUIRED, "world position")
+    direction: np.ndarray = key(Vec(3), REQUIRED, "the cone's axis (where the light points), any "
+                                "non-zero length")
+    intensity: np.ndarray = key(RGB(), 1.0, "scalar or RGB intensity I >= 0 on the axis; 1/r²")
+    inner_angle: float = key(Number(0, MAX_SPOT_ANGLE, unit="degrees"), 20.0,
+                             "half-angle of the fully lit cone; <= outer_angle")
+    outer_angle: float = key(Number(0, MAX_SPOT_ANGLE, lo_open=True, unit="degrees"), 30.0,
+                             "half-angle where the light reaches zero")
+    shadow: Shadow | None = key(_shadow_kind(), None, "a perspective shadow map of the outer cone")
+
+    def __post_init__(self):
+        _check(self)
+
+    @property
+    def cos_cone(self) -> tuple:
+        """(cos outer_angle, cos inner_angle)."""
+        return math.cos(math.radians(self.outer_angle)), math.cos(math.radians(self.inner_angle))
+
+
+def _list_kind(cls, what, where):
+    def conv(v):
+        return [p if isinstance(p, cls) else cls(**p) for p in v]
+    return Custom(f"a list of {what}",
+                  accept=lambda v: isinstance(v, (list, tuple))
+                  and all(isinstance(p, (cls, dict)) for p in v),
+                  convert=conv, doc=f"a list of {what} ({where}[i])")
+
+
+LIGHT_CLASSES = {"points": PointLight, "directional": DirectionalLight, "spots": SpotLight}
+
+
+@dataclass(eq=False)
+class Lights:
+    """Ambient light plus lists of point, directional and spot lights; list-like over the
+    points as before (``scene.lights.append(PointLight(...))``, ``len(scene.lights)``,
+    iteration); `all()` is every light. append() takes any light type."""
+    ambient: np.ndarray = key(RGB(), 0.0, "ambient intensity Ia, scalar or RGB (a material adds "
+                              "ka·Ia)")
+    points: list = key(_list_kind(PointLight, "point lights", "lights.points"), [],
+                       "point lights in world space (any number, none included)")
+    directional: list = key(_list_kind(DirectionalLight, "directional lights",
+                                       "lights.directional"), [],
+                            "directional lights (any number)")
+    spots: list = key(_list_kind(SpotLight, "spot lights", "lights.spots"), [],
+                      "spot lights (any number)")
+
+    def __post_init__(self):
+        coerce(self, "Lights")
+
+    @classmethod
+    def of(cls, lights) -> "Lights":
+        """Lights from a list of light objects of any type."""
+        out = cls()
+        out.extend(lights)
+        return out
+
+    def append(self, light):
+        for name, c in LIGHT_CLASSES.items():
+            if isinstance(light, c):
+                getattr(self, name).append(light)
+                return
+        raise SceneError(f"expected a PointLight, DirectionalLight or SpotLight, got "
+                         f"{type(light).__name__}", key="Lights.append")
+
+    def extend(self, lights):
+        for p in lights:
+            self.append(p)
+
+    def all(self) -> list:
+        """Every light: points, then directional, then spots (the order the kernels use)."""
+        return list(self.points) + list(self.directional) + list(self.spots)
+
+    def shadowed(self) -> list:
+        return [l for l in self.all() if l.shadow is not None]
+
+    def __len__(self):
+        return len(self.points)
+
+    def __iter__(self):
+        return iter(self.points)
+
+    def __getitem__(self, i):
+        return self.points[i]

@@ -1,0 +1,209 @@
+"""Shadow maps: each shadowed light's depth maps, rendered depth-only by the tile rasterizer and
+kept between frames.
+
+Per light with a `shadow:` mapping (rasterizer.scene.lights.Shadow):
+  point        a cube of six perspective maps at the light (face 2*axis + (component < 0),
+               lighting.cube_face), each a little wider than 90° so that the filter's taps of a
+               point on one face never leave it;
+  directional  one orthographic map looking along the light, fitted to the scene's bounds
+               (a square around the bounding box's projection, near/far around its depth range);
+  spot         one perspective map of the outer cone (again a little wider for the taps).
+A map is a frame of the ordinary pipeline - front end and tile loop - with shading off
+(pipeline.run_tiles with only the visibility buffer: raster and sample listing, no
+interpolation or shading stage compiled for it), then its depth keys turned into linear depth
+(view distance along the map's axis, float32; empty texels hold float32 max).
+
+Reuse: the maps depend only on the lights and the geometry. A renderer's geometry is fixed (the
+prepared scene), so the maps are rendered again only when a light's numbers change
+(lighting.light_key): turntables and camera paths render them once. stats["shadow_maps_rendered"]
+counts the maps a frame rendered, timings["shadow_maps"] their time.
+
+Touches: the prepared positions and faces (read), the pipeline's front end and tile loop, and
+its own buffers: the maps (flat float32), one visibility buffer per resolution, clip
+coordinates.
+"""
+from . import _env  # noqa: F401
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import geometry, pipeline
+from .buffers import ZKEY_EMPTY
+from .jit import call, clock
+from .limits import SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B
+from .lighting import light_key, light_table
+
+F32 = np.float32
+FLT_MAX = np.float32(np.finfo(np.float32).max)
+NEAR_SHARE = 1e-5          # perspective maps: near = far * this (depth keys are -1/w: their
+                           # float32 precision is relative, so a small near costs nothing)
+# cube faces: (axis direction, up); the order is lighting.cube_face's
+CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, 1)),
+              ((0, -1, 0), (0, 0, 1)), ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0)))
+
+
+@njit(_nrt=False, cache=True, error_model="numpy", fastmath={"contract"})
+def depth_from_zkey(zkey, out, ortho, near, far):
+    """Linear depth (view distance along the map's axis) of each depth key: -1/zkey for a
+    perspective map (zkey = -1/w), (zkey (far - near) + far + near) / 2 for an orthographic
+    one (zkey = NDC z); empty texels (ZKEY_EMPTY) stay float32 max, never nearer than anything."""
+    a = 0.5 * (far - near)
+    b = 0.5 * (far + near)
+    for i in range(zkey.shape[0]):
+        z = np.float64(zkey[i])
+        d = a * z + b if ortho else -1.0 / z
+        out[i] = FLT_MAX if zkey[i] == ZKEY_EMPTY else np.float32(min(d, 3.0e38))
+
+
+def _ortho(l, r, b, t, n, f):
+    m = np.eye(4)
+    m[0, 0], m[0, 3] = 2.0 / (r - l), -(r + l) / (r - l)
+    m[1, 1], m[1, 3] = 2.0 / (t - b), -(t + b) / (t - b)
+    m[2, 2], m[2, 3] = -2.0 / (f - n), -(f + n) / (f - n)
+    return m
+
+
+def _up_for(d):
+    """A world axis far from direction d (for a view basis)."""
+    return np.eye(3)[int(np.argmin(np.abs(d)))]
+
+
+class MapSpec:
+    """One map: view-projection, how its keys become depth, texel size, resolution."""
+
+    def __init__(self, view, proj, ortho, near, far, res, texel_a, texel_b):
+        self.view, self.proj, self.ortho = view, proj, ortho
+        self.near, self.far, self.res = near, far, res
+        self.vp = proj @ view
+        self.texel_a, self.texel_b = texel_a, texel_b
+
+    def row(self, offset) -> np.ndarray:
+        r = np.zeros(SM_COLUMNS)
+        r[:16] = self.vp.reshape(-1)
+        r[SM_DEPTH:SM_DEPTH + 4] = -self.view[2]          # depth = -z_view
+        r[SM_TEXEL_A], r[SM_TEXEL_B] = self.texel_a, self.texel_b
+        r[SM_RES], r[SM_OFFSET] = self.res, offset
+        return r
+
+
+def map_specs(light, lo, hi) -> list:
+    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners)."""
+    s = light.shadow
+    res = int(s.resolution)
+    reach = s.pcf // 2 + 2                 # taps beyond the cone/face edge, in texels
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])], np.float64)
+    size = float(np.linalg.norm(hi - lo))
+    pad = SHADOW_MARGIN * size + 1e-6 * (1.0 + float(np.abs(corners).max()))
+    kind = type(light).__name__
+    if kind == "DirectionalLight":
+        d = np.asarray(light.direction, np.float64)
+        d = d / np.linalg.norm(d)
+        c = 0.5 * (lo + hi)
+        eye = c - d * (size + 1.0)
+        view = geometry.look_at(eye, c, _up_for(d))
+        vc = corners @ view[:3, :3].T + view[:3, 3]
+        x0, y0 = vc[:, 0].min(), vc[:, 1].min()
+        side = max(vc[:, 0].max() - x0, vc[:, 1].max() - y0) + 2 * pad
+        side *= 1.0 + 2.0 * reach / res     # the taps of the outermost texels stay inside
+        cx = 0.5 * (vc[:, 0].max() + x0)
+        cy = 0.5 * (vc[:, 1].max() + y0)
+        near, far = -vc[:, 2].max() - pad, -vc[:, 2].min() + pad
+        proj = _ortho(cx - side / 2, cx + side / 2, cy - side / 2, cy + side / 2, near, far)
+        return [MapSpec(view, proj, True, near, far, res, side / res, 0.0)]
+    p = np.asarray(light.position, np.float64)
+    far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
+    near = far * NEAR_SHARE
+    if kind == "SpotLight":
+        axis = np.asarray(light.direction, np.float64)
+        axis = axis / np.linalg.norm(axis)
+        tan_half = math.tan(math.radians(light.outer_angle)) * (1.0 + 2.0 * reach / res)
+        views = [(axis, _up_for(axis))]
+    else:
+        tan_half = 1.0 + 2.0 * reach / res
+        views = [(np.array(a, np.float64), np.array(u, np.float64)) for a, u in CUBE_FACES]
+    fov = 2.0 * math.degrees(math.atan(tan_half))
+    proj = geometry.perspective(fov, 1.0, near, far)
+    return [MapSpec(geometry.look_at(p, p + a, u), proj, False, near, far, res, 0.0,
+                    2.0 * tan_half / res) for a, u in views]
+
+
+def map_count(light) -> int:
+    return 0 if light.shadow is None else (6 if type(light).__name__ == "PointLight" else 1)
+
+
+class ShadowMaps:
+    """The shadow maps of one renderer's scene, kept between frames (see the module docstring).
+    update() -> (light table, maps, map table) for the tile loop."""
+
+    def __init__(self, prepared):
+        self.prepared = prepared
+        p = prepared.positions.astype(np.float64)
+        self.lo = p.min(axis=0) if len(p) else np.zeros(3)
+        self.hi = p.max(axis=0) if len(p) else np.zeros(3)
+        self.key = None
+        self.out = None
+        self.specs = []
+        self.first = []
+        self._maps = None
+        self._vis: dict = {}
+        self._clip = None
+        self.rendered_total = 0
+
+    def update(self, lights, tile, workers, stats, timings, nmat=1):
+        key = light_key(lights)
+        if key == self.key:
+            stats["shadow_maps_rendered"] = 0
+            return self.out
+        t0 = clock()
+        specs, first = [], []
+        for l in lights.all():
+            first.append(len(specs) if l.shadow is not None else -1)
+            if l.shadow is not None:
+                specs += map_specs(l, self.lo, self.hi)
+        sizes = [s.res * s.res for s in specs]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        total = int(offsets[-1])
+        if self._maps is None or self._maps.shape[0] != total:
+            self._maps = np.empty(total, F32)
+        info = np.ascontiguousarray([s.row(int(o)) for s, o in zip(specs, offsets)],
+                                    dtype=np.float64).reshape(-1, SM_COLUMNS)
+        for s, o in zip(specs, offsets):
+            self._render(s, self._maps[o:o + s.res * s.res], tile, workers, nmat)
+        self.specs, self.first = specs, first
+        self.out = (light_table(lights, first), self._maps, info)
+        self.key = key
+        self.rendered_total += len(specs)
+        stats["shadow_maps_rendered"] = len(specs)
+        timings["shadow_maps"] = clock() - t0
+        return self.out
+
+    def _render(self, spec, out, tile, workers, nmat):
+        """One map: the pipeline with shading off, then its depth keys to linear depth."""
+        p = self.prepared
+        res = spec.res
+        vb = self._vis.get(res)
+        if vb is None:
+            vb = self._vis[res] = pipeline.VisibilityBuffers(res, res, 1)
+        n = p.positions.shape[0]
+        if self._clip is None or self._clip.shape[0] != n:
+            self._clip = np.empty((n, 4), F32)
+        st, tm = {}, {}
+        bins = pipeline.front_end(self._clip, p.faces, res, res, 1, "none",
+                                  "orthographic" if spec.ortho else "perspective", tile, vb,
+                                  "fixed8", st, tm, positions=p.positions,
+                                  mvp=np.ascontiguousarray(spec.vp, np.float64), workers=workers)
+        vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, bins.tiles_x * bins.tiles_y),)
+        # nmat: the frame's material count, so the tile loop's per-worker scratch fits both
+        pipeline.run_tiles(bins, self._clip, p.faces, res, res, False, None, None, None, vis, None,
+                           nmat=nmat, workers=workers)
+        call("shadows.depth_from_zkey", depth_from_zkey, vb.zkey, out, spec.ortho,
+             float(spec.near), float(spec.far))
+
+    def depth_image(self, i) -> np.ndarray:
+        """Map i as a (res, res) float32 image of linear depth (row 0 at the top)."""
+        s = self.specs[i]
+        o = int(self.out[2][i, SM_OFFSET])
+        return self._maps[o:o + s.res * s.res].reshape(s.res, s.res)
