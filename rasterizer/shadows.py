@@ -151,6 +151,7 @@ class ShadowMaps:
         self._vis: dict = {}
         self._clip = None
         self.rendered_total = 0
+        self.map_stats = []            # the front end's stats of each map last rendered
 
     def update(self, lights, tile, workers, stats, timings, nmat=1):
         key = light_key(lights)
@@ -163,6 +164,7 @@ class ShadowMaps:
             first.append(len(specs) if l.shadow is not None else -1)
             if l.shadow is not None:
                 specs += map_specs(l, self.lo, self.hi)
+        self.map_stats = []
         sizes = [s.res * s.res for s in specs]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         total = int(offsets[-1])
@@ -195,6 +197,7 @@ class ShadowMaps:
                                   "orthographic" if spec.ortho else "perspective", tile, vb,
                                   "fixed8", st, tm, positions=p.positions,
                                   mvp=np.ascontiguousarray(spec.vp, np.float64), workers=workers)
+        self.map_stats.append(st)
         vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, bins.tiles_x * bins.tiles_y),)
         # nmat: the frame's material count, so the tile loop's per-worker scratch fits both
         pipeline.run_tiles(bins, self._clip, p.faces, res, res, False, None, None, None, vis, None,

@@ -1,0 +1,147 @@
+"""Exact light visibility: a ray from each shading point to the light, tested against every
+triangle with the exact (float64) Möller-Trumbore ray-triangle test - the reference the shadow
+maps are measured against (lit/shadowed state per sample) and the shading of the reference image.
+
+Points are taken in chunks (in the order given: pixel order is spatially coherent); per chunk
+only the triangles whose bounding box meets the bounding box of the chunk's segments are tested.
+A hit counts when it lies strictly between the point and the light: t in (eps, t_light - eps)
+(eps relative to the scene's size), and never on the point's own triangle, so a surface does not
+shadow itself at its own point; a directional light's segment runs to the far side of the scene.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+EPS_REL = 1e-7            # hits nearer than this share of the scene's size to either end ignored
+CHUNK = 2048              # points per chunk
+PAIRS = 1 << 22           # point x triangle pairs tested at once (memory bound)
+
+
+def _segments(light, pts, size):
+    """(direction (n, 3), length (n,)) from each point towards the light."""
+    kind = type(light).__name__
+    if kind == "DirectionalLight":
+        d = -np.asarray(light.direction, np.float64)
+        d = d / np.linalg.norm(d)
+        return np.broadcast_to(d, pts.shape), np.full(len(pts), 4.0 * size + 1.0)
+    v = np.asarray(light.position, np.float64) - pts
+    ln = np.linalg.norm(v, axis=1)
+    return v / np.maximum(ln, 1e-300)[:, None], ln
+
+
+def occluded(light, points, positions, faces, own=None) -> np.ndarray:
+    """(n,) bool: the segment from points[i] to the light crosses a triangle (positions (V, 3),
+    faces (F, 3)); own[i]: the point's own triangle (skipped), or None."""
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    P = np.asarray(positions, np.float64)
+    tri = P[np.asarray(faces, np.int64)]                       # (F, 3, 3)
+    v0 = tri[:, 0]
+    e1 = tri[:, 1] - v0
+    e2 = tri[:, 2] - v0
+    tlo, thi = tri.min(axis=1), tri.max(axis=1)
+    size = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 1.0
+    eps = EPS_REL * max(size, 1e-30) + 1e-12
+    out = np.zeros(len(pts), bool)
+    own = None if own is None else np.asarray(own, np.int64)
+    for c0 in range(0, len(pts), CHUNK):
+        p = pts[c0:c0 + CHUNK]
+        d, ln = _segments(light, p, size)
+        ends = p + d * ln[:, None]
+        lo = np.minimum(p.min(axis=0), ends.min(axis=0)) - eps
+        hi = np.maximum(p.max(axis=0), ends.max(axis=0)) + eps
+        cand = np.flatnonzero(((tlo <= hi) & (thi >= lo)).all(axis=1))
+        if cand.size == 0:
+            continue
+        hit = np.zeros(len(p), bool)
+        step = max(1, PAIRS // max(len(p), 1))
+        for k0 in range(0, cand.size, step):
+            ci = cand[k0:k0 + step]
+            a, b, o = e1[ci][None], e2[ci][None], v0[ci][None]    # (1, T, 3)
+            dd = d[:, None, :]                                    # (n, 1, 3)
+            pv = np.cross(dd, b)
+            det = (a * pv).sum(axis=2)
+            ok = np.abs(det) > 1e-300
+            inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+            tv = p[:, None, :] - o
+            u = (tv * pv).sum(axis=2) * inv
+            qv = np.cross(tv, a)
+            v = (dd * qv).sum(axis=2) * inv
+            t = (b * qv).sum(axis=2) * inv
+            h = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > eps) & (t < ln[:, None] - eps)
+            if own is not None:
+                h &= ci[None, :] != own[c0:c0 + CHUNK][:, None]
+            hit |= h.any(axis=1)
+        out[c0:c0 + CHUNK] = hit
+    return out
+
+
+def sample_points(prepared, vis, clip):
+    """World positions (n, 3) float64 and triangles (n,) of the covered samples of a frame's
+    visibility buffer (perspective-correct barycentrics recomputed in float64, as the float64
+    oracle does), with their flat sample indices."""
+    from rasterizer.reference_shade import barycentrics
+    from rasterizer.limits import SUBPIXEL
+    from rasterizer.samples import sample_offsets
+    H, W, S = vis.shape
+    tid = vis.tri_id.reshape(-1)
+    idx = np.flatnonzero(tid > 0).astype(np.int64)
+    offs = sample_offsets(S)
+    s = idx % S
+    pix = idx // S
+    sx = ((pix % W) * SUBPIXEL + offs[s, 0]) / float(SUBPIXEL)
+    sy = ((pix // W) * SUBPIXEL + offs[s, 1]) / float(SUBPIXEL)
+    tri = tid[idx].astype(np.int64) - 1
+    b = barycentrics(clip, prepared.faces, tri, sx, sy, W, H)[0]
+    pos = np.einsum("nk,nkc->nc", b, prepared.positions.astype(np.float64)[prepared.faces[tri]])
+    return pos, tri, idx
+
+
+def reaches(light, pos, normals) -> np.ndarray:
+    """(n,) bool: the light arrives at the point at all (faces it: n·l > 0; inside a spot's
+    outer cone) - the samples whose lit/shadowed state matters."""
+    d, _ = _segments(light, pos, 1.0)
+    ok = (normals * d).sum(axis=1) > 0
+    if type(light).__name__ == "SpotLight":
+        axis = np.asarray(light.direction, np.float64)
+        ok &= -(d @ (axis / np.linalg.norm(axis))) > light.cos_cone[0]
+    return ok
+
+
+def lit_states(renderer, frame) -> list:
+    """Per shadowed light of a rendered frame (rendered with visibility=True): a dict with the
+    light, `reached` (the light arrives at the sample at all: reaches()), `map_lit` (the shadow
+    map's answer: lit share of the taps >= 1/2, lighting's lookup in float64 NumPy,
+    reference_shade.shadow_factor, on the renderer's own maps) and `exact_lit` (no triangle
+    between the sample and the light: occluded()), over the frame's covered samples, plus
+    `pos` and `index` (flat sample index)."""
+    from rasterizer.reference_shade import shadow_factor
+    p = renderer.prepared
+    sm = renderer.shadow_maps
+    if sm is None:
+        return []
+    view, proj, _ = renderer.matrices(frame.camera)
+    clip = renderer.clip_coords(proj @ view)
+    pos, tri, idx = sample_points(p, frame.visibility, clip)
+    fn = p.face_normals.astype(np.float64)[tri]
+    table, smap, sinfo = sm.out
+    out = []
+    for j, light in enumerate(renderer.scene.lights.all()):
+        if light.shadow is None:
+            continue
+        d, _ = _segments(light, pos, 1.0)
+        cos_t = np.abs((fn * d).sum(axis=1))
+        n_sign = np.where((fn * (np.asarray(frame.camera.eye, float) - pos)).sum(axis=1) >= 0,
+                          1.0, -1.0)[:, None]          # the side of the surface the camera sees
+        out.append({"light": light, "reached": reaches(light, pos, fn * n_sign),
+                    "map_lit": shadow_factor(pos, cos_t, table[j], smap, sinfo) >= 0.5,
+                    "exact_lit": ~occluded(light, pos, p.positions, p.faces, own=tri),
+                    "pos": pos, "index": idx})
+    return out
+
+
+def wrong_share(states) -> float:
+    """Share of the light-reached samples (over every shadowed light) whose lit/shadowed state
+    differs from the exact ray cast."""
+    n = sum(int(s["reached"].sum()) for s in states)
+    bad = sum(int((s["reached"] & (s["map_lit"] != s["exact_lit"])).sum()) for s in states)
+    return bad / n if n else 0.0
