@@ -203,8 +203,7 @@ class Renderer:
         if sm is None:
             from .shadows import ShadowMaps
             sm = self._attr["shadows"] = ShadowMaps(self.prepared)
-        return sm.update(lights, self.scene.render.tile_size, threads, stats, timings,
-                         nmat=self._packed().mat_i.shape[0])
+        return sm.update(lights, self.scene.render.tile_size, threads, stats, timings)
 
     @property
     def shadow_maps(self):

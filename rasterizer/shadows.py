@@ -8,19 +8,19 @@ Per light with a `shadow:` mapping (rasterizer.scene.lights.Shadow):
   directional  one orthographic map looking along the light, fitted to the scene's bounds
                (a square around the bounding box's projection, near/far around its depth range);
   spot         one perspective map of the outer cone (again a little wider for the taps).
-A map is a frame of the ordinary pipeline - front end and tile loop - with shading off
-(pipeline.run_tiles with only the visibility buffer: raster and sample listing, no
-interpolation or shading stage compiled for it), then its depth keys turned into linear depth
-(view distance along the map's axis, float32; empty texels hold float32 max).
+A map is the ordinary pipeline's front end (vertex, clip + setup, binning) and a depth-only tile
+loop (depth_worker): per tile the rasterizer's own coverage and depth stage (raster.raster_tile),
+then linear depth (view distance along the map's axis, float32; empty texels hold float32 max)
+straight into the map - no sample list, interpolation or shading compiled for it.
 
 Reuse: the maps depend only on the lights and the geometry. A renderer's geometry is fixed (the
 prepared scene), so the maps are rendered again only when a light's numbers change
 (lighting.light_key): turntables and camera paths render them once. stats["shadow_maps_rendered"]
 counts the maps a frame rendered, timings["shadow_maps"] their time.
 
-Touches: the prepared positions and faces (read), the pipeline's front end and tile loop, and
-its own buffers: the maps (flat float32), one visibility buffer per resolution, clip
-coordinates.
+Touches: the prepared positions and faces (read), the pipeline's front end and the raster stage,
+and its own buffers: the maps (flat float32), per-worker tile scratch, clip coordinates (the
+front end's work arrays are the process-wide ones of pipeline.VisibilityBuffers).
 """
 from . import _env  # noqa: F401
 
@@ -29,11 +29,13 @@ import math
 import numpy as np
 from numba import njit
 
-from . import geometry, pipeline
-from .buffers import ZKEY_EMPTY
-from .jit import call, clock
+from . import geometry, pipeline, stages
+from .jit import call_parallel, clock
 from .limits import SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B
 from .lighting import light_key, light_table
+from .raster import ZMAX
+from .sched import NEXT, enter, fetch_add
+from .tiles import S_RASTER
 
 F32 = np.float32
 FLT_MAX = np.float32(np.finfo(np.float32).max)
@@ -44,17 +46,44 @@ CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0
               ((0, -1, 0), (0, 0, 1)), ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0)))
 
 
-@njit(_nrt=False, cache=True, error_model="numpy", fastmath={"contract"})
-def depth_from_zkey(zkey, out, ortho, near, far):
-    """Linear depth (view distance along the map's axis) of each depth key: -1/zkey for a
-    perspective map (zkey = -1/w), (zkey (far - near) + far + near) / 2 for an orthographic
-    one (zkey = NDC z); empty texels (ZKEY_EMPTY) stay float32 max, never nearer than anything."""
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, offs, width,
+                 height, tile, tiles_x, ortho, near, far, zt, et, so, out):
+    """The depth-only tile loop (a worker of rasterizer.sched's pool, tiles from the shared
+    counter): per tile the rasterizer's coverage and depth stage (raster.raster_tile, through the
+    address table), then each pixel's nearest depth key as linear depth - view distance along
+    the map's axis: -1/zkey for a perspective map (zkey = -1/w), (zkey (far - near) + far +
+    near) / 2 for an orthographic one (zkey = NDC z) - into out[y * width + x]; float32 max
+    where nothing was drawn. No sample list, interpolation or shading. Every tile writes only
+    its own texels, so the map is the same for any thread count and tile order."""
+    if not enter(state):
+        return False
     a = 0.5 * (far - near)
     b = 0.5 * (far + near)
-    for i in range(zkey.shape[0]):
-        z = np.float64(zkey[i])
-        d = a * z + b if ortho else -1.0 / z
-        out[i] = FLT_MAX if zkey[i] == ZKEY_EMPTY else np.float32(min(d, 3.0e38))
+    zw, ew = zt[w], et[w]
+    n = order.shape[0]
+    while True:
+        it = fetch_add(state, NEXT, 1)
+        if it >= n:
+            break
+        t = order[it]
+        px0 = (t % tiles_x) * tile
+        py0 = (t // tiles_x) * tile
+        px1 = min(px0 + tile, width)
+        py1 = min(py0 + tile, height)
+        j0, j1 = bin_off[t], bin_off[t + 1]
+        tw = px1 - px0
+        if j1 > j0:
+            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox,
+                                          zplane, offs, None, zw, ew, so[w]))
+        for y in range(py0, py1):
+            row = y * width
+            for x in range(px0, px1):
+                z = ZMAX if j1 == j0 else zw[(y - py0) * tw + (x - px0)]
+                zd = np.float64(z)
+                d = a * zd + b if ortho else -1.0 / zd
+                out[row + x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
+    return True
 
 
 def _ortho(l, r, b, t, n, f):
@@ -150,10 +179,11 @@ class ShadowMaps:
         self._maps = None
         self._vis: dict = {}
         self._clip = None
+        self._scratch = None
         self.rendered_total = 0
         self.map_stats = []            # the front end's stats of each map last rendered
 
-    def update(self, lights, tile, workers, stats, timings, nmat=1):
+    def update(self, lights, tile, workers, stats, timings):
         key = light_key(lights)
         if key == self.key:
             stats["shadow_maps_rendered"] = 0
@@ -173,7 +203,7 @@ class ShadowMaps:
         info = np.ascontiguousarray([s.row(int(o)) for s, o in zip(specs, offsets)],
                                     dtype=np.float64).reshape(-1, SM_COLUMNS)
         for s, o in zip(specs, offsets):
-            self._render(s, self._maps[o:o + s.res * s.res], tile, workers, nmat)
+            self._render(s, self._maps[o:o + s.res * s.res], tile, workers)
         self.specs, self.first = specs, first
         self.out = (light_table(lights, first), self._maps, info)
         self.key = key
@@ -182,8 +212,8 @@ class ShadowMaps:
         timings["shadow_maps"] = clock() - t0
         return self.out
 
-    def _render(self, spec, out, tile, workers, nmat):
-        """One map: the pipeline with shading off, then its depth keys to linear depth."""
+    def _render(self, spec, out, tile, workers):
+        """One map: the pipeline's front end, then the depth-only tile loop (depth_worker)."""
         p = self.prepared
         res = spec.res
         vb = self._vis.get(res)
@@ -198,12 +228,19 @@ class ShadowMaps:
                                   "fixed8", st, tm, positions=p.positions,
                                   mvp=np.ascontiguousarray(spec.vp, np.float64), workers=workers)
         self.map_stats.append(st)
-        vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, bins.tiles_x * bins.tiles_y),)
-        # nmat: the frame's material count, so the tile loop's per-worker scratch fits both
-        pipeline.run_tiles(bins, self._clip, p.faces, res, res, False, None, None, None, vis, None,
-                           nmat=nmat, workers=workers)
-        call("shadows.depth_from_zkey", depth_from_zkey, vb.zkey, out, spec.ortho,
-             float(spec.near), float(spec.far))
+        import numba
+        nw = numba.config.NUMBA_NUM_THREADS
+        ts = bins.tile * bins.tile
+        if self._scratch is None or self._scratch[0].shape != (nw, ts):
+            self._scratch = (np.zeros((nw, ts), F32), np.zeros((nw, ts), np.int32),
+                             np.zeros((nw, 3, 1), np.int64))
+        zt, et, so = self._scratch
+        tab = stages.table_for([S_RASTER])
+        order = np.argsort(-np.diff(bins.bin_off), kind="stable").astype(np.int64)
+        call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, bins.bin_off,
+                      bins.bin_items, bins.edges, bins.bbox, bins.zplane, bins.offs, res, res,
+                      bins.tile, bins.tiles_x, bool(spec.ortho), float(spec.near),
+                      float(spec.far), zt, et, so, out)
 
     def depth_image(self, i) -> np.ndarray:
         """Map i as a (res, res) float32 image of linear depth (row 0 at the top)."""

@@ -1,5 +1,5 @@
-# Several coloured point lights on white objects: colours add up where the lights overlap
-# (red + green + blue ≈ white highlights, coloured shadows-free falloff on the floor).
+# All three light types on white objects, each casting its own shadow: where one light is
+# blocked the others' colours show (red and green point lights, a blue spot, a dim white sun).
 render:
   width: 960
   height: 540
@@ -14,12 +14,21 @@ lights:
   points:
     - position: [-4, 3, 2]
       intensity: [40, 2, 2]      # red
+      shadow: {resolution: 1024}
     - position: [4, 3, 2]
       intensity: [2, 40, 2]      # green
-    - position: [0, 3, -3]
-      intensity: [2, 2, 40]      # blue
-    - position: [0, 6, 4]
-      intensity: 8               # dim white from the front
+      shadow: {resolution: 1024}
+  spots:
+    - position: [0, 5, -3]
+      direction: [0, -5, 3]      # down and forward, onto the middle of the floor
+      intensity: [4, 4, 90]      # blue
+      inner_angle: 25
+      outer_angle: 40
+      shadow: {resolution: 1024, pcf: 5}
+  directional:
+    - direction: [-0.3, -1, -0.6]
+      irradiance: 0.25           # dim white from above and in front
+      shadow: {resolution: 2048}
 materials:
   white:
     shader: blinn_phong

@@ -18,6 +18,8 @@ lights:
   points:
     - position: [-5, 3, 3]         # warm key light, low on the left: lights the left-facing bevels
       intensity: [45, 38, 30]
+      shadow: {resolution: 1024}   # the ball's shadow on the floor (slope bias from the
+                                   # geometric normal, so the bricks' bevels cause no acne)
     - position: [5, 2, -1]         # cool fill from the right and behind
       intensity: [12, 16, 26]
 textures:

@@ -36,10 +36,26 @@ lights:
   points:                 # point lights: any number (0 included); falloff is 1/r^2
     - position: [5, 7, 6]        # world position
       intensity: [70, 62, 52]    # warm key light, scalar or RGB (>= 0)
+      shadow:                    # optional: this light casts shadows (a cube of six depth maps)
+        resolution: 1024         # texels per side of each map, 16..8192
+        bias: 0.5                # constant depth bias, in texels of the map
+        slope_bias: 1.0          # + this many texels per unit of tan(angle to the light)
+        pcf: 3                   # percentage-closer filter: 1, 3 (3x3 taps) or 5 (5x5 taps)
     - position: [-6, 4, 3]
-      intensity: [14, 20, 34]    # cool fill light
+      intensity: [14, 20, 34]    # cool fill light (no shadow: fill lights rarely need one)
     - position: [0, 5, -6]
       intensity: [30, 30, 30]    # rim light from behind
+  # directional:          # lights at infinity: no falloff, the same direction everywhere
+  #   - direction: [-1, -2, -1]  # the direction the light travels, any non-zero length
+  #     irradiance: 1.5          # E on a surface facing the light, scalar or RGB
+  #     shadow: {resolution: 2048}   # an orthographic map fitted to the scene's bounds
+  # spots:                # cones: full inside inner_angle, smooth falloff to 0 at outer_angle
+  #   - position: [0, 6, 3]
+  #     direction: [0, -2, -1]   # the cone's axis
+  #     intensity: 80            # on the axis; 1/r^2
+  #     inner_angle: 20          # degrees (half-angles), inner <= outer <= 89
+  #     outer_angle: 30
+  #     shadow: {resolution: 1024, pcf: 5}   # a perspective map of the cone
 
 textures:                 # named textures, referenced by name from materials
   ground_checker:
