@@ -48,7 +48,19 @@ def expected_kernels(R, encode8=True):
     # prefix, fill; and the tile worker
     front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
                                             R.prepared.positions.shape[0]) else 5)
-    return front + len(slots) + (1 if R.aovs else 0)
+    return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed)
+
+
+def _light_kernels(R, packed):
+    """rasterizer.lighting's stages (one per specular flag of the Blinn-Phong materials) when
+    the scene has directional, spot or shadowed lights; the depth-only map loop for shadows."""
+    from .lighting import needs_table
+    from .limits import MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG
+    lights = R.scene.lights
+    if not R.effects.lights or not needs_table(lights):
+        return 0
+    flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
+    return len(flags) + (1 if lights.shadowed() else 0)
 
 
 def start(specs):

@@ -36,8 +36,10 @@ def test_bump_scene_reports_its_height_map(tmp_path):
 def test_stages_in_running_order(tmp_path):
     stages = json.loads(CliRunner().invoke(cli, ["info", "--json"]).stdout)["effects"]["stages"]
     names = [s.split("[")[0].split(" ")[0] for s in stages]
-    assert names == ["vertex", "clip+setup", "bin", "raster", "compact", "interpolate",
-                     "uv_derivatives", "texture", "shade", "resolve"]
+    # the built-in scene's key light casts shadows: its maps are rendered before the frame
+    assert names == ["shadow_map", "vertex", "clip+setup", "bin", "raster", "compact",
+                     "interpolate", "uv_derivatives", "texture", "shadow_lookup", "shade",
+                     "resolve"]
     bump = json.loads(_info(tmp_path, BUMP, "--json"))["effects"]["stages"]
     order = [s.split("[")[0] for s in bump]
     assert order.index("bump") < order.index("shade") and "texture" not in order

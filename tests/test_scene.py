@@ -67,8 +67,11 @@ def test_example_scene_details():
     assert {o.material.shader for o in load_scene(SCENES / "normals.yaml").objects} == {"normal"}
     cp = load_scene(SCENES / "checker_plane.yaml")
     assert cp.objects[0].material.texture.filter == "trilinear"
-    lights = load_scene(SCENES / "lights.yaml").lights.points
-    assert len(lights) >= 3 and len({tuple(p.intensity) for p in lights}) >= 3
+    L = load_scene(SCENES / "lights.yaml").lights
+    lights = L.all()
+    assert len(lights) >= 3 and L.points and L.spots and L.shadowed()
+    assert len({tuple(getattr(p, "intensity", getattr(p, "irradiance", None)))
+                for p in lights}) >= 3
 
 
 @pytest.mark.parametrize("name", ["normal", "phong", "texture"])
