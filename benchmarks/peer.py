@@ -14,7 +14,8 @@ class Peer:
 
     def __init__(self, repo: Path, python=None, script=None, disabled=False):
         self.python = python or os.environ.get("RASTER_PEER_PYTHON") or str(repo.parent / ".venv-gl" / "bin" / "python")
-        self.script = script or str(repo.parent / "shared" / "peers" / "gl_peer.py")
+        self.script = (script or os.environ.get("RASTER_PEER_SCRIPT")
+                       or str(repo.parent / "shared" / "peers" / "gl_peer.py"))
         self.available, self.reason, self.info = True, None, {}
         if disabled:
             self._off("disabled (--no-peer)")

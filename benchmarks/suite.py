@@ -1,21 +1,5 @@
-"""`python -m benchmarks` / `raster bench`: our rasterizer against llvmpipe, interleaved in one run.
-
-Sections (select with --only, shell-style patterns allowed):
-  workloads        spot-normal-700, spot-phong-700, spot-texture-700, spot-texture-700-4spp,
-                   spot-texture-1080, sphere-1m-1080 (tiny-phong-128: asset-free, only on request)
-  sweep-triangles  UV spheres 10^3..10^6 triangles, 1920x1080 Blinn-Phong, ours vs peer
-  sweep-resolution Spot, normal shader, 256^2..4096^2, ours vs peer
-  sweep-threads    1 vs 2 threads on spot 1920x1080 texture (ours and the peer)
-  jit              fresh processes: cold (empty RASTER_CACHE_DIR) and warm cache, default scene
-  effects          procedural scene, effects added one at a time
-  distributed      2 Dask workers vs 1 process with 2 threads: 240-frame turntable, 50-scene
-                   batch, scheduler overhead and bytes per task (benchmarks/distributed.py)
-  contention       Spot 700^2 texture under neighbours started here (one and two busy loops, a
-                   second raster process rendering 1080p): ours vs peer in interleaved rounds
-  moving           Spot 700^2 texture: static frames vs a moving camera vs camera + an object
-                   moved every frame with Renderer.render(transforms=) (benchmarks/moving.py)
-"""
-import argparse
+"""`python -m benchmarks` / `raster bench`: our rasterizer against llvmpipe, interleaved in one run
+(the sections and options: benchmarks/options.py)."""
 import fnmatch
 import json
 import os
@@ -27,7 +11,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import click
+
 from . import machine, report
+from .options import HELP, QUICK_DEFAULT, bench_options, make_args
 from .peer import Peer, combine, workload_args
 from .stats import ratio
 
@@ -58,7 +45,6 @@ WORKLOADS = [
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
             "distributed", "contention", "moving"]
-QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
 SWEEP_RES = [256, 512, 1024, 2048, 4096]
@@ -69,50 +55,19 @@ def log(msg):
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
 
 
-def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true",
-                    help="few frames, one round, small default subset (" + ", ".join(QUICK_DEFAULT) + ")")
-    ap.add_argument("--only", action="append", default=[], metavar="NAME",
-                    help="run only these workloads/sections (repeatable, comma-separated, globs)")
-    ap.add_argument("--list", action="store_true", help="list workload and section names and exit")
-    ap.add_argument("--frames", type=int, default=None, help="timed frames per config and round "
-                    "(default 20, --quick 3)")
-    ap.add_argument("--warmup", type=int, default=None, help="untimed frames before each timed block "
-                    "(default 3, --quick 1); our very first frame (JIT) is always extra")
-    ap.add_argument("--rounds", type=int, default=None, help="interleaved ours/peer rounds per "
-                    "workload (default 3, --quick 1); sweeps use 1")
-    ap.add_argument("--json", metavar="FILE", help="write all results as JSON")
-    ap.add_argument("--plot", metavar="FILE.png", help="plot the scaling sweeps (needs matplotlib)")
-    ap.add_argument("--peer-python", metavar="PATH", help="python of the peer venv (default "
-                    "$RASTER_PEER_PYTHON, else ../.venv-gl/bin/python next to the repo)")
-    ap.add_argument("--peer-script", metavar="PATH", help="gl_peer.py (default ../shared/peers/gl_peer.py)")
-    ap.add_argument("--no-peer", action="store_true", help="do not run the llvmpipe peer")
-    ap.add_argument("--assets", action="append", default=[], metavar="DIR",
-                    help="folder containing spot/ (also RASTER_ASSETS, ../shared/assets)")
-    a = ap.parse_args(argv)
-    a.frames = a.frames if a.frames is not None else (3 if a.quick else 20)
-    a.warmup = a.warmup if a.warmup is not None else (1 if a.quick else 3)
-    a.rounds = a.rounds if a.rounds is not None else (1 if a.quick else 3)
-    if a.frames < 1 or a.warmup < 0 or a.rounds < 1:
-        ap.error("--frames and --rounds must be >= 1, --warmup >= 0")
-    a.only = [p.strip() for item in a.only for p in item.split(",") if p.strip()]
-    return a, ap
-
-
 def all_names():
     return [w.name for w in WORKLOADS] + SECTIONS
 
 
-def select(args, ap):
+def select(args):
     names = all_names()
     if args.only:
         chosen = []
         for pat in args.only:
             hit = [n for n in names if fnmatch.fnmatchcase(n, pat)]
             if not hit:
-                ap.error(f"--only {pat!r} matches nothing; names: {', '.join(names)}")
+                raise click.BadParameter(f"{pat!r} matches nothing; names: {', '.join(names)}",
+                                         param_hint="'--only'")
             chosen += [n for n in hit if n not in chosen]
         return chosen
     if args.quick:
@@ -435,15 +390,39 @@ EFFECT_SIZE = (EFFECT_BASE["render"]["width"], EFFECT_BASE["render"]["height"])
 
 # ------------------------------------------------------------------------------------ main
 
+@click.command("bench", short_help="Run the benchmark suite (ours vs llvmpipe, side by side).",
+               help=HELP, context_settings={"max_content_width": 100})
+@bench_options
+def command(**opts):
+    """`raster bench` and `python -m benchmarks`."""
+    args = make_args(**opts)
+    if args.list:
+        click.echo("\n".join(all_names()))
+        return
+    rc = run(args, select(args))
+    if rc:
+        raise SystemExit(rc)
+
+
 def main(argv=None) -> int:
-    try:        # usage errors and --help: an exit code, not SystemExit (raster bench calls this)
-        args, ap = parse_args(sys.argv[1:] if argv is None else list(argv))
-        if args.list:
-            print("\n".join(all_names()))
-            return 0
-        chosen = select(args, ap)
+    """python -m benchmarks ARGS: exit code 0 / 1 / 2 (usage errors), never SystemExit."""
+    try:
+        command.main(args=sys.argv[1:] if argv is None else list(argv),
+                     prog_name="python -m benchmarks", standalone_mode=False)
+    except click.exceptions.Exit as e:
+        return e.exit_code
+    except click.ClickException as e:
+        e.show()
+        return e.exit_code
+    except click.exceptions.Abort:
+        return 130
     except SystemExit as e:
         return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    return 0
+
+
+def run(args, chosen) -> int:
+    """Run the chosen workloads and sections; print the report. -> exit code."""
     ctx = Ctx(args)
     load_before = machine.loadavg()
     info = machine.describe(REPO)

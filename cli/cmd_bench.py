@@ -1,15 +1,20 @@
-"""raster bench: the benchmark suite (benchmarks/) against Mesa llvmpipe, from the CLI."""
+"""raster bench: the benchmark suite (benchmarks/) against Mesa llvmpipe, from the CLI. The options
+are declared once (benchmarks/options.py); the suite is imported only when it runs."""
 from __future__ import annotations
 
 import click
 
+from benchmarks.options import HELP, bench_options, make_args
 
-@click.command(short_help="Run the benchmark suite (ours vs llvmpipe, side by side).",
-               context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
-                                 "help_option_names": []})
+
+@click.command(short_help="Run the benchmark suite (ours vs llvmpipe, side by side).", help=HELP,
+               context_settings={"max_content_width": 100})
+@bench_options
 @click.pass_context
-def bench(ctx):
-    """Same as `python -m benchmarks ARGS...`; `raster bench --help` lists its options
-    (--quick, --only, --frames, --json FILE, --plot FILE.png, --no-peer, ...)."""
-    import benchmarks
-    ctx.exit(benchmarks.main(list(ctx.args)))
+def bench(ctx, **opts):
+    from benchmarks import suite
+    args = make_args(**opts)
+    if args.list:
+        click.echo("\n".join(suite.all_names()))
+        return
+    ctx.exit(suite.run(args, suite.select(args)))

@@ -80,3 +80,32 @@ def test_contention_neighbours_are_started_and_ended_by_pid():
         except ProcessLookupError:
             alive = False
         assert not alive, pid
+
+
+def test_raster_bench_is_a_click_command_with_the_suites_options():
+    """`raster bench` and `python -m benchmarks` share one declaration of the options; usage errors
+    are one line and exit 2, without importing the suite for --help."""
+    from click.testing import CliRunner
+    from cli.main import cli
+    r = CliRunner().invoke(cli, ["bench", "--help"])
+    assert r.exit_code == 0
+    for opt in ("--quick", "--only NAME", "--frames", "--warmup", "--rounds", "--json FILE",
+                "--plot FILE.png", "--peer-python", "--peer-script", "--no-peer", "--assets"):
+        assert opt in r.output
+    assert "contention" in r.output and "moving" in r.output      # the sections are listed
+    r = CliRunner().invoke(cli, ["bench", "--frames", "0"])
+    assert r.exit_code == 2 and "'--frames': 0 is not in the range x>=1" in r.output
+    r = CliRunner().invoke(cli, ["bench", "--list"])
+    assert r.exit_code == 0 and r.output.split() == suite.all_names()
+    assert benchmarks.main(["--rounds", "nan"]) == 2
+
+
+def test_cli_start_up_does_not_import_the_suite():
+    import subprocess
+    import sys
+    code = ("import sys; from click.testing import CliRunner; from cli.main import cli; "
+            "r = CliRunner().invoke(cli, ['bench', '--help']); "
+            "print(r.exit_code, 'benchmarks.suite' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=str(suite.REPO))
+    assert out.stdout.split() == ["0", "False"], out.stderr[-800:]

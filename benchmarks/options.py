@@ -1,0 +1,71 @@
+"""The benchmark suite's command-line options, shared by `python -m benchmarks` and `raster bench`
+(click only: the CLI imports this module at start-up, the suite itself only when it runs)."""
+from types import SimpleNamespace
+
+import click
+
+HELP = """Our rasterizer against Mesa llvmpipe (the GL peer), interleaved in one run.
+
+\b
+Sections (select with --only, shell-style patterns allowed):
+  workloads        spot-normal-700, spot-phong-700, spot-texture-700, spot-texture-700-4spp,
+                   spot-texture-1080, sphere-1m-1080 (tiny-phong-128: asset-free, only on request)
+  sweep-triangles  UV spheres 10^3..10^6 triangles, 1920x1080 Blinn-Phong, ours vs peer
+  sweep-resolution Spot, normal shader, 256^2..4096^2, ours vs peer
+  sweep-threads    1 vs 2 threads on spot 1920x1080 texture (ours and the peer)
+  jit              fresh processes: cold (empty RASTER_CACHE_DIR) and warm cache, default scene
+  effects          procedural scene, effects added one at a time
+  distributed      2 Dask workers vs 1 process with 2 threads: 240-frame turntable, 50-scene
+                   batch, scheduler overhead and bytes per task (benchmarks/distributed.py)
+  contention       Spot 700^2 texture under neighbours started here (one and two busy loops, a
+                   second raster process rendering 1080p): ours vs peer in interleaved rounds
+  moving           Spot 700^2 texture: static frames vs a moving camera vs camera + an object
+                   moved every frame with Renderer.render(transforms=) (benchmarks/moving.py)
+"""
+QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
+
+
+def bench_options(fn):
+    """The suite's options (click: the same parser for `python -m benchmarks` and `raster bench`)."""
+    opts = [
+        click.option("--quick", is_flag=True, help="Few frames, one round, small default subset ("
+                     + ", ".join(QUICK_DEFAULT) + ")."),
+        click.option("--only", multiple=True, metavar="NAME", help="Run only these workloads/"
+                     "sections (repeatable, comma-separated, shell-style globs)."),
+        click.option("--list", "list_", is_flag=True, help="List workload and section names and exit."),
+        click.option("--frames", type=click.IntRange(min=1), default=None,
+                     help="Timed frames per config and round (default 20, --quick 3)."),
+        click.option("--warmup", type=click.IntRange(min=0), default=None,
+                     help="Untimed frames before each timed block (default 3, --quick 1); our very "
+                          "first frame (JIT) is always extra."),
+        click.option("--rounds", type=click.IntRange(min=1), default=None,
+                     help="Interleaved ours/peer rounds per workload (default 3, --quick 1); "
+                          "sweeps use 1."),
+        click.option("--json", "json_path", type=click.Path(dir_okay=False), metavar="FILE",
+                     help="Write all results as JSON."),
+        click.option("--plot", type=click.Path(dir_okay=False), metavar="FILE.png",
+                     help="Plot the scaling sweeps (needs matplotlib)."),
+        click.option("--peer-python", metavar="PATH", help="Python of the peer venv (default "
+                     "$RASTER_PEER_PYTHON, else ../.venv-gl/bin/python next to the repo)."),
+        click.option("--peer-script", metavar="PATH",
+                     help="gl_peer.py (default $RASTER_PEER_SCRIPT, else ../shared/peers/gl_peer.py)."),
+        click.option("--no-peer", is_flag=True, help="Do not run the llvmpipe peer."),
+        click.option("--assets", multiple=True, metavar="DIR",
+                     help="Folder containing spot/ (also RASTER_ASSETS, ../shared/assets)."),
+    ]
+    for o in reversed(opts):
+        fn = o(fn)
+    return fn
+
+
+def make_args(quick=False, only=(), list_=False, frames=None, warmup=None, rounds=None,
+              json_path=None, plot=None, peer_python=None, peer_script=None, no_peer=False,
+              assets=()):
+    """The run's settings from the options (defaults that depend on --quick filled in)."""
+    return SimpleNamespace(
+        quick=quick, list=list_, json=json_path, plot=plot, peer_python=peer_python,
+        peer_script=peer_script, no_peer=no_peer, assets=list(assets),
+        frames=frames if frames is not None else (3 if quick else 20),
+        warmup=warmup if warmup is not None else (1 if quick else 3),
+        rounds=rounds if rounds is not None else (1 if quick else 3),
+        only=[p.strip() for item in only for p in item.split(",") if p.strip()])
