@@ -7,8 +7,6 @@ from dataclasses import asdict, dataclass, field
 
 from .limits import AOV_NAMES  # noqa: F401
 
-HEIGHT_FILTER = "bilinear"        # height maps are sampled bilinearly (at u, u + 1/w, v + 1/h)
-
 _SHADER_ATTRS = {
     "normal": ("normal",),
     "depth": (),
@@ -170,14 +168,18 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         extra["normal_map_filter"] = nmap.texture.filter
         mip = mip or nmap.texture.filter == "trilinear"      # uv derivatives serve both maps
         attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
+    # height maps are sampled at (u, v), (u + 1/w, v), (u, v + 1/h) with their own filter, all
+    # three taps in the same mip level (trilinear: from the uv derivatives, like colour textures)
     if bump is not None:
         extra["bump"] = "scaled" if bump.height_scale is not None else "course"
-        extra["height_filter"] = HEIGHT_FILTER
+        extra["height_filter"] = bump.texture.filter
+        mip = mip or bump.texture.filter == "trilinear"
         attrs += ["uv", "normal", "tangent"] + (["uvlen"] if bump.height_scale is not None else [])
     if disp is not None:
         extra["displacement"] = disp.mode
         if disp.mode == "shading":
-            extra["height_filter"] = HEIGHT_FILTER
+            extra["height_filter"] = disp.texture.filter
+            mip = mip or disp.texture.filter == "trilinear"
             attrs += ["uv", "normal", "tangent", "uvlen"] + (["position"] if mat.shader == "blinn_phong" else [])
         else:
             extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"

@@ -82,7 +82,9 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
 @dataclass(eq=False)
 class BumpPlan:
     """Seed section 5 bump mapping (or the course's shading-only displacement) of one material:
-    dp/du = c_u * [h(u + 1/w, v) - h(u, v)], likewise v, from `height` (single channel, bilinear).
+    dp/du = c_u * [h(u + 1/w, v) - h(u, v)], likewise v, from `height` (single channel, sampled
+    with its texture's filter; trilinear: all three taps in the level the uv derivatives give,
+    1/w and 1/h those of level 0).
     world_scaled: c_u, c_v are height_scale * texels and get divided per sample by |dP/du|,
     |dP/dv| (a true world-space slope); else they are the course's kh * kn.
     displace: shading-mode displacement moves the shading point by displace * (h - midlevel)
@@ -127,7 +129,8 @@ def plan_material(index, mat, eff) -> MaterialPlan:
         plan.normal_map = pack_texture(nm, nm.filter == "trilinear")
     if eff.bump:
         b = mat.bump
-        tex = pack_texture(b.texture, False, image=luminance(b.texture.image()))
+        tex = pack_texture(b.texture, b.texture.filter == "trilinear",
+                           image=luminance(b.texture.image()))
         if b.height_scale is not None:
             plan.bump = BumpPlan(tex, F32(b.height_scale * tex.width), F32(b.height_scale * tex.height),
                                  True)
@@ -135,7 +138,8 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             plan.bump = BumpPlan(tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False)
     elif eff.displacement == "shading":
         d = mat.displacement
-        tex = pack_texture(d.texture, False, image=luminance(d.texture.image()))
+        tex = pack_texture(d.texture, d.texture.filter == "trilinear",
+                           image=luminance(d.texture.image()))
         plan.bump = BumpPlan(tex, F32(d.scale * tex.width), F32(d.scale * tex.height), True,
                              F32(d.scale), F32(d.midlevel))
     return plan
@@ -223,13 +227,16 @@ def _displace(obj, m, scene, stats):
     """Displacement mapping of the real geometry, in world space: tessellate (Phong-curved
     midpoints, so smooth surfaces converge to the surface, not to the base polyhedron), move
     vertices along the smooth normal by scale * (height - midlevel) world units, recompute
-    normals (crack-free across UV seams: tessellate.displace welds seam vertices)."""
+    normals (crack-free across UV seams: tessellate.displace welds seam vertices). Heights are
+    sampled with the texture's filter, nearest or bilinear (vertices have no screen footprint,
+    so the scene loader refuses trilinear here)."""
     from . import tessellate
     from .meshes import Mesh, smooth_normals
     from .textures import sample_reference
     d = obj.material.displacement
     himg = luminance(d.texture.image())
     wrap = d.texture.wrap
+    filt = "nearest" if d.texture.filter == "nearest" else "bilinear"
     n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
     mw = Mesh(geometry.transform_points(obj.model, m.positions).astype(F32), m.faces,
               geometry.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
@@ -242,7 +249,7 @@ def _displace(obj, m, scene, stats):
         mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
 
     def height(uvs):
-        return sample_reference(himg, uvs[:, 0], uvs[:, 1], "bilinear", wrap)[..., 0]
+        return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
     md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
     stats["tessellated_triangles"] += md.triangle_count
     return md

@@ -10,7 +10,7 @@ import numpy as np
 from .limits import (LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE, LX_TYPE,
                      MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL)
 from .samples import sample_offsets
-from .textures import luminance, sample_reference
+from .textures import build_mips, luminance, sample_reference
 
 
 def _unit(v):
@@ -143,10 +143,14 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None):
         src = getattr(mat, "bump", None) or mat.displacement
         himg = luminance(src.texture.image())
         hh, hw = himg.shape
-        wrap = src.texture.wrap
+        wrap, hf = src.texture.wrap, src.texture.filter
+        # the map's own filter for all three taps; trilinear: one level per sample, from its uv
+        # derivatives (the offsets stay level-0 texels)
+        hsrc = build_mips(himg) if hf == "trilinear" else himg
+        hlod = lod_of(himg) if hf == "trilinear" else None
 
         def hgt(du, dv):
-            return sample_reference(himg, uv[:, 0] + du, uv[:, 1] + dv, "bilinear", wrap)[..., 0]
+            return sample_reference(hsrc, uv[:, 0] + du, uv[:, 1] + dv, hf, wrap, hlod)[..., 0]
         h0, hu, hv = hgt(0, 0), hgt(1.0 / hw, 0), hgt(0, 1.0 / hh)
         cu = np.full(len(idx), float(c1))
         cv = np.full(len(idx), float(c2))

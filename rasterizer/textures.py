@@ -266,7 +266,9 @@ TEXTURE_KEYS = {
     "mortar": Key(Number(0, 0.5, lo_open=True, hi_open=True), REQUIRED,
                   "mortar width as a fraction of a brick", ("bricks_normal",)),
     "axis": Key(Choice(("u", "v")), REQUIRED, "the coordinate the waves run along", ("waves",)),
-    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, or trilinear (mip-mapped)"),
+    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, or trilinear (mip-mapped, the "
+                  "level from the uv derivatives; bump heights: one level for all three taps); "
+                  "displacement in mode geometry samples at vertices: nearest or bilinear only"),
     "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
 }
 """Every scene key of a texture. Procedural parameters take their defaults from the generator

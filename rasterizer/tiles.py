@@ -400,20 +400,22 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
         counts[TS_NORMAL_MAPPED] += m
     bt = mat_i[mt, MI_BUMP_TEX]
     if bt >= 0:
-        # h at (u, v), (u + 1/w, v), (u, v + 1/h): three bilinear lookups of the height map
+        # h at (u, v), (u + 1/w, v), (u, v + 1/h) (level-0 texels): three lookups with the map's
+        # filter, trilinear ones all in the mip level of the sample's uv derivatives
         h0, hu, hv, suv = B[R_H0:R_H0 + 3], B[R_HU:R_HU + 3], B[R_HV:R_HV + 3], B[R_SUV:R_SUV + 2]
-        sample_texture(tab, bt, mats, uv, duv, False, m, h0, BI, wts)
+        tri = mip and tex_i[bt, TI_FILTER] == FILTER_TRILINEAR
+        sample_texture(tab, bt, mats, uv, duv, tri, m, h0, BI, wts)
         l0 = tex_i[bt, TI_LEVEL0]
         du = F(1) / F(levels[l0, 1])
         dv = F(1) / F(levels[l0, 2])
         for k in range(m):
             suv[0, k] = uv[0, k] + du
             suv[1, k] = uv[1, k]
-        sample_texture(tab, bt, mats, suv, duv, False, m, hu, BI, wts)
+        sample_texture(tab, bt, mats, suv, duv, tri, m, hu, BI, wts)
         for k in range(m):
             suv[0, k] = uv[0, k]
             suv[1, k] = uv[1, k] + dv
-        sample_texture(tab, bt, mats, suv, duv, False, m, hv, BI, wts)
+        sample_texture(tab, bt, mats, suv, duv, tri, m, hv, BI, wts)
         c1, c2 = mat_f[mt, MF_BUMP_C1], mat_f[mt, MF_BUMP_C2]
         disp, mid = mat_f[mt, MF_DISP], mat_f[mt, MF_MID]
         moves = mat_i[mt, MI_BUMP_MOVES] != 0

@@ -567,3 +567,65 @@ def test_games101_surface_detail_scenes(assets_dir, name, tessellated):
     plain = rasterizer.render(rasterizer.load_scene(GAMES101 / f"{name}.yaml", assets=[assets_dir],
                                                     overrides=small + [f"materials.spot.{key}=null"]))
     assert np.abs(plain.color - f.color).max() > 0.05
+
+
+# ----------------------------------------------------------------------------- 9. height filters
+
+HEIGHT = {"type": "noise", "size": 128, "scale": 12, "seed": 5}
+FAR_VIEW = {"type": "perspective", "eye": [0, 0.5, 9], "target": [0, 0, 0], "fov": 40}   # minified
+
+
+def _height_material(filt, part="bump"):
+    tex = dict(HEIGHT, filter=filt)
+    if part == "bump":
+        return {"shader": "normal", "bump": {"texture": tex, "kh": 0.2, "kn": 20}}
+    return {"shader": "blinn_phong", "color": [0.7, 0.5, 0.3],
+            "displacement": {"texture": tex, "scale": 0.05, "midlevel": 0.5, "mode": "shading"}}
+
+
+@pytest.mark.parametrize("part", ["bump", "disp-shading"])
+@pytest.mark.parametrize("filt", ["nearest", "bilinear", "trilinear"])
+def test_height_map_filter_kernel_matches_float64_oracle(filt, part):
+    """Bump and shading-mode displacement sample the height map with its own filter (trilinear:
+    the mip level from the uv derivatives, the same level for the taps at uv, uv + du, uv + dv);
+    the float64 oracle follows the same rule."""
+    mat = _height_material(filt, part)
+    a = rasterizer.render(_scene(mat, W=48, camera=FAR_VIEW, lights=LIGHTS)).color
+    b = rasterizer.render(_scene(mat, W=48, camera=FAR_VIEW, lights=LIGHTS,
+                                 render={"precision": "float64"})).color
+    assert (a.sum(axis=-1) > 0).mean() > 0.05
+    assert np.abs(a - b).max() < 1e-4, float(np.abs(a - b).max())
+
+
+@pytest.mark.parametrize("part", ["bump", "disp-shading"])
+def test_height_map_filters_give_different_images(part):
+    imgs = {f: rasterizer.render(_scene(_height_material(f, part), W=48, camera=FAR_VIEW,
+                                        lights=LIGHTS)).color
+            for f in ("nearest", "bilinear", "trilinear")}
+    assert np.abs(imgs["nearest"] - imgs["bilinear"]).max() > 0.02
+    assert np.abs(imgs["trilinear"] - imgs["bilinear"]).max() > 0.02
+    # trilinear on a minified map: the prefiltered heights bend the normals less
+    dev = {f: np.abs(np.diff(v, axis=1)).mean() for f, v in imgs.items()}
+    assert dev["trilinear"] < dev["bilinear"]
+
+
+def test_geometry_displacement_honours_nearest_and_refuses_trilinear():
+    def scene(filt):
+        tex = dict(HEIGHT, size=32, filter=filt)
+        return _scene({"shader": "normal", "displacement": {"texture": tex, "scale": 0.1,
+                                                            "subdivisions": 1}}, W=48)
+    near, bil = (rasterizer.render(scene(f)).color for f in ("nearest", "bilinear"))
+    assert np.abs(near - bil).max() > 0.02
+    with pytest.raises(rasterizer.SceneError, match=r"objects\[0\]\.material\.displacement\."
+                       r"texture\.filter: trilinear needs screen-space uv derivatives"):
+        scene("trilinear")
+    with pytest.raises(rasterizer.SceneError, match=r"textures\.h\.filter: trilinear"):
+        rasterizer.load_scene({"textures": {"h": dict(HEIGHT, filter="trilinear")},
+                               "objects": [{"primitive": {"type": "uv_sphere"},
+                                            "material": {"displacement": {"texture": "h"}}}]})
+    with pytest.raises(rasterizer.SceneError, match=r"Displacement\(texture\.filter\)"):
+        rasterizer.Displacement(rasterizer.Texture(np.zeros((4, 4, 1), np.float32),
+                                                   filter="trilinear"))
+    # shading mode has screen derivatives: accepted
+    rasterizer.Displacement(rasterizer.Texture(np.zeros((4, 4, 1), np.float32), filter="trilinear"),
+                            mode="shading")

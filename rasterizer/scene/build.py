@@ -24,8 +24,9 @@ from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
 from ..textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
 from .assets import AssetPolicy, asset_search_path
 from .budget import Budget
-from .model import (Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight,
-                    RenderSettings, Scene, SceneObject, object_problems, transform_matrix)
+from .model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material,
+                    NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems,
+                    transform_matrix)
 from .lights import LIGHT_CLASSES, Shadow, light_problems
 from .overrides import apply_override
 from .schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -223,6 +224,11 @@ class _Builder:
                        f'exclusive: give either height_scale (world units per unit of height) or the '
                        f'course parameters kh, kn')
         tex = self.map_texture(path + ("texture",), d["texture"], use, textures)
+        if cls is Displacement and vals.get("mode", "geometry") == "geometry" and \
+                tex.filter == "trilinear":
+            t = d["texture"]
+            v.fail(("textures", t, "filter") if isinstance(t, str) else path + ("texture", "filter"),
+                   DISPLACEMENT_TRILINEAR)
         return cls(texture=tex, **vals)
 
     def map_texture(self, path, value, use, textures):

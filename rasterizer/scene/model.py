@@ -166,6 +166,12 @@ class Displacement:
     def __post_init__(self):
         coerce(self, "Displacement")
         self.texture = _map_texture(self.texture, "Displacement")
+        if self.mode == "geometry" and self.texture.filter == "trilinear":
+            raise SceneError(DISPLACEMENT_TRILINEAR, key="Displacement(texture.filter)")
+
+
+DISPLACEMENT_TRILINEAR = ("trilinear needs screen-space uv derivatives, and displacement (mode "
+                          "geometry) samples heights at the vertices: use nearest or bilinear")
 
 
 def _part_kind(cls):
