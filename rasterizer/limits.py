@@ -30,6 +30,8 @@ PARALLEL_MIN_FACES = 16384
 
 # --- geometry --------------------------------------------------------------------------------
 MAX_SUBDIVISIONS = 7               # tessellation levels (displacement, icosphere)
+BUMP_KN = 44.17                    # default bump kn: the course's 0.1 on heights 0..255·√3 (grey
+                                   # |RGB8|) = 0.1·255·√3 on raster's heights in [0, 1]
 MAX_SEGMENTS = 4096                # primitive segments / rings / plane divisions
 UP_PARALLEL_EPS = 1e-12            # |f x up| <= eps * |f| * |up|: up is parallel to the view
                                    # (the scene check and geometry.look_at use this one test; at

@@ -533,7 +533,7 @@ def test_detail_map_defaults(tmp_path):
         assert x.map_features() == []
     n, b, d = m.normal_map, m.bump, m.displacement
     assert (n.space, n.strength, n.flip_green) == ("tangent", 1.0, False)
-    assert (b.kh, b.kn, b.height_scale) == (0.2, 0.1, None)
+    assert (b.kh, b.kn, b.height_scale) == (0.2, 44.17, None)
     assert (d.scale, d.midlevel, d.mode, d.subdivisions, d.budget_px) == (0.05, 0.0, "geometry", 3, None)
     assert m.tangent_frame == "per_pixel"
     assert s.textures["w"].params == {"size": 512, "scale": 8.0, "axis": "u"}
@@ -550,7 +550,7 @@ def test_bump_height_scale_and_inline_textures(tmp_path):
               normal_map: {texture: {type: bricks_normal, size: 4}}
         """))
     m = s.objects[0].material
-    assert m.bump.height_scale == 0.02 and (m.bump.kh, m.bump.kn) == (0.2, 0.1)
+    assert m.bump.height_scale == 0.02 and (m.bump.kh, m.bump.kn) == (0.2, 44.17)
     assert m.bump.texture.name == "objects[0].material.bump.texture" and m.bump.texture.type == "waves"
     assert m.normal_map.texture.type == "bricks_normal" and not m.normal_map.texture.srgb
 
@@ -820,17 +820,20 @@ def test_games101_detail_scenes(assets_dir, name):
     np.testing.assert_array_equal(obj.model, robj.model)
     assert obj.mesh.triangle_count == 5856 and obj.mesh.uvs is not None
     m, r = obj.material, robj.material
-    for k in ("ka", "ks", "color"):
-        np.testing.assert_array_equal(getattr(m, k), getattr(r, k))
-    assert (m.shader, m.shininess, m.color_source) == ("blinn_phong", 150, "constant")
     assert scene_summary(s)["render"] == scene_summary(ref)["render"]
-    np.testing.assert_array_equal(s.lights.ambient, ref.lights.ambient)
+    if name == "displacement":              # displacement_fragment_shader: the course's Blinn-Phong
+        for k in ("ka", "ks", "color"):
+            np.testing.assert_array_equal(getattr(m, k), getattr(r, k))
+        assert (m.shader, m.shininess, m.color_source) == ("blinn_phong", 150, "constant")
+        np.testing.assert_array_equal(s.lights.ambient, ref.lights.ambient)
+    else:                                   # bump_fragment_shader returns the bumped normal
+        assert m.shader == "normal"
     part = getattr(m, name)
     assert part.texture.path == assets_dir / "spot" / "hmap.jpg" and part.texture.srgb is False
     if name == "bump":
-        assert m.bump.kh == 0.2 and m.bump.height_scale is None
+        assert (m.bump.kh, m.bump.kn) == (0.2, 35.5) and m.bump.height_scale is None
     else:
-        assert (part.mode, part.subdivisions, part.midlevel) == ("geometry", 2, 0.0)
+        assert (part.mode, part.subdivisions, part.midlevel) == ("geometry", 3, 0.0)
         assert 0 < part.scale <= 0.1
 
 

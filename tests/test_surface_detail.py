@@ -552,7 +552,7 @@ def test_normal_map_trilinear_filter_is_used_without_a_colour_texture():
 GAMES101 = Path(__file__).resolve().parents[1] / "scenes" / "games101"
 
 
-@pytest.mark.parametrize("name,tessellated", [("bump", 0), ("displacement", 5856 * 4 ** 2)])
+@pytest.mark.parametrize("name,tessellated", [("bump", 0), ("displacement", 5856 * 4 ** 3)])
 def test_games101_surface_detail_scenes(assets_dir, name, tessellated):
     small = ["render.width=175", "render.height=175"]
     s = rasterizer.load_scene(GAMES101 / f"{name}.yaml", overrides=small, assets=[assets_dir])

@@ -22,8 +22,8 @@ import numpy as np
 from ..errors import SceneError
 from ..keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull,
                     Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
-from ..limits import (COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DISPLACEMENT_MODES, INTERPOLATIONS,
-                      MAX_EXPOSURE, MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
+from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DISPLACEMENT_MODES,
+                      INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
                       NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS, SHADING_RATES,
                       TANGENT_FRAMES, TILE_SIZES)
 from ..mesh_files import from_trimesh
@@ -132,7 +132,8 @@ class Bump:
     texture: Texture = key(_TEXTURE, REQUIRED, "the height map (one channel, or Rec. 709 luminance "
                            "of RGB; linear data)")
     kh: float = key(Number(), 0.2, "the course's constant: dp/du = kh·kn·[h(u + 1/w) − h(u)]")
-    kn: float = key(Number(), 0.1, "the course's constant (see kh)")
+    kn: float = key(Number(), BUMP_KN, "the course's constant (see kh): its kn = 0.1 on heights "
+                    "0..255·√3 is 0.1·255·√3 on heights in [0, 1]")
     height_scale: float | None = key(OrNull(Number(), "use kh, kn"), None,
                                      "world units per unit of height: true world-space slopes "
                                      "(not together with kh, kn)")

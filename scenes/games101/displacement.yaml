@@ -45,11 +45,15 @@ materials:
     shininess: 150         # p = 150
     displacement:          # displacement_fragment_shader, done as real geometry
       texture: hmap        # height = luminance of hmap.jpg in [0, 1]
-      scale: 0.05          # world units per unit of height: 0.02 in Spot's model units (x 2.5 scale)
+      # world units per unit of height, chosen so the surface slopes match bump.yaml's: the course
+      # bends the displacement normal by the same kh*kn slopes as its bump shader, i.e. 0.2*35.5 per
+      # texel of height difference; a texel of hmap.jpg (800 px) spans ~10.2/800 world units on
+      # Spot (median |dP/du| 9.35, |dP/dv| 11.04), so scale = 7.1*10.2/800 = 0.09
+      scale: 0.09
       midlevel: 0          # like the course: heights only push outwards
       mode: geometry       # tessellate and move the vertices (the course only moves the shading point:
                            #   --set materials.spot.displacement.mode=shading is that approximation)
-      subdivisions: 2      # 5856 -> 93 696 triangles
+      subdivisions: 3      # 5856 -> 374 784 triangles (vertices ~1.3 texels apart)
 objects:
   - name: spot
     mesh: spot/spot_triangulated_good.obj
