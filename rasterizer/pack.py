@@ -20,7 +20,7 @@ from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_
                      KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2,
                      MF_COLUMNS, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
                      MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_COLUMNS, MI_KD_MULT,
-                     MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX,
+                     MI_KA_KD, MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX,
                      MI_PER_PIXEL, MI_SHADER, MI_SPECULAR, SHADER_REFERENCE, SHADERS, TI_COLUMNS,
                      TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP)
 
@@ -50,7 +50,7 @@ class _Fields:
     shader: str
     attributes: tuple
     base: np.ndarray
-    ka: np.ndarray
+    ka: np.ndarray | None
     ks: np.ndarray | None
     shininess: float
     mipmaps: bool
@@ -154,7 +154,10 @@ def pack(plans, precision="float32") -> Packed:
         mat_i[m, MI_SPECULAR] = int(p.ks is not None)
         mat_i[m, MI_PER_PIXEL] = int(p.per_pixel)
         mat_f[m, MF_BASE:MF_BASE + 3] = p.base
-        mat_f[m, MF_KA:MF_KA + 3] = p.ka
+        if p.ka is None:                # ka = kd per sample (the table's ka row stays 0)
+            mat_i[m, MI_KA_KD] = 1
+        else:
+            mat_f[m, MF_KA:MF_KA + 3] = p.ka
         if p.ks is not None:
             mat_f[m, MF_KS:MF_KS + 3] = p.ks
         mat_f[m, MF_SHININESS] = p.shininess

@@ -104,7 +104,7 @@ class MaterialPlan:
     material: object                     # the scene's Material
     effects: fx.MaterialEffects
     base: np.ndarray                     # kd constant, (3,) float32
-    ka: np.ndarray
+    ka: np.ndarray | None                # None: ka follows the per-sample kd
     ks: np.ndarray | None                # None: no specular term (compiled out)
     shininess: np.float32
     texture: PackedTexture | None = None         # colour texture
@@ -119,7 +119,7 @@ class MaterialPlan:
 
 def plan_material(index, mat, eff) -> MaterialPlan:
     plan = MaterialPlan(index=index, material=mat, effects=eff, base=rgb32(mat.color),
-                        ka=rgb32(mat.ka), ks=rgb32(mat.ks) if eff.specular else None,
+                        ka=rgb32(mat.ka) if mat.ka is not None else None, ks=rgb32(mat.ks) if eff.specular else None,
                         shininess=F32(mat.shininess),
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:

@@ -182,7 +182,8 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None):
         return kd
     n = _unit(n)
     v = _unit(np.asarray(eye, np.float64) - pos)
-    out = np.broadcast_to(mat.ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
+    ka = kd if mat.ka is None else mat.ka                  # ka: null follows kd
+    out = np.broadcast_to(ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
     gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
     for l, intensity in light_terms(ps.scene.lights, pos, gn, lights):
         ndl = np.maximum(0.0, (n * l).sum(axis=1))[:, None]

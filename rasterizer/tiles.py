@@ -45,8 +45,8 @@ from .lighting import shade_lit
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
-                     MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_MULT, MI_KD_TEX,
-                     MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL,
+                     MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT,
+                     MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL,
                      MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, PH_LIST, PH_RASTER, PH_RESOLVE,
                      PH_SHADE, PH_TEXTURE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH,
                      SHADER_NORMAL, SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_FILTER, TI_LEVEL0,
@@ -479,15 +479,21 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
         row = mat_f[mt]
         ka, ks, shin = row[MF_KA:MF_KA + 3], row[MF_KS:MF_KS + 3], row[MF_SHININESS]
         blk = B[R_BLK:R_BLK + 12]
+        ka_kd = mat_i[mt, MI_KA_KD] != 0   # ka = kd: the kernels add 0·0, kd·Ia comes after
+        amb = ka if ka_kd else ambient
         if mats[12].shape[0] > 0:          # directional / spot lights or shadows
             shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs[5], kd, ka, ks,
-                      shin, ambient, mats[12], eye, mats[13], mats[14], blk, rgb)
+                      shin, amb, mats[12], eye, mats[13], mats[14], blk, rgb)
         elif mat_i[mt, MI_SPECULAR]:
-            invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, ambient, light_pos,
+            invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, amb, light_pos,
                                         light_int, eye, blk, rgb))
         else:
-            invoke(tab, S_BLINN_PHONG_DIFFUSE, (m, pos, nrm, kd, ka, None, shin, ambient,
+            invoke(tab, S_BLINN_PHONG_DIFFUSE, (m, pos, nrm, kd, ka, None, shin, amb,
                                                 light_pos, light_int, eye, blk, rgb))
+        if ka_kd:
+            for c in range(3):
+                for k in range(m):
+                    rgb[c, k] = min(rgb[c, k] + kd[c, k] * ambient[c], F(1e37))
         counts[TS_LIT] += m
     _tick(prof, w, PH_SHADE, c0)
 

@@ -337,3 +337,27 @@ def test_specular_power_accuracy():
         rel = np.abs(got[big] - want[big]) / want[big]
         assert rel.max() <= (p + 4) * 2.0 ** -24, (p, rel.max())
         assert np.all(np.abs(got[~big] - want[~big]) <= 1e-6)
+
+
+def test_default_ka_follows_kd_per_sample():
+    """ka: null (the default) makes the ambient term kd·Ia with the sample's own kd (texel here),
+    so `lights.ambient` shows the surface colour; an explicit ka keeps ka·Ia."""
+    import rasterizer
+    tex = {"type": "checker", "size": 8, "scale": 2, "filter": "nearest",
+           "colors": [[0.8, 0.2, 0.1], [0.1, 0.4, 0.9]]}
+
+    def render(**mat):
+        s = rasterizer.load_scene({
+            "render": {"width": 32, "height": 32, "color_space": "linear"},
+            "camera": {"type": "orthographic", "eye": [0, 5, 0], "up": [0, 0, -1], "height": 1},
+            "lights": {"ambient": [0.5, 0.25, 1.0]},
+            "objects": [{"primitive": {"type": "plane", "size": 1},
+                         "material": {"color": tex, **mat}}]})
+        return rasterizer.render(s).color
+    img = render()
+    ia = np.array([0.5, 0.25, 1.0], np.float32)
+    cols = {tuple(c) for c in img.reshape(-1, 3).tolist()}
+    want = {tuple((np.array(c, np.float32) * ia).tolist()) for c in tex["colors"]}
+    assert cols == want
+    grey = render(ka=0.3)
+    assert np.allclose(grey, np.float32(0.3) * ia, rtol=0, atol=0)

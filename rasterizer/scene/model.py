@@ -216,7 +216,9 @@ class Material:
     color_source: str = "constant"                # 'constant' | 'vertex' | 'texture' (from color)
     color: np.ndarray = key(_Color(), 0.8, "kd")
     texture: Texture | None = None
-    ka: np.ndarray = key(RGB(), 0.005, "ambient coefficient, scalar or RGB")
+    ka: np.ndarray | None = key(OrNull(RGB(), "kd"), None, "ambient coefficient, scalar or RGB; "
+                                "null: the sample's kd (colour, texel or vertex colour), so "
+                                "lights.ambient Ia shows the surface colour times Ia")
     ks: np.ndarray = key(RGB(), 0.7937, "specular coefficient, scalar or RGB")
     shininess: float = key(Number(0), 150.0, "Blinn-Phong exponent p: max(0, n·h)^p by binary "
                            "exponentiation for the integer part of p (relative error ≈ p·2⁻²⁴)")

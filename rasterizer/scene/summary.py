@@ -43,7 +43,8 @@ def _material_info(m: Material) -> dict:
         info["color"] = m.color.tolist()
     if m.texture is not None:
         info["texture"] = m.texture.name
-    info.update(ka=m.ka.tolist(), ks=m.ks.tolist(), shininess=m.shininess)
+    info.update(ka=m.ka.tolist() if m.ka is not None else "kd", ks=m.ks.tolist(),
+                shininess=m.shininess)
     if m.normal_map is not None:
         info["normal_map"] = _part(m.normal_map, NormalMap)
     if m.bump is not None:
