@@ -118,7 +118,7 @@ class EffectSet:
             s.append("displace_shading_point[" + ",".join(uses.get("height", [])) + "]")
         if "color" in uses:
             s.append("texture[" + ",".join(uses["color"]) + (",mipmaps" if any(
-                m.mipmaps and m.texture for m in self.materials) else "") + "]")
+                m.texture == "trilinear" for m in self.materials) else "") + "]")
         if self.shadows:
             pcf = sorted({p.split("pcf ")[1].split(",")[0] for p in self.shadows})
             s.append("shadow_lookup[" + ",".join(f"pcf {p}" for p in pcf) + "]")

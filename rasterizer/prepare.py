@@ -123,7 +123,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                         shininess=F32(mat.shininess),
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:
-        plan.texture = pack_texture(mat.texture, eff.mipmaps)
+        plan.texture = pack_texture(mat.texture, mat.texture.filter == "trilinear")
     if eff.normal_map:
         nm = mat.normal_map.texture
         plan.normal_map = pack_texture(nm, nm.filter == "trilinear")

@@ -629,3 +629,17 @@ def test_geometry_displacement_honours_nearest_and_refuses_trilinear():
     # shading mode has screen derivatives: accepted
     rasterizer.Displacement(rasterizer.Texture(np.zeros((4, 4, 1), np.float32), filter="trilinear"),
                             mode="shading")
+
+
+def test_trilinear_height_map_leaves_a_bilinear_colour_texture_alone():
+    """A trilinear bump turns on the uv derivatives, not the colour texture's mip chain: the
+    bilinear colour texture is sampled (and packed) as before, and the stages say so."""
+    from rasterizer.effects import derive
+    from rasterizer.prepare import prepare
+    mat = {"color": dict(HEIGHT, size=16), "bump": {"texture": dict(HEIGHT, filter="trilinear")}}
+    s = _scene(mat, W=16)
+    eff = derive(s)
+    assert eff.mipmaps and eff.texture_uses == {"color": ["bilinear"], "height": ["trilinear"]}
+    assert "texture[bilinear]" in eff.stages() and "uv_derivatives[mip levels]" in eff.stages()
+    plan = prepare(s).plans[0]
+    assert plan.texture.levels.shape[0] == 1 and plan.bump.height.levels.shape[0] > 1
