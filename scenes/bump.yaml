@@ -2,9 +2,11 @@
 # height map.  The geometry (and so the silhouette) stays a perfect sphere; compare with
 # displacement.yaml, which moves the vertices.  No external assets.
 # Try:  --set materials.rough.bump.height_scale=0.3             (taller bumps)
-#       --set materials.rough.bump={texture: bumps, kh: 0.2, kn: 40}
-#             (the course's parameters: slope = kh*kn per unit of height difference between
-#              neighbouring texels, so it depends on the texture resolution)
+#       --set materials.rough.bump={texture: bumps}
+#             (the course's form with the defaults kh 0.2, kn 44.17: slope = kh*kn per unit of
+#              height difference between neighbouring texels, so it depends on the texture
+#              resolution; mean normal deviation 3.9 deg here against 5.4 deg with height_scale
+#              0.12, and 0.009 deg - invisible - with the course's literal kn 0.1)
 render:
   width: 720
   height: 720
