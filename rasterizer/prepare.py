@@ -236,7 +236,12 @@ def _displace(obj, m, scene, stats):
     d = obj.material.displacement
     himg = luminance(d.texture.image())
     wrap = d.texture.wrap
-    filt = "nearest" if d.texture.filter == "nearest" else "bilinear"
+    if d.texture.filter == "trilinear":          # a scene changed in Python after loading
+        from .errors import SceneError
+        from .scene.model import DISPLACEMENT_TRILINEAR
+        i = next(k for k, o in enumerate(scene.objects) if o is obj)
+        raise SceneError(DISPLACEMENT_TRILINEAR, key=f"objects[{i}].material.displacement.texture.filter")
+    filt = d.texture.filter
     n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
     mw = Mesh(geometry.transform_points(obj.model, m.positions).astype(F32), m.faces,
               geometry.transform_normals(obj.model, n), m.uvs, m.colors, m.name)

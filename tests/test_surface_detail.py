@@ -626,6 +626,10 @@ def test_geometry_displacement_honours_nearest_and_refuses_trilinear():
     with pytest.raises(rasterizer.SceneError, match=r"Displacement\(texture\.filter\)"):
         rasterizer.Displacement(rasterizer.Texture(np.zeros((4, 4, 1), np.float32),
                                                    filter="trilinear"))
+    s = scene("bilinear")                      # changed in Python after loading: refused too
+    s.objects[0].material.displacement.texture.filter = "trilinear"
+    with pytest.raises(rasterizer.SceneError, match="trilinear needs screen-space"):
+        rasterizer.render(s)
     # shading mode has screen derivatives: accepted
     rasterizer.Displacement(rasterizer.Texture(np.zeros((4, 4, 1), np.float32), filter="trilinear"),
                             mode="shading")
