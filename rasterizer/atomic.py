@@ -10,7 +10,7 @@ the output the user asked for. Standard library only.
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 from .errors import RenderError
@@ -25,7 +25,7 @@ def _reason(exc) -> str:
 
 
 def _usual_mode(tmp: Path, final: Path):
-    """mkstemp files are 0600; give the result the mode a plain open() would (the replaced
+    """temporary files are made 0600; give the result the mode a plain open() would (the replaced
     file's mode, else 0666 minus the umask)."""
     try:
         mode = final.stat().st_mode & 0o777
@@ -51,13 +51,22 @@ class OutputSet:
         """A new empty temporary file beside `final` (same suffix, so writers pick the format)."""
         final = Path(final)
         parent = final.parent if str(final.parent) else Path(".")
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=final.suffix, dir=parent)
-        except OSError as e:
-            raise RenderError(f"cannot write: {_reason(e)}", file=final) from None
-        os.close(fd)
-        self.pending.append((Path(tmp), final))
-        return Path(tmp)
+        # the name is registered before the file exists, so a KeyboardInterrupt at any point
+        # (Ctrl-C racing a manifest write) leaves nothing behind: rollback() unlinks it
+        for _ in range(100):
+            tmp = parent / f".{final.name}.{secrets.token_hex(4)}{final.suffix}"
+            self.pending.append((tmp, final))
+            try:
+                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            except FileExistsError:
+                self.pending.pop()
+                continue
+            except OSError as e:
+                self.pending.pop()
+                raise RenderError(f"cannot write: {_reason(e)}", file=final) from None
+            os.close(fd)
+            return tmp
+        raise RenderError("cannot write: no free temporary name", file=final)
 
     def write(self, final, fn) -> Path:
         """fn(temporary path) writes the data; errors name `final`, never the temporary file."""
