@@ -30,6 +30,8 @@ PARALLEL_MIN_FACES = 16384
 
 # --- geometry --------------------------------------------------------------------------------
 MAX_SUBDIVISIONS = 7               # tessellation levels (displacement, icosphere)
+BUMP_KN = 44.17                    # default bump kn: the course's 0.1 on heights 0..255·√3 (grey
+                                   # |RGB8|) = 0.1·255·√3 on raster's heights in [0, 1]
 MAX_SEGMENTS = 4096                # primitive segments / rings / plane divisions
 UP_PARALLEL_EPS = 1e-12            # |f x up| <= eps * |f| * |up|: up is parallel to the view
                                    # (the scene check and geometry.look_at use this one test; at
@@ -101,7 +103,8 @@ SHADER_NORMAL, SHADER_COLOR, SHADER_DEPTH, SHADER_BLINN_PHONG, SHADER_REFERENCE 
 ATTR_POSITION, ATTR_NORMAL, ATTR_UV, ATTR_COLOR, ATTR_TANGENT, ATTR_UVLEN = 1, 2, 4, 8, 16, 32
 # integer columns of the material table
 (MI_SHADER, MI_ATTRS, MI_KD_TEX, MI_KD_MULT, MI_MIPMAPS, MI_SPECULAR, MI_NMAP_TEX, MI_NMAP_OBJECT,
- MI_NMAP_FLIP, MI_PER_PIXEL, MI_BUMP_TEX, MI_BUMP_SCALED, MI_BUMP_MOVES, MI_COLUMNS) = range(14)
+ MI_NMAP_FLIP, MI_PER_PIXEL, MI_BUMP_TEX, MI_BUMP_SCALED, MI_BUMP_MOVES, MI_KA_KD,
+ MI_COLUMNS) = range(15)          # MI_KA_KD: ka follows the per-sample kd (ka: null)
 KD_MULT_NONE, KD_MULT_VERTEX, KD_MULT_BASE = 0, 1, 2   # texel * nothing / vertex colour / colour
 # float32 columns of the material table
 MF_BASE, MF_KA, MF_KS = 0, 3, 6    # RGB triples
