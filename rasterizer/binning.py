@@ -16,7 +16,7 @@ from numba import njit
 from .jit import INTERNAL
 from .limits import E_OK, SUBPIXEL
 from .sched import NEXT, cycles, enter, fetch_add
-from .setup import F_SETUP_FACES, _project_range, _vertex_range
+from .setup import F_SETUP_FACES, _project_range
 from .stages import invoke
 
 
@@ -148,9 +148,8 @@ def front_serial(tab, transform, pos, mvp, clip, gx, gy, width, height, snap, or
     nv = clip.shape[0]
     nf = faces.shape[0]
     ticks[0] = cycles()
-    if transform:
-        _vertex_range(pos, mvp, clip, 0, nv)
-    outside = _project_range(clip, 0, nv, gx, gy, width, height, snap, ortho, code, vX, vY, vK)
+    outside = _project_range(transform, pos, mvp, clip, 0, nv, gx, gy, width, height, snap, ortho,
+                             code, vX, vY, vK)
     ticks[1] = cycles()
     if outside:
         ticks[2] = ticks[3] = ticks[1]

@@ -1,13 +1,14 @@
 """Geometry -> bins -> tiles: vertex stage, clip + setup, binning, and the visibility-only tile loop.
 
 `front_end()` runs everything before the tile loop (rasterizer.tiles): the vertex stage (world ->
-clip when given positions, outcodes and snapped window positions in one pass), classification and
-the float64 clipper only when some vertex lies outside a plane, triangle setup fused with the
-first binning pass, and the bin fill. Each of these runs serially for small meshes and as one
-dynamically scheduled parallel region for large ones, so a small scene's frame has a single
-parallel region: the tile loop. `visibility()` is front_end + the tile loop writing only the
-per-sample visibility buffer; `rasterizer.reference.visibility` is the slow NumPy oracle with
-the same signature and result.
+clip when given positions, outcodes from the float64 clip coordinates and snapped window positions
+from the float32 ones in one pass), classification and the float64 clipper (on the float64 clip
+coordinates of the world positions again) only when some vertex lies outside a plane, triangle
+setup fused with the first binning pass, and the bin fill. Each of these runs serially for small
+meshes and as one dynamically scheduled parallel region for large ones, so a small scene's frame
+has a single parallel region: the tile loop. `visibility()` is front_end +
+the tile loop writing only the per-sample visibility buffer; `rasterizer.reference.visibility`
+is the slow NumPy oracle with the same signature and result.
 """
 import math
 import threading
@@ -110,8 +111,9 @@ def _face_chunk(nf):
 def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers, coverage,
               stats, timings, positions=None, mvp=None, workers=None) -> Bins:
     """Vertex stage, clip + setup and binning. With `positions` (V,3) float32 and `mvp`, the
-    vertex stage also transforms them into `clip` (V,4) float32 (written in place). workers:
-    threads of the worker pool to use (None: numba's current thread count)."""
+    vertex stage also transforms them into `clip` (V,4) float32 (written in place), and
+    classification and clipping use M @ (p, 1) in float64 (without them: the float32 `clip`).
+    workers: threads of the worker pool to use (None: numba's current thread count)."""
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
@@ -170,8 +172,8 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
             slot[which] = np.arange(n_clip)
             sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
             nsub = np.zeros(n_clip, np.int32)
-            call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub,
-                 nsub)
+            call("setup.clip_triangles", setup.clip_triangles, transform, pos, mvp, clip, faces,
+                 which, gx, gy, sub, nsub)
         t2 = clock()
         off = B.entries("off", (nf + 1,), np.int64)
         call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)

@@ -8,11 +8,13 @@ with NumPy over the samples of its bounding box.  No numba here, on purpose -- t
 
 Public functions
 ----------------
-visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective")
+visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective", exact=None)
     -> rasterizer.buffers.Visibility
-reference_clip(clip, faces, width=None, height=None)
+reference_clip(clip, faces, width=None, height=None, exact=None)
     -> list of (original triangle index, (3, 4) float64 clip-space vertices)
-coverage(clip, faces, width, height, spp=1, cull="none")
+clip64(positions, mvp)
+    -> (V, 4) float64 clip coordinates of world positions, as the renderer computes them
+coverage(clip, faces, width, height, spp=1, cull="none", exact=None)
     -> (H, W, S) int32: how many (sub)triangles cover each sample (no depth test)
 covered_sample_count(clip, faces, width, height, spp=1, cull="none")
     -> (F,) int64: number of samples covered by each original triangle
@@ -26,7 +28,7 @@ from . import limits
 from .samples import sample_offsets
 
 __all__ = ["visibility", "reference_clip", "coverage", "covered_sample_count",
-           "clip_polygon", "snap", "GUARD_BAND_PX"]
+           "clip_polygon", "clip64", "snap", "GUARD_BAND_PX"]
 
 #: half-width of the guard band in pixels: |x_win - W/2| <= 2^21 after clipping
 GUARD_BAND_PX = float(limits.GUARD_BAND_PX)
@@ -55,27 +57,35 @@ def _plane_distances(width, height):
     return planes
 
 
-def clip_polygon(tri, width=None, height=None):
+def clip_polygon(tri, width=None, height=None, exact=None):
     """Clip one (3,4) clip-space triangle; return the list of fan sub-triangles ((3,4) float64).
 
-    Triangles with every vertex inside every plane are returned unchanged; a triangle with all
-    vertices outside one plane is dropped.  Otherwise Sutherland-Hodgman, plane by plane in spec
-    order: walking edges a -> b of the polygon, emit a when d(a) >= 0, and emit the crossing point
-    a + t (b - a), t = da / (da - db), when exactly one of a, b is inside.  The result
-    (p0, ..., pn-1) is fan-triangulated (p0, pk, pk+1).
+    ``exact`` ((3,4) float64, default ``tri``): the coordinates the planes are tested on and the
+    crossings computed from - the renderer's float64 clip coordinates M @ (p, 1) of the world
+    positions (``clip64``), of which ``tri`` is the float32 rounding. Triangles with every vertex
+    inside every plane are returned unchanged (``tri``); a triangle with all vertices outside one
+    plane is dropped.  Otherwise Sutherland-Hodgman, plane by plane in spec order: walking edges
+    a -> b of the polygon, emit a when d(a) >= 0 (an original vertex as its ``tri`` row), and
+    emit the crossing point when exactly one of a, b is inside, computed from the inside end:
+    p_in + t (p_out - p_in), t = d_in / (d_in - d_out) (so both triangles sharing an edge get
+    the same point).  The result (p0, ..., pn-1) is fan-triangulated (p0, pk, pk+1).
     """
     tri = np.asarray(tri, dtype=np.float64)
-    if not np.isfinite(tri).all():
+    ex = tri if exact is None else np.asarray(exact, dtype=np.float64)
+    if not np.isfinite(ex).all():
         return []            # a triangle with a NaN/inf coordinate is dropped (and counted) whole
     planes = _plane_distances(width, height)
-    dists = [plane(tri) for plane in planes]
+    dists = [plane(ex) for plane in planes]
+    inside = np.all([d >= 0 for d in dists], axis=0)
+    if (inside & ~np.isfinite(tri).all(axis=1)).any():
+        return []            # ... and so is one with an inside vertex that overflowed float32
     if all((d >= 0).all() for d in dists):
         return [tri]
     if any((d < 0).all() for d in dists):
         return []
-    poly = [tri[0], tri[1], tri[2]]
+    poly = [(ex[k], tri[k]) for k in range(3)]     # (exact, what is snapped)
     for plane in planes:
-        d = plane(np.array(poly))
+        d = plane(np.array([p[0] for p in poly]))
         if (d >= 0).all():
             continue
         out = []
@@ -86,25 +96,38 @@ def clip_polygon(tri, width=None, height=None):
             if da >= 0:
                 out.append(a)
             if (da >= 0) != (db >= 0):
-                t = da / (da - db)
-                out.append(a + t * (b - a))
+                (pi, di), (po, do) = ((a, da), (b, db)) if da >= 0 else ((b, db), (a, da))
+                t = di / (di - do)
+                x = pi[0] + t * (po[0] - pi[0])
+                out.append((x, x))
         poly = out
         if len(poly) < 3:
             return []
-    return [np.array([poly[0], poly[k], poly[k + 1]]) for k in range(1, len(poly) - 1)]
+    return [np.array([poly[0][1], poly[k][1], poly[k + 1][1]]) for k in range(1, len(poly) - 1)]
 
 
-def reference_clip(clip, faces, width=None, height=None):
+def clip64(positions, mvp):
+    """(V,3) world positions (float32) -> (V,4) float64 clip coordinates M @ (p, 1), the same
+    IEEE operations in the same order as the renderer's vertex stage (setup._mvp_row)."""
+    p = np.asarray(positions, dtype=np.float32).astype(np.float64)
+    m = np.asarray(mvp, dtype=np.float64)
+    return np.stack([m[r, 0] * p[:, 0] + m[r, 1] * p[:, 1] + m[r, 2] * p[:, 2] + m[r, 3]
+                     for r in range(4)], axis=1)
+
+
+def reference_clip(clip, faces, width=None, height=None, exact=None):
     """All sub-triangles in submission order: list of (original index, (3,4) float64 verts).
 
     ``width``/``height`` enable the guard-band planes (they depend on the image size); without
-    them only the near and far planes are applied.
+    them only the near and far planes are applied. ``exact``: (V,4) float64 clip coordinates
+    the planes are tested on (``clip64``; default the float32 ``clip``).
     """
     clip = np.asarray(clip, dtype=np.float32).astype(np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    ex = None if exact is None else np.asarray(exact, dtype=np.float64).reshape(-1, 4)
     out = []
     for f, face in enumerate(faces):
-        for sub in clip_polygon(clip[face], width, height):
+        for sub in clip_polygon(clip[face], width, height, None if ex is None else ex[face]):
             out.append((f, sub))
     return out
 
@@ -128,14 +151,14 @@ def snap(verts, width, height):
 
 
 # --------------------------------------------------------------------------- rules 3-5
-def _raster_subtriangles(clip, faces, width, height, spp, cull, projection):
+def _raster_subtriangles(clip, faces, width, height, spp, cull, projection, exact=None):
     """Yield (orig, (j0, j1, i0, i1), covered (nj,ni,S) bool, z (nj,ni,S) float32) per sub-tri."""
     if cull not in _CULL_MODES:
         raise ValueError(f"cull must be one of {_CULL_MODES}, got {cull!r}")
     if projection not in _PROJECTIONS:
         raise ValueError(f"projection must be one of {_PROJECTIONS}, got {projection!r}")
     off = np.asarray(sample_offsets(spp), dtype=np.int64)
-    for orig, sub in reference_clip(clip, faces, width, height):
+    for orig, sub in reference_clip(clip, faces, width, height, exact):
         snapped = snap(sub, width, height)
         if snapped is None:
             continue
@@ -228,14 +251,17 @@ def _prepare(clip, faces):
     return clip, faces
 
 
-def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective"):
-    """Reference visibility buffer: same signature and result as `rasterizer.pipeline`."""
+def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
+               exact=None):
+    """Reference visibility buffer: same signature and result as `rasterizer.pipeline`.
+    exact: (V,4) float64 clip coordinates for classification and clipping (``clip64`` of the
+    world positions, as the renderer's front end; default the float32 clip)."""
     clip, faces = _prepare(clip, faces)
     S = len(sample_offsets(spp))
     tri_id = np.zeros((height, width, S), dtype=np.int32)
     zkey = np.full((height, width, S), _EMPTY_Z, dtype=np.float32)
     for orig, (j0, j1, i0, i1), covered, z in _raster_subtriangles(
-            clip, faces, width, height, spp, cull, projection):
+            clip, faces, width, height, spp, cull, projection, exact):
         # rule 6: strictly-less depth test in submission order
         zs = zkey[j0:j1, i0:i1]
         ts = tri_id[j0:j1, i0:i1]
@@ -246,13 +272,13 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
     return Visibility(tri_id=tri_id, zkey=zkey, b0=b0, b1=b1)
 
 
-def coverage(clip, faces, width, height, spp=1, cull="none"):
+def coverage(clip, faces, width, height, spp=1, cull="none", exact=None):
     """(H, W, S) int32: number of (sub)triangles covering each sample, ignoring depth."""
     clip, faces = _prepare(clip, faces)
     S = len(sample_offsets(spp))
     count = np.zeros((height, width, S), dtype=np.int32)
     for _, (j0, j1, i0, i1), covered, _z in _raster_subtriangles(
-            clip, faces, width, height, spp, cull, "orthographic"):
+            clip, faces, width, height, spp, cull, "orthographic", exact):
         count[j0:j1, i0:i1] += covered
     return count
 

@@ -1,10 +1,16 @@
 """Clip + triangle setup: clip-space triangles -> fixed-point edge equations, depth planes, bboxes.
 
-Per triangle: classify against the near/far planes and the x/y guard band; only triangles that cross
-a plane go through the (slow, float64) Sutherland-Hodgman clipper. Every surviving (sub)triangle is
-snapped to 8 sub-pixel bits, culled exactly on its int64 area, turned counter-clockwise (in window
-coordinates) and gets three edge equations E(S) = A*SX + B*SY + C with the top-left rule folded into
-C. Entries stay in submission order (sub-triangles right after one another, at their original place).
+Per vertex, the outcode against the near/far planes and the x/y guard band comes from float64 clip
+coordinates M @ (p, 1) of the world position (the stored float32 ones lose the small distance
+w - z of a vertex 10^6 away from a far plane at 10^4); per triangle, only triangles with a vertex
+outside go through the (slow, float64) Sutherland-Hodgman clipper, which works on those float64
+coordinates again, so a 10^7 ground plane's near- and far-plane crossings land where they should.
+Triangles with every vertex inside are set up from the float32 clip coordinates (x/w, y/w, 1/w
+keep float32's relative precision; z is only ever compared, in float64). Every surviving
+(sub)triangle is snapped to 8 sub-pixel bits, culled exactly on its int64 area, turned
+counter-clockwise (in window coordinates) and gets three edge equations E(S) = A*SX + B*SY + C with
+the top-left rule folded into C. Entries stay in submission order (sub-triangles right after one
+another, at their original place).
 """
 from . import _env  # noqa: F401
 
@@ -25,50 +31,94 @@ from .sched import NEXT, enter, fetch_add
 def _vertex_range(pos, mvp, clip, v0, v1):
     """clip[i] = float32(M @ (p_i, 1)) in float64 arithmetic; pos (V,3) float32, mvp (4,4)."""
     for i in range(v0, v1):
-        x = np.float64(pos[i, 0])
-        y = np.float64(pos[i, 1])
-        z = np.float64(pos[i, 2])
         for r in range(4):
-            clip[i, r] = np.float32(mvp[r, 0] * x + mvp[r, 1] * y + mvp[r, 2] * z + mvp[r, 3])
+            clip[i, r] = np.float32(_mvp_row(pos, mvp, i, r))
 
 
 @njit(**INTERNAL_NRT)
-def _project_range(clip, v0, v1, gx, gy, width, height, snap, ortho, code, vX, vY, vK):
-    """Once per vertex (a closed mesh shares each vertex among ~6 triangles): the outcode (bits
-    0-5: outside near, far, +x, -x, +y, -y guard band; CODE_NONFINITE) and, for w > 0, the
-    snapped window position in 1/256 px (vX, vY) and the depth key vK; vK = NaN marks w <= 0.
-    Triangles that need no clipping are set up from these, exactly as _setup_one would.
-    -> number of vertices with a non-zero outcode."""
+def _mvp_row(pos, mvp, i, r):
+    # row r of M @ (p_i, 1) in float64: the one formula of the vertex stage and of the clipper
+    # (no fastmath: the same IEEE operations, so both see the same bits)
+    x = np.float64(pos[i, 0])
+    y = np.float64(pos[i, 1])
+    z = np.float64(pos[i, 2])
+    return mvp[r, 0] * x + mvp[r, 1] * y + mvp[r, 2] * z + mvp[r, 3]
+
+
+@njit(**INTERNAL_NRT)
+def _exact(transform, pos, mvp, clip, i, out, k):
+    """out[k] <- the float64 clip coordinates of vertex i that classification and clipping use:
+    M @ (p_i, 1) from the world position with `transform`, else the float32 clip coordinates."""
+    for c in range(4):
+        out[k, c] = _mvp_row(pos, mvp, i, c) if transform else np.float64(clip[i, c])
+
+
+@njit(**INTERNAL_NRT)
+def _outcode(x, y, z, w, gx, gy):
+    # bits 0-5: outside near, far, +x, -x, +y, -y guard band
+    c = 0
+    if z + w < 0.0:
+        c |= 1
+    if w - z < 0.0:
+        c |= 2
+    if gx * w - x < 0.0:
+        c |= 4
+    if gx * w + x < 0.0:
+        c |= 8
+    if gy * w - y < 0.0:
+        c |= 16
+    if gy * w + y < 0.0:
+        c |= 32
+    return c
+
+
+@njit(**INTERNAL_NRT)
+def _project_range(transform, pos, mvp, clip, v0, v1, gx, gy, width, height, snap, ortho, code,
+                   vX, vY, vK):
+    """Once per vertex (a closed mesh shares each vertex among ~6 triangles): with `transform`
+    the clip coordinates M @ (p, 1) in float64 from the world position, stored as float32 into
+    clip; the outcode (_outcode, or CODE_NONFINITE) from the float64 values - the ones the
+    clipper uses, so far from the camera, where float32 loses the small distance w - z of a
+    vertex near the far plane, classification is still exact; and for an inside vertex the
+    snapped window position in 1/256 px (vX, vY) and the depth key vK from the float32 clip
+    coordinates (x/w, y/w and 1/w keep float32's relative precision); vK = NaN marks w <= 0.
+    Triangles that need no clipping are set up from these, exactly as _setup_one would from
+    the same float32 coordinates. An inside vertex whose float32 coordinates overflowed
+    (|w| > 3.4e38) counts as non-finite. -> number of vertices with a non-zero outcode."""
     outside = 0
     for v in range(v0, v1):
-        x = np.float64(clip[v, 0])
-        y = np.float64(clip[v, 1])
-        z = np.float64(clip[v, 2])
-        w = np.float64(clip[v, 3])
+        if transform:
+            x = _mvp_row(pos, mvp, v, 0)
+            y = _mvp_row(pos, mvp, v, 1)
+            z = _mvp_row(pos, mvp, v, 2)
+            w = _mvp_row(pos, mvp, v, 3)
+            clip[v, 0] = np.float32(x)
+            clip[v, 1] = np.float32(y)
+            clip[v, 2] = np.float32(z)
+            clip[v, 3] = np.float32(w)
+        else:
+            x = np.float64(clip[v, 0])
+            y = np.float64(clip[v, 1])
+            z = np.float64(clip[v, 2])
+            w = np.float64(clip[v, 3])
         vK[v] = np.nan
         if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)):
             code[v] = CODE_NONFINITE
             outside += 1
             continue
-        c = 0
-        if z + w < 0.0:
-            c |= 1
-        if w - z < 0.0:
-            c |= 2
-        if gx * w - x < 0.0:
-            c |= 4
-        if gx * w + x < 0.0:
-            c |= 8
-        if gy * w - y < 0.0:
-            c |= 16
-        if gy * w + y < 0.0:
-            c |= 32
+        c = _outcode(x, y, z, w, gx, gy)
+        x32 = np.float64(clip[v, 0])
+        y32 = np.float64(clip[v, 1])
+        w32 = np.float64(clip[v, 3])
+        if c == 0 and not (np.isfinite(x32) and np.isfinite(y32) and np.isfinite(w32)
+                           and np.isfinite(clip[v, 2])):
+            c = CODE_NONFINITE
         code[v] = c
         outside += 1 if c != 0 else 0
-        if c == 0 and w > 0.0:
-            vX[v] = _snap(x, w, width, snap)
-            vY[v] = _snap(y, w, -height, snap)
-            vK[v] = z / w if ortho else -1.0 / w
+        if c == 0 and w32 > 0.0:
+            vX[v] = _snap(x32, w32, width, snap)
+            vY[v] = _snap(y32, w32, -height, snap)
+            vK[v] = np.float64(clip[v, 2]) / w32 if ortho else -1.0 / w32
     return outside
 
 
@@ -77,7 +127,7 @@ def vertex_worker(state, w, transform, pos, mvp, clip, gx, gy, width, height, sn
                   vX, vY, vK, chunk, per_chunk):
     """The vertex stage, one pass per vertex, as a worker of the pool (rasterizer.sched): chunks
     of `chunk` vertices from the shared counter; with `transform` world positions -> clip
-    coordinates (into clip), then outcodes and snapped window positions (_project_range).
+    coordinates (into clip), outcodes and snapped window positions (_project_range).
     per_chunk[c] <- vertices of chunk c outside some plane (all 0: no triangle needs
     classifying)."""
     if not enter(state):
@@ -90,10 +140,8 @@ def vertex_worker(state, w, transform, pos, mvp, clip, gx, gy, width, height, sn
             break
         v0 = c * chunk
         v1 = min(nv, v0 + chunk)
-        if transform:
-            _vertex_range(pos, mvp, clip, v0, v1)
-        per_chunk[c] = _project_range(clip, v0, v1, gx, gy, width, height, snap, ortho, code,
-                                      vX, vY, vK)
+        per_chunk[c] = _project_range(transform, pos, mvp, clip, v0, v1, gx, gy, width, height,
+                                      snap, ortho, code, vX, vY, vK)
     return True
 
 
@@ -140,16 +188,29 @@ def _plane_dist(p, i, plane, gx, gy):
 
 
 @njit(cache=True, error_model="numpy")
-def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
+def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub):
     """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles.
-    Serial: only triangles crossing a plane come here, a small share of any real mesh."""
+    Serial: only triangles crossing a plane come here, a small share of any real mesh.
+
+    Plane distances and crossings use the exact float64 clip coordinates (_exact: from the world
+    positions with `transform`, the ones the outcodes came from), never the float32 ones: a 10^7
+    plane's near- and far-plane crossings are found to float64 precision. Each crossing is
+    computed from the edge's inside end (p_in + t (p_out - p_in), t = d_in / (d_in - d_out)), so
+    two triangles sharing the edge get the same bits whichever way they walk it. The
+    sub-triangles hold the crossings and, for the original vertices that survive (inside every
+    plane), their float32 clip coordinates: they snap exactly like the unclipped neighbours'
+    shared vertices (no cracks along a shared edge)."""
+    a = np.empty((12, 4))           # exact coordinates of the polygon
+    b = np.empty((12, 4))
+    ao = np.empty((12, 4))          # what setup snaps (float32 for original vertices)
+    bo = np.empty((12, 4))
     for j in range(which.shape[0]):
         f = which[j]
-        a = np.empty((12, 4))
-        b = np.empty((12, 4))
         for k in range(3):
+            i = faces[f, k]
+            _exact(transform, pos, mvp, clip, i, a, k)
             for c in range(4):
-                a[k, c] = np.float64(clip[faces[f, k], c])
+                ao[k, c] = np.float64(clip[i, c])
         n = 3
         for plane in range(6):
             m = 0
@@ -160,25 +221,29 @@ def clip_triangles(clip, faces, which, gx, gy, sub, nsub):
                 if da >= 0.0:
                     for c in range(4):
                         b[m, c] = a[i, c]
+                        bo[m, c] = ao[i, c]
                     m += 1
                 if (da >= 0.0) != (db >= 0.0):
-                    t = da / (da - db)
+                    p, q, dp, dq = (i, i2, da, db) if da >= 0.0 else (i2, i, db, da)
+                    t = dp / (dp - dq)
                     for c in range(4):
-                        b[m, c] = a[i, c] + t * (a[i2, c] - a[i, c])
+                        b[m, c] = a[p, c] + t * (a[q, c] - a[p, c])
+                        bo[m, c] = b[m, c]
                     m += 1
             n = m
             for i in range(n):
                 for c in range(4):
                     a[i, c] = b[i, c]
+                    ao[i, c] = bo[i, c]
             if n < 3:
                 break
         cnt = 0
         if n >= 3:
             for k in range(1, n - 1):
                 for c in range(4):
-                    sub[j, cnt, 0, c] = a[0, c]
-                    sub[j, cnt, 1, c] = a[k, c]
-                    sub[j, cnt, 2, c] = a[k + 1, c]
+                    sub[j, cnt, 0, c] = ao[0, c]
+                    sub[j, cnt, 1, c] = ao[k, c]
+                    sub[j, cnt, 2, c] = ao[k + 1, c]
                 cnt += 1
         nsub[j] = cnt
 
