@@ -6,7 +6,8 @@ from the float32 ones in one pass), classification and the float64 clipper (on t
 coordinates of the world positions again) only when some vertex lies outside a plane, triangle
 setup fused with the first binning pass, and the bin fill. Each of these runs serially for small
 meshes and as one dynamically scheduled parallel region for large ones, so a small scene's frame
-has a single parallel region: the tile loop. `visibility()` is front_end +
+has a single parallel region: the tile loop. The clipped triangles' float64 vertices go to the
+tile loop with the bins (Bins.hi) for their barycentric planes. `visibility()` is front_end +
 the tile loop writing only the per-sample visibility buffer; `rasterizer.reference.visibility`
 is the slow NumPy oracle with the same signature and result.
 """
@@ -100,6 +101,7 @@ class Bins:
     tile: int
     tiles_x: int
     tiles_y: int
+    hi: tuple = None           # (status, slot, tri64): clipped triangles' float64 vertices
 
 
 def _face_chunk(nf):
@@ -159,6 +161,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     n_rej = n_clip = n_bad = 0
     direct = outside == 0
     status, slot, sub, nsub, off = _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF
+    tri64 = _NO_TRI64
     t1 = t2 = t_vertex
     if not direct and nf:
         status = B.entries("status", (nf,), np.int8)
@@ -172,8 +175,9 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
             slot[which] = np.arange(n_clip)
             sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
             nsub = np.zeros(n_clip, np.int32)
+            tri64 = np.zeros((n_clip, 3, 4), np.float64)
             call("setup.clip_triangles", setup.clip_triangles, transform, pos, mvp, clip, faces,
-                 which, gx, gy, sub, nsub)
+                 which, gx, gy, sub, nsub, tri64)
         t2 = clock()
         off = B.entries("off", (nf + 1,), np.int64)
         call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
@@ -218,7 +222,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
                  tiles_y)
     return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                tiles_y)
+                tiles_y, (status, slot, tri64))
 
 
 def serial_front(nf, nv) -> bool:
@@ -304,7 +308,7 @@ def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, g
     _front_stats(stats, nf, 0, 0, 0, nf, est[0], total, ntiles, tile_size, tiles_x,
                  -(-height // tile_size))
     return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                -(-height // tile_size))
+                -(-height // tile_size), _NO_HI)
 
 
 def _workers():
@@ -326,6 +330,8 @@ _NO_SLOT = np.zeros(1, np.int64)
 _NO_SUB = np.zeros((1, MAX_SUB, 3, 4), np.float64)
 _NO_NSUB = np.zeros(1, np.int32)
 _NO_OFF = np.zeros(1, np.int64)
+_NO_TRI64 = np.zeros((0, 3, 4), np.float64)
+_NO_HI = (_NO_STATUS, _NO_SLOT, _NO_TRI64)
 
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
@@ -376,7 +382,8 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     scr = tiles.SCRATCH.get(numba.config.NUMBA_NUM_THREADS, bins.tile, bins.offs.shape[0], nmat,
                             int(lens.max()) if lens.size else 0)
     geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
-           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on)
+           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on,
+           bins.hi if bins.hi is not None else _NO_HI)
     slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on)
     if shade_on:
         slots = sorted(set(slots) | set(lighting.stages_for(

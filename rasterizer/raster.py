@@ -9,7 +9,8 @@ every lane does the scalar formula's IEEE operations in its order, so the result
 the same.
 Depth and the winner's bin position live in tile-local buffers (tile-major: ((y - py0) * tw +
 x - px0) * S + s). Perspective-correct barycentrics of a winner come from its unclipped triangle
-(_bary_plane, _bary_eval), evaluated by the tile loop for the samples it shades.
+(bary_plane, _bary_eval; float64 coordinates for a clipped one), evaluated by the tile loop for
+the samples it shades.
 """
 from . import _env  # noqa: F401
 
@@ -19,7 +20,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from .jit import INTERNAL
-from .limits import SUBPIXEL, SUBPIXEL_F
+from .limits import ST_CLIP, SUBPIXEL, SUBPIXEL_F
 
 ZMAX = np.float32(np.finfo(np.float32).max)
 LANES = 8                   # pixels of a row per depth_run (zt, et: LANES elements of slack)
@@ -157,6 +158,29 @@ def _bary_plane(clip, faces, f, width, height, pl, r):
     _plane_row(pl, r, np.int64(0), x1, y1, w1, x2, y2, w2, ax, ay)
     _plane_row(pl, r, np.int64(3), x2, y2, w2, x0, y0, w0, ax, ay)
     _plane_row(pl, r, np.int64(6), x0, y0, w0, x1, y1, w1, ax, ay)
+
+
+@njit(**INTERNAL)
+def bary_plane(clip, faces, f, hi, width, height, pl, r):
+    """pl[r] <- the barycentric planes of input triangle f (see _bary_plane): for a triangle the
+    front end clipped, from the float64 clip coordinates of its unclipped vertices (hi = (status,
+    slot, tri64): tri64[slot[f]] when status[f] is ST_CLIP; tri64 has no rows in a frame without
+    clipping), else from the float32 ones. A huge clipped triangle's float32 coordinates are off
+    by up to 2^-24 of its size, which moves the point its barycentrics describe by as much
+    (a 10^7 plane: by ~1 unit next to the camera)."""
+    tri64 = hi[2]
+    if tri64.shape[0] > 0 and hi[0][f] == ST_CLIP:
+        t = hi[1][f]
+        ax = 2.0 / width
+        ay = -2.0 / height
+        _plane_row(pl, r, np.int64(0), tri64[t, 1, 0], tri64[t, 1, 1], tri64[t, 1, 3],
+                   tri64[t, 2, 0], tri64[t, 2, 1], tri64[t, 2, 3], ax, ay)
+        _plane_row(pl, r, np.int64(3), tri64[t, 2, 0], tri64[t, 2, 1], tri64[t, 2, 3],
+                   tri64[t, 0, 0], tri64[t, 0, 1], tri64[t, 0, 3], ax, ay)
+        _plane_row(pl, r, np.int64(6), tri64[t, 0, 0], tri64[t, 0, 1], tri64[t, 0, 3],
+                   tri64[t, 1, 0], tri64[t, 1, 1], tri64[t, 1, 3], ax, ay)
+    else:
+        _bary_plane(clip, faces, f, width, height, pl, r)
 
 
 @njit(**INTERNAL)

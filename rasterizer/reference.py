@@ -215,8 +215,10 @@ def _raster_subtriangles(clip, faces, width, height, spp, cull, projection, exac
 
 
 # --------------------------------------------------------------------------- rule 7
-def _barycentrics(clip, faces, tri_id, width, height, spp):
-    """Perspective-correct b0, b1 (float32) of the winning original triangle at each sample."""
+def _barycentrics(clip, faces, tri_id, width, height, spp, exact=None):
+    """Perspective-correct b0, b1 (float32) of the winning original triangle at each sample;
+    with ``exact``, a triangle that needed clipping (a vertex outside some plane) uses those
+    float64 coordinates of its vertices, as the renderer's tile loop (raster.bary_plane)."""
     H, W, S = tri_id.shape
     b0 = np.zeros(tri_id.shape, dtype=np.float32)
     b1 = np.zeros(tri_id.shape, dtype=np.float32)
@@ -228,7 +230,13 @@ def _barycentrics(clip, faces, tri_id, width, height, spp):
     SY = jj.astype(np.int64) * SUBPIXEL + off[ss, 1]
     px = 2 * (SX / SUBPIXEL) / width - 1
     py = 1 - 2 * (SY / SUBPIXEL) / height
-    tri = clip.astype(np.float64)[faces[tri_id[jj, ii, ss] - 1]]      # (n, 3, 4)
+    tris = clip.astype(np.float64)[faces]                                # (F, 3, 4)
+    if exact is not None:
+        ex = np.asarray(exact, dtype=np.float64).reshape(-1, 4)
+        inside = np.all([d >= 0 for d in (p(ex) for p in _plane_distances(width, height))], axis=0)
+        clipped = ~inside[faces].all(axis=1)
+        tris[clipped] = ex[faces[clipped]]
+    tri = tris[tri_id[jj, ii, ss] - 1]                                    # (n, 3, 4)
     u = tri[:, :, 0] - px[:, None] * tri[:, :, 3]
     v = tri[:, :, 1] - py[:, None] * tri[:, :, 3]
     a0 = u[:, 1] * v[:, 2] - v[:, 1] * u[:, 2]
@@ -268,7 +276,7 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         win = covered & (z < zs)
         zs[win] = z[win]
         ts[win] = orig + 1
-    b0, b1 = _barycentrics(clip, faces, tri_id, width, height, spp)
+    b0, b1 = _barycentrics(clip, faces, tri_id, width, height, spp, exact)
     return Visibility(tri_id=tri_id, zkey=zkey, b0=b0, b1=b1)
 
 

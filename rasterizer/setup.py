@@ -188,7 +188,7 @@ def _plane_dist(p, i, plane, gx, gy):
 
 
 @njit(cache=True, error_model="numpy")
-def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub):
+def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub, tri64):
     """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles.
     Serial: only triangles crossing a plane come here, a small share of any real mesh.
 
@@ -199,7 +199,8 @@ def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub):
     two triangles sharing the edge get the same bits whichever way they walk it. The
     sub-triangles hold the crossings and, for the original vertices that survive (inside every
     plane), their float32 clip coordinates: they snap exactly like the unclipped neighbours'
-    shared vertices (no cracks along a shared edge)."""
+    shared vertices (no cracks along a shared edge). tri64[j] <- the exact coordinates of the
+    unclipped triangle (its barycentric planes in the tile loop, raster.bary_plane)."""
     a = np.empty((12, 4))           # exact coordinates of the polygon
     b = np.empty((12, 4))
     ao = np.empty((12, 4))          # what setup snaps (float32 for original vertices)
@@ -211,6 +212,7 @@ def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub):
             _exact(transform, pos, mvp, clip, i, a, k)
             for c in range(4):
                 ao[k, c] = np.float64(clip[i, c])
+                tri64[j, k, c] = a[k, c]
         n = 3
         for plane in range(6):
             m = 0

@@ -52,7 +52,7 @@ from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_
                      SHADER_NORMAL, SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_FILTER, TI_LEVEL0,
                      TI_LUT, TI_NLEVELS, TI_WRAP, TILE_BLOCK, TS_BUMPED, TS_CLAMPED, TS_COLUMNS,
                      TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
-from .raster import LANES, ZMAX, _bary_eval, _bary_plane, raster_tile
+from .raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from .resolve import encode_row
 from .sched import NEXT, cycles, enter, fetch_add
 from .shade import apply_bump, apply_normal_map, sample_block, shade_blinn_phong, shade_normal
@@ -73,8 +73,9 @@ BLOCK_IROWS = 9
 MAX_SPP = 64
 
 # the tuples the tile loop passes around (types as declared for the stages)
+HI = tuple_of(I8_1, I64_1, F64_3)   # status, slot, tri64 of the clipped triangles (raster.bary_plane)
 GEO = tuple_of(I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I32_2, I64_2, I64, I64, I64, I64,
-               BOOL, BOOL)     # bins, entries, clip, faces, offsets, W, H, tile, tiles_x, flags
+               BOOL, BOOL, HI)  # bins, entries, clip, faces, offsets, W, H, tile, tiles_x, flags, hi
 ATTRS = tuple_of(I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_1,
                  BOOL)          # tri_mat, tri_obj, obj_nmat, vertex attributes, affine w
 MATS = tuple_of(I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2, F32_2, F32_1,
@@ -92,12 +93,13 @@ SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_
 # 2. list the samples to shade
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
-def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, offs, width,
+def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, hi, offs, width,
                  height, pixel_rate, pl, have, L_i, L_f, L_w, slot, vis, res):
     """Turn the tile's winners (et) into the list of samples to shade: L_i frame sample index
     (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey; slot[local sample] = its list
     entry (the shared one with per-pixel shading) or -1 (background). Barycentric planes are
-    made once per bin entry that won a sample (pl, have). vis: None, or (tri_id, zkey, b0, b1, ..)
+    made once per bin entry that won a sample (pl, have; hi: clipped triangles' float64
+    vertices, raster.bary_plane). vis: None, or (tri_id, zkey, b0, b1, ..)
     frame buffers written for every sample of the tile (b0/b1 at the sample itself).
     res[:3] <- (covered samples, clamped barycentrics, list length)."""
     S = offs.shape[0]
@@ -123,7 +125,7 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, o
                 f = np.int64(orig[bin_items[j0 + j]])
                 covered += 1
                 if not have[j]:
-                    _bary_plane(clip, faces, f, width, height, pl, j)
+                    bary_plane(clip, faces, f, hi, width, height, pl, j)
                     have[j] = True
                 sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
                 sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
@@ -288,8 +290,8 @@ _RASTER_ARGS = (I64, I64, I64, I64, I64, I64, I32_1, I64_2, I32_2, F64_2, I64_2)
 S_RASTER = st.declare("raster.raster_tile", raster_tile, _RASTER_ARGS + (NONE, F32_1, I32_1, I64_2))
 S_RASTER_FLOAT = st.declare("raster.raster_tile/float", raster_tile,
                             _RASTER_ARGS + (F32_2, F32_1, I32_1, I64_2))
-_LIST_ARGS = (I64, I64, I64, I64, I64, F32_1, I32_1, I32_1, I32_1, F32_2, I32_2, I64_2, I64, I64,
-              BOOL, F64_2, B_1, I64_1, I64_1, F32_2, I32_1)
+_LIST_ARGS = (I64, I64, I64, I64, I64, F32_1, I32_1, I32_1, I32_1, F32_2, I32_2, HI, I64_2, I64,
+              I64, BOOL, F64_2, B_1, I64_1, I64_1, F32_2, I32_1)
 S_LIST = st.declare("tiles.list_samples", list_samples, _LIST_ARGS + (NONE, I64_1))
 S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, _LIST_ARGS + (VIS, I64_1))
 S_RESOLVE = st.declare("tiles.resolve_tile", resolve_tile,
@@ -553,7 +555,7 @@ def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff,
 def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
     """All of tile t's work, on worker w's scratch (see the module docstring)."""
     (bin_off, bin_items, orig, edges, bbox, zplane, clip, faces, offs, width, height, tile,
-     tiles_x, pixel_rate, shade_on) = geo
+     tiles_x, pixel_rate, shade_on, hi) = geo
     color, bg, color_clean, image_clean, srgb, scale, base8, thr8, tstats = outp
     S = offs.shape[0]
     px0 = (t % tiles_x) * tile
@@ -584,12 +586,12 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         c0 = _tick(prof, w, PH_RASTER, c0)
         if vis is None:
             invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces,
-                                 offs, width, height, pixel_rate, pl, have, L_i, L_f, lw, slot,
-                                 None, res))
+                                 hi, offs, width, height, pixel_rate, pl, have, L_i, L_f, lw,
+                                 slot, None, res))
         else:
             invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip,
-                                     faces, offs, width, height, pixel_rate, pl, have, L_i, L_f,
-                                     lw, slot, vis, res))
+                                     faces, hi, offs, width, height, pixel_rate, pl, have, L_i,
+                                     L_f, lw, slot, vis, res))
             vis[4][t] = 1 if res[0] == 0 else 0
         covered = res[0]
         counts[TS_COVERED] = res[0]
