@@ -73,9 +73,9 @@ BLOCK_IROWS = 9
 MAX_SPP = 64
 
 # the tuples the tile loop passes around (types as declared for the stages)
-HI = tuple_of(I8_1, I64_1, F64_3)   # status, slot, tri64 of the clipped triangles (raster.bary_plane)
+HI = tuple_of(I8_1, I64_1, F64_3)   # status, slot, tri64: clipped triangles (raster.bary_plane)
 GEO = tuple_of(I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I32_2, I64_2, I64, I64, I64, I64,
-               BOOL, BOOL, HI)  # bins, entries, clip, faces, offsets, W, H, tile, tiles_x, flags, hi
+               BOOL, BOOL, HI)  # bins, entries, clip, faces, offsets, W, H, tile, tiles_x, flags
 ATTRS = tuple_of(I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_1,
                  BOOL)          # tri_mat, tri_obj, obj_nmat, vertex attributes, affine w
 MATS = tuple_of(I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2, F32_2, F32_1,
