@@ -7,10 +7,10 @@ import re
 from pathlib import Path
 
 from . import (test_attributes, test_camera, test_clipping, test_degenerate, test_depth,
-               test_images, test_lighting, test_shadows, test_threads)
+               test_images, test_lighting, test_precision, test_shadows, test_threads)
 
-MODULES = [test_degenerate, test_clipping, test_depth, test_attributes, test_lighting, test_camera,
-           test_images, test_threads, test_shadows]
+MODULES = [test_degenerate, test_clipping, test_precision, test_depth, test_attributes,
+           test_lighting, test_camera, test_images, test_threads, test_shadows]
 README = Path(__file__).with_name("README.md")
 BEGIN, END = "<!-- cases -->", "<!-- /cases -->"
 
