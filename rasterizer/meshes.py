@@ -86,7 +86,8 @@ class Mesh:
         if f.size and (int(f.min()) < _INT32.min or int(f.max()) > _INT32.max):
             bad = int(f.max()) if int(f.max()) > _INT32.max else int(f.min())
             raise SceneError(f"faces hold vertex index {bad}, outside int32", key="Mesh")
-        self.positions = np.ascontiguousarray(p, dtype=np.float32)
+        with np.errstate(over="ignore"):     # beyond float32: inf, refused by validate/prepare
+            self.positions = np.ascontiguousarray(p, dtype=np.float32)
         self.faces = np.ascontiguousarray(f, dtype=np.int32)
         v = self.positions.shape[0]
         for attr, arg, val, cols in (("normals", "normals", normals, 3), ("uvs", uname, uvs, 2),

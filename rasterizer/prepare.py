@@ -312,7 +312,13 @@ def prepare(scene, aovs=()) -> PreparedScene:
             # displaced in world space, so `scale` is in world units whatever the transform
             m = _displace(obj, m, scene, stats)
             model = np.eye(4)
-        pos.append(geometry.transform_points(model, m.positions).astype(F32))
+        with np.errstate(over="ignore", invalid="ignore"):
+            wp = geometry.transform_points(model, m.positions).astype(F32)
+        if not np.isfinite(wp).all():
+            raise RenderError(f"objects[{i}] ({obj.name}): world positions do not fit float32 "
+                              f"(|coordinate| <= {float(np.finfo(F32).max):.3g}): the mesh or "
+                              "its transform is too large")
+        pos.append(wp)
         n = None
         if "normal" in need or "tangent" in need:
             n = m.normals

@@ -424,6 +424,14 @@ HOSTILE = [
         ("--threshold", "'nan' is not a finite number"), out=None, command="golden"),
     Bad("golden_max_rmse_inf", {}, ["check", "--max-rmse", "inf"], 2,
         ("--max-rmse", "'inf' is not a finite number"), out=None, command="golden"),
+    Bad("plane_size_beyond_float32",
+        {"s.yaml": "render: {width: 8, height: 8}\nobjects:\n  - primitive: {type: plane, size: 1.0e+39}\n"},
+        ["s.yaml"], 1, ("objects[0]", "world positions do not fit float32", "too large")),
+    Bad("transform_scale_beyond_float32",
+        {"s.yaml": "render: {width: 8, height: 8}\nobjects:\n  - primitive: {type: cube}\n"
+                   "    transform: {scale: 1.0e+32, translate: [3.0e+38, 0, 0]}\n  - primitive: {type: cube}\n"
+                   "    transform: {scale: 1.0e+39}\n"},
+        ["s.yaml"], 1, ("objects[1]", "world positions do not fit float32", "too large")),
     # --------------------------------------------------------------- paths
     Bad("texture_outside_confined", {"sc/s.yaml": CONFINED_TEX, "outside/tex.png": png_bytes()},
         ["sc/s.yaml", "--confine"], 2,
