@@ -200,6 +200,16 @@ for _setup, (_cam, _W, _H, _spp, _lines, _what) in SETUPS.items():
             aovs=("depth", "triangle_id", "position"), check=exact_check(_half, _setup)))
 
 
+# the range: float64 crossings are good to ~|vertex| * 2^-52 in clip space, so the exact answer
+# holds far beyond float32 (at 1e16 a level view at near 0.1 loses its rows; seen from 0.003
+# above at near 0.01 the depth goes beyond the bound from 1e12 on)
+CASES.append(SceneCase(
+    "plane_1e14_horizon", "half-size 1e14, eye 1 above, level, near/far 0.1/50: still = the "
+    "ray/plane test, depth within the snapping bound, = float64 oracle",
+    plane_scene(1e14, "horizon"), aovs=("depth", "triangle_id", "position"),
+    check=exact_check(1e14, "horizon")))
+
+
 @pytest.mark.parametrize("case", params(CASES))
 def test_case(case, tmp_path):
     run_scene_case(case, tmp_path)
