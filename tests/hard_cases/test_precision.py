@@ -13,7 +13,8 @@ index, and most of them must still agree; the depth of every covered sample is w
 bound of the analytic depth (relative error <= depth * |grad(1/depth)| / 256 px + 2^-21: vertices
 snap to 1/512 px); depth is monotonic down every column of a level view; no NaN anywhere; and
 the visibility buffer equals the oracle's run with the same float64 clip coordinates
-(reference.visibility(..., exact=clip64(positions, mvp))) bit for bit.
+(reference.visibility(..., exact=clip64(positions, mvp))) bit for bit, and no sample is covered
+twice along the diagonal the two triangles share (both clip it: the crossings must agree).
 """
 import numpy as np
 import pytest
@@ -179,6 +180,10 @@ def exact_check(half, setup):
                                    sc.render.height, S, "none", sc.camera.type, exact=ex)
         assert np.array_equal(ref.tri_id, vis.tri_id), "tri_id != oracle (float64 clip)"
         assert np.array_equal(ref.zkey.view(np.uint32), vis.zkey.view(np.uint32)), "zkey != oracle"
+        # the two triangles share the diagonal, clipped from both sides: no sample twice
+        cov = reference.coverage(ex.astype(np.float32), plane.faces, sc.render.width,
+                                 sc.render.height, S, exact=ex)
+        assert cov.max() <= 1, f"{int((cov > 1).sum())} double hits along the shared diagonal"
         np.testing.assert_allclose(vis.b0, ref.b0, atol=1e-6, rtol=0)
         np.testing.assert_allclose(vis.b1, ref.b1, atol=1e-6, rtol=0)
         # the position AOV: float64 barycentrics of the unclipped triangle, stored as float32,
