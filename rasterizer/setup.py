@@ -31,14 +31,18 @@ from .sched import NEXT, enter, fetch_add
 def _vertex_range(pos, mvp, clip, v0, v1):
     """clip[i] = float32(M @ (p_i, 1)) in float64 arithmetic; pos (V,3) float32, mvp (4,4)."""
     for i in range(v0, v1):
+        x = np.float64(pos[i, 0])
+        y = np.float64(pos[i, 1])
+        z = np.float64(pos[i, 2])
         for r in range(4):
-            clip[i, r] = np.float32(_mvp_row(pos, mvp, i, r))
+            clip[i, r] = np.float32(mvp[r, 0] * x + mvp[r, 1] * y + mvp[r, 2] * z + mvp[r, 3])
 
 
 @njit(**INTERNAL_NRT)
 def _mvp_row(pos, mvp, i, r):
-    # row r of M @ (p_i, 1) in float64: the one formula of the vertex stage and of the clipper
-    # (no fastmath: the same IEEE operations, so both see the same bits)
+    # row r of M @ (p_i, 1) in float64: the formula of the vertex stage (_project_range;
+    # _vertex_range writes it out) and of the clipper (_exact); no fastmath, so the same IEEE
+    # operations give the same bits everywhere
     x = np.float64(pos[i, 0])
     y = np.float64(pos[i, 1])
     z = np.float64(pos[i, 2])
@@ -92,34 +96,47 @@ def _project_range(transform, pos, mvp, clip, v0, v1, gx, gy, width, height, sna
             y = _mvp_row(pos, mvp, v, 1)
             z = _mvp_row(pos, mvp, v, 2)
             w = _mvp_row(pos, mvp, v, 3)
-            clip[v, 0] = np.float32(x)
-            clip[v, 1] = np.float32(y)
-            clip[v, 2] = np.float32(z)
-            clip[v, 3] = np.float32(w)
+            xs = np.float32(x)
+            ys = np.float32(y)
+            zs = np.float32(z)
+            ws = np.float32(w)
+            clip[v, 0] = xs
+            clip[v, 1] = ys
+            clip[v, 2] = zs
+            clip[v, 3] = ws
         else:
-            x = np.float64(clip[v, 0])
-            y = np.float64(clip[v, 1])
-            z = np.float64(clip[v, 2])
-            w = np.float64(clip[v, 3])
+            xs = clip[v, 0]
+            ys = clip[v, 1]
+            zs = clip[v, 2]
+            ws = clip[v, 3]
+            x = np.float64(xs)
+            y = np.float64(ys)
+            z = np.float64(zs)
+            w = np.float64(ws)
+        x32 = np.float64(xs)
+        y32 = np.float64(ys)
+        z32 = np.float64(zs)
+        w32 = np.float64(ws)
         vK[v] = np.nan
-        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)):
-            code[v] = CODE_NONFINITE
-            outside += 1
-            continue
-        c = _outcode(x, y, z, w, gx, gy)
-        x32 = np.float64(clip[v, 0])
-        y32 = np.float64(clip[v, 1])
-        w32 = np.float64(clip[v, 3])
-        if c == 0 and not (np.isfinite(x32) and np.isfinite(y32) and np.isfinite(w32)
-                           and np.isfinite(clip[v, 2])):
+        c = _code64(x, y, z, w, gx, gy)
+        # finiteness without branches: a - a is 0 exactly for a finite a, NaN otherwise
+        if c == 0 and not ((x32 - x32) + (y32 - y32) + (z32 - z32) + (w32 - w32) == 0.0):
             c = CODE_NONFINITE
         code[v] = c
         outside += 1 if c != 0 else 0
         if c == 0 and w32 > 0.0:
             vX[v] = _snap(x32, w32, width, snap)
             vY[v] = _snap(y32, w32, -height, snap)
-            vK[v] = np.float64(clip[v, 2]) / w32 if ortho else -1.0 / w32
+            vK[v] = z32 / w32 if ortho else -1.0 / w32
     return outside
+
+
+@njit(**INTERNAL_NRT)
+def _code64(x, y, z, w, gx, gy):
+    # the outcode of float64 clip coordinates, CODE_NONFINITE for a NaN/inf one
+    if not ((x - x) + (y - y) + (z - z) + (w - w) == 0.0):
+        return CODE_NONFINITE
+    return _outcode(x, y, z, w, gx, gy)
 
 
 @njit(nogil=True, cache=True, error_model="numpy")
