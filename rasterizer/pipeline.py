@@ -1,13 +1,15 @@
 """Geometry -> bins -> tiles: vertex stage, clip + setup, binning, and the visibility-only tile loop.
 
 `front_end()` runs everything before the tile loop (rasterizer.tiles): the vertex stage (world ->
-clip when given positions, outcodes and snapped window positions in one pass), classification and
-the float64 clipper only when some vertex lies outside a plane, triangle setup fused with the
-first binning pass, and the bin fill. Each of these runs serially for small meshes and as one
-dynamically scheduled parallel region for large ones, so a small scene's frame has a single
-parallel region: the tile loop. `visibility()` is front_end + the tile loop writing only the
-per-sample visibility buffer; `rasterizer.reference.visibility` is the slow NumPy oracle with
-the same signature and result.
+clip when given positions, outcodes from the float64 clip coordinates and snapped window positions
+from the float32 ones in one pass), classification and the float64 clipper (on the float64 clip
+coordinates of the world positions again) only when some vertex lies outside a plane, triangle
+setup fused with the first binning pass, and the bin fill. Each of these runs serially for small
+meshes and as one dynamically scheduled parallel region for large ones, so a small scene's frame
+has a single parallel region: the tile loop. The clipped triangles' float64 vertices go to the
+tile loop with the bins (Bins.hi) for their barycentric planes. `visibility()` is front_end +
+the tile loop writing only the per-sample visibility buffer; `rasterizer.reference.visibility`
+is the slow NumPy oracle with the same signature and result.
 """
 import math
 import threading
@@ -99,6 +101,7 @@ class Bins:
     tile: int
     tiles_x: int
     tiles_y: int
+    hi: tuple = None           # (status, slot, tri64): clipped triangles' float64 vertices
 
 
 def _face_chunk(nf):
@@ -110,8 +113,9 @@ def _face_chunk(nf):
 def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers, coverage,
               stats, timings, positions=None, mvp=None, workers=None) -> Bins:
     """Vertex stage, clip + setup and binning. With `positions` (V,3) float32 and `mvp`, the
-    vertex stage also transforms them into `clip` (V,4) float32 (written in place). workers:
-    threads of the worker pool to use (None: numba's current thread count)."""
+    vertex stage also transforms them into `clip` (V,4) float32 (written in place), and
+    classification and clipping use M @ (p, 1) in float64 (without them: the float32 `clip`).
+    workers: threads of the worker pool to use (None: numba's current thread count)."""
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
@@ -157,6 +161,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     n_rej = n_clip = n_bad = 0
     direct = outside == 0
     status, slot, sub, nsub, off = _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF
+    tri64 = _NO_TRI64
     t1 = t2 = t_vertex
     if not direct and nf:
         status = B.entries("status", (nf,), np.int8)
@@ -170,8 +175,9 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
             slot[which] = np.arange(n_clip)
             sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
             nsub = np.zeros(n_clip, np.int32)
-            call("setup.clip_triangles", setup.clip_triangles, clip, faces, which, gx, gy, sub,
-                 nsub)
+            tri64 = np.zeros((n_clip, 3, 4), np.float64)
+            call("setup.clip_triangles", setup.clip_triangles, transform, pos, mvp, clip, faces,
+                 which, gx, gy, sub, nsub, tri64)
         t2 = clock()
         off = B.entries("off", (nf + 1,), np.int64)
         call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
@@ -216,7 +222,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
                  tiles_y)
     return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                tiles_y)
+                tiles_y, (status, slot, tri64))
 
 
 def serial_front(nf, nv) -> bool:
@@ -302,7 +308,7 @@ def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, g
     _front_stats(stats, nf, 0, 0, 0, nf, est[0], total, ntiles, tile_size, tiles_x,
                  -(-height // tile_size))
     return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                -(-height // tile_size))
+                -(-height // tile_size), _NO_HI)
 
 
 def _workers():
@@ -324,6 +330,8 @@ _NO_SLOT = np.zeros(1, np.int64)
 _NO_SUB = np.zeros((1, MAX_SUB, 3, 4), np.float64)
 _NO_NSUB = np.zeros(1, np.int32)
 _NO_OFF = np.zeros(1, np.int64)
+_NO_TRI64 = np.zeros((0, 3, 4), np.float64)
+_NO_HI = (_NO_STATUS, _NO_SLOT, _NO_TRI64)
 
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
@@ -374,7 +382,8 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     scr = tiles.SCRATCH.get(numba.config.NUMBA_NUM_THREADS, bins.tile, bins.offs.shape[0], nmat,
                             int(lens.max()) if lens.size else 0)
     geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
-           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on)
+           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on,
+           bins.hi if bins.hi is not None else _NO_HI)
     slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on)
     if shade_on:
         slots = sorted(set(slots) | set(lighting.stages_for(
