@@ -20,7 +20,7 @@ import threading
 
 from . import jit
 
-HELPER_KERNELS = ("tiles.interpolate_rows", "tiles.shade_material", "tiles.shade_depth",
+HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material", "tile_shade.shade_depth",
                   "tiles.resolve_tile", "tiles.encode_tile", "shade.")
 
 

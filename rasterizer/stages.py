@@ -40,14 +40,14 @@ class Stage:
 
 # Every stage's slot and every family's number, fixed here: compiled (and cached) callers hold
 # these numbers, so they must not depend on the order the declaring modules are imported in.
-FAMILY_SIZES = {"setup._setup_faces": 2, "tiles.shade_material": 2, "tiles.render_tile": 16}
+FAMILY_SIZES = {"setup._setup_faces": 2, "tile_shade.shade_material": 2, "tiles.render_tile": 16}
 SLOT_NAMES = (
     ("raster.raster_tile", "raster.raster_tile/float", "tiles.list_samples",
      "tiles.list_samples/vis", "tiles.resolve_tile", "tiles.encode_tile",
-     "tiles.interpolate_rows", "shade.sample_block", "shade.sample_block/u8",
+     "tile_shade.interpolate_rows", "shade.sample_block", "shade.sample_block/u8",
      "shade.apply_normal_map", "shade.apply_normal_map/object", "shade.apply_bump",
      "shade.apply_bump/scaled", "shade.apply_bump/moves", "shade.apply_bump/scaled+moves",
-     "shade.shade_normal", "tiles.shade_depth", "shade.shade_blinn_phong",
+     "shade.shade_normal", "tile_shade.shade_depth", "shade.shade_blinn_phong",
      "shade.shade_blinn_phong/diffuse", "lighting.shade_lights", "lighting.shade_lights/diffuse",
      "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n)))

@@ -19,7 +19,7 @@ STAGES = {
     2: ("effects", "prepare", "pack"),                                                 # prepare
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
-    5: ("raster", "interpolate", "shade", "lighting", "resolve", "tiles"),             # per-tile work
+    5: ("raster", "interpolate", "shade", "lighting", "resolve", "tile_shade", "tiles"),             # per-tile work
     6: ("pipeline", "shadows", "framebuffers", "output", "frame", "renderer", "precompile",
         "__init__"),                                                                  # the frame
 }
@@ -162,7 +162,7 @@ def test_graph_reader_sees_known_edges():
 
 MAX_MODULE_LINES = 600
 # modules allowed over the limit for now, with the reason (split them, do not add to this)
-OVER_LIMIT = {"rasterizer/tiles.py": "the tile loop is still being tuned on its branch"}
+OVER_LIMIT: dict = {}
 
 
 @pytest.mark.parametrize("path", sorted(p.relative_to(ROOT).as_posix() for p in PKG.rglob("*.py")))
