@@ -20,14 +20,14 @@ ROOT = Path(__file__).resolve().parent.parent
 _PROBE = r"""
 import json, sys
 import rasterizer
-from rasterizer import shade, tiles
+from rasterizer import shade, tile_shade, tiles
 scene = rasterizer.load_scene(json.loads(sys.argv[1]))
 frame = rasterizer.render(scene)
 sigs = {name: [[str(t) for t in s] for s in getattr(mod, name).signatures]
         for mod, names in ((shade, ["shade_normal", "shade_blinn_phong", "apply_normal_map",
                                     "apply_bump", "sample_block"]),
-                           (tiles, ["interpolate_rows", "shade_depth", "encode_tile",
-                                    "tiles_worker"]))
+                           (tile_shade, ["interpolate_rows", "shade_depth"]),
+                           (tiles, ["encode_tile", "tiles_worker"]))
         for name in names}
 print(json.dumps({"sigs": sigs, "modules": sorted(m for m in sys.modules if m.startswith("rasterizer")),
                   "stages": frame.stats["effects"]["stages"], "kernels": frame.stats["kernels"],
