@@ -38,6 +38,7 @@ from .limits import (LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B, LX_BIAS, 
                      LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R,
                      LX_COLUMNS, LX_SHADOW, LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
                      SM_TEXEL_A, SM_TEXEL_B)
+from .shade import spec_pow_block
 from .stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
 
 F = np.float32
@@ -187,7 +188,7 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
                 Ndh[k] = max(F(0), (Nx[k] * hx + Ny[k] * hy + Nz[k] * hz) * hinv)
                 Att[k] = att
         if ks is not None:
-            _spec_pow(Ndh, Spec, m, pn, frac)
+            spec_pow_block(Ndh, Spec, m, pn, frac)
             for k in range(m):
                 sp = Spec[k]
                 R[k] += ks[0] * min(I0 * Att[k], F(1e30)) * sp
@@ -197,27 +198,6 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
         rgb[0, k] = min(R[k], F(1e37))
         rgb[1, k] = min(G[k], F(1e37))
         rgb[2, k] = min(B[k], F(1e37))
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def _spec_pow(x, out, m, pn, frac):
-    """out[i] = x[i]**(pn + frac) by binary exponentiation (as shade._spec_pow_block, whose
-    error bound it shares); x is overwritten."""
-    for i in range(m):
-        out[i] = F(1)
-    if frac > F(0):
-        for i in range(m):
-            out[i] = F(math.pow(x[i], frac))
-    e = pn
-    while e > 0:
-        if e & 1:
-            for i in range(m):
-                out[i] *= x[i]
-        e >>= 1
-        if e > 0:
-            for i in range(m):
-                b2 = x[i] * x[i]
-                x[i] = b2 if b2 >= F(8.6736174e-19) else F(0)
 
 
 # the stage variants: specular or not x shadow maps or not

@@ -237,7 +237,7 @@ def shade_blinn_phong(m, pos, nrm, kd, ka, ks, shininess, ambient, light_pos, li
                 Ndh[k] = max(F(0), (Nx[k] * hx + Ny[k] * hy + Nz[k] * hz) * hinv)
                 Att[k] = att
         if ks is not None:
-            _spec_pow_block(Ndh, Spec, m, pn, frac)
+            spec_pow_block(Ndh, Spec, m, pn, frac)
             for k in range(m):
                 sp = Spec[k]
                 R[k] += ks[0] * min(I0 * Att[k], F(1e30)) * sp
@@ -250,7 +250,7 @@ def shade_blinn_phong(m, pos, nrm, kd, ka, ks, shininess, ambient, light_pos, li
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def _spec_pow_block(x, out, m, pn, frac):
+def spec_pow_block(x, out, m, pn, frac):
     """out[i] = x[i]**(pn + frac) for x in [0, 1], all samples at once: binary exponentiation
     (log2(p) multiplies, the bit loop outside the sample loop so the latter vectorizes), powf
     only for a fractional rest. Each squaring doubles the rounding error, so the relative error

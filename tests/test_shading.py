@@ -316,7 +316,7 @@ def test_msaa_shades_every_sample_and_box_resolves(spp):
 
 
 def test_specular_power_accuracy():
-    """shade._spec_pow_block (binary exponentiation over a block) against float64 pow: exact
+    """shade.spec_pow_block (binary exponentiation over a block) against float64 pow: exact
     for p = 0 and 1, relative error below (p + 4) * 2^-24 wherever the result is >= 1e-6."""
     from numba import njit
     from rasterizer import shade
@@ -324,7 +324,7 @@ def test_specular_power_accuracy():
     @njit
     def run(x, p, out):
         n = np.int64(p)
-        shade._spec_pow_block(x.copy(), out, x.shape[0], n, p - np.float32(n))
+        shade.spec_pow_block(x.copy(), out, x.shape[0], n, p - np.float32(n))
 
     x = np.concatenate([np.linspace(0, 1, 20001), [0.0, 1.0]]).astype(np.float32)
     for p in (0.0, 1.0, 2.0, 7.5, 20.0, 150.0, 150.3, 1e4):
