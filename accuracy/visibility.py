@@ -2,8 +2,13 @@
 triangle with the exact (float64) Möller-Trumbore ray-triangle test - the reference the shadow
 maps are measured against (lit/shadowed state per sample) and the shading of the reference image.
 
-Points are taken in chunks (in the order given: pixel order is spatially coherent); per chunk
-only the triangles whose bounding box meets the bounding box of the chunk's segments are tested.
+Points are taken in chunks of nearby points (sorted along a Morton curve of their positions);
+per chunk only the triangles that can meet one of its segments are tested: their bounding box
+meets the bounding box of the chunk's segments, and their projection seen from the light (along
+the direction of a directional light; through the position of a point or spot light onto a plane
+facing the chunk) meets the projection of the chunk's points - a segment towards the light
+projects to its point. Both tests are conservative (a margin, and a triangle reaching behind
+the light's plane is always kept), so the answer is that of testing every triangle.
 A hit counts when it lies strictly between the point and the light: t in (eps, t_light - eps)
 (eps relative to the scene's size), and never on the point's own triangle, so a surface does not
 shadow itself at its own point; a directional light's segment runs to the far side of the scene.
@@ -13,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 EPS_REL = 1e-7            # hits nearer than this share of the scene's size to either end ignored
-CHUNK = 2048              # points per chunk
+CHUNK = 512               # points per chunk (spatially sorted: small chunks cull tightly)
+CONE_COS = 0.5            # light-space culling when a chunk's directions lie within 60 deg
 PAIRS = 1 << 22           # point x triangle pairs tested at once (memory bound)
 
 
@@ -43,13 +49,17 @@ def occluded(light, points, positions, faces, own=None) -> np.ndarray:
     eps = EPS_REL * max(size, 1e-30) + 1e-12
     out = np.zeros(len(pts), bool)
     own = None if own is None else np.asarray(own, np.int64)
+    order = _morton_order(pts)
     for c0 in range(0, len(pts), CHUNK):
-        p = pts[c0:c0 + CHUNK]
+        sel = order[c0:c0 + CHUNK]
+        p = pts[sel]
         d, ln = _segments(light, p, size)
         ends = p + d * ln[:, None]
         lo = np.minimum(p.min(axis=0), ends.min(axis=0)) - eps
         hi = np.maximum(p.max(axis=0), ends.max(axis=0)) + eps
-        cand = np.flatnonzero(((tlo <= hi) & (thi >= lo)).all(axis=1))
+        keep = ((tlo <= hi) & (thi >= lo)).all(axis=1)
+        keep &= _seen_from_light(light, p, d, tri)
+        cand = np.flatnonzero(keep)
         if cand.size == 0:
             continue
         hit = np.zeros(len(p), bool)
@@ -69,10 +79,71 @@ def occluded(light, points, positions, faces, own=None) -> np.ndarray:
             t = (b * qv).sum(axis=2) * inv
             h = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > eps) & (t < ln[:, None] - eps)
             if own is not None:
-                h &= ci[None, :] != own[c0:c0 + CHUNK][:, None]
+                h &= ci[None, :] != own[sel][:, None]
             hit |= h.any(axis=1)
-        out[c0:c0 + CHUNK] = hit
+        out[sel] = hit
     return out
+
+
+def _morton_order(pts) -> np.ndarray:
+    """Indices of the points along a Z-order curve of their positions (10 bits per axis), so that
+    a chunk of consecutive indices is a compact patch of the scene."""
+    if len(pts) == 0:
+        return np.zeros(0, np.int64)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    q = ((pts - lo) / np.maximum(hi - lo, 1e-300) * 1023.0).astype(np.int64).clip(0, 1023)
+    code = np.zeros(len(pts), np.int64)
+    for b in range(10):
+        for a in range(3):
+            code |= ((q[:, a] >> b) & 1) << (3 * b + a)
+    return np.argsort(code, kind="stable")
+
+
+def _frame(a):
+    """Two unit vectors completing unit vector a to an orthonormal frame."""
+    h = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(a, h)
+    u /= np.linalg.norm(u)
+    return u, np.cross(a, u)
+
+
+def _seen_from_light(light, p, d, tri) -> np.ndarray:
+    """(F,) bool, conservative: the triangle's projection seen from the light meets the chunk's
+    points' projection (a segment from a point to the light projects to that point)."""
+    if type(light).__name__ == "DirectionalLight":
+        a = d[0]
+        u, v = _frame(a)
+        tp = np.stack([tri @ u, tri @ v], axis=2)                    # (F, 3, 2)
+        pp = np.stack([p @ u, p @ v], axis=1)                        # (n, 2)
+        front = (tri @ a).max(axis=1) >= (p @ a).min() - 1e-9 * (1.0 + np.abs(p @ a).max())
+    else:
+        a = d.mean(axis=0)
+        na = np.linalg.norm(a)
+        if not na > 0:
+            return np.ones(len(tri), bool)
+        a = -a / na                                                  # light -> the chunk
+        if (-(d @ a)).min() < CONE_COS:
+            return np.ones(len(tri), bool)                           # too wide a cone: no cull
+        u, v = _frame(a)
+        L = np.asarray(light.position, np.float64)
+        q = tri - L
+        z = q @ a                                                     # (F, 3)
+        ahead = (z > 0).all(axis=1)
+        zs = np.where(ahead[:, None], z, 1.0)
+        tp = np.stack([(q @ u) / zs, (q @ v) / zs], axis=2)
+        pq = p - L
+        pz = pq @ a
+        pp = np.stack([(pq @ u) / pz, (pq @ v) / pz], axis=1)
+        # a triangle reaching the light's plane (z <= 0 at a vertex) is kept unless all of it
+        # is behind: the segments run at z > 0 except at the light itself (t = length: no hit)
+        behind = (z <= 0).all(axis=1)
+    plo, phi = pp.min(axis=0), pp.max(axis=0)
+    m = 1e-9 * (1.0 + np.abs(pp).max()) + 1e-12
+    tlo, thi = tp.min(axis=1), tp.max(axis=1)
+    meet = ((tlo <= phi + m) & (thi >= plo - m)).all(axis=1)
+    if type(light).__name__ == "DirectionalLight":
+        return meet & front
+    return (meet & ahead) | (~ahead & ~behind)
 
 
 def sample_points(prepared, vis, clip):
