@@ -7,8 +7,11 @@ import copy
 from rasterizer.effects import unique_materials
 from rasterizer.limits import MAX_SAMPLES_TOTAL
 
+from .shadows import (SHADOW_KNOBS, apply_shadow, shadow_key, shadow_knob_settings,
+                      shadow_settings)
+
 KNOBS = ("samples", "shading", "filter", "interpolation", "coverage", "precision", "tessellation",
-         "tangent_frame")
+         "tangent_frame") + SHADOW_KNOBS
 SHADING_RATES = ("sample", "pixel")
 SAMPLES = (1, 4, 16, 64)
 FILTERS = ("nearest", "bilinear", "trilinear")
@@ -24,7 +27,7 @@ JOINT = "samples_x_filter"
 THRESHOLD = 1.0 / 255.0
 HEAT_GAIN = 8.0                 # heat maps show |error| x 8 (so 1/8 saturates)
 DEPTH_JUMP = 0.10               # relative depth step that counts as a silhouette
-REFERENCE_VERSION = 1           # bump when the reference recipe changes (invalidates caches)
+REFERENCE_VERSION = 2           # bump when the reference recipe changes (invalidates caches)
 SCHEMA = "raster.accuracy/1"
 REFERENCE_SETTINGS = {
     "samples": 64,
@@ -41,7 +44,8 @@ REFERENCE_SETTINGS = {
              "pre-filter each sample over a whole pixel again); precision: float64 NumPy shading "
              "(rasterizer.reference_shade) of every covered sample, resolved in float64 and "
              "stored as float32; tessellation: uniform, the highest level swept (or the scene's, "
-             "if higher); visibility: the exact fixed8 top-left-rule rasterizer.",
+             "if higher); visibility: the exact fixed8 top-left-rule rasterizer; shadows: "
+             "exact ray casts (accuracy.visibility), no shadow maps.",
 }
 
 
@@ -74,7 +78,7 @@ def config_key(scene) -> tuple:
     return (r.samples, r.shading, tuple(t.filter for t in colour_textures(scene)),
             r.interpolation, r.coverage, precision_of(scene),
             tuple((d.subdivisions, d.budget_px) for d in displacements(scene)),
-            tuple(m.tangent_frame for m in tangent_materials(scene)))
+            tuple(m.tangent_frame for m in tangent_materials(scene)), shadow_key(scene))
 
 def settings_of(scene) -> dict:
     """The effective knob settings of a scene, JSON-friendly."""
@@ -91,6 +95,9 @@ def settings_of(scene) -> dict:
     tm = tangent_materials(scene)
     if tm:
         out["tangent_frame"] = {m.name: m.tangent_frame for m in tm}
+    sh = shadow_settings(scene)
+    if sh:
+        out["shadows"] = sh
     return out
 
 def apply_knob(scene, knob, value):
@@ -118,6 +125,8 @@ def apply_knob(scene, knob, value):
     elif knob == "tangent_frame":
         for m in tangent_materials(scene):
             m.tangent_frame = value
+    elif knob in SHADOW_KNOBS:
+        apply_shadow(scene, knob, value)
     else:
         raise ValueError(f"unknown knob {knob!r}")
 
@@ -155,6 +164,8 @@ def knob_settings(scene, knob) -> tuple[list, str | None]:
         if not tangent_materials(scene):
             return [], "no material with a normal map or bump (no tangent frame)"
         return [(v, v) for v in TANGENT_FRAMES], None
+    if knob in SHADOW_KNOBS:
+        return shadow_knob_settings(scene, knob)
     raise ValueError(f"unknown knob {knob!r}; allowed: {', '.join(KNOBS)}")
 
 def reference_levels(scene) -> int:

@@ -50,7 +50,12 @@ def silhouette_mask(triangle_id, object_id=None, depth=None, jump=DEPTH_JUMP) ->
     out[:, :-1] |= e2[:, 1:]
     return out
 
-def measure(scene, frames, threads=None) -> dict:
+def measure(scene, frames, threads=None, states=None) -> dict:
+    """Median frame time of `frames` frames after a warm-up, and the last frame's colour. With
+    shadowed lights time_ms is the frame with its shadow maps rendered again (as when a light
+    or an object moves; shadow_maps_ms the map pass of it) and maps_reused_ms the frame that
+    reuses them (a turntable); with `states` (accuracy.shadows.exact_states) lit_wrong is the
+    share of those samples the maps light or shadow wrongly."""
     from rasterizer.renderer import Renderer
     t0 = time.perf_counter()
     R = Renderer(scene)
@@ -61,6 +66,21 @@ def measure(scene, frames, threads=None) -> dict:
     for _ in range(frames):
         f = R.render(threads=threads, reuse=True)
         times.append(float(f.stats["timings"]["frame"]) * 1e3)
-    return {"times_ms": times, "time_ms": float(np.median(times)), "prepare_ms": prepare * 1e3,
-            "color": f.color.copy(), "triangles": R.prepared.triangle_count,
-            "threads": f.stats.get("threads")}
+    out = {"times_ms": times, "time_ms": float(np.median(times)), "prepare_ms": prepare * 1e3,
+           "triangles": R.prepared.triangle_count, "threads": f.stats.get("threads")}
+    sm = R.shadow_maps
+    if sm is not None:
+        again, maps = [], []
+        for _ in range(frames):
+            sm.invalidate()
+            f = R.render(threads=threads, reuse=True)
+            again.append(float(f.stats["timings"]["frame"]) * 1e3)
+            maps.append(float(f.stats["timings"]["shadow_maps"]) * 1e3)
+        out.update(maps_reused_ms=out["time_ms"], maps_reused_times_ms=times, times_ms=again,
+                   time_ms=float(np.median(again)), shadow_maps_ms=float(np.median(maps)))
+        if states is not None and "exact_lit" in states:
+            from .shadows import map_lit, wrong_share
+            lit = map_lit(states, R.scene.lights, sm.out, R.prepared.face_normals)
+            out["lit_wrong"] = wrong_share(states, lit)
+    out["color"] = f.color.copy()
+    return out

@@ -22,10 +22,17 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     samples (the renderer's own float64 path shades all samples at once, which needs tens of
     GB at 700x700x64), box-resolved in float64.
 
+    Lights: every type (rasterizer.reference_shade.light_terms); a shadowed light's shadow is
+    the exact ray cast of accuracy.visibility (a sample is lit by it when no triangle lies
+    between the sample and the light), never a shadow map.
+
     -> {"color" (H,W,3) float32 linear, "triangle_id" (H,W) int32, "object_id" (H,W) int32
-    (-1 = background), "depth" (H,W) float32, "seconds"}.
+    (-1 = background), "depth" (H,W) float32, "seconds"}, plus, with shadowed lights, the
+    exact states of the covered samples (accuracy.shadows.exact_states: "sample_index",
+    "sample_pos", "sample_tri", "light_index", "reached", "exact_lit").
     """
     from rasterizer.buffers import zkey_to_depth
+    from rasterizer.lighting import needs_table
     from rasterizer.reference_shade import shade_samples
     from rasterizer.renderer import Renderer
     t0 = time.perf_counter()
@@ -47,6 +54,12 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     zkey = frame.visibility.zkey.reshape(-1)
     covered = np.flatnonzero(tri > 0).astype(np.int64)
     mat = ps.tri_mat[tri[covered] - 1]
+    vis_all, states = None, {}
+    if needs_table(ref_scene.lights):
+        from .shadows import exact_states
+        states = exact_states(R, frame, clip)
+        vis_all = {int(j): lit.astype(np.float64)
+                   for j, lit in zip(states.get("light_index", []), states.get("exact_lit", []))}
     acc = np.zeros((W * H, 3), np.float64)
     count = np.zeros(W * H, np.float64)
     cam = ref_scene.camera
@@ -59,7 +72,11 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
                 g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0)
                 rgb = np.repeat(g[:, None], 3, axis=1)
             else:
-                rgb = shade_samples(ps, plan, tri, part, clip, eye)
+                vis = None
+                if vis_all is not None:      # covered == states["sample_index"] (both sorted)
+                    at = np.searchsorted(covered, part)
+                    vis = {j: v[at] for j, v in vis_all.items()}
+                rgb = shade_samples(ps, plan, tri, part, clip, eye, visibility=vis)
             pix = part // S
             for c in range(3):
                 acc[:, c] += np.bincount(pix, weights=rgb[:, c], minlength=W * H)
@@ -68,8 +85,10 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     acc += (S - count)[:, None] * bg[None, :]
     color = (acc / S).reshape(H, W, 3).astype(np.float32)
     obj = np.where(tid > 0, ps.tri_obj[np.maximum(tid, 1) - 1], -1).astype(np.int32)
-    return {"color": color, "triangle_id": tid.astype(np.int32), "object_id": obj,
-            "depth": depth.astype(np.float32), "seconds": time.perf_counter() - t0}
+    out = {"color": color, "triangle_id": tid.astype(np.int32), "object_id": obj,
+           "depth": depth.astype(np.float32), "seconds": time.perf_counter() - t0}
+    out.update(states)
+    return out
 
 def asset_files(scene) -> list:
     files = set()
@@ -90,14 +109,17 @@ def asset_files(scene) -> list:
             out.append([f, None, None])
     return out
 
-def reference_key(scene, overrides=()) -> str:
-    """Cache key of a scene's reference image (hex SHA-256)."""
+def reference_key(scene, overrides=(), exact_visibility=False) -> str:
+    """Cache key of a scene's reference image (hex SHA-256); exact_visibility: of the scene as
+    written with exact shadows (the shadow knobs' reference) instead of the converged one."""
     from rasterizer import __version__
     r = scene.render
     doc = {"data": to_jsonable(scene.data), "overrides": list(overrides),
            "size": [r.width, r.height], "reference_version": REFERENCE_VERSION,
            "reference": to_jsonable(REFERENCE_SETTINGS), "rasterizer": __version__,
            "assets": asset_files(scene)}
+    if exact_visibility:
+        doc["reference"] = "exact visibility, as written"
     blob = json.dumps(doc, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()
 
@@ -105,14 +127,24 @@ def default_cache_dir() -> Path:
     import platformdirs
     return Path(platformdirs.user_cache_dir("raster")) / "accuracy"
 
+ARRAYS = ("color", "triangle_id", "object_id", "depth")
+STATE_ARRAYS = ("sample_index", "sample_pos", "sample_tri", "light_index", "reached", "exact_lit")
+
+
 def load_cached(path: Path):
     try:
         with np.load(path, allow_pickle=False) as z:
-            return {k: z[k].copy() for k in ("color", "triangle_id", "object_id", "depth")}
+            out = {k: z[k].copy() for k in ARRAYS}
+            out.update({k: z[k].copy() for k in STATE_ARRAYS if k in z.files})
+            if "seconds" in z.files:
+                out["seconds"] = float(z["seconds"])
+            return out
     except Exception:  # noqa: BLE001 - a broken cache file is just a miss
         return None
 
 def save_cached(path: Path, ref: dict):
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {k: ref[k] for k in ("color", "triangle_id", "object_id", "depth")}
+    arrays = {k: ref[k] for k in ARRAYS + STATE_ARRAYS if k in ref}
+    if ref.get("seconds") is not None:
+        arrays["seconds"] = np.float64(ref["seconds"])
     write_file(path, lambda t: np.savez_compressed(t, **arrays))

@@ -34,13 +34,18 @@ def pareto_front(points) -> list:
             best = points[i][1]
     return out
 
-def _unique_points(rows):
-    """[(time ms, rmse, label)] once per distinct configuration, in row order."""
+def _unique_points(rows, reference=None):
+    """[(time ms, rmse, label)] once per distinct configuration (and reference), in row order;
+    reference: only the rows measured against that reference ("converged" or
+    "exact_visibility"), None = all. Rows without a time are left out."""
     pts, seen = [], set()
     for r in rows:
-        if r["config_id"] in seen:
+        k = (r["config_id"], r.get("reference", "converged"))
+        if k in seen or r["time_ms"] is None:
             continue
-        seen.add(r["config_id"])
+        if reference is not None and r.get("reference", "converged") != reference:
+            continue
+        seen.add(k)
         pts.append((max(r["time_ms"], 1e-3), r["rmse"], r["label"]))
     return pts
 
@@ -86,6 +91,13 @@ def pareto_figure(rows, title):
     import matplotlib.pyplot as plt
     from matplotlib.transforms import Bbox
     pts = _unique_points(rows)
+    kinds = {r.get("reference", "converged") for r in rows if r["time_ms"] is not None}
+    # with both references: the shadow knobs' rows (vs exact visibility) as orange squares with
+    # their own front - their errors are not comparable with the converged reference's
+    two = len(kinds) > 1
+    kind_of = {}
+    for r in rows:
+        kind_of.setdefault(r["label"], r.get("reference", "converged"))
     pos = [e for _, e, _ in pts if e > 0]
     lo = min(pos) if pos else 1e-3
     hi = max(pos) if pos else 1.0
@@ -94,23 +106,37 @@ def pareto_figure(rows, title):
     xs = [t for t, _, _ in pts]
     ys = [e if e > 0 else floor for _, e, _ in pts]
     exact = [e <= 0 for _, e, _ in pts]
-    ax.scatter([x for x, z in zip(xs, exact) if not z], [y for y, z in zip(ys, exact) if not z],
-               s=20, color="tab:blue", zorder=3)
+    sh = [two and kind_of[lab] == "exact_visibility" for _, _, lab in pts]
+    ax.scatter([x for x, z, q in zip(xs, exact, sh) if not z and not q],
+               [y for y, z, q in zip(ys, exact, sh) if not z and not q], s=20, color="tab:blue",
+               zorder=3)
+    if any(sh):
+        ax.scatter([x for x, z, q in zip(xs, exact, sh) if not z and q],
+                   [y for y, z, q in zip(ys, exact, sh) if not z and q], s=22, marker="s",
+                   color="tab:orange", zorder=3, label="shadow knobs (vs exact visibility)")
     if any(exact):
         ax.scatter([x for x, z in zip(xs, exact) if z], [floor] * sum(exact), s=34, marker="v",
                    color="tab:green", zorder=3, label="= reference (RMSE 0)")
         ax.axhspan(floor / 1.6, floor * 1.6, color="tab:green", alpha=0.08, lw=0)
     labels = [lab for _, _, lab in pts]
-    front = pareto_front([(t, e) for t, e, _ in pts])
-    if front:
-        ax.plot([xs[i] for i in front], [ys[i] for i in front], "-", color="tab:red", lw=1.4,
-                zorder=2, label="Pareto front")
+    for kind in sorted(kinds):
+        idx = [i for i, (_, _, lab) in enumerate(pts) if not two or kind_of[lab] == kind]
+        front = [idx[i] for i in pareto_front([(pts[i][0], pts[i][1]) for i in idx])]
+        shadow_front = two and kind == "exact_visibility"
+        if front:
+            ax.plot([xs[i] for i in front], [ys[i] for i in front],
+                    "--" if shadow_front else "-",
+                    color="tab:orange" if shadow_front else "tab:red", lw=1.4, zorder=2,
+                    label="Pareto front, shadow knobs" if shadow_front else "Pareto front")
+        if not two:
+            break
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlim(min(xs) / 1.5, max(xs) * 2.2)
     ax.set_ylim(floor / 2.5, hi * 6.0)
     ax.set_xlabel("frame time (ms, median)")
-    ax.set_ylabel("RMSE vs reference (linear, clamped)")
+    ax.set_ylabel("RMSE vs reference (linear, clamped)" if kinds != {"exact_visibility"}
+                  else "RMSE vs exact visibility (linear, clamped)")
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
@@ -148,15 +174,28 @@ def _f(x, fmt):
     return format(x, fmt)
 
 def markdown_table(rows) -> str:
-    lines = ["| knob | setting | time ms | rel. time | RMSE | PSNR dB | max err | share > 1/255 "
-             "| edge RMSE |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    """One line per row; with shadow rows two more columns: the frame reusing its shadow maps
+    (time ms is then the frame rendering them again) and the wrong lit/shadowed share."""
+    shadows = any("lit_wrong" in r for r in rows)
+    head = ("| knob | setting | time ms | rel. time | RMSE | PSNR dB | max err | share > 1/255 "
+            "| edge RMSE |")
+    rule = "|---|---|---:|---:|---:|---:|---:|---:|---:|"
+    if shadows:
+        head += " maps reused ms | lit/shadow wrong |"
+        rule += "---:|---:|"
+    lines = [head, rule]
     for r in rows:
         setting = r["setting"] + (" (baseline)" if r["is_baseline"] and r["knob"] != "baseline"
                                   else "")
-        lines.append(f"| {r['knob']} | {setting} | {r['time_ms']:.2f} | {r['relative_time']:.2f}× "
-                     f"| {r['rmse']:.5f} | {_f(r['psnr'], '.2f')} | {r['max_abs']:.4f} "
-                     f"| {r['share_over'] * 100:.2f} % | {_f(r.get('edge_rmse'), '.5f')} |")
+        line = (f"| {r['knob']} | {setting} | {_f(r['time_ms'], '.2f')} "
+                f"| {_f(r['relative_time'], '.2f')}× "
+                f"| {r['rmse']:.5f} | {_f(r['psnr'], '.2f')} | {r['max_abs']:.4f} "
+                f"| {r['share_over'] * 100:.2f} % | {_f(r.get('edge_rmse'), '.5f')} |")
+        if shadows:
+            lw = r.get("lit_wrong")
+            line += (f" {_f(r.get('maps_reused_ms'), '.2f')} | "
+                     f"{'—' if lw is None else format(lw * 100, '.3f') + ' %'} |")
+        lines.append(line)
     return "\n".join(lines)
 
 def analytic_markdown(a) -> str:
@@ -217,18 +256,30 @@ def markdown_document(doc) -> str:
              f"Baseline = the scene as written ({fmt_settings(doc['baseline']['settings'])}). "
              f"Time: {doc['timing']}; {doc['frames']} timed frames after 1 warm-up, "
              f"{doc['threads']} threads.",
-             f"Metrics: {doc['metrics']}.", "",
-             f"Reference: {s['samples']} spp, {s['filter']} colour textures, "
-             f"{s['interpolation']}, {s['coverage']} coverage, {s['precision']} shading, "
-             f"tessellation {s['tessellation']['subdivisions']} levels uniform, "
-             f"{s['tangent_frame']} tangent frames ({s['notes']}). "
-             f"Cache {'hit' if ref['cache']['hit'] else 'miss'}: `{ref['cache']['path']}`.", "",
-             markdown_table(doc["rows"]), ""]
+             f"Metrics: {doc['metrics']}.", ""]
+    if ref.get("measured", True):
+        lines += [f"Reference: {s['samples']} spp, {s['filter']} colour textures, "
+                  f"{s['interpolation']}, {s['coverage']} coverage, {s['precision']} shading, "
+                  f"tessellation {s['tessellation']['subdivisions']} levels uniform, "
+                  f"{s['tangent_frame']} tangent frames ({s['notes']}). "
+                  f"Cache {'hit' if ref['cache']['hit'] else 'miss'}: `{ref['cache']['path']}`.",
+                  ""]
+    ev = doc.get("exact_visibility")
+    if ev:
+        lines += [f"Shadow knobs (and the baseline of a study of shadow knobs only) against "
+                  f"exact visibility: {ev['what']}; {ev['samples']:,} covered samples. "
+                  f"lit/shadow wrong: {ev['lit_wrong']}. {ev['timing']}. Cache "
+                  f"{'hit' if ev['cache']['hit'] else 'miss'}: `{ev['cache']['path']}`.", ""]
+    lines += [markdown_table(doc["rows"]), ""]
     if doc["skipped"]:
         lines.append("Skipped: " + "; ".join(f"{k} ({v})" for k, v in doc["skipped"].items())
                      + ".")
         lines.append("")
     lines.append("Pareto front (time vs RMSE): " + " → ".join(doc["pareto"]) + ".")
+    if doc.get("pareto_shadows"):
+        lines.append("")
+        lines.append("Pareto front of the shadow knobs (vs exact visibility): "
+                     + " → ".join(doc["pareto_shadows"]) + ".")
     lines.append("")
     if doc["outputs"].get("plot"):
         lines.append("![time vs error](pareto.png)")
@@ -251,4 +302,8 @@ def fmt_settings(s) -> str:
             for d in s["tessellation"]))
     if "tangent_frame" in s:
         parts.append("tangent frame " + ", ".join(s["tangent_frame"].values()))
+    if "shadows" in s:
+        parts.append("shadows " + ", ".join(
+            f"{d['light']} {d['resolution']}² pcf {d['pcf']} bias {d['bias']:g}/"
+            f"{d['slope_bias']:g}" for d in s["shadows"]))
     return ", ".join(parts)

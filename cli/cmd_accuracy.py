@@ -8,7 +8,8 @@ from .common import (collect_overrides, comma_choices, echo_json, load, maybe_co
                      progress, scene_options)
 
 KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
-              "tessellation", "tangent_frame")     # = accuracy.KNOBS (kept import-free)
+              "tessellation", "tangent_frame", "shadow_resolution", "shadow_pcf",
+              "shadow_bias")     # = accuracy.KNOBS (kept import-free)
 
 
 parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
@@ -45,7 +46,10 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
     """Sweep each accuracy knob of SCENE one setting at a time from the scene as written, time
     every setting (median frame time, JIT excluded) and measure its error against a reference
     with every knob at its most accurate setting (64 spp, bilinear, perspective-correct, fixed8,
-    float64 shading, highest tessellation, per-pixel tangent frames).
+    float64 shading, highest tessellation, per-pixel tangent frames, exact ray-cast shadows).
+    The shadow knobs (map resolution, PCF, bias; scenes with a shadowed light) are measured
+    against the scene as written with exact ray-cast visibility instead of shadow maps: image
+    error plus the share of light-reached samples whose lit/shadowed state is wrong.
 
     Prints the Markdown table; writes accuracy.md, accuracy.json, pareto.png (needs matplotlib)
     and one heat map per setting ([reference | setting | |error| x 8]) into --out-dir.

@@ -43,13 +43,15 @@ def barycentrics(clip, faces, tri, sx, sy, width, height):
     return b / b.sum(axis=1, keepdims=True), c, px, py, u, v, s
 
 
-def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None):
+def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None):
     """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan`.
 
     ps: the PreparedScene; tri_id: the frame's flat visibility ids (triangle + 1 per sample,
     index (y*W + x)*S + s); clip: the frame's clip coordinates; eye: world-space eye; lights:
     None for a scene of unshadowed point lights, else the frame's (light table, shadow maps,
-    map table) - every light type, shadowed by the same maps (light_terms)."""
+    map table) - every light type, shadowed by the same maps (light_terms). visibility: instead
+    of maps, {index in lights.all(): (n,) lit share of each sample} for the shadowed lights
+    (every light type; the exact ray cast of accuracy.visibility)."""
     sc = ps.scene.render
     W, H, S = sc.width, sc.height, sc.samples
     offs = sample_offsets(S)
@@ -180,7 +182,7 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None):
     v = _unit(np.asarray(eye, np.float64) - pos)
     out = np.broadcast_to(mat.ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
     gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
-    for l, intensity in light_terms(ps.scene.lights, pos, gn, lights):
+    for l, intensity in light_terms(ps.scene.lights, pos, gn, lights, visibility):
         ndl = np.maximum(0.0, (n * l).sum(axis=1))[:, None]
         out = out + kd * intensity * ndl
         if eff.specular:
@@ -190,12 +192,14 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None):
     return np.minimum(out, 1e37)
 
 
-def light_terms(scene_lights, pos, gn=None, lights=None):
+def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None):
     """(l, E) per light, float64: l (n, 3) the unit direction to the light, E (n, 3) what
     arrives (point I/r², directional E, spot I/r² · smoothstep(cos outer, cos inner, -l·d)),
     times the shadow factor when `lights` = (light table, maps, map table) of the frame
-    (rasterizer.lighting / rasterizer.shadows) is given; gn: geometric normals (slope bias)."""
-    rows = scene_lights.all() if lights is not None else scene_lights.points
+    (rasterizer.lighting / rasterizer.shadows) is given; gn: geometric normals (slope bias);
+    or times visibility[j] (see shade_samples) when that is given."""
+    every = lights is not None or visibility is not None
+    rows = scene_lights.all() if every else scene_lights.points
     for j, light in enumerate(rows):
         kind = type(light).__name__
         if kind == "DirectionalLight":
@@ -221,6 +225,8 @@ def light_terms(scene_lights, pos, gn=None, lights=None):
         if lights is not None and light.shadow is not None:
             table, smap, sinfo = lights
             e = e * shadow_factor(pos, np.abs((gn * l).sum(axis=1)), table[j], smap, sinfo)[:, None]
+        elif visibility is not None and j in visibility:
+            e = e * np.asarray(visibility[j], np.float64)[:, None]
         yield l, e
 
 

@@ -220,6 +220,10 @@ class ShadowMaps:
         timings["shadow_maps"] = clock() - t0
         return self.out
 
+    def invalidate(self):
+        """Render the maps again at the next frame (as if a light had moved): for timing."""
+        self.key = None
+
     def _render(self, spec, out, tile, workers):
         """One map: the pipeline's front end, then the depth-only tile loop (depth_worker)."""
         p = self.prepared

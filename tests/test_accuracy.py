@@ -77,7 +77,9 @@ def test_sweep_writes_every_output(sweep):
     assert on_disk["size"] == [W, H]
     assert set(on_disk["knobs"]) == {"samples", "shading", "filter", "interpolation", "coverage",
                                      "precision"}
-    assert set(on_disk["skipped"]) == {"tessellation", "tangent_frame"}
+    assert set(on_disk["skipped"]) == {"tessellation", "tangent_frame", "shadow_resolution",
+                                       "shadow_pcf", "shadow_bias"}
+    assert on_disk["skipped"]["shadow_pcf"] == "no light with a shadow map"
     ref = on_disk["reference"]["settings"]
     assert (ref["samples"], ref["filter"], ref["interpolation"], ref["coverage"],
             ref["precision"]) == (64, "bilinear", "perspective", "fixed8", "float64")
@@ -303,3 +305,47 @@ def test_pareto_plot_is_readable():
         plt.close(fig)
     assert display_path(Path.cwd() / "scenes" / "x.yaml") == "scenes/x.yaml"
     assert not display_path("/somewhere/else/scenes/x.yaml").startswith("/")
+
+
+def shadow_scene():
+    """A ball over a wide floor under a shadowed sun (coarse texels at low map resolutions)."""
+    return {
+        "render": {"width": 96, "height": 72, "samples": 1},
+        "camera": {"eye": [0, 3, 6], "target": [0, 0.3, 0], "fov": 40},
+        "lights": {"ambient": 0.1, "directional": [{"direction": [-0.5, -1, -0.3],
+                                                    "irradiance": 1.0,
+                                                    "shadow": {"resolution": 2048}}]},
+        "objects": [
+            {"primitive": {"type": "plane", "size": 30, "divisions": 1},
+             "material": {"shader": "blinn_phong", "color": 0.6, "ks": 0.0}},
+            {"primitive": {"type": "uv_sphere", "radius": 0.8, "segments": 24, "rings": 12},
+             "transform": {"translate": [0, 0.9, 0]},
+             "material": {"shader": "blinn_phong", "color": [0.8, 0.3, 0.2]}}],
+    }
+
+
+def test_shadow_knobs_vs_exact_visibility(tmp_path):
+    """The shadow knobs against the scene with exact ray-cast visibility: the reference has no
+    error against itself, finer maps light fewer samples wrongly, no bias is acne."""
+    doc = A.study(shadow_scene(), knobs=["shadow_resolution", "shadow_bias"], out_dir=tmp_path,
+                  frames=1, cache_dir=tmp_path / "cache", heat_maps=False)
+    assert doc["reference"]["measured"] is False and doc["exact_visibility"]["samples"] > 3000
+    rows = {r["label"]: r for r in doc["rows"]}
+    assert all(r["reference"] == "exact_visibility" for r in rows.values())
+    exact = rows["shadows=exact"]
+    assert exact["lit_wrong"] == 0.0 and exact["rmse"] == 0.0 and exact["time_ms"] > 0
+    wrong = {k: rows[f"shadow_resolution={k}"]["lit_wrong"] for k in (256, 2048)}
+    assert wrong[2048] < wrong[256], wrong
+    assert rows["shadow_resolution=2048"]["rmse"] < rows["shadow_resolution=256"]["rmse"]
+    assert rows["shadow_bias=0/0"]["lit_wrong"] > 10 * rows["shadow_bias=0.5/1"]["lit_wrong"]
+    for r in rows.values():
+        if r["knob"] != "shadows":
+            assert r["maps_reused_ms"] > 0 and r["shadow_maps_ms"] > 0
+    md = (tmp_path / "accuracy.md").read_text()
+    assert "lit/shadow wrong" in md and "exact ray cast (reference)" in md
+    # the exact states are cached with the reference image
+    again = A.study(shadow_scene(), knobs=["shadow_pcf"], out_dir=tmp_path / "b", frames=1,
+                    cache_dir=tmp_path / "cache", heat_maps=False)
+    assert again["exact_visibility"]["cache"]["hit"] is True
+    r2 = {r["label"]: r for r in again["rows"]}
+    assert r2["shadow_pcf=3"]["lit_wrong"] == rows["shadow_resolution=2048"]["lit_wrong"]
