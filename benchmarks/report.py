@@ -273,6 +273,8 @@ def markdown(res):
     from .distributed import markdown as distributed_markdown
     from .moving import markdown as moving_markdown
     lines += moving_markdown(res.get("moving"))
+    from .shadowed import markdown as shadows_markdown
+    lines += shadows_markdown(res.get("shadows"))
     lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:

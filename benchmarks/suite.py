@@ -14,6 +14,9 @@ Sections (select with --only, shell-style patterns allowed):
                    second raster process rendering 1080p): ours vs peer in interleaved rounds
   moving           Spot 700^2 texture: static frames vs a moving camera vs camera + an object
                    moved every frame with Renderer.render(transforms=) (benchmarks/moving.py)
+  shadows          Spot on a floor, a directional and a point light with 2048^2 maps, 700^2 and
+                   1080p: no shadows vs maps reused (turntable) vs maps rendered every frame,
+                   and the shadow pass's share (benchmarks/shadowed.py)
 """
 import argparse
 import fnmatch
@@ -57,7 +60,7 @@ WORKLOADS = [
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
-            "distributed", "contention", "moving"]
+            "distributed", "contention", "moving", "shadows"]
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
@@ -499,6 +502,10 @@ def main(argv=None) -> int:
             from . import moving
             out["moving"] = guarded("moving", moving.run, ctx, args.rounds, args.frames,
                                     args.warmup)
+        if "shadows" in chosen:
+            from . import shadowed
+            out["shadows"] = guarded("shadows", shadowed.run, ctx, args.rounds, args.frames,
+                                     args.warmup)
         if "contention" in chosen:
             from . import contention
             out["contention"] = guarded("contention", contention.run, ctx, args.rounds,

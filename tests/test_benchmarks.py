@@ -80,3 +80,29 @@ def test_contention_neighbours_are_started_and_ended_by_pid():
         except ProcessLookupError:
             alive = False
         assert not alive, pid
+
+
+def test_shadows_section_tiny():
+    """The shadows section on a tiny frame: three kinds per size, maps rendered only by the
+    kind that renders them every frame, and its table."""
+    import pytest
+    from benchmarks import shadowed
+    from benchmarks.scenes import find_assets
+    assets = find_assets(suite.REPO)
+    if assets is None:
+        pytest.skip("Spot assets not found")
+
+    class Ctx:
+        log = staticmethod(lambda msg: None)
+    Ctx.assets = assets
+    m = shadowed.run(Ctx(), rounds=2, frames=1, warmup=0, sizes=((64, 48),))
+    assert [r["kind"] for r in m["rows"]] == list(shadowed.KINDS)
+    by = {r["kind"]: r for r in m["rows"]}
+    assert by["maps rendered"]["maps_per_frame"] == 7 and by["maps reused"]["maps_per_frame"] == 0
+    assert by["no shadows"]["maps_per_frame"] == 0 and m["texels"] == 7 * 2048 * 2048
+    assert 0 < by["maps rendered"]["shadow_share"] < 1 and by["no shadows"]["vs_no_shadows"] == 1
+    for r in m["rows"]:
+        _summary_ok(r["frame"])
+        assert len(r["round_medians_ms"]) == 2
+    md = "\n".join(shadowed.markdown(m))
+    assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
