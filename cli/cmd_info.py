@@ -27,9 +27,27 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         lens = f"fov {_v(c['fov'])}"
     out.append(f"camera: {c['type']}, eye {_v(c['eye'])}, target {_v(c['target'])}, up {_v(c['up'])}, "
                f"{lens}, near {_v(c['near'])}, far {_v(c['far'])}")
-    out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s)")
+    more = ""
+    if L.get("directional") or L.get("spots"):
+        more = (f", {len(L['directional'])} directional, {len(L['spots'])} spot light(s)")
+    if L.get("shadowed"):
+        more += f"; {L['shadowed']} with shadows"
+    out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}")
+
+    def shadow(p, cube=False):
+        s = p.get("shadow")
+        return ("" if s is None else f", shadow {'cube 6×' if cube else ''}{s['resolution']}², "
+                f"pcf {s['pcf']}, bias {_v(s['bias'])} + {_v(s['slope_bias'])}·slope texels")
     for p in L["points"]:
-        out.append(f"  point at {_v(p['position'])}, intensity {_v(p['intensity'])}")
+        out.append(f"  point at {_v(p['position'])}, intensity {_v(p['intensity'])}"
+                   f"{shadow(p, cube=True)}")
+    for p in L.get("directional", []):
+        out.append(f"  directional towards {_v(p['direction'])}, irradiance "
+                   f"{_v(p['irradiance'])}{shadow(p)}")
+    for p in L.get("spots", []):
+        out.append(f"  spot at {_v(p['position'])} towards {_v(p['direction'])}, intensity "
+                   f"{_v(p['intensity'])}, cone {_v(p['inner_angle'])}°–{_v(p['outer_angle'])}°"
+                   f"{shadow(p)}")
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")
     for o in s["objects"]:

@@ -269,6 +269,9 @@ def test_info_and_explain_list_the_shadow_passes(tmp_path):
                              text=True, env=env, timeout=300, cwd=tmp_path)
         assert out.returncode == 0, out.stderr[-2000:]
         assert "shadow_map[point light 0: cube 6x32², pcf 5x5" in out.stdout, out.stdout[-3000:]
+        if cmd[0] == "info":          # the lights themselves, every type, with their shadow
+            assert "1 point light(s); 1 with shadows" in out.stdout
+            assert "shadow cube 6×32², pcf 5, bias 0.5 + 1·slope texels" in out.stdout
 
 
 def test_shadowed_frames_are_bitwise_the_same_for_any_threads_and_tile_size():
