@@ -32,19 +32,20 @@ camera:
   far: 50                 # far clipping plane distance, > near
 
 lights:
-  ambient: 0.6            # ambient intensity Ia, scalar or RGB (>= 0); adds ka*Ia
+  ambient: 0.3            # ambient intensity Ia, scalar or RGB (>= 0); adds ka*Ia
   points:                 # point lights: any number (0 included); falloff is 1/r^2
-    - position: [5, 7, 6]        # world position
+    - position: [-4, 6, -2]      # world position: behind and left, so shadows fall towards us
       intensity: [70, 62, 52]    # warm key light, scalar or RGB (>= 0)
       shadow:                    # optional: this light casts shadows (a cube of six depth maps)
         resolution: 1024         # texels per side of each map, 16..8192
         bias: 0.5                # constant depth bias, in texels of the map
         slope_bias: 1.0          # + this many texels per unit of tan(angle to the light)
         pcf: 3                   # percentage-closer filter: 1, 3 (3x3 taps) or 5 (5x5 taps)
-    - position: [-6, 4, 3]
-      intensity: [14, 20, 34]    # cool fill light (no shadow: fill lights rarely need one)
+    - position: [5, 3, 6]
+      intensity: [10, 14, 24]    # cool fill light from the front (no shadow: fill lights rarely
+                                 # need one; kept dim so the key light's shadows show)
     - position: [0, 5, -6]
-      intensity: [30, 30, 30]    # rim light from behind
+      intensity: [12, 12, 12]    # rim light from behind
   # directional:          # lights at infinity: no falloff, the same direction everywhere
   #   - direction: [-1, -2, -1]  # the direction the light travels, any non-zero length
   #     irradiance: 1.5          # E on a surface facing the light, scalar or RGB
