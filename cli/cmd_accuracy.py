@@ -88,5 +88,13 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
     note(f"wrote {doc['outputs']['dir']}/ (accuracy.md, accuracy.json"
          + (", pareto.png" if doc["outputs"].get("plot") else "")
          + f", {len(doc['outputs']['heat_maps'])} heat maps); reference "
-         + ("from cache" if doc["reference"]["cache"]["hit"] else "rendered and cached"))
+         + ("from cache" if _hit(doc) else "rendered and cached"))
     return 0
+
+
+def _hit(doc) -> bool:
+    """Whether every reference the study measured against came from the cache."""
+    hits = [doc["reference"]["cache"]["hit"]] if doc["reference"].get("measured", True) else []
+    if doc.get("exact_visibility"):
+        hits.append(doc["exact_visibility"]["cache"]["hit"])
+    return all(hits)

@@ -133,4 +133,6 @@ SHADOW_MARGIN = 1e-3               # fitted map volumes grow by this share of th
 # texel size at depth d = TEXEL_A + TEXEL_B * d (world units), resolution, offset of its texels
 (SM_VP, SM_DEPTH, SM_TEXEL_A, SM_TEXEL_B, SM_RES, SM_OFFSET, SM_COLUMNS) = (0, 16, 20, 21, 22, 23,
                                                                            24)
-BUDGET_SHADOW_TEXEL_BYTES = 20     # per shadow texel: depth map 4 + visibility buffer 16
+BUDGET_SHADOW_TEXEL_BYTES = 4      # per shadow map texel (float32 depth)
+BUDGET_SHADOW_VIS_BYTES = 16       # per texel of the visibility buffer a map resolution renders
+                                   # into (one per distinct resolution, shared by its maps)

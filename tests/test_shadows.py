@@ -66,6 +66,31 @@ def test_bad_light_keys_are_one_line_errors(lights, message):
     assert "\n" not in str(e.value)
 
 
+def test_shadow_maps_count_in_the_memory_budget():
+    """Six 8192² maps of a point light (1.5 GiB, + 1 GiB of visibility buffer) are refused under
+    a 1 GiB limit with one line naming the key; the same maps pass a 4 GiB limit."""
+    d = {"render": {"width": 16, "height": 16, "memory_limit": "1GiB"},
+         "lights": {"points": [{"position": [0, 1, 0], "shadow": {"resolution": 8192}}]},
+         "objects": []}
+    with pytest.raises(rz.SceneError) as e:
+        rz.load_scene(d)
+    msg = str(e.value)
+    assert msg.startswith("lights.points[0].shadow.resolution: the scene needs an estimated 2.")
+    assert "shadow maps of lights.points[0] (6x8192² texels)" in msg and "\n" not in msg
+    d["render"]["memory_limit"] = "4GiB"
+    rz.load_scene(d)
+    from rasterizer.scene.budget import scene_budget
+    sc = rz.load_scene({"lights": {"spots": [{"position": [0, 1, 0], "direction": [0, -1, 0],
+                                              "shadow": {"resolution": 512}}],
+                                   "directional": [{"direction": [0, -1, 0],
+                                                    "shadow": {"resolution": 512}}]},
+                        "objects": []})
+    items = {p[:3]: n for p, n, _ in scene_budget(sc).items if p[0] == "lights"}
+    # one visibility buffer per distinct resolution: counted with the first map of that size
+    assert items == {("lights", "directional", 0): 512 * 512 * (4 + 16),
+                     ("lights", "spots", 0): 512 * 512 * 4}
+
+
 def test_python_api_and_round_trip(tmp_path):
     with pytest.raises(rz.SceneError, match=r"^SpotLight\(direction\): expected a non-zero"):
         rz.SpotLight(position=(0, 1, 0), direction=(0, 0, 0))

@@ -1,7 +1,8 @@
 """The resource budget: an estimate of the memory a scene will need, checked before anything
 large is allocated (before primitives are built, textures decoded, buffers made).
 
-Counted: frame buffers (width·height·samples), every object's triangles and vertices after
+Counted: frame buffers (width·height·samples), shadow maps (each shadowed light's maps and one
+visibility buffer per map resolution), every object's triangles and vertices after
 tessellation (primitive parameters, displacement subdivisions), and the texels of every texture an
 object samples, with its mip chain (image headers, procedural sizes, the noise lattices). The
 per-unit costs are limits.BUDGET_*; the estimate is deliberately simple and errs high. The limit is
@@ -16,8 +17,9 @@ from __future__ import annotations
 import os
 
 from ..files import BadFile, size_text
-from ..limits import (BUDGET_SAMPLE_BYTES, BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES,
-                      BUDGET_VERTEX_BYTES, FALLBACK_MEMORY, MEMORY_SHARE)
+from ..limits import (BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES,
+                      BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES,
+                      FALLBACK_MEMORY, MEMORY_SHARE)
 from ..textures import PROCEDURAL_DEFAULTS, image_header
 
 __all__ = ["memory_available", "default_limit", "Budget", "scene_budget"]
@@ -141,6 +143,25 @@ class Budget:
             sub = ("size",)
         self.add(tuple(path) + sub, n, what)
 
+    def shadows(self, lights):
+        """Each shadowed light's maps (six for a point light) and one visibility buffer per
+        distinct map resolution (rasterizer.shadows renders every map of that size into it),
+        keyed at the light's shadow.resolution."""
+        seen = set()
+        for name in ("points", "directional", "spots"):
+            for i, light in enumerate(getattr(lights, name)):
+                s = light.shadow
+                if s is None:
+                    continue
+                maps = 6 if name == "points" else 1
+                res = int(s.resolution)
+                n = maps * res * res * BUDGET_SHADOW_TEXEL_BYTES
+                if res not in seen:
+                    seen.add(res)
+                    n += res * res * BUDGET_SHADOW_VIS_BYTES
+                self.add(("lights", name, i, "shadow", "resolution"), n,
+                         f"the shadow maps of lights.{name}[{i}] ({maps}x{res}² texels)")
+
     def total(self) -> int:
         return sum(n for _, n, _ in self.items)
 
@@ -161,10 +182,11 @@ class Budget:
 
 
 def scene_budget(scene) -> Budget:
-    """The budget of a built scene (a Scene made or changed in Python): frame buffers, each
-    object's mesh after tessellation, the textures its material samples."""
+    """The budget of a built scene (a Scene made or changed in Python): frame buffers, shadow
+    maps, each object's mesh after tessellation, the textures its material samples."""
     b = Budget()
     b.frame(("render", "samples"), scene.render)
+    b.shadows(scene.lights)
     for i, o in enumerate(scene.objects):
         b.mesh(("objects", i), o.mesh.vertex_count, o.mesh.triangle_count, o.material,
                f'object "{o.name}"')

@@ -396,6 +396,7 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     # --- the resource budget, before primitives are built and textures decoded
     budget = Budget()
     budget.frame(("render", "samples"), render)
+    budget.shadows(lights)
     for P, name, src, model, spec, material in plans:
         mpath = b.paths.get(id(material), P + ("material",))
         levels = material.displacement.subdivisions if material.displacement is not None and \
