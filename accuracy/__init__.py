@@ -24,7 +24,18 @@ precision      float32 (Numba kernels), float64 (NumPy, rasterizer.reference_sha
 tessellation   displacement.subdivisions 0..5 (uniform) and budget_px 8/4/2 (adaptive, at most 5
                levels); only materials with geometric displacement. Reference: 5 levels uniform.
 tangent_frame  per_vertex, per_pixel (materials with a normal map / bump). Reference: per_pixel.
+shadow_*       shadow_resolution 256..4096, shadow_pcf 1/3/5, shadow_bias (bias/slope_bias 0/0 ..
+               2/4), set on every shadowed light (accuracy.shadows). Reference: exact ray-cast
+               visibility (below).
 ============== ======================================================================================
+
+The shadow knobs are measured against the scene as written with exact visibility instead of
+shadow maps (float64 shading, each shadowed light's term times the ray cast of
+accuracy.visibility): the image metrics below plus ``lit_wrong``, the share of light-reached
+samples whose lit/shadowed state (lit share of the PCF taps >= 1/2) differs from the ray cast.
+Their time is the frame rendering its shadow maps again (``maps_reused_ms``: reusing them).
+A study of shadow knobs only renders no converged reference. The converged reference itself
+shades every light type with exact ray-cast shadows.
 
 plus a joint sweep samples × filter (1/4/16 spp × bilinear/trilinear) when there are textures.
 

@@ -56,31 +56,70 @@ def measure(scene, frames, threads=None, states=None) -> dict:
     or an object moves; shadow_maps_ms the map pass of it) and maps_reused_ms the frame that
     reuses them (a turntable); with `states` (accuracy.shadows.exact_states) lit_wrong is the
     share of those samples the maps light or shadow wrongly."""
-    from rasterizer.renderer import Renderer
-    t0 = time.perf_counter()
-    R = Renderer(scene)
-    prepare = time.perf_counter() - t0
-    R.render(threads=threads, reuse=True)        # warm-up: JIT compile / cache load, buffers
-    times = []
-    f = None
-    for _ in range(frames):
-        f = R.render(threads=threads, reuse=True)
-        times.append(float(f.stats["timings"]["frame"]) * 1e3)
-    out = {"times_ms": times, "time_ms": float(np.median(times)), "prepare_ms": prepare * 1e3,
-           "triangles": R.prepared.triangle_count, "threads": f.stats.get("threads")}
-    sm = R.shadow_maps
-    if sm is not None:
-        again, maps = [], []
+    return measure_all([(scene, states)], frames, 1, threads)[0]
+
+
+class _Timed:
+    """One configuration's Renderer and its timing samples."""
+
+    def __init__(self, scene, threads):
+        from rasterizer.renderer import Renderer
+        t0 = time.perf_counter()
+        self.R = Renderer(scene)
+        self.prepare = time.perf_counter() - t0
+        self.threads = threads
+        self.R.render(threads=threads, reuse=True)   # warm-up: JIT compile / cache load, buffers
+        self.times, self.again, self.maps = [], [], []
+        self.frame = None
+
+    def block(self, frames):
+        R, th = self.R, self.threads
         for _ in range(frames):
-            sm.invalidate()
-            f = R.render(threads=threads, reuse=True)
-            again.append(float(f.stats["timings"]["frame"]) * 1e3)
-            maps.append(float(f.stats["timings"]["shadow_maps"]) * 1e3)
-        out.update(maps_reused_ms=out["time_ms"], maps_reused_times_ms=times, times_ms=again,
-                   time_ms=float(np.median(again)), shadow_maps_ms=float(np.median(maps)))
-        if states is not None and "exact_lit" in states:
-            from .shadows import map_lit, wrong_share
-            lit = map_lit(states, R.scene.lights, sm.out, R.prepared.face_normals)
-            out["lit_wrong"] = wrong_share(states, lit)
-    out["color"] = f.color.copy()
-    return out
+            self.frame = R.render(threads=th, reuse=True)
+            self.times.append(float(self.frame.stats["timings"]["frame"]) * 1e3)
+        sm = R.shadow_maps
+        if sm is not None:
+            for _ in range(frames):
+                sm.invalidate()
+                self.frame = R.render(threads=th, reuse=True)
+                t = self.frame.stats["timings"]
+                self.again.append(float(t["frame"]) * 1e3)
+                self.maps.append(float(t["shadow_maps"]) * 1e3)
+
+    def result(self, states) -> dict:
+        R, f = self.R, self.frame
+        out = {"times_ms": self.times, "time_ms": float(np.median(self.times)),
+               "prepare_ms": self.prepare * 1e3, "triangles": R.prepared.triangle_count,
+               "threads": f.stats.get("threads")}
+        sm = R.shadow_maps
+        if sm is not None:
+            out.update(maps_reused_ms=out["time_ms"], maps_reused_times_ms=self.times,
+                       times_ms=self.again, time_ms=float(np.median(self.again)),
+                       shadow_maps_ms=float(np.median(self.maps)))
+            if states is not None and "exact_lit" in states:
+                from .shadows import map_lit, wrong_share
+                lit = map_lit(states, R.scene.lights, sm.out, R.prepared.face_normals)
+                out["lit_wrong"] = wrong_share(states, lit)
+        out["color"] = f.color.copy()
+        return out
+
+
+def measure_all(items, frames, rounds=1, threads=None) -> list:
+    """measure() of every (scene, states) in `items`; with rounds > 1 every configuration keeps
+    its Renderer and is timed in `rounds` interleaved rounds of `frames` frames (a neighbour's
+    burst on a shared machine then spreads over all of them instead of one configuration's
+    block); medians over all rounds. rounds = 1: one configuration after the other, each
+    Renderer dropped before the next is made."""
+    if rounds <= 1:
+        out = []
+        for sc, st in items:
+            t = _Timed(sc, threads)
+            t.block(frames)
+            out.append(t.result(st))
+            del t
+        return out
+    timed = [_Timed(sc, threads) for sc, _ in items]
+    for _ in range(rounds):
+        for t in timed:
+            t.block(frames)
+    return [t.result(st) for t, (_, st) in zip(timed, items)]

@@ -254,8 +254,9 @@ def markdown_document(doc) -> str:
     s = ref["settings"]
     lines = [f"# What accuracy costs: {doc['scene']} ({doc['size'][0]}×{doc['size'][1]})", "",
              f"Baseline = the scene as written ({fmt_settings(doc['baseline']['settings'])}). "
-             f"Time: {doc['timing']}; {doc['frames']} timed frames after 1 warm-up, "
-             f"{doc['threads']} threads.",
+             f"Time: {doc['timing']}; {doc['frames']} timed frames after 1 warm-up"
+             + (f" in each of {doc['rounds']} interleaved rounds" if doc.get("rounds", 1) > 1
+                else "") + f", {doc['threads']} threads.",
              f"Metrics: {doc['metrics']}.", ""]
     if ref.get("measured", True):
         lines += [f"Reference: {s['samples']} spp, {s['filter']} colour textures, "

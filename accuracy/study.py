@@ -15,7 +15,7 @@ from .analytic import analytic_studies
 from .knobs import (KNOBS, REFERENCE_SETTINGS, SCHEMA, apply_knob, config_key, plan_sweep,
                     reference_scene, settings_of)
 from .shadows import EXACT_LABEL, SHADOW_KNOBS, wrong_share
-from .measure import display, image_metrics, measure, silhouette_mask
+from .measure import display, image_metrics, measure, measure_all, silhouette_mask
 from .reference import default_cache_dir, load_cached, reference_key, render_reference, save_cached
 from .report import heat_panel, markdown_document, pareto_front, plot_pareto, safe_name
 
@@ -44,7 +44,7 @@ def load(scene, overrides, assets):
 
 def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, progress=None, *,
           analytic=False, cache_dir=None, use_cache=True, heat_maps=True, threads=None,
-          remote=None) -> dict:
+          remote=None, rounds=1) -> dict:
     """Sweep the accuracy knobs of `scene` (path, dict or loaded Scene) and write the outputs.
 
     knobs: names from KNOBS (None = all that apply to the scene); out_dir: default
@@ -56,6 +56,8 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     cluster) the reference (when `reference`, else None) and every configuration (a list of
     [(knob, value)] changes applied to the base scene) -> (reference dict or None, [measure()
     results]), called once before the sweep.
+    rounds: > 1 times every configuration in that many interleaved rounds of `frames` frames
+    (all Renderers alive at once; accuracy.measure.measure_all).
     Returns the JSON document written to accuracy.json.
     """
     t_start = time.perf_counter()
@@ -157,12 +159,23 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
 
     # --- sweep (each distinct configuration once; its scene copy is dropped afterwards)
     measured = {}
+    batch = {}
+    if remote_measured is None and rounds > 1:
+        tick(f"{len(order)} configurations, {rounds} interleaved rounds")
+        scs = [(variants[c][0], vstates if "exact_visibility" in kinds[c] else None)
+               for c in order]
+        batch = dict(zip(order, measure_all(scs, frames, rounds, threads)))
+        del scs
     for i, cfg in enumerate(order):
         sc, what = variants.pop(cfg)
         tick(what)
         st = vstates if "exact_visibility" in kinds[cfg] else None
-        m = (remote_measured[cfg] if remote_measured is not None
-             else measure(sc, frames, threads, states=st))
+        if remote_measured is not None:
+            m = remote_measured[cfg]
+        elif cfg in batch:
+            m = batch.pop(cfg)
+        else:
+            m = measure(sc, frames, threads, states=st)
         disp = display(m.pop("color"), r0.exposure)
         m["metrics"], m["heat"] = {}, {}
         for kind in kinds[cfg]:
@@ -240,6 +253,7 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
         "overrides": list(overrides),
         "frames": frames,
         "warmup_frames": 1,
+        "rounds": rounds,
         "threads": threads,
         "timing": "median of frame.stats['timings']['frame'] over the timed frames (JIT, "
                   "Renderer construction and tessellation excluded: see prepare_ms)",

@@ -31,6 +31,9 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
               help="Image height (same as --set render.height=N).")
 @click.option("--frames", type=click.IntRange(1), default=5, show_default=True,
               help="Timed frames per setting (after one untimed warm-up frame).")
+@click.option("--rounds", type=click.IntRange(1), default=1, show_default=True,
+              help="Time every setting in this many interleaved rounds of --frames frames (all "
+                   "settings' renderers alive at once; steadier medians on a shared machine).")
 @click.option("--analytic", is_flag=True,
               help="Also run the analytic references (coverage area, checkerboard integral, UV "
                    "projection, displaced-sphere silhouette) and print their tables.")
@@ -42,7 +45,8 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
 @click.option("--json", "as_json", is_flag=True, help="Print the result document as JSON.")
 @dist.cluster_options
 def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, height, frames,
-             analytic, threads, cache_dir, no_cache, as_json, workers, scheduler, scheduler_file):
+             rounds, analytic, threads, cache_dir, no_cache, as_json, workers, scheduler,
+             scheduler_file):
     """Sweep each accuracy knob of SCENE one setting at a time from the scene as written, time
     every setting (median frame time, JIT excluded) and measure its error against a reference
     with every knob at its most accurate setting (64 spp, bilinear, perspective-correct, fixed8,
@@ -72,7 +76,7 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
         doc = acc.study(base, knobs=list(knobs) or None, out_dir=out_dir,
                         assets=assets, frames=frames, progress=cb, analytic=analytic,
                         cache_dir=cache_dir, use_cache=not no_cache,
-                        threads=threads,
+                        threads=threads, rounds=rounds,
                         remote=dist.accuracy_remote(d, assets, scene) if d.enabled else None)
     if as_json:
         echo_json(doc)

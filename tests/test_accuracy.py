@@ -328,7 +328,7 @@ def test_shadow_knobs_vs_exact_visibility(tmp_path):
     """The shadow knobs against the scene with exact ray-cast visibility: the reference has no
     error against itself, finer maps light fewer samples wrongly, no bias is acne."""
     doc = A.study(shadow_scene(), knobs=["shadow_resolution", "shadow_bias"], out_dir=tmp_path,
-                  frames=1, cache_dir=tmp_path / "cache", heat_maps=False)
+                  frames=1, cache_dir=tmp_path / "cache", heat_maps=False, rounds=2)
     assert doc["reference"]["measured"] is False and doc["exact_visibility"]["samples"] > 3000
     rows = {r["label"]: r for r in doc["rows"]}
     assert all(r["reference"] == "exact_visibility" for r in rows.values())
@@ -339,8 +339,8 @@ def test_shadow_knobs_vs_exact_visibility(tmp_path):
     assert rows["shadow_resolution=2048"]["rmse"] < rows["shadow_resolution=256"]["rmse"]
     assert rows["shadow_bias=0/0"]["lit_wrong"] > 10 * rows["shadow_bias=0.5/1"]["lit_wrong"]
     for r in rows.values():
-        if r["knob"] != "shadows":
-            assert r["maps_reused_ms"] > 0 and r["shadow_maps_ms"] > 0
+        if r["knob"] != "shadows":            # 2 interleaved rounds of 1 frame each
+            assert r["maps_reused_ms"] > 0 and r["shadow_maps_ms"] > 0 and len(r["times_ms"]) == 2
     md = (tmp_path / "accuracy.md").read_text()
     assert "lit/shadow wrong" in md and "exact ray cast (reference)" in md
     # the exact states are cached with the reference image
