@@ -8,8 +8,10 @@ frame in interleaved rounds:
   maps reused    shadowed, the maps rendered once and kept (only the camera moves: a turntable)
   maps rendered  shadowed, the maps rendered again every frame (ShadowMaps.invalidate(): as when
                  a light or an object moves)
-Frame times are the frame's own timer (frame.stats timings, JIT excluded); the shadow pass is
-timings["shadow_maps"] (the depth-only map loop), its share the median of per-frame shares.
+Each kind runs with 2 threads and with 1 (a neighbour holding one core of a 2-core machine moves
+the 1-thread times less). Frame times are the frame's own timer (frame.stats timings, JIT
+excluded); the shadow pass is timings["shadow_maps"] (the depth-only map loop), its share the
+median of per-frame shares.
 """
 import copy
 import dataclasses
@@ -37,13 +39,14 @@ def scene(assets, width, height, shadows=True):
     return sc
 
 
-def run(ctx, rounds, frames, warmup, sizes=SIZES):
-    """-> {"workload", "rows": [...], ...} or {"skipped": why}."""
+def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
+    """-> {"workload", "rows": [...], ...} or {"skipped": why}. Every (size, kind, thread
+    count) in each round, in that order."""
     from .ours import usable_threads
     import rasterizer
     if ctx.assets is None:
         return {"skipped": "Spot assets not found (use --assets DIR or RASTER_ASSETS)"}
-    threads = usable_threads(2)
+    counts = list(dict.fromkeys(usable_threads(t) for t in thread_counts))
     rend, cams = {}, {}
     for w, h in sizes:
         plain = rasterizer.Renderer(scene(ctx.assets, w, h, shadows=False))
@@ -63,7 +66,7 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES):
         eye = t + np.array([r * math.sin(a0 + a), v[1], r * math.cos(a0 + a)])
         return dataclasses.replace(cam0, eye=eye)
 
-    def one(w, h, kind, k):
+    def one(w, h, kind, threads, k):
         R = rend[(w, h, kind)]
         if kind == "maps rendered":
             R.shadow_maps.invalidate()
@@ -74,42 +77,46 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES):
 
     for w, h in sizes:                              # JIT, maps and buffers before any timing
         for kind in KINDS:
-            one(w, h, kind, 0)
-            one(w, h, kind, 1)
-    samples = {(w, h, k): {"frame": [], "maps": [], "share": [], "rendered": []}
-               for w, h in sizes for k in KINDS}
+            for n in counts:
+                one(w, h, kind, n, 0)
+                one(w, h, kind, n, 1)
+    keys = [(w, h, k, n) for w, h in sizes for k in KINDS for n in counts]
+    samples = {key: {"frame": [], "maps": [], "share": [], "rendered": []} for key in keys}
     step = 2
     for r in range(rounds):
-        for w, h in sizes:
-            for kind in KINDS:
-                ctx.log(f"shadows: round {r + 1}/{rounds}, {w}x{h} {kind}")
-                for _ in range(warmup):
-                    one(w, h, kind, step)
-                    step += 1
-                for _ in range(frames):
-                    fr, mp, n = one(w, h, kind, step)
-                    step += 1
-                    s = samples[(w, h, kind)]
-                    s["frame"].append(fr)
-                    s["maps"].append(mp)
-                    s["share"].append(mp / fr if fr > 0 else 0.0)
-                    s["rendered"].append(n)
+        for w, h, kind, n in keys:
+            ctx.log(f"shadows: round {r + 1}/{rounds}, {w}x{h} {kind}, {n} thread(s)")
+            for _ in range(warmup):
+                one(w, h, kind, n, step)
+                step += 1
+            for _ in range(frames):
+                fr, mp, m = one(w, h, kind, n, step)
+                step += 1
+                s = samples[(w, h, kind, n)]
+                s["frame"].append(fr)
+                s["maps"].append(mp)
+                s["share"].append(mp / fr if fr > 0 else 0.0)
+                s["rendered"].append(m)
     rows = []
     for w, h in sizes:
-        base = median(samples[(w, h, "no shadows")]["frame"])
         for kind in KINDS:
-            s = samples[(w, h, kind)]
-            rows.append({"size": [w, h], "kind": kind, "frame": summary(s["frame"]),
-                         "shadow_pass": summary(s["maps"]) if kind == "maps rendered" else None,
-                         "shadow_share": round(median(s["share"]), 4),
-                         "maps_per_frame": median(s["rendered"]),
-                         "round_medians_ms": [round(median(s["frame"][i * frames:(i + 1) * frames]),
-                                                    3) for i in range(rounds)],
-                         "vs_no_shadows": ratio(median(s["frame"]), base)})
+            row = {"size": [w, h], "kind": kind}
+            for n in counts:
+                s = samples[(w, h, kind, n)]
+                base = median(samples[(w, h, "no shadows", n)]["frame"])
+                row[f"threads_{n}"] = {
+                    "frame": summary(s["frame"]),
+                    "shadow_pass": summary(s["maps"]) if kind == "maps rendered" else None,
+                    "shadow_share": round(median(s["share"]), 4),
+                    "maps_per_frame": median(s["rendered"]),
+                    "round_medians_ms": [round(median(s["frame"][i * frames:(i + 1) * frames]), 3)
+                                         for i in range(rounds)],
+                    "vs_no_shadows": ratio(median(s["frame"]), base)}
+            rows.append(row)
     tri = rend[(sizes[0][0], sizes[0][1], "no shadows")].prepared.triangle_count
     return {"workload": f"Spot on a floor (benchmarks/spot_floor.yaml), {tri:,} triangles, "
                         f"a directional and a point light, 2048² maps ({texels / 1e6:.1f}M texels)",
-            "threads": threads, "rounds": rounds, "frames": frames, "warmup": warmup,
+            "threads": counts, "rounds": rounds, "frames": frames, "warmup": warmup,
             "texels": texels, "rows": rows}
 
 
@@ -126,16 +133,27 @@ def markdown(m):
 
     def spread(s):
         return "—" if s is None else f"{s['median_ms']:.3g} [{s['min_ms']:.3g}–{s['max_ms']:.3g}]"
-    lines = ["", f"## Shadows: {m['workload']}, {m['threads']} threads", "",
+
+    def x(v):
+        return "—" if v is None else f"{v:.2f}×"
+    counts = m["threads"]
+    lines = ["", f"## Shadows: {m['workload']}", "",
              f"{m['rounds']} interleaved rounds × ({m['warmup']} warm-up + {m['frames']} timed "
-             "frames) of each kind, the camera orbiting; frame = the frame's own timer, shadow "
-             "pass = the depth-only map loop; median [min–max] ms.", "",
-             "| frame | frames | frame ms | vs no shadows | shadow pass ms | shadow-pass share "
-             "| per round |", "|---|---|---:|---:|---:|---:|---:|"]
+             "frames) of each kind and thread count, the camera orbiting; frame = the frame's "
+             "own timer, shadow pass = the depth-only map loop; median [min–max] ms; per round: "
+             f"each round's median ({counts[0]} threads).", ""]
+    head = ["frame", "frames"]
+    for n in counts:
+        head += [f"{n} thread{'s' if n > 1 else ''} ms", "vs no shadows", "shadow pass ms",
+                 "shadow-pass share"]
+    head.append(f"per round ({counts[0]} threads)")
+    lines += ["| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
     for r in m["rows"]:
-        x = r["vs_no_shadows"]
-        share = "—" if r["kind"] != "maps rendered" else f"{r['shadow_share'] * 100:.0f} %"
-        lines.append(f"| {r['size'][0]}×{r['size'][1]} | {r['kind']} | {spread(r['frame'])} | "
-                     f"{'—' if x is None else f'{x:.2f}×'} | {spread(r['shadow_pass'])} | "
-                     f"{share} | {' / '.join(f'{v:.3g}' for v in r['round_medians_ms'])} |")
+        cells = [f"{r['size'][0]}×{r['size'][1]}", r["kind"]]
+        for n in counts:
+            t = r[f"threads_{n}"]
+            share = "—" if r["kind"] != "maps rendered" else f"{t['shadow_share'] * 100:.0f} %"
+            cells += [spread(t["frame"]), x(t["vs_no_shadows"]), spread(t["shadow_pass"]), share]
+        cells.append(" / ".join(f"{v:.3g}" for v in r[f"threads_{counts[0]}"]["round_medians_ms"]))
+        lines.append("| " + " | ".join(cells) + " |")
     return lines

@@ -97,12 +97,14 @@ def test_shadows_section_tiny():
     Ctx.assets = assets
     m = shadowed.run(Ctx(), rounds=2, frames=1, warmup=0, sizes=((64, 48),))
     assert [r["kind"] for r in m["rows"]] == list(shadowed.KINDS)
-    by = {r["kind"]: r for r in m["rows"]}
+    n = m["threads"][0]
+    by = {r["kind"]: r[f"threads_{n}"] for r in m["rows"]}
     assert by["maps rendered"]["maps_per_frame"] == 7 and by["maps reused"]["maps_per_frame"] == 0
     assert by["no shadows"]["maps_per_frame"] == 0 and m["texels"] == 7 * 2048 * 2048
     assert 0 < by["maps rendered"]["shadow_share"] < 1 and by["no shadows"]["vs_no_shadows"] == 1
     for r in m["rows"]:
-        _summary_ok(r["frame"])
-        assert len(r["round_medians_ms"]) == 2
+        for t in m["threads"]:
+            _summary_ok(r[f"threads_{t}"]["frame"])
+            assert len(r[f"threads_{t}"]["round_medians_ms"]) == 2
     md = "\n".join(shadowed.markdown(m))
     assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
