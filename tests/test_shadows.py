@@ -215,6 +215,26 @@ def test_occluded_exact_by_hand():
     assert occluded(sun, pts[:2], tri, np.array([[0, 1, 2]])).tolist() == [True, False]
 
 
+@pytest.mark.parametrize("light", [rz.PointLight(position=(0.3, 3, 0.2)),
+                                   rz.DirectionalLight(direction=(-0.4, -1, 0.3)),
+                                   rz.SpotLight(position=(0, 4, 1), direction=(0, -1, -0.2),
+                                                outer_angle=70)])
+def test_occluded_culling_changes_no_answer(light, monkeypatch):
+    """The light-space culling of accuracy.visibility is conservative: the same answers as
+    testing every triangle against every point (random soup, points on and between them)."""
+    import accuracy.visibility as V
+    rng = np.random.default_rng(7)
+    P = rng.uniform(-2, 2, (300, 3)) * [1, 0.5, 1] + [0, 1, 0]
+    F = rng.integers(0, 300, (200, 3))
+    pts = np.concatenate([rng.uniform(-2.5, 2.5, (1500, 3)) * [1, 0.4, 1],
+                          P[F].mean(axis=1)])       # and points on the triangles
+    got = V.occluded(light, pts, P, F)
+    monkeypatch.setattr(V, "_seen_from_light", lambda light, p, d, tri: np.ones(len(tri), bool))
+    monkeypatch.setattr(V, "CHUNK", 1 << 20)
+    want = V.occluded(light, pts, P, F)
+    assert want.sum() > 100 and np.array_equal(got, want)
+
+
 # ----------------------------------------------------------------------------- reuse
 
 def test_maps_are_reused_while_only_the_camera_moves():
