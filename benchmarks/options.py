@@ -21,6 +21,9 @@ Sections (select with --only, shell-style patterns allowed):
                    second raster process rendering 1080p): ours vs peer in interleaved rounds
   moving           Spot 700^2 texture: static frames vs a moving camera vs camera + an object
                    moved every frame with Renderer.render(transforms=) (benchmarks/moving.py)
+  shadows          Spot on a floor, a directional and a point light with 2048^2 maps, 700^2 and
+                   1080p: no shadows vs maps reused (turntable) vs maps rendered every frame,
+                   and the shadow pass's share (benchmarks/shadowed.py)
 """
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 

@@ -8,7 +8,8 @@ from .common import (collect_overrides, comma_choices, echo_json, load, maybe_co
                      progress, scene_options)
 
 KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
-              "tessellation", "tangent_frame")     # = accuracy.KNOBS (kept import-free)
+              "tessellation", "tangent_frame", "shadow_resolution", "shadow_pcf",
+              "shadow_bias")     # = accuracy.KNOBS (kept import-free)
 
 
 parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
@@ -30,6 +31,9 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
               help="Image height (same as --set render.height=N).")
 @click.option("--frames", type=click.IntRange(1), default=5, show_default=True,
               help="Timed frames per setting (after one untimed warm-up frame).")
+@click.option("--rounds", type=click.IntRange(1), default=1, show_default=True,
+              help="Time every setting in this many interleaved rounds of --frames frames (all "
+                   "settings' renderers alive at once; steadier medians on a shared machine).")
 @click.option("--analytic", is_flag=True,
               help="Also run the analytic references (coverage area, checkerboard integral, UV "
                    "projection, displaced-sphere silhouette) and print their tables.")
@@ -41,11 +45,15 @@ parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")
 @click.option("--json", "as_json", is_flag=True, help="Print the result document as JSON.")
 @dist.cluster_options
 def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, height, frames,
-             analytic, threads, cache_dir, no_cache, as_json, workers, scheduler, scheduler_file):
+             rounds, analytic, threads, cache_dir, no_cache, as_json, workers, scheduler,
+             scheduler_file):
     """Sweep each accuracy knob of SCENE one setting at a time from the scene as written, time
     every setting (median frame time, JIT excluded) and measure its error against a reference
     with every knob at its most accurate setting (64 spp, bilinear, perspective-correct, fixed8,
-    float64 shading, highest tessellation, per-pixel tangent frames).
+    float64 shading, highest tessellation, per-pixel tangent frames, exact ray-cast shadows).
+    The shadow knobs (map resolution, PCF, bias; scenes with a shadowed light) are measured
+    against the scene as written with exact ray-cast visibility instead of shadow maps: image
+    error plus the share of light-reached samples whose lit/shadowed state is wrong.
 
     Prints the Markdown table; writes accuracy.md, accuracy.json, pareto.png (needs matplotlib)
     and one heat map per setting ([reference | setting | |error| x 8]) into --out-dir.
@@ -68,7 +76,7 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
         doc = acc.study(base, knobs=list(knobs) or None, out_dir=out_dir,
                         assets=assets, frames=frames, progress=cb, analytic=analytic,
                         cache_dir=cache_dir, use_cache=not no_cache,
-                        threads=threads,
+                        threads=threads, rounds=rounds,
                         remote=dist.accuracy_remote(d, assets, scene) if d.enabled else None)
     if as_json:
         echo_json(doc)
@@ -84,5 +92,13 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
     note(f"wrote {doc['outputs']['dir']}/ (accuracy.md, accuracy.json"
          + (", pareto.png" if doc["outputs"].get("plot") else "")
          + f", {len(doc['outputs']['heat_maps'])} heat maps); reference "
-         + ("from cache" if doc["reference"]["cache"]["hit"] else "rendered and cached"))
+         + ("from cache" if _hit(doc) else "rendered and cached"))
     return 0
+
+
+def _hit(doc) -> bool:
+    """Whether every reference the study measured against came from the cache."""
+    hits = [doc["reference"]["cache"]["hit"]] if doc["reference"].get("measured", True) else []
+    if doc.get("exact_visibility"):
+        hits.append(doc["exact_visibility"]["cache"]["hit"])
+    return all(hits)

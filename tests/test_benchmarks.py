@@ -109,3 +109,31 @@ def test_cli_start_up_does_not_import_the_suite():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=str(suite.REPO))
     assert out.stdout.split() == ["0", "False"], out.stderr[-800:]
+
+
+def test_shadows_section_tiny():
+    """The shadows section on a tiny frame: three kinds per size, maps rendered only by the
+    kind that renders them every frame, and its table."""
+    import pytest
+    from benchmarks import shadowed
+    from benchmarks.scenes import find_assets
+    assets = find_assets(suite.REPO)
+    if assets is None:
+        pytest.skip("Spot assets not found")
+
+    class Ctx:
+        log = staticmethod(lambda msg: None)
+    Ctx.assets = assets
+    m = shadowed.run(Ctx(), rounds=2, frames=1, warmup=0, sizes=((64, 48),))
+    assert [r["kind"] for r in m["rows"]] == list(shadowed.KINDS)
+    n = m["threads"][0]
+    by = {r["kind"]: r[f"threads_{n}"] for r in m["rows"]}
+    assert by["maps rendered"]["maps_per_frame"] == 7 and by["maps reused"]["maps_per_frame"] == 0
+    assert by["no shadows"]["maps_per_frame"] == 0 and m["texels"] == 7 * 2048 * 2048
+    assert 0 < by["maps rendered"]["shadow_share"] < 1 and by["no shadows"]["vs_no_shadows"] == 1
+    for r in m["rows"]:
+        for t in m["threads"]:
+            _summary_ok(r[f"threads_{t}"]["frame"])
+            assert len(r[f"threads_{t}"]["round_medians_ms"]) == 2
+    md = "\n".join(shadowed.markdown(m))
+    assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md

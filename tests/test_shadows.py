@@ -66,6 +66,31 @@ def test_bad_light_keys_are_one_line_errors(lights, message):
     assert "\n" not in str(e.value)
 
 
+def test_shadow_maps_count_in_the_memory_budget():
+    """Six 8192² maps of a point light (1.5 GiB, + 1 GiB of visibility buffer) are refused under
+    a 1 GiB limit with one line naming the key; the same maps pass a 4 GiB limit."""
+    d = {"render": {"width": 16, "height": 16, "memory_limit": "1GiB"},
+         "lights": {"points": [{"position": [0, 1, 0], "shadow": {"resolution": 8192}}]},
+         "objects": []}
+    with pytest.raises(rz.SceneError) as e:
+        rz.load_scene(d)
+    msg = str(e.value)
+    assert msg.startswith("lights.points[0].shadow.resolution: the scene needs an estimated 2.")
+    assert "shadow maps of lights.points[0] (6x8192² texels)" in msg and "\n" not in msg
+    d["render"]["memory_limit"] = "4GiB"
+    rz.load_scene(d)
+    from rasterizer.scene.budget import scene_budget
+    sc = rz.load_scene({"lights": {"spots": [{"position": [0, 1, 0], "direction": [0, -1, 0],
+                                              "shadow": {"resolution": 512}}],
+                                   "directional": [{"direction": [0, -1, 0],
+                                                    "shadow": {"resolution": 512}}]},
+                        "objects": []})
+    items = {p[:3]: n for p, n, _ in scene_budget(sc).items if p[0] == "lights"}
+    # one visibility buffer per distinct resolution: counted with the first map of that size
+    assert items == {("lights", "directional", 0): 512 * 512 * (4 + 16),
+                     ("lights", "spots", 0): 512 * 512 * 4}
+
+
 def test_python_api_and_round_trip(tmp_path):
     with pytest.raises(rz.SceneError, match=r"^SpotLight\(direction\): expected a non-zero"):
         rz.SpotLight(position=(0, 1, 0), direction=(0, 0, 0))
@@ -190,6 +215,26 @@ def test_occluded_exact_by_hand():
     assert occluded(sun, pts[:2], tri, np.array([[0, 1, 2]])).tolist() == [True, False]
 
 
+@pytest.mark.parametrize("light", [rz.PointLight(position=(0.3, 3, 0.2)),
+                                   rz.DirectionalLight(direction=(-0.4, -1, 0.3)),
+                                   rz.SpotLight(position=(0, 4, 1), direction=(0, -1, -0.2),
+                                                outer_angle=70)])
+def test_occluded_culling_changes_no_answer(light, monkeypatch):
+    """The light-space culling of accuracy.visibility is conservative: the same answers as
+    testing every triangle against every point (random soup, points on and between them)."""
+    import accuracy.visibility as V
+    rng = np.random.default_rng(7)
+    P = rng.uniform(-2, 2, (300, 3)) * [1, 0.5, 1] + [0, 1, 0]
+    F = rng.integers(0, 300, (200, 3))
+    pts = np.concatenate([rng.uniform(-2.5, 2.5, (1500, 3)) * [1, 0.4, 1],
+                          P[F].mean(axis=1)])       # and points on the triangles
+    got = V.occluded(light, pts, P, F)
+    monkeypatch.setattr(V, "_seen_from_light", lambda light, p, d, tri: np.ones(len(tri), bool))
+    monkeypatch.setattr(V, "CHUNK", 1 << 20)
+    want = V.occluded(light, pts, P, F)
+    assert want.sum() > 100 and np.array_equal(got, want)
+
+
 # ----------------------------------------------------------------------------- reuse
 
 def test_maps_are_reused_while_only_the_camera_moves():
@@ -269,6 +314,9 @@ def test_info_and_explain_list_the_shadow_passes(tmp_path):
                              text=True, env=env, timeout=300, cwd=tmp_path)
         assert out.returncode == 0, out.stderr[-2000:]
         assert "shadow_map[point light 0: cube 6x32², pcf 5x5" in out.stdout, out.stdout[-3000:]
+        if cmd[0] == "info":          # the lights themselves, every type, with their shadow
+            assert "1 point light(s); 1 with shadows" in out.stdout
+            assert "shadow cube 6×32², pcf 5, bias 0.5 + 1·slope texels" in out.stdout
 
 
 def test_shadowed_frames_are_bitwise_the_same_for_any_threads_and_tile_size():
