@@ -384,7 +384,8 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
            bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on,
            bins.hi if bins.hi is not None else _NO_HI)
-    slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on)
+    slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on,
+                             light_table=mats[12].shape[0] > 0)
     if shade_on:
         slots = sorted(set(slots) | set(lighting.stages_for(
             [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],

@@ -30,7 +30,7 @@ def helper_slots(R, encode8=True):
     from .stages import STAGES
     packed = R._packed()
     slots = tiles.stages_for(packed.mat_i, packed.tables[2], None, True if encode8 else None,
-                             None, None)
+                             None, None, light_table=_light_table(R))
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
 
 
@@ -43,7 +43,8 @@ def expected_kernels(R, encode8=True):
     r = R.scene.render
     slots = tiles.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
                              True if encode8 else None,
-                             True if r.coverage == "float" else None, None)
+                             True if r.coverage == "float" else None, None,
+                             light_table=_light_table(R))
     # a small mesh: the serial front end and the setup stage; else vertex, setup + its stage,
     # prefix, fill; and the tile worker
     front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
@@ -51,13 +52,18 @@ def expected_kernels(R, encode8=True):
     return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed)
 
 
+def _light_table(R) -> bool:
+    """Whether R's Blinn-Phong runs through rasterizer.lighting (see tiles.stages_for)."""
+    from .lighting import needs_table
+    return bool(R.effects.lights) and needs_table(R.scene.lights)
+
+
 def _light_kernels(R, packed):
     """rasterizer.lighting's stages (one per specular flag of the Blinn-Phong materials) when
     the scene has directional, spot or shadowed lights; the depth-only map loop for shadows."""
-    from .lighting import needs_table
     from .limits import MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG
     lights = R.scene.lights
-    if not R.effects.lights or not needs_table(lights):
+    if not _light_table(R):
         return 0
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
     return len(flags) + (1 if lights.shadowed() else 0)

@@ -397,10 +397,12 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     return order.astype(np.int64)
 
 
-def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True):
+def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False):
     """The stage slots a frame can call: the tile function and raster and listing (their
     variants), and with shading the resolve, the encode (image8) and exactly the stages the
-    materials in mat_i use."""
+    materials in mat_i use. light_table: the scene's Blinn-Phong goes through rasterizer.lighting
+    (directional, spot or shadowed lights; its stages: lighting.stages_for), not the seed's
+    point-light kernel."""
     out = {S_RASTER if fverts is None else S_RASTER_FLOAT, S_LIST if vis is None else S_LIST_VIS,
            RENDER_TILE[(fverts is not None) + 2 * (vis is not None) + 4 * (image8 is not None)
                        + 8 * (prof is not None)]}
@@ -420,7 +422,7 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True):
             out.add(S_NORMAL)
         elif code == SHADER_DEPTH:
             out.add(S_DEPTH)
-        elif code == SHADER_BLINN_PHONG:
+        elif code == SHADER_BLINN_PHONG and not light_table:
             out.add(S_BLINN_PHONG if row[MI_SPECULAR] else S_BLINN_PHONG_DIFFUSE)
         textures = [row[MI_NMAP_TEX], row[MI_BUMP_TEX]]
         if code in (SHADER_COLOR, SHADER_BLINN_PHONG):

@@ -296,6 +296,9 @@ def test_scene_without_shadows_compiles_and_runs_no_shadow_code():
     for sig in spot["lights"]:
         assert sig[12] == "none" and sig[13] == "none"        # smap, sinfo
     assert not spot["shadows_module"] and not any("shadow" in s for s in spot["stages"])
+    # ... and not the seed's point-light kernel, which such a frame never calls
+    for sc in (spot, shadowed):
+        assert not any(k.startswith("shade.shade_blinn_phong") for k in sc["kernels"])
     # with a shadow: the map pass and the lookup variant
     assert shadowed["shadows_module"] and shadowed["maps"] == 1
     assert any(k.startswith("lighting.shade_lights/shadows") for k in shadowed["kernels"])
