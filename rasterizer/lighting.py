@@ -244,7 +244,11 @@ def stages_for(specular_flags, lights, smap) -> list:
     (empty light table), else one per specular flag of its Blinn-Phong materials."""
     if lights.shape[0] == 0:
         return []
-    shadows = smap.shape[0] > 0
+    return slots_for(specular_flags, smap.shape[0] > 0)
+
+
+def slots_for(specular_flags, shadows) -> list:
+    """The lighting stage slots for these specular flags, with or without the shadow lookup."""
     out = set()
     for spec in specular_flags:
         if shadows:

@@ -5,11 +5,12 @@ separately compiled units (the tile loop's stages, rasterizer.stages, and the fr
 kernels), so two processes can compile them at the same time into the shared on-disk cache.
 start() launches `python -m rasterizer.precompile`, which prepares the same scenes and compiles
 the shading stages their materials use (HELPER_KERNELS: interpolation, texture sampling, surface
-detail, shaders, resolve, 8-bit encode) straight from their declared signatures - no frame is
-rendered - while this process renders and compiles the front end, raster, sample listing and the
-tile loop itself. jit.compile_variant() waits for the helper before it would compile one of the
-helper's kernels, so each is compiled once, by one process, and then loaded from the cache. The
-helper reports each kernel it finished on its stdout, which feeds this process's progress count.
+detail, shaders and the light-type kernels, resolve, 8-bit encode) straight from their declared
+signatures - no frame is rendered - while this process renders and compiles the front end,
+raster, sample listing and the tile loop itself. jit.compile_variant() waits for the helper
+before it would compile one of the helper's kernels, so each is compiled once, by one process,
+and then loaded from the cache. The helper reports each kernel it finished on its stdout, which
+feeds this process's progress count.
 """
 import atexit
 import json
@@ -20,8 +21,9 @@ import threading
 
 from . import jit
 
-HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material", "tile_shade.shade_depth",
-                  "tiles.resolve_tile", "tiles.encode_tile", "shade.")
+HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
+                  "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
+                  "lighting.")
 
 
 def helper_slots(R, encode8=True):
@@ -30,7 +32,7 @@ def helper_slots(R, encode8=True):
     from .stages import STAGES
     packed = R._packed()
     slots = tiles.stages_for(packed.mat_i, packed.tables[2], None, True if encode8 else None,
-                             None, None, light_table=_light_table(R))
+                             None, None, light_table=_light_table(R)) + _light_slots(R, packed)
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
 
 
@@ -58,15 +60,22 @@ def _light_table(R) -> bool:
     return bool(R.effects.lights) and needs_table(R.scene.lights)
 
 
-def _light_kernels(R, packed):
-    """rasterizer.lighting's stages (one per specular flag of the Blinn-Phong materials) when
-    the scene has directional, spot or shadowed lights; the depth-only map loop for shadows."""
+def _light_slots(R, packed) -> list:
+    """rasterizer.lighting's stages a frame of R calls (one per specular flag of the Blinn-Phong
+    materials; the shadow-lookup variants when a light casts shadows)."""
+    from .lighting import slots_for
     from .limits import MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG
-    lights = R.scene.lights
+    if not _light_table(R):
+        return []
+    flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
+    return slots_for(sorted(flags), R.scene.lights.shadowed())
+
+
+def _light_kernels(R, packed):
+    """The lighting stages and, for shadows, the depth-only map loop."""
     if not _light_table(R):
         return 0
-    flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    return len(flags) + (1 if lights.shadowed() else 0)
+    return len(_light_slots(R, packed)) + (1 if R.scene.lights.shadowed() else 0)
 
 
 def start(specs):
