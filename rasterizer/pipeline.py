@@ -184,12 +184,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
         ne = int(off[-1])
     else:
         ne = nf
-    orig = B.entries("orig", (ne,), np.int32)
-    edges = B.entries("edges", (ne, 9), np.int64)
-    bbox = B.entries("bbox", (ne, 4), np.int32)
-    zplane = B.entries("zplane", (ne, 5), np.float64)
-    estat = B.entries("estat", (ne,), np.int8)
-    fverts = _fverts(coverage, ne, edges)
+    orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, ne, coverage)
     chunk = _face_chunk(nf)
     nch = max(1, -(-nf // chunk))
     est = B.entries("est", (nch, 5), np.int64)
@@ -231,6 +226,15 @@ def serial_front(nf, nv) -> bool:
     return nf < PARALLEL_MIN_FACES and nv < 4 * VERTEX_CHUNK
 
 
+def _entry_arrays(B, ne, coverage):
+    """The setup's per-entry arrays for ne entries (the work buffers B, reused between frames):
+    original triangle, edge equations, bbox, depth plane, status, float-coverage vertices."""
+    edges = B.entries("edges", (ne, 9), np.int64)
+    return (B.entries("orig", (ne,), np.int32), edges, B.entries("bbox", (ne, 4), np.int32),
+            B.entries("zplane", (ne, 5), np.float64), B.entries("estat", (ne,), np.int8),
+            _fverts(coverage, ne, edges))
+
+
 def _fverts(coverage, ne, edges):
     if coverage != "float":
         return None
@@ -267,12 +271,7 @@ def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, g
     """binning.front_serial: -> the frame's Bins, or (int) the number of vertices outside some
     plane when there are any (then only the vertex stage ran)."""
     nf = faces.shape[0]
-    orig = B.entries("orig", (nf,), np.int32)
-    edges = B.entries("edges", (nf, 9), np.int64)
-    bbox = B.entries("bbox", (nf, 4), np.int32)
-    zplane = B.entries("zplane", (nf, 5), np.float64)
-    estat = B.entries("estat", (nf,), np.int8)
-    fverts = _fverts(coverage, nf, edges)
+    orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, nf, coverage)
     est = B.entries("est", (1, 5), np.int64)
     counts = B.entries("bincounts", (1, ntiles), np.int64)
     bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)

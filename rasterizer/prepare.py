@@ -406,6 +406,15 @@ def movable_copy(ps: PreparedScene) -> PreparedScene:
                                objects=list(ps.objects))
 
 
+def _transform_into(ps, v, o, m):
+    """ps's vertex range v <- object o's source positions, normals and tangents under matrix m."""
+    ps.positions[v] = geometry.transform_points(m, o.positions).astype(F32)
+    if ps.normals is not None and o.normals is not None:
+        ps.normals[v] = geometry.transform_normals(m, o.normals)
+    if ps.tangents is not None and o.tangents is not None:
+        ps.tangents[v] = world_tangents(m, o.tangents)
+
+
 def place_object(ps: PreparedScene, i: int, model) -> None:
     """Rewrite object i's ranges of ps's arrays (a movable_copy) for the model matrix `model`,
     with the prepare stage's own arithmetic: a scene prepared with that model gives the same
@@ -429,17 +438,9 @@ def place_object(ps: PreparedScene, i: int, model) -> None:
             if ps.tangents is not None and o.tangents is not None:
                 ps.tangents[v] = o.tangents
         else:
-            ps.positions[v] = geometry.transform_points(delta, o.positions).astype(F32)
-            if ps.normals is not None and o.normals is not None:
-                ps.normals[v] = geometry.transform_normals(delta, o.normals)
-            if ps.tangents is not None and o.tangents is not None:
-                ps.tangents[v] = world_tangents(delta, o.tangents)
+            _transform_into(ps, v, o, delta)
     else:
-        ps.positions[v] = geometry.transform_points(model, o.positions).astype(F32)
-        if ps.normals is not None and o.normals is not None:
-            ps.normals[v] = geometry.transform_normals(model, o.normals)
-        if ps.tangents is not None and o.tangents is not None:
-            ps.tangents[v] = world_tangents(model, o.tangents)
+        _transform_into(ps, v, o, model)
     if ps.uvlen is not None and o.uvlen:
         ps.uvlen[v] = uv_lengths(ps.positions[v], o.uvs, o.faces)
     if ps.face_normals is not None:
