@@ -106,6 +106,26 @@ def close(state):
     return fetch_add(state, GATE, CLOSED)
 
 
+BACK = 1 << 32           # state[NEXT]'s high half: items taken from the end of the list
+
+
+@njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, nogil=True, cache=True, _nrt=False)
+def take_two_ended(state, w, n):
+    """The next of n items for worker w, or -1 when none is left. Even workers take items
+    0, 1, .. from the front, odd ones n-1, n-2, .. from the back, counted in the two halves of
+    state[NEXT] by one atomic add (so front and back never hand out the same item); an order
+    that is the same every frame then gives each worker mostly the same items every frame."""
+    if w % 2 == 0:
+        old = fetch_add(state, NEXT, 1)
+    else:
+        old = fetch_add(state, NEXT, BACK)
+    f = old & (BACK - 1)
+    b = old >> 32
+    if f + b >= n:
+        return -1
+    return f if w % 2 == 0 else n - 1 - b
+
+
 def new_state():
     return np.zeros(STATE_SIZE, np.int64)
 

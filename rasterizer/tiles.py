@@ -2,8 +2,10 @@
 
 After clip/setup and binning (rasterizer.pipeline), tiles_worker runs on every worker thread
 (rasterizer.sched), each taking the next tile from a shared atomic counter until none is left,
-so a worker that loses its core holds up one tile, not a fixed share. Per tile, with every buffer
-tile-local and in cache:
+so a worker that loses its core holds up one tile, not a fixed share. Even workers take the
+tile list from its front, odd ones from its back (sched.take_two_ended): with the same list
+frame after frame a worker renders mostly the same tiles, whose output rows are still in its
+core's cache. Per tile, with every buffer tile-local and in cache:
 
   1. raster     coverage and depth of the tile's bin entries (raster.raster_tile);
   2. list       the samples to shade, with triangle and perspective-correct barycentrics: every
@@ -47,7 +49,7 @@ from .limits import (MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD
                      TS_COLUMNS, TS_COVERED, TS_SHADED)
 from .raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from .resolve import encode_row
-from .sched import NEXT, cycles, enter, fetch_add
+from .sched import cycles, enter, take_two_ended
 from .stages import (B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1, I32_1, I32_2,
                      I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3, invoke, tuple_of)
 from .tile_shade import (ATTRS, BLOCK_IROWS, BLOCK_ROWS, GEO, HI, MATS, SHADE_MATERIAL,
@@ -328,13 +330,14 @@ F_RENDER_TILE, RENDER_TILE = st.declare_family(
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
     """The frame's tile loop as a worker of the pool (rasterizer.sched): the next tile of `order`
-    from the shared counter until all are done."""
+    from the shared counter (from the front or the back, sched.take_two_ended) until all are
+    done."""
     if not enter(state):
         return False
     n = order.shape[0]
     while True:
-        it = fetch_add(state, NEXT, 1)
-        if it >= n:
+        it = take_two_ended(state, w, n)
+        if it < 0:
             break
         invoke(tab, F_RENDER_TILE, (tab, order[it], w, geo, attrs, mats, outp, scr, fverts, vis,
                                     image8, prof))
@@ -381,8 +384,9 @@ SCRATCH = Scratch()
 
 
 def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
-    """Tiles by estimated cost, dearest first (bin entries + 8 for the write-out of a non-empty
-    tile): the workers take them in this order, so the last tiles handed out are the cheap ones
+    """Tiles by estimated cost (bin entries + 8 for the write-out of a non-empty tile), dearest
+    at both ends of the list: the workers take them from the front and from the back
+    (sched.take_two_ended), each dearest first, so the last tiles handed out are the cheap ones
     and the workers finish together. The order decides only which worker renders a tile.
     clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
     the frame writes; a tile with an empty bin that is clean in all of them is left out."""
@@ -394,7 +398,8 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
         for flags in clean:
             done &= flags.view(np.bool_)
         order = order[~done[order]]
-    return order.astype(np.int64)
+    # front and back of the list both dearest first (sched.take_two_ended)
+    return np.concatenate((order[0::2], order[1::2][::-1])).astype(np.int64)
 
 
 def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False):
