@@ -3,9 +3,9 @@
 After clip/setup and binning (rasterizer.pipeline), tiles_worker runs on every worker thread
 (rasterizer.sched), each taking the next tile from a shared atomic counter until none is left,
 so a worker that loses its core holds up one tile, not a fixed share. Even workers take the
-tile list from its front, odd ones from its back (sched.take_two_ended): with the same list
-frame after frame a worker renders mostly the same tiles, whose output rows are still in its
-core's cache. Per tile, with every buffer tile-local and in cache:
+tile list from its front, odd ones from its back (sched.take_two_ended; the list: tile_order):
+a worker renders mostly the same rows of the image frame after frame, whose cache lines are
+still in its core's cache. Per tile, with every buffer tile-local and in cache:
 
   1. raster     coverage and depth of the tile's bin entries (raster.raster_tile);
   2. list       the samples to shade, with triangle and perspective-correct barycentrics: every
@@ -384,10 +384,14 @@ SCRATCH = Scratch()
 
 
 def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
-    """Tiles by estimated cost (bin entries + 8 for the write-out of a non-empty tile), dearest
-    at both ends of the list: the workers take them from the front and from the back
+    """The tiles in the order the workers take them: the image split at the tile (in row-major
+    order) where the estimated cost (bin entries + 8 for the write-out of a non-empty tile)
+    reaches half, the upper part's tiles dearest first at the front of the list and the lower
+    part's at the back, dearest last. Workers take the list from both ends
     (sched.take_two_ended), each dearest first, so the last tiles handed out are the cheap ones
-    and the workers finish together. The order decides only which worker renders a tile.
+    and the workers finish together, and each writes mostly its own rows of the image (no
+    cache line shared with the other's tiles, the same tiles every frame). The order decides
+    only which worker renders a tile.
     clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
     the frame writes; a tile with an empty bin that is clean in all of them is left out."""
     work = np.diff(bin_off)
@@ -398,8 +402,10 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
         for flags in clean:
             done &= flags.view(np.bool_)
         order = order[~done[order]]
-    # front and back of the list both dearest first (sched.take_two_ended)
-    return np.concatenate((order[0::2], order[1::2][::-1])).astype(np.int64)
+    acc = np.cumsum(cost)
+    half = int(np.searchsorted(acc, acc[-1] / 2)) if acc.size else 0
+    upper = order <= half
+    return np.concatenate((order[upper], order[~upper][::-1])).astype(np.int64)
 
 
 def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False):
