@@ -557,7 +557,7 @@ def test_bump_height_scale_and_inline_textures(tmp_path):
 
 def test_render_new_settings(tmp_path):
     r = load_scene(write(tmp_path, "objects: []\n")).render
-    assert (r.coverage, r.tile_size, r.threads) == ("fixed8", 32, None)
+    assert (r.coverage, r.tile_size, r.threads) == ("fixed8", 64, None)
     r = load_scene(write(tmp_path, "render: {coverage: float, tile_size: 128, threads: 3}\nobjects: []\n")).render
     assert (r.coverage, r.tile_size, r.threads) == ("float", 128, 3)
     assert isinstance(r.tile_size, int)
@@ -777,7 +777,7 @@ def test_detail_summary(tmp_path):
     info = scene_summary(s)
     json.dumps(info)
     assert {k: info["render"][k] for k in ("coverage", "tile_size", "threads")} == \
-        {"coverage": "fixed8", "tile_size": 32, "threads": None}
+        {"coverage": "fixed8", "tile_size": 64, "threads": None}
     m = next(x for x in info["materials"] if x["name"] == "m")
     assert m["normal_map"] == {"texture": "bricks_n", "space": "object", "strength": 0.5, "flip_green": True}
     assert m["bump"] == {"texture": "hmap (linear)", "kh": 0.3, "kn": 0.2}

@@ -65,7 +65,7 @@ class RenderSettings:
     shading: str = key(Choice(SHADING_RATES), "sample",
                        "with several samples: shade every sample (supersampling), or once per "
                        "pixel and covering triangle at the pixel centre when covered (MSAA)")
-    tile_size: int = key(Choice(TILE_SIZES), 32,
+    tile_size: int = key(Choice(TILE_SIZES), 64,
                          "binning tile in pixels (the image does not depend on it)")
     threads: int | None = key(OrNull(Int(1), "all cores"), None,
                               "worker threads (the image does not depend on it)")
