@@ -18,8 +18,13 @@ class ClusterError(Exception):
 
 
 def _quiet_logs():
-    for name in ("distributed", "distributed.nanny", "distributed.worker", "distributed.scheduler",
-                 "distributed.core", "distributed.comm", "distributed.client", "tornado"):
+    """Dask's log lines (a cancelled batch's comm errors, with tracebacks) off the terminal: the
+    command reports in its own words. Called after distributed is imported, whose logging set-up
+    gives its loggers their own levels."""
+    import distributed  # noqa: F401  (configures its loggers on import)
+    names = ["distributed", "tornado", "asyncio"] + [
+        n for n in logging.root.manager.loggerDict if n.startswith(("distributed.", "tornado."))]
+    for name in names:
         logging.getLogger(name).setLevel(logging.CRITICAL)
 
 

@@ -18,7 +18,7 @@ SAMPLE_COUNTS = (1, 4, 8, 16, 64)  # D3D patterns for 4/8/16, a regular 8x8 grid
 MAX_SIZE = 16384                   # image width/height and procedural texture size, pixels
 MAX_SAMPLES_TOTAL = 1 << 28        # width * height * spp; ~10 GiB of per-sample buffers
 TILE_SIZES = (8, 16, 32, 64, 128)  # powers of two (binning shifts)
-DEFAULT_TILE = 32
+DEFAULT_TILE = 64
 
 # --- kernel block sizes (fixed by sample index: results never depend on the thread count) -----
 SHADE_BLOCK = 1024                 # samples per shading / interpolation / sampling block

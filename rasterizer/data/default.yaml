@@ -18,7 +18,7 @@ render:
   interpolation: perspective   # perspective (correct) | affine (the course's shortcut)
   # coverage: fixed8      # edge functions: fixed8 / fixed4 (8 or 4 sub-pixel bits) | float (float32)
   # precision: float32    # shading arithmetic: float32 (Numba kernels) | float64 (NumPy reference)
-  # tile_size: 32         # binning tile in pixels: 8, 16, 32, 64 or 128
+  # tile_size: 64         # binning tile in pixels: 8, 16, 32, 64 or 128
   # threads: null         # worker threads, integer >= 1, or null = all cores
 
 camera:

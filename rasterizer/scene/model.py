@@ -22,10 +22,10 @@ import numpy as np
 from ..errors import SceneError
 from ..keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull,
                     Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
-from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DISPLACEMENT_MODES,
-                      INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
-                      NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS, SHADING_RATES,
-                      TANGENT_FRAMES, TILE_SIZES)
+from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
+                      DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL,
+                      MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS,
+                      SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES)
 from ..mesh_files import from_trimesh
 from ..meshes import Mesh
 from ..textures import Texture
@@ -65,7 +65,7 @@ class RenderSettings:
     shading: str = key(Choice(SHADING_RATES), "sample",
                        "with several samples: shade every sample (supersampling), or once per "
                        "pixel and covering triangle at the pixel centre when covered (MSAA)")
-    tile_size: int = key(Choice(TILE_SIZES), 64,
+    tile_size: int = key(Choice(TILE_SIZES), DEFAULT_TILE,
                          "binning tile in pixels (the image does not depend on it)")
     threads: int | None = key(OrNull(Int(1), "all cores"), None,
                               "worker threads (the image does not depend on it)")
