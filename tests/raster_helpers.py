@@ -35,3 +35,18 @@ def sample_positions(width, height, offsets):
     SX = ii[None, :, None] * 256 + off[None, None, :, 0]
     SY = jj[:, None, None] * 256 + off[None, None, :, 1]
     return np.broadcast_arrays(SX, SY)
+
+
+def gltf_one_buffer(tm, buffer_name="buf.bin"):
+    """A trimesh as glTF whose buffers are joined into one external buffer named buffer_name:
+    -> (the .gltf text, the buffer's bytes)."""
+    import json
+    files = tm.export(file_type="gltf")
+    doc = json.loads(files["model.gltf"])
+    data = b"".join(files[b["uri"]] for b in doc["buffers"])
+    offsets = np.cumsum([0] + [b["byteLength"] for b in doc["buffers"]])
+    for v in doc["bufferViews"]:
+        v["byteOffset"] = int(v.get("byteOffset", 0) + offsets[v["buffer"]])
+        v["buffer"] = 0
+    doc["buffers"] = [{"uri": buffer_name, "byteLength": len(data)}]
+    return json.dumps(doc), data

@@ -34,6 +34,7 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import cli
+from raster_helpers import gltf_one_buffer
 
 REPO = Path(__file__).resolve().parents[1]
 DIR = object()          # marker in Bad.files: create a directory
@@ -370,18 +371,9 @@ def stl_wrong_count():
 
 def gltf_files(buffer_name="buf.bin"):
     """{name: bytes} of a cube as .gltf with one external buffer named buffer_name."""
-    import json
-
     import trimesh
-    files = trimesh.creation.box().export(file_type="gltf")
-    doc = json.loads(files["model.gltf"])
-    data = b"".join(files[b["uri"]] for b in doc["buffers"])
-    offsets = np.cumsum([0] + [b["byteLength"] for b in doc["buffers"]])
-    for v in doc["bufferViews"]:
-        v["byteOffset"] = int(v.get("byteOffset", 0) + offsets[v["buffer"]])
-        v["buffer"] = 0
-    doc["buffers"] = [{"uri": buffer_name, "byteLength": len(data)}]
-    return {"model.gltf": json.dumps(doc), "buf.bin": data}
+    text, data = gltf_one_buffer(trimesh.creation.box(), buffer_name)
+    return {"model.gltf": text, "buf.bin": data}
 
 
 CONFINED_TEX = tex_scene("../outside/tex.png")

@@ -11,6 +11,7 @@ import trimesh
 from rasterizer.errors import SceneError
 from rasterizer.meshes import cube
 from rasterizer.scene import DEFAULT_SCENE, load_scene, model_matrix, scene_summary
+from raster_helpers import gltf_one_buffer
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
@@ -1035,15 +1036,8 @@ def test_fifo_and_device_assets_are_refused_not_read(tmp_path):
 
 def gltf_with_buffer(root, buffer_name="buf.bin"):
     tm = trimesh.Trimesh(cube(1.0).positions, cube(1.0).faces, process=False)
-    files = tm.export(file_type="gltf")
-    doc = json.loads(files["model.gltf"])
-    data = b"".join(files[b["uri"]] for b in doc["buffers"])
-    offsets = np.cumsum([0] + [b["byteLength"] for b in doc["buffers"]])
-    for v in doc["bufferViews"]:
-        v["byteOffset"] = int(v.get("byteOffset", 0) + offsets[v["buffer"]])
-        v["buffer"] = 0
-    doc["buffers"] = [{"uri": buffer_name, "byteLength": len(data)}]
-    (root / "model.gltf").write_text(json.dumps(doc))
+    text, data = gltf_one_buffer(tm, buffer_name)
+    (root / "model.gltf").write_text(text)
     return data
 
 
