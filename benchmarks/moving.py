@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .stats import median, ratio, summary
+from .stats import median, ratio, spread, summary
 
 KINDS = ("static", "camera", "camera+object")
 
@@ -84,8 +84,6 @@ def markdown(m):
     if m.get("skipped"):
         return ["", f"## Moving camera and objects — skipped: {m['skipped']}"]
 
-    def spread(s):
-        return f"{s['median_ms']:.3g} [{s['min_ms']:.3g}–{s['max_ms']:.3g}]"
     lines = ["", f"## Moving camera and objects: {m['workload']}, {m['threads']} threads", "",
              f"{m['rounds']} interleaved rounds × ({m['warmup']} warm-up + {m['frames']} timed "
              "frames) of each kind; wall = the whole render() call from Python, frame = the "

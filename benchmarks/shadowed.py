@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .stats import median, ratio, summary
+from .stats import median, ratio, spread, summary
 
 KINDS = ("no shadows", "maps reused", "maps rendered")
 SIZES = ((700, 700), (1920, 1080))
@@ -130,9 +130,6 @@ def markdown(m):
         return []
     if m.get("skipped"):
         return ["", f"## Shadows — skipped: {m['skipped']}"]
-
-    def spread(s):
-        return "—" if s is None else f"{s['median_ms']:.3g} [{s['min_ms']:.3g}–{s['max_ms']:.3g}]"
 
     def x(v):
         return "—" if v is None else f"{v:.2f}×"

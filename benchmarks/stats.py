@@ -24,3 +24,8 @@ def ratio(a, b):
     if a is None or b is None or b <= 0:
         return None
     return round(a / b, 3)
+
+
+def spread(s):
+    """'median [min–max]' ms of a summary() to three significant digits ('—' for None)."""
+    return "—" if s is None else f"{s['median_ms']:.3g} [{s['min_ms']:.3g}–{s['max_ms']:.3g}]"
