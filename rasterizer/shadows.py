@@ -185,7 +185,7 @@ class ShadowMaps:
         """geometry: the prepared scene as the frame places it (objects moved by
         Renderer.render(transforms=)); version: its Renderer.geometry_version - the maps are
         rendered again when it or a light changed."""
-        if geometry is not None and (geometry is not self.prepared or version != self.version):
+        if geometry is not None:
             self.prepared = geometry
         if version != self.version:
             p = self.prepared.positions.astype(np.float64)
