@@ -34,6 +34,8 @@ class MaterialEffects:
     tangent_frame: str = "per_pixel"
     normal_map_filter: str | None = None   # filter of the normal map's texture
     height_filter: str | None = None      # filter the height map is sampled with
+    alpha_mode: str = "opaque"            # 'opaque' | 'mask' | 'blend'
+    alpha_texture: bool = False           # alpha from the colour texture's alpha channel too
 
 
 @dataclass
@@ -48,6 +50,28 @@ class EffectSet:
     shading: str = "sample"           # 'sample' (supersampling) | 'pixel' (MSAA shading rate)
     light_types: dict = field(default_factory=dict)   # {'point': n, 'directional': n, 'spot': n}
     shadows: list = field(default_factory=list)       # one line per shadow pass (shadow_passes)
+    transparency: str = "exact"       # render.transparency (used when a material blends)
+    k_buffer: int = 4
+
+    @property
+    def blend(self) -> bool:
+        """Some material is alpha_mode blend: the transparency pass runs (rasterizer.oit)."""
+        return any(m.alpha_mode == "blend" for m in self.materials)
+
+    @property
+    def mask(self) -> bool:
+        """Some material is alpha_mode mask: the alpha test runs after the opaque raster."""
+        return any(m.alpha_mode == "mask" for m in self.materials)
+
+    def transparency_pass(self) -> str | None:
+        """The transparency pass and its method, or None when no material blends."""
+        if not self.blend:
+            return None
+        return {"exact": "exact: every fragment in front of the opaque surface, sorted per sample",
+                "k_buffer": f"k_buffer K={self.k_buffer}: the {self.k_buffer} nearest sorted, "
+                            "the rest merged",
+                "weighted": "weighted blended OIT (McGuire-Bavoil 2013, no sort)"}[
+            self.transparency]
 
     @property
     def attributes(self) -> tuple:
@@ -99,6 +123,8 @@ class EffectSet:
                                                     if m.tangents})) + "]")
         s += ["vertex", "clip+setup (clip pass only when a triangle crosses near/far/guard band)",
               "bin", "raster"]
+        if self.mask:
+            s.append("alpha_mask[samples under alpha_cutoff not covered]")
         rate = " (one sample per pixel and triangle)" if self.resolve and self.shading == "pixel" \
             else ""
         s.append(f"compact[visible samples per material{rate}]")
@@ -128,6 +154,8 @@ class EffectSet:
                             or self.shadows):
             shade += "[lights: " + ", ".join(lit) + "]"
         s.append(shade)
+        if self.blend:
+            s.append("transparency[" + self.transparency_pass() + "]")
         if self.resolve:
             rate = "shaded per pixel" if self.shading == "pixel" else "shaded per sample"
             s.append(f"resolve[{self.samples} spp box, {rate}]")
@@ -143,6 +171,7 @@ class EffectSet:
         d["texture_uses"] = self.texture_uses
         d["mipmaps"] = self.mipmaps
         d["stages"] = self.stages()
+        d["transparency_pass"] = self.transparency_pass()
         return d
 
 
@@ -184,6 +213,11 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         else:
             extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"
                                      if disp.budget_px else f"uniform x{disp.subdivisions}")
+    if mat.alpha_mode != "opaque":
+        extra["alpha_mode"] = mat.alpha_mode
+        if mat.shader in ("color", "blinn_phong") and texture is not None and \
+                _has_alpha(mat.texture):
+            extra["alpha_texture"] = True
     if "tangent" in attrs:
         extra["tangents"] = True
         extra["tangent_frame"] = getattr(mat, "tangent_frame", "per_pixel")
@@ -192,6 +226,11 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         color_source=mat.color_source if mat.shader in ("color", "blinn_phong") else "none",
         texture=texture, wrap=wrap, mipmaps=mip, specular=specular,
         lights=n_lights if mat.shader == "blinn_phong" else 0, **extra)
+
+
+def _has_alpha(tex) -> bool:
+    """Whether a colour texture has an alpha channel (4 channels once read)."""
+    return tex.image().shape[2] == 4
 
 
 def unique_materials(scene) -> list:
@@ -233,4 +272,5 @@ def derive(scene, aovs=()) -> EffectSet:
         lights=n_lights if lit else 0, materials=mats, aovs=tuple(aovs),
         light_types={"point": len(lights.points), "directional": len(lights.directional),
                      "spot": len(lights.spots)} if lit else {},
-        shadows=shadow_passes(lights) if lit else [])
+        shadows=shadow_passes(lights) if lit else [],
+        transparency=scene.render.transparency, k_buffer=scene.render.k_buffer)

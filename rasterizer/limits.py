@@ -57,6 +57,7 @@ FALLBACK_MEMORY = 4 << 30          # ... or of this when the available memory ca
 BUDGET_SAMPLE_BYTES = 64           # visibility 16 + colour 12 + sample index 8 + attributes ~28
 BUDGET_VERTEX_BYTES = 96           # world position/normal/uv/colour/tangent, clip + window coords
 BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bin entries
+BUDGET_FRAGMENT_BYTES = 96        # per transparent fragment a worker's tile may hold (rasterizer.oit)
 BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept + float64 while built
 
 # --- scene choices (user-facing enumerations) ------------------------------------------------
@@ -74,7 +75,13 @@ TANGENT_FRAMES = ("per_pixel", "per_vertex")
 FILTERS = ("nearest", "bilinear", "trilinear")
 WRAPS = ("repeat", "clamp", "mirror")
 TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
-AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
+AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position", "alpha")
+ALPHA_MODES = ("opaque", "mask", "blend")        # glTF's alphaMode names, lower case
+# render.transparency: every fragment sorted (exact), the K nearest sorted and the rest merged
+# (k_buffer, K = render.k_buffer), or weighted blended OIT (McGuire and Bavoil 2013)
+TRANSPARENCY_METHODS = ("exact", "k_buffer", "weighted")
+K_BUFFER_SIZES = (1, 2, 4, 8)
+OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED = 0, 1, 2
 
 # --- caches -------------------------------------------------------------------------------------
 MEMO_BYTES = 256 << 20            # decoded/generated assets kept per process (rasterizer.memo)
@@ -103,18 +110,22 @@ SHADER_NORMAL, SHADER_COLOR, SHADER_DEPTH, SHADER_BLINN_PHONG, SHADER_REFERENCE 
 ATTR_POSITION, ATTR_NORMAL, ATTR_UV, ATTR_COLOR, ATTR_TANGENT, ATTR_UVLEN = 1, 2, 4, 8, 16, 32
 # integer columns of the material table
 (MI_SHADER, MI_ATTRS, MI_KD_TEX, MI_KD_MULT, MI_MIPMAPS, MI_SPECULAR, MI_NMAP_TEX, MI_NMAP_OBJECT,
- MI_NMAP_FLIP, MI_PER_PIXEL, MI_BUMP_TEX, MI_BUMP_SCALED, MI_BUMP_MOVES, MI_KA_KD,
- MI_COLUMNS) = range(15)          # MI_KA_KD: ka follows the per-sample kd (ka: null)
+ MI_NMAP_FLIP, MI_PER_PIXEL, MI_BUMP_TEX, MI_BUMP_SCALED, MI_BUMP_MOVES, MI_KA_KD, MI_ALPHA_MODE,
+ MI_ALPHA_TEX, MI_COLUMNS) = range(17)  # MI_KA_KD: ka follows the per-sample kd (ka: null)
+# MI_ALPHA_MODE: ALPHA_MODES index; MI_ALPHA_TEX: texture row of the colour texture's alpha
+# (-1: none); with it, a blend material's colour texture row holds premultiplied colour
+ALPHA_OPAQUE, ALPHA_MASK, ALPHA_BLEND = 0, 1, 2
 KD_MULT_NONE, KD_MULT_VERTEX, KD_MULT_BASE = 0, 1, 2   # texel * nothing / vertex colour / colour
 # float32 columns of the material table
 MF_BASE, MF_KA, MF_KS = 0, 3, 6    # RGB triples
-MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID, MF_COLUMNS = range(9, 16)
+(MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID, MF_OPACITY, MF_CUTOFF,
+ MF_COLUMNS) = range(9, 18)
 # texture table columns: first row in the level table, level count, filter, wrap, decode table
 # row of 8-bit texels (-1: float32 texels)
 TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_COLUMNS = range(6)
 # per-frame counters of the tile loop (per tile)
 (TS_COVERED, TS_CLAMPED, TS_SHADED, TS_TEXTURED, TS_NORMAL_MAPPED, TS_BUMPED, TS_LIT,
- TS_COLUMNS) = range(8)
+ TS_FRAGMENTS, TS_COLUMNS) = range(9)    # TS_FRAGMENTS: transparent fragments composited
 # phases of the instrumented tile loop (time stamp counter ticks summed over tiles)
 PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 (PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
+from .limits import (ALPHA_MODES, MF_CUTOFF, MF_OPACITY, MI_ALPHA_MODE, MI_ALPHA_TEX, ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2,
                      MF_COLUMNS, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
                      MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_COLUMNS, MI_KD_MULT,
@@ -66,6 +66,10 @@ class _Fields:
     bump_disp: float | None
     bump_mid: float
     per_pixel: bool
+    alpha_mode: str = "opaque"
+    opacity: float = 1.0
+    alpha_cutoff: float = 0.5
+    alpha: object = None       # packed alpha texture (mask, blend) or None
 
 
 def _plan_fields(plan) -> _Fields:
@@ -86,7 +90,10 @@ def _plan_fields(plan) -> _Fields:
                    bump_disp=float(b.displace) if b is not None and b.displace is not None
                    else None,
                    bump_mid=float(b.midlevel) if b is not None else 0.0,
-                   per_pixel=bool(plan.per_pixel_frame))
+                   per_pixel=bool(plan.per_pixel_frame), alpha_mode=eff.alpha_mode,
+                   opacity=float(getattr(plan.material, "opacity", 1.0)),
+                   alpha_cutoff=float(getattr(plan.material, "alpha_cutoff", 0.5)),
+                   alpha=plan.alpha)
 
 
 class _Atlas:
@@ -141,7 +148,7 @@ def pack(plans, precision="float32") -> Packed:
     M = max(len(plans), 1)
     mat_i = np.zeros((M, MI_COLUMNS), np.int64)
     mat_f = np.zeros((M, MF_COLUMNS), F32)
-    mat_i[:, [MI_KD_TEX, MI_NMAP_TEX, MI_BUMP_TEX]] = -1
+    mat_i[:, [MI_KD_TEX, MI_NMAP_TEX, MI_BUMP_TEX, MI_ALPHA_TEX]] = -1
     atlas = _Atlas()
     for m, plan in enumerate(plans):
         p = _plan_fields(plan)
@@ -169,6 +176,11 @@ def pack(plans, precision="float32") -> Packed:
                 mat_i[m, MI_KD_MULT] = KD_MULT_BASE
             else:
                 mat_i[m, MI_KD_MULT] = KD_MULT_NONE
+        mat_i[m, MI_ALPHA_MODE] = ALPHA_MODES.index(p.alpha_mode)
+        mat_f[m, MF_OPACITY] = p.opacity
+        mat_f[m, MF_CUTOFF] = p.alpha_cutoff
+        if p.alpha is not None:
+            mat_i[m, MI_ALPHA_TEX] = atlas.add(p.alpha)
         if p.normal_map is not None:
             mat_i[m, MI_NMAP_TEX] = atlas.add(p.normal_map)
             mat_i[m, MI_NMAP_OBJECT] = int(p.nmap_object)

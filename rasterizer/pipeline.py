@@ -365,9 +365,11 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
 
 
 def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, image8,
-              prof=None, nmat=1, workers=None):
+              prof=None, nmat=1, workers=None, oit=None):
     """One call of the tile loop (tiles.tiles_worker on every worker) over the front end's bins. attrs, mats and
-    outp None: visibility only (no shading). -> the per-tile counters (ntiles, TS_COLUMNS)."""
+    outp None: visibility only (no shading). oit: None, or the transparency input
+    (rasterizer.transparency.frame_input; bins.bin_items then split per tile).
+    -> the per-tile counters (ntiles, TS_COLUMNS)."""
     ntiles = bins.tiles_x * bins.tiles_y
     shade_on = outp is not None
     if not shade_on:
@@ -384,7 +386,7 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
            bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on,
            bins.hi if bins.hi is not None else _NO_HI)
     slots = tiles.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on,
-                             light_table=mats[12].shape[0] > 0)
+                             light_table=mats[12].shape[0] > 0, oit=oit)
     if shade_on:
         slots = sorted(set(slots) | set(lighting.stages_for(
             [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],
@@ -394,7 +396,7 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \
         ([vis[4]] if vis is not None else [])
     args = (tiles.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
-            prof)
+            prof, oit)
     if any(deferred(stages.STAGES[s].name) for s in slots):
         # cold start with a helper process: this process's own stages and the worker first,
         # the helper's last (by then it should have them in the cache)

@@ -111,6 +111,8 @@ class MaterialPlan:
     normal_map: PackedTexture | None = None
     bump: BumpPlan | None = None
     per_pixel_frame: bool = True         # tangent frame squared up per sample (else per vertex)
+    alpha: PackedTexture | None = None   # the colour texture's alpha channel (mask, blend); a
+                                         # blend material's `texture` is then premultiplied
 
     @property
     def attributes(self) -> tuple:
@@ -123,7 +125,20 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                         shininess=F32(mat.shininess),
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:
-        plan.texture = pack_texture(mat.texture, mat.texture.filter == "trilinear")
+        tri = mat.texture.filter == "trilinear"
+        if eff.alpha_texture:
+            # colour and alpha filtered separately; a blend material's colour premultiplied, so
+            # filtering and mip levels weight each texel's colour by its alpha (a texel of
+            # alpha 0 adds nothing) and the shader divides the alpha back out
+            img = mat.texture.image()
+            a = np.ascontiguousarray(img[:, :, 3:4])
+            plan.alpha = pack_texture(mat.texture, tri, image=a)
+            if eff.alpha_mode == "blend":
+                plan.texture = pack_texture(mat.texture, tri, image=img[:, :, :3] * a)
+            else:
+                plan.texture = pack_texture(mat.texture, tri, image=img[:, :, :3])
+        else:
+            plan.texture = pack_texture(mat.texture, tri)
     if eff.normal_map:
         nm = mat.normal_map.texture
         plan.normal_map = pack_texture(nm, nm.filter == "trilinear")

@@ -23,7 +23,7 @@ from .scene.model import parse_transform
 from .resolve import SRGB8_BASE, SRGB8_THR
 
 from .limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COVERED,
-                     TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
+                     TS_FRAGMENTS, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
 
 F32 = np.float32
 
@@ -185,9 +185,12 @@ class Renderer:
                 np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
+        oit = alpha_px = None
+        if self.effects.blend or self.effects.mask:
+            bins, oit, alpha_px = self._transparency(bins, packed, stats)
         tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
                                     packed.mats(eye, cam) + lit, outp, vis, image8, prof,
-                                    packed.mat_i.shape[0], workers=threads)
+                                    packed.mat_i.shape[0], workers=threads, oit=oit)
         t1 = clock()
         timings["tiles"] = t1 - t0
         tot = tstats.sum(axis=0)
@@ -198,6 +201,8 @@ class Renderer:
         stats["samples_normal_mapped"] = int(tot[TS_NORMAL_MAPPED])
         stats["samples_bumped"] = int(tot[TS_BUMPED])
         stats["samples_lit"] = int(tot[TS_LIT])
+        if oit is not None:
+            stats["transparent_fragments"] = int(tot[TS_FRAGMENTS])
         if prof is not None:
             from .sched import cycles_per_second
             rate = cycles_per_second() or 1.0
@@ -216,7 +221,7 @@ class Renderer:
             if encode8:
                 from .output import encode8 as enc
                 image8 = enc(color, r.color_space, r.exposure)
-        aovs = self._aovs(visb, clip, cam, threads) if self.aovs else {}
+        aovs = self._aovs(visb, clip, cam, threads, alpha_px) if self.aovs else {}
         t3 = clock()
         if self.aovs:
             timings["aov"] = t3 - t1
@@ -369,14 +374,39 @@ class Renderer:
             acc += col[:, s]
         return (acc * (1.0 / S)).astype(F32).reshape(H, W, 3)
 
-    def _aovs(self, vis, clip, cam, threads):
-        """Per-pixel AOVs taken from each pixel's nearest sample."""
+    def _transparency(self, bins, packed, stats):
+        """The frame's transparency input (rasterizer.transparency, imported only for a scene
+        with a mask or blend material): -> (bins split per tile, oit tuple, per-pixel alpha)."""
+        import dataclasses
+
+        from . import transparency
+        r = self.scene.render
+        if r.coverage == "float":
+            raise SceneError("render.coverage float has no tie rule, which alpha_mode mask and "
+                             "blend need; use fixed8 or fixed4", key="render.coverage")
+        alpha_px = self._attr.get("alpha_px")
+        if alpha_px is None or alpha_px.shape != (r.height, r.width):
+            alpha_px = self._attr["alpha_px"] = np.empty((r.height, r.width), F32)
+        alpha_px.fill(np.nan)               # tiles without blend entries leave it NaN
+        items, oit, st = transparency.frame_input(bins, self._geo.tri_mat, packed.mat_i, r,
+                                                  numba_threads(), alpha_px)
+        stats.update(st)
+        return dataclasses.replace(bins, bin_items=items), oit, alpha_px
+
+    def _aovs(self, vis, clip, cam, threads, alpha_px=None):
+        """Per-pixel AOVs taken from each pixel's nearest sample; alpha: pixel coverage times
+        opacity (the transparency pass's per-pixel alpha where a tile had blend entries)."""
         H, W, S = vis.shape
+        out = {}
+        if "alpha" in self.aovs:
+            a = (vis.tri_id > 0).mean(axis=2, dtype=np.float64).astype(F32)
+            if alpha_px is not None:
+                a = np.where(np.isnan(alpha_px), a, alpha_px).astype(F32)
+            out["alpha"] = a
         zk = vis.zkey.reshape(H * W, S)
         s_near = np.argmin(zk, axis=1) if S > 1 else np.zeros(H * W, np.int64)
         flat = np.arange(H * W) * S + s_near
         tid = vis.tri_id.reshape(-1)[flat]
-        out = {}
         if "triangle_id" in self.aovs:
             out["triangle_id"] = tid.reshape(H, W).astype(np.int32)
         if "depth" in self.aovs:

@@ -40,7 +40,7 @@ class Stage:
 
 # Every stage's slot and every family's number, fixed here: compiled (and cached) callers hold
 # these numbers, so they must not depend on the order the declaring modules are imported in.
-FAMILY_SIZES = {"setup._setup_faces": 2, "tile_shade.shade_material": 2, "tiles.render_tile": 16}
+FAMILY_SIZES = {"setup._setup_faces": 2, "tile_shade.shade_material": 2, "tiles.render_tile": 32}
 SLOT_NAMES = (
     ("raster.raster_tile", "raster.raster_tile/float", "tiles.list_samples",
      "tiles.list_samples/vis", "tiles.resolve_tile", "tiles.encode_tile",
@@ -49,7 +49,8 @@ SLOT_NAMES = (
      "shade.apply_bump/scaled", "shade.apply_bump/moves", "shade.apply_bump/scaled+moves",
      "shade.shade_normal", "tile_shade.shade_depth", "shade.shade_blinn_phong",
      "shade.shade_blinn_phong/diffuse", "lighting.shade_lights", "lighting.shade_lights/diffuse",
-     "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows")
+     "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows", "oit.mask_tile",
+     "oit.blend_tile")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n)))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types

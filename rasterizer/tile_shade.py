@@ -24,7 +24,7 @@ from .interpolate import (lerp_block, normal_block, tangent_block, uv_derivative
                           vertex_rows, weights_block)
 from .jit import INTERNAL
 from .lighting import shade_lit
-from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
+from .limits import (ALPHA_BLEND, MI_ALPHA_MODE, MI_ALPHA_TEX, ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
                      MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT,
@@ -42,8 +42,8 @@ F = np.float32
 
 # rows of a worker's float32 block scratch (TILE_BLOCK columns each)
 R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
-R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS = 27, 30, 33, 36, 38, 50, 53, 56
-BLOCK_ROWS = 59
+R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS, R_ALP = 27, 30, 33, 36, 38, 50, 53, 56, 59
+BLOCK_ROWS = 62
 # rows of a worker's int64 block scratch: object index, texture taps, mip level, vertex indices
 I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
 BLOCK_IROWS = 9
@@ -167,6 +167,20 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
 
 
 @njit(**INTERNAL)
+def unpremultiply(tab, at, mats, uv, duv, mip, m, kd, B, BI):
+    """A blend material's texel alpha (texture row at) -> B[R_ALP] (read by rasterizer.oit), and
+    its premultiplied texel colour kd divided by it (0 where the alpha is 0)."""
+    alp = B[R_ALP:R_ALP + 3]
+    sample_texture(tab, at, mats, uv, duv, mip and mats[2][at, TI_FILTER] == FILTER_TRILINEAR, m,
+                   alp, BI, B[R_WTS:R_WTS + 3])
+    for k in range(m):
+        a = alp[0, k]
+        inv = F(1) / a if a > F(0) else F(0)
+        for c in range(3):
+            kd[c, k] = kd[c, k] * inv
+
+
+@njit(**INTERNAL)
 def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
     """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
     depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
@@ -261,6 +275,8 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     if kt >= 0:
         sample_texture(tab, kt, mats, uv, duv, mip and tex_i[kt, TI_FILTER] == FILTER_TRILINEAR,
                        m, kd, BI, wts)
+        if mat_i[mt, MI_ALPHA_MODE] == ALPHA_BLEND and mat_i[mt, MI_ALPHA_TEX] >= 0:
+            unpremultiply(tab, mat_i[mt, MI_ALPHA_TEX], mats, uv, duv, mip, m, kd, B, BI)
         mult = mat_i[mt, MI_KD_MULT]
         if mult == KD_MULT_VERTEX:
             for c in range(3):

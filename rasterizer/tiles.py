@@ -42,7 +42,7 @@ from numba import njit
 
 from . import stages as st
 from .jit import INTERNAL
-from .limits import (MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_TEX,
+from .limits import (ALPHA_BLEND, ALPHA_MASK, MI_ALPHA_MODE, MI_ALPHA_TEX, MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_TEX,
                      MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST, PH_RASTER,
                      PH_RESOLVE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL,
                      SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_LUT, TILE_BLOCK, TS_CLAMPED,
@@ -52,6 +52,7 @@ from .resolve import encode_row
 from .sched import cycles, enter, take_two_ended
 from .stages import (B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1, I32_1, I32_2,
                      I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3, invoke, tuple_of)
+from .oit import OIT, S_BLEND, S_MASK
 from .tile_shade import (ATTRS, BLOCK_IROWS, BLOCK_ROWS, GEO, HI, MATS, SHADE_MATERIAL,
                          S_BLINN_PHONG, S_BLINN_PHONG_DIFFUSE, S_BUMP, S_BUMP_MOVES, S_BUMP_SCALED,
                          S_BUMP_SCALED_MOVES, S_DEPTH, S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT,
@@ -236,8 +237,9 @@ S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
 # one tile, and the loop over tiles
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
-def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
-    """All of tile t's work, on worker w's scratch (see the module docstring)."""
+def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof, oit):
+    """All of tile t's work, on worker w's scratch (see the module docstring). oit: None, or the
+    transparency input of a scene with mask or blend materials (rasterizer.oit)."""
     (bin_off, bin_items, orig, edges, bbox, zplane, clip, faces, offs, width, height, tile,
      tiles_x, pixel_rate, shade_on, hi) = geo
     color, bg, color_clean, image_clean, srgb, scale, base8, thr8, tstats = outp
@@ -259,14 +261,18 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         et, slot, order = si[0], si[1], si[2]
         L_i, L_f, res = sl[0], sl[1], sl[2]
         pl, have, so = scr[3][w], scr[4][w], scr[5][w]
+        jr = j1 if oit is None else oit[0][t, 0]      # the opaque entries come first
         if fverts is None:
-            invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane,
+            invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox, zplane,
                                    offs, None, zt, et, so))
         else:
-            invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox,
+            invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox,
                                          zplane, offs, fverts, zt, et, so))
         for j in range(j1 - j0):
             have[j] = False
+        if oit is not None and oit[0][t, 1] > jr:
+            invoke(tab, S_MASK, (tab, px0, py0, px1, py1, j0, jr, oit[0][t, 1], geo, attrs, mats,
+                                 zt, et, pl, have, oit[2][w], oit[3][w], scr[6][w], scr[7][w]))
         c0 = tick_phase(prof, w, PH_RASTER, c0)
         if vis is None:
             invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces,
@@ -282,13 +288,21 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         counts[TS_CLAMPED] = res[1]
         counts[TS_SHADED] = res[2]
         c0 = tick_phase(prof, w, PH_LIST, c0)
-        if shade_on and covered > 0:
+        blend = oit is not None and oit[0][t, 1] < j1
+        if shade_on and (covered > 0 or blend):
             B, BI, moff = scr[6][w], scr[7][w], scr[8][w]
             s2 = scr[10][w]
             shade_tile(tab, res[2], L_i, L_f, lw, slot, (px1 - px0) * (py1 - py0) * S, geo, attrs,
                        mats, order, moff, s2[0], s2[1], sf[7:10], lc, B, BI, counts, prof, w)
             c0 = cycles() if prof is not None else 0
-            invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, slot, lc, bg, color))
+            if blend:
+                pc, ps = oit[5][w], oit[6][w]
+                invoke(tab, S_BLEND, (tab, px0, py0, px1, py1, j0, oit[0][t, 1], j1, geo, attrs,
+                                      mats, zt, et, slot, lc, bg, pl, have, oit[1], oit[2][w],
+                                      oit[3][w], oit[4][w], pc, ps, oit[7], moff, B, BI, counts))
+                invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, ps, pc[:3], bg, color))
+            else:
+                invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, slot, lc, bg, color))
             color_clean[t] = 0
             if image8 is not None:
                 invoke(tab, S_ENCODE, (px0, py0, px1, py1, color, image8, srgb, scale, base8,
@@ -319,16 +333,18 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         image_clean[t] = 1
 
 
-# render_tile's variants: member (fverts, vis, image8, prof given) as bits 1, 2, 4, 8
+# render_tile's variants: member (fverts, vis, image8, prof, oit given) as bits 1, 2, 4, 8, 16
 F_RENDER_TILE, RENDER_TILE = st.declare_family(
     "tiles.render_tile", render_tile,
     [(I64_1, I64, I64, GEO, ATTRS, MATS, OUTP, SCR, F32_2 if k & 1 else NONE,
-      VIS if k & 2 else NONE, U8_3 if k & 4 else NONE, I64_2 if k & 8 else NONE)
-     for k in range(16)])
+      VIS if k & 2 else NONE, U8_3 if k & 4 else NONE, I64_2 if k & 8 else NONE,
+      OIT if k & 16 else NONE)
+     for k in range(32)])
 
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
+def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, image8, prof,
+                 oit):
     """The frame's tile loop as a worker of the pool (rasterizer.sched): the next tile of `order`
     from the shared counter (from the front or the back, sched.take_two_ended) until all are
     done."""
@@ -340,7 +356,7 @@ def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis,
         if it < 0:
             break
         invoke(tab, F_RENDER_TILE, (tab, order[it], w, geo, attrs, mats, outp, scr, fverts, vis,
-                                    image8, prof))
+                                    image8, prof, oit))
     return True
 
 
@@ -408,7 +424,8 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     return np.concatenate((order[upper], order[~upper][::-1])).astype(np.int64)
 
 
-def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False):
+def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False,
+               oit=None):
     """The stage slots a frame can call: the tile function and raster and listing (their
     variants), and with shading the resolve, the encode (image8) and exactly the stages the
     materials in mat_i use. light_table: the scene's Blinn-Phong goes through rasterizer.lighting
@@ -416,13 +433,15 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
     point-light kernel."""
     out = {S_RASTER if fverts is None else S_RASTER_FLOAT, S_LIST if vis is None else S_LIST_VIS,
            RENDER_TILE[(fverts is not None) + 2 * (vis is not None) + 4 * (image8 is not None)
-                       + 8 * (prof is not None)]}
+                       + 8 * (prof is not None) + 16 * (oit is not None)]}
     if not shading:
         return sorted(out)
     out.add(SHADE_MATERIAL[prof is not None])
     out.add(S_RESOLVE)
     if image8 is not None:
         out.add(S_ENCODE)
+    if oit is not None:
+        out |= oit_stages(mat_i, tex_i, oit)
     for row in mat_i:
         code = row[MI_SHADER]
         if code == SHADER_REFERENCE:
@@ -437,7 +456,7 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
             out.add(S_BLINN_PHONG if row[MI_SPECULAR] else S_BLINN_PHONG_DIFFUSE)
         textures = [row[MI_NMAP_TEX], row[MI_BUMP_TEX]]
         if code in (SHADER_COLOR, SHADER_BLINN_PHONG):
-            textures.append(row[MI_KD_TEX])
+            textures += [row[MI_KD_TEX], row[MI_ALPHA_TEX]]
         for ti in textures:
             if ti >= 0:
                 out.add(S_SAMPLE_U8 if tex_i[ti, TI_LUT] >= 0 else S_SAMPLE)
@@ -448,3 +467,20 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
             out.add(S_BUMP_SCALED_MOVES if scaled and moves else S_BUMP_SCALED if scaled
                     else S_BUMP_MOVES if moves else S_BUMP)
     return sorted(out)
+
+
+def oit_stages(mat_i, tex_i, oit) -> set:
+    """The transparency stages a frame with mask or blend materials calls (rasterizer.oit): the
+    alpha test (with the interpolation and sampler its alpha textures need), the blend pass (and
+    the shading member it calls, never profiled)."""
+    out = set()
+    for row in mat_i:
+        if row[MI_ALPHA_MODE] == ALPHA_MASK:
+            out.add(S_MASK)
+            if row[MI_ALPHA_TEX] >= 0:
+                out.add(S_INTERPOLATE)
+                out.add(S_SAMPLE_U8 if tex_i[row[MI_ALPHA_TEX], TI_LUT] >= 0 else S_SAMPLE)
+        elif row[MI_ALPHA_MODE] == ALPHA_BLEND:
+            out.add(S_BLEND)
+            out.add(SHADE_MATERIAL[0])
+    return out

@@ -25,7 +25,8 @@ from ..keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, 
 from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
                       DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL,
                       MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS,
-                      SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES)
+                      SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES, ALPHA_MODES,
+                      K_BUFFER_SIZES, TRANSPARENCY_METHODS)
 from ..mesh_files import from_trimesh
 from ..meshes import Mesh
 from ..textures import Texture
@@ -73,6 +74,13 @@ class RenderSettings:
                                    "the resource budget: a scene whose estimated memory (frame "
                                    "buffers, triangles after tessellation, texels) exceeds it is "
                                    "refused before anything large is allocated")
+    transparency: str = key(Choice(TRANSPARENCY_METHODS), "exact",
+                            "blend materials: every fragment in front of the opaque surface sorted "
+                            "by depth per sample (exact), the k_buffer nearest sorted and the rest "
+                            "merged (k_buffer), or weighted blended OIT (weighted, one pass, no "
+                            "sort): accuracy knobs")
+    k_buffer: int = key(Choice(K_BUFFER_SIZES), 4, "K, the fragments per sample kept sorted by "
+                        "transparency: k_buffer")
 
     def __post_init__(self):
         coerce(self, "RenderSettings")
@@ -229,6 +237,16 @@ class Material:
     tangent_frame: str = key(Choice(TANGENT_FRAMES), "per_pixel",
                              "per_pixel (the interpolated frame re-orthonormalised per sample) or "
                              "per_vertex")
+    alpha_mode: str = key(Choice(ALPHA_MODES), "opaque",
+                          "opaque; mask (samples whose alpha is under alpha_cutoff are not "
+                          "covered); blend (composited in depth order over the opaque surfaces, "
+                          "writes no depth)")
+    opacity: float = key(Number(0, 1), 1.0, "alpha, times the colour texture's alpha channel when "
+                         "it has one (mask and blend)")
+    alpha_cutoff: float = key(Number(0, 1), 0.5, "mask: the alpha under which a sample is not "
+                              "covered")
+    cast_shadows: bool = key(Bool(), False, "blend: the surface casts shadows as if opaque "
+                             "(opaque and mask surfaces always do)")
 
     def __post_init__(self):
         coerce(self, "Material")
