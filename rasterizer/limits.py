@@ -57,7 +57,7 @@ FALLBACK_MEMORY = 4 << 30          # ... or of this when the available memory ca
 BUDGET_SAMPLE_BYTES = 64           # visibility 16 + colour 12 + sample index 8 + attributes ~28
 BUDGET_VERTEX_BYTES = 96           # world position/normal/uv/colour/tangent, clip + window coords
 BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bin entries
-BUDGET_FRAGMENT_BYTES = 96        # per transparent fragment a worker's tile may hold (rasterizer.oit)
+BUDGET_FRAGMENT_BYTES = 120       # per fragment of a worker's transparency scratch (rasterizer.oit: 9 int64 + 11 float32 rows)
 BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept + float64 while built
 
 # --- scene choices (user-facing enumerations) ------------------------------------------------
@@ -74,7 +74,7 @@ DISPLACEMENT_MODES = ("geometry", "shading")
 TANGENT_FRAMES = ("per_pixel", "per_vertex")
 FILTERS = ("nearest", "bilinear", "trilinear")
 WRAPS = ("repeat", "clamp", "mirror")
-TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
+TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves", "leaf")
 AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position", "alpha")
 ALPHA_MODES = ("opaque", "mask", "blend")        # glTF's alphaMode names, lower case
 # render.transparency: every fragment sorted (exact), the K nearest sorted and the rest merged

@@ -1,4 +1,4 @@
-"""Procedural textures: checker, grid, value noise, a brick normal map, waves.
+"""Procedural textures: checker, grid, value noise, a brick normal map, waves, leaves (RGBA).
 
 Each generator returns a float32 (H, W, C) image (row 0 = top) for texel centres; its keyword
 defaults are the scene defaults (textures.PROCEDURAL_DEFAULTS reads them). Pure NumPy.
@@ -9,7 +9,8 @@ import numpy as np
 
 from .limits import MAX_SIZE
 
-__all__ = ["checker", "grid", "noise_height", "noise", "bricks_normal", "waves", "PROCEDURAL"]
+__all__ = ["checker", "grid", "noise_height", "noise", "bricks_normal", "waves", "leaf",
+           "PROCEDURAL"]
 
 
 def _size(size) -> tuple[int, int]:
@@ -154,7 +155,28 @@ def waves(size=512, scale=8, axis="u") -> np.ndarray:
     return np.ascontiguousarray((0.5 + 0.5 * np.sin(2.0 * np.pi * scale * t))[:, :, None], dtype=np.float32)
 
 
+def leaf(size=256, scale=1, colors=((0.05, 0.3, 0.02), (0.3, 0.6, 0.1))) -> np.ndarray:
+    """Leaves with alpha, for alpha masks: `scale` x `scale` cells, each with one leaf along v
+    (cell coordinates x, y in [-1, 1]: inside where |x| < 0.8 sin(pi (y + 1) / 2)^0.7 and
+    |y| < 0.95), alpha 1 inside and 0 outside; colour colors[1] darkening to colors[0] at the
+    midrib and along veins at 45°. (H, W, 4) float32 RGBA, linear."""
+    w, h = _size(size)
+    a, b = _two_colors(colors)
+    u, v = _texel_uv(w, h)
+    x = np.broadcast_to(2.0 * ((u * scale) % 1.0) - 1.0, (h, w))
+    y = np.broadcast_to(2.0 * ((v * scale) % 1.0) - 1.0, (h, w))
+    half = 0.8 * np.sin(np.pi * np.clip((y + 1.0) / 2.0, 0.0, 1.0)) ** 0.7
+    inside = (np.abs(x) < half) & (np.abs(y) < 0.95)
+    vein = np.exp(-(x / 0.04) ** 2) + 0.6 * np.exp(-((((y - np.abs(x)) * 6.0) % 1.0 - 0.5) / 0.06)
+                                                    ** 2)
+    t = np.clip(1.0 - vein, 0.0, 1.0)[:, :, None]
+    out = np.empty((h, w, 4), np.float32)
+    out[:, :, :3] = a + (b - a) * t
+    out[:, :, 3] = inside
+    return out
+
+
 PROCEDURAL = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal,
-              "waves": waves}
+              "waves": waves, "leaf": leaf}
 
 

@@ -249,16 +249,18 @@ _PROC = tuple(PROCEDURAL)
 TEXTURE_KEYS = {
     "type": Key(Choice(TEXTURE_TYPES), "image",
                 "an image file or a procedural pattern (bricks_normal: a tangent-space brick normal map; "
-                "waves: height 0.5 + 0.5·sin(2π·scale·u or v))"),
+                "waves: height 0.5 + 0.5·sin(2π·scale·u or v); leaf: RGBA leaves, alpha 0 around "
+                "them, for alpha masks)"),
     "file": Key(Custom("an image file path"), REQUIRED,
                 "the image (PNG, JPEG, TIFF, ..., or a .npy array), found like mesh files", ("image",)),
     "srgb": Key(Bool(), True, "decode 8/16-bit sRGB-encoded colours to linear (float images are "
                 "linear; normal and height maps are always read as linear data)", ("image",)),
     "size": Key(TexSize(MAX_SIZE), REQUIRED, "resolution in texels", _PROC),
     "scale": Key(Number(0, MAX_TEXTURE_SCALE, lo_open=True), REQUIRED,
-                 "checks / grid cells / bricks across u / noise frequency / wave periods", _PROC),
-    "colors": Key(Colors2(), REQUIRED, "the two linear RGB colours (grid: background, lines)",
-                  ("checker", "grid", "noise")),
+                 "checks / grid cells / bricks across u / noise frequency / wave periods / "
+                 "leaves across u", _PROC),
+    "colors": Key(Colors2(), REQUIRED, "the two linear RGB colours (grid: background, lines; "
+                  "leaf: veins, leaf)", ("checker", "grid", "noise", "leaf")),
     "line_width": Key(Number(0, 1, lo_open=True), REQUIRED, "line width as a fraction of a cell",
                       ("grid",)),
     "seed": Key(Int(0, MAX_SEED), REQUIRED, "lattice seed (deterministic)", ("noise",)),

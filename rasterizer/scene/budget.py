@@ -24,7 +24,7 @@ from ..textures import PROCEDURAL_DEFAULTS, image_header
 
 __all__ = ["memory_available", "default_limit", "Budget", "scene_budget"]
 
-_CHANNELS = {"checker": 3, "grid": 3, "noise": 3, "bricks_normal": 3, "waves": 1}
+_CHANNELS = {"checker": 3, "grid": 3, "noise": 3, "bricks_normal": 3, "waves": 1, "leaf": 4}
 
 
 def memory_available() -> int:
