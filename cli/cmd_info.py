@@ -72,6 +72,10 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
             detail += (f", displacement {d['texture']} ({d['mode']}, scale {_v(d['scale'])}, "
                        f"{d['subdivisions']} levels"
                        + (f", <= {_v(d['budget_px'])} px" if d.get("budget_px") else "") + ")")
+        if "alpha_mode" in m:
+            detail += (f", alpha {m['alpha_mode']} (opacity {_v(m['opacity'])}"
+                       + (f", cutoff {_v(m['alpha_cutoff'])}" if "alpha_cutoff" in m else
+                          ", casts shadows" if m["cast_shadows"] else ", casts no shadow") + ")")
         out.append(f"  {m['name']}: {m['shader']}, color {col}, ka {_v(m['ka'])}, ks {_v(m['ks'])}, "
                    f"shininess {_v(m['shininess'])}{detail}")
     out.append(f"textures: {len(s['textures'])}")
@@ -84,7 +88,8 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     out.append(f"effects: projection {e['projection']}, cull {e['cull']}, samples {e['samples']}, "
                f"interpolation {e['interpolation']}, lights {e['lights']}, attributes "
                f"[{', '.join(e['attributes'])}], textures {tex or 'none'}, "
-               f"mipmaps {'yes' if e['mipmaps'] else 'no'}, resolve {'yes' if e['resolve'] else 'no'}")
+               f"mipmaps {'yes' if e['mipmaps'] else 'no'}, resolve {'yes' if e['resolve'] else 'no'}"
+               + (f", transparency {e['transparency']}" if e.get("transparency_pass") else ""))
     out.append("stages:")
     out += [f"  {i + 1}. {st}" for i, st in enumerate(e["stages"])]
     return out

@@ -265,8 +265,34 @@ class Renderer:
         if sm is None:
             from .shadows import ShadowMaps
             sm = self._attr["shadows"] = ShadowMaps(self.prepared)
+        alpha = None
+        if self.effects.mask or self.effects.blend:
+            alpha = self._shadow_alpha()
         return sm.update(lights, self.scene.render.tile_size, threads, stats, timings,
-                         geometry=self._geo, version=self.geometry_version)
+                         geometry=self._geo, version=self.geometry_version, alpha=alpha)
+
+    def _shadow_alpha(self):
+        """What the shadow maps need of mask and blend materials (ShadowMaps.update's alpha):
+        per triangle 0 (opaque caster), 1 (masked caster, alpha-tested) or 2 (blend without
+        cast_shadows: casts nothing), the attributes, the material tables, the mask stages."""
+        from .limits import ALPHA_BLEND, ALPHA_MASK, MI_ALPHA_MODE
+        from .lighting import NO_LIGHTS as _NL
+        from .tiles import oit_stages
+        packed = self._packed()
+        cls = np.zeros(packed.mat_i.shape[0], np.int64)
+        for plan in self._geo.plans:
+            mode = packed.mat_i[plan.index, MI_ALPHA_MODE]
+            if mode == ALPHA_MASK:
+                cls[plan.index] = 1
+            elif mode == ALPHA_BLEND and not plan.material.cast_shadows:
+                cls[plan.index] = 2
+        tri_class = np.ascontiguousarray(cls[self._geo.tri_mat])
+        mats = packed.mats(np.zeros(3), self.scene.camera) + _NL
+        a = self._attrs()
+        attrs = a[:10] + (np.zeros(0, F32), False)
+        mask_rows = packed.mat_i[packed.mat_i[:, MI_ALPHA_MODE] == ALPHA_MASK]
+        slots = sorted(oit_stages(mask_rows, packed.tables[2], True))
+        return tri_class, attrs, mats, slots
 
     @property
     def shadow_maps(self):
@@ -293,6 +319,10 @@ class Renderer:
                           ("samples_bumped", "bump"), ("samples_lit", "lighting")):
             if stats[key]:
                 out.append(name)
+        if stats.get("alpha_mask"):
+            out.append("alpha_mask")
+        if stats.get("transparent_fragments"):
+            out.append("transparency")
         if S > 1:
             out.append("resolve")
         if "aov" in timings:
@@ -391,6 +421,7 @@ class Renderer:
         items, oit, st = transparency.frame_input(bins, self._geo.tri_mat, packed.mat_i, r,
                                                   numba_threads(), alpha_px)
         stats.update(st)
+        stats["alpha_mask"] = self.effects.mask
         return dataclasses.replace(bins, bin_items=items), oit, alpha_px
 
     def _aovs(self, vis, clip, cam, threads, alpha_px=None):

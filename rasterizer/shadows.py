@@ -35,6 +35,7 @@ from .limits import SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES, SM_T
 from .lighting import light_key, light_table
 from .raster import ZMAX
 from .sched import NEXT, enter, fetch_add
+from .oit import S_MASK
 from .tiles import S_RASTER
 
 F32 = np.float32
@@ -48,14 +49,18 @@ CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, offs, width,
-                 height, tile, tiles_x, ortho, near, far, zt, et, so, out):
+                 height, tile, tiles_x, ortho, near, far, zt, et, so, out, mk):
     """The depth-only tile loop (a worker of rasterizer.sched's pool, tiles from the shared
     counter): per tile the rasterizer's coverage and depth stage (raster.raster_tile, through the
     address table), then each pixel's nearest depth key as linear depth - view distance along
     the map's axis: -1/zkey for a perspective map (zkey = -1/w), (zkey (far - near) + far +
     near) / 2 for an orthographic one (zkey = NDC z) - into out[y * width + x]; float32 max
     where nothing was drawn. No sample list, interpolation or shading. Every tile writes only
-    its own texels, so the map is the same for any thread count and tile order."""
+    its own texels, so the map is the same for any thread count and tile order.
+    mk: None, or for a scene with mask or blend materials (split, geo, attrs, mats, pl, have, fi,
+    ff, B, BI): each tile's bin split as in the frame (rasterizer.transparency.split_bins; blend
+    entries that cast no shadow come last and are left out), the mask entries alpha-tested
+    after the opaque ones (oit.mask_tile), so masked casters cut holes in the map."""
     if not enter(state):
         return False
     a = 0.5 * (far - near)
@@ -74,8 +79,16 @@ def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, 
         j0, j1 = bin_off[t], bin_off[t + 1]
         tw = px1 - px0
         if j1 > j0:
-            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox,
+            jr = j1 if mk is None else mk[0][t, 0]
+            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox,
                                           zplane, offs, None, zw, ew, so[w]))
+            if mk is not None and mk[0][t, 1] > jr:
+                hv = mk[5][w]
+                for j in range(j1 - j0):
+                    hv[j] = False
+                stages.invoke(tab, S_MASK, (tab, px0, py0, px1, py1, j0, jr, mk[0][t, 1], mk[1],
+                                            mk[2], mk[3], zw, ew, mk[4][w], hv, mk[6][w],
+                                            mk[7][w], mk[8][w], mk[9][w]))
         for y in range(py0, py1):
             row = y * width
             for x in range(px0, px1):
@@ -179,12 +192,16 @@ class ShadowMaps:
         self._clip = None
         self._scratch = None
         self.rendered_total = 0
+        self.alpha = None
         self.map_stats = []            # the front end's stats of each map last rendered
 
-    def update(self, lights, tile, workers, stats, timings, geometry=None, version=0):
+    def update(self, lights, tile, workers, stats, timings, geometry=None, version=0, alpha=None):
         """geometry: the prepared scene as the frame places it (objects moved by
         Renderer.render(transforms=)); version: its Renderer.geometry_version - the maps are
-        rendered again when it or a light changed."""
+        rendered again when it or a light changed. alpha: None, or for a scene with mask or
+        blend materials (per-triangle caster class: 0 opaque, 1 mask, 2 casts nothing; the
+        renderer's attribute tuple; its material tables; their stage slots)."""
+        self.alpha = alpha
         if geometry is not None:
             self.prepared = geometry
         if version != self.version:
@@ -247,12 +264,39 @@ class ShadowMaps:
             self._scratch = (np.zeros((nw, ts), F32), np.zeros((nw, ts), np.int32),
                              np.zeros((nw, 3, 1), np.int64))
         zt, et, so = self._scratch
-        tab = stages.table_for([S_RASTER])
+        items, mk, slots = bins.bin_items, None, [S_RASTER]
+        if self.alpha is not None:
+            items, mk, slots = self._alpha_input(bins, res, nw)
+        tab = stages.table_for(slots)
         order = np.argsort(-np.diff(bins.bin_off), kind="stable").astype(np.int64)
         call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, bins.bin_off,
-                      bins.bin_items, bins.edges, bins.bbox, bins.zplane, bins.offs, res, res,
+                      items, bins.edges, bins.bbox, bins.zplane, bins.offs, res, res,
                       bins.tile, bins.tiles_x, bool(spec.ortho), float(spec.near),
-                      float(spec.far), zt, et, so, out)
+                      float(spec.far), zt, et, so, out, mk)
+
+    def _alpha_input(self, bins, res, nw):
+        """The map's bins split by caster class and the alpha test's inputs (depth_worker's mk),
+        with the stage slots its table needs."""
+        from .oit import FF_ROWS, FI_ROWS
+        from .tile_shade import BLOCK_IROWS, BLOCK_ROWS
+        from .limits import TILE_BLOCK
+        from .transparency import split_bins
+        tri_class, attrs, mats, slots = self.alpha
+        items, split = split_bins(bins.bin_off, bins.bin_items, bins.orig, tri_class)
+        lens = np.diff(bins.bin_off)
+        cap = max(int(lens.max()) if lens.size else 0, 1)
+        sc = getattr(self, "_mask_scratch", None)
+        if sc is None or sc[0].shape[0] != nw or sc[0].shape[1] < cap:
+            sc = self._mask_scratch = (np.zeros((nw, cap, 9)), np.zeros((nw, cap), np.bool_),
+                                       np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
+                                       np.zeros((nw, FF_ROWS, TILE_BLOCK), F32),
+                                       np.zeros((nw, BLOCK_ROWS, TILE_BLOCK), F32),
+                                       np.zeros((nw, BLOCK_IROWS, TILE_BLOCK), np.int64))
+        hi = bins.hi if bins.hi is not None else pipeline._NO_HI
+        geo = (bins.bin_off, items, bins.orig, bins.edges, bins.bbox, bins.zplane, self._clip,
+               self.prepared.faces, bins.offs, res, res, bins.tile, bins.tiles_x, False, False,
+               hi)
+        return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:
         """Map i as a (res, res) float32 image of linear depth (row 0 at the top)."""

@@ -365,3 +365,99 @@ def test_over_budget_is_refused_before_rendering():
                           f"{16 * 2 * 64 * 64 * 16:,} fragments in one tile") and \
         "the limit is 24.0 MiB" in msg
     assert "\n" not in msg
+
+
+# ----------------------------------------------------------------------------- shadows
+
+def _shadow_scene(material):
+    """A floor (y = 0) seen from above, lit by a directional light travelling along (1, -1, 0);
+    a caster at y = 2 (x in [-3.5, -1.5], out of view) throws its shadow 2 to the right: its
+    u < 0.5 half onto x in [-1.5, -0.5], its other half onto [-0.5, 0.5]."""
+    s = rz.Scene(width=W, height=H, color_space="linear")
+    s.camera = rz.Camera(type="orthographic", eye=(0, 5, 0), target=(0, 0, 0), up=(0, 0, -1),
+                         height=2.0)
+    s.lights = rz.Lights(ambient=0.1, directional=[rz.DirectionalLight(
+        direction=(1, -1, 0), irradiance=1.0, shadow=rz.Shadow(resolution=512, pcf=1))])
+    floor = np.array([[-4, 0, 2], [4, 0, 2], [4, 0, -2], [-4, 0, -2]], np.float32)
+    s.add(rz.Mesh(floor, [[0, 1, 2], [0, 2, 3]]), material=flat(0.8, shader="blinn_phong", ks=0))
+    if material is not None:
+        v = np.array([[-3.5, 2, 2], [-1.5, 2, 2], [-1.5, 2, -2], [-3.5, 2, -2]], np.float32)
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)
+        s.add(rz.Mesh(v, [[0, 1, 2], [0, 2, 3]], uvs=uv), material=material)
+    return s
+
+
+def test_masked_casters_cut_holes_and_blend_casts_no_shadow_unless_asked():
+    lit = rz.render(_shadow_scene(None)).color
+    x = -1 + (np.arange(W) + 0.5) * 2 / W
+    dark_cols = (x > -0.95) & (x < -0.55)
+    hole_cols = (x > -0.45) & (x < 0.45)
+    tex = rz.Texture(_step_alpha(64), filter="bilinear", wrap="clamp")
+    mask = rz.render(_shadow_scene(rz.Material(color=tex, alpha_mode="mask", ks=0))).color
+    assert (mask[:, dark_cols, 0] < 0.5 * lit[:, dark_cols, 0]).all()      # in shadow
+    assert np.array_equal(mask[:, hole_cols], lit[:, hole_cols])            # through the hole
+    opaque = rz.render(_shadow_scene(rz.Material(color=tex, ks=0))).color
+    assert (opaque[:, hole_cols, 0] < 0.5 * lit[:, hole_cols, 0]).all()
+    glass_ = rz.render(_shadow_scene(glass(0.5, 0.5, shader="blinn_phong"))).color
+    assert np.array_equal(glass_, lit)
+    cast = rz.render(_shadow_scene(glass(0.5, 0.5, shader="blinn_phong", cast_shadows=True))).color
+    assert np.array_equal(cast[:, hole_cols | dark_cols], opaque[:, hole_cols | dark_cols])
+
+
+# ----------------------------------------------------------------------------- compiled out
+
+_PROBE = r"""
+import json, sys
+import rasterizer
+from rasterizer import oit, tiles
+out = []
+for sc in json.loads(sys.argv[1]):
+    f = rasterizer.render(rasterizer.load_scene(sc))
+    out.append({"mask": len(oit.mask_tile.signatures), "blend": len(oit.blend_tile.signatures),
+                "worker": [[str(t) for t in s] for s in tiles.tiles_worker.signatures],
+                "frame_side": "rasterizer.transparency" in sys.modules,
+                "kernels": f.stats["kernels"], "stages": f.stats["effects"]["stages"],
+                "run": f.stats["stages_run"], "color": f.color.tobytes().hex()})
+print(json.dumps(out))
+"""
+
+
+def _yaml_scene(*materials):
+    objs = [{"primitive": {"type": "plane", "size": 2}, "material": m,
+             "transform": {"translate": [0, 0, -i], "rotate": [90, 0, 0]}}
+            for i, m in enumerate(materials)]
+    return {"render": {"width": 24, "height": 16}, "camera": {"eye": [0, 0, 4]},
+            "lights": {"ambient": 0.2, "points": [{"position": [1, 1, 3], "intensity": 10}]},
+            "objects": objs}
+
+
+def test_scene_without_transparency_compiles_and_runs_none_of_it():
+    """In a fresh interpreter: an opaque scene compiles neither transparency stage, passes None
+    for the tile loop's oit input and never imports the frame side; a blend scene runs the pass
+    (and lists it); a mask-only scene runs the alpha test but no blend pass."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    red = {"shader": "blinn_phong", "color": [0.8, 0.2, 0.1]}
+    scenes = [_yaml_scene(red), _yaml_scene(dict(red, alpha_mode="blend", opacity=0.5), red),
+              _yaml_scene(dict(red, alpha_mode="mask", opacity=0.75))]
+    p = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(scenes)], capture_output=True,
+                       text=True, env=dict(os.environ, PYTHONPATH=str(root)), timeout=600,
+                       cwd=root)
+    assert p.returncode == 0, p.stderr[-2000:]
+    opaque, blend, mask = json.loads(p.stdout.strip().splitlines()[-1])
+    assert opaque["mask"] == 0 and opaque["blend"] == 0 and not opaque["frame_side"]
+    assert [sig[-1] for sig in opaque["worker"]] == ["none"]
+    assert not any(k.startswith("oit.") for k in opaque["kernels"])
+    assert not any("transparency" in s or "alpha_mask" in s for s in opaque["stages"])
+    assert blend["blend"] == 1 and blend["frame_side"]
+    assert any(k.startswith("oit.blend_tile") for k in blend["kernels"])
+    assert "transparency[exact: every fragment in front of the opaque surface, sorted per " \
+        "sample]" in blend["stages"] and "transparency" in blend["run"]
+    assert mask["mask"] == 1 and mask["blend"] == 1 and "alpha_mask" in mask["run"]
+    assert "transparency" not in mask["run"]
+    # opacity 0.75 >= the cutoff 0.5: the masked plane is the opaque one, the same bytes
+    assert mask["color"] == opaque["color"]

@@ -56,6 +56,12 @@ def _material_info(m: Material) -> dict:
         info["displacement"] = _part(m.displacement, Displacement)
     if m.map_features():
         info["tangent_frame"] = m.tangent_frame
+    if m.alpha_mode != "opaque":
+        info.update(alpha_mode=m.alpha_mode, opacity=m.opacity)
+        if m.alpha_mode == "mask":
+            info["alpha_cutoff"] = m.alpha_cutoff
+        else:
+            info["cast_shadows"] = m.cast_shadows
     return info
 
 
