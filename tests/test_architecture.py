@@ -19,8 +19,8 @@ STAGES = {
     2: ("effects", "prepare", "pack"),                                                 # prepare
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
-    5: ("raster", "interpolate", "shade", "lighting", "resolve", "tile_shade", "tiles"),             # per-tile work
-    6: ("pipeline", "shadows", "framebuffers", "output", "frame", "renderer", "precompile",
+    5: ("raster", "interpolate", "shade", "lighting", "resolve", "tile_shade", "oit", "tiles"),      # per-tile work
+    6: ("pipeline", "shadows", "transparency", "framebuffers", "output", "frame", "renderer", "precompile",
         "__init__"),                                                                  # the frame
 }
 ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
