@@ -9,9 +9,11 @@ from rasterizer.limits import MAX_SAMPLES_TOTAL
 
 from .shadows import (SHADOW_KNOBS, apply_shadow, shadow_key, shadow_knob_settings,
                       shadow_settings)
+from .transparency import (TRANSPARENCY_KNOBS, apply_transparency, blends,
+                           transparency_key, transparency_knob_settings, transparency_settings)
 
 KNOBS = ("samples", "shading", "filter", "interpolation", "coverage", "precision", "tessellation",
-         "tangent_frame") + SHADOW_KNOBS
+         "tangent_frame") + SHADOW_KNOBS + TRANSPARENCY_KNOBS
 SHADING_RATES = ("sample", "pixel")
 SAMPLES = (1, 4, 16, 64)
 FILTERS = ("nearest", "bilinear", "trilinear")
@@ -78,7 +80,8 @@ def config_key(scene) -> tuple:
     return (r.samples, r.shading, tuple(t.filter for t in colour_textures(scene)),
             r.interpolation, r.coverage, precision_of(scene),
             tuple((d.subdivisions, d.budget_px) for d in displacements(scene)),
-            tuple(m.tangent_frame for m in tangent_materials(scene)), shadow_key(scene))
+            tuple(m.tangent_frame for m in tangent_materials(scene)), shadow_key(scene),
+            transparency_key(scene))
 
 def settings_of(scene) -> dict:
     """The effective knob settings of a scene, JSON-friendly."""
@@ -98,6 +101,9 @@ def settings_of(scene) -> dict:
     sh = shadow_settings(scene)
     if sh:
         out["shadows"] = sh
+    tr = transparency_settings(scene)
+    if tr:
+        out["transparency"] = tr
     return out
 
 def apply_knob(scene, knob, value):
@@ -127,6 +133,8 @@ def apply_knob(scene, knob, value):
             m.tangent_frame = value
     elif knob in SHADOW_KNOBS:
         apply_shadow(scene, knob, value)
+    elif knob in TRANSPARENCY_KNOBS:
+        apply_transparency(scene, value)
     else:
         raise ValueError(f"unknown knob {knob!r}")
 
@@ -137,6 +145,8 @@ def max_spp(scene) -> int:
 
 def knob_settings(scene, knob) -> tuple[list, str | None]:
     """[(label, value)] for a knob on this scene, or ([], reason it does not apply)."""
+    if knob in KNOBS and knob not in TRANSPARENCY_KNOBS and blends(scene):
+        return [], "the float64 references do not composite alpha_mode blend materials"
     if knob == "samples":
         top = max_spp(scene)
         return [(str(s), s) for s in SAMPLES if s <= top], None
@@ -166,6 +176,8 @@ def knob_settings(scene, knob) -> tuple[list, str | None]:
         return [(v, v) for v in TANGENT_FRAMES], None
     if knob in SHADOW_KNOBS:
         return shadow_knob_settings(scene, knob)
+    if knob in TRANSPARENCY_KNOBS:
+        return transparency_knob_settings(scene)
     raise ValueError(f"unknown knob {knob!r}; allowed: {', '.join(KNOBS)}")
 
 def reference_levels(scene) -> int:

@@ -15,6 +15,7 @@ from .analytic import analytic_studies
 from .knobs import (KNOBS, REFERENCE_SETTINGS, SCHEMA, apply_knob, config_key, plan_sweep,
                     reference_scene, settings_of)
 from .shadows import EXACT_LABEL, SHADOW_KNOBS, wrong_share
+from .transparency import TRANSPARENCY_KNOBS, exact_reference
 from .measure import display, image_metrics, measure, measure_all, silhouette_mask
 from .reference import default_cache_dir, load_cached, reference_key, render_reference, save_cached
 from .report import heat_panel, markdown_document, pareto_front, plot_pareto, safe_name
@@ -92,8 +93,11 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
             cfg_changes[cfg] = list(changes)
             order.append(cfg)
     shadow_rows = any(k in SHADOW_KNOBS for k, _, _ in plan)
-    need_main = any(k not in SHADOW_KNOBS and k != "baseline" for k, _, _ in plan)
-    total = len(order) + int(need_main) + int(shadow_rows) + (1 if analytic else 0)
+    oit_rows = any(k in TRANSPARENCY_KNOBS for k, _, _ in plan)
+    need_main = any(k not in SHADOW_KNOBS + TRANSPARENCY_KNOBS and k != "baseline"
+                    for k, _, _ in plan)
+    total = len(order) + int(need_main) + int(shadow_rows) + int(oit_rows) + \
+        (1 if analytic else 0)
     done = [0]
 
     def tick(what):
@@ -102,7 +106,11 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
 
     def kind_of(knob):
         """Which reference a row is measured against: the converged one, or (shadow knobs, and
-        the baseline of a study of shadow knobs only) the scene with exact visibility."""
+        the baseline of a study of shadow knobs only) the scene with exact visibility, or
+        (the transparency knob, and the baseline without other rows) exact transparency."""
+        if knob in TRANSPARENCY_KNOBS or (knob == "baseline" and oit_rows and not need_main
+                                          and not shadow_rows):
+            return "exact_transparency"
         return "exact_visibility" if knob in SHADOW_KNOBS or not need_main else "converged"
 
     def cached_reference(ref_sc, key, what):
@@ -138,7 +146,13 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
         refs["converged"] = {"ref": ref, "hit": hit, "path": cpath,
                              "seconds": ref.get("seconds")}
         done[0] += 1
-    if shadow_rows or not need_main:
+    if oit_rows:
+        tick("exact transparency reference")
+        ref = exact_reference(base, threads)
+        refs["exact_transparency"] = {"ref": ref, "hit": False, "path": None,
+                                      "seconds": ref["seconds"]}
+        done[0] += 1
+    if shadow_rows or not (need_main or oit_rows):
         tick("exact visibility reference")
         ref, hit, cpath = cached_reference(copy.deepcopy(base), vkey, "exact_visibility")
         refs["exact_visibility"] = {"ref": ref, "hit": hit, "path": cpath,
@@ -285,6 +299,11 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
             "samples": int(len(refs["exact_visibility"]["ref"].get("sample_index", []))),
             "timing": "time_ms: frames rendering their shadow maps again; maps_reused_ms: "
                       "frames reusing them; the exact row: one reference render"},
+        "exact_transparency": None if "exact_transparency" not in refs else {
+            "what": "the scene as written with render.transparency exact (every fragment in "
+                    "front of the opaque surface sorted per sample), rendered by the renderer "
+                    "itself in float32",
+            "render_s": refs["exact_transparency"]["seconds"]},
         "rows": rows,
         "pareto": [],
         "analytic": ana,
@@ -293,11 +312,13 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     uniq = {}
     for r in rows:
         uniq.setdefault((r["config_id"], r["reference"]), r)
-    for kind in ("converged", "exact_visibility"):
+    for kind in ("converged", "exact_visibility", "exact_transparency"):
         ids = [i for i in uniq if i[1] == kind and uniq[i]["time_ms"] is not None]
         front = pareto_front([(uniq[i]["time_ms"], uniq[i]["rmse"]) for i in ids])
-        doc["pareto" if kind == "converged" or not need_main else "pareto_shadows"] = [
-            uniq[ids[i]]["label"] for i in front]
+        name = ("pareto_transparency" if kind == "exact_transparency" else "pareto"
+                if kind == "converged" or not need_main else "pareto_shadows")
+        if ids or name == "pareto":
+            doc[name] = [uniq[ids[i]]["label"] for i in front]
 
     md_path, js_path, png_path = out / "accuracy.md", out / "accuracy.json", out / "pareto.png"
     what = (f"reference: {ref_spp} spp, float64" if need_main else

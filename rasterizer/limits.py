@@ -82,6 +82,7 @@ ALPHA_MODES = ("opaque", "mask", "blend")        # glTF's alphaMode names, lower
 TRANSPARENCY_METHODS = ("exact", "k_buffer", "weighted")
 K_BUFFER_SIZES = (1, 2, 4, 8)
 OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED = 0, 1, 2
+OIT_BAND_SAMPLES = 1024            # samples of a tile the blend pass handles at once (cache-sized)
 
 # --- caches -------------------------------------------------------------------------------------
 MEMO_BYTES = 256 << 20            # decoded/generated assets kept per process (rasterizer.memo)

@@ -169,16 +169,18 @@ def mask_tile(tab, px0, py0, px1, py1, j0, ja, jb, geo, attrs, mats, zt, et, pl,
 
 
 @njit(**INTERNAL)
-def _fragments(px0, py0, px1, py1, j0, jb, j1, pixel_rate, geo, zt, et, pl, have, fi, ff):
-    """The tile's blend fragments in front of the opaque surfaces (fi/ff rows FI_K, FI_F, FI_Q,
-    FF_Z) and their shading list (FI_SI, FI_SF, FF_W..): one entry per fragment, or with
-    per-pixel shading one per pixel and triangle (at the pixel centre when inside, else at its
-    first visible sample). -> (fragments, shading entries)."""
+def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl, have, fi, ff):
+    """The blend fragments of the tile's rows by0..by1-1 (a band; tile origin px0, py0) in
+    front of the opaque surfaces (fi/ff rows FI_K: the band-local sample, FI_F, FI_Q, FF_Z) and
+    their shading list (FI_SI, FI_SF, FF_W..): one entry per fragment, or with per-pixel shading
+    one per pixel and triangle (at the pixel centre when inside, else at its first visible
+    sample). -> (fragments, shading entries)."""
     bin_items, orig, edges, bbox, zplane, clip, faces, offs = (geo[1], geo[2], geo[3], geo[4],
                                                                geo[5], geo[6], geo[7], geo[8])
     width, height, hi = geo[9], geo[10], geo[15]
     S = offs.shape[0]
     tw = px1 - px0
+    base = (by0 - py0) * tw * S
     cap = fi.shape[1]
     n = 0
     nq = 0
@@ -187,9 +189,9 @@ def _fragments(px0, py0, px1, py1, j0, jb, j1, pixel_rate, geo, zt, et, pl, have
         f = np.int64(orig[e])
         jr = j - j0
         x0 = max(np.int64(bbox[e, 0]), px0)
-        y0 = max(np.int64(bbox[e, 1]), py0)
+        y0 = max(np.int64(bbox[e, 1]), by0)
         x1 = min(np.int64(bbox[e, 2]), px1 - 1)
-        y1 = min(np.int64(bbox[e, 3]), py1 - 1)
+        y1 = min(np.int64(bbox[e, 3]), by1 - 1)
         for y in range(y0, y1 + 1):
             for x in range(x0, x1 + 1):
                 lp = ((y - py0) * tw + (x - px0)) * S
@@ -219,7 +221,7 @@ def _fragments(px0, py0, px1, py1, j0, jb, j1, pixel_rate, geo, zt, et, pl, have
                         ff[FF_W, qp] = np.float32(b0)
                         ff[FF_W + 1, qp] = np.float32(b1)
                         ff[FF_W + 2, qp] = z
-                    fi[FI_K, n] = lp + s
+                    fi[FI_K, n] = lp + s - base
                     fi[FI_F, n] = f
                     fi[FI_Q, n] = qp
                     ff[FF_Z, n] = z
@@ -282,19 +284,9 @@ def _weight(z, depth):
 
 
 @njit(**INTERNAL)
-def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, slot, lc, bg, pl,
-               have, method, fi, ff, cnt, pc, ps, apx, moff, B, BI, counts):
-    """The tile's transparency pass (see the module docstring): fragments of blend entries
-    jb..j1-1, shaded, sorted and composited over the opaque colours (slot -> lc, bg where no
-    opaque sample) -> pc[:3, k] per tile sample k (ps[k] = k, for tiles.resolve_tile), pc[3, k]
-    its alpha (1 where opaque, else 1 - prod(1 - a)), apx the per-pixel mean of that alpha."""
-    offs = geo[8]
-    S = offs.shape[0]
-    tw = px1 - px0
-    nloc = tw * (py1 - py0) * S
-    n, nq = _fragments(px0, py0, px1, py1, j0, jb, j1, geo[13], geo, zt, et, pl, have, fi, ff)
-    counts[TS_FRAGMENTS] += n
-    _shade_fragments(tab, nq, geo, attrs, mats, fi, ff, moff, B, BI, counts)
+def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
+    """Sort the band's n fragments per sample (tile samples k0..k0+nloc-1) and composite them
+    over the opaque colours (slot -> lc, or bg) -> pc, ps (see blend_tile)."""
     # counting sort of the fragments by tile sample (stable: generation = submission order)
     for k in range(nloc + 1):
         cnt[k] = 0
@@ -311,7 +303,6 @@ def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, sl
     cnt[0] = 0
     code = method[0]
     K = method[1]
-    depth = mats[11]
     for k in range(nloc):
         i0 = cnt[k]
         i1 = cnt[k + 1]
@@ -333,7 +324,7 @@ def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, sl
                     for b in range(best, a, -1):
                         fi[FI_PERM, b] = fi[FI_PERM, b - 1]
                     fi[FI_PERM, a] = t
-        q = slot[k]
+        q = slot[k0 + k]
         if q >= 0:
             o0, o1, o2 = np.float64(lc[0, q]), np.float64(lc[1, q]), np.float64(lc[2, q])
         else:
@@ -388,11 +379,32 @@ def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, sl
                     g += wgt * sg
                     b_ += wgt * sb
                 T *= tr
-        pc[0, k] = np.float32(r + T * o0)
-        pc[1, k] = np.float32(g + T * o1)
-        pc[2, k] = np.float32(b_ + T * o2)
-        pc[3, k] = np.float32(1.0) if q >= 0 else np.float32(1.0 - T)
-        ps[k] = np.int32(k)
+        pc[0, k0 + k] = np.float32(r + T * o0)
+        pc[1, k0 + k] = np.float32(g + T * o1)
+        pc[2, k0 + k] = np.float32(b_ + T * o2)
+        pc[3, k0 + k] = np.float32(1.0) if q >= 0 else np.float32(1.0 - T)
+        ps[k0 + k] = np.int32(k0 + k)
+
+
+@njit(**INTERNAL)
+def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, slot, lc, bg, pl,
+               have, method, fi, ff, cnt, pc, ps, apx, moff, B, BI, counts):
+    """The tile's transparency pass (see the module docstring): fragments of blend entries
+    jb..j1-1, shaded, sorted and composited over the opaque colours (slot -> lc, bg where no
+    opaque sample) -> pc[:3, k] per tile sample k (ps[k] = k, for tiles.resolve_tile), pc[3, k]
+    its alpha (1 where opaque, else 1 - prod(1 - a)), apx the per-pixel mean of that alpha."""
+    offs = geo[8]
+    S = offs.shape[0]
+    tw = px1 - px0
+    band = method[2]
+    for by0 in range(py0, py1, band):
+        by1 = min(by0 + band, py1)
+        n, nq = _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo[13], geo, zt, et, pl, have,
+                           fi, ff)
+        counts[TS_FRAGMENTS] += n
+        _shade_fragments(tab, nq, geo, attrs, mats, fi, ff, moff, B, BI, counts)
+        _composite((by0 - py0) * tw * S, (by1 - by0) * tw * S, n, method, mats[11], slot, lc,
+                   bg, fi, ff, cnt, pc, ps)
     inv = 1.0 / S
     for y in range(py0, py1):
         for x in range(px0, px1):

@@ -32,7 +32,8 @@ def helper_slots(R, encode8=True):
     from .stages import STAGES
     packed = R._packed()
     slots = tiles.stages_for(packed.mat_i, packed.tables[2], None, True if encode8 else None,
-                             None, None, light_table=_light_table(R)) + _light_slots(R, packed)
+                             None, None, light_table=_light_table(R), oit=_oit(R)) + \
+        _light_slots(R, packed)
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
 
 
@@ -46,12 +47,17 @@ def expected_kernels(R, encode8=True):
     slots = tiles.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
                              True if encode8 else None,
                              True if r.coverage == "float" else None, None,
-                             light_table=_light_table(R))
+                             light_table=_light_table(R), oit=_oit(R))
     # a small mesh: the serial front end and the setup stage; else vertex, setup + its stage,
     # prefix, fill; and the tile worker
     front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
                                             R.prepared.positions.shape[0]) else 5)
     return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed)
+
+
+def _oit(R):
+    """True when R's frames run the transparency stages (mask or blend materials), else None."""
+    return True if (R.effects.mask or R.effects.blend) else None
 
 
 def _light_table(R) -> bool:

@@ -5,10 +5,11 @@ tile-loop kernels). Per frame, after the front end:
 
   split_bins      each tile's bin reordered (stable) into its opaque, mask and blend entries,
                   with the two split positions per tile;
-  fragment_bound  an upper bound of the blend fragments one tile can hold (the blend entries'
-                  bounding boxes clipped to the tile, times the samples per pixel), the most of
-                  any tile: every worker's fragment scratch holds that many, so a tile never
-                  runs out; over the memory budget the frame is refused before the tile loop;
+  fragment_bound  an upper bound of the blend fragments one band of a tile's rows can hold (the
+                  blend entries' bounding boxes clipped to the band, times the samples per
+                  pixel), the most of any band: every worker's fragment scratch holds that many,
+                  so a band never runs out; over the memory budget the frame is refused before
+                  the tile loop;
   frame_input     the tile loop's `oit` tuple.
 """
 import numpy as np
@@ -16,7 +17,7 @@ import numpy as np
 from .errors import SceneError
 from .files import size_text
 from .limits import (ALPHA_BLEND, BUDGET_FRAGMENT_BYTES, MEMORY_SHARE, MI_ALPHA_MODE,
-                     OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, TILE_BLOCK)
+                     OIT_BAND_SAMPLES, OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, TILE_BLOCK)
 from .oit import FF_ROWS, FI_ROWS
 
 _METHODS = {"exact": OIT_EXACT, "k_buffer": OIT_K_BUFFER, "weighted": OIT_WEIGHTED}
@@ -39,9 +40,16 @@ def split_bins(bin_off, bin_items, orig, tri_class):
     return items, split
 
 
+def band_rows(tile, spp) -> int:
+    """Rows of a tile the blend pass handles at once (about OIT_BAND_SAMPLES samples): its
+    fragment lists then stay in the core's cache."""
+    return max(1, min(tile, OIT_BAND_SAMPLES // (tile * spp)))
+
+
 def fragment_bound(bin_off, items, split, bbox, tile, tiles_x, width, height, spp) -> int:
-    """The most blend fragments any one tile can produce: the samples of its blend entries'
-    bounding boxes inside the tile (an upper bound of their coverage), the largest over tiles."""
+    """The most blend fragments any one band of a tile (band_rows) can produce: the samples of
+    its blend entries' bounding boxes inside the band (an upper bound of their coverage), the
+    largest over bands."""
     ntiles = bin_off.shape[0] - 1
     lens = bin_off[1:] - split[:, 1]
     if not lens.any():
@@ -54,10 +62,15 @@ def fragment_bound(bin_off, items, split, bbox, tile, tiles_x, width, height, sp
     tx1 = np.minimum(tx0 + tile, width) - 1
     ty1 = np.minimum(ty0 + tile, height) - 1
     bb = bbox[e].astype(np.int64)
-    w = np.minimum(bb[:, 2], tx1) - np.maximum(bb[:, 0], tx0) + 1
-    h = np.minimum(bb[:, 3], ty1) - np.maximum(bb[:, 1], ty0) + 1
-    area = np.maximum(w, 0) * np.maximum(h, 0)
-    return int(np.bincount(tile_of, weights=area, minlength=ntiles).max()) * int(spp)
+    w = np.maximum(np.minimum(bb[:, 2], tx1) - np.maximum(bb[:, 0], tx0) + 1, 0)
+    band = band_rows(tile, spp)
+    best = 0
+    for b0 in range(0, tile, band):
+        y0 = ty0 + b0
+        y1 = np.minimum(y0 + band - 1, ty1)
+        h = np.maximum(np.minimum(bb[:, 3], y1) - np.maximum(bb[:, 1], y0) + 1, 0)
+        best = max(best, int(np.bincount(tile_of, weights=w * h, minlength=ntiles).max()))
+    return best * int(spp)
 
 
 class FragmentScratch:
@@ -88,7 +101,7 @@ SCRATCH = FragmentScratch()
 
 
 def check_budget(bound, workers, limit):
-    """SceneError (one line) when the workers' fragment scratch for `bound` fragments per tile
+    """SceneError (one line) when the workers' fragment scratch for `bound` fragments per band
     exceeds the memory limit (render.memory_limit, or MEMORY_SHARE of the available memory)."""
     need = max(bound, TILE_BLOCK) * workers * BUDGET_FRAGMENT_BYTES
     given = limit is not None
@@ -97,7 +110,7 @@ def check_budget(bound, workers, limit):
         limit = default_limit()
     if need > limit:
         source = "render.memory_limit" if given else f"{MEMORY_SHARE:.0%} of the available memory"
-        raise SceneError(f"the transparent layers need up to {bound:,} fragments in one tile, "
+        raise SceneError(f"the transparent layers need up to {bound:,} fragments in one tile band, "
                          f"{size_text(need)} of fragment lists for {workers} workers; the limit "
                          f"is {size_text(limit)} ({source}); raise it, or use fewer or smaller "
                          f"transparent layers, fewer samples or a smaller render.tile_size",
@@ -114,7 +127,8 @@ def frame_input(bins, tri_mat, mat_i, render, workers, alpha_px):
                            alpha_px.shape[1], alpha_px.shape[0], S)
     need = check_budget(bound, workers, render.memory_limit)
     fi, ff, cnt, pc, ps = SCRATCH.get(workers, bins.tile * bins.tile * S, bound)
-    method = np.array([_METHODS[render.transparency], render.k_buffer], np.int64)
+    method = np.array([_METHODS[render.transparency], render.k_buffer,
+                       band_rows(bins.tile, S)], np.int64)
     has_blend = bool((mat_i[:, MI_ALPHA_MODE] == ALPHA_BLEND).any())
     stats = {"fragment_bound_per_tile": bound, "fragment_scratch_bytes": need if has_blend else 0}
     return items, (split, method, fi, ff, cnt, pc, ps, alpha_px), stats

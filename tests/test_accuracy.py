@@ -78,7 +78,7 @@ def test_sweep_writes_every_output(sweep):
     assert set(on_disk["knobs"]) == {"samples", "shading", "filter", "interpolation", "coverage",
                                      "precision"}
     assert set(on_disk["skipped"]) == {"tessellation", "tangent_frame", "shadow_resolution",
-                                       "shadow_pcf", "shadow_bias"}
+                                       "shadow_pcf", "shadow_bias", "transparency"}
     assert on_disk["skipped"]["shadow_pcf"] == "no light with a shadow map"
     ref = on_disk["reference"]["settings"]
     assert (ref["samples"], ref["filter"], ref["interpolation"], ref["coverage"],

@@ -584,10 +584,10 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
     ("render:\n  tile: 32\nobjects: []\n", "2: render.tile",
      'unknown key "tile" (did you mean "tile_size"?); allowed: width, height, samples, background, output, '
      'color_space, exposure, cull, interpolation, coverage, precision, shading, tile_size, threads, '
-     'memory_limit'),
+     'memory_limit, transparency, k_buffer'),
     (NM + "      normal_maps: {texture: b}\n", "7: objects[0].material.normal_maps",
      'unknown key "normal_maps" (did you mean "normal_map"?); allowed: shader, color, ka, ks, shininess, '
-     'normal_map, bump, displacement, tangent_frame'),
+     'normal_map, bump, displacement, tangent_frame, alpha_mode, opacity, alpha_cutoff, cast_shadows'),
     (NM + "      normal_map: b\n", "7: objects[0].material.normal_map",
      'expected a mapping for a normal map like {texture: b}, got a string "b"'),
     (NM + "      normal_map: {space: tangent}\n", "7: objects[0].material.normal_map",
@@ -636,13 +636,13 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
     ("textures:\n  b: {type: bricks_normal, mortar: 0.5}\nobjects: []\n", "2: textures.b.mortar",
      "expected a number > 0 and < 0.5, got 0.5"),
     ("textures:\n  b: {type: bricks_normal, colors: [0, 1]}\nobjects: []\n", "2: textures.b.colors",
-     'unknown key "colors" ("colors" is for type checker / grid / noise, this texture is type bricks_normal); '
+     'unknown key "colors" ("colors" is for type checker / grid / noise / leaf, this texture is type bricks_normal); '
      'allowed: type, size, scale, mortar, filter, wrap'),
     ("textures:\n  c: {type: checker, axis: u}\nobjects: []\n", "2: textures.c.axis",
      'unknown key "axis" ("axis" is for type waves, this texture is type checker); '
      'allowed: type, size, scale, colors, filter, wrap'),
     ("textures:\n  c: {type: wave}\nobjects: []\n", "2: textures.c.type",
-     'expected one of image, checker, grid, noise, bricks_normal, waves, got "wave" (did you mean "waves"?)'),
+     'expected one of image, checker, grid, noise, bricks_normal, waves, leaf, got "wave" (did you mean "waves"?)'),
 ])
 def test_detail_error_messages_exact(tmp_path, text, where, message):
     p = write(tmp_path, text)

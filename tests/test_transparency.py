@@ -355,14 +355,15 @@ def test_aovs_keep_the_nearest_opaque_surface():
 
 def test_over_budget_is_refused_before_rendering():
     s = scene(samples=16, w=64, h=64, memory_limit="24MiB")
-    for i in range(16):
-        s.add(quad(-1, -1, 1, 1, -0.5 + i / 16), material=glass((1, 1, 1), 0.1))
+    for i in range(128):
+        s.add(quad(-1, -1, 1, 1, -0.5 + i / 128), material=glass((1, 1, 1), 0.01))
     with pytest.raises(rz.SceneError) as e:
         rz.render(s)
     msg = str(e.value)
-    # 16 panes of 2 triangles, each one's bounding box the whole 64 x 64 tile, 16 spp
+    # 128 panes of 2 triangles, each one's bounding box the whole 64 x 64 tile; at 16 spp the
+    # blend pass takes one row of a tile at a time
     assert msg.startswith(f"render.memory_limit: the transparent layers need up to "
-                          f"{16 * 2 * 64 * 64 * 16:,} fragments in one tile") and \
+                          f"{128 * 2 * 64 * 1 * 16:,} fragments in one tile band") and \
         "the limit is 24.0 MiB" in msg
     assert "\n" not in msg
 
