@@ -12,14 +12,14 @@ and compared with a **reference** render in which every knob is at its most accu
 knob           settings swept (reference setting last where it is one of them)
 ============== ======================================================================================
 samples        1, 4, 16, 64 spp (render.samples). Patterns: D3D standard 4/8/16 (1/16-px grid),
-               regular 8×8 grid for 64 (rasterizer.samples). Reference: 64.
+               regular 8×8 grid for 64 (rasterizer.core.sample_patterns). Reference: 64.
 filter         nearest, bilinear, trilinear on every colour texture (Texture.filter). Reference:
                bilinear **at 64 spp** (see below). Skipped without colour textures.
 interpolation  perspective, affine (render.interpolation). Reference: perspective.
 coverage       fixed8, fixed4, float (render.coverage: int64 edge functions on 8 / 4 sub-pixel
                bits with the top-left rule, or float32 edge functions without a tie rule).
                Reference: fixed8.
-precision      float32 (Numba kernels), float64 (NumPy, rasterizer.reference_shade).
+precision      float32 (Numba kernels), float64 (NumPy, rasterizer.oracle.shade).
                Reference: float64.
 tessellation   displacement.subdivisions 0..5 (uniform) and budget_px 8/4/2 (adaptive, at most 5
                levels); only materials with geometric displacement. Reference: 5 levels uniform.

@@ -24,7 +24,7 @@ def _win_of_clip(clip, width, height) -> np.ndarray:
                      (0.5 - c[:, 1] / c[:, 3] * 0.5) * height], axis=1)
 
 def _sample_points(width, height, spp):
-    from rasterizer.samples import sample_offsets
+    from rasterizer.core.sample_patterns import sample_offsets
     offs = sample_offsets(spp)
     j, i = np.mgrid[0:height, 0:width]
     sx = (i[..., None] * 256 + offs[None, None, :, 0]) / 256.0
@@ -33,7 +33,7 @@ def _sample_points(width, height, spp):
 
 def _hits(clip, faces, width, height, spp, coverage) -> tuple[np.ndarray, np.ndarray]:
     """(union covered (H,W,S) bool, hit count per sample (H,W,S)) rasterizing each triangle alone."""
-    from rasterizer.pipeline import visibility
+    from rasterizer.frame.pipeline import visibility
     count = np.zeros((height, width, spp), np.int32)
     for f in faces:
         v = visibility(clip[f], np.array([[0, 1, 2]], np.int32), width, height, spp,
@@ -84,7 +84,7 @@ def coverage_area_study(n_polygons=12, size=48, spps=SAMPLES, modes=COVERAGES, s
     """(a) Covered-sample area of random polygons vs the exact (shoelace) area.
 
     Each polygon is fan-triangulated from an interior centre, put in clip space orthographically
-    (w = 1) and rasterized per triangle with rasterizer.pipeline.visibility. Area estimate = number
+    (w = 1) and rasterized per triangle with rasterizer.frame.pipeline.visibility. Area estimate = number
     of covered samples / spp (px²). Also counts double hits (samples covered by two triangles) and
     holes (samples strictly inside the mode's snapped polygon covered by none).
     """
@@ -149,7 +149,7 @@ def _checker_scene(filt, spp, width, height, size, scale):
 
 def _camera_rays(cam, width, height, sx, sy):
     """World ray directions (…,3) through window points (sx, sy) of a perspective camera."""
-    from rasterizer.geometry import look_at
+    from rasterizer.core.transforms import look_at
     view = look_at(cam.eye, cam.target, cam.up)
     t = math.tan(math.radians(cam.fov) / 2.0)
     nx = 2.0 * sx / width - 1.0
@@ -166,7 +166,7 @@ def checker_filter_study(width=96, height=64, filters=FILTERS, spps=(1, 64), sup
     intersected with the plane y = 0 analytically (float64), the exact checker colour at each
     hit, box-averaged. Reported: RMSE of each filter at each spp vs that integral.
     """
-    from rasterizer.renderer import render
+    from rasterizer.frame.renderer import render
     from rasterizer.scene import load_scene
     sc = load_scene(_checker_scene("bilinear", 1, width, height, tex_size, scale))
     cam = sc.camera
@@ -207,10 +207,10 @@ def uv_interpolation_study(width=64, height=64, tilt_deg=70.0, texels=1024) -> d
     """(c) Interpolated UV at the pixel centres of a tilted quad vs the exact perspective mapping
     (ray/plane intersection, then the quad's affine world→uv map), for perspective-correct and
     affine (screen-space) interpolation, using the renderer's own interpolate kernel."""
-    from rasterizer import interpolate
-    from rasterizer.geometry import look_at, perspective
-    from rasterizer.jit import call
-    from rasterizer.pipeline import visibility
+    from rasterizer.tiles import interpolate
+    from rasterizer.core.transforms import look_at, perspective
+    from rasterizer.core.jit import call
+    from rasterizer.frame.pipeline import visibility
     from rasterizer.scene import Camera
     a = math.radians(tilt_deg)
     # a 2x2 square rotated about X (top edge tilted away), centred 3 units in front of the camera
@@ -224,7 +224,7 @@ def uv_interpolation_study(width=64, height=64, tilt_deg=70.0, texels=1024) -> d
     cam = Camera(eye=np.zeros(3), target=np.array([0.0, 0.0, -1.0]), fov=60.0, near=0.1, far=50)
     mvp = perspective(cam.fov, width / height, cam.near, cam.far) @ look_at(cam.eye, cam.target,
                                                                            cam.up)
-    from rasterizer.geometry import to_clip
+    from rasterizer.core.transforms import to_clip
     clip = to_clip(mvp, P)
     vis = visibility(clip, faces, width, height, 1)
     tri = np.ascontiguousarray(vis.tri_id.reshape(-1))
@@ -264,7 +264,7 @@ def displaced_sphere_study(levels=TESS_LEVELS, size=128, spp=16, radius=1.0, hei
     base *polyhedron*, not to the round sphere (subdivision refines the height field sampling,
     not the base geometry).
     """
-    from rasterizer.renderer import Renderer
+    from rasterizer.frame.renderer import Renderer
     from rasterizer.scene import load_scene
     R = radius + height
     f = (size / 2.0) / math.tan(math.radians(fov) / 2.0)

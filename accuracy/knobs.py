@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import copy
 
-from rasterizer.effects import unique_materials
-from rasterizer.limits import MAX_SAMPLES_TOTAL
+from rasterizer.prepare.effects import unique_materials
+from rasterizer.core.limits import MAX_SAMPLES_TOTAL
 
 from .shadows import (SHADOW_KNOBS, apply_shadow, shadow_key, shadow_knob_settings,
                       shadow_settings)
@@ -42,7 +42,7 @@ REFERENCE_SETTINGS = {
     "notes": "samples: 64-spp regular 8x8 grid, box resolve; filter: bilinear on every colour "
              "texture (64 bilinear samples = the pixel integral of the texture; trilinear would "
              "pre-filter each sample over a whole pixel again); precision: float64 NumPy shading "
-             "(rasterizer.reference_shade) of every covered sample, resolved in float64 and "
+             "(rasterizer.oracle.shade) of every covered sample, resolved in float64 and "
              "stored as float32; tessellation: uniform, the highest level swept (or the scene's, "
              "if higher); visibility: the exact fixed8 top-left-rule rasterizer; shadows: "
              "exact ray casts (accuracy.visibility), no shadow maps.",
@@ -65,7 +65,7 @@ def displacements(scene) -> list:
             if getattr(m, "displacement", None) is not None and m.displacement.mode == "geometry"]
 
 def tangent_materials(scene) -> list:
-    from rasterizer.effects import material_effects
+    from rasterizer.prepare.effects import material_effects
     n = len(scene.lights.points)
     return [m for m in unique_materials(scene) if material_effects(m, n).tangents]
 

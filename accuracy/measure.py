@@ -1,5 +1,5 @@
 """Timing a configuration like the benchmarks, and its error against the reference (the display
-transform, image metrics through rasterizer.metrics, the silhouette mask of edge pixels)."""
+transform, image metrics through rasterizer.core.metrics, the silhouette mask of edge pixels)."""
 from __future__ import annotations
 
 import time
@@ -14,8 +14,8 @@ def display(color, exposure=0.0) -> np.ndarray:
 
 def image_metrics(img, ref, threshold=THRESHOLD, mask=None) -> dict:
     """Metrics of img vs ref (both already linear, clamped to [0, 1], (H, W, 3)): rmse, psnr,
-    max_abs, share_over and, with mask (H, W) bool, edge_rmse (rasterizer.metrics.compare)."""
-    from rasterizer import metrics
+    max_abs, share_over and, with mask (H, W) bool, edge_rmse (rasterizer.core.metrics.compare)."""
+    from rasterizer.core import metrics
     c = metrics.compare(np.asarray(img, np.float64), np.asarray(ref, np.float64), threshold,
                         mask=mask)
     out = {k: c[k] for k in ("rmse", "psnr", "max_abs", "share_over")}
@@ -63,7 +63,7 @@ class _Timed:
     """One configuration's Renderer and its timing samples."""
 
     def __init__(self, scene, threads):
-        from rasterizer.renderer import Renderer
+        from rasterizer.frame.renderer import Renderer
         t0 = time.perf_counter()
         self.R = Renderer(scene)
         self.prepare = time.perf_counter() - t0

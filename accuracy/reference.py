@@ -1,5 +1,5 @@
 """The converged reference image of a scene: exact visibility, float64 NumPy shading of every
-covered sample (rasterizer.reference_shade), box-resolved in float64; cached on disk by a key over
+covered sample (rasterizer.oracle.shade), box-resolved in float64; cached on disk by a key over
 the scene data, overrides, size, recipe version and asset files."""
 from __future__ import annotations
 
@@ -11,18 +11,18 @@ from pathlib import Path
 
 import numpy as np
 
-from rasterizer.atomic import write_file
-from rasterizer.output import to_jsonable
+from rasterizer.core.atomic import write_file
+from rasterizer.frame.output import to_jsonable
 
 from .knobs import REFERENCE_SETTINGS, REFERENCE_VERSION, precision_of, unique_materials
 
 def render_reference(ref_scene, chunk=1 << 20) -> dict:
     """Render a reference scene: the fast exact visibility pass, then float64 NumPy shading
-    (rasterizer.reference_shade.shade_samples) of every covered sample in chunks of `chunk`
+    (rasterizer.oracle.shade.shade_samples) of every covered sample in chunks of `chunk`
     samples (the renderer's own float64 path shades all samples at once, which needs tens of
     GB at 700x700x64), box-resolved in float64.
 
-    Lights: every type (rasterizer.reference_shade.light_terms); a shadowed light's shadow is
+    Lights: every type (rasterizer.oracle.shade.light_terms); a shadowed light's shadow is
     the exact ray cast of accuracy.visibility (a sample is lit by it when no triangle lies
     between the sample and the light), never a shadow map.
 
@@ -31,10 +31,10 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
     exact states of the covered samples (accuracy.shadows.exact_states: "sample_index",
     "sample_pos", "sample_tri", "light_index", "reached", "exact_lit").
     """
-    from rasterizer.buffers import zkey_to_depth
-    from rasterizer.lighting import needs_table
-    from rasterizer.reference_shade import shade_samples
-    from rasterizer.renderer import Renderer
+    from rasterizer.tiles.visibility import zkey_to_depth
+    from rasterizer.tiles.lighting import needs_table
+    from rasterizer.oracle.shade import shade_samples
+    from rasterizer.frame.renderer import Renderer
     t0 = time.perf_counter()
     r = ref_scene.render
     W, H, S = r.width, r.height, r.samples

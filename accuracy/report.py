@@ -6,16 +6,16 @@ import re
 
 import numpy as np
 
-from rasterizer.atomic import write_file
+from rasterizer.core.atomic import write_file
 
 from .knobs import HEAT_GAIN
 
 def heat_panel(ref_disp, img_disp, color_space="srgb", gain=HEAT_GAIN) -> np.ndarray:
     """uint8 [reference | setting | |error| x gain through a colour ramp], 2-px grey gaps."""
-    from rasterizer.output import encode8
+    from rasterizer.frame.output import encode8
     a = encode8(ref_disp.astype(np.float32), color_space)
     b = encode8(img_disp.astype(np.float32), color_space)
-    from rasterizer.metrics import error_colors
+    from rasterizer.core.metrics import error_colors
     e = np.abs(img_disp - ref_disp).max(axis=2) * gain
     c = (error_colors(e) * 255 + 0.5).astype(np.uint8)
     gap = np.full((a.shape[0], 2, 3), 128, np.uint8)

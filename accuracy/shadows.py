@@ -10,7 +10,7 @@ shadow_bias       (bias, slope_bias) in texels: 0/0, 0.25/0.5, 0.5/1 (the defaul
 
 Their reference is the scene as written (its own samples per pixel and visibility buffer) with
 exact visibility instead of shadow maps: accuracy.reference.render_reference of the unchanged
-scene - float64 shading (rasterizer.reference_shade) of every covered sample, each shadowed
+scene - float64 shading (rasterizer.oracle.shade) of every covered sample, each shadowed
 light's term times 1 or 0 from the ray cast of accuracy.visibility (Möller-Trumbore in float64
 from the sample's float64 position to the light). So an image error of a shadow row is the
 shadow maps' error (plus float32 shading's, < 1e-6 here).
@@ -18,9 +18,9 @@ shadow maps' error (plus float32 shading's, < 1e-6 here).
 Wrong share (`lit_wrong`): over every shadowed light and every covered sample the light reaches
 at all (its geometric normal, on the side the camera sees, faces the light: n·l > 0; inside a
 spot's outer cone - accuracy.visibility.reaches), the share whose binary state differs:
-  map state   lit  <=>  the lit share of the pcf×pcf taps >= 1/2 (rasterizer.lighting's lookup,
+  map state   lit  <=>  the lit share of the pcf×pcf taps >= 1/2 (rasterizer.tiles.lighting's lookup,
               same maps, taps and bias, evaluated in float64 NumPy by
-              rasterizer.reference_shade.shadow_factor at the sample's float64 position)
+              rasterizer.oracle.shade.shadow_factor at the sample's float64 position)
   exact state lit  <=>  no triangle strictly between the sample and the light (the ray cast).
 The visibility buffer does not depend on the shadow knobs, so the exact states are computed
 once (and cached with the reference) and every setting is scored on the same samples.
@@ -99,7 +99,7 @@ def exact_states(renderer, frame, clip) -> dict:
 def map_lit(states, lights, maps, face_normals) -> np.ndarray:
     """(L, n) bool: the shadow maps' state of the same samples; maps = a renderer's
     shadow_maps.out (light table, maps, map table)."""
-    from rasterizer.reference_shade import shadow_factor
+    from rasterizer.oracle.shade import shadow_factor
     from .visibility import _segments
     table, smap, sinfo = maps
     pos = states["sample_pos"]

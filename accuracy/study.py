@@ -8,8 +8,8 @@ import os
 import time
 from pathlib import Path
 
-from rasterizer.atomic import write_file
-from rasterizer.output import to_jsonable
+from rasterizer.core.atomic import write_file
+from rasterizer.frame.output import to_jsonable
 
 from .analytic import analytic_studies
 from .knobs import (KNOBS, REFERENCE_SETTINGS, SCHEMA, apply_knob, config_key, plan_sweep,
@@ -216,7 +216,7 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
             row["changes"] = {"subdivisions": changes[0][1][0], "budget_px": changes[0][1][1]}
         rows.append(row)
         if heat_maps:
-            from rasterizer.output import write_png8
+            from rasterizer.frame.output import write_png8
             write_png8(out / name, m["heat"][kind])
     if shadow_rows:
         # the reference itself: exact visibility (the ray cast and float64 shading, one run)

@@ -150,9 +150,9 @@ def sample_points(prepared, vis, clip):
     """World positions (n, 3) float64 and triangles (n,) of the covered samples of a frame's
     visibility buffer (perspective-correct barycentrics recomputed in float64, as the float64
     oracle does), with their flat sample indices."""
-    from rasterizer.reference_shade import barycentrics
-    from rasterizer.limits import SUBPIXEL
-    from rasterizer.samples import sample_offsets
+    from rasterizer.oracle.shade import barycentrics
+    from rasterizer.core.limits import SUBPIXEL
+    from rasterizer.core.sample_patterns import sample_offsets
     H, W, S = vis.shape
     tid = vis.tri_id.reshape(-1)
     idx = np.flatnonzero(tid > 0).astype(np.int64)
@@ -185,7 +185,7 @@ def lit_states(renderer, frame) -> list:
     reference_shade.shadow_factor, on the renderer's own maps) and `exact_lit` (no triangle
     between the sample and the light: occluded()), over the frame's covered samples, plus
     `pos` and `index` (flat sample index)."""
-    from rasterizer.reference_shade import shadow_factor
+    from rasterizer.oracle.shade import shadow_factor
     p = renderer.prepared
     sm = renderer.shadow_maps
     if sm is None:

@@ -57,17 +57,21 @@ def batch_scenes(repo: Path, folder: Path, n=BATCH_SCENES) -> list[Path]:
     return out
 
 
-def _cli(args):
-    from click.testing import CliRunner
-
-    from cli.main import cli
+def _cli(ctx, args):
+    """Run a `raster` command in this process (ctx.invoke, given by `raster bench`: the command's
+    own time in a warm process) or, from `python -m benchmarks`, in a fresh process."""
+    args = [str(a) for a in args]
     t0 = time.perf_counter()
-    res = CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+    if ctx.invoke is not None:
+        code, out, err = ctx.invoke(args)
+    else:
+        p = subprocess.run([sys.executable, "-m", "cli.main", *args], capture_output=True,
+                           text=True, timeout=600)
+        code, out, err = p.returncode, p.stdout, p.stderr
     dt = time.perf_counter() - t0
-    if res.exit_code != 0:
-        raise RuntimeError(f"raster {' '.join(map(str, args[:2]))}: exit {res.exit_code}: "
-                           f"{(res.stderr or res.stdout)[-300:]}")
-    return dt, json.loads(res.stdout)
+    if code != 0:
+        raise RuntimeError(f"raster {' '.join(args[:2])}: exit {code}: {(err or out)[-300:]}")
+    return dt, json.loads(out)
 
 
 def _subprocess(args, env):
@@ -102,9 +106,10 @@ def client_costs(scenes, assets, spot) -> dict:
     import math
 
     import rasterizer
-    from cli.cmd_render import orbit_eye
-    from cli.dist import save_gif_frames
-    from rasterizer import bundle, output
+    from rasterizer.core.transforms import orbit_eye
+    from rasterizer.frame.output import save_gif_frames
+    from rasterizer.scene import bundle
+    from rasterizer.frame import output
     from raster_dask.worker import gif_frame_png
     prep = []
     for p in scenes:
@@ -159,25 +164,25 @@ def run(ctx) -> dict:
         client.wait_for_workers(2, timeout=60)
         addr = ["--scheduler", cluster.scheduler_address]
         # warm both sides once (kernel cache loads, first-use costs), untimed
-        _cli(tt[:2] + ["--frames", 8, "-o", tmp / "w.gif"] + tt[4:] + ["--threads", 2])
-        _cli(tt[:2] + ["--frames", 8, "-o", tmp / "w2.gif"] + tt[4:] + addr)
-        _cli(bt + ["--out-dir", tmp / "w-local", "--threads", 2])
-        _cli(bt + ["--out-dir", tmp / "w-dist"] + addr)
+        _cli(ctx, tt[:2] + ["--frames", 8, "-o", tmp / "w.gif"] + tt[4:] + ["--threads", 2])
+        _cli(ctx, tt[:2] + ["--frames", 8, "-o", tmp / "w2.gif"] + tt[4:] + addr)
+        _cli(ctx, bt + ["--out-dir", tmp / "w-local", "--threads", 2])
+        _cli(ctx, bt + ["--out-dir", tmp / "w-dist"] + addr)
         t = {"tt_local": [], "tt_dist": [], "bt_local": [], "bt_dist": [], "e2e_local": [],
              "e2e_dist": []}
         traffic = {}
         identical = True
         for r in range(rounds):
             client.run(worker.forget_renderers)
-            dt, _ = _cli(tt[:2] + ["-o", tmp / "tl.gif"] + tt[2:] + ["--threads", 2])
+            dt, _ = _cli(ctx, tt[:2] + ["-o", tmp / "tl.gif"] + tt[2:] + ["--threads", 2])
             t["tt_local"].append(dt)
-            dt, doc = _cli(tt[:2] + ["-o", tmp / "td.gif"] + tt[2:] + addr)
+            dt, doc = _cli(ctx, tt[:2] + ["-o", tmp / "td.gif"] + tt[2:] + addr)
             t["tt_dist"].append(dt)
             traffic["turntable"] = doc.get("traffic")
             identical &= (tmp / "tl.gif").read_bytes() == (tmp / "td.gif").read_bytes()
-            dt, _ = _cli(bt + ["--out-dir", tmp / f"bl{r}", "--threads", 2])
+            dt, _ = _cli(ctx, bt + ["--out-dir", tmp / f"bl{r}", "--threads", 2])
             t["bt_local"].append(dt)
-            dt, doc = _cli(bt + ["--out-dir", tmp / f"bd{r}"] + addr)
+            dt, doc = _cli(ctx, bt + ["--out-dir", tmp / f"bd{r}"] + addr)
             t["bt_dist"].append(dt)
             traffic["batch"] = doc.get("traffic")
             identical &= all((tmp / f"bl{r}" / p.name).read_bytes() == p.read_bytes()

@@ -104,10 +104,10 @@ class Ours:
 
 
 def image_diff(ours_rgb8, peer_png):
-    """Compare our 8-bit frame with the peer's PNG (rasterizer.metrics, in 8-bit levels): mean
+    """Compare our 8-bit frame with the peer's PNG (rasterizer.core.metrics, in 8-bit levels): mean
     |Δ| over channels, p99 of the per-pixel max |Δ| (0..255), share of pixels with some channel
     off by more than 8 levels."""
-    from rasterizer import metrics
+    from rasterizer.core import metrics
     try:
         import imageio.v3 as iio
         peer = np.ascontiguousarray(iio.imread(peer_png)[..., :3])

@@ -140,7 +140,7 @@ def effect_scenes():
     """Yield (name, scene or None, note) cumulatively; a step whose keys the loader rejects is
     skipped with the loader's message and left out of the following rows."""
     import rasterizer
-    from rasterizer.errors import SceneError
+    from rasterizer.core.errors import SceneError
     d = copy.deepcopy(EFFECT_BASE)
     for name, edit, fallback in EFFECT_STEPS:
         note = None

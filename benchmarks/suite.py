@@ -78,8 +78,9 @@ def select(args):
 # ------------------------------------------------------------------------------------ context
 
 class Ctx:
-    def __init__(self, args):
+    def __init__(self, args, invoke=None):
         self.args = args
+        self.invoke = invoke        # run a `raster` command in this process: args -> (code, out, err)
         self.assets = None
         from .scenes import find_assets
         self.assets = find_assets(REPO, args.assets)
@@ -274,7 +275,7 @@ def sweep_threads(ctx, done):
 _FALLBACK = r"""
 import json, sys, time
 import rasterizer
-from rasterizer import output
+from rasterizer.frame import output
 sc = rasterizer.load_scene(None)
 f = rasterizer.render(sc)
 output.write_image(sys.argv[1], f.color, sc.render.color_space, sc.render.exposure)
@@ -351,7 +352,7 @@ def jit(ctx):
 def effects(ctx):
     from .ours import Ours, usable_threads
     from .scenes import effect_scenes
-    from rasterizer.errors import RenderError
+    from rasterizer.core.errors import RenderError
     t = usable_threads(2)
     rows, prev = [], None
     for name, sc, note in effect_scenes():
@@ -421,9 +422,10 @@ def main(argv=None) -> int:
     return 0
 
 
-def run(args, chosen) -> int:
-    """Run the chosen workloads and sections; print the report. -> exit code."""
-    ctx = Ctx(args)
+def run(args, chosen, invoke=None) -> int:
+    """Run the chosen workloads and sections; print the report. -> exit code. invoke runs a
+    `raster` command in this process (given by the CLI; without it, commands run as processes)."""
+    ctx = Ctx(args, invoke)
     load_before = machine.loadavg()
     info = machine.describe(REPO)
     ctx.peer.probe()

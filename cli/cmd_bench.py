@@ -17,4 +17,12 @@ def bench(ctx, **opts):
     if args.list:
         click.echo("\n".join(suite.all_names()))
         return
-    ctx.exit(suite.run(args, suite.select(args)))
+    root = ctx.find_root().command
+    ctx.exit(suite.run(args, suite.select(args), invoke=lambda a: _invoke(root, a)))
+
+
+def _invoke(root, args):
+    """One `raster` command in this process (the distributed section's warm timings)."""
+    from click.testing import CliRunner
+    res = CliRunner().invoke(root, args, catch_exceptions=False)
+    return res.exit_code, res.stdout, res.stderr

@@ -1,4 +1,4 @@
-"""raster compare: image metrics and a diff heat map (rasterizer.metrics)."""
+"""raster compare: image metrics and a diff heat map (rasterizer.core.metrics)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,8 +15,8 @@ THRESHOLD_HELP = ("Per-pixel error (max over channels) that counts as changed, i
 
 
 def load_image(path):
-    """An image file or a .npy array as rasterizer.metrics.Pixels (8/16-bit kept as integers)."""
-    from rasterizer import metrics
+    """An image file or a .npy array as rasterizer.core.metrics.Pixels (8/16-bit kept as integers)."""
+    from rasterizer.core import metrics
     p = Path(path)
     if not p.exists():
         raise CliFailure(f"{p}: file not found", code=2)
@@ -42,8 +42,8 @@ def load_image(path):
 
 
 def compare_pixels(a, b, threshold):
-    """rasterizer.metrics.compare with its errors as usage failures (exit 2)."""
-    from rasterizer import metrics
+    """rasterizer.core.metrics.compare with its errors as usage failures (exit 2)."""
+    from rasterizer.core import metrics
     try:
         return metrics.compare(a, b, threshold)
     except metrics.ImageError as e:
@@ -70,14 +70,14 @@ def compare(a, b, diff_path, max_rmse, min_psnr, max_pixels, threshold, as_json)
     2 on bad input. Without any of --max-rmse, --min-psnr, --max-pixels, every pixel must be
     within --threshold.
     """
-    from rasterizer import metrics
+    from rasterizer.core import metrics
     if diff_path is not None:
         diff_path = check_writable_file(diff_path, (".png",))
     ia, ib = load_image(a), load_image(b)
     m = compare_pixels(ia, ib, threshold)
     why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
     if diff_path is not None:
-        from rasterizer.output import save_png8
+        from rasterizer.frame.output import save_png8
         heat = metrics.heat_map(ia, ib, threshold)
         write_one(diff_path, lambda t: save_png8(t, heat))
     if as_json:

@@ -60,7 +60,8 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
     --golden-dir (e.g. `raster golden check --scenes my_scenes --golden-dir my_goldens`).
     """
     golden_dir = old_golden_dir or golden_dir     # --dir: the name before 0.2
-    from rasterizer import metrics, output
+    from rasterizer.core import metrics
+    from rasterizer.frame import output
 
     root = Path(scenes_dir)
     if not root.is_dir():
@@ -138,7 +139,7 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
 
 
 def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
-    from rasterizer.output import save_png8
+    from rasterizer.frame.output import save_png8
     ddir.mkdir(parents=True, exist_ok=True)
     stem = name[:-4]
     actual = ddir / f"{stem}.actual.png"
@@ -146,7 +147,7 @@ def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
     res["actual"] = str(actual)
     if pair is not None:
         diff = ddir / f"{stem}.diff.png"
-        from rasterizer import metrics
+        from rasterizer.core import metrics
         heat = metrics.heat_map(pair[0], pair[1], threshold)
         write_one(diff, lambda t: save_png8(t, heat))
         res["diff"] = str(diff)
@@ -156,8 +157,8 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
     """-> [(result dict, uint8 image or None)] per scene, rendered at the golden size in this
     process or on the cluster; a scene that fails or lacks assets gets its status here."""
     import rasterizer
-    from rasterizer import output
-    from rasterizer.errors import RenderError, SceneError
+    from rasterizer.frame import output
+    from rasterizer.core.errors import RenderError, SceneError
 
     out = []
     todo = []                         # (index, scene, bundle, local files) for the cluster
@@ -172,7 +173,7 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
                 gw, gh = golden_size(sc.render.width, sc.render.height, width)
                 res["_render"], res["_samples"] = (gw, gh), sc.render.samples
                 if d.enabled:
-                    from rasterizer.bundle import bundle_scene
+                    from rasterizer.scene.bundle import bundle_scene
                     b, local = bundle_scene(sc, assets)
                     todo.append((len(out) - 1, path, dist.resized(b, gw, gh), local))
                     continue

@@ -98,7 +98,7 @@ def info(scene, overrides, assets, as_json):
     """Describe SCENE (default: the built-in scene) after applying --set overrides: meshes
     (triangle/vertex counts, attributes), lights, materials, textures, camera, render settings,
     and the effect set / stages a render will run."""
-    from rasterizer import effects
+    from rasterizer.prepare import effects
     from rasterizer.scene import scene_summary
 
     sc = load(scene, overrides, assets)

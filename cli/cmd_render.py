@@ -50,8 +50,8 @@ def check_exr_support(out: Path):
     import warnings
 
     import numpy as np
-    from rasterizer import output
-    from rasterizer.errors import RenderError
+    from rasterizer.frame import output
+    from rasterizer.core.errors import RenderError
     with tempfile.TemporaryDirectory() as d, warnings.catch_warnings():
         warnings.simplefilter("ignore")          # imageio's plugin probing warns on the way
         try:
@@ -65,7 +65,7 @@ def check_exr_support(out: Path):
 def write_frame(staging, scene, frame, out: Path, aovs=()) -> dict:
     """Stage the colour image and the AOV files of one frame in an OutputSet;
     -> {aov: {png, npy}}."""
-    from rasterizer import output
+    from rasterizer.frame import output
     r = scene.render
     staging.write(out, lambda t: output.save_image(t, frame.color, r.color_space, r.exposure,
                                                    getattr(frame, "image8", None)))
@@ -139,7 +139,8 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
       raster render scenes/normals.yaml --set camera.fov=30 --aov depth,normal
     """
     import rasterizer
-    from rasterizer import jit, output
+    from rasterizer.core import jit
+    from rasterizer.frame import output
 
     jit.init_target_without_blas()
     ov = collect_overrides(overrides, width, height, samples)
@@ -151,7 +152,7 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
     prog = maybe_compile_note(quiet, [(scene, ov, assets)])
     R = rasterizer.Renderer(sc, aovs=aov)
     if prog is not None:
-        from rasterizer import precompile
+        from rasterizer.frame import precompile
         prog.set_total(precompile.expected_kernels(R))
     if explain and not as_json:
         click.echo("\n".join(_explain_before(R)))
@@ -245,7 +246,7 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
 def _render_one(sc, out, threads) -> dict:
     """One scene of a batch, in this process: render and write its image."""
     import rasterizer
-    from rasterizer import output
+    from rasterizer.frame import output
     frame = rasterizer.Renderer(sc).render(threads=threads, encode8=True)
     write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
                                                sc.render.exposure, frame.image8))
@@ -290,17 +291,6 @@ def _batch_table(results):
 
 # ----------------------------------------------------------------------------- turntable
 
-def orbit_eye(eye, target, up, angle_rad):
-    """Rotate eye about the axis through target along `up` (right-handed, counter-clockwise
-    seen from above)."""
-    import numpy as np
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
-    k = up / np.linalg.norm(up)
-    v = eye - target
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return target + v * c + np.cross(k, v) * s + k * np.dot(k, v) * (1 - c)
-
-
 @click.command(short_help="Render a camera orbit to a GIF or MP4.")
 @click.argument("scene", required=False, type=click.Path(dir_okay=False))
 @click.option("--frames", required=True, type=click.IntRange(1, 10000), help="Number of frames.")
@@ -326,6 +316,8 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
     """
     import numpy as np
     import rasterizer
+    from rasterizer.core import transforms
+    from rasterizer.frame import output
 
     d = dist.Dist(workers, scheduler, scheduler_file)
     out = check_writable_file(out, (".gif", ".mp4"))
@@ -351,7 +343,8 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
             task = bar.add_task("turntable", total=frames)
             for i in range(frames):
                 ang = math.radians(degrees) * i / frames
-                c = dataclasses.replace(cam, eye=orbit_eye(cam.eye, cam.target, cam.up, ang))
+                c = dataclasses.replace(
+                    cam, eye=transforms.orbit_eye(cam.eye, cam.target, cam.up, ang))
                 f = R.render(camera=c, threads=threads, encode8=True, reuse=True)
                 frame_s += f.stats.get("timings", {}).get("frame", 0.0)
                 images.append(f.image8.copy())
@@ -359,7 +352,7 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
         stack = np.stack(images)
     def save(tmp):
         if ext == ".gif" and pngs is not None:
-            dist.save_gif_frames(tmp, pngs, fps)
+            output.save_gif_frames(tmp, pngs, fps)
         elif ext == ".gif":
             import imageio.v3 as iio
             iio.imwrite(tmp, stack, extension=".gif", plugin="pillow",
@@ -390,8 +383,8 @@ def warmup(scenes, overrides, assets, as_json):
     compiled into the on-disk cache. Default: all shipped scenes (scenes/) plus the built-in scene.
     """
     import rasterizer
-    from rasterizer import _env, jit
-    from rasterizer.errors import RenderError, SceneError
+    from rasterizer.core import env as _env, jit
+    from rasterizer.core.errors import RenderError, SceneError
 
     if scenes:
         todo = list(scenes)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import click
 
-from rasterizer.limits import AOV_NAMES as AOV_CHOICES
-from rasterizer.limits import IMAGE_OUTPUTS
+from rasterizer.core.limits import AOV_NAMES as AOV_CHOICES
+from rasterizer.core.limits import IMAGE_OUTPUTS
 
 
 # ----------------------------------------------------------------------------- errors
@@ -48,7 +48,7 @@ class ByteSizeParam(click.ParamType):
     name = "size"
 
     def convert(self, value, param, ctx):
-        from rasterizer.keys import ByteSize, Invalid
+        from rasterizer.core.keys import ByteSize, Invalid
         try:
             return ByteSize().parse(value)
         except Invalid as e:
@@ -120,7 +120,7 @@ def load(scene, overrides=(), assets=()):
     """load_scene with the command's --confine / --memory-limit; prints one warning line when
     loading meshes repaired or dropped something."""
     import rasterizer
-    from rasterizer.mesh_files import report_line
+    from rasterizer.assets.mesh_files import report_line
     ctx = click.get_current_context(silent=True)
     meta = ctx.meta if ctx is not None else {}
     confine = meta.get("raster_confine", meta.get("raster_confine_default", False))
@@ -221,7 +221,7 @@ def note(msg: str):
 # ----------------------------------------------------------------------------- JSON
 
 def _jsonable(o):
-    from rasterizer.output import to_jsonable
+    from rasterizer.frame.output import to_jsonable
     return to_jsonable(o)
     return str(o)
 
@@ -237,21 +237,21 @@ def echo_json(obj):
 # ----------------------------------------------------------------------------- staged writes
 
 def output_set():
-    """All output files of one command, committed together or not at all (rasterizer.atomic)."""
-    from rasterizer.atomic import OutputSet
+    """All output files of one command, committed together or not at all (rasterizer.core.atomic)."""
+    from rasterizer.core.atomic import OutputSet
     return OutputSet()
 
 
 def write_one(final, write):
-    """write(tmp_path) into a temporary file, then rename it over `final` (rasterizer.atomic)."""
-    from rasterizer.atomic import write_file
+    """write(tmp_path) into a temporary file, then rename it over `final` (rasterizer.core.atomic)."""
+    from rasterizer.core.atomic import write_file
     return write_file(final, write)
 
 
 def check_writable_file(path, allowed) -> Path:
     """Early check of an output path for non-image outputs (GIF/MP4/diff PNGs)."""
-    from rasterizer import output
-    from rasterizer.errors import RenderError
+    from rasterizer.frame import output
+    from rasterizer.core.errors import RenderError
     try:
         return output.check_output_path(path, allowed)
     except output.UnsupportedOutput as e:
@@ -264,7 +264,7 @@ def check_writable_file(path, allowed) -> Path:
 
 def cache_is_cold() -> bool:
     """True when the numba cache dir holds no index files, i.e. kernels will be compiled."""
-    from rasterizer import _env
+    from rasterizer.core import env as _env
     d = Path(_env.CACHE_DIR) if _env.CACHE_DIR else None
     if d is None or not d.is_dir():
         return True
@@ -316,18 +316,18 @@ class CompileProgress:
 def maybe_compile_note(quiet=False, specs=()):
     """Once per process, before the first render, on a cold cache: print the first-run note and
     start the helper process that compiles the shading kernels of `specs` ([(scene, overrides,
-    assets)], the scenes about to be rendered) meanwhile (rasterizer.precompile; RASTER_PRECOMPILE=0
+    assets)], the scenes about to be rendered) meanwhile (rasterizer.frame.precompile; RASTER_PRECOMPILE=0
     turns it off). -> a CompileProgress (set_total / finish) on a cold cache, else None."""
     global _compile_note_done
     if _compile_note_done:
         return None
     _compile_note_done = True
-    from rasterizer import jit
+    from rasterizer.core import jit
     if jit.seen() or not cache_is_cold():
         return None
     helper = None
     if specs and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
-        from rasterizer import precompile
+        from rasterizer.frame import precompile
         helper = precompile.start(specs)
     prog = CompileProgress("compiling kernels (first run, cached afterwards"
                            + ("; shading kernels in a helper process" if helper else "") + ")…",

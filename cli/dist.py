@@ -133,7 +133,7 @@ def take_shard(items: list, shard, key=lambda x: x) -> list:
 
 class Manifest:
     """OUT_DIR/.raster-manifest.json: per output, the key it was rendered from (see
-    rasterizer.bundle.scene_key) and the SHA-256 of its bytes. Rewritten atomically, at most every
+    rasterizer.scene.bundle.scene_key) and the SHA-256 of its bytes. Rewritten atomically, at most every
     `every` seconds while a batch runs and once at the end (also on Ctrl-C)."""
 
     def __init__(self, out_dir: Path, every=0.5):
@@ -151,7 +151,7 @@ class Manifest:
 
     def fresh(self, name: str, key: str, out: Path):
         """The entry when `out` is up to date for `key`, else None."""
-        from rasterizer.bundle import file_sha256
+        from rasterizer.scene.bundle import file_sha256
         e = self.entries.get(name)
         if not isinstance(e, dict) or e.get("key") != key:
             return None
@@ -163,7 +163,7 @@ class Manifest:
     def record(self, name: str, key: str, data: bytes | None, out: Path, info: dict):
         import hashlib
 
-        from rasterizer.bundle import file_sha256
+        from rasterizer.scene.bundle import file_sha256
         sha = hashlib.sha256(data).hexdigest() if data is not None else file_sha256(out)
         self.entries[name] = {"key": key, "sha256": sha, **info}
         self._dirty = True
@@ -176,8 +176,8 @@ class Manifest:
     def flush(self, force=True):
         if not self._dirty or (not force and time.monotonic() - self._last < self.every):
             return
-        from rasterizer.atomic import write_file
-        from rasterizer.bundle import renderer_version
+        from rasterizer.core.atomic import write_file
+        from rasterizer.scene.bundle import renderer_version
         doc = {"schema": MANIFEST_SCHEMA, "renderer": renderer_version(),
                "outputs": dict(sorted(self.entries.items()))}
         text = json.dumps(doc, indent=1, sort_keys=False) + "\n"
@@ -230,9 +230,9 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
     """Render [(scene path, name, output path)] in order; -> (results, info). Outputs are written
     atomically as they arrive; the manifest records each so --resume skips it next time.
     render_local(scene, out) renders in this process when `d` is not distributed."""
-    from rasterizer import bundle as bmod
-    from rasterizer import output
-    from rasterizer.errors import RenderError, SceneError
+    from rasterizer.scene import bundle as bmod
+    from rasterizer.frame import output
+    from rasterizer.core.errors import RenderError, SceneError
 
     from .common import load, write_one
 
@@ -352,7 +352,7 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
 def turntable(d: Dist, scene, assets, frames: int, degrees: float, gif: bool, label: str):
     """The frames of a turntable rendered in chunks across the cluster; -> (list of PNG bytes
     per frame in order — palette-quantised for GIF — , summed frame seconds, info)."""
-    from rasterizer import bundle as bmod
+    from rasterizer.scene import bundle as bmod
     from raster_dask import worker
     from raster_dask.cluster import describe
     from raster_dask.run import Runner, Task
@@ -393,21 +393,6 @@ def turntable(d: Dist, scene, assets, frames: int, degrees: float, gif: bool, la
     return pngs, frame_s[0], info
 
 
-def save_gif_frames(tmp, pngs, fps):
-    """Assemble palette PNG frames into a GIF exactly as imageio's pillow plugin writes the RGB
-    frames (same palettes, same bytes)."""
-    import io
-
-    from PIL import Image
-    ims = []
-    for data in pngs:
-        im = Image.open(io.BytesIO(data))
-        im.load()
-        ims.append(im)
-    ims[0].save(tmp, format="GIF", save_all=True, append_images=ims[1:],
-                duration=max(1, round(1000 / fps)), loop=0)
-
-
 def decode_frames(pngs):
     import io
 
@@ -423,7 +408,7 @@ def resized(bundle, width: int, height: int):
     import copy
     import hashlib
 
-    from rasterizer.bundle import Bundle
+    from rasterizer.scene.bundle import Bundle
     data = copy.deepcopy(bundle.data)
     r = data.get("render")
     data["render"] = dict(r) if isinstance(r, dict) else {}
@@ -472,7 +457,7 @@ def accuracy_remote(d: Dist, assets, label: str):
     """A `remote` for accuracy.study: the reference and every configuration as tasks (timed
     single-threaded on the workers)."""
     def remote(base, reference, configs, frames):
-        from rasterizer.bundle import bundle_scene
+        from rasterizer.scene.bundle import bundle_scene
         from raster_dask import worker
         from raster_dask.run import Runner, Task
         b, local = bundle_scene(base, assets)

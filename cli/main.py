@@ -46,8 +46,8 @@ def _one_line(msg: str) -> str:
 
 def _classify(exc: BaseException) -> tuple[int, str] | None:
     """-> (exit code, message) for errors reported as one line; None = unexpected."""
-    errors = sys.modules.get("rasterizer.errors")
-    output = sys.modules.get("rasterizer.output")
+    errors = sys.modules.get("rasterizer.core.errors")
+    output = sys.modules.get("rasterizer.frame.output")
     if output is not None and isinstance(exc, output.UnsupportedOutput):
         return 2, str(exc)                 # an output type we cannot write: a usage error
     if errors is not None:

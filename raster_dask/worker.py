@@ -1,4 +1,4 @@
-"""What runs on a Dask worker: rebuild a scene bundle (rasterizer.bundle) in the worker's private
+"""What runs on a Dask worker: rebuild a scene bundle (rasterizer.scene.bundle) in the worker's private
 folder from content-addressed blobs, render it single-threaded and return encoded bytes (PNG
 images, or turntable frames), never writing anything the client will read from disk.
 
@@ -17,7 +17,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 # One render at a time per process, whatever the worker's thread count: renders use one numba
-# thread each, and the kernels' bookkeeping (rasterizer.jit) is per process.
+# thread each, and the kernels' bookkeeping (rasterizer.core.jit) is per process.
 _LOCK = threading.Lock()
 _RENDERERS: OrderedDict = OrderedDict()      # (bundle key, what) -> (scene, Renderer)
 _KEEP_RENDERERS = 2
@@ -81,17 +81,17 @@ _COLD_CHECKED: list = []
 
 def _cold_cache_helper(scene_file: str):
     """Once per worker process: on a machine whose kernel cache is empty, start the precompile
-    helper (rasterizer.precompile) for this scene, so the shading half of the kernels compiles
+    helper (rasterizer.frame.precompile) for this scene, so the shading half of the kernels compiles
     in parallel with the raster half this worker compiles; workers on one host share the cache
     and its per-kernel compile lock, so every variant is compiled once per machine."""
     if _COLD_CHECKED:
         return
     _COLD_CHECKED.append(True)
-    from rasterizer import _env, jit
+    from rasterizer.core import env as _env, jit
     d = Path(_env.CACHE_DIR) if _env.CACHE_DIR else None
     cold = d is None or not d.is_dir() or not any(d.rglob("*.nbi"))
     if cold and not jit.seen() and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
-        from rasterizer import precompile
+        from rasterizer.frame import precompile
         precompile.start([(scene_file, [], [])])
 
 
@@ -101,7 +101,7 @@ def _root(bundle) -> Path:
 
 def load(bundle, blobs):
     """The scene of a bundle, from blob bytes given in bundle.blobs() order."""
-    from rasterizer import bundle as bmod
+    from rasterizer.scene import bundle as bmod
     from rasterizer import load_scene
     paths = {sha: _store(sha, data) for sha, data in zip(bundle.blobs(), blobs)}
     root = _root(bundle)
@@ -113,8 +113,8 @@ def load(bundle, blobs):
 
 def _failure(exc, job) -> dict:
     """A scene/render error as a result, its worker paths replaced by the client's names."""
-    from rasterizer.bundle import SCENE_FILE
-    from rasterizer.errors import SceneError
+    from rasterizer.scene.bundle import SCENE_FILE
+    from rasterizer.core.errors import SceneError
     msg = " ".join(str(exc).split())
     root = _root(job["bundle"])
     names = {str(root / SCENE_FILE): job.get("label", "scene")}
@@ -137,8 +137,9 @@ def _frame_stats(scene, frame) -> dict:
 def render_image(job: dict, *blobs) -> dict:
     """Render job["bundle"] once and return the image encoded for job["ext"] (".png" unless
     given) as bytes, with the frame's statistics."""
-    from rasterizer import Renderer, output
-    from rasterizer.errors import RenderError, SceneError
+    from rasterizer import Renderer
+    from rasterizer.frame import output
+    from rasterizer.core.errors import RenderError, SceneError
     t0 = time.perf_counter()
     with _LOCK:
         try:
@@ -197,9 +198,9 @@ def render_frames(job: dict, *blobs) -> dict:
     import dataclasses
     import math
 
-    from cli.cmd_render import orbit_eye
-    from rasterizer import output
-    from rasterizer.errors import RenderError, SceneError
+    from rasterizer.core.transforms import orbit_eye
+    from rasterizer.frame import output
+    from rasterizer.core.errors import RenderError, SceneError
     t0 = time.perf_counter()
     encode = gif_frame_png if job.get("gif", True) else rgb_frame_png
     out, frame_s = [], 0.0
@@ -229,7 +230,7 @@ def accuracy_task(job: dict, *blobs) -> dict:
     from accuracy.knobs import apply_knob, reference_scene
     from accuracy.measure import measure
     from accuracy.reference import render_reference
-    from rasterizer.errors import RenderError, SceneError
+    from rasterizer.core.errors import RenderError, SceneError
     t0 = time.perf_counter()
     with _LOCK:
         try:

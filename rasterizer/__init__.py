@@ -10,18 +10,19 @@ Scenes can also be built by hand (README "Building scenes in Python"):
     scene.add(rasterizer.Mesh(vertices, faces), material=rasterizer.Material(color=(0.8, 0.3, 0.2)))
     scene.camera = rasterizer.Camera.look_at(eye=(0, 1, 5), target=(0, 0, 0))
 
-Names are imported on first use, so `import rasterizer.limits` (or the CLI's --help) does not load
+Names are imported on first use, so `import rasterizer.core.limits` (or the CLI's --help) does not load
 numba or the kernels.
 """
 import importlib
 
-from . import _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
+from rasterizer.core import env as _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
 
-__version__ = "0.1.0"
+from rasterizer.core import __version__  # noqa: F401
 
 _EXPORTS = {
-    "render": "renderer", "Renderer": "renderer", "Frame": "frame", "Visibility": "buffers",
-    "SceneError": "errors", "RenderError": "errors", "write_image": "output",
+    "render": "frame.renderer", "Renderer": "frame.renderer", "Frame": "frame.frame",
+    "Visibility": "tiles.visibility", "SceneError": "core.errors", "RenderError": "core.errors",
+    "write_image": "frame.output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
                                   "Texture", "Camera", "PointLight", "DirectionalLight",
                                   "SpotLight", "Shadow", "Lights", "NormalMap", "Bump",

@@ -1,7 +1,7 @@
-"""The package's shape: stages import one way (scene model -> prepare -> clip + setup -> binning ->
-per-tile work -> frame), no import cycles, the oracles never import production stages, the core
-never imports the tools built on it (cli, benchmarks, accuracy), and every module says in its
-opening docstring what it does. Read from the source (ast), nothing is imported."""
+"""The project's shape: every package (rasterizer's stage folders, accuracy, raster_dask,
+benchmarks, cli) imports one way, bottom to top, with no import cycles; the oracles never import
+production stages; every module says in its opening docstring what it does and stays readable.
+Read from the source (ast), nothing is imported."""
 import ast
 from pathlib import Path
 
@@ -10,112 +10,109 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "rasterizer"
 
-# rank of each module of rasterizer/: a module may import modules of its own rank or lower
-STAGES = {
-    0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
-        "keys", "files", "memo", "sched", "stages"),
-    1: ("scene", "meshes", "mesh_files", "meshcache", "textures", "procedural", "sampler",  # scene
-        "geometry", "tessellate", "tangents", "bundle"),
-    2: ("effects", "prepare", "pack"),                                                 # prepare
-    3: ("setup",),                                                                     # clip + setup
-    4: ("binning",),                                                                   # binning
-    5: ("raster", "interpolate", "shade", "lighting", "resolve", "tile_shade", "tiles"),             # per-tile work
-    6: ("pipeline", "shadows", "framebuffers", "output", "frame", "renderer", "precompile",
-        "__init__"),                                                                  # the frame
-}
-ORACLES = ("reference", "reference_shade")      # may import the foundation and the scene model only
-ORACLE_MAX_RANK = 1
-TOOLS = ("cli", "benchmarks", "accuracy", "raster_dask")  # built on the core; never imported by it
+# Every package of the project, bottom to top: a module may import modules of its own layer or a
+# lower one. The folders of rasterizer/ are its stages (README "How it renders").
+LAYERS = (
+    "rasterizer.core",      # limits, errors, keys, files, atomic writes, metrics, numba plumbing
+    "rasterizer.assets",    # meshes and textures
+    "rasterizer.scene",     # the scene model and its YAML loader
+    "rasterizer.prepare",   # scene -> static per-scene data and the tables the tile loop reads
+    "rasterizer.front",     # clip + setup, binning
+    "rasterizer.tiles",     # the parallel loop over tiles and everything it calls
+    "rasterizer.oracle",    # NumPy references (used by the frame only for precision: float64)
+    "rasterizer.frame",     # pipeline driver, shadow maps, Renderer, Frame, output
+    "rasterizer",           # the package's public names
+    "accuracy",             # tools built on the core, never imported by it
+    "raster_dask",
+    "benchmarks",
+    "cli",
+)
+# what an oracle may import besides the layers below the stages it checks: plain data types
+ORACLE_MAX_LAYER = LAYERS.index("rasterizer.prepare")
+ORACLE_DATA = ("rasterizer.tiles.visibility",)
+# within a layer, the order where it matters: rasterizer.core.env runs before numba is imported,
+# so it imports nothing of the package
+CORE_FIRST = "rasterizer.core.env"
 
 
-def _rank_of(mod: str):
-    top = mod.split(".")[0]
-    for rank, names in STAGES.items():
-        if top in names:
-            return rank
-    return None
+def _layer_of(mod: str):
+    best = None
+    for i, name in enumerate(LAYERS):
+        if mod == name or mod.startswith(name + "."):
+            if best is None or len(name) > len(LAYERS[best]):
+                best = i
+    return best
 
 
 def _modules():
     out = {}
-    for f in sorted(PKG.rglob("*.py")):
-        rel = f.relative_to(PKG).with_suffix("").parts
-        name = ".".join(rel)
-        out[name] = f
+    for top in ("rasterizer", "accuracy", "raster_dask", "benchmarks", "cli"):
+        for f in sorted((ROOT / top).rglob("*.py")):
+            rel = f.relative_to(ROOT).with_suffix("").parts
+            if rel[-1] == "__init__":
+                rel = rel[:-1]
+            out[".".join(rel)] = f
     return out
 
 
+MODULES = _modules()
+
+
 def _imports(name: str, path: Path) -> set:
-    """rasterizer-relative module names imported by the module `name` (e.g. 'scene.model')."""
-    parts = name.split(".")
+    """Project modules imported by the module `name` (anywhere in it, functions included)."""
     is_pkg = path.name == "__init__.py"
-    here = parts[:-1] if is_pkg else parts[:-1]
-    if is_pkg:
-        here = parts[:-1] if parts[-1] == "__init__" else parts
+    here = name.split(".") if is_pkg else name.split(".")[:-1]
     deps = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = here[:len(here) - (node.level - 1)] if node.level > 1 else here
-                base = [p for p in base if p != "__init__"]
-                if node.module:
-                    deps.add(".".join(base + node.module.split(".")))
-                else:
-                    deps.update(".".join(base + [a.name]) for a in node.names)
-            elif node.module and (node.module == "rasterizer" or node.module.startswith("rasterizer.")):
-                sub = node.module.split(".")[1:]
-                deps.update(".".join(sub + [a.name]) if not sub else ".".join(sub) for a in node.names)
-            elif node.module and node.module.split(".")[0] in TOOLS:
-                deps.add("TOOL:" + node.module)
-        elif isinstance(node, ast.Import):
+                mod = ".".join(base + (node.module.split(".") if node.module else []))
+            else:
+                mod = node.module or ""
             for a in node.names:
-                top = a.name.split(".")[0]
-                if top == "rasterizer" and "." in a.name:
-                    deps.add(a.name.split(".", 1)[1])
-                elif top in TOOLS:
-                    deps.add("TOOL:" + a.name)
-    mods = _modules()
-    resolved = set()
+                deps.add(mod + "." + a.name if mod + "." + a.name in MODULES else mod)
+        elif isinstance(node, ast.Import):
+            deps.update(a.name for a in node.names)
+    out = set()
     for d in deps:
-        if d.startswith("TOOL:"):
-            resolved.add(d)
-            continue
-        # 'from . import x' may name a module or a package attribute (e.g. load_scene)
-        while d and d not in mods and d + ".__init__" not in mods:
+        while d and d not in MODULES:
             d = d.rsplit(".", 1)[0] if "." in d else ""
-        if d and d != name and d != name.replace(".__init__", ""):
-            resolved.add(d)
-    return resolved
+        if d and d != name:
+            out.add(d)
+    return out
 
 
-GRAPH = {name: _imports(name, path) for name, path in _modules().items()}
+GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
 
 
-def test_every_module_has_a_stage():
-    unplaced = [m for m in GRAPH if _rank_of(m) is None and m.split(".")[0] not in ORACLES]
-    assert not unplaced, f"place these modules in STAGES (tests/test_architecture.py): {unplaced}"
+def test_every_module_has_a_layer():
+    unplaced = [m for m in GRAPH if _layer_of(m) is None]
+    assert not unplaced, f"place these modules in LAYERS (tests/test_architecture.py): {unplaced}"
+
+
+def test_rasterizer_folders_are_the_layers():
+    """Every folder of rasterizer/ is a layer, and no module sits loose beside them."""
+    folders = {p.name for p in PKG.iterdir() if p.is_dir() and (p / "__init__.py").is_file()}
+    assert {f"rasterizer.{f}" for f in folders} == {x for x in LAYERS if x.startswith("rasterizer.")}
+    loose = sorted(p.name for p in PKG.glob("*.py") if p.name != "__init__.py")
+    assert not loose, f"modules loose in rasterizer/: {loose}"
 
 
 @pytest.mark.parametrize("mod", sorted(GRAPH))
 def test_imports_flow_one_way(mod):
-    r = _rank_of(mod)
+    r = _layer_of(mod)
     for dep in GRAPH[mod]:
-        assert not dep.startswith("TOOL:"), f"{mod} imports the tool {dep[5:]}"
-        top = mod.split(".")[0]
-        if top in ORACLES:
-            if dep.split(".")[0] in ORACLES:
-                continue
-            assert _rank_of(dep) is not None and _rank_of(dep) <= ORACLE_MAX_RANK, \
+        dr = _layer_of(dep)
+        if LAYERS[r] == "rasterizer.oracle":
+            assert dr <= ORACLE_MAX_LAYER or dep in ORACLE_DATA or LAYERS[dr] == LAYERS[r], \
                 f"oracle {mod} imports the production stage {dep}"
             continue
-        dr = _rank_of(dep)
-        if dep.split(".")[0] in ORACLES:
-            assert r is not None and r >= STAGES_RANK_ORACLE_USERS, f"{mod} imports the oracle {dep}"
-            continue
-        assert dr is not None and dr <= r, f"{mod} (stage {r}) imports {dep} (stage {dr})"
+        assert dr <= r, f"{mod} ({LAYERS[r]}) imports {dep} ({LAYERS[dr]}), a layer above it"
 
 
-STAGES_RANK_ORACLE_USERS = 6      # only the frame (render.precision: float64) uses an oracle
+def test_env_runs_first():
+    assert not GRAPH[CORE_FIRST], f"{CORE_FIRST} must import nothing of the project"
 
 
 def test_no_import_cycles():
@@ -124,8 +121,8 @@ def test_no_import_cycles():
     def visit(m):
         state[m] = 1
         stack.append(m)
-        for d in GRAPH.get(m, ()):
-            if d.startswith("TOOL:") or d not in GRAPH:
+        for d in sorted(GRAPH.get(m, ())):
+            if d not in GRAPH:
                 continue
             if state.get(d) == 1:
                 cycle = stack[stack.index(d):] + [d]
@@ -139,13 +136,7 @@ def test_no_import_cycles():
             visit(m)
 
 
-def test_tools_are_above_the_core():
-    for pkg in TOOLS:
-        assert (ROOT / pkg / "__init__.py").is_file(), pkg
-
-
-@pytest.mark.parametrize("path", sorted(p.relative_to(ROOT).as_posix() for d in ("rasterizer",) + TOOLS
-                                        for p in (ROOT / d).rglob("*.py")))
+@pytest.mark.parametrize("path", sorted(p.relative_to(ROOT).as_posix() for p in MODULES.values()))
 def test_every_module_opens_with_a_docstring(path):
     tree = ast.parse((ROOT / path).read_text())
     doc = ast.get_docstring(tree)
@@ -156,8 +147,11 @@ def test_every_module_opens_with_a_docstring(path):
 
 def test_graph_reader_sees_known_edges():
     """The checker itself: it must see the edges it is meant to police."""
-    assert "prepare" in GRAPH["renderer"] and "setup" in GRAPH["pipeline"]
-    assert "textures" in GRAPH["reference_shade"] and "limits" in GRAPH["setup"]
+    assert "rasterizer.prepare.prepared" in GRAPH["rasterizer.frame.renderer"]
+    assert "rasterizer.front.setup" in GRAPH["rasterizer.frame.pipeline"]
+    assert "rasterizer.assets.textures" in GRAPH["rasterizer.oracle.shade"]
+    assert "rasterizer.core.limits" in GRAPH["rasterizer.front.setup"]
+    assert "cli.common" in GRAPH["cli.main"] and "benchmarks.options" in GRAPH["cli.cmd_bench"]
 
 
 MAX_MODULE_LINES = 600

@@ -1,4 +1,4 @@
-"""The kernel cache folder is keyed by a hash of the package's sources (rasterizer._env): numba's
+"""The kernel cache folder is keyed by a hash of the package's sources (rasterizer.core.env): numba's
 own cache only checks the file of the function it compiled, so an edit to a helper or constant in
 another module must still give every kernel a fresh folder."""
 import os
@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import rasterizer
-from rasterizer import _env
+from rasterizer.core import env as _env
 
 PKG = Path(rasterizer.__file__).resolve().parent
 
@@ -43,7 +43,7 @@ def test_caches_and_other_files_do_not_change_the_key(tmp_path):
 def test_process_uses_the_keyed_folder_under_raster_cache_dir(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["RASTER_CACHE_DIR"] = str(tmp_path / "kc")
-    out = subprocess.run([sys.executable, "-c", "import rasterizer._env as e; print(e.CACHE_DIR)"],
+    out = subprocess.run([sys.executable, "-c", "import rasterizer.core.env as e; print(e.CACHE_DIR)"],
                          env=env, capture_output=True, text=True, check=True).stdout.strip()
     assert Path(out) == tmp_path / "kc" / _env.source_hash()
     assert Path(out).is_dir()

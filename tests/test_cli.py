@@ -240,7 +240,7 @@ def test_failure_during_render_leaves_existing_output(tiny, monkeypatch, exc, co
 
 def test_failure_while_writing_leaves_no_partial_set(tiny, monkeypatch):
     """An error after the colour image was staged (while writing an AOV) commits nothing."""
-    from rasterizer import output
+    from rasterizer.frame import output
     out = tiny.parent / "keep.png"
     out.write_bytes(b"previous image")
 
@@ -264,7 +264,7 @@ def test_scene_error_leaves_existing_output(tiny):
 
 def test_cold_cache_detection(tmp_path, monkeypatch):
     from cli import common
-    from rasterizer import _env
+    from rasterizer.core import env as _env
     monkeypatch.setattr(_env, "CACHE_DIR", str(tmp_path))
     assert common.cache_is_cold()
     (tmp_path / "sub").mkdir()
@@ -274,7 +274,7 @@ def test_cold_cache_detection(tmp_path, monkeypatch):
 
 def test_first_run_note_on_cold_cache(tiny, monkeypatch):
     from cli import common
-    from rasterizer import jit
+    from rasterizer.core import jit
     monkeypatch.setattr(common, "_compile_note_done", False)
     monkeypatch.setattr(common, "cache_is_cold", lambda: True)
     monkeypatch.setattr(jit, "seen", lambda: {})
@@ -290,10 +290,11 @@ def test_first_run_note_on_cold_cache(tiny, monkeypatch):
 
 
 def test_cold_cache_starts_the_helper_with_the_scenes_to_render(tiny, monkeypatch):
-    """On a cold cache the shading half is handed to a helper process (rasterizer.precompile)
+    """On a cold cache the shading half is handed to a helper process (rasterizer.frame.precompile)
     with exactly the scene, overrides and asset folders about to be rendered."""
     from cli import common
-    from rasterizer import jit, precompile
+    from rasterizer.core import jit
+    from rasterizer.frame import precompile
     started = []
     monkeypatch.setattr(common, "_compile_note_done", False)
     monkeypatch.setattr(common, "cache_is_cold", lambda: True)
@@ -385,7 +386,7 @@ def test_compare_json_and_diff(images):
     heat = pic[:24, :32]                          # the map; below it a labelled colour scale
     changed = np.argwhere(np.any(heat != heat[0, 0], axis=2) & (heat.max(axis=2) > 80))
     assert changed.tolist() == [[5, 7]]
-    from rasterizer import metrics
+    from rasterizer.core import metrics
     bar = pic[24 + 4: 24 + 14, 4: pic.shape[1] - 4]     # the ramp from 0 to the largest error
     assert pic.shape[0] > 24 + 14 and np.array_equal(bar[0], bar[-1])
     np.testing.assert_allclose(bar[5, [0, -1]] / 255.0, metrics.error_colors([0.0, 1.0]), atol=0.01)
@@ -419,7 +420,7 @@ def test_turntable_gif(tiny):
 
 
 def test_turntable_orbit_keeps_distance_and_height():
-    from cli.cmd_render import orbit_eye
+    from rasterizer.core.transforms import orbit_eye
     e = orbit_eye([0, 2, 5], [0, 1, 0], [0, 1, 0], np.pi / 2)
     assert np.allclose(e, [5, 2, 0])              # counter-clockwise seen from +Y
     assert np.allclose(orbit_eye([1, 2, 3], [0, 0, 0], [0, 1, 0], 2 * np.pi), [1, 2, 3])
@@ -498,7 +499,7 @@ def test_warmup(tiny):
     res = run("warmup", tiny, "--json")
     assert res.exit_code == 0, res.stderr
     d = json.loads(res.stdout)
-    assert d["cache_dir"] == rasterizer._env.CACHE_DIR
+    assert d["cache_dir"] == rasterizer.core.env.CACHE_DIR
     assert d["scenes"] == [str(tiny)] and d["failed"] == []
     assert isinstance(d["compile_s"], (int, float)) and isinstance(d["cache_load_s"], (int, float))
     res = run("warmup", tiny)

@@ -4,8 +4,8 @@ old winner), lanes past n and outside samples written back unchanged."""
 import numpy as np
 from numba import njit
 
-from rasterizer.limits import SUBPIXEL, SUBPIXEL_F
-from rasterizer.raster import LANES, depth_run, depth_run_table
+from rasterizer.core.limits import SUBPIXEL, SUBPIXEL_F
+from rasterizer.tiles.raster import LANES, depth_run, depth_run_table
 
 
 @njit(cache=False)

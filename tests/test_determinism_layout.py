@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer import shade
+from rasterizer.tiles import shade
 
 F = np.float32
 

@@ -148,7 +148,7 @@ def _mesh_scene(tmp_path: Path) -> Path:
 
 def test_bundle_carries_every_file_and_renders_without_the_originals(tmp_path):
     import rasterizer
-    from rasterizer import bundle
+    from rasterizer.scene import bundle
     scene_path = _mesh_scene(tmp_path)
     sc = rasterizer.load_scene(scene_path)
     want = rasterizer.Renderer(sc).render(threads=1).color

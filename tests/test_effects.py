@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer import effects
+from rasterizer.prepare import effects
 
 ROOT = Path(__file__).resolve().parent.parent
 
 _PROBE = r"""
 import json, sys
 import rasterizer
-from rasterizer import shade, tile_shade, tiles
+from rasterizer.tiles import shade, shade_step as tile_shade, loop as tiles
 scene = rasterizer.load_scene(json.loads(sys.argv[1]))
 frame = rasterizer.render(scene)
 sigs = {name: [[str(t) for t in s] for s in getattr(mod, name).signatures]
@@ -67,8 +67,8 @@ def test_normal_shader_compiles_no_texture_tangent_or_tessellation_code():
     assert worker[-4:] == ["none"] * 4          # fverts, vis, image8, prof
     assert r["stats"]["samples_shaded"] > 0 and r["stats"]["samples_textured"] == 0
     assert r["stats"]["samples_lit"] == 0
-    assert "rasterizer.tangents" not in r["modules"]
-    assert "rasterizer.tessellate" not in r["modules"]
+    assert "rasterizer.prepare.tangents" not in r["modules"]
+    assert "rasterizer.prepare.tessellate" not in r["modules"]
     assert not any("texture" in s or "tangent" in s or "resolve" in s for s in r["stages"])
 
 

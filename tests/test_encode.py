@@ -1,7 +1,8 @@
 """8-bit output encoding: exact against the float64 transfer curves, safe for every float."""
 import numpy as np
 
-from rasterizer import output, resolve
+from rasterizer.frame import output
+from rasterizer.tiles import encode
 
 
 def _want_srgb(x):
@@ -12,7 +13,7 @@ def _want_srgb(x):
 
 def _inputs():
     rng = np.random.default_rng(7)
-    T = resolve.SRGB8_THRESHOLDS
+    T = encode.SRGB8_THRESHOLDS
     special = np.array([0.0, -0.0, 1.0, -1.0, 2.0, 1e30, -1e30, np.nan, np.inf, -np.inf, 1e-45,
                         1e-38, 0.0031308, np.nextafter(np.float32(1), np.float32(0))], np.float32)
     return np.concatenate([rng.random(300_000, dtype=np.float32),
@@ -29,7 +30,7 @@ def test_srgb_encode_is_correctly_rounded_everywhere():
 
 
 def test_srgb_thresholds_are_the_code_boundaries():
-    T = resolve.SRGB8_THRESHOLDS
+    T = encode.SRGB8_THRESHOLDS
     assert T.dtype == np.float32 and T.shape == (255,) and np.all(np.diff(T) > 0)
     codes = _want_srgb(T)
     below = _want_srgb(np.nextafter(T, np.float32(0)))

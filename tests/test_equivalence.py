@@ -1,4 +1,4 @@
-"""The fast path (rasterizer.pipeline) against the oracle (rasterizer.reference), on random scenes.
+"""The fast path (rasterizer.frame.pipeline) against the oracle (rasterizer.oracle.raster), on random scenes.
 
 tri_id and zkey must match exactly, b0/b1 to 1e-5. Scenes are clip-space triangle soups mixing
 ordinary triangles, vertices behind the camera (near-plane clipping), vertices far beyond the
@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from rasterizer import pipeline as P
-from rasterizer import reference as R
+from rasterizer.frame import pipeline as P
+from rasterizer.oracle import raster as R
 
 SPPS = [1, 4, 8, 16]
 CULLS = ["none", "back", "front"]
@@ -159,7 +159,7 @@ def test_fast_path_deterministic_over_threads_and_tiles(seed, restore_threads):
 
 _W0_SCRIPT = """
 import numpy as np
-from rasterizer import pipeline as P, reference as R
+from rasterizer.frame import pipeline as P; from rasterizer.oracle import raster as R
 clip = np.array([[0.1, 0.1, 0.0, 1.0], [-0.1, -0.1, 0.0, -1.0], [0.5, -0.2, 0.0, 1.0]] * 8, np.float32)
 clip[3:, 2] += np.repeat(np.arange(1, 8), 3).astype(np.float32) * 1e-3 * clip[3:, 3]
 faces = np.arange(24, dtype=np.int32).reshape(-1, 3)
@@ -232,7 +232,7 @@ def test_parallel_binning_keeps_submission_order_on_many_triangles():
     """>= PARALLEL_MIN_FACES triangles are set up and binned in parallel chunks: every bin must
     still list its triangles in submission order, and the image must equal the reference (ids,
     depth) for 1 and 2 threads."""
-    from rasterizer.limits import PARALLEL_MIN_FACES
+    from rasterizer.core.limits import PARALLEL_MIN_FACES
     rng = np.random.default_rng(11)
     n, W, H = PARALLEL_MIN_FACES + 3000, 128, 96
     centre = rng.uniform(-1, 1, (n, 1, 2))

@@ -10,9 +10,9 @@ the reference (its coverage helper and its visibility) and on the fast path.
 import numpy as np
 import pytest
 
-from rasterizer import pipeline as P
-from rasterizer import reference as R
-from rasterizer.samples import sample_offsets
+from rasterizer.frame import pipeline as P
+from rasterizer.oracle import raster as R
+from rasterizer.core.sample_patterns import sample_offsets
 from raster_helpers import fixed_to_clip, sample_positions
 
 W = H = 64

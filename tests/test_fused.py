@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer import output, pipeline
+from rasterizer.frame import output, pipeline
 
 TEX = {"type": "checker", "size": 32, "scale": 4, "filter": "bilinear"}
 
@@ -108,7 +108,7 @@ def test_float64_precision_shades_the_same_samples_in_numpy():
 def test_pooled_buffers_never_change_a_frame_still_in_use():
     """rasterizer.render() takes over the buffers of renderers that are gone - but only when no
     frame (or view of one) still uses them."""
-    from rasterizer import framebuffers
+    from rasterizer.frame import framebuffers
     a = rasterizer.render(_scene())
     keep = a.color.copy()
     view = a.image8 if a.image8 is not None else a.color[3:9]
@@ -124,7 +124,7 @@ def test_pooled_buffers_never_change_a_frame_still_in_use():
 
 
 def test_thread_count_is_the_number_of_workers_the_tile_loop_may_use():
-    from rasterizer import sched
+    from rasterizer.core import sched
     R = rasterizer.Renderer(_scene())
     one = R.render(threads=1, encode8=True)
     assert sched.POOL.last_entered == 1

@@ -43,7 +43,7 @@ def test_no_cache_files_in_the_source_tree(tmp_path):
     cache = tmp_path / "cache"
     r = _run({"RASTER_CACHE_DIR": str(cache)}, tmp_path, src)
     assert r.returncode == 0, r.stderr[-1500:]
-    from rasterizer import _env
+    from rasterizer.core import env as _env
     assert r.stdout.split()[0] == str(cache / _env.source_hash(str(src / "rasterizer")))
     assert not [p for p in (src / "rasterizer").rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert list(cache.rglob("*.nbi"))

@@ -1,4 +1,4 @@
-"""Decoded and generated assets are cached per process (rasterizer.memo): the second scene that
+"""Decoded and generated assets are cached per process (rasterizer.core.memo): the second scene that
 uses a file or a procedural texture gets it without parsing or generating again, always as its
 own copy, and an edited file is read again."""
 import os
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer import memo
-from rasterizer.mesh_files import load_mesh
-from rasterizer.textures import Texture
+from rasterizer.core import memo
+from rasterizer.assets.mesh_files import load_mesh
+from rasterizer.assets.textures import Texture
 
 OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"
 

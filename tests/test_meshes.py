@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from rasterizer.errors import SceneError
-from rasterizer.mesh_files import load_mesh
-from rasterizer.meshes import (PRIMITIVES, Mesh, cube, cylinder, icosphere, make_primitive,
+from rasterizer.core.errors import SceneError
+from rasterizer.assets.mesh_files import load_mesh
+from rasterizer.assets.meshes import (PRIMITIVES, Mesh, cube, cylinder, icosphere, make_primitive,
                                plane, smooth_normals, torus, uv_sphere)
 
 SMALL = {

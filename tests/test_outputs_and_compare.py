@@ -1,5 +1,5 @@
 """`raster compare` never passes a broken image and compares 8-bit images in integer levels; every
-command's output files appear together or not at all (rasterizer.atomic)."""
+command's output files appear together or not at all (rasterizer.core.atomic)."""
 import json
 import os
 
@@ -9,9 +9,9 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import cli
-from rasterizer import metrics
-from rasterizer.atomic import OutputSet
-from rasterizer.errors import RenderError
+from rasterizer.core import metrics
+from rasterizer.core.atomic import OutputSet
+from rasterizer.core.errors import RenderError
 
 SCENE = """
 render: {width: 24, height: 16}

@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from rasterizer import pipeline as P
-from rasterizer import reference as R
-from rasterizer.samples import sample_offsets
+from rasterizer.frame import pipeline as P
+from rasterizer.oracle import raster as R
+from rasterizer.core.sample_patterns import sample_offsets
 
 W, H = 64, 48
 FOV = 60.0

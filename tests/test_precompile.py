@@ -13,8 +13,9 @@ from pathlib import Path
 import pytest
 
 import rasterizer
-from rasterizer import jit, output, precompile
-from rasterizer.stages import STAGES
+from rasterizer.core import jit
+from rasterizer.frame import output, precompile
+from rasterizer.core.stages import STAGES
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
@@ -91,7 +92,7 @@ def test_cold_cache_render_with_the_helper_process(tmp_path):
 
 _LOCKER = r"""
 import sys, time
-from rasterizer import jit
+from rasterizer.core import jit
 print("ready", flush=True)
 t0 = time.perf_counter()
 lock = jit._CompileLock(sys.argv[1])
@@ -109,7 +110,7 @@ def test_compile_lock_excludes_other_processes_per_kernel(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["RASTER_CACHE_DIR"] = str(tmp_path)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-    from rasterizer import _env
+    from rasterizer.core import env as _env
     old = _env.CACHE_DIR
     _env.CACHE_DIR = str(tmp_path / _env.source_hash())   # the folder the lockers will use
     os.makedirs(_env.CACHE_DIR, exist_ok=True)

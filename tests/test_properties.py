@@ -1,12 +1,12 @@
 """Property tests (hypothesis) for the rasterizer's coverage, depth and clipping rules.
 
 1. Random triangle soups full of degenerate, sliver, sub-pixel, on-sample-centre, guard-band and
-   behind-the-camera triangles: the fast path (rasterizer.pipeline) has no NaN/inf in any buffer,
-   and tri_id / zkey equal the oracle (rasterizer.reference) exactly (b0/b1 to 1e-5).
+   behind-the-camera triangles: the fast path (rasterizer.frame.pipeline) has no NaN/inf in any buffer,
+   and tri_id / zkey equal the oracle (rasterizer.oracle.raster) exactly (b0/b1 to 1e-5).
 2. Random tilings - fans of random star-shaped polygons and jittered grids, with random winding,
    random vertex rotation and random per-vertex w: every sample strictly inside the polygon is
    covered exactly once, every sample outside never, boundary samples at most once (counted with
-   rasterizer.reference.coverage; the expected inside/outside is exact integer geometry on the
+   rasterizer.oracle.raster.coverage; the expected inside/outside is exact integer geometry on the
    snapped vertices, independent of the rasterizer).
 3. Random perspective cameras (look_at + perspective, random fov/near/far) with triangles
    crossing the near plane and behind the camera: fast path = oracle.
@@ -31,8 +31,10 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from hard_cases._harness import check_buffers
-from rasterizer import geometry, pipeline, reference
-from rasterizer.samples import sample_offsets
+from rasterizer.core import transforms
+from rasterizer.frame import pipeline
+from rasterizer.oracle import raster
+from rasterizer.core.sample_patterns import sample_offsets
 
 RANDOM_TRIANGLES: collections.Counter = collections.Counter()
 SIZES = [(32, 32), (64, 64), (48, 24), (17, 33), (40, 7)]
@@ -133,7 +135,7 @@ def assert_matches_reference(clip, faces, W, H, spp, cull="none", projection="pe
     (tri_id, zkey, b0, b1), stats = fast_copy(clip, faces, W, H, spp, cull, projection)
     check_buffers(tri_id, zkey, b0, b1)
     with np.errstate(all="ignore"):
-        ref = reference.visibility(clip, faces, W, H, spp, cull, projection)
+        ref = raster.visibility(clip, faces, W, H, spp, cull, projection)
     bad = ref.tri_id != tri_id
     assert not bad.any(), (f"tri_id differs at {int(bad.sum())} samples, first "
                            f"{np.argwhere(bad)[0].tolist()}: fast {tri_id[bad][0]}, "
@@ -161,7 +163,7 @@ def test_random_soups_match_reference(seed, n, size, spp, cull, projection, weig
 # ----------------------------------------------------------------------------- 2. tilings
 
 def snapped(clip, W, H):
-    X, Y = reference.snap(clip.astype(np.float64), W, H)
+    X, Y = raster.snap(clip.astype(np.float64), W, H)
     return np.stack([X, Y], axis=1)
 
 
@@ -242,7 +244,7 @@ def check_tiling(V, faces, poly_ids, W, H, spp, rng):
     assume(np.array_equal(S, V))                 # the float32 round trip kept every vertex
     inside, on = polygon_classes(V[poly_ids], W, H, spp)
     with np.errstate(all="ignore"):
-        cov = reference.coverage(clip, faces, W, H, spp)
+        cov = raster.coverage(clip, faces, W, H, spp)
     cracks = inside & (cov == 0)
     doubles = cov > 1
     assert not cracks.any(), f"{int(cracks.sum())} interior samples not covered (crack)"
@@ -252,7 +254,7 @@ def check_tiling(V, faces, poly_ids, W, H, spp, rng):
     check_buffers(tri_id, zkey, b0, b1)
     assert np.array_equal(tri_id > 0, cov > 0), "fast path coverage differs from the oracle"
     with np.errstate(all="ignore"):
-        ref = reference.visibility(clip, faces, W, H, spp)
+        ref = raster.visibility(clip, faces, W, H, spp)
     assert np.array_equal(tri_id, ref.tri_id)
     return len(faces)
 
@@ -308,13 +310,13 @@ def test_random_cameras_clipping_matches_reference(seed, n, size, spp, fov, near
     fwd = rng.normal(size=3)
     up = rng.normal(size=3)
     assume(np.linalg.norm(np.cross(fwd, up)) > 1e-3 * np.linalg.norm(fwd) * np.linalg.norm(up))
-    view = geometry.look_at(eye, eye + fwd, up)
-    proj = geometry.perspective(fov, W / H, near, near * ratio)
+    view = transforms.look_at(eye, eye + fwd, up)
+    proj = transforms.perspective(fov, W / H, near, near * ratio)
     # triangles around the eye: centres within a few near-distances to a few units, some huge
     centres = eye + rng.normal(size=(n, 3)) * rng.choice([near * 3, 1.0, 4.0], (n, 1))
     spread = rng.choice([near, 0.5, 3.0, 50.0], (n, 1, 1))
     pts = centres[:, None, :] + rng.normal(size=(n, 3, 3)) * spread
-    clip = geometry.to_clip(proj @ view, pts.reshape(-1, 3))
+    clip = transforms.to_clip(proj @ view, pts.reshape(-1, 3))
     faces = np.arange(3 * n, dtype=np.int32).reshape(n, 3)
     stats = assert_matches_reference(clip, faces, W, H, spp, cull)
     assert stats["triangles_clipped"] > 0, "the configuration must exercise the clipper"

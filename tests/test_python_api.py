@@ -12,9 +12,9 @@ import yaml
 from PIL import Image
 
 import rasterizer as rz
-from rasterizer import output
-from rasterizer.errors import SceneError
-from rasterizer.meshes import make_primitive
+from rasterizer.frame import output
+from rasterizer.core.errors import SceneError
+from rasterizer.assets.meshes import make_primitive
 from rasterizer.scene.model import model_matrix
 
 REPO = Path(__file__).resolve().parent.parent
@@ -57,7 +57,7 @@ def test_a_loop_that_drops_its_frames_does_not_allocate_per_frame():
     takes another buffer set from the pool, then cycles through the few that are free - no
     allocation per frame (the exact number depends on who still holds the last frame's
     arrays for a moment, e.g. the worker pool's arguments)."""
-    from rasterizer import framebuffers
+    from rasterizer.frame import framebuffers
     sc = _default(["render.width=88"])                 # a size no other test uses
     R = rz.Renderer(sc)
     seen = set()

@@ -1,9 +1,9 @@
-"""The oracle (rasterizer.reference) against cases counted by hand."""
+"""The oracle (rasterizer.oracle.raster) against cases counted by hand."""
 import numpy as np
 import pytest
 
-from rasterizer import reference as R
-from rasterizer.samples import sample_offsets
+from rasterizer.oracle import raster as R
+from rasterizer.core.sample_patterns import sample_offsets
 from raster_helpers import win_to_clip
 
 F0 = np.array([[0, 1, 2]], dtype=np.int32)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from rasterizer.errors import SceneError
-from rasterizer.meshes import cube
+from rasterizer.core.errors import SceneError
+from rasterizer.assets.meshes import cube
 from rasterizer.scene import DEFAULT_SCENE, load_scene, model_matrix, scene_summary
 from raster_helpers import gltf_one_buffer
 
@@ -437,9 +437,9 @@ def test_vertex_colors(tmp_path):
 
 
 def test_validation_happens_before_mesh_loading(tmp_path, monkeypatch):
-    import rasterizer.mesh_files
+    import rasterizer.assets.mesh_files
     calls = []
-    monkeypatch.setattr(rasterizer.mesh_files, "load_mesh", lambda *a, **k: calls.append(a))
+    monkeypatch.setattr(rasterizer.assets.mesh_files, "load_mesh", lambda *a, **k: calls.append(a))
     make_assets(tmp_path)
     p = write(tmp_path, "objects:\n  - mesh: meshes/m.obj\n  - primitive: {type: cube, size: -1}\n")
     error_of(p)
@@ -474,7 +474,7 @@ def test_summary_spot(assets_dir):
 # ----------------------------------------------------------------------------- surface detail maps
 
 from rasterizer.scene import Bump, Displacement, NormalMap  # noqa: E402
-from rasterizer.textures import bricks_normal, luminance, waves  # noqa: E402
+from rasterizer.assets.textures import bricks_normal, luminance, waves  # noqa: E402
 
 DETAIL = """\
 textures:
@@ -958,7 +958,7 @@ def test_alias_bomb_fails_fast(tmp_path):
 
 
 def test_alias_caps(tmp_path):
-    from rasterizer.limits import MAX_YAML_ALIASES
+    from rasterizer.core.limits import MAX_YAML_ALIASES
     many = "base: &b 1\nlist: [" + ", ".join(["*b"] * (MAX_YAML_ALIASES + 1)) + "]\nobjects: []\n"
     assert f"more than {MAX_YAML_ALIASES} aliases" in error_of(write(tmp_path, many)).message
     assert "nesting deeper than 64" in error_of(write(tmp_path, "objects: " + "[" * 200000 + "]" * 200000)).message
@@ -983,7 +983,7 @@ def test_aliases_and_merges_still_work_and_errors_point_at_the_alias(tmp_path):
 
 
 def test_scene_file_limits_checked_before_reading(tmp_path):
-    from rasterizer.limits import MAX_SCENE_BYTES
+    from rasterizer.core.limits import MAX_SCENE_BYTES
     big = tmp_path / "big.yaml"
     with open(big, "wb") as f:
         f.truncate(MAX_SCENE_BYTES + 1)              # sparse: nothing would be read fast
@@ -1067,7 +1067,7 @@ def test_mesh_load_reports(tmp_path):
     o = s.objects[0]
     assert o.mesh.triangle_count == 2
     assert o.load_report["faces_dropped"] == 1
-    from rasterizer.mesh_files import report_line
+    from rasterizer.assets.mesh_files import report_line
     assert report_line(o.load_report) == "1 face(s) with fewer than 3 vertices dropped"
     assert s.load_reports() == [(o.source, o.load_report)]
     assert scene_summary(s)["objects"][0]["load_report"] == o.load_report

@@ -10,8 +10,8 @@ import pytest
 import trimesh
 
 import rasterizer as rz
-from rasterizer import geometry
-from rasterizer.errors import SceneError
+from rasterizer.core import transforms
+from rasterizer.core.errors import SceneError
 from rasterizer.scene import load_scene, save_scene, scene_summary
 
 REPO = Path(__file__).resolve().parents[1]
@@ -168,8 +168,8 @@ def test_from_intrinsics_projects_onto_the_pixel_k_predicts(convention):
     flip = np.diag([1.0, -1.0, -1.0, 1.0])
     m = w2c if convention == "opencv" else flip @ w2c      # the same camera in either convention
     cam = rz.Camera.from_intrinsics(K, W, H, world_to_camera=m, convention=convention)
-    view = geometry.look_at(cam.eye, cam.target, cam.up)
-    proj = geometry.projection(cam, W, H)
+    view = transforms.look_at(cam.eye, cam.target, cam.up)
+    proj = transforms.projection(cam, W, H)
     rng = np.random.default_rng(3)
     for _ in range(20):
         X = rng.uniform(-1, 1, 3)
@@ -177,7 +177,7 @@ def test_from_intrinsics_projects_onto_the_pixel_k_predicts(convention):
         u, v = (K @ (pc[:3] / pc[2]))[:2]
         clip = proj @ view @ np.append(X, 1.0)
         ndc = clip[:3] / clip[3]
-        xw, yw = geometry.viewport(ndc[None, :2], W, H)[0]  # README "Conventions"
+        xw, yw = transforms.viewport(ndc[None, :2], W, H)[0]  # README "Conventions"
         assert abs((xw - 0.5) - u) < 1e-7 and abs((yw - 0.5) - v) < 1e-7
     assert cam.aspect == pytest.approx(W / H * 470 / 520) and cam.shift[0] != 0
     with pytest.raises(SceneError, match="skew"):
@@ -191,8 +191,8 @@ def test_centred_intrinsics_equal_look_at_defaults():
     cam = rz.Camera.from_intrinsics([[400, 0, 99.5], [0, 400, 49.5], [0, 0, 1]], 200, 100)
     np.testing.assert_allclose(cam.shift, [0, 0], atol=1e-15)
     assert cam.aspect == pytest.approx(2.0)
-    ref = geometry.perspective(cam.fov, 2.0, cam.near, cam.far)
-    np.testing.assert_allclose(geometry.projection(cam, 200, 100), ref, atol=1e-15)
+    ref = transforms.perspective(cam.fov, 2.0, cam.near, cam.far)
+    np.testing.assert_allclose(transforms.projection(cam, 200, 100), ref, atol=1e-15)
     np.testing.assert_array_equal(cam.eye, [0, 0, 0])
     np.testing.assert_array_equal(cam.target, [0, 0, 1])            # OpenCV looks along +z
 
@@ -200,14 +200,14 @@ def test_centred_intrinsics_equal_look_at_defaults():
 def test_up_threshold_is_shared_and_no_legal_camera_is_rotated():
     """An up 1e-9 rad off the view direction is legal, and look_at then uses it: the frame is
     the analytic one (x right, y up), not a substitute axis 90 degrees off."""
-    from rasterizer.limits import UP_PARALLEL_EPS
+    from rasterizer.core.limits import UP_PARALLEL_EPS
     for tilt in (1e-9, 1e-11, 10 * UP_PARALLEL_EPS):
         up = [0.0, tilt, -1.0]
         c = rz.Camera.look_at(eye=(0, 0, 4), target=(0, 0, 0), up=up)      # accepted
-        v = geometry.look_at(c.eye, c.target, c.up)
+        v = transforms.look_at(c.eye, c.target, c.up)
         np.testing.assert_allclose(v[:3, :3], np.eye(3), atol=1e-3)
     up = [0.0, UP_PARALLEL_EPS / 10, -1.0]
-    assert geometry.up_parallel([0, 0, -4], up)
+    assert transforms.up_parallel([0, 0, -4], up)
     with pytest.raises(SceneError, match="parallel"):
         load_scene({"camera": {"eye": [0, 0, 4], "up": up}, "objects": []})
 

@@ -6,33 +6,33 @@ from pathlib import Path
 
 import pytest
 
-from rasterizer.errors import SceneError
-from rasterizer.keys import keys_of
+from rasterizer.core.errors import SceneError
+from rasterizer.core.keys import keys_of
 from rasterizer.scene import Camera, Material, RenderSettings, load_scene, scene_summary
-from rasterizer.scene import reference
+from rasterizer.scene import docs
 from rasterizer.scene.save import scene_data
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def _block(text):
-    return text[text.index(reference.BEGIN) + len(reference.BEGIN):text.index(reference.END)]
+    return text[text.index(docs.BEGIN) + len(docs.BEGIN):text.index(docs.END)]
 
 
 def test_readme_reference_is_generated_from_the_model():
-    assert _block(README.read_text(encoding="utf-8")) == "\n" + reference.markdown(), \
-        "README scene reference is out of date: run python -m rasterizer.scene.reference"
+    assert _block(README.read_text(encoding="utf-8")) == "\n" + docs.markdown(), \
+        "README scene reference is out of date: run python -m rasterizer.scene.docs"
 
 
 def test_reference_command_checks_and_rewrites(tmp_path):
     copy = tmp_path / "README.md"
     shutil.copy(README, copy)
-    assert reference.main([str(copy), "--check"]) == 0
+    assert docs.main([str(copy), "--check"]) == 0
     text = copy.read_text(encoding="utf-8")
     copy.write_text(text.replace("| `width` | an integer 1..16384 |", "| `width` | an integer 1..99 |"),
                     encoding="utf-8")
-    assert reference.main([str(copy), "--check"]) == 1
-    assert reference.main([str(copy)]) == 0
+    assert docs.main([str(copy), "--check"]) == 1
+    assert docs.main([str(copy)]) == 0
     assert copy.read_text(encoding="utf-8") == text
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer.meshes import Mesh
+from rasterizer.assets.meshes import Mesh
 
 TOL = 1e-4
 EYE = (0.0, 0.0, 5.0)
@@ -262,7 +262,7 @@ def test_light_exactly_at_a_shading_point():
 def test_normal_interpolating_to_zero():
     """Opposite vertex normals (+Z on the left edge, −Z on the right) cancel on the centre column
     x = 0 (an odd width puts a pixel centre exactly there). Everything stays finite; the centre
-    column falls back to the face normal (+Z: documented in rasterizer.interpolate.interpolate),
+    column falls back to the face normal (+Z: documented in rasterizer.tiles.interpolate.interpolate),
     elsewhere the normal is ±Z."""
     sc = _scene(MAT, L1, ambient=0.5, W=33, H=33)
     pos = np.array([[-4, -4, 0], [4, -4, 0], [4, 4, 0], [-4, 4, 0]], float)
@@ -300,7 +300,7 @@ def test_extreme_intensities_finite(intensity):
 def test_msaa_shades_every_sample_and_box_resolves(spp):
     """With MSAA every sample is shaded at its own position, the pixel is the plain mean
     (box resolve): expected = mean of the formula over the sample-pattern points."""
-    from rasterizer.samples import sample_offsets
+    from rasterizer.core.sample_patterns import sample_offsets
     sc = _scene(MAT, L2, ambient=0.7, W=24, H=24, spp=spp)
     f = rasterizer.render(sc)
     want = np.zeros((24, 24, 3))
@@ -319,7 +319,7 @@ def test_specular_power_accuracy():
     """shade.spec_pow_block (binary exponentiation over a block) against float64 pow: exact
     for p = 0 and 1, relative error below (p + 4) * 2^-24 wherever the result is >= 1e-6."""
     from numba import njit
-    from rasterizer import shade
+    from rasterizer.tiles import shade
 
     @njit
     def run(x, p, out):

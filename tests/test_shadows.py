@@ -264,13 +264,13 @@ def test_maps_are_reused_while_only_the_camera_moves():
 _PROBE = r"""
 import json, sys
 import rasterizer
-from rasterizer import lighting, shade
+from rasterizer.tiles import lighting, shade
 out = []
 for sc in json.loads(sys.argv[1]):
     f = rasterizer.render(rasterizer.load_scene(sc))
     out.append({"lights": [[str(t) for t in s] for s in lighting.shade_lights.signatures],
                 "seed": len(shade.shade_blinn_phong.signatures),
-                "shadows_module": "rasterizer.shadows" in sys.modules,
+                "shadows_module": "rasterizer.frame.shadows" in sys.modules,
                 "kernels": f.stats["kernels"], "stages": f.stats["effects"]["stages"],
                 "maps": f.stats.get("shadow_maps_rendered")})
 print(json.dumps(out))

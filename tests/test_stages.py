@@ -1,4 +1,4 @@
-"""Stages called through the address table (rasterizer.stages) and the worker pool (sched).
+"""Stages called through the address table (rasterizer.core.stages) and the worker pool (sched).
 
 invoke must call exactly the stage it was compiled against: wrong argument types fail at compile
 time, a table that does not hold the stage (stale, or another stage's) raises instead of jumping
@@ -16,9 +16,10 @@ import pytest
 from numba import njit
 from numba.core.errors import TypingError
 
-from rasterizer import sched, stages, tiles
-from rasterizer.stages import invoke
-from rasterizer.tiles import S_NORMAL
+from rasterizer.core import sched, stages
+from rasterizer.tiles import loop
+from rasterizer.core.stages import invoke
+from rasterizer.tiles.loop import S_NORMAL
 
 ROOT = Path(__file__).resolve().parent.parent
 F = np.float32
@@ -37,25 +38,25 @@ def _normal_wrong_types(tab, m, nrm, rgb):
 def test_invoke_calls_the_declared_stage():
     nrm = np.array([[0.0, 3.0], [0.0, 0.0], [2.0, 0.0]], F)
     rgb = np.zeros((3, 2), F)
-    _normal_via_table(stages.table_for([tiles.S_NORMAL]), 2, nrm, rgb)
+    _normal_via_table(stages.table_for([loop.S_NORMAL]), 2, nrm, rgb)
     # (n + 1) / 2 of the unit normals (0, 0, 1) and (1, 0, 0)
     assert np.array_equal(rgb, np.array([[0.5, 1.0], [0.5, 0.5], [1.0, 0.5]], F))
 
 
 def test_invoke_rejects_other_argument_types_at_compile_time():
     with pytest.raises(TypingError, match="stage shade.shade_normal"):
-        _normal_wrong_types(stages.table_for([tiles.S_NORMAL]), 1, np.zeros((3, 1), F),
+        _normal_wrong_types(stages.table_for([loop.S_NORMAL]), 1, np.zeros((3, 1), F),
                             np.zeros((3, 1), F))
 
 
 def test_a_table_without_the_stage_raises_instead_of_calling_it():
     rgb = np.zeros((3, 1), F)
     with pytest.raises(RuntimeError, match="does not hold shade.shade_normal"):
-        _normal_via_table(stages.table_for([tiles.S_DEPTH]), 1, np.ones((3, 1), F), rgb)
+        _normal_via_table(stages.table_for([loop.S_DEPTH]), 1, np.ones((3, 1), F), rgb)
     # another stage's entry in this slot: its tag does not match either
-    tab = stages.table_for([tiles.S_NORMAL]).copy()
-    tab[2 * tiles.S_NORMAL] = stages.address(tiles.S_DEPTH)
-    tab[2 * tiles.S_NORMAL + 1] = stages.STAGES[tiles.S_DEPTH].tag
+    tab = stages.table_for([loop.S_NORMAL]).copy()
+    tab[2 * loop.S_NORMAL] = stages.address(loop.S_DEPTH)
+    tab[2 * loop.S_NORMAL + 1] = stages.STAGES[loop.S_DEPTH].tag
     with pytest.raises(RuntimeError):
         _normal_via_table(tab, 1, np.ones((3, 1), F), rgb)
     assert not rgb.any()
@@ -63,12 +64,12 @@ def test_a_table_without_the_stage_raises_instead_of_calling_it():
 
 def test_slots_do_not_depend_on_import_order():
     code = ("import sys; import importlib; [importlib.import_module(m) for m in sys.argv[1:]]; "
-            "from rasterizer import stages; "
+            "from rasterizer.core import stages; "
             "print([None if s is None else s.name for s in stages.STAGES])")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    for order in (["rasterizer.tiles", "rasterizer.setup"],
-                  ["rasterizer.setup", "rasterizer.binning", "rasterizer.tiles"],
-                  ["rasterizer.setup"], ["rasterizer"]):
+    for order in (["rasterizer.tiles.loop", "rasterizer.front.setup"],
+                  ["rasterizer.front.setup", "rasterizer.front.binning", "rasterizer.tiles.loop"],
+                  ["rasterizer.front.setup"], ["rasterizer"]):
         out = subprocess.run([sys.executable, "-c", code, *order], capture_output=True,
                              text=True, env=env, check=True).stdout
         names = eval(out)

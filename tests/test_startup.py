@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rasterizer import memo, meshcache, mesh_files, textures
+from rasterizer.core import memo
+from rasterizer.assets import mesh_cache, mesh_files, textures
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -32,18 +33,18 @@ def test_mesh_cache_gives_the_trimesh_arrays(tmp_path):
     path.write_text(OBJ)
     memo.CACHE.clear()                             # the in-process cache would answer first
     first = mesh_files.load_mesh(path)             # trimesh, then cached on disk
-    key = meshcache.key_of(path.read_bytes())
-    assert meshcache.load(key) is not None
+    key = mesh_cache.key_of(path.read_bytes())
+    assert mesh_cache.load(key) is not None
     memo.CACHE.clear()
     again = mesh_files.load_mesh(path, name="q")
     assert again.name == "q"
-    for k in meshcache.FIELDS:
+    for k in mesh_cache.FIELDS:
         a, b = getattr(first, k), getattr(again, k)
         assert (a is None) == (b is None), k
         if a is not None:
             assert a.dtype == b.dtype and np.array_equal(a, b), k
     path.write_text(OBJ.replace("0.5", "0.25"))    # another file content: another key
-    assert meshcache.key_of(path.read_bytes()) != key
+    assert mesh_cache.key_of(path.read_bytes()) != key
     assert mesh_files.load_mesh(path).positions[3, 2] == np.float32(0.25)
 
 
@@ -51,7 +52,7 @@ def test_warm_mesh_load_does_not_import_trimesh(tmp_path):
     path = tmp_path / "quad.obj"
     path.write_text(f"# {os.urandom(8).hex()}\n" + OBJ)      # a file the cache has not seen
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    code = ("import sys; from rasterizer import mesh_files; m = mesh_files.load_mesh(sys.argv[1]); "
+    code = ("import sys; from rasterizer.assets import mesh_files; m = mesh_files.load_mesh(sys.argv[1]); "
             "print(m.triangle_count, 'trimesh' in sys.modules)")
     first = subprocess.run([sys.executable, "-c", code, str(path)], env=env, capture_output=True,
                            text=True, check=True).stdout.split()
@@ -80,7 +81,7 @@ def test_pillow_fast_path_equals_imageio(tmp_path, mode):
 
 
 def test_numba_without_blas_still_renders_and_scipy_imports():
-    code = ("from rasterizer import jit; jit.init_target_without_blas(); "
+    code = ("from rasterizer.core import jit; jit.init_target_without_blas(); "
             "import sys; assert 'scipy.linalg.cython_blas' not in sys.modules; "
             "import rasterizer; f = rasterizer.render(rasterizer.load_scene({'render': "
             "{'width': 16, 'height': 12}, 'objects': [{'primitive': {'type': 'cube'}}]})); "

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer.meshes import Mesh
+from rasterizer.assets.meshes import Mesh
 
 try:                                       # optional: only used to fill silhouette holes
     from scipy.ndimage import binary_fill_holes
@@ -144,10 +144,10 @@ def test_bump_course_form_kh_kn():
     tex = {"type": "waves", "size": n_tex, "scale": WAVES_SCALE}
     f = _plane_bump({"texture": tex, "kh": kh, "kn": kn})
     uv = f.aovs["uv"].astype(np.float64).reshape(-1, 2)
-    img = rasterizer.textures.waves(n_tex, WAVES_SCALE)[:, :, 0]
+    img = rasterizer.assets.textures.waves(n_tex, WAVES_SCALE)[:, :, 0]
 
     def h(du, dv):
-        return rasterizer.textures.sample_reference(img, uv[:, 0] + du, uv[:, 1] + dv)[:, 0]
+        return rasterizer.assets.textures.sample_reference(img, uv[:, 0] + du, uv[:, 1] + dv)[:, 0]
 
     h0 = h(0.0, 0.0)
     dpdu = kh * kn * (h(1.0 / n_tex, 0.0) - h0)
@@ -638,8 +638,8 @@ def test_geometry_displacement_honours_nearest_and_refuses_trilinear():
 def test_trilinear_height_map_leaves_a_bilinear_colour_texture_alone():
     """A trilinear bump turns on the uv derivatives, not the colour texture's mip chain: the
     bilinear colour texture is sampled (and packed) as before, and the stages say so."""
-    from rasterizer.effects import derive
-    from rasterizer.prepare import prepare
+    from rasterizer.prepare.effects import derive
+    from rasterizer.prepare.prepared import prepare
     mat = {"color": dict(HEIGHT, size=16), "bump": {"texture": dict(HEIGHT, filter="trilinear")}}
     s = _scene(mat, W=16)
     eff = derive(s)

@@ -1,11 +1,11 @@
-"""Tangent frames (rasterizer.tangents): exact cases, mirrored UVs, spheres, degenerate input."""
+"""Tangent frames (rasterizer.prepare.tangents): exact cases, mirrored UVs, spheres, degenerate input."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rasterizer import mesh_files, meshes
-from rasterizer.tangents import compute_tangents, frame_from_normal
+from rasterizer.assets import mesh_files, meshes
+from rasterizer.prepare.tangents import compute_tangents, frame_from_normal
 
 SPOT = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "spot" / "spot_triangulated_good.obj"
 

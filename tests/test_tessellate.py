@@ -1,13 +1,14 @@
-"""Tessellation and displacement (rasterizer.tessellate): counts, watertightness, seam bit-identity,
+"""Tessellation and displacement (rasterizer.prepare.tessellate): counts, watertightness, seam bit-identity,
 exact displacement of spheres, screen-adaptive refinement without T-junctions."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rasterizer import geometry, mesh_files, meshes, textures
-from rasterizer.meshes import Mesh
-from rasterizer.tessellate import adaptive, displace, perspective_projector, subdivide, weld_positions
+from rasterizer.core import transforms
+from rasterizer.assets import mesh_files, meshes, textures
+from rasterizer.assets.meshes import Mesh
+from rasterizer.prepare.tessellate import adaptive, displace, perspective_projector, subdivide, weld_positions
 
 SPOT = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "spot" / "spot_triangulated_good.obj"
 
@@ -257,8 +258,8 @@ def test_adaptive_perspective_near_splits_more_and_behind_camera_never():
     behind the camera (NaN from the projector) are not split, and no T-junction appears."""
     m = meshes.plane(20.0, 8)
     width, height = 160, 120
-    view = geometry.look_at((0.0, 1.0, 0.0), (0.0, 0.0, -5.0), (0, 1, 0))
-    mvp = geometry.perspective(60.0, width / height, 0.1, 100.0) @ view
+    view = transforms.look_at((0.0, 1.0, 0.0), (0.0, 0.0, -5.0), (0, 1, 0))
+    mvp = transforms.perspective(60.0, width / height, 0.1, 100.0) @ view
     proj = perspective_projector(mvp, width, height)
     a = adaptive(m, proj, 40.0, max_levels=5)
     assert a.triangle_count > m.triangle_count
@@ -290,7 +291,7 @@ def test_adaptive_perspective_near_splits_more_and_behind_camera_never():
 def test_curved_subdivision_converges_to_the_sphere_not_the_polyhedron():
     """Phong-curved midpoints: a coarse UV sphere refines towards the unit sphere (radius error
     2e-3 at 16x8 segments, against 3.7e-2 for flat midpoints), crease-free meshes only."""
-    from rasterizer.meshes import uv_sphere
+    from rasterizer.assets.meshes import uv_sphere
     base = uv_sphere(1.0, 16, 8)
     flat = np.linalg.norm(subdivide(base, 2).positions, axis=1)
     curved = np.linalg.norm(subdivide(base, 2, curved=True).positions, axis=1)
@@ -306,7 +307,7 @@ def test_curved_subdivision_converges_to_the_sphere_not_the_polyhedron():
 
 
 def test_curved_subdivision_keeps_creases_straight():
-    from rasterizer.meshes import cube
+    from rasterizer.assets.meshes import cube
     c = cube(2.0)
     m = subdivide(c, 2, curved=True)
     assert np.abs(m.positions).max() <= 1.0 + 1e-6      # cube edges do not bulge

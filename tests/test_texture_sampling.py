@@ -1,5 +1,5 @@
-"""The fast Numba sampler (rasterizer.shade.sample_batch) against the NumPy oracle
-(rasterizer.textures.sample_reference), and the analytic uv derivatives that drive mip selection.
+"""The fast Numba sampler (rasterizer.tiles.shade.sample_batch) against the NumPy oracle
+(rasterizer.assets.textures.sample_reference), and the analytic uv derivatives that drive mip selection.
 
 Textures are flattened into (data, levels) exactly as the renderer does (prepare.pack_texture).
 The same float32 uv values go to both samplers (the oracle promotes them to float64).
@@ -9,11 +9,14 @@ import math
 import numpy as np
 import pytest
 
-from rasterizer import geometry, interpolate, meshes, pipeline, shade
-from rasterizer.prepare import pack_texture
-from rasterizer.samples import sample_offsets
+from rasterizer.core import transforms
+from rasterizer.tiles import interpolate, shade
+from rasterizer.assets import meshes
+from rasterizer.frame import pipeline
+from rasterizer.prepare.prepared import pack_texture
+from rasterizer.core.sample_patterns import sample_offsets
 from rasterizer.scene import model_matrix
-from rasterizer.textures import Texture, build_mips, sample_reference
+from rasterizer.assets.textures import Texture, build_mips, sample_reference
 
 TOL = 1e-5
 F32 = np.float32
@@ -130,7 +133,7 @@ def test_tiny_negative_uv_repeat_nearest():
 # ----------------------------------------------------------------------------- trilinear
 
 def _lod_numpy(duv, w, h):
-    """The rule in rasterizer.shade._lod:
+    """The rule in rasterizer.tiles.shade._lod:
     rho² = max((du/dx·W)² + (dv/dx·H)², (du/dy·W)² + (dv/dy·H)²),
     lod = ½·log2(rho²), and 0 when rho² is not > 0 or is inf/NaN (the sampler then reads level 0)."""
     d = np.asarray(duv, np.float64)
@@ -208,10 +211,10 @@ def _tilted_plane(W, H, tilt=35.0):
     perspective camera: a strongly non-affine uv(x, y) over the image."""
     m = meshes.plane(size=6, divisions=2)
     model = model_matrix((0, -0.3, 0), (tilt, 10.0, 0), 1.0)
-    world = geometry.transform_points(model, m.positions)
-    view = geometry.look_at((0.4, 0.2, 4.0), (0, 0, 0), (0, 1, 0))
-    proj = geometry.perspective(50.0, W / H, 0.1, 50.0)
-    clip = geometry.to_clip(proj @ view, world)
+    world = transforms.transform_points(model, m.positions)
+    view = transforms.look_at((0.4, 0.2, 4.0), (0, 0, 0), (0, 1, 0))
+    proj = transforms.perspective(50.0, W / H, 0.1, 50.0)
+    clip = transforms.to_clip(proj @ view, world)
     return clip, m.faces, m.uvs
 
 
@@ -341,8 +344,8 @@ def test_8bit_texture_table_gives_the_float_image_exactly(tmp_path):
     """8-bit image files are sampled from their bytes through an exact per-channel table:
     identical to sampling the float32 image (both sRGB-decoded and linear)."""
     import imageio.v3 as iio
-    from rasterizer.prepare import pack_texture
-    from rasterizer.textures import Texture, load_image
+    from rasterizer.prepare.prepared import pack_texture
+    from rasterizer.assets.textures import Texture, load_image
     rng = np.random.default_rng(3)
     raw = rng.integers(0, 256, (9, 13, 4), dtype=np.uint8)
     path = tmp_path / "t.png"

@@ -6,8 +6,8 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from rasterizer.errors import RenderError
-from rasterizer.textures import (Texture, build_mips, checker, grid, linear_to_srgb, load_image, mip_sizes,
+from rasterizer.core.errors import RenderError
+from rasterizer.assets.textures import (Texture, build_mips, checker, grid, linear_to_srgb, load_image, mip_sizes,
                                  noise, noise_height, sample_reference, srgb_to_linear, to_rgb)
 
 

@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from rasterizer import _env
+from rasterizer.core import env as _env
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -53,7 +53,7 @@ def test_usable_cpus_is_the_affinity_capped_by_the_quota(tmp_path, monkeypatch):
     assert _env.usable_cpus(proc, root) == 1
 
 
-_PROBE = ("import os, rasterizer.renderer, numba; from rasterizer import _env; "
+_PROBE = ("import os, rasterizer.frame.renderer, numba; from rasterizer import _env; "
           "print(numba.config.NUMBA_NUM_THREADS, _env.DEFAULT_THREADS, os.environ['OMP_WAIT_POLICY'])")
 
 

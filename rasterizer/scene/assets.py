@@ -18,10 +18,10 @@ import os
 import stat
 from pathlib import Path
 
-from ..errors import SceneError
-from ..files import file_type, inside, size_text
-from ..limits import MAX_IMAGE_BYTES, MAX_MESH_BYTES
-from ..mesh_files import locate_side_file
+from rasterizer.core.errors import SceneError
+from rasterizer.core.files import file_type, inside, size_text
+from rasterizer.core.limits import MAX_IMAGE_BYTES, MAX_MESH_BYTES
+from rasterizer.assets.mesh_files import locate_side_file
 
 __all__ = ["asset_search_path", "find_asset_folder", "AssetPolicy", "LIMITS"]
 

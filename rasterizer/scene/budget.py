@@ -16,11 +16,9 @@ from __future__ import annotations
 
 import os
 
-from ..files import BadFile, size_text
-from ..limits import (BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES,
-                      BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES,
-                      FALLBACK_MEMORY, MEMORY_SHARE)
-from ..textures import PROCEDURAL_DEFAULTS, image_header
+from rasterizer.core.files import BadFile, size_text
+from rasterizer.core.limits import BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES, BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES, FALLBACK_MEMORY, MEMORY_SHARE
+from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, image_header
 
 __all__ = ["memory_available", "default_limit", "Budget", "scene_budget"]
 
@@ -145,7 +143,7 @@ class Budget:
 
     def shadows(self, lights):
         """Each shadowed light's maps (six for a point light) and one visibility buffer per
-        distinct map resolution (rasterizer.shadows renders every map of that size into it),
+        distinct map resolution (rasterizer.frame.shadows renders every map of that size into it),
         keyed at the light's shadow.resolution."""
         seen = set()
         for name in ("points", "directional", "spots"):

@@ -16,21 +16,19 @@ import copy
 import os
 from pathlib import Path
 
-from ..errors import SceneError
-from ..files import BadFile
-from ..keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
-from .. import mesh_files
-from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
-from ..textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
-from .assets import AssetPolicy, asset_search_path
-from .budget import Budget
-from .model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material,
-                    NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems,
-                    transform_matrix)
-from .lights import LIGHT_CLASSES, Shadow, light_problems
-from .overrides import apply_override
-from .schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
-from .yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
+from rasterizer.core.errors import SceneError
+from rasterizer.core.files import BadFile
+from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
+from rasterizer.assets import mesh_files
+from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
+from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
+from rasterizer.scene.assets import AssetPolicy, asset_search_path
+from rasterizer.scene.budget import Budget
+from rasterizer.scene.model import DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems, transform_matrix
+from rasterizer.scene.lights import LIGHT_CLASSES, Shadow, light_problems
+from rasterizer.scene.overrides import apply_override
+from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
+from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
 
 __all__ = ["load_scene", "DEFAULT_SCENE"]
 

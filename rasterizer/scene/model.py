@@ -19,19 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
-from ..keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull,
-                    Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
-from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
-                      DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL,
-                      MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS,
-                      SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES)
-from ..mesh_files import from_trimesh
-from ..meshes import Mesh
-from ..textures import Texture
-from .camera import Camera
-from .lights import DirectionalLight, Lights, PointLight, Shadow, SpotLight
-from .schema import TRANSFORM_KEYS
+from rasterizer.core.errors import SceneError
+from rasterizer.core.keys import REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, suggest
+from rasterizer.core.limits import BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES
+from rasterizer.assets.mesh_files import from_trimesh
+from rasterizer.assets.meshes import Mesh
+from rasterizer.assets.textures import Texture
+from rasterizer.scene.camera import Camera
+from rasterizer.scene.lights import DirectionalLight, Lights, PointLight, Shadow, SpotLight
+from rasterizer.scene.schema import TRANSFORM_KEYS
 
 __all__ = ["RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLight", "Shadow",
            "Lights", "NormalMap", "Bump", "Displacement",
@@ -436,7 +432,7 @@ class Scene:
     def check(self):
         """The checks load_scene runs, for a scene built or changed by hand: render limits, the
         camera, each object's material against its mesh, and the resource budget."""
-        from .budget import scene_budget
+        from rasterizer.scene.budget import scene_budget
         for k, msg in self.render.problems():
             raise SceneError(msg, key=f"render.{k}")
         for k, msg in self.camera.problems():

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import re
 
-from ..errors import SceneError
-from ..keys import kind_of, show
-from .yamlmap import Ctx, fmt_path, parse_yaml
+from rasterizer.core.errors import SceneError
+from rasterizer.core.keys import kind_of, show
+from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml
 
 __all__ = ["apply_override"]
 

@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..errors import SceneError
-from ..keys import keys_of, plain
-from ..textures import PARAM_KEYS, Texture
-from .lights import LIGHT_CLASSES, Shadow
-from .model import Bump, Camera, Displacement, Lights, Material, NormalMap, RenderSettings
-from .model import Scene, transform_matrix
-from .schema import TRANSFORM_KEYS
+from rasterizer.core.errors import SceneError
+from rasterizer.core.keys import keys_of, plain
+from rasterizer.assets.textures import PARAM_KEYS, Texture
+from rasterizer.scene.lights import LIGHT_CLASSES, Shadow
+from rasterizer.scene.model import Bump, Camera, Displacement, Lights, Material, NormalMap, RenderSettings
+from rasterizer.scene.model import Scene, transform_matrix
+from rasterizer.scene.schema import TRANSFORM_KEYS
 
 __all__ = ["save_scene", "scene_data"]
 

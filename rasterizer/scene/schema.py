@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..keys import REQUIRED, Custom, Invalid, Key, Number, OneOrList, Text, Vec, show
+from rasterizer.core.keys import REQUIRED, Custom, Invalid, Key, Number, OneOrList, Text, Vec, show
 
 __all__ = ["TOP_KEYS", "OBJECT_KEYS", "TRANSFORM_KEYS", "Matrix4"]
 

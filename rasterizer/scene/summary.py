@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import copy
 
-from ..keys import keys_of
-from ..textures import Texture
-from .lights import Shadow
-from .model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
+from rasterizer.core.keys import keys_of
+from rasterizer.assets.textures import Texture
+from rasterizer.scene.lights import Shadow
+from rasterizer.scene.model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
 
 __all__ = ["scene_summary"]
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import yaml
 
-from ..errors import SceneError
-from ..files import BadFile, read_checked, size_text
-from ..limits import MAX_SCENE_BYTES, MAX_YAML_ALIASES, MAX_YAML_DEPTH, MAX_YAML_NODES
+from rasterizer.core.errors import SceneError
+from rasterizer.core.files import BadFile, read_checked, size_text
+from rasterizer.core.limits import MAX_SCENE_BYTES, MAX_YAML_ALIASES, MAX_YAML_DEPTH, MAX_YAML_NODES
 
 __all__ = ["Ctx", "fmt_path", "parse_yaml", "read_scene_file"]
 

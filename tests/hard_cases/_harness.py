@@ -2,9 +2,9 @@
 
 Two kinds of case:
 
-* ``ArrayCase`` - clip-space vertices + faces fed straight to ``rasterizer.pipeline.visibility``
+* ``ArrayCase`` - clip-space vertices + faces fed straight to ``rasterizer.frame.pipeline.visibility``
   (the fast path). Every array case is checked against the NumPy oracle
-  (``rasterizer.reference``): ``tri_id`` and ``zkey`` bit for bit, ``b0``/``b1`` to 1e-5, plus the
+  (``rasterizer.oracle.raster``): ``tri_id`` and ``zkey`` bit for bit, ``b0``/``b1`` to 1e-5, plus the
   invariants (finite buffers, barycentrics in [0, 1] with b2 = 1 - b0 - b1 >= -1e-6, empty samples
   cleared) and the case's own expectations (exact covered-sample count, "every sample covered
   exactly once", the winning id, stats counters).
@@ -22,9 +22,10 @@ from typing import Callable
 
 import numpy as np
 
-from rasterizer import pipeline, reference
-from rasterizer.buffers import ZKEY_EMPTY
-from rasterizer.samples import sample_offsets
+from rasterizer.frame import pipeline
+from rasterizer.oracle import raster
+from rasterizer.tiles.visibility import ZKEY_EMPTY
+from rasterizer.core.sample_patterns import sample_offsets
 from raster_helpers import win_to_clip as win  # noqa: F401  (shared with the other tests)
 
 # ----------------------------------------------------------------------------- geometry helpers
@@ -125,7 +126,7 @@ def run_array_case(case: ArrayCase):
 
     if case.compare_reference:
         with np.errstate(all="ignore"):
-            ref = reference.visibility(case.clip, case.faces, case.width, case.height, case.spp,
+            ref = raster.visibility(case.clip, case.faces, case.width, case.height, case.spp,
                                        case.cull, case.projection)
         diff = int((ref.tri_id != tri_id).sum())
         assert diff == 0, f"tri_id differs from the reference at {diff} samples"
@@ -138,7 +139,7 @@ def run_array_case(case: ArrayCase):
             f"covered {int((tri_id > 0).sum())} samples, expected {case.covered}"
     if case.once is not None:
         with np.errstate(all="ignore"):
-            cov = reference.coverage(case.clip, case.faces, case.width, case.height, case.spp,
+            cov = raster.coverage(case.clip, case.faces, case.width, case.height, case.spp,
                                      case.cull)
         mask = np.ones(cov.shape, bool) if isinstance(case.once, str) else case.once
         assert (cov[mask] == 1).all(), (f"{int((cov[mask] == 0).sum())} cracks, "

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer.errors import RenderError, SceneError
-from rasterizer.mesh_files import load_mesh
+from rasterizer.core.errors import RenderError, SceneError
+from rasterizer.assets.mesh_files import load_mesh
 
 from ._harness import SceneCase, base_scene, params, run_scene_case
 

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rasterizer.errors import SceneError
+from rasterizer.core.errors import SceneError
 
 from ._harness import SceneCase, base_scene, params, run_scene_case
 

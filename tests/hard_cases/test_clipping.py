@@ -3,20 +3,20 @@ the camera or at the camera position, and w at or around 0."""
 import numpy as np
 import pytest
 
-from rasterizer import geometry
+from rasterizer.core import transforms
 
 from ._harness import ArrayCase, params, run_array_case, soup, win
 
 W = H = 32
 N = 32
 EYE = np.array([0.0, 0.0, 0.0])
-VIEW = geometry.look_at(EYE, [0, 0, -1], [0, 1, 0])
-PROJ = geometry.perspective(60, 1.0, 0.1, 100.0)
+VIEW = transforms.look_at(EYE, [0, 0, -1], [0, 1, 0])
+PROJ = transforms.perspective(60, 1.0, 0.1, 100.0)
 
 
 def cam(points):
     """View-space points (camera at the origin looking down -Z) -> float32 clip vertices."""
-    return geometry.to_clip(PROJ @ VIEW, np.asarray(points, dtype=np.float64))
+    return transforms.to_clip(PROJ @ VIEW, np.asarray(points, dtype=np.float64))
 
 
 def _rows_and_columns_contiguous(vis, stats, case):

@@ -7,7 +7,7 @@ clip-space round trip exactly (hand counts are exact).
 import numpy as np
 import pytest
 
-from rasterizer import reference
+from rasterizer.oracle import raster
 
 from ._harness import ArrayCase, params, run_array_case, soup, win
 
@@ -140,5 +140,5 @@ def test_reference_drops_nonfinite_like_the_fast_path():
     (x/w = 0 snaps to the centre) while the fast path drops it as non-finite."""
     clip = np.array([[0, 0, 0, np.inf], [0.5, -0.5, 0, 1], [0.5, 0.5, 0, 1]], np.float32)
     with np.errstate(all="ignore"):
-        ref = reference.visibility(clip, [[0, 1, 2]], 32, 32)
+        ref = raster.visibility(clip, [[0, 1, 2]], 32, 32)
     assert (ref.tri_id == 0).all()

@@ -3,7 +3,8 @@ ratios with two separated surfaces, orthographic keys, interpenetration."""
 import numpy as np
 import pytest
 
-from rasterizer import geometry, reference
+from rasterizer.core import transforms
+from rasterizer.oracle import raster
 
 from ._harness import ArrayCase, check_thread_independence, params, run_array_case, soup, win
 
@@ -21,12 +22,12 @@ def two_surfaces(near, far, d_back, d_front, proj="perspective"):
     """A big far quad (tris 1, 2) behind a smaller near quad (tris 3, 4), both facing the camera;
     the far one is submitted first so only the depth test can put the near one in front."""
     if proj == "perspective":
-        P = geometry.perspective(45, 1.0, near, far)
+        P = transforms.perspective(45, 1.0, near, far)
     else:
-        P = geometry.orthographic(2.0, 1.0, near, far)
+        P = transforms.orthographic(2.0, 1.0, near, far)
     back = quad_view(10 * d_back if proj == "perspective" else 10, d_back)
     front = quad_view(0.2 * d_front if proj == "perspective" else 0.5, d_front)
-    clip = geometry.to_clip(P, np.concatenate([back, front]))
+    clip = transforms.to_clip(P, np.concatenate([back, front]))
     return clip, np.concatenate([QUAD, QUAD + 4]).astype(np.int32)
 
 
@@ -34,7 +35,7 @@ def _nearer_wins(vis, stats, case):
     """Every sample the near quad covers shows the near quad (ids 3, 4); the rest the far one."""
     tri_id = vis[0]
     with np.errstate(all="ignore"):
-        front = reference.coverage(case.clip, case.faces[2:], case.width, case.height, case.spp) > 0
+        front = raster.coverage(case.clip, case.faces[2:], case.width, case.height, case.spp) > 0
     assert front.any() and (~front).any()
     assert np.isin(tri_id[front], [3, 4]).all(), "the farther surface wins where the nearer covers"
     assert np.isin(tri_id[~front], [1, 2]).all()
@@ -43,8 +44,8 @@ def _nearer_wins(vis, stats, case):
 def _lower_index_wins_on_overlap(vis, stats, case):
     tri_id = vis[0]
     with np.errstate(all="ignore"):
-        a = reference.coverage(case.clip, case.faces[:1], case.width, case.height, case.spp) > 0
-        b = reference.coverage(case.clip, case.faces[1:], case.width, case.height, case.spp) > 0
+        a = raster.coverage(case.clip, case.faces[:1], case.width, case.height, case.spp) > 0
+        b = raster.coverage(case.clip, case.faces[1:], case.width, case.height, case.spp) > 0
     assert (a & b).any(), "the case must overlap"
     assert (tri_id[a] == 1).all(), "triangle 0 must win everywhere it covers (equal depth)"
     assert (tri_id[b & ~a] == 2).all()
@@ -63,11 +64,11 @@ _tilted_plane = np.array([[-1, -1, -3], [3, -1, -7], [-1, 3, -4]], np.float64)
 def _coplanar_tilted():
     """Two different triangles on one tilted plane (perspective): z-fighting must match the
     reference bit for bit."""
-    P = geometry.perspective(50, 1.0, 0.1, 100.0)
+    P = transforms.perspective(50, 1.0, 0.1, 100.0)
     p0, p1, p2 = _tilted_plane
     pts = [p0, p1, p2, p0 + 0.3 * (p1 - p0) + 0.1 * (p2 - p0), p1 + 0.5 * (p2 - p1),
            p0 + 0.9 * (p2 - p0) + 0.05 * (p1 - p0)]
-    return geometry.to_clip(P, np.array(pts)), soup(2)
+    return transforms.to_clip(P, np.array(pts)), soup(2)
 
 
 CASES = [

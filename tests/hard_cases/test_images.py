@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer.errors import RenderError, SceneError
+from rasterizer.core.errors import RenderError, SceneError
 
 from ._harness import ArrayCase, SceneCase, base_scene, params, run_array_case, run_scene_case, soup, win
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rasterizer
-from rasterizer import output
+from rasterizer.frame import output
 
 from ._harness import SceneCase, base_scene, params, run_scene_case
 

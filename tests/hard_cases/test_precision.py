@@ -5,7 +5,7 @@ the exact ray/plane intersection within the view-depth range [near, far].
 
 The NumPy oracle cannot catch a precision loss the fast path shares with it, so each case here
 computes, in float64 from the camera alone, whether the ray through each sample position
-(rasterizer.samples) hits the square within [near, far] of view depth (the rasterizer's near/far:
+(rasterizer.core.sample_patterns) hits the square within [near, far] of view depth (the rasterizer's near/far:
 distance along the view axis, not along the ray; rasterizer.scene.camera) and where. Asserted:
 the covered samples equal the analytic set except for samples within BAND px of a boundary line
 (the far or near line, a plane edge) - those are counted, at most `lines` per column and sample
@@ -13,15 +13,17 @@ index, and most of them must still agree; the depth of every covered sample is w
 bound of the analytic depth (relative error <= depth * |grad(1/depth)| / 256 px + 2^-21: vertices
 snap to 1/512 px); depth is monotonic down every column of a level view; no NaN anywhere; and
 the visibility buffer equals the oracle's run with the same float64 clip coordinates
-(reference.visibility(..., exact=clip64(positions, mvp))) bit for bit, and no sample is covered
+(raster.visibility(..., exact=clip64(positions, mvp))) bit for bit, and no sample is covered
 twice along the diagonal the two triangles share (both clip it: the crossings must agree).
 """
 import numpy as np
 import pytest
 
-from rasterizer import geometry, meshes, reference
-from rasterizer.buffers import zkey_to_depth
-from rasterizer.samples import sample_offsets
+from rasterizer.core import transforms
+from rasterizer.assets import meshes
+from rasterizer.oracle import raster
+from rasterizer.tiles.visibility import zkey_to_depth
+from rasterizer.core.sample_patterns import sample_offsets
 
 from ._harness import SceneCase, params, run_scene_case
 
@@ -61,8 +63,8 @@ def plane_scene(half, setup, shader="color"):
 def _rays(cam, W, H, sx, sy):
     """World ray origins and directions (per unit of view depth) through window points."""
     assert not np.asarray(cam.shift).any() and cam.aspect is None
-    V = geometry.look_at(cam.eye, cam.target, cam.up)
-    P = geometry.projection(cam, W, H)
+    V = transforms.look_at(cam.eye, cam.target, cam.up)
+    P = transforms.projection(cam, W, H)
     R = V[:3, :3]
     px = 2.0 * sx / W - 1.0
     py = 1.0 - 2.0 * sy / H
@@ -173,15 +175,15 @@ def exact_check(half, setup):
         # the oracle with the same float64 clip coordinates: bit for bit
         plane = meshes.plane(2 * half)
         pos = np.asarray(plane.positions, np.float32)
-        view, proj, _ = geometry.camera_matrices(sc.camera, sc.render.width, sc.render.height)
+        view, proj, _ = transforms.camera_matrices(sc.camera, sc.render.width, sc.render.height)
         mvp = proj @ view
-        ex = reference.clip64(pos, mvp)
-        ref = reference.visibility(ex.astype(np.float32), plane.faces, sc.render.width,
+        ex = raster.clip64(pos, mvp)
+        ref = raster.visibility(ex.astype(np.float32), plane.faces, sc.render.width,
                                    sc.render.height, S, "none", sc.camera.type, exact=ex)
         assert np.array_equal(ref.tri_id, vis.tri_id), "tri_id != oracle (float64 clip)"
         assert np.array_equal(ref.zkey.view(np.uint32), vis.zkey.view(np.uint32)), "zkey != oracle"
         # the two triangles share the diagonal, clipped from both sides: no sample twice
-        cov = reference.coverage(ex.astype(np.float32), plane.faces, sc.render.width,
+        cov = raster.coverage(ex.astype(np.float32), plane.faces, sc.render.width,
                                  sc.render.height, S, exact=ex)
         assert cov.max() <= 1, f"{int((cov > 1).sum())} double hits along the shared diagonal"
         np.testing.assert_allclose(vis.b0, ref.b0, atol=1e-6, rtol=0)

@@ -1,0 +1,459 @@
+"""Textures: image loading, sRGB decoding, mip chains, a reference sampler and the Texture object
+(procedural patterns are in procedural.py, re-exported here).
+
+Every image this module returns is float32, shape (H, W, C) with C in {1, 3, 4}, C-contiguous,
+linear values, **row 0 = top of the image** (as stored in the file).
+
+UV convention (see README "Conventions"): u to the right, v = 0 at the BOTTOM row, v = 1 at the top.  Internally the
+samplers work in "GL space" where t = v and GL row g counts from the bottom; array row = H − 1 − g.
+
+`sample_reference` is the slow, obviously-correct oracle for the fast Numba sampler; its exact
+formulas are in its docstring.  `Texture` is the model object scenes and the Python API share:
+built from an (H, W[, C]) array, an image file or procedural parameters (`TEXTURE_KEYS` declares
+every scene key of a texture once).  Files are read through `files.read_checked` (regular files
+within MAX_IMAGE_BYTES only).  Pure NumPy: this module never imports numba.
+"""
+from __future__ import annotations
+
+import inspect
+import io
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rasterizer.core import memo
+from rasterizer.core.errors import RenderError, SceneError
+from rasterizer.core.files import BadFile, check_file, open_checked, read_checked
+from rasterizer.core.keys import REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg, show
+from rasterizer.assets.procedural import PROCEDURAL, bricks_normal, checker, grid, noise, noise_height, waves
+
+__all__ = [
+    "FILTERS", "WRAPS", "TEXTURE_TYPES", "srgb_to_linear", "linear_to_srgb", "load_image", "to_rgb",
+    "checker", "grid", "noise_height", "noise", "bricks_normal", "waves", "luminance", "build_mips",
+    "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
+]
+
+from rasterizer.core.limits import FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE, MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS
+
+_GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-exported
+
+
+# ----------------------------------------------------------------------------- transfer functions
+
+def srgb_to_linear(c) -> np.ndarray:
+    """IEC 61966-2-1 sRGB decode, elementwise on values in [0, 1]:
+    L = c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4.  Returns float64 (or the input's
+    float dtype if it is float32)."""
+    c = np.asarray(c)
+    if c.dtype != np.float32:
+        c = c.astype(np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4).astype(c.dtype)
+
+
+def linear_to_srgb(x) -> np.ndarray:
+    """IEC 61966-2-1 sRGB encode (inverse of srgb_to_linear), values clipped to [0, 1] first:
+    c = 12.92·L if L <= 0.0031308 else 1.055·L^(1/2.4) − 0.055."""
+    x = np.asarray(x)
+    if x.dtype != np.float32:
+        x = x.astype(np.float64)
+    x = np.clip(x, 0.0, 1.0)
+    return np.where(x <= 0.0031308, x * 12.92, 1.055 * np.maximum(x, 0.0031308) ** (1.0 / 2.4) - 0.055).astype(x.dtype)
+
+
+# ----------------------------------------------------------------------------- image files
+
+def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
+    arr = np.asarray(arr)
+    if arr.ndim == 4:              # animated / multi-page: first frame
+        arr = arr[0]
+    if arr.ndim == 2:
+        arr = arr[:, :, None]
+    if arr.ndim != 3 or arr.shape[2] not in (1, 2, 3, 4) or arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise ValueError(f"unsupported image shape {arr.shape}")
+    kind = arr.dtype.kind
+    if kind == "b":
+        out = arr.astype(np.float64)
+        integer = True
+    elif kind in "ui":
+        if arr.dtype.itemsize == 1:
+            scale = 255.0
+        elif arr.dtype.itemsize == 2 or int(arr.max(initial=0)) <= 65535:
+            scale = 65535.0                # 16-bit data (Pillow may hand it over as int32)
+        else:
+            scale = float(np.iinfo(arr.dtype).max)
+        out = np.clip(arr.astype(np.float64) / scale, 0.0, 1.0)
+        integer = True
+    elif kind == "f":
+        out = arr.astype(np.float64)       # float files (EXR/float TIFF) are already linear
+        integer = False
+    else:
+        raise ValueError(f"unsupported pixel type {arr.dtype}")
+    if out.shape[2] == 2:                  # grey + alpha -> RGBA
+        out = np.concatenate([out[:, :, :1]] * 3 + [out[:, :, 1:]], axis=2)
+    if srgb and integer:
+        nc = 3 if out.shape[2] == 4 else out.shape[2]
+        out[:, :, :nc] = srgb_to_linear(out[:, :, :nc])
+    return np.ascontiguousarray(out, dtype=np.float32)
+
+
+def _read_pixels(path) -> np.ndarray:
+    """Decode an image file read with read_checked; .npy files hold a float/uint array."""
+    path = Path(path)
+    try:
+        data = read_checked(path, MAX_IMAGE_BYTES, "texture")
+    except BadFile as e:
+        raise RenderError(e.message, file=path) from None
+    if path.suffix.lower() == ".npy":
+        try:
+            return np.load(io.BytesIO(data), allow_pickle=False)
+        except Exception as exc:
+            raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}", file=path) from None
+    if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"):
+        # 8-bit grey, RGB and RGBA with Pillow directly: the same array imageio gives for these
+        # modes, without the ~130 ms of importing imageio in a warm `raster render`
+        try:
+            from PIL import Image
+            with Image.open(io.BytesIO(data)) as im:
+                if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
+                    return np.array(im)
+        except Exception:       # anything unusual: imageio decides (and reports) below
+            pass
+    import imageio.v3 as iio
+    try:
+        return iio.imread(data, extension=path.suffix.lower() or None)
+    except Exception as exc:
+        hint = " (EXR needs an imageio EXR plugin, e.g. imageio[freeimage] or OpenEXR)" \
+            if path.suffix.lower() == ".exr" else ""
+        raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}{hint}", file=path) from None
+
+
+def _table8(channels: int, srgb: bool) -> np.ndarray:
+    """(C, 256) float32: the exact per-channel values _normalise_pixels gives each 8-bit code."""
+    ramp = np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], channels, axis=2)
+    return np.ascontiguousarray(_normalise_pixels(ramp, srgb)[0].T, dtype=np.float32)
+
+
+def _as8(arr):
+    arr = np.asarray(arr)
+    if arr.ndim == 4:
+        arr = arr[0]
+    if arr.ndim == 2:
+        arr = arr[:, :, None]
+    if arr.dtype != np.uint8 or arr.ndim != 3 or arr.shape[2] not in (1, 3, 4):
+        return None
+    return np.ascontiguousarray(arr)
+
+
+def load_image8(path, srgb: bool = True):
+    """The 8-bit form of an image file, or None when it is not 8-bit RGB(A)/grey:
+    (uint8 (H, W, C) C-contiguous, (C, 256) float32 table) such that table[c, raw[..., c]] equals
+    load_image(path, srgb)[..., c] exactly (the table is the same conversion applied to 0..255)."""
+    try:
+        arr = _as8(_read_pixels(path))
+    except RenderError:
+        return None
+    if arr is None:
+        return None
+    return arr, _table8(arr.shape[2], srgb)
+
+
+def load_image(path, srgb: bool = True) -> np.ndarray:
+    """Read an image with imageio (PNG, JPEG, TIFF, BMP, ...; EXR if an EXR plugin is installed;
+    .npy arrays with NumPy).
+
+    8-bit data is divided by 255, 16-bit by 65535; if `srgb`, colour channels (not alpha) are then
+    decoded with `srgb_to_linear`.  Float images are taken as linear and never decoded.  Grey images
+    give C = 1, grey+alpha is expanded to RGBA.  Raises RenderError naming the file on failure
+    (including a file that is not a regular file or is over MAX_IMAGE_BYTES).
+    """
+    path = Path(path)
+    arr = _read_pixels(path)
+    try:
+        return _normalise_pixels(arr, srgb)
+    except ValueError as exc:
+        raise RenderError(str(exc), file=path) from None
+
+
+def image_header(path):
+    """(H, W, C) of an image file from its header (nothing decoded), or None when unknown.
+    Raises BadFile for a file that is not a regular file within MAX_IMAGE_BYTES."""
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        with open_checked(path, MAX_IMAGE_BYTES, "texture") as f:
+            try:
+                version = np.lib.format.read_magic(f)
+                shape = np.lib.format._read_array_header(f, version)[0]
+            except Exception:
+                return None
+        shape = tuple(int(x) for x in shape)
+        if len(shape) == 2:
+            return shape + (1,)
+        return shape if len(shape) == 3 else None
+    from PIL import Image
+    with open_checked(path, MAX_IMAGE_BYTES, "texture") as f:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None   # we check the size
+                try:
+                    with Image.open(f) as im:
+                        return int(im.size[1]), int(im.size[0]), len(im.getbands())
+                finally:
+                    Image.MAX_IMAGE_PIXELS = limit
+        except Exception:
+            return None
+
+
+def to_rgb(img: np.ndarray) -> np.ndarray:
+    """(H,W,C) -> (H,W,3) float32: grey is broadcast, alpha dropped."""
+    img = np.asarray(img, dtype=np.float32)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    if img.shape[2] == 1:
+        img = np.repeat(img, 3, axis=2)
+    return np.ascontiguousarray(img[:, :, :3])
+
+
+def luminance(img) -> np.ndarray:
+    """Height from a texture image: (H, W[, C]) -> (H, W) float32.  One channel is taken as is;
+    RGB(A) gives the Rec. 709 luminance 0.2126·R + 0.7152·G + 0.0722·B of the (linear) values."""
+    img = np.asarray(img)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    if img.shape[2] < 3:
+        return np.ascontiguousarray(img[:, :, 0], dtype=np.float32)
+    rgb = img[:, :, :3].astype(np.float64)
+    return np.ascontiguousarray(rgb @ np.array([0.2126, 0.7152, 0.0722]), dtype=np.float32)
+
+
+from rasterizer.assets.sampler import _downsample_axis, build_mips, mip_sizes, sample_reference
+
+
+# ----------------------------------------------------------------------------- scene keys
+
+def _signature_defaults(fn) -> dict:
+    return {n: p.default for n, p in inspect.signature(fn).parameters.items()
+            if p.default is not inspect.Parameter.empty}
+
+
+PROCEDURAL_DEFAULTS = {t: _signature_defaults(fn) for t, fn in PROCEDURAL.items()}
+"""{type: {parameter: default}}: the defaults of procedural textures are the generators' own."""
+
+_PROC = tuple(PROCEDURAL)
+
+TEXTURE_KEYS = {
+    "type": Key(Choice(TEXTURE_TYPES), "image",
+                "an image file or a procedural pattern (bricks_normal: a tangent-space brick normal map; "
+                "waves: height 0.5 + 0.5·sin(2π·scale·u or v))"),
+    "file": Key(Custom("an image file path"), REQUIRED,
+                "the image (PNG, JPEG, TIFF, ..., or a .npy array), found like mesh files", ("image",)),
+    "srgb": Key(Bool(), True, "decode 8/16-bit sRGB-encoded colours to linear (float images are "
+                "linear; normal and height maps are always read as linear data)", ("image",)),
+    "size": Key(TexSize(MAX_SIZE), REQUIRED, "resolution in texels", _PROC),
+    "scale": Key(Number(0, MAX_TEXTURE_SCALE, lo_open=True), REQUIRED,
+                 "checks / grid cells / bricks across u / noise frequency / wave periods", _PROC),
+    "colors": Key(Colors2(), REQUIRED, "the two linear RGB colours (grid: background, lines)",
+                  ("checker", "grid", "noise")),
+    "line_width": Key(Number(0, 1, lo_open=True), REQUIRED, "line width as a fraction of a cell",
+                      ("grid",)),
+    "seed": Key(Int(0, MAX_SEED), REQUIRED, "lattice seed (deterministic)", ("noise",)),
+    "octaves": Key(Int(1, MAX_OCTAVES), REQUIRED, "number of octaves", ("noise",)),
+    "mortar": Key(Number(0, 0.5, lo_open=True, hi_open=True), REQUIRED,
+                  "mortar width as a fraction of a brick", ("bricks_normal",)),
+    "axis": Key(Choice(("u", "v")), REQUIRED, "the coordinate the waves run along", ("waves",)),
+    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, or trilinear (mip-mapped, the "
+                  "level from the uv derivatives; bump heights: one level for all three taps); "
+                  "displacement in mode geometry samples at vertices: nearest or bilinear only"),
+    "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
+}
+"""Every scene key of a texture. Procedural parameters take their defaults from the generator
+signatures (PROCEDURAL_DEFAULTS); `only` lists the types a key belongs to."""
+
+PARAM_KEYS = tuple(k for k, d in TEXTURE_KEYS.items() if set(d.only) & set(_PROC))
+
+
+def texture_keys(ttype: str) -> tuple:
+    """The keys a texture of type `ttype` accepts, in declaration order."""
+    return tuple(k for k, d in TEXTURE_KEYS.items() if not d.only or ttype in d.only)
+
+
+def procedural_params(ttype: str, given: dict, where="Texture") -> dict:
+    """Complete, validated parameters of a procedural texture (defaults filled in)."""
+    if ttype not in PROCEDURAL:
+        raise SceneError(f"expected a procedural type ({', '.join(PROCEDURAL)}), got {show(ttype)}",
+                         key=f"{where}(type)")
+    allowed = [k for k in PARAM_KEYS if ttype in TEXTURE_KEYS[k].only]
+    out = {}
+    for k, v in (given or {}).items():
+        if k not in allowed:
+            raise SceneError(f'unknown parameter "{k}" for a {ttype} texture; allowed: '
+                             f'{", ".join(allowed)}', key=f"{where}(params)")
+        out[k] = parse_arg(TEXTURE_KEYS[k].kind, v, where, f"params.{k}")
+    for k in allowed:
+        if k not in out:
+            out[k] = TEXTURE_KEYS[k].kind.parse(PROCEDURAL_DEFAULTS[ttype][k])
+    return {k: out[k] for k in allowed}
+
+
+# ----------------------------------------------------------------------------- Texture object
+
+_ARRAY_KINDS = {np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float16), np.dtype(np.float32),
+                np.dtype(np.float64)}
+
+
+def _check_array(a, where="Texture", name="image") -> np.ndarray:
+    if not isinstance(a, np.ndarray):
+        a = np.asarray(a)
+    if a.dtype not in _ARRAY_KINDS:
+        raise SceneError(f"expected an (H, W, 1|3|4) array of uint8, uint16 or float, got dtype "
+                         f"{a.dtype} (shape {a.shape})", key=f"{where}({name})")
+    if a.ndim == 2:
+        a = a[:, :, None]
+    if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or a.shape[0] == 0 or a.shape[1] == 0:
+        raise SceneError(f"expected an (H, W, 1|3|4) array, got shape {a.shape}", key=f"{where}({name})")
+    if a.shape[0] > MAX_SIZE or a.shape[1] > MAX_SIZE:
+        raise SceneError(f"expected at most {MAX_SIZE}x{MAX_SIZE} texels, got shape {a.shape}",
+                         key=f"{where}({name})")
+    if a.dtype.kind == "f" and not np.isfinite(a).all():
+        raise SceneError(f"the {a.shape} array contains NaN or infinite values", key=f"{where}({name})")
+    return np.ascontiguousarray(a)
+
+
+def _nbytes(v) -> int:
+    """Bytes of an array or of the arrays in a tuple/list (cache sizing)."""
+    if isinstance(v, np.ndarray):
+        return int(v.nbytes)
+    return sum(_nbytes(x) for x in v) if isinstance(v, (tuple, list)) else 0
+
+
+@dataclass(eq=False, init=False)
+class Texture:
+    """A texture: an image (a file or an array) or a procedural pattern.
+
+        Texture(array)                      # (H, W[, 1|3|4]) uint8 / uint16 / float
+        Texture("wood.png", srgb=True, filter="trilinear", wrap="repeat")
+        Texture(type="checker", params={"scale": 4})
+
+    uint8/uint16 data are scaled to [0, 1] and, with srgb (the default), decoded from sRGB to
+    linear, exactly as an image file with the same pixels; float arrays are linear values.
+    `image()` converts/loads/generates once and caches; `mips()` caches the chain.  A missing or
+    corrupt file found only when `image()` runs raises RenderError.
+    """
+    name: str | None
+    type: str
+    path: Path | None
+    params: dict
+    srgb: bool
+    filter: str
+    wrap: str
+
+    def __init__(self, source=None, *, name=None, type=None, path=None, params=None, srgb=None,
+                 filter=None, wrap=None):
+        self._image = self._mips = self._image8 = self._array = self._linear = None
+        self.name = name
+        self.srgb_given = srgb is not None
+        if source is not None:
+            if type not in (None, "image") or path is not None or params:
+                raise SceneError("give either an image (array or file) or type/path/params",
+                                 key="Texture")
+            if isinstance(source, (str, Path)) or hasattr(source, "__fspath__"):
+                path = Path(source)
+                try:
+                    check_file(path, MAX_IMAGE_BYTES, "texture")
+                except BadFile as e:
+                    raise SceneError(f'"{path}" {e.message}' if not e.message.endswith("not found")
+                                     else f'texture file not found: "{path}"', key="Texture(path)") from None
+            else:
+                self._array = _check_array(source)
+            type = "image"
+        type = "image" if type is None else parse_arg(TEXTURE_KEYS["type"].kind, type, "Texture", "type")
+        self.type = type
+        self.path = Path(path) if path is not None else None
+        self.params = dict(params or {})
+        if type in PROCEDURAL:
+            self.params = procedural_params(type, self.params)
+        self.srgb = parse_arg(Bool(), TEXTURE_KEYS["srgb"].default if srgb is None else srgb,
+                              "Texture", "srgb")
+        self.filter = parse_arg(TEXTURE_KEYS["filter"].kind,
+                                TEXTURE_KEYS["filter"].default if filter is None else filter,
+                                "Texture", "filter")
+        self.wrap = parse_arg(TEXTURE_KEYS["wrap"].kind,
+                              TEXTURE_KEYS["wrap"].default if wrap is None else wrap, "Texture", "wrap")
+
+    @property
+    def array(self):
+        """The array this texture was built from (None for files and procedural textures)."""
+        return self._array
+
+    def image(self) -> np.ndarray:
+        if self._image is None:
+            if self._array is not None:
+                self._image = _normalise_pixels(self._array, self.srgb)
+            elif self.type == "image":
+                if self.path is None:
+                    raise RenderError(f"texture {self.name!r} has no file")
+                self._image = memo.cached(memo.file_key("image", self.path, self.srgb),
+                                          lambda: load_image(self.path, self.srgb), np.copy,
+                                          _nbytes)
+            elif self.type in PROCEDURAL:
+                self._image = memo.cached(self._procedural_key(),
+                                          lambda: PROCEDURAL[self.type](**self.params), np.copy,
+                                          _nbytes)
+            else:
+                raise RenderError(f"texture {self.name!r}: unknown type {self.type!r}")
+        return self._image
+
+    def image8(self):
+        """(uint8 image, (C, 256) decode table) for 8-bit images (files and uint8 arrays), else
+        None (see load_image8); lets single-level textures be sampled with a quarter of the memory."""
+        if self.type != "image":
+            return None
+        if self._image8 is None:
+            if self._array is not None:
+                a8 = _as8(self._array)
+                self._image8 = (a8, _table8(a8.shape[2], self.srgb)) if a8 is not None else ()
+            elif self.path is not None:
+                self._image8 = memo.cached(memo.file_key("image8", self.path, self.srgb),
+                                           lambda: load_image8(self.path, self.srgb) or (),
+                                           lambda v: tuple(a.copy() for a in v), _nbytes)
+            else:
+                self._image8 = ()
+        return self._image8 or None
+
+    def mips(self) -> list[np.ndarray]:
+        if self._mips is None:
+            if self._array is not None:
+                key = None
+            elif self.type == "image":
+                key = memo.file_key("mips", self.path, self.srgb) if self.path else None
+            else:
+                key = ("mips",) + self._procedural_key()
+            self._mips = memo.cached(key, lambda: build_mips(self.image()),
+                                     lambda v: [a.copy() for a in v], _nbytes)
+        return self._mips
+
+    def _procedural_key(self):
+        import json
+        return ("procedural", self.type, json.dumps(self.params, sort_keys=True, default=str))
+
+    def linear(self) -> "Texture":
+        """This texture read as linear data (srgb off): itself when srgb is off, else a copy kept
+        with this texture (for use as a normal or height map)."""
+        if not self.srgb:
+            return self
+        if self._linear is None:
+            t = Texture(name=f"{self.name} (linear)" if self.name else None, type=self.type,
+                        path=self.path, params=self.params, srgb=False, filter=self.filter,
+                        wrap=self.wrap)
+            t._array = self._array
+            t.linear_of = self
+            self._linear = t
+        return self._linear
+
+    def __repr__(self):
+        what = (f"array {self._array.shape} {self._array.dtype}" if self._array is not None
+                else str(self.path) if self.type == "image" else f"{self.type} {self.params}")
+        return (f"Texture(name={self.name!r}, {what}, srgb={self.srgb}, filter={self.filter!r}, "
+                f"wrap={self.wrap!r})")

@@ -1,0 +1,184 @@
+"""Process set-up that must happen before numba is imported anywhere.
+
+numba reads NUMBA_CACHE_DIR (and the threading-layer priority) when it is first imported. The
+in-tree __pycache__ default breaks on read-only installs, so compiled kernels go to the user cache
+folder (RASTER_CACHE_DIR overrides it; an explicit NUMBA_CACHE_DIR is left alone).
+
+The kernel folder is keyed by a hash of every .py file of this package: numba's own cache checks
+only the source file of the function it compiled, so an edit to a helper or a constant in another
+module (limits.py, a shared @njit helper) would otherwise load stale machine code. With the key,
+any edit anywhere in the package gives a fresh folder, and modules may share jitted helpers and
+constants freely. Old folders beyond the newest few are removed when a new one is created.
+"""
+import hashlib
+import os
+import sys
+import time
+
+PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # rasterizer/
+KEEP_FOLDERS = 3                  # kernel folders of other source versions kept for a while
+_STALE_SECONDS = 3600.0           # ... and never removed while younger than this
+
+
+def source_hash(package_dir: str = PACKAGE_DIR) -> str:
+    """16 hex digits over the relative paths and bytes of every .py file under package_dir."""
+    h = hashlib.sha256()
+    for root, dirs, files in os.walk(package_dir):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.startswith("."))
+        for name in sorted(files):
+            if not name.endswith(".py"):
+                continue
+            path = os.path.join(root, name)
+            h.update(os.path.relpath(path, package_dir).replace(os.sep, "/").encode())
+            h.update(b"\0")
+            with open(path, "rb") as f:
+                h.update(f.read())
+            h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def _base_dir() -> str:
+    explicit = os.environ.get("RASTER_CACHE_DIR")
+    if explicit:
+        return explicit
+    try:
+        from platformdirs import user_cache_dir
+        base = user_cache_dir("raster", appauthor=False)
+    except Exception:  # platformdirs missing: fall back to ~/.cache
+        base = os.path.join(os.path.expanduser("~"), ".cache", "raster")
+    return os.path.join(base, "numba")
+
+
+def _prune(base: str, keep: str):
+    """Remove kernel folders of other source versions: all but the newest KEEP_FOLDERS, and only
+    those untouched for an hour (another process of an older version may still be using one)."""
+    import shutil
+    try:
+        entries = [e for e in os.scandir(base) if e.is_dir() and e.name != keep
+                   and len(e.name) == 16 and all(c in "0123456789abcdef" for c in e.name)]
+    except OSError:
+        return
+    entries.sort(key=lambda e: e.stat().st_mtime, reverse=True)
+    now = time.time()
+    for e in entries[KEEP_FOLDERS:]:
+        if now - e.stat().st_mtime > _STALE_SECONDS:
+            shutil.rmtree(e.path, ignore_errors=True)
+
+
+def _cache_dir() -> str:
+    base = _base_dir()
+    key = source_hash()
+    folder = os.path.join(base, key)
+    if not os.path.isdir(folder):
+        os.makedirs(folder, exist_ok=True)
+        _prune(base, key)
+    return folder
+
+
+def _writable_cache_dir() -> str:
+    try:
+        folder = _cache_dir()
+        if not os.access(folder, os.W_OK):
+            raise OSError
+        return folder
+    except OSError:
+        import tempfile
+        uid = os.getuid() if hasattr(os, "getuid") else "user"
+        folder = os.path.join(tempfile.gettempdir(), f"raster-numba-{uid}", source_hash())
+        os.makedirs(folder, exist_ok=True)
+        return folder
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    _dir = _writable_cache_dir()
+    os.environ["NUMBA_CACHE_DIR"] = _dir
+    if "numba" in sys.modules:
+        # numba was imported first (e.g. by a test): its config is already read, so set it
+        # directly; the cache locator reads config.CACHE_DIR when each kernel is decorated
+        sys.modules["numba"].config.CACHE_DIR = _dir
+
+def usable_cpus(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup") -> int:
+    """The CPUs this process may run on: its affinity mask (taskset, cpusets), capped by a
+    cgroup CPU quota (containers: cgroup v2 cpu.max, v1 cpu.cfs_quota_us / cfs_period_us),
+    rounded up. Not os.cpu_count(), which counts the machine's CPUs."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    quota = cgroup_quota(proc_cgroup, cgroup_root)
+    if quota is not None:
+        n = min(n, max(1, int(-(-quota // 1))))
+    return max(1, n)
+
+
+def cgroup_quota(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup"):
+    """CPU quota of this process's cgroup (and its parents, the smallest) in CPUs, or None."""
+    best = None
+    try:
+        with open(proc_cgroup) as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        ctrl, path = parts[1], parts[2]
+        if ctrl == "":                                   # cgroup v2
+            roots, files = [cgroup_root], ("cpu.max",)
+        elif "cpu" in ctrl.split(","):                   # cgroup v1
+            roots = [os.path.join(cgroup_root, c) for c in (ctrl, "cpu", "cpu,cpuacct")]
+            files = ("cpu.cfs_quota_us", "cpu.cfs_period_us")
+        else:
+            continue
+        for root in roots:
+            if not os.path.isdir(root):
+                continue
+            p = path
+            while True:
+                q = _read_quota(os.path.join(root, p.lstrip("/")), files)
+                if q is not None:
+                    best = q if best is None else min(best, q)
+                if p in ("/", ""):
+                    break
+                p = os.path.dirname(p)
+            break
+    return best
+
+
+def _read_quota(folder, files):
+    try:
+        if len(files) == 1:
+            with open(os.path.join(folder, files[0])) as f:
+                quota, period = f.read().split()[:2]
+            if quota == "max":
+                return None
+        else:
+            with open(os.path.join(folder, files[0])) as f:
+                quota = f.read().strip()
+            with open(os.path.join(folder, files[1])) as f:
+                period = f.read().strip()
+            if int(quota) <= 0:
+                return None
+        return int(quota) / int(period)
+    except (OSError, ValueError):
+        return None
+
+
+# Render threads: NUMBA_NUM_THREADS when the user set it, else the CPUs this process may use
+# (numba itself would take every CPU of the machine). --threads / render.threads lower it per
+# render.
+DEFAULT_THREADS = usable_cpus()
+if "numba" not in sys.modules:
+    # OpenMP first when present: the lowest launch cost, and no failed TBB probe (~5-80 ms) in
+    # every process on machines without TBB; tbb and workqueue stay as fallbacks
+    os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+    # Idle OpenMP threads sleep instead of spinning: one parallel region per frame, so waking
+    # them costs microseconds, while spinning threads take the cores a neighbour needs and stall
+    # every region when the machine is shared (see README, "Sharing the cores")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(DEFAULT_THREADS))
+if os.environ.get("NUMBA_NUM_THREADS", "").strip().isdigit():
+    DEFAULT_THREADS = max(1, int(os.environ["NUMBA_NUM_THREADS"]))
+
+CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")

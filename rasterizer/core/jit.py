@@ -1,0 +1,281 @@
+"""Kernel dispatch bookkeeping: which compiled variants ran, and JIT compile vs cache-load time.
+
+Before a kernel runs with argument types it has not seen in this process, the variant is compiled
+(or loaded from the on-disk cache) explicitly so that its cost is measured apart from frame time.
+"""
+import os
+import threading
+import time
+
+from rasterizer.core import env as _env
+
+import numba
+import numpy as np
+from numba._dispatcher import compute_fingerprint as _fingerprint
+
+# numba options of a kernel only ever called from other kernels (stages, helpers): no Python or
+# C entry wrapper (never called from Python: ~30 % of a small kernel's compile time), no reference
+# counting (it never allocates; see rasterizer.tiles.loop). INTERNAL_NRT: the same for the few setup
+# helpers that allocate small scratch arrays.
+INTERNAL_NRT = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "cache": True,
+                "error_model": "numpy"}
+INTERNAL = dict(INTERNAL_NRT, _nrt=False)
+
+_seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
+_used: set = set()        # (name, signature) used since the last reset_used()
+_new: set = set()         # variants first compiled/loaded since the last reset_used()
+_jit_total = [0.0]        # seconds spent compiling/loading in this process
+
+
+def init_target_without_blas():
+    """Initialise numba's CPU target now, without its BLAS/LAPACK bindings. The first kernel a
+    process compiles or loads makes numba set up its target, and that imports scipy.linalg for
+    numba's np.dot/linalg support when SciPy is installed - 0.2-0.3 s of a 0.6 s warm
+    `raster render`. The renderer's kernels use no BLAS, so command-line processes (cli, the
+    cold-start helper) call this first: scipy.linalg.cython_blas is hidden while the target is
+    set up (numba then leaves out its BLAS-backed functions) and visible again afterwards, for
+    anything else in the process. Library users are not affected: import rasterizer does not
+    call it."""
+    import sys
+    from numba.core.registry import cpu_target
+    name = "scipy.linalg.cython_blas"
+    missing = object()
+    saved = sys.modules.get(name, missing)
+    if saved is not missing:            # already imported: nothing to spare
+        cpu_target.target_context.refresh()
+        return
+    sys.modules[name] = None            # "import scipy.linalg.cython_blas" raises ImportError
+    try:
+        cpu_target.target_context.refresh()
+    finally:
+        del sys.modules[name]
+
+
+def clock() -> float:
+    """perf_counter() minus all JIT compile/cache-load time so far: stage timers built on it
+    report execution time only, even on a frame that had to compile."""
+    return time.perf_counter() - _jit_total[0]
+
+
+def _signature(args):
+    return tuple(numba.typeof(a) for a in args)
+
+
+def _cheap_key(args):
+    # what numba dispatches on, without numba.typeof (~6 us per argument): numba's own C
+    # fingerprint of the argument tuple (types, ranks, layouts, read-only flags, tuple contents;
+    # ~0.2 us for a whole kernel's arguments); values it has no fingerprint for fall back to
+    # dtype, rank, layout and read-only flag
+    try:
+        return _fingerprint(args)
+    except (NotImplementedError, ValueError, TypeError):
+        return tuple((a.dtype.num, a.ndim, a.flags.c_contiguous, a.flags.writeable)
+                     if isinstance(a, np.ndarray) else type(a) for a in args)
+
+
+_keys: dict = {}          # (name, cheap key) -> ((name, signature string), signature)
+
+
+_deferred: list = []      # [_Helper]: helper processes and the kernels they compile
+
+
+class _Helper:
+    def __init__(self, process, prefixes):
+        self.process = process
+        self.prefixes = tuple(prefixes)
+        self.done = set()                     # kernel names it reported finished
+        self.cv = threading.Condition()
+
+
+def defer(process, prefixes):
+    """Kernels whose name starts with one of `prefixes` are being compiled into the on-disk cache
+    by `process` (a subprocess.Popen; rasterizer.frame.precompile), which reports each one it finished
+    through helper_done(): before compiling one of them here, wait until the helper has it (or
+    has exited), so the variant is loaded instead of compiled twice. The wait counts as JIT
+    compile time. -> a handle for helper_done."""
+    h = _Helper(process, prefixes)
+    _deferred.append(h)
+    return h
+
+
+def helper_done(handle, name):
+    """The helper process finished compiling kernel `name` (None: it exited)."""
+    with handle.cv:
+        if name is not None:
+            handle.done.add(name)
+        handle.cv.notify_all()
+    if name is not None:
+        report_progress(name, "helper", 0.0)
+
+
+def _wait_for_helpers(name):
+    for h in list(_deferred):
+        if not name.startswith(h.prefixes):
+            continue
+        t0 = time.perf_counter()
+        with h.cv:
+            ok = h.cv.wait_for(lambda: name in h.done or h.process.poll() is not None,
+                               timeout=600)
+        if not ok:                  # stuck: compile here instead
+            h.process.kill()
+        if h.process.poll() is not None:
+            _deferred.remove(h)
+        dt = time.perf_counter() - t0
+        if dt > 1e-3:
+            key = ("precompile.helper", f"wait {len(_seen)}")
+            _seen[key] = {"seconds": dt, "source": "compiled"}
+            _new.add(key)
+            _jit_total[0] += dt
+
+
+def deferred(name) -> bool:
+    """True when a helper process is (still) to compile kernel `name`."""
+    return any(name.startswith(h.prefixes) and name not in h.done for h in _deferred)
+
+
+try:
+    import fcntl
+except ImportError:         # not POSIX: no inter-process lock
+    fcntl = None
+
+
+class _CompileLock:
+    """Exclusive inter-process lock per kernel name in the cache folder, held while a variant is
+    compiled (or loaded). numba's cache index is not safe against two processes saving different
+    variants of one function at the same time (both pick the same data file name, so one index
+    entry can end up pointing at the other's code); with the lock the second process waits and
+    then loads the first one's variant from the cache. Kernels of different names share no
+    cached callee with a different signature, so they need not wait for each other (the
+    cold-start helper process relies on that)."""
+
+    def __init__(self, name):
+        self.fd = None
+        if fcntl is None or not _env.CACHE_DIR:
+            return
+        try:
+            self.fd = os.open(os.path.join(_env.CACHE_DIR, f".compile-{name}.lock"),
+                              os.O_CREAT | os.O_RDWR, 0o644)
+            fcntl.flock(self.fd, fcntl.LOCK_EX)
+        except OSError:
+            self.close()
+
+    def close(self):
+        if self.fd is not None:
+            try:
+                os.close(self.fd)       # closing releases the flock
+            finally:
+                self.fd = None
+
+
+def call(name, dispatcher, *args):
+    ck = (name, _cheap_key(args))
+    hit = _keys.get(ck)
+    if hit is None:
+        sig = _signature(args)
+        hit = _keys[ck] = ((name, str(sig)), sig)
+    key, sig = hit
+    if key not in _seen:
+        compile_variant(name, dispatcher, sig, key)
+    _used.add(key)
+    return dispatcher(*args)
+
+
+def call_parallel(name, kernel, workers, *args):
+    """kernel(state, w, *args) on `workers` threads of the worker pool (rasterizer.core.sched)."""
+    from rasterizer.core import sched
+    compile_parallel(name, kernel, *args)
+    sched.POOL.run(kernel, args, workers)
+
+
+def compile_parallel(name, kernel, *args):
+    """Compile (or load) the variant call_parallel(name, kernel, ..., *args) runs; count it used."""
+    from rasterizer.core import sched
+    ck = (name, _cheap_key(args))
+    hit = _keys.get(ck)
+    if hit is None:
+        sig = (numba.typeof(sched.new_state()), numba.typeof(0)) + _signature(args)
+        hit = _keys[ck] = ((name, str(sig)), sig)
+    key, sig = hit
+    if key not in _seen:
+        compile_variant(name, kernel, sig, key)
+    _used.add(key)
+
+
+def compile_variant(name, dispatcher, sig, key=None):
+    """Compile (or load from the cache) dispatcher's variant for the argument types `sig`,
+    timed and under the inter-process lock; -> numba's CompileResult."""
+    sig = tuple(sig)
+    key = key or (name, str(sig))
+    if key in _seen:
+        _used.add(key)
+        return dispatcher.overloads[sig]
+    if _deferred:
+        _wait_for_helpers(name)
+    hits = sum(dispatcher.stats.cache_hits.values())
+    t0 = time.perf_counter()
+    lock = _CompileLock(name.split("/")[0])
+    try:
+        dispatcher.compile(sig)
+    finally:
+        lock.close()
+    dt = time.perf_counter() - t0
+    source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
+    _seen[key] = {"seconds": dt, "source": source}
+    _new.add(key)
+    _used.add(key)
+    _jit_total[0] += dt
+    report_progress(name, source, dt)
+    return dispatcher.overloads[sig]
+
+
+_progress: list = []        # callbacks fn(kernel name, "compiled"|"cache"|"helper", seconds)
+
+
+def on_progress(fn):
+    """fn(kernel name, source, seconds) after each kernel variant is compiled or loaded here
+    ("compiled", "cache") or by the cold-start helper process ("helper")."""
+    _progress.append(fn)
+
+
+def report_progress(name, source, seconds):
+    for fn in list(_progress):
+        fn(name, source, seconds)
+
+
+def mark_used(keys):
+    """Count variants compiled earlier (their (name, signature string) keys) as used by the
+    current frame."""
+    _used.update(keys)
+
+
+def reset_used():
+    _used.clear()
+    _new.clear()
+
+
+def new_variants():
+    """Variants compiled or loaded from the cache since reset_used()."""
+    return sorted(_new)
+
+
+def used_variants():
+    """[(kernel name, signature string)] used since reset_used(), sorted."""
+    return sorted(_used)
+
+
+def jit_times(keys=None):
+    """(compile seconds, cache-load seconds) over the given variant keys (default: all seen)."""
+    keys = _seen.keys() if keys is None else keys
+    comp = sum((_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "compiled"), 0.0)
+    load = sum((_seen[k]["seconds"] for k in keys if k in _seen and _seen[k]["source"] == "cache"), 0.0)
+    return comp, load
+
+
+def seen():
+    return dict(_seen)
+
+
+def records(keys):
+    """[{"kernel", "source", "seconds"}] of the given variant keys (see new_variants)."""
+    return [{"kernel": k[0], "source": _seen[k]["source"], "seconds": round(_seen[k]["seconds"], 4)}
+            for k in keys if k in _seen]

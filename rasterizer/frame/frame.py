@@ -1,0 +1,62 @@
+"""The Frame a render returns: the linear image, the optional 8-bit image, visibility buffer and
+AOVs, the statistics, and the 8-bit picture on demand (to_uint8, Jupyter's _repr_png_)."""
+import numpy as np
+
+from rasterizer.tiles.visibility import zkey_to_depth
+
+
+class Frame:
+    """One rendered frame, plain NumPy arrays.
+
+    color: (H, W, 3) float32 linear radiance (before exposure/transfer).
+    image8: (H, W, 3) uint8 with the scene's exposure and transfer, when asked for
+            (Renderer.render(encode8=True)), else None.
+    visibility: the per-sample visibility buffer, when asked for (render(visibility=True), any
+            AOV, render.precision float64), else None.
+    depth: (H, W) float32 view-space distance of each pixel's nearest sample, 0 where empty
+           (computed on first access; needs the visibility buffer).
+    aovs: name -> array; stats: counters, per-stage timings (seconds), effects, kernels used.
+    to_uint8(): the 8-bit picture; in Jupyter a frame displays itself (_repr_png_).
+    The arrays are the caller's: a later frame of the same Renderer never overwrites a frame
+    that is still referenced, unless it was rendered with reuse=True (Renderer.render).
+    """
+
+    def __init__(self, color, aovs, stats, visibility=None, camera=None, image8=None,
+                 transfer=("srgb", 0.0)):
+        self.color = color
+        self.aovs = aovs
+        self.stats = stats
+        self.visibility = visibility
+        self.camera = camera
+        self.image8 = image8
+        self.transfer = transfer           # (render.color_space, render.exposure)
+        self._depth = None
+
+    def to_uint8(self) -> np.ndarray:
+        """(H, W, 3) uint8 with the scene's exposure and colour space: the pixels of the PNG
+        `raster render` writes (Frame.image8 when the frame encoded it, else encoded now)."""
+        if self.image8 is not None:
+            return self.image8
+        from rasterizer.frame.output import encode8
+        return encode8(self.color, self.transfer[0], self.transfer[1])
+
+    def _repr_png_(self) -> bytes:
+        """PNG bytes of to_uint8(): a Frame shows itself inline in Jupyter."""
+        import io
+
+        from PIL import Image
+        buf = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(self.to_uint8())).save(buf, format="PNG")
+        return buf.getvalue()
+
+    @property
+    def depth(self):
+        if self._depth is None:
+            v = self.visibility
+            if v is None:
+                from rasterizer.core.errors import RenderError
+                raise RenderError("Frame.depth needs the visibility buffer: render with "
+                                  "visibility=True or the 'depth' AOV")
+            zk = v.zkey.min(axis=2)
+            self._depth = zkey_to_depth(zk, self.camera).astype(np.float32)
+        return self._depth

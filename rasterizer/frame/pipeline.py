@@ -1,0 +1,418 @@
+"""Geometry -> bins -> tiles: vertex stage, clip + setup, binning, and the visibility-only tile loop.
+
+`front_end()` runs everything before the tile loop (rasterizer.tiles.loop): the vertex stage (world ->
+clip when given positions, outcodes from the float64 clip coordinates and snapped window positions
+from the float32 ones in one pass), classification and the float64 clipper (on the float64 clip
+coordinates of the world positions again) only when some vertex lies outside a plane, triangle
+setup fused with the first binning pass, and the bin fill. Each of these runs serially for small
+meshes and as one dynamically scheduled parallel region for large ones, so a small scene's frame
+has a single parallel region: the tile loop. The clipped triangles' float64 vertices go to the
+tile loop with the bins (Bins.hi) for their barycentric planes. `visibility()` is front_end +
+the tile loop writing only the per-sample visibility buffer; `rasterizer.oracle.raster.visibility`
+is the slow NumPy oracle with the same signature and result.
+"""
+import math
+import threading
+from dataclasses import dataclass
+
+from rasterizer.core import env as _env  # noqa: F401  (before numba)
+
+import numpy as np
+
+from rasterizer.front import binning, setup
+from rasterizer.tiles import lighting, loop
+from rasterizer.core import stages
+from rasterizer.tiles.visibility import ZKEY_EMPTY, Visibility
+from rasterizer.core.jit import call, call_parallel, clock, compile_parallel, deferred
+from rasterizer.prepare.pack import pack
+from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
+from rasterizer.core.limits import BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE, E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS, MAX_SUB, MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG, PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED, VERTEX_CHUNK
+from rasterizer.core.sample_patterns import sample_offsets
+
+
+# The front end's per-triangle and per-vertex work arrays, shared by every renderer of the process
+# (frames take turns: FRAME_LOCK), grown when too small: a new renderer's first frame then finds
+# them allocated and paged in (fresh 100 MB arrays cost more in page faults than the setup kernel
+# itself on 1M triangles).
+_ENTRIES: dict = {}
+FRAME_LOCK = threading.RLock()
+
+
+class VisibilityBuffers:
+    """Reusable per-frame buffers for one (width, height, spp): the front end's work arrays
+    (entries(), process-wide) and, allocated on first use, the per-sample visibility buffer."""
+
+    def __init__(self, width, height, spp):
+        self.key = (width, height, spp)
+        self.n = width * height * spp
+        self.tri_id = self.zkey = self.b0 = self.b1 = None
+        self._entries = _ENTRIES
+        self._clean = None            # (tile size, per-tile flags)
+        self.bins = None              # (offsets, items) of the last frame
+
+    def visibility_arrays(self):
+        """The (tri_id, zkey, b0, b1) sample buffers, allocated empty on first use."""
+        if self.tri_id is None:
+            self.tri_id = np.zeros(self.n, np.int32)
+            self.zkey = np.full(self.n, ZKEY_EMPTY, np.float32)
+            self.b0 = np.zeros(self.n, np.float32)
+            self.b1 = np.zeros(self.n, np.float32)
+            self._clean = None
+        return self.tri_id, self.zkey, self.b0, self.b1
+
+    def clean_tiles(self, tile, ntiles):
+        """Per-tile flags "this tile holds only empty samples" for this tile size. The buffers
+        start empty (all clean); switching tile size forgets the state (all unknown)."""
+        if self._clean is None or self._clean[0] != tile:
+            fresh = self._clean is None
+            self._clean = (tile, np.full(ntiles, 1 if fresh else 0, np.int8))
+        return self._clean[1]
+
+    def invalidate(self):
+        if self._clean is not None:
+            self._clean[1][:] = 0
+
+    def entries(self, name, shape, dtype):
+        """A reusable (capacity-grown) array."""
+        n = math.prod(shape)
+        buf = self._entries.get(name)
+        if buf is None or buf.size < n or buf.dtype != dtype:
+            buf = np.empty(max(n, 1), dtype)
+            self._entries[name] = buf
+        return buf[:n].reshape(shape)
+
+
+COVERAGE = COVERAGE_MODES
+
+
+@dataclass
+class Bins:
+    """The front end's output: setup entries (E rows) and CSR bins over the tiles."""
+    bin_off: np.ndarray        # (ntiles + 1,) int64
+    bin_items: np.ndarray      # (refs,) int32 entry ids, submission order per tile
+    orig: np.ndarray           # (E,) int32 input triangle of each entry
+    edges: np.ndarray          # (E, 9) int64
+    bbox: np.ndarray           # (E, 4) int32
+    zplane: np.ndarray         # (E, 5) float64
+    fverts: np.ndarray | None  # (E, 6) float32 for coverage "float", else None
+    offs: np.ndarray           # (S, 2) sample offsets
+    tile: int
+    tiles_x: int
+    tiles_y: int
+    hi: tuple = None           # (status, slot, tri64): clipped triangles' float64 vertices
+
+
+def _face_chunk(nf):
+    if nf < PARALLEL_MIN_FACES:
+        return max(nf, 1)
+    return max(BIN_CHUNK, -(-nf // MAX_BIN_CHUNKS))
+
+
+def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers, coverage,
+              stats, timings, positions=None, mvp=None, workers=None) -> Bins:
+    """Vertex stage, clip + setup and binning. With `positions` (V,3) float32 and `mvp`, the
+    vertex stage also transforms them into `clip` (V,4) float32 (written in place), and
+    classification and clipping use M @ (p, 1) in float64 (without them: the float32 `clip`).
+    workers: threads of the worker pool to use (None: numba's current thread count)."""
+    width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
+    if tile_size < 1 or tile_size & (tile_size - 1):
+        raise ValueError(f"tile_size must be a power of two, got {tile_size}")
+    cull_code = CULL_MODES.index(cull)
+    ortho = projection == "orthographic"
+    offs = sample_offsets(spp)
+    nf = faces.shape[0]
+    nv = clip.shape[0]
+    B = buffers
+    workers = _workers() if workers is None else workers
+
+    t0 = clock()
+    gx = 2.0 * GUARD_BAND_PX / width
+    gy = 2.0 * GUARD_BAND_PX / height
+    code = B.entries("vcode", (nv,), np.int8)
+    vX = B.entries("vX", (nv,), np.int64)
+    vY = B.entries("vY", (nv,), np.int64)
+    vK = B.entries("vK", (nv,), np.float64)
+    snap = 16 if coverage == "fixed4" else 1
+    transform = positions is not None
+    pos = positions if transform else _NO_POS
+    mvp = mvp if transform else _NO_MVP
+    tiles_x = -(-width // tile_size)
+    tiles_y = -(-height // tile_size)
+    ntiles = tiles_x * tiles_y
+    nvch = max(1, -(-nv // VERTEX_CHUNK))
+    outside = 0
+    if nv and serial_front(nf, nv):
+        # a small mesh: the whole front end in one serial call when no vertex is outside
+        done = _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, gx, gy,
+                             transform, pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles,
+                             coverage, stats, timings, t0)
+        if not isinstance(done, int):
+            return done
+        outside = done                  # only the vertex stage ran: classify and clip below
+    elif nv:
+        per_chunk = B.entries("vchunks", (nvch,), np.int64)
+        call_parallel("setup.vertex_worker", setup.vertex_worker, min(workers, nvch // 2 or 1),
+                      transform, pos, mvp, clip, gx, gy, width, height, snap, ortho,
+                      code, vX, vY, vK, VERTEX_CHUNK, per_chunk)
+        outside = int(per_chunk.sum())
+    t_vertex = clock()
+    n_rej = n_clip = n_bad = 0
+    direct = outside == 0
+    status, slot, sub, nsub, off = _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF
+    tri64 = _NO_TRI64
+    t1 = t2 = t_vertex
+    if not direct and nf:
+        status = B.entries("status", (nf,), np.int8)
+        n_rej, n_clip, n_bad = call("setup.classify", setup.classify, faces, code, status)
+        # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all
+        # set here: the reused buffer needs no clearing
+        slot = B.entries("slot", (nf,), np.int64)
+        t1 = clock()
+        if n_clip:
+            which = np.flatnonzero(status == ST_CLIP).astype(np.int64)
+            slot[which] = np.arange(n_clip)
+            sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
+            nsub = np.zeros(n_clip, np.int32)
+            tri64 = np.zeros((n_clip, 3, 4), np.float64)
+            call("setup.clip_triangles", setup.clip_triangles, transform, pos, mvp, clip, faces,
+                 which, gx, gy, sub, nsub, tri64)
+        t2 = clock()
+        off = B.entries("off", (nf + 1,), np.int64)
+        call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
+        ne = int(off[-1])
+    else:
+        ne = nf
+    orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, ne, coverage)
+    chunk = _face_chunk(nf)
+    nch = max(1, -(-nf // chunk))
+    est = B.entries("est", (nch, 5), np.int64)
+    counts = B.entries("bincounts", (nch, ntiles), np.int64)
+    bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)
+    if nf:
+        tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
+        call_parallel("binning.setup_worker", binning.setup_worker, min(workers, nch), tab, direct,
+                      clip, faces, status, slot, sub, nsub, off, width, height, cull_code, ortho,
+                      snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
+                      tile_size, tiles_x, chunk, est, counts)
+        es = est.sum(axis=0)
+    else:
+        counts[:] = 0
+        es = np.zeros(5, np.int64)
+    t3 = clock()
+    bounds = _bounds(direct, off, chunk, nch, nf)
+    cursor = B.entries("cursor", (nch, ntiles), np.int64)
+    total = int(call("binning.bin_prefix", binning.bin_prefix, counts, nch, bin_off, cursor))
+    items = _ENTRIES.get("bin_items")
+    if items is None or items.shape[0] < total:     # kept (grown when too small) for next frames
+        items = _ENTRIES["bin_items"] = np.empty(max(total, 1 << 16), np.int32)
+    call_parallel("binning.fill_worker", binning.fill_worker, min(workers, nch), estat, edges,
+                  bbox, tile_size, tiles_x, width, height, nch, bounds, counts, items, cursor)
+    bin_items = items[:total]
+    B.bins = (bin_off, bin_items)
+    t4 = clock()
+    timings.update(vertex=t_vertex - t0, clip_setup=(t1 - t_vertex) + (t3 - t2), clip=t2 - t1,
+                   bin=t4 - t3)
+    _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
+                 tiles_y)
+    return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
+                tiles_y, (status, slot, tri64))
+
+
+def serial_front(nf, nv) -> bool:
+    """Whether a mesh is small enough for binning.front_serial (its stages would run serially
+    anyway: below the parallel thresholds)."""
+    return nf < PARALLEL_MIN_FACES and nv < 4 * VERTEX_CHUNK
+
+
+def _entry_arrays(B, ne, coverage):
+    """The setup's per-entry arrays for ne entries (the work buffers B, reused between frames):
+    original triangle, edge equations, bbox, depth plane, status, float-coverage vertices."""
+    edges = B.entries("edges", (ne, 9), np.int64)
+    return (B.entries("orig", (ne,), np.int32), edges, B.entries("bbox", (ne, 4), np.int32),
+            B.entries("zplane", (ne, 5), np.float64), B.entries("estat", (ne,), np.int8),
+            _fverts(coverage, ne, edges))
+
+
+def _fverts(coverage, ne, edges):
+    if coverage != "float":
+        return None
+    edges[:] = 0   # never set by the float setup: the tile-reject test in binning passes all
+    return np.zeros((ne, 6), np.float32)
+
+
+def _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
+                 tiles_y):
+    stats.update(
+        triangles_in=nf,
+        triangles_outside=int(n_rej),
+        triangles_nonfinite=int(n_bad),
+        triangles_clipped=int(n_clip),
+        clip_pass_ran=bool(n_clip),
+        setup_entries=ne,
+        culled_zero_area=int(es[E_ZERO_AREA]),
+        culled_facing=int(es[E_CULLED]),
+        culled_offscreen=int(es[E_OFFSCREEN]),
+        culled_no_sample=int(es[E_NO_SAMPLE]),
+        rasterized=int(es[E_OK]),
+        bin_refs=int(total),
+        tiles=ntiles,
+        tile_size=tile_size, tiles_x=tiles_x, tiles_y=tiles_y,
+    )
+
+
+_TICKS = np.zeros(4, np.int64)
+
+
+def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, gx, gy, transform,
+                  pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles, coverage, stats,
+                  timings, t0):
+    """binning.front_serial: -> the frame's Bins, or (int) the number of vertices outside some
+    plane when there are any (then only the vertex stage ran)."""
+    nf = faces.shape[0]
+    orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, nf, coverage)
+    est = B.entries("est", (1, 5), np.int64)
+    counts = B.entries("bincounts", (1, ntiles), np.int64)
+    bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)
+    cursor = B.entries("cursor", (1, ntiles), np.int64)
+    items = _ENTRIES.get("bin_items")
+    if items is None:
+        items = _ENTRIES["bin_items"] = np.empty(1 << 16, np.int32)
+    tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
+    outside, total = call("binning.front_serial", binning.front_serial, tab, transform, pos, mvp,
+                          clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK, faces,
+                          _NO_STATUS, _NO_SLOT,
+                          _NO_SUB, _NO_NSUB, _NO_OFF, cull_code, offs, orig, edges, bbox, zplane,
+                          estat, fverts, tile_size, tiles_x, est, counts, bin_off, cursor, items,
+                          _TICKS)
+    t_end = clock()
+    if outside:
+        return int(outside)
+    if total > items.shape[0]:      # grown (kept for the next frames), then the fill pass
+        items = _ENTRIES["bin_items"] = np.empty(max(total, 2 * items.shape[0]), np.int32)
+        cursor[0] = bin_off[:-1]
+        call_parallel("binning.fill_worker", binning.fill_worker, 1, estat, edges, bbox,
+                      tile_size, tiles_x, width, height, 1, _bounds(True, None, nf, 1, nf),
+                      counts, items, cursor)
+        t_end = clock()
+    bin_items = items[:total]
+    B.bins = (bin_off, bin_items)
+    # one call: its wall time split between the stages by their time stamp counts
+    tk = np.diff(_TICKS)
+    wall = t_end - t0
+    share = tk / tk.sum() if tk.sum() > 0 else np.array([1.0, 0.0, 0.0])
+    timings.update(vertex=wall * share[0], clip_setup=wall * share[1], clip=0.0,
+                   bin=wall * share[2])
+    _front_stats(stats, nf, 0, 0, 0, nf, est[0], total, ntiles, tile_size, tiles_x,
+                 -(-height // tile_size))
+    return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
+                -(-height // tile_size), _NO_HI)
+
+
+def _workers():
+    # pipeline.visibility() called directly follows numba's thread count (set_num_threads)
+    import numba
+    return numba.get_num_threads()
+
+
+def _bounds(direct, off, chunk, nch, nf):
+    f = np.minimum(np.arange(nch + 1, dtype=np.int64) * chunk, nf)
+    return f if direct else np.ascontiguousarray(off[f])
+
+
+# stand-ins for arrays a run does not read (same types as the real ones: one compiled variant)
+_NO_POS = np.zeros((0, 3), np.float32)
+_NO_MVP = np.eye(4)
+_NO_STATUS = np.zeros(1, np.int8)
+_NO_SLOT = np.zeros(1, np.int64)
+_NO_SUB = np.zeros((1, MAX_SUB, 3, 4), np.float64)
+_NO_NSUB = np.zeros(1, np.int32)
+_NO_OFF = np.zeros(1, np.int64)
+_NO_TRI64 = np.zeros((0, 3, 4), np.float64)
+_NO_HI = (_NO_STATUS, _NO_SLOT, _NO_TRI64)
+
+
+def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
+               tile_size=DEFAULT_TILE, buffers=None, stats=None, timings=None,
+               coverage="fixed8") -> Visibility:
+    """Rasterize clip-space triangles into a per-sample visibility buffer (see buffers.Visibility):
+    the front end and the tile loop with shading off.
+
+    coverage: fixed8 (int64, 8 sub-pixel bits, top-left rule: the exact default), fixed4 (4 bits)
+    or float (float32 edge functions without a tie rule) - the latter two only as accuracy knobs.
+    """
+    clip = np.ascontiguousarray(clip, dtype=np.float32)
+    faces = np.ascontiguousarray(faces, dtype=np.int32).reshape(-1, 3)
+    width, height, spp = int(width), int(height), int(spp)
+    stats = {} if stats is None else stats
+    timings = {} if timings is None else timings
+    if buffers is None or buffers.key != (width, height, spp):
+        buffers = VisibilityBuffers(width, height, spp)
+    with FRAME_LOCK:
+        bins = front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers,
+                         coverage, stats, timings)
+        t0 = clock()
+        vis = buffers.visibility_arrays() + (buffers.clean_tiles(bins.tile,
+                                                                 bins.tiles_x * bins.tiles_y),)
+        tstats = run_tiles(bins, clip, faces, width, height, False, None, None, None, vis, None)
+        timings["raster"] = clock() - t0
+    stats["samples_covered"] = int(tstats[:, TS_COVERED].sum())
+    stats["bary_clamped"] = int(tstats[:, TS_CLAMPED].sum())
+    shape = (height, width, spp)
+    return Visibility(buffers.tri_id.reshape(shape), buffers.zkey.reshape(shape),
+                      buffers.b0.reshape(shape), buffers.b1.reshape(shape), stats)
+
+
+def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, image8,
+              prof=None, nmat=1, workers=None):
+    """One call of the tile loop (loop.tiles_worker on every worker) over the front end's bins. attrs, mats and
+    outp None: visibility only (no shading). -> the per-tile counters (ntiles, TS_COLUMNS)."""
+    ntiles = bins.tiles_x * bins.tiles_y
+    shade_on = outp is not None
+    if not shade_on:
+        attrs, mats = _NO_ATTRS, _NO_MATS
+        tstats = np.zeros((ntiles, TS_COLUMNS), np.int64)
+        outp = (_NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, True, np.float32(1), SRGB8_BASE,
+                SRGB8_THR, tstats)
+    import numba
+    lens = np.diff(bins.bin_off)
+    # scratch for every worker the process may run (any frame's thread count reuses it)
+    scr = loop.SCRATCH.get(numba.config.NUMBA_NUM_THREADS, bins.tile, bins.offs.shape[0], nmat,
+                            int(lens.max()) if lens.size else 0)
+    geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
+           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on,
+           bins.hi if bins.hi is not None else _NO_HI)
+    slots = loop.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on,
+                             light_table=mats[12].shape[0] > 0)
+    if shade_on:
+        slots = sorted(set(slots) | set(lighting.stages_for(
+            [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],
+            mats[12], mats[13])))
+    # tiles that stay empty and already hold what an empty tile writes are not visited (their
+    # counters are zero: a clean flag is only ever set together with zeroed counters)
+    clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \
+        ([vis[4]] if vis is not None else [])
+    args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
+            prof)
+    if any(deferred(stages.STAGES[s].name) for s in slots):
+        # cold start with a helper process: this process's own stages and the worker first,
+        # the helper's last (by then it should have them in the cache)
+        own = stages.table_for([s for s in slots if not deferred(stages.STAGES[s].name)])
+        compile_parallel("tiles.tiles_worker", loop.tiles_worker, own, *args)
+    tab = stages.table_for(slots)
+    call_parallel("tiles.tiles_worker", loop.tiles_worker,
+                  _workers() if workers is None else workers, tab, *args)
+    return outp[8]
+
+
+_F0 = np.zeros((0,), np.float32)
+_NO_ATTRS = (np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros((1, 3, 3), np.float32),
+             np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+             np.zeros((0, 3), np.float32), np.zeros((0, 2), np.float32),
+             np.zeros((0, 3), np.float32), np.zeros((0, 4), np.float32),
+             np.zeros((0, 2), np.float32), _F0, False)
+_NO_MATS = pack([]).arrays() + (np.zeros(3, np.float32), np.zeros((0, 3), np.float32),
+                                 np.zeros((0, 3), np.float32), np.zeros(3, np.float32),
+                                 np.zeros(3, np.float64)) + lighting.NO_LIGHTS
+_NO_COLOR = np.zeros((0, 0, 3), np.float32)
+_NO_BG = np.zeros(3, np.float32)
+_NO_FLAGS = np.zeros(1, np.int8)

@@ -1,0 +1,464 @@
+"""Renderer: prepared scene -> front end (vertex, setup, bins) -> tile loop -> Frame.
+
+The static data comes from the prepare stage (rasterizer.prepare.prepared); the renderer runs the frame's
+stages over it and owns the frame buffers, kept between frames. The front end is
+rasterizer.frame.pipeline, the tile loop (raster, shading, resolve, 8-bit encode per tile) is
+rasterizer.tiles.loop over the materials packed by rasterizer.prepare.pack.
+"""
+import pickle
+
+import numpy as np
+
+from rasterizer.core import env as _env
+from rasterizer.frame import framebuffers, pipeline
+from rasterizer.core import transforms
+from rasterizer.tiles import interpolate
+from rasterizer.front import setup
+from rasterizer.tiles.visibility import Visibility, zkey_to_depth
+from rasterizer.frame.frame import Frame
+from rasterizer.core.errors import RenderError, SceneError
+from rasterizer.core.jit import call, clock, jit_times, new_variants, reset_used, used_variants
+from rasterizer.core.jit import records as jit_records
+from rasterizer.tiles.lighting import NO_LIGHTS, light_key, light_table, needs_table
+from rasterizer.prepare.pack import pack
+from rasterizer.prepare.prepared import movable_copy, place_object, prepare
+from rasterizer.scene.model import parse_transform
+from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
+
+from rasterizer.core.limits import AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED
+
+F32 = np.float32
+
+
+class Renderer:
+    """Frames of one scene. The static data is prepared once (rasterizer.prepare.prepared: `prepared`);
+    the renderer owns only the frame buffers, reused between frames, so turntables, batches and
+    benchmarks pay for allocation and JIT once."""
+
+    def __init__(self, scene, aovs=()):
+        self.scene = scene
+        for a in aovs:
+            if a not in AOV_NAMES:
+                raise RenderError(f"unknown AOV {a!r}; allowed: {', '.join(AOV_NAMES)}")
+        self.aovs = tuple(aovs)
+        if "uv" in self.aovs and not any(o.mesh.uvs is not None for o in scene.objects):
+            raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
+        t0 = clock()
+        self.prepared = prepare(scene, self.aovs)
+        self.prepare_seconds = clock() - t0
+        self.effects = self.prepared.effects
+        self._geo = self.prepared           # the geometry the next frame renders (see _place)
+        self._placed_models = None
+        self.geometry_version = 0           # +1 whenever render(transforms=) moves an object
+        self._clip = None
+        self._matrices = None          # (camera key, (view, proj, eye))
+        self._effects_dict = None
+        self._attr = {}                # frame buffers (framebuffers.py), packed inputs, caches
+
+    # ------------------------------------------------------------------ per-frame helpers
+    def matrices(self, camera=None):
+        cam = camera or self.scene.camera
+        r = self.scene.render
+        key = (cam.type, tuple(np.asarray(cam.eye, float)), tuple(np.asarray(cam.target, float)),
+               tuple(np.asarray(cam.up, float)), cam.fov, cam.height, cam.near, cam.far,
+               tuple(np.asarray(getattr(cam, "shift", (0.0, 0.0)), float)),
+               getattr(cam, "aspect", None), r.width, r.height)
+        if self._matrices is not None and self._matrices[0] == key:
+            return self._matrices[1]
+        out = transforms.camera_matrices(cam, r.width, r.height)
+        self._matrices = (key, out)
+        return out
+
+    def clip_coords(self, mvp):
+        """(V, 4) float32 clip coordinates of the prepared world-space vertices (vertex stage)."""
+        n = self._geo.positions.shape[0]
+        if self._clip is None or self._clip.shape[0] != n:
+            self._clip = np.empty((n, 4), F32)
+        call("setup._vertex_range", setup._vertex_range, self._geo.positions,
+             np.ascontiguousarray(mvp, dtype=np.float64), self._clip, 0, n)
+        return self._clip
+
+    # ------------------------------------------------------------------ the frame
+    def render(self, camera=None, threads=None, visibility=False, encode8=False,
+               profile=False, transforms=None, reuse=False) -> Frame:
+        """Render one frame.
+
+        camera: a scene Camera for this frame (default: the scene's). transforms: {object name
+        or index: model matrix (4x4, or a mapping of translate / rotate / scale)} placing those
+        objects for this frame (the others where the scene puts them), without preparing the
+        scene again. visibility: keep the per-sample visibility buffer (Frame.visibility,
+        Frame.depth; always kept with AOVs). encode8: also write the 8-bit image (exposure and
+        render.color_space applied, the bytes of output.encode8) into Frame.image8, inside the
+        tile loop. profile: time the tile loop's phases (stats["tile_phases_s"], summed over
+        tiles; an instrumented variant of the loop).
+
+        reuse: frames own their arrays by default - a frame you keep is never overwritten by a
+        later one (the renderer takes other buffers while an earlier frame's are still
+        referenced, so a loop that drops each frame costs nothing extra). reuse=True always
+        renders into the same buffers, like a GL context: the previous frame's arrays change."""
+        import numba
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
+        if W * H * S > MAX_SAMPLES_TOTAL:
+            raise RenderError(f"{W}x{H} at {S} spp needs {W * H * S:,} samples; the limit is "
+                              f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
+        threads = threads if threads is not None else r.threads
+        # the frame's workers (rasterizer.core.sched's pool; numba's own threading layer is not
+        # started: it runs only the AOV pass, _aovs); a scene's count never leaks into the next
+        limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
+        n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
+        self._place(transforms)
+        with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
+            return self._render(camera, n, visibility, encode8, profile, reuse)
+
+    @property
+    def geometry(self):
+        """The prepared scene as the last frame placed it (rasterizer.prepare.prepared): `prepared`
+        itself until an object is moved with render(transforms=...)."""
+        return self._geo
+
+    def _place(self, transforms):
+        """Put every object where this frame wants it: transforms override the scene's model
+        matrices for this frame; objects whose placement did not change are not touched."""
+        objs = self.scene.objects
+        want = {}
+        for key, m in (transforms or {}).items():
+            if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+                if not 0 <= int(key) < len(objs):
+                    raise SceneError(f"no object {int(key)}; the scene has {len(objs)}",
+                                     key=f"Renderer.render(transforms[{int(key)}])")
+                i = int(key)
+            else:
+                hits = [j for j, o in enumerate(objs) if o.name == key]
+                if len(hits) != 1:
+                    names = ", ".join(repr(o.name) for o in objs) or "none"
+                    raise SceneError((f"no object named {key!r}" if not hits else
+                                      f"{len(hits)} objects are named {key!r}; use an index")
+                                     + f" (objects: {names})",
+                                     key=f"Renderer.render(transforms[{key!r}])")
+                i = hits[0]
+            want[i], _ = parse_transform(m, "Renderer.render", f"transforms[{key!r}]")
+        if not want and self._geo is self.prepared:
+            return
+        if self._geo is self.prepared:
+            self._geo = movable_copy(self.prepared)
+            self._placed_models = [o.model for o in objs]
+            self._attr.pop("attrs", None)
+        for i, o in enumerate(objs):
+            m = want.get(i, o.model)
+            if not np.array_equal(m, self._placed_models[i]):
+                place_object(self._geo, i, m)
+                self._placed_models[i] = np.array(m, dtype=np.float64)
+                self.geometry_version += 1
+
+    def _render(self, camera, threads, keep_vis, encode8, profile, reuse):
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
+        reset_used()
+        timings, stats = {}, {}
+        t_start = clock()
+        cam = camera or self.scene.camera
+        view, proj, eye = self.matrices(camera)
+        reference = r.precision == "float64"
+        keep_vis = keep_vis or bool(self.aovs) or reference
+        per_pixel = S > 1 and r.shading == "pixel"
+        fb = self._frame_buffers(W, H, S, reuse)
+        vb = fb.vis
+        geo = self._geo
+        n = geo.positions.shape[0]
+        if self._clip is None or self._clip.shape[0] != n:
+            self._clip = np.empty((n, 4), F32)
+        clip = self._clip
+        lit = self._lights(threads, stats, timings)      # shadow maps first: they share the
+        bins = pipeline.front_end(clip, geo.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
+                                  r.coverage, stats, timings, positions=geo.positions,
+                                  mvp=self._mvp(view, proj), workers=threads)
+        t0 = clock()
+        ntiles = bins.tiles_x * bins.tiles_y
+        vis = None
+        if keep_vis:
+            vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, ntiles),)
+        color_clean, image_clean = fb.outputs(bins.tile, ntiles, r.background,
+                                              (r.color_space, float(r.exposure)))
+        image8 = None
+        if encode8 and not reference:
+            image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
+        outp = (fb.color, fb.bg, color_clean, image_clean, r.color_space == "srgb",
+                np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
+        prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
+        packed = self._packed()
+        tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
+                                    packed.mats(eye, cam) + lit, outp, vis, image8, prof,
+                                    packed.mat_i.shape[0], workers=threads)
+        t1 = clock()
+        timings["tiles"] = t1 - t0
+        tot = tstats.sum(axis=0)
+        stats["samples_covered"] = int(tot[TS_COVERED])
+        stats["bary_clamped"] = int(tot[TS_CLAMPED])
+        stats["samples_shaded"] = int(tot[TS_SHADED])
+        stats["samples_textured"] = int(tot[TS_TEXTURED])
+        stats["samples_normal_mapped"] = int(tot[TS_NORMAL_MAPPED])
+        stats["samples_bumped"] = int(tot[TS_BUMPED])
+        stats["samples_lit"] = int(tot[TS_LIT])
+        if prof is not None:
+            from rasterizer.core.sched import cycles_per_second
+            rate = cycles_per_second() or 1.0
+            stats["tile_phases_s"] = {ph: float(v) / rate for ph, v in zip(PHASES, prof.sum(axis=0))}
+        shape = (H, W, S)
+        visb = None
+        if keep_vis:
+            visb = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape),
+                              vb.b0.reshape(shape), vb.b1.reshape(shape), stats)
+        color = fb.color
+        if reference:
+            # render.precision float64: the float64 NumPy shader over the visibility buffer
+            t2 = clock()
+            color = self._reference_frame(vb, fb.bg, clip, eye, cam, per_pixel, lit)
+            timings["reference"] = clock() - t2
+            if encode8:
+                from rasterizer.frame.output import encode8 as enc
+                image8 = enc(color, r.color_space, r.exposure)
+        aovs = self._aovs(visb, clip, cam, threads) if self.aovs else {}
+        t3 = clock()
+        if self.aovs:
+            timings["aov"] = t3 - t1
+        timings["frame"] = t3 - t_start
+        used = used_variants()
+        new = new_variants()
+        comp, load = jit_times(new)
+        # stage timers run on jit.clock(): first-use compile / cache-load time is reported apart
+        stats.update(self.prepared.stats)
+        stats["jit_compile_s"] = comp
+        stats["jit_cache_load_s"] = load
+        # variants first needed by this frame: compiled here, loaded from the cache, or (with
+        # the cold-start helper process) the time spent waiting for it as "precompile.helper"
+        stats["jit_variants"] = jit_records(new)
+        stats["kernels"] = [f"{n}{sig}" for n, sig in used]
+        if self._effects_dict is None:          # static per renderer; a fresh copy per frame
+            self._effects_dict = pickle.dumps(self.effects.as_dict(), pickle.HIGHEST_PROTOCOL)
+        stats["effects"] = pickle.loads(self._effects_dict)
+        stats["stages_run"] = self._stages_run(stats, timings, S)
+        stats["threads"] = threads
+        stats["timings"] = timings
+        return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
+                     image8=image8, transfer=(r.color_space, float(r.exposure)))
+
+    def _lights(self, threads, stats, timings):
+        """The frame's light table, shadow maps and map table (rasterizer.tiles.lighting): empty for a
+        scene of unshadowed point lights (the seed's Blinn-Phong kernel runs), the maps rendered
+        only when a light changed since the last frame (rasterizer.frame.shadows, imported only for
+        a scene with a shadowed light)."""
+        lights = self.scene.lights
+        if not self.effects.lights or not needs_table(lights):
+            return NO_LIGHTS
+        if not lights.shadowed():
+            key = light_key(lights)
+            t = self._attr.get("light_table")
+            if t is None or t[0] != key:
+                t = self._attr["light_table"] = (key, (light_table(lights, [-1] * len(key)),)
+                                                 + NO_LIGHTS[1:])
+            return t[1]
+        sm = self._attr.get("shadows")
+        if sm is None:
+            from rasterizer.frame.shadows import ShadowMaps
+            sm = self._attr["shadows"] = ShadowMaps(self.prepared)
+        return sm.update(lights, self.scene.render.tile_size, threads, stats, timings,
+                         geometry=self._geo, version=self.geometry_version)
+
+    @property
+    def shadow_maps(self):
+        """The renderer's ShadowMaps (rasterizer.frame.shadows) after a frame that used them, or None."""
+        return self._attr.get("shadows")
+
+    def _mvp(self, view, proj):
+        """proj @ view, once per camera: a matrix product per frame wakes NumPy's BLAS threads,
+        which then spin on the cores the tile loop is using."""
+        mv = self._attr.get("mvp")
+        if mv is None or mv[0] is not view or mv[1] is not proj:
+            mv = self._attr["mvp"] = (view, proj, np.ascontiguousarray(proj @ view, np.float64))
+        return mv[2]
+
+    @staticmethod
+    def _stages_run(stats, timings, S):
+        """The stages that did work this frame (the tile loop's from its counters)."""
+        out = ["shadow_maps"] if stats.get("shadow_maps_rendered") else []
+        out += ["vertex", "clip_setup"] + (["clip"] if stats.get("clip_pass_ran") else [])
+        out += ["bin", "raster"]
+        if stats["samples_shaded"]:
+            out.append("interpolate+shade")
+        for key, name in (("samples_textured", "texture"), ("samples_normal_mapped", "normal_map"),
+                          ("samples_bumped", "bump"), ("samples_lit", "lighting")):
+            if stats[key]:
+                out.append(name)
+        if S > 1:
+            out.append("resolve")
+        if "aov" in timings:
+            out.append("aov")
+        return out
+
+    def _frame_buffers(self, W, H, S, reuse=True):
+        """This renderer's output buffers (rasterizer.frame.framebuffers: taken over from an earlier
+        renderer of the same size when nothing uses them any more). Without reuse, buffers an
+        earlier frame's arrays still reference are left to that frame."""
+        fb = self._attr.get("buffers")
+        if fb is None or fb.key != (W, H, S) or (not reuse and framebuffers.held_outside(fb)):
+            fb = self._attr["buffers"] = framebuffers.acquire(W, H, S)
+        return fb
+
+    # ------------------------------------------------------------------ prepared data adapter
+    def _attrs(self):
+        """The tile loop's attribute tuple (absent attributes as empty arrays: never read)."""
+        a = self._attr.get("attrs")
+        if a is None:
+            def arr(x, width):
+                return x if x is not None else np.zeros((0, width), F32)
+            p = self._geo
+            affine = self.scene.render.interpolation == "affine"
+            tri_mat = np.ascontiguousarray(p.tri_mat, dtype=np.int32)
+            tri_obj = np.ascontiguousarray(p.tri_obj, dtype=np.int32)
+            a = (tri_mat, tri_obj, np.ascontiguousarray(p.obj_nmat, dtype=F32), p.positions,
+                 arr(p.normals, 3), arr(p.face_normals, 3), arr(p.uvs, 2), arr(p.colors, 3),
+                 arr(p.tangents, 4), arr(p.uvlen, 2), np.zeros(0, F32), affine)
+            self._attr["attrs"] = a
+        if a[11]:
+            w = self._clip[:, 3] if self._clip is not None else np.zeros(0, F32)
+            a = a[:10] + (np.ascontiguousarray(w), True)
+        return a
+
+    def _packed(self):
+        p = self._attr.get("packed")
+        if p is None:
+            p = self._attr["packed"] = _FrameMaterials(self)
+        return p
+
+    def _reference_frame(self, vb, bg, clip, eye, cam, per_pixel, lit):
+        """render.precision float64: every covered sample that is shaded (one per pixel and
+        triangle with per-pixel shading) through reference_shade.shade_samples, the depth
+        shader as in the tile loop, then the box resolve in float64 in sample order (the tile
+        loop's arithmetic) -> (H, W, 3) float32."""
+        from rasterizer.oracle.shade import shade_samples
+        r = self.scene.render
+        W, H, S = r.width, r.height, r.samples
+        tri = vb.tri_id.reshape(W * H, S)
+        shaded = tri > 0
+        src = np.broadcast_to(np.arange(S), tri.shape).copy()
+        if per_pixel:
+            for s in range(1, S):
+                for k in range(s - 1, -1, -1):
+                    same = (tri[:, k] == tri[:, s]) & shaded[:, s]
+                    src[same, s] = k
+            shaded = shaded & (src == np.arange(S))
+        idx = np.flatnonzero(shaded.reshape(-1)).astype(np.int64)
+        col = np.empty((W * H * S, 3), F32)
+        col[:] = bg
+        mat = self._geo.tri_mat[vb.tri_id[idx] - 1]
+        for plan in self._geo.plans:
+            sub = idx[mat == plan.index]
+            if sub.size == 0:
+                continue
+            if plan.effects.shader == "depth":
+                d = zkey_to_depth(vb.zkey[sub], cam)
+                g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0).astype(F32)
+                col[sub] = g[:, None]
+            else:
+                col[sub] = shade_samples(self._geo, plan, vb.tri_id, sub, clip, eye,
+                                         lit if lit[0].shape[0] else None).astype(F32)
+        if S == 1:
+            return col.reshape(H, W, 3)
+        col = col.reshape(W * H, S, 3)[np.arange(W * H)[:, None], src]
+        acc = np.zeros((W * H, 3))
+        for s in range(S):
+            acc += col[:, s]
+        return (acc * (1.0 / S)).astype(F32).reshape(H, W, 3)
+
+    def _aovs(self, vis, clip, cam, threads):
+        """Per-pixel AOVs taken from each pixel's nearest sample."""
+        H, W, S = vis.shape
+        zk = vis.zkey.reshape(H * W, S)
+        s_near = np.argmin(zk, axis=1) if S > 1 else np.zeros(H * W, np.int64)
+        flat = np.arange(H * W) * S + s_near
+        tid = vis.tri_id.reshape(-1)[flat]
+        out = {}
+        if "triangle_id" in self.aovs:
+            out["triangle_id"] = tid.reshape(H, W).astype(np.int32)
+        if "depth" in self.aovs:
+            d = zkey_to_depth(vis.zkey.reshape(-1)[flat], cam)
+            out["depth"] = np.where(tid > 0, d, 0.0).astype(F32).reshape(H, W)
+        want = [a for a in ("normal", "uv", "position") if a in self.aovs]
+        if want:
+            # the visibility buffer holds every covered sample's own barycentrics
+            vis_idx = flat[tid > 0].astype(np.int64)
+            n = vis_idx.shape[0]
+            bufs = {a: np.zeros((2 if a == "uv" else 3, n), F32) for a in want}
+            dummy3 = np.zeros((3, 0), F32)
+            dummy2 = np.zeros((2, 0), F32)
+            if "uv" in want and self.prepared.uvs is None:
+                raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
+            if "normal" in want and self.prepared.normals is None:
+                raise RenderError("AOV 'normal' needs normals, which this scene's materials do not use")
+            import numba
+            previous = numba.get_num_threads()
+            numba.set_num_threads(threads)
+            try:
+                self._interpolate_aovs(vis, vis_idx, want, bufs, dummy3, dummy2)
+            finally:
+                numba.set_num_threads(previous)
+            mask = tid > 0
+            for a in want:
+                c = bufs[a].shape[0]
+                img = np.zeros((H * W, c), F32)
+                v = bufs[a].T
+                if a == "normal":
+                    ln = np.linalg.norm(v, axis=1, keepdims=True)
+                    v = np.divide(v, ln, out=np.zeros_like(v), where=ln > 0)
+                img[mask] = v
+                out[a] = img.reshape(H, W, c)
+        return out
+
+    def _interpolate_aovs(self, vis, vis_idx, want, bufs, dummy3, dummy2):
+        """The AOV attributes at each pixel's nearest sample (interpolate.interpolate)."""
+        p = self._geo
+        call("interpolate.interpolate", interpolate.interpolate, vis_idx,
+             vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
+             None, p.face_normals if "normal" in want else None,
+             p.positions if "position" in want else None,
+             p.normals if "normal" in want else None,
+             p.uvs if "uv" in want else None, None, None, None,
+             bufs.get("position", dummy3), bufs.get("normal", dummy3),
+             bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
+
+
+def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False) -> Frame:
+    """Render one frame of a loaded scene (see rasterizer.load_scene and Renderer.render)."""
+    return Renderer(scene, aovs).render(camera=camera, threads=threads, visibility=visibility,
+                                        encode8=encode8)
+
+
+def numba_threads():
+    import numba
+    return numba.config.NUMBA_NUM_THREADS
+
+
+class _FrameMaterials:
+    """The renderer's material plans, textures and lights packed for the tile loop (pack.py),
+    once per renderer; mats() adds the per-frame eye and camera depth range."""
+
+    def __init__(self, R):
+        prep = R.prepared
+        p = pack(prep.plans, R.scene.render.precision)
+        self.mat_i = p.mat_i
+        self.tables = p.arrays()
+        self.lights = (np.ascontiguousarray(prep.ambient, dtype=F32),
+                       np.ascontiguousarray(prep.light_pos, dtype=F32).reshape(-1, 3),
+                       np.ascontiguousarray(prep.light_int, dtype=F32).reshape(-1, 3))
+        self._key = self._mats = None
+
+    def mats(self, eye, cam):
+        """The material, texture and point-light tables, eye and depth range (the light table
+        and shadow maps of rasterizer.tiles.lighting follow them in the tile loop's tuple)."""
+        key = (tuple(np.asarray(eye, float).tolist()), cam.type, cam.near, cam.far)
+        if key != self._key:
+            depth = np.array([cam.near, cam.far, 1.0 if cam.type == "orthographic" else 0.0])
+            self._mats = self.tables + self.lights + (np.ascontiguousarray(eye, dtype=F32), depth)
+            self._key = key
+        return self._mats

@@ -1,0 +1,171 @@
+"""Tile binning: setup entries -> CSR bins (count -> prefix sum -> fill), in submission order.
+
+The count pass runs right after each chunk's triangle setup (setup_worker); bin_prefix and
+fill_worker do the prefix sum and the fill.
+
+A tile gets an entry when the entry's pixel bbox overlaps it and no edge rejects the whole tile
+(the edge's maximum over the tile's sample area is below zero). Nothing is ever dropped: the CSR
+arrays are sized exactly by the count pass.
+"""
+from rasterizer.core import env as _env  # noqa: F401
+
+
+import numpy as np
+from numba import njit
+
+from rasterizer.core.jit import INTERNAL
+from rasterizer.core.limits import E_OK, SUBPIXEL
+from rasterizer.core.sched import NEXT, cycles, enter, fetch_add
+from rasterizer.front.setup import F_SETUP_FACES, _project_range
+from rasterizer.core.stages import invoke
+
+
+@njit(**INTERNAL)
+def _tile_rejected(edges, e, px0, py0, px1, py1):
+    # px1/py1 exclusive pixel bounds; samples lie in [px0*SUBPIXEL, px1*SUBPIXEL - 1]
+    for k in range(3):
+        A = edges[e, 3 * k]
+        B = edges[e, 3 * k + 1]
+        C = edges[e, 3 * k + 2]
+        sx = px1 * SUBPIXEL - 1 if A > 0 else px0 * SUBPIXEL
+        sy = py1 * SUBPIXEL - 1 if B > 0 else py0 * SUBPIXEL
+        if A * sx + B * sy + C < 0:
+            return True
+    return False
+
+
+@njit(**INTERNAL)
+def _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, items, cursor):
+    # one walk over entries e0..e1-1; counts when items is None, fills otherwise (same decisions)
+    sh = 0                      # tile is a power of two: shifts, not four integer divides
+    while (1 << sh) < tile:
+        sh += 1
+    for e in range(e0, e1):
+        if estat[e] != E_OK:
+            continue
+        tx0 = bbox[e, 0] >> sh
+        ty0 = bbox[e, 1] >> sh
+        tx1 = bbox[e, 2] >> sh
+        ty1 = bbox[e, 3] >> sh
+        single = tx0 == tx1 and ty0 == ty1
+        for ty in range(ty0, ty1 + 1):
+            for tx in range(tx0, tx1 + 1):
+                if not single:
+                    px0 = tx * tile
+                    py0 = ty * tile
+                    if _tile_rejected(edges, e, px0, py0, min(px0 + tile, width),
+                                      min(py0 + tile, height)):
+                        continue
+                t = ty * tiles_x + tx
+                if items is None:
+                    counts[t] += 1
+                else:
+                    items[cursor[t]] = e
+                    cursor[t] += 1
+
+
+@njit(**INTERNAL)
+def count_range(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts):
+    """counts[t] += number of entries e0..e1-1 binned to tile t (the count pass)."""
+    _walk(estat, edges, bbox, tile, tiles_x, width, height, e0, e1, counts, None, counts)
+
+
+@njit(_nrt=False, cache=True, error_model="numpy")
+def bin_prefix(counts, nch, offsets, cursor):
+    """The prefix sum between the two passes: chunk c's entries of a tile go after those of
+    chunks < c, so every bin lists its entries in submission order and the bins are the same for
+    any thread count. offsets (ntiles+1,) <- CSR offsets, cursor[c, t] <- where chunk c's first
+    entry of tile t goes. -> total bin references."""
+    ntiles = offsets.shape[0] - 1
+    total = 0
+    for t in range(ntiles):
+        offsets[t] = total
+        for c in range(nch):
+            cursor[c, t] = total
+            total += counts[c, t]
+    offsets[ntiles] = total
+    return total
+
+
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def fill_worker(state, w, estat, edges, bbox, tile, tiles_x, width, height, nch, bounds, counts,
+                items, cursor):
+    """The fill pass as a worker of the pool: chunk c (bounds[c]..bounds[c+1]-1, from the shared
+    counter) writes its entries into the bins at cursor[c]."""
+    if not enter(state):
+        return False
+    while True:
+        c = fetch_add(state, NEXT, 1)
+        if c >= nch:
+            break
+        _walk(estat, edges, bbox, tile, tiles_x, width, height, bounds[c], bounds[c + 1],
+              counts[c], items, cursor[c])
+    return True
+
+
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, off, width, height,
+                 cull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
+                 tile, tiles_x, chunk, est, counts):
+    """Triangle setup (setup._setup_faces, a stage of tab) and the first binning pass in one, as
+    a worker of the pool: chunk c (from the shared counter) sets up triangles [c*chunk,
+    (c+1)*chunk) and counts its entries' tiles into counts[c] (count_range).
+    est (nch, 5): entry counts per chunk."""
+    if not enter(state):
+        return False
+    nf = faces.shape[0]
+    nch = -(-nf // chunk)
+    while True:
+        c = fetch_add(state, NEXT, 1)
+        if c >= nch:
+            break
+        f0 = c * chunk
+        f1 = min(nf, f0 + chunk)
+        est[c, :] = 0
+        counts[c, :] = 0
+        invoke(tab, F_SETUP_FACES, (f0, f1, direct, clip, faces, status, slot, sub, nsub, off,
+                                    width, height, cull, ortho, snap, offs, orig, edges, bbox,
+                                    zplane, estat, fverts, vX, vY, vK, est[c]))
+        count_range(estat, edges, bbox, tile, tiles_x, width, height, f0 if direct else off[f0],
+                    f1 if direct else off[f1], counts[c])
+    return True
+
+
+@njit(_nrt=False, cache=True, error_model="numpy")
+def front_serial(tab, transform, pos, mvp, clip, gx, gy, width, height, snap, ortho, code, vX,
+                 vY, vK, faces, status, slot, sub, nsub, off, cull, offs, orig, edges, bbox,
+                 zplane, estat, fverts, tile, tiles_x, est, counts, bin_off, cursor, items,
+                 ticks):
+    """A small mesh's whole front end in one call (no pool phases, no Python in between): the
+    vertex stage over all vertices, and when none lies outside a plane (the direct case) the
+    setup of every triangle (entry e = triangle e), the count pass, the prefix sum and the fill,
+    as one chunk - the same steps and bins as vertex_worker, setup_worker, bin_prefix and
+    fill_worker with one chunk. -> (vertices outside some plane, total bin references); with
+    outside > 0 only the vertex stage ran, and with total > len(items) the fill did not run
+    (the caller classifies and clips, or grows items and fills). status .. off: the clip
+    path's arrays (placeholders: not read in the direct case). ticks[:4] <- time stamps
+    (sched.cycles) at the start, after the vertex stage, after setup + count, at the end."""
+    nv = clip.shape[0]
+    nf = faces.shape[0]
+    ticks[0] = cycles()
+    outside = _project_range(transform, pos, mvp, clip, 0, nv, gx, gy, width, height, snap, ortho,
+                             code, vX, vY, vK)
+    ticks[1] = cycles()
+    if outside:
+        ticks[2] = ticks[3] = ticks[1]
+        return outside, 0
+    est[0, :] = 0
+    counts[0, :] = 0
+    if nf:
+        invoke(tab, F_SETUP_FACES, (np.int64(0), np.int64(nf), True, clip, faces, status, slot,
+                                    sub, nsub, off, width, height, cull,
+                                    ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts,
+                                    vX, vY, vK, est[0]))
+        count_range(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0])
+    ticks[2] = cycles()
+    total = bin_prefix(counts, 1, bin_off, cursor)
+    if total <= items.shape[0]:
+        _walk(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0], items,
+              cursor[0])
+    ticks[3] = cycles()
+    return outside, total

@@ -1,0 +1,275 @@
+"""Float64 NumPy shading: the slow, obviously-correct twin of interpolate.py + shade.py.
+
+It recomputes every visible sample from scratch in float64 (perspective-correct barycentrics from
+the original clip-space triangle, attributes, uv derivatives, normal/bump maps, Blinn-Phong with
+`textures.sample_reference`). The renderer uses it for `render.precision: float64` (the accuracy
+reference of the shading-arithmetic knob) and the tests use it as the oracle of the fast kernels.
+"""
+import numpy as np
+
+from rasterizer.core.limits import LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL
+from rasterizer.core.sample_patterns import sample_offsets
+from rasterizer.assets.textures import build_mips, luminance, sample_reference
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 1e-300)
+
+
+def _duff(n):
+    """Orthonormal tangent around unit n (Duff et al. 2017)."""
+    s = np.where(n[:, 2] >= 0, 1.0, -1.0)
+    a = -1.0 / (s + n[:, 2])
+    b = n[:, 0] * n[:, 1] * a
+    return np.stack([1 + s * n[:, 0] ** 2 * a, s * b, -s * n[:, 0]], axis=1)
+
+
+def barycentrics(clip, faces, tri, sx, sy, width, height):
+    """(n,3) float64 perspective-correct weights of the original triangles at window (sx, sy)."""
+    px = 2.0 * sx / width - 1.0
+    py = 1.0 - 2.0 * sy / height
+    c = clip.astype(np.float64)[faces[tri]]                 # (n, 3, 4)
+    u = c[:, :, 0] - px[:, None] * c[:, :, 3]
+    v = c[:, :, 1] - py[:, None] * c[:, :, 3]
+    a = np.stack([u[:, 1] * v[:, 2] - v[:, 1] * u[:, 2],
+                  u[:, 2] * v[:, 0] - v[:, 2] * u[:, 0],
+                  u[:, 0] * v[:, 1] - v[:, 0] * u[:, 1]], axis=1)
+    s = a.sum(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b = np.where(np.isfinite(s) & (s != 0), a / s, 1.0 / 3.0)
+    b = np.clip(b, 0.0, 1.0)
+    return b / b.sum(axis=1, keepdims=True), c, px, py, u, v, s
+
+
+def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None):
+    """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan`.
+
+    ps: the PreparedScene; tri_id: the frame's flat visibility ids (triangle + 1 per sample,
+    index (y*W + x)*S + s); clip: the frame's clip coordinates; eye: world-space eye; lights:
+    None for a scene of unshadowed point lights, else the frame's (light table, shadow maps,
+    map table) - every light type, shadowed by the same maps (light_terms). visibility: instead
+    of maps, {index in lights.all(): (n,) lit share of each sample} for the shadowed lights
+    (every light type; the exact ray cast of accuracy.visibility)."""
+    sc = ps.scene.render
+    W, H, S = sc.width, sc.height, sc.samples
+    offs = sample_offsets(S)
+    s = idx % S
+    p = idx // S
+    sx = ((p % W) * SUBPIXEL + offs[s, 0]) / float(SUBPIXEL)
+    sy = ((p // W) * SUBPIXEL + offs[s, 1]) / float(SUBPIXEL)
+    tri = np.asarray(tri_id).reshape(-1)[idx].astype(np.int64) - 1
+    b, c, px, py, uu, vv, ssum = barycentrics(clip, ps.faces, tri, sx, sy, W, H)
+    if sc.interpolation == "affine":
+        a = b * c[:, :, 3]
+        ok = (a >= 0).all(axis=1) & (a.sum(axis=1) > 0)
+        b = np.where(ok[:, None], a / np.where(ok, a.sum(axis=1), 1.0)[:, None], b)
+    fv = ps.faces[tri]
+
+    def lerp(attr):
+        return np.einsum("nk,nkc->nc", b, attr.astype(np.float64)[fv])
+
+    eff = plan.effects
+    mat = plan.material
+    a = eff.attributes
+    n = t = None
+    if "normal" in a:
+        n = lerp(ps.normals)
+        zero = (n ** 2).sum(axis=1) < 1e-12
+        n[zero] = ps.face_normals[tri[zero]]
+    uv = lerp(ps.uvs) if "uv" in a else None
+    pos = lerp(ps.positions) if "position" in a else None
+    duv = None
+    if eff.mipmaps:
+        # d/dpx of a_i: -w_j v_k + v_j w_k ; d/dpy: -u_j w_k + w_j u_k  (cyclic i, j, k)
+        w = c[:, :, 3]
+        j, k = [1, 2, 0], [2, 0, 1]
+        dax = -w[:, j] * vv[:, k] + vv[:, j] * w[:, k]
+        day = -uu[:, j] * w[:, k] + w[:, j] * uu[:, k]
+        bb = np.stack([uu[:, 1] * vv[:, 2] - vv[:, 1] * uu[:, 2], uu[:, 2] * vv[:, 0] - vv[:, 2] * uu[:, 0],
+                       uu[:, 0] * vv[:, 1] - vv[:, 0] * uu[:, 1]], axis=1) / ssum
+        dbx = (dax - bb * dax.sum(axis=1, keepdims=True)) / ssum * (2.0 / W)
+        dby = (day - bb * day.sum(axis=1, keepdims=True)) / ssum * (-2.0 / H)
+        tuv = ps.uvs.astype(np.float64)[fv]
+        duv = (np.einsum("nk,nkc->nc", dbx, tuv), np.einsum("nk,nkc->nc", dby, tuv))
+
+    def lod_of(tex_img):
+        if duv is None:
+            return None
+        h, w_ = tex_img.shape[:2]
+        ax = duv[0] * (w_, h)
+        ay = duv[1] * (w_, h)
+        rho2 = np.maximum((ax ** 2).sum(axis=1), (ay ** 2).sum(axis=1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lod = np.where(rho2 > 0, 0.5 * np.log2(rho2), 0.0)
+        return np.where(np.isfinite(lod), lod, 0.0)
+
+    if "tangent" in a:
+        t4 = lerp(ps.tangents)
+        t = t4[:, :3]
+        hand = np.where(ps.tangents[fv[:, 0], 3] >= 0, 1.0, -1.0)[:, None]
+
+    def frame(n):
+        nu = _unit(n)
+        tt = t - nu * (nu * t).sum(axis=1, keepdims=True) if plan.per_pixel_frame else t.copy()
+        bad = (tt ** 2).sum(axis=1) <= 1e-12
+        tt[bad] = _duff(nu[bad]) if bad.any() else tt[bad]
+        tt = _unit(tt)
+        return nu, tt, hand * np.cross(nu, tt)
+
+    nm = getattr(mat, "normal_map", None)
+    if eff.normal_map:
+        tex = nm.texture
+        src = tex.mips() if tex.filter == "trilinear" else tex.image()
+        rgb = sample_reference(src, uv[:, 0], uv[:, 1], tex.filter, tex.wrap,
+                               lod_of(tex.image()))[:, :3]
+        m = 2 * rgb - 1
+        if nm.flip_green:
+            m[:, 1] = -m[:, 1]
+        if nm.space == "object":
+            nmat = ps.obj_nmat.astype(np.float64)[ps.tri_obj[tri]]
+            o = np.einsum("nij,nj->ni", nmat, m)
+            ok = (o ** 2).sum(axis=1) > 1e-30
+            n[ok] = _unit(o[ok])
+        else:
+            m[:, :2] *= nm.strength
+            ident = (m[:, 0] == 0) & (m[:, 1] == 0) & (m[:, 2] > 0)
+            nu, tt, bt = frame(n)
+            pn = m[:, :1] * tt + m[:, 1:2] * bt + m[:, 2:3] * nu
+            ok = ~ident & ((pn ** 2).sum(axis=1) > 1e-30)
+            n[ok] = _unit(pn[ok])
+    if plan.bump is not None:
+        bp = plan.bump
+        c1, c2, scaled, disp, mid = bp.c_u, bp.c_v, bp.world_scaled, bp.displace, bp.midlevel
+        src = getattr(mat, "bump", None) or mat.displacement
+        himg = luminance(src.texture.image())
+        hh, hw = himg.shape
+        wrap, hf = src.texture.wrap, src.texture.filter
+        # the map's own filter for all three taps; trilinear: one level per sample, from its uv
+        # derivatives (the offsets stay level-0 texels)
+        hsrc = build_mips(himg) if hf == "trilinear" else himg
+        hlod = lod_of(himg) if hf == "trilinear" else None
+
+        def hgt(du, dv):
+            return sample_reference(hsrc, uv[:, 0] + du, uv[:, 1] + dv, hf, wrap, hlod)[..., 0]
+        h0, hu, hv = hgt(0, 0), hgt(1.0 / hw, 0), hgt(0, 1.0 / hh)
+        cu = np.full(len(idx), float(c1))
+        cv = np.full(len(idx), float(c2))
+        if scaled:
+            ul = lerp(ps.uvlen)
+            cu = np.where(ul[:, 0] > 1e-30, c1 / np.where(ul[:, 0] > 1e-30, ul[:, 0], 1), 0.0)
+            cv = np.where(ul[:, 1] > 1e-30, c2 / np.where(ul[:, 1] > 1e-30, ul[:, 1], 1), 0.0)
+        dpdu = cu * (hu - h0)
+        dpdv = cv * (hv - h0)
+        nu, tt, bt = frame(n)
+        if disp is not None and pos is not None:
+            pos = pos + (float(disp) * (h0 - float(mid)))[:, None] * nu
+        pn = -dpdu[:, None] * tt - dpdv[:, None] * bt + nu
+        flat = (dpdu == 0) & (dpdv == 0)
+        n = np.where(flat[:, None], n, _unit(pn))
+
+    if eff.shader == "normal":
+        return (_unit(n) + 1.0) * 0.5
+    kd = np.broadcast_to(mat.color.astype(np.float64), (len(idx), 3)).copy()
+    if eff.color_source == "vertex":
+        kd = lerp(ps.colors)
+    if eff.texture:
+        tex = mat.texture
+        src = tex.mips() if tex.filter == "trilinear" else tex.image()
+        rgb = sample_reference(src, uv[:, 0], uv[:, 1], tex.filter, tex.wrap, lod_of(tex.image()))
+        rgb = np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
+        kd = kd * rgb
+    if eff.shader == "color":
+        return kd
+    n = _unit(n)
+    v = _unit(np.asarray(eye, np.float64) - pos)
+    ka = kd if mat.ka is None else mat.ka                  # ka: null follows kd
+    out = np.broadcast_to(ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
+    gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
+    for l, intensity in light_terms(ps.scene.lights, pos, gn, lights, visibility):
+        ndl = np.maximum(0.0, (n * l).sum(axis=1))[:, None]
+        out = out + kd * intensity * ndl
+        if eff.specular:
+            h = _unit(l + v)
+            ndh = np.maximum(0.0, (n * h).sum(axis=1))
+            out = out + mat.ks * intensity * (ndh ** mat.shininess)[:, None]
+    return np.minimum(out, 1e37)
+
+
+def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None):
+    """(l, E) per light, float64: l (n, 3) the unit direction to the light, E (n, 3) what
+    arrives (point I/r², directional E, spot I/r² · smoothstep(cos outer, cos inner, -l·d)),
+    times the shadow factor when `lights` = (light table, maps, map table) of the frame
+    (rasterizer.tiles.lighting / rasterizer.frame.shadows) is given; gn: geometric normals (slope bias);
+    or times visibility[j] (see shade_samples) when that is given."""
+    every = lights is not None or visibility is not None
+    rows = scene_lights.all() if every else scene_lights.points
+    for j, light in enumerate(rows):
+        kind = type(light).__name__
+        if kind == "DirectionalLight":
+            d = np.asarray(light.direction, np.float64)
+            l = np.broadcast_to(-d / np.linalg.norm(d), pos.shape)
+            e = np.broadcast_to(np.minimum(light.irradiance, 1e30), pos.shape).copy()
+        else:
+            lvec = light.position - pos
+            r2 = (lvec ** 2).sum(axis=1)
+            ok = r2 > 1e-30
+            l = _unit(lvec)
+            att = np.where(ok, 1.0 / np.where(ok, r2, 1.0), 0.0)[:, None]
+            e = np.minimum(light.intensity[None, :] * att, 1e30)
+            if kind == "SpotLight":
+                d = np.asarray(light.direction, np.float64)
+                cd = -(l @ (d / np.linalg.norm(d)))
+                co, ci = light.cos_cone
+                if ci > co:
+                    t = np.clip((cd - co) / (ci - co), 0.0, 1.0)
+                else:
+                    t = (cd >= co).astype(np.float64)
+                e = e * (t * t * (3.0 - 2.0 * t))[:, None]
+        if lights is not None and light.shadow is not None:
+            table, smap, sinfo = lights
+            e = e * shadow_factor(pos, np.abs((gn * l).sum(axis=1)), table[j], smap, sinfo)[:, None]
+        elif visibility is not None and j in visibility:
+            e = e * np.asarray(visibility[j], np.float64)[:, None]
+        yield l, e
+
+
+def shadow_factor(pos, cos_t, light, smap, sinfo):
+    """lighting.shadow_visibility for many points in float64 NumPy: the lit share of the
+    pcf x pcf taps around each point's texel (see rasterizer.tiles.lighting for the bias)."""
+    pos = np.asarray(pos, np.float64)
+    m = np.full(len(pos), int(light[LX_SHADOW]), np.int64)
+    if int(light[LX_TYPE]) == LIGHT_POINT:
+        v = pos - light[LX_PX:LX_PZ + 1].astype(np.float64)
+        a = np.abs(v)
+        axis = np.where((a[:, 0] >= a[:, 1]) & (a[:, 0] >= a[:, 2]), 0,
+                        np.where(a[:, 1] >= a[:, 2], 1, 2))
+        m += 2 * axis + (v[np.arange(len(v)), axis] < 0)
+    rows = sinfo[m]
+    h = np.concatenate([pos, np.ones((len(pos), 1))], axis=1)
+    vp = rows[:, :16].reshape(-1, 4, 4)
+    c = np.einsum("nij,nj->ni", vp, h)
+    d = np.einsum("nj,nj->n", rows[:, SM_DEPTH:SM_DEPTH + 4], h)
+    res = rows[:, SM_RES].astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (c[:, 0] / c[:, 3] * 0.5 + 0.5) * res
+        vv = (0.5 - c[:, 1] / c[:, 3] * 0.5) * res
+    inside = (c[:, 3] > 0) & (u >= 0) & (u < res) & (vv >= 0) & (vv < res)
+    u = np.where(inside, u, 0.0)
+    vv = np.where(inside, vv, 0.0)
+    cc = np.clip(cos_t, 0.0, 1.0)
+    s = np.sqrt(np.maximum(1.0 - cc * cc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan_t = np.where(s < MAX_SLOPE_TAN * cc, s / cc, MAX_SLOPE_TAN)
+    r = int(light[LX_PCF]) // 2
+    texel = rows[:, SM_TEXEL_A] + rows[:, SM_TEXEL_B] * d
+    ref = d - texel * (float(light[LX_BIAS]) + float(light[LX_SLOPE]) * (r + 1) * tan_t)
+    i0, j0 = u.astype(np.int64), vv.astype(np.int64)
+    off = rows[:, SM_OFFSET].astype(np.int64)
+    lit = np.zeros(len(pos))
+    for dj in range(-r, r + 1):
+        jj = np.clip(j0 + dj, 0, res - 1)
+        for di in range(-r, r + 1):
+            ii = np.clip(i0 + di, 0, res - 1)
+            lit += ref <= smap[off + jj * res + ii].astype(np.float64)
+    return np.where(inside, lit / (2 * r + 1) ** 2, 1.0)

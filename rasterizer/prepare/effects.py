@@ -1,0 +1,236 @@
+"""The effect set: exactly what a scene needs simulated, derived before any work starts.
+
+Every stage and every kernel variant the renderer runs follows from this set; `raster info` and
+`raster render --explain` print it, and the frame statistics carry it.
+"""
+from dataclasses import asdict, dataclass, field
+
+from rasterizer.core.limits import AOV_NAMES  # noqa: F401
+
+_SHADER_ATTRS = {
+    "normal": ("normal",),
+    "depth": (),
+    "color": (),
+    "blinn_phong": ("position", "normal"),
+}
+
+
+@dataclass
+class MaterialEffects:
+    name: str
+    shader: str
+    attributes: tuple
+    color_source: str
+    texture: str | None = None        # filter name when a texture is sampled
+    wrap: str | None = None
+    mipmaps: bool = False
+    specular: bool = False
+    lights: int = 0
+    normal_map: str | None = None     # 'tangent' | 'object'
+    bump: str | None = None           # 'course' (kh*kn) | 'scaled' (height_scale, world units)
+    displacement: str | None = None   # 'geometry' | 'shading'
+    tessellation: str | None = None   # e.g. 'uniform x3' | 'adaptive <=4px (max 6)'
+    tangents: bool = False
+    tangent_frame: str = "per_pixel"
+    normal_map_filter: str | None = None   # filter of the normal map's texture
+    height_filter: str | None = None      # filter the height map is sampled with
+
+
+@dataclass
+class EffectSet:
+    projection: str
+    cull: str
+    samples: int
+    interpolation: str
+    lights: int
+    materials: list = field(default_factory=list)
+    aovs: tuple = ()
+    shading: str = "sample"           # 'sample' (supersampling) | 'pixel' (MSAA shading rate)
+    light_types: dict = field(default_factory=dict)   # {'point': n, 'directional': n, 'spot': n}
+    shadows: list = field(default_factory=list)       # one line per shadow pass (shadow_passes)
+
+    @property
+    def attributes(self) -> tuple:
+        out = set()
+        for m in self.materials:
+            out.update(m.attributes)
+        for a in self.aovs:
+            if a in ("normal", "uv", "position"):
+                out.add(a)
+        return tuple(sorted(out))
+
+    @property
+    def resolve(self) -> bool:
+        return self.samples > 1
+
+    @property
+    def textures(self) -> bool:
+        """Any texture is sampled: colour textures, normal maps or height maps."""
+        return bool(self.texture_uses)
+
+    @property
+    def texture_uses(self) -> dict:
+        """{use: sorted filters} for the textures a frame samples: 'color', 'normal_map',
+        'height' (bump and shading-mode displacement)."""
+        uses: dict = {}
+        for m in self.materials:
+            for use, filt in (("color", m.texture), ("normal_map", m.normal_map_filter),
+                              ("height", m.height_filter)):
+                if filt:
+                    uses.setdefault(use, set()).add(filt)
+        return {k: sorted(v) for k, v in uses.items()}
+
+    @property
+    def mipmaps(self) -> bool:
+        return any(m.mipmaps for m in self.materials)
+
+    @property
+    def tangents(self) -> bool:
+        return any(m.tangents for m in self.materials)
+
+    def stages(self) -> list:
+        """The stages a frame runs, in order, with what each computes for this scene."""
+        s = ["shadow_map[" + p + "]" for p in self.shadows]
+        tess = sorted({m.tessellation for m in self.materials if m.tessellation})
+        if tess:
+            s.append("tessellate+displace[" + ",".join(tess) + "]")
+        if self.tangents:
+            s.append("tangents[" + ",".join(sorted({m.tangent_frame for m in self.materials
+                                                    if m.tangents})) + "]")
+        s += ["vertex", "clip+setup (clip pass only when a triangle crosses near/far/guard band)",
+              "bin", "raster"]
+        rate = " (one sample per pixel and triangle)" if self.resolve and self.shading == "pixel" \
+            else ""
+        s.append(f"compact[visible samples per material{rate}]")
+        if any(m.shader != "depth" for m in self.materials) or "normal" in self.aovs:
+            s.append("interpolate[" + ",".join(self.attributes) + "]" if self.attributes
+                     else "interpolate[]")
+        if self.mipmaps:
+            s.append("uv_derivatives[mip levels]")
+        uses = self.texture_uses
+        nm = sorted({m.normal_map for m in self.materials if m.normal_map})
+        if nm:
+            s.append("normal_map[" + ",".join(nm + uses.get("normal_map", [])) + "]")
+        bump = sorted({m.bump for m in self.materials if m.bump})
+        if bump:
+            s.append("bump[" + ",".join(bump + uses.get("height", [])) + "]")
+        if any(m.displacement == "shading" for m in self.materials):
+            s.append("displace_shading_point[" + ",".join(uses.get("height", [])) + "]")
+        if "color" in uses:
+            s.append("texture[" + ",".join(uses["color"]) + (",mipmaps" if any(
+                m.texture == "trilinear" for m in self.materials) else "") + "]")
+        if self.shadows:
+            pcf = sorted({p.split("pcf ")[1].split(",")[0] for p in self.shadows})
+            s.append("shadow_lookup[" + ",".join(f"pcf {p}" for p in pcf) + "]")
+        lit = [f"{n} {t}" for t, n in self.light_types.items() if n]
+        shade = "shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]"
+        if self.lights and (self.light_types.get("directional") or self.light_types.get("spot")
+                            or self.shadows):
+            shade += "[lights: " + ", ".join(lit) + "]"
+        s.append(shade)
+        if self.resolve:
+            rate = "shaded per pixel" if self.shading == "pixel" else "shaded per sample"
+            s.append(f"resolve[{self.samples} spp box, {rate}]")
+        if self.aovs:
+            s.append("aov[" + ",".join(self.aovs) + "]")
+        return s
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["attributes"] = list(self.attributes)
+        d["resolve"] = self.resolve
+        d["textures"] = self.textures
+        d["texture_uses"] = self.texture_uses
+        d["mipmaps"] = self.mipmaps
+        d["stages"] = self.stages()
+        return d
+
+
+def material_effects(mat, n_lights: int) -> MaterialEffects:
+    attrs = list(_SHADER_ATTRS[mat.shader])
+    texture = wrap = None
+    mip = False
+    if mat.shader in ("color", "blinn_phong"):
+        if mat.color_source == "vertex":
+            attrs.append("color")
+        elif mat.color_source == "texture" and mat.texture is not None:
+            attrs.append("uv")
+            texture, wrap = mat.texture.filter, mat.texture.wrap
+            mip = texture == "trilinear"
+    specular = mat.shader == "blinn_phong" and n_lights > 0 and bool((mat.ks > 0).any())
+    lit = mat.shader in ("normal", "blinn_phong")     # shaders that look at the normal
+    nmap = getattr(mat, "normal_map", None) if lit else None
+    bump = getattr(mat, "bump", None) if lit else None
+    disp = getattr(mat, "displacement", None)
+    extra = {}
+    if nmap is not None:
+        extra["normal_map"] = nmap.space
+        extra["normal_map_filter"] = nmap.texture.filter
+        mip = mip or nmap.texture.filter == "trilinear"      # uv derivatives serve both maps
+        attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
+    # height maps are sampled at (u, v), (u + 1/w, v), (u, v + 1/h) with their own filter, all
+    # three taps in the same mip level (trilinear: from the uv derivatives, like colour textures)
+    if bump is not None:
+        extra["bump"] = "scaled" if bump.height_scale is not None else "course"
+        extra["height_filter"] = bump.texture.filter
+        mip = mip or bump.texture.filter == "trilinear"
+        attrs += ["uv", "normal", "tangent"] + (["uvlen"] if bump.height_scale is not None else [])
+    if disp is not None:
+        extra["displacement"] = disp.mode
+        if disp.mode == "shading":
+            extra["height_filter"] = disp.texture.filter
+            mip = mip or disp.texture.filter == "trilinear"
+            attrs += ["uv", "normal", "tangent", "uvlen"] + (["position"] if mat.shader == "blinn_phong" else [])
+        else:
+            extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"
+                                     if disp.budget_px else f"uniform x{disp.subdivisions}")
+    if "tangent" in attrs:
+        extra["tangents"] = True
+        extra["tangent_frame"] = getattr(mat, "tangent_frame", "per_pixel")
+    return MaterialEffects(
+        name=mat.name, shader=mat.shader, attributes=tuple(sorted(set(attrs))),
+        color_source=mat.color_source if mat.shader in ("color", "blinn_phong") else "none",
+        texture=texture, wrap=wrap, mipmaps=mip, specular=specular,
+        lights=n_lights if mat.shader == "blinn_phong" else 0, **extra)
+
+
+def unique_materials(scene) -> list:
+    """The scene's distinct materials (by identity) in order of first use by an object. The
+    effect set's materials and the prepared scene's material plans both follow this order."""
+    out, seen = [], set()
+    for obj in scene.objects:
+        if id(obj.material) not in seen:
+            seen.add(id(obj.material))
+            out.append(obj.material)
+    return out
+
+
+def shadow_passes(lights) -> list:
+    """One description per shadowed light: type, maps x resolution², filter and biases."""
+    out = []
+    for i, l in enumerate(lights.all()):
+        s = l.shadow
+        if s is None:
+            continue
+        kind = {"PointLight": "point", "DirectionalLight": "directional",
+                "SpotLight": "spot"}[type(l).__name__]
+        maps = {"point": "cube 6x", "directional": "ortho ", "spot": "perspective "}[kind]
+        out.append(f"{kind} light {i}: {maps}{s.resolution}², pcf {s.pcf}x{s.pcf}, "
+                   f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
+    return out
+
+
+def derive(scene, aovs=()) -> EffectSet:
+    lights = scene.lights
+    n_lights = len(lights.points) + len(getattr(lights, "directional", ())) + \
+        len(getattr(lights, "spots", ()))
+    mats = [material_effects(m, n_lights) for m in unique_materials(scene)]
+    lit = any(m.shader == "blinn_phong" for m in mats)
+    return EffectSet(
+        projection=scene.camera.type, cull=scene.render.cull, samples=scene.render.samples,
+        interpolation=scene.render.interpolation,
+        shading=scene.render.shading if scene.render.samples > 1 else "sample",
+        lights=n_lights if lit else 0, materials=mats, aovs=tuple(aovs),
+        light_types={"point": len(lights.points), "directional": len(lights.directional),
+                     "spot": len(lights.spots)} if lit else {},
+        shadows=shadow_passes(lights) if lit else [])

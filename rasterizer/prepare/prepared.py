@@ -1,0 +1,448 @@
+"""Prepare stage: a loaded scene -> PreparedScene, the static data every frame of it reads.
+
+World-space vertex arrays of all objects concatenated (positions, and only the attributes some
+material uses: normals, uvs, vertex colours, tangent frames, |dP/du|), displacement tessellated
+into real geometry, textures packed with their mip chains, one MaterialPlan per distinct material
+(named fields, the effect set of that material), lights as flat arrays, and the counts of what
+preparation did. Reads the scene model and the effect set; knows nothing of frames or buffers, so
+the renderer, the float64 oracle (reference_shade) and the accuracy study take the same public
+inputs. NumPy only (no kernels run here).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rasterizer.prepare import effects as fx
+from rasterizer.core import transforms
+from rasterizer.core.errors import RenderError
+from rasterizer.core.limits import FILTERS, WRAPS
+from rasterizer.assets.textures import build_mips, luminance
+
+F32 = np.float32
+FILTER_CODES = {name: code for code, name in enumerate(FILTERS)}     # = limits.FILTER_*
+WRAP_CODES = {name: code for code, name in enumerate(WRAPS)}         # = limits.WRAP_*
+
+
+def rgb32(x) -> np.ndarray:
+    """A scalar or RGB value as a contiguous (3,) float32 array."""
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)), dtype=F32)
+
+
+@dataclass(eq=False)
+class PackedTexture:
+    """All mip levels of one texture flattened into one array, as the sampling kernels read it.
+
+    data: flat texels, row 0 = top of each level, C channels interleaved; float32, or uint8 with
+    `lut` (C, 256) float32 the exact per-channel decode (8-bit files with one level: a quarter of
+    the memory traffic, the same values). levels[l] = (offset into data, width, height, C).
+    filter / wrap: limits.FILTER_* / WRAP_* codes."""
+    data: np.ndarray
+    levels: np.ndarray
+    filter: int
+    wrap: int
+    lut: np.ndarray | None = None
+
+    @property
+    def width(self) -> int:
+        return int(self.levels[0, 1])
+
+    @property
+    def height(self) -> int:
+        return int(self.levels[0, 2])
+
+
+def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
+    """Pack a scene Texture (or an explicit float image standing for it, e.g. a height map)."""
+    flt, wrap = FILTER_CODES[tex.filter], WRAP_CODES[tex.wrap]
+    raw8 = tex.image8() if (image is None and not mipmaps) else None
+    if raw8 is not None:
+        img8, lut = raw8
+        h, w, c = img8.shape
+        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
+    if image is not None:
+        levels = build_mips(image) if mipmaps else [image]
+    else:
+        levels = tex.mips() if mipmaps else [tex.image()]
+    table = np.zeros((len(levels), 4), np.int64)
+    parts, off = [], 0
+    for i, img in enumerate(levels):
+        img = np.ascontiguousarray(img, dtype=F32)
+        if img.ndim == 2:
+            img = img[:, :, None]
+        h, w, c = img.shape
+        table[i] = (off, w, h, c)
+        parts.append(img.ravel())
+        off += img.size
+    return PackedTexture(np.concatenate(parts), table, flt, wrap)
+
+
+@dataclass(eq=False)
+class BumpPlan:
+    """Seed section 5 bump mapping (or the course's shading-only displacement) of one material:
+    dp/du = c_u * [h(u + 1/w, v) - h(u, v)], likewise v, from `height` (single channel, sampled
+    with its texture's filter; trilinear: all three taps in the level the uv derivatives give,
+    1/w and 1/h those of level 0).
+    world_scaled: c_u, c_v are height_scale * texels and get divided per sample by |dP/du|,
+    |dP/dv| (a true world-space slope); else they are the course's kh * kn.
+    displace: shading-mode displacement moves the shading point by displace * (h - midlevel)
+    along the normal (None: bump only)."""
+    height: PackedTexture
+    c_u: np.float32
+    c_v: np.float32
+    world_scaled: bool
+    displace: np.float32 | None = None
+    midlevel: np.float32 = F32(0)
+
+
+@dataclass(eq=False)
+class MaterialPlan:
+    """One distinct material as the shading stages consume it (index = its triangles' tri_mat)."""
+    index: int
+    material: object                     # the scene's Material
+    effects: fx.MaterialEffects
+    base: np.ndarray                     # kd constant, (3,) float32
+    ka: np.ndarray | None                # None: ka follows the per-sample kd
+    ks: np.ndarray | None                # None: no specular term (compiled out)
+    shininess: np.float32
+    texture: PackedTexture | None = None         # colour texture
+    normal_map: PackedTexture | None = None
+    bump: BumpPlan | None = None
+    per_pixel_frame: bool = True         # tangent frame squared up per sample (else per vertex)
+
+    @property
+    def attributes(self) -> tuple:
+        return self.effects.attributes
+
+
+def plan_material(index, mat, eff) -> MaterialPlan:
+    plan = MaterialPlan(index=index, material=mat, effects=eff, base=rgb32(mat.color),
+                        ka=rgb32(mat.ka) if mat.ka is not None else None, ks=rgb32(mat.ks) if eff.specular else None,
+                        shininess=F32(mat.shininess),
+                        per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
+    if eff.texture:
+        plan.texture = pack_texture(mat.texture, mat.texture.filter == "trilinear")
+    if eff.normal_map:
+        nm = mat.normal_map.texture
+        plan.normal_map = pack_texture(nm, nm.filter == "trilinear")
+    if eff.bump:
+        b = mat.bump
+        tex = pack_texture(b.texture, b.texture.filter == "trilinear",
+                           image=luminance(b.texture.image()))
+        if b.height_scale is not None:
+            plan.bump = BumpPlan(tex, F32(b.height_scale * tex.width), F32(b.height_scale * tex.height),
+                                 True)
+        else:
+            plan.bump = BumpPlan(tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False)
+    elif eff.displacement == "shading":
+        d = mat.displacement
+        tex = pack_texture(d.texture, d.texture.filter == "trilinear",
+                           image=luminance(d.texture.image()))
+        plan.bump = BumpPlan(tex, F32(d.scale * tex.width), F32(d.scale * tex.height), True,
+                             F32(d.scale), F32(d.midlevel))
+    return plan
+
+
+@dataclass(eq=False)
+class ObjectRange:
+    """Where one scene object's data sit in the prepared arrays, and what re-placing it needs
+    (place_object): vertices v0:v1, faces f0:f1, the model matrix the arrays were made with and
+    its object-space sources (the mesh's own positions and normals, the object-space tangents).
+    baked: displaced geometry tessellated in world space (the arrays are its object space for
+    the identity; a new model applies as model . old_model^-1)."""
+    v0: int
+    v1: int
+    f0: int
+    f1: int
+    model: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray | None
+    tangents: np.ndarray | None          # (V, 4) object space, handedness in w
+    uvs: np.ndarray | None
+    faces: np.ndarray                    # the mesh's own (object-local) faces
+    baked: bool = False
+    uvlen: bool = False                  # its material uses |dP/du| (recomputed when placed)
+
+
+@dataclass(eq=False)
+class PreparedScene:
+    """Everything static a frame of `scene` reads. Per-vertex arrays are (V, C) float32 in world
+    space over all objects; an attribute no material uses is None. faces (F, 3) int32 index them;
+    tri_mat / tri_obj (F,) int32 give each triangle's MaterialPlan index and object index."""
+    scene: object
+    effects: fx.EffectSet
+    positions: np.ndarray
+    faces: np.ndarray
+    tri_mat: np.ndarray
+    tri_obj: np.ndarray
+    obj_nmat: np.ndarray                 # (objects, 3, 3) normal matrices (object-space maps)
+    plans: list
+    light_pos: np.ndarray                # (L, 3) float32
+    light_int: np.ndarray                # (L, 3) float32
+    ambient: np.ndarray                  # (3,) float32
+    normals: np.ndarray | None = None
+    face_normals: np.ndarray | None = None   # (F, 3) unit, where normals are used
+    uvs: np.ndarray | None = None
+    colors: np.ndarray | None = None
+    tangents: np.ndarray | None = None   # (V, 4): world tangent xyz + handedness
+    uvlen: np.ndarray | None = None      # (V, 2): |dP/du|, |dP/dv|
+    objects: list = field(default_factory=list)     # ObjectRange per scene object
+    stats: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def vertex_count(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def triangle_count(self) -> int:
+        return int(self.faces.shape[0])
+
+
+def uv_lengths(positions, uvs, faces) -> np.ndarray:
+    """(V, 2) |dP/du|, |dP/dv| per vertex (area-weighted over faces with a usable UV mapping)."""
+    p = positions.astype(np.float64)
+    t = uvs.astype(np.float64)
+    f = faces
+    e1, e2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
+    d1, d2 = t[f[:, 1]] - t[f[:, 0]], t[f[:, 2]] - t[f[:, 0]]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    ok = np.abs(det) > 1e-20
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
+    dpdu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * inv
+    dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
+    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1) * ok
+    acc = np.zeros((len(p), 2))
+    wsum = np.zeros(len(p))
+    lens = np.stack([np.linalg.norm(dpdu, axis=1), np.linalg.norm(dpdv, axis=1)], axis=1)
+    for k in range(3):
+        np.add.at(acc, f[:, k], lens * area[:, None])
+        np.add.at(wsum, f[:, k], area)
+    return np.ascontiguousarray(acc / np.maximum(wsum, 1e-300)[:, None], dtype=F32)
+
+
+def _displace(obj, m, scene, stats):
+    """Displacement mapping of the real geometry, in world space: tessellate (Phong-curved
+    midpoints, so smooth surfaces converge to the surface, not to the base polyhedron), move
+    vertices along the smooth normal by scale * (height - midlevel) world units, recompute
+    normals (crack-free across UV seams: tessellate.displace welds seam vertices). Heights are
+    sampled with the texture's filter, nearest or bilinear (vertices have no screen footprint,
+    so the scene loader refuses trilinear here)."""
+    from rasterizer.prepare import tessellate
+    from rasterizer.assets.meshes import Mesh, smooth_normals
+    from rasterizer.assets.textures import sample_reference
+    d = obj.material.displacement
+    himg = luminance(d.texture.image())
+    wrap = d.texture.wrap
+    if d.texture.filter == "trilinear":          # a scene changed in Python after loading
+        from rasterizer.core.errors import SceneError
+        from rasterizer.scene.model import DISPLACEMENT_TRILINEAR
+        i = next(k for k, o in enumerate(scene.objects) if o is obj)
+        raise SceneError(DISPLACEMENT_TRILINEAR, key=f"objects[{i}].material.displacement.texture.filter")
+    filt = d.texture.filter
+    n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
+    mw = Mesh(transforms.transform_points(obj.model, m.positions).astype(F32), m.faces,
+              transforms.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
+    if d.budget_px:
+        r = scene.render
+        view, proj, _ = transforms.camera_matrices(scene.camera, r.width, r.height)
+        project = tessellate.perspective_projector(proj @ view, r.width, r.height, near_w=1e-9)
+        mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions, curved=True)
+    else:
+        mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+
+    def height(uvs):
+        return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
+    md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+    stats["tessellated_triangles"] += md.triangle_count
+    return md
+
+
+def _tangents(model, m, n, stats):
+    """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
+    from rasterizer.prepare.tangents import compute_tangents
+    res = compute_tangents(m.positions, n, m.uvs, m.faces)
+    stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
+    stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)
+    return world_tangents(model, res.tangents), res.tangents
+
+
+def world_tangents(model, tangents) -> np.ndarray:
+    """Object-space tangents (V, 4) -> unit world tangents, handedness kept (float32)."""
+    t = np.asarray(tangents).astype(np.float64)
+    tw = t[:, :3] @ model[:3, :3].T     # tangents are directions: the model matrix itself
+    ln = np.linalg.norm(tw, axis=1, keepdims=True)
+    tw = np.divide(tw, ln, out=np.zeros_like(tw), where=ln > 0)
+    return np.ascontiguousarray(np.concatenate([tw, t[:, 3:4]], axis=1), dtype=F32)
+
+
+def face_normals_of(positions, faces) -> np.ndarray:
+    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces)."""
+    p = positions.astype(np.float64)
+    a = p[faces[:, 0]]
+    e1, e2 = p[faces[:, 1]] - a, p[faces[:, 2]] - a
+    fn = np.empty_like(e1)      # np.cross and np.linalg.norm's operations, without their overhead
+    fn[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    fn[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    fn[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    ln = np.sqrt(fn[:, 0] * fn[:, 0] + fn[:, 1] * fn[:, 1] + fn[:, 2] * fn[:, 2])[:, None]
+    return np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=F32)
+
+
+def _cat(parts, width):
+    if not parts:
+        return None
+    return np.ascontiguousarray(np.concatenate(parts), dtype=F32).reshape(-1, width)
+
+
+def prepare(scene, aovs=()) -> PreparedScene:
+    """Build the PreparedScene of `scene` for a renderer that will produce `aovs`.
+    Raises SceneError when the scene breaks a rule load_scene enforces (scenes built or changed in
+    Python), RenderError when an object lacks an attribute its material needs (UVs, colours)."""
+    t0 = time.perf_counter()
+    scene.check()            # the loader's checks (limits, camera, meshes, budget) for scenes
+    effects = fx.derive(scene, aovs)     # built or changed in Python
+    need = set(effects.attributes)
+    index = {}                          # id(material) -> plan index
+    plans = []
+    for mat, eff in zip(fx.unique_materials(scene), effects.materials):
+        index[id(mat)] = len(plans)
+        plans.append(plan_material(len(plans), mat, eff))
+    stats = {"tessellated_triangles": 0, "tangent_fallback_vertices": 0,
+             "tangent_degenerate_triangles": 0}
+    pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = ([] for _ in range(11))
+    base = 0
+    for i, obj in enumerate(scene.objects):
+        m = obj.mesh
+        plan = plans[index[id(obj.material)]]
+        a = plan.attributes
+        if "uv" in a and m.uvs is None:
+            raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
+                              "samples a texture but the mesh has no UVs")
+        if "color" in a and m.colors is None:
+            raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
+                              "uses vertex colours but the mesh has none")
+        model = obj.model
+        if plan.effects.displacement == "geometry":
+            # displaced in world space, so `scale` is in world units whatever the transform
+            m = _displace(obj, m, scene, stats)
+            model = np.eye(4)
+        with np.errstate(over="ignore", invalid="ignore"):
+            wp = transforms.transform_points(model, m.positions).astype(F32)
+        if not np.isfinite(wp).all():
+            raise RenderError(f"objects[{i}] ({obj.name}): world positions do not fit float32 "
+                              f"(|coordinate| <= {float(np.finfo(F32).max):.3g}): the mesh or "
+                              "its transform is too large")
+        pos.append(wp)
+        n = None
+        if "normal" in need or "tangent" in need:
+            n = m.normals
+            if n is None:
+                from rasterizer.assets.meshes import smooth_normals
+                n = smooth_normals(m.positions, m.faces)
+        if "normal" in need:
+            nrm.append(transforms.transform_normals(model, n))
+        if "uv" in need:
+            uv.append(m.uvs if m.uvs is not None else np.zeros((m.vertex_count, 2), F32))
+        if "color" in need:
+            col.append(m.colors if m.colors is not None else np.zeros((m.vertex_count, 3), F32))
+        t_obj = None
+        if "tangent" in need:
+            if "tangent" in a:
+                tw, t_obj = _tangents(model, m, n, stats)
+                tan.append(tw)
+            else:
+                tan.append(np.zeros((m.vertex_count, 4), F32))
+        if "uvlen" in need:
+            uvl.append(uv_lengths(pos[-1], m.uvs, m.faces) if "uvlen" in a
+                       else np.zeros((m.vertex_count, 2), F32))
+        faces.append(m.faces.astype(np.int64) + base)
+        tri_mat.append(np.full(m.triangle_count, plan.index, np.int32))
+        tri_obj.append(np.full(m.triangle_count, i, np.int32))
+        obj_nmat.append(transforms.normal_matrix(obj.model))
+        f0 = sum(len(f) for f in faces[:-1])
+        baked = plan.effects.displacement == "geometry"
+        ranges.append(ObjectRange(base, base + m.vertex_count, f0, f0 + m.triangle_count,
+                                  np.array(obj.model, dtype=np.float64),
+                                  None if baked else m.positions, None if baked else n,
+                                  None if baked else t_obj, m.uvs, m.faces, baked,
+                                  "uvlen" in a))
+        base += m.vertex_count
+
+    positions = _cat(pos, 3) if pos else np.zeros((0, 3), F32)
+    face_arr = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
+                else np.zeros((0, 3), np.int32))
+    normals = _cat(nrm, 3)
+    face_normals = face_normals_of(positions, face_arr) if normals is not None else None
+    lights = scene.lights.points
+    with np.errstate(over="ignore"):     # intensities beyond float32 become inf (shade caps them)
+        light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
+    return PreparedScene(
+        scene=scene, effects=effects, positions=positions, faces=face_arr,
+        tri_mat=np.concatenate(tri_mat) if tri_mat else np.zeros(0, np.int32),
+        tri_obj=np.concatenate(tri_obj) if tri_obj else np.zeros(0, np.int32),
+        obj_nmat=np.ascontiguousarray(obj_nmat, dtype=F32).reshape(-1, 3, 3), plans=plans,
+        light_pos=np.ascontiguousarray([l.position for l in lights], dtype=F32).reshape(-1, 3),
+        light_int=light_int, ambient=rgb32(scene.lights.ambient),
+        normals=normals, face_normals=face_normals, uvs=_cat(uv, 2), colors=_cat(col, 3),
+        tangents=_cat(tan, 4), uvlen=_cat(uvl, 2), objects=ranges, stats=stats,
+        seconds=time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- moving objects
+
+def movable_copy(ps: PreparedScene) -> PreparedScene:
+    """A PreparedScene sharing everything with `ps` but owning the arrays that placing an
+    object rewrites (positions, normals, face normals, tangents, |dP/du|, normal matrices)."""
+    import dataclasses
+
+    def own(a):
+        return None if a is None else a.copy()
+    return dataclasses.replace(ps, positions=ps.positions.copy(), normals=own(ps.normals),
+                               face_normals=own(ps.face_normals), tangents=own(ps.tangents),
+                               uvlen=own(ps.uvlen), obj_nmat=ps.obj_nmat.copy(),
+                               objects=list(ps.objects))
+
+
+def _transform_into(ps, v, o, m):
+    """ps's vertex range v <- object o's source positions, normals and tangents under matrix m."""
+    ps.positions[v] = transforms.transform_points(m, o.positions).astype(F32)
+    if ps.normals is not None and o.normals is not None:
+        ps.normals[v] = transforms.transform_normals(m, o.normals)
+    if ps.tangents is not None and o.tangents is not None:
+        ps.tangents[v] = world_tangents(m, o.tangents)
+
+
+def place_object(ps: PreparedScene, i: int, model) -> None:
+    """Rewrite object i's ranges of ps's arrays (a movable_copy) for the model matrix `model`,
+    with the prepare stage's own arithmetic: a scene prepared with that model gives the same
+    bytes. Displaced (baked) objects move by model . prepared_model^-1 instead."""
+    o = ps.objects[i]
+    model = np.asarray(model, dtype=np.float64)
+    v, f = slice(o.v0, o.v1), slice(o.f0, o.f1)
+    if o.baked:
+        base = ps.scene.objects[i].model          # what the baked arrays were made with
+        delta = model @ np.linalg.inv(base)
+        if o.positions is None:                   # first move: keep the baked arrays as source
+            import dataclasses
+            o = ps.objects[i] = dataclasses.replace(
+                o, positions=ps.positions[v].copy(),
+                normals=None if ps.normals is None else ps.normals[v].copy(),
+                tangents=None if ps.tangents is None else ps.tangents[v].copy())
+        if np.array_equal(model, base):          # back where it was prepared: the exact arrays
+            ps.positions[v] = o.positions
+            if ps.normals is not None and o.normals is not None:
+                ps.normals[v] = o.normals
+            if ps.tangents is not None and o.tangents is not None:
+                ps.tangents[v] = o.tangents
+        else:
+            _transform_into(ps, v, o, delta)
+    else:
+        _transform_into(ps, v, o, model)
+    if ps.uvlen is not None and o.uvlen:
+        ps.uvlen[v] = uv_lengths(ps.positions[v], o.uvs, o.faces)
+    if ps.face_normals is not None:
+        ps.face_normals[f] = face_normals_of(ps.positions[v], o.faces)
+    ps.obj_nmat[i] = transforms.normal_matrix(model).astype(F32)

@@ -1,0 +1,304 @@
+"""Scene bundles: a loaded scene as self-contained data for a process that may not share this
+machine's file system (a Dask worker on another host).
+
+A bundle is the validated scene data (after overrides) with every file reference rewritten to a
+path inside the bundle, plus the SHA-256 of every file the scene uses: meshes, textures and the
+files a mesh loader opens on its own (OBJ `mtllib` and the MTL's texture maps, glTF/GLB buffers
+and images). The bytes travel separately, once per content hash; `materialize` rebuilds the
+scene folder (scene.yaml + files) from them. `scene_key` hashes everything an image depends on
+(scene data, file bytes, extra settings, renderer version and source), the manifest key of
+resumable batches. Standard library, PyYAML and the scene model only.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import posixpath
+import re
+import shutil
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import unquote
+
+from rasterizer.core.errors import SceneError
+
+SCENE_FILE = "scene.yaml"
+_CHUNK = 1 << 20
+
+
+@dataclass(frozen=True)
+class Bundle:
+    data: dict            # scene data, file references rewritten to bundle-relative paths
+    files: tuple          # ((path inside the bundle, sha256), ...) sorted by path
+    key: str              # sha256 over data and files: the scene's content identity
+    nbytes: int           # total size of the files
+
+    def yaml(self) -> str:
+        import yaml
+        return yaml.safe_dump(self.data, sort_keys=False, allow_unicode=True)
+
+    def blobs(self) -> list:
+        """Distinct content hashes, in a stable order."""
+        return sorted({sha for _, sha in self.files})
+
+
+def file_sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(_CHUNK), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _digest(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":"),
+                                     ensure_ascii=False).encode()).hexdigest()
+
+
+# ----------------------------------------------------------------------------- which files
+
+def _search_dirs(scene, assets) -> list[Path]:
+    """The documented search order for relative paths: the scene's folder (the current one for
+    dict scenes), each --assets folder, each RASTER_ASSETS entry."""
+    dirs = [scene.path.parent if scene.path is not None else Path.cwd()]
+    dirs += [Path(os.path.expanduser(str(a))) for a in assets]
+    env = os.environ.get("RASTER_ASSETS", "")
+    dirs += [Path(os.path.expanduser(p)) for p in env.split(os.pathsep) if p.strip()]
+    return [d.absolute() for d in dirs]
+
+
+def _used_files(scene) -> set:
+    """Real paths of the files the loaded scene read (or will read): mesh sources and the file of
+    every image texture reachable from its textures, materials and objects."""
+    used = set()
+    for o in scene.objects:
+        if not str(o.source).startswith("primitive:"):
+            used.add(os.path.realpath(o.source))
+    mats = list(scene.materials.values()) + [o.material for o in scene.objects]
+    texs = list(scene.textures.values())
+    for m in mats:
+        texs.append(getattr(m, "texture", None))
+        for part in ("normal_map", "bump", "displacement"):
+            texs.append(getattr(getattr(m, part, None), "texture", None))
+    for t in texs:
+        if t is not None and getattr(t, "path", None) is not None:
+            used.add(os.path.realpath(t.path))
+    return used
+
+
+def _file_refs(data):
+    """(container, key, value, where) for every file reference in scene data: objects[i].mesh and
+    the `file` of every image texture mapping (named or inline)."""
+    refs = []
+    objs = data.get("objects")
+    if isinstance(objs, list):
+        for i, o in enumerate(objs):
+            if isinstance(o, dict) and isinstance(o.get("mesh"), str):
+                refs.append((o, "mesh", o["mesh"], f"objects[{i}].mesh"))
+
+    def walk(node, where):
+        if isinstance(node, dict):
+            if isinstance(node.get("file"), str) and node.get("type", "image") == "image":
+                refs.append((node, "file", node["file"], f"{where}.file" if where else "file"))
+            for k, v in node.items():
+                walk(v, f"{where}.{k}" if where else str(k))
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                walk(v, f"{where}[{i}]")
+    walk({k: v for k, v in data.items() if k != "objects"}, "")
+    if isinstance(objs, list):
+        for i, o in enumerate(objs):
+            if isinstance(o, dict) and "material" in o:
+                walk(o["material"], f"objects[{i}].material")
+    return refs
+
+
+def _resolve(value: str, dirs) -> Path | None:
+    p = Path(os.path.expanduser(value))
+    if p.is_absolute():
+        return p if p.is_file() else None
+    for d in dirs:
+        if (d / p).is_file():
+            return d / p
+    return None
+
+
+# ----------------------------------------------------------------------------- side files
+
+_MTL_MAPS = {"map_kd", "map_ka", "map_ks", "map_ns", "map_d", "map_bump", "bump", "disp",
+             "decal", "refl", "norm", "map_ke", "map_pr", "map_pm", "map_ps"}
+
+
+def _text_lines(path: Path, keyword: bytes):
+    with open(path, "rb") as f:
+        data = f.read()
+    pat = re.compile(rb"^[ \t]*(" + keyword + rb")[ \t]+([^\r\n]+)", re.M | re.I)
+    return [(m.group(1).decode("latin-1").lower(), m.group(2).decode("utf-8", "replace").strip())
+            for m in pat.finditer(data)]
+
+
+def _obj_side_files(mesh: Path) -> list[str]:
+    """Candidate relative paths (from the OBJ's folder) of its MTL files and their maps."""
+    out = []
+    for _, rest in _text_lines(mesh, rb"mtllib"):
+        names = [rest] + rest.split()
+        for name in dict.fromkeys(names):
+            mtl = mesh.parent / name
+            if not mtl.is_file():
+                continue
+            out.append(name)
+            for _, args in _text_lines(mtl, rb"|".join(k.encode() for k in _MTL_MAPS)):
+                toks = args.split()
+                for cand in dict.fromkeys([toks[-1], args] if toks else []):
+                    for base in (Path(name).parent, Path(".")):
+                        rel = (base / cand).as_posix()
+                        if (mesh.parent / rel).is_file():
+                            out.append(rel)
+    return out
+
+
+def _gltf_json(mesh: Path):
+    if mesh.suffix.lower() == ".gltf":
+        with open(mesh, "rb") as f:
+            return json.loads(f.read().decode("utf-8"))
+    with open(mesh, "rb") as f:
+        head = f.read(20)
+        if len(head) < 20 or head[:4] != b"glTF":
+            return None
+        length, ctype = struct.unpack("<II", head[12:20])
+        if ctype != 0x4E4F534A:          # 'JSON'
+            return None
+        return json.loads(f.read(length).decode("utf-8"))
+
+
+def _gltf_side_files(mesh: Path) -> list[str]:
+    try:
+        doc = _gltf_json(mesh)
+    except (OSError, ValueError, UnicodeDecodeError):
+        return []                         # the loader reports a broken file; nothing to send
+    if not isinstance(doc, dict):
+        return []
+    out = []
+    for section in ("buffers", "images"):
+        for item in doc.get(section) or []:
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:"):
+                rel = unquote(uri)
+                if (mesh.parent / rel).is_file():
+                    out.append(rel)
+    return out
+
+
+def side_files(mesh: Path) -> list[str]:
+    """Relative paths (from the mesh's folder) of the existing files a mesh loader opens besides
+    the mesh itself."""
+    ext = mesh.suffix.lower()
+    if ext == ".obj":
+        rels = _obj_side_files(mesh)
+    elif ext in (".gltf", ".glb"):
+        rels = _gltf_side_files(mesh)
+    else:
+        rels = []
+    for r in rels:
+        if Path(r).is_absolute():
+            raise SceneError(f"refers to the absolute path {r}, which cannot be sent to a worker",
+                             file=str(mesh))
+    return list(dict.fromkeys(posixpath.normpath(r.replace(os.sep, "/")) for r in rels))
+
+
+# ----------------------------------------------------------------------------- bundle
+
+def bundle_scene(scene, assets=()) -> tuple[Bundle, dict]:
+    """-> (Bundle, {sha256: local Path}) for a scene returned by load_scene (with the `assets`
+    folders it was loaded with). Raises SceneError naming the key of a reference it cannot
+    place."""
+    import copy
+    data = copy.deepcopy(scene.data)
+    dirs = _search_dirs(scene, assets)
+    used = _used_files(scene)
+    label = str(scene.path) if scene.path is not None else None
+    files: dict = {}                       # bundle path -> sha
+    local: dict = {}                       # sha -> local path
+    placed: dict = {}                      # real path -> bundle path
+    for node, key, value, where in _file_refs(data):
+        found = _resolve(value, dirs)
+        if found is None or os.path.realpath(found) not in used:
+            raise SceneError(f'cannot tell which file "{value}" is (not among the files the '
+                             "loaded scene uses)", file=label, key=where)
+        real = os.path.realpath(found)
+        if real not in placed:
+            sha = file_sha256(found)
+            local[sha] = Path(found)
+            if key == "mesh":
+                sides = side_files(Path(found))
+                side_shas = []
+                for rel in sides:
+                    s = file_sha256(Path(found).parent / rel)
+                    local[s] = Path(found).parent / rel
+                    side_shas.append((rel, s))
+                depth = max([len(re.match(r"^(\.\./)*", r + "/").group(0)) // 3
+                             for r in sides] or [0])
+                group = "m/" + _digest([sha, side_shas])[:20] + "/" + "_/" * depth
+                files[group + Path(found).name] = sha
+                for rel, s in side_shas:
+                    files[posixpath.normpath(group + rel)] = s
+                placed[real] = group + Path(found).name
+            else:
+                placed[real] = f"t/{sha[:20]}/{Path(found).name}"
+                files[placed[real]] = sha
+        node[key] = placed[real]
+    file_list = tuple(sorted(files.items()))
+    nbytes = sum(os.path.getsize(local[s]) for s in {s for _, s in file_list})
+    b = Bundle(data=data, files=file_list, key=_digest({"data": data, "files": file_list}),
+               nbytes=nbytes)
+    import yaml
+    if yaml.safe_load(b.yaml()) != data:        # a value YAML cannot carry exactly
+        raise SceneError("the scene data does not survive a YAML round trip", file=label)
+    return b, local
+
+
+def materialize(bundle: Bundle, root, blob_path) -> Path:
+    """Write the bundle's scene folder under `root`: scene.yaml and every file, each taken from
+    blob_path(sha256) (a local file with that content: hard-linked, or copied across file
+    systems). -> the scene file's path."""
+    root = Path(root)
+    for rel, sha in bundle.files:
+        dest = root / rel
+        if dest.is_file():
+            continue
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        src = blob_path(sha)
+        tmp = dest.with_name(f".{dest.name}.{os.getpid()}.part")
+        try:
+            os.link(src, tmp)
+        except OSError:
+            shutil.copyfile(src, tmp)
+        os.replace(tmp, dest)
+    scene = root / SCENE_FILE
+    if not scene.is_file():
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = root / f".{SCENE_FILE}.{os.getpid()}.part"
+        tmp.write_text(bundle.yaml(), encoding="utf-8")
+        os.replace(tmp, scene)
+    return scene
+
+
+_VERSION: list = []
+
+
+def renderer_version() -> str:
+    """The package version plus the hash of its sources (any code change re-renders)."""
+    if not _VERSION:
+        from rasterizer.core import env as _env
+        from rasterizer.core import __version__
+        _VERSION.append(f"{__version__}+{_env.source_hash()}")
+    return _VERSION[0]
+
+
+def scene_key(bundle: Bundle, overrides=(), **extra) -> str:
+    """The manifest key of one output: scene data, file bytes, overrides, extra settings (output
+    format, size, ...) and the renderer version."""
+    return _digest({"bundle": bundle.key, "overrides": list(overrides), "extra": extra,
+                    "renderer": renderer_version()})

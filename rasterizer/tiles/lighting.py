@@ -1,0 +1,315 @@
+"""Blinn-Phong under point, directional and spot lights, with shadow-map lookups (PCF + bias).
+
+The tile loop (rasterizer.tiles.loop) shades a block of one material here when the scene has a light
+other than an unshadowed point light; a scene of unshadowed point lights keeps the seed's kernel
+(shade.shade_blinn_phong) and never compiles or loads this module's stages. Per light j (a row
+of the light table, limits.LX_*), for every sample of the block:
+
+    l, E = the unit direction to the light and the light arriving at the surface:
+        point        l = (p_L - x)/r,  E = I / r²
+        directional  l = -d,           E = irradiance
+        spot         l = (p_L - x)/r,  E = I / r² · smoothstep(cos θo, cos θi, -l·d)
+    E *= V, the lit share of the shadow-map taps (1 without a shadow map)
+    L += kd·E·max(0, n·l) + ks·E·max(0, n·h)^p,  h = normalize(l + v)
+
+The shadow lookup (shadow_visibility) projects the shading point into the light's map (the cube
+face of its major axis for a point light), and counts the taps of a pcf×pcf block of texels
+around it whose stored depth is not nearer than the sample's own depth minus the bias
+    b = texel(d) · (bias + slope_bias · (r + 1) · tan θ),   r = (pcf - 1)/2,
+texel(d) the map's texel size in world units at depth d, θ the angle between the geometric
+normal and l (tan θ capped at limits.MAX_SLOPE_TAN). The slope term covers the surface's depth
+change across the texels the filter reads (r + 1 texels away at most); the constant term the
+map's rasterization and float32 rounding. Depth arithmetic is float64: a 1e4-unit scene has
+float32 positions good to 1e-3, and the bias can be far smaller than the depths it is taken from.
+
+Every result depends only on its own sample's inputs, so the image is the same for any thread
+count and tile size; the maps are rendered before the tile loop (rasterizer.frame.shadows).
+"""
+from rasterizer.core import env as _env  # noqa: F401
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rasterizer.core import stages as st
+from rasterizer.core.jit import INTERNAL
+from rasterizer.core.limits import LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B, LX_BIAS, LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW, LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B
+from rasterizer.tiles.shade import spec_pow_block
+from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
+
+F = np.float32
+FASTMATH = {"contract"}      # why not more: see shade.py
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def cube_face(vx, vy, vz):
+    """The cube-map face of direction v (light -> point): 2 * major axis + (component < 0);
+    ties go to the lower axis, as in shadows.cube_faces."""
+    ax, ay, az = abs(vx), abs(vy), abs(vz)
+    if ax >= ay and ax >= az:
+        return 0 if vx >= 0 else 1
+    if ay >= az:
+        return 2 if vy >= 0 else 3
+    return 4 if vz >= 0 else 5
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def shadow_visibility(x, y, z, cos_t, light, smap, sinfo):
+    """Lit share in [0, 1] of the shadow taps of world point (x, y, z) (float64) under light row
+    `light`; cos_t = |n_geometric · l|. A point outside its map's frustum is lit (a spot's cone
+    and a fitted directional map cover every point that light reaches)."""
+    m = np.int64(light[LX_SHADOW])
+    if light[LX_TYPE] == LIGHT_POINT:
+        m += cube_face(x - light[LX_PX], y - light[LX_PY], z - light[LX_PZ])
+    row = sinfo[m]
+    cw = row[12] * x + row[13] * y + row[14] * z + row[15]
+    if not cw > 0.0:
+        return F(1)
+    cx = (row[0] * x + row[1] * y + row[2] * z + row[3]) / cw
+    cy = (row[4] * x + row[5] * y + row[6] * z + row[7]) / cw
+    d = row[SM_DEPTH] * x + row[SM_DEPTH + 1] * y + row[SM_DEPTH + 2] * z + row[SM_DEPTH + 3]
+    res = np.int64(row[SM_RES])
+    # texel coordinates as the rasterizer's pixels: x right, row 0 at the top (geometry.viewport)
+    u = (cx * 0.5 + 0.5) * res
+    v = (0.5 - cy * 0.5) * res
+    if not (u >= 0.0 and u < res and v >= 0.0 and v < res):
+        return F(1)
+    i0 = np.int64(u)
+    j0 = np.int64(v)
+    c = min(max(np.float64(cos_t), 0.0), 1.0)
+    s = math.sqrt(max(1.0 - c * c, 0.0))
+    tan_t = s / c if s < MAX_SLOPE_TAN * c else MAX_SLOPE_TAN
+    r = np.int64(light[LX_PCF]) // 2
+    texel = row[SM_TEXEL_A] + row[SM_TEXEL_B] * d
+    bias = texel * (np.float64(light[LX_BIAS]) + np.float64(light[LX_SLOPE]) * (r + 1) * tan_t)
+    ref = d - bias
+    off = np.int64(row[SM_OFFSET])
+    lit = 0
+    for dj in range(-r, r + 1):
+        jj = min(max(j0 + dj, 0), res - 1)
+        base = off + jj * res
+        for di in range(-r, r + 1):
+            ii = min(max(i0 + di, 0), res - 1)
+            if ref <= smap[base + ii]:
+                lit += 1
+    n = (2 * r + 1) * (2 * r + 1)
+    return F(lit) / F(n)
+
+
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, lights, eye, smap,
+                 sinfo, blk, rgb):
+    """L = ka*Ia + sum_lights [ kd*E*max(0, n.l) + ks*E*max(0, n.h)^p ] (see the module
+    docstring for l and E per light type, and the shadow factor).
+
+    f: each sample's triangle (its geometric normal face_normals[f] sets the slope bias).
+    ks None: no specular term (compiled out). smap/sinfo None: no light has a shadow map, the
+    lookup is compiled out. blk (12, >= m) scratch; rows as shade.shade_blinn_phong, Spec
+    holding the shadow factor until the specular power overwrites it."""
+    nl = lights.shape[0]
+    pn = np.int64(shininess)
+    frac = shininess - F(pn)
+    eps = F(1e-30)
+    Nx, Ny, Nz, Vx, Vy, Vz = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
+    R, G, B, Att, Ndh, Spec = blk[6], blk[7], blk[8], blk[9], blk[10], blk[11]
+    for k in range(m):
+        nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
+        n2 = nx * nx + ny * ny + nz * nz
+        ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
+        Nx[k], Ny[k], Nz[k] = nx * ninv, ny * ninv, nz * ninv
+        vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
+        v2 = vx * vx + vy * vy + vz * vz
+        vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
+        Vx[k], Vy[k], Vz[k] = vx * vinv, vy * vinv, vz * vinv
+        R[k], G[k], B[k] = ka[0] * ambient[0], ka[1] * ambient[1], ka[2] * ambient[2]
+    for j in range(nl):
+        L = lights[j]
+        typ = L[LX_TYPE]
+        I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
+        px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
+        dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
+        directional = typ == LIGHT_DIRECTIONAL
+        spot = typ == LIGHT_SPOT
+        co, ci = L[LX_COS_OUTER], L[LX_COS_INNER]
+        # smoothstep over cos: 0 at the outer cone, 1 inside the inner one (a hard edge when equal)
+        cone_inv = F(1) / (ci - co) if ci > co else F(0)
+        shadowed = False
+        if smap is not None:
+            shadowed = L[LX_SHADOW] >= F(0)
+        if shadowed:
+            for k in range(m):
+                if directional:
+                    lx, ly, lz = -dx, -dy, -dz
+                else:
+                    lx, ly, lz = px - pos[0, k], py - pos[1, k], pz - pos[2, k]
+                    r2 = lx * lx + ly * ly + lz * lz
+                    linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
+                    lx, ly, lz = lx * linv, ly * linv, lz * linv
+                g = f[k]
+                cos_t = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly
+                            + face_normals[g, 2] * lz)
+                Spec[k] = shadow_visibility(np.float64(pos[0, k]), np.float64(pos[1, k]),
+                                            np.float64(pos[2, k]), cos_t, L, smap, sinfo)
+        for k in range(m):
+            if directional:
+                lx, ly, lz = -dx, -dy, -dz
+                att = F(1)
+            else:
+                lx = px - pos[0, k]
+                ly = py - pos[1, k]
+                lz = pz - pos[2, k]
+                r2 = lx * lx + ly * ly + lz * lz
+                ok = r2 > eps
+                rs = r2 if ok else F(1)
+                linv = F(1) / F(math.sqrt(rs))
+                att = F(1) / rs if ok else F(0)
+                lx, ly, lz = lx * linv, ly * linv, lz * linv
+                if spot:
+                    cd = -(lx * dx + ly * dy + lz * dz)
+                    t = min(max((cd - co) * cone_inv, F(0)), F(1)) if ci > co else (
+                        F(1) if cd >= co else F(0))
+                    att *= t * t * (F(3) - F(2) * t)
+            if shadowed:
+                att *= Spec[k]
+            ndl = max(F(0), Nx[k] * lx + Ny[k] * ly + Nz[k] * lz)
+            kr, kg, kb = kd[0, k], kd[1, k], kd[2, k]
+            # capped so that enormous intensities stay finite (inf * 0 would be NaN)
+            R[k] += kr * min(I0 * att, F(1e30)) * ndl
+            G[k] += kg * min(I1 * att, F(1e30)) * ndl
+            B[k] += kb * min(I2 * att, F(1e30)) * ndl
+            if ks is not None:
+                hx, hy, hz = lx + Vx[k], ly + Vy[k], lz + Vz[k]
+                h2 = hx * hx + hy * hy + hz * hz
+                hinv = F(1) / F(math.sqrt(h2)) if h2 > eps else F(0)
+                Ndh[k] = max(F(0), (Nx[k] * hx + Ny[k] * hy + Nz[k] * hz) * hinv)
+                Att[k] = att
+        if ks is not None:
+            spec_pow_block(Ndh, Spec, m, pn, frac)
+            for k in range(m):
+                sp = Spec[k]
+                R[k] += ks[0] * min(I0 * Att[k], F(1e30)) * sp
+                G[k] += ks[1] * min(I1 * Att[k], F(1e30)) * sp
+                B[k] += ks[2] * min(I2 * Att[k], F(1e30)) * sp
+    for k in range(m):
+        rgb[0, k] = min(R[k], F(1e37))
+        rgb[1, k] = min(G[k], F(1e37))
+        rgb[2, k] = min(B[k], F(1e37))
+
+
+# the stage variants: specular or not x shadow maps or not
+_HEAD = (st.I64, F32_2, F32_2, I64_1, F32_2, F32_2, F32_1)
+_MID = (F32, F32_1, F32_2, F32_1)
+S_LIGHTS = st.declare("lighting.shade_lights", shade_lights,
+                      _HEAD + (F32_1,) + _MID + (NONE, NONE, F32_2, F32_2))
+S_LIGHTS_DIFFUSE = st.declare("lighting.shade_lights/diffuse", shade_lights,
+                              _HEAD + (NONE,) + _MID + (NONE, NONE, F32_2, F32_2))
+S_LIGHTS_SHADOWS = st.declare("lighting.shade_lights/shadows", shade_lights,
+                              _HEAD + (F32_1,) + _MID + (F32_1, F64_2, F32_2, F32_2))
+S_LIGHTS_DIFFUSE_SHADOWS = st.declare("lighting.shade_lights/diffuse+shadows", shade_lights,
+                                      _HEAD + (NONE,) + _MID + (F32_1, F64_2, F32_2, F32_2))
+
+
+@njit(**INTERNAL)
+def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, ambient, lights,
+              eye, smap, sinfo, blk, rgb):
+    """The tile loop's call: the variant of shade_lights for this block (specular or not, shadow
+    maps present or not)."""
+    if smap.shape[0] > 0:
+        if specular:
+            st.invoke(tab, S_LIGHTS_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin,
+                                              ambient, lights, eye, smap, sinfo, blk, rgb))
+        else:
+            st.invoke(tab, S_LIGHTS_DIFFUSE_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, None,
+                                                      shin, ambient, lights, eye, smap, sinfo,
+                                                      blk, rgb))
+    elif specular:
+        st.invoke(tab, S_LIGHTS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin, ambient, lights,
+                                  eye, None, None, blk, rgb))
+    else:
+        st.invoke(tab, S_LIGHTS_DIFFUSE, (m, pos, nrm, f, face_normals, kd, ka, None, shin,
+                                          ambient, lights, eye, None, None, blk, rgb))
+
+
+# the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
+NO_LIGHTS = (np.zeros((0, LX_COLUMNS), np.float32), np.zeros(0, np.float32),
+             np.zeros((0, SM_COLUMNS), np.float64))
+
+
+def stages_for(specular_flags, lights, smap) -> list:
+    """The lighting stage slots a frame calls: none for a scene of unshadowed point lights
+    (empty light table), else one per specular flag of its Blinn-Phong materials."""
+    if lights.shape[0] == 0:
+        return []
+    return slots_for(specular_flags, smap.shape[0] > 0)
+
+
+def slots_for(specular_flags, shadows) -> list:
+    """The lighting stage slots for these specular flags, with or without the shadow lookup."""
+    out = set()
+    for spec in specular_flags:
+        if shadows:
+            out.add(S_LIGHTS_SHADOWS if spec else S_LIGHTS_DIFFUSE_SHADOWS)
+        else:
+            out.add(S_LIGHTS if spec else S_LIGHTS_DIFFUSE)
+    return sorted(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# Python side: the light table of a scene's lights
+# ---------------------------------------------------------------------------------------------
+def _unit(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v)
+
+
+def needs_table(lights) -> bool:
+    """Whether a scene's lights need this module: any directional or spot light, or a shadow."""
+    return bool(lights.directional or lights.spots or lights.shadowed())
+
+
+def light_key(lights) -> tuple:
+    """Every number the lights' table and shadow maps are made from (equal keys: same maps)."""
+    out = []
+    for l in lights.all():
+        row = [type(l).__name__]
+        for k in ("position", "direction", "intensity", "irradiance"):
+            if hasattr(l, k):
+                row += np.asarray(getattr(l, k), np.float64).tolist()
+        if hasattr(l, "inner_angle"):
+            row += [float(l.inner_angle), float(l.outer_angle)]
+        s = l.shadow
+        row += [None] if s is None else [s.resolution, s.bias, s.slope_bias, s.pcf]
+        out.append(tuple(row))
+    return tuple(out)
+
+
+def light_table(lights, first_map) -> np.ndarray:
+    """(L, LX_COLUMNS) float32: one row per light of lights.all(); first_map[i] is the first
+    shadow map (row of the shadow table) of light i, or -1."""
+    rows = lights.all()
+    t = np.zeros((len(rows), LX_COLUMNS), np.float64)
+    t[:, LX_SHADOW] = -1
+    for i, l in enumerate(rows):
+        kind = type(l).__name__
+        if kind == "DirectionalLight":
+            t[i, LX_TYPE] = LIGHT_DIRECTIONAL
+            t[i, LX_DX:LX_DZ + 1] = _unit(l.direction)
+            t[i, LX_R:LX_B + 1] = l.irradiance
+        else:
+            t[i, LX_TYPE] = LIGHT_SPOT if kind == "SpotLight" else LIGHT_POINT
+            t[i, LX_PX:LX_PZ + 1] = l.position
+            t[i, LX_R:LX_B + 1] = l.intensity
+            if kind == "SpotLight":
+                t[i, LX_DX:LX_DZ + 1] = _unit(l.direction)
+                co, ci = l.cos_cone
+                t[i, LX_COS_OUTER] = co
+                # float32 rounding must not turn inner < outer round: keep ci >= co
+                t[i, LX_COS_INNER] = max(ci, co)
+        if l.shadow is not None:
+            t[i, LX_SHADOW] = first_map[i]
+            t[i, LX_PCF] = l.shadow.pcf
+            t[i, LX_BIAS] = l.shadow.bias
+            t[i, LX_SLOPE] = l.shadow.slope_bias
+    with np.errstate(over="ignore"):     # intensities beyond float32 become inf (capped per sample)
+        return np.ascontiguousarray(t, dtype=np.float32)

@@ -1,0 +1,442 @@
+"""The tile loop: one parallel region per frame does every bit of a tile's pixel work.
+
+After clip/setup and binning (rasterizer.frame.pipeline), tiles_worker runs on every worker thread
+(rasterizer.core.sched), each taking the next tile from a shared atomic counter until none is left,
+so a worker that loses its core holds up one tile, not a fixed share. Even workers take the
+tile list from its front, odd ones from its back (sched.take_two_ended; the list: tile_order):
+a worker renders mostly the same rows of the image frame after frame, whose cache lines are
+still in its core's cache. Per tile, with every buffer tile-local and in cache:
+
+  1. raster     coverage and depth of the tile's bin entries (raster.raster_tile);
+  2. list       the samples to shade, with triangle and perspective-correct barycentrics: every
+                covered sample, or with per-pixel shading (MSAA) the first sample of each
+                triangle in a pixel, weighted at the pixel centre when that lies inside; the
+                frame-wide visibility buffer is written here only when asked for (vis);
+  3. shade      the list sorted by material and shaded in blocks of TILE_BLOCK samples: the
+                attributes that material uses, uv derivatives, texture lookups, normal/bump
+                maps, its shader (rasterizer.tiles.shade_step, calling the interpolate.py, shade.py
+                and lighting.py block kernels chosen per block from the tables of
+                rasterizer.prepare.pack);
+  4. resolve    samples to pixels (box filter, float64 sums in sample order), the linear colour
+                into Frame.color and, when asked for (image8), the 8-bit encoded image.
+
+Every tile writes only its own pixels and every value depends only on its own sample's inputs,
+so the image is bitwise the same for any thread count, tile order and tile size. Optional inputs
+that change much code are None when absent and compiled out: the visibility buffer, the 8-bit
+image, the float32 coverage variant (fverts) and the phase profile (prof); everything else is
+decided per tile or per block at run time, so one compiled loop serves every scene.
+
+The stages are separately compiled units called through an address table (rasterizer.core.stages):
+a frame's table holds only the stages its materials use (stages_for), so a scene without
+textures never compiles or loads the texture sampler, and no stage is compiled twice.
+
+The tile loop's kernels never allocate, so numba's reference counting is off for them
+(jit.INTERNAL: _nrt=False): with it on, every array taken out of the argument tuples or sliced
+cost an atomic increment and decrement on its allocation's count - shared by all workers, so the
+cache line moved between cores - about 1.9 us per tile call even for an empty tile.
+"""
+from rasterizer.core import env as _env  # noqa: F401
+
+import numpy as np
+from numba import njit
+
+from rasterizer.core import stages as st
+from rasterizer.core.jit import INTERNAL
+from rasterizer.core.limits import MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_TEX, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST, PH_RASTER, PH_RESOLVE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL, SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_LUT, TILE_BLOCK, TS_CLAMPED, TS_COLUMNS, TS_COVERED, TS_SHADED
+from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
+from rasterizer.tiles.encode import encode_row
+from rasterizer.core.sched import cycles, enter, take_two_ended
+from rasterizer.core.stages import B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1, I32_1, I32_2, I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3, invoke, tuple_of
+from rasterizer.tiles.shade_step import ATTRS, BLOCK_IROWS, BLOCK_ROWS, GEO, HI, MATS, SHADE_MATERIAL, S_BLINN_PHONG, S_BLINN_PHONG_DIFFUSE, S_BUMP, S_BUMP_MOVES, S_BUMP_SCALED, S_BUMP_SCALED_MOVES, S_DEPTH, S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL, S_SAMPLE, S_SAMPLE_U8, tick_phase, shade_tile
+
+F = np.float32
+FASTMATH = {"contract"}      # why not more: see shade.py
+
+MAX_SPP = 64
+
+# the tuples only the tile loop passes (the shading stages' ones: rasterizer.tiles.shade_step)
+VIS = tuple_of(I32_1, F32_1, F32_1, F32_1, I8_1)   # tri_id, zkey, b0, b1, clean flags
+OUTP = tuple_of(F32_3, F32_1, I8_1, I8_1, BOOL, F32, U8_1, F32_1, I64_2)
+#               colour, background, clean flags (colour, 8-bit), sRGB?, exposure, tables, counters
+SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_2,
+               I64_3)           # see Scratch
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. list the samples to shade
+# ---------------------------------------------------------------------------------------------
+@njit(**INTERNAL)
+def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, hi, offs, width,
+                 height, pixel_rate, pl, have, L_i, L_f, L_w, slot, vis, res):
+    """Turn the tile's winners (et) into the list of samples to shade: L_i frame sample index
+    (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey; slot[local sample] = its list
+    entry (the shared one with per-pixel shading) or -1 (background). Barycentric planes are
+    made once per bin entry that won a sample (pl, have; hi: clipped triangles' float64
+    vertices, raster.bary_plane). vis: None, or (tri_id, zkey, b0, b1, ..)
+    frame buffers written for every sample of the tile (b0/b1 at the sample itself).
+    res[:3] <- (covered samples, clamped barycentrics, list length)."""
+    S = offs.shape[0]
+    tw = px1 - px0
+    n = 0
+    covered = 0
+    clamped = 0
+    for y in range(py0, py1):
+        for x in range(px0, px1):
+            lp = ((y - py0) * tw + (x - px0)) * S
+            pix = (y * width + x) * S
+            for s in range(S):
+                j = et[lp + s] - 1
+                if vis is not None:
+                    vis[1][pix + s] = zt[lp + s]
+                if j < 0:
+                    slot[lp + s] = -1
+                    if vis is not None:
+                        vis[0][pix + s] = 0
+                        vis[2][pix + s] = 0.0
+                        vis[3][pix + s] = 0.0
+                    continue
+                f = np.int64(orig[bin_items[j0 + j]])
+                covered += 1
+                if not have[j]:
+                    bary_plane(clip, faces, f, hi, width, height, pl, j)
+                    have[j] = True
+                sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
+                sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
+                b0 = 0.0
+                b1 = 0.0
+                c = 0
+                if vis is not None or not pixel_rate:
+                    b0, b1, c = _bary_eval(pl, j, sx, sy)
+                if vis is not None:
+                    vis[0][pix + s] = f + 1
+                    vis[2][pix + s] = np.float32(b0)
+                    vis[3][pix + s] = np.float32(b1)
+                if not pixel_rate:
+                    clamped += c
+                    q = n
+                    n += 1
+                else:
+                    # one shaded sample per pixel and triangle: the first one it covers
+                    q = -1
+                    for k in range(s):
+                        qk = slot[lp + k]
+                        if qk >= 0 and L_f[qk] == f:
+                            q = qk
+                            break
+                    if q >= 0:
+                        slot[lp + s] = q
+                        continue
+                    q = n
+                    n += 1
+                    # at the pixel centre when it lies inside (a fully covered pixel is shaded
+                    # exactly there), else at this covered sample, like centroid sampling
+                    b0, b1, c = _bary_eval(pl, j, x + 0.5, y + 0.5)
+                    if c:
+                        b0, b1, c = _bary_eval(pl, j, sx, sy)
+                        clamped += c
+                L_i[q] = pix + s
+                L_f[q] = f
+                L_w[0, q] = np.float32(b0)
+                L_w[1, q] = np.float32(b1)
+                L_w[2, q] = zt[lp + s]
+                slot[lp + s] = q
+    res[0] = covered
+    res[1] = clamped
+    res[2] = n
+
+
+# ---------------------------------------------------------------------------------------------
+# 4. resolve and write out
+# ---------------------------------------------------------------------------------------------
+@njit(fastmath=FASTMATH, **INTERNAL)
+def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
+    """Box filter: each pixel is the mean of its S samples (float64 sums in sample order, exact
+    to well under a float32 ulp up to 64 spp); a sample's colour is its list entry's (shared
+    by the triangle's samples with per-pixel shading) or the background."""
+    tw = px1 - px0
+    inv = 1.0 / S
+    for y in range(py0, py1):
+        for x in range(px0, px1):
+            lp = ((y - py0) * tw + (x - px0)) * S
+            if S == 1:
+                q = slot[lp]
+                if q >= 0:
+                    color[y, x, 0] = lc[0, q]
+                    color[y, x, 1] = lc[1, q]
+                    color[y, x, 2] = lc[2, q]
+                else:
+                    color[y, x, 0] = bg[0]
+                    color[y, x, 1] = bg[1]
+                    color[y, x, 2] = bg[2]
+                continue
+            r = 0.0
+            g = 0.0
+            b = 0.0
+            for s in range(S):
+                q = slot[lp + s]
+                if q >= 0:
+                    r += lc[0, q]
+                    g += lc[1, q]
+                    b += lc[2, q]
+                else:
+                    r += bg[0]
+                    g += bg[1]
+                    b += bg[2]
+            color[y, x, 0] = F(r * inv)
+            color[y, x, 1] = F(g * inv)
+            color[y, x, 2] = F(b * inv)
+
+
+@njit(**INTERNAL)
+def fill_tile(px0, py0, px1, py1, bg, color):
+    """The background into the tile's pixels, row by row as flat runs of floats."""
+    n = (px1 - px0) * 3
+    b0, b1, b2 = bg[0], bg[1], bg[2]
+    for y in range(py0, py1):
+        row = color[y, px0:px1].reshape(n)
+        for i in range(0, n, 3):
+            row[i] = b0
+            row[i + 1] = b1
+            row[i + 2] = b2
+
+
+@njit(**INTERNAL)
+def encode_tile(px0, py0, px1, py1, color, image8, srgb, scale, base, thr, tmp):
+    """The tile's rows of color -> image8 (resolve.encode_row: the bytes of output.encode8)."""
+    n = (px1 - px0) * 3
+    for y in range(py0, py1):
+        encode_row(color[y, px0:px1].reshape(n), n, srgb, scale, base, thr, tmp,
+                   image8[y, px0:px1].reshape(n))
+
+
+# ---------------------------------------------------------------------------------------------
+# the stages (slots of the address table) with their declared argument types
+# ---------------------------------------------------------------------------------------------
+_RASTER_ARGS = (I64, I64, I64, I64, I64, I64, I32_1, I64_2, I32_2, F64_2, I64_2)
+S_RASTER = st.declare("raster.raster_tile", raster_tile, _RASTER_ARGS + (NONE, F32_1, I32_1, I64_2))
+S_RASTER_FLOAT = st.declare("raster.raster_tile/float", raster_tile,
+                            _RASTER_ARGS + (F32_2, F32_1, I32_1, I64_2))
+_LIST_ARGS = (I64, I64, I64, I64, I64, F32_1, I32_1, I32_1, I32_1, F32_2, I32_2, HI, I64_2, I64,
+              I64, BOOL, F64_2, B_1, I64_1, I64_1, F32_2, I32_1)
+S_LIST = st.declare("tiles.list_samples", list_samples, _LIST_ARGS + (NONE, I64_1))
+S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, _LIST_ARGS + (VIS, I64_1))
+S_RESOLVE = st.declare("tiles.resolve_tile", resolve_tile,
+                       (I64, I64, I64, I64, I64, I32_1, F32_2, F32_1, F32_3))
+S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
+                      (I64, I64, I64, I64, F32_3, U8_3, BOOL, F32, U8_1, F32_1, F32_1))
+# ---------------------------------------------------------------------------------------------
+# one tile, and the loop over tiles
+# ---------------------------------------------------------------------------------------------
+@njit(**INTERNAL)
+def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
+    """All of tile t's work, on worker w's scratch (see the module docstring)."""
+    (bin_off, bin_items, orig, edges, bbox, zplane, clip, faces, offs, width, height, tile,
+     tiles_x, pixel_rate, shade_on, hi) = geo
+    color, bg, color_clean, image_clean, srgb, scale, base8, thr8, tstats = outp
+    S = offs.shape[0]
+    px0 = (t % tiles_x) * tile
+    py0 = (t // tiles_x) * tile
+    px1 = min(px0 + tile, width)
+    py1 = min(py0 + tile, height)
+    j0 = bin_off[t]
+    j1 = bin_off[t + 1]
+    counts = tstats[t]
+    for c in range(TS_COLUMNS):
+        counts[c] = 0
+    covered = 0
+    if j1 > j0:
+        c0 = cycles() if prof is not None else 0
+        sf, si, sl = scr[0][w], scr[1][w], scr[2][w]
+        zt, lw, lc = sf[0], sf[1:4], sf[4:7]
+        et, slot, order = si[0], si[1], si[2]
+        L_i, L_f, res = sl[0], sl[1], sl[2]
+        pl, have, so = scr[3][w], scr[4][w], scr[5][w]
+        if fverts is None:
+            invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane,
+                                   offs, None, zt, et, so))
+        else:
+            invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox,
+                                         zplane, offs, fverts, zt, et, so))
+        for j in range(j1 - j0):
+            have[j] = False
+        c0 = tick_phase(prof, w, PH_RASTER, c0)
+        if vis is None:
+            invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces,
+                                 hi, offs, width, height, pixel_rate, pl, have, L_i, L_f, lw,
+                                 slot, None, res))
+        else:
+            invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip,
+                                     faces, hi, offs, width, height, pixel_rate, pl, have, L_i,
+                                     L_f, lw, slot, vis, res))
+            vis[4][t] = 1 if res[0] == 0 else 0
+        covered = res[0]
+        counts[TS_COVERED] = res[0]
+        counts[TS_CLAMPED] = res[1]
+        counts[TS_SHADED] = res[2]
+        c0 = tick_phase(prof, w, PH_LIST, c0)
+        if shade_on and covered > 0:
+            B, BI, moff = scr[6][w], scr[7][w], scr[8][w]
+            s2 = scr[10][w]
+            shade_tile(tab, res[2], L_i, L_f, lw, slot, (px1 - px0) * (py1 - py0) * S, geo, attrs,
+                       mats, order, moff, s2[0], s2[1], sf[7:10], lc, B, BI, counts, prof, w)
+            c0 = cycles() if prof is not None else 0
+            invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, slot, lc, bg, color))
+            color_clean[t] = 0
+            if image8 is not None:
+                invoke(tab, S_ENCODE, (px0, py0, px1, py1, color, image8, srgb, scale, base8,
+                                       thr8, scr[9][w]))
+                image_clean[t] = 0
+            tick_phase(prof, w, PH_RESOLVE, c0)
+            return
+    elif vis is not None:
+        if not vis[4][t]:
+            # an empty bin: clear the tile's visibility samples unless they already are empty
+            for y in range(py0, py1):
+                base = (y * width + px0) * S
+                for i in range(base, base + (px1 - px0) * S):
+                    vis[0][i] = 0
+                    vis[1][i] = ZMAX
+                    vis[2][i] = 0.0
+                    vis[3][i] = 0.0
+            vis[4][t] = 1
+    if not shade_on:
+        return
+    # nothing covered: background, unless the tile already holds it from an earlier frame
+    if not color_clean[t]:
+        fill_tile(px0, py0, px1, py1, bg, color)
+        color_clean[t] = 1
+    if image8 is not None and not image_clean[t]:
+        invoke(tab, S_ENCODE, (px0, py0, px1, py1, color, image8, srgb, scale, base8, thr8,
+                               scr[9][w]))
+        image_clean[t] = 1
+
+
+# render_tile's variants: member (fverts, vis, image8, prof given) as bits 1, 2, 4, 8
+F_RENDER_TILE, RENDER_TILE = st.declare_family(
+    "tiles.render_tile", render_tile,
+    [(I64_1, I64, I64, GEO, ATTRS, MATS, OUTP, SCR, F32_2 if k & 1 else NONE,
+      VIS if k & 2 else NONE, U8_3 if k & 4 else NONE, I64_2 if k & 8 else NONE)
+     for k in range(16)])
+
+
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, image8, prof):
+    """The frame's tile loop as a worker of the pool (rasterizer.core.sched): the next tile of `order`
+    from the shared counter (from the front or the back, sched.take_two_ended) until all are
+    done."""
+    if not enter(state):
+        return False
+    n = order.shape[0]
+    while True:
+        it = take_two_ended(state, w, n)
+        if it < 0:
+            break
+        invoke(tab, F_RENDER_TILE, (tab, order[it], w, geo, attrs, mats, outp, scr, fverts, vis,
+                                    image8, prof))
+    return True
+
+
+# ---------------------------------------------------------------------------------------------
+# Python side: per-worker scratch (kept between frames and renderers) and the call
+# ---------------------------------------------------------------------------------------------
+class Scratch:
+    """Per-worker tile buffers, allocated once and reused by every frame of every renderer in
+    the process (fresh arrays every frame would cost their page faults every frame)."""
+
+    def __init__(self):
+        self.key = None
+        self.arrays = None
+        self.bin_cap = 0
+
+    def get(self, workers, tile, spp, nmat, bin_len):
+        ts = tile * tile * spp
+        key = (workers, ts, tile, nmat)
+        if self.key != key:
+            self.key = key
+            self.bin_cap = 0
+            pad = ts + LANES            # raster.depth_run may reach LANES - 1 past the tile
+            self.arrays = [np.zeros((workers, 10, pad), F),       # zt, b0/b1/z, colours, sorted
+                           np.zeros((workers, 3, pad), np.int32),  # winners, slots, order
+                           np.zeros((workers, 3, ts), np.int64),  # list: sample index, triangle; counts
+                           None, None,
+                           np.zeros((workers, 5, MAX_SPP), np.int64),     # raster lane tables
+                           np.zeros((workers, BLOCK_ROWS, TILE_BLOCK), F),
+                           np.zeros((workers, BLOCK_IROWS, TILE_BLOCK), np.int64),
+                           np.zeros((workers, nmat + 1), np.int64),
+                           np.zeros((workers, tile * 3), F),
+                           np.zeros((workers, 2, ts), np.int64)]   # sorted: sample index, triangle
+        if bin_len > self.bin_cap or self.arrays[3] is None:
+            self.bin_cap = max(bin_len, 2 * self.bin_cap, 64)
+            self.arrays[3] = np.zeros((workers, self.bin_cap, 9))
+            self.arrays[4] = np.zeros((workers, self.bin_cap), np.bool_)
+        return tuple(self.arrays)
+
+
+SCRATCH = Scratch()
+
+
+def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
+    """The tiles in the order the workers take them: the image split at the tile (in row-major
+    order) where the estimated cost (bin entries + 8 for the write-out of a non-empty tile)
+    reaches half, the upper part's tiles dearest first at the front of the list and the lower
+    part's at the back, dearest last. Workers take the list from both ends
+    (sched.take_two_ended), each dearest first, so the last tiles handed out are the cheap ones
+    and the workers finish together, and each writes mostly its own rows of the image (no
+    cache line shared with the other's tiles, the same tiles every frame). The order decides
+    only which worker renders a tile.
+    clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
+    the frame writes; a tile with an empty bin that is clean in all of them is left out."""
+    work = np.diff(bin_off)
+    cost = work + 8 * (work > 0)
+    order = np.argsort(-cost, kind="stable")
+    if clean:
+        done = work == 0
+        for flags in clean:
+            done &= flags.view(np.bool_)
+        order = order[~done[order]]
+    acc = np.cumsum(cost)
+    half = int(np.searchsorted(acc, acc[-1] / 2)) if acc.size else 0
+    upper = order <= half
+    return np.concatenate((order[upper], order[~upper][::-1])).astype(np.int64)
+
+
+def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False):
+    """The stage slots a frame can call: the tile function and raster and listing (their
+    variants), and with shading the resolve, the encode (image8) and exactly the stages the
+    materials in mat_i use. light_table: the scene's Blinn-Phong goes through rasterizer.tiles.lighting
+    (directional, spot or shadowed lights; its stages: lighting.stages_for), not the seed's
+    point-light kernel."""
+    out = {S_RASTER if fverts is None else S_RASTER_FLOAT, S_LIST if vis is None else S_LIST_VIS,
+           RENDER_TILE[(fverts is not None) + 2 * (vis is not None) + 4 * (image8 is not None)
+                       + 8 * (prof is not None)]}
+    if not shading:
+        return sorted(out)
+    out.add(SHADE_MATERIAL[prof is not None])
+    out.add(S_RESOLVE)
+    if image8 is not None:
+        out.add(S_ENCODE)
+    for row in mat_i:
+        code = row[MI_SHADER]
+        if code == SHADER_REFERENCE:
+            continue
+        if row[MI_ATTRS]:
+            out.add(S_INTERPOLATE)
+        if code == SHADER_NORMAL:
+            out.add(S_NORMAL)
+        elif code == SHADER_DEPTH:
+            out.add(S_DEPTH)
+        elif code == SHADER_BLINN_PHONG and not light_table:
+            out.add(S_BLINN_PHONG if row[MI_SPECULAR] else S_BLINN_PHONG_DIFFUSE)
+        textures = [row[MI_NMAP_TEX], row[MI_BUMP_TEX]]
+        if code in (SHADER_COLOR, SHADER_BLINN_PHONG):
+            textures.append(row[MI_KD_TEX])
+        for ti in textures:
+            if ti >= 0:
+                out.add(S_SAMPLE_U8 if tex_i[ti, TI_LUT] >= 0 else S_SAMPLE)
+        if row[MI_NMAP_TEX] >= 0:
+            out.add(S_NMAP_OBJECT if row[MI_NMAP_OBJECT] else S_NMAP)
+        if row[MI_BUMP_TEX] >= 0:
+            scaled, moves = row[MI_BUMP_SCALED], row[MI_BUMP_MOVES]
+            out.add(S_BUMP_SCALED_MOVES if scaled and moves else S_BUMP_SCALED if scaled
+                    else S_BUMP_MOVES if moves else S_BUMP)
+    return sorted(out)

@@ -1,0 +1,352 @@
+"""Coverage + depth of one tile (called by the tile loop, rasterizer.tiles.loop) and barycentric planes.
+
+For every binned entry of the tile, raster_tile walks the entry's bbox inside the tile, evaluates
+the three int64 edge equations per sample and depth-tests covered samples with a strict `<`, so
+on equal depth the earlier (lower index) triangle keeps the sample. The exact path does each row
+in runs of LANES samples with LLVM vector instructions and no branches (depth_run: numba leaves
+such short rows scalar, and the tests at a span's ends and the depth test mispredict often);
+every lane does the scalar formula's IEEE operations in its order, so the result is bit for bit
+the same.
+Depth and the winner's bin position live in tile-local buffers (tile-major: ((y - py0) * tw +
+x - px0) * S + s). Perspective-correct barycentrics of a winner come from its unclipped triangle
+(bary_plane, _bary_eval; float64 coordinates for a clipped one), evaluated by the tile loop for
+the samples it shades.
+"""
+from rasterizer.core import env as _env  # noqa: F401
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from rasterizer.core.jit import INTERNAL
+from rasterizer.core.limits import ST_CLIP, SUBPIXEL, SUBPIXEL_F
+
+ZMAX = np.float32(np.finfo(np.float32).max)
+LANES = 8                   # pixels of a row per depth_run (zt, et: LANES elements of slack)
+
+
+def _vtypes():
+    L = LANES
+    return (ir.VectorType(ir.IntType(64), L), ir.VectorType(ir.DoubleType(), L),
+            ir.VectorType(ir.FloatType(), L), ir.VectorType(ir.IntType(32), L))
+
+
+def _splat(builder, v, vty):
+    u = builder.insert_element(ir.Constant(vty, ir.Undefined), v, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(u, ir.Constant(vty, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
+def _vptr(context, builder, ty, val, at, vty):
+    data = context.make_array(ty)(context, builder, val).data
+    return builder.bitcast(builder.gep(data, [at]), vty.as_pointer())
+
+
+def _emit_run(context, builder, aty, args, rs, eoff, dxi, dzdy_dy, n, k0, dzdx, jl):
+    # the common part of both runs: inside, depth key, depth test, selects, stores
+    vi64, vf64, vf32, vi32 = _vtypes()
+    L = LANES
+    inside = None
+    for r, off in zip(rs, eoff):
+        v = builder.add(_splat(builder, r, vi64), off)
+        inside = v if inside is None else builder.or_(inside, v)
+    inside = builder.icmp_signed(">=", inside, ir.Constant(vi64, [0] * L))
+    lane = ir.Constant(vi64, list(range(L)))
+    inside = builder.and_(inside, builder.icmp_signed("<", lane, _splat(builder, n, vi64)))
+    dx = builder.fdiv(builder.sitofp(dxi, vf64), ir.Constant(vf64, [SUBPIXEL_F] * L))
+    z = builder.fadd(builder.fadd(_splat(builder, k0, vf64),
+                                  builder.fmul(_splat(builder, dzdx, vf64), dx)), dzdy_dy)
+    z = builder.fptrunc(z, vf32)
+    zp = _vptr(context, builder, aty[0], args[0], args[2], vf32)
+    ep = _vptr(context, builder, aty[1], args[1], args[2], vi32)
+    old = builder.load(zp, align=4)
+    win = builder.and_(inside, builder.fcmp_ordered("<", z, old))
+    builder.store(builder.select(win, z, old), zp, align=4)
+    eold = builder.load(ep, align=4)
+    builder.store(builder.select(win, _splat(builder, jl, vi32), eold), ep, align=4)
+
+
+def _arr1(a, dt):
+    return isinstance(a, types.Array) and a.dtype == dt and a.layout == "C" and a.ndim == 1
+
+
+@intrinsic
+def depth_run(typingctx, zt, et, base, r0, r1, r2, d0, d1, d2, n, DX, k0, dzdx, zy, jl):
+    """One sample per pixel: pixels base .. base+LANES-1 of a row as LLVM vector operations, no
+    branches. Lane i is inside when r_k + i*d_k >= 0 for all three edges and i < n; its depth
+    key is float32((k0 + dzdx*dx) + zy), dx = (DX + i*SUBPIXEL) / SUBPIXEL_F, zy = dzdy*dy -
+    the scalar loop's IEEE operations in its order, so bit for bit the same; inside and nearer
+    (strict <) -> zt <- z, et <- jl, else the old values are written back. zt float32 / et
+    int32 arrays need LANES elements from base."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)):
+        return None
+    sig = types.void(zt, et, i64, i64, i64, i64, i64, i64, i64, i64, i64, f64, f64, f64,
+                     types.int32)
+
+    def codegen(context, builder, signature, args):
+        base_, r0_, r1_, r2_, d0_, d1_, d2_, n_, DX_, k0_, dzdx_, zy_, jl_ = args[2:]
+        vi64, vf64 = _vtypes()[:2]
+        lane = ir.Constant(vi64, list(range(LANES)))
+        eoff = [builder.mul(lane, _splat(builder, d, vi64)) for d in (d0_, d1_, d2_)]
+        dxi = builder.add(_splat(builder, DX_, vi64),
+                          builder.mul(lane, ir.Constant(vi64, [SUBPIXEL] * LANES)))
+        _emit_run(context, builder, signature.args, args, (r0_, r1_, r2_), eoff, dxi,
+                  _splat(builder, zy_, vf64), n_, k0_, dzdx_, jl_)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def depth_run_table(typingctx, zt, et, base, r0, r1, r2, lw0, lw1, lw2, ldx, ldy, o, n, DX, DY,
+                    k0, dzdx, dzdy, jl):
+    """depth_run for several samples per pixel: lane i is the lane tables' sample o+i, with
+    edge values r_k + lw_k[o+i], dx = (DX + ldx[o+i]) / SUBPIXEL_F and
+    dy = (DY + ldy[o+i]) / SUBPIXEL_F (depth key float32((k0 + dzdx*dx) + dzdy*dy)).
+    lw_k, ldx, ldy: int64 arrays with LANES elements from o."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)
+            and all(_arr1(a, i64) for a in (lw0, lw1, lw2, ldx, ldy))):
+        return None
+    sig = types.void(zt, et, i64, i64, i64, i64, lw0, lw1, lw2, ldx, ldy, i64, i64, i64, i64,
+                     f64, f64, f64, types.int32)
+
+    def codegen(context, builder, signature, args):
+        r0_, r1_, r2_ = args[3:6]
+        o_, n_, DX_, DY_, k0_, dzdx_, dzdy_, jl_ = args[11:]
+        vi64, vf64 = _vtypes()[:2]
+        aty = signature.args
+
+        def lanes(k):
+            return builder.load(_vptr(context, builder, aty[k], args[k], o_, vi64), align=8)
+
+        sub = ir.Constant(vf64, [SUBPIXEL_F] * LANES)
+        dxi = builder.add(_splat(builder, DX_, vi64), lanes(9))
+        dy = builder.fdiv(builder.sitofp(builder.add(_splat(builder, DY_, vi64), lanes(10)),
+                                         vf64), sub)
+        _emit_run(context, builder, aty, args, (r0_, r1_, r2_), [lanes(6), lanes(7), lanes(8)],
+                  dxi, builder.fmul(_splat(builder, dzdy_, vf64), dy), n_, k0_, dzdx_, jl_)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(**INTERNAL)
+def _bary_plane(clip, faces, f, width, height, pl, r):
+    # 2D homogeneous edge functions of the original triangle: with u_i = x_i - px*w_i and
+    # v_i = y_i - py*w_i at the NDC sample position (px, py), a0 = u1*v2 - v1*u2 (and cyclic) is
+    # affine in (px, py); b_i = a_i / sum(a) is already perspective-correct (no 1/w divide).
+    # pl[r] <- a_i = pl[r,3i] + pl[r,3i+1]*sx + pl[r,3i+2]*sy in pixel coordinates.
+    # float32 inputs make every product below exact in float64; each coefficient rounds once.
+    ax = 2.0 / width
+    ay = -2.0 / height
+    i0 = faces[f, 0]
+    i1 = faces[f, 1]
+    i2 = faces[f, 2]
+    x0 = np.float64(clip[i0, 0])
+    y0 = np.float64(clip[i0, 1])
+    w0 = np.float64(clip[i0, 3])
+    x1 = np.float64(clip[i1, 0])
+    y1 = np.float64(clip[i1, 1])
+    w1 = np.float64(clip[i1, 3])
+    x2 = np.float64(clip[i2, 0])
+    y2 = np.float64(clip[i2, 1])
+    w2 = np.float64(clip[i2, 3])
+    # constants as np.int64: a bare 0/3/6 would compile one Literal[int] variant per value
+    _plane_row(pl, r, np.int64(0), x1, y1, w1, x2, y2, w2, ax, ay)
+    _plane_row(pl, r, np.int64(3), x2, y2, w2, x0, y0, w0, ax, ay)
+    _plane_row(pl, r, np.int64(6), x0, y0, w0, x1, y1, w1, ax, ay)
+
+
+@njit(**INTERNAL)
+def bary_plane(clip, faces, f, hi, width, height, pl, r):
+    """pl[r] <- the barycentric planes of input triangle f (see _bary_plane): for a triangle the
+    front end clipped, from the float64 clip coordinates of its unclipped vertices (hi = (status,
+    slot, tri64): tri64[slot[f]] when status[f] is ST_CLIP; tri64 has no rows in a frame without
+    clipping), else from the float32 ones. A huge clipped triangle's float32 coordinates are off
+    by up to 2^-24 of its size, which moves the point its barycentrics describe by as much
+    (a 10^7 plane: by ~1 unit next to the camera)."""
+    tri64 = hi[2]
+    if tri64.shape[0] > 0 and hi[0][f] == ST_CLIP:
+        t = hi[1][f]
+        ax = 2.0 / width
+        ay = -2.0 / height
+        _plane_row(pl, r, np.int64(0), tri64[t, 1, 0], tri64[t, 1, 1], tri64[t, 1, 3],
+                   tri64[t, 2, 0], tri64[t, 2, 1], tri64[t, 2, 3], ax, ay)
+        _plane_row(pl, r, np.int64(3), tri64[t, 2, 0], tri64[t, 2, 1], tri64[t, 2, 3],
+                   tri64[t, 0, 0], tri64[t, 0, 1], tri64[t, 0, 3], ax, ay)
+        _plane_row(pl, r, np.int64(6), tri64[t, 0, 0], tri64[t, 0, 1], tri64[t, 0, 3],
+                   tri64[t, 1, 0], tri64[t, 1, 1], tri64[t, 1, 3], ax, ay)
+    else:
+        _bary_plane(clip, faces, f, width, height, pl, r)
+
+
+@njit(**INTERNAL)
+def _plane_row(pl, r, c, xj, yj, wj, xk, yk, wk, ax, ay):
+    K = xj * yk - yj * xk
+    P = yj * wk - wj * yk              # d a / d px
+    Q = wj * xk - xj * wk              # d a / d py
+    pl[r, c] = K - P + Q               # px = ax*sx - 1, py = ay*sy + 1
+    pl[r, c + 1] = P * ax
+    pl[r, c + 2] = Q * ay
+
+
+@njit(**INTERNAL)
+def _bary_eval(pl, r, sx, sy):
+    """-> (b0, b1, clamped) of plane row r at pixel-space sample (sx, sy)."""
+    a0 = pl[r, 0] + pl[r, 1] * sx + pl[r, 2] * sy
+    a1 = pl[r, 3] + pl[r, 4] * sx + pl[r, 5] * sy
+    a2 = pl[r, 6] + pl[r, 7] * sx + pl[r, 8] * sy
+    s = a0 + a1 + a2
+    clamped = 0
+    if s != 0.0 and np.isfinite(s):
+        inv = 1.0 / s
+        b0 = a0 * inv
+        b1 = a1 * inv
+        b2 = a2 * inv
+    else:
+        b0 = 1.0 / 3.0
+        b1 = 1.0 / 3.0
+        b2 = 1.0 / 3.0
+        clamped = 1
+    # last defence: samples of the snapped triangle may sit a fraction of a sub-pixel outside the
+    # exact one; clamp and renormalise (counted, tests check it stays rare)
+    if b0 < 0.0 or b1 < 0.0 or b2 < 0.0 or b0 > 1.0 or b1 > 1.0 or b2 > 1.0:
+        clamped = 1
+        b0 = min(max(b0, 0.0), 1.0)
+        b1 = min(max(b1, 0.0), 1.0)
+        b2 = min(max(b2, 0.0), 1.0)
+        t = b0 + b1 + b2
+        b0 /= t
+        b1 /= t
+    return b0, b1, clamped
+
+
+@njit(**INTERNAL)
+def _inside_float(fv, e, px, py):
+    inside = True
+    for k in range(3):
+        k2 = (k + 1) % 3
+        ax = fv[e, 2 * k]
+        ay = fv[e, 2 * k + 1]
+        bx = fv[e, 2 * k2]
+        by = fv[e, 2 * k2 + 1]
+        if (bx - ax) * (py - ay) - (by - ay) * (px - ax) < np.float32(0):
+            inside = False
+    return inside
+
+
+@njit(**INTERNAL)
+def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et,
+                so):
+    """Coverage and depth of bin entries j0..j1-1 (bin_items) over the pixels [px0, px1) x
+    [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
+    j - j0 + 1 of its winner (0 where empty). fverts is None for the exact int64 path; (E,6)
+    float32 window coordinates select the accuracy-ladder variant with float32 edge functions
+    and no tie rule (cracks/double hits). so: (5, >= max(S, LANES)) int64 scratch. The exact
+    path evaluates each bbox row in vector runs of LANES samples (depth_run); zt and et need
+    LANES elements of slack past the tile's samples."""
+    S = offs.shape[0]
+    tw = px1 - px0
+    n_local = tw * (py1 - py0) * S
+    for i in range(n_local):
+        zt[i] = ZMAX
+        et[i] = 0
+    G = max(S, LANES)
+    P = G // S                          # pixels per lane group (sample counts: powers of two)
+    for j in range(j0, j1):
+        e = bin_items[j]
+        jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
+        A0 = edges[e, 0]
+        B0 = edges[e, 1]
+        C0 = edges[e, 2]
+        A1 = edges[e, 3]
+        B1 = edges[e, 4]
+        C1 = edges[e, 5]
+        A2 = edges[e, 6]
+        B2 = edges[e, 7]
+        C2 = edges[e, 8]
+        k0 = zplane[e, 0]
+        dzdx = zplane[e, 1]
+        dzdy = zplane[e, 2]
+        X0 = np.int64(zplane[e, 3])
+        Y0 = np.int64(zplane[e, 4])
+        x0 = max(np.int64(bbox[e, 0]), px0)
+        y0 = max(np.int64(bbox[e, 1]), py0)
+        x1 = min(np.int64(bbox[e, 2]), px1 - 1)
+        y1 = min(np.int64(bbox[e, 3]), py1 - 1)
+        nx = x1 - x0 + 1
+        d0 = A0 * SUBPIXEL
+        d1 = A1 * SUBPIXEL
+        d2 = A2 * SUBPIXEL
+        if fverts is None and S == 1:
+            ox = offs[0, 0]
+            oy = offs[0, 1]
+            for y in range(y0, y1 + 1):
+                SY = y * SUBPIXEL + oy
+                SX = x0 * SUBPIXEL + ox
+                r0 = A0 * SX + B0 * SY + C0
+                r1 = A1 * SX + B1 * SY + C1
+                r2 = A2 * SX + B2 * SY + C2
+                lp = (y - py0) * tw + (x0 - px0)
+                zy = dzdy * (np.float64(SY - Y0) / SUBPIXEL_F)
+                for c in range(0, nx, LANES):
+                    depth_run(zt, et, lp + c, r0 + c * d0, r1 + c * d1, r2 + c * d2, d0, d1, d2,
+                              nx - c, SX - X0 + c * SUBPIXEL, k0, dzdx, zy, jl)
+        elif fverts is None:
+            # lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
+            # q = p*S + s holds pixel p's sample s relative to the group's first pixel - its
+            # edge offsets (so[0..2]), sub-pixel x and y (so[3], so[4])
+            for p in range(P):
+                for s in range(S):
+                    q = p * S + s
+                    so[0, q] = p * d0 + A0 * offs[s, 0] + B0 * offs[s, 1]
+                    so[1, q] = p * d1 + A1 * offs[s, 0] + B1 * offs[s, 1]
+                    so[2, q] = p * d2 + A2 * offs[s, 0] + B2 * offs[s, 1]
+                    so[3, q] = p * SUBPIXEL + offs[s, 0]
+                    so[4, q] = offs[s, 1]
+            ns = nx * S
+            for y in range(y0, y1 + 1):
+                SYb = y * SUBPIXEL
+                r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
+                r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
+                r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
+                row = ((y - py0) * tw + (x0 - px0)) * S
+                DX = x0 * SUBPIXEL - X0
+                DY = SYb - Y0
+                for g in range(0, nx, P):
+                    for o in range(0, G, LANES):
+                        q0 = g * S + o
+                        depth_run_table(zt, et, row + q0, r0 + g * d0, r1 + g * d1, r2 + g * d2,
+                                        so[0], so[1], so[2], so[3], so[4], o, ns - q0,
+                                        DX + g * SUBPIXEL, DY, k0, dzdx, dzdy, jl)
+        else:
+            for s in range(S):
+                so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
+                so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
+                so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
+            for y in range(y0, y1 + 1):
+                SYb = y * SUBPIXEL
+                r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
+                r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
+                r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
+                row = ((y - py0) * tw - px0) * S
+                for x in range(x0, x1 + 1):
+                    pix = row + x * S
+                    for s in range(S):
+                        w0 = r0 + so[0, s]
+                        w1 = r1 + so[1, s]
+                        w2 = r2 + so[2, s]
+                        if _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
+                                         np.float32(y + offs[s, 1] / SUBPIXEL_F)):
+                            dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
+                            dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
+                            z = np.float32(k0 + dzdx * dx + dzdy * dy)
+                            if z < zt[pix + s]:
+                                zt[pix + s] = z
+                                et[pix + s] = jl
+                    r0 += d0
+                    r1 += d1
+                    r2 += d2

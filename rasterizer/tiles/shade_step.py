@@ -1,0 +1,357 @@
+"""The tile loop's shading step: a tile's listed samples sorted by material, shaded in blocks.
+
+rasterizer.tiles.loop lists the samples each tile must shade (triangle, perspective-correct
+barycentrics, depth key); shade_tile here sorts them by material (a counting sort, so each
+material's samples are one contiguous run) and hands each run to shade_material TILE_BLOCK
+samples at a time: the attributes that material uses (interpolate_rows), uv derivatives for
+mip-mapped lookups, texture taps, normal or bump maps, then its shader (normal, unlit colour,
+depth, or Blinn-Phong - the seed's point-light kernel, or rasterizer.tiles.lighting's when the scene
+has directional, spot or shadowed lights). What a material uses are numbers in the packed tables
+of rasterizer.prepare.pack, read once per block, so one compiled loop serves every scene; the block
+kernels themselves live in interpolate.py, shade.py and lighting.py and are called through the
+stage address table (rasterizer.core.stages: declared below with their argument types).
+
+Touches: the worker's block scratch (B float32 rows R_*, BI int64 rows I_*), the tile's list and
+its per-entry colours (lc); reads the frame's geometry, attributes and packed material tables.
+"""
+from rasterizer.core import env as _env  # noqa: F401
+
+import numpy as np
+from numba import njit
+
+from rasterizer.core import stages as st
+from rasterizer.tiles.interpolate import lerp_block, normal_block, tangent_block, uv_derivatives_block, vertex_rows, weights_block
+from rasterizer.core.jit import INTERNAL
+from rasterizer.tiles.lighting import shade_lit
+from rasterizer.core.limits import ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN, FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS, MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT, MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL, MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, PH_SHADE, PH_TEXTURE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL, SHADER_REFERENCE, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP, TILE_BLOCK, TS_BUMPED, TS_LIT, TS_NORMAL_MAPPED, TS_TEXTURED
+from rasterizer.core.sched import cycles
+from rasterizer.tiles.shade import apply_bump, apply_normal_map, sample_block, shade_blinn_phong, shade_normal
+from rasterizer.core.stages import BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2, F64_3, I8_1, I32_1, I32_2, I64, I64_1, I64_2, NONE, U8_1, invoke, tuple_of
+
+F = np.float32
+
+# rows of a worker's float32 block scratch (TILE_BLOCK columns each)
+R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
+R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS = 27, 30, 33, 36, 38, 50, 53, 56
+BLOCK_ROWS = 59
+# rows of a worker's int64 block scratch: object index, texture taps, mip level, vertex indices
+I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
+BLOCK_IROWS = 9
+
+# the tuples the tile loop passes around (types as declared for the stages)
+HI = tuple_of(I8_1, I64_1, F64_3)   # status, slot, tri64: clipped triangles (raster.bary_plane)
+GEO = tuple_of(I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I32_2, I64_2, I64, I64, I64, I64,
+               BOOL, BOOL, HI)  # bins, entries, clip, faces, offsets, W, H, tile, tiles_x, flags
+ATTRS = tuple_of(I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_1,
+                 BOOL)          # tri_mat, tri_obj, obj_nmat, vertex attributes, affine w
+MATS = tuple_of(I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2, F32_2, F32_1,
+                F64_1, F32_2, F32_1, F64_2)
+#               packed tables (rasterizer.prepare.pack), ambient, point lights, eye, depth, the light
+#               table of rasterizer.tiles.lighting (no rows: point lights only), shadow maps and table
+
+# ---------------------------------------------------------------------------------------------
+# 3. shade: the stages of one block of one material
+# ---------------------------------------------------------------------------------------------
+@njit(**INTERNAL)
+def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width, height, B,
+                     BI):
+    """The attributes in `bits` (ATTR_*) of samples :m into their rows of B, and with `mip` the
+    uv derivatives (interpolate.py block kernels)."""
+    (tri_mat, tri_obj, obj_nmat, positions, normals, face_normals, uvs, colors, tangents, uvlen,
+     affine_w, affine) = attrs
+    v = BI[I_V:I_V + 3]
+    vertex_rows(m, f, faces, v)
+    w0, w1, w2 = B[R_W], B[R_W + 1], B[R_W + 2]
+    if affine:
+        weights_block(m, v, b0, b1, affine_w, w0, w1, w2)
+    else:
+        weights_block(m, v, b0, b1, None, w0, w1, w2)
+    if bits & ATTR_POSITION:
+        lerp_block(m, v, w0, w1, w2, positions, B[R_POS:R_POS + 3])
+    if bits & ATTR_NORMAL:
+        normal_block(m, f, v, w0, w1, w2, normals, face_normals, B[R_NRM:R_NRM + 3])
+    if bits & ATTR_UV:
+        lerp_block(m, v, w0, w1, w2, uvs, B[R_UV:R_UV + 2])
+    if bits & ATTR_COLOR:
+        lerp_block(m, v, w0, w1, w2, colors, B[R_COL:R_COL + 3])
+    if bits & ATTR_TANGENT:
+        tangent_block(m, v, w0, w1, w2, tangents, B[R_TAN:R_TAN + 4])
+    if bits & ATTR_UVLEN:
+        lerp_block(m, v, w0, w1, w2, uvlen, B[R_UVL:R_UVL + 2])
+    if mip:
+        uv_derivatives_block(m, f, idx, faces, clip, uvs, offs, width, height, B[R_DUV:R_DUV + 4])
+
+
+@njit(**INTERNAL)
+def shade_depth(m, z, near, far, ortho, rgb):
+    """Depth shader: grey = 1 - (d - near) / (far - near), d the view distance from the depth
+    key (float64, as buffers.zkey_to_depth), clamped to [0, 1]."""
+    for k in range(m):
+        zk = np.float64(z[k])
+        d = (zk * (far - near) + (far + near)) / 2.0 if ortho else -1.0 / zk
+        g = 1.0 - (d - near) / (far - near)
+        g = min(max(g, 0.0), 1.0)
+        rgb[0, k] = np.float32(g)
+        rgb[1, k] = np.float32(g)
+        rgb[2, k] = np.float32(g)
+
+
+
+S_INTERPOLATE = st.declare("tile_shade.interpolate_rows", interpolate_rows,
+                           (I64, I64, BOOL, I64_1, I64_1, F32_1, F32_1, ATTRS, F32_2, I32_2,
+                            I64_2, I64, I64, F32_2, I64_2))
+_SAMPLE_TAIL = (I64_2, I64, I64, I64, I64, F32_2, F32_2, BOOL, I64, F32_2, I64_2, F32_2, I64_1)
+S_SAMPLE = st.declare("shade.sample_block", sample_block, (F32_1, NONE) + _SAMPLE_TAIL)
+S_SAMPLE_U8 = st.declare("shade.sample_block/u8", sample_block, (U8_1, F32_2) + _SAMPLE_TAIL)
+_NMAP_ARGS = (I64, F32_2, F32_2, F32_2, F32, BOOL, BOOL)
+S_NMAP = st.declare("shade.apply_normal_map", apply_normal_map, _NMAP_ARGS + (NONE, I64_1))
+S_NMAP_OBJECT = st.declare("shade.apply_normal_map/object", apply_normal_map,
+                           _NMAP_ARGS + (F32_3, I64_1))
+
+
+def _bump_args(uvlen, pos):
+    return (I64, F32_2, F32_2, F32_2, F32_2, F32_2, uvlen, F32, F32, BOOL, pos, F32, F32)
+
+
+S_BUMP = st.declare("shade.apply_bump", apply_bump, _bump_args(NONE, NONE))
+S_BUMP_SCALED = st.declare("shade.apply_bump/scaled", apply_bump, _bump_args(F32_2, NONE))
+S_BUMP_MOVES = st.declare("shade.apply_bump/moves", apply_bump, _bump_args(NONE, F32_2))
+S_BUMP_SCALED_MOVES = st.declare("shade.apply_bump/scaled+moves", apply_bump,
+                                 _bump_args(F32_2, F32_2))
+S_NORMAL = st.declare("shade.shade_normal", shade_normal, (I64, F32_2, F32_2))
+S_DEPTH = st.declare("tile_shade.shade_depth", shade_depth, (I64, F32_1, F64, F64, BOOL, F32_2))
+_BP_HEAD = (I64, F32_2, F32_2, F32_2, F32_1)
+_BP_TAIL = (F32, F32_1, F32_2, F32_2, F32_1, F32_2, F32_2)
+S_BLINN_PHONG = st.declare("shade.shade_blinn_phong", shade_blinn_phong,
+                           _BP_HEAD + (F32_1,) + _BP_TAIL)
+S_BLINN_PHONG_DIFFUSE = st.declare("shade.shade_blinn_phong/diffuse", shade_blinn_phong,
+                                   _BP_HEAD + (NONE,) + _BP_TAIL)
+
+
+@njit(**INTERNAL)
+def tick_phase(prof, w, ph, c0):
+    # phase ph of worker w ran since c0: add its ticks (prof None: not profiling)
+    if prof is None:
+        return c0
+    c1 = cycles()
+    prof[w, ph] += c1 - c0
+    return c1
+
+
+@njit(**INTERNAL)
+def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
+    """Texture row ti of the packed tables sampled at uv[:, :m] -> out[:, :m]."""
+    tex_i, levels = mats[2], mats[3]
+    l0 = tex_i[ti, TI_LEVEL0]
+    nl = tex_i[ti, TI_NLEVELS]
+    filt = tex_i[ti, TI_FILTER]
+    wrap = tex_i[ti, TI_WRAP]
+    lr = tex_i[ti, TI_LUT]
+    taps = BI[I_TAPS:I_TAPS + 4]
+    if lr >= 0:
+        invoke(tab, S_SAMPLE_U8, (mats[5], mats[6][lr], levels, l0, nl, filt, wrap, uv, duv,
+                                  use_duv, m, out, taps, wts, BI[I_LEV]))
+    else:
+        invoke(tab, S_SAMPLE, (mats[4], None, levels, l0, nl, filt, wrap, uv, duv, use_duv, m,
+                               out, taps, wts, BI[I_LEV]))
+
+
+@njit(**INTERNAL)
+def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
+    """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
+    depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
+    counts: the tile's stats row (which effects ran)."""
+    clip, faces, offs, width, height = geo[6], geo[7], geo[8], geo[9], geo[10]
+    tri_obj, obj_nmat = attrs[1], attrs[2]
+    mat_i, mat_f, tex_i, levels = mats[0], mats[1], mats[2], mats[3]
+    ambient, light_pos, light_int, eye, depth = mats[7], mats[8], mats[9], mats[10], mats[11]
+    code = mat_i[mt, MI_SHADER]
+    rgb = B[R_RGB:R_RGB + 3]
+    if code == SHADER_REFERENCE:          # render.precision float64: shaded in NumPy afterwards
+        for c in range(3):
+            for k in range(m):
+                rgb[c, k] = F(0)
+        return
+    c0 = cycles() if prof is not None else 0
+    bits = mat_i[mt, MI_ATTRS]
+    mip = mat_i[mt, MI_MIPMAPS] != 0
+    if bits != 0:
+        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width,
+                                    height, B, BI))
+    c0 = tick_phase(prof, w, PH_INTERPOLATE, c0)
+    pos, nrm, uv = B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_UV:R_UV + 2]
+    col, tan, uvl = B[R_COL:R_COL + 3], B[R_TAN:R_TAN + 4], B[R_UVL:R_UVL + 2]
+    duv, kd, wts = B[R_DUV:R_DUV + 4], B[R_KD:R_KD + 3], B[R_WTS:R_WTS + 3]
+    per_pixel = mat_i[mt, MI_PER_PIXEL] != 0
+    nt = mat_i[mt, MI_NMAP_TEX]
+    if nt >= 0:
+        texel = B[R_NMT:R_NMT + 3]
+        sample_texture(tab, nt, mats, uv, duv, mip and tex_i[nt, TI_FILTER] == FILTER_TRILINEAR,
+                       m, texel, BI, wts)
+        strength = mat_f[mt, MF_NMAP_STRENGTH]
+        flip = mat_i[mt, MI_NMAP_FLIP] != 0
+        obj = BI[I_OBJ]
+        if mat_i[mt, MI_NMAP_OBJECT]:
+            for k in range(m):
+                obj[k] = tri_obj[f[k]]
+            invoke(tab, S_NMAP_OBJECT, (m, nrm, tan, texel, strength, flip, per_pixel, obj_nmat,
+                                        obj))
+        else:
+            invoke(tab, S_NMAP, (m, nrm, tan, texel, strength, flip, per_pixel, None, obj))
+        counts[TS_NORMAL_MAPPED] += m
+    bt = mat_i[mt, MI_BUMP_TEX]
+    if bt >= 0:
+        # h at (u, v), (u + 1/w, v), (u, v + 1/h) (level-0 texels): three lookups with the map's
+        # filter, trilinear ones all in the mip level of the sample's uv derivatives
+        h0, hu, hv, suv = B[R_H0:R_H0 + 3], B[R_HU:R_HU + 3], B[R_HV:R_HV + 3], B[R_SUV:R_SUV + 2]
+        tri = mip and tex_i[bt, TI_FILTER] == FILTER_TRILINEAR
+        sample_texture(tab, bt, mats, uv, duv, tri, m, h0, BI, wts)
+        l0 = tex_i[bt, TI_LEVEL0]
+        du = F(1) / F(levels[l0, 1])
+        dv = F(1) / F(levels[l0, 2])
+        for k in range(m):
+            suv[0, k] = uv[0, k] + du
+            suv[1, k] = uv[1, k]
+        sample_texture(tab, bt, mats, suv, duv, tri, m, hu, BI, wts)
+        for k in range(m):
+            suv[0, k] = uv[0, k]
+            suv[1, k] = uv[1, k] + dv
+        sample_texture(tab, bt, mats, suv, duv, tri, m, hv, BI, wts)
+        c1, c2 = mat_f[mt, MF_BUMP_C1], mat_f[mt, MF_BUMP_C2]
+        disp, mid = mat_f[mt, MF_DISP], mat_f[mt, MF_MID]
+        moves = mat_i[mt, MI_BUMP_MOVES] != 0
+        if mat_i[mt, MI_BUMP_SCALED]:
+            if moves:
+                invoke(tab, S_BUMP_SCALED_MOVES, (m, nrm, tan, h0, hu, hv, uvl, c1, c2, per_pixel,
+                                                  pos, disp, mid))
+            else:
+                invoke(tab, S_BUMP_SCALED, (m, nrm, tan, h0, hu, hv, uvl, c1, c2, per_pixel,
+                                            None, disp, mid))
+        elif moves:
+            invoke(tab, S_BUMP_MOVES, (m, nrm, tan, h0, hu, hv, None, c1, c2, per_pixel, pos,
+                                       disp, mid))
+        else:
+            invoke(tab, S_BUMP, (m, nrm, tan, h0, hu, hv, None, c1, c2, per_pixel, None, disp,
+                                 mid))
+        counts[TS_BUMPED] += m
+
+    if code == SHADER_NORMAL:
+        c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+        invoke(tab, S_NORMAL, (m, nrm, rgb))
+        tick_phase(prof, w, PH_SHADE, c0)
+        return
+    if code == SHADER_DEPTH:
+        c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+        invoke(tab, S_DEPTH, (m, z, depth[0], depth[1], depth[2] != 0.0, rgb))
+        tick_phase(prof, w, PH_SHADE, c0)
+        return
+    # kd per sample: the texel (times the vertex colour or the material colour), the vertex
+    # colour, or the material colour
+    kt = mat_i[mt, MI_KD_TEX]
+    if kt >= 0:
+        sample_texture(tab, kt, mats, uv, duv, mip and tex_i[kt, TI_FILTER] == FILTER_TRILINEAR,
+                       m, kd, BI, wts)
+        mult = mat_i[mt, MI_KD_MULT]
+        if mult == KD_MULT_VERTEX:
+            for c in range(3):
+                for k in range(m):
+                    kd[c, k] = kd[c, k] * col[c, k]
+        elif mult == KD_MULT_BASE:
+            for c in range(3):
+                b = mat_f[mt, MF_BASE + c]
+                for k in range(m):
+                    kd[c, k] = kd[c, k] * b
+        counts[TS_TEXTURED] += m
+    elif bits & ATTR_COLOR:
+        for c in range(3):
+            for k in range(m):
+                kd[c, k] = col[c, k]
+    else:
+        for c in range(3):
+            b = mat_f[mt, MF_BASE + c]
+            for k in range(m):
+                kd[c, k] = b
+    c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+    if code == SHADER_COLOR:
+        for c in range(3):
+            for k in range(m):
+                rgb[c, k] = kd[c, k]
+    elif code == SHADER_BLINN_PHONG:
+        row = mat_f[mt]
+        ka, ks, shin = row[MF_KA:MF_KA + 3], row[MF_KS:MF_KS + 3], row[MF_SHININESS]
+        blk = B[R_BLK:R_BLK + 12]
+        ka_kd = mat_i[mt, MI_KA_KD] != 0   # ka = kd: the kernels add 0·0, kd·Ia comes after
+        amb = ka if ka_kd else ambient
+        if mats[12].shape[0] > 0:          # directional / spot lights or shadows
+            shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs[5], kd, ka, ks,
+                      shin, amb, mats[12], eye, mats[13], mats[14], blk, rgb)
+        elif mat_i[mt, MI_SPECULAR]:
+            invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, amb, light_pos,
+                                        light_int, eye, blk, rgb))
+        else:
+            invoke(tab, S_BLINN_PHONG_DIFFUSE, (m, pos, nrm, kd, ka, None, shin, amb,
+                                                light_pos, light_int, eye, blk, rgb))
+        if ka_kd:
+            for c in range(3):
+                for k in range(m):
+                    rgb[c, k] = min(rgb[c, k] + kd[c, k] * ambient[c], F(1e37))
+        counts[TS_LIT] += m
+    tick_phase(prof, w, PH_SHADE, c0)
+
+
+_SM = (I64_1, I64, I64, I64_1, I64_1, F32_1, F32_1, F32_1, GEO, ATTRS, MATS, F32_2, I64_2,
+       I64_1)
+F_SHADE_MATERIAL, SHADE_MATERIAL = st.declare_family("tile_shade.shade_material", shade_material,
+                                                     [_SM + (NONE, I64), _SM + (I64_2, I64)])
+
+
+@njit(**INTERNAL)
+def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff, sorted_i,
+               sorted_f, sorted_w, lc, B, BI, counts, prof, w):
+    """Shade the tile's n listed samples -> lc[:, q] linear RGB of list entry q. With several
+    materials the list is first sorted by material (counting sort) into the sorted_* arrays
+    and the tile's slots (nloc samples) renumbered to match, so every material's samples are one
+    contiguous run, shaded TILE_BLOCK at a time."""
+    tri_mat = attrs[0]
+    nmat = moff.shape[0] - 1
+    src_i, src_f, src_w = L_i, L_f, L_w
+    if nmat == 1:
+        moff[0] = 0
+        moff[1] = n
+    else:
+        for mt in range(nmat + 1):
+            moff[mt] = 0
+        for q in range(n):
+            moff[tri_mat[L_f[q]] + 1] += 1
+        for mt in range(nmat):
+            moff[mt + 1] += moff[mt]
+        for q in range(n):                  # order[q] <- the sorted position of entry q
+            mt = tri_mat[L_f[q]]
+            p = moff[mt]
+            order[q] = p
+            moff[mt] = p + 1
+            sorted_i[p] = L_i[q]
+            sorted_f[p] = L_f[q]
+            sorted_w[0, p] = L_w[0, q]
+            sorted_w[1, p] = L_w[1, q]
+            sorted_w[2, p] = L_w[2, q]
+        for mt in range(nmat, 0, -1):
+            moff[mt] = moff[mt - 1]
+        moff[0] = 0
+        for k in range(nloc):
+            if slot[k] >= 0:
+                slot[k] = order[slot[k]]
+        src_i, src_f, src_w = sorted_i, sorted_f, sorted_w
+    rgb = B[R_RGB:R_RGB + 3]
+    for mt in range(nmat):
+        for q0 in range(moff[mt], moff[mt + 1], TILE_BLOCK):
+            m = min(TILE_BLOCK, moff[mt + 1] - q0)
+            q1 = q0 + m
+            invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, src_f[q0:q1], src_i[q0:q1],
+                                           src_w[0][q0:q1], src_w[1][q0:q1], src_w[2][q0:q1],
+                                           geo, attrs, mats, B, BI, counts, prof, w))
+            for c in range(3):
+                for k in range(m):
+                    lc[c, q0 + k] = rgb[c, k]
+
+
