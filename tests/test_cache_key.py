@@ -23,7 +23,7 @@ def test_editing_a_helper_in_another_file_changes_the_folder(tmp_path):
     pkg = _copy(tmp_path)
     before = _env.source_hash(str(pkg))
     assert before == _env.source_hash(str(PKG))           # same sources, same key
-    limits = pkg / "limits.py"
+    limits = pkg / "core" / "limits.py"
     limits.write_text(limits.read_text().replace("SHADE_BLOCK = 1024", "SHADE_BLOCK = 512"))
     assert _env.source_hash(str(pkg)) != before
     # a new module (a shared helper) changes it too
