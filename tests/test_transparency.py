@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import rasterizer as rz
-from rasterizer.samples import sample_offsets
-from rasterizer.limits import SUBPIXEL
+from rasterizer.core.sample_patterns import sample_offsets
+from rasterizer.core.limits import SUBPIXEL
 
 W = H = 32
 BG = np.array([0.1, 0.2, 0.3])
@@ -288,7 +288,7 @@ def test_mask_under_trilinear_at_a_grazing_angle_against_float64_rays():
     """A masked floor seen at a grazing angle (perspective, the far end ~80° from the normal):
     the step's mip levels all cross alpha 0.5 at u = 0.5, so a sample is covered exactly when
     its ray meets the floor at x < 0 - checked against float64 ray-plane intersections."""
-    from rasterizer.geometry import camera_matrices
+    from rasterizer.core.transforms import camera_matrices
     S = 4
     s = rz.Scene(width=W, height=H, samples=S, color_space="linear")
     s.camera = rz.Camera(eye=(0.013, 0.0, 1.0), target=(0.013, -0.35, -2.0), fov=60)
@@ -410,13 +410,13 @@ def test_masked_casters_cut_holes_and_blend_casts_no_shadow_unless_asked():
 _PROBE = r"""
 import json, sys
 import rasterizer
-from rasterizer import oit, tiles
+from rasterizer.tiles import oit, loop as tiles
 out = []
 for sc in json.loads(sys.argv[1]):
     f = rasterizer.render(rasterizer.load_scene(sc))
     out.append({"mask": len(oit.mask_tile.signatures), "blend": len(oit.blend_tile.signatures),
                 "worker": [[str(t) for t in s] for s in tiles.tiles_worker.signatures],
-                "frame_side": "rasterizer.transparency" in sys.modules,
+                "frame_side": "rasterizer.frame.transparency" in sys.modules,
                 "kernels": f.stats["kernels"], "stages": f.stats["effects"]["stages"],
                 "run": f.stats["stages_run"], "color": f.color.tobytes().hex()})
 print(json.dumps(out))
