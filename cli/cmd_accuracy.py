@@ -9,7 +9,7 @@ from .common import (collect_overrides, comma_choices, echo_json, load, maybe_co
 
 KNOB_NAMES = ("samples", "shading", "filter", "interpolation", "coverage", "precision",
               "tessellation", "tangent_frame", "shadow_resolution", "shadow_pcf",
-              "shadow_bias")     # = accuracy.KNOBS (kept import-free)
+              "shadow_bias", "transparency")     # = accuracy.KNOBS (kept import-free)
 
 
 parse_knobs = comma_choices(KNOB_NAMES, "knob", "allowed:")

@@ -137,3 +137,22 @@ def test_shadows_section_tiny():
             assert len(r[f"threads_{t}"]["round_medians_ms"]) == 2
     md = "\n".join(shadowed.markdown(m))
     assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
+
+
+def test_transparency_section_tiny():
+    """The transparency section on a tiny frame: every method per layer count against the same
+    panes drawn opaque, exactly layers x pixels fragments for the blending kinds, and its table."""
+    from benchmarks import transparent
+
+    class Ctx:
+        log = staticmethod(lambda msg: None)
+    m = transparent.run(Ctx(), rounds=2, frames=1, warmup=0, layers=(1, 4), size=(32, 18))
+    assert [(r["layers"], r["kind"]) for r in m["rows"]] == [
+        (L, k) for L in (1, 4) for k in transparent.KINDS]
+    for r in m["rows"]:
+        _summary_ok(r["frame"])
+        assert len(r["round_medians_ms"]) == 2
+        assert r["fragments"] == (0 if r["kind"] == "opaque" else r["layers"] * 32 * 18)
+        assert (r["vs_opaque"] == 1) == (r["kind"] == "opaque") or r["kind"] != "opaque"
+    md = "\n".join(transparent.markdown(m))
+    assert "| 4 | weighted |" in md and "vs opaque" in md
