@@ -89,10 +89,13 @@ def accuracy(scene, knobs, out_dir, old_out_dir, overrides, assets, width, heigh
         note(f"skipped knob {k}: {why}")
     if doc["outputs"].get("plot_note"):
         note(doc["outputs"]["plot_note"])
+    only_exact = doc.get("exact_transparency") and not doc["reference"].get("measured", True) \
+        and not doc.get("exact_visibility")
     note(f"wrote {doc['outputs']['dir']}/ (accuracy.md, accuracy.json"
          + (", pareto.png" if doc["outputs"].get("plot") else "")
          + f", {len(doc['outputs']['heat_maps'])} heat maps); reference "
-         + ("from cache" if _hit(doc) else "rendered and cached"))
+         + ("rendered (exact transparency)" if only_exact else
+            "from cache" if _hit(doc) else "rendered and cached"))
     return 0
 
 
