@@ -353,6 +353,18 @@ def test_aovs_keep_the_nearest_opaque_surface():
     assert (fr.aovs["alpha"][:, :16] == 1).all() and np.allclose(fr.aovs["alpha"][:, 16:], 0.5)
 
 
+def test_float_coverage_and_float64_blend_are_refused_with_one_line():
+    for render, want in ((dict(coverage="float"), "render.coverage: render.coverage float has no "
+                          "tie rule, which alpha_mode mask and blend need; use fixed8 or fixed4"),
+                         (dict(precision="float64"), "render.precision: the float64 reference "
+                          "shader does not composite alpha_mode blend materials; use float32")):
+        s = scene(**render)
+        s.add(quad(-1, -1, 1, 1, 0), material=glass((1, 1, 1), 0.5))
+        with pytest.raises(rz.SceneError) as e:
+            rz.render(s)
+        assert str(e.value) == want
+
+
 def test_over_budget_is_refused_before_rendering():
     s = scene(samples=16, w=64, h=64, memory_limit="24MiB")
     for i in range(128):

@@ -415,6 +415,9 @@ class Renderer:
         if r.coverage == "float":
             raise SceneError("render.coverage float has no tie rule, which alpha_mode mask and "
                              "blend need; use fixed8 or fixed4", key="render.coverage")
+        if r.precision == "float64" and self.effects.blend:
+            raise SceneError("the float64 reference shader does not composite alpha_mode blend "
+                             "materials; use float32", key="render.precision")
         alpha_px = self._attr.get("alpha_px")
         if alpha_px is None or alpha_px.shape != (r.height, r.width):
             alpha_px = self._attr["alpha_px"] = np.empty((r.height, r.width), F32)
