@@ -353,6 +353,25 @@ def test_aovs_keep_the_nearest_opaque_surface():
     assert (fr.aovs["alpha"][:, :16] == 1).all() and np.allclose(fr.aovs["alpha"][:, 16:], 0.5)
 
 
+def test_cli_writes_the_alpha_aov(tmp_path):
+    import subprocess
+    import sys
+    import imageio.v2 as imageio
+    p = tmp_path / "s.yaml"
+    p.write_text("render: {width: 16, height: 8}\ncamera: {type: orthographic, eye: [0, 0, 5], "
+                 "height: 2}\nobjects:\n  - primitive: {type: plane, size: 1}\n    transform: "
+                 "{rotate: [90, 0, 0]}\n    material: {shader: color, alpha_mode: blend, "
+                 "opacity: 0.5}\n")
+    out = subprocess.run([sys.executable, "-m", "cli.main", "render", str(p), "-o",
+                          str(tmp_path / "r.png"), "--aov", "alpha"], capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stderr
+    a = np.load(tmp_path / "r.alpha.npy")
+    assert a.shape == (8, 16) and a.max() == np.float32(0.5) and a.min() == 0
+    png = imageio.imread(tmp_path / "r.alpha.png")
+    assert png.max() == 128 and png.min() == 0
+
+
 def test_float_coverage_and_float64_blend_are_refused_with_one_line():
     for render, want in ((dict(coverage="float"), "render.coverage: render.coverage float has no "
                           "tie rule, which alpha_mode mask and blend need; use fixed8 or fixed4"),

@@ -119,7 +119,8 @@ def _save_png(path, rgb8):
 
 
 def visualise_aov(name, a) -> np.ndarray:
-    """AOV -> uint8 RGB picture: depth near=bright, normal (n+1)/2, ids hashed to colours."""
+    """AOV -> uint8 RGB picture: depth near=bright, normal (n+1)/2, ids hashed to colours, alpha
+    as grey."""
     if name == "depth":
         m = a > 0
         g = np.zeros(a.shape, np.float64)
@@ -146,6 +147,9 @@ def visualise_aov(name, a) -> np.ndarray:
             lo, hi = a[m].min(axis=0), a[m].max(axis=0)
             out[m] = (a[m] - lo) / np.where(hi > lo, hi - lo, 1)
         return (out * 255 + 0.5).astype(np.uint8)
+    if name == "alpha":
+        g = np.clip(np.asarray(a, np.float64), 0, 1)
+        return (np.repeat(g[..., None], 3, axis=2) * 255 + 0.5).astype(np.uint8)
     raise ValueError(name)
 
 

@@ -22,9 +22,11 @@ first, then mask entries, then blend entries, each part in submission order.
                behind them (alpha 1 - prod(1 - a), colour the alpha-weighted mean); weighted is
                McGuire and Bavoil's blended OIT (their weight function (7), view depth), no sort.
 
-Fragments live in the worker's scratch (rasterizer.frame.transparency.FragmentScratch), sized before the
-frame for the tile with the most blend coverage (the frame is refused when that exceeds the memory
-budget), so a tile never runs out.
+The blend pass takes a band of the tile's rows at a time (method[2] rows, about OIT_BAND_SAMPLES
+samples), so a band's fragment lists stay in the core's cache. They live in the worker's scratch
+(rasterizer.frame.transparency.FragmentScratch), sized before the frame for the band with the
+most blend coverage (the frame is refused when that exceeds the memory budget), so a band never
+runs out.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -33,9 +35,10 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (ATTR_UV, FILTER_TRILINEAR, MF_CUTOFF, MF_OPACITY, MI_ALPHA_MODE,
-                     MI_ALPHA_TEX, MI_MIPMAPS, ALPHA_BLEND, OIT_K_BUFFER, OIT_WEIGHTED, SUBPIXEL,
-                     SUBPIXEL_F, TI_FILTER, TILE_BLOCK, TS_FRAGMENTS)
+from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, FILTER_TRILINEAR, MF_CUTOFF,
+                                    MF_OPACITY, MI_ALPHA_MODE, MI_ALPHA_TEX, MI_MIPMAPS,
+                                    OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, SUBPIXEL, SUBPIXEL_F,
+                                    TI_FILTER, TILE_BLOCK, TS_FRAGMENTS)
 from rasterizer.tiles.raster import _bary_eval, bary_plane
 from rasterizer.core.stages import (B_1, F32_1, F32_2, F32_3, F64_2, I32_1, I32_2, I64, I64_1, I64_2, I64_3,
                      invoke, tuple_of)
@@ -306,11 +309,24 @@ def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
     for k in range(nloc):
         i0 = cnt[k]
         i1 = cnt[k + 1]
-        if code != OIT_WEIGHTED:
-            # insertion sort of the sample's run by (depth key, triangle); K nearest only for
-            # k_buffer (a partial selection: the rest stays in arrival order)
-            lim = i1 if code != OIT_K_BUFFER else min(i1, i0 + K)
-            for a in range(i0, lim):
+        if code == OIT_EXACT:
+            # insertion sort of the sample's run by (depth key, triangle): stable, and linear
+            # when the fragments arrive in depth order (front-to-back submission)
+            for a in range(i0 + 1, i1):
+                t = fi[FI_PERM, a]
+                zt_, ft = ff[FF_Z, t], fi[FI_F, t]
+                b = a
+                while b > i0:
+                    u = fi[FI_PERM, b - 1]
+                    if ff[FF_Z, u] < zt_ or (ff[FF_Z, u] == zt_ and fi[FI_F, u] < ft):
+                        break
+                    fi[FI_PERM, b] = u
+                    b -= 1
+                fi[FI_PERM, b] = t
+        elif code == OIT_K_BUFFER:
+            # the K nearest by (depth key, triangle), in order (selection: the unselected rest
+            # stays in arrival order)
+            for a in range(i0, min(i1, i0 + K)):
                 best = a
                 for b in range(a + 1, i1):
                     ib = fi[FI_PERM, b]
@@ -319,7 +335,6 @@ def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
                                                        fi[FI_F, ib] < fi[FI_F, ix]):
                         best = b
                 if best != a:
-                    # keep the unselected rest in arrival order: rotate a..best right by one
                     t = fi[FI_PERM, best]
                     for b in range(best, a, -1):
                         fi[FI_PERM, b] = fi[FI_PERM, b - 1]
