@@ -61,6 +61,33 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     Returns the JSON document written to accuracy.json.
     """
     t_start = time.perf_counter()
+    knobs, frames = _checked(knobs, frames)
+    run = _Run(load(scene, overrides, assets), overrides, frames, progress, use_cache, heat_maps,
+               threads, rounds)
+    run.stem, run.label = _names(scene, run.base)
+    out = Path(out_dir) if out_dir is not None else Path.cwd() / f"accuracy-{run.stem}"
+    out.mkdir(parents=True, exist_ok=True)
+    run.plan_variants(knobs)
+    run.total = len(run.order) + int(run.need_main) + int(run.shadow_rows) + int(bool(analytic))
+    run.references(Path(cache_dir) if cache_dir is not None else default_cache_dir(), remote)
+    run.sweep()
+    rows = run.rows(out)
+    if run.shadow_rows:
+        rows.append(run.exact_row())
+    ana = None
+    if analytic:
+        run.tick("analytic references")
+        ana = analytic_studies()
+        run.done += 1
+    run.tick("writing outputs")
+    doc = run.document(knobs, rows, ana)
+    _write_outputs(doc, out, rows, run, heat_maps, t_start)
+    run.done = run.total
+    run.tick("done")
+    return doc
+
+
+def _checked(knobs, frames):
     if knobs is None or len(knobs) == 0:
         knobs = list(KNOBS)
     knobs = list(dict.fromkeys(knobs))
@@ -70,47 +97,60 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
     frames = int(frames)
     if frames < 1:
         raise ValueError("frames must be >= 1")
-    base = load(scene, overrides, assets)
+    return knobs, frames
+
+
+def _names(scene, base):
+    """(file stem, title label) of the studied scene."""
     if isinstance(scene, (str, os.PathLike)):
-        stem, label = Path(scene).stem, display_path(scene)
-    else:
-        stem = base.path.stem if base.path is not None else "scene"
-        label = display_path(base.path) if base.path is not None else "(scene dict)"
-    out = Path(out_dir) if out_dir is not None else Path.cwd() / f"accuracy-{stem}"
-    out.mkdir(parents=True, exist_ok=True)
+        return Path(scene).stem, display_path(scene)
+    if base.path is not None:
+        return base.path.stem, display_path(base.path)
+    return "scene", "(scene dict)"
 
-    plan, skipped = plan_sweep(base, knobs)
-    variants, order, plan_cfg, cfg_changes = {}, [], [], {}
-    for knob, lab, changes in plan:
-        sc = copy.deepcopy(base)
-        for k, v in changes:
-            apply_knob(sc, k, v)
-        cfg = config_key(sc)
-        plan_cfg.append(cfg)
-        if cfg not in variants:
-            variants[cfg] = (sc, f"{knob}={lab}" if knob != "baseline" else "baseline")
-            cfg_changes[cfg] = list(changes)
-            order.append(cfg)
-    shadow_rows = any(k in SHADOW_KNOBS for k, _, _ in plan)
-    need_main = any(k not in SHADOW_KNOBS and k != "baseline" for k, _, _ in plan)
-    total = len(order) + int(need_main) + int(shadow_rows) + (1 if analytic else 0)
-    done = [0]
 
-    def tick(what):
-        if progress is not None:
-            progress(done[0], total, what)
+class _Run:
+    """One study's state between its steps: the plan, the references, the measured configs."""
 
-    def kind_of(knob):
+    def __init__(self, base, overrides, frames, progress, use_cache, heat_maps, threads, rounds):
+        self.base, self.overrides, self.frames = base, overrides, frames
+        self.progress, self.use_cache, self.heat_maps = progress, use_cache, heat_maps
+        self.threads, self.rounds = threads, rounds
+        self.done = self.total = 0
+        self.refs, self.remote_ref, self.remote_measured = {}, {}, None
+
+    def tick(self, what):
+        if self.progress is not None:
+            self.progress(self.done, self.total, what)
+
+    def kind_of(self, knob):
         """Which reference a row is measured against: the converged one, or (shadow knobs, and
         the baseline of a study of shadow knobs only) the scene with exact visibility."""
-        return "exact_visibility" if knob in SHADOW_KNOBS or not need_main else "converged"
+        return "exact_visibility" if knob in SHADOW_KNOBS or not self.need_main else "converged"
 
-    def cached_reference(ref_sc, key, what):
-        cpath = cdir / f"reference-{key[:24]}.npz"
-        ref = load_cached(cpath) if use_cache else None
+    def plan_variants(self, knobs):
+        """Each distinct configuration of the sweep once (several knob rows may share one)."""
+        self.plan, self.skipped = plan_sweep(self.base, knobs)
+        self.variants, self.order, self.plan_cfg, self.cfg_changes = {}, [], [], {}
+        for knob, lab, changes in self.plan:
+            sc = copy.deepcopy(self.base)
+            for k, v in changes:
+                apply_knob(sc, k, v)
+            cfg = config_key(sc)
+            self.plan_cfg.append(cfg)
+            if cfg not in self.variants:
+                self.variants[cfg] = (sc, f"{knob}={lab}" if knob != "baseline" else "baseline")
+                self.cfg_changes[cfg] = list(changes)
+                self.order.append(cfg)
+        self.shadow_rows = any(k in SHADOW_KNOBS for k, _, _ in self.plan)
+        self.need_main = any(k not in SHADOW_KNOBS and k != "baseline" for k, _, _ in self.plan)
+
+    def _cached_reference(self, ref_sc, key, what):
+        cpath = self.cdir / f"reference-{key[:24]}.npz"
+        ref = load_cached(cpath) if self.use_cache else None
         hit = ref is not None
-        if ref is None and remote_ref.get(what) is not None:
-            ref = remote_ref[what]
+        if ref is None and self.remote_ref.get(what) is not None:
+            ref = self.remote_ref[what]
         if ref is None:
             ref = render_reference(ref_sc)
         if not hit:
@@ -118,197 +158,196 @@ def study(scene, knobs=None, out_dir=None, overrides=(), assets=(), frames=5, pr
                 save_cached(cpath, ref)
             except OSError:
                 pass
-        return ref, hit, cpath
+        return {"ref": ref, "hit": hit, "path": cpath, "seconds": ref.get("seconds")}
 
-    # --- references (cached)
-    cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    key = reference_key(base, overrides)
-    vkey = reference_key(base, overrides, exact_visibility=True)
-    refs, remote_ref, remote_measured = {}, {}, None
-    ref_sc = reference_scene(base)
-    if remote is not None:
-        cpath = cdir / f"reference-{key[:24]}.npz"
-        want = need_main and (not use_cache or load_cached(cpath) is None)
-        remote_ref["converged"], remote_measured = remote(
-            base, want, [cfg_changes[c] for c in order], frames)
-        remote_measured = dict(zip(order, remote_measured))
-    if need_main:
-        tick("reference")
-        ref, hit, cpath = cached_reference(ref_sc, key, "converged")
-        refs["converged"] = {"ref": ref, "hit": hit, "path": cpath,
-                             "seconds": ref.get("seconds")}
-        done[0] += 1
-    if shadow_rows or not need_main:
-        tick("exact visibility reference")
-        ref, hit, cpath = cached_reference(copy.deepcopy(base), vkey, "exact_visibility")
-        refs["exact_visibility"] = {"ref": ref, "hit": hit, "path": cpath,
-                                    "seconds": ref.get("seconds")}
-        done[0] += 1
-    ref_settings_eff = settings_of(ref_sc)
-    ref_spp = ref_sc.render.samples
-    del ref_sc
-    r0 = base.render
-    for R_ in refs.values():
-        R_["disp"] = display(R_["ref"]["color"], r0.exposure)
-        R_["mask"] = silhouette_mask(R_["ref"]["triangle_id"], R_["ref"]["object_id"],
-                                     R_["ref"]["depth"])
-    vstates = refs.get("exact_visibility", {}).get("ref")
-    kinds = {}                           # config -> reference kinds its rows are measured against
-    for (knob, _, changes), cfg in zip(plan, plan_cfg):
-        kinds.setdefault(cfg, set()).add(kind_of(knob))
+    def references(self, cdir, remote):
+        """The converged reference and/or the exact-visibility one (cached on disk), their
+        display images and silhouette masks; the remote renders, when a cluster is given."""
+        base, self.cdir = self.base, cdir
+        self.key = reference_key(base, self.overrides)
+        self.vkey = reference_key(base, self.overrides, exact_visibility=True)
+        ref_sc = reference_scene(base)
+        if remote is not None:
+            cpath = cdir / f"reference-{self.key[:24]}.npz"
+            want = self.need_main and (not self.use_cache or load_cached(cpath) is None)
+            self.remote_ref["converged"], measured = remote(
+                base, want, [self.cfg_changes[c] for c in self.order], self.frames)
+            self.remote_measured = dict(zip(self.order, measured))
+        if self.need_main:
+            self.tick("reference")
+            self.refs["converged"] = self._cached_reference(ref_sc, self.key, "converged")
+            self.done += 1
+        if self.shadow_rows or not self.need_main:
+            self.tick("exact visibility reference")
+            self.refs["exact_visibility"] = self._cached_reference(copy.deepcopy(base), self.vkey,
+                                                                   "exact_visibility")
+            self.done += 1
+        self.ref_settings_eff = settings_of(ref_sc)
+        self.ref_spp = ref_sc.render.samples
+        r0 = base.render
+        for R_ in self.refs.values():
+            R_["disp"] = display(R_["ref"]["color"], r0.exposure)
+            R_["mask"] = silhouette_mask(R_["ref"]["triangle_id"], R_["ref"]["object_id"],
+                                         R_["ref"]["depth"])
+        self.vstates = self.refs.get("exact_visibility", {}).get("ref")
+        self.kinds = {}                  # config -> reference kinds its rows are measured against
+        for (knob, _, _), cfg in zip(self.plan, self.plan_cfg):
+            self.kinds.setdefault(cfg, set()).add(self.kind_of(knob))
 
-    # --- sweep (each distinct configuration once; its scene copy is dropped afterwards)
-    measured = {}
-    batch = {}
-    if remote_measured is None and rounds > 1:
-        tick(f"{len(order)} configurations, {rounds} interleaved rounds")
-        scs = [(variants[c][0], vstates if "exact_visibility" in kinds[c] else None)
-               for c in order]
-        batch = dict(zip(order, measure_all(scs, frames, rounds, threads)))
-        del scs
-    for i, cfg in enumerate(order):
-        sc, what = variants.pop(cfg)
-        tick(what)
-        st = vstates if "exact_visibility" in kinds[cfg] else None
-        if remote_measured is not None:
-            m = remote_measured[cfg]
-        elif cfg in batch:
-            m = batch.pop(cfg)
-        else:
-            m = measure(sc, frames, threads, states=st)
-        disp = display(m.pop("color"), r0.exposure)
-        m["metrics"], m["heat"] = {}, {}
-        for kind in kinds[cfg]:
-            R_ = refs[kind]
-            m["metrics"][kind] = image_metrics(disp, R_["disp"], mask=R_["mask"])
-            if heat_maps:
-                m["heat"][kind] = heat_panel(R_["disp"], disp, r0.color_space)
-        m["settings"] = settings_of(sc)
-        del sc
-        m["config_id"] = i
-        measured[cfg] = m
-        done[0] += 1
-    base_cfg = config_key(base)
-    t_base = measured[base_cfg]["time_ms"]
-    rows = []
-    for (knob, lab, changes), cfg in zip(plan, plan_cfg):
-        m = measured[cfg]
-        kind = kind_of(knob)
-        mt = m["metrics"][kind]
-        name = ("heat_baseline.png" if knob == "baseline"
-                else f"heat_{safe_name(knob)}_{safe_name(lab)}.png")
-        row = {"knob": knob, "setting": lab,
-               "label": "baseline" if knob == "baseline" else f"{knob}={lab}",
-               "changes": {k: v for k, v in changes}, "settings": m["settings"],
-               "is_baseline": cfg == base_cfg, "config_id": m["config_id"],
-               "reference": kind,
-               "time_ms": m["time_ms"], "times_ms": m["times_ms"], "prepare_ms": m["prepare_ms"],
-               "relative_time": m["time_ms"] / t_base if t_base else None,
-               "rmse": mt["rmse"], "psnr": mt["psnr"], "max_abs": mt["max_abs"],
-               "share_over": mt["share_over"], "edge_rmse": mt.get("edge_rmse"),
-               "triangles": m["triangles"], "heat_map": name if heat_maps else None}
-        for k in ("maps_reused_ms", "shadow_maps_ms"):
-            if k in m:
-                row[k] = m[k]
-        if kind == "exact_visibility":
-            row["lit_wrong"] = m.get("lit_wrong")
-        if knob == "tessellation":
-            row["changes"] = {"subdivisions": changes[0][1][0], "budget_px": changes[0][1][1]}
-        rows.append(row)
-        if heat_maps:
-            from rasterizer.frame.output import write_png8
-            write_png8(out / name, m["heat"][kind])
-    if shadow_rows:
-        # the reference itself: exact visibility (the ray cast and float64 shading, one run)
-        V = refs["exact_visibility"]
+    def sweep(self):
+        """Time and score each distinct configuration once (its scene copy dropped afterwards)."""
+        order, kinds, r0 = self.order, self.kinds, self.base.render
+        self.measured, batch = {}, {}
+        if self.remote_measured is None and self.rounds > 1:
+            self.tick(f"{len(order)} configurations, {self.rounds} interleaved rounds")
+            scs = [(self.variants[c][0], self.vstates if "exact_visibility" in kinds[c] else None)
+                   for c in order]
+            batch = dict(zip(order, measure_all(scs, self.frames, self.rounds, self.threads)))
+            del scs
+        for i, cfg in enumerate(order):
+            sc, what = self.variants.pop(cfg)
+            self.tick(what)
+            st = self.vstates if "exact_visibility" in kinds[cfg] else None
+            if self.remote_measured is not None:
+                m = self.remote_measured[cfg]
+            elif cfg in batch:
+                m = batch.pop(cfg)
+            else:
+                m = measure(sc, self.frames, self.threads, states=st)
+            disp = display(m.pop("color"), r0.exposure)
+            m["metrics"], m["heat"] = {}, {}
+            for kind in kinds[cfg]:
+                R_ = self.refs[kind]
+                m["metrics"][kind] = image_metrics(disp, R_["disp"], mask=R_["mask"])
+                if self.heat_maps:
+                    m["heat"][kind] = heat_panel(R_["disp"], disp, r0.color_space)
+            m["settings"] = settings_of(sc)
+            del sc
+            m["config_id"] = i
+            self.measured[cfg] = m
+            self.done += 1
+        self.base_cfg = config_key(self.base)
+        self.t_base = self.measured[self.base_cfg]["time_ms"]
+
+    def rows(self, out):
+        """One row per planned knob setting (with its heat map written to `out`)."""
+        rows, t_base = [], self.t_base
+        for (knob, lab, changes), cfg in zip(self.plan, self.plan_cfg):
+            m = self.measured[cfg]
+            kind = self.kind_of(knob)
+            mt = m["metrics"][kind]
+            name = ("heat_baseline.png" if knob == "baseline"
+                    else f"heat_{safe_name(knob)}_{safe_name(lab)}.png")
+            row = {"knob": knob, "setting": lab,
+                   "label": "baseline" if knob == "baseline" else f"{knob}={lab}",
+                   "changes": {k: v for k, v in changes}, "settings": m["settings"],
+                   "is_baseline": cfg == self.base_cfg, "config_id": m["config_id"],
+                   "reference": kind, "time_ms": m["time_ms"], "times_ms": m["times_ms"],
+                   "prepare_ms": m["prepare_ms"],
+                   "relative_time": m["time_ms"] / t_base if t_base else None,
+                   **_scores(mt), "triangles": m["triangles"],
+                   "heat_map": name if self.heat_maps else None}
+            for k in ("maps_reused_ms", "shadow_maps_ms"):
+                if k in m:
+                    row[k] = m[k]
+            if kind == "exact_visibility":
+                row["lit_wrong"] = m.get("lit_wrong")
+            if knob == "tessellation":
+                row["changes"] = {"subdivisions": changes[0][1][0], "budget_px": changes[0][1][1]}
+            rows.append(row)
+            if self.heat_maps:
+                from rasterizer.frame.output import write_png8
+                write_png8(out / name, m["heat"][kind])
+        return rows
+
+    def exact_row(self):
+        """The exact-visibility reference itself as a row (the ray cast and float64 shading)."""
+        V, t_base = self.refs["exact_visibility"], self.t_base
         mt = image_metrics(V["disp"], V["disp"], mask=V["mask"])
-        secs = V["seconds"]
-        t = secs * 1e3 if secs is not None else None
-        rows.append({"knob": "shadows", "setting": EXACT_LABEL, "label": "shadows=exact",
-                     "changes": {}, "settings": settings_of(base), "is_baseline": False,
-                     "config_id": len(order), "reference": "exact_visibility",
-                     "time_ms": t, "times_ms": [t] if t is not None else [],
-                     "prepare_ms": None,
-                     "relative_time": t / t_base if t is not None and t_base else None,
-                     "rmse": mt["rmse"], "psnr": mt["psnr"], "max_abs": mt["max_abs"],
-                     "share_over": mt["share_over"], "edge_rmse": mt.get("edge_rmse"),
-                     "lit_wrong": wrong_share(V["ref"], V["ref"]["exact_lit"]),
-                     "triangles": measured[base_cfg]["triangles"], "heat_map": None})
+        t = V["seconds"] * 1e3 if V["seconds"] is not None else None
+        return {"knob": "shadows", "setting": EXACT_LABEL, "label": "shadows=exact",
+                "changes": {}, "settings": settings_of(self.base), "is_baseline": False,
+                "config_id": len(self.order), "reference": "exact_visibility",
+                "time_ms": t, "times_ms": [t] if t is not None else [], "prepare_ms": None,
+                "relative_time": t / t_base if t is not None and t_base else None,
+                **_scores(mt), "lit_wrong": wrong_share(V["ref"], V["ref"]["exact_lit"]),
+                "triangles": self.measured[self.base_cfg]["triangles"], "heat_map": None}
 
-    ana = None
-    if analytic:
-        tick("analytic references")
-        ana = analytic_studies()
-        done[0] += 1
-    tick("writing outputs")
+    def document(self, knobs, rows, ana):
+        """The accuracy.json document (its outputs and seconds are added when written)."""
+        refs, need_main, r0 = self.refs, self.need_main, self.base.render
+        threads = next(iter(self.measured.values()))["threads"] if self.measured else None
+        ref_settings = dict(REFERENCE_SETTINGS)
+        ref_settings["samples"] = self.ref_spp
+        ref_settings["effective"] = self.ref_settings_eff
+        conv = refs.get("converged")
+        any_ref = next(iter(refs.values()))
+        doc = {
+            "schema": SCHEMA, "scene": self.label, "size": [r0.width, r0.height],
+            "overrides": list(self.overrides), "frames": self.frames, "warmup_frames": 1,
+            "rounds": self.rounds, "threads": threads,
+            "timing": "median of frame.stats['timings']['frame'] over the timed frames (JIT, "
+                      "Renderer construction and tessellation excluded: see prepare_ms)",
+            "metrics": "linear colour * 2^exposure clamped to [0, 1] vs the reference; "
+                       "share_over: pixels whose max channel error > 1/255; edge_rmse: pixels "
+                       "within 1 px of a reference silhouette",
+            "knobs": [k for k in knobs if k not in self.skipped], "skipped": self.skipped,
+            "baseline": {"settings": settings_of(self.base), "time_ms": self.t_base},
+            "reference": {"settings": ref_settings,
+                          "cache": {"key": self.key if need_main else None,
+                                    "path": str(conv["path"]) if need_main else None,
+                                    "hit": conv["hit"] if need_main else None},
+                          "render_s": conv["seconds"] if need_main else None,
+                          "edge_pixels": int(any_ref["mask"].sum()),
+                          "pixels": int(any_ref["mask"].size), "measured": need_main},
+            "exact_visibility": self._exact_doc(),
+            "rows": rows, "pareto": [], "analytic": ana, "outputs": {},
+        }
+        uniq = {}
+        for r in rows:
+            uniq.setdefault((r["config_id"], r["reference"]), r)
+        for kind in ("converged", "exact_visibility"):
+            ids = [i for i in uniq if i[1] == kind and uniq[i]["time_ms"] is not None]
+            front = pareto_front([(uniq[i]["time_ms"], uniq[i]["rmse"]) for i in ids])
+            doc["pareto" if kind == "converged" or not need_main else "pareto_shadows"] = [
+                uniq[ids[i]]["label"] for i in front]
+        return doc
 
-    threads = next(iter(measured.values()))["threads"] if measured else None
-    ref_settings = dict(REFERENCE_SETTINGS)
-    ref_settings["samples"] = ref_spp
-    ref_settings["effective"] = ref_settings_eff
-    doc = {
-        "schema": SCHEMA,
-        "scene": label,
-        "size": [r0.width, r0.height],
-        "overrides": list(overrides),
-        "frames": frames,
-        "warmup_frames": 1,
-        "rounds": rounds,
-        "threads": threads,
-        "timing": "median of frame.stats['timings']['frame'] over the timed frames (JIT, "
-                  "Renderer construction and tessellation excluded: see prepare_ms)",
-        "metrics": "linear colour * 2^exposure clamped to [0, 1] vs the reference; share_over: "
-                   "pixels whose max channel error > 1/255; edge_rmse: pixels within 1 px of a "
-                   "reference silhouette",
-        "knobs": [k for k in knobs if k not in skipped],
-        "skipped": skipped,
-        "baseline": {"settings": settings_of(base), "time_ms": t_base},
-        "reference": {"settings": ref_settings,
-                      "cache": {"key": key if need_main else None,
-                                "path": str(refs["converged"]["path"]) if need_main else None,
-                                "hit": refs["converged"]["hit"] if need_main else None},
-                      "render_s": refs["converged"]["seconds"] if need_main else None,
-                      "edge_pixels": int(next(iter(refs.values()))["mask"].sum()),
-                      "pixels": int(next(iter(refs.values()))["mask"].size),
-                      "measured": need_main},
-        "exact_visibility": None if "exact_visibility" not in refs else {
+    def _exact_doc(self):
+        V = self.refs.get("exact_visibility")
+        if V is None:
+            return None
+        return {
             "what": "the scene as written (its samples and visibility buffer), float64 shading, "
                     "shadowed lights' terms times the exact ray cast (accuracy.visibility) "
                     "instead of shadow maps",
-            "cache": {"key": vkey, "path": str(refs["exact_visibility"]["path"]),
-                      "hit": refs["exact_visibility"]["hit"]},
-            "render_s": refs["exact_visibility"]["seconds"],
+            "cache": {"key": self.vkey, "path": str(V["path"]), "hit": V["hit"]},
+            "render_s": V["seconds"],
             "lit_wrong": "share of light-reached samples (n·l > 0 with the geometric normal on "
                          "the camera's side, inside a spot's cone; pooled over the shadowed "
                          "lights) whose map state (lit share of the PCF taps >= 0.5, the "
                          "kernel's lookup in float64) differs from the ray cast's",
-            "samples": int(len(refs["exact_visibility"]["ref"].get("sample_index", []))),
+            "samples": int(len(V["ref"].get("sample_index", []))),
             "timing": "time_ms: frames rendering their shadow maps again; maps_reused_ms: "
-                      "frames reusing them; the exact row: one reference render"},
-        "rows": rows,
-        "pareto": [],
-        "analytic": ana,
-        "outputs": {},
-    }
-    uniq = {}
-    for r in rows:
-        uniq.setdefault((r["config_id"], r["reference"]), r)
-    for kind in ("converged", "exact_visibility"):
-        ids = [i for i in uniq if i[1] == kind and uniq[i]["time_ms"] is not None]
-        front = pareto_front([(uniq[i]["time_ms"], uniq[i]["rmse"]) for i in ids])
-        doc["pareto" if kind == "converged" or not need_main else "pareto_shadows"] = [
-            uniq[ids[i]]["label"] for i in front]
+                      "frames reusing them; the exact row: one reference render"}
 
+
+def _scores(mt):
+    return {"rmse": mt["rmse"], "psnr": mt["psnr"], "max_abs": mt["max_abs"],
+            "share_over": mt["share_over"], "edge_rmse": mt.get("edge_rmse")}
+
+
+def _write_outputs(doc, out, rows, run, heat_maps, t_start):
+    """accuracy.md, accuracy.json and pareto.png (each written atomically)."""
+    r0 = run.base.render
     md_path, js_path, png_path = out / "accuracy.md", out / "accuracy.json", out / "pareto.png"
-    what = (f"reference: {ref_spp} spp, float64" if need_main else
+    what = (f"reference: {run.ref_spp} spp, float64" if run.need_main else
             "reference: exact ray-cast visibility, float64")
-    note = plot_pareto(png_path, rows, f"{label} {r0.width}x{r0.height}: time vs error ({what})")
+    note = plot_pareto(png_path, rows,
+                       f"{run.label} {r0.width}x{r0.height}: time vs error ({what})")
     doc["outputs"] = {"dir": str(out), "markdown": str(md_path), "json": str(js_path),
                       "plot": None if note else str(png_path), "plot_note": note,
                       "heat_maps": [r["heat_map"] for r in rows] if heat_maps else []}
     doc["seconds"] = time.perf_counter() - t_start
     write_text(md_path, markdown_document(doc))
     write_text(js_path, json.dumps(to_jsonable(doc), indent=2, allow_nan=False) + "\n")
-    done[0] = total
-    tick("done")
-    return doc

@@ -21,8 +21,8 @@ def sphere_triangles(n_tris: float) -> int:
 
 def find_assets(repo: Path, extra=()):
     """The folder holding spot/ (extra --assets dirs, RASTER_ASSETS, ../shared/assets), or None
-    (rasterizer.scene.assets.find_asset_folder, the one asset search)."""
-    from rasterizer.scene.assets import find_asset_folder
+    (rasterizer.scene.asset_paths.find_asset_folder, the one asset search)."""
+    from rasterizer.scene.asset_paths import find_asset_folder
     return find_asset_folder(SPOT_OBJ, "spot/spot_texture.png", extra=extra,
                              fallbacks=[repo.parent / "shared" / "assets"])
 

@@ -15,7 +15,7 @@ numba or the kernels.
 """
 import importlib
 
-from rasterizer.core import env as _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
+from rasterizer.core import (env as _env)  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
 
 from rasterizer.core import __version__  # noqa: F401
 

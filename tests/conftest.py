@@ -19,7 +19,7 @@ from pathlib import Path as _Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-from rasterizer.scene.assets import find_asset_folder  # noqa: E402
+from rasterizer.scene.asset_paths import find_asset_folder  # noqa: E402
 
 SPOT_FILES = ("spot/spot_triangulated_good.obj", "spot/spot_texture.png")
 ASSETS_DIR = find_asset_folder(*SPOT_FILES,

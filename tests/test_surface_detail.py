@@ -1,7 +1,7 @@
 """Surface detail through the public API: bump maps, normal maps, displacement, tangent frames.
 
 Perturbed normals are read from a `shader: normal` material, whose colour is (n' + 1)/2 of the
-PERTURBED unit normal (the `normal` AOV is interpolated from the vertex normals in Renderer._aovs
+PERTURBED unit normal (the `normal` AOV is interpolated from the vertex normals in frame.aovs.aov_pass
 and never sees bump or normal maps).  Colours come from frame.color (linear, 1 spp).  Renders are
 tiny (≤ 128×128); expected values are computed here from the height field / map formulas.
 """

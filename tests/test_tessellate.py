@@ -8,7 +8,8 @@ import pytest
 from rasterizer.core import transforms
 from rasterizer.assets import mesh_files, meshes, textures
 from rasterizer.assets.meshes import Mesh
-from rasterizer.prepare.tessellate import adaptive, displace, perspective_projector, subdivide, weld_positions
+from rasterizer.prepare.tessellate import (adaptive, displace, perspective_projector, subdivide,
+                                           weld_positions)
 
 SPOT = Path(__file__).resolve().parents[1].parent / "shared" / "assets" / "spot" / "spot_triangulated_good.obj"
 

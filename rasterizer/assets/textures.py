@@ -26,8 +26,10 @@ import numpy as np
 from rasterizer.core import memo
 from rasterizer.core.errors import RenderError, SceneError
 from rasterizer.core.files import BadFile, check_file, open_checked, read_checked
-from rasterizer.core.keys import REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg, show
-from rasterizer.assets.procedural import PROCEDURAL, bricks_normal, checker, grid, noise, noise_height, waves
+from rasterizer.core.keys import (REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number,
+                                  TexSize, parse_arg, show)
+from rasterizer.assets.procedural import (PROCEDURAL, bricks_normal, checker, grid, noise,
+                                          noise_height, waves)
 
 __all__ = [
     "FILTERS", "WRAPS", "TEXTURE_TYPES", "srgb_to_linear", "linear_to_srgb", "load_image", "to_rgb",
@@ -35,7 +37,8 @@ __all__ = [
     "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
 ]
 
-from rasterizer.core.limits import FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE, MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS
+from rasterizer.core.limits import (FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,
+                                    MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
 
 _GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-exported
 

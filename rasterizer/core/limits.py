@@ -23,7 +23,6 @@ DEFAULT_TILE = 64
 # --- kernel block sizes (fixed by sample index: results never depend on the thread count) -----
 SHADE_BLOCK = 1024                 # samples per shading / interpolation / sampling block
 ENCODE_BLOCK = 4096                # values per 8-bit encode block
-FILL_BLOCK = 4096                  # samples per barycentric fill chunk
 BIN_CHUNK = 4096                   # triangles per parallel setup + binning chunk (at most 64
 MAX_BIN_CHUNKS = 64                # chunks; fewer than PARALLEL_MIN_FACES triangles: serial)
 PARALLEL_MIN_FACES = 16384
@@ -120,7 +119,6 @@ PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 (PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)
 
 # --- lights and shadows (rasterizer.scene.lights, lighting, shadows) --------------------------
-LIGHT_TYPES = ("point", "directional", "spot")
 LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT = 0, 1, 2
 SHADOW_PCF = (1, 3, 5)             # percentage-closer filter widths: 1, 3x3, 5x5 taps
 MIN_SHADOW_RESOLUTION = 16

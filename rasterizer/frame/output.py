@@ -106,11 +106,6 @@ def save_array(path, array):
         np.save(f, np.asarray(array))
 
 
-def write_array(path, array):
-    """Write an exact array (.npy) atomically."""
-    return write_file(path, lambda t: save_array(t, array))
-
-
 def _save_png(path, rgb8):
     # Pillow directly: imageio's plugin discovery costs ~35 ms per process for the same bytes
     # zlib level 1: 2.5x faster than the default 6 (16 vs 40 ms at 960x540), ~25 % larger files

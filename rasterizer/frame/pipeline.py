@@ -26,7 +26,11 @@ from rasterizer.tiles.visibility import ZKEY_EMPTY, Visibility
 from rasterizer.core.jit import call, call_parallel, clock, compile_parallel, deferred
 from rasterizer.prepare.pack import pack
 from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
-from rasterizer.core.limits import BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE, E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS, MAX_SUB, MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG, PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED, VERTEX_CHUNK
+from rasterizer.core.limits import (BIN_CHUNK, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
+                                    E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS,
+                                    MAX_SUB, MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG,
+                                    PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED,
+                                    VERTEX_CHUNK)
 from rasterizer.core.sample_patterns import sample_offsets
 
 
@@ -82,7 +86,6 @@ class VisibilityBuffers:
         return buf[:n].reshape(shape)
 
 
-COVERAGE = COVERAGE_MODES
 
 
 @dataclass

@@ -11,10 +11,10 @@ import numpy as np
 
 from rasterizer.core import env as _env
 from rasterizer.frame import framebuffers, pipeline
+from rasterizer.frame.aovs import aov_pass
 from rasterizer.core import transforms
-from rasterizer.tiles import interpolate
 from rasterizer.front import setup
-from rasterizer.tiles.visibility import Visibility, zkey_to_depth
+from rasterizer.tiles.visibility import Visibility
 from rasterizer.frame.frame import Frame
 from rasterizer.core.errors import RenderError, SceneError
 from rasterizer.core.jit import call, clock, jit_times, new_variants, reset_used, used_variants
@@ -25,7 +25,8 @@ from rasterizer.prepare.prepared import movable_copy, place_object, prepare
 from rasterizer.scene.model import parse_transform
 from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 
-from rasterizer.core.limits import AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED
+from rasterizer.core.limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED,
+                                    TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
 
 F32 = np.float32
 
@@ -104,7 +105,7 @@ class Renderer:
                               f"{MAX_SAMPLES_TOTAL:,} (lower render.width/height/samples)")
         threads = threads if threads is not None else r.threads
         # the frame's workers (rasterizer.core.sched's pool; numba's own threading layer is not
-        # started: it runs only the AOV pass, _aovs); a scene's count never leaks into the next
+        # started: it runs only the AOV pass, frame/aovs.py); a scene's count never leaks into the next
         limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
         self._place(transforms)
@@ -213,12 +214,13 @@ class Renderer:
         if reference:
             # render.precision float64: the float64 NumPy shader over the visibility buffer
             t2 = clock()
-            color = self._reference_frame(vb, fb.bg, clip, eye, cam, per_pixel, lit)
+            from rasterizer.oracle.frame import reference_frame
+            color = reference_frame(self._geo, r, vb, fb.bg, clip, eye, cam, per_pixel, lit)
             timings["reference"] = clock() - t2
             if encode8:
                 from rasterizer.frame.output import encode8 as enc
                 image8 = enc(color, r.color_space, r.exposure)
-        aovs = self._aovs(visb, clip, cam, threads) if self.aovs else {}
+        aovs = aov_pass(self._geo, self.aovs, visb, cam, threads) if self.aovs else {}
         t3 = clock()
         if self.aovs:
             timings["aov"] = t3 - t1
@@ -330,102 +332,6 @@ class Renderer:
         if p is None:
             p = self._attr["packed"] = _FrameMaterials(self)
         return p
-
-    def _reference_frame(self, vb, bg, clip, eye, cam, per_pixel, lit):
-        """render.precision float64: every covered sample that is shaded (one per pixel and
-        triangle with per-pixel shading) through reference_shade.shade_samples, the depth
-        shader as in the tile loop, then the box resolve in float64 in sample order (the tile
-        loop's arithmetic) -> (H, W, 3) float32."""
-        from rasterizer.oracle.shade import shade_samples
-        r = self.scene.render
-        W, H, S = r.width, r.height, r.samples
-        tri = vb.tri_id.reshape(W * H, S)
-        shaded = tri > 0
-        src = np.broadcast_to(np.arange(S), tri.shape).copy()
-        if per_pixel:
-            for s in range(1, S):
-                for k in range(s - 1, -1, -1):
-                    same = (tri[:, k] == tri[:, s]) & shaded[:, s]
-                    src[same, s] = k
-            shaded = shaded & (src == np.arange(S))
-        idx = np.flatnonzero(shaded.reshape(-1)).astype(np.int64)
-        col = np.empty((W * H * S, 3), F32)
-        col[:] = bg
-        mat = self._geo.tri_mat[vb.tri_id[idx] - 1]
-        for plan in self._geo.plans:
-            sub = idx[mat == plan.index]
-            if sub.size == 0:
-                continue
-            if plan.effects.shader == "depth":
-                d = zkey_to_depth(vb.zkey[sub], cam)
-                g = np.clip(1.0 - (d - cam.near) / (cam.far - cam.near), 0.0, 1.0).astype(F32)
-                col[sub] = g[:, None]
-            else:
-                col[sub] = shade_samples(self._geo, plan, vb.tri_id, sub, clip, eye,
-                                         lit if lit[0].shape[0] else None).astype(F32)
-        if S == 1:
-            return col.reshape(H, W, 3)
-        col = col.reshape(W * H, S, 3)[np.arange(W * H)[:, None], src]
-        acc = np.zeros((W * H, 3))
-        for s in range(S):
-            acc += col[:, s]
-        return (acc * (1.0 / S)).astype(F32).reshape(H, W, 3)
-
-    def _aovs(self, vis, clip, cam, threads):
-        """Per-pixel AOVs taken from each pixel's nearest sample."""
-        H, W, S = vis.shape
-        zk = vis.zkey.reshape(H * W, S)
-        s_near = np.argmin(zk, axis=1) if S > 1 else np.zeros(H * W, np.int64)
-        flat = np.arange(H * W) * S + s_near
-        tid = vis.tri_id.reshape(-1)[flat]
-        out = {}
-        if "triangle_id" in self.aovs:
-            out["triangle_id"] = tid.reshape(H, W).astype(np.int32)
-        if "depth" in self.aovs:
-            d = zkey_to_depth(vis.zkey.reshape(-1)[flat], cam)
-            out["depth"] = np.where(tid > 0, d, 0.0).astype(F32).reshape(H, W)
-        want = [a for a in ("normal", "uv", "position") if a in self.aovs]
-        if want:
-            # the visibility buffer holds every covered sample's own barycentrics
-            vis_idx = flat[tid > 0].astype(np.int64)
-            n = vis_idx.shape[0]
-            bufs = {a: np.zeros((2 if a == "uv" else 3, n), F32) for a in want}
-            dummy3 = np.zeros((3, 0), F32)
-            dummy2 = np.zeros((2, 0), F32)
-            if "uv" in want and self.prepared.uvs is None:
-                raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
-            if "normal" in want and self.prepared.normals is None:
-                raise RenderError("AOV 'normal' needs normals, which this scene's materials do not use")
-            import numba
-            previous = numba.get_num_threads()
-            numba.set_num_threads(threads)
-            try:
-                self._interpolate_aovs(vis, vis_idx, want, bufs, dummy3, dummy2)
-            finally:
-                numba.set_num_threads(previous)
-            mask = tid > 0
-            for a in want:
-                c = bufs[a].shape[0]
-                img = np.zeros((H * W, c), F32)
-                v = bufs[a].T
-                if a == "normal":
-                    ln = np.linalg.norm(v, axis=1, keepdims=True)
-                    v = np.divide(v, ln, out=np.zeros_like(v), where=ln > 0)
-                img[mask] = v
-                out[a] = img.reshape(H, W, c)
-        return out
-
-    def _interpolate_aovs(self, vis, vis_idx, want, bufs, dummy3, dummy2):
-        """The AOV attributes at each pixel's nearest sample (interpolate.interpolate)."""
-        p = self._geo
-        call("interpolate.interpolate", interpolate.interpolate, vis_idx,
-             vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
-             None, p.face_normals if "normal" in want else None,
-             p.positions if "position" in want else None,
-             p.normals if "normal" in want else None,
-             p.uvs if "uv" in want else None, None, None, None,
-             bufs.get("position", dummy3), bufs.get("normal", dummy3),
-             bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
 
 
 def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False) -> Frame:

@@ -32,7 +32,8 @@ from numba import njit
 from rasterizer.core import transforms, stages
 from rasterizer.frame import pipeline
 from rasterizer.core.jit import call_parallel, clock
-from rasterizer.core.limits import SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B
+from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
+                                    SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
@@ -158,10 +159,6 @@ def map_specs(light, lo, hi) -> list:
     proj = transforms.perspective(fov, 1.0, near, far)
     return [MapSpec(transforms.look_at(p, p + a, u), proj, False, near, far, res, 0.0,
                     2.0 * tan_half / res) for a, u in views]
-
-
-def map_count(light) -> int:
-    return 0 if light.shadow is None else (6 if type(light).__name__ == "PointLight" else 1)
 
 
 class ShadowMaps:

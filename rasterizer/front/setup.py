@@ -18,8 +18,12 @@ import numpy as np
 from numba import njit
 
 from rasterizer.core.jit import INTERNAL_NRT
-from rasterizer.core.limits import CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CULLED, E_NO_SAMPLE, E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB, ST_CLIP, ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS, SUBPIXEL_F, SUBPIXEL_MASK
-from rasterizer.core.stages import BOOL, F32_2, F64_1, F64_2, F64_4, I8_1, I32_1, I32_2, I64, I64_1, I64_2, NONE, declare_family
+from rasterizer.core.limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CULLED, E_NO_SAMPLE,
+                                    E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB, ST_CLIP,
+                                    ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS,
+                                    SUBPIXEL_F, SUBPIXEL_MASK)
+from rasterizer.core.stages import (BOOL, F32_2, F64_1, F64_2, F64_4, I8_1, I32_1, I32_2, I64,
+                                    I64_1, I64_2, NONE, declare_family)
 from rasterizer.core.sched import NEXT, enter, fetch_add
 
 

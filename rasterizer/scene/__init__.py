@@ -17,14 +17,17 @@ hand. Layout (each module's docstring says what it does and touches):
 
 Pure Python/NumPy (no numba).
 """
-from rasterizer.core.limits import COVERAGE_MODES, DISPLACEMENT_MODES, MAX_SAMPLES_TOTAL, NORMAL_MAP_SPACES, SAMPLE_COUNTS, SHADERS, TANGENT_FRAMES, TILE_SIZES
+from rasterizer.core.limits import (COVERAGE_MODES, DISPLACEMENT_MODES, MAX_SAMPLES_TOTAL,
+                                    NORMAL_MAP_SPACES, SAMPLE_COUNTS, SHADERS, TANGENT_FRAMES,
+                                    TILE_SIZES)
 from rasterizer.assets.mesh_files import load_mesh  # noqa: F401
 from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
-from rasterizer.scene.assets import asset_search_path
+from rasterizer.scene.asset_paths import asset_search_path
 from rasterizer.scene.build import DEFAULT_SCENE, load_scene
 from rasterizer.scene.lights import DirectionalLight, Shadow, SpotLight
-from rasterizer.scene.model import Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight, RenderSettings, Scene, SceneObject, model_matrix
+from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
+                                    PointLight, RenderSettings, Scene, SceneObject, model_matrix)
 from rasterizer.scene.save import save_scene
 from rasterizer.scene.summary import scene_summary
 

@@ -17,7 +17,10 @@ from __future__ import annotations
 import os
 
 from rasterizer.core.files import BadFile, size_text
-from rasterizer.core.limits import BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES, BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES, FALLBACK_MEMORY, MEMORY_SHARE
+from rasterizer.core.limits import (BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES,
+                                    BUDGET_SHADOW_VIS_BYTES, BUDGET_TEXEL_BYTES,
+                                    BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES, FALLBACK_MEMORY,
+                                    MEMORY_SHARE)
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, image_header
 
 __all__ = ["memory_available", "default_limit", "Budget", "scene_budget"]

@@ -22,9 +22,11 @@ from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
 from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
-from rasterizer.scene.assets import AssetPolicy, asset_search_path
+from rasterizer.scene.asset_paths import AssetPolicy, asset_search_path
 from rasterizer.scene.budget import Budget
-from rasterizer.scene.model import DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems, transform_matrix
+from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
+                                    Material, NormalMap, PointLight, RenderSettings, Scene,
+                                    SceneObject, object_problems, transform_matrix)
 from rasterizer.scene.lights import LIGHT_CLASSES, Shadow, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -310,7 +312,7 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     source: a path (str/Path), a plain dict, or None for the built-in default scene.
     overrides: ``"key.path=value"`` strings (``objects[0].material.shininess=2``; value parsed as
     YAML; ``[N]`` indexes, ``[len]`` appends).  assets: extra asset search folders.  confine: refuse
-    files outside the scene folder and the asset folders (see scene/assets.py).
+    files outside the scene folder and the asset folders (see scene/asset_paths.py).
     Raises SceneError.
     """
     data, lines, fname, spath = _read_source(source)

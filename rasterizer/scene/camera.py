@@ -14,7 +14,8 @@ import numpy as np
 
 from rasterizer.core.errors import SceneError
 from rasterizer.core.transforms import up_parallel
-from rasterizer.core.keys import Choice, Int, Number, OrNull, Vec, coerce, key, keys_of, parse_arg, show
+from rasterizer.core.keys import (Choice, Int, Number, OrNull, Vec, coerce, key, keys_of, parse_arg,
+                                  show)
 from rasterizer.core.limits import CAMERA_TYPES, MAX_SIZE, RIGID_EPS
 
 __all__ = ["Camera"]

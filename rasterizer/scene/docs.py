@@ -17,7 +17,8 @@ from rasterizer.core.keys import REQUIRED, keys_of, plain
 from rasterizer.assets.meshes import PRIMITIVE_KEYS
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
 from rasterizer.scene.lights import DirectionalLight, Shadow, SpotLight
-from rasterizer.scene.model import Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight, RenderSettings
+from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
+                                    PointLight, RenderSettings)
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 
 BEGIN = "<!-- scene-reference -->"

@@ -15,8 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from rasterizer.core.errors import SceneError
-from rasterizer.core.keys import REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce, key
-from rasterizer.core.limits import MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION, SHADOW_PCF
+from rasterizer.core.keys import (REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce,
+                                  key)
+from rasterizer.core.limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
+                                    SHADOW_PCF)
 
 __all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "Lights", "light_problems"]
 

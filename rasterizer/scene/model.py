@@ -20,8 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from rasterizer.core.errors import SceneError
-from rasterizer.core.keys import REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, suggest
-from rasterizer.core.limits import BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES
+from rasterizer.core.keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number,
+                                  OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
+from rasterizer.core.limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
+                                    DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE,
+                                    MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
+                                    NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS,
+                                    SHADING_RATES, TANGENT_FRAMES, TILE_SIZES)
 from rasterizer.assets.mesh_files import from_trimesh
 from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture

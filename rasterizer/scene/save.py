@@ -24,7 +24,8 @@ from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import keys_of, plain
 from rasterizer.assets.textures import PARAM_KEYS, Texture
 from rasterizer.scene.lights import LIGHT_CLASSES, Shadow
-from rasterizer.scene.model import Bump, Camera, Displacement, Lights, Material, NormalMap, RenderSettings
+from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
+                                    RenderSettings)
 from rasterizer.scene.model import Scene, transform_matrix
 from rasterizer.scene.schema import TRANSFORM_KEYS
 

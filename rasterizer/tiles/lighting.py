@@ -34,7 +34,11 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B, LX_BIAS, LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW, LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B
+from rasterizer.core.limits import (LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B, LX_BIAS,
+                                    LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PCF,
+                                    LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW, LX_SLOPE,
+                                    LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
+                                    SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.tiles.shade import spec_pow_block
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
 

@@ -42,12 +42,23 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_TEX, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST, PH_RASTER, PH_RESOLVE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL, SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_LUT, TILE_BLOCK, TS_CLAMPED, TS_COLUMNS, TS_COVERED, TS_SHADED
+from rasterizer.core.limits import (MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_TEX,
+                                    MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST,
+                                    PH_RASTER, PH_RESOLVE, SHADER_BLINN_PHONG, SHADER_COLOR,
+                                    SHADER_DEPTH, SHADER_NORMAL, SHADER_REFERENCE, SUBPIXEL,
+                                    SUBPIXEL_F, TI_LUT, TILE_BLOCK, TS_CLAMPED, TS_COLUMNS,
+                                    TS_COVERED, TS_SHADED)
 from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from rasterizer.tiles.encode import encode_row
 from rasterizer.core.sched import cycles, enter, take_two_ended
-from rasterizer.core.stages import B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1, I32_1, I32_2, I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3, invoke, tuple_of
-from rasterizer.tiles.shade_step import ATTRS, BLOCK_IROWS, BLOCK_ROWS, GEO, HI, MATS, SHADE_MATERIAL, S_BLINN_PHONG, S_BLINN_PHONG_DIFFUSE, S_BUMP, S_BUMP_MOVES, S_BUMP_SCALED, S_BUMP_SCALED_MOVES, S_DEPTH, S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL, S_SAMPLE, S_SAMPLE_U8, tick_phase, shade_tile
+from rasterizer.core.stages import (B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1,
+                                    I32_1, I32_2, I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3,
+                                    invoke, tuple_of)
+from rasterizer.tiles.shade_step import (ATTRS, BLOCK_IROWS, BLOCK_ROWS, GEO, HI, MATS,
+                                         SHADE_MATERIAL, S_BLINN_PHONG, S_BLINN_PHONG_DIFFUSE,
+                                         S_BUMP, S_BUMP_MOVES, S_BUMP_SCALED, S_BUMP_SCALED_MOVES,
+                                         S_DEPTH, S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL,
+                                         S_SAMPLE, S_SAMPLE_U8, tick_phase, shade_tile)
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py

@@ -29,7 +29,8 @@ F = np.float32
 FASTMATH = {"contract"}
 
 from rasterizer.core.jit import INTERNAL  # noqa: E402
-from rasterizer.core.limits import FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, SHADE_BLOCK, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT
+from rasterizer.core.limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, SHADE_BLOCK,
+                                    WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
 
 
 # ---------------------------------------------------------------------------------------------

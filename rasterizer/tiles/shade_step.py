@@ -20,13 +20,26 @@ import numpy as np
 from numba import njit
 
 from rasterizer.core import stages as st
-from rasterizer.tiles.interpolate import lerp_block, normal_block, tangent_block, uv_derivatives_block, vertex_rows, weights_block
+from rasterizer.tiles.interpolate import (lerp_block, normal_block, tangent_block,
+                                          uv_derivatives_block, vertex_rows, weights_block)
 from rasterizer.core.jit import INTERNAL
 from rasterizer.tiles.lighting import shade_lit
-from rasterizer.core.limits import ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN, FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS, MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT, MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL, MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, PH_SHADE, PH_TEXTURE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL, SHADER_REFERENCE, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP, TILE_BLOCK, TS_BUMPED, TS_LIT, TS_NORMAL_MAPPED, TS_TEXTURED
+from rasterizer.core.limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV,
+                                    ATTR_UVLEN, FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX,
+                                    MF_BASE, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID,
+                                    MF_NMAP_STRENGTH, MF_SHININESS, MI_ATTRS, MI_BUMP_MOVES,
+                                    MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT, MI_KD_TEX,
+                                    MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX,
+                                    MI_PER_PIXEL, MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, PH_SHADE,
+                                    PH_TEXTURE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH,
+                                    SHADER_NORMAL, SHADER_REFERENCE, TI_FILTER, TI_LEVEL0, TI_LUT,
+                                    TI_NLEVELS, TI_WRAP, TILE_BLOCK, TS_BUMPED, TS_LIT,
+                                    TS_NORMAL_MAPPED, TS_TEXTURED)
 from rasterizer.core.sched import cycles
-from rasterizer.tiles.shade import apply_bump, apply_normal_map, sample_block, shade_blinn_phong, shade_normal
-from rasterizer.core.stages import BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2, F64_3, I8_1, I32_1, I32_2, I64, I64_1, I64_2, NONE, U8_1, invoke, tuple_of
+from rasterizer.tiles.shade import (apply_bump, apply_normal_map, sample_block, shade_blinn_phong,
+                                    shade_normal)
+from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2, F64_3, I8_1,
+                                    I32_1, I32_2, I64, I64_1, I64_2, NONE, U8_1, invoke, tuple_of)
 
 F = np.float32
 

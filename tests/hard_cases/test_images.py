@@ -8,7 +8,8 @@ import pytest
 import rasterizer
 from rasterizer.core.errors import RenderError, SceneError
 
-from ._harness import ArrayCase, SceneCase, base_scene, params, run_array_case, run_scene_case, soup, win
+from ._harness import (ArrayCase, SceneCase, base_scene, params, run_array_case, run_scene_case,
+                       soup, win)
 
 ALL_AOVS = ("depth", "triangle_id", "normal", "position", "uv")
 
