@@ -493,3 +493,19 @@ def test_scene_without_transparency_compiles_and_runs_none_of_it():
     assert "transparency" not in mask["run"]
     # opacity 0.75 >= the cutoff 0.5: the masked plane is the opaque one, the same bytes
     assert mask["color"] == opaque["color"]
+
+
+def test_info_lists_alpha_modes_and_the_transparency_pass():
+    from pathlib import Path
+    from click.testing import CliRunner
+    from cli.main import cli
+    scene_file = Path(__file__).resolve().parent.parent / "scenes" / "transparency.yaml"
+    res = CliRunner().invoke(cli, ["info", str(scene_file), "--set",
+                                   "render.transparency=k_buffer", "--set", "render.k_buffer=2"])
+    assert res.exit_code == 0, res.output
+    out = res.output
+    assert "shininess 200, alpha blend (opacity 0.35, casts no shadow)" in out
+    assert "alpha mask (opacity 1, cutoff 0.5)" in out
+    assert ", transparency k_buffer" in out
+    assert "alpha_mask[samples under alpha_cutoff not covered]" in out
+    assert "transparency[k_buffer K=2: the 2 nearest sorted, the rest merged]" in out
