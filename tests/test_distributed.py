@@ -494,10 +494,10 @@ def test_batch_names_stay_inside_the_output_folder(tmp_path, monkeypatch):
 
 
 def _readme_blocks(section: str) -> list[str]:
-    """Indented code blocks of one README section (### title), as shell scripts."""
+    """Indented code blocks of one section (## title) of docs/distributed.md, as shell scripts."""
     import re
-    text = (REPO / "README.md").read_text()
-    start = text.index(f"### {section}\n")
+    text = (REPO / "docs" / "distributed.md").read_text()
+    start = text.index(f"\n## {section}\n")
     end = text.find("\n#", start + 4)
     body = text[start:end if end > 0 else None]
     return ["\n".join(line[4:] for line in b.splitlines())
@@ -505,7 +505,7 @@ def _readme_blocks(section: str) -> list[str]:
 
 
 def test_readme_real_cluster_commands_run(tmp_path):
-    """The README's scheduler + workers example, verbatim, with `raster` on PATH."""
+    """docs/distributed.md's scheduler + workers example, verbatim, with `raster` on PATH."""
     (block,) = _readme_blocks("On a real cluster")
     assert "dask scheduler" in block and "dask worker" in block
     shutil.copytree(REPO / "scenes", tmp_path / "scenes")

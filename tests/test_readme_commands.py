@@ -1,15 +1,17 @@
-"""Every shell command in README.md's code blocks runs as written (sizes made small), so the
-examples cannot rot.
+"""Every shell command in the code blocks of README.md and docs/*.md runs as written (sizes made
+small), so the examples cannot rot.
 
-Commands are the lines of the README's indented code blocks (its shell style), of ```sh / ```bash /
-```console blocks, and the `run:` steps of its ```yaml CI workflows. Each runs with bash in a
-temporary folder holding a copy of scenes/ (and tests/golden/), with `raster` on PATH (this
-checkout's CLI), RASTER_ASSETS set to the Spot assets; `raster render`/`turntable` lines get small
-sizes, `--workers N` becomes `--workers 1` (in process: the embedded cluster is
-tests/test_distributed.py's business) and `--width 400` of the gallery update becomes 48. Each must
-exit 0 and leave the files it promises. What is not run is in SKIP, with the reason; every line of
-an indented block is either a command, a listed non-command (OUTPUT) or skipped, so a new example
-has to be classified here.
+Commands are the lines of a document's indented code blocks (its shell style), of ```sh / ```bash /
+```console blocks, and the `run:` steps of its ```yaml CI workflows. Each document's commands run in
+order with bash in a temporary folder of their own holding a copy of scenes/ (and tests/golden/),
+with `raster` on PATH (this checkout's CLI), RASTER_ASSETS set to the Spot assets; `raster
+render`/`turntable` lines get small sizes, `--workers N` becomes `--workers 1` (in process: the
+embedded cluster is tests/test_distributed.py's business) and `--width 400` of the gallery update
+becomes 48. A ```yaml block whose first line is `# NAME.yaml: ...` is the file NAME.yaml a command
+of the same document renders ("save this as NAME.yaml"). Each command must exit 0 and leave the
+files it promises. What is not run is in SKIP, with the reason; every line of an indented block is
+either a command, a listed non-command (OUTPUT) or skipped, so a new example has to be classified
+here.
 """
 import os
 import re
@@ -22,6 +24,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
+DOCS = [REPO / "README.md"] + sorted((REPO / "docs").glob("*.md"))
+SCENE_FILE = re.compile(r"^```yaml\n# ([\w.-]+\.yaml): .*?\n(.*?)^```", re.S | re.M)
 
 SKIP = {
     "pip install": "installs the package: the suite runs this checkout (.ci/run tests installing)",
@@ -56,9 +60,19 @@ def _skip_reason(cmd: str):
     return None
 
 
-def readme_commands():
-    """[(README line, command)] in document order."""
-    lines = (REPO / "README.md").read_text().split("\n")
+def _name(doc: Path) -> str:
+    return doc.relative_to(REPO).as_posix()
+
+
+def scene_files(doc: Path) -> dict:
+    """{NAME.yaml: text} of the document's ```yaml blocks that open with `# NAME.yaml: ...`."""
+    return {m.group(1): m.group(0).split("\n", 1)[1].rsplit("```", 1)[0]
+            for m in SCENE_FILE.finditer(doc.read_text())}
+
+
+def readme_commands(doc: Path = DOCS[0]):
+    """[(line, command)] of one document (README.md by default), in document order."""
+    lines = doc.read_text().split("\n")
     out, fence, run_block = [], None, None
     for i, line in enumerate(lines, 1):
         if line.startswith("```"):
@@ -87,7 +101,7 @@ def readme_commands():
                 continue
             first = cmd.split("=")[0] if re.match(r"^[A-Z_]+=\S+ ", cmd) else None
             word = cmd.split()[0] if first is None else cmd.split()[1]
-            assert word in COMMAND_WORDS, f"README.md:{i}: classify this code line: {cmd!r}"
+            assert word in COMMAND_WORDS, f"{_name(doc)}:{i}: classify this code line: {cmd!r}"
             out.append((i, re.sub(r"\s+# .*$", "", cmd)))
     split = []                      # "pip install ... && raster render": the install is skipped
     for i, cmd in out:
@@ -126,8 +140,11 @@ def _promised(cmd: str, cwd: Path) -> list:
     return out
 
 
-def _setup(cmd: str, cwd: Path):
-    """What a command presupposes and the README says in prose."""
+def _setup(cmd: str, cwd: Path, files: dict):
+    """What a command presupposes and the document says in prose."""
+    for name, text in files.items():                    # "save this as NAME.yaml"
+        if re.search(rf"(^| ){re.escape(name)}( |$)", cmd) and not (cwd / name).exists():
+            (cwd / name).write_text(text)
     if cmd.startswith("raster compare lights.png reference/lights.png"):
         (cwd / "reference").mkdir(exist_ok=True)       # "an image you keep yourself"
         shutil.copy(cwd / "lights.png", cwd / "reference" / "lights.png")
@@ -156,7 +173,9 @@ def _run(cmd, cwd):
 
 
 def test_readme_commands_are_classified():
-    cmds = readme_commands()
+    per_doc = {_name(d): readme_commands(d) for d in DOCS}
+    assert per_doc["README.md"] and per_doc["docs/cli.md"] and per_doc["docs/ci.md"]
+    cmds = [c for doc in per_doc.values() for c in doc]
     assert len(cmds) >= 15
     texts = [c for _, c in cmds]
     assert any(c.startswith("raster render-batch") for c in texts)
@@ -164,28 +183,57 @@ def test_readme_commands_are_classified():
     assert sum(_skip_reason(c) is None for c in texts) >= 10
 
 
-def test_readme_commands_run(tmp_path, assets_dir):
+@pytest.mark.parametrize("doc", [d for d in DOCS if readme_commands(d)], ids=_name)
+def test_readme_commands_run(doc, tmp_path, assets_dir):
     shutil.copytree(REPO / "scenes", tmp_path / "scenes")
     shutil.copytree(REPO / "tests" / "golden", tmp_path / "tests" / "golden")
     bindir = tmp_path / ".bin"
     bindir.mkdir()
     (bindir / "raster").write_text(f'#!/bin/sh\nexec "{sys.executable}" -m cli.main "$@"\n')
     (bindir / "raster").chmod(0o755)
-    ran = []
-    for line, cmd in readme_commands():
+    ran, files = [], scene_files(doc)
+    for line, cmd in readme_commands(doc):
         if _skip_reason(cmd):
             continue
         cmd = _rewrite(cmd, str(assets_dir))
         if not cmd:
             continue
-        _setup(cmd, tmp_path)
+        _setup(cmd, tmp_path, files)
         env_cmd = f"export RASTER_ASSETS={shlex.quote(str(assets_dir))}; {cmd}"
         try:
             _run(env_cmd, tmp_path)
         except AssertionError as e:
-            raise AssertionError(f"README.md:{line}: {e}") from None
+            raise AssertionError(f"{_name(doc)}:{line}: {e}") from None
         for f in _promised(cmd, tmp_path):
             found = list(f.parent.glob(f.name)) if "*" in f.name else [f] if f.exists() else []
-            assert found, f"README.md:{line}: {cmd}: {f} was not written"
+            assert found, f"{_name(doc)}:{line}: {cmd}: {f} was not written"
         ran.append(cmd)
-    assert len(ran) >= 10
+    assert ran or all(_skip_reason(c) for _, c in readme_commands(doc))
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def test_doc_links_resolve():
+    """Every relative link and image of README.md and docs/*.md names a file that exists, and a
+    #fragment names a heading of that file, so splitting or renaming a document cannot leave
+    dangling links."""
+    anchors = {}
+    for doc in DOCS:
+        text = re.sub(r"(?ms)^```.*?^```", "", doc.read_text())
+        anchors[doc] = {_anchor(h) for h in re.findall(r"(?m)^#+ (.*)$", text)}
+    bad = []
+    for doc in DOCS:
+        text = re.sub(r"(?ms)^```.*?^```", "", doc.read_text())
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"^[a-z]+:", target):
+                continue                                    # https:, mailto:
+            path, _, frag = target.partition("#")
+            f = (doc.parent / path).resolve() if path else doc
+            if not f.exists():
+                bad.append(f"{_name(doc)}: {target}: no such file")
+            elif frag and frag not in anchors.get(f, set()):
+                bad.append(f"{_name(doc)}: {target}: no such heading")
+    assert not bad, "\n".join(bad)

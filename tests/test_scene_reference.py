@@ -1,5 +1,5 @@
-"""One declaration per scene key: the README reference, validation, --set, the summary and
-save_scene all come from the declarations, so they cannot disagree."""
+"""One declaration per scene key: the scene reference (docs/scenes.md), validation, --set, the
+summary and save_scene all come from the declarations, so they cannot disagree."""
 import re
 import shutil
 from pathlib import Path
@@ -12,21 +12,22 @@ from rasterizer.scene import Camera, Material, RenderSettings, load_scene, scene
 from rasterizer.scene import reference
 from rasterizer.scene.save import scene_data
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "scenes.md"
 
 
 def _block(text):
     return text[text.index(reference.BEGIN) + len(reference.BEGIN):text.index(reference.END)]
 
 
-def test_readme_reference_is_generated_from_the_model():
-    assert _block(README.read_text(encoding="utf-8")) == "\n" + reference.markdown(), \
-        "README scene reference is out of date: run python -m rasterizer.scene.reference"
+def test_doc_reference_is_generated_from_the_model():
+    assert reference.DOC == DOC
+    assert _block(DOC.read_text(encoding="utf-8")) == "\n" + reference.markdown(), \
+        "docs/scenes.md scene reference is out of date: run python -m rasterizer.scene.reference"
 
 
 def test_reference_command_checks_and_rewrites(tmp_path):
-    copy = tmp_path / "README.md"
-    shutil.copy(README, copy)
+    copy = tmp_path / "scenes.md"
+    shutil.copy(DOC, copy)
     assert reference.main([str(copy), "--check"]) == 0
     text = copy.read_text(encoding="utf-8")
     copy.write_text(text.replace("| `width` | an integer 1..16384 |", "| `width` | an integer 1..99 |"),
@@ -41,8 +42,8 @@ def test_every_declared_key_reaches_every_consumer(cls, section):
     """Each key of the section is documented, accepted by the loader and --set, reported by the
     summary, written by save_scene, and listed when an unknown key is refused."""
     keys = keys_of(cls)
-    block = _block(README.read_text(encoding="utf-8"))
-    table = block.split(f"#### {section}\n", 1)[1].split("####", 1)[0]
+    block = _block(DOC.read_text(encoding="utf-8"))
+    table = block.split(f"### {section}\n", 1)[1].split("###", 1)[0]
     assert re.findall(r"^\| `(\w+)` \|", table, re.M) == list(keys)
     s = load_scene({"objects": []})
     assert list(scene_summary(s)[section]) == list(keys)
