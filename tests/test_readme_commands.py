@@ -25,7 +25,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 DOCS = [REPO / "README.md"] + sorted((REPO / "docs").glob("*.md"))
-SCENE_FILE = re.compile(r"^```yaml\n# ([\w.-]+\.yaml): .*?\n(.*?)^```", re.S | re.M)
+SCENE_FILE = re.compile(r"^```yaml\n(# ([\w.-]+\.yaml): .*?)^```", re.S | re.M)
 
 SKIP = {
     "pip install": "installs the package: the suite runs this checkout (.ci/run tests installing)",
@@ -66,8 +66,7 @@ def _name(doc: Path) -> str:
 
 def scene_files(doc: Path) -> dict:
     """{NAME.yaml: text} of the document's ```yaml blocks that open with `# NAME.yaml: ...`."""
-    return {m.group(1): m.group(0).split("\n", 1)[1].rsplit("```", 1)[0]
-            for m in SCENE_FILE.finditer(doc.read_text())}
+    return {m.group(2): m.group(1) for m in SCENE_FILE.finditer(doc.read_text())}
 
 
 def readme_commands(doc: Path = DOCS[0]):
@@ -183,7 +182,8 @@ def test_readme_commands_are_classified():
     assert sum(_skip_reason(c) is None for c in texts) >= 10
 
 
-@pytest.mark.parametrize("doc", [d for d in DOCS if readme_commands(d)], ids=_name)
+@pytest.mark.parametrize("doc", [d for d in DOCS if any(not _skip_reason(c)
+                                                         for _, c in readme_commands(d))], ids=_name)
 def test_readme_commands_run(doc, tmp_path, assets_dir):
     shutil.copytree(REPO / "scenes", tmp_path / "scenes")
     shutil.copytree(REPO / "tests" / "golden", tmp_path / "tests" / "golden")
@@ -208,7 +208,7 @@ def test_readme_commands_run(doc, tmp_path, assets_dir):
             found = list(f.parent.glob(f.name)) if "*" in f.name else [f] if f.exists() else []
             assert found, f"{_name(doc)}:{line}: {cmd}: {f} was not written"
         ran.append(cmd)
-    assert ran or all(_skip_reason(c) for _, c in readme_commands(doc))
+    assert ran
 
 
 def _anchor(heading: str) -> str:
