@@ -6,34 +6,34 @@ from pathlib import Path
 
 import pytest
 
-from rasterizer.errors import SceneError
-from rasterizer.keys import keys_of
+from rasterizer.core.errors import SceneError
+from rasterizer.core.keys import keys_of
 from rasterizer.scene import Camera, Material, RenderSettings, load_scene, scene_summary
-from rasterizer.scene import reference
+from rasterizer.scene import docs
 from rasterizer.scene.save import scene_data
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "scenes.md"
 
 
 def _block(text):
-    return text[text.index(reference.BEGIN) + len(reference.BEGIN):text.index(reference.END)]
+    return text[text.index(docs.BEGIN) + len(docs.BEGIN):text.index(docs.END)]
 
 
 def test_doc_reference_is_generated_from_the_model():
-    assert reference.DOC == DOC
-    assert _block(DOC.read_text(encoding="utf-8")) == "\n" + reference.markdown(), \
-        "docs/scenes.md scene reference is out of date: run python -m rasterizer.scene.reference"
+    assert docs.DOC == DOC
+    assert _block(DOC.read_text(encoding="utf-8")) == "\n" + docs.markdown(), \
+        "docs/scenes.md scene reference is out of date: run python -m rasterizer.scene.docs"
 
 
 def test_reference_command_checks_and_rewrites(tmp_path):
     copy = tmp_path / "scenes.md"
     shutil.copy(DOC, copy)
-    assert reference.main([str(copy), "--check"]) == 0
+    assert docs.main([str(copy), "--check"]) == 0
     text = copy.read_text(encoding="utf-8")
     copy.write_text(text.replace("| `width` | an integer 1..16384 |", "| `width` | an integer 1..99 |"),
                     encoding="utf-8")
-    assert reference.main([str(copy), "--check"]) == 1
-    assert reference.main([str(copy)]) == 0
+    assert docs.main([str(copy), "--check"]) == 1
+    assert docs.main([str(copy)]) == 0
     assert copy.read_text(encoding="utf-8") == text
 
 
