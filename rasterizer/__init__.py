@@ -4,7 +4,7 @@
     frame = rasterizer.render(scene, aovs=("depth",))
     frame.color   # (H, W, 3) float32 linear;  frame.depth, frame.aovs, frame.stats
 
-Scenes can also be built by hand (README "Building scenes in Python"):
+Scenes can also be built by hand (docs/python.md, "Building scenes"):
 
     scene = rasterizer.Scene(width=640, height=480)
     scene.add(rasterizer.Mesh(vertices, faces), material=rasterizer.Material(color=(0.8, 0.3, 0.2)))

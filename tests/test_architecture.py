@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "rasterizer"
 
 # Every package of the project, bottom to top: a module may import modules of its own layer or a
-# lower one. The folders of rasterizer/ are its stages (README "How it renders").
+# lower one. The folders of rasterizer/ are its stages (docs/architecture.md, "How it renders").
 LAYERS = (
     "rasterizer.core",      # limits, errors, keys, files, atomic writes, metrics, numba plumbing
     "rasterizer.assets",    # meshes and textures

@@ -175,7 +175,7 @@ if "numba" not in sys.modules:
     os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
     # Idle OpenMP threads sleep instead of spinning: one parallel region per frame, so waking
     # them costs microseconds, while spinning threads take the cores a neighbour needs and stall
-    # every region when the machine is shared (see README, "Sharing the cores")
+    # every region when the machine is shared (see docs/performance.md, "Shared cores")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     os.environ.setdefault("NUMBA_NUM_THREADS", str(DEFAULT_THREADS))
 if os.environ.get("NUMBA_NUM_THREADS", "").strip().isdigit():

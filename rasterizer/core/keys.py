@@ -3,7 +3,7 @@
 A key is declared once, as a dataclass field made by `key(kind, default, doc)` (or as a `Key` in a
 small table for sections that are not dataclasses). Its *kind* (Int, Number, Choice, RGB, ...)
 parses and checks a value; the YAML loader, `--set`, the Python constructors, `scene_summary`,
-`save_scene` and the README reference tables all read the same declaration.
+`save_scene` and the scene reference tables all read the same declaration.
 
 Numbers: `Number` accepts ints and floats (never booleans), rejects NaN, inf and ints too large for
 a float; `Int` accepts ints and integral floats (``4.0`` is 4, ``4.5`` is refused) within its
@@ -200,7 +200,7 @@ def _text_number_hint(v) -> str:
 
 class Kind:
     """How one key's value is read: parse() returns the value in its model form or raises Invalid;
-    expected() says what is allowed (messages and README)."""
+    expected() says what is allowed (messages and docs)."""
 
     what = "a value"
 
@@ -208,7 +208,7 @@ class Kind:
         return self.what
 
     def describe(self) -> str:
-        """What is allowed, for the README reference (defaults to expected())."""
+        """What is allowed, for the scene reference (defaults to expected())."""
         return self.expected()
 
     def parse(self, v):

@@ -1,6 +1,6 @@
 # raster — the built-in default scene (rendered by `raster render` with no scene file).
 # It doubles as an annotated example of the scene format; the complete key reference is
-# generated into README.md ("Scene format") from the declarations in rasterizer/scene/.
+# generated into docs/scenes.md from the declarations in rasterizer/scene/.
 # Only procedural geometry and textures are used, so it needs no external assets.
 # Conventions: world space is right-handed with +Y up; colours are linear RGB floats.
 

@@ -1,6 +1,6 @@
 """Slow, obviously-correct NumPy reference rasterizer: the oracle of the tests.
 
-This module implements the coverage rules (README "How it renders": fixed-point snapping, exact
+This module implements the coverage rules (docs/architecture.md: fixed-point snapping, exact
 edge functions, the top-left rule) literally and readably; the fast Numba path
 (`rasterizer.frame.pipeline`) must reproduce it bit for bit in ``tri_id`` and ``zkey`` (``b0``/``b1``
 to 1e-5).  It is deliberately simple: a Python loop over (sub)triangles, each one vectorised

@@ -11,7 +11,7 @@ hand. Layout (each module's docstring says what it does and touches):
     build.py     load_scene: validate, locate, load meshes, check the budget, build
     summary.py   scene_summary (raster info)
     save.py      save_scene
-    reference.py the README's scene reference tables, generated from the declarations
+    docs.py      the scene reference tables of docs/scenes.md, generated from the declarations
 
     scene = load_scene("scenes/lights.yaml", overrides=["camera.fov=35"], assets=["~/assets"])
 

@@ -2,7 +2,7 @@
 optional shadow map (`shadow:`).
 
 Every key is one `key(kind, default, doc)` declaration (validation, `--set`, defaults, the
-summary, save_scene and the README reference read it). Checks that relate several keys or need
+summary, save_scene and the scene reference read it). Checks that relate several keys or need
 more than a kind (a zero direction, cone angles out of order) are `light_problems`, run by the
 loader at the key's path and by the constructors. Pure Python + NumPy: imports keys, limits,
 errors.

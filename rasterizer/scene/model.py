@@ -2,7 +2,7 @@
 
 Every scene key of a section is one dataclass field made by `key(kind, default, doc)`: that
 declaration is the key's type, range, choices, default and documentation, read by validation,
-`--set`, the defaults, `scene_summary`, `save_scene` and the README reference (reference.py).
+`--set`, the defaults, `scene_summary`, `save_scene` and the scene reference (docs.py).
 Constructing a dataclass checks its fields (SceneError naming ``Class(argument)``); checks that
 relate several fields (`problems()`) run in load_scene, in `Scene(...)` and in the named camera
 constructors, not in `dataclasses.replace`, so a renderer test can still hand over odd cameras.

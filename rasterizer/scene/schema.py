@@ -2,7 +2,7 @@
 
 Together with the `key(...)` fields of the model dataclasses (model.py), `TEXTURE_KEYS`
 (textures.py) and `PRIMITIVE_KEYS` (meshes.py) this is every key a scene file may contain, each
-declared once; `SECTIONS` lists them all in README order for the reference generator. Pure data
+declared once; `SECTIONS` lists them all in reference order for the generator (docs.py). Pure data
 (and one small matrix parser): touches nothing else.
 """
 from __future__ import annotations
