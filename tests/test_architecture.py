@@ -99,6 +99,19 @@ def test_rasterizer_folders_are_the_layers():
     assert not loose, f"modules loose in rasterizer/: {loose}"
 
 
+def test_docs_table_is_the_tree():
+    """docs/architecture.md's stage table names exactly the folders and modules on disk."""
+    import re
+    table = {}
+    for line in (ROOT / "docs" / "architecture.md").read_text().splitlines():
+        m = re.match(r"\| [^|]+ \| `(\w+)/` \| ([^|]+) \|", line)
+        if m:
+            table[m.group(1)] = set(re.findall(r"`(\w+)`", m.group(2)))
+    disk = {p.name: {f.stem for f in p.glob("*.py") if f.stem != "__init__"}
+            for p in PKG.iterdir() if (p / "__init__.py").is_file()}
+    assert table == disk
+
+
 @pytest.mark.parametrize("mod", sorted(GRAPH))
 def test_imports_flow_one_way(mod):
     r = _layer_of(mod)
