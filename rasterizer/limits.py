@@ -78,6 +78,7 @@ AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
 
 # --- caches -------------------------------------------------------------------------------------
 MEMO_BYTES = 256 << 20            # decoded/generated assets kept per process (rasterizer.memo)
+ASSET_CACHE_BYTES = 1 << 30       # prepared assets kept on disk across processes (assetcache)
 
 # --- files -----------------------------------------------------------------------------------
 IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")

@@ -6,7 +6,8 @@ into real geometry, textures packed with their mip chains, one MaterialPlan per 
 (named fields, the effect set of that material), lights as flat arrays, and the counts of what
 preparation did. Reads the scene model and the effect set; knows nothing of frames or buffers, so
 the renderer, the float64 oracle (reference_shade) and the accuracy study take the same public
-inputs. NumPy only (no kernels run here).
+inputs. NumPy, with the heavy loops (mip chains, procedural textures, face normals) in the
+kernels of prepkernels.
 """
 from __future__ import annotations
 
@@ -15,11 +16,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import assetcache, geometry
 from . import effects as fx
-from . import geometry
 from .errors import RenderError
 from .limits import FILTERS, WRAPS
-from .textures import build_mips, luminance
+from .textures import luminance
 
 F32 = np.float32
 FILTER_CODES = {name: code for code, name in enumerate(FILTERS)}     # = limits.FILTER_*
@@ -63,7 +64,8 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         h, w, c = img8.shape
         return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
     if image is not None:
-        levels = build_mips(image) if mipmaps else [image]
+        from .prepkernels import build_mips as kernel_mips
+        levels = kernel_mips(image) if mipmaps else [image]
     else:
         levels = tex.mips() if mipmaps else [tex.image()]
     table = np.zeros((len(levels), 4), np.int64)
@@ -245,19 +247,46 @@ def _displace(obj, m, scene, stats):
     n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
     mw = Mesh(geometry.transform_points(obj.model, m.positions).astype(F32), m.faces,
               geometry.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
+    view_proj = None
     if d.budget_px:
         r = scene.render
         view, proj, _ = geometry.camera_matrices(scene.camera, r.width, r.height)
-        project = tessellate.perspective_projector(proj @ view, r.width, r.height, near_w=1e-9)
-        mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions, curved=True)
-    else:
-        mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+        view_proj = (proj @ view, r.width, r.height)
 
-    def height(uvs):
-        return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-    md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+    def make():
+        if view_proj is not None:
+            project = tessellate.perspective_projector(*view_proj, near_w=1e-9)
+            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions,
+                                     curved=True)
+        else:
+            mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+
+        def height(uvs):
+            return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
+        md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+        return _mesh_arrays(md)
+
+    name = assetcache.key("displaced", _mesh_arrays(mw), himg, filt, wrap, float(d.scale),
+                          float(d.midlevel), int(d.subdivisions), d.budget_px, view_proj)
+    md = _mesh_of(assetcache.fetch(name, make), m.name)
     stats["tessellated_triangles"] += md.triangle_count
     return md
+
+
+_MESH_FIELDS = ("positions", "faces", "normals", "uvs", "colors")
+
+
+def _mesh_arrays(mesh) -> list:
+    """A mesh's arrays for the asset cache: a presence mask, then the arrays present."""
+    vals = [getattr(mesh, k) for k in _MESH_FIELDS]
+    return [np.array([v is not None for v in vals])] + [v for v in vals if v is not None]
+
+
+def _mesh_of(arrays, name):
+    from .meshes import Mesh
+    present, rest = arrays[0], list(arrays[1:])
+    vals = [rest.pop(0) if have else None for have in present]
+    return Mesh(*vals, name)
 
 
 def _tangents(model, m, n, stats):
@@ -279,6 +308,13 @@ def world_tangents(model, tangents) -> np.ndarray:
 
 
 def face_normals_of(positions, faces) -> np.ndarray:
+    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces), computed
+    by prepkernels.face_normals (the same bytes as face_normals_numpy, its oracle)."""
+    from .prepkernels import face_normals
+    return face_normals(positions, faces)
+
+
+def face_normals_numpy(positions, faces) -> np.ndarray:
     """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces)."""
     p = positions.astype(np.float64)
     a = p[faces[:, 0]]

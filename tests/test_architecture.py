@@ -13,9 +13,9 @@ PKG = ROOT / "rasterizer"
 # rank of each module of rasterizer/: a module may import modules of its own rank or lower
 STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
-        "keys", "files", "memo", "sched", "stages"),
+        "keys", "files", "memo", "assetcache", "sched", "stages"),
     1: ("scene", "meshes", "mesh_files", "meshcache", "textures", "procedural", "sampler",  # scene
-        "geometry", "tessellate", "tangents", "bundle"),
+        "geometry", "tessellate", "tangents", "bundle", "prepkernels"),
     2: ("effects", "prepare", "pack"),                                                 # prepare
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
