@@ -132,7 +132,7 @@ def cli(debug):
 
 
 from . import cmd_compare, cmd_info, cmd_render, cmd_golden  # noqa: E402
-from . import cmd_accuracy, cmd_bench  # noqa: E402
+from . import cmd_accuracy, cmd_bench, cmd_cache  # noqa: E402
 
 cli.add_command(cmd_render.render)
 cli.add_command(cmd_render.render_batch)
@@ -143,6 +143,7 @@ cli.add_command(cmd_compare.compare)
 cli.add_command(cmd_golden.golden)
 cli.add_command(cmd_accuracy.accuracy)
 cli.add_command(cmd_bench.bench)
+cli.add_command(cmd_cache.cache)
 
 
 def main(argv=None):

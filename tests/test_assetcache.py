@@ -1,0 +1,177 @@
+"""The on-disk cache of prepared assets (rasterizer.assetcache): exact round trips, textures and
+mip chains answered from it in a later process, two processes writing at once, damaged entries
+ignored and rebuilt, the size bound, and `raster cache info|clear`."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rasterizer import _env, assetcache, memo
+from rasterizer.textures import Texture
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setattr(_env, "CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("RASTER_ASSET_CACHE_BYTES", raising=False)
+    memo.CACHE.clear()
+    yield tmp_path / "assets"
+    memo.CACHE.clear()
+
+
+def _arrays(seed=0, n=1000):
+    rng = np.random.default_rng(seed)
+    return [rng.random((n, 3)).astype(np.float32), rng.integers(0, 9, (4, 2)).astype(np.int32),
+            np.array([True, False]), np.float64(seed) * np.ones(()), np.zeros((0, 3), np.int64)]
+
+
+def test_round_trip_is_exact_and_keys_follow_every_input(cache_dir):
+    arrays = _arrays(1)
+    name = assetcache.key("test", b"bytes", arrays[0], 0.5, None, ("a", 2))
+    assert assetcache.load(name) is None
+    assert assetcache.store(name, arrays)
+    got = assetcache.load(name)
+    assert all(a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+               for a, b in zip(arrays, got))
+    assert all(g.flags.writeable for g in got)
+    others = {assetcache.key("test", b"bytez", arrays[0], 0.5, None, ("a", 2)),
+              assetcache.key("test", b"bytes", arrays[0] + 1, 0.5, None, ("a", 2)),
+              assetcache.key("test", b"bytes", arrays[0], 0.25, None, ("a", 2)),
+              assetcache.key("other", b"bytes", arrays[0], 0.5, None, ("a", 2))}
+    assert name not in others and len(others) == 4
+    assert [p.name for p in cache_dir.iterdir() if p.name != ".lock"] == [name + ".asset"]
+
+
+def test_a_texture_is_generated_once_then_read_back(cache_dir, monkeypatch):
+    from rasterizer import prepkernels
+    calls = []
+    real = prepkernels.generate
+    monkeypatch.setattr(prepkernels, "generate", lambda k, p: calls.append(k) or real(k, p))
+    t = Texture(type="checker", params={"size": 24, "scale": 3})
+    img, mips = t.image(), t.mips()
+    assert calls == ["checker"] and assetcache.info()["entries"] == 2     # image + mip chain
+    memo.CACHE.clear()
+    t2 = Texture(type="checker", params={"size": 24, "scale": 3})
+    assert np.array_equal(t2.image(), img) and calls == ["checker"]
+    assert all(np.array_equal(a, b) for a, b in zip(t2.mips(), mips))
+    memo.CACHE.clear()
+    Texture(type="checker", params={"size": 24, "scale": 4}).image()     # other parameters
+    assert calls == ["checker", "checker"]
+
+
+def test_image_files_are_keyed_by_their_bytes(cache_dir, tmp_path):
+    from PIL import Image
+    path = tmp_path / "t.png"
+    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(path)
+    first = Texture(path).image()
+    memo.CACHE.clear()
+    Image.fromarray(np.full((4, 4, 3), 10, np.uint8)).save(path)          # same path, new bytes
+    second = Texture(path).image()
+    assert first[0, 0, 0] > 0.5 > second[0, 0, 0]
+
+
+WRITER = """
+import sys, numpy as np
+from rasterizer import assetcache
+seed, rounds = int(sys.argv[1]), int(sys.argv[2])
+bad = 0
+for r in range(rounds):
+    for k in range(4):                       # the same 4 names in both processes
+        arrays = [np.full((20000, 3), k, np.float32), np.arange(k + 1)]
+        name = assetcache.key("race", k)
+        got = assetcache.load(name)
+        if got is not None and not (np.array_equal(got[0], arrays[0]) and
+                                    np.array_equal(got[1], arrays[1])):
+            bad += 1
+        assetcache.store(name, arrays)
+print(bad)
+"""
+
+
+def test_two_processes_filling_the_cache_at_once(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(tmp_path))
+    env.pop("RASTER_ASSET_CACHE_BYTES", None)
+    procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(s), "15"], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for s in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-800:] for o in outs]
+    assert [o[0].split() for o in outs] == [["0"], ["0"]]     # every read whole and right
+    names = sorted(p.name for p in (tmp_path / "assets").iterdir())
+    assert names == [".lock"] + sorted(assetcache.key("race", k) + ".asset" for k in range(4))
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "empty", "header"])
+def test_a_damaged_entry_is_a_miss_and_is_rebuilt(cache_dir, damage):
+    t = Texture(type="noise", params={"size": 16, "seed": 2})
+    want = t.image().copy()
+    name = assetcache.key("image", *t._procedural_key())
+    path = cache_dir / f"{name}.asset"
+    data = path.read_bytes()
+    path.write_bytes({"truncate": data[:len(data) - 100], "garbage": os.urandom(len(data)),
+                      "empty": b"", "header": data.replace(b'"bytes"', b'"bytez"')}[damage])
+    assert assetcache.load(name) is None
+    memo.CACHE.clear()
+    again = Texture(type="noise", params={"size": 16, "seed": 2}).image()
+    assert again.tobytes() == want.tobytes()
+    assert assetcache.load(name)[0].tobytes() == want.tobytes()        # replaced by a good one
+
+
+def test_an_unwritable_cache_is_no_error(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setattr(_env, "CACHE_DIR", str(blocker))      # assets/ cannot be made under it
+    memo.CACHE.clear()
+    assert not assetcache.store("x", _arrays())
+    assert Texture(type="checker", params={"size": 8}).image().shape == (8, 8, 3)
+    memo.CACHE.clear()
+
+
+def test_the_size_bound_evicts_least_recently_used(cache_dir, monkeypatch):
+    one = sum(a.nbytes for a in _arrays(0))
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", str(int(3.5 * (one + 1024))))
+    names = [assetcache.key("bound", i) for i in range(6)]
+    for i in range(3):
+        assert assetcache.store(names[i], _arrays(i))
+    os.utime(cache_dir / f"{names[0]}.asset", ns=(1, 1))    # make 0 the oldest ...
+    os.utime(cache_dir / f"{names[1]}.asset", ns=(2, 2))
+    assert assetcache.load(names[0]) is not None            # ... then use it: now 1 is the oldest
+    assert assetcache.store(names[3], _arrays(3))
+    have = {n for n in names if (cache_dir / f"{n}.asset").exists()}
+    assert have == {names[0], names[2], names[3]}
+    info = assetcache.info()
+    assert info["entries"] == 3 and info["bytes"] <= info["limit"]
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", str(one // 2))      # larger than the bound
+    assert not assetcache.store(names[4], _arrays(4))
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", "0")                # off
+    assert assetcache.load(names[0]) is None and not assetcache.store(names[5], _arrays(5))
+
+
+def test_cache_info_and_clear_commands(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(tmp_path))
+    env.pop("RASTER_ASSET_CACHE_BYTES", None)
+    code = ("from rasterizer import assetcache; import numpy as np; "
+            "[assetcache.store(assetcache.key('cli', i), [np.zeros(1000)]) for i in range(3)]")
+    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+
+    def raster(*args):
+        return subprocess.run([sys.executable, "-m", "cli.main", "cache", *args], env=env,
+                              capture_output=True, text=True)
+    info = raster("info", "--json")
+    assert info.returncode == 0, info.stderr
+    got = json.loads(info.stdout)
+    assert got["assets"]["entries"] == 3 and got["assets"]["bytes"] > 3 * 8000
+    assert got["assets"]["folder"] == str(tmp_path / "assets")
+    text = raster("info").stdout
+    assert text.startswith("assets:  3 entries") and str(tmp_path / "assets") in text
+    cleared = raster("clear")
+    assert cleared.returncode == 0 and "removed 3 asset entries" in cleared.stdout
+    assert json.loads(raster("info", "--json").stdout)["assets"]["entries"] == 0
+    bad = raster("wipe")
+    assert bad.returncode == 2 and "wipe" in bad.stderr
