@@ -124,3 +124,17 @@ def viewport(ndc_xy: np.ndarray, width: int, height: int) -> np.ndarray:
     x = (ndc_xy[:, 0] * 0.5 + 0.5) * width
     y = (0.5 - ndc_xy[:, 1] * 0.5) * height
     return np.stack([x, y], axis=1)
+
+
+def face_normals_numpy(positions, faces) -> np.ndarray:
+    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces); the NumPy
+    oracle of prepkernels.face_normals."""
+    p = positions.astype(np.float64)
+    a = p[faces[:, 0]]
+    e1, e2 = p[faces[:, 1]] - a, p[faces[:, 2]] - a
+    fn = np.empty_like(e1)      # np.cross and np.linalg.norm's operations, without their overhead
+    fn[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    fn[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    fn[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    ln = np.sqrt(fn[:, 0] * fn[:, 0] + fn[:, 1] * fn[:, 1] + fn[:, 2] * fn[:, 2])[:, None]
+    return np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=np.float32)

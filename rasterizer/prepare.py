@@ -309,22 +309,9 @@ def world_tangents(model, tangents) -> np.ndarray:
 
 def face_normals_of(positions, faces) -> np.ndarray:
     """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces), computed
-    by prepkernels.face_normals (the same bytes as face_normals_numpy, its oracle)."""
+    by prepkernels.face_normals (the same bytes as geometry.face_normals_numpy, its oracle)."""
     from .prepkernels import face_normals
     return face_normals(positions, faces)
-
-
-def face_normals_numpy(positions, faces) -> np.ndarray:
-    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces)."""
-    p = positions.astype(np.float64)
-    a = p[faces[:, 0]]
-    e1, e2 = p[faces[:, 1]] - a, p[faces[:, 2]] - a
-    fn = np.empty_like(e1)      # np.cross and np.linalg.norm's operations, without their overhead
-    fn[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
-    fn[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
-    fn[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    ln = np.sqrt(fn[:, 0] * fn[:, 0] + fn[:, 1] * fn[:, 1] + fn[:, 2] * fn[:, 2])[:, None]
-    return np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=F32)
 
 
 def _cat(parts, width):

@@ -2,7 +2,7 @@
 parallel over rows (or faces), each giving the same bytes as its NumPy oracle.
 
 The oracles stay where they were (sampler.build_mips, procedural.PROCEDURAL,
-prepare.face_normals_numpy) and tests/test_prepkernels.py compares every kernel with its oracle
+geometry.face_normals_numpy) and tests/test_prepkernels.py compares every kernel with its oracle
 bit for bit. Bit-identity holds because each kernel performs the oracle's float64 operations in
 the oracle's order (no fastmath, so LLVM neither reorders nor fuses them into FMAs) and only the
 per-axis tables (weights, source indices, texel centres, noise lattices) are computed by the very
@@ -14,12 +14,24 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from . import jit
+from . import geometry, jit, procedural
 from .procedural import PROCEDURAL, _size, _texel_uv, _two_colors
+from .sampler import build_mips as sampler_build_mips
 from .sampler import mip_sizes
 
 F32 = np.float32
 OPTS = {"parallel": True, "cache": True, "error_model": "numpy"}
+
+# Below these sizes the NumPy oracle runs instead (same bytes): loading a cached parallel kernel
+# costs ~15-70 ms in a fresh process (the first one starts numba's thread pool), more than NumPy
+# takes for a small texture or mesh. Measured on the 2-core machine: NumPy needs ~25 ms for a mip
+# chain of 2^18 values, a checker of 2^17 texels or the normals of 10^5 faces.
+MIN_WORK = {"mips": 1 << 18, "texture": 1 << 17, "faces": 100_000}
+
+
+def use_kernel(what: str, work: int) -> bool:
+    """Whether `work` items of `what` go to the kernel (else to the NumPy oracle)."""
+    return work >= MIN_WORK[what]
 
 # ----------------------------------------------------------------------------- mip chains
 
@@ -91,6 +103,8 @@ def _down_cols(src, idx, wgt, used, even, dst):
 def build_mips(img: np.ndarray) -> list[np.ndarray]:
     """sampler.build_mips in kernels: the same levels, bit for bit."""
     img = np.asarray(img)
+    if not use_kernel("mips", img.size):
+        return sampler_build_mips(img)
     if img.ndim == 2:
         img = img[:, :, None]
     base = np.ascontiguousarray(img, dtype=F32)
@@ -141,6 +155,8 @@ def _pick_or(row, col, a, b, out):
 def checker(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1))) -> np.ndarray:
     """procedural.checker in a kernel."""
     w, h = _size(size)
+    if not use_kernel("texture", w * h):
+        return procedural.checker(size, scale, colors)
     a, b = _two_colors(colors)
     u, v = _texel_uv(w, h)
     n = max(w, h)
@@ -155,6 +171,8 @@ def checker(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1))) -> np.
 def grid(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1)), line_width=0.05) -> np.ndarray:
     """procedural.grid in a kernel."""
     w, h = _size(size)
+    if not use_kernel("texture", w * h):
+        return procedural.grid(size, scale, colors, line_width)
     a, b = _two_colors(colors)
     u, v = _texel_uv(w, h)
     half = line_width / 2.0
@@ -184,6 +202,8 @@ def _noise_octave(lattice, x0, x1, tx, y0, y1, ty, amp, total):
 def noise_height(size=512, scale=8, seed=0, octaves=4) -> np.ndarray:
     """procedural.noise_height with the per-texel work in a kernel (same lattices, same order)."""
     w, h = _size(size)
+    if not use_kernel("texture", w * h):
+        return procedural.noise_height(size, scale, seed, octaves)
     u, v = _texel_uv(w, h)
     total = np.zeros((h, w))
     wsum = 0.0
@@ -223,6 +243,8 @@ def _lerp_colors(t, a, d, out):
 def noise(size=512, scale=8, colors=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), seed=0, octaves=4) -> np.ndarray:
     """procedural.noise in kernels."""
     a, b = _two_colors(colors)
+    if not use_kernel("texture", int(np.prod(_size(size)))):
+        return procedural.noise(size, scale, colors, seed, octaves)
     t = noise_height(size, scale, seed, octaves)
     out = np.empty(t.shape + (3,), F32)
     jit.call("prep_lerp_colors", _lerp_colors, t, a, b - a, out)
@@ -274,6 +296,8 @@ def _bricks(u, v, scale2, mortar, out):
 def bricks_normal(size=512, scale=4, mortar=0.08) -> np.ndarray:
     """procedural.bricks_normal in a kernel."""
     w, h = _size(size)
+    if not use_kernel("texture", w * h):
+        return procedural.bricks_normal(size, scale, mortar)
     if not mortar > 0:
         raise ValueError(f"mortar must be > 0, got {mortar!r}")
     u, v = _texel_uv(w, h)
@@ -295,7 +319,7 @@ def generate(kind: str, params: dict) -> np.ndarray:
 
 @njit(**OPTS)
 def _face_normals(p, faces, out):
-    """prepare.face_normals_numpy per face: float64 edges, cross product, length (x² + y²) + z²,
+    """geometry.face_normals_numpy per face: float64 edges, cross product, length (x² + y²) + z²,
     divided (zero for a degenerate face), rounded to float32."""
     for f in prange(faces.shape[0]):
         a = faces[f, 0]
@@ -325,9 +349,11 @@ def _face_normals(p, faces, out):
 
 
 def face_normals(positions, faces) -> np.ndarray:
-    """prepare.face_normals_numpy in a kernel: unit face normals (F, 3) float32."""
-    p = np.ascontiguousarray(positions, dtype=F32)
+    """geometry.face_normals_numpy in a kernel: unit face normals (F, 3) float32."""
     f = np.ascontiguousarray(faces)
+    if not use_kernel("faces", f.shape[0]):
+        return geometry.face_normals_numpy(positions, faces)
+    p = np.ascontiguousarray(positions)
     out = np.empty((f.shape[0], 3), F32)
     if f.shape[0]:
         jit.call("prep_face_normals", _face_normals, p, f, out)

@@ -5,7 +5,13 @@ degenerate faces."""
 import numpy as np
 import pytest
 
-from rasterizer import prepare, prepkernels, procedural, sampler
+from rasterizer import geometry, prepkernels, procedural, sampler
+
+
+@pytest.fixture(autouse=True)
+def always_the_kernels(monkeypatch):
+    """Small inputs normally go to the NumPy oracle; here every size runs the kernel."""
+    monkeypatch.setattr(prepkernels, "MIN_WORK", dict.fromkeys(prepkernels.MIN_WORK, 0))
 
 
 def _same(a, b):
@@ -52,6 +58,19 @@ def test_noise_height_kernel_is_the_numpy_one():
         assert _same(procedural.noise_height(**kw), prepkernels.noise_height(**kw))
 
 
+def test_small_inputs_take_the_numpy_oracle(monkeypatch):
+    monkeypatch.setattr(prepkernels, "MIN_WORK", {"mips": 100, "texture": 100, "faces": 100})
+    calls = []
+    real = prepkernels.jit.call
+    monkeypatch.setattr(prepkernels.jit, "call", lambda name, *a: calls.append(name) or real(name, *a))
+    prepkernels.checker(size=9)
+    prepkernels.build_mips(np.zeros((5, 5, 3), np.float32))
+    assert calls == []
+    prepkernels.checker(size=10)
+    prepkernels.build_mips(np.zeros((6, 6, 3), np.float32))
+    assert calls == ["prep_pick2"] + ["prep_mip_rows", "prep_mip_cols"] * 2     # 6 -> 3 -> 1
+
+
 def test_generators_without_a_kernel_run_numpy():
     assert _same(prepkernels.generate("waves", {"size": 16, "scale": 2, "axis": "v"}),
                  procedural.waves(size=16, scale=2, axis="v"))
@@ -70,7 +89,7 @@ def test_face_normal_kernel_is_the_numpy_one():
     f = rng.integers(0, 500, (2000, 3)).astype(np.int32)
     f[:10, 1] = f[:10, 0]                       # degenerate: zero normals
     f[10:20, 2] = f[10:20, 1] = f[10:20, 0]
-    want, got = prepare.face_normals_numpy(p, f), prepkernels.face_normals(p, f)
+    want, got = geometry.face_normals_numpy(p, f), prepkernels.face_normals(p, f)
     assert _same(want, got)
     ln = np.linalg.norm(got.astype(np.float64), axis=1)
     assert not got[:20].any() and np.all((ln == 0) | (np.abs(ln - 1) < 1e-6))
