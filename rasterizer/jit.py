@@ -38,17 +38,16 @@ def init_target_without_blas():
     call it."""
     import sys
     from numba.core.registry import cpu_target
-    name = "scipy.linalg.cython_blas"
-    missing = object()
-    saved = sys.modules.get(name, missing)
-    if saved is not missing:            # already imported: nothing to spare
-        cpu_target.target_context.refresh()
-        return
-    sys.modules[name] = None            # "import scipy.linalg.cython_blas" raises ImportError
+    # cffi likewise: numba's cffi typing imports cffi and pycparser (~40 ms) for kernels that
+    # call cffi functions, which the renderer has none of
+    hidden = [name for name in ("scipy.linalg.cython_blas", "cffi") if name not in sys.modules]
+    for name in hidden:
+        sys.modules[name] = None        # "import <name>" raises ImportError
     try:
         cpu_target.target_context.refresh()
     finally:
-        del sys.modules[name]
+        for name in hidden:
+            del sys.modules[name]
 
 
 def clock() -> float:

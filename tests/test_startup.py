@@ -82,10 +82,12 @@ def test_pillow_fast_path_equals_imageio(tmp_path, mode):
 def test_numba_without_blas_still_renders_and_scipy_imports():
     code = ("from rasterizer import jit; jit.init_target_without_blas(); "
             "import sys; assert 'scipy.linalg.cython_blas' not in sys.modules; "
+            "assert 'cffi' not in sys.modules and 'pycparser' not in sys.modules; "
             "import rasterizer; f = rasterizer.render(rasterizer.load_scene({'render': "
             "{'width': 16, 'height': 12}, 'objects': [{'primitive': {'type': 'cube'}}]})); "
             "import importlib.util as u; has = u.find_spec('scipy') is not None; "
             "d = __import__('scipy.linalg', fromlist=['det']).det([[2.0]]) if has else 'none'; "
+            "u.find_spec('cffi') is None or __import__('cffi').FFI(); "
             "print(float(f.color.sum()) > 0, d)")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
@@ -94,3 +96,35 @@ def test_numba_without_blas_still_renders_and_scipy_imports():
     # SciPy is no dependency (a fresh `pip install .[test]` has none): checked when present
     want = "2.0" if importlib.util.find_spec("scipy") is not None else "none"
     assert out.stdout.split() == ["True", want]
+
+
+MODULES_AT_EXIT = """
+import atexit, sys
+atexit.register(lambda: sys.stderr.write("MODULES " + " ".join(sorted(sys.modules)) + "\\n"))
+from cli.main import main
+main(sys.argv[1:])
+"""
+
+
+def test_raster_render_imports_only_what_it_needs(tmp_path):
+    """A warm `raster render` of a mesh scene with a procedural texture: no Dask, matplotlib,
+    hypothesis, and no trimesh once the mesh cache holds the file (the first run fills it)."""
+    (tmp_path / "quad.obj").write_text(f"# {os.urandom(8).hex()}\n" + OBJ)
+    (tmp_path / "s.yaml").write_text(
+        "render: {width: 24, height: 16}\n"
+        "textures: {c: {type: checker, size: 16}}\n"
+        "materials: {m: {color: c}}\n"
+        "objects:\n  - {mesh: quad.obj, material: m}\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", MODULES_AT_EXIT, "render", str(tmp_path / "s.yaml"),
+                              "-o", str(tmp_path / "out.png"), "-q"], env=env, capture_output=True,
+                             text=True, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr[-1500:]
+        line = [ln for ln in out.stderr.splitlines() if ln.startswith("MODULES ")][-1]
+        runs.append({m.split(".")[0] for m in line.split()[1:]})
+    assert "trimesh" in runs[0]                       # the mesh was loaded by trimesh once
+    for banned in ("dask", "distributed", "matplotlib", "hypothesis", "trimesh", "cffi", "pytest"):
+        assert banned not in runs[1], banned
+    assert {"numba", "numpy", "rasterizer", "click", "yaml"} <= runs[1]
