@@ -24,6 +24,9 @@ Sections (select with --only, shell-style patterns allowed):
   shadows          Spot on a floor, a directional and a point light with 2048^2 maps, 700^2 and
                    1080p: no shadows vs maps reused (turntable) vs maps rendered every frame,
                    and the shadow pass's share (benchmarks/shadowed.py)
+  startup          fresh processes: warm `raster render` of games101/texture.yaml vs the peer's
+                   whole process, per shipped scene Renderer() with an empty and a warm asset
+                   cache, first vs warm frame, `raster golden check` (benchmarks/startup.py)
 """
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 

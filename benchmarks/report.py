@@ -276,6 +276,8 @@ def markdown(res):
     from .shadowed import markdown as shadows_markdown
     lines += shadows_markdown(res.get("shadows"))
     lines += distributed_markdown(res.get("distributed"))
+    from .startup import markdown as startup_markdown
+    lines += startup_markdown(res.get("startup"), res.get("jit"), res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:
         lines += ["", "Notes:"] + [f"- {n}" for n in notes]

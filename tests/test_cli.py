@@ -84,10 +84,10 @@ def test_version_and_help():
     assert res.stdout.strip() == f"raster {rasterizer.__version__}"
     res = run("--help")
     assert res.exit_code == 0
-    for c in ("render", "info", "compare", "turntable", "render-batch", "golden", "warmup",
+    for c in ("render", "info", "compare", "turntable", "render-batch", "golden", "warmup", "cache",
               "_RASTER_COMPLETE=bash_source"):
         assert c in res.stdout
-    for c in ("render", "info", "compare", "turntable", "render-batch", "golden", "warmup"):
+    for c in ("render", "info", "compare", "turntable", "render-batch", "golden", "warmup", "cache"):
         assert run(c, "--help").exit_code == 0
 
 
