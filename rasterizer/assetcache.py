@@ -150,7 +150,7 @@ def store(name: str, arrays) -> bool:
 
 # An entry: MAGIC, the header's length (8 bytes, little-endian), the JSON header
 # {"arrays": [[dtype, shape, offset], ...], "bytes": total file size}, then each array's bytes
-# at its offset (64-byte aligned). Read with one readinto into a bytearray the arrays view.
+# at its offset (64-byte aligned), so the arrays can be views of the mapped file.
 MAGIC = b"RASTER-ASSET-1\n\0"
 ALIGN = 64
 
@@ -182,13 +182,18 @@ def _write(tmp, arrays):
 
 
 def _read(path) -> list[np.ndarray]:
+    """The arrays of one entry: views of a private (copy-on-write) memory map of the file, so a
+    large texture costs nothing until the frame reads its texels, and writing to an array never
+    reaches the file. Entries are only ever replaced by a rename, never changed in place, so a
+    mapped file cannot change under its readers."""
     import json
+    import mmap
     with open(path, "rb") as f:
         size = os.fstat(f.fileno()).st_size
-        buf = bytearray(size)
-        if f.readinto(buf) != size:
-            raise ValueError("short read")
-    if not buf.startswith(MAGIC):
+        if size < len(MAGIC) + 8:
+            raise ValueError("not an asset entry")
+        buf = mmap.mmap(f.fileno(), size, access=mmap.ACCESS_COPY)
+    if buf[:len(MAGIC)] != MAGIC:
         raise ValueError("not an asset entry")
     n = int.from_bytes(buf[len(MAGIC):len(MAGIC) + 8], "little")
     head = json.loads(bytes(buf[len(MAGIC) + 8:len(MAGIC) + 8 + n]))

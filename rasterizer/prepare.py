@@ -65,9 +65,22 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
     if image is not None:
         from .prepkernels import build_mips as kernel_mips
-        levels = kernel_mips(image) if mipmaps else [image]
+        data, table = _pack_levels(kernel_mips(image) if mipmaps else [image])
+    elif mipmaps:
+        # the packed chain itself comes from the asset cache (memory-mapped: nothing is copied
+        # or read before the frame samples it)
+        def make():
+            from .prepkernels import build_mips as kernel_mips      # (no second disk entry)
+            return list(_pack_levels(tex._mips if tex._mips is not None
+                                     else kernel_mips(tex.image())))
+        data, table = tex._on_disk("packed", make)
     else:
-        levels = tex.mips() if mipmaps else [tex.image()]
+        data, table = _pack_levels([tex.image()])
+    return PackedTexture(data, table, flt, wrap)
+
+
+def _pack_levels(levels):
+    """-> (all levels' texels, flat float32; (levels, 4) int64 rows (offset, w, h, channels))."""
     table = np.zeros((len(levels), 4), np.int64)
     parts, off = [], 0
     for i, img in enumerate(levels):
@@ -78,7 +91,7 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         table[i] = (off, w, h, c)
         parts.append(img.ravel())
         off += img.size
-    return PackedTexture(np.concatenate(parts), table, flt, wrap)
+    return np.concatenate(parts), table
 
 
 @dataclass(eq=False)
