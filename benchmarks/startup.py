@@ -26,7 +26,9 @@ import json, sys, time
 from pathlib import Path
 t0 = time.perf_counter()
 import rasterizer as rz
-from rasterizer import assetcache, jit, renderer  # noqa: F401
+from rasterizer.assets import asset_cache as assetcache
+from rasterizer.core import jit
+from rasterizer.frame import renderer  # noqa: F401
 t1 = time.perf_counter()
 jit.init_target_without_blas()
 t2 = time.perf_counter()

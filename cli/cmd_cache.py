@@ -34,7 +34,8 @@ def cache(action, as_json):
     chains, decoded images, procedural textures, displaced meshes) and of the mesh cache; compiled
     kernels are kept. Both caches live in the kernel cache folder of this package version
     (RASTER_CACHE_DIR) and refill on the next render."""
-    from rasterizer import assetcache, meshcache
+    from rasterizer.assets import asset_cache as assetcache
+    from rasterizer.assets import mesh_cache as meshcache
     if action == "clear":
         assets = assetcache.clear()
         meshes = 0
