@@ -2,8 +2,8 @@
 parallel over rows (or faces), each giving the same bytes as its NumPy oracle.
 
 The oracles stay where they were (assets.sampler.build_mips, assets.procedural.PROCEDURAL,
-core.transforms.face_normals_numpy) and tests/test_prepkernels.py compares every kernel with its oracle
-bit for bit. Bit-identity holds because each kernel performs the oracle's float64 operations in
+core.transforms.face_normals_numpy) and tests/test_prep_kernels.py compares every kernel with its
+oracle bit for bit. Bit-identity holds because each kernel performs the oracle's float64 operations in
 the oracle's order (no fastmath, so LLVM neither reorders nor fuses them into FMAs) and only the
 per-axis tables (weights, source indices, texel centres, noise lattices) are computed by the very
 NumPy code of the oracle. A generator without a kernel (waves, whose sin NumPy may evaluate with
