@@ -137,3 +137,28 @@ def test_shadows_section_tiny():
             assert len(r[f"threads_{t}"]["round_medians_ms"]) == 2
     md = "\n".join(shadowed.markdown(m))
     assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
+
+
+def test_startup_section_reports_every_target_with_its_verdict():
+    """The start-up section's table: each of the issue's targets with the measured value and
+    met / missed / not measured (numbers made up here; the section itself runs processes)."""
+    from benchmarks import startup
+    scene = {"import_ms": 300.0, "target_ms": 150.0, "load_ms": 10.0, "prepare_ms": 80.0,
+             "first_frame_ms": 400.0, "warm_frame_ms": 20.0, "prepare_warm_ms": 5.0,
+             "first_frame_warm_cache_ms": 390.0}
+    res = {"rounds": 3, "whole": {"command": "raster render x.yaml", "ours": {"median_ms": 900.0},
+                                  "peer": {"median_ms": 600.0}, "ratio": 1.5,
+                                  "ratio_range": [1.4, 1.6]},
+           "scenes": [dict(scene, scene="a.yaml"), dict(scene, scene="b.yaml", prepare_ms=120.0)],
+           "prepare_sum_ms": 200.0, "golden": {"wall": {"median_ms": 1200.0}}}
+    text = "\n".join(startup.markdown(res, jit={"runs": [{"wall_s": 12.5}]}))
+    assert "| a.yaml | 300 | 150 | 10 | 80 | 5 | 400 | 20 | 380 |" in text
+    assert "| warm whole process / peer | 1.5× | ≤ 1.3× | missed |" in text
+    assert "| Renderer(scene), slowest scene, empty cache | 120 ms | ≤ 100 ms | missed |" in text
+    assert "| Renderer(scene), summed, empty cache | 200 ms | ≤ 300 ms | met |" in text
+    assert "| Renderer(scene), slowest scene, warm cache | 5 ms | ≤ 20 ms | met |" in text
+    assert "| first frame − warm frame, worst scene | 380 ms | ≤ 150 ms | missed |" in text
+    assert "| raster golden check, whole process | 1.2 s | ≤ 1.5 s | met |" in text
+    assert "| first run, empty kernel cache (jit section) | 12.5 s | ≤ 10 s | missed |" in text
+    assert "(distributed section) | — | ≥ 1.5× | not measured |" in text
+    assert "startup" in suite.all_names()
