@@ -5,7 +5,7 @@ Every stage and every kernel variant the renderer runs follows from this set; `r
 """
 from dataclasses import asdict, dataclass, field
 
-from .limits import AOV_NAMES  # noqa: F401
+from .limits import AOV_NAMES, MIP_FILTERS  # noqa: F401
 
 _SHADER_ATTRS = {
     "normal": ("normal",),
@@ -118,7 +118,7 @@ class EffectSet:
             s.append("displace_shading_point[" + ",".join(uses.get("height", [])) + "]")
         if "color" in uses:
             s.append("texture[" + ",".join(uses["color"]) + (",mipmaps" if any(
-                m.texture == "trilinear" for m in self.materials) else "") + "]")
+                m.texture in MIP_FILTERS for m in self.materials) else "") + "]")
         if self.shadows:
             pcf = sorted({p.split("pcf ")[1].split(",")[0] for p in self.shadows})
             s.append("shadow_lookup[" + ",".join(f"pcf {p}" for p in pcf) + "]")
@@ -156,7 +156,7 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         elif mat.color_source == "texture" and mat.texture is not None:
             attrs.append("uv")
             texture, wrap = mat.texture.filter, mat.texture.wrap
-            mip = texture == "trilinear"
+            mip = texture in MIP_FILTERS
     specular = mat.shader == "blinn_phong" and n_lights > 0 and bool((mat.ks > 0).any())
     lit = mat.shader in ("normal", "blinn_phong")     # shaders that look at the normal
     nmap = getattr(mat, "normal_map", None) if lit else None
@@ -166,20 +166,20 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
     if nmap is not None:
         extra["normal_map"] = nmap.space
         extra["normal_map_filter"] = nmap.texture.filter
-        mip = mip or nmap.texture.filter == "trilinear"      # uv derivatives serve both maps
+        mip = mip or nmap.texture.filter in MIP_FILTERS      # uv derivatives serve both maps
         attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
     # height maps are sampled at (u, v), (u + 1/w, v), (u, v + 1/h) with their own filter, all
     # three taps in the same mip level (trilinear: from the uv derivatives, like colour textures)
     if bump is not None:
         extra["bump"] = "scaled" if bump.height_scale is not None else "course"
         extra["height_filter"] = bump.texture.filter
-        mip = mip or bump.texture.filter == "trilinear"
+        mip = mip or bump.texture.filter in MIP_FILTERS
         attrs += ["uv", "normal", "tangent"] + (["uvlen"] if bump.height_scale is not None else [])
     if disp is not None:
         extra["displacement"] = disp.mode
         if disp.mode == "shading":
             extra["height_filter"] = disp.texture.filter
-            mip = mip or disp.texture.filter == "trilinear"
+            mip = mip or disp.texture.filter in MIP_FILTERS
             attrs += ["uv", "normal", "tangent", "uvlen"] + (["position"] if mat.shader == "blinn_phong" else [])
         else:
             extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"

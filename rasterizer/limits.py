@@ -71,7 +71,9 @@ CAMERA_TYPES = ("perspective", "orthographic")
 NORMAL_MAP_SPACES = ("tangent", "object")
 DISPLACEMENT_MODES = ("geometry", "shading")
 TANGENT_FRAMES = ("per_pixel", "per_vertex")
-FILTERS = ("nearest", "bilinear", "trilinear")
+FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
+MIP_FILTERS = ("trilinear", "anisotropic")   # the filters that read mip levels (uv derivatives)
+MAX_ANISOTROPY = 64               # texture max_anisotropy: taps along the footprint (default 16)
 WRAPS = ("repeat", "clamp", "mirror")
 TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
 AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
@@ -84,7 +86,7 @@ IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
 MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".npz")
 
 # --- kernel codes shared between stages ------------------------------------------------------
-FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2
+FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC = 0, 1, 2, 3
 WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
 CULL_NONE, CULL_BACK, CULL_FRONT = 0, 1, 2
 # per input triangle (setup.classify)
@@ -110,8 +112,8 @@ KD_MULT_NONE, KD_MULT_VERTEX, KD_MULT_BASE = 0, 1, 2   # texel * nothing / verte
 MF_BASE, MF_KA, MF_KS = 0, 3, 6    # RGB triples
 MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID, MF_COLUMNS = range(9, 16)
 # texture table columns: first row in the level table, level count, filter, wrap, decode table
-# row of 8-bit texels (-1: float32 texels)
-TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_COLUMNS = range(6)
+# row of 8-bit texels (-1: float32 texels), max_anisotropy (anisotropic filter's tap limit)
+TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_ANISO, TI_COLUMNS = range(7)
 # per-frame counters of the tile loop (per tile)
 (TS_COVERED, TS_CLAMPED, TS_SHADED, TS_TEXTURED, TS_NORMAL_MAPPED, TS_BUMPED, TS_LIT,
  TS_COLUMNS) = range(8)

@@ -7,7 +7,8 @@ them) and returns
 
   mat_i (M, MI_COLUMNS) int64    shader code, attribute bits, texture rows, flags (limits.MI_*)
   mat_f (M, MF_COLUMNS) float32  colour, ka, ks, shininess, map strengths (limits.MF_*)
-  tex_i (T, TI_COLUMNS) int64    per texture: first level row, level count, filter, wrap, table
+  tex_i (T, TI_COLUMNS) int64    per texture: first level row, level count, filter, wrap, table,
+                                 max_anisotropy
   levels (L, 4) int64            per mip level: (offset, width, height, channels) in its atlas
   atlas_f float32, atlas_u8 uint8  every texel of every texture, flat (8-bit images keep bytes)
   luts (N, 4, 256) float32       exact decode tables of the 8-bit textures
@@ -22,7 +23,7 @@ from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_
                      MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_COLUMNS, MI_KD_MULT,
                      MI_KA_KD, MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX,
                      MI_PER_PIXEL, MI_SHADER, MI_SPECULAR, SHADER_REFERENCE, SHADERS, TI_COLUMNS,
-                     TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP)
+                     TI_ANISO, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP)
 
 F32 = np.float32
 _ATTR_BITS = {"position": ATTR_POSITION, "normal": ATTR_NORMAL, "uv": ATTR_UV,
@@ -120,6 +121,7 @@ class _Atlas:
         row[TI_FILTER] = int(tex.filter)
         row[TI_WRAP] = int(tex.wrap)
         row[TI_LUT] = lut_row
+        row[TI_ANISO] = tex.max_anisotropy
         self.levels.append(lv)
         self.rows.append(row)
         self.index[key] = len(self.rows) - 1

@@ -18,7 +18,7 @@ import numpy as np
 from . import effects as fx
 from . import geometry
 from .errors import RenderError
-from .limits import FILTERS, WRAPS
+from .limits import FILTERS, MIP_FILTERS, WRAPS
 from .textures import build_mips, luminance
 
 F32 = np.float32
@@ -38,12 +38,13 @@ class PackedTexture:
     data: flat texels, row 0 = top of each level, C channels interleaved; float32, or uint8 with
     `lut` (C, 256) float32 the exact per-channel decode (8-bit files with one level: a quarter of
     the memory traffic, the same values). levels[l] = (offset into data, width, height, C).
-    filter / wrap: limits.FILTER_* / WRAP_* codes."""
+    filter / wrap: limits.FILTER_* / WRAP_* codes; max_anisotropy: the anisotropic filter's taps."""
     data: np.ndarray
     levels: np.ndarray
     filter: int
     wrap: int
     lut: np.ndarray | None = None
+    max_anisotropy: int = 1
 
     @property
     def width(self) -> int:
@@ -61,7 +62,8 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
     if raw8 is not None:
         img8, lut = raw8
         h, w, c = img8.shape
-        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
+        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut,
+                             tex.max_anisotropy)
     if image is not None:
         levels = build_mips(image) if mipmaps else [image]
     else:
@@ -76,7 +78,8 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         table[i] = (off, w, h, c)
         parts.append(img.ravel())
         off += img.size
-    return PackedTexture(np.concatenate(parts), table, flt, wrap)
+    return PackedTexture(np.concatenate(parts), table, flt, wrap,
+                         max_anisotropy=tex.max_anisotropy)
 
 
 @dataclass(eq=False)
@@ -123,13 +126,13 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                         shininess=F32(mat.shininess),
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:
-        plan.texture = pack_texture(mat.texture, mat.texture.filter == "trilinear")
+        plan.texture = pack_texture(mat.texture, mat.texture.filter in MIP_FILTERS)
     if eff.normal_map:
         nm = mat.normal_map.texture
-        plan.normal_map = pack_texture(nm, nm.filter == "trilinear")
+        plan.normal_map = pack_texture(nm, nm.filter in MIP_FILTERS)
     if eff.bump:
         b = mat.bump
-        tex = pack_texture(b.texture, b.texture.filter == "trilinear",
+        tex = pack_texture(b.texture, b.texture.filter in MIP_FILTERS,
                            image=luminance(b.texture.image()))
         if b.height_scale is not None:
             plan.bump = BumpPlan(tex, F32(b.height_scale * tex.width), F32(b.height_scale * tex.height),
@@ -138,7 +141,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             plan.bump = BumpPlan(tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False)
     elif eff.displacement == "shading":
         d = mat.displacement
-        tex = pack_texture(d.texture, d.texture.filter == "trilinear",
+        tex = pack_texture(d.texture, d.texture.filter in MIP_FILTERS,
                            image=luminance(d.texture.image()))
         plan.bump = BumpPlan(tex, F32(d.scale * tex.width), F32(d.scale * tex.height), True,
                              F32(d.scale), F32(d.midlevel))
@@ -236,7 +239,7 @@ def _displace(obj, m, scene, stats):
     d = obj.material.displacement
     himg = luminance(d.texture.image())
     wrap = d.texture.wrap
-    if d.texture.filter == "trilinear":          # a scene changed in Python after loading
+    if d.texture.filter in MIP_FILTERS:          # a scene changed in Python after loading
         from .errors import SceneError
         from .scene.model import DISPLACEMENT_TRILINEAR
         i = next(k for k, o in enumerate(scene.objects) if o is obj)

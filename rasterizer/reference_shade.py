@@ -7,7 +7,7 @@ reference of the shading-arithmetic knob) and the tests use it as the oracle of 
 """
 import numpy as np
 
-from .limits import (LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE, LX_TYPE,
+from .limits import (MIP_FILTERS, LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE, LX_TYPE,
                      MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL)
 from .samples import sample_offsets
 from .textures import build_mips, luminance, sample_reference
@@ -105,6 +105,15 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
             lod = np.where(rho2 > 0, 0.5 * np.log2(rho2), 0.0)
         return np.where(np.isfinite(lod), lod, 0.0)
 
+    def lookup(tex, img, src, u, v, filt):
+        # one filtered lookup; anisotropic walks the footprint of the same uv derivatives
+        if filt == "anisotropic":
+            return sample_reference(src, u, v, filt, tex.wrap, duv=(duv[0][:, 0], duv[0][:, 1],
+                                    duv[1][:, 0], duv[1][:, 1]),
+                                    max_anisotropy=tex.max_anisotropy)
+        return sample_reference(src, u, v, filt, tex.wrap, lod_of(img) if filt in MIP_FILTERS
+                                else None)
+
     if "tangent" in a:
         t4 = lerp(ps.tangents)
         t = t4[:, :3]
@@ -121,9 +130,8 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
     nm = getattr(mat, "normal_map", None)
     if eff.normal_map:
         tex = nm.texture
-        src = tex.mips() if tex.filter == "trilinear" else tex.image()
-        rgb = sample_reference(src, uv[:, 0], uv[:, 1], tex.filter, tex.wrap,
-                               lod_of(tex.image()))[:, :3]
+        src = tex.mips() if tex.filter in MIP_FILTERS else tex.image()
+        rgb = lookup(tex, tex.image(), src, uv[:, 0], uv[:, 1], tex.filter)[:, :3]
         m = 2 * rgb - 1
         if nm.flip_green:
             m[:, 1] = -m[:, 1]
@@ -145,14 +153,13 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
         src = getattr(mat, "bump", None) or mat.displacement
         himg = luminance(src.texture.image())
         hh, hw = himg.shape
-        wrap, hf = src.texture.wrap, src.texture.filter
+        hf = src.texture.filter
         # the map's own filter for all three taps; trilinear: one level per sample, from its uv
         # derivatives (the offsets stay level-0 texels)
-        hsrc = build_mips(himg) if hf == "trilinear" else himg
-        hlod = lod_of(himg) if hf == "trilinear" else None
+        hsrc = build_mips(himg) if hf in MIP_FILTERS else himg
 
         def hgt(du, dv):
-            return sample_reference(hsrc, uv[:, 0] + du, uv[:, 1] + dv, hf, wrap, hlod)[..., 0]
+            return lookup(src.texture, himg, hsrc, uv[:, 0] + du, uv[:, 1] + dv, hf)[..., 0]
         h0, hu, hv = hgt(0, 0), hgt(1.0 / hw, 0), hgt(0, 1.0 / hh)
         cu = np.full(len(idx), float(c1))
         cv = np.full(len(idx), float(c2))
@@ -176,8 +183,8 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
         kd = lerp(ps.colors)
     if eff.texture:
         tex = mat.texture
-        src = tex.mips() if tex.filter == "trilinear" else tex.image()
-        rgb = sample_reference(src, uv[:, 0], uv[:, 1], tex.filter, tex.wrap, lod_of(tex.image()))
+        src = tex.mips() if tex.filter in MIP_FILTERS else tex.image()
+        rgb = lookup(tex, tex.image(), src, uv[:, 0], uv[:, 1], tex.filter)
         rgb = np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
         kd = kd * rgb
     if eff.shader == "color":

@@ -1,6 +1,7 @@
 """NumPy texture sampling: mip chains (exact area-weighted box filter, any size) and the reference
-sampler, the slow obviously-correct twin of the sampling kernel (nearest, bilinear, trilinear;
-repeat, clamp, mirror), used by the float64 oracle, displacement and the tests. NumPy only.
+sampler, the slow obviously-correct twin of the sampling kernels (nearest, bilinear, trilinear,
+anisotropic; repeat, clamp, mirror), used by the float64 oracle, displacement and the tests.
+NumPy only.
 """
 from __future__ import annotations
 
@@ -127,7 +128,75 @@ def _bilinear(img, u, v, wrap):
             + (1 - fx) * fy * t[r1, c0] + fx * fy * t[r1, c1])
 
 
-def sample_reference(img_or_mips, u, v, filter: str = "bilinear", wrap: str = "repeat", lod=None):
+def footprint(duv, width: int, height: int, max_anisotropy: int):
+    """The anisotropic filter's walk along a pixel's footprint, float64 (the kernel's twin:
+    rasterizer.aniso.footprint_walk).
+
+    duv = (du/dx, dv/dx, du/dy, dv/dy) arrays (uv units per pixel). In level-0 texels the
+    footprint is the parallelogram of J = [[du/dx·W, du/dy·W], [dv/dx·H, dv/dy·H]]; its ellipse
+    has semi-axes the singular values Pmax >= Pmin of J and major direction e (unit, texels),
+    from the eigen-decomposition of J·Jᵀ = [[A, B], [B, C]]:
+        Pmax² = (A + C)/2 + sqrt(((A − C)/2)² + B²),  Pmin² = A + C − Pmax²,
+        e ∝ (Pmax² − C, B)  (e = x or y when B = 0).
+    n = min(ceil(Pmax / Pmin), max_anisotropy) taps (Pmin = 0: max_anisotropy), each a trilinear
+    lookup at level lod = log2(Pmax / n) and at uv + s_t·(e_x·Pmax/W, e_y·Pmax/H),
+    s_t = (t + 0.5)/n − 0.5, t = 0..n−1, averaged with equal weights.
+    Degenerate footprints: any non-finite derivative, or Pmax = 0, give n = 1 and lod 0 (what
+    trilinear does with such derivatives); lod is clamped to the chain by the sampler.
+    -> (n int64, lod, step_u, step_v) with step = e·Pmax/(W, H) the whole footprint in uv."""
+    d = [np.asarray(x, np.float64) for x in duv]
+    ax, ay = d[0] * width, d[1] * height
+    bx, by = d[2] * width, d[3] * height
+    fin = np.isfinite(ax) & np.isfinite(ay) & np.isfinite(bx) & np.isfinite(by)
+    ax, ay, bx, by = (np.where(fin, x, 0.0) for x in (ax, ay, bx, by))
+    A = ax * ax + bx * bx
+    B = ax * ay + bx * by
+    C = ay * ay + by * by
+    fin &= np.isfinite(A) & np.isfinite(B) & np.isfinite(C)
+    A, B, C = (np.where(fin, x, 0.0) for x in (A, B, C))
+    h = 0.5 * (A - C)
+    root = np.sqrt(h * h + B * B)
+    l1 = 0.5 * (A + C) + root
+    l2 = np.maximum(A + C - l1, 0.0)
+    pmax, pmin = np.sqrt(l1), np.sqrt(l2)
+    ex = np.where(B != 0, l1 - C, np.where(A >= C, 1.0, 0.0))
+    ey = np.where(B != 0, B, np.where(A >= C, 0.0, 1.0))
+    el = np.hypot(ex, ey)
+    el = np.where(el > 0, el, 1.0)
+    ex, ey = ex / el, ey / el
+    ok = fin & (pmax > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(pmin > 0, pmax / np.where(pmin > 0, pmin, 1.0), np.inf)
+    n = np.where(ok, np.minimum(np.ceil(np.minimum(ratio, 1e9)), max_anisotropy), 1)
+    n = np.maximum(n, 1).astype(np.int64)
+    with np.errstate(divide="ignore"):
+        lod = np.where(ok, np.log2(np.where(ok, pmax / n, 1.0)), 0.0)
+    su = np.where(ok, ex * pmax / width, 0.0)
+    sv = np.where(ok, ey * pmax / height, 0.0)
+    return n, lod, su, sv
+
+
+def sample_anisotropic(img_or_mips, u, v, duv, wrap: str = "repeat",
+                       max_anisotropy: int = 16) -> np.ndarray:
+    """The anisotropic filter (footprint walk, see `footprint`) in float64: the mean of n
+    trilinear lookups along the footprint's major axis. u, v, duv[i]: same-shape arrays."""
+    levels = img_or_mips if isinstance(img_or_mips, (list, tuple)) else build_mips(img_or_mips)
+    levels = [_level(x) for x in levels]
+    u = _safe(u)
+    v = _safe(v)
+    h0, w0 = levels[0].shape[:2]
+    n, lod, su, sv = footprint(duv, w0, h0, max_anisotropy)
+    out = np.zeros(np.shape(u) + (levels[0].shape[2],))
+    for t in range(int(n.max(initial=1))):
+        use = t < n
+        s = np.where(use, (t + 0.5) / n - 0.5, 0.0)
+        tap = sample_reference(levels, u + s * su, v + s * sv, "trilinear", wrap, lod)
+        out += np.where(use[..., None], tap, 0.0)
+    return out / n[..., None]
+
+
+def sample_reference(img_or_mips, u, v, filter: str = "bilinear", wrap: str = "repeat", lod=None,
+                     duv=None, max_anisotropy: int = 16):
     """Slow, obviously-correct texture lookup; returns float64 of shape broadcast(u, v[, lod]) + (C,).
 
     img_or_mips: one (H, W[, C]) array (mips are built when needed) or a list from `build_mips`.
@@ -147,6 +216,8 @@ def sample_reference(img_or_mips, u, v, filter: str = "bilinear", wrap: str = "r
     trilinear: L levels, lod' = clip(lod, 0, L−1) (None → 0), l0 = floor(lod'), l1 = min(l0+1, L−1),
               t = lod' − l0;  result = (1−t)·bilinear(level l0) + t·bilinear(level l1).
     nearest and bilinear always read level 0 (lod is ignored).
+    anisotropic: `sample_anisotropic` from the uv derivatives duv (lod is ignored; duv None:
+              zero derivatives, i.e. one level-0 tap).
     """
     if filter not in FILTERS:
         raise ValueError(f"filter must be one of {FILTERS}, got {filter!r}")
@@ -156,6 +227,12 @@ def sample_reference(img_or_mips, u, v, filter: str = "bilinear", wrap: str = "r
         levels = [_level(x) for x in img_or_mips]
     else:
         levels = [_level(img_or_mips)]
+    if filter == "anisotropic":
+        u, v = np.broadcast_arrays(_safe(u), _safe(v))
+        d = [np.broadcast_to(np.asarray(0.0 if duv is None else x, np.float64), u.shape)
+             for x in (duv if duv is not None else (0, 0, 0, 0))]
+        return sample_anisotropic(levels if len(levels) > 1 else levels[0], u, v, d, wrap,
+                                  max_anisotropy)
     u = _reduce(_safe(u), wrap)
     v = _reduce(_safe(v), wrap)
     if filter == "nearest":

@@ -50,7 +50,8 @@ SLOT_NAMES = (
      "shade.shade_normal", "tile_shade.shade_depth", "shade.shade_blinn_phong",
      "shade.shade_blinn_phong/diffuse", "lighting.shade_lights", "lighting.shade_lights/diffuse",
      "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows")
-    + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n)))
+    + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n))
+    + ("aniso.sample_aniso_block",))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types
 FAMILY = 1 << 20               # invoke(tab, FAMILY + f, args): the member of family f matching args

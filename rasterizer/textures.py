@@ -36,7 +36,7 @@ __all__ = [
     "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
 ]
 
-from .limits import (FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,  # noqa: E402
+from .limits import (FILTERS, MAX_ANISOTROPY, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,  # noqa: E402
                      MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
 
 _GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-exported
@@ -266,9 +266,13 @@ TEXTURE_KEYS = {
     "mortar": Key(Number(0, 0.5, lo_open=True, hi_open=True), REQUIRED,
                   "mortar width as a fraction of a brick", ("bricks_normal",)),
     "axis": Key(Choice(("u", "v")), REQUIRED, "the coordinate the waves run along", ("waves",)),
-    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, or trilinear (mip-mapped, the "
-                  "level from the uv derivatives; bump heights: one level for all three taps); "
+    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, trilinear (mip-mapped, the "
+                  "level from the uv derivatives; bump heights: one level for all three taps) or "
+                  "anisotropic (up to max_anisotropy trilinear taps along the pixel's footprint); "
                   "displacement in mode geometry samples at vertices: nearest or bilinear only"),
+    "max_anisotropy": Key(Int(1, MAX_ANISOTROPY), 16, "filter anisotropic: the most trilinear "
+                          "taps along one pixel's footprint (1: trilinear with the footprint's "
+                          "major axis)"),
     "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
 }
 """Every scene key of a texture. Procedural parameters take their defaults from the generator
@@ -351,9 +355,10 @@ class Texture:
     srgb: bool
     filter: str
     wrap: str
+    max_anisotropy: int
 
     def __init__(self, source=None, *, name=None, type=None, path=None, params=None, srgb=None,
-                 filter=None, wrap=None):
+                 filter=None, wrap=None, max_anisotropy=None):
         self._image = self._mips = self._image8 = self._array = self._linear = None
         self.name = name
         self.srgb_given = srgb is not None
@@ -384,6 +389,9 @@ class Texture:
                                 "Texture", "filter")
         self.wrap = parse_arg(TEXTURE_KEYS["wrap"].kind,
                               TEXTURE_KEYS["wrap"].default if wrap is None else wrap, "Texture", "wrap")
+        self.max_anisotropy = parse_arg(
+            TEXTURE_KEYS["max_anisotropy"].kind, TEXTURE_KEYS["max_anisotropy"].default
+            if max_anisotropy is None else max_anisotropy, "Texture", "max_anisotropy")
 
     @property
     def array(self):
@@ -449,7 +457,7 @@ class Texture:
         if self._linear is None:
             t = Texture(name=f"{self.name} (linear)" if self.name else None, type=self.type,
                         path=self.path, params=self.params, srgb=False, filter=self.filter,
-                        wrap=self.wrap)
+                        wrap=self.wrap, max_anisotropy=self.max_anisotropy)
             t._array = self._array
             t.linear_of = self
             self._linear = t
@@ -458,5 +466,7 @@ class Texture:
     def __repr__(self):
         what = (f"array {self._array.shape} {self._array.dtype}" if self._array is not None
                 else str(self.path) if self.type == "image" else f"{self.type} {self.params}")
+        aniso = (f", max_anisotropy={self.max_anisotropy}" if self.filter == "anisotropic"
+                 else "")
         return (f"Texture(name={self.name!r}, {what}, srgb={self.srgb}, filter={self.filter!r}, "
-                f"wrap={self.wrap!r})")
+                f"wrap={self.wrap!r}{aniso})")

@@ -20,18 +20,20 @@ import numpy as np
 from numba import njit
 
 from . import stages as st
+from .aniso import S_SAMPLE_ANISO
 from .interpolate import (lerp_block, normal_block, tangent_block, uv_derivatives_block,
                           vertex_rows, weights_block)
 from .jit import INTERNAL
 from .lighting import shade_lit
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
-                     FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
+                     FILTER_ANISOTROPIC, FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE,
+                     MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
                      MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT,
                      MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL,
                      MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, PH_SHADE, PH_TEXTURE,
                      SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL,
-                     SHADER_REFERENCE, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP,
+                     SHADER_REFERENCE, TI_ANISO, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP,
                      TILE_BLOCK, TS_BUMPED, TS_LIT, TS_NORMAL_MAPPED, TS_TEXTURED)
 from .sched import cycles
 from .shade import apply_bump, apply_normal_map, sample_block, shade_blinn_phong, shade_normal
@@ -158,7 +160,10 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     wrap = tex_i[ti, TI_WRAP]
     lr = tex_i[ti, TI_LUT]
     taps = BI[I_TAPS:I_TAPS + 4]
-    if lr >= 0:
+    if filt == FILTER_ANISOTROPIC:        # float32 mip chain, always with uv derivatives
+        invoke(tab, S_SAMPLE_ANISO, (mats[4], levels, l0, nl, wrap, tex_i[ti, TI_ANISO], uv, duv,
+                                     m, out, wts[0]))
+    elif lr >= 0:
         invoke(tab, S_SAMPLE_U8, (mats[5], mats[6][lr], levels, l0, nl, filt, wrap, uv, duv,
                                   use_duv, m, out, taps, wts, BI[I_LEV]))
     else:

@@ -41,12 +41,13 @@ import numpy as np
 from numba import njit
 
 from . import stages as st
+from .aniso import S_SAMPLE_ANISO
 from .jit import INTERNAL
-from .limits import (MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD_TEX,
-                     MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST, PH_RASTER,
+from .limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX,
+                     MI_KD_TEX, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST, PH_RASTER,
                      PH_RESOLVE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL,
-                     SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_LUT, TILE_BLOCK, TS_CLAMPED,
-                     TS_COLUMNS, TS_COVERED, TS_SHADED)
+                     SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_FILTER, TI_LUT, TILE_BLOCK,
+                     TS_CLAMPED, TS_COLUMNS, TS_COVERED, TS_SHADED)
 from .raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from .resolve import encode_row
 from .sched import cycles, enter, take_two_ended
@@ -440,7 +441,8 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
             textures.append(row[MI_KD_TEX])
         for ti in textures:
             if ti >= 0:
-                out.add(S_SAMPLE_U8 if tex_i[ti, TI_LUT] >= 0 else S_SAMPLE)
+                out.add(S_SAMPLE_ANISO if tex_i[ti, TI_FILTER] == FILTER_ANISOTROPIC
+                        else S_SAMPLE_U8 if tex_i[ti, TI_LUT] >= 0 else S_SAMPLE)
         if row[MI_NMAP_TEX] >= 0:
             out.add(S_NMAP_OBJECT if row[MI_NMAP_OBJECT] else S_NMAP)
         if row[MI_BUMP_TEX] >= 0:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 
 from ..files import BadFile, size_text
-from ..limits import (BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES,
+from ..limits import (MIP_FILTERS, BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES,
                       BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES,
                       FALLBACK_MEMORY, MEMORY_SHARE)
 from ..textures import PROCEDURAL_DEFAULTS, image_header
@@ -53,7 +53,7 @@ def _tex_size(params) -> tuple[int, int]:
 
 def texture_bytes(tex) -> tuple[int, str]:
     """(estimated bytes, description) of one texture, its mip chain and the work to build it."""
-    mips = 4 / 3 if tex.filter == "trilinear" else 1.0
+    mips = 4 / 3 if tex.filter in MIP_FILTERS else 1.0
     if tex.type == "image":
         if tex.array is not None:
             h, w, c = tex.array.shape[0], tex.array.shape[1], tex.array.shape[2] if tex.array.ndim == 3 else 1

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..errors import SceneError
 from ..files import BadFile
+from ..limits import MIP_FILTERS
 from ..keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from .. import mesh_files
 from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
@@ -163,7 +164,8 @@ class _Builder:
 
         v.mapping(path, d, allowed, required=("file",) if ttype == "image" else (),
                   what=f" for a texture of type {ttype}" if ttype == "image" else "", hint=hint)
-        kw = {k: v.parse(path + (k,), TEXTURE_KEYS[k].kind, d[k]) for k in ("filter", "wrap") if k in d}
+        kw = {k: v.parse(path + (k,), TEXTURE_KEYS[k].kind, d[k])
+              for k in ("filter", "wrap", "max_anisotropy") if k in d}
         if ttype == "image":
             file = self.resolve(path + ("file",), d["file"], "texture")
             srgb = v.parse(path + ("srgb",), Bool(), d["srgb"]) if "srgb" in d else None
@@ -225,7 +227,7 @@ class _Builder:
                        f'course parameters kh, kn')
         tex = self.map_texture(path + ("texture",), d["texture"], use, textures)
         if cls is Displacement and vals.get("mode", "geometry") == "geometry" and \
-                tex.filter == "trilinear":
+                tex.filter in MIP_FILTERS:
             t = d["texture"]
             v.fail(("textures", t, "filter") if isinstance(t, str) else path + ("texture", "filter"),
                    DISPLACEMENT_TRILINEAR)

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import SceneError
 from ..keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull,
                     Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
-from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
+from ..limits import (MIP_FILTERS, BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
                       DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL,
                       MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS,
                       SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES)
@@ -167,12 +167,13 @@ class Displacement:
     def __post_init__(self):
         coerce(self, "Displacement")
         self.texture = _map_texture(self.texture, "Displacement")
-        if self.mode == "geometry" and self.texture.filter == "trilinear":
+        if self.mode == "geometry" and self.texture.filter in MIP_FILTERS:
             raise SceneError(DISPLACEMENT_TRILINEAR, key="Displacement(texture.filter)")
 
 
-DISPLACEMENT_TRILINEAR = ("trilinear needs screen-space uv derivatives, and displacement (mode "
-                          "geometry) samples heights at the vertices: use nearest or bilinear")
+DISPLACEMENT_TRILINEAR = ("trilinear needs screen-space uv derivatives (anisotropic too), and "
+                          "displacement (mode geometry) samples heights at the vertices: use "
+                          "nearest or bilinear")
 
 
 def _part_kind(cls):

@@ -89,6 +89,8 @@ def _texture_spec(tex: Texture, w: _Writer, as_map: bool) -> dict:
     else:
         d.update({k: plain(v) for k, v in tex.params.items() if k in PARAM_KEYS})
     d["filter"], d["wrap"] = tex.filter, tex.wrap
+    if tex.filter == "anisotropic":
+        d["max_anisotropy"] = tex.max_anisotropy
     return d
 
 

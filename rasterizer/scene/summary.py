@@ -21,6 +21,8 @@ def _section(obj, cls) -> dict:
 
 def _texture_info(t: Texture) -> dict:
     info = {"name": t.name, "type": t.type, "filter": t.filter, "wrap": t.wrap}
+    if t.filter == "anisotropic":
+        info["max_anisotropy"] = t.max_anisotropy
     if t.type == "image":
         info["file"] = str(t.path) if t.path is not None else None
         if t.array is not None:

@@ -1,0 +1,142 @@
+"""Anisotropic texture filtering: the footprint walk GPUs use, from the uv derivatives trilinear uses.
+
+A pixel's footprint in the texture is the parallelogram of the uv Jacobian J (level-0 texels:
+columns d(u·W, v·H)/dx and /dy). Trilinear filters it with one isotropic lookup as wide as its
+longer side, so a surface seen at a grazing angle blurs along the short side too. This filter
+instead takes n = min(ceil(Pmax/Pmin), max_anisotropy) trilinear lookups spaced evenly along the
+major axis of the footprint's ellipse (Pmax >= Pmin its singular values, e its major direction),
+each at the mip level log2(Pmax/n) of one n-th of the footprint, and averages them with equal
+weights; the exact formulas, and the degenerate cases (a zero or non-finite derivative: one tap
+at level 0, as trilinear; Pmin = 0: max_anisotropy taps), are in sampler.footprint, the float64
+NumPy twin this kernel is tested against. The footprint arithmetic is float64 (squares of a
+1e20-texel footprint overflow float32); taps are float32 bilinear lookups like shade.sample_block.
+
+Used only by textures with `filter: anisotropic` (through its own stage, so scenes without one
+never compile or load it); every result depends only on its own sample's inputs.
+"""
+from . import _env  # noqa: F401
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import stages as st
+from .jit import INTERNAL
+from .shade import _reduce, _wrap_index
+from .stages import F32_1, F32_2, I64, I64_1, I64_2
+
+F = np.float32
+FASTMATH = {"contract"}      # why not more: see shade.py
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def footprint_walk(dudx, dvdx, dudy, dvdy, w, h, max_aniso):
+    """-> (n, lod, step_u, step_v): taps, mip level (unclamped) and the footprint's major axis
+    in uv (sampler.footprint, float64)."""
+    ax = np.float64(dudx) * w
+    ay = np.float64(dvdx) * h
+    bx = np.float64(dudy) * w
+    by = np.float64(dvdy) * h
+    A = ax * ax + bx * bx
+    B = ax * ay + bx * by
+    C = ay * ay + by * by
+    if not (math.isfinite(A) and math.isfinite(B) and math.isfinite(C)):
+        return 1, 0.0, 0.0, 0.0
+    hh = 0.5 * (A - C)
+    l1 = 0.5 * (A + C) + math.sqrt(hh * hh + B * B)
+    l2 = max(A + C - l1, 0.0)
+    pmax = math.sqrt(l1)
+    if not pmax > 0.0:
+        return 1, 0.0, 0.0, 0.0
+    pmin = math.sqrt(l2)
+    if B != 0.0:
+        ex, ey = l1 - C, B
+    elif A >= C:
+        ex, ey = 1.0, 0.0
+    else:
+        ex, ey = 0.0, 1.0
+    el = math.sqrt(ex * ex + ey * ey)
+    if el > 0.0:
+        ex, ey = ex / el, ey / el
+    ratio = pmax / pmin if pmin > 0.0 else np.inf
+    n = np.int64(min(math.ceil(min(ratio, 1e9)), max_aniso))
+    n = max(n, 1)
+    return n, math.log2(pmax / n), ex * pmax / w, ey * pmax / h
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _bilinear_add(data, off, w, h, ch, ud, vd, wrap, wt, acc):
+    """acc[:3] += wt * the bilinear lookup at reduced (ud, vd) of the level at `off` (w x h)."""
+    x = F(ud) * F(w) - F(0.5)
+    y = F(vd) * F(h) - F(0.5)
+    xf = F(np.floor(x))
+    yf = F(np.floor(y))
+    fx = x - xf
+    fy = y - yf
+    x0 = _wrap_index(np.int64(xf), w, wrap)
+    x1 = _wrap_index(np.int64(xf) + 1, w, wrap)
+    y0 = h - 1 - _wrap_index(np.int64(yf), h, wrap)
+    y1 = h - 1 - _wrap_index(np.int64(yf) + 1, h, wrap)
+    for cc in range(min(ch, 3)):
+        t00 = data[off + (y0 * w + x0) * ch + cc]
+        t10 = data[off + (y0 * w + x1) * ch + cc]
+        t01 = data[off + (y1 * w + x0) * ch + cc]
+        t11 = data[off + (y1 * w + x1) * ch + cc]
+        top = t00 + (t10 - t00) * fx
+        bot = t01 + (t11 - t01) * fx
+        acc[cc] += (top + (bot - top) * fy) * wt
+
+
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+def sample_aniso_block(data, levels, l0, nlev, wrap, max_aniso, uv, duv, m, out, acc):
+    """Anisotropic lookups for uvs uv[:, :m] with uv derivatives duv (4, >= m) -> out[:, :m] (RGB);
+    mip levels l0 .. l0 + nlev - 1 of `levels` (float32 texels, data). acc (>= 3) float32:
+    scratch. Single-channel textures replicate to RGB."""
+    ch = levels[l0, 3]
+    w0, h0 = levels[l0, 1], levels[l0, 2]
+    for i in range(m):
+        n, lod, su, sv = footprint_walk(duv[0, i], duv[1, i], duv[2, i], duv[3, i], w0, h0,
+                                        max_aniso)
+        lod = min(max(lod, 0.0), np.float64(nlev - 1))
+        la = np.int64(np.floor(lod))
+        lb = min(la + 1, nlev - 1)
+        tb = F(lod - la)
+        ta = F(1) - tb
+        offa, wa, ha = levels[l0 + la, 0], levels[l0 + la, 1], levels[l0 + la, 2]
+        offb, wb, hb = levels[l0 + lb, 0], levels[l0 + lb, 1], levels[l0 + lb, 2]
+        acc[0] = F(0)
+        acc[1] = F(0)
+        acc[2] = F(0)
+        u = np.float64(uv[0, i])
+        v = np.float64(uv[1, i])
+        for t in range(n):
+            s = (t + 0.5) / n - 0.5
+            ud = _reduce(u + s * su, wrap)
+            vd = _reduce(v + s * sv, wrap)
+            _bilinear_add(data, offa, wa, ha, ch, ud, vd, wrap, ta, acc)
+            if nlev > 1:
+                _bilinear_add(data, offb, wb, hb, ch, ud, vd, wrap, F(1) - ta, acc)
+        inv = F(1) / F(n)
+        for cc in range(min(ch, 3)):
+            out[cc, i] = acc[cc] * inv
+        for cc in range(ch, 3):           # fewer than 3 channels: the last one repeats
+            out[cc, i] = out[ch - 1, i]
+
+
+S_SAMPLE_ANISO = st.declare("aniso.sample_aniso_block", sample_aniso_block,
+                            (F32_1, I64_2, I64, I64, I64, I64, F32_2, F32_2, I64, F32_2, F32_1))
+
+
+def sample_batch(data, levels, uv, duv, wrap, max_aniso, out):
+    """sample_aniso_block over a whole batch from Python (tests, tools): uv (2, n), duv (4, n)
+    -> out (3, n)."""
+    n = uv.shape[1]
+    k = max(n, 1)
+    res = np.zeros((3, k), F)
+    uv = np.ascontiguousarray(uv, dtype=F) if n else np.zeros((2, 1), F)
+    d = np.ascontiguousarray(duv, dtype=F) if n else np.zeros((4, 1), F)
+    sample_aniso_block(np.ascontiguousarray(data, dtype=F), np.ascontiguousarray(levels, np.int64),
+                       0, levels.shape[0], int(wrap), int(max_aniso), uv, d, n, res,
+                       np.zeros(3, F))
+    out[:, :n] = res[:, :n]
