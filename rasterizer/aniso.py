@@ -128,6 +128,14 @@ S_SAMPLE_ANISO = st.declare("aniso.sample_aniso_block", sample_aniso_block,
                             (F32_1, I64_2, I64, I64, I64, I64, F32_2, F32_2, I64, F32_2, F32_1))
 
 
+@njit(cache=True, error_model="numpy")
+def footprint_batch(duv, w, h, max_aniso, n, lod, su, sv):
+    """footprint_walk for every column of duv (4, k) float32 -> n, lod, su, sv (tests, tools)."""
+    for i in range(duv.shape[1]):
+        n[i], lod[i], su[i], sv[i] = footprint_walk(duv[0, i], duv[1, i], duv[2, i], duv[3, i],
+                                                    w, h, max_aniso)
+
+
 def sample_batch(data, levels, uv, duv, wrap, max_aniso, out):
     """sample_aniso_block over a whole batch from Python (tests, tools): uv (2, n), duv (4, n)
     -> out (3, n)."""
