@@ -157,14 +157,15 @@ def _camera_rays(cam, width, height, sx, sy):
     d = np.stack([nx * t * (width / height), ny * t, -np.ones_like(nx)], axis=-1)
     return d @ view[:3, :3]                      # view rotation is orthonormal: inverse = T
 
-def checker_filter_study(width=96, height=64, filters=FILTERS, spps=(1, 64), supersample=16,
+def checker_filter_study(width=96, height=64, filters=FILTERS, spps=(1, 16, 64), supersample=16,
                          tex_size=1024, scale=64) -> dict:
     """(b) A checkerboard plane at a grazing angle vs its analytic pixel integral.
 
     The texture is a `scale`×`scale` checker on `tex_size`² texels (integer texels per check, so
     its texels are exactly the analytic checker). Reference: `supersample`² rays per pixel
     intersected with the plane y = 0 analytically (float64), the exact checker colour at each
-    hit, box-averaged. Reported: RMSE of each filter at each spp vs that integral.
+    hit, box-averaged. Reported: RMSE of each filter at each spp vs that integral, and the
+    render's time (ms, its timings["frame"]; after a warm-up render, so no compile time).
     """
     from rasterizer.renderer import render
     from rasterizer.scene import load_scene
@@ -194,13 +195,18 @@ def checker_filter_study(width=96, height=64, filters=FILTERS, spps=(1, 64), sup
         col = np.where(hit[..., None], col, bg)
         acc[j] = col.mean(axis=(1, 2))
     out = {"width": width, "height": height, "supersample": n, "texture": tex_size,
-           "checks": scale, "spp": list(spps), "rmse": {}}
+           "checks": scale, "spp": list(spps), "rmse": {}, "ms": {}}
     for f in filters:
-        errs = []
+        errs, ms = [], []
         for s in spps:
-            img = render(load_scene(_checker_scene(f, s, width, height, tex_size, scale))).color
+            scene = load_scene(_checker_scene(f, s, width, height, tex_size, scale))
+            render(scene)                                  # warm: kernels and mip chain
+            fr = render(scene)
+            img = fr.color
             errs.append(float(np.sqrt(np.mean((img.astype(np.float64) - acc) ** 2))))
+            ms.append(1e3 * float(fr.stats["timings"]["frame"]))
         out["rmse"][f] = errs
+        out["ms"][f] = ms
     return out
 
 def uv_interpolation_study(width=64, height=64, tilt_deg=70.0, texels=1024) -> dict:

@@ -14,7 +14,7 @@ KNOBS = ("samples", "shading", "filter", "interpolation", "coverage", "precision
          "tangent_frame") + SHADOW_KNOBS
 SHADING_RATES = ("sample", "pixel")
 SAMPLES = (1, 4, 16, 64)
-FILTERS = ("nearest", "bilinear", "trilinear")
+FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
 INTERPOLATIONS = ("perspective", "affine")
 COVERAGES = ("fixed8", "fixed4", "float")
 PRECISIONS = ("float32", "float64")
@@ -22,7 +22,7 @@ TESS_LEVELS = (0, 1, 2, 3, 4, 5)
 TESS_BUDGETS = (8.0, 4.0, 2.0)
 TANGENT_FRAMES = ("per_vertex", "per_pixel")
 JOINT_SAMPLES = (1, 4, 16)
-JOINT_FILTERS = ("bilinear", "trilinear")
+JOINT_FILTERS = ("bilinear", "trilinear", "anisotropic")
 JOINT = "samples_x_filter"
 THRESHOLD = 1.0 / 255.0
 HEAT_GAIN = 8.0                 # heat maps show |error| x 8 (so 1/8 saturates)

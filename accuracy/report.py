@@ -221,11 +221,14 @@ def analytic_markdown(a) -> str:
     if ch:
         out.append(f"**Checkerboard at a grazing angle** vs its {ch['supersample']}×"
                    f"{ch['supersample']}-ray analytic integral ({ch['width']}×{ch['height']}; "
-                   "RMSE, linear)\n")
-        out.append("| filter | " + " | ".join(f"{s} spp" for s in ch["spp"]) + " |")
-        out.append("|---|" + "---:|" * len(ch["spp"]))
+                   "RMSE, linear; frame time in ms)\n")
+        ms = ch.get("ms", {})
+        out.append("| filter | " + " | ".join(f"{s} spp" for s in ch["spp"])
+                   + "".join(f" | ms {s} spp" for s in ch["spp"] if ms) + " |")
+        out.append("|---|" + "---:|" * (len(ch["spp"]) * (2 if ms else 1)))
         for f, errs in ch["rmse"].items():
-            out.append(f"| {f} | " + " | ".join(f"{e:.4f}" for e in errs) + " |")
+            out.append(f"| {f} | " + " | ".join(f"{e:.4f}" for e in errs)
+                       + "".join(f" | {t:.1f}" for t in ms.get(f, [])) + " |")
         out.append("")
     uv = a.get("uv_interpolation")
     if uv:

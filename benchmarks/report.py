@@ -275,6 +275,8 @@ def markdown(res):
     lines += moving_markdown(res.get("moving"))
     from .shadowed import markdown as shadows_markdown
     lines += shadows_markdown(res.get("shadows"))
+    from .filtering import markdown as filtering_markdown
+    lines += filtering_markdown(res.get("filtering"))
     lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:

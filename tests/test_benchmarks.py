@@ -137,3 +137,20 @@ def test_shadows_section_tiny():
             assert len(r[f"threads_{t}"]["round_medians_ms"]) == 2
     md = "\n".join(shadowed.markdown(m))
     assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
+
+
+def test_filtering_section_tiny():
+    """The filtering section on a tiny frame: trilinear and both anisotropic kinds, ratios to
+    trilinear, and its table."""
+    from benchmarks import filtering
+
+    class Ctx:
+        log = staticmethod(lambda msg: None)
+    m = filtering.run(Ctx(), rounds=2, frames=1, warmup=0, sizes=((64, 48),), threads=1)
+    assert [r["kind"] for r in m["rows"]] == [k for k, _ in filtering.KINDS]
+    assert m["rows"][0]["vs_trilinear"] == 1
+    for r in m["rows"]:
+        _summary_ok(r["frame"])
+        assert len(r["round_medians_ms"]) == 2
+    md = "\n".join(filtering.markdown(m))
+    assert "| 64×48 | anisotropic ×16 |" in md and "vs trilinear" in md
