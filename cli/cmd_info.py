@@ -30,6 +30,8 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     more = ""
     if L.get("directional") or L.get("spots"):
         more = (f", {len(L['directional'])} directional, {len(L['spots'])} spot light(s)")
+    if L.get("areas"):
+        more += f", {len(L['areas'])} area light(s)"
     if L.get("shadowed"):
         more += f"; {L['shadowed']} with shadows"
     out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}")
@@ -48,6 +50,9 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         out.append(f"  spot at {_v(p['position'])} towards {_v(p['direction'])}, intensity "
                    f"{_v(p['intensity'])}, cone {_v(p['inner_angle'])}°–{_v(p['outer_angle'])}°"
                    f"{shadow(p)}")
+    for p in L.get("areas", []):
+        out.append(f"  area at {_v(p['position'])} facing {_v(p['normal'])}, {_v(p['size'])}, "
+                   f"radiance {_v(p['radiance'])}{', two-sided' if p['two_sided'] else ''}")
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")
     for o in s["objects"]:

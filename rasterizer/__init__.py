@@ -24,7 +24,7 @@ _EXPORTS = {
     "SceneError": "errors", "RenderError": "errors", "write_image": "output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
                                   "Texture", "Camera", "PointLight", "DirectionalLight",
-                                  "SpotLight", "Shadow", "Lights", "NormalMap", "Bump",
+                                  "SpotLight", "AreaLight", "Shadow", "Lights", "NormalMap", "Bump",
                                   "Displacement", "RenderSettings", "SceneObject")},
 }
 

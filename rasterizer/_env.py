@@ -21,12 +21,13 @@ _STALE_SECONDS = 3600.0           # ... and never removed while younger than thi
 
 
 def source_hash(package_dir: str = PACKAGE_DIR) -> str:
-    """16 hex digits over the relative paths and bytes of every .py file under package_dir."""
+    """16 hex digits over the relative paths and bytes of every .py file under package_dir, and
+    of the .npz tables kernels freeze as globals (rasterizer.area_light's LTC fit)."""
     h = hashlib.sha256()
     for root, dirs, files in os.walk(package_dir):
         dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.startswith("."))
         for name in sorted(files):
-            if not name.endswith(".py"):
+            if not name.endswith((".py", ".npz")):
                 continue
             path = os.path.join(root, name)
             h.update(os.path.relpath(path, package_dir).replace(os.sep, "/").encode())

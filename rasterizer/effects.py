@@ -125,7 +125,7 @@ class EffectSet:
         lit = [f"{n} {t}" for t, n in self.light_types.items() if n]
         shade = "shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]"
         if self.lights and (self.light_types.get("directional") or self.light_types.get("spot")
-                            or self.shadows):
+                            or self.light_types.get("area") or self.shadows):
             shade += "[lights: " + ", ".join(lit) + "]"
         s.append(shade)
         if self.resolve:
@@ -223,7 +223,7 @@ def shadow_passes(lights) -> list:
 def derive(scene, aovs=()) -> EffectSet:
     lights = scene.lights
     n_lights = len(lights.points) + len(getattr(lights, "directional", ())) + \
-        len(getattr(lights, "spots", ()))
+        len(getattr(lights, "spots", ())) + len(getattr(lights, "areas", ()))
     mats = [material_effects(m, n_lights) for m in unique_materials(scene)]
     lit = any(m.shader == "blinn_phong" for m in mats)
     return EffectSet(
@@ -232,5 +232,6 @@ def derive(scene, aovs=()) -> EffectSet:
         shading=scene.render.shading if scene.render.samples > 1 else "sample",
         lights=n_lights if lit else 0, materials=mats, aovs=tuple(aovs),
         light_types={"point": len(lights.points), "directional": len(lights.directional),
-                     "spot": len(lights.spots)} if lit else {},
+                     "spot": len(lights.spots),
+                     **({"area": len(lights.areas)} if lights.areas else {})} if lit else {},
         shadows=shadow_passes(lights) if lit else [])

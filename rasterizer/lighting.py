@@ -22,6 +22,9 @@ change across the texels the filter reads (r + 1 texels away at most); the const
 map's rasterization and float32 rounding. Depth arithmetic is float64: a 1e4-unit scene has
 float32 positions good to 1e-3, and the bias can be far smaller than the depths it is taken from.
 
+Rows of area lights (LIGHT_AREA) are skipped here: shade_lit adds them afterwards with
+rasterizer.area_light's own stage, called only when the table holds one.
+
 Every result depends only on its own sample's inputs, so the image is the same for any thread
 count and tile size; the maps are rendered before the tile loop (rasterizer.shadows).
 """
@@ -32,9 +35,11 @@ import math
 import numpy as np
 from numba import njit
 
+from . import area_light
+from .area_light import S_AREA, S_AREA_DIFFUSE
 from . import stages as st
 from .jit import INTERNAL
-from .limits import (LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B, LX_BIAS, LX_COS_INNER,
+from .limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B, LX_BIAS, LX_COS_INNER,
                      LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R,
                      LX_COLUMNS, LX_SHADOW, LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
                      SM_TEXEL_A, SM_TEXEL_B)
@@ -129,6 +134,8 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
     for j in range(nl):
         L = lights[j]
         typ = L[LX_TYPE]
+        if typ == LIGHT_AREA:               # rasterizer.area_light's stage adds these
+            continue
         I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
         px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
         dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
@@ -217,7 +224,7 @@ S_LIGHTS_DIFFUSE_SHADOWS = st.declare("lighting.shade_lights/diffuse+shadows", s
 def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, ambient, lights,
               eye, smap, sinfo, blk, rgb):
     """The tile loop's call: the variant of shade_lights for this block (specular or not, shadow
-    maps present or not)."""
+    maps present or not), then the area lights' stage when the table holds one."""
     if smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_LIGHTS_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin,
@@ -232,6 +239,15 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
     else:
         st.invoke(tab, S_LIGHTS_DIFFUSE, (m, pos, nrm, f, face_normals, kd, ka, None, shin,
                                           ambient, lights, eye, None, None, blk, rgb))
+    areas = False
+    for j in range(lights.shape[0]):
+        areas |= lights[j, LX_TYPE] == LIGHT_AREA
+    if areas:
+        if specular:
+            st.invoke(tab, S_AREA, (m, pos, nrm, kd, ks, shin, lights, eye, rgb))
+        else:
+            st.invoke(tab, S_AREA_DIFFUSE, (m, pos, nrm, kd, None, shin, lights, eye,
+                                                       rgb))
 
 
 # the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
@@ -244,12 +260,13 @@ def stages_for(specular_flags, lights, smap) -> list:
     (empty light table), else one per specular flag of its Blinn-Phong materials."""
     if lights.shape[0] == 0:
         return []
-    return slots_for(specular_flags, smap.shape[0] > 0)
+    return slots_for(specular_flags, smap.shape[0] > 0, area_light.has_area(lights))
 
 
-def slots_for(specular_flags, shadows) -> list:
-    """The lighting stage slots for these specular flags, with or without the shadow lookup."""
-    out = set()
+def slots_for(specular_flags, shadows, areas=False) -> list:
+    """The lighting stage slots for these specular flags, with or without the shadow lookup
+    (and the area-light stage's when there are area lights)."""
+    out = set(area_light.slots(specular_flags) if areas else ())
     for spec in specular_flags:
         if shadows:
             out.add(S_LIGHTS_SHADOWS if spec else S_LIGHTS_DIFFUSE_SHADOWS)
@@ -267,8 +284,9 @@ def _unit(v):
 
 
 def needs_table(lights) -> bool:
-    """Whether a scene's lights need this module: any directional or spot light, or a shadow."""
-    return bool(lights.directional or lights.spots or lights.shadowed())
+    """Whether a scene's lights need this module: any directional, spot or area light, or a
+    shadow."""
+    return bool(lights.directional or lights.spots or lights.areas or lights.shadowed())
 
 
 def light_key(lights) -> tuple:
@@ -276,6 +294,9 @@ def light_key(lights) -> tuple:
     out = []
     for l in lights.all():
         row = [type(l).__name__]
+        if row[0] == "AreaLight":
+            out.append(tuple(row + area_light.light_key(l)))
+            continue
         for k in ("position", "direction", "intensity", "irradiance"):
             if hasattr(l, k):
                 row += np.asarray(getattr(l, k), np.float64).tolist()
@@ -295,7 +316,9 @@ def light_table(lights, first_map) -> np.ndarray:
     t[:, LX_SHADOW] = -1
     for i, l in enumerate(rows):
         kind = type(l).__name__
-        if kind == "DirectionalLight":
+        if kind == "AreaLight":
+            area_light.table_row(l, t[i])
+        elif kind == "DirectionalLight":
             t[i, LX_TYPE] = LIGHT_DIRECTIONAL
             t[i, LX_DX:LX_DZ + 1] = _unit(l.direction)
             t[i, LX_R:LX_B + 1] = l.irradiance

@@ -122,17 +122,20 @@ PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 (PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)
 
 # --- lights and shadows (rasterizer.scene.lights, lighting, shadows) --------------------------
-LIGHT_TYPES = ("point", "directional", "spot")
-LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT = 0, 1, 2
+LIGHT_TYPES = ("point", "directional", "spot", "area")
+LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
 SHADOW_PCF = (1, 3, 5)             # percentage-closer filter widths: 1, 3x3, 5x5 taps
 MIN_SHADOW_RESOLUTION = 16
 MAX_SHADOW_RESOLUTION = 8192       # per map (a point light has six of them)
 MAX_SPOT_ANGLE = 89.0              # the spot map is a perspective projection of the outer cone
 MAX_SLOPE_TAN = 100.0              # slope-scaled bias: tan(angle to the light) capped (~89.4°)
 SHADOW_MARGIN = 1e-3               # fitted map volumes grow by this share of the scene's size
-# columns of the light table the lighting stage reads (one float32 row per light)
+# columns of the light table the lighting stage reads (one float32 row per light); an area light
+# (rasterizer.area_light): P centre, D normal, RGB radiance, AX..AZ / BX..BZ the half edges
+# (w/2)·e_w and (h/2)·e_h, TWO_SIDED 0 or 1
 (LX_TYPE, LX_PX, LX_PY, LX_PZ, LX_DX, LX_DY, LX_DZ, LX_R, LX_G, LX_B, LX_COS_OUTER, LX_COS_INNER,
- LX_SHADOW, LX_PCF, LX_BIAS, LX_SLOPE, LX_COLUMNS) = range(17)
+ LX_SHADOW, LX_PCF, LX_BIAS, LX_SLOPE, LX_AX, LX_AY, LX_AZ, LX_BX, LX_BY, LX_BZ, LX_TWO_SIDED,
+ LX_COLUMNS) = range(24)
 # columns of the shadow map table (one float64 row per map; a point light has six, face
 # 2*axis + (component < 0)): the map's view-projection (16, row-major), its linear-depth row (4),
 # texel size at depth d = TEXEL_A + TEXEL_B * d (world units), resolution, offset of its texels

@@ -23,7 +23,7 @@ from . import jit
 
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
-                  "lighting.")
+                  "lighting.", "area_light.", "aniso.")
 
 
 def helper_slots(R, encode8=True):
@@ -68,7 +68,7 @@ def _light_slots(R, packed) -> list:
     if not _light_table(R):
         return []
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    return slots_for(sorted(flags), R.scene.lights.shadowed())
+    return slots_for(sorted(flags), R.scene.lights.shadowed(), bool(R.scene.lights.areas))
 
 
 def _light_kernels(R, packed):

@@ -9,6 +9,7 @@ import numpy as np
 
 from .limits import (MIP_FILTERS, LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE, LX_TYPE,
                      MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL)
+from .area_geom import area_terms
 from .samples import sample_offsets
 from .textures import build_mips, luminance, sample_reference
 
@@ -201,6 +202,12 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
             h = _unit(l + v)
             ndh = np.maximum(0.0, (n * h).sum(axis=1))
             out = out + mat.ks * intensity * (ndh ** mat.shininess)[:, None]
+    for light in ps.scene.lights.areas:          # rasterizer.area_light's float64 twin
+        diff, spec = area_terms(light, pos, n, v, float(mat.shininess))
+        rad = np.minimum(np.asarray(light.radiance, np.float64), 1e30)
+        out = out + kd * np.minimum(rad * diff[:, None], 1e30)
+        if eff.specular:
+            out = out + mat.ks * np.minimum(rad * spec[:, None], 1e30)
     return np.minimum(out, 1e37)
 
 
@@ -214,6 +221,8 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None):
     rows = scene_lights.all() if every else scene_lights.points
     for j, light in enumerate(rows):
         kind = type(light).__name__
+        if kind == "AreaLight":                  # not a direction: shade_samples adds these
+            continue
         if kind == "DirectionalLight":
             d = np.asarray(light.direction, np.float64)
             l = np.broadcast_to(-d / np.linalg.norm(d), pos.shape)

@@ -51,7 +51,7 @@ SLOT_NAMES = (
      "shade.shade_blinn_phong/diffuse", "lighting.shade_lights", "lighting.shade_lights/diffuse",
      "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n))
-    + ("aniso.sample_aniso_block",))
+    + ("aniso.sample_aniso_block", "area_light.shade_area", "area_light.shade_area/diffuse"))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types
 FAMILY = 1 << 20               # invoke(tab, FAMILY + f, args): the member of family f matching args

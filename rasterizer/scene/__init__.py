@@ -24,14 +24,14 @@ from ..meshes import Mesh
 from ..textures import Texture
 from .assets import asset_search_path
 from .build import DEFAULT_SCENE, load_scene
-from .lights import DirectionalLight, Shadow, SpotLight
+from .lights import AreaLight, DirectionalLight, Shadow, SpotLight
 from .model import (Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight,
                     RenderSettings, Scene, SceneObject, model_matrix)
 from .save import save_scene
 from .summary import scene_summary
 
 __all__ = [
-    "RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLight", "Shadow", "Lights", "Texture", "NormalMap", "Bump", "Displacement",
+    "RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "Shadow", "Lights", "Texture", "NormalMap", "Bump", "Displacement",
     "Material", "SceneObject", "Scene", "Mesh",
     "load_scene", "save_scene", "scene_summary", "model_matrix", "asset_search_path", "DEFAULT_SCENE",
     "SHADERS", "SAMPLE_COUNTS", "MAX_SAMPLES_TOTAL", "COVERAGE_MODES", "TILE_SIZES",

@@ -28,7 +28,7 @@ from .budget import Budget
 from .model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material,
                     NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems,
                     transform_matrix)
-from .lights import LIGHT_CLASSES, Shadow, light_problems
+from .lights import LIGHT_CLASSES, AreaLight, Shadow, light_problems
 from .overrides import apply_override
 from .schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from .yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -131,7 +131,8 @@ class _Builder:
         for name, cls in LIGHT_CLASSES.items():
             items = (d or {}).get(name)
             items = [] if items is None else items
-            what = {"points": "point", "directional": "directional", "spots": "spot"}[name]
+            what = {"points": "point", "directional": "directional", "spots": "spot",
+                    "areas": "area"}[name]
             if not isinstance(items, list):
                 self.v.fail(P + (name,), f"expected a list of {what} lights, got {kind_of(items)} "
                             f"{show(items)}")
@@ -139,10 +140,13 @@ class _Builder:
         return Lights(**vals)
 
     def light(self, path, d, cls):
+        if cls is AreaLight and isinstance(d, dict) and d.get("shadow") is not None:
+            self.v.fail(path + ("shadow",), "area lights cast no shadows yet (soft shadows are "
+                        "not implemented): remove shadow or set it to null")
         vals = self.v.section(path, d, keys_of(cls), skip=("shadow",))
         for k, msg in light_problems(cls, vals):
             self.v.fail(path + (k,), msg)
-        sh = (d or {}).get("shadow")
+        sh = (d or {}).get("shadow") if cls is not AreaLight else None
         if sh is not None:
             vals["shadow"] = Shadow(**self.v.section(path + ("shadow",), sh, keys_of(Shadow),
                                                      what=" for a shadow map"))

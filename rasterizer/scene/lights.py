@@ -1,5 +1,5 @@
 """The lights of the scene model: ambient, point, directional and spot lights, each with an
-optional shadow map (`shadow:`).
+optional shadow map (`shadow:`), and rectangle area lights (unshadowed).
 
 Every key is one `key(kind, default, doc)` declaration (validation, `--set`, defaults, the
 summary, save_scene and the README reference read it). Checks that relate several keys or need
@@ -15,10 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError
-from ..keys import REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce, key
+from ..keys import REQUIRED, RGB, Bool, Choice, Custom, Int, Number, OrNull, Vec, coerce, key
 from ..limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION, SHADOW_PCF)
 
-__all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "Lights", "light_problems"]
+__all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "Lights",
+           "light_problems"]
 
 
 @dataclass(eq=False)
@@ -56,6 +57,8 @@ def light_problems(cls, vals: dict) -> list:
     d = vals.get("direction")
     if d is not None and not np.linalg.norm(np.asarray(d, np.float64)) > 0:
         out.append(("direction", "expected a non-zero direction [x, y, z], got [0, 0, 0]"))
+    if cls is AreaLight:
+        out += AreaLight.problems(vals)
     if cls is SpotLight:
         ks = SpotLight.__dataclass_fields__
         inner = vals.get("inner_angle", ks["inner_angle"].default)
@@ -122,6 +125,68 @@ class SpotLight:
         return math.cos(math.radians(self.outer_angle)), math.cos(math.radians(self.inner_angle))
 
 
+@dataclass(eq=False)
+class AreaLight:
+    """A rectangle of uniform radiance L, emitting on its normal's side (both sides when
+    two_sided). Its corners are position ± (w/2)·e_w ± (h/2)·e_h, with e_h the unit projection
+    of `up` into the light's plane and e_w = e_h × normal (so e_w, e_h, normal are right-handed).
+    Seen from far away (distance r ≫ √(w·h)) it is a point light of intensity L·w·h·cos θ_l,
+    θ_l measured from its normal. Soft shadows are not implemented yet: an area light casts
+    none."""
+    position: np.ndarray = key(Vec(3), REQUIRED, "world position of the rectangle's centre")
+    normal: np.ndarray = key(Vec(3), REQUIRED, "the side it emits on (any non-zero length)")
+    size: np.ndarray = key(Vec(2, "2 numbers [w, h]"), REQUIRED,
+                           "[w, h] >= 0 world units: w along up × normal, h along up")
+    up: np.ndarray | None = key(OrNull(Vec(3), "+y, or +z when the normal is along y"), None,
+                                "orients the rectangle: h runs along up projected into its plane")
+    radiance: np.ndarray = key(RGB(), 1.0, "scalar or RGB radiance L >= 0 leaving every point "
+                               "of the rectangle in every direction of its emitting side(s)")
+    two_sided: bool = key(Bool(), False, "emit from both sides")
+
+    shadow = None                         # no shadow map (soft shadows: not implemented)
+
+    def __post_init__(self):
+        _check(self)
+
+    @staticmethod
+    def problems(vals) -> list:
+        out = []
+        n = vals.get("normal")
+        if n is not None and not np.linalg.norm(np.asarray(n, np.float64)) > 0:
+            out.append(("normal", "expected a non-zero normal [x, y, z], got [0, 0, 0]"))
+        s = vals.get("size")
+        if s is not None and not (np.asarray(s) >= 0).all():
+            out.append(("size", f"expected [w, h] >= 0, got [{s[0]:g}, {s[1]:g}]"))
+        up = vals.get("up")
+        if up is not None and n is not None and np.linalg.norm(n) > 0:
+            nn = np.asarray(n, np.float64) / np.linalg.norm(n)
+            u = np.asarray(up, np.float64)
+            if not np.linalg.norm(u - nn * (u @ nn)) > 1e-9 * max(np.linalg.norm(u), 1e-300):
+                out.append(("up", "expected an up direction not parallel to the normal, got "
+                                  f"[{u[0]:g}, {u[1]:g}, {u[2]:g}]"))
+        return out
+
+    def frame(self) -> tuple:
+        """(unit normal, e_w, e_h) float64: the rectangle's axes."""
+        n = np.asarray(self.normal, np.float64)
+        n = n / np.linalg.norm(n)
+        if self.up is not None:
+            up = np.asarray(self.up, np.float64)
+        else:
+            up = np.array([0.0, 0.0, 1.0]) if abs(n[1]) > 0.999 else np.array([0.0, 1.0, 0.0])
+        eh = up - n * (up @ n)
+        eh = eh / np.linalg.norm(eh)
+        return n, np.cross(eh, n), eh
+
+    def corners(self) -> np.ndarray:
+        """(4, 3) float64: the corners, counter-clockwise seen from the emitting side."""
+        n, ew, eh = self.frame()
+        hw, hh = 0.5 * float(self.size[0]), 0.5 * float(self.size[1])
+        c = np.asarray(self.position, np.float64)
+        return np.array([c - hw * ew - hh * eh, c + hw * ew - hh * eh, c + hw * ew + hh * eh,
+                         c - hw * ew + hh * eh])
+
+
 def _list_kind(cls, what, where):
     def conv(v):
         return [p if isinstance(p, cls) else cls(**p) for p in v]
@@ -131,7 +196,8 @@ def _list_kind(cls, what, where):
                   convert=conv, doc=f"a list of {what} ({where}[i])")
 
 
-LIGHT_CLASSES = {"points": PointLight, "directional": DirectionalLight, "spots": SpotLight}
+LIGHT_CLASSES = {"points": PointLight, "directional": DirectionalLight, "spots": SpotLight,
+                 "areas": AreaLight}
 
 
 @dataclass(eq=False)
@@ -148,6 +214,8 @@ class Lights:
                             "directional lights (any number)")
     spots: list = key(_list_kind(SpotLight, "spot lights", "lights.spots"), [],
                       "spot lights (any number)")
+    areas: list = key(_list_kind(AreaLight, "area lights", "lights.areas"), [],
+                      "rectangle area lights (any number; no shadows)")
 
     def __post_init__(self):
         coerce(self, "Lights")
@@ -164,7 +232,7 @@ class Lights:
             if isinstance(light, c):
                 getattr(self, name).append(light)
                 return
-        raise SceneError(f"expected a PointLight, DirectionalLight or SpotLight, got "
+        raise SceneError(f"expected a PointLight, DirectionalLight, SpotLight or AreaLight, got "
                          f"{type(light).__name__}", key="Lights.append")
 
     def extend(self, lights):
@@ -172,8 +240,8 @@ class Lights:
             self.append(p)
 
     def all(self) -> list:
-        """Every light: points, then directional, then spots (the order the kernels use)."""
-        return list(self.points) + list(self.directional) + list(self.spots)
+        """Every light: points, directional, spots, then areas (the order the kernels use)."""
+        return list(self.points) + list(self.directional) + list(self.spots) + list(self.areas)
 
     def shadowed(self) -> list:
         return [l for l in self.all() if l.shadow is not None]

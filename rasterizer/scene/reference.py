@@ -16,7 +16,7 @@ from pathlib import Path
 from ..keys import REQUIRED, keys_of, plain
 from ..meshes import PRIMITIVE_KEYS
 from ..textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
-from .lights import DirectionalLight, Shadow, SpotLight
+from .lights import AreaLight, DirectionalLight, Shadow, SpotLight
 from .model import (Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight,
                     RenderSettings)
 from .schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -97,7 +97,10 @@ def markdown() -> str:
          _table(keys_of(DirectionalLight))),
         ("lights.spots[i]", "A spot light (direction and angles: world space, degrees):",
          _table(keys_of(SpotLight))),
-        ("shadow", "In any light: `shadow: {resolution, bias, slope_bias, pcf}` (absent: the "
+        ("lights.areas[i]", "A rectangle area light of radiance L (diffuse: the exact clipped "
+         "polygon integral; specular: linearly transformed cosines; no shadows yet - a `shadow` "
+         "key is refused):", _table(keys_of(AreaLight))),
+        ("shadow", "In a point, directional or spot light: `shadow: {resolution, bias, slope_bias, pcf}` (absent: the "
          "light casts no shadows and no shadow code runs). Depth bias in world units = texel · "
          "(bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size at that depth.",
          _table(keys_of(Shadow))),

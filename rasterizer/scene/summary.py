@@ -77,6 +77,8 @@ def _lights_info(lights) -> dict:
     if lights.directional or lights.spots:
         out["directional"] = [_light_info(p) for p in lights.directional]
         out["spots"] = [_light_info(p) for p in lights.spots]
+    if lights.areas:
+        out["areas"] = [_light_info(p) for p in lights.areas]
     if lights.shadowed():
         out["shadowed"] = len(lights.shadowed())
     return out

@@ -1,0 +1,227 @@
+"""Blinn-Phong under rectangle area lights: the exact clipped polygon integral for the diffuse
+term, linearly transformed cosines (Heitz et al. 2016) for the specular one. No shadows.
+
+An area light (scene.lights.AreaLight) is a rectangle of uniform radiance L with corners p_i,
+emitting on its normal's side (both with two_sided). At a shading point x with unit normal n
+and view direction v, with a_i = p_i - x (counter-clockwise seen from the emitting side):
+
+    diffuse   kd·L·∫_P max(0, n·l) dl = kd·L·|½ Σ_i θ_i (n·ĝ_i)|     (Lambert's formula)
+              over the polygon clipped to the horizon n·l >= 0, θ_i = atan2(|a_i×a_j|, a_i·a_j)
+              the angle of edge i→j seen from x and ĝ_i = (a_i×a_j)/|a_i×a_j|;
+    specular  ks·L·∫_P max(0, n·h)^p dl ≈ ks·L·norm·|(1/2π) Σ_i θ'_i ĝ'_i,z| of the polygon
+              M⁻¹·(a_i in the frame t1, t2, n; t1 along v's tangential part), clipped to z >= 0:
+              the lobe fitted by a linearly transformed cosine, (M⁻¹, norm) bilinearly
+              interpolated in the table of rasterizer.ltc_fit (θv = angle(n, v), log(1 + p);
+              norm in log space). The shininess range of the table is 0..1e4 (higher: 1e4).
+
+Clipping streams over the edges (an edge that crosses the horizon ends at its crossing; the
+exit and entry crossings are joined by a horizon edge), so no polygon is stored. A point on the
+light's plane, or behind a one-sided light, gets nothing; a zero-area light adds exactly 0
+(skipped: its four equal corners, transformed, can differ by an ulp). The
+polygon arithmetic is float64: far away (the point-light limit, a 1e-6-area light) the edges
+subtend ~1e-6 rad, where float32 cross products lose most digits. Seen from r ≫ √A the diffuse
+term tends to that of a point light of intensity L·A·cos θ_l (tests/test_area_light.py).
+The float64 twin (area_geom.area_terms) serves the float64 oracle (reference_shade) and the tests; the
+converged Monte Carlo reference is accuracy.area.
+
+Every result depends only on its own sample's inputs, so the image is the same for any thread
+count and tile size.
+"""
+from . import _env  # noqa: F401
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import stages as st
+from .jit import INTERNAL
+from .limits import (LIGHT_AREA, LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G,
+                     LX_PX, LX_PY, LX_PZ, LX_R, LX_TWO_SIDED, LX_TYPE)
+from .area_geom import LTC, NP_, NT, P_MAX, THETA_MAX, area_terms, light_key, table_row  # noqa: F401
+from .stages import F32, F32_1, F32_2, I64, NONE
+
+F = np.float32
+FASTMATH = {"contract"}      # why not more: see shade.py
+INV_2PI = 1.0 / (2.0 * math.pi)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _edge(ax, ay, az, bx, by, bz, nx, ny, nz):
+    """θ·(n·ĝ) of edge a→b seen from the origin (0 for a degenerate edge)."""
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if not s > 0.0:
+        return 0.0
+    return math.atan2(s, ax * bx + ay * by + az * bz) * (cx * nx + cy * ny + cz * nz) / s
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _corner(i, q):
+    # corner i of the quad q = (x0, y0, z0, ..., x3, y3, z3)
+    return q[3 * i], q[3 * i + 1], q[3 * i + 2]
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def clipped_sum(q, nx, ny, nz):
+    """Σ θ_i (n·ĝ_i) over the edges of quad q (a 12-tuple, corners relative to the shading
+    point) clipped to n·a >= 0 (streamed: see the module docstring)."""
+    total = 0.0
+    has_exit = False
+    has_entry = False
+    xx = xy = xz = ex = ey = ez = 0.0
+    for i in range(4):
+        ax, ay, az = _corner(i, q)
+        bx, by, bz = _corner((i + 1) % 4, q)
+        ha = ax * nx + ay * ny + az * nz
+        hb = bx * nx + by * ny + bz * nz
+        if ha >= 0.0 and hb >= 0.0:
+            total += _edge(ax, ay, az, bx, by, bz, nx, ny, nz)
+        elif ha >= 0.0:
+            t = ha / (ha - hb)
+            xx, xy, xz = ax + t * (bx - ax), ay + t * (by - ay), az + t * (bz - az)
+            total += _edge(ax, ay, az, xx, xy, xz, nx, ny, nz)
+            has_exit = True
+        elif hb >= 0.0:
+            t = ha / (ha - hb)
+            ex, ey, ez = ax + t * (bx - ax), ay + t * (by - ay), az + t * (bz - az)
+            total += _edge(ex, ey, ez, bx, by, bz, nx, ny, nz)
+            has_entry = True
+    if has_exit and has_entry:
+        total += _edge(xx, xy, xz, ex, ey, ez, nx, ny, nz)
+    return total
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def ltc_lookup(cos_v, j0, j1, wp):
+    """(m00, m02, m11, m20, norm) at view angle acos(cos_v), between shininess rows j0, j1."""
+    th = math.acos(min(max(cos_v, 0.0), 1.0))
+    x = min(th / THETA_MAX, 1.0) * (NT - 1)
+    i0 = min(np.int64(x), NT - 2)
+    wt = x - i0
+    out0 = out1 = out2 = out3 = out4 = 0.0
+    for c in range(5):
+        a = (1.0 - wp) * LTC[i0, j0, c] + wp * LTC[i0, j1, c]
+        b = (1.0 - wp) * LTC[i0 + 1, j0, c] + wp * LTC[i0 + 1, j1, c]
+        val = (1.0 - wt) * a + wt * b
+        if c == 0:
+            out0 = val
+        elif c == 1:
+            out1 = val
+        elif c == 2:
+            out2 = val
+        elif c == 3:
+            out3 = val
+        else:
+            out4 = math.exp(val)
+    return out0, out1, out2, out3, out4
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def shininess_row(p):
+    """(j0, j1, weight) of shininess p in the table (log(1 + p) axis, clamped to 0..P_MAX)."""
+    s = math.log1p(min(max(np.float64(p), 0.0), P_MAX)) / math.log1p(P_MAX) * (NP_ - 1)
+    j0 = min(np.int64(s), NP_ - 2)
+    return j0, j0 + 1, s - j0
+
+
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+def shade_area(m, pos, nrm, kd, ks, shininess, lights, eye, rgb):
+    """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
+    (compiled out), specular terms; see the module docstring."""
+    j0, j1, wp = shininess_row(shininess)
+    for j in range(lights.shape[0]):
+        L = lights[j]
+        if L[LX_TYPE] != LIGHT_AREA:
+            continue
+        cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
+        lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
+        wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
+        hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+        two = L[LX_TWO_SIDED] != F(0)
+        I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
+        ax_ = wy * hz - wz * hy
+        ay_ = wz * hx - wx * hz
+        az_ = wx * hy - wy * hx
+        if not ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0:
+            continue                        # zero area: exactly nothing (no rounding residue)
+        for k in range(m):
+            px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+            dx, dy, dz = cx - px, cy - py, cz - pz
+            side = -(dx * lnx + dy * lny + dz * lnz)          # (x - c)·n_L
+            if not (side > 0.0 or (two and side < 0.0)):
+                continue
+            nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+            n2 = nx * nx + ny * ny + nz * nz
+            if not n2 > 1e-30:
+                continue
+            ni = 1.0 / math.sqrt(n2)
+            nx, ny, nz = nx * ni, ny * ni, nz * ni
+            # corners in the order 0, 3, 2, 1 of AreaLight.corners (see the sign test)
+            q = (dx - wx - hx, dy - wy - hy, dz - wz - hz,
+                 dx - wx + hx, dy - wy + hy, dz - wz + hz,
+                 dx + wx + hx, dy + wy + hy, dz + wz + hz,
+                 dx + wx - hx, dy + wy - hy, dz + wz - hz)
+            e = F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
+            rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
+            rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
+            rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
+            if ks is not None:
+                vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
+                vl = math.sqrt(vx * vx + vy * vy + vz * vz)
+                vi = 1.0 / vl if vl > 1e-30 else 0.0
+                vx, vy, vz = vx * vi, vy * vi, vz * vi
+                cv = vx * nx + vy * ny + vz * nz
+                tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
+                t2 = tx * tx + ty * ty + tz * tz
+                if not t2 > 1e-24:
+                    # view along the normal: any tangent (Duff et al. 2017 basis)
+                    sg = 1.0 if nz >= 0.0 else -1.0
+                    a = -1.0 / (sg + nz)
+                    tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
+                    t2 = tx * tx + ty * ty + tz * tz
+                ti = 1.0 / math.sqrt(t2)
+                tx, ty, tz = tx * ti, ty * ti, tz * ti
+                bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+                m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
+                w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                for i in range(4):
+                    ax, ay, az = _corner(i, q)
+                    lx = ax * tx + ay * ty + az * tz
+                    ly = ax * bx + ay * by + az * bz
+                    lz = ax * nx + ay * ny + az * nz
+                    w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
+                s = F(norm * abs(clipped_sum(w, 0.0, 0.0, 1.0)) * INV_2PI)
+                rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
+                rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
+                rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _put(w, i, x, y, z):
+    # the 12-tuple w with corner i replaced (tuples are immutable; numba unrolls this)
+    if i == 0:
+        return (x, y, z) + w[3:]
+    if i == 1:
+        return w[:3] + (x, y, z) + w[6:]
+    if i == 2:
+        return w[:6] + (x, y, z) + w[9:]
+    return w[:9] + (x, y, z)
+
+
+_ARGS = (I64, F32_2, F32_2, F32_2)
+_TAIL = (F32, F32_2, F32_1, F32_2)
+S_AREA = st.declare("area_light.shade_area", shade_area, _ARGS + (F32_1,) + _TAIL)
+S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area, _ARGS + (NONE,) + _TAIL)
+
+
+def slots(specular_flags) -> list:
+    """The area-light stage slots for these specular flags."""
+    return sorted({S_AREA if s else S_AREA_DIFFUSE for s in specular_flags})
+
+
+def has_area(lights) -> bool:
+    """Whether a light table (rows of limits.LX_*) holds an area light."""
+    return bool(lights.shape[0]) and bool((lights[:, LX_TYPE] == LIGHT_AREA).any())

@@ -1,0 +1,227 @@
+"""Rectangle area lights: the exact diffuse integral (analytic square light, the point-light
+limit, horizon clipping, hard cases), the LTC specular against a converged Monte Carlo
+estimate, the kernel against its float64 twin, scene keys and errors, and that scenes without
+area lights never compile the stage."""
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import rasterizer as rz
+from accuracy.area import converged, kernel_terms, mc_terms
+from rasterizer.area_geom import area_terms
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _light(**kw):
+    d = dict(position=[0.0, 1.0, 0.0], normal=[0.0, -1.0, 0.0], size=[2.0, 2.0])
+    d.update(kw)
+    return rz.AreaLight(**d)
+
+
+def _pts(n, seed=0, spread=2.0):
+    rng = np.random.default_rng(seed)
+    pos = np.stack([rng.uniform(-spread, spread, n), np.zeros(n),
+                    rng.uniform(-spread, spread, n)], 1)
+    nrm = rng.normal(size=(n, 3)) * 0.3 + [0, 1, 0]
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    v = rng.normal(size=(n, 3)) * 0.5 + [0, 1, 1]
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    return pos, nrm, v
+
+
+def _square_center(a, b, h):
+    """∫cos dω under the centre of a 2a × 2b rectangle at height h (parallel, facing down):
+    π × four times the corner form factor of an a × b rectangle."""
+    X, Y = a / h, b / h
+    ff = (X / math.sqrt(1 + X * X) * math.atan(Y / math.sqrt(1 + X * X))
+          + Y / math.sqrt(1 + Y * Y) * math.atan(X / math.sqrt(1 + Y * Y))) / (2 * math.pi)
+    return math.pi * 4 * ff
+
+
+@pytest.mark.parametrize("a,b,h", [(1, 1, 1), (0.5, 2, 0.3), (3, 3, 10), (1e-3, 1e-3, 1)])
+def test_diffuse_under_a_rectangle_is_the_analytic_irradiance(a, b, h):
+    light = _light(position=[0, h, 0], size=[2 * a, 2 * b])
+    pos = np.zeros((1, 3))
+    n = np.array([[0.0, 1.0, 0.0]])
+    d, _ = kernel_terms(light, pos, n, n, 10.0)
+    want = _square_center(a, b, h)
+    assert d[0] == pytest.approx(want, rel=1e-5)
+    assert area_terms(light, pos, n, n, 10.0)[0][0] == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("area", [1e-6, 1e-2])
+def test_far_field_is_a_point_light_of_intensity_LA_cos(area):
+    """Seen from r ≫ √A the diffuse integral is A·cos θ_l·cos θ_x / r² (relative O(A/r²))."""
+    rng = np.random.default_rng(5)
+    s = math.sqrt(area)
+    light = rz.AreaLight(position=[0.3, 50.0, -0.2], normal=[0.2, -1.0, 0.4], size=[s, s],
+                         up=[1, 0, 0])
+    pos, n, v = _pts(64, seed=int(rng.integers(100)))
+    d, _ = kernel_terms(light, pos, n, v, 10.0)
+    nl = light.frame()[0]
+    l = light.position - pos
+    r = np.linalg.norm(l, axis=1)
+    lu = l / r[:, None]
+    want = area * np.maximum(-(lu @ nl), 0) * np.maximum((lu * n).sum(1), 0) / r ** 2
+    assert np.allclose(d, want, rtol=2e-4, atol=0)
+
+
+def test_tiny_area_light_renders_like_the_point_light():
+    """A 1e-3 × 1e-3 light (area 1e-6) of radiance I/A facing a diffuse sphere 100 units away
+    renders as the point light of intensity I at its place (cos θ_l ≈ 1 over the sphere); a
+    zero-area light adds exactly nothing."""
+    def scene(lights):
+        return rz.load_scene({
+            "render": {"width": 40, "height": 40, "color_space": "linear"},
+            "camera": {"eye": [0, 0, 4]},
+            "lights": dict(lights, ambient=0.05),
+            "objects": [{"primitive": {"type": "uv_sphere", "segments": 24, "rings": 12},
+                         "material": {"shader": "blinn_phong", "color": [0.8, 0.6, 0.4],
+                                      "ks": 0, "ka": 1}}]})
+    point = rz.render(scene({"points": [{"position": [30, 40, 100], "intensity": 4e4}]})).color
+    d = np.array([30, 40, 100.0]) / np.linalg.norm([30, 40, 100])
+    area = rz.render(scene({"areas": [{"position": [30, 40, 100], "normal": (-d).tolist(),
+                                       "size": [1e-3, 1e-3], "radiance": 4e4 / 1e-6}]})).color
+    lit = point > 0.06
+    assert lit.sum() > 500
+    assert np.abs(area - point).max() < 1e-3 * point.max()
+    zero = rz.render(scene({"areas": [{"position": [30, 40, 100], "normal": (-d).tolist(),
+                                       "size": [0, 0], "radiance": 1e30}]})).color
+    ambient = rz.render(scene({})).color
+    assert np.array_equal(zero, ambient)
+
+
+def test_kernel_matches_its_float64_twin():
+    rng = np.random.default_rng(2)
+    for trial in range(4):
+        light = rz.AreaLight(position=rng.uniform(-1, 1, 3) + [0, 1.5, 0],
+                             normal=rng.normal(size=3) + [0, -2, 0],
+                             size=rng.uniform(0.1, 3, 2), two_sided=bool(trial % 2))
+        pos, n, v = _pts(64, seed=trial)
+        for p in (0.0, 7.0, 150.0, 1e4):
+            d, s = kernel_terms(light, pos, n, v, p)
+            d64, s64 = area_terms(light, pos, n, v, p)
+            assert np.allclose(d, d64, rtol=2e-5, atol=1e-7)
+            assert np.allclose(s, s64, rtol=2e-4, atol=1e-6 * max(1.0, s64.max()))
+
+
+def test_horizon_clipping_and_grazing_lights_match_monte_carlo():
+    """Lights standing on the floor (half below a tilted surface's horizon) and one seen at
+    grazing incidence: the exact diffuse integral equals the converged Monte Carlo estimate."""
+    lights = [rz.AreaLight(position=[0, 0.2, -1], normal=[0, 0, 1], size=[3, 1.5]),
+              rz.AreaLight(position=[2, 0.05, 0], normal=[-1, 0.02, 0], size=[1, 0.1]),
+              rz.AreaLight(position=[0, 1.5, 0], normal=[0, -1, 0.3], size=[5, 5])]
+    pos, n, v = _pts(48, seed=3, spread=0.8)
+    for light in lights:
+        d, _, k = converged(light, pos, n, v, 10.0)
+        got = area_terms(light, pos, n, v, 10.0)[0]
+        assert np.allclose(got, d, rtol=3e-3, atol=3e-4 * d.max()), k
+        assert np.allclose(kernel_terms(light, pos, n, v, 10.0)[0], got, rtol=1e-4, atol=1e-6)
+
+
+def test_points_on_or_behind_the_light_and_two_sided_lights():
+    light = _light()
+    pos = np.array([[0.0, 1.0, 0.0], [0.3, 1.0, 5.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.0]])
+    n = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    d, s = kernel_terms(light, pos, n, n, 50.0)
+    assert d[:3].tolist() == [0.0, 0.0, 0.0] and s[:3].tolist() == [0.0, 0.0, 0.0]
+    assert d[3] > 0
+    two = _light(two_sided=True)
+    d2, _ = kernel_terms(two, pos, n, n, 50.0)
+    assert d2[2] == pytest.approx(d[3], rel=1e-6)      # mirrored point behind: same light
+    assert d2[0] == 0.0 and d2[1] == 0.0                # on the plane: nothing
+
+
+def test_huge_light_fills_the_hemisphere():
+    """A 1e6 × 1e6 light one unit above: ∫cos dω → π (to 1e-5), finite, no NaN."""
+    light = _light(size=[1e6, 1e6])
+    pos, n, v = _pts(16, seed=4)
+    d, s = kernel_terms(light, pos, n[:, :] * 0 + [0, 1, 0], v, 100.0)
+    assert np.allclose(d, math.pi, rtol=1e-5)
+    assert np.isfinite(s).all() and (s > 0).all()
+
+
+@pytest.mark.parametrize("p,bound", [(0.0, 0.35), (10.0, 0.25), (150.0, 0.25), (1e4, 0.35)])
+def test_ltc_specular_against_monte_carlo(p, bound):
+    """The LTC specular of the softbox over floor points against the converged Monte Carlo
+    estimate: within the fit's accuracy (relative RMS; the bounds document the fitted table:
+    rasterizer.ltc_fit), finite at shininess 0 and 1e4."""
+    from accuracy.area import floor_points
+    light = _light()
+    pos, n, v = floor_points(64)
+    d_ref, s_ref, k = converged(light, pos, n, v, p, k_max=256)
+    d, s = kernel_terms(light, pos, n, v, p)
+    scale = np.sqrt(np.mean(s_ref ** 2))
+    assert np.isfinite(s).all()
+    assert np.sqrt(np.mean((s - s_ref) ** 2)) / scale < bound
+    assert np.sqrt(np.mean((d - d_ref) ** 2)) / np.sqrt(np.mean(d_ref ** 2)) < 2e-3
+
+
+def test_monte_carlo_reference_converges_to_the_exact_diffuse():
+    light = _light()
+    pos, n, v = _pts(32, seed=6)
+    d, _, se = mc_terms(light, pos, n, v, 10.0, k=128)
+    exact = area_terms(light, pos, n, v, 10.0)[0]
+    assert np.abs(d - exact).max() < 5 * se[0].max() + 1e-6
+
+
+def test_scene_keys_errors_and_round_trip(tmp_path):
+    from cli.main import cli
+    base = {"camera": {"eye": [0, 0, 4]}, "objects": [],
+            "lights": {"areas": [{"position": [0, 2, 0], "normal": [0, -1, 0], "size": [1, 2],
+                                  "radiance": [1, 2, 3], "two_sided": True, "up": [1, 0, 0]}]}}
+    sc = rz.load_scene(base)
+    a = sc.lights.areas[0]
+    assert a.two_sided and a.radiance.tolist() == [1, 2, 3] and sc.lights.all() == [a]
+    rz.save_scene(sc, tmp_path / "s.yaml")
+    back = rz.load_scene(str(tmp_path / "s.yaml")).lights.areas[0]
+    assert np.allclose(back.corners(), a.corners()) and back.two_sided
+    for edit, needle in ((("normal", [0, 0, 0]), "lights.areas[0].normal"),
+                         (("size", [1, -2]), "lights.areas[0].size"),
+                         (("up", [0, 3, 0]), "lights.areas[0].up"),
+                         (("shadow", {"resolution": 512}), "lights.areas[0].shadow")):
+        bad = json.loads(json.dumps(base))
+        bad["lights"]["areas"][0][edit[0]] = edit[1]
+        p = tmp_path / "bad.yaml"
+        p.write_text(json.dumps(bad))
+        res = CliRunner().invoke(cli, ["render", str(p), "-o", str(tmp_path / "o.png")])
+        assert res.exit_code == 2, res.output
+        assert needle in res.stderr and len(res.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "o.png").exists()
+
+
+_PROBE = r"""
+import json, sys
+import rasterizer
+scene = rasterizer.load_scene(json.loads(sys.argv[1]))
+frame = rasterizer.render(scene)
+print(json.dumps({"kernels": frame.stats["kernels"], "stages": frame.stats["effects"]["stages"]}))
+"""
+
+
+@pytest.mark.parametrize("areas", [False, True])
+def test_compiled_only_when_used(areas):
+    """In a fresh interpreter: a spot-lit scene (rasterizer.lighting) never compiles or loads
+    the area-light stage; one with an area light does, and its stages say so."""
+    lights = {"spots": [{"position": [0, 3, 3], "direction": [0, -1, -1]}]}
+    if areas:
+        lights["areas"] = [{"position": [0, 2, 1], "normal": [0, -1, 0], "size": [1, 1]}]
+    scene = {"render": {"width": 32, "height": 24}, "camera": {"eye": [0, 0, 4]},
+             "lights": lights,
+             "objects": [{"primitive": {"type": "uv_sphere", "segments": 12, "rings": 6},
+                          "material": {"shader": "blinn_phong"}}]}
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(scene)], capture_output=True,
+                         text=True, env=env, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert any(k.startswith("area_light.") for k in r["kernels"]) == areas
+    assert any("1 area" in s for s in r["stages"]) == areas
