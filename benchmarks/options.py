@@ -26,6 +26,8 @@ Sections (select with --only, shell-style patterns allowed):
                    and the shadow pass's share (benchmarks/shadowed.py)
   filtering        grazing checkerboard 960x540: trilinear vs anisotropic x4 and x16
                    (benchmarks/filtering.py)
+  area-lights      Spot under a 3x2 softbox 700^2: the area light vs a point light of
+                   intensity L*A (benchmarks/area.py)
 """
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 

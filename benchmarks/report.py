@@ -277,6 +277,8 @@ def markdown(res):
     lines += shadows_markdown(res.get("shadows"))
     from .filtering import markdown as filtering_markdown
     lines += filtering_markdown(res.get("filtering"))
+    from .area import markdown as area_markdown
+    lines += area_markdown(res.get("area_lights"))
     lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:

@@ -44,7 +44,7 @@ WORKLOADS = [
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
-            "distributed", "contention", "moving", "shadows", "filtering"]
+            "distributed", "contention", "moving", "shadows", "filtering", "area-lights"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
 SWEEP_RES = [256, 512, 1024, 2048, 4096]
@@ -486,6 +486,10 @@ def run(args, chosen) -> int:
             from . import filtering
             out["filtering"] = guarded("filtering", filtering.run, ctx, args.rounds, args.frames,
                                        args.warmup)
+        if "area-lights" in chosen:
+            from . import area
+            out["area_lights"] = guarded("area-lights", area.run, ctx, args.rounds, args.frames,
+                                         args.warmup)
         if "contention" in chosen:
             from . import contention
             out["contention"] = guarded("contention", contention.run, ctx, args.rounds,

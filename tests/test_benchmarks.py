@@ -154,3 +154,25 @@ def test_filtering_section_tiny():
         assert len(r["round_medians_ms"]) == 2
     md = "\n".join(filtering.markdown(m))
     assert "| 64×48 | anisotropic ×16 |" in md and "vs trilinear" in md
+
+
+def test_area_lights_section_tiny():
+    """The area-lights section on a tiny frame: both kinds, the ratio to the point light, its
+    table."""
+    import pytest
+    from benchmarks import area
+    from benchmarks.scenes import find_assets
+    assets = find_assets(suite.REPO)
+    if assets is None:
+        pytest.skip("Spot assets not found")
+
+    class Ctx:
+        log = staticmethod(lambda msg: None)
+    Ctx.assets = assets
+    m = area.run(Ctx(), rounds=2, frames=1, warmup=0, sizes=((48, 48),), threads=1)
+    assert [r["kind"] for r in m["rows"]] == list(area.KINDS)
+    assert m["rows"][0]["vs_point"] == 1
+    for r in m["rows"]:
+        _summary_ok(r["frame"])
+    md = "\n".join(area.markdown(m))
+    assert "| 48×48 | area light |" in md and "vs point light" in md
