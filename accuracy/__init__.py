@@ -13,8 +13,8 @@ knob           settings swept (reference setting last where it is one of them)
 ============== ======================================================================================
 samples        1, 4, 16, 64 spp (render.samples). Patterns: D3D standard 4/8/16 (1/16-px grid),
                regular 8×8 grid for 64 (rasterizer.samples). Reference: 64.
-filter         nearest, bilinear, trilinear on every colour texture (Texture.filter). Reference:
-               bilinear **at 64 spp** (see below). Skipped without colour textures.
+filter         nearest, bilinear, trilinear, anisotropic on every colour texture (Texture.filter).
+               Reference: bilinear **at 64 spp** (see below). Skipped without colour textures.
 interpolation  perspective, affine (render.interpolation). Reference: perspective.
 coverage       fixed8, fixed4, float (render.coverage: int64 edge functions on 8 / 4 sub-pixel
                bits with the top-left rule, or float32 edge functions without a tie rule).
@@ -37,7 +37,10 @@ Their time is the frame rendering its shadow maps again (``maps_reused_ms``: reu
 A study of shadow knobs only renders no converged reference. The converged reference itself
 shades every light type with exact ray-cast shadows.
 
-plus a joint sweep samples × filter (1/4/16 spp × bilinear/trilinear) when there are textures.
+plus a joint sweep samples × filter (1/4/16 spp × bilinear/trilinear/anisotropic) when there
+are textures. Area lights are measured by an analytic study (accuracy.area: the renderer's exact
+diffuse and LTC specular against a converged stratified Monte Carlo estimate); a scene's float64
+reference shades them with the float64 twin of the same formulas (rasterizer.area_geom).
 
 Why bilinear (not trilinear) in the reference: the quantity a pixel should show is the integral of
 the (bilinearly reconstructed) texture over the pixel's footprint. 64 box-resolved samples of a

@@ -6,7 +6,8 @@ by stratified sampling of the rectangle: N = k×k jittered points y_s (one per c
 weighted by its solid angle dA·cos θ_y / r² (θ_y: angle between the light's normal and y → x;
 zero on the side that does not emit), so the estimate is A/N Σ f(l_s) cos θ_y / r². The
 standard error is estimated from the strata (pairs of neighbouring cells) and reported; the
-study doubles k until it is below 1/1024 of the value or k reaches 256. Unshadowed: an area
+study doubles k until it is below 1/1024 of the value or k reaches 256 (65,536 samples: a
+sharp lobe, p = 1e4, does not converge that far; its achieved error is in the table). Unshadowed: an area
 light casts no shadows in the renderer (no soft shadows yet).
 
 `area_light_study` measures the renderer's kernel (rasterizer.area_light.shade_area: exact
@@ -45,10 +46,11 @@ def mc_terms(light, pos, n, v, shininess, k=64, seed=0):
     d_var = np.zeros(npts)
     s_var = np.zeros(npts)
     p = float(shininess)
-    for a in range(0, npts, 256):
-        x = pos[a:a + 256]
-        nn = n[a:a + 256]
-        vv = v[a:a + 256]
+    b = max(1, (1 << 20) // len(y))                 # points per chunk: ~1M (point, sample) pairs
+    for a in range(0, npts, b):
+        x = pos[a:a + b]
+        nn = n[a:a + b]
+        vv = v[a:a + b]
         l = y[None] - x[:, None]                                         # (b, N, 3)
         r2 = (l ** 2).sum(-1)
         lu = l / np.sqrt(r2)[..., None]
@@ -63,25 +65,28 @@ def mc_terms(light, pos, n, v, shininess, k=64, seed=0):
         ch = np.where(hn > 0, (hv * nn[:, None]).sum(-1) / np.where(hn > 0, hn, 1.0), 0.0)
         fs = np.where(cx > 0, np.maximum(ch, 0.0) ** p if p > 0 else 1.0, 0.0)
         td, ts = fd * wgt, fs * wgt
-        d_sum[a:a + 256] = td.sum(-1)
-        s_sum[a:a + 256] = ts.sum(-1)
+        d_sum[a:a + b] = td.sum(-1)
+        s_sum[a:a + b] = ts.sum(-1)
         # variance of a stratified estimate from differences of neighbouring strata
         dd = td.reshape(len(x), k * k // 2, 2)
         ds = ts.reshape(len(x), k * k // 2, 2)
-        d_var[a:a + 256] = ((dd[..., 0] - dd[..., 1]) ** 2).sum(-1) / 2
-        s_var[a:a + 256] = ((ds[..., 0] - ds[..., 1]) ** 2).sum(-1) / 2
+        d_var[a:a + b] = ((dd[..., 0] - dd[..., 1]) ** 2).sum(-1) / 2
+        s_var[a:a + b] = ((ds[..., 0] - ds[..., 1]) ** 2).sum(-1) / 2
     return d_sum, s_sum, np.sqrt(np.stack([d_var, s_var]))
 
 
 def converged(light, pos, n, v, shininess, k0=64, k_max=256, tol=1.0 / 1024):
-    """mc_terms with k doubled until every standard error is below tol × its value (or
-    tol absolute for values below 1) or k reaches k_max; -> (diffuse, specular, k)."""
+    """mc_terms with k doubled until every standard error is below tol × its value (values
+    below 1e-3 of the largest one count as that) or k reaches k_max;
+    -> (diffuse, specular, k, the largest relative standard error of the specular)."""
     k = k0
     while True:
         d, s, se = mc_terms(light, pos, n, v, shininess, k)
-        scale = np.maximum(np.stack([d, s]), 1.0)
+        val = np.stack([d, s])
+        scale = np.maximum(val, 1e-3 * val.max(axis=1, keepdims=True))
+        scale = np.where(scale > 0, scale, 1.0)
         if (se <= tol * scale).all() or k >= k_max:
-            return d, s, k
+            return d, s, k, float((se[1] / scale[1]).max())
         k *= 2
 
 
@@ -136,7 +141,7 @@ def area_light_study(shininesses=(1.0, 10.0, 100.0, 1000.0), n_points=128) -> di
            "rows": []}
     for p in shininesses:
         t0 = time.perf_counter()
-        d_ref, s_ref, k = converged(light, pos, n, v, p)
+        d_ref, s_ref, k, rse = converged(light, pos, n, v, p)
         t_ref = time.perf_counter() - t0
         d, s = kernel_terms(light, pos, n, v, p)
 
@@ -146,7 +151,7 @@ def area_light_study(shininesses=(1.0, 10.0, 100.0, 1000.0), n_points=128) -> di
                     float(np.max(np.abs(a - b))) / scale)
         dr, dm = rel(d, d_ref)
         sr, sm = rel(s, s_ref)
-        out["rows"].append({"shininess": p, "mc_samples": k * k,
+        out["rows"].append({"shininess": p, "mc_samples": k * k, "mc_rel_se": rse,
                             "diffuse_rel_rms": dr, "diffuse_rel_max": dm,
                             "specular_rel_rms": sr, "specular_rel_max": sm,
                             "reference_s": t_ref})
@@ -158,10 +163,11 @@ def markdown(st) -> list:
         return []
     out = [f"**Area light** ({st['light']}; {st['points']} floor points) vs a converged "
            "stratified Monte Carlo estimate (float64): error relative to the reference's RMS\n",
-           "| shininess | MC samples | diffuse RMS | diffuse max | specular (LTC) RMS | "
-           "specular max |", "|---:|---:|---:|---:|---:|---:|"]
+           "| shininess | MC samples | MC std. error (specular, max rel.) | diffuse RMS | "
+           "diffuse max | specular (LTC) RMS | specular max |", "|---:|---:|---:|---:|---:|---:|---:|"]
     for r in st["rows"]:
-        out.append(f"| {r['shininess']:g} | {r['mc_samples']} | {r['diffuse_rel_rms']:.2e} | "
+        out.append(f"| {r['shininess']:g} | {r['mc_samples']} | {r['mc_rel_se']:.1e} | "
+                   f"{r['diffuse_rel_rms']:.2e} | "
                    f"{r['diffuse_rel_max']:.2e} | {r['specular_rel_rms']:.3f} | "
                    f"{r['specular_rel_max']:.3f} |")
     out.append("")

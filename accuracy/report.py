@@ -239,6 +239,8 @@ def analytic_markdown(a) -> str:
         for k in ("perspective", "affine"):
             out.append(f"| {k} | {uv[k]['rms_texels']:.4g} | {uv[k]['max_texels']:.4g} |")
         out.append("")
+    from .area import markdown as area_markdown
+    out += area_markdown(a.get("area_light"))
     ds = a.get("displaced_sphere")
     if ds:
         out.append(f"**Displaced sphere** (uv_sphere {ds['segments']}×{ds['rings']}, r = "

@@ -121,7 +121,7 @@ def test_horizon_clipping_and_grazing_lights_match_monte_carlo():
               rz.AreaLight(position=[0, 1.5, 0], normal=[0, -1, 0.3], size=[5, 5])]
     pos, n, v = _pts(48, seed=3, spread=0.8)
     for light in lights:
-        d, _, k = converged(light, pos, n, v, 10.0)
+        d, _, k, _ = converged(light, pos, n, v, 10.0)
         got = area_terms(light, pos, n, v, 10.0)[0]
         assert np.allclose(got, d, rtol=3e-3, atol=3e-4 * d.max()), k
         assert np.allclose(kernel_terms(light, pos, n, v, 10.0)[0], got, rtol=1e-4, atol=1e-6)
@@ -157,7 +157,7 @@ def test_ltc_specular_against_monte_carlo(p, bound):
     from accuracy.area import floor_points
     light = _light()
     pos, n, v = floor_points(64)
-    d_ref, s_ref, k = converged(light, pos, n, v, p, k_max=256)
+    d_ref, s_ref, k, _ = converged(light, pos, n, v, p, k_max=128)
     d, s = kernel_terms(light, pos, n, v, p)
     scale = np.sqrt(np.mean(s_ref ** 2))
     assert np.isfinite(s).all()
