@@ -270,10 +270,10 @@ TEXTURE_KEYS = {
                   "level from the uv derivatives; bump heights: one level for all three taps) or "
                   "anisotropic (up to max_anisotropy trilinear taps along the pixel's footprint); "
                   "displacement in mode geometry samples at vertices: nearest or bilinear only"),
+    "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
     "max_anisotropy": Key(Int(1, MAX_ANISOTROPY), 16, "filter anisotropic: the most trilinear "
                           "taps along one pixel's footprint (1: trilinear with the footprint's "
                           "major axis)"),
-    "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
 }
 """Every scene key of a texture. Procedural parameters take their defaults from the generator
 signatures (PROCEDURAL_DEFAULTS); `only` lists the types a key belongs to."""
