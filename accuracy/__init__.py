@@ -12,14 +12,14 @@ and compared with a **reference** render in which every knob is at its most accu
 knob           settings swept (reference setting last where it is one of them)
 ============== ======================================================================================
 samples        1, 4, 16, 64 spp (render.samples). Patterns: D3D standard 4/8/16 (1/16-px grid),
-               regular 8×8 grid for 64 (rasterizer.samples). Reference: 64.
+               regular 8×8 grid for 64 (rasterizer.core.sample_patterns). Reference: 64.
 filter         nearest, bilinear, trilinear, anisotropic on every colour texture (Texture.filter).
                Reference: bilinear **at 64 spp** (see below). Skipped without colour textures.
 interpolation  perspective, affine (render.interpolation). Reference: perspective.
 coverage       fixed8, fixed4, float (render.coverage: int64 edge functions on 8 / 4 sub-pixel
                bits with the top-left rule, or float32 edge functions without a tie rule).
                Reference: fixed8.
-precision      float32 (Numba kernels), float64 (NumPy, rasterizer.reference_shade).
+precision      float32 (Numba kernels), float64 (NumPy, rasterizer.oracle.shade).
                Reference: float64.
 tessellation   displacement.subdivisions 0..5 (uniform) and budget_px 8/4/2 (adaptive, at most 5
                levels); only materials with geometric displacement. Reference: 5 levels uniform.
@@ -40,7 +40,7 @@ shades every light type with exact ray-cast shadows.
 plus a joint sweep samples × filter (1/4/16 spp × bilinear/trilinear/anisotropic) when there
 are textures. Area lights are measured by an analytic study (accuracy.area: the renderer's exact
 diffuse and LTC specular against a converged stratified Monte Carlo estimate); a scene's float64
-reference shades them with the float64 twin of the same formulas (rasterizer.area_geom).
+reference shades them with the float64 twin of the same formulas (rasterizer.prepare.area_lights).
 
 Why bilinear (not trilinear) in the reference: the quantity a pixel should show is the integral of
 the (bilinearly reconstructed) texture over the pixel's footprint. 64 box-resolved samples of a

@@ -10,7 +10,7 @@ study doubles k until it is below 1/1024 of the value or k reaches 256 (65,536 s
 sharp lobe, p = 1e4, does not converge that far; its achieved error is in the table). Unshadowed: an area
 light casts no shadows in the renderer (no soft shadows yet).
 
-`area_light_study` measures the renderer's kernel (rasterizer.area_light.shade_area: exact
+`area_light_study` measures the renderer's kernel (rasterizer.tiles.area_light.shade_area: exact
 diffuse, LTC specular) on points of a floor under a large light low above it, for several
 shininesses (frame times are in `raster bench`'s lights section).
 """
@@ -92,8 +92,8 @@ def converged(light, pos, n, v, shininess, k0=64, k_max=256, tol=1.0 / 1024):
 
 def kernel_terms(light, pos, n, v, shininess):
     """(diffuse, specular) per point from the renderer's kernel (kd = ks = 1, radiance 1)."""
-    from rasterizer.area_light import shade_area
-    from rasterizer.lighting import light_table
+    from rasterizer.tiles.area_light import shade_area
+    from rasterizer.tiles.lighting import light_table
     from rasterizer.scene import AreaLight, Lights
     L = AreaLight(position=light.position, normal=light.normal, size=light.size, up=light.up,
                   radiance=1.0, two_sided=light.two_sided)

@@ -12,10 +12,10 @@ import pytest
 from click.testing import CliRunner
 
 import rasterizer as rz
-from rasterizer import aniso
-from rasterizer.prepare import pack_texture
-from rasterizer.sampler import footprint, sample_reference
-from rasterizer.textures import Texture
+from rasterizer.assets.sampler import footprint, sample_reference
+from rasterizer.assets.textures import Texture
+from rasterizer.prepare.prepared import pack_texture
+from rasterizer.tiles import aniso
 
 F32 = np.float32
 ROOT = Path(__file__).resolve().parent.parent
@@ -198,10 +198,11 @@ def test_max_anisotropy_key_and_bad_values(tmp_path):
 _PROBE = r"""
 import json, sys
 import rasterizer
+from rasterizer.tiles import aniso
 scene = rasterizer.load_scene(json.loads(sys.argv[1]))
 frame = rasterizer.render(scene)
 print(json.dumps({"kernels": frame.stats["kernels"], "stages": frame.stats["effects"]["stages"],
-                  "sigs": len(rasterizer.aniso.sample_aniso_block.signatures)}))
+                  "sigs": len(aniso.sample_aniso_block.signatures)}))
 """
 
 

@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 import rasterizer as rz
 from accuracy.area import converged, kernel_terms, mc_terms
-from rasterizer.area_geom import area_terms
+from rasterizer.prepare.area_lights import area_terms
 
 ROOT = Path(__file__).resolve().parent.parent
 
