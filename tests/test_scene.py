@@ -180,9 +180,9 @@ def test_transform_from_yaml(tmp_path):
      'object "object0" uses color: vertex but primitive cube has no vertex colours'),
     ("textures:\n  t: {type: checker, file: a.png}\nobjects: []\n", "2: textures.t.file",
      'unknown key "file" ("file" is for type image, this texture is type checker); '
-     'allowed: type, size, scale, colors, filter, wrap'),
+     'allowed: type, size, scale, colors, filter, wrap, max_anisotropy'),
     ("textures:\n  t: {type: checker, filter: bilnear}\nobjects: []\n", "2: textures.t.filter",
-     'expected one of nearest, bilinear, trilinear, got "bilnear" (did you mean "bilinear"?)'),
+     'expected one of nearest, bilinear, trilinear, anisotropic, got "bilnear" (did you mean "bilinear"?)'),
     ("textures:\n  t: {type: image}\nobjects: []\n", "2: textures.t",
      'missing required key "file" for a texture of type image'),
     ("textures:\n  checker: {type: checker}\nobjects:\n  - primitive: {type: cube}\n"
@@ -637,10 +637,10 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
      "expected a number > 0 and < 0.5, got 0.5"),
     ("textures:\n  b: {type: bricks_normal, colors: [0, 1]}\nobjects: []\n", "2: textures.b.colors",
      'unknown key "colors" ("colors" is for type checker / grid / noise, this texture is type bricks_normal); '
-     'allowed: type, size, scale, mortar, filter, wrap'),
+     'allowed: type, size, scale, mortar, filter, wrap, max_anisotropy'),
     ("textures:\n  c: {type: checker, axis: u}\nobjects: []\n", "2: textures.c.axis",
      'unknown key "axis" ("axis" is for type waves, this texture is type checker); '
-     'allowed: type, size, scale, colors, filter, wrap'),
+     'allowed: type, size, scale, colors, filter, wrap, max_anisotropy'),
     ("textures:\n  c: {type: wave}\nobjects: []\n", "2: textures.c.type",
      'expected one of image, checker, grid, noise, bricks_normal, waves, got "wave" (did you mean "waves"?)'),
 ])
