@@ -83,7 +83,9 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     for t in s["textures"]:
         what = t.get("file") if t["type"] == "image" else ", ".join(
             f"{k} {_v(v)}" for k, v in t.get("params", {}).items())
-        out.append(f"  {t['name']}: {t['type']} ({what}), filter {t['filter']}, wrap {t['wrap']}")
+        aniso = f" (max_anisotropy {t['max_anisotropy']})" if "max_anisotropy" in t else ""
+        out.append(f"  {t['name']}: {t['type']} ({what}), filter {t['filter']}{aniso}, "
+                   f"wrap {t['wrap']}")
     e = effects
     tex = ", ".join(f"{k.replace('_', ' ')} ({'/'.join(v)})" for k, v in e["texture_uses"].items())
     out.append(f"effects: projection {e['projection']}, cull {e['cull']}, samples {e['samples']}, "
