@@ -225,3 +225,23 @@ def test_compiled_only_when_used(areas):
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert any(k.startswith("area_light.") for k in r["kernels"]) == areas
     assert any("1 area" in s for s in r["stages"]) == areas
+
+
+def test_same_bytes_for_any_thread_count_and_tile_size():
+    """An area-lit scene with an anisotropically filtered floor: the same image for 1 and 2
+    threads and tiles of 16 and 64 pixels."""
+    def scene(tile):
+        return rz.load_scene({
+            "render": {"width": 72, "height": 40, "tile_size": tile, "color_space": "linear"},
+            "camera": {"eye": [0, 0.6, 5], "target": [0, 0, -5]},
+            "textures": {"c": {"type": "checker", "size": 256, "scale": 32,
+                               "filter": "anisotropic", "max_anisotropy": 8}},
+            "lights": {"ambient": 0.05, "areas": [{"position": [0, 1.5, 0], "normal": [0, -1, 0],
+                                                   "size": [2, 1], "radiance": 2}]},
+            "objects": [{"primitive": {"type": "plane", "size": 40},
+                         "material": {"shader": "blinn_phong", "color": "c", "ks": 0.3,
+                                      "shininess": 30}}]})
+    a = rz.render(scene(16), threads=1).color
+    b = rz.render(scene(64), threads=2).color
+    assert a.max() > 0.1
+    assert np.array_equal(a, b)
