@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "rasterizer"
 
 # Every package of the project, bottom to top: a module may import modules of its own layer or a
-# lower one. The folders of rasterizer/ are its stages (README "How it renders").
+# lower one. The folders of rasterizer/ are its stages (docs/architecture.md, "How it renders").
 LAYERS = (
     "rasterizer.core",      # limits, errors, keys, files, atomic writes, metrics, numba plumbing
     "rasterizer.assets",    # meshes and textures
@@ -97,6 +97,19 @@ def test_rasterizer_folders_are_the_layers():
     assert {f"rasterizer.{f}" for f in folders} == {x for x in LAYERS if x.startswith("rasterizer.")}
     loose = sorted(p.name for p in PKG.glob("*.py") if p.name != "__init__.py")
     assert not loose, f"modules loose in rasterizer/: {loose}"
+
+
+def test_docs_table_is_the_tree():
+    """docs/architecture.md's stage table names exactly the folders and modules on disk."""
+    import re
+    table = {}
+    for line in (ROOT / "docs" / "architecture.md").read_text().splitlines():
+        m = re.match(r"\| [^|]+ \| `(\w+)/` \| ([^|]+) \|", line)
+        if m:
+            table[m.group(1)] = set(re.findall(r"`(\w+)`", m.group(2)))
+    disk = {p.name: {f.stem for f in p.glob("*.py") if f.stem != "__init__"}
+            for p in PKG.iterdir() if (p / "__init__.py").is_file()}
+    assert table == disk
 
 
 @pytest.mark.parametrize("mod", sorted(GRAPH))
