@@ -19,7 +19,7 @@ import numpy as np
 from rasterizer.prepare import effects as fx
 from rasterizer.core import transforms
 from rasterizer.core.errors import RenderError
-from rasterizer.core.limits import FILTERS, WRAPS
+from rasterizer.core.limits import FILTERS, MIP_FILTERS, WRAPS
 from rasterizer.assets import asset_cache as assetcache
 from rasterizer.assets.textures import luminance
 
@@ -40,12 +40,13 @@ class PackedTexture:
     data: flat texels, row 0 = top of each level, C channels interleaved; float32, or uint8 with
     `lut` (C, 256) float32 the exact per-channel decode (8-bit files with one level: a quarter of
     the memory traffic, the same values). levels[l] = (offset into data, width, height, C).
-    filter / wrap: limits.FILTER_* / WRAP_* codes."""
+    filter / wrap: limits.FILTER_* / WRAP_* codes; max_anisotropy: the anisotropic filter's taps."""
     data: np.ndarray
     levels: np.ndarray
     filter: int
     wrap: int
     lut: np.ndarray | None = None
+    max_anisotropy: int = 1
 
     @property
     def width(self) -> int:
@@ -63,7 +64,8 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
     if raw8 is not None:
         img8, lut = raw8
         h, w, c = img8.shape
-        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
+        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut,
+                             tex.max_anisotropy)
     if image is not None:
         from rasterizer.assets.prep_kernels import build_mips as kernel_mips
         data, table = _pack_levels(kernel_mips(image) if mipmaps else [image])
@@ -77,7 +79,7 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         data, table = tex._on_disk("packed", make)
     else:
         data, table = _pack_levels([tex.image()])
-    return PackedTexture(data, table, flt, wrap)
+    return PackedTexture(data, table, flt, wrap, max_anisotropy=tex.max_anisotropy)
 
 
 def _pack_levels(levels):
@@ -139,13 +141,13 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                         shininess=F32(mat.shininess),
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:
-        plan.texture = pack_texture(mat.texture, mat.texture.filter == "trilinear")
+        plan.texture = pack_texture(mat.texture, mat.texture.filter in MIP_FILTERS)
     if eff.normal_map:
         nm = mat.normal_map.texture
-        plan.normal_map = pack_texture(nm, nm.filter == "trilinear")
+        plan.normal_map = pack_texture(nm, nm.filter in MIP_FILTERS)
     if eff.bump:
         b = mat.bump
-        tex = pack_texture(b.texture, b.texture.filter == "trilinear",
+        tex = pack_texture(b.texture, b.texture.filter in MIP_FILTERS,
                            image=luminance(b.texture.image()))
         if b.height_scale is not None:
             plan.bump = BumpPlan(tex, F32(b.height_scale * tex.width), F32(b.height_scale * tex.height),
@@ -154,7 +156,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             plan.bump = BumpPlan(tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False)
     elif eff.displacement == "shading":
         d = mat.displacement
-        tex = pack_texture(d.texture, d.texture.filter == "trilinear",
+        tex = pack_texture(d.texture, d.texture.filter in MIP_FILTERS,
                            image=luminance(d.texture.image()))
         plan.bump = BumpPlan(tex, F32(d.scale * tex.width), F32(d.scale * tex.height), True,
                              F32(d.scale), F32(d.midlevel))
@@ -252,7 +254,7 @@ def _displace(obj, m, scene, stats):
     d = obj.material.displacement
     himg = luminance(d.texture.image())
     wrap = d.texture.wrap
-    if d.texture.filter == "trilinear":          # a scene changed in Python after loading
+    if d.texture.filter in MIP_FILTERS:          # a scene changed in Python after loading
         from rasterizer.core.errors import SceneError
         from rasterizer.scene.model import DISPLACEMENT_TRILINEAR
         i = next(k for k, o in enumerate(scene.objects) if o is obj)

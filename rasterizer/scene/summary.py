@@ -21,6 +21,8 @@ def _section(obj, cls) -> dict:
 
 def _texture_info(t: Texture) -> dict:
     info = {"name": t.name, "type": t.type, "filter": t.filter, "wrap": t.wrap}
+    if t.filter == "anisotropic":
+        info["max_anisotropy"] = t.max_anisotropy
     if t.type == "image":
         info["file"] = str(t.path) if t.path is not None else None
         if t.array is not None:
@@ -75,6 +77,8 @@ def _lights_info(lights) -> dict:
     if lights.directional or lights.spots:
         out["directional"] = [_light_info(p) for p in lights.directional]
         out["spots"] = [_light_info(p) for p in lights.spots]
+    if lights.areas:
+        out["areas"] = [_light_info(p) for p in lights.areas]
     if lights.shadowed():
         out["shadowed"] = len(lights.shadowed())
     return out
