@@ -24,7 +24,7 @@ precision      float32 (Numba kernels), float64 (NumPy, rasterizer.reference_sha
 tessellation   displacement.subdivisions 0..5 (uniform) and budget_px 8/4/2 (adaptive, at most 5
                levels); only materials with geometric displacement. Reference: 5 levels uniform.
 tangent_frame  per_vertex, per_pixel (materials with a normal map / bump). Reference: per_pixel.
-shadow_*       shadow_resolution 256..4096, shadow_pcf 1/3/5, shadow_bias (bias/slope_bias 0/0 ..
+shadow_*       shadow_resolution 256..4096, shadow_pcf 1/2/3/5, shadow_bias (bias/slope_bias 0/0 ..
                2/4), set on every shadowed light (accuracy.shadows). Reference: exact ray-cast
                visibility (below).
 ============== ======================================================================================

@@ -4,7 +4,7 @@ Knobs (each set on every shadowed light of the scene; a scene without one skips 
 
 ================= ==========================================================================
 shadow_resolution texels per side of each map: 256, 512, 1024, 2048, 4096
-shadow_pcf        1, 3 (3×3 taps), 5 (5×5 taps)
+shadow_pcf        1, 2 (bilinear 2×2, the default), 3 (3×3 taps), 5 (5×5 taps)
 shadow_bias       (bias, slope_bias) in texels: 0/0, 0.25/0.5, 0.5/1 (the default), 1/2, 2/4
 ================= ==========================================================================
 
@@ -18,7 +18,7 @@ shadow maps' error (plus float32 shading's, < 1e-6 here).
 Wrong share (`lit_wrong`): over every shadowed light and every covered sample the light reaches
 at all (its geometric normal, on the side the camera sees, faces the light: n·l > 0; inside a
 spot's outer cone - accuracy.visibility.reaches), the share whose binary state differs:
-  map state   lit  <=>  the lit share of the pcf×pcf taps >= 1/2 (rasterizer.lighting's lookup,
+  map state   lit  <=>  the lit share of the taps (pcf×pcf, or bilinear-weighted 2×2) >= 1/2 (rasterizer.lighting's lookup,
               same maps, taps and bias, evaluated in float64 NumPy by
               rasterizer.reference_shade.shadow_factor at the sample's float64 position)
   exact state lit  <=>  no triangle strictly between the sample and the light (the ray cast).
@@ -31,7 +31,7 @@ import numpy as np
 
 SHADOW_KNOBS = ("shadow_resolution", "shadow_pcf", "shadow_bias")
 RESOLUTIONS = (256, 512, 1024, 2048, 4096)
-PCFS = (1, 3, 5)
+PCFS = (1, 2, 3, 5)
 BIASES = ((0.0, 0.0), (0.25, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 4.0))
 LIT_THRESHOLD = 0.5            # a sample counts as lit when this share of the taps or more is lit
 EXACT_LABEL = "exact ray cast (reference)"

@@ -215,7 +215,8 @@ def shadow_passes(lights) -> list:
         kind = {"PointLight": "point", "DirectionalLight": "directional",
                 "SpotLight": "spot"}[type(l).__name__]
         maps = {"point": "cube 6x", "directional": "ortho ", "spot": "perspective "}[kind]
-        out.append(f"{kind} light {i}: {maps}{s.resolution}², pcf {s.pcf}x{s.pcf}, "
+        pcf = "2x2 bilinear" if s.pcf == 2 else f"{s.pcf}x{s.pcf}"
+        out.append(f"{kind} light {i}: {maps}{s.resolution}², pcf {pcf}, "
                    f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
     return out
 

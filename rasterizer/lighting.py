@@ -12,15 +12,20 @@ of the light table, limits.LX_*), for every sample of the block:
     E *= V, the lit share of the shadow-map taps (1 without a shadow map)
     L += kd·E·max(0, n·l) + ks·E·max(0, n·h)^p,  h = normalize(l + v)
 
-The shadow lookup (shadow_visibility) projects the shading point into the light's map (the cube
-face of its major axis for a point light), and counts the taps of a pcf×pcf block of texels
-around it whose stored depth is not nearer than the sample's own depth minus the bias
-    b = texel(d) · (bias + slope_bias · (r + 1) · tan θ),   r = (pcf - 1)/2,
+The shadow lookup projects the shading point into the light's map (the cube face of its major
+axis for a point light) and compares the map's texels with the sample's own depth minus the bias
+    b = texel(d) · (bias + slope_bias · (pcf + 1)/2 · tan θ),
 texel(d) the map's texel size in world units at depth d, θ the angle between the geometric
-normal and l (tan θ capped at limits.MAX_SLOPE_TAN). The slope term covers the surface's depth
-change across the texels the filter reads (r + 1 texels away at most); the constant term the
-map's rasterization and float32 rounding. Depth arithmetic is float64: a 1e4-unit scene has
-float32 positions good to 1e-3, and the bias can be far smaller than the depths it is taken from.
+normal and l (tan θ capped at limits.MAX_SLOPE_TAN). (pcf + 1)/2 is the filter's reach in texels:
+the slope term covers the surface's depth change across the texels the filter reads; the
+constant term the map's rasterization and float32 rounding. Projection and bias are float64 (a
+1e4-unit scene has float32 positions good to 1e-3), folded once into a float32 reference depth
+compared with the float32 map (whose values carry that rounding already). The filters:
+    pcf 2      (the default) bilinear-weighted 2x2: the four texels whose centres surround the
+               point, weighted as a GPU's comparison-filtered fetch; computed per block in
+               vector loops (shadow_block_bilinear);
+    pcf 1/3/5  the lit share of the 1, 3x3 or 5x5 texels around the point's texel, per sample
+               (shadow_visibility): softer, dearer.
 
 Every result depends only on its own sample's inputs, so the image is the same for any thread
 count and tile size; the maps are rendered before the tile loop (rasterizer.shadows).
@@ -78,16 +83,48 @@ def shadow_visibility(x, y, z, cos_t, light, smap, sinfo):
     v = (0.5 - cy * 0.5) * res
     if not (u >= 0.0 and u < res and v >= 0.0 and v < res):
         return F(1)
-    i0 = np.int64(u)
-    j0 = np.int64(v)
     c = min(max(np.float64(cos_t), 0.0), 1.0)
     s = math.sqrt(max(1.0 - c * c, 0.0))
     tan_t = s / c if s < MAX_SLOPE_TAN * c else MAX_SLOPE_TAN
-    r = np.int64(light[LX_PCF]) // 2
+    pcf = np.int64(light[LX_PCF])
     texel = row[SM_TEXEL_A] + row[SM_TEXEL_B] * d
-    bias = texel * (np.float64(light[LX_BIAS]) + np.float64(light[LX_SLOPE]) * (r + 1) * tan_t)
-    ref = d - bias
+    # the filter's reach in texels, (pcf + 1)/2: r + 1 for a (2r+1)^2 box, 1.5 for the bilinear
+    # 2x2 (its taps lie within one texel of the point in x and in y)
+    reach = 0.5 * np.float64(pcf + 1)
+    bias = texel * (np.float64(light[LX_BIAS]) + np.float64(light[LX_SLOPE]) * reach * tan_t)
+    # the bias folded into the reference depth once, then float32 compares against the map
+    ref = F(d - bias)
     off = np.int64(row[SM_OFFSET])
+    return pcf_box(np.int64(u), np.int64(v), pcf // 2, res, off, ref, smap)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def pcf_bilinear(u, v, res, off, ref, smap):
+    """The bilinear-weighted 2x2 filter (what one comparison-filtered fetch of a GPU's shadow
+    sampler returns): the four texels whose centres surround (u, v), each tap's 0/1 weighted by
+    the bilinear weights of (u, v) between those centres; taps past the map's edge clamp to it."""
+    s = u - 0.5
+    t = v - 0.5
+    i0 = np.int64(math.floor(s))
+    j0 = np.int64(math.floor(t))
+    fx = F(s - np.float64(i0))
+    fy = F(t - np.float64(j0))
+    ia = min(max(i0, 0), res - 1)
+    ib = min(max(i0 + 1, 0), res - 1)
+    ra = off + min(max(j0, 0), res - 1) * res
+    rb = off + min(max(j0 + 1, 0), res - 1) * res
+    c00 = F(1) if ref <= smap[ra + ia] else F(0)
+    c10 = F(1) if ref <= smap[ra + ib] else F(0)
+    c01 = F(1) if ref <= smap[rb + ia] else F(0)
+    c11 = F(1) if ref <= smap[rb + ib] else F(0)
+    top = c00 + fx * (c10 - c00)
+    bottom = c01 + fx * (c11 - c01)
+    return top + fy * (bottom - top)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def pcf_box(i0, j0, r, res, off, ref, smap):
+    """The lit share of the (2r+1)^2 texels around texel (i0, j0) (clamped to the map's edge)."""
     lit = 0
     for dj in range(-r, r + 1):
         jj = min(max(j0 + dj, 0), res - 1)
@@ -98,6 +135,113 @@ def shadow_visibility(x, y, z, cos_t, light, smap, sinfo):
                 lit += 1
     n = (2 * r + 1) * (2 * r + 1)
     return F(lit) / F(n)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
+    """out[k] <- the lit share of samples 0..m-1 of a block under light row L with the bilinear
+    2x2 filter (L[LX_PCF] == 2), in three passes over the block so that the arithmetic runs in
+    vector loops: (1) cos_t per sample (the face normal gathered; l as shade_lights computes it)
+    into out; (2) branch-free, vectorized: the projection into the map (a point light's cube
+    face by selects from the major axis, see _cube_uvd), the bias folded into the float32
+    reference depth, u and v (float32 texel coordinates, -1 outside the map) into U and V,
+    the reference into out; (3) the four taps (gathers) and their bilinear weights
+    (pcf_bilinear). U, V: float32 scratch rows of >= m."""
+    m0 = np.int64(L[LX_SHADOW])
+    point = L[LX_TYPE] == LIGHT_POINT
+    directional = L[LX_TYPE] == LIGHT_DIRECTIONAL
+    px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
+    dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
+    eps = F(1e-30)
+    for k in range(m):
+        if directional:
+            lx, ly, lz = -dx, -dy, -dz
+        else:
+            lx, ly, lz = px - pos[0, k], py - pos[1, k], pz - pos[2, k]
+            r2 = lx * lx + ly * ly + lz * lz
+            linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
+            lx, ly, lz = lx * linv, ly * linv, lz * linv
+        g = f[k]
+        out[k] = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly + face_normals[g, 2] * lz)
+    row = sinfo[m0]
+    res = np.int64(row[SM_RES])              # every face of a cube has the same size
+    resf = np.float64(res)
+    bias0 = np.float64(L[LX_BIAS])
+    slope = np.float64(L[LX_SLOPE]) * 1.5    # the filter's reach, (pcf + 1)/2 = 1.5 texels
+    ta, tb = row[SM_TEXEL_A], row[SM_TEXEL_B]
+    if point:
+        qx, qy, qz = np.float64(px), np.float64(py), np.float64(pz)
+        # a cube face's projection is its view's signed axis permutation and the shared
+        # perspective: P00 and P11 are face 0's (+X: view x = z, view y = y) vp[0, 2], vp[1, 1]
+        p00, p11 = row[2], row[5]
+        for k in range(m):
+            xv, yv, d = _cube_uvd(np.float64(pos[0, k]) - qx, np.float64(pos[1, k]) - qy,
+                                  np.float64(pos[2, k]) - qz)
+            dv = d if d > 0.0 else 1.0
+            u = (p00 * xv / dv * 0.5 + 0.5) * resf
+            v = (0.5 - p11 * yv / dv * 0.5) * resf
+            ok = d > 0.0 and u >= 0.0 and u < resf and v >= 0.0 and v < resf
+            out[k] = _bias_ref(out[k], d, ta, tb, bias0, slope)
+            U[k] = F(u) if ok else F(-1)
+            V[k] = F(v)
+    else:
+        r0, r1, r2, r3 = row[0], row[1], row[2], row[3]
+        r4, r5, r6, r7 = row[4], row[5], row[6], row[7]
+        w0, w1, w2, w3 = row[12], row[13], row[14], row[15]
+        d0, d1, d2, d3 = row[SM_DEPTH], row[SM_DEPTH + 1], row[SM_DEPTH + 2], row[SM_DEPTH + 3]
+        for k in range(m):
+            x = np.float64(pos[0, k])
+            y = np.float64(pos[1, k])
+            z = np.float64(pos[2, k])
+            cw = w0 * x + w1 * y + w2 * z + w3
+            cwv = cw if cw > 0.0 else 1.0
+            u = ((r0 * x + r1 * y + r2 * z + r3) / cwv * 0.5 + 0.5) * resf
+            v = (0.5 - (r4 * x + r5 * y + r6 * z + r7) / cwv * 0.5) * resf
+            d = d0 * x + d1 * y + d2 * z + d3
+            ok = cw > 0.0 and u >= 0.0 and u < resf and v >= 0.0 and v < resf
+            out[k] = _bias_ref(out[k], d, ta, tb, bias0, slope)
+            U[k] = F(u) if ok else F(-1)
+            V[k] = F(v)
+    for k in range(m):
+        u = U[k]
+        if u < F(0):
+            out[k] = F(1)
+            continue
+        off = np.int64(row[SM_OFFSET])
+        if point:
+            off = np.int64(sinfo[m0 + _cube_face_of(pos[0, k], pos[1, k], pos[2, k], px, py, pz),
+                                 SM_OFFSET])
+        out[k] = pcf_bilinear(np.float64(u), np.float64(V[k]), res, off, out[k], smap)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _bias_ref(cos_t, d, ta, tb, bias0, slope):
+    """The float32 reference depth d - texel(d) * (bias + slope * tan θ) (see the module doc)."""
+    c = min(max(np.float64(cos_t), 0.0), 1.0)
+    sn = math.sqrt(max(1.0 - c * c, 0.0))
+    tan_t = sn / c if sn < MAX_SLOPE_TAN * c else MAX_SLOPE_TAN
+    return F(d - (ta + tb * d) * (bias0 + slope * tan_t))
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _cube_uvd(vx, vy, vz):
+    """(view x, view y, depth) of light -> point vector v on its cube face (cube_face's choice
+    and ties; the faces' views as shadows.CUBE_FACES makes them), by selects only."""
+    ax, ay, az = abs(vx), abs(vy), abs(vz)
+    on_x = ax >= ay and ax >= az
+    on_y = not on_x and ay >= az
+    # +X: (z, y, x)  -X: (-z, y, -x)  +Y: (x, z, y)  -Y: (-x, z, -y)  +Z: (-x, y, z)  -Z: (x, y, -z)
+    xv = (vz if vx >= 0.0 else -vz) if on_x else ((vx if vy >= 0.0 else -vx) if on_y
+                                                  else (-vx if vz >= 0.0 else vx))
+    yv = vz if on_y else vy
+    d = ax if on_x else (ay if on_y else az)
+    return xv, yv, d
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _cube_face_of(x, y, z, px, py, pz):
+    return cube_face(np.float64(x) - np.float64(px), np.float64(y) - np.float64(py),
+                     np.float64(z) - np.float64(pz))
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -140,7 +284,10 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
         shadowed = False
         if smap is not None:
             shadowed = L[LX_SHADOW] >= F(0)
-        if shadowed:
+        if shadowed and L[LX_PCF] == F(2):
+            # Att and Ndh are free until the loop below writes them
+            shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, Att, Ndh, Spec)
+        elif shadowed:
             for k in range(m):
                 if directional:
                     lx, ly, lz = -dx, -dy, -dz

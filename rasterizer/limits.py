@@ -122,7 +122,7 @@ PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 # --- lights and shadows (rasterizer.scene.lights, lighting, shadows) --------------------------
 LIGHT_TYPES = ("point", "directional", "spot")
 LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT = 0, 1, 2
-SHADOW_PCF = (1, 3, 5)             # percentage-closer filter widths: 1, 3x3, 5x5 taps
+SHADOW_PCF = (1, 2, 3, 5)          # percentage-closer filter: 1 tap, bilinear 2x2, 3x3, 5x5 taps
 MIN_SHADOW_RESOLUTION = 16
 MAX_SHADOW_RESOLUTION = 8192       # per map (a point light has six of them)
 MAX_SPOT_ANGLE = 89.0              # the spot map is a perspective projection of the outer cone

@@ -236,8 +236,10 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None):
 
 
 def shadow_factor(pos, cos_t, light, smap, sinfo):
-    """lighting.shadow_visibility for many points in float64 NumPy: the lit share of the
-    pcf x pcf taps around each point's texel (see rasterizer.lighting for the bias)."""
+    """The shadow lookup of rasterizer.lighting for many points in float64 NumPy (the float32
+    reference depth and map compared as the kernel does): the lit share of the pcf x pcf taps
+    around each point's texel, or for pcf 2 the bilinear-weighted 2x2 taps around it (see
+    rasterizer.lighting for the bias)."""
     pos = np.asarray(pos, np.float64)
     m = np.full(len(pos), int(light[LX_SHADOW]), np.int64)
     if int(light[LX_TYPE]) == LIGHT_POINT:
@@ -262,15 +264,30 @@ def shadow_factor(pos, cos_t, light, smap, sinfo):
     s = np.sqrt(np.maximum(1.0 - cc * cc, 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
         tan_t = np.where(s < MAX_SLOPE_TAN * cc, s / cc, MAX_SLOPE_TAN)
-    r = int(light[LX_PCF]) // 2
+    pcf = int(light[LX_PCF])
     texel = rows[:, SM_TEXEL_A] + rows[:, SM_TEXEL_B] * d
-    ref = d - texel * (float(light[LX_BIAS]) + float(light[LX_SLOPE]) * (r + 1) * tan_t)
-    i0, j0 = u.astype(np.int64), vv.astype(np.int64)
+    # the bias folded into a float32 reference depth, compared with the float32 map
+    ref = (d - texel * (float(light[LX_BIAS]) + float(light[LX_SLOPE]) * (pcf + 1) / 2 * tan_t)
+           ).astype(np.float32)
     off = rows[:, SM_OFFSET].astype(np.int64)
+    if pcf == 2:
+        # bilinear 2x2: the four texel centres around (u, v), weighted bilinearly
+        su, sv = u - 0.5, vv - 0.5
+        i0, j0 = np.floor(su).astype(np.int64), np.floor(sv).astype(np.int64)
+        fx, fy = su - i0, sv - j0
+        lit = np.zeros(len(pos))
+        for dj, wj in ((0, 1.0 - fy), (1, fy)):
+            jj = np.clip(j0 + dj, 0, res - 1)
+            for di, wi in ((0, 1.0 - fx), (1, fx)):
+                ii = np.clip(i0 + di, 0, res - 1)
+                lit += wi * wj * (ref <= smap[off + jj * res + ii])
+        return np.where(inside, lit, 1.0)
+    r = pcf // 2
+    i0, j0 = u.astype(np.int64), vv.astype(np.int64)
     lit = np.zeros(len(pos))
     for dj in range(-r, r + 1):
         jj = np.clip(j0 + dj, 0, res - 1)
         for di in range(-r, r + 1):
             ii = np.clip(i0 + di, 0, res - 1)
-            lit += ref <= smap[off + jj * res + ii].astype(np.float64)
+            lit += ref <= smap[off + jj * res + ii]
     return np.where(inside, lit / (2 * r + 1) ** 2, 1.0)

@@ -348,4 +348,4 @@ def test_shadow_knobs_vs_exact_visibility(tmp_path):
                     cache_dir=tmp_path / "cache", heat_maps=False)
     assert again["exact_visibility"]["cache"]["hit"] is True
     r2 = {r["label"]: r for r in again["rows"]}
-    assert r2["shadow_pcf=3"]["lit_wrong"] == rows["shadow_resolution=2048"]["lit_wrong"]
+    assert r2["shadow_pcf=2"]["lit_wrong"] == rows["shadow_resolution=2048"]["lit_wrong"]

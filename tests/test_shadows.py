@@ -51,7 +51,7 @@ BULB = {"position": [-1.0, 2.0, 1.0], "intensity": 8}
     ({"points": [{"position": [0, 1, 0], "shadow": {"resolution": -8}}]},
      "lights.points[0].shadow.resolution: expected an integer 16..8192, got -8"),
     ({"points": [{"position": [0, 1, 0], "shadow": {"pcf": 4}}]},
-     "lights.points[0].shadow.pcf: expected one of 1, 3, 5, got 4"),
+     "lights.points[0].shadow.pcf: expected one of 1, 2, 3, 5, got 4"),
     ({"spots": [{"position": [0, 1, 0], "direction": [0, -1, 0], "shadow": {"bias": -1}}]},
      "lights.spots[0].shadow.bias: expected a number >= 0 (texels), got -1"),
     ({"directional": [{"direction": [0, -1, 0], "shadow": {"filter": 3}}]},
@@ -94,8 +94,8 @@ def test_shadow_maps_count_in_the_memory_budget():
 def test_python_api_and_round_trip(tmp_path):
     with pytest.raises(rz.SceneError, match=r"^SpotLight\(direction\): expected a non-zero"):
         rz.SpotLight(position=(0, 1, 0), direction=(0, 0, 0))
-    with pytest.raises(rz.SceneError, match=r"^Shadow\(pcf\): expected one of 1, 3, 5"):
-        rz.Shadow(pcf=2)
+    with pytest.raises(rz.SceneError, match=r"^Shadow\(pcf\): expected one of 1, 2, 3, 5"):
+        rz.Shadow(pcf=4)
     s = rz.Scene(width=32, height=24, ambient=0.1)
     s.lights.append(rz.PointLight(position=(0, 2, 0), intensity=5))
     s.lights.append(rz.DirectionalLight(direction=(0, -1, 0), shadow=rz.Shadow(resolution=64)))
@@ -162,7 +162,7 @@ def test_spot_light_cone_and_falloff():
     assert (g[cos_axis < co - 1e-3] == 0).all()
 
 
-@pytest.mark.parametrize("shadow", [None, {"resolution": 256, "pcf": 3}])
+@pytest.mark.parametrize("shadow", [None, {"resolution": 256, "pcf": 3}, {"resolution": 256, "pcf": 2}])
 def test_fast_kernel_matches_float64_oracle(shadow):
     lights = {"ambient": 0.1, "spots": [dict(SPOT)], "directional": [dict(SUN)],
               "points": [dict(BULB)]}
@@ -303,7 +303,7 @@ def test_scene_without_shadows_compiles_and_runs_no_shadow_code():
     assert shadowed["shadows_module"] and shadowed["maps"] == 1
     assert any(k.startswith("lighting.shade_lights/shadows") for k in shadowed["kernels"])
     assert shadowed["stages"][0].startswith("shadow_map[spot light 0: perspective 64²")
-    assert any(s.startswith("shadow_lookup[pcf 3x3") for s in shadowed["stages"])
+    assert any(s.startswith("shadow_lookup[pcf 2x2 bilinear]") for s in shadowed["stages"])
 
 
 def test_info_and_explain_list_the_shadow_passes(tmp_path):

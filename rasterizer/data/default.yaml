@@ -40,7 +40,7 @@ lights:
         resolution: 1024         # texels per side of each map, 16..8192
         bias: 0.5                # constant depth bias, in texels of the map
         slope_bias: 1.0          # + this many texels per unit of tan(angle to the light)
-        pcf: 3                   # percentage-closer filter: 1, 3 (3x3 taps) or 5 (5x5 taps)
+        pcf: 2                   # percentage-closer filter: 1 tap, 2 (bilinear 2x2), 3 or 5 (3x3, 5x5 taps)
     - position: [5, 3, 6]
       intensity: [10, 14, 24]    # cool fill light from the front (no shadow: fill lights rarely
                                  # need one; kept dim so the key light's shadows show)

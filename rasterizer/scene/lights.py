@@ -35,8 +35,9 @@ class Shadow:
     slope_bias: float = key(Number(0, unit="texels"), 1.0,
                             "slope-scaled bias: texels per unit of tan θ and of the filter's "
                             "reach (θ: angle between the surface normal and the light)")
-    pcf: int = key(Choice(SHADOW_PCF), 3, "percentage-closer filter: 1 tap, 3×3 or 5×5 taps "
-                   "(the lit share of the taps)")
+    pcf: int = key(Choice(SHADOW_PCF), 2, "percentage-closer filter: 1 tap, 2 (the bilinear-"
+                   "weighted 2×2 taps around the point, as a GPU's shadow sampler), 3×3 or 5×5 "
+                   "taps (the lit share of the taps; 3 and 5 are softer and dearer)")
 
     def __post_init__(self):
         coerce(self, "Shadow")

@@ -66,9 +66,9 @@ def peter_panning_bounded(frame, sc):
     s = light.shadow
     a = math.atan(0.5)                              # direction (1, -2, 0): tan a = 1/2
     texel = R.shadow_maps.specs[0].texel_a
-    r = s.pcf // 2
-    b = texel * (s.bias + s.slope_bias * (r + 1) * math.tan(a))
-    bound = b * math.sin(a) + (r + 1) * texel / math.cos(a)
+    reach = (s.pcf + 1) / 2                         # the filter's reach in texels
+    b = texel * (s.bias + s.slope_bias * reach * math.tan(a))
+    bound = b * math.sin(a) + reach * texel / math.cos(a)
     pos = st["pos"]
     floor = np.abs(pos[:, 1]) < 1e-6
     shadow = floor & ~st["exact_lit"]
