@@ -238,6 +238,33 @@ def _inside_float(fv, e, px, py):
     return inside
 
 
+SPAN_MIN = 2 * LANES        # rows wider than this are cut to their covered span (_row_span)
+
+
+@njit(**INTERNAL)
+def _row_span(r0, r1, r2, d0, d1, d2, nx):
+    """The pixels i in [0, nx) of a row where every edge value r_k + i*d_k can be >= 0, as
+    (first, end): exact integer bounds (the covered pixels are exactly those of the span that
+    also pass the edge tests, which depth_run still makes); (0, 0) when none."""
+    lo = np.int64(0)
+    hi = nx
+    for k in range(3):
+        r = r0 if k == 0 else (r1 if k == 1 else r2)
+        d = d0 if k == 0 else (d1 if k == 1 else d2)
+        if d > 0:
+            if r < 0:
+                lo = max(lo, (d - 1 - r) // d)              # ceil(-r / d)
+        elif d < 0:
+            if r < 0:
+                return np.int64(0), np.int64(0)
+            hi = min(hi, r // (-d) + 1)                     # floor(r / -d) + 1
+        elif r < 0:
+            return np.int64(0), np.int64(0)
+    if lo >= hi:
+        return np.int64(0), np.int64(0)
+    return lo, hi
+
+
 @njit(**INTERNAL)
 def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et,
                 so):
@@ -284,6 +311,7 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
         if fverts is None and S == 1:
             ox = offs[0, 0]
             oy = offs[0, 1]
+            wide = nx > SPAN_MIN
             for y in range(y0, y1 + 1):
                 SY = y * SUBPIXEL + oy
                 SX = x0 * SUBPIXEL + ox
@@ -292,9 +320,14 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
                 r2 = A2 * SX + B2 * SY + C2
                 lp = (y - py0) * tw + (x0 - px0)
                 zy = dzdy * (np.float64(SY - Y0) / SUBPIXEL_F)
-                for c in range(0, nx, LANES):
+                c0 = 0
+                c1 = nx
+                if wide:
+                    # a wide row: only the runs over the pixels all three edges can accept
+                    c0, c1 = _row_span(r0, r1, r2, d0, d1, d2, nx)
+                for c in range(c0, c1, LANES):
                     depth_run(zt, et, lp + c, r0 + c * d0, r1 + c * d1, r2 + c * d2, d0, d1, d2,
-                              nx - c, SX - X0 + c * SUBPIXEL, k0, dzdx, zy, jl)
+                              c1 - c, SX - X0 + c * SUBPIXEL, k0, dzdx, zy, jl)
         elif fverts is None:
             # lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
             # q = p*S + s holds pixel p's sample s relative to the group's first pixel - its

@@ -11,7 +11,10 @@ Per light with a `shadow:` mapping (rasterizer.scene.lights.Shadow):
 A map is the ordinary pipeline's front end (vertex, clip + setup, binning) and a depth-only tile
 loop (depth_worker): per tile the rasterizer's own coverage and depth stage (raster.raster_tile),
 then linear depth (view distance along the map's axis, float32; empty texels hold float32 max)
-straight into the map - no sample list, interpolation or shading compiled for it.
+straight into the map - no sample list, interpolation or shading compiled for it. A map rendered
+again skips the tiles whose bin is empty and that hold float32 max already (per-tile clean
+flags, map_order): most of a cube's texels see nothing, and a moving light rewrites only what
+had or has geometry.
 
 Reuse: the maps depend only on the lights and the geometry. A renderer's geometry is fixed (the
 prepared scene), so the maps are rendered again only when a light's numbers change
@@ -48,14 +51,16 @@ CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, offs, width,
-                 height, tile, tiles_x, ortho, near, far, zt, et, so, out):
+                 height, tile, tiles_x, ortho, near, far, zt, et, so, out, clean):
     """The depth-only tile loop (a worker of rasterizer.sched's pool, tiles from the shared
     counter): per tile the rasterizer's coverage and depth stage (raster.raster_tile, through the
     address table), then each pixel's nearest depth key as linear depth - view distance along
     the map's axis: -1/zkey for a perspective map (zkey = -1/w), (zkey (far - near) + far +
     near) / 2 for an orthographic one (zkey = NDC z) - into out[y * width + x]; float32 max
     where nothing was drawn. No sample list, interpolation or shading. Every tile writes only
-    its own texels, so the map is the same for any thread count and tile order."""
+    its own texels, so the map is the same for any thread count and tile order. clean[t]: 1
+    when tile t holds float32 max everywhere (left alone while its bin stays empty; see
+    map_order), set and cleared here."""
     if not enter(state):
         return False
     a = 0.5 * (far - near)
@@ -76,6 +81,9 @@ def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, 
         if j1 > j0:
             stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, j1, bin_items, edges, bbox,
                                           zplane, offs, None, zw, ew, so[w]))
+            clean[t] = 0
+        else:
+            clean[t] = 1
         for y in range(py0, py1):
             row = y * width
             for x in range(px0, px1):
@@ -84,6 +92,16 @@ def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, 
                 d = a * zd + b if ortho else -1.0 / zd
                 out[row + x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
     return True
+
+
+def map_order(bin_off, clean) -> np.ndarray:
+    """The map's tiles in the order the depth loop takes them: dearest (most bin entries) first,
+    without the tiles whose bin is empty and that hold float32 max already (clean): a map
+    rendered again writes only the tiles with geometry now or at its last render."""
+    work = np.diff(bin_off)
+    order = np.argsort(-work, kind="stable")
+    keep = (work > 0) | (clean == 0)
+    return order[keep[order]].astype(np.int64)
 
 
 def _ortho(l, r, b, t, n, f):
@@ -178,6 +196,7 @@ class ShadowMaps:
         self._vis: dict = {}
         self._clip = None
         self._scratch = None
+        self._clean = None             # per map and tile: holds no geometry (_clean_flags)
         self.rendered_total = 0
         self.map_stats = []            # the front end's stats of each map last rendered
 
@@ -208,10 +227,11 @@ class ShadowMaps:
         total = int(offsets[-1])
         if self._maps is None or self._maps.shape[0] != total:
             self._maps = np.empty(total, F32)
+            self._clean = None
         info = np.ascontiguousarray([s.row(int(o)) for s, o in zip(specs, offsets)],
                                     dtype=np.float64).reshape(-1, SM_COLUMNS)
-        for s, o in zip(specs, offsets):
-            self._render(s, self._maps[o:o + s.res * s.res], tile, workers)
+        for i, (s, o) in enumerate(zip(specs, offsets)):
+            self._render(i, int(o), s, self._maps[o:o + s.res * s.res], tile, workers)
         self.specs, self.first = specs, first
         self.out = (light_table(lights, first), self._maps, info)
         self.key = key
@@ -224,7 +244,7 @@ class ShadowMaps:
         """Render the maps again at the next frame (as if a light had moved): for timing."""
         self.key = None
 
-    def _render(self, spec, out, tile, workers):
+    def _render(self, i, offset, spec, out, tile, workers):
         """One map: the pipeline's front end, then the depth-only tile loop (depth_worker)."""
         p = self.prepared
         res = spec.res
@@ -248,11 +268,23 @@ class ShadowMaps:
                              np.zeros((nw, 3, 1), np.int64))
         zt, et, so = self._scratch
         tab = stages.table_for([S_RASTER])
-        order = np.argsort(-np.diff(bins.bin_off), kind="stable").astype(np.int64)
-        call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, bins.bin_off,
-                      bins.bin_items, bins.edges, bins.bbox, bins.zplane, bins.offs, res, res,
-                      bins.tile, bins.tiles_x, bool(spec.ortho), float(spec.near),
-                      float(spec.far), zt, et, so, out)
+        clean = self._clean_flags(i, (offset, res, bins.tile), bins.tiles_x * bins.tiles_y)
+        call_parallel("shadows.depth_worker", depth_worker, workers, tab,
+                      map_order(bins.bin_off, clean), bins.bin_off, bins.bin_items, bins.edges,
+                      bins.bbox, bins.zplane, bins.offs, res, res, bins.tile, bins.tiles_x,
+                      bool(spec.ortho), float(spec.near), float(spec.far), zt, et, so, out,
+                      clean)
+
+    def _clean_flags(self, i, key, ntiles):
+        """Map i's per-tile flags: 1 = the tile holds float32 max (no geometry) since the map was
+        last rendered. key: where the map lies in the buffer and its tiling (offset, res, tile);
+        fresh maps (np.empty) and another key start unknown (0)."""
+        if self._clean is None:
+            self._clean = {}
+        c = self._clean.get(i)
+        if c is None or c[0] != key:
+            c = self._clean[i] = (key, np.zeros(ntiles, np.int8))
+        return c[1]
 
     def depth_image(self, i) -> np.ndarray:
         """Map i as a (res, res) float32 image of linear depth (row 0 at the top)."""

@@ -153,3 +153,23 @@ def test_fast_path_whole_mesh_single_owner(mesh, spp):
     assert np.array_equal(fwd, rev_orig)
     ref = R.visibility(clip, faces, W, H, spp=spp, projection="orthographic")
     assert np.array_equal(fwd, ref.tri_id)
+
+
+def test_row_span_is_exactly_the_pixels_every_edge_can_accept():
+    """raster._row_span (the run range of a wide row) against the edge tests pixel by pixel."""
+    from numba import njit
+    from rasterizer.raster import _row_span as kernel
+    _row_span = njit(lambda *a: kernel(*a))       # an internal kernel has no Python entry
+    rng = np.random.default_rng(7)
+    for _ in range(3000):
+        nx = int(rng.integers(1, 200))
+        d = rng.integers(-3000, 3000, 3) * int(rng.choice([1, 256]))
+        d[rng.random(3) < 0.1] = 0
+        r = rng.integers(-200000, 200000, 3)
+        i = np.arange(nx)
+        ok = ((r[:, None] + i[None, :] * d[:, None]) >= 0).all(axis=0)
+        lo, hi = _row_span(*(int(v) for v in r), *(int(v) for v in d), nx)
+        if not ok.any():
+            assert not ok[lo:hi].any()
+            continue
+        assert lo == np.flatnonzero(ok)[0] and hi == np.flatnonzero(ok)[-1] + 1, (r, d, nx)

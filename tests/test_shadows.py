@@ -259,6 +259,30 @@ def test_maps_are_reused_while_only_the_camera_moves():
     assert R.shadow_maps.rendered_total == 21
 
 
+
+def test_maps_rendered_again_equal_fresh_maps():
+    """A map rendered again writes only the tiles with geometry now or at its last render (the
+    others hold float32 max already): after the light moves, and moves back, every map equals
+    the one a fresh renderer makes for the same light."""
+    lights = {"ambient": 0.05, "spots": [dict(SPOT, shadow={"resolution": 128})],
+              "points": [dict(BULB, shadow={"resolution": 64})]}
+    sc = rz.load_scene(floor_and_ball(lights, 32, 24))
+    sc.render.tile_size = 8                   # maps of 16 x 16 and 8 x 8 tiles
+    R = rz.Renderer(sc)
+    R.render()
+    for pos in ([1.5, 3.0, 0.5], [-2.0, 1.0, 2.5], SPOT["position"]):
+        sc.lights.spots[0].position = np.array(pos, float)
+        sc.lights.points[0].position = np.array(pos, float) * [-1, 1, 1]
+        R.render()
+        fresh = rz.Renderer(copy.deepcopy(sc))
+        fresh.render()
+        for i in range(7):
+            assert np.array_equal(R.shadow_maps.depth_image(i), fresh.shadow_maps.depth_image(i))
+        empty = [(fresh.shadow_maps.depth_image(i) == np.finfo(np.float32).max).mean()
+                 for i in range(7)]
+        assert 0 < min(empty) and max(empty) == 1.0       # some faces see nothing at all
+
+
 # ----------------------------------------------------------------------------- compiled out
 
 _PROBE = r"""
