@@ -10,9 +10,9 @@ the reference (its coverage helper and its visibility) and on the fast path.
 import numpy as np
 import pytest
 
-from rasterizer import pipeline as P
-from rasterizer import reference as R
-from rasterizer.samples import sample_offsets
+from rasterizer.frame import pipeline as P
+from rasterizer.oracle import raster as R
+from rasterizer.core.sample_patterns import sample_offsets
 from raster_helpers import fixed_to_clip, sample_positions
 
 W = H = 64
@@ -158,7 +158,7 @@ def test_fast_path_whole_mesh_single_owner(mesh, spp):
 def test_row_span_is_exactly_the_pixels_every_edge_can_accept():
     """raster._row_span (the run range of a wide row) against the edge tests pixel by pixel."""
     from numba import njit
-    from rasterizer.raster import _row_span as kernel
+    from rasterizer.tiles.raster import _row_span as kernel
     _row_span = njit(lambda *a: kernel(*a))       # an internal kernel has no Python entry
     rng = np.random.default_rng(7)
     for _ in range(3000):
