@@ -223,7 +223,8 @@ def _bias_ref(cos_t, d, ta, tb, bias0, slope):
 @njit(fastmath=FASTMATH, **INTERNAL)
 def _cube_uvd(vx, vy, vz):
     """(view x, view y, depth) of light -> point vector v on its cube face (cube_face's choice
-    and ties; the faces' views as rasterizer.frame.shadows.CUBE_FACES makes them), by selects only."""
+    and ties; the faces' views as rasterizer.frame.shadows.CUBE_FACES makes them), by selects
+    only."""
     ax, ay, az = abs(vx), abs(vy), abs(vz)
     on_x = ax >= ay and ax >= az
     on_y = not on_x and ay >= az
