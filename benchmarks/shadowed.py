@@ -16,6 +16,7 @@ median of per-frame shares.
 import copy
 import dataclasses
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -70,10 +71,12 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
         R = rend[(w, h, kind)]
         if kind == "maps rendered":
             R.shadow_maps.invalidate()
+        c0 = time.process_time()
         f = R.render(camera=camera(cams[(w, h)], k), threads=threads, reuse=True)
+        cpu = (time.process_time() - c0) * 1e3
         t = f.stats["timings"]
         return t["frame"] * 1e3, t.get("shadow_maps", 0.0) * 1e3, f.stats.get(
-            "shadow_maps_rendered", 0)
+            "shadow_maps_rendered", 0), cpu
 
     for w, h in sizes:                              # JIT, maps and buffers before any timing
         for kind in KINDS:
@@ -81,7 +84,8 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
                 one(w, h, kind, n, 0)
                 one(w, h, kind, n, 1)
     keys = [(w, h, k, n) for w, h in sizes for k in KINDS for n in counts]
-    samples = {key: {"frame": [], "maps": [], "share": [], "rendered": []} for key in keys}
+    samples = {key: {"frame": [], "maps": [], "share": [], "rendered": [], "cpu": []}
+               for key in keys}
     step = 2
     for r in range(rounds):
         for w, h, kind, n in keys:
@@ -90,13 +94,14 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
                 one(w, h, kind, n, step)
                 step += 1
             for _ in range(frames):
-                fr, mp, m = one(w, h, kind, n, step)
+                fr, mp, m, cpu = one(w, h, kind, n, step)
                 step += 1
                 s = samples[(w, h, kind, n)]
                 s["frame"].append(fr)
                 s["maps"].append(mp)
                 s["share"].append(mp / fr if fr > 0 else 0.0)
                 s["rendered"].append(m)
+                s["cpu"].append(cpu)
     rows = []
     for w, h in sizes:
         for kind in KINDS:
@@ -111,7 +116,12 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
                     "maps_per_frame": median(s["rendered"]),
                     "round_medians_ms": [round(median(s["frame"][i * frames:(i + 1) * frames]), 3)
                                          for i in range(rounds)],
-                    "vs_no_shadows": ratio(median(s["frame"]), base)}
+                    "vs_no_shadows": ratio(median(s["frame"]), base),
+                    # the process's CPU time per frame (all threads): a loaded machine moves it
+                    # far less than the wall time
+                    "cpu": summary(s["cpu"]),
+                    "cpu_vs_no_shadows": ratio(median(s["cpu"]),
+                                               median(samples[(w, h, "no shadows", n)]["cpu"]))}
             rows.append(row)
     tri = rend[(sizes[0][0], sizes[0][1], "no shadows")].prepared.triangle_count
     return {"workload": f"Spot on a floor (benchmarks/spot_floor.yaml), {tri:,} triangles, "
@@ -137,12 +147,13 @@ def markdown(m):
     lines = ["", f"## Shadows: {m['workload']}", "",
              f"{m['rounds']} interleaved rounds × ({m['warmup']} warm-up + {m['frames']} timed "
              "frames) of each kind and thread count, the camera orbiting; frame = the frame's "
-             "own timer, shadow pass = the depth-only map loop; median [min–max] ms; per round: "
+             "own timer, shadow pass = the depth-only map loop, CPU = the process's CPU time "
+             "per frame (all threads); median [min–max] ms; per round: "
              f"each round's median ({counts[0]} threads).", ""]
     head = ["frame", "frames"]
     for n in counts:
         head += [f"{n} thread{'s' if n > 1 else ''} ms", "vs no shadows", "shadow pass ms",
-                 "shadow-pass share"]
+                 "shadow-pass share", "CPU ms", "CPU vs no shadows"]
     head.append(f"per round ({counts[0]} threads)")
     lines += ["| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
     for r in m["rows"]:
@@ -150,7 +161,8 @@ def markdown(m):
         for n in counts:
             t = r[f"threads_{n}"]
             share = "—" if r["kind"] != "maps rendered" else f"{t['shadow_share'] * 100:.0f} %"
-            cells += [spread(t["frame"]), x(t["vs_no_shadows"]), spread(t["shadow_pass"]), share]
+            cells += [spread(t["frame"]), x(t["vs_no_shadows"]), spread(t["shadow_pass"]), share,
+                      spread(t["cpu"]), x(t["cpu_vs_no_shadows"])]
         cells.append(" / ".join(f"{v:.3g}" for v in r[f"threads_{counts[0]}"]["round_medians_ms"]))
         lines.append("| " + " | ".join(cells) + " |")
     return lines

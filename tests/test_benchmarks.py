@@ -137,3 +137,4 @@ def test_shadows_section_tiny():
             assert len(r[f"threads_{t}"]["round_medians_ms"]) == 2
     md = "\n".join(shadowed.markdown(m))
     assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
+    assert "CPU vs no shadows" in md and by["maps rendered"]["cpu"]["median_ms"] > 0
