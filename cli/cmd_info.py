@@ -30,6 +30,8 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     more = ""
     if L.get("directional") or L.get("spots"):
         more = (f", {len(L['directional'])} directional, {len(L['spots'])} spot light(s)")
+    if L.get("areas"):
+        more += f", {len(L['areas'])} area light(s)"
     if L.get("shadowed"):
         more += f"; {L['shadowed']} with shadows"
     out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}")
@@ -48,6 +50,9 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         out.append(f"  spot at {_v(p['position'])} towards {_v(p['direction'])}, intensity "
                    f"{_v(p['intensity'])}, cone {_v(p['inner_angle'])}°–{_v(p['outer_angle'])}°"
                    f"{shadow(p)}")
+    for p in L.get("areas", []):
+        out.append(f"  area at {_v(p['position'])} facing {_v(p['normal'])}, {_v(p['size'])}, "
+                   f"radiance {_v(p['radiance'])}{', two-sided' if p['two_sided'] else ''}")
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")
     for o in s["objects"]:
@@ -78,7 +83,9 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     for t in s["textures"]:
         what = t.get("file") if t["type"] == "image" else ", ".join(
             f"{k} {_v(v)}" for k, v in t.get("params", {}).items())
-        out.append(f"  {t['name']}: {t['type']} ({what}), filter {t['filter']}, wrap {t['wrap']}")
+        aniso = f" (max_anisotropy {t['max_anisotropy']})" if "max_anisotropy" in t else ""
+        out.append(f"  {t['name']}: {t['type']} ({what}), filter {t['filter']}{aniso}, "
+                   f"wrap {t['wrap']}")
     e = effects
     tex = ", ".join(f"{k.replace('_', ' ')} ({'/'.join(v)})" for k, v in e["texture_uses"].items())
     out.append(f"effects: projection {e['projection']}, cull {e['cull']}, samples {e['samples']}, "

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile
+from rasterizer.core.limits import MIP_FILTERS
 from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
@@ -27,7 +28,7 @@ from rasterizer.scene.budget import Budget
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, PointLight, RenderSettings, Scene,
                                     SceneObject, object_problems, transform_matrix)
-from rasterizer.scene.lights import LIGHT_CLASSES, Shadow, light_problems
+from rasterizer.scene.lights import LIGHT_CLASSES, AreaLight, Shadow, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -130,7 +131,8 @@ class _Builder:
         for name, cls in LIGHT_CLASSES.items():
             items = (d or {}).get(name)
             items = [] if items is None else items
-            what = {"points": "point", "directional": "directional", "spots": "spot"}[name]
+            what = {"points": "point", "directional": "directional", "spots": "spot",
+                    "areas": "area"}[name]
             if not isinstance(items, list):
                 self.v.fail(P + (name,), f"expected a list of {what} lights, got {kind_of(items)} "
                             f"{show(items)}")
@@ -138,10 +140,13 @@ class _Builder:
         return Lights(**vals)
 
     def light(self, path, d, cls):
+        if cls is AreaLight and isinstance(d, dict) and d.get("shadow") is not None:
+            self.v.fail(path + ("shadow",), "area lights cast no shadows yet (soft shadows are "
+                        "not implemented): remove shadow or set it to null")
         vals = self.v.section(path, d, keys_of(cls), skip=("shadow",))
         for k, msg in light_problems(cls, vals):
             self.v.fail(path + (k,), msg)
-        sh = (d or {}).get("shadow")
+        sh = (d or {}).get("shadow") if cls is not AreaLight else None
         if sh is not None:
             vals["shadow"] = Shadow(**self.v.section(path + ("shadow",), sh, keys_of(Shadow),
                                                      what=" for a shadow map"))
@@ -163,7 +168,8 @@ class _Builder:
 
         v.mapping(path, d, allowed, required=("file",) if ttype == "image" else (),
                   what=f" for a texture of type {ttype}" if ttype == "image" else "", hint=hint)
-        kw = {k: v.parse(path + (k,), TEXTURE_KEYS[k].kind, d[k]) for k in ("filter", "wrap") if k in d}
+        kw = {k: v.parse(path + (k,), TEXTURE_KEYS[k].kind, d[k])
+              for k in ("filter", "wrap", "max_anisotropy") if k in d}
         if ttype == "image":
             file = self.resolve(path + ("file",), d["file"], "texture")
             srgb = v.parse(path + ("srgb",), Bool(), d["srgb"]) if "srgb" in d else None
@@ -225,7 +231,7 @@ class _Builder:
                        f'course parameters kh, kn')
         tex = self.map_texture(path + ("texture",), d["texture"], use, textures)
         if cls is Displacement and vals.get("mode", "geometry") == "geometry" and \
-                tex.filter == "trilinear":
+                tex.filter in MIP_FILTERS:
             t = d["texture"]
             v.fail(("textures", t, "filter") if isinstance(t, str) else path + ("texture", "filter"),
                    DISPLACEMENT_TRILINEAR)
