@@ -275,9 +275,15 @@ def markdown(res):
     lines += moving_markdown(res.get("moving"))
     from .shadowed import markdown as shadows_markdown
     lines += shadows_markdown(res.get("shadows"))
+    from .filtering import markdown as filtering_markdown
+    lines += filtering_markdown(res.get("filtering"))
+    from .area import markdown as area_markdown
+    lines += area_markdown(res.get("area_lights"))
     from .transparent import markdown as transparency_markdown
     lines += transparency_markdown(res.get("transparency"))
     lines += distributed_markdown(res.get("distributed"))
+    from .startup import markdown as startup_markdown
+    lines += startup_markdown(res.get("startup"), res.get("jit"), res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:
         lines += ["", "Notes:"] + [f"- {n}" for n in notes]

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rasterizer.assets import asset_cache as assetcache
 from rasterizer.core import memo
 from rasterizer.core.errors import RenderError, SceneError
 from rasterizer.core.files import BadFile, check_file, open_checked, read_checked
@@ -37,7 +38,7 @@ __all__ = [
     "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
 ]
 
-from rasterizer.core.limits import (FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,
+from rasterizer.core.limits import (FILTERS, MAX_ANISOTROPY, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,
                                     MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
 
 _GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-exported
@@ -268,10 +269,14 @@ TEXTURE_KEYS = {
     "mortar": Key(Number(0, 0.5, lo_open=True, hi_open=True), REQUIRED,
                   "mortar width as a fraction of a brick", ("bricks_normal",)),
     "axis": Key(Choice(("u", "v")), REQUIRED, "the coordinate the waves run along", ("waves",)),
-    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, or trilinear (mip-mapped, the "
-                  "level from the uv derivatives; bump heights: one level for all three taps); "
+    "filter": Key(Choice(FILTERS), "bilinear", "nearest, bilinear, trilinear (mip-mapped, the "
+                  "level from the uv derivatives; bump heights: one level for all three taps) or "
+                  "anisotropic (up to max_anisotropy trilinear taps along the pixel's footprint); "
                   "displacement in mode geometry samples at vertices: nearest or bilinear only"),
     "wrap": Key(Choice(WRAPS), "repeat", "what lies outside [0, 1]"),
+    "max_anisotropy": Key(Int(1, MAX_ANISOTROPY), 16, "filter anisotropic: the most trilinear "
+                          "taps along one pixel's footprint (1: trilinear with the footprint's "
+                          "major axis)"),
 }
 """Every scene key of a texture. Procedural parameters take their defaults from the generator
 signatures (PROCEDURAL_DEFAULTS); `only` lists the types a key belongs to."""
@@ -353,9 +358,10 @@ class Texture:
     srgb: bool
     filter: str
     wrap: str
+    max_anisotropy: int
 
     def __init__(self, source=None, *, name=None, type=None, path=None, params=None, srgb=None,
-                 filter=None, wrap=None):
+                 filter=None, wrap=None, max_anisotropy=None):
         self._image = self._mips = self._image8 = self._array = self._linear = None
         self.name = name
         self.srgb_given = srgb is not None
@@ -386,6 +392,9 @@ class Texture:
                                 "Texture", "filter")
         self.wrap = parse_arg(TEXTURE_KEYS["wrap"].kind,
                               TEXTURE_KEYS["wrap"].default if wrap is None else wrap, "Texture", "wrap")
+        self.max_anisotropy = parse_arg(
+            TEXTURE_KEYS["max_anisotropy"].kind, TEXTURE_KEYS["max_anisotropy"].default
+            if max_anisotropy is None else max_anisotropy, "Texture", "max_anisotropy")
 
     @property
     def array(self):
@@ -399,13 +408,15 @@ class Texture:
             elif self.type == "image":
                 if self.path is None:
                     raise RenderError(f"texture {self.name!r} has no file")
-                self._image = memo.cached(memo.file_key("image", self.path, self.srgb),
-                                          lambda: load_image(self.path, self.srgb), np.copy,
-                                          _nbytes)
+                self._image = memo.cached(
+                    memo.file_key("image", self.path, self.srgb),
+                    lambda: self._on_disk("image", lambda: [load_image(self.path, self.srgb)])[0],
+                    np.copy, _nbytes)
             elif self.type in PROCEDURAL:
-                self._image = memo.cached(self._procedural_key(),
-                                          lambda: PROCEDURAL[self.type](**self.params), np.copy,
-                                          _nbytes)
+                self._image = memo.cached(
+                    self._procedural_key(),
+                    lambda: self._on_disk("image", lambda: [_generate(self.type, self.params)])[0],
+                    np.copy, _nbytes)
             else:
                 raise RenderError(f"texture {self.name!r}: unknown type {self.type!r}")
         return self._image
@@ -420,9 +431,11 @@ class Texture:
                 a8 = _as8(self._array)
                 self._image8 = (a8, _table8(a8.shape[2], self.srgb)) if a8 is not None else ()
             elif self.path is not None:
-                self._image8 = memo.cached(memo.file_key("image8", self.path, self.srgb),
-                                           lambda: load_image8(self.path, self.srgb) or (),
-                                           lambda v: tuple(a.copy() for a in v), _nbytes)
+                self._image8 = memo.cached(
+                    memo.file_key("image8", self.path, self.srgb),
+                    lambda: tuple(self._on_disk(
+                        "image8", lambda: list(load_image8(self.path, self.srgb) or ()))),
+                    lambda v: tuple(a.copy() for a in v), _nbytes)
             else:
                 self._image8 = ()
         return self._image8 or None
@@ -435,9 +448,20 @@ class Texture:
                 key = memo.file_key("mips", self.path, self.srgb) if self.path else None
             else:
                 key = ("mips",) + self._procedural_key()
-            self._mips = memo.cached(key, lambda: build_mips(self.image()),
-                                     lambda v: [a.copy() for a in v], _nbytes)
+            make = (lambda: _fast_mips(self.image())) if key is None else \
+                (lambda: self._on_disk("mips", lambda: _fast_mips(self.image())))
+            self._mips = memo.cached(key, make, lambda v: [a.copy() for a in v], _nbytes)
         return self._mips
+
+    def _on_disk(self, kind, make):
+        """make() (a list of arrays) through the on-disk asset cache, keyed by this texture's
+        file bytes or generator parameters (in-memory arrays are not cached)."""
+        if self.type == "image":
+            digest = assetcache.file_digest(self.path) if self.path is not None else None
+            name = assetcache.key(kind, digest, self.srgb) if digest is not None else None
+        else:
+            name = assetcache.key(kind, *self._procedural_key())
+        return assetcache.fetch(name, make)
 
     def _procedural_key(self):
         import json
@@ -451,7 +475,7 @@ class Texture:
         if self._linear is None:
             t = Texture(name=f"{self.name} (linear)" if self.name else None, type=self.type,
                         path=self.path, params=self.params, srgb=False, filter=self.filter,
-                        wrap=self.wrap)
+                        wrap=self.wrap, max_anisotropy=self.max_anisotropy)
             t._array = self._array
             t.linear_of = self
             self._linear = t
@@ -460,5 +484,19 @@ class Texture:
     def __repr__(self):
         what = (f"array {self._array.shape} {self._array.dtype}" if self._array is not None
                 else str(self.path) if self.type == "image" else f"{self.type} {self.params}")
+        aniso = (f", max_anisotropy={self.max_anisotropy}" if self.filter == "anisotropic"
+                 else "")
         return (f"Texture(name={self.name!r}, {what}, srgb={self.srgb}, filter={self.filter!r}, "
-                f"wrap={self.wrap!r})")
+                f"wrap={self.wrap!r}{aniso})")
+
+
+def _generate(kind, params):
+    """A procedural texture, generated by its kernel (assets.prep_kernels) where it has one."""
+    from rasterizer.assets.prep_kernels import generate
+    return generate(kind, params)
+
+
+def _fast_mips(img):
+    """build_mips in kernels (assets.prep_kernels.build_mips: the same levels, bit for bit)."""
+    from rasterizer.assets.prep_kernels import build_mips as kernel_mips
+    return kernel_mips(img)

@@ -6,7 +6,8 @@ into real geometry, textures packed with their mip chains, one MaterialPlan per 
 (named fields, the effect set of that material), lights as flat arrays, and the counts of what
 preparation did. Reads the scene model and the effect set; knows nothing of frames or buffers, so
 the renderer, the float64 oracle (reference_shade) and the accuracy study take the same public
-inputs. NumPy only (no kernels run here).
+inputs. NumPy, with the heavy loops (mip chains, procedural textures, face normals) in the
+kernels of rasterizer.assets.prep_kernels.
 """
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ import numpy as np
 from rasterizer.prepare import effects as fx
 from rasterizer.core import transforms
 from rasterizer.core.errors import RenderError
-from rasterizer.core.limits import FILTERS, WRAPS
-from rasterizer.assets.textures import build_mips, luminance
+from rasterizer.core.limits import FILTERS, MIP_FILTERS, WRAPS
+from rasterizer.assets import asset_cache as assetcache
+from rasterizer.assets.textures import luminance
 
 F32 = np.float32
 FILTER_CODES = {name: code for code, name in enumerate(FILTERS)}     # = limits.FILTER_*
@@ -38,12 +40,13 @@ class PackedTexture:
     data: flat texels, row 0 = top of each level, C channels interleaved; float32, or uint8 with
     `lut` (C, 256) float32 the exact per-channel decode (8-bit files with one level: a quarter of
     the memory traffic, the same values). levels[l] = (offset into data, width, height, C).
-    filter / wrap: limits.FILTER_* / WRAP_* codes."""
+    filter / wrap: limits.FILTER_* / WRAP_* codes; max_anisotropy: the anisotropic filter's taps."""
     data: np.ndarray
     levels: np.ndarray
     filter: int
     wrap: int
     lut: np.ndarray | None = None
+    max_anisotropy: int = 1
 
     @property
     def width(self) -> int:
@@ -61,11 +64,26 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
     if raw8 is not None:
         img8, lut = raw8
         h, w, c = img8.shape
-        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
+        return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut,
+                             tex.max_anisotropy)
     if image is not None:
-        levels = build_mips(image) if mipmaps else [image]
+        from rasterizer.assets.prep_kernels import build_mips as kernel_mips
+        data, table = _pack_levels(kernel_mips(image) if mipmaps else [image])
+    elif mipmaps:
+        # the packed chain itself comes from the asset cache (memory-mapped: nothing is copied
+        # or read before the frame samples it)
+        def make():
+            from rasterizer.assets.prep_kernels import build_mips as kernel_mips   # (no 2nd entry)
+            return list(_pack_levels(tex._mips if tex._mips is not None
+                                     else kernel_mips(tex.image())))
+        data, table = tex._on_disk("packed", make)
     else:
-        levels = tex.mips() if mipmaps else [tex.image()]
+        data, table = _pack_levels([tex.image()])
+    return PackedTexture(data, table, flt, wrap, max_anisotropy=tex.max_anisotropy)
+
+
+def _pack_levels(levels):
+    """-> (all levels' texels, flat float32; (levels, 4) int64 rows (offset, w, h, channels))."""
     table = np.zeros((len(levels), 4), np.int64)
     parts, off = [], 0
     for i, img in enumerate(levels):
@@ -76,7 +94,7 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         table[i] = (off, w, h, c)
         parts.append(img.ravel())
         off += img.size
-    return PackedTexture(np.concatenate(parts), table, flt, wrap)
+    return np.concatenate(parts), table
 
 
 @dataclass(eq=False)
@@ -125,7 +143,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                         shininess=F32(mat.shininess),
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:
-        tri = mat.texture.filter == "trilinear"
+        tri = mat.texture.filter in MIP_FILTERS
         if eff.alpha_texture:
             # colour and alpha filtered separately; a blend material's colour premultiplied, so
             # filtering and mip levels weight each texel's colour by its alpha (a texel of
@@ -141,10 +159,10 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             plan.texture = pack_texture(mat.texture, tri)
     if eff.normal_map:
         nm = mat.normal_map.texture
-        plan.normal_map = pack_texture(nm, nm.filter == "trilinear")
+        plan.normal_map = pack_texture(nm, nm.filter in MIP_FILTERS)
     if eff.bump:
         b = mat.bump
-        tex = pack_texture(b.texture, b.texture.filter == "trilinear",
+        tex = pack_texture(b.texture, b.texture.filter in MIP_FILTERS,
                            image=luminance(b.texture.image()))
         if b.height_scale is not None:
             plan.bump = BumpPlan(tex, F32(b.height_scale * tex.width), F32(b.height_scale * tex.height),
@@ -153,7 +171,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             plan.bump = BumpPlan(tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False)
     elif eff.displacement == "shading":
         d = mat.displacement
-        tex = pack_texture(d.texture, d.texture.filter == "trilinear",
+        tex = pack_texture(d.texture, d.texture.filter in MIP_FILTERS,
                            image=luminance(d.texture.image()))
         plan.bump = BumpPlan(tex, F32(d.scale * tex.width), F32(d.scale * tex.height), True,
                              F32(d.scale), F32(d.midlevel))
@@ -251,7 +269,7 @@ def _displace(obj, m, scene, stats):
     d = obj.material.displacement
     himg = luminance(d.texture.image())
     wrap = d.texture.wrap
-    if d.texture.filter == "trilinear":          # a scene changed in Python after loading
+    if d.texture.filter in MIP_FILTERS:          # a scene changed in Python after loading
         from rasterizer.core.errors import SceneError
         from rasterizer.scene.model import DISPLACEMENT_TRILINEAR
         i = next(k for k, o in enumerate(scene.objects) if o is obj)
@@ -260,19 +278,46 @@ def _displace(obj, m, scene, stats):
     n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
     mw = Mesh(transforms.transform_points(obj.model, m.positions).astype(F32), m.faces,
               transforms.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
+    view_proj = None
     if d.budget_px:
         r = scene.render
         view, proj, _ = transforms.camera_matrices(scene.camera, r.width, r.height)
-        project = tessellate.perspective_projector(proj @ view, r.width, r.height, near_w=1e-9)
-        mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions, curved=True)
-    else:
-        mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+        view_proj = (proj @ view, r.width, r.height)
 
-    def height(uvs):
-        return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-    md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+    def make():
+        if view_proj is not None:
+            project = tessellate.perspective_projector(*view_proj, near_w=1e-9)
+            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions,
+                                     curved=True)
+        else:
+            mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+
+        def height(uvs):
+            return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
+        md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+        return _mesh_arrays(md)
+
+    name = assetcache.key("displaced", _mesh_arrays(mw), himg, filt, wrap, float(d.scale),
+                          float(d.midlevel), int(d.subdivisions), d.budget_px, view_proj)
+    md = _mesh_of(assetcache.fetch(name, make), m.name)
     stats["tessellated_triangles"] += md.triangle_count
     return md
+
+
+_MESH_FIELDS = ("positions", "faces", "normals", "uvs", "colors")
+
+
+def _mesh_arrays(mesh) -> list:
+    """A mesh's arrays for the asset cache: a presence mask, then the arrays present."""
+    vals = [getattr(mesh, k) for k in _MESH_FIELDS]
+    return [np.array([v is not None for v in vals])] + [v for v in vals if v is not None]
+
+
+def _mesh_of(arrays, name):
+    from rasterizer.assets.meshes import Mesh
+    present, rest = arrays[0], list(arrays[1:])
+    vals = [rest.pop(0) if have else None for have in present]
+    return Mesh(*vals, name)
 
 
 def _tangents(model, m, n, stats):
@@ -294,16 +339,11 @@ def world_tangents(model, tangents) -> np.ndarray:
 
 
 def face_normals_of(positions, faces) -> np.ndarray:
-    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces)."""
-    p = positions.astype(np.float64)
-    a = p[faces[:, 0]]
-    e1, e2 = p[faces[:, 1]] - a, p[faces[:, 2]] - a
-    fn = np.empty_like(e1)      # np.cross and np.linalg.norm's operations, without their overhead
-    fn[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
-    fn[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
-    fn[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    ln = np.sqrt(fn[:, 0] * fn[:, 0] + fn[:, 1] * fn[:, 1] + fn[:, 2] * fn[:, 2])[:, None]
-    return np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=F32)
+    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces), computed
+    by assets.prep_kernels.face_normals (the same bytes as core.transforms.face_normals_numpy,
+    its oracle)."""
+    from rasterizer.assets.prep_kernels import face_normals
+    return face_normals(positions, faces)
 
 
 def _cat(parts, width):
