@@ -77,6 +77,8 @@ class RasterGroup(click.Group):
     debug = False
 
     def invoke(self, ctx):
+        from rasterizer._env import check_environment
+        check_environment()                # a bad NUMBA_*/RASTER_* variable: one line, exit 2
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:

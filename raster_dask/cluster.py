@@ -9,7 +9,10 @@ import os
 import time
 
 # seconds to reach a scheduler, start the local cluster or see a first worker
-CONNECT_TIMEOUT = float(os.environ.get("RASTER_CONNECT_TIMEOUT", "30"))
+# (RASTER_CONNECT_TIMEOUT, checked with the other variables in rasterizer._env)
+from rasterizer._env import connect_timeout  # noqa: E402
+
+CONNECT_TIMEOUT = connect_timeout()
 CLOSE_TIMEOUT = 20
 
 

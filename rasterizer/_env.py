@@ -165,6 +165,91 @@ def _read_quota(folder, files):
         return None
 
 
+# --- the environment variables this program depends on, checked in one place ----------------
+# Checked when this module is first imported (before numba reads its variables); a bad value is
+# recorded in PROBLEMS and, for numba's own variables, replaced so that importing numba cannot
+# fail. check_environment() (called by the CLI at start-up and by Renderer) raises the first as
+# a SceneError naming the variable: `raster: error: NUMBA_NUM_THREADS: expected ...`.
+MAX_THREADS = 1024
+THREADING_LAYERS = ("default", "safe", "forksafe", "threadsafe", "omp", "tbb", "workqueue")
+PROBLEMS: list = []               # (variable, message) in the order checked
+
+
+def _whole(name, lo, hi, environ):
+    v = environ.get(name)
+    if v is None or v.strip() == "":
+        return None
+    try:
+        n = int(v.strip())
+    except ValueError:
+        n = None
+    if n is None or not lo <= n <= hi:
+        PROBLEMS.append((name, f"expected a whole number from {lo} to {hi}, got {v!r}"))
+        return None
+    return n
+
+
+def _number(name, lo, hi, default, environ):
+    v = environ.get(name)
+    if v is None or v.strip() == "":
+        return default
+    try:
+        x = float(v.strip())
+    except ValueError:
+        x = float("nan")
+    if not lo < x <= hi:                 # NaN fails too
+        PROBLEMS.append((name, f"expected a number of seconds > {lo:g} and <= {hi:g}, "
+                               f"got {v!r}"))
+        return default
+    return x
+
+
+def _choice(name, choices, environ):
+    v = environ.get(name)
+    if v is not None and v.strip() != "" and v.strip() not in choices:
+        PROBLEMS.append((name, f"expected one of {', '.join(choices)}, got {v!r}"))
+        return False
+    return True
+
+
+def _check_variables(environ=os.environ):
+    """Validate the variables (module doc above); -> {name: parsed value} for RASTER_* ones."""
+    out = {}
+    if _whole("NUMBA_NUM_THREADS", 1, MAX_THREADS, environ) is None:
+        environ.pop("NUMBA_NUM_THREADS", None)          # numba would fail on import
+    jit_off = environ.get("NUMBA_DISABLE_JIT", "").strip()
+    if jit_off not in ("", "0"):
+        PROBLEMS.append(("NUMBA_DISABLE_JIT", f"raster's kernels are compiled with numba and "
+                                              f"cannot run uncompiled; unset it or set 0, got "
+                                              f"{jit_off!r}"))
+        environ["NUMBA_DISABLE_JIT"] = "0"
+    if not _choice("NUMBA_THREADING_LAYER", THREADING_LAYERS, environ):
+        environ.pop("NUMBA_THREADING_LAYER", None)
+    out["RASTER_CONNECT_TIMEOUT"] = _number("RASTER_CONNECT_TIMEOUT", 0.0, 86400.0, 30.0, environ)
+    _choice("RASTER_PRECOMPILE", ("0", "1"), environ)
+    memo = _whole("RASTER_MEMO_BYTES", 0, 1 << 50, environ)
+    out["RASTER_MEMO_BYTES"] = memo
+    return out
+
+
+SETTINGS = _check_variables() if "numba" not in sys.modules else {}
+if "numba" in sys.modules:           # numba already read its variables: check only ours
+    SETTINGS = _check_variables(dict(os.environ))
+
+
+def check_environment():
+    """Raise the first environment problem as a SceneError naming the variable (see above)."""
+    if PROBLEMS:
+        from .errors import SceneError
+        name, message = PROBLEMS[0]
+        raise SceneError(message, key=name)
+
+
+def connect_timeout() -> float:
+    """RASTER_CONNECT_TIMEOUT in seconds (checked above; 30 when unset or bad)."""
+    return SETTINGS.get("RASTER_CONNECT_TIMEOUT", 30.0)
+
+
 # Render threads: NUMBA_NUM_THREADS when the user set it, else the CPUs this process may use
 # (numba itself would take every CPU of the machine). --threads / render.threads lower it per
 # render.

@@ -34,6 +34,7 @@ class Renderer:
     benchmarks pay for allocation and JIT once."""
 
     def __init__(self, scene, aovs=()):
+        _env.check_environment()
         self.scene = scene
         for a in aovs:
             if a not in AOV_NAMES:
