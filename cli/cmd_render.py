@@ -279,7 +279,7 @@ def _batch_table(results):
             t.add_row(*row, style="red" if row[0] == "FAILED" else None)
         stdout_console().print(t)
         return
-    widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head[:-1])]
+    widths = [max([len(h)] + [len(row[i]) for row in rows]) for i, h in enumerate(head[:-1])]
     def line(cells):
         return "  ".join(c.ljust(w) for c, w in zip(cells[:-1], widths)) + "  " + cells[-1]
     click.echo(line(head))

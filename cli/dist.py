@@ -66,6 +66,22 @@ def resume_option(f):
                              "data, asset bytes, overrides and renderer version, file intact).")(f)
 
 
+def cap_workers(workers):
+    """--workers N for the embedded cluster, at most the CPUs this process may use (but at least
+    2, so that asking for a cluster gives one): each worker is a single-threaded process, so more
+    of them than CPUs only adds start-up time, memory and semaphores. A capped N is said once on
+    stderr."""
+    if workers is None or workers <= 2:
+        return workers
+    from rasterizer._env import usable_cpus
+    cap = max(2, usable_cpus())
+    if workers > cap:
+        click.echo(f"raster: note: --workers {workers} capped at {cap}: this process may use "
+                   f"{usable_cpus()} CPU(s) and each worker renders on one", err=True)
+        return cap
+    return workers
+
+
 class Dist:
     """Where to render: in this process (enabled False), a local cluster or a scheduler."""
 
@@ -76,7 +92,7 @@ class Dist:
         if (workers or 1) > 1 and (scheduler or scheduler_file):
             raise click.UsageError("--workers starts a local cluster; it cannot be combined with "
                                    "--scheduler, RASTER_SCHEDULER or --scheduler-file")
-        self.workers = workers
+        self.workers = cap_workers(workers)
         self.scheduler = scheduler or None
         self.scheduler_file = scheduler_file
         self.enabled = bool(self.scheduler or self.scheduler_file or (workers or 1) > 1)
@@ -98,7 +114,7 @@ def cluster(d: Dist):
             wait_for_workers(client, 1)
             yield client
     except ClusterError as e:
-        raise CliFailure(str(e)) from None
+        raise CliFailure(str(e), code=e.code) from None
 
 
 # ----------------------------------------------------------------------------- scenes, shards
@@ -131,6 +147,37 @@ def take_shard(items: list, shard, key=lambda x: x) -> list:
 
 # ----------------------------------------------------------------------------- manifest
 
+MANIFEST_BYTES = 64 << 20           # a manifest is read only up to this size
+_ENTRY_TYPES = {"key": str, "sha256": str, "scene": str, "triangles": int, "frame_ms": float}
+
+
+def manifest_problem(doc) -> str | None:
+    """What makes a parsed manifest unusable (its shape and types), or None when it is valid:
+    {"schema": MANIFEST_SCHEMA, "outputs": {name: {key, sha256, scene, triangles, frame_ms}}}."""
+    import math
+    if not isinstance(doc, dict):
+        return f"expected a JSON object, got {type(doc).__name__}"
+    if doc.get("schema") != MANIFEST_SCHEMA:
+        return f"schema is {doc.get('schema')!r}, expected {MANIFEST_SCHEMA!r}"
+    outputs = doc.get("outputs")
+    if not isinstance(outputs, dict):
+        return "outputs: expected an object of output names"
+    for name, e in outputs.items():
+        if not isinstance(e, dict):
+            return f"outputs.{name}: expected an object, got {type(e).__name__}"
+        for k, t in _ENTRY_TYPES.items():
+            v = e.get(k)
+            ok = (isinstance(v, str) if t is str else
+                  isinstance(v, int) and not isinstance(v, bool) and v >= 0 if t is int else
+                  isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                  and v >= 0)
+            if not ok:
+                want = {str: "a string", int: "a whole number >= 0",
+                        float: "a finite number >= 0"}[t]
+                return f"outputs.{name}.{k}: expected {want}, got {v!r}"[:200]
+    return None
+
+
 class Manifest:
     """OUT_DIR/.raster-manifest.json: per output, the key it was rendered from (see
     rasterizer.bundle.scene_key) and the SHA-256 of its bytes. Rewritten atomically, at most every
@@ -142,12 +189,34 @@ class Manifest:
         self.entries = {}
         self._dirty = False
         self._last = 0.0
+        problem = self._load()
+        if problem:                     # unusable: said once, ignored, rewritten at the end
+            click.echo(f"raster: warning: {self.path}: {problem}; ignored (it is rebuilt)",
+                       err=True)
+            self._dirty = True
+
+    def _load(self) -> str | None:
+        """Read the manifest through the checked reader (a FIFO or a device is refused, not
+        waited on); -> None when absent or valid (entries set), else what is wrong with it."""
+        from rasterizer.files import BadFile, read_checked
+        if not os.path.lexists(self.path):
+            return None
         try:
-            doc = json.loads(self.path.read_text(encoding="utf-8"))
-            if doc.get("schema") == MANIFEST_SCHEMA and isinstance(doc.get("outputs"), dict):
-                self.entries = doc["outputs"]
-        except (OSError, ValueError, AttributeError):
-            pass
+            text = read_checked(self.path, MANIFEST_BYTES, "manifest").decode("utf-8")
+            doc = json.loads(text)
+        except BadFile as e:
+            return e.message
+        except UnicodeDecodeError:
+            return "not UTF-8 text"
+        except RecursionError:
+            return "nested too deeply to be a manifest"
+        except ValueError as e:
+            return f"not JSON ({' '.join(str(e).split())})"
+        why = manifest_problem(doc)
+        if why:
+            return why
+        self.entries = dict(doc["outputs"])
+        return None
 
     def fresh(self, name: str, key: str, out: Path):
         """The entry when `out` is up to date for `key`, else None."""
