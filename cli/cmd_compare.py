@@ -15,26 +15,26 @@ THRESHOLD_HELP = ("Per-pixel error (max over channels) that counts as changed, i
 
 
 def load_image(path):
-    """An image file or a .npy array as rasterizer.metrics.Pixels (8/16-bit kept as integers)."""
+    """An image file or a .npy array as rasterizer.metrics.Pixels (8/16-bit kept as integers),
+    read through the checked reader (a FIFO or a device is refused, never waited on)."""
     from rasterizer import metrics
+    from rasterizer.files import BadFile, read_checked
+    from rasterizer.limits import MAX_COMPARE_BYTES
+    from rasterizer.textures import decode_image
     p = Path(path)
-    if not p.exists():
-        raise CliFailure(f"{p}: file not found", code=2)
-    if p.is_dir():
-        raise CliFailure(f"{p}: is a directory, expected an image or .npy file", code=2)
     try:
-        if p.suffix.lower() == ".npy":
-            a = np.load(p, allow_pickle=False)
-        else:
-            import warnings
-
-            import imageio.v3 as iio
-            with warnings.catch_warnings():      # imageio's plugin probing warns on non-images
-                warnings.simplefilter("ignore")
-                a = iio.imread(p)
+        data = read_checked(p, MAX_COMPARE_BYTES, "image")
+    except BadFile as e:
+        msg = "file not found" if e.message.endswith("not found") else e.message
+        raise CliFailure(f"{p}: {msg}", code=2) from None
+    try:
+        a = decode_image(data, p.suffix)
+    except MemoryError:
+        raise
     except Exception as e:  # noqa: BLE001 - any decoder failure is "bad input"
         raise CliFailure(f"{p}: cannot read image: {' '.join(str(e).split()) or type(e).__name__}",
                          code=2) from None
+    del data
     try:
         return metrics.as_pixels(a, str(p))
     except metrics.ImageError as e:

@@ -48,6 +48,7 @@ MAX_SEED = 2 ** 32 - 1             # noise seed
 MAX_SCENE_BYTES = 4 << 20          # a scene (YAML) file is read only when at most 4 MiB
 MAX_MESH_BYTES = 1 << 30           # a mesh file, and each file it references (glTF buffers)
 MAX_IMAGE_BYTES = 256 << 20        # a texture image file
+MAX_COMPARE_BYTES = 1 << 30        # an image or .npy file given to raster compare / golden
 MAX_YAML_ALIASES = 1000            # alias uses (*name, <<: *name) in one scene file
 MAX_YAML_DEPTH = 64                # nesting of mappings and lists in one scene file
 MAX_YAML_NODES = 200_000           # nodes of the document with every alias expanded

@@ -66,14 +66,30 @@ def shape_text(shape) -> str:
     return f"{shape[1]}x{shape[0]}x{shape[2]}"
 
 
-def _common(a: Pixels, b: Pixels):
-    """(a values, b values, scale): integer levels when both share an integer type."""
+def _check_shapes(a: Pixels, b: Pixels):
     if a.shape != b.shape:
         raise ImageError(f"shape mismatch: {shape_text(a.shape)} vs {shape_text(b.shape)} "
                          "(width x height x channels)")
+
+
+def _common(a: Pixels, b: Pixels, rows=slice(None)):
+    """(a values, b values, scale) of the rows `rows`: integer levels (int64) when both share an
+    integer type, else float64 in [0, 1]."""
+    _check_shapes(a, b)
     if a.scale and a.scale == b.scale:
-        return a.data.astype(np.int64), b.data.astype(np.int64), a.scale
-    return a.unit(), b.unit(), 1
+        return a.data[rows].astype(np.int64), b.data[rows].astype(np.int64), a.scale
+    ua, ub = a.data[rows].astype(np.float64), b.data[rows].astype(np.float64)
+    return (ua / a.scale if a.scale else ua), (ub / b.scale if b.scale else ub), 1
+
+
+BLOCK_VALUES = 1 << 20      # values per block of rows compared at once: the int64/float64 copies
+                            # of two images are a few MiB at a time, whatever the image size
+
+
+def row_blocks(shape):
+    """Slices of rows holding about BLOCK_VALUES values each."""
+    step = max(1, BLOCK_VALUES // max(1, shape[1] * shape[2]))
+    return [slice(r, min(shape[0], r + step)) for r in range(0, shape[0], step)]
 
 
 def _levels(threshold: float, scale: int) -> float:
@@ -92,28 +108,55 @@ def compare(a, b, threshold=DEFAULT_THRESHOLD, mask=None) -> dict:
     (H, W) bool also edge_rmse over the masked pixels."""
     a = a if isinstance(a, Pixels) else as_pixels(a, "A")
     b = b if isinstance(b, Pixels) else as_pixels(b, "B")
-    va, vb, scale = _common(a, b)
-    finite = np.ones(a.shape[:2], bool)
-    if scale == 1:
-        finite = np.isfinite(va).all(axis=2) & np.isfinite(vb).all(axis=2)
-    d = np.abs(va - vb) if finite.all() else np.abs(np.where(finite[..., None], va - vb, 0))
-    px = d.max(axis=2)
+    _check_shapes(a, b)
+    integer = bool(a.scale and a.scale == b.scale)
+    scale = a.scale if integer else 1
     limit = _levels(threshold, scale) if scale > 1 else float(threshold)
     # floats: a difference equal to the threshold up to rounding does not count as over it
-    over = int(np.count_nonzero((px > (limit if scale > 1 else limit * (1 + 1e-9))) & finite))
-    n_ok = int(finite.sum())
-    du = d / scale if scale > 1 else d
-    mse = float(np.sum(du * du)) / (n_ok * d.shape[2]) if n_ok else 0.0
-    out = {"width": int(a.shape[1]), "height": int(a.shape[0]), "channels": int(a.shape[2]),
+    cut = limit if scale > 1 else limit * (1 + 1e-9)
+    over = n_ok = 0
+    sq = total = 0 if integer else 0.0      # integers: exact sums of levels
+    top = 0
+    m = np.asarray(mask, bool) if mask is not None else None
+    edge_sq, edge_n = 0.0, 0
+    for rows in row_blocks(a.shape):        # a block of rows at a time (bounded temporaries)
+        va, vb, _ = _common(a, b, rows)
+        if integer:
+            d = np.abs(va - vb)
+            finite = np.ones(d.shape[:2], bool)
+        else:
+            finite = np.isfinite(va).all(axis=2) & np.isfinite(vb).all(axis=2)
+            d = np.abs(va - vb) if finite.all() else np.abs(np.where(finite[..., None],
+                                                                     va - vb, 0))
+        del va, vb
+        px = d.max(axis=2)
+        over += int(np.count_nonzero((px > cut) & finite))
+        n_ok += int(finite.sum())
+        if integer:
+            sq += int(np.sum(d * d))
+            total += int(d.sum())
+            top = max(top, int(d.max()))
+        else:
+            sq += float(np.sum(d * d))
+            total += float(d.sum())
+            top = max(top, float(d.max()))
+        if m is not None:
+            mb = m[rows] & finite
+            du = d[mb] / scale if scale > 1 else d[mb]
+            edge_sq += float(np.sum(du.astype(np.float64) ** 2))
+            edge_n += du.size
+    c = a.shape[2]
+    pixels = a.shape[0] * a.shape[1]
+    mse = sq / (scale * scale) / (n_ok * c) if n_ok else 0.0
+    out = {"width": int(a.shape[1]), "height": int(a.shape[0]), "channels": int(c),
            "rmse": math.sqrt(mse), "psnr": math.inf if mse == 0 else 10 * math.log10(1.0 / mse),
-           "max_abs": float(du.max()),
-           "mean_abs": float(du.sum()) / (n_ok * d.shape[2]) if n_ok else 0.0,
+           "max_abs": float(top) / scale,
+           "mean_abs": total / scale / (n_ok * c) if n_ok else 0.0,
            "threshold": float(threshold), "pixels_over": over,
-           "share_over": over / px.size, "pixels": int(px.size),
-           "nonfinite": int(px.size - n_ok), "levels": limit if scale > 1 else None}
+           "share_over": over / pixels, "pixels": int(pixels),
+           "nonfinite": int(pixels - n_ok), "levels": limit if scale > 1 else None}
     if mask is not None:
-        m = np.asarray(mask, bool) & finite
-        out["edge_rmse"] = float(np.sqrt(np.mean(du[m] ** 2))) if m.any() else None
+        out["edge_rmse"] = math.sqrt(edge_sq / edge_n) if edge_n else None
     return out
 
 
@@ -156,13 +199,18 @@ def error_map(a, b):
     """-> (per-pixel max channel |a - b| in [0, 1] units, non-finite mask), both (H, W)."""
     a = a if isinstance(a, Pixels) else as_pixels(a, "A")
     b = b if isinstance(b, Pixels) else as_pixels(b, "B")
-    va, vb, scale = _common(a, b)
+    _check_shapes(a, b)
+    d = np.empty(a.shape[:2], np.float64)
     bad = np.zeros(a.shape[:2], bool)
-    if scale == 1:
-        bad = ~(np.isfinite(va).all(axis=2) & np.isfinite(vb).all(axis=2))
-        va, vb = np.where(bad[..., None], 0, va), np.where(bad[..., None], 0, vb)
-    d = np.abs(va - vb).max(axis=2).astype(np.float64)
-    return (d / scale if scale > 1 else d), bad
+    for rows in row_blocks(a.shape):
+        va, vb, scale = _common(a, b, rows)
+        if scale == 1:
+            bad[rows] = ~(np.isfinite(va).all(axis=2) & np.isfinite(vb).all(axis=2))
+            va = np.where(bad[rows][..., None], 0, va)
+            vb = np.where(bad[rows][..., None], 0, vb)
+        e = np.abs(va - vb).max(axis=2).astype(np.float64)
+        d[rows] = e / scale if scale > 1 else e
+    return d, bad
 
 
 def heat_map(a, b, threshold=DEFAULT_THRESHOLD, legend=True) -> np.ndarray:

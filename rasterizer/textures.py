@@ -100,19 +100,28 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     return np.ascontiguousarray(out, dtype=np.float32)
 
 
-def _read_pixels(path) -> np.ndarray:
-    """Decode an image file read with read_checked; .npy files hold a float/uint array."""
-    path = Path(path)
-    try:
-        data = read_checked(path, MAX_IMAGE_BYTES, "texture")
-    except BadFile as e:
-        raise RenderError(e.message, file=path) from None
-    if path.suffix.lower() == ".npy":
-        try:
-            return np.load(io.BytesIO(data), allow_pickle=False)
-        except Exception as exc:
-            raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}", file=path) from None
-    if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"):
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_depth(data: bytes) -> int | None:
+    """Bits per sample of PNG bytes, from the IHDR chunk (None when not a PNG)."""
+    if len(data) >= 29 and data[:8] == _PNG_SIGNATURE and data[12:16] == b"IHDR":
+        return data[24]
+    return None
+
+
+def decode_image(data: bytes, suffix: str) -> np.ndarray:
+    """The pixels of image file bytes at their full depth: 16-bit PNGs with imagecodecs (libpng;
+    Pillow reads 16-bit RGB as 8-bit), TIFF with imageio's tifffile plugin (16 bits kept), 8-bit
+    PNG/JPEG/BMP with Pillow, anything else with imageio; .npy with NumPy (no pickles). Raises
+    whatever the decoder raises (callers name the file)."""
+    suffix = suffix.lower()
+    if suffix == ".npy":
+        return np.load(io.BytesIO(data), allow_pickle=False)
+    if png_depth(data) == 16:
+        import imagecodecs
+        return imagecodecs.png_decode(data)
+    if suffix in (".png", ".jpg", ".jpeg", ".bmp"):
         # 8-bit grey, RGB and RGBA with Pillow directly: the same array imageio gives for these
         # modes, without the ~130 ms of importing imageio in a warm `raster render`
         try:
@@ -120,11 +129,29 @@ def _read_pixels(path) -> np.ndarray:
             with Image.open(io.BytesIO(data)) as im:
                 if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
                     return np.array(im)
+        except MemoryError:
+            raise
         except Exception:       # anything unusual: imageio decides (and reports) below
             pass
     import imageio.v3 as iio
+    with warnings.catch_warnings():          # imageio's plugin probing warns on non-images
+        warnings.simplefilter("ignore")
+        if suffix in (".tif", ".tiff"):
+            return iio.imread(data, extension=suffix, plugin="tifffile")
+        return iio.imread(data, extension=suffix or None)
+
+
+def _read_pixels(path) -> np.ndarray:
+    """Decode an image file read with read_checked; .npy files hold a float/uint array."""
+    path = Path(path)
     try:
-        return iio.imread(data, extension=path.suffix.lower() or None)
+        data = read_checked(path, MAX_IMAGE_BYTES, "texture")
+    except BadFile as e:
+        raise RenderError(e.message, file=path) from None
+    try:
+        return decode_image(data, path.suffix)
+    except MemoryError:
+        raise
     except Exception as exc:
         hint = " (EXR needs an imageio EXR plugin, e.g. imageio[freeimage] or OpenEXR)" \
             if path.suffix.lower() == ".exr" else ""
