@@ -24,6 +24,13 @@ class _Interrupted(Exception):
     pass
 
 
+class _EndOfFile(Exception):
+    """An EOFError raised by a command (an unexpected end of some file's data)."""
+
+    def __init__(self, exc):
+        super().__init__(f"EOFError: {exc}" if str(exc) else "EOFError")
+
+
 def _version() -> str:
     try:
         from importlib.metadata import version
@@ -83,6 +90,10 @@ class RasterGroup(click.Group):
             return super().invoke(ctx)
         except KeyboardInterrupt:
             raise _Interrupted() from None
+        except EOFError as e:
+            # click turns EOFError into Abort ("interrupted", exit 130); only a real Ctrl-C is
+            # that, so an EOFError from a truncated file is reported as what it is
+            raise _EndOfFile(e) from e
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         RasterGroup.debug = False

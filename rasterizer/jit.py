@@ -21,6 +21,52 @@ INTERNAL_NRT = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "cache": T
                 "error_model": "numpy"}
 INTERNAL = dict(INTERNAL_NRT, _nrt=False)
 
+def heal_kernel_cache():
+    """Make numba's on-disk kernel cache heal instead of failing a render: an index (.nbi) or
+    data (.nbc) file that is truncated, empty or garbage (any error unpickling it: EOFError,
+    UnpicklingError, ValueError...) is removed and read as a cache miss, so the kernel is compiled
+    again and its entry rewritten. One warning line per process on stderr. Installed when this
+    module is imported (every module with kernels imports it)."""
+    import sys
+    from numba.core import caching
+    cls = caching.IndexDataCacheFile
+    if getattr(cls, "_raster_heals", False):
+        return
+    load_index, load_data = cls._load_index, cls._load_data
+    warned = []
+
+    def drop(path, exc):
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
+        if not warned:
+            warned.append(path)
+            sys.stderr.write(f"raster: warning: {path}: unreadable kernel cache entry "
+                             f"({type(exc).__name__}); dropped, the kernel is compiled again\n")
+
+    def _load_index(self):
+        try:
+            return load_index(self)
+        except Exception as e:  # noqa: BLE001 - any unreadable index is a miss
+            drop(self._index_path, e)
+            return {}
+
+    def _load_data(self, name):
+        try:
+            return load_data(self, name)
+        except OSError:
+            raise                   # numba's own "file removed meanwhile" case
+        except Exception as e:  # noqa: BLE001 - any unreadable entry is a miss
+            drop(self._data_path(name), e)
+            return None
+
+    cls._load_index, cls._load_data = _load_index, _load_data
+    cls._raster_heals = True
+
+
+heal_kernel_cache()
+
 _seen: dict = {}          # (name, signature) -> {"seconds": float, "source": "compiled"|"cache"}
 _used: set = set()        # (name, signature) used since the last reset_used()
 _new: set = set()         # variants first compiled/loaded since the last reset_used()

@@ -35,14 +35,38 @@ def load(key):
     folder = _folder()
     if folder is None:
         return None
+    path = folder / f"{key}.npz"
     try:
-        with np.load(folder / f"{key}.npz", allow_pickle=False) as z:
+        with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in FIELDS + ("report",) if k in z.files}
-    except (OSError, ValueError, KeyError):
+    except FileNotFoundError:
+        return None
+    except MemoryError:
+        raise
+    except Exception as e:  # noqa: BLE001 - empty, truncated, garbage: dropped and rebuilt
+        _drop(path, e)
         return None
     if "positions" not in arrays or "faces" not in arrays:
+        _drop(path, ValueError("arrays missing"))
         return None
     return arrays
+
+
+_warned = []
+
+
+def _drop(path, exc):
+    """Remove an unreadable cache entry (trimesh loads the file and store() rewrites it); one
+    warning line per process."""
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+    if not _warned:
+        _warned.append(path)
+        import sys
+        sys.stderr.write(f"raster: warning: {path}: unreadable mesh cache entry "
+                         f"({type(exc).__name__}); dropped, the mesh is loaded again\n")
 
 
 def store(key, arrays):
