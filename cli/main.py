@@ -72,6 +72,9 @@ def _classify(exc: BaseException) -> tuple[int, str] | None:
         return 2, msg
     if isinstance(exc, click.ClickException):
         return exc.exit_code, exc.format_message()
+    if isinstance(exc, MemoryError):
+        from rasterizer.scene.budget import out_of_memory
+        return 1, out_of_memory().message
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         return 1, f"{where}{exc.strerror or exc}"

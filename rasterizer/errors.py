@@ -52,3 +52,4 @@ class RenderError(Exception):
 
     def __reduce__(self):
         return (type(self), (self.message, self.file))
+

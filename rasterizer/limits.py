@@ -52,13 +52,17 @@ MAX_COMPARE_BYTES = 1 << 30        # an image or .npy file given to raster compa
 MAX_YAML_ALIASES = 1000            # alias uses (*name, <<: *name) in one scene file
 MAX_YAML_DEPTH = 64                # nesting of mappings and lists in one scene file
 MAX_YAML_NODES = 200_000           # nodes of the document with every alias expanded
-MEMORY_SHARE = 0.5                 # default render.memory_limit: this share of MemAvailable
+MEMORY_SHARE = 0.5                 # default render.memory_limit: this share of the smallest of
+                                   # MemAvailable, rlimit and cgroup headroom (scene.budget)
 FALLBACK_MEMORY = 4 << 30          # ... or of this when the available memory cannot be read
 # resource estimate (rasterizer.scene.budget): bytes the renderer holds per unit
 BUDGET_SAMPLE_BYTES = 64           # visibility 16 + colour 12 + sample index 8 + attributes ~28
 BUDGET_VERTEX_BYTES = 96           # world position/normal/uv/colour/tangent, clip + window coords
 BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bin entries
-BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept + float64 while built
+BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept, the decoded file, blocks
+BUDGET_MIP_TEXEL_BYTES = 28        # ... of a trilinear texture: the mip chain's build peak (level
+                                   # 0 in float32 and float64 and the first level's temporaries;
+                                   # 24 measured with tracemalloc)
 
 # --- scene choices (user-facing enumerations) ------------------------------------------------
 SHADERS = ("normal", "color", "depth", "blinn_phong")

@@ -19,6 +19,7 @@ from .jit import records as jit_records
 from .lighting import NO_LIGHTS, light_key, light_table, needs_table
 from .pack import pack
 from .prepare import movable_copy, place_object, prepare
+from .scene.budget import out_of_memory
 from .scene.model import parse_transform
 from .resolve import SRGB8_BASE, SRGB8_THR
 
@@ -43,7 +44,10 @@ class Renderer:
         if "uv" in self.aovs and not any(o.mesh.uvs is not None for o in scene.objects):
             raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
         t0 = clock()
-        self.prepared = prepare(scene, self.aovs)
+        try:
+            self.prepared = prepare(scene, self.aovs)
+        except MemoryError:
+            raise out_of_memory("preparing the scene") from None
         self.prepare_seconds = clock() - t0
         self.effects = self.prepared.effects
         self._geo = self.prepared           # the geometry the next frame renders (see _place)
@@ -108,7 +112,10 @@ class Renderer:
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
         self._place(transforms)
         with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
-            return self._render(camera, n, visibility, encode8, profile, reuse)
+            try:
+                return self._render(camera, n, visibility, encode8, profile, reuse)
+            except MemoryError:
+                raise out_of_memory("rendering a frame") from None
 
     @property
     def geometry(self):

@@ -66,6 +66,9 @@ def linear_to_srgb(x) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- image files
 
+_ROWS_VALUES = 1 << 20             # values converted per block of rows (bounded float64 temporaries)
+
+
 def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     arr = np.asarray(arr)
     if arr.ndim == 4:              # animated / multi-page: first frame
@@ -75,29 +78,31 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     if arr.ndim != 3 or arr.shape[2] not in (1, 2, 3, 4) or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise ValueError(f"unsupported image shape {arr.shape}")
     kind = arr.dtype.kind
-    if kind == "b":
-        out = arr.astype(np.float64)
-        integer = True
-    elif kind in "ui":
+    if kind not in "buif":
+        raise ValueError(f"unsupported pixel type {arr.dtype}")
+    scale = None
+    if kind in "ui":
         if arr.dtype.itemsize == 1:
             scale = 255.0
         elif arr.dtype.itemsize == 2 or int(arr.max(initial=0)) <= 65535:
             scale = 65535.0                # 16-bit data (Pillow may hand it over as int32)
         else:
             scale = float(np.iinfo(arr.dtype).max)
-        out = np.clip(arr.astype(np.float64) / scale, 0.0, 1.0)
-        integer = True
-    elif kind == "f":
-        out = arr.astype(np.float64)       # float files (EXR/float TIFF) are already linear
-        integer = False
-    else:
-        raise ValueError(f"unsupported pixel type {arr.dtype}")
-    if out.shape[2] == 2:                  # grey + alpha -> RGBA
-        out = np.concatenate([out[:, :, :1]] * 3 + [out[:, :, 1:]], axis=2)
-    if srgb and integer:
-        nc = 3 if out.shape[2] == 4 else out.shape[2]
-        out[:, :, :nc] = srgb_to_linear(out[:, :, :nc])
-    return np.ascontiguousarray(out, dtype=np.float32)
+    integer = kind in "bui"                # float files (EXR/float TIFF) are already linear
+    h, w, c = arr.shape
+    out = np.empty((h, w, 4 if c == 2 else c), np.float32)
+    step = max(1, _ROWS_VALUES // (w * c))
+    for r in range(0, h, step):            # elementwise, so blocks give the same values
+        block = arr[r:r + step].astype(np.float64)
+        if scale is not None:
+            block = np.clip(block / scale, 0.0, 1.0)
+        if c == 2:                         # grey + alpha -> RGBA
+            block = np.concatenate([block[:, :, :1]] * 3 + [block[:, :, 1:]], axis=2)
+        if srgb and integer:
+            nc = 3 if block.shape[2] == 4 else block.shape[2]
+            block[:, :, :nc] = srgb_to_linear(block[:, :, :nc])
+        out[r:r + step] = block
+    return out
 
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -126,9 +131,15 @@ def decode_image(data: bytes, suffix: str) -> np.ndarray:
         # modes, without the ~130 ms of importing imageio in a warm `raster render`
         try:
             from PIL import Image
-            with Image.open(io.BytesIO(data)) as im:
-                if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
-                    return np.array(im)
+            with warnings.catch_warnings():     # sizes are checked by the budget, not Pillow
+                warnings.simplefilter("ignore")
+                limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+                try:
+                    with Image.open(io.BytesIO(data)) as im:
+                        if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
+                            return np.array(im)
+                finally:
+                    Image.MAX_IMAGE_PIXELS = limit
         except MemoryError:
             raise
         except Exception:       # anything unusual: imageio decides (and reports) below

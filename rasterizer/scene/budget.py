@@ -6,8 +6,10 @@ visibility buffer per map resolution), every object's triangles and vertices aft
 tessellation (primitive parameters, displacement subdivisions), and the texels of every texture an
 object samples, with its mip chain (image headers, procedural sizes, the noise lattices). The
 per-unit costs are limits.BUDGET_*; the estimate is deliberately simple and errs high. The limit is
-render.memory_limit when set, else limits.MEMORY_SHARE of the available memory (MemAvailable in
-/proc/meminfo, else sysconf, else limits.FALLBACK_MEMORY). Over it: one SceneError naming the key
+render.memory_limit when set, else limits.MEMORY_SHARE of the smallest of: the available memory
+(MemAvailable in /proc/meminfo, else sysconf, else limits.FALLBACK_MEMORY), the headroom left under
+RLIMIT_AS and RLIMIT_DATA (ulimit -v / -d), and under the cgroup memory limit (v2 memory.max, v1
+memory.limit_in_bytes); the message names which one it was. Over it: one SceneError naming the key
 of the largest item, the estimate and the limit.
 
 Touches: reads /proc/meminfo and image headers (textures.image_header).
@@ -16,19 +18,20 @@ from __future__ import annotations
 
 import os
 
+from ..errors import RenderError
 from ..files import BadFile, size_text
 from ..limits import (BUDGET_SAMPLE_BYTES, BUDGET_SHADOW_TEXEL_BYTES, BUDGET_SHADOW_VIS_BYTES,
-                      BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES,
+                      BUDGET_MIP_TEXEL_BYTES, BUDGET_TEXEL_BYTES,
+                      BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES,
                       FALLBACK_MEMORY, MEMORY_SHARE)
 from ..textures import PROCEDURAL_DEFAULTS, image_header
 
-__all__ = ["memory_available", "default_limit", "Budget", "scene_budget"]
+__all__ = ["memory_available", "memory_source", "out_of_memory", "default_limit", "Budget", "scene_budget"]
 
 _CHANNELS = {"checker": 3, "grid": 3, "noise": 3, "bricks_normal": 3, "waves": 1}
 
 
-def memory_available() -> int:
-    """Bytes of memory available to new allocations (MemAvailable; sysconf; a fallback)."""
+def _meminfo() -> int | None:
     try:
         with open("/proc/meminfo", "rb") as f:
             for line in f.read(65536).decode("ascii", "replace").splitlines():
@@ -39,7 +42,118 @@ def memory_available() -> int:
     try:
         return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
     except (AttributeError, ValueError, OSError):
-        return FALLBACK_MEMORY
+        return None
+
+
+def _status_kib(field: str) -> int | None:
+    """A field of /proc/self/status in bytes (VmSize: the address space in use, VmData: the
+    data segment RLIMIT_DATA counts)."""
+    try:
+        with open("/proc/self/status", "rb") as f:
+            for line in f.read(65536).decode("ascii", "replace").splitlines():
+                if line.startswith(field + ":"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _rlimit_headroom():
+    """[(bytes left, source)] under RLIMIT_AS (ulimit -v) and RLIMIT_DATA (ulimit -d)."""
+    out = []
+    try:
+        import resource
+    except ImportError:
+        return out
+    for name, field, what in (("RLIMIT_AS", "VmSize", "the address-space limit (ulimit -v)"),
+                              ("RLIMIT_DATA", "VmData", "the data-size limit (ulimit -d)")):
+        lim = getattr(resource, name, None)
+        if lim is None:
+            continue
+        try:
+            soft = resource.getrlimit(lim)[0]
+        except (OSError, ValueError):
+            continue
+        if soft == resource.RLIM_INFINITY or soft < 0:
+            continue
+        used = _status_kib(field) or 0
+        out.append((max(0, soft - used), what))
+    return out
+
+
+def _cgroup_headroom(proc_cgroup="/proc/self/cgroup", root="/sys/fs/cgroup"):
+    """[(bytes left, source)] under this process's cgroup memory limits (v2 memory.max minus
+    memory.current; v1 memory.limit_in_bytes minus memory.usage_in_bytes), the cgroup and its
+    parents."""
+    out = []
+    try:
+        with open(proc_cgroup) as f:
+            lines = f.read(65536).splitlines()
+    except OSError:
+        return out
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        ctrl, path = parts[1], parts[2]
+        if ctrl == "":
+            base, files = root, ("memory.max", "memory.current")
+        elif "memory" in ctrl.split(","):
+            base, files = os.path.join(root, "memory"), ("memory.limit_in_bytes",
+                                                         "memory.usage_in_bytes")
+        else:
+            continue
+        p = path
+        while True:
+            folder = os.path.join(base, p.lstrip("/"))
+            try:
+                with open(os.path.join(folder, files[0])) as f:
+                    limit = f.read(64).strip()
+                if limit != "max" and int(limit) < (1 << 60):
+                    try:
+                        with open(os.path.join(folder, files[1])) as f:
+                            used = int(f.read(64).strip())
+                    except (OSError, ValueError):
+                        used = 0
+                    out.append((max(0, int(limit) - used), "the cgroup memory limit"))
+            except (OSError, ValueError):
+                pass
+            if p in ("/", ""):
+                break
+            p = os.path.dirname(p)
+    return out
+
+
+def memory_source() -> tuple[int, str]:
+    """(bytes, what) of the memory new allocations can have: the smallest of the available
+    memory (MemAvailable, else sysconf, else limits.FALLBACK_MEMORY), the headroom under
+    RLIMIT_AS and RLIMIT_DATA, and under the cgroup memory limit."""
+    free = _meminfo()
+    best = (free, "the available memory") if free is not None else \
+        (FALLBACK_MEMORY, "an assumed memory size (the available memory cannot be read)")
+    for cand in _rlimit_headroom() + _cgroup_headroom():
+        if cand[0] < best[0]:
+            best = cand
+    return best
+
+
+def memory_available() -> int:
+    """Bytes of memory available to new allocations (memory_source)."""
+    return memory_source()[0]
+
+
+def out_of_memory(what: str = "") -> RenderError:
+    """The one-line error for a MemoryError that got past the memory budget (this module): what ran out, the default budget's source and how to lower the need."""
+    try:
+        free, source = memory_source()
+        limit = f"; the default memory budget is half of {source}"
+    except Exception:  # noqa: BLE001 - the message must not fail
+        limit = ""
+    where = f" while {what}" if what else ""
+    return RenderError(f"out of memory{where}: the process could not allocate what the work "
+                       f"needs{limit}; lower the resolution, samples, shadow or texture sizes, "
+                       "or set a smaller render.memory_limit / --memory-limit so the budget "
+                       "refuses it before rendering")
 
 
 def default_limit() -> int:
@@ -53,7 +167,8 @@ def _tex_size(params) -> tuple[int, int]:
 
 def texture_bytes(tex) -> tuple[int, str]:
     """(estimated bytes, description) of one texture, its mip chain and the work to build it."""
-    mips = 4 / 3 if tex.filter == "trilinear" else 1.0
+    # trilinear: the mip chain's build peak (float64 levels and their temporaries) per texel
+    mips = BUDGET_MIP_TEXEL_BYTES / BUDGET_TEXEL_BYTES if tex.filter == "trilinear" else 1.0
     if tex.type == "image":
         if tex.array is not None:
             h, w, c = tex.array.shape[0], tex.array.shape[1], tex.array.shape[2] if tex.array.ndim == 3 else 1
@@ -168,14 +283,15 @@ class Budget:
     def check(self, limit: int | None, fail):
         """fail(path, message) when the total is over `limit` (None: default_limit())."""
         given = limit is not None
+        source = "render.memory_limit"
         if limit is None:
-            limit = default_limit()
+            free, where = memory_source()
+            limit = int(MEMORY_SHARE * free)
+            source = f"{MEMORY_SHARE:.0%} of {where}"
         total = self.total()
         if total <= limit or not self.items:
             return
         path, n, what = max(self.items, key=lambda it: it[1])
-        source = "render.memory_limit" if given else \
-            f"{MEMORY_SHARE:.0%} of the available memory"
         fail(path, f"the scene needs an estimated {size_text(total)} of memory, most of it for "
                    f"{what} ({size_text(n)}); the limit is {size_text(limit)} ({source}); "
                    f"raise it with render.memory_limit or --memory-limit")
