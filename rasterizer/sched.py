@@ -17,7 +17,6 @@ images are bitwise identical for any thread count.
 profile of the tile loop; `cycles_per_second()` calibrates it against perf_counter.
 """
 from . import _env  # noqa: F401
-from . import jit  # noqa: F401  (the kernel cache heals: jit.heal_kernel_cache)
 
 import queue
 import threading
