@@ -33,6 +33,7 @@ class FrameBuffers:
         self.transfer = None                # (color space, exposure) image_clean is for
         self.zeroed = True                  # color (and image) not written since allocation
         self.tstats = None                  # per-tile counters (tiles.render_tile)
+        self.kept = False                   # last handed to a frame rendered without reuse
 
     def arrays(self):
         out = [self.color, self.image, self.color_clean, self.image_clean, self.tstats]

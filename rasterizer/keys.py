@@ -24,6 +24,7 @@ import re
 import numpy as np
 
 from .errors import SceneError
+from .limits import F32_MAX
 
 
 
@@ -161,17 +162,18 @@ def plain(v):
 
 def as_number(v):
     """The float value of a real number (int, float or NumPy number; not a boolean), or None when v
-    is not one, is NaN/infinite, or is an int too large for a float."""
+    is not one, is NaN/infinite, or is beyond float32's range (the kernels' type)."""
     if isinstance(v, (bool, np.bool_)):
         return None
     if isinstance(v, (int, np.integer)):
         try:
-            return float(v)
+            f = float(v)
         except OverflowError:
             return None
+        return f if abs(f) <= F32_MAX else None
     if isinstance(v, (float, np.floating)):
         f = float(v)
-        return f if math.isfinite(f) else None
+        return f if math.isfinite(f) and abs(f) <= F32_MAX else None
     return None
 
 
@@ -184,6 +186,18 @@ def as_int(v):
     if isinstance(v, (float, np.floating)) and math.isfinite(float(v)) and float(v).is_integer():
         return int(v)
     return None
+
+
+def _f32_hint(v) -> str:
+    """' (beyond float32...)' when v is, or holds, a finite number too large for float32."""
+    try:
+        vals = np.asarray(v, dtype=np.float64).ravel() if not isinstance(v, (str, bytes, dict)) \
+            else ()
+    except (TypeError, ValueError, OverflowError):
+        return ""
+    if any(math.isfinite(x) and abs(x) > F32_MAX for x in vals[:4096]):
+        return f" (beyond float32's range |x| <= {F32_MAX:.4g}, which the renderer computes in)"
+    return ""
 
 
 def _text_number_hint(v) -> str:
@@ -215,7 +229,7 @@ class Kind:
         raise NotImplementedError
 
     def bad(self, v, hint=""):
-        raise Invalid(f"expected {self.expected()}, got {show(v)}{hint}")
+        raise Invalid(f"expected {self.expected()}, got {show(v)}{hint or _f32_hint(v)}")
 
     def plain(self, v):
         return plain(v)

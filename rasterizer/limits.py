@@ -39,6 +39,7 @@ UP_PARALLEL_EPS = 1e-12            # |f x up| <= eps * |f| * |up|: up is paralle
 RIGID_EPS = 1e-6                   # a camera's world_to_camera rotation: |R^T R - I| <= this
 
 # --- scene values ----------------------------------------------------------------------------
+F32_MAX = 3.4028234663852886e38    # every scene number must fit float32, what the kernels use
 MAX_EXPOSURE = 64                  # render.exposure in stops, -64..64
 MAX_TEXTURE_SCALE = 4096           # procedural texture scale (cells / checks / frequency)
 MAX_OCTAVES = 16                   # noise octaves

@@ -25,7 +25,7 @@ __all__ = [
     "PRIMITIVES", "PRIMITIVE_KEYS", "make_primitive", "primitive_size",
 ]
 
-from .limits import MAX_SEGMENTS, MAX_SUBDIVISIONS  # noqa: E402
+from .limits import F32_MAX, MAX_SEGMENTS, MAX_SUBDIVISIONS  # noqa: E402
 
 _INT32 = np.iinfo(np.int32)
 
@@ -42,6 +42,20 @@ def _real_array(a, arg: str, cols: int, what: str):
     if arr.ndim != 2 or arr.shape[1] != cols:
         raise SceneError(f"{arg} must have shape ({what}, {cols}), got {arr.shape}", key="Mesh")
     return arr
+
+
+def _check_f32(a, name):
+    """SceneError when a float array holds finite values beyond float32's range (the renderer's
+    type; the cast would make them infinite)."""
+    if a is None:
+        return
+    a = np.asarray(a)
+    if a.dtype.kind == "f" and a.dtype.itemsize > 4 and a.size:
+        with np.errstate(invalid="ignore"):
+            big = np.abs(a[np.isfinite(a)]).max(initial=0.0)
+        if big > F32_MAX:
+            raise SceneError(f"{name} hold {float(big):.4g}, beyond float32's range "
+                             f"(|x| <= {F32_MAX:.4g}), which the renderer computes in", key="Mesh")
 
 
 @dataclass(eq=False, init=False)
@@ -86,9 +100,13 @@ class Mesh:
         if f.size and (int(f.min()) < _INT32.min or int(f.max()) > _INT32.max):
             bad = int(f.max()) if int(f.max()) > _INT32.max else int(f.min())
             raise SceneError(f"faces hold vertex index {bad}, outside int32", key="Mesh")
+        for arr, arg in ((p, pname), (uvs, uname), (normals, "normals"), (colors, "colors")):
+            _check_f32(arr, arg)
+        # the copy rule (README "Building scenes"): a Mesh owns copies of the caller's arrays,
+        # so writing into them later never changes a scene or a renderer
         with np.errstate(over="ignore"):     # beyond float32: inf, refused by validate/prepare
-            self.positions = np.ascontiguousarray(p, dtype=np.float32)
-        self.faces = np.ascontiguousarray(f, dtype=np.int32)
+            self.positions = np.array(p, dtype=np.float32, order="C", copy=True)
+        self.faces = np.array(f, dtype=np.int32, order="C", copy=True)
         v = self.positions.shape[0]
         for attr, arg, val, cols in (("normals", "normals", normals, 3), ("uvs", uname, uvs, 2),
                                      ("colors", "colors", colors, 3)):
@@ -97,7 +115,8 @@ class Mesh:
                 if a.shape[0] != v:
                     raise SceneError(f"{arg} must have shape ({v}, {cols}) (one row per vertex), got "
                                      f"{a.shape}", key="Mesh")
-                val = np.ascontiguousarray(a, dtype=np.float32)
+                with np.errstate(over="ignore"):
+                    val = np.array(a, dtype=np.float32, order="C", copy=True)
             setattr(self, attr, val)
         self.name = "" if name is None else str(name)
         self.load_report = dict(load_report or {})

@@ -61,6 +61,8 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
     if raw8 is not None:
         img8, lut = raw8
         h, w, c = img8.shape
+        if tex.array is not None and np.shares_memory(img8, tex.array):
+            img8 = img8.copy()          # the renderer's own texels (the copy rule)
         return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut)
     if image is not None:
         levels = build_mips(image) if mipmaps else [image]
@@ -364,11 +366,15 @@ def prepare(scene, aovs=()) -> PreparedScene:
         obj_nmat.append(geometry.normal_matrix(obj.model))
         f0 = sum(len(f) for f in faces[:-1])
         baked = plan.effects.displacement == "geometry"
+        # the renderer's own copies of the object-space sources (the copy rule: a scene's
+        # arrays changed after Renderer() never reach its frames, moved objects included)
         ranges.append(ObjectRange(base, base + m.vertex_count, f0, f0 + m.triangle_count,
                                   np.array(obj.model, dtype=np.float64),
-                                  None if baked else m.positions, None if baked else n,
-                                  None if baked else t_obj, m.uvs, m.faces, baked,
-                                  "uvlen" in a))
+                                  None if baked else m.positions.copy(),
+                                  None if baked or n is None else n.copy(),
+                                  None if baked or t_obj is None else t_obj.copy(),
+                                  None if m.uvs is None else m.uvs.copy(), m.faces.copy(),
+                                  baked, "uvlen" in a))
         base += m.vertex_count
 
     positions = _cat(pos, 3) if pos else np.zeros((0, 3), F32)

@@ -6,6 +6,7 @@ rasterizer.pipeline, the tile loop (raster, shading, resolve, 8-bit encode per t
 rasterizer.tiles over the materials packed by rasterizer.pack.
 """
 import pickle
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from .scene.budget import out_of_memory
 from .scene.model import parse_transform
 from .resolve import SRGB8_BASE, SRGB8_THR
 
+from .limits import F32_MAX
 from .limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED, TS_COVERED,
                      TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
 
@@ -127,7 +129,11 @@ class Renderer:
         """Put every object where this frame wants it: transforms override the scene's model
         matrices for this frame; objects whose placement did not change are not touched."""
         objs = self.scene.objects
-        want = {}
+        want, named = {}, {}
+        if transforms is not None and not isinstance(transforms, Mapping):
+            raise SceneError("expected a mapping {object name or index: 4x4 matrix or {translate, "
+                             f"rotate, scale}}}}, got {type(transforms).__name__} "
+                             f"{_short(transforms)}", key="Renderer.render(transforms)")
         for key, m in (transforms or {}).items():
             if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
                 if not 0 <= int(key) < len(objs):
@@ -144,6 +150,7 @@ class Renderer:
                                      key=f"Renderer.render(transforms[{key!r}])")
                 i = hits[0]
             want[i], _ = parse_transform(m, "Renderer.render", f"transforms[{key!r}]")
+            named[i] = key
         if not want and self._geo is self.prepared:
             return
         if self._geo is self.prepared:
@@ -153,7 +160,15 @@ class Renderer:
         for i, o in enumerate(objs):
             m = want.get(i, o.model)
             if not np.array_equal(m, self._placed_models[i]):
-                place_object(self._geo, i, m)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    place_object(self._geo, i, m)
+                r = self._geo.objects[i]
+                if not np.isfinite(self._geo.positions[r.v0:r.v1]).all():
+                    place_object(self._geo, i, self._placed_models[i])     # where it was
+                    raise SceneError(
+                        f"this matrix places object {i} ({o.name!r}) beyond float32's range "
+                        f"(world |coordinate| <= {F32_MAX:.4g}, what the renderer computes "
+                        "in)", key=f"Renderer.render(transforms[{named.get(i, i)!r}])")
                 self._placed_models[i] = np.array(m, dtype=np.float64)
                 self.geometry_version += 1
 
@@ -307,8 +322,12 @@ class Renderer:
         renderer of the same size when nothing uses them any more). Without reuse, buffers an
         earlier frame's arrays still reference are left to that frame."""
         fb = self._attr.get("buffers")
-        if fb is None or fb.key != (W, H, S) or (not reuse and framebuffers.held_outside(fb)):
+        # a frame rendered without reuse is never overwritten, not even by a later reuse=True
+        # frame: buffers last handed to such a frame are left to it while it is referenced
+        if fb is None or fb.key != (W, H, S) or ((not reuse or fb.kept) and
+                                                 framebuffers.held_outside(fb)):
             fb = self._attr["buffers"] = framebuffers.acquire(W, H, S)
+        fb.kept = not reuse
         return fb
 
     # ------------------------------------------------------------------ prepared data adapter
@@ -438,6 +457,11 @@ def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=
     """Render one frame of a loaded scene (see rasterizer.load_scene and Renderer.render)."""
     return Renderer(scene, aovs).render(camera=camera, threads=threads, visibility=visibility,
                                         encode8=encode8)
+
+
+def _short(v) -> str:
+    text = " ".join(repr(v).split())
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def numba_threads():

@@ -36,6 +36,7 @@ __all__ = [
     "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
 ]
 
+from .limits import F32_MAX  # noqa: E402
 from .limits import (FILTERS, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,  # noqa: E402
                      MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
 
@@ -357,9 +358,17 @@ def _check_array(a, where="Texture", name="image") -> np.ndarray:
     if a.shape[0] > MAX_SIZE or a.shape[1] > MAX_SIZE:
         raise SceneError(f"expected at most {MAX_SIZE}x{MAX_SIZE} texels, got shape {a.shape}",
                          key=f"{where}({name})")
-    if a.dtype.kind == "f" and not np.isfinite(a).all():
-        raise SceneError(f"the {a.shape} array contains NaN or infinite values", key=f"{where}({name})")
-    return np.ascontiguousarray(a)
+    if a.dtype.kind == "f":
+        if not np.isfinite(a).all():
+            raise SceneError(f"the {a.shape} array contains NaN or infinite values",
+                             key=f"{where}({name})")
+        big = float(np.abs(a).max(initial=0.0))
+        if big > F32_MAX:
+            raise SceneError(f"the {a.shape} array holds {big:.4g}, beyond float32's range "
+                             f"(|x| <= {F32_MAX:.4g}), which the renderer computes in",
+                             key=f"{where}({name})")
+    # the copy rule: a Texture owns a copy of the caller's array (later writes never reach it)
+    return np.array(a, order="C", copy=True)
 
 
 def _nbytes(v) -> int:
