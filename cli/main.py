@@ -53,8 +53,8 @@ def _one_line(msg: str) -> str:
 
 def _classify(exc: BaseException) -> tuple[int, str] | None:
     """-> (exit code, message) for errors reported as one line; None = unexpected."""
-    errors = sys.modules.get("rasterizer.errors")
-    output = sys.modules.get("rasterizer.output")
+    errors = sys.modules.get("rasterizer.core.errors")
+    output = sys.modules.get("rasterizer.frame.output")
     if output is not None and isinstance(exc, output.UnsupportedOutput):
         return 2, str(exc)                 # an output type we cannot write: a usage error
     if errors is not None:
@@ -87,7 +87,7 @@ class RasterGroup(click.Group):
     debug = False
 
     def invoke(self, ctx):
-        from rasterizer._env import check_environment
+        from rasterizer.core.errors import check_environment
         check_environment()                # a bad NUMBA_*/RASTER_* variable: one line, exit 2
         try:
             return super().invoke(ctx)

@@ -10,8 +10,8 @@ import os
 import time
 
 # seconds to reach a scheduler, start the local cluster or see a first worker
-# (RASTER_CONNECT_TIMEOUT, checked with the other variables in rasterizer._env)
-from rasterizer._env import connect_timeout  # noqa: E402
+# (RASTER_CONNECT_TIMEOUT, checked with the other variables in rasterizer.core.env)
+from rasterizer.core.env import connect_timeout  # noqa: E402
 
 CONNECT_TIMEOUT = connect_timeout()
 CLOSE_TIMEOUT = 20
@@ -95,7 +95,7 @@ def parse_address(address, source: str = "--scheduler") -> tuple[str, str, int]:
 def read_scheduler_file(path) -> str:
     """The address in a scheduler file (JSON with an "address" string), read through the checked
     reader; ClusterError naming the file otherwise."""
-    from rasterizer.files import BadFile, read_checked
+    from rasterizer.core.files import BadFile, read_checked
     deadline = time.monotonic() + CONNECT_TIMEOUT          # a scheduler starting meanwhile
     while not os.path.lexists(path) and time.monotonic() < deadline:
         time.sleep(0.1)
