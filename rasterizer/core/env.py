@@ -168,8 +168,9 @@ def _read_quota(folder, files):
 # --- the environment variables this program depends on, checked in one place ----------------
 # Checked when this module is first imported (before numba reads its variables); a bad value is
 # recorded in PROBLEMS and, for numba's own variables, replaced so that importing numba cannot
-# fail. rasterizer.core.errors.check_environment() (called by the CLI at start-up and by Renderer)
-# raises the first as a SceneError naming the variable: `raster: error: NUMBA_NUM_THREADS: expected ...`.
+# fail. rasterizer.core.errors.check_environment() (called by the CLI at start-up and by
+# Renderer) raises the first as a SceneError naming the variable
+# (`raster: error: NUMBA_NUM_THREADS: expected ...`).
 MAX_THREADS = 1024
 THREADING_LAYERS = ("default", "safe", "forksafe", "threadsafe", "omp", "tbb", "workqueue")
 PROBLEMS: list = []               # (variable, message) in the order checked
