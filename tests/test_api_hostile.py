@@ -262,7 +262,8 @@ def test_fifos_are_refused_not_waited_on(work):
     code, out, err, *_ = run(["render-batch", "s.yaml", "--out-dir", "o", "--resume"], work,
                              timeout=120)
     assert code == 0, err
-    assert err.strip().splitlines() == [
+    lines = [x for x in err.strip().splitlines() if not x.startswith(("compil", "\r"))]
+    assert lines == [                           # (less the first-run compile note, if cold)
         "raster: warning: o/.raster-manifest.json: is a FIFO (named pipe), not a regular "
         "manifest file; ignored (it is rebuilt)"]
     doc = json.loads((work / "o" / ".raster-manifest.json").read_text())

@@ -418,11 +418,11 @@ HOSTILE = [
         ("--max-rmse", "'inf' is not a finite number"), out=None, command="golden"),
     Bad("plane_size_beyond_float32",
         {"s.yaml": "render: {width: 8, height: 8}\nobjects:\n  - primitive: {type: plane, size: 1.0e+39}\n"},
-        ["s.yaml"], 1, ("objects[0]", "world positions do not fit float32", "too large")),
+        ["s.yaml"], 2, ("objects[0].primitive.size", "beyond float32's range")),
     Bad("transform_scale_beyond_float32",
         {"s.yaml": "render: {width: 8, height: 8}\nobjects:\n  - primitive: {type: cube}\n"
                    "    transform: {scale: 1.0e+32, translate: [3.0e+38, 0, 0]}\n  - primitive: {type: cube}\n"
-                   "    transform: {scale: 1.0e+39}\n"},
+                   "    transform: {scale: 3.0e+38, translate: [3.0e+38, 0, 0]}\n"},
         ["s.yaml"], 1, ("objects[1]", "world positions do not fit float32", "too large")),
     # --------------------------------------------------------------- paths
     Bad("texture_outside_confined", {"sc/s.yaml": CONFINED_TEX, "outside/tex.png": png_bytes()},
