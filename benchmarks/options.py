@@ -28,6 +28,9 @@ Sections (select with --only, shell-style patterns allowed):
                    (benchmarks/filtering.py)
   area-lights      Spot under a 3x2 softbox 700^2: the area light vs a point light of
                    intensity L*A (benchmarks/area.py)
+  startup          fresh processes: warm `raster render` of games101/texture.yaml vs the peer's
+                   whole process, per shipped scene Renderer() with an empty and a warm asset
+                   cache, first vs warm frame, `raster golden check` (benchmarks/startup.py)
 """
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 
