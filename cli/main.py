@@ -24,6 +24,13 @@ class _Interrupted(Exception):
     pass
 
 
+class _EndOfFile(Exception):
+    """An EOFError raised by a command (an unexpected end of some file's data)."""
+
+    def __init__(self, exc):
+        super().__init__(f"EOFError: {exc}" if str(exc) else "EOFError")
+
+
 def _version() -> str:
     try:
         from importlib.metadata import version
@@ -65,6 +72,9 @@ def _classify(exc: BaseException) -> tuple[int, str] | None:
         return 2, msg
     if isinstance(exc, click.ClickException):
         return exc.exit_code, exc.format_message()
+    if isinstance(exc, MemoryError):
+        from rasterizer.scene.budget import out_of_memory
+        return 1, out_of_memory().message
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         return 1, f"{where}{exc.strerror or exc}"
@@ -77,10 +87,16 @@ class RasterGroup(click.Group):
     debug = False
 
     def invoke(self, ctx):
+        from rasterizer.core.errors import check_environment
+        check_environment()                # a bad NUMBA_*/RASTER_* variable: one line, exit 2
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:
             raise _Interrupted() from None
+        except EOFError as e:
+            # click turns EOFError into Abort ("interrupted", exit 130); only a real Ctrl-C is
+            # that, so an EOFError from a truncated file is reported as what it is
+            raise _EndOfFile(e) from e
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         RasterGroup.debug = False

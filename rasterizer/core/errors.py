@@ -52,3 +52,13 @@ class RenderError(Exception):
 
     def __reduce__(self):
         return (type(self), (self.message, self.file))
+
+
+def check_environment():
+    """Raise the first problem rasterizer.core.env found with the environment variables this
+    program depends on (NUMBA_NUM_THREADS, NUMBA_DISABLE_JIT, RASTER_*) as a SceneError naming
+    the variable: ``NUMBA_NUM_THREADS: expected a whole number from 1 to 1024, got '0'``."""
+    from rasterizer.core import env
+    if env.PROBLEMS:
+        name, message = env.PROBLEMS[0]
+        raise SceneError(message, key=name)
