@@ -114,6 +114,48 @@ def _scan_obj(data: bytes, fname: str, report: dict):
         report["polygons_triangulated"] = polys
 
 
+_OBJ_NEG = re.compile(rb"^[ \t]*[fl][ \t][^\r\n#]*-[0-9]", re.M)
+_OBJ_ELEMENT = re.compile(rb"^[ \t]*(v|vt|vn|f|l)[ \t]", re.M)
+
+
+def _absolute_indices(data: bytes, fname: str) -> bytes:
+    """OBJ with relative (negative) face indices rewritten as absolute ones: -1 is the last v / vt
+    / vn defined before that line (the OBJ specification; trimesh's ordered loader cannot read
+    them). Data without negative indices is returned as it is; an index before the first element
+    is an error naming the line."""
+    if _OBJ_NEG.search(data) is None:
+        return data
+    counts = {b"v": 0, b"vt": 0, b"vn": 0}
+    out = []
+    for no, line in enumerate(data.split(b"\n"), 1):
+        m = _OBJ_ELEMENT.match(line)
+        if m is None:
+            out.append(line)
+            continue
+        kind = m.group(1)
+        if kind in counts:
+            counts[kind] += 1
+            out.append(line)
+            continue
+        words = line.partition(b"#")[0].split()      # a trailing comment is dropped
+        for w, word in enumerate(words[1:], 1):
+            refs = word.split(b"/")
+            for j, (r, ref) in enumerate(zip((b"v", b"vt", b"vn"), refs)):
+                if ref.startswith(b"-"):
+                    try:
+                        k = counts[r] + 1 + int(ref)
+                    except ValueError:
+                        continue
+                    if k < 1:
+                        raise SceneError(f"line {no}: relative index {ref.decode()} reaches before "
+                                         f"the first {r.decode()} ({counts[r]} defined so far)",
+                                         file=fname)
+                    refs[j] = str(k).encode()
+            words[w] = b"/".join(refs)
+        out.append(b" ".join(words))
+    return b"\n".join(out)
+
+
 def _check_stl(data: bytes, fname: str):
     """A binary STL must be exactly 84 + 50·N bytes for the N triangles its header declares;
     anything else that does not read as ASCII STL is refused here (trimesh would try to guess a
@@ -341,6 +383,7 @@ def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
         return mesh.validate(file=fname)
     if ext == ".obj":
         _scan_obj(data, fname, report)
+        data = _absolute_indices(data, fname)
     elif ext == ".stl":
         _check_stl(data, fname)
     import trimesh
@@ -455,5 +498,6 @@ def from_trimesh(tm, name: str | None = None):
     if len(parts) == 1:
         img = _texture_image(getattr(parts[0], "visual", None))
         if img is not None:
-            image = np.asarray(img)
+            from .textures import pil_pixels
+            image = pil_pixels(img) if hasattr(img, "mode") else np.array(img)
     return mesh, image

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .buffers import owned
 from .errors import SceneError
 from .keys import Int, Key, Number, OneOrList
 
@@ -87,8 +88,8 @@ class Mesh:
             bad = int(f.max()) if int(f.max()) > _INT32.max else int(f.min())
             raise SceneError(f"faces hold vertex index {bad}, outside int32", key="Mesh")
         with np.errstate(over="ignore"):     # beyond float32: inf, refused by validate/prepare
-            self.positions = np.ascontiguousarray(p, dtype=np.float32)
-        self.faces = np.ascontiguousarray(f, dtype=np.int32)
+            self.positions = owned(p, np.float32)
+        self.faces = owned(f, np.int32)
         v = self.positions.shape[0]
         for attr, arg, val, cols in (("normals", "normals", normals, 3), ("uvs", uname, uvs, 2),
                                      ("colors", "colors", colors, 3)):
@@ -97,7 +98,7 @@ class Mesh:
                 if a.shape[0] != v:
                     raise SceneError(f"{arg} must have shape ({v}, {cols}) (one row per vertex), got "
                                      f"{a.shape}", key="Mesh")
-                val = np.ascontiguousarray(a, dtype=np.float32)
+                val = owned(a, np.float32)
             setattr(self, attr, val)
         self.name = "" if name is None else str(name)
         self.load_report = dict(load_report or {})

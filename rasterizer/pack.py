@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .buffers import owned
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2,
                      MF_COLUMNS, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
@@ -131,7 +132,7 @@ def _join(parts, dtype):
     if not parts:
         return np.zeros(1, dtype)
     if len(parts) == 1:
-        return parts[0]
+        return owned(parts[0])
     return np.concatenate(parts)
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import memo
+from .buffers import owned
 from .errors import RenderError, SceneError
 from .files import BadFile, check_file, open_checked, read_checked
 from .keys import (REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg,
@@ -145,7 +146,7 @@ def _as8(arr):
         arr = arr[:, :, None]
     if arr.dtype != np.uint8 or arr.ndim != 3 or arr.shape[2] not in (1, 3, 4):
         return None
-    return np.ascontiguousarray(arr)
+    return owned(arr)
 
 
 def load_image8(path, srgb: bool = True):
@@ -306,22 +307,67 @@ _ARRAY_KINDS = {np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float16), n
                 np.dtype(np.float64)}
 
 
+def pil_pixels(im) -> np.ndarray:
+    """A PIL image's pixels as a writable (H, W[, C]) array in a form Texture takes: palette
+    ("P"/"PA") images through their palette to RGB or RGBA (with transparency), bilevel to grey,
+    CMYK / YCbCr / LAB / HSV to RGB, premultiplied "La"/"RGBa" to straight alpha, 16-bit grey
+    ("I;16*", or "I" within 0..65535) to uint16, "F" to float32; grey+alpha stays 2 channels."""
+    mode = im.mode
+    if mode in ("P", "PA"):
+        im = im.convert("RGBA" if mode == "PA" or "transparency" in im.info else "RGB")
+    elif mode == "1":
+        im = im.convert("L")
+    elif mode in ("CMYK", "YCbCr", "LAB", "HSV"):
+        im = im.convert("RGB")
+    elif mode in ("La", "RGBa"):
+        im = im.convert(mode[0] + "A" if mode == "La" else "RGBA")
+    a = np.array(im)
+    if mode.startswith("I;16"):
+        a = a.astype(np.uint16)
+    elif mode in ("I", "I;32") or a.dtype.kind in "iu" and a.dtype.itemsize > 2:
+        if a.size and (int(a.min()) < 0 or int(a.max()) > 65535):
+            raise SceneError(f"a 32-bit integer image (PIL mode {mode}) with values outside "
+                             f"0..65535 has no texture encoding; convert it to 8 or 16 bits",
+                             key="Texture(image)")
+        a = a.astype(np.uint16)
+    return a
+
+
+def _is_pil(a) -> bool:
+    return type(a).__module__.startswith("PIL.") and hasattr(a, "mode") and hasattr(a, "getbands")
+
+
 def _check_array(a, where="Texture", name="image") -> np.ndarray:
-    if not isinstance(a, np.ndarray):
-        a = np.asarray(a)
+    """The texture array the renderer keeps: its own C-contiguous writable copy when the input is
+    read-only, non-contiguous or a view (a PIL image, a read-only buffer, a slice), (H, W, 1|3|4)
+    with grey+alpha expanded to RGBA; 16-bit integer data as uint16."""
+    if _is_pil(a):
+        a = pil_pixels(a)
+    elif not isinstance(a, np.ndarray):
+        try:
+            a = np.asarray(a)
+        except (TypeError, ValueError) as exc:
+            raise SceneError(f"expected an (H, W, 1|3|4) array of uint8, uint16 or float, got "
+                             f"{type(a).__name__} ({exc})", key=f"{where}({name})") from None
+    if a.dtype.kind in "iu" and a.dtype not in _ARRAY_KINDS and a.size and \
+            int(a.min()) >= 0 and int(a.max()) <= (255 if a.dtype.itemsize == 1 else 65535):
+        a = a.astype(np.uint8 if a.dtype.itemsize == 1 else np.uint16)
     if a.dtype not in _ARRAY_KINDS:
         raise SceneError(f"expected an (H, W, 1|3|4) array of uint8, uint16 or float, got dtype "
                          f"{a.dtype} (shape {a.shape})", key=f"{where}({name})")
     if a.ndim == 2:
         a = a[:, :, None]
+    if a.ndim == 3 and a.shape[2] == 2:          # grey + alpha -> RGBA
+        a = np.concatenate([a[:, :, :1]] * 3 + [a[:, :, 1:]], axis=2)
     if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or a.shape[0] == 0 or a.shape[1] == 0:
-        raise SceneError(f"expected an (H, W, 1|3|4) array, got shape {a.shape}", key=f"{where}({name})")
+        raise SceneError(f"expected an (H, W, 1|2|3|4) array, got shape {a.shape}",
+                         key=f"{where}({name})")
     if a.shape[0] > MAX_SIZE or a.shape[1] > MAX_SIZE:
         raise SceneError(f"expected at most {MAX_SIZE}x{MAX_SIZE} texels, got shape {a.shape}",
                          key=f"{where}({name})")
     if a.dtype.kind == "f" and not np.isfinite(a).all():
         raise SceneError(f"the {a.shape} array contains NaN or infinite values", key=f"{where}({name})")
-    return np.ascontiguousarray(a)
+    return owned(a)
 
 
 def _nbytes(v) -> int:
