@@ -12,7 +12,9 @@ _SHADER_ATTRS = {
     "depth": (),
     "color": (),
     "blinn_phong": ("position", "normal"),
+    "pbr": ("position", "normal"),
 }
+_LIT = ("blinn_phong", "pbr")             # shaders that light the surface
 
 
 @dataclass
@@ -34,6 +36,7 @@ class MaterialEffects:
     tangent_frame: str = "per_pixel"
     normal_map_filter: str | None = None   # filter of the normal map's texture
     height_filter: str | None = None      # filter the height map is sampled with
+    pbr_maps: tuple = ()                  # pbr: metallic_roughness, occlusion, emissive textures
 
 
 @dataclass
@@ -116,6 +119,9 @@ class EffectSet:
             s.append("bump[" + ",".join(bump + uses.get("height", [])) + "]")
         if any(m.displacement == "shading" for m in self.materials):
             s.append("displace_shading_point[" + ",".join(uses.get("height", [])) + "]")
+        pm = sorted({k for m in self.materials for k in m.pbr_maps})
+        if pm:
+            s.append("pbr_maps[" + ",".join(pm) + "]")
         if "color" in uses:
             s.append("texture[" + ",".join(uses["color"]) + (",mipmaps" if any(
                 m.texture == "trilinear" for m in self.materials) else "") + "]")
@@ -150,15 +156,22 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
     attrs = list(_SHADER_ATTRS[mat.shader])
     texture = wrap = None
     mip = False
-    if mat.shader in ("color", "blinn_phong"):
+    if mat.shader in ("color",) + _LIT:
         if mat.color_source == "vertex":
             attrs.append("color")
         elif mat.color_source == "texture" and mat.texture is not None:
             attrs.append("uv")
             texture, wrap = mat.texture.filter, mat.texture.wrap
             mip = texture == "trilinear"
+            if getattr(mat, "vertex_tint", False):
+                attrs.append("color")
     specular = mat.shader == "blinn_phong" and n_lights > 0 and bool((mat.ks > 0).any())
-    lit = mat.shader in ("normal", "blinn_phong")     # shaders that look at the normal
+    lit = mat.shader in ("normal",) + _LIT     # shaders that look at the normal
+    pbr_maps = tuple(k for k in ("metallic_roughness", "occlusion", "emissive_texture")
+                     if mat.shader == "pbr" and getattr(mat, k, None) is not None)
+    if pbr_maps:
+        attrs.append("uv")
+        mip = mip or any(getattr(mat, k).filter == "trilinear" for k in pbr_maps)
     nmap = getattr(mat, "normal_map", None) if lit else None
     bump = getattr(mat, "bump", None) if lit else None
     disp = getattr(mat, "displacement", None)
@@ -189,9 +202,9 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         extra["tangent_frame"] = getattr(mat, "tangent_frame", "per_pixel")
     return MaterialEffects(
         name=mat.name, shader=mat.shader, attributes=tuple(sorted(set(attrs))),
-        color_source=mat.color_source if mat.shader in ("color", "blinn_phong") else "none",
+        color_source=mat.color_source if mat.shader in ("color",) + _LIT else "none",
         texture=texture, wrap=wrap, mipmaps=mip, specular=specular,
-        lights=n_lights if mat.shader == "blinn_phong" else 0, **extra)
+        lights=n_lights if mat.shader in _LIT else 0, pbr_maps=pbr_maps, **extra)
 
 
 def unique_materials(scene) -> list:
@@ -225,7 +238,7 @@ def derive(scene, aovs=()) -> EffectSet:
     n_lights = len(lights.points) + len(getattr(lights, "directional", ())) + \
         len(getattr(lights, "spots", ()))
     mats = [material_effects(m, n_lights) for m in unique_materials(scene)]
-    lit = any(m.shader == "blinn_phong" for m in mats)
+    lit = any(m.shader in _LIT for m in mats)
     return EffectSet(
         projection=scene.camera.type, cull=scene.render.cull, samples=scene.render.samples,
         interpolation=scene.render.interpolation,

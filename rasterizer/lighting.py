@@ -266,9 +266,11 @@ def _unit(v):
     return v / np.linalg.norm(v)
 
 
-def needs_table(lights) -> bool:
-    """Whether a scene's lights need this module: any directional or spot light, or a shadow."""
-    return bool(lights.directional or lights.spots or lights.shadowed())
+def needs_table(lights, pbr=False) -> bool:
+    """Whether a scene's lights need this module's light table: any directional or spot light,
+    or a shadow; with a pbr material (rasterizer.pbr reads every light from it) any light."""
+    return bool(lights.directional or lights.spots or lights.shadowed()
+                or pbr and lights.points)
 
 
 def light_key(lights) -> tuple:

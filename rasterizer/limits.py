@@ -60,7 +60,7 @@ BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bi
 BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept + float64 while built
 
 # --- scene choices (user-facing enumerations) ------------------------------------------------
-SHADERS = ("normal", "color", "depth", "blinn_phong")
+SHADERS = ("normal", "color", "depth", "blinn_phong", "pbr")
 COVERAGE_MODES = ("fixed8", "fixed4", "float")   # 8 / 4 sub-pixel bits, or float32 edges
 CULL_MODES = ("none", "back", "front")
 INTERPOLATIONS = ("perspective", "affine")
@@ -98,17 +98,22 @@ TILE_BLOCK = 256                   # samples per shading block inside a tile (L1
 VERTEX_CHUNK = 16384               # vertices per parallel chunk of the vertex stage (serial below 2)
 # shader codes (SHADERS order) and the float64 reference (render.precision: float64, shaded in
 # NumPy after the tile loop)
-SHADER_NORMAL, SHADER_COLOR, SHADER_DEPTH, SHADER_BLINN_PHONG, SHADER_REFERENCE = 0, 1, 2, 3, 4
+(SHADER_NORMAL, SHADER_COLOR, SHADER_DEPTH, SHADER_BLINN_PHONG, SHADER_PBR,
+ SHADER_REFERENCE) = 0, 1, 2, 3, 4, 5
+PBR_MIN_ROUGHNESS = 0.04           # perceptual roughness floor of shader pbr (a = r² > 0)
 # attribute bits of a material
 ATTR_POSITION, ATTR_NORMAL, ATTR_UV, ATTR_COLOR, ATTR_TANGENT, ATTR_UVLEN = 1, 2, 4, 8, 16, 32
 # integer columns of the material table
 (MI_SHADER, MI_ATTRS, MI_KD_TEX, MI_KD_MULT, MI_MIPMAPS, MI_SPECULAR, MI_NMAP_TEX, MI_NMAP_OBJECT,
  MI_NMAP_FLIP, MI_PER_PIXEL, MI_BUMP_TEX, MI_BUMP_SCALED, MI_BUMP_MOVES, MI_KA_KD,
- MI_COLUMNS) = range(15)          # MI_KA_KD: ka follows the per-sample kd (ka: null)
+ MI_MR_TEX, MI_AO_TEX, MI_EM_TEX,
+ MI_COLUMNS) = range(18)          # MI_KA_KD: ka follows the per-sample kd (ka: null)
 KD_MULT_NONE, KD_MULT_VERTEX, KD_MULT_BASE = 0, 1, 2   # texel * nothing / vertex colour / colour
 # float32 columns of the material table
 MF_BASE, MF_KA, MF_KS = 0, 3, 6    # RGB triples
-MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID, MF_COLUMNS = range(9, 16)
+MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID = range(9, 15)
+# shader pbr: metallic, roughness, occlusion strength, emissive RGB
+MF_METALLIC, MF_ROUGHNESS, MF_AO_STRENGTH, MF_EMISSIVE, MF_COLUMNS = 15, 16, 17, 18, 21
 # texture table columns: first row in the level table, level count, filter, wrap, decode table
 # row of 8-bit texels (-1: float32 texels)
 TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_COLUMNS = range(6)

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .buffers import owned
+from .limits import (MF_AO_STRENGTH, MF_EMISSIVE, MF_METALLIC, MF_ROUGHNESS, MI_AO_TEX,
+                     MI_EM_TEX, MI_MR_TEX)
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2,
                      MF_COLUMNS, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
@@ -67,6 +69,7 @@ class _Fields:
     bump_disp: float | None
     bump_mid: float
     per_pixel: bool
+    pbr: dict | None = None
 
 
 def _plan_fields(plan) -> _Fields:
@@ -87,7 +90,7 @@ def _plan_fields(plan) -> _Fields:
                    bump_disp=float(b.displace) if b is not None and b.displace is not None
                    else None,
                    bump_mid=float(b.midlevel) if b is not None else 0.0,
-                   per_pixel=bool(plan.per_pixel_frame))
+                   per_pixel=bool(plan.per_pixel_frame), pbr=getattr(plan, "pbr", None))
 
 
 class _Atlas:
@@ -142,7 +145,7 @@ def pack(plans, precision="float32") -> Packed:
     M = max(len(plans), 1)
     mat_i = np.zeros((M, MI_COLUMNS), np.int64)
     mat_f = np.zeros((M, MF_COLUMNS), F32)
-    mat_i[:, [MI_KD_TEX, MI_NMAP_TEX, MI_BUMP_TEX]] = -1
+    mat_i[:, [MI_KD_TEX, MI_NMAP_TEX, MI_BUMP_TEX, MI_MR_TEX, MI_AO_TEX, MI_EM_TEX]] = -1
     atlas = _Atlas()
     for m, plan in enumerate(plans):
         p = _plan_fields(plan)
@@ -170,6 +173,15 @@ def pack(plans, precision="float32") -> Packed:
                 mat_i[m, MI_KD_MULT] = KD_MULT_BASE
             else:
                 mat_i[m, MI_KD_MULT] = KD_MULT_NONE
+        if p.pbr is not None:
+            mat_f[m, MF_METALLIC] = p.pbr["metallic"]
+            mat_f[m, MF_ROUGHNESS] = p.pbr["roughness"]
+            mat_f[m, MF_AO_STRENGTH] = p.pbr["occlusion_strength"]
+            mat_f[m, MF_EMISSIVE:MF_EMISSIVE + 3] = p.pbr["emissive"]
+            for col, k in ((MI_MR_TEX, "metallic_roughness"), (MI_AO_TEX, "occlusion"),
+                           (MI_EM_TEX, "emissive_texture")):
+                if k in p.pbr:
+                    mat_i[m, col] = atlas.add(p.pbr[k])
         if p.normal_map is not None:
             mat_i[m, MI_NMAP_TEX] = atlas.add(p.normal_map)
             mat_i[m, MI_NMAP_OBJECT] = int(p.nmap_object)

@@ -26,7 +26,7 @@ from .pack import pack
 from .resolve import SRGB8_BASE, SRGB8_THR
 from .limits import (BIN_CHUNK, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
                      E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS, MAX_SUB,
-                     MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG,
+                     MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG, SHADER_PBR,
                      PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED,
                      VERTEX_CHUNK)
 from .samples import sample_offsets
@@ -389,6 +389,9 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
         slots = sorted(set(slots) | set(lighting.stages_for(
             [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],
             mats[12], mats[13])))
+        if any(row[MI_SHADER] == SHADER_PBR for row in mats[0]):
+            from . import pbr
+            slots = sorted(set(slots) | set(pbr.slots_for(mats[13].shape[0] > 0)))
     # tiles that stay empty and already hold what an empty tile writes are not visited (their
     # counters are zero: a clean flag is only ever set together with zeroed counters)
     clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \

@@ -23,7 +23,7 @@ from . import jit
 
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
-                  "lighting.")
+                  "lighting.", "pbr.")
 
 
 def helper_slots(R, encode8=True):
@@ -57,7 +57,8 @@ def expected_kernels(R, encode8=True):
 def _light_table(R) -> bool:
     """Whether R's Blinn-Phong runs through rasterizer.lighting (see tiles.stages_for)."""
     from .lighting import needs_table
-    return bool(R.effects.lights) and needs_table(R.scene.lights)
+    pbr = any(m.shader == "pbr" for m in R.effects.materials)
+    return bool(R.effects.lights) and needs_table(R.scene.lights, pbr)
 
 
 def _light_slots(R, packed) -> list:
@@ -68,7 +69,11 @@ def _light_slots(R, packed) -> list:
     if not _light_table(R):
         return []
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    return slots_for(sorted(flags), R.scene.lights.shadowed())
+    out = slots_for(sorted(flags), R.scene.lights.shadowed())
+    if any(m.shader == "pbr" for m in R.effects.materials):
+        from . import pbr
+        out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()))))
+    return out
 
 
 def _light_kernels(R, packed):

@@ -111,6 +111,8 @@ class MaterialPlan:
     normal_map: PackedTexture | None = None
     bump: BumpPlan | None = None
     per_pixel_frame: bool = True         # tangent frame squared up per sample (else per vertex)
+    pbr: dict | None = None              # shader pbr: metallic, roughness, occlusion_strength,
+                                         # emissive and the packed textures of its maps
 
     @property
     def attributes(self) -> tuple:
@@ -124,6 +126,13 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                         per_pixel_frame=getattr(mat, "tangent_frame", "per_pixel") == "per_pixel")
     if eff.texture:
         plan.texture = pack_texture(mat.texture, mat.texture.filter == "trilinear")
+    if eff.shader == "pbr":
+        plan.pbr = {"metallic": F32(mat.metallic), "roughness": F32(mat.roughness),
+                    "occlusion_strength": F32(mat.occlusion_strength),
+                    "emissive": rgb32(mat.emissive)}
+        for k in eff.pbr_maps:
+            t = getattr(mat, k)
+            plan.pbr[k] = pack_texture(t, t.filter == "trilinear")
     if eff.normal_map:
         nm = mat.normal_map.texture
         plan.normal_map = pack_texture(nm, nm.filter == "trilinear")
@@ -263,6 +272,9 @@ def _displace(obj, m, scene, stats):
 def _tangents(model, m, n, stats):
     """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
     from .tangents import compute_tangents
+    given = getattr(m, "file_tangents", None)
+    if given is not None:                # the file's own (glTF TANGENT): taken as they are
+        return world_tangents(model, given), given
     res = compute_tangents(m.positions, n, m.uvs, m.faces)
     stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
     stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)

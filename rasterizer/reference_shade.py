@@ -184,6 +184,27 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
         return kd
     n = _unit(n)
     v = _unit(np.asarray(eye, np.float64) - pos)
+    if eff.shader == "pbr":
+        def tex(t):
+            src = t.mips() if t.filter == "trilinear" else t.image()
+            rgb = sample_reference(src, uv[:, 0], uv[:, 1], t.filter, t.wrap, lod_of(t.image()))
+            return np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
+        met = np.full(len(idx), float(np.float32(mat.metallic)))
+        rough = np.full(len(idx), float(np.float32(mat.roughness)))
+        occ = np.ones(len(idx))
+        em = np.broadcast_to(mat.emissive.astype(np.float32).astype(np.float64),
+                             (len(idx), 3)).copy()
+        if "metallic_roughness" in eff.pbr_maps:
+            t = tex(mat.metallic_roughness)
+            met, rough = met * t[:, 2], rough * t[:, 1]
+        if "occlusion" in eff.pbr_maps:
+            occ = 1.0 + float(np.float32(mat.occlusion_strength)) * (tex(mat.occlusion)[:, 0] - 1)
+        if "emissive_texture" in eff.pbr_maps:
+            em = em * tex(mat.emissive_texture)
+        gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
+        terms = light_terms(ps.scene.lights, pos, gn, lights, visibility, every=True)
+        return np.minimum(pbr_terms(n, v, kd, met, rough, occ, em, ps.scene.lights.ambient,
+                                    terms), 1e37)
     ka = kd if mat.ka is None else mat.ka                  # ka: null follows kd
     out = np.broadcast_to(ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
     gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
@@ -197,13 +218,38 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
     return np.minimum(out, 1e37)
 
 
-def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None):
+def pbr_terms(n, v, base, metallic, roughness, occlusion, emissive, ambient, terms):
+    """rasterizer.pbr's L in float64 (the glTF 2.0 appendix B BRDF; see that module): n, v
+    (k, 3) unit vectors, base (k, 3), metallic / roughness / occlusion (k,), emissive (k, 3),
+    ambient Ia (3,), terms: (l, E) per light (light_terms)."""
+    from .limits import PBR_MIN_ROUGHNESS
+    met = metallic[:, None]
+    c_diff = base * (1.0 - met)
+    f0 = 0.04 * (1.0 - met) + base * met
+    a = np.clip(roughness, PBR_MIN_ROUGHNESS, 1.0) ** 2
+    a2 = (a * a)[:, None]
+    out = np.asarray(ambient, np.float64) * c_diff * occlusion[:, None] + emissive
+    ndv = np.clip((n * v).sum(axis=1), 0.0, 1.0)[:, None]
+    for l, e in terms:
+        h = _unit(l + v)
+        ndl = np.clip((n * l).sum(axis=1), 0.0, 1.0)[:, None]
+        ndh = np.clip((n * h).sum(axis=1), 0.0, 1.0)[:, None]
+        vdh = np.clip((v * h).sum(axis=1), 0.0, 1.0)[:, None]
+        F = f0 + (1.0 - f0) * (1.0 - vdh) ** 5
+        D = a2 / (np.pi * (ndh * ndh * (a2 - 1.0) + 1.0) ** 2)
+        den = ndl * np.sqrt(ndv * ndv * (1.0 - a2) + a2) + ndv * np.sqrt(ndl * ndl * (1.0 - a2) + a2)
+        vis = np.where(den > 0, 0.5 / np.where(den > 0, den, 1.0), 0.0)
+        out = out + ((1.0 - F) * c_diff / np.pi + F * D * vis) * np.minimum(e * ndl, 1e30)
+    return out
+
+
+def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=False):
     """(l, E) per light, float64: l (n, 3) the unit direction to the light, E (n, 3) what
     arrives (point I/r², directional E, spot I/r² · smoothstep(cos outer, cos inner, -l·d)),
     times the shadow factor when `lights` = (light table, maps, map table) of the frame
     (rasterizer.lighting / rasterizer.shadows) is given; gn: geometric normals (slope bias);
     or times visibility[j] (see shade_samples) when that is given."""
-    every = lights is not None or visibility is not None
+    every = every or lights is not None or visibility is not None
     rows = scene_lights.all() if every else scene_lights.points
     for j, light in enumerate(rows):
         kind = type(light).__name__

@@ -247,7 +247,8 @@ class Renderer:
         only when a light changed since the last frame (rasterizer.shadows, imported only for
         a scene with a shadowed light)."""
         lights = self.scene.lights
-        if not self.effects.lights or not needs_table(lights):
+        pbr = any(m.shader == "pbr" for m in self.effects.materials)
+        if not self.effects.lights or not needs_table(lights, pbr):
             return NO_LIGHTS
         if not lights.shadowed():
             key = light_key(lights)

@@ -49,7 +49,8 @@ SLOT_NAMES = (
      "shade.apply_bump/scaled", "shade.apply_bump/moves", "shade.apply_bump/scaled+moves",
      "shade.shade_normal", "tile_shade.shade_depth", "shade.shade_blinn_phong",
      "shade.shade_blinn_phong/diffuse", "lighting.shade_lights", "lighting.shade_lights/diffuse",
-     "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows")
+     "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows",
+     "pbr.shade_pbr", "pbr.shade_pbr/shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n)))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types

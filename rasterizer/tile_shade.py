@@ -24,12 +24,14 @@ from .interpolate import (lerp_block, normal_block, tangent_block, uv_derivative
                           vertex_rows, weights_block)
 from .jit import INTERNAL
 from .lighting import shade_lit
+from .pbr import shade_pbr_lit
 from .limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN,
                      FILTER_TRILINEAR, KD_MULT_BASE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1,
                      MF_BUMP_C2, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS,
                      MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD, MI_KD_MULT,
                      MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL,
-                     MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, PH_SHADE, PH_TEXTURE,
+                     MI_SHADER, MI_SPECULAR, PH_INTERPOLATE, MF_METALLIC, MF_ROUGHNESS,
+                     MF_AO_STRENGTH, MF_EMISSIVE, MI_MR_TEX, MI_AO_TEX, MI_EM_TEX, SHADER_PBR, PH_SHADE, PH_TEXTURE,
                      SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL,
                      SHADER_REFERENCE, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP,
                      TILE_BLOCK, TS_BUMPED, TS_LIT, TS_NORMAL_MAPPED, TS_TEXTURED)
@@ -43,7 +45,8 @@ F = np.float32
 # rows of a worker's float32 block scratch (TILE_BLOCK columns each)
 R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
 R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS = 27, 30, 33, 36, 38, 50, 53, 56
-BLOCK_ROWS = 59
+R_MRA, R_EM, R_TX = 59, 62, 65       # pbr: metallic, roughness, occlusion; emissive; a texel
+BLOCK_ROWS = 68
 # rows of a worker's int64 block scratch: object index, texture taps, mip level, vertex indices
 I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
 BLOCK_IROWS = 9
@@ -167,6 +170,45 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
 
 
 @njit(**INTERNAL)
+def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
+    """Shader pbr's per-sample inputs -> B rows R_MRA (metallic = factor x texel B, roughness =
+    factor x texel G, occlusion = 1 + strength x (texel R - 1)) and R_EM (emissive factor x
+    texel)."""
+    mat_i, mat_f, tex_i = mats[0], mats[1], mats[2]
+    mra, em, tx = B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3], B[R_TX:R_TX + 3]
+    met, rough = mat_f[mt, MF_METALLIC], mat_f[mt, MF_ROUGHNESS]
+    for k in range(m):
+        mra[0, k] = met
+        mra[1, k] = rough
+        mra[2, k] = F(1)
+    t = mat_i[mt, MI_MR_TEX]
+    if t >= 0:
+        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
+                       m, tx, BI, wts)
+        for k in range(m):
+            mra[0, k] = met * tx[2, k]
+            mra[1, k] = rough * tx[1, k]
+    t = mat_i[mt, MI_AO_TEX]
+    if t >= 0:
+        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
+                       m, tx, BI, wts)
+        s = mat_f[mt, MF_AO_STRENGTH]
+        for k in range(m):
+            mra[2, k] = F(1) + s * (tx[0, k] - F(1))
+    for c in range(3):
+        e = mat_f[mt, MF_EMISSIVE + c]
+        for k in range(m):
+            em[c, k] = e
+    t = mat_i[mt, MI_EM_TEX]
+    if t >= 0:
+        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
+                       m, tx, BI, wts)
+        for c in range(3):
+            for k in range(m):
+                em[c, k] = em[c, k] * tx[c, k]
+
+
+@njit(**INTERNAL)
 def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
     """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
     depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
@@ -281,6 +323,8 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
             b = mat_f[mt, MF_BASE + c]
             for k in range(m):
                 kd[c, k] = b
+    if code == SHADER_PBR:
+        pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts)
     c0 = tick_phase(prof, w, PH_TEXTURE, c0)
     if code == SHADER_COLOR:
         for c in range(3):
@@ -305,6 +349,10 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
             for c in range(3):
                 for k in range(m):
                     rgb[c, k] = min(rgb[c, k] + kd[c, k] * ambient[c], F(1e37))
+        counts[TS_LIT] += m
+    elif code == SHADER_PBR:
+        shade_pbr_lit(tab, m, pos, nrm, f, attrs[5], kd, B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3],
+                      ambient, mats[12], eye, mats[13], mats[14], B[R_BLK:R_BLK + 12], rgb)
         counts[TS_LIT] += m
     tick_phase(prof, w, PH_SHADE, c0)
 

@@ -46,7 +46,8 @@ from .limits import (MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KD
                      MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER, MI_SPECULAR, PH_LIST, PH_RASTER,
                      PH_RESOLVE, SHADER_BLINN_PHONG, SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL,
                      SHADER_REFERENCE, SUBPIXEL, SUBPIXEL_F, TI_LUT, TILE_BLOCK, TS_CLAMPED,
-                     TS_COLUMNS, TS_COVERED, TS_SHADED)
+                     TS_COLUMNS, TS_COVERED, TS_SHADED, MI_MR_TEX, MI_AO_TEX, MI_EM_TEX,
+                     SHADER_PBR)
 from .raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from .resolve import encode_row
 from .sched import cycles, enter, take_two_ended
@@ -436,8 +437,10 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
         elif code == SHADER_BLINN_PHONG and not light_table:
             out.add(S_BLINN_PHONG if row[MI_SPECULAR] else S_BLINN_PHONG_DIFFUSE)
         textures = [row[MI_NMAP_TEX], row[MI_BUMP_TEX]]
-        if code in (SHADER_COLOR, SHADER_BLINN_PHONG):
+        if code in (SHADER_COLOR, SHADER_BLINN_PHONG, SHADER_PBR):
             textures.append(row[MI_KD_TEX])
+        if code == SHADER_PBR:
+            textures += [row[MI_MR_TEX], row[MI_AO_TEX], row[MI_EM_TEX]]
         for ti in textures:
             if ti >= 0:
                 out.add(S_SAMPLE_U8 if tex_i[ti, TI_LUT] >= 0 else S_SAMPLE)

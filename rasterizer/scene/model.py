@@ -212,7 +212,8 @@ class Material:
     `texture` then say which: a constant kd, the mesh's vertex colours, or the texture."""
     name: str | None = None
     shader: str = key(Choice(SHADERS), "blinn_phong", "how the surface is lit: normal (colour = "
-                      "normal), color (unlit kd), depth, or blinn_phong")
+                      "normal), color (unlit kd), depth, blinn_phong, or pbr (glTF "
+                      "metallic-roughness; kd is the base colour)")
     color_source: str = "constant"                # 'constant' | 'vertex' | 'texture' (from color)
     color: np.ndarray = key(_Color(), 0.8, "kd")
     texture: Texture | None = None
@@ -229,6 +230,18 @@ class Material:
     tangent_frame: str = key(Choice(TANGENT_FRAMES), "per_pixel",
                              "per_pixel (the interpolated frame re-orthonormalised per sample) or "
                              "per_vertex")
+    metallic: float = key(Number(0, 1), 0.0, "pbr: metalness (0 dielectric, 1 metal)")
+    roughness: float = key(Number(0, 1), 0.5, "pbr: perceptual roughness (GGX a = roughness², "
+                           "floored at 0.04)")
+    emissive: np.ndarray = key(RGB(), 0.0, "pbr: emitted linear RGB radiance, added unlit")
+    # pbr textures a glTF file gives (Python attributes, not scene keys): metallic (B) and
+    # roughness (G) factors' texture, occlusion (R) with its strength, emissive (RGB, sRGB)
+    metallic_roughness: Texture | None = None
+    occlusion: Texture | None = None
+    occlusion_strength: float = 1.0
+    emissive_texture: Texture | None = None
+    vertex_tint: bool = False                     # texel x vertex colour (glTF COLOR_0)
+    gltf: dict | None = None                      # what a glTF material said (alphaMode, ...)
 
     def __post_init__(self):
         coerce(self, "Material")
@@ -264,10 +277,18 @@ class Material:
         """Names of the parts that need UVs and tangents: normal_map, bump, displacement."""
         return [k for k in ("normal_map", "bump", "displacement") if getattr(self, k) is not None]
 
+    def pbr_textures(self) -> list:
+        """The pbr textures present (metallic_roughness, occlusion, emissive_texture)."""
+        if self.shader != "pbr":
+            return []
+        return [t for t in (self.metallic_roughness, self.occlusion, self.emissive_texture)
+                if t is not None]
+
     def textures(self) -> list:
         """Every texture this material samples (colour first, then maps)."""
         out = [self.texture] if self.texture is not None else []
-        return out + [getattr(self, k).texture for k in self.map_features()]
+        return out + [getattr(self, k).texture for k in self.map_features()] + \
+            self.pbr_textures()
 
 
 # ----------------------------------------------------------------------------- objects
