@@ -172,7 +172,7 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
     if eff.shader == "normal":
         return (_unit(n) + 1.0) * 0.5
     kd = np.broadcast_to(mat.color.astype(np.float64), (len(idx), 3)).copy()
-    if eff.color_source == "vertex":
+    if eff.color_source == "vertex" or (eff.texture and "color" in a):   # (texel x vertex)
         kd = lerp(ps.colors)
     if eff.texture:
         tex = mat.texture

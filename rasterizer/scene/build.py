@@ -16,13 +16,17 @@ import copy
 import os
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import SceneError
 from ..files import BadFile
 from ..keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from .. import mesh_files
 from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
 from ..textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
+from ..gltf import is_gltf
 from .assets import AssetPolicy, asset_search_path
+from .gltf_scene import default_rig, framing_camera, load_asset
 from .budget import Budget
 from .model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material,
                     NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems,
@@ -290,7 +294,8 @@ class _Builder:
 
 
 def _read_source(source):
-    """-> (data, lines, display file name or None, scene Path or None)."""
+    """-> (data, lines, display file name or None, scene Path or None). A .gltf / .glb file is
+    the scene {objects: [{mesh: the file}]} (gltf_scene: its materials, cameras and lights)."""
     if source is None:
         source = DEFAULT_SCENE
     if isinstance(source, dict):
@@ -301,6 +306,8 @@ def _read_source(source):
                              'built-in default scene)')
         path = Path(os.path.expanduser(str(source)))
         name = str(source)
+        if is_gltf(path):
+            return {"objects": [{"name": path.stem, "mesh": path.name}]}, {}, name, path
         data, lines = parse_yaml(read_scene_file(path, name), name)
         return data, lines, name, path
     raise TypeError(f"load_scene: source must be a path, a dict or None, got {type(source).__name__}")
@@ -365,12 +372,14 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
                 policy.check_side_files(path, mesh_files.side_files(path))
             except (SceneError, BadFile) as e:
                 v.fail(P + ("mesh",), f'cannot use mesh "{path}": {e.message}')
-            src = ("mesh", path)
+            src = ("gltf" if is_gltf(path) else "mesh", path)
         else:
             src = ("primitive",) + b.primitive(P + ("primitive",), od["primitive"])
         model, spec = b.transform(P + ("transform",), od.get("transform"))
         mat = od.get("material")
-        if mat is None:
+        if mat is None and src[0] == "gltf":
+            material = None                         # the file's materials, if it has any
+        elif mat is None:
             material = unassigned
         elif isinstance(mat, str):
             if mat not in materials:
@@ -380,35 +389,52 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
             material = materials[mat]
         else:
             material = b.material(P + ("material",), mat, f"{name}.material", textures)
-        if material.color_source == "vertex" and not has_mesh:
+        if material is not None and material.color_source == "vertex" and not has_mesh:
             v.fail(P + ("material",), f'object "{name}" uses color: vertex but primitive '
                    f'{src[1]} has no vertex colours')
         plans.append((P, name, src, model, spec, material))
 
     # --- everything is valid and every file located: load the mesh files
     cache: dict = {}
+    expanded, assets = [], []           # assets: (path, GltfAsset, the object's model matrix)
     for P, name, src, model, spec, material in plans:
-        if src[0] != "mesh":
+        if src[0] == "primitive":
+            expanded.append((P, name, src, model, spec, material, None))
             continue
         key = str(src[1])
         if key not in cache:
             try:
-                cache[key] = mesh_files.load_mesh(src[1], check_path=policy.check_path)
+                cache[key] = (load_asset(src[1], policy.check_path) if src[0] == "gltf" else
+                              mesh_files.load_mesh(src[1], check_path=policy.check_path))
             except SceneError as exc:
                 v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
+        if src[0] == "gltf":
+            try:
+                parts = cache[key].objects(material)
+            except SceneError as exc:
+                v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
+            assets.append((P, cache[key], model))
+            for k, (pname, mesh, node, pmat) in enumerate(parts):
+                expanded.append((P, f"{name}/{pname}", ("part", src[1], mesh, k), model @ node,
+                                 spec, unassigned if pmat is None else pmat, k))
+                for problem in object_problems(name, mesh, expanded[-1][5], f'mesh "{src[1]}"'):
+                    v.fail(P + ("material",), problem)
+            continue
+        expanded.append((P, name, src, model, spec, material, None))
         for problem in object_problems(name, cache[key], material, f'mesh "{src[1]}"'):
             v.fail(P + ("material",), problem)
+    plans = expanded
 
     # --- the resource budget, before primitives are built and textures decoded
     budget = Budget()
     budget.frame(("render", "samples"), render)
     budget.shadows(lights)
-    for P, name, src, model, spec, material in plans:
+    for P, name, src, model, spec, material, part in plans:
         mpath = b.paths.get(id(material), P + ("material",))
         levels = material.displacement.subdivisions if material.displacement is not None and \
             material.displacement.mode == "geometry" else 0
-        if src[0] == "mesh":
-            m = cache[str(src[1])]
+        if src[0] in ("mesh", "part"):
+            m = cache[str(src[1])] if src[0] == "mesh" else src[2]
             vc, fc, where = m.vertex_count, m.triangle_count, P + ("mesh",)
         else:
             (vc, fc), where = primitive_size(src[1], src[2]), P + ("primitive",)
@@ -421,7 +447,12 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     budget.check(render.memory_limit, v.fail)
 
     objects = []
-    for P, name, src, model, spec, material in plans:
+    for P, name, src, model, spec, material, part in plans:
+        if src[0] == "part":
+            objects.append(SceneObject(name=name, mesh=src[2], model=model, material=material,
+                                       source=str(src[1]), transform=spec))
+            objects[-1].gltf_part = (P[1], part)
+            continue
         if src[0] == "mesh":
             mesh, source, prim = cache[str(src[1])], str(src[1]), None
         else:
@@ -435,5 +466,60 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
         objects.append(SceneObject(name=name, mesh=mesh, model=model, material=material,
                                    source=source, primitive=prim, transform=spec))
 
+    gltf_source = is_gltf(spath) if spath else False
+    if gltf_source and assets[0][1].single_sided and "cull" not in (data.get("render") or {}):
+        render.cull = "back"            # glTF: single-sided materials hide their back faces
+    camera = _file_camera(v, camera, assets, render, gltf_source)
+    lights = _file_lights(lights, assets, camera, objects)
     return Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                  textures=textures, objects=objects, data=data)
+
+
+def _file_camera(v, camera, assets, render, gltf_source):
+    """camera.from_file resolved against the scene's glTF objects (name or index, in object
+    order); a .gltf/.glb given as the scene: its first camera, else one framing its bounds."""
+    which = camera.from_file
+    if which is None and gltf_source:
+        if assets[0][1].g.cameras:
+            which = 0
+        else:
+            g = assets[0][1].g
+            lo, hi = g.bounds
+            return framing_camera(lo, hi, aspect=render.width / render.height)
+    if which is None:
+        return camera
+    if not assets:
+        v.fail(("camera", "from_file"), "no object of this scene is a glTF file")
+    if isinstance(which, str) and not which.isdigit():
+        for P, a, model in assets:
+            if which in a.camera_names():
+                return a.camera(which, model)
+        names = [n for _, a, _ in assets for n in a.camera_names()]
+        v.fail(("camera", "from_file"), f"no camera named {which!r}{suggest(which, names)} in the "
+               f"scene's glTF files (cameras: {', '.join(map(repr, names)) or 'none'})")
+    i = int(which)
+    for P, a, model in assets:
+        n = len(a.g.cameras)
+        if i < n:
+            return a.camera(i, model)
+        i -= n
+    total = sum(len(a.g.cameras) for _, a, _ in assets)
+    v.fail(("camera", "from_file"), f"camera index {which} out of range: the scene's glTF files "
+           f"have {total} camera(s)")
+
+
+def _file_lights(lights, assets, camera, objects):
+    """The scene's lights plus every glTF object's KHR_lights_punctual lights (placed by the
+    object's transform); with no light anywhere and an object drawn with a file's material,
+    the default rig (gltf_scene.DEFAULT_RIG)."""
+    for P, a, model in assets:
+        for light in a.lights(model):
+            lights.append(light)
+    if not lights.all() and any(getattr(o.material, "gltf", None) for o in objects):
+        rig, ambient = default_rig(camera)
+        for light in rig:
+            lights.append(light)
+        if not np.any(lights.ambient > 0):
+            lights.ambient = np.full(3, ambient)
+        lights.default_rig = True
+    return lights

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import up_parallel
-from ..keys import Choice, Int, Number, OrNull, Vec, coerce, key, keys_of, parse_arg, show
+from ..keys import Choice, Custom, Int, Number, OrNull, Vec, coerce, key, keys_of, parse_arg, show
 from ..limits import CAMERA_TYPES, MAX_SIZE, RIGID_EPS
 
 __all__ = ["Camera"]
@@ -53,6 +53,12 @@ class Camera:
     aspect: float | None = key(OrNull(Number(0, lo_open=True), "the image's width/height"), None,
                                "width/height of the view volume; differs from the image's for "
                                "non-square pixels")
+    from_file: str | int | None = key(OrNull(Custom(
+        "a camera name or index", accept=lambda v: isinstance(v, (str, int)) and
+        not isinstance(v, bool) and (not isinstance(v, int) or v >= 0) and v != "",
+        doc="a camera name or index"), "none"), None,
+        "a camera of the scene's glTF objects (by name, or index in file order), placed by its "
+        "node and the object's transform; the other camera keys are then ignored")
 
     def __post_init__(self):
         coerce(self, "Camera")

@@ -1,0 +1,283 @@
+"""glTF files in scenes: one object per node primitive, the file's materials as `shader: pbr`
+Materials, its cameras and KHR_lights_punctual lights as the renderer's, a camera framing the
+bounds and a default light rig for files that bring neither.
+
+* Materials (when the scene object names none and the file has materials): base colour =
+  baseColorFactor x baseColorTexture (sRGB-decoded) x COLOR_0; metallicFactor x texture B,
+  roughnessFactor x texture G; normalTexture with its scale (a tangent-space normal map; the
+  file's TANGENT when the primitive has one, else the tangent frame from the UVs); occlusion
+  (R, strength); emissiveFactor (x KHR_materials_emissive_strength) x emissiveTexture;
+  KHR_materials_unlit -> shader color. alphaMode, alphaCutoff and doubleSided are kept in
+  Material.gltf. A primitive without a material in a file with materials gets glTF's default
+  material (white, metallic 1, roughness 1); a file without any material keeps the normal shader.
+* Samplers: wrapS -> the texture's wrap (wrapT too; when they differ wrapS is used and the load
+  report says so), filters as gltf.filter_of. KHR_texture_transform and texCoord are applied to
+  the primitive's UVs (the renderer has one UV set per vertex): a material whose textures ask
+  for different UV sets or transforms uses its base colour texture's, reported.
+* Cameras: the node's world matrix places the camera (looking down its -Z, up its +Y);
+  perspective yfov -> fov, znear/zfar (no zfar: 4 x the bounds' far side); orthographic ymag ->
+  height 2·ymag.
+* Lights: point I = intensity·color (candela, E = I/r²), spot the same with the cone angles
+  (outer capped at the renderer's 89°), directional E = intensity·color (lux); `range` is not
+  modelled (the falloff stays 1/r²).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import SceneError
+from ..gltf import WRAP_MODES, filter_of, read_gltf
+from ..limits import MAX_SPOT_ANGLE
+from ..meshes import Mesh
+from ..textures import Texture
+from .camera import Camera
+from .lights import DirectionalLight, PointLight, SpotLight
+
+__all__ = ["GltfAsset", "load_asset", "framing_camera", "default_rig", "DEFAULT_RIG"]
+
+# the light rig of a scene with glTF materials and no light anywhere (scene or files): a key
+# light from above the camera's left shoulder and a dimmer fill from the right, as irradiance
+# in lux-like units (a white pbr surface facing the key shows 3/π ≈ 0.95), and a little ambient
+DEFAULT_RIG = {"key": 3.0, "fill": 1.0, "ambient": 0.1}
+
+
+def _rows(m, v, w=1.0):
+    v = np.asarray(v, np.float64)
+    return (m[:3, :3] @ v.T).T + (m[:3, 3] if w else 0.0)
+
+
+class GltfAsset:
+    """A glTF file read for a scene: its parts as (name, Mesh, node matrix, Material or None)."""
+
+    def __init__(self, path, check_path=None):
+        self.g = read_gltf(path, check_path=check_path)
+        self.path = str(path)
+        self._tex: dict = {}
+        self._mats: dict = {}
+        self.report: dict = dict(self.g.report)
+
+    # -- textures and materials
+    def texture(self, ref, srgb):
+        key = (ref["image"], srgb, tuple(sorted(ref["sampler"].items())))
+        t = self._tex.get(key)
+        if t is None:
+            s = ref["sampler"]
+            ws, wt = WRAP_MODES.get(s.get("wrapS", 10497)), WRAP_MODES.get(s.get("wrapT", 10497))
+            if ws is None or wt is None:
+                raise SceneError(f"samplers: wrap mode {s.get('wrapS')!r}/{s.get('wrapT')!r}; "
+                                 f"expected 10497, 33071 or 33648", file=self.path)
+            if ws != wt:
+                self.report["wrap_t_ignored"] = self.report.get("wrap_t_ignored", 0) + 1
+            t = Texture(self.g.image(ref["image"]), srgb=srgb, filter=filter_of(s), wrap=ws)
+            t.name = f"{self.path}#images[{ref['image']}]"
+            self._tex[key] = t
+        return t
+
+    def material(self, index, vertex_colors: bool):
+        from .model import Material, NormalMap
+        key = (index, vertex_colors)
+        if key in self._mats:
+            return self._mats[key]
+        from ..gltf import DEFAULT_MATERIAL
+        md = DEFAULT_MATERIAL if index is None else self.g.materials[index]
+        base = np.asarray(md["base_color"][:3], np.float64)
+        kw = {}
+        if md["base_texture"] is not None:
+            kw["color"] = self.texture(md["base_texture"], True)
+        elif vertex_colors:
+            kw["color"] = "vertex"
+        else:
+            kw["color"] = base
+        if md["unlit"]:
+            m = Material(name=md["name"], shader="color", **kw)
+        else:
+            nt = md["normal_texture"]
+            m = Material(name=md["name"], shader="pbr", metallic=md["metallic"],
+                         roughness=md["roughness"], emissive=md["emissive"],
+                         normal_map=None if nt is None else NormalMap(
+                             texture=self.texture(nt, False), strength=max(nt["scale"], 0.0)),
+                         **kw)
+            if md["mr_texture"] is not None:
+                m.metallic_roughness = self.texture(md["mr_texture"], False)
+            if md["occlusion_texture"] is not None:
+                m.occlusion = self.texture(md["occlusion_texture"], False)
+                m.occlusion_strength = float(np.clip(md["occlusion_texture"]["scale"], 0, 1))
+            if md["emissive_texture"] is not None and np.any(md["emissive"] > 0):
+                m.emissive_texture = self.texture(md["emissive_texture"], True)
+        if md["base_texture"] is not None:      # texel x factor, or x COLOR_0 x factor (baked)
+            m.color = np.ones(3) if vertex_colors else base
+            m.vertex_tint = vertex_colors
+        m.gltf = {"material": md["name"], "alpha_mode": md["alpha_mode"],
+                  "alpha_cutoff": md["alpha_cutoff"], "alpha": float(md["base_color"][3]),
+                  "double_sided": md["double_sided"], "file": self.path}
+        self._mats[key] = m
+        return m
+
+    def _uv_choice(self, md):
+        refs = [md[k] for k in ("base_texture", "mr_texture", "normal_texture",
+                                "occlusion_texture", "emissive_texture") if md[k] is not None]
+        if not refs:
+            return None
+        first = refs[0]
+        if any((r["texcoord"], r["transform"]) != (first["texcoord"], first["transform"])
+               for r in refs[1:]):
+            self.report["uv_sets_merged"] = self.report.get("uv_sets_merged", 0) + 1
+        return first["texcoord"], first["transform"]
+
+    def mesh(self, part, index):
+        """The renderer's Mesh of one part: UVs of the material's set with its
+        KHR_texture_transform, v flipped; COLOR_0 x baseColorFactor when the material uses
+        vertex colours; file tangents kept as `file_tangents`."""
+        from ..gltf import DEFAULT_MATERIAL
+        md = (DEFAULT_MATERIAL if part.material is None else self.g.materials[part.material]) \
+            if self.g.materials else None
+        uvs = None
+        choice = self._uv_choice(md) if md is not None else None
+        if choice is not None:
+            tc, tt = choice
+            if tc >= len(part.uvs):
+                raise SceneError(f'{part.name}: material "{md["name"]}" samples TEXCOORD_{tc} but '
+                                 f'the primitive has {len(part.uvs)} UV set(s)', file=self.path)
+            uv = part.uvs[tc]
+            if tt is not None:
+                (ox, oy), rot, (sx, sy) = tt
+                c, s = math.cos(rot), math.sin(rot)
+                u = c * sx * uv[:, 0] + s * sy * uv[:, 1] + ox
+                v = -s * sx * uv[:, 0] + c * sy * uv[:, 1] + oy
+                uv = np.stack([u, v], axis=1)
+            uvs = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)
+        elif part.uvs:
+            uvs = np.stack([part.uvs[0][:, 0], 1.0 - part.uvs[0][:, 1]], axis=1)
+        colors = part.colors
+        if colors is not None and md is not None:
+            colors = colors * np.asarray(md["base_color"][:3])[None, :]
+        from ..mesh_files import _finish_normals
+        try:
+            mesh = Mesh(part.positions, part.faces, None, uvs, colors, part.name)
+            mesh.validate(file=self.path)
+        except SceneError as e:
+            raise SceneError(f"{part.name}: {e.message}", file=self.path) from None
+        rep: dict = {}
+        _finish_normals(mesh, part.normals, rep)
+        rep = {k: v for k, v in rep.items() if k != "normals_generated"}
+        if part.tangents is not None and uvs is not None:
+            t = part.tangents.astype(np.float32).copy()
+            t[:, 3] = np.where(t[:, 3] < 0, -1.0, 1.0)
+            mesh.file_tangents = np.ascontiguousarray(t)
+        mesh.load_report = {**rep, **self.report}
+        return mesh
+
+    def objects(self, material=None):
+        """[(part name, Mesh, node matrix, Material or None)]: `material` for every part when
+        given, else the file's (None when the file has no materials: the caller's default)."""
+        out = []
+        for k, p in enumerate(self.g.parts):
+            use_file = material is None and bool(self.g.materials)
+            mesh = self.mesh(p, k)
+            mat = material
+            if use_file:
+                mat = self.material(p.material, mesh.colors is not None)
+            out.append((p.name, mesh, p.matrix, mat))
+        return out
+
+    @property
+    def single_sided(self) -> bool:
+        """Every material of the file is single-sided (glTF's default: back faces culled)."""
+        return bool(self.g.materials) and not any(m["double_sided"] for m in self.g.materials)
+
+    # -- cameras and lights
+    def camera_names(self) -> list:
+        return [c["name"] for c in self.g.cameras]
+
+    def find_camera(self, which):
+        cams = self.g.cameras
+        if isinstance(which, int) or (isinstance(which, str) and which.isdigit()):
+            i = int(which)
+            if not 0 <= i < len(cams):
+                raise SceneError(f"camera index {i} out of range: the file has {len(cams)} "
+                                 f"camera(s)", file=self.path)
+            return cams[i]
+        for c in cams:
+            if c["name"] == which:
+                return c
+        names = ", ".join(repr(c["name"]) for c in cams) or "none"
+        raise SceneError(f"no camera named {which!r} (the file's cameras: {names})",
+                         file=self.path)
+
+    def camera(self, which, model=np.eye(4)):
+        c = self.find_camera(which)
+        M = model @ c["matrix"]
+        eye = M[:3, 3]
+        fwd = M[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        up = M[:3, :3] @ np.array([0.0, 1.0, 0.0])
+        fwd /= np.linalg.norm(fwd)
+        lo, hi = self.g.bounds
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
+        reach = float(np.max(np.linalg.norm(_rows(model, corners) - eye, axis=1)))
+        far_default = max(4.0 * reach, 1.0)
+        if c["type"] == "perspective":
+            near = c["znear"]
+            far = float(c["zfar"]) if c.get("zfar") else max(far_default, near * 10)
+            return Camera(type="perspective", eye=eye, target=eye + fwd, up=up,
+                          fov=math.degrees(c["yfov"]), near=near, far=far,
+                          aspect=c.get("aspect"))
+        near = max(c["znear"], 1e-4)
+        return Camera(type="orthographic", eye=eye, target=eye + fwd, up=up,
+                      height=2.0 * c["ymag"], near=near, far=max(c["zfar"], near * 10),
+                      aspect=c["xmag"] / c["ymag"] if c["ymag"] > 0 else None)
+
+    def lights(self, model=np.eye(4)):
+        out = []
+        for L in self.g.lights:
+            M = model @ L["matrix"]
+            pos = M[:3, 3]
+            d = M[:3, :3] @ np.array([0.0, 0.0, -1.0])
+            d = d / (np.linalg.norm(d) or 1.0)
+            e = L["color"] * L["intensity"]
+            if L["type"] == "directional":
+                out.append(DirectionalLight(direction=d, irradiance=e))
+            elif L["type"] == "point":
+                out.append(PointLight(position=pos, intensity=e))
+            else:
+                outer = min(math.degrees(L["outer"]), MAX_SPOT_ANGLE)
+                inner = min(math.degrees(L["inner"]), outer)
+                out.append(SpotLight(position=pos, direction=d, intensity=e, inner_angle=inner,
+                                     outer_angle=outer))
+        return out
+
+
+def load_asset(path, check_path=None) -> GltfAsset:
+    return GltfAsset(path, check_path)
+
+
+def framing_camera(lo, hi, fov=45.0, aspect=4 / 3) -> Camera:
+    """A perspective camera looking at the centre of the box lo..hi from +Z and a little above,
+    far enough that the box's bounding sphere fits the narrower field of view."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    c = (lo + hi) / 2
+    r = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+    half = math.radians(fov) / 2
+    narrow = min(half, math.atan(math.tan(half) * aspect))
+    d = r / math.sin(narrow) * 1.05
+    direction = np.array([0.0, 0.3, 1.0]) / math.sqrt(1.09)
+    eye = c + d * direction
+    return Camera(type="perspective", eye=eye, target=c, up=(0, 1, 0), fov=fov,
+                  near=max(d - r * 1.5, d * 1e-3), far=d + r * 1.5)
+
+
+def default_rig(camera):
+    """DEFAULT_RIG's lights for `camera`: [key, fill] directional lights and the ambient."""
+    eye, target = np.asarray(camera.eye, np.float64), np.asarray(camera.target, np.float64)
+    fwd = target - eye
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, np.asarray(camera.up, np.float64))
+    right /= np.linalg.norm(right) or 1.0
+    up = np.cross(right, fwd)
+    key = fwd - 0.6 * up + 0.5 * right        # travels away from the camera, down, to the right
+    fill = fwd + 0.2 * up - 0.8 * right
+    return [DirectionalLight(direction=key, irradiance=DEFAULT_RIG["key"]),
+            DirectionalLight(direction=fill, irradiance=DEFAULT_RIG["fill"])], \
+        DEFAULT_RIG["ambient"]
