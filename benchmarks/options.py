@@ -24,6 +24,8 @@ Sections (select with --only, shell-style patterns allowed):
   shadows          Spot on a floor, a directional and a point light with 2048^2 maps, 700^2 and
                    1080p: no shadows vs maps reused (turntable) vs maps rendered every frame,
                    and the shadow pass's share (benchmarks/shadowed.py)
+  pbr              Spot 700^2 (games101 phong set-up): shader pbr vs blinn_phong in interleaved
+                   rounds (benchmarks/pbr.py)
 """
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 

@@ -275,6 +275,8 @@ def markdown(res):
     lines += moving_markdown(res.get("moving"))
     from .shadowed import markdown as shadows_markdown
     lines += shadows_markdown(res.get("shadows"))
+    from .pbr import markdown as pbr_markdown
+    lines += pbr_markdown(res.get("pbr"))
     lines += distributed_markdown(res.get("distributed"))
     notes = [n for n in res.get("notes", []) if n and not n.startswith("peer skipped")]
     if notes:

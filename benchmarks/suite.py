@@ -44,7 +44,7 @@ WORKLOADS = [
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
-            "distributed", "contention", "moving", "shadows"]
+            "distributed", "contention", "moving", "shadows", "pbr"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
 SWEEP_RES = [256, 512, 1024, 2048, 4096]
@@ -482,6 +482,9 @@ def run(args, chosen) -> int:
             from . import shadowed
             out["shadows"] = guarded("shadows", shadowed.run, ctx, args.rounds, args.frames,
                                      args.warmup)
+        if "pbr" in chosen:
+            from . import pbr
+            out["pbr"] = guarded("pbr", pbr.run, ctx, args.rounds, args.frames, args.warmup)
         if "contention" in chosen:
             from . import contention
             out["contention"] = guarded("contention", contention.run, ctx, args.rounds,

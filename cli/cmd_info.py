@@ -32,7 +32,9 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         more = (f", {len(L['directional'])} directional, {len(L['spots'])} spot light(s)")
     if L.get("shadowed"):
         more += f"; {L['shadowed']} with shadows"
-    out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}")
+    out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}"
+               + (" - the default rig: no light in the scene or its glTF files"
+                  if s.get("default_light_rig") else ""))
 
     def shadow(p, cube=False):
         s = p.get("shadow")
@@ -54,7 +56,9 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         tex = f", texture {o['texture']}" if o["texture"] else ""
         out.append(f"  {o['name']}: {o['source']}, {o['triangles']:,} triangles, {o['vertices']:,} "
                    f"vertices, attributes [{', '.join(o['attributes'])}], material {o['material']} "
-                   f"({o['shader']}{tex})")
+                   f"({o['shader']}{tex}"
+                   + (", from the file: the object names no material" if
+                      o.get("material_from_file") else "") + ")")
     out.append(f"materials: {len(s['materials'])}")
     for m in s["materials"]:
         col = _v(m["color"]) if "color" in m else (m.get("texture") or m["color_source"])
@@ -72,6 +76,17 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
             detail += (f", displacement {d['texture']} ({d['mode']}, scale {_v(d['scale'])}, "
                        f"{d['subdivisions']} levels"
                        + (f", <= {_v(d['budget_px'])} px" if d.get("budget_px") else "") + ")")
+        if m["shader"] == "pbr":
+            detail += "".join(f", {k.replace('_', ' ')} {m[k]}" for k in
+                              ("metallic_roughness", "occlusion", "emissive_texture") if k in m)
+            g = m.get("from_file")
+            if g:
+                detail += (f", glTF alphaMode {g['alpha_mode']} (cutoff {_v(g['alpha_cutoff'])}, "
+                           f"alpha {_v(g['alpha'])}), "
+                           f"{'double' if g['double_sided'] else 'single'}-sided")
+            out.append(f"  {m['name']}: pbr, base color {col}, metallic {_v(m['metallic'])}, "
+                       f"roughness {_v(m['roughness'])}, emissive {_v(m['emissive'])}{detail}")
+            continue
         out.append(f"  {m['name']}: {m['shader']}, color {col}, ka {_v(m['ka'])}, ks {_v(m['ks'])}, "
                    f"shininess {_v(m['shininess'])}{detail}")
     out.append(f"textures: {len(s['textures'])}")

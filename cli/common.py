@@ -81,6 +81,10 @@ def scene_options(f):
                      callback=_meta("raster_confine"),
                      help="Refuse absolute paths and files outside the scene folder and the "
                           "asset folders (symlinks resolved). Default: off (on for render-batch)."),
+        click.option("--camera", default=None, expose_value=False, metavar="NAME|INDEX",
+                     callback=_meta("raster_camera"),
+                     help="Look through a camera of the scene's glTF files (by name or index; "
+                          "same as --set camera.from_file=NAME)."),
         click.option("--memory-limit", type=ByteSizeParam(), default=None, expose_value=False,
                      callback=_meta("raster_memory_limit"), metavar="SIZE",
                      help="Memory budget for a scene (e.g. 8GiB); default: the scene's "
@@ -127,6 +131,10 @@ def load(scene, overrides=(), assets=()):
     ov = list(overrides)
     if meta.get("raster_memory_limit") is not None:
         ov.append(f"render.memory_limit={meta['raster_memory_limit']}")
+    cam = meta.get("raster_camera")
+    if cam is not None:
+        import json
+        ov.append(f"camera.from_file={cam if cam.isdigit() else json.dumps(cam)}")
     sc = rasterizer.load_scene(scene, overrides=ov, assets=list(assets), confine=confine)
     notes = [f"{src}: {line}" for src, rep in sc.load_reports() if (line := report_line(rep))]
     if notes:

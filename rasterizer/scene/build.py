@@ -470,6 +470,10 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     if gltf_source and assets[0][1].single_sided and "cull" not in (data.get("render") or {}):
         render.cull = "back"            # glTF: single-sided materials hide their back faces
     camera = _file_camera(v, camera, assets, render, gltf_source)
+    given = data.get("render") or {}
+    if gltf_source and camera.aspect and "width" not in given and "height" not in given:
+        render.width = max(1, round(render.height * camera.aspect))   # the camera's own shape
+        camera.aspect = None
     lights = _file_lights(lights, assets, camera, objects)
     return Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                  textures=textures, objects=objects, data=data)
@@ -512,13 +516,16 @@ def _file_lights(lights, assets, camera, objects):
     """The scene's lights plus every glTF object's KHR_lights_punctual lights (placed by the
     object's transform); with no light anywhere and an object drawn with a file's material,
     the default rig (gltf_scene.DEFAULT_RIG)."""
+    lights.from_files = []
     for P, a, model in assets:
         for light in a.lights(model):
             lights.append(light)
+            lights.from_files.append(light)
     if not lights.all() and any(getattr(o.material, "gltf", None) for o in objects):
         rig, ambient = default_rig(camera)
         for light in rig:
             lights.append(light)
+            lights.from_files.append(light)
         if not np.any(lights.ambient > 0):
             lights.ambient = np.full(3, ambient)
         lights.default_rig = True

@@ -143,7 +143,8 @@ def _lights_spec(lights) -> dict:
     """ambient, points as before; directional and spot lists only when there are some."""
     d = _section(lights, Lights, skip=tuple(LIGHT_CLASSES))
     for name in LIGHT_CLASSES:
-        items = getattr(lights, name)
+        added = getattr(lights, "from_files", ())      # glTF lights / the default rig: made
+        items = [x for x in getattr(lights, name) if not any(x is a for a in added)]  # again
         if items or name == "points":
             d[name] = [_light_spec(x) for x in items]
     return d
@@ -168,6 +169,18 @@ def scene_data(scene: Scene, folder, stem="scene") -> tuple[dict, dict]:
     objects = []
     for o in scene.objects:
         od: dict = {"name": o.name}
+        part = getattr(o, "gltf_part", None)
+        if part is not None:            # one object of a glTF file's parts: the file, once
+            if part[1] == 0:
+                od = {"name": o.name.rsplit("/", 1)[0], "mesh": w.ref(o.source)}
+                if o.transform is not None:
+                    od["transform"] = {k: TRANSFORM_KEYS[k].kind.plain(v)
+                                       for k, v in o.transform.items()}
+                if o.material.gltf is None and not getattr(o.material, "is_unassigned", False):
+                    named = [n for n, x in scene.materials.items() if x is o.material]
+                    od["material"] = named[0] if named else _material_spec(o.material, scene, w)
+                objects.append(od)
+            continue
         if o.primitive is not None and o.source.startswith("primitive:"):
             od["primitive"] = plain(o.primitive)
         elif o.source not in ("memory", "trimesh") and Path(o.source).is_file():

@@ -56,6 +56,13 @@ def _material_info(m: Material) -> dict:
         info["displacement"] = _part(m.displacement, Displacement)
     if m.map_features():
         info["tangent_frame"] = m.tangent_frame
+    if m.shader == "pbr":
+        info.update(metallic=m.metallic, roughness=m.roughness, emissive=m.emissive.tolist())
+        for k in ("metallic_roughness", "occlusion", "emissive_texture"):
+            if getattr(m, k) is not None:
+                info[k] = getattr(m, k).name
+    if m.gltf is not None:
+        info["from_file"] = dict(m.gltf)
     return info
 
 
@@ -90,6 +97,8 @@ def scene_summary(scene: Scene) -> dict:
             "material": o.material.name, "shader": o.material.shader,
             "texture": o.material.texture.name if o.material.texture is not None else None,
         })
+        if o.material.gltf is not None:       # the glTF file's own material (none was named)
+            objects[-1]["material_from_file"] = o.material.gltf["file"]
         if o.mesh.load_report:
             objects[-1]["load_report"] = copy.deepcopy(o.mesh.load_report)
     materials = {m.name: m for m in scene.materials.values()}
@@ -100,7 +109,9 @@ def scene_summary(scene: Scene) -> dict:
         for t in m.textures():
             textures.setdefault(t.name, t)
     meshes = sorted({o.source for o in scene.objects})
+    extra = {"default_light_rig": True} if getattr(scene.lights, "default_rig", False) else {}
     return {
+        **extra,
         "file": str(scene.path) if scene.path is not None else None,
         "render": _section(scene.render, RenderSettings),
         "camera": _section(scene.camera, Camera),
