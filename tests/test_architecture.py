@@ -15,11 +15,11 @@ STAGES = {
     0: ("limits", "errors", "_env", "atomic", "metrics", "buffers", "jit", "samples",  # foundation
         "keys", "files", "memo", "sched", "stages"),
     1: ("scene", "meshes", "mesh_files", "meshcache", "textures", "procedural", "sampler",  # scene
-        "geometry", "tessellate", "tangents", "bundle"),
+        "geometry", "tessellate", "tangents", "bundle", "gltf"),
     2: ("effects", "prepare", "pack"),                                                 # prepare
     3: ("setup",),                                                                     # clip + setup
     4: ("binning",),                                                                   # binning
-    5: ("raster", "interpolate", "shade", "lighting", "resolve", "tile_shade", "tiles"),             # per-tile work
+    5: ("raster", "interpolate", "shade", "lighting", "pbr", "resolve", "tile_shade", "tiles"),             # per-tile work
     6: ("pipeline", "shadows", "framebuffers", "output", "frame", "renderer", "precompile",
         "__init__"),                                                                  # the frame
 }
