@@ -113,7 +113,7 @@ class _Reader:
             try:
                 self.doc = json.loads(data)
             except (ValueError, UnicodeDecodeError) as exc:
-                self.fail(f"not glTF JSON: {exc}")
+                self.fail(f"cannot read mesh: not glTF JSON ({exc})")
         if not isinstance(self.doc, dict):
             self.fail("not glTF: the JSON is not an object")
         ver = str(self.doc.get("asset", {}).get("version", "2.0")) \
@@ -127,12 +127,13 @@ class _Reader:
 
     def _glb(self, data):
         if len(data) < 20:
-            self.fail(f"a GLB file is at least 20 bytes, this one has {len(data)}")
+            self.fail(f"cannot read mesh: a GLB file is at least 20 bytes, this one has {len(data)}")
         _, version, length = struct.unpack_from("<III", data, 0)
         if version != 2:
             self.fail(f"GLB version {version}: only glTF 2.0 is read")
         if length > len(data):
-            self.fail(f"GLB header says {length} bytes, the file has {len(data)}")
+            self.fail(f"cannot read mesh: the GLB header says {length} bytes, the file has "
+                      f"{len(data)}")
         off, doc = 12, None
         while off + 8 <= length:
             clen, ctype = struct.unpack_from("<II", data, off)

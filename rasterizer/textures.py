@@ -349,9 +349,6 @@ def _check_array(a, where="Texture", name="image") -> np.ndarray:
         except (TypeError, ValueError) as exc:
             raise SceneError(f"expected an (H, W, 1|3|4) array of uint8, uint16 or float, got "
                              f"{type(a).__name__} ({exc})", key=f"{where}({name})") from None
-    if a.dtype.kind in "iu" and a.dtype not in _ARRAY_KINDS and a.size and \
-            int(a.min()) >= 0 and int(a.max()) <= (255 if a.dtype.itemsize == 1 else 65535):
-        a = a.astype(np.uint8 if a.dtype.itemsize == 1 else np.uint16)
     if a.dtype not in _ARRAY_KINDS:
         raise SceneError(f"expected an (H, W, 1|3|4) array of uint8, uint16 or float, got dtype "
                          f"{a.dtype} (shape {a.shape})", key=f"{where}({name})")

@@ -142,7 +142,7 @@ def test_transform_from_yaml(tmp_path):
     ("render:\n  background: [1, -1, 0]\nobjects: []\n", "2: render.background",
      "expected a number >= 0 or a list of 3 numbers >= 0 (RGB), got [1, -1, 0]"),
     ("camera:\n  fvo: 30\nobjects: []\n", "2: camera.fvo",
-     'unknown key "fvo" (did you mean "fov"?); allowed: type, eye, target, up, fov, height, near, far, shift, aspect'),
+     'unknown key "fvo" (did you mean "fov"?); allowed: type, eye, target, up, fov, height, near, far, shift, aspect, from_file'),
     ("camera:\n  fov: 180\nobjects: []\n", "2: camera.fov", "expected a number > 0 and < 180, got 180"),
     ("camera:\n  near: 1\n  far: 0.5\nobjects: []\n", "3: camera.far",
      "expected far > near, got near = 1, far = 0.5"),
@@ -160,7 +160,7 @@ def test_transform_from_yaml(tmp_path):
      "4: objects[0].material.shininess", 'expected a number >= 0, got "high"'),
     ("objects:\n  - primitive: {type: cube}\n    material: {shader: phong}\n",
      "3: objects[0].material.shader",
-     'expected one of normal, color, depth, blinn_phong, got "phong" (did you mean "blinn_phong"?)'),
+     'expected one of normal, color, depth, blinn_phong, pbr, got "phong" (did you mean "blinn_phong"?)'),
     ("objects:\n  - primitive: {type: cube}\n    material: shiny\nmaterials:\n  shinny: {}\n",
      "3: objects[0].material", 'unknown material "shiny" (did you mean "shinny"?); defined materials: shinny'),
     ("objects:\n  - primitive: {type: sphere}\n", "2: objects[0].primitive.type",
@@ -308,7 +308,7 @@ def test_overrides(tmp_path):
 
 @pytest.mark.parametrize("override, message", [
     ("camera.fvo=30", 'camera.fvo: unknown key "fvo" (did you mean "fov"?); allowed: type, eye, target, up, '
-                      'fov, height, near, far, shift, aspect (from --set camera.fvo=30)'),
+                      'fov, height, near, far, shift, aspect, from_file (from --set camera.fvo=30)'),
     ("render.width=0", "render.width: expected an integer 1..16384, got 0 (from --set render.width=0)"),
     ("objects[3].name=x", 'objects[3].name: bad --set override "objects[3].name=x": index [3] is out of '
                           'range (objects has 1 item; [1] appends)'),
@@ -587,7 +587,7 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
      'memory_limit'),
     (NM + "      normal_maps: {texture: b}\n", "7: objects[0].material.normal_maps",
      'unknown key "normal_maps" (did you mean "normal_map"?); allowed: shader, color, ka, ks, shininess, '
-     'normal_map, bump, displacement, tangent_frame'),
+     'normal_map, bump, displacement, tangent_frame, metallic, roughness, emissive'),
     (NM + "      normal_map: b\n", "7: objects[0].material.normal_map",
      'expected a mapping for a normal map like {texture: b}, got a string "b"'),
     (NM + "      normal_map: {space: tangent}\n", "7: objects[0].material.normal_map",

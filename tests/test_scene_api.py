@@ -79,7 +79,7 @@ def test_material_color_forms_and_defaults():
     assert m.color_source == "texture" and isinstance(m.texture, rz.Texture)
     np.testing.assert_array_equal(m.color, [1, 1, 1])
     assert err(rz.Material, shader="phong") == \
-        'Material(shader): expected one of normal, color, depth, blinn_phong, got "phong" (did you mean ' \
+        'Material(shader): expected one of normal, color, depth, blinn_phong, pbr, got "phong" (did you mean ' \
         '"blinn_phong"?)'
     assert err(rz.Material, ks=[1, 2]).startswith("Material(ks): expected a number >= 0 or a list of 3")
     assert "cannot be combined with bump" in err(
@@ -120,8 +120,9 @@ def test_map_textures_are_linear():
      ("Scene.add(material)", "uses color: vertex", "no vertex colours")),
     (lambda: rz.Scene().add(rz.Mesh(TRI_V, TRI_F), material=rz.Material(
         normal_map=rz.NormalMap(np.zeros((2, 2, 3))))), ("uses normal_map", "needs UVs")),
-    (lambda: rz.Texture(np.zeros((4, 4, 2), np.uint8)), ("Texture(image)", "(H, W, 1|3|4)", "(4, 4, 2)")),
-    (lambda: rz.Texture(np.zeros(5, np.uint8)), ("Texture(image)", "(H, W, 1|3|4)", "(5,)")),
+    (lambda: rz.Texture(np.zeros((4, 4, 5), np.uint8)), ("Texture(image)", "(H, W, 1|2|3|4)",
+                                                         "(4, 4, 5)")),
+    (lambda: rz.Texture(np.zeros(5, np.uint8)), ("Texture(image)", "(H, W, 1|2|3|4)", "(5,)")),
     (lambda: rz.Texture(np.zeros((2, 2, 3), np.int32)), ("Texture(image)", "uint8, uint16 or float", "int32")),
     (lambda: rz.Texture(np.full((2, 2, 1), np.nan)), ("Texture(image)", "NaN")),
     (lambda: rz.Texture("no/such/file.png"), ("Texture(path)", "not found", "no/such/file.png")),

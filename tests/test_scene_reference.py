@@ -59,7 +59,8 @@ def test_every_declared_key_reaches_every_consumer(cls, section):
 
 def test_material_keys_and_the_unassigned_material():
     assert list(keys_of(Material)) == ["shader", "color", "ka", "ks", "shininess", "normal_map",
-                                       "bump", "displacement", "tangent_frame"]
+                                       "bump", "displacement", "tangent_frame", "metallic",
+                                       "roughness", "emissive"]
     s = load_scene({"materials": {"m": {}}, "objects": [{"primitive": {"type": "cube"}},
                                                         {"primitive": {"type": "cube"}, "material": "m"}]})
     assert s.objects[0].material.shader == "normal" and s.objects[1].material.shader == "blinn_phong"

@@ -120,6 +120,9 @@ def _material_spec(m: Material, scene: Scene, w: _Writer) -> dict:
             else:
                 pd.pop("kh"), pd.pop("kn")
         d[k] = pd
+    if m.shader != "pbr":                 # pbr's keys only where they mean something
+        for k in ("metallic", "roughness", "emissive"):
+            d.pop(k, None)
     order = list(keys_of(Material))
     return {k: d[k] for k in order if k in d}
 
