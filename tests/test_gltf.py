@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import rasterizer as rz
-from rasterizer.textures import srgb_to_linear
+from rasterizer.assets.textures import srgb_to_linear
 from gltf_builder import QUAD, Gltf, ortho_camera
 
 

@@ -4,7 +4,7 @@ emissive textures; and a scene without pbr never runs (or loads) its stages."""
 import numpy as np
 
 import rasterizer as rz
-from rasterizer.meshes import make_primitive
+from rasterizer.assets.meshes import make_primitive
 
 
 def _scene(precision, shadow=False, maps=False):

@@ -7,8 +7,8 @@ import pytest
 from PIL import Image
 
 import rasterizer as rz
-from rasterizer.mesh_files import load_mesh
-from rasterizer.textures import srgb_to_linear
+from rasterizer.assets.mesh_files import load_mesh
+from rasterizer.assets.textures import srgb_to_linear
 
 
 def _readonly(a):

@@ -27,13 +27,13 @@ import math
 
 import numpy as np
 
-from ..errors import SceneError
-from ..gltf import WRAP_MODES, filter_of, read_gltf
-from ..limits import MAX_SPOT_ANGLE
-from ..meshes import Mesh
-from ..textures import Texture
-from .camera import Camera
-from .lights import DirectionalLight, PointLight, SpotLight
+from rasterizer.assets.gltf import DEFAULT_MATERIAL, WRAP_MODES, filter_of, read_gltf
+from rasterizer.assets.meshes import Mesh
+from rasterizer.assets.textures import Texture
+from rasterizer.core.errors import SceneError
+from rasterizer.core.limits import MAX_SPOT_ANGLE
+from rasterizer.scene.camera import Camera
+from rasterizer.scene.lights import DirectionalLight, PointLight, SpotLight
 
 __all__ = ["GltfAsset", "load_asset", "framing_camera", "default_rig", "DEFAULT_RIG"]
 
@@ -76,11 +76,10 @@ class GltfAsset:
         return t
 
     def material(self, index, vertex_colors: bool):
-        from .model import Material, NormalMap
+        from rasterizer.scene.model import Material, NormalMap
         key = (index, vertex_colors)
         if key in self._mats:
             return self._mats[key]
-        from ..gltf import DEFAULT_MATERIAL
         md = DEFAULT_MATERIAL if index is None else self.g.materials[index]
         base = np.asarray(md["base_color"][:3], np.float64)
         kw = {}
@@ -130,7 +129,6 @@ class GltfAsset:
         """The renderer's Mesh of one part: UVs of the material's set with its
         KHR_texture_transform, v flipped; COLOR_0 x baseColorFactor when the material uses
         vertex colours; file tangents kept as `file_tangents`."""
-        from ..gltf import DEFAULT_MATERIAL
         md = (DEFAULT_MATERIAL if part.material is None else self.g.materials[part.material]) \
             if self.g.materials else None
         uvs = None
@@ -153,7 +151,7 @@ class GltfAsset:
         colors = part.colors
         if colors is not None and md is not None:
             colors = colors * np.asarray(md["base_color"][:3])[None, :]
-        from ..mesh_files import _finish_normals
+        from rasterizer.assets.mesh_files import _finish_normals
         try:
             mesh = Mesh(part.positions, part.faces, None, uvs, colors, part.name)
             mesh.validate(file=self.path)
