@@ -25,19 +25,21 @@ import numpy as np
 MODELS = ("Duck.glb", "BoxTextured.glb", "CesiumMilkTruck.glb", "AlphaBlendModeTest.glb")
 
 
-def spheres(path):
-    """The metallic-roughness spheres: 5 x 5 icospheres, base colour (0.9, 0.5, 0.2), metallic
-    0, .25, .. 1 by row (top to bottom), roughness 0, .25, .. 1 by column, and two lights."""
+def spheres(path, n=5, subdivisions=3):
+    """The metallic-roughness spheres: n x n icospheres, base colour (0.9, 0.5, 0.2), metallic
+    0 .. 1 by row (top to bottom), roughness 0 .. 1 by column, written as glTF with trimesh.
+    (scenes/pbr_spheres.glb is spheres(path, 4, 2).)"""
     import trimesh
     scene = trimesh.Scene()
-    for i in range(5):
-        for j in range(5):
-            m = trimesh.creation.icosphere(subdivisions=3, radius=0.45)
+    for i in range(n):
+        for j in range(n):
+            m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=0.45)
             m.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
-                baseColorFactor=[230, 128, 51, 255], metallicFactor=i / 4, roughnessFactor=j / 4))
+                baseColorFactor=[230, 128, 51, 255], metallicFactor=i / (n - 1),
+                roughnessFactor=j / (n - 1)))
             scene.add_geometry(m, node_name=f"s{i}{j}",
                                transform=trimesh.transformations.translation_matrix(
-                                   [(j - 2) * 1.1, (2 - i) * 1.1, 0]))
+                                   [(j - (n - 1) / 2) * 1.1, ((n - 1) / 2 - i) * 1.1, 0]))
     scene.export(str(path))
     return path
 

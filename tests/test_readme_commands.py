@@ -30,6 +30,8 @@ SKIP = {
                                       "sets RASTER_ASSETS to the assets instead",
     "export RASTER_ASSETS=~/raster-assets": "placeholder folder (see the line above)",
     "raster golden check": None,        # decided per command in _skip_reason
+    "benchmarks.side_by_side": "needs pyrender in its own venv (/work/shared/peers/README.md) "
+                               "and the Khronos sample models",
     "_RASTER_COMPLETE=zsh_source": "zsh completion script: needs zsh",
     "_RASTER_COMPLETE=fish_source": "fish completion script: needs fish",
     "dask scheduler": "the real-cluster example: run verbatim by "

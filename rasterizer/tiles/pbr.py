@@ -17,7 +17,7 @@ n·l, n·v, n·h, v·h are clamped to [0, 1]. The ambient term is the renderer's
 intensity Ia on the diffuse colour, scaled by occlusion (glTF's occlusion applies to indirect
 light only). The 1/π of the Lambert lobe makes a white surface under E = 1 give 1/π, as glTF
 viewers (and pyrender) do: a scene lit for Blinn-Phong, which has no 1/π, looks about π times
-darker with pbr. The float64 twin is reference_shade.pbr_terms.
+darker with pbr. The float64 twin is rasterizer.oracle.shade.pbr_terms.
 
 Compiled only when a material uses it: the two stages (with and without shadow maps) are in a
 frame's stage table only then (tiles.stages_for), so scenes without pbr compile nothing here.
