@@ -19,7 +19,15 @@ import numpy as np
 from rasterizer.core.arrays import owned
 from rasterizer.core.limits import (MF_AO_STRENGTH, MF_EMISSIVE, MF_METALLIC, MF_ROUGHNESS,
                                     MI_AO_TEX, MI_EM_TEX, MI_MR_TEX)
-from rasterizer.core.limits import ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV, ATTR_UVLEN, KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2, MF_COLUMNS, MF_DISP, MF_KA, MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS, MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_COLUMNS, MI_KD_MULT, MI_KA_KD, MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_PER_PIXEL, MI_SHADER, MI_SPECULAR, SHADER_REFERENCE, SHADERS, TI_COLUMNS, TI_FILTER, TI_LEVEL0, TI_LUT, TI_NLEVELS, TI_WRAP
+from rasterizer.core.limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV,
+                                    ATTR_UVLEN, KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE,
+                                    MF_BUMP_C1, MF_BUMP_C2, MF_COLUMNS, MF_DISP, MF_KA, MF_KS,
+                                    MF_MID, MF_NMAP_STRENGTH, MF_SHININESS, MI_ATTRS, MI_BUMP_MOVES,
+                                    MI_BUMP_SCALED, MI_BUMP_TEX, MI_COLUMNS, MI_KD_MULT, MI_KA_KD,
+                                    MI_KD_TEX, MI_MIPMAPS, MI_NMAP_FLIP, MI_NMAP_OBJECT,
+                                    MI_NMAP_TEX, MI_PER_PIXEL, MI_SHADER, MI_SPECULAR,
+                                    SHADER_REFERENCE, SHADERS, TI_COLUMNS, TI_FILTER, TI_LEVEL0,
+                                    TI_LUT, TI_NLEVELS, TI_WRAP)
 
 F32 = np.float32
 _ATTR_BITS = {"position": ATTR_POSITION, "normal": ATTR_NORMAL, "uv": ATTR_UV,
