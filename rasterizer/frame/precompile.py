@@ -23,7 +23,7 @@ from rasterizer.core import jit
 
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
-                  "lighting.", "pbr.")
+                  "lighting.", "area_light.", "aniso.", "pbr.")
 
 
 def helper_slots(R, encode8=True):
@@ -70,7 +70,7 @@ def _light_slots(R, packed) -> list:
     if not _light_table(R):
         return []
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    out = slots_for(sorted(flags), R.scene.lights.shadowed())
+    out = slots_for(sorted(flags), R.scene.lights.shadowed(), bool(R.scene.lights.areas))
     if any(m.shader == "pbr" for m in R.effects.materials):
         from rasterizer.tiles import pbr
         out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()))))

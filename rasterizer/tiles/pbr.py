@@ -21,6 +21,7 @@ darker with pbr. The float64 twin is rasterizer.oracle.shade.pbr_terms.
 
 Compiled only when a material uses it: the two stages (with and without shadow maps) are in a
 frame's stage table only then (tiles.stages_for), so scenes without pbr compile nothing here.
+Area lights (rows of type LIGHT_AREA) do not light pbr materials: they are skipped.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -31,9 +32,9 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LIGHT_DIRECTIONAL, LIGHT_SPOT, LX_B, LX_COS_INNER, LX_COS_OUTER, LX_DX,
-                     LX_DY, LX_DZ, LX_G, LX_PX, LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE,
-                     PBR_MIN_ROUGHNESS)
+from rasterizer.core.limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT, LX_B,
+                                    LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX,
+                                    LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
 from rasterizer.tiles.lighting import shadow_visibility
 
@@ -69,6 +70,8 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
     for j in range(nl):
         L = lights[j]
         typ = L[LX_TYPE]
+        if typ == LIGHT_AREA:                # area lights do not light pbr materials (yet)
+            continue
         I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
         px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
         dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
