@@ -29,7 +29,9 @@ def _scene(precision, shadow=False, maps=False):
     s.add(make_primitive("plane", size=6), material=rz.Material(shader="pbr", color=0.7),
           transform={"translate": [0, -0.7, 0]})
     s.camera = rz.Camera.look_at(eye=(0, 1.0, 4), target=(0, 0, 0), fov=45)
-    sh = rz.Shadow(resolution=128) if shadow else None
+    # pcf 3: pbr looks shadow maps up with the box filters (pcf 1/3/5); the bilinear 2x2 filter
+    # (pcf 2, the default since the shadow-filter change on main) is not wired into pbr yet
+    sh = rz.Shadow(resolution=128, pcf=3) if shadow else None
     s.lights.append(rz.PointLight(position=(2, 3, 3), intensity=20, shadow=sh))
     s.lights.append(rz.DirectionalLight(direction=(-1, -1, -1), irradiance=2, shadow=sh))
     s.lights.append(rz.SpotLight(position=(0, 3, 2), direction=(0, -3, -2), intensity=15,
