@@ -6,6 +6,7 @@ rasterizer.frame.pipeline, the tile loop (raster, shading, resolve, 8-bit encode
 rasterizer.tiles.loop over the materials packed by rasterizer.prepare.pack.
 """
 import pickle
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -16,17 +17,19 @@ from rasterizer.core import transforms
 from rasterizer.front import setup
 from rasterizer.tiles.visibility import Visibility
 from rasterizer.frame.frame import Frame
-from rasterizer.core.errors import RenderError, SceneError
+from rasterizer.core.errors import RenderError, SceneError, check_environment
 from rasterizer.core.jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from rasterizer.core.jit import records as jit_records
 from rasterizer.tiles.lighting import NO_LIGHTS, light_key, light_table, needs_table
 from rasterizer.prepare.pack import pack
 from rasterizer.prepare.prepared import movable_copy, place_object, prepare
+from rasterizer.scene.budget import out_of_memory
 from rasterizer.scene.model import parse_transform
 from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 
-from rasterizer.core.limits import (AOV_NAMES, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED, TS_CLAMPED,
-                                    TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED)
+from rasterizer.core.limits import (AOV_NAMES, F32_MAX, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED,
+                                    TS_CLAMPED, TS_COVERED, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED,
+                                    TS_TEXTURED)
 
 F32 = np.float32
 
@@ -37,6 +40,7 @@ class Renderer:
     benchmarks pay for allocation and JIT once."""
 
     def __init__(self, scene, aovs=()):
+        check_environment()
         self.scene = scene
         for a in aovs:
             if a not in AOV_NAMES:
@@ -45,7 +49,10 @@ class Renderer:
         if "uv" in self.aovs and not any(o.mesh.uvs is not None for o in scene.objects):
             raise RenderError("AOV 'uv' requested but no mesh in the scene has UVs")
         t0 = clock()
-        self.prepared = prepare(scene, self.aovs)
+        try:
+            self.prepared = prepare(scene, self.aovs)
+        except MemoryError:
+            raise out_of_memory("preparing the scene") from None
         self.prepare_seconds = clock() - t0
         self.effects = self.prepared.effects
         self._geo = self.prepared           # the geometry the next frame renders (see _place)
@@ -110,7 +117,10 @@ class Renderer:
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
         self._place(transforms)
         with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
-            return self._render(camera, n, visibility, encode8, profile, reuse)
+            try:
+                return self._render(camera, n, visibility, encode8, profile, reuse)
+            except MemoryError:
+                raise out_of_memory("rendering a frame") from None
 
     @property
     def geometry(self):
@@ -122,7 +132,11 @@ class Renderer:
         """Put every object where this frame wants it: transforms override the scene's model
         matrices for this frame; objects whose placement did not change are not touched."""
         objs = self.scene.objects
-        want = {}
+        want, named = {}, {}
+        if transforms is not None and not isinstance(transforms, Mapping):
+            raise SceneError("expected a mapping {object name or index: 4x4 matrix or {translate, "
+                             f"rotate, scale}}}}, got {type(transforms).__name__} "
+                             f"{_short(transforms)}", key="Renderer.render(transforms)")
         for key, m in (transforms or {}).items():
             if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
                 if not 0 <= int(key) < len(objs):
@@ -139,6 +153,7 @@ class Renderer:
                                      key=f"Renderer.render(transforms[{key!r}])")
                 i = hits[0]
             want[i], _ = parse_transform(m, "Renderer.render", f"transforms[{key!r}]")
+            named[i] = key
         if not want and self._geo is self.prepared:
             return
         if self._geo is self.prepared:
@@ -148,7 +163,15 @@ class Renderer:
         for i, o in enumerate(objs):
             m = want.get(i, o.model)
             if not np.array_equal(m, self._placed_models[i]):
-                place_object(self._geo, i, m)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    place_object(self._geo, i, m)
+                r = self._geo.objects[i]
+                if not np.isfinite(self._geo.positions[r.v0:r.v1]).all():
+                    place_object(self._geo, i, self._placed_models[i])     # where it was
+                    raise SceneError(
+                        f"this matrix places object {i} ({o.name!r}) beyond float32's range "
+                        f"(world |coordinate| <= {F32_MAX:.4g}, what the renderer computes "
+                        "in)", key=f"Renderer.render(transforms[{named.get(i, i)!r}])")
                 self._placed_models[i] = np.array(m, dtype=np.float64)
                 self.geometry_version += 1
 
@@ -304,8 +327,12 @@ class Renderer:
         renderer of the same size when nothing uses them any more). Without reuse, buffers an
         earlier frame's arrays still reference are left to that frame."""
         fb = self._attr.get("buffers")
-        if fb is None or fb.key != (W, H, S) or (not reuse and framebuffers.held_outside(fb)):
+        # a frame rendered without reuse is never overwritten, not even by a later reuse=True
+        # frame: buffers last handed to such a frame are left to it while it is referenced
+        if fb is None or fb.key != (W, H, S) or ((not reuse or fb.kept) and
+                                                 framebuffers.held_outside(fb)):
             fb = self._attr["buffers"] = framebuffers.acquire(W, H, S)
+        fb.kept = not reuse
         return fb
 
     # ------------------------------------------------------------------ prepared data adapter
@@ -339,6 +366,11 @@ def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=
     """Render one frame of a loaded scene (see rasterizer.load_scene and Renderer.render)."""
     return Renderer(scene, aovs).render(camera=camera, threads=threads, visibility=visibility,
                                         encode8=encode8)
+
+
+def _short(v) -> str:
+    text = " ".join(repr(v).split())
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def numba_threads():
