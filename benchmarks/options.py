@@ -33,6 +33,8 @@ Sections (select with --only, shell-style patterns allowed):
                    cache, first vs warm frame, `raster golden check` (benchmarks/startup.py)
   transparency     1, 4 and 16 glass panes filling a 640x360 view: exact, k_buffer (K=4) and
                    weighted blended OIT vs the same panes opaque (benchmarks/transparent.py)
+  pbr              Spot 700^2 (games101 phong set-up): shader pbr vs blinn_phong in interleaved
+                   rounds (benchmarks/pbr.py)
 """
 QUICK_DEFAULT = ["spot-normal-700", "spot-texture-700", "sweep-triangles"]
 

@@ -281,6 +281,8 @@ def markdown(res):
     lines += area_markdown(res.get("area_lights"))
     from .transparent import markdown as transparency_markdown
     lines += transparency_markdown(res.get("transparency"))
+    from .pbr import markdown as pbr_markdown
+    lines += pbr_markdown(res.get("pbr"))
     lines += distributed_markdown(res.get("distributed"))
     from .startup import markdown as startup_markdown
     lines += startup_markdown(res.get("startup"), res.get("jit"), res.get("distributed"))

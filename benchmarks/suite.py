@@ -45,7 +45,7 @@ WORKLOADS = [
 ]
 SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
             "distributed", "contention", "moving", "shadows", "filtering", "area-lights",
-            "startup", "transparency"]
+            "startup", "transparency", "pbr"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
 SWEEP_RES = [256, 512, 1024, 2048, 4096]
@@ -500,6 +500,9 @@ def run(args, chosen, invoke=None) -> int:
             from . import transparent
             out["transparency"] = guarded("transparency", transparent.run, ctx, args.rounds,
                                           args.frames, args.warmup)
+        if "pbr" in chosen:
+            from . import pbr
+            out["pbr"] = guarded("pbr", pbr.run, ctx, args.rounds, args.frames, args.warmup)
         if "contention" in chosen:
             from . import contention
             out["contention"] = guarded("contention", contention.run, ctx, args.rounds,

@@ -28,7 +28,7 @@ from rasterizer.prepare.pack import pack
 from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 from rasterizer.core.limits import (BIN_CHUNK, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
                                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS,
-                                    MAX_SUB, MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG,
+                                    MAX_SUB, MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG, SHADER_PBR,
                                     PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED,
                                     VERTEX_CHUNK)
 from rasterizer.core.sample_patterns import sample_offsets
@@ -392,6 +392,9 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
         slots = sorted(set(slots) | set(lighting.stages_for(
             [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],
             mats[12], mats[13])))
+        if any(row[MI_SHADER] == SHADER_PBR for row in mats[0]):
+            from rasterizer.tiles import pbr
+            slots = sorted(set(slots) | set(pbr.slots_for(mats[13].shape[0] > 0)))
     # tiles that stay empty and already hold what an empty tile writes are not visited (their
     # counters are zero: a clean flag is only ever set together with zeroed counters)
     clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \

@@ -17,6 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rasterizer.core.arrays import owned
+from rasterizer.core.limits import (MF_AO_STRENGTH, MF_EMISSIVE, MF_METALLIC, MF_ROUGHNESS,
+                                    MI_AO_TEX, MI_EM_TEX, MI_MR_TEX)
 from rasterizer.core.limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV,
                                     ATTR_UVLEN, KD_MULT_BASE, KD_MULT_NONE, KD_MULT_VERTEX, MF_BASE,
                                     MF_BUMP_C1, MF_BUMP_C2, MF_COLUMNS, MF_DISP, MF_KA, MF_KS,
@@ -74,6 +77,7 @@ class _Fields:
     opacity: float = 1.0
     alpha_cutoff: float = 0.5
     alpha: object = None       # packed alpha texture (mask, blend) or None
+    pbr: dict | None = None
 
 
 def _plan_fields(plan) -> _Fields:
@@ -97,7 +101,7 @@ def _plan_fields(plan) -> _Fields:
                    per_pixel=bool(plan.per_pixel_frame), alpha_mode=eff.alpha_mode,
                    opacity=float(getattr(plan.material, "opacity", 1.0)),
                    alpha_cutoff=float(getattr(plan.material, "alpha_cutoff", 0.5)),
-                   alpha=plan.alpha)
+                   alpha=plan.alpha, pbr=getattr(plan, "pbr", None))
 
 
 class _Atlas:
@@ -143,7 +147,7 @@ def _join(parts, dtype):
     if not parts:
         return np.zeros(1, dtype)
     if len(parts) == 1:
-        return parts[0]
+        return owned(parts[0])
     return np.concatenate(parts)
 
 
@@ -153,7 +157,8 @@ def pack(plans, precision="float32") -> Packed:
     M = max(len(plans), 1)
     mat_i = np.zeros((M, MI_COLUMNS), np.int64)
     mat_f = np.zeros((M, MF_COLUMNS), F32)
-    mat_i[:, [MI_KD_TEX, MI_NMAP_TEX, MI_BUMP_TEX, MI_ALPHA_TEX]] = -1
+    mat_i[:, [MI_KD_TEX, MI_NMAP_TEX, MI_BUMP_TEX, MI_ALPHA_TEX, MI_MR_TEX, MI_AO_TEX,
+              MI_EM_TEX]] = -1
     atlas = _Atlas()
     for m, plan in enumerate(plans):
         p = _plan_fields(plan)
@@ -186,6 +191,15 @@ def pack(plans, precision="float32") -> Packed:
         mat_f[m, MF_CUTOFF] = p.alpha_cutoff
         if p.alpha is not None:
             mat_i[m, MI_ALPHA_TEX] = atlas.add(p.alpha)
+        if p.pbr is not None:
+            mat_f[m, MF_METALLIC] = p.pbr["metallic"]
+            mat_f[m, MF_ROUGHNESS] = p.pbr["roughness"]
+            mat_f[m, MF_AO_STRENGTH] = p.pbr["occlusion_strength"]
+            mat_f[m, MF_EMISSIVE:MF_EMISSIVE + 3] = p.pbr["emissive"]
+            for col, k in ((MI_MR_TEX, "metallic_roughness"), (MI_AO_TEX, "occlusion"),
+                           (MI_EM_TEX, "emissive_texture")):
+                if k in p.pbr:
+                    mat_i[m, col] = atlas.add(p.pbr[k])
         if p.normal_map is not None:
             mat_i[m, MI_NMAP_TEX] = atlas.add(p.normal_map)
             mat_i[m, MI_NMAP_OBJECT] = int(p.nmap_object)

@@ -133,6 +133,8 @@ class MaterialPlan:
     per_pixel_frame: bool = True         # tangent frame squared up per sample (else per vertex)
     alpha: PackedTexture | None = None   # the colour texture's alpha channel (mask, blend); a
                                          # blend material's `texture` is then premultiplied
+    pbr: dict | None = None              # shader pbr: metallic, roughness, occlusion_strength,
+                                         # emissive and the packed textures of its maps
 
     @property
     def attributes(self) -> tuple:
@@ -159,6 +161,13 @@ def plan_material(index, mat, eff) -> MaterialPlan:
                 plan.texture = pack_texture(mat.texture, tri, image=img[:, :, :3])
         else:
             plan.texture = pack_texture(mat.texture, tri)
+    if eff.shader == "pbr":
+        plan.pbr = {"metallic": F32(mat.metallic), "roughness": F32(mat.roughness),
+                    "occlusion_strength": F32(mat.occlusion_strength),
+                    "emissive": rgb32(mat.emissive)}
+        for k in eff.pbr_maps:
+            t = getattr(mat, k)
+            plan.pbr[k] = pack_texture(t, t.filter in MIP_FILTERS)
     if eff.normal_map:
         nm = mat.normal_map.texture
         plan.normal_map = pack_texture(nm, nm.filter in MIP_FILTERS)
@@ -325,6 +334,9 @@ def _mesh_of(arrays, name):
 def _tangents(model, m, n, stats):
     """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
     from rasterizer.prepare.tangents import compute_tangents
+    given = getattr(m, "file_tangents", None)
+    if given is not None:                # the file's own (glTF TANGENT): taken as they are
+        return world_tangents(model, given), given
     res = compute_tangents(m.positions, n, m.uvs, m.faces)
     stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
     stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)

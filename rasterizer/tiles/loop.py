@@ -43,6 +43,7 @@ from numba import njit
 from rasterizer.core import stages as st
 from rasterizer.tiles.aniso import S_SAMPLE_ANISO
 from rasterizer.core.jit import INTERNAL
+from rasterizer.core.limits import MI_AO_TEX, MI_EM_TEX, MI_MR_TEX, SHADER_PBR
 from rasterizer.core.limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES, MI_BUMP_SCALED,
                                     MI_BUMP_TEX, MI_KD_TEX, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER,
                                     MI_SPECULAR, PH_LIST, PH_RASTER, PH_RESOLVE, SHADER_BLINN_PHONG,
@@ -460,8 +461,10 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
         elif code == SHADER_BLINN_PHONG and not light_table:
             out.add(S_BLINN_PHONG if row[MI_SPECULAR] else S_BLINN_PHONG_DIFFUSE)
         textures = [row[MI_NMAP_TEX], row[MI_BUMP_TEX]]
-        if code in (SHADER_COLOR, SHADER_BLINN_PHONG):
+        if code in (SHADER_COLOR, SHADER_BLINN_PHONG, SHADER_PBR):
             textures += [row[MI_KD_TEX], row[MI_ALPHA_TEX]]
+        if code == SHADER_PBR:
+            textures += [row[MI_MR_TEX], row[MI_AO_TEX], row[MI_EM_TEX]]
         for ti in textures:
             if ti >= 0:
                 out.add(S_SAMPLE_ANISO if tex_i[ti, TI_FILTER] == FILTER_ANISOTROPIC

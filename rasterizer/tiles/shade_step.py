@@ -25,6 +25,9 @@ from rasterizer.tiles.interpolate import (lerp_block, normal_block, tangent_bloc
                                           uv_derivatives_block, vertex_rows, weights_block)
 from rasterizer.core.jit import INTERNAL
 from rasterizer.tiles.lighting import shade_lit
+from rasterizer.tiles.pbr import shade_pbr_lit
+from rasterizer.core.limits import (MF_AO_STRENGTH, MF_EMISSIVE, MF_METALLIC, MF_ROUGHNESS,
+                                    MI_AO_TEX, MI_EM_TEX, MI_MR_TEX, SHADER_PBR)
 from rasterizer.core.limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV,
                                     ATTR_UVLEN, FILTER_ANISOTROPIC, FILTER_TRILINEAR, KD_MULT_BASE,
                                     KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_KA,
@@ -48,7 +51,8 @@ F = np.float32
 # rows of a worker's float32 block scratch (TILE_BLOCK columns each)
 R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
 R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS, R_ALP = 27, 30, 33, 36, 38, 50, 53, 56, 59
-BLOCK_ROWS = 62
+R_MRA, R_EM, R_TX = 62, 65, 68       # pbr: metallic, roughness, occlusion; emissive; a texel
+BLOCK_ROWS = 71
 # rows of a worker's int64 block scratch: object index, texture taps, mip level, vertex indices
 I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
 BLOCK_IROWS = 9
@@ -188,6 +192,44 @@ def unpremultiply(tab, at, mats, uv, duv, mip, m, kd, B, BI):
             kd[c, k] = kd[c, k] * inv
 
 
+def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
+    """Shader pbr's per-sample inputs -> B rows R_MRA (metallic = factor x texel B, roughness =
+    factor x texel G, occlusion = 1 + strength x (texel R - 1)) and R_EM (emissive factor x
+    texel)."""
+    mat_i, mat_f, tex_i = mats[0], mats[1], mats[2]
+    mra, em, tx = B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3], B[R_TX:R_TX + 3]
+    met, rough = mat_f[mt, MF_METALLIC], mat_f[mt, MF_ROUGHNESS]
+    for k in range(m):
+        mra[0, k] = met
+        mra[1, k] = rough
+        mra[2, k] = F(1)
+    t = mat_i[mt, MI_MR_TEX]
+    if t >= 0:
+        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
+                       m, tx, BI, wts)
+        for k in range(m):
+            mra[0, k] = met * tx[2, k]
+            mra[1, k] = rough * tx[1, k]
+    t = mat_i[mt, MI_AO_TEX]
+    if t >= 0:
+        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
+                       m, tx, BI, wts)
+        s = mat_f[mt, MF_AO_STRENGTH]
+        for k in range(m):
+            mra[2, k] = F(1) + s * (tx[0, k] - F(1))
+    for c in range(3):
+        e = mat_f[mt, MF_EMISSIVE + c]
+        for k in range(m):
+            em[c, k] = e
+    t = mat_i[mt, MI_EM_TEX]
+    if t >= 0:
+        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
+                       m, tx, BI, wts)
+        for c in range(3):
+            for k in range(m):
+                em[c, k] = em[c, k] * tx[c, k]
+
+
 @njit(**INTERNAL)
 def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
     """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
@@ -305,6 +347,8 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
             b = mat_f[mt, MF_BASE + c]
             for k in range(m):
                 kd[c, k] = b
+    if code == SHADER_PBR:
+        pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts)
     c0 = tick_phase(prof, w, PH_TEXTURE, c0)
     if code == SHADER_COLOR:
         for c in range(3):
@@ -329,6 +373,10 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
             for c in range(3):
                 for k in range(m):
                     rgb[c, k] = min(rgb[c, k] + kd[c, k] * ambient[c], F(1e37))
+        counts[TS_LIT] += m
+    elif code == SHADER_PBR:
+        shade_pbr_lit(tab, m, pos, nrm, f, attrs[5], kd, B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3],
+                      ambient, mats[12], eye, mats[13], mats[14], B[R_BLK:R_BLK + 12], rgb)
         counts[TS_LIT] += m
     tick_phase(prof, w, PH_SHADE, c0)
 

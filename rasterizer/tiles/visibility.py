@@ -35,3 +35,4 @@ def zkey_to_depth(zkey, cam):
         else:
             d = -1.0 / zkey
     return np.where(zkey == ZKEY_EMPTY, 0.0, d)
+
