@@ -191,7 +191,7 @@ def unpremultiply(tab, at, mats, uv, duv, mip, m, kd, B, BI):
         for c in range(3):
             kd[c, k] = kd[c, k] * inv
 
-
+@njit(**INTERNAL)
 def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
     """Shader pbr's per-sample inputs -> B rows R_MRA (metallic = factor x texel B, roughness =
     factor x texel G, occlusion = 1 + strength x (texel R - 1)) and R_EM (emissive factor x
