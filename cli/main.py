@@ -24,6 +24,33 @@ class _Interrupted(Exception):
     pass
 
 
+_SIGINT = {"seen": False}
+
+
+def _on_sigint(signum, frame):
+    # a Ctrl-C that lands inside numba's compiler (a ctypes callback of LLVM) surfaces as some
+    # other exception, after Python printed "Exception ignored ..." for the KeyboardInterrupt:
+    # remember that the user asked to stop, so whatever the command then raises is "interrupted"
+    _SIGINT["seen"] = True
+    raise KeyboardInterrupt
+
+
+def _unraisable(hook):
+    def quiet(arg):
+        if not (_SIGINT["seen"] and isinstance(arg.exc_value, KeyboardInterrupt)):
+            hook(arg)
+    return quiet
+
+
+def _watch_sigint():
+    import signal
+    import threading
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_sigint)
+        sys.unraisablehook = _unraisable(sys.unraisablehook)
+
+
 class _EndOfFile(Exception):
     """An EOFError raised by a command (an unexpected end of some file's data)."""
 
@@ -110,6 +137,8 @@ class RasterGroup(click.Group):
             if not a.startswith("-"):
                 break
         code = 0
+        _SIGINT["seen"] = False
+        _watch_sigint()
         try:
             rv = super().main(args=args, prog_name=prog_name or PROG, complete_var=complete_var,
                               standalone_mode=False, **extra)
@@ -120,6 +149,11 @@ class RasterGroup(click.Group):
         except click.exceptions.Exit as e:
             code = e.exit_code
         except Exception as exc:  # noqa: BLE001 - the one place errors become exit codes
+            if _SIGINT["seen"]:
+                click.echo(f"{PROG}: interrupted", err=True)
+                if standalone_mode:
+                    sys.exit(130)
+                return 130
             known = _classify(exc)
             if RasterGroup.debug or known is None:
                 traceback.print_exc(file=sys.stderr)

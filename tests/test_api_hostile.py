@@ -133,6 +133,9 @@ def test_budget_under_an_address_space_limit(work):
     (work / "shadows.yaml").write_text(SHADOWS)
     for scene, key in (("tex.yaml", "objects[0].material.color.file"),
                        ("shadows.yaml", "lights.points[0].shadow.resolution")):
+        # once unmeasured: with a cold kernel cache the process compiles (LLVM's own peak is
+        # ~1 GB); the measured run loads the kernels as every later run does
+        run(["render", "-q", scene, "-o", "o.png"], work, address_space=4 * GiB, timeout=120)
         code, out, err, rss, s = run(["render", "-q", scene, "-o", "o.png"], work,
                                      address_space=4 * GiB, timeout=60)
         one_line(code, out, err, 2, key, "the address-space limit (ulimit -v)")
@@ -189,6 +192,9 @@ def test_compare_of_big_16bit_images_is_bounded(work):
     a[1234, 2345, 1] += 100
     write_png16(work / "b.png", a)
     del a
+    # once unmeasured (a cold kernel cache compiles in this process first, see above)
+    run(["compare", "a.png", "b.png", "--threshold", "0", "--json"], work,
+        address_space=4 * GiB, timeout=240)
     code, out, err, rss, s = run(["compare", "a.png", "b.png", "--threshold", "0", "--json"],
                                  work, address_space=4 * GiB, timeout=120)
     assert code == 1, err

@@ -68,13 +68,20 @@ def test_limit_and_off_switch():
     assert len(calls) == 2
 
 
-def test_renders_equal_with_and_without_the_cache():
+@pytest.mark.parametrize("filt", ["bilinear", "trilinear"])
+def test_renders_equal_with_and_without_the_cache(filt):
+    """The second render takes the texture from a cache (the per-process memo; a trilinear
+    texture's packed mip chain from the on-disk asset cache, which the memo never sees) and
+    renders the same bytes."""
     d = {"render": {"width": 48, "height": 32},
-         "textures": {"c": {"type": "checker", "size": 32, "filter": "trilinear"}},
+         "textures": {"c": {"type": "checker", "size": 32, "filter": filt}},
          "objects": [{"primitive": {"type": "plane", "size": 4},
                       "transform": {"rotate": [60, 0, 0]},
                       "material": {"shader": "color", "color": "c"}}],
          "camera": {"eye": [0, 1, 4]}}
+    hits = memo.CACHE.hits
     first = rasterizer.render(rasterizer.load_scene(d)).color.copy()
     again = rasterizer.render(rasterizer.load_scene(d)).color
-    assert memo.CACHE.hits >= 1 and np.array_equal(first, again)
+    assert np.array_equal(first, again)
+    if filt == "bilinear":
+        assert memo.CACHE.hits > hits

@@ -280,8 +280,13 @@ def test_normal_interpolating_to_zero():
     np.testing.assert_allclose(f.color[:, 16], up[:, 16], atol=TOL)
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")   # 1e300 -> f32 inf
-@pytest.mark.parametrize("intensity", [0.0, 1e30, 1e300], ids=["zero", "1e30", "1e300"])
+def test_intensity_beyond_float32_is_refused_naming_the_key():
+    """1e300 is inf in float32, which the kernels compute in: refused at its key, not rendered."""
+    with pytest.raises(rasterizer.SceneError, match=r"lights\.points\[0\]\.intensity.*float32"):
+        rasterizer.render(_scene(MAT, [((1.0, 2.0, 3.0), 1e300)], ambient=0.5))
+
+
+@pytest.mark.parametrize("intensity", [0.0, 1e30], ids=["zero", "1e30"])
 def test_extreme_intensities_finite(intensity):
     lights = [((1.0, 2.0, 3.0), intensity), ((-1.0, 0.5, 0.2), intensity)]
     for ambient in (0.5, intensity):

@@ -77,9 +77,6 @@ CASES = [
     SceneCase("enormous_intensity_1e30",
               "intensity 1e30: colour finite, lit pixels saturate to 255 in the 8-bit output",
               base_scene(lights=light([1, 2, 3], 1e30)), aovs=AOVS, covered_min=1, check=saturates),
-    SceneCase("intensity_beyond_float32_1e300",
-              "intensity 1e300 (inf in float32): colour still finite",
-              base_scene(lights=light([1, 2, 3], [1e300, 1, 0])), aovs=AOVS, covered_min=1),
     SceneCase("many_lights_mixed_extremes",
               "64 lights, some at the shading plane, some 1e30, some 0: finite",
               base_scene(lights={"ambient": 0.1, "points": [
@@ -92,3 +89,10 @@ CASES = [
 @pytest.mark.parametrize("case", params(CASES))
 def test_case(case, tmp_path):
     run_scene_case(case, tmp_path)
+
+
+def test_intensity_beyond_float32_is_refused():
+    """intensity 1e300 is inf in float32, which the kernels compute in: the loader refuses it at
+    its key (it used to render with an inf light clamped to a finite colour)."""
+    with pytest.raises(rasterizer.SceneError, match=r"lights\.points\[0\]\.intensity.*float32"):
+        rasterizer.load_scene(base_scene(lights=light([1, 2, 3], [1e300, 1, 0])))
