@@ -71,6 +71,16 @@ def _classify(exc: BaseException) -> tuple[int, str] | None:
     return None
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """The renderer's warnings (rasterizer.scene.defaults.RenderWarning: an empty or black frame)
+    as one `raster: warning:` line; any other warning as Python shows it."""
+    if category.__name__ == "RenderWarning":
+        click.echo(f"{PROG}: warning: {_one_line(message)}", err=True)
+        return
+    import warnings
+    sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
 class RasterGroup(click.Group):
     """A group whose main() turns every failure into one stderr line and an exit status."""
 
@@ -94,6 +104,9 @@ class RasterGroup(click.Group):
             if not a.startswith("-"):
                 break
         code = 0
+        import warnings
+        previous = warnings.showwarning
+        warnings.showwarning = _show_warning
         try:
             rv = super().main(args=args, prog_name=prog_name or PROG, complete_var=complete_var,
                               standalone_mode=False, **extra)
@@ -112,6 +125,8 @@ class RasterGroup(click.Group):
                            "and report it)"
             code, msg = known
             click.echo(f"{PROG}: error: {_one_line(msg)}", err=True)
+        finally:
+            warnings.showwarning = previous
         if standalone_mode:
             sys.exit(code)
         return code

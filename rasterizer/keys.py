@@ -518,3 +518,54 @@ def parse_arg(kind: Kind, value, where: str, name: str):
     except Invalid as e:
         sub = "".join(f"[{s}]" if isinstance(s, int) else f".{s}" for s in e.sub)
         raise SceneError(e.message, key=f"{where}({name}){sub}") from None
+
+
+# ----------------------------------------------------------------------------- strict model classes
+
+def _public_names(cls) -> set:
+    names = set(getattr(cls, "__dataclass_fields__", {}))
+    for c in cls.__mro__:
+        names.update(k for k in vars(c) if not k.startswith("_"))
+        names.update(getattr(c, "_extra_attrs", ()))
+    return names
+
+
+def strict(cls):
+    """Make a model class refuse what it does not declare: a keyword its constructor does not
+    take (SceneError with "did you mean", like a scene key) and an attribute set that is neither
+    a field nor declared (AttributeError: ``scene.ambient = 0.3`` would otherwise be ignored).
+    Names starting with "_" stay free for the class's own caches. Hints: cls._attr_hints
+    {name: text}."""
+    init = cls.__init__
+    import inspect
+    params = inspect.signature(init).parameters
+    takes = [p for p in params if p != "self" and params[p].kind in
+             (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)]
+    open_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+    def __init__(self, *args, **kwargs):
+        if not open_kw:
+            for k in kwargs:
+                if k not in takes:
+                    hint = getattr(cls, "_attr_hints", {}).get(k) or suggest(k, takes)
+                    raise SceneError(f'unknown keyword "{k}"{hint}; allowed: {", ".join(takes)}',
+                                     key=cls.__name__)
+        init(self, *args, **kwargs)
+
+    __init__.__wrapped__ = init
+    __init__.__doc__ = init.__doc__
+    __init__.__signature__ = inspect.signature(init)
+    cls.__init__ = __init__
+
+    def __setattr__(self, name, value):
+        if not name.startswith("_") and name not in _public_names(type(self)):
+            allowed = sorted(n for n in getattr(type(self), "__dataclass_fields__", {})
+                             if not n.startswith("_")) or sorted(_public_names(type(self)))
+            hint = getattr(type(self), "_attr_hints", {}).get(name) or suggest(name, allowed)
+            raise AttributeError(f'{type(self).__name__} has no attribute "{name}"{hint}; '
+                                 f'its attributes: {", ".join(allowed)}')
+        own_set(self, name, value)
+
+    own_set = cls.__dict__.get("__setattr__", object.__setattr__)
+    cls.__setattr__ = __setattr__
+    return cls

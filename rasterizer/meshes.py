@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import SceneError
-from .keys import Int, Key, Number, OneOrList
+from .keys import Int, Key, Number, OneOrList, strict
 
 __all__ = [
     "Mesh", "smooth_normals", "uv_sphere", "icosphere", "plane", "cube", "torus", "cylinder",
@@ -44,12 +44,13 @@ def _real_array(a, arg: str, cols: int, what: str):
     return arr
 
 
+@strict
 @dataclass(eq=False, init=False)
 class Mesh:
     """A triangle mesh: positions (V, 3) float32, faces (F, 3) int32 (CCW = front), optional
     per-vertex normals (V, 3), uvs (V, 2) and linear RGB colors (V, 3), all float32.
 
-        Mesh(vertices, faces, uv=uv, normals=None, colors=None)
+        Mesh(vertices, faces, uvs=uvs, normals=None, colors=None)
         Mesh(positions, faces, normals, uvs, colors, name)          # the field order
 
     Construction checks the structure (shapes, dtypes, attribute lengths, face indices that fit
@@ -64,18 +65,15 @@ class Mesh:
     colors: np.ndarray | None = None
     name: str = ""
     load_report: dict = field(default_factory=dict)
+    _attr_hints = {"uv": ' (did you mean "uvs"?)'}
 
     def __init__(self, positions=None, faces=None, normals=None, uvs=None, colors=None, name="",
-                 *, vertices=None, uv=None, load_report=None):
+                 *, vertices=None, load_report=None):
         pname, uname = "positions", "uvs"
         if vertices is not None:
             if positions is not None:
                 raise SceneError("give positions or vertices, not both", key="Mesh")
             positions, pname = vertices, "vertices"
-        if uv is not None:
-            if uvs is not None:
-                raise SceneError("give uvs or uv, not both", key="Mesh")
-            uvs, uname = uv, "uv"
         if positions is None or faces is None:
             raise SceneError("a mesh needs vertices (V, 3) and faces (F, 3)", key="Mesh")
         p = _real_array(positions, pname, 3, "V")
@@ -106,11 +104,6 @@ class Mesh:
     def vertices(self) -> np.ndarray:
         """Alias of positions."""
         return self.positions
-
-    @property
-    def uv(self):
-        """Alias of uvs."""
-        return self.uvs
 
     @property
     def vertex_count(self) -> int:

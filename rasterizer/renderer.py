@@ -5,7 +5,9 @@ stages over it and owns the frame buffers, kept between frames. The front end is
 rasterizer.pipeline, the tile loop (raster, shading, resolve, 8-bit encode per tile) is
 rasterizer.tiles over the materials packed by rasterizer.pack.
 """
+import os
 import pickle
+import warnings
 
 import numpy as np
 
@@ -19,6 +21,7 @@ from .jit import records as jit_records
 from .lighting import NO_LIGHTS, light_key, light_table, needs_table
 from .pack import pack
 from .prepare import movable_copy, place_object, prepare
+from .scene import defaults as scene_defaults
 from .scene.model import parse_transform
 from .resolve import SRGB8_BASE, SRGB8_THR
 
@@ -34,7 +37,16 @@ class Renderer:
     benchmarks pay for allocation and JIT once."""
 
     def __init__(self, scene, aovs=()):
-        self.scene = scene
+        if isinstance(scene, (str, os.PathLike)):
+            from .scene import load_scene
+            scene = load_scene(scene)
+        if not hasattr(scene, "objects") or not hasattr(scene, "check"):
+            raise TypeError(f"expected a Scene or a scene file path, got {type(scene).__name__}")
+        # a fitted camera and the default light rig when the scene gives none (scene/defaults.py)
+        self.scene, self.defaults = scene_defaults.resolve(scene)
+        self.source_scene = scene
+        self._warned = False
+        scene = self.scene
         for a in aovs:
             if a not in AOV_NAMES:
                 raise RenderError(f"unknown AOV {a!r}; allowed: {', '.join(AOV_NAMES)}")
@@ -238,6 +250,15 @@ class Renderer:
         stats["stages_run"] = self._stages_run(stats, timings, S)
         stats["threads"] = threads
         stats["timings"] = timings
+        stats["defaults"] = list(self.defaults)
+        L = self.scene.lights
+        if not self._warned and (stats["samples_covered"] == 0 or
+                                 not (L.all() or np.any(L.ambient))):
+            scene = self.scene if camera is None else _with_camera(self.scene, cam)
+            reasons = scene_defaults.empty_frame_reasons(scene, stats)
+            for msg in reasons:
+                warnings.warn(msg, scene_defaults.RenderWarning, stacklevel=_caller_level())
+            self._warned = bool(reasons)
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
                      image8=image8, transfer=(r.color_space, float(r.exposure)))
 
@@ -426,8 +447,28 @@ class Renderer:
              bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
 
 
+def _caller_level() -> int:
+    """warnings.warn's stacklevel of the first frame outside this package (the user's call)."""
+    import sys
+    here = os.path.dirname(os.path.abspath(__file__))
+    f, level = sys._getframe(1), 1
+    while f is not None and os.path.abspath(f.f_code.co_filename).startswith(here + os.sep):
+        f, level = f.f_back, level + 1
+    return level
+
+
+def _with_camera(scene, camera):
+    import copy
+    out = copy.copy(scene)
+    object.__setattr__(out, "camera", camera)
+    return out
+
+
 def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False) -> Frame:
-    """Render one frame of a loaded scene (see rasterizer.load_scene and Renderer.render)."""
+    """Render one frame of a scene: a Scene (rasterizer.load_scene, or built in Python) or the
+    path of a scene file (see Renderer.render). A frame that comes out empty or black for a
+    reason the renderer can name (no light, every object behind the camera or culled, the
+    camera inside an object) gives a RenderWarning."""
     return Renderer(scene, aovs).render(camera=camera, threads=threads, visibility=visibility,
                                         encode8=encode8)
 

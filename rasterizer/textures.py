@@ -26,7 +26,7 @@ import numpy as np
 from . import memo
 from .errors import RenderError, SceneError
 from .files import BadFile, check_file, open_checked, read_checked
-from .keys import (REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg,
+from .keys import (strict, REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg,
                    show)
 from .procedural import PROCEDURAL, bricks_normal, checker, grid, noise, noise_height, waves
 
@@ -331,6 +331,7 @@ def _nbytes(v) -> int:
     return sum(_nbytes(x) for x in v) if isinstance(v, (tuple, list)) else 0
 
 
+@strict
 @dataclass(eq=False, init=False)
 class Texture:
     """A texture: an image (a file or an array) or a procedural pattern.
@@ -351,6 +352,7 @@ class Texture:
     srgb: bool
     filter: str
     wrap: str
+    _extra_attrs = ("srgb_given", "linear_of")
 
     def __init__(self, source=None, *, name=None, type=None, path=None, params=None, srgb=None,
                  filter=None, wrap=None):

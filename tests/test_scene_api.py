@@ -46,7 +46,7 @@ def test_add_mesh_material_transform_and_lights():
     s = rz.Scene(width=32, height=32)
     uv = np.array([[0, 0], [1, 0], [0.5, 1]], np.float32)
     img = np.zeros((4, 4, 3), np.uint8)
-    o = s.add(rz.Mesh(TRI_V, TRI_F, uv=uv), material=rz.Material(color=rz.Texture(img)),
+    o = s.add(rz.Mesh(TRI_V, TRI_F, uvs=uv), material=rz.Material(color=rz.Texture(img)),
               transform={"translate": [1, 2, 3], "scale": 2})
     want = np.diag([2.0, 2, 2, 1])
     want[:3, 3] = [1, 2, 3]
@@ -104,7 +104,7 @@ def test_map_textures_are_linear():
     (lambda: rz.Mesh(TRI_V, [[0, 1]]), ("faces must have shape (F, 3)", "(1, 2)")),
     (lambda: rz.Mesh(TRI_V, [[0, 1, 2.5]]), ("faces must be integer", "float64")),
     (lambda: rz.Mesh(TRI_V, [[0, 1, 2 ** 40]]), ("outside int32",)),
-    (lambda: rz.Mesh(TRI_V, TRI_F, uv=np.zeros((2, 2))), ("uv must have shape (3, 2)", "(2, 2)")),
+    (lambda: rz.Mesh(TRI_V, TRI_F, uvs=np.zeros((2, 2))), ("uvs must have shape (3, 2)", "(2, 2)")),
     (lambda: rz.Mesh(TRI_V, TRI_F, normals=np.zeros((3, 2))), ("normals must have shape (V, 3)",)),
     (lambda: rz.Scene().add(rz.Mesh([[0, 0, 0], [np.nan, 0, 0], [0, 1, 0]], TRI_F)),
      ("Scene.add(mesh)", "NaN or infinite", "vertex 1")),
@@ -258,11 +258,11 @@ def test_round_trip_arrays_and_matrix(tmp_path):
     s = rz.Scene(width=16, height=12, ambient=0.2)
     uv = np.array([[0, 0], [1, 0], [0.5, 1]], np.float32)
     col = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
-    s.add(rz.Mesh(TRI_V * 1.1, TRI_F, uv=uv, colors=col), material=rz.Material(color="vertex"),
+    s.add(rz.Mesh(TRI_V * 1.1, TRI_F, uvs=uv, colors=col), material=rz.Material(color="vertex"),
           transform=np.array([[0, -1, 0, 1], [1, 0, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1]], float))
     rgb8 = np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3)
     hf = np.linspace(0, 1, 12, dtype=np.float32).reshape(3, 4, 1)
-    s.add(rz.Mesh(TRI_V, TRI_F, uv=uv), name="mapped",
+    s.add(rz.Mesh(TRI_V, TRI_F, uvs=uv), name="mapped",
           material=rz.Material(color=rz.Texture(rgb8, filter="nearest"), bump=rz.Bump(hf, height_scale=0.1)))
     s.lights.append(rz.PointLight((1, 2, 3), [4, 5, 6]))
     s.camera = rz.Camera.from_intrinsics([[20, 0, 7], [0, 18, 5], [0, 0, 1]], 16, 12)

@@ -24,6 +24,7 @@ from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
 from ..textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
 from .assets import AssetPolicy, asset_search_path
 from .budget import Budget
+from .defaults import mark_defaults
 from .model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights, Material,
                     NormalMap, PointLight, RenderSettings, Scene, SceneObject, object_problems,
                     transform_matrix)
@@ -435,5 +436,9 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
         objects.append(SceneObject(name=name, mesh=mesh, model=model, material=material,
                                    source=source, primitive=prim, transform=spec))
 
-    return Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
-                 textures=textures, objects=objects, data=data)
+    scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
+                  textures=textures, objects=objects, data=data)
+    cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
+    mark_defaults(scene, camera_given=None if ("eye" in cam or "target" in cam) else set(cam),
+                  lights_given="lights" in data)
+    return scene

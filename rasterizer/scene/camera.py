@@ -14,10 +14,12 @@ import numpy as np
 
 from ..errors import SceneError
 from ..geometry import up_parallel
-from ..keys import Choice, Int, Number, OrNull, Vec, coerce, key, keys_of, parse_arg, show
+from ..keys import Choice, Int, Number, OrNull, Vec, coerce, key, keys_of, parse_arg, show, strict
 from ..limits import CAMERA_TYPES, MAX_SIZE, RIGID_EPS
 
-__all__ = ["Camera"]
+__all__ = ["Camera", "fit_camera", "scene_bounds", "FIT_DIRECTION"]
+
+FIT_DIRECTION = (0.0, -0.35, -1.0)      # the view direction of a fitted camera (world)
 
 
 def _check_square(K):
@@ -32,6 +34,7 @@ def _check_square(K):
     return k
 
 
+@strict
 @dataclass(eq=False)
 class Camera:
     """The view. Build one with `Camera.look_at`, `Camera.orthographic` or
@@ -86,6 +89,16 @@ class Camera:
         """A perspective camera at `eye` looking at `target`; fov is vertical, in degrees."""
         kw = {k: v for k, v in dict(fov=fov, near=near, far=far).items() if v is not None}
         return cls(type="perspective", eye=eye, target=target, up=up, **kw).check("Camera.look_at")
+
+    @classmethod
+    def fit(cls, scene_or_bounds, direction=FIT_DIRECTION, fov=45.0, up=(0, 1, 0), aspect=None,
+            type="perspective", near=None, far=None) -> "Camera":
+        """A camera that frames a Scene (its objects' world-space bounds) or bounds
+        ((x0, y0, z0), (x1, y1, z1)): it looks along `direction` at the centre, from the
+        distance at which the bounds' bounding sphere fills the smaller field of view (5 %
+        margin); near and far enclose the sphere unless given. aspect: width/height of the
+        image (default: the scene's, 1 for bounds). type "orthographic" fits `height` instead."""
+        return fit_camera(scene_or_bounds, direction, fov, up, aspect, type, near, far)
 
     @classmethod
     def orthographic(cls, eye, target, up=(0, 1, 0), height=None, near=None, far=None) -> "Camera":
@@ -150,3 +163,81 @@ class Camera:
                    aspect=(w / h) * (fy / fx),
                    shift=[2.0 * (cx + 0.5) / w - 1.0, 1.0 - 2.0 * (cy + 0.5) / h],
                    **kw).check(where)
+
+
+def scene_bounds(scene):
+    """(lo, hi) world-space AABB of every object (each mesh's box under its model matrix), or
+    None for a scene with no finite vertex."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for o in scene.objects:
+        p = np.asarray(o.mesh.positions, np.float64)
+        if p.size == 0:
+            continue
+        ok = np.isfinite(p).all(axis=1)
+        if not ok.any():
+            continue
+        p = p[ok]
+        a, b = p.min(axis=0), p.max(axis=0)
+        corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1])
+                            for z in (a[2], b[2])])
+        w = corners @ np.asarray(o.model, np.float64)[:3, :3].T + np.asarray(o.model)[:3, 3]
+        lo, hi = np.minimum(lo, w.min(axis=0)), np.maximum(hi, w.max(axis=0))
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        return None
+    return lo, hi
+
+
+def _bounds_of(what, where):
+    if hasattr(what, "objects"):
+        b = scene_bounds(what)
+        if b is None:
+            raise SceneError("the scene has no objects (no vertices) to frame", key=f"{where}(scene)")
+        return b
+    try:
+        b = np.asarray(what, np.float64)
+    except (TypeError, ValueError):
+        b = np.zeros(0)
+    if b.shape != (2, 3) or not np.isfinite(b).all() or (b[1] < b[0]).any():
+        raise SceneError(f"expected a Scene or bounds ((x0, y0, z0), (x1, y1, z1)) with lo <= hi, "
+                         f"got {what!r}"[:200], key=f"{where}(bounds)")
+    return b[0], b[1]
+
+
+def fit_camera(what, direction=FIT_DIRECTION, fov=45.0, up=(0.0, 1.0, 0.0), aspect=None,
+               type="perspective", near=None, far=None, where="Camera.fit") -> Camera:
+    """A camera looking along `direction` at the centre of `what` (a Scene or (lo, hi) bounds)
+    from the distance at which the bounds' bounding sphere fills the smaller field of view
+    (perspective) or the view volume (orthographic). aspect: width/height (default: the scene's
+    image, 1 for bounds). near/far: fitted around the sphere unless given."""
+    lo, hi = _bounds_of(what, where)
+    if aspect is None:
+        aspect = (what.render.width / what.render.height) if hasattr(what, "render") else 1.0
+    d = np.asarray(direction, np.float64)
+    if d.shape != (3,) or not np.isfinite(d).all() or not np.linalg.norm(d) > 0:
+        raise SceneError(f"expected a non-zero direction [x, y, z], got {direction!r}",
+                         key=f"{where}(direction)")
+    d = d / np.linalg.norm(d)
+    centre = (lo + hi) / 2
+    r = float(np.linalg.norm(hi - lo)) / 2
+    if not r > 0:
+        r = 1.0                     # a point or empty box: a unit sphere around it
+    probe = Camera(type=type, fov=fov, up=up)     # parses fov, up, type like any camera
+    if up_parallel(d, probe.up):                  # looking straight down/up: screen-up is -Z
+        probe.up = np.array([0.0, 0.0, -1.0 if d[1] < 0 else 1.0])
+    if probe.type == "orthographic":
+        dist = 2.0 * r
+        height = 2.0 * r * max(1.0, 1.0 / aspect) * 1.05
+        extra = {"height": height}
+    else:
+        half = math.radians(probe.fov) / 2
+        half_h = math.atan(math.tan(half) * aspect)
+        dist = r / math.sin(min(half, half_h)) * 1.05
+        extra = {"fov": probe.fov}
+    near = max((dist - r) * 0.5, r * 1e-3) if near is None else near
+    far = (dist + r) * 1.5 if far is None else far
+    if not far > near:
+        far = near + (dist + r) * 1.5
+    cam = Camera(type=probe.type, eye=centre - d * dist, target=centre, up=probe.up, near=near,
+                 far=far, **extra)
+    return cam.check(where)

@@ -15,12 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError
-from ..keys import REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce, key
+from ..keys import REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce, key, strict
 from ..limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION, SHADOW_PCF)
 
 __all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "Lights", "light_problems"]
 
 
+@strict
 @dataclass(eq=False)
 class Shadow:
     """A light's shadow map: rendered depth-only by the tile rasterizer (a cube of six maps for
@@ -75,6 +76,7 @@ def _check(obj):
         raise SceneError(msg, key=f"{name}({k})")
 
 
+@strict
 @dataclass(eq=False)
 class PointLight:
     position: np.ndarray = key(Vec(3), REQUIRED, "world position")
@@ -85,6 +87,7 @@ class PointLight:
         _check(self)
 
 
+@strict
 @dataclass(eq=False)
 class DirectionalLight:
     """A light at infinity (the sun): every surface sees the same direction and irradiance."""
@@ -99,6 +102,7 @@ class DirectionalLight:
         _check(self)
 
 
+@strict
 @dataclass(eq=False)
 class SpotLight:
     """A point light limited to a cone: full intensity inside inner_angle, a smooth (smoothstep
@@ -134,6 +138,7 @@ def _list_kind(cls, what, where):
 LIGHT_CLASSES = {"points": PointLight, "directional": DirectionalLight, "spots": SpotLight}
 
 
+@strict
 @dataclass(eq=False)
 class Lights:
     """Ambient light plus lists of point, directional and spot lights; list-like over the

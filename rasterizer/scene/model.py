@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull,
-                    Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
+                    Text, Vec, coerce, key, keys_of, parse_arg, show, strict, suggest)
 from ..limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
                       DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL,
                       MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS,
@@ -30,6 +30,7 @@ from ..mesh_files import from_trimesh
 from ..meshes import Mesh
 from ..textures import Texture
 from .camera import Camera
+from .defaults import mark_defaults
 from .lights import DirectionalLight, Lights, PointLight, Shadow, SpotLight
 from .schema import TRANSFORM_KEYS
 
@@ -40,6 +41,7 @@ __all__ = ["RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLi
 
 # ----------------------------------------------------------------------------- render
 
+@strict
 @dataclass(eq=False)
 class RenderSettings:
     width: int = key(Int(1, MAX_SIZE), 640, "image width in pixels")
@@ -77,6 +79,21 @@ class RenderSettings:
     def __post_init__(self):
         coerce(self, "RenderSettings")
 
+    def __call__(self, **kwargs):
+        """``scene.render(...)`` renders the scene these settings belong to: the same as
+        ``rasterizer.render(scene, ...)`` (aovs=, camera=, threads=, visibility=, encode8=).
+        ``scene.render`` itself stays the settings (``scene.render.width``)."""
+        import importlib
+        ref = getattr(self, "_scene", None)
+        scene = ref() if ref is not None else None
+        if scene is None or scene.render is not self:
+            raise SceneError("these render settings belong to no scene; call "
+                             "rasterizer.render(scene) (scene.render holds the settings)",
+                             key="RenderSettings")
+        # the package's entry point, looked up at call time: the scene model does not import
+        # the renderer (tests/test_architecture.py), the renderer is what a render needs
+        return importlib.import_module(__name__.split(".")[0] + ".renderer").render(scene, **kwargs)
+
     def problems(self, given=()) -> list:
         """[(key, message)] for limits that relate several keys (the sample memory guard)."""
         total = self.width * self.height * self.samples
@@ -111,6 +128,7 @@ _TEXTURE = Custom("a Texture or an (H, W, 1|3|4) array",
                   doc="a texture name or an inline texture mapping")
 
 
+@strict
 @dataclass(eq=False)
 class NormalMap:
     """A normal map; `texture` holds encoded normals rgb = n·0.5 + 0.5, read as linear data."""
@@ -125,6 +143,7 @@ class NormalMap:
         self.texture = _map_texture(self.texture, "NormalMap")
 
 
+@strict
 @dataclass(eq=False)
 class Bump:
     """Bump mapping from a height map (one channel, or the luminance of RGB; linear data).
@@ -148,6 +167,7 @@ class Bump:
                              "parameters kh, kn", key="Bump(height_scale)")
 
 
+@strict
 @dataclass(eq=False)
 class Displacement:
     """Displacement along the normal by scale·(h − midlevel) world units (h: height map value)."""
@@ -205,6 +225,7 @@ class _Color(Custom):
         return v.tolist() if isinstance(v, np.ndarray) else v
 
 
+@strict
 @dataclass(eq=False)
 class Material:
     """How a surface is shaded. ``Material(color=(0.8, 0.3, 0.2))``, ``Material(color=Texture(img))``,
@@ -229,6 +250,7 @@ class Material:
     tangent_frame: str = key(Choice(TANGENT_FRAMES), "per_pixel",
                              "per_pixel (the interpolated frame re-orthonormalised per sample) or "
                              "per_vertex")
+    _extra_attrs = ("is_unassigned",)
 
     def __post_init__(self):
         coerce(self, "Material")
@@ -318,6 +340,7 @@ def transform_matrix(values: dict) -> np.ndarray:
     return model_matrix(d["translate"], d["rotate"], d["scale"])
 
 
+@strict
 @dataclass(eq=False)
 class SceneObject:
     name: str
@@ -340,6 +363,7 @@ _SCENE_KW = ("path", "render", "camera", "lights", "ambient", "materials", "text
              "data")
 
 
+@strict
 @dataclass(eq=False, init=False)
 class Scene:
     """A scene: render settings, camera, lights, named materials/textures, objects.
@@ -357,6 +381,14 @@ class Scene:
     textures: dict
     objects: list
     data: dict                                # the validated plain dict a file was loaded from
+    _attr_hints = {"ambient": " (did you mean scene.lights.ambient?)",
+                   **{k: f" (render settings are scene.render.{k})" for k in keys_of(RenderSettings)}}
+
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        if name == "render" and isinstance(value, RenderSettings):
+            import weakref
+            object.__setattr__(value, "_scene", weakref.ref(self))
 
     def __init__(self, *, path=None, render=None, camera=None, lights=None, ambient=None,
                  materials=None, textures=None, objects=None, data=None, **render_keys):
@@ -375,6 +407,7 @@ class Scene:
             raise SceneError("give render=RenderSettings(...) or render keywords, not both", key="Scene")
         self.path = Path(path) if path is not None else None
         self.render = render
+        auto_camera, auto_lights = camera is None, lights is None and ambient is None
         self.camera = Camera() if camera is None else camera
         if not isinstance(self.camera, Camera):
             raise SceneError(f"expected a Camera, got {type(self.camera).__name__}", key="Scene(camera)")
@@ -393,6 +426,8 @@ class Scene:
         self.objects = [] if objects is None else objects
         self.data = {} if data is None else data
         self._unassigned = None
+        mark_defaults(self, camera_given=frozenset() if auto_camera else None,
+                      lights_given=not auto_lights)
 
     def add(self, mesh, material=None, transform=None, name=None) -> SceneObject:
         """Append an object: `mesh` a Mesh or a trimesh.Trimesh/Scene (its UVs, vertex colours
