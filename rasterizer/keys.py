@@ -190,7 +190,7 @@ def _text_number_hint(v) -> str:
     if isinstance(v, str):
         try:
             float(v)
-            return " (YAML reads this as text; write e.g. 1.0e+3 instead of 1e3)"
+            return " (a quoted number is text in YAML; write it without quotes)"
         except ValueError:
             pass
     return ""

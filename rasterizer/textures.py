@@ -26,8 +26,8 @@ import numpy as np
 from . import memo
 from .errors import RenderError, SceneError
 from .files import BadFile, check_file, open_checked, read_checked
-from .keys import (strict, REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg,
-                   show)
+from .keys import (REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number, TexSize, parse_arg,
+                   show, strict, suggest)
 from .procedural import PROCEDURAL, bricks_normal, checker, grid, noise, noise_height, waves
 
 __all__ = [
@@ -208,6 +208,33 @@ def image_header(path):
             return None
 
 
+IMAGE_KINDS = "PNG, JPEG, TIFF, BMP, EXR with an imageio EXR plugin, or a .npy array"
+
+
+def not_an_image(path) -> str | None:
+    """None when `path` (a checked regular file) starts like an image this package can decode
+    (Pillow's header reader; imageio's for what Pillow lacks, e.g. EXR), else why not: the check
+    load_scene and Texture(path) run, so a text file named as a texture is refused before any
+    rendering."""
+    path = Path(path)
+    try:
+        if image_header(path) is not None:
+            return None
+    except BadFile as e:
+        return e.message
+    if path.suffix.lower() == ".npy":
+        return "is not a NumPy .npy array of shape (H, W) or (H, W, C)"
+    try:
+        import imageio.v3 as iio
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            iio.improps(read_checked(path, MAX_IMAGE_BYTES, "texture"),
+                        extension=path.suffix.lower() or None)
+        return None
+    except Exception:
+        return f"is not an image file (expected {IMAGE_KINDS})"
+
+
 def to_rgb(img: np.ndarray) -> np.ndarray:
     """(H,W,C) -> (H,W,3) float32: grey is broadcast, alpha dropped."""
     img = np.asarray(img, dtype=np.float32)
@@ -370,6 +397,10 @@ class Texture:
                 except BadFile as e:
                     raise SceneError(f'"{path}" {e.message}' if not e.message.endswith("not found")
                                      else f'texture file not found: "{path}"', key="Texture(path)") from None
+                why = not_an_image(path)
+                if why is not None:
+                    raise SceneError(f'"{path}" {why}; give an image file or an (H, W, C) array',
+                                     key="Texture(path)")
             else:
                 self._array = _check_array(source)
             type = "image"
@@ -386,6 +417,26 @@ class Texture:
                                 "Texture", "filter")
         self.wrap = parse_arg(TEXTURE_KEYS["wrap"].kind,
                               TEXTURE_KEYS["wrap"].default if wrap is None else wrap, "Texture", "wrap")
+
+    @classmethod
+    def from_mapping(cls, d: dict, where: str = "Texture") -> "Texture":
+        """A texture from the keys of a scene file's texture mapping: ``{"file": "wood.png",
+        "filter": "trilinear"}`` or ``{"type": "checker", "scale": 8}``."""
+        if not isinstance(d, dict):
+            raise SceneError(f"expected a texture mapping, got {type(d).__name__}", key=where)
+        ttype = parse_arg(TEXTURE_KEYS["type"].kind, d.get("type", "image"), where, "type")
+        allowed = texture_keys(ttype)
+        for k in d:
+            if k not in allowed:
+                raise SceneError(f'unknown key "{k}"{suggest(k, allowed)} for a texture of type '
+                                 f'{ttype}; allowed: {", ".join(allowed)}', key=where)
+        kw = {k: d[k] for k in ("filter", "wrap", "srgb") if k in d}
+        if ttype == "image":
+            if "file" not in d:
+                raise SceneError('missing required key "file" for a texture of type image',
+                                 key=where)
+            return cls(d["file"], **kw)
+        return cls(type=ttype, params={k: v for k, v in d.items() if k in PARAM_KEYS}, **kw)
 
     @property
     def array(self):

@@ -25,6 +25,10 @@ objects:
 """
 
 
+UV_FIX = (': give the mesh UVs (OBJ "vt" lines, a glTF TEXCOORD_0, Mesh(uvs=...)) or a material '
+          'without textures (color: an RGB)')
+
+
 def write(tmp_path, text, name="scene.yaml"):
     p = tmp_path / name
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -195,7 +199,9 @@ def test_transform_from_yaml(tmp_path):
     ("render:\n  width: 1\n  width: 2\nobjects: []\n", "3: render.width", 'duplicate key "width"'),
     ("objects: 5\n", "1: objects", "expected a list of objects, got a number 5"),
     ("render: {exposure: 1e3}\nobjects: []\n", "1: render.exposure",
-     'expected a number >= -64 and <= 64, got "1e3" (YAML reads this as text; write e.g. 1.0e+3 instead of 1e3)'),
+     'expected a number >= -64 and <= 64, got 1000.0'),
+    ("render: {exposure: \"1e3\"}\nobjects: []\n", "1: render.exposure",
+     'expected a number >= -64 and <= 64, got "1e3" (a quoted number is text in YAML; write it without quotes)'),
 ])
 def test_error_messages_exact(tmp_path, text, where, message):
     p = write(tmp_path, text)
@@ -366,12 +372,17 @@ objects:
 """
 
 
-def make_assets(root, tris=12):
+def make_assets(root, tris=12, uvs=True):
     (root / "meshes").mkdir(parents=True, exist_ok=True)
     (root / "tex").mkdir(parents=True, exist_ok=True)
     text = obj_text().splitlines()
-    keep = [ln for ln in text if ln.startswith("v ")] + [ln for ln in text if ln.startswith("f ")][:tris]
-    (root / "meshes" / "m.obj").write_text("\n".join(keep) + "\n")
+    verts = [ln for ln in text if ln.startswith("v ")]
+    faces = [ln for ln in text if ln.startswith("f ")][:tris]
+    # UVs (one per vertex, "f a/a b/b c/c"): the scene's material samples a texture
+    vts = [f"vt {i % 2} {i // 2 % 2}" for i in range(len(verts))] if uvs else []
+    if uvs:
+        faces = ["f " + " ".join(f"{v}/{v}" for v in ln.split()[1:]) for ln in faces]
+    (root / "meshes" / "m.obj").write_text("\n".join(verts + vts + faces) + "\n")
     import imageio.v3 as iio
     iio.imwrite(root / "tex" / "a.png", np.zeros((2, 2, 3), np.uint8))
 
@@ -748,7 +759,7 @@ def test_detail_overrides(tmp_path):
 
 
 def test_detail_maps_need_uvs(tmp_path):
-    make_assets(tmp_path)                               # meshes/m.obj has no vt lines
+    make_assets(tmp_path, uvs=False)                    # meshes/m.obj has no vt lines
     p = write(tmp_path, """\
         textures:
           h: {type: noise}
@@ -761,12 +772,13 @@ def test_detail_maps_need_uvs(tmp_path):
         """)
     e = error_of(p)
     assert str(e) == (f'{p}:8: objects[0].material: object "box" uses bump, displacement (material "rough"), '
-                      f'which need UVs, but its mesh "{tmp_path / "meshes" / "m.obj"}" has none')
+                      f'which need UVs, but its mesh "{tmp_path / "meshes" / "m.obj"}" has none'
+                      + UV_FIX)
     p = write(tmp_path, "objects:\n  - name: box\n    mesh: meshes/m.obj\n"
                         "    material: {normal_map: {texture: {type: bricks_normal}}}\n")
     assert str(error_of(p)).endswith('objects[0].material: object "box" uses normal_map (material '
                                      '"box.material"), which needs UVs, but its mesh '
-                                     f'"{tmp_path / "meshes" / "m.obj"}" has none')
+                                     f'"{tmp_path / "meshes" / "m.obj"}" has none' + UV_FIX)
     assert load_scene(write(tmp_path, "objects:\n  - mesh: meshes/m.obj\n    material: {shader: blinn_phong}\n"))
 
 
@@ -926,7 +938,7 @@ BIG = "9" * 400
     (f"textures: {{t: {{type: noise, seed: {BIG}}}}}", "textures.t.seed", "expected an integer 0..4294967295"),
     ("render: {exposure: .nan}", "render.exposure", "got NaN"),
     ("render: {samples: .inf}", "render.samples", "got Infinity"),
-    ("render: {width: 1e400}", "render.width", 'got "1e400" (YAML reads this as text'),
+    ("render: {width: 1e400}", "render.width", 'got Infinity'),
 ])
 def test_huge_and_non_finite_numbers_are_rejected_with_the_key(tmp_path, text, where, message):
     e = error_of(write(tmp_path, text + "\nobjects: []\n"))
@@ -1111,3 +1123,21 @@ def test_memory_limit_raises_and_lowers_the_budget(tmp_path):
     big = "render: {width: 8192, height: 8192, samples: 4}\nobjects: []\n"
     assert load_scene(write(tmp_path, big), overrides=["render.memory_limit=1 TiB"]).render.memory_limit == 1 << 40
     assert "expected a size" in error_of(p, overrides=["render.memory_limit=lots"]).message
+
+
+@pytest.mark.parametrize("text, value", [
+    ("1e-5", 1e-5), ("1E3", 1000.0), ("-2.5e+2", -250.0), (".5e1", 5.0), ("5e-05", 5e-05),
+    ("1.0e+3", 1000.0), ("12", 12), ("1.5", 1.5), ('"1e3"', "1e3"), ("e5", "e5"), ("1e", "1e"),
+])
+def test_yaml_1_2_floats(text, value):
+    """Scene files read YAML 1.2 floats (an exponent without a dot): PyYAML's YAML 1.1 made
+    `near: 5e-05` a string. Quoted numbers stay text, integers stay integers."""
+    from rasterizer.scene.yamlmap import parse_yaml
+    got = parse_yaml(f"v: {text}", None)[0]["v"]
+    assert got == value and type(got) is type(value)
+
+
+def test_yaml_1_2_float_in_a_scene_and_in_set(tmp_path):
+    s = load_scene(write(tmp_path, "camera: {eye: [0, 0, 5], near: 5e-05, far: 1E3}\nobjects: []\n"),
+                   overrides=["render.exposure=-1e-1"])
+    assert s.camera.near == 5e-05 and s.camera.far == 1000.0 and s.render.exposure == -0.1

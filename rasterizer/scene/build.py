@@ -21,7 +21,7 @@ from ..files import BadFile
 from ..keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from .. import mesh_files
 from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
-from ..textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
+from ..textures import PARAM_KEYS, TEXTURE_KEYS, Texture, not_an_image, texture_keys
 from .assets import AssetPolicy, asset_search_path
 from .budget import Budget
 from .defaults import mark_defaults
@@ -167,6 +167,9 @@ class _Builder:
         kw = {k: v.parse(path + (k,), TEXTURE_KEYS[k].kind, d[k]) for k in ("filter", "wrap") if k in d}
         if ttype == "image":
             file = self.resolve(path + ("file",), d["file"], "texture")
+            why = not_an_image(file)
+            if why is not None:
+                v.fail(path + ("file",), f'texture "{file}" {why}; name an image file here')
             srgb = v.parse(path + ("srgb",), Bool(), d["srgb"]) if "srgb" in d else None
             tex = Texture(name=name, type="image", path=file, srgb=srgb, **kw)
         else:

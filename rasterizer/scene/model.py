@@ -219,6 +219,8 @@ class _Color(Custom):
             return v
         if isinstance(v, np.ndarray) and v.ndim >= 2:
             return Texture(v)
+        if isinstance(v, dict):             # a texture mapping, as in a scene file
+            return Texture.from_mapping(v, "Material(color)")
         return self.rgb.parse(v)
 
     def plain(self, v):
@@ -511,9 +513,12 @@ def object_problems(name, mesh, material, what) -> list:
     out = []
     if material.color_source == "vertex" and mesh.colors is None:
         out.append(f'object "{name}" uses color: vertex but its {what} has no vertex colours')
-    feats = material.map_features()
+    feats = (["a color texture"] if material.color_source == "texture" else []) + \
+        material.map_features()
     if feats and mesh.uvs is None:
         out.append(f'object "{name}" uses {", ".join(feats)} (material "{material.name}"), which '
-                   f'need{"s" if len(feats) == 1 else ""} UVs, but its {what} has none')
+                   f'need{"s" if len(feats) == 1 else ""} UVs, but its {what} has none: give the '
+                   f'mesh UVs (OBJ "vt" lines, a glTF TEXCOORD_0, Mesh(uvs=...)) or a material '
+                   f'without textures (color: an RGB)')
     return out
 

@@ -1,7 +1,8 @@
 """`--set key.path=value` overrides, applied to the plain scene dict before validation.
 
 The value is parsed as YAML (through yamlmap.parse_yaml, so the same caps apply). ``[N]`` indexes
-a list; ``[len]`` (or N equal to the list's length) appends. An override replaces the line
+a list; ``[len]`` (or N equal to the list's length, for a whole item) appends; a path into a list
+item or a named texture/material that does not exist is refused, naming what there is. An override replaces the line
 numbers under its path with a tag, so later errors there say ``(from --set ...)``. Touches only
 the dict it is given and the Ctx.
 """
@@ -16,6 +17,9 @@ from .yamlmap import Ctx, fmt_path, parse_yaml
 __all__ = ["apply_override"]
 
 _TOKEN = re.compile(r"\[(\d+|len)\]|\.?([^.\[\]]+)")
+
+
+_NAMED = {"textures": "texture", "materials": "material"}   # sections of name: definition
 
 
 class _Append:
@@ -90,6 +94,12 @@ def apply_override(data: dict, text: str, ctx: Ctx):
             if not isinstance(cur, dict):
                 raise SceneError(f'bad --set override "{text}": {here} is {kind_of(cur)}, not a mapping, '
                                  f'so it has no key "{tok}"', key=where)
+            if n == 1 and not last and tokens[0] in _NAMED and tok not in cur:
+                what = _NAMED[tokens[0]]
+                have = ", ".join(str(k) for k in cur) or "none"
+                raise SceneError(f'bad --set override "{text}": the scene has no {what} "{tok}" '
+                                 f'(its {tokens[0]}: {have}); to add one, set the whole mapping: '
+                                 f'--set \'{tokens[0]}.{tok}={{...}}\'', key=where)
             if last:
                 cur[tok] = value
             elif not isinstance(cur.get(tok), (dict, list)):
@@ -109,6 +119,11 @@ def apply_override(data: dict, text: str, ctx: Ctx):
                 raise SceneError(f'bad --set override "{text}": index [{tok}] is out of range '
                                  f'({here} has {len(cur)} item{"s" if len(cur) != 1 else ""}; '
                                  f'[{len(cur)}] appends)', key=where)
+            if tok == len(cur) and not last and tokens[n] is not APPEND:
+                raise SceneError(f'bad --set override "{text}": {here} has {len(cur)} '
+                                 f'entr{"y" if len(cur) == 1 else "ies"}, so there is no '
+                                 f'{here}[{tok}] to change; use {here}[len]={{...}} to append a '
+                                 f'whole new one', key=where)
             if tok == len(cur):
                 cur.append(None)
             if last:

@@ -13,6 +13,8 @@ has a line and an error inside an aliased value points at the alias' key.
 """
 from __future__ import annotations
 
+import re
+
 import yaml
 
 from ..errors import SceneError
@@ -21,7 +23,21 @@ from ..limits import MAX_SCENE_BYTES, MAX_YAML_ALIASES, MAX_YAML_DEPTH, MAX_YAML
 
 __all__ = ["Ctx", "fmt_path", "parse_yaml", "read_scene_file"]
 
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml: same constructors, ~10x faster
+_BASE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml: same constructors, ~10x faster
+
+
+class _Loader(_BASE_LOADER):
+    """The safe loader that also reads YAML 1.2 floats: PyYAML follows YAML 1.1, whose floats
+    need a dot, so `1e-5` and `1E3` were strings. Implicit resolvers are Python-side also with
+    libyaml, so one more resolver (exponent required; dotted forms are YAML 1.1's already) is
+    enough; the value is built by the same float constructor."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+_LOADER = _Loader
 _STR = "tag:yaml.org,2002:str"
 _MERGE = "tag:yaml.org,2002:merge"
 
