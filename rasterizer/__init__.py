@@ -13,13 +13,14 @@ Scenes can also be built by hand (README "Building scenes in Python"):
 Names are imported on first use, so `import rasterizer.limits` (or the CLI's --help) does not load
 numba or the kernels.
 """
-import importlib
+import importlib as _importlib
 
 from . import _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
 
 __version__ = "0.1.0"
 
 _EXPORTS = {
+    "RenderWarning": "scene.defaults", "warmup": "precompile",
     "render": "renderer", "Renderer": "renderer", "Frame": "frame", "Visibility": "buffers",
     "SceneError": "errors", "RenderError": "errors", "write_image": "output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
@@ -34,11 +35,11 @@ __all__ = sorted(_EXPORTS) + ["__version__"]
 def __getattr__(name):
     module = _EXPORTS.get(name)
     if module is not None:
-        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        value = getattr(_importlib.import_module(f".{module}", __name__), name)
         globals()[name] = value
         return value
     try:
-        return importlib.import_module(f".{name}", __name__)
+        return _importlib.import_module(f".{name}", __name__)
     except ModuleNotFoundError as e:
         if e.name != f"{__name__}.{name}":
             raise
@@ -46,4 +47,6 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+    # the public names (and the standard module attributes), not the helpers of this file
+    return sorted({n for n in globals() if not n.startswith("_") or n.startswith("__")} |
+                  set(_EXPORTS))

@@ -110,3 +110,76 @@ def inside(path, roots) -> bool:
         if real == r or real.startswith(r.rstrip(os.sep) + os.sep):
             return True
     return False
+
+
+def pipe_timeout() -> float:
+    """Seconds a pipe or FIFO may stay silent before reading it gives up (RASTER_PIPE_TIMEOUT,
+    default PIPE_TIMEOUT): a FIFO nobody writes to fails instead of hanging."""
+    from .limits import PIPE_TIMEOUT
+    try:
+        t = float(os.environ.get("RASTER_PIPE_TIMEOUT", PIPE_TIMEOUT))
+    except ValueError:
+        t = PIPE_TIMEOUT
+    return t if t > 0 else PIPE_TIMEOUT
+
+
+def is_pipe(path) -> bool:
+    """True for a FIFO or a pipe (a process substitution's /dev/fd/N), without opening it."""
+    try:
+        return stat.S_ISFIFO(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
+def read_pipe(fd: int, limit: int, what: str, timeout: float | None = None) -> bytes:
+    """All bytes of an open pipe/FIFO descriptor up to end of file, at most `limit` (BadFile
+    beyond), waiting at most `timeout` seconds (pipe_timeout()) for each next piece of data: a
+    writer that never comes, or stops without closing, ends in BadFile, never a hang."""
+    import select
+    import time
+    timeout = pipe_timeout() if timeout is None else timeout
+    chunks, total = [], 0
+    poller = select.poll()
+    poller.register(fd, select.POLLIN | select.POLLHUP | select.POLLERR)
+    got_any = False
+    while True:
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise BadFile(f"no {'more ' if got_any else ''}data from the pipe within "
+                              f"{timeout:g} s (is anything writing to it? RASTER_PIPE_TIMEOUT "
+                              f"sets the wait)")
+            events = poller.poll(int(min(left, 0.25) * 1000) + 1)
+            if events:
+                break
+        try:
+            data = os.read(fd, 1 << 16)
+        except BlockingIOError:
+            continue
+        except OSError as e:
+            raise BadFile(f"cannot read {what} from the pipe: {e.strerror or e}") from None
+        if not data:
+            if got_any or any(ev & select.POLLHUP for _, ev in events):
+                break
+            time.sleep(0.02)                # a FIFO with no writer yet reads as EOF: wait
+            continue
+        got_any = True
+        chunks.append(data)
+        total += len(data)
+        if total > limit:
+            raise BadFile(f"sends more than {size_text(limit)}; {what} files are read only up "
+                          f"to {size_text(limit)}")
+    return b"".join(chunks)
+
+
+def read_pipe_path(path, limit: int, what: str) -> bytes:
+    """read_pipe of a FIFO/pipe path, opened without blocking."""
+    try:
+        fd = os.open(path, _FLAGS)
+    except OSError as e:
+        raise BadFile(f"cannot read {what} file: {e.strerror or e}") from None
+    try:
+        return read_pipe(fd, limit, what)
+    finally:
+        os.close(fd)

@@ -14,9 +14,11 @@ class Frame:
     visibility: the per-sample visibility buffer, when asked for (render(visibility=True), any
             AOV, render.precision float64), else None.
     depth: (H, W) float32 view-space distance of each pixel's nearest sample, 0 where empty
-           (computed on first access; needs the visibility buffer).
+           (computed on first access; needs the visibility buffer: render with
+           visibility=True or aovs=("depth",), which also gives frame.aovs["depth"]).
     aovs: name -> array; stats: counters, per-stage timings (seconds), effects, kernels used.
-    to_uint8(): the 8-bit picture; in Jupyter a frame displays itself (_repr_png_).
+    to_uint8(): the 8-bit picture; save(path): an image file (PNG/JPEG/TIFF 8-bit, .npy/.exr
+    float32 linear); in Jupyter a frame displays itself (_repr_png_).
     The arrays are the caller's: a later frame of the same Renderer never overwrites a frame
     that is still referenced, unless it was rendered with reuse=True (Renderer.render).
     """
@@ -40,6 +42,29 @@ class Frame:
         from .output import encode8
         return encode8(self.color, self.transfer[0], self.transfer[1])
 
+    def save(self, path):
+        """Write the frame to `path` (format from the extension: .png/.jpg/.tif 8-bit with the
+        scene's exposure and colour space, .npy/.exr float32 linear), atomically, as `raster
+        render -o` does. Returns the path."""
+        from .output import write_image
+        return write_image(path, self)
+
+    def __repr__(self) -> str:
+        h, w = self.color.shape[:2]
+        st = self.stats or {}
+        parts = [f"{w}x{h}"]
+        if st.get("samples_covered") is not None:
+            parts.append(f"{st['samples_per_pixel']} spp" if "samples_per_pixel" in st else "")
+            parts.append(f"{st['samples_covered']:,} samples covered")
+        t = (st.get("timings") or {}).get("frame")
+        if t is not None:
+            parts.append(f"frame {t * 1e3:.1f} ms")
+        if st.get("jit_compile_s"):
+            parts.append(f"JIT compile {st['jit_compile_s']:.2f} s")
+        parts.append("aovs: " + (", ".join(self.aovs) if self.aovs else "none"))
+        parts.append("visibility kept" if self.visibility is not None else "no visibility buffer")
+        return f"<Frame {', '.join(p for p in parts if p)}>"
+
     def _repr_png_(self) -> bytes:
         """PNG bytes of to_uint8(): a Frame shows itself inline in Jupyter."""
         import io
@@ -55,8 +80,10 @@ class Frame:
             v = self.visibility
             if v is None:
                 from .errors import RenderError
-                raise RenderError("Frame.depth needs the visibility buffer: render with "
-                                  "visibility=True or the 'depth' AOV")
+                raise RenderError("Frame.depth needs the visibility buffer, which this frame did "
+                                  "not keep: render with visibility=True (rz.render(scene, "
+                                  "visibility=True)) or aovs=('depth',) and read "
+                                  "frame.aovs['depth']")
             zk = v.zkey.min(axis=2)
             self._depth = zkey_to_depth(zk, self.camera).astype(np.float32)
         return self._depth

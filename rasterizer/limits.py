@@ -46,6 +46,7 @@ MAX_SEED = 2 ** 32 - 1             # noise seed
 
 # --- hostile input: files, YAML, memory ------------------------------------------------------
 MAX_SCENE_BYTES = 4 << 20          # a scene (YAML) file is read only when at most 4 MiB
+PIPE_TIMEOUT = 10.0                # s a scene pipe/FIFO may stay silent (RASTER_PIPE_TIMEOUT)
 MAX_MESH_BYTES = 1 << 30           # a mesh file, and each file it references (glTF buffers)
 MAX_IMAGE_BYTES = 256 << 20        # a texture image file
 MAX_YAML_ALIASES = 1000            # alias uses (*name, <<: *name) in one scene file

@@ -94,8 +94,21 @@ def save_image(path, color, color_space="srgb", exposure=0.0, rgb8=None):
     iio.imwrite(path, encode8(color, color_space, exposure), extension=ext)
 
 
-def write_image(path, color, color_space="srgb", exposure=0.0, rgb8=None):
-    """save_image, atomically, after checking the path (see check_output_path)."""
+def write_image(path, color, color_space=None, exposure=None, rgb8=None):
+    """Write an image file atomically (nothing half-written, an existing file kept on failure),
+    after checking the path (check_output_path); the format comes from the extension (see
+    save_image). `color` is a Frame (its scene's colour space and exposure, and its 8-bit image
+    when it has one) or a linear (H, W, 3) float array (color_space default "srgb", exposure 0).
+    Returns the path written."""
+    if hasattr(color, "color") and hasattr(color, "transfer"):          # a Frame
+        frame = color
+        color = frame.color
+        color_space = frame.transfer[0] if color_space is None else color_space
+        exposure = frame.transfer[1] if exposure is None else exposure
+        if rgb8 is None and (color_space, exposure) == tuple(frame.transfer):
+            rgb8 = frame.image8
+    color_space = "srgb" if color_space is None else color_space
+    exposure = 0.0 if exposure is None else exposure
     p = check_output_path(path)
     return write_file(p, lambda t: save_image(t, color, color_space, exposure, rgb8))
 

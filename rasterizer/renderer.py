@@ -251,6 +251,7 @@ class Renderer:
         stats["threads"] = threads
         stats["timings"] = timings
         stats["defaults"] = list(self.defaults)
+        stats["samples_per_pixel"] = S
         L = self.scene.lights
         if not self._warned and (stats["samples_covered"] == 0 or
                                  not (L.all() or np.any(L.ambient))):

@@ -131,12 +131,18 @@ CASES = [
         ("objects[0].mesh", "adir", "directory")),
     Bad("texture_path_is_a_directory", {"s.yaml": tex_scene("tdir"), "tdir": DIR}, ["s.yaml"], 2,
         ("color.file", "tdir", "directory")),
+    # a texture file that is not an image is a scene error (issue 27): exit 2, the scene's line
+    # and key, what to do
     Bad("corrupt_png_texture", {"s.yaml": tex_scene("bad.png"), "bad.png": CORRUPT_PNG},
-        ["s.yaml"], 1, ("bad.png", "cannot read image")),
+        ["s.yaml"], 2, ("s.yaml:4", "color.file", "bad.png", "is not an image file", "name an image file")),
     Bad("corrupt_jpeg_texture", {"s.yaml": tex_scene("bad.jpg"), "bad.jpg": CORRUPT_JPG},
-        ["s.yaml"], 1, ("bad.jpg", "cannot read image")),
+        ["s.yaml"], 2, ("s.yaml:4", "bad.jpg", "is not an image file")),
     Bad("texture_not_an_image", {"s.yaml": tex_scene("notes.txt"), "notes.txt": "hello"},
-        ["s.yaml"], 1, ("notes.txt", "cannot read image")),
+        ["s.yaml"], 2, ("s.yaml:4", "color.file", "notes.txt", "is not an image file (expected PNG")),
+    Bad("texture_without_uvs", {"s.yaml": "render: {width: 8, height: 8}\nobjects:\n  - mesh: m.obj\n"
+                                          "    material: {color: {type: checker}}\n",
+                                "m.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"}, ["s.yaml"], 2,
+        ("s.yaml:4", "objects[0].material", "uses a color texture", "needs UVs", "give the mesh UVs")),
     Bad("mesh_without_faces", {"s.yaml": mesh_scene("m.obj"),
                                "m.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\n"}, ["s.yaml"], 2,
         ("s.yaml:3", "objects[0].mesh", "m.obj", "no faces")),
@@ -244,6 +250,7 @@ def params(cases):
 @pytest.mark.parametrize("case", params(CASES))
 def test_bad_input(case, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("RASTER_PIPE_TIMEOUT", "0.5")
     args, old = setup_case(case, tmp_path)
     before = listing(tmp_path)
     res = CliRunner().invoke(cli, [case.command, *args])
@@ -395,7 +402,9 @@ HOSTILE = [
     Bad("scene_50mb", {"s.yaml": Sparse(50 << 20)}, ["s.yaml"], 2,
         ("s.yaml", "is 50.0 MiB", "scene files are read only up to 4.0 MiB")),
     Bad("scene_dev_zero", {}, ["/dev/zero"], 2, ("/dev/zero", "is a character device", "regular scene file")),
-    Bad("scene_fifo", {"s.yaml": FIFO}, ["s.yaml"], 2, ("s.yaml", "is a FIFO (named pipe)")),
+    # a scene FIFO is read as the pipe it is (raster render <(gen)); with no writer it fails
+    # after RASTER_PIPE_TIMEOUT (0.5 s in these tests) instead of hanging
+    Bad("scene_fifo", {"s.yaml": FIFO}, ["s.yaml"], 2, ("s.yaml", "no data from the pipe within 0.5 s")),
     # --------------------------------------------------------------- numbers
     Bad("fov_400_digit_int", {"s.yaml": f"camera: {{fov: {BIG}}}\nobjects: []\n"}, ["s.yaml"], 2,
         ("s.yaml:1", "camera.fov", "> 0 and < 180", "an integer of 401 digits")),
@@ -488,7 +497,8 @@ sys.exit(os.waitstatus_to_exitcode(status))
 def run_measured(args, cwd, timeout=20.0):
     """(returncode, stdout, stderr, peak RSS in bytes, seconds) of `python -m cli.main ARGS`; the
     child is killed (and the test fails) after `timeout` seconds, so a hang cannot stall the suite."""
-    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+           "RASTER_PIPE_TIMEOUT": "0.5"}
     side = cwd.parent
     rss_file = side / f"{cwd.name}.rss"
     with open(side / f"{cwd.name}.out", "w+") as out, open(side / f"{cwd.name}.err", "w+") as err:

@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 from ..errors import SceneError
-from ..files import BadFile
+from ..files import BadFile, is_pipe
 from ..keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from .. import mesh_files
 from ..meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
@@ -303,9 +303,14 @@ def _read_source(source):
         if str(source) == "":
             raise SceneError('empty scene path ""; give a scene file (or no argument for the '
                              'built-in default scene)')
+        if str(source) == "-":
+            data, lines = parse_yaml(read_scene_file("-", "<stdin>"), "<stdin>")
+            return data, lines, "<stdin>", None      # relative paths: the current folder
         path = Path(os.path.expanduser(str(source)))
         name = str(source)
         data, lines = parse_yaml(read_scene_file(path, name), name)
+        if is_pipe(path):                   # <(gen): relative paths from the current folder
+            return data, lines, name, None
         return data, lines, name, path
     raise TypeError(f"load_scene: source must be a path, a dict or None, got {type(source).__name__}")
 

@@ -13,12 +13,14 @@ has a line and an error inside an aliased value points at the alias' key.
 """
 from __future__ import annotations
 
+import os
 import re
+import stat
 
 import yaml
 
 from ..errors import SceneError
-from ..files import BadFile, read_checked, size_text
+from ..files import BadFile, is_pipe, read_checked, read_pipe, read_pipe_path, size_text
 from ..limits import MAX_SCENE_BYTES, MAX_YAML_ALIASES, MAX_YAML_DEPTH, MAX_YAML_NODES
 
 __all__ = ["Ctx", "fmt_path", "parse_yaml", "read_scene_file"]
@@ -74,9 +76,17 @@ class Ctx:
 
 
 def read_scene_file(path, name: str) -> str:
-    """The text of a scene file (regular file, <= MAX_SCENE_BYTES, UTF-8) or SceneError."""
+    """The text of a scene file (regular file, <= MAX_SCENE_BYTES, UTF-8) or SceneError.
+    "-" is standard input; a FIFO or pipe (a process substitution, `raster render <(gen)`) is
+    read to its end within the same limit, waiting at most RASTER_PIPE_TIMEOUT seconds for
+    data (files.read_pipe), so a FIFO without a writer fails instead of hanging."""
     try:
-        data = read_checked(path, MAX_SCENE_BYTES, "scene")
+        if str(path) == "-":
+            data = _read_stdin()
+        elif is_pipe(path):
+            data = read_pipe_path(path, MAX_SCENE_BYTES, "scene")
+        else:
+            data = read_checked(path, MAX_SCENE_BYTES, "scene")
     except BadFile as e:
         msg = e.message
         if msg.startswith("is a directory"):
@@ -86,6 +96,32 @@ def read_scene_file(path, name: str) -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(f"scene file is not UTF-8 text ({exc.reason})", file=name) from None
+
+
+def _read_stdin() -> bytes:
+    import sys
+    stream = getattr(sys.stdin, "buffer", None)
+    try:
+        fd = sys.stdin.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = None
+    if fd is None:                      # a replaced stdin (tests, notebooks): read it, capped
+        data = (stream or sys.stdin).read(MAX_SCENE_BYTES + 1)
+        data = data.encode("utf-8") if isinstance(data, str) else data
+    elif os.isatty(fd):
+        raise BadFile("is a terminal: pipe a scene in (cat scene.yaml | raster render -) or "
+                      "give a scene file")
+    else:
+        st = os.fstat(fd)
+        if stat.S_ISREG(st.st_mode):    # `raster render - < scene.yaml`
+            data = os.read(fd, MAX_SCENE_BYTES + 1) if st.st_size <= MAX_SCENE_BYTES else \
+                b"x" * (MAX_SCENE_BYTES + 1)
+        else:
+            data = read_pipe(fd, MAX_SCENE_BYTES, "scene")
+    if len(data) > MAX_SCENE_BYTES:
+        raise BadFile(f"is over {size_text(MAX_SCENE_BYTES)}; scene files are read only up to "
+                      f"{size_text(MAX_SCENE_BYTES)}")
+    return data
 
 
 # ----------------------------------------------------------------------------- caps
