@@ -10,7 +10,7 @@ import click
 from . import dist
 from .cmd_compare import THRESHOLD_HELP, compare_pixels, load_image
 from .common import (CliFailure, FiniteFloat, echo_json, find_scenes, is_missing_asset, load,
-                     maybe_compile_note, progress, scene_options, write_one)
+                     maybe_compile_note, progress, repo_root_guess, scene_options, write_one)
 
 GOLDEN_WIDTH = 160
 
@@ -43,8 +43,10 @@ def golden_size(w, h, width=GOLDEN_WIDTH):
               help="Fail a scene if more than N pixels differ by more than --threshold.")
 @click.option("--threshold", type=FiniteFloat(0), default=1 / 255, show_default="1/255",
               help="Counted as changed (for --max-pixels and the report): " + THRESHOLD_HELP)
-@click.option("--builtin/--no-builtin", default=True, show_default=True,
-              help="Include the built-in default scene (as default.png).")
+@click.option("--builtin/--no-builtin", default=None,
+              help="Include the built-in default scene (as default.png). Default: when --scenes "
+                   "is this checkout's scenes/ folder, or (check) the golden folder has a "
+                   "default.png.")
 @scene_options
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @dist.cluster_options
@@ -68,9 +70,13 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
     scenes = find_scenes(root)
     if not scenes:
         raise CliFailure(f"{root}: no *.yaml scenes found", code=2)
+    gdir, ddir = Path(golden_dir), Path(diff_dir)
+    if builtin is None:               # in your own folder the built-in scene is not yours to check
+        shipped = root.resolve() == (repo_root_guess() / "scenes").resolve()
+        builtin = shipped or (action == "check" and (gdir / "default.png").is_file())
     if builtin:
         scenes = [None] + scenes          # the built-in default scene, as default.png
-    gdir, ddir = Path(golden_dir), Path(diff_dir)
+    hint = _update_hint(click.get_current_context())
     if action == "update":
         gdir.mkdir(parents=True, exist_ok=True)
     d = dist.Dist(workers, scheduler, scheduler_file)
@@ -92,7 +98,7 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
             continue
         if not gpath.is_file():
             res.update(status="failed",
-                       reason=f"no golden image {gpath} (run 'raster golden update')")
+                       reason=f"no golden image {gpath} (run '{hint}')")
             _write_failure(ddir, name, img8, None, threshold, res)
             continue
         actual = metrics.as_pixels(img8)
@@ -100,7 +106,7 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
             ref = load_image(gpath)
             m = compare_pixels(actual, ref, threshold)
         except CliFailure as e:
-            res.update(status="failed", reason=f"{e.message} (run 'raster golden update')")
+            res.update(status="failed", reason=f"{e.message} (run '{hint}')")
             _write_failure(ddir, name, img8, None, threshold, res)
             continue
         why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
@@ -135,6 +141,25 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
         parts = [f"{counts[k]} {k}" for k in ("ok", "updated", "failed", "skipped") if counts[k]]
         click.echo(f"golden {action}: " + ", ".join(parts))
     return 1 if counts["failed"] else 0
+
+
+def _update_hint(ctx) -> str:
+    """`raster golden update` with the options of this command that decide what it writes
+    (folders, width, builtin, --set, --assets), as they were given."""
+    import shlex
+    from click.core import ParameterSource
+    out = ["raster", "golden", "update"]
+    for name, flag in (("scenes_dir", "--scenes"), ("golden_dir", "--golden-dir"),
+                       ("old_golden_dir", "--golden-dir"), ("width", "--width"),
+                       ("overrides", "--set"), ("assets", "--assets")):
+        if ctx.get_parameter_source(name) != ParameterSource.COMMANDLINE:
+            continue
+        v = ctx.params[name]
+        for item in (v if isinstance(v, (list, tuple)) else [v]):
+            out += [flag, str(item)]
+    if ctx.get_parameter_source("builtin") == ParameterSource.COMMANDLINE:
+        out.append("--builtin" if ctx.params["builtin"] else "--no-builtin")
+    return " ".join(shlex.quote(x) for x in out)
 
 
 def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):

@@ -303,7 +303,8 @@ def orbit_eye(eye, target, up, angle_rad):
 
 @click.command(short_help="Render a camera orbit to a GIF or MP4.")
 @click.argument("scene", required=False, type=click.Path(dir_okay=False))
-@click.option("--frames", required=True, type=click.IntRange(1, 10000), help="Number of frames.")
+@click.option("--frames", default=36, show_default=True, type=click.IntRange(1, 10000),
+              help="Number of frames.")
 @click.option("-o", "--output", "out", required=True, type=click.Path(dir_okay=False),
               help="spin.gif or spin.mp4 (MP4 needs the imageio-ffmpeg package).")
 @click.option("--fps", type=FiniteFloat(0.1, 240), default=24.0, show_default=True,
@@ -398,6 +399,10 @@ def warmup(scenes, overrides, assets, as_json):
     else:
         d = shipped_scenes_dir()
         todo = [None] + ([str(p) for p in find_scenes(d)] if d else [])
+        where = (f"{len(todo) - 1} scene(s) under {d}" + ("" if d == Path.cwd() / "scenes" else
+                 " (the checkout's scenes/: there is no scenes/ folder here)")) if d else \
+            "no scenes/ folder here or in the checkout"
+        note(f"warming up the built-in scene and {where}; name scenes to warm up others")
     ov = list(overrides) + ["render.width=32", "render.height=32"]
     done, skipped, failed = [], [], []
     before = set(jit.seen())

@@ -41,6 +41,12 @@ class FiniteFloat(click.FloatRange):
             self.fail(f"{value!r} is not a finite number", param, ctx)
         return super().convert(v, param, ctx)
 
+    def _describe_range(self) -> str:
+        # no bounds: nothing to show (click would print "[x<=None]" in the help)
+        if self.min is None and self.max is None:
+            return ""
+        return super()._describe_range()
+
 
 class ByteSizeParam(click.ParamType):
     """A memory size: bytes, or a number with a unit (512MiB, 8 GB); see keys.ByteSize."""

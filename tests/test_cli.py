@@ -432,7 +432,29 @@ def test_turntable_bad_output(tiny):
         assert_one_line_error(run("turntable", tiny, "--frames", 2, "-o", "spin.mp4"), 1,
                               "imageio-ffmpeg")
     assert not Path("spin.mp4").exists()
-    assert_one_line_error(run("turntable", tiny, "-o", "spin.gif"), 2, "--frames")
+    res = run("turntable", tiny, "-o", "spin.gif")              # --frames defaults to 36
+    assert res.exit_code == 0 and res.stdout.startswith("36 frames"), res.stdout + res.stderr
+    assert_one_line_error(run("turntable", tiny, "--frames", 0, "-o", "spin.gif"), 2, "--frames")
+
+
+def test_help_shows_no_empty_ranges():
+    """Options without bounds do not print click's "[x<=None]"; the turntable shows its default."""
+    for cmd in (["compare"], ["turntable"], ["golden"]):
+        res = run(*cmd, "--help")
+        assert res.exit_code == 0 and "None]" not in res.stdout, res.stdout
+    assert "[default: 36;" in run("turntable", "--help").stdout
+
+
+def test_warmup_says_which_scenes_folder(tmp_path, monkeypatch):
+    """Run from a folder without scenes/, warmup says it used the checkout's (issue 27)."""
+    monkeypatch.chdir(tmp_path)
+    import cli.cmd_render as cr
+    from cli import common
+    monkeypatch.setattr(cr, "find_scenes", lambda d: [])          # render only the built-in
+    res = run("warmup", "--json")
+    assert res.exit_code == 0, res.stderr
+    assert (f"under {common.repo_root_guess() / 'scenes'} (the checkout's scenes/: there is no "
+            f"scenes/ folder here)") in res.stderr, res.stderr
 
 
 # ----------------------------------------------------------------------------- render-batch
@@ -470,17 +492,26 @@ def test_golden_check_update_cycle(tmp_path, monkeypatch):
     args = ["--width", 32]
     res = run("golden", "check", *args)
     assert res.exit_code == 1 and "no golden image" in res.stdout
+    assert "(run 'raster golden update --width 32')" in res.stdout    # the options echoed back
+    res = run("golden", "check", "--scenes", "scenes", "--golden-dir", "my goldens", "--no-builtin")
+    assert ("(run 'raster golden update --scenes scenes --golden-dir 'my goldens' --no-builtin')"
+            in res.stdout), res.stdout
     res = run("golden", "update", *args)
     assert res.exit_code == 0, res.stdout + res.stderr
     golden = tmp_path / "tests" / "golden" / "sub__tiny.png"
     assert iio.imread(golden).shape == (24, 32, 3)           # 32 wide, aspect kept
     assert "skipped" in res.stdout and "needs_asset.yaml" in res.stdout
     assert not (tmp_path / "tests" / "golden" / "needs_asset.png").exists()
-    assert (tmp_path / "tests" / "golden" / "default.png").is_file()    # --builtin (default)
+    # in your own folder the built-in scene is left out unless asked for (issue 27)
+    assert not (tmp_path / "tests" / "golden" / "default.png").exists()
     res = run("golden", "check", *args, "--json")
     assert res.exit_code == 0, res.stdout
     d = json.loads(res.stdout)
-    assert (d["ok"], d["failed"], d["skipped"]) == (2, 0, 1)        # + the built-in scene
+    assert (d["ok"], d["failed"], d["skipped"]) == (1, 0, 1)
+    assert run("golden", "update", *args, "--builtin").exit_code == 0
+    assert (tmp_path / "tests" / "golden" / "default.png").is_file()
+    d = json.loads(run("golden", "check", *args, "--json").stdout)    # default.png there: checked
+    assert (d["ok"], d["failed"], d["skipped"]) == (2, 0, 1)
     # break the golden: check fails and writes actual + diff images
     g = iio.imread(golden)
     g[:12] = 255 - g[:12]
