@@ -48,6 +48,7 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         out.append(f"  spot at {_v(p['position'])} towards {_v(p['direction'])}, intensity "
                    f"{_v(p['intensity'])}, cone {_v(p['inner_angle'])}°–{_v(p['outer_angle'])}°"
                    f"{shadow(p)}")
+    out += [f"default {n}" for n in s.get("defaults", ())]
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")
     for o in s["objects"]:
@@ -101,9 +102,10 @@ def info(scene, overrides, assets, as_json):
     from rasterizer import effects
     from rasterizer.scene import scene_summary
 
+    from rasterizer.scene.defaults import resolve
     sc = load(scene, overrides, assets)
     summary = scene_summary(sc)
-    eff = effects.derive(sc).as_dict()
+    eff = effects.derive(resolve(sc)[0]).as_dict()      # with the default rig when it applies
     if as_json:
         echo_json({**summary, "effects": eff})
     else:

@@ -152,11 +152,14 @@ def _lights_spec(lights) -> dict:
 def scene_data(scene: Scene, folder, stem="scene") -> tuple[dict, dict]:
     """(the plain scene dict, {file name: bytes} to write beside it) for a file in `folder`."""
     w = _Writer(Path(folder), stem)
-    data: dict = {
-        "render": _section(scene.render, RenderSettings),
-        "camera": _section(scene.camera, Camera),
-        "lights": _lights_spec(scene.lights),
-    }
+    from .defaults import camera_is_fitted, lights_are_default
+    data: dict = {"render": _section(scene.render, RenderSettings)}
+    cam = _section(scene.camera, Camera)
+    if camera_is_fitted(scene):         # left out, so the loaded scene is fitted again
+        cam = {k: v for k, v in cam.items() if k not in ("eye", "target")}
+    data["camera"] = cam
+    if not lights_are_default(scene):   # no lights key: the default rig again where it applies
+        data["lights"] = _lights_spec(scene.lights)
     if scene.textures:
         data["textures"] = {}
         for name, t in scene.textures.items():

@@ -81,7 +81,10 @@ def _lights_info(lights) -> dict:
 
 
 def scene_summary(scene: Scene) -> dict:
-    """Plain, JSON-serialisable description of a loaded scene (for ``raster info``)."""
+    """Plain, JSON-serialisable description of a loaded scene (for ``raster info``): the camera
+    and lights a render uses (a fitted camera, the default rig: "defaults" says which)."""
+    from .defaults import resolve
+    scene, notes = resolve(scene)
     objects = []
     for o in scene.objects:
         objects.append({
@@ -109,6 +112,7 @@ def scene_summary(scene: Scene) -> dict:
         "objects": objects,
         "materials": [_material_info(m) for m in materials.values()],
         "textures": [_texture_info(t) for t in textures.values()],
+        "defaults": notes,
         "totals": {"objects": len(objects), "meshes": len(meshes),
                    "vertices": sum(o["vertices"] for o in objects),
                    "triangles": sum(o["triangles"] for o in objects)},
