@@ -237,6 +237,12 @@ def on_progress(fn):
     _progress.append(fn)
 
 
+def off_progress(fn):
+    """Stop calling fn (registered with on_progress)."""
+    if fn in _progress:
+        _progress.remove(fn)
+
+
 def report_progress(name, source, seconds):
     for fn in list(_progress):
         fn(name, source, seconds)

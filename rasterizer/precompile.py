@@ -36,10 +36,11 @@ def helper_slots(R, encode8=True):
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
 
 
-def expected_kernels(R, encode8=True):
-    """How many kernel variants a first frame of R compiles or loads (the progress total): the
-    front end's kernels, the tile loop's worker and stages; the kernels of the clipping path
-    are not counted (whether a frame needs them shows only once its vertices are projected)."""
+def expected_kernels(R, encode8=True, camera=None):
+    """How many kernel variants a first frame of R (seen through `camera`, default the scene's)
+    compiles or loads (the progress total, right from the start): the front end's kernels, the
+    tile loop's worker and stages, and the clipping path's when a vertex lies outside the near
+    or far plane or the guard band (_clip_kernels)."""
     from . import pipeline, tiles
     packed = R._packed()
     r = R.scene.render
@@ -51,7 +52,57 @@ def expected_kernels(R, encode8=True):
     # prefix, fill; and the tile worker
     front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
                                             R.prepared.positions.shape[0]) else 5)
-    return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed)
+    return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed) + \
+        _clip_kernels(R, camera, serial=front == 3)
+
+
+def _clip_kernels(R, camera, serial):
+    """The clipping path's kernels for R's first frame, predicted with NumPy from the outcodes
+    the vertex stage will compute (setup._outcode on float64 clip coordinates M @ (p, 1)), for
+    the camera and every shadow map: classify and entry_offsets when a vertex is outside,
+    clip_triangles when a triangle crosses, and for a small mesh the general front end (setup
+    worker, prefix, fill) after the serial call's vertex stage."""
+    import numpy as np
+    geo = R.geometry
+    pos = np.asarray(geo.positions, np.float64)
+    if pos.shape[0] == 0 or geo.faces.shape[0] == 0:
+        return 0
+    view, proj, _ = R.matrices(camera)
+    r = R.scene.render
+    passes = [(np.asarray(proj, np.float64) @ np.asarray(view, np.float64), r.width, r.height)]
+    if R.effects.lights and R.scene.lights.shadowed():
+        from .shadows import map_specs
+        lo, hi = pos.min(axis=0), pos.max(axis=0)      # as ShadowMaps.update
+        for light in R.scene.lights.shadowed():
+            passes += [(np.asarray(sp.vp, np.float64), sp.res, sp.res)
+                       for sp in map_specs(light, lo, hi)]
+    outside = crossing = False
+    faces = np.asarray(geo.faces)
+    for m, w_px, h_px in passes:
+        o, c = _outcodes(pos, m, w_px, h_px, faces)
+        outside, crossing = outside or o, crossing or c
+    if not outside:
+        return 0
+    return 2 + (1 if crossing else 0) + (3 if serial else 0)
+
+
+def _outcodes(pos, m, width, height, faces):
+    """(any vertex outside, any triangle to clip) for the clip matrix m (setup._outcode)."""
+    import numpy as np
+    from .limits import GUARD_BAND_PX
+    c = pos @ m[:, :3].T + m[:, 3]
+    x, y, z, w = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+    gx, gy = 2.0 * GUARD_BAND_PX / width, 2.0 * GUARD_BAND_PX / height
+    with np.errstate(invalid="ignore", over="ignore"):
+        code = ((z + w < 0) * 1 | (w - z < 0) * 2 | (gx * w - x < 0) * 4 | (gx * w + x < 0) * 8 |
+                (gy * w - y < 0) * 16 | (gy * w + y < 0) * 32).astype(np.int64)
+        code[~np.isfinite(c.astype(np.float32)).all(axis=1)] = 64
+    if not code.any():
+        return False, False
+    f = code[faces]
+    any_ = f[:, 0] | f[:, 1] | f[:, 2]
+    all_ = f[:, 0] & f[:, 1] & f[:, 2]
+    return True, bool(((any_ != 0) & (all_ == 0) & ((any_ & 64) == 0)).any())
 
 
 def _light_table(R) -> bool:
@@ -116,8 +167,7 @@ def _stop(proc):
 
 
 def _main():
-    from . import load_scene, stages
-    from .renderer import Renderer
+    from . import Renderer, load_scene, stages      # the package's exports (no import cycle)
     jit.init_target_without_blas()
     done = set()
     for source, overrides, assets in json.load(sys.stdin):
@@ -135,3 +185,101 @@ def _main():
 
 if __name__ == "__main__":
     sys.exit(_main())
+
+
+# ----------------------------------------------------------------------------- from Python
+
+LOG = "rasterizer"          # the logger the API reports cold-start compiling on
+_api_started = False
+
+
+def _interactive() -> bool:
+    """An interactive interpreter or a Jupyter kernel (where nobody configured logging)."""
+    return hasattr(sys, "ps1") or bool(sys.flags.interactive) or "ipykernel" in sys.modules
+
+
+def first_frame(R, camera=None, encode8=False):
+    """Before a process's first frame on a cold kernel cache (Renderer.render calls this): say
+    so and count the kernels as they compile, with the total known from the start
+    (expected_kernels). Through logging (logger "rasterizer", INFO: the notice and one record
+    per kernel); in an interactive session or a notebook with no logging configured, a
+    one-line count on stderr as well. -> a callable that ends the report, or None (warm cache,
+    or not the first frame)."""
+    global _api_started
+    if _api_started:
+        return None
+    _api_started = True
+    if jit.seen() or not cache_is_cold():
+        return None
+    import logging
+    import time
+    log = logging.getLogger(LOG)
+    total = expected_kernels(R, encode8, camera)
+    show = _interactive() and not log.hasHandlers()
+    done, t0 = set(), time.perf_counter()
+    text = (f"compiling {total} kernels (first run, cached afterwards in {jit_cache_dir()}; "
+            f"rasterizer.warmup() does it ahead)")
+    log.info(text)
+    if show:
+        sys.stderr.write(text + "\n")
+
+    def update(name, source, seconds):
+        if source not in ("compiled", "helper", "cache") or name in done:
+            return
+        done.add(name)
+        log.info("kernel %d/%d %s: %s (%.1f s)", len(done), max(total, len(done)), source, name,
+                 seconds)
+        if show:
+            sys.stderr.write(f"\r  {len(done)}/{max(total, len(done))} kernels")
+            sys.stderr.flush()
+
+    jit.on_progress(update)
+
+    def finish():
+        jit.off_progress(update)
+        msg = f"compiled {len(done)} kernels in {time.perf_counter() - t0:.1f} s"
+        log.info(msg)
+        if show:
+            sys.stderr.write(f"\r{msg}\n")
+    return finish
+
+
+def jit_cache_dir() -> str:
+    from . import _env
+    return str(_env.CACHE_DIR)
+
+
+def cache_is_cold() -> bool:
+    """True when the kernel cache folder holds no numba index file (kernels will compile)."""
+    from pathlib import Path
+    from . import _env
+    d = Path(_env.CACHE_DIR) if _env.CACHE_DIR else None
+    return d is None or not d.is_dir() or not any(d.rglob("*.nbi"))
+
+
+def warmup(scenes=None, helper=True, assets=()) -> dict:
+    """Compile (or load) every kernel the given scenes need, ahead of their first render:
+    each scene (a path, a Scene, or None for the built-in scene; default: the built-in scene)
+    is rendered once at 32x32 with its samples. On a cold cache, the shading half compiles in
+    a helper process on the other core (for scenes given as paths, as `raster warmup` does).
+    -> {"scenes": n, "compiled_s": ..., "loaded_s": ..., "cache": folder}."""
+    import dataclasses
+    from . import Renderer, load_scene
+    scenes = [None] if scenes is None else list(scenes) if isinstance(scenes, (list, tuple)) \
+        else [scenes]
+    if helper and cache_is_cold() and not jit.seen() and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
+        ov = ["render.width=32", "render.height=32"]
+        specs = [(s, ov, list(assets)) for s in scenes if s is None or isinstance(s, (str, os.PathLike))]
+        if specs:
+            start(specs)
+    before = set(jit.seen())
+    for s in scenes:
+        sc = s if hasattr(s, "objects") else load_scene(s, assets=assets)
+        small = dataclasses.replace(sc.render, width=32, height=32)
+        import copy
+        sc = copy.copy(sc)
+        object.__setattr__(sc, "render", small)
+        Renderer(sc).render(encode8=True)
+    new = [k for k in jit.seen() if k not in before]
+    comp, load = jit.jit_times(new)
+    return {"scenes": len(scenes), "compiled_s": comp, "loaded_s": load, "cache": jit_cache_dir()}

@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 
 from . import _env
-from . import framebuffers, geometry, interpolate, pipeline, setup
+from . import framebuffers, geometry, interpolate, pipeline, precompile, setup
 from .buffers import Visibility, zkey_to_depth
 from .frame import Frame
 from .errors import RenderError, SceneError
@@ -118,8 +118,15 @@ class Renderer:
         limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
         self._place(transforms)
-        with pipeline.FRAME_LOCK:           # one frame at a time: shared workers and buffers
-            return self._render(camera, n, visibility, encode8, profile, reuse)
+        # the first frame of a process on a cold cache: report the compiling (logging, or a
+        # count on stderr when interactive) with the right total (rasterizer.precompile)
+        report = precompile.first_frame(self, camera, encode8)
+        try:
+            with pipeline.FRAME_LOCK:       # one frame at a time: shared workers and buffers
+                return self._render(camera, n, visibility, encode8, profile, reuse)
+        finally:
+            if report is not None:
+                report()
 
     @property
     def geometry(self):

@@ -273,3 +273,40 @@ def test_save_scene_keeps_the_defaults(tmp_path):
     rz.save_scene(s, tmp_path / "u.yaml")
     back = rz.load_scene(tmp_path / "u.yaml")
     assert not defaults.camera_is_fitted(back) and not defaults.lights_are_default(back)
+
+
+# ----------------------------------------------------------------------------- cold start from Python
+
+PROGRESS = """
+import logging, sys
+records = []
+class H(logging.Handler):
+    def emit(self, r):
+        records.append(r.getMessage())
+logging.getLogger("rasterizer").addHandler(H())
+logging.getLogger("rasterizer").setLevel(logging.INFO)
+import rasterizer as rz
+from rasterizer import precompile
+precompile.cache_is_cold = lambda: True      # kernels load from the (warm) cache: counted as well
+f = rz.render(rz.load_scene(sys.argv[1]))
+used = len({k.split("(")[0] for k in f.stats["kernels"]})
+print(records[0]); print(records[-2]); print(records[-1]); print(used)
+print(rz.warmup([sys.argv[1]], helper=False)["scenes"])
+"""
+
+
+@pytest.mark.parametrize("scene", [None, "scenes/lights.yaml"])
+def test_api_reports_cold_start_with_the_right_total(tmp_path, scene):
+    """From Python, the first frame on a cold cache logs "compiling N kernels" and one record
+    per kernel, N right from the start (the clipping and shadow passes counted too)."""
+    (tmp_path / "s.yaml").write_text(TORUS % "")
+    path = str(REPO / scene) if scene else str(tmp_path / "s.yaml")
+    r = subprocess.run([sys.executable, "-c", PROGRESS, path], capture_output=True, text=True,
+                       timeout=300, env={**os.environ, "PYTHONPATH": str(REPO),
+                                         "RASTER_PRECOMPILE": "0"})
+    assert r.returncode == 0, r.stderr
+    first, last_kernel, done, used, warmed = r.stdout.split("\n")[:5]
+    n = int(first.split()[1])
+    assert first.startswith(f"compiling {n} kernels (first run") and n == int(used)
+    assert last_kernel.startswith(f"kernel {n}/{n} ")
+    assert done.startswith(f"compiled {n} kernels in") and warmed == "1"

@@ -37,14 +37,9 @@ def test_helper_stages_are_the_shading_stages_of_a_real_frame(scene):
     f = R.render(encode8=True)
     used = {k.split("(")[0] for k in f.stats["kernels"]}
     assert helper and helper == {k for k in used if _helper_kernel(k)}, (helper, used)
-    # the progress total counts every variant the frame needed, but those of the clipping path
-    # (known only once the vertices are projected)
-    clipping = {"setup.classify", "setup.clip_triangles", "setup.entry_offsets"}
-    if "setup.classify" in used and "binning.front_serial" in used:
-        # a small mesh that needs clipping goes on with the general front end after the
-        # serial call's vertex stage
-        clipping |= {"binning.setup_worker", "binning.bin_prefix", "binning.fill_worker"}
-    assert precompile.expected_kernels(R) == len(used - clipping)
+    # the progress total counts every variant the frame needed, the clipping path's too
+    # (predicted from the vertices' outcodes before the frame: issue 27)
+    assert precompile.expected_kernels(R) == len(used), sorted(used)
 
 
 TINY = """\
