@@ -286,8 +286,8 @@ class H(logging.Handler):
 logging.getLogger("rasterizer").addHandler(H())
 logging.getLogger("rasterizer").setLevel(logging.INFO)
 import rasterizer as rz
-from rasterizer import precompile
-precompile.cache_is_cold = lambda: True      # kernels load from the (warm) cache: counted as well
+from rasterizer.frame import progress
+progress.cache_is_cold = lambda: True      # kernels load from the (warm) cache: counted as well
 f = rz.render(rz.load_scene(sys.argv[1]))
 used = len({k.split("(")[0] for k in f.stats["kernels"]})
 print(records[0]); print(records[-2]); print(records[-1]); print(used)

@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
-from ..errors import SceneError
-from .camera import FIT_DIRECTION, Camera, fit_camera, scene_bounds  # noqa: F401
-from .lights import DirectionalLight, Lights
+from rasterizer.core.errors import SceneError
+from rasterizer.scene.camera import FIT_DIRECTION, Camera, fit_camera, scene_bounds  # noqa: F401
+from rasterizer.scene.lights import DirectionalLight, Lights
 
 __all__ = ["DEFAULT_RIG", "scene_bounds", "fit_camera", "default_rig", "resolve", "lit_objects",
            "empty_frame_reasons", "RenderWarning"]
@@ -125,7 +125,7 @@ def lights_are_default(scene) -> bool:
 
 
 def _view_space_corners(scene, camera, obj):
-    from ..geometry import camera_matrices
+    from rasterizer.core.transforms import camera_matrices
     p = np.asarray(obj.mesh.positions, np.float64)
     ok = np.isfinite(p).all(axis=1) if p.size else np.zeros(0, bool)
     if not ok.any():

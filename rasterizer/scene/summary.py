@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import copy
 
-from ..keys import keys_of
-from ..textures import Texture
-from .lights import Shadow
-from .model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
+from rasterizer.core.keys import keys_of
+from rasterizer.assets.textures import Texture
+from rasterizer.scene.lights import Shadow
+from rasterizer.scene.model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
 
 __all__ = ["scene_summary"]
 
@@ -83,7 +83,7 @@ def _lights_info(lights) -> dict:
 def scene_summary(scene: Scene) -> dict:
     """Plain, JSON-serialisable description of a loaded scene (for ``raster info``): the camera
     and lights a render uses (a fitted camera, the default rig: "defaults" says which)."""
-    from .defaults import resolve
+    from rasterizer.scene.defaults import resolve
     scene, notes = resolve(scene)
     objects = []
     for o in scene.objects:
