@@ -178,6 +178,16 @@ def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
         res["diff"] = str(diff)
 
 
+def _stand_ins(sc) -> str:
+    """The generated stand-in asset a scene would use (rasterizer.scene.assets.GENERATED), or ""."""
+    from rasterizer.scene.assets import GENERATED
+    for o in sc.objects:
+        for t in o.material.textures():
+            if t.path is not None and Path(t.path).resolve() in GENERATED:
+                return f"spot/{Path(t.path).name}"
+    return ""
+
+
 def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
     """-> [(result dict, uint8 image or None)] per scene, rendered at the golden size in this
     process or on the cluster; a scene that fails or lacks assets gets its status here."""
@@ -195,6 +205,12 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
             out.append([res, None])
             try:
                 sc = load(str(path) if path is not None else None, overrides, assets)
+                stand_in = _stand_ins(sc)
+                if stand_in:
+                    res.update(status="skipped", reason=f"uses the packaged stand-in {stand_in} "
+                               f"(generated, not the course's file the golden was made with; "
+                               f"put the course's file on RASTER_ASSETS or --assets)")
+                    continue
                 gw, gh = golden_size(sc.render.width, sc.render.height, width)
                 res["_render"], res["_samples"] = (gw, gh), sc.render.samples
                 if d.enabled:

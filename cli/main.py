@@ -18,6 +18,7 @@ import click
 from .common import CliFailure
 
 PROG = "raster"
+DISTRIBUTION = "raster-games101"      # the name on the package index ("raster" there is another project)
 
 
 class _Interrupted(Exception):
@@ -27,7 +28,7 @@ class _Interrupted(Exception):
 def _version() -> str:
     try:
         from importlib.metadata import version
-        return version("raster")
+        return version(DISTRIBUTION)
     except Exception:  # not installed (PYTHONPATH use): ask the package
         import rasterizer
         return rasterizer.__version__

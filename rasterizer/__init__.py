@@ -20,7 +20,7 @@ from rasterizer.core import env as _env  # noqa: F401  (sets NUMBA_CACHE_DIR bef
 from rasterizer.core import __version__  # noqa: F401
 
 _EXPORTS = {
-    "RenderWarning": "scene.defaults", "warmup": "frame.precompile",
+    "RenderWarning": "scene.defaults", "asset_path": "scene.assets", "warmup": "frame.precompile",
     "render": "frame.renderer", "Renderer": "frame.renderer", "Frame": "frame.frame",
     "Visibility": "tiles.visibility", "SceneError": "core.errors", "RenderError": "core.errors",
     "write_image": "frame.output",

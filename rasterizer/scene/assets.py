@@ -2,8 +2,8 @@
 meshes, textures and the files a mesh names (glTF buffers).
 
 * A relative path is looked up in the scene file's folder (the current folder for a scene given
-  as a dict), then each `--assets` folder, then each RASTER_ASSETS folder; the first existing
-  candidate wins. Absolute paths (and ~) are taken as they are.
+  as a dict), then each `--assets` folder, then each RASTER_ASSETS folder, then the package's
+  own assets (data/assets: Spot); the first existing candidate wins. Absolute paths (and ~) are taken as they are.
 * Whatever is found must be a regular file within its size limit (no FIFO, device or directory).
 * Confined (`--confine`, ``load_scene(..., confine=True)``): absolute paths are refused, and so is
   any candidate whose real path (symlinks resolved) is outside every search folder — ``../x``, a
@@ -23,19 +23,29 @@ from rasterizer.core.files import file_type, inside, size_text
 from rasterizer.core.limits import MAX_IMAGE_BYTES, MAX_MESH_BYTES
 from rasterizer.assets.mesh_files import locate_side_file
 
-__all__ = ["asset_search_path", "find_asset_folder", "AssetPolicy", "LIMITS"]
+__all__ = ["asset_search_path", "asset_path", "find_asset_folder", "AssetPolicy", "LIMITS",
+           "PACKAGED_ASSETS", "GENERATED"]
 
 LIMITS = {"mesh": MAX_MESH_BYTES, "texture": MAX_IMAGE_BYTES}
 
 
-def asset_search_path(scene_dir=None, assets=()) -> list[Path]:
+# assets shipped with the package (Spot: mesh and texture public domain, a generated height map;
+# data/assets/spot/README.md), searched after every folder the user gives
+PACKAGED_ASSETS = Path(__file__).resolve().parent.parent / "data" / "assets"
+GENERATED = (PACKAGED_ASSETS / "spot" / "hmap.jpg",)      # stand-ins, not the course's files
+
+
+def asset_search_path(scene_dir=None, assets=(), packaged=True) -> list[Path]:
     """Directories searched for relative asset paths, in order: the scene file's folder (or the
-    current directory for scenes given as dicts), each of `assets`, then each entry of RASTER_ASSETS
-    (os.pathsep-separated).  Duplicates are dropped."""
+    current directory for scenes given as dicts), each of `assets`, each entry of RASTER_ASSETS
+    (os.pathsep-separated), then (packaged) the package's own assets (PACKAGED_ASSETS: spot/).
+    Duplicates are dropped."""
     dirs = [Path(scene_dir) if scene_dir is not None else Path.cwd()]
     dirs += [Path(os.path.expanduser(str(a))) for a in assets]
     env = os.environ.get("RASTER_ASSETS", "")
     dirs += [Path(os.path.expanduser(p)) for p in env.split(os.pathsep) if p.strip()]
+    if packaged:
+        dirs.append(PACKAGED_ASSETS)
     out, seen = [], set()
     for d in dirs:
         key = str(d.absolute())
@@ -45,11 +55,27 @@ def asset_search_path(scene_dir=None, assets=()) -> list[Path]:
     return out
 
 
-def find_asset_folder(*relative, extra=(), fallbacks=()):
+def asset_path(relative, assets=()) -> Path:
+    """The file `relative` (e.g. "spot/spot_texture.png") as the scenes find it: in each of
+    `assets`, each RASTER_ASSETS folder, then the package's own assets (Spot ships with the
+    package). Raises SceneError naming every place it looked and what to do."""
+    rel = Path(relative)
+    dirs = asset_search_path(None, assets)[1:]
+    for d in dirs:
+        if (d / rel).is_file():
+            return (d / rel).resolve()
+    looked = ", ".join(str(d / rel) for d in dirs)
+    raise SceneError(f'asset file not found: "{relative}"; looked in: {looked} (put it in a '
+                     f'folder on RASTER_ASSETS, or pass assets=[folder])')
+
+
+def find_asset_folder(*relative, extra=(), fallbacks=(), packaged=False):
     """The first folder of the asset search path (`extra` folders, then RASTER_ASSETS, then
-    `fallbacks`) that holds every one of the `relative` files, as an absolute Path, or None.
-    The one asset search of scenes, benchmarks and tests (e.g. the folder containing spot/)."""
-    for d in asset_search_path(None, extra)[1:] + [Path(f).absolute() for f in fallbacks]:
+    `fallbacks`, then with `packaged` the package's assets) that holds every one of the
+    `relative` files, as an absolute Path, or None (for benchmarks and tests: the folder
+    containing spot/; user code: asset_path)."""
+    dirs = asset_search_path(None, extra, packaged=False)[1:] + [Path(f).absolute() for f in fallbacks]
+    for d in dirs + ([PACKAGED_ASSETS] if packaged else []):
         if all((d / r).is_file() for r in relative):
             return d.resolve()
     return None
