@@ -179,8 +179,8 @@ def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
 
 
 def _stand_ins(sc) -> str:
-    """The generated stand-in asset a scene would use (rasterizer.scene.assets.GENERATED), or ""."""
-    from rasterizer.scene.assets import GENERATED
+    """The generated stand-in asset a scene would use (rasterizer.scene.asset_paths.GENERATED), or ""."""
+    from rasterizer.scene.asset_paths import GENERATED
     for o in sc.objects:
         for t in o.material.textures():
             if t.path is not None and Path(t.path).resolve() in GENERATED:

@@ -4,7 +4,7 @@
     frame = rasterizer.render(scene, aovs=("depth",))
     frame.color   # (H, W, 3) float32 linear;  frame.depth, frame.aovs, frame.stats
 
-Scenes can also be built by hand (README "Building scenes in Python"):
+Scenes can also be built by hand (docs/python.md, "Building scenes"):
 
     scene = rasterizer.Scene(width=640, height=480)
     scene.add(rasterizer.Mesh(vertices, faces), material=rasterizer.Material(color=(0.8, 0.3, 0.2)))
@@ -15,12 +15,12 @@ numba or the kernels.
 """
 import importlib as _importlib
 
-from rasterizer.core import env as _env  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
+from rasterizer.core import (env as _env)  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
 
 from rasterizer.core import __version__  # noqa: F401
 
 _EXPORTS = {
-    "RenderWarning": "scene.defaults", "asset_path": "scene.assets", "warmup": "frame.precompile",
+    "RenderWarning": "scene.defaults", "asset_path": "scene.asset_paths", "warmup": "frame.precompile",
     "render": "frame.renderer", "Renderer": "frame.renderer", "Frame": "frame.frame",
     "Visibility": "tiles.visibility", "SceneError": "core.errors", "RenderError": "core.errors",
     "write_image": "frame.output",

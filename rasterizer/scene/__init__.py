@@ -11,20 +11,23 @@ hand. Layout (each module's docstring says what it does and touches):
     build.py     load_scene: validate, locate, load meshes, check the budget, build
     summary.py   scene_summary (raster info)
     save.py      save_scene
-    reference.py the README's scene reference tables, generated from the declarations
+    docs.py      the scene reference tables of docs/scenes.md, generated from the declarations
 
     scene = load_scene("scenes/lights.yaml", overrides=["camera.fov=35"], assets=["~/assets"])
 
 Pure Python/NumPy (no numba).
 """
-from rasterizer.core.limits import COVERAGE_MODES, DISPLACEMENT_MODES, MAX_SAMPLES_TOTAL, NORMAL_MAP_SPACES, SAMPLE_COUNTS, SHADERS, TANGENT_FRAMES, TILE_SIZES
+from rasterizer.core.limits import (COVERAGE_MODES, DISPLACEMENT_MODES, MAX_SAMPLES_TOTAL,
+                                    NORMAL_MAP_SPACES, SAMPLE_COUNTS, SHADERS, TANGENT_FRAMES,
+                                    TILE_SIZES)
 from rasterizer.assets.mesh_files import load_mesh  # noqa: F401
 from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
-from rasterizer.scene.assets import asset_search_path
+from rasterizer.scene.asset_paths import asset_search_path
 from rasterizer.scene.build import DEFAULT_SCENE, load_scene
 from rasterizer.scene.lights import DirectionalLight, Shadow, SpotLight
-from rasterizer.scene.model import Bump, Camera, Displacement, Lights, Material, NormalMap, PointLight, RenderSettings, Scene, SceneObject, model_matrix
+from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
+                                    PointLight, RenderSettings, Scene, SceneObject, model_matrix)
 from rasterizer.scene.save import save_scene
 from rasterizer.scene.summary import scene_summary
 

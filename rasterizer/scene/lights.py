@@ -2,7 +2,7 @@
 optional shadow map (`shadow:`).
 
 Every key is one `key(kind, default, doc)` declaration (validation, `--set`, defaults, the
-summary, save_scene and the README reference read it). Checks that relate several keys or need
+summary, save_scene and the scene reference read it). Checks that relate several keys or need
 more than a kind (a zero direction, cone angles out of order) are `light_problems`, run by the
 loader at the key's path and by the constructors. Pure Python + NumPy: imports keys, limits,
 errors.
@@ -15,8 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from rasterizer.core.errors import SceneError
-from rasterizer.core.keys import REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce, key, strict
-from rasterizer.core.limits import MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION, SHADOW_PCF
+from rasterizer.core.keys import (REQUIRED, RGB, Choice, Custom, Int, Number, OrNull, Vec, coerce,
+                                  key, strict)
+from rasterizer.core.limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
+                                    SHADOW_PCF)
 
 __all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "Lights", "light_problems"]
 

@@ -2,7 +2,7 @@
 
 Every scene key of a section is one dataclass field made by `key(kind, default, doc)`: that
 declaration is the key's type, range, choices, default and documentation, read by validation,
-`--set`, the defaults, `scene_summary`, `save_scene` and the README reference (reference.py).
+`--set`, the defaults, `scene_summary`, `save_scene` and the scene reference (docs.py).
 Constructing a dataclass checks its fields (SceneError naming ``Class(argument)``); checks that
 relate several fields (`problems()`) run in load_scene, in `Scene(...)` and in the named camera
 constructors, not in `dataclasses.replace`, so a renderer test can still hand over odd cameras.
@@ -20,8 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from rasterizer.core.errors import SceneError
-from rasterizer.core.keys import REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number, OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, strict, suggest
-from rasterizer.core.limits import BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE, DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE, MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS, NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS, SHADING_RATES, TANGENT_FRAMES, TILE_SIZES
+from rasterizer.core.keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number,
+                                  OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, strict,
+                                  suggest)
+from rasterizer.core.limits import (BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
+                                    DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE,
+                                    MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
+                                    NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS,
+                                    SHADING_RATES, TANGENT_FRAMES, TILE_SIZES)
 from rasterizer.assets.mesh_files import from_trimesh
 from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
