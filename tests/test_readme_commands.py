@@ -46,7 +46,7 @@ OUTPUT = {                                    # lines of indented blocks that ar
     "scene.yaml:12: objects[0].material.shininess:": "an error message",
     "raster [--debug] COMMAND [ARGS]...": "the synopsis",
 }
-COMMAND_WORDS = {"raster", "python", "pip", "mkdir", "cp", "export", "eval", "dask", "kill",
+COMMAND_WORDS = {"raster", "python", "pip", "mkdir", "cp", "export", "eval", "dask", "kill", "cat",
                  "_RASTER_COMPLETE=fish_source"}
 
 
