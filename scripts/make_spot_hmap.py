@@ -65,7 +65,7 @@ def main(argv):
     from PIL import Image
     out = Path(argv[0]) if argv else OUT
     out.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(image()).save(out, format="JPEG", quality=90)
+    Image.fromarray(image()).save(out, format="JPEG", quality=90, subsampling=0)
     print(out)
 
 

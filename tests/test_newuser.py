@@ -310,3 +310,51 @@ def test_api_reports_cold_start_with_the_right_total(tmp_path, scene):
     assert first.startswith(f"compiling {n} kernels (first run") and n == int(used)
     assert last_kernel.startswith(f"kernel {n}/{n} ")
     assert done.startswith(f"compiled {n} kernels in") and warmed == "1"
+
+
+# ----------------------------------------------------------------------------- Spot, package name
+
+def test_spot_ships_with_the_package(tmp_path):
+    """Without RASTER_ASSETS the Spot scenes load the packaged mesh and texture (the same bytes
+    as Crane's files), and the height map is the generated stand-in the script makes."""
+    from rasterizer.scene.asset_paths import GENERATED, PACKAGED_ASSETS
+    env = {k: v for k, v in os.environ.items() if k != "RASTER_ASSETS"}
+    r = subprocess.run([sys.executable, "-c", "import rasterizer as rz; "
+                        "s = rz.load_scene('scenes/games101/displacement.yaml'); "
+                        "print(s.objects[0].source); print(s.textures['hmap'].path); "
+                        "print(rz.asset_path('spot/spot_texture.png'))"],
+                       cwd=REPO, capture_output=True, text=True, timeout=120,
+                       env={**env, "PYTHONPATH": str(REPO)})
+    assert r.returncode == 0, r.stderr
+    mesh, hmap, tex = r.stdout.split()
+    assert Path(mesh) == PACKAGED_ASSETS / "spot" / "spot_triangulated_good.obj"
+    assert Path(hmap) == GENERATED[0] and Path(tex) == PACKAGED_ASSETS / "spot" / "spot_texture.png"
+    assert "public domain" in (PACKAGED_ASSETS / "spot" / "LICENSE-spot.txt").read_text()
+    with pytest.raises(rz.SceneError, match=r'asset file not found: "spot/nope.png"; looked in: .*RASTER_ASSETS'):
+        rz.asset_path("spot/nope.png")
+
+
+def test_generated_height_map_matches_its_script():
+    import imageio.v3 as iio
+    sys.path.insert(0, str(REPO / "scripts"))
+    try:
+        import make_spot_hmap
+    finally:
+        sys.path.pop(0)
+    want = make_spot_hmap.image().astype(np.float64)
+    got = iio.imread(REPO / "rasterizer" / "data" / "assets" / "spot" / "hmap.jpg").astype(np.float64)
+    assert got.shape == want.shape == (800, 800, 3)
+    assert np.abs(got - want).mean() < 6.0       # JPEG quality 90, 4:4:4, of thin stone borders
+    assert np.corrcoef(got.ravel(), want.ravel())[0, 1] > 0.95
+    assert np.allclose(want.reshape(-1, 3).mean(axis=0), (127.5, 127.5, 213), atol=3)
+
+
+def test_distribution_name():
+    import tomllib
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text())
+    assert meta["project"]["name"] == "raster-games101"
+    assert meta["project"]["scripts"] == {"raster": "cli.main:main"}
+    assert "data/assets/spot/*" in meta["tool"]["setuptools"]["package-data"]["rasterizer"]
+    from cli import main
+    assert main.DISTRIBUTION == "raster-games101"
+    assert "raster-games101" in (REPO / "README.md").read_text()
