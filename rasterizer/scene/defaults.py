@@ -22,12 +22,11 @@ lights the frame uses, and the notes saying which defaults applied (Frame.stats[
 from __future__ import annotations
 
 import copy
-import math
 
 import numpy as np
 
 from rasterizer.core.errors import SceneError
-from rasterizer.scene.camera import FIT_DIRECTION, Camera, fit_camera, scene_bounds  # noqa: F401
+from rasterizer.scene.camera import fit_camera, scene_bounds  # noqa: F401  (scene_bounds: API)
 from rasterizer.scene.lights import DirectionalLight, Lights
 
 __all__ = ["DEFAULT_RIG", "scene_bounds", "fit_camera", "default_rig", "resolve", "lit_objects",
