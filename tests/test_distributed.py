@@ -241,9 +241,15 @@ def test_batch_on_cluster_is_bit_identical_and_reports_failures(tmp_path, cluste
     write_scenes(tmp_path / "scenes", 4)
     mesh_scene = _mesh_scene(tmp_path)
     (tmp_path / "scenes" / "broken.yaml").write_text(BROKEN)
-    # a corrupt texture passes the client's checks and fails on the worker, at render time
+    # a corrupt texture passes the client's checks (a PNG whose header is intact, so it is an
+    # image file; the pixel data cut short) and fails on the worker, at render time
     (tmp_path / "bad").mkdir()
-    (tmp_path / "bad" / "junk.png").write_bytes(b"not a png at all")
+    import io
+    from PIL import Image
+    buf = io.BytesIO()
+    Image.fromarray(np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)).save(buf, "PNG")
+    junk = buf.getvalue()[:80]
+    (tmp_path / "bad" / "junk.png").write_bytes(junk)
     (tmp_path / "bad" / "corrupt.yaml").write_text(
         MESH_SCENE.replace("maps/checks.png", "junk.png").replace(
             "  - {name: quad, mesh: meshes/quad.obj, material: m}\n", "").replace(
@@ -270,7 +276,7 @@ def test_batch_on_cluster_is_bit_identical_and_reports_failures(tmp_path, cluste
     assert {r["worker"] for r in doc["results"] if r["ok"]} <= set(doc["workers"])
     assert sum(w["tasks"] for w in doc["workers"].values()) == 6      # + the corrupt texture
     # every file the scenes use went to the cluster, once
-    assert doc["traffic"]["blob_bytes"] == len(b"not a png at all") + sum(
+    assert doc["traffic"]["blob_bytes"] == len(junk) + sum(
         p.stat().st_size for p in (tmp_path / "proj").rglob("*") if p.is_file()
         and p.name != "scene.yaml")
     manifest = json.loads((tmp_path / "remote" / ".raster-manifest.json").read_text())

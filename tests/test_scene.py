@@ -410,7 +410,9 @@ def test_missing_file_lists_where_it_looked(tmp_path, monkeypatch):
     p = write(tmp_path / "scene", SCENE_WITH_FILES)
     monkeypatch.setenv("RASTER_ASSETS", str(tmp_path / "env"))
     e = error_of(p, assets=[tmp_path / "extra"])
-    looked = ", ".join(str(d / "tex" / "a.png") for d in (tmp_path / "scene", tmp_path / "extra", tmp_path / "env"))
+    from rasterizer.scene.asset_paths import PACKAGED_ASSETS        # searched last
+    looked = ", ".join(str(d / "tex" / "a.png") for d in (tmp_path / "scene", tmp_path / "extra",
+                                                          tmp_path / "env", PACKAGED_ASSETS))
     assert str(e) == (f'{p}:2: textures.t.file: texture file not found: "tex/a.png"; looked in: {looked} '
                       f'(add a folder with --assets or RASTER_ASSETS)')
 
@@ -1002,8 +1004,12 @@ def test_scene_file_limits_checked_before_reading(tmp_path):
     assert "scene files are read only up to 4.0 MiB" in str(error_of(big))
     assert str(error_of("/dev/zero")) == "/dev/zero: is a character device, not a regular scene file"
     fifo = tmp_path / "f.yaml"
-    os.mkfifo(fifo)
-    assert "is a FIFO (named pipe), not a regular scene file" in str(error_of(fifo))
+    os.mkfifo(fifo)                 # read as a pipe (issue 27): with no writer, a bounded wait
+    os.environ["RASTER_PIPE_TIMEOUT"] = "0.3"
+    try:
+        assert "no data from the pipe within 0.3 s" in str(error_of(fifo))
+    finally:
+        del os.environ["RASTER_PIPE_TIMEOUT"]
 
 
 # ----------------------------------------------------------------------------- the path policy

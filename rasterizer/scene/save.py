@@ -156,7 +156,7 @@ def scene_data(scene: Scene, folder, stem="scene") -> tuple[dict, dict]:
     from rasterizer.scene.defaults import camera_is_fitted, lights_are_default
     data: dict = {"render": _section(scene.render, RenderSettings)}
     cam = _section(scene.camera, Camera)
-    if camera_is_fitted(scene):         # left out, so the loaded scene is fitted again
+    if camera_is_fitted(scene) and scene.objects:    # left out: the loaded scene is fitted again
         cam = {k: v for k, v in cam.items() if k not in ("eye", "target")}
     data["camera"] = cam
     if not lights_are_default(scene):   # no lights key: the default rig again where it applies
