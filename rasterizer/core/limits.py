@@ -71,7 +71,9 @@ CAMERA_TYPES = ("perspective", "orthographic")
 NORMAL_MAP_SPACES = ("tangent", "object")
 DISPLACEMENT_MODES = ("geometry", "shading")
 TANGENT_FRAMES = ("per_pixel", "per_vertex")
-FILTERS = ("nearest", "bilinear", "trilinear")
+FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
+MIP_FILTERS = ("trilinear", "anisotropic")   # the filters that read mip levels (uv derivatives)
+MAX_ANISOTROPY = 64               # texture max_anisotropy: taps along the footprint (default 16)
 WRAPS = ("repeat", "clamp", "mirror")
 TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves")
 AOV_NAMES = ("depth", "normal", "triangle_id", "uv", "position")
@@ -84,7 +86,7 @@ IMAGE_OUTPUTS = (".png", ".jpg", ".jpeg", ".exr", ".npy", ".tif", ".tiff")
 MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".npz")
 
 # --- kernel codes shared between stages ------------------------------------------------------
-FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = 0, 1, 2
+FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC = 0, 1, 2, 3
 WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2
 CULL_NONE, CULL_BACK, CULL_FRONT = 0, 1, 2
 # per input triangle (setup.classify)
@@ -110,8 +112,8 @@ KD_MULT_NONE, KD_MULT_VERTEX, KD_MULT_BASE = 0, 1, 2   # texel * nothing / verte
 MF_BASE, MF_KA, MF_KS = 0, 3, 6    # RGB triples
 MF_SHININESS, MF_NMAP_STRENGTH, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_MID, MF_COLUMNS = range(9, 16)
 # texture table columns: first row in the level table, level count, filter, wrap, decode table
-# row of 8-bit texels (-1: float32 texels)
-TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_COLUMNS = range(6)
+# row of 8-bit texels (-1: float32 texels), max_anisotropy (anisotropic filter's tap limit)
+TI_LEVEL0, TI_NLEVELS, TI_FILTER, TI_WRAP, TI_LUT, TI_ANISO, TI_COLUMNS = range(7)
 # per-frame counters of the tile loop (per tile)
 (TS_COVERED, TS_CLAMPED, TS_SHADED, TS_TEXTURED, TS_NORMAL_MAPPED, TS_BUMPED, TS_LIT,
  TS_COLUMNS) = range(8)
@@ -120,16 +122,19 @@ PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 (PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)
 
 # --- lights and shadows (rasterizer.scene.lights, lighting, shadows) --------------------------
-LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT = 0, 1, 2
+LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
 SHADOW_PCF = (1, 3, 5)             # percentage-closer filter widths: 1, 3x3, 5x5 taps
 MIN_SHADOW_RESOLUTION = 16
 MAX_SHADOW_RESOLUTION = 8192       # per map (a point light has six of them)
 MAX_SPOT_ANGLE = 89.0              # the spot map is a perspective projection of the outer cone
 MAX_SLOPE_TAN = 100.0              # slope-scaled bias: tan(angle to the light) capped (~89.4°)
 SHADOW_MARGIN = 1e-3               # fitted map volumes grow by this share of the scene's size
-# columns of the light table the lighting stage reads (one float32 row per light)
+# columns of the light table the lighting stage reads (one float32 row per light); an area light
+# (rasterizer.area_light): P centre, D normal, RGB radiance, AX..AZ / BX..BZ the half edges
+# (w/2)·e_w and (h/2)·e_h, TWO_SIDED 0 or 1
 (LX_TYPE, LX_PX, LX_PY, LX_PZ, LX_DX, LX_DY, LX_DZ, LX_R, LX_G, LX_B, LX_COS_OUTER, LX_COS_INNER,
- LX_SHADOW, LX_PCF, LX_BIAS, LX_SLOPE, LX_COLUMNS) = range(17)
+ LX_SHADOW, LX_PCF, LX_BIAS, LX_SLOPE, LX_AX, LX_AY, LX_AZ, LX_BX, LX_BY, LX_BZ, LX_TWO_SIDED,
+ LX_COLUMNS) = range(24)
 # columns of the shadow map table (one float64 row per map; a point light has six, face
 # 2*axis + (component < 0)): the map's view-projection (16, row-major), its linear-depth row (4),
 # texel size at depth d = TEXEL_A + TEXEL_B * d (world units), resolution, offset of its texels

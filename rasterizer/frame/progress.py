@@ -94,7 +94,7 @@ def _light_slots(R, packed) -> list:
     if not _light_table(R):
         return []
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    return slots_for(sorted(flags), R.scene.lights.shadowed())
+    return slots_for(sorted(flags), R.scene.lights.shadowed(), bool(R.scene.lights.areas))
 
 
 def _light_kernels(R, packed):
