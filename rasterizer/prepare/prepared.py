@@ -6,7 +6,8 @@ into real geometry, textures packed with their mip chains, one MaterialPlan per 
 (named fields, the effect set of that material), lights as flat arrays, and the counts of what
 preparation did. Reads the scene model and the effect set; knows nothing of frames or buffers, so
 the renderer, the float64 oracle (reference_shade) and the accuracy study take the same public
-inputs. NumPy only (no kernels run here).
+inputs. NumPy, with the heavy loops (mip chains, procedural textures, face normals) in the
+kernels of rasterizer.assets.prep_kernels.
 """
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ from rasterizer.prepare import effects as fx
 from rasterizer.core import transforms
 from rasterizer.core.errors import RenderError
 from rasterizer.core.limits import FILTERS, MIP_FILTERS, WRAPS
-from rasterizer.assets.textures import build_mips, luminance
+from rasterizer.assets import asset_cache as assetcache
+from rasterizer.assets.textures import luminance
 
 F32 = np.float32
 FILTER_CODES = {name: code for code, name in enumerate(FILTERS)}     # = limits.FILTER_*
@@ -65,9 +67,23 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut,
                              tex.max_anisotropy)
     if image is not None:
-        levels = build_mips(image) if mipmaps else [image]
+        from rasterizer.assets.prep_kernels import build_mips as kernel_mips
+        data, table = _pack_levels(kernel_mips(image) if mipmaps else [image])
+    elif mipmaps:
+        # the packed chain itself comes from the asset cache (memory-mapped: nothing is copied
+        # or read before the frame samples it)
+        def make():
+            from rasterizer.assets.prep_kernels import build_mips as kernel_mips   # (no 2nd entry)
+            return list(_pack_levels(tex._mips if tex._mips is not None
+                                     else kernel_mips(tex.image())))
+        data, table = tex._on_disk("packed", make)
     else:
-        levels = tex.mips() if mipmaps else [tex.image()]
+        data, table = _pack_levels([tex.image()])
+    return PackedTexture(data, table, flt, wrap, max_anisotropy=tex.max_anisotropy)
+
+
+def _pack_levels(levels):
+    """-> (all levels' texels, flat float32; (levels, 4) int64 rows (offset, w, h, channels))."""
     table = np.zeros((len(levels), 4), np.int64)
     parts, off = [], 0
     for i, img in enumerate(levels):
@@ -78,8 +94,7 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
         table[i] = (off, w, h, c)
         parts.append(img.ravel())
         off += img.size
-    return PackedTexture(np.concatenate(parts), table, flt, wrap,
-                         max_anisotropy=tex.max_anisotropy)
+    return np.concatenate(parts), table
 
 
 @dataclass(eq=False)
@@ -248,19 +263,46 @@ def _displace(obj, m, scene, stats):
     n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
     mw = Mesh(transforms.transform_points(obj.model, m.positions).astype(F32), m.faces,
               transforms.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
+    view_proj = None
     if d.budget_px:
         r = scene.render
         view, proj, _ = transforms.camera_matrices(scene.camera, r.width, r.height)
-        project = tessellate.perspective_projector(proj @ view, r.width, r.height, near_w=1e-9)
-        mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions, curved=True)
-    else:
-        mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+        view_proj = (proj @ view, r.width, r.height)
 
-    def height(uvs):
-        return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-    md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+    def make():
+        if view_proj is not None:
+            project = tessellate.perspective_projector(*view_proj, near_w=1e-9)
+            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions,
+                                     curved=True)
+        else:
+            mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+
+        def height(uvs):
+            return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
+        md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+        return _mesh_arrays(md)
+
+    name = assetcache.key("displaced", _mesh_arrays(mw), himg, filt, wrap, float(d.scale),
+                          float(d.midlevel), int(d.subdivisions), d.budget_px, view_proj)
+    md = _mesh_of(assetcache.fetch(name, make), m.name)
     stats["tessellated_triangles"] += md.triangle_count
     return md
+
+
+_MESH_FIELDS = ("positions", "faces", "normals", "uvs", "colors")
+
+
+def _mesh_arrays(mesh) -> list:
+    """A mesh's arrays for the asset cache: a presence mask, then the arrays present."""
+    vals = [getattr(mesh, k) for k in _MESH_FIELDS]
+    return [np.array([v is not None for v in vals])] + [v for v in vals if v is not None]
+
+
+def _mesh_of(arrays, name):
+    from rasterizer.assets.meshes import Mesh
+    present, rest = arrays[0], list(arrays[1:])
+    vals = [rest.pop(0) if have else None for have in present]
+    return Mesh(*vals, name)
 
 
 def _tangents(model, m, n, stats):
@@ -282,16 +324,11 @@ def world_tangents(model, tangents) -> np.ndarray:
 
 
 def face_normals_of(positions, faces) -> np.ndarray:
-    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces)."""
-    p = positions.astype(np.float64)
-    a = p[faces[:, 0]]
-    e1, e2 = p[faces[:, 1]] - a, p[faces[:, 2]] - a
-    fn = np.empty_like(e1)      # np.cross and np.linalg.norm's operations, without their overhead
-    fn[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
-    fn[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
-    fn[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    ln = np.sqrt(fn[:, 0] * fn[:, 0] + fn[:, 1] * fn[:, 1] + fn[:, 2] * fn[:, 2])[:, None]
-    return np.ascontiguousarray(np.divide(fn, ln, out=np.zeros_like(fn), where=ln > 0), dtype=F32)
+    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces), computed
+    by assets.prep_kernels.face_normals (the same bytes as core.transforms.face_normals_numpy,
+    its oracle)."""
+    from rasterizer.assets.prep_kernels import face_normals
+    return face_normals(positions, faces)
 
 
 def _cat(parts, width):
