@@ -38,8 +38,8 @@ __all__ = [
     "mip_sizes", "sample_reference", "Texture", "TEXTURE_KEYS", "PROCEDURAL_DEFAULTS", "image_header",
 ]
 
-from rasterizer.core.limits import (FILTERS, MAX_ANISOTROPY, MAX_IMAGE_BYTES, MAX_OCTAVES, MAX_SEED, MAX_SIZE,
-                                    MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
+from rasterizer.core.limits import (F32_MAX, FILTERS, MAX_ANISOTROPY, MAX_IMAGE_BYTES, MAX_OCTAVES,
+                                    MAX_SEED, MAX_SIZE, MAX_TEXTURE_SCALE, TEXTURE_TYPES, WRAPS)
 
 _GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-exported
 
@@ -68,6 +68,9 @@ def linear_to_srgb(x) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- image files
 
+_ROWS_VALUES = 1 << 20             # values converted per block of rows (bounded float64 temporaries)
+
+
 def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     arr = np.asarray(arr)
     if arr.ndim == 4:              # animated / multi-page: first frame
@@ -77,29 +80,78 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     if arr.ndim != 3 or arr.shape[2] not in (1, 2, 3, 4) or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise ValueError(f"unsupported image shape {arr.shape}")
     kind = arr.dtype.kind
-    if kind == "b":
-        out = arr.astype(np.float64)
-        integer = True
-    elif kind in "ui":
+    if kind not in "buif":
+        raise ValueError(f"unsupported pixel type {arr.dtype}")
+    scale = None
+    if kind in "ui":
         if arr.dtype.itemsize == 1:
             scale = 255.0
         elif arr.dtype.itemsize == 2 or int(arr.max(initial=0)) <= 65535:
             scale = 65535.0                # 16-bit data (Pillow may hand it over as int32)
         else:
             scale = float(np.iinfo(arr.dtype).max)
-        out = np.clip(arr.astype(np.float64) / scale, 0.0, 1.0)
-        integer = True
-    elif kind == "f":
-        out = arr.astype(np.float64)       # float files (EXR/float TIFF) are already linear
-        integer = False
-    else:
-        raise ValueError(f"unsupported pixel type {arr.dtype}")
-    if out.shape[2] == 2:                  # grey + alpha -> RGBA
-        out = np.concatenate([out[:, :, :1]] * 3 + [out[:, :, 1:]], axis=2)
-    if srgb and integer:
-        nc = 3 if out.shape[2] == 4 else out.shape[2]
-        out[:, :, :nc] = srgb_to_linear(out[:, :, :nc])
-    return np.ascontiguousarray(out, dtype=np.float32)
+    integer = kind in "bui"                # float files (EXR/float TIFF) are already linear
+    h, w, c = arr.shape
+    out = np.empty((h, w, 4 if c == 2 else c), np.float32)
+    step = max(1, _ROWS_VALUES // (w * c))
+    for r in range(0, h, step):            # elementwise, so blocks give the same values
+        block = arr[r:r + step].astype(np.float64)
+        if scale is not None:
+            block = np.clip(block / scale, 0.0, 1.0)
+        if c == 2:                         # grey + alpha -> RGBA
+            block = np.concatenate([block[:, :, :1]] * 3 + [block[:, :, 1:]], axis=2)
+        if srgb and integer:
+            nc = 3 if block.shape[2] == 4 else block.shape[2]
+            block[:, :, :nc] = srgb_to_linear(block[:, :, :nc])
+        out[r:r + step] = block
+    return out
+
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_depth(data: bytes) -> int | None:
+    """Bits per sample of PNG bytes, from the IHDR chunk (None when not a PNG)."""
+    if len(data) >= 29 and data[:8] == _PNG_SIGNATURE and data[12:16] == b"IHDR":
+        return data[24]
+    return None
+
+
+def decode_image(data: bytes, suffix: str) -> np.ndarray:
+    """The pixels of image file bytes at their full depth: 16-bit PNGs with imagecodecs (libpng;
+    Pillow reads 16-bit RGB as 8-bit), TIFF with imageio's tifffile plugin (16 bits kept), 8-bit
+    PNG/JPEG/BMP with Pillow, anything else with imageio; .npy with NumPy (no pickles). Raises
+    whatever the decoder raises (callers name the file)."""
+    suffix = suffix.lower()
+    if suffix == ".npy":
+        return np.load(io.BytesIO(data), allow_pickle=False)
+    if png_depth(data) == 16:
+        import imagecodecs
+        return imagecodecs.png_decode(data)
+    if suffix in (".png", ".jpg", ".jpeg", ".bmp"):
+        # 8-bit grey, RGB and RGBA with Pillow directly: the same array imageio gives for these
+        # modes, without the ~130 ms of importing imageio in a warm `raster render`
+        try:
+            from PIL import Image
+            with warnings.catch_warnings():     # sizes are checked by the budget, not Pillow
+                warnings.simplefilter("ignore")
+                limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+                try:
+                    with Image.open(io.BytesIO(data)) as im:
+                        if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
+                            return np.array(im)
+                finally:
+                    Image.MAX_IMAGE_PIXELS = limit
+        except MemoryError:
+            raise
+        except Exception:       # anything unusual: imageio decides (and reports) below
+            pass
+    import imageio.v3 as iio
+    with warnings.catch_warnings():          # imageio's plugin probing warns on non-images
+        warnings.simplefilter("ignore")
+        if suffix in (".tif", ".tiff"):
+            return iio.imread(data, extension=suffix, plugin="tifffile")
+        return iio.imread(data, extension=suffix or None)
 
 
 def _read_pixels(path) -> np.ndarray:
@@ -109,24 +161,10 @@ def _read_pixels(path) -> np.ndarray:
         data = read_checked(path, MAX_IMAGE_BYTES, "texture")
     except BadFile as e:
         raise RenderError(e.message, file=path) from None
-    if path.suffix.lower() == ".npy":
-        try:
-            return np.load(io.BytesIO(data), allow_pickle=False)
-        except Exception as exc:
-            raise RenderError(f"cannot read image: {type(exc).__name__}: {exc}", file=path) from None
-    if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"):
-        # 8-bit grey, RGB and RGBA with Pillow directly: the same array imageio gives for these
-        # modes, without the ~130 ms of importing imageio in a warm `raster render`
-        try:
-            from PIL import Image
-            with Image.open(io.BytesIO(data)) as im:
-                if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
-                    return np.array(im)
-        except Exception:       # anything unusual: imageio decides (and reports) below
-            pass
-    import imageio.v3 as iio
     try:
-        return iio.imread(data, extension=path.suffix.lower() or None)
+        return decode_image(data, path.suffix)
+    except MemoryError:
+        raise
     except Exception as exc:
         hint = " (EXR needs an imageio EXR plugin, e.g. imageio[freeimage] or OpenEXR)" \
             if path.suffix.lower() == ".exr" else ""
@@ -356,9 +394,17 @@ def _check_array(a, where="Texture", name="image") -> np.ndarray:
     if a.shape[0] > MAX_SIZE or a.shape[1] > MAX_SIZE:
         raise SceneError(f"expected at most {MAX_SIZE}x{MAX_SIZE} texels, got shape {a.shape}",
                          key=f"{where}({name})")
-    if a.dtype.kind == "f" and not np.isfinite(a).all():
-        raise SceneError(f"the {a.shape} array contains NaN or infinite values", key=f"{where}({name})")
-    return np.ascontiguousarray(a)
+    if a.dtype.kind == "f":
+        if not np.isfinite(a).all():
+            raise SceneError(f"the {a.shape} array contains NaN or infinite values",
+                             key=f"{where}({name})")
+        big = float(np.abs(a).max(initial=0.0))
+        if big > F32_MAX:
+            raise SceneError(f"the {a.shape} array holds {big:.4g}, beyond float32's range "
+                             f"(|x| <= {F32_MAX:.4g}), which the renderer computes in",
+                             key=f"{where}({name})")
+    # the copy rule: a Texture owns a copy of the caller's array (later writes never reach it)
+    return np.array(a, order="C", copy=True)
 
 
 def _nbytes(v) -> int:

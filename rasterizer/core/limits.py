@@ -38,6 +38,7 @@ UP_PARALLEL_EPS = 1e-12            # |f x up| <= eps * |f| * |up|: up is paralle
 RIGID_EPS = 1e-6                   # a camera's world_to_camera rotation: |R^T R - I| <= this
 
 # --- scene values ----------------------------------------------------------------------------
+F32_MAX = 3.4028234663852886e38    # every scene number must fit float32, what the kernels use
 MAX_EXPOSURE = 64                  # render.exposure in stops, -64..64
 MAX_TEXTURE_SCALE = 4096           # procedural texture scale (cells / checks / frequency)
 MAX_OCTAVES = 16                   # noise octaves
@@ -48,16 +49,21 @@ MAX_SCENE_BYTES = 4 << 20          # a scene (YAML) file is read only when at mo
 PIPE_TIMEOUT = 10.0                # s a scene pipe/FIFO may stay silent (RASTER_PIPE_TIMEOUT)
 MAX_MESH_BYTES = 1 << 30           # a mesh file, and each file it references (glTF buffers)
 MAX_IMAGE_BYTES = 256 << 20        # a texture image file
+MAX_COMPARE_BYTES = 1 << 30        # an image or .npy file given to raster compare / golden
 MAX_YAML_ALIASES = 1000            # alias uses (*name, <<: *name) in one scene file
 MAX_YAML_DEPTH = 64                # nesting of mappings and lists in one scene file
 MAX_YAML_NODES = 200_000           # nodes of the document with every alias expanded
-MEMORY_SHARE = 0.5                 # default render.memory_limit: this share of MemAvailable
+MEMORY_SHARE = 0.5                 # default render.memory_limit: this share of the smallest of
+                                   # MemAvailable, rlimit and cgroup headroom (scene.budget)
 FALLBACK_MEMORY = 4 << 30          # ... or of this when the available memory cannot be read
 # resource estimate (rasterizer.scene.budget): bytes the renderer holds per unit
 BUDGET_SAMPLE_BYTES = 64           # visibility 16 + colour 12 + sample index 8 + attributes ~28
 BUDGET_VERTEX_BYTES = 96           # world position/normal/uv/colour/tangent, clip + window coords
 BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bin entries
-BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept + float64 while built
+BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept, the decoded file, blocks
+BUDGET_MIP_TEXEL_BYTES = 28        # ... of a trilinear texture: the mip chain's build peak (level
+                                   # 0 in float32 and float64 and the first level's temporaries;
+                                   # 24 measured with tracemalloc)
 
 # --- scene choices (user-facing enumerations) ------------------------------------------------
 SHADERS = ("normal", "color", "depth", "blinn_phong")
