@@ -489,7 +489,7 @@ F = np.array([[0, 1, 2]])
     lambda: rz.PointLight(position=(1, 0, 0), intensity=1e39),
     lambda: rz.PointLight(position=(1e39, 0, 0), intensity=1),
     lambda: rz.Mesh(np.full((3, 3), 1e39), F),
-    lambda: rz.Mesh(V, F, uv=np.full((3, 2), -1e39)),
+    lambda: rz.Mesh(V, F, uvs=np.full((3, 2), -1e39)),
 ], ids=["color", "ks", "shininess", "texture", "background", "ambient", "intensity", "position",
         "vertices", "uv"])
 def test_values_beyond_float32_are_refused(make):
@@ -499,7 +499,7 @@ def test_values_beyond_float32_are_refused(make):
 
 def tri_scene(material=None, shadow=False, **kw):
     s = rz.Scene(width=16, height=16, **kw)
-    s.add(rz.Mesh(V, F, uv=UV), material=material or rz.Material(shader="color",
+    s.add(rz.Mesh(V, F, uvs=UV), material=material or rz.Material(shader="color",
                                                                   color=(1, 0.5, 0)), name="tri")
     s.camera = rz.Camera.look_at(eye=(0, 0, 3), target=(0, 0, 0))
     if shadow:
@@ -559,7 +559,7 @@ def test_the_copy_rule(kind):
     def build(a):
         s = rz.Scene(width=16, height=16)
         tex = rz.Texture(a["tex"], filter="trilinear" if "trilinear" in kind else "bilinear")
-        s.add(rz.Mesh(a["vertices"], a["faces"], uv=a["uv"], colors=a["colors"]),
+        s.add(rz.Mesh(a["vertices"], a["faces"], uvs=a["uv"], colors=a["colors"]),
               material=rz.Material(shader="color", color=tex), name="tri")
         s.add(rz.Mesh(a["vertices"], a["faces"], colors=a["colors"]),
               material=rz.Material(shader="color", color="vertex"), name="vc",

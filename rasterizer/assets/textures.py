@@ -257,10 +257,8 @@ IMAGE_KINDS = "PNG, JPEG, TIFF, BMP, EXR with an imageio EXR plugin, or a .npy a
 
 
 def not_an_image(path) -> str | None:
-    """None when `path` (a checked regular file) starts like an image this package can decode
-    (Pillow's header reader; imageio's for what Pillow lacks, e.g. EXR), else why not: the check
-    load_scene and Texture(path) run, so a text file named as a texture is refused before any
-    rendering."""
+    """None when `path` starts like an image this package decodes (Pillow's header reader,
+    imageio's for the rest, e.g. EXR), else why not (load_scene and Texture(path) check it)."""
     path = Path(path)
     try:
         if image_header(path) is not None:
@@ -480,8 +478,7 @@ class Texture:
 
     @classmethod
     def from_mapping(cls, d: dict, where: str = "Texture") -> "Texture":
-        """A texture from the keys of a scene file's texture mapping: ``{"file": "wood.png",
-        "filter": "trilinear"}`` or ``{"type": "checker", "scale": 8}``."""
+        """A texture from a scene file's texture mapping ({"file": ...} or {"type": ...})."""
         if not isinstance(d, dict):
             raise SceneError(f"expected a texture mapping, got {type(d).__name__}", key=where)
         ttype = parse_arg(TEXTURE_KEYS["type"].kind, d.get("type", "image"), where, "type")
@@ -493,8 +490,7 @@ class Texture:
         kw = {k: d[k] for k in ("filter", "wrap", "srgb") if k in d}
         if ttype == "image":
             if "file" not in d:
-                raise SceneError('missing required key "file" for a texture of type image',
-                                 key=where)
+                raise SceneError('missing required key "file" for a texture of type image', key=where)
             return cls(d["file"], **kw)
         return cls(type=ttype, params={k: v for k, v in d.items() if k in PARAM_KEYS}, **kw)
 
