@@ -55,6 +55,7 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     for p in L.get("areas", []):
         out.append(f"  area at {_v(p['position'])} facing {_v(p['normal'])}, {_v(p['size'])}, "
                    f"radiance {_v(p['radiance'])}{', two-sided' if p['two_sided'] else ''}")
+    out += [f"default {n}" for n in s.get("defaults", ())]
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")
     for o in s["objects"]:
@@ -128,9 +129,10 @@ def info(scene, overrides, assets, as_json):
     from rasterizer.prepare import effects
     from rasterizer.scene import scene_summary
 
+    from rasterizer.scene.defaults import resolve
     sc = load(scene, overrides, assets)
     summary = scene_summary(sc)
-    eff = effects.derive(sc).as_dict()
+    eff = effects.derive(resolve(sc)[0]).as_dict()      # with the default rig when it applies
     if as_json:
         echo_json({**summary, "effects": eff})
     else:

@@ -18,6 +18,7 @@ import click
 from .common import CliFailure
 
 PROG = "raster"
+DISTRIBUTION = "raster-games101"      # the name on the package index ("raster" there is another project)
 
 
 class _Interrupted(Exception):
@@ -61,7 +62,7 @@ class _EndOfFile(Exception):
 def _version() -> str:
     try:
         from importlib.metadata import version
-        return version("raster")
+        return version(DISTRIBUTION)
     except Exception:  # not installed (PYTHONPATH use): ask the package
         import rasterizer
         return rasterizer.__version__
@@ -108,6 +109,16 @@ def _classify(exc: BaseException) -> tuple[int, str] | None:
     return None
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """The renderer's warnings (rasterizer.scene.defaults.RenderWarning: an empty or black frame)
+    as one `raster: warning:` line; any other warning as Python shows it."""
+    if category.__name__ == "RenderWarning":
+        click.echo(f"{PROG}: warning: {_one_line(message)}", err=True)
+        return
+    import warnings
+    sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
 class RasterGroup(click.Group):
     """A group whose main() turns every failure into one stderr line and an exit status."""
 
@@ -139,6 +150,9 @@ class RasterGroup(click.Group):
         code = 0
         _SIGINT["seen"] = False
         _watch_sigint()
+        import warnings
+        previous = warnings.showwarning
+        warnings.showwarning = _show_warning
         try:
             rv = super().main(args=args, prog_name=prog_name or PROG, complete_var=complete_var,
                               standalone_mode=False, **extra)
@@ -162,6 +176,8 @@ class RasterGroup(click.Group):
                            "and report it)"
             code, msg = known
             click.echo(f"{PROG}: error: {_one_line(msg)}", err=True)
+        finally:
+            warnings.showwarning = previous
         if standalone_mode:
             sys.exit(code)
         return code

@@ -13,13 +13,14 @@ Scenes can also be built by hand (docs/python.md, "Building scenes"):
 Names are imported on first use, so `import rasterizer.core.limits` (or the CLI's --help) does not load
 numba or the kernels.
 """
-import importlib
+import importlib as _importlib
 
 from rasterizer.core import (env as _env)  # noqa: F401  (sets NUMBA_CACHE_DIR before numba is imported)
 
 from rasterizer.core import __version__  # noqa: F401
 
 _EXPORTS = {
+    "RenderWarning": "scene.defaults", "asset_path": "scene.asset_paths", "warmup": "frame.precompile",
     "render": "frame.renderer", "Renderer": "frame.renderer", "Frame": "frame.frame",
     "Visibility": "tiles.visibility", "SceneError": "core.errors", "RenderError": "core.errors",
     "write_image": "frame.output",
@@ -35,11 +36,11 @@ __all__ = sorted(_EXPORTS) + ["__version__"]
 def __getattr__(name):
     module = _EXPORTS.get(name)
     if module is not None:
-        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        value = getattr(_importlib.import_module(f".{module}", __name__), name)
         globals()[name] = value
         return value
     try:
-        return importlib.import_module(f".{name}", __name__)
+        return _importlib.import_module(f".{name}", __name__)
     except ModuleNotFoundError as e:
         if e.name != f"{__name__}.{name}":
             raise
@@ -47,4 +48,6 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+    # the public names (and the standard module attributes), not the helpers of this file
+    return sorted({n for n in globals() if not n.startswith("_") or n.startswith("__")} |
+                  set(_EXPORTS))

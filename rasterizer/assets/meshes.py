@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rasterizer.core.errors import SceneError
-from rasterizer.core.keys import Int, Key, Number, OneOrList
+from rasterizer.core.keys import Int, Key, Number, OneOrList, strict
 
 __all__ = [
     "Mesh", "smooth_normals", "uv_sphere", "icosphere", "plane", "cube", "torus", "cylinder",
@@ -58,12 +58,13 @@ def _check_f32(a, name):
                              f"(|x| <= {F32_MAX:.4g}), which the renderer computes in", key="Mesh")
 
 
+@strict
 @dataclass(eq=False, init=False)
 class Mesh:
     """A triangle mesh: positions (V, 3) float32, faces (F, 3) int32 (CCW = front), optional
     per-vertex normals (V, 3), uvs (V, 2) and linear RGB colors (V, 3), all float32.
 
-        Mesh(vertices, faces, uv=uv, normals=None, colors=None)
+        Mesh(vertices, faces, uvs=uvs, normals=None, colors=None)
         Mesh(positions, faces, normals, uvs, colors, name)          # the field order
 
     Construction checks the structure (shapes, dtypes, attribute lengths, face indices that fit
@@ -78,18 +79,15 @@ class Mesh:
     colors: np.ndarray | None = None
     name: str = ""
     load_report: dict = field(default_factory=dict)
+    _attr_hints = {"uv": ' (did you mean "uvs"?)'}
 
     def __init__(self, positions=None, faces=None, normals=None, uvs=None, colors=None, name="",
-                 *, vertices=None, uv=None, load_report=None):
+                 *, vertices=None, load_report=None):
         pname, uname = "positions", "uvs"
         if vertices is not None:
             if positions is not None:
                 raise SceneError("give positions or vertices, not both", key="Mesh")
             positions, pname = vertices, "vertices"
-        if uv is not None:
-            if uvs is not None:
-                raise SceneError("give uvs or uv, not both", key="Mesh")
-            uvs, uname = uv, "uv"
         if positions is None or faces is None:
             raise SceneError("a mesh needs vertices (V, 3) and faces (F, 3)", key="Mesh")
         p = _real_array(positions, pname, 3, "V")
@@ -125,11 +123,6 @@ class Mesh:
     def vertices(self) -> np.ndarray:
         """Alias of positions."""
         return self.positions
-
-    @property
-    def uv(self):
-        """Alias of uvs."""
-        return self.uvs
 
     @property
     def vertex_count(self) -> int:

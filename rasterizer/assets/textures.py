@@ -29,7 +29,7 @@ from rasterizer.core.arrays import owned
 from rasterizer.core.errors import RenderError, SceneError
 from rasterizer.core.files import BadFile, check_file, open_checked, read_checked
 from rasterizer.core.keys import (REQUIRED, Bool, Choice, Colors2, Custom, Int, Key, Number,
-                                  TexSize, parse_arg, show)
+                                  TexSize, parse_arg, show, strict, suggest)
 from rasterizer.assets.procedural import (PROCEDURAL, bricks_normal, checker, grid, noise,
                                           noise_height, waves)
 
@@ -226,8 +226,13 @@ def image_header(path):
     if path.suffix.lower() == ".npy":
         with open_checked(path, MAX_IMAGE_BYTES, "texture") as f:
             try:
-                version = np.lib.format.read_magic(f)
-                shape = np.lib.format._read_array_header(f, version)[0]
+                fmt = np.lib.format
+                version = fmt.read_magic(f)
+                if hasattr(fmt, "_read_array_header"):      # older NumPy: any version
+                    shape = fmt._read_array_header(f, version)[0]
+                else:
+                    shape = (fmt.read_array_header_1_0 if version == (1, 0)
+                             else fmt.read_array_header_2_0)(f)[0]
             except Exception:
                 return None
         shape = tuple(int(x) for x in shape)
@@ -247,6 +252,31 @@ def image_header(path):
                     Image.MAX_IMAGE_PIXELS = limit
         except Exception:
             return None
+
+
+IMAGE_KINDS = "PNG, JPEG, TIFF, BMP, EXR with an imageio EXR plugin, or a .npy array"
+
+
+def not_an_image(path) -> str | None:
+    """None when `path` starts like an image this package decodes (Pillow's header reader,
+    imageio's for the rest, e.g. EXR), else why not (load_scene and Texture(path) check it)."""
+    path = Path(path)
+    try:
+        if image_header(path) is not None:
+            return None
+    except BadFile as e:
+        return e.message
+    if path.suffix.lower() == ".npy":
+        return "is not a NumPy .npy array of shape (H, W) or (H, W, C)"
+    try:
+        import imageio.v3 as iio
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            iio.improps(read_checked(path, MAX_IMAGE_BYTES, "texture"),
+                        extension=path.suffix.lower() or None)
+        return None
+    except Exception:
+        return f"is not an image file (expected {IMAGE_KINDS})"
 
 
 def to_rgb(img: np.ndarray) -> np.ndarray:
@@ -427,6 +457,7 @@ def _nbytes(v) -> int:
     return sum(_nbytes(x) for x in v) if isinstance(v, (tuple, list)) else 0
 
 
+@strict
 @dataclass(eq=False, init=False)
 class Texture:
     """A texture: an image (a file or an array) or a procedural pattern.
@@ -448,6 +479,7 @@ class Texture:
     filter: str
     wrap: str
     max_anisotropy: int
+    _extra_attrs = ("srgb_given", "linear_of")
 
     def __init__(self, source=None, *, name=None, type=None, path=None, params=None, srgb=None,
                  filter=None, wrap=None, max_anisotropy=None):
@@ -465,6 +497,10 @@ class Texture:
                 except BadFile as e:
                     raise SceneError(f'"{path}" {e.message}' if not e.message.endswith("not found")
                                      else f'texture file not found: "{path}"', key="Texture(path)") from None
+                why = not_an_image(path)
+                if why is not None:
+                    raise SceneError(f'"{path}" {why}; give an image file or an (H, W, C) array',
+                                     key="Texture(path)")
             else:
                 self._array = _check_array(source)
             type = "image"
@@ -484,6 +520,24 @@ class Texture:
         self.max_anisotropy = parse_arg(
             TEXTURE_KEYS["max_anisotropy"].kind, TEXTURE_KEYS["max_anisotropy"].default
             if max_anisotropy is None else max_anisotropy, "Texture", "max_anisotropy")
+
+    @classmethod
+    def from_mapping(cls, d: dict, where: str = "Texture") -> "Texture":
+        """A texture from a scene file's texture mapping ({"file": ...} or {"type": ...})."""
+        if not isinstance(d, dict):
+            raise SceneError(f"expected a texture mapping, got {type(d).__name__}", key=where)
+        ttype = parse_arg(TEXTURE_KEYS["type"].kind, d.get("type", "image"), where, "type")
+        allowed = texture_keys(ttype)
+        for k in d:
+            if k not in allowed:
+                raise SceneError(f'unknown key "{k}"{suggest(k, allowed)} for a texture of type '
+                                 f'{ttype}; allowed: {", ".join(allowed)}', key=where)
+        kw = {k: d[k] for k in ("filter", "wrap", "srgb") if k in d}
+        if ttype == "image":
+            if "file" not in d:
+                raise SceneError('missing required key "file" for a texture of type image', key=where)
+            return cls(d["file"], **kw)
+        return cls(type=ttype, params={k: v for k, v in d.items() if k in PARAM_KEYS}, **kw)
 
     @property
     def array(self):

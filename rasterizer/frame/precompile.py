@@ -20,6 +20,8 @@ import sys
 import threading
 
 from rasterizer.core import jit
+from rasterizer.frame.progress import (_light_slots, _light_table, _oit, cache_is_cold,  # noqa: F401
+                                       expected_kernels, jit_cache_dir)
 
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
@@ -35,59 +37,6 @@ def helper_slots(R, encode8=True):
                             None, None, light_table=_light_table(R), oit=_oit(R)) + \
         _light_slots(R, packed)
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
-
-
-def expected_kernels(R, encode8=True):
-    """How many kernel variants a first frame of R compiles or loads (the progress total): the
-    front end's kernels, the tile loop's worker and stages; the kernels of the clipping path
-    are not counted (whether a frame needs them shows only once its vertices are projected)."""
-    from rasterizer.frame import pipeline
-    from rasterizer.tiles import loop
-    packed = R._packed()
-    r = R.scene.render
-    slots = loop.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
-                             True if encode8 else None,
-                             True if r.coverage == "float" else None, None,
-                             light_table=_light_table(R), oit=_oit(R))
-    # a small mesh: the serial front end and the setup stage; else vertex, setup + its stage,
-    # prefix, fill; and the tile worker
-    front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
-                                            R.prepared.positions.shape[0]) else 5)
-    return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed)
-
-
-def _oit(R):
-    """True when R's frames run the transparency stages (mask or blend materials), else None."""
-    return True if (R.effects.mask or R.effects.blend) else None
-
-
-def _light_table(R) -> bool:
-    """Whether R's Blinn-Phong runs through rasterizer.tiles.lighting (see loop.stages_for)."""
-    from rasterizer.tiles.lighting import needs_table
-    pbr = any(m.shader == "pbr" for m in R.effects.materials)
-    return bool(R.effects.lights) and needs_table(R.scene.lights, pbr)
-
-
-def _light_slots(R, packed) -> list:
-    """rasterizer.tiles.lighting's stages a frame of R calls (one per specular flag of the Blinn-Phong
-    materials; the shadow-lookup variants when a light casts shadows)."""
-    from rasterizer.tiles.lighting import slots_for
-    from rasterizer.core.limits import MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG
-    if not _light_table(R):
-        return []
-    flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    out = slots_for(sorted(flags), R.scene.lights.shadowed(), bool(R.scene.lights.areas))
-    if any(m.shader == "pbr" for m in R.effects.materials):
-        from rasterizer.tiles import pbr
-        out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()))))
-    return out
-
-
-def _light_kernels(R, packed):
-    """The lighting stages and, for shadows, the depth-only map loop."""
-    if not _light_table(R):
-        return 0
-    return len(_light_slots(R, packed)) + (1 if R.scene.lights.shadowed() else 0)
 
 
 def start(specs):
@@ -129,8 +78,8 @@ def _stop(proc):
 
 def _main():
     from rasterizer.core import stages
-    from rasterizer.scene import load_scene
     from rasterizer.frame.renderer import Renderer
+    from rasterizer.scene import load_scene
     jit.init_target_without_blas()
     done = set()
     for source, overrides, assets in json.load(sys.stdin):
@@ -144,6 +93,35 @@ def _main():
                 done.add(slot)
                 print("done", stages.STAGES[slot].name, flush=True)
     return 0
+
+
+def warmup(scenes=None, helper=True, assets=()) -> dict:
+    """Compile (or load) every kernel the given scenes need, ahead of their first render:
+    each scene (a path, a Scene, or None for the built-in scene; default: the built-in scene)
+    is rendered once at 32x32 with its samples. On a cold cache, the shading half compiles in
+    a helper process on the other core (for scenes given as paths, as `raster warmup` does).
+    -> {"scenes": n, "compiled_s": ..., "loaded_s": ..., "cache": folder}."""
+    import dataclasses
+    from rasterizer.frame.renderer import Renderer
+    from rasterizer.scene import load_scene
+    scenes = [None] if scenes is None else list(scenes) if isinstance(scenes, (list, tuple)) \
+        else [scenes]
+    if helper and cache_is_cold() and not jit.seen() and os.environ.get("RASTER_PRECOMPILE", "1") != "0":
+        ov = ["render.width=32", "render.height=32"]
+        specs = [(s, ov, list(assets)) for s in scenes if s is None or isinstance(s, (str, os.PathLike))]
+        if specs:
+            start(specs)
+    before = set(jit.seen())
+    for s in scenes:
+        sc = s if hasattr(s, "objects") else load_scene(s, assets=assets)
+        small = dataclasses.replace(sc.render, width=32, height=32)
+        import copy
+        sc = copy.copy(sc)
+        object.__setattr__(sc, "render", small)
+        Renderer(sc).render(encode8=True)
+    new = [k for k in jit.seen() if k not in before]
+    comp, load = jit.jit_times(new)
+    return {"scenes": len(scenes), "compiled_s": comp, "loaded_s": load, "cache": jit_cache_dir()}
 
 
 if __name__ == "__main__":

@@ -20,15 +20,16 @@ import numpy as np
 
 from rasterizer.assets.gltf import is_gltf
 from rasterizer.core.errors import SceneError
-from rasterizer.core.files import BadFile
+from rasterizer.core.files import BadFile, is_pipe
 from rasterizer.core.limits import MIP_FILTERS
 from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
-from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, texture_keys
+from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, not_an_image, texture_keys
 from rasterizer.scene.asset_paths import AssetPolicy, asset_search_path
 from rasterizer.scene.budget import Budget
 from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
+from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, PointLight, RenderSettings, Scene,
                                     SceneObject, object_problems, transform_matrix)
@@ -176,6 +177,9 @@ class _Builder:
               for k in ("filter", "wrap", "max_anisotropy") if k in d}
         if ttype == "image":
             file = self.resolve(path + ("file",), d["file"], "texture")
+            why = not_an_image(file)
+            if why is not None:
+                v.fail(path + ("file",), f'texture "{file}" {why}; name an image file here')
             srgb = v.parse(path + ("srgb",), Bool(), d["srgb"]) if "srgb" in d else None
             tex = Texture(name=name, type="image", path=file, srgb=srgb, **kw)
         else:
@@ -310,11 +314,16 @@ def _read_source(source):
         if str(source) == "":
             raise SceneError('empty scene path ""; give a scene file (or no argument for the '
                              'built-in default scene)')
+        if str(source) == "-":
+            data, lines = parse_yaml(read_scene_file("-", "<stdin>"), "<stdin>")
+            return data, lines, "<stdin>", None      # relative paths: the current folder
         path = Path(os.path.expanduser(str(source)))
         name = str(source)
         if is_gltf(path):
             return {"objects": [{"name": path.stem, "mesh": path.name}]}, {}, name, path
         data, lines = parse_yaml(read_scene_file(path, name), name)
+        if is_pipe(path):                   # <(gen): relative paths from the current folder
+            return data, lines, name, None
         return data, lines, name, path
     raise TypeError(f"load_scene: source must be a path, a dict or None, got {type(source).__name__}")
 
@@ -481,8 +490,14 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
         render.width = max(1, round(render.height * camera.aspect))   # the camera's own shape
         camera.aspect = None
     lights = _file_lights(lights, assets, camera, objects)
-    return Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
-                 textures=textures, objects=objects, data=data)
+    scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
+                  textures=textures, objects=objects, data=data)
+    cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
+    camera_given = (None if gltf_source or any(k in cam for k in ("eye", "target", "from_file"))
+                    else set(cam))
+    mark_defaults(scene, camera_given=camera_given,
+                  lights_given="lights" in data or getattr(lights, "default_rig", False))
+    return scene
 
 
 def _file_camera(v, camera, assets, render, gltf_source):

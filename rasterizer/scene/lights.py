@@ -16,7 +16,7 @@ import numpy as np
 
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import (REQUIRED, RGB, Bool, Choice, Custom, Int, Number, OrNull, Vec, coerce,
-                                  key)
+                                  key, strict)
 from rasterizer.core.limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
                                     SHADOW_PCF)
 
@@ -24,6 +24,7 @@ __all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "AreaLight",
            "light_problems"]
 
 
+@strict
 @dataclass(eq=False)
 class Shadow:
     """A light's shadow map: rendered depth-only by the tile rasterizer (a cube of six maps for
@@ -81,6 +82,7 @@ def _check(obj):
         raise SceneError(msg, key=f"{name}({k})")
 
 
+@strict
 @dataclass(eq=False)
 class PointLight:
     position: np.ndarray = key(Vec(3), REQUIRED, "world position")
@@ -91,6 +93,7 @@ class PointLight:
         _check(self)
 
 
+@strict
 @dataclass(eq=False)
 class DirectionalLight:
     """A light at infinity (the sun): every surface sees the same direction and irradiance."""
@@ -105,6 +108,7 @@ class DirectionalLight:
         _check(self)
 
 
+@strict
 @dataclass(eq=False)
 class SpotLight:
     """A point light limited to a cone: full intensity inside inner_angle, a smooth (smoothstep
@@ -128,6 +132,7 @@ class SpotLight:
         return math.cos(math.radians(self.outer_angle)), math.cos(math.radians(self.inner_angle))
 
 
+@strict
 @dataclass(eq=False)
 class AreaLight:
     """A rectangle of uniform radiance L, emitting on its normal's side (both sides when
@@ -203,6 +208,7 @@ LIGHT_CLASSES = {"points": PointLight, "directional": DirectionalLight, "spots":
                  "areas": AreaLight}
 
 
+@strict
 @dataclass(eq=False)
 class Lights:
     """Ambient light plus lists of point, directional and spot lights; list-like over the

@@ -21,7 +21,8 @@ import numpy as np
 
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number,
-                                  OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, suggest)
+                                  OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, strict,
+                                  suggest)
 from rasterizer.core.limits import (MIP_FILTERS, BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
                                     DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE,
                                     MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
@@ -32,6 +33,7 @@ from rasterizer.assets.mesh_files import from_trimesh
 from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
 from rasterizer.scene.camera import Camera
+from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.lights import DirectionalLight, Lights, PointLight, Shadow, SpotLight
 from rasterizer.scene.schema import TRANSFORM_KEYS
 
@@ -42,6 +44,7 @@ __all__ = ["RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLi
 
 # ----------------------------------------------------------------------------- render
 
+@strict
 @dataclass(eq=False)
 class RenderSettings:
     width: int = key(Int(1, MAX_SIZE), 640, "image width in pixels")
@@ -86,6 +89,21 @@ class RenderSettings:
     def __post_init__(self):
         coerce(self, "RenderSettings")
 
+    def __call__(self, **kwargs):
+        """``scene.render(...)`` renders the scene these settings belong to: the same as
+        ``rasterizer.render(scene, ...)`` (aovs=, camera=, threads=, visibility=, encode8=).
+        ``scene.render`` itself stays the settings (``scene.render.width``)."""
+        import importlib
+        ref = getattr(self, "_scene", None)
+        scene = ref() if ref is not None else None
+        if scene is None or scene.render is not self:
+            raise SceneError("these render settings belong to no scene; call "
+                             "rasterizer.render(scene) (scene.render holds the settings)",
+                             key="RenderSettings")
+        # the package's entry point, looked up at call time: the scene model does not import
+        # the renderer (tests/test_architecture.py), the renderer is what a render needs
+        return importlib.import_module("rasterizer.frame.renderer").render(scene, **kwargs)
+
     def problems(self, given=()) -> list:
         """[(key, message)] for limits that relate several keys (the sample memory guard)."""
         total = self.width * self.height * self.samples
@@ -120,6 +138,7 @@ _TEXTURE = Custom("a Texture or an (H, W, 1|3|4) array",
                   doc="a texture name or an inline texture mapping")
 
 
+@strict
 @dataclass(eq=False)
 class NormalMap:
     """A normal map; `texture` holds encoded normals rgb = n·0.5 + 0.5, read as linear data."""
@@ -134,6 +153,7 @@ class NormalMap:
         self.texture = _map_texture(self.texture, "NormalMap")
 
 
+@strict
 @dataclass(eq=False)
 class Bump:
     """Bump mapping from a height map (one channel, or the luminance of RGB; linear data).
@@ -157,6 +177,7 @@ class Bump:
                              "parameters kh, kn", key="Bump(height_scale)")
 
 
+@strict
 @dataclass(eq=False)
 class Displacement:
     """Displacement along the normal by scale·(h − midlevel) world units (h: height map value)."""
@@ -209,12 +230,15 @@ class _Color(Custom):
             return v
         if isinstance(v, np.ndarray) and v.ndim >= 2:
             return Texture(v)
+        if isinstance(v, dict):             # a texture mapping, as in a scene file
+            return Texture.from_mapping(v, "Material(color)")
         return self.rgb.parse(v)
 
     def plain(self, v):
         return v.tolist() if isinstance(v, np.ndarray) else v
 
 
+@strict
 @dataclass(eq=False)
 class Material:
     """How a surface is shaded. ``Material(color=(0.8, 0.3, 0.2))``, ``Material(color=Texture(img))``,
@@ -262,6 +286,7 @@ class Material:
     emissive_texture: Texture | None = None
     vertex_tint: bool = False                     # texel x vertex colour (glTF COLOR_0)
     gltf: dict | None = None                      # what a glTF material said (alphaMode, ...)
+    _extra_attrs = ("is_unassigned",)
 
     def __post_init__(self):
         coerce(self, "Material")
@@ -359,6 +384,7 @@ def transform_matrix(values: dict) -> np.ndarray:
     return model_matrix(d["translate"], d["rotate"], d["scale"])
 
 
+@strict
 @dataclass(eq=False)
 class SceneObject:
     name: str
@@ -381,6 +407,7 @@ _SCENE_KW = ("path", "render", "camera", "lights", "ambient", "materials", "text
              "data")
 
 
+@strict
 @dataclass(eq=False, init=False)
 class Scene:
     """A scene: render settings, camera, lights, named materials/textures, objects.
@@ -398,6 +425,14 @@ class Scene:
     textures: dict
     objects: list
     data: dict                                # the validated plain dict a file was loaded from
+    _attr_hints = {"ambient": " (did you mean scene.lights.ambient?)",
+                   **{k: f" (render settings are scene.render.{k})" for k in keys_of(RenderSettings)}}
+
+    def __setattr__(self, name, value):
+        object.__setattr__(self, name, value)
+        if name == "render" and isinstance(value, RenderSettings):
+            import weakref
+            object.__setattr__(value, "_scene", weakref.ref(self))
 
     def __init__(self, *, path=None, render=None, camera=None, lights=None, ambient=None,
                  materials=None, textures=None, objects=None, data=None, **render_keys):
@@ -416,6 +451,7 @@ class Scene:
             raise SceneError("give render=RenderSettings(...) or render keywords, not both", key="Scene")
         self.path = Path(path) if path is not None else None
         self.render = render
+        auto_camera, auto_lights = camera is None, lights is None and ambient is None
         self.camera = Camera() if camera is None else camera
         if not isinstance(self.camera, Camera):
             raise SceneError(f"expected a Camera, got {type(self.camera).__name__}", key="Scene(camera)")
@@ -434,6 +470,8 @@ class Scene:
         self.objects = [] if objects is None else objects
         self.data = {} if data is None else data
         self._unassigned = None
+        mark_defaults(self, camera_given=frozenset() if auto_camera else None,
+                      lights_given=not auto_lights)
 
     def add(self, mesh, material=None, transform=None, name=None) -> SceneObject:
         """Append an object: `mesh` a Mesh or a trimesh.Trimesh/Scene (its UVs, vertex colours
@@ -517,9 +555,12 @@ def object_problems(name, mesh, material, what) -> list:
     out = []
     if material.color_source == "vertex" and mesh.colors is None:
         out.append(f'object "{name}" uses color: vertex but its {what} has no vertex colours')
-    feats = material.map_features()
+    feats = (["a color texture"] if material.color_source == "texture" else []) + \
+        material.map_features()
     if feats and mesh.uvs is None:
         out.append(f'object "{name}" uses {", ".join(feats)} (material "{material.name}"), which '
-                   f'need{"s" if len(feats) == 1 else ""} UVs, but its {what} has none')
+                   f'need{"s" if len(feats) == 1 else ""} UVs, but its {what} has none: give the '
+                   f'mesh UVs (OBJ "vt" lines, a glTF TEXCOORD_0, Mesh(uvs=...)) or a material '
+                   f'without textures (color: an RGB)')
     return out
 
