@@ -72,6 +72,7 @@ class Mesh:
     indices in range, not empty).  `load_report` holds what mesh_files.load_mesh repaired or
     dropped.
     """
+    _extra_attrs = ("file_tangents",)   # (V, 4) tangents a glTF file gave (TANGENT)
     positions: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None = None

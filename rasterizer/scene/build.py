@@ -493,8 +493,8 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                   textures=textures, objects=objects, data=data)
     cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
-    camera_given = (None if gltf_source or any(k in cam for k in ("eye", "target", "from_file"))
-                    else set(cam))
+    camera_given = (None if gltf_source or "eye" in cam or "target" in cam
+                    or cam.get("from_file") is not None else set(cam))
     mark_defaults(scene, camera_given=camera_given,
                   lights_given="lights" in data or getattr(lights, "default_rig", False))
     return scene

@@ -214,6 +214,7 @@ class Lights:
     """Ambient light plus lists of point, directional and spot lights; list-like over the
     points as before (``scene.lights.append(PointLight(...))``, ``len(scene.lights)``,
     iteration); `all()` is every light. append() takes any light type."""
+    _extra_attrs = ("from_files", "default_rig")   # lights a glTF file or its default rig gave
     ambient: np.ndarray = key(RGB(), 0.0, "ambient intensity Ia, scalar or RGB (a material adds "
                               "ka·Ia)")
     points: list = key(_list_kind(PointLight, "point lights", "lights.points"), [],

@@ -387,6 +387,7 @@ def transform_matrix(values: dict) -> np.ndarray:
 @strict
 @dataclass(eq=False)
 class SceneObject:
+    _extra_attrs = ("gltf_part",)             # (glTF asset, part) of a node primitive
     name: str
     mesh: Mesh
     model: np.ndarray                         # (4,4) float64, T·R·S
