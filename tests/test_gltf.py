@@ -352,3 +352,22 @@ def test_broken_files(tmp_path, case, message):
                           str(tmp_path / "x.png")], capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+def test_alpha_modes_map_onto_the_transparency_keys(tmp_path):
+    """alphaMode BLEND -> alpha_mode blend with baseColorFactor's alpha as opacity (composited
+    over the background); MASK -> alpha_mode mask with alphaCutoff (a factor alpha under the
+    cutoff leaves the quad uncovered); OPAQUE stays opaque."""
+    red = {"pbrMetallicRoughness": {"baseColorFactor": [1, 0, 0, 0.25]}}
+    p = _unlit_quad(tmp_path, dict(red, alphaMode="BLEND"), name="b.glb")
+    s, c = _render(p, width=8, height=8, color_space="linear", background="[0,0,1]")
+    m = s.objects[0].material
+    assert (m.alpha_mode, m.opacity) == ("blend", 0.25)
+    assert np.allclose(c[4, 4], [0.25, 0, 0.75], atol=1e-6)
+    p = _unlit_quad(tmp_path, dict(red, alphaMode="MASK", alphaCutoff=0.5), name="m.glb")
+    s, c = _render(p, width=8, height=8, color_space="linear", background="[0,0,1]")
+    assert (s.objects[0].material.alpha_mode, s.objects[0].material.alpha_cutoff) == ("mask", 0.5)
+    assert np.allclose(c[4, 4], [0, 0, 1], atol=1e-6)
+    p = _unlit_quad(tmp_path, dict(red), name="o.glb")
+    s, c = _render(p, width=8, height=8, color_space="linear", background="[0,0,1]")
+    assert s.objects[0].material.alpha_mode == "opaque" and np.allclose(c[4, 4], [1, 0, 0])

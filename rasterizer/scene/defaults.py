@@ -146,7 +146,7 @@ def empty_frame_reasons(scene, stats) -> list:
     out = []
     if not scene.objects:
         return ["the scene has no objects: the frame is only the background"]
-    if stats.get("samples_covered", 1) == 0:
+    if stats.get("samples_covered", 1) == 0 and not stats.get("transparent_fragments"):
         behind = outside = 0
         inside = []
         eye = np.asarray(cam.eye, np.float64)

@@ -108,6 +108,11 @@ class GltfAsset:
         if md["base_texture"] is not None:      # texel x factor, or x COLOR_0 x factor (baked)
             m.color = np.ones(3) if vertex_colors else base
             m.vertex_tint = vertex_colors
+        mode = str(md["alpha_mode"]).lower()      # glTF OPAQUE | MASK | BLEND
+        if mode in ("mask", "blend"):
+            m.alpha_mode = mode
+            m.opacity = float(np.clip(md["base_color"][3], 0.0, 1.0))
+            m.alpha_cutoff = float(np.clip(md["alpha_cutoff"], 0.0, 1.0))
         m.gltf = {"material": md["name"], "alpha_mode": md["alpha_mode"],
                   "alpha_cutoff": md["alpha_cutoff"], "alpha": float(md["base_color"][3]),
                   "double_sided": md["double_sided"], "file": self.path}
