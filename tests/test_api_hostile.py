@@ -461,6 +461,7 @@ def test_eof_error_is_not_reported_as_interrupted(tmp_path, monkeypatch):
     ("RASTER_CONNECT_TIMEOUT", "-5", "got '-5'"),
     ("RASTER_PRECOMPILE", "maybe", "expected one of 0, 1"),
     ("RASTER_MEMO_BYTES", "lots", "expected a whole number"),
+    ("RASTER_ASSET_CACHE_BYTES", "-1", "RASTER_ASSET_CACHE_BYTES"),
 ])
 def test_environment_checked_at_start_up(work, var, value, needle):
     code, out, err, *_ = run(["render", "-q", "s.yaml", "-o", "o.png"], work, env={var: value},

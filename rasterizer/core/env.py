@@ -231,6 +231,7 @@ def _check_variables(environ=os.environ):
     _choice("RASTER_PRECOMPILE", ("0", "1"), environ)
     memo = _whole("RASTER_MEMO_BYTES", 0, 1 << 50, environ)
     out["RASTER_MEMO_BYTES"] = memo
+    out["RASTER_ASSET_CACHE_BYTES"] = _whole("RASTER_ASSET_CACHE_BYTES", 0, 1 << 50, environ)
     return out
 
 
