@@ -121,6 +121,11 @@ objects:
 """
 
 
+# the peak RSS os.wait4 reports covers the process's waited-for children too: no cold-start
+# compile helper (it compiles kernels, ~1 GB, when the kernel cache is cold)
+NO_HELPER = {"RASTER_PRECOMPILE": "0"}
+
+
 def test_budget_under_an_address_space_limit(work):
     """Under a 4 GiB RLIMIT_AS (the machine has far more free memory), a 12000² trilinear
     texture and three point lights with 8192² shadow maps are refused by the budget before
@@ -135,9 +140,10 @@ def test_budget_under_an_address_space_limit(work):
                        ("shadows.yaml", "lights.points[0].shadow.resolution")):
         # once unmeasured: with a cold kernel cache the process compiles (LLVM's own peak is
         # ~1 GB); the measured run loads the kernels as every later run does
-        run(["render", "-q", scene, "-o", "o.png"], work, address_space=4 * GiB, timeout=120)
+        run(["render", "-q", scene, "-o", "o.png"], work, address_space=4 * GiB, timeout=120,
+            env=NO_HELPER)
         code, out, err, rss, s = run(["render", "-q", scene, "-o", "o.png"], work,
-                                     address_space=4 * GiB, timeout=60)
+                                     address_space=4 * GiB, timeout=60, env=NO_HELPER)
         one_line(code, out, err, 2, key, "the address-space limit (ulimit -v)")
         assert rss < 600 << 20 and not (work / "o.png").exists()
 
@@ -194,9 +200,9 @@ def test_compare_of_big_16bit_images_is_bounded(work):
     del a
     # once unmeasured (a cold kernel cache compiles in this process first, see above)
     run(["compare", "a.png", "b.png", "--threshold", "0", "--json"], work,
-        address_space=4 * GiB, timeout=240)
+        address_space=4 * GiB, timeout=240, env=NO_HELPER)
     code, out, err, rss, s = run(["compare", "a.png", "b.png", "--threshold", "0", "--json"],
-                                 work, address_space=4 * GiB, timeout=120)
+                                 work, address_space=4 * GiB, timeout=120, env=NO_HELPER)
     assert code == 1, err
     m = json.loads(out)
     assert m["pixels_over"] == 1 and m["max_abs"] == pytest.approx(100 / 65535, abs=0)

@@ -23,7 +23,7 @@ def _quad_scene(texture, size=8):
     v = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
     f = np.array([[0, 1, 2], [0, 2, 3]])
     uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)
-    s.add(rz.Mesh(v, f, uv=uv), material=rz.Material(shader="color", color=texture))
+    s.add(rz.Mesh(v, f, uvs=uv), material=rz.Material(shader="color", color=texture))
     s.camera = rz.Camera.orthographic(eye=(0, 0, 5), target=(0, 0, 0), up=(0, 1, 0), height=2,
                                       near=0.1, far=10)
     return s
@@ -46,17 +46,17 @@ def test_readonly_and_strided_arrays_render():
                                           height=2, near=0.1, far=10)
         return rz.render(s).to_uint8()
 
-    plain = render(rz.Mesh(v.astype(np.float32), f.astype(np.int32), uv=uv.astype(np.float32)),
+    plain = render(rz.Mesh(v.astype(np.float32), f.astype(np.int32), uvs=uv.astype(np.float32)),
                    img)
     wide = np.zeros((4, 8, 3), np.uint8)
     wide[:, ::2] = img
-    odd = render(rz.Mesh(_readonly(np.asfortranarray(v)), _readonly(f), uv=_readonly(uv)),
+    odd = render(rz.Mesh(_readonly(np.asfortranarray(v)), _readonly(f), uvs=_readonly(uv)),
                  _readonly(wide)[:, ::2])
     assert np.array_equal(plain, odd)
     assert (plain[0, 4] == (255, 0, 0)).all() and (plain[7, 4] == (0, 0, 255)).all()
     buf = np.frombuffer(img.tobytes(), np.uint8).reshape(4, 4, 3)     # read-only buffer
     assert not buf.flags.writeable
-    assert np.array_equal(render(rz.Mesh(v, f, uv=uv), buf), plain)
+    assert np.array_equal(render(rz.Mesh(v, f, uvs=uv), buf), plain)
 
 
 @pytest.mark.parametrize("mode", ["P", "PT", "L", "LA", "I;16", "RGBA", "RGB"])
