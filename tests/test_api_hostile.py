@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import shutil
 import signal
 import socket
@@ -46,37 +45,56 @@ objects:
 
 # ----------------------------------------------------------------------------- processes
 
+# The command runs under a small launcher that forks it and reports its peak RSS: a child forked
+# straight from pytest starts with pytest's own high-water mark (Linux keeps ru_maxrss across fork
+# and exec), which is ~1 GB late in the suite.
+LAUNCH = """
+import os, resource, signal, sys
+limit = int(os.environ.pop("_RASTER_TEST_AS"))
+report = os.environ.pop("_RASTER_TEST_RSS")
+pid = os.fork()
+if pid == 0:
+    if limit:
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    os.execv(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+with open(report, "w") as f:
+    f.write(str(usage.ru_maxrss))
+code = os.waitstatus_to_exitcode(status)
+if code < 0:
+    signal.signal(-code, signal.SIG_DFL)
+    os.kill(os.getpid(), -code)
+sys.exit(code)
+"""
+
+
 def run(args, cwd, env=None, timeout=60.0, address_space=None, python=None):
     """(returncode, stdout, stderr, peak RSS bytes, seconds) of `python -m cli.main ARGS` (or
     `python -c PYTHON`), killed and failed after `timeout` s; `address_space`: RLIMIT_AS bytes."""
     e = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     e.update(env or {})
-
-    def limit():
-        if address_space:
-            resource.setrlimit(resource.RLIMIT_AS, (address_space, address_space))
-
+    rss_file = cwd / ".rss"
+    e["_RASTER_TEST_AS"] = str(int(address_space or 0))
+    e["_RASTER_TEST_RSS"] = str(rss_file)
     cmd = [sys.executable, "-c", python] if python else [sys.executable, "-m", "cli.main", *args]
     t0 = time.perf_counter()
     with open(cwd / ".out", "w+") as out, open(cwd / ".err", "w+") as err:
-        p = subprocess.Popen(cmd, cwd=cwd, env=e, stdout=out, stderr=err,
-                             stdin=subprocess.DEVNULL, preexec_fn=limit, start_new_session=True)
-        while True:
-            pid, status, usage = os.wait4(p.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.perf_counter() - t0 > timeout:
-                os.killpg(p.pid, signal.SIGKILL)
-                os.wait4(p.pid, 0)
-                pytest.fail(f"{cmd[3:]} still running after {timeout} s")
-            time.sleep(0.02)
-        p.returncode = os.waitstatus_to_exitcode(status)
+        p = subprocess.Popen([sys.executable, "-c", LAUNCH, *cmd], cwd=cwd, env=e, stdout=out,
+                             stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            pytest.fail(f"{cmd[3:]} still running after {timeout} s")
         out.seek(0)
         err.seek(0)
         o, r = out.read(), err.read()
     (cwd / ".out").unlink()
     (cwd / ".err").unlink()
-    return p.returncode, o, r, usage.ru_maxrss * 1024, time.perf_counter() - t0
+    rss = int(rss_file.read_text()) * 1024 if rss_file.exists() else 0
+    rss_file.unlink(missing_ok=True)
+    return p.returncode, o, r, rss, time.perf_counter() - t0
 
 
 def one_line(code, out, err, want_code, *needles):
