@@ -106,6 +106,19 @@ def tuple_of(*items):
     return types.Tuple(items)
 
 
+def named_of(cls, *items):
+    """The numba type of an instance of the NamedTuple class `cls` (a stage's named input or
+    output) whose fields, in order, have the numba types `items`: what numba.typeof gives for
+    such an instance (NamedUniTuple when every field has one type), as invoke's exact check
+    needs. The class must be importable at module level: kernels with cache=True record it in
+    their cache index."""
+    if len(items) != len(cls._fields):
+        raise TypeError(f"{cls.__name__}: {len(items)} types for {len(cls._fields)} fields")
+    if all(t == items[0] for t in items):
+        return types.NamedUniTuple(items[0], len(items), cls)
+    return types.NamedTuple(items, cls)
+
+
 @intrinsic(prefer_literal=True)
 def invoke(typingctx, table, slot, args):
     """Call stage STAGES[slot] with the tuple `args` through the address table: table[2*slot]

@@ -24,7 +24,10 @@ from rasterizer.tiles import lighting, loop
 from rasterizer.core import stages
 from rasterizer.tiles.visibility import ZKEY_EMPTY, Visibility
 from rasterizer.core.jit import call, call_parallel, clock, compile_parallel, deferred
-from rasterizer.prepare.pack import pack
+from rasterizer.front.binning import Geometry
+from rasterizer.front.setup import Clipped
+from rasterizer.prepare.pack import Materials, pack
+from rasterizer.prepare.prepared import Attributes
 from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 from rasterizer.core.limits import (BIN_CHUNK, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
                                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS,
@@ -102,7 +105,7 @@ class Bins:
     tile: int
     tiles_x: int
     tiles_y: int
-    hi: tuple = None           # (status, slot, tri64): clipped triangles' float64 vertices
+    hi: Clipped = None         # the clipped triangles' float64 vertices
 
 
 def _face_chunk(nf):
@@ -218,7 +221,7 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
                  tiles_y)
     return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                tiles_y, (status, slot, tri64))
+                tiles_y, Clipped(status, slot, tri64))
 
 
 def serial_front(nf, nv) -> bool:
@@ -331,7 +334,7 @@ _NO_SUB = np.zeros((1, MAX_SUB, 3, 4), np.float64)
 _NO_NSUB = np.zeros(1, np.int32)
 _NO_OFF = np.zeros(1, np.int64)
 _NO_TRI64 = np.zeros((0, 3, 4), np.float64)
-_NO_HI = (_NO_STATUS, _NO_SLOT, _NO_TRI64)
+_NO_HI = Clipped(_NO_STATUS, _NO_SLOT, _NO_TRI64)
 
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",
@@ -383,18 +386,16 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     # scratch for every worker the process may run (any frame's thread count reuses it)
     scr = loop.SCRATCH.get(numba.config.NUMBA_NUM_THREADS, bins.tile, bins.offs.shape[0], nmat,
                             int(lens.max()) if lens.size else 0)
-    geo = (bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane, clip, faces,
-           bins.offs, width, height, bins.tile, bins.tiles_x, bool(pixel_rate), shade_on,
-           bins.hi if bins.hi is not None else _NO_HI)
-    slots = loop.stages_for(mats[0], mats[2], vis, image8, bins.fverts, prof, shade_on,
-                            light_table=mats[12].shape[0] > 0, oit=oit)
+    geo = geometry(bins, clip, faces, width, height, pixel_rate, shade_on)
+    slots = loop.stages_for(mats.mat_i, mats.tex_i, vis, image8, bins.fverts, prof, shade_on,
+                            light_table=mats.lights.shape[0] > 0, oit=oit)
     if shade_on:
         slots = sorted(set(slots) | set(lighting.stages_for(
-            [row[MI_SPECULAR] != 0 for row in mats[0] if row[MI_SHADER] == SHADER_BLINN_PHONG],
-            mats[12], mats[13])))
-        if any(row[MI_SHADER] == SHADER_PBR for row in mats[0]):
+            [row[MI_SPECULAR] != 0 for row in mats.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG],
+            mats.lights, mats.shadow_maps)))
+        if any(row[MI_SHADER] == SHADER_PBR for row in mats.mat_i):
             from rasterizer.tiles import pbr
-            slots = sorted(set(slots) | set(pbr.slots_for(mats[13].shape[0] > 0)))
+            slots = sorted(set(slots) | set(pbr.slots_for(mats.shadow_maps.shape[0] > 0)))
     # tiles that stay empty and already hold what an empty tile writes are not visited (their
     # counters are zero: a clean flag is only ever set together with zeroed counters)
     clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \
@@ -412,15 +413,23 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     return outp[8]
 
 
+def geometry(bins, clip, faces, width, height, pixel_rate=False, shade_on=True) -> Geometry:
+    """The front end's bins with the frame's triangles beside them, as the tile loop reads them."""
+    return Geometry(bins.bin_off, bins.bin_items, bins.orig, bins.edges, bins.bbox, bins.zplane,
+                    clip, faces, bins.offs, int(width), int(height), bins.tile, bins.tiles_x,
+                    bool(pixel_rate), bool(shade_on), bins.hi if bins.hi is not None else _NO_HI)
+
+
 _F0 = np.zeros((0,), np.float32)
-_NO_ATTRS = (np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros((1, 3, 3), np.float32),
-             np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
-             np.zeros((0, 3), np.float32), np.zeros((0, 2), np.float32),
-             np.zeros((0, 3), np.float32), np.zeros((0, 4), np.float32),
-             np.zeros((0, 2), np.float32), _F0, False)
-_NO_MATS = pack([]).arrays() + (np.zeros(3, np.float32), np.zeros((0, 3), np.float32),
-                                 np.zeros((0, 3), np.float32), np.zeros(3, np.float32),
-                                 np.zeros(3, np.float64)) + lighting.NO_LIGHTS
+_NO_ATTRS = Attributes(np.zeros(1, np.int32), np.zeros(1, np.int32),
+                       np.zeros((1, 3, 3), np.float32), np.zeros((0, 3), np.float32),
+                       np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+                       np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32),
+                       np.zeros((0, 4), np.float32), np.zeros((0, 2), np.float32), _F0, False)
+_NO_MATS = Materials(**pack([]).tables(), ambient=np.zeros(3, np.float32),
+                     light_pos=np.zeros((0, 3), np.float32), light_int=np.zeros((0, 3), np.float32),
+                     eye=np.zeros(3, np.float32), depth=np.zeros(3, np.float64),
+                     **lighting.NO_LIGHTS._asdict())
 _NO_COLOR = np.zeros((0, 0, 3), np.float32)
 _NO_BG = np.zeros(3, np.float32)
 _NO_FLAGS = np.zeros(1, np.int8)

@@ -33,7 +33,7 @@ def helper_slots(R, encode8=True):
     from rasterizer.tiles import loop
     from rasterizer.core.stages import STAGES
     packed = R._packed()
-    slots = loop.stages_for(packed.mat_i, packed.tables[2], None, True if encode8 else None,
+    slots = loop.stages_for(packed.mat_i, packed.tex_i, None, True if encode8 else None,
                             None, None, light_table=_light_table(R), oit=_oit(R)) + \
         _light_slots(R, packed)
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]

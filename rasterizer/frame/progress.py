@@ -19,7 +19,7 @@ def expected_kernels(R, encode8=True, camera=None):
     from rasterizer.tiles import loop
     packed = R._packed()
     r = R.scene.render
-    slots = loop.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
+    slots = loop.stages_for(packed.mat_i, packed.tex_i, True if R.aovs else None,
                              True if encode8 else None,
                              True if r.coverage == "float" else None, None,
                              light_table=_light_table(R), oit=_oit(R))

@@ -23,8 +23,8 @@ from rasterizer.core.errors import RenderError, SceneError, check_environment
 from rasterizer.core.jit import call, clock, jit_times, new_variants, reset_used, used_variants
 from rasterizer.core.jit import records as jit_records
 from rasterizer.tiles.lighting import NO_LIGHTS, light_key, light_table, needs_table
-from rasterizer.prepare.pack import pack
-from rasterizer.prepare.prepared import movable_copy, place_object, prepare
+from rasterizer.prepare.pack import FrameMaterials
+from rasterizer.prepare.prepared import attributes, movable_copy, place_object, prepare
 from rasterizer.scene import defaults as scene_defaults
 from rasterizer.scene.budget import out_of_memory
 from rasterizer.scene.model import parse_transform
@@ -234,7 +234,7 @@ class Renderer:
         if self.effects.blend or self.effects.mask:
             bins, oit, alpha_px = self._transparency(bins, packed, stats)
         tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
-                                    packed.mats(eye, cam) + lit, outp, vis, image8, prof,
+                                    packed.materials(eye, cam, lit), outp, vis, image8, prof,
                                     packed.mat_i.shape[0], workers=threads, oit=oit)
         t1 = clock()
         timings["tiles"] = t1 - t0
@@ -315,8 +315,8 @@ class Renderer:
             key = light_key(lights)
             t = self._attr.get("light_table")
             if t is None or t[0] != key:
-                t = self._attr["light_table"] = (key, (light_table(lights, [-1] * len(key)),)
-                                                 + NO_LIGHTS[1:])
+                t = self._attr["light_table"] = (
+                    key, NO_LIGHTS._replace(lights=light_table(lights, [-1] * len(key))))
             return t[1]
         sm = self._attr.get("shadows")
         if sm is None:
@@ -343,11 +343,10 @@ class Renderer:
             elif mode == ALPHA_BLEND and not plan.material.cast_shadows:
                 cls[plan.index] = 2
         tri_class = np.ascontiguousarray(cls[self._geo.tri_mat])
-        mats = packed.mats(np.zeros(3), self.scene.camera) + NO_LIGHTS
-        a = self._attrs()
-        attrs = a[:10] + (np.zeros(0, F32), False)
+        mats = packed.materials(np.zeros(3), self.scene.camera, NO_LIGHTS)
+        attrs = self._attrs()._replace(affine_w=np.zeros(0, F32), affine=False)
         mask_rows = packed.mat_i[packed.mat_i[:, MI_ALPHA_MODE] == ALPHA_MASK]
-        slots = sorted(oit_stages(mask_rows, packed.tables[2], True))
+        slots = sorted(oit_stages(mask_rows, packed.tex_i, True))
         return tri_class, attrs, mats, slots
 
     @property
@@ -403,25 +402,17 @@ class Renderer:
         """The tile loop's attribute tuple (absent attributes as empty arrays: never read)."""
         a = self._attr.get("attrs")
         if a is None:
-            def arr(x, width):
-                return x if x is not None else np.zeros((0, width), F32)
-            p = self._geo
-            affine = self.scene.render.interpolation == "affine"
-            tri_mat = np.ascontiguousarray(p.tri_mat, dtype=np.int32)
-            tri_obj = np.ascontiguousarray(p.tri_obj, dtype=np.int32)
-            a = (tri_mat, tri_obj, np.ascontiguousarray(p.obj_nmat, dtype=F32), p.positions,
-                 arr(p.normals, 3), arr(p.face_normals, 3), arr(p.uvs, 2), arr(p.colors, 3),
-                 arr(p.tangents, 4), arr(p.uvlen, 2), np.zeros(0, F32), affine)
-            self._attr["attrs"] = a
-        if a[11]:
+            a = self._attr["attrs"] = attributes(self._geo,
+                                                 self.scene.render.interpolation == "affine")
+        if a.affine:
             w = self._clip[:, 3] if self._clip is not None else np.zeros(0, F32)
-            a = a[:10] + (np.ascontiguousarray(w), True)
+            a = a._replace(affine_w=np.ascontiguousarray(w))
         return a
 
     def _packed(self):
         p = self._attr.get("packed")
         if p is None:
-            p = self._attr["packed"] = _FrameMaterials(self)
+            p = self._attr["packed"] = FrameMaterials(self.prepared, self.scene.render.precision)
         return p
 
     def _transparency(self, bins, packed, stats):
@@ -482,28 +473,3 @@ def _short(v) -> str:
 def numba_threads():
     import numba
     return numba.config.NUMBA_NUM_THREADS
-
-
-class _FrameMaterials:
-    """The renderer's material plans, textures and lights packed for the tile loop (pack.py),
-    once per renderer; mats() adds the per-frame eye and camera depth range."""
-
-    def __init__(self, R):
-        prep = R.prepared
-        p = pack(prep.plans, R.scene.render.precision)
-        self.mat_i = p.mat_i
-        self.tables = p.arrays()
-        self.lights = (np.ascontiguousarray(prep.ambient, dtype=F32),
-                       np.ascontiguousarray(prep.light_pos, dtype=F32).reshape(-1, 3),
-                       np.ascontiguousarray(prep.light_int, dtype=F32).reshape(-1, 3))
-        self._key = self._mats = None
-
-    def mats(self, eye, cam):
-        """The material, texture and point-light tables, eye and depth range (the light table
-        and shadow maps of rasterizer.tiles.lighting follow them in the tile loop's tuple)."""
-        key = (tuple(np.asarray(eye, float).tolist()), cam.type, cam.near, cam.far)
-        if key != self._key:
-            depth = np.array([cam.near, cam.far, 1.0 if cam.type == "orthographic" else 0.0])
-            self._mats = self.tables + self.lights + (np.ascontiguousarray(eye, dtype=F32), depth)
-            self._key = key
-        return self._mats

@@ -38,6 +38,7 @@ from rasterizer.core.jit import call_parallel, clock
 from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
                                     SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.tiles.lighting import light_key, light_table
+from rasterizer.prepare.pack import LightTables
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
 from rasterizer.tiles.loop import S_RASTER
@@ -248,7 +249,7 @@ class ShadowMaps:
         for i, (s, o) in enumerate(zip(specs, offsets)):
             self._render(i, int(o), s, self._maps[o:o + s.res * s.res], tile, workers)
         self.specs, self.first = specs, first
-        self.out = (light_table(lights, first), self._maps, info)
+        self.out = LightTables(light_table(lights, first), self._maps, info)
         self.key = key
         self.rendered_total += len(specs)
         stats["shadow_maps_rendered"] = len(specs)
@@ -322,10 +323,8 @@ class ShadowMaps:
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32),
                                        np.zeros((nw, BLOCK_ROWS, TILE_BLOCK), F32),
                                        np.zeros((nw, BLOCK_IROWS, TILE_BLOCK), np.int64))
-        hi = bins.hi if bins.hi is not None else pipeline._NO_HI
-        geo = (bins.bin_off, items, bins.orig, bins.edges, bins.bbox, bins.zplane, self._clip,
-               self.prepared.faces, bins.offs, res, res, bins.tile, bins.tiles_x, False, False,
-               hi)
+        geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
+                                False)._replace(bin_items=items)
         return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:

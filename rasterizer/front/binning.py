@@ -9,6 +9,7 @@ arrays are sized exactly by the count pass.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -16,8 +17,34 @@ from numba import njit
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import E_OK, SUBPIXEL
 from rasterizer.core.sched import NEXT, cycles, enter, fetch_add
-from rasterizer.front.setup import F_SETUP_FACES, _project_range
-from rasterizer.core.stages import invoke
+from rasterizer.front.setup import CLIPPED, F_SETUP_FACES, Clipped, _project_range
+from rasterizer.core.stages import (BOOL, F32_2, F64_2, I32_1, I32_2, I64, I64_1, I64_2, invoke,
+                                    named_of)
+
+
+class Geometry(NamedTuple):
+    """The front end's output as the tile loop reads it: the setup entries, the CSR bins over
+    the tiles, and the frame's triangles, sample pattern and size beside them."""
+    bin_off: np.ndarray    # (ntiles + 1,) int64 CSR offsets
+    bin_items: np.ndarray  # (refs,) int32 entry ids, submission order per tile
+    orig: np.ndarray       # (E,) int32 input triangle of each entry
+    edges: np.ndarray      # (E, 9) int64 edge equations
+    bbox: np.ndarray       # (E, 4) int32 pixel bounds
+    zplane: np.ndarray     # (E, 5) float64 depth plane
+    clip: np.ndarray       # (V, 4) float32 clip coordinates
+    faces: np.ndarray      # (F, 3) int32
+    offs: np.ndarray       # (S, 2) int64 sample offsets (sub-pixel units)
+    width: int
+    height: int
+    tile: int              # tile size (pixels, a power of two)
+    tiles_x: int
+    pixel_rate: bool       # per-pixel shading (MSAA): one shaded sample per pixel and triangle
+    shade_on: bool         # False: visibility only
+    clipped: Clipped       # the clipped triangles' float64 vertices
+
+
+GEOMETRY = named_of(Geometry, I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I32_2, I64_2, I64,
+                    I64, I64, I64, BOOL, BOOL, CLIPPED)
 
 
 @njit(**INTERNAL)

@@ -14,6 +14,8 @@ another, at their original place).
 """
 from rasterizer.core import env as _env  # noqa: F401
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -22,9 +24,20 @@ from rasterizer.core.limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CUL
                                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB, ST_CLIP,
                                     ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS,
                                     SUBPIXEL_F, SUBPIXEL_MASK)
-from rasterizer.core.stages import (BOOL, F32_2, F64_1, F64_2, F64_4, I8_1, I32_1, I32_2, I64,
-                                    I64_1, I64_2, NONE, declare_family)
+from rasterizer.core.stages import (BOOL, F32_2, F64_1, F64_2, F64_3, F64_4, I8_1, I32_1, I32_2,
+                                    I64, I64_1, I64_2, NONE, declare_family, named_of)
 from rasterizer.core.sched import NEXT, enter, fetch_add
+
+
+class Clipped(NamedTuple):
+    """The clipper's output as the tile loop reads it (raster.bary_plane: a clipped triangle's
+    barycentric plane comes from its unclipped float64 vertices)."""
+    status: np.ndarray    # (F,) int8 per input triangle: ST_* (classify)
+    slot: np.ndarray      # (F,) int64: row of tri64 of a triangle with status ST_CLIP
+    tri64: np.ndarray     # (n_clip, 3, 4) float64 clip coordinates (clip_triangles)
+
+
+CLIPPED = named_of(Clipped, I8_1, I64_1, F64_3)
 
 
 @njit(cache=True, error_model="numpy")

@@ -39,7 +39,7 @@ def reference_frame(geo, r, vb, bg, clip, eye, cam, per_pixel, lit):
             col[sub] = g[:, None]
         else:
             col[sub] = shade_samples(geo, plan, vb.tri_id, sub, clip, eye,
-                                     lit if lit[0].shape[0] else None).astype(F32)
+                                     lit if lit.lights.shape[0] else None).astype(F32)
     if S == 1:
         return col.reshape(H, W, 3)
     col = col.reshape(W * H, S, 3)[np.arange(W * H)[:, None], src]

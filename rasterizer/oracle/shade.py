@@ -291,7 +291,7 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=
                     t = (cd >= co).astype(np.float64)
                 e = e * (t * t * (3.0 - 2.0 * t))[:, None]
         if lights is not None and light.shadow is not None:
-            table, smap, sinfo = lights
+            table, smap, sinfo = lights.lights, lights.shadow_maps, lights.map_table
             e = e * shadow_factor(pos, np.abs((gn * l).sum(axis=1)), table[j], smap, sinfo)[:, None]
         elif visibility is not None and j in visibility:
             e = e * np.asarray(visibility[j], np.float64)[:, None]

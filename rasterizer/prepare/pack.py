@@ -14,6 +14,7 @@ them) and returns
   luts (N, 4, 256) float32       exact decode tables of the 8-bit textures
 """
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,9 +47,61 @@ class Packed:
     atlas_u8: np.ndarray
     luts: np.ndarray
 
-    def arrays(self):
-        return (self.mat_i, self.mat_f, self.tex_i, self.levels, self.atlas_f, self.atlas_u8,
-                self.luts)
+    def tables(self) -> dict:
+        """The tables by their field names in Materials."""
+        return dict(vars(self))
+
+
+class LightTables(NamedTuple):
+    """A frame's light table and shadow maps (rasterizer.tiles.lighting.light_table,
+    rasterizer.frame.shadows; lighting.NO_LIGHTS: no rows, a scene of unshadowed point lights)."""
+    lights: np.ndarray       # (L, LX_COLUMNS) float32, one row per light (limits.LX_*)
+    shadow_maps: np.ndarray  # flat float32 depth maps of every shadowed light
+    map_table: np.ndarray    # (maps, SM_COLUMNS) float64: where each map lies and its matrix
+
+
+class Materials(NamedTuple):
+    """The tile loop's material, texture and light input for one frame (its numba type:
+    rasterizer.tiles.shade_step.MATERIALS): pack()'s tables, the point lights, the eye and depth
+    range, then the LightTables fields."""
+    mat_i: np.ndarray        # (M, MI_COLUMNS) int64
+    mat_f: np.ndarray        # (M, MF_COLUMNS) float32
+    tex_i: np.ndarray        # (T, TI_COLUMNS) int64
+    levels: np.ndarray       # (L, 4) int64 mip levels
+    atlas_f: np.ndarray      # float32 texels
+    atlas_u8: np.ndarray     # uint8 texels
+    luts: np.ndarray         # (N, 4, 256) float32 decode tables
+    ambient: np.ndarray      # (3,) float32
+    light_pos: np.ndarray    # (P, 3) float32 point lights (the seed's kernel)
+    light_int: np.ndarray    # (P, 3) float32
+    eye: np.ndarray          # (3,) float32
+    depth: np.ndarray        # (3,) float64: near, far, 1.0 when orthographic
+    lights: np.ndarray       # LightTables' fields
+    shadow_maps: np.ndarray
+    map_table: np.ndarray
+
+
+class FrameMaterials:
+    """A renderer's material plans, textures and point lights packed for the tile loop, once
+    per renderer; materials() adds a frame's eye, depth range and light tables."""
+
+    def __init__(self, prepared, precision="float32"):
+        p = pack(prepared.plans, precision)
+        self.mat_i, self.tex_i = p.mat_i, p.tex_i
+        self._fields = p.tables()
+        self._fields.update(
+            ambient=np.ascontiguousarray(prepared.ambient, dtype=F32),
+            light_pos=np.ascontiguousarray(prepared.light_pos, dtype=F32).reshape(-1, 3),
+            light_int=np.ascontiguousarray(prepared.light_int, dtype=F32).reshape(-1, 3))
+        self._key = self._view = None
+
+    def materials(self, eye, cam, lit: LightTables) -> Materials:
+        key = (tuple(np.asarray(eye, float).tolist()), cam.type, cam.near, cam.far)
+        if key != self._key:
+            depth = np.array([cam.near, cam.far, 1.0 if cam.type == "orthographic" else 0.0])
+            self._view = {"eye": np.ascontiguousarray(eye, dtype=F32), "depth": depth}
+            self._key = key
+        return Materials(**self._fields, **self._view, **lit._asdict())
 
 
 @dataclass

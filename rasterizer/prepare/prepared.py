@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -243,6 +244,35 @@ class PreparedScene:
     @property
     def triangle_count(self) -> int:
         return int(self.faces.shape[0])
+
+
+class Attributes(NamedTuple):
+    """The tile loop's per-triangle and per-vertex inputs (their numba type:
+    rasterizer.tiles.shade_step.ATTRIBUTES); an attribute no material uses is an empty array,
+    never read."""
+    tri_mat: np.ndarray       # (F,) int32 MaterialPlan index
+    tri_obj: np.ndarray       # (F,) int32 object index
+    obj_nmat: np.ndarray      # (objects, 3, 3) float32 normal matrices
+    positions: np.ndarray     # (V, 3) float32, world space
+    normals: np.ndarray       # (V, 3)
+    face_normals: np.ndarray  # (F, 3)
+    uvs: np.ndarray           # (V, 2)
+    colors: np.ndarray        # (V, 3)
+    tangents: np.ndarray      # (V, 4)
+    uvlen: np.ndarray         # (V, 2)
+    affine_w: np.ndarray      # (V,) float32 clip w with render.interpolation affine, else empty
+    affine: bool              # render.interpolation affine
+
+
+def attributes(p: PreparedScene, affine: bool) -> Attributes:
+    """p's arrays as the tile loop reads them (affine_w still empty: the frame's clip w)."""
+    def arr(x, width):
+        return x if x is not None else np.zeros((0, width), F32)
+    return Attributes(np.ascontiguousarray(p.tri_mat, dtype=np.int32),
+                      np.ascontiguousarray(p.tri_obj, dtype=np.int32),
+                      np.ascontiguousarray(p.obj_nmat, dtype=F32), p.positions,
+                      arr(p.normals, 3), arr(p.face_normals, 3), arr(p.uvs, 2), arr(p.colors, 3),
+                      arr(p.tangents, 4), arr(p.uvlen, 2), np.zeros(0, F32), bool(affine))
 
 
 def uv_lengths(positions, uvs, faces) -> np.ndarray:

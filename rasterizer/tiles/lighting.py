@@ -51,6 +51,7 @@ from rasterizer.core.limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, 
                                     SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.tiles.shade import spec_pow_block
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
+from rasterizer.prepare.pack import LightTables
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
@@ -400,8 +401,8 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
 
 
 # the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
-NO_LIGHTS = (np.zeros((0, LX_COLUMNS), np.float32), np.zeros(0, np.float32),
-             np.zeros((0, SM_COLUMNS), np.float64))
+NO_LIGHTS = LightTables(np.zeros((0, LX_COLUMNS), np.float32), np.zeros(0, np.float32),
+                        np.zeros((0, SM_COLUMNS), np.float64))
 
 
 def stages_for(specular_flags, lights, smap) -> list:

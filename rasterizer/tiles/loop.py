@@ -56,7 +56,8 @@ from rasterizer.core.sched import cycles, enter, take_two_ended
 from rasterizer.core.stages import (B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1,
                                     I32_1, I32_2, I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3,
                                     invoke, tuple_of)
-from rasterizer.tiles.shade_step import (ATTRS, BLOCK_IROWS, BLOCK_ROWS, GEO, HI, MATS,
+from rasterizer.front.binning import GEOMETRY
+from rasterizer.tiles.shade_step import (ATTRIBUTES, BLOCK_IROWS, BLOCK_ROWS, MATERIALS,
                                          SHADE_MATERIAL, S_BLINN_PHONG, S_BLINN_PHONG_DIFFUSE,
                                          S_BUMP, S_BUMP_MOVES, S_BUMP_SCALED, S_BUMP_SCALED_MOVES,
                                          S_DEPTH, S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL,
@@ -81,15 +82,16 @@ SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_
 # 2. list the samples to shade
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
-def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, hi, offs, width,
-                 height, pixel_rate, pl, have, L_i, L_f, L_w, slot, vis, res):
+def list_samples(px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, L_w, slot, vis, res):
     """Turn the tile's winners (et) into the list of samples to shade: L_i frame sample index
     (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey; slot[local sample] = its list
     entry (the shared one with per-pixel shading) or -1 (background). Barycentric planes are
-    made once per bin entry that won a sample (pl, have; hi: clipped triangles' float64
-    vertices, raster.bary_plane). vis: None, or (tri_id, zkey, b0, b1, ..)
-    frame buffers written for every sample of the tile (b0/b1 at the sample itself).
+    made once per bin entry that won a sample (pl, have; raster.bary_plane). vis: None, or the
+    frame's visibility buffers, written for every sample of the tile (b0/b1 at the sample
+    itself).
     res[:3] <- (covered samples, clamped barycentrics, list length)."""
+    offs, width, bin_items, orig = geo.offs, geo.width, geo.bin_items, geo.orig
+    pixel_rate = geo.pixel_rate
     S = offs.shape[0]
     tw = px1 - px0
     n = 0
@@ -113,7 +115,7 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, h
                 f = np.int64(orig[bin_items[j0 + j]])
                 covered += 1
                 if not have[j]:
-                    bary_plane(clip, faces, f, hi, width, height, pl, j)
+                    bary_plane(geo.clip, geo.faces, f, geo.clipped, width, geo.height, pl, j)
                     have[j] = True
                 sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
                 sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
@@ -231,8 +233,8 @@ _RASTER_ARGS = (I64, I64, I64, I64, I64, I64, I32_1, I64_2, I32_2, F64_2, I64_2)
 S_RASTER = st.declare("raster.raster_tile", raster_tile, _RASTER_ARGS + (NONE, F32_1, I32_1, I64_2))
 S_RASTER_FLOAT = st.declare("raster.raster_tile/float", raster_tile,
                             _RASTER_ARGS + (F32_2, F32_1, I32_1, I64_2))
-_LIST_ARGS = (I64, I64, I64, I64, I64, F32_1, I32_1, I32_1, I32_1, F32_2, I32_2, HI, I64_2, I64,
-              I64, BOOL, F64_2, B_1, I64_1, I64_1, F32_2, I32_1)
+_LIST_ARGS = (I64, I64, I64, I64, I64, F32_1, I32_1, GEOMETRY, F64_2, B_1, I64_1, I64_1, F32_2,
+              I32_1)
 S_LIST = st.declare("tiles.list_samples", list_samples, _LIST_ARGS + (NONE, I64_1))
 S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, _LIST_ARGS + (VIS, I64_1))
 S_RESOLVE = st.declare("tiles.resolve_tile", resolve_tile,
@@ -246,8 +248,8 @@ S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
 def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof, oit):
     """All of tile t's work, on worker w's scratch (see the module docstring). oit: None, or the
     transparency input of a scene with mask or blend materials (rasterizer.tiles.oit)."""
-    (bin_off, bin_items, orig, edges, bbox, zplane, clip, faces, offs, width, height, tile,
-     tiles_x, pixel_rate, shade_on, hi) = geo
+    bin_off, offs, width, height = geo.bin_off, geo.offs, geo.width, geo.height
+    tile, tiles_x = geo.tile, geo.tiles_x
     color, bg, color_clean, image_clean, srgb, scale, base8, thr8, tstats = outp
     S = offs.shape[0]
     px0 = (t % tiles_x) * tile
@@ -269,11 +271,11 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         pl, have, so = scr[3][w], scr[4][w], scr[5][w]
         jr = j1 if oit is None else oit[0][t, 0]      # the opaque entries come first
         if fverts is None:
-            invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox, zplane,
-                                   offs, None, zt, et, so))
+            invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
+                                   geo.bbox, geo.zplane, offs, None, zt, et, so))
         else:
-            invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox,
-                                         zplane, offs, fverts, zt, et, so))
+            invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
+                                         geo.bbox, geo.zplane, offs, fverts, zt, et, so))
         for j in range(j1 - j0):
             have[j] = False
         if oit is not None and oit[0][t, 1] > jr:
@@ -281,13 +283,11 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
                                  zt, et, pl, have, oit[2][w], oit[3][w], scr[6][w], scr[7][w]))
         c0 = tick_phase(prof, w, PH_RASTER, c0)
         if vis is None:
-            invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces,
-                                 hi, offs, width, height, pixel_rate, pl, have, L_i, L_f, lw,
-                                 slot, None, res))
+            invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, lw, slot,
+                                 None, res))
         else:
-            invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip,
-                                     faces, hi, offs, width, height, pixel_rate, pl, have, L_i,
-                                     L_f, lw, slot, vis, res))
+            invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, lw,
+                                     slot, vis, res))
             vis[4][t] = 1 if res[0] == 0 else 0
         covered = res[0]
         counts[TS_COVERED] = res[0]
@@ -295,7 +295,7 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
         counts[TS_SHADED] = res[2]
         c0 = tick_phase(prof, w, PH_LIST, c0)
         blend = oit is not None and oit[0][t, 1] < j1
-        if shade_on and (covered > 0 or blend):
+        if geo.shade_on and (covered > 0 or blend):
             B, BI, moff = scr[6][w], scr[7][w], scr[8][w]
             s2 = scr[10][w]
             shade_tile(tab, res[2], L_i, L_f, lw, slot, (px1 - px0) * (py1 - py0) * S, geo, attrs,
@@ -327,7 +327,7 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
                     vis[2][i] = 0.0
                     vis[3][i] = 0.0
             vis[4][t] = 1
-    if not shade_on:
+    if not geo.shade_on:
         return
     # nothing covered: background, unless the tile already holds it from an earlier frame
     if not color_clean[t]:
@@ -342,7 +342,7 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
 # render_tile's variants: member (fverts, vis, image8, prof, oit given) as bits 1, 2, 4, 8, 16
 F_RENDER_TILE, RENDER_TILE = st.declare_family(
     "tiles.render_tile", render_tile,
-    [(I64_1, I64, I64, GEO, ATTRS, MATS, OUTP, SCR, F32_2 if k & 1 else NONE,
+    [(I64_1, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS, OUTP, SCR, F32_2 if k & 1 else NONE,
       VIS if k & 2 else NONE, U8_3 if k & 4 else NONE, I64_2 if k & 8 else NONE,
       OIT if k & 16 else NONE)
      for k in range(32)])

@@ -42,8 +42,9 @@ from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, FILTER_TRILINEAR, MF_C
 from rasterizer.tiles.raster import _bary_eval, bary_plane
 from rasterizer.core.stages import (B_1, F32_1, F32_2, F32_3, F64_2, I32_1, I32_2, I64, I64_1, I64_2, I64_3,
                      invoke, tuple_of)
-from rasterizer.tiles.shade_step import (ATTRS, F_SHADE_MATERIAL, GEO, MATS, R_ALP, R_DUV, R_RGB,
-                                         R_UV, R_WTS, S_INTERPOLATE, sample_texture)
+from rasterizer.front.binning import GEOMETRY
+from rasterizer.tiles.shade_step import (ATTRIBUTES, F_SHADE_MATERIAL, MATERIALS, R_ALP, R_DUV,
+                                         R_RGB, R_UV, R_WTS, S_INTERPOLATE, sample_texture)
 
 F = np.float32
 
@@ -93,7 +94,7 @@ def in_front(z, f, k, zt, et, j0, bin_items, orig):
 def alpha_block(tab, mt, m, f, idx, b0, b1, geo, attrs, mats, B, BI):
     """Alpha of samples :m of material mt -> B[R_ALP, :m]: opacity times the colour texture's
     alpha (its filter; trilinear in the level of the sample's uv derivatives)."""
-    mat_i, mat_f = mats[0], mats[1]
+    mat_i, mat_f = mats.mat_i, mats.mat_f
     op = mat_f[mt, MF_OPACITY]
     alp = B[R_ALP:R_ALP + 3]
     at = mat_i[mt, MI_ALPHA_TEX]
@@ -102,10 +103,9 @@ def alpha_block(tab, mt, m, f, idx, b0, b1, geo, attrs, mats, B, BI):
             alp[0, k] = op
         return
     mip = mat_i[mt, MI_MIPMAPS] != 0
-    invoke(tab, S_INTERPOLATE, (m, np.int64(ATTR_UV), mip, f, idx, b0, b1, attrs, geo[6], geo[7],
-                                geo[8], geo[9], geo[10], B, BI))
+    invoke(tab, S_INTERPOLATE, (m, np.int64(ATTR_UV), mip, f, idx, b0, b1, geo, attrs, B, BI))
     sample_texture(tab, at, mats, B[R_UV:R_UV + 2], B[R_DUV:R_DUV + 4],
-                   mip and mats[2][at, TI_FILTER] == FILTER_TRILINEAR, m, alp, BI,
+                   mip and mats.tex_i[at, TI_FILTER] == FILTER_TRILINEAR, m, alp, BI,
                    B[R_WTS:R_WTS + 3])
     for k in range(m):
         alp[0, k] = alp[0, k] * op
@@ -116,7 +116,7 @@ def _mask_commit(tab, mt, m, jl, geo, attrs, mats, fi, ff, zt, et, B, BI):
     # the gathered candidates :m of one entry: covered where alpha >= cutoff
     alpha_block(tab, mt, m, fi[FI_SF][:m], fi[FI_SI][:m], ff[FF_W][:m], ff[FF_W + 1][:m], geo,
                 attrs, mats, B, BI)
-    cut = mats[1][mt, MF_CUTOFF]
+    cut = mats.mat_f[mt, MF_CUTOFF]
     for q in range(m):
         if B[R_ALP, q] >= cut:
             k = fi[FI_K, q]
@@ -129,10 +129,9 @@ def mask_tile(tab, px0, py0, px1, py1, j0, ja, jb, geo, attrs, mats, zt, et, pl,
               BI):
     """The alpha test of the tile's mask entries ja..jb-1 (in submission order) into its depth
     buffer zt and winners et, after the opaque entries (see the module docstring)."""
-    bin_items, orig, edges, bbox, zplane, clip, faces, offs = (geo[1], geo[2], geo[3], geo[4],
-                                                               geo[5], geo[6], geo[7], geo[8])
-    width, height, hi = geo[9], geo[10], geo[15]
-    tri_mat = attrs[0]
+    bin_items, orig, edges, bbox, zplane = geo.bin_items, geo.orig, geo.edges, geo.bbox, geo.zplane
+    offs, width = geo.offs, geo.width
+    tri_mat = attrs.tri_mat
     S = offs.shape[0]
     tw = px1 - px0
     for j in range(ja, jb):
@@ -153,7 +152,8 @@ def mask_tile(tab, px0, py0, px1, py1, j0, ja, jb, geo, attrs, mats, zt, et, pl,
                     if not inside or not in_front(z, f, lp + s, zt, et, j0, bin_items, orig):
                         continue
                     if not have[jr]:
-                        bary_plane(clip, faces, f, hi, width, height, pl, jr)
+                        bary_plane(geo.clip, geo.faces, f, geo.clipped, width, geo.height, pl,
+                                   jr)
                         have[jr] = True
                     b0, b1, c = _bary_eval(pl, jr, (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F,
                                            (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F)
@@ -178,9 +178,8 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl,
     their shading list (FI_SI, FI_SF, FF_W..): one entry per fragment, or with per-pixel shading
     one per pixel and triangle (at the pixel centre when inside, else at its first visible
     sample). -> (fragments, shading entries)."""
-    bin_items, orig, edges, bbox, zplane, clip, faces, offs = (geo[1], geo[2], geo[3], geo[4],
-                                                               geo[5], geo[6], geo[7], geo[8])
-    width, height, hi = geo[9], geo[10], geo[15]
+    bin_items, orig, edges, bbox, zplane = geo.bin_items, geo.orig, geo.edges, geo.bbox, geo.zplane
+    offs, width = geo.offs, geo.width
     S = offs.shape[0]
     tw = px1 - px0
     base = (by0 - py0) * tw * S
@@ -206,7 +205,8 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl,
                     if n >= cap:            # never: the scratch holds the tile's bound
                         return n, nq
                     if not have[jr]:
-                        bary_plane(clip, faces, f, hi, width, height, pl, jr)
+                        bary_plane(geo.clip, geo.faces, f, geo.clipped, width, geo.height, pl,
+                                   jr)
                         have[jr] = True
                     if qp < 0 or not pixel_rate:
                         qp = nq
@@ -236,8 +236,8 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl,
 def _shade_fragments(tab, nq, geo, attrs, mats, fi, ff, moff, B, BI, counts):
     """Shade the shading list (sorted by material, TILE_BLOCK at a time) -> ff rows FF_C..FF_C+3
     (colour, alpha) at sorted positions; fi[FI_ORD, q] = entry q's sorted position."""
-    tri_mat = attrs[0]
-    mat_i, mat_f = mats[0], mats[1]
+    tri_mat = attrs.tri_mat
+    mat_i, mat_f = mats.mat_i, mats.mat_f
     nmat = moff.shape[0] - 1
     for mt in range(nmat + 1):
         moff[mt] = 0
@@ -408,17 +408,16 @@ def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, sl
     jb..j1-1, shaded, sorted and composited over the opaque colours (slot -> lc, bg where no
     opaque sample) -> pc[:3, k] per tile sample k (ps[k] = k, for tiles.resolve_tile), pc[3, k]
     its alpha (1 where opaque, else 1 - prod(1 - a)), apx the per-pixel mean of that alpha."""
-    offs = geo[8]
-    S = offs.shape[0]
+    S = geo.offs.shape[0]
     tw = px1 - px0
     band = method[2]
     for by0 in range(py0, py1, band):
         by1 = min(by0 + band, py1)
-        n, nq = _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo[13], geo, zt, et, pl, have,
-                           fi, ff)
+        n, nq = _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo.pixel_rate, geo, zt, et, pl,
+                           have, fi, ff)
         counts[TS_FRAGMENTS] += n
         _shade_fragments(tab, nq, geo, attrs, mats, fi, ff, moff, B, BI, counts)
-        _composite((by0 - py0) * tw * S, (by1 - by0) * tw * S, n, method, mats[11], slot, lc,
+        _composite((by0 - py0) * tw * S, (by1 - by0) * tw * S, n, method, mats.depth, slot, lc,
                    bg, fi, ff, cnt, pc, ps)
     inv = 1.0 / S
     for y in range(py0, py1):
@@ -431,9 +430,9 @@ def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, sl
 
 
 S_MASK = st.declare("oit.mask_tile", mask_tile,
-                    (I64_1, I64, I64, I64, I64, I64, I64, I64, GEO, ATTRS, MATS, F32_1, I32_1, F64_2,
-                     B_1, I64_2, F32_2, F32_2, I64_2))
+                    (I64_1, I64, I64, I64, I64, I64, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS,
+                     F32_1, I32_1, F64_2, B_1, I64_2, F32_2, F32_2, I64_2))
 S_BLEND = st.declare("oit.blend_tile", blend_tile,
-                     (I64_1, I64, I64, I64, I64, I64, I64, I64, GEO, ATTRS, MATS, F32_1, I32_1, I32_1,
-                      F32_2, F32_1, F64_2, B_1, I64_1, I64_2, F32_2, I64_1, F32_2, I32_1, F32_2,
-                      I64_1, F32_2, I64_2, I64_1))
+                     (I64_1, I64, I64, I64, I64, I64, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS,
+                      F32_1, I32_1, I32_1, F32_2, F32_1, F64_2, B_1, I64_1, I64_2, F32_2, I64_1,
+                      F32_2, I32_1, F32_2, I64_1, F32_2, I64_2, I64_1))

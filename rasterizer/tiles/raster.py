@@ -163,14 +163,14 @@ def _bary_plane(clip, faces, f, width, height, pl, r):
 @njit(**INTERNAL)
 def bary_plane(clip, faces, f, hi, width, height, pl, r):
     """pl[r] <- the barycentric planes of input triangle f (see _bary_plane): for a triangle the
-    front end clipped, from the float64 clip coordinates of its unclipped vertices (hi = (status,
-    slot, tri64): tri64[slot[f]] when status[f] is ST_CLIP; tri64 has no rows in a frame without
-    clipping), else from the float32 ones. A huge clipped triangle's float32 coordinates are off
-    by up to 2^-24 of its size, which moves the point its barycentrics describe by as much
-    (a 10^7 plane: by ~1 unit next to the camera)."""
-    tri64 = hi[2]
-    if tri64.shape[0] > 0 and hi[0][f] == ST_CLIP:
-        t = hi[1][f]
+    front end clipped, from the float64 clip coordinates of its unclipped vertices (hi: a
+    front.setup.Clipped, tri64[slot[f]] when status[f] is ST_CLIP; tri64 has no rows in a frame
+    without clipping), else from the float32 ones. A huge clipped triangle's float32
+    coordinates are off by up to 2^-24 of its size, which moves the point its barycentrics
+    describe by as much (a 10^7 plane: by ~1 unit next to the camera)."""
+    tri64 = hi.tri64
+    if tri64.shape[0] > 0 and hi.status[f] == ST_CLIP:
+        t = hi.slot[f]
         ax = 2.0 / width
         ay = -2.0 / height
         _plane_row(pl, r, np.int64(0), tri64[t, 1, 0], tri64[t, 1, 1], tri64[t, 1, 3],

@@ -43,8 +43,11 @@ from rasterizer.core.limits import ALPHA_BLEND, MI_ALPHA_MODE, MI_ALPHA_TEX
 from rasterizer.core.sched import cycles
 from rasterizer.tiles.shade import (apply_bump, apply_normal_map, sample_block, shade_blinn_phong,
                                     shade_normal)
-from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2, F64_3, I8_1,
-                                    I32_1, I32_2, I64, I64_1, I64_2, NONE, U8_1, invoke, tuple_of)
+from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2, I32_1,
+                                    I64, I64_1, I64_2, NONE, U8_1, invoke, named_of)
+from rasterizer.front.binning import GEOMETRY
+from rasterizer.prepare.pack import Materials
+from rasterizer.prepare.prepared import Attributes
 
 F = np.float32
 
@@ -57,48 +60,44 @@ BLOCK_ROWS = 71
 I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
 BLOCK_IROWS = 9
 
-# the tuples the tile loop passes around (types as declared for the stages)
-HI = tuple_of(I8_1, I64_1, F64_3)   # status, slot, tri64: clipped triangles (raster.bary_plane)
-GEO = tuple_of(I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I32_2, I64_2, I64, I64, I64, I64,
-               BOOL, BOOL, HI)  # bins, entries, clip, faces, offsets, W, H, tile, tiles_x, flags
-ATTRS = tuple_of(I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2, F32_1,
-                 BOOL)          # tri_mat, tri_obj, obj_nmat, vertex attributes, affine w
-MATS = tuple_of(I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2, F32_2, F32_1,
-                F64_1, F32_2, F32_1, F64_2)
-#               packed tables (rasterizer.prepare.pack), ambient, point lights, eye, depth, the light
-#               table of rasterizer.tiles.lighting (no rows: point lights only), shadow maps and table
+# the named inputs the tile loop passes around, as declared for the stages (geometry:
+# rasterizer.front.binning.GEOMETRY; the classes of these two live in rasterizer.prepare, which
+# does not import numba)
+ATTRIBUTES = named_of(Attributes, I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_2, F32_2, F32_2,
+                      F32_2, F32_1, BOOL)
+MATERIALS = named_of(Materials, I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2,
+                     F32_2, F32_1, F64_1, F32_2, F32_1, F64_2)
 
 # ---------------------------------------------------------------------------------------------
 # 3. shade: the stages of one block of one material
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
-def interpolate_rows(m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width, height, B,
-                     BI):
+def interpolate_rows(m, bits, mip, f, idx, b0, b1, geo, attrs, B, BI):
     """The attributes in `bits` (ATTR_*) of samples :m into their rows of B, and with `mip` the
     uv derivatives (interpolate.py block kernels)."""
-    (tri_mat, tri_obj, obj_nmat, positions, normals, face_normals, uvs, colors, tangents, uvlen,
-     affine_w, affine) = attrs
+    a = attrs
     v = BI[I_V:I_V + 3]
-    vertex_rows(m, f, faces, v)
+    vertex_rows(m, f, geo.faces, v)
     w0, w1, w2 = B[R_W], B[R_W + 1], B[R_W + 2]
-    if affine:
-        weights_block(m, v, b0, b1, affine_w, w0, w1, w2)
+    if a.affine:
+        weights_block(m, v, b0, b1, a.affine_w, w0, w1, w2)
     else:
         weights_block(m, v, b0, b1, None, w0, w1, w2)
     if bits & ATTR_POSITION:
-        lerp_block(m, v, w0, w1, w2, positions, B[R_POS:R_POS + 3])
+        lerp_block(m, v, w0, w1, w2, a.positions, B[R_POS:R_POS + 3])
     if bits & ATTR_NORMAL:
-        normal_block(m, f, v, w0, w1, w2, normals, face_normals, B[R_NRM:R_NRM + 3])
+        normal_block(m, f, v, w0, w1, w2, a.normals, a.face_normals, B[R_NRM:R_NRM + 3])
     if bits & ATTR_UV:
-        lerp_block(m, v, w0, w1, w2, uvs, B[R_UV:R_UV + 2])
+        lerp_block(m, v, w0, w1, w2, a.uvs, B[R_UV:R_UV + 2])
     if bits & ATTR_COLOR:
-        lerp_block(m, v, w0, w1, w2, colors, B[R_COL:R_COL + 3])
+        lerp_block(m, v, w0, w1, w2, a.colors, B[R_COL:R_COL + 3])
     if bits & ATTR_TANGENT:
-        tangent_block(m, v, w0, w1, w2, tangents, B[R_TAN:R_TAN + 4])
+        tangent_block(m, v, w0, w1, w2, a.tangents, B[R_TAN:R_TAN + 4])
     if bits & ATTR_UVLEN:
-        lerp_block(m, v, w0, w1, w2, uvlen, B[R_UVL:R_UVL + 2])
+        lerp_block(m, v, w0, w1, w2, a.uvlen, B[R_UVL:R_UVL + 2])
     if mip:
-        uv_derivatives_block(m, f, idx, faces, clip, uvs, offs, width, height, B[R_DUV:R_DUV + 4])
+        uv_derivatives_block(m, f, idx, geo.faces, geo.clip, a.uvs, geo.offs, geo.width,
+                             geo.height, B[R_DUV:R_DUV + 4])
 
 
 @njit(**INTERNAL)
@@ -117,8 +116,8 @@ def shade_depth(m, z, near, far, ortho, rgb):
 
 
 S_INTERPOLATE = st.declare("tile_shade.interpolate_rows", interpolate_rows,
-                           (I64, I64, BOOL, I64_1, I64_1, F32_1, F32_1, ATTRS, F32_2, I32_2,
-                            I64_2, I64, I64, F32_2, I64_2))
+                           (I64, I64, BOOL, I64_1, I64_1, F32_1, F32_1, GEOMETRY, ATTRIBUTES,
+                            F32_2, I64_2))
 _SAMPLE_TAIL = (I64_2, I64, I64, I64, I64, F32_2, F32_2, BOOL, I64, F32_2, I64_2, F32_2, I64_1)
 S_SAMPLE = st.declare("shade.sample_block", sample_block, (F32_1, NONE) + _SAMPLE_TAIL)
 S_SAMPLE_U8 = st.declare("shade.sample_block/u8", sample_block, (U8_1, F32_2) + _SAMPLE_TAIL)
@@ -160,7 +159,7 @@ def tick_phase(prof, w, ph, c0):
 @njit(**INTERNAL)
 def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     """Texture row ti of the packed tables sampled at uv[:, :m] -> out[:, :m]."""
-    tex_i, levels = mats[2], mats[3]
+    tex_i, levels = mats.tex_i, mats.levels
     l0 = tex_i[ti, TI_LEVEL0]
     nl = tex_i[ti, TI_NLEVELS]
     filt = tex_i[ti, TI_FILTER]
@@ -168,13 +167,13 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     lr = tex_i[ti, TI_LUT]
     taps = BI[I_TAPS:I_TAPS + 4]
     if filt == FILTER_ANISOTROPIC:        # float32 mip chain, always with uv derivatives
-        invoke(tab, S_SAMPLE_ANISO, (mats[4], levels, l0, nl, wrap, tex_i[ti, TI_ANISO], uv, duv,
-                                     m, out, wts[0]))
+        invoke(tab, S_SAMPLE_ANISO, (mats.atlas_f, levels, l0, nl, wrap, tex_i[ti, TI_ANISO], uv,
+                                     duv, m, out, wts[0]))
     elif lr >= 0:
-        invoke(tab, S_SAMPLE_U8, (mats[5], mats[6][lr], levels, l0, nl, filt, wrap, uv, duv,
+        invoke(tab, S_SAMPLE_U8, (mats.atlas_u8, mats.luts[lr], levels, l0, nl, filt, wrap, uv, duv,
                                   use_duv, m, out, taps, wts, BI[I_LEV]))
     else:
-        invoke(tab, S_SAMPLE, (mats[4], None, levels, l0, nl, filt, wrap, uv, duv, use_duv, m,
+        invoke(tab, S_SAMPLE, (mats.atlas_f, None, levels, l0, nl, filt, wrap, uv, duv, use_duv, m,
                                out, taps, wts, BI[I_LEV]))
 
 
@@ -183,8 +182,8 @@ def unpremultiply(tab, at, mats, uv, duv, mip, m, kd, B, BI):
     """A blend material's texel alpha (texture row at) -> B[R_ALP] (read by rasterizer.tiles.oit), and
     its premultiplied texel colour kd divided by it (0 where the alpha is 0)."""
     alp = B[R_ALP:R_ALP + 3]
-    sample_texture(tab, at, mats, uv, duv, mip and mats[2][at, TI_FILTER] == FILTER_TRILINEAR, m,
-                   alp, BI, B[R_WTS:R_WTS + 3])
+    sample_texture(tab, at, mats, uv, duv, mip and mats.tex_i[at, TI_FILTER] == FILTER_TRILINEAR,
+                   m, alp, BI, B[R_WTS:R_WTS + 3])
     for k in range(m):
         a = alp[0, k]
         inv = F(1) / a if a > F(0) else F(0)
@@ -196,7 +195,7 @@ def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
     """Shader pbr's per-sample inputs -> B rows R_MRA (metallic = factor x texel B, roughness =
     factor x texel G, occlusion = 1 + strength x (texel R - 1)) and R_EM (emissive factor x
     texel)."""
-    mat_i, mat_f, tex_i = mats[0], mats[1], mats[2]
+    mat_i, mat_f, tex_i = mats.mat_i, mats.mat_f, mats.tex_i
     mra, em, tx = B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3], B[R_TX:R_TX + 3]
     met, rough = mat_f[mt, MF_METALLIC], mat_f[mt, MF_ROUGHNESS]
     for k in range(m):
@@ -235,10 +234,9 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
     depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
     counts: the tile's stats row (which effects ran)."""
-    clip, faces, offs, width, height = geo[6], geo[7], geo[8], geo[9], geo[10]
-    tri_obj, obj_nmat = attrs[1], attrs[2]
-    mat_i, mat_f, tex_i, levels = mats[0], mats[1], mats[2], mats[3]
-    ambient, light_pos, light_int, eye, depth = mats[7], mats[8], mats[9], mats[10], mats[11]
+    tri_obj, obj_nmat = attrs.tri_obj, attrs.obj_nmat
+    mat_i, mat_f, tex_i, levels = mats.mat_i, mats.mat_f, mats.tex_i, mats.levels
+    ambient, eye, depth = mats.ambient, mats.eye, mats.depth
     code = mat_i[mt, MI_SHADER]
     rgb = B[R_RGB:R_RGB + 3]
     if code == SHADER_REFERENCE:          # render.precision float64: shaded in NumPy afterwards
@@ -250,8 +248,7 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     bits = mat_i[mt, MI_ATTRS]
     mip = mat_i[mt, MI_MIPMAPS] != 0
     if bits != 0:
-        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, attrs, clip, faces, offs, width,
-                                    height, B, BI))
+        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, geo, attrs, B, BI))
     c0 = tick_phase(prof, w, PH_INTERPOLATE, c0)
     pos, nrm, uv = B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_UV:R_UV + 2]
     col, tan, uvl = B[R_COL:R_COL + 3], B[R_TAN:R_TAN + 4], B[R_UVL:R_UVL + 2]
@@ -360,29 +357,31 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
         blk = B[R_BLK:R_BLK + 12]
         ka_kd = mat_i[mt, MI_KA_KD] != 0   # ka = kd: the kernels add 0·0, kd·Ia comes after
         amb = ka if ka_kd else ambient
-        if mats[12].shape[0] > 0:          # directional / spot lights or shadows
-            shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs[5], kd, ka, ks,
-                      shin, amb, mats[12], eye, mats[13], mats[14], blk, rgb)
+        if mats.lights.shape[0] > 0:       # directional / spot lights or shadows
+            shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs.face_normals, kd,
+                      ka, ks, shin, amb, mats.lights, eye, mats.shadow_maps, mats.map_table, blk,
+                      rgb)
         elif mat_i[mt, MI_SPECULAR]:
-            invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, amb, light_pos,
-                                        light_int, eye, blk, rgb))
+            invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, amb, mats.light_pos,
+                                        mats.light_int, eye, blk, rgb))
         else:
             invoke(tab, S_BLINN_PHONG_DIFFUSE, (m, pos, nrm, kd, ka, None, shin, amb,
-                                                light_pos, light_int, eye, blk, rgb))
+                                                mats.light_pos, mats.light_int, eye, blk, rgb))
         if ka_kd:
             for c in range(3):
                 for k in range(m):
                     rgb[c, k] = min(rgb[c, k] + kd[c, k] * ambient[c], F(1e37))
         counts[TS_LIT] += m
     elif code == SHADER_PBR:
-        shade_pbr_lit(tab, m, pos, nrm, f, attrs[5], kd, B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3],
-                      ambient, mats[12], eye, mats[13], mats[14], B[R_BLK:R_BLK + 12], rgb)
+        shade_pbr_lit(tab, m, pos, nrm, f, attrs.face_normals, kd, B[R_MRA:R_MRA + 3],
+                      B[R_EM:R_EM + 3], ambient, mats.lights, eye, mats.shadow_maps,
+                      mats.map_table, B[R_BLK:R_BLK + 12], rgb)
         counts[TS_LIT] += m
     tick_phase(prof, w, PH_SHADE, c0)
 
 
-_SM = (I64_1, I64, I64, I64_1, I64_1, F32_1, F32_1, F32_1, GEO, ATTRS, MATS, F32_2, I64_2,
-       I64_1)
+_SM = (I64_1, I64, I64, I64_1, I64_1, F32_1, F32_1, F32_1, GEOMETRY, ATTRIBUTES, MATERIALS, F32_2,
+       I64_2, I64_1)
 F_SHADE_MATERIAL, SHADE_MATERIAL = st.declare_family("tile_shade.shade_material", shade_material,
                                                      [_SM + (NONE, I64), _SM + (I64_2, I64)])
 
@@ -394,7 +393,7 @@ def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff,
     materials the list is first sorted by material (counting sort) into the sorted_* arrays
     and the tile's slots (nloc samples) renumbered to match, so every material's samples are one
     contiguous run, shaded TILE_BLOCK at a time."""
-    tri_mat = attrs[0]
+    tri_mat = attrs.tri_mat
     nmat = moff.shape[0] - 1
     src_i, src_f, src_w = L_i, L_f, L_w
     if nmat == 1:
