@@ -8,7 +8,8 @@ frame's own timer (frame.stats timings, JIT excluded).
 """
 import copy
 
-from .stats import median, ratio, spread, summary
+from .rounds import header, interleaved, row
+from .stats import spread
 
 KINDS = ("point light", "area light")
 SIZES = ((700, 700),)
@@ -40,28 +41,10 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, threads=2):
     n = usable_threads(threads)
     rend = {(w, h, k): rasterizer.Renderer(scene(repo, ctx.assets, w, h, k))
             for w, h in sizes for k in KINDS}
-
-    def one(key):
-        return rend[key].render(threads=n, reuse=True).stats["timings"]["frame"] * 1e3
-
-    for key in rend:                                # JIT and buffers before any timing
-        one(key)
-    times = {key: [] for key in rend}
-    for r in range(rounds):
-        for key in rend:
-            ctx.log(f"area lights: round {r + 1}/{rounds}, {key[0]}x{key[1]} {key[2]}")
-            for _ in range(warmup):
-                one(key)
-            times[key] += [one(key) for _ in range(frames)]
-    rows = []
-    for w, h in sizes:
-        base = median(times[(w, h, KINDS[0])])
-        for k in KINDS:
-            t = times[(w, h, k)]
-            rows.append({"size": [w, h], "kind": k, "frame": summary(t),
-                         "vs_point": ratio(median(t), base),
-                         "round_medians_ms": [round(median(t[i * frames:(i + 1) * frames]), 3)
-                                              for i in range(rounds)]})
+    times = interleaved(ctx, "area lights", rend, rounds, frames, warmup, n)
+    rows = [{"size": [w, h], "kind": k,
+             **row(times[(w, h, k)], times[(w, h, KINDS[0])], rounds, frames, "vs_point")}
+            for w, h in sizes for k in KINDS]
     return {"workload": "Spot on a floor under a 3×2 softbox (scenes/softbox.yaml, 1 spp, "
                         "unshadowed) vs a point light of intensity L·A at its centre",
             "threads": n, "rounds": rounds, "frames": frames, "warmup": warmup, "rows": rows}
@@ -73,9 +56,7 @@ def markdown(m):
     if m.get("skipped"):
         return ["", f"## Area lights — skipped: {m['skipped']}"]
     lines = ["", f"## Area lights: {m['workload']}", "",
-             f"{m['rounds']} interleaved rounds × ({m['warmup']} warm-up + {m['frames']} timed "
-             f"frames) of each kind, {m['threads']} thread(s); frame = the frame's own timer; "
-             "median [min–max] ms; per round: each round's median.", "",
+             header(m) + "; per round: each round's median.", "",
              "| frame | light | ms | vs point light | per round |", "|---|---|---:|---:|---|"]
     for r in m["rows"]:
         lines.append(f"| {r['size'][0]}×{r['size'][1]} | {r['kind']} | {spread(r['frame'])} | "

@@ -8,7 +8,8 @@ excluded); the texture phase is not timed separately (the whole frame is what a 
 """
 from pathlib import Path
 
-from .stats import median, ratio, spread, summary
+from .rounds import header, interleaved, row
+from .stats import spread
 
 KINDS = (("trilinear", None), ("anisotropic ×4", 4), ("anisotropic ×16", 16))
 SIZES = ((960, 540),)
@@ -30,28 +31,10 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, threads=2):
     import rasterizer
     n = usable_threads(threads)
     rend = {(w, h, k): rasterizer.Renderer(scene(w, h, a)) for w, h in sizes for k, a in KINDS}
-
-    def one(key):
-        return rend[key].render(threads=n, reuse=True).stats["timings"]["frame"] * 1e3
-
-    for key in rend:                                # JIT, mips and buffers before any timing
-        one(key)
-    times = {key: [] for key in rend}
-    for r in range(rounds):
-        for key in rend:
-            ctx.log(f"filtering: round {r + 1}/{rounds}, {key[0]}x{key[1]} {key[2]}")
-            for _ in range(warmup):
-                one(key)
-            times[key] += [one(key) for _ in range(frames)]
-    rows = []
-    for w, h in sizes:
-        base = median(times[(w, h, KINDS[0][0])])
-        for k, _ in KINDS:
-            t = times[(w, h, k)]
-            rows.append({"size": [w, h], "kind": k, "frame": summary(t),
-                         "vs_trilinear": ratio(median(t), base),
-                         "round_medians_ms": [round(median(t[i * frames:(i + 1) * frames]), 3)
-                                              for i in range(rounds)]})
+    times = interleaved(ctx, "filtering", rend, rounds, frames, warmup, n)
+    rows = [{"size": [w, h], "kind": k,
+             **row(times[(w, h, k)], times[(w, h, KINDS[0][0])], rounds, frames, "vs_trilinear")}
+            for w, h in sizes for k, _ in KINDS]
     return {"workload": "grazing checkerboard (scenes/checker_plane.yaml, 2048² checker, 1 spp)",
             "threads": n, "rounds": rounds, "frames": frames, "warmup": warmup, "rows": rows}
 
@@ -62,9 +45,7 @@ def markdown(m):
     if m.get("skipped"):
         return ["", f"## Texture filtering — skipped: {m['skipped']}"]
     lines = ["", f"## Texture filtering: {m['workload']}", "",
-             f"{m['rounds']} interleaved rounds × ({m['warmup']} warm-up + {m['frames']} timed "
-             f"frames) of each kind, {m['threads']} thread(s); frame = the frame's own timer; "
-             "median [min–max] ms; per round: each round's median.", "",
+             header(m) + "; per round: each round's median.", "",
              "| frame | filter | ms | vs trilinear | per round |", "|---|---|---:|---:|---|"]
     for r in m["rows"]:
         lines.append(f"| {r['size'][0]}×{r['size'][1]} | {r['kind']} | {spread(r['frame'])} | "

@@ -12,7 +12,8 @@ Frame times are the frame's own timer (frame.stats timings, JIT excluded), 2 thr
 """
 import numpy as np
 
-from .stats import median, ratio, spread, summary
+from .rounds import header, interleaved, row
+from .stats import spread
 
 LAYERS = (1, 4, 16)
 KINDS = ("opaque", "exact", "k_buffer4", "weighted")
@@ -48,28 +49,12 @@ def run(ctx, rounds, frames, warmup, layers=LAYERS, threads=2, size=SIZE):
     from .ours import usable_threads
     n = usable_threads(threads)
     rend = {(L, k): rz.Renderer(scene(L, k, size)) for L in layers for k in KINDS}
-    for R in rend.values():                         # JIT and buffers before any timing
-        R.render(threads=n, reuse=True)
-    samples = {key: [] for key in rend}
-    for r in range(rounds):
-        for key, R in rend.items():
-            ctx.log(f"transparency: round {r + 1}/{rounds}, {key[0]} layers, {key[1]}")
-            for _ in range(warmup):
-                R.render(threads=n, reuse=True)
-            for _ in range(frames):
-                f = R.render(threads=n, reuse=True)
-                samples[key].append(f.stats["timings"]["frame"] * 1e3)
-    rows = []
-    for L in layers:
-        base = median(samples[(L, "opaque")])
-        for k in KINDS:
-            s = samples[(L, k)]
-            rows.append({"layers": L, "kind": k, "frame": summary(s),
-                         "fragments": rend[(L, k)].render(threads=n, reuse=True).stats.get(
-                             "transparent_fragments", 0),
-                         "vs_opaque": ratio(median(s), base),
-                         "round_medians_ms": [round(median(s[i * frames:(i + 1) * frames]), 3)
-                                              for i in range(rounds)]})
+    samples = interleaved(ctx, "transparency", rend, rounds, frames, warmup, n)
+    rows = [{"layers": L, "kind": k,
+             "fragments": rend[(L, k)].render(threads=n, reuse=True).stats.get(
+                 "transparent_fragments", 0),
+             **row(samples[(L, k)], samples[(L, "opaque")], rounds, frames, "vs_opaque")}
+            for L in layers for k in KINDS]
     return {"workload": f"L glass panes filling a {size[0]}×{size[1]} view over an opaque wall, "
                         f"1 spp, Blinn-Phong, one point light",
             "threads": n, "rounds": rounds, "frames": frames, "warmup": warmup, "rows": rows}
@@ -81,9 +66,7 @@ def markdown(m):
     if m.get("skipped"):
         return ["", f"## Transparency — skipped: {m['skipped']}"]
     lines = ["", f"## Transparency: {m['workload']}", "",
-             f"{m['rounds']} interleaved rounds × ({m['warmup']} warm-up + {m['frames']} timed "
-             f"frames) of each kind, {m['threads']} threads; frame = the frame's own timer; "
-             "median [min–max] ms; per round: each round's median.", "",
+             header(m) + "; per round: each round's median.", "",
              "| layers | method | frame ms | vs opaque | per round |", "|---|---|---:|---:|---:|"]
     for r in m["rows"]:
         x = "—" if r["vs_opaque"] is None else f"{r['vs_opaque']:.2f}×"
