@@ -95,6 +95,9 @@ class Dist:
         self.workers = cap_workers(workers)
         self.scheduler = scheduler or None
         self.scheduler_file = scheduler_file
+        ctx = click.get_current_context(silent=True)
+        self.from_env = bool(self.scheduler and ctx is not None and ctx.get_parameter_source(
+            "scheduler") == click.core.ParameterSource.ENVIRONMENT)
         self.enabled = bool(self.scheduler or self.scheduler_file or (workers or 1) > 1)
 
     def where(self) -> str:
@@ -114,7 +117,8 @@ def cluster(d: Dist):
             wait_for_workers(client, 1)
             yield client
     except ClusterError as e:
-        raise CliFailure(str(e), code=e.code) from None
+        said = " (the address is RASTER_SCHEDULER's)" if d.from_env else ""
+        raise CliFailure(f"{e}{said}", code=e.code) from None
 
 
 # ----------------------------------------------------------------------------- scenes, shards

@@ -176,6 +176,22 @@ def test_bundle_carries_every_file_and_renders_without_the_originals(tmp_path):
     assert bundle.scene_key(b, ["camera.fov=30"]) != bundle.scene_key(b)
 
 
+def test_bundle_refuses_a_side_file_over_the_mesh_limit(tmp_path, monkeypatch):
+    """A mesh's side file (here the MTL's map) is read under the loaders' size limit: one
+    SceneError naming that file, not an unbounded read."""
+    import rasterizer
+    from PIL import Image
+    from rasterizer.scene import bundle
+    path = _mesh_scene(tmp_path)
+    skin = tmp_path / "proj" / "maps" / "skin.png"
+    Image.fromarray(np.random.default_rng(1).integers(0, 255, (64, 64, 3), np.uint8)).save(skin)
+    sc = rasterizer.load_scene(path)
+    monkeypatch.setattr(bundle, "MAX_MESH_BYTES", skin.stat().st_size - 1)
+    with pytest.raises(rasterizer.SceneError) as e:
+        bundle.bundle_scene(sc)
+    assert e.value.file.endswith("skin.png") and "read only up to" in str(e.value)
+
+
 def test_take_shard_union_is_the_whole_and_order_free():
     from cli.dist import take_shard
     items = [f"scene{i}" for i in (5, 3, 9, 1, 7, 2, 8, 0, 6, 4, 10)]
@@ -441,6 +457,7 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
         "raster: error: cannot connect to the Dask scheduler at tcp://127.0.0.1:9"), p.stderr
+    assert lines[0].endswith("(the address is RASTER_SCHEDULER's)"), p.stderr
     res = raster("render-batch", "s00.yaml", "--out-dir", "o", "--scheduler", "tcp://x:1",
                  "--scheduler-file", "f.json", cwd=tmp_path)
     assert res.returncode == 2 and "not both" in res.stderr

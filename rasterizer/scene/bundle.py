@@ -23,6 +23,8 @@ from pathlib import Path
 from urllib.parse import unquote
 
 from rasterizer.core.errors import SceneError
+from rasterizer.core.files import BadFile, open_checked
+from rasterizer.core.limits import MAX_MESH_BYTES
 
 SCENE_FILE = "scene.yaml"
 _CHUNK = 1 << 20
@@ -44,9 +46,17 @@ class Bundle:
         return sorted({sha for _, sha in self.files})
 
 
+def _open(path, what="asset"):
+    """A regular file of at most MAX_MESH_BYTES (what the loaders accept), or SceneError."""
+    try:
+        return open_checked(path, MAX_MESH_BYTES, what)
+    except BadFile as e:
+        raise SceneError(e.message, file=str(path)) from None
+
+
 def file_sha256(path) -> str:
     h = hashlib.sha256()
-    with open(path, "rb") as f:
+    with _open(path) as f:
         for block in iter(lambda: f.read(_CHUNK), b""):
             h.update(block)
     return h.hexdigest()
@@ -132,7 +142,7 @@ _MTL_MAPS = {"map_kd", "map_ka", "map_ks", "map_ns", "map_d", "map_bump", "bump"
 
 
 def _text_lines(path: Path, keyword: bytes):
-    with open(path, "rb") as f:
+    with _open(path, "mesh") as f:
         data = f.read()
     pat = re.compile(rb"^[ \t]*(" + keyword + rb")[ \t]+([^\r\n]+)", re.M | re.I)
     return [(m.group(1).decode("latin-1").lower(), m.group(2).decode("utf-8", "replace").strip())
@@ -161,9 +171,9 @@ def _obj_side_files(mesh: Path) -> list[str]:
 
 def _gltf_json(mesh: Path):
     if mesh.suffix.lower() == ".gltf":
-        with open(mesh, "rb") as f:
+        with _open(mesh, "mesh") as f:
             return json.loads(f.read().decode("utf-8"))
-    with open(mesh, "rb") as f:
+    with _open(mesh, "mesh") as f:
         head = f.read(20)
         if len(head) < 20 or head[:4] != b"glTF":
             return None
