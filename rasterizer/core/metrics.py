@@ -220,13 +220,16 @@ def heat_map(a, b, threshold=DEFAULT_THRESHOLD, legend=True) -> np.ndarray:
     pa = a if isinstance(a, Pixels) else as_pixels(a, "A")
     d, bad = error_map(pa, b)
     top = max(float(d.max()), float(threshold), 1e-12)
-    rgb = error_colors(d / top)
-    u = np.nan_to_num(pa.unit(), nan=0.0, posinf=1.0, neginf=0.0)
-    base = u[..., :3].mean(axis=2) if u.shape[2] >= 3 else u[..., 0]
-    grey = np.clip(base, 0, 1)[..., None] * 0.3
-    out = np.where((d > threshold)[..., None], rgb, grey)
-    out[bad] = (1.0, 0.0, 0.0)
-    img = (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
+    img = np.empty(d.shape + (3,), np.uint8)
+    for rows in row_blocks(pa.shape):       # float64 temporaries a block of rows at a time
+        rgb = error_colors(d[rows] / top)
+        u = np.nan_to_num(Pixels(pa.data[rows], pa.scale).unit(), nan=0.0, posinf=1.0,
+                          neginf=0.0)
+        base = u[..., :3].mean(axis=2) if u.shape[2] >= 3 else u[..., 0]
+        grey = np.clip(base, 0, 1)[..., None] * 0.3
+        out = np.where((d[rows] > threshold)[..., None], rgb, grey)
+        out[bad[rows]] = (1.0, 0.0, 0.0)
+        img[rows] = (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
     return _with_colour_bar(img, top, threshold) if legend else img
 
 
