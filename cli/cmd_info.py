@@ -86,6 +86,8 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
             detail += (f", alpha {m['alpha_mode']} (opacity {_v(m['opacity'])}"
                        + (f", cutoff {_v(m['alpha_cutoff'])}" if "alpha_cutoff" in m else
                           ", casts shadows" if m["cast_shadows"] else ", casts no shadow") + ")")
+        if m.get("double_sided") is False:
+            detail += ", back faces culled (double_sided: false)"
         if m["shader"] == "pbr":
             detail += "".join(f", {k.replace('_', ' ')} {m[k]}" for k in
                               ("metallic_roughness", "occlusion", "emissive_texture") if k in m)

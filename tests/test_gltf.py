@@ -290,15 +290,16 @@ def test_lights_punctual(tmp_path):
 
 
 def test_double_sided_culling(tmp_path):
-    """Rendered as the scene: single-sided materials cull back faces; a double-sided one does not;
-    a YAML scene keeps its own render.cull."""
-    for ds, cull in ((False, "back"), (True, "none")):
+    """doubleSided maps onto the material's double_sided (per-material culling, rendered in
+    tests/test_double_sided.py); render.cull stays the scene's own."""
+    for ds, cull in ((False, "none"), (True, "none")):
         g = Gltf()
         m = g.material(doubleSided=ds)
         g.node(mesh=g.mesh([dict(QUAD, material=m)]))
         s = rz.load_scene(str(g.write_glb(tmp_path / f"d{ds}.glb")))
         assert s.render.cull == cull
         assert s.objects[0].material.gltf["double_sided"] is ds
+        assert s.objects[0].material.double_sided is ds
 
 
 def test_alpha_mode_kept(tmp_path):

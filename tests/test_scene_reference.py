@@ -61,7 +61,8 @@ def test_every_declared_key_reaches_every_consumer(cls, section):
 def test_material_keys_and_the_unassigned_material():
     assert list(keys_of(Material)) == ["shader", "color", "ka", "ks", "shininess", "normal_map",
                                        "bump", "displacement", "tangent_frame", "alpha_mode",
-                                       "opacity", "alpha_cutoff", "cast_shadows", "metallic",
+                                       "opacity", "alpha_cutoff", "cast_shadows", "double_sided",
+                                       "metallic",
                                        "roughness", "emissive"]
     s = load_scene({"materials": {"m": {}}, "objects": [{"primitive": {"type": "cube"}},
                                                         {"primitive": {"type": "cube"}, "material": "m"}]})

@@ -112,15 +112,18 @@ def _face_chunk(nf):
 
 
 def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers, coverage,
-              stats, timings, positions=None, mvp=None, workers=None) -> Bins:
+              stats, timings, positions=None, mvp=None, workers=None, face_cull=None) -> Bins:
     """Vertex stage, clip + setup and binning. With `positions` (V,3) float32 and `mvp`, the
     vertex stage also transforms them into `clip` (V,4) float32 (written in place), and
     classification and clipping use M @ (p, 1) in float64 (without them: the float32 `clip`).
-    workers: threads of the worker pool to use (None: numba's current thread count)."""
+    workers: threads of the worker pool to use (None: numba's current thread count).
+    face_cull: (F,) int8 cull bits per triangle (1 back, 2 front; per-material culling), which
+    then replace `cull`; None: `cull` for every triangle."""
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
     cull_code = CULL_MODES.index(cull)
+    fcull = _NO_FCULL if face_cull is None else face_cull
     ortho = projection == "orthographic"
     offs = sample_offsets(spp)
     nf = faces.shape[0]
@@ -146,9 +149,9 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     outside = 0
     if nv and serial_front(nf, nv):
         # a small mesh: the whole front end in one serial call when no vertex is outside
-        done = _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, gx, gy,
-                             transform, pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles,
-                             coverage, stats, timings, t0)
+        done = _front_serial(B, clip, faces, width, height, (cull_code, fcull), ortho, offs, snap,
+                             gx, gy, transform, pos, mvp, code, vX, vY, vK, tile_size, tiles_x,
+                             ntiles, coverage, stats, timings, t0)
         if not isinstance(done, int):
             return done
         outside = done                  # only the vertex stage ran: classify and clip below
@@ -194,8 +197,8 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     if nf:
         tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
         call_parallel("binning.setup_worker", binning.setup_worker, min(workers, nch), tab, direct,
-                      clip, faces, status, slot, sub, nsub, off, width, height, cull_code, ortho,
-                      snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
+                      clip, faces, status, slot, sub, nsub, off, width, height, cull_code, fcull,
+                      ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
                       tile_size, tiles_x, chunk, est, counts)
         es = est.sum(axis=0)
     else:
@@ -266,11 +269,12 @@ def _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_si
 _TICKS = np.zeros(4, np.int64)
 
 
-def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, gx, gy, transform,
+def _front_serial(B, clip, faces, width, height, culls, ortho, offs, snap, gx, gy, transform,
                   pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles, coverage, stats,
                   timings, t0):
     """binning.front_serial: -> the frame's Bins, or (int) the number of vertices outside some
-    plane when there are any (then only the vertex stage ran)."""
+    plane when there are any (then only the vertex stage ran). culls: (cull code, per-face
+    cull bits or the empty stand-in)."""
     nf = faces.shape[0]
     orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, nf, coverage)
     est = B.entries("est", (1, 5), np.int64)
@@ -283,10 +287,9 @@ def _front_serial(B, clip, faces, width, height, cull_code, ortho, offs, snap, g
     tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
     outside, total = call("binning.front_serial", binning.front_serial, tab, transform, pos, mvp,
                           clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK, faces,
-                          _NO_STATUS, _NO_SLOT,
-                          _NO_SUB, _NO_NSUB, _NO_OFF, cull_code, offs, orig, edges, bbox, zplane,
-                          estat, fverts, tile_size, tiles_x, est, counts, bin_off, cursor, items,
-                          _TICKS)
+                          _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF, culls[0], culls[1],
+                          offs, orig, edges, bbox, zplane, estat, fverts, tile_size, tiles_x, est,
+                          counts, bin_off, cursor, items, _TICKS)
     t_end = clock()
     if outside:
         return int(outside)
@@ -330,6 +333,7 @@ _NO_SLOT = np.zeros(1, np.int64)
 _NO_SUB = np.zeros((1, MAX_SUB, 3, 4), np.float64)
 _NO_NSUB = np.zeros(1, np.int32)
 _NO_OFF = np.zeros(1, np.int64)
+_NO_FCULL = np.zeros(0, np.int8)
 _NO_TRI64 = np.zeros((0, 3, 4), np.float64)
 _NO_HI = (_NO_STATUS, _NO_SLOT, _NO_TRI64)
 

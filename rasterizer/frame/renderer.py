@@ -24,7 +24,7 @@ from rasterizer.core.jit import call, clock, jit_times, new_variants, reset_used
 from rasterizer.core.jit import records as jit_records
 from rasterizer.tiles.lighting import NO_LIGHTS, light_key, light_table, needs_table
 from rasterizer.prepare.pack import pack
-from rasterizer.prepare.prepared import movable_copy, place_object, prepare
+from rasterizer.prepare.prepared import face_culls, movable_copy, place_object, prepare
 from rasterizer.scene import defaults as scene_defaults
 from rasterizer.scene.budget import out_of_memory
 from rasterizer.scene.model import parse_transform
@@ -71,6 +71,7 @@ class Renderer:
         self._placed_models = None
         self.geometry_version = 0           # +1 whenever render(transforms=) moves an object
         self._clip = None
+        self._culls = (None, None)      # (render.cull, face_culls of it)
         self._matrices = None          # (camera key, (view, proj, eye))
         self._effects_dict = None
         self._attr = {}                # frame buffers (framebuffers.py), packed inputs, caches
@@ -140,6 +141,12 @@ class Renderer:
         finally:
             if report is not None:
                 report()
+
+    def _face_cull(self, cull):
+        """Per-triangle cull bits when a material is single-sided (else None), kept per cull."""
+        if self._culls[0] != cull:
+            self._culls = (cull, face_culls(self.prepared, cull))
+        return self._culls[1]
 
     @property
     def geometry(self):
@@ -215,7 +222,8 @@ class Renderer:
         lit = self._lights(threads, stats, timings)      # shadow maps first: they share the
         bins = pipeline.front_end(clip, geo.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
                                   r.coverage, stats, timings, positions=geo.positions,
-                                  mvp=self._mvp(view, proj), workers=threads)
+                                  mvp=self._mvp(view, proj), workers=threads,
+                                  face_cull=self._face_cull(r.cull))
         t0 = clock()
         ntiles = bins.tiles_x * bins.tiles_y
         vis = None

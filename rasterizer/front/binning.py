@@ -105,8 +105,8 @@ def fill_worker(state, w, estat, edges, bbox, tile, tiles_x, width, height, nch,
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
 def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, off, width, height,
-                 cull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
-                 tile, tiles_x, chunk, est, counts):
+                 cull, fcull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY,
+                 vK, tile, tiles_x, chunk, est, counts):
     """Triangle setup (setup._setup_faces, a stage of tab) and the first binning pass in one, as
     a worker of the pool: chunk c (from the shared counter) sets up triangles [c*chunk,
     (c+1)*chunk) and counts its entries' tiles into counts[c] (count_range).
@@ -124,8 +124,8 @@ def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, of
         est[c, :] = 0
         counts[c, :] = 0
         invoke(tab, F_SETUP_FACES, (f0, f1, direct, clip, faces, status, slot, sub, nsub, off,
-                                    width, height, cull, ortho, snap, offs, orig, edges, bbox,
-                                    zplane, estat, fverts, vX, vY, vK, est[c]))
+                                    width, height, cull, fcull, ortho, snap, offs, orig, edges,
+                                    bbox, zplane, estat, fverts, vX, vY, vK, est[c]))
         count_range(estat, edges, bbox, tile, tiles_x, width, height, f0 if direct else off[f0],
                     f1 if direct else off[f1], counts[c])
     return True
@@ -133,7 +133,7 @@ def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, of
 
 @njit(_nrt=False, cache=True, error_model="numpy")
 def front_serial(tab, transform, pos, mvp, clip, gx, gy, width, height, snap, ortho, code, vX,
-                 vY, vK, faces, status, slot, sub, nsub, off, cull, offs, orig, edges, bbox,
+                 vY, vK, faces, status, slot, sub, nsub, off, cull, fcull, offs, orig, edges, bbox,
                  zplane, estat, fverts, tile, tiles_x, est, counts, bin_off, cursor, items,
                  ticks):
     """A small mesh's whole front end in one call (no pool phases, no Python in between): the
@@ -158,7 +158,7 @@ def front_serial(tab, transform, pos, mvp, clip, gx, gy, width, height, snap, or
     counts[0, :] = 0
     if nf:
         invoke(tab, F_SETUP_FACES, (np.int64(0), np.int64(nf), True, clip, faces, status, slot,
-                                    sub, nsub, off, width, height, cull,
+                                    sub, nsub, off, width, height, cull, fcull,
                                     ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts,
                                     vX, vY, vK, est[0]))
         count_range(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0])

@@ -286,11 +286,11 @@ def entry_offsets(status, slot, nsub, off):
 @njit(**INTERNAL_NRT)
 def _culled(area, cull, e, estat):
     # exact zero-area cull; then facing: front-facing = CCW on screen with y up = negative area
-    # in y-down window coordinates (cull 1 = back, 2 = front)
+    # in y-down window coordinates (cull bits: 1 = back, 2 = front, 3 = both)
     if area == 0:
         estat[e] = E_ZERO_AREA
         return True
-    if (cull == CULL_BACK and area > 0) or (cull == CULL_FRONT and area < 0):
+    if ((cull & CULL_BACK) != 0 and area > 0) or ((cull & CULL_FRONT) != 0 and area < 0):
         estat[e] = E_CULLED
         return True
     return False
@@ -448,16 +448,20 @@ def _edge(edges, e, k, aX, aY, bX, bY):
 
 
 @njit(**INTERNAL_NRT)
-def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, width, height, cull,
-                 ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK, est):
+def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, width, height, cull0,
+                 fcull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
+                 est):
     """Fill the entries of input triangles f0..f1-1: orig index, edges (E,9) int64, bbox (E,4)
     int32, zplane (E,5), estat. direct: no vertex lies outside any plane, so every triangle is
     inside and entry e = triangle f (status, slot, sub, nsub and off are not read); else the
     entries of triangle f are off[f]..off[f+1]-1 (sub-triangles of a clipped one in `sub`).
     Unclipped triangles use the per-vertex snapped positions (vX, vY, vK). `fverts` is None
     except for the float32 coverage variant (accuracy ladder). est[:5] += entry counts (ok,
-    zero area, culled by facing, offscreen, no sample)."""
+    zero area, culled by facing, offscreen, no sample). fcull (F,) int8: each triangle's cull
+    bits (single-sided materials), or empty: cull0 for every triangle."""
+    per_face = fcull.shape[0] != 0
     for f in range(f0, f1):
+        cull = fcull[f] if per_face else cull0
         e = f if direct else off[f]
         s = ST_INSIDE if direct else status[f]
         if s == ST_INSIDE:
@@ -501,7 +505,7 @@ def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, widt
 
 
 _SETUP_HEAD = (I64, I64, BOOL, F32_2, I32_2, I8_1, I64_1, F64_4, I32_1, I64_1, I64, I64, I64,
-               BOOL, I64, I64_2, I32_1, I64_2, I32_2, F64_2, I8_1)
+               I8_1, BOOL, I64, I64_2, I32_1, I64_2, I32_2, F64_2, I8_1)
 F_SETUP_FACES, SETUP_FACES = declare_family(
     "setup._setup_faces", _setup_faces,
     [_SETUP_HEAD + (fv, I64_1, I64_1, F64_1, I64_1) for fv in (NONE, F32_2)])

@@ -19,7 +19,7 @@ import numpy as np
 from rasterizer.prepare import effects as fx
 from rasterizer.core import transforms
 from rasterizer.core.errors import RenderError
-from rasterizer.core.limits import FILTERS, MIP_FILTERS, WRAPS
+from rasterizer.core.limits import CULL_BACK, CULL_MODES, FILTERS, MIP_FILTERS, WRAPS
 from rasterizer.assets import asset_cache as assetcache
 from rasterizer.assets.textures import luminance
 
@@ -519,3 +519,15 @@ def place_object(ps: PreparedScene, i: int, model) -> None:
     if ps.face_normals is not None:
         ps.face_normals[f] = face_normals_of(ps.positions[v], o.faces)
     ps.obj_nmat[i] = transforms.normal_matrix(model).astype(F32)
+
+
+def face_culls(ps: PreparedScene, cull: str) -> np.ndarray | None:
+    """(F,) int8 cull bits per triangle (setup: 1 back, 2 front) when some material is
+    single-sided (double_sided: false culls its back faces on top of render.cull `cull`); None
+    when every material is double-sided (render.cull alone, the per-face array compiled out)."""
+    single = [p.index for p in ps.plans if not p.material.double_sided]
+    if not single:
+        return None
+    bits = np.full(len(ps.plans), CULL_MODES.index(cull), np.int8)
+    bits[single] |= CULL_BACK
+    return np.ascontiguousarray(bits[ps.tri_mat])

@@ -482,8 +482,6 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
                                    source=source, primitive=prim, transform=spec))
 
     gltf_source = is_gltf(spath) if spath else False
-    if gltf_source and assets[0][1].single_sided and "cull" not in (data.get("render") or {}):
-        render.cull = "back"            # glTF: single-sided materials hide their back faces
     camera = _file_camera(v, camera, assets, render, gltf_source)
     given = data.get("render") or {}
     if gltf_source and camera.aspect and "width" not in given and "height" not in given:

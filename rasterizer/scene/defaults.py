@@ -173,11 +173,13 @@ def empty_frame_reasons(scene, stats) -> list:
         elif behind + outside == n:
             out.append("every object is outside the camera's view: nothing was drawn; check "
                        "camera.eye, target, fov and near/far (or leave the camera out to fit it)")
-        elif r.cull != "none" and stats.get("culled_facing", 0) and \
+        elif stats.get("culled_facing", 0) and \
                 stats.get("culled_facing", 0) + stats.get("culled_zero_area", 0) >= \
                 stats.get("triangles_in", 1) - stats.get("triangles_outside", 0):
-            out.append(f"every triangle was culled (render.cull: {r.cull}): nothing was drawn; "
-                       f"use render.cull: none, or check the winding")
+            why, fix = ((f"render.cull: {r.cull}", "render.cull: none") if r.cull != "none" else
+                        ("materials with double_sided: false", "double_sided: true"))
+            out.append(f"every triangle was culled ({why}): nothing was drawn; use {fix}, or "
+                       f"check the winding")
         else:
             out.append("nothing was drawn: no triangle covers a sample (objects outside the view "
                        "or smaller than a sample)")

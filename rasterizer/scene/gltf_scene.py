@@ -7,8 +7,8 @@ bounds and a default light rig for files that bring neither.
   roughnessFactor x texture G; normalTexture with its scale (a tangent-space normal map; the
   file's TANGENT when the primitive has one, else the tangent frame from the UVs); occlusion
   (R, strength); emissiveFactor (x KHR_materials_emissive_strength) x emissiveTexture;
-  KHR_materials_unlit -> shader color. alphaMode, alphaCutoff and doubleSided are kept in
-  Material.gltf. A primitive without a material in a file with materials gets glTF's default
+  KHR_materials_unlit -> shader color. alphaMode/alphaCutoff -> alpha_mode/alpha_cutoff/opacity,
+  doubleSided -> double_sided (false: back faces culled), all also kept in Material.gltf. A primitive without a material in a file with materials gets glTF's default
   material (white, metallic 1, roughness 1); a file without any material keeps the normal shader.
 * Samplers: wrapS -> the texture's wrap (wrapT too; when they differ wrapS is used and the load
   report says so), filters as gltf.filter_of. KHR_texture_transform and texCoord are applied to
@@ -113,6 +113,7 @@ class GltfAsset:
             m.alpha_mode = mode
             m.opacity = float(np.clip(md["base_color"][3], 0.0, 1.0))
             m.alpha_cutoff = float(np.clip(md["alpha_cutoff"], 0.0, 1.0))
+        m.double_sided = bool(md["double_sided"])
         m.gltf = {"material": md["name"], "alpha_mode": md["alpha_mode"],
                   "alpha_cutoff": md["alpha_cutoff"], "alpha": float(md["base_color"][3]),
                   "double_sided": md["double_sided"], "file": self.path}
@@ -184,11 +185,6 @@ class GltfAsset:
                 mat = self.material(p.material, mesh.colors is not None)
             out.append((p.name, mesh, p.matrix, mat))
         return out
-
-    @property
-    def single_sided(self) -> bool:
-        """Every material of the file is single-sided (glTF's default: back faces culled)."""
-        return bool(self.g.materials) and not any(m["double_sided"] for m in self.g.materials)
 
     # -- cameras and lights
     def camera_names(self) -> list:

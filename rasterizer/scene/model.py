@@ -274,6 +274,9 @@ class Material:
                               "covered")
     cast_shadows: bool = key(Bool(), False, "blend: the surface casts shadows as if opaque "
                              "(opaque and mask surfaces always do)")
+    double_sided: bool = key(Bool(), True, "false: the back faces (clockwise on screen) of the "
+                             "objects drawn with this material are culled, as glTF's doubleSided: "
+                             "false (on top of render.cull; shadow maps keep both sides)")
     metallic: float = key(Number(0, 1), 0.0, "pbr: metalness (0 dielectric, 1 metal)")
     roughness: float = key(Number(0, 1), 0.5, "pbr: perceptual roughness (GGX a = roughness², "
                            "floored at 0.04)")

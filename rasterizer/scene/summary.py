@@ -64,6 +64,8 @@ def _material_info(m: Material) -> dict:
             info["alpha_cutoff"] = m.alpha_cutoff
         else:
             info["cast_shadows"] = m.cast_shadows
+    if not m.double_sided:
+        info["double_sided"] = False
     if m.shader == "pbr":
         info.update(metallic=m.metallic, roughness=m.roughness, emissive=m.emissive.tolist())
         for k in ("metallic_roughness", "occlusion", "emissive_texture"):
