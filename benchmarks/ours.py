@@ -1,8 +1,8 @@
 """Our side: timed frames of a rasterizer.Renderer (frame.stats timings exclude JIT).
 
 Per timed frame pair: a plain frame (linear float image; compared with the peer's render +
-glFinish) and a frame with the 8-bit image written in the tile loop (Renderer.render(encode8=True);
-compared with the peer's render + glReadPixels). The per-stage breakdown: the front end's stages
+glFinish) and a frame with only the 8-bit image, written in the tile loop (Renderer.render(encode8=True,
+linear=False); compared with the peer's render + glReadPixels). The per-stage breakdown: the front end's stages
 (wall time) and the tile loop itself, then the tile loop's phases from a few extra frames of its
 instrumented variant (time stamp counter ticks around each phase, summed over tiles and workers,
 so the phases add up to the loop's CPU time, not its wall time).
@@ -40,7 +40,9 @@ class Ours:
 
     def _one(self, threads, encode8=False, profile=False):
         t0 = time.perf_counter()
-        f = self.R.render(threads=threads, encode8=encode8, profile=profile, reuse=True)
+        # the 8-bit frame is 8-bit output only (the peer's readback has no float image either)
+        f = self.R.render(threads=threads, encode8=encode8, profile=profile, reuse=True,
+                          linear=not encode8)
         return f, time.perf_counter() - t0
 
     def prime(self, threads):

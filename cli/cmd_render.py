@@ -67,8 +67,10 @@ def write_frame(staging, scene, frame, out: Path, aovs=()) -> dict:
     -> {aov: {png, npy}}."""
     from rasterizer.frame import output
     r = scene.render
-    staging.write(out, lambda t: output.save_image(t, frame.color, r.color_space, r.exposure,
-                                                   getattr(frame, "image8", None)))
+    rgb8 = getattr(frame, "image8", None)
+    # an 8-bit file from the frame's 8-bit image: its linear image is not read (nor made)
+    color = None if rgb8 is not None and output.is_8bit(out) else frame.color
+    staging.write(out, lambda t: output.save_image(t, color, r.color_space, r.exposure, rgb8))
     aov_out = {}
     for name in aovs:
         png, npy = aov_paths(out, name)
@@ -156,7 +158,8 @@ def render(scene, out, width, height, samples, overrides, assets, aov, threads, 
         prog.set_total(precompile.expected_kernels(R))
     if explain and not as_json:
         click.echo("\n".join(_explain_before(R)))
-    frame = R.render(threads=threads, encode8=output.is_8bit(out))
+    eight = output.is_8bit(out)
+    frame = R.render(threads=threads, encode8=eight, linear=not eight)
     if prog is not None:
         prog.finish()
     with output_set() as st:
@@ -247,9 +250,11 @@ def _render_one(sc, out, threads) -> dict:
     """One scene of a batch, in this process: render and write its image."""
     import rasterizer
     from rasterizer.frame import output
-    frame = rasterizer.Renderer(sc).render(threads=threads, encode8=True)
-    write_one(out, lambda t: output.save_image(t, frame.color, sc.render.color_space,
-                                               sc.render.exposure, frame.image8))
+    eight = output.is_8bit(out)
+    frame = rasterizer.Renderer(sc).render(threads=threads, encode8=True, linear=not eight)
+    write_one(out, lambda t: output.save_image(t, None if eight else frame.color,
+                                               sc.render.color_space, sc.render.exposure,
+                                               frame.image8))
     st = frame.stats
     return {"ok": True, "stats": {"width": sc.render.width, "height": sc.render.height,
                                   "samples": sc.render.samples,
@@ -346,7 +351,7 @@ def turntable(scene, frames, out, fps, degrees, width, height, samples, override
                 ang = math.radians(degrees) * i / frames
                 c = dataclasses.replace(
                     cam, eye=transforms.orbit_eye(cam.eye, cam.target, cam.up, ang))
-                f = R.render(camera=c, threads=threads, encode8=True, reuse=True)
+                f = R.render(camera=c, threads=threads, encode8=True, reuse=True, linear=False)
                 frame_s += f.stats.get("timings", {}).get("frame", 0.0)
                 images.append(f.image8.copy())
                 bar.advance(task)

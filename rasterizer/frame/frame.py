@@ -8,7 +8,9 @@ from rasterizer.tiles.visibility import zkey_to_depth
 class Frame:
     """One rendered frame, plain NumPy arrays.
 
-    color: (H, W, 3) float32 linear radiance (before exposure/transfer).
+    color: (H, W, 3) float32 linear radiance (before exposure/transfer); of a frame rendered
+           for 8-bit output only (Renderer.render(encode8=True, linear=False)) it is rendered
+           on first access, by the same renderer with the same camera and transforms.
     image8: (H, W, 3) uint8 with the scene's exposure and transfer, when asked for
             (Renderer.render(encode8=True)), else None.
     visibility: the per-sample visibility buffer, when asked for (render(visibility=True), any
@@ -25,7 +27,8 @@ class Frame:
 
     def __init__(self, color, aovs, stats, visibility=None, camera=None, image8=None,
                  transfer=("srgb", 0.0)):
-        self.color = color
+        self._color = color
+        self._color_fn = None              # makes the linear image of an 8-bit-only frame
         self.aovs = aovs
         self.stats = stats
         self.visibility = visibility
@@ -33,6 +36,24 @@ class Frame:
         self.image8 = image8
         self.transfer = transfer           # (render.color_space, render.exposure)
         self._depth = None
+
+    @property
+    def color(self):
+        if self._color is None and self._color_fn is not None:
+            fn, self._color_fn = self._color_fn, None
+            self._color = fn()
+        return self._color
+
+    @color.setter
+    def color(self, value):
+        self._color = value
+        self._color_fn = None
+
+    def color_source(self, fn):
+        """fn() -> the linear image, called on the first read of color when the frame has
+        none (an 8-bit-only frame)."""
+        if self._color is None:
+            self._color_fn = fn
 
     def to_uint8(self) -> np.ndarray:
         """(H, W, 3) uint8 with the scene's exposure and colour space: the pixels of the PNG
@@ -50,7 +71,7 @@ class Frame:
         return write_image(path, self)
 
     def __repr__(self) -> str:
-        h, w = self.color.shape[:2]
+        h, w = (self.image8 if self._color is None else self._color).shape[:2]
         st = self.stats or {}
         parts = [f"{w}x{h}"]
         if st.get("samples_covered") is not None:

@@ -368,7 +368,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
 def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, image8,
               prof=None, nmat=1, workers=None, oit=None):
     """One call of the tile loop (loop.tiles_worker on every worker) over the front end's bins. attrs, mats and
-    outp None: visibility only (no shading). oit: None, or the transparency input
+    outp None: visibility only (no shading); outp's colour NO_COLOR (with image8 given): 8-bit
+    output only. oit: None, or the transparency input
     (rasterizer.frame.transparency.frame_input; bins.bin_items then split per tile).
     -> the per-tile counters (ntiles, TS_COLUMNS)."""
     ntiles = bins.tiles_x * bins.tiles_y
@@ -376,7 +377,7 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     if not shade_on:
         attrs, mats = _NO_ATTRS, _NO_MATS
         tstats = np.zeros((ntiles, TS_COLUMNS), np.int64)
-        outp = (_NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, True, np.float32(1), SRGB8_BASE,
+        outp = (NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, True, np.float32(1), SRGB8_BASE,
                 SRGB8_THR, tstats)
     import numba
     lens = np.diff(bins.bin_off)
@@ -397,7 +398,9 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
             slots = sorted(set(slots) | set(pbr.slots_for(mats[13].shape[0] > 0)))
     # tiles that stay empty and already hold what an empty tile writes are not visited (their
     # counters are zero: a clean flag is only ever set together with zeroed counters)
-    clean = ([outp[2]] + ([outp[3]] if image8 is not None else []) if shade_on else []) + \
+    # (an 8-bit-only frame's colour is the empty stand-in: its flags do not count)
+    linear = shade_on and outp[0].shape[0] > 0
+    clean = ([outp[2]] if linear else []) + ([outp[3]] if image8 is not None else []) + \
         ([vis[4]] if vis is not None else [])
     args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
             prof, oit)
@@ -421,6 +424,6 @@ _NO_ATTRS = (np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros((1, 3, 3), n
 _NO_MATS = pack([]).arrays() + (np.zeros(3, np.float32), np.zeros((0, 3), np.float32),
                                  np.zeros((0, 3), np.float32), np.zeros(3, np.float32),
                                  np.zeros(3, np.float64)) + lighting.NO_LIGHTS
-_NO_COLOR = np.zeros((0, 0, 3), np.float32)
+NO_COLOR = np.zeros((0, 0, 3), np.float32)
 _NO_BG = np.zeros(3, np.float32)
 _NO_FLAGS = np.zeros(1, np.int8)

@@ -100,7 +100,7 @@ class Renderer:
 
     # ------------------------------------------------------------------ the frame
     def render(self, camera=None, threads=None, visibility=False, encode8=False,
-               profile=False, transforms=None, reuse=False) -> Frame:
+               profile=False, transforms=None, reuse=False, linear=True) -> Frame:
         """Render one frame.
 
         camera: a scene Camera for this frame (default: the scene's). transforms: {object name
@@ -110,7 +110,10 @@ class Renderer:
         Frame.depth; always kept with AOVs). encode8: also write the 8-bit image (exposure and
         render.color_space applied, the bytes of output.encode8) into Frame.image8, inside the
         tile loop. profile: time the tile loop's phases (stats["tile_phases_s"], summed over
-        tiles; an instrumented variant of the loop).
+        tiles; an instrumented variant of the loop). linear=False (with encode8=True): write
+        only the 8-bit image - the tile loop then skips the linear float image, and
+        Frame.color renders this frame again (same camera, transforms and threads) when it
+        is first read.
 
         reuse: frames own their arrays by default - a frame you keep is never overwritten by a
         later one (the renderer takes other buffers while an earlier frame's are still
@@ -127,6 +130,8 @@ class Renderer:
         # started: it runs only the AOV pass, frame/aovs.py); a scene's count never leaks into the next
         limit = min(_env.DEFAULT_THREADS, numba.config.NUMBA_NUM_THREADS)
         n = min(int(threads), numba.config.NUMBA_NUM_THREADS) if threads is not None else limit
+        if not linear and not encode8:
+            raise RenderError("linear=False leaves only the 8-bit image: it needs encode8=True")
         self._place(transforms)
         # the first frame of a process on a cold cache: report the compiling (logging, or a
         # count on stderr when interactive) with the right total (rasterizer.frame.progress)
@@ -134,12 +139,19 @@ class Renderer:
         try:
             with pipeline.FRAME_LOCK:       # one frame at a time: shared workers and buffers
                 try:
-                    return self._render(camera, n, visibility, encode8, profile, reuse)
+                    frame = self._render(camera, n, visibility, encode8, profile, reuse,
+                                         linear)
                 except MemoryError:
                     raise out_of_memory("rendering a frame") from None
         finally:
             if report is not None:
                 report()
+        if not linear:
+            # 8-bit output only: the linear image when asked for, from the same frame again
+            again = dict(camera=camera, threads=threads, visibility=False,
+                         transforms=None if transforms is None else dict(transforms))
+            frame.color_source(lambda: self.render(**again).color)
+        return frame
 
     @property
     def geometry(self):
@@ -194,7 +206,7 @@ class Renderer:
                 self._placed_models[i] = np.array(m, dtype=np.float64)
                 self.geometry_version += 1
 
-    def _render(self, camera, threads, keep_vis, encode8, profile, reuse):
+    def _render(self, camera, threads, keep_vis, encode8, profile, reuse, linear=True):
         r = self.scene.render
         W, H, S = r.width, r.height, r.samples
         reset_used()
@@ -226,7 +238,9 @@ class Renderer:
         image8 = None
         if encode8 and not reference:
             image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
-        outp = (fb.color, fb.bg, color_clean, image_clean, r.color_space == "srgb",
+        linear = linear or image8 is None
+        outp = (fb.color if linear else pipeline.NO_COLOR, fb.bg, color_clean, image_clean,
+                r.color_space == "srgb",
                 np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
@@ -257,7 +271,7 @@ class Renderer:
         if keep_vis:
             visb = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape),
                               vb.b0.reshape(shape), vb.b1.reshape(shape), stats)
-        color = fb.color
+        color = fb.color if linear else None
         if reference:
             # render.precision float64: the float64 NumPy shader over the visibility buffer
             t2 = clock()
@@ -465,13 +479,14 @@ def _with_camera(scene, camera):
     return out
 
 
-def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False) -> Frame:
+def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=False,
+           linear=True) -> Frame:
     """Render one frame of a scene: a Scene (rasterizer.load_scene, or built in Python) or the
     path of a scene file (see Renderer.render). A frame that comes out empty or black for a
     reason the renderer can name (no light, every object behind the camera or culled, the
     camera inside an object) gives a RenderWarning."""
     return Renderer(scene, aovs).render(camera=camera, threads=threads, visibility=visibility,
-                                        encode8=encode8)
+                                        encode8=encode8, linear=linear)
 
 
 def _short(v) -> str:

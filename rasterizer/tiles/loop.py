@@ -18,7 +18,11 @@ still in its core's cache. Per tile, with every buffer tile-local and in cache:
                 and lighting.py block kernels chosen per block from the tables of
                 rasterizer.prepare.pack);
   4. resolve    samples to pixels (box filter, float64 sums in sample order), the linear colour
-                into Frame.color and, when asked for (image8), the 8-bit encoded image.
+                into Frame.color and, when asked for (image8), the 8-bit encoded image in the
+                same pass (encode_tile; a frame that asked only for 8-bit output leaves the
+                linear image out: its color is the empty (0, 0, 3) stand-in).
+An empty tile costs a block fill of the background in each output that does not hold it yet (in
+the 8-bit image: the background's three bytes, encoded once per tile).
 
 Every tile writes only its own pixels and every value depends only on its own sample's inputs,
 so the image is bitwise the same for any thread count, tile order and tile size. Optional inputs
@@ -164,42 +168,66 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, bin_items, orig, clip, faces, h
 # 4. resolve and write out
 # ---------------------------------------------------------------------------------------------
 @njit(fastmath=FASTMATH, **INTERNAL)
+def _resolve_px(lp, S, inv, slot, lc, bg):
+    """Pixel lp's colour: its S samples' mean (float64 sums in sample order, exact to well under
+    a float32 ulp up to 64 spp); a sample's colour is its list entry's (shared by the triangle's
+    samples with per-pixel shading) or the background."""
+    if S == 1:
+        q = slot[lp]
+        if q >= 0:
+            return lc[0, q], lc[1, q], lc[2, q]
+        return bg[0], bg[1], bg[2]
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    for s in range(S):
+        q = slot[lp + s]
+        if q >= 0:
+            r += lc[0, q]
+            g += lc[1, q]
+            b += lc[2, q]
+        else:
+            r += bg[0]
+            g += bg[1]
+            b += bg[2]
+    return F(r * inv), F(g * inv), F(b * inv)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
 def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
-    """Box filter: each pixel is the mean of its S samples (float64 sums in sample order, exact
-    to well under a float32 ulp up to 64 spp); a sample's colour is its list entry's (shared
-    by the triangle's samples with per-pixel shading) or the background."""
+    """Box filter (_resolve_px) of the tile's samples into its pixels of the linear image."""
     tw = px1 - px0
     inv = 1.0 / S
     for y in range(py0, py1):
         for x in range(px0, px1):
-            lp = ((y - py0) * tw + (x - px0)) * S
-            if S == 1:
-                q = slot[lp]
-                if q >= 0:
-                    color[y, x, 0] = lc[0, q]
-                    color[y, x, 1] = lc[1, q]
-                    color[y, x, 2] = lc[2, q]
-                else:
-                    color[y, x, 0] = bg[0]
-                    color[y, x, 1] = bg[1]
-                    color[y, x, 2] = bg[2]
-                continue
-            r = 0.0
-            g = 0.0
-            b = 0.0
-            for s in range(S):
-                q = slot[lp + s]
-                if q >= 0:
-                    r += lc[0, q]
-                    g += lc[1, q]
-                    b += lc[2, q]
-                else:
-                    r += bg[0]
-                    g += bg[1]
-                    b += bg[2]
-            color[y, x, 0] = F(r * inv)
-            color[y, x, 1] = F(g * inv)
-            color[y, x, 2] = F(b * inv)
+            r, g, b = _resolve_px(((y - py0) * tw + (x - px0)) * S, S, inv, slot, lc, bg)
+            color[y, x, 0] = r
+            color[y, x, 1] = g
+            color[y, x, 2] = b
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def encode_tile(px0, py0, px1, py1, S, slot, lc, bg, color, image8, srgb, scale, base, thr,
+                tmp):
+    """resolve_tile row by row into tmp (float32, >= 3 * tile width), then the row's bytes into
+    image8 (encode.encode_row, in place in tmp: the bytes of output.encode8 of those values).
+    The linear image gets the row too unless it is the empty (0, 0, 3) stand-in of a frame
+    that asked only for 8-bit output (Renderer.render(linear=False))."""
+    tw = px1 - px0
+    n = tw * 3
+    inv = 1.0 / S
+    linear = color.shape[0] > 0
+    for y in range(py0, py1):
+        for i in range(tw):
+            r, g, b = _resolve_px(((y - py0) * tw + i) * S, S, inv, slot, lc, bg)
+            tmp[3 * i] = r
+            tmp[3 * i + 1] = g
+            tmp[3 * i + 2] = b
+        if linear:
+            row = color[y, px0:px1].reshape(n)
+            for i in range(n):
+                row[i] = tmp[i]
+        encode_row(tmp, n, srgb, scale, base, thr, tmp, image8[y, px0:px1].reshape(n))
 
 
 @njit(**INTERNAL)
@@ -216,12 +244,19 @@ def fill_tile(px0, py0, px1, py1, bg, color):
 
 
 @njit(**INTERNAL)
-def encode_tile(px0, py0, px1, py1, color, image8, srgb, scale, base, thr, tmp):
-    """The tile's rows of color -> image8 (resolve.encode_row: the bytes of output.encode8)."""
+def fill8_tile(px0, py0, px1, py1, bg, image8, srgb, scale, base, thr, tmp):
+    """An empty tile's 8-bit pixels: the background encoded once (encode.encode_row, the bytes
+    every background pixel gets), then a block fill of those three bytes."""
+    first = image8[py0, px0]
+    encode_row(bg, 3, srgb, scale, base, thr, tmp, first)
     n = (px1 - px0) * 3
+    b0, b1, b2 = first[0], first[1], first[2]
     for y in range(py0, py1):
-        encode_row(color[y, px0:px1].reshape(n), n, srgb, scale, base, thr, tmp,
-                   image8[y, px0:px1].reshape(n))
+        row = image8[y, px0:px1].reshape(n)
+        for i in range(0, n, 3):
+            row[i] = b0
+            row[i + 1] = b1
+            row[i + 2] = b2
 
 
 # ---------------------------------------------------------------------------------------------
@@ -238,7 +273,8 @@ S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, _LIST_ARGS + (VI
 S_RESOLVE = st.declare("tiles.resolve_tile", resolve_tile,
                        (I64, I64, I64, I64, I64, I32_1, F32_2, F32_1, F32_3))
 S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
-                      (I64, I64, I64, I64, F32_3, U8_3, BOOL, F32, U8_1, F32_1, F32_1))
+                      (I64, I64, I64, I64, I64, I32_1, F32_2, F32_1, F32_3, U8_3, BOOL, F32,
+                       U8_1, F32_1, F32_1))
 # ---------------------------------------------------------------------------------------------
 # one tile, and the loop over tiles
 # ---------------------------------------------------------------------------------------------
@@ -301,19 +337,23 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
             shade_tile(tab, res[2], L_i, L_f, lw, slot, (px1 - px0) * (py1 - py0) * S, geo, attrs,
                        mats, order, moff, s2[0], s2[1], sf[7:10], lc, B, BI, counts, prof, w)
             c0 = cycles() if prof is not None else 0
+            rs, rc = slot, lc
             if blend:
                 pc, ps = oit[5][w], oit[6][w]
                 invoke(tab, S_BLEND, (tab, px0, py0, px1, py1, j0, oit[0][t, 1], j1, geo, attrs,
                                       mats, zt, et, slot, lc, bg, pl, have, oit[1], oit[2][w],
                                       oit[3][w], oit[4][w], pc, ps, oit[7], moff, B, BI, counts))
-                invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, ps, pc[:3], bg, color))
+                rs, rc = ps, pc[:3]
+            if image8 is None:
+                invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, rs, rc, bg, color))
+                color_clean[t] = 0
             else:
-                invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, slot, lc, bg, color))
-            color_clean[t] = 0
-            if image8 is not None:
-                invoke(tab, S_ENCODE, (px0, py0, px1, py1, color, image8, srgb, scale, base8,
-                                       thr8, scr[9][w]))
+                # resolve and encode in one pass over the tile (the linear image unless 8-bit only)
+                invoke(tab, S_ENCODE, (px0, py0, px1, py1, S, rs, rc, bg, color, image8, srgb,
+                                       scale, base8, thr8, scr[9][w]))
                 image_clean[t] = 0
+                if color.shape[0] > 0:
+                    color_clean[t] = 0
             tick_phase(prof, w, PH_RESOLVE, c0)
             return
     elif vis is not None:
@@ -329,13 +369,13 @@ def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, pro
             vis[4][t] = 1
     if not shade_on:
         return
-    # nothing covered: background, unless the tile already holds it from an earlier frame
-    if not color_clean[t]:
+    # nothing covered: a block fill of the background (the linear image unless the frame asked
+    # only for 8-bit output), in each output that does not already hold it from an earlier frame
+    if color.shape[0] > 0 and not color_clean[t]:
         fill_tile(px0, py0, px1, py1, bg, color)
         color_clean[t] = 1
     if image8 is not None and not image_clean[t]:
-        invoke(tab, S_ENCODE, (px0, py0, px1, py1, color, image8, srgb, scale, base8, thr8,
-                               scr[9][w]))
+        fill8_tile(px0, py0, px1, py1, bg, image8, srgb, scale, base8, thr8, scr[9][w])
         image_clean[t] = 1
 
 
@@ -443,9 +483,7 @@ def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_tabl
     if not shading:
         return sorted(out)
     out.add(SHADE_MATERIAL[prof is not None])
-    out.add(S_RESOLVE)
-    if image8 is not None:
-        out.add(S_ENCODE)
+    out.add(S_RESOLVE if image8 is None else S_ENCODE)
     if oit is not None:
         out |= oit_stages(mat_i, tex_i, oit)
     for row in mat_i:
