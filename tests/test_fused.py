@@ -41,6 +41,31 @@ def test_image8_in_the_loop_equals_encode8(samples, shading, color_space, exposu
     assert np.array_equal(plain.color, f.color)
 
 
+@pytest.mark.parametrize("samples,shading", [(1, "sample"), (4, "pixel")])
+def test_8bit_only_frames_write_the_same_bytes_and_make_color_on_request(samples, shading):
+    """linear=False: the tile loop writes only the 8-bit image (the linear image buffer keeps
+    what it held), the same bytes as a full frame, over reused buffers whose tiles were left
+    clean by frames of either kind; Frame.color renders the frame again when first read."""
+    sc = _scene(samples, shading)
+    R = rasterizer.Renderer(sc)
+    full = R.render(encode8=True)
+    want8, want = full.image8.copy(), full.color.copy()
+    del full
+    moved = {1: {"translate": [-1.0, -0.3, 0.5]}}
+    for kw in ({}, {"transforms": moved}, {}, {}):
+        f = R.render(encode8=True, linear=False, reuse=True, **kw)
+        if not kw:
+            assert np.array_equal(f.image8, want8)
+        assert f._color is None             # nothing linear made ...
+    assert np.array_equal(f.color, want)   # ... until asked for
+    g = R.render(encode8=True, linear=False, transforms=moved)
+    assert np.array_equal(g.color, R.render(transforms=moved).color)
+    assert np.array_equal(g.image8, output.encode8(g.color, "srgb", 0.0))
+    assert repr(g).startswith("<Frame 70x45")
+    with pytest.raises(rasterizer.RenderError, match="encode8=True"):
+        R.render(linear=False)
+
+
 def test_visibility_only_when_asked_for_and_equal_to_the_pipeline():
     sc = _scene(4, "pixel")
     R = rasterizer.Renderer(sc)
