@@ -340,6 +340,58 @@ def copy_mesh(m: Mesh) -> Mesh:
                 load_report=copy.deepcopy(m.load_report))
 
 
+def _parse(path: Path, ext: str, data: bytes, check_path):
+    """trimesh's parts of the file's bytes; every failure (including a referenced file's) is one
+    SceneError naming the file."""
+    import trimesh
+    fname = str(path)
+    resolver = _CheckedResolver(path, check_path)
+    try:
+        loaded = trimesh.load(io.BytesIO(data), file_type=ext[1:], resolver=resolver.resolver,
+                              process=False, maintain_order=True, skip_materials=True)
+    except SceneError:
+        raise
+    except IndexError as exc:
+        raise SceneError(f"face references a vertex index out of range ({exc})", file=fname) from None
+    except ImportError as exc:
+        raise SceneError(f"cannot read mesh: trimesh needs the module {exc.name!r} for this file, "
+                         f"which is not installed", file=fname) from None
+    except Exception as exc:  # trimesh raises many types for corrupt input
+        if resolver.error is not None:
+            raise resolver.error from None
+        raise SceneError(f"cannot read mesh: {type(exc).__name__}: {exc}", file=fname) from None
+    if resolver.error is not None:
+        raise resolver.error
+    return _parts_of(loaded)
+
+
+def _joined(parts, name: str, fname: str, report: dict):
+    """-> (one Mesh of all parts with faces, their normals or None): an attribute is kept only
+    if every part has it (else it is counted in report["attributes_dropped"])."""
+    arrays = [_part_arrays(m, report) for m in parts]
+    arrays = [a for a in arrays if a[1].shape[0] > 0]
+    if not arrays:
+        raise SceneError("mesh has no faces (triangles)", file=fname)
+    offsets = np.cumsum([0] + [a[0].shape[0] for a in arrays])
+    positions = np.vstack([a[0] for a in arrays])
+    faces = np.vstack([a[1] + off for a, off in zip(arrays, offsets)])
+
+    def joined(k, attr):
+        vals = [a[k] for a in arrays]
+        if any(x is None for x in vals):
+            if any(x is not None for x in vals):
+                report.setdefault("attributes_dropped", []).append(attr)
+            return None
+        return np.vstack(vals)
+
+    normals, uvs, colors = joined(2, "normals"), joined(3, "uvs"), joined(4, "colors")
+    try:
+        mesh = Mesh(positions, faces, None, uvs, colors, name)
+    except SceneError as e:
+        raise SceneError(e.message, file=fname) from None
+    return mesh.validate(file=fname), normals
+
+
 def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
     """Load a triangle mesh from OBJ, PLY, STL, OFF, GLB/glTF (via trimesh) or .npz (the arrays
     positions, faces[, normals, uvs, colors], taken exactly as stored).
@@ -387,47 +439,8 @@ def _load_mesh_file(path, name: str | None = None, *, check_path=None) -> Mesh:
         data = _absolute_indices(data, fname)
     elif ext == ".stl":
         _check_stl(data, fname)
-    import trimesh
-    resolver = _CheckedResolver(path, check_path)
-    try:
-        loaded = trimesh.load(io.BytesIO(data), file_type=ext[1:], resolver=resolver.resolver,
-                              process=False, maintain_order=True, skip_materials=True)
-    except SceneError:
-        raise
-    except IndexError as exc:
-        raise SceneError(f"face references a vertex index out of range ({exc})", file=fname) from None
-    except ImportError as exc:
-        raise SceneError(f"cannot read mesh: trimesh needs the module {exc.name!r} for this file, "
-                         f"which is not installed", file=fname) from None
-    except Exception as exc:  # trimesh raises many types for corrupt input
-        if resolver.error is not None:
-            raise resolver.error from None
-        raise SceneError(f"cannot read mesh: {type(exc).__name__}: {exc}", file=fname) from None
-    if resolver.error is not None:
-        raise resolver.error
-    parts = _parts_of(loaded)
-    arrays = [_part_arrays(m, report) for m in parts]
-    arrays = [a for a in arrays if a[1].shape[0] > 0]
-    if not arrays:
-        raise SceneError("mesh has no faces (triangles)", file=fname)
-    offsets = np.cumsum([0] + [a[0].shape[0] for a in arrays])
-    positions = np.vstack([a[0] for a in arrays])
-    faces = np.vstack([a[1] + off for a, off in zip(arrays, offsets)])
-
-    def joined(k, attr):
-        vals = [a[k] for a in arrays]
-        if any(x is None for x in vals):
-            if any(x is not None for x in vals):
-                report.setdefault("attributes_dropped", []).append(attr)
-            return None
-        return np.vstack(vals)
-
-    normals, uvs, colors = joined(2, "normals"), joined(3, "uvs"), joined(4, "colors")
-    try:
-        mesh = Mesh(positions, faces, None, uvs, colors, name or path.stem)
-    except SceneError as e:
-        raise SceneError(e.message, file=fname) from None
-    mesh.validate(file=fname)
+    parts = _parse(path, ext, data, check_path)
+    mesh, normals = _joined(parts, name or path.stem, fname, report)
     _finish_normals(mesh, normals, report)
     mesh.load_report = report
     mesh.validate(file=fname)
