@@ -22,7 +22,7 @@ import numpy as np
 from rasterizer.front import binning, setup
 from rasterizer.tiles import lighting, loop
 from rasterizer.core import stages
-from rasterizer.tiles.visibility import ZKEY_EMPTY, Visibility
+from rasterizer.tiles.visibility import ZKEY_EMPTY, VisBuffers, Visibility
 from rasterizer.core.jit import call, call_parallel, clock, compile_parallel, deferred
 from rasterizer.front.binning import Geometry
 from rasterizer.front.setup import Clipped
@@ -66,6 +66,10 @@ class VisibilityBuffers:
             self.b1 = np.zeros(self.n, np.float32)
             self._clean = None
         return self.tri_id, self.zkey, self.b0, self.b1
+
+    def tile_buffers(self, tile, ntiles) -> VisBuffers:
+        """The visibility buffer as the tile loop writes it, for this tiling."""
+        return VisBuffers(*self.visibility_arrays(), self.clean_tiles(tile, ntiles))
 
     def clean_tiles(self, tile, ntiles):
         """Per-tile flags "this tile holds only empty samples" for this tile size. The buffers
@@ -361,9 +365,8 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
         bins = front_end(clip, faces, width, height, spp, cull, projection, tile_size, buffers,
                          coverage, stats, timings)
         t0 = clock()
-        vis = buffers.visibility_arrays() + (buffers.clean_tiles(bins.tile,
-                                                                 bins.tiles_x * bins.tiles_y),)
-        tstats = run_tiles(bins, clip, faces, width, height, False, None, None, None, vis, None)
+        vis = buffers.tile_buffers(bins.tile, bins.tiles_x * bins.tiles_y)
+        tstats = run_tiles(bins, clip, faces, width, height, False, None, None, None, vis)
         timings["raster"] = clock() - t0
     stats["samples_covered"] = int(tstats[:, TS_COVERED].sum())
     stats["bary_clamped"] = int(tstats[:, TS_CLAMPED].sum())
@@ -372,42 +375,34 @@ def visibility(clip, faces, width, height, spp=1, cull="none", projection="persp
                       buffers.b0.reshape(shape), buffers.b1.reshape(shape), stats)
 
 
-def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, image8,
-              prof=None, nmat=1, workers=None, oit=None):
-    """One call of the tile loop (loop.tiles_worker on every worker) over the front end's bins. attrs, mats and
-    outp None: visibility only (no shading); outp's colour NO_COLOR (with image8 given): 8-bit
-    output only. oit: None, or the transparency input
-    (rasterizer.frame.transparency.frame_input; bins.bin_items then split per tile).
-    -> the per-tile counters (ntiles, TS_COLUMNS)."""
+def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, vis, prof=None,
+              nmat=1, workers=None, oit=None):
+    """One call of the tile loop (loop.tiles_worker on every worker) over the front end's bins.
+    attrs, mats and outp (loop.Outputs) None: visibility only (no shading); outp's colour
+    NO_COLOR (with its image8 given): 8-bit output only. vis: None or the VisBuffers to write.
+    oit: None, or the transparency input (rasterizer.frame.transparency.frame_input;
+    bins.bin_items then split per tile). -> the per-tile counters (ntiles, TS_COLUMNS)."""
     ntiles = bins.tiles_x * bins.tiles_y
     shade_on = outp is not None
     if not shade_on:
         attrs, mats = _NO_ATTRS, _NO_MATS
-        tstats = np.zeros((ntiles, TS_COLUMNS), np.int64)
-        outp = (NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, True, np.float32(1), SRGB8_BASE,
-                SRGB8_THR, tstats)
+        outp = outputs(NO_COLOR, _NO_BG, _NO_FLAGS, _NO_FLAGS, None, "linear", 0.0,
+                       np.zeros((ntiles, TS_COLUMNS), np.int64))
     import numba
     lens = np.diff(bins.bin_off)
     # scratch for every worker the process may run (any frame's thread count reuses it)
     scr = loop.SCRATCH.get(numba.config.NUMBA_NUM_THREADS, bins.tile, bins.offs.shape[0], nmat,
-                            int(lens.max()) if lens.size else 0)
+                           int(lens.max()) if lens.size else 0)
     geo = geometry(bins, clip, faces, width, height, pixel_rate, shade_on)
-    slots = loop.stages_for(mats.mat_i, mats.tex_i, vis, image8, bins.fverts, prof, shade_on,
-                            light_table=mats.lights.shape[0] > 0, oit=oit)
-    if shade_on:
-        slots = sorted(set(slots) | set(lighting.stages_for(
-            [row[MI_SPECULAR] != 0 for row in mats.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG],
-            mats.lights, mats.shadow_maps)))
-        if any(row[MI_SHADER] == SHADER_PBR for row in mats.mat_i):
-            from rasterizer.tiles import pbr
-            slots = sorted(set(slots) | set(pbr.slots_for(mats.shadow_maps.shape[0] > 0)))
+    slots = _tile_slots(mats, vis, outp.image8, bins.fverts, prof, shade_on, oit)
     # tiles that stay empty and already hold what an empty tile writes are not visited (their
     # counters are zero: a clean flag is only ever set together with zeroed counters)
     # (an 8-bit-only frame's colour is the empty stand-in: its flags do not count)
-    linear = shade_on and outp[0].shape[0] > 0
-    clean = ([outp[2]] if linear else []) + ([outp[3]] if image8 is not None else []) + \
-        ([vis[4]] if vis is not None else [])
-    args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis, image8,
+    linear = shade_on and outp.color.shape[0] > 0
+    clean = ([outp.color_clean] if linear else []) + \
+        ([outp.image_clean] if outp.image8 is not None else []) + \
+        ([vis.clean] if vis is not None else [])
+    args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis,
             prof, oit)
     if any(deferred(stages.STAGES[s].name) for s in slots):
         # cold start with a helper process: this process's own stages and the worker first,
@@ -417,7 +412,28 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     tab = stages.table_for(slots)
     call_parallel("tiles.tiles_worker", loop.tiles_worker,
                   _workers() if workers is None else workers, tab, *args)
-    return outp[8]
+    return outp.tstats
+
+
+def outputs(color, bg, color_clean, image_clean, image8, color_space, exposure, tstats):
+    """The tile loop's Outputs: the images (image8 None: no 8-bit output; color NO_COLOR: no
+    linear image), their clean flags, the 8-bit transfer and the per-tile counters."""
+    return loop.Outputs(color, bg, color_clean, image_clean, image8, color_space == "srgb",
+                        np.float32(2.0 ** exposure), SRGB8_BASE, SRGB8_THR, tstats)
+
+
+def _tile_slots(mats, vis, image8, fverts, prof, shade_on, oit):
+    """The stages a tile loop call needs (loop.stages_for, and the lighting's and pbr's)."""
+    slots = loop.stages_for(mats.mat_i, mats.tex_i, vis, image8, fverts, prof, shade_on,
+                            light_table=mats.lights.shape[0] > 0, oit=oit)
+    if shade_on:
+        slots = sorted(set(slots) | set(lighting.stages_for(
+            [row[MI_SPECULAR] != 0 for row in mats.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG],
+            mats.lights, mats.shadow_maps)))
+        if any(row[MI_SHADER] == SHADER_PBR for row in mats.mat_i):
+            from rasterizer.tiles import pbr
+            slots = sorted(set(slots) | set(pbr.slots_for(mats.shadow_maps.shape[0] > 0)))
+    return slots
 
 
 def geometry(bins, clip, faces, width, height, pixel_rate=False, shade_on=True) -> Geometry:

@@ -29,7 +29,6 @@ from rasterizer.prepare.prepared import (attributes, face_culls, movable_copy, p
 from rasterizer.scene import defaults as scene_defaults
 from rasterizer.scene.budget import out_of_memory
 from rasterizer.scene.model import parse_transform
-from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 
 from rasterizer.core.limits import (AOV_NAMES, F32_MAX, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED,
                                     TS_CLAMPED, TS_COVERED, TS_FRAGMENTS, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED,
@@ -241,23 +240,22 @@ class Renderer:
         ntiles = bins.tiles_x * bins.tiles_y
         vis = None
         if keep_vis:
-            vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, ntiles),)
+            vis = vb.tile_buffers(bins.tile, ntiles)
         color_clean, image_clean = fb.outputs(bins.tile, ntiles, r.background,
                                               (r.color_space, float(r.exposure)))
         image8 = None
         if encode8 and not reference:
             image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
         linear = linear or image8 is None
-        outp = (fb.color if linear else pipeline.NO_COLOR, fb.bg, color_clean, image_clean,
-                r.color_space == "srgb",
-                np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
+        outp = pipeline.outputs(fb.color if linear else pipeline.NO_COLOR, fb.bg, color_clean,
+                                image_clean, image8, r.color_space, r.exposure, fb.tstats)
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
         oit = alpha_px = None
         if self.effects.blend or self.effects.mask:
             bins, oit, alpha_px = self._transparency(bins, packed, stats)
         tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
-                                    packed.materials(eye, cam, lit), outp, vis, image8, prof,
+                                    packed.materials(eye, cam, lit), outp, vis, prof,
                                     packed.mat_i.shape[0], workers=threads, oit=oit)
         t1 = clock()
         timings["tiles"] = t1 - t0

@@ -28,6 +28,7 @@ front end's work arrays are the process-wide ones of pipeline.VisibilityBuffers)
 from rasterizer.core import env as _env  # noqa: F401
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -41,8 +42,10 @@ from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.prepare.pack import LightTables
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
-from rasterizer.tiles.loop import S_RASTER
-from rasterizer.tiles.oit import S_MASK
+from rasterizer.front.binning import tile_box
+from rasterizer.tiles.loop import S_RASTER, Scratch
+from rasterizer.tiles.oit import S_MASK, Transparency
+from rasterizer.tiles.shade_step import SF_Z, SI_WIN
 
 F32 = np.float32
 FLT_MAX = np.float32(np.finfo(np.float32).max)
@@ -53,9 +56,17 @@ CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0
               ((0, -1, 0), (0, 0, 1)), ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0)))
 
 
+class MaskedCasters(NamedTuple):
+    """What the maps' alpha test reads for a scene with mask or blend materials: the frame's
+    attributes and material tables, and the maps' own bin split (transparency.split_bins: blend
+    entries that cast no shadow come last and are left out) with fragment scratch."""
+    attrs: object          # rasterizer.prepare.prepared.Attributes
+    mats: object           # rasterizer.prepare.pack.Materials
+    oit: Transparency      # split, fi and ff (the rest empty: no blend pass)
+
+
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, offs, width,
-                 height, tile, tiles_x, ortho, near, far, zt, et, so, out, clean, mk):
+def depth_worker(state, w, tab, order, geo, ortho, near, far, scr, out, clean, casters):
     """The depth-only tile loop (a worker of rasterizer.core.sched's pool, tiles from the shared
     counter): per tile the rasterizer's coverage and depth stage (raster.raster_tile, through the
     address table), then each pixel's nearest depth key as linear depth - view distance along
@@ -64,39 +75,34 @@ def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, 
     where nothing was drawn. No sample list, interpolation or shading. Every tile writes only
     its own texels, so the map is the same for any thread count and tile order. clean[t]: 1
     when tile t holds float32 max everywhere (left alone while its bin stays empty; see
-    map_order), set and cleared here.
-    mk: None, or for a scene with mask or blend materials (split, geo, attrs, mats, pl, have, fi,
-    ff, B, BI): each tile's bin split as in the frame (rasterizer.frame.transparency.split_bins;
-    blend entries that cast no shadow come last and are left out), the mask entries
-    alpha-tested after the opaque ones (oit.mask_tile), so masked casters cut holes in the map."""
+    map_order), set and cleared here. scr: the tile loop's scratch (loop.Scratch).
+    casters: None, or a MaskedCasters: the mask entries alpha-tested after the opaque ones
+    (oit.mask_tile), so masked casters cut holes in the map."""
     if not enter(state):
         return False
     a = 0.5 * (far - near)
     b = 0.5 * (far + near)
-    zw, ew = zt[w], et[w]
+    zw, ew, so = scr.floats[w][SF_Z], scr.ints[w][SI_WIN], scr.lanes[w]
+    width = geo.width
     n = order.shape[0]
     while True:
         it = fetch_add(state, NEXT, 1)
         if it >= n:
             break
         t = order[it]
-        px0 = (t % tiles_x) * tile
-        py0 = (t // tiles_x) * tile
-        px1 = min(px0 + tile, width)
-        py1 = min(py0 + tile, height)
-        j0, j1 = bin_off[t], bin_off[t + 1]
+        px0, py0, px1, py1 = tile_box(geo, t)
+        j0, j1 = geo.bin_off[t], geo.bin_off[t + 1]
         tw = px1 - px0
         if j1 > j0:
-            jr = j1 if mk is None else mk[0][t, 0]
-            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox,
-                                          zplane, offs, None, zw, ew, so[w]))
-            if mk is not None and mk[0][t, 1] > jr:
-                hv = mk[5][w]
+            jr = j1 if casters is None else casters.oit.split[t, 0]
+            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
+                                          geo.bbox, geo.zplane, geo.offs, None, zw, ew, so))
+            if casters is not None and casters.oit.split[t, 1] > jr:
+                hv = scr.have[w]
                 for j in range(j1 - j0):
                     hv[j] = False
-                stages.invoke(tab, S_MASK, (tab, px0, py0, px1, py1, j0, jr, mk[0][t, 1], mk[1],
-                                            mk[2], mk[3], zw, ew, mk[4][w], hv, mk[6][w],
-                                            mk[7][w], mk[8][w], mk[9][w]))
+                stages.invoke(tab, S_MASK, (tab, t, w, geo, casters.attrs, casters.mats, scr,
+                                            casters.oit))
             clean[t] = 0
         else:
             clean[t] = 1
@@ -207,7 +213,7 @@ class ShadowMaps:
         self._maps = None
         self._vis: dict = {}
         self._clip = None
-        self._scratch = None
+        self._scratch = Scratch()      # the tile loop's per-worker buffers, this one's own
         self._clean = None             # per map and tile: holds no geometry (_clean_flags)
         self.rendered_total = 0
         self.alpha = None
@@ -278,21 +284,17 @@ class ShadowMaps:
         self.map_stats.append(st)
         import numba
         nw = numba.config.NUMBA_NUM_THREADS
-        ts = bins.tile * bins.tile
-        if self._scratch is None or self._scratch[0].shape != (nw, ts):
-            self._scratch = (np.zeros((nw, ts), F32), np.zeros((nw, ts), np.int32),
-                             np.zeros((nw, 3, 1), np.int64))
-        zt, et, so = self._scratch
-        items, mk, slots = bins.bin_items, None, [S_RASTER]
+        lens = np.diff(bins.bin_off)
+        scr = self._scratch.get(nw, bins.tile, 1, 1, int(lens.max()) if lens.size else 0)
+        geo = pipeline.geometry(bins, self._clip, p.faces, res, res, False, False)
+        casters, slots = None, [S_RASTER]
         if self.alpha is not None:
-            items, mk, slots = self._alpha_input(bins, res, nw)
+            geo, casters, slots = self._alpha_input(bins, geo, nw)
         tab = stages.table_for(slots)
         clean = self._clean_flags(i, (offset, res, bins.tile), bins.tiles_x * bins.tiles_y)
         call_parallel("shadows.depth_worker", depth_worker, workers, tab,
-                      map_order(bins.bin_off, clean), bins.bin_off, items, bins.edges,
-                      bins.bbox, bins.zplane, bins.offs, res, res, bins.tile, bins.tiles_x,
-                      bool(spec.ortho), float(spec.near), float(spec.far), zt, et, so, out,
-                      clean, mk)
+                      map_order(bins.bin_off, clean), geo, bool(spec.ortho), float(spec.near),
+                      float(spec.far), scr, out, clean, casters)
 
     def _clean_flags(self, i, key, ntiles):
         """Map i's per-tile flags: 1 = the tile holds float32 max (no geometry) since the map was
@@ -305,30 +307,32 @@ class ShadowMaps:
             c = self._clean[i] = (key, np.zeros(ntiles, np.int8))
         return c[1]
 
-    def _alpha_input(self, bins, res, nw):
-        """The map's bins split by caster class and the alpha test's inputs (depth_worker's mk),
-        with the stage slots its table needs."""
+    def _alpha_input(self, bins, geo, nw):
+        """The map's geometry with its bins split by caster class, the alpha test's inputs
+        (depth_worker's casters) and the stage slots its table needs."""
         from rasterizer.tiles.oit import FF_ROWS, FI_ROWS
-        from rasterizer.tiles.shade_step import BLOCK_IROWS, BLOCK_ROWS
         from rasterizer.core.limits import TILE_BLOCK
         from rasterizer.frame.transparency import split_bins
         tri_class, attrs, mats, slots = self.alpha
         items, split = split_bins(bins.bin_off, bins.bin_items, bins.orig, tri_class)
-        lens = np.diff(bins.bin_off)
-        cap = max(int(lens.max()) if lens.size else 0, 1)
         sc = getattr(self, "_mask_scratch", None)
-        if sc is None or sc[0].shape[0] != nw or sc[0].shape[1] < cap:
-            sc = self._mask_scratch = (np.zeros((nw, cap, 9)), np.zeros((nw, cap), np.bool_),
-                                       np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
-                                       np.zeros((nw, FF_ROWS, TILE_BLOCK), F32),
-                                       np.zeros((nw, BLOCK_ROWS, TILE_BLOCK), F32),
-                                       np.zeros((nw, BLOCK_IROWS, TILE_BLOCK), np.int64))
-        geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
-                                False)._replace(bin_items=items)
-        return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
+        if sc is None or sc[0].shape[0] != nw:
+            sc = self._mask_scratch = (np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
+                                       np.zeros((nw, FF_ROWS, TILE_BLOCK), F32))
+        oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_PC, _NO_PS, _NO_ALPHA)
+        return (geo._replace(bin_items=items), MaskedCasters(attrs, mats, oit),
+                [S_RASTER] + list(slots))
 
     def depth_image(self, i) -> np.ndarray:
         """Map i as a (res, res) float32 image of linear depth (row 0 at the top)."""
         s = self.specs[i]
         o = int(self.out[2][i, SM_OFFSET])
         return self._maps[o:o + s.res * s.res].reshape(s.res, s.res)
+
+
+# the transparency input's parts the alpha test does not read
+_NO_METHOD = np.zeros(3, np.int64)
+_NO_CNT = np.zeros((0, 0), np.int64)
+_NO_PC = np.zeros((0, 4, 0), F32)
+_NO_PS = np.zeros((0, 0), np.int32)
+_NO_ALPHA = np.zeros((0, 0), F32)

@@ -18,7 +18,7 @@ from rasterizer.core.errors import SceneError
 from rasterizer.core.files import size_text
 from rasterizer.core.limits import (ALPHA_BLEND, BUDGET_FRAGMENT_BYTES, MEMORY_SHARE, MI_ALPHA_MODE,
                      OIT_BAND_SAMPLES, OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, TILE_BLOCK)
-from rasterizer.tiles.oit import FF_ROWS, FI_ROWS
+from rasterizer.tiles.oit import FF_ROWS, FI_ROWS, Transparency
 
 _METHODS = {"exact": OIT_EXACT, "k_buffer": OIT_K_BUFFER, "weighted": OIT_WEIGHTED}
 
@@ -131,4 +131,4 @@ def frame_input(bins, tri_mat, mat_i, render, workers, alpha_px):
                        band_rows(bins.tile, S)], np.int64)
     has_blend = bool((mat_i[:, MI_ALPHA_MODE] == ALPHA_BLEND).any())
     stats = {"fragment_bound_per_tile": bound, "fragment_scratch_bytes": need if has_blend else 0}
-    return items, (split, method, fi, ff, cnt, pc, ps, alpha_px), stats
+    return items, Transparency(split, method, fi, ff, cnt, pc, ps, alpha_px), stats

@@ -48,6 +48,14 @@ GEOMETRY = named_of(Geometry, I64_1, I32_1, I32_1, I64_2, I32_2, F64_2, F32_2, I
 
 
 @njit(**INTERNAL)
+def tile_box(geo, t):
+    """Tile t's pixels [px0, px1) x [py0, py1) -> (px0, py0, px1, py1)."""
+    px0 = (t % geo.tiles_x) * geo.tile
+    py0 = (t // geo.tiles_x) * geo.tile
+    return px0, py0, min(px0 + geo.tile, geo.width), min(py0 + geo.tile, geo.height)
+
+
+@njit(**INTERNAL)
 def _tile_rejected(edges, e, px0, py0, px1, py1):
     # px1/py1 exclusive pixel bounds; samples lie in [px0*SUBPIXEL, px1*SUBPIXEL - 1]
     for k in range(3):

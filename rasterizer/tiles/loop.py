@@ -41,6 +41,8 @@ cache line moved between cores - about 1.9 us per tile call even for an empty ti
 """
 from rasterizer.core import env as _env  # noqa: F401
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -57,15 +59,17 @@ from rasterizer.core.limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES,
 from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from rasterizer.tiles.encode import encode_row
 from rasterizer.core.sched import cycles, enter, take_two_ended
-from rasterizer.core.stages import (B_1, B_2, BOOL, F32, F32_1, F32_2, F32_3, F64_2, F64_3, I8_1,
-                                    I32_1, I32_2, I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1, U8_3,
-                                    invoke, tuple_of)
-from rasterizer.front.binning import GEOMETRY
-from rasterizer.tiles.shade_step import (ATTRIBUTES, BLOCK_IROWS, BLOCK_ROWS, MATERIALS,
-                                         SHADE_MATERIAL, S_BLINN_PHONG, S_BLINN_PHONG_DIFFUSE,
-                                         S_BUMP, S_BUMP_MOVES, S_BUMP_SCALED, S_BUMP_SCALED_MOVES,
-                                         S_DEPTH, S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL,
-                                         S_SAMPLE, S_SAMPLE_U8, tick_phase, shade_tile)
+from rasterizer.core.stages import (B_1, BOOL, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
+                                    I32_2, I64, I64_1, I64_2, NONE, U8_1, U8_3, invoke, named_of)
+from rasterizer.front.binning import GEOMETRY, tile_box
+from rasterizer.tiles.shade_step import (ATTRIBUTES, BLOCK_IROWS, BLOCK_ROWS, MATERIALS, SCR,
+                                         SF_RGB, SF_W, SF_Z, SHADE_MATERIAL, SI_SLOT, SI_WIN,
+                                         SL_IDX, SL_RES, SL_TRI, S_BLINN_PHONG,
+                                         S_BLINN_PHONG_DIFFUSE, S_BUMP, S_BUMP_MOVES,
+                                         S_BUMP_SCALED, S_BUMP_SCALED_MOVES, S_DEPTH,
+                                         S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL, S_SAMPLE,
+                                         S_SAMPLE_U8, TileScratch, tick_phase, shade_tile)
+from rasterizer.tiles.visibility import VIS
 from rasterizer.core.limits import ALPHA_BLEND, ALPHA_MASK, MI_ALPHA_MODE, MI_ALPHA_TEX
 from rasterizer.tiles.oit import OIT, S_BLEND, S_MASK
 
@@ -74,12 +78,27 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 
 MAX_SPP = 64
 
-# the tuples only the tile loop passes (the shading stages' ones: rasterizer.tiles.shade_step)
-VIS = tuple_of(I32_1, F32_1, F32_1, F32_1, I8_1)   # tri_id, zkey, b0, b1, clean flags
-OUTP = tuple_of(F32_3, F32_1, I8_1, I8_1, BOOL, F32, U8_1, F32_1, I64_2)
-#               colour, background, clean flags (colour, 8-bit), sRGB?, exposure, tables, counters
-SCR = tuple_of(F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_2,
-               I64_3)           # see Scratch
+
+
+class Outputs(NamedTuple):
+    """What the tile loop writes: the frame's images, which of their tiles hold the background,
+    and the per-tile counters (rasterizer.frame.framebuffers holds the arrays)."""
+    color: np.ndarray        # (H, W, 3) float32 linear image, or the empty (0, 0, 3) stand-in
+    bg: np.ndarray           # (3,) float32 background
+    color_clean: np.ndarray  # (ntiles,) int8: 1 = the tile holds the background (color)
+    image_clean: np.ndarray  # (ntiles,) int8: the same for image8
+    image8: object           # (H, W, 3) uint8 encoded image, or None
+    srgb: bool               # image8's transfer: sRGB (else linear), times `scale`
+    scale: np.float32        # 2 ** exposure
+    base8: np.ndarray        # encode.SRGB8_BASE
+    thr8: np.ndarray         # encode.SRGB8_THR
+    tstats: np.ndarray       # (ntiles, TS_COLUMNS) int64 per-tile counters
+
+
+def outputs_type(image8):
+    """The numba type of an Outputs with (image8 true) or without the 8-bit image."""
+    return named_of(Outputs, F32_3, F32_1, I8_1, I8_1, U8_3 if image8 else NONE, BOOL, F32, U8_1,
+                    F32_1, I64_2)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -108,13 +127,13 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, L_w, s
             for s in range(S):
                 j = et[lp + s] - 1
                 if vis is not None:
-                    vis[1][pix + s] = zt[lp + s]
+                    vis.zkey[pix + s] = zt[lp + s]
                 if j < 0:
                     slot[lp + s] = -1
                     if vis is not None:
-                        vis[0][pix + s] = 0
-                        vis[2][pix + s] = 0.0
-                        vis[3][pix + s] = 0.0
+                        vis.tri_id[pix + s] = 0
+                        vis.b0[pix + s] = 0.0
+                        vis.b1[pix + s] = 0.0
                     continue
                 f = np.int64(orig[bin_items[j0 + j]])
                 covered += 1
@@ -129,9 +148,9 @@ def list_samples(px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, L_w, s
                 if vis is not None or not pixel_rate:
                     b0, b1, c = _bary_eval(pl, j, sx, sy)
                 if vis is not None:
-                    vis[0][pix + s] = f + 1
-                    vis[2][pix + s] = np.float32(b0)
-                    vis[3][pix + s] = np.float32(b1)
+                    vis.tri_id[pix + s] = f + 1
+                    vis.b0[pix + s] = np.float32(b0)
+                    vis.b1[pix + s] = np.float32(b1)
                 if not pixel_rate:
                     clamped += c
                     q = n
@@ -281,116 +300,136 @@ S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
 # one tile, and the loop over tiles
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
-def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, image8, prof, oit):
+def render_tile(tab, t, w, geo, attrs, mats, outp, scr, fverts, vis, prof, oit):
     """All of tile t's work, on worker w's scratch (see the module docstring). oit: None, or the
     transparency input of a scene with mask or blend materials (rasterizer.tiles.oit)."""
-    bin_off, offs, width, height = geo.bin_off, geo.offs, geo.width, geo.height
-    tile, tiles_x = geo.tile, geo.tiles_x
-    color, bg, color_clean, image_clean, srgb, scale, base8, thr8, tstats = outp
-    S = offs.shape[0]
-    px0 = (t % tiles_x) * tile
-    py0 = (t // tiles_x) * tile
-    px1 = min(px0 + tile, width)
-    py1 = min(py0 + tile, height)
-    j0 = bin_off[t]
-    j1 = bin_off[t + 1]
-    counts = tstats[t]
+    counts = outp.tstats[t]
     for c in range(TS_COLUMNS):
         counts[c] = 0
-    covered = 0
+    j0 = geo.bin_off[t]
+    j1 = geo.bin_off[t + 1]
     if j1 > j0:
-        c0 = cycles() if prof is not None else 0
-        sf, si, sl = scr[0][w], scr[1][w], scr[2][w]
-        zt, lw, lc = sf[0], sf[1:4], sf[4:7]
-        et, slot, order = si[0], si[1], si[2]
-        L_i, L_f, res = sl[0], sl[1], sl[2]
-        pl, have, so = scr[3][w], scr[4][w], scr[5][w]
-        jr = j1 if oit is None else oit[0][t, 0]      # the opaque entries come first
-        if fverts is None:
-            invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
-                                   geo.bbox, geo.zplane, offs, None, zt, et, so))
-        else:
-            invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
-                                         geo.bbox, geo.zplane, offs, fverts, zt, et, so))
-        for j in range(j1 - j0):
-            have[j] = False
-        if oit is not None and oit[0][t, 1] > jr:
-            invoke(tab, S_MASK, (tab, px0, py0, px1, py1, j0, jr, oit[0][t, 1], geo, attrs, mats,
-                                 zt, et, pl, have, oit[2][w], oit[3][w], scr[6][w], scr[7][w]))
-        c0 = tick_phase(prof, w, PH_RASTER, c0)
-        if vis is None:
-            invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, lw, slot,
-                                 None, res))
-        else:
-            invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, lw,
-                                     slot, vis, res))
-            vis[4][t] = 1 if res[0] == 0 else 0
-        covered = res[0]
+        _cover(tab, t, w, geo, attrs, mats, scr, fverts, vis, prof, oit)
+        res = scr.lists[w][SL_RES]
         counts[TS_COVERED] = res[0]
         counts[TS_CLAMPED] = res[1]
         counts[TS_SHADED] = res[2]
-        c0 = tick_phase(prof, w, PH_LIST, c0)
-        blend = oit is not None and oit[0][t, 1] < j1
-        if geo.shade_on and (covered > 0 or blend):
-            B, BI, moff = scr[6][w], scr[7][w], scr[8][w]
-            s2 = scr[10][w]
-            shade_tile(tab, res[2], L_i, L_f, lw, slot, (px1 - px0) * (py1 - py0) * S, geo, attrs,
-                       mats, order, moff, s2[0], s2[1], sf[7:10], lc, B, BI, counts, prof, w)
-            c0 = cycles() if prof is not None else 0
-            rs, rc = slot, lc
-            if blend:
-                pc, ps = oit[5][w], oit[6][w]
-                invoke(tab, S_BLEND, (tab, px0, py0, px1, py1, j0, oit[0][t, 1], j1, geo, attrs,
-                                      mats, zt, et, slot, lc, bg, pl, have, oit[1], oit[2][w],
-                                      oit[3][w], oit[4][w], pc, ps, oit[7], moff, B, BI, counts))
-                rs, rc = ps, pc[:3]
-            if image8 is None:
-                invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, rs, rc, bg, color))
-                color_clean[t] = 0
-            else:
-                # resolve and encode in one pass over the tile (the linear image unless 8-bit only)
-                invoke(tab, S_ENCODE, (px0, py0, px1, py1, S, rs, rc, bg, color, image8, srgb,
-                                       scale, base8, thr8, scr[9][w]))
-                image_clean[t] = 0
-                if color.shape[0] > 0:
-                    color_clean[t] = 0
-            tick_phase(prof, w, PH_RESOLVE, c0)
+        blend = oit is not None and oit.split[t, 1] < j1
+        if geo.shade_on and (res[0] > 0 or blend):
+            shade_tile(tab, res[2], _samples(geo, t), geo, attrs, mats, scr, w, counts, prof)
+            _write_out(tab, t, w, geo, attrs, mats, outp, outp.image8, scr, prof, oit, counts)
             return
-    elif vis is not None:
-        if not vis[4][t]:
-            # an empty bin: clear the tile's visibility samples unless they already are empty
-            for y in range(py0, py1):
-                base = (y * width + px0) * S
-                for i in range(base, base + (px1 - px0) * S):
-                    vis[0][i] = 0
-                    vis[1][i] = ZMAX
-                    vis[2][i] = 0.0
-                    vis[3][i] = 0.0
-            vis[4][t] = 1
-    if not geo.shade_on:
-        return
-    # nothing covered: a block fill of the background (the linear image unless the frame asked
-    # only for 8-bit output), in each output that does not already hold it from an earlier frame
-    if color.shape[0] > 0 and not color_clean[t]:
-        fill_tile(px0, py0, px1, py1, bg, color)
-        color_clean[t] = 1
-    if image8 is not None and not image_clean[t]:
-        fill8_tile(px0, py0, px1, py1, bg, image8, srgb, scale, base8, thr8, scr[9][w])
-        image_clean[t] = 1
+    elif vis is not None and not vis.clean[t]:
+        _clear_vis(t, geo, vis)
+    if geo.shade_on:
+        # nothing covered: a block fill of the background in each output that does not
+        # already hold it from an earlier frame
+        _fill_empty(t, geo, outp, outp.image8, scr.row[w])
+
+
+@njit(**INTERNAL)
+def _samples(geo, t):
+    px0, py0, px1, py1 = tile_box(geo, t)
+    return (px1 - px0) * (py1 - py0) * geo.offs.shape[0]
+
+
+@njit(**INTERNAL)
+def _cover(tab, t, w, geo, attrs, mats, scr, fverts, vis, prof, oit):
+    """Steps 1 and 2 of a tile with bin entries - raster, the alpha test, the listing - into
+    worker w's scratch (its listing's counts: scr.lists[w][SL_RES, :3])."""
+    px0, py0, px1, py1 = tile_box(geo, t)
+    j0 = geo.bin_off[t]
+    j1 = geo.bin_off[t + 1]
+    c0 = cycles() if prof is not None else 0
+    sf, si, sl = scr.floats[w], scr.ints[w], scr.lists[w]
+    zt, et, slot, lw, res = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_W:SF_W + 3], sl[SL_RES]
+    pl, have, so = scr.planes[w], scr.have[w], scr.lanes[w]
+    jr = j1 if oit is None else oit.split[t, 0]      # the opaque entries come first
+    if fverts is None:
+        invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
+                               geo.bbox, geo.zplane, geo.offs, None, zt, et, so))
+    else:
+        invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
+                                     geo.bbox, geo.zplane, geo.offs, fverts, zt, et, so))
+    for j in range(j1 - j0):
+        have[j] = False
+    if oit is not None and oit.split[t, 1] > jr:
+        invoke(tab, S_MASK, (tab, t, w, geo, attrs, mats, scr, oit))
+    c0 = tick_phase(prof, w, PH_RASTER, c0)
+    if vis is None:
+        invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, sl[SL_IDX],
+                             sl[SL_TRI], lw, slot, None, res))
+    else:
+        invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, sl[SL_IDX],
+                                 sl[SL_TRI], lw, slot, vis, res))
+        vis.clean[t] = 1 if res[0] == 0 else 0
+    tick_phase(prof, w, PH_LIST, c0)
+
+
+@njit(**INTERNAL)
+def _write_out(tab, t, w, geo, attrs, mats, outp, image8, scr, prof, oit, counts):
+    """Step 4 of a shaded tile: the blend pass when it has blend entries, then the resolve (and
+    the 8-bit encode in the same pass, image8 given) into the frame's images."""
+    px0, py0, px1, py1 = tile_box(geo, t)
+    S = geo.offs.shape[0]
+    c0 = cycles() if prof is not None else 0
+    rs, rc = scr.ints[w][SI_SLOT], scr.floats[w][SF_RGB:SF_RGB + 3]
+    if oit is not None and oit.split[t, 1] < geo.bin_off[t + 1]:
+        invoke(tab, S_BLEND, (tab, t, w, geo, attrs, mats, outp.bg, scr, oit, counts))
+        rs, rc = oit.ps[w], oit.pc[w][:3]
+    if image8 is None:
+        invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, rs, rc, outp.bg, outp.color))
+        outp.color_clean[t] = 0
+    else:
+        # resolve and encode in one pass over the tile (the linear image unless 8-bit only)
+        invoke(tab, S_ENCODE, (px0, py0, px1, py1, S, rs, rc, outp.bg, outp.color, image8,
+                               outp.srgb, outp.scale, outp.base8, outp.thr8, scr.row[w]))
+        outp.image_clean[t] = 0
+        if outp.color.shape[0] > 0:
+            outp.color_clean[t] = 0
+    tick_phase(prof, w, PH_RESOLVE, c0)
+
+
+@njit(**INTERNAL)
+def _clear_vis(t, geo, vis):
+    # an empty bin: clear the tile's visibility samples (they are not all empty yet)
+    px0, py0, px1, py1 = tile_box(geo, t)
+    S = geo.offs.shape[0]
+    for y in range(py0, py1):
+        base = (y * geo.width + px0) * S
+        for i in range(base, base + (px1 - px0) * S):
+            vis.tri_id[i] = 0
+            vis.zkey[i] = ZMAX
+            vis.b0[i] = 0.0
+            vis.b1[i] = 0.0
+    vis.clean[t] = 1
+
+
+@njit(**INTERNAL)
+def _fill_empty(t, geo, outp, image8, tmp):
+    """The background into an empty tile's pixels of the linear image (unless the frame asked
+    only for 8-bit output) and of image8, where they do not hold it yet."""
+    px0, py0, px1, py1 = tile_box(geo, t)
+    if outp.color.shape[0] > 0 and not outp.color_clean[t]:
+        fill_tile(px0, py0, px1, py1, outp.bg, outp.color)
+        outp.color_clean[t] = 1
+    if image8 is not None and not outp.image_clean[t]:
+        fill8_tile(px0, py0, px1, py1, outp.bg, image8, outp.srgb, outp.scale, outp.base8,
+                   outp.thr8, tmp)
+        outp.image_clean[t] = 1
 
 
 # render_tile's variants: member (fverts, vis, image8, prof, oit given) as bits 1, 2, 4, 8, 16
 F_RENDER_TILE, RENDER_TILE = st.declare_family(
     "tiles.render_tile", render_tile,
-    [(I64_1, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS, OUTP, SCR, F32_2 if k & 1 else NONE,
-      VIS if k & 2 else NONE, U8_3 if k & 4 else NONE, I64_2 if k & 8 else NONE,
+    [(I64_1, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS, outputs_type(k & 4), SCR,
+      F32_2 if k & 1 else NONE, VIS if k & 2 else NONE, I64_2 if k & 8 else NONE,
       OIT if k & 16 else NONE)
      for k in range(32)])
 
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, image8, prof,
-                 oit):
+def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, prof, oit):
     """The frame's tile loop as a worker of the pool (rasterizer.core.sched): the next tile of `order`
     from the shared counter (from the front or the back, sched.take_two_ended) until all are
     done."""
@@ -402,7 +441,7 @@ def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis,
         if it < 0:
             break
         invoke(tab, F_RENDER_TILE, (tab, order[it], w, geo, attrs, mats, outp, scr, fverts, vis,
-                                    image8, prof, oit))
+                                    prof, oit))
     return True
 
 
@@ -439,7 +478,7 @@ class Scratch:
             self.bin_cap = max(bin_len, 2 * self.bin_cap, 64)
             self.arrays[3] = np.zeros((workers, self.bin_cap, 9))
             self.arrays[4] = np.zeros((workers, self.bin_cap), np.bool_)
-        return tuple(self.arrays)
+        return TileScratch(*self.arrays)
 
 
 SCRATCH = Scratch()

@@ -40,18 +40,33 @@ from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, FILTER_TRILINEAR, MF_C
                                     OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, SUBPIXEL, SUBPIXEL_F,
                                     TI_FILTER, TILE_BLOCK, TS_FRAGMENTS)
 from rasterizer.tiles.raster import _bary_eval, bary_plane
-from rasterizer.core.stages import (B_1, F32_1, F32_2, F32_3, F64_2, I32_1, I32_2, I64, I64_1, I64_2, I64_3,
-                     invoke, tuple_of)
-from rasterizer.front.binning import GEOMETRY
+from typing import NamedTuple
+
+from rasterizer.core.stages import (F32_1, F32_2, F32_3, I32_2, I64, I64_1, I64_2, I64_3,
+                                    invoke, named_of)
+from rasterizer.front.binning import GEOMETRY, tile_box
 from rasterizer.tiles.shade_step import (ATTRIBUTES, F_SHADE_MATERIAL, MATERIALS, R_ALP, R_DUV,
-                                         R_RGB, R_UV, R_WTS, S_INTERPOLATE, sample_texture)
+                                         R_RGB, R_UV, R_WTS, S_INTERPOLATE, SCR, SF_RGB, SF_Z,
+                                         SI_SLOT, SI_WIN, sample_texture)
 
 F = np.float32
 
-# the frame's transparency input: bin split (ntiles, 2: end of opaque, end of mask entries),
-# method (code, K), per-worker fragment scratch (int64 rows, float32 rows, per-sample int64
-# counts, per-sample float32 colour + alpha, per-sample int32 slots), per-pixel alpha (H, W)
-OIT = tuple_of(I64_2, I64_1, I64_3, F32_3, I64_2, F32_3, I32_2, F32_2)
+
+
+class Transparency(NamedTuple):
+    """The frame's transparency input (rasterizer.frame.transparency.frame_input; the shadow
+    maps' alpha test uses split, fi and ff). Per-worker arrays have the worker first."""
+    split: np.ndarray     # (ntiles, 2) int64: end of each bin's opaque, end of its mask entries
+    method: np.ndarray    # (3,) int64: OIT_* code, K (k_buffer), rows per band
+    fi: np.ndarray        # (W, FI_ROWS, n) int64 fragment rows
+    ff: np.ndarray        # (W, FF_ROWS, n) float32 fragment rows
+    cnt: np.ndarray       # (W, tile samples) int64 fragments per sample
+    pc: np.ndarray        # (W, 4, tile samples) float32 composited colour + alpha
+    ps: np.ndarray        # (W, tile samples) int32 slots of pc (sample k -> k)
+    alpha: np.ndarray     # (H, W) float32 per-pixel alpha (NaN where no blend entry)
+
+
+OIT = named_of(Transparency, I64_2, I64_1, I64_3, F32_3, I64_2, F32_3, I32_2, F32_2)
 # rows of the int64 fragment scratch: fragment sample (tile-local), triangle, shading entry;
 # shading list sample index (frame), triangle; sorted copies; entry -> sorted position; order
 FI_K, FI_F, FI_Q, FI_SI, FI_SF, FI_SSI, FI_SSF, FI_ORD, FI_PERM = range(9)
@@ -125,10 +140,15 @@ def _mask_commit(tab, mt, m, jl, geo, attrs, mats, fi, ff, zt, et, B, BI):
 
 
 @njit(**INTERNAL)
-def mask_tile(tab, px0, py0, px1, py1, j0, ja, jb, geo, attrs, mats, zt, et, pl, have, fi, ff, B,
-              BI):
-    """The alpha test of the tile's mask entries ja..jb-1 (in submission order) into its depth
-    buffer zt and winners et, after the opaque entries (see the module docstring)."""
+def mask_tile(tab, t, w, geo, attrs, mats, scr, oit):
+    """The alpha test of tile t's mask entries (oit.split[t, 0] .. oit.split[t, 1] - 1, in
+    submission order) into worker w's depth buffer and winners, after the opaque entries (see
+    the module docstring)."""
+    px0, py0, px1, py1 = tile_box(geo, t)
+    j0, ja, jb = geo.bin_off[t], oit.split[t, 0], oit.split[t, 1]
+    zt, et = scr.floats[w][SF_Z], scr.ints[w][SI_WIN]
+    pl, have, fi, ff = scr.planes[w], scr.have[w], oit.fi[w], oit.ff[w]
+    B, BI = scr.block[w], scr.iblock[w]
     bin_items, orig, edges, bbox, zplane = geo.bin_items, geo.orig, geo.edges, geo.bbox, geo.zplane
     offs, width = geo.offs, geo.width
     tri_mat = attrs.tri_mat
@@ -402,12 +422,19 @@ def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
 
 
 @njit(**INTERNAL)
-def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, slot, lc, bg, pl,
-               have, method, fi, ff, cnt, pc, ps, apx, moff, B, BI, counts):
-    """The tile's transparency pass (see the module docstring): fragments of blend entries
-    jb..j1-1, shaded, sorted and composited over the opaque colours (slot -> lc, bg where no
-    opaque sample) -> pc[:3, k] per tile sample k (ps[k] = k, for tiles.resolve_tile), pc[3, k]
-    its alpha (1 where opaque, else 1 - prod(1 - a)), apx the per-pixel mean of that alpha."""
+def blend_tile(tab, t, w, geo, attrs, mats, bg, scr, oit, counts):
+    """Tile t's transparency pass on worker w (see the module docstring): fragments of its
+    blend entries (oit.split[t, 1] to the bin's end), shaded, sorted and composited over the
+    opaque colours (the list colours by slot, bg where no opaque sample) -> pc[:3, k] per tile
+    sample k (pc, ps: oit's of worker w; ps[k] = k, for tiles.resolve_tile), pc[3, k] its alpha
+    (1 where opaque, else 1 - prod(1 - a)), oit.alpha the per-pixel mean of that alpha."""
+    px0, py0, px1, py1 = tile_box(geo, t)
+    j0, jb, j1 = geo.bin_off[t], oit.split[t, 1], geo.bin_off[t + 1]
+    sf, si = scr.floats[w], scr.ints[w]
+    zt, et, slot, lc = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_RGB:SF_RGB + 3]
+    pl, have, moff, B, BI = scr.planes[w], scr.have[w], scr.moff[w], scr.block[w], scr.iblock[w]
+    method, fi, ff, cnt = oit.method, oit.fi[w], oit.ff[w], oit.cnt[w]
+    pc, ps, apx = oit.pc[w], oit.ps[w], oit.alpha
     S = geo.offs.shape[0]
     tw = px1 - px0
     band = method[2]
@@ -430,9 +457,6 @@ def blend_tile(tab, px0, py0, px1, py1, j0, jb, j1, geo, attrs, mats, zt, et, sl
 
 
 S_MASK = st.declare("oit.mask_tile", mask_tile,
-                    (I64_1, I64, I64, I64, I64, I64, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS,
-                     F32_1, I32_1, F64_2, B_1, I64_2, F32_2, F32_2, I64_2))
+                    (I64_1, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS, SCR, OIT))
 S_BLEND = st.declare("oit.blend_tile", blend_tile,
-                     (I64_1, I64, I64, I64, I64, I64, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS,
-                      F32_1, I32_1, I32_1, F32_2, F32_1, F64_2, B_1, I64_1, I64_2, F32_2, I64_1,
-                      F32_2, I32_1, F32_2, I64_1, F32_2, I64_2, I64_1))
+                     (I64_1, I64, I64, GEOMETRY, ATTRIBUTES, MATERIALS, F32_1, SCR, OIT, I64_1))

@@ -43,8 +43,11 @@ from rasterizer.core.limits import ALPHA_BLEND, MI_ALPHA_MODE, MI_ALPHA_TEX
 from rasterizer.core.sched import cycles
 from rasterizer.tiles.shade import (apply_bump, apply_normal_map, sample_block, shade_blinn_phong,
                                     shade_normal)
-from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2, I32_1,
-                                    I64, I64_1, I64_2, NONE, U8_1, invoke, named_of)
+from typing import NamedTuple
+
+from rasterizer.core.stages import (B_2, BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2,
+                                    F64_3, I32_1, I32_3, I64, I64_1, I64_2, I64_3, NONE, U8_1,
+                                    invoke, named_of)
 from rasterizer.front.binning import GEOMETRY
 from rasterizer.prepare.pack import Materials
 from rasterizer.prepare.prepared import Attributes
@@ -67,6 +70,33 @@ ATTRIBUTES = named_of(Attributes, I32_1, I32_1, F32_3, F32_2, F32_2, F32_2, F32_
                       F32_2, F32_1, BOOL)
 MATERIALS = named_of(Materials, I64_2, F32_2, I64_2, I64_2, F32_1, U8_1, F32_3, F32_1, F32_2,
                      F32_2, F32_1, F64_1, F32_2, F32_1, F64_2)
+
+
+class TileScratch(NamedTuple):
+    """The tile loop's per-worker buffers (first axis: the worker; rasterizer.tiles.loop.Scratch
+    allocates them once per process), tile-local and reused by every tile."""
+    floats: np.ndarray    # (W, 10, tile samples + LANES) float32: rows SF_*
+    ints: np.ndarray      # (W, 3, tile samples + LANES) int32: rows SI_*
+    lists: np.ndarray     # (W, 3, tile samples) int64: rows SL_*
+    planes: np.ndarray    # (W, bin capacity, 9) float64 barycentric planes (raster.bary_plane)
+    have: np.ndarray      # (W, bin capacity) bool: plane made
+    lanes: np.ndarray     # (W, 5, MAX_SPP) int64 raster lane tables
+    block: np.ndarray     # (W, BLOCK_ROWS, TILE_BLOCK) float32 block scratch (R_*)
+    iblock: np.ndarray    # (W, BLOCK_IROWS, TILE_BLOCK) int64 block scratch (I_*)
+    moff: np.ndarray      # (W, materials + 1) int64 per-material list offsets
+    row: np.ndarray       # (W, 3 * tile) float32: one encoded row
+    sorted: np.ndarray    # (W, 2, tile samples) int64: the list sorted by material (SL_ rows)
+
+
+# rows of TileScratch.floats: depth key, list b0/b1/z, list colours, sorted b0/b1/z
+SF_Z, SF_W, SF_RGB, SF_SW = 0, 1, 4, 7
+# rows of TileScratch.ints: winning bin entry, sample -> list entry, list entry -> sorted
+SI_WIN, SI_SLOT, SI_ORDER = 0, 1, 2
+# rows of TileScratch.lists: frame sample index, triangle; [SL_RES, :3] the listing's counts
+SL_IDX, SL_TRI, SL_RES = 0, 1, 2
+
+SCR = named_of(TileScratch, F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_2,
+               I64_3)
 
 # ---------------------------------------------------------------------------------------------
 # 3. shade: the stages of one block of one material
@@ -387,12 +417,16 @@ F_SHADE_MATERIAL, SHADE_MATERIAL = st.declare_family("tile_shade.shade_material"
 
 
 @njit(**INTERNAL)
-def shade_tile(tab, n, L_i, L_f, L_w, slot, nloc, geo, attrs, mats, order, moff, sorted_i,
-               sorted_f, sorted_w, lc, B, BI, counts, prof, w):
-    """Shade the tile's n listed samples -> lc[:, q] linear RGB of list entry q. With several
-    materials the list is first sorted by material (counting sort) into the sorted_* arrays
-    and the tile's slots (nloc samples) renumbered to match, so every material's samples are one
-    contiguous run, shaded TILE_BLOCK at a time."""
+def shade_tile(tab, n, nloc, geo, attrs, mats, scr, w, counts, prof):
+    """Shade the tile's n listed samples (worker w's list in scr) -> the list colours
+    scr.floats[w][SF_RGB:, q] of entry q. With several materials the list is first sorted by
+    material (counting sort) into scr.sorted and the tile's slots (nloc samples) renumbered to
+    match, so every material's samples are one contiguous run, shaded TILE_BLOCK at a time."""
+    sf, si, sl, s2 = scr.floats[w], scr.ints[w], scr.lists[w], scr.sorted[w]
+    L_i, L_f, L_w, lc = sl[SL_IDX], sl[SL_TRI], sf[SF_W:SF_W + 3], sf[SF_RGB:SF_RGB + 3]
+    slot, order, moff = si[SI_SLOT], si[SI_ORDER], scr.moff[w]
+    sorted_i, sorted_f, sorted_w = s2[SL_IDX], s2[SL_TRI], sf[SF_SW:SF_SW + 3]
+    B, BI = scr.block[w], scr.iblock[w]
     tri_mat = attrs.tri_mat
     nmat = moff.shape[0] - 1
     src_i, src_f, src_w = L_i, L_f, L_w

@@ -1,9 +1,25 @@
-"""Explicit buffers passed between pipeline stages."""
+"""The per-sample visibility buffer: the tile loop's flat buffers and the frame's view of them."""
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
+from rasterizer.core.stages import F32_1, I8_1, I32_1, named_of
+
 ZKEY_EMPTY = np.float32(np.finfo(np.float32).max)
+
+
+class VisBuffers(NamedTuple):
+    """What the tile loop writes when a frame keeps its visibility buffer (flat, (H*W*S,) per
+    sample, as Visibility describes them) and which tiles hold only empty samples."""
+    tri_id: np.ndarray    # int32
+    zkey: np.ndarray      # float32
+    b0: np.ndarray        # float32
+    b1: np.ndarray        # float32
+    clean: np.ndarray     # (ntiles,) int8: 1 = every sample of the tile is empty
+
+
+VIS = named_of(VisBuffers, I32_1, F32_1, F32_1, F32_1, I8_1)
 
 
 @dataclass
