@@ -3,6 +3,7 @@ hand-computed values and the float64 oracle, shadow-map lit/shadowed states agai
 cast, reuse of the maps across camera moves, and that a scene without shadowed lights compiles
 and runs no shadow code (fresh interpreter, as tests/test_effects.py)."""
 import copy
+import dataclasses
 import json
 import math
 import os
@@ -249,14 +250,18 @@ def test_maps_are_reused_while_only_the_camera_moves():
         f = R.render(camera=cam)
         counts.append(f.stats["shadow_maps_rendered"])
         assert ("shadow_maps" in f.stats["stages_run"]) == (k == 0)
-    assert counts == [7, 0, 0]                 # 1 spot map + 6 cube faces, once
+    # 1 spot map + the cube faces the receivers in view can sample, once (the camera's moves
+    # need no texel the first view did not)
+    assert 1 < counts[0] <= 7 and counts[1:] == [0, 0]
     first = R.render().color.copy()
     sc.lights.spots[0].position = np.array([1.5, 3.0, 0.5])      # the light moves
     f = R.render()
-    assert f.stats["shadow_maps_rendered"] == 7 and not np.array_equal(f.color, first)
+    moved = f.stats["shadow_maps_rendered"]
+    assert 1 < moved <= 7 and not np.array_equal(f.color, first)
     sc.lights.spots[0].position = np.array(SPOT["position"], float)
-    assert np.array_equal(R.render().color, first)              # and back: the same image
-    assert R.shadow_maps.rendered_total == 21
+    f = R.render()
+    assert np.array_equal(f.color, first)                       # and back: the same image
+    assert R.shadow_maps.rendered_total == counts[0] + moved + f.stats["shadow_maps_rendered"]
 
 
 
@@ -281,6 +286,73 @@ def test_maps_rendered_again_equal_fresh_maps():
         empty = [(fresh.shadow_maps.depth_image(i) == np.finfo(np.float32).max).mean()
                  for i in range(7)]
         assert 0 < min(empty) and max(empty) == 1.0       # some faces see nothing at all
+
+
+# ----------------------------------------------------------------------------- receivers
+
+def _cameras(sc):
+    """A wide view, close-ups of part of the floor and of the ball, an orthographic one."""
+    c = sc.camera
+    return [c, dataclasses.replace(c, eye=np.array([1.2, 1.0, 1.6]), target=np.array([1.5, 0, 1])),
+            dataclasses.replace(c, eye=np.array([-0.3, 1.6, 1.2]), target=np.array([0, 0.8, 0])),
+            rz.Camera.orthographic([0.5, 3, 2], [-1, 0, -1], height=1.5)]
+
+
+@pytest.mark.parametrize("pcf", [1, 2, 5])
+def test_maps_bounded_to_the_receivers_in_view_give_the_same_image(pcf):
+    """A new key renders only the map tiles the receivers in view can sample. Whatever the other
+    tiles hold (here: 0, which would shadow every lookup), each view's image equals the one made
+    with whole maps, bit for bit - and the close-ups render only part of the maps."""
+    lights = {"ambient": 0.05, "spots": [dict(SPOT, shadow={"resolution": 128, "pcf": pcf})],
+              "points": [dict(BULB, shadow={"resolution": 64, "pcf": pcf})],
+              "directional": [dict(SUN, shadow={"resolution": 96, "pcf": pcf})]}
+    d = floor_and_ball(lights, 40, 30)
+    d["render"].update(tile_size=8, samples=4)
+    sc = rz.load_scene(d)
+    whole = rz.Renderer(sc)
+    whole.render()
+    sm = whole.shadow_maps
+    total = sum((-(-s.res // 8)) ** 2 for s in sm.specs)
+    for i in range(len(sm.specs)):
+        sm.depth_image(i)                     # every tile
+    R = rz.Renderer(sc)
+    R.render()
+    part = R.shadow_maps
+    rendered = []
+    for cam in _cameras(sc):
+        want = whole.render(camera=cam).color
+        assert whole.render(camera=cam).stats["shadow_maps_rendered"] == 0
+        part._maps[:] = 0.0                   # poison: stale texels would shadow
+        part._clean = None
+        part.invalidate()
+        got = R.render(camera=cam)
+        rendered.append(part.tiles_rendered)
+        assert np.array_equal(got.color.view(np.uint32), want.view(np.uint32))
+    assert max(rendered) <= total and min(rendered[1:]) < 0.7 * rendered[0], (rendered, total)
+
+
+def test_receiver_tiles_kernel_matches_its_numpy_oracle():
+    """receivers.map_rects (numba, every map and object in one call) names the tiles the NumPy
+    oracle (polytope vertices by Cramer's rule, then their projection) names."""
+    from rasterizer.frame import receivers
+    lights = {"spots": [dict(SPOT, shadow={"resolution": 128, "pcf": 5})],
+              "points": [dict(BULB, shadow={"resolution": 64})],
+              "directional": [dict(SUN, shadow={"resolution": 96, "pcf": 1})]}
+    sc = rz.load_scene(floor_and_ball(lights, 40, 30))
+    R = rz.Renderer(sc)
+    sm = R.render() and R.shadow_maps
+    boxes = receivers.object_boxes(R.prepared.positions, R.prepared.objects)
+    assert len(boxes) == 2
+    some = 0
+    for cam in _cameras(sc):
+        view, proj, _ = R.matrices(cam)
+        vp = np.asarray(proj, np.float64) @ np.asarray(view, np.float64)
+        for tile in (8, 32):
+            got = receivers.wanted_tiles(vp, boxes, sm.specs, sm.reaches, tile)
+            ref = receivers.wanted_tiles_numpy(vp, boxes, sm.specs, sm.reaches, tile)
+            assert all(np.array_equal(a, b) for a, b in zip(got, ref))
+            some += sum(int(a.sum()) for a in got)
+    assert some > 0
 
 
 # ----------------------------------------------------------------------------- compiled out
@@ -361,7 +433,9 @@ def test_shadowed_frames_are_bitwise_the_same_for_any_threads_and_tile_size():
             d["render"].update(tile_size=tile, samples=4)
             R = rz.Renderer(rz.load_scene(d))
             f = R.render(threads=threads)
-            out.append((f.color.copy(), R.shadow_maps._maps.copy()))
+            sm = R.shadow_maps                  # whole maps (depth_image renders the rest)
+            out.append((f.color.copy(), np.concatenate([sm.depth_image(i).ravel()
+                                                        for i in range(len(sm.specs))])))
     finally:
         numba.set_num_threads(before)
     for c, m in out[1:]:

@@ -219,7 +219,8 @@ class Renderer:
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
         clip = self._clip
-        lit = self._lights(threads, stats, timings)      # shadow maps first: they share the
+        lit = self._lights(threads, stats, timings,      # shadow maps first: they share the
+                           self._mvp(view, proj))
         bins = pipeline.front_end(clip, geo.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
                                   r.coverage, stats, timings, positions=geo.positions,
                                   mvp=self._mvp(view, proj), workers=threads,
@@ -310,7 +311,7 @@ class Renderer:
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
                      image8=image8, transfer=(r.color_space, float(r.exposure)))
 
-    def _lights(self, threads, stats, timings):
+    def _lights(self, threads, stats, timings, view=None):
         """The frame's light table, shadow maps and map table (rasterizer.tiles.lighting): empty for a
         scene of unshadowed point lights (the seed's Blinn-Phong kernel runs), the maps rendered
         only when a light changed since the last frame (rasterizer.frame.shadows, imported only for
@@ -334,7 +335,8 @@ class Renderer:
         if self.effects.mask or self.effects.blend:
             alpha = self._shadow_alpha()
         return sm.update(lights, self.scene.render.tile_size, threads, stats, timings,
-                         geometry=self._geo, version=self.geometry_version, alpha=alpha)
+                         geometry=self._geo, version=self.geometry_version, alpha=alpha,
+                         view=view)
 
     def _shadow_alpha(self):
         """What the shadow maps need of mask and blend materials (ShadowMaps.update's alpha):

@@ -8,18 +8,26 @@ Per light with a `shadow:` mapping (rasterizer.scene.lights.Shadow):
   directional  one orthographic map looking along the light, fitted to the scene's bounds
                (a square around the bounding box's projection, near/far around its depth range);
   spot         one perspective map of the outer cone (again a little wider for the taps).
-A map is the ordinary pipeline's front end (vertex, clip + setup, binning) and a depth-only tile
-loop (depth_worker): per tile the rasterizer's own coverage and depth stage (raster.raster_tile),
-then linear depth (view distance along the map's axis, float32; empty texels hold float32 max)
-straight into the map - no sample list, interpolation or shading compiled for it. A map rendered
-again skips the tiles whose bin is empty and that hold float32 max already (per-tile clean
-flags, map_order): most of a cube's texels see nothing, and a moving light rewrites only what
-had or has geometry.
+Each map gets the ordinary pipeline's front end (vertex, clip + setup, binning); then one
+depth-only tile loop (depth_worker) takes the tiles of all the maps (a cube's six faces and the
+other lights' maps together) from one shared counter: per tile the rasterizer's own coverage and
+depth stage (raster.raster_tile), then linear depth (view distance along the map's axis,
+float32; empty texels hold float32 max) straight into the map - no sample list, interpolation or
+shading compiled for it. A map rendered again skips the tiles whose bin is empty and that hold
+float32 max already (per-tile clean flags, map_order): most of a cube's texels see nothing, and
+a moving light rewrites only what had or has geometry.
+
+Receivers: maps rendered for new lights or geometry cover only the tiles that the visible
+surface points of the frame's view can sample (rasterizer.frame.receivers: per object, the
+polytope view volume ∩ object box ∩ map volume projected into the map, grown by the filter's
+reach; conservative, so the image is the one whole maps give). A later view that needs a tile
+not rendered yet completes the maps (once per key); depth_image completes them too.
 
 Reuse: the maps depend only on the lights and the geometry. A renderer's geometry is fixed (the
 prepared scene), so the maps are rendered again only when a light's numbers change
 (lighting.light_key): turntables and camera paths render them once. stats["shadow_maps_rendered"]
-counts the maps a frame rendered, timings["shadow_maps"] their time.
+counts the maps a frame rendered tiles of, stats["shadow_tiles_rendered"] those tiles,
+timings["shadow_maps"] their time.
 
 Touches: the prepared positions and faces (read), the pipeline's front end and the raster stage,
 and its own buffers: the maps (flat float32), per-worker tile scratch, clip coordinates (the
@@ -53,37 +61,50 @@ CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0
 
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, offs, width,
-                 height, tile, tiles_x, ortho, near, far, zt, et, so, out, clean, mk):
-    """The depth-only tile loop (a worker of rasterizer.core.sched's pool, tiles from the shared
-    counter): per tile the rasterizer's coverage and depth stage (raster.raster_tile, through the
-    address table), then each pixel's nearest depth key as linear depth - view distance along
-    the map's axis: -1/zkey for a perspective map (zkey = -1/w), (zkey (far - near) + far +
-    near) / 2 for an orthographic one (zkey = NDC z) - into out[y * width + x]; float32 max
-    where nothing was drawn. No sample list, interpolation or shading. Every tile writes only
-    its own texels, so the map is the same for any thread count and tile order. clean[t]: 1
-    when tile t holds float32 max everywhere (left alone while its bin stays empty; see
-    map_order), set and cleared here.
-    mk: None, or for a scene with mask or blend materials (split, geo, attrs, mats, pl, have, fi,
-    ff, B, BI): each tile's bin split as in the frame (rasterizer.frame.transparency.split_bins;
-    blend entries that cast no shadow come last and are left out), the mask entries
-    alpha-tested after the opaque ones (oit.mask_tile), so masked casters cut holes in the map."""
+def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox, zplane, offs,
+                 tile, zt, et, so, out, clean, mk):
+    """The depth-only tile loop over the tiles of several maps at once (a worker of
+    rasterizer.core.sched's pool, tiles from the shared counter, so both threads stay busy to
+    the last tile whichever map it belongs to): tile g of the pass (order[i], dearest first)
+    belongs to map tmap[g], whose row of mp is (res, tiles_x, ortho, (far - near)/2,
+    (far + near)/2, offset of its texels in out, its first tile). bin_off/bin_items/edges/bbox/
+    zplane: the maps' bins concatenated (tile g's entries bin_items[bin_off[g]:bin_off[g+1]],
+    entry ids global). Per tile the rasterizer's coverage and depth stage (raster.raster_tile,
+    through the address table), then each texel's nearest depth key as linear depth - view
+    distance along the map's axis: -1/zkey for a perspective map (zkey = -1/w; float32
+    division, which equals float64 division rounded to float32: 53 >= 2*24 + 2 bits), zkey a + b
+    for an orthographic one (zkey = NDC z) - into the map's texels; float32 max where nothing
+    was drawn. No sample list, interpolation or shading. Every tile writes only its own texels,
+    so the maps are the same for any thread count and tile order. clean[g]: 1 when tile g holds
+    float32 max everywhere (left alone while its bin stays empty; see map_order), set and
+    cleared here.
+    mk: None, or (one map per pass) for a scene with mask or blend materials (split, geo,
+    attrs, mats, pl, have, fi, ff, B, BI): each tile's bin split as in the frame
+    (rasterizer.frame.transparency.split_bins; blend entries that cast no shadow come last and
+    are left out), the mask entries alpha-tested after the opaque ones (oit.mask_tile), so
+    masked casters cut holes in the map."""
     if not enter(state):
         return False
-    a = 0.5 * (far - near)
-    b = 0.5 * (far + near)
     zw, ew = zt[w], et[w]
     n = order.shape[0]
     while True:
         it = fetch_add(state, NEXT, 1)
         if it >= n:
             break
-        t = order[it]
+        g = order[it]
+        i = tmap[g]
+        res = np.int64(mp[i, 0])
+        tiles_x = np.int64(mp[i, 1])
+        ortho = mp[i, 2] != 0.0
+        a = mp[i, 3]
+        b = mp[i, 4]
+        base = np.int64(mp[i, 5])
+        t = g - np.int64(mp[i, 6])
         px0 = (t % tiles_x) * tile
         py0 = (t // tiles_x) * tile
-        px1 = min(px0 + tile, width)
-        py1 = min(py0 + tile, height)
-        j0, j1 = bin_off[t], bin_off[t + 1]
+        px1 = min(px0 + tile, res)
+        py1 = min(py0 + tile, res)
+        j0, j1 = bin_off[g], bin_off[g + 1]
         tw = px1 - px0
         if j1 > j0:
             jr = j1 if mk is None else mk[0][t, 0]
@@ -96,26 +117,39 @@ def depth_worker(state, w, tab, order, bin_off, bin_items, edges, bbox, zplane, 
                 stages.invoke(tab, S_MASK, (tab, px0, py0, px1, py1, j0, jr, mk[0][t, 1], mk[1],
                                             mk[2], mk[3], zw, ew, mk[4][w], hv, mk[6][w],
                                             mk[7][w], mk[8][w], mk[9][w]))
-            clean[t] = 0
+            clean[g] = 0
+            for y in range(py0, py1):
+                row = base + y * res
+                lr = (y - py0) * tw - px0
+                if ortho:
+                    for x in range(px0, px1):
+                        z = zw[lr + x]
+                        d = a * np.float64(z) + b
+                        out[row + x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
+                else:
+                    for x in range(px0, px1):
+                        z = zw[lr + x]
+                        d = min(np.float32(-1.0) / z, np.float32(3.0e38))
+                        out[row + x] = FLT_MAX if z == ZMAX else d
         else:
-            clean[t] = 1
-        for y in range(py0, py1):
-            row = y * width
-            for x in range(px0, px1):
-                z = ZMAX if j1 == j0 else zw[(y - py0) * tw + (x - px0)]
-                zd = np.float64(z)
-                d = a * zd + b if ortho else -1.0 / zd
-                out[row + x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
+            clean[g] = 1
+            for y in range(py0, py1):
+                row = base + y * res
+                for x in range(px0, px1):
+                    out[row + x] = FLT_MAX
     return True
 
 
-def map_order(bin_off, clean) -> np.ndarray:
-    """The map's tiles in the order the depth loop takes them: dearest (most bin entries) first,
-    without the tiles whose bin is empty and that hold float32 max already (clean): a map
-    rendered again writes only the tiles with geometry now or at its last render."""
+def map_order(bin_off, clean, want=None) -> np.ndarray:
+    """The pass's tiles in the order the depth loop takes them: dearest (most bin entries)
+    first, without the tiles whose bin is empty and that hold float32 max already (clean): a
+    map rendered again writes only the tiles with geometry now or at its last render. want:
+    None (every tile) or a bool per tile (the tiles to bring up to date)."""
     work = np.diff(bin_off)
     order = np.argsort(-work, kind="stable")
     keep = (work > 0) | (clean == 0)
+    if want is not None:
+        keep &= want
     return order[keep[order]].astype(np.int64)
 
 
@@ -204,20 +238,28 @@ class ShadowMaps:
         self.specs = []
         self.first = []
         self._maps = None
-        self._vis: dict = {}
+        self._vis = None
         self._clip = None
         self._scratch = None
-        self._clean = None             # per map and tile: holds no geometry (_clean_flags)
+        self._clean = None             # per map: 1 per tile that holds float32 max (map_order)
+        self._valid = None             # per map: 1 per tile rendered for the current key
+        self._view = None              # the camera the partial maps were last checked for
+        self._boxes = []
+        self._last = None
         self.rendered_total = 0
         self.alpha = None
         self.map_stats = []            # the front end's stats of each map last rendered
 
-    def update(self, lights, tile, workers, stats, timings, geometry=None, version=0, alpha=None):
+    def update(self, lights, tile, workers, stats, timings, geometry=None, version=0, alpha=None,
+               view=None):
         """geometry: the prepared scene as the frame places it (objects moved by
         Renderer.render(transforms=)); version: its Renderer.geometry_version - the maps are
         rendered again when it or a light changed. alpha: None, or for a scene with mask or
         blend materials (per-triangle caster class: 0 opaque, 1 mask, 2 casts nothing; the
-        renderer's attribute tuple; its material tables; their stage slots)."""
+        renderer's attribute tuple; its material tables; their stage slots). view: the frame's
+        view-projection (float64 4x4), or None: maps rendered for a new key cover only the
+        tiles the receivers in this view can sample (rasterizer.frame.receivers); a later
+        camera that needs a tile not rendered yet completes the maps (once per key)."""
         self.alpha = alpha
         if geometry is not None:
             self.prepared = geometry
@@ -225,84 +267,164 @@ class ShadowMaps:
             p = self.prepared.positions.astype(np.float64)
             self.lo = p.min(axis=0) if len(p) else np.zeros(3)
             self.hi = p.max(axis=0) if len(p) else np.zeros(3)
+            self._boxes = None
             self.version, self.key = version, None
         key = light_key(lights)
-        if key == self.key:
+        self._last = (lights, tile, workers)
+        t0 = clock()
+        fresh = key != self.key
+        if fresh:
+            self._layout(lights, tile)
+            self.key = key
+            self._view = None
+        elif all(v.all() for v in self._valid):
             stats["shadow_maps_rendered"] = 0
             return self.out
-        t0 = clock()
-        specs, first = [], []
+        want = None
+        if view is not None:
+            same = self._view is not None and np.array_equal(self._view, view)
+            if not fresh and same:
+                stats["shadow_maps_rendered"] = 0
+                return self.out
+            want = self._wanted(view, tile)
+            self._view = np.array(view, np.float64)
+            if not fresh and not any((w & ~v.astype(bool)).any()
+                                     for w, v in zip(want, self._valid)):
+                stats["shadow_maps_rendered"] = 0          # every tile this view reads is there
+                return self.out
+            if not fresh:
+                want = None                                # complete the maps, once per key
+        rendered = self._render_tiles(want, tile, workers)
+        self.rendered_total += rendered
+        stats["shadow_maps_rendered"] = rendered
+        stats["shadow_tiles_rendered"] = self.tiles_rendered
+        timings["shadow_maps"] = clock() - t0
+        return self.out
+
+    def _layout(self, lights, tile):
+        """The maps of a new key: specs, buffer, map table; every tile not valid."""
+        specs, first, self.reaches = [], [], []
         for l in lights.all():
             first.append(len(specs) if l.shadow is not None else -1)
             if l.shadow is not None:
-                specs += map_specs(l, self.lo, self.hi)
-        self.map_stats = []
+                s = map_specs(l, self.lo, self.hi)
+                specs += s
+                self.reaches += [int(l.shadow.pcf) // 2 + 2] * len(s)   # as map_specs' reach
         sizes = [s.res * s.res for s in specs]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         total = int(offsets[-1])
         if self._maps is None or self._maps.shape[0] != total:
             self._maps = np.empty(total, F32)
             self._clean = None
+        layout = [(int(o), s.res, tile) for s, o in zip(specs, offsets)]
+        if self._clean is None or self._clean[0] != layout:
+            # fresh maps (np.empty) and another tiling start unknown (0)
+            self._clean = (layout, [np.zeros((-(-s.res // tile)) ** 2, np.int8) for s in specs])
+        self._valid = [np.zeros((-(-s.res // tile)) ** 2, np.int8) for s in specs]
+        self.offsets = offsets
         info = np.ascontiguousarray([s.row(int(o)) for s, o in zip(specs, offsets)],
                                     dtype=np.float64).reshape(-1, SM_COLUMNS)
-        for i, (s, o) in enumerate(zip(specs, offsets)):
-            self._render(i, int(o), s, self._maps[o:o + s.res * s.res], tile, workers)
         self.specs, self.first = specs, first
         self.out = (light_table(lights, first), self._maps, info)
-        self.key = key
-        self.rendered_total += len(specs)
-        stats["shadow_maps_rendered"] = len(specs)
-        timings["shadow_maps"] = clock() - t0
-        return self.out
+        self.map_stats = [None] * len(specs)
+
+    def _wanted(self, view, tile):
+        from rasterizer.frame.receivers import object_boxes, wanted_tiles
+        if self._boxes is None:
+            self._boxes = object_boxes(self.prepared.positions, self.prepared.objects)
+        return wanted_tiles(view, self._boxes, self.specs, self.reaches, tile)
 
     def invalidate(self):
         """Render the maps again at the next frame (as if a light had moved): for timing."""
         self.key = None
 
-    def _render(self, i, offset, spec, out, tile, workers):
-        """One map: the pipeline's front end, then the depth-only tile loop (depth_worker)."""
+    def _render_tiles(self, want, tile, workers) -> int:
+        """Bring the tiles in want (per map a bool per tile; None: all) that are not valid up
+        to date: the front end of each map with such tiles, then one depth-only tile loop over
+        all of them (per map with mask or blend materials). -> the number of maps touched."""
+        todo = []
+        for i, v in enumerate(self._valid):
+            w = v == 0 if want is None else want[i] & (v == 0)
+            if w.any():
+                todo.append((i, w))
+        self.tiles_rendered = 0
+        groups = [todo] if self.alpha is None else [[t] for t in todo]
+        for g in groups:
+            if g:
+                self._pass(g, tile, workers)
+        for i, w in todo:
+            self._valid[i][w] = 1
+        return len(todo)
+
+    def _pass(self, todo, tile, workers):
+        """One depth-only pass over the wanted tiles of the maps in todo ((map, want) pairs):
+        their front ends, bins concatenated, depth_worker."""
+        import numba
         p = self.prepared
-        res = spec.res
-        vb = self._vis.get(res)
-        if vb is None:
-            vb = self._vis[res] = pipeline.VisibilityBuffers(res, res, 1)
         n = p.positions.shape[0]
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
-        st, tm = {}, {}
-        bins = pipeline.front_end(self._clip, p.faces, res, res, 1, "none",
-                                  "orthographic" if spec.ortho else "perspective", tile, vb,
-                                  "fixed8", st, tm, positions=p.positions,
-                                  mvp=np.ascontiguousarray(spec.vp, np.float64), workers=workers)
-        self.map_stats.append(st)
-        import numba
+        if self._vis is None:
+            self._vis = pipeline.VisibilityBuffers(1, 1, 1)     # the work arrays only
         nw = numba.config.NUMBA_NUM_THREADS
+        offs_cat, items_cat, edges, bbox, zplane, want_cat, clean_cat, tmap = ([] for _ in
+                                                                                range(8))
+        mp = np.zeros((len(todo), 7))
+        ntile = ebase = ibase = 0
+        mk, slots, bins = None, [S_RASTER], None
+        for k, (i, w) in enumerate(todo):
+            spec = self.specs[i]
+            res = spec.res
+            st, tm = {}, {}
+            bins = pipeline.front_end(self._clip, p.faces, res, res, 1, "none",
+                                      "orthographic" if spec.ortho else "perspective", tile,
+                                      self._vis, "fixed8", st, tm, positions=p.positions,
+                                      mvp=np.ascontiguousarray(spec.vp, np.float64),
+                                      workers=workers)
+            self.map_stats[i] = st
+            items = bins.bin_items[:int(bins.bin_off[-1])]
+            if self.alpha is not None:
+                items, mk, slots = self._alpha_input(bins, res, nw)
+            nt = bins.tiles_x * bins.tiles_y
+            offs_cat.append(bins.bin_off[(1 if k else 0):] + ibase)
+            ibase += int(bins.bin_off[-1])
+            items_cat.append(items.astype(np.int32) + np.int32(ebase))
+            edges.append(bins.edges.copy())
+            bbox.append(bins.bbox.copy())
+            zplane.append(bins.zplane.copy())
+            want_cat.append(w)
+            clean_cat.append(self._clean[1][i])
+            tmap.append(np.full(nt, k, np.int64))
+            a, b = 0.5 * (spec.far - spec.near), 0.5 * (spec.far + spec.near)
+            mp[k] = (res, bins.tiles_x, 1.0 if spec.ortho else 0.0, a, b,
+                     float(self.offsets[i]), ntile)
+            ntile += nt
+            ebase += bins.edges.shape[0]
         ts = bins.tile * bins.tile
         if self._scratch is None or self._scratch[0].shape != (nw, ts):
             self._scratch = (np.zeros((nw, ts), F32), np.zeros((nw, ts), np.int32),
                              np.zeros((nw, 3, 1), np.int64))
         zt, et, so = self._scratch
-        items, mk, slots = bins.bin_items, None, [S_RASTER]
-        if self.alpha is not None:
-            items, mk, slots = self._alpha_input(bins, res, nw)
+        bin_off = np.concatenate(offs_cat).astype(np.int64)
+        clean = np.concatenate(clean_cat)
+        order = map_order(bin_off, clean, np.concatenate(want_cat))
+        self.tiles_rendered += int(order.shape[0])
         tab = stages.table_for(slots)
-        clean = self._clean_flags(i, (offset, res, bins.tile), bins.tiles_x * bins.tiles_y)
-        call_parallel("shadows.depth_worker", depth_worker, workers, tab,
-                      map_order(bins.bin_off, clean), bins.bin_off, items, bins.edges,
-                      bins.bbox, bins.zplane, bins.offs, res, res, bins.tile, bins.tiles_x,
-                      bool(spec.ortho), float(spec.near), float(spec.far), zt, et, so, out,
-                      clean, mk)
+        call_parallel("shadows.depth_worker", depth_worker, workers, tab, order,
+                      np.concatenate(tmap), mp, bin_off, np.concatenate(items_cat),
+                      np.concatenate(edges), np.concatenate(bbox), np.concatenate(zplane),
+                      bins.offs, bins.tile, zt, et, so, self._maps, clean, mk)
+        at = 0
+        for i, _ in todo:
+            c = self._clean[1][i]
+            c[:] = clean[at:at + c.shape[0]]
+            at += c.shape[0]
 
-    def _clean_flags(self, i, key, ntiles):
-        """Map i's per-tile flags: 1 = the tile holds float32 max (no geometry) since the map was
-        last rendered. key: where the map lies in the buffer and its tiling (offset, res, tile);
-        fresh maps (np.empty) and another key start unknown (0)."""
-        if self._clean is None:
-            self._clean = {}
-        c = self._clean.get(i)
-        if c is None or c[0] != key:
-            c = self._clean[i] = (key, np.zeros(ntiles, np.int8))
-        return c[1]
+    def _complete(self):
+        """Render every tile not rendered yet (a map read as a whole)."""
+        if self._valid is not None and not all(v.all() for v in self._valid):
+            lights, tile, workers = self._last
+            self._render_tiles(None, tile, workers)
 
     def _alpha_input(self, bins, res, nw):
         """The map's bins split by caster class and the alpha test's inputs (depth_worker's mk),
@@ -329,7 +451,9 @@ class ShadowMaps:
         return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:
-        """Map i as a (res, res) float32 image of linear depth (row 0 at the top)."""
+        """Map i as a (res, res) float32 image of linear depth (row 0 at the top), every tile
+        rendered (the ones no receiver in view needed too)."""
+        self._complete()
         s = self.specs[i]
         o = int(self.out[2][i, SM_OFFSET])
         return self._maps[o:o + s.res * s.res].reshape(s.res, s.res)
