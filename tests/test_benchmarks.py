@@ -128,7 +128,9 @@ def test_shadows_section_tiny():
     assert [r["kind"] for r in m["rows"]] == list(shadowed.KINDS)
     n = m["threads"][0]
     by = {r["kind"]: r[f"threads_{n}"] for r in m["rows"]}
-    assert by["maps rendered"]["maps_per_frame"] == 7 and by["maps reused"]["maps_per_frame"] == 0
+    # the maps (of 7) holding tiles that the receivers in view sample, every frame
+    assert 1 <= by["maps rendered"]["maps_per_frame"] <= 7
+    assert by["maps reused"]["maps_per_frame"] == 0
     assert by["no shadows"]["maps_per_frame"] == 0 and m["texels"] == 7 * 2048 * 2048
     assert 0 < by["maps rendered"]["shadow_share"] < 1 and by["no shadows"]["vs_no_shadows"] == 1
     for r in m["rows"]:
