@@ -46,6 +46,7 @@ from rasterizer.core.jit import call_parallel, clock
 from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
                                     SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.tiles.lighting import light_key, light_table
+from rasterizer.prepare.pack import LightTables
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
 from rasterizer.tiles.loop import S_RASTER
@@ -325,7 +326,7 @@ class ShadowMaps:
         info = np.ascontiguousarray([s.row(int(o)) for s, o in zip(specs, offsets)],
                                     dtype=np.float64).reshape(-1, SM_COLUMNS)
         self.specs, self.first = specs, first
-        self.out = (light_table(lights, first), self._maps, info)
+        self.out = LightTables(light_table(lights, first), self._maps, info)
         self.map_stats = [None] * len(specs)
 
     def _wanted(self, view, tile):
@@ -420,8 +421,9 @@ class ShadowMaps:
             c[:] = clean[at:at + c.shape[0]]
             at += c.shape[0]
 
-    def _complete(self):
-        """Render every tile not rendered yet (a map read as a whole)."""
+    def complete(self):
+        """Render every tile not rendered yet (maps read as a whole; a camera path that will
+        visit the whole scene)."""
         if self._valid is not None and not all(v.all() for v in self._valid):
             lights, tile, workers = self._last
             self._render_tiles(None, tile, workers)
@@ -444,16 +446,14 @@ class ShadowMaps:
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32),
                                        np.zeros((nw, BLOCK_ROWS, TILE_BLOCK), F32),
                                        np.zeros((nw, BLOCK_IROWS, TILE_BLOCK), np.int64))
-        hi = bins.hi if bins.hi is not None else pipeline._NO_HI
-        geo = (bins.bin_off, items, bins.orig, bins.edges, bins.bbox, bins.zplane, self._clip,
-               self.prepared.faces, bins.offs, res, res, bins.tile, bins.tiles_x, False, False,
-               hi)
+        geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
+                                False)._replace(bin_items=items)
         return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:
         """Map i as a (res, res) float32 image of linear depth (row 0 at the top), every tile
         rendered (the ones no receiver in view needed too)."""
-        self._complete()
+        self.complete()
         s = self.specs[i]
         o = int(self.out[2][i, SM_OFFSET])
         return self._maps[o:o + s.res * s.res].reshape(s.res, s.res)
