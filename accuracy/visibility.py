@@ -216,3 +216,71 @@ def wrong_share(states) -> float:
     n = sum(int(s["reached"].sum()) for s in states)
     bad = sum(int((s["reached"] & (s["map_lit"] != s["exact_lit"])).sum()) for s in states)
     return bad / n if n else 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Many segments at once (the area light's Monte Carlo reference): a bounding volume hierarchy
+# over the triangles, traversed per segment in float64 with the same Möller-Trumbore test and the
+# same hit rule as occluded() (t in (eps, length - eps), the point's own triangle skipped). The
+# hierarchy only decides which triangles are tested (a box is entered when the segment meets
+# it, widened by eps), so the answer is that of testing every triangle.
+# ---------------------------------------------------------------------------------------------
+LEAF = 4                  # triangles per leaf
+
+
+def build_bvh(positions, faces):
+    """(lo (N, 3), hi (N, 3), node (N, 3) int64: [left child, start, count] with count > 0 a
+    leaf of order[start:start + count], else children left and left + 1..., order, triangles
+    (F, 3, 3) float64): median splits along the widest axis of the centroids."""
+    tri = np.asarray(positions, np.float64)[np.asarray(faces, np.int64)].reshape(-1, 3, 3)
+    cen = tri.mean(axis=1)
+    tlo, thi = tri.min(axis=1), tri.max(axis=1)
+    order = np.arange(len(tri), dtype=np.int64)
+    lo, hi, node = [], [], []
+    stack = [(0, len(tri), -1, 0)]        # (start, end, parent, which child)
+    while stack:
+        s, e, parent, which = stack.pop()
+        i = len(node)
+        if parent >= 0 and which == 0:
+            node[parent][0] = i
+        idx = order[s:e]
+        lo.append(tlo[idx].min(axis=0) if e > s else np.zeros(3))
+        hi.append(thi[idx].max(axis=0) if e > s else np.zeros(3))
+        if e - s <= LEAF:
+            node.append([-1, s, e - s])
+            continue
+        c = cen[idx]
+        ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        mid = (e - s) // 2
+        part = np.argpartition(c[:, ax], mid)
+        order[s:e] = idx[part]
+        node.append([-1, s, 0])
+        # the right child is pushed first, so the left one is built next (index i + 1)
+        stack.append((s + mid, e, i, 1))
+        stack.append((s, s + mid, i, 0))
+    node = np.array(node, np.int64).reshape(-1, 3)
+    right = np.full(len(node), -1, np.int64)
+    # the right child of node i: the node built after all of its left subtree (sizes known)
+    size = np.ones(len(node), np.int64)
+    for i in range(len(node) - 1, -1, -1):
+        if node[i, 2] == 0:
+            size[i] += size[i + 1] + size[i + 1 + size[i + 1]]
+            right[i] = i + 1 + size[i + 1]
+    node[:, 0] = np.where(node[:, 2] == 0, right, -1)
+    return (np.array(lo).reshape(-1, 3), np.array(hi).reshape(-1, 3), node, order,
+            np.ascontiguousarray(tri))
+
+
+def segments_blocked(bvh, points, targets, eps, own=None, pair=None):
+    """(n, N) bool: the segment from points[i] to targets[s] crosses a triangle strictly inside
+    it (t in (eps, |y - x| - eps)), never the point's own triangle own[i]."""
+    from accuracy.raycast import blocked_kernel
+    lo, hi, node, order, tri = bvh
+    pts = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
+    tg = np.ascontiguousarray(targets, np.float64).reshape(-1, 3)
+    own = (np.full(len(pts), -1, np.int64) if own is None
+           else np.ascontiguousarray(own, np.int64))
+    out = np.zeros((len(pts), len(tg)), np.bool_)
+    if len(tri) and len(pts) and len(tg):
+        blocked_kernel(lo, hi, node, order, tri, pts, tg, float(eps), own, out)
+    return out

@@ -26,7 +26,7 @@ _EXPORTS = {
     "write_image": "frame.output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
                                   "Texture", "Camera", "PointLight", "DirectionalLight",
-                                  "SpotLight", "AreaLight", "Shadow", "Lights", "NormalMap", "Bump",
+                                  "SpotLight", "AreaLight", "AreaShadow", "Shadow", "Lights", "NormalMap", "Bump",
                                   "Displacement", "RenderSettings", "SceneObject")},
 }
 

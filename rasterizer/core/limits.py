@@ -158,6 +158,11 @@ SHADOW_MARGIN = 1e-3               # fitted map volumes grow by this share of th
 (LX_TYPE, LX_PX, LX_PY, LX_PZ, LX_DX, LX_DY, LX_DZ, LX_R, LX_G, LX_B, LX_COS_OUTER, LX_COS_INNER,
  LX_SHADOW, LX_PCF, LX_BIAS, LX_SLOPE, LX_AX, LX_AY, LX_AZ, LX_BX, LX_BY, LX_BZ, LX_TWO_SIDED,
  LX_COLUMNS) = range(24)
+# an area light's soft shadow (rasterizer.tiles.area_light): SHADOW its first map, AREA_MAPS the
+# n of its n x n grid of maps (the cone columns, unused by area rows), BIAS and SLOPE as above
+LX_AREA_MAPS = LX_COS_OUTER
+MAX_AREA_SHADOW_MAPS = 16          # n of the n x n grid of maps of an area light's soft shadow
+AREA_SHADOW_MAX_TAN = 8.0          # an area light's map sees at most atan(8) = 82.9° off its normal
 # columns of the shadow map table (one float64 row per map; a point light has six, face
 # 2*axis + (component < 0)): the map's view-projection (16, row-major), its linear-depth row (4),
 # texel size at depth d = TEXEL_A + TEXEL_B * d (world units), resolution, offset of its texels

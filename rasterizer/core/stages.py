@@ -52,7 +52,8 @@ SLOT_NAMES = (
      "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows", "oit.mask_tile",
      "oit.blend_tile", "pbr.shade_pbr", "pbr.shade_pbr/shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n))
-    + ("aniso.sample_aniso_block", "area_light.shade_area", "area_light.shade_area/diffuse"))
+    + ("aniso.sample_aniso_block", "area_light.shade_area", "area_light.shade_area/diffuse",
+       "area_light.shade_area/soft", "area_light.shade_area/diffuse+soft"))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types
 FAMILY = 1 << 20               # invoke(tab, FAMILY + f, args): the member of family f matching args

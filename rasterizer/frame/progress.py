@@ -100,7 +100,9 @@ def _light_slots(R, packed) -> list:
     if not _light_table(R):
         return []
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    out = slots_for(sorted(flags), R.scene.lights.shadowed(), bool(R.scene.lights.areas))
+    areas = R.scene.lights.areas
+    out = slots_for(sorted(flags), R.scene.lights.shadowed(), bool(areas),
+                    any(a.shadow is not None for a in areas))
     if any(m.shader == "pbr" for m in R.effects.materials):
         from rasterizer.tiles import pbr
         out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()))))

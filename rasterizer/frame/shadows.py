@@ -37,6 +37,7 @@ from rasterizer.frame import pipeline
 from rasterizer.core.jit import call_parallel, clock
 from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
                                     SM_TEXEL_A, SM_TEXEL_B)
+from rasterizer.prepare import area_lights
 from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
@@ -175,6 +176,9 @@ def map_specs(light, lo, hi) -> list:
         near, far = -vc[:, 2].max() - pad, -vc[:, 2].min() + pad
         proj = _ortho(cx - side / 2, cx + side / 2, cy - side / 2, cy + side / 2, near, far)
         return [MapSpec(view, proj, True, near, far, res, side / res, 0.0)]
+    if kind == "AreaLight":                 # its soft shadow's grid of perspective maps
+        return [_perspective(eye, a, u, t, corners, pad, res)
+                for eye, a, u, t in area_lights.map_views(light, lo, hi, reach)]
     p = np.asarray(light.position, np.float64)
     far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
     near = far * NEAR_SHARE
@@ -190,6 +194,15 @@ def map_specs(light, lo, hi) -> list:
     proj = transforms.perspective(fov, 1.0, near, far)
     return [MapSpec(transforms.look_at(p, p + a, u), proj, False, near, far, res, 0.0,
                     2.0 * tan_half / res) for a, u in views]
+
+
+def _perspective(p, axis, up, tan_half, corners, pad, res):
+    """A perspective MapSpec at p looking along axis, reaching every corner."""
+    far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
+    near = far * NEAR_SHARE
+    proj = transforms.perspective(2.0 * math.degrees(math.atan(tan_half)), 1.0, near, far)
+    return MapSpec(transforms.look_at(p, p + axis, up), proj, False, near, far, res, 0.0,
+                   2.0 * tan_half / res)
 
 
 class ShadowMaps:

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rasterizer.core.limits import (LIGHT_AREA, LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DZ, LX_PX, LX_PZ,
-                     LX_R, LX_TWO_SIDED, LX_TYPE)
+from rasterizer.core.limits import (AREA_SHADOW_MAX_TAN, LIGHT_AREA, LX_AREA_MAPS, LX_AX, LX_AZ, LX_B,
+                                    LX_BIAS, LX_BX, LX_BZ, LX_DX, LX_DZ, LX_PCF, LX_PX, LX_PZ, LX_R,
+                                    LX_SHADOW, LX_SLOPE, LX_TWO_SIDED, LX_TYPE, SHADOW_MARGIN)
 
 TABLE_FILE = Path(__file__).resolve().parents[1] / "data" / "ltc_blinn_phong.npz"
 
@@ -31,8 +32,9 @@ LTC, THETA_MAX, P_MAX = load_table()     # a global: frozen into the kernel (has
 NT, NP_ = LTC.shape[0], LTC.shape[1]
 
 
-def table_row(light, row) -> None:
-    """Fill one float64 light-table row (limits.LX_*) for an AreaLight."""
+def table_row(light, row, first_map=-1) -> None:
+    """Fill one float64 light-table row (limits.LX_*) for an AreaLight; first_map: the row of
+    its first shadow map in the shadow table (-1: no soft shadow)."""
     n, ew, eh = light.frame()
     row[LX_TYPE] = LIGHT_AREA
     row[LX_PX:LX_PZ + 1] = light.position
@@ -41,12 +43,52 @@ def table_row(light, row) -> None:
     row[LX_BX:LX_BZ + 1] = 0.5 * float(light.size[1]) * eh
     row[LX_R:LX_B + 1] = light.radiance
     row[LX_TWO_SIDED] = 1.0 if light.two_sided else 0.0
+    s = light.shadow
+    row[LX_SHADOW] = first_map if s is not None else -1
+    if s is not None:
+        row[LX_AREA_MAPS] = s.maps
+        row[LX_PCF] = 2
+        row[LX_BIAS] = s.bias
+        row[LX_SLOPE] = s.slope_bias
+
+
+def map_views(light, lo, hi, reach=2) -> list:
+    """The soft shadow's maps for scene bounds lo, hi: [(eye, axis, up, tan of the half field
+    of view)], in the kernel's order (rasterizer.tiles.area_light.soft_visibility): the centres
+    of the n x n cells of the rectangle, cell (a, b) at index a·n + b, looking along the normal
+    (then along -normal for the back side of a two-sided light). Each map's square field of
+    view is fitted to the bounds' corners in front of its plane (plus `reach` texels for the
+    filter), at most limits.AREA_SHADOW_MAX_TAN: a point seen further off the normal is lit."""
+    n = int(light.shadow.maps)
+    res = int(light.shadow.resolution)
+    nl, ew, eh = light.frame()
+    c = np.asarray(light.position, np.float64)
+    hw, hh = 0.5 * float(light.size[0]) * ew, 0.5 * float(light.size[1]) * eh
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])], np.float64)
+    size = float(np.linalg.norm(np.asarray(hi, np.float64) - lo))
+    out = []
+    for axis in ([nl, -nl] if light.two_sided else [nl]):
+        for a in range(n):
+            for b in range(n):
+                eye = c + ((2 * a + 1) / n - 1) * hw + ((2 * b + 1) / n - 1) * hh
+                q = corners - eye
+                z = q @ axis
+                if (z <= 1e-6 * max(size, 1e-30)).any():
+                    t = AREA_SHADOW_MAX_TAN
+                else:
+                    t = float(np.maximum(np.abs(q @ ew), np.abs(q @ eh)).max() / z.min())
+                    t = min(t * (1.0 + SHADOW_MARGIN), AREA_SHADOW_MAX_TAN)
+                out.append((eye, axis, eh, t * (1.0 + 2.0 * reach / res)))
+    return out
 
 
 def light_key(light) -> list:
-    """Every number the light's table row is made from."""
+    """Every number the light's table row and shadow maps are made from."""
+    s = light.shadow
     return (np.asarray(light.corners(), np.float64).ravel().tolist()
-            + np.asarray(light.radiance, np.float64).tolist() + [bool(light.two_sided)])
+            + np.asarray(light.radiance, np.float64).tolist() + [bool(light.two_sided)]
+            + ([None] if s is None else [s.resolution, s.maps, s.bias, s.slope_bias]))
 
 
 def _edges64(a, nrm):

@@ -264,6 +264,12 @@ def shadow_passes(lights) -> list:
         s = l.shadow
         if s is None:
             continue
+        if type(l).__name__ == "AreaLight":
+            out.append(f"area light {i}: soft {l.map_count()}x perspective {s.resolution}² "
+                       f"({s.maps}x{s.maps} grid{', both sides' if l.two_sided else ''}), "
+                       f"pcf soft {s.maps}x{s.maps} maps x 2x2 bilinear, "
+                       f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
+            continue
         kind = {"PointLight": "point", "DirectionalLight": "directional",
                 "SpotLight": "spot"}[type(l).__name__]
         maps = {"point": "cube 6x", "directional": "ortho ", "spot": "perspective "}[kind]

@@ -260,16 +260,17 @@ class Budget:
         self.add(tuple(path) + sub, n, what)
 
     def shadows(self, lights):
-        """Each shadowed light's maps (six for a point light) and one visibility buffer per
+        """Each shadowed light's maps (six for a point light, n² or 2n² for an area light's
+        soft shadow) and one visibility buffer per
         distinct map resolution (rasterizer.frame.shadows renders every map of that size into it),
         keyed at the light's shadow.resolution."""
         seen = set()
-        for name in ("points", "directional", "spots"):
+        for name in ("points", "directional", "spots", "areas"):
             for i, light in enumerate(getattr(lights, name)):
                 s = light.shadow
                 if s is None:
                     continue
-                maps = 6 if name == "points" else 1
+                maps = light.map_count() if name == "areas" else 6 if name == "points" else 1
                 res = int(s.resolution)
                 n = maps * res * res * BUDGET_SHADOW_TEXEL_BYTES
                 if res not in seen:

@@ -33,7 +33,7 @@ from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, PointLight, RenderSettings, Scene,
                                     SceneObject, object_problems, transform_matrix)
-from rasterizer.scene.lights import LIGHT_CLASSES, AreaLight, Shadow, light_problems
+from rasterizer.scene.lights import LIGHT_CLASSES, AreaLight, AreaShadow, Shadow, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -145,16 +145,15 @@ class _Builder:
         return Lights(**vals)
 
     def light(self, path, d, cls):
-        if cls is AreaLight and isinstance(d, dict) and d.get("shadow") is not None:
-            self.v.fail(path + ("shadow",), "area lights cast no shadows yet (soft shadows are "
-                        "not implemented): remove shadow or set it to null")
         vals = self.v.section(path, d, keys_of(cls), skip=("shadow",))
         for k, msg in light_problems(cls, vals):
             self.v.fail(path + (k,), msg)
-        sh = (d or {}).get("shadow") if cls is not AreaLight else None
+        sh = (d or {}).get("shadow")
         if sh is not None:
-            vals["shadow"] = Shadow(**self.v.section(path + ("shadow",), sh, keys_of(Shadow),
-                                                     what=" for a shadow map"))
+            sc = AreaShadow if cls is AreaLight else Shadow
+            vals["shadow"] = sc(**self.v.section(path + ("shadow",), sh, keys_of(sc),
+                                                 what=" for an area light's soft shadow"
+                                                 if sc is AreaShadow else " for a shadow map"))
         return cls(**vals)
 
     def texture(self, path, d, name):

@@ -16,7 +16,7 @@ from pathlib import Path
 from rasterizer.core.keys import REQUIRED, keys_of, plain
 from rasterizer.assets.meshes import PRIMITIVE_KEYS
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
-from rasterizer.scene.lights import AreaLight, DirectionalLight, Shadow, SpotLight
+from rasterizer.scene.lights import AreaLight, AreaShadow, DirectionalLight, Shadow, SpotLight
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
                                     PointLight, RenderSettings)
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -98,8 +98,14 @@ def markdown() -> str:
         ("lights.spots[i]", "A spot light (direction and angles: world space, degrees):",
          _table(keys_of(SpotLight))),
         ("lights.areas[i]", "A rectangle area light of radiance L (diffuse: the exact clipped "
-         "polygon integral; specular: linearly transformed cosines; no shadows yet - a `shadow` "
-         "key is refused):", _table(keys_of(AreaLight))),
+         "polygon integral; specular: linearly transformed cosines; an optional soft shadow):",
+         _table(keys_of(AreaLight))),
+        ("area shadow", "In an area light: `shadow: {maps, resolution, bias, slope_bias}` (absent: "
+         "no shadow and no soft-shadow code runs). n x n perspective maps from the centres of an "
+         "n x n grid of cells of the rectangle, each filtered bilinearly (2x2) with the bias of "
+         "a shadow map; their lit shares averaged with the weights of the light's diffuse and "
+         "specular integrands scale its exact unshadowed terms ([lights](lights.md)).",
+         _table(keys_of(AreaShadow))),
         ("shadow", "In a point, directional or spot light: `shadow: {resolution, bias, slope_bias, pcf}` (absent: the "
          "light casts no shadows and no shadow code runs). Depth bias in world units = texel · "
          "(bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size at that depth.",

@@ -1,5 +1,5 @@
 """The lights of the scene model: ambient, point, directional and spot lights, each with an
-optional shadow map (`shadow:`), and rectangle area lights (unshadowed).
+optional shadow map (`shadow:`), and rectangle area lights (an optional soft shadow).
 
 Every key is one `key(kind, default, doc)` declaration (validation, `--set`, defaults, the
 summary, save_scene and the scene reference read it). Checks that relate several keys or need
@@ -17,10 +17,10 @@ import numpy as np
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import (REQUIRED, RGB, Bool, Choice, Custom, Int, Number, OrNull, Vec, coerce,
                                   key, strict)
-from rasterizer.core.limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
-                                    SHADOW_PCF)
+from rasterizer.core.limits import (MAX_AREA_SHADOW_MAPS, MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE,
+                                    MIN_SHADOW_RESOLUTION, SHADOW_PCF)
 
-__all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "Lights",
+__all__ = ["Shadow", "AreaShadow", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "Lights",
            "light_problems"]
 
 
@@ -47,11 +47,35 @@ class Shadow:
         coerce(self, "Shadow")
 
 
-def _shadow_kind():
-    return OrNull(Custom("a Shadow or a mapping of its keys",
-                         accept=lambda v: isinstance(v, (Shadow, dict)),
-                         convert=lambda v: v if isinstance(v, Shadow) else Shadow(**v),
-                         doc="a mapping (shadow below)"), "no shadows")
+@strict
+@dataclass(eq=False)
+class AreaShadow:
+    """An area light's soft shadow: n x n shadow maps, rendered from the centres of an n x n grid
+    of cells of the rectangle (perspective maps looking along its normal, fitted to the scene;
+    twice as many for a two-sided light), each looked up with the bilinear 2x2 filter and the
+    bias of Shadow, averaged with the weights of the light's diffuse and specular integrands
+    (rasterizer.tiles.area_light.soft_visibility): the exact unshadowed terms times the share
+    the maps see lit. More maps: smoother penumbrae (n = 1 is the hard shadow of the centre)."""
+    maps: int = key(Int(1, MAX_AREA_SHADOW_MAPS), 4,
+                    "n: an n x n grid of shadow maps over the rectangle (n² maps)")
+    resolution: int = key(Int(MIN_SHADOW_RESOLUTION, MAX_SHADOW_RESOLUTION), 512,
+                          "texels per side of each map")
+    bias: float = key(Number(0, unit="texels"), 0.5, "constant depth bias, in texels of the map")
+    slope_bias: float = key(Number(0, unit="texels"), 1.0,
+                            "slope-scaled bias: texels per unit of tan θ and of the filter's "
+                            "reach (θ: angle between the surface normal and the map's point)")
+    pcf = 2                              # each map: the bilinear-weighted 2x2 taps (fixed)
+
+    def __post_init__(self):
+        coerce(self, "AreaShadow")
+
+
+def _shadow_kind(cls=None, doc="a mapping (shadow below)"):
+    cls = cls or Shadow
+    return OrNull(Custom(f"a {cls.__name__} or a mapping of its keys",
+                         accept=lambda v: isinstance(v, (cls, dict)),
+                         convert=lambda v: v if isinstance(v, cls) else cls(**v),
+                         doc=doc), "no shadows")
 
 
 def light_problems(cls, vals: dict) -> list:
@@ -139,8 +163,7 @@ class AreaLight:
     two_sided). Its corners are position ± (w/2)·e_w ± (h/2)·e_h, with e_h the unit projection
     of `up` into the light's plane and e_w = e_h × normal (so e_w, e_h, normal are right-handed).
     Seen from far away (distance r ≫ √(w·h)) it is a point light of intensity L·w·h·cos θ_l,
-    θ_l measured from its normal. Soft shadows are not implemented yet: an area light casts
-    none."""
+    θ_l measured from its normal. `shadow:` gives it a soft shadow (AreaShadow)."""
     position: np.ndarray = key(Vec(3), REQUIRED, "world position of the rectangle's centre")
     normal: np.ndarray = key(Vec(3), REQUIRED, "the side it emits on (any non-zero length)")
     size: np.ndarray = key(Vec(2, "2 numbers [w, h]"), REQUIRED,
@@ -150,8 +173,8 @@ class AreaLight:
     radiance: np.ndarray = key(RGB(), 1.0, "scalar or RGB radiance L >= 0 leaving every point "
                                "of the rectangle in every direction of its emitting side(s)")
     two_sided: bool = key(Bool(), False, "emit from both sides")
-
-    shadow = None                         # no shadow map (soft shadows: not implemented)
+    shadow: AreaShadow | None = key(_shadow_kind(AreaShadow, "a mapping (area shadow below)"),
+                                    None, "a soft shadow from n x n shadow maps")
 
     def __post_init__(self):
         _check(self)
@@ -173,6 +196,11 @@ class AreaLight:
                 out.append(("up", "expected an up direction not parallel to the normal, got "
                                   f"[{u[0]:g}, {u[1]:g}, {u[2]:g}]"))
         return out
+
+    def map_count(self) -> int:
+        """How many shadow maps its soft shadow renders: the n x n grid, twice for a two-sided
+        light (0 without a shadow)."""
+        return 0 if self.shadow is None else int(self.shadow.maps) ** 2 * (1 + bool(self.two_sided))
 
     def frame(self) -> tuple:
         """(unit normal, e_w, e_h) float64: the rectangle's axes."""
@@ -225,7 +253,7 @@ class Lights:
     spots: list = key(_list_kind(SpotLight, "spot lights", "lights.spots"), [],
                       "spot lights (any number)")
     areas: list = key(_list_kind(AreaLight, "area lights", "lights.areas"), [],
-                      "rectangle area lights (any number; no shadows)")
+                      "rectangle area lights (any number)")
 
     def __post_init__(self):
         coerce(self, "Lights")

@@ -36,9 +36,12 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LIGHT_AREA, LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G,
-                     LX_PX, LX_PY, LX_PZ, LX_R, LX_TWO_SIDED, LX_TYPE)
-from rasterizer.core.stages import F32, F32_1, F32_2, I64, NONE
+from rasterizer.core.limits import (LIGHT_AREA, LX_AREA_MAPS, LX_AX, LX_AZ, LX_B, LX_BIAS, LX_BX,
+                                    LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX, LX_PY, LX_PZ, LX_R,
+                                    LX_SHADOW, LX_SLOPE, LX_TWO_SIDED, LX_TYPE, SM_DEPTH,
+                                    SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
+from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, I64_1, NONE
+from rasterizer.tiles.shade import bias_ref, pcf_bilinear
 from rasterizer.prepare.area_lights import (LTC, NP_, NT, P_MAX, THETA_MAX,  # noqa: F401
                                             light_key, table_row)
 
@@ -128,11 +131,91 @@ def shininess_row(p):
     return j0, j0 + 1, s - j0
 
 
+@njit(fastmath=FASTMATH, **INTERNAL)
+def map_lit(x, y, z, cos_t, row, bias0, slope, smap):
+    """The bilinear 2x2 lit share of world point (x, y, z) (float64) in the perspective map of
+    shadow-table row `row`; 1 outside the map's frustum."""
+    cw = row[12] * x + row[13] * y + row[14] * z + row[15]
+    if not cw > 0.0:
+        return F(1)
+    res = np.int64(row[SM_RES])
+    resf = np.float64(res)
+    u = ((row[0] * x + row[1] * y + row[2] * z + row[3]) / cw * 0.5 + 0.5) * resf
+    v = (0.5 - (row[4] * x + row[5] * y + row[6] * z + row[7]) / cw * 0.5) * resf
+    if not (u >= 0.0 and u < resf and v >= 0.0 and v < resf):
+        return F(1)
+    d = row[SM_DEPTH] * x + row[SM_DEPTH + 1] * y + row[SM_DEPTH + 2] * z + row[SM_DEPTH + 3]
+    ref = bias_ref(cos_t, d, row[SM_TEXEL_A], row[SM_TEXEL_B], bias0, slope)
+    return pcf_bilinear(u, v, res, np.int64(row[SM_OFFSET]), ref, smap)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, spec, L, smap, sinfo):
+    """(diffuse, specular) lit shares in [0, 1] of shading point x = (px, py, pz) (float64; n its
+    unit normal, g its geometric normal, v the unit view direction, p the shininess) under area
+    light row L: the n x n maps of L (rendered from the centres y_i of an n x n grid of cells of
+    the rectangle, looking along its normal; the back side's n x n follow for a two-sided light),
+    each looked up with the bilinear 2x2 filter, averaged with the weights of the integrands the
+    unshadowed terms integrate,
+        w_i = max(0, n·l_i) |n_L·l_i| / r_i²  (diffuse),  max(0, n·h_i)^p [n·l_i > 0] |n_L·l_i| / r_i²
+    (specular; without spec: the diffuse share), l_i = (y_i - x)/r_i, h_i = normalize(l_i + v).
+    So the shadowed term is the exact unshadowed one times the share of its integrand the maps
+    see lit (a ratio estimator; its error is the accuracy study's). A point no cell reaches
+    (every weight 0) takes the share weighted by |n_L·l_i| / r_i² alone."""
+    n = np.int64(L[LX_AREA_MAPS])
+    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
+    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
+    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
+    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    m0 = np.int64(L[LX_SHADOW])
+    if (px - cx) * lnx + (py - cy) * lny + (pz - cz) * lnz < 0.0:
+        m0 += n * n                         # behind a two-sided light: the back side's maps
+    bias0 = np.float64(L[LX_BIAS])
+    slope = np.float64(L[LX_SLOPE]) * 1.5    # the bilinear filter's reach, 1.5 texels
+    sd = td = s0 = t0 = ss = ts = 0.0
+    inv_n = 1.0 / np.float64(n)
+    for a in range(n):
+        su = (2.0 * a + 1.0) * inv_n - 1.0
+        for b in range(n):
+            sv = (2.0 * b + 1.0) * inv_n - 1.0
+            lx = cx + su * wx + sv * hx - px
+            ly = cy + su * wy + sv * hy - py
+            lz = cz + su * wz + sv * hz - pz
+            r2 = lx * lx + ly * ly + lz * lz
+            if not r2 > 1e-300:
+                continue
+            ri = 1.0 / math.sqrt(r2)
+            lx, ly, lz = lx * ri, ly * ri, lz * ri
+            g = abs(lx * lnx + ly * lny + lz * lnz) * ri * ri
+            ndl = nx * lx + ny * ly + nz * lz
+            cos_t = abs(gx * lx + gy * ly + gz * lz)
+            vis = np.float64(map_lit(px, py, pz, cos_t, sinfo[m0 + a * n + b], bias0, slope,
+                                     smap))
+            s0 += g * vis
+            t0 += g
+            if ndl > 0.0:
+                sd += ndl * g * vis
+                td += ndl * g
+                if spec:
+                    hx_, hy_, hz_ = lx + vx, ly + vy, lz + vz
+                    hl = math.sqrt(hx_ * hx_ + hy_ * hy_ + hz_ * hz_)
+                    ch = (nx * hx_ + ny * hy_ + nz * hz_) / hl if hl > 1e-30 else 0.0
+                    ws = math.pow(max(ch, 0.0), p) * g
+                    ss += ws * vis
+                    ts += ws
+    vd = sd / td if td > 0.0 else (s0 / t0 if t0 > 0.0 else 1.0)
+    vs = ss / ts if ts > 0.0 else vd
+    return F(vd), F(vs)
+
+
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_area(m, pos, nrm, kd, ks, shininess, lights, eye, rgb):
+def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, rgb):
     """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
-    (compiled out), specular terms; see the module docstring."""
+    (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
+    (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
+    scaled by soft_visibility (f: each sample's triangle, face_normals[f] its geometric normal)."""
     j0, j1, wp = shininess_row(shininess)
+    pw = np.float64(shininess)
     for j in range(lights.shape[0]):
         L = lights[j]
         if L[LX_TYPE] != LIGHT_AREA:
@@ -148,6 +231,9 @@ def shade_area(m, pos, nrm, kd, ks, shininess, lights, eye, rgb):
         az_ = wx * hy - wy * hx
         if not ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0:
             continue                        # zero area: exactly nothing (no rounding residue)
+        soft = False
+        if smap is not None:
+            soft = L[LX_SHADOW] >= F(0)
         for k in range(m):
             px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
             dx, dy, dz = cx - px, cy - py, cz - pz
@@ -166,6 +252,16 @@ def shade_area(m, pos, nrm, kd, ks, shininess, lights, eye, rgb):
                  dx + wx + hx, dy + wy + hy, dz + wz + hz,
                  dx + wx - hx, dy + wy - hy, dz + wz - hz)
             e = F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
+            vs = F(1)
+            if soft:
+                vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
+                vl = math.sqrt(vx * vx + vy * vy + vz * vz)
+                vi = 1.0 / vl if vl > 1e-30 else 0.0
+                g = f[k]
+                vd, vs = soft_visibility(px, py, pz, nx, ny, nz, face_normals[g, 0],
+                                         face_normals[g, 1], face_normals[g, 2], vx * vi, vy * vi,
+                                         vz * vi, pw, ks is not None, L, smap, sinfo)
+                e *= vd
             rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
             rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
             rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
@@ -194,7 +290,7 @@ def shade_area(m, pos, nrm, kd, ks, shininess, lights, eye, rgb):
                     ly = ax * bx + ay * by + az * bz
                     lz = ax * nx + ay * ny + az * nz
                     w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
-                s = F(norm * abs(clipped_sum(w, 0.0, 0.0, 1.0)) * INV_2PI)
+                s = F(norm * abs(clipped_sum(w, 0.0, 0.0, 1.0)) * INV_2PI) * vs
                 rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
@@ -212,17 +308,34 @@ def _put(w, i, x, y, z):
     return w[:9] + (x, y, z)
 
 
-_ARGS = (I64, F32_2, F32_2, F32_2)
-_TAIL = (F32, F32_2, F32_1, F32_2)
-S_AREA = st.declare("area_light.shade_area", shade_area, _ARGS + (F32_1,) + _TAIL)
-S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area, _ARGS + (NONE,) + _TAIL)
+_ARGS = (I64, F32_2, F32_2)
+_SOFT = (I64_1, F32_2)
+_TAIL = (F32, F32_2, F32_1)
+_MAPS = (F32_1, F64_2, F32_2)
+_HARD = (NONE, NONE, F32_2)
+S_AREA = st.declare("area_light.shade_area", shade_area,
+                    _ARGS + (NONE, NONE, F32_2, F32_1) + _TAIL + _HARD)
+S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area,
+                            _ARGS + (NONE, NONE, F32_2, NONE) + _TAIL + _HARD)
+S_AREA_SOFT = st.declare("area_light.shade_area/soft", shade_area,
+                         _ARGS + _SOFT + (F32_2, F32_1) + _TAIL + _MAPS)
+S_AREA_DIFFUSE_SOFT = st.declare("area_light.shade_area/diffuse+soft", shade_area,
+                                 _ARGS + _SOFT + (F32_2, NONE) + _TAIL + _MAPS)
 
 
-def slots(specular_flags) -> list:
-    """The area-light stage slots for these specular flags."""
+def slots(specular_flags, soft=False) -> list:
+    """The area-light stage slots for these specular flags (soft: the soft-shadow variants)."""
+    if soft:
+        return sorted({S_AREA_SOFT if s else S_AREA_DIFFUSE_SOFT for s in specular_flags})
     return sorted({S_AREA if s else S_AREA_DIFFUSE for s in specular_flags})
 
 
 def has_area(lights) -> bool:
     """Whether a light table (rows of limits.LX_*) holds an area light."""
     return bool(lights.shape[0]) and bool((lights[:, LX_TYPE] == LIGHT_AREA).any())
+
+
+def has_soft(lights) -> bool:
+    """Whether a light table holds an area light with a soft shadow (LX_SHADOW >= 0)."""
+    return bool(lights.shape[0]) and bool(((lights[:, LX_TYPE] == LIGHT_AREA)
+                                           & (lights[:, LX_SHADOW] >= 0)).any())

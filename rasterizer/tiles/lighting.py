@@ -42,14 +42,14 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.tiles import area_light
-from rasterizer.tiles.area_light import S_AREA, S_AREA_DIFFUSE
+from rasterizer.tiles.area_light import S_AREA, S_AREA_DIFFUSE, S_AREA_DIFFUSE_SOFT, S_AREA_SOFT
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B,
                                     LX_BIAS, LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G,
                                     LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW,
                                     LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH,
                                     SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
-from rasterizer.tiles.shade import spec_pow_block
+from rasterizer.tiles.shade import bias_ref, pcf_bilinear, spec_pow_block
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
 
 F = np.float32
@@ -102,30 +102,6 @@ def shadow_visibility(x, y, z, cos_t, light, smap, sinfo):
     ref = F(d - bias)
     off = np.int64(row[SM_OFFSET])
     return pcf_box(np.int64(u), np.int64(v), pcf // 2, res, off, ref, smap)
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def pcf_bilinear(u, v, res, off, ref, smap):
-    """The bilinear-weighted 2x2 filter (what one comparison-filtered fetch of a GPU's shadow
-    sampler returns): the four texels whose centres surround (u, v), each tap's 0/1 weighted by
-    the bilinear weights of (u, v) between those centres; taps past the map's edge clamp to it."""
-    s = u - 0.5
-    t = v - 0.5
-    i0 = np.int64(math.floor(s))
-    j0 = np.int64(math.floor(t))
-    fx = F(s - np.float64(i0))
-    fy = F(t - np.float64(j0))
-    ia = min(max(i0, 0), res - 1)
-    ib = min(max(i0 + 1, 0), res - 1)
-    ra = off + min(max(j0, 0), res - 1) * res
-    rb = off + min(max(j0 + 1, 0), res - 1) * res
-    c00 = F(1) if ref <= smap[ra + ia] else F(0)
-    c10 = F(1) if ref <= smap[ra + ib] else F(0)
-    c01 = F(1) if ref <= smap[rb + ia] else F(0)
-    c11 = F(1) if ref <= smap[rb + ib] else F(0)
-    top = c00 + fx * (c10 - c00)
-    bottom = c01 + fx * (c11 - c01)
-    return top + fy * (bottom - top)
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -187,7 +163,7 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
             u = (p00 * xv / dv * 0.5 + 0.5) * resf
             v = (0.5 - p11 * yv / dv * 0.5) * resf
             ok = d > 0.0 and u >= 0.0 and u < resf and v >= 0.0 and v < resf
-            out[k] = _bias_ref(out[k], d, ta, tb, bias0, slope)
+            out[k] = bias_ref(out[k], d, ta, tb, bias0, slope)
             U[k] = F(u) if ok else F(-1)
             V[k] = F(v)
     else:
@@ -205,7 +181,7 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
             v = (0.5 - (r4 * x + r5 * y + r6 * z + r7) / cwv * 0.5) * resf
             d = d0 * x + d1 * y + d2 * z + d3
             ok = cw > 0.0 and u >= 0.0 and u < resf and v >= 0.0 and v < resf
-            out[k] = _bias_ref(out[k], d, ta, tb, bias0, slope)
+            out[k] = bias_ref(out[k], d, ta, tb, bias0, slope)
             U[k] = F(u) if ok else F(-1)
             V[k] = F(v)
     for k in range(m):
@@ -218,15 +194,6 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
             off = np.int64(sinfo[m0 + _cube_face_of(pos[0, k], pos[1, k], pos[2, k], px, py, pz),
                                  SM_OFFSET])
         out[k] = pcf_bilinear(np.float64(u), np.float64(V[k]), res, off, out[k], smap)
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def _bias_ref(cos_t, d, ta, tb, bias0, slope):
-    """The float32 reference depth d - texel(d) * (bias + slope * tan θ) (see the module doc)."""
-    c = min(max(np.float64(cos_t), 0.0), 1.0)
-    sn = math.sqrt(max(1.0 - c * c, 0.0))
-    tan_t = sn / c if sn < MAX_SLOPE_TAN * c else MAX_SLOPE_TAN
-    return F(d - (ta + tb * d) * (bias0 + slope * tan_t))
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -389,14 +356,24 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
         st.invoke(tab, S_LIGHTS_DIFFUSE, (m, pos, nrm, f, face_normals, kd, ka, None, shin,
                                           ambient, lights, eye, None, None, blk, rgb))
     areas = False
+    soft = False
     for j in range(lights.shape[0]):
         areas |= lights[j, LX_TYPE] == LIGHT_AREA
-    if areas:
+        soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
+    if areas and soft and smap.shape[0] > 0:
         if specular:
-            st.invoke(tab, S_AREA, (m, pos, nrm, kd, ks, shin, lights, eye, rgb))
+            st.invoke(tab, S_AREA_SOFT, (m, pos, nrm, f, face_normals, kd, ks, shin, lights, eye,
+                                         smap, sinfo, rgb))
         else:
-            st.invoke(tab, S_AREA_DIFFUSE, (m, pos, nrm, kd, None, shin, lights, eye,
-                                                       rgb))
+            st.invoke(tab, S_AREA_DIFFUSE_SOFT, (m, pos, nrm, f, face_normals, kd, None, shin,
+                                                 lights, eye, smap, sinfo, rgb))
+    elif areas:
+        if specular:
+            st.invoke(tab, S_AREA, (m, pos, nrm, None, None, kd, ks, shin, lights, eye, None,
+                                    None, rgb))
+        else:
+            st.invoke(tab, S_AREA_DIFFUSE, (m, pos, nrm, None, None, kd, None, shin, lights, eye,
+                                            None, None, rgb))
 
 
 # the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
@@ -409,13 +386,14 @@ def stages_for(specular_flags, lights, smap) -> list:
     (empty light table), else one per specular flag of its Blinn-Phong materials."""
     if lights.shape[0] == 0:
         return []
-    return slots_for(specular_flags, smap.shape[0] > 0, area_light.has_area(lights))
+    return slots_for(specular_flags, smap.shape[0] > 0, area_light.has_area(lights),
+                     area_light.has_soft(lights) and smap.shape[0] > 0)
 
 
-def slots_for(specular_flags, shadows, areas=False) -> list:
+def slots_for(specular_flags, shadows, areas=False, soft=False) -> list:
     """The lighting stage slots for these specular flags, with or without the shadow lookup
-    (and the area-light stage's when there are area lights)."""
-    out = set(area_light.slots(specular_flags) if areas else ())
+    (and the area-light stage's when there are area lights; soft: its soft-shadow variants)."""
+    out = set(area_light.slots(specular_flags, soft) if areas else ())
     for spec in specular_flags:
         if shadows:
             out.add(S_LIGHTS_SHADOWS if spec else S_LIGHTS_DIFFUSE_SHADOWS)
@@ -468,8 +446,9 @@ def light_table(lights, first_map) -> np.ndarray:
     for i, l in enumerate(rows):
         kind = type(l).__name__
         if kind == "AreaLight":
-            area_light.table_row(l, t[i])
-        elif kind == "DirectionalLight":
+            area_light.table_row(l, t[i], first_map[i])
+            continue
+        if kind == "DirectionalLight":
             t[i, LX_TYPE] = LIGHT_DIRECTIONAL
             t[i, LX_DX:LX_DZ + 1] = _unit(l.direction)
             t[i, LX_R:LX_B + 1] = l.irradiance

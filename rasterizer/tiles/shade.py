@@ -29,8 +29,8 @@ F = np.float32
 FASTMATH = {"contract"}
 
 from rasterizer.core.jit import INTERNAL  # noqa: E402
-from rasterizer.core.limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, SHADE_BLOCK,
-                                    WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
+from rasterizer.core.limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, MAX_SLOPE_TAN,
+                                    SHADE_BLOCK, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -392,3 +392,40 @@ def apply_bump(m, nrm, tan, h0s, hus, hvs, uvlen, c1, c2, per_pixel, pos, disp, 
         nrm[0, k] = px * pinv
         nrm[1, k] = py * pinv
         nrm[2, k] = pz * pinv
+
+
+# ---------------------------------------------------------------------------------------------
+# shadow-map taps shared by rasterizer.tiles.lighting and rasterizer.tiles.area_light
+# ---------------------------------------------------------------------------------------------
+@njit(fastmath=FASTMATH, **INTERNAL)
+def pcf_bilinear(u, v, res, off, ref, smap):
+    """The bilinear-weighted 2x2 filter (what one comparison-filtered fetch of a GPU's shadow
+    sampler returns): the four texels whose centres surround (u, v), each tap's 0/1 weighted by
+    the bilinear weights of (u, v) between those centres; taps past the map's edge clamp to it."""
+    s = u - 0.5
+    t = v - 0.5
+    i0 = np.int64(math.floor(s))
+    j0 = np.int64(math.floor(t))
+    fx = F(s - np.float64(i0))
+    fy = F(t - np.float64(j0))
+    ia = min(max(i0, 0), res - 1)
+    ib = min(max(i0 + 1, 0), res - 1)
+    ra = off + min(max(j0, 0), res - 1) * res
+    rb = off + min(max(j0 + 1, 0), res - 1) * res
+    c00 = F(1) if ref <= smap[ra + ia] else F(0)
+    c10 = F(1) if ref <= smap[ra + ib] else F(0)
+    c01 = F(1) if ref <= smap[rb + ia] else F(0)
+    c11 = F(1) if ref <= smap[rb + ib] else F(0)
+    top = c00 + fx * (c10 - c00)
+    bottom = c01 + fx * (c11 - c01)
+    return top + fy * (bottom - top)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def bias_ref(cos_t, d, ta, tb, bias0, slope):
+    """The float32 reference depth d - texel(d) * (bias + slope * tan θ) (see
+    rasterizer.tiles.lighting)."""
+    c = min(max(np.float64(cos_t), 0.0), 1.0)
+    sn = math.sqrt(max(1.0 - c * c, 0.0))
+    tan_t = sn / c if sn < MAX_SLOPE_TAN * c else MAX_SLOPE_TAN
+    return F(d - (ta + tb * d) * (bias0 + slope * tan_t))
