@@ -7,8 +7,9 @@ weighted by its solid angle dA·cos θ_y / r² (θ_y: angle between the light's 
 zero on the side that does not emit), so the estimate is A/N Σ f(l_s) cos θ_y / r². The
 standard error is estimated from the strata (pairs of neighbouring cells) and reported; the
 study doubles k until it is below 1/1024 of the value or k reaches 256 (65,536 samples: a
-sharp lobe, p = 1e4, does not converge that far; its achieved error is in the table). Unshadowed: an area
-light casts no shadows in the renderer (no soft shadows yet).
+sharp lobe, p = 1e4, does not converge that far; its achieved error is in the table). Unshadowed
+here; the soft shadow's reference (the same estimate with the exact ray cast per sample) is
+accuracy.area_shadow.
 
 `area_light_study` measures the renderer's kernel (rasterizer.tiles.area_light.shade_area: exact
 diffuse, LTC specular) on points of a floor under a large light low above it, for several
@@ -22,9 +23,11 @@ import time
 import numpy as np
 
 
-def mc_terms(light, pos, n, v, shininess, k=64, seed=0):
+def mc_terms(light, pos, n, v, shininess, k=64, seed=0, blocked=None):
     """(diffuse, specular, standard errors (2, n)) float64 per point by stratified Monte Carlo
-    with k×k samples on the rectangle (see the module docstring)."""
+    with k×k samples on the rectangle (see the module docstring). blocked: None (unshadowed), or
+    blocked(slice of the points, samples (N, 3)) -> (points, N) bool, the samples a point does
+    not see (accuracy.area_shadow: the exact ray cast), whose terms count 0."""
     rng = np.random.default_rng(seed)
     c = light.corners()
     nl, ew, eh = light.frame()
@@ -58,6 +61,8 @@ def mc_terms(light, pos, n, v, shininess, k=64, seed=0):
         if light.two_sided:
             cy = np.abs(cy)
         wgt = np.maximum(cy, 0.0) / r2 * (area / len(y))
+        if blocked is not None:
+            wgt = np.where(blocked(slice(a, a + len(x)), y), 0.0, wgt)
         cx = (lu * nn[:, None]).sum(-1)
         fd = np.maximum(cx, 0.0)
         hv = lu + vv[:, None]
@@ -108,12 +113,13 @@ def kernel_terms(light, pos, n, v, shininess):
     for i in range(m):
         eye = (np.asarray(pos[i]) + np.asarray(v[i])).astype(f32)
         rgb = np.zeros((3, 1), f32)
-        shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), ones[:, :1].copy(), None,
-                   f32(shininess), tab, eye, rgb)
+        shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), None, None, ones[:, :1].copy(),
+                   None, f32(shininess), tab, eye, None, None, rgb)
         out[0, i] = rgb[0, 0]
         rgb2 = np.zeros((3, 1), f32)
-        shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), np.zeros((3, 1), f32),
-                   np.ones(3, f32), f32(shininess), tab, eye, rgb2)
+        shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), None, None,
+                   np.zeros((3, 1), f32), np.ones(3, f32), f32(shininess), tab, eye, None, None,
+                   rgb2)
         out[1, i] = rgb2[0, 0]
     return out[0], out[1]
 

@@ -24,7 +24,10 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
 
     Lights: every type (rasterizer.oracle.shade.light_terms); a shadowed light's shadow is
     the exact ray cast of accuracy.visibility (a sample is lit by it when no triangle lies
-    between the sample and the light), never a shadow map.
+    between the sample and the light), never a shadow map; a soft-shadowed area light's terms
+    are the converged Monte Carlo estimate with a ray cast per light sample
+    (accuracy.area_shadow.exact_terms: 4,096+ rays per covered sample, so keep such a
+    scene's reference small).
 
     -> {"color" (H,W,3) float32 linear, "triangle_id" (H,W) int32, "object_id" (H,W) int32
     (-1 = background), "depth" (H,W) float32, "seconds"}, plus, with shadowed lights, the
@@ -60,6 +63,8 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
         states = exact_states(R, frame, clip)
         vis_all = {int(j): lit.astype(np.float64)
                    for j, lit in zip(states.get("light_index", []), states.get("exact_lit", []))}
+    from .area_shadow import exact_terms
+    soft = exact_terms(ref_scene, R.prepared)     # soft-shadowed area lights: ray-cast MC
     acc = np.zeros((W * H, 3), np.float64)
     count = np.zeros(W * H, np.float64)
     cam = ref_scene.camera
@@ -76,6 +81,8 @@ def render_reference(ref_scene, chunk=1 << 20) -> dict:
                 if vis_all is not None:      # covered == states["sample_index"] (both sorted)
                     at = np.searchsorted(covered, part)
                     vis = {j: v[at] for j, v in vis_all.items()}
+                if soft:
+                    vis = dict(vis or {}, **soft)
                 rgb = shade_samples(ps, plan, tri, part, clip, eye, visibility=vis)
             pix = part // S
             for c in range(3):

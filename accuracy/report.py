@@ -241,6 +241,8 @@ def analytic_markdown(a) -> str:
         out.append("")
     from .area import markdown as area_markdown
     out += area_markdown(a.get("area_light"))
+    from .area_shadow import markdown as area_shadow_markdown
+    out += area_shadow_markdown(a.get("area_shadow"))
     ds = a.get("displaced_sphere")
     if ds:
         out.append(f"**Displaced sphere** (uv_sphere {ds['segments']}×{ds['rings']}, r = "

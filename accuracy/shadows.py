@@ -39,7 +39,9 @@ EXACT_LABEL = "exact ray cast (reference)"
 
 
 def shadowed(scene) -> list:
-    return scene.lights.shadowed()
+    """The lights with a shadow map these knobs set: not an area light's soft shadow (its knobs
+    and reference are accuracy.area_shadow's)."""
+    return [l for l in scene.lights.shadowed() if type(l).__name__ != "AreaLight"]
 
 
 def shadow_key(scene) -> tuple:
@@ -85,8 +87,8 @@ def exact_states(renderer, frame, clip) -> dict:
     side = np.where((fn * (eye - pos)).sum(axis=1) >= 0, 1.0, -1.0)[:, None]
     js, reached, lit = [], [], []
     for j, light in enumerate(renderer.scene.lights.all()):
-        if light.shadow is None:
-            continue
+        if light.shadow is None or type(light).__name__ == "AreaLight":
+            continue                      # an area light's soft shadow: area_shadow.exact_terms
         js.append(j)
         reached.append(reaches(light, pos, fn * side))
         lit.append(~occluded(light, pos, p.positions, p.faces, own=tri))

@@ -1,6 +1,7 @@
 # Spot the cow on a floor under a softbox: one large rectangle area light low above her and a
 # small one-sided fill at the side (lights.areas; diffuse: the exact horizon-clipped polygon
-# integral, specular: linearly transformed cosines). Area lights cast no shadows yet.
+# integral, specular: linearly transformed cosines). Unshadowed; a soft shadow: --set
+# 'lights.areas[0].shadow={maps: 4}'.
 # Needs the Spot assets (RASTER_ASSETS). Compare with a point light at the softbox's centre:
 #   --set 'lights.areas=[]' --set 'lights.points=[{position: [0, 2.2, 0.6], intensity: 10.8}]'
 render:

@@ -349,3 +349,19 @@ def test_shadow_knobs_vs_exact_visibility(tmp_path):
     assert again["exact_visibility"]["cache"]["hit"] is True
     r2 = {r["label"]: r for r in again["rows"]}
     assert r2["shadow_pcf=2"]["lit_wrong"] == rows["shadow_resolution=2048"]["lit_wrong"]
+
+
+def test_area_light_soft_shadow_rows():
+    """accuracy.area_shadow (in `raster accuracy --analytic`): one row per soft-shadow setting
+    against the ray-cast Monte Carlo, with times; more maps, smaller error; the markdown table
+    names them."""
+    from accuracy.area_shadow import area_shadow_study, markdown
+    st = area_shadow_study(24, 24, frames=1, fast=True)
+    rows = {(r["knob"], r["setting"]): r for r in st["rows"]}
+    assert set(rows) == {("maps", "1×1"), ("maps", "2×2"), ("maps", "4×4"), ("resolution", "256")}
+    assert st["points"] > 100 and st["penumbra_points"] > 10 and st["mc_samples"][0] >= 1024
+    e = [rows[("maps", m)]["diffuse_rel_rms"] for m in ("1×1", "2×2", "4×4")]
+    assert e[2] < e[0] / 2 and e[2] < 0.25, e
+    assert all(r["maps_rendered_ms"] > 0 and r["maps_reused_ms"] > 0 for r in st["rows"])
+    md = "\n".join(markdown(st))
+    assert "Area light soft shadow" in md and "| maps | 4×4 | 16 | 512 |" in md

@@ -2,6 +2,7 @@
 limit, horizon clipping, hard cases), the LTC specular against a converged Monte Carlo
 estimate, the kernel against its float64 twin, scene keys and errors, and that scenes without
 area lights never compile the stage."""
+import copy
 import json
 import math
 import os
@@ -187,7 +188,7 @@ def test_scene_keys_errors_and_round_trip(tmp_path):
     for edit, needle in ((("normal", [0, 0, 0]), "lights.areas[0].normal"),
                          (("size", [1, -2]), "lights.areas[0].size"),
                          (("up", [0, 3, 0]), "lights.areas[0].up"),
-                         (("shadow", {"resolution": 512}), "lights.areas[0].shadow")):
+                         (("shadow", {"maps": 0}), "lights.areas[0].shadow")):
         bad = json.loads(json.dumps(base))
         bad["lights"]["areas"][0][edit[0]] = edit[1]
         p = tmp_path / "bad.yaml"
@@ -207,13 +208,16 @@ print(json.dumps({"kernels": frame.stats["kernels"], "stages": frame.stats["effe
 """
 
 
-@pytest.mark.parametrize("areas", [False, True])
+@pytest.mark.parametrize("areas", [False, True, "soft"])
 def test_compiled_only_when_used(areas):
     """In a fresh interpreter: a spot-lit scene (rasterizer.lighting) never compiles or loads
-    the area-light stage; one with an area light does, and its stages say so."""
+    the area-light stage; one with an area light does, and its stages say so; the soft-shadow
+    variant only when the light asks for a shadow."""
     lights = {"spots": [{"position": [0, 3, 3], "direction": [0, -1, -1]}]}
     if areas:
         lights["areas"] = [{"position": [0, 2, 1], "normal": [0, -1, 0], "size": [1, 1]}]
+    if areas == "soft":
+        lights["areas"][0]["shadow"] = {"maps": 2, "resolution": 128}
     scene = {"render": {"width": 32, "height": 24}, "camera": {"eye": [0, 0, 4]},
              "lights": lights,
              "objects": [{"primitive": {"type": "uv_sphere", "segments": 12, "rings": 6},
@@ -223,8 +227,10 @@ def test_compiled_only_when_used(areas):
                          text=True, env=env, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-2000:]
     r = json.loads(out.stdout.strip().splitlines()[-1])
-    assert any(k.startswith("area_light.") for k in r["kernels"]) == areas
-    assert any("1 area" in s for s in r["stages"]) == areas
+    assert any(k.startswith("area_light.") for k in r["kernels"]) == bool(areas)
+    assert any("1 area" in s for s in r["stages"]) == bool(areas)
+    assert any("/soft" in k for k in r["kernels"]) == (areas == "soft")
+    assert any("soft" in s for s in r["stages"]) == (areas == "soft")
 
 
 def test_same_bytes_for_any_thread_count_and_tile_size():
@@ -245,3 +251,66 @@ def test_same_bytes_for_any_thread_count_and_tile_size():
     b = rz.render(scene(64), threads=2).color
     assert a.max() > 0.1
     assert np.array_equal(a, b)
+
+
+def _soft_scene(shadow, precision="float32", two_sided=False):
+    """A 1 × 1 light 1.5 above a floor, a 1 × 1 occluder at height 0.5 between them."""
+    a = {"position": [0, 1.5, 0], "normal": [0, -1, 0], "size": [1, 1], "two_sided": two_sided}
+    if shadow:
+        a["shadow"] = shadow
+    mat = {"shader": "blinn_phong", "ks": 0.3, "shininess": 20}
+    return rz.load_scene({
+        "render": {"width": 48, "height": 32, "color_space": "linear", "precision": precision},
+        "camera": {"eye": [0, 3, 3], "target": [0, 0, 0]}, "lights": {"ambient": 0, "areas": [a]},
+        "objects": [{"primitive": {"type": "plane", "size": 4}, "material": mat},
+                    {"primitive": {"type": "plane", "size": 1}, "material": mat,
+                     "transform": {"translate": [0, 0.5, 0]}}]})
+
+
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_soft_shadow_kernel_matches_its_float64_twin(two_sided):
+    """render.precision float64 (rasterizer.oracle.shade.soft_share over the same maps) agrees
+    with the float32 kernel; the occluder darkens the floor, with a penumbra between umbra and
+    lit floor."""
+    sh = {"maps": 3, "resolution": 256}
+    a = rz.render(_soft_scene(sh, two_sided=two_sided)).color
+    b = rz.render(_soft_scene(sh, "float64", two_sided)).color
+    open_ = rz.render(_soft_scene(None, two_sided=two_sided)).color
+    assert np.abs(a - b).max() < 1e-5 * a.max()
+    share = a[..., 0][open_[..., 0] > 1e-3] / open_[..., 0][open_[..., 0] > 1e-3]
+    assert (share < 0.02).sum() > 20 and ((share > 0.1) & (share < 0.9)).sum() > 20
+    assert (share > 0.999).sum() > 200 and share.max() < 1 + 1e-5
+
+
+def test_soft_shadow_against_the_ray_cast_monte_carlo():
+    """On a line of floor points across the occluder's shadow, the diffuse term of the n × n
+    maps against the float64 Monte Carlo with a ray cast per light sample
+    (accuracy.area_shadow.soft_reference): 4 × 4 maps within 8% of the unshadowed maximum (a
+    penumbra of 16 point-light steps of 1/16 each), a quarter of the hard shadow's error (1 × 1)."""
+    from accuracy.area_shadow import kernel_diffuse, soft_reference
+    from accuracy.visibility import build_bvh
+    from rasterizer.frame.renderer import Renderer
+    xs = np.linspace(-1.6, 1.6, 41)
+    pos = np.stack([xs, np.zeros_like(xs), 0.13 * np.ones_like(xs)], 1)
+    n = np.tile([0.0, 1.0, 0.0], (len(xs), 1))
+    eye = np.array([0.0, 3.0, 3.0])
+    v = (eye - pos) / np.linalg.norm(eye - pos, axis=1, keepdims=True)
+    errs = {}
+    for maps in (1, 4):
+        R = Renderer(_soft_scene({"maps": maps, "resolution": 512}))
+        R.render()
+        p = R.prepared
+        floor = int(np.flatnonzero(np.abs(p.positions[p.faces][:, :, 1]).max(axis=1) < 1e-6)[0])
+        tri = np.full(len(xs), floor)
+        if maps == 1:
+            light = copy.deepcopy(R.scene.lights.areas[0])
+            light.radiance = np.ones(3)
+            bvh = build_bvh(p.positions, p.faces)
+            ref, _, _, rse = soft_reference(light, pos, n, v, 1.0, bvh, 1e-9, tri)
+            assert rse < 1e-2
+            unshadowed = area_terms(light, pos, n, v, 1.0)[0]
+            share = ref / unshadowed
+            pen = (share > 0.1) & (share < 0.9)
+            assert share.min() < 1e-3 and share.max() > 0.999 and pen.sum() >= 6
+        errs[maps] = np.abs(kernel_diffuse(R, pos, n, tri, eye) - ref).max() / unshadowed.max()
+    assert errs[4] < 0.08 and errs[4] < errs[1] / 4, errs

@@ -7,9 +7,10 @@ reference of the shading-arithmetic knob) and the tests use it as the oracle of 
 """
 import numpy as np
 
-from rasterizer.core.limits import (MIP_FILTERS, LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE,
-                                    LX_TYPE, MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A,
-                                    SM_TEXEL_B, SUBPIXEL)
+from rasterizer.core.limits import (MIP_FILTERS, LIGHT_POINT, LIGHT_SPOT, LX_AREA_MAPS, LX_AX, LX_AZ,
+                                    LX_BIAS, LX_BX, LX_BZ, LX_DX, LX_DZ, LX_PCF, LX_PX, LX_PZ,
+                                    LX_SHADOW, LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET,
+                                    SM_RES, SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL)
 from rasterizer.core.sample_patterns import sample_offsets
 from rasterizer.prepare.area_lights import area_terms
 from rasterizer.assets.textures import build_mips, luminance, sample_reference
@@ -53,7 +54,9 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
     None for a scene of unshadowed point lights, else the frame's (light table, shadow maps,
     map table) - every light type, shadowed by the same maps (light_terms). visibility: instead
     of maps, {index in lights.all(): (n,) lit share of each sample} for the shadowed lights
-    (every light type; the exact ray cast of accuracy.visibility)."""
+    (the exact ray cast of accuracy.visibility), and for a soft-shadowed area light a function
+    (pos, n, v, shininess, triangles) -> its exact (diffuse, specular) integrals (radiance 1;
+    accuracy.area_shadow)."""
     sc = ps.scene.render
     W, H, S = sc.width, sc.height, sc.samples
     offs = sample_offsets(S)
@@ -224,8 +227,16 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
             h = _unit(l + v)
             ndh = np.maximum(0.0, (n * h).sum(axis=1))
             out = out + mat.ks * intensity * (ndh ** mat.shininess)[:, None]
-    for light in ps.scene.lights.areas:          # rasterizer.tiles.area_light's float64 twin
+    every = ps.scene.lights.all()
+    for j0, light in enumerate(ps.scene.lights.areas):   # rasterizer.tiles.area_light's twin
+        j = len(every) - len(ps.scene.lights.areas) + j0
         diff, spec = area_terms(light, pos, n, v, float(mat.shininess))
+        if lights is not None and light.shadow is not None:
+            table, smap, sinfo = lights
+            vd, vs = soft_share(table[j], pos, n, gn, v, float(mat.shininess), smap, sinfo)
+            diff, spec = diff * vd, spec * vs
+        elif visibility is not None and j in visibility:
+            diff, spec = visibility[j](pos, n, v, float(mat.shininess), tri)
         rad = np.minimum(np.asarray(light.radiance, np.float64), 1e30)
         out = out + kd * np.minimum(rad * diff[:, None], 1e30)
         if eff.specular:
@@ -296,6 +307,50 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=
         elif visibility is not None and j in visibility:
             e = e * np.asarray(visibility[j], np.float64)[:, None]
         yield l, e
+
+
+def soft_share(row, pos, n, gn, v, p, smap, sinfo):
+    """rasterizer.tiles.area_light.soft_visibility in float64 NumPy: the (diffuse, specular) lit
+    shares (k,) of points pos under area light row `row` (float32 light table), n unit normals,
+    gn geometric normals, v unit view directions, p the shininess; each map's bilinear lookup
+    is shadow_factor's (a one-map row of that map)."""
+    r = np.asarray(row, np.float64)
+    nn = int(r[LX_AREA_MAPS])
+    c, nl = r[LX_PX:LX_PZ + 1], r[LX_DX:LX_DZ + 1]
+    w, h = r[LX_AX:LX_AZ + 1], r[LX_BX:LX_BZ + 1]
+    back = ((pos - c) @ nl) < 0
+    one = np.array(row, np.float32)
+    one[LX_TYPE] = LIGHT_SPOT                    # shadow_factor: map LX_SHADOW, no cube face
+    one[LX_PCF] = 2
+    sums = np.zeros((6, len(pos)))               # sd, td, s0, t0, ss, ts
+    for a in range(nn):
+        for b in range(nn):
+            l = c + ((2 * a + 1) / nn - 1) * w + ((2 * b + 1) / nn - 1) * h - pos
+            r2 = (l * l).sum(axis=1)
+            ok = r2 > 1e-300
+            l = l / np.sqrt(np.where(ok, r2, 1.0))[:, None]
+            g = np.where(ok, np.abs(l @ nl) / np.where(ok, r2, 1.0), 0.0)
+            ndl = (n * l).sum(axis=1)
+            cos_t = np.abs((gn * l).sum(axis=1))
+            vis = np.ones(len(pos))
+            for side in (False, True):
+                sel = back == side
+                if sel.any():
+                    one[LX_SHADOW] = r[LX_SHADOW] + (nn * nn if side else 0) + a * nn + b
+                    vis[sel] = shadow_factor(pos[sel], cos_t[sel], one, smap, sinfo)
+            hv = l + v
+            hl = np.linalg.norm(hv, axis=1)
+            ch = np.where(hl > 1e-30, (n * hv).sum(axis=1) / np.where(hl > 1e-30, hl, 1.0), 0.0)
+            wd = np.where(ndl > 0, ndl * g, 0.0)
+            ws = np.where(ndl > 0, np.maximum(ch, 0.0) ** p * g, 0.0)
+            for i, wt in enumerate((wd, g, ws)):
+                sums[2 * i] += wt * vis
+                sums[2 * i + 1] += wt
+    sd, td, s0, t0, ss, ts = sums
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vd = np.where(td > 0, sd / td, np.where(t0 > 0, s0 / t0, 1.0))
+        vs = np.where(ts > 0, ss / ts, vd)
+    return vd, vs
 
 
 def shadow_factor(pos, cos_t, light, smap, sinfo):
