@@ -182,6 +182,17 @@ def manifest_problem(doc) -> str | None:
     return None
 
 
+def _output_sha256(path) -> str:
+    """The sha256 of an output file (OSError when it is missing or unreadable; not an asset, so
+    not under the asset loaders' checks)."""
+    import hashlib
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 class Manifest:
     """OUT_DIR/.raster-manifest.json: per output, the key it was rendered from (see
     rasterizer.scene.bundle.scene_key) and the SHA-256 of its bytes. Rewritten atomically, at most every
@@ -224,20 +235,17 @@ class Manifest:
 
     def fresh(self, name: str, key: str, out: Path):
         """The entry when `out` is up to date for `key`, else None."""
-        from rasterizer.scene.bundle import file_sha256
         e = self.entries.get(name)
         if not isinstance(e, dict) or e.get("key") != key:
             return None
         try:
-            return e if file_sha256(out) == e.get("sha256") else None
+            return e if _output_sha256(out) == e.get("sha256") else None
         except OSError:
             return None
 
     def record(self, name: str, key: str, data: bytes | None, out: Path, info: dict):
         import hashlib
-
-        from rasterizer.scene.bundle import file_sha256
-        sha = hashlib.sha256(data).hexdigest() if data is not None else file_sha256(out)
+        sha = hashlib.sha256(data).hexdigest() if data is not None else _output_sha256(out)
         self.entries[name] = {"key": key, "sha256": sha, **info}
         self._dirty = True
         self.flush(force=False)
@@ -299,50 +307,57 @@ def _error_text(e, out=None) -> str:
 
 # ----------------------------------------------------------------------------- render-batch
 
-def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path, render_local):
-    """Render [(scene path, name, output path)] in order; -> (results, info). Outputs are written
-    atomically as they arrive; the manifest records each so --resume skips it next time.
-    render_local(scene, out) renders in this process when `d` is not distributed."""
-    from rasterizer.scene import bundle as bmod
-    from rasterizer.frame import output
-    from rasterizer.core.errors import RenderError, SceneError
+class _Batch:
+    """The bookkeeping of one render_batch: per-job results, manifest keys and progress."""
 
-    from .common import load, write_one
+    def __init__(self, jobs, ov, assets, d: Dist, resume: bool, out_dir: Path):
+        self.jobs, self.ov, self.assets, self.resume = jobs, ov, assets, resume
+        self.manifest = Manifest(out_dir)
+        self.results = [{"scene": p, "output": None, "ok": False} for p, _, _ in jobs]
+        self.keys = {}
+        self.info = {"skipped": 0}
+        self.bar = ClusterProgress(f"rendering on {d.where()}" if d.enabled else "rendering",
+                                   len(jobs))
 
-    manifest = Manifest(out_dir)
-    results = [{"scene": p, "output": None, "ok": False} for p, _, _ in jobs]
-    keys = {}
-    info = {"skipped": 0}
-    bar = ClusterProgress(f"rendering on {d.where()}" if d.enabled else "rendering", len(jobs))
-
-    def prepared(i):
+    def prepared(self, i):
         """(scene, bundle, local files, key) of job i, or None (failed / up to date)."""
-        path, name, out = jobs[i]
-        res = results[i]
+        from rasterizer.scene import bundle as bmod
+        from rasterizer.frame import output
+        from rasterizer.core.errors import RenderError, SceneError
+
+        from .common import load
+
+        path, name, out = self.jobs[i]
+        res = self.results[i]
         try:
-            sc = load(path, ov, assets)
+            sc = load(path, self.ov, self.assets)
             output.check_output_path(out)
-            b, local = bmod.bundle_scene(sc, assets)
+            b, local = bmod.bundle_scene(sc, self.assets)
         except (SceneError, RenderError, OSError) as e:
             res.update(error=_error_text(e, out), exit_code=2 if isinstance(e, SceneError) else 1)
-            manifest.drop(out.name)
-            bar.advance(ok=False)
+            self.manifest.drop(out.name)
+            self.bar.advance(ok=False)
             return None
-        key = bmod.scene_key(b, ov, output=".png")
-        keys[i] = key
-        hit = manifest.fresh(out.name, key, out) if resume else None
+        key = bmod.scene_key(b, self.ov, output=".png")
+        self.keys[i] = key
+        hit = self.manifest.fresh(out.name, key, out) if self.resume else None
         if hit is not None:
             res.update(ok=True, skipped=True, output=str(out), width=sc.render.width,
                        height=sc.render.height, samples=sc.render.samples,
                        triangles=hit.get("triangles", 0), frame_ms=hit.get("frame_ms", 0.0))
-            info["skipped"] += 1
-            bar.advance(ok=True, frames=0)
+            self.info["skipped"] += 1
+            self.bar.advance(ok=True, frames=0)
             return None
         return sc, b, local, key
 
-    def done(i, r, data=None):
-        path, name, out = jobs[i]
-        res = results[i]
+    def done(self, i, r, data=None):
+        """Record job i's result r (writing its PNG bytes `data` atomically when it succeeded)."""
+        from rasterizer.core.errors import RenderError
+
+        from .common import write_one
+
+        path, name, out = self.jobs[i]
+        res = self.results[i]
         if r.get("ok") and data is not None:
             try:
                 write_one(out, lambda t: Path(t).write_bytes(data))
@@ -356,64 +371,77 @@ def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path
                 "width", "height", "samples", "triangles", "frame_ms")})
             if r.get("worker"):
                 res["worker"] = r["worker"].get("address")
-            manifest.record(out.name, keys[i], data, out,
-                            {"scene": path, "triangles": st["triangles"],
-                             "frame_ms": st["frame_ms"]})
+            self.manifest.record(out.name, self.keys[i], data, out,
+                                 {"scene": path, "triangles": st["triangles"],
+                                  "frame_ms": st["frame_ms"]})
         else:
             res.update(error=r["error"], exit_code=r.get("exit_code", 1))
-            manifest.drop(out.name)
-        bar.advance(ok=bool(r.get("ok")))
+            self.manifest.drop(out.name)
+        self.bar.advance(ok=bool(r.get("ok")))
 
+    def run_local(self, threads, render_local):
+        from rasterizer.core.errors import RenderError, SceneError
+        for i, (path, name, out) in enumerate(self.jobs):
+            t0 = time.perf_counter()
+            p = self.prepared(i)
+            if p is not None:
+                try:
+                    self.done(i, render_local(p[0], out, threads))
+                except (SceneError, RenderError, OSError) as e:
+                    self.done(i, {"ok": False, "error": _error_text(e, out),
+                                  "exit_code": 2 if isinstance(e, SceneError) else 1})
+            self.results[i]["seconds"] = time.perf_counter() - t0
+
+    def run_cluster(self, d: Dist):
+        from raster_dask import worker
+        from raster_dask.cluster import describe
+        from raster_dask.run import Runner, Task
+        # the cluster is reached at the first scene that needs rendering: a --resume
+        # with everything up to date (or a batch of broken scenes) never starts one
+        with contextlib.ExitStack() as stack:
+            runner = None
+            try:
+                for i, (path, name, out) in enumerate(self.jobs):
+                    p = self.prepared(i)
+                    if p is None:
+                        continue
+                    if runner is None:
+                        client = stack.enter_context(cluster(d))
+                        runner = Runner(client, lambda task, r: self.done(task.index, r,
+                                                                          r.get("data")))
+                    runner.submit(Task(i, worker.render_image,
+                                       {"bundle": p[1], "label": path, "ext": ".png"}, p[2]))
+                if runner is not None:
+                    runner.drain()
+            except BaseException:
+                if runner is not None:
+                    runner.cancel()
+                raise
+            for r in self.results:
+                r.setdefault("seconds", None)
+            if runner is not None:
+                self.info.update(cluster=describe(client), workers=runner.worker_summary(),
+                                 traffic=runner.traffic())
+                runner.close()
+            else:
+                self.info.update(cluster=None, workers={}, traffic={"tasks": 0})
+
+
+def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path, render_local):
+    """Render [(scene path, name, output path)] in order; -> (results, info). Outputs are written
+    atomically as they arrive; the manifest records each so --resume skips it next time.
+    render_local(scene, out) renders in this process when `d` is not distributed."""
+    batch = _Batch(jobs, ov, assets, d, resume, out_dir)
     t_start = time.perf_counter()
     try:
-        with bar:
-            if not d.enabled:
-                for i, (path, name, out) in enumerate(jobs):
-                    t0 = time.perf_counter()
-                    p = prepared(i)
-                    if p is not None:
-                        try:
-                            done(i, render_local(p[0], out, threads))
-                        except (SceneError, RenderError, OSError) as e:
-                            done(i, {"ok": False, "error": _error_text(e, out),
-                                     "exit_code": 2 if isinstance(e, SceneError) else 1})
-                    results[i]["seconds"] = time.perf_counter() - t0
+        with batch.bar:
+            if d.enabled:
+                batch.run_cluster(d)
             else:
-                from raster_dask import worker
-                from raster_dask.cluster import describe
-                from raster_dask.run import Runner, Task
-                # the cluster is reached at the first scene that needs rendering: a --resume
-                # with everything up to date (or a batch of broken scenes) never starts one
-                with contextlib.ExitStack() as stack:
-                    runner = None
-                    try:
-                        for i, (path, name, out) in enumerate(jobs):
-                            p = prepared(i)
-                            if p is None:
-                                continue
-                            if runner is None:
-                                client = stack.enter_context(cluster(d))
-                                runner = Runner(client, lambda task, r: done(task.index, r,
-                                                                             r.get("data")))
-                            runner.submit(Task(i, worker.render_image,
-                                               {"bundle": p[1], "label": path, "ext": ".png"},
-                                               p[2]))
-                        if runner is not None:
-                            runner.drain()
-                    except BaseException:
-                        if runner is not None:
-                            runner.cancel()
-                        raise
-                    for r in results:
-                        r.setdefault("seconds", None)
-                    if runner is not None:
-                        info.update(cluster=describe(client), workers=runner.worker_summary(),
-                                    traffic=runner.traffic())
-                        runner.close()
-                    else:
-                        info.update(cluster=None, workers={}, traffic={"tasks": 0})
+                batch.run_local(threads, render_local)
     finally:
-        manifest.flush()
+        batch.manifest.flush()
+    info, results = batch.info, batch.results
     info["seconds"] = time.perf_counter() - t_start
     info["frames_per_s"] = (sum(1 for r in results if r["ok"] and not r.get("skipped"))
                             / max(1e-9, info["seconds"]))
