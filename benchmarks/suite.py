@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 
 from . import machine, report
-from .options import HELP, QUICK_DEFAULT, bench_options, make_args
+from .options import HELP, QUICK_DEFAULT, SECTIONS, bench_options, make_args
 from .peer import Peer, combine, workload_args
 from .stats import ratio
 
@@ -43,9 +43,6 @@ WORKLOADS = [
     Workload("sphere-1m-1080", "phong", 1920, 1080, sphere=1e6),
     Workload("tiny-phong-128", "phong", 128, 128, tiny=True, default=False),
 ]
-SECTIONS = ["sweep-triangles", "sweep-resolution", "sweep-threads", "jit", "effects",
-            "distributed", "contention", "moving", "shadows", "filtering", "area-lights",
-            "startup", "transparency", "pbr"]
 SWEEP_TRIS = [1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 SWEEP_TRIS_QUICK = [1e3, 1e4, 1e5]
 SWEEP_RES = [256, 512, 1024, 2048, 4096]
@@ -57,7 +54,7 @@ def log(msg):
 
 
 def all_names():
-    return [w.name for w in WORKLOADS] + SECTIONS
+    return [w.name for w in WORKLOADS] + [s.name for s in SECTIONS]
 
 
 def select(args):
@@ -73,7 +70,7 @@ def select(args):
         return chosen
     if args.quick:
         return list(QUICK_DEFAULT)
-    return [w.name for w in WORKLOADS if w.default] + SECTIONS
+    return [w.name for w in WORKLOADS if w.default] + [s.name for s in SECTIONS]
 
 
 # ------------------------------------------------------------------------------------ context
@@ -464,49 +461,9 @@ def run(args, chosen, invoke=None) -> int:
                 if "ours" in r:
                     done[wl.name] = r
                 out["workloads"].append(r)
-        if "sweep-triangles" in chosen:
-            out["sweeps"]["triangles"] = guarded("sweep-triangles", sweep_triangles, ctx, done)
-        if "sweep-resolution" in chosen:
-            out["sweeps"]["resolution"] = guarded("sweep-resolution", sweep_resolution, ctx)
-        if "sweep-threads" in chosen:
-            out["sweeps"]["threads"] = guarded("sweep-threads", sweep_threads, ctx, done)
-        if "effects" in chosen:
-            out["effects"] = guarded("effects", effects, ctx)
-        if "jit" in chosen:
-            out["jit"] = guarded("jit", jit, ctx)
-        if "distributed" in chosen:
-            from . import distributed
-            out["distributed"] = guarded("distributed", distributed.run, ctx)
-        if "moving" in chosen:
-            from . import moving
-            out["moving"] = guarded("moving", moving.run, ctx, args.rounds, args.frames,
-                                    args.warmup)
-        if "shadows" in chosen:
-            from . import shadowed
-            out["shadows"] = guarded("shadows", shadowed.run, ctx, args.rounds, args.frames,
-                                     args.warmup)
-        if "filtering" in chosen:
-            from . import filtering
-            out["filtering"] = guarded("filtering", filtering.run, ctx, args.rounds, args.frames,
-                                       args.warmup)
-        if "area-lights" in chosen:
-            from . import area
-            out["area_lights"] = guarded("area-lights", area.run, ctx, args.rounds, args.frames,
-                                         args.warmup)
-        if "startup" in chosen:
-            from . import startup
-            out["startup"] = guarded("startup", startup.run, ctx, args.rounds)
-        if "transparency" in chosen:
-            from . import transparent
-            out["transparency"] = guarded("transparency", transparent.run, ctx, args.rounds,
-                                          args.frames, args.warmup)
-        if "pbr" in chosen:
-            from . import pbr
-            out["pbr"] = guarded("pbr", pbr.run, ctx, args.rounds, args.frames, args.warmup)
-        if "contention" in chosen:
-            from . import contention
-            out["contention"] = guarded("contention", contention.run, ctx, args.rounds,
-                                        args.frames, args.warmup)
+        for sec in SECTIONS:
+            if sec.name in chosen:
+                run_section(ctx, sec, out, done, guarded)
     except KeyboardInterrupt:
         ctx.note("interrupted: partial results")
         out["interrupted"] = True
@@ -524,6 +481,20 @@ def run(args, chosen, invoke=None) -> int:
         msg = report.plot(out, args.plot)
         log(msg)
     return 130 if out.get("interrupted") else 0
+
+
+def run_section(ctx, sec, out, done, guarded):
+    """Run one Section row (benchmarks/options.py) and store its result at its key in `out`."""
+    import importlib
+    fn = getattr(importlib.import_module(f".{sec.module}", __package__), sec.func)
+    a = ctx.args
+    args = {"ctx": (), "done": (done,), "rounds": (a.rounds,),
+            "frames": (a.rounds, a.frames, a.warmup)}[sec.call]
+    *path, last = sec.key.split(".")
+    node = out
+    for k in path:
+        node = node.setdefault(k, {})
+    node[last] = guarded(sec.name, fn, ctx, *args)
 
 
 def _plain(x):

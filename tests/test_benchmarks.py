@@ -221,3 +221,21 @@ def test_transparency_section_tiny():
         assert (r["vs_opaque"] == 1) == (r["kind"] == "opaque") or r["kind"] != "opaque"
     md = "\n".join(transparent.markdown(m))
     assert "| 4 | weighted |" in md and "vs opaque" in md
+
+
+def test_every_section_row_runs_something_and_is_listed():
+    """A section is one row of benchmarks.options.SECTIONS: its function exists and takes the
+    arguments its row says, --help and --list name it, and its JSON key is unique."""
+    import importlib
+    import inspect
+
+    from benchmarks.options import HELP, SECTIONS
+    arity = {"ctx": 1, "done": 2, "rounds": 2, "frames": 4}
+    for sec in SECTIONS:
+        fn = getattr(importlib.import_module(f"benchmarks.{sec.module}"), sec.func)
+        params = [p for p in inspect.signature(fn).parameters.values()
+                  if p.default is inspect.Parameter.empty]
+        assert len(params) == arity[sec.call], (sec.name, params)
+        assert f"  {sec.name:<16} {sec.help[0]}" in HELP
+    assert len({s.key for s in SECTIONS}) == len({s.name for s in SECTIONS}) == len(SECTIONS)
+    assert suite.all_names()[-len(SECTIONS):] == [s.name for s in SECTIONS]
