@@ -300,12 +300,14 @@ def _cameras(sc):
 
 @pytest.mark.parametrize("pcf", [1, 2, 5])
 def test_maps_bounded_to_the_receivers_in_view_give_the_same_image(pcf):
-    """A new key renders only the map tiles the receivers in view can sample. Whatever the other
-    tiles hold (here: 0, which would shadow every lookup), each view's image equals the one made
+    """A new key renders only the map tiles the receivers in view can sample (spot, cube, sun
+    and an area light's grid of maps). Whatever the other tiles hold (here: 0, which would shadow every lookup), each view's image equals the one made
     with whole maps, bit for bit - and the close-ups render only part of the maps."""
     lights = {"ambient": 0.05, "spots": [dict(SPOT, shadow={"resolution": 128, "pcf": pcf})],
               "points": [dict(BULB, shadow={"resolution": 64, "pcf": pcf})],
-              "directional": [dict(SUN, shadow={"resolution": 96, "pcf": pcf})]}
+              "directional": [dict(SUN, shadow={"resolution": 96, "pcf": pcf})],
+              "areas": [{"position": [0.5, 2.0, 0.5], "normal": [0, -1, 0], "size": [1, 0.6],
+                         "radiance": 1.0, "shadow": {"maps": 2, "resolution": 64}}]}
     d = floor_and_ball(lights, 40, 30)
     d["render"].update(tile_size=8, samples=4)
     sc = rz.load_scene(d)
