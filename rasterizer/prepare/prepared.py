@@ -274,7 +274,7 @@ def _displace(obj, m, scene, stats):
     normals (crack-free across UV seams: tessellate.displace welds seam vertices). Heights are
     sampled with the texture's filter, nearest or bilinear (vertices have no screen footprint,
     so the scene loader refuses trilinear here)."""
-    from rasterizer.prepare import tessellate
+    from rasterizer.prepare import tess_kernels, tessellate
     from rasterizer.assets.meshes import Mesh, smooth_normals
     from rasterizer.assets.textures import sample_reference
     d = obj.material.displacement
@@ -301,11 +301,11 @@ def _displace(obj, m, scene, stats):
             mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions,
                                      curved=True)
         else:
-            mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+            mt = tess_kernels.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
 
         def height(uvs):
             return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-        md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+        md, _info = tess_kernels.displace(mt, height, d.scale, d.midlevel)
         return _mesh_arrays(md)
 
     name = assetcache.key("displaced", _mesh_arrays(mw), himg, filt, wrap, float(d.scale),
