@@ -333,7 +333,7 @@ def _mesh_of(arrays, name):
 
 def _tangents(model, m, n, stats):
     """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
-    from rasterizer.prepare.tangents import compute_tangents
+    from rasterizer.prepare.tangent_kernels import compute_tangents
     given = getattr(m, "file_tangents", None)
     if given is not None:                # the file's own (glTF TANGENT): taken as they are
         return world_tangents(model, given), given
