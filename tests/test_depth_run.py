@@ -5,12 +5,17 @@ import numpy as np
 from numba import njit
 
 from rasterizer.core.limits import SUBPIXEL, SUBPIXEL_F
-from rasterizer.tiles.raster import LANES, depth_run, depth_run_table
+from rasterizer.tiles.raster import LANES, depth_run, depth_run_in, depth_run_table
 
 
 @njit(cache=False)
 def _run(zt, et, base, r, d, n, DX, k0, dzdx, zy, jl):
     depth_run(zt, et, base, r[0], r[1], r[2], d[0], d[1], d[2], n, DX, k0, dzdx, zy, jl)
+
+
+@njit(cache=False)
+def _run_in(zt, et, base, n, DX, k0, dzdx, zy, jl):
+    depth_run_in(zt, et, base, n, DX, k0, dzdx, zy, jl)
 
 
 @njit(cache=False)
@@ -40,7 +45,8 @@ def test_one_sample_runs_match_the_scalar_loop():
         r = rng.integers(-3 * SUBPIXEL, 3 * SUBPIXEL, 3).astype(np.int64)
         d = rng.integers(-SUBPIXEL, SUBPIXEL, 3).astype(np.int64)
         n = int(rng.integers(0, LANES + 3))
-        DX = int(rng.integers(-2000, 2000))
+        # window coordinates reach 2^29 sub-pixels inside the guard band
+        DX = int(rng.integers(-2000, 2000)) if trial % 2 else int(rng.integers(-2**29, 2**29))
         k0, dzdx, dzdy = rng.normal(size=3)
         zy = dzdy * rng.normal()
         if trial % 7 == 0:          # ties with the stored depth keep the old winner
@@ -50,6 +56,13 @@ def test_one_sample_runs_match_the_scalar_loop():
         want = _scalar(zt, et, base, w, dxi, [zy] * LANES, n, k0, dzdx, 5)
         z2, e2 = zt.copy(), et.copy()
         _run(z2, e2, base, r, d, n, DX, k0, dzdx, zy, np.int32(5))
+        assert np.array_equal(z2.view(np.int32), want[0].view(np.int32))
+        assert np.array_equal(e2, want[1])
+        # a trivially accepted run: the same depth test with every lane inside
+        inside = [np.zeros(LANES, np.int64)] * 3
+        want = _scalar(zt, et, base, inside, dxi, [zy] * LANES, n, k0, dzdx, 6)
+        z2, e2 = zt.copy(), et.copy()
+        _run_in(z2, e2, base, n, DX, k0, dzdx, zy, np.int32(6))
         assert np.array_equal(z2.view(np.int32), want[0].view(np.int32))
         assert np.array_equal(e2, want[1])
 

@@ -155,21 +155,30 @@ def test_fast_path_whole_mesh_single_owner(mesh, spp):
     assert np.array_equal(fwd, ref.tri_id)
 
 
-def test_row_span_is_exactly_the_pixels_every_edge_can_accept():
-    """raster._row_span (the run range of a wide row) against the edge tests pixel by pixel."""
+def test_block_class_accepts_and_rejects_exactly():
+    """raster._block_class (trivial accept / reject of a block at one sample per pixel) against
+    the edge tests sample by sample: 1 only when every sample is inside all three edges, -1
+    only when none is inside some edge."""
     from numba import njit
-    from rasterizer.tiles.raster import _row_span as kernel
-    _row_span = njit(lambda *a: kernel(*a))       # an internal kernel has no Python entry
+    from rasterizer.tiles.raster import _block_class as kernel
+    block_class = njit(lambda *a: kernel(*a))      # an internal kernel has no Python entry
     rng = np.random.default_rng(7)
+    seen = set()
     for _ in range(3000):
-        nx = int(rng.integers(1, 200))
+        n, h = (int(v) for v in rng.integers(1, 9, 2))
         d = rng.integers(-3000, 3000, 3) * int(rng.choice([1, 256]))
+        v = rng.integers(-3000, 3000, 3) * int(rng.choice([1, 256]))
         d[rng.random(3) < 0.1] = 0
-        r = rng.integers(-200000, 200000, 3)
-        i = np.arange(nx)
-        ok = ((r[:, None] + i[None, :] * d[:, None]) >= 0).all(axis=0)
-        lo, hi = _row_span(*(int(v) for v in r), *(int(v) for v in d), nx)
-        if not ok.any():
-            assert not ok[lo:hi].any()
-            continue
-        assert lo == np.flatnonzero(ok)[0] and hi == np.flatnonzero(ok)[-1] + 1, (r, d, nx)
+        v[rng.random(3) < 0.1] = 0
+        r = rng.integers(-20000, 60000, 3)
+        i, k = np.meshgrid(np.arange(n), np.arange(h))
+        w = r[:, None, None] + i[None] * d[:, None, None] + k[None] * v[:, None, None]
+        got = block_class(*(int(x) for x in r), *(int(x) for x in d), *(int(x) for x in v), n, h)
+        seen.add(got)
+        if got == 1:
+            assert (w >= 0).all()
+        elif got == -1:
+            assert not (w >= 0).all(axis=0).any()
+        else:
+            assert not (w >= 0).all() and all((w[e] >= 0).any() for e in range(3))
+    assert seen == {-1, 0, 1}

@@ -6,7 +6,10 @@ on equal depth the earlier (lower index) triangle keeps the sample. The exact pa
 in runs of LANES samples with LLVM vector instructions and no branches (depth_run: numba leaves
 such short rows scalar, and the tests at a span's ends and the depth test mispredict often);
 every lane does the scalar formula's IEEE operations in its order, so the result is bit for bit
-the same.
+the same. At one sample per pixel the bbox goes in blocks of BLOCK rows x LANES pixels, each
+classified exactly from its corners first (_block_class, as llvmpipe's 64 -> 16 -> 4 does): a
+block outside an edge is skipped, and a block inside all three (the whole tile, inside a large
+triangle) runs the depth test alone (depth_run_in, no edge tests).
 Depth and the winner's bin position live in tile-local buffers (tile-major: ((y - py0) * tw +
 x - px0) * S + s). Perspective-correct barycentrics of a winner come from its unclipped triangle
 (bary_plane, _bary_eval; float64 coordinates for a clipped one), evaluated by the tile loop for
@@ -43,18 +46,19 @@ def _vptr(context, builder, ty, val, at, vty):
     return builder.bitcast(builder.gep(data, [at]), vty.as_pointer())
 
 
-def _emit_run(context, builder, aty, args, rs, eoff, dxi, dzdy_dy, n, k0, dzdx, jl):
-    # the common part of both runs: inside, depth key, depth test, selects, stores
+def _emit_run(context, builder, aty, args, rs, eoff, dx, dzdy_dy, n, k0, dzdx, jl):
+    # the common part of every run: inside (rs None: only lane < n), depth key, depth test,
+    # selects, stores
     vi64, vf64, vf32, vi32 = _vtypes()
     L = LANES
-    inside = None
-    for r, off in zip(rs, eoff):
-        v = builder.add(_splat(builder, r, vi64), off)
-        inside = v if inside is None else builder.or_(inside, v)
-    inside = builder.icmp_signed(">=", inside, ir.Constant(vi64, [0] * L))
     lane = ir.Constant(vi64, list(range(L)))
-    inside = builder.and_(inside, builder.icmp_signed("<", lane, _splat(builder, n, vi64)))
-    dx = builder.fdiv(builder.sitofp(dxi, vf64), ir.Constant(vf64, [SUBPIXEL_F] * L))
+    inside = builder.icmp_signed("<", lane, _splat(builder, n, vi64))
+    if rs is not None:
+        acc = None
+        for r, off in zip(rs, eoff):
+            v = builder.add(_splat(builder, r, vi64), off)
+            acc = v if acc is None else builder.or_(acc, v)
+        inside = builder.and_(builder.icmp_signed(">=", acc, ir.Constant(vi64, [0] * L)), inside)
     z = builder.fadd(builder.fadd(_splat(builder, k0, vf64),
                                   builder.fmul(_splat(builder, dzdx, vf64), dx)), dzdy_dy)
     z = builder.fptrunc(z, vf32)
@@ -65,6 +69,17 @@ def _emit_run(context, builder, aty, args, rs, eoff, dxi, dzdy_dy, n, k0, dzdx, 
     builder.store(builder.select(win, z, old), zp, align=4)
     eold = builder.load(ep, align=4)
     builder.store(builder.select(win, _splat(builder, jl, vi32), eold), ep, align=4)
+
+
+def _lane_dx(builder, DX):
+    # lane i's dx = (DX + i*SUBPIXEL) / SUBPIXEL_F as DX / SUBPIXEL_F + i: the same float64
+    # (|DX| < 2^30 inside the guard band: both forms are exact) without a vector int64 ->
+    # float64 conversion, which AVX2 does not have (LLVM makes it 8 scalar ones)
+    vf64 = _vtypes()[1]
+    d = builder.fmul(builder.sitofp(DX, ir.DoubleType()), ir.Constant(ir.DoubleType(),
+                                                                       1.0 / SUBPIXEL_F))
+    return builder.fadd(_splat(builder, d, vf64), ir.Constant(vf64, [float(i) for i in
+                                                                     range(LANES)]))
 
 
 def _arr1(a, dt):
@@ -90,9 +105,26 @@ def depth_run(typingctx, zt, et, base, r0, r1, r2, d0, d1, d2, n, DX, k0, dzdx, 
         vi64, vf64 = _vtypes()[:2]
         lane = ir.Constant(vi64, list(range(LANES)))
         eoff = [builder.mul(lane, _splat(builder, d, vi64)) for d in (d0_, d1_, d2_)]
-        dxi = builder.add(_splat(builder, DX_, vi64),
-                          builder.mul(lane, ir.Constant(vi64, [SUBPIXEL] * LANES)))
-        _emit_run(context, builder, signature.args, args, (r0_, r1_, r2_), eoff, dxi,
+        _emit_run(context, builder, signature.args, args, (r0_, r1_, r2_), eoff,
+                  _lane_dx(builder, DX_), _splat(builder, zy_, vf64), n_, k0_, dzdx_, jl_)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def depth_run_in(typingctx, zt, et, base, n, DX, k0, dzdx, zy, jl):
+    """depth_run for a run whose samples are all inside the triangle (a trivially accepted
+    block): no edge tests, lanes i < n only."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)):
+        return None
+    sig = types.void(zt, et, i64, i64, i64, f64, f64, f64, types.int32)
+
+    def codegen(context, builder, signature, args):
+        n_, DX_, k0_, dzdx_, zy_, jl_ = args[3:]
+        vf64 = _vtypes()[1]
+        _emit_run(context, builder, signature.args, args, None, None, _lane_dx(builder, DX_),
                   _splat(builder, zy_, vf64), n_, k0_, dzdx_, jl_)
         return context.get_dummy_value()
 
@@ -123,11 +155,12 @@ def depth_run_table(typingctx, zt, et, base, r0, r1, r2, lw0, lw1, lw2, ldx, ldy
             return builder.load(_vptr(context, builder, aty[k], args[k], o_, vi64), align=8)
 
         sub = ir.Constant(vf64, [SUBPIXEL_F] * LANES)
-        dxi = builder.add(_splat(builder, DX_, vi64), lanes(9))
+        dx = builder.fdiv(builder.sitofp(builder.add(_splat(builder, DX_, vi64), lanes(9)),
+                                         vf64), sub)
         dy = builder.fdiv(builder.sitofp(builder.add(_splat(builder, DY_, vi64), lanes(10)),
                                          vf64), sub)
         _emit_run(context, builder, aty, args, (r0_, r1_, r2_), [lanes(6), lanes(7), lanes(8)],
-                  dxi, builder.fmul(_splat(builder, dzdy_, vf64), dy), n_, k0_, dzdx_, jl_)
+                  dx, builder.fmul(_splat(builder, dzdy_, vf64), dy), n_, k0_, dzdx_, jl_)
         return context.get_dummy_value()
 
     return sig, codegen
@@ -238,31 +271,131 @@ def _inside_float(fv, e, px, py):
     return inside
 
 
-SPAN_MIN = 2 * LANES        # rows wider than this are cut to their covered span (_row_span)
+BLOCK = LANES               # trivial accept / reject blocks: BLOCK rows x one run of LANES pixels
 
 
 @njit(**INTERNAL)
-def _row_span(r0, r1, r2, d0, d1, d2, nx):
-    """The pixels i in [0, nx) of a row where every edge value r_k + i*d_k can be >= 0, as
-    (first, end): exact integer bounds (the covered pixels are exactly those of the span that
-    also pass the edge tests, which depth_run still makes); (0, 0) when none."""
-    lo = np.int64(0)
-    hi = nx
+def _block_class(r0, r1, r2, d0, d1, d2, v0, v1, v2, n, h):
+    """A block of h rows x n pixels whose first sample has edge values r_k (steps d_k per
+    pixel, v_k per row): 1 when every sample is inside all three edges, -1 when none is inside
+    one of them, else 0. Exact: an edge function is affine, so its least and greatest values
+    over the block are at its corners (int64, no rounding)."""
+    lo_all = True
     for k in range(3):
         r = r0 if k == 0 else (r1 if k == 1 else r2)
-        d = d0 if k == 0 else (d1 if k == 1 else d2)
-        if d > 0:
-            if r < 0:
-                lo = max(lo, (d - 1 - r) // d)              # ceil(-r / d)
-        elif d < 0:
-            if r < 0:
-                return np.int64(0), np.int64(0)
-            hi = min(hi, r // (-d) + 1)                     # floor(r / -d) + 1
-        elif r < 0:
-            return np.int64(0), np.int64(0)
-    if lo >= hi:
-        return np.int64(0), np.int64(0)
-    return lo, hi
+        dx = (n - 1) * (d0 if k == 0 else (d1 if k == 1 else d2))
+        dy = (h - 1) * (v0 if k == 0 else (v1 if k == 1 else v2))
+        if r + max(dx, 0) + max(dy, 0) < 0:
+            return -1
+        if r + min(dx, 0) + min(dy, 0) < 0:
+            lo_all = False
+    return 1 if lo_all else 0
+
+
+@njit(**INTERNAL)
+def _raster_one(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, ox, oy, zt, et):
+    """One sample per pixel, exact edges: the entry's pixels [x0, x1] x [y0, y1] in blocks of
+    BLOCK rows x LANES pixels (a block bigger than one run is classified first: rejected
+    blocks are skipped, accepted ones take depth_run_in, with no edge tests), each block row
+    one vector run. lp0: the tile-local sample index of pixel (x0, py0)."""
+    A0 = edges[e, 0]
+    B0 = edges[e, 1]
+    A1 = edges[e, 3]
+    B1 = edges[e, 4]
+    A2 = edges[e, 6]
+    B2 = edges[e, 7]
+    k0 = zplane[e, 0]
+    dzdx = zplane[e, 1]
+    dzdy = zplane[e, 2]
+    X0 = np.int64(zplane[e, 3])
+    Y0 = np.int64(zplane[e, 4])
+    d0, d1, d2 = A0 * SUBPIXEL, A1 * SUBPIXEL, A2 * SUBPIXEL
+    v0, v1, v2 = B0 * SUBPIXEL, B1 * SUBPIXEL, B2 * SUBPIXEL
+    SX = x0 * SUBPIXEL + ox
+    nx = x1 - x0 + 1
+    for by in range(y0, y1 + 1, BLOCK):
+        h = min(BLOCK, y1 + 1 - by)
+        SY = by * SUBPIXEL + oy
+        q0 = A0 * SX + B0 * SY + edges[e, 2]
+        q1 = A1 * SX + B1 * SY + edges[e, 5]
+        q2 = A2 * SX + B2 * SY + edges[e, 8]
+        for c in range(0, nx, LANES):
+            n = min(LANES, nx - c)
+            r0, r1, r2 = q0 + c * d0, q1 + c * d1, q2 + c * d2
+            cls = _block_class(r0, r1, r2, d0, d1, d2, v0, v1, v2, n, h) if n * h > LANES else 0
+            if cls < 0:
+                continue
+            DX = SX - X0 + c * SUBPIXEL
+            for i in range(h):
+                zy = dzdy * (np.float64(SY + i * SUBPIXEL - Y0) / SUBPIXEL_F)
+                lp = lp0 + (by + i - py0) * tw + c
+                if cls > 0:
+                    depth_run_in(zt, et, lp, n, DX, k0, dzdx, zy, jl)
+                else:
+                    depth_run(zt, et, lp, r0 + i * v0, r1 + i * v1, r2 + i * v2, d0, d1, d2, n,
+                              DX, k0, dzdx, zy, jl)
+
+
+@njit(**INTERNAL)
+def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, et, so):
+    """Several samples per pixel, exact edges: each row of [x0, x1] x [y0, y1] in vector runs
+    over lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
+    q = p*S + s holds pixel p's sample s relative to the group's first pixel - its edge offsets
+    (so[0..2]), sub-pixel x and y (so[3], so[4]). lp0: as _raster_one's, in samples."""
+    S = offs.shape[0]
+    G = max(S, LANES)
+    P = G // S                          # pixels per lane group (sample counts: powers of two)
+    A0, B0, C0 = edges[e, 0], edges[e, 1], edges[e, 2]
+    A1, B1, C1 = edges[e, 3], edges[e, 4], edges[e, 5]
+    A2, B2, C2 = edges[e, 6], edges[e, 7], edges[e, 8]
+    d0, d1, d2 = A0 * SUBPIXEL, A1 * SUBPIXEL, A2 * SUBPIXEL
+    for p in range(P):
+        for s in range(S):
+            q = p * S + s
+            so[0, q] = p * d0 + A0 * offs[s, 0] + B0 * offs[s, 1]
+            so[1, q] = p * d1 + A1 * offs[s, 0] + B1 * offs[s, 1]
+            so[2, q] = p * d2 + A2 * offs[s, 0] + B2 * offs[s, 1]
+            so[3, q] = p * SUBPIXEL + offs[s, 0]
+            so[4, q] = offs[s, 1]
+    nx = x1 - x0 + 1
+    ns = nx * S
+    DX = x0 * SUBPIXEL - np.int64(zplane[e, 3])
+    for y in range(y0, y1 + 1):
+        SYb = y * SUBPIXEL
+        r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
+        r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
+        r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
+        row = lp0 + (y - py0) * tw * S
+        for g in range(0, nx, P):
+            for o in range(0, G, LANES):
+                q0 = g * S + o
+                depth_run_table(zt, et, row + q0, r0 + g * d0, r1 + g * d1, r2 + g * d2,
+                                so[0], so[1], so[2], so[3], so[4], o, ns - q0,
+                                DX + g * SUBPIXEL, SYb - np.int64(zplane[e, 4]), zplane[e, 0],
+                                zplane[e, 1], zplane[e, 2], jl)
+
+
+@njit(**INTERNAL)
+def _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et):
+    """The accuracy ladder's float32 edge functions (no tie rule), one sample at a time."""
+    S = offs.shape[0]
+    k0, dzdx, dzdy = zplane[e, 0], zplane[e, 1], zplane[e, 2]
+    X0 = np.int64(zplane[e, 3])
+    Y0 = np.int64(zplane[e, 4])
+    for y in range(y0, y1 + 1):
+        SYb = y * SUBPIXEL
+        row = ((y - py0) * tw - px0) * S
+        for x in range(x0, x1 + 1):
+            pix = row + x * S
+            for s in range(S):
+                if _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
+                                 np.float32(y + offs[s, 1] / SUBPIXEL_F)):
+                    dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
+                    dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
+                    z = np.float32(k0 + dzdx * dx + dzdy * dy)
+                    if z < zt[pix + s]:
+                        zt[pix + s] = z
+                        et[pix + s] = jl
 
 
 @njit(**INTERNAL)
@@ -273,113 +406,26 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
     j - j0 + 1 of its winner (0 where empty). fverts is None for the exact int64 path; (E,6)
     float32 window coordinates select the accuracy-ladder variant with float32 edge functions
     and no tie rule (cracks/double hits). so: (5, >= max(S, LANES)) int64 scratch. The exact
-    path evaluates each bbox row in vector runs of LANES samples (depth_run); zt and et need
+    path evaluates each bbox row in vector runs of LANES samples (_raster_one in trivially
+    accepted and rejected blocks at one sample per pixel, _raster_table above); zt and et need
     LANES elements of slack past the tile's samples."""
     S = offs.shape[0]
     tw = px1 - px0
-    n_local = tw * (py1 - py0) * S
-    for i in range(n_local):
+    for i in range(tw * (py1 - py0) * S):
         zt[i] = ZMAX
         et[i] = 0
-    G = max(S, LANES)
-    P = G // S                          # pixels per lane group (sample counts: powers of two)
     for j in range(j0, j1):
         e = bin_items[j]
         jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
-        A0 = edges[e, 0]
-        B0 = edges[e, 1]
-        C0 = edges[e, 2]
-        A1 = edges[e, 3]
-        B1 = edges[e, 4]
-        C1 = edges[e, 5]
-        A2 = edges[e, 6]
-        B2 = edges[e, 7]
-        C2 = edges[e, 8]
-        k0 = zplane[e, 0]
-        dzdx = zplane[e, 1]
-        dzdy = zplane[e, 2]
-        X0 = np.int64(zplane[e, 3])
-        Y0 = np.int64(zplane[e, 4])
         x0 = max(np.int64(bbox[e, 0]), px0)
         y0 = max(np.int64(bbox[e, 1]), py0)
         x1 = min(np.int64(bbox[e, 2]), px1 - 1)
         y1 = min(np.int64(bbox[e, 3]), py1 - 1)
-        nx = x1 - x0 + 1
-        d0 = A0 * SUBPIXEL
-        d1 = A1 * SUBPIXEL
-        d2 = A2 * SUBPIXEL
-        if fverts is None and S == 1:
-            ox = offs[0, 0]
-            oy = offs[0, 1]
-            wide = nx > SPAN_MIN
-            for y in range(y0, y1 + 1):
-                SY = y * SUBPIXEL + oy
-                SX = x0 * SUBPIXEL + ox
-                r0 = A0 * SX + B0 * SY + C0
-                r1 = A1 * SX + B1 * SY + C1
-                r2 = A2 * SX + B2 * SY + C2
-                lp = (y - py0) * tw + (x0 - px0)
-                zy = dzdy * (np.float64(SY - Y0) / SUBPIXEL_F)
-                c0 = 0
-                c1 = nx
-                if wide:
-                    # a wide row: only the runs over the pixels all three edges can accept
-                    c0, c1 = _row_span(r0, r1, r2, d0, d1, d2, nx)
-                for c in range(c0, c1, LANES):
-                    depth_run(zt, et, lp + c, r0 + c * d0, r1 + c * d1, r2 + c * d2, d0, d1, d2,
-                              c1 - c, SX - X0 + c * SUBPIXEL, k0, dzdx, zy, jl)
-        elif fverts is None:
-            # lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
-            # q = p*S + s holds pixel p's sample s relative to the group's first pixel - its
-            # edge offsets (so[0..2]), sub-pixel x and y (so[3], so[4])
-            for p in range(P):
-                for s in range(S):
-                    q = p * S + s
-                    so[0, q] = p * d0 + A0 * offs[s, 0] + B0 * offs[s, 1]
-                    so[1, q] = p * d1 + A1 * offs[s, 0] + B1 * offs[s, 1]
-                    so[2, q] = p * d2 + A2 * offs[s, 0] + B2 * offs[s, 1]
-                    so[3, q] = p * SUBPIXEL + offs[s, 0]
-                    so[4, q] = offs[s, 1]
-            ns = nx * S
-            for y in range(y0, y1 + 1):
-                SYb = y * SUBPIXEL
-                r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
-                r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
-                r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
-                row = ((y - py0) * tw + (x0 - px0)) * S
-                DX = x0 * SUBPIXEL - X0
-                DY = SYb - Y0
-                for g in range(0, nx, P):
-                    for o in range(0, G, LANES):
-                        q0 = g * S + o
-                        depth_run_table(zt, et, row + q0, r0 + g * d0, r1 + g * d1, r2 + g * d2,
-                                        so[0], so[1], so[2], so[3], so[4], o, ns - q0,
-                                        DX + g * SUBPIXEL, DY, k0, dzdx, dzdy, jl)
+        if fverts is not None:
+            _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et)
+        elif S == 1:
+            _raster_one(e, jl, x0, y0, x1, y1, py0, tw, x0 - px0, edges, zplane, offs[0, 0],
+                        offs[0, 1], zt, et)
         else:
-            for s in range(S):
-                so[0, s] = A0 * offs[s, 0] + B0 * offs[s, 1]
-                so[1, s] = A1 * offs[s, 0] + B1 * offs[s, 1]
-                so[2, s] = A2 * offs[s, 0] + B2 * offs[s, 1]
-            for y in range(y0, y1 + 1):
-                SYb = y * SUBPIXEL
-                r0 = A0 * (x0 * SUBPIXEL) + B0 * SYb + C0
-                r1 = A1 * (x0 * SUBPIXEL) + B1 * SYb + C1
-                r2 = A2 * (x0 * SUBPIXEL) + B2 * SYb + C2
-                row = ((y - py0) * tw - px0) * S
-                for x in range(x0, x1 + 1):
-                    pix = row + x * S
-                    for s in range(S):
-                        w0 = r0 + so[0, s]
-                        w1 = r1 + so[1, s]
-                        w2 = r2 + so[2, s]
-                        if _inside_float(fverts, e, np.float32(x + offs[s, 0] / SUBPIXEL_F),
-                                         np.float32(y + offs[s, 1] / SUBPIXEL_F)):
-                            dx = np.float64(x * SUBPIXEL + offs[s, 0] - X0) / SUBPIXEL_F
-                            dy = np.float64(SYb + offs[s, 1] - Y0) / SUBPIXEL_F
-                            z = np.float32(k0 + dzdx * dx + dzdy * dy)
-                            if z < zt[pix + s]:
-                                zt[pix + s] = z
-                                et[pix + s] = jl
-                    r0 += d0
-                    r1 += d1
-                    r2 += d2
+            _raster_table(e, jl, x0, y0, x1, y1, py0, tw, (x0 - px0) * S, edges, zplane, offs,
+                          zt, et, so)
