@@ -52,7 +52,8 @@ SLOT_NAMES = (
      "lighting.shade_lights/shadows", "lighting.shade_lights/diffuse+shadows", "oit.mask_tile",
      "oit.blend_tile", "pbr.shade_pbr", "pbr.shade_pbr/shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n))
-    + ("aniso.sample_aniso_block", "area_light.shade_area", "area_light.shade_area/diffuse"))
+    + ("aniso.sample_aniso_block", "area_light.shade_area", "area_light.shade_area/diffuse",
+       "area_light.shade_area/soft", "area_light.shade_area/diffuse+soft"))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types
 FAMILY = 1 << 20               # invoke(tab, FAMILY + f, args): the member of family f matching args
@@ -104,6 +105,19 @@ F64_4 = array(types.float64, 4)
 
 def tuple_of(*items):
     return types.Tuple(items)
+
+
+def named_of(cls, *items):
+    """The numba type of an instance of the NamedTuple class `cls` (a stage's named input or
+    output) whose fields, in order, have the numba types `items`: what numba.typeof gives for
+    such an instance (NamedUniTuple when every field has one type), as invoke's exact check
+    needs. The class must be importable at module level: kernels with cache=True record it in
+    their cache index."""
+    if len(items) != len(cls._fields):
+        raise TypeError(f"{cls.__name__}: {len(items)} types for {len(cls._fields)} fields")
+    if all(t == items[0] for t in items):
+        return types.NamedUniTuple(items[0], len(items), cls)
+    return types.NamedTuple(items, cls)
 
 
 @intrinsic(prefer_literal=True)

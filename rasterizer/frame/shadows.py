@@ -37,7 +37,9 @@ from rasterizer.frame import pipeline
 from rasterizer.core.jit import call_parallel, clock
 from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
                                     SM_TEXEL_A, SM_TEXEL_B)
+from rasterizer.prepare import area_lights
 from rasterizer.tiles.lighting import light_key, light_table
+from rasterizer.prepare.pack import LightTables
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
 from rasterizer.tiles.loop import S_RASTER
@@ -175,6 +177,9 @@ def map_specs(light, lo, hi) -> list:
         near, far = -vc[:, 2].max() - pad, -vc[:, 2].min() + pad
         proj = _ortho(cx - side / 2, cx + side / 2, cy - side / 2, cy + side / 2, near, far)
         return [MapSpec(view, proj, True, near, far, res, side / res, 0.0)]
+    if kind == "AreaLight":                 # its soft shadow's grid of perspective maps
+        return [_perspective(eye, a, u, t, corners, pad, res)
+                for eye, a, u, t in area_lights.map_views(light, lo, hi, reach)]
     p = np.asarray(light.position, np.float64)
     far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
     near = far * NEAR_SHARE
@@ -190,6 +195,15 @@ def map_specs(light, lo, hi) -> list:
     proj = transforms.perspective(fov, 1.0, near, far)
     return [MapSpec(transforms.look_at(p, p + a, u), proj, False, near, far, res, 0.0,
                     2.0 * tan_half / res) for a, u in views]
+
+
+def _perspective(p, axis, up, tan_half, corners, pad, res):
+    """A perspective MapSpec at p looking along axis, reaching every corner."""
+    far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
+    near = far * NEAR_SHARE
+    proj = transforms.perspective(2.0 * math.degrees(math.atan(tan_half)), 1.0, near, far)
+    return MapSpec(transforms.look_at(p, p + axis, up), proj, False, near, far, res, 0.0,
+                   2.0 * tan_half / res)
 
 
 class ShadowMaps:
@@ -248,7 +262,7 @@ class ShadowMaps:
         for i, (s, o) in enumerate(zip(specs, offsets)):
             self._render(i, int(o), s, self._maps[o:o + s.res * s.res], tile, workers)
         self.specs, self.first = specs, first
-        self.out = (light_table(lights, first), self._maps, info)
+        self.out = LightTables(light_table(lights, first), self._maps, info)
         self.key = key
         self.rendered_total += len(specs)
         stats["shadow_maps_rendered"] = len(specs)
@@ -322,10 +336,8 @@ class ShadowMaps:
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32),
                                        np.zeros((nw, BLOCK_ROWS, TILE_BLOCK), F32),
                                        np.zeros((nw, BLOCK_IROWS, TILE_BLOCK), np.int64))
-        hi = bins.hi if bins.hi is not None else pipeline._NO_HI
-        geo = (bins.bin_off, items, bins.orig, bins.edges, bins.bbox, bins.zplane, self._clip,
-               self.prepared.faces, bins.offs, res, res, bins.tile, bins.tiles_x, False, False,
-               hi)
+        geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
+                                False)._replace(bin_items=items)
         return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -245,6 +246,35 @@ class PreparedScene:
         return int(self.faces.shape[0])
 
 
+class Attributes(NamedTuple):
+    """The tile loop's per-triangle and per-vertex inputs (their numba type:
+    rasterizer.tiles.shade_step.ATTRIBUTES); an attribute no material uses is an empty array,
+    never read."""
+    tri_mat: np.ndarray       # (F,) int32 MaterialPlan index
+    tri_obj: np.ndarray       # (F,) int32 object index
+    obj_nmat: np.ndarray      # (objects, 3, 3) float32 normal matrices
+    positions: np.ndarray     # (V, 3) float32, world space
+    normals: np.ndarray       # (V, 3)
+    face_normals: np.ndarray  # (F, 3)
+    uvs: np.ndarray           # (V, 2)
+    colors: np.ndarray        # (V, 3)
+    tangents: np.ndarray      # (V, 4)
+    uvlen: np.ndarray         # (V, 2)
+    affine_w: np.ndarray      # (V,) float32 clip w with render.interpolation affine, else empty
+    affine: bool              # render.interpolation affine
+
+
+def attributes(p: PreparedScene, affine: bool) -> Attributes:
+    """p's arrays as the tile loop reads them (affine_w still empty: the frame's clip w)."""
+    def arr(x, width):
+        return x if x is not None else np.zeros((0, width), F32)
+    return Attributes(np.ascontiguousarray(p.tri_mat, dtype=np.int32),
+                      np.ascontiguousarray(p.tri_obj, dtype=np.int32),
+                      np.ascontiguousarray(p.obj_nmat, dtype=F32), p.positions,
+                      arr(p.normals, 3), arr(p.face_normals, 3), arr(p.uvs, 2), arr(p.colors, 3),
+                      arr(p.tangents, 4), arr(p.uvlen, 2), np.zeros(0, F32), bool(affine))
+
+
 def uv_lengths(positions, uvs, faces) -> np.ndarray:
     """(V, 2) |dP/du|, |dP/dv| per vertex (area-weighted over faces with a usable UV mapping)."""
     p = positions.astype(np.float64)
@@ -274,7 +304,7 @@ def _displace(obj, m, scene, stats):
     normals (crack-free across UV seams: tessellate.displace welds seam vertices). Heights are
     sampled with the texture's filter, nearest or bilinear (vertices have no screen footprint,
     so the scene loader refuses trilinear here)."""
-    from rasterizer.prepare import tessellate
+    from rasterizer.prepare import tess_kernels, tessellate
     from rasterizer.assets.meshes import Mesh, smooth_normals
     from rasterizer.assets.textures import sample_reference
     d = obj.material.displacement
@@ -301,11 +331,11 @@ def _displace(obj, m, scene, stats):
             mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions,
                                      curved=True)
         else:
-            mt = tessellate.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
+            mt = tess_kernels.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
 
         def height(uvs):
             return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-        md, _info = tessellate.displace(mt, height, d.scale, d.midlevel)
+        md, _info = tess_kernels.displace(mt, height, d.scale, d.midlevel)
         return _mesh_arrays(md)
 
     name = assetcache.key("displaced", _mesh_arrays(mw), himg, filt, wrap, float(d.scale),
@@ -333,7 +363,7 @@ def _mesh_of(arrays, name):
 
 def _tangents(model, m, n, stats):
     """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
-    from rasterizer.prepare.tangents import compute_tangents
+    from rasterizer.prepare.tangent_kernels import compute_tangents
     given = getattr(m, "file_tangents", None)
     if given is not None:                # the file's own (glTF TANGENT): taken as they are
         return world_tangents(model, given), given
