@@ -129,3 +129,18 @@ def test_raster_render_imports_only_what_it_needs(tmp_path):
     for banned in ("dask", "distributed", "matplotlib", "hypothesis", "trimesh", "cffi", "pytest"):
         assert banned not in runs[1], banned
     assert {"numba", "numpy", "rasterizer", "click", "yaml"} <= runs[1]
+
+
+@pytest.mark.parametrize("given, want", [(None, "1"), ("3", "3")])
+def test_blas_gets_one_thread_unless_the_user_says(given, want):
+    """import rasterizer before numpy: OpenBLAS gets one thread (OPENBLAS_NUM_THREADS=1) unless
+    the variable is set; the BLAS products are the same."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env["PYTHONPATH"] = str(ROOT)
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    code = ("import os, rasterizer, numpy as np; p = np.arange(30.0).reshape(10, 3); "
+            "print(os.environ['OPENBLAS_NUM_THREADS'], (p @ np.eye(3)).tobytes() == p.tobytes())")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == [want, "True"]

@@ -98,6 +98,16 @@ if "NUMBA_CACHE_DIR" not in os.environ:
         # directly; the cache locator reads config.CACHE_DIR when each kernel is decorated
         sys.modules["numba"].config.CACHE_DIR = _dir
 
+# NumPy's OpenBLAS starts a thread per core when numpy is imported and splits even an (N, 3) @
+# (3, 3) product over them; on a busy machine the threads wait for cores and the products the
+# prepare stage and the front end make (transforms of every vertex) take ~10x longer (160 ms
+# instead of 14 ms for 190k points on the loaded 2-core machine). The renderer's own threads do
+# its parallel work, so BLAS gets one thread, unless the variable is set or numpy was imported
+# first (then its threads are already started). Same products: OpenBLAS splits the rows and
+# columns of a product over its threads, never the sum of one element.
+if "numpy" not in sys.modules:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 def usable_cpus(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup") -> int:
     """The CPUs this process may run on: its affinity mask (taskset, cpusets), capped by a
     cgroup CPU quota (containers: cgroup v2 cpu.max, v1 cpu.cfs_quota_us / cfs_period_us),
