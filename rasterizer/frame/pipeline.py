@@ -24,8 +24,8 @@ from rasterizer.tiles import lighting, loop
 from rasterizer.core import stages
 from rasterizer.tiles.visibility import ZKEY_EMPTY, VisBuffers, Visibility
 from rasterizer.core.jit import call, call_parallel, clock, compile_parallel, deferred
-from rasterizer.front.binning import Geometry
-from rasterizer.front.setup import Clipped
+from rasterizer.front.binning import BinWork, Geometry
+from rasterizer.front.setup import Clipped, Clips, Entries, Vertices, Viewport
 from rasterizer.prepare.pack import Materials, pack
 from rasterizer.prepare.prepared import Attributes
 from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
@@ -129,106 +129,132 @@ def front_end(clip, faces, width, height, spp, cull, projection, tile_size, buff
     width, height, spp, tile_size = int(width), int(height), int(spp), int(tile_size)
     if tile_size < 1 or tile_size & (tile_size - 1):
         raise ValueError(f"tile_size must be a power of two, got {tile_size}")
-    cull_code = CULL_MODES.index(cull)
-    fcull = _NO_FCULL if face_cull is None else face_cull
-    ortho = projection == "orthographic"
-    offs = sample_offsets(spp)
-    nf = faces.shape[0]
-    nv = clip.shape[0]
     B = buffers
     workers = _workers() if workers is None else workers
-
     t0 = clock()
-    gx = 2.0 * GUARD_BAND_PX / width
-    gy = 2.0 * GUARD_BAND_PX / height
-    code = B.entries("vcode", (nv,), np.int8)
-    vX = B.entries("vX", (nv,), np.int64)
-    vY = B.entries("vY", (nv,), np.int64)
-    vK = B.entries("vK", (nv,), np.float64)
-    snap = 16 if coverage == "fixed4" else 1
-    transform = positions is not None
-    pos = positions if transform else _NO_POS
-    mvp = mvp if transform else _NO_MVP
-    tiles_x = -(-width // tile_size)
-    tiles_y = -(-height // tile_size)
-    ntiles = tiles_x * tiles_y
-    nvch = max(1, -(-nv // VERTEX_CHUNK))
+    view = Viewport(width, height, 2.0 * GUARD_BAND_PX / width, 2.0 * GUARD_BAND_PX / height,
+                    16 if coverage == "fixed4" else 1, projection == "orthographic",
+                    CULL_MODES.index(cull), _NO_FCULL if face_cull is None else face_cull,
+                    sample_offsets(spp))
+    verts = _vertices(B, clip, positions, mvp)
+    tiling = (tile_size, -(-width // tile_size), -(-height // tile_size))
+    nf, nv = faces.shape[0], clip.shape[0]
     outside = 0
     if nv and serial_front(nf, nv):
         # a small mesh: the whole front end in one serial call when no vertex is outside
-        done = _front_serial(B, clip, faces, width, height, (cull_code, fcull), ortho, offs, snap,
-                             gx, gy, transform, pos, mvp, code, vX, vY, vK, tile_size, tiles_x,
-                             ntiles, coverage, stats, timings, t0)
+        done = _front_serial(B, faces, verts, view, tiling, coverage, stats, timings, t0)
         if not isinstance(done, int):
             return done
         outside = done                  # only the vertex stage ran: classify and clip below
     elif nv:
+        nvch = max(1, -(-nv // VERTEX_CHUNK))
         per_chunk = B.entries("vchunks", (nvch,), np.int64)
         call_parallel("setup.vertex_worker", setup.vertex_worker, min(workers, nvch // 2 or 1),
-                      transform, pos, mvp, clip, gx, gy, width, height, snap, ortho,
-                      code, vX, vY, vK, VERTEX_CHUNK, per_chunk)
+                      verts, view, VERTEX_CHUNK, per_chunk)
         outside = int(per_chunk.sum())
     t_vertex = clock()
-    n_rej = n_clip = n_bad = 0
     direct = outside == 0
-    status, slot, sub, nsub, off = _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF
-    tri64 = _NO_TRI64
-    t1 = t2 = t_vertex
+    clips, tri64, ne, rejected, t1 = _NO_CLIPS, _NO_TRI64, nf, (0, 0, 0), t_vertex
     if not direct and nf:
-        status = B.entries("status", (nf,), np.int8)
-        n_rej, n_clip, n_bad = call("setup.classify", setup.classify, faces, code, status)
-        # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all
-        # set here: the reused buffer needs no clearing
-        slot = B.entries("slot", (nf,), np.int64)
-        t1 = clock()
-        if n_clip:
-            which = np.flatnonzero(status == ST_CLIP).astype(np.int64)
-            slot[which] = np.arange(n_clip)
-            sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
-            nsub = np.zeros(n_clip, np.int32)
-            tri64 = np.zeros((n_clip, 3, 4), np.float64)
-            call("setup.clip_triangles", setup.clip_triangles, transform, pos, mvp, clip, faces,
-                 which, gx, gy, sub, nsub, tri64)
-        t2 = clock()
-        off = B.entries("off", (nf + 1,), np.int64)
-        call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
-        ne = int(off[-1])
-    else:
-        ne = nf
-    orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, ne, coverage)
-    chunk = _face_chunk(nf)
-    nch = max(1, -(-nf // chunk))
-    est = B.entries("est", (nch, 5), np.int64)
-    counts = B.entries("bincounts", (nch, ntiles), np.int64)
-    bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)
-    if nf:
-        tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
-        call_parallel("binning.setup_worker", binning.setup_worker, min(workers, nch), tab, direct,
-                      clip, faces, status, slot, sub, nsub, off, width, height, cull_code, fcull,
-                      ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
-                      tile_size, tiles_x, chunk, est, counts)
-        es = est.sum(axis=0)
-    else:
-        counts[:] = 0
-        es = np.zeros(5, np.int64)
+        clips, tri64, ne, rejected, t1 = _classify_clip(B, faces, verts, view)
+    t2 = clock()
+    ent = _entry_arrays(B, ne, coverage)
+    work, es = _setup_count(B, faces, verts, view, clips, ent, direct, tiling, workers)
     t3 = clock()
-    bounds = _bounds(direct, off, chunk, nch, nf)
-    cursor = B.entries("cursor", (nch, ntiles), np.int64)
-    total = int(call("binning.bin_prefix", binning.bin_prefix, counts, nch, bin_off, cursor))
-    items = _ENTRIES.get("bin_items")
-    if items is None or items.shape[0] < total:     # kept (grown when too small) for next frames
-        items = _ENTRIES["bin_items"] = np.empty(max(total, 1 << 16), np.int32)
-    call_parallel("binning.fill_worker", binning.fill_worker, min(workers, nch), estat, edges,
-                  bbox, tile_size, tiles_x, width, height, nch, bounds, counts, items, cursor)
-    bin_items = items[:total]
-    B.bins = (bin_off, bin_items)
+    total = _fill(B, ent, view, work, direct, clips.off, nf, workers)
     t4 = clock()
     timings.update(vertex=t_vertex - t0, clip_setup=(t1 - t_vertex) + (t3 - t2), clip=t2 - t1,
                    bin=t4 - t3)
-    _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
-                 tiles_y)
-    return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                tiles_y, Clipped(status, slot, tri64))
+    _front_stats(stats, nf, rejected, ne, es, total, tiling)
+    return _bins(B, ent, work, total, view, tiling, Clipped(clips.status, clips.slot, tri64))
+
+
+def _vertices(B, clip, positions, mvp) -> Vertices:
+    """The vertex stage's arrays (the work buffers B, reused between frames)."""
+    nv = clip.shape[0]
+    transform = positions is not None
+    return Vertices(transform, positions if transform else _NO_POS, mvp if transform else _NO_MVP,
+                    clip, B.entries("vcode", (nv,), np.int8), B.entries("vX", (nv,), np.int64),
+                    B.entries("vY", (nv,), np.int64), B.entries("vK", (nv,), np.float64))
+
+
+def _classify_clip(B, faces, verts, view):
+    """Classification and the clipper, when some vertex lies outside a plane.
+    -> (Clips, the clipped triangles' float64 vertices, entries, (rejected, clipped,
+    non-finite), time after classification)."""
+    nf = faces.shape[0]
+    status = B.entries("status", (nf,), np.int8)
+    n_rej, n_clip, n_bad = call("setup.classify", setup.classify, faces, verts.code, status)
+    # slot[f] (index into sub) is only read for triangles with status ST_CLIP, which are all
+    # set here: the reused buffer needs no clearing
+    slot = B.entries("slot", (nf,), np.int64)
+    t1 = clock()
+    sub, nsub, tri64 = _NO_SUB, _NO_NSUB, _NO_TRI64
+    if n_clip:
+        which = np.flatnonzero(status == ST_CLIP).astype(np.int64)
+        slot[which] = np.arange(n_clip)
+        sub = np.zeros((n_clip, MAX_SUB, 3, 4), np.float64)
+        nsub = np.zeros(n_clip, np.int32)
+        tri64 = np.zeros((n_clip, 3, 4), np.float64)
+        call("setup.clip_triangles", setup.clip_triangles, verts, faces, which, view.gx, view.gy,
+             sub, nsub, tri64)
+    off = B.entries("off", (nf + 1,), np.int64)
+    call("setup.entry_offsets", setup.entry_offsets, status, slot, nsub, off)
+    return (Clips(status, slot, sub, nsub, off), tri64, int(off[-1]), (n_rej, n_clip, n_bad),
+            t1)
+
+
+def _setup_count(B, faces, verts, view, clips, ent, direct, tiling, workers):
+    """Triangle setup and the count pass (binning.setup_worker) in chunks, then the prefix sum.
+    -> (BinWork, entry counts (5,))."""
+    nf = faces.shape[0]
+    tile, tiles_x, tiles_y = tiling
+    ntiles = tiles_x * tiles_y
+    chunk = _face_chunk(nf)
+    nch = max(1, -(-nf // chunk))
+    work = BinWork(tile, tiles_x, chunk, B.entries("est", (nch, 5), np.int64),
+                   B.entries("bincounts", (nch, ntiles), np.int64),
+                   B.entries("bin_off", (ntiles + 1,), np.int64),
+                   B.entries("cursor", (nch, ntiles), np.int64), _NO_ITEMS)
+    if nf:
+        tab = stages.table_for([setup.SETUP_FACES[ent.fverts is not None]])
+        call_parallel("binning.setup_worker", binning.setup_worker, min(workers, nch), tab, direct,
+                      faces, verts, view, clips, ent, work)
+        es = work.est.sum(axis=0)
+    else:
+        work.counts[:] = 0
+        es = np.zeros(5, np.int64)
+    return work, es
+
+
+def _fill(B, ent, view, work, direct, off, nf, workers):
+    """The prefix sum and the fill pass (binning.fill_worker) into the process's bin items
+    (kept, grown when too small, for the next frames). -> total bin references."""
+    nch = work.counts.shape[0]
+    total = int(call("binning.bin_prefix", binning.bin_prefix, work.counts, nch, work.bin_off,
+                     work.cursor))
+    items = _items(total)
+    bounds = _bounds(direct, off, work.chunk, nch, nf)
+    call_parallel("binning.fill_worker", binning.fill_worker, min(workers, nch), ent,
+                  view.width, view.height, work._replace(items=items), nch, bounds)
+    return total
+
+
+def _items(total, grow=1):
+    """The process's bin items array, with room for `total` (grown to at least grow x its
+    size when not)."""
+    items = _ENTRIES.get("bin_items")
+    if items is None or items.shape[0] < total:
+        n = max(total, 1 << 16 if items is None else grow * items.shape[0])
+        items = _ENTRIES["bin_items"] = np.empty(n, np.int32)
+    return items
+
+
+def _bins(B, ent, work, total, view, tiling, hi) -> Bins:
+    bin_items = _ENTRIES["bin_items"][:total]
+    B.bins = (work.bin_off, bin_items)
+    return Bins(work.bin_off, bin_items, ent.orig, ent.edges, ent.bbox, ent.zplane, ent.fverts,
+                view.offs, tiling[0], tiling[1], tiling[2], hi)
 
 
 def serial_front(nf, nv) -> bool:
@@ -237,13 +263,12 @@ def serial_front(nf, nv) -> bool:
     return nf < PARALLEL_MIN_FACES and nv < 4 * VERTEX_CHUNK
 
 
-def _entry_arrays(B, ne, coverage):
-    """The setup's per-entry arrays for ne entries (the work buffers B, reused between frames):
-    original triangle, edge equations, bbox, depth plane, status, float-coverage vertices."""
+def _entry_arrays(B, ne, coverage) -> Entries:
+    """The setup's per-entry arrays for ne entries (the work buffers B, reused between frames)."""
     edges = B.entries("edges", (ne, 9), np.int64)
-    return (B.entries("orig", (ne,), np.int32), edges, B.entries("bbox", (ne, 4), np.int32),
-            B.entries("zplane", (ne, 5), np.float64), B.entries("estat", (ne,), np.int8),
-            _fverts(coverage, ne, edges))
+    return Entries(B.entries("orig", (ne,), np.int32), edges, B.entries("bbox", (ne, 4), np.int32),
+                   B.entries("zplane", (ne, 5), np.float64), B.entries("estat", (ne,), np.int8),
+                   _fverts(coverage, ne, edges))
 
 
 def _fverts(coverage, ne, edges):
@@ -253,8 +278,9 @@ def _fverts(coverage, ne, edges):
     return np.zeros((ne, 6), np.float32)
 
 
-def _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_size, tiles_x,
-                 tiles_y):
+def _front_stats(stats, nf, classified, ne, es, total, tiling):
+    n_rej, n_clip, n_bad = classified
+    tile, tiles_x, tiles_y = tiling
     stats.update(
         triangles_in=nf,
         triangles_outside=int(n_rej),
@@ -268,57 +294,45 @@ def _front_stats(stats, nf, n_rej, n_bad, n_clip, ne, es, total, ntiles, tile_si
         culled_no_sample=int(es[E_NO_SAMPLE]),
         rasterized=int(es[E_OK]),
         bin_refs=int(total),
-        tiles=ntiles,
-        tile_size=tile_size, tiles_x=tiles_x, tiles_y=tiles_y,
+        tiles=tiles_x * tiles_y,
+        tile_size=tile, tiles_x=tiles_x, tiles_y=tiles_y,
     )
 
 
 _TICKS = np.zeros(4, np.int64)
 
 
-def _front_serial(B, clip, faces, width, height, culls, ortho, offs, snap, gx, gy, transform,
-                  pos, mvp, code, vX, vY, vK, tile_size, tiles_x, ntiles, coverage, stats,
-                  timings, t0):
+def _front_serial(B, faces, verts, view, tiling, coverage, stats, timings, t0):
     """binning.front_serial: -> the frame's Bins, or (int) the number of vertices outside some
-    plane when there are any (then only the vertex stage ran). culls: (cull code, per-face
-    cull bits or the empty stand-in)."""
+    plane when there are any (then only the vertex stage ran)."""
     nf = faces.shape[0]
-    orig, edges, bbox, zplane, estat, fverts = _entry_arrays(B, nf, coverage)
-    est = B.entries("est", (1, 5), np.int64)
-    counts = B.entries("bincounts", (1, ntiles), np.int64)
-    bin_off = B.entries("bin_off", (ntiles + 1,), np.int64)
-    cursor = B.entries("cursor", (1, ntiles), np.int64)
-    items = _ENTRIES.get("bin_items")
-    if items is None:
-        items = _ENTRIES["bin_items"] = np.empty(1 << 16, np.int32)
-    tab = stages.table_for([setup.SETUP_FACES[fverts is not None]])
-    outside, total = call("binning.front_serial", binning.front_serial, tab, transform, pos, mvp,
-                          clip, gx, gy, width, height, snap, ortho, code, vX, vY, vK, faces,
-                          _NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF, culls[0], culls[1],
-                          offs, orig, edges, bbox, zplane, estat, fverts, tile_size, tiles_x, est,
-                          counts, bin_off, cursor, items, _TICKS)
+    tile, tiles_x, tiles_y = tiling
+    ntiles = tiles_x * tiles_y
+    ent = _entry_arrays(B, nf, coverage)
+    work = BinWork(tile, tiles_x, nf, B.entries("est", (1, 5), np.int64),
+                   B.entries("bincounts", (1, ntiles), np.int64),
+                   B.entries("bin_off", (ntiles + 1,), np.int64),
+                   B.entries("cursor", (1, ntiles), np.int64), _items(0))
+    tab = stages.table_for([setup.SETUP_FACES[ent.fverts is not None]])
+    outside, total = call("binning.front_serial", binning.front_serial, tab, faces, verts, view,
+                          _NO_CLIPS, ent, work, _TICKS)
     t_end = clock()
     if outside:
         return int(outside)
-    if total > items.shape[0]:      # grown (kept for the next frames), then the fill pass
-        items = _ENTRIES["bin_items"] = np.empty(max(total, 2 * items.shape[0]), np.int32)
-        cursor[0] = bin_off[:-1]
-        call_parallel("binning.fill_worker", binning.fill_worker, 1, estat, edges, bbox,
-                      tile_size, tiles_x, width, height, 1, _bounds(True, None, nf, 1, nf),
-                      counts, items, cursor)
+    if total > work.items.shape[0]:      # grown (kept for the next frames), then the fill pass
+        work.cursor[0] = work.bin_off[:-1]
+        call_parallel("binning.fill_worker", binning.fill_worker, 1, ent, view.width,
+                      view.height, work._replace(items=_items(total, 2)), 1,
+                      _bounds(True, None, nf, 1, nf))
         t_end = clock()
-    bin_items = items[:total]
-    B.bins = (bin_off, bin_items)
     # one call: its wall time split between the stages by their time stamp counts
     tk = np.diff(_TICKS)
     wall = t_end - t0
     share = tk / tk.sum() if tk.sum() > 0 else np.array([1.0, 0.0, 0.0])
     timings.update(vertex=wall * share[0], clip_setup=wall * share[1], clip=0.0,
                    bin=wall * share[2])
-    _front_stats(stats, nf, 0, 0, 0, nf, est[0], total, ntiles, tile_size, tiles_x,
-                 -(-height // tile_size))
-    return Bins(bin_off, bin_items, orig, edges, bbox, zplane, fverts, offs, tile_size, tiles_x,
-                -(-height // tile_size), _NO_HI)
+    _front_stats(stats, nf, (0, 0, 0), nf, work.est[0], total, tiling)
+    return _bins(B, ent, work, total, view, tiling, _NO_HI)
 
 
 def _workers():
@@ -343,6 +357,8 @@ _NO_OFF = np.zeros(1, np.int64)
 _NO_FCULL = np.zeros(0, np.int8)
 _NO_TRI64 = np.zeros((0, 3, 4), np.float64)
 _NO_HI = Clipped(_NO_STATUS, _NO_SLOT, _NO_TRI64)
+_NO_CLIPS = Clips(_NO_STATUS, _NO_SLOT, _NO_SUB, _NO_NSUB, _NO_OFF)
+_NO_ITEMS = np.zeros(0, np.int32)
 
 
 def visibility(clip, faces, width, height, spp=1, cull="none", projection="perspective",

@@ -22,6 +22,19 @@ from rasterizer.core.stages import (BOOL, F32_2, F64_2, I32_1, I32_2, I64, I64_1
                                     named_of)
 
 
+class BinWork(NamedTuple):
+    """The binning passes' tiling and work arrays (per chunk of triangles: setup_worker's
+    chunks, one for front_serial)."""
+    tile: int              # tile size (pixels, a power of two)
+    tiles_x: int
+    chunk: int             # triangles per chunk
+    est: np.ndarray        # (chunks, 5) int64 entry counts (ok, zero area, culled, off, none)
+    counts: np.ndarray     # (chunks, ntiles) int64 entries binned per chunk and tile
+    bin_off: np.ndarray    # (ntiles + 1,) int64 CSR offsets (bin_prefix)
+    cursor: np.ndarray     # (chunks, ntiles) int64 where each chunk's next entry of a tile goes
+    items: np.ndarray      # (capacity,) int32 the bins' entries (fill)
+
+
 class Geometry(NamedTuple):
     """The front end's output as the tile loop reads it: the setup entries, the CSR bins over
     the tiles, and the frame's triangles, sample pattern and size beside them."""
@@ -123,32 +136,30 @@ def bin_prefix(counts, nch, offsets, cursor):
 
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def fill_worker(state, w, estat, edges, bbox, tile, tiles_x, width, height, nch, bounds, counts,
-                items, cursor):
-    """The fill pass as a worker of the pool: chunk c (bounds[c]..bounds[c+1]-1, from the shared
-    counter) writes its entries into the bins at cursor[c]."""
+def fill_worker(state, w, ent, width, height, work, nch, bounds):
+    """The fill pass as a worker of the pool: chunk c (entries bounds[c]..bounds[c+1]-1, from
+    the shared counter) writes its entries (ent) into the bins work.items at work.cursor[c]."""
     if not enter(state):
         return False
     while True:
         c = fetch_add(state, NEXT, 1)
         if c >= nch:
             break
-        _walk(estat, edges, bbox, tile, tiles_x, width, height, bounds[c], bounds[c + 1],
-              counts[c], items, cursor[c])
+        _walk(ent.estat, ent.edges, ent.bbox, work.tile, work.tiles_x, width, height, bounds[c],
+              bounds[c + 1], work.counts[c], work.items, work.cursor[c])
     return True
 
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, off, width, height,
-                 cull, fcull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY,
-                 vK, tile, tiles_x, chunk, est, counts):
+def setup_worker(state, w, tab, direct, faces, verts, view, clips, ent, work):
     """Triangle setup (setup._setup_faces, a stage of tab) and the first binning pass in one, as
     a worker of the pool: chunk c (from the shared counter) sets up triangles [c*chunk,
-    (c+1)*chunk) and counts its entries' tiles into counts[c] (count_range).
-    est (nch, 5): entry counts per chunk."""
+    (c+1)*chunk) and counts its entries' tiles into work.counts[c] (count_range), its entry
+    counts into work.est[c]."""
     if not enter(state):
         return False
     nf = faces.shape[0]
+    chunk = work.chunk
     nch = -(-nf // chunk)
     while True:
         c = fetch_add(state, NEXT, 1)
@@ -156,51 +167,46 @@ def setup_worker(state, w, tab, direct, clip, faces, status, slot, sub, nsub, of
             break
         f0 = c * chunk
         f1 = min(nf, f0 + chunk)
-        est[c, :] = 0
-        counts[c, :] = 0
-        invoke(tab, F_SETUP_FACES, (f0, f1, direct, clip, faces, status, slot, sub, nsub, off,
-                                    width, height, cull, fcull, ortho, snap, offs, orig, edges,
-                                    bbox, zplane, estat, fverts, vX, vY, vK, est[c]))
-        count_range(estat, edges, bbox, tile, tiles_x, width, height, f0 if direct else off[f0],
-                    f1 if direct else off[f1], counts[c])
+        work.est[c, :] = 0
+        work.counts[c, :] = 0
+        invoke(tab, F_SETUP_FACES, (f0, f1, direct, faces, verts, view, clips, ent, work.est[c]))
+        count_range(ent.estat, ent.edges, ent.bbox, work.tile, work.tiles_x, view.width,
+                    view.height, f0 if direct else clips.off[f0], f1 if direct else clips.off[f1],
+                    work.counts[c])
     return True
 
 
 @njit(_nrt=False, cache=True, error_model="numpy")
-def front_serial(tab, transform, pos, mvp, clip, gx, gy, width, height, snap, ortho, code, vX,
-                 vY, vK, faces, status, slot, sub, nsub, off, cull, fcull, offs, orig, edges, bbox,
-                 zplane, estat, fverts, tile, tiles_x, est, counts, bin_off, cursor, items,
-                 ticks):
+def front_serial(tab, faces, verts, view, clips, ent, work, ticks):
     """A small mesh's whole front end in one call (no pool phases, no Python in between): the
     vertex stage over all vertices, and when none lies outside a plane (the direct case) the
     setup of every triangle (entry e = triangle e), the count pass, the prefix sum and the fill,
     as one chunk - the same steps and bins as vertex_worker, setup_worker, bin_prefix and
     fill_worker with one chunk. -> (vertices outside some plane, total bin references); with
-    outside > 0 only the vertex stage ran, and with total > len(items) the fill did not run
-    (the caller classifies and clips, or grows items and fills). status .. off: the clip
-    path's arrays (placeholders: not read in the direct case). ticks[:4] <- time stamps
-    (sched.cycles) at the start, after the vertex stage, after setup + count, at the end."""
-    nv = clip.shape[0]
+    outside > 0 only the vertex stage ran, and with total > len(work.items) the fill did not run
+    (the caller classifies and clips, or grows items and fills). clips: placeholders (not read
+    in the direct case). ticks[:4] <- time stamps (sched.cycles) at the start, after the vertex
+    stage, after setup + count, at the end."""
+    nv = verts.clip.shape[0]
     nf = faces.shape[0]
     ticks[0] = cycles()
-    outside = _project_range(transform, pos, mvp, clip, 0, nv, gx, gy, width, height, snap, ortho,
-                             code, vX, vY, vK)
+    outside = _project_range(verts, view, 0, nv)
     ticks[1] = cycles()
     if outside:
         ticks[2] = ticks[3] = ticks[1]
         return outside, 0
+    est, counts, cursor = work.est, work.counts, work.cursor
     est[0, :] = 0
     counts[0, :] = 0
     if nf:
-        invoke(tab, F_SETUP_FACES, (np.int64(0), np.int64(nf), True, clip, faces, status, slot,
-                                    sub, nsub, off, width, height, cull, fcull,
-                                    ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts,
-                                    vX, vY, vK, est[0]))
-        count_range(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0])
+        invoke(tab, F_SETUP_FACES, (np.int64(0), np.int64(nf), True, faces, verts, view, clips,
+                                    ent, est[0]))
+        count_range(ent.estat, ent.edges, ent.bbox, work.tile, work.tiles_x, view.width,
+                    view.height, 0, nf, counts[0])
     ticks[2] = cycles()
-    total = bin_prefix(counts, 1, bin_off, cursor)
-    if total <= items.shape[0]:
-        _walk(estat, edges, bbox, tile, tiles_x, width, height, 0, nf, counts[0], items,
-              cursor[0])
+    total = bin_prefix(counts, 1, work.bin_off, cursor)
+    if total <= work.items.shape[0]:
+        _walk(ent.estat, ent.edges, ent.bbox, work.tile, work.tiles_x, view.width, view.height,
+              0, nf, counts[0], work.items, cursor[0])
     ticks[3] = cycles()
     return outside, total

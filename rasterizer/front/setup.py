@@ -24,8 +24,8 @@ from rasterizer.core.limits import (CODE_NONFINITE, CULL_BACK, CULL_FRONT, E_CUL
                                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_SUB, ST_CLIP,
                                     ST_INSIDE, ST_NONFINITE, ST_REJECTED, SUBPIXEL, SUBPIXEL_BITS,
                                     SUBPIXEL_F, SUBPIXEL_MASK)
-from rasterizer.core.stages import (BOOL, F32_2, F64_1, F64_2, F64_3, F64_4, I8_1, I32_1, I32_2,
-                                    I64, I64_1, I64_2, NONE, declare_family, named_of)
+from rasterizer.core.stages import (BOOL, F32_2, F64, F64_1, F64_2, F64_3, F64_4, I8_1, I32_1,
+                                    I32_2, I64, I64_1, I64_2, NONE, declare_family, named_of)
 from rasterizer.core.sched import NEXT, enter, fetch_add
 
 
@@ -38,6 +38,66 @@ class Clipped(NamedTuple):
 
 
 CLIPPED = named_of(Clipped, I8_1, I64_1, F64_3)
+
+
+class Viewport(NamedTuple):
+    """The frame's target as the front end's kernels read it."""
+    width: int
+    height: int
+    gx: float             # the x/y guard band in NDC units (2 GUARD_BAND_PX / width, height)
+    gy: float
+    snap: int             # sub-pixel snapping step: 1 (8 bits) or 16 (coverage fixed4)
+    ortho: bool           # orthographic projection (depth key z/w, else -1/w)
+    cull: int             # CULL_* code for every triangle, unless fcull
+    fcull: np.ndarray     # (F,) int8 per-triangle cull bits (single-sided materials), or empty
+    offs: np.ndarray      # (S, 2) int64 sample offsets (sub-pixel units)
+
+
+VIEWPORT = named_of(Viewport, I64, I64, F64, F64, I64, BOOL, I64, I8_1, I64_2)
+
+
+class Vertices(NamedTuple):
+    """The vertex stage's input and output (per vertex)."""
+    transform: bool       # clip <- M @ (pos, 1); else clip is given (pos, mvp not read)
+    pos: np.ndarray       # (V, 3) float32 world positions
+    mvp: np.ndarray       # (4, 4) float64
+    clip: np.ndarray      # (V, 4) float32 clip coordinates
+    code: np.ndarray      # (V,) int8 outcodes (_outcode, CODE_NONFINITE)
+    vX: np.ndarray        # (V,) int64 snapped window x of an inside vertex (1/256 px)
+    vY: np.ndarray        # (V,) int64 snapped window y
+    vK: np.ndarray        # (V,) float64 depth key; NaN: w <= 0 or not inside
+
+
+VERTICES = named_of(Vertices, BOOL, F32_2, F64_2, F32_2, I8_1, I64_1, I64_1, F64_1)
+
+
+class Clips(NamedTuple):
+    """Classification and the clipper's output, as triangle setup reads it (placeholders when
+    no vertex lies outside a plane: the direct case never reads them)."""
+    status: np.ndarray    # (F,) int8 ST_* per triangle (classify)
+    slot: np.ndarray      # (F,) int64 row of sub/nsub of a triangle with status ST_CLIP
+    sub: np.ndarray       # (n_clip, MAX_SUB, 3, 4) float64 sub-triangles (clip_triangles)
+    nsub: np.ndarray      # (n_clip,) int32
+    off: np.ndarray       # (F + 1,) int64 first entry of each triangle (entry_offsets)
+
+
+CLIPS = named_of(Clips, I8_1, I64_1, F64_4, I32_1, I64_1)
+
+
+class Entries(NamedTuple):
+    """Triangle setup's output: one row per setup entry (a triangle, or a sub-triangle of a
+    clipped one), in submission order."""
+    orig: np.ndarray      # (E,) int32 input triangle
+    edges: np.ndarray     # (E, 9) int64 edge equations (A, B, C) x 3
+    bbox: np.ndarray      # (E, 4) int32 pixel bounds
+    zplane: np.ndarray    # (E, 5) float64 depth plane
+    estat: np.ndarray     # (E,) int8 E_* status
+    fverts: object        # (E, 6) float32 window coordinates (coverage float), else None
+
+
+def entries_type(fverts):
+    """The numba type of an Entries with (fverts true) or without the float32 vertices."""
+    return named_of(Entries, I32_1, I64_2, I32_2, F64_2, I8_1, F32_2 if fverts else NONE)
 
 
 @njit(cache=True, error_model="numpy")
@@ -63,11 +123,12 @@ def _mvp_row(pos, mvp, i, r):
 
 
 @njit(**INTERNAL_NRT)
-def _exact(transform, pos, mvp, clip, i, out, k):
+def _exact(verts, i, out, k):
     """out[k] <- the float64 clip coordinates of vertex i that classification and clipping use:
     M @ (p_i, 1) from the world position with `transform`, else the float32 clip coordinates."""
     for c in range(4):
-        out[k, c] = _mvp_row(pos, mvp, i, c) if transform else np.float64(clip[i, c])
+        out[k, c] = (_mvp_row(verts.pos, verts.mvp, i, c) if verts.transform
+                     else np.float64(verts.clip[i, c]))
 
 
 @njit(**INTERNAL_NRT)
@@ -90,8 +151,7 @@ def _outcode(x, y, z, w, gx, gy):
 
 
 @njit(**INTERNAL_NRT)
-def _project_range(transform, pos, mvp, clip, v0, v1, gx, gy, width, height, snap, ortho, code,
-                   vX, vY, vK):
+def _project_range(verts, view, v0, v1):
     """Once per vertex (a closed mesh shares each vertex among ~6 triangles): with `transform`
     the clip coordinates M @ (p, 1) in float64 from the world position, stored as float32 into
     clip; the outcode (_outcode, or CODE_NONFINITE) from the float64 values - the ones the
@@ -102,6 +162,10 @@ def _project_range(transform, pos, mvp, clip, v0, v1, gx, gy, width, height, sna
     Triangles that need no clipping are set up from these, exactly as _setup_one would from
     the same float32 coordinates. An inside vertex whose float32 coordinates overflowed
     (|w| > 3.4e38) counts as non-finite. -> number of vertices with a non-zero outcode."""
+    transform, pos, mvp, clip = verts.transform, verts.pos, verts.mvp, verts.clip
+    code, vX, vY, vK = verts.code, verts.vX, verts.vY, verts.vK
+    gx, gy, width, height, snap, ortho = (view.gx, view.gy, view.width, view.height, view.snap,
+                                          view.ortho)
     outside = 0
     for v in range(v0, v1):
         if transform:
@@ -153,8 +217,7 @@ def _code64(x, y, z, w, gx, gy):
 
 
 @njit(nogil=True, cache=True, error_model="numpy")
-def vertex_worker(state, w, transform, pos, mvp, clip, gx, gy, width, height, snap, ortho, code,
-                  vX, vY, vK, chunk, per_chunk):
+def vertex_worker(state, w, verts, view, chunk, per_chunk):
     """The vertex stage, one pass per vertex, as a worker of the pool (rasterizer.core.sched): chunks
     of `chunk` vertices from the shared counter; with `transform` world positions -> clip
     coordinates (into clip), outcodes and snapped window positions (_project_range).
@@ -162,7 +225,7 @@ def vertex_worker(state, w, transform, pos, mvp, clip, gx, gy, width, height, sn
     classifying)."""
     if not enter(state):
         return False
-    nv = clip.shape[0]
+    nv = verts.clip.shape[0]
     nch = -(-nv // chunk)
     while True:
         c = fetch_add(state, NEXT, 1)
@@ -170,8 +233,7 @@ def vertex_worker(state, w, transform, pos, mvp, clip, gx, gy, width, height, sn
             break
         v0 = c * chunk
         v1 = min(nv, v0 + chunk)
-        per_chunk[c] = _project_range(transform, pos, mvp, clip, v0, v1, gx, gy, width, height,
-                                      snap, ortho, code, vX, vY, vK)
+        per_chunk[c] = _project_range(verts, view, v0, v1)
     return True
 
 
@@ -218,7 +280,7 @@ def _plane_dist(p, i, plane, gx, gy):
 
 
 @njit(cache=True, error_model="numpy")
-def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub, tri64):
+def clip_triangles(verts, faces, which, gx, gy, sub, nsub, tri64):
     """Sutherland-Hodgman in float64 for the triangles listed in `which` -> fan sub-triangles.
     Serial: only triangles crossing a plane come here, a small share of any real mesh.
 
@@ -235,11 +297,12 @@ def clip_triangles(transform, pos, mvp, clip, faces, which, gx, gy, sub, nsub, t
     b = np.empty((12, 4))
     ao = np.empty((12, 4))          # what setup snaps (float32 for original vertices)
     bo = np.empty((12, 4))
+    clip = verts.clip
     for j in range(which.shape[0]):
         f = which[j]
         for k in range(3):
             i = faces[f, k]
-            _exact(transform, pos, mvp, clip, i, a, k)
+            _exact(verts, i, a, k)
             for c in range(4):
                 ao[k, c] = np.float64(clip[i, c])
                 tri64[j, k, c] = a[k, c]
@@ -461,17 +524,28 @@ def _edge(edges, e, k, aX, aY, bX, bY):
 
 
 @njit(**INTERNAL_NRT)
-def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, width, height, cull0,
-                 fcull, ortho, snap, offs, orig, edges, bbox, zplane, estat, fverts, vX, vY, vK,
-                 est):
-    """Fill the entries of input triangles f0..f1-1: orig index, edges (E,9) int64, bbox (E,4)
-    int32, zplane (E,5), estat. direct: no vertex lies outside any plane, so every triangle is
-    inside and entry e = triangle f (status, slot, sub, nsub and off are not read); else the
-    entries of triangle f are off[f]..off[f+1]-1 (sub-triangles of a clipped one in `sub`).
-    Unclipped triangles use the per-vertex snapped positions (vX, vY, vK). `fverts` is None
-    except for the float32 coverage variant (accuracy ladder). est[:5] += entry counts (ok,
-    zero area, culled by facing, offscreen, no sample). fcull (F,) int8: each triangle's cull
-    bits (single-sided materials), or empty: cull0 for every triangle."""
+def _setup_faces(f0, f1, direct, faces, verts, view, clips, ent, est):
+    """Fill the entries (ent) of input triangles f0..f1-1: orig index, edges (E,9) int64, bbox
+    (E,4) int32, zplane (E,5), estat. direct: no vertex lies outside any plane, so every
+    triangle is inside and entry e = triangle f (clips is not read); else the entries of
+    triangle f are clips.off[f]..off[f+1]-1 (sub-triangles of a clipped one in clips.sub).
+    Unclipped triangles use the per-vertex snapped positions (verts.vX, vY, vK). ent.fverts is
+    None except for the float32 coverage variant (accuracy ladder). est[:5] += entry counts
+    (ok, zero area, culled by facing, offscreen, no sample). view.fcull (F,) int8: each
+    triangle's cull bits (single-sided materials), or empty: view.cull for every triangle."""
+    _setup_range(f0, f1, direct, faces, verts, view, clips, ent, ent.fverts, est)
+
+
+@njit(**INTERNAL_NRT)
+def _setup_range(f0, f1, direct, faces, verts, view, clips, ent, fverts, est):
+    # _setup_faces with fverts an argument (its None compiles the float32 path out)
+    clip, status, slot, sub, nsub, off = (verts.clip, clips.status, clips.slot, clips.sub,
+                                          clips.nsub, clips.off)
+    width, height, cull0, fcull, ortho, snap, offs = (view.width, view.height, view.cull,
+                                                      view.fcull, view.ortho, view.snap,
+                                                      view.offs)
+    orig, edges, bbox, zplane, estat = ent.orig, ent.edges, ent.bbox, ent.zplane, ent.estat
+    vX, vY, vK = verts.vX, verts.vY, verts.vK
     per_face = fcull.shape[0] != 0
     for f in range(f0, f1):
         cull = fcull[f] if per_face else cull0
@@ -517,8 +591,7 @@ def _setup_faces(f0, f1, direct, clip, faces, status, slot, sub, nsub, off, widt
             est[4] += 1 if st == E_NO_SAMPLE else 0
 
 
-_SETUP_HEAD = (I64, I64, BOOL, F32_2, I32_2, I8_1, I64_1, F64_4, I32_1, I64_1, I64, I64, I64,
-               I8_1, BOOL, I64, I64_2, I32_1, I64_2, I32_2, F64_2, I8_1)
 F_SETUP_FACES, SETUP_FACES = declare_family(
     "setup._setup_faces", _setup_faces,
-    [_SETUP_HEAD + (fv, I64_1, I64_1, F64_1, I64_1) for fv in (NONE, F32_2)])
+    [(I64, I64, BOOL, I32_2, VERTICES, VIEWPORT, CLIPS, entries_type(fv), I64_1)
+     for fv in (False, True)])
