@@ -2,16 +2,19 @@
 
 scenes/softbox.yaml (Spot on a floor) at 700², 1 spp, with only its softbox (3 × 2, radiance
 1.8) against the same scene lit by a point light at the softbox's centre of intensity L·A =
-10.8 (the far-field equivalent), one Renderer each, in interleaved rounds. Area lights are
-unshadowed (no soft shadows yet), so the point light is unshadowed too. Frame times are the
-frame's own timer (frame.stats timings, JIT excluded).
+10.8 (the far-field equivalent), one Renderer each, in interleaved rounds: both unshadowed,
+and both shadowed (the point light's default cube map, Shadow(); the softbox's default soft
+shadow, AreaShadow(): 4 × 4 maps of 512²), each against the point light of its kind. Maps are
+kept between frames (a still camera and scene: a turntable's case). Frame times are the frame's
+own timer (frame.stats timings, JIT excluded).
 """
 import copy
 
 from .rounds import header, interleaved, row
 from .stats import spread
 
-KINDS = ("point light", "area light")
+KINDS = ("point light", "area light", "point light, shadowed", "area light, soft shadow")
+BASE = {k: ("point light, shadowed" if "shad" in k else "point light") for k in KINDS}
 SIZES = ((700, 700),)
 CENTRE, SIZE, RADIANCE = [0.0, 2.2, 0.6], (3.0, 2.0), 1.8
 
@@ -23,10 +26,14 @@ def scene(repo, assets, width, height, kind):
                                           "render.samples=1"], assets=[str(assets)])
     sc = copy.deepcopy(sc)
     box = sc.lights.areas[0]
-    sc.lights.areas = [box] if kind == "area light" else []
-    if kind == "point light":
-        sc.lights.points = [rasterizer.PointLight(position=CENTRE,
-                                                  intensity=RADIANCE * SIZE[0] * SIZE[1])]
+    area = kind.startswith("area")
+    sc.lights.areas = [box] if area else []
+    if area and "shadow" in kind:
+        box.shadow = rasterizer.AreaShadow()
+    if not area:
+        sc.lights.points = [rasterizer.PointLight(
+            position=CENTRE, intensity=RADIANCE * SIZE[0] * SIZE[1],
+            shadow=rasterizer.Shadow() if "shadow" in kind else None)]
     return sc
 
 
@@ -43,10 +50,12 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, threads=2):
             for w, h in sizes for k in KINDS}
     times = interleaved(ctx, "area lights", rend, rounds, frames, warmup, n)
     rows = [{"size": [w, h], "kind": k,
-             **row(times[(w, h, k)], times[(w, h, KINDS[0])], rounds, frames, "vs_point")}
+             **row(times[(w, h, k)], times[(w, h, BASE[k])], rounds, frames, "vs_point")}
             for w, h in sizes for k in KINDS]
     return {"workload": "Spot on a floor under a 3×2 softbox (scenes/softbox.yaml, 1 spp, "
-                        "unshadowed) vs a point light of intensity L·A at its centre",
+                        "unshadowed, and soft-shadowed by 4 × 4 maps of 512²) vs a point light of "
+                        "intensity L·A at its centre (unshadowed, and with a cube shadow map; "
+                        "maps kept between frames)",
             "threads": n, "rounds": rounds, "frames": frames, "warmup": warmup, "rows": rows}
 
 
@@ -57,7 +66,7 @@ def markdown(m):
         return ["", f"## Area lights — skipped: {m['skipped']}"]
     lines = ["", f"## Area lights: {m['workload']}", "",
              header(m) + "; per round: each round's median.", "",
-             "| frame | light | ms | vs point light | per round |", "|---|---|---:|---:|---|"]
+             "| frame | light | ms | vs point light (of the same kind) | per round |", "|---|---|---:|---:|---|"]
     for r in m["rows"]:
         lines.append(f"| {r['size'][0]}×{r['size'][1]} | {r['kind']} | {spread(r['frame'])} | "
                      f"{r['vs_point']:.2f}× | "

@@ -44,7 +44,7 @@ SECTIONS = (
                           "(benchmarks/filtering.py)"),
             "filtering", "run", "filtering", "frames"),
     Section("area-lights", ("Spot under a 3x2 softbox 700^2: the area light vs a point light of",
-                            "intensity L*A (benchmarks/area.py)"),
+                            "intensity L*A, unshadowed and shadowed (benchmarks/area.py)"),
             "area", "run", "area_lights", "frames"),
     Section("startup", ("fresh processes: warm `raster render` of games101/texture.yaml vs the peer's",
                         "whole process, per shipped scene Renderer() with an empty and a warm asset",

@@ -158,8 +158,8 @@ def test_filtering_section_tiny():
 
 
 def test_area_lights_section_tiny():
-    """The area-lights section on a tiny frame: both kinds, the ratio to the point light, its
-    table."""
+    """The area-lights section on a tiny frame: unshadowed and shadowed kinds, each area light's
+    ratio to the point light of its kind, its table."""
     import pytest
     from benchmarks import area
     from benchmarks.scenes import find_assets
@@ -172,11 +172,12 @@ def test_area_lights_section_tiny():
     Ctx.assets = assets
     m = area.run(Ctx(), rounds=2, frames=1, warmup=0, sizes=((48, 48),), threads=1)
     assert [r["kind"] for r in m["rows"]] == list(area.KINDS)
-    assert m["rows"][0]["vs_point"] == 1
+    assert m["rows"][0]["vs_point"] == 1 and m["rows"][2]["vs_point"] == 1
     for r in m["rows"]:
         _summary_ok(r["frame"])
     md = "\n".join(area.markdown(m))
     assert "| 48×48 | area light |" in md and "vs point light" in md
+    assert "| 48×48 | area light, soft shadow |" in md
 
 
 def test_startup_section_reports_every_target_with_its_verdict():
