@@ -62,6 +62,96 @@ def _edge(ax, ay, az, bx, by, bz, nx, ny, nz):
     return math.atan2(s, ax * bx + ay * by + az * bz) * (cx * nx + cy * ny + cz * nz) / s
 
 
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def atan2_pos(s, c):
+    """atan2(s, c) in [0, π] for s > 0, without a libm call and without branches (selects), so
+    that a loop over samples calling it vectorizes: Cephes' atan (reduction to [0, 0.66] or
+    around tan(π/4), then t + t·z·P(z)/Q(z), z = t²), relative error ~2e-16; odd in t with
+    leading term t, so tiny angles (the point-light limit) keep full relative precision."""
+    a = abs(c)
+    flip = a < s                          # above π/4: π/2 - atan(a/s)
+    x = (a if flip else s) / (s if flip else a)
+    big = x > 0.66
+    base = 0.7853981633974483 if big else 0.0
+    x = (x - 1.0) / (x + 1.0) if big else x
+    z = x * x
+    p = ((((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
+           - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
+         - 6.485021904942025371773e1)
+    q = (((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
+           + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
+         + 1.945506571482613964425e2)
+    t = base + (x + x * z * p / q)
+    t = 1.5707963267948966 - t if flip else t
+    return 3.141592653589793 - t if c < 0.0 else t
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _edge_v(ax, ay, az, bx, by, bz, nx, ny, nz):
+    # _edge without branches or calls (atan2_pos), for the vectorized diffuse pass
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    s2 = cx * cx + cy * cy + cz * cz
+    ok = s2 > 0.0
+    s = math.sqrt(s2 if ok else 1.0)
+    r = atan2_pos(s, ax * bx + ay * by + az * bz) * (cx * nx + cy * ny + cz * nz) / s
+    return r if ok else 0.0
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz, nx, ny, nz):
+    """Whether every corner of the quad (relative corners as in shade_area) is above the
+    horizon n·a >= 0: the diffuse polygon needs no clipping."""
+    return ((dx - wx - hx) * nx + (dy - wy - hy) * ny + (dz - wz - hz) * nz >= 0.0
+            and (dx - wx + hx) * nx + (dy - wy + hy) * ny + (dz - wz + hz) * nz >= 0.0
+            and (dx + wx + hx) * nx + (dy + wy + hy) * ny + (dz + wz + hz) * nz >= 0.0
+            and (dx + wx - hx) * nx + (dy + wy - hy) * ny + (dz + wz - hz) * nz >= 0.0)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def diffuse_pass(m, pos, nrm, kd, L, rgb):
+    """rgb[:, :m] += the diffuse term of area light row L for the samples that need no
+    clipping (in front of the light, a usable normal, every corner above the horizon): the
+    same arithmetic as shade_area's (so the same values), as one branch-free loop LLVM
+    vectorizes (libm's atan2 per edge was most of the stage's time). shade_area does the
+    others (_unclipped tells them apart). -> how many samples it left to shade_area."""
+    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
+    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
+    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
+    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
+    left = 0
+    for k in range(m):
+        px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+        dx, dy, dz = cx - px, cy - py, cz - pz
+        side = -(dx * lnx + dy * lny + dz * lnz)
+        nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+        n2 = nx * nx + ny * ny + nz * nz
+        usable = n2 > 1e-30
+        ni = 1.0 / math.sqrt(n2 if usable else 1.0)
+        nx, ny, nz = nx * ni, ny * ni, nz * ni
+        good = side > 0.0 and usable and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                    nx, ny, nz)
+        a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
+        a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
+        a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
+        a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
+        t = (_edge_v(a0x, a0y, a0z, a1x, a1y, a1z, nx, ny, nz)
+             + _edge_v(a1x, a1y, a1z, a2x, a2y, a2z, nx, ny, nz)
+             + _edge_v(a2x, a2y, a2z, a3x, a3y, a3z, nx, ny, nz)
+             + _edge_v(a3x, a3y, a3z, a0x, a0y, a0z, nx, ny, nz))
+        e = F(abs(0.5 * t))
+        r0 = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
+        r1 = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
+        r2 = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
+        rgb[0, k] = r0 if good else rgb[0, k]
+        rgb[1, k] = r1 if good else rgb[1, k]
+        rgb[2, k] = r2 if good else rgb[2, k]
+        left += 0 if good else 1
+    return left
+
+
 @njit(fastmath=FASTMATH, **INTERNAL)
 def _corner(i, q):
     # corner i of the quad q = (x0, y0, z0, ..., x3, y3, z3)
@@ -234,6 +324,9 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
         soft = False
         if smap is not None:
             soft = L[LX_SHADOW] >= F(0)
+        if not soft:
+            if diffuse_pass(m, pos, nrm, kd, L, rgb) == 0 and ks is None:
+                continue                    # every sample done
         for k in range(m):
             px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
             dx, dy, dz = cx - px, cy - py, cz - pz
@@ -251,7 +344,9 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                  dx - wx + hx, dy - wy + hy, dz - wz + hz,
                  dx + wx + hx, dy + wy + hy, dz + wz + hz,
                  dx + wx - hx, dy + wy - hy, dz + wz - hz)
-            e = F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
+            done = not soft and side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                          nx, ny, nz)   # diffuse_pass's
+            e = F(0) if done else F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
             vs = F(1)
             if soft:
                 vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
@@ -262,9 +357,10 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                                          face_normals[g, 1], face_normals[g, 2], vx * vi, vy * vi,
                                          vz * vi, pw, ks is not None, L, smap, sinfo)
                 e *= vd
-            rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
-            rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
-            rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
+            if not done:
+                rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
+                rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
+                rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
             if ks is not None:
                 vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
                 vl = math.sqrt(vx * vx + vy * vy + vz * vz)
