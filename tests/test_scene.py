@@ -600,7 +600,7 @@ NM = "textures:\n  b: {type: bricks_normal}\n  h: {type: noise}\nobjects:\n  - p
      'memory_limit, transparency, k_buffer'),
     (NM + "      normal_maps: {texture: b}\n", "7: objects[0].material.normal_maps",
      'unknown key "normal_maps" (did you mean "normal_map"?); allowed: shader, color, ka, ks, shininess, '
-     'normal_map, bump, displacement, tangent_frame, alpha_mode, opacity, alpha_cutoff, cast_shadows, metallic, roughness, emissive'),
+     'normal_map, bump, displacement, tangent_frame, alpha_mode, opacity, alpha_cutoff, cast_shadows, double_sided, metallic, roughness, emissive'),
     (NM + "      normal_map: b\n", "7: objects[0].material.normal_map",
      'expected a mapping for a normal map like {texture: b}, got a string "b"'),
     (NM + "      normal_map: {space: tangent}\n", "7: objects[0].material.normal_map",
