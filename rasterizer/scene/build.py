@@ -21,7 +21,7 @@ import numpy as np
 from rasterizer.assets.gltf import is_gltf
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, is_pipe
-from rasterizer.core.limits import MIP_FILTERS
+from rasterizer.core.limits import MESH_EXTENSIONS, MIP_FILTERS
 from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
@@ -302,9 +302,15 @@ class _Builder:
         return transform_matrix(vals), (vals or None)
 
 
+def is_mesh_scene(path) -> bool:
+    """Whether a scene path is a mesh file rendered as a whole scene (by its extension)."""
+    return Path(path).suffix.lower() in MESH_EXTENSIONS
+
+
 def _read_source(source):
-    """-> (data, lines, display file name or None, scene Path or None). A .gltf / .glb file is
-    the scene {objects: [{mesh: the file}]} (gltf_scene: its materials, cameras and lights)."""
+    """-> (data, lines, display file name or None, scene Path or None). A mesh file (.obj, .ply,
+    .stl, .off, .npz, .gltf, .glb) is the scene {objects: [{mesh: the file}]}: a glTF file with its
+    materials, cameras and lights (gltf_scene), any other with a camera framing it (_mesh_camera)."""
     if source is None:
         source = DEFAULT_SCENE
     if isinstance(source, dict):
@@ -318,7 +324,7 @@ def _read_source(source):
             return data, lines, "<stdin>", None      # relative paths: the current folder
         path = Path(os.path.expanduser(str(source)))
         name = str(source)
-        if is_gltf(path):
+        if is_mesh_scene(path):
             return {"objects": [{"name": path.stem, "mesh": path.name}]}, {}, name, path
         data, lines = parse_yaml(read_scene_file(path, name), name)
         if is_pipe(path):                   # <(gen): relative paths from the current folder
@@ -481,7 +487,10 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
                                    source=source, primitive=prim, transform=spec))
 
     gltf_source = is_gltf(spath) if spath else False
+    mesh_source = not gltf_source and spath is not None and is_mesh_scene(spath)
     camera = _file_camera(v, camera, assets, render, gltf_source)
+    if mesh_source:
+        camera = _mesh_camera(camera, data.get("camera"), objects, render)
     given = data.get("render") or {}
     if gltf_source and camera.aspect and "width" not in given and "height" not in given:
         render.width = max(1, round(render.height * camera.aspect))   # the camera's own shape
@@ -490,7 +499,7 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                   textures=textures, objects=objects, data=data)
     cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
-    camera_given = (None if gltf_source or "eye" in cam or "target" in cam
+    camera_given = (None if gltf_source or mesh_source or "eye" in cam or "target" in cam
                     or cam.get("from_file") is not None else set(cam))
     mark_defaults(scene, camera_given=camera_given,
                   lights_given="lights" in data or getattr(lights, "default_rig", False))
@@ -528,6 +537,21 @@ def _file_camera(v, camera, assets, render, gltf_source):
     total = sum(len(a.g.cameras) for _, a, _ in assets)
     v.fail(("camera", "from_file"), f"camera index {which} out of range: the scene's glTF files "
            f"have {total} camera(s)")
+
+
+def _mesh_camera(camera, given, objects, render):
+    """The camera of a mesh file given as the scene: one framing the mesh (framing_camera, the
+    camera's fov and aspect), unless the overrides place the camera (camera.eye or .target)."""
+    given = given if isinstance(given, dict) else {}
+    if "eye" in given or "target" in given or camera.type != "perspective":
+        return camera
+    pts = np.concatenate([o.mesh.positions.astype(np.float64) @ o.model[:3, :3].T + o.model[:3, 3]
+                          for o in objects])
+    framed = framing_camera(pts.min(axis=0), pts.max(axis=0), fov=camera.fov,
+                            aspect=render.width / render.height)
+    if "near" in given or "far" in given:
+        framed.near, framed.far = camera.near, camera.far
+    return framed
 
 
 def _file_lights(lights, assets, camera, objects):
