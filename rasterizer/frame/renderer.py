@@ -29,7 +29,6 @@ from rasterizer.prepare.prepared import (attributes, face_culls, movable_copy, p
 from rasterizer.scene import defaults as scene_defaults
 from rasterizer.scene.budget import out_of_memory
 from rasterizer.scene.model import parse_transform
-from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 
 from rasterizer.core.limits import (AOV_NAMES, F32_MAX, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED,
                                     TS_CLAMPED, TS_COVERED, TS_FRAGMENTS, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED,
@@ -232,7 +231,8 @@ class Renderer:
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
         clip = self._clip
-        lit = self._lights(threads, stats, timings)      # shadow maps first: they share the
+        lit = self._lights(threads, stats, timings,      # shadow maps first: they share the
+                           self._mvp(view, proj))
         bins = pipeline.front_end(clip, geo.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
                                   r.coverage, stats, timings, positions=geo.positions,
                                   mvp=self._mvp(view, proj), workers=threads,
@@ -241,23 +241,22 @@ class Renderer:
         ntiles = bins.tiles_x * bins.tiles_y
         vis = None
         if keep_vis:
-            vis = vb.visibility_arrays() + (vb.clean_tiles(bins.tile, ntiles),)
+            vis = vb.tile_buffers(bins.tile, ntiles)
         color_clean, image_clean = fb.outputs(bins.tile, ntiles, r.background,
                                               (r.color_space, float(r.exposure)))
         image8 = None
         if encode8 and not reference:
             image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
         linear = linear or image8 is None
-        outp = (fb.color if linear else pipeline.NO_COLOR, fb.bg, color_clean, image_clean,
-                r.color_space == "srgb",
-                np.float32(2.0 ** r.exposure), SRGB8_BASE, SRGB8_THR, fb.tstats)
+        outp = pipeline.outputs(fb.color if linear else pipeline.NO_COLOR, fb.bg, color_clean,
+                                image_clean, image8, r.color_space, r.exposure, fb.tstats)
         prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
         packed = self._packed()
         oit = alpha_px = None
         if self.effects.blend or self.effects.mask:
             bins, oit, alpha_px = self._transparency(bins, packed, stats)
         tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
-                                    packed.materials(eye, cam, lit), outp, vis, image8, prof,
+                                    packed.materials(eye, cam, lit), outp, vis, prof,
                                     packed.mat_i.shape[0], workers=threads, oit=oit)
         t1 = clock()
         timings["tiles"] = t1 - t0
@@ -325,7 +324,7 @@ class Renderer:
         return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
                      image8=image8, transfer=(r.color_space, float(r.exposure)))
 
-    def _lights(self, threads, stats, timings):
+    def _lights(self, threads, stats, timings, view=None):
         """The frame's light table, shadow maps and map table (rasterizer.tiles.lighting): empty for a
         scene of unshadowed point lights (the seed's Blinn-Phong kernel runs), the maps rendered
         only when a light changed since the last frame (rasterizer.frame.shadows, imported only for
@@ -349,7 +348,8 @@ class Renderer:
         if self.effects.mask or self.effects.blend:
             alpha = self._shadow_alpha()
         return sm.update(lights, self.scene.render.tile_size, threads, stats, timings,
-                         geometry=self._geo, version=self.geometry_version, alpha=alpha)
+                         geometry=self._geo, version=self.geometry_version, alpha=alpha,
+                         view=view)
 
     def _shadow_alpha(self):
         """What the shadow maps need of mask and blend materials (ShadowMaps.update's alpha):
