@@ -62,8 +62,6 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
     --golden-dir (e.g. `raster golden check --scenes my_scenes --golden-dir my_goldens`).
     """
     golden_dir = old_golden_dir or golden_dir     # --dir: the name before 0.2
-    from rasterizer.core import metrics
-    from rasterizer.frame import output
 
     root = Path(scenes_dir)
     if not root.is_dir():
@@ -86,37 +84,10 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
     results = []
     rendered = _render_goldens(scenes, names, gdir, overrides, assets, width, d, f"golden {action}")
     for path, (res, img8) in zip(scenes, rendered):
-        name = names[path]
-        gpath = gdir / name
         results.append(res)
-        if img8 is None:
-            continue
-        gw, gh = res.pop("_render")
-        res.update(width=gw, height=gh, samples=res.pop("_samples"))
-        if action == "update":
-            write_one(gpath, lambda t: output.save_png8(t, img8))
-            res["status"] = "updated"
-            continue
-        if not gpath.is_file():
-            res.update(status="failed",
-                       reason=f"no golden image {gpath} (run '{hint}')")
-            _write_failure(ddir, name, img8, None, threshold, res)
-            continue
-        actual = metrics.as_pixels(img8)
-        try:
-            ref = load_image(gpath)
-            m = compare_pixels(actual, ref, threshold)
-        except CliFailure as e:
-            res.update(status="failed", reason=f"{e.message} (run '{hint}')")
-            _write_failure(ddir, name, img8, None, threshold, res)
-            continue
-        why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
-        res.update({k: m[k] for k in ("rmse", "psnr", "max_abs", "pixels_over", "share_over")})
-        if why:
-            res.update(status="failed", reason="; ".join(why))
-            _write_failure(ddir, name, img8, (actual, ref), threshold, res)
-        else:
-            res["status"] = "ok"
+        if img8 is not None:
+            _judge(action, res, img8, names[path], gdir, ddir, hint,
+                   (max_rmse, min_psnr, max_pixels, threshold))
     known = set(names.values())
     stale = sorted(p.name for p in gdir.glob("*.png") if p.name not in known) if gdir.is_dir() else []
     counts = {s: sum(1 for r in results if r["status"] == s)
@@ -125,23 +96,62 @@ def golden(action, golden_dir, old_golden_dir, diff_dir, scenes_dir, width, max_
         echo_json({"action": action, "dir": str(gdir), "diff_dir": str(ddir), "results": results,
                    "stale_goldens": stale, **counts})
     else:
-        for r in results:
-            line = f"{r['status']:<8} {r['scene']}"
-            if "rmse" in r:
-                psnr = "inf" if math.isinf(r["psnr"]) else f"{r['psnr']:.2f}"
-                line += f"  RMSE {r['rmse']:.6f}  PSNR {psnr} dB  changed px {r['pixels_over']}"
-            if r["status"] == "updated":
-                line += f"  -> {r['golden']} ({r['width']}x{r['height']})"
-            if r.get("reason"):
-                line += f"  ({r['reason']})"
-            if r.get("diff"):
-                line += f"  diff {r['diff']}"
-            click.echo(line)
-        for s in stale:
-            click.echo(f"note: {gdir / s} matches no scene (stale golden?)")
-        parts = [f"{counts[k]} {k}" for k in ("ok", "updated", "failed", "skipped") if counts[k]]
-        click.echo(f"golden {action}: " + ", ".join(parts))
+        _print_report(action, results, stale, counts, gdir)
     return 1 if counts["failed"] else 0
+
+
+def _judge(action, res, img8, name, gdir: Path, ddir: Path, hint, limits):
+    """One rendered scene: write its golden (update) or compare it with its golden (check) under
+    limits = (max_rmse, min_psnr, max_pixels, threshold) -> res["status"] (and the failure files)."""
+    from rasterizer.core import metrics
+    from rasterizer.frame import output
+
+    max_rmse, min_psnr, max_pixels, threshold = limits
+    gpath = gdir / name
+    gw, gh = res.pop("_render")
+    res.update(width=gw, height=gh, samples=res.pop("_samples"))
+    if action == "update":
+        write_one(gpath, lambda t: output.save_png8(t, img8))
+        res["status"] = "updated"
+        return
+    if not gpath.is_file():
+        res.update(status="failed", reason=f"no golden image {gpath} (run '{hint}')")
+        _write_failure(ddir, name, img8, None, threshold, res)
+        return
+    actual = metrics.as_pixels(img8)
+    try:
+        ref = load_image(gpath)
+        m = compare_pixels(actual, ref, threshold)
+    except CliFailure as e:
+        res.update(status="failed", reason=f"{e.message} (run '{hint}')")
+        _write_failure(ddir, name, img8, None, threshold, res)
+        return
+    why = metrics.verdict(m, max_rmse, min_psnr, max_pixels)
+    res.update({k: m[k] for k in ("rmse", "psnr", "max_abs", "pixels_over", "share_over")})
+    if why:
+        res.update(status="failed", reason="; ".join(why))
+        _write_failure(ddir, name, img8, (actual, ref), threshold, res)
+    else:
+        res["status"] = "ok"
+
+
+def _print_report(action, results, stale, counts, gdir: Path):
+    for r in results:
+        line = f"{r['status']:<8} {r['scene']}"
+        if "rmse" in r:
+            psnr = "inf" if math.isinf(r["psnr"]) else f"{r['psnr']:.2f}"
+            line += f"  RMSE {r['rmse']:.6f}  PSNR {psnr} dB  changed px {r['pixels_over']}"
+        if r["status"] == "updated":
+            line += f"  -> {r['golden']} ({r['width']}x{r['height']})"
+        if r.get("reason"):
+            line += f"  ({r['reason']})"
+        if r.get("diff"):
+            line += f"  diff {r['diff']}"
+        click.echo(line)
+    for s in stale:
+        click.echo(f"note: {gdir / s} matches no scene (stale golden?)")
+    parts = [f"{counts[k]} {k}" for k in ("ok", "updated", "failed", "skipped") if counts[k]]
+    click.echo(f"golden {action}: " + ", ".join(parts))
 
 
 def _update_hint(ctx) -> str:
@@ -192,7 +202,6 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
     """-> [(result dict, uint8 image or None)] per scene, rendered at the golden size in this
     process or on the cluster; a scene that fails or lacks assets gets its status here."""
     import rasterizer
-    from rasterizer.frame import output
     from rasterizer.core.errors import RenderError, SceneError
 
     out = []
