@@ -73,20 +73,20 @@ _new: set = set()         # variants first compiled/loaded since the last reset_
 _jit_total = [0.0]        # seconds spent compiling/loading in this process
 
 
-def init_target_without_blas():
-    """Initialise numba's CPU target now, without its BLAS/LAPACK bindings. The first kernel a
-    process compiles or loads makes numba set up its target, and that imports scipy.linalg for
-    numba's np.dot/linalg support when SciPy is installed - 0.2-0.3 s of a 0.6 s warm
-    `raster render`. The renderer's kernels use no BLAS, so command-line processes (cli, the
-    cold-start helper) call this first: scipy.linalg.cython_blas is hidden while the target is
-    set up (numba then leaves out its BLAS-backed functions) and visible again afterwards, for
-    anything else in the process. Library users are not affected: import rasterizer does not
-    call it."""
+_target = {"ready": False, "no_blas": False}
+
+
+def _refresh_target():
+    """numba's full CPU target set-up (typing and target registries, the BLAS-backed functions
+    unless init_target_without_blas() asked for none): what compiling a kernel needs."""
     import sys
     from numba.core.registry import cpu_target
+    if _target["ready"]:
+        return
     # cffi likewise: numba's cffi typing imports cffi and pycparser (~40 ms) for kernels that
     # call cffi functions, which the renderer has none of
-    hidden = [name for name in ("scipy.linalg.cython_blas", "cffi") if name not in sys.modules]
+    hidden = [name for name in ("scipy.linalg.cython_blas", "cffi")
+              if _target["no_blas"] and name not in sys.modules]
     for name in hidden:
         sys.modules[name] = None        # "import <name>" raises ImportError
     try:
@@ -94,6 +94,80 @@ def init_target_without_blas():
     finally:
         for name in hidden:
             del sys.modules[name]
+    _target["ready"] = True
+
+
+def lazy_cache_loads():
+    """Load cached kernels without numba's target set-up. numba refreshes its whole CPU target
+    (imports and installs every typing and lowering registry: ~0.3 s of a warm process, and the
+    BLAS bindings with SciPy) before it loads a kernel from its on-disk cache, though a cached
+    kernel is machine code that needs only the runtime (NRT) it calls into. Here a load
+    initialises the runtime alone; on a miss the full set-up runs before numba compiles.
+    Installed when this module is imported."""
+    from numba.core import caching
+    from numba.core.runtime import nrt
+    cls = caching.Cache
+    if getattr(cls, "_raster_lazy", False):
+        return
+
+    def load_overload(self, sig, target_context):
+        if _target["ready"]:
+            target_context.refresh()        # numba's own path (cheap once set up)
+        nrt.rtsys.initialize(target_context)
+        res = None
+        with self._guard_against_spurious_io_errors():
+            res = self._load_overload(sig, target_context)
+        if res is None:
+            _refresh_target()               # a miss: the compile that follows needs it all
+        return res
+
+    cls.load_overload = load_overload
+    cls._raster_lazy = True
+
+
+lazy_cache_loads()
+
+
+def typeof_arrays_without_numpy_ma():
+    """numba types an ndarray argument only after checking it is no numpy.ma.MaskedArray, and
+    that check imports numpy.ma (~40 ms: its docstrings are built from inspect.signature) in
+    every process that calls a kernel. No masked array exists before numpy.ma is imported, so
+    until then the check is skipped; afterwards numba's own function runs. Installed when this
+    module is imported."""
+    import sys
+    from numba.core import types
+    from numba.core.typing.typeof import typeof_impl
+    from numba.np import numpy_support
+    own = typeof_impl.dispatch(np.ndarray)
+    if getattr(own, "_raster_no_ma", False):
+        return
+
+    def typeof_ndarray(val, c):
+        if "numpy.ma" in sys.modules:
+            return own(val, c)
+        try:
+            dtype = numpy_support.from_dtype(val.dtype)
+        except numba.core.errors.NumbaNotImplementedError:
+            return own(val, c)                          # numba's own error message
+        return types.Array(dtype, val.ndim, numpy_support.map_layout(val),
+                           readonly=not val.flags.writeable)
+
+    typeof_ndarray._raster_no_ma = True
+    typeof_impl.register(np.ndarray)(typeof_ndarray)
+
+
+typeof_arrays_without_numpy_ma()
+
+
+def init_target_without_blas():
+    """Set numba's CPU target up without its BLAS/LAPACK bindings, when it is set up: the first
+    compile of the process (cached kernels load without it, see lazy_cache_loads) would import
+    scipy.linalg for numba's np.dot/linalg support when SciPy is installed, 0.2-0.3 s. The
+    renderer's kernels use no BLAS, so command-line processes (cli, the cold-start helper) call
+    this first: scipy.linalg.cython_blas is hidden while the target is set up (numba then leaves
+    out its BLAS-backed functions) and visible again afterwards, for anything else in the
+    process. Library users are not affected: import rasterizer does not call it."""
+    _target["no_blas"] = True
 
 
 def clock() -> float:
