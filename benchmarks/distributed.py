@@ -134,6 +134,24 @@ def client_costs(scenes, assets, spot) -> dict:
             "palette_png_bytes_per_frame": round(statistics.mean(map(len, frames)))}
 
 
+def summarize(out, t, traffic):
+    """Per-workload seconds, frames per second and speed-ups from the rounds' timings `t`."""
+    for key, frames, sec in (("tt", TURNTABLE_FRAMES, out["turntable"]),
+                             ("bt", BATCH_SCENES, out["batch"])):
+        loc = [frames / x for x in t[f"{key}_local"]]
+        dis = [frames / x for x in t[f"{key}_dist"]]
+        sec["in_process_2_threads"] = {"seconds": _summary(t[f"{key}_local"]),
+                                       "frames_per_s": _summary(loc)}
+        sec["dask_2_workers"] = {"seconds": _summary(t[f"{key}_dist"]),
+                                 "frames_per_s": _summary(dis)}
+        sec["speedup"] = _summary([a / b for a, b in zip(dis, loc)])
+        sec["traffic"] = traffic["turntable" if key == "tt" else "batch"]
+    out["batch"]["end_to_end"] = {
+        "in_process_2_threads_s": _summary(t["e2e_local"]),
+        "workers_2_s": _summary(t["e2e_dist"]),
+        "speedup": _summary([a / b for a, b in zip(t["e2e_local"], t["e2e_dist"])])}
+
+
 def run(ctx) -> dict:
     from distributed import Client
 
@@ -197,21 +215,7 @@ def run(ctx) -> dict:
     finally:
         client.close(timeout=20)
         cluster.close(timeout=20)
-    f, n = TURNTABLE_FRAMES, BATCH_SCENES
-    for key, frames in (("tt", f), ("bt", n)):
-        sec = out["turntable" if key == "tt" else "batch"]
-        loc = [frames / x for x in t[f"{key}_local"]]
-        dis = [frames / x for x in t[f"{key}_dist"]]
-        sec["in_process_2_threads"] = {"seconds": _summary(t[f"{key}_local"]),
-                                       "frames_per_s": _summary(loc)}
-        sec["dask_2_workers"] = {"seconds": _summary(t[f"{key}_dist"]),
-                                 "frames_per_s": _summary(dis)}
-        sec["speedup"] = _summary([a / b for a, b in zip(dis, loc)])
-        sec["traffic"] = traffic["turntable" if key == "tt" else "batch"]
-    out["batch"]["end_to_end"] = {
-        "in_process_2_threads_s": _summary(t["e2e_local"]),
-        "workers_2_s": _summary(t["e2e_dist"]),
-        "speedup": _summary([a / b for a, b in zip(t["e2e_local"], t["e2e_dist"])])}
+    summarize(out, t, traffic)
     out["bit_identical"] = identical
     out["load_after"] = machine.loadavg()
     out["cpu"] = meter.stop()

@@ -73,92 +73,94 @@ def shipped_scenes(repo):
     return [None] + sorted((repo / "scenes").rglob("*.yaml"))
 
 
-def run(ctx, rounds):
-    """-> {"whole": ..., "scenes": [...], "golden": ...}."""
-    repo, env = ctx.repo, _env(ctx.repo)
-    out = {"rounds": rounds}
-    # --- warm whole process against the peer
+def whole_process(ctx, rounds, env):
+    """Warm `raster render scenes/games101/texture.yaml` against the peer's whole process on the
+    same mesh and texture, in alternating pairs; the ratio is the median of per-pair ratios."""
+    repo = ctx.repo
     tex = repo / "scenes" / "games101" / "texture.yaml"
     if ctx.assets is None:
-        out["whole"] = {"skipped": "Spot assets not found (use --assets DIR or RASTER_ASSETS)"}
-    else:
-        png = ctx.tmp / "startup.png"
-        ours_cmd = [sys.executable, "-m", "cli.main", "render", str(tex), "-o", str(png), "-q",
-                    "--assets", str(ctx.assets)]
-        _timed(ours_cmd, env, repo)                              # kernels and caches warm
-        spot = ctx.spot()
-        peer_args = ["--mesh", spot / "spot_triangulated_good.obj", "--texture",
-                     spot / "spot_texture.png", "--shader", "texture", "--frames", "1",
-                     "--warmup", "0"]
-        ours, peer, ratios = [], [], []
-        for r in range(rounds):
-            ctx.log(f"startup: whole-process pair {r + 1}/{rounds}")
-            w, _ = _timed(ours_cmd, env, repo)
-            ours.append(w * 1e3)
-            if ctx.peer.available:
-                t0 = time.perf_counter()
-                res = ctx.peer.run(peer_args)
-                if "error" in res:
-                    ctx.peer_skip(res["error"])
-                else:
-                    peer.append((time.perf_counter() - t0) * 1e3)
-                    ratios.append(ours[-1] / peer[-1])
-        out["whole"] = {"command": f"raster render {tex.relative_to(repo)}", "ours": summary(ours),
-                        "peer": summary(peer),
-                        "ratio": round(median(ratios), 3) if ratios else None,
-                        "ratio_range": [round(min(ratios), 3), round(max(ratios), 3)]
-                        if ratios else None}
-    # --- per shipped scene: empty and warm asset cache, first and warm frames
-    rows = []
-    for path in shipped_scenes(repo):
-        name = str(path.relative_to(repo / "scenes")) if path else "(built-in default)"
-        runs = {"empty": [], "warm": []}
-        for r in range(rounds):
-            ctx.log(f"startup: {name} round {r + 1}/{rounds}")
-            folder = ctx.tmp / f"assets-{len(rows)}-{r}"
-            shutil.rmtree(folder, ignore_errors=True)
-            for kind in ("empty", "warm"):
-                cmd = [sys.executable, "-c", SCENE_PROBE, str(path) if path else "", str(folder)]
-                if ctx.assets is not None:
-                    cmd_env = dict(env, RASTER_ASSETS=str(ctx.assets))
-                else:
-                    cmd_env = env
-                try:
-                    _, text = _timed(cmd, cmd_env, repo)
-                except RuntimeError as e:
-                    runs[kind].append({"error": str(e)})
-                    continue
-                runs[kind].append(json.loads(text.strip().splitlines()[-1]))
-            shutil.rmtree(folder, ignore_errors=True)
-        ok = {k: [x for x in v if "error" not in x] for k, v in runs.items()}
-        if not ok["empty"]:
-            rows.append({"scene": name, "error": runs["empty"][0].get("error")})
-            continue
+        return {"skipped": "Spot assets not found (use --assets DIR or RASTER_ASSETS)"}
+    ours_cmd = [sys.executable, "-m", "cli.main", "render", str(tex), "-o",
+                str(ctx.tmp / "startup.png"), "-q", "--assets", str(ctx.assets)]
+    _timed(ours_cmd, env, repo)                                  # kernels and caches warm
+    spot = ctx.spot()
+    peer_args = ["--mesh", spot / "spot_triangulated_good.obj", "--texture",
+                 spot / "spot_texture.png", "--shader", "texture", "--frames", "1", "--warmup", "0"]
+    ours, peer, ratios = [], [], []
+    for r in range(rounds):
+        ctx.log(f"startup: whole-process pair {r + 1}/{rounds}")
+        ours.append(_timed(ours_cmd, env, repo)[0] * 1e3)
+        if ctx.peer.available:
+            t0 = time.perf_counter()
+            res = ctx.peer.run(peer_args)
+            if "error" in res:
+                ctx.peer_skip(res["error"])
+            else:
+                peer.append((time.perf_counter() - t0) * 1e3)
+                ratios.append(ours[-1] / peer[-1])
+    return {"command": f"raster render {tex.relative_to(repo)}", "ours": summary(ours),
+            "peer": summary(peer), "ratio": round(median(ratios), 3) if ratios else None,
+            "ratio_range": [round(min(ratios), 3), round(max(ratios), 3)] if ratios else None}
 
-        def med(kind, key):
-            return round(median([x[key] for x in ok[kind]]), 1) if ok[kind] else None
-        rows.append({"scene": name, **{k: med("empty", k) for k in (
-            "import_ms", "target_ms", "load_ms", "prepare_ms", "first_frame_ms", "warm_frame_ms")},
-            "prepare_warm_ms": med("warm", "prepare_ms"),
-            "first_frame_warm_cache_ms": med("warm", "first_frame_ms")})
+
+def scene_row(ctx, rounds, env, path, folder_of):
+    """One shipped scene: SCENE_PROBE with an empty asset folder, then again with it warm, per
+    round; medians."""
+    repo = ctx.repo
+    name = str(path.relative_to(repo / "scenes")) if path else "(built-in default)"
+    if ctx.assets is not None:
+        env = dict(env, RASTER_ASSETS=str(ctx.assets))
+    runs = {"empty": [], "warm": []}
+    for r in range(rounds):
+        ctx.log(f"startup: {name} round {r + 1}/{rounds}")
+        folder = folder_of(r)
+        shutil.rmtree(folder, ignore_errors=True)
+        for kind in ("empty", "warm"):
+            cmd = [sys.executable, "-c", SCENE_PROBE, str(path) if path else "", str(folder)]
+            try:
+                runs[kind].append(json.loads(_timed(cmd, env, repo)[1].strip().splitlines()[-1]))
+            except RuntimeError as e:
+                runs[kind].append({"error": str(e)})
+        shutil.rmtree(folder, ignore_errors=True)
+    ok = {k: [x for x in v if "error" not in x] for k, v in runs.items()}
+    if not ok["empty"]:
+        return {"scene": name, "error": runs["empty"][0].get("error")}
+
+    def med(kind, key):
+        return round(median([x[key] for x in ok[kind]]), 1) if ok[kind] else None
+    return {"scene": name, **{k: med("empty", k) for k in (
+        "import_ms", "target_ms", "load_ms", "prepare_ms", "first_frame_ms", "warm_frame_ms")},
+        "prepare_warm_ms": med("warm", "prepare_ms"),
+        "first_frame_warm_cache_ms": med("warm", "first_frame_ms")}
+
+
+def golden_check(ctx, rounds, env):
+    """`raster golden check` of the shipped scenes, whole process, per round."""
+    walls = []
+    for r in range(rounds):
+        ctx.log(f"startup: golden check {r + 1}/{rounds}")
+        try:
+            walls.append(_timed([sys.executable, "-m", "cli.main", "golden", "check", "--diff-dir",
+                                 str(ctx.tmp / "golden-diff")], env, ctx.repo)[0] * 1e3)
+        except RuntimeError as e:
+            return {"error": str(e)}
+    return {"wall": summary(walls)}
+
+
+def run(ctx, rounds):
+    """-> {"whole": ..., "scenes": [...], "golden": ...}."""
+    env = _env(ctx.repo)
+    out = {"rounds": rounds, "whole": whole_process(ctx, rounds, env)}
+    rows = []
+    for path in shipped_scenes(ctx.repo):
+        rows.append(scene_row(ctx, rounds, env, path,
+                              lambda r, i=len(rows): ctx.tmp / f"assets-{i}-{r}"))
     out["scenes"] = rows
     good = [r for r in rows if "error" not in r]
     out["prepare_sum_ms"] = round(sum(r["prepare_ms"] for r in good), 1) if good else None
     out["prepare_warm_sum_ms"] = round(sum(r["prepare_warm_ms"] or 0 for r in good), 1) \
         if good else None
-    # --- raster golden check, whole process
-    walls = []
-    for r in range(rounds):
-        ctx.log(f"startup: golden check {r + 1}/{rounds}")
-        try:
-            w, _ = _timed([sys.executable, "-m", "cli.main", "golden", "check", "--diff-dir",
-                           str(ctx.tmp / "golden-diff")], env, repo)
-            walls.append(w * 1e3)
-        except RuntimeError as e:
-            out["golden"] = {"error": str(e)}
-            break
-    else:
-        out["golden"] = {"wall": summary(walls)}
+    out["golden"] = golden_check(ctx, rounds, env)
     return out
 
 
