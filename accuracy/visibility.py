@@ -24,15 +24,9 @@ PAIRS = 1 << 22           # point x triangle pairs tested at once (memory bound)
 
 
 def _segments(light, pts, size):
-    """(direction (n, 3), length (n,)) from each point towards the light."""
-    kind = type(light).__name__
-    if kind == "DirectionalLight":
-        d = -np.asarray(light.direction, np.float64)
-        d = d / np.linalg.norm(d)
-        return np.broadcast_to(d, pts.shape), np.full(len(pts), 4.0 * size + 1.0)
-    v = np.asarray(light.position, np.float64) - pts
-    ln = np.linalg.norm(v, axis=1)
-    return v / np.maximum(ln, 1e-300)[:, None], ln
+    """(direction (n, 3), length (n,)) from each point towards the light (its type's towards();
+    a light at infinity: to the far side of the scene)."""
+    return light.towards(pts, 4.0 * size + 1.0)
 
 
 def occluded(light, points, positions, faces, own=None) -> np.ndarray:
@@ -110,7 +104,7 @@ def _frame(a):
 def _seen_from_light(light, p, d, tri) -> np.ndarray:
     """(F,) bool, conservative: the triangle's projection seen from the light meets the chunk's
     points' projection (a segment from a point to the light projects to that point)."""
-    if type(light).__name__ == "DirectionalLight":
+    if light.at_infinity:                             # parallel rays, along its direction
         a = d[0]
         u, v = _frame(a)
         tp = np.stack([tri @ u, tri @ v], axis=2)                    # (F, 3, 2)
@@ -141,7 +135,7 @@ def _seen_from_light(light, p, d, tri) -> np.ndarray:
     m = 1e-9 * (1.0 + np.abs(pp).max()) + 1e-12
     tlo, thi = tp.min(axis=1), tp.max(axis=1)
     meet = ((tlo <= phi + m) & (thi >= plo - m)).all(axis=1)
-    if type(light).__name__ == "DirectionalLight":
+    if light.at_infinity:
         return meet & front
     return (meet & ahead) | (~ahead & ~behind)
 
@@ -171,11 +165,7 @@ def reaches(light, pos, normals) -> np.ndarray:
     """(n,) bool: the light arrives at the point at all (faces it: n·l > 0; inside a spot's
     outer cone) - the samples whose lit/shadowed state matters."""
     d, _ = _segments(light, pos, 1.0)
-    ok = (normals * d).sum(axis=1) > 0
-    if type(light).__name__ == "SpotLight":
-        axis = np.asarray(light.direction, np.float64)
-        ok &= -(d @ (axis / np.linalg.norm(axis))) > light.cos_cone[0]
-    return ok
+    return ((normals * d).sum(axis=1) > 0) & light.reaches(d)
 
 
 def lit_states(renderer, frame) -> list:

@@ -27,34 +27,23 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
         lens = f"fov {_v(c['fov'])}"
     out.append(f"camera: {c['type']}, eye {_v(c['eye'])}, target {_v(c['target'])}, up {_v(c['up'])}, "
                f"{lens}, near {_v(c['near'])}, far {_v(c['far'])}")
-    more = ""
-    if L.get("directional") or L.get("spots"):
-        more = (f", {len(L['directional'])} directional, {len(L['spots'])} spot light(s)")
-    if L.get("areas"):
-        more += f", {len(L['areas'])} area light(s)"
+    from rasterizer.scene.lights import LIGHT_TYPES, PRIMARY   # not at --help time
+    more = "".join(f", {len(L[c.list_key])} {c.what} light(s)" for c in LIGHT_TYPES
+                   if c is not PRIMARY and L.get(c.list_key))
     if L.get("shadowed"):
         more += f"; {L['shadowed']} with shadows"
     out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}"
                + (" - the default rig: no light in the scene or its glTF files"
                   if s.get("default_light_rig") else ""))
 
-    def shadow(p, cube=False):
+    def shadow(p, layout):
         s = p.get("shadow")
-        return ("" if s is None else f", shadow {'cube 6×' if cube else ''}{s['resolution']}², "
+        maps = f"{layout[0]} {layout[1]}×" if layout and layout[1] > 1 else ""
+        return ("" if s is None else f", shadow {maps}{s['resolution']}², "
                 f"pcf {s['pcf']}, bias {_v(s['bias'])} + {_v(s['slope_bias'])}·slope texels")
-    for p in L["points"]:
-        out.append(f"  point at {_v(p['position'])}, intensity {_v(p['intensity'])}"
-                   f"{shadow(p, cube=True)}")
-    for p in L.get("directional", []):
-        out.append(f"  directional towards {_v(p['direction'])}, irradiance "
-                   f"{_v(p['irradiance'])}{shadow(p)}")
-    for p in L.get("spots", []):
-        out.append(f"  spot at {_v(p['position'])} towards {_v(p['direction'])}, intensity "
-                   f"{_v(p['intensity'])}, cone {_v(p['inner_angle'])}°–{_v(p['outer_angle'])}°"
-                   f"{shadow(p)}")
-    for p in L.get("areas", []):
-        out.append(f"  area at {_v(p['position'])} facing {_v(p['normal'])}, {_v(p['size'])}, "
-                   f"radiance {_v(p['radiance'])}{', two-sided' if p['two_sided'] else ''}")
+    for c in LIGHT_TYPES:                 # each type's line and its shadow maps
+        for p in L.get(c.list_key, []):
+            out.append(f"  {c.info_line(p, _v)}{shadow(p, c.shadow_map)}")
     out += [f"default {n}" for n in s.get("defaults", ())]
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")

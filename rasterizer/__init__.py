@@ -25,15 +25,23 @@ _EXPORTS = {
     "Visibility": "tiles.visibility", "SceneError": "core.errors", "RenderError": "core.errors",
     "write_image": "frame.output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
-                                  "Texture", "Camera", "PointLight", "DirectionalLight",
-                                  "SpotLight", "AreaLight", "Shadow", "Lights", "NormalMap", "Bump",
+                                  "Texture", "Camera", "Shadow", "Lights", "NormalMap", "Bump",
                                   "Displacement", "RenderSettings", "SceneObject")},
 }
+# ... and every light type of rasterizer.scene.lights.LIGHT_TYPES, looked up (with __all__) only
+# when asked for, so that `import rasterizer` loads no scene code
 
-__all__ = sorted(_EXPORTS) + ["__version__"]
+
+def _light_names() -> dict:
+    from rasterizer.scene.lights import LIGHT_TYPES
+    return {c.__name__: "scene.lights" for c in LIGHT_TYPES}
 
 
 def __getattr__(name):
+    if name == "__all__":
+        value = sorted({**_EXPORTS, **_light_names()}) + ["__version__"]
+        globals()[name] = value
+        return value
     module = _EXPORTS.get(name)
     if module is not None:
         value = getattr(_importlib.import_module(f".{module}", __name__), name)
@@ -44,10 +52,14 @@ def __getattr__(name):
     except ModuleNotFoundError as e:
         if e.name != f"{__name__}.{name}":
             raise
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    if name in _light_names():
+        value = getattr(_importlib.import_module(".scene.lights", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__():
     # the public names (and the standard module attributes), not the helpers of this file
     return sorted({n for n in globals() if not n.startswith("_") or n.startswith("__")} |
-                  set(_EXPORTS))
+                  set(__getattr__("__all__")))

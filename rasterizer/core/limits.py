@@ -145,7 +145,7 @@ PHASES = ("raster", "list", "interpolate", "texture", "shade", "resolve")
 (PH_RASTER, PH_LIST, PH_INTERPOLATE, PH_TEXTURE, PH_SHADE, PH_RESOLVE) = range(6)
 
 # --- lights and shadows (rasterizer.scene.lights, lighting, shadows) --------------------------
-LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
+# (the light types and their kernel codes: rasterizer.scene.lights.LIGHT_TYPES)
 SHADOW_PCF = (1, 2, 3, 5)          # percentage-closer filter: 1 tap, bilinear 2x2, 3x3, 5x5 taps
 MIN_SHADOW_RESOLUTION = 16
 MAX_SHADOW_RESOLUTION = 8192       # per map (a point light has six of them)

@@ -151,7 +151,10 @@ class MapSpec:
 
 
 def map_specs(light, lo, hi) -> list:
-    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners)."""
+    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners), by its
+    type's shadow_map kind (rasterizer.scene.lights): "ortho" along its direction, fitted to the
+    bounds; "perspective" from its position along its direction, outer_angle the half-angle;
+    "cube" six faces around its position."""
     s = light.shadow
     res = int(s.resolution)
     reach = s.pcf // 2 + 2                 # taps beyond the cone/face edge, in texels
@@ -159,8 +162,8 @@ def map_specs(light, lo, hi) -> list:
                         for z in (lo[2], hi[2])], np.float64)
     size = float(np.linalg.norm(hi - lo))
     pad = SHADOW_MARGIN * size + 1e-6 * (1.0 + float(np.abs(corners).max()))
-    kind = type(light).__name__
-    if kind == "DirectionalLight":
+    kind = light.shadow_map[0]
+    if kind == "ortho":
         d = np.asarray(light.direction, np.float64)
         d = d / np.linalg.norm(d)
         c = 0.5 * (lo + hi)
@@ -178,7 +181,7 @@ def map_specs(light, lo, hi) -> list:
     p = np.asarray(light.position, np.float64)
     far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
     near = far * NEAR_SHARE
-    if kind == "SpotLight":
+    if kind == "perspective":
         axis = np.asarray(light.direction, np.float64)
         axis = axis / np.linalg.norm(axis)
         tan_half = math.tan(math.radians(light.outer_angle)) * (1.0 + 2.0 * reach / res)

@@ -7,11 +7,12 @@ reference of the shading-arithmetic knob) and the tests use it as the oracle of 
 """
 import numpy as np
 
-from rasterizer.core.limits import (MIP_FILTERS, LIGHT_POINT, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE,
+from rasterizer.core.limits import (MIP_FILTERS, LX_BIAS, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE,
                                     LX_TYPE, MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A,
                                     SM_TEXEL_B, SUBPIXEL)
 from rasterizer.core.sample_patterns import sample_offsets
 from rasterizer.prepare.area_lights import area_terms
+from rasterizer.scene.lights import LIGHT_POINT
 from rasterizer.assets.textures import build_mips, luminance, sample_reference
 
 
@@ -260,36 +261,18 @@ def pbr_terms(n, v, base, metallic, roughness, occlusion, emissive, ambient, ter
 
 def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=False):
     """(l, E) per light, float64: l (n, 3) the unit direction to the light, E (n, 3) what
-    arrives (point I/r², directional E, spot I/r² · smoothstep(cos outer, cos inner, -l·d)),
-    times the shadow factor when `lights` = (light table, maps, map table) of the frame
-    (rasterizer.tiles.lighting / rasterizer.frame.shadows) is given; gn: geometric normals (slope bias);
+    arrives (its type's arriving(): point I/r², directional E, spot I/r² · smoothstep(cos outer,
+    cos inner, -l·d); area lights: None, shade_samples adds them), times the shadow factor when
+    `lights` = (light table, maps, map table) of the frame (rasterizer.tiles.lighting /
+    rasterizer.frame.shadows) is given; gn: geometric normals (slope bias);
     or times visibility[j] (see shade_samples) when that is given."""
     every = every or lights is not None or visibility is not None
     rows = scene_lights.all() if every else scene_lights.points
     for j, light in enumerate(rows):
-        kind = type(light).__name__
-        if kind == "AreaLight":                  # not a direction: shade_samples adds these
+        terms = light.arriving(pos)
+        if terms is None:                        # not a direction: shade_samples adds these
             continue
-        if kind == "DirectionalLight":
-            d = np.asarray(light.direction, np.float64)
-            l = np.broadcast_to(-d / np.linalg.norm(d), pos.shape)
-            e = np.broadcast_to(np.minimum(light.irradiance, 1e30), pos.shape).copy()
-        else:
-            lvec = light.position - pos
-            r2 = (lvec ** 2).sum(axis=1)
-            ok = r2 > 1e-30
-            l = _unit(lvec)
-            att = np.where(ok, 1.0 / np.where(ok, r2, 1.0), 0.0)[:, None]
-            e = np.minimum(light.intensity[None, :] * att, 1e30)
-            if kind == "SpotLight":
-                d = np.asarray(light.direction, np.float64)
-                cd = -(l @ (d / np.linalg.norm(d)))
-                co, ci = light.cos_cone
-                if ci > co:
-                    t = np.clip((cd - co) / (ci - co), 0.0, 1.0)
-                else:
-                    t = (cd >= co).astype(np.float64)
-                e = e * (t * t * (3.0 - 2.0 * t))[:, None]
+        l, e = terms
         if lights is not None and light.shadow is not None:
             table, smap, sinfo = lights
             e = e * shadow_factor(pos, np.abs((gn * l).sum(axis=1)), table[j], smap, sinfo)[:, None]

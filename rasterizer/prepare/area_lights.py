@@ -1,5 +1,6 @@
-"""Rectangle area lights in float64 NumPy: the LTC table, the light-table row, and the twin of
-rasterizer.tiles.area_light's kernel (the float64 oracle and the tests use it).
+"""Rectangle area lights in float64 NumPy: the LTC table and the twin of
+rasterizer.tiles.area_light's kernel (the float64 oracle and the tests use it); the light-table
+row is AreaLight.pack (rasterizer.scene.lights).
 
 The formulas are those of rasterizer.tiles.area_light's docstring: the horizon-clipped polygon's
 Lambert integral for the diffuse term, the linearly transformed cosine of the Blinn-Phong lobe
@@ -12,8 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from rasterizer.core.limits import (LIGHT_AREA, LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DZ, LX_PX, LX_PZ,
-                     LX_R, LX_TWO_SIDED, LX_TYPE)
 
 TABLE_FILE = Path(__file__).resolve().parents[1] / "data" / "ltc_blinn_phong.npz"
 
@@ -29,24 +28,6 @@ def load_table():
 
 LTC, THETA_MAX, P_MAX = load_table()     # a global: frozen into the kernel (hashed by _env)
 NT, NP_ = LTC.shape[0], LTC.shape[1]
-
-
-def table_row(light, row) -> None:
-    """Fill one float64 light-table row (limits.LX_*) for an AreaLight."""
-    n, ew, eh = light.frame()
-    row[LX_TYPE] = LIGHT_AREA
-    row[LX_PX:LX_PZ + 1] = light.position
-    row[LX_DX:LX_DZ + 1] = n
-    row[LX_AX:LX_AZ + 1] = 0.5 * float(light.size[0]) * ew
-    row[LX_BX:LX_BZ + 1] = 0.5 * float(light.size[1]) * eh
-    row[LX_R:LX_B + 1] = light.radiance
-    row[LX_TWO_SIDED] = 1.0 if light.two_sided else 0.0
-
-
-def light_key(light) -> list:
-    """Every number the light's table row is made from."""
-    return (np.asarray(light.corners(), np.float64).ravel().tolist()
-            + np.asarray(light.radiance, np.float64).tolist() + [bool(light.two_sided)])
 
 
 def _edges64(a, nrm):

@@ -6,6 +6,7 @@ Every stage and every kernel variant the renderer runs follows from this set; `r
 from dataclasses import asdict, dataclass, field
 
 from rasterizer.core.limits import AOV_NAMES, MIP_FILTERS  # noqa: F401
+from rasterizer.scene.lights import LIGHT_TYPES, LIGHT_WHAT
 
 _SHADER_ATTRS = {
     "normal": ("normal",),
@@ -156,8 +157,8 @@ class EffectSet:
             s.append("shadow_lookup[" + ",".join(f"pcf {p}" for p in pcf) + "]")
         lit = [f"{n} {t}" for t, n in self.light_types.items() if n]
         shade = "shade[" + ",".join(sorted({m.shader for m in self.materials})) + "]"
-        if self.lights and (self.light_types.get("directional") or self.light_types.get("spot")
-                            or self.light_types.get("area") or self.shadows):
+        if self.lights and (self.shadows or any(
+                n for t, n in self.light_types.items() if not LIGHT_WHAT[t].table_free)):
             shade += "[lights: " + ", ".join(lit) + "]"
         s.append(shade)
         if self.blend:
@@ -264,9 +265,8 @@ def shadow_passes(lights) -> list:
         s = l.shadow
         if s is None:
             continue
-        kind = {"PointLight": "point", "DirectionalLight": "directional",
-                "SpotLight": "spot"}[type(l).__name__]
-        maps = {"point": "cube 6x", "directional": "ortho ", "spot": "perspective "}[kind]
+        kind, (layout, faces) = l.what, l.shadow_map
+        maps = f"{layout} {faces}x" if faces > 1 else f"{layout} "
         pcf = "2x2 bilinear" if s.pcf == 2 else f"{s.pcf}x{s.pcf}"
         out.append(f"{kind} light {i}: {maps}{s.resolution}², pcf {pcf}, "
                    f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
@@ -275,8 +275,7 @@ def shadow_passes(lights) -> list:
 
 def derive(scene, aovs=()) -> EffectSet:
     lights = scene.lights
-    n_lights = len(lights.points) + len(getattr(lights, "directional", ())) + \
-        len(getattr(lights, "spots", ())) + len(getattr(lights, "areas", ()))
+    n_lights = len(lights.all())
     mats = [material_effects(m, n_lights) for m in unique_materials(scene)]
     lit = any(m.shader in _LIT for m in mats)
     return EffectSet(
@@ -284,8 +283,6 @@ def derive(scene, aovs=()) -> EffectSet:
         interpolation=scene.render.interpolation,
         shading=scene.render.shading if scene.render.samples > 1 else "sample",
         lights=n_lights if lit else 0, materials=mats, aovs=tuple(aovs),
-        light_types={"point": len(lights.points), "directional": len(lights.directional),
-                     "spot": len(lights.spots),
-                     **({"area": len(lights.areas)} if lights.areas else {})} if lit else {},
+        light_types={c.what: len(getattr(lights, c.list_key)) for c in LIGHT_TYPES} if lit else {},
         shadows=shadow_passes(lights) if lit else [],
         transparency=scene.render.transparency, k_buffer=scene.render.k_buffer)

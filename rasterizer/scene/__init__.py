@@ -25,16 +25,18 @@ from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
 from rasterizer.scene.asset_paths import asset_search_path
 from rasterizer.scene.build import DEFAULT_SCENE, load_scene
-from rasterizer.scene.lights import AreaLight, DirectionalLight, Shadow, SpotLight
+from rasterizer.scene.lights import LIGHT_TYPES, Shadow
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
-                                    PointLight, RenderSettings, Scene, SceneObject, model_matrix)
+                                    RenderSettings, Scene, SceneObject, model_matrix)
 from rasterizer.scene.save import save_scene
 from rasterizer.scene.summary import scene_summary
 
 __all__ = [
-    "RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "Shadow", "Lights", "Texture", "NormalMap", "Bump", "Displacement",
+    "RenderSettings", "Camera", *(c.__name__ for c in LIGHT_TYPES), "Shadow", "Lights", "Texture",
+    "NormalMap", "Bump", "Displacement",
     "Material", "SceneObject", "Scene", "Mesh",
     "load_scene", "save_scene", "scene_summary", "model_matrix", "asset_search_path", "DEFAULT_SCENE",
     "SHADERS", "SAMPLE_COUNTS", "MAX_SAMPLES_TOTAL", "COVERAGE_MODES", "TILE_SIZES",
     "NORMAL_MAP_SPACES", "DISPLACEMENT_MODES", "TANGENT_FRAMES",
 ]
+globals().update({c.__name__: c for c in LIGHT_TYPES})   # PointLight, ...: the registry's classes

@@ -25,6 +25,7 @@ from rasterizer.core.limits import (MIP_FILTERS, BUDGET_MIP_TEXEL_BYTES, BUDGET_
                                     BUDGET_TEXEL_BYTES, BUDGET_TRIANGLE_BYTES, BUDGET_VERTEX_BYTES,
                                     FALLBACK_MEMORY, MEMORY_SHARE)
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, image_header
+from rasterizer.scene.lights import LIGHT_TYPES
 
 __all__ = ["memory_available", "memory_source", "out_of_memory", "default_limit", "Budget", "scene_budget"]
 
@@ -260,16 +261,17 @@ class Budget:
         self.add(tuple(path) + sub, n, what)
 
     def shadows(self, lights):
-        """Each shadowed light's maps (six for a point light) and one visibility buffer per
-        distinct map resolution (rasterizer.frame.shadows renders every map of that size into it),
-        keyed at the light's shadow.resolution."""
+        """Each shadowed light's maps (its type's shadow_map faces: six for a point light) and
+        one visibility buffer per distinct map resolution (rasterizer.frame.shadows renders every
+        map of that size into it), keyed at the light's shadow.resolution."""
         seen = set()
-        for name in ("points", "directional", "spots"):
+        for c in LIGHT_TYPES:
+            name = c.list_key
             for i, light in enumerate(getattr(lights, name)):
                 s = light.shadow
                 if s is None:
                     continue
-                maps = 6 if name == "points" else 1
+                maps = c.shadow_map[1]
                 res = int(s.resolution)
                 n = maps * res * res * BUDGET_SHADOW_TEXEL_BYTES
                 if res not in seen:

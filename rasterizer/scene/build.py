@@ -31,9 +31,9 @@ from rasterizer.scene.budget import Budget
 from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
 from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
-                                    Material, NormalMap, PointLight, RenderSettings, Scene,
+                                    Material, NormalMap, RenderSettings, Scene,
                                     SceneObject, object_problems, transform_matrix)
-from rasterizer.scene.lights import LIGHT_CLASSES, AreaLight, Shadow, light_problems
+from rasterizer.scene.lights import LIGHT_CLASSES, Shadow, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -136,22 +136,19 @@ class _Builder:
         for name, cls in LIGHT_CLASSES.items():
             items = (d or {}).get(name)
             items = [] if items is None else items
-            what = {"points": "point", "directional": "directional", "spots": "spot",
-                    "areas": "area"}[name]
             if not isinstance(items, list):
-                self.v.fail(P + (name,), f"expected a list of {what} lights, got {kind_of(items)} "
-                            f"{show(items)}")
+                self.v.fail(P + (name,), f"expected a list of {cls.what} lights, got "
+                            f"{kind_of(items)} {show(items)}")
             vals[name] = [self.light(P + (name, i), item, cls) for i, item in enumerate(items)]
         return Lights(**vals)
 
     def light(self, path, d, cls):
-        if cls is AreaLight and isinstance(d, dict) and d.get("shadow") is not None:
-            self.v.fail(path + ("shadow",), "area lights cast no shadows yet (soft shadows are "
-                        "not implemented): remove shadow or set it to null")
+        if cls.shadow_map is None and isinstance(d, dict) and d.get("shadow") is not None:
+            self.v.fail(path + ("shadow",), f"{cls.no_shadow}: remove shadow or set it to null")
         vals = self.v.section(path, d, keys_of(cls), skip=("shadow",))
         for k, msg in light_problems(cls, vals):
             self.v.fail(path + (k,), msg)
-        sh = (d or {}).get("shadow") if cls is not AreaLight else None
+        sh = (d or {}).get("shadow") if cls.shadow_map is not None else None
         if sh is not None:
             vals["shadow"] = Shadow(**self.v.section(path + ("shadow",), sh, keys_of(Shadow),
                                                      what=" for a shadow map"))

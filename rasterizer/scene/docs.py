@@ -16,9 +16,9 @@ from pathlib import Path
 from rasterizer.core.keys import REQUIRED, keys_of, plain
 from rasterizer.assets.meshes import PRIMITIVE_KEYS
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
-from rasterizer.scene.lights import AreaLight, DirectionalLight, Shadow, SpotLight
+from rasterizer.scene.lights import LIGHT_TYPES, Shadow
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
-                                    PointLight, RenderSettings)
+                                    RenderSettings)
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 
 BEGIN = "<!-- scene-reference -->"
@@ -85,6 +85,12 @@ def _primitive_table() -> list[str]:
     return out
 
 
+def _shadowed_types() -> str:
+    """"point, directional or spot": the light types with a shadow map."""
+    w = [c.what for c in LIGHT_TYPES if c.shadow_map is not None]
+    return w[0] if len(w) == 1 else ", ".join(w[:-1]) + " or " + w[-1]
+
+
 def markdown() -> str:
     """The generated reference (without the markers)."""
     parts = [
@@ -92,15 +98,8 @@ def markdown() -> str:
         ("render", "", _table(keys_of(RenderSettings))),
         ("camera", "", _table(keys_of(Camera))),
         ("lights", "", _table(keys_of(Lights))),
-        ("lights.points[i]", "A point light:", _table(keys_of(PointLight))),
-        ("lights.directional[i]", "A directional light (at infinity):",
-         _table(keys_of(DirectionalLight))),
-        ("lights.spots[i]", "A spot light (direction and angles: world space, degrees):",
-         _table(keys_of(SpotLight))),
-        ("lights.areas[i]", "A rectangle area light of radiance L (diffuse: the exact clipped "
-         "polygon integral; specular: linearly transformed cosines; no shadows yet - a `shadow` "
-         "key is refused):", _table(keys_of(AreaLight))),
-        ("shadow", "In a point, directional or spot light: `shadow: {resolution, bias, slope_bias, pcf}` (absent: the "
+        *((f"lights.{c.list_key}[i]", c.doc_intro, _table(keys_of(c))) for c in LIGHT_TYPES),
+        ("shadow", f"In a {_shadowed_types()} light: `shadow: {{resolution, bias, slope_bias, pcf}}` (absent: the "
          "light casts no shadows and no shadow code runs). Depth bias in world units = texel · "
          "(bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size at that depth.",
          _table(keys_of(Shadow))),

@@ -31,9 +31,8 @@ from rasterizer.assets.gltf import DEFAULT_MATERIAL, WRAP_MODES, filter_of, read
 from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
 from rasterizer.core.errors import SceneError
-from rasterizer.core.limits import MAX_SPOT_ANGLE
 from rasterizer.scene.camera import Camera
-from rasterizer.scene.lights import DirectionalLight, PointLight, SpotLight
+from rasterizer.scene.lights import LIGHT_TYPES, DirectionalLight
 
 __all__ = ["GltfAsset", "load_asset", "framing_camera", "default_rig", "DEFAULT_RIG"]
 
@@ -41,6 +40,7 @@ __all__ = ["GltfAsset", "load_asset", "framing_camera", "default_rig", "DEFAULT_
 # light from above the camera's left shoulder and a dimmer fill from the right, as irradiance
 # in lux-like units (a white pbr surface facing the key shows 3/π ≈ 0.95), and a little ambient
 DEFAULT_RIG = {"key": 3.0, "fill": 1.0, "ambient": 0.1}
+GLTF_LIGHTS = {c.gltf_type: c for c in LIGHT_TYPES if c.gltf_type}  # by KHR_lights_punctual type
 
 
 def _rows(m, v, w=1.0):
@@ -240,15 +240,7 @@ class GltfAsset:
             d = M[:3, :3] @ np.array([0.0, 0.0, -1.0])
             d = d / (np.linalg.norm(d) or 1.0)
             e = L["color"] * L["intensity"]
-            if L["type"] == "directional":
-                out.append(DirectionalLight(direction=d, irradiance=e))
-            elif L["type"] == "point":
-                out.append(PointLight(position=pos, intensity=e))
-            else:
-                outer = min(math.degrees(L["outer"]), MAX_SPOT_ANGLE)
-                inner = min(math.degrees(L["inner"]), outer)
-                out.append(SpotLight(position=pos, direction=d, intensity=e, inner_angle=inner,
-                                     outer_angle=outer))
+            out.append(GLTF_LIGHTS[L["type"]].from_gltf(pos, d, e, L))
         return out
 
 

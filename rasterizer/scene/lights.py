@@ -1,11 +1,27 @@
 """The lights of the scene model: ambient, point, directional and spot lights, each with an
 optional shadow map (`shadow:`), and rectangle area lights (unshadowed).
 
-Every key is one `key(kind, default, doc)` declaration (validation, `--set`, defaults, the
-summary, save_scene and the scene reference read it). Checks that relate several keys or need
-more than a kind (a zero direction, cone angles out of order) are `light_problems`, run by the
-loader at the key's path and by the constructors. Pure Python + NumPy: imports keys, limits,
-errors.
+Each light type is ONE class here, and LIGHT_TYPES (the registry, in the order of the kernels'
+light table) is the only list of them. A class carries:
+- its scene keys: `key(kind, default, doc)` declarations (validation, `--set`, defaults, the
+  summary, save_scene and the scene reference read them), the list of `Lights` it lives in
+  (`list_key`, `list_doc`, `what`), and `problems(vals)`: checks a kind cannot make (cone angles
+  out of order), run by the loader at the key's path and by the constructors (light_problems);
+- `code`, its integer type in the kernels' light table (the numba kernels branch on it; a type
+  absent from a scene is never reached), and `pack(row)`, its row of that table (limits.LX_*);
+  `table_free`: an unshadowed light of this type needs no table (the point-light fast path);
+- its shadow-map layout `shadow_map`: (map kind, faces) or None (casts no shadows;
+  `no_shadow` says why); kinds: "cube" (around `position`), "ortho" (along `direction`, fitted
+  to the scene), "perspective" (from `position` along `direction`, `outer_angle` the half-angle);
+- its light in float64: `arriving(pos)` -> (unit direction to the light, what arrives) for the
+  NumPy oracle (None: shaded by its own stage, as area lights), and the exact-visibility rule of
+  accuracy.visibility: `towards(points, far)` -> (unit direction, distance to the light; `far`
+  for a light at infinity) and `reaches(directions)` (inside a cone);
+- its `raster info` line (`info_line`), its scene-reference entry (`doc_intro`) and its glTF
+  KHR_lights_punctual type (`gltf_type`, `from_gltf`).
+Everything else (the export lists, `Lights`' fields, build/save/summary/budget, the generated
+reference, glTF, the oracle, the effect set, accuracy) iterates over LIGHT_TYPES. Pure Python +
+NumPy: imports keys, limits, errors.
 """
 from __future__ import annotations
 
@@ -16,12 +32,11 @@ import numpy as np
 
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import (REQUIRED, RGB, Bool, Choice, Custom, Int, Number, OrNull, Vec, coerce,
-                                  key, strict)
-from rasterizer.core.limits import (MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
+                                  key, keys_of, strict)
+from rasterizer.core.limits import (LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_COS_INNER, LX_COS_OUTER,
+                                    LX_DX, LX_DZ, LX_PX, LX_PZ, LX_R, LX_TWO_SIDED, LX_TYPE,
+                                    MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
                                     SHADOW_PCF)
-
-__all__ = ["Shadow", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "Lights",
-           "light_problems"]
 
 
 @strict
@@ -55,23 +70,13 @@ def _shadow_kind():
 
 
 def light_problems(cls, vals: dict) -> list:
-    """[(key, message)] for what a kind cannot check: a zero direction, cone angles out of
-    order. vals: the light's (parsed) keys."""
+    """[(key, message)] for what a kind cannot check: a zero direction, then the type's own
+    problems (cone angles out of order, ...). vals: the light's (parsed) keys."""
     out = []
     d = vals.get("direction")
     if d is not None and not np.linalg.norm(np.asarray(d, np.float64)) > 0:
         out.append(("direction", "expected a non-zero direction [x, y, z], got [0, 0, 0]"))
-    if cls is AreaLight:
-        out += AreaLight.problems(vals)
-    if cls is SpotLight:
-        ks = SpotLight.__dataclass_fields__
-        inner = vals.get("inner_angle", ks["inner_angle"].default)
-        outer = vals.get("outer_angle", ks["outer_angle"].default)
-        if inner > outer:
-            which = "inner_angle" if "inner_angle" in vals else "outer_angle"
-            out.append((which, f"expected inner_angle <= outer_angle (degrees), got inner_angle = "
-                               f"{inner:g}, outer_angle = {outer:g}"))
-    return out
+    return out + cls.problems(vals)
 
 
 def _check(obj):
@@ -82,21 +87,88 @@ def _check(obj):
         raise SceneError(msg, key=f"{name}({k})")
 
 
-@strict
-@dataclass(eq=False)
-class PointLight:
-    position: np.ndarray = key(Vec(3), REQUIRED, "world position")
-    intensity: np.ndarray = key(RGB(), 1.0, "scalar or RGB intensity I >= 0; the falloff is 1/r²")
-    shadow: Shadow | None = key(_shadow_kind(), None, "a cube shadow map (six faces)")
+def _unit(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v)
+
+
+class _Light:
+    """What every light type declares (see the module docstring); the defaults here."""
+    table_free = False
+    at_infinity = False           # towards() gives one direction and `far` for every point
+    shadow_map = None             # (map kind, faces), or None: casts no shadows
+    no_shadow = ""                # why not, for the loader's message
+    gltf_type = None
 
     def __post_init__(self):
         _check(self)
 
+    @classmethod
+    def problems(cls, vals) -> list:
+        return []
+
+    def arriving(self, pos):
+        return None
+
+    def reaches(self, d) -> np.ndarray:
+        return np.ones(len(d), bool)
+
+    def _from_position(self, pos):
+        """(l, I/r²) float64 of a light at self.position with intensity I."""
+        lvec = self.position - pos
+        r2 = (lvec ** 2).sum(axis=1)
+        ok = r2 > 1e-30
+        n = np.linalg.norm(lvec, axis=1, keepdims=True)
+        l = np.divide(lvec, n, out=np.zeros_like(lvec), where=n > 1e-300)
+        att = np.where(ok, 1.0 / np.where(ok, r2, 1.0), 0.0)[:, None]
+        return l, np.minimum(self.intensity[None, :] * att, 1e30)
+
+    def towards(self, pts, far):
+        v = np.asarray(self.position, np.float64) - pts
+        ln = np.linalg.norm(v, axis=1)
+        return v / np.maximum(ln, 1e-300)[:, None], ln
+
 
 @strict
 @dataclass(eq=False)
-class DirectionalLight:
+class PointLight(_Light):
+    list_key, what, code = "points", "point", 0
+    list_doc = "point lights in world space (any number, none included)"
+    doc_intro = "A point light:"
+    table_free = True
+    shadow_map = ("cube", 6)
+    gltf_type = "point"
+    position: np.ndarray = key(Vec(3), REQUIRED, "world position")
+    intensity: np.ndarray = key(RGB(), 1.0, "scalar or RGB intensity I >= 0; the falloff is 1/r²")
+    shadow: Shadow | None = key(_shadow_kind(), None, "a cube shadow map (six faces)")
+
+    def pack(self, row):
+        row[LX_TYPE] = self.code
+        row[LX_PX:LX_PZ + 1] = self.position
+        row[LX_R:LX_B + 1] = self.intensity
+
+    def arriving(self, pos):
+        return self._from_position(pos)
+
+    @staticmethod
+    def info_line(p, v) -> str:
+        return f"point at {v(p['position'])}, intensity {v(p['intensity'])}"
+
+    @classmethod
+    def from_gltf(cls, pos, d, e, L):
+        return cls(position=pos, intensity=e)
+
+
+@strict
+@dataclass(eq=False)
+class DirectionalLight(_Light):
     """A light at infinity (the sun): every surface sees the same direction and irradiance."""
+    list_key, what, code = "directional", "directional", 1
+    list_doc = "directional lights (any number)"
+    doc_intro = "A directional light (at infinity):"
+    shadow_map = ("ortho", 1)
+    at_infinity = True
+    gltf_type = "directional"
     direction: np.ndarray = key(Vec(3), REQUIRED, "the direction the light travels (towards the "
                                 "scene), any non-zero length")
     irradiance: np.ndarray = key(RGB(), 1.0, "scalar or RGB irradiance E >= 0 on a surface facing "
@@ -104,15 +176,40 @@ class DirectionalLight:
     shadow: Shadow | None = key(_shadow_kind(), None, "an orthographic shadow map fitted to the "
                                 "scene's bounds")
 
-    def __post_init__(self):
-        _check(self)
+    def pack(self, row):
+        row[LX_TYPE] = self.code
+        row[LX_DX:LX_DZ + 1] = _unit(self.direction)
+        row[LX_R:LX_B + 1] = self.irradiance
+
+    def arriving(self, pos):
+        d = np.asarray(self.direction, np.float64)
+        l = np.broadcast_to(-d / np.linalg.norm(d), pos.shape)
+        return l, np.broadcast_to(np.minimum(self.irradiance, 1e30), pos.shape).copy()
+
+    def towards(self, pts, far):
+        d = -np.asarray(self.direction, np.float64)
+        d = d / np.linalg.norm(d)
+        return np.broadcast_to(d, pts.shape), np.full(len(pts), far)
+
+    @staticmethod
+    def info_line(p, v) -> str:
+        return f"directional towards {v(p['direction'])}, irradiance {v(p['irradiance'])}"
+
+    @classmethod
+    def from_gltf(cls, pos, d, e, L):
+        return cls(direction=d, irradiance=e)
 
 
 @strict
 @dataclass(eq=False)
-class SpotLight:
+class SpotLight(_Light):
     """A point light limited to a cone: full intensity inside inner_angle, a smooth (smoothstep
     in cos) falloff to zero at outer_angle, 1/r² with distance."""
+    list_key, what, code = "spots", "spot", 2
+    list_doc = "spot lights (any number)"
+    doc_intro = "A spot light (direction and angles: world space, degrees):"
+    shadow_map = ("perspective", 1)
+    gltf_type = "spot"
     position: np.ndarray = key(Vec(3), REQUIRED, "world position")
     direction: np.ndarray = key(Vec(3), REQUIRED, "the cone's axis (where the light points), any "
                                 "non-zero length")
@@ -123,24 +220,74 @@ class SpotLight:
                              "half-angle where the light reaches zero")
     shadow: Shadow | None = key(_shadow_kind(), None, "a perspective shadow map of the outer cone")
 
-    def __post_init__(self):
-        _check(self)
-
     @property
     def cos_cone(self) -> tuple:
         """(cos outer_angle, cos inner_angle)."""
         return math.cos(math.radians(self.outer_angle)), math.cos(math.radians(self.inner_angle))
 
+    @classmethod
+    def problems(cls, vals) -> list:
+        ks = cls.__dataclass_fields__
+        inner = vals.get("inner_angle", ks["inner_angle"].default)
+        outer = vals.get("outer_angle", ks["outer_angle"].default)
+        if inner > outer:
+            which = "inner_angle" if "inner_angle" in vals else "outer_angle"
+            return [(which, f"expected inner_angle <= outer_angle (degrees), got inner_angle = "
+                            f"{inner:g}, outer_angle = {outer:g}")]
+        return []
+
+    def pack(self, row):
+        row[LX_TYPE] = self.code
+        row[LX_PX:LX_PZ + 1] = self.position
+        row[LX_R:LX_B + 1] = self.intensity
+        row[LX_DX:LX_DZ + 1] = _unit(self.direction)
+        co, ci = self.cos_cone
+        row[LX_COS_OUTER] = co
+        row[LX_COS_INNER] = max(ci, co)  # float32 rounding must not turn inner < outer round
+
+    def arriving(self, pos):
+        l, e = self._from_position(pos)
+        d = np.asarray(self.direction, np.float64)
+        cd = -(l @ (d / np.linalg.norm(d)))
+        co, ci = self.cos_cone
+        if ci > co:
+            t = np.clip((cd - co) / (ci - co), 0.0, 1.0)
+        else:
+            t = (cd >= co).astype(np.float64)
+        return l, e * (t * t * (3.0 - 2.0 * t))[:, None]
+
+    def reaches(self, d) -> np.ndarray:
+        axis = np.asarray(self.direction, np.float64)
+        return -(d @ (axis / np.linalg.norm(axis))) > self.cos_cone[0]
+
+    @staticmethod
+    def info_line(p, v) -> str:
+        return (f"spot at {v(p['position'])} towards {v(p['direction'])}, intensity "
+                f"{v(p['intensity'])}, cone {v(p['inner_angle'])}°–{v(p['outer_angle'])}°")
+
+    @classmethod
+    def from_gltf(cls, pos, d, e, L):
+        outer = min(math.degrees(L["outer"]), MAX_SPOT_ANGLE)
+        inner = min(math.degrees(L["inner"]), outer)
+        return cls(position=pos, direction=d, intensity=e, inner_angle=inner, outer_angle=outer)
+
 
 @strict
 @dataclass(eq=False)
-class AreaLight:
+class AreaLight(_Light):
     """A rectangle of uniform radiance L, emitting on its normal's side (both sides when
     two_sided). Its corners are position ± (w/2)·e_w ± (h/2)·e_h, with e_h the unit projection
     of `up` into the light's plane and e_w = e_h × normal (so e_w, e_h, normal are right-handed).
     Seen from far away (distance r ≫ √(w·h)) it is a point light of intensity L·w·h·cos θ_l,
     θ_l measured from its normal. Soft shadows are not implemented yet: an area light casts
-    none."""
+    none. Shaded by its own stage (rasterizer.tiles.area_light; float64:
+    rasterizer.prepare.area_lights), so arriving() is None."""
+    list_key, what, code = "areas", "area", 3
+    list_doc = "rectangle area lights (any number; no shadows)"
+    doc_intro = ("A rectangle area light of radiance L (diffuse: the exact clipped polygon "
+                 "integral; specular: linearly transformed cosines; no shadows yet - a `shadow` "
+                 "key is refused):")
+    no_shadow = "area lights cast no shadows yet (soft shadows are not implemented)"
     position: np.ndarray = key(Vec(3), REQUIRED, "world position of the rectangle's centre")
     normal: np.ndarray = key(Vec(3), REQUIRED, "the side it emits on (any non-zero length)")
     size: np.ndarray = key(Vec(2, "2 numbers [w, h]"), REQUIRED,
@@ -153,11 +300,8 @@ class AreaLight:
 
     shadow = None                         # no shadow map (soft shadows: not implemented)
 
-    def __post_init__(self):
-        _check(self)
-
-    @staticmethod
-    def problems(vals) -> list:
+    @classmethod
+    def problems(cls, vals) -> list:
         out = []
         n = vals.get("normal")
         if n is not None and not np.linalg.norm(np.asarray(n, np.float64)) > 0:
@@ -194,6 +338,48 @@ class AreaLight:
         return np.array([c - hw * ew - hh * eh, c + hw * ew - hh * eh, c + hw * ew + hh * eh,
                          c - hw * ew + hh * eh])
 
+    def pack(self, row):
+        """P centre, D unit normal, AX..AZ / BX..BZ the half edges, RGB radiance, TWO_SIDED."""
+        n, ew, eh = self.frame()
+        row[LX_TYPE] = self.code
+        row[LX_PX:LX_PZ + 1] = self.position
+        row[LX_DX:LX_DZ + 1] = n
+        row[LX_AX:LX_AZ + 1] = 0.5 * float(self.size[0]) * ew
+        row[LX_BX:LX_BZ + 1] = 0.5 * float(self.size[1]) * eh
+        row[LX_R:LX_B + 1] = self.radiance
+        row[LX_TWO_SIDED] = 1.0 if self.two_sided else 0.0
+
+    @staticmethod
+    def info_line(p, v) -> str:
+        return (f"area at {v(p['position'])} facing {v(p['normal'])}, {v(p['size'])}, "
+                f"radiance {v(p['radiance'])}{', two-sided' if p['two_sided'] else ''}")
+
+
+# The registry: every light type, in the order of Lights.all() and of the kernels' light table.
+LIGHT_TYPES = (PointLight, DirectionalLight, SpotLight, AreaLight)
+LIGHT_CLASSES = {c.list_key: c for c in LIGHT_TYPES}     # by scene list (lights.points, ...)
+LIGHT_WHAT = {c.what: c for c in LIGHT_TYPES}             # by short name (point, ...)
+PRIMARY = LIGHT_TYPES[0]      # the list Lights is list-like over (always saved and summarised)
+# the kernels' integer type codes (numba freezes these globals)
+LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT, LIGHT_AREA = (c.code for c in LIGHT_TYPES)
+assert len({c.code for c in LIGHT_TYPES}) == len(LIGHT_TYPES)
+
+__all__ = ["Shadow", *(c.__name__ for c in LIGHT_TYPES), "Lights", "LIGHT_TYPES",
+           "light_problems", "light_key"]
+
+
+def light_key(light) -> tuple:
+    """Every number a light's table row and shadow maps are made from (equal keys: same
+    maps): its type and key values."""
+    out = [type(light).__name__]
+    for k, kk in keys_of(type(light)).items():
+        if k != "shadow":
+            v = kk.kind.plain(getattr(light, k))
+            out.append(tuple(v) if isinstance(v, list) else v)
+    s = light.shadow
+    out += [None] if s is None else [s.resolution, s.bias, s.slope_bias, s.pcf]
+    return tuple(out)
+
 
 def _list_kind(cls, what, where):
     def conv(v):
@@ -204,28 +390,14 @@ def _list_kind(cls, what, where):
                   convert=conv, doc=f"a list of {what} ({where}[i])")
 
 
-LIGHT_CLASSES = {"points": PointLight, "directional": DirectionalLight, "spots": SpotLight,
-                 "areas": AreaLight}
-
-
-@strict
-@dataclass(eq=False)
 class Lights:
-    """Ambient light plus lists of point, directional and spot lights; list-like over the
-    points as before (``scene.lights.append(PointLight(...))``, ``len(scene.lights)``,
-    iteration); `all()` is every light. append() takes any light type."""
+    """Ambient light plus one list per light type (LIGHT_TYPES: points, directional, spots,
+    areas); list-like over the points as before (``scene.lights.append(PointLight(...))``,
+    ``len(scene.lights)``, iteration); `all()` is every light. append() takes any light type."""
     _extra_attrs = ("from_files", "default_rig")   # lights a glTF file or its default rig gave
     ambient: np.ndarray = key(RGB(), 0.0, "ambient intensity Ia, scalar or RGB (a material adds "
                               "ka·Ia)")
-    points: list = key(_list_kind(PointLight, "point lights", "lights.points"), [],
-                       "point lights in world space (any number, none included)")
-    directional: list = key(_list_kind(DirectionalLight, "directional lights",
-                                       "lights.directional"), [],
-                            "directional lights (any number)")
-    spots: list = key(_list_kind(SpotLight, "spot lights", "lights.spots"), [],
-                      "spot lights (any number)")
-    areas: list = key(_list_kind(AreaLight, "area lights", "lights.areas"), [],
-                      "rectangle area lights (any number; no shadows)")
+    # then one list per light type (added below, before the class becomes a dataclass)
 
     def __post_init__(self):
         coerce(self, "Lights")
@@ -238,11 +410,12 @@ class Lights:
         return out
 
     def append(self, light):
-        for name, c in LIGHT_CLASSES.items():
+        for c in LIGHT_TYPES:
             if isinstance(light, c):
-                getattr(self, name).append(light)
+                getattr(self, c.list_key).append(light)
                 return
-        raise SceneError(f"expected a PointLight, DirectionalLight, SpotLight or AreaLight, got "
+        names = [c.__name__ for c in LIGHT_TYPES]
+        raise SceneError(f"expected a {', '.join(names[:-1])} or {names[-1]}, got "
                          f"{type(light).__name__}", key="Lights.append")
 
     def extend(self, lights):
@@ -251,7 +424,7 @@ class Lights:
 
     def all(self) -> list:
         """Every light: points, directional, spots, then areas (the order the kernels use)."""
-        return list(self.points) + list(self.directional) + list(self.spots) + list(self.areas)
+        return [l for c in LIGHT_TYPES for l in getattr(self, c.list_key)]
 
     def shadowed(self) -> list:
         return [l for l in self.all() if l.shadow is not None]
@@ -264,3 +437,10 @@ class Lights:
 
     def __getitem__(self, i):
         return self.points[i]
+
+
+for _c in LIGHT_TYPES:
+    Lights.__annotations__[_c.list_key] = "list"
+    setattr(Lights, _c.list_key, key(_list_kind(_c, f"{_c.what} lights", f"lights.{_c.list_key}"),
+                                     [], _c.list_doc))
+Lights = strict(dataclass(eq=False)(Lights))

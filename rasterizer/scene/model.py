@@ -34,11 +34,10 @@ from rasterizer.assets.meshes import Mesh
 from rasterizer.assets.textures import Texture
 from rasterizer.scene.camera import Camera
 from rasterizer.scene.defaults import mark_defaults
-from rasterizer.scene.lights import DirectionalLight, Lights, PointLight, Shadow, SpotLight
+from rasterizer.scene.lights import Lights
 from rasterizer.scene.schema import TRANSFORM_KEYS
 
-__all__ = ["RenderSettings", "Camera", "PointLight", "DirectionalLight", "SpotLight", "Shadow",
-           "Lights", "NormalMap", "Bump", "Displacement",
+__all__ = ["RenderSettings", "Camera", "Lights", "NormalMap", "Bump", "Displacement",
            "Material", "SceneObject", "Scene", "model_matrix", "transform_matrix", "parse_transform"]
 
 

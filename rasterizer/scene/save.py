@@ -23,7 +23,7 @@ import yaml
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import keys_of, plain
 from rasterizer.assets.textures import PARAM_KEYS, Texture
-from rasterizer.scene.lights import LIGHT_CLASSES, Shadow
+from rasterizer.scene.lights import LIGHT_CLASSES, PRIMARY, Shadow
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
                                     RenderSettings)
 from rasterizer.scene.model import Scene, transform_matrix
@@ -146,12 +146,12 @@ def _light_spec(light) -> dict:
 
 
 def _lights_spec(lights) -> dict:
-    """ambient, points as before; directional and spot lists only when there are some."""
+    """ambient, points as before; the other types' lists only when there are some."""
     d = _section(lights, Lights, skip=tuple(LIGHT_CLASSES))
     for name in LIGHT_CLASSES:
         added = getattr(lights, "from_files", ())      # glTF lights / the default rig: made
         items = [x for x in getattr(lights, name) if not any(x is a for a in added)]  # again
-        if items or name == "points":
+        if items or name == PRIMARY.list_key:
             d[name] = [_light_spec(x) for x in items]
     return d
 

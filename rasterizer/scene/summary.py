@@ -9,7 +9,7 @@ import copy
 
 from rasterizer.core.keys import keys_of
 from rasterizer.assets.textures import Texture
-from rasterizer.scene.lights import Shadow
+from rasterizer.scene.lights import LIGHT_TYPES, PRIMARY, Shadow
 from rasterizer.scene.model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
 
 __all__ = ["scene_summary"]
@@ -83,15 +83,13 @@ def _light_info(light) -> dict:
 
 
 def _lights_info(lights) -> dict:
-    """ambient, count (point lights, as before), the point lights; directional and spot lights
-    and the shadowed count when there are any."""
-    out = {"ambient": lights.ambient.tolist(), "count": len(lights.points),
-           "points": [_light_info(p) for p in lights.points]}
-    if lights.directional or lights.spots:
-        out["directional"] = [_light_info(p) for p in lights.directional]
-        out["spots"] = [_light_info(p) for p in lights.spots]
-    if lights.areas:
-        out["areas"] = [_light_info(p) for p in lights.areas]
+    """ambient, count (point lights, as before), the point lights; each other type's list
+    (LIGHT_TYPES: directional, spots, areas) and the shadowed count when there are any."""
+    out = {"ambient": lights.ambient.tolist(), "count": len(lights.points)}
+    for c in LIGHT_TYPES:
+        items = getattr(lights, c.list_key)
+        if items or c is PRIMARY:
+            out[c.list_key] = [_light_info(p) for p in items]
     if lights.shadowed():
         out["shadowed"] = len(lights.shadowed())
     return out

@@ -36,11 +36,11 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LIGHT_AREA, LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G,
+from rasterizer.core.limits import (LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G,
                      LX_PX, LX_PY, LX_PZ, LX_R, LX_TWO_SIDED, LX_TYPE)
 from rasterizer.core.stages import F32, F32_1, F32_2, I64, NONE
-from rasterizer.prepare.area_lights import (LTC, NP_, NT, P_MAX, THETA_MAX,  # noqa: F401
-                                            light_key, table_row)
+from rasterizer.prepare.area_lights import LTC, NP_, NT, P_MAX, THETA_MAX  # noqa: F401
+from rasterizer.scene.lights import LIGHT_AREA
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py

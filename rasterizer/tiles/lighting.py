@@ -44,12 +44,13 @@ from rasterizer.core import stages as st
 from rasterizer.tiles import area_light
 from rasterizer.tiles.area_light import S_AREA, S_AREA_DIFFUSE
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT, LX_B,
-                                    LX_BIAS, LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G,
+from rasterizer.core.limits import (LX_B, LX_BIAS, LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G,
                                     LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW,
                                     LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH,
                                     SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.tiles.shade import spec_pow_block
+from rasterizer.scene.lights import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT,
+                                     light_key as _one_key)
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
 
 F = np.float32
@@ -427,62 +428,26 @@ def slots_for(specular_flags, shadows, areas=False) -> list:
 # ---------------------------------------------------------------------------------------------
 # Python side: the light table of a scene's lights
 # ---------------------------------------------------------------------------------------------
-def _unit(v):
-    v = np.asarray(v, np.float64)
-    return v / np.linalg.norm(v)
-
-
 def needs_table(lights, pbr=False) -> bool:
-    """Whether a scene's lights need this module's light table: any directional, spot or area
-    light, or a shadow; with a pbr material (rasterizer.tiles.pbr reads every light from it) any
-    light."""
-    return bool(lights.directional or lights.spots or lights.areas or lights.shadowed()
-                or pbr and lights.points)
+    """Whether a scene's lights need this module's light table: any light of a type that is not
+    `table_free` (directional, spot, area), or a shadow; with a pbr material
+    (rasterizer.tiles.pbr reads every light from it) any light."""
+    return any(not l.table_free or l.shadow is not None or pbr for l in lights.all())
 
 
 def light_key(lights) -> tuple:
     """Every number the lights' table and shadow maps are made from (equal keys: same maps)."""
-    out = []
-    for l in lights.all():
-        row = [type(l).__name__]
-        if row[0] == "AreaLight":
-            out.append(tuple(row + area_light.light_key(l)))
-            continue
-        for k in ("position", "direction", "intensity", "irradiance"):
-            if hasattr(l, k):
-                row += np.asarray(getattr(l, k), np.float64).tolist()
-        if hasattr(l, "inner_angle"):
-            row += [float(l.inner_angle), float(l.outer_angle)]
-        s = l.shadow
-        row += [None] if s is None else [s.resolution, s.bias, s.slope_bias, s.pcf]
-        out.append(tuple(row))
-    return tuple(out)
+    return tuple(_one_key(l) for l in lights.all())
 
 
 def light_table(lights, first_map) -> np.ndarray:
-    """(L, LX_COLUMNS) float32: one row per light of lights.all(); first_map[i] is the first
-    shadow map (row of the shadow table) of light i, or -1."""
+    """(L, LX_COLUMNS) float32: one row per light of lights.all() (its type's pack()); first_map[i]
+    is the first shadow map (row of the shadow table) of light i, or -1."""
     rows = lights.all()
     t = np.zeros((len(rows), LX_COLUMNS), np.float64)
     t[:, LX_SHADOW] = -1
     for i, l in enumerate(rows):
-        kind = type(l).__name__
-        if kind == "AreaLight":
-            area_light.table_row(l, t[i])
-        elif kind == "DirectionalLight":
-            t[i, LX_TYPE] = LIGHT_DIRECTIONAL
-            t[i, LX_DX:LX_DZ + 1] = _unit(l.direction)
-            t[i, LX_R:LX_B + 1] = l.irradiance
-        else:
-            t[i, LX_TYPE] = LIGHT_SPOT if kind == "SpotLight" else LIGHT_POINT
-            t[i, LX_PX:LX_PZ + 1] = l.position
-            t[i, LX_R:LX_B + 1] = l.intensity
-            if kind == "SpotLight":
-                t[i, LX_DX:LX_DZ + 1] = _unit(l.direction)
-                co, ci = l.cos_cone
-                t[i, LX_COS_OUTER] = co
-                # float32 rounding must not turn inner < outer round: keep ci >= co
-                t[i, LX_COS_INNER] = max(ci, co)
+        l.pack(t[i])
         if l.shadow is not None:
             t[i, LX_SHADOW] = first_map[i]
             t[i, LX_PCF] = l.shadow.pcf

@@ -32,10 +32,10 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT, LX_B,
-                                    LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX,
+from rasterizer.core.limits import (LX_B, LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX,
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
+from rasterizer.scene.lights import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT
 from rasterizer.tiles.lighting import shadow_visibility
 
 F = np.float32
