@@ -35,15 +35,10 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
     out.append(f"lights: ambient {_v(L['ambient'])}, {L['count']} point light(s){more}"
                + (" - the default rig: no light in the scene or its glTF files"
                   if s.get("default_light_rig") else ""))
-
-    def shadow(p, layout):
-        s = p.get("shadow")
-        maps = f"{layout[0]} {layout[1]}×" if layout and layout[1] > 1 else ""
-        return ("" if s is None else f", shadow {maps}{s['resolution']}², "
-                f"pcf {s['pcf']}, bias {_v(s['bias'])} + {_v(s['slope_bias'])}·slope texels")
     for c in LIGHT_TYPES:                 # each type's line and its shadow maps
         for p in L.get(c.list_key, []):
-            out.append(f"  {c.info_line(p, _v)}{shadow(p, c.shadow_map)}")
+            sh = p.get("shadow")
+            out.append(f"  {c.info_line(p, _v)}{'' if sh is None else c.info_shadow(sh, _v)}")
     out += [f"default {n}" for n in s.get("defaults", ())]
     out.append(f"objects: {tot['objects']} ({tot['triangles']:,} triangles, {tot['vertices']:,} vertices, "
                f"{tot['meshes']} distinct mesh source(s))")

@@ -25,7 +25,8 @@ _EXPORTS = {
     "Visibility": "tiles.visibility", "SceneError": "core.errors", "RenderError": "core.errors",
     "write_image": "frame.output",
     **{name: "scene" for name in ("load_scene", "save_scene", "Scene", "Mesh", "Material",
-                                  "Texture", "Camera", "Shadow", "Lights", "NormalMap", "Bump",
+                                  "Texture", "Camera", "Shadow", "AreaShadow", "Lights",
+                                  "NormalMap", "Bump",
                                   "Displacement", "RenderSettings", "SceneObject")},
 }
 # ... and every light type of rasterizer.scene.lights.LIGHT_TYPES, looked up (with __all__) only

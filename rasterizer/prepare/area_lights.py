@@ -1,6 +1,6 @@
-"""Rectangle area lights in float64 NumPy: the LTC table and the twin of
-rasterizer.tiles.area_light's kernel (the float64 oracle and the tests use it); the light-table
-row is AreaLight.pack (rasterizer.scene.lights).
+"""Rectangle area lights in float64 NumPy: the LTC table, the soft shadow's map views, and the
+twin of rasterizer.tiles.area_light's kernel (the float64 oracle and the tests use it); the
+light-table row is AreaLight.pack (rasterizer.scene.lights).
 
 The formulas are those of rasterizer.tiles.area_light's docstring: the horizon-clipped polygon's
 Lambert integral for the diffuse term, the linearly transformed cosine of the Blinn-Phong lobe
@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rasterizer.core.limits import AREA_SHADOW_MAX_TAN, SHADOW_MARGIN
 
 TABLE_FILE = Path(__file__).resolve().parents[1] / "data" / "ltc_blinn_phong.npz"
 
@@ -28,6 +29,37 @@ def load_table():
 
 LTC, THETA_MAX, P_MAX = load_table()     # a global: frozen into the kernel (hashed by _env)
 NT, NP_ = LTC.shape[0], LTC.shape[1]
+
+
+def map_views(light, lo, hi, reach=2) -> list:
+    """The soft shadow's maps for scene bounds lo, hi: [(eye, axis, up, tan of the half field
+    of view)], in the kernel's order (rasterizer.tiles.area_light.soft_visibility): the centres
+    of the n x n cells of the rectangle, cell (a, b) at index a·n + b, looking along the normal
+    (then along -normal for the back side of a two-sided light). Each map's square field of
+    view is fitted to the bounds' corners in front of its plane (plus `reach` texels for the
+    filter), at most limits.AREA_SHADOW_MAX_TAN: a point seen further off the normal is lit."""
+    n = int(light.shadow.maps)
+    res = int(light.shadow.resolution)
+    nl, ew, eh = light.frame()
+    c = np.asarray(light.position, np.float64)
+    hw, hh = 0.5 * float(light.size[0]) * ew, 0.5 * float(light.size[1]) * eh
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])], np.float64)
+    size = float(np.linalg.norm(np.asarray(hi, np.float64) - lo))
+    out = []
+    for axis in ([nl, -nl] if light.two_sided else [nl]):
+        for a in range(n):
+            for b in range(n):
+                eye = c + ((2 * a + 1) / n - 1) * hw + ((2 * b + 1) / n - 1) * hh
+                q = corners - eye
+                z = q @ axis
+                if (z <= 1e-6 * max(size, 1e-30)).any():
+                    t = AREA_SHADOW_MAX_TAN
+                else:
+                    t = float(np.maximum(np.abs(q @ ew), np.abs(q @ eh)).max() / z.min())
+                    t = min(t * (1.0 + SHADOW_MARGIN), AREA_SHADOW_MAX_TAN)
+                out.append((eye, axis, eh, t * (1.0 + 2.0 * reach / res)))
+    return out
 
 
 def _edges64(a, nrm):

@@ -260,17 +260,7 @@ def unique_materials(scene) -> list:
 
 def shadow_passes(lights) -> list:
     """One description per shadowed light: type, maps x resolution², filter and biases."""
-    out = []
-    for i, l in enumerate(lights.all()):
-        s = l.shadow
-        if s is None:
-            continue
-        kind, (layout, faces) = l.what, l.shadow_map
-        maps = f"{layout} {faces}x" if faces > 1 else f"{layout} "
-        pcf = "2x2 bilinear" if s.pcf == 2 else f"{s.pcf}x{s.pcf}"
-        out.append(f"{kind} light {i}: {maps}{s.resolution}², pcf {pcf}, "
-                   f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
-    return out
+    return [l.shadow_pass(i) for i, l in enumerate(lights.all()) if l.shadow is not None]
 
 
 def derive(scene, aovs=()) -> EffectSet:

@@ -261,9 +261,10 @@ class Budget:
         self.add(tuple(path) + sub, n, what)
 
     def shadows(self, lights):
-        """Each shadowed light's maps (its type's shadow_map faces: six for a point light) and
-        one visibility buffer per distinct map resolution (rasterizer.frame.shadows renders every
-        map of that size into it), keyed at the light's shadow.resolution."""
+        """Each shadowed light's maps (its type's map_count(): six for a point light, n² or 2n²
+        for an area light's soft shadow) and one visibility buffer per distinct map resolution
+        (rasterizer.frame.shadows renders every map of that size into it), keyed at the light's
+        shadow.resolution."""
         seen = set()
         for c in LIGHT_TYPES:
             name = c.list_key
@@ -271,7 +272,7 @@ class Budget:
                 s = light.shadow
                 if s is None:
                     continue
-                maps = c.shadow_map[1]
+                maps = light.map_count()
                 res = int(s.resolution)
                 n = maps * res * res * BUDGET_SHADOW_TEXEL_BYTES
                 if res not in seen:

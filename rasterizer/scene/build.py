@@ -33,7 +33,7 @@ from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, RenderSettings, Scene,
                                     SceneObject, object_problems, transform_matrix)
-from rasterizer.scene.lights import LIGHT_CLASSES, Shadow, light_problems
+from rasterizer.scene.lights import LIGHT_CLASSES, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -143,15 +143,14 @@ class _Builder:
         return Lights(**vals)
 
     def light(self, path, d, cls):
-        if cls.shadow_map is None and isinstance(d, dict) and d.get("shadow") is not None:
-            self.v.fail(path + ("shadow",), f"{cls.no_shadow}: remove shadow or set it to null")
         vals = self.v.section(path, d, keys_of(cls), skip=("shadow",))
         for k, msg in light_problems(cls, vals):
             self.v.fail(path + (k,), msg)
-        sh = (d or {}).get("shadow") if cls.shadow_map is not None else None
+        sh = (d or {}).get("shadow")
         if sh is not None:
-            vals["shadow"] = Shadow(**self.v.section(path + ("shadow",), sh, keys_of(Shadow),
-                                                     what=" for a shadow map"))
+            sc = cls.shadow_type
+            vals["shadow"] = sc(**self.v.section(path + ("shadow",), sh, keys_of(sc),
+                                                 what=f" for {sc.what}"))
         return cls(**vals)
 
     def texture(self, path, d, name):

@@ -16,7 +16,7 @@ from pathlib import Path
 from rasterizer.core.keys import REQUIRED, keys_of, plain
 from rasterizer.assets.meshes import PRIMITIVE_KEYS
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
-from rasterizer.scene.lights import LIGHT_TYPES, Shadow
+from rasterizer.scene.lights import LIGHT_TYPES
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
                                     RenderSettings)
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -85,10 +85,15 @@ def _primitive_table() -> list[str]:
     return out
 
 
-def _shadowed_types() -> str:
-    """"point, directional or spot": the light types with a shadow map."""
-    w = [c.what for c in LIGHT_TYPES if c.shadow_map is not None]
-    return w[0] if len(w) == 1 else ", ".join(w[:-1]) + " or " + w[-1]
+def _shadow_parts() -> list:
+    """(title, intro, rows) of each shadow class the light types use (Shadow, AreaShadow), its
+    intro naming the types that take it ("point, directional or spot")."""
+    out = []
+    for sc in dict.fromkeys(c.shadow_type for c in LIGHT_TYPES):
+        w = [c.what for c in LIGHT_TYPES if c.shadow_type is sc]
+        users = w[0] if len(w) == 1 else ", ".join(w[:-1]) + " or " + w[-1]
+        out.append((sc.doc_name, sc.doc_intro.format(lights=users), _table(keys_of(sc))))
+    return out
 
 
 def markdown() -> str:
@@ -99,10 +104,7 @@ def markdown() -> str:
         ("camera", "", _table(keys_of(Camera))),
         ("lights", "", _table(keys_of(Lights))),
         *((f"lights.{c.list_key}[i]", c.doc_intro, _table(keys_of(c))) for c in LIGHT_TYPES),
-        ("shadow", f"In a {_shadowed_types()} light: `shadow: {{resolution, bias, slope_bias, pcf}}` (absent: the "
-         "light casts no shadows and no shadow code runs). Depth bias in world units = texel · "
-         "(bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size at that depth.",
-         _table(keys_of(Shadow))),
+        *_shadow_parts(),
         ("textures", "Named textures, referenced by name from a material's `color` or a map's "
          "`texture` (or written inline there). Procedural defaults are the generators' own.",
          _texture_table()),

@@ -1,5 +1,5 @@
 """The lights of the scene model: ambient, point, directional and spot lights, each with an
-optional shadow map (`shadow:`), and rectangle area lights (unshadowed).
+optional shadow map (`shadow:`), and rectangle area lights (an optional soft shadow).
 
 Each light type is ONE class here, and LIGHT_TYPES (the registry, in the order of the kernels'
 light table) is the only list of them. A class carries:
@@ -10,13 +10,17 @@ light table) is the only list of them. A class carries:
 - `code`, its integer type in the kernels' light table (the numba kernels branch on it; a type
   absent from a scene is never reached), and `pack(row)`, its row of that table (limits.LX_*);
   `table_free`: an unshadowed light of this type needs no table (the point-light fast path);
-- its shadow-map layout `shadow_map`: (map kind, faces) or None (casts no shadows;
-  `no_shadow` says why); kinds: "cube" (around `position`), "ortho" (along `direction`, fitted
-  to the scene), "perspective" (from `position` along `direction`, `outer_angle` the half-angle);
+- its shadow: the class of its `shadow` key (`shadow_type`: Shadow, or AreaShadow) and its
+  shadow-map layout `shadow_map` = (map kind, maps): "cube" (six faces around `position`),
+  "ortho" (along `direction`, fitted to the scene), "perspective" (from `position` along
+  `direction`, `outer_angle` the half-angle), "grid" (an area light's n x n perspective maps,
+  rasterizer.prepare.area_lights.map_views); `map_count()` how many maps it renders, and its
+  line in the effect set's shadow passes (`shadow_pass`) and in `raster info` (`info_shadow`);
 - its light in float64: `arriving(pos)` -> (unit direction to the light, what arrives) for the
   NumPy oracle (None: shaded by its own stage, as area lights), and the exact-visibility rule of
   accuracy.visibility: `towards(points, far)` -> (unit direction, distance to the light; `far`
-  for a light at infinity) and `reaches(directions)` (inside a cone);
+  for a light at infinity) and `reaches(directions)` (inside a cone); `soft`: its shadow's
+  exact reference is accuracy.area_shadow's integral over the rectangle instead;
 - its `raster info` line (`info_line`), its scene-reference entry (`doc_intro`) and its glTF
   KHR_lights_punctual type (`gltf_type`, `from_gltf`).
 Everything else (the export lists, `Lights`' fields, build/save/summary/budget, the generated
@@ -33,10 +37,10 @@ import numpy as np
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import (REQUIRED, RGB, Bool, Choice, Custom, Int, Number, OrNull, Vec, coerce,
                                   key, keys_of, strict)
-from rasterizer.core.limits import (LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_COS_INNER, LX_COS_OUTER,
-                                    LX_DX, LX_DZ, LX_PX, LX_PZ, LX_R, LX_TWO_SIDED, LX_TYPE,
-                                    MAX_SHADOW_RESOLUTION, MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION,
-                                    SHADOW_PCF)
+from rasterizer.core.limits import (LX_AREA_MAPS, LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_COS_INNER,
+                                    LX_COS_OUTER, LX_DX, LX_DZ, LX_PX, LX_PZ, LX_R, LX_TWO_SIDED,
+                                    LX_TYPE, MAX_AREA_SHADOW_MAPS, MAX_SHADOW_RESOLUTION,
+                                    MAX_SPOT_ANGLE, MIN_SHADOW_RESOLUTION, SHADOW_PCF)
 
 
 @strict
@@ -58,15 +62,54 @@ class Shadow:
                    "weighted 2×2 taps around the point, as a GPU's shadow sampler), 3×3 or 5×5 "
                    "taps (the lit share of the taps; 3 and 5 are softer and dearer)")
 
+    what = "a shadow map"            # in the loader's messages
+    doc_name = "shadow"              # its section of the scene reference (rasterizer.scene.docs)
+    doc_intro = ("In a {lights} light: `shadow: {{resolution, bias, slope_bias, pcf}}` (absent: the "
+                 "light casts no shadows and no shadow code runs). Depth bias in world units = "
+                 "texel · (bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size "
+                 "at that depth.")
+
     def __post_init__(self):
         coerce(self, "Shadow")
 
 
-def _shadow_kind():
-    return OrNull(Custom("a Shadow or a mapping of its keys",
-                         accept=lambda v: isinstance(v, (Shadow, dict)),
-                         convert=lambda v: v if isinstance(v, Shadow) else Shadow(**v),
-                         doc="a mapping (shadow below)"), "no shadows")
+@strict
+@dataclass(eq=False)
+class AreaShadow:
+    """An area light's soft shadow: n x n shadow maps, rendered from the centres of an n x n grid
+    of cells of the rectangle (perspective maps looking along its normal, fitted to the scene;
+    twice as many for a two-sided light), each looked up with the bilinear 2x2 filter and the
+    bias of Shadow, averaged with the weights of the light's diffuse and specular integrands
+    (rasterizer.tiles.area_light.soft_visibility): the exact unshadowed terms times the share
+    the maps see lit. More maps: smoother penumbrae (n = 1 is the hard shadow of the centre)."""
+    maps: int = key(Int(1, MAX_AREA_SHADOW_MAPS), 4,
+                    "n: an n x n grid of shadow maps over the rectangle (n² maps)")
+    resolution: int = key(Int(MIN_SHADOW_RESOLUTION, MAX_SHADOW_RESOLUTION), 512,
+                          "texels per side of each map")
+    bias: float = key(Number(0, unit="texels"), 0.5, "constant depth bias, in texels of the map")
+    slope_bias: float = key(Number(0, unit="texels"), 1.0,
+                            "slope-scaled bias: texels per unit of tan θ and of the filter's "
+                            "reach (θ: angle between the surface normal and the map's point)")
+    pcf = 2                              # each map: the bilinear-weighted 2x2 taps (fixed)
+    what = "an area light's soft shadow"
+    doc_name = "area shadow"
+    doc_intro = ("In an {lights} light: `shadow: {{maps, resolution, bias, slope_bias}}` (absent: "
+                 "no shadow and no soft-shadow code runs). n x n perspective maps from the centres "
+                 "of an n x n grid of cells of the rectangle, each filtered bilinearly (2x2) with "
+                 "the bias of a shadow map; their lit shares averaged with the weights of the "
+                 "light's diffuse and specular integrands scale its exact unshadowed terms "
+                 "([lights](lights.md)).")
+
+    def __post_init__(self):
+        coerce(self, "AreaShadow")
+
+
+def _shadow_kind(cls=None, doc="a mapping (shadow below)"):
+    cls = cls or Shadow
+    return OrNull(Custom(f"a {cls.__name__} or a mapping of its keys",
+                         accept=lambda v: isinstance(v, (cls, dict)),
+                         convert=lambda v: v if isinstance(v, cls) else cls(**v),
+                         doc=doc), "no shadows")
 
 
 def light_problems(cls, vals: dict) -> list:
@@ -96,8 +139,10 @@ class _Light:
     """What every light type declares (see the module docstring); the defaults here."""
     table_free = False
     at_infinity = False           # towards() gives one direction and `far` for every point
-    shadow_map = None             # (map kind, faces), or None: casts no shadows
-    no_shadow = ""                # why not, for the loader's message
+    soft = False                  # a soft shadow: its exact reference is accuracy.area_shadow's,
+                                  # not one segment's (accuracy.visibility)
+    shadow_type = Shadow          # the class of its `shadow` key
+    shadow_map = None             # (map kind, maps): see the module docstring
     gltf_type = None
 
     def __post_init__(self):
@@ -109,6 +154,27 @@ class _Light:
 
     def arriving(self, pos):
         return None
+
+    def map_count(self) -> int:
+        """How many shadow maps it renders (0 without a shadow)."""
+        return 0 if self.shadow is None else self.shadow_map[1]
+
+    def shadow_pass(self, i) -> str:
+        """Its line in the effect set's shadow passes (i: its index in Lights.all())."""
+        s = self.shadow
+        kind, faces = self.shadow_map
+        maps = f"{kind} {faces}x" if faces > 1 else f"{kind} "
+        pcf = "2x2 bilinear" if s.pcf == 2 else f"{s.pcf}x{s.pcf}"
+        return (f"{self.what} light {i}: {maps}{s.resolution}², pcf {pcf}, "
+                f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
+
+    @classmethod
+    def info_shadow(cls, s, v) -> str:
+        """Its shadow in `raster info` (s: the summary's shadow mapping, v: the number format)."""
+        kind, faces = cls.shadow_map
+        maps = f"{kind} {faces}×" if faces > 1 else ""
+        return (f", shadow {maps}{s['resolution']}², pcf {s['pcf']}, bias {v(s['bias'])} + "
+                f"{v(s['slope_bias'])}·slope texels")
 
     def reaches(self, d) -> np.ndarray:
         return np.ones(len(d), bool)
@@ -279,15 +345,16 @@ class AreaLight(_Light):
     two_sided). Its corners are position ± (w/2)·e_w ± (h/2)·e_h, with e_h the unit projection
     of `up` into the light's plane and e_w = e_h × normal (so e_w, e_h, normal are right-handed).
     Seen from far away (distance r ≫ √(w·h)) it is a point light of intensity L·w·h·cos θ_l,
-    θ_l measured from its normal. Soft shadows are not implemented yet: an area light casts
-    none. Shaded by its own stage (rasterizer.tiles.area_light; float64:
-    rasterizer.prepare.area_lights), so arriving() is None."""
+    θ_l measured from its normal. `shadow:` gives it a soft shadow (AreaShadow). Shaded by its
+    own stage (rasterizer.tiles.area_light; float64: rasterizer.prepare.area_lights), so
+    arriving() is None."""
     list_key, what, code = "areas", "area", 3
-    list_doc = "rectangle area lights (any number; no shadows)"
+    list_doc = "rectangle area lights (any number)"
     doc_intro = ("A rectangle area light of radiance L (diffuse: the exact clipped polygon "
-                 "integral; specular: linearly transformed cosines; no shadows yet - a `shadow` "
-                 "key is refused):")
-    no_shadow = "area lights cast no shadows yet (soft shadows are not implemented)"
+                 "integral; specular: linearly transformed cosines; an optional soft shadow):")
+    shadow_type = AreaShadow
+    soft = True
+    shadow_map = ("grid", None)             # n x n perspective maps (AreaShadow.maps), see map_count
     position: np.ndarray = key(Vec(3), REQUIRED, "world position of the rectangle's centre")
     normal: np.ndarray = key(Vec(3), REQUIRED, "the side it emits on (any non-zero length)")
     size: np.ndarray = key(Vec(2, "2 numbers [w, h]"), REQUIRED,
@@ -297,8 +364,8 @@ class AreaLight(_Light):
     radiance: np.ndarray = key(RGB(), 1.0, "scalar or RGB radiance L >= 0 leaving every point "
                                "of the rectangle in every direction of its emitting side(s)")
     two_sided: bool = key(Bool(), False, "emit from both sides")
-
-    shadow = None                         # no shadow map (soft shadows: not implemented)
+    shadow: AreaShadow | None = key(_shadow_kind(AreaShadow, "a mapping (area shadow below)"),
+                                    None, "a soft shadow from n x n shadow maps")
 
     @classmethod
     def problems(cls, vals) -> list:
@@ -317,6 +384,23 @@ class AreaLight(_Light):
                 out.append(("up", "expected an up direction not parallel to the normal, got "
                                   f"[{u[0]:g}, {u[1]:g}, {u[2]:g}]"))
         return out
+
+    def map_count(self) -> int:
+        """How many shadow maps its soft shadow renders: the n x n grid, twice for a two-sided
+        light (0 without a shadow)."""
+        return 0 if self.shadow is None else int(self.shadow.maps) ** 2 * (1 + bool(self.two_sided))
+
+    def shadow_pass(self, i) -> str:
+        s = self.shadow
+        return (f"area light {i}: soft {self.map_count()}x perspective {s.resolution}² "
+                f"({s.maps}x{s.maps} grid{', both sides' if self.two_sided else ''}), "
+                f"pcf soft {s.maps}x{s.maps} maps x 2x2 bilinear, "
+                f"bias {s.bias:g}+{s.slope_bias:g}·slope texels")
+
+    @classmethod
+    def info_shadow(cls, s, v) -> str:
+        return (f", soft shadow {s['maps']}×{s['maps']} maps of {s['resolution']}², bias "
+                f"{v(s['bias'])} + {v(s['slope_bias'])}·slope texels")
 
     def frame(self) -> tuple:
         """(unit normal, e_w, e_h) float64: the rectangle's axes."""
@@ -348,6 +432,8 @@ class AreaLight(_Light):
         row[LX_BX:LX_BZ + 1] = 0.5 * float(self.size[1]) * eh
         row[LX_R:LX_B + 1] = self.radiance
         row[LX_TWO_SIDED] = 1.0 if self.two_sided else 0.0
+        if self.shadow is not None:
+            row[LX_AREA_MAPS] = self.shadow.maps    # (the shadow columns: light_table)
 
     @staticmethod
     def info_line(p, v) -> str:
@@ -364,7 +450,7 @@ PRIMARY = LIGHT_TYPES[0]      # the list Lights is list-like over (always saved 
 LIGHT_POINT, LIGHT_DIRECTIONAL, LIGHT_SPOT, LIGHT_AREA = (c.code for c in LIGHT_TYPES)
 assert len({c.code for c in LIGHT_TYPES}) == len(LIGHT_TYPES)
 
-__all__ = ["Shadow", *(c.__name__ for c in LIGHT_TYPES), "Lights", "LIGHT_TYPES",
+__all__ = ["Shadow", "AreaShadow", *(c.__name__ for c in LIGHT_TYPES), "Lights", "LIGHT_TYPES",
            "light_problems", "light_key"]
 
 
@@ -377,7 +463,7 @@ def light_key(light) -> tuple:
             v = kk.kind.plain(getattr(light, k))
             out.append(tuple(v) if isinstance(v, list) else v)
     s = light.shadow
-    out += [None] if s is None else [s.resolution, s.bias, s.slope_bias, s.pcf]
+    out += [None] if s is None else [getattr(s, k) for k in keys_of(type(s))]
     return tuple(out)
 
 

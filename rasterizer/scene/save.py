@@ -23,7 +23,7 @@ import yaml
 from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import keys_of, plain
 from rasterizer.assets.textures import PARAM_KEYS, Texture
-from rasterizer.scene.lights import LIGHT_CLASSES, PRIMARY, Shadow
+from rasterizer.scene.lights import LIGHT_CLASSES, PRIMARY
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
                                     RenderSettings)
 from rasterizer.scene.model import Scene, transform_matrix
@@ -141,7 +141,7 @@ def _transform_spec(o):
 def _light_spec(light) -> dict:
     d = _section(light, type(light), skip=("shadow",))
     if light.shadow is not None:
-        d["shadow"] = _section(light.shadow, Shadow)
+        d["shadow"] = _section(light.shadow, type(light).shadow_type)
     return d
 
 

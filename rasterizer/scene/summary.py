@@ -9,7 +9,7 @@ import copy
 
 from rasterizer.core.keys import keys_of
 from rasterizer.assets.textures import Texture
-from rasterizer.scene.lights import LIGHT_TYPES, PRIMARY, Shadow
+from rasterizer.scene.lights import LIGHT_TYPES, PRIMARY
 from rasterizer.scene.model import Camera, Displacement, Material, NormalMap, RenderSettings, Scene
 
 __all__ = ["scene_summary"]
@@ -80,7 +80,7 @@ def _light_info(light) -> dict:
     d = {k: key.kind.plain(getattr(light, k)) for k, key in keys_of(type(light)).items()
          if k != "shadow"}
     if light.shadow is not None:
-        d["shadow"] = _section(light.shadow, Shadow)
+        d["shadow"] = _section(light.shadow, type(light).shadow_type)
     return d
 
 
