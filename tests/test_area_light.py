@@ -314,3 +314,23 @@ def test_soft_shadow_against_the_ray_cast_monte_carlo():
             assert share.min() < 1e-3 and share.max() > 0.999 and pen.sum() >= 6
         errs[maps] = np.abs(kernel_diffuse(R, pos, n, tri, eye) - ref).max() / unshadowed.max()
     assert errs[4] < 0.08 and errs[4] < errs[1] / 4, errs
+
+
+def test_soft_shadow_is_saved_summarised_and_listed(tmp_path):
+    """save_scene writes an area light's soft shadow with its own keys (maps, not pcf) and loads
+    back the same; raster info and the effect set name its n x n maps."""
+    from cli.cmd_info import info_lines
+    from rasterizer.prepare import effects
+    from rasterizer.scene.summary import scene_summary
+    sc = rz.load_scene({"camera": {"eye": [0, 0, 4]}, "objects": [],
+                        "lights": {"areas": [{"position": [0, 2, 0], "normal": [0, -1, 0],
+                                              "size": [1, 2], "two_sided": True,
+                                              "shadow": {"maps": 3, "resolution": 64}}]}})
+    rz.save_scene(sc, tmp_path / "s.yaml")
+    back = rz.load_scene(str(tmp_path / "s.yaml")).lights.areas[0].shadow
+    assert (back.maps, back.resolution, back.bias, back.slope_bias) == (3, 64, 0.5, 1.0)
+    lines = info_lines(scene_summary(sc), effects.derive(sc).as_dict())
+    assert any("area at" in ln and "soft shadow 3×3 maps of 64²" in ln for ln in lines), lines
+    assert effects.shadow_passes(sc.lights) == [
+        "area light 0: soft 18x perspective 64² (3x3 grid, both sides), pcf soft 3x3 maps x 2x2 "
+        "bilinear, bias 0.5+1·slope texels"]
