@@ -83,6 +83,7 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
             for n in counts:
                 one(w, h, kind, n, 0)
                 one(w, h, kind, n, 1)
+        rend[(w, h, "maps reused")].shadow_maps.complete()     # a turntable's whole maps
     keys = [(w, h, k, n) for w, h in sizes for k in KINDS for n in counts]
     samples = {key: {"frame": [], "maps": [], "share": [], "rendered": [], "cpu": []}
                for key in keys}
