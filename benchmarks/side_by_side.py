@@ -70,8 +70,10 @@ def job_of(scene, width, height):
         cam.update(ymag=c.height / 2, xmag=c.height / 2 * aspect)
     lights = []
     for L in scene.lights.all():
-        kind = type(L).__name__
-        if kind == "DirectionalLight":
+        kind = L.gltf_type                # the peer's lights are glTF's (KHR_lights_punctual)
+        if kind is None:
+            continue
+        if kind == "directional":
             e = np.asarray(L.irradiance, float)
             pose = _pose([0, 0, 0], L.direction, [0, 1, 0] if abs(L.direction[1]) < 0.99 *
                          np.linalg.norm(L.direction) else [1, 0, 0])
@@ -81,9 +83,8 @@ def job_of(scene, width, height):
             d = getattr(L, "direction", np.array([0, 0, -1.0]))
             pose = _pose(L.position, d, [0, 1, 0] if abs(d[1]) < 0.99 * np.linalg.norm(d)
                          else [1, 0, 0])
-            lights.append({"type": "spot" if kind == "SpotLight" else "point",
-                           "pose": pose.tolist()})
-            if kind == "SpotLight":
+            lights.append({"type": kind, "pose": pose.tolist()})
+            if kind == "spot":
                 lights[-1].update(inner=math.radians(L.inner_angle),
                                   outer=math.radians(L.outer_angle))
         i = float(e.max()) or 1.0

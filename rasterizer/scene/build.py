@@ -31,9 +31,9 @@ from rasterizer.scene.budget import Budget
 from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
 from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
-                                    Material, NormalMap, PointLight, RenderSettings, Scene,
+                                    Material, NormalMap, RenderSettings, Scene,
                                     SceneObject, object_problems, transform_matrix)
-from rasterizer.scene.lights import LIGHT_CLASSES, AreaLight, AreaShadow, Shadow, light_problems
+from rasterizer.scene.lights import LIGHT_CLASSES, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
@@ -136,11 +136,9 @@ class _Builder:
         for name, cls in LIGHT_CLASSES.items():
             items = (d or {}).get(name)
             items = [] if items is None else items
-            what = {"points": "point", "directional": "directional", "spots": "spot",
-                    "areas": "area"}[name]
             if not isinstance(items, list):
-                self.v.fail(P + (name,), f"expected a list of {what} lights, got {kind_of(items)} "
-                            f"{show(items)}")
+                self.v.fail(P + (name,), f"expected a list of {cls.what} lights, got "
+                            f"{kind_of(items)} {show(items)}")
             vals[name] = [self.light(P + (name, i), item, cls) for i, item in enumerate(items)]
         return Lights(**vals)
 
@@ -150,10 +148,9 @@ class _Builder:
             self.v.fail(path + (k,), msg)
         sh = (d or {}).get("shadow")
         if sh is not None:
-            sc = AreaShadow if cls is AreaLight else Shadow
+            sc = cls.shadow_type
             vals["shadow"] = sc(**self.v.section(path + ("shadow",), sh, keys_of(sc),
-                                                 what=" for an area light's soft shadow"
-                                                 if sc is AreaShadow else " for a shadow map"))
+                                                 what=f" for {sc.what}"))
         return cls(**vals)
 
     def texture(self, path, d, name):
