@@ -14,6 +14,43 @@ def _v(x) -> str:
     return str(x)
 
 
+def _material_line(m: dict) -> str:
+    """One material of the summary: shader, colour, parameters and its maps, alpha and sides."""
+    col = _v(m["color"]) if "color" in m else (m.get("texture") or m["color_source"])
+    detail = ""
+    if "normal_map" in m:
+        n = m["normal_map"]
+        detail += f", normal map {n['texture']} ({n['space']}, strength {_v(n['strength'])})"
+    if "bump" in m:
+        b = m["bump"]
+        detail += (f", bump {b['texture']} (height_scale {_v(b['height_scale'])})"
+                   if b.get("height_scale") is not None else
+                   f", bump {b['texture']} (kh {_v(b['kh'])}, kn {_v(b['kn'])})")
+    if "displacement" in m:
+        d = m["displacement"]
+        detail += (f", displacement {d['texture']} ({d['mode']}, scale {_v(d['scale'])}, "
+                   f"{d['subdivisions']} levels"
+                   + (f", <= {_v(d['budget_px'])} px" if d.get("budget_px") else "") + ")")
+    if "alpha_mode" in m:
+        detail += (f", alpha {m['alpha_mode']} (opacity {_v(m['opacity'])}"
+                   + (f", cutoff {_v(m['alpha_cutoff'])}" if "alpha_cutoff" in m else
+                      ", casts shadows" if m["cast_shadows"] else ", casts no shadow") + ")")
+    if m.get("double_sided") is False:
+        detail += ", back faces culled (double_sided: false)"
+    if m["shader"] != "pbr":
+        return (f"{m['name']}: {m['shader']}, color {col}, ka {_v(m['ka'])}, ks {_v(m['ks'])}, "
+                f"shininess {_v(m['shininess'])}{detail}")
+    detail += "".join(f", {k.replace('_', ' ')} {m[k]}" for k in
+                      ("metallic_roughness", "occlusion", "emissive_texture") if k in m)
+    g = m.get("from_file")
+    if g:
+        detail += (f", glTF alphaMode {g['alpha_mode']} (cutoff {_v(g['alpha_cutoff'])}, "
+                   f"alpha {_v(g['alpha'])}), "
+                   f"{'double' if g['double_sided'] else 'single'}-sided")
+    return (f"{m['name']}: pbr, base color {col}, metallic {_v(m['metallic'])}, "
+            f"roughness {_v(m['roughness'])}, emissive {_v(m['emissive'])}{detail}")
+
+
 def info_lines(summary: dict, effects: dict) -> list[str]:
     s, r, c, L = summary, summary["render"], summary["camera"], summary["lights"]
     tot = s["totals"]
@@ -50,41 +87,7 @@ def info_lines(summary: dict, effects: dict) -> list[str]:
                    + (", from the file: the object names no material" if
                       o.get("material_from_file") else "") + ")")
     out.append(f"materials: {len(s['materials'])}")
-    for m in s["materials"]:
-        col = _v(m["color"]) if "color" in m else (m.get("texture") or m["color_source"])
-        detail = ""
-        if "normal_map" in m:
-            n = m["normal_map"]
-            detail += f", normal map {n['texture']} ({n['space']}, strength {_v(n['strength'])})"
-        if "bump" in m:
-            b = m["bump"]
-            detail += (f", bump {b['texture']} (height_scale {_v(b['height_scale'])})"
-                       if b.get("height_scale") is not None else
-                       f", bump {b['texture']} (kh {_v(b['kh'])}, kn {_v(b['kn'])})")
-        if "displacement" in m:
-            d = m["displacement"]
-            detail += (f", displacement {d['texture']} ({d['mode']}, scale {_v(d['scale'])}, "
-                       f"{d['subdivisions']} levels"
-                       + (f", <= {_v(d['budget_px'])} px" if d.get("budget_px") else "") + ")")
-        if "alpha_mode" in m:
-            detail += (f", alpha {m['alpha_mode']} (opacity {_v(m['opacity'])}"
-                       + (f", cutoff {_v(m['alpha_cutoff'])}" if "alpha_cutoff" in m else
-                          ", casts shadows" if m["cast_shadows"] else ", casts no shadow") + ")")
-        if m.get("double_sided") is False:
-            detail += ", back faces culled (double_sided: false)"
-        if m["shader"] == "pbr":
-            detail += "".join(f", {k.replace('_', ' ')} {m[k]}" for k in
-                              ("metallic_roughness", "occlusion", "emissive_texture") if k in m)
-            g = m.get("from_file")
-            if g:
-                detail += (f", glTF alphaMode {g['alpha_mode']} (cutoff {_v(g['alpha_cutoff'])}, "
-                           f"alpha {_v(g['alpha'])}), "
-                           f"{'double' if g['double_sided'] else 'single'}-sided")
-            out.append(f"  {m['name']}: pbr, base color {col}, metallic {_v(m['metallic'])}, "
-                       f"roughness {_v(m['roughness'])}, emissive {_v(m['emissive'])}{detail}")
-            continue
-        out.append(f"  {m['name']}: {m['shader']}, color {col}, ka {_v(m['ka'])}, ks {_v(m['ks'])}, "
-                   f"shininess {_v(m['shininess'])}{detail}")
+    out += [f"  {_material_line(m)}" for m in s["materials"]]
     out.append(f"textures: {len(s['textures'])}")
     for t in s["textures"]:
         what = t.get("file") if t["type"] == "image" else ", ".join(
