@@ -73,7 +73,7 @@ def exact_terms(scene, prepared) -> dict:
     geometry (rasterizer.oracle.shade.shade_samples' `visibility` entries)."""
     every = scene.lights.all()
     lights = {j: l for j, l in enumerate(every)
-              if type(l).__name__ == "AreaLight" and l.shadow is not None}
+              if l.soft and l.shadow is not None}
     if not lights:
         return {}
     from .visibility import EPS_REL, build_bvh

@@ -212,7 +212,10 @@ class MapSpec:
 
 
 def map_specs(light, lo, hi) -> list:
-    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners)."""
+    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners), by its
+    type's shadow_map kind (rasterizer.scene.lights): "ortho" along its direction, fitted to the
+    bounds; "perspective" from its position along its direction, outer_angle the half-angle;
+    "cube" six faces around its position."""
     s = light.shadow
     res = int(s.resolution)
     reach = s.pcf // 2 + 2                 # taps beyond the cone/face edge, in texels
@@ -220,8 +223,8 @@ def map_specs(light, lo, hi) -> list:
                         for z in (lo[2], hi[2])], np.float64)
     size = float(np.linalg.norm(hi - lo))
     pad = SHADOW_MARGIN * size + 1e-6 * (1.0 + float(np.abs(corners).max()))
-    kind = type(light).__name__
-    if kind == "DirectionalLight":
+    kind = light.shadow_map[0]
+    if kind == "ortho":
         d = np.asarray(light.direction, np.float64)
         d = d / np.linalg.norm(d)
         c = 0.5 * (lo + hi)
@@ -236,13 +239,13 @@ def map_specs(light, lo, hi) -> list:
         near, far = -vc[:, 2].max() - pad, -vc[:, 2].min() + pad
         proj = _ortho(cx - side / 2, cx + side / 2, cy - side / 2, cy + side / 2, near, far)
         return [MapSpec(view, proj, True, near, far, res, side / res, 0.0)]
-    if kind == "AreaLight":                 # its soft shadow's grid of perspective maps
+    if kind == "grid":                      # an area light's soft shadow: perspective maps
         return [_perspective(eye, a, u, t, corners, pad, res)
                 for eye, a, u, t in area_lights.map_views(light, lo, hi, reach)]
     p = np.asarray(light.position, np.float64)
     far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
     near = far * NEAR_SHARE
-    if kind == "SpotLight":
+    if kind == "perspective":
         axis = np.asarray(light.direction, np.float64)
         axis = axis / np.linalg.norm(axis)
         tan_half = math.tan(math.radians(light.outer_angle)) * (1.0 + 2.0 * reach / res)

@@ -16,9 +16,9 @@ from pathlib import Path
 from rasterizer.core.keys import REQUIRED, keys_of, plain
 from rasterizer.assets.meshes import PRIMITIVE_KEYS
 from rasterizer.assets.textures import PROCEDURAL_DEFAULTS, TEXTURE_KEYS
-from rasterizer.scene.lights import AreaLight, AreaShadow, DirectionalLight, Shadow, SpotLight
+from rasterizer.scene.lights import LIGHT_TYPES
 from rasterizer.scene.model import (Bump, Camera, Displacement, Lights, Material, NormalMap,
-                                    PointLight, RenderSettings)
+                                    RenderSettings)
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 
 BEGIN = "<!-- scene-reference -->"
@@ -85,6 +85,17 @@ def _primitive_table() -> list[str]:
     return out
 
 
+def _shadow_parts() -> list:
+    """(title, intro, rows) of each shadow class the light types use (Shadow, AreaShadow), its
+    intro naming the types that take it ("point, directional or spot")."""
+    out = []
+    for sc in dict.fromkeys(c.shadow_type for c in LIGHT_TYPES):
+        w = [c.what for c in LIGHT_TYPES if c.shadow_type is sc]
+        users = w[0] if len(w) == 1 else ", ".join(w[:-1]) + " or " + w[-1]
+        out.append((sc.doc_name, sc.doc_intro.format(lights=users), _table(keys_of(sc))))
+    return out
+
+
 def markdown() -> str:
     """The generated reference (without the markers)."""
     parts = [
@@ -92,24 +103,8 @@ def markdown() -> str:
         ("render", "", _table(keys_of(RenderSettings))),
         ("camera", "", _table(keys_of(Camera))),
         ("lights", "", _table(keys_of(Lights))),
-        ("lights.points[i]", "A point light:", _table(keys_of(PointLight))),
-        ("lights.directional[i]", "A directional light (at infinity):",
-         _table(keys_of(DirectionalLight))),
-        ("lights.spots[i]", "A spot light (direction and angles: world space, degrees):",
-         _table(keys_of(SpotLight))),
-        ("lights.areas[i]", "A rectangle area light of radiance L (diffuse: the exact clipped "
-         "polygon integral; specular: linearly transformed cosines; an optional soft shadow):",
-         _table(keys_of(AreaLight))),
-        ("area shadow", "In an area light: `shadow: {maps, resolution, bias, slope_bias}` (absent: "
-         "no shadow and no soft-shadow code runs). n x n perspective maps from the centres of an "
-         "n x n grid of cells of the rectangle, each filtered bilinearly (2x2) with the bias of "
-         "a shadow map; their lit shares averaged with the weights of the light's diffuse and "
-         "specular integrands scale its exact unshadowed terms ([lights](lights.md)).",
-         _table(keys_of(AreaShadow))),
-        ("shadow", "In a point, directional or spot light: `shadow: {resolution, bias, slope_bias, pcf}` (absent: the "
-         "light casts no shadows and no shadow code runs). Depth bias in world units = texel · "
-         "(bias + slope_bias · (pcf + 1)/2 · tan θ), texel = the map's texel size at that depth.",
-         _table(keys_of(Shadow))),
+        *((f"lights.{c.list_key}[i]", c.doc_intro, _table(keys_of(c))) for c in LIGHT_TYPES),
+        *_shadow_parts(),
         ("textures", "Named textures, referenced by name from a material's `color` or a map's "
          "`texture` (or written inline there). Procedural defaults are the generators' own.",
          _texture_table()),

@@ -36,14 +36,14 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LIGHT_AREA, LX_AREA_MAPS, LX_AX, LX_AZ, LX_B, LX_BIAS, LX_BX,
+from rasterizer.core.limits import (LX_AREA_MAPS, LX_AX, LX_AZ, LX_B, LX_BIAS, LX_BX,
                                     LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX, LX_PY, LX_PZ, LX_R,
                                     LX_SHADOW, LX_SLOPE, LX_TWO_SIDED, LX_TYPE, SM_DEPTH,
                                     SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, I64_1, NONE
 from rasterizer.tiles.shade import bias_ref, pcf_bilinear
-from rasterizer.prepare.area_lights import (LTC, NP_, NT, P_MAX, THETA_MAX,  # noqa: F401
-                                            light_key, table_row)
+from rasterizer.prepare.area_lights import LTC, NP_, NT, P_MAX, THETA_MAX  # noqa: F401
+from rasterizer.scene.lights import LIGHT_AREA
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
