@@ -104,6 +104,121 @@ class _Builder:
         self.color_uses = _color_texture_names(data)                # named textures used as `color`
         self.paths: dict = {}                                       # id(texture/material) -> key path
 
+    def object_plan(self, P, od, materials, textures, unassigned) -> tuple:
+        """(P, name, source, model, transform spec, material) of objects[i] = od, validated and
+        its file located; source: ("mesh" | "gltf", path) or ("primitive", type, params)."""
+        v = self.v
+        od = v.mapping(P, od, tuple(OBJECT_KEYS), what=" (an object)")
+        name = v.parse(P + ("name",), OBJECT_KEYS["name"].kind, od["name"]) if "name" in od else f"object{P[1]}"
+        has_mesh, has_prim = "mesh" in od, "primitive" in od
+        if has_mesh == has_prim:
+            if has_mesh:
+                v.fail(P + ("primitive",), 'give either "mesh" (a file) or "primitive", not both')
+            v.fail(P, f'object "{name}" needs exactly one of "mesh" (a file) or "primitive"')
+        if has_mesh:
+            path = self.resolve(P + ("mesh",), od["mesh"], "mesh")
+            try:
+                self.policy.check_side_files(path, mesh_files.side_files(path))
+            except (SceneError, BadFile) as e:
+                v.fail(P + ("mesh",), f'cannot use mesh "{path}": {e.message}')
+            src = ("gltf" if is_gltf(path) else "mesh", path)
+        else:
+            src = ("primitive",) + self.primitive(P + ("primitive",), od["primitive"])
+        model, spec = self.transform(P + ("transform",), od.get("transform"))
+        mat = od.get("material")
+        if mat is None and src[0] == "gltf":
+            material = None                         # the file's materials, if it has any
+        elif mat is None:
+            material = unassigned
+        elif isinstance(mat, str):
+            if mat not in materials:
+                defined = ", ".join(materials) if materials else "none"
+                v.fail(P + ("material",), f'unknown material "{mat}"{suggest(mat, materials)}; '
+                       f'defined materials: {defined}')
+            material = materials[mat]
+        else:
+            material = self.material(P + ("material",), mat, f"{name}.material", textures)
+        if material is not None and material.color_source == "vertex" and not has_mesh:
+            v.fail(P + ("material",), f'object "{name}" uses color: vertex but primitive '
+                   f'{src[1]} has no vertex colours')
+        return P, name, src, model, spec, material
+
+    def load_meshes(self, plans, unassigned) -> tuple:
+        """(plans with a part index, each glTF file's parts expanded to ("part", path, mesh, k)
+        objects; {path: loaded mesh or GltfAsset}; [(path, GltfAsset, the object's model)])."""
+        v, check = self.v, self.policy.check_path
+        cache: dict = {}
+        expanded, assets = [], []
+        for P, name, src, model, spec, material in plans:
+            if src[0] == "primitive":
+                expanded.append((P, name, src, model, spec, material, None))
+                continue
+            key = str(src[1])
+            if key not in cache:
+                try:
+                    cache[key] = (load_asset(src[1], check) if src[0] == "gltf" else
+                                  mesh_files.load_mesh(src[1], check_path=check))
+                except SceneError as exc:
+                    v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
+            if src[0] == "gltf":
+                try:
+                    parts = cache[key].objects(material)
+                except SceneError as exc:
+                    v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
+                assets.append((P, cache[key], model))
+                for k, (pname, mesh, node, pmat) in enumerate(parts):
+                    expanded.append((P, f"{name}/{pname}", ("part", src[1], mesh, k), model @ node,
+                                     spec, unassigned if pmat is None else pmat, k))
+                    for problem in object_problems(name, mesh, expanded[-1][5], f'mesh "{src[1]}"'):
+                        v.fail(P + ("material",), problem)
+                continue
+            expanded.append((P, name, src, model, spec, material, None))
+            for problem in object_problems(name, cache[key], material, f'mesh "{src[1]}"'):
+                v.fail(P + ("material",), problem)
+        return expanded, cache, assets
+
+    def check_budget(self, render, lights, plans, cache):
+        """The resource budget of the frame, shadow maps, meshes and textures (render.memory_limit)."""
+        budget = Budget()
+        budget.frame(("render", "samples"), render)
+        budget.shadows(lights)
+        for P, name, src, model, spec, material, part in plans:
+            mpath = self.paths.get(id(material), P + ("material",))
+            levels = material.displacement.subdivisions if material.displacement is not None and \
+                material.displacement.mode == "geometry" else 0
+            if src[0] in ("mesh", "part"):
+                m = cache[str(src[1])] if src[0] == "mesh" else src[2]
+                vc, fc, where = m.vertex_count, m.triangle_count, P + ("mesh",)
+            else:
+                (vc, fc), where = primitive_size(src[1], src[2]), P + ("primitive",)
+            if levels:
+                where = tuple(mpath) + ("displacement", "subdivisions")
+            budget.mesh(where, vc, fc, material, f'object "{name}"')
+            for tex in material.textures():
+                tpath = self.paths.get(id(tex))
+                budget.texture(tex, tpath if tpath is not None else mpath)
+        budget.check(render.memory_limit, self.v.fail)
+
+    def scene_object(self, plan, cache) -> SceneObject:
+        P, name, src, model, spec, material, part = plan
+        if src[0] == "part":
+            obj = SceneObject(name=name, mesh=src[2], model=model, material=material,
+                              source=str(src[1]), transform=spec)
+            obj.gltf_part = (P[1], part)
+            return obj
+        if src[0] == "mesh":
+            mesh, source, prim = cache[str(src[1])], str(src[1]), None
+        else:
+            try:
+                mesh = make_primitive(src[1], **src[2])
+            except ValueError as exc:
+                self.v.fail(P + ("primitive",), str(exc))
+            source, prim = f"primitive:{src[1]}", {"type": src[1], **src[2]}
+            for problem in object_problems(name, mesh, material, f"primitive {src[1]}"):
+                self.v.fail(P + ("material",), problem)
+        return SceneObject(name=name, mesh=mesh, model=model, material=material,
+                           source=source, primitive=prim, transform=spec)
+
     def resolve(self, path, value, kind) -> Path:
         value = self.v.parse(path, Text(f"a {kind} file path"), value)
         try:
@@ -339,19 +454,7 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     files outside the scene folder and the asset folders (see scene/asset_paths.py).
     Raises SceneError.
     """
-    data, lines, fname, spath = _read_source(source)
-    ctx = Ctx(fname, lines)
-    if data is None:
-        raise SceneError("the scene is empty; expected a mapping with at least an \"objects\" list",
-                         file=fname)
-    if not isinstance(data, dict):
-        raise SceneError(f"expected a mapping at the top level (render, camera, lights, materials, "
-                         f"textures, objects), got {kind_of(data)}", file=fname, line=1 if fname else None)
-    if isinstance(overrides, str):
-        overrides = [overrides]
-    for o in overrides:
-        apply_override(data, o, ctx)
-
+    data, ctx, spath = _scene_data(source, overrides)
     policy = AssetPolicy(asset_search_path(spath.parent if spath is not None else None, assets), confine)
     b = _Builder(ctx, policy, data)
     v = b.v
@@ -366,123 +469,42 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
                 for name, d in b.named("textures", data.get("textures")).items()}
     materials = {name: b.material(("materials", name), d, name, textures)
                  for name, d in b.named("materials", data.get("materials")).items()}
-
     objs = data.get("objects")
     if objs is None:
         objs = []
     if not isinstance(objs, list):
         v.fail(("objects",), f"expected a list of objects, got {kind_of(objs)} {show(objs)}")
     unassigned = Material.unassigned()
-    plans = []
-    for i, od in enumerate(objs):
-        P = ("objects", i)
-        od = v.mapping(P, od, tuple(OBJECT_KEYS), what=" (an object)")
-        name = v.parse(P + ("name",), OBJECT_KEYS["name"].kind, od["name"]) if "name" in od else f"object{i}"
-        has_mesh, has_prim = "mesh" in od, "primitive" in od
-        if has_mesh == has_prim:
-            if has_mesh:
-                v.fail(P + ("primitive",), 'give either "mesh" (a file) or "primitive", not both')
-            v.fail(P, f'object "{name}" needs exactly one of "mesh" (a file) or "primitive"')
-        if has_mesh:
-            path = b.resolve(P + ("mesh",), od["mesh"], "mesh")
-            try:
-                policy.check_side_files(path, mesh_files.side_files(path))
-            except (SceneError, BadFile) as e:
-                v.fail(P + ("mesh",), f'cannot use mesh "{path}": {e.message}')
-            src = ("gltf" if is_gltf(path) else "mesh", path)
-        else:
-            src = ("primitive",) + b.primitive(P + ("primitive",), od["primitive"])
-        model, spec = b.transform(P + ("transform",), od.get("transform"))
-        mat = od.get("material")
-        if mat is None and src[0] == "gltf":
-            material = None                         # the file's materials, if it has any
-        elif mat is None:
-            material = unassigned
-        elif isinstance(mat, str):
-            if mat not in materials:
-                defined = ", ".join(materials) if materials else "none"
-                v.fail(P + ("material",), f'unknown material "{mat}"{suggest(mat, materials)}; '
-                       f'defined materials: {defined}')
-            material = materials[mat]
-        else:
-            material = b.material(P + ("material",), mat, f"{name}.material", textures)
-        if material is not None and material.color_source == "vertex" and not has_mesh:
-            v.fail(P + ("material",), f'object "{name}" uses color: vertex but primitive '
-                   f'{src[1]} has no vertex colours')
-        plans.append((P, name, src, model, spec, material))
+    plans = [b.object_plan(("objects", i), od, materials, textures, unassigned)
+             for i, od in enumerate(objs)]
+    # everything is valid and every file located: load the mesh files, check the resource
+    # budget (before primitives are built and textures decoded), build the objects
+    plans, cache, file_assets = b.load_meshes(plans, unassigned)
+    b.check_budget(render, lights, plans, cache)
+    objects = [b.scene_object(plan, cache) for plan in plans]
+    return _finish(v, data, spath, render, camera, lights, materials, textures, objects,
+                   file_assets)
 
-    # --- everything is valid and every file located: load the mesh files
-    cache: dict = {}
-    expanded, assets = [], []           # assets: (path, GltfAsset, the object's model matrix)
-    for P, name, src, model, spec, material in plans:
-        if src[0] == "primitive":
-            expanded.append((P, name, src, model, spec, material, None))
-            continue
-        key = str(src[1])
-        if key not in cache:
-            try:
-                cache[key] = (load_asset(src[1], policy.check_path) if src[0] == "gltf" else
-                              mesh_files.load_mesh(src[1], check_path=policy.check_path))
-            except SceneError as exc:
-                v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
-        if src[0] == "gltf":
-            try:
-                parts = cache[key].objects(material)
-            except SceneError as exc:
-                v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
-            assets.append((P, cache[key], model))
-            for k, (pname, mesh, node, pmat) in enumerate(parts):
-                expanded.append((P, f"{name}/{pname}", ("part", src[1], mesh, k), model @ node,
-                                 spec, unassigned if pmat is None else pmat, k))
-                for problem in object_problems(name, mesh, expanded[-1][5], f'mesh "{src[1]}"'):
-                    v.fail(P + ("material",), problem)
-            continue
-        expanded.append((P, name, src, model, spec, material, None))
-        for problem in object_problems(name, cache[key], material, f'mesh "{src[1]}"'):
-            v.fail(P + ("material",), problem)
-    plans = expanded
 
-    # --- the resource budget, before primitives are built and textures decoded
-    budget = Budget()
-    budget.frame(("render", "samples"), render)
-    budget.shadows(lights)
-    for P, name, src, model, spec, material, part in plans:
-        mpath = b.paths.get(id(material), P + ("material",))
-        levels = material.displacement.subdivisions if material.displacement is not None and \
-            material.displacement.mode == "geometry" else 0
-        if src[0] in ("mesh", "part"):
-            m = cache[str(src[1])] if src[0] == "mesh" else src[2]
-            vc, fc, where = m.vertex_count, m.triangle_count, P + ("mesh",)
-        else:
-            (vc, fc), where = primitive_size(src[1], src[2]), P + ("primitive",)
-        if levels:
-            where = tuple(mpath) + ("displacement", "subdivisions")
-        budget.mesh(where, vc, fc, material, f'object "{name}"')
-        for tex in material.textures():
-            tpath = b.paths.get(id(tex))
-            budget.texture(tex, tpath if tpath is not None else mpath)
-    budget.check(render.memory_limit, v.fail)
+def _scene_data(source, overrides) -> tuple:
+    """(the scene's data with the overrides applied, its Ctx, its path or None)."""
+    data, lines, fname, spath = _read_source(source)
+    ctx = Ctx(fname, lines)
+    if data is None:
+        raise SceneError("the scene is empty; expected a mapping with at least an \"objects\" list",
+                         file=fname)
+    if not isinstance(data, dict):
+        raise SceneError(f"expected a mapping at the top level (render, camera, lights, materials, "
+                         f"textures, objects), got {kind_of(data)}", file=fname, line=1 if fname else None)
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    for o in overrides:
+        apply_override(data, o, ctx)
+    return data, ctx, spath
 
-    objects = []
-    for P, name, src, model, spec, material, part in plans:
-        if src[0] == "part":
-            objects.append(SceneObject(name=name, mesh=src[2], model=model, material=material,
-                                       source=str(src[1]), transform=spec))
-            objects[-1].gltf_part = (P[1], part)
-            continue
-        if src[0] == "mesh":
-            mesh, source, prim = cache[str(src[1])], str(src[1]), None
-        else:
-            try:
-                mesh = make_primitive(src[1], **src[2])
-            except ValueError as exc:
-                v.fail(P + ("primitive",), str(exc))
-            source, prim = f"primitive:{src[1]}", {"type": src[1], **src[2]}
-            for problem in object_problems(name, mesh, material, f"primitive {src[1]}"):
-                v.fail(P + ("material",), problem)
-        objects.append(SceneObject(name=name, mesh=mesh, model=model, material=material,
-                                   source=source, primitive=prim, transform=spec))
 
+def _finish(v, data, spath, render, camera, lights, materials, textures, objects, assets):
+    """The Scene: the cameras and lights the scene's files give, the defaults marked."""
     gltf_source = is_gltf(spath) if spath else False
     mesh_source = not gltf_source and spath is not None and is_mesh_scene(spath)
     camera = _file_camera(v, camera, assets, render, gltf_source)
