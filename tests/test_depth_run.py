@@ -20,8 +20,8 @@ def _run_in(zt, et, base, n, DX, k0, dzdx, zy, jl):
 
 @njit(cache=False)
 def _run_table(zt, et, base, r, lt, o, n, DX, DY, k0, dzdx, dzdy, jl):
-    depth_run_table(zt, et, base, r[0], r[1], r[2], lt[0], lt[1], lt[2], lt[3], lt[4], o, n,
-                    DX, DY, k0, dzdx, dzdy, jl)
+    depth_run_table(zt, et, base, r[0], r[1], r[2], lt[0], lt[1], lt[2], lt[3] / SUBPIXEL_F,
+                    lt[4] / SUBPIXEL_F, o, n, DX, DY, k0, dzdx, dzdy, jl)
 
 
 def _scalar(zt, et, base, w, dxi, dyterm, n, k0, dzdx, jl):
@@ -79,7 +79,8 @@ def test_lane_table_runs_match_the_scalar_loop():
         o = int(rng.integers(0, 16 - LANES + 1))
         r = rng.integers(-SUBPIXEL, SUBPIXEL, 3).astype(np.int64)
         n = int(rng.integers(0, LANES + 2))
-        DX, DY = (int(v) for v in rng.integers(-3000, 3000, 2))
+        span = 3000 if trial % 2 else 2**29       # the guard band's reach in sub-pixels
+        DX, DY = (int(v) for v in rng.integers(-span, span, 2))
         k0, dzdx, dzdy = rng.normal(size=3)
         sl = slice(o, o + LANES)
         w = [r[k] + lt[k, sl] for k in range(3)]

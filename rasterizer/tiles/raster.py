@@ -132,17 +132,19 @@ def depth_run_in(typingctx, zt, et, base, n, DX, k0, dzdx, zy, jl):
 
 
 @intrinsic
-def depth_run_table(typingctx, zt, et, base, r0, r1, r2, lw0, lw1, lw2, ldx, ldy, o, n, DX, DY,
+def depth_run_table(typingctx, zt, et, base, r0, r1, r2, lw0, lw1, lw2, fdx, fdy, o, n, DX, DY,
                     k0, dzdx, dzdy, jl):
     """depth_run for several samples per pixel: lane i is the lane tables' sample o+i, with
-    edge values r_k + lw_k[o+i], dx = (DX + ldx[o+i]) / SUBPIXEL_F and
-    dy = (DY + ldy[o+i]) / SUBPIXEL_F (depth key float32((k0 + dzdx*dx) + dzdy*dy)).
-    lw_k, ldx, ldy: int64 arrays with LANES elements from o."""
+    edge values r_k + lw_k[o+i], dx = DX / SUBPIXEL_F + fdx[o+i] and dy = DY / SUBPIXEL_F +
+    fdy[o+i] (depth key float32((k0 + dzdx*dx) + dzdy*dy)). lw_k: int64 arrays, fdx, fdy:
+    float64 arrays (a sample's sub-pixel offsets / SUBPIXEL_F: the sums are exact, the
+    float64 of (DX + offset) / SUBPIXEL_F), with LANES elements from o."""
     i64, f64 = types.int64, types.float64
     if not (_arr1(zt, types.float32) and _arr1(et, types.int32)
-            and all(_arr1(a, i64) for a in (lw0, lw1, lw2, ldx, ldy))):
+            and all(_arr1(a, i64) for a in (lw0, lw1, lw2))
+            and all(_arr1(a, f64) for a in (fdx, fdy))):
         return None
-    sig = types.void(zt, et, i64, i64, i64, i64, lw0, lw1, lw2, ldx, ldy, i64, i64, i64, i64,
+    sig = types.void(zt, et, i64, i64, i64, i64, lw0, lw1, lw2, fdx, fdy, i64, i64, i64, i64,
                      f64, f64, f64, types.int32)
 
     def codegen(context, builder, signature, args):
@@ -151,16 +153,17 @@ def depth_run_table(typingctx, zt, et, base, r0, r1, r2, lw0, lw1, lw2, ldx, ldy
         vi64, vf64 = _vtypes()[:2]
         aty = signature.args
 
-        def lanes(k):
-            return builder.load(_vptr(context, builder, aty[k], args[k], o_, vi64), align=8)
+        def lanes(k, vty):
+            return builder.load(_vptr(context, builder, aty[k], args[k], o_, vty), align=8)
 
-        sub = ir.Constant(vf64, [SUBPIXEL_F] * LANES)
-        dx = builder.fdiv(builder.sitofp(builder.add(_splat(builder, DX_, vi64), lanes(9)),
-                                         vf64), sub)
-        dy = builder.fdiv(builder.sitofp(builder.add(_splat(builder, DY_, vi64), lanes(10)),
-                                         vf64), sub)
-        _emit_run(context, builder, aty, args, (r0_, r1_, r2_), [lanes(6), lanes(7), lanes(8)],
-                  dx, builder.fmul(_splat(builder, dzdy_, vf64), dy), n_, k0_, dzdx_, jl_)
+        def sub(v, k):
+            d = builder.fmul(builder.sitofp(v, ir.DoubleType()),
+                             ir.Constant(ir.DoubleType(), 1.0 / SUBPIXEL_F))
+            return builder.fadd(_splat(builder, d, vf64), lanes(k, vf64))
+
+        _emit_run(context, builder, aty, args, (r0_, r1_, r2_),
+                  [lanes(6, vi64), lanes(7, vi64), lanes(8, vi64)], sub(DX_, 9),
+                  builder.fmul(_splat(builder, dzdy_, vf64), sub(DY_, 10)), n_, k0_, dzdx_, jl_)
         return context.get_dummy_value()
 
     return sig, codegen
@@ -341,8 +344,9 @@ def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, 
     """Several samples per pixel, exact edges: each row of [x0, x1] x [y0, y1] in vector runs
     over lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
     q = p*S + s holds pixel p's sample s relative to the group's first pixel - its edge offsets
-    (so[0..2]), sub-pixel x and y (so[3], so[4]). lp0: as _raster_one's, in samples."""
+    (so[0..2]), x and y in pixels (so[3], so[4], float64). lp0: as _raster_one's, in samples."""
     S = offs.shape[0]
+    sf = so.view(np.float64)
     G = max(S, LANES)
     P = G // S                          # pixels per lane group (sample counts: powers of two)
     A0, B0, C0 = edges[e, 0], edges[e, 1], edges[e, 2]
@@ -355,8 +359,8 @@ def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, 
             so[0, q] = p * d0 + A0 * offs[s, 0] + B0 * offs[s, 1]
             so[1, q] = p * d1 + A1 * offs[s, 0] + B1 * offs[s, 1]
             so[2, q] = p * d2 + A2 * offs[s, 0] + B2 * offs[s, 1]
-            so[3, q] = p * SUBPIXEL + offs[s, 0]
-            so[4, q] = offs[s, 1]
+            sf[3, q] = (p * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
+            sf[4, q] = offs[s, 1] / SUBPIXEL_F
     nx = x1 - x0 + 1
     ns = nx * S
     DX = x0 * SUBPIXEL - np.int64(zplane[e, 3])
@@ -370,7 +374,7 @@ def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, 
             for o in range(0, G, LANES):
                 q0 = g * S + o
                 depth_run_table(zt, et, row + q0, r0 + g * d0, r1 + g * d1, r2 + g * d2,
-                                so[0], so[1], so[2], so[3], so[4], o, ns - q0,
+                                so[0], so[1], so[2], sf[3], sf[4], o, ns - q0,
                                 DX + g * SUBPIXEL, SYb - np.int64(zplane[e, 4]), zplane[e, 0],
                                 zplane[e, 1], zplane[e, 2], jl)
 
