@@ -13,7 +13,7 @@ is the slow NumPy oracle with the same signature and result.
 """
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from rasterizer.core import env as _env  # noqa: F401  (before numba)
 
@@ -32,8 +32,9 @@ from rasterizer.tiles.encode import SRGB8_BASE, SRGB8_THR
 from rasterizer.core.limits import (BIN_CHUNK, CULL_MODES, DEFAULT_TILE, E_CULLED, E_NO_SAMPLE,
                                     E_OFFSCREEN, E_OK, E_ZERO_AREA, GUARD_BAND_PX, MAX_BIN_CHUNKS,
                                     MAX_SUB, MI_SHADER, MI_SPECULAR, SHADER_BLINN_PHONG, SHADER_PBR,
-                                    PARALLEL_MIN_FACES, ST_CLIP, TS_CLAMPED, TS_COLUMNS, TS_COVERED,
-                                    VERTEX_CHUNK)
+                                    PARALLEL_MIN_FACES, PHASES, ST_CLIP, TS_BUMPED, TS_CLAMPED,
+                                    TS_COLUMNS, TS_COVERED, TS_FRAGMENTS, TS_LIT,
+                                    TS_NORMAL_MAPPED, TS_SHADED, TS_TEXTURED, VERTEX_CHUNK)
 from rasterizer.core.sample_patterns import sample_offsets
 
 
@@ -78,6 +79,12 @@ class VisibilityBuffers:
             fresh = self._clean is None
             self._clean = (tile, np.full(ntiles, 1 if fresh else 0, np.int8))
         return self._clean[1]
+
+    def frame_view(self, stats) -> Visibility:
+        """The visibility buffer as (H, W, S) arrays (a frame's Frame.visibility)."""
+        shape = (self.key[1], self.key[0], self.key[2])
+        return Visibility(self.tri_id.reshape(shape), self.zkey.reshape(shape),
+                          self.b0.reshape(shape), self.b1.reshape(shape), stats)
 
     def invalidate(self):
         if self._clean is not None:
@@ -472,3 +479,127 @@ _NO_MATS = Materials(**pack([]).tables(), ambient=np.zeros(3, np.float32),
 NO_COLOR = np.zeros((0, 0, 3), np.float32)
 _NO_BG = np.zeros(3, np.float32)
 _NO_FLAGS = np.zeros(1, np.int8)
+
+
+@dataclass
+class FrameInputs:
+    """What one frame of a prepared scene takes (Renderer._render builds it): where and how to
+    render, the frame's buffers and the packed tables the tile loop reads."""
+    render: object             # the scene's render settings (rasterizer.scene.model.Render)
+    camera: object             # this frame's camera
+    mvp: np.ndarray            # (4, 4) float64 proj @ view
+    eye: np.ndarray            # (3,) camera position
+    clip: np.ndarray           # (V, 4) float32 buffer for the clip coordinates
+    buffers: object            # rasterizer.frame.framebuffers.FrameBuffers
+    lights: object             # the light table and shadow maps (prepare.pack.LightTables)
+    attrs: Attributes
+    materials: Materials
+    mat_i: np.ndarray          # the material rows (prepare.pack.FrameMaterials.mat_i)
+    face_cull: object = None   # per-triangle cull bits, or None (front_end)
+    threads: int = 1
+    keep_vis: bool = False     # keep the visibility buffer (FrameOutput.visibility)
+    encode8: bool = False      # also the 8-bit image
+    linear: bool = True        # the linear image (False: 8-bit only)
+    profile: bool = False      # time the tile loop's phases
+    aovs: tuple = ()
+    alpha_px: object = None    # (H, W) float32 per-pixel alpha buffer: a mask or blend scene
+    stats: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass
+class FrameOutput:
+    color: object              # (H, W, 3) float32, or None (8-bit only)
+    image8: object             # (H, W, 3) uint8, or None
+    visibility: object         # Visibility, or None
+    aovs: dict
+
+
+def run_frame(prepared, inputs: FrameInputs) -> FrameOutput:
+    """One frame of `prepared` (placed where the frame wants its objects): the front end, the
+    tile loop, then render.precision float64's reference shading (rasterizer.oracle.frame, over
+    the visibility buffer) and the AOV pass (rasterizer.frame.aovs). Counters and stage times go
+    into inputs.stats and inputs.timings."""
+    i, r = inputs, inputs.render
+    W, H, S = r.width, r.height, r.samples
+    stats, timings, fb = i.stats, i.timings, i.buffers
+    reference = r.precision == "float64"
+    keep_vis = i.keep_vis or bool(i.aovs) or reference
+    per_pixel = S > 1 and r.shading == "pixel"
+    bins = front_end(i.clip, prepared.faces, W, H, S, r.cull, i.camera.type, r.tile_size, fb.vis,
+                     r.coverage, stats, timings, positions=prepared.positions, mvp=i.mvp,
+                     workers=i.threads, face_cull=i.face_cull)
+    t0 = clock()
+    attrs = i.attrs
+    if attrs.affine:                  # affine interpolation: w of this frame's clip coordinates
+        attrs = attrs._replace(affine_w=np.ascontiguousarray(i.clip[:, 3]))
+    ntiles = bins.tiles_x * bins.tiles_y
+    vis = fb.vis.tile_buffers(bins.tile, ntiles) if keep_vis else None
+    color_clean, image_clean = fb.outputs(bins.tile, ntiles, r.background,
+                                          (r.color_space, float(r.exposure)))
+    image8 = None
+    if i.encode8 and not reference:
+        image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
+    linear = i.linear or image8 is None
+    outp = outputs(fb.color if linear else NO_COLOR, fb.bg, color_clean, image_clean, image8,
+                   r.color_space, r.exposure, fb.tstats)
+    prof = np.zeros((_pool_size(), len(PHASES)), np.int64) if i.profile else None
+    oit = None
+    if i.alpha_px is not None:
+        bins, oit = _transparency(bins, prepared, i, stats)
+    tstats = run_tiles(bins, i.clip, prepared.faces, W, H, per_pixel, attrs, i.materials, outp,
+                       vis, prof, i.mat_i.shape[0], workers=i.threads, oit=oit)
+    t1 = clock()
+    timings["tiles"] = t1 - t0
+    _tile_stats(stats, tstats, oit is not None, prof)
+    visb = fb.vis.frame_view(stats) if keep_vis else None
+    color = fb.color if linear else None
+    if reference:
+        from rasterizer.oracle.frame import reference_frame
+        color = reference_frame(prepared, r, fb.vis, fb.bg, i.clip, i.eye, i.camera, per_pixel,
+                                i.lights)
+        timings["reference"] = clock() - t1
+        if i.encode8:
+            from rasterizer.frame.output import encode8 as enc
+            image8 = enc(color, r.color_space, r.exposure)
+    aovs = {}
+    if i.aovs:
+        from rasterizer.frame.aovs import aov_pass
+        aovs = aov_pass(prepared, i.aovs, visb, i.camera, i.threads, i.alpha_px)
+        timings["aov"] = clock() - t1
+    return FrameOutput(color, image8, visb, aovs)
+
+
+def _transparency(bins, prepared, inputs, stats):
+    """The frame's transparency input (rasterizer.frame.transparency): -> (bins split per
+    tile, loop's oit input)."""
+    import dataclasses
+
+    from rasterizer.frame import transparency
+    inputs.alpha_px.fill(np.nan)               # tiles without blend entries leave it NaN
+    items, oit, st = transparency.frame_input(bins, prepared.tri_mat, inputs.mat_i,
+                                              inputs.render, _pool_size(), inputs.alpha_px)
+    stats.update(st)
+    return dataclasses.replace(bins, bin_items=items), oit
+
+
+def _tile_stats(stats, tstats, transparent, prof):
+    """The tile loop's counters (and phase times) summed over the tiles into stats."""
+    tot = tstats.sum(axis=0)
+    for key, col in (("samples_covered", TS_COVERED), ("bary_clamped", TS_CLAMPED),
+                     ("samples_shaded", TS_SHADED), ("samples_textured", TS_TEXTURED),
+                     ("samples_normal_mapped", TS_NORMAL_MAPPED), ("samples_bumped", TS_BUMPED),
+                     ("samples_lit", TS_LIT)):
+        stats[key] = int(tot[col])
+    if transparent:
+        stats["transparent_fragments"] = int(tot[TS_FRAGMENTS])
+    if prof is not None:
+        from rasterizer.core.sched import cycles_per_second
+        rate = cycles_per_second() or 1.0
+        stats["tile_phases_s"] = {ph: float(v) / rate for ph, v in zip(PHASES, prof.sum(axis=0))}
+
+
+def _pool_size():
+    # every worker the process may run (per-worker scratch and profile rows)
+    import numba
+    return numba.config.NUMBA_NUM_THREADS

@@ -1,9 +1,9 @@
-"""Renderer: prepared scene -> front end (vertex, setup, bins) -> tile loop -> Frame.
-
-The static data comes from the prepare stage (rasterizer.prepare.prepared); the renderer runs the frame's
-stages over it and owns the frame buffers, kept between frames. The front end is
-rasterizer.frame.pipeline, the tile loop (raster, shading, resolve, 8-bit encode per tile) is
-rasterizer.tiles.loop over the materials packed by rasterizer.prepare.pack.
+"""Renderer: a scene's frames. It coordinates and nothing more: the scene is prepared once
+(rasterizer.prepare.prepared), objects are placed per frame (render(transforms=)), and each
+frame's inputs - camera matrices, lights and shadow maps (rasterizer.frame.shadows), frame
+buffers (kept between frames, rasterizer.frame.framebuffers), the tables packed by
+rasterizer.prepare.pack - go to rasterizer.frame.pipeline.run_frame, which runs the front end,
+the tile loop, the float64 reference shading and the AOV pass.
 """
 import os
 import pickle
@@ -14,10 +14,8 @@ import numpy as np
 
 from rasterizer.core import env as _env
 from rasterizer.frame import framebuffers, pipeline, progress
-from rasterizer.frame.aovs import aov_pass
 from rasterizer.core import transforms
 from rasterizer.front import setup
-from rasterizer.tiles.visibility import Visibility
 from rasterizer.frame.frame import Frame
 from rasterizer.core.errors import RenderError, SceneError, check_environment
 from rasterizer.core.jit import call, clock, jit_times, new_variants, reset_used, used_variants
@@ -30,9 +28,7 @@ from rasterizer.scene import defaults as scene_defaults
 from rasterizer.scene.budget import out_of_memory
 from rasterizer.scene.model import parse_transform
 
-from rasterizer.core.limits import (AOV_NAMES, F32_MAX, MAX_SAMPLES_TOTAL, PHASES, TS_BUMPED,
-                                    TS_CLAMPED, TS_COVERED, TS_FRAGMENTS, TS_LIT, TS_NORMAL_MAPPED, TS_SHADED,
-                                    TS_TEXTURED)
+from rasterizer.core.limits import AOV_NAMES, F32_MAX, MAX_SAMPLES_TOTAL
 
 F32 = np.float32
 
@@ -215,85 +211,36 @@ class Renderer:
 
     def _render(self, camera, threads, keep_vis, encode8, profile, reuse, linear=True):
         r = self.scene.render
-        W, H, S = r.width, r.height, r.samples
         reset_used()
-        timings, stats = {}, {}
+        stats, timings = {}, {}
         t_start = clock()
         cam = camera or self.scene.camera
         view, proj, eye = self.matrices(camera)
-        reference = r.precision == "float64"
-        keep_vis = keep_vis or bool(self.aovs) or reference
-        per_pixel = S > 1 and r.shading == "pixel"
-        fb = self._frame_buffers(W, H, S, reuse)
-        vb = fb.vis
-        geo = self._geo
-        n = geo.positions.shape[0]
+        mvp = self._mvp(view, proj)
+        clip = self._clip_buffer()
+        fb = self._frame_buffers(r.width, r.height, r.samples, reuse)
+        lit = self._lights(threads, stats, timings, mvp)    # shadow maps first: they share the
+        packed = self._packed()                             # front end's work arrays
+        alpha_px = self._alpha_buffer(stats) if self.effects.blend or self.effects.mask else None
+        out = pipeline.run_frame(self._geo, pipeline.FrameInputs(
+            r, cam, mvp, eye, clip, fb, lit, self._attrs(), packed.materials(eye, cam, lit),
+            packed.mat_i, self._face_cull(r.cull), threads, keep_vis, encode8, linear, profile,
+            self.aovs, alpha_px, stats, timings))
+        timings["frame"] = clock() - t_start
+        self._frame_stats(stats, timings, threads)
+        self._warn_empty(stats, camera, cam)
+        return Frame(color=out.color, aovs=out.aovs, stats=stats, visibility=out.visibility,
+                     camera=cam, image8=out.image8, transfer=(r.color_space, float(r.exposure)))
+
+    def _clip_buffer(self):
+        """The (V, 4) float32 clip coordinates' buffer for the placed vertices (kept)."""
+        n = self._geo.positions.shape[0]
         if self._clip is None or self._clip.shape[0] != n:
             self._clip = np.empty((n, 4), F32)
-        clip = self._clip
-        lit = self._lights(threads, stats, timings,      # shadow maps first: they share the
-                           self._mvp(view, proj))
-        bins = pipeline.front_end(clip, geo.faces, W, H, S, r.cull, cam.type, r.tile_size, vb,
-                                  r.coverage, stats, timings, positions=geo.positions,
-                                  mvp=self._mvp(view, proj), workers=threads,
-                                  face_cull=self._face_cull(r.cull))
-        t0 = clock()
-        ntiles = bins.tiles_x * bins.tiles_y
-        vis = None
-        if keep_vis:
-            vis = vb.tile_buffers(bins.tile, ntiles)
-        color_clean, image_clean = fb.outputs(bins.tile, ntiles, r.background,
-                                              (r.color_space, float(r.exposure)))
-        image8 = None
-        if encode8 and not reference:
-            image8 = fb.image8(not fb.bg.any())      # black encodes to 0 with any transfer
-        linear = linear or image8 is None
-        outp = pipeline.outputs(fb.color if linear else pipeline.NO_COLOR, fb.bg, color_clean,
-                                image_clean, image8, r.color_space, r.exposure, fb.tstats)
-        prof = np.zeros((numba_threads(), len(PHASES)), np.int64) if profile else None
-        packed = self._packed()
-        oit = alpha_px = None
-        if self.effects.blend or self.effects.mask:
-            bins, oit, alpha_px = self._transparency(bins, packed, stats)
-        tstats = pipeline.run_tiles(bins, clip, geo.faces, W, H, per_pixel, self._attrs(),
-                                    packed.materials(eye, cam, lit), outp, vis, prof,
-                                    packed.mat_i.shape[0], workers=threads, oit=oit)
-        t1 = clock()
-        timings["tiles"] = t1 - t0
-        tot = tstats.sum(axis=0)
-        stats["samples_covered"] = int(tot[TS_COVERED])
-        stats["bary_clamped"] = int(tot[TS_CLAMPED])
-        stats["samples_shaded"] = int(tot[TS_SHADED])
-        stats["samples_textured"] = int(tot[TS_TEXTURED])
-        stats["samples_normal_mapped"] = int(tot[TS_NORMAL_MAPPED])
-        stats["samples_bumped"] = int(tot[TS_BUMPED])
-        stats["samples_lit"] = int(tot[TS_LIT])
-        if oit is not None:
-            stats["transparent_fragments"] = int(tot[TS_FRAGMENTS])
-        if prof is not None:
-            from rasterizer.core.sched import cycles_per_second
-            rate = cycles_per_second() or 1.0
-            stats["tile_phases_s"] = {ph: float(v) / rate for ph, v in zip(PHASES, prof.sum(axis=0))}
-        shape = (H, W, S)
-        visb = None
-        if keep_vis:
-            visb = Visibility(vb.tri_id.reshape(shape), vb.zkey.reshape(shape),
-                              vb.b0.reshape(shape), vb.b1.reshape(shape), stats)
-        color = fb.color if linear else None
-        if reference:
-            # render.precision float64: the float64 NumPy shader over the visibility buffer
-            t2 = clock()
-            from rasterizer.oracle.frame import reference_frame
-            color = reference_frame(self._geo, r, vb, fb.bg, clip, eye, cam, per_pixel, lit)
-            timings["reference"] = clock() - t2
-            if encode8:
-                from rasterizer.frame.output import encode8 as enc
-                image8 = enc(color, r.color_space, r.exposure)
-        aovs = aov_pass(self._geo, self.aovs, visb, cam, threads, alpha_px) if self.aovs else {}
-        t3 = clock()
-        if self.aovs:
-            timings["aov"] = t3 - t1
-        timings["frame"] = t3 - t_start
+        return self._clip
+
+    def _frame_stats(self, stats, timings, threads):
+        """The frame's bookkeeping besides the stages' counters: kernels, effects, stages run."""
         used = used_variants()
         new = new_variants()
         comp, load = jit_times(new)
@@ -308,11 +255,15 @@ class Renderer:
         if self._effects_dict is None:          # static per renderer; a fresh copy per frame
             self._effects_dict = pickle.dumps(self.effects.as_dict(), pickle.HIGHEST_PROTOCOL)
         stats["effects"] = pickle.loads(self._effects_dict)
+        S = self.scene.render.samples
         stats["stages_run"] = self._stages_run(stats, timings, S)
         stats["threads"] = threads
         stats["timings"] = timings
         stats["defaults"] = list(self.defaults)
         stats["samples_per_pixel"] = S
+
+    def _warn_empty(self, stats, camera, cam):
+        """A RenderWarning (once per renderer) naming why a frame came out empty or black."""
         L = self.scene.lights
         if not self._warned and (stats["samples_covered"] == 0 or
                                  not (L.all() or np.any(L.ambient))):
@@ -321,8 +272,6 @@ class Renderer:
             for msg in reasons:
                 warnings.warn(msg, scene_defaults.RenderWarning, stacklevel=_caller_level())
             self._warned = bool(reasons)
-        return Frame(color=color, aovs=aovs, stats=stats, visibility=visb, camera=cam,
-                     image8=image8, transfer=(r.color_space, float(r.exposure)))
 
     def _lights(self, threads, stats, timings, view=None):
         """The frame's light table, shadow maps and map table (rasterizer.tiles.lighting): empty for a
@@ -422,14 +371,12 @@ class Renderer:
 
     # ------------------------------------------------------------------ prepared data adapter
     def _attrs(self):
-        """The tile loop's attribute tuple (absent attributes as empty arrays: never read)."""
+        """The tile loop's attributes (absent attributes as empty arrays: never read; affine
+        interpolation's w comes from the frame's clip coordinates, pipeline.run_frame)."""
         a = self._attr.get("attrs")
         if a is None:
             a = self._attr["attrs"] = attributes(self._geo,
                                                  self.scene.render.interpolation == "affine")
-        if a.affine:
-            w = self._clip[:, 3] if self._clip is not None else np.zeros(0, F32)
-            a = a._replace(affine_w=np.ascontiguousarray(w))
         return a
 
     def _packed(self):
@@ -438,12 +385,10 @@ class Renderer:
             p = self._attr["packed"] = FrameMaterials(self.prepared, self.scene.render.precision)
         return p
 
-    def _transparency(self, bins, packed, stats):
-        """The frame's transparency input (rasterizer.frame.transparency, imported only for a scene
-        with a mask or blend material): -> (bins split per tile, oit tuple, per-pixel alpha)."""
-        import dataclasses
-
-        from rasterizer.frame import transparency
+    def _alpha_buffer(self, stats):
+        """The per-pixel alpha buffer of a scene with a mask or blend material (kept; the
+        transparency pass writes it, rasterizer.frame.transparency), after the checks of what
+        those materials cannot be rendered with."""
         r = self.scene.render
         if r.coverage == "float":
             raise SceneError("render.coverage float has no tie rule, which alpha_mode mask and "
@@ -454,12 +399,8 @@ class Renderer:
         alpha_px = self._attr.get("alpha_px")
         if alpha_px is None or alpha_px.shape != (r.height, r.width):
             alpha_px = self._attr["alpha_px"] = np.empty((r.height, r.width), F32)
-        alpha_px.fill(np.nan)               # tiles without blend entries leave it NaN
-        items, oit, st = transparency.frame_input(bins, self._geo.tri_mat, packed.mat_i, r,
-                                                  numba_threads(), alpha_px)
-        stats.update(st)
         stats["alpha_mask"] = self.effects.mask
-        return dataclasses.replace(bins, bin_items=items), oit, alpha_px
+        return alpha_px
 
 
 def _caller_level() -> int:
@@ -492,8 +433,3 @@ def render(scene, aovs=(), threads=None, camera=None, visibility=False, encode8=
 def _short(v) -> str:
     text = " ".join(repr(v).split())
     return text if len(text) <= 60 else text[:57] + "..."
-
-
-def numba_threads():
-    import numba
-    return numba.config.NUMBA_NUM_THREADS
