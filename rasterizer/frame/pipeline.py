@@ -1,4 +1,5 @@
-"""Geometry -> bins -> tiles: vertex stage, clip + setup, binning, and the visibility-only tile loop.
+"""A frame's stages in order: run_frame(prepared, inputs) is the one call a frame makes (front
+end, tile loop, the float64 reference shading and the AOV pass after it).
 
 `front_end()` runs everything before the tile loop (rasterizer.tiles.loop): the vertex stage (world ->
 clip when given positions, outcodes from the float64 clip coordinates and snapped window positions
@@ -288,22 +289,12 @@ def _fverts(coverage, ne, edges):
 def _front_stats(stats, nf, classified, ne, es, total, tiling):
     n_rej, n_clip, n_bad = classified
     tile, tiles_x, tiles_y = tiling
-    stats.update(
-        triangles_in=nf,
-        triangles_outside=int(n_rej),
-        triangles_nonfinite=int(n_bad),
-        triangles_clipped=int(n_clip),
-        clip_pass_ran=bool(n_clip),
-        setup_entries=ne,
-        culled_zero_area=int(es[E_ZERO_AREA]),
-        culled_facing=int(es[E_CULLED]),
-        culled_offscreen=int(es[E_OFFSCREEN]),
-        culled_no_sample=int(es[E_NO_SAMPLE]),
-        rasterized=int(es[E_OK]),
-        bin_refs=int(total),
-        tiles=tiles_x * tiles_y,
-        tile_size=tile, tiles_x=tiles_x, tiles_y=tiles_y,
-    )
+    stats.update(triangles_in=nf, triangles_outside=int(n_rej), triangles_nonfinite=int(n_bad),
+                 triangles_clipped=int(n_clip), clip_pass_ran=bool(n_clip), setup_entries=ne,
+                 culled_zero_area=int(es[E_ZERO_AREA]), culled_facing=int(es[E_CULLED]),
+                 culled_offscreen=int(es[E_OFFSCREEN]), culled_no_sample=int(es[E_NO_SAMPLE]),
+                 rasterized=int(es[E_OK]), bin_refs=int(total), tiles=tiles_x * tiles_y,
+                 tile_size=tile, tiles_x=tiles_x, tiles_y=tiles_y)
 
 
 _TICKS = np.zeros(4, np.int64)
