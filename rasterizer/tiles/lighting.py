@@ -221,6 +221,33 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
+def shadow_block(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
+    """out[k] <- the lit share of samples 0..m-1 of a block under light row L's shadow map with
+    its filter: the bilinear 2x2 (pcf 2) in block passes (shadow_block_bilinear), the boxes per
+    sample (shadow_visibility). Every shader's lookup (Blinn-Phong, pbr). U, V: float32 scratch
+    rows of >= m."""
+    if L[LX_PCF] == F(2):
+        shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out)
+        return
+    directional = L[LX_TYPE] == LIGHT_DIRECTIONAL
+    px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
+    dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
+    eps = F(1e-30)
+    for k in range(m):
+        if directional:
+            lx, ly, lz = -dx, -dy, -dz
+        else:
+            lx, ly, lz = px - pos[0, k], py - pos[1, k], pz - pos[2, k]
+            r2 = lx * lx + ly * ly + lz * lz
+            linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
+            lx, ly, lz = lx * linv, ly * linv, lz * linv
+        g = f[k]
+        cos_t = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly + face_normals[g, 2] * lz)
+        out[k] = shadow_visibility(np.float64(pos[0, k]), np.float64(pos[1, k]),
+                                   np.float64(pos[2, k]), cos_t, L, smap, sinfo)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _bias_ref(cos_t, d, ta, tb, bias0, slope):
     """The float32 reference depth d - texel(d) * (bias + slope * tan θ) (see the module doc)."""
     c = min(max(np.float64(cos_t), 0.0), 1.0)
@@ -293,23 +320,9 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
         shadowed = False
         if smap is not None:
             shadowed = L[LX_SHADOW] >= F(0)
-        if shadowed and L[LX_PCF] == F(2):
+        if shadowed:
             # Att and Ndh are free until the loop below writes them
-            shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, Att, Ndh, Spec)
-        elif shadowed:
-            for k in range(m):
-                if directional:
-                    lx, ly, lz = -dx, -dy, -dz
-                else:
-                    lx, ly, lz = px - pos[0, k], py - pos[1, k], pz - pos[2, k]
-                    r2 = lx * lx + ly * ly + lz * lz
-                    linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
-                    lx, ly, lz = lx * linv, ly * linv, lz * linv
-                g = f[k]
-                cos_t = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly
-                            + face_normals[g, 2] * lz)
-                Spec[k] = shadow_visibility(np.float64(pos[0, k]), np.float64(pos[1, k]),
-                                            np.float64(pos[2, k]), cos_t, L, smap, sinfo)
+            shadow_block(m, pos, f, face_normals, L, smap, sinfo, Att, Ndh, Spec)
         for k in range(m):
             if directional:
                 lx, ly, lz = -dx, -dy, -dz

@@ -21,7 +21,10 @@ darker with pbr. The float64 twin is rasterizer.oracle.shade.pbr_terms.
 
 Compiled only when a material uses it: the two stages (with and without shadow maps) are in a
 frame's stage table only then (tiles.stages_for), so scenes without pbr compile nothing here.
-Area lights (rows of type LIGHT_AREA) do not light pbr materials: they are skipped.
+Shadow maps are looked up as Blinn-Phong looks them up (lighting.shadow_block: the bilinear 2x2
+filter for pcf 2, the boxes for 1/3/5). Area lights (rows of type LIGHT_AREA) do not light pbr
+materials: a scene that gives a pbr material an area light is refused when it is built
+(rasterizer.scene.build), so no row of that type reaches this stage in a frame it shades.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -36,7 +39,7 @@ from rasterizer.core.limits import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT, L
                                     LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX,
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
-from rasterizer.tiles.lighting import shadow_visibility
+from rasterizer.tiles.lighting import shadow_block
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
@@ -48,7 +51,8 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
               rgb):
     """L (module docstring) for samples :m -> rgb. kd (3, >= m) base colour; mra rows
     metallic, roughness, occlusion; em (3, >= m) emissive; smap/sinfo None: no light has a
-    shadow map (the lookup is compiled out). blk (12, >= m) scratch."""
+    shadow map (the lookup is compiled out). blk (12, >= m) scratch (rows 10, 11: the shadow
+    lookup's)."""
     nl = lights.shape[0]
     eps = F(1e-30)
     Nx, Ny, Nz, Vx, Vy, Vz = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
@@ -82,6 +86,8 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
         shadowed = False
         if smap is not None:
             shadowed = L[LX_SHADOW] >= F(0)
+        if shadowed:
+            shadow_block(m, pos, f, face_normals, L, smap, sinfo, blk[10], blk[11], Sh)
         for k in range(m):
             if directional:
                 lx, ly, lz = -dx, -dy, -dz
@@ -101,13 +107,7 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
                     t = min(max((cd - co) * cone_inv, F(0)), F(1)) if ci > co else (
                         F(1) if cd >= co else F(0))
                     att *= t * t * (F(3) - F(2) * t)
-            Sh[k] = att
-            if shadowed:
-                g = f[k]
-                cos_t = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly
-                            + face_normals[g, 2] * lz)
-                Sh[k] = att * shadow_visibility(np.float64(pos[0, k]), np.float64(pos[1, k]),
-                                                np.float64(pos[2, k]), cos_t, L, smap, sinfo)
+            Sh[k] = att * Sh[k] if shadowed else att
         for k in range(m):
             if directional:
                 lx, ly, lz = -dx, -dy, -dz
