@@ -1,13 +1,17 @@
 """shader: pbr (rasterizer.pbr) against its float64 oracle (reference_shade.pbr_terms, through
 render.precision float64): every light type, shadow maps, metallic-roughness, occlusion and
 emissive textures; and a scene without pbr never runs (or loads) its stages."""
+import subprocess
+import sys
+
 import numpy as np
+import pytest
 
 import rasterizer as rz
 from rasterizer.assets.meshes import make_primitive
 
 
-def _scene(precision, shadow=False, maps=False):
+def _scene(precision, shadow=False, maps=False, pcf=2):
     s = rz.Scene(width=40, height=32, ambient=0.05, precision=precision)
     sphere = make_primitive("uv_sphere", radius=0.6, segments=24, rings=12)
     rng = np.random.default_rng(3)
@@ -29,9 +33,7 @@ def _scene(precision, shadow=False, maps=False):
     s.add(make_primitive("plane", size=6), material=rz.Material(shader="pbr", color=0.7),
           transform={"translate": [0, -0.7, 0]})
     s.camera = rz.Camera.look_at(eye=(0, 1.0, 4), target=(0, 0, 0), fov=45)
-    # pcf 3: pbr looks shadow maps up with the box filters (pcf 1/3/5); the bilinear 2x2 filter
-    # (pcf 2, the default since the shadow-filter change on main) is not wired into pbr yet
-    sh = rz.Shadow(resolution=128, pcf=3) if shadow else None
+    sh = rz.Shadow(resolution=128, pcf=pcf) if shadow else None
     s.lights.append(rz.PointLight(position=(2, 3, 3), intensity=20, shadow=sh))
     s.lights.append(rz.DirectionalLight(direction=(-1, -1, -1), irradiance=2, shadow=sh))
     s.lights.append(rz.SpotLight(position=(0, 3, 2), direction=(0, -3, -2), intensity=15,
@@ -48,17 +50,44 @@ def test_pbr_matches_float64_oracle():
     assert np.abs(a - b).max() < 1e-4 * max(1.0, float(b.max()))
 
 
-def test_pbr_shadows_and_maps_match_oracle():
-    """With shadow maps on every light and metallic-roughness (bilinear), occlusion (trilinear)
-    and emissive (nearest) textures: the same bound; the frame ran the shadowed pbr stage."""
-    f = rz.render(_scene("float32", shadow=True, maps=True))
-    b = rz.render(_scene("float64", shadow=True, maps=True)).color
+@pytest.mark.parametrize("pcf", [2, 3])
+def test_pbr_shadows_and_maps_match_oracle(pcf):
+    """With shadow maps on every light (the bilinear 2x2 filter, pcf 2 the default, and a 3x3
+    box) and metallic-roughness (bilinear), occlusion (trilinear) and emissive (nearest)
+    textures: the same bound; the frame ran the shadowed pbr stage."""
+    f = rz.render(_scene("float32", shadow=True, maps=True, pcf=pcf))
+    b = rz.render(_scene("float64", shadow=True, maps=True, pcf=pcf)).color
     assert any(k.startswith("pbr.shade_pbr/shadows") for k in f.stats["kernels"])
     assert "pbr_maps[emissive_texture,metallic_roughness,occlusion]" in \
         f.stats["effects"]["stages"]
     diff = np.abs(f.color - b)
     # shadow taps may differ where float32 and float64 positions straddle a depth test
     assert np.quantile(diff, 0.995) < 1e-4 * max(1.0, float(b.max()))
+
+
+def test_pbr_pcf2_is_the_bilinear_filter():
+    """pcf 2 is not read as the 3x3 box any more: the penumbrae differ, the lit areas agree."""
+    a = rz.render(_scene("float32", shadow=True, pcf=2)).color
+    b = rz.render(_scene("float32", shadow=True, pcf=3)).color
+    d = np.abs(a - b).max(axis=-1)
+    assert 0 < np.count_nonzero(d > 1e-3) < 0.2 * d.size
+
+
+def test_area_light_with_pbr_is_refused(tmp_path):
+    """One line naming the key, exit 2, no output file; the Python API raises SceneError."""
+    s = _scene("float32")
+    s.lights.append(rz.AreaLight(position=(0, 3, 1), normal=(0, -1, 0), size=(2, 1), radiance=2))
+    with pytest.raises(rz.SceneError, match=r"area lights do not light shader: pbr \(material"):
+        rz.render(s)
+    p = tmp_path / "a.yaml"
+    p.write_text("lights:\n  areas:\n    - {position: [0, 3, 0], normal: [0, -1, 0], size: [1, 1]}\n"
+                 "objects:\n  - primitive: {type: cube}\n    material: {shader: pbr}\n")
+    r = subprocess.run([sys.executable, "-m", "cli.main", "render", str(p), "-o",
+                        str(tmp_path / "a.png")], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "lights.areas[0]" in r.stderr and 'shader: pbr (material "object0.material"): remove them' \
+        in r.stderr
+    assert not (tmp_path / "a.png").exists()
 
 
 def test_scene_without_pbr_runs_no_pbr_stage():

@@ -32,7 +32,8 @@ from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
 from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, PointLight, RenderSettings, Scene,
-                                    SceneObject, object_problems, transform_matrix)
+                                    SceneObject, area_pbr_problem, object_problems,
+                                    transform_matrix)
 from rasterizer.scene.lights import LIGHT_CLASSES, AreaLight, Shadow, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -490,6 +491,9 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     lights = _file_lights(lights, assets, camera, objects)
     scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                   textures=textures, objects=objects, data=data)
+    problem = area_pbr_problem(scene)
+    if problem:
+        v.fail(("lights", "areas", 0), problem[1])
     cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
     camera_given = (None if gltf_source or "eye" in cam or "target" in cam
                     or cam.get("from_file") is not None else set(cam))
