@@ -97,3 +97,23 @@ def test_scene_without_pbr_runs_no_pbr_stage():
     f = rz.render(s)
     assert not any(k.startswith("pbr.") for k in f.stats["kernels"])
     assert f.color.max() > 0
+
+
+def test_pbr_takes_the_colour_texture_alpha():
+    """An RGBA colour texture's alpha under shader pbr (as glTF's baseColorTexture alpha):
+    blend composites texel alpha 128/255 over a red backdrop, mask at cutoff 0.6 drops it."""
+    img = np.zeros((4, 4, 4), np.uint8)
+    img[..., 2], img[..., 3] = 255, 128
+    out = {}
+    for mode in ("blend", "mask"):
+        s = rz.Scene(width=16, height=16, ambient=1.0, color_space="linear")
+        s.add(make_primitive("plane", size=10), material=rz.Material(shader="color", color=(1, 0, 0)),
+              transform={"rotate": [90, 0, 0], "translate": [0, 0, -1]})
+        s.add(make_primitive("plane", size=10), transform={"rotate": [90, 0, 0]},
+              material=rz.Material(shader="pbr", color=rz.Texture(img, srgb=False), metallic=0,
+                                   alpha_mode=mode, alpha_cutoff=0.6))
+        s.camera = rz.Camera.look_at(eye=(0, 0, 3), target=(0, 0, 0))
+        out[mode] = rz.render(s).color[8, 8]
+    a = 128 / 255
+    assert np.allclose(out["blend"], [1 - a, 0, a], atol=2e-3), out["blend"]   # Ia·c_diff = 1
+    assert np.allclose(out["mask"], [1, 0, 0]), out["mask"]

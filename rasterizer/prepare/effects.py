@@ -228,7 +228,7 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
                                      if disp.budget_px else f"uniform x{disp.subdivisions}")
     if mat.alpha_mode != "opaque":
         extra["alpha_mode"] = mat.alpha_mode
-        if mat.shader in ("color", "blinn_phong") and texture is not None and \
+        if mat.shader in ("color",) + _LIT and texture is not None and \
                 _has_alpha(mat.texture):
             extra["alpha_texture"] = True
     if "tangent" in attrs:
