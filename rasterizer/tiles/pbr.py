@@ -46,119 +46,119 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 INV_PI = F(1.0 / math.pi)
 
 
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _to_light(L, directional, pos, k):
+    """Sample k's unit vector towards light row L (against a directional light's travel), and
+    r² (1 for a directional light); the zero vector when the light sits on the sample."""
+    if directional:
+        return -L[LX_DX], -L[LX_DY], -L[LX_DZ], F(1)
+    lx = L[LX_PX] - pos[0, k]
+    ly = L[LX_PY] - pos[1, k]
+    lz = L[LX_PZ] - pos[2, k]
+    r2 = lx * lx + ly * ly + lz * lz
+    linv = F(1) / F(math.sqrt(r2)) if r2 > F(1e-30) else F(0)
+    return lx * linv, ly * linv, lz * linv, r2
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _setup(m, pos, nrm, kd, mra, em, ambient, eye, blk):
+    """blk rows 0-5 <- unit n and v of samples :m; rows 6-8 <- Ia·c_diff·o + e."""
+    eps = F(1e-30)
+    for k in range(m):
+        nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
+        n2 = nx * nx + ny * ny + nz * nz
+        ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
+        blk[0, k], blk[1, k], blk[2, k] = nx * ninv, ny * ninv, nz * ninv
+        vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
+        v2 = vx * vx + vy * vy + vz * vz
+        vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
+        blk[3, k], blk[4, k], blk[5, k] = vx * vinv, vy * vinv, vz * vinv
+        d = F(1) - mra[0, k]
+        o = mra[2, k]
+        for c in range(3):
+            blk[6 + c, k] = ambient[c] * kd[c, k] * d * o + em[c, k]
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _arrival(m, pos, L, shadowed, Sh):
+    """Sh[:m] <- what arrives from light row L over its intensity: 1 (directional) or 1/r², the
+    spot cone's smoothstep, times the lit share of the shadow taps already in Sh (shadowed)."""
+    directional = L[LX_TYPE] == LIGHT_DIRECTIONAL
+    spot = L[LX_TYPE] == LIGHT_SPOT
+    co, ci = L[LX_COS_OUTER], L[LX_COS_INNER]
+    cone_inv = F(1) / (ci - co) if ci > co else F(0)
+    for k in range(m):
+        lx, ly, lz, r2 = _to_light(L, directional, pos, k)
+        att = F(1) if directional else (F(1) / r2 if r2 > F(1e-30) else F(0))
+        if spot:
+            cd = -(lx * L[LX_DX] + ly * L[LX_DY] + lz * L[LX_DZ])
+            t = min(max((cd - co) * cone_inv, F(0)), F(1)) if ci > co else (
+                F(1) if cd >= co else F(0))
+            att *= t * t * (F(3) - F(2) * t)
+        Sh[k] = att * Sh[k] if shadowed else att
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _add_light(m, pos, L, kd, mra, blk):
+    """blk rows 6-8 += [(1 − F)·c_diff/π + F·D·Vis]·E·(n·l) of light row L, E = I·blk[9]."""
+    directional = L[LX_TYPE] == LIGHT_DIRECTIONAL
+    eps = F(1e-30)
+    for k in range(m):
+        lx, ly, lz, _ = _to_light(L, directional, pos, k)
+        nx, ny, nz = blk[0, k], blk[1, k], blk[2, k]
+        vx, vy, vz = blk[3, k], blk[4, k], blk[5, k]
+        ndl = min(max(nx * lx + ny * ly + nz * lz, F(0)), F(1))
+        ndv = min(max(nx * vx + ny * vy + nz * vz, F(0)), F(1))
+        hx, hy, hz = lx + vx, ly + vy, lz + vz
+        h2 = hx * hx + hy * hy + hz * hz
+        hinv = F(1) / F(math.sqrt(h2)) if h2 > eps else F(0)
+        ndh = min(max((nx * hx + ny * hy + nz * hz) * hinv, F(0)), F(1))
+        vdh = min(max((vx * hx + vy * hy + vz * hz) * hinv, F(0)), F(1))
+        met = mra[0, k]
+        rough = min(max(mra[1, k], F(PBR_MIN_ROUGHNESS)), F(1))
+        a = rough * rough
+        a2 = a * a
+        dd = ndh * ndh * (a2 - F(1)) + F(1)
+        D = a2 * INV_PI / (dd * dd)
+        gv = ndl * F(math.sqrt(ndv * ndv * (F(1) - a2) + a2))
+        gl = ndv * F(math.sqrt(ndl * ndl * (F(1) - a2) + a2))
+        den = gv + gl
+        vis = F(0.5) / den if den > F(0) else F(0)
+        x = F(1) - vdh
+        x2 = x * x
+        fw = x2 * x2 * x                      # (1 - v·h)^5
+        spec = D * vis
+        e = blk[9, k] * ndl
+        for c in range(3):
+            base = kd[c, k]
+            f0 = F(0.04) * (F(1) - met) + base * met
+            fr = f0 + (F(1) - f0) * fw
+            lobe = (F(1) - fr) * base * (F(1) - met) * INV_PI + fr * spec
+            blk[6 + c, k] += lobe * min(L[LX_R + c] * e, F(1e30))
+
+
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, smap, sinfo, blk,
               rgb):
     """L (module docstring) for samples :m -> rgb. kd (3, >= m) base colour; mra rows
     metallic, roughness, occlusion; em (3, >= m) emissive; smap/sinfo None: no light has a
-    shadow map (the lookup is compiled out). blk (12, >= m) scratch (rows 10, 11: the shadow
-    lookup's)."""
-    nl = lights.shape[0]
-    eps = F(1e-30)
-    Nx, Ny, Nz, Vx, Vy, Vz = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
-    R, G, B, Sh = blk[6], blk[7], blk[8], blk[9]
-    for k in range(m):
-        nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
-        n2 = nx * nx + ny * ny + nz * nz
-        ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
-        Nx[k], Ny[k], Nz[k] = nx * ninv, ny * ninv, nz * ninv
-        vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
-        v2 = vx * vx + vy * vy + vz * vz
-        vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
-        Vx[k], Vy[k], Vz[k] = vx * vinv, vy * vinv, vz * vinv
-        d = F(1) - mra[0, k]
-        o = mra[2, k]
-        R[k] = ambient[0] * kd[0, k] * d * o + em[0, k]
-        G[k] = ambient[1] * kd[1, k] * d * o + em[1, k]
-        B[k] = ambient[2] * kd[2, k] * d * o + em[2, k]
-    for j in range(nl):
+    shadow map (the lookup is compiled out). blk (12, >= m) scratch: unit n, v (rows 0-5), the
+    sum (6-8), what arrives (9), the shadow lookup's (10, 11)."""
+    _setup(m, pos, nrm, kd, mra, em, ambient, eye, blk)
+    for j in range(lights.shape[0]):
         L = lights[j]
-        typ = L[LX_TYPE]
-        if typ == LIGHT_AREA:                # area lights do not light pbr materials (yet)
+        if L[LX_TYPE] == LIGHT_AREA:         # refused with pbr when the scene is built
             continue
-        I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
-        px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
-        dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
-        directional = typ == LIGHT_DIRECTIONAL
-        spot = typ == LIGHT_SPOT
-        co, ci = L[LX_COS_OUTER], L[LX_COS_INNER]
-        cone_inv = F(1) / (ci - co) if ci > co else F(0)
         shadowed = False
         if smap is not None:
             shadowed = L[LX_SHADOW] >= F(0)
         if shadowed:
-            shadow_block(m, pos, f, face_normals, L, smap, sinfo, blk[10], blk[11], Sh)
+            shadow_block(m, pos, f, face_normals, L, smap, sinfo, blk[10], blk[11], blk[9])
+        _arrival(m, pos, L, shadowed, blk[9])
+        _add_light(m, pos, L, kd, mra, blk)
+    for c in range(3):
         for k in range(m):
-            if directional:
-                lx, ly, lz = -dx, -dy, -dz
-                att = F(1)
-            else:
-                lx = px - pos[0, k]
-                ly = py - pos[1, k]
-                lz = pz - pos[2, k]
-                r2 = lx * lx + ly * ly + lz * lz
-                ok = r2 > eps
-                rs = r2 if ok else F(1)
-                linv = F(1) / F(math.sqrt(rs))
-                att = F(1) / rs if ok else F(0)
-                lx, ly, lz = lx * linv, ly * linv, lz * linv
-                if spot:
-                    cd = -(lx * dx + ly * dy + lz * dz)
-                    t = min(max((cd - co) * cone_inv, F(0)), F(1)) if ci > co else (
-                        F(1) if cd >= co else F(0))
-                    att *= t * t * (F(3) - F(2) * t)
-            Sh[k] = att * Sh[k] if shadowed else att
-        for k in range(m):
-            if directional:
-                lx, ly, lz = -dx, -dy, -dz
-            else:
-                lx = px - pos[0, k]
-                ly = py - pos[1, k]
-                lz = pz - pos[2, k]
-                r2 = lx * lx + ly * ly + lz * lz
-                linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
-                lx, ly, lz = lx * linv, ly * linv, lz * linv
-            nx, ny, nz = Nx[k], Ny[k], Nz[k]
-            vx, vy, vz = Vx[k], Vy[k], Vz[k]
-            ndl = min(max(nx * lx + ny * ly + nz * lz, F(0)), F(1))
-            ndv = min(max(nx * vx + ny * vy + nz * vz, F(0)), F(1))
-            hx, hy, hz = lx + vx, ly + vy, lz + vz
-            h2 = hx * hx + hy * hy + hz * hz
-            hinv = F(1) / F(math.sqrt(h2)) if h2 > eps else F(0)
-            ndh = min(max((nx * hx + ny * hy + nz * hz) * hinv, F(0)), F(1))
-            vdh = min(max((vx * hx + vy * hy + vz * hz) * hinv, F(0)), F(1))
-            met = mra[0, k]
-            rough = min(max(mra[1, k], F(PBR_MIN_ROUGHNESS)), F(1))
-            a = rough * rough
-            a2 = a * a
-            dd = ndh * ndh * (a2 - F(1)) + F(1)
-            D = a2 * INV_PI / (dd * dd)
-            gv = ndl * F(math.sqrt(ndv * ndv * (F(1) - a2) + a2))
-            gl = ndv * F(math.sqrt(ndl * ndl * (F(1) - a2) + a2))
-            den = gv + gl
-            vis = F(0.5) / den if den > F(0) else F(0)
-            x = F(1) - vdh
-            x2 = x * x
-            fw = x2 * x2 * x                      # (1 - v·h)^5
-            spec = D * vis
-            e = Sh[k] * ndl
-            for c in range(3):
-                base = kd[c, k]
-                f0 = F(0.04) * (F(1) - met) + base * met
-                fr = f0 + (F(1) - f0) * fw
-                lobe = (F(1) - fr) * base * (F(1) - met) * INV_PI + fr * spec
-                ic = I0 if c == 0 else (I1 if c == 1 else I2)
-                val = lobe * min(ic * e, F(1e30))
-                if c == 0:
-                    R[k] += val
-                elif c == 1:
-                    G[k] += val
-                else:
-                    B[k] += val
-    for k in range(m):
-        rgb[0, k] = min(R[k], F(1e37))
-        rgb[1, k] = min(G[k], F(1e37))
-        rgb[2, k] = min(B[k], F(1e37))
+            rgb[c, k] = min(blk[6 + c, k], F(1e37))
 
 
 _HEAD = (st.I64, F32_2, F32_2, I64_1, F32_2, F32_2, F32_2, F32_2, F32_1, F32_2, F32_1)
