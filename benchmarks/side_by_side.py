@@ -1,7 +1,9 @@
 """Side by side with pyrender: the same glTF files, camera and lights rendered by `raster` and
 by pyrender (benchmarks/pyrender_side.py in pyrender's own venv), compared per model: mask IoU
 (covered at the first MSAA sample in both), PSNR of the 8-bit pictures (whole image) and the mean
-absolute difference inside the common mask.
+absolute difference inside the common mask; and the same file given to the Python API as
+`Scene.add(trimesh.load(file))` (same camera and lights): its PSNR against pyrender and its
+largest difference from the file's own frame.
 
     python -m benchmarks.side_by_side --peer-python VENV/bin/python --models DIR [--size 480]
 
@@ -125,6 +127,7 @@ def run(models_dir, peer_python, size, out_dir):
         frame = rz.Renderer(sc).render(visibility=True)
         ours8 = frame.to_uint8()
         Image.fromarray(ours8).save(out_dir / f"{f.stem}.raster.png")
+        api8 = _api_frame(sc, f)
         job = dict(job_of(sc, W, H), file=str(f), color=str(out_dir / f"{f.stem}.pyrender.png"),
                    depth=str(out_dir / f"{f.stem}.pyrender.npy"))
         subprocess.run([peer_python, str(Path(__file__).with_name("pyrender_side.py"))],
@@ -137,8 +140,19 @@ def run(models_dir, peer_python, size, out_dir):
         msc = rz.load_scene(str(f), overrides=[o for o in ov if "samples" not in o] + extra)
         cam = dataclasses.replace(sc.camera, shift=np.array([0.25 / W, 0.75 / H]))
         mask = rz.Renderer(msc).render(camera=cam, visibility=True).visibility.tri_id[:, :, 0] > 0
-        rows.append((f.name, compare(ours8, mask, peer8, np.load(job["depth"])) + ((W, H),)))
+        api = (compare(api8, mask, peer8, np.load(job["depth"]))[1],
+               int(np.abs(api8.astype(int) - ours8.astype(int)).max()))
+        rows.append((f.name, compare(ours8, mask, peer8, np.load(job["depth"])) + ((W, H), api)))
     return rows
+
+
+def _api_frame(sc, f):
+    """The 8-bit frame of Scene.add(trimesh.load(f)) under sc's render keys, camera and lights."""
+    import rasterizer as rz
+    import trimesh
+    api = rz.Scene(render=sc.render, camera=sc.camera, lights=sc.lights)
+    api.add(trimesh.load(str(f)))
+    return rz.Renderer(api).render().to_uint8()
 
 
 def main(argv=None):
@@ -153,14 +167,16 @@ def main(argv=None):
     out = Path(a.out_dir or tempfile.mkdtemp(prefix="side-by-side-"))
     rows = run(a.models, a.peer_python, a.size, out)
     print(f"pictures: {out}\n")
-    print("| model | size | mask IoU | PSNR (8-bit, whole image) | mean abs diff in the common mask |")
-    print("|---|---|---:|---:|---:|")
+    print("| model | size | mask IoU | PSNR (8-bit, whole image) | mean abs diff in the common mask "
+          "| `Scene.add(trimesh.load(...))`: PSNR vs pyrender, max diff vs the file |")
+    print("|---|---|---:|---:|---:|---:|")
     for name, r in rows:
         if r is None:
-            print(f"| {name} | — | not found | | |")
+            print(f"| {name} | — | not found | | | |")
             continue
-        iou, psnr, mad, (w, h) = r
-        print(f"| {name} | {w}×{h} | {iou:.4f} | {psnr:.1f} dB | {mad:.1f} / 255 |")
+        iou, psnr, mad, (w, h), (api_psnr, api_max) = r
+        print(f"| {name} | {w}×{h} | {iou:.4f} | {psnr:.1f} dB | {mad:.1f} / 255 "
+              f"| {api_psnr:.1f} dB, {api_max} / 255 |")
     return 0
 
 

@@ -480,15 +480,17 @@ def _light(r, li, node_name, M):
             "outer": float(sp.get("outerConeAngle", math.pi / 4))}
 
 
-def read_gltf(path, *, check_path=None) -> GltfFile:
+def read_gltf(path, *, check_path=None, data=None) -> GltfFile:
     """Read a .gltf / .glb file: the default scene's node tree (every scene's when none is
     default, every root node when there are no scenes), each node's mesh primitives with the
-    node's world matrix, its camera and its light."""
+    node's world matrix, its camera and its light. data: the file's bytes when they are in
+    memory (a trimesh scene exported as GLB; `path` then only names it in messages)."""
     path = Path(path)
-    try:
-        data = read_checked(path, MAX_MESH_BYTES, "mesh")
-    except BadFile as e:
-        raise SceneError(e.message, file=str(path)) from None
+    if data is None:
+        try:
+            data = read_checked(path, MAX_MESH_BYTES, "mesh")
+        except BadFile as e:
+            raise SceneError(e.message, file=str(path)) from None
     r = _Reader(path, data, check_path)
     doc = r.doc
     nodes = r._list("nodes")

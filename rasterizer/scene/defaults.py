@@ -57,8 +57,8 @@ def default_rig(camera) -> Lights:
 
 
 def lit_objects(scene) -> list:
-    """Indices of the objects whose material is lit (blinn_phong)."""
-    return [i for i, o in enumerate(scene.objects) if o.material.shader == "blinn_phong"]
+    """Indices of the objects whose material is lit (blinn_phong, pbr)."""
+    return [i for i, o in enumerate(scene.objects) if o.material.shader in ("blinn_phong", "pbr")]
 
 
 def _camera_is_auto(scene):
@@ -91,7 +91,16 @@ def resolve(scene):
                          "from the front and above, looking at the bounds' centre)")
         except SceneError:
             camera = scene.camera   # nothing finite to frame: the fixed default stays
-    if _lights_are_auto(scene) and lit_objects(scene):
+    lit = lit_objects(scene) if _lights_are_auto(scene) else []
+    if any(scene.objects[i].material.shader == "pbr" for i in lit):
+        from rasterizer.scene.gltf_scene import default_rig as pbr_rig
+        rig, ambient = pbr_rig(camera)
+        lights = Lights(ambient=ambient)
+        for light in rig:
+            lights.append(light)
+        notes.append("lights: none in the scene, the glTF default rig (pbr materials: a key and "
+                     "a fill directional light of irradiance 3 and 1, ambient 0.1)")
+    elif lit:
         lights = default_rig(camera)
         notes.append("lights: none in the scene, the default light rig (a key and a fill "
                      "directional light from the camera's side, ambient 0.1)")
@@ -189,7 +198,7 @@ def empty_frame_reasons(scene, stats) -> list:
     if lit and len(lit) == len(scene.objects) and not L.all() and not np.any(L.ambient) and \
             not np.any(r.background):
         out.append("the scene has no light (no ambient, point, directional or spot light) and "
-                   "every object uses the lit shader blinn_phong, so the frame is black: add a "
+                   "every object uses a lit shader (blinn_phong, pbr), so the frame is black: add a "
                    "light, or leave the lights key out of the scene for the default light rig")
     return out
 

@@ -51,8 +51,8 @@ def _rows(m, v, w=1.0):
 class GltfAsset:
     """A glTF file read for a scene: its parts as (name, Mesh, node matrix, Material or None)."""
 
-    def __init__(self, path, check_path=None):
-        self.g = read_gltf(path, check_path=check_path)
+    def __init__(self, path, check_path=None, data=None):
+        self.g = read_gltf(path, check_path=check_path, data=data)
         self.path = str(path)
         self._tex: dict = {}
         self._mats: dict = {}
