@@ -19,7 +19,7 @@ def expected_kernels(R, encode8=True, camera=None):
     from rasterizer.tiles import loop
     packed = R._packed()
     r = R.scene.render
-    slots = loop.stages_for(packed.mat_i, packed.tables[2], True if R.aovs else None,
+    slots = loop.stages_for(packed.mat_i, packed.tex_i, True if R.aovs else None,
                              True if encode8 else None,
                              True if r.coverage == "float" else None, None,
                              light_table=_light_table(R), oit=_oit(R))
@@ -100,7 +100,9 @@ def _light_slots(R, packed) -> list:
     if not _light_table(R):
         return []
     flags = {int(row[MI_SPECULAR]) for row in packed.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG}
-    out = slots_for(sorted(flags), R.scene.lights.shadowed(), bool(R.scene.lights.areas))
+    areas = R.scene.lights.areas
+    out = slots_for(sorted(flags), R.scene.lights.shadowed(), bool(areas),
+                    any(a.shadow is not None for a in areas))
     if any(m.shader == "pbr" for m in R.effects.materials):
         from rasterizer.tiles import pbr
         out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()))))
