@@ -419,7 +419,7 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
         key = str(src[1])
         if key not in cache:
             try:
-                cache[key] = (load_asset(src[1], policy.check_path) if src[0] == "gltf" else
+                cache[key] = (load_asset(src[1], (Material, NormalMap), policy.check_path) if src[0] == "gltf" else
                               mesh_files.load_mesh(src[1], check_path=policy.check_path))
             except SceneError as exc:
                 v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
@@ -537,7 +537,7 @@ def _file_camera(v, camera, assets, render, gltf_source):
 def _file_lights(lights, assets, camera, objects):
     """The scene's lights plus every glTF object's KHR_lights_punctual lights (placed by the
     object's transform); with no light anywhere and an object drawn with a file's material,
-    the default rig (gltf_scene.DEFAULT_RIG)."""
+    the default rig (defaults.PBR_RIG)."""
     lights.from_files = []
     for P, a, model in assets:
         for light in a.lights(model):

@@ -29,12 +29,16 @@ from rasterizer.core.errors import SceneError
 from rasterizer.scene.camera import fit_camera, scene_bounds  # noqa: F401  (scene_bounds: API)
 from rasterizer.scene.lights import DirectionalLight, Lights
 
-__all__ = ["DEFAULT_RIG", "scene_bounds", "fit_camera", "default_rig", "resolve", "lit_objects",
+__all__ = ["DEFAULT_RIG", "PBR_RIG", "pbr_rig", "scene_bounds", "fit_camera", "default_rig", "resolve", "lit_objects",
            "empty_frame_reasons", "RenderWarning"]
 
 # the rig, in the camera's frame (x right, y up, z towards the viewer): directions the light
 # travels, irradiance; ambient Ia. Key from the upper left behind the camera, fill from the right.
 DEFAULT_RIG = {"key": ((0.45, -0.6, -1.0), 0.8), "fill": ((-0.7, -0.1, -1.0), 0.3), "ambient": 0.1}
+# the rig of a scene with pbr objects (a glTF file's materials) and no light anywhere: a key
+# light from above the camera's left shoulder and a dimmer fill from the right, as irradiance
+# in lux-like units (a white pbr surface facing the key shows 3/π ≈ 0.95), and a little ambient
+PBR_RIG = {"key": 3.0, "fill": 1.0, "ambient": 0.1}
 
 
 class RenderWarning(UserWarning):
@@ -54,6 +58,20 @@ def default_rig(camera) -> Lights:
         (x, y, z), e = DEFAULT_RIG[name]
         lights.append(DirectionalLight(direction=x * right + y * up - z * fwd, irradiance=e))
     return lights
+
+
+def pbr_rig(camera):
+    """PBR_RIG's lights for `camera`: [key, fill] directional lights and the ambient."""
+    eye, target = np.asarray(camera.eye, np.float64), np.asarray(camera.target, np.float64)
+    fwd = target - eye
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, np.asarray(camera.up, np.float64))
+    right /= np.linalg.norm(right) or 1.0
+    up = np.cross(right, fwd)
+    key = fwd - 0.6 * up + 0.5 * right        # travels away from the camera, down, to the right
+    fill = fwd + 0.2 * up - 0.8 * right
+    return [DirectionalLight(direction=key, irradiance=PBR_RIG["key"]),
+            DirectionalLight(direction=fill, irradiance=PBR_RIG["fill"])], PBR_RIG["ambient"]
 
 
 def lit_objects(scene) -> list:
@@ -93,7 +111,6 @@ def resolve(scene):
             camera = scene.camera   # nothing finite to frame: the fixed default stays
     lit = lit_objects(scene) if _lights_are_auto(scene) else []
     if any(scene.objects[i].material.shader == "pbr" for i in lit):
-        from rasterizer.scene.gltf_scene import default_rig as pbr_rig
         rig, ambient = pbr_rig(camera)
         lights = Lights(ambient=ambient)
         for light in rig:

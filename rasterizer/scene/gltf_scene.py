@@ -33,15 +33,10 @@ from rasterizer.assets.textures import Texture
 from rasterizer.core.errors import SceneError
 from rasterizer.core.limits import MAX_SPOT_ANGLE
 from rasterizer.scene.camera import Camera
+from rasterizer.scene.defaults import PBR_RIG as DEFAULT_RIG, pbr_rig as default_rig  # noqa: F401
 from rasterizer.scene.lights import DirectionalLight, PointLight, SpotLight
 
 __all__ = ["GltfAsset", "load_asset", "framing_camera", "default_rig", "DEFAULT_RIG"]
-
-# the light rig of a scene with glTF materials and no light anywhere (scene or files): a key
-# light from above the camera's left shoulder and a dimmer fill from the right, as irradiance
-# in lux-like units (a white pbr surface facing the key shows 3/π ≈ 0.95), and a little ambient
-DEFAULT_RIG = {"key": 3.0, "fill": 1.0, "ambient": 0.1}
-
 
 def _rows(m, v, w=1.0):
     v = np.asarray(v, np.float64)
@@ -51,7 +46,10 @@ def _rows(m, v, w=1.0):
 class GltfAsset:
     """A glTF file read for a scene: its parts as (name, Mesh, node matrix, Material or None)."""
 
-    def __init__(self, path, check_path=None, data=None):
+    def __init__(self, path, types, check_path=None, data=None):
+        """types: the (Material, NormalMap) classes the file's materials become (scene.model's,
+        passed in: model calls this module for Scene.add of a trimesh scene)."""
+        self.types = types
         self.g = read_gltf(path, check_path=check_path, data=data)
         self.path = str(path)
         self._tex: dict = {}
@@ -76,7 +74,7 @@ class GltfAsset:
         return t
 
     def material(self, index, vertex_colors: bool):
-        from rasterizer.scene.model import Material, NormalMap
+        Material, NormalMap = self.types
         key = (index, vertex_colors)
         if key in self._mats:
             return self._mats[key]
@@ -248,8 +246,34 @@ class GltfAsset:
         return out
 
 
-def load_asset(path, check_path=None) -> GltfAsset:
-    return GltfAsset(path, check_path)
+def trimesh_parts(tm, material, types, name):
+    """Scene.add of a trimesh.Scene (what trimesh.load gives for a glTF file) or of a Trimesh
+    whose material is a trimesh PBRMaterial: ([(object name, Mesh, node matrix, Material or
+    None)], single) read from the GLB trimesh exports, as `objects: [{mesh: x.glb}]` reads a
+    file (names `name/node`; `name` alone for the single Trimesh); None for other objects."""
+    import sys
+    trimesh = sys.modules.get("trimesh")   # a trimesh object implies it is imported
+    if trimesh is None:
+        return None
+    single = isinstance(tm, trimesh.Trimesh) and isinstance(
+        getattr(getattr(tm, "visual", None), "material", None), trimesh.visual.material.PBRMaterial)
+    if not (single or isinstance(tm, trimesh.Scene)):
+        return None
+    try:
+        data = (trimesh.Scene(tm) if single else tm).export(file_type="glb")
+    except Exception as exc:  # trimesh's exporter raises many types
+        raise SceneError(f"cannot read the trimesh {type(tm).__name__} as glTF: "
+                         f"{type(exc).__name__}: {exc}", key="Scene.add(mesh)") from None
+    try:
+        parts = GltfAsset(f"trimesh {type(tm).__name__} {name!r}", types, data=data).objects(
+            material)
+    except SceneError as e:
+        raise SceneError(e.message, key="Scene.add(mesh)") from None
+    return [(name if single else f"{name}/{p}", m, node, mat) for p, m, node, mat in parts], single
+
+
+def load_asset(path, types, check_path=None) -> GltfAsset:
+    return GltfAsset(path, types, check_path)
 
 
 def framing_camera(lo, hi, fov=45.0, aspect=4 / 3) -> Camera:
@@ -265,18 +289,3 @@ def framing_camera(lo, hi, fov=45.0, aspect=4 / 3) -> Camera:
     eye = c + d * direction
     return Camera(type="perspective", eye=eye, target=c, up=(0, 1, 0), fov=fov,
                   near=max(d - r * 1.5, d * 1e-3), far=d + r * 1.5)
-
-
-def default_rig(camera):
-    """DEFAULT_RIG's lights for `camera`: [key, fill] directional lights and the ambient."""
-    eye, target = np.asarray(camera.eye, np.float64), np.asarray(camera.target, np.float64)
-    fwd = target - eye
-    fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, np.asarray(camera.up, np.float64))
-    right /= np.linalg.norm(right) or 1.0
-    up = np.cross(right, fwd)
-    key = fwd - 0.6 * up + 0.5 * right        # travels away from the camera, down, to the right
-    fill = fwd + 0.2 * up - 0.8 * right
-    return [DirectionalLight(direction=key, irradiance=DEFAULT_RIG["key"]),
-            DirectionalLight(direction=fill, irradiance=DEFAULT_RIG["fill"])], \
-        DEFAULT_RIG["ambient"]

@@ -481,23 +481,23 @@ class Scene:
         """Append an object: `mesh` a Mesh or a trimesh.Trimesh (its UVs, vertex colours and,
         with no material given, its texture image are used); `material` a Material (None:
         the trimesh texture if any, else the normal shader); `transform` a 4x4 affine matrix or a
-        mapping {translate, rotate, scale}. Returns the new SceneObject.
-
-        A trimesh.Scene (what trimesh.load gives for a glTF file), or a Trimesh whose material is
-        a trimesh PBRMaterial, is read as the glTF file it exports: one object per node
-        geometry, named `name/node`, placed by `transform` times the node's matrix, with the
-        file's materials mapped as `objects: [{mesh: x.glb}]` maps them (docs/gltf.md) unless
-        `material` is given. For a trimesh.Scene it returns the list of the new SceneObjects."""
+        mapping {translate, rotate, scale}. Returns the new SceneObject. A trimesh.Scene, or a
+        Trimesh with a PBRMaterial, is read as glTF (gltf_scene.trimesh_parts: one object per
+        node geometry, the file's materials); for a trimesh.Scene it returns the list."""
         where = "Scene.add"
         name = f"object{len(self.objects)}" if name is None else \
             parse_arg(Text("a non-empty name"), name, where, "name")
         material = self._material_arg(material, where)
-        if not isinstance(mesh, Mesh) and _trimesh_kind(mesh) is not None:
-            return self._add_trimesh_gltf(mesh, material, transform, name)
-        image = None
-        if isinstance(mesh, Mesh):
-            source = "memory"
-        else:
+        model, spec = parse_transform(transform, where)
+        image, source = None, "memory"
+        if not isinstance(mesh, Mesh):
+            from rasterizer.scene.gltf_scene import trimesh_parts
+            got = trimesh_parts(mesh, material, (Material, NormalMap), name)
+            if got is not None:
+                objs = [self._append(n, m, model @ node, mat, "trimesh",
+                                     spec if np.array_equal(node, np.eye(4)) else None)
+                        for n, m, node, mat in got[0]]
+                return objs[0] if got[1] else objs
             mesh, image = from_trimesh(mesh, name)
             source = "trimesh"
         try:
@@ -506,7 +506,6 @@ class Scene:
             raise SceneError(e.message, key=f"{where}(mesh)") from None
         if material is None and image is not None:
             material = Material(color=Texture(image))
-        model, spec = parse_transform(transform, where)
         return self._append(name, mesh, model, material, source, spec)
 
     @staticmethod
@@ -532,27 +531,6 @@ class Scene:
                           transform=spec)
         self.objects.append(obj)
         return obj
-
-    def _add_trimesh_gltf(self, tm, material, transform, name):
-        """Scene.add of a trimesh.Scene or PBR Trimesh: its GLB export, read by gltf_scene."""
-        import trimesh
-
-        from rasterizer.scene.gltf_scene import GltfAsset
-        kind = _trimesh_kind(tm)
-        try:
-            data = (tm if kind == "scene" else trimesh.Scene(tm)).export(file_type="glb")
-        except Exception as exc:  # trimesh's exporter raises many types
-            raise SceneError(f"cannot read the trimesh {type(tm).__name__} as glTF: "
-                             f"{type(exc).__name__}: {exc}", key="Scene.add(mesh)") from None
-        model, spec = parse_transform(transform, "Scene.add")
-        try:
-            parts = GltfAsset(f"trimesh {type(tm).__name__} {name!r}", data=data).objects(material)
-        except SceneError as e:
-            raise SceneError(e.message, key="Scene.add(mesh)") from None
-        objs = [self._append(name if kind == "pbr" else f"{name}/{pname}", mesh, model @ node,
-                             mat, "trimesh", spec if np.array_equal(node, np.eye(4)) else None)
-                for pname, mesh, node, mat in parts]
-        return objs[0] if kind == "pbr" else objs
 
     def check(self):
         """The checks load_scene runs, for a scene built or changed by hand: render limits, the
@@ -593,21 +571,6 @@ def _name_textures(m: Material, prefix: str):
         t = getattr(m, k).texture
         if t.name is None:
             t.name = f"{prefix}.{k}.texture"
-
-
-def _trimesh_kind(tm):
-    """"scene" for a trimesh.Scene, "pbr" for a Trimesh whose material is a PBRMaterial (both
-    go through glTF), else None (trimesh is not imported here: a trimesh object implies it)."""
-    import sys
-    trimesh = sys.modules.get("trimesh")
-    if trimesh is None:
-        return None
-    if isinstance(tm, trimesh.Scene):
-        return "scene"
-    mat = getattr(getattr(tm, "visual", None), "material", None)
-    if isinstance(tm, trimesh.Trimesh) and isinstance(mat, trimesh.visual.material.PBRMaterial):
-        return "pbr"
-    return None
 
 
 def area_pbr_problem(scene):
