@@ -157,7 +157,8 @@ class _Builder:
             key = str(src[1])
             if key not in cache:
                 try:
-                    cache[key] = (load_asset(src[1], (Material, NormalMap), check) if src[0] == "gltf" else
+                    cache[key] = (load_asset(src[1], (Material, NormalMap), check)
+                                  if src[0] == "gltf" else
                                   mesh_files.load_mesh(src[1], check_path=check))
                 except SceneError as exc:
                     v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
