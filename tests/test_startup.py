@@ -144,3 +144,18 @@ def test_blas_gets_one_thread_unless_the_user_says(given, want):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == [want, "True"]
+
+
+def test_icosphere_comes_from_the_asset_cache_without_trimesh(tmp_path):
+    """The icosphere primitive's trimesh arrays are cached: a second process builds the same
+    mesh without importing trimesh."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    code = ("import sys, hashlib; from pathlib import Path; "
+            "from rasterizer.assets import asset_cache, meshes; "
+            "asset_cache.folder = lambda: Path(sys.argv[1]); m = meshes.icosphere(0.5, 2); "
+            "h = hashlib.sha256(b''.join(a.tobytes() for a in (m.positions, m.faces, m.normals, m.uvs))); "
+            "print(h.hexdigest(), 'trimesh' in sys.modules)")
+    runs = [subprocess.run([sys.executable, "-c", code, str(tmp_path)], env=env, capture_output=True,
+                           text=True, check=True).stdout.split() for _ in range(2)]
+    assert runs[0][1] == "True" and runs[1][1] == "False"
+    assert runs[0][0] == runs[1][0]

@@ -305,14 +305,24 @@ def icosphere(radius: float = 1.0, subdivisions: int = 3) -> Mesh:
     slightly there; with wrap=repeat the mapping is continuous); a pole corner takes the mean u of its
     two other corners.  Vertices are split where corners disagree on UV.
     """
-    import trimesh.creation
+    import importlib.metadata
+
+    from rasterizer.assets import asset_cache
 
     radius = _check_pos("radius", radius)
     subdivisions = _check_int("subdivisions", subdivisions, 0, 7)
-    ico = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    p = np.asarray(ico.vertices, dtype=np.float64)
+
+    def make():
+        import trimesh.creation
+        ico = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+        return [np.asarray(ico.vertices, dtype=np.float64), np.asarray(ico.faces, dtype=np.int64)]
+    # trimesh's arrays from the prepared-asset cache: importing trimesh costs more than the rest
+    # of a small scene's start-up
+    p, f = asset_cache.fetch(asset_cache.key("icosphere", importlib.metadata.version("trimesh"),
+                                             subdivisions), make)
+    p = np.array(p, dtype=np.float64)
     p /= np.linalg.norm(p, axis=1, keepdims=True)
-    f = np.asarray(ico.faces, dtype=np.int64)
+    f = np.array(f, dtype=np.int64)
     u = (np.arctan2(p[:, 0], p[:, 2]) + np.pi) / (2.0 * np.pi)
     v = 1.0 - np.arccos(np.clip(p[:, 1], -1.0, 1.0)) / np.pi
     cu = u[f].copy()                                   # (F,3) per-corner u

@@ -20,9 +20,21 @@ KEEP_FOLDERS = 3                  # kernel folders of other source versions kept
 _STALE_SECONDS = 3600.0           # ... and never removed while younger than this
 
 
+_HASHES: dict = {}
+
+
 def source_hash(package_dir: str = PACKAGE_DIR) -> str:
     """16 hex digits over the relative paths and bytes of every .py file under package_dir, and
-    of the .npz tables kernels freeze as globals (rasterizer.area_light's LTC fit)."""
+    of the .npz tables kernels freeze as globals (rasterizer.area_light's LTC fit); this
+    package's once per process (the kernel folder chosen at import is keyed by it as well)."""
+    if package_dir != PACKAGE_DIR:
+        return _source_hash(package_dir)
+    if package_dir not in _HASHES:
+        _HASHES[package_dir] = _source_hash(package_dir)
+    return _HASHES[package_dir]
+
+
+def _source_hash(package_dir):
     h = hashlib.sha256()
     for root, dirs, files in os.walk(package_dir):
         dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.startswith("."))

@@ -536,11 +536,17 @@ def parse_arg(kind: Kind, value, where: str, name: str):
 
 # ----------------------------------------------------------------------------- strict model classes
 
-def _public_names(cls) -> set:
-    names = set(getattr(cls, "__dataclass_fields__", {}))
-    for c in cls.__mro__:
-        names.update(k for k in vars(c) if not k.startswith("_"))
-        names.update(getattr(c, "_extra_attrs", ()))
+_NAMES: dict = {}          # class -> its public names (checked on every attribute set)
+
+
+def _public_names(cls) -> frozenset:
+    names = _NAMES.get(cls)
+    if names is None:
+        found = set(getattr(cls, "__dataclass_fields__", {}))
+        for c in cls.__mro__:
+            found.update(k for k in vars(c) if not k.startswith("_"))
+            found.update(getattr(c, "_extra_attrs", ()))
+        names = _NAMES[cls] = frozenset(found)
     return names
 
 
