@@ -307,10 +307,9 @@ def _weight(z, depth):
 
 
 @njit(**INTERNAL)
-def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
-    """Sort the band's n fragments per sample (tile samples k0..k0+nloc-1) and composite them
-    over the opaque colours (slot -> lc, or bg) -> pc, ps (see blend_tile)."""
-    # counting sort of the fragments by tile sample (stable: generation = submission order)
+def _bucket(nloc, n, fi, cnt):
+    """Counting sort of the band's n fragments by tile sample -> fi[FI_PERM], sample k's run
+    cnt[k]:cnt[k + 1] (stable: generation = submission order)."""
     for k in range(nloc + 1):
         cnt[k] = 0
     for i in range(n):
@@ -324,96 +323,131 @@ def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
     for k in range(nloc, 0, -1):
         cnt[k] = cnt[k - 1]
     cnt[0] = 0
+
+
+@njit(**INTERNAL)
+def _sort_run(i0, i1, fi, ff):
+    """Insertion sort of fi[FI_PERM, i0:i1] by (depth key, triangle): stable, and linear when
+    the fragments arrive in depth order (front-to-back submission)."""
+    for a in range(i0 + 1, i1):
+        t = fi[FI_PERM, a]
+        zt_, ft = ff[FF_Z, t], fi[FI_F, t]
+        b = a
+        while b > i0:
+            u = fi[FI_PERM, b - 1]
+            if ff[FF_Z, u] < zt_ or (ff[FF_Z, u] == zt_ and fi[FI_F, u] < ft):
+                break
+            fi[FI_PERM, b] = u
+            b -= 1
+        fi[FI_PERM, b] = t
+
+
+@njit(**INTERNAL)
+def _select_k(i0, i1, K, fi, ff):
+    """The K nearest of fi[FI_PERM, i0:i1] by (depth key, triangle) to its front, in order
+    (selection: the unselected rest stays in arrival order)."""
+    for a in range(i0, min(i1, i0 + K)):
+        best = a
+        for b in range(a + 1, i1):
+            ib = fi[FI_PERM, b]
+            ix = fi[FI_PERM, best]
+            if ff[FF_Z, ib] < ff[FF_Z, ix] or (ff[FF_Z, ib] == ff[FF_Z, ix] and
+                                               fi[FI_F, ib] < fi[FI_F, ix]):
+                best = b
+        if best != a:
+            t = fi[FI_PERM, best]
+            for b in range(best, a, -1):
+                fi[FI_PERM, b] = fi[FI_PERM, b - 1]
+            fi[FI_PERM, a] = t
+
+
+@njit(**INTERNAL)
+def _weighted(i0, i1, depth, fi, ff):
+    """(r, g, b, T) of the run by weighted blended OIT: Σ w·a·c scaled to cover 1 − T."""
+    r = 0.0
+    g = 0.0
+    b_ = 0.0
+    T = 1.0
+    sw = 0.0
+    for i in range(i0, i1):
+        p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
+        a = np.float64(ff[FF_C + 3, p])
+        wa = a * _weight(ff[FF_Z, fi[FI_PERM, i]], depth)
+        r += wa * ff[FF_C, p]
+        g += wa * ff[FF_C + 1, p]
+        b_ += wa * ff[FF_C + 2, p]
+        sw += wa
+        T *= 1.0 - a
+    if sw > 0.0:
+        cov = (1.0 - T) / sw
+        r *= cov
+        g *= cov
+        b_ *= cov
+    return r, g, b_, T
+
+
+@njit(**INTERNAL)
+def _in_order(i0, lim, i1, fi, ff):
+    """(r, g, b, T) of the run composited front to back over its first lim - i0 fragments, the
+    rest (k_buffer: lim < i1) merged into one layer behind them."""
+    r = 0.0
+    g = 0.0
+    b_ = 0.0
+    T = 1.0
+    for i in range(i0, lim):
+        p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
+        a = np.float64(ff[FF_C + 3, p])
+        r += T * a * ff[FF_C, p]
+        g += T * a * ff[FF_C + 1, p]
+        b_ += T * a * ff[FF_C + 2, p]
+        T *= 1.0 - a
+    if lim < i1:
+        tr = 1.0
+        sr = 0.0
+        sg = 0.0
+        sb = 0.0
+        sa = 0.0
+        for i in range(lim, i1):
+            p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
+            a = np.float64(ff[FF_C + 3, p])
+            sr += a * ff[FF_C, p]
+            sg += a * ff[FF_C + 1, p]
+            sb += a * ff[FF_C + 2, p]
+            sa += a
+            tr *= 1.0 - a
+        if sa > 0.0:
+            wgt = T * (1.0 - tr) / sa
+            r += wgt * sr
+            g += wgt * sg
+            b_ += wgt * sb
+        T *= tr
+    return r, g, b_, T
+
+
+@njit(**INTERNAL)
+def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
+    """Sort the band's n fragments per sample (tile samples k0..k0+nloc-1) and composite them
+    over the opaque colours (slot -> lc, or bg) -> pc, ps (see blend_tile)."""
+    _bucket(nloc, n, fi, cnt)
     code = method[0]
     K = method[1]
     for k in range(nloc):
         i0 = cnt[k]
         i1 = cnt[k + 1]
         if code == OIT_EXACT:
-            # insertion sort of the sample's run by (depth key, triangle): stable, and linear
-            # when the fragments arrive in depth order (front-to-back submission)
-            for a in range(i0 + 1, i1):
-                t = fi[FI_PERM, a]
-                zt_, ft = ff[FF_Z, t], fi[FI_F, t]
-                b = a
-                while b > i0:
-                    u = fi[FI_PERM, b - 1]
-                    if ff[FF_Z, u] < zt_ or (ff[FF_Z, u] == zt_ and fi[FI_F, u] < ft):
-                        break
-                    fi[FI_PERM, b] = u
-                    b -= 1
-                fi[FI_PERM, b] = t
+            _sort_run(i0, i1, fi, ff)
         elif code == OIT_K_BUFFER:
-            # the K nearest by (depth key, triangle), in order (selection: the unselected rest
-            # stays in arrival order)
-            for a in range(i0, min(i1, i0 + K)):
-                best = a
-                for b in range(a + 1, i1):
-                    ib = fi[FI_PERM, b]
-                    ix = fi[FI_PERM, best]
-                    if ff[FF_Z, ib] < ff[FF_Z, ix] or (ff[FF_Z, ib] == ff[FF_Z, ix] and
-                                                       fi[FI_F, ib] < fi[FI_F, ix]):
-                        best = b
-                if best != a:
-                    t = fi[FI_PERM, best]
-                    for b in range(best, a, -1):
-                        fi[FI_PERM, b] = fi[FI_PERM, b - 1]
-                    fi[FI_PERM, a] = t
+            _select_k(i0, i1, K, fi, ff)
         q = slot[k0 + k]
         if q >= 0:
             o0, o1, o2 = np.float64(lc[0, q]), np.float64(lc[1, q]), np.float64(lc[2, q])
         else:
             o0, o1, o2 = np.float64(bg[0]), np.float64(bg[1]), np.float64(bg[2])
-        r = 0.0
-        g = 0.0
-        b_ = 0.0
-        T = 1.0
         if code == OIT_WEIGHTED:
-            sw = 0.0
-            for i in range(i0, i1):
-                p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
-                a = np.float64(ff[FF_C + 3, p])
-                wa = a * _weight(ff[FF_Z, fi[FI_PERM, i]], depth)
-                r += wa * ff[FF_C, p]
-                g += wa * ff[FF_C + 1, p]
-                b_ += wa * ff[FF_C + 2, p]
-                sw += wa
-                T *= 1.0 - a
-            if sw > 0.0:
-                cov = (1.0 - T) / sw
-                r *= cov
-                g *= cov
-                b_ *= cov
+            r, g, b_, T = _weighted(i0, i1, depth, fi, ff)
         else:
-            lim = i1 if code != OIT_K_BUFFER else min(i1, i0 + K)
-            for i in range(i0, lim):
-                p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
-                a = np.float64(ff[FF_C + 3, p])
-                r += T * a * ff[FF_C, p]
-                g += T * a * ff[FF_C + 1, p]
-                b_ += T * a * ff[FF_C + 2, p]
-                T *= 1.0 - a
-            if lim < i1:
-                # k_buffer: the rest merged into one layer behind the K nearest
-                tr = 1.0
-                sr = 0.0
-                sg = 0.0
-                sb = 0.0
-                sa = 0.0
-                for i in range(lim, i1):
-                    p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
-                    a = np.float64(ff[FF_C + 3, p])
-                    sr += a * ff[FF_C, p]
-                    sg += a * ff[FF_C + 1, p]
-                    sb += a * ff[FF_C + 2, p]
-                    sa += a
-                    tr *= 1.0 - a
-                if sa > 0.0:
-                    wgt = T * (1.0 - tr) / sa
-                    r += wgt * sr
-                    g += wgt * sg
-                    b_ += wgt * sb
-                T *= tr
+            r, g, b_, T = _in_order(i0, i1 if code != OIT_K_BUFFER else min(i1, i0 + K), i1,
+                                    fi, ff)
         pc[0, k0 + k] = np.float32(r + T * o0)
         pc[1, k0 + k] = np.float32(g + T * o1)
         pc[2, k0 + k] = np.float32(b_ + T * o2)
