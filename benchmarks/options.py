@@ -104,6 +104,10 @@ def bench_options(fn):
         click.option("--peer-script", metavar="PATH",
                      help="gl_peer.py (default $RASTER_PEER_SCRIPT, else ../shared/peers/gl_peer.py)."),
         click.option("--no-peer", is_flag=True, help="Do not run the llvmpipe peer."),
+        click.option("--pyrender-python", metavar="PATH", help="Python of pyrender's venv "
+                     "(default $RASTER_PYRENDER_PYTHON): the shadows section adds pyrender's "
+                     "frame of its Spot set-up (../shared/peers/pyrender_peer.py, or "
+                     "$RASTER_PYRENDER_SCRIPT) beside ours."),
         click.option("--assets", multiple=True, metavar="DIR",
                      help="Folder containing spot/ (also RASTER_ASSETS, ../shared/assets)."),
     ]
@@ -114,11 +118,12 @@ def bench_options(fn):
 
 def make_args(quick=False, only=(), list_=False, frames=None, warmup=None, rounds=None,
               json_path=None, plot=None, peer_python=None, peer_script=None, no_peer=False,
-              assets=()):
+              assets=(), pyrender_python=None):
     """The run's settings from the options (defaults that depend on --quick filled in)."""
     return SimpleNamespace(
         quick=quick, list=list_, json=json_path, plot=plot, peer_python=peer_python,
         peer_script=peer_script, no_peer=no_peer, assets=list(assets),
+        pyrender_python=pyrender_python,
         frames=frames if frames is not None else (3 if quick else 20),
         warmup=warmup if warmup is not None else (1 if quick else 3),
         rounds=rounds if rounds is not None else (1 if quick else 3),

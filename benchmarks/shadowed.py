@@ -11,11 +11,17 @@ frame in interleaved rounds:
 Each kind runs with 2 threads and with 1 (a neighbour holding one core of a 2-core machine moves
 the 1-thread times less). Frame times are the frame's own timer (frame.stats timings, JIT
 excluded); the shadow pass is timings["shadow_maps"] (the depth-only map loop), its share the
-median of per-frame shares.
+median of per-frame shares; maps and map tiles rendered per frame from frame.stats (a map pass
+renders only the tiles the receivers in view sample).
+
+With pyrender's venv (--pyrender-python or RASTER_PYRENDER_PYTHON), pyrender_rows adds
+pyrender's Spot set-up (../shared/peers/pyrender_peer.py) rendered by both, without and with a
+directional shadow, in interleaved rounds.
 """
 import copy
 import dataclasses
 import math
+import os
 import time
 from pathlib import Path
 
@@ -41,99 +47,168 @@ def scene(assets, width, height, shadows=True):
 
 
 def run(ctx, rounds, frames, warmup, sizes=SIZES, thread_counts=(2, 1)):
-    """-> {"workload", "rows": [...], ...} or {"skipped": why}. Every (size, kind, thread
-    count) in each round, in that order."""
+    """-> {"workload", "rows": [...], "pyrender": {...}, ...} or {"skipped": why}. Every (size,
+    kind, thread count) in each round, in that order."""
     from .ours import usable_threads
     import rasterizer
     if ctx.assets is None:
         return {"skipped": "Spot assets not found (use --assets DIR or RASTER_ASSETS)"}
     counts = list(dict.fromkeys(usable_threads(t) for t in thread_counts))
-    rend, cams = {}, {}
+    rend = {}
     for w, h in sizes:
-        plain = rasterizer.Renderer(scene(ctx.assets, w, h, shadows=False))
         lit = rasterizer.Renderer(scene(ctx.assets, w, h))
-        rend[(w, h, "no shadows")] = plain
-        rend[(w, h, "maps reused")] = lit
-        rend[(w, h, "maps rendered")] = lit
-        cams[(w, h)] = plain.scene.camera
-    texels = sum(s.res * s.res for s in _specs(rend[(sizes[0][0], sizes[0][1], "maps reused")]))
-
-    def camera(cam0, k):
-        a = 2 * math.pi * k / 240                    # orbit about the target, as a turntable
-        t = np.asarray(cam0.target, np.float64)
-        v = np.asarray(cam0.eye, np.float64) - t
-        r = math.hypot(v[0], v[2])
-        a0 = math.atan2(v[0], v[2])
-        eye = t + np.array([r * math.sin(a0 + a), v[1], r * math.cos(a0 + a)])
-        return dataclasses.replace(cam0, eye=eye)
-
-    def one(w, h, kind, threads, k):
-        R = rend[(w, h, kind)]
-        if kind == "maps rendered":
-            R.shadow_maps.invalidate()
-        c0 = time.process_time()
-        f = R.render(camera=camera(cams[(w, h)], k), threads=threads, reuse=True)
-        cpu = (time.process_time() - c0) * 1e3
-        t = f.stats["timings"]
-        return t["frame"] * 1e3, t.get("shadow_maps", 0.0) * 1e3, f.stats.get(
-            "shadow_maps_rendered", 0), cpu
-
-    for w, h in sizes:                              # JIT, maps and buffers before any timing
-        for kind in KINDS:
-            for n in counts:
-                one(w, h, kind, n, 0)
-                one(w, h, kind, n, 1)
-        rend[(w, h, "maps reused")].shadow_maps.complete()     # a turntable's whole maps
+        rend.update({(w, h, KINDS[0]): rasterizer.Renderer(scene(ctx.assets, w, h, False)),
+                     (w, h, KINDS[1]): lit, (w, h, KINDS[2]): lit})
     keys = [(w, h, k, n) for w, h in sizes for k in KINDS for n in counts]
-    samples = {key: {"frame": [], "maps": [], "share": [], "rendered": [], "cpu": []}
-               for key in keys}
+    for key in keys:                            # JIT, maps and buffers before any timing
+        _frame(rend, key, 0), _frame(rend, key, 1)
+    for w, h in sizes:
+        rend[(w, h, KINDS[1])].shadow_maps.complete()      # a turntable's whole maps
+    samples = {key: [] for key in keys}
     step = 2
     for r in range(rounds):
-        for w, h, kind, n in keys:
-            ctx.log(f"shadows: round {r + 1}/{rounds}, {w}x{h} {kind}, {n} thread(s)")
-            for _ in range(warmup):
-                one(w, h, kind, n, step)
+        for key in keys:
+            ctx.log(f"shadows: round {r + 1}/{rounds}, {key[0]}x{key[1]} {key[2]}, "
+                    f"{key[3]} thread(s)")
+            for i in range(warmup + frames):
+                s = _frame(rend, key, step)
                 step += 1
-            for _ in range(frames):
-                fr, mp, m, cpu = one(w, h, kind, n, step)
-                step += 1
-                s = samples[(w, h, kind, n)]
-                s["frame"].append(fr)
-                s["maps"].append(mp)
-                s["share"].append(mp / fr if fr > 0 else 0.0)
-                s["rendered"].append(m)
-                s["cpu"].append(cpu)
-    rows = []
-    for w, h in sizes:
-        for kind in KINDS:
-            row = {"size": [w, h], "kind": kind}
-            for n in counts:
-                s = samples[(w, h, kind, n)]
-                base = median(samples[(w, h, "no shadows", n)]["frame"])
-                row[f"threads_{n}"] = {
-                    "frame": summary(s["frame"]),
-                    "shadow_pass": summary(s["maps"]) if kind == "maps rendered" else None,
-                    "shadow_share": round(median(s["share"]), 4),
-                    "maps_per_frame": median(s["rendered"]),
-                    "round_medians_ms": [round(median(s["frame"][i * frames:(i + 1) * frames]), 3)
-                                         for i in range(rounds)],
-                    "vs_no_shadows": ratio(median(s["frame"]), base),
-                    # the process's CPU time per frame (all threads): a loaded machine moves it
-                    # far less than the wall time
-                    "cpu": summary(s["cpu"]),
-                    "cpu_vs_no_shadows": ratio(median(s["cpu"]),
-                                               median(samples[(w, h, "no shadows", n)]["cpu"]))}
-            rows.append(row)
-    tri = rend[(sizes[0][0], sizes[0][1], "no shadows")].prepared.triangle_count
+                if i >= warmup:
+                    samples[key].append(s)
+    rows = [_row(samples, w, h, kind, counts, rounds, frames) for w, h in sizes for kind in KINDS]
+    lit = rend[(sizes[0][0], sizes[0][1], KINDS[1])]
+    texels = sum(s.res * s.res for s in lit.shadow_maps.specs)
+    tri = lit.prepared.triangle_count
     return {"workload": f"Spot on a floor (benchmarks/spot_floor.yaml), {tri:,} triangles, "
                         f"a directional and a point light, 2048² maps ({texels / 1e6:.1f}M texels)",
             "threads": counts, "rounds": rounds, "frames": frames, "warmup": warmup,
-            "texels": texels, "rows": rows}
+            "texels": texels, "rows": rows,
+            "pyrender": pyrender_rows(ctx, rounds, frames, warmup, counts[0])}
 
 
-def _specs(R):
-    R.render(reuse=True)
-    return R.shadow_maps.specs
+def _camera(cam0, k):
+    """The scene's camera orbited about its target by k/240 of a turn (a turntable)."""
+    a = 2 * math.pi * k / 240
+    t = np.asarray(cam0.target, np.float64)
+    v = np.asarray(cam0.eye, np.float64) - t
+    r, a0 = math.hypot(v[0], v[2]), math.atan2(v[0], v[2])
+    return dataclasses.replace(cam0, eye=t + np.array([r * math.sin(a0 + a), v[1],
+                                                       r * math.cos(a0 + a)]))
+
+
+def _frame(rend, key, k):
+    """One frame of kind key[2] at step k of the orbit: (frame ms, map pass ms, maps rendered,
+    map tiles rendered, process CPU ms)."""
+    w, h, kind, threads = key
+    R = rend[(w, h, kind)]
+    if kind == "maps rendered":
+        R.shadow_maps.invalidate()
+    c0 = time.process_time()
+    f = R.render(camera=_camera(R.scene.camera, k), threads=threads, reuse=True)
+    cpu = (time.process_time() - c0) * 1e3
+    t, st = f.stats["timings"], f.stats
+    rendered = st.get("shadow_maps_rendered", 0)
+    return (t["frame"] * 1e3, t.get("shadow_maps", 0.0) * 1e3, rendered,
+            st.get("shadow_tiles_rendered", 0) if rendered else 0, cpu)
+
+
+def _row(samples, w, h, kind, counts, rounds, frames):
+    row = {"size": [w, h], "kind": kind}
+    for n in counts:
+        fr, mp, rendered, tiles, cpu = (list(c) for c in zip(*samples[(w, h, kind, n)]))
+        base = list(zip(*samples[(w, h, KINDS[0], n)]))
+        row[f"threads_{n}"] = {
+            "frame": summary(fr), "shadow_pass": summary(mp) if kind == KINDS[2] else None,
+            "shadow_share": round(median([m / f if f > 0 else 0.0 for m, f in zip(mp, fr)]), 4),
+            "maps_per_frame": median(rendered), "map_tiles_per_frame": median(tiles),
+            "round_medians_ms": [round(median(fr[i * frames:(i + 1) * frames]), 3)
+                                 for i in range(rounds)],
+            "vs_no_shadows": ratio(median(fr), median(base[0])),
+            # the process's CPU time per frame (all threads): a loaded machine moves it far
+            # less than the wall time
+            "cpu": summary(cpu), "cpu_vs_no_shadows": ratio(median(cpu), median(base[4]))}
+    return row
+
+
+# ------------------------------------------------------------------------------ pyrender
+
+PYRENDER_KINDS = ("no shadows", "shadowed, maps reused", "shadowed, maps rendered")
+
+
+def pyrender_scene(assets, shadows=True):
+    """pyrender_peer.py's set-up as our scene: Spot R_y(140°)·S(2.5), an 8 × 8 floor (the top
+    of its 0.05 box at y = -1.975), the camera at (0, 0, 10) with fov 45, a point light at (20,
+    20, 20) and, shadowed, a sun along R_x(-60°)·(0, 0, -1) with a 2048² map (pyrender's size)."""
+    import rasterizer
+    import yaml
+    d = yaml.safe_load(SCENE.read_text())
+    d["render"].update(width=700, height=700)
+    d["camera"] = {"eye": [0, 0, 10], "target": [0, 0, 0], "fov": 45, "near": 0.1, "far": 50}
+    d["lights"] = {"ambient": 0.1, "points": [{"position": [20, 20, 20], "intensity": 300}],
+                   "directional": [{"direction": [0, -math.sin(math.radians(60)), -0.5],
+                                    "irradiance": 0.8,
+                                    "shadow": {"resolution": 2048} if shadows else None}]}
+    d["objects"][0].update(primitive={"type": "plane", "size": 8, "divisions": 1},
+                           transform={"translate": [0, -1.975, 0]})
+    return rasterizer.load_scene(d, assets=[str(assets)])
+
+
+def pyrender_rows(ctx, rounds, frames, warmup, threads):
+    """Ours against pyrender_peer.py on the same view, in interleaved rounds: our render() call
+    of the 8-bit image only (what pyrender's render, which reads the image back, compares with)
+    with `threads` threads, then one pyrender process without and one with its shadow."""
+    import rasterizer
+    from .peer import Peer
+    args = getattr(ctx, "args", None)
+    python = getattr(args, "pyrender_python", None) or os.environ.get("RASTER_PYRENDER_PYTHON")
+    script = os.environ.get("RASTER_PYRENDER_SCRIPT") or str(
+        Path(__file__).resolve().parents[2] / "shared" / "peers" / "pyrender_peer.py")
+    if not python:
+        return {"skipped": "no pyrender venv (--pyrender-python or RASTER_PYRENDER_PYTHON)"}
+    peer = Peer(Path(script).parent, python, script)
+    if not peer.available:
+        return {"skipped": peer.reason}
+    R = {k: rasterizer.Renderer(pyrender_scene(ctx.assets, k != PYRENDER_KINDS[0]))
+         for k in PYRENDER_KINDS}
+    spot = ctx.assets / "spot"
+    base = ["--mesh", spot / "spot_triangulated_good.obj", "--texture", spot / "spot_texture.png",
+            "--frames", frames, "--warmup", warmup]
+
+    def ours(kind):
+        if kind == PYRENDER_KINDS[2] and R[kind].shadow_maps is not None:
+            R[kind].shadow_maps.invalidate()
+        t0 = time.perf_counter()
+        R[kind].render(threads=threads, reuse=True, encode8=True, linear=False)
+        return (time.perf_counter() - t0) * 1e3
+
+    for k in PYRENDER_KINDS:
+        ours(k)
+    mine = {k: [] for k in PYRENDER_KINDS}
+    theirs = {False: [], True: []}
+    for r in range(rounds):
+        ctx.log(f"shadows: round {r + 1}/{rounds}, pyrender's view, ours then pyrender")
+        for k in PYRENDER_KINDS:
+            mine[k] += [ours(k) for _ in range(warmup + frames)][warmup:]
+        for sh in theirs:
+            theirs[sh].append(peer.run(base + (["--shadows"] if sh else [])))
+    peers = {sh: _processes(runs) for sh, runs in theirs.items()}
+    rows = []
+    for k in PYRENDER_KINDS:
+        p = peers[k != PYRENDER_KINDS[0]]
+        rows.append({"kind": k, "ours": summary(mine[k]), "pyrender": p,
+                     "ratio": ratio(median(mine[k]), p.get("median_ms"))})
+    return {"threads": threads, "rows": rows, "python": python, "script": script}
+
+
+def _processes(runs):
+    """pyrender's processes -> median of their medians, min of their mins, each median."""
+    ok = [r for r in runs if "error" not in r]
+    if not ok:
+        return {"error": runs[0]["error"] if runs else "not run"}
+    return {"median_ms": round(median([r["median_ms"] for r in ok]), 3),
+            "min_ms": min(r["min_ms"] for r in ok),
+            "process_medians_ms": [r["median_ms"] for r in ok], "processes": len(ok),
+            "covered": ok[0].get("covered"), "errors": [r["error"] for r in runs if "error" in r]}
 
 
 def markdown(m):
@@ -166,4 +241,25 @@ def markdown(m):
                       spread(t["cpu"]), x(t["cpu_vs_no_shadows"])]
         cells.append(" / ".join(f"{v:.3g}" for v in r[f"threads_{counts[0]}"]["round_medians_ms"]))
         lines.append("| " + " | ".join(cells) + " |")
+    return lines + pyrender_markdown(m.get("pyrender"))
+
+
+def pyrender_markdown(p):
+    if not p:
+        return []
+    if p.get("skipped"):
+        return ["", f"pyrender's shadowed frame — skipped: {p['skipped']}"]
+    lines = ["", "pyrender's view (benchmarks/shadowed.py pyrender_scene: Spot and an 8 × 8 floor, "
+             "a point light and a sun with a 2048² map), 700²: our render() call of the 8-bit "
+             f"image only, {p['threads']} threads, against pyrender_peer.py's render (on "
+             "llvmpipe, reading the image back; its map is rendered every frame), one pyrender "
+             "process per round and kind; median [min–max] ms", "",
+             "| frame | ours ms | pyrender ms | pyrender per process | ours / pyrender |",
+             "|---|---:|---:|---:|---:|"]
+    for r in p["rows"]:
+        q = r["pyrender"]
+        theirs = "—" if "error" in q else f"{q['median_ms']:.3g} (min {q['min_ms']:.3g})"
+        per = " / ".join(f"{v:.3g}" for v in q.get("process_medians_ms", []))
+        x = "—" if r["ratio"] is None else f"{r['ratio']:.2f}×"
+        lines.append(f"| {r['kind']} | {spread(r['ours'])} | {theirs} | {per} | {x} |")
     return lines

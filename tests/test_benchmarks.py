@@ -1,6 +1,7 @@
 """The benchmark suite runs end to end on a tiny workload and writes the documented JSON schema.
 No assertions on timings (the machine is shared)."""
 import json
+import os
 
 import benchmarks
 from benchmarks import suite
@@ -90,7 +91,8 @@ def test_raster_bench_is_a_click_command_with_the_suites_options():
     r = CliRunner().invoke(cli, ["bench", "--help"])
     assert r.exit_code == 0
     for opt in ("--quick", "--only NAME", "--frames", "--warmup", "--rounds", "--json FILE",
-                "--plot FILE.png", "--peer-python", "--peer-script", "--no-peer", "--assets"):
+                "--plot FILE.png", "--peer-python", "--peer-script", "--no-peer", "--assets",
+                "--pyrender-python"):
         assert opt in r.output
     assert "contention" in r.output and "moving" in r.output      # the sections are listed
     r = CliRunner().invoke(cli, ["bench", "--frames", "0"])
@@ -140,6 +142,26 @@ def test_shadows_section_tiny():
     md = "\n".join(shadowed.markdown(m))
     assert "| 64×48 | maps rendered |" in md and "shadow-pass share" in md
     assert "CPU vs no shadows" in md and by["maps rendered"]["cpu"]["median_ms"] > 0
+    assert by["maps rendered"]["map_tiles_per_frame"] >= by["maps rendered"]["maps_per_frame"]
+    if not os.environ.get("RASTER_PYRENDER_PYTHON"):       # no pyrender venv: a skipped row
+        assert m["pyrender"] == {"skipped": "no pyrender venv (--pyrender-python or "
+                                            "RASTER_PYRENDER_PYTHON)"}
+        assert "pyrender's shadowed frame — skipped: no pyrender venv" in md
+
+
+def test_shadows_section_pyrender_table():
+    """pyrender's rows: ours, pyrender's median and per-process medians, the ratio; a failed
+    pyrender process is a dash, not an error."""
+    from benchmarks import shadowed
+    s = {"median_ms": 10.0, "min_ms": 9.0, "max_ms": 12.0, "q1_ms": 9.5, "q3_ms": 11.0, "n": 3}
+    p = {"threads": 2, "rows": [
+        {"kind": "no shadows", "ours": s, "ratio": 0.25,
+         "pyrender": {"median_ms": 40.0, "min_ms": 38.0, "process_medians_ms": [40.0, 41.0]}},
+        {"kind": "shadowed, maps rendered", "ours": s, "ratio": None,
+         "pyrender": {"error": "exit 1: no EGL"}}]}
+    md = shadowed.pyrender_markdown(p)
+    assert "| no shadows | 10 [9–12] | 40 (min 38) | 40 / 41 | 0.25× |" in md
+    assert "| shadowed, maps rendered | 10 [9–12] | — |  | — |" in md
 
 
 def test_filtering_section_tiny():
