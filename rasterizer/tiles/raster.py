@@ -54,7 +54,10 @@ def _emit_run(context, builder, aty, args, rs, eoff, dxi, dzdy_dy, n, k0, dzdx, 
     inside = builder.icmp_signed(">=", inside, ir.Constant(vi64, [0] * L))
     lane = ir.Constant(vi64, list(range(L)))
     inside = builder.and_(inside, builder.icmp_signed("<", lane, _splat(builder, n, vi64)))
-    dx = builder.fdiv(builder.sitofp(dxi, vf64), ir.Constant(vf64, [SUBPIXEL_F] * L))
+    # |dxi| < 2^31 (the guard band: 2^21 px of 2^8 sub-pixels), so int32 lanes hold it exactly
+    # and convert to double in vector instructions (int64 lanes convert one at a time on AVX2)
+    dx = builder.fdiv(builder.sitofp(builder.trunc(dxi, vi32), vf64),
+                      ir.Constant(vf64, [SUBPIXEL_F] * L))
     z = builder.fadd(builder.fadd(_splat(builder, k0, vf64),
                                   builder.fmul(_splat(builder, dzdx, vf64), dx)), dzdy_dy)
     z = builder.fptrunc(z, vf32)
