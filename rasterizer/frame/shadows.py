@@ -44,7 +44,7 @@ from rasterizer.core import transforms, stages
 from rasterizer.frame import pipeline
 from rasterizer.core.jit import call_parallel, clock
 from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
-                                    SM_TEXEL_A, SM_TEXEL_B)
+                                    SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL, SUBPIXEL_F)
 from rasterizer.prepare import area_lights
 from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.prepare.pack import LightTables
@@ -108,7 +108,11 @@ def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox
         py1 = min(py0 + tile, res)
         j0, j1 = bin_off[g], bin_off[g + 1]
         tw = px1 - px0
-        if j1 > j0:
+        if j1 == j0 + 1 and mk is None and full_tile(px0, py0, px1, py1, bin_items[j0], edges,
+                                                     bbox, zplane, offs, ortho, a, b, base, res,
+                                                     out):
+            clean[g] = 0
+        elif j1 > j0:
             jr = j1 if mk is None else mk[0][t, 0]
             stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox,
                                           zplane, offs, None, zw, ew, so[w]))
@@ -139,6 +143,53 @@ def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox
                 row = base + y * res
                 for x in range(px0, px1):
                     out[row + x] = FLT_MAX
+    return True
+
+
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def full_tile(px0, py0, px1, py1, e, edges, bbox, zplane, offs, ortho, a, b, base, res, out):
+    """A tile inside entry e everywhere (all three int64 edge values >= 0 at its four corner
+    samples: they are linear, so at every sample): its linear depths straight into the map, no
+    edge tests or tile buffers, and True; False (nothing written) otherwise. Each texel's depth
+    key is raster_tile's (depth_run: float32((k0 + dzdx dx) + dzdy dy), the same IEEE
+    operations in the same order, no contraction here either), so the map's bits are too."""
+    if not (bbox[e, 0] <= px0 and bbox[e, 1] <= py0 and bbox[e, 2] >= px1 - 1
+            and bbox[e, 3] >= py1 - 1):
+        return False
+    ox = offs[0, 0]
+    oy = offs[0, 1]
+    for k in range(3):
+        A = edges[e, 3 * k]
+        B = edges[e, 3 * k + 1]
+        C = edges[e, 3 * k + 2]
+        for cy in (py0, py1 - 1):
+            for cx in (px0, px1 - 1):
+                if A * (cx * SUBPIXEL + ox) + B * (cy * SUBPIXEL + oy) + C < 0:
+                    return False
+    k0 = zplane[e, 0]
+    dzdx = zplane[e, 1]
+    dzdy = zplane[e, 2]
+    X0 = np.int64(zplane[e, 3])
+    Y0 = np.int64(zplane[e, 4])
+    # int32 sub-pixel offsets convert to float64 in vector lanes (the same exact values)
+    dx0 = px0 * SUBPIXEL + ox - X0
+    if max(abs(dx0), abs(dx0 + (px1 - px0) * SUBPIXEL)) >= 1 << 30:
+        return False
+    for y in range(py0, py1):
+        zy = dzdy * (np.float64(y * SUBPIXEL + oy - Y0) / SUBPIXEL_F)
+        row = base + y * res + px0
+        if ortho:
+            for i in range(px1 - px0):
+                dx = np.float64(np.int32(dx0 + i * SUBPIXEL)) / SUBPIXEL_F
+                z = np.float32((k0 + dzdx * dx) + zy)
+                d = np.float32(min(a * np.float64(z) + b, 3.0e38))
+                out[row + i] = d if z < ZMAX else FLT_MAX       # depth_run's strict test
+        else:
+            for i in range(px1 - px0):
+                dx = np.float64(np.int32(dx0 + i * SUBPIXEL)) / SUBPIXEL_F
+                z = np.float32((k0 + dzdx * dx) + zy)
+                d = min(np.float32(-1.0) / z, np.float32(3.0e38))
+                out[row + i] = d if z < ZMAX else FLT_MAX
     return True
 
 
