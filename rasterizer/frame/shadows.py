@@ -36,6 +36,7 @@ front end's work arrays are the process-wide ones of pipeline.VisibilityBuffers)
 from rasterizer.core import env as _env  # noqa: F401
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -50,8 +51,9 @@ from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.prepare.pack import LightTables
 from rasterizer.tiles.raster import ZMAX
 from rasterizer.core.sched import NEXT, enter, fetch_add
-from rasterizer.tiles.loop import S_RASTER
-from rasterizer.tiles.oit import S_MASK
+from rasterizer.tiles.loop import S_RASTER, Scratch
+from rasterizer.tiles.oit import S_MASK, Transparency
+from rasterizer.tiles.shade_step import SF_Z, SI_WIN
 
 F32 = np.float32
 FLT_MAX = np.float32(np.finfo(np.float32).max)
@@ -62,9 +64,34 @@ CUBE_FACES = (((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0
               ((0, -1, 0), (0, 0, 1)), ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0)))
 
 
+class MapBins(NamedTuple):
+    """The bins of one depth-only pass over several maps, concatenated (tile g of the pass:
+    entries bin_items[bin_off[g]:bin_off[g+1]], entry ids global)."""
+    tmap: np.ndarray       # (tiles,) int64: the pass's map of each tile
+    mp: np.ndarray         # (maps, 7) float64 per map: res, tiles_x, ortho, (far - near)/2,
+                           # (far + near)/2, offset of its texels, its first tile
+    bin_off: np.ndarray    # (tiles + 1,) int64
+    bin_items: np.ndarray  # int32
+    edges: np.ndarray      # (E, 9) int64
+    bbox: np.ndarray       # (E, 4) int32
+    zplane: np.ndarray     # (E, 5) float64
+    offs: np.ndarray       # (1, 2) int64 the sample offset
+    tile: int
+
+
+class MaskedCasters(NamedTuple):
+    """What the maps' alpha test reads for a scene with mask or blend materials (one map per
+    pass): the map's geometry with its bins split by caster class, the frame's attributes and
+    material tables, and the transparency input's split (transparency.split_bins: blend entries
+    that cast no shadow come last and are left out), fi and ff (the rest empty: no blend)."""
+    geo: object            # rasterizer.front.binning.Geometry
+    attrs: object          # rasterizer.prepare.prepared.Attributes
+    mats: object           # rasterizer.prepare.pack.Materials
+    oit: Transparency
+
+
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox, zplane, offs,
-                 tile, zt, et, so, out, clean, mk):
+def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
     """The depth-only tile loop over the tiles of several maps at once (a worker of
     rasterizer.core.sched's pool, tiles from the shared counter, so both threads stay busy to
     the last tile whichever map it belongs to): tile g of the pass (order[i], dearest first)
@@ -79,15 +106,13 @@ def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox
     was drawn. No sample list, interpolation or shading. Every tile writes only its own texels,
     so the maps are the same for any thread count and tile order. clean[g]: 1 when tile g holds
     float32 max everywhere (left alone while its bin stays empty; see map_order), set and
-    cleared here.
-    mk: None, or (one map per pass) for a scene with mask or blend materials (split, geo,
-    attrs, mats, pl, have, fi, ff, B, BI): each tile's bin split as in the frame
-    (rasterizer.frame.transparency.split_bins; blend entries that cast no shadow come last and
-    are left out), the mask entries alpha-tested after the opaque ones (oit.mask_tile), so
-    masked casters cut holes in the map."""
+    cleared here. maps: the pass's MapBins; scr: the tile loop's scratch (loop.Scratch).
+    casters: None, or a MaskedCasters: the mask entries alpha-tested after the opaque ones
+    (oit.mask_tile), so masked casters cut holes in the map."""
     if not enter(state):
         return False
-    zw, ew = zt[w], et[w]
+    zw, ew, so = scr.floats[w][SF_Z], scr.ints[w][SI_WIN], scr.lanes[w]
+    tmap, mp, bin_off, tile = maps.tmap, maps.mp, maps.bin_off, maps.tile
     n = order.shape[0]
     while True:
         it = fetch_add(state, NEXT, 1)
@@ -108,21 +133,21 @@ def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox
         py1 = min(py0 + tile, res)
         j0, j1 = bin_off[g], bin_off[g + 1]
         tw = px1 - px0
-        if j1 == j0 + 1 and mk is None and full_tile(px0, py0, px1, py1, bin_items[j0], edges,
-                                                     bbox, zplane, offs, ortho, a, b, base, res,
-                                                     out):
+        if j1 == j0 + 1 and casters is None and full_tile(px0, py0, px1, py1,
+                                                          maps.bin_items[j0], maps, ortho, a,
+                                                          b, base, res, out):
             clean[g] = 0
         elif j1 > j0:
-            jr = j1 if mk is None else mk[0][t, 0]
-            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, bin_items, edges, bbox,
-                                          zplane, offs, None, zw, ew, so[w]))
-            if mk is not None and mk[0][t, 1] > jr:
-                hv = mk[5][w]
+            jr = j1 if casters is None else casters.oit.split[t, 0]
+            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, maps.bin_items,
+                                          maps.edges, maps.bbox, maps.zplane, maps.offs, None,
+                                          zw, ew, so))
+            if casters is not None and casters.oit.split[t, 1] > jr:
+                hv = scr.have[w]
                 for j in range(j1 - j0):
                     hv[j] = False
-                stages.invoke(tab, S_MASK, (tab, px0, py0, px1, py1, j0, jr, mk[0][t, 1], mk[1],
-                                            mk[2], mk[3], zw, ew, mk[4][w], hv, mk[6][w],
-                                            mk[7][w], mk[8][w], mk[9][w]))
+                stages.invoke(tab, S_MASK, (tab, t, w, casters.geo, casters.attrs, casters.mats,
+                                            scr, casters.oit))
             clean[g] = 0
             for y in range(py0, py1):
                 row = base + y * res
@@ -147,12 +172,14 @@ def depth_worker(state, w, tab, order, tmap, mp, bin_off, bin_items, edges, bbox
 
 
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def full_tile(px0, py0, px1, py1, e, edges, bbox, zplane, offs, ortho, a, b, base, res, out):
+def full_tile(px0, py0, px1, py1, e, maps, ortho, a, b, base, res, out):
     """A tile inside entry e everywhere (all three int64 edge values >= 0 at its four corner
     samples: they are linear, so at every sample): its linear depths straight into the map, no
     edge tests or tile buffers, and True; False (nothing written) otherwise. Each texel's depth
     key is raster_tile's (depth_run: float32((k0 + dzdx dx) + dzdy dy), the same IEEE
-    operations in the same order, no contraction here either), so the map's bits are too."""
+    operations in the same order, no contraction here either), so the map's bits are too.
+    maps: the pass's MapBins."""
+    edges, bbox, zplane, offs = maps.edges, maps.bbox, maps.zplane, maps.offs
     if not (bbox[e, 0] <= px0 and bbox[e, 1] <= py0 and bbox[e, 2] >= px1 - 1
             and bbox[e, 3] >= py1 - 1):
         return False
@@ -238,7 +265,10 @@ class MapSpec:
 
 
 def map_specs(light, lo, hi) -> list:
-    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners)."""
+    """The MapSpecs of one shadowed light for scene bounds lo, hi (world AABB corners), by its
+    type's shadow_map kind (rasterizer.scene.lights): "ortho" along its direction, fitted to the
+    bounds; "perspective" from its position along its direction, outer_angle the half-angle;
+    "cube" six faces around its position."""
     s = light.shadow
     res = int(s.resolution)
     reach = s.pcf // 2 + 2                 # taps beyond the cone/face edge, in texels
@@ -246,8 +276,8 @@ def map_specs(light, lo, hi) -> list:
                         for z in (lo[2], hi[2])], np.float64)
     size = float(np.linalg.norm(hi - lo))
     pad = SHADOW_MARGIN * size + 1e-6 * (1.0 + float(np.abs(corners).max()))
-    kind = type(light).__name__
-    if kind == "DirectionalLight":
+    kind = light.shadow_map[0]
+    if kind == "ortho":
         d = np.asarray(light.direction, np.float64)
         d = d / np.linalg.norm(d)
         c = 0.5 * (lo + hi)
@@ -262,13 +292,13 @@ def map_specs(light, lo, hi) -> list:
         near, far = -vc[:, 2].max() - pad, -vc[:, 2].min() + pad
         proj = _ortho(cx - side / 2, cx + side / 2, cy - side / 2, cy + side / 2, near, far)
         return [MapSpec(view, proj, True, near, far, res, side / res, 0.0)]
-    if kind == "AreaLight":                 # its soft shadow's grid of perspective maps
+    if kind == "grid":                      # an area light's soft shadow: perspective maps
         return [_perspective(eye, a, u, t, corners, pad, res)
                 for eye, a, u, t in area_lights.map_views(light, lo, hi, reach)]
     p = np.asarray(light.position, np.float64)
     far = float(np.linalg.norm(corners - p, axis=1).max()) * (1.0 + SHADOW_MARGIN) + pad
     near = far * NEAR_SHARE
-    if kind == "SpotLight":
+    if kind == "perspective":
         axis = np.asarray(light.direction, np.float64)
         axis = axis / np.linalg.norm(axis)
         tan_half = math.tan(math.radians(light.outer_angle)) * (1.0 + 2.0 * reach / res)
@@ -305,7 +335,7 @@ class ShadowMaps:
         self._maps = None
         self._vis = None
         self._clip = None
-        self._scratch = None
+        self._scratch = Scratch()      # the tile loop's per-worker buffers, this one's own
         self._clean = None             # per map: 1 per tile that holds float32 max (map_order)
         self._valid = None             # per map: 1 per tile rendered for the current key
         self._view = None              # the camera the partial maps were last checked for
@@ -436,7 +466,7 @@ class ShadowMaps:
                                                                                 range(8))
         mp = np.zeros((len(todo), 7))
         ntile = ebase = ibase = 0
-        mk, slots, bins = None, [S_RASTER], None
+        casters, slots, bins, cap = None, [S_RASTER], None, 0
         for k, (i, w) in enumerate(todo):
             spec = self.specs[i]
             res = spec.res
@@ -448,9 +478,10 @@ class ShadowMaps:
                                       workers=workers)
             self.map_stats[i] = st
             items = bins.bin_items[:int(bins.bin_off[-1])]
-            if self.alpha is not None:
-                items, mk, slots = self._alpha_input(bins, res, nw)
             nt = bins.tiles_x * bins.tiles_y
+            cap = max(cap, int(np.diff(bins.bin_off).max()) if nt else 0)
+            if self.alpha is not None:
+                items, casters, slots = self._alpha_input(bins, res, nw)
             offs_cat.append(bins.bin_off[(1 if k else 0):] + ibase)
             ibase += int(bins.bin_off[-1])
             items_cat.append(items.astype(np.int32) + np.int32(ebase))
@@ -465,20 +496,17 @@ class ShadowMaps:
                      float(self.offsets[i]), ntile)
             ntile += nt
             ebase += bins.edges.shape[0]
-        ts = bins.tile * bins.tile
-        if self._scratch is None or self._scratch[0].shape != (nw, ts):
-            self._scratch = (np.zeros((nw, ts), F32), np.zeros((nw, ts), np.int32),
-                             np.zeros((nw, 3, 1), np.int64))
-        zt, et, so = self._scratch
+        scr = self._scratch.get(nw, bins.tile, 1, 1, cap)
         bin_off = np.concatenate(offs_cat).astype(np.int64)
         clean = np.concatenate(clean_cat)
         order = map_order(bin_off, clean, np.concatenate(want_cat))
         self.tiles_rendered += int(order.shape[0])
         tab = stages.table_for(slots)
-        call_parallel("shadows.depth_worker", depth_worker, workers, tab, order,
-                      np.concatenate(tmap), mp, bin_off, np.concatenate(items_cat),
-                      np.concatenate(edges), np.concatenate(bbox), np.concatenate(zplane),
-                      bins.offs, bins.tile, zt, et, so, self._maps, clean, mk)
+        maps = MapBins(np.concatenate(tmap), mp, bin_off, np.concatenate(items_cat),
+                       np.concatenate(edges), np.concatenate(bbox), np.concatenate(zplane),
+                       bins.offs, bins.tile)
+        call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, maps, scr,
+                      self._maps, clean, casters)
         at = 0
         for i, _ in todo:
             c = self._clean[1][i]
@@ -493,26 +521,21 @@ class ShadowMaps:
             self._render_tiles(None, tile, workers)
 
     def _alpha_input(self, bins, res, nw):
-        """The map's bins split by caster class and the alpha test's inputs (depth_worker's mk),
-        with the stage slots its table needs."""
+        """The map's bins split by caster class and the alpha test's inputs (depth_worker's
+        casters), with the stage slots its table needs."""
         from rasterizer.tiles.oit import FF_ROWS, FI_ROWS
-        from rasterizer.tiles.shade_step import BLOCK_IROWS, BLOCK_ROWS
         from rasterizer.core.limits import TILE_BLOCK
         from rasterizer.frame.transparency import split_bins
         tri_class, attrs, mats, slots = self.alpha
         items, split = split_bins(bins.bin_off, bins.bin_items, bins.orig, tri_class)
-        lens = np.diff(bins.bin_off)
-        cap = max(int(lens.max()) if lens.size else 0, 1)
         sc = getattr(self, "_mask_scratch", None)
-        if sc is None or sc[0].shape[0] != nw or sc[0].shape[1] < cap:
-            sc = self._mask_scratch = (np.zeros((nw, cap, 9)), np.zeros((nw, cap), np.bool_),
-                                       np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
-                                       np.zeros((nw, FF_ROWS, TILE_BLOCK), F32),
-                                       np.zeros((nw, BLOCK_ROWS, TILE_BLOCK), F32),
-                                       np.zeros((nw, BLOCK_IROWS, TILE_BLOCK), np.int64))
+        if sc is None or sc[0].shape[0] != nw:
+            sc = self._mask_scratch = (np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
+                                       np.zeros((nw, FF_ROWS, TILE_BLOCK), F32))
+        oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_PC, _NO_PS, _NO_ALPHA)
         geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
                                 False)._replace(bin_items=items)
-        return items, (split, geo, attrs, mats) + sc, [S_RASTER] + list(slots)
+        return items, MaskedCasters(geo, attrs, mats, oit), [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:
         """Map i as a (res, res) float32 image of linear depth (row 0 at the top), every tile
@@ -521,3 +544,11 @@ class ShadowMaps:
         s = self.specs[i]
         o = int(self.out[2][i, SM_OFFSET])
         return self._maps[o:o + s.res * s.res].reshape(s.res, s.res)
+
+
+# the transparency input's parts the maps' alpha test does not read
+_NO_METHOD = np.zeros(3, np.int64)
+_NO_CNT = np.zeros((0, 0), np.int64)
+_NO_PC = np.zeros((0, 4, 0), F32)
+_NO_PS = np.zeros((0, 0), np.int32)
+_NO_ALPHA = np.zeros((0, 0), F32)
