@@ -182,3 +182,23 @@ def test_block_class_accepts_and_rejects_exactly():
         else:
             assert not (w >= 0).all() and all((w[e] >= 0).any() for e in range(3))
     assert seen == {-1, 0, 1}
+
+
+@pytest.mark.parametrize("spp", [1, 4])
+def test_large_overlapping_triangles_match_the_reference_bit_for_bit(spp):
+    """Triangles spanning several tiles (whole 8x8 blocks and tiles inside them: the trivially
+    accepted blocks' depth-only runs) at varying depth, overlapping: winners and depth keys as
+    the reference's, sample for sample."""
+    rng = np.random.default_rng(11)
+    n = 12
+    clip = np.zeros((3 * n, 4), np.float32)
+    clip[:, :2] = rng.uniform(-1.6, 1.6, (3 * n, 2))
+    clip[:, 3] = rng.uniform(0.5, 3.0, 3 * n)
+    clip[:, 2] = rng.uniform(0.0, 0.9, 3 * n) * clip[:, 3]
+    clip[:, :2] *= clip[:, 3:4]
+    faces = np.arange(3 * n, dtype=np.int64).reshape(n, 3)
+    got = P.visibility(clip, faces, 300, 200, spp=spp)
+    ref = R.visibility(clip, faces, 300, 200, spp=spp)
+    assert (got.tri_id > 0).mean() > 0.5
+    assert np.array_equal(got.tri_id, ref.tri_id)
+    assert np.array_equal(got.zkey.view(np.int32), ref.zkey.view(np.int32))
