@@ -32,7 +32,8 @@ from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
 from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, RenderSettings, Scene,
-                                    SceneObject, object_problems, transform_matrix)
+                                    SceneObject, area_pbr_problem, object_problems,
+                                    transform_matrix)
 from rasterizer.scene.lights import LIGHT_CLASSES, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
@@ -156,7 +157,8 @@ class _Builder:
             key = str(src[1])
             if key not in cache:
                 try:
-                    cache[key] = (load_asset(src[1], check) if src[0] == "gltf" else
+                    cache[key] = (load_asset(src[1], (Material, NormalMap), check)
+                                  if src[0] == "gltf" else
                                   mesh_files.load_mesh(src[1], check_path=check))
                 except SceneError as exc:
                     v.fail(P + ("mesh",), f'cannot use mesh "{src[1]}": {exc.message}')
@@ -517,6 +519,9 @@ def _finish(v, data, spath, render, camera, lights, materials, textures, objects
     lights = _file_lights(lights, assets, camera, objects)
     scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                   textures=textures, objects=objects, data=data)
+    problem = area_pbr_problem(scene)
+    if problem:
+        v.fail(("lights", "areas", 0), problem[1])
     cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
     camera_given = (None if gltf_source or mesh_source or "eye" in cam or "target" in cam
                     or cam.get("from_file") is not None else set(cam))
@@ -576,7 +581,7 @@ def _mesh_camera(camera, given, objects, render):
 def _file_lights(lights, assets, camera, objects):
     """The scene's lights plus every glTF object's KHR_lights_punctual lights (placed by the
     object's transform); with no light anywhere and an object drawn with a file's material,
-    the default rig (gltf_scene.DEFAULT_RIG)."""
+    the default rig (defaults.PBR_RIG)."""
     lights.from_files = []
     for P, a, model in assets:
         for light in a.lights(model):
