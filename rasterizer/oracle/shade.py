@@ -47,6 +47,150 @@ def barycentrics(clip, faces, tri, sx, sy, width, height):
     return b / b.sum(axis=1, keepdims=True), c, px, py, u, v, s
 
 
+class _Samples:
+    """The visible samples `idx` of one material (see shade_samples): their triangles,
+    perspective-correct barycentrics and interpolated attributes in float64, and the filtered
+    texture lookups at them. n and pos are what the normal map, bump and displacement leave."""
+
+    def __init__(self, ps, plan, tri_id, idx, clip):
+        sc = ps.scene.render
+        W, H, S = sc.width, sc.height, sc.samples
+        offs = sample_offsets(S)
+        s = idx % S
+        p = idx // S
+        sx = ((p % W) * SUBPIXEL + offs[s, 0]) / float(SUBPIXEL)
+        sy = ((p // W) * SUBPIXEL + offs[s, 1]) / float(SUBPIXEL)
+        self.ps, self.plan, self.k = ps, plan, len(idx)
+        self.tri = tri = np.asarray(tri_id).reshape(-1)[idx].astype(np.int64) - 1
+        b, c, px, py, uu, vv, ssum = barycentrics(clip, ps.faces, tri, sx, sy, W, H)
+        if sc.interpolation == "affine":
+            a = b * c[:, :, 3]
+            ok = (a >= 0).all(axis=1) & (a.sum(axis=1) > 0)
+            b = np.where(ok[:, None], a / np.where(ok, a.sum(axis=1), 1.0)[:, None], b)
+        self.b, self.fv = b, ps.faces[tri]
+        a = self.a = plan.effects.attributes
+        self.n = self.t = None
+        if "normal" in a:
+            n = self.lerp(ps.normals)
+            zero = (n ** 2).sum(axis=1) < 1e-12
+            n[zero] = ps.face_normals[tri[zero]]
+            self.n = n
+        self.uv = self.lerp(ps.uvs) if "uv" in a else None
+        self.pos = self.lerp(ps.positions) if "position" in a else None
+        self.duv = self._uv_derivatives(c, uu, vv, ssum, W, H) if plan.effects.mipmaps else None
+        if "tangent" in a:
+            self.t = self.lerp(ps.tangents)[:, :3]
+            self.hand = np.where(ps.tangents[self.fv[:, 0], 3] >= 0, 1.0, -1.0)[:, None]
+
+    def lerp(self, attr):
+        return np.einsum("nk,nkc->nc", self.b, attr.astype(np.float64)[self.fv])
+
+    def _uv_derivatives(self, c, uu, vv, ssum, W, H):
+        """(d uv/d px, d uv/d py) (n, 2) each, in uv per pixel."""
+        # d/dpx of a_i: -w_j v_k + v_j w_k ; d/dpy: -u_j w_k + w_j u_k  (cyclic i, j, k)
+        w = c[:, :, 3]
+        j, k = [1, 2, 0], [2, 0, 1]
+        dax = -w[:, j] * vv[:, k] + vv[:, j] * w[:, k]
+        day = -uu[:, j] * w[:, k] + w[:, j] * uu[:, k]
+        bb = np.stack([uu[:, 1] * vv[:, 2] - vv[:, 1] * uu[:, 2], uu[:, 2] * vv[:, 0] - vv[:, 2] * uu[:, 0],
+                       uu[:, 0] * vv[:, 1] - vv[:, 0] * uu[:, 1]], axis=1) / ssum
+        dbx = (dax - bb * dax.sum(axis=1, keepdims=True)) / ssum * (2.0 / W)
+        dby = (day - bb * day.sum(axis=1, keepdims=True)) / ssum * (-2.0 / H)
+        tuv = self.ps.uvs.astype(np.float64)[self.fv]
+        return np.einsum("nk,nkc->nc", dbx, tuv), np.einsum("nk,nkc->nc", dby, tuv)
+
+    def lod_of(self, tex_img):
+        duv = self.duv
+        if duv is None:
+            return None
+        h, w_ = tex_img.shape[:2]
+        ax = duv[0] * (w_, h)
+        ay = duv[1] * (w_, h)
+        rho2 = np.maximum((ax ** 2).sum(axis=1), (ay ** 2).sum(axis=1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lod = np.where(rho2 > 0, 0.5 * np.log2(rho2), 0.0)
+        return np.where(np.isfinite(lod), lod, 0.0)
+
+    def lookup(self, tex, img, src, u, v, filt):
+        """One filtered lookup; anisotropic walks the footprint of the same uv derivatives."""
+        if filt == "anisotropic":
+            duv = self.duv
+            return sample_reference(src, u, v, filt, tex.wrap, duv=(duv[0][:, 0], duv[0][:, 1],
+                                    duv[1][:, 0], duv[1][:, 1]),
+                                    max_anisotropy=tex.max_anisotropy)
+        return sample_reference(src, u, v, filt, tex.wrap, self.lod_of(img) if filt in MIP_FILTERS
+                                else None)
+
+    def texture(self, tex):
+        """Texture tex at the samples' uv with its own filter, (n, channels)."""
+        src = tex.mips() if tex.filter in MIP_FILTERS else tex.image()
+        return self.lookup(tex, tex.image(), src, self.uv[:, 0], self.uv[:, 1], tex.filter)
+
+    def rgb(self, tex):
+        """texture() as (n, 3): grey repeated, alpha dropped."""
+        rgb = self.texture(tex)
+        return np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
+
+    def frame(self, n):
+        """(unit n, unit tangent, bitangent) of the samples' tangent frame around n."""
+        t = self.t
+        nu = _unit(n)
+        tt = t - nu * (nu * t).sum(axis=1, keepdims=True) if self.plan.per_pixel_frame else t.copy()
+        bad = (tt ** 2).sum(axis=1) <= 1e-12
+        tt[bad] = _duff(nu[bad]) if bad.any() else tt[bad]
+        tt = _unit(tt)
+        return nu, tt, self.hand * np.cross(nu, tt)
+
+    def normal_map(self, nm):
+        """self.n perturbed by normal map nm (tangent or object space)."""
+        n = self.n
+        m = 2 * self.texture(nm.texture)[:, :3] - 1
+        if nm.flip_green:
+            m[:, 1] = -m[:, 1]
+        if nm.space == "object":
+            nmat = self.ps.obj_nmat.astype(np.float64)[self.ps.tri_obj[self.tri]]
+            o = np.einsum("nij,nj->ni", nmat, m)
+            ok = (o ** 2).sum(axis=1) > 1e-30
+            n[ok] = _unit(o[ok])
+        else:
+            m[:, :2] *= nm.strength
+            ident = (m[:, 0] == 0) & (m[:, 1] == 0) & (m[:, 2] > 0)
+            nu, tt, bt = self.frame(n)
+            pn = m[:, :1] * tt + m[:, 1:2] * bt + m[:, 2:3] * nu
+            ok = ~ident & ((pn ** 2).sum(axis=1) > 1e-30)
+            n[ok] = _unit(pn[ok])
+
+    def bump(self, bp, src):
+        """self.n bumped (and self.pos displaced) by the height map of src (a Bump or a shading
+        Displacement) with the plan's constants bp."""
+        uv, n = self.uv, self.n
+        c1, c2, scaled, disp, mid = bp.c_u, bp.c_v, bp.world_scaled, bp.displace, bp.midlevel
+        himg = luminance(src.texture.image())
+        hh, hw = himg.shape
+        hf = src.texture.filter
+        # the map's own filter for all three taps; trilinear: one level per sample, from its uv
+        # derivatives (the offsets stay level-0 texels)
+        hsrc = build_mips(himg) if hf in MIP_FILTERS else himg
+
+        def hgt(du, dv):
+            return self.lookup(src.texture, himg, hsrc, uv[:, 0] + du, uv[:, 1] + dv, hf)[..., 0]
+        h0, hu, hv = hgt(0, 0), hgt(1.0 / hw, 0), hgt(0, 1.0 / hh)
+        cu = np.full(self.k, float(c1))
+        cv = np.full(self.k, float(c2))
+        if scaled:
+            ul = self.lerp(self.ps.uvlen)
+            cu = np.where(ul[:, 0] > 1e-30, c1 / np.where(ul[:, 0] > 1e-30, ul[:, 0], 1), 0.0)
+            cv = np.where(ul[:, 1] > 1e-30, c2 / np.where(ul[:, 1] > 1e-30, ul[:, 1], 1), 0.0)
+        dpdu = cu * (hu - h0)
+        dpdv = cv * (hv - h0)
+        nu, tt, bt = self.frame(n)
+        if disp is not None and self.pos is not None:
+            self.pos = self.pos + (float(disp) * (h0 - float(mid)))[:, None] * nu
+        pn = -dpdu[:, None] * tt - dpdv[:, None] * bt + nu
+        flat = (dpdu == 0) & (dpdv == 0)
+        self.n = np.where(flat[:, None], n, _unit(pn))
+
+
 def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None):
     """Linear RGB (n, 3) float64 for the visible samples `idx` of material `plan`.
 
@@ -58,186 +202,72 @@ def shade_samples(ps, plan, tri_id, idx, clip, eye, lights=None, visibility=None
     (the exact ray cast of accuracy.visibility), and for a soft-shadowed area light a function
     (pos, n, v, shininess, triangles) -> its exact (diffuse, specular) integrals (radiance 1;
     accuracy.area_shadow)."""
-    sc = ps.scene.render
-    W, H, S = sc.width, sc.height, sc.samples
-    offs = sample_offsets(S)
-    s = idx % S
-    p = idx // S
-    sx = ((p % W) * SUBPIXEL + offs[s, 0]) / float(SUBPIXEL)
-    sy = ((p // W) * SUBPIXEL + offs[s, 1]) / float(SUBPIXEL)
-    tri = np.asarray(tri_id).reshape(-1)[idx].astype(np.int64) - 1
-    b, c, px, py, uu, vv, ssum = barycentrics(clip, ps.faces, tri, sx, sy, W, H)
-    if sc.interpolation == "affine":
-        a = b * c[:, :, 3]
-        ok = (a >= 0).all(axis=1) & (a.sum(axis=1) > 0)
-        b = np.where(ok[:, None], a / np.where(ok, a.sum(axis=1), 1.0)[:, None], b)
-    fv = ps.faces[tri]
-
-    def lerp(attr):
-        return np.einsum("nk,nkc->nc", b, attr.astype(np.float64)[fv])
-
-    eff = plan.effects
-    mat = plan.material
-    a = eff.attributes
-    n = t = None
-    if "normal" in a:
-        n = lerp(ps.normals)
-        zero = (n ** 2).sum(axis=1) < 1e-12
-        n[zero] = ps.face_normals[tri[zero]]
-    uv = lerp(ps.uvs) if "uv" in a else None
-    pos = lerp(ps.positions) if "position" in a else None
-    duv = None
-    if eff.mipmaps:
-        # d/dpx of a_i: -w_j v_k + v_j w_k ; d/dpy: -u_j w_k + w_j u_k  (cyclic i, j, k)
-        w = c[:, :, 3]
-        j, k = [1, 2, 0], [2, 0, 1]
-        dax = -w[:, j] * vv[:, k] + vv[:, j] * w[:, k]
-        day = -uu[:, j] * w[:, k] + w[:, j] * uu[:, k]
-        bb = np.stack([uu[:, 1] * vv[:, 2] - vv[:, 1] * uu[:, 2], uu[:, 2] * vv[:, 0] - vv[:, 2] * uu[:, 0],
-                       uu[:, 0] * vv[:, 1] - vv[:, 0] * uu[:, 1]], axis=1) / ssum
-        dbx = (dax - bb * dax.sum(axis=1, keepdims=True)) / ssum * (2.0 / W)
-        dby = (day - bb * day.sum(axis=1, keepdims=True)) / ssum * (-2.0 / H)
-        tuv = ps.uvs.astype(np.float64)[fv]
-        duv = (np.einsum("nk,nkc->nc", dbx, tuv), np.einsum("nk,nkc->nc", dby, tuv))
-
-    def lod_of(tex_img):
-        if duv is None:
-            return None
-        h, w_ = tex_img.shape[:2]
-        ax = duv[0] * (w_, h)
-        ay = duv[1] * (w_, h)
-        rho2 = np.maximum((ax ** 2).sum(axis=1), (ay ** 2).sum(axis=1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lod = np.where(rho2 > 0, 0.5 * np.log2(rho2), 0.0)
-        return np.where(np.isfinite(lod), lod, 0.0)
-
-    def lookup(tex, img, src, u, v, filt):
-        # one filtered lookup; anisotropic walks the footprint of the same uv derivatives
-        if filt == "anisotropic":
-            return sample_reference(src, u, v, filt, tex.wrap, duv=(duv[0][:, 0], duv[0][:, 1],
-                                    duv[1][:, 0], duv[1][:, 1]),
-                                    max_anisotropy=tex.max_anisotropy)
-        return sample_reference(src, u, v, filt, tex.wrap, lod_of(img) if filt in MIP_FILTERS
-                                else None)
-
-    if "tangent" in a:
-        t4 = lerp(ps.tangents)
-        t = t4[:, :3]
-        hand = np.where(ps.tangents[fv[:, 0], 3] >= 0, 1.0, -1.0)[:, None]
-
-    def frame(n):
-        nu = _unit(n)
-        tt = t - nu * (nu * t).sum(axis=1, keepdims=True) if plan.per_pixel_frame else t.copy()
-        bad = (tt ** 2).sum(axis=1) <= 1e-12
-        tt[bad] = _duff(nu[bad]) if bad.any() else tt[bad]
-        tt = _unit(tt)
-        return nu, tt, hand * np.cross(nu, tt)
-
-    nm = getattr(mat, "normal_map", None)
+    eff, mat = plan.effects, plan.material
+    s = _Samples(ps, plan, tri_id, idx, clip)
     if eff.normal_map:
-        tex = nm.texture
-        src = tex.mips() if tex.filter in MIP_FILTERS else tex.image()
-        rgb = lookup(tex, tex.image(), src, uv[:, 0], uv[:, 1], tex.filter)[:, :3]
-        m = 2 * rgb - 1
-        if nm.flip_green:
-            m[:, 1] = -m[:, 1]
-        if nm.space == "object":
-            nmat = ps.obj_nmat.astype(np.float64)[ps.tri_obj[tri]]
-            o = np.einsum("nij,nj->ni", nmat, m)
-            ok = (o ** 2).sum(axis=1) > 1e-30
-            n[ok] = _unit(o[ok])
-        else:
-            m[:, :2] *= nm.strength
-            ident = (m[:, 0] == 0) & (m[:, 1] == 0) & (m[:, 2] > 0)
-            nu, tt, bt = frame(n)
-            pn = m[:, :1] * tt + m[:, 1:2] * bt + m[:, 2:3] * nu
-            ok = ~ident & ((pn ** 2).sum(axis=1) > 1e-30)
-            n[ok] = _unit(pn[ok])
+        s.normal_map(mat.normal_map)
     if plan.bump is not None:
-        bp = plan.bump
-        c1, c2, scaled, disp, mid = bp.c_u, bp.c_v, bp.world_scaled, bp.displace, bp.midlevel
-        src = getattr(mat, "bump", None) or mat.displacement
-        himg = luminance(src.texture.image())
-        hh, hw = himg.shape
-        hf = src.texture.filter
-        # the map's own filter for all three taps; trilinear: one level per sample, from its uv
-        # derivatives (the offsets stay level-0 texels)
-        hsrc = build_mips(himg) if hf in MIP_FILTERS else himg
-
-        def hgt(du, dv):
-            return lookup(src.texture, himg, hsrc, uv[:, 0] + du, uv[:, 1] + dv, hf)[..., 0]
-        h0, hu, hv = hgt(0, 0), hgt(1.0 / hw, 0), hgt(0, 1.0 / hh)
-        cu = np.full(len(idx), float(c1))
-        cv = np.full(len(idx), float(c2))
-        if scaled:
-            ul = lerp(ps.uvlen)
-            cu = np.where(ul[:, 0] > 1e-30, c1 / np.where(ul[:, 0] > 1e-30, ul[:, 0], 1), 0.0)
-            cv = np.where(ul[:, 1] > 1e-30, c2 / np.where(ul[:, 1] > 1e-30, ul[:, 1], 1), 0.0)
-        dpdu = cu * (hu - h0)
-        dpdv = cv * (hv - h0)
-        nu, tt, bt = frame(n)
-        if disp is not None and pos is not None:
-            pos = pos + (float(disp) * (h0 - float(mid)))[:, None] * nu
-        pn = -dpdu[:, None] * tt - dpdv[:, None] * bt + nu
-        flat = (dpdu == 0) & (dpdv == 0)
-        n = np.where(flat[:, None], n, _unit(pn))
-
+        s.bump(plan.bump, getattr(mat, "bump", None) or mat.displacement)
     if eff.shader == "normal":
-        return (_unit(n) + 1.0) * 0.5
-    kd = np.broadcast_to(mat.color.astype(np.float64), (len(idx), 3)).copy()
-    if eff.color_source == "vertex" or (eff.texture and "color" in a):   # (texel x vertex)
-        kd = lerp(ps.colors)
+        return (_unit(s.n) + 1.0) * 0.5
+    kd = np.broadcast_to(mat.color.astype(np.float64), (s.k, 3)).copy()
+    if eff.color_source == "vertex" or (eff.texture and "color" in s.a):   # (texel x vertex)
+        kd = s.lerp(ps.colors)
     if eff.texture:
-        tex = mat.texture
-        src = tex.mips() if tex.filter in MIP_FILTERS else tex.image()
-        rgb = lookup(tex, tex.image(), src, uv[:, 0], uv[:, 1], tex.filter)
-        rgb = np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
-        kd = kd * rgb
+        kd = kd * s.rgb(mat.texture)
     if eff.shader == "color":
         return kd
-    n = _unit(n)
-    v = _unit(np.asarray(eye, np.float64) - pos)
+    n = _unit(s.n)
+    v = _unit(np.asarray(eye, np.float64) - s.pos)
+    gn = ps.face_normals[s.tri].astype(np.float64) if lights is not None else None
     if eff.shader == "pbr":
-        def tex(t):
-            src = t.mips() if t.filter == "trilinear" else t.image()
-            rgb = sample_reference(src, uv[:, 0], uv[:, 1], t.filter, t.wrap, lod_of(t.image()))
-            return np.repeat(rgb, 3, axis=-1) if rgb.shape[-1] == 1 else rgb[..., :3]
-        met = np.full(len(idx), float(np.float32(mat.metallic)))
-        rough = np.full(len(idx), float(np.float32(mat.roughness)))
-        occ = np.ones(len(idx))
-        em = np.broadcast_to(mat.emissive.astype(np.float32).astype(np.float64),
-                             (len(idx), 3)).copy()
-        if "metallic_roughness" in eff.pbr_maps:
-            t = tex(mat.metallic_roughness)
-            met, rough = met * t[:, 2], rough * t[:, 1]
-        if "occlusion" in eff.pbr_maps:
-            occ = 1.0 + float(np.float32(mat.occlusion_strength)) * (tex(mat.occlusion)[:, 0] - 1)
-        if "emissive_texture" in eff.pbr_maps:
-            em = em * tex(mat.emissive_texture)
-        gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
-        terms = light_terms(ps.scene.lights, pos, gn, lights, visibility, every=True)
-        return np.minimum(pbr_terms(n, v, kd, met, rough, occ, em, ps.scene.lights.ambient,
-                                    terms), 1e37)
+        return _pbr(s, kd, n, v, gn, lights, visibility)
+    return _blinn_phong(s, kd, n, v, gn, lights, visibility)
+
+
+def _pbr(s, kd, n, v, gn, lights, visibility):
+    """Shader pbr at the samples s: base colour kd, unit normals n and view directions v."""
+    mat, eff, k = s.plan.material, s.plan.effects, s.k
+    met = np.full(k, float(np.float32(mat.metallic)))
+    rough = np.full(k, float(np.float32(mat.roughness)))
+    occ = np.ones(k)
+    em = np.broadcast_to(mat.emissive.astype(np.float32).astype(np.float64), (k, 3)).copy()
+    if "metallic_roughness" in eff.pbr_maps:
+        t = s.rgb(mat.metallic_roughness)
+        met, rough = met * t[:, 2], rough * t[:, 1]
+    if "occlusion" in eff.pbr_maps:
+        occ = 1.0 + float(np.float32(mat.occlusion_strength)) * (s.rgb(mat.occlusion)[:, 0] - 1)
+    if "emissive_texture" in eff.pbr_maps:
+        em = em * s.rgb(mat.emissive_texture)
+    L = s.ps.scene.lights
+    terms = light_terms(L, s.pos, gn, lights, visibility, every=True)
+    return np.minimum(pbr_terms(n, v, kd, met, rough, occ, em, L.ambient, terms), 1e37)
+
+
+def _blinn_phong(s, kd, n, v, gn, lights, visibility):
+    """Shader blinn_phong at the samples s: every light's diffuse and (eff.specular) specular
+    term, the area lights' exact integrals (soft shadows: soft_share or visibility's)."""
+    mat, eff, pos = s.plan.material, s.plan.effects, s.pos
+    L = s.ps.scene.lights
     ka = kd if mat.ka is None else mat.ka                  # ka: null follows kd
-    out = np.broadcast_to(ka * ps.scene.lights.ambient, (len(idx), 3)).astype(np.float64)
-    gn = ps.face_normals[tri].astype(np.float64) if lights is not None else None
-    for l, intensity in light_terms(ps.scene.lights, pos, gn, lights, visibility):
+    out = np.broadcast_to(ka * L.ambient, (s.k, 3)).astype(np.float64)
+    for l, intensity in light_terms(L, pos, gn, lights, visibility):
         ndl = np.maximum(0.0, (n * l).sum(axis=1))[:, None]
         out = out + kd * intensity * ndl
         if eff.specular:
             h = _unit(l + v)
             ndh = np.maximum(0.0, (n * h).sum(axis=1))
             out = out + mat.ks * intensity * (ndh ** mat.shininess)[:, None]
-    every = ps.scene.lights.all()
-    for j0, light in enumerate(ps.scene.lights.areas):   # rasterizer.tiles.area_light's twin
-        j = len(every) - len(ps.scene.lights.areas) + j0
+    every = L.all()
+    for j0, light in enumerate(L.areas):   # rasterizer.tiles.area_light's twin
+        j = len(every) - len(L.areas) + j0
         diff, spec = area_terms(light, pos, n, v, float(mat.shininess))
         if lights is not None and light.shadow is not None:
             table, smap, sinfo = lights
             vd, vs = soft_share(table[j], pos, n, gn, v, float(mat.shininess), smap, sinfo)
             diff, spec = diff * vd, spec * vs
         elif visibility is not None and j in visibility:
-            diff, spec = visibility[j](pos, n, v, float(mat.shininess), tri)
+            diff, spec = visibility[j](pos, n, v, float(mat.shininess), s.tri)
         rad = np.minimum(np.asarray(light.radiance, np.float64), 1e30)
         out = out + kd * np.minimum(rad * diff[:, None], 1e30)
         if eff.specular:
