@@ -476,18 +476,27 @@ class Scene:
         mark_defaults(self, camera_given=frozenset() if auto_camera else None,
                       lights_given=not auto_lights)
 
-    def add(self, mesh, material=None, transform=None, name=None) -> SceneObject:
-        """Append an object: `mesh` a Mesh or a trimesh.Trimesh/Scene (its UVs, vertex colours
-        and, with no material given, its texture image are used); `material` a Material (None:
+    def add(self, mesh, material=None, transform=None, name=None):
+        """Append an object: `mesh` a Mesh or a trimesh.Trimesh (its UVs, vertex colours and,
+        with no material given, its texture image are used); `material` a Material (None:
         the trimesh texture if any, else the normal shader); `transform` a 4x4 affine matrix or a
-        mapping {translate, rotate, scale}. Returns the new SceneObject."""
+        mapping {translate, rotate, scale}. Returns the new SceneObject. A trimesh.Scene, or a
+        Trimesh with a PBRMaterial, is read as glTF (gltf_scene.trimesh_parts: one object per
+        node geometry, the file's materials); for a trimesh.Scene it returns the list."""
         where = "Scene.add"
-        i = len(self.objects)
-        name = f"object{i}" if name is None else parse_arg(Text("a non-empty name"), name, where, "name")
-        image = None
-        if isinstance(mesh, Mesh):
-            source = "memory"
-        else:
+        name = f"object{len(self.objects)}" if name is None else \
+            parse_arg(Text("a non-empty name"), name, where, "name")
+        material = self._material_arg(material, where)
+        model, spec = parse_transform(transform, where)
+        image, source = None, "memory"
+        if not isinstance(mesh, Mesh):
+            from rasterizer.scene.gltf_scene import trimesh_parts
+            got = trimesh_parts(mesh, material, (Material, NormalMap), name)
+            if got is not None:
+                objs = [self._append(n, m, model @ node, mat, "trimesh",
+                                     spec if np.array_equal(node, np.eye(4)) else None)
+                        for n, m, node, mat in got[0]]
+                return objs[0] if got[1] else objs
             mesh, image = from_trimesh(mesh, name)
             source = "trimesh"
         try:
@@ -496,20 +505,27 @@ class Scene:
             raise SceneError(e.message, key=f"{where}(mesh)") from None
         if material is None and image is not None:
             material = Material(color=Texture(image))
+        return self._append(name, mesh, model, material, source, spec)
+
+    @staticmethod
+    def _material_arg(material, where):
+        if material is None or isinstance(material, Material):
+            return material
+        if isinstance(material, dict):
+            return Material(**material)
+        raise SceneError(f"expected a Material, got {type(material).__name__}", key=f"{where}(material)")
+
+    def _append(self, name, mesh, model, material, source, spec):
+        i = len(self.objects)
         if material is None:
             if self._unassigned is None:
                 self._unassigned = Material.unassigned()
             material = self._unassigned
-        elif isinstance(material, dict):
-            material = Material(**material)
-        elif not isinstance(material, Material):
-            raise SceneError(f"expected a Material, got {type(material).__name__}", key=f"{where}(material)")
         if material.name is None:
             material.name = f"{name}.material"
         _name_textures(material, f"objects[{i}].material")
-        model, spec = parse_transform(transform, where)
         for problem in object_problems(name, mesh, material, f"{source} mesh"):
-            raise SceneError(problem, key=f"{where}(material)")
+            raise SceneError(problem, key="Scene.add(material)")
         obj = SceneObject(name=name, mesh=mesh, model=model, material=material, source=source,
                           transform=spec)
         self.objects.append(obj)
@@ -526,6 +542,9 @@ class Scene:
         for i, o in enumerate(self.objects):
             for problem in object_problems(o.name, o.mesh, o.material, f"{o.source} mesh"):
                 raise SceneError(problem, key=f"objects[{i}].material")
+        problem = area_pbr_problem(self)
+        if problem:
+            raise SceneError(problem[1], key=problem[0])
 
         def fail(path, message):
             raise SceneError(message, key="".join(f"[{p}]" if isinstance(p, int) else
@@ -551,6 +570,17 @@ def _name_textures(m: Material, prefix: str):
         t = getattr(m, k).texture
         if t.name is None:
             t.name = f"{prefix}.{k}.texture"
+
+
+def area_pbr_problem(scene):
+    """(key, message) when the scene has an area light and a pbr material (area lights light
+    Blinn-Phong only: a GGX area integral, LTC, is not implemented), else None."""
+    areas = getattr(scene.lights, "areas", ())
+    pbr = next((o for o in scene.objects if o.material.shader == "pbr"), None)
+    if not areas or pbr is None:
+        return None
+    return ("lights.areas[0]", f'area lights do not light shader: pbr (material '
+            f'"{pbr.material.name}"): remove them or use shader: blinn_phong')
 
 
 def object_problems(name, mesh, material, what) -> list:
