@@ -39,7 +39,10 @@ class Bundle:
 
     def yaml(self) -> str:
         import yaml
-        return yaml.safe_dump(self.data, sort_keys=False, allow_unicode=True)
+        # libyaml's emitter when present (the representers, so the values, are the same): the
+        # pure-Python one took ~2/3 of a client's per-scene cost in a Dask batch
+        return yaml.dump(self.data, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper),
+                         sort_keys=False, allow_unicode=True)
 
     def blobs(self) -> list:
         """Distinct content hashes, in a stable order."""
@@ -144,6 +147,9 @@ _MTL_MAPS = {"map_kd", "map_ka", "map_ks", "map_ns", "map_d", "map_bump", "bump"
 def _text_lines(path: Path, keyword: bytes):
     with _open(path, "mesh") as f:
         data = f.read()
+    lowered = data.lower()
+    if not any(k in lowered for k in keyword.lower().split(b"|")):
+        return []                   # a mesh without the keyword: no regex over its lines
     pat = re.compile(rb"^[ \t]*(" + keyword + rb")[ \t]+([^\r\n]+)", re.M | re.I)
     return [(m.group(1).decode("latin-1").lower(), m.group(2).decode("utf-8", "replace").strip())
             for m in pat.finditer(data)]
@@ -264,7 +270,8 @@ def bundle_scene(scene, assets=()) -> tuple[Bundle, dict]:
     b = Bundle(data=data, files=file_list, key=_digest({"data": data, "files": file_list}),
                nbytes=nbytes)
     import yaml
-    if yaml.safe_load(b.yaml()) != data:        # a value YAML cannot carry exactly
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    if yaml.load(b.yaml(), Loader=loader) != data:      # a value YAML cannot carry exactly
         raise SceneError("the scene data does not survive a YAML round trip", file=label)
     return b, local
 
