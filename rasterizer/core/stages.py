@@ -103,10 +103,6 @@ I32_3, I64_3, F64_3, B_2 = (array(types.int32, 3), array(types.int64, 3), array(
 F64_4 = array(types.float64, 4)
 
 
-def tuple_of(*items):
-    return types.Tuple(items)
-
-
 def named_of(cls, *items):
     """The numba type of an instance of the NamedTuple class `cls` (a stage's named input or
     output) whose fields, in order, have the numba types `items`: what numba.typeof gives for

@@ -542,7 +542,7 @@ class ShadowMaps:
         rendered (the ones no receiver in view needed too)."""
         self.complete()
         s = self.specs[i]
-        o = int(self.out[2][i, SM_OFFSET])
+        o = int(self.out.map_table[i, SM_OFFSET])
         return self._maps[o:o + s.res * s.res].reshape(s.res, s.res)
 
 

@@ -411,6 +411,31 @@ def prepare(scene, aovs=()) -> PreparedScene:
         plans.append(plan_material(len(plans), mat, eff))
     stats = {"tessellated_triangles": 0, "tangent_fallback_vertices": 0,
              "tangent_degenerate_triangles": 0}
+    pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = _gather(
+        scene, plans, index, need, stats)
+    positions = _cat(pos, 3) if pos else np.zeros((0, 3), F32)
+    face_arr = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
+                else np.zeros((0, 3), np.int32))
+    normals = _cat(nrm, 3)
+    face_normals = face_normals_of(positions, face_arr) if normals is not None else None
+    lights = scene.lights.points
+    with np.errstate(over="ignore"):     # intensities beyond float32 become inf (shade caps them)
+        light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
+    return PreparedScene(
+        scene=scene, effects=effects, positions=positions, faces=face_arr,
+        tri_mat=np.concatenate(tri_mat) if tri_mat else np.zeros(0, np.int32),
+        tri_obj=np.concatenate(tri_obj) if tri_obj else np.zeros(0, np.int32),
+        obj_nmat=np.ascontiguousarray(obj_nmat, dtype=F32).reshape(-1, 3, 3), plans=plans,
+        light_pos=np.ascontiguousarray([l.position for l in lights], dtype=F32).reshape(-1, 3),
+        light_int=light_int, ambient=rgb32(scene.lights.ambient),
+        normals=normals, face_normals=face_normals, uvs=_cat(uv, 2), colors=_cat(col, 3),
+        tangents=_cat(tan, 4), uvlen=_cat(uvl, 2), objects=ranges, stats=stats,
+        seconds=time.perf_counter() - t0)
+
+
+def _gather(scene, plans, index, need, stats):
+    """Every object's world-space arrays (those the materials `need`), faces, per-triangle
+    material and object, normal matrix and ObjectRange, as lists in object order."""
     pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = ([] for _ in range(11))
     base = 0
     for i, obj in enumerate(scene.objects):
@@ -473,25 +498,7 @@ def prepare(scene, aovs=()) -> PreparedScene:
                                   None if m.uvs is None else m.uvs.copy(), m.faces.copy(),
                                   baked, "uvlen" in a))
         base += m.vertex_count
-
-    positions = _cat(pos, 3) if pos else np.zeros((0, 3), F32)
-    face_arr = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
-                else np.zeros((0, 3), np.int32))
-    normals = _cat(nrm, 3)
-    face_normals = face_normals_of(positions, face_arr) if normals is not None else None
-    lights = scene.lights.points
-    with np.errstate(over="ignore"):     # intensities beyond float32 become inf (shade caps them)
-        light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
-    return PreparedScene(
-        scene=scene, effects=effects, positions=positions, faces=face_arr,
-        tri_mat=np.concatenate(tri_mat) if tri_mat else np.zeros(0, np.int32),
-        tri_obj=np.concatenate(tri_obj) if tri_obj else np.zeros(0, np.int32),
-        obj_nmat=np.ascontiguousarray(obj_nmat, dtype=F32).reshape(-1, 3, 3), plans=plans,
-        light_pos=np.ascontiguousarray([l.position for l in lights], dtype=F32).reshape(-1, 3),
-        light_int=light_int, ambient=rgb32(scene.lights.ambient),
-        normals=normals, face_normals=face_normals, uvs=_cat(uv, 2), colors=_cat(col, 3),
-        tangents=_cat(tan, 4), uvlen=_cat(uvl, 2), objects=ranges, stats=stats,
-        seconds=time.perf_counter() - t0)
+    return pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges
 
 
 # ----------------------------------------------------------------------------- moving objects
