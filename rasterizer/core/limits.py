@@ -78,8 +78,17 @@ CAMERA_TYPES = ("perspective", "orthographic")
 NORMAL_MAP_SPACES = ("tangent", "object")
 DISPLACEMENT_MODES = ("geometry", "shading")
 TANGENT_FRAMES = ("per_pixel", "per_vertex")
-FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
-MIP_FILTERS = ("trilinear", "anisotropic")   # the filters that read mip levels (uv derivatives)
+# each texture filter and what it needs, the one place the rest reads: "mips" a mip chain built,
+# packed and budgeted (MIP_FILTERS), "derivatives" the samples' screen-space uv derivatives
+# computed (DERIVATIVE_FILTERS: trilinear picks its level from them, anisotropic walks the
+# footprint they span; a geometry displacement has none). A new filter: its line here and its
+# FILTER_* code below, its kernel branch (rasterizer.tiles.shade_step.sample_texture) and its
+# float64 twin (rasterizer.assets.sampler.sample_reference).
+FILTER_NEEDS = {"nearest": (), "bilinear": (), "trilinear": ("mips", "derivatives"),
+                "anisotropic": ("mips", "derivatives")}
+FILTERS = tuple(FILTER_NEEDS)
+MIP_FILTERS = tuple(f for f, n in FILTER_NEEDS.items() if "mips" in n)
+DERIVATIVE_FILTERS = tuple(f for f, n in FILTER_NEEDS.items() if "derivatives" in n)
 MAX_ANISOTROPY = 64               # texture max_anisotropy: taps along the footprint (default 16)
 WRAPS = ("repeat", "clamp", "mirror")
 TEXTURE_TYPES = ("image", "checker", "grid", "noise", "bricks_normal", "waves", "leaf")

@@ -7,7 +7,7 @@ reference of the shading-arithmetic knob) and the tests use it as the oracle of 
 """
 import numpy as np
 
-from rasterizer.core.limits import (MIP_FILTERS, LX_AREA_MAPS, LX_AX, LX_AZ, LX_BIAS, LX_BX,
+from rasterizer.core.limits import (DERIVATIVE_FILTERS, MIP_FILTERS, LX_AREA_MAPS, LX_AX, LX_AZ, LX_BIAS, LX_BX,
                                     LX_BZ, LX_DX, LX_DZ, LX_PCF, LX_PX, LX_PZ, LX_SHADOW, LX_SLOPE,
                                     LX_TYPE, MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A,
                                     SM_TEXEL_B, SUBPIXEL)
@@ -118,7 +118,7 @@ class _Samples:
             return sample_reference(src, u, v, filt, tex.wrap, duv=(duv[0][:, 0], duv[0][:, 1],
                                     duv[1][:, 0], duv[1][:, 1]),
                                     max_anisotropy=tex.max_anisotropy)
-        return sample_reference(src, u, v, filt, tex.wrap, self.lod_of(img) if filt in MIP_FILTERS
+        return sample_reference(src, u, v, filt, tex.wrap, self.lod_of(img) if filt in DERIVATIVE_FILTERS
                                 else None)
 
     def texture(self, tex):

@@ -5,17 +5,30 @@ Every stage and every kernel variant the renderer runs follows from this set; `r
 """
 from dataclasses import asdict, dataclass, field
 
-from rasterizer.core.limits import AOV_NAMES, MIP_FILTERS  # noqa: F401
+from typing import NamedTuple
+
+from rasterizer.core.limits import AOV_NAMES, DERIVATIVE_FILTERS, MIP_FILTERS, SHADERS  # noqa: F401
 from rasterizer.scene.lights import LIGHT_TYPES, LIGHT_WHAT
 
-_SHADER_ATTRS = {
-    "normal": ("normal",),
-    "depth": (),
-    "color": (),
-    "blinn_phong": ("position", "normal"),
-    "pbr": ("position", "normal"),
+
+class Shader(NamedTuple):
+    """What a shader reads: its vertex attributes (a material's maps and colour source add
+    theirs, material_effects), whether it has a colour source (color, texture or vertex
+    colours) and whether it lights the surface (the light table, shadows, specular)."""
+    reads: tuple
+    coloured: bool
+    lit: bool
+
+
+SHADER_NEEDS = {
+    "normal": Shader(("normal",), False, False),
+    "color": Shader((), True, False),
+    "depth": Shader((), False, False),
+    "blinn_phong": Shader(("position", "normal"), True, True),
+    "pbr": Shader(("position", "normal"), True, True),
 }
-_LIT = ("blinn_phong", "pbr")             # shaders that light the surface
+assert tuple(SHADER_NEEDS) == SHADERS
+_LIT = tuple(n for n, s in SHADER_NEEDS.items() if s.lit)     # shaders that light the surface
 
 
 @dataclass
@@ -183,25 +196,26 @@ class EffectSet:
 
 
 def material_effects(mat, n_lights: int) -> MaterialEffects:
-    attrs = list(_SHADER_ATTRS[mat.shader])
+    sh = SHADER_NEEDS[mat.shader]
+    attrs = list(sh.reads)
     texture = wrap = None
     mip = False
-    if mat.shader in ("color",) + _LIT:
+    if sh.coloured:
         if mat.color_source == "vertex":
             attrs.append("color")
         elif mat.color_source == "texture" and mat.texture is not None:
             attrs.append("uv")
             texture, wrap = mat.texture.filter, mat.texture.wrap
-            mip = texture in MIP_FILTERS
+            mip = texture in DERIVATIVE_FILTERS
             if getattr(mat, "vertex_tint", False):
                 attrs.append("color")
     specular = mat.shader == "blinn_phong" and n_lights > 0 and bool((mat.ks > 0).any())
-    lit = mat.shader in ("normal",) + _LIT     # shaders that look at the normal
+    lit = "normal" in sh.reads                  # shaders that look at the normal
     pbr_maps = tuple(k for k in ("metallic_roughness", "occlusion", "emissive_texture")
                      if mat.shader == "pbr" and getattr(mat, k, None) is not None)
     if pbr_maps:
         attrs.append("uv")
-        mip = mip or any(getattr(mat, k).filter in MIP_FILTERS for k in pbr_maps)
+        mip = mip or any(getattr(mat, k).filter in DERIVATIVE_FILTERS for k in pbr_maps)
     nmap = getattr(mat, "normal_map", None) if lit else None
     bump = getattr(mat, "bump", None) if lit else None
     disp = getattr(mat, "displacement", None)
@@ -209,27 +223,27 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
     if nmap is not None:
         extra["normal_map"] = nmap.space
         extra["normal_map_filter"] = nmap.texture.filter
-        mip = mip or nmap.texture.filter in MIP_FILTERS      # uv derivatives serve both maps
+        mip = mip or nmap.texture.filter in DERIVATIVE_FILTERS      # uv derivatives serve both maps
         attrs += ["uv", "normal"] + (["tangent"] if nmap.space == "tangent" else [])
     # height maps are sampled at (u, v), (u + 1/w, v), (u, v + 1/h) with their own filter, all
     # three taps in the same mip level (trilinear: from the uv derivatives, like colour textures)
     if bump is not None:
         extra["bump"] = "scaled" if bump.height_scale is not None else "course"
         extra["height_filter"] = bump.texture.filter
-        mip = mip or bump.texture.filter in MIP_FILTERS
+        mip = mip or bump.texture.filter in DERIVATIVE_FILTERS
         attrs += ["uv", "normal", "tangent"] + (["uvlen"] if bump.height_scale is not None else [])
     if disp is not None:
         extra["displacement"] = disp.mode
         if disp.mode == "shading":
             extra["height_filter"] = disp.texture.filter
-            mip = mip or disp.texture.filter in MIP_FILTERS
+            mip = mip or disp.texture.filter in DERIVATIVE_FILTERS
             attrs += ["uv", "normal", "tangent", "uvlen"] + (["position"] if mat.shader == "blinn_phong" else [])
         else:
             extra["tessellation"] = (f"adaptive <={disp.budget_px:g}px (max {disp.subdivisions})"
                                      if disp.budget_px else f"uniform x{disp.subdivisions}")
     if mat.alpha_mode != "opaque":
         extra["alpha_mode"] = mat.alpha_mode
-        if mat.shader in ("color",) + _LIT and texture is not None and \
+        if sh.coloured and texture is not None and \
                 _has_alpha(mat.texture):
             extra["alpha_texture"] = True
     if "tangent" in attrs:
@@ -237,9 +251,9 @@ def material_effects(mat, n_lights: int) -> MaterialEffects:
         extra["tangent_frame"] = getattr(mat, "tangent_frame", "per_pixel")
     return MaterialEffects(
         name=mat.name, shader=mat.shader, attributes=tuple(sorted(set(attrs))),
-        color_source=mat.color_source if mat.shader in ("color",) + _LIT else "none",
+        color_source=mat.color_source if sh.coloured else "none",
         texture=texture, wrap=wrap, mipmaps=mip, specular=specular,
-        lights=n_lights if mat.shader in _LIT else 0, pbr_maps=pbr_maps, **extra)
+        lights=n_lights if sh.lit else 0, pbr_maps=pbr_maps, **extra)
 
 
 def _has_alpha(tex) -> bool:

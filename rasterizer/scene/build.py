@@ -21,7 +21,7 @@ import numpy as np
 from rasterizer.assets.gltf import is_gltf
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, is_pipe
-from rasterizer.core.limits import MESH_EXTENSIONS, MIP_FILTERS
+from rasterizer.core.limits import DERIVATIVE_FILTERS, MESH_EXTENSIONS
 from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
@@ -352,7 +352,7 @@ class _Builder:
                        f'course parameters kh, kn')
         tex = self.map_texture(path + ("texture",), d["texture"], use, textures)
         if cls is Displacement and vals.get("mode", "geometry") == "geometry" and \
-                tex.filter in MIP_FILTERS:
+                tex.filter in DERIVATIVE_FILTERS:
             t = d["texture"]
             v.fail(("textures", t, "filter") if isinstance(t, str) else path + ("texture", "filter"),
                    DISPLACEMENT_TRILINEAR)

@@ -23,7 +23,7 @@ from rasterizer.core.errors import SceneError
 from rasterizer.core.keys import (REQUIRED, RGB, Bool, ByteSize, Choice, Custom, Int, Number,
                                   OrNull, Text, Vec, coerce, key, keys_of, parse_arg, show, strict,
                                   suggest)
-from rasterizer.core.limits import (MIP_FILTERS, BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
+from rasterizer.core.limits import (DERIVATIVE_FILTERS, BUMP_KN, COLOR_SPACES, COVERAGE_MODES, CULL_MODES, DEFAULT_TILE,
                                     DISPLACEMENT_MODES, INTERPOLATIONS, MAX_EXPOSURE,
                                     MAX_SAMPLES_TOTAL, MAX_SIZE, MAX_SUBDIVISIONS,
                                     NORMAL_MAP_SPACES, PRECISIONS, SAMPLE_COUNTS, SHADERS,
@@ -196,7 +196,7 @@ class Displacement:
     def __post_init__(self):
         coerce(self, "Displacement")
         self.texture = _map_texture(self.texture, "Displacement")
-        if self.mode == "geometry" and self.texture.filter in MIP_FILTERS:
+        if self.mode == "geometry" and self.texture.filter in DERIVATIVE_FILTERS:
             raise SceneError(DISPLACEMENT_TRILINEAR, key="Displacement(texture.filter)")
 
 

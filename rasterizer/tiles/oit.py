@@ -35,10 +35,9 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, FILTER_TRILINEAR, MF_CUTOFF,
-                                    MF_OPACITY, MI_ALPHA_MODE, MI_ALPHA_TEX, MI_MIPMAPS,
-                                    OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, SUBPIXEL, SUBPIXEL_F,
-                                    TI_FILTER, TILE_BLOCK, TS_FRAGMENTS)
+from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, MF_CUTOFF, MF_OPACITY, MI_ALPHA_MODE,
+                                    MI_ALPHA_TEX, MI_MIPMAPS, OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED,
+                                    SUBPIXEL, SUBPIXEL_F, TILE_BLOCK, TS_FRAGMENTS)
 from rasterizer.tiles.raster import _bary_eval, bary_plane
 from typing import NamedTuple
 
@@ -120,7 +119,7 @@ def alpha_block(tab, mt, m, f, idx, b0, b1, geo, attrs, mats, B, BI):
     mip = mat_i[mt, MI_MIPMAPS] != 0
     invoke(tab, S_INTERPOLATE, (m, np.int64(ATTR_UV), mip, f, idx, b0, b1, geo, attrs, B, BI))
     sample_texture(tab, at, mats, B[R_UV:R_UV + 2], B[R_DUV:R_DUV + 4],
-                   mip and mats.tex_i[at, TI_FILTER] == FILTER_TRILINEAR, m, alp, BI,
+                   mip, m, alp, BI,
                    B[R_WTS:R_WTS + 3])
     for k in range(m):
         alp[0, k] = alp[0, k] * op

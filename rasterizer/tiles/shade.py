@@ -88,8 +88,8 @@ def _lod(duv, k, w, h):
 def sample_block(data, lut, levels, l0, nlev, filt, wrap, uv, duv, use_duv, m, out, taps, wts,
                  lev):
     """Texture lookups for uvs uv[:, :m] -> out[:, :m] (RGB); the texture's mip levels are rows
-    l0 .. l0 + nlev - 1 of `levels`. duv (4, >= m): uv derivatives for the mip level, used when
-    use_duv (trilinear). lut: None for float32 texels, else the (C, 256) decode table of 8-bit
+    l0 .. l0 + nlev - 1 of `levels`. duv (4, >= m): uv derivatives for the mip level, given when
+    use_duv (the material computes them); only trilinear reads them (the rule, here alone). lut: None for float32 texels, else the (C, 256) decode table of 8-bit
     texels. taps (4, >= m) int64, wts (3, >= m) float32, lev (>= m) int64: scratch.
 
     Nearest: texel column floor(u*w) and row floor(v*h) from the bottom. Bilinear: texel

@@ -29,7 +29,7 @@ from rasterizer.tiles.pbr import shade_pbr_lit
 from rasterizer.core.limits import (MF_AO_STRENGTH, MF_EMISSIVE, MF_METALLIC, MF_ROUGHNESS,
                                     MI_AO_TEX, MI_EM_TEX, MI_MR_TEX, SHADER_PBR)
 from rasterizer.core.limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR_TANGENT, ATTR_UV,
-                                    ATTR_UVLEN, FILTER_ANISOTROPIC, FILTER_TRILINEAR, KD_MULT_BASE,
+                                    ATTR_UVLEN, FILTER_ANISOTROPIC, KD_MULT_BASE,
                                     KD_MULT_VERTEX, MF_BASE, MF_BUMP_C1, MF_BUMP_C2, MF_DISP, MF_KA,
                                     MF_KS, MF_MID, MF_NMAP_STRENGTH, MF_SHININESS, MI_ATTRS,
                                     MI_BUMP_MOVES, MI_BUMP_SCALED, MI_BUMP_TEX, MI_KA_KD,
@@ -188,7 +188,9 @@ def tick_phase(prof, w, ph, c0):
 
 @njit(**INTERNAL)
 def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
-    """Texture row ti of the packed tables sampled at uv[:, :m] -> out[:, :m]."""
+    """Texture row ti of the packed tables sampled at uv[:, :m] -> out[:, :m]; use_duv: the
+    material computes uv derivatives duv (MI_MIPMAPS: some texture of it needs them,
+    limits.DERIVATIVE_FILTERS); each filter's kernel decides what it does with them."""
     tex_i, levels = mats.tex_i, mats.levels
     l0 = tex_i[ti, TI_LEVEL0]
     nl = tex_i[ti, TI_NLEVELS]
@@ -212,8 +214,7 @@ def unpremultiply(tab, at, mats, uv, duv, mip, m, kd, B, BI):
     """A blend material's texel alpha (texture row at) -> B[R_ALP] (read by rasterizer.tiles.oit), and
     its premultiplied texel colour kd divided by it (0 where the alpha is 0)."""
     alp = B[R_ALP:R_ALP + 3]
-    sample_texture(tab, at, mats, uv, duv, mip and mats.tex_i[at, TI_FILTER] == FILTER_TRILINEAR,
-                   m, alp, BI, B[R_WTS:R_WTS + 3])
+    sample_texture(tab, at, mats, uv, duv, mip, m, alp, BI, B[R_WTS:R_WTS + 3])
     for k in range(m):
         a = alp[0, k]
         inv = F(1) / a if a > F(0) else F(0)
@@ -225,7 +226,7 @@ def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
     """Shader pbr's per-sample inputs -> B rows R_MRA (metallic = factor x texel B, roughness =
     factor x texel G, occlusion = 1 + strength x (texel R - 1)) and R_EM (emissive factor x
     texel)."""
-    mat_i, mat_f, tex_i = mats.mat_i, mats.mat_f, mats.tex_i
+    mat_i, mat_f = mats.mat_i, mats.mat_f
     mra, em, tx = B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3], B[R_TX:R_TX + 3]
     met, rough = mat_f[mt, MF_METALLIC], mat_f[mt, MF_ROUGHNESS]
     for k in range(m):
@@ -234,15 +235,13 @@ def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
         mra[2, k] = F(1)
     t = mat_i[mt, MI_MR_TEX]
     if t >= 0:
-        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
-                       m, tx, BI, wts)
+        sample_texture(tab, t, mats, uv, duv, mip, m, tx, BI, wts)
         for k in range(m):
             mra[0, k] = met * tx[2, k]
             mra[1, k] = rough * tx[1, k]
     t = mat_i[mt, MI_AO_TEX]
     if t >= 0:
-        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
-                       m, tx, BI, wts)
+        sample_texture(tab, t, mats, uv, duv, mip, m, tx, BI, wts)
         s = mat_f[mt, MF_AO_STRENGTH]
         for k in range(m):
             mra[2, k] = F(1) + s * (tx[0, k] - F(1))
@@ -252,8 +251,7 @@ def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
             em[c, k] = e
     t = mat_i[mt, MI_EM_TEX]
     if t >= 0:
-        sample_texture(tab, t, mats, uv, duv, mip and tex_i[t, TI_FILTER] == FILTER_TRILINEAR,
-                       m, tx, BI, wts)
+        sample_texture(tab, t, mats, uv, duv, mip, m, tx, BI, wts)
         for c in range(3):
             for k in range(m):
                 em[c, k] = em[c, k] * tx[c, k]
@@ -287,8 +285,7 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     nt = mat_i[mt, MI_NMAP_TEX]
     if nt >= 0:
         texel = B[R_NMT:R_NMT + 3]
-        sample_texture(tab, nt, mats, uv, duv, mip and tex_i[nt, TI_FILTER] == FILTER_TRILINEAR,
-                       m, texel, BI, wts)
+        sample_texture(tab, nt, mats, uv, duv, mip, m, texel, BI, wts)
         strength = mat_f[mt, MF_NMAP_STRENGTH]
         flip = mat_i[mt, MI_NMAP_FLIP] != 0
         obj = BI[I_OBJ]
@@ -305,19 +302,18 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
         # h at (u, v), (u + 1/w, v), (u, v + 1/h) (level-0 texels): three lookups with the map's
         # filter, trilinear ones all in the mip level of the sample's uv derivatives
         h0, hu, hv, suv = B[R_H0:R_H0 + 3], B[R_HU:R_HU + 3], B[R_HV:R_HV + 3], B[R_SUV:R_SUV + 2]
-        tri = mip and tex_i[bt, TI_FILTER] == FILTER_TRILINEAR
-        sample_texture(tab, bt, mats, uv, duv, tri, m, h0, BI, wts)
+        sample_texture(tab, bt, mats, uv, duv, mip, m, h0, BI, wts)
         l0 = tex_i[bt, TI_LEVEL0]
         du = F(1) / F(levels[l0, 1])
         dv = F(1) / F(levels[l0, 2])
         for k in range(m):
             suv[0, k] = uv[0, k] + du
             suv[1, k] = uv[1, k]
-        sample_texture(tab, bt, mats, suv, duv, tri, m, hu, BI, wts)
+        sample_texture(tab, bt, mats, suv, duv, mip, m, hu, BI, wts)
         for k in range(m):
             suv[0, k] = uv[0, k]
             suv[1, k] = uv[1, k] + dv
-        sample_texture(tab, bt, mats, suv, duv, tri, m, hv, BI, wts)
+        sample_texture(tab, bt, mats, suv, duv, mip, m, hv, BI, wts)
         c1, c2 = mat_f[mt, MF_BUMP_C1], mat_f[mt, MF_BUMP_C2]
         disp, mid = mat_f[mt, MF_DISP], mat_f[mt, MF_MID]
         moves = mat_i[mt, MI_BUMP_MOVES] != 0
@@ -350,8 +346,7 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     # colour, or the material colour
     kt = mat_i[mt, MI_KD_TEX]
     if kt >= 0:
-        sample_texture(tab, kt, mats, uv, duv, mip and tex_i[kt, TI_FILTER] == FILTER_TRILINEAR,
-                       m, kd, BI, wts)
+        sample_texture(tab, kt, mats, uv, duv, mip, m, kd, BI, wts)
         if mat_i[mt, MI_ALPHA_MODE] == ALPHA_BLEND and mat_i[mt, MI_ALPHA_TEX] >= 0:
             unpremultiply(tab, mat_i[mt, MI_ALPHA_TEX], mats, uv, duv, mip, m, kd, B, BI)
         mult = mat_i[mt, MI_KD_MULT]
