@@ -110,10 +110,14 @@ def _light_slots(R, packed) -> list:
 
 
 def _light_kernels(R, packed):
-    """The lighting stages and, for shadows, the depth-only map loop."""
+    """The lighting stages and, for shadows, the depth-only map loop and the receivers' map
+    rectangles (frame.receivers.map_rects, run when some object has vertices)."""
     if not _light_table(R):
         return 0
-    return len(_light_slots(R, packed)) + (1 if R.scene.lights.shadowed() else 0)
+    maps = 0
+    if R.scene.lights.shadowed():
+        maps = 1 + (1 if R.prepared.positions.shape[0] > 0 else 0)
+    return len(_light_slots(R, packed)) + maps
 
 
 # ----------------------------------------------------------------------------- from Python
