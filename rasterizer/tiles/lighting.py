@@ -247,6 +247,24 @@ def _cube_face_of(x, y, z, px, py, pz):
                      np.float64(z) - np.float64(pz))
 
 
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _start_block(m, pos, nrm, ka, ambient, eye, blk):
+    """blk rows N (unit normals), V (unit directions to the eye) and RGB = ka * Ia."""
+    eps = F(1e-30)
+    for k in range(m):
+        nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
+        n2 = nx * nx + ny * ny + nz * nz
+        ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
+        blk[0, k], blk[1, k], blk[2, k] = nx * ninv, ny * ninv, nz * ninv
+        vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
+        v2 = vx * vx + vy * vy + vz * vz
+        vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
+        blk[3, k], blk[4, k], blk[5, k] = vx * vinv, vy * vinv, vz * vinv
+        blk[6, k] = ka[0] * ambient[0]
+        blk[7, k] = ka[1] * ambient[1]
+        blk[8, k] = ka[2] * ambient[2]
+
+
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, lights, eye, smap,
                  sinfo, blk, rgb):
@@ -263,16 +281,7 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
     eps = F(1e-30)
     Nx, Ny, Nz, Vx, Vy, Vz = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
     R, G, B, Att, Ndh, Spec = blk[6], blk[7], blk[8], blk[9], blk[10], blk[11]
-    for k in range(m):
-        nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
-        n2 = nx * nx + ny * ny + nz * nz
-        ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
-        Nx[k], Ny[k], Nz[k] = nx * ninv, ny * ninv, nz * ninv
-        vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
-        v2 = vx * vx + vy * vy + vz * vz
-        vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
-        Vx[k], Vy[k], Vz[k] = vx * vinv, vy * vinv, vz * vinv
-        R[k], G[k], B[k] = ka[0] * ambient[0], ka[1] * ambient[1], ka[2] * ambient[2]
+    _start_block(m, pos, nrm, ka, ambient, eye, blk)
     for j in range(nl):
         L = lights[j]
         typ = L[LX_TYPE]
