@@ -59,7 +59,7 @@ from rasterizer.core.limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES,
 from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from rasterizer.tiles.encode import encode_row
 from rasterizer.core.sched import cycles, enter, take_two_ended
-from rasterizer.core.stages import (B_1, BOOL, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
+from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
                                     I32_2, I64, I64_1, I64_2, NONE, U8_1, U8_3, invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
 from rasterizer.tiles.shade_step import (ATTRIBUTES, BLOCK_IROWS, BLOCK_ROWS, MATERIALS, SCR,
@@ -105,14 +105,19 @@ def outputs_type(image8):
 # 2. list the samples to shade
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
-def list_samples(px0, py0, px1, py1, j0, zt, et, geo, pl, have, L_i, L_f, L_w, slot, vis, res):
-    """Turn the tile's winners (et) into the list of samples to shade: L_i frame sample index
-    (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey; slot[local sample] = its list
-    entry (the shared one with per-pixel shading) or -1 (background). Barycentric planes are
-    made once per bin entry that won a sample (pl, have; raster.bary_plane). vis: None, or the
-    frame's visibility buffers, written for every sample of the tile (b0/b1 at the sample
-    itself).
+def list_samples(t, w, geo, scr, vis):
+    """Turn tile t's winners (worker w's scratch: et, depth keys zt) into the list of samples to
+    shade: L_i frame sample index (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey;
+    slot[local sample] = its list entry (the shared one with per-pixel shading) or -1
+    (background). Barycentric planes are made once per bin entry that won a sample (pl, have;
+    raster.bary_plane). vis: None, or the frame's visibility buffers, written for every sample
+    of the tile (b0/b1 at the sample itself).
     res[:3] <- (covered samples, clamped barycentrics, list length)."""
+    px0, py0, px1, py1 = tile_box(geo, t)
+    j0 = geo.bin_off[t]
+    sf, si, sl = scr.floats[w], scr.ints[w], scr.lists[w]
+    zt, et, slot, L_w = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_W:SF_W + 3]
+    L_i, L_f, res, pl, have = sl[SL_IDX], sl[SL_TRI], sl[SL_RES], scr.planes[w], scr.have[w]
     offs, width, bin_items, orig = geo.offs, geo.width, geo.bin_items, geo.orig
     pixel_rate = geo.pixel_rate
     S = offs.shape[0]
@@ -287,10 +292,8 @@ _RASTER_ARGS = (I64, I64, I64, I64, I64, I64, I32_1, I64_2, I32_2, F64_2, I64_2)
 S_RASTER = st.declare("raster.raster_tile", raster_tile, _RASTER_ARGS + (NONE, F32_1, I32_1, I64_2))
 S_RASTER_FLOAT = st.declare("raster.raster_tile/float", raster_tile,
                             _RASTER_ARGS + (F32_2, F32_1, I32_1, I64_2))
-_LIST_ARGS = (I64, I64, I64, I64, I64, F32_1, I32_1, GEOMETRY, F64_2, B_1, I64_1, I64_1, F32_2,
-              I32_1)
-S_LIST = st.declare("tiles.list_samples", list_samples, _LIST_ARGS + (NONE, I64_1))
-S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, _LIST_ARGS + (VIS, I64_1))
+S_LIST = st.declare("tiles.list_samples", list_samples, (I64, I64, GEOMETRY, SCR, NONE))
+S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, (I64, I64, GEOMETRY, SCR, VIS))
 S_RESOLVE = st.declare("tiles.resolve_tile", resolve_tile,
                        (I64, I64, I64, I64, I64, I32_1, F32_2, F32_1, F32_3))
 S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
@@ -341,9 +344,7 @@ def _cover(tab, t, w, geo, attrs, mats, scr, fverts, vis, prof, oit):
     j0 = geo.bin_off[t]
     j1 = geo.bin_off[t + 1]
     c0 = cycles() if prof is not None else 0
-    sf, si, sl = scr.floats[w], scr.ints[w], scr.lists[w]
-    zt, et, slot, lw, res = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_W:SF_W + 3], sl[SL_RES]
-    pl, have, so = scr.planes[w], scr.have[w], scr.lanes[w]
+    zt, et, have, so = scr.floats[w][SF_Z], scr.ints[w][SI_WIN], scr.have[w], scr.lanes[w]
     jr = j1 if oit is None else oit.split[t, 0]      # the opaque entries come first
     if fverts is None:
         invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
@@ -357,12 +358,10 @@ def _cover(tab, t, w, geo, attrs, mats, scr, fverts, vis, prof, oit):
         invoke(tab, S_MASK, (tab, t, w, geo, attrs, mats, scr, oit))
     c0 = tick_phase(prof, w, PH_RASTER, c0)
     if vis is None:
-        invoke(tab, S_LIST, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, sl[SL_IDX],
-                             sl[SL_TRI], lw, slot, None, res))
+        invoke(tab, S_LIST, (t, w, geo, scr, None))
     else:
-        invoke(tab, S_LIST_VIS, (px0, py0, px1, py1, j0, zt, et, geo, pl, have, sl[SL_IDX],
-                                 sl[SL_TRI], lw, slot, vis, res))
-        vis.clean[t] = 1 if res[0] == 0 else 0
+        invoke(tab, S_LIST_VIS, (t, w, geo, scr, vis))
+        vis.clean[t] = 1 if scr.lists[w][SL_RES, 0] == 0 else 0
     tick_phase(prof, w, PH_LIST, c0)
 
 
