@@ -106,22 +106,18 @@ def outputs_type(image8):
 # ---------------------------------------------------------------------------------------------
 @njit(**INTERNAL)
 def list_samples(t, w, geo, scr, vis):
-    """Turn tile t's winners (worker w's scratch: et, depth keys zt) into the list of samples to
-    shade: L_i frame sample index (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey;
-    slot[local sample] = its list entry (the shared one with per-pixel shading) or -1
-    (background). Barycentric planes are made once per bin entry that won a sample (pl, have;
-    raster.bary_plane). vis: None, or the frame's visibility buffers, written for every sample
-    of the tile (b0/b1 at the sample itself).
+    """Tile t's winners (worker w's et, zt) -> the list of samples to shade: L_i frame sample
+    (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey; slot[local sample] = its entry
+    (shared per pixel and triangle with per-pixel shading) or -1 (background). Planes are made
+    once per bin entry that won a sample (pl, have; raster.bary_plane). vis: None, or the
+    frame's visibility buffers, written for every sample of the tile (b0/b1 at the sample).
     res[:3] <- (covered samples, clamped barycentrics, list length)."""
     px0, py0, px1, py1 = tile_box(geo, t)
-    j0 = geo.bin_off[t]
-    sf, si, sl = scr.floats[w], scr.ints[w], scr.lists[w]
+    j0, sf, si, sl = geo.bin_off[t], scr.floats[w], scr.ints[w], scr.lists[w]
     zt, et, slot, L_w = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_W:SF_W + 3]
     L_i, L_f, res, pl, have = sl[SL_IDX], sl[SL_TRI], sl[SL_RES], scr.planes[w], scr.have[w]
     offs, width, bin_items, orig = geo.offs, geo.width, geo.bin_items, geo.orig
-    pixel_rate = geo.pixel_rate
-    S = offs.shape[0]
-    tw = px1 - px0
+    pixel_rate, S, tw = geo.pixel_rate, offs.shape[0], px1 - px0
     n = 0
     covered = 0
     clamped = 0
