@@ -258,29 +258,14 @@ def pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts):
 
 
 @njit(**INTERNAL)
-def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
-    """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
-    depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
-    counts: the tile's stats row (which effects ran)."""
+def surface_detail(tab, mt, m, f, attrs, mats, B, BI, counts, mip):
+    """The normal map and bump of material mt on samples :m (B's normals, tangents and, for a
+    bump that moves, positions)."""
     tri_obj, obj_nmat = attrs.tri_obj, attrs.obj_nmat
     mat_i, mat_f, tex_i, levels = mats.mat_i, mats.mat_f, mats.tex_i, mats.levels
-    ambient, eye, depth = mats.ambient, mats.eye, mats.depth
-    code = mat_i[mt, MI_SHADER]
-    rgb = B[R_RGB:R_RGB + 3]
-    if code == SHADER_REFERENCE:          # render.precision float64: shaded in NumPy afterwards
-        for c in range(3):
-            for k in range(m):
-                rgb[c, k] = F(0)
-        return
-    c0 = cycles() if prof is not None else 0
-    bits = mat_i[mt, MI_ATTRS]
-    mip = mat_i[mt, MI_MIPMAPS] != 0
-    if bits != 0:
-        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, geo, attrs, B, BI))
-    c0 = tick_phase(prof, w, PH_INTERPOLATE, c0)
     pos, nrm, uv = B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_UV:R_UV + 2]
-    col, tan, uvl = B[R_COL:R_COL + 3], B[R_TAN:R_TAN + 4], B[R_UVL:R_UVL + 2]
-    duv, kd, wts = B[R_DUV:R_DUV + 4], B[R_KD:R_KD + 3], B[R_WTS:R_WTS + 3]
+    tan, uvl = B[R_TAN:R_TAN + 4], B[R_UVL:R_UVL + 2]
+    duv, wts = B[R_DUV:R_DUV + 4], B[R_WTS:R_WTS + 3]
     per_pixel = mat_i[mt, MI_PER_PIXEL] != 0
     nt = mat_i[mt, MI_NMAP_TEX]
     if nt >= 0:
@@ -332,16 +317,14 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
                                  mid))
         counts[TS_BUMPED] += m
 
-    if code == SHADER_NORMAL:
-        c0 = tick_phase(prof, w, PH_TEXTURE, c0)
-        invoke(tab, S_NORMAL, (m, nrm, rgb))
-        tick_phase(prof, w, PH_SHADE, c0)
-        return
-    if code == SHADER_DEPTH:
-        c0 = tick_phase(prof, w, PH_TEXTURE, c0)
-        invoke(tab, S_DEPTH, (m, z, depth[0], depth[1], depth[2] != 0.0, rgb))
-        tick_phase(prof, w, PH_SHADE, c0)
-        return
+
+
+@njit(**INTERNAL)
+def material_kd(tab, mt, m, bits, mats, B, BI, counts, mip):
+    """kd of material mt on samples :m -> B[R_KD:R_KD + 3]."""
+    mat_i, mat_f = mats.mat_i, mats.mat_f
+    uv, col, duv = B[R_UV:R_UV + 2], B[R_COL:R_COL + 3], B[R_DUV:R_DUV + 4]
+    kd, wts = B[R_KD:R_KD + 3], B[R_WTS:R_WTS + 3]
     # kd per sample: the texel (times the vertex colour or the material colour), the vertex
     # colour, or the material colour
     kt = mat_i[mt, MI_KD_TEX]
@@ -369,9 +352,14 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
             b = mat_f[mt, MF_BASE + c]
             for k in range(m):
                 kd[c, k] = b
-    if code == SHADER_PBR:
-        pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts)
-    c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+
+
+@njit(**INTERNAL)
+def shade_code(tab, code, mt, m, f, attrs, mats, B, counts):
+    """Material mt's shader (colour, Blinn-Phong or pbr) on samples :m -> B[R_RGB:R_RGB + 3]."""
+    mat_i, mat_f = mats.mat_i, mats.mat_f
+    ambient, eye = mats.ambient, mats.eye
+    rgb, pos, nrm, kd = B[R_RGB:R_RGB + 3], B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_KD:R_KD + 3]
     if code == SHADER_COLOR:
         for c in range(3):
             for k in range(m):
@@ -402,6 +390,46 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
                       B[R_EM:R_EM + 3], ambient, mats.lights, eye, mats.shadow_maps,
                       mats.map_table, B[R_BLK:R_BLK + 12], rgb)
         counts[TS_LIT] += m
+
+
+@njit(**INTERNAL)
+def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
+    """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
+    depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
+    counts: the tile's stats row (which effects ran)."""
+    mat_i, depth = mats.mat_i, mats.depth
+    code = mat_i[mt, MI_SHADER]
+    rgb = B[R_RGB:R_RGB + 3]
+    if code == SHADER_REFERENCE:          # render.precision float64: shaded in NumPy afterwards
+        for c in range(3):
+            for k in range(m):
+                rgb[c, k] = F(0)
+        return
+    c0 = cycles() if prof is not None else 0
+    bits = mat_i[mt, MI_ATTRS]
+    mip = mat_i[mt, MI_MIPMAPS] != 0
+    if bits != 0:
+        invoke(tab, S_INTERPOLATE, (m, bits, mip, f, idx, b0, b1, geo, attrs, B, BI))
+    c0 = tick_phase(prof, w, PH_INTERPOLATE, c0)
+    nrm, uv = B[R_NRM:R_NRM + 3], B[R_UV:R_UV + 2]
+    duv, wts = B[R_DUV:R_DUV + 4], B[R_WTS:R_WTS + 3]
+    surface_detail(tab, mt, m, f, attrs, mats, B, BI, counts, mip)
+
+    if code == SHADER_NORMAL:
+        c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+        invoke(tab, S_NORMAL, (m, nrm, rgb))
+        tick_phase(prof, w, PH_SHADE, c0)
+        return
+    if code == SHADER_DEPTH:
+        c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+        invoke(tab, S_DEPTH, (m, z, depth[0], depth[1], depth[2] != 0.0, rgb))
+        tick_phase(prof, w, PH_SHADE, c0)
+        return
+    material_kd(tab, mt, m, bits, mats, B, BI, counts, mip)
+    if code == SHADER_PBR:
+        pbr_inputs(tab, mt, m, uv, duv, mip, mats, B, BI, wts)
+    c0 = tick_phase(prof, w, PH_TEXTURE, c0)
+    shade_code(tab, code, mt, m, f, attrs, mats, B, counts)
     tick_phase(prof, w, PH_SHADE, c0)
 
 
