@@ -133,20 +133,8 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
     (pcf_bilinear). U, V: float32 scratch rows of >= m."""
     m0 = np.int64(L[LX_SHADOW])
     point = L[LX_TYPE] == LIGHT_POINT
-    directional = L[LX_TYPE] == LIGHT_DIRECTIONAL
     px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
-    dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
-    eps = F(1e-30)
-    for k in range(m):
-        if directional:
-            lx, ly, lz = -dx, -dy, -dz
-        else:
-            lx, ly, lz = px - pos[0, k], py - pos[1, k], pz - pos[2, k]
-            r2 = lx * lx + ly * ly + lz * lz
-            linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
-            lx, ly, lz = lx * linv, ly * linv, lz * linv
-        g = f[k]
-        out[k] = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly + face_normals[g, 2] * lz)
+    face_cos(m, pos, f, face_normals, L, out)
     row = sinfo[m0]
     res = np.int64(row[SM_RES])              # every face of a cube has the same size
     resf = np.float64(res)
@@ -207,6 +195,16 @@ def shadow_block(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
     if L[LX_PCF] == F(2):
         shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out)
         return
+    face_cos(m, pos, f, face_normals, L, out)
+    for k in range(m):
+        out[k] = shadow_visibility(np.float64(pos[0, k]), np.float64(pos[1, k]),
+                                   np.float64(pos[2, k]), out[k], L, smap, sinfo)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def face_cos(m, pos, f, face_normals, L, out):
+    """out[k] <- |cos| of the angle between sample k's face normal and the direction to light
+    row L (l as shade_lights computes it): what the slope bias of a shadow lookup scales with."""
     directional = L[LX_TYPE] == LIGHT_DIRECTIONAL
     px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
     dx, dy, dz = L[LX_DX], L[LX_DY], L[LX_DZ]
@@ -220,9 +218,7 @@ def shadow_block(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
             linv = F(1) / F(math.sqrt(r2)) if r2 > eps else F(0)
             lx, ly, lz = lx * linv, ly * linv, lz * linv
         g = f[k]
-        cos_t = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly + face_normals[g, 2] * lz)
-        out[k] = shadow_visibility(np.float64(pos[0, k]), np.float64(pos[1, k]),
-                                   np.float64(pos[2, k]), cos_t, L, smap, sinfo)
+        out[k] = abs(face_normals[g, 0] * lx + face_normals[g, 1] * ly + face_normals[g, 2] * lz)
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -248,8 +244,9 @@ def _cube_face_of(x, y, z, px, py, pz):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def _start_block(m, pos, nrm, ka, ambient, eye, blk):
-    """blk rows N (unit normals), V (unit directions to the eye) and RGB = ka * Ia."""
+def unit_nv(m, pos, nrm, eye, blk):
+    """blk rows 0-2 <- the unit normals of samples :m, rows 3-5 <- their unit directions to the
+    eye (zero vectors stay zero). Every shader's first step (Blinn-Phong, pbr)."""
     eps = F(1e-30)
     for k in range(m):
         nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
@@ -260,6 +257,13 @@ def _start_block(m, pos, nrm, ka, ambient, eye, blk):
         v2 = vx * vx + vy * vy + vz * vz
         vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
         blk[3, k], blk[4, k], blk[5, k] = vx * vinv, vy * vinv, vz * vinv
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _start_block(m, pos, nrm, ka, ambient, eye, blk):
+    """blk rows N (unit normals), V (unit directions to the eye) and RGB = ka * Ia."""
+    unit_nv(m, pos, nrm, eye, blk)
+    for k in range(m):
         blk[6, k] = ka[0] * ambient[0]
         blk[7, k] = ka[1] * ambient[1]
         blk[8, k] = ka[2] * ambient[2]

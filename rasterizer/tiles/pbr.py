@@ -39,7 +39,7 @@ from rasterizer.core.limits import (LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
 from rasterizer.scene.lights import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT
-from rasterizer.tiles.lighting import shadow_block
+from rasterizer.tiles.lighting import shadow_block, unit_nv
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
@@ -63,16 +63,8 @@ def _to_light(L, directional, pos, k):
 @njit(fastmath=FASTMATH, **INTERNAL)
 def _setup(m, pos, nrm, kd, mra, em, ambient, eye, blk):
     """blk rows 0-5 <- unit n and v of samples :m; rows 6-8 <- Ia·c_diff·o + e."""
-    eps = F(1e-30)
+    unit_nv(m, pos, nrm, eye, blk)
     for k in range(m):
-        nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
-        n2 = nx * nx + ny * ny + nz * nz
-        ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
-        blk[0, k], blk[1, k], blk[2, k] = nx * ninv, ny * ninv, nz * ninv
-        vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
-        v2 = vx * vx + vy * vy + vz * vz
-        vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
-        blk[3, k], blk[4, k], blk[5, k] = vx * vinv, vy * vinv, vz * vinv
         d = F(1) - mra[0, k]
         o = mra[2, k]
         for c in range(3):
