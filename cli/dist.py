@@ -185,12 +185,9 @@ def manifest_problem(doc) -> str | None:
 def _output_sha256(path) -> str:
     """The sha256 of an output file (OSError when it is missing or unreadable; not an asset, so
     not under the asset loaders' checks)."""
-    import hashlib
-    h = hashlib.sha256()
+    from rasterizer.scene.bundle import stream_sha256
     with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+        return stream_sha256(f)
 
 
 class Manifest:

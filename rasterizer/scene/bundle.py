@@ -58,10 +58,16 @@ def _open(path, what="asset"):
 
 
 def file_sha256(path) -> str:
-    h = hashlib.sha256()
+    """The sha256 of an asset file, read under the loaders' checks (SceneError)."""
     with _open(path) as f:
-        for block in iter(lambda: f.read(_CHUNK), b""):
-            h.update(block)
+        return stream_sha256(f)
+
+
+def stream_sha256(f) -> str:
+    """The sha256 of the rest of an open binary file, read a chunk at a time."""
+    h = hashlib.sha256()
+    for block in iter(lambda: f.read(_CHUNK), b""):
+        h.update(block)
     return h.hexdigest()
 
 
