@@ -137,16 +137,7 @@ def usable_cpus(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup") -
 def cgroup_quota(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup"):
     """CPU quota of this process's cgroup (and its parents, the smallest) in CPUs, or None."""
     best = None
-    try:
-        with open(proc_cgroup) as f:
-            lines = f.read().splitlines()
-    except OSError:
-        return None
-    for line in lines:
-        parts = line.split(":", 2)
-        if len(parts) != 3:
-            continue
-        ctrl, path = parts[1], parts[2]
+    for ctrl, path in cgroup_entries(proc_cgroup):
         if ctrl == "":                                   # cgroup v2
             roots, files = [cgroup_root], ("cpu.max",)
         elif "cpu" in ctrl.split(","):                   # cgroup v1
@@ -157,16 +148,38 @@ def cgroup_quota(proc_cgroup="/proc/self/cgroup", cgroup_root="/sys/fs/cgroup"):
         for root in roots:
             if not os.path.isdir(root):
                 continue
-            p = path
-            while True:
-                q = _read_quota(os.path.join(root, p.lstrip("/")), files)
+            for folder in cgroup_chain(root, path):
+                q = _read_quota(folder, files)
                 if q is not None:
                     best = q if best is None else min(best, q)
-                if p in ("/", ""):
-                    break
-                p = os.path.dirname(p)
             break
     return best
+
+
+def cgroup_entries(proc_cgroup="/proc/self/cgroup"):
+    """[(controllers, path)] of this process's cgroup file (controllers "" on the v2 line); []
+    when it cannot be read."""
+    try:
+        with open(proc_cgroup) as f:
+            lines = f.read(65536).splitlines()
+    except OSError:
+        return []
+    out = []
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) == 3:
+            out.append((parts[1], parts[2]))
+    return out
+
+
+def cgroup_chain(base, path):
+    """The folders of cgroup `path` under the hierarchy `base`: its own, then each parent's."""
+    p = path
+    while True:
+        yield os.path.join(base, p.lstrip("/"))
+        if p in ("/", ""):
+            break
+        p = os.path.dirname(p)
 
 
 def _read_quota(folder, files):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 
+from rasterizer.core.env import cgroup_chain, cgroup_entries
 from rasterizer.core.errors import RenderError
 from rasterizer.core.files import BadFile, size_text
 from rasterizer.core.limits import (MIP_FILTERS, BUDGET_MIP_TEXEL_BYTES, BUDGET_SAMPLE_BYTES,
@@ -87,16 +88,7 @@ def _cgroup_headroom(proc_cgroup="/proc/self/cgroup", root="/sys/fs/cgroup"):
     memory.current; v1 memory.limit_in_bytes minus memory.usage_in_bytes), the cgroup and its
     parents."""
     out = []
-    try:
-        with open(proc_cgroup) as f:
-            lines = f.read(65536).splitlines()
-    except OSError:
-        return out
-    for line in lines:
-        parts = line.split(":", 2)
-        if len(parts) != 3:
-            continue
-        ctrl, path = parts[1], parts[2]
+    for ctrl, path in cgroup_entries(proc_cgroup):
         if ctrl == "":
             base, files = root, ("memory.max", "memory.current")
         elif "memory" in ctrl.split(","):
@@ -104,9 +96,7 @@ def _cgroup_headroom(proc_cgroup="/proc/self/cgroup", root="/sys/fs/cgroup"):
                                                          "memory.usage_in_bytes")
         else:
             continue
-        p = path
-        while True:
-            folder = os.path.join(base, p.lstrip("/"))
+        for folder in cgroup_chain(base, path):
             try:
                 with open(os.path.join(folder, files[0])) as f:
                     limit = f.read(64).strip()
@@ -119,9 +109,6 @@ def _cgroup_headroom(proc_cgroup="/proc/self/cgroup", root="/sys/fs/cgroup"):
                     out.append((max(0, int(limit) - used), "the cgroup memory limit"))
             except (OSError, ValueError):
                 pass
-            if p in ("/", ""):
-                break
-            p = os.path.dirname(p)
     return out
 
 
