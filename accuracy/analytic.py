@@ -301,9 +301,9 @@ def displaced_sphere_study(levels=TESS_LEVELS, size=128, spp=16, radius=1.0, hei
 
 def analytic_studies(fast=False) -> dict:
     """All analytic references (a)-(d), and the area light against its Monte Carlo reference
-    (accuracy.area; its soft shadow against the ray-cast one: accuracy.area_shadow), with their
+    (accuracy.area, Blinn-Phong and shader pbr; its soft shadow against the ray-cast one: accuracy.area_shadow), with their
     default set-ups (fast=True: smaller ones)."""
-    from .area import area_light_study
+    from .area import area_light_study, pbr_area_light_study
     from .area_shadow import area_shadow_study
     if fast:
         return {"coverage_area": coverage_area_study(n_polygons=6, size=32),
@@ -312,6 +312,7 @@ def analytic_studies(fast=False) -> dict:
                 "uv_interpolation": uv_interpolation_study(),
                 "displaced_sphere": displaced_sphere_study(levels=(0, 1, 2), size=64),
                 "area_light": area_light_study(shininesses=(10.0, 100.0), n_points=32),
+                "area_light_pbr": pbr_area_light_study(roughnesses=(0.25, 1.0), n_points=16),
                 "area_shadow": area_shadow_study(32, 32, frames=1, fast=True)}
     return {"coverage_area": coverage_area_study(),
             "shared_edge": shared_edge_double_hits(),
@@ -319,4 +320,5 @@ def analytic_studies(fast=False) -> dict:
             "uv_interpolation": uv_interpolation_study(),
             "displaced_sphere": displaced_sphere_study(),
             "area_light": area_light_study(shininesses=(0.0, 1.0, 10.0, 100.0, 1000.0, 1e4)),
+            "area_light_pbr": pbr_area_light_study(),
             "area_shadow": area_shadow_study()}

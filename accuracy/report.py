@@ -241,6 +241,8 @@ def analytic_markdown(a) -> str:
         out.append("")
     from .area import markdown as area_markdown
     out += area_markdown(a.get("area_light"))
+    from .area import pbr_markdown as area_pbr_markdown
+    out += area_pbr_markdown(a.get("area_light_pbr"))
     from .area_shadow import markdown as area_shadow_markdown
     out += area_shadow_markdown(a.get("area_shadow"))
     ds = a.get("displaced_sphere")

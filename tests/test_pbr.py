@@ -1,8 +1,6 @@
 """shader: pbr (rasterizer.pbr) against its float64 oracle (reference_shade.pbr_terms, through
 render.precision float64): every light type, shadow maps, metallic-roughness, occlusion and
 emissive textures; and a scene without pbr never runs (or loads) its stages."""
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -71,23 +69,6 @@ def test_pbr_pcf2_is_the_bilinear_filter():
     b = rz.render(_scene("float32", shadow=True, pcf=3)).color
     d = np.abs(a - b).max(axis=-1)
     assert 0 < np.count_nonzero(d > 1e-3) < 0.2 * d.size
-
-
-def test_area_light_with_pbr_is_refused(tmp_path):
-    """One line naming the key, exit 2, no output file; the Python API raises SceneError."""
-    s = _scene("float32")
-    s.lights.append(rz.AreaLight(position=(0, 3, 1), normal=(0, -1, 0), size=(2, 1), radiance=2))
-    with pytest.raises(rz.SceneError, match=r"area lights do not light shader: pbr \(material"):
-        rz.render(s)
-    p = tmp_path / "a.yaml"
-    p.write_text("lights:\n  areas:\n    - {position: [0, 3, 0], normal: [0, -1, 0], size: [1, 1]}\n"
-                 "objects:\n  - primitive: {type: cube}\n    material: {shader: pbr}\n")
-    r = subprocess.run([sys.executable, "-m", "cli.main", "render", str(p), "-o",
-                        str(tmp_path / "a.png")], capture_output=True, text=True)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert "lights.areas[0]" in r.stderr and 'shader: pbr (material "object0.material"): remove them' \
-        in r.stderr
-    assert not (tmp_path / "a.png").exists()
 
 
 def test_scene_without_pbr_runs_no_pbr_stage():

@@ -53,7 +53,8 @@ SLOT_NAMES = (
      "oit.blend_tile", "pbr.shade_pbr", "pbr.shade_pbr/shadows")
     + tuple(f"{name}/{i}" for name, n in FAMILY_SIZES.items() for i in range(n))
     + ("aniso.sample_aniso_block", "area_light.shade_area", "area_light.shade_area/diffuse",
-       "area_light.shade_area/soft", "area_light.shade_area/diffuse+soft"))
+       "area_light.shade_area/soft", "area_light.shade_area/diffuse+soft",
+       "area_pbr.shade_area_pbr", "area_pbr.shade_area_pbr/soft"))
 STAGES: list = [None] * len(SLOT_NAMES)
 FAMILIES: list = [None] * len(FAMILY_SIZES)   # [member slots]: chosen by argument types
 FAMILY = 1 << 20               # invoke(tab, FAMILY + f, args): the member of family f matching args

@@ -446,7 +446,10 @@ def _tile_slots(mats, vis, image8, fverts, prof, shade_on, oit):
             mats.lights, mats.shadow_maps)))
         if any(row[MI_SHADER] == SHADER_PBR for row in mats.mat_i):
             from rasterizer.tiles import pbr
-            slots = sorted(set(slots) | set(pbr.slots_for(mats.shadow_maps.shape[0] > 0)))
+            from rasterizer.tiles import area_light
+            slots = sorted(set(slots) | set(pbr.slots_for(
+                mats.shadow_maps.shape[0] > 0, area_light.has_area(mats.lights),
+                area_light.has_soft(mats.lights))))
     return slots
 
 

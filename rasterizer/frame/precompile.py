@@ -25,7 +25,7 @@ from rasterizer.frame.progress import (_light_slots, _light_table, _oit, cache_i
 
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
-                  "lighting.", "area_light.", "aniso.", "pbr.")
+                  "lighting.", "area_light.", "aniso.", "pbr.", "area_pbr.")
 
 
 def helper_slots(R, encode8=True):

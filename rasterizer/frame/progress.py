@@ -105,7 +105,8 @@ def _light_slots(R, packed) -> list:
                     any(a.shadow is not None for a in areas))
     if any(m.shader == "pbr" for m in R.effects.materials):
         from rasterizer.tiles import pbr
-        out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()))))
+        out = sorted(set(out) | set(pbr.slots_for(bool(R.scene.lights.shadowed()), bool(areas),
+                                                   any(a.shadow is not None for a in areas))))
     return out
 
 

@@ -12,7 +12,7 @@ from rasterizer.core.limits import (DERIVATIVE_FILTERS, MIP_FILTERS, LX_AREA_MAP
                                     LX_TYPE, MAX_SLOPE_TAN, SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A,
                                     SM_TEXEL_B, SUBPIXEL)
 from rasterizer.core.sample_patterns import sample_offsets
-from rasterizer.prepare.area_lights import area_terms
+from rasterizer.prepare.area_lights import area_terms, pbr_area_terms
 from rasterizer.scene.lights import LIGHT_POINT, LIGHT_SPOT
 from rasterizer.assets.textures import build_mips, luminance, sample_reference
 
@@ -241,7 +241,23 @@ def _pbr(s, kd, n, v, gn, lights, visibility):
         em = em * s.rgb(mat.emissive_texture)
     L = s.ps.scene.lights
     terms = light_terms(L, s.pos, gn, lights, visibility, every=True)
-    return np.minimum(pbr_terms(n, v, kd, met, rough, occ, em, L.ambient, terms), 1e37)
+    out = pbr_terms(n, v, kd, met, rough, occ, em, L.ambient, terms)
+    from rasterizer.core.limits import PBR_MIN_ROUGHNESS
+    every = L.all()
+    for j0, light in enumerate(L.areas):   # rasterizer.tiles.area_pbr's twin
+        j = len(every) - len(L.areas) + j0
+        diff, spec = pbr_area_terms(light, s.pos, n, v, kd, met, rough)
+        if lights is not None and light.shadow is not None:
+            a2 = np.clip(rough, PBR_MIN_ROUGHNESS, 1.0) ** 4
+            vd, vs = soft_share(lights.lights[j], s.pos, n, gn, v, 0.0, lights.shadow_maps,
+                                lights.map_table, a2)
+            diff, spec = diff * vd[:, None], spec * vs[:, None]
+        elif visibility is not None and j in visibility:
+            raise NotImplementedError("the exact soft shadow reference (accuracy.area_shadow) "
+                                      "integrates Blinn-Phong only, not shader pbr")
+        rad = np.asarray(light.radiance, np.float64)
+        out = out + np.minimum(rad * (diff + spec), 1e30)
+    return np.minimum(out, 1e37)
 
 
 def _blinn_phong(s, kd, n, v, gn, lights, visibility):
@@ -322,11 +338,12 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=
         yield l, e
 
 
-def soft_share(row, pos, n, gn, v, p, smap, sinfo):
+def soft_share(row, pos, n, gn, v, p, smap, sinfo, a2=None):
     """rasterizer.tiles.area_light.soft_visibility in float64 NumPy: the (diffuse, specular) lit
     shares (k,) of points pos under area light row `row` (float32 light table), n unit normals,
-    gn geometric normals, v unit view directions, p the shininess; each map's bilinear lookup
-    is shadow_factor's (a one-map row of that map)."""
+    gn geometric normals, v unit view directions, p the shininess (a2: instead, shader pbr's
+    GGX a² per point, the specular weights D·Vis·(n·l)); each map's bilinear lookup is
+    shadow_factor's (a one-map row of that map)."""
     r = np.asarray(row, np.float64)
     nn = int(r[LX_AREA_MAPS])
     c, nl = r[LX_PX:LX_PZ + 1], r[LX_DX:LX_DZ + 1]
@@ -355,7 +372,10 @@ def soft_share(row, pos, n, gn, v, p, smap, sinfo):
             hl = np.linalg.norm(hv, axis=1)
             ch = np.where(hl > 1e-30, (n * hv).sum(axis=1) / np.where(hl > 1e-30, hl, 1.0), 0.0)
             wd = np.where(ndl > 0, ndl * g, 0.0)
-            ws = np.where(ndl > 0, np.maximum(ch, 0.0) ** p * g, 0.0)
+            if a2 is None:
+                ws = np.where(ndl > 0, np.maximum(ch, 0.0) ** p * g, 0.0)
+            else:
+                ws = np.where(ndl > 0, _ggx_weight(ch, ndl, (n * v).sum(axis=1), a2) * g, 0.0)
             for i, wt in enumerate((wd, g, ws)):
                 sums[2 * i] += wt * vis
                 sums[2 * i + 1] += wt
@@ -364,6 +384,15 @@ def soft_share(row, pos, n, gn, v, p, smap, sinfo):
         vd = np.where(td > 0, sd / td, np.where(t0 > 0, s0 / t0, 1.0))
         vs = np.where(ts > 0, ss / ts, vd)
     return vd, vs
+
+
+def _ggx_weight(ndh, ndl, ndv, a2):
+    """rasterizer.tiles.area_light.ggx_weight in NumPy: D·Vis·(n·l)."""
+    ndh, ndl, ndv = (np.clip(x, 0.0, 1.0) for x in (ndh, ndl, ndv))
+    dd = ndh * ndh * (a2 - 1.0) + 1.0
+    den = ndl * np.sqrt(ndv * ndv * (1.0 - a2) + a2) + ndv * np.sqrt(ndl * ndl * (1.0 - a2) + a2)
+    return np.where(den > 0, a2 / (np.pi * dd * dd) * 0.5 / np.where(den > 0, den, 1.0) * ndl,
+                    0.0)
 
 
 def shadow_factor(pos, cos_t, light, smap, sinfo):

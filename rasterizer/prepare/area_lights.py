@@ -4,7 +4,9 @@ light-table row is AreaLight.pack (rasterizer.scene.lights).
 
 The formulas are those of rasterizer.tiles.area_light's docstring: the horizon-clipped polygon's
 Lambert integral for the diffuse term, the linearly transformed cosine of the Blinn-Phong lobe
-(table: rasterizer.prepare.ltc_fit, shipped as data/ltc_blinn_phong.npz) for the specular one. NumPy only.
+(table: rasterizer.prepare.ltc_fit, shipped as data/ltc_blinn_phong.npz) for the specular one;
+and shader pbr's under an area light (rasterizer.tiles.area_pbr: the GGX table of
+rasterizer.prepare.ltc_fit_ggx, data/ltc_ggx.npz). NumPy only.
 """
 from __future__ import annotations
 
@@ -29,6 +31,18 @@ def load_table():
 
 LTC, THETA_MAX, P_MAX = load_table()     # a global: frozen into the kernel (hashed by _env)
 NT, NP_ = LTC.shape[0], LTC.shape[1]
+GGX_FILE = TABLE_FILE.with_name("ltc_ggx.npz")
+
+
+def load_ggx():
+    """(ltc (NT, NR, 6) float64: a·m00, a·m02, a·m11, m20, norm, fres; theta_max, r_min)."""
+    with np.load(GGX_FILE) as z:
+        t = np.ascontiguousarray(z["ltc"], np.float64)
+        return t, float(z["theta_max"]), float(z["roughness"][0])
+
+
+LTC_GGX, THETA_MAX_G, R_MIN_G = load_ggx()
+NT_G, NR_G = LTC_GGX.shape[0], LTC_GGX.shape[1]
 
 
 def map_views(light, lo, hi, reach=2) -> list:
@@ -113,16 +127,19 @@ def _ltc64(cos_v, p):
     return v[:, 0], v[:, 1], v[:, 2], v[:, 3], np.exp(v[:, 4])
 
 
-def area_terms(light, pos, n, v, shininess):
-    """float64 (diffuse integral ∫_P max(0, n·l) dl, specular ≈ ∫_P max(0, n·h)^p dl by the
-    LTC) per point: pos, n (unit), v (unit) (k, 3). Multiply by kd·L and ks·L."""
+def _diffuse64(light, pos, n):
+    """(corners relative to pos (k, 4, 3), lit (k,) bool, ∫_P max(0, n·l) dl (k,))."""
     pos = np.asarray(pos, np.float64)
     c = light.corners()[[0, 3, 2, 1]]
     a = c[None] - pos[:, None]
     nl = light.frame()[0]
     side = ((pos - np.asarray(light.position, np.float64)) * nl).sum(axis=1)
     lit = (side > 0) | (bool(light.two_sided) & (side < 0))
-    diff = np.where(lit, np.abs(0.5 * _edges64(a, n)), 0.0)
+    return a, lit, np.where(lit, np.abs(0.5 * _edges64(a, n)), 0.0)
+
+
+def _frame64(n, v):
+    """(n·v, t, b) per point: the kernel's view_frame."""
     cv = (v * n).sum(axis=1)
     t = v - cv[:, None] * n
     tl = np.linalg.norm(t, axis=1)
@@ -131,10 +148,64 @@ def area_terms(light, pos, n, v, shininess):
     duff = np.stack([1 + sg * n[:, 0] ** 2 * q, sg * n[:, 0] * n[:, 1] * q, -sg * n[:, 0]], 1)
     t = np.where((tl ** 2 > 1e-24)[:, None], t, duff)
     t = t / np.linalg.norm(t, axis=1, keepdims=True)
-    b = np.cross(n, t)
-    m00, m02, m11, m20, norm = _ltc64(cv, shininess)
+    return cv, t, np.cross(n, t)
+
+
+def _ltc_polygon64(a, n, t, b, m00, m02, m11, m20):
+    """The LTC's integral over the polygons a (k, 4, 3) (the kernel's ltc_polygon / 2π)."""
     lx, ly, lz = (a * t[:, None]).sum(-1), (a * b[:, None]).sum(-1), (a * n[:, None]).sum(-1)
     w = np.stack([m00[:, None] * lx + m02[:, None] * lz, m11[:, None] * ly,
                   m20[:, None] * lx + lz], axis=-1)
-    spec = norm * np.abs(_edges64(w, np.array([0.0, 0.0, 1.0]))) / (2 * math.pi)
+    return np.abs(_edges64(w, np.array([0.0, 0.0, 1.0]))) / (2 * math.pi)
+
+
+def area_terms(light, pos, n, v, shininess):
+    """float64 (diffuse integral ∫_P max(0, n·l) dl, specular ≈ ∫_P max(0, n·h)^p dl by the
+    LTC) per point: pos, n (unit), v (unit) (k, 3). Multiply by kd·L and ks·L."""
+    a, lit, diff = _diffuse64(light, pos, n)
+    cv, t, b = _frame64(n, v)
+    m00, m02, m11, m20, norm = _ltc64(cv, shininess)
+    spec = norm * _ltc_polygon64(a, n, t, b, m00, m02, m11, m20)
     return diff, np.where(lit, spec, 0.0)
+
+
+def _ggx64(cos_v, rough):
+    """(m00, m02, m11, m20, norm, fres) arrays: the kernel's ggx_lookup in NumPy."""
+    th = np.arccos(np.clip(cos_v, 0.0, 1.0))
+    x = np.minimum(th / THETA_MAX_G, 1.0) * (NT_G - 1)
+    i0 = np.minimum(x.astype(np.int64), NT_G - 2)
+    wt = (x - i0)[:, None]
+    y = np.clip((rough - R_MIN_G) / (1.0 - R_MIN_G), 0.0, 1.0) * (NR_G - 1)
+    j0 = np.minimum(y.astype(np.int64), NR_G - 2)
+    wr = (y - j0)[:, None]
+    lo = (1 - wr) * LTC_GGX[i0, j0] + wr * LTC_GGX[i0, j0 + 1]
+    hi = (1 - wr) * LTC_GGX[i0 + 1, j0] + wr * LTC_GGX[i0 + 1, j0 + 1]
+    val = (1 - wt) * lo + wt * hi
+    ia = 1.0 / (rough * rough)
+    return val[:, 0] * ia, val[:, 1] * ia, val[:, 2] * ia, val[:, 3], val[:, 4], val[:, 5]
+
+
+def pbr_area_terms(light, pos, n, v, base, metallic, roughness):
+    """float64 (diffuse (k, 3), specular (k, 3)) of shader pbr under the area light at radiance
+    1 (rasterizer.tiles.area_pbr's formulas): pos, n (unit), v (unit) (k, 3), base (k, 3),
+    metallic and perceptual roughness (k,) (clamped as the kernel clamps them)."""
+    from rasterizer.core.limits import PBR_MIN_ROUGHNESS
+    pos = np.asarray(pos, np.float64)
+    a, lit, diff = _diffuse64(light, pos, n)
+    cv, t, b = _frame64(n, v)
+    rough = np.clip(np.asarray(roughness, np.float64), PBR_MIN_ROUGHNESS, 1.0)
+    m00, m02, m11, m20, norm, fres = _ggx64(cv, rough)
+    s = np.where(lit, _ltc_polygon64(a, n, t, b, m00, m02, m11, m20), 0.0)
+    lc = np.asarray(light.position, np.float64) - pos
+    lc = lc / np.maximum(np.linalg.norm(lc, axis=1, keepdims=True), 1e-300)
+    h = lc + v
+    hl = np.linalg.norm(h, axis=1)
+    vdh = np.where(hl > 1e-30, np.clip((v * h).sum(axis=1) / np.where(hl > 1e-30, hl, 1.0),
+                                       0.0, 1.0), 0.0)
+    fw = ((1.0 - vdh) ** 5)[:, None]
+    met = np.asarray(metallic, np.float64)[:, None]
+    f0 = 0.04 * (1.0 - met) + base * met
+    d = (1.0 - (f0 + (1.0 - f0) * fw)) * base * (1.0 - met) / math.pi * diff[:, None]
+    cover = np.clip(s, 0.0, 1.0)[:, None]
+    fspec = cover * fres[:, None] + (1.0 - cover) * norm[:, None] * fw
+    return d, (f0 * norm[:, None] + (1.0 - f0) * fspec) * s[:, None]

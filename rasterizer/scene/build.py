@@ -32,7 +32,7 @@ from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
 from rasterizer.scene.defaults import mark_defaults
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, RenderSettings, Scene,
-                                    SceneObject, area_pbr_problem, object_problems,
+                                    SceneObject, object_problems,
                                     transform_matrix)
 from rasterizer.scene.lights import LIGHT_CLASSES, light_problems
 from rasterizer.scene.overrides import apply_override
@@ -519,9 +519,6 @@ def _finish(v, data, spath, render, camera, lights, materials, textures, objects
     lights = _file_lights(lights, assets, camera, objects)
     scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
                   textures=textures, objects=objects, data=data)
-    problem = area_pbr_problem(scene)
-    if problem:
-        v.fail(("lights", "areas", 0), problem[1])
     cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
     camera_given = (None if gltf_source or mesh_source or "eye" in cam or "target" in cam
                     or cam.get("from_file") is not None else set(cam))

@@ -346,12 +346,13 @@ class AreaLight(_Light):
     of `up` into the light's plane and e_w = e_h × normal (so e_w, e_h, normal are right-handed).
     Seen from far away (distance r ≫ √(w·h)) it is a point light of intensity L·w·h·cos θ_l,
     θ_l measured from its normal. `shadow:` gives it a soft shadow (AreaShadow). Shaded by its
-    own stage (rasterizer.tiles.area_light; float64: rasterizer.prepare.area_lights), so
-    arriving() is None."""
+    own stages (rasterizer.tiles.area_light for Blinn-Phong, rasterizer.tiles.area_pbr for
+    shader pbr; float64: rasterizer.prepare.area_lights), so arriving() is None."""
     list_key, what, code = "areas", "area", 3
     list_doc = "rectangle area lights (any number)"
     doc_intro = ("A rectangle area light of radiance L (diffuse: the exact clipped polygon "
-                 "integral; specular: linearly transformed cosines; an optional soft shadow):")
+                 "integral; specular: linearly transformed cosines of the Blinn-Phong or, under "
+                 "shader pbr, the GGX lobe; an optional soft shadow):")
     shadow_type = AreaShadow
     soft = True
     shadow_map = ("grid", None)             # n x n perspective maps (AreaShadow.maps), see map_count

@@ -542,9 +542,6 @@ class Scene:
         for i, o in enumerate(self.objects):
             for problem in object_problems(o.name, o.mesh, o.material, f"{o.source} mesh"):
                 raise SceneError(problem, key=f"objects[{i}].material")
-        problem = area_pbr_problem(self)
-        if problem:
-            raise SceneError(problem[1], key=problem[0])
 
         def fail(path, message):
             raise SceneError(message, key="".join(f"[{p}]" if isinstance(p, int) else
@@ -570,17 +567,6 @@ def _name_textures(m: Material, prefix: str):
         t = getattr(m, k).texture
         if t.name is None:
             t.name = f"{prefix}.{k}.texture"
-
-
-def area_pbr_problem(scene):
-    """(key, message) when the scene has an area light and a pbr material (area lights light
-    Blinn-Phong only: a GGX area integral, LTC, is not implemented), else None."""
-    areas = getattr(scene.lights, "areas", ())
-    pbr = next((o for o in scene.objects if o.material.shader == "pbr"), None)
-    if not areas or pbr is None:
-        return None
-    return ("lights.areas[0]", f'area lights do not light shader: pbr (material '
-            f'"{pbr.material.name}"): remove them or use shader: blinn_phong')
 
 
 def object_problems(name, mesh, material, what) -> list:

@@ -240,9 +240,11 @@ def map_lit(x, y, z, cos_t, row, bias0, slope, smap):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, spec, L, smap, sinfo):
+def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, a2, spec, L, smap,
+                    sinfo):
     """(diffuse, specular) lit shares in [0, 1] of shading point x = (px, py, pz) (float64; n its
-    unit normal, g its geometric normal, v the unit view direction, p the shininess) under area
+    unit normal, g its geometric normal, v the unit view direction, p the shininess; a2 None, or
+    shader pbr's GGX a² (then the specular weights are ggx_weight's, not n·h^p)) under area
     light row L: the n x n maps of L (rendered from the centres y_i of an n x n grid of cells of
     the rectangle, looking along its normal; the back side's n x n follow for a two-sided light),
     each looked up with the bilinear 2x2 filter, averaged with the weights of the integrands the
@@ -290,12 +292,74 @@ def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, spec, L, 
                     hx_, hy_, hz_ = lx + vx, ly + vy, lz + vz
                     hl = math.sqrt(hx_ * hx_ + hy_ * hy_ + hz_ * hz_)
                     ch = (nx * hx_ + ny * hy_ + nz * hz_) / hl if hl > 1e-30 else 0.0
-                    ws = math.pow(max(ch, 0.0), p) * g
+                    if a2 is None:
+                        ws = math.pow(max(ch, 0.0), p) * g
+                    else:
+                        ws = ggx_weight(ch, ndl, nx * vx + ny * vy + nz * vz, a2) * g
                     ss += ws * vis
                     ts += ws
     vd = sd / td if td > 0.0 else (s0 / t0 if t0 > 0.0 else 1.0)
     vs = ss / ts if ts > 0.0 else vd
     return F(vd), F(vs)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def ggx_weight(ndh, ndl, ndv, a2):
+    """D·Vis·(n·l) of shader pbr (rasterizer.tiles.pbr; float64, F = 1): the soft shadow's
+    specular weight of a light cell under the GGX lobe."""
+    ndh = min(max(ndh, 0.0), 1.0)
+    ndl = min(max(ndl, 0.0), 1.0)
+    ndv = min(max(ndv, 0.0), 1.0)
+    dd = ndh * ndh * (a2 - 1.0) + 1.0
+    den = (ndl * math.sqrt(ndv * ndv * (1.0 - a2) + a2)
+           + ndv * math.sqrt(ndl * ndl * (1.0 - a2) + a2))
+    if not den > 0.0:
+        return 0.0
+    return a2 / (math.pi * dd * dd) * 0.5 / den * ndl
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def view_frame(nx, ny, nz, vx, vy, vz):
+    """(n·v, t, b): the LTC's frame at unit normal n, unit view v (t along v's tangential
+    part; any tangent when v is along n)."""
+    cv = vx * nx + vy * ny + vz * nz
+    tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
+    t2 = tx * tx + ty * ty + tz * tz
+    if not t2 > 1e-24:
+        # view along the normal: any tangent (Duff et al. 2017 basis)
+        sg = 1.0 if nz >= 0.0 else -1.0
+        a = -1.0 / (sg + nz)
+        tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
+        t2 = tx * tx + ty * ty + tz * tz
+    ti = 1.0 / math.sqrt(t2)
+    tx, ty, tz = tx * ti, ty * ti, tz * ti
+    bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+    return cv, tx, ty, tz, bx, by, bz
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11, m20):
+    """|Σ θ'_i ĝ'_i,z| of quad q (corners relative to the shading point) in the frame t, b, n,
+    transformed by M⁻¹ = [[m00, 0, m02], [0, m11, 0], [m20, 0, 1]] and clipped to z >= 0:
+    2π × the LTC's integral over the polygon."""
+    w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(4):
+        ax, ay, az = _corner(i, q)
+        lx = ax * tx + ay * ty + az * tz
+        ly = ax * bx + ay * by + az * bz
+        lz = ax * nx + ay * ny + az * nz
+        w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
+    return abs(clipped_sum(w, 0.0, 0.0, 1.0))
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def corners_of(dx, dy, dz, wx, wy, wz, hx, hy, hz):
+    """The quad's corners relative to the shading point (d: the centre's), in the order
+    0, 3, 2, 1 of AreaLight.corners (see the sign test), as clipped_sum's 12-tuple."""
+    return (dx - wx - hx, dy - wy - hy, dz - wz - hz,
+            dx - wx + hx, dy - wy + hy, dz - wz + hz,
+            dx + wx + hx, dy + wy + hy, dz + wz + hz,
+            dx + wx - hx, dy + wy - hy, dz + wz - hz)
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -339,11 +403,7 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 continue
             ni = 1.0 / math.sqrt(n2)
             nx, ny, nz = nx * ni, ny * ni, nz * ni
-            # corners in the order 0, 3, 2, 1 of AreaLight.corners (see the sign test)
-            q = (dx - wx - hx, dy - wy - hy, dz - wz - hz,
-                 dx - wx + hx, dy - wy + hy, dz - wz + hz,
-                 dx + wx + hx, dy + wy + hy, dz + wz + hz,
-                 dx + wx - hx, dy + wy - hy, dz + wz - hz)
+            q = corners_of(dx, dy, dz, wx, wy, wz, hx, hy, hz)
             done = not soft and side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
                                                           nx, ny, nz)   # diffuse_pass's
             e = F(0) if done else F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
@@ -355,7 +415,7 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 g = f[k]
                 vd, vs = soft_visibility(px, py, pz, nx, ny, nz, face_normals[g, 0],
                                          face_normals[g, 1], face_normals[g, 2], vx * vi, vy * vi,
-                                         vz * vi, pw, ks is not None, L, smap, sinfo)
+                                         vz * vi, pw, None, ks is not None, L, smap, sinfo)
                 e *= vd
             if not done:
                 rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
@@ -366,27 +426,10 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 vl = math.sqrt(vx * vx + vy * vy + vz * vz)
                 vi = 1.0 / vl if vl > 1e-30 else 0.0
                 vx, vy, vz = vx * vi, vy * vi, vz * vi
-                cv = vx * nx + vy * ny + vz * nz
-                tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
-                t2 = tx * tx + ty * ty + tz * tz
-                if not t2 > 1e-24:
-                    # view along the normal: any tangent (Duff et al. 2017 basis)
-                    sg = 1.0 if nz >= 0.0 else -1.0
-                    a = -1.0 / (sg + nz)
-                    tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
-                    t2 = tx * tx + ty * ty + tz * tz
-                ti = 1.0 / math.sqrt(t2)
-                tx, ty, tz = tx * ti, ty * ti, tz * ti
-                bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+                cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
                 m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
-                w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                for i in range(4):
-                    ax, ay, az = _corner(i, q)
-                    lx = ax * tx + ay * ty + az * tz
-                    ly = ax * bx + ay * by + az * bz
-                    lz = ax * nx + ay * ny + az * nz
-                    w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
-                s = F(norm * abs(clipped_sum(w, 0.0, 0.0, 1.0)) * INV_2PI) * vs
+                s = F(norm * ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11,
+                                         m20) * INV_2PI) * vs
                 rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))

@@ -22,9 +22,9 @@ darker with pbr. The float64 twin is rasterizer.oracle.shade.pbr_terms.
 Compiled only when a material uses it: the two stages (with and without shadow maps) are in a
 frame's stage table only then (tiles.stages_for), so scenes without pbr compile nothing here.
 Shadow maps are looked up as Blinn-Phong looks them up (lighting.shadow_block: the bilinear 2x2
-filter for pcf 2, the boxes for 1/3/5). Area lights (rows of type LIGHT_AREA) do not light pbr
-materials: a scene that gives a pbr material an area light is refused when it is built
-(rasterizer.scene.build), so no row of that type reaches this stage in a frame it shades.
+filter for pcf 2, the boxes for 1/3/5). Area lights (rows of type LIGHT_AREA) are skipped here:
+shade_pbr_lit adds them afterwards with rasterizer.tiles.area_pbr's own stage (LTC GGX), called
+and compiled only when the table holds one.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -39,6 +39,7 @@ from rasterizer.core.limits import (LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
 from rasterizer.scene.lights import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT
+from rasterizer.tiles.area_pbr import S_AREA_PBR, S_AREA_PBR_SOFT
 from rasterizer.tiles.lighting import shadow_block, unit_nv
 
 F = np.float32
@@ -139,7 +140,7 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
     _setup(m, pos, nrm, kd, mra, em, ambient, eye, blk)
     for j in range(lights.shape[0]):
         L = lights[j]
-        if L[LX_TYPE] == LIGHT_AREA:         # refused with pbr when the scene is built
+        if L[LX_TYPE] == LIGHT_AREA:         # shade_pbr_lit adds these (tiles.area_pbr)
             continue
         shadowed = False
         if smap is not None:
@@ -162,15 +163,31 @@ S_PBR_SHADOWS = st.declare("pbr.shade_pbr/shadows", shade_pbr,
 @njit(**INTERNAL)
 def shade_pbr_lit(tab, m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, smap,
                   sinfo, blk, rgb):
-    """The tile loop's call: the variant of shade_pbr for this frame (shadow maps or not)."""
+    """The tile loop's call: the variant of shade_pbr for this frame (shadow maps or not), then
+    the area lights' stage (tiles.area_pbr; its soft-shadow variant) when the table holds one."""
     if smap.shape[0] > 0:
         st.invoke(tab, S_PBR_SHADOWS, (m, pos, nrm, f, face_normals, kd, mra, em, ambient,
                                        lights, eye, smap, sinfo, blk, rgb))
     else:
         st.invoke(tab, S_PBR, (m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye,
                                None, None, blk, rgb))
+    areas = False
+    soft = False
+    for j in range(lights.shape[0]):
+        areas |= lights[j, LX_TYPE] == LIGHT_AREA
+        soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
+    if areas and soft and smap.shape[0] > 0:
+        st.invoke(tab, S_AREA_PBR_SOFT, (m, pos, nrm, f, face_normals, kd, mra, lights, eye, smap,
+                                         sinfo, rgb))
+    elif areas:
+        st.invoke(tab, S_AREA_PBR, (m, pos, nrm, None, None, kd, mra, lights, eye, None, None,
+                                    rgb))
 
 
-def slots_for(shadows) -> list:
-    """The pbr stage a frame with pbr materials calls."""
-    return [S_PBR_SHADOWS if shadows else S_PBR]
+def slots_for(shadows, areas=False, soft=False) -> list:
+    """The pbr stages a frame with pbr materials calls (areas: it has area lights; soft: one
+    of them has a soft shadow)."""
+    out = [S_PBR_SHADOWS if shadows else S_PBR]
+    if areas:
+        out.append(S_AREA_PBR_SOFT if soft and shadows else S_AREA_PBR)
+    return sorted(out)
