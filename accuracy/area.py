@@ -59,8 +59,6 @@ def mc_pbr_terms(light, pos, n, v, base, metallic, roughness, k=64, seed=0, bloc
     c_diff = base * (1.0 - met)
     f0 = 0.04 * (1.0 - met) + base * met
     pos = np.asarray(pos, np.float64)
-    nl, ew, eh = light.frame()
-    cen = np.asarray(light.position, np.float64)
     area = float(light.size[0]) * float(light.size[1])
 
     def brdf(nn, vv, lu):
@@ -89,6 +87,16 @@ def mc_pbr_terms(light, pos, n, v, base, metallic, roughness, k=64, seed=0, bloc
     d, s, se = _stratified(light, pos, k, seed, None, terms)
     if area <= 0 or len(pos) == 0:
         return d, s, se
+    ss, var = _lobe_part(light, pos, n, v, a, k, seed, brdf)
+    se[1] = np.sqrt(se[1] ** 2 + var)
+    return d, s + ss, se
+
+
+def _lobe_part(light, pos, n, v, a, k, seed, brdf):
+    """mc_pbr_terms' GGX-lobe samples: (the specular sums, their variances) per point."""
+    nl, ew, eh = light.frame()
+    cen = np.asarray(light.position, np.float64)
+    area = float(light.size[0]) * float(light.size[1])
     # the lobe's samples: stratified (u1, u2), tan θh = a·sqrt(u1 / (1 - u1)), φ = 2π u2
     rng = np.random.default_rng(seed + 1)
     i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
@@ -126,8 +134,7 @@ def mc_pbr_terms(light, pos, n, v, base, metallic, roughness, k=64, seed=0, bloc
         ss[c:c + b] = w.sum(-1)
         dd = w.reshape(len(x), -1, 2)
         var[c:c + b] = ((dd[..., 0] - dd[..., 1]) ** 2).sum(-1) / 2
-    se[1] = np.sqrt(se[1] ** 2 + var)
-    return d, s + ss, se
+    return ss, var
 
 
 def _stratified(light, pos, k, seed, blocked, terms):

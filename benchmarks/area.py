@@ -4,7 +4,9 @@ scenes/softbox.yaml (Spot on a floor) at 700², 1 spp, with only its softbox (3 
 1.8) against the same scene lit by a point light at the softbox's centre of intensity L·A =
 10.8 (the far-field equivalent), one Renderer each, in interleaved rounds: both unshadowed,
 and both shadowed (the point light's default cube map, Shadow(); the softbox's default soft
-shadow, AreaShadow(): 4 × 4 maps of 512²), each against the point light of its kind. Maps are
+shadow, AreaShadow(): 4 × 4 maps of 512²), each against the point light of its kind; then the
+same four with every material switched to shader pbr (the GGX LTC stage, tiles.area_pbr,
+against pbr's point light). Maps are
 kept between frames (a still camera and scene: a turntable's case). Frame times are the frame's
 own timer (frame.stats timings, JIT excluded).
 """
@@ -14,7 +16,9 @@ from .rounds import header, interleaved, row
 from .stats import spread
 
 KINDS = ("point light", "area light", "point light, shadowed", "area light, soft shadow")
-BASE = {k: ("point light, shadowed" if "shad" in k else "point light") for k in KINDS}
+KINDS = KINDS + tuple(k + ", pbr" for k in KINDS)
+BASE = {k: ("point light, shadowed" if "shad" in k else "point light")
+        + (", pbr" if k.endswith("pbr") else "") for k in KINDS}
 SIZES = ((700, 700),)
 CENTRE, SIZE, RADIANCE = [0.0, 2.2, 0.6], (3.0, 2.0), 1.8
 
@@ -34,6 +38,9 @@ def scene(repo, assets, width, height, kind):
         sc.lights.points = [rasterizer.PointLight(
             position=CENTRE, intensity=RADIANCE * SIZE[0] * SIZE[1],
             shadow=rasterizer.Shadow() if "shadow" in kind else None)]
+    if kind.endswith("pbr"):
+        for o in sc.objects:
+            o.material.shader = "pbr"
     return sc
 
 
@@ -55,7 +62,7 @@ def run(ctx, rounds, frames, warmup, sizes=SIZES, threads=2):
     return {"workload": "Spot on a floor under a 3×2 softbox (scenes/softbox.yaml, 1 spp, "
                         "unshadowed, and soft-shadowed by 4 × 4 maps of 512²) vs a point light of "
                         "intensity L·A at its centre (unshadowed, and with a cube shadow map; "
-                        "maps kept between frames)",
+                        "maps kept between frames); then the same with shader pbr",
             "threads": n, "rounds": rounds, "frames": frames, "warmup": warmup, "rows": rows}
 
 

@@ -253,3 +253,18 @@ def test_compiled_only_when_used(shader, areas):
     assert any(k.startswith("area_pbr.") for k in kernels) == want
     assert any(k.startswith("area_pbr.shade_area_pbr/soft") for k in kernels) == (
         want and areas == "soft")
+
+
+def test_accuracy_rows():
+    """`raster accuracy --analytic`'s pbr area-light rows: one per material and roughness, the
+    reference converged, the kernel within the fit's error, and the report's table."""
+    from accuracy.area import pbr_area_light_study
+    from accuracy.report import analytic_markdown
+    st = pbr_area_light_study(roughnesses=(0.5,), n_points=8)
+    assert [(r["material"], r["roughness"]) for r in st["rows"]] == [("metal", 0.5),
+                                                                      ("dielectric", 0.5)]
+    for r in st["rows"]:
+        assert r["mc_rel_se"] < 0.01 and r["total_rel_rms"] < 0.12
+    assert st["rows"][0]["diffuse_rel_rms"] is None and st["rows"][1]["diffuse_rel_rms"] < 5e-3
+    md = analytic_markdown({"area_light_pbr": st})
+    assert "**Area light, shader pbr**" in md and "| dielectric | 0.5 | 32768 |" in md

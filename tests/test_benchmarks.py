@@ -202,6 +202,7 @@ def test_area_lights_section_tiny():
     md = "\n".join(area.markdown(m))
     assert "| 48×48 | area light |" in md and "vs point light" in md
     assert "| 48×48 | area light, soft shadow |" in md
+    assert "| 48×48 | area light, soft shadow, pbr |" in md and m["rows"][4]["vs_point"] == 1
 
 
 def test_startup_section_reports_every_target_with_its_verdict():
