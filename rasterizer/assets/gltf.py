@@ -41,6 +41,16 @@ _NEAREST = (9728, 9984, 9986)            # NEAREST, NEAREST_MIPMAP_NEAREST, NEAR
 _MIPMAPPED = (9984, 9985, 9986, 9987)
 
 
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _show(v) -> str:
+    """A JSON value for a one-line message (long ones cut)."""
+    text = repr(v).replace("\n", " ")
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def is_gltf(path) -> bool:
     return Path(path).suffix.lower() in (".gltf", ".glb")
 
@@ -116,8 +126,8 @@ class _Reader:
                 self.fail(f"cannot read mesh: not glTF JSON ({exc})")
         if not isinstance(self.doc, dict):
             self.fail("not glTF: the JSON is not an object")
-        ver = str(self.doc.get("asset", {}).get("version", "2.0")) \
-            if isinstance(self.doc.get("asset"), dict) else "2.0"
+        asset = self.doc.get("asset")
+        ver = str(asset.get("version", "2.0")) if isinstance(asset, dict) else "2.0"
         if not ver.startswith("2"):
             self.fail(f"asset.version {ver!r}: only glTF 2.0 is read")
         self.buffers = [None] * len(self._list("buffers"))
@@ -153,14 +163,51 @@ class _Reader:
         return doc
 
     def _list(self, key):
-        v = self.doc.get(key, [])
-        if not isinstance(v, list):
-            self.fail(f"{key}: expected a list, got {type(v).__name__}")
+        return self.seq(self.doc.get(key, []), key)
+
+    # Typed access to the JSON: a value of the wrong JSON type is a SceneError naming its path.
+    def obj(self, v, where, default=None):
+        """v as a JSON object (default when v is None and a default is given)."""
+        if v is None and default is not None:
+            return default
+        if not isinstance(v, dict):
+            self.fail(f"{where}: expected an object, got {_show(v)}")
         return v
+
+    def seq(self, v, where):
+        if not isinstance(v, list):
+            self.fail(f"{where}: expected a list, got {_show(v)}")
+        return v
+
+    def indices(self, v, where):
+        """A list of node indices (ints >= 0)."""
+        if not isinstance(v, list) or not all(_is_int(i) and i >= 0 for i in v):
+            self.fail(f"{where}: expected a list of node indices, got {_show(v)}")
+        return v
+
+    def integer(self, v, where, lo=0):
+        if not _is_int(v) or v < lo:
+            self.fail(f"{where}: {_show(v)}: expected an integer >= {lo}")
+        return v
+
+    def number(self, v, where, lo=-math.inf, hi=math.inf, what=None):
+        """A finite JSON number in [lo, hi]; `what` says the range in the message."""
+        if _is_int(v) or isinstance(v, float):
+            x = float(v)
+            if math.isfinite(x) and lo <= x <= hi:
+                return x
+        self.fail(f"{where}: {_show(v)}: expected {what or f'a finite number in [{lo}, {hi}]'}")
+
+    def numbers(self, v, n, where):
+        """n finite JSON numbers as float64."""
+        if isinstance(v, list) and len(v) == n and all(
+                (_is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
+            return np.array([float(x) for x in v], np.float64)
+        self.fail(f"{where}: {_show(v)}: expected {n} finite numbers")
 
     def item(self, key, index, where):
         items = self._list(key)
-        if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
+        if not _is_int(index) or not 0 <= index < len(items):
             self.fail(f"{where}: {key} index {index!r} out of range (the file has {len(items)} "
                       f"{key})")
         it = items[index]
@@ -186,18 +233,20 @@ class _Reader:
             self.fail(f'{where}: file "{uri}" ({p}) {e.message}')
 
     def buffer(self, index, where):
-        if self.buffers and 0 <= index < len(self.buffers) and self.buffers[index] is not None:
+        if _is_int(index) and 0 <= index < len(self.buffers) and self.buffers[index] is not None:
             return self.buffers[index]
         b = self.item("buffers", index, where)
         uri = b.get("uri")
+        if uri is not None and not isinstance(uri, str):
+            self.fail(f"buffers[{index}].uri: {_show(uri)}: expected a string")
         if uri is None:
             if index != 0 or self.bin is None:
                 self.fail(f"buffers[{index}]: no uri and no GLB binary chunk")
             data = self.bin
         else:
-            data = self._uri_bytes(str(uri), f"buffers[{index}]", MAX_MESH_BYTES, "mesh side")
-        n = b.get("byteLength")
-        if not isinstance(n, int) or n > len(data):
+            data = self._uri_bytes(uri, f"buffers[{index}]", MAX_MESH_BYTES, "mesh side")
+        n = self.integer(b.get("byteLength"), f"buffers[{index}].byteLength")
+        if n > len(data):
             self.fail(f"buffers[{index}]: byteLength {n!r} but {len(data)} bytes were read")
         self.buffers[index] = data
         return data
@@ -206,19 +255,22 @@ class _Reader:
         bv = self.item("bufferViews", index, where)
         where = f"bufferViews[{index}]"
         data = self.buffer(bv.get("buffer", -1), where)
-        off, n = bv.get("byteOffset", 0), bv.get("byteLength")
-        if not isinstance(off, int) or not isinstance(n, int) or off < 0 or n < 0 \
-                or off + n > len(data):
+        off = self.integer(bv.get("byteOffset", 0), f"{where}.byteOffset")
+        n = self.integer(bv.get("byteLength"), f"{where}.byteLength")
+        stride = bv.get("byteStride")
+        if stride is not None:
+            stride = self.integer(stride, f"{where}.byteStride", lo=1)
+        if off + n > len(data):
             self.fail(f"{where}: byteOffset {off!r} + byteLength {n!r} exceeds its buffer "
                       f"({len(data)} bytes)")
-        return data[off:off + n], bv.get("byteStride")
+        return data[off:off + n], stride
 
     def accessor(self, index, where):
         acc = self.item("accessors", index, where)
         where = f"accessors[{index}]"
         ctype, atype, count = acc.get("componentType"), acc.get("type"), acc.get("count")
-        if ctype not in _COMPONENTS or atype not in _WIDTH or not isinstance(count, int) \
-                or count < 0:
+        if not _is_int(ctype) or ctype not in _COMPONENTS or not isinstance(atype, str) \
+                or atype not in _WIDTH or not _is_int(count) or count < 0:
             self.fail(f"{where}: componentType {ctype!r}, type {atype!r}, count {count!r}: "
                       f"expected one of {sorted(_COMPONENTS)}, one of {', '.join(_WIDTH)} and a "
                       f"count >= 0")
@@ -226,10 +278,10 @@ class _Reader:
         width = _WIDTH[atype]
         if "bufferView" in acc:
             data, stride = self.view(acc["bufferView"], where)
-            off = acc.get("byteOffset", 0)
+            off = self.integer(acc.get("byteOffset", 0), f"{where}.byteOffset")
             elem = dt.itemsize * width
             stride = stride or elem
-            if not isinstance(off, int) or off < 0 or stride < elem:
+            if stride < elem:
                 self.fail(f"{where}: byteOffset {off!r} / byteStride {stride!r} invalid")
             need = off + (count - 1) * stride + elem if count else 0
             if need > len(data):
@@ -246,17 +298,23 @@ class _Reader:
         else:
             out = np.zeros((count, width), dt)
         sp = acc.get("sparse")
-        if isinstance(sp, dict):
-            n = sp.get("count", 0)
-            ii, vv = sp.get("indices", {}), sp.get("values", {})
-            idt = _COMPONENTS.get(ii.get("componentType"))
-            if idt is None or not isinstance(n, int):
-                self.fail(f"{where}.sparse: bad indices")
+        if sp is not None:
+            sp = self.obj(sp, f"{where}.sparse")
+            n = self.integer(sp.get("count", 0), f"{where}.sparse.count")
+            ii = self.obj(sp.get("indices"), f"{where}.sparse.indices")
+            vv = self.obj(sp.get("values"), f"{where}.sparse.values")
+            ict = ii.get("componentType")
+            idt = _COMPONENTS.get(ict) if ict in (5121, 5123, 5125) and _is_int(ict) else None
+            if idt is None:
+                self.fail(f"{where}.sparse.indices.componentType: {_show(ict)}: expected 5121, "
+                          f"5123 or 5125")
             idata, _ = self.view(ii.get("bufferView", -1), f"{where}.sparse.indices")
             vdata, _ = self.view(vv.get("bufferView", -1), f"{where}.sparse.values")
+            ioff = self.integer(ii.get("byteOffset", 0), f"{where}.sparse.indices.byteOffset")
+            voff = self.integer(vv.get("byteOffset", 0), f"{where}.sparse.values.byteOffset")
             try:
-                idx = np.frombuffer(idata, idt, n, ii.get("byteOffset", 0)).astype(np.int64)
-                val = np.frombuffer(vdata, dt, n * width, vv.get("byteOffset", 0)).reshape(n, width)
+                idx = np.frombuffer(idata, idt, n, ioff).astype(np.int64)
+                val = np.frombuffer(vdata, dt, n * width, voff).reshape(n, width)
             except ValueError:
                 self.fail(f"{where}.sparse: {n} values do not fit their bufferViews")
             if n and (idx.min() < 0 or idx.max() >= count):
@@ -284,15 +342,12 @@ def _strip_faces(idx, mode):
 
 def _node_matrix(r, node, where):
     if "matrix" in node:
-        m = np.asarray(node["matrix"], np.float64)
-        if m.shape != (16,) or not np.isfinite(m).all():
-            r.fail(f"{where}.matrix: expected 16 finite numbers")
-        return m.reshape(4, 4).T                    # column-major
-    t = np.asarray(node.get("translation", [0, 0, 0]), np.float64)
-    q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64)
-    s = np.asarray(node.get("scale", [1, 1, 1]), np.float64)
-    if t.shape != (3,) or q.shape != (4,) or s.shape != (3,) or not (
-            np.isfinite(t).all() and np.isfinite(q).all() and np.isfinite(s).all()):
+        return r.numbers(node["matrix"], 16, f"{where}.matrix").reshape(4, 4).T  # column-major
+    try:
+        t = r.numbers(node.get("translation", [0, 0, 0]), 3, where)
+        q = r.numbers(node.get("rotation", [0, 0, 0, 1]), 4, where)
+        s = r.numbers(node.get("scale", [1, 1, 1]), 3, where)
+    except SceneError:
         r.fail(f"{where}: translation, rotation, scale must be 3, 4 and 3 finite numbers")
     x, y, z, w = q / (np.linalg.norm(q) or 1.0)
     R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -305,15 +360,16 @@ def _node_matrix(r, node, where):
 
 
 def _attr(r, prim, name, where):
-    a = prim.get("attributes", {})
+    a = r.obj(prim.get("attributes"), f"{where}.attributes", {})
     if name not in a:
         return None
     return r.accessor(a[name], f"{where}.attributes.{name}")
 
 
 def _primitive(r, prim, where, report):
+    prim = r.obj(prim, where)
     mode = prim.get("mode", 4)
-    if mode not in (4, 5, 6):
+    if not _is_int(mode) or mode not in (4, 5, 6):
         report["non_triangle_primitives"] = report.get("non_triangle_primitives", 0) + 1
         return None
     pos = _attr(r, prim, "POSITION", where)
@@ -355,7 +411,7 @@ def _primitive(r, prim, where, report):
     normals = rows("NORMAL", 3)
     tangents = rows("TANGENT", 4)
     uvs = []
-    while f"TEXCOORD_{len(uvs)}" in prim.get("attributes", {}):
+    while f"TEXCOORD_{len(uvs)}" in r.obj(prim.get("attributes"), where, {}):
         uvs.append(rows(f"TEXCOORD_{len(uvs)}", 2)[:, :2])
     colors = rows("COLOR_0", 3)
     if colors is not None:
@@ -376,7 +432,7 @@ def _texref(r, t, where):
         r.fail(f"{where}: expected a textureInfo with an index")
     tex = r.item("textures", t["index"], f"{where}.index")
     src = tex.get("source")
-    ext = tex.get("extensions", {})
+    ext = r.obj(tex.get("extensions"), f"textures[{t['index']}].extensions", {})
     if src is None:                         # KHR_texture_basisu / EXT_texture_webp only
         for e in ext.values():
             if isinstance(e, dict) and "source" in e:
@@ -387,37 +443,52 @@ def _texref(r, t, where):
     r.item("images", src, f"textures[{t['index']}].source")
     sampler = r.item("samplers", tex["sampler"], f"textures[{t['index']}].sampler") \
         if "sampler" in tex else {}
-    out = {"image": src, "sampler": sampler, "texcoord": int(t.get("texCoord", 0)),
-           "scale": float(t.get("scale", t.get("strength", 1.0))), "transform": None}
-    tt = t.get("extensions", {}).get("KHR_texture_transform")
-    if isinstance(tt, dict):
-        out["transform"] = (tuple(float(x) for x in tt.get("offset", (0, 0))),
-                            float(tt.get("rotation", 0.0)),
-                            tuple(float(x) for x in tt.get("scale", (1, 1))))
+    for key in ("wrapS", "wrapT", "magFilter", "minFilter"):
+        if key in sampler and not _is_int(sampler[key]):
+            r.fail(f"textures[{t['index']}].sampler.{key}: {_show(sampler[key])}: expected a "
+                   f"glTF enum number")
+    scale_key = "strength" if "strength" in t else "scale"
+    out = {"image": src, "sampler": sampler,
+           "texcoord": r.integer(t.get("texCoord", 0), f"{where}.texCoord"),
+           "scale": r.number(t.get(scale_key, 1.0), f"{where}.{scale_key}"), "transform": None}
+    tt = r.obj(t.get("extensions"), f"{where}.extensions", {}).get("KHR_texture_transform")
+    if tt is not None:
+        tw = f"{where}.extensions.KHR_texture_transform"
+        tt = r.obj(tt, tw)
+        out["transform"] = (tuple(r.numbers(tt.get("offset", [0, 0]), 2, f"{tw}.offset")),
+                            r.number(tt.get("rotation", 0.0), f"{tw}.rotation"),
+                            tuple(r.numbers(tt.get("scale", [1, 1]), 2, f"{tw}.scale")))
         if "texCoord" in tt:
-            out["texcoord"] = int(tt["texCoord"])
+            out["texcoord"] = r.integer(tt["texCoord"], f"{tw}.texCoord")
     return out
 
 
 def _material(r, i, m):
     where = f"materials[{i}]"
-    pbr = m.get("pbrMetallicRoughness", {}) or {}
-    ext = m.get("extensions", {}) or {}
+    m = r.obj(m, where)
+    pbr = r.obj(m.get("pbrMetallicRoughness"), f"{where}.pbrMetallicRoughness", {})
+    ext = r.obj(m.get("extensions"), f"{where}.extensions", {})
 
     def num(v, lo, hi, name, n=None):
-        a = np.asarray(v, np.float64)
-        if (n is not None and a.shape != (n,)) or not np.isfinite(a).all():
-            r.fail(f"{where}.{name}: expected {n or 1} finite number(s), got {v!r}")
+        if n is None and (_is_int(v) or isinstance(v, float)) and math.isfinite(float(v)):
+            a = np.float64(v)
+        elif n is not None and isinstance(v, list) and len(v) == n and all(
+                (_is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
+            a = np.array([float(x) for x in v], np.float64)
+        else:
+            r.fail(f"{where}.{name}: expected {n or 1} finite number(s), got {_show(v)}")
         return np.clip(a, lo, hi)
     emissive = num(m.get("emissiveFactor", [0, 0, 0]), 0, np.inf, "emissiveFactor", 3)
-    strength = ext.get("KHR_materials_emissive_strength", {})
-    if isinstance(strength, dict):
-        emissive = emissive * float(strength.get("emissiveStrength", 1.0))
+    strength = ext.get("KHR_materials_emissive_strength")
+    if strength is not None:
+        sw = f"{where}.extensions.KHR_materials_emissive_strength"
+        emissive = emissive * r.number(r.obj(strength, sw).get("emissiveStrength", 1.0),
+                                       f"{sw}.emissiveStrength", 0.0)
     mode = m.get("alphaMode", "OPAQUE")
-    if mode not in ("OPAQUE", "MASK", "BLEND"):
+    if not isinstance(mode, str) or mode not in ("OPAQUE", "MASK", "BLEND"):
         r.fail(f"{where}.alphaMode: {mode!r}; expected OPAQUE, MASK or BLEND")
     return {
-        "name": m.get("name") or f"material{i}",
+        "name": str(m.get("name") or f"material{i}"),
         "base_color": num(pbr.get("baseColorFactor", [1, 1, 1, 1]), 0, 1, "baseColorFactor", 4),
         "base_texture": _texref(r, pbr.get("baseColorTexture"), f"{where}.pbrMetallicRoughness"
                                 ".baseColorTexture"),
@@ -431,7 +502,7 @@ def _material(r, i, m):
         "emissive_texture": _texref(r, m.get("emissiveTexture"), f"{where}.emissiveTexture"),
         "alpha_mode": mode,
         "alpha_cutoff": float(num(m.get("alphaCutoff", 0.5), 0, np.inf, "alphaCutoff")),
-        "double_sided": bool(m.get("doubleSided", False)),
+        "double_sided": _flag(r, m.get("doubleSided", False), f"{where}.doubleSided"),
         "unlit": "KHR_materials_unlit" in ext,
     }
 
@@ -445,39 +516,96 @@ DEFAULT_MATERIAL = {"name": "gltf default", "base_color": np.ones(4), "base_text
 
 def _camera(r, ci, node_name, M):
     c = r.item("cameras", ci, f"nodes[{node_name}].camera")
-    out = {"name": c.get("name") or node_name or f"camera{ci}", "index": ci, "matrix": M,
+    out = {"name": str(c.get("name") or node_name or f"camera{ci}"), "index": ci, "matrix": M,
            "type": c.get("type")}
+    w = f"cameras[{ci}]"
     if c.get("type") == "perspective":
-        p = c.get("perspective", {})
-        out.update(yfov=float(p.get("yfov", 0.8)), znear=float(p.get("znear", 0.01)),
-                   zfar=p.get("zfar"), aspect=p.get("aspectRatio"))
-        if not (0 < out["yfov"] < math.pi) or not out["znear"] > 0:
-            r.fail(f"cameras[{ci}].perspective: yfov {out['yfov']} must be in (0, pi) and znear "
-                   f"> 0")
+        p = r.obj(c.get("perspective"), f"{w}.perspective", {})
+        yfov, znear = p.get("yfov", 0.8), p.get("znear", 0.01)
+        if not all((_is_int(x) or isinstance(x, float)) and math.isfinite(x) for x in (yfov, znear)) \
+                or not (0 < yfov < math.pi) or not znear > 0:
+            r.fail(f"{w}.perspective: yfov {_show(yfov)} must be in (0, pi) and znear "
+                   f"{_show(znear)} > 0")
+        zfar, aspect = p.get("zfar"), p.get("aspectRatio")
+        out.update(yfov=float(yfov), znear=float(znear),
+                   zfar=None if zfar is None else r.number(
+                       zfar, f"{w}.perspective.zfar", float(znear), what=f"a number > znear"),
+                   aspect=None if aspect is None else r.number(
+                       aspect, f"{w}.perspective.aspectRatio", 1e-6, 1e6,
+                       what="a number in [1e-6, 1e6]"))
     elif c.get("type") == "orthographic":
-        o = c.get("orthographic", {})
-        out.update(xmag=float(o.get("xmag", 1)), ymag=float(o.get("ymag", 1)),
-                   znear=float(o.get("znear", 0.0)), zfar=float(o.get("zfar", 100.0)))
+        o = r.obj(c.get("orthographic"), f"{w}.orthographic", {})
+        mags = [abs(r.number(o.get(k, 1), f"{w}.orthographic.{k}")) for k in ("xmag", "ymag")]
+        if min(mags) == 0:
+            r.fail(f"{w}.orthographic: xmag and ymag must not be 0")
+        znear = r.number(o.get("znear", 0.0), f"{w}.orthographic.znear", 0.0)
+        zfar = r.number(o.get("zfar", 100.0), f"{w}.orthographic.zfar", znear,
+                        what=f"a number > znear")
+        out.update(xmag=mags[0], ymag=mags[1], znear=znear, zfar=zfar)
     else:
         r.fail(f"cameras[{ci}].type: {c.get('type')!r}; expected perspective or orthographic")
     return out
 
 
 def _light(r, li, node_name, M):
-    lights = r.doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
-    if not isinstance(li, int) or not 0 <= li < len(lights):
+    """A KHR_lights_punctual light, its values checked against the extension's schema."""
+    ext = r.obj(r.doc.get("extensions"), "extensions", {})
+    kl = r.obj(ext.get("KHR_lights_punctual"), "extensions.KHR_lights_punctual", {})
+    lights = r.seq(kl.get("lights", []), "extensions.KHR_lights_punctual.lights")
+    if not _is_int(li) or not 0 <= li < len(lights):
         r.fail(f"nodes[{node_name}].extensions.KHR_lights_punctual.light: index {li!r} out of "
                f"range (the file has {len(lights)} lights)")
-    L = lights[li]
+    w = f"extensions.KHR_lights_punctual.lights[{li}]"
+    L = r.obj(lights[li], w)
     kind = L.get("type")
-    if kind not in ("point", "spot", "directional"):
-        r.fail(f"extensions.KHR_lights_punctual.lights[{li}].type: {kind!r}")
-    sp = L.get("spot", {}) if kind == "spot" else {}
-    return {"name": L.get("name") or f"light{li}", "matrix": M, "type": kind,
-            "color": np.clip(np.asarray(L.get("color", [1, 1, 1]), np.float64), 0, None),
-            "intensity": max(float(L.get("intensity", 1.0)), 0.0), "range": L.get("range"),
-            "inner": float(sp.get("innerConeAngle", 0.0)),
-            "outer": float(sp.get("outerConeAngle", math.pi / 4))}
+    if not isinstance(kind, str) or kind not in ("point", "spot", "directional"):
+        r.fail(f"{w}.type: {_show(kind)}; expected point, spot or directional")
+    color = r.numbers(L.get("color", [1, 1, 1]), 3, f"{w}.color")
+    out = {"name": str(L.get("name") or f"light{li}"), "matrix": M, "type": kind,
+           "color": np.clip(color, 0, None),
+           "intensity": r.number(L.get("intensity", 1.0), f"{w}.intensity", 0.0,
+                                 what="a finite number >= 0"),
+           "range": None if L.get("range") is None else r.number(
+               L["range"], f"{w}.range", 1e-300, what="a number > 0"),
+           "inner": 0.0, "outer": math.pi / 4}
+    if kind == "spot":
+        sp = r.obj(L.get("spot"), f"{w}.spot", {})
+        outer = r.number(sp.get("outerConeAngle", math.pi / 4), f"{w}.spot.outerConeAngle",
+                         1e-300, what="an angle > 0 (radians; glTF allows up to pi/2)")
+        inner = r.number(sp.get("innerConeAngle", 0.0), f"{w}.spot.innerConeAngle", 0.0,
+                         what="an angle >= 0 (radians)")
+        if inner >= outer:
+            r.fail(f"{w}.spot: innerConeAngle {inner} must be >= 0 and < outerConeAngle {outer}")
+        out.update(inner=inner, outer=outer)
+    return out
+
+
+def _parents(r, nodes) -> dict:
+    """{child: parent} of the node list, checking that it is a forest: every `children` a list
+    of node indices, no node with two parents, no cycle."""
+    parent_of: dict = {}
+    for i, n in enumerate(nodes):
+        n = r.obj(n, f"nodes[{i}]")
+        for c in r.indices(n.get("children", []), f"nodes[{i}].children"):
+            if c in parent_of:
+                r.fail(f"nodes[{c}] is a child of both nodes[{parent_of[c]}] and nodes[{i}]")
+            parent_of[c] = i
+    reaches_root: set = set()                    # one parent each: walk up once per node
+    for start in parent_of:
+        path, ni = [], start
+        while ni in parent_of and ni not in reaches_root:
+            if ni in path:
+                r.fail(f"nodes[{ni}]: the node tree has a cycle")
+            path.append(ni)
+            ni = parent_of[ni]
+        reaches_root.update(path)
+    return parent_of
+
+
+def _flag(r, v, where) -> bool:
+    if not isinstance(v, bool):
+        r.fail(f"{where}: {_show(v)}: expected true or false")
+    return v
 
 
 def read_gltf(path, *, check_path=None, data=None) -> GltfFile:
@@ -495,31 +623,35 @@ def read_gltf(path, *, check_path=None, data=None) -> GltfFile:
     doc = r.doc
     nodes = r._list("nodes")
     scenes = r._list("scenes")
+    parent_of = _parents(r, nodes)
     if scenes:
         si = doc.get("scene", 0)
         sc = r.item("scenes", si, "scene")
-        roots = sc.get("nodes", [])
+        roots = r.indices(sc.get("nodes", []), f"scenes[{si}].nodes")
+        for ni in roots:
+            if ni in parent_of:
+                r.fail(f"nodes[{ni}] is a root of scenes[{si}] and a child of "
+                       f"nodes[{parent_of[ni]}]")
     else:
-        child = {c for n in nodes if isinstance(n, dict) for c in n.get("children", [])}
-        roots = [i for i in range(len(nodes)) if i not in child]
+        roots = [i for i in range(len(nodes)) if i not in parent_of]
     report: dict = {}
     parts, cameras, lights = [], [], []
     mesh_cache: dict = {}
-    stack = [(n, np.eye(4), 0) for n in reversed(roots)]
+    stack = [(n, np.eye(4)) for n in reversed(roots)]
     seen = set()
     while stack:
-        ni, parent, depth = stack.pop()
+        ni, parent = stack.pop()
         node = r.item("nodes", ni, "scenes.nodes")
-        if ni in seen or depth > 256:
-            r.fail(f"nodes[{ni}]: the node tree has a cycle")
+        if ni in seen:           # with one parent per node and parentless roots: only a root twice
+            r.fail(f"nodes[{ni}] is listed twice as a root of the scene")
         seen.add(ni)
         M = parent @ _node_matrix(r, node, f"nodes[{ni}]")
-        nname = node.get("name") or f"node{ni}"
+        nname = str(node.get("name") or f"node{ni}")
         if "mesh" in node:
             mi = node["mesh"]
             mesh = r.item("meshes", mi, f"nodes[{ni}].mesh")
             if mi not in mesh_cache:
-                prims = mesh.get("primitives", [])
+                prims = r.seq(mesh.get("primitives", []), f"meshes[{mi}].primitives")
                 mesh_cache[mi] = [_primitive(r, p, f"meshes[{mi}].primitives[{k}]", report)
                                   for k, p in enumerate(prims)]
             for k, got in enumerate(mesh_cache[mi]):
@@ -530,11 +662,12 @@ def read_gltf(path, *, check_path=None, data=None) -> GltfFile:
                 parts.append(GltfPart(name, M, pos, faces, normals, uvs, colors, tangents, mat))
         if "camera" in node:
             cameras.append(_camera(r, node["camera"], nname, M))
-        le = node.get("extensions", {}).get("KHR_lights_punctual")
-        if isinstance(le, dict) and "light" in le:
+        le = r.obj(node.get("extensions"), f"nodes[{ni}].extensions", {}).get(
+            "KHR_lights_punctual")
+        if le is not None and "light" in r.obj(le, f"nodes[{ni}].extensions.KHR_lights_punctual"):
             lights.append(_light(r, le["light"], nname, M))
         for c in reversed(node.get("children", [])):
-            stack.append((c, M, depth + 1))
+            stack.append((c, M))
     materials = [_material(r, i, m) for i, m in enumerate(r._list("materials"))]
     if not parts:
         r.fail("the glTF scene has no triangle geometry")
@@ -551,7 +684,9 @@ def _decode_image(g: GltfFile, index: int):
     if "bufferView" in img:
         data, _ = r.view(img["bufferView"], where)
     elif "uri" in img:
-        data = r._uri_bytes(str(img["uri"]), where, MAX_IMAGE_BYTES, "texture")
+        if not isinstance(img["uri"], str):
+            r.fail(f"{where}.uri: {_show(img['uri'])}: expected a string")
+        data = r._uri_bytes(img["uri"], where, MAX_IMAGE_BYTES, "texture")
     else:
         r.fail(f"{where}: neither uri nor bufferView")
     try:

@@ -194,7 +194,8 @@ def _gltf_uris(data: bytes, ext: str) -> list:
         return []
     out = []
     for sec in ("buffers", "images"):
-        for item in doc.get(sec, []) if isinstance(doc, dict) else []:
+        items = doc.get(sec) if isinstance(doc, dict) else None
+        for item in items if isinstance(items, list) else []:     # the reader says what's wrong
             uri = item.get("uri") if isinstance(item, dict) else None
             if isinstance(uri, str) and not uri.startswith("data:"):
                 out.append(uri)
