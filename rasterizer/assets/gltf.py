@@ -17,11 +17,8 @@ glTF and are kept as they are (alpha dropped, counted in the report).
 """
 from __future__ import annotations
 
-import base64
 import io
-import json
 import math
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,25 +27,13 @@ import numpy as np
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, read_checked
 from rasterizer.core.limits import MAX_IMAGE_BYTES, MAX_MESH_BYTES
+from rasterizer.assets.gltf_json import Reader, flag, is_int, show
 
 __all__ = ["GltfFile", "GltfPart", "read_gltf", "is_gltf", "WRAP_MODES", "filter_of"]
 
-_COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
-               5126: np.float32}
-_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 WRAP_MODES = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
 _NEAREST = (9728, 9984, 9986)            # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR
 _MIPMAPPED = (9984, 9985, 9986, 9987)
-
-
-def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _show(v) -> str:
-    """A JSON value for a one-line message (long ones cut)."""
-    text = repr(v).replace("\n", " ")
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def is_gltf(path) -> bool:
@@ -112,220 +97,6 @@ class GltfFile:
 
 # ----------------------------------------------------------------------------- reading
 
-class _Reader:
-    def __init__(self, path: Path, data: bytes, check_path):
-        self.path, self.check_path = path, check_path
-        self.fname = str(path)
-        self.bin = None
-        if data[:4] == b"glTF":
-            self.doc = self._glb(data)
-        else:
-            try:
-                self.doc = json.loads(data)
-            except (ValueError, UnicodeDecodeError) as exc:
-                self.fail(f"cannot read mesh: not glTF JSON ({exc})")
-        if not isinstance(self.doc, dict):
-            self.fail("not glTF: the JSON is not an object")
-        asset = self.doc.get("asset")
-        ver = str(asset.get("version", "2.0")) if isinstance(asset, dict) else "2.0"
-        if not ver.startswith("2"):
-            self.fail(f"asset.version {ver!r}: only glTF 2.0 is read")
-        self.buffers = [None] * len(self._list("buffers"))
-
-    def fail(self, message):
-        raise SceneError(message, file=self.fname)
-
-    def _glb(self, data):
-        if len(data) < 20:
-            self.fail(f"cannot read mesh: a GLB file is at least 20 bytes, this one has {len(data)}")
-        _, version, length = struct.unpack_from("<III", data, 0)
-        if version != 2:
-            self.fail(f"GLB version {version}: only glTF 2.0 is read")
-        if length > len(data):
-            self.fail(f"cannot read mesh: the GLB header says {length} bytes, the file has "
-                      f"{len(data)}")
-        off, doc = 12, None
-        while off + 8 <= length:
-            clen, ctype = struct.unpack_from("<II", data, off)
-            chunk = data[off + 8: off + 8 + clen]
-            if len(chunk) != clen:
-                self.fail(f"GLB chunk at byte {off} declares {clen} bytes past the end of the file")
-            if ctype == 0x4E4F534A:
-                try:
-                    doc = json.loads(chunk)
-                except (ValueError, UnicodeDecodeError) as exc:
-                    self.fail(f"GLB JSON chunk is not JSON: {exc}")
-            elif ctype == 0x004E4942 and self.bin is None:
-                self.bin = chunk
-            off += 8 + clen + (-clen % 4)
-        if doc is None:
-            self.fail("GLB file has no JSON chunk")
-        return doc
-
-    def _list(self, key):
-        return self.seq(self.doc.get(key, []), key)
-
-    # Typed access to the JSON: a value of the wrong JSON type is a SceneError naming its path.
-    def obj(self, v, where, default=None):
-        """v as a JSON object (default when v is None and a default is given)."""
-        if v is None and default is not None:
-            return default
-        if not isinstance(v, dict):
-            self.fail(f"{where}: expected an object, got {_show(v)}")
-        return v
-
-    def seq(self, v, where):
-        if not isinstance(v, list):
-            self.fail(f"{where}: expected a list, got {_show(v)}")
-        return v
-
-    def indices(self, v, where):
-        """A list of node indices (ints >= 0)."""
-        if not isinstance(v, list) or not all(_is_int(i) and i >= 0 for i in v):
-            self.fail(f"{where}: expected a list of node indices, got {_show(v)}")
-        return v
-
-    def integer(self, v, where, lo=0):
-        if not _is_int(v) or v < lo:
-            self.fail(f"{where}: {_show(v)}: expected an integer >= {lo}")
-        return v
-
-    def number(self, v, where, lo=-math.inf, hi=math.inf, what=None):
-        """A finite JSON number in [lo, hi]; `what` says the range in the message."""
-        if _is_int(v) or isinstance(v, float):
-            x = float(v)
-            if math.isfinite(x) and lo <= x <= hi:
-                return x
-        self.fail(f"{where}: {_show(v)}: expected {what or f'a finite number in [{lo}, {hi}]'}")
-
-    def numbers(self, v, n, where):
-        """n finite JSON numbers as float64."""
-        if isinstance(v, list) and len(v) == n and all(
-                (_is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
-            return np.array([float(x) for x in v], np.float64)
-        self.fail(f"{where}: {_show(v)}: expected {n} finite numbers")
-
-    def item(self, key, index, where):
-        items = self._list(key)
-        if not _is_int(index) or not 0 <= index < len(items):
-            self.fail(f"{where}: {key} index {index!r} out of range (the file has {len(items)} "
-                      f"{key})")
-        it = items[index]
-        if not isinstance(it, dict):
-            self.fail(f"{key}[{index}]: expected an object")
-        return it
-
-    def _uri_bytes(self, uri, where, limit, what):
-        if uri.startswith("data:"):
-            head, _, body = uri.partition(",")
-            try:
-                return base64.b64decode(body, validate=False) if head.endswith(";base64") \
-                    else body.encode()
-            except ValueError as exc:
-                self.fail(f"{where}: bad data URI ({exc})")
-        from rasterizer.assets.mesh_files import locate_side_file
-        p = locate_side_file(self.path, uri)
-        try:
-            if self.check_path is not None:
-                self.check_path(p, f'file "{uri}" named by the mesh')
-            return read_checked(p, limit, what)
-        except BadFile as e:
-            self.fail(f'{where}: file "{uri}" ({p}) {e.message}')
-
-    def buffer(self, index, where):
-        if _is_int(index) and 0 <= index < len(self.buffers) and self.buffers[index] is not None:
-            return self.buffers[index]
-        b = self.item("buffers", index, where)
-        uri = b.get("uri")
-        if uri is not None and not isinstance(uri, str):
-            self.fail(f"buffers[{index}].uri: {_show(uri)}: expected a string")
-        if uri is None:
-            if index != 0 or self.bin is None:
-                self.fail(f"buffers[{index}]: no uri and no GLB binary chunk")
-            data = self.bin
-        else:
-            data = self._uri_bytes(uri, f"buffers[{index}]", MAX_MESH_BYTES, "mesh side")
-        n = self.integer(b.get("byteLength"), f"buffers[{index}].byteLength")
-        if n > len(data):
-            self.fail(f"buffers[{index}]: byteLength {n!r} but {len(data)} bytes were read")
-        self.buffers[index] = data
-        return data
-
-    def view(self, index, where):
-        bv = self.item("bufferViews", index, where)
-        where = f"bufferViews[{index}]"
-        data = self.buffer(bv.get("buffer", -1), where)
-        off = self.integer(bv.get("byteOffset", 0), f"{where}.byteOffset")
-        n = self.integer(bv.get("byteLength"), f"{where}.byteLength")
-        stride = bv.get("byteStride")
-        if stride is not None:
-            stride = self.integer(stride, f"{where}.byteStride", lo=1)
-        if off + n > len(data):
-            self.fail(f"{where}: byteOffset {off!r} + byteLength {n!r} exceeds its buffer "
-                      f"({len(data)} bytes)")
-        return data[off:off + n], stride
-
-    def accessor(self, index, where):
-        acc = self.item("accessors", index, where)
-        where = f"accessors[{index}]"
-        ctype, atype, count = acc.get("componentType"), acc.get("type"), acc.get("count")
-        if not _is_int(ctype) or ctype not in _COMPONENTS or not isinstance(atype, str) \
-                or atype not in _WIDTH or not _is_int(count) or count < 0:
-            self.fail(f"{where}: componentType {ctype!r}, type {atype!r}, count {count!r}: "
-                      f"expected one of {sorted(_COMPONENTS)}, one of {', '.join(_WIDTH)} and a "
-                      f"count >= 0")
-        dt = np.dtype(_COMPONENTS[ctype]).newbyteorder("<")
-        width = _WIDTH[atype]
-        if "bufferView" in acc:
-            data, stride = self.view(acc["bufferView"], where)
-            off = self.integer(acc.get("byteOffset", 0), f"{where}.byteOffset")
-            elem = dt.itemsize * width
-            stride = stride or elem
-            if stride < elem:
-                self.fail(f"{where}: byteOffset {off!r} / byteStride {stride!r} invalid")
-            need = off + (count - 1) * stride + elem if count else 0
-            if need > len(data):
-                self.fail(f"{where}: {count} x {atype} {dt.name} from byte {off} (stride {stride}) "
-                          f"needs {need} bytes, its bufferView has {len(data)}")
-            raw = np.frombuffer(data, np.uint8, count=max(need - off, 0), offset=off) \
-                if count else np.zeros(0, np.uint8)
-            if count:
-                rows = np.lib.stride_tricks.as_strided(raw, (count, elem), (stride, 1))
-                out = np.ascontiguousarray(rows).view(dt).reshape(count, width)
-            else:
-                out = np.zeros((0, width), dt)
-            out = out.copy()
-        else:
-            out = np.zeros((count, width), dt)
-        sp = acc.get("sparse")
-        if sp is not None:
-            sp = self.obj(sp, f"{where}.sparse")
-            n = self.integer(sp.get("count", 0), f"{where}.sparse.count")
-            ii = self.obj(sp.get("indices"), f"{where}.sparse.indices")
-            vv = self.obj(sp.get("values"), f"{where}.sparse.values")
-            ict = ii.get("componentType")
-            idt = _COMPONENTS.get(ict) if ict in (5121, 5123, 5125) and _is_int(ict) else None
-            if idt is None:
-                self.fail(f"{where}.sparse.indices.componentType: {_show(ict)}: expected 5121, "
-                          f"5123 or 5125")
-            idata, _ = self.view(ii.get("bufferView", -1), f"{where}.sparse.indices")
-            vdata, _ = self.view(vv.get("bufferView", -1), f"{where}.sparse.values")
-            ioff = self.integer(ii.get("byteOffset", 0), f"{where}.sparse.indices.byteOffset")
-            voff = self.integer(vv.get("byteOffset", 0), f"{where}.sparse.values.byteOffset")
-            try:
-                idx = np.frombuffer(idata, idt, n, ioff).astype(np.int64)
-                val = np.frombuffer(vdata, dt, n * width, voff).reshape(n, width)
-            except ValueError:
-                self.fail(f"{where}.sparse: {n} values do not fit their bufferViews")
-            if n and (idx.min() < 0 or idx.max() >= count):
-                self.fail(f"{where}.sparse: index {int(idx.max())} out of range (count {count})")
-            out[idx] = val
-        if acc.get("normalized") and dt.kind in "iu":
-            scale = float(np.iinfo(dt).max)
-            out = np.maximum(out.astype(np.float64) / scale, -1.0)
-        return out
-
-
 def _strip_faces(idx, mode):
     """Triangle list of a TRIANGLE_STRIP (5) or TRIANGLE_FAN (6) index sequence."""
     n = len(idx) - 2
@@ -369,7 +140,7 @@ def _attr(r, prim, name, where):
 def _primitive(r, prim, where, report):
     prim = r.obj(prim, where)
     mode = prim.get("mode", 4)
-    if not _is_int(mode) or mode not in (4, 5, 6):
+    if not is_int(mode) or mode not in (4, 5, 6):
         report["non_triangle_primitives"] = report.get("non_triangle_primitives", 0) + 1
         return None
     pos = _attr(r, prim, "POSITION", where)
@@ -444,8 +215,8 @@ def _texref(r, t, where):
     sampler = r.item("samplers", tex["sampler"], f"textures[{t['index']}].sampler") \
         if "sampler" in tex else {}
     for key in ("wrapS", "wrapT", "magFilter", "minFilter"):
-        if key in sampler and not _is_int(sampler[key]):
-            r.fail(f"textures[{t['index']}].sampler.{key}: {_show(sampler[key])}: expected a "
+        if key in sampler and not is_int(sampler[key]):
+            r.fail(f"textures[{t['index']}].sampler.{key}: {show(sampler[key])}: expected a "
                    f"glTF enum number")
     scale_key = "strength" if "strength" in t else "scale"
     out = {"image": src, "sampler": sampler,
@@ -470,13 +241,13 @@ def _material(r, i, m):
     ext = r.obj(m.get("extensions"), f"{where}.extensions", {})
 
     def num(v, lo, hi, name, n=None):
-        if n is None and (_is_int(v) or isinstance(v, float)) and math.isfinite(float(v)):
+        if n is None and (is_int(v) or isinstance(v, float)) and math.isfinite(float(v)):
             a = np.float64(v)
         elif n is not None and isinstance(v, list) and len(v) == n and all(
-                (_is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
+                (is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
             a = np.array([float(x) for x in v], np.float64)
         else:
-            r.fail(f"{where}.{name}: expected {n or 1} finite number(s), got {_show(v)}")
+            r.fail(f"{where}.{name}: expected {n or 1} finite number(s), got {show(v)}")
         return np.clip(a, lo, hi)
     emissive = num(m.get("emissiveFactor", [0, 0, 0]), 0, np.inf, "emissiveFactor", 3)
     strength = ext.get("KHR_materials_emissive_strength")
@@ -502,7 +273,7 @@ def _material(r, i, m):
         "emissive_texture": _texref(r, m.get("emissiveTexture"), f"{where}.emissiveTexture"),
         "alpha_mode": mode,
         "alpha_cutoff": float(num(m.get("alphaCutoff", 0.5), 0, np.inf, "alphaCutoff")),
-        "double_sided": _flag(r, m.get("doubleSided", False), f"{where}.doubleSided"),
+        "double_sided": flag(r, m.get("doubleSided", False), f"{where}.doubleSided"),
         "unlit": "KHR_materials_unlit" in ext,
     }
 
@@ -522,14 +293,14 @@ def _camera(r, ci, node_name, M):
     if c.get("type") == "perspective":
         p = r.obj(c.get("perspective"), f"{w}.perspective", {})
         yfov, znear = p.get("yfov", 0.8), p.get("znear", 0.01)
-        if not all((_is_int(x) or isinstance(x, float)) and math.isfinite(x) for x in (yfov, znear)) \
+        if not all((is_int(x) or isinstance(x, float)) and math.isfinite(x) for x in (yfov, znear)) \
                 or not (0 < yfov < math.pi) or not znear > 0:
-            r.fail(f"{w}.perspective: yfov {_show(yfov)} must be in (0, pi) and znear "
-                   f"{_show(znear)} > 0")
+            r.fail(f"{w}.perspective: yfov {show(yfov)} must be in (0, pi) and znear "
+                   f"{show(znear)} > 0")
         zfar, aspect = p.get("zfar"), p.get("aspectRatio")
         out.update(yfov=float(yfov), znear=float(znear),
                    zfar=None if zfar is None else r.number(
-                       zfar, f"{w}.perspective.zfar", float(znear), what=f"a number > znear"),
+                       zfar, f"{w}.perspective.zfar", float(znear), what="a number > znear"),
                    aspect=None if aspect is None else r.number(
                        aspect, f"{w}.perspective.aspectRatio", 1e-6, 1e6,
                        what="a number in [1e-6, 1e6]"))
@@ -540,7 +311,7 @@ def _camera(r, ci, node_name, M):
             r.fail(f"{w}.orthographic: xmag and ymag must not be 0")
         znear = r.number(o.get("znear", 0.0), f"{w}.orthographic.znear", 0.0)
         zfar = r.number(o.get("zfar", 100.0), f"{w}.orthographic.zfar", znear,
-                        what=f"a number > znear")
+                        what="a number > znear")
         out.update(xmag=mags[0], ymag=mags[1], znear=znear, zfar=zfar)
     else:
         r.fail(f"cameras[{ci}].type: {c.get('type')!r}; expected perspective or orthographic")
@@ -552,14 +323,14 @@ def _light(r, li, node_name, M):
     ext = r.obj(r.doc.get("extensions"), "extensions", {})
     kl = r.obj(ext.get("KHR_lights_punctual"), "extensions.KHR_lights_punctual", {})
     lights = r.seq(kl.get("lights", []), "extensions.KHR_lights_punctual.lights")
-    if not _is_int(li) or not 0 <= li < len(lights):
+    if not is_int(li) or not 0 <= li < len(lights):
         r.fail(f"nodes[{node_name}].extensions.KHR_lights_punctual.light: index {li!r} out of "
                f"range (the file has {len(lights)} lights)")
     w = f"extensions.KHR_lights_punctual.lights[{li}]"
     L = r.obj(lights[li], w)
     kind = L.get("type")
     if not isinstance(kind, str) or kind not in ("point", "spot", "directional"):
-        r.fail(f"{w}.type: {_show(kind)}; expected point, spot or directional")
+        r.fail(f"{w}.type: {show(kind)}; expected point, spot or directional")
     color = r.numbers(L.get("color", [1, 1, 1]), 3, f"{w}.color")
     out = {"name": str(L.get("name") or f"light{li}"), "matrix": M, "type": kind,
            "color": np.clip(color, 0, None),
@@ -602,12 +373,6 @@ def _parents(r, nodes) -> dict:
     return parent_of
 
 
-def _flag(r, v, where) -> bool:
-    if not isinstance(v, bool):
-        r.fail(f"{where}: {_show(v)}: expected true or false")
-    return v
-
-
 def read_gltf(path, *, check_path=None, data=None) -> GltfFile:
     """Read a .gltf / .glb file: the default scene's node tree (every scene's when none is
     default, every root node when there are no scenes), each node's mesh primitives with the
@@ -619,7 +384,7 @@ def read_gltf(path, *, check_path=None, data=None) -> GltfFile:
             data = read_checked(path, MAX_MESH_BYTES, "mesh")
         except BadFile as e:
             raise SceneError(e.message, file=str(path)) from None
-    r = _Reader(path, data, check_path)
+    r = Reader(path, data, check_path)
     doc = r.doc
     nodes = r._list("nodes")
     scenes = r._list("scenes")
@@ -685,7 +450,7 @@ def _decode_image(g: GltfFile, index: int):
         data, _ = r.view(img["bufferView"], where)
     elif "uri" in img:
         if not isinstance(img["uri"], str):
-            r.fail(f"{where}.uri: {_show(img['uri'])}: expected a string")
+            r.fail(f"{where}.uri: {show(img['uri'])}: expected a string")
         data = r._uri_bytes(img["uri"], where, MAX_IMAGE_BYTES, "texture")
     else:
         r.fail(f"{where}: neither uri nor bufferView")
