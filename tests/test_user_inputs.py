@@ -92,6 +92,34 @@ def test_pil_image_modes(mode):
     assert np.abs(px.astype(int) - want8).max() <= 1
 
 
+@pytest.mark.parametrize("name, make, want", [
+    # CMYK (0, 0, 0, 0) is white paper: not RGBA (0, 0, 0, 0), which imageio gives
+    ("cmyk.jpg", lambda: Image.new("CMYK", (4, 4), (0, 0, 0, 0)), (255, 255, 255, 255)),
+    ("cmyk_red.jpg", lambda: Image.new("CMYK", (4, 4), (0, 255, 255, 0)), (255, 0, 0, 255)),
+    ("palette.png", lambda: Image.new("RGB", (4, 4), (200, 40, 90)).quantize(4), (200, 40, 90, 255)),
+    ("bilevel.png", lambda: Image.new("1", (4, 4), 1), (255, 255, 255, 255)),
+    ("grey_alpha.png", lambda: Image.new("LA", (4, 4), (120, 60)), (120, 120, 120, 60)),
+    ("frames.gif", None, (200, 40, 90, 255)),
+])
+def test_image_files_of_every_mode(tmp_path, name, make, want):
+    """Texture files as a user's tools write them: the texel is the colour the file shows (JPEG
+    within its compression error); an animated GIF gives its first frame."""
+    path = tmp_path / name
+    if make is None:
+        first = Image.new("RGB", (4, 4), (200, 40, 90)).quantize(4)
+        first.save(path, save_all=True, append_images=[Image.new("RGB", (4, 4), (0, 255, 0))])
+        assert Image.open(path).n_frames == 2
+    else:
+        make().save(path)
+    t = rz.Texture(str(path))
+    got = t.image()[1, 1]
+    got = np.concatenate([np.repeat(got, 3) if got.shape[0] == 1 else got[:3],
+                          got[3:] if got.shape[0] == 4 else [1.0]])
+    wantf = np.concatenate([srgb_to_linear(np.array(want[:3]) / 255.0), [want[3] / 255.0]])
+    tol = 0.02 if name.endswith(".jpg") else 1e-6
+    assert np.allclose(got, wantf, atol=tol), (got, wantf)
+
+
 def test_grey_alpha_array_and_bad_arrays():
     """(H, W, 2) grey + alpha arrays become RGBA; a 32-bit image with values beyond 16 bits and
     object arrays are refused with one line naming the argument."""

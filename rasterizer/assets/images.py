@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from rasterizer.core.arrays import owned
-from rasterizer.core.errors import RenderError
+from rasterizer.core.errors import RenderError, SceneError
 from rasterizer.core.files import BadFile, open_checked, read_checked
 from rasterizer.core.limits import MAX_IMAGE_BYTES
 
@@ -92,6 +92,32 @@ def png_depth(data: bytes) -> int | None:
     return None
 
 
+def pil_pixels(im) -> np.ndarray:
+    """A PIL image's pixels as a writable (H, W[, C]) array in a form Texture takes: palette
+    ("P"/"PA") images through their palette to RGB or RGBA (with transparency), bilevel to grey,
+    CMYK / YCbCr / LAB / HSV to RGB, premultiplied "La"/"RGBa" to straight alpha, 16-bit grey
+    ("I;16*", or "I" within 0..65535) to uint16, "F" to float32; grey+alpha stays 2 channels."""
+    mode = im.mode
+    if mode in ("P", "PA"):
+        im = im.convert("RGBA" if mode == "PA" or "transparency" in im.info else "RGB")
+    elif mode == "1":
+        im = im.convert("L")
+    elif mode in ("CMYK", "YCbCr", "LAB", "HSV"):
+        im = im.convert("RGB")
+    elif mode in ("La", "RGBa"):
+        im = im.convert(mode[0] + "A" if mode == "La" else "RGBA")
+    a = np.array(im)
+    if mode.startswith("I;16"):
+        a = a.astype(np.uint16)
+    elif mode in ("I", "I;32") or a.dtype.kind in "iu" and a.dtype.itemsize > 2:
+        if a.size and (int(a.min()) < 0 or int(a.max()) > 65535):
+            raise SceneError(f"a 32-bit integer image (PIL mode {mode}) with values outside "
+                             f"0..65535 has no texture encoding; convert it to 8 or 16 bits",
+                             key="Texture(image)")
+        a = a.astype(np.uint16)
+    return a
+
+
 def decode_image(data: bytes, suffix: str) -> np.ndarray:
     """The pixels of image file bytes at their full depth: 16-bit PNGs with imagecodecs (libpng;
     Pillow reads 16-bit RGB as 8-bit), TIFF with imageio's tifffile plugin (16 bits kept), 8-bit
@@ -103,9 +129,10 @@ def decode_image(data: bytes, suffix: str) -> np.ndarray:
     if png_depth(data) == 16:
         import imagecodecs
         return imagecodecs.png_decode(data)
-    if suffix in (".png", ".jpg", ".jpeg", ".bmp"):
-        # 8-bit grey, RGB and RGBA with Pillow directly: the same array imageio gives for these
-        # modes, without the ~130 ms of importing imageio in a warm `raster render`
+    if suffix in (".png", ".jpg", ".jpeg", ".bmp", ".gif"):
+        # Pillow directly, every mode through pil_pixels: palette through its palette, CMYK
+        # (print JPEGs) to RGB, bilevel to grey, the first frame of an animation; imageio would
+        # give CMYK's four channels as RGBA. Also skips the ~130 ms of importing imageio.
         try:
             from PIL import Image
             with warnings.catch_warnings():     # sizes are checked by the budget, not Pillow
@@ -113,11 +140,11 @@ def decode_image(data: bytes, suffix: str) -> np.ndarray:
                 limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
                 try:
                     with Image.open(io.BytesIO(data)) as im:
-                        if im.mode in ("L", "RGB", "RGBA") and getattr(im, "n_frames", 1) == 1:
-                            return np.array(im)
+                        im.seek(0)
+                        return np.array(im) if im.mode in ("L", "RGB", "RGBA") else pil_pixels(im)
                 finally:
                     Image.MAX_IMAGE_PIXELS = limit
-        except MemoryError:
+        except (MemoryError, SceneError):
             raise
         except Exception:       # anything unusual: imageio decides (and reports) below
             pass

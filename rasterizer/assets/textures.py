@@ -44,7 +44,7 @@ _GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-
 
 
 from rasterizer.assets.images import (  # noqa: F401  (part of this module's API)
-    IMAGE_KINDS, _PNG_SIGNATURE, _ROWS_VALUES, _as8, _normalise_pixels, _read_pixels, _table8, decode_image, image_header, linear_to_srgb, load_image, load_image8, luminance, not_an_image, png_depth, srgb_to_linear, to_rgb)
+    IMAGE_KINDS, _PNG_SIGNATURE, _ROWS_VALUES, _as8, _normalise_pixels, _read_pixels, _table8, decode_image, image_header, linear_to_srgb, load_image, load_image8, luminance, not_an_image, pil_pixels, png_depth, srgb_to_linear, to_rgb)
 
 
 from rasterizer.assets.sampler import build_mips, mip_sizes, sample_reference
@@ -68,7 +68,9 @@ TEXTURE_KEYS = {
                 "waves: height 0.5 + 0.5·sin(2π·scale·u or v); leaf: RGBA leaves, alpha 0 around "
                 "them, for alpha masks)"),
     "file": Key(Custom("an image file path"), REQUIRED,
-                "the image (PNG, JPEG, TIFF, ..., or a .npy array), found like mesh files", ("image",)),
+                "the image (PNG, JPEG, TIFF, BMP, GIF, ..., or a .npy array; palette images through "
+                "their palette, CMYK to RGB, an animation's first frame), found like mesh files",
+                ("image",)),
     "srgb": Key(Bool(), True, "decode 8/16-bit sRGB-encoded colours to linear (float images are "
                 "linear; normal and height maps are always read as linear data)", ("image",)),
     "size": Key(TexSize(MAX_SIZE), REQUIRED, "resolution in texels", _PROC),
@@ -126,32 +128,6 @@ def procedural_params(ttype: str, given: dict, where="Texture") -> dict:
 
 _ARRAY_KINDS = {np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float16), np.dtype(np.float32),
                 np.dtype(np.float64)}
-
-
-def pil_pixels(im) -> np.ndarray:
-    """A PIL image's pixels as a writable (H, W[, C]) array in a form Texture takes: palette
-    ("P"/"PA") images through their palette to RGB or RGBA (with transparency), bilevel to grey,
-    CMYK / YCbCr / LAB / HSV to RGB, premultiplied "La"/"RGBa" to straight alpha, 16-bit grey
-    ("I;16*", or "I" within 0..65535) to uint16, "F" to float32; grey+alpha stays 2 channels."""
-    mode = im.mode
-    if mode in ("P", "PA"):
-        im = im.convert("RGBA" if mode == "PA" or "transparency" in im.info else "RGB")
-    elif mode == "1":
-        im = im.convert("L")
-    elif mode in ("CMYK", "YCbCr", "LAB", "HSV"):
-        im = im.convert("RGB")
-    elif mode in ("La", "RGBa"):
-        im = im.convert(mode[0] + "A" if mode == "La" else "RGBA")
-    a = np.array(im)
-    if mode.startswith("I;16"):
-        a = a.astype(np.uint16)
-    elif mode in ("I", "I;32") or a.dtype.kind in "iu" and a.dtype.itemsize > 2:
-        if a.size and (int(a.min()) < 0 or int(a.max()) > 65535):
-            raise SceneError(f"a 32-bit integer image (PIL mode {mode}) with values outside "
-                             f"0..65535 has no texture encoding; convert it to 8 or 16 bits",
-                             key="Texture(image)")
-        a = a.astype(np.uint16)
-    return a
 
 
 def _is_pil(a) -> bool:
