@@ -50,3 +50,37 @@ def gltf_one_buffer(tm, buffer_name="buf.bin"):
         v["buffer"] = 0
     doc["buffers"] = [{"uri": buffer_name, "byteLength": len(data)}]
     return json.dumps(doc), data
+
+
+def soft_scene(shadow, precision="float32", two_sided=False, mat=None, radiance=1.0):
+    """A 1 × 1 light 1.5 above a floor, a 1 × 1 occluder at height 0.5 between them (mat: both
+    objects' material, default Blinn-Phong)."""
+    a = {"position": [0, 1.5, 0], "normal": [0, -1, 0], "size": [1, 1], "two_sided": two_sided,
+         "radiance": radiance}
+    if shadow:
+        a["shadow"] = shadow
+    mat = mat or {"shader": "blinn_phong", "ks": 0.3, "shininess": 20}
+    import rasterizer as rz
+    return rz.load_scene({
+        "render": {"width": 48, "height": 32, "color_space": "linear", "precision": precision},
+        "camera": {"eye": [0, 3, 3], "target": [0, 0, 0]}, "lights": {"ambient": 0, "areas": [a]},
+        "objects": [{"primitive": {"type": "plane", "size": 4}, "material": mat},
+                    {"primitive": {"type": "plane", "size": 1}, "material": mat,
+                     "transform": {"translate": [0, 0.5, 0]}}]})
+
+
+def area_points(n, seed=0, spread=2.0, grazing=False):
+    """(positions on the floor y = 0, tilted unit normals, unit views) for area-light tests;
+    grazing: views 73-89° from the normal, towards -z."""
+    rng = np.random.default_rng(seed)
+    pos = np.stack([rng.uniform(-spread, spread, n), np.zeros(n),
+                    rng.uniform(-spread, spread, n)], 1)
+    nrm = rng.normal(size=(n, 3)) * 0.3 + [0, 1, 0]
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    v = rng.normal(size=(n, 3)) * 0.5 + [0, 1, 1]
+    if grazing:
+        t = [0, 0, 1] - nrm[:, 2:3] * nrm
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        v = t + rng.uniform(0.02, 0.3, (n, 1)) * nrm
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    return pos, nrm, v

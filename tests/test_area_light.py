@@ -17,6 +17,7 @@ from click.testing import CliRunner
 import rasterizer as rz
 from accuracy.area import converged, kernel_terms, mc_terms
 from rasterizer.prepare.area_lights import area_terms
+from raster_helpers import area_points as _pts, soft_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,17 +26,6 @@ def _light(**kw):
     d = dict(position=[0.0, 1.0, 0.0], normal=[0.0, -1.0, 0.0], size=[2.0, 2.0])
     d.update(kw)
     return rz.AreaLight(**d)
-
-
-def _pts(n, seed=0, spread=2.0):
-    rng = np.random.default_rng(seed)
-    pos = np.stack([rng.uniform(-spread, spread, n), np.zeros(n),
-                    rng.uniform(-spread, spread, n)], 1)
-    nrm = rng.normal(size=(n, 3)) * 0.3 + [0, 1, 0]
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    v = rng.normal(size=(n, 3)) * 0.5 + [0, 1, 1]
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    return pos, nrm, v
 
 
 def _square_center(a, b, h):
@@ -208,11 +198,13 @@ print(json.dumps({"kernels": frame.stats["kernels"], "stages": frame.stats["effe
 """
 
 
+@pytest.mark.parametrize("shader", ["blinn_phong", "pbr"])
 @pytest.mark.parametrize("areas", [False, True, "soft"])
-def test_compiled_only_when_used(areas):
+def test_compiled_only_when_used(areas, shader):
     """In a fresh interpreter: a spot-lit scene (rasterizer.lighting) never compiles or loads
     the area-light stage; one with an area light does, and its stages say so; the soft-shadow
-    variant only when the light asks for a shadow."""
+    variant only when the light asks for a shadow. Under shader pbr the same holds for its own
+    stage (area_pbr), and Blinn-Phong's is never run, nor pbr's under Blinn-Phong."""
     lights = {"spots": [{"position": [0, 3, 3], "direction": [0, -1, -1]}]}
     if areas:
         lights["areas"] = [{"position": [0, 2, 1], "normal": [0, -1, 0], "size": [1, 1]}]
@@ -221,13 +213,16 @@ def test_compiled_only_when_used(areas):
     scene = {"render": {"width": 32, "height": 24}, "camera": {"eye": [0, 0, 4]},
              "lights": lights,
              "objects": [{"primitive": {"type": "uv_sphere", "segments": 12, "rings": 6},
-                          "material": {"shader": "blinn_phong"}}]}
+                          "material": {"shader": shader}}]}
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(scene)], capture_output=True,
                          text=True, env=env, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-2000:]
     r = json.loads(out.stdout.strip().splitlines()[-1])
-    assert any(k.startswith("area_light.") for k in r["kernels"]) == bool(areas)
+    stage = "area_light." if shader == "blinn_phong" else "area_pbr."
+    other = "area_pbr." if shader == "blinn_phong" else "area_light."
+    assert any(k.startswith(stage) for k in r["kernels"]) == bool(areas)
+    assert not any(k.startswith(other) for k in r["kernels"])
     assert any("1 area" in s for s in r["stages"]) == bool(areas)
     assert any("/soft" in k for k in r["kernels"]) == (areas == "soft")
     assert any("soft" in s for s in r["stages"]) == (areas == "soft")
@@ -253,29 +248,15 @@ def test_same_bytes_for_any_thread_count_and_tile_size():
     assert np.array_equal(a, b)
 
 
-def _soft_scene(shadow, precision="float32", two_sided=False):
-    """A 1 × 1 light 1.5 above a floor, a 1 × 1 occluder at height 0.5 between them."""
-    a = {"position": [0, 1.5, 0], "normal": [0, -1, 0], "size": [1, 1], "two_sided": two_sided}
-    if shadow:
-        a["shadow"] = shadow
-    mat = {"shader": "blinn_phong", "ks": 0.3, "shininess": 20}
-    return rz.load_scene({
-        "render": {"width": 48, "height": 32, "color_space": "linear", "precision": precision},
-        "camera": {"eye": [0, 3, 3], "target": [0, 0, 0]}, "lights": {"ambient": 0, "areas": [a]},
-        "objects": [{"primitive": {"type": "plane", "size": 4}, "material": mat},
-                    {"primitive": {"type": "plane", "size": 1}, "material": mat,
-                     "transform": {"translate": [0, 0.5, 0]}}]})
-
-
 @pytest.mark.parametrize("two_sided", [False, True])
 def test_soft_shadow_kernel_matches_its_float64_twin(two_sided):
     """render.precision float64 (rasterizer.oracle.shade.soft_share over the same maps) agrees
     with the float32 kernel; the occluder darkens the floor, with a penumbra between umbra and
     lit floor."""
     sh = {"maps": 3, "resolution": 256}
-    a = rz.render(_soft_scene(sh, two_sided=two_sided)).color
-    b = rz.render(_soft_scene(sh, "float64", two_sided)).color
-    open_ = rz.render(_soft_scene(None, two_sided=two_sided)).color
+    a = rz.render(soft_scene(sh, two_sided=two_sided)).color
+    b = rz.render(soft_scene(sh, "float64", two_sided)).color
+    open_ = rz.render(soft_scene(None, two_sided=two_sided)).color
     assert np.abs(a - b).max() < 1e-5 * a.max()
     share = a[..., 0][open_[..., 0] > 1e-3] / open_[..., 0][open_[..., 0] > 1e-3]
     assert (share < 0.02).sum() > 20 and ((share > 0.1) & (share < 0.9)).sum() > 20
@@ -297,7 +278,7 @@ def test_soft_shadow_against_the_ray_cast_monte_carlo():
     v = (eye - pos) / np.linalg.norm(eye - pos, axis=1, keepdims=True)
     errs = {}
     for maps in (1, 4):
-        R = Renderer(_soft_scene({"maps": maps, "resolution": 512}))
+        R = Renderer(soft_scene({"maps": maps, "resolution": 512}))
         R.render()
         p = R.prepared
         floor = int(np.flatnonzero(np.abs(p.positions[p.faces][:, :, 1]).max(axis=1) < 1e-6)[0])

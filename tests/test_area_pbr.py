@@ -3,7 +3,6 @@ float64 twin and against a converged Monte Carlo estimate of the GGX BRDF over t
 the hard cases (on or behind the light, zero and tiny area, huge light, grazing, roughness 0
 and 1), soft shadows against the oracle, the fitted table against its script, and that the
 stage is compiled only when a scene has both."""
-import json
 import os
 import subprocess
 import sys
@@ -15,6 +14,7 @@ import pytest
 import rasterizer as rz
 from accuracy.area import converged, floor_points, kernel_pbr_terms
 from rasterizer.prepare.area_lights import pbr_area_terms
+from raster_helpers import area_points as _pts, soft_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 SOFTBOX = dict(position=[0.0, 1.0, 0.0], normal=[0.0, -1.0, 0.0], size=[2.0, 2.0])
@@ -25,21 +25,6 @@ def _twin(light, pos, n, v, base, met, rough):
     d, s = pbr_area_terms(light, pos, n, v, np.full((k, 3), base), np.full(k, met),
                           np.full(k, rough))
     return d[:, 0], s[:, 0]
-
-
-def _pts(n, seed=0, spread=2.0, grazing=False):
-    rng = np.random.default_rng(seed)
-    pos = np.stack([rng.uniform(-spread, spread, n), np.zeros(n),
-                    rng.uniform(-spread, spread, n)], 1)
-    nrm = rng.normal(size=(n, 3)) * 0.3 + [0, 1, 0]
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    v = rng.normal(size=(n, 3)) * 0.5 + [0, 1, 1]
-    if grazing:                         # 73-89° from the normal, towards -z (the wall light)
-        t = [0, 0, 1] - nrm[:, 2:3] * nrm
-        t /= np.linalg.norm(t, axis=1, keepdims=True)
-        v = t + rng.uniform(0.02, 0.3, (n, 1)) * nrm
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    return pos, nrm, v
 
 
 def _rel_rms(a, b):
@@ -160,18 +145,10 @@ def test_tiny_area_light_renders_like_the_point_light():
 
 
 def _soft_scene(shadow, precision="float32", two_sided=False):
-    """A 1 × 1 light 1.5 above a floor, a 1 × 1 occluder at height 0.5 between them (pbr)."""
-    a = {"position": [0, 1.5, 0], "normal": [0, -1, 0], "size": [1, 1], "radiance": 3,
-         "two_sided": two_sided}
-    if shadow:
-        a["shadow"] = shadow
-    mat = {"shader": "pbr", "color": [0.8, 0.7, 0.6], "roughness": 0.4, "metallic": 0.2}
-    return rz.load_scene({
-        "render": {"width": 48, "height": 32, "color_space": "linear", "precision": precision},
-        "camera": {"eye": [0, 3, 3], "target": [0, 0, 0]}, "lights": {"ambient": 0, "areas": [a]},
-        "objects": [{"primitive": {"type": "plane", "size": 4}, "material": mat},
-                    {"primitive": {"type": "plane", "size": 1}, "material": mat,
-                     "transform": {"translate": [0, 0.5, 0]}}]})
+    """test_area_light's occluder scene with a pbr material."""
+    return soft_scene(shadow, precision, two_sided, radiance=3.0,
+                      mat={"shader": "pbr", "color": [0.8, 0.7, 0.6], "roughness": 0.4,
+                           "metallic": 0.2})
 
 
 @pytest.mark.parametrize("two_sided", [False, True])
@@ -219,40 +196,6 @@ def test_table_is_the_scripts_fit():
         got, _ = fit.fit_entry(fit.thetas()[i], fit.roughnesses()[j], table[i, j + 1, :4])
         assert np.allclose(got, table[i, j], atol=1e-4, rtol=1e-4)
     assert table[0, 0, 4] == pytest.approx(1.0, abs=1e-3)
-
-
-_PROBE = r"""
-import json, sys
-import rasterizer
-frame = rasterizer.render(rasterizer.load_scene(json.loads(sys.argv[1])))
-print(json.dumps({"kernels": frame.stats["kernels"]}))
-"""
-
-
-@pytest.mark.parametrize("shader,areas", [("pbr", False), ("blinn_phong", True), ("pbr", True),
-                                          ("pbr", "soft")])
-def test_compiled_only_when_used(shader, areas):
-    """In a fresh interpreter: only a scene with a pbr material and an area light compiles and
-    runs the area_pbr stage (its soft-shadow variant only with a soft shadow); a pbr scene
-    without area lights and a Blinn-Phong one with them never do."""
-    lights = {"spots": [{"position": [0, 3, 3], "direction": [0, -1, -1]}]}
-    if areas:
-        lights["areas"] = [{"position": [0, 2, 1], "normal": [0, -1, 0], "size": [1, 1]}]
-    if areas == "soft":
-        lights["areas"][0]["shadow"] = {"maps": 2, "resolution": 128}
-    scene = {"render": {"width": 32, "height": 24}, "camera": {"eye": [0, 0, 4]},
-             "lights": lights,
-             "objects": [{"primitive": {"type": "uv_sphere", "segments": 12, "rings": 6},
-                          "material": {"shader": shader}}]}
-    out = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(scene)], capture_output=True,
-                         text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=300,
-                         cwd=ROOT)
-    assert out.returncode == 0, out.stderr[-2000:]
-    kernels = json.loads(out.stdout.strip().splitlines()[-1])["kernels"]
-    want = shader == "pbr" and bool(areas)
-    assert any(k.startswith("area_pbr.") for k in kernels) == want
-    assert any(k.startswith("area_pbr.shade_area_pbr/soft") for k in kernels) == (
-        want and areas == "soft")
 
 
 def test_accuracy_rows():

@@ -89,3 +89,68 @@ def test_read_only_trimesh_arrays_and_bad_input():
     empty = trimesh.Scene([trimesh.PointCloud(np.zeros((3, 3)))])
     with pytest.raises(rz.SceneError, match=r"Scene\.add\(mesh\)"):
         s.add(empty)
+
+
+def _textured_scene():
+    """Three quads: two share one material (a JPEG texture), the third has its own material
+    object equal to it (an equal copy of the image); one palette-image quad."""
+    from PIL import Image
+    rng = np.random.default_rng(3)
+    jpg = Image.open(_jpeg(rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)))
+    copy = Image.open(_jpeg(np.asarray(jpg)))
+    pal = Image.fromarray(rng.integers(0, 4, (8, 8), dtype=np.uint8), mode="P")
+    pal.putpalette([255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 0] + [0] * 756)
+    v = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
+    uv = [[0, 0], [1, 0], [1, 1], [0, 1]]
+    shared = PBR(name="jpg", baseColorTexture=jpg, metallicFactor=0.0, roughnessFactor=0.6)
+    mats = [shared, shared, PBR(name="jpg", baseColorTexture=copy, metallicFactor=0.0,
+                                roughnessFactor=0.6),
+            PBR(name="pal", baseColorTexture=pal, metallicFactor=0.0, roughnessFactor=0.6)]
+    sc = trimesh.Scene()
+    for i, m in enumerate(mats):
+        q = trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False,
+                            visual=trimesh.visual.TextureVisuals(uv=uv, material=m))
+        sc.add_geometry(q, node_name=f"q{i}",
+                        transform=trimesh.transformations.translation_matrix([2.2 * i, 0, 0]))
+    return sc
+
+
+def _jpeg(a):
+    import io
+
+    from PIL import Image
+    b = io.BytesIO()
+    Image.fromarray(a).save(b, format="JPEG", quality=70)
+    b.seek(0)
+    return b
+
+
+def test_trimesh_textures_are_not_re_encoded(tmp_path, monkeypatch):
+    """Scene.add hands trimesh's exporter 1×1 stand-ins (the images are not encoded again: a
+    JPEG re-encode also changed the pixels) and takes the images' own pixels: the textures,
+    the material sharing and the frame are exactly those of the file loaded as a scene; the
+    trimesh scene keeps its images."""
+    from PIL import Image
+    p = tmp_path / "quads.glb"
+    _textured_scene().export(str(p))
+    ref = rz.load_scene(str(p), overrides=["render.width=64", "render.height=24"])
+    tm = trimesh.load(str(p))
+    before = {n: g.visual.material.baseColorTexture for n, g in tm.geometry.items()}
+    saved = []
+    real_save = Image.Image.save
+    monkeypatch.setattr(Image.Image, "save", lambda im, *a, **k: (saved.append(im.size),
+                                                                  real_save(im, *a, **k))[1])
+    s = rz.Scene(width=64, height=24)
+    objs = s.add(tm, name="q")
+    monkeypatch.undo()
+    assert saved and set(saved) == {(1, 1)}
+    assert {n: g.visual.material.baseColorTexture for n, g in tm.geometry.items()} == before
+    objs = sorted(objs, key=lambda o: o.name.split("/")[1])
+    refs = sorted(ref.objects, key=lambda o: o.name.split("/")[1])
+    assert [o.name.split("/")[1] for o in objs] == [o.name.split("/")[1] for o in refs]
+    for o, r in zip(objs, refs):
+        assert np.array_equal(o.material.texture._array, r.material.texture._array)
+    share = [[a.material is b.material for b in objs] for a in objs]
+    assert share == [[a.material is b.material for b in refs] for a in refs]
+    s.camera, s.lights = ref.camera, ref.lights
+    assert np.array_equal(rz.render(s).color, rz.render(ref).color)

@@ -117,21 +117,27 @@ def fit_table(log=None) -> np.ndarray:
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def run(argv, doc, fit, path, fields) -> int:
+    """The fit scripts' command line: table = fit(log); --check compares it with the shipped
+    table at path, else path <- ltc = table (float32) and fields() (called after the fit)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="refit and compare with the table")
     a = ap.parse_args(argv)
-    table = fit_table(log=lambda s: print(s, file=sys.stderr))
+    table = fit(lambda s: print(s, file=sys.stderr))
     if a.check:
-        old = np.load(TABLE)["ltc"]
+        old = np.load(path)["ltc"]
         d = float(np.abs(old - table).max())
         print(f"max |shipped - refit| = {d:.3g}")
         return 0 if d < 1e-4 else 1
-    TABLE.parent.mkdir(exist_ok=True)
-    np.savez(TABLE, ltc=table.astype(np.float32), thetas=thetas(), shininess=shininesses(),
-             theta_max=THETA_MAX, p_max=P_MAX)
-    print(f"wrote {TABLE}")
+    path.parent.mkdir(exist_ok=True)
+    np.savez(path, ltc=table.astype(np.float32), **fields())
+    print(f"wrote {path}")
     return 0
+
+
+def main(argv=None) -> int:
+    return run(argv, __doc__, fit_table, TABLE,
+               lambda: dict(thetas=thetas(), shininess=shininesses(), theta_max=THETA_MAX, p_max=P_MAX))
 
 
 if __name__ == "__main__":

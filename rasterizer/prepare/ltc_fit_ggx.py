@@ -25,24 +25,23 @@ integrated on the same grid. NumPy + scipy (scipy only for this script).
 """
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from rasterizer.prepare.ltc_fit import ltc_pdf
+from rasterizer.prepare.ltc_fit import THETA_MAX, ltc_pdf, run
 
 N_THETA = 32
 N_ROUGH = 32
 R_MIN = 0.04
-THETA_MAX = math.pi / 2 - 1e-3
 TABLE = Path(__file__).resolve().parents[1] / "data" / "ltc_ggx.npz"
 
 
 def thetas() -> np.ndarray:
-    return THETA_MAX * np.arange(N_THETA) / (N_THETA - 1)
+    """The view angles: ltc_fit's range (THETA_MAX = π/2 − 1e-3) in N_THETA steps."""
+    return np.linspace(0.0, THETA_MAX, N_THETA)
 
 
 def roughnesses() -> np.ndarray:
@@ -139,20 +138,13 @@ def fit_table(log=None):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="refit and compare with the table")
-    a = ap.parse_args(argv)
-    table, errs = fit_table(log=lambda s: print(s, file=sys.stderr))
-    if a.check:
-        old = np.load(TABLE)["ltc"]
-        d = float(np.abs(old - table).max())
-        print(f"max |shipped - refit| = {d:.3g}")
-        return 0 if d < 1e-4 else 1
-    TABLE.parent.mkdir(exist_ok=True)
-    np.savez(TABLE, ltc=table.astype(np.float32), fit_l1=errs.astype(np.float32),
-             thetas=thetas(), roughness=roughnesses(), theta_max=THETA_MAX)
-    print(f"wrote {TABLE}")
-    return 0
+    errs = {}
+
+    def fit(log):
+        table, errs["fit_l1"] = fit_table(log)
+        return table
+    return run(argv, __doc__, fit, TABLE,
+               lambda: dict(fit_l1=errs["fit_l1"].astype(np.float32), thetas=thetas(), roughness=roughnesses(), theta_max=THETA_MAX))
 
 
 if __name__ == "__main__":

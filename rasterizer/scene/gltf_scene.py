@@ -253,17 +253,80 @@ def trimesh_parts(tm, material, types, name):
         getattr(getattr(tm, "visual", None), "material", None), trimesh.visual.material.PBRMaterial)
     if not (single or isinstance(tm, trimesh.Scene)):
         return None
+    originals = []
     try:
-        data = (trimesh.Scene(tm) if single else tm).export(file_type="glb")
+        with _stand_ins(tm, trimesh, originals):
+            data = (trimesh.Scene(tm) if single else tm).export(file_type="glb")
     except Exception as exc:  # trimesh's exporter raises many types
         raise SceneError(f"cannot read the trimesh {type(tm).__name__} as glTF: "
                          f"{type(exc).__name__}: {exc}", key="Scene.add(mesh)") from None
     try:
-        parts = GltfAsset(f"trimesh {type(tm).__name__} {name!r}", types, data=data).objects(
-            material)
+        asset = GltfAsset(f"trimesh {type(tm).__name__} {name!r}", types, data=data)
+        _put_back(asset.g, originals)
+        parts = asset.objects(material)
     except SceneError as e:
         raise SceneError(e.message, key="Scene.add(mesh)") from None
     return [(name if single else f"{name}/{p}", m, node, mat) for p, m, node, mat in parts], single
+
+
+_IMAGE_SLOTS = ("baseColorTexture", "emissiveTexture", "normalTexture", "occlusionTexture",
+                "metallicRoughnessTexture", "image")
+
+
+class _stand_ins:
+    """While trimesh exports: every texture image of the materials swapped for a 1×1 image whose
+    pixel numbers its decoded pixels in `originals` (the exporter would re-encode each as PNG:
+    most of Scene.add's time for large textures); the images come back afterwards. Images with
+    equal pixels share a number, so trimesh's material de-duplication (by content) pairs
+    materials as it did."""
+
+    def __init__(self, tm, trimesh, originals):
+        geoms = tm.geometry.values() if isinstance(tm, trimesh.Scene) else [tm]
+        mats = {id(m): m for g in geoms      # geometries may share one material object
+                if (m := getattr(getattr(g, "visual", None), "material", None)) is not None}
+        self.mats = list(mats.values())
+        self.originals = originals
+        self.swapped = []
+
+    def __enter__(self):
+        from PIL import Image
+
+        from rasterizer.assets.images import pil_pixels
+        stand_in = {}                         # id(image) -> its stand-in
+        seen = {}                             # a cheap signature -> numbers of those pixels
+        for m in self.mats:
+            for slot in _IMAGE_SLOTS:
+                img = getattr(m, slot, None) if hasattr(type(m), slot) else None
+                if not isinstance(img, Image.Image):
+                    continue
+                if id(img) not in stand_in:
+                    px = pil_pixels(img)
+                    sig = (px.shape, px.dtype.str, px.ravel()[::4099].tobytes())
+                    same = seen.setdefault(sig, [])
+                    i = next((k for k in same if np.array_equal(self.originals[k], px)), None)
+                    if i is None:
+                        i = len(self.originals)
+                        self.originals.append(px)
+                        same.append(i)
+                    stand_in[id(img)] = Image.new("RGB", (1, 1), (i & 255, i >> 8 & 255, i >> 16))
+                self.swapped.append((m, slot, img))
+                setattr(m, slot, stand_in[id(img)])
+        return self
+
+    def __exit__(self, *exc):
+        for m, slot, img in reversed(self.swapped):
+            setattr(m, slot, img)
+        return False
+
+
+def _put_back(g, originals):
+    """g's images (all stand-ins of _stand_ins) <- the pixels they number."""
+    for index in range(len(g.doc.get("images", [])) if originals else 0):
+        px = g.image(index)
+        if px.shape[:2] == (1, 1) and px.ndim == 3:
+            i = int(px[0, 0, 0]) | int(px[0, 0, 1]) << 8 | int(px[0, 0, 2]) << 16
+            if i < len(originals):
+                g._images[index] = originals[i]
 
 
 def load_asset(path, types, check_path=None) -> GltfAsset:

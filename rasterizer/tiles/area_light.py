@@ -362,6 +362,48 @@ def corners_of(dx, dy, dz, wx, wy, wz, hx, hy, hz):
             dx + wx - hx, dy + wy - hy, dz + wz - hz)
 
 
+@njit(fastmath=FASTMATH, **INTERNAL)
+def rect_of(L):
+    """Area light row L in float64: its centre c, normal n_L, half edges w and h (12 values),
+    whether it is two-sided, and whether its area is > 0."""
+    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
+    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    ax_ = wy * hz - wz * hy
+    ay_ = wz * hx - wx * hz
+    az_ = wx * hy - wy * hx
+    return (np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ]),
+            np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ]),
+            wx, wy, wz, hx, hy, hz, L[LX_TWO_SIDED] != F(0),
+            ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def facing(k, pos, nrm, cx, cy, cz, lnx, lny, lnz, two):
+    """Sample k against the light of centre c, normal n_L: (lit, x, d = c − x, (x − c)·n_L,
+    unit n) in float64; lit is False on the light's plane, behind a one-sided light or for a
+    zero normal (the other values then unset)."""
+    px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+    dx, dy, dz = cx - px, cy - py, cz - pz
+    side = -(dx * lnx + dy * lny + dz * lnz)
+    nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+    n2 = nx * nx + ny * ny + nz * nz
+    if not (side > 0.0 or (two and side < 0.0)) or not n2 > 1e-30:
+        return False, px, py, pz, dx, dy, dz, side, nx, ny, nz
+    ni = 1.0 / math.sqrt(n2)
+    return True, px, py, pz, dx, dy, dz, side, nx * ni, ny * ni, nz * ni
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def area_flags(lights):
+    """(any area light, any with a soft shadow) in a light table."""
+    areas = False
+    soft = False
+    for j in range(lights.shape[0]):
+        areas |= lights[j, LX_TYPE] == LIGHT_AREA
+        soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
+    return areas, soft
+
+
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, rgb):
     """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
@@ -374,16 +416,9 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
         L = lights[j]
         if L[LX_TYPE] != LIGHT_AREA:
             continue
-        cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-        lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-        wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-        hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
-        two = L[LX_TWO_SIDED] != F(0)
+        cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz, two, nonzero = rect_of(L)
         I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
-        ax_ = wy * hz - wz * hy
-        ay_ = wz * hx - wx * hz
-        az_ = wx * hy - wy * hx
-        if not ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0:
+        if not nonzero:
             continue                        # zero area: exactly nothing (no rounding residue)
         soft = False
         if smap is not None:
@@ -392,17 +427,10 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
             if diffuse_pass(m, pos, nrm, kd, L, rgb) == 0 and ks is None:
                 continue                    # every sample done
         for k in range(m):
-            px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
-            dx, dy, dz = cx - px, cy - py, cz - pz
-            side = -(dx * lnx + dy * lny + dz * lnz)          # (x - c)·n_L
-            if not (side > 0.0 or (two and side < 0.0)):
+            lit, px, py, pz, dx, dy, dz, side, nx, ny, nz = facing(k, pos, nrm, cx, cy, cz, lnx,
+                                                                   lny, lnz, two)
+            if not lit:
                 continue
-            nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
-            n2 = nx * nx + ny * ny + nz * nz
-            if not n2 > 1e-30:
-                continue
-            ni = 1.0 / math.sqrt(n2)
-            nx, ny, nz = nx * ni, ny * ni, nz * ni
             q = corners_of(dx, dy, dz, wx, wy, wz, hx, hy, hz)
             done = not soft and side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
                                                           nx, ny, nz)   # diffuse_pass's

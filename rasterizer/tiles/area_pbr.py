@@ -42,19 +42,25 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LX_AX, LX_AZ, LX_BX, LX_BZ, LX_DX, LX_DY, LX_DZ, LX_PX,
-                                    LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TWO_SIDED, LX_TYPE,
-                                    PBR_MIN_ROUGHNESS)
+from rasterizer.core.limits import LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64, I64_1, NONE
 from rasterizer.prepare.area_lights import LTC_GGX, NR_G, NT_G, R_MIN_G, THETA_MAX_G
 from rasterizer.scene.lights import LIGHT_AREA
-from rasterizer.tiles.area_light import (clipped_sum, corners_of, ltc_polygon, soft_visibility,
-                                         view_frame)
+from rasterizer.tiles.area_light import (clipped_sum, corners_of, facing, ltc_polygon, rect_of,
+                                         soft_visibility, view_frame)
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
 INV_2PI = 1.0 / (2.0 * math.pi)
 INV_PI = 1.0 / math.pi
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _bilerp(c, i0, j0, wt, wr):
+    # column c of the table between rows i0, i0 + 1 (weight wt) and j0, j0 + 1 (weight wr)
+    a = (1.0 - wr) * LTC_GGX[i0, j0, c] + wr * LTC_GGX[i0, j0 + 1, c]
+    b = (1.0 - wr) * LTC_GGX[i0 + 1, j0, c] + wr * LTC_GGX[i0 + 1, j0 + 1, c]
+    return (1.0 - wt) * a + wt * b
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -68,25 +74,10 @@ def ggx_lookup(cos_v, rough):
     y = min(max((rough - R_MIN_G) / (1.0 - R_MIN_G), 0.0), 1.0) * (NR_G - 1)
     j0 = min(np.int64(y), NR_G - 2)
     wr = y - j0
-    v0 = v1 = v2 = v3 = v4 = v5 = 0.0
-    for c in range(6):
-        a = (1.0 - wr) * LTC_GGX[i0, j0, c] + wr * LTC_GGX[i0, j0 + 1, c]
-        b = (1.0 - wr) * LTC_GGX[i0 + 1, j0, c] + wr * LTC_GGX[i0 + 1, j0 + 1, c]
-        val = (1.0 - wt) * a + wt * b
-        if c == 0:
-            v0 = val
-        elif c == 1:
-            v1 = val
-        elif c == 2:
-            v2 = val
-        elif c == 3:
-            v3 = val
-        elif c == 4:
-            v4 = val
-        else:
-            v5 = val
     ia = 1.0 / (rough * rough)
-    return v0 * ia, v1 * ia, v2 * ia, v3, v4, v5
+    return (_bilerp(0, i0, j0, wt, wr) * ia, _bilerp(1, i0, j0, wt, wr) * ia,
+            _bilerp(2, i0, j0, wt, wr) * ia, _bilerp(3, i0, j0, wt, wr),
+            _bilerp(4, i0, j0, wt, wr), _bilerp(5, i0, j0, wt, wr))
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -100,31 +91,17 @@ def shade_area_pbr(m, pos, nrm, f, face_normals, kd, mra, lights, eye, smap, sin
         L = lights[j]
         if L[LX_TYPE] != LIGHT_AREA:
             continue
-        cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-        lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-        wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-        hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
-        two = L[LX_TWO_SIDED] != F(0)
-        ax_ = wy * hz - wz * hy
-        ay_ = wz * hx - wx * hz
-        az_ = wx * hy - wy * hx
-        if not ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0:
+        cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz, two, nonzero = rect_of(L)
+        if not nonzero:
             continue                        # zero area: exactly nothing
         soft = False
         if smap is not None:
             soft = L[LX_SHADOW] >= F(0)
         for k in range(m):
-            px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
-            dx, dy, dz = cx - px, cy - py, cz - pz
-            side = -(dx * lnx + dy * lny + dz * lnz)          # (x - c)·n_L
-            if not (side > 0.0 or (two and side < 0.0)):
+            lit, px, py, pz, dx, dy, dz, _, nx, ny, nz = facing(k, pos, nrm, cx, cy, cz, lnx, lny,
+                                                                lnz, two)
+            if not lit:
                 continue
-            nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
-            n2 = nx * nx + ny * ny + nz * nz
-            if not n2 > 1e-30:
-                continue
-            ni = 1.0 / math.sqrt(n2)
-            nx, ny, nz = nx * ni, ny * ni, nz * ni
             vx, vy, vz = ex - px, ey - py, ez - pz
             vl = math.sqrt(vx * vx + vy * vy + vz * vz)
             vi = 1.0 / vl if vl > 1e-30 else 0.0

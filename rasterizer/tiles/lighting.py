@@ -383,11 +383,7 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
     else:
         st.invoke(tab, S_LIGHTS_DIFFUSE, (m, pos, nrm, f, face_normals, kd, ka, None, shin,
                                           ambient, lights, eye, None, None, blk, rgb))
-    areas = False
-    soft = False
-    for j in range(lights.shape[0]):
-        areas |= lights[j, LX_TYPE] == LIGHT_AREA
-        soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
+    areas, soft = area_light.area_flags(lights)
     if areas and soft and smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_AREA_SOFT, (m, pos, nrm, f, face_normals, kd, ks, shin, lights, eye,

@@ -39,6 +39,7 @@ from rasterizer.core.limits import (LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
 from rasterizer.scene.lights import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT
+from rasterizer.tiles.area_light import area_flags
 from rasterizer.tiles.area_pbr import S_AREA_PBR, S_AREA_PBR_SOFT
 from rasterizer.tiles.lighting import shadow_block, unit_nv
 
@@ -171,11 +172,7 @@ def shade_pbr_lit(tab, m, pos, nrm, f, face_normals, kd, mra, em, ambient, light
     else:
         st.invoke(tab, S_PBR, (m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye,
                                None, None, blk, rgb))
-    areas = False
-    soft = False
-    for j in range(lights.shape[0]):
-        areas |= lights[j, LX_TYPE] == LIGHT_AREA
-        soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
+    areas, soft = area_flags(lights)
     if areas and soft and smap.shape[0] > 0:
         st.invoke(tab, S_AREA_PBR_SOFT, (m, pos, nrm, f, face_normals, kd, mra, lights, eye, smap,
                                          sinfo, rgb))
