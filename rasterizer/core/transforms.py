@@ -14,6 +14,14 @@ import numpy as np
 from rasterizer.core.limits import UP_PARALLEL_EPS
 
 
+def _cross(a, b) -> np.ndarray:
+    """a × b of two 3-vectors: np.cross's products and differences in its order (the same
+    bits), without its general-shape set-up (~30 µs a call, a shadowed frame makes dozens)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def up_parallel(forward, up) -> bool:
     """True when `up` is zero or parallel to `forward` (no usable camera frame):
     |forward × up| <= UP_PARALLEL_EPS·|forward|·|up|.  The scene check and look_at share this test,
@@ -21,7 +29,7 @@ def up_parallel(forward, up) -> bool:
     f = np.asarray(forward, dtype=np.float64)
     u = np.asarray(up, dtype=np.float64)
     nu = float(np.linalg.norm(u))
-    return not nu > 0 or float(np.linalg.norm(np.cross(f, u))) <= UP_PARALLEL_EPS * float(np.linalg.norm(f)) * nu
+    return not nu > 0 or float(np.linalg.norm(_cross(f, u))) <= UP_PARALLEL_EPS * float(np.linalg.norm(f)) * nu
 
 
 def look_at(eye, target, up) -> np.ndarray:
@@ -37,9 +45,9 @@ def look_at(eye, target, up) -> np.ndarray:
         # only for cameras the scene check never saw (e.g. made by hand): pick the world axis
         # least aligned with f
         up = np.eye(3)[int(np.argmin(np.abs(f)))]
-    s = np.cross(f, up)
+    s = _cross(f, up)
     s = s / np.linalg.norm(s)
-    u = np.cross(s, f)
+    u = _cross(s, f)
     m = np.eye(4)
     m[0, :3], m[1, :3], m[2, :3] = s, u, -f
     m[:3, 3] = -m[:3, :3] @ eye

@@ -1,7 +1,7 @@
 """Cold-start progress: how many kernel variants a renderer's first frame compiles or loads
-(expected_kernels, right from the start: the clipping path of the camera and of the shadow maps
-is predicted from the vertices' outcodes), and the report the Python API gives while they
-compile (first_frame: logging, or a count on stderr in an interactive session). The CLI's
+(expected_kernels, right from the start: the camera's clipping path is predicted from the
+vertices' outcodes), and the report the Python API gives while they compile (first_frame:
+logging, or a count on stderr in an interactive session). The CLI's
 progress bar uses the same total (cli.common.CompileProgress). Imports no renderer, so the
 renderer can call it.
 """
@@ -34,9 +34,10 @@ def expected_kernels(R, encode8=True, camera=None):
 def _clip_kernels(R, camera, serial):
     """The clipping path's kernels for R's first frame, predicted with NumPy from the outcodes
     the vertex stage will compute (setup._outcode on float64 clip coordinates M @ (p, 1)), for
-    the camera and every shadow map: classify and entry_offsets when a vertex is outside,
-    clip_triangles when a triangle crosses, and for a small mesh the general front end (setup
-    worker, prefix, fill) after the serial call's vertex stage."""
+    the camera: classify and entry_offsets when a vertex is outside, clip_triangles when a
+    triangle crosses, and for a small mesh the general front end (setup worker, prefix, fill)
+    after the serial call's vertex stage. (The shadow maps' front ends have kernels of their
+    own, rasterizer.front.maps, with the clipper inside: _light_kernels.)"""
     import numpy as np
     geo = R.geometry
     pos = np.asarray(geo.positions, np.float64)
@@ -44,18 +45,8 @@ def _clip_kernels(R, camera, serial):
         return 0
     view, proj, _ = R.matrices(camera)
     r = R.scene.render
-    passes = [(np.asarray(proj, np.float64) @ np.asarray(view, np.float64), r.width, r.height)]
-    if R.effects.lights and R.scene.lights.shadowed():
-        from rasterizer.frame.shadows import map_specs
-        lo, hi = pos.min(axis=0), pos.max(axis=0)      # as ShadowMaps.update
-        for light in R.scene.lights.shadowed():
-            passes += [(np.asarray(sp.vp, np.float64), sp.res, sp.res)
-                       for sp in map_specs(light, lo, hi)]
-    outside = crossing = False
-    faces = np.asarray(geo.faces)
-    for m, w_px, h_px in passes:
-        o, c = _outcodes(pos, m, w_px, h_px, faces)
-        outside, crossing = outside or o, crossing or c
+    m = np.asarray(proj, np.float64) @ np.asarray(view, np.float64)
+    outside, crossing = _outcodes(pos, m, r.width, r.height, np.asarray(geo.faces))
     if not outside:
         return 0
     return 2 + (1 if crossing else 0) + (3 if serial else 0)
@@ -110,13 +101,14 @@ def _light_slots(R, packed) -> list:
 
 
 def _light_kernels(R, packed):
-    """The lighting stages and, for shadows, the depth-only map loop and the receivers' map
-    rectangles (frame.receivers.map_rects, run when some object has vertices)."""
+    """The lighting stages and, for shadows, the maps' front end (rasterizer.front.maps: three
+    phases), the depth-only map loop and the receivers' map rectangles (frame.receivers.map_rects,
+    run when some object has vertices)."""
     if not _light_table(R):
         return 0
     maps = 0
     if R.scene.lights.shadowed():
-        maps = 1 + (1 if R.prepared.positions.shape[0] > 0 else 0)
+        maps = 4 + (1 if R.prepared.positions.shape[0] > 0 else 0)
     return len(_light_slots(R, packed)) + maps
 
 

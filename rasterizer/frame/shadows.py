@@ -42,10 +42,14 @@ import numpy as np
 from numba import njit
 
 from rasterizer.core import transforms, stages
+from rasterizer.core.sample_patterns import sample_offsets
 from rasterizer.frame import pipeline
+from rasterizer.front import maps as maps_front, setup
+from rasterizer.front.setup import Clipped, Entries
 from rasterizer.core.jit import call_parallel, clock
-from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
-                                    SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL, SUBPIXEL_F)
+from rasterizer.core.limits import (GUARD_BAND_PX, MAX_SUB, SHADOW_MARGIN, SM_COLUMNS,
+                                    SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B,
+                                    SUBPIXEL, SUBPIXEL_F, TILE_SIZES)
 from rasterizer.prepare import area_lights
 from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.prepare.pack import LightTables
@@ -57,6 +61,7 @@ from rasterizer.tiles.shade_step import SF_Z, SI_WIN
 
 F32 = np.float32
 FLT_MAX = np.float32(np.finfo(np.float32).max)
+IOTA = np.arange(max(TILE_SIZES), dtype=np.float64)     # a map tile row's texel offsets
 NEAR_SHARE = 1e-5          # perspective maps: near = far * this (depth keys are -1/w: their
                            # float32 precision is relative, so a small near costs nothing)
 # cube faces: (axis direction, up); the order is lighting.cube_face's
@@ -132,7 +137,6 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
         px1 = min(px0 + tile, res)
         py1 = min(py0 + tile, res)
         j0, j1 = bin_off[g], bin_off[g + 1]
-        tw = px1 - px0
         if j1 == j0 + 1 and casters is None and full_tile(px0, py0, px1, py1,
                                                           maps.bin_items[j0], maps, ortho, a,
                                                           b, base, res, out):
@@ -149,19 +153,7 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
                 stages.invoke(tab, S_MASK, (tab, t, w, casters.geo, casters.attrs, casters.mats,
                                             scr, casters.oit))
             clean[g] = 0
-            for y in range(py0, py1):
-                row = base + y * res
-                lr = (y - py0) * tw - px0
-                if ortho:
-                    for x in range(px0, px1):
-                        z = zw[lr + x]
-                        d = a * np.float64(z) + b
-                        out[row + x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
-                else:
-                    for x in range(px0, px1):
-                        z = zw[lr + x]
-                        d = min(np.float32(-1.0) / z, np.float32(3.0e38))
-                        out[row + x] = FLT_MAX if z == ZMAX else d
+            linear_rows(zw, out, base, res, px0, py0, px1, py1, ortho, a, b)
         else:
             clean[g] = 1
             for y in range(py0, py1):
@@ -198,26 +190,50 @@ def full_tile(px0, py0, px1, py1, e, maps, ortho, a, b, base, res, out):
     dzdy = zplane[e, 2]
     X0 = np.int64(zplane[e, 3])
     Y0 = np.int64(zplane[e, 4])
-    # int32 sub-pixel offsets convert to float64 in vector lanes (the same exact values)
+    # texel i's dx = (dx0 + i*SUBPIXEL) / SUBPIXEL_F is dx0 / SUBPIXEL_F + i exactly (|dx0| <
+    # 2^30: both exact), as raster._lane_dx: the lanes add IOTA, with no int -> float
+    # conversion (AVX2 has no vector int64 -> float64 one), so the row loops vectorize
     dx0 = px0 * SUBPIXEL + ox - X0
     if max(abs(dx0), abs(dx0 + (px1 - px0) * SUBPIXEL)) >= 1 << 30:
         return False
+    d0 = np.float64(dx0) / SUBPIXEL_F
+    n = px1 - px0
+    io = IOTA
     for y in range(py0, py1):
         zy = dzdy * (np.float64(y * SUBPIXEL + oy - Y0) / SUBPIXEL_F)
-        row = base + y * res + px0
+        row = out[base + y * res + px0:base + y * res + px1]
         if ortho:
-            for i in range(px1 - px0):
-                dx = np.float64(np.int32(dx0 + i * SUBPIXEL)) / SUBPIXEL_F
-                z = np.float32((k0 + dzdx * dx) + zy)
+            for i in range(n):
+                z = np.float32((k0 + dzdx * (d0 + io[i])) + zy)
                 d = np.float32(min(a * np.float64(z) + b, 3.0e38))
-                out[row + i] = d if z < ZMAX else FLT_MAX       # depth_run's strict test
+                row[i] = d if z < ZMAX else FLT_MAX             # depth_run's strict test
         else:
-            for i in range(px1 - px0):
-                dx = np.float64(np.int32(dx0 + i * SUBPIXEL)) / SUBPIXEL_F
-                z = np.float32((k0 + dzdx * dx) + zy)
+            for i in range(n):
+                z = np.float32((k0 + dzdx * (d0 + io[i])) + zy)
                 d = min(np.float32(-1.0) / z, np.float32(3.0e38))
-                out[row + i] = d if z < ZMAX else FLT_MAX
+                row[i] = d if z < ZMAX else FLT_MAX
     return True
+
+
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def linear_rows(zw, out, base, res, px0, py0, px1, py1, ortho, a, b):
+    """A rasterized tile's depth keys (zw, tile-local rows) as linear depth into its texels of
+    the map (out from base, res texels a row): -1/z (perspective) or z a + b (orthographic),
+    float32 max where nothing was drawn (ZMAX). Row slices, so the loops vectorize."""
+    tw = px1 - px0
+    for y in range(py0, py1):
+        src = zw[(y - py0) * tw:(y - py0 + 1) * tw]
+        dst = out[base + y * res + px0:base + y * res + px1]
+        if ortho:
+            for x in range(tw):
+                z = src[x]
+                d = a * np.float64(z) + b
+                dst[x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
+        else:
+            for x in range(tw):
+                z = src[x]
+                d = min(np.float32(-1.0) / z, np.float32(3.0e38))
+                dst[x] = FLT_MAX if z == ZMAX else d
 
 
 def map_order(bin_off, clean, want=None) -> np.ndarray:
@@ -333,8 +349,7 @@ class ShadowMaps:
         self.specs = []
         self.first = []
         self._maps = None
-        self._vis = None
-        self._clip = None
+        self._bufs = {}                # the map passes' work arrays (_buf)
         self._scratch = Scratch()      # the tile loop's per-worker buffers, this one's own
         self._clean = None             # per map: 1 per tile that holds float32 max (map_order)
         self._valid = None             # per map: 1 per tile rendered for the current key
@@ -453,65 +468,100 @@ class ShadowMaps:
 
     def _pass(self, todo, tile, workers):
         """One depth-only pass over the wanted tiles of the maps in todo ((map, want) pairs):
-        their front ends, bins concatenated, depth_worker."""
+        their front ends in one pass (_front), then depth_worker."""
         import numba
-        p = self.prepared
-        n = p.positions.shape[0]
-        if self._clip is None or self._clip.shape[0] != n:
-            self._clip = np.empty((n, 4), F32)
-        if self._vis is None:
-            self._vis = pipeline.VisibilityBuffers(1, 1, 1)     # the work arrays only
         nw = numba.config.NUMBA_NUM_THREADS
-        offs_cat, items_cat, edges, bbox, zplane, want_cat, clean_cat, tmap = ([] for _ in
-                                                                                range(8))
-        mp = np.zeros((len(todo), 7))
-        ntile = ebase = ibase = 0
-        casters, slots, bins, cap = None, [S_RASTER], None, 0
-        for k, (i, w) in enumerate(todo):
+        fr, ent, bin_off, items, t0 = self._front(todo, tile, workers)
+        m = len(todo)
+        mp = np.zeros((m, 7))
+        for k, (i, _) in enumerate(todo):
             spec = self.specs[i]
-            res = spec.res
-            st, tm = {}, {}
-            bins = pipeline.front_end(self._clip, p.faces, res, res, 1, "none",
-                                      "orthographic" if spec.ortho else "perspective", tile,
-                                      self._vis, "fixed8", st, tm, positions=p.positions,
-                                      mvp=np.ascontiguousarray(spec.vp, np.float64),
-                                      workers=workers)
-            self.map_stats[i] = st
-            items = bins.bin_items[:int(bins.bin_off[-1])]
-            nt = bins.tiles_x * bins.tiles_y
-            cap = max(cap, int(np.diff(bins.bin_off).max()) if nt else 0)
-            if self.alpha is not None:
-                items, casters, slots = self._alpha_input(bins, res, nw)
-            offs_cat.append(bins.bin_off[(1 if k else 0):] + ibase)
-            ibase += int(bins.bin_off[-1])
-            items_cat.append(items.astype(np.int32) + np.int32(ebase))
-            edges.append(bins.edges.copy())
-            bbox.append(bins.bbox.copy())
-            zplane.append(bins.zplane.copy())
-            want_cat.append(w)
-            clean_cat.append(self._clean[1][i])
-            tmap.append(np.full(nt, k, np.int64))
             a, b = 0.5 * (spec.far - spec.near), 0.5 * (spec.far + spec.near)
-            mp[k] = (res, bins.tiles_x, 1.0 if spec.ortho else 0.0, a, b,
-                     float(self.offsets[i]), ntile)
-            ntile += nt
-            ebase += bins.edges.shape[0]
-        scr = self._scratch.get(nw, bins.tile, 1, 1, cap)
-        bin_off = np.concatenate(offs_cat).astype(np.int64)
-        clean = np.concatenate(clean_cat)
-        order = map_order(bin_off, clean, np.concatenate(want_cat))
+            mp[k] = (spec.res, fr.mi[k, maps_front.MI_TILES_X], 1.0 if spec.ortho else 0.0,
+                     a, b, float(self.offsets[i]), t0[k])
+        casters, slots = None, [S_RASTER]
+        if self.alpha is not None:                  # one map per pass
+            items, casters, slots = self._alpha_input(fr, ent, bin_off, items, tile, nw)
+        cap = int(np.diff(bin_off).max()) if bin_off.shape[0] > 1 else 0
+        scr = self._scratch.get(nw, tile, 1, 1, cap)
+        clean = np.concatenate([self._clean[1][i] for i, _ in todo])
+        order = map_order(bin_off, clean, np.concatenate([w for _, w in todo]))
         self.tiles_rendered += int(order.shape[0])
+        tx = fr.mi[:, maps_front.MI_TILES_X]
         tab = stages.table_for(slots)
-        maps = MapBins(np.concatenate(tmap), mp, bin_off, np.concatenate(items_cat),
-                       np.concatenate(edges), np.concatenate(bbox), np.concatenate(zplane),
-                       bins.offs, bins.tile)
+        maps = MapBins(np.repeat(np.arange(m, dtype=np.int64), tx * tx), mp, bin_off, items,
+                       ent.edges, ent.bbox, ent.zplane, _OFFS, tile)
         call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, maps, scr,
                       self._maps, clean, casters)
-        at = 0
-        for i, _ in todo:
-            c = self._clean[1][i]
-            c[:] = clean[at:at + c.shape[0]]
-            at += c.shape[0]
+        for k, (i, _) in enumerate(todo):
+            self._clean[1][i][:] = clean[t0[k]:t0[k + 1]]
+
+    def _buf(self, name, shape, dtype):
+        """A work array of the map passes, kept (grown when too small) between frames."""
+        n = math.prod(shape)
+        buf = self._bufs.get(name)
+        if buf is None or buf.size < n:
+            buf = self._bufs[name] = np.empty(max(n, 1), dtype)
+        return buf[:n].reshape(shape)
+
+    def _front(self, todo, tile, workers):
+        """The front ends of the maps in todo, all in one pass (rasterizer.front.maps): ->
+        (MapFront, the pass's entries, bin offsets over the pass's tiles, bin items with global
+        entry ids, first tile of each map and the end). Map k's front-end stats go to
+        map_stats."""
+        p = self.prepared
+        pos, faces = p.positions, p.faces
+        nv, nf, m = pos.shape[0], faces.shape[0], len(todo)
+        specs = [self.specs[i] for i, _ in todo]
+        B = self._buf
+        mi = np.zeros((m, 6), np.int64)
+        mi[:, maps_front.MI_RES] = [s.res for s in specs]
+        mi[:, maps_front.MI_ORTHO] = [s.ortho for s in specs]
+        tx = -(-mi[:, maps_front.MI_RES] // tile)
+        mi[:, maps_front.MI_TILES_X] = tx
+        t0 = np.concatenate([[0], np.cumsum(tx * tx)]).astype(np.int64)
+        mi[:, maps_front.MI_TILE0] = t0[:-1]
+        gxy = np.array([[2.0 * GUARD_BAND_PX / s.res] * 2 for s in specs], np.float64)
+        fr = maps_front.MapFront(
+            mi, gxy, np.ascontiguousarray([s.vp for s in specs], np.float64),
+            B("clip", (m, nv, 4), F32), B("code", (m, nv), np.int8), B("vX", (m, nv), np.int64),
+            B("vY", (m, nv), np.int64), B("vK", (m, nv), np.float64),
+            B("status", (m, nf), np.int8), B("slot", (m, nf), np.int64),
+            B("off", (m, nf + 1), np.int64), _NO_WHICH, _NO_SUB, _NO_NSUB, _NO_TRI64,
+            np.zeros((m, 5), np.int64), np.zeros((m, 5), np.int64), _NO_FCULL, _OFFS)
+        n = min(workers, m)
+        call_parallel("maps.vertex_maps", maps_front.vertex_maps, n, pos, faces, fr)
+        mo = fr.mo
+        nclip = mo[:, maps_front.MO_CLIPPED]
+        c0 = np.concatenate([[0], np.cumsum(nclip)]).astype(np.int64)
+        mi[:, maps_front.MI_CLIP0] = c0[:-1]
+        nc = int(c0[-1])
+        inside = nf - mo[:, maps_front.MO_REJECTED] - mo[:, maps_front.MO_BAD] - nclip
+        bound = np.where(mo[:, maps_front.MO_OUTSIDE] == 0, nf, inside + nclip * MAX_SUB)
+        e0 = np.concatenate([[0], np.cumsum(bound)]).astype(np.int64)
+        mi[:, maps_front.MI_ENTRY0] = e0[:-1]
+        ne = int(e0[-1])
+        fr = fr._replace(which=np.zeros(nc, np.int64), sub=np.zeros((nc, MAX_SUB, 3, 4)),
+                         nsub=np.zeros(nc, np.int32), tri64=np.zeros((nc, 3, 4)))
+        ent = Entries(B("orig", (ne,), np.int32), B("edges", (ne, 9), np.int64),
+                      B("bbox", (ne, 4), np.int32), B("zplane", (ne, 5), np.float64),
+                      B("estat", (ne,), np.int8), None)
+        counts = B("counts", (int(t0[-1]),), np.int64)
+        tab = stages.table_for([setup.SETUP_FACES[False]])
+        call_parallel("maps.setup_maps", maps_front.setup_maps, n, tab, pos, faces, fr, ent,
+                      counts, tile)
+        bin_off = np.zeros(counts.shape[0] + 1, np.int64)
+        np.cumsum(counts, out=bin_off[1:])
+        cursor = bin_off[:-1].copy()
+        items = B("items", (int(bin_off[-1]),), np.int32)
+        call_parallel("maps.fill_maps", maps_front.fill_maps, n, fr, ent, cursor, items, tile)
+        for k, (i, _) in enumerate(todo):
+            st = {}
+            pipeline._front_stats(st, nf, mo[k, 1:4], int(mo[k, maps_front.MO_ENTRIES]),
+                                  fr.est[k], int(bin_off[t0[k + 1]] - bin_off[t0[k]]),
+                                  (tile, int(tx[k]), int(tx[k])))
+            self.map_stats[i] = st
+        return fr, ent, bin_off, items, t0
 
     def complete(self):
         """Render every tile not rendered yet (maps read as a whole; a camera path that will
@@ -520,21 +570,24 @@ class ShadowMaps:
             lights, tile, workers = self._last
             self._render_tiles(None, tile, workers)
 
-    def _alpha_input(self, bins, res, nw):
-        """The map's bins split by caster class and the alpha test's inputs (depth_worker's
+    def _alpha_input(self, fr, ent, bin_off, items, tile, nw):
+        """The (one) map's bins split by caster class and the alpha test's inputs (depth_worker's
         casters), with the stage slots its table needs."""
         from rasterizer.tiles.oit import FF_ROWS, FI_ROWS
         from rasterizer.core.limits import TILE_BLOCK
         from rasterizer.frame.transparency import split_bins
         tri_class, attrs, mats, slots = self.alpha
-        items, split = split_bins(bins.bin_off, bins.bin_items, bins.orig, tri_class)
+        items, split = split_bins(bin_off, items, ent.orig, tri_class)
         sc = getattr(self, "_mask_scratch", None)
         if sc is None or sc[0].shape[0] != nw:
             sc = self._mask_scratch = (np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32))
         oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_PC, _NO_PS, _NO_ALPHA)
-        geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
-                                False)._replace(bin_items=items)
+        res = int(fr.mi[0, maps_front.MI_RES])
+        tx = int(fr.mi[0, maps_front.MI_TILES_X])
+        bins = pipeline.Bins(bin_off, items, ent.orig, ent.edges, ent.bbox, ent.zplane, None,
+                             _OFFS, tile, tx, tx, Clipped(fr.status[0], fr.slot[0], fr.tri64))
+        geo = pipeline.geometry(bins, fr.clip[0], self.prepared.faces, res, res, False, False)
         return items, MaskedCasters(geo, attrs, mats, oit), [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:
@@ -552,3 +605,10 @@ _NO_CNT = np.zeros((0, 0), np.int64)
 _NO_PC = np.zeros((0, 4, 0), F32)
 _NO_PS = np.zeros((0, 0), np.int32)
 _NO_ALPHA = np.zeros((0, 0), F32)
+# the front-end pass's clip arrays before their sizes are known; the maps' sample offset
+_NO_WHICH = np.zeros(0, np.int64)
+_NO_SUB = np.zeros((0, MAX_SUB, 3, 4))
+_NO_NSUB = np.zeros(0, np.int32)
+_NO_TRI64 = np.zeros((0, 3, 4))
+_NO_FCULL = np.zeros(0, np.int8)
+_OFFS = sample_offsets(1)
