@@ -8,10 +8,11 @@ Per light with a `shadow:` mapping (rasterizer.scene.lights.Shadow):
   directional  one orthographic map looking along the light, fitted to the scene's bounds
                (a square around the bounding box's projection, near/far around its depth range);
   spot         one perspective map of the outer cone (again a little wider for the taps).
-Each map gets the ordinary pipeline's front end (vertex, clip + setup, binning); then one
-depth-only tile loop (depth_worker) takes the tiles of all the maps (a cube's six faces and the
-other lights' maps together) from one shared counter: per tile the rasterizer's own coverage and
-depth stage (raster.raster_tile), then linear depth (view distance along the map's axis,
+The maps' front ends (vertex, clip + setup, binning) run in one pass of the worker pool
+(rasterizer.front.maps: the workers take whole maps); then one depth-only tile loop
+(depth_worker) takes the tiles of all the maps (a cube's six faces and the other lights' maps
+together) from one shared counter: per tile the rasterizer's own coverage and depth keys
+(raster.raster_depth, without the winners), then linear depth (view distance along the map's axis,
 float32; empty texels hold float32 max) straight into the map - no sample list, interpolation or
 shading compiled for it. A map rendered again skips the tiles whose bin is empty and that hold
 float32 max already (per-tile clean flags, map_order): most of a cube's texels see nothing, and
@@ -53,7 +54,7 @@ from rasterizer.core.limits import (GUARD_BAND_PX, MAX_SUB, SHADOW_MARGIN, SM_CO
 from rasterizer.prepare import area_lights
 from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.prepare.pack import LightTables
-from rasterizer.tiles.raster import ZMAX
+from rasterizer.tiles.raster import ZMAX, raster_depth
 from rasterizer.core.sched import NEXT, enter, fetch_add
 from rasterizer.tiles.loop import S_RASTER, Scratch
 from rasterizer.tiles.oit import S_MASK, Transparency
@@ -103,8 +104,9 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
     belongs to map tmap[g], whose row of mp is (res, tiles_x, ortho, (far - near)/2,
     (far + near)/2, offset of its texels in out, its first tile). bin_off/bin_items/edges/bbox/
     zplane: the maps' bins concatenated (tile g's entries bin_items[bin_off[g]:bin_off[g+1]],
-    entry ids global). Per tile the rasterizer's coverage and depth stage (raster.raster_tile,
-    through the address table), then each texel's nearest depth key as linear depth - view
+    entry ids global). Per tile the rasterizer's coverage and depth keys (raster.raster_depth;
+    with casters raster_tile through the address table, whose winners the alpha test reads),
+    then each texel's nearest depth key as linear depth - view
     distance along the map's axis: -1/zkey for a perspective map (zkey = -1/w; float32
     division, which equals float64 division rounded to float32: 53 >= 2*24 + 2 bits), zkey a + b
     for an orthographic one (zkey = NDC z) - into the map's texels; float32 max where nothing
@@ -142,16 +144,20 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
                                                           b, base, res, out):
             clean[g] = 0
         elif j1 > j0:
-            jr = j1 if casters is None else casters.oit.split[t, 0]
-            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, maps.bin_items,
-                                          maps.edges, maps.bbox, maps.zplane, maps.offs, None,
-                                          zw, ew, so))
-            if casters is not None and casters.oit.split[t, 1] > jr:
-                hv = scr.have[w]
-                for j in range(j1 - j0):
-                    hv[j] = False
-                stages.invoke(tab, S_MASK, (tab, t, w, casters.geo, casters.attrs, casters.mats,
-                                            scr, casters.oit))
+            if casters is None:
+                raster_depth(px0, py0, px1, py1, j0, j1, maps.bin_items, maps.edges, maps.bbox,
+                             maps.zplane, maps.offs, zw)
+            else:
+                jr = casters.oit.split[t, 0]
+                stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, maps.bin_items,
+                                              maps.edges, maps.bbox, maps.zplane, maps.offs,
+                                              None, zw, ew, so))
+                if casters.oit.split[t, 1] > jr:
+                    hv = scr.have[w]
+                    for j in range(j1 - j0):
+                        hv[j] = False
+                    stages.invoke(tab, S_MASK, (tab, t, w, casters.geo, casters.attrs,
+                                                casters.mats, scr, casters.oit))
             clean[g] = 0
             linear_rows(zw, out, base, res, px0, py0, px1, py1, ortho, a, b)
         else:

@@ -13,7 +13,8 @@ triangle) runs the depth test alone (depth_run_in, no edge tests).
 Depth and the winner's bin position live in tile-local buffers (tile-major: ((y - py0) * tw +
 x - px0) * S + s). Perspective-correct barycentrics of a winner come from its unclipped triangle
 (bary_plane, _bary_eval; float64 coordinates for a clipped one), evaluated by the tile loop for
-the samples it shades.
+the samples it shades. raster_depth is the 1-sample path's depth keys alone, without the winner
+stores, for depth-only passes (the shadow maps).
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -63,12 +64,13 @@ def _emit_run(context, builder, aty, args, rs, eoff, dx, dzdy_dy, n, k0, dzdx, j
                                   builder.fmul(_splat(builder, dzdx, vf64), dx)), dzdy_dy)
     z = builder.fptrunc(z, vf32)
     zp = _vptr(context, builder, aty[0], args[0], args[2], vf32)
-    ep = _vptr(context, builder, aty[1], args[1], args[2], vi32)
     old = builder.load(zp, align=4)
     win = builder.and_(inside, builder.fcmp_ordered("<", z, old))
     builder.store(builder.select(win, z, old), zp, align=4)
-    eold = builder.load(ep, align=4)
-    builder.store(builder.select(win, _splat(builder, jl, vi32), eold), ep, align=4)
+    if not isinstance(aty[1], types.NoneType):         # et None: depth keys only
+        ep = _vptr(context, builder, aty[1], args[1], args[2], vi32)
+        eold = builder.load(ep, align=4)
+        builder.store(builder.select(win, _splat(builder, jl, vi32), eold), ep, align=4)
 
 
 def _lane_dx(builder, DX):
@@ -86,6 +88,11 @@ def _arr1(a, dt):
     return isinstance(a, types.Array) and a.dtype == dt and a.layout == "C" and a.ndim == 1
 
 
+def _winners(et):
+    # et: the winners' int32 array, or None (a depth-only pass: no winner stores)
+    return _arr1(et, types.int32) or isinstance(et, types.NoneType)
+
+
 @intrinsic
 def depth_run(typingctx, zt, et, base, r0, r1, r2, d0, d1, d2, n, DX, k0, dzdx, zy, jl):
     """One sample per pixel: pixels base .. base+LANES-1 of a row as LLVM vector operations, no
@@ -93,9 +100,9 @@ def depth_run(typingctx, zt, et, base, r0, r1, r2, d0, d1, d2, n, DX, k0, dzdx, 
     key is float32((k0 + dzdx*dx) + zy), dx = (DX + i*SUBPIXEL) / SUBPIXEL_F, zy = dzdy*dy -
     the scalar loop's IEEE operations in its order, so bit for bit the same; inside and nearer
     (strict <) -> zt <- z, et <- jl, else the old values are written back. zt float32 / et
-    int32 arrays need LANES elements from base."""
+    int32 arrays need LANES elements from base; et None: depth keys only."""
     i64, f64 = types.int64, types.float64
-    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)):
+    if not (_arr1(zt, types.float32) and _winners(et)):
         return None
     sig = types.void(zt, et, i64, i64, i64, i64, i64, i64, i64, i64, i64, f64, f64, f64,
                      types.int32)
@@ -117,7 +124,7 @@ def depth_run_in(typingctx, zt, et, base, n, DX, k0, dzdx, zy, jl):
     """depth_run for a run whose samples are all inside the triangle (a trivially accepted
     block): no edge tests, lanes i < n only."""
     i64, f64 = types.int64, types.float64
-    if not (_arr1(zt, types.float32) and _arr1(et, types.int32)):
+    if not (_arr1(zt, types.float32) and _winners(et)):
         return None
     sig = types.void(zt, et, i64, i64, i64, f64, f64, f64, types.int32)
 
@@ -421,10 +428,7 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
     for j in range(j0, j1):
         e = bin_items[j]
         jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
-        x0 = max(np.int64(bbox[e, 0]), px0)
-        y0 = max(np.int64(bbox[e, 1]), py0)
-        x1 = min(np.int64(bbox[e, 2]), px1 - 1)
-        y1 = min(np.int64(bbox[e, 3]), py1 - 1)
+        x0, y0, x1, y1 = _in_tile(bbox, e, px0, py0, px1, py1)
         if fverts is not None:
             _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et)
         elif S == 1:
@@ -433,3 +437,26 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
         else:
             _raster_table(e, jl, x0, y0, x1, y1, py0, tw, (x0 - px0) * S, edges, zplane, offs,
                           zt, et, so)
+
+
+@njit(**INTERNAL)
+def _in_tile(bbox, e, px0, py0, px1, py1):
+    """Entry e's pixel bounds inside the tile [px0, px1) x [py0, py1) (inclusive)."""
+    return (max(np.int64(bbox[e, 0]), px0), max(np.int64(bbox[e, 1]), py0),
+            min(np.int64(bbox[e, 2]), px1 - 1), min(np.int64(bbox[e, 3]), py1 - 1))
+
+
+@njit(**INTERNAL)
+def raster_depth(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, zt):
+    """raster_tile's depth keys alone, for a depth-only pass (the shadow maps) at one sample
+    per pixel with exact edges: zt <- the nearest depth key per tile pixel, ZMAX where empty -
+    the same bits as raster_tile's zt (the winner stores are left out; they cost a third of
+    the time)."""
+    tw = px1 - px0
+    for i in range(tw * (py1 - py0)):
+        zt[i] = ZMAX
+    for j in range(j0, j1):
+        e = bin_items[j]
+        x0, y0, x1, y1 = _in_tile(bbox, e, px0, py0, px1, py1)
+        _raster_one(e, np.int32(0), x0, y0, x1, y1, py0, tw, x0 - px0, edges, zplane,
+                    offs[0, 0], offs[0, 1], zt, None)
