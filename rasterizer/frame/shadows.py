@@ -43,12 +43,11 @@ import numpy as np
 from numba import njit
 
 from rasterizer.core import transforms, stages
-from rasterizer.core.sample_patterns import sample_offsets
 from rasterizer.frame import pipeline
-from rasterizer.front import maps as maps_front, setup
-from rasterizer.front.setup import Clipped, Entries
+from rasterizer.front import maps as maps_front
+from rasterizer.front.setup import Clipped
 from rasterizer.core.jit import call_parallel, clock
-from rasterizer.core.limits import (GUARD_BAND_PX, MAX_SUB, SHADOW_MARGIN, SM_COLUMNS,
+from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS,
                                     SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B,
                                     SUBPIXEL, SUBPIXEL_F, TILE_SIZES)
 from rasterizer.prepare import area_lights
@@ -355,7 +354,7 @@ class ShadowMaps:
         self.specs = []
         self.first = []
         self._maps = None
-        self._bufs = {}                # the map passes' work arrays (_buf)
+        self._bufs = {}                # the map passes' work arrays (front.maps.front_pass)
         self._scratch = Scratch()      # the tile loop's per-worker buffers, this one's own
         self._clean = None             # per map: 1 per tile that holds float32 max (map_order)
         self._valid = None             # per map: 1 per tile rendered for the current key
@@ -496,78 +495,28 @@ class ShadowMaps:
         tx = fr.mi[:, maps_front.MI_TILES_X]
         tab = stages.table_for(slots)
         maps = MapBins(np.repeat(np.arange(m, dtype=np.int64), tx * tx), mp, bin_off, items,
-                       ent.edges, ent.bbox, ent.zplane, _OFFS, tile)
+                       ent.edges, ent.bbox, ent.zplane, fr.offs, tile)
         call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, maps, scr,
                       self._maps, clean, casters)
         for k, (i, _) in enumerate(todo):
             self._clean[1][i][:] = clean[t0[k]:t0[k + 1]]
 
-    def _buf(self, name, shape, dtype):
-        """A work array of the map passes, kept (grown when too small) between frames."""
-        n = math.prod(shape)
-        buf = self._bufs.get(name)
-        if buf is None or buf.size < n:
-            buf = self._bufs[name] = np.empty(max(n, 1), dtype)
-        return buf[:n].reshape(shape)
-
     def _front(self, todo, tile, workers):
-        """The front ends of the maps in todo, all in one pass (rasterizer.front.maps): ->
-        (MapFront, the pass's entries, bin offsets over the pass's tiles, bin items with global
-        entry ids, first tile of each map and the end). Map k's front-end stats go to
-        map_stats."""
-        p = self.prepared
-        pos, faces = p.positions, p.faces
-        nv, nf, m = pos.shape[0], faces.shape[0], len(todo)
+        """The front ends of the maps in todo in one pass (rasterizer.front.maps.front_pass);
+        map k's front-end stats to map_stats."""
         specs = [self.specs[i] for i, _ in todo]
-        B = self._buf
-        mi = np.zeros((m, 6), np.int64)
-        mi[:, maps_front.MI_RES] = [s.res for s in specs]
-        mi[:, maps_front.MI_ORTHO] = [s.ortho for s in specs]
-        tx = -(-mi[:, maps_front.MI_RES] // tile)
-        mi[:, maps_front.MI_TILES_X] = tx
-        t0 = np.concatenate([[0], np.cumsum(tx * tx)]).astype(np.int64)
-        mi[:, maps_front.MI_TILE0] = t0[:-1]
-        gxy = np.array([[2.0 * GUARD_BAND_PX / s.res] * 2 for s in specs], np.float64)
-        fr = maps_front.MapFront(
-            mi, gxy, np.ascontiguousarray([s.vp for s in specs], np.float64),
-            B("clip", (m, nv, 4), F32), B("code", (m, nv), np.int8), B("vX", (m, nv), np.int64),
-            B("vY", (m, nv), np.int64), B("vK", (m, nv), np.float64),
-            B("status", (m, nf), np.int8), B("slot", (m, nf), np.int64),
-            B("off", (m, nf + 1), np.int64), _NO_WHICH, _NO_SUB, _NO_NSUB, _NO_TRI64,
-            np.zeros((m, 5), np.int64), np.zeros((m, 5), np.int64), _NO_FCULL, _OFFS)
-        n = min(workers, m)
-        call_parallel("maps.vertex_maps", maps_front.vertex_maps, n, pos, faces, fr)
-        mo = fr.mo
-        nclip = mo[:, maps_front.MO_CLIPPED]
-        c0 = np.concatenate([[0], np.cumsum(nclip)]).astype(np.int64)
-        mi[:, maps_front.MI_CLIP0] = c0[:-1]
-        nc = int(c0[-1])
-        inside = nf - mo[:, maps_front.MO_REJECTED] - mo[:, maps_front.MO_BAD] - nclip
-        bound = np.where(mo[:, maps_front.MO_OUTSIDE] == 0, nf, inside + nclip * MAX_SUB)
-        e0 = np.concatenate([[0], np.cumsum(bound)]).astype(np.int64)
-        mi[:, maps_front.MI_ENTRY0] = e0[:-1]
-        ne = int(e0[-1])
-        fr = fr._replace(which=np.zeros(nc, np.int64), sub=np.zeros((nc, MAX_SUB, 3, 4)),
-                         nsub=np.zeros(nc, np.int32), tri64=np.zeros((nc, 3, 4)))
-        ent = Entries(B("orig", (ne,), np.int32), B("edges", (ne, 9), np.int64),
-                      B("bbox", (ne, 4), np.int32), B("zplane", (ne, 5), np.float64),
-                      B("estat", (ne,), np.int8), None)
-        counts = B("counts", (int(t0[-1]),), np.int64)
-        tab = stages.table_for([setup.SETUP_FACES[False]])
-        call_parallel("maps.setup_maps", maps_front.setup_maps, n, tab, pos, faces, fr, ent,
-                      counts, tile)
-        bin_off = np.zeros(counts.shape[0] + 1, np.int64)
-        np.cumsum(counts, out=bin_off[1:])
-        cursor = bin_off[:-1].copy()
-        items = B("items", (int(bin_off[-1]),), np.int32)
-        call_parallel("maps.fill_maps", maps_front.fill_maps, n, fr, ent, cursor, items, tile)
+        out = maps_front.front_pass(self.prepared.positions, self.prepared.faces,
+                                    [(s.vp, s.res, s.ortho) for s in specs], tile, workers,
+                                    self._bufs)
+        fr, ent, bin_off, items, t0 = out
+        tx = fr.mi[:, maps_front.MI_TILES_X]
         for k, (i, _) in enumerate(todo):
-            st = {}
-            pipeline._front_stats(st, nf, mo[k, 1:4], int(mo[k, maps_front.MO_ENTRIES]),
-                                  fr.est[k], int(bin_off[t0[k + 1]] - bin_off[t0[k]]),
+            st = self.map_stats[i] = {}
+            pipeline._front_stats(st, self.prepared.faces.shape[0], fr.mo[k, 1:4],
+                                  int(fr.mo[k, maps_front.MO_ENTRIES]), fr.est[k],
+                                  int(bin_off[t0[k + 1]] - bin_off[t0[k]]),
                                   (tile, int(tx[k]), int(tx[k])))
-            self.map_stats[i] = st
-        return fr, ent, bin_off, items, t0
+        return out
 
     def complete(self):
         """Render every tile not rendered yet (maps read as a whole; a camera path that will
@@ -592,7 +541,7 @@ class ShadowMaps:
         res = int(fr.mi[0, maps_front.MI_RES])
         tx = int(fr.mi[0, maps_front.MI_TILES_X])
         bins = pipeline.Bins(bin_off, items, ent.orig, ent.edges, ent.bbox, ent.zplane, None,
-                             _OFFS, tile, tx, tx, Clipped(fr.status[0], fr.slot[0], fr.tri64))
+                             fr.offs, tile, tx, tx, Clipped(fr.status[0], fr.slot[0], fr.tri64))
         geo = pipeline.geometry(bins, fr.clip[0], self.prepared.faces, res, res, False, False)
         return items, MaskedCasters(geo, attrs, mats, oit), [S_RASTER] + list(slots)
 
@@ -611,10 +560,3 @@ _NO_CNT = np.zeros((0, 0), np.int64)
 _NO_PC = np.zeros((0, 4, 0), F32)
 _NO_PS = np.zeros((0, 0), np.int32)
 _NO_ALPHA = np.zeros((0, 0), F32)
-# the front-end pass's clip arrays before their sizes are known; the maps' sample offset
-_NO_WHICH = np.zeros(0, np.int64)
-_NO_SUB = np.zeros((0, MAX_SUB, 3, 4))
-_NO_NSUB = np.zeros(0, np.int32)
-_NO_TRI64 = np.zeros((0, 3, 4))
-_NO_FCULL = np.zeros(0, np.int8)
-_OFFS = sample_offsets(1)

@@ -15,21 +15,27 @@ tiles.
   setup_maps    per map: the clipper for the crossing triangles, entry offsets, setup, the
                 count pass into the map's tiles of the pass's counts
   fill_maps     per map: the fill pass, after the prefix sum over all the pass's tiles
+front_pass runs them; between them, in NumPy, the clip arrays' and the entries' sizes and the
+prefix sum.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from rasterizer.core.jit import INTERNAL_NRT
-from rasterizer.core.limits import ST_CLIP
+from rasterizer.core import stages
+from rasterizer.core.jit import INTERNAL_NRT, call_parallel
+from rasterizer.core.limits import GUARD_BAND_PX, MAX_SUB, ST_CLIP
+from rasterizer.core.sample_patterns import sample_offsets
 from rasterizer.core.sched import NEXT, enter, fetch_add
 from rasterizer.core.stages import invoke
 from rasterizer.front.binning import _walk, count_range
-from rasterizer.front.setup import (F_SETUP_FACES, Clips, Entries, Vertices, Viewport,
-                                    _project_range, classify, clip_triangles, entry_offsets)
+from rasterizer.front.setup import (F_SETUP_FACES, SETUP_FACES, Clips, Entries, Vertices,
+                                    Viewport, _project_range, classify, clip_triangles,
+                                    entry_offsets)
 
 # columns of MapFront.mi (per map, int64)
 MI_RES, MI_ORTHO, MI_TILES_X, MI_TILE0, MI_ENTRY0, MI_CLIP0 = range(6)
@@ -180,3 +186,69 @@ def fill_maps(state, w, fr, ent, cursor, items, tile):
         _walk(ent.estat, ent.edges, ent.bbox, tile, tiles_x, res, res, e0,
               e0 + fr.mo[k, MO_ENTRIES], cur, items, cur)
     return True
+
+
+def front_pass(pos, faces, maps, tile, workers, bufs):
+    """The front ends of maps [(view-projection, res, ortho)] of the mesh (pos (V, 3) float32,
+    faces (F, 3) int32) in one pass: the three phases above, the prefix sum between the last
+    two. bufs: a dict of work arrays kept between passes (grown when too small). -> (MapFront,
+    the pass's Entries, bin offsets over the pass's tiles (map k's from its first tile),
+    bin items (global entry ids), each map's first tile and the end)."""
+    nv, nf, m = pos.shape[0], faces.shape[0], len(maps)
+
+    def B(name, shape, dtype):
+        n = math.prod(shape)
+        buf = bufs.get(name)
+        if buf is None or buf.size < n:
+            buf = bufs[name] = np.empty(max(n, 1), dtype)
+        return buf[:n].reshape(shape)
+
+    mi = np.zeros((m, 6), np.int64)
+    mi[:, MI_RES] = [r for _, r, _ in maps]
+    mi[:, MI_ORTHO] = [o for _, _, o in maps]
+    tx = -(-mi[:, MI_RES] // tile)
+    mi[:, MI_TILES_X] = tx
+    t0 = np.concatenate([[0], np.cumsum(tx * tx)]).astype(np.int64)
+    mi[:, MI_TILE0] = t0[:-1]
+    gxy = np.array([[2.0 * GUARD_BAND_PX / r] * 2 for _, r, _ in maps], np.float64)
+    fr = MapFront(mi, gxy, np.ascontiguousarray([vp for vp, _, _ in maps], np.float64),
+                  B("clip", (m, nv, 4), np.float32), B("code", (m, nv), np.int8),
+                  B("vX", (m, nv), np.int64), B("vY", (m, nv), np.int64),
+                  B("vK", (m, nv), np.float64), B("status", (m, nf), np.int8),
+                  B("slot", (m, nf), np.int64), B("off", (m, nf + 1), np.int64),
+                  *_clip_arrays(0), np.zeros((m, 5), np.int64), np.zeros((m, 5), np.int64),
+                  _NO_FCULL, _OFFS)
+    n = min(workers, m)
+    call_parallel("maps.vertex_maps", vertex_maps, n, pos, faces, fr)
+    mo = fr.mo
+    c0 = np.concatenate([[0], np.cumsum(mo[:, MO_CLIPPED])]).astype(np.int64)
+    mi[:, MI_CLIP0] = c0[:-1]
+    # room for every entry a map can have: a triangle inside, or at most MAX_SUB of a clipped one
+    inside = nf - mo[:, MO_REJECTED] - mo[:, MO_BAD] - mo[:, MO_CLIPPED]
+    room = np.where(mo[:, MO_OUTSIDE] == 0, nf, inside + mo[:, MO_CLIPPED] * MAX_SUB)
+    e0 = np.concatenate([[0], np.cumsum(room)]).astype(np.int64)
+    mi[:, MI_ENTRY0] = e0[:-1]
+    ne = int(e0[-1])
+    fr = fr._replace(**dict(zip(("which", "sub", "nsub", "tri64"), _clip_arrays(int(c0[-1])))))
+    ent = Entries(B("orig", (ne,), np.int32), B("edges", (ne, 9), np.int64),
+                  B("bbox", (ne, 4), np.int32), B("zplane", (ne, 5), np.float64),
+                  B("estat", (ne,), np.int8), None)
+    counts = B("counts", (int(t0[-1]),), np.int64)
+    tab = stages.table_for([SETUP_FACES[False]])
+    call_parallel("maps.setup_maps", setup_maps, n, tab, pos, faces, fr, ent, counts, tile)
+    bin_off = np.zeros(counts.shape[0] + 1, np.int64)
+    np.cumsum(counts, out=bin_off[1:])
+    cursor = bin_off[:-1].copy()
+    items = B("items", (int(bin_off[-1]),), np.int32)
+    call_parallel("maps.fill_maps", fill_maps, n, fr, ent, cursor, items, tile)
+    return fr, ent, bin_off, items, t0
+
+
+def _clip_arrays(n):
+    """which, sub, nsub, tri64 for n clipped triangles (zeros, as the pipeline's clipper's)."""
+    return (np.zeros(n, np.int64), np.zeros((n, MAX_SUB, 3, 4)), np.zeros(n, np.int32),
+            np.zeros((n, 3, 4)))
+
+
+_NO_FCULL = np.zeros(0, np.int8)
+_OFFS = sample_offsets(1)
