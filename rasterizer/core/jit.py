@@ -247,6 +247,12 @@ def _wait_for_helpers(name):
             _jit_total[0] += dt
 
 
+def helpers_running() -> bool:
+    """Whether any cold-start helper process is registered (defer); False: deferred() is
+    False for every kernel."""
+    return bool(_deferred)
+
+
 def deferred(name) -> bool:
     """True when a helper process is (still) to compile kernel `name`."""
     return any(name.startswith(h.prefixes) and name not in h.done for h in _deferred)

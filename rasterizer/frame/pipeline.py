@@ -24,7 +24,8 @@ from rasterizer.front import binning, setup
 from rasterizer.tiles import lighting, loop
 from rasterizer.core import stages
 from rasterizer.tiles.visibility import ZKEY_EMPTY, VisBuffers, Visibility
-from rasterizer.core.jit import call, call_parallel, clock, compile_parallel, deferred
+from rasterizer.core.jit import (call, call_parallel, clock, compile_parallel, deferred,
+                                 helpers_running)
 from rasterizer.front.binning import BinWork, Geometry
 from rasterizer.front.setup import Clipped, Clips, Entries, Vertices, Viewport
 from rasterizer.prepare.pack import Materials, pack
@@ -324,9 +325,10 @@ def _front_serial(B, faces, verts, view, tiling, coverage, stats, timings, t0):
                       _bounds(True, None, nf, 1, nf))
         t_end = clock()
     # one call: its wall time split between the stages by their time stamp counts
-    tk = np.diff(_TICKS)
+    c0, c1, c2, c3 = _TICKS.tolist()
     wall = t_end - t0
-    share = tk / tk.sum() if tk.sum() > 0 else np.array([1.0, 0.0, 0.0])
+    tot = c3 - c0
+    share = ((c1 - c0) / tot, (c2 - c1) / tot, (c3 - c2) / tot) if tot > 0 else (1.0, 0.0, 0.0)
     timings.update(vertex=wall * share[0], clip_setup=wall * share[1], clip=0.0,
                    bin=wall * share[2])
     _front_stats(stats, nf, (0, 0, 0), nf, work.est[0], total, tiling)
@@ -416,9 +418,9 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     clean = ([outp.color_clean] if linear else []) + \
         ([outp.image_clean] if outp.image8 is not None else []) + \
         ([vis.clean] if vis is not None else [])
-    args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis,
-            prof, oit)
-    if any(deferred(stages.STAGES[s].name) for s in slots):
+    args = (loop.tile_order(bins.bin_off, clean, lens), geo, attrs, mats, outp, scr, bins.fverts,
+            vis, prof, oit)
+    if helpers_running() and any(deferred(stages.STAGES[s].name) for s in slots):
         # cold start with a helper process: this process's own stages and the worker first,
         # the helper's last (by then it should have them in the cache)
         own = stages.table_for([s for s in slots if not deferred(stages.STAGES[s].name)])

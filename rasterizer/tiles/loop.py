@@ -479,7 +479,7 @@ class Scratch:
 SCRATCH = Scratch()
 
 
-def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
+def tile_order(bin_off: np.ndarray, clean=(), work=None) -> np.ndarray:
     """The tiles in the order the workers take them: the image split at the tile (in row-major
     order) where the estimated cost (bin entries + 8 for the write-out of a non-empty tile)
     reaches half, the upper part's tiles dearest first at the front of the list and the lower
@@ -489,8 +489,9 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     cache line shared with the other's tiles, the same tiles every frame). The order decides
     only which worker renders a tile.
     clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
-    the frame writes; a tile with an empty bin that is clean in all of them is left out."""
-    work = np.diff(bin_off)
+    the frame writes; a tile with an empty bin that is clean in all of them is left out.
+    work: np.diff(bin_off) when the caller has it."""
+    work = np.diff(bin_off) if work is None else work
     cost = work + 8 * (work > 0)
     order = np.argsort(-cost, kind="stable")
     if clean:
