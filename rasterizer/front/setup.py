@@ -547,7 +547,8 @@ def _setup_range(f0, f1, direct, faces, verts, view, clips, ent, fverts, est):
     orig, edges, bbox, zplane, estat = ent.orig, ent.edges, ent.bbox, ent.zplane, ent.estat
     vX, vY, vK = verts.vX, verts.vY, verts.vK
     per_face = fcull.shape[0] != 0
-    n_ok = n_zero = n_cull = n_off = n_none = 0
+    # counted apart, added once: est rows of chunks set up on two workers share a cache line
+    cnt = np.zeros(5, np.int64)
     for f in range(f0, f1):
         cull = fcull[f] if per_face else cull0
         e = f if direct else off[f]
@@ -585,18 +586,12 @@ def _setup_range(f0, f1, direct, faces, verts, view, clips, ent, fverts, est):
         e1 = f + 1 if direct else off[f + 1]
         for t in range(e, e1):
             st = estat[t]
-            n_ok += 1 if st == E_OK else 0
-            n_zero += 1 if st == E_ZERO_AREA else 0
-            n_cull += 1 if st == E_CULLED else 0
-            n_off += 1 if st == E_OFFSCREEN else 0
-            n_none += 1 if st == E_NO_SAMPLE else 0
-    # counted in registers, added once: est is a row of the (chunks, 5) counts, and rows of
-    # neighbouring chunks (set up at the same time on the other worker) share a cache line
-    est[0] += n_ok
-    est[1] += n_zero
-    est[2] += n_cull
-    est[3] += n_off
-    est[4] += n_none
+            cnt[0] += 1 if st == E_OK else 0
+            cnt[1] += 1 if st == E_ZERO_AREA else 0
+            cnt[2] += 1 if st == E_CULLED else 0
+            cnt[3] += 1 if st == E_OFFSCREEN else 0
+            cnt[4] += 1 if st == E_NO_SAMPLE else 0
+    est[:5] += cnt
 
 
 F_SETUP_FACES, SETUP_FACES = declare_family(
