@@ -162,3 +162,23 @@ def test_obj_negative_indices(tmp_path):
     with pytest.raises(rz.SceneError, match=r"bad\.obj.*line 4: relative index -4 reaches before "
                                             r"the first v \(3 defined so far\)"):
         load_mesh(tmp_path / "bad.obj")
+
+
+def test_texture_files_over_the_size_limit_are_refused_from_the_header(tmp_path):
+    """A texture file with a side over limits.MAX_SIZE (a few-KB PNG can declare 20000 x 20000
+    pixels, 1.2 GB decoded) is refused before it is decoded, in a scene file and in Python;
+    a side of exactly MAX_SIZE is accepted."""
+    from rasterizer.core.limits import MAX_SIZE
+    big, ok = tmp_path / "big.png", tmp_path / "ok.png"
+    Image.new("L", (MAX_SIZE + 1, 1)).save(big)
+    Image.new("L", (1, MAX_SIZE)).save(ok)
+    with pytest.raises(rz.SceneError, match=rf'big\.png" is {MAX_SIZE + 1} x 1 pixels; a texture '
+                                            rf'side may be at most {MAX_SIZE}'):
+        rz.Texture(str(big))
+    assert rz.Texture(str(ok)).image().shape[:2] == (MAX_SIZE, 1)
+    scene = tmp_path / "s.yaml"
+    scene.write_text("textures: {t: {file: big.png}}\nmaterials: {m: {color: t}}\n"
+                     "objects: [{primitive: {type: plane}, material: m}]\n")
+    with pytest.raises(rz.SceneError, match=r"s\.yaml:1: textures\.t\.file: texture .*big\.png\" "
+                                            r"is 16385 x 1 pixels"):
+        rz.load_scene(str(scene))

@@ -16,7 +16,7 @@ import numpy as np
 from rasterizer.core.arrays import owned
 from rasterizer.core.errors import RenderError, SceneError
 from rasterizer.core.files import BadFile, open_checked, read_checked
-from rasterizer.core.limits import MAX_IMAGE_BYTES
+from rasterizer.core.limits import MAX_IMAGE_BYTES, MAX_SIZE
 
 
 # ----------------------------------------------------------------------------- transfer functions
@@ -278,6 +278,19 @@ def not_an_image(path) -> str | None:
         return None
     except Exception:
         return f"is not an image file (expected {IMAGE_KINDS})"
+
+
+def oversized(path) -> str | None:
+    """Why an image file is too large to be a texture (a side over MAX_SIZE, from its header,
+    before anything is decoded: a 400 KB PNG can hold 20000 x 20000 pixels), else None."""
+    try:
+        hdr = image_header(path)
+    except BadFile:
+        return None
+    if hdr is not None and max(hdr[0], hdr[1]) > MAX_SIZE:
+        return (f"is {hdr[1]} x {hdr[0]} pixels; a texture side may be at most {MAX_SIZE} "
+                f"pixels (limits.MAX_SIZE): scale the image down")
+    return None
 
 
 def to_rgb(img: np.ndarray) -> np.ndarray:

@@ -44,7 +44,7 @@ _GENERATORS = (checker, grid, noise_height, noise, bricks_normal, waves)   # re-
 
 
 from rasterizer.assets.images import (  # noqa: F401  (part of this module's API)
-    IMAGE_KINDS, _PNG_SIGNATURE, _ROWS_VALUES, _as8, _normalise_pixels, _read_pixels, _table8, decode_image, image_header, linear_to_srgb, load_image, load_image8, luminance, not_an_image, pil_pixels, png_depth, srgb_to_linear, to_rgb)
+    IMAGE_KINDS, _PNG_SIGNATURE, _ROWS_VALUES, _as8, _normalise_pixels, _read_pixels, _table8, decode_image, image_header, linear_to_srgb, load_image, load_image8, luminance, not_an_image, oversized, pil_pixels, png_depth, srgb_to_linear, to_rgb)
 
 
 from rasterizer.assets.sampler import build_mips, mip_sizes, sample_reference
@@ -69,7 +69,8 @@ TEXTURE_KEYS = {
                 "them, for alpha masks)"),
     "file": Key(Custom("an image file path"), REQUIRED,
                 "the image (PNG, JPEG, TIFF, BMP, GIF, ..., or a .npy array; palette images through "
-                "their palette, CMYK to RGB, an animation's first frame), found like mesh files",
+                "their palette, CMYK to RGB, an animation's first frame; at most "
+                f"{MAX_SIZE} pixels a side), found like mesh files",
                 ("image",)),
     "srgb": Key(Bool(), True, "decode 8/16-bit sRGB-encoded colours to linear (float images are "
                 "linear; normal and height maps are always read as linear data)", ("image",)),
@@ -223,6 +224,9 @@ class Texture:
                 if why is not None:
                     raise SceneError(f'"{path}" {why}; give an image file or an (H, W, C) array',
                                      key="Texture(path)")
+                why = oversized(path)
+                if why is not None:
+                    raise SceneError(f'"{path}" {why}', key="Texture(path)")
             else:
                 self._array = _check_array(source)
             type = "image"

@@ -25,7 +25,7 @@ from rasterizer.core.limits import DERIVATIVE_FILTERS, MESH_EXTENSIONS
 from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
-from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, not_an_image, texture_keys
+from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, not_an_image, oversized, texture_keys
 from rasterizer.scene.asset_paths import AssetPolicy, asset_search_path
 from rasterizer.scene.budget import Budget
 from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
@@ -293,6 +293,9 @@ class _Builder:
             why = not_an_image(file)
             if why is not None:
                 v.fail(path + ("file",), f'texture "{file}" {why}; name an image file here')
+            why = oversized(file)
+            if why is not None:
+                v.fail(path + ("file",), f'texture "{file}" {why}')
             srgb = v.parse(path + ("srgb",), Bool(), d["srgb"]) if "srgb" in d else None
             tex = Texture(name=name, type="image", path=file, srgb=srgb, **kw)
         else:
