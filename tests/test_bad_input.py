@@ -134,9 +134,10 @@ CASES = [
     # a texture file that is not an image is a scene error (issue 27): exit 2, the scene's line
     # and key, what to do
     Bad("corrupt_png_texture", {"s.yaml": tex_scene("bad.png"), "bad.png": CORRUPT_PNG},
-        ["s.yaml"], 2, ("s.yaml:4", "color.file", "bad.png", "is not an image file", "name an image file")),
+        ["s.yaml"], 2, ("s.yaml:4", "color.file", "bad.png", "starts like a PNG file but cannot be read "
+                         "(truncated or corrupt)", "name an image file")),
     Bad("corrupt_jpeg_texture", {"s.yaml": tex_scene("bad.jpg"), "bad.jpg": CORRUPT_JPG},
-        ["s.yaml"], 2, ("s.yaml:4", "bad.jpg", "is not an image file")),
+        ["s.yaml"], 2, ("s.yaml:4", "bad.jpg", "starts like a JPEG file but cannot be read")),
     Bad("texture_not_an_image", {"s.yaml": tex_scene("notes.txt"), "notes.txt": "hello"},
         ["s.yaml"], 2, ("s.yaml:4", "color.file", "notes.txt", "is not an image file (expected PNG")),
     Bad("texture_without_uvs", {"s.yaml": "render: {width: 8, height: 8}\nobjects:\n  - mesh: m.obj\n"

@@ -277,7 +277,14 @@ def not_an_image(path) -> str | None:
                         extension=path.suffix.lower() or None)
         return None
     except Exception:
-        return f"is not an image file (expected {IMAGE_KINDS})"
+        pass
+    with open_checked(path, MAX_IMAGE_BYTES, "texture") as f:
+        head = f.read(8)
+    for magic, kind in ((_PNG_SIGNATURE, "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"GIF8", "GIF"),
+                        (b"II*\0", "TIFF"), (b"MM\0*", "TIFF"), (b"BM", "BMP")):
+        if head.startswith(magic):
+            return f"starts like a {kind} file but cannot be read (truncated or corrupt)"
+    return f"is not an image file (expected {IMAGE_KINDS})"
 
 
 def oversized(path) -> str | None:
