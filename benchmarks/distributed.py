@@ -100,8 +100,8 @@ def scheduler_overhead(client, n=NOOP_TASKS) -> dict:
 
 
 def client_costs(scenes, assets, spot) -> dict:
-    """What stays serial on the client: loading + bundling each scene before it is sent (ms per
-    scene), and assembling a GIF from workers' palette frames (ms per frame)."""
+    """What stays serial on the client: checking + bundling each scene before it is sent (ms per
+    scene; render-batch's check_scene: no mesh read), and assembling a GIF from workers' palette frames (ms per frame)."""
     import dataclasses
     import math
 
@@ -111,12 +111,13 @@ def client_costs(scenes, assets, spot) -> dict:
     from rasterizer.scene import bundle
     from rasterizer.frame import output
     from raster_dask.worker import gif_frame_png
+    from rasterizer.scene.build import check_scene
     prep = []
     for p in scenes:
         t0 = time.perf_counter()
-        sc = rasterizer.load_scene(str(p), overrides=[f"render.width={BATCH_SIZE[0]}",
-                                                      f"render.height={BATCH_SIZE[1]}"],
-                                   assets=assets)
+        sc = check_scene(str(p), overrides=[f"render.width={BATCH_SIZE[0]}",
+                                            f"render.height={BATCH_SIZE[1]}"],
+                         assets=assets, confine=True)
         bundle.bundle_scene(sc, assets)
         prep.append((time.perf_counter() - t0) * 1e3)
     sc = rasterizer.load_scene(str(spot), assets=assets)
@@ -161,7 +162,9 @@ def run(ctx) -> dict:
     if ctx.assets is None:
         return {"skipped": "Spot assets not found (use --assets DIR)"}
     rounds = ctx.args.rounds or 3
-    assets = ["--assets", str(ctx.assets)]
+    # the batch's copies of the shipped scenes find Spot and the scenes' own files (pbr_spheres.glb)
+    # through --assets
+    assets = ["--assets", str(ctx.assets), "--assets", str(repo / "scenes")]
     tmp = ctx.tmp / "distributed"
     scenes_dir = tmp / "batch"
     batch_scenes(repo, scenes_dir)
@@ -211,7 +214,7 @@ def run(ctx) -> dict:
             t["e2e_dist"].append(_subprocess(bt + ["--out-dir", tmp / f"ed{r}", "--workers", 2],
                                              env))
         out["overhead"] = scheduler_overhead(client)
-        out["client"] = client_costs(sorted(scenes_dir.glob("*.yaml")), [str(ctx.assets)], spot)
+        out["client"] = client_costs(sorted(scenes_dir.glob("*.yaml")), assets[1::2], spot)
     finally:
         client.close(timeout=20)
         cluster.close(timeout=20)
@@ -248,7 +251,7 @@ def markdown(d) -> list[str]:
                       f"({o['tasks']} tasks submitted one by one, gathered with as_completed)."]
     cl = d.get("client")
     if cl:
-        lines.append(f"Serial on the client: loading + bundling a scene {s(cl['prep_ms_per_scene'], ' ms', 1)}; "
+        lines.append(f"Serial on the client: checking + bundling a scene {s(cl['prep_ms_per_scene'], ' ms', 1)}; "
                      f"GIF assembly {cl['gif_assembly_ms_per_frame']:.1f} ms per frame "
                      f"({cl['palette_png_bytes_per_frame']} bytes per palette PNG frame).")
     for name, sec in (("turntable", tt), ("batch", bt)):

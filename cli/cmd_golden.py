@@ -9,8 +9,8 @@ import click
 
 from . import dist
 from .cmd_compare import THRESHOLD_HELP, compare_pixels, load_image
-from .common import (CliFailure, FiniteFloat, echo_json, find_scenes, is_missing_asset, load,
-                     maybe_compile_note, progress, repo_root_guess, scene_options, write_one)
+from .common import (CliFailure, FiniteFloat, check, echo_json, find_scenes, is_missing_asset,
+                     loaded, maybe_compile_note, progress, repo_root_guess, scene_options, write_one)
 
 GOLDEN_WIDTH = 160
 
@@ -189,10 +189,11 @@ def _write_failure(ddir: Path, name: str, img8, pair, threshold, res):
 
 
 def _stand_ins(sc) -> str:
-    """The generated stand-in asset a scene would use (rasterizer.scene.asset_paths.GENERATED), or ""."""
+    """The generated stand-in asset a scene (checked) would use
+    (rasterizer.scene.asset_paths.GENERATED), or ""."""
     from rasterizer.scene.asset_paths import GENERATED
-    for o in sc.objects:
-        for t in o.material.textures():
+    for m in sc.object_materials():
+        for t in m.textures():
             if t.path is not None and Path(t.path).resolve() in GENERATED:
                 return f"spot/{Path(t.path).name}"
     return ""
@@ -213,7 +214,7 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
                    "golden": str(gdir / names[path])}
             out.append([res, None])
             try:
-                sc = load(str(path) if path is not None else None, overrides, assets)
+                sc = check(str(path) if path is not None else None, overrides, assets)
                 stand_in = _stand_ins(sc)
                 if stand_in:
                     res.update(status="skipped", reason=f"uses the packaged stand-in {stand_in} "
@@ -227,6 +228,7 @@ def _render_goldens(scenes, names, gdir, overrides, assets, width, d, what):
                     b, local = bundle_scene(sc, assets)
                     todo.append((len(out) - 1, path, dist.resized(b, gw, gh), local))
                     continue
+                sc = loaded(sc)
                 sc.render = dataclasses.replace(sc.render, width=gw, height=gh)
                 maybe_compile_note()
                 out[-1][1] = rasterizer.Renderer(sc).render(encode8=True).image8

@@ -129,8 +129,13 @@ def collect_overrides(overrides, width=None, height=None, samples=None) -> list[
 def load(scene, overrides=(), assets=()):
     """load_scene with the command's --confine / --memory-limit; prints one warning line when
     loading meshes repaired or dropped something."""
-    import rasterizer
-    from rasterizer.assets.mesh_files import report_line
+    return loaded(check(scene, overrides, assets))
+
+
+def check(scene, overrides=(), assets=()):
+    """check_scene (validated, files located, no mesh read) with the command's --confine,
+    --memory-limit and --camera; loaded() finishes it."""
+    from rasterizer.scene.build import check_scene
     ctx = click.get_current_context(silent=True)
     meta = ctx.meta if ctx is not None else {}
     confine = meta.get("raster_confine", meta.get("raster_confine_default", False))
@@ -141,11 +146,22 @@ def load(scene, overrides=(), assets=()):
     if cam is not None:
         import json
         ov.append(f"camera.from_file={cam if cam.isdigit() else json.dumps(cam)}")
-    sc = rasterizer.load_scene(scene, overrides=ov, assets=list(assets), confine=confine)
-    notes = [f"{src}: {line}" for src, rep in sc.load_reports() if (line := report_line(rep))]
+    return check_scene(scene, overrides=ov, assets=list(assets), confine=confine)
+
+
+def loaded(checked):
+    """The Scene of a check(): meshes read, budget checked; the repair warning printed."""
+    from rasterizer.assets.mesh_files import report_line
+    sc = checked.load()
+    warn_repairs([f"{src}: {line}" for src, rep in sc.load_reports()
+                  if (line := report_line(rep))])
+    return sc
+
+
+def warn_repairs(notes):
+    """One warning line for what loading meshes repaired or dropped (also a worker's notes)."""
     if notes:
         click.echo(f"raster: warning: {'; '.join(notes)}", err=True)
-    return sc
 
 
 def scene_label(scene_path) -> str:

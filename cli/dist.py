@@ -317,23 +317,23 @@ class _Batch:
                                    len(jobs))
 
     def prepared(self, i):
-        """(scene, bundle, local files, key) of job i, or None (failed / up to date)."""
+        """(checked scene, bundle, local files, key) of job i, or None (failed / up to date).
+        The client's checks: YAML, every key and value, every file located (check_scene) and
+        hashed; mesh contents and the resource budget are checked where the scene is loaded."""
         from rasterizer.scene import bundle as bmod
         from rasterizer.frame import output
         from rasterizer.core.errors import RenderError, SceneError
 
-        from .common import load
+        from .common import check
 
         path, name, out = self.jobs[i]
         res = self.results[i]
         try:
-            sc = load(path, self.ov, self.assets)
+            sc = check(path, self.ov, self.assets)
             output.check_output_path(out)
             b, local = bmod.bundle_scene(sc, self.assets)
         except (SceneError, RenderError, OSError) as e:
-            res.update(error=_error_text(e, out), exit_code=2 if isinstance(e, SceneError) else 1)
-            self.manifest.drop(out.name)
-            self.bar.advance(ok=False)
+            self.failed(i, e)
             return None
         key = bmod.scene_key(b, self.ov, output=".png")
         self.keys[i] = key
@@ -347,6 +347,15 @@ class _Batch:
             return None
         return sc, b, local, key
 
+    def failed(self, i, e):
+        """Job i failed with a SceneError (exit 2), RenderError or OSError (exit 1)."""
+        from rasterizer.core.errors import SceneError
+        out = self.jobs[i][2]
+        self.results[i].update(error=_error_text(e, out),
+                               exit_code=2 if isinstance(e, SceneError) else 1)
+        self.manifest.drop(out.name)
+        self.bar.advance(ok=False)
+
     def done(self, i, r, data=None):
         """Record job i's result r (writing its PNG bytes `data` atomically when it succeeded)."""
         from rasterizer.core.errors import RenderError
@@ -355,6 +364,9 @@ class _Batch:
 
         path, name, out = self.jobs[i]
         res = self.results[i]
+        if r.get("notes"):
+            from .common import warn_repairs
+            warn_repairs(r["notes"])
         if r.get("ok") and data is not None:
             try:
                 write_one(out, lambda t: Path(t).write_bytes(data))
@@ -378,15 +390,16 @@ class _Batch:
 
     def run_local(self, threads, render_local):
         from rasterizer.core.errors import RenderError, SceneError
+
+        from .common import loaded
         for i, (path, name, out) in enumerate(self.jobs):
             t0 = time.perf_counter()
             p = self.prepared(i)
             if p is not None:
                 try:
-                    self.done(i, render_local(p[0], out, threads))
+                    self.done(i, render_local(loaded(p[0]), out, threads))
                 except (SceneError, RenderError, OSError) as e:
-                    self.done(i, {"ok": False, "error": _error_text(e, out),
-                                  "exit_code": 2 if isinstance(e, SceneError) else 1})
+                    self.failed(i, e)
             self.results[i]["seconds"] = time.perf_counter() - t0
 
     def run_cluster(self, d: Dist):
@@ -504,16 +517,16 @@ def decode_frames(pngs):
 def resized(bundle, width: int, height: int):
     """The bundle with render.width/height replaced (golden check renders at a reduced size)."""
     import copy
+    import dataclasses
     import hashlib
 
-    from rasterizer.scene.bundle import Bundle
     data = copy.deepcopy(bundle.data)
     r = data.get("render")
     data["render"] = dict(r) if isinstance(r, dict) else {}
     data["render"].update(width=int(width), height=int(height))
     key = hashlib.sha256(json.dumps({"data": data, "files": bundle.files}, sort_keys=True,
                                     default=str).encode()).hexdigest()
-    return Bundle(data=data, files=bundle.files, key=key, nbytes=bundle.nbytes)
+    return dataclasses.replace(bundle, data=data, key=key)
 
 
 def render_images(d: Dist, items, what: str) -> list:

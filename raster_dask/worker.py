@@ -99,28 +99,48 @@ def _root(bundle) -> Path:
     return _workdir() / "scenes" / bundle.key[:32]
 
 
-def load(bundle, blobs):
-    """The scene of a bundle, from blob bytes given in bundle.blobs() order."""
+def load(bundle, blobs, label=None):
+    """The scene of a bundle, from blob bytes given in bundle.blobs() order, built from its data
+    (errors located by the client's line map when it has one, else by `label`)."""
+    import copy
+
     from rasterizer.scene import bundle as bmod
-    from rasterizer import load_scene
+    from rasterizer.scene.build import check_data
+    from rasterizer.scene.yamlmap import Ctx
     paths = {sha: _store(sha, data) for sha, data in zip(bundle.blobs(), blobs)}
     root = _root(bundle)
     scene_file = bmod.materialize(bundle, root, paths.__getitem__)
-    scene = load_scene(str(scene_file))
+    file, lines, tags = bundle.origin if bundle.origin is not None else (label, {}, {})
+    ctx = Ctx(file, dict(lines))
+    ctx.tags = dict(tags)
+    scene = check_data(copy.deepcopy(bundle.data), ctx, scene_file).load()
     _cold_cache_helper(str(scene_file))
     return scene, str(scene_file)
 
 
-def _failure(exc, job) -> dict:
-    """A scene/render error as a result, its worker paths replaced by the client's names."""
+def _client_names(text: str, job) -> str:
+    """`text` with the worker's paths of the job's files replaced by the client's names."""
     from rasterizer.scene.bundle import SCENE_FILE
-    from rasterizer.core.errors import SceneError
-    msg = " ".join(str(exc).split())
     root = _root(job["bundle"])
     names = {str(root / SCENE_FILE): job.get("label", "scene")}
     names.update({str(root / rel): orig for rel, orig in (job.get("origins") or {}).items()})
     for path in sorted(names, key=len, reverse=True):
-        msg = msg.replace(path, names[path])
+        text = text.replace(path, names[path])
+    return text
+
+
+def _notes(scene, job) -> list:
+    """The one-line notes of the meshes whose loading repaired or dropped something (what the
+    in-process command prints as a warning), naming the client's files."""
+    from rasterizer.assets.mesh_files import report_line
+    return [_client_names(f"{src}: {line}", job) for src, rep in scene.load_reports()
+            if (line := report_line(rep))]
+
+
+def _failure(exc, job) -> dict:
+    """A scene/render error as a result, its worker paths replaced by the client's names."""
+    from rasterizer.core.errors import SceneError
+    msg = _client_names(" ".join(str(exc).split()), job)
     return {"ok": False, "error": msg, "exit_code": 2 if isinstance(exc, SceneError) else 1,
             "worker": worker_info()}
 
@@ -143,7 +163,7 @@ def render_image(job: dict, *blobs) -> dict:
     t0 = time.perf_counter()
     with _LOCK:
         try:
-            scene, _ = load(job["bundle"], blobs)
+            scene, _ = load(job["bundle"], blobs, job.get("label"))
             ext = job.get("ext", ".png")
             frame = Renderer(scene).render(threads=job.get("threads", 1),
                                            encode8=output.is_8bit(ext))
@@ -157,16 +177,17 @@ def render_image(job: dict, *blobs) -> dict:
         except (SceneError, RenderError) as e:
             return _failure(e, job)
     return {"ok": True, "data": data, "stats": _frame_stats(scene, frame),
-            "seconds": time.perf_counter() - t0, "worker": worker_info()}
+            "notes": _notes(scene, job), "seconds": time.perf_counter() - t0,
+            "worker": worker_info()}
 
 
-def _renderer(bundle, blobs):
+def _renderer(bundle, blobs, label=None):
     from rasterizer import Renderer
     key = bundle.key
     if key in _RENDERERS:
         _RENDERERS.move_to_end(key)
         return _RENDERERS[key]
-    scene, scene_file = load(bundle, blobs)
+    scene, scene_file = load(bundle, blobs, label)
     entry = (scene, Renderer(scene), scene_file)
     _RENDERERS[key] = entry
     while len(_RENDERERS) > _KEEP_RENDERERS:
@@ -206,7 +227,7 @@ def render_frames(job: dict, *blobs) -> dict:
     out, frame_s = [], 0.0
     with _LOCK:
         try:
-            scene, R, _ = _renderer(job["bundle"], blobs)
+            scene, R, _ = _renderer(job["bundle"], blobs, job.get("label"))
             cam = scene.camera
             for i in range(job["start"], job["stop"]):
                 ang = math.radians(job["degrees"]) * i / job["frames"]
@@ -234,7 +255,7 @@ def accuracy_task(job: dict, *blobs) -> dict:
     t0 = time.perf_counter()
     with _LOCK:
         try:
-            base, _ = load(job["bundle"], blobs)
+            base, _ = load(job["bundle"], blobs, job.get("label"))
             if job.get("reference"):
                 res = render_reference(reference_scene(base))
             else:

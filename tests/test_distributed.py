@@ -176,6 +176,33 @@ def test_bundle_carries_every_file_and_renders_without_the_originals(tmp_path):
     assert bundle.scene_key(b, ["camera.fov=30"]) != bundle.scene_key(b)
 
 
+def test_bundle_from_the_checked_scene_reads_no_mesh_and_equals_the_loaded_ones(tmp_path,
+                                                                             monkeypatch):
+    """What a client sends is made without loading meshes (check_scene: keys, values, files
+    located and hashed), and is the same bundle (data, files, key) as from the loaded scene; a
+    broken key is still a located one-line error there."""
+    import rasterizer
+    from rasterizer.assets import mesh_files
+    from rasterizer.scene import bundle
+    from rasterizer.scene.build import check_scene
+    scene_path = _mesh_scene(tmp_path)
+    full, _ = bundle.bundle_scene(rasterizer.load_scene(scene_path))
+
+    def no_mesh(*a, **k):
+        raise AssertionError("a mesh was loaded")
+    monkeypatch.setattr(mesh_files, "load_mesh", no_mesh)
+    checked = check_scene(scene_path)
+    b, local = bundle.bundle_scene(checked)
+    assert (b.data, b.files, b.key, b.nbytes) == (full.data, full.files, full.key, full.nbytes)
+    assert b.origin[0] == str(scene_path) and b.origin[1][("objects", 0, "mesh")] == 9
+    assert set(local) == set(b.blobs())
+    bad = tmp_path / "proj" / "bad.yaml"
+    bad.write_text(MESH_SCENE.replace("shininess: 10", "shininess: ten"))
+    with pytest.raises(rasterizer.SceneError) as e:
+        check_scene(bad)
+    assert str(e.value).startswith(f"{bad}:7: materials.m.shininess:")
+
+
 def test_bundle_refuses_a_side_file_over_the_mesh_limit(tmp_path, monkeypatch):
     """A mesh's side file (here the MTL's map) is read under the loaders' size limit: one
     SceneError naming that file, not an unbounded read."""
@@ -271,30 +298,42 @@ def test_batch_on_cluster_is_bit_identical_and_reports_failures(tmp_path, cluste
             "  - {name: quad, mesh: meshes/quad.obj, material: m}\n", "").replace(
             "  - {name: blob, mesh: meshes/blob.gltf,", "  - {name: ball, primitive: {type: "
             "uv_sphere}, material: m,"))
-    args = ["scenes", str(mesh_scene), "bad/corrupt.yaml", "--width", 40]
+    # a mesh whose contents are wrong: the client checks keys, values and that files exist,
+    # the worker reads the mesh, and says so in the words (and line) of the in-process command
+    (tmp_path / "bad" / "garbage.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 7\n")
+    (tmp_path / "bad" / "badmesh.yaml").write_text(
+        "render: {width: 40, height: 30}\nobjects:\n  - {name: g, mesh: garbage.obj}\n")
+    # mesh files given as scenes: framed by their camera (glTF: its own camera or framing)
+    meshes = [str(mesh_scene.parent / "meshes" / n) for n in ("quad.obj", "blob.gltf")]
+    args = ["scenes", str(mesh_scene), *meshes, "bad/corrupt.yaml", "bad/badmesh.yaml",
+            "--width", 40]
     local = raster_in_process("render-batch", *args, "--out-dir", "local", "--json")
     assert local.exit_code == 1
     res = raster("render-batch", *args, "--out-dir", "remote", "--scheduler",
                  c.scheduler_address, "--json", cwd=tmp_path)
     assert res.returncode == 1, res.stderr
     doc = json.loads(res.stdout)
-    assert (doc["ok"], doc["failed"]) == (5, 2)
-    bad, corrupt = [r for r in doc["results"] if not r["ok"]]
+    assert (doc["ok"], doc["failed"]) == (7, 3)
+    local_errors = [r for r in json.loads(local.stdout)["results"] if not r["ok"]]
+    bad, corrupt, badmesh = [r for r in doc["results"] if not r["ok"]]
     assert bad["scene"] == "scenes/broken.yaml" and bad["exit_code"] == 2
     assert "broken.yaml:3: objects[0].material.shader" in bad["error"]
     assert corrupt["scene"] == "bad/corrupt.yaml" and corrupt["exit_code"] == 1
     # the worker's message names the client's file, as the in-process render does
-    assert corrupt["error"] == [r for r in json.loads(local.stdout)["results"]
-                                if not r["ok"]][1]["error"]
+    assert corrupt["error"] == local_errors[1]["error"]
     assert str(tmp_path / "bad" / "junk.png") in corrupt["error"], corrupt["error"]
+    assert badmesh["exit_code"] == 2 and badmesh["error"] == local_errors[2]["error"]
+    assert badmesh["error"].startswith(
+        f'bad/badmesh.yaml:3: objects[0].mesh: cannot use mesh "{tmp_path / "bad" / "garbage.obj"}": '
+        "face references a vertex index out of range"), badmesh["error"]
     assert pngs(tmp_path / "remote") == pngs(tmp_path / "local")
-    assert len(pngs(tmp_path / "remote")) == 5 and leftovers(tmp_path / "remote") == []
+    assert len(pngs(tmp_path / "remote")) == 7 and leftovers(tmp_path / "remote") == []
     assert {r["worker"] for r in doc["results"] if r["ok"]} <= set(doc["workers"])
-    assert sum(w["tasks"] for w in doc["workers"].values()) == 6      # + the corrupt texture
+    assert sum(w["tasks"] for w in doc["workers"].values()) == 9  # + corrupt texture, bad mesh
     # every file the scenes use went to the cluster, once
-    assert doc["traffic"]["blob_bytes"] == len(junk) + sum(
-        p.stat().st_size for p in (tmp_path / "proj").rglob("*") if p.is_file()
-        and p.name != "scene.yaml")
+    assert doc["traffic"]["blob_bytes"] == len(junk) + (tmp_path / "bad" / "garbage.obj").stat(
+        ).st_size + sum(p.stat().st_size for p in (tmp_path / "proj").rglob("*") if p.is_file()
+                        and p.name != "scene.yaml")
     manifest = json.loads((tmp_path / "remote" / ".raster-manifest.json").read_text())
     assert sorted(manifest["outputs"]) == sorted(pngs(tmp_path / "remote"))
 

@@ -8,7 +8,9 @@ hand. Layout (each module's docstring says what it does and touches):
     overrides.py --set key.path=value
     assets.py    asset search path and the one path policy (confine)
     budget.py    the resource estimate checked before anything large is allocated
-    build.py     load_scene: validate, locate, load meshes, check the budget, build
+    build.py     load_scene: validate, locate (check_scene stops there), load meshes, check the
+                 budget, build
+    assemble.py  the Scene from its parts: cameras and lights of the scene's files, defaults
     summary.py   scene_summary (raster info)
     save.py      save_scene
     docs.py      the scene reference tables of docs/scenes.md, generated from the declarations

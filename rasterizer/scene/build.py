@@ -3,9 +3,10 @@
 1. read and parse (yamlmap: size caps, safe YAML, alias caps, the line map);
 2. apply --set overrides (overrides);
 3. validate every section against its declarations (model, schema, TEXTURE_KEYS, PRIMITIVE_KEYS)
-   and locate every file, mesh side files included (assets: one path policy);
+   and locate every file, mesh side files included (assets: one path policy); check_scene stops
+   here (what a Dask client checks before sending a scene), Checked.load() goes on;
 4. load mesh files (mesh_files.load_mesh, files checked again as they are read);
-5. check the resource budget (budget), then build primitives.
+5. check the resource budget (budget), then build primitives; the Scene (assemble.finish).
 Textures are decoded later, when the renderer first asks for their images.
 
 Every error is a SceneError located by file, line and key path (yamlmap.Ctx).
@@ -16,30 +17,28 @@ import copy
 import os
 from pathlib import Path
 
-import numpy as np
-
 from rasterizer.assets.gltf import is_gltf
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, is_pipe
-from rasterizer.core.limits import DERIVATIVE_FILTERS, MESH_EXTENSIONS
+from rasterizer.core.limits import DERIVATIVE_FILTERS
 from rasterizer.core.keys import Bool, Choice, Invalid, Key, Text, kind_of, keys_of, show, suggest
 from rasterizer.assets import mesh_files
 from rasterizer.assets.meshes import PRIMITIVE_KEYS, PRIMITIVES, make_primitive, primitive_size
 from rasterizer.assets.textures import PARAM_KEYS, TEXTURE_KEYS, Texture, not_an_image, oversized, texture_keys
 from rasterizer.scene.asset_paths import AssetPolicy, asset_search_path
 from rasterizer.scene.budget import Budget
-from rasterizer.scene.gltf_scene import default_rig, framing_camera, load_asset
-from rasterizer.scene.defaults import mark_defaults
+from rasterizer.scene.assemble import finish, is_mesh_scene
+from rasterizer.scene.gltf_scene import load_asset
 from rasterizer.scene.model import (DISPLACEMENT_TRILINEAR, Bump, Camera, Displacement, Lights,
                                     Material, NormalMap, RenderSettings, Scene,
-                                    SceneObject, area_pbr_problem, object_problems,
+                                    SceneObject, object_problems,
                                     transform_matrix)
 from rasterizer.scene.lights import LIGHT_CLASSES, light_problems
 from rasterizer.scene.overrides import apply_override
 from rasterizer.scene.schema import OBJECT_KEYS, TOP_KEYS, TRANSFORM_KEYS
 from rasterizer.scene.yamlmap import Ctx, fmt_path, parse_yaml, read_scene_file
 
-__all__ = ["load_scene", "DEFAULT_SCENE"]
+__all__ = ["load_scene", "check_scene", "check_data", "Checked", "DEFAULT_SCENE"]
 
 DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "data" / "default.yaml"
 
@@ -419,11 +418,6 @@ class _Builder:
         return transform_matrix(vals), (vals or None)
 
 
-def is_mesh_scene(path) -> bool:
-    """Whether a scene path is a mesh file rendered as a whole scene (by its extension)."""
-    return Path(path).suffix.lower() in MESH_EXTENSIONS
-
-
 def _read_source(source):
     """-> (data, lines, display file name or None, scene Path or None). A mesh file (.obj, .ply,
     .stl, .off, .npz, .gltf, .glb) is the scene {objects: [{mesh: the file}]}: a glTF file with its
@@ -459,7 +453,57 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     files outside the scene folder and the asset folders (see scene/asset_paths.py).
     Raises SceneError.
     """
+    return check_scene(source, overrides=overrides, assets=assets, confine=confine).load()
+
+
+def check_scene(source=None, *, overrides=(), assets=(), confine=False) -> "Checked":
+    """Steps 1-3 of load_scene (read, parse, override, validate every section, locate every file
+    and the mesh files' side files) without reading a mesh or building a primitive: what a
+    client checks before it sends a scene elsewhere. -> Checked; its load() finishes the scene
+    (steps 4-5: the same Scene, or the same errors, as load_scene)."""
     data, ctx, spath = _scene_data(source, overrides)
+    return check_data(data, ctx, spath, assets, confine)
+
+
+class Checked:
+    """A validated scene whose files are located but not read: `data` (overrides applied),
+    `path`, `ctx` (file name, line map, --set paths), `render` (its RenderSettings) and
+    used_files(); load() reads the meshes, checks the budget and builds the Scene."""
+
+    def __init__(self, b, data, ctx, spath, render, camera, lights, textures, materials, plans,
+                 unassigned):
+        self.data, self.ctx, self.path, self.render = data, ctx, spath, render
+        self._b = b
+        self._parts = (camera, lights, textures, materials, plans, unassigned)
+
+    def object_materials(self) -> list:
+        """The materials the scene's objects are drawn with (a glTF file's own ones excepted)."""
+        return [m for *_, m in self._parts[4] if m is not None]
+
+    def used_files(self) -> set:
+        """Real paths of the mesh files and image textures the scene reads (not side files)."""
+        camera, lights, textures, materials, plans, unassigned = self._parts
+        used = {os.path.realpath(src[1]) for _, _, src, _, _, _ in plans if src[0] != "primitive"}
+        mats = list(materials.values()) + self.object_materials()
+        texs = list(textures.values()) + [t for m in mats for t in m.textures()]
+        return used | {os.path.realpath(t.path) for t in texs
+                       if t is not None and getattr(t, "path", None) is not None}
+
+    def load(self) -> Scene:
+        camera, lights, textures, materials, plans, unassigned = self._parts
+        b = self._b
+        # everything is valid and every file located: load the mesh files, check the resource
+        # budget (before primitives are built and textures decoded), build the objects
+        plans, cache, file_assets = b.load_meshes(plans, unassigned)
+        b.check_budget(self.render, lights, plans, cache)
+        objects = [b.scene_object(plan, cache) for plan in plans]
+        return finish(b.v, self.data, self.path, self.render, camera, lights, materials,
+                       textures, objects, file_assets)
+
+
+def check_data(data, ctx, spath, assets=(), confine=False) -> Checked:
+    """check_scene of scene data already read and overridden: `ctx` locates its errors, `spath`
+    (or None) is the scene file relative paths start from."""
     policy = AssetPolicy(asset_search_path(spath.parent if spath is not None else None, assets), confine)
     b = _Builder(ctx, policy, data)
     v = b.v
@@ -482,13 +526,8 @@ def load_scene(source=None, *, overrides=(), assets=(), confine=False) -> Scene:
     unassigned = Material.unassigned()
     plans = [b.object_plan(("objects", i), od, materials, textures, unassigned)
              for i, od in enumerate(objs)]
-    # everything is valid and every file located: load the mesh files, check the resource
-    # budget (before primitives are built and textures decoded), build the objects
-    plans, cache, file_assets = b.load_meshes(plans, unassigned)
-    b.check_budget(render, lights, plans, cache)
-    objects = [b.scene_object(plan, cache) for plan in plans]
-    return _finish(v, data, spath, render, camera, lights, materials, textures, objects,
-                   file_assets)
+    return Checked(b, data, ctx, spath, render, camera, lights, textures, materials, plans,
+                   unassigned)
 
 
 def _scene_data(source, overrides) -> tuple:
@@ -506,96 +545,3 @@ def _scene_data(source, overrides) -> tuple:
     for o in overrides:
         apply_override(data, o, ctx)
     return data, ctx, spath
-
-
-def _finish(v, data, spath, render, camera, lights, materials, textures, objects, assets):
-    """The Scene: the cameras and lights the scene's files give, the defaults marked."""
-    gltf_source = is_gltf(spath) if spath else False
-    mesh_source = not gltf_source and spath is not None and is_mesh_scene(spath)
-    camera = _file_camera(v, camera, assets, render, gltf_source)
-    if mesh_source:
-        camera = _mesh_camera(camera, data.get("camera"), objects, render)
-    given = data.get("render") or {}
-    if gltf_source and camera.aspect and "width" not in given and "height" not in given:
-        render.width = max(1, round(render.height * camera.aspect))   # the camera's own shape
-        camera.aspect = None
-    lights = _file_lights(lights, assets, camera, objects)
-    scene = Scene(path=spath, render=render, camera=camera, lights=lights, materials=materials,
-                  textures=textures, objects=objects, data=data)
-    problem = area_pbr_problem(scene)
-    if problem:
-        v.fail(("lights", "areas", 0), problem[1])
-    cam = data.get("camera") if isinstance(data.get("camera"), dict) else {}
-    camera_given = (None if gltf_source or mesh_source or "eye" in cam or "target" in cam
-                    or cam.get("from_file") is not None else set(cam))
-    mark_defaults(scene, camera_given=camera_given,
-                  lights_given="lights" in data or getattr(lights, "default_rig", False))
-    return scene
-
-
-def _file_camera(v, camera, assets, render, gltf_source):
-    """camera.from_file resolved against the scene's glTF objects (name or index, in object
-    order); a .gltf/.glb given as the scene: its first camera, else one framing its bounds."""
-    which = camera.from_file
-    if which is None and gltf_source:
-        if assets[0][1].g.cameras:
-            which = 0
-        else:
-            g = assets[0][1].g
-            lo, hi = g.bounds
-            return framing_camera(lo, hi, aspect=render.width / render.height)
-    if which is None:
-        return camera
-    if not assets:
-        v.fail(("camera", "from_file"), "no object of this scene is a glTF file")
-    if isinstance(which, str) and not which.isdigit():
-        for P, a, model in assets:
-            if which in a.camera_names():
-                return a.camera(which, model)
-        names = [n for _, a, _ in assets for n in a.camera_names()]
-        v.fail(("camera", "from_file"), f"no camera named {which!r}{suggest(which, names)} in the "
-               f"scene's glTF files (cameras: {', '.join(map(repr, names)) or 'none'})")
-    i = int(which)
-    for P, a, model in assets:
-        n = len(a.g.cameras)
-        if i < n:
-            return a.camera(i, model)
-        i -= n
-    total = sum(len(a.g.cameras) for _, a, _ in assets)
-    v.fail(("camera", "from_file"), f"camera index {which} out of range: the scene's glTF files "
-           f"have {total} camera(s)")
-
-
-def _mesh_camera(camera, given, objects, render):
-    """The camera of a mesh file given as the scene: one framing the mesh (framing_camera, the
-    camera's fov and aspect), unless the overrides place the camera (camera.eye or .target)."""
-    given = given if isinstance(given, dict) else {}
-    if "eye" in given or "target" in given or camera.type != "perspective":
-        return camera
-    pts = np.concatenate([o.mesh.positions.astype(np.float64) @ o.model[:3, :3].T + o.model[:3, 3]
-                          for o in objects])
-    framed = framing_camera(pts.min(axis=0), pts.max(axis=0), fov=camera.fov,
-                            aspect=render.width / render.height)
-    if "near" in given or "far" in given:
-        framed.near, framed.far = camera.near, camera.far
-    return framed
-
-
-def _file_lights(lights, assets, camera, objects):
-    """The scene's lights plus every glTF object's KHR_lights_punctual lights (placed by the
-    object's transform); with no light anywhere and an object drawn with a file's material,
-    the default rig (defaults.PBR_RIG)."""
-    lights.from_files = []
-    for P, a, model in assets:
-        for light in a.lights(model):
-            lights.append(light)
-            lights.from_files.append(light)
-    if not lights.all() and any(getattr(o.material, "gltf", None) for o in objects):
-        rig, ambient = default_rig(camera)
-        for light in rig:
-            lights.append(light)
-            lights.from_files.append(light)
-        if not np.any(lights.ambient > 0):
-            lights.ambient = np.full(3, ambient)
-        lights.default_rig = True
-    return lights

@@ -5,9 +5,11 @@ A bundle is the validated scene data (after overrides) with every file reference
 path inside the bundle, plus the SHA-256 of every file the scene uses: meshes, textures and the
 files a mesh loader opens on its own (OBJ `mtllib` and the MTL's texture maps, glTF/GLB buffers
 and images). The bytes travel separately, once per content hash; `materialize` rebuilds the
-scene folder (scene.yaml + files) from them. `scene_key` hashes everything an image depends on
-(scene data, file bytes, extra settings, renderer version and source), the manifest key of
-resumable batches. Standard library, PyYAML and the scene model only.
+scene folder from them, and the receiver builds the scene from the bundle's data as it is
+(build.check_data), with the client's line map when the bundle was made from check_scene (no
+mesh read, only hashed), so its errors are located as the client would locate them.
+`scene_key` hashes everything an image depends on (scene data, file bytes, extra settings,
+renderer version and source), the manifest key of resumable batches. Standard library, PyYAML and the scene model only.
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ from urllib.parse import unquote
 
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, open_checked
-from rasterizer.core.limits import MAX_MESH_BYTES
+from rasterizer.core.limits import MAX_MESH_BYTES, MESH_EXTENSIONS
 
 SCENE_FILE = "scene.yaml"
 _CHUNK = 1 << 20
@@ -36,6 +38,10 @@ class Bundle:
     files: tuple          # ((path inside the bundle, sha256), ...) sorted by path
     key: str              # sha256 over data and files: the scene's content identity
     nbytes: int           # total size of the files
+    # where the data came from, to locate errors as the client would: (file name, {key path:
+    # line}, {key path: --set text}) of a check_scene; not part of the key
+    origin: tuple | None = None
+    scene_file: str = SCENE_FILE     # the scene inside the bundle: scene.yaml, or a mesh file
 
     def yaml(self) -> str:
         import yaml
@@ -57,10 +63,26 @@ def _open(path, what="asset"):
         raise SceneError(e.message, file=str(path)) from None
 
 
+_MEMO: dict = {}                 # (what, file identity and version) -> result, per process
+_MEMO_ENTRIES = 4096
+
+
+def _memo(f, what, compute):
+    """compute(f) for the open file f, remembered by the file's identity and version (device,
+    inode, size, mtime and ctime in ns): a batch whose scenes share a mesh reads it once."""
+    st = os.fstat(f.fileno())
+    key = (what, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    if key not in _MEMO:
+        if len(_MEMO) >= _MEMO_ENTRIES:
+            _MEMO.clear()
+        _MEMO[key] = compute(f)
+    return _MEMO[key]
+
+
 def file_sha256(path) -> str:
     """The sha256 of an asset file, read under the loaders' checks (SceneError)."""
     with _open(path) as f:
-        return stream_sha256(f)
+        return _memo(f, "sha256", stream_sha256)
 
 
 def stream_sha256(f) -> str:
@@ -152,7 +174,10 @@ _MTL_MAPS = {"map_kd", "map_ka", "map_ks", "map_ns", "map_d", "map_bump", "bump"
 
 def _text_lines(path: Path, keyword: bytes):
     with _open(path, "mesh") as f:
-        data = f.read()
+        return _memo(f, keyword, lambda f: _scan_lines(f.read(), keyword))
+
+
+def _scan_lines(data: bytes, keyword: bytes):
     lowered = data.lower()
     if not any(k in lowered for k in keyword.lower().split(b"|")):
         return []                   # a mesh without the keyword: no regex over its lines
@@ -233,17 +258,18 @@ def side_files(mesh: Path) -> list[str]:
 # ----------------------------------------------------------------------------- bundle
 
 def bundle_scene(scene, assets=()) -> tuple[Bundle, dict]:
-    """-> (Bundle, {sha256: local Path}) for a scene returned by load_scene (with the `assets`
-    folders it was loaded with). Raises SceneError naming the key of a reference it cannot
-    place."""
+    """-> (Bundle, {sha256: local Path}) for a scene returned by load_scene or check_scene (with
+    the `assets` folders it was loaded with; from check_scene no mesh is read but to hash it).
+    Raises SceneError naming the key of a reference it cannot place."""
     import copy
     data = copy.deepcopy(scene.data)
     dirs = _search_dirs(scene, assets)
-    used = _used_files(scene)
+    used = scene.used_files() if hasattr(scene, "used_files") else _used_files(scene)
     label = str(scene.path) if scene.path is not None else None
     files: dict = {}                       # bundle path -> sha
     local: dict = {}                       # sha -> local path
     placed: dict = {}                      # real path -> bundle path
+    refs = []
     for node, key, value, where in _file_refs(data):
         found = _resolve(value, dirs)
         if found is None or os.path.realpath(found) not in used:
@@ -251,41 +277,54 @@ def bundle_scene(scene, assets=()) -> tuple[Bundle, dict]:
                              "loaded scene uses)", file=label, key=where)
         real = os.path.realpath(found)
         if real not in placed:
-            sha = file_sha256(found)
-            local[sha] = Path(found)
-            if key == "mesh":
-                sides = side_files(Path(found))
-                side_shas = []
-                for rel in sides:
-                    s = file_sha256(Path(found).parent / rel)
-                    local[s] = Path(found).parent / rel
-                    side_shas.append((rel, s))
-                depth = max([len(re.match(r"^(\.\./)*", r + "/").group(0)) // 3
-                             for r in sides] or [0])
-                group = "m/" + _digest([sha, side_shas])[:20] + "/" + "_/" * depth
-                files[group + Path(found).name] = sha
-                for rel, s in side_shas:
-                    files[posixpath.normpath(group + rel)] = s
-                placed[real] = group + Path(found).name
-            else:
-                placed[real] = f"t/{sha[:20]}/{Path(found).name}"
-                files[placed[real]] = sha
-        node[key] = placed[real]
+            placed[real] = _place(found, key, files, local)
+        refs.append((node, key, real))
+    # a mesh file given as the scene stays the scene (its camera frames it, a glTF's own camera
+    # and lights apply): references are relative to its place in the bundle
+    entry = SCENE_FILE
+    if scene.path is not None and Path(scene.path).suffix.lower() in MESH_EXTENSIONS:
+        entry = placed.get(os.path.realpath(scene.path), SCENE_FILE)
+    base = posixpath.dirname(entry) or "."
+    for node, key, real in refs:
+        node[key] = posixpath.relpath(placed[real], base)
     file_list = tuple(sorted(files.items()))
     nbytes = sum(os.path.getsize(local[s]) for s in {s for _, s in file_list})
-    b = Bundle(data=data, files=file_list, key=_digest({"data": data, "files": file_list}),
-               nbytes=nbytes)
-    import yaml
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    if yaml.load(b.yaml(), Loader=loader) != data:      # a value YAML cannot carry exactly
-        raise SceneError("the scene data does not survive a YAML round trip", file=label)
-    return b, local
+    ctx = getattr(scene, "ctx", None)
+    ident = {"data": data, "files": file_list}
+    if entry != SCENE_FILE:
+        ident["scene"] = entry
+    return Bundle(data=data, files=file_list, key=_digest(ident), nbytes=nbytes,
+                  origin=(ctx.file, ctx.lines, ctx.tags) if ctx is not None else None,
+                  scene_file=entry), local
+
+
+def _place(found: Path, key: str, files: dict, local: dict) -> str:
+    """The bundle path of a referenced file (a mesh with its side files beside it, as its
+    loader expects them); adds it to files (bundle path -> sha) and local (sha -> path)."""
+    sha = file_sha256(found)
+    local[sha] = Path(found)
+    if key != "mesh":
+        files[f"t/{sha[:20]}/{Path(found).name}"] = sha
+        return f"t/{sha[:20]}/{Path(found).name}"
+    sides = side_files(Path(found))
+    side_shas = []
+    for rel in sides:
+        s = file_sha256(Path(found).parent / rel)
+        local[s] = Path(found).parent / rel
+        side_shas.append((rel, s))
+    depth = max([len(re.match(r"^(\.\./)*", r + "/").group(0)) // 3 for r in sides] or [0])
+    group = "m/" + _digest([sha, side_shas])[:20] + "/" + "_/" * depth
+    files[group + Path(found).name] = sha
+    for rel, s in side_shas:
+        files[posixpath.normpath(group + rel)] = s
+    return group + Path(found).name
 
 
 def materialize(bundle: Bundle, root, blob_path) -> Path:
-    """Write the bundle's scene folder under `root`: scene.yaml and every file, each taken from
-    blob_path(sha256) (a local file with that content: hard-linked, or copied across file
-    systems). -> the scene file's path."""
+    """Write the bundle's scene folder under `root`: every file, each taken from blob_path(sha256)
+    (a local file with that content: hard-linked, or copied across file systems), and
+    scene.yaml (unless a mesh file is the scene). -> the scene file's path (build it from
+    bundle.data with build.check_data: the YAML is a rendition for people)."""
     root = Path(root)
     for rel, sha in bundle.files:
         dest = root / rel
@@ -299,7 +338,7 @@ def materialize(bundle: Bundle, root, blob_path) -> Path:
         except OSError:
             shutil.copyfile(src, tmp)
         os.replace(tmp, dest)
-    scene = root / SCENE_FILE
+    scene = root / bundle.scene_file
     if not scene.is_file():
         root.mkdir(parents=True, exist_ok=True)
         tmp = root / f".{SCENE_FILE}.{os.getpid()}.part"
