@@ -8,10 +8,11 @@ Per light with a `shadow:` mapping (rasterizer.scene.lights.Shadow):
   directional  one orthographic map looking along the light, fitted to the scene's bounds
                (a square around the bounding box's projection, near/far around its depth range);
   spot         one perspective map of the outer cone (again a little wider for the taps).
-Each map gets the ordinary pipeline's front end (vertex, clip + setup, binning); then one
-depth-only tile loop (depth_worker) takes the tiles of all the maps (a cube's six faces and the
-other lights' maps together) from one shared counter: per tile the rasterizer's own coverage and
-depth stage (raster.raster_tile), then linear depth (view distance along the map's axis,
+The maps' front ends (vertex, clip + setup, binning) run in one pass of the worker pool
+(rasterizer.front.maps: the workers take whole maps); then one depth-only tile loop
+(depth_worker) takes the tiles of all the maps (a cube's six faces and the other lights' maps
+together) from one shared counter: per tile the rasterizer's own coverage and depth keys
+(raster.raster_depth, without the winners), then linear depth (view distance along the map's axis,
 float32; empty texels hold float32 max) straight into the map - no sample list, interpolation or
 shading compiled for it. A map rendered again skips the tiles whose bin is empty and that hold
 float32 max already (per-tile clean flags, map_order): most of a cube's texels see nothing, and
@@ -43,13 +44,16 @@ from numba import njit
 
 from rasterizer.core import transforms, stages
 from rasterizer.frame import pipeline
+from rasterizer.front import maps as maps_front
+from rasterizer.front.setup import Clipped
 from rasterizer.core.jit import call_parallel, clock
-from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS, SM_DEPTH, SM_OFFSET, SM_RES,
-                                    SM_TEXEL_A, SM_TEXEL_B, SUBPIXEL, SUBPIXEL_F)
+from rasterizer.core.limits import (SHADOW_MARGIN, SM_COLUMNS,
+                                    SM_DEPTH, SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B,
+                                    SUBPIXEL, SUBPIXEL_F, TILE_SIZES)
 from rasterizer.prepare import area_lights
 from rasterizer.tiles.lighting import light_key, light_table
 from rasterizer.prepare.pack import LightTables
-from rasterizer.tiles.raster import ZMAX
+from rasterizer.tiles.raster import ZMAX, raster_depth
 from rasterizer.core.sched import NEXT, enter, fetch_add
 from rasterizer.tiles.loop import S_RASTER, Scratch
 from rasterizer.tiles.oit import S_MASK, Transparency
@@ -57,6 +61,7 @@ from rasterizer.tiles.shade_step import SF_Z, SI_WIN
 
 F32 = np.float32
 FLT_MAX = np.float32(np.finfo(np.float32).max)
+IOTA = np.arange(max(TILE_SIZES), dtype=np.float64)     # a map tile row's texel offsets
 NEAR_SHARE = 1e-5          # perspective maps: near = far * this (depth keys are -1/w: their
                            # float32 precision is relative, so a small near costs nothing)
 # cube faces: (axis direction, up); the order is lighting.cube_face's
@@ -98,8 +103,9 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
     belongs to map tmap[g], whose row of mp is (res, tiles_x, ortho, (far - near)/2,
     (far + near)/2, offset of its texels in out, its first tile). bin_off/bin_items/edges/bbox/
     zplane: the maps' bins concatenated (tile g's entries bin_items[bin_off[g]:bin_off[g+1]],
-    entry ids global). Per tile the rasterizer's coverage and depth stage (raster.raster_tile,
-    through the address table), then each texel's nearest depth key as linear depth - view
+    entry ids global). Per tile the rasterizer's coverage and depth keys (raster.raster_depth;
+    with casters raster_tile through the address table, whose winners the alpha test reads),
+    then each texel's nearest depth key as linear depth - view
     distance along the map's axis: -1/zkey for a perspective map (zkey = -1/w; float32
     division, which equals float64 division rounded to float32: 53 >= 2*24 + 2 bits), zkey a + b
     for an orthographic one (zkey = NDC z) - into the map's texels; float32 max where nothing
@@ -132,36 +138,27 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
         px1 = min(px0 + tile, res)
         py1 = min(py0 + tile, res)
         j0, j1 = bin_off[g], bin_off[g + 1]
-        tw = px1 - px0
         if j1 == j0 + 1 and casters is None and full_tile(px0, py0, px1, py1,
                                                           maps.bin_items[j0], maps, ortho, a,
                                                           b, base, res, out):
             clean[g] = 0
         elif j1 > j0:
-            jr = j1 if casters is None else casters.oit.split[t, 0]
-            stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, maps.bin_items,
-                                          maps.edges, maps.bbox, maps.zplane, maps.offs, None,
-                                          zw, ew, so))
-            if casters is not None and casters.oit.split[t, 1] > jr:
-                hv = scr.have[w]
-                for j in range(j1 - j0):
-                    hv[j] = False
-                stages.invoke(tab, S_MASK, (tab, t, w, casters.geo, casters.attrs, casters.mats,
-                                            scr, casters.oit))
+            if casters is None:
+                raster_depth(px0, py0, px1, py1, j0, j1, maps.bin_items, maps.edges, maps.bbox,
+                             maps.zplane, maps.offs, zw)
+            else:
+                jr = casters.oit.split[t, 0]
+                stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, maps.bin_items,
+                                              maps.edges, maps.bbox, maps.zplane, maps.offs,
+                                              None, zw, ew, so))
+                if casters.oit.split[t, 1] > jr:
+                    hv = scr.have[w]
+                    for j in range(j1 - j0):
+                        hv[j] = False
+                    stages.invoke(tab, S_MASK, (tab, t, w, casters.geo, casters.attrs,
+                                                casters.mats, scr, casters.oit))
             clean[g] = 0
-            for y in range(py0, py1):
-                row = base + y * res
-                lr = (y - py0) * tw - px0
-                if ortho:
-                    for x in range(px0, px1):
-                        z = zw[lr + x]
-                        d = a * np.float64(z) + b
-                        out[row + x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
-                else:
-                    for x in range(px0, px1):
-                        z = zw[lr + x]
-                        d = min(np.float32(-1.0) / z, np.float32(3.0e38))
-                        out[row + x] = FLT_MAX if z == ZMAX else d
+            linear_rows(zw, out, base, res, px0, py0, px1, py1, ortho, a, b)
         else:
             clean[g] = 1
             for y in range(py0, py1):
@@ -198,26 +195,50 @@ def full_tile(px0, py0, px1, py1, e, maps, ortho, a, b, base, res, out):
     dzdy = zplane[e, 2]
     X0 = np.int64(zplane[e, 3])
     Y0 = np.int64(zplane[e, 4])
-    # int32 sub-pixel offsets convert to float64 in vector lanes (the same exact values)
+    # texel i's dx = (dx0 + i*SUBPIXEL) / SUBPIXEL_F is dx0 / SUBPIXEL_F + i exactly (|dx0| <
+    # 2^30: both exact), as raster._lane_dx: the lanes add IOTA, with no int -> float
+    # conversion (AVX2 has no vector int64 -> float64 one), so the row loops vectorize
     dx0 = px0 * SUBPIXEL + ox - X0
     if max(abs(dx0), abs(dx0 + (px1 - px0) * SUBPIXEL)) >= 1 << 30:
         return False
+    d0 = np.float64(dx0) / SUBPIXEL_F
+    n = px1 - px0
+    io = IOTA
     for y in range(py0, py1):
         zy = dzdy * (np.float64(y * SUBPIXEL + oy - Y0) / SUBPIXEL_F)
-        row = base + y * res + px0
+        row = out[base + y * res + px0:base + y * res + px1]
         if ortho:
-            for i in range(px1 - px0):
-                dx = np.float64(np.int32(dx0 + i * SUBPIXEL)) / SUBPIXEL_F
-                z = np.float32((k0 + dzdx * dx) + zy)
+            for i in range(n):
+                z = np.float32((k0 + dzdx * (d0 + io[i])) + zy)
                 d = np.float32(min(a * np.float64(z) + b, 3.0e38))
-                out[row + i] = d if z < ZMAX else FLT_MAX       # depth_run's strict test
+                row[i] = d if z < ZMAX else FLT_MAX             # depth_run's strict test
         else:
-            for i in range(px1 - px0):
-                dx = np.float64(np.int32(dx0 + i * SUBPIXEL)) / SUBPIXEL_F
-                z = np.float32((k0 + dzdx * dx) + zy)
+            for i in range(n):
+                z = np.float32((k0 + dzdx * (d0 + io[i])) + zy)
                 d = min(np.float32(-1.0) / z, np.float32(3.0e38))
-                out[row + i] = d if z < ZMAX else FLT_MAX
+                row[i] = d if z < ZMAX else FLT_MAX
     return True
+
+
+@njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
+def linear_rows(zw, out, base, res, px0, py0, px1, py1, ortho, a, b):
+    """A rasterized tile's depth keys (zw, tile-local rows) as linear depth into its texels of
+    the map (out from base, res texels a row): -1/z (perspective) or z a + b (orthographic),
+    float32 max where nothing was drawn (ZMAX). Row slices, so the loops vectorize."""
+    tw = px1 - px0
+    for y in range(py0, py1):
+        src = zw[(y - py0) * tw:(y - py0 + 1) * tw]
+        dst = out[base + y * res + px0:base + y * res + px1]
+        if ortho:
+            for x in range(tw):
+                z = src[x]
+                d = a * np.float64(z) + b
+                dst[x] = FLT_MAX if z == ZMAX else np.float32(min(d, 3.0e38))
+        else:
+            for x in range(tw):
+                z = src[x]
+                d = min(np.float32(-1.0) / z, np.float32(3.0e38))
+                dst[x] = FLT_MAX if z == ZMAX else d
 
 
 def map_order(bin_off, clean, want=None) -> np.ndarray:
@@ -333,8 +354,7 @@ class ShadowMaps:
         self.specs = []
         self.first = []
         self._maps = None
-        self._vis = None
-        self._clip = None
+        self._bufs = {}                # the map passes' work arrays (front.maps.front_pass)
         self._scratch = Scratch()      # the tile loop's per-worker buffers, this one's own
         self._clean = None             # per map: 1 per tile that holds float32 max (map_order)
         self._valid = None             # per map: 1 per tile rendered for the current key
@@ -453,65 +473,50 @@ class ShadowMaps:
 
     def _pass(self, todo, tile, workers):
         """One depth-only pass over the wanted tiles of the maps in todo ((map, want) pairs):
-        their front ends, bins concatenated, depth_worker."""
+        their front ends in one pass (_front), then depth_worker."""
         import numba
-        p = self.prepared
-        n = p.positions.shape[0]
-        if self._clip is None or self._clip.shape[0] != n:
-            self._clip = np.empty((n, 4), F32)
-        if self._vis is None:
-            self._vis = pipeline.VisibilityBuffers(1, 1, 1)     # the work arrays only
         nw = numba.config.NUMBA_NUM_THREADS
-        offs_cat, items_cat, edges, bbox, zplane, want_cat, clean_cat, tmap = ([] for _ in
-                                                                                range(8))
-        mp = np.zeros((len(todo), 7))
-        ntile = ebase = ibase = 0
-        casters, slots, bins, cap = None, [S_RASTER], None, 0
-        for k, (i, w) in enumerate(todo):
+        fr, ent, bin_off, items, t0 = self._front(todo, tile, workers)
+        m = len(todo)
+        mp = np.zeros((m, 7))
+        for k, (i, _) in enumerate(todo):
             spec = self.specs[i]
-            res = spec.res
-            st, tm = {}, {}
-            bins = pipeline.front_end(self._clip, p.faces, res, res, 1, "none",
-                                      "orthographic" if spec.ortho else "perspective", tile,
-                                      self._vis, "fixed8", st, tm, positions=p.positions,
-                                      mvp=np.ascontiguousarray(spec.vp, np.float64),
-                                      workers=workers)
-            self.map_stats[i] = st
-            items = bins.bin_items[:int(bins.bin_off[-1])]
-            nt = bins.tiles_x * bins.tiles_y
-            cap = max(cap, int(np.diff(bins.bin_off).max()) if nt else 0)
-            if self.alpha is not None:
-                items, casters, slots = self._alpha_input(bins, res, nw)
-            offs_cat.append(bins.bin_off[(1 if k else 0):] + ibase)
-            ibase += int(bins.bin_off[-1])
-            items_cat.append(items.astype(np.int32) + np.int32(ebase))
-            edges.append(bins.edges.copy())
-            bbox.append(bins.bbox.copy())
-            zplane.append(bins.zplane.copy())
-            want_cat.append(w)
-            clean_cat.append(self._clean[1][i])
-            tmap.append(np.full(nt, k, np.int64))
             a, b = 0.5 * (spec.far - spec.near), 0.5 * (spec.far + spec.near)
-            mp[k] = (res, bins.tiles_x, 1.0 if spec.ortho else 0.0, a, b,
-                     float(self.offsets[i]), ntile)
-            ntile += nt
-            ebase += bins.edges.shape[0]
-        scr = self._scratch.get(nw, bins.tile, 1, 1, cap)
-        bin_off = np.concatenate(offs_cat).astype(np.int64)
-        clean = np.concatenate(clean_cat)
-        order = map_order(bin_off, clean, np.concatenate(want_cat))
+            mp[k] = (spec.res, fr.mi[k, maps_front.MI_TILES_X], 1.0 if spec.ortho else 0.0,
+                     a, b, float(self.offsets[i]), t0[k])
+        casters, slots = None, [S_RASTER]
+        if self.alpha is not None:                  # one map per pass
+            items, casters, slots = self._alpha_input(fr, ent, bin_off, items, tile, nw)
+        cap = int(np.diff(bin_off).max()) if bin_off.shape[0] > 1 else 0
+        scr = self._scratch.get(nw, tile, 1, 1, cap)
+        clean = np.concatenate([self._clean[1][i] for i, _ in todo])
+        order = map_order(bin_off, clean, np.concatenate([w for _, w in todo]))
         self.tiles_rendered += int(order.shape[0])
+        tx = fr.mi[:, maps_front.MI_TILES_X]
         tab = stages.table_for(slots)
-        maps = MapBins(np.concatenate(tmap), mp, bin_off, np.concatenate(items_cat),
-                       np.concatenate(edges), np.concatenate(bbox), np.concatenate(zplane),
-                       bins.offs, bins.tile)
+        maps = MapBins(np.repeat(np.arange(m, dtype=np.int64), tx * tx), mp, bin_off, items,
+                       ent.edges, ent.bbox, ent.zplane, fr.offs, tile)
         call_parallel("shadows.depth_worker", depth_worker, workers, tab, order, maps, scr,
                       self._maps, clean, casters)
-        at = 0
-        for i, _ in todo:
-            c = self._clean[1][i]
-            c[:] = clean[at:at + c.shape[0]]
-            at += c.shape[0]
+        for k, (i, _) in enumerate(todo):
+            self._clean[1][i][:] = clean[t0[k]:t0[k + 1]]
+
+    def _front(self, todo, tile, workers):
+        """The front ends of the maps in todo in one pass (rasterizer.front.maps.front_pass);
+        map k's front-end stats to map_stats."""
+        specs = [self.specs[i] for i, _ in todo]
+        out = maps_front.front_pass(self.prepared.positions, self.prepared.faces,
+                                    [(s.vp, s.res, s.ortho) for s in specs], tile, workers,
+                                    self._bufs)
+        fr, ent, bin_off, items, t0 = out
+        tx = fr.mi[:, maps_front.MI_TILES_X]
+        for k, (i, _) in enumerate(todo):
+            st = self.map_stats[i] = {}
+            pipeline._front_stats(st, self.prepared.faces.shape[0], fr.mo[k, 1:4],
+                                  int(fr.mo[k, maps_front.MO_ENTRIES]), fr.est[k],
+                                  int(bin_off[t0[k + 1]] - bin_off[t0[k]]),
+                                  (tile, int(tx[k]), int(tx[k])))
+        return out
 
     def complete(self):
         """Render every tile not rendered yet (maps read as a whole; a camera path that will
@@ -520,21 +525,24 @@ class ShadowMaps:
             lights, tile, workers = self._last
             self._render_tiles(None, tile, workers)
 
-    def _alpha_input(self, bins, res, nw):
-        """The map's bins split by caster class and the alpha test's inputs (depth_worker's
+    def _alpha_input(self, fr, ent, bin_off, items, tile, nw):
+        """The (one) map's bins split by caster class and the alpha test's inputs (depth_worker's
         casters), with the stage slots its table needs."""
         from rasterizer.tiles.oit import FF_ROWS, FI_ROWS
         from rasterizer.core.limits import TILE_BLOCK
         from rasterizer.frame.transparency import split_bins
         tri_class, attrs, mats, slots = self.alpha
-        items, split = split_bins(bins.bin_off, bins.bin_items, bins.orig, tri_class)
+        items, split = split_bins(bin_off, items, ent.orig, tri_class)
         sc = getattr(self, "_mask_scratch", None)
         if sc is None or sc[0].shape[0] != nw:
             sc = self._mask_scratch = (np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32))
         oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_PC, _NO_PS, _NO_ALPHA)
-        geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
-                                False)._replace(bin_items=items)
+        res = int(fr.mi[0, maps_front.MI_RES])
+        tx = int(fr.mi[0, maps_front.MI_TILES_X])
+        bins = pipeline.Bins(bin_off, items, ent.orig, ent.edges, ent.bbox, ent.zplane, None,
+                             fr.offs, tile, tx, tx, Clipped(fr.status[0], fr.slot[0], fr.tri64))
+        geo = pipeline.geometry(bins, fr.clip[0], self.prepared.faces, res, res, False, False)
         return items, MaskedCasters(geo, attrs, mats, oit), [S_RASTER] + list(slots)
 
     def depth_image(self, i) -> np.ndarray:
