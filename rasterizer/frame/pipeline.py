@@ -447,8 +447,7 @@ def _tile_slots(mats, vis, image8, fverts, prof, shade_on, oit):
             [row[MI_SPECULAR] != 0 for row in mats.mat_i if row[MI_SHADER] == SHADER_BLINN_PHONG],
             mats.lights, mats.shadow_maps)))
         if any(row[MI_SHADER] == SHADER_PBR for row in mats.mat_i):
-            from rasterizer.tiles import pbr
-            from rasterizer.tiles import area_light
+            from rasterizer.tiles import area_light, pbr
             slots = sorted(set(slots) | set(pbr.slots_for(
                 mats.shadow_maps.shape[0] > 0, area_light.has_area(mats.lights),
                 area_light.has_soft(mats.lights))))
