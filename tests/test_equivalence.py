@@ -228,6 +228,40 @@ def test_renderer_reuse_across_cameras_matches_a_fresh_renderer():
     assert np.array_equal(reused, fresh)
 
 
+def _tile_order_numpy(bin_off, clean):
+    # the order's definition in NumPy (loop.tile_order's kernel must give it exactly)
+    work = np.diff(bin_off)
+    cost = work + 8 * (work > 0)
+    order = np.argsort(-cost, kind="stable")
+    if clean:
+        done = work == 0
+        for flags in clean:
+            done &= flags.view(np.bool_)
+        order = order[~done[order]]
+    acc = np.cumsum(cost)
+    half = int(np.searchsorted(acc, acc[-1] / 2)) if acc.size else 0
+    upper = order <= half
+    return np.concatenate((order[upper], order[~upper][::-1])).astype(np.int64)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_tile_order_is_every_tile_once_dearest_first_from_both_ends(seed):
+    """The workers' tile list: each tile that needs visiting exactly once (empty bins clean in
+    every written output left out), the upper part dearest first at the front, the lower part
+    dearest last at the back, ties in row-major order - the NumPy definition, bit for bit."""
+    from rasterizer.tiles import loop
+    rng = np.random.default_rng(seed)
+    n = [0, 1, 7, 121, 510, 4096][seed]
+    lens = rng.integers(0, 4, n) * rng.integers(0, 50, n)       # many empty bins and ties
+    bin_off = np.concatenate(([0], np.cumsum(lens))).astype(np.int64)
+    for k in range(4):
+        clean = tuple(rng.integers(0, 2, n).astype(np.int8) for _ in range(k))
+        got = loop.tile_order(bin_off, clean)
+        assert got.dtype == np.int64
+        assert np.array_equal(got, _tile_order_numpy(bin_off, clean)), (n, k)
+    assert sorted(loop.tile_order(bin_off)) == list(range(n))
+
+
 def test_parallel_binning_keeps_submission_order_on_many_triangles():
     """>= PARALLEL_MIN_FACES triangles are set up and binned in parallel chunks: every bin must
     still list its triangles in submission order, and the image must equal the reference (ids,

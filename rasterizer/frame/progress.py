@@ -24,11 +24,11 @@ def expected_kernels(R, encode8=True, camera=None):
                              True if r.coverage == "float" else None, None,
                              light_table=_light_table(R), oit=_oit(R))
     # a small mesh: the serial front end and the setup stage; else vertex, setup + its stage,
-    # prefix, fill; and the tile worker
-    front = 1 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
+    # prefix, fill; and the tile order and worker
+    front = 2 + (2 if pipeline.serial_front(R.prepared.faces.shape[0],
                                             R.prepared.positions.shape[0]) else 5)
     return front + len(slots) + (1 if R.aovs else 0) + _light_kernels(R, packed) + \
-        _clip_kernels(R, camera, serial=front == 3)
+        _clip_kernels(R, camera, serial=front == 4)
 
 
 def _clip_kernels(R, camera, serial):

@@ -479,7 +479,7 @@ class Scratch:
 SCRATCH = Scratch()
 
 
-def tile_order(bin_off: np.ndarray, clean=(), work=None) -> np.ndarray:
+def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     """The tiles in the order the workers take them: the image split at the tile (in row-major
     order) where the estimated cost (bin entries + 8 for the write-out of a non-empty tile)
     reaches half, the upper part's tiles dearest first at the front of the list and the lower
@@ -490,19 +490,49 @@ def tile_order(bin_off: np.ndarray, clean=(), work=None) -> np.ndarray:
     only which worker renders a tile.
     clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
     the frame writes; a tile with an empty bin that is clean in all of them is left out.
-    work: np.diff(bin_off) when the caller has it."""
-    work = np.diff(bin_off) if work is None else work
-    cost = work + 8 * (work > 0)
-    order = np.argsort(-cost, kind="stable")
-    if clean:
-        done = work == 0
-        for flags in clean:
-            done &= flags.view(np.bool_)
-        order = order[~done[order]]
-    acc = np.cumsum(cost)
-    half = int(np.searchsorted(acc, acc[-1] / 2)) if acc.size else 0
-    upper = order <= half
-    return np.concatenate((order[upper], order[~upper][::-1])).astype(np.int64)
+    One kernel call (_tile_order; the NumPy steps it replaces took ~0.09 ms a frame)."""
+    from rasterizer.core.jit import call
+    n = bin_off.shape[0] - 1
+    ones = _ONES.get(n)
+    if ones is None:
+        ones = _ONES[n] = np.ones(n, np.int8)
+    flags = list(clean) if clean else [np.zeros(n, np.int8)]
+    flags += [ones] * (3 - len(flags))
+    return call("tiles.tile_order", _tile_order, bin_off, *flags)
+
+
+_ONES: dict = {}        # tiles -> all-ones flags (an output the frame does not write)
+
+
+@njit(cache=True, error_model="numpy")
+def _tile_order(bin_off, c0, c1, c2):
+    # tile_order: cost = entries + 8 if any; the tiles by cost, dearest first (stable); the
+    # split at the first tile (row-major) whose running cost reaches half the total; tiles
+    # with no entries that are clean in c0, c1 and c2 left out
+    n = bin_off.shape[0] - 1
+    cost = np.empty(n, np.int64)
+    for t in range(n):
+        w = bin_off[t + 1] - bin_off[t]
+        cost[t] = w + 8 if w > 0 else 0
+    order = np.argsort(-cost, kind="mergesort")
+    half2 = cost.sum() / 2.0
+    half, run = 0, 0
+    for t in range(n):
+        run += cost[t]
+        if run >= half2:
+            half = t
+            break
+    out = np.empty(n, np.int64)
+    k = 0
+    for back in range(2):
+        for i in range(n):
+            t = order[i] if back == 0 else order[n - 1 - i]
+            if cost[t] == 0 and c0[t] != 0 and c1[t] != 0 and c2[t] != 0:
+                continue
+            if (t <= half) == (back == 0):
+                out[k] = t
+                k += 1
+    return out[:k]
 
 
 def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False,
