@@ -25,6 +25,8 @@ SCENE_PROBE = r"""
 import json, sys, time
 from pathlib import Path
 t0 = time.perf_counter()
+from rasterizer.core import env
+env.claim_process()                         # as the `raster` command's process (cli.main.main)
 import rasterizer as rz
 from rasterizer.assets import asset_cache as assetcache
 from rasterizer.core import jit
@@ -52,10 +54,17 @@ TARGETS = {"whole_vs_peer": 1.3, "prepare_each_ms": 100.0, "prepare_sum_ms": 300
            "fresh_clone_s": 10.0, "dask_speedup": 1.5}
 
 
-def _env(repo):
+def _env(repo, tmp):
+    """The processes' environment: this checkout first on the path, and the package's compiled
+    bytecode kept as a user's install keeps it. With PYTHONDONTWRITEBYTECODE set (some shells
+    and CI set it) every process would compile the package's ~100 modules from source again,
+    ~0.2 s that no installed `raster` pays after its first run; the bytecode then goes to a
+    folder of this run (PYTHONPYCACHEPREFIX), never into the checkout."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(repo)] + [p for p in env.get("PYTHONPATH", "").split(
         os.pathsep) if p])
+    if env.pop("PYTHONDONTWRITEBYTECODE", None):
+        env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
     return env
 
 
@@ -149,7 +158,7 @@ def golden_check(ctx, rounds, env):
 
 def run(ctx, rounds):
     """-> {"whole": ..., "scenes": [...], "golden": ...}."""
-    env = _env(ctx.repo)
+    env = _env(ctx.repo, ctx.tmp)
     out = {"rounds": rounds, "whole": whole_process(ctx, rounds, env)}
     rows = []
     for path in shipped_scenes(ctx.repo):

@@ -10,6 +10,7 @@ Shell completion (bash; zsh/fish likewise with zsh_source/fish_source):
 """
 from __future__ import annotations
 
+import gc
 import sys
 import traceback
 
@@ -214,7 +215,12 @@ cli.add_command(cmd_cache.cache)
 
 def main(argv=None):
     """Console-script entry point."""
-    return cli.main(args=argv, prog_name=PROG)
+    from rasterizer.core import env
+    env.claim_process()
+    try:
+        return cli.main(args=argv, prog_name=PROG)
+    finally:
+        gc.freeze()     # the process ends: no collection passes over its heap (env.claim_process)
 
 
 if __name__ == "__main__":

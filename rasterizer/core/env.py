@@ -297,3 +297,26 @@ if os.environ.get("NUMBA_NUM_THREADS", "").strip().isdigit():
     DEFAULT_THREADS = max(1, int(os.environ["NUMBA_NUM_THREADS"]))
 
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "")
+
+# True when this process is the `raster` command (claim_process, called by its entry point
+# cli.main.main before any kernel module is imported): rasterizer.core.jit then trims numba's
+# start-up for a process that runs only this package's kernels (jit.own_process). A library
+# user's process keeps numba as it is.
+OWN_PROCESS = False
+GC_YOUNG_THRESHOLD = 20000
+
+
+def claim_process():
+    """The `raster` command's process set-up, before any kernel module is imported: numba
+    trimmed (OWN_PROCESS), and the cyclic garbage collector run less often. A command's start-up
+    builds ~85,000 long-lived container objects (numba's types and registries, the kernels'
+    dispatchers, the loaded kernels) and next to no cyclic garbage; at CPython's default
+    thresholds the collector traverses that growing heap again and again (~30 ms of a warm
+    `raster render`), and once more while the interpreter shuts down (~0.1 s, avoided by the
+    entry point's gc.freeze() at the end). So young objects are collected every
+    GC_YOUNG_THRESHOLD allocations instead of 700."""
+    import gc
+    global OWN_PROCESS
+    OWN_PROCESS = True
+    gc.set_threshold(GC_YOUNG_THRESHOLD, *gc.get_threshold()[1:])
+

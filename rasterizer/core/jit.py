@@ -4,11 +4,20 @@ Before a kernel runs with argument types it has not seen in this process, the va
 (or loaded from the on-disk cache) explicitly so that its cost is measured apart from frame time.
 """
 import os
+import sys
 import threading
 import time
 
 from rasterizer.core import env as _env
 
+if _env.OWN_PROCESS and "numba" not in sys.modules and "scipy" not in sys.modules:
+    # numba imports SciPy only to check its version (~13 ms of the command's start); hidden
+    # while numba is imported, importable again afterwards
+    sys.modules["scipy"] = None
+    try:
+        import numba
+    finally:
+        del sys.modules["scipy"]
 import numba
 import numpy as np
 from numba._dispatcher import compute_fingerprint as _fingerprint
@@ -159,6 +168,88 @@ def typeof_arrays_without_numpy_ma():
 typeof_arrays_without_numpy_ma()
 
 
+def lazy_function_caches():
+    """Make a kernel's on-disk cache handle when the kernel is first compiled or loaded, not
+    when the module defining it is imported. numba's FunctionCache finds and checks the cache
+    folder (it creates and removes a temporary file there to see it is writable) for each of
+    the ~140 kernels a render's imports define, though a frame loads only its ~12 from the
+    cache. Only this package's kernels; installed when this module is imported."""
+    from numba.core import caching
+    from numba.core.dispatcher import Dispatcher
+    if getattr(Dispatcher, "_raster_lazy_cache", False):
+        return
+    own = Dispatcher.enable_caching
+
+    class LazyCache:
+        def __init__(self, py_func):
+            self._py_func, self._real = py_func, None
+
+        def __getattr__(self, name):        # load_overload, save_overload, flush, cache_path
+            if self._real is None:
+                self._real = caching.FunctionCache(self._py_func)
+            return getattr(self._real, name)
+
+    def enable_caching(self):
+        if getattr(self.py_func, "__module__", "").startswith("rasterizer."):
+            self._cache = LazyCache(self.py_func)
+        else:
+            own(self)
+
+    Dispatcher.enable_caching = enable_caching
+    Dispatcher._raster_lazy_cache = True
+
+
+lazy_function_caches()
+
+
+def _stub_numba_envs():
+    """A cached kernel holds the environments (globals and constants for the Python objects it
+    may touch) of every function linked into it, numba's own included; loading one imports the
+    module of each, and numba.np.arrayobj (with the string, hashing and sorting modules it
+    pulls in) costs ~30-40 ms of the first frame. Machine code compiled in nopython mode reads
+    an environment's constants, never its globals (object mode does; no kernel here uses it),
+    and numba itself saves a kernel without such an environment when the collector freed it
+    before the save. So an environment without constants of a numba module not imported yet
+    is rebuilt with a globals dict that names the module only; anything else by numba."""
+    from numba.core import environment
+    own = environment._rebuild_env
+    if getattr(own, "_raster_stub", False):
+        return
+
+    def _rebuild_env(modname, consts, env_name):
+        if consts or not (modname or "").startswith("numba.") or modname in sys.modules or \
+                environment.lookup_environment(env_name) is not None:
+            return own(modname, consts, env_name)
+        env = environment.Environment({"__name__": modname})
+        env.env_name = env_name
+        environment.Environment._memo[env_name] = env
+        return env
+
+    _rebuild_env._raster_stub = True
+    environment._rebuild_env = _rebuild_env
+
+
+def own_process():
+    """Trim numba for a process that runs only this package's kernels: the `raster` command
+    (env.OWN_PROCESS, set by its entry point), applied when this module is imported there.
+    - numba's target is set up without BLAS (init_target_without_blas);
+    - numba's "numba:llvm_lock" events are switched off: two Python events around each LLVM
+      call (~2,300 calls load a frame's cached kernels), which only time numba's own compiles;
+    - the entry points of every installed distribution are not scanned for numba extensions
+      at the first kernel call: these kernels use none;
+    - numba's own modules that cached kernels name only for unused globals are not imported
+      (_stub_numba_envs)."""
+    import llvmlite.binding as ll
+    from numba.core import entrypoints
+    init_target_without_blas()
+    lock = ll.ffi.lib._lock
+    for acq, rel in list(getattr(lock, "_cblist", ())):
+        if getattr(acq, "__module__", "") == "numba.core.base":
+            ll.ffi.unregister_lock_callback(acq, rel)
+    entrypoints._already_initialized = True
+    _stub_numba_envs()
+
+
 def init_target_without_blas():
     """Set numba's CPU target up without its BLAS/LAPACK bindings, when it is set up: the first
     compile of the process (cached kernels load without it, see lazy_cache_loads) would import
@@ -168,6 +259,10 @@ def init_target_without_blas():
     out its BLAS-backed functions) and visible again afterwards, for anything else in the
     process. Library users are not affected: import rasterizer does not call it."""
     _target["no_blas"] = True
+
+
+if _env.OWN_PROCESS:
+    own_process()
 
 
 def clock() -> float:

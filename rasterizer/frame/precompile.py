@@ -39,13 +39,18 @@ def helper_slots(R, encode8=True):
     return [s for s in slots if STAGES[s].name.startswith(HELPER_KERNELS)]
 
 
+HELPER_MAIN = ("from rasterizer.core import env; env.claim_process(); "
+               "from rasterizer.frame import precompile; raise SystemExit(precompile._main())")
+
+
 def start(specs):
     """specs: [(scene source path or None for the built-in scene, overrides, asset dirs)].
     -> the helper process, or None when it could not be started (then nothing changes)."""
     payload = json.dumps([[None if s is None else str(s), list(o), [str(a) for a in a_]]
                           for s, o, a_ in specs])
     try:
-        proc = subprocess.Popen([sys.executable, "-m", "rasterizer.frame.precompile"],
+        # the helper runs only this package's kernels: numba trimmed as in the raster command
+        proc = subprocess.Popen([sys.executable, "-c", HELPER_MAIN],
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.DEVNULL, env=os.environ.copy(), text=True)
         proc.stdin.write(payload)
