@@ -124,11 +124,16 @@ def test_raster_render_imports_only_what_it_needs(tmp_path):
                              text=True, cwd=tmp_path)
         assert out.returncode == 0, out.stderr[-1500:]
         line = [ln for ln in out.stderr.splitlines() if ln.startswith("MODULES ")][-1]
-        runs.append({m.split(".")[0] for m in line.split()[1:]})
+        runs.append(set(line.split()[1:]))
     assert "trimesh" in runs[0]                       # the mesh was loaded by trimesh once
-    for banned in ("dask", "distributed", "matplotlib", "hypothesis", "trimesh", "cffi", "pytest"):
+    tops = [{m.split(".")[0] for m in run} for run in runs]
+    for banned in ("dask", "distributed", "matplotlib", "hypothesis", "trimesh", "cffi", "pytest",
+                   "scipy"):
+        assert banned not in tops[1], banned
+    # numba's array and string implementations are needed to compile, not to load cached kernels
+    for banned in ("numba.np.arrayobj", "numba.cpython.unicode", "numba.np.linalg"):
         assert banned not in runs[1], banned
-    assert {"numba", "numpy", "rasterizer", "click", "yaml"} <= runs[1]
+    assert {"numba", "numpy", "rasterizer", "click", "yaml"} <= tops[1]
 
 
 @pytest.mark.parametrize("given, want", [(None, "1"), ("3", "3")])
@@ -159,3 +164,56 @@ def test_icosphere_comes_from_the_asset_cache_without_trimesh(tmp_path):
                            text=True, check=True).stdout.split() for _ in range(2)]
     assert runs[0][1] == "True" and runs[1][1] == "False"
     assert runs[0][0] == runs[1][0]
+
+
+def test_the_command_claims_its_process_and_in_process_use_does_not(tmp_path):
+    """`raster` (cli.main.main) runs numba trimmed (env.OWN_PROCESS) with its own collector
+    thresholds and gives the same image as the library in an ordinary process; the CLI run
+    in-process (CliRunner) leaves the caller's collector and numba as they were."""
+    import gc
+    from click.testing import CliRunner
+    from cli.main import cli
+    from rasterizer.core import env as _env
+    scene = ("{render: {width: 40, height: 30}, textures: {c: {type: checker, size: 16}}, "
+             "materials: {m: {color: c}}, objects: [{primitive: {type: uv_sphere}, material: m}]}")
+    (tmp_path / "s.yaml").write_text(scene)
+    before = gc.get_threshold()
+    res = CliRunner().invoke(cli, ["render", "-q", str(tmp_path / "s.yaml"), "-o",
+                                   str(tmp_path / "inproc.png")])
+    assert res.exit_code == 0, res.output
+    assert gc.get_threshold() == before and not _env.OWN_PROCESS
+    code = ("import atexit, gc, sys\n"
+            "from rasterizer.core import env\n"
+            "atexit.register(lambda: sys.stderr.write(f'CLAIMED {env.OWN_PROCESS} "
+            "{gc.get_threshold()[0]}\\n'))\n"
+            "from cli.main import main\nmain(sys.argv[1:])\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", code, "render", "-q", str(tmp_path / "s.yaml"), "-o",
+                          str(tmp_path / "cli.png")], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert f"CLAIMED True {_env.GC_YOUNG_THRESHOLD}" in out.stderr
+    from PIL import Image
+    a, b = (np.asarray(Image.open(tmp_path / n)) for n in ("inproc.png", "cli.png"))
+    assert a.shape == (30, 40, 3) and np.array_equal(a, b) and a.any()
+
+
+def test_numba_module_environments_without_constants_are_not_imported():
+    """The claimed process rebuilds a cached kernel's environment of a numba module not yet
+    imported without importing it (its globals are never read by nopython code); one with
+    constants, or of another module, is numba's own."""
+    code = ("import sys; from rasterizer.core import env; env.claim_process()\n"
+            "from rasterizer.core import jit\n"
+            "from numba.core import environment as e\n"
+            "name = 'numba.np.arrayobj'; assert name not in sys.modules\n"
+            "a = e._rebuild_env(name, [], '_ZN08NumbaEnvX1')\n"
+            "assert a.globals == {'__name__': name} and name not in sys.modules\n"
+            "assert e._rebuild_env(name, [], '_ZN08NumbaEnvX1') is a\n"
+            "b = e._rebuild_env(name, [1.5], '_ZN08NumbaEnvX2')\n"
+            "assert name in sys.modules and b.globals is sys.modules[name].__dict__\n"
+            "assert list(b.consts) == [1.5]\n"
+            "c = e._rebuild_env('rasterizer.core.jit', [], '_ZN08NumbaEnvX3')\n"
+            "assert c.globals is jit.__dict__\n"
+            "print('ok')\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.split() == ["ok"], out.stderr[-1500:]
