@@ -28,6 +28,13 @@ f 2/2/1 4/4/1 3/3/1
 """
 
 
+def _python(code, *args):
+    """`python -c code args...` with this checkout on the path."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
+                          text=True)
+
+
 def test_mesh_cache_gives_the_trimesh_arrays(tmp_path):
     path = tmp_path / "quad.obj"
     path.write_text(OBJ)
@@ -90,8 +97,7 @@ def test_numba_without_blas_still_renders_and_scipy_imports():
             "d = __import__('scipy.linalg', fromlist=['det']).det([[2.0]]) if has else 'none'; "
             "u.find_spec('cffi') is None or __import__('cffi').FFI(); "
             "print(float(f.color.sum()) > 0, d)")
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    out = _python(code)
     assert out.returncode == 0, out.stderr[-1500:]
     import importlib.util
     # SciPy is no dependency (a fresh `pip install .[test]` has none): checked when present
@@ -187,9 +193,7 @@ def test_the_command_claims_its_process_and_in_process_use_does_not(tmp_path):
             "atexit.register(lambda: sys.stderr.write(f'CLAIMED {env.OWN_PROCESS} "
             "{gc.get_threshold()[0]}\\n'))\n"
             "from cli.main import main\nmain(sys.argv[1:])\n")
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    out = subprocess.run([sys.executable, "-c", code, "render", "-q", str(tmp_path / "s.yaml"), "-o",
-                          str(tmp_path / "cli.png")], env=env, capture_output=True, text=True)
+    out = _python(code, "render", "-q", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "cli.png"))
     assert out.returncode == 0, out.stderr[-1500:]
     assert f"CLAIMED True {_env.GC_YOUNG_THRESHOLD}" in out.stderr
     from PIL import Image
@@ -214,6 +218,5 @@ def test_numba_module_environments_without_constants_are_not_imported():
             "c = e._rebuild_env('rasterizer.core.jit', [], '_ZN08NumbaEnvX3')\n"
             "assert c.globals is jit.__dict__\n"
             "print('ok')\n")
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    out = _python(code)
     assert out.returncode == 0 and out.stdout.split() == ["ok"], out.stderr[-1500:]
