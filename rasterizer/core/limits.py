@@ -60,7 +60,7 @@ FALLBACK_MEMORY = 4 << 30          # ... or of this when the available memory ca
 BUDGET_SAMPLE_BYTES = 64           # visibility 16 + colour 12 + sample index 8 + attributes ~28
 BUDGET_VERTEX_BYTES = 96           # world position/normal/uv/colour/tangent, clip + window coords
 BUDGET_TRIANGLE_BYTES = 160        # faces, material/object ids, setup entry, bin entries
-BUDGET_FRAGMENT_BYTES = 120       # per fragment of a worker's transparency scratch (tiles/oit.py: 9 int64 + 11 float32 rows)
+BUDGET_FRAGMENT_BYTES = 84        # per fragment of a worker's transparency scratch (tiles/oit.py: 6 int64 + 9 float32 rows)
 BUDGET_TEXEL_BYTES = 12            # per texel and channel: float32 kept, the decoded file, blocks
 BUDGET_MIP_TEXEL_BYTES = 28        # ... of a trilinear texture: the mip chain's build peak (level
                                    # 0 in float32 and float64 and the first level's temporaries;

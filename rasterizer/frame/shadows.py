@@ -532,7 +532,8 @@ class ShadowMaps:
         if sc is None or sc[0].shape[0] != nw:
             sc = self._mask_scratch = (np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32))
-        oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_PC, _NO_PS, _NO_ALPHA)
+        oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_ACC, _NO_PC, _NO_PS,
+                           _NO_ALPHA)
         geo = pipeline.geometry(bins, self._clip, self.prepared.faces, res, res, False,
                                 False)._replace(bin_items=items)
         return items, MaskedCasters(geo, attrs, mats, oit), [S_RASTER] + list(slots)
@@ -549,6 +550,7 @@ class ShadowMaps:
 # the transparency input's parts the maps' alpha test does not read
 _NO_METHOD = np.zeros(3, np.int64)
 _NO_CNT = np.zeros((0, 0), np.int64)
+_NO_ACC = np.zeros((0, 0, 9), np.float64)
 _NO_PC = np.zeros((0, 4, 0), F32)
 _NO_PS = np.zeros((0, 0), np.int32)
 _NO_ALPHA = np.zeros((0, 0), F32)

@@ -82,9 +82,9 @@ class FragmentScratch:
         self.key = None
         self.arrays = None
 
-    def get(self, workers, tile_samples, cap):
+    def get(self, workers, tile_samples, band_samples, cap):
         cap = max(cap, TILE_BLOCK)
-        key = (workers, tile_samples)
+        key = (workers, tile_samples, band_samples)
         if self.arrays is None or self.key != key or cap > self.cap:
             self.cap = max(cap, self.cap if self.key == key else 0)
             self.key = key
@@ -92,6 +92,7 @@ class FragmentScratch:
             self.arrays = (np.zeros((workers, FI_ROWS, c), np.int64),
                            np.zeros((workers, FF_ROWS, c), np.float32),
                            np.zeros((workers, tile_samples + 1), np.int64),
+                           np.zeros((workers, band_samples, 9), np.float64),
                            np.zeros((workers, 4, tile_samples), np.float32),
                            np.zeros((workers, tile_samples), np.int32))
         return self.arrays
@@ -126,9 +127,10 @@ def frame_input(bins, tri_mat, mat_i, render, workers, alpha_px):
     bound = fragment_bound(bins.bin_off, items, split, bins.bbox, bins.tile, bins.tiles_x,
                            alpha_px.shape[1], alpha_px.shape[0], S)
     need = check_budget(bound, workers, render.memory_limit)
-    fi, ff, cnt, pc, ps = SCRATCH.get(workers, bins.tile * bins.tile * S, bound)
-    method = np.array([_METHODS[render.transparency], render.k_buffer,
-                       band_rows(bins.tile, S)], np.int64)
+    band = band_rows(bins.tile, S)
+    fi, ff, cnt, acc, pc, ps = SCRATCH.get(workers, bins.tile * bins.tile * S,
+                                           band * bins.tile * S, bound)
+    method = np.array([_METHODS[render.transparency], render.k_buffer, band], np.int64)
     has_blend = bool((mat_i[:, MI_ALPHA_MODE] == ALPHA_BLEND).any())
     stats = {"fragment_bound_per_tile": bound, "fragment_scratch_bytes": need if has_blend else 0}
-    return items, Transparency(split, method, fi, ff, cnt, pc, ps, alpha_px), stats
+    return items, Transparency(split, method, fi, ff, cnt, acc, pc, ps, alpha_px), stats

@@ -26,7 +26,11 @@ The blend pass takes a band of the tile's rows at a time (method[2] rows, about 
 samples), so a band's fragment lists stay in the core's cache. They live in the worker's scratch
 (rasterizer.frame.transparency.FragmentScratch), sized before the frame for the band with the
 most blend coverage (the frame is refused when that exceeds the memory budget), so a band never
-runs out.
+runs out. Per band: the fragments, entry by entry (a row's covered pixels from exact integer
+spans, no edge test per sample), then their shading list shaded in its own order in runs of one
+material, then the composite: weighted sums straight from the fragment list into per-sample
+float64 sums (arrival order: no sort, no lists); exact and k_buffer first gather each sample's
+fragments into one contiguous run (a counting sort, arrival order kept) and sort or select there.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -36,12 +40,12 @@ from numba import njit
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, MF_CUTOFF, MF_OPACITY, MI_ALPHA_MODE,
-                                    MI_ALPHA_TEX, MI_MIPMAPS, OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED,
+                                    MI_ALPHA_TEX, MI_MIPMAPS, OIT_EXACT, OIT_WEIGHTED,
                                     SUBPIXEL, SUBPIXEL_F, TILE_BLOCK, TS_FRAGMENTS)
-from rasterizer.tiles.raster import _bary_eval, bary_plane
+from rasterizer.tiles.raster import _bary_eval, bary_of, bary_plane
 from typing import NamedTuple
 
-from rasterizer.core.stages import (F32_1, F32_2, F32_3, I32_2, I64, I64_1, I64_2, I64_3,
+from rasterizer.core.stages import (F32_1, F32_2, F32_3, F64_3, I32_2, I64, I64_1, I64_2, I64_3,
                                     invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
 from rasterizer.tiles.shade_step import (ATTRIBUTES, F_SHADE_MATERIAL, MATERIALS, R_ALP, R_DUV,
@@ -59,21 +63,24 @@ class Transparency(NamedTuple):
     method: np.ndarray    # (3,) int64: OIT_* code, K (k_buffer), rows per band
     fi: np.ndarray        # (W, FI_ROWS, n) int64 fragment rows
     ff: np.ndarray        # (W, FF_ROWS, n) float32 fragment rows
-    cnt: np.ndarray       # (W, tile samples) int64 fragments per sample
+    cnt: np.ndarray       # (W, tile samples + 1) int64 per-sample run bounds or counts
+    acc: np.ndarray       # (W, band samples, 9) float64 per-sample sums (blend_tile)
     pc: np.ndarray        # (W, 4, tile samples) float32 composited colour + alpha
     ps: np.ndarray        # (W, tile samples) int32 slots of pc (sample k -> k)
     alpha: np.ndarray     # (H, W) float32 per-pixel alpha (NaN where no blend entry)
 
 
-OIT = named_of(Transparency, I64_2, I64_1, I64_3, F32_3, I64_2, F32_3, I32_2, F32_2)
-# rows of the int64 fragment scratch: fragment sample (tile-local), triangle, shading entry;
-# shading list sample index (frame), triangle; sorted copies; entry -> sorted position; order
-FI_K, FI_F, FI_Q, FI_SI, FI_SF, FI_SSI, FI_SSF, FI_ORD, FI_PERM = range(9)
-FI_ROWS = 9
-# rows of the float32 fragment scratch: fragment depth; shading list b0, b1, z; sorted copies;
-# shaded colour and alpha (sorted positions)
-FF_Z, FF_W, FF_SW, FF_C = 0, 1, 4, 7
-FF_ROWS = 11
+OIT = named_of(Transparency, I64_2, I64_1, I64_3, F32_3, I64_2, F64_3, F32_3, I32_2, F32_2)
+# rows of the int64 fragment scratch: fragment sample (band-local; mask_tile: tile-local),
+# shading entry (per-pixel shading); shading list frame sample, triangle; per-sample runs
+# (_gather) of triangle and shading entry
+FI_K, FI_Q, FI_SI, FI_SF, FI_OF, FI_OQ = range(6)
+FI_ROWS = 6
+# rows of the float32 fragment scratch: fragment depth key (per-pixel shading); shading list b0,
+# b1, z; shaded
+# colour and alpha (by shading entry); per-sample runs of the depth key
+FF_Z, FF_W, FF_C, FF_OZ = 0, 1, 4, 8
+FF_ROWS = 9
 
 
 @njit(**INTERNAL)
@@ -191,38 +198,88 @@ def mask_tile(tab, t, w, geo, attrs, mats, scr, oit):
 
 
 @njit(**INTERNAL)
-def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl, have, fi, ff):
-    """The blend fragments of the tile's rows by0..by1-1 (a band; tile origin px0, py0) in
-    front of the opaque surfaces (fi/ff rows FI_K: the band-local sample, FI_F, FI_Q, FF_Z) and
-    their shading list (FI_SI, FI_SF, FF_W..): one entry per fragment, or with per-pixel shading
-    one per pixel and triangle (at the pixel centre when inside, else at its first visible
-    sample). -> (fragments, shading entries)."""
+def _row_spans(e, edges, x0, nx, SY, offs, span):
+    """span[0, s], span[1, s] <- the pixels [lo, hi) of the row's x0 .. x0+nx-1 (row SY in
+    sub-pixels) whose sample s is inside entry e: exact integer bounds of the int64 edge values
+    cover() tests (an edge function is affine along the row, r + i*d >= 0). -> the least lo and
+    greatest hi of the non-empty spans."""
+    a = nx
+    b = 0
+    for s in range(offs.shape[0]):
+        SX = x0 * SUBPIXEL + offs[s, 0]
+        SYs = SY + offs[s, 1]
+        lo = 0
+        hi = nx
+        for k in range(3):
+            d = edges[e, 3 * k] * SUBPIXEL
+            r = edges[e, 3 * k] * SX + edges[e, 3 * k + 1] * SYs + edges[e, 3 * k + 2]
+            if d > 0:
+                lo = max(lo, -(r // d))
+            elif d < 0:
+                hi = min(hi, r // (-d) + 1)
+            elif r < 0:
+                hi = 0
+        span[0, s] = lo
+        span[1, s] = hi
+        if lo < hi:
+            a = min(a, lo)
+            b = max(b, hi)
+    return a, b
+
+
+@njit(**INTERNAL)
+def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo, zt, et, pl, have, span, fi, ff, acc):
+    """The blend fragments of the tile's rows by0..by1-1 (a band; tile origin px0, py0) in front
+    of the opaque surfaces, entry by entry in row, pixel, sample order (a row's covered pixels
+    from _row_spans, cover()'s depth key): FI_K (band-local sample) and the shading list
+    (FI_SI, FI_SF, FF_W..): one entry per fragment, or with per-pixel shading one per pixel and
+    triangle (at the pixel centre when inside, else at its first visible sample; FI_Q, FF_Z:
+    the fragment's entry and depth key). acc: _arrived's. -> (fragments, shading entries,
+    whether every sample's fragments arrived in (depth key, triangle) order)."""
     bin_items, orig, edges, bbox, zplane = geo.bin_items, geo.orig, geo.edges, geo.bbox, geo.zplane
-    offs, width = geo.offs, geo.width
+    offs, width, pixel_rate = geo.offs, geo.width, geo.pixel_rate
     S = offs.shape[0]
     tw = px1 - px0
     base = (by0 - py0) * tw * S
     cap = fi.shape[1]
     n = 0
     nq = 0
+    ordered = True
     for j in range(jb, j1):
         e = bin_items[j]
         f = np.int64(orig[e])
+        fl = np.float64(f)
         jr = j - j0
         x0 = max(np.int64(bbox[e, 0]), px0)
         y0 = max(np.int64(bbox[e, 1]), by0)
         x1 = min(np.int64(bbox[e, 2]), px1 - 1)
         y1 = min(np.int64(bbox[e, 3]), by1 - 1)
+        k0, dzdx, dzdy = zplane[e, 0], zplane[e, 1], zplane[e, 2]
+        X0, Y0 = np.int64(zplane[e, 3]), np.int64(zplane[e, 4])
         for y in range(y0, y1 + 1):
-            for x in range(x0, x1 + 1):
+            a, b = _row_spans(e, edges, x0, x1 - x0 + 1, y * SUBPIXEL, offs, span)
+            if S == 1 and not pixel_rate:
+                if a < b:
+                    n, ordered = _row_one(e, f, jr, j0, x0 + a, x0 + b, y, px0, py0, tw, base,
+                                          n, ordered, geo, zt, et, pl, have, fi, ff, acc)
+                    nq = n
+                continue
+            for i in range(a, b):
+                x = x0 + i
                 lp = ((y - py0) * tw + (x - px0)) * S
                 qp = -1
                 for s in range(S):
-                    inside, z = cover(edges, zplane, e, x, y, offs[s, 0], offs[s, 1])
-                    if not inside or not in_front(z, f, lp + s, zt, et, j0, bin_items, orig):
+                    if i < span[0, s] or i >= span[1, s]:
+                        continue
+                    SX = x * SUBPIXEL + offs[s, 0]
+                    SY = y * SUBPIXEL + offs[s, 1]
+                    dx = np.float64(SX - X0) / SUBPIXEL_F
+                    dy = np.float64(SY - Y0) / SUBPIXEL_F
+                    z = np.float32((k0 + dzdx * dx) + dzdy * dy)
+                    if not in_front(z, f, lp + s, zt, et, j0, bin_items, orig):
                         continue
                     if n >= cap:            # never: the scratch holds the tile's bound
-                        return n, nq
+                        return n, nq, ordered
                     if not have[jr]:
                         bary_plane(geo.clip, geo.faces, f, geo.clipped, width, geo.height, pl,
                                    jr)
@@ -230,8 +287,8 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl,
                     if qp < 0 or not pixel_rate:
                         qp = nq
                         nq += 1
-                        sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
-                        sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
+                        sx = SX / SUBPIXEL_F
+                        sy = SY / SUBPIXEL_F
                         if pixel_rate:
                             b0, b1, c = _bary_eval(pl, jr, x + 0.5, y + 0.5)
                             if c:
@@ -243,54 +300,109 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, pixel_rate, geo, zt, et, pl,
                         ff[FF_W, qp] = np.float32(b0)
                         ff[FF_W + 1, qp] = np.float32(b1)
                         ff[FF_W + 2, qp] = z
-                    fi[FI_K, n] = lp + s - base
-                    fi[FI_F, n] = f
-                    fi[FI_Q, n] = qp
-                    ff[FF_Z, n] = z
+                    k = lp + s - base
+                    fi[FI_K, n] = k
+                    if pixel_rate:
+                        fi[FI_Q, n] = qp
+                        ff[FF_Z, n] = z
+                    ordered = _arrived(acc, k, z, fl, ordered)
                     n += 1
-    return n, nq
+    return n, nq, ordered
 
 
 @njit(**INTERNAL)
-def _shade_fragments(tab, nq, geo, attrs, mats, fi, ff, moff, B, BI, counts):
-    """Shade the shading list (sorted by material, TILE_BLOCK at a time) -> ff rows FF_C..FF_C+3
-    (colour, alpha) at sorted positions; fi[FI_ORD, q] = entry q's sorted position."""
+def _arrived(acc, k, z, fl, ordered):
+    """Record band sample k's fragment (depth key z, triangle fl) in acc[k, 0:2] (its last one;
+    -inf and -1 before the first) -> ordered and whether it arrived behind that last one."""
+    lz = acc[k, 0]
+    if not (lz < z or (lz == z and acc[k, 1] < fl)):
+        ordered = False
+    acc[k, 0] = z
+    acc[k, 1] = fl
+    return ordered
+
+
+@njit(**INTERNAL)
+def _row_one(e, f, jr, j0, xa, xb, y, px0, py0, tw, base, n, ordered, geo, zt, et, pl, have, fi,
+             ff, acc):
+    """_fragments' work for pixels xa .. xb-1 of row y (inside entry e) at one sample per pixel
+    and per-sample shading, the row's constants hoisted: dx and the sample's x step by exactly
+    1 per pixel (multiples of 1/SUBPIXEL_F: the sums are exact, the float64s cover() and
+    _bary_eval compute), the plane coefficients and their y terms in registers. -> (n,
+    ordered)."""
+    zplane, offs, cap = geo.zplane, geo.offs, fi.shape[1]
+    SX = xa * SUBPIXEL + offs[0, 0]
+    SY = y * SUBPIXEL + offs[0, 1]
+    k0, dzdx = zplane[e, 0], zplane[e, 1]
+    dx = np.float64(SX - np.int64(zplane[e, 3])) / SUBPIXEL_F
+    zy = zplane[e, 2] * (np.float64(SY - np.int64(zplane[e, 4])) / SUBPIXEL_F)
+    if not have[jr]:
+        bary_plane(geo.clip, geo.faces, f, geo.clipped, geo.width, geo.height, pl, jr)
+        have[jr] = True
+    sx = SX / SUBPIXEL_F
+    sy = SY / SUBPIXEL_F
+    p0, p1, p3, p4, p6, p7 = pl[jr, 0], pl[jr, 1], pl[jr, 3], pl[jr, 4], pl[jr, 6], pl[jr, 7]
+    c0, c1, c2 = pl[jr, 2] * sy, pl[jr, 5] * sy, pl[jr, 8] * sy
+    lp = (y - py0) * tw + (xa - px0)
+    pix = y * geo.width + xa
+    fl = np.float64(f)
+    for _ in range(xb - xa):
+        z = np.float32((k0 + dzdx * dx) + zy)
+        if in_front(z, f, lp, zt, et, j0, geo.bin_items, geo.orig):
+            if n >= cap:                # never: the scratch holds the tile's bound
+                return n, ordered
+            b0, b1, c = bary_of((p0 + p1 * sx) + c0, (p3 + p4 * sx) + c1, (p6 + p7 * sx) + c2)
+            fi[FI_SI, n] = pix
+            fi[FI_SF, n] = f
+            ff[FF_W, n] = np.float32(b0)
+            ff[FF_W + 1, n] = np.float32(b1)
+            ff[FF_W + 2, n] = z
+            k = lp - base
+            fi[FI_K, n] = k
+            ordered = _arrived(acc, k, z, fl, ordered)
+            n += 1
+        dx += 1.0
+        sx += 1.0
+        lp += 1
+        pix += 1
+    return n, ordered
+
+
+@njit(**INTERNAL)
+def _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts, sums, method, acc, cnt):
+    """Shade the shading list in its own order, in runs of one material (an entry's fragments
+    are contiguous) of up to TILE_BLOCK -> each entry's colour and alpha: summed straight from
+    the block (sums: _accumulate, when entry q is fragment q), else into ff rows FF_C..FF_C+3."""
     tri_mat = attrs.tri_mat
     mat_i, mat_f = mats.mat_i, mats.mat_f
-    nmat = moff.shape[0] - 1
-    for mt in range(nmat + 1):
-        moff[mt] = 0
-    for q in range(nq):
-        moff[tri_mat[fi[FI_SF, q]] + 1] += 1
-    for mt in range(nmat):
-        moff[mt + 1] += moff[mt]
-    for q in range(nq):
-        mt = tri_mat[fi[FI_SF, q]]
-        p = moff[mt]
-        moff[mt] = p + 1
-        fi[FI_ORD, q] = p
-        fi[FI_SSI, p] = fi[FI_SI, q]
-        fi[FI_SSF, p] = fi[FI_SF, q]
-        for r in range(3):
-            ff[FF_SW + r, p] = ff[FF_W + r, q]
-    for mt in range(nmat, 0, -1):
-        moff[mt] = moff[mt - 1]
-    moff[0] = 0
-    for mt in range(nmat):
+    q0 = 0
+    while q0 < nq:
+        mt = np.int64(tri_mat[fi[FI_SF, q0]])
+        lim = min(nq, q0 + TILE_BLOCK)
+        q1 = q0 + 1
+        while q1 < lim and tri_mat[fi[FI_SF, q1]] == mt:
+            q1 += 1
+        m = q1 - q0
+        invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, fi[FI_SF][q0:q1], fi[FI_SI][q0:q1],
+                                       ff[FF_W][q0:q1], ff[FF_W + 1][q0:q1], ff[FF_W + 2][q0:q1],
+                                       geo, attrs, mats, B, BI, counts, None, np.int64(0)))
         op = mat_f[mt, MF_OPACITY]
-        tex_alpha = mat_i[mt, MI_ALPHA_TEX] >= 0 and mat_i[mt, MI_ALPHA_MODE] == ALPHA_BLEND
-        for q0 in range(moff[mt], moff[mt + 1], TILE_BLOCK):
-            m = min(TILE_BLOCK, moff[mt + 1] - q0)
-            q1 = q0 + m
-            invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, fi[FI_SSF][q0:q1], fi[FI_SSI][q0:q1],
-                                           ff[FF_SW][q0:q1], ff[FF_SW + 1][q0:q1],
-                                           ff[FF_SW + 2][q0:q1], geo, attrs, mats, B, BI, counts,
-                                           None, np.int64(0)))
+        if mat_i[mt, MI_ALPHA_TEX] >= 0 and mat_i[mt, MI_ALPHA_MODE] == ALPHA_BLEND:
+            for k in range(m):
+                B[R_ALP, k] = op * B[R_ALP, k]
+        else:
+            for k in range(m):
+                B[R_ALP, k] = op
+        if sums:
+            _accumulate(q0, q1, q0, method, mats.depth, False, fi, ff, B, R_RGB, R_ALP, acc,
+                        cnt)
+        else:
             for c in range(3):
                 for k in range(m):
                     ff[FF_C + c, q0 + k] = B[R_RGB + c, k]
             for k in range(m):
-                ff[FF_C + 3, q0 + k] = op * B[R_ALP, k] if tex_alpha else op
+                ff[FF_C + 3, q0 + k] = B[R_ALP, k]
+        q0 = q1
 
 
 @njit(**INTERNAL)
@@ -306,9 +418,10 @@ def _weight(z, depth):
 
 
 @njit(**INTERNAL)
-def _bucket(nloc, n, fi, cnt):
-    """Counting sort of the band's n fragments by tile sample -> fi[FI_PERM], sample k's run
-    cnt[k]:cnt[k + 1] (stable: generation = submission order)."""
+def _gather(nloc, n, pixel_rate, fi, ff, cnt):
+    """Counting sort of the band's n fragments by band sample into per-sample runs
+    cnt[k]:cnt[k + 1] of rows FF_OZ, FI_OF, FI_OQ (depth key, triangle, shading entry), each
+    run in arrival (submission) order."""
     for k in range(nloc + 1):
         cnt[k] = 0
     for i in range(n):
@@ -317,72 +430,55 @@ def _bucket(nloc, n, fi, cnt):
         cnt[k + 1] += cnt[k]
     for i in range(n):
         k = fi[FI_K, i]
-        fi[FI_PERM, cnt[k]] = i
-        cnt[k] += 1
+        p = cnt[k]
+        cnt[k] = p + 1
+        q = fi[FI_Q, i] if pixel_rate else i
+        ff[FF_OZ, p] = ff[FF_Z, i] if pixel_rate else ff[FF_W + 2, i]
+        fi[FI_OF, p] = fi[FI_SF, q]
+        fi[FI_OQ, p] = q
     for k in range(nloc, 0, -1):
         cnt[k] = cnt[k - 1]
     cnt[0] = 0
 
 
 @njit(**INTERNAL)
+def _move(fi, ff, a, b):
+    # run position b <- position a
+    ff[FF_OZ, b] = ff[FF_OZ, a]
+    fi[FI_OF, b] = fi[FI_OF, a]
+    fi[FI_OQ, b] = fi[FI_OQ, a]
+
+
+@njit(**INTERNAL)
 def _sort_run(i0, i1, fi, ff):
-    """Insertion sort of fi[FI_PERM, i0:i1] by (depth key, triangle): stable, and linear when
-    the fragments arrive in depth order (front-to-back submission)."""
+    """Insertion sort of the run i0:i1 by (depth key, triangle): stable."""
+    oz, of, oq = ff[FF_OZ], fi[FI_OF], fi[FI_OQ]
     for a in range(i0 + 1, i1):
-        t = fi[FI_PERM, a]
-        zt_, ft = ff[FF_Z, t], fi[FI_F, t]
+        z, f, q = oz[a], of[a], oq[a]
         b = a
         while b > i0:
-            u = fi[FI_PERM, b - 1]
-            if ff[FF_Z, u] < zt_ or (ff[FF_Z, u] == zt_ and fi[FI_F, u] < ft):
+            if oz[b - 1] < z or (oz[b - 1] == z and of[b - 1] < f):
                 break
-            fi[FI_PERM, b] = u
+            _move(fi, ff, b - 1, b)
             b -= 1
-        fi[FI_PERM, b] = t
+        oz[b], of[b], oq[b] = z, f, q
 
 
 @njit(**INTERNAL)
 def _select_k(i0, i1, K, fi, ff):
-    """The K nearest of fi[FI_PERM, i0:i1] by (depth key, triangle) to its front, in order
+    """The K nearest of the run i0:i1 by (depth key, triangle) to its front, in order
     (selection: the unselected rest stays in arrival order)."""
+    oz, of, oq = ff[FF_OZ], fi[FI_OF], fi[FI_OQ]
     for a in range(i0, min(i1, i0 + K)):
         best = a
         for b in range(a + 1, i1):
-            ib = fi[FI_PERM, b]
-            ix = fi[FI_PERM, best]
-            if ff[FF_Z, ib] < ff[FF_Z, ix] or (ff[FF_Z, ib] == ff[FF_Z, ix] and
-                                               fi[FI_F, ib] < fi[FI_F, ix]):
+            if oz[b] < oz[best] or (oz[b] == oz[best] and of[b] < of[best]):
                 best = b
         if best != a:
-            t = fi[FI_PERM, best]
+            z, f, q = oz[best], of[best], oq[best]
             for b in range(best, a, -1):
-                fi[FI_PERM, b] = fi[FI_PERM, b - 1]
-            fi[FI_PERM, a] = t
-
-
-@njit(**INTERNAL)
-def _weighted(i0, i1, depth, fi, ff):
-    """(r, g, b, T) of the run by weighted blended OIT: Σ w·a·c scaled to cover 1 − T."""
-    r = 0.0
-    g = 0.0
-    b_ = 0.0
-    T = 1.0
-    sw = 0.0
-    for i in range(i0, i1):
-        p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
-        a = np.float64(ff[FF_C + 3, p])
-        wa = a * _weight(ff[FF_Z, fi[FI_PERM, i]], depth)
-        r += wa * ff[FF_C, p]
-        g += wa * ff[FF_C + 1, p]
-        b_ += wa * ff[FF_C + 2, p]
-        sw += wa
-        T *= 1.0 - a
-    if sw > 0.0:
-        cov = (1.0 - T) / sw
-        r *= cov
-        g *= cov
-        b_ *= cov
-    return r, g, b_, T
+                _move(fi, ff, b - 1, b)
+            oz[a], of[a], oq[a] = z, f, q
 
 
 @njit(**INTERNAL)
@@ -394,7 +490,7 @@ def _in_order(i0, lim, i1, fi, ff):
     b_ = 0.0
     T = 1.0
     for i in range(i0, lim):
-        p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
+        p = fi[FI_OQ, i]
         a = np.float64(ff[FF_C + 3, p])
         r += T * a * ff[FF_C, p]
         g += T * a * ff[FF_C + 1, p]
@@ -407,46 +503,128 @@ def _in_order(i0, lim, i1, fi, ff):
         sb = 0.0
         sa = 0.0
         for i in range(lim, i1):
-            p = fi[FI_ORD, fi[FI_Q, fi[FI_PERM, i]]]
+            p = fi[FI_OQ, i]
             a = np.float64(ff[FF_C + 3, p])
             sr += a * ff[FF_C, p]
             sg += a * ff[FF_C + 1, p]
             sb += a * ff[FF_C + 2, p]
             sa += a
             tr *= 1.0 - a
-        if sa > 0.0:
-            wgt = T * (1.0 - tr) / sa
-            r += wgt * sr
-            g += wgt * sg
-            b_ += wgt * sb
-        T *= tr
+        r, g, b_, T = _merge(r, g, b_, T, sr, sg, sb, sa, tr)
     return r, g, b_, T
 
 
 @njit(**INTERNAL)
-def _composite(k0, nloc, n, method, depth, slot, lc, bg, fi, ff, cnt, pc, ps):
-    """Sort the band's n fragments per sample (tile samples k0..k0+nloc-1) and composite them
-    over the opaque colours (slot -> lc, or bg) -> pc, ps (see blend_tile)."""
-    _bucket(nloc, n, fi, cnt)
-    code = method[0]
-    K = method[1]
+def _merge(r, g, b_, T, sr, sg, sb, sa, tr):
+    # k_buffer: the fragments behind the K nearest (sums of a c and a, product of 1 - a) as one
+    # layer of alpha 1 - tr and their alpha-weighted mean colour
+    if sa > 0.0:
+        wgt = T * (1.0 - tr) / sa
+        r += wgt * sr
+        g += wgt * sg
+        b_ += wgt * sb
+    return r, g, b_, T * tr
+
+
+@njit(**INTERNAL)
+def _start_sums(nloc, code, acc, cnt):
+    # _accumulate's sums of band samples :nloc before the first fragment
     for k in range(nloc):
-        i0 = cnt[k]
-        i1 = cnt[k + 1]
-        if code == OIT_EXACT:
-            _sort_run(i0, i1, fi, ff)
-        elif code == OIT_K_BUFFER:
-            _select_k(i0, i1, K, fi, ff)
+        for c in range(9):
+            acc[k, c] = 0.0
+        acc[k, 4 if code == OIT_WEIGHTED else 3] = 1.0
+        acc[k, 8] = 1.0
+        cnt[k] = 0
+
+
+@njit(**INTERNAL)
+def _accumulate(i0, i1, off, method, depth, pixel_rate, fi, ff, src, rc, ra, acc, cnt):
+    """Fragments i0..i1-1 straight into per-sample sums, in arrival order (no per-sample runs);
+    a fragment's colour and alpha are src rows rc..rc+2 and ra at its shading entry - off.
+    Weighted: acc[k] = Σ w·a·c (3), Σ w·a, Π (1 − a). Exact and k_buffer, when every sample's
+    fragments arrived in (depth key, triangle) order (its run is then sorted as is, and its K
+    nearest are its first K: _in_order's operations in its order): acc[k] = r, g, b, T front
+    to back over the first K (cnt[k]: arrivals), then Σ a·c (3), Σ a, Π (1 − a) of the rest."""
+    code = method[0]
+    K = method[1] if code != OIT_EXACT else i1 + 1
+    for i in range(i0, i1):
+        k = fi[FI_K, i]
+        p = (fi[FI_Q, i] if pixel_rate else i) - off
+        a = np.float64(src[ra, p])
+        cr, cg, cb = src[rc, p], src[rc + 1, p], src[rc + 2, p]
+        if code == OIT_WEIGHTED:
+            wa = a * _weight(ff[FF_Z, i] if pixel_rate else ff[FF_W + 2, i], depth)
+            acc[k, 0] += wa * cr
+            acc[k, 1] += wa * cg
+            acc[k, 2] += wa * cb
+            acc[k, 3] += wa
+            acc[k, 4] *= 1.0 - a
+        elif cnt[k] < K:
+            T = acc[k, 3]
+            acc[k, 0] += T * a * cr
+            acc[k, 1] += T * a * cg
+            acc[k, 2] += T * a * cb
+            acc[k, 3] = T * (1.0 - a)
+            cnt[k] += 1
+        else:
+            acc[k, 4] += a * cr
+            acc[k, 5] += a * cg
+            acc[k, 6] += a * cb
+            acc[k, 7] += a
+            acc[k, 8] *= 1.0 - a
+            cnt[k] += 1
+
+
+@njit(**INTERNAL)
+def _summed(k, code, K, acc, cnt):
+    """(r, g, b, T) of band sample k from _accumulate's sums (weighted: Σ w·a·c scaled to
+    cover 1 − T)."""
+    r, g, b_ = acc[k, 0], acc[k, 1], acc[k, 2]
+    if code == OIT_WEIGHTED:
+        sw, T = acc[k, 3], acc[k, 4]
+        if sw > 0.0:
+            cov = (1.0 - T) / sw
+            r *= cov
+            g *= cov
+            b_ *= cov
+        return r, g, b_, T
+    T = acc[k, 3]
+    if cnt[k] > K:
+        return _merge(r, g, b_, T, acc[k, 4], acc[k, 5], acc[k, 6], acc[k, 7], acc[k, 8])
+    return r, g, b_, T
+
+
+@njit(**INTERNAL)
+def _composite(k0, nloc, n, ordered, method, depth, pixel_rate, slot, lc, bg, fi, ff, cnt, acc,
+               pc, ps):
+    """Composite the band's n fragments (tile samples k0..k0+nloc-1) over the opaque colours
+    (slot -> lc, or bg) -> pc, ps (see blend_tile): from per-sample sums when the method needs no
+    order (weighted) or the fragments arrived in order (_accumulate; summed while shading, unless
+    with per-pixel shading), else per sample run (_gather), sorted (exact) or its K nearest
+    selected (k_buffer)."""
+    code = method[0]
+    K = method[1] if code != OIT_EXACT else n + 1
+    direct = code == OIT_WEIGHTED or ordered
+    if direct and pixel_rate:
+        _accumulate(0, n, 0, method, depth, True, fi, ff, ff, FF_C, FF_C + 3, acc, cnt)
+    elif not direct:
+        _gather(nloc, n, pixel_rate, fi, ff, cnt)
+    for k in range(nloc):
+        if direct:
+            r, g, b_, T = _summed(k, code, K, acc, cnt)
+        else:
+            i0 = cnt[k]
+            i1 = cnt[k + 1]
+            if code == OIT_EXACT:
+                _sort_run(i0, i1, fi, ff)
+            else:
+                _select_k(i0, i1, K, fi, ff)
+            r, g, b_, T = _in_order(i0, min(i1, i0 + K), i1, fi, ff)
         q = slot[k0 + k]
         if q >= 0:
             o0, o1, o2 = np.float64(lc[0, q]), np.float64(lc[1, q]), np.float64(lc[2, q])
         else:
             o0, o1, o2 = np.float64(bg[0]), np.float64(bg[1]), np.float64(bg[2])
-        if code == OIT_WEIGHTED:
-            r, g, b_, T = _weighted(i0, i1, depth, fi, ff)
-        else:
-            r, g, b_, T = _in_order(i0, i1 if code != OIT_K_BUFFER else min(i1, i0 + K), i1,
-                                    fi, ff)
         pc[0, k0 + k] = np.float32(r + T * o0)
         pc[1, k0 + k] = np.float32(g + T * o1)
         pc[2, k0 + k] = np.float32(b_ + T * o2)
@@ -465,28 +643,36 @@ def blend_tile(tab, t, w, geo, attrs, mats, bg, scr, oit, counts):
     j0, jb, j1 = geo.bin_off[t], oit.split[t, 1], geo.bin_off[t + 1]
     sf, si = scr.floats[w], scr.ints[w]
     zt, et, slot, lc = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_RGB:SF_RGB + 3]
-    pl, have, moff, B, BI = scr.planes[w], scr.have[w], scr.moff[w], scr.block[w], scr.iblock[w]
-    method, fi, ff, cnt = oit.method, oit.fi[w], oit.ff[w], oit.cnt[w]
+    pl, have, B, BI, span = scr.planes[w], scr.have[w], scr.block[w], scr.iblock[w], scr.lanes[w]
+    method, fi, ff, cnt, acc = oit.method, oit.fi[w], oit.ff[w], oit.cnt[w], oit.acc[w]
     pc, ps, apx = oit.pc[w], oit.ps[w], oit.alpha
     S = geo.offs.shape[0]
     tw = px1 - px0
     band = method[2]
     for by0 in range(py0, py1, band):
         by1 = min(by0 + band, py1)
-        n, nq = _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo.pixel_rate, geo, zt, et, pl,
-                           have, fi, ff)
+        nloc = (by1 - by0) * tw * S
+        for k in range(nloc):
+            acc[k, 0] = -np.inf
+            acc[k, 1] = -1.0
+        n, nq, ordered = _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo, zt, et, pl, have,
+                                    span, fi, ff, acc)
         counts[TS_FRAGMENTS] += n
-        _shade_fragments(tab, nq, geo, attrs, mats, fi, ff, moff, B, BI, counts)
-        _composite((by0 - py0) * tw * S, (by1 - by0) * tw * S, n, method, mats.depth, slot, lc,
-                   bg, fi, ff, cnt, pc, ps)
+        direct = method[0] == OIT_WEIGHTED or ordered
+        if direct:
+            _start_sums(nloc, method[0], acc, cnt)
+        _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts,
+                    direct and not geo.pixel_rate, method, acc, cnt)
+        _composite((by0 - py0) * tw * S, nloc, n, ordered, method, mats.depth, geo.pixel_rate,
+                   slot, lc, bg, fi, ff, cnt, acc, pc, ps)
     inv = 1.0 / S
     for y in range(py0, py1):
         for x in range(px0, px1):
             lp = ((y - py0) * tw + (x - px0)) * S
-            acc = 0.0
+            a = 0.0
             for s in range(S):
-                acc += pc[3, lp + s]
-            apx[y, x] = np.float32(acc * inv)
+                a += pc[3, lp + s]
+            apx[y, x] = np.float32(a * inv)
 
 
 S_MASK = st.declare("oit.mask_tile", mask_tile,

@@ -232,9 +232,14 @@ def _plane_row(pl, r, c, xj, yj, wj, xk, yk, wk, ax, ay):
 @njit(**INTERNAL)
 def _bary_eval(pl, r, sx, sy):
     """-> (b0, b1, clamped) of plane row r at pixel-space sample (sx, sy)."""
-    a0 = pl[r, 0] + pl[r, 1] * sx + pl[r, 2] * sy
-    a1 = pl[r, 3] + pl[r, 4] * sx + pl[r, 5] * sy
-    a2 = pl[r, 6] + pl[r, 7] * sx + pl[r, 8] * sy
+    return bary_of(pl[r, 0] + pl[r, 1] * sx + pl[r, 2] * sy,
+                   pl[r, 3] + pl[r, 4] * sx + pl[r, 5] * sy,
+                   pl[r, 6] + pl[r, 7] * sx + pl[r, 8] * sy)
+
+
+@njit(**INTERNAL)
+def bary_of(a0, a1, a2):
+    """-> (b0, b1, clamped) of the plane values a0, a1, a2 at a sample (_bary_eval)."""
     s = a0 + a1 + a2
     clamped = 0
     if s != 0.0 and np.isfinite(s):
