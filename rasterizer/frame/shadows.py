@@ -523,7 +523,7 @@ class ShadowMaps:
     def _alpha_input(self, bins, res, nw):
         """The map's bins split by caster class and the alpha test's inputs (depth_worker's
         casters), with the stage slots its table needs."""
-        from rasterizer.tiles.oit import FF_ROWS, FI_ROWS
+        from rasterizer.tiles.composite import FF_ROWS, FI_ROWS
         from rasterizer.core.limits import TILE_BLOCK
         from rasterizer.frame.transparency import split_bins
         tri_class, attrs, mats, slots = self.alpha

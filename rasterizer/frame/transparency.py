@@ -18,7 +18,8 @@ from rasterizer.core.errors import SceneError
 from rasterizer.core.files import size_text
 from rasterizer.core.limits import (ALPHA_BLEND, BUDGET_FRAGMENT_BYTES, MEMORY_SHARE, MI_ALPHA_MODE,
                      OIT_BAND_SAMPLES, OIT_EXACT, OIT_K_BUFFER, OIT_WEIGHTED, TILE_BLOCK)
-from rasterizer.tiles.oit import FF_ROWS, FI_ROWS, Transparency
+from rasterizer.tiles.composite import FF_ROWS, FI_ROWS
+from rasterizer.tiles.oit import Transparency
 
 _METHODS = {"exact": OIT_EXACT, "k_buffer": OIT_K_BUFFER, "weighted": OIT_WEIGHTED}
 

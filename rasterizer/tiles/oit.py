@@ -28,9 +28,8 @@ samples), so a band's fragment lists stay in the core's cache. They live in the 
 most blend coverage (the frame is refused when that exceeds the memory budget), so a band never
 runs out. Per band: the fragments, entry by entry (a row's covered pixels from exact integer
 spans, no edge test per sample), then their shading list shaded in its own order in runs of one
-material, then the composite: weighted sums straight from the fragment list into per-sample
-float64 sums (arrival order: no sort, no lists); exact and k_buffer first gather each sample's
-fragments into one contiguous run (a counting sort, arrival order kept) and sort or select there.
+material, then the composite (rasterizer.tiles.composite: per-sample sums in arrival order when
+that order is no matter or already sorted, else per-sample runs sorted or selected).
 """
 from rasterizer.core import env as _env  # noqa: F401
 
@@ -40,8 +39,10 @@ from numba import njit
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, MF_CUTOFF, MF_OPACITY, MI_ALPHA_MODE,
-                                    MI_ALPHA_TEX, MI_MIPMAPS, OIT_EXACT, OIT_WEIGHTED,
+                                    MI_ALPHA_TEX, MI_MIPMAPS, OIT_WEIGHTED,
                                     SUBPIXEL, SUBPIXEL_F, TILE_BLOCK, TS_FRAGMENTS)
+from rasterizer.tiles.composite import (FF_C, FF_W, FF_Z, FI_K, FI_Q, FI_SF, FI_SI, accumulate,
+                                        composite, start_sums)
 from rasterizer.tiles.raster import _bary_eval, bary_of, bary_plane
 from typing import NamedTuple
 
@@ -71,16 +72,6 @@ class Transparency(NamedTuple):
 
 
 OIT = named_of(Transparency, I64_2, I64_1, I64_3, F32_3, I64_2, F64_3, F32_3, I32_2, F32_2)
-# rows of the int64 fragment scratch: fragment sample (band-local; mask_tile: tile-local),
-# shading entry (per-pixel shading); shading list frame sample, triangle; per-sample runs
-# (_gather) of triangle and shading entry
-FI_K, FI_Q, FI_SI, FI_SF, FI_OF, FI_OQ = range(6)
-FI_ROWS = 6
-# rows of the float32 fragment scratch: fragment depth key (per-pixel shading); shading list b0,
-# b1, z; shaded
-# colour and alpha (by shading entry); per-sample runs of the depth key
-FF_Z, FF_W, FF_C, FF_OZ = 0, 1, 4, 8
-FF_ROWS = 9
 
 
 @njit(**INTERNAL)
@@ -372,7 +363,7 @@ def _row_one(e, f, jr, j0, xa, xb, y, px0, py0, tw, base, n, ordered, geo, zt, e
 def _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts, sums, method, acc, cnt):
     """Shade the shading list in its own order, in runs of one material (an entry's fragments
     are contiguous) of up to TILE_BLOCK -> each entry's colour and alpha: summed straight from
-    the block (sums: _accumulate, when entry q is fragment q), else into ff rows FF_C..FF_C+3."""
+    the block (sums: accumulate, when entry q is fragment q), else into ff rows FF_C..FF_C+3."""
     tri_mat = attrs.tri_mat
     mat_i, mat_f = mats.mat_i, mats.mat_f
     q0 = 0
@@ -394,7 +385,7 @@ def _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts, sums, method, 
             for k in range(m):
                 B[R_ALP, k] = op
         if sums:
-            _accumulate(q0, q1, q0, method, mats.depth, False, fi, ff, B, R_RGB, R_ALP, acc,
+            accumulate(q0, q1, q0, method, mats.depth, False, fi, ff, B, R_RGB, R_ALP, acc,
                         cnt)
         else:
             for c in range(3):
@@ -403,233 +394,6 @@ def _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts, sums, method, 
             for k in range(m):
                 ff[FF_C + 3, q0 + k] = B[R_ALP, k]
         q0 = q1
-
-
-@njit(**INTERNAL)
-def _weight(z, depth):
-    # McGuire and Bavoil 2013, eq. (7): w = clamp(10 / (1e-5 + (|d|/5)^2 + (|d|/200)^6), 1e-2,
-    # 3e3) of the view depth d (times alpha, by the caller)
-    zk = np.float64(z)
-    d = (zk * (depth[1] - depth[0]) + (depth[1] + depth[0])) / 2.0 if depth[2] != 0.0 \
-        else -1.0 / zk
-    d = abs(d)
-    w = 10.0 / (1e-5 + (d / 5.0) ** 2 + (d / 200.0) ** 6)
-    return min(max(w, 1e-2), 3e3)
-
-
-@njit(**INTERNAL)
-def _gather(nloc, n, pixel_rate, fi, ff, cnt):
-    """Counting sort of the band's n fragments by band sample into per-sample runs
-    cnt[k]:cnt[k + 1] of rows FF_OZ, FI_OF, FI_OQ (depth key, triangle, shading entry), each
-    run in arrival (submission) order."""
-    for k in range(nloc + 1):
-        cnt[k] = 0
-    for i in range(n):
-        cnt[fi[FI_K, i] + 1] += 1
-    for k in range(nloc):
-        cnt[k + 1] += cnt[k]
-    for i in range(n):
-        k = fi[FI_K, i]
-        p = cnt[k]
-        cnt[k] = p + 1
-        q = fi[FI_Q, i] if pixel_rate else i
-        ff[FF_OZ, p] = ff[FF_Z, i] if pixel_rate else ff[FF_W + 2, i]
-        fi[FI_OF, p] = fi[FI_SF, q]
-        fi[FI_OQ, p] = q
-    for k in range(nloc, 0, -1):
-        cnt[k] = cnt[k - 1]
-    cnt[0] = 0
-
-
-@njit(**INTERNAL)
-def _move(fi, ff, a, b):
-    # run position b <- position a
-    ff[FF_OZ, b] = ff[FF_OZ, a]
-    fi[FI_OF, b] = fi[FI_OF, a]
-    fi[FI_OQ, b] = fi[FI_OQ, a]
-
-
-@njit(**INTERNAL)
-def _sort_run(i0, i1, fi, ff):
-    """Insertion sort of the run i0:i1 by (depth key, triangle): stable."""
-    oz, of, oq = ff[FF_OZ], fi[FI_OF], fi[FI_OQ]
-    for a in range(i0 + 1, i1):
-        z, f, q = oz[a], of[a], oq[a]
-        b = a
-        while b > i0:
-            if oz[b - 1] < z or (oz[b - 1] == z and of[b - 1] < f):
-                break
-            _move(fi, ff, b - 1, b)
-            b -= 1
-        oz[b], of[b], oq[b] = z, f, q
-
-
-@njit(**INTERNAL)
-def _select_k(i0, i1, K, fi, ff):
-    """The K nearest of the run i0:i1 by (depth key, triangle) to its front, in order
-    (selection: the unselected rest stays in arrival order)."""
-    oz, of, oq = ff[FF_OZ], fi[FI_OF], fi[FI_OQ]
-    for a in range(i0, min(i1, i0 + K)):
-        best = a
-        for b in range(a + 1, i1):
-            if oz[b] < oz[best] or (oz[b] == oz[best] and of[b] < of[best]):
-                best = b
-        if best != a:
-            z, f, q = oz[best], of[best], oq[best]
-            for b in range(best, a, -1):
-                _move(fi, ff, b - 1, b)
-            oz[a], of[a], oq[a] = z, f, q
-
-
-@njit(**INTERNAL)
-def _in_order(i0, lim, i1, fi, ff):
-    """(r, g, b, T) of the run composited front to back over its first lim - i0 fragments, the
-    rest (k_buffer: lim < i1) merged into one layer behind them."""
-    r = 0.0
-    g = 0.0
-    b_ = 0.0
-    T = 1.0
-    for i in range(i0, lim):
-        p = fi[FI_OQ, i]
-        a = np.float64(ff[FF_C + 3, p])
-        r += T * a * ff[FF_C, p]
-        g += T * a * ff[FF_C + 1, p]
-        b_ += T * a * ff[FF_C + 2, p]
-        T *= 1.0 - a
-    if lim < i1:
-        tr = 1.0
-        sr = 0.0
-        sg = 0.0
-        sb = 0.0
-        sa = 0.0
-        for i in range(lim, i1):
-            p = fi[FI_OQ, i]
-            a = np.float64(ff[FF_C + 3, p])
-            sr += a * ff[FF_C, p]
-            sg += a * ff[FF_C + 1, p]
-            sb += a * ff[FF_C + 2, p]
-            sa += a
-            tr *= 1.0 - a
-        r, g, b_, T = _merge(r, g, b_, T, sr, sg, sb, sa, tr)
-    return r, g, b_, T
-
-
-@njit(**INTERNAL)
-def _merge(r, g, b_, T, sr, sg, sb, sa, tr):
-    # k_buffer: the fragments behind the K nearest (sums of a c and a, product of 1 - a) as one
-    # layer of alpha 1 - tr and their alpha-weighted mean colour
-    if sa > 0.0:
-        wgt = T * (1.0 - tr) / sa
-        r += wgt * sr
-        g += wgt * sg
-        b_ += wgt * sb
-    return r, g, b_, T * tr
-
-
-@njit(**INTERNAL)
-def _start_sums(nloc, code, acc, cnt):
-    # _accumulate's sums of band samples :nloc before the first fragment
-    for k in range(nloc):
-        for c in range(9):
-            acc[k, c] = 0.0
-        acc[k, 4 if code == OIT_WEIGHTED else 3] = 1.0
-        acc[k, 8] = 1.0
-        cnt[k] = 0
-
-
-@njit(**INTERNAL)
-def _accumulate(i0, i1, off, method, depth, pixel_rate, fi, ff, src, rc, ra, acc, cnt):
-    """Fragments i0..i1-1 straight into per-sample sums, in arrival order (no per-sample runs);
-    a fragment's colour and alpha are src rows rc..rc+2 and ra at its shading entry - off.
-    Weighted: acc[k] = Σ w·a·c (3), Σ w·a, Π (1 − a). Exact and k_buffer, when every sample's
-    fragments arrived in (depth key, triangle) order (its run is then sorted as is, and its K
-    nearest are its first K: _in_order's operations in its order): acc[k] = r, g, b, T front
-    to back over the first K (cnt[k]: arrivals), then Σ a·c (3), Σ a, Π (1 − a) of the rest."""
-    code = method[0]
-    K = method[1] if code != OIT_EXACT else i1 + 1
-    for i in range(i0, i1):
-        k = fi[FI_K, i]
-        p = (fi[FI_Q, i] if pixel_rate else i) - off
-        a = np.float64(src[ra, p])
-        cr, cg, cb = src[rc, p], src[rc + 1, p], src[rc + 2, p]
-        if code == OIT_WEIGHTED:
-            wa = a * _weight(ff[FF_Z, i] if pixel_rate else ff[FF_W + 2, i], depth)
-            acc[k, 0] += wa * cr
-            acc[k, 1] += wa * cg
-            acc[k, 2] += wa * cb
-            acc[k, 3] += wa
-            acc[k, 4] *= 1.0 - a
-        elif cnt[k] < K:
-            T = acc[k, 3]
-            acc[k, 0] += T * a * cr
-            acc[k, 1] += T * a * cg
-            acc[k, 2] += T * a * cb
-            acc[k, 3] = T * (1.0 - a)
-            cnt[k] += 1
-        else:
-            acc[k, 4] += a * cr
-            acc[k, 5] += a * cg
-            acc[k, 6] += a * cb
-            acc[k, 7] += a
-            acc[k, 8] *= 1.0 - a
-            cnt[k] += 1
-
-
-@njit(**INTERNAL)
-def _summed(k, code, K, acc, cnt):
-    """(r, g, b, T) of band sample k from _accumulate's sums (weighted: Σ w·a·c scaled to
-    cover 1 − T)."""
-    r, g, b_ = acc[k, 0], acc[k, 1], acc[k, 2]
-    if code == OIT_WEIGHTED:
-        sw, T = acc[k, 3], acc[k, 4]
-        if sw > 0.0:
-            cov = (1.0 - T) / sw
-            r *= cov
-            g *= cov
-            b_ *= cov
-        return r, g, b_, T
-    T = acc[k, 3]
-    if cnt[k] > K:
-        return _merge(r, g, b_, T, acc[k, 4], acc[k, 5], acc[k, 6], acc[k, 7], acc[k, 8])
-    return r, g, b_, T
-
-
-@njit(**INTERNAL)
-def _composite(k0, nloc, n, ordered, method, depth, pixel_rate, slot, lc, bg, fi, ff, cnt, acc,
-               pc, ps):
-    """Composite the band's n fragments (tile samples k0..k0+nloc-1) over the opaque colours
-    (slot -> lc, or bg) -> pc, ps (see blend_tile): from per-sample sums when the method needs no
-    order (weighted) or the fragments arrived in order (_accumulate; summed while shading, unless
-    with per-pixel shading), else per sample run (_gather), sorted (exact) or its K nearest
-    selected (k_buffer)."""
-    code = method[0]
-    K = method[1] if code != OIT_EXACT else n + 1
-    direct = code == OIT_WEIGHTED or ordered
-    if direct and pixel_rate:
-        _accumulate(0, n, 0, method, depth, True, fi, ff, ff, FF_C, FF_C + 3, acc, cnt)
-    elif not direct:
-        _gather(nloc, n, pixel_rate, fi, ff, cnt)
-    for k in range(nloc):
-        if direct:
-            r, g, b_, T = _summed(k, code, K, acc, cnt)
-        else:
-            i0 = cnt[k]
-            i1 = cnt[k + 1]
-            if code == OIT_EXACT:
-                _sort_run(i0, i1, fi, ff)
-            else:
-                _select_k(i0, i1, K, fi, ff)
-            r, g, b_, T = _in_order(i0, min(i1, i0 + K), i1, fi, ff)
-        q = slot[k0 + k]
-        if q >= 0:
-            o0, o1, o2 = np.float64(lc[0, q]), np.float64(lc[1, q]), np.float64(lc[2, q])
-        else:
-            o0, o1, o2 = np.float64(bg[0]), np.float64(bg[1]), np.float64(bg[2])
-        pc[0, k0 + k] = np.float32(r + T * o0)
-        pc[1, k0 + k] = np.float32(g + T * o1)
-        pc[2, k0 + k] = np.float32(b_ + T * o2)
-        pc[3, k0 + k] = np.float32(1.0) if q >= 0 else np.float32(1.0 - T)
-        ps[k0 + k] = np.int32(k0 + k)
 
 
 @njit(**INTERNAL)
@@ -660,10 +424,10 @@ def blend_tile(tab, t, w, geo, attrs, mats, bg, scr, oit, counts):
         counts[TS_FRAGMENTS] += n
         direct = method[0] == OIT_WEIGHTED or ordered
         if direct:
-            _start_sums(nloc, method[0], acc, cnt)
+            start_sums(nloc, method[0], acc, cnt)
         _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts,
                     direct and not geo.pixel_rate, method, acc, cnt)
-        _composite((by0 - py0) * tw * S, nloc, n, ordered, method, mats.depth, geo.pixel_rate,
+        composite((by0 - py0) * tw * S, nloc, n, ordered, method, mats.depth, geo.pixel_rate,
                    slot, lc, bg, fi, ff, cnt, acc, pc, ps)
     inv = 1.0 / S
     for y in range(py0, py1):
