@@ -110,10 +110,7 @@ def _select_k(i0, i1, K, fi, ff):
 def _in_order(i0, lim, i1, fi, ff):
     """(r, g, b, T) of the run composited front to back over its first lim - i0 fragments, the
     rest (k_buffer: lim < i1) merged into one layer behind them."""
-    r = 0.0
-    g = 0.0
-    b_ = 0.0
-    T = 1.0
+    r, g, b_, T = 0.0, 0.0, 0.0, 1.0
     for i in range(i0, lim):
         p = fi[FI_OQ, i]
         a = np.float64(ff[FF_C + 3, p])
@@ -122,11 +119,7 @@ def _in_order(i0, lim, i1, fi, ff):
         b_ += T * a * ff[FF_C + 2, p]
         T *= 1.0 - a
     if lim < i1:
-        tr = 1.0
-        sr = 0.0
-        sg = 0.0
-        sb = 0.0
-        sa = 0.0
+        tr, sr, sg, sb, sa = 1.0, 0.0, 0.0, 0.0, 0.0
         for i in range(lim, i1):
             p = fi[FI_OQ, i]
             a = np.float64(ff[FF_C + 3, p])
