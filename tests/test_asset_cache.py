@@ -1,6 +1,7 @@
 """The on-disk cache of prepared assets (rasterizer.assets.asset_cache): exact round trips, textures and
 mip chains answered from it in a later process, two processes writing at once, damaged entries
-ignored and rebuilt, the size bound, and `raster cache info|clear`."""
+ignored and rebuilt, the size bound, a warm cache preparing a scene with nothing built, and
+`raster cache info|clear`."""
 import json
 import os
 import subprocess
@@ -76,6 +77,69 @@ def test_image_files_are_keyed_by_their_bytes(cache_dir, tmp_path):
     Image.fromarray(np.full((4, 4, 3), 10, np.uint8)).save(path)          # same path, new bytes
     second = Texture(path).image()
     assert first[0, 0, 0] > 0.5 > second[0, 0, 0]
+
+
+WARM_SCENE = """
+render: {width: 64, height: 48, samples: 1}
+camera: {eye: [0, 1, 5], target: [0, 0, 0], fov: 45}
+lights: {ambient: 0.2, points: [{position: [2, 3, 4], intensity: 20}]}
+textures:
+  heights: {type: noise, size: 40, scale: 4, seed: 1, filter: bilinear}
+  bumps: {type: noise, size: 33, scale: 3, filter: trilinear}
+  leaves: {type: leaf, size: 32, filter: trilinear}
+materials:
+  rock: {shader: blinn_phong, color: [0.6, 0.5, 0.4],
+         displacement: {texture: heights, scale: 0.1, mode: geometry, subdivisions: 1}}
+  rough: {shader: blinn_phong, color: [0.7, 0.55, 0.35], bump: {texture: bumps, height_scale: 0.1}}
+  leaf: {shader: blinn_phong, color: leaves, alpha_mode: blend}
+objects:
+  - {name: rock, primitive: {type: uv_sphere, radius: 1, segments: 12, rings: 6}, material: rock}
+  - {name: ball, primitive: {type: uv_sphere, radius: 0.5}, transform: {translate: [1.5, 0, 0]},
+     material: rough}
+  - {name: leaves, primitive: {type: plane, size: 2}, material: leaf}
+"""
+
+
+def _prepared_bytes(ps):
+    arrays = [ps.positions, ps.faces, ps.normals, ps.face_normals, ps.uvs, ps.tangents, ps.uvlen]
+    for plan in ps.plans:
+        for t in (plan.texture, plan.alpha, plan.bump.height if plan.bump else None):
+            if t is not None:
+                arrays += [t.data, t.levels]
+    return [None if a is None else (a.dtype.str, a.shape, a.tobytes()) for a in arrays], ps.stats
+
+
+def test_a_warm_cache_prepares_a_scene_without_building_anything(cache_dir, tmp_path, monkeypatch):
+    """With the cache warm, preparing a scene with geometry displacement, a bump map (tangent
+    frames, |dP/du|) and an alpha-blended texture runs no generator, mip chain, tessellation,
+    tangent frame or |dP/du|, nor the face normals of those objects: packed chains and prepared
+    objects come from the cache, and every prepared array and count is the one made without a cache."""
+    import rasterizer as rz
+    from rasterizer.assets import prep_kernels
+    from rasterizer.prepare import objects, prepared, tangent_kernels, tess_kernels
+    path = tmp_path / "warm.yaml"
+    path.write_text(WARM_SCENE)
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", "0")
+    without = _prepared_bytes(prepared.prepare(rz.load_scene(path)))
+    monkeypatch.delenv("RASTER_ASSET_CACHE_BYTES")
+    memo.CACHE.clear()
+    cold = _prepared_bytes(prepared.prepare(rz.load_scene(path)))
+    assert cold == without and cold[1]["tessellated_triangles"] > 0
+    assert assetcache.info()["entries"] >= 6
+
+    def boom(*a, **k):
+        raise AssertionError("built with a warm cache")
+    for mod, name in [(prep_kernels, "packed_mips"), (prep_kernels, "packed_procedural"),
+                      (prep_kernels, "build_mips"), (prep_kernels, "generate"),
+                      (tess_kernels, "subdivide"), (tess_kernels, "displace"),
+                      (tangent_kernels, "compute_tangents"), (objects, "uv_lengths")]:
+        monkeypatch.setattr(mod, name, boom)
+    normals = []
+    real = objects.face_normals_of
+    monkeypatch.setattr(objects, "face_normals_of", lambda p, f: normals.append(len(f)) or real(p, f))
+    memo.CACHE.clear()
+    assert _prepared_bytes(prepared.prepare(rz.load_scene(path))) == without
+    assert normals == [2]          # only the plane's (an object without real work is not cached)
 
 
 WRITER = """

@@ -1,5 +1,6 @@
 """The preparation kernels (rasterizer.assets.prep_kernels) against their NumPy oracles, bit for bit: mip
-chains of odd, even, tall, wide and single-texel images; every procedural texture that has a
+chains of odd, even, tall, wide and single-texel images, also packed flat and with a procedural
+texture's level 0 generated in place; every procedural texture that has a
 kernel over sizes, scales (integer and not), colours, seeds and octaves; face normals including
 degenerate faces."""
 import numpy as np
@@ -27,6 +28,27 @@ def test_mip_chain_kernel_is_the_numpy_chain(shape):
     want, got = sampler.build_mips(img), prepkernels.build_mips(img)
     assert len(want) == len(got) == len(sampler.mip_sizes(shape[1], shape[0]))
     assert all(_same(a, b) for a, b in zip(want, got))
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 3), (1, 9, 3), (9, 1, 1), (7, 9, 4), (37, 64, 3)])
+def test_the_packed_chain_is_the_oracle_chain_packed(shape):
+    """packed_mips lays the levels out as the sampling kernels read them (pack_levels)."""
+    img = np.random.default_rng(sum(shape) + 1).random(shape).astype(np.float32)
+    want, got = sampler.pack_levels(sampler.build_mips(img)), prepkernels.packed_mips(img)
+    assert _same(want[0], got[0]) and _same(want[1], got[1])
+
+
+@pytest.mark.parametrize("kernels", [True, False])
+@pytest.mark.parametrize("kind", sorted(prepkernels.FAST) + ["waves", "leaf"])
+def test_a_procedural_chain_is_its_image_mipped_and_packed(kind, kernels, monkeypatch):
+    """The generator writes level 0 straight into the packed array (or, small or without a
+    kernel, its NumPy image is copied there): the same bytes as the oracle image's chain."""
+    if not kernels:
+        monkeypatch.setattr(prepkernels, "MIN_WORK", dict.fromkeys(prepkernels.MIN_WORK, 1 << 40))
+    params = {"size": [40, 23], "scale": 3}
+    want = sampler.pack_levels(sampler.build_mips(procedural.PROCEDURAL[kind](**params)))
+    got = prepkernels.packed_procedural(kind, params)
+    assert _same(want[0], got[0]) and _same(want[1], got[1])
 
 
 def test_mip_chain_kernel_takes_2d_and_uint8_images():
@@ -70,7 +92,7 @@ def test_small_inputs_take_the_numpy_oracle(monkeypatch):
     assert calls == []
     prepkernels.checker(size=10)
     prepkernels.build_mips(np.zeros((6, 6, 3), np.float32))
-    assert calls == ["prep_pick2"] + ["prep_mip_rows", "prep_mip_cols"] * 2     # 6 -> 3 -> 1
+    assert calls == ["prep_pick2", "prep_mip_chain"]      # the whole chain 6 -> 3 -> 1 in one call
 
 
 def test_generators_without_a_kernel_run_numpy():

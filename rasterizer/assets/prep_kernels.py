@@ -1,5 +1,7 @@
 """Preparation in compiled code: mip chains, procedural textures and face normals as Numba kernels,
-parallel over rows (or faces), each giving the same bytes as its NumPy oracle.
+parallel over rows (or faces), each giving the same bytes as its NumPy oracle. A mip chain is
+built straight into the flat packed array the sampling kernels read (pack_levels' layout), in one
+kernel call, and a procedural texture's generator writes its level 0 there.
 
 The oracles stay where they were (assets.sampler.build_mips, assets.procedural.PROCEDURAL,
 core.transforms.face_normals_numpy) and tests/test_prep_kernels.py compares every kernel with its
@@ -63,68 +65,190 @@ def _axis_taps(n: int):
     return idx, wgt, used, False
 
 
-@njit(**OPTS)
-def _down_rows(src, idx, wgt, used, even, dst):
-    """dst[k] = the oracle's sum over taps t of src[idx[k, t]] * wgt[k, t] (axis 0)."""
-    m = dst.shape[0]
-    w = dst.shape[1]
-    c = dst.shape[2]
-    for k in prange(m):
-        for x in range(w):
-            for ch in range(c):
-                if even:
-                    acc = src[idx[k, 0], x, ch] * wgt[k, 0] + src[idx[k, 1], x, ch] * wgt[k, 1]
-                else:
-                    acc = 0.0
-                    for t in range(4):
-                        if used[t]:
-                            acc = acc + src[idx[k, t], x, ch] * wgt[k, t]
-                dst[k, x, ch] = acc
+@njit(cache=True, error_model="numpy")
+def _row_sum(src, k, x, ch, idx, wgt, r, fl):
+    """The oracle's row pass at output row k, column x: row k itself when the height does not
+    shrink (fl[5] false), else the sum over taps t of src[idx[r + k, t], x, ch] * wgt[r + k, t]
+    (fl[:4] the taps used, fl[4] even: two taps without the leading 0.0)."""
+    if not fl[5]:
+        return np.float64(src[k, x, ch])
+    i = r + k
+    if fl[4]:
+        return np.float64(src[idx[i, 0], x, ch]) * wgt[i, 0] + np.float64(src[idx[i, 1], x, ch]) * wgt[i, 1]
+    acc = 0.0
+    for t in range(4):
+        if fl[t]:
+            acc = acc + np.float64(src[idx[i, t], x, ch]) * wgt[i, t]
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _texel(src, k, q, ch, idx, wgt, r, c, fr, fc):
+    """One texel of the next level: the oracle's column pass over its row-pass values."""
+    if not fc[5]:
+        return _row_sum(src, k, q, ch, idx, wgt, r, fr)
+    j = c + q
+    if fc[4]:
+        return (_row_sum(src, k, idx[j, 0], ch, idx, wgt, r, fr) * wgt[j, 0]
+                + _row_sum(src, k, idx[j, 1], ch, idx, wgt, r, fr) * wgt[j, 1])
+    acc = 0.0
+    for t in range(4):
+        if fc[t]:
+            acc = acc + _row_sum(src, k, idx[j, t], ch, idx, wgt, r, fr) * wgt[j, t]
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _halved(src, k, q, ch):
+    """_texel where both axes halve (even sizes): the oracle's 2-tap averages, rows first."""
+    y = 2 * k
+    x = 2 * q
+    r0 = np.float64(src[y, x, ch]) * 0.5 + np.float64(src[y + 1, x, ch]) * 0.5
+    r1 = np.float64(src[y, x + 1, ch]) * 0.5 + np.float64(src[y + 1, x + 1, ch]) * 0.5
+    return r0 * 0.5 + r1 * 0.5
 
 
 @njit(**OPTS)
-def _down_cols(src, idx, wgt, used, even, dst):
-    """dst[:, k] = the oracle's sum over taps t of src[:, idx[k, t]] * wgt[k, t] (axis 1)."""
-    h = dst.shape[0]
-    m = dst.shape[1]
-    c = dst.shape[2]
-    for y in prange(h):
-        for k in range(m):
-            for ch in range(c):
-                if even:
-                    acc = src[y, idx[k, 0], ch] * wgt[k, 0] + src[y, idx[k, 1], ch] * wgt[k, 1]
-                else:
-                    acc = 0.0
-                    for t in range(4):
-                        if used[t]:
-                            acc = acc + src[y, idx[k, t], ch] * wgt[k, t]
-                dst[y, k, ch] = acc
+def _mip_chain(data, dims, offs, idx, wgt, toff, flags, s0, s1):
+    """Levels 1.. of the packed chain `data` (level 0 already at offs[0]): per output texel the
+    oracle's row pass then column pass in float64, fused; each level kept in float64 (s0, s1 in
+    turn) as the next one's source and rounded to float32 into data. dims (L, 3) h, w, c;
+    toff (L, 2) where level l's row / column taps start in idx, wgt; flags (L, 2, 6) per axis:
+    taps used, even, shrinks."""
+    c = dims[0, 2]
+    base = data[offs[0]:offs[0] + dims[0, 0] * dims[0, 1] * c].reshape((dims[0, 0], dims[0, 1], c))
+    for lv in range(1, dims.shape[0]):
+        ph = dims[lv - 1, 0]
+        pw = dims[lv - 1, 1]
+        mh = dims[lv, 0]
+        mw = dims[lv, 1]
+        dst = (s0 if lv % 2 == 1 else s1)[:mh * mw * c].reshape((mh, mw, c))
+        n_prev = ph * pw * c if lv > 1 else 0
+        prev = (s1 if lv % 2 == 1 else s0)[:n_prev].reshape((ph if lv > 1 else 0, pw if lv > 1 else 0, c))
+        r = toff[lv, 0]
+        cc = toff[lv, 1]
+        fr = flags[lv, 0]
+        fc = flags[lv, 1]
+        off = offs[lv]
+        if fr[4] and fr[5] and fc[4] and fc[5] and lv == 1:      # both axes halve: 2 x 2 taps
+            for k in prange(mh):
+                for q in range(mw):
+                    for ch in range(c):
+                        v = _halved(base, k, q, ch)
+                        dst[k, q, ch] = v
+                        data[off + (k * mw + q) * c + ch] = v
+        elif fr[4] and fr[5] and fc[4] and fc[5]:
+            for k in prange(mh):
+                for q in range(mw):
+                    for ch in range(c):
+                        v = _halved(prev, k, q, ch)
+                        dst[k, q, ch] = v
+                        data[off + (k * mw + q) * c + ch] = v
+        else:
+            for k in prange(mh):
+                for q in range(mw):
+                    for ch in range(c):
+                        if lv == 1:
+                            v = _texel(base, k, q, ch, idx, wgt, r, cc, fr, fc)
+                        else:
+                            v = _texel(prev, k, q, ch, idx, wgt, r, cc, fr, fc)
+                        dst[k, q, ch] = v
+                        data[off + (k * mw + q) * c + ch] = v
+
+
+def chain_layout(h: int, w: int, c: int):
+    """(dims (L, 3) int64 h, w, c per level, offsets (L,) int64, total texels) of the packed
+    chain of an (h, w, c) image: levels one after another, as pack_levels lays them out."""
+    sizes = mip_sizes(w, h)
+    dims = np.array([(lh, lw, c) for lw, lh in sizes], np.int64).reshape(-1, 3)
+    n = dims[:, 0] * dims[:, 1] * c
+    offs = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.int64)
+    return dims, offs, int(n.sum())
+
+
+def _fill_chain(data, h, w, c):
+    """data holds level 0 of an (h, w, c) image at its start: write the other levels (the
+    kernel, or the oracle for small images); -> the (L, 4) level table."""
+    dims, offs, _ = chain_layout(h, w, c)
+    table = np.stack([offs, dims[:, 1], dims[:, 0], dims[:, 2]], axis=1)
+    if len(dims) == 1:
+        return table
+    if not use_kernel("mips", h * w * c):
+        for lv, img in enumerate(sampler_build_mips(data[:h * w * c].reshape(h, w, c))):
+            data[offs[lv]:offs[lv] + img.size] = img.ravel()
+        return table
+    idx, wgt, toff = [np.zeros((0, 4), np.int64)], [np.zeros((0, 4))], np.zeros((len(dims), 2), np.int64)
+    flags = np.zeros((len(dims), 2, 6), np.bool_)
+    rows = 0
+    for lv in range(1, len(dims)):
+        for axis in (0, 1):
+            n = int(dims[lv - 1, axis])
+            toff[lv, axis] = rows
+            if n == 1:
+                continue
+            i, wt, used, even = _axis_taps(n)
+            flags[lv, axis, :4], flags[lv, axis, 4], flags[lv, axis, 5] = used, even, True
+            idx.append(i)
+            wgt.append(wt)
+            rows += i.shape[0]
+    s0 = np.empty(int(dims[1].prod()), np.float64)
+    s1 = np.empty(int(dims[2].prod()) if len(dims) > 2 else 0, np.float64)
+    jit.call("prep_mip_chain", _mip_chain, data, dims, offs, np.concatenate(idx),
+             np.concatenate(wgt), toff, flags, s0, s1)
+    return table
+
+
+def packed_mips(img: np.ndarray):
+    """(data, table) of img's whole mip chain packed flat (pack_levels of sampler.build_mips:
+    the same bytes), built by the kernel."""
+    img = np.asarray(img)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    h, w, c = img.shape
+    data = np.empty(chain_layout(h, w, c)[2], F32)
+    data[:h * w * c].reshape(h, w, c)[...] = img
+    return data, _fill_chain(data, h, w, c)
 
 
 def build_mips(img: np.ndarray) -> list[np.ndarray]:
-    """sampler.build_mips in kernels: the same levels, bit for bit."""
+    """sampler.build_mips in kernels: the same levels, bit for bit (level 0 the image itself
+    when it is contiguous float32, as there; the others views of one packed array)."""
     img = np.asarray(img)
     if not use_kernel("mips", img.size):
         return sampler_build_mips(img)
-    if img.ndim == 2:
-        img = img[:, :, None]
-    base = np.ascontiguousarray(img, dtype=F32)
-    levels = [base]
-    cur = base.astype(np.float64)
-    for _ in mip_sizes(base.shape[1], base.shape[0])[1:]:
-        h, w, c = cur.shape
-        if h > 1:
-            idx, wgt, used, even = _axis_taps(h)
-            nxt = np.empty((idx.shape[0], w, c), np.float64)
-            jit.call("prep_mip_rows", _down_rows, cur, idx, wgt, used, even, nxt)
-            cur = nxt
-        if w > 1:
-            idx, wgt, used, even = _axis_taps(w)
-            nxt = np.empty((cur.shape[0], idx.shape[0], c), np.float64)
-            jit.call("prep_mip_cols", _down_cols, cur, idx, wgt, used, even, nxt)
-            cur = nxt
-        levels.append(cur.astype(F32))
+    data, table = packed_mips(img)
+    levels = [data[o:o + w * h * c].reshape(h, w, c) for o, w, h, c in table]
+    levels[0] = np.ascontiguousarray(img[:, :, None] if img.ndim == 2 else img, dtype=F32)
     return levels
+
+
+def packed_procedural(kind: str, params: dict):
+    """(data, table) of procedural texture `kind`'s packed mip chain: its generator kernel writes
+    level 0 straight into the packed array (a generator without one: its image, then packed)."""
+    fn = FAST.get(kind)
+    if fn is None:
+        return packed_mips(PROCEDURAL[kind](**params))
+    made = []
+
+    def alloc(h, w, c):
+        made.append((np.empty(chain_layout(h, w, c)[2], F32), h, w, c))
+        return made[0][0][:h * w * c].reshape(h, w, c)
+    fn(**params, alloc=alloc)
+    data, h, w, c = made[0]
+    return data, _fill_chain(data, h, w, c)
+
+
+def _out(alloc, h, w, c):
+    return np.empty((h, w, c), F32) if alloc is None else alloc(h, w, c)
+
+
+def _into(alloc, img):
+    """img (from a NumPy generator) as the caller's allocation asks."""
+    if alloc is None:
+        return img
+    out = alloc(*img.shape)
+    out[...] = img
+    return out
 
 # ----------------------------------------------------------------------------- procedural
 
@@ -153,27 +277,28 @@ def _pick_or(row, col, a, b, out):
                 out[j, i, ch] = pick[ch]
 
 
-def checker(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1))) -> np.ndarray:
-    """procedural.checker in a kernel."""
+def checker(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1)), alloc=None) -> np.ndarray:
+    """procedural.checker in a kernel (written where alloc(h, w, c) says, when given)."""
     w, h = _size(size)
     if not use_kernel("texture", w * h):
-        return procedural.checker(size, scale, colors)
+        return _into(alloc, procedural.checker(size, scale, colors))
     a, b = _two_colors(colors)
     u, v = _texel_uv(w, h)
     n = max(w, h)
     par = np.zeros((2, n), np.bool_)
     par[0, :h] = np.floor(v[:, 0] * scale) % 2 == 1
     par[1, :w] = np.floor(u[0] * scale) % 2 == 1
-    out = np.empty((h, w, 3), F32)
+    out = _out(alloc, h, w, 3)
     jit.call("prep_pick2", _pick2, par, a.astype(F32), b.astype(F32), out)
     return out
 
 
-def grid(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1)), line_width=0.05) -> np.ndarray:
+def grid(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1)), line_width=0.05,
+         alloc=None) -> np.ndarray:
     """procedural.grid in a kernel."""
     w, h = _size(size)
     if not use_kernel("texture", w * h):
-        return procedural.grid(size, scale, colors, line_width)
+        return _into(alloc, procedural.grid(size, scale, colors, line_width))
     a, b = _two_colors(colors)
     u, v = _texel_uv(w, h)
     half = line_width / 2.0
@@ -182,7 +307,7 @@ def grid(size=512, scale=8, colors=((0.9, 0.9, 0.9), (0.1, 0.1, 0.1)), line_widt
         f = (t * scale) % 1.0
         return (f < half) | (f > 1.0 - half)
 
-    out = np.empty((h, w, 3), F32)
+    out = _out(alloc, h, w, 3)
     jit.call("prep_pick_or", _pick_or, np.ascontiguousarray(near(v[:, 0])),
              np.ascontiguousarray(near(u[0])), a.astype(F32), b.astype(F32), out)
     return out
@@ -241,13 +366,14 @@ def _lerp_colors(t, a, d, out):
                 out[j, i, ch] = a[ch] + d[ch] * tt
 
 
-def noise(size=512, scale=8, colors=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), seed=0, octaves=4) -> np.ndarray:
+def noise(size=512, scale=8, colors=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), seed=0, octaves=4,
+          alloc=None) -> np.ndarray:
     """procedural.noise in kernels."""
     a, b = _two_colors(colors)
     if not use_kernel("texture", int(np.prod(_size(size)))):
-        return procedural.noise(size, scale, colors, seed, octaves)
+        return _into(alloc, procedural.noise(size, scale, colors, seed, octaves))
     t = noise_height(size, scale, seed, octaves)
-    out = np.empty(t.shape + (3,), F32)
+    out = _out(alloc, t.shape[0], t.shape[1], 3)
     jit.call("prep_lerp_colors", _lerp_colors, t, a, b - a, out)
     return out
 
@@ -294,15 +420,15 @@ def _bricks(u, v, scale2, mortar, out):
             out[j, i, 2] = (1.0 / ln) * 0.5 + 0.5
 
 
-def bricks_normal(size=512, scale=4, mortar=0.08) -> np.ndarray:
+def bricks_normal(size=512, scale=4, mortar=0.08, alloc=None) -> np.ndarray:
     """procedural.bricks_normal in a kernel."""
     w, h = _size(size)
     if not use_kernel("texture", w * h):
-        return procedural.bricks_normal(size, scale, mortar)
+        return _into(alloc, procedural.bricks_normal(size, scale, mortar))
     if not mortar > 0:
         raise ValueError(f"mortar must be > 0, got {mortar!r}")
     u, v = _texel_uv(w, h)
-    out = np.empty((h, w, 3), F32)
+    out = _out(alloc, h, w, 3)
     jit.call("prep_bricks", _bricks, np.ascontiguousarray(u[0]), np.ascontiguousarray(v[:, 0]),
              float(2.0 * scale), float(mortar), out)
     return out

@@ -1,7 +1,7 @@
 """NumPy texture sampling: mip chains (exact area-weighted box filter, any size) and the reference
 sampler, the slow obviously-correct twin of the sampling kernels (nearest, bilinear, trilinear,
-anisotropic; repeat, clamp, mirror), used by the float64 oracle, displacement and the tests.
-NumPy only.
+anisotropic; repeat, clamp, mirror), used by the float64 oracle, displacement and the tests;
+and the flat packed layout of a chain. NumPy only.
 """
 from __future__ import annotations
 
@@ -72,6 +72,23 @@ def build_mips(img: np.ndarray) -> list[np.ndarray]:
         cur = _downsample_axis(_downsample_axis(cur, 0), 1)
         levels.append(np.ascontiguousarray(cur, dtype=np.float32))
     return levels
+
+
+def pack_levels(levels):
+    """A mip chain as the sampling kernels read it: (all levels' texels, flat float32, one
+    level after another; (levels, 4) int64 rows (offset, w, h, channels))."""
+    table = np.zeros((len(levels), 4), np.int64)
+    parts, off = [], 0
+    for i, img in enumerate(levels):
+        img = np.ascontiguousarray(img, dtype=np.float32)
+        if img.ndim == 2:
+            img = img[:, :, None]
+        h, w, c = img.shape
+        table[i] = (off, w, h, c)
+        parts.append(img.ravel())
+        off += img.size
+    return np.concatenate(parts), table
+
 
 
 # ----------------------------------------------------------------------------- reference sampler

@@ -342,15 +342,30 @@ class Texture:
             self._mips = memo.cached(key, make, lambda v: [a.copy() for a in v], _nbytes)
         return self._mips
 
+    def packed_mips(self):
+        """(data, table) of this texture's mip chain packed flat (level 0 first), by the
+        preparation kernels; a procedural texture's generator writes level 0 in place."""
+        from rasterizer.assets import prep_kernels
+        if self._array is None and self._image is None and self.type in PROCEDURAL:
+            return prep_kernels.packed_procedural(self.type, self.params)
+        return prep_kernels.packed_mips(self.image())
+
+    def content_key(self):
+        """What this texture's texels are made from, for cache keys: its file's digest and srgb,
+        its generator and parameters, or its array's bytes and srgb; None when that cannot be
+        told (a file that cannot be read: loading it reports the error, nothing is cached)."""
+        if self._array is not None:
+            return ("array", np.asarray(self._array), self.srgb)
+        if self.type == "image":
+            digest = assetcache.file_digest(self.path) if self.path is not None else None
+            return None if digest is None else ("file", digest, self.srgb)
+        return self._procedural_key()
+
     def _on_disk(self, kind, make):
         """make() (a list of arrays) through the on-disk asset cache, keyed by this texture's
         file bytes or generator parameters (in-memory arrays are not cached)."""
-        if self.type == "image":
-            digest = assetcache.file_digest(self.path) if self.path is not None else None
-            name = assetcache.key(kind, digest, self.srgb) if digest is not None else None
-        else:
-            name = assetcache.key(kind, *self._procedural_key())
-        return assetcache.fetch(name, make)
+        ck = self.content_key() if self._array is None else None
+        return assetcache.fetch(None if ck is None else assetcache.key(kind, *ck), make)
 
     def _procedural_key(self):
         import json

@@ -6,7 +6,8 @@ into real geometry, textures packed with their mip chains, one MaterialPlan per 
 (named fields, the effect set of that material), lights as flat arrays, and the counts of what
 preparation did. Reads the scene model and the effect set; knows nothing of frames or buffers, so
 the renderer, the float64 oracle (reference_shade) and the accuracy study take the same public
-inputs. NumPy, with the heavy loops (mip chains, procedural textures, face normals) in the
+inputs. Each object's arrays come from prepare.objects, packed mip chains through the asset
+cache; NumPy, with the heavy loops (mip chains, procedural textures, face normals) in the
 kernels of rasterizer.assets.prep_kernels.
 """
 from __future__ import annotations
@@ -21,8 +22,8 @@ from rasterizer.prepare import effects as fx
 from rasterizer.core import transforms
 from rasterizer.core.errors import RenderError
 from rasterizer.core.limits import CULL_BACK, CULL_MODES, FILTERS, MIP_FILTERS, WRAPS
-from rasterizer.assets import asset_cache as assetcache
 from rasterizer.assets.textures import luminance
+from rasterizer.prepare.objects import face_normals_of, object_arrays, uv_lengths, world_tangents
 
 F32 = np.float32
 FILTER_CODES = {name: code for code, name in enumerate(FILTERS)}     # = limits.FILTER_*
@@ -58,10 +59,17 @@ class PackedTexture:
         return int(self.levels[0, 2])
 
 
-def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
-    """Pack a scene Texture (or an explicit float image standing for it, e.g. a height map)."""
+def pack_texture(tex, mipmaps: bool, derive=None, image=None) -> PackedTexture:
+    """Pack a scene Texture, or with derive = (name, fn) the image fn(tex) made from it (its
+    alpha channel, its luminance as a height map...), or an explicit float `image` standing for
+    it (not cached). Whole packed chains come from the asset cache, keyed by the texture's
+    content (and `name`), memory-mapped: a warm cache reads no texel before the frame samples
+    it and builds nothing."""
+    from rasterizer.assets.sampler import pack_levels
     flt, wrap = FILTER_CODES[tex.filter], WRAP_CODES[tex.wrap]
-    raw8 = tex.image8() if (image is None and not mipmaps) else None
+    if image is not None:
+        derive = ("", lambda t: image)
+    raw8 = tex.image8() if (derive is None and not mipmaps) else None
     if raw8 is not None:
         img8, lut = raw8
         h, w, c = img8.shape
@@ -69,35 +77,38 @@ def pack_texture(tex, mipmaps: bool, image=None) -> PackedTexture:
             img8 = img8.copy()          # the renderer's own texels (the copy rule)
         return PackedTexture(img8.ravel(), np.array([[0, w, h, c]], np.int64), flt, wrap, lut,
                              tex.max_anisotropy)
-    if image is not None:
-        from rasterizer.assets.prep_kernels import build_mips as kernel_mips
-        data, table = _pack_levels(kernel_mips(image) if mipmaps else [image])
-    elif mipmaps:
-        # the packed chain itself comes from the asset cache (memory-mapped: nothing is copied
-        # or read before the frame samples it)
+    if derive is not None:
+        kind, fn = derive
+
         def make():
-            from rasterizer.assets.prep_kernels import build_mips as kernel_mips   # (no 2nd entry)
-            return list(_pack_levels(tex._mips if tex._mips is not None
-                                     else kernel_mips(tex.image())))
-        data, table = tex._on_disk("packed", make)
+            from rasterizer.assets.prep_kernels import packed_mips
+            img = fn(tex)
+            return list(packed_mips(img) if mipmaps else pack_levels([img]))
+        data, table = (tex._on_disk(f"packed-{kind}-{int(bool(mipmaps))}", make) if kind
+                       else make())
+    elif mipmaps:
+        data, table = tex._on_disk("packed", lambda: list(
+            pack_levels(tex._mips) if tex._mips is not None else tex.packed_mips()))
     else:
-        data, table = _pack_levels([tex.image()])
+        data, table = pack_levels([tex.image()])
     return PackedTexture(data, table, flt, wrap, max_anisotropy=tex.max_anisotropy)
 
 
-def _pack_levels(levels):
-    """-> (all levels' texels, flat float32; (levels, 4) int64 rows (offset, w, h, channels))."""
-    table = np.zeros((len(levels), 4), np.int64)
-    parts, off = [], 0
-    for i, img in enumerate(levels):
-        img = np.ascontiguousarray(img, dtype=F32)
-        if img.ndim == 2:
-            img = img[:, :, None]
-        h, w, c = img.shape
-        table[i] = (off, w, h, c)
-        parts.append(img.ravel())
-        off += img.size
-    return np.concatenate(parts), table
+def _alpha(tex):
+    return np.ascontiguousarray(tex.image()[:, :, 3:4])
+
+
+def _rgb(tex):
+    return tex.image()[:, :, :3]
+
+
+def _premultiplied(tex):
+    img = tex.image()
+    return img[:, :, :3] * _alpha(tex)
+
+
+def _height(tex):
+    return luminance(tex.image())
 
 
 @dataclass(eq=False)
@@ -153,13 +164,11 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             # colour and alpha filtered separately; a blend material's colour premultiplied, so
             # filtering and mip levels weight each texel's colour by its alpha (a texel of
             # alpha 0 adds nothing) and the shader divides the alpha back out
-            img = mat.texture.image()
-            a = np.ascontiguousarray(img[:, :, 3:4])
-            plan.alpha = pack_texture(mat.texture, tri, image=a)
+            plan.alpha = pack_texture(mat.texture, tri, ("alpha", _alpha))
             if eff.alpha_mode == "blend":
-                plan.texture = pack_texture(mat.texture, tri, image=img[:, :, :3] * a)
+                plan.texture = pack_texture(mat.texture, tri, ("premultiplied", _premultiplied))
             else:
-                plan.texture = pack_texture(mat.texture, tri, image=img[:, :, :3])
+                plan.texture = pack_texture(mat.texture, tri, ("rgb", _rgb))
         else:
             plan.texture = pack_texture(mat.texture, tri)
     if eff.shader == "pbr":
@@ -174,8 +183,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
         plan.normal_map = pack_texture(nm, nm.filter in MIP_FILTERS)
     if eff.bump:
         b = mat.bump
-        tex = pack_texture(b.texture, b.texture.filter in MIP_FILTERS,
-                           image=luminance(b.texture.image()))
+        tex = pack_texture(b.texture, b.texture.filter in MIP_FILTERS, ("height", _height))
         if b.height_scale is not None:
             plan.bump = BumpPlan(tex, F32(b.height_scale * tex.width), F32(b.height_scale * tex.height),
                                  True)
@@ -183,8 +191,7 @@ def plan_material(index, mat, eff) -> MaterialPlan:
             plan.bump = BumpPlan(tex, F32(b.kh * b.kn), F32(b.kh * b.kn), False)
     elif eff.displacement == "shading":
         d = mat.displacement
-        tex = pack_texture(d.texture, d.texture.filter in MIP_FILTERS,
-                           image=luminance(d.texture.image()))
+        tex = pack_texture(d.texture, d.texture.filter in MIP_FILTERS, ("height", _height))
         plan.bump = BumpPlan(tex, F32(d.scale * tex.width), F32(d.scale * tex.height), True,
                              F32(d.scale), F32(d.midlevel))
     return plan
@@ -275,121 +282,6 @@ def attributes(p: PreparedScene, affine: bool) -> Attributes:
                       arr(p.tangents, 4), arr(p.uvlen, 2), np.zeros(0, F32), bool(affine))
 
 
-def uv_lengths(positions, uvs, faces) -> np.ndarray:
-    """(V, 2) |dP/du|, |dP/dv| per vertex (area-weighted over faces with a usable UV mapping)."""
-    p = positions.astype(np.float64)
-    t = uvs.astype(np.float64)
-    f = faces
-    e1, e2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
-    d1, d2 = t[f[:, 1]] - t[f[:, 0]], t[f[:, 2]] - t[f[:, 0]]
-    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    ok = np.abs(det) > 1e-20
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
-    dpdu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * inv
-    dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
-    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1) * ok
-    acc = np.zeros((len(p), 2))
-    wsum = np.zeros(len(p))
-    lens = np.stack([np.linalg.norm(dpdu, axis=1), np.linalg.norm(dpdv, axis=1)], axis=1)
-    for k in range(3):
-        np.add.at(acc, f[:, k], lens * area[:, None])
-        np.add.at(wsum, f[:, k], area)
-    return np.ascontiguousarray(acc / np.maximum(wsum, 1e-300)[:, None], dtype=F32)
-
-
-def _displace(obj, m, scene, stats):
-    """Displacement mapping of the real geometry, in world space: tessellate (Phong-curved
-    midpoints, so smooth surfaces converge to the surface, not to the base polyhedron), move
-    vertices along the smooth normal by scale * (height - midlevel) world units, recompute
-    normals (crack-free across UV seams: tessellate.displace welds seam vertices). Heights are
-    sampled with the texture's filter, nearest or bilinear (vertices have no screen footprint,
-    so the scene loader refuses trilinear here)."""
-    from rasterizer.prepare import tess_kernels, tessellate
-    from rasterizer.assets.meshes import Mesh, smooth_normals
-    from rasterizer.assets.textures import sample_reference
-    d = obj.material.displacement
-    himg = luminance(d.texture.image())
-    wrap = d.texture.wrap
-    if d.texture.filter in MIP_FILTERS:          # a scene changed in Python after loading
-        from rasterizer.core.errors import SceneError
-        from rasterizer.scene.model import DISPLACEMENT_TRILINEAR
-        i = next(k for k, o in enumerate(scene.objects) if o is obj)
-        raise SceneError(DISPLACEMENT_TRILINEAR, key=f"objects[{i}].material.displacement.texture.filter")
-    filt = d.texture.filter
-    n = m.normals if m.normals is not None else smooth_normals(m.positions, m.faces)
-    mw = Mesh(transforms.transform_points(obj.model, m.positions).astype(F32), m.faces,
-              transforms.transform_normals(obj.model, n), m.uvs, m.colors, m.name)
-    view_proj = None
-    if d.budget_px:
-        r = scene.render
-        view, proj, _ = transforms.camera_matrices(scene.camera, r.width, r.height)
-        view_proj = (proj @ view, r.width, r.height)
-
-    def make():
-        if view_proj is not None:
-            project = tessellate.perspective_projector(*view_proj, near_w=1e-9)
-            mt = tessellate.adaptive(mw, project, d.budget_px, max_levels=d.subdivisions,
-                                     curved=True)
-        else:
-            mt = tess_kernels.subdivide(mw, d.subdivisions, curved=True) if d.subdivisions else mw
-
-        def height(uvs):
-            return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-        md, _info = tess_kernels.displace(mt, height, d.scale, d.midlevel)
-        return _mesh_arrays(md)
-
-    name = assetcache.key("displaced", _mesh_arrays(mw), himg, filt, wrap, float(d.scale),
-                          float(d.midlevel), int(d.subdivisions), d.budget_px, view_proj)
-    md = _mesh_of(assetcache.fetch(name, make), m.name)
-    stats["tessellated_triangles"] += md.triangle_count
-    return md
-
-
-_MESH_FIELDS = ("positions", "faces", "normals", "uvs", "colors")
-
-
-def _mesh_arrays(mesh) -> list:
-    """A mesh's arrays for the asset cache: a presence mask, then the arrays present."""
-    vals = [getattr(mesh, k) for k in _MESH_FIELDS]
-    return [np.array([v is not None for v in vals])] + [v for v in vals if v is not None]
-
-
-def _mesh_of(arrays, name):
-    from rasterizer.assets.meshes import Mesh
-    present, rest = arrays[0], list(arrays[1:])
-    vals = [rest.pop(0) if have else None for have in present]
-    return Mesh(*vals, name)
-
-
-def _tangents(model, m, n, stats):
-    """-> (world tangents (V, 4) float32, object-space tangents as computed)."""
-    from rasterizer.prepare.tangent_kernels import compute_tangents
-    given = getattr(m, "file_tangents", None)
-    if given is not None:                # the file's own (glTF TANGENT): taken as they are
-        return world_tangents(model, given), given
-    res = compute_tangents(m.positions, n, m.uvs, m.faces)
-    stats["tangent_fallback_vertices"] += int(res.fallback_vertices)
-    stats["tangent_degenerate_triangles"] += int(res.degenerate_triangles)
-    return world_tangents(model, res.tangents), res.tangents
-
-
-def world_tangents(model, tangents) -> np.ndarray:
-    """Object-space tangents (V, 4) -> unit world tangents, handedness kept (float32)."""
-    t = np.asarray(tangents).astype(np.float64)
-    tw = t[:, :3] @ model[:3, :3].T     # tangents are directions: the model matrix itself
-    ln = np.linalg.norm(tw, axis=1, keepdims=True)
-    tw = np.divide(tw, ln, out=np.zeros_like(tw), where=ln > 0)
-    return np.ascontiguousarray(np.concatenate([tw, t[:, 3:4]], axis=1), dtype=F32)
-
-
-def face_normals_of(positions, faces) -> np.ndarray:
-    """Unit face normals (F, 3) float32 of world positions (zero for degenerate faces), computed
-    by assets.prep_kernels.face_normals (the same bytes as core.transforms.face_normals_numpy,
-    its oracle)."""
-    from rasterizer.assets.prep_kernels import face_normals
-    return face_normals(positions, faces)
-
-
 def _cat(parts, width):
     if not parts:
         return None
@@ -411,13 +303,13 @@ def prepare(scene, aovs=()) -> PreparedScene:
         plans.append(plan_material(len(plans), mat, eff))
     stats = {"tessellated_triangles": 0, "tangent_fallback_vertices": 0,
              "tangent_degenerate_triangles": 0}
-    pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = _gather(
+    pos, nrm, fnm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = _gather(
         scene, plans, index, need, stats)
     positions = _cat(pos, 3) if pos else np.zeros((0, 3), F32)
     face_arr = (np.ascontiguousarray(np.concatenate(faces), dtype=np.int32) if faces
                 else np.zeros((0, 3), np.int32))
     normals = _cat(nrm, 3)
-    face_normals = face_normals_of(positions, face_arr) if normals is not None else None
+    face_normals = _cat(fnm, 3)          # per object (a face's normal is its vertices' alone)
     lights = scene.lights.points
     with np.errstate(over="ignore"):     # intensities beyond float32 become inf (shade caps them)
         light_int = np.ascontiguousarray([l.intensity for l in lights], dtype=F32).reshape(-1, 3)
@@ -435,8 +327,9 @@ def prepare(scene, aovs=()) -> PreparedScene:
 
 def _gather(scene, plans, index, need, stats):
     """Every object's world-space arrays (those the materials `need`), faces, per-triangle
-    material and object, normal matrix and ObjectRange, as lists in object order."""
-    pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = ([] for _ in range(11))
+    material and object, face normals, normal matrix and ObjectRange, as lists in object order."""
+    pos, nrm, fnm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges = (
+        [] for _ in range(12))
     base = 0
     for i, obj in enumerate(scene.objects):
         m = obj.mesh
@@ -448,57 +341,41 @@ def _gather(scene, plans, index, need, stats):
         if "color" in a and m.colors is None:
             raise RenderError(f"objects[{i}] ({obj.name}): material {obj.material.name!r} "
                               "uses vertex colours but the mesh has none")
-        model = obj.model
-        if plan.effects.displacement == "geometry":
-            # displaced in world space, so `scale` is in world units whatever the transform
-            m = _displace(obj, m, scene, stats)
-            model = np.eye(4)
-        with np.errstate(over="ignore", invalid="ignore"):
-            wp = transforms.transform_points(model, m.positions).astype(F32)
-        if not np.isfinite(wp).all():
-            raise RenderError(f"objects[{i}] ({obj.name}): world positions do not fit float32 "
-                              f"(|coordinate| <= {float(np.finfo(F32).max):.3g}): the mesh or "
-                              "its transform is too large")
-        pos.append(wp)
-        n = None
-        if "normal" in need or "tangent" in need:
-            n = m.normals
-            if n is None:
-                from rasterizer.assets.meshes import smooth_normals
-                n = smooth_normals(m.positions, m.faces)
+        o = object_arrays(i, obj, plan, need, scene)
+        baked = plan.effects.displacement == "geometry"
+        mf, muv, mcol = (o["faces"], o["uvs"], o["colors"]) if baked else (m.faces, m.uvs, m.colors)
+        nv, nf = len(o["positions"]), len(mf)
+        for k, v in zip(("tessellated_triangles", "tangent_fallback_vertices",
+                         "tangent_degenerate_triangles"), o["counts"]):
+            stats[k] += int(v)
+        pos.append(o["positions"])
         if "normal" in need:
-            nrm.append(transforms.transform_normals(model, n))
+            nrm.append(o["normals"])
+            fnm.append(o["face_normals"])
         if "uv" in need:
-            uv.append(m.uvs if m.uvs is not None else np.zeros((m.vertex_count, 2), F32))
+            uv.append(muv if muv is not None else np.zeros((nv, 2), F32))
         if "color" in need:
-            col.append(m.colors if m.colors is not None else np.zeros((m.vertex_count, 3), F32))
-        t_obj = None
+            col.append(mcol if mcol is not None else np.zeros((nv, 3), F32))
         if "tangent" in need:
-            if "tangent" in a:
-                tw, t_obj = _tangents(model, m, n, stats)
-                tan.append(tw)
-            else:
-                tan.append(np.zeros((m.vertex_count, 4), F32))
+            tan.append(o["tangents"] if o["tangents"] is not None else np.zeros((nv, 4), F32))
         if "uvlen" in need:
-            uvl.append(uv_lengths(pos[-1], m.uvs, m.faces) if "uvlen" in a
-                       else np.zeros((m.vertex_count, 2), F32))
-        faces.append(m.faces.astype(np.int64) + base)
-        tri_mat.append(np.full(m.triangle_count, plan.index, np.int32))
-        tri_obj.append(np.full(m.triangle_count, i, np.int32))
+            uvl.append(o["uvlen"] if o["uvlen"] is not None else np.zeros((nv, 2), F32))
+        faces.append(mf.astype(np.int64) + base)
+        tri_mat.append(np.full(nf, plan.index, np.int32))
+        tri_obj.append(np.full(nf, i, np.int32))
         obj_nmat.append(transforms.normal_matrix(obj.model))
         f0 = sum(len(f) for f in faces[:-1])
-        baked = plan.effects.displacement == "geometry"
         # the renderer's own copies of the object-space sources (the copy rule: a scene's
         # arrays changed after Renderer() never reach its frames, moved objects included)
-        ranges.append(ObjectRange(base, base + m.vertex_count, f0, f0 + m.triangle_count,
+        ranges.append(ObjectRange(base, base + nv, f0, f0 + nf,
                                   np.array(obj.model, dtype=np.float64),
                                   None if baked else m.positions.copy(),
-                                  None if baked or n is None else n.copy(),
-                                  None if baked or t_obj is None else t_obj.copy(),
-                                  None if m.uvs is None else m.uvs.copy(), m.faces.copy(),
+                                  None if o["n_obj"] is None else o["n_obj"].copy(),
+                                  None if o["t_obj"] is None else o["t_obj"].copy(),
+                                  None if muv is None else muv.copy(), mf.copy(),
                                   baked, "uvlen" in a))
-        base += m.vertex_count
-    return pos, nrm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges
+        base += nv
+    return pos, nrm, fnm, uv, col, tan, uvl, faces, tri_mat, tri_obj, obj_nmat, ranges
 
 
 # ----------------------------------------------------------------------------- moving objects
