@@ -113,20 +113,22 @@ def vertex_maps(state, w, pos, faces, fr):
 
 
 @njit(nogil=True, cache=True, error_model="numpy")
-def setup_maps(state, w, tab, pos, faces, fr, ent, counts, tile):
+def setup_maps(state, w, tab, pos, faces, fr, ent, counts, tile, order):
     """Phase 2, map k: the clipper for its crossing triangles (rows MI_CLIP0.. of the pass's
     clip arrays; slot map-local) and the entry offsets when some vertex is outside, then
     triangle setup of all its triangles (the setup stage of tab) into its entries (from
     MI_ENTRY0, room for every entry it can have) and the count pass into its tiles of counts
-    (from MI_TILE0). mo[k, MO_ENTRIES] <- its entries, est[k] <- their counts by status."""
+    (from MI_TILE0). mo[k, MO_ENTRIES] <- its entries, est[k] <- their counts by status.
+    order: the maps in the order they are handed out (dearest first)."""
     if not enter(state):
         return False
     m = fr.mi.shape[0]
     nf = faces.shape[0]
     while True:
-        k = fetch_add(state, NEXT, 1)
-        if k >= m:
+        i = fetch_add(state, NEXT, 1)
+        if i >= m:
             break
+        k = order[i]
         res = fr.mi[k, MI_RES]
         tiles_x = fr.mi[k, MI_TILES_X]
         t0 = fr.mi[k, MI_TILE0]
@@ -167,17 +169,18 @@ def setup_maps(state, w, tab, pos, faces, fr, ent, counts, tile):
 
 
 @njit(nogil=True, cache=True, error_model="numpy")
-def fill_maps(state, w, fr, ent, cursor, items, tile):
+def fill_maps(state, w, fr, ent, cursor, items, tile, order):
     """Phase 3, map k: the fill pass of its entries (global ids: its first entry MI_ENTRY0 on)
     into the pass's bins at cursor (its tiles from MI_TILE0; the prefix sum over the pass's
-    tiles, so the bins are one CSR, each in submission order)."""
+    tiles, so the bins are one CSR, each in submission order). order: as setup_maps'."""
     if not enter(state):
         return False
     m = fr.mi.shape[0]
     while True:
-        k = fetch_add(state, NEXT, 1)
-        if k >= m:
+        i = fetch_add(state, NEXT, 1)
+        if i >= m:
             break
+        k = order[i]
         res = fr.mi[k, MI_RES]
         tiles_x = fr.mi[k, MI_TILES_X]
         t0 = fr.mi[k, MI_TILE0]
@@ -235,12 +238,17 @@ def front_pass(pos, faces, maps, tile, workers, bufs):
                   B("estat", (ne,), np.int8), None)
     counts = B("counts", (int(t0[-1]),), np.int64)
     tab = stages.table_for([SETUP_FACES[False]])
-    call_parallel("maps.setup_maps", setup_maps, n, tab, pos, faces, fr, ent, counts, tile)
+    # the maps handed out dearest first (setup: by their entries' room, fill: by their bin
+    # references), so that no worker starts the dearest map last
+    call_parallel("maps.setup_maps", setup_maps, n, tab, pos, faces, fr, ent, counts, tile,
+                  np.argsort(-room, kind="stable").astype(np.int64))
     bin_off = np.zeros(counts.shape[0] + 1, np.int64)
     np.cumsum(counts, out=bin_off[1:])
     cursor = bin_off[:-1].copy()
     items = B("items", (int(bin_off[-1]),), np.int32)
-    call_parallel("maps.fill_maps", fill_maps, n, fr, ent, cursor, items, tile)
+    refs = bin_off[t0[1:]] - bin_off[t0[:-1]]
+    call_parallel("maps.fill_maps", fill_maps, n, fr, ent, cursor, items, tile,
+                  np.argsort(-refs, kind="stable").astype(np.int64))
     return fr, ent, bin_off, items, t0
 
 
