@@ -25,6 +25,7 @@ from numba import njit
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.stages import F32_1, F32_2, I64, I64_2
+from rasterizer.core.limits import WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT
 from rasterizer.tiles.shade import _reduce, _wrap_index
 
 F = np.float32
@@ -66,9 +67,9 @@ def footprint_walk(dudx, dvdx, dudy, dvdy, w, h, max_aniso):
     return n, math.log2(pmax / n), ex * pmax / w, ey * pmax / h
 
 
-@njit(fastmath=FASTMATH, **INTERNAL)
-def _bilinear_add(data, off, w, h, ch, ud, vd, wrap, wt, acc):
-    """acc[:3] += wt * the bilinear lookup at reduced (ud, vd) of the level at `off` (w x h)."""
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _bilinear(data, off, w, h, ch, c, ud, vd, wrap):
+    """Channel c of the bilinear lookup at reduced (ud, vd) of the level at `off` (w x h)."""
     x = F(ud) * F(w) - F(0.5)
     y = F(vd) * F(h) - F(0.5)
     xf = F(np.floor(x))
@@ -79,54 +80,68 @@ def _bilinear_add(data, off, w, h, ch, ud, vd, wrap, wt, acc):
     x1 = _wrap_index(np.int64(xf) + 1, w, wrap)
     y0 = h - 1 - _wrap_index(np.int64(yf), h, wrap)
     y1 = h - 1 - _wrap_index(np.int64(yf) + 1, h, wrap)
-    for cc in range(min(ch, 3)):
-        t00 = data[off + (y0 * w + x0) * ch + cc]
-        t10 = data[off + (y0 * w + x1) * ch + cc]
-        t01 = data[off + (y1 * w + x0) * ch + cc]
-        t11 = data[off + (y1 * w + x1) * ch + cc]
-        top = t00 + (t10 - t00) * fx
-        bot = t01 + (t11 - t01) * fx
-        acc[cc] += (top + (bot - top) * fy) * wt
+    t00 = data[off + (y0 * w + x0) * ch + c]
+    t10 = data[off + (y0 * w + x1) * ch + c]
+    t01 = data[off + (y1 * w + x0) * ch + c]
+    t11 = data[off + (y1 * w + x1) * ch + c]
+    top = t00 + (t10 - t00) * fx
+    bot = t01 + (t11 - t01) * fx
+    return top + (bot - top) * fy
 
 
-@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def sample_aniso_block(data, levels, l0, nlev, wrap, max_aniso, uv, duv, m, out, acc):
-    """Anisotropic lookups for uvs uv[:, :m] with uv derivatives duv (4, >= m) -> out[:, :m] (RGB);
-    mip levels l0 .. l0 + nlev - 1 of `levels` (float32 texels, data). acc (>= 3) float32:
-    scratch. Single-channel textures replicate to RGB."""
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _walk_taps(data, levels, l0, nlev, wrap, max_aniso, uv, duv, m, out):
+    """sample_aniso_block's loop, inlined once per wrap mode (a constant there, so that
+    _wrap_index and _reduce fold to that mode's arithmetic)."""
     ch = levels[l0, 3]
     w0, h0 = levels[l0, 1], levels[l0, 2]
+    c1, c2 = min(1, ch - 1), min(2, ch - 1)       # fewer than 3 channels: the last repeats
     for i in range(m):
         n, lod, su, sv = footprint_walk(duv[0, i], duv[1, i], duv[2, i], duv[3, i], w0, h0,
                                         max_aniso)
         lod = min(max(lod, 0.0), np.float64(nlev - 1))
         la = np.int64(np.floor(lod))
         lb = min(la + 1, nlev - 1)
-        tb = F(lod - la)
-        ta = F(1) - tb
+        ta = F(1) - F(lod - la)
+        tb = F(1) - ta
         offa, wa, ha = levels[l0 + la, 0], levels[l0 + la, 1], levels[l0 + la, 2]
         offb, wb, hb = levels[l0 + lb, 0], levels[l0 + lb, 1], levels[l0 + lb, 2]
-        acc[0] = F(0)
-        acc[1] = F(0)
-        acc[2] = F(0)
         u = np.float64(uv[0, i])
         v = np.float64(uv[1, i])
+        r = g = b = F(0)
         for t in range(n):
             s = (t + 0.5) / n - 0.5
             ud = _reduce(u + s * su, wrap)
             vd = _reduce(v + s * sv, wrap)
-            _bilinear_add(data, offa, wa, ha, ch, ud, vd, wrap, ta, acc)
+            r = r + _bilinear(data, offa, wa, ha, ch, 0, ud, vd, wrap) * ta
+            g = g + _bilinear(data, offa, wa, ha, ch, c1, ud, vd, wrap) * ta
+            b = b + _bilinear(data, offa, wa, ha, ch, c2, ud, vd, wrap) * ta
             if nlev > 1:
-                _bilinear_add(data, offb, wb, hb, ch, ud, vd, wrap, F(1) - ta, acc)
+                r = r + _bilinear(data, offb, wb, hb, ch, 0, ud, vd, wrap) * tb
+                g = g + _bilinear(data, offb, wb, hb, ch, c1, ud, vd, wrap) * tb
+                b = b + _bilinear(data, offb, wb, hb, ch, c2, ud, vd, wrap) * tb
         inv = F(1) / F(n)
-        for cc in range(min(ch, 3)):
-            out[cc, i] = acc[cc] * inv
-        for cc in range(ch, 3):           # fewer than 3 channels: the last one repeats
-            out[cc, i] = out[ch - 1, i]
+        out[0, i] = r * inv
+        out[1, i] = g * inv
+        out[2, i] = b * inv
+
+
+@njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
+def sample_aniso_block(data, levels, l0, nlev, wrap, max_aniso, uv, duv, m, out):
+    """Anisotropic lookups for uvs uv[:, :m] with uv derivatives duv (4, >= m) -> out[:, :m] (RGB);
+    mip levels l0 .. l0 + nlev - 1 of `levels` (float32 texels, data). Single-channel textures
+    replicate to RGB. One scalar loop (its texel gathers keep LLVM from vectorizing it), with
+    the bilinear lookups inlined and the wrap mode a constant in each of three copies."""
+    if wrap == WRAP_REPEAT:
+        _walk_taps(data, levels, l0, nlev, WRAP_REPEAT, max_aniso, uv, duv, m, out)
+    elif wrap == WRAP_MIRROR:
+        _walk_taps(data, levels, l0, nlev, WRAP_MIRROR, max_aniso, uv, duv, m, out)
+    else:
+        _walk_taps(data, levels, l0, nlev, WRAP_CLAMP, max_aniso, uv, duv, m, out)
 
 
 S_SAMPLE_ANISO = st.declare("aniso.sample_aniso_block", sample_aniso_block,
-                            (F32_1, I64_2, I64, I64, I64, I64, F32_2, F32_2, I64, F32_2, F32_1))
+                            (F32_1, I64_2, I64, I64, I64, I64, F32_2, F32_2, I64, F32_2))
 
 
 @njit(cache=True, error_model="numpy")
@@ -146,6 +161,5 @@ def sample_batch(data, levels, uv, duv, wrap, max_aniso, out):
     uv = np.ascontiguousarray(uv, dtype=F) if n else np.zeros((2, 1), F)
     d = np.ascontiguousarray(duv, dtype=F) if n else np.zeros((4, 1), F)
     sample_aniso_block(np.ascontiguousarray(data, dtype=F), np.ascontiguousarray(levels, np.int64),
-                       0, levels.shape[0], int(wrap), int(max_aniso), uv, d, n, res,
-                       np.zeros(3, F))
+                       0, levels.shape[0], int(wrap), int(max_aniso), uv, d, n, res)
     out[:, :n] = res[:, :n]

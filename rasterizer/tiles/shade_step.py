@@ -200,7 +200,7 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     taps = BI[I_TAPS:I_TAPS + 4]
     if filt == FILTER_ANISOTROPIC:        # float32 mip chain, always with uv derivatives
         invoke(tab, S_SAMPLE_ANISO, (mats.atlas_f, levels, l0, nl, wrap, tex_i[ti, TI_ANISO], uv,
-                                     duv, m, out, wts[0]))
+                                     duv, m, out))
     elif lr >= 0:
         invoke(tab, S_SAMPLE_U8, (mats.atlas_u8, mats.luts[lr], levels, l0, nl, filt, wrap, uv, duv,
                                   use_duv, m, out, taps, wts, BI[I_LEV]))
