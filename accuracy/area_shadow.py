@@ -122,7 +122,8 @@ def kernel_diffuse(renderer, pos, n, tri, eye):
     f = np.ascontiguousarray(tri, np.int64)
     e = np.asarray(eye, f32)
     rgb = np.zeros((3, m), f32)
-    shade_area(m, P, N, f, fn, np.ones((3, m), f32), None, f32(1), tab, e, smap, sinfo, rgb)
+    shade_area(m, P, N, f, fn, np.ones((3, m), f32), None, f32(1), tab, e, smap, sinfo,
+               np.zeros((12, m), f32), rgb)
     return rgb[0].astype(np.float64)
 
 

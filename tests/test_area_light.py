@@ -114,6 +114,45 @@ def test_kernel_matches_its_float64_twin():
             assert np.allclose(s, s64, rtol=2e-4, atol=1e-6 * max(1.0, s64.max()))
 
 
+def test_a_sample_shades_the_same_alone_and_in_a_block():
+    """shade_area's vectorized passes (diffuse, specular) and its scalar loop for the clipped
+    rest give each sample the same bits whether it is shaded in a block of 512 (the vector
+    body) or alone (the scalar remainder), lights in front of, behind and beside the points,
+    normals all round (clipped and unclipped polygons), shininess 0 to 1e4, ks or not."""
+    from rasterizer.tiles.area_light import shade_area
+    from rasterizer.tiles.lighting import light_table
+    f32 = np.float32
+    rng = np.random.default_rng(5)
+    lights = rz.Lights(areas=[_light(position=[0.3, 1.2, -0.2], size=[3.0, 2.0]),
+                              _light(position=[-2.0, 0.3, 1.0], normal=[1.0, 0.0, -0.3],
+                                     size=[1.0, 3.0]),
+                              _light(position=[0.5, 0.4, 0.0], normal=[0.0, 1.0, 0.2],
+                                     size=[0.5, 0.5], two_sided=True)])
+    tab = light_table(lights, [-1, -1, -1])
+    m = 512
+    pos = rng.uniform(-3, 3, (3, m)).astype(f32)
+    nrm = rng.normal(size=(3, m)).astype(f32)
+    nrm[:, :m // 2] = [[0.0], [1.0], [0.0]]              # a floor: mostly unclipped polygons
+    pos[1, :m // 2] = 0.0
+    nrm[:, 7] = 0.0                                     # an unusable normal
+    kd = rng.uniform(0, 1, (3, m)).astype(f32)
+    eye = np.array([0.0, 3.0, 9.0], f32)
+    for p in (0.0, 20.0, 1e4):
+        for ks in (None, np.array([0.3, 0.4, 0.5], f32)):
+            block = np.full((3, m), 0.1, f32)
+            shade_area(m, pos, nrm, None, None, kd, ks, f32(p), tab, eye, None, None,
+                       np.zeros((12, m), f32), block)
+            alone = np.full((3, m), 0.1, f32)
+            for k in range(m):
+                one = alone[:, k:k + 1].copy()
+                shade_area(1, pos[:, k:k + 1].copy(), nrm[:, k:k + 1].copy(), None, None,
+                           kd[:, k:k + 1].copy(), ks, f32(p), tab, eye, None, None,
+                           np.zeros((12, 1), f32), one)
+                alone[:, k] = one[:, 0]
+            assert np.array_equal(block, alone), (p, ks is None)
+            assert np.isfinite(block).all() and (block > 0.1).any()
+
+
 def test_horizon_clipping_and_grazing_lights_match_monte_carlo():
     """Lights standing on the floor (half below a tilted surface's horizon) and one seen at
     grazing incidence: the exact diffuse integral equals the converged Monte Carlo estimate."""

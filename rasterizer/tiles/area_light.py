@@ -103,10 +103,11 @@ def _edge_v(ax, ay, az, bx, by, bz, nx, ny, nz):
 def _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz, nx, ny, nz):
     """Whether every corner of the quad (relative corners as in shade_area) is above the
     horizon n·a >= 0: the diffuse polygon needs no clipping."""
-    return ((dx - wx - hx) * nx + (dy - wy - hy) * ny + (dz - wz - hz) * nz >= 0.0
-            and (dx - wx + hx) * nx + (dy - wy + hy) * ny + (dz - wz + hz) * nz >= 0.0
-            and (dx + wx + hx) * nx + (dy + wy + hy) * ny + (dz + wz + hz) * nz >= 0.0
-            and (dx + wx - hx) * nx + (dy + wy - hy) * ny + (dz + wz - hz) * nz >= 0.0)
+    # & rather than `and`: short-circuit branches keep LLVM from vectorizing diffuse_pass
+    return (((dx - wx - hx) * nx + (dy - wy - hy) * ny + (dz - wz - hz) * nz >= 0.0)
+            & ((dx - wx + hx) * nx + (dy - wy + hy) * ny + (dz - wz + hz) * nz >= 0.0)
+            & ((dx + wx + hx) * nx + (dy + wy + hy) * ny + (dz + wz + hz) * nz >= 0.0)
+            & ((dx + wx - hx) * nx + (dy + wy - hy) * ny + (dz + wz - hz) * nz >= 0.0))
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -131,8 +132,8 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
         usable = n2 > 1e-30
         ni = 1.0 / math.sqrt(n2 if usable else 1.0)
         nx, ny, nz = nx * ni, ny * ni, nz * ni
-        good = side > 0.0 and usable and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
-                                                    nx, ny, nz)
+        good = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                  nx, ny, nz)
         a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
         a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
         a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
@@ -150,6 +151,126 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
         rgb[2, k] = r2 if good else rgb[2, k]
         left += 0 if good else 1
     return left
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def f64_row(blk, r):
+    """Row r of float64s (the float32 rows 2r, 2r + 1) of the (12, >= m) block scratch blk."""
+    return blk[2 * r:2 * r + 2].reshape(2 * blk.shape[1]).view(np.float64)
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _unit_nv(k, pos, nrm, ex, ey, ez):
+    """Sample k's float64 position, unit normal (whether usable: |n|² > 1e-30) and unit view
+    direction (0 at the eye), as shade_area's loop computes them."""
+    px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+    nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+    n2 = nx * nx + ny * ny + nz * nz
+    usable = n2 > 1e-30
+    ni = 1.0 / math.sqrt(n2 if usable else 1.0)
+    vx, vy, vz = ex - px, ey - py, ez - pz
+    vl = math.sqrt(vx * vx + vy * vy + vz * vz)
+    vok = vl > 1e-30
+    vi = 1.0 / (vl if vok else 1.0)
+    vi = vi if vok else 0.0
+    return (px, py, pz, nx * ni, ny * ni, nz * ni, usable, vx * vi, vy * vi, vz * vi)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _ltc_prepass(m, pos, nrm, eye, j0, j1, wp, blk):
+    """The scalar part of specular_pass: each sample's fit-table entry (acos, exp, the table's
+    gathers) -> float64 rows 0-4 of blk (m00, m02, m11, m20, norm)."""
+    M00, M02, M11, M20, NRM = (f64_row(blk, 0), f64_row(blk, 1), f64_row(blk, 2),
+                               f64_row(blk, 3), f64_row(blk, 4))
+    ex, ey, ez = eye[0], eye[1], eye[2]
+    for k in range(m):
+        _, _, _, nx, ny, nz, usable, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
+        cv = vx * nx + vy * ny + vz * nz
+        if usable and cv == cv:
+            M00[k], M02[k], M11[k], M20[k], NRM[k] = ltc_lookup(cv, j0, j1, wp)
+        else:                               # specular_pass leaves these to shade_area
+            M00[k] = M02[k] = M11[k] = M20[k] = NRM[k] = 0.0
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _up(x, y, z):
+    # clipped_sum's horizon test n·a >= 0 for n = (0, 0, 1), written as it evaluates there
+    return x * 0.0 + y * 0.0 + z * 1.0 >= 0.0
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, add, blk, rgb):
+    """The LTC specular term of area light row L for the samples whose transformed polygon
+    needs no clipping (in front of the light, a usable normal, every corner at z >= 0): the
+    arithmetic of shade_area's loop in one branch-free loop LLVM vectorizes (the tangent
+    frame's fallback and the degenerate edges as selects, atan2_pos for libm's atan2), after
+    a scalar pre-pass for the fit table. Float64 row 5 of blk <- 2 where it added the term to
+    rgb (add, and diffuse_pass did the sample's diffuse term: the same order of additions as
+    shade_area), 1 where it only stored the term, float32, in float64 row 0 (the shadowed
+    variant scales it, and shade_area adds it after a diffuse term of its own), else 0."""
+    _ltc_prepass(m, pos, nrm, eye, j0, j1, wp, blk)
+    M00, M02, M11, M20, NRM, FLAG = (f64_row(blk, 0), f64_row(blk, 1), f64_row(blk, 2),
+                                     f64_row(blk, 3), f64_row(blk, 4), f64_row(blk, 5))
+    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
+    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
+    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
+    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    two = L[LX_TWO_SIDED] != F(0)
+    I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
+    ks0, ks1, ks2 = ks[0], ks[1], ks[2]
+    ex, ey, ez = eye[0], eye[1], eye[2]     # (read in the loop, they would keep it scalar)
+    for k in range(m):
+        px, py, pz, nx, ny, nz, usable, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
+        dx, dy, dz = cx - px, cy - py, cz - pz
+        side = -(dx * lnx + dy * lny + dz * lnz)
+        front = (side > 0.0) | (two & (side < 0.0))
+        dgood = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                   nx, ny, nz)
+        cv = vx * nx + vy * ny + vz * nz
+        tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
+        t2 = tx * tx + ty * ty + tz * tz
+        sg = 1.0 if nz >= 0.0 else -1.0       # the tangent when v is along n (shade_area's)
+        a = -1.0 / (sg + nz)
+        fx, fy, fz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
+        along = not t2 > 1e-24
+        tx, ty, tz = (fx if along else tx), (fy if along else ty), (fz if along else tz)
+        t2 = fx * fx + fy * fy + fz * fz if along else t2
+        ti = 1.0 / math.sqrt(t2)
+        tx, ty, tz = tx * ti, ty * ti, tz * ti
+        bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        m00, m02, m11, m20 = M00[k], M02[k], M11[k], M20[k]
+        a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
+        a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
+        a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
+        a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
+        l0x, l0y, l0z = (a0x * tx + a0y * ty + a0z * tz, a0x * bx + a0y * by + a0z * bz,
+                         a0x * nx + a0y * ny + a0z * nz)
+        l1x, l1y, l1z = (a1x * tx + a1y * ty + a1z * tz, a1x * bx + a1y * by + a1z * bz,
+                         a1x * nx + a1y * ny + a1z * nz)
+        l2x, l2y, l2z = (a2x * tx + a2y * ty + a2z * tz, a2x * bx + a2y * by + a2z * bz,
+                         a2x * nx + a2y * ny + a2z * nz)
+        l3x, l3y, l3z = (a3x * tx + a3y * ty + a3z * tz, a3x * bx + a3y * by + a3z * bz,
+                         a3x * nx + a3y * ny + a3z * nz)
+        w0x, w0y, w0z = m00 * l0x + m02 * l0z, m11 * l0y, m20 * l0x + l0z
+        w1x, w1y, w1z = m00 * l1x + m02 * l1z, m11 * l1y, m20 * l1x + l1z
+        w2x, w2y, w2z = m00 * l2x + m02 * l2z, m11 * l2y, m20 * l2x + l2z
+        w3x, w3y, w3z = m00 * l3x + m02 * l3z, m11 * l3y, m20 * l3x + l3z
+        good = (front & usable & (cv == cv) & _up(w0x, w0y, w0z) & _up(w1x, w1y, w1z)
+                & _up(w2x, w2y, w2z) & _up(w3x, w3y, w3z))
+        t = (_edge_v(w0x, w0y, w0z, w1x, w1y, w1z, 0.0, 0.0, 1.0)
+             + _edge_v(w1x, w1y, w1z, w2x, w2y, w2z, 0.0, 0.0, 1.0)
+             + _edge_v(w2x, w2y, w2z, w3x, w3y, w3z, 0.0, 0.0, 1.0)
+             + _edge_v(w3x, w3y, w3z, w0x, w0y, w0z, 0.0, 0.0, 1.0))
+        sp = F(NRM[k] * abs(t) * INV_2PI)
+        put = good & add & dgood
+        r0 = min(rgb[0, k] + ks0 * min(I0 * sp, F(1e30)), F(1e37))
+        r1 = min(rgb[1, k] + ks1 * min(I1 * sp, F(1e30)), F(1e37))
+        r2 = min(rgb[2, k] + ks2 * min(I2 * sp, F(1e30)), F(1e37))
+        rgb[0, k] = r0 if put else rgb[0, k]
+        rgb[1, k] = r1 if put else rgb[1, k]
+        rgb[2, k] = r2 if put else rgb[2, k]
+        M00[k] = np.float64(sp)
+        FLAG[k] = 2.0 if put else (1.0 if good else 0.0)
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -299,11 +420,13 @@ def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, spec, L, 
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, rgb):
+def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, blk,
+               rgb):
     """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
     (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
     (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
-    scaled by soft_visibility (f: each sample's triangle, face_normals[f] its geometric normal)."""
+    scaled by soft_visibility (f: each sample's triangle, face_normals[f] its geometric normal).
+    blk (12, >= m) float32: scratch (specular_pass's)."""
     j0, j1, wp = shininess_row(shininess)
     pw = np.float64(shininess)
     for j in range(lights.shape[0]):
@@ -327,6 +450,9 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
         if not soft:
             if diffuse_pass(m, pos, nrm, kd, L, rgb) == 0 and ks is None:
                 continue                    # every sample done
+        if ks is not None:
+            specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, not soft, blk, rgb)
+        SPEC, FLAG = f64_row(blk, 0), f64_row(blk, 5)
         for k in range(m):
             px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
             dx, dy, dz = cx - px, cy - py, cz - pz
@@ -346,6 +472,9 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                  dx + wx - hx, dy + wy - hy, dz + wz - hz)
             done = not soft and side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
                                                           nx, ny, nz)   # diffuse_pass's
+            sflag = FLAG[k] if ks is not None else 0.0          # specular_pass's
+            if done and (ks is None or sflag == 2.0):
+                continue
             e = F(0) if done else F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
             vs = F(1)
             if soft:
@@ -361,7 +490,12 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
-            if ks is not None:
+            if ks is not None and sflag == 1.0:
+                s = F(SPEC[k]) * vs
+                rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
+                rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
+                rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
+            elif ks is not None:
                 vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
                 vl = math.sqrt(vx * vx + vy * vy + vz * vz)
                 vi = 1.0 / vl if vl > 1e-30 else 0.0
@@ -407,8 +541,8 @@ def _put(w, i, x, y, z):
 _ARGS = (I64, F32_2, F32_2)
 _SOFT = (I64_1, F32_2)
 _TAIL = (F32, F32_2, F32_1)
-_MAPS = (F32_1, F64_2, F32_2)
-_HARD = (NONE, NONE, F32_2)
+_MAPS = (F32_1, F64_2, F32_2, F32_2)
+_HARD = (NONE, NONE, F32_2, F32_2)
 S_AREA = st.declare("area_light.shade_area", shade_area,
                     _ARGS + (NONE, NONE, F32_2, F32_1) + _TAIL + _HARD)
 S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area,

@@ -391,17 +391,17 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
     if areas and soft and smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_AREA_SOFT, (m, pos, nrm, f, face_normals, kd, ks, shin, lights, eye,
-                                         smap, sinfo, rgb))
+                                         smap, sinfo, blk, rgb))
         else:
             st.invoke(tab, S_AREA_DIFFUSE_SOFT, (m, pos, nrm, f, face_normals, kd, None, shin,
-                                                 lights, eye, smap, sinfo, rgb))
+                                                 lights, eye, smap, sinfo, blk, rgb))
     elif areas:
         if specular:
             st.invoke(tab, S_AREA, (m, pos, nrm, None, None, kd, ks, shin, lights, eye, None,
-                                    None, rgb))
+                                    None, blk, rgb))
         else:
             st.invoke(tab, S_AREA_DIFFUSE, (m, pos, nrm, None, None, kd, None, shin, lights, eye,
-                                            None, None, rgb))
+                                            None, None, blk, rgb))
 
 
 # the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
