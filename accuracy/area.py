@@ -110,17 +110,17 @@ def kernel_terms(light, pos, n, v, shininess):
     ones = np.ones((3, m), f32)
     # the eye one unit along v from each point: the kernel takes one eye per call
     out = np.zeros((2, m))
-    blk = np.zeros((12, 1), f32)
+    blk, ab = np.zeros((12, 1), f32), np.zeros((32, 1), f32)
     for i in range(m):
         eye = (np.asarray(pos[i]) + np.asarray(v[i])).astype(f32)
         rgb = np.zeros((3, 1), f32)
         shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), None, None, ones[:, :1].copy(),
-                   None, f32(shininess), tab, eye, None, None, blk, rgb)
+                   None, f32(shininess), tab, eye, None, None, blk, ab, rgb)
         out[0, i] = rgb[0, 0]
         rgb2 = np.zeros((3, 1), f32)
         shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), None, None,
                    np.zeros((3, 1), f32), np.ones(3, f32), f32(shininess), tab, eye, None, None,
-                   blk, rgb2)
+                   blk, ab, rgb2)
         out[1, i] = rgb2[0, 0]
     return out[0], out[1]
 

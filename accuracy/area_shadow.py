@@ -123,7 +123,7 @@ def kernel_diffuse(renderer, pos, n, tri, eye):
     e = np.asarray(eye, f32)
     rgb = np.zeros((3, m), f32)
     shade_area(m, P, N, f, fn, np.ones((3, m), f32), None, f32(1), tab, e, smap, sinfo,
-               np.zeros((12, m), f32), rgb)
+               np.zeros((12, m), f32), np.zeros((32, m), f32), rgb)
     return rgb[0].astype(np.float64)
 
 

@@ -80,7 +80,7 @@ class AreaShadow:
     of cells of the rectangle (perspective maps looking along its normal, fitted to the scene;
     twice as many for a two-sided light), each looked up with the bilinear 2x2 filter and the
     bias of Shadow, averaged with the weights of the light's diffuse and specular integrands
-    (rasterizer.tiles.area_light.soft_visibility): the exact unshadowed terms times the share
+    (rasterizer.tiles.area_light.soft_pass): the exact unshadowed terms times the share
     the maps see lit. More maps: smoother penumbrae (n = 1 is the hard shadow of the centre)."""
     maps: int = key(Int(1, MAX_AREA_SHADOW_MAPS), 4,
                     "n: an n x n grid of shadow maps over the rectangle (n² maps)")

@@ -342,91 +342,137 @@ def shininess_row(p):
     return j0, j0 + 1, s - j0
 
 
-@njit(fastmath=FASTMATH, **INTERNAL)
-def map_lit(x, y, z, cos_t, row, bias0, slope, smap):
-    """The bilinear 2x2 lit share of world point (x, y, z) (float64) in the perspective map of
-    shadow-table row `row`; 1 outside the map's frustum."""
-    cw = row[12] * x + row[13] * y + row[14] * z + row[15]
-    if not cw > 0.0:
-        return F(1)
-    res = np.int64(row[SM_RES])
-    resf = np.float64(res)
-    u = ((row[0] * x + row[1] * y + row[2] * z + row[3]) / cw * 0.5 + 0.5) * resf
-    v = (0.5 - (row[4] * x + row[5] * y + row[6] * z + row[7]) / cw * 0.5) * resf
-    if not (u >= 0.0 and u < resf and v >= 0.0 and v < resf):
-        return F(1)
-    d = row[SM_DEPTH] * x + row[SM_DEPTH + 1] * y + row[SM_DEPTH + 2] * z + row[SM_DEPTH + 3]
-    ref = bias_ref(cos_t, d, row[SM_TEXEL_A], row[SM_TEXEL_B], bias0, slope)
-    return pcf_bilinear(u, v, res, np.int64(row[SM_OFFSET]), ref, smap)
+_bias_ref = njit(fastmath=FASTMATH, inline="always", **INTERNAL)(bias_ref.py_func)
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, spec, L, smap, sinfo):
-    """(diffuse, specular) lit shares in [0, 1] of shading point x = (px, py, pz) (float64; n its
-    unit normal, g its geometric normal, v the unit view direction, p the shininess) under area
-    light row L: the n x n maps of L (rendered from the centres y_i of an n x n grid of cells of
-    the rectangle, looking along its normal; the back side's n x n follow for a two-sided light),
-    each looked up with the bilinear 2x2 filter, averaged with the weights of the integrands the
-    unshadowed terms integrate,
-        w_i = max(0, n·l_i) |n_L·l_i| / r_i²  (diffuse),  max(0, n·h_i)^p [n·l_i > 0] |n_L·l_i| / r_i²
-    (specular; without spec: the diffuse share), l_i = (y_i - x)/r_i, h_i = normalize(l_i + v).
-    So the shadowed term is the exact unshadowed one times the share of its integrand the maps
-    see lit (a ratio estimator; its error is the accuracy study's). A point no cell reaches
-    (every weight 0) takes the share weighted by |n_L·l_i| / r_i² alone."""
-    n = np.int64(L[LX_AREA_MAPS])
+def _cell_geometry(m, pos, nrm, eye, L, row, su, sv, back, spec, bias0, slope, ab):
+    """Cell (su, sv) of soft_pass, the branch-free part (LLVM vectorizes it): per sample the
+    direction to the cell's centre, its weights and the map lookup's texel position and
+    reference depth -> ab's float64 rows U, V, REF, IN (0: no weight, 1: outside the map, so
+    lit; 2: look up), G, NDL, CH; only samples on side `back` (the back side's maps) count."""
+    U, V, REF, IN, G, NDL, CH = (f64_row(ab, 0), f64_row(ab, 1), f64_row(ab, 2), f64_row(ab, 3),
+                                 f64_row(ab, 4), f64_row(ab, 5), f64_row(ab, 6))
+    GX, GY, GZ = f64_row(ab, 13), f64_row(ab, 14), f64_row(ab, 15)
     cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
     lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
     wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
     hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
-    m0 = np.int64(L[LX_SHADOW])
-    if (px - cx) * lnx + (py - cy) * lny + (pz - cz) * lnz < 0.0:
-        m0 += n * n                         # behind a two-sided light: the back side's maps
+    ex, ey, ez = eye[0], eye[1], eye[2]
+    q0, q1, q2, q3, q4, q5, q6, q7 = row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7]
+    q12, q13, q14, q15 = row[12], row[13], row[14], row[15]
+    d0, d1, d2, d3 = row[SM_DEPTH], row[SM_DEPTH + 1], row[SM_DEPTH + 2], row[SM_DEPTH + 3]
+    ta, tb = row[SM_TEXEL_A], row[SM_TEXEL_B]
+    resf = np.float64(np.int64(row[SM_RES]))
+    for k in range(m):
+        px, py, pz, nx, ny, nz, _, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
+        behind = (px - cx) * lnx + (py - cy) * lny + (pz - cz) * lnz < 0.0
+        lx = cx + su * wx + sv * hx - px
+        ly = cy + su * wy + sv * hy - py
+        lz = cz + su * wz + sv * hz - pz
+        r2 = lx * lx + ly * ly + lz * lz
+        ok = (r2 > 1e-300) & (behind == back)
+        ri = 1.0 / math.sqrt(r2 if ok else 1.0)
+        lx, ly, lz = lx * ri, ly * ri, lz * ri
+        G[k] = abs(lx * lnx + ly * lny + lz * lnz) * ri * ri
+        NDL[k] = nx * lx + ny * ly + nz * lz
+        cos_t = abs(GX[k] * lx + GY[k] * ly + GZ[k] * lz)
+        cw = q12 * px + q13 * py + q14 * pz + q15
+        u = ((q0 * px + q1 * py + q2 * pz + q3) / cw * 0.5 + 0.5) * resf
+        v = (0.5 - (q4 * px + q5 * py + q6 * pz + q7) / cw * 0.5) * resf
+        inside = (cw > 0.0) & (u >= 0.0) & (u < resf) & (v >= 0.0) & (v < resf)
+        U[k], V[k] = u, v
+        REF[k] = _bias_ref(cos_t, d0 * px + d1 * py + d2 * pz + d3, ta, tb, bias0, slope)
+        IN[k] = (2.0 if inside else 1.0) if ok else 0.0
+        if spec:
+            hx_, hy_, hz_ = lx + vx, ly + vy, lz + vz
+            hl = math.sqrt(hx_ * hx_ + hy_ * hy_ + hz_ * hz_)
+            hok = hl > 1e-30
+            ch = (nx * hx_ + ny * hy_ + nz * hz_) / (hl if hok else 1.0)
+            CH[k] = ch if hok else 0.0
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _cell_taps(m, row, p, spec, smap, ab):
+    """Cell of soft_pass, the scalar part: the map's 2x2 taps (gathers) and the specular
+    weight's pow, summed into ab's float64 rows S0, T0, SD, TD, SS, TS."""
+    U, V, REF, IN, G, NDL, CH = (f64_row(ab, 0), f64_row(ab, 1), f64_row(ab, 2), f64_row(ab, 3),
+                                 f64_row(ab, 4), f64_row(ab, 5), f64_row(ab, 6))
+    S0, T0, SD, TD, SS, TS = (f64_row(ab, 7), f64_row(ab, 8), f64_row(ab, 9), f64_row(ab, 10),
+                              f64_row(ab, 11), f64_row(ab, 12))
+    res, off = np.int64(row[SM_RES]), np.int64(row[SM_OFFSET])
+    for k in range(m):
+        if IN[k] == 0.0:
+            continue
+        vis = 1.0
+        if IN[k] == 2.0:
+            vis = np.float64(pcf_bilinear(U[k], V[k], res, off, F(REF[k]), smap))
+        g = G[k]
+        ndl = NDL[k]
+        S0[k] += g * vis
+        T0[k] += g
+        if ndl > 0.0:
+            SD[k] += ndl * g * vis
+            TD[k] += ndl * g
+            if spec:
+                ws = math.pow(max(CH[k], 0.0), p) * g
+                SS[k] += ws * vis
+                TS[k] += ws
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def soft_pass(m, pos, nrm, f, face_normals, eye, p, spec, L, smap, sinfo, ab):
+    """The (diffuse, specular) lit shares in [0, 1] of samples :m under area light row L ->
+    float32 values in ab's float64 rows 7 and 8 (ab: (32, >= m) float32 scratch; f: each
+    sample's triangle, face_normals[f] its geometric normal; p the shininess). The n x n maps
+    of L (rendered from the centres y_i of an n x n grid of cells of the rectangle, looking
+    along its normal; the back side's n x n follow for a two-sided light, used by the points
+    behind it) are each looked up with the bilinear 2x2 filter and averaged with the weights of
+    the integrands the unshadowed terms integrate,
+        w_i = max(0, n·l_i) |n_L·l_i| / r_i²  (diffuse),  max(0, n·h_i)^p [n·l_i > 0] |n_L·l_i| / r_i²
+    (specular; without spec: the diffuse share), l_i = (y_i - x)/r_i, h_i = normalize(l_i + v).
+    So the shadowed term is the exact unshadowed one times the share of its integrand the maps
+    see lit (a ratio estimator; its error is the accuracy study's). A point no cell reaches
+    (every weight 0) takes the share weighted by |n_L·l_i| / r_i² alone. Cell by cell over the
+    block (a vectorized loop for the geometry, a scalar one for the taps); each sample sums its
+    cells in the order a per-sample loop would."""
+    S0, T0, SD, TD, SS, TS = (f64_row(ab, 7), f64_row(ab, 8), f64_row(ab, 9), f64_row(ab, 10),
+                              f64_row(ab, 11), f64_row(ab, 12))
+    GX, GY, GZ = f64_row(ab, 13), f64_row(ab, 14), f64_row(ab, 15)
+    for k in range(m):
+        g = f[k]
+        GX[k], GY[k], GZ[k] = face_normals[g, 0], face_normals[g, 1], face_normals[g, 2]
+        S0[k] = T0[k] = SD[k] = TD[k] = SS[k] = TS[k] = 0.0
+    n = np.int64(L[LX_AREA_MAPS])
     bias0 = np.float64(L[LX_BIAS])
     slope = np.float64(L[LX_SLOPE]) * 1.5    # the bilinear filter's reach, 1.5 texels
-    sd = td = s0 = t0 = ss = ts = 0.0
     inv_n = 1.0 / np.float64(n)
-    for a in range(n):
-        su = (2.0 * a + 1.0) * inv_n - 1.0
-        for b in range(n):
-            sv = (2.0 * b + 1.0) * inv_n - 1.0
-            lx = cx + su * wx + sv * hx - px
-            ly = cy + su * wy + sv * hy - py
-            lz = cz + su * wz + sv * hz - pz
-            r2 = lx * lx + ly * ly + lz * lz
-            if not r2 > 1e-300:
-                continue
-            ri = 1.0 / math.sqrt(r2)
-            lx, ly, lz = lx * ri, ly * ri, lz * ri
-            g = abs(lx * lnx + ly * lny + lz * lnz) * ri * ri
-            ndl = nx * lx + ny * ly + nz * lz
-            cos_t = abs(gx * lx + gy * ly + gz * lz)
-            vis = np.float64(map_lit(px, py, pz, cos_t, sinfo[m0 + a * n + b], bias0, slope,
-                                     smap))
-            s0 += g * vis
-            t0 += g
-            if ndl > 0.0:
-                sd += ndl * g * vis
-                td += ndl * g
-                if spec:
-                    hx_, hy_, hz_ = lx + vx, ly + vy, lz + vz
-                    hl = math.sqrt(hx_ * hx_ + hy_ * hy_ + hz_ * hz_)
-                    ch = (nx * hx_ + ny * hy_ + nz * hz_) / hl if hl > 1e-30 else 0.0
-                    ws = math.pow(max(ch, 0.0), p) * g
-                    ss += ws * vis
-                    ts += ws
-    vd = sd / td if td > 0.0 else (s0 / t0 if t0 > 0.0 else 1.0)
-    vs = ss / ts if ts > 0.0 else vd
-    return F(vd), F(vs)
+    for side in range(2 if L[LX_TWO_SIDED] != F(0) else 1):
+        m0 = np.int64(L[LX_SHADOW]) + side * n * n
+        for a in range(n):
+            su = (2.0 * a + 1.0) * inv_n - 1.0
+            for b in range(n):
+                sv = (2.0 * b + 1.0) * inv_n - 1.0
+                row = sinfo[m0 + a * n + b]
+                _cell_geometry(m, pos, nrm, eye, L, row, su, sv, side == 1, spec, bias0, slope,
+                               ab)
+                _cell_taps(m, row, p, spec, smap, ab)
+    for k in range(m):
+        sd, td, s0, t0, ss, ts = SD[k], TD[k], S0[k], T0[k], SS[k], TS[k]
+        vd = sd / td if td > 0.0 else (s0 / t0 if t0 > 0.0 else 1.0)
+        vs = ss / ts if ts > 0.0 else vd
+        S0[k] = np.float64(F(vd))
+        T0[k] = np.float64(F(vs))
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
 def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, blk,
-               rgb):
+               ab, rgb):
     """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
     (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
     (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
-    scaled by soft_visibility (f: each sample's triangle, face_normals[f] its geometric normal).
-    blk (12, >= m) float32: scratch (specular_pass's)."""
+    scaled by soft_pass's shares (f: each sample's triangle, face_normals[f] its geometric
+    normal). blk (12, >= m) and ab (32, >= m) float32: scratch (specular_pass's, soft_pass's)."""
     j0, j1, wp = shininess_row(shininess)
     pw = np.float64(shininess)
     for j in range(lights.shape[0]):
@@ -452,7 +498,9 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 continue                    # every sample done
         if ks is not None:
             specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, not soft, blk, rgb)
-        SPEC, FLAG = f64_row(blk, 0), f64_row(blk, 5)
+        if soft:
+            soft_pass(m, pos, nrm, f, face_normals, eye, pw, ks is not None, L, smap, sinfo, ab)
+        SPEC, FLAG, VD, VS = f64_row(blk, 0), f64_row(blk, 5), f64_row(ab, 7), f64_row(ab, 8)
         for k in range(m):
             px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
             dx, dy, dz = cx - px, cy - py, cz - pz
@@ -478,14 +526,8 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
             e = F(0) if done else F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
             vs = F(1)
             if soft:
-                vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
-                vl = math.sqrt(vx * vx + vy * vy + vz * vz)
-                vi = 1.0 / vl if vl > 1e-30 else 0.0
-                g = f[k]
-                vd, vs = soft_visibility(px, py, pz, nx, ny, nz, face_normals[g, 0],
-                                         face_normals[g, 1], face_normals[g, 2], vx * vi, vy * vi,
-                                         vz * vi, pw, ks is not None, L, smap, sinfo)
-                e *= vd
+                vs = F(VS[k])
+                e *= F(VD[k])
             if not done:
                 rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
@@ -541,8 +583,8 @@ def _put(w, i, x, y, z):
 _ARGS = (I64, F32_2, F32_2)
 _SOFT = (I64_1, F32_2)
 _TAIL = (F32, F32_2, F32_1)
-_MAPS = (F32_1, F64_2, F32_2, F32_2)
-_HARD = (NONE, NONE, F32_2, F32_2)
+_MAPS = (F32_1, F64_2, F32_2, F32_2, F32_2)
+_HARD = (NONE, NONE, F32_2, F32_2, F32_2)
 S_AREA = st.declare("area_light.shade_area", shade_area,
                     _ARGS + (NONE, NONE, F32_2, F32_1) + _TAIL + _HARD)
 S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area,

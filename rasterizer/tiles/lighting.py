@@ -366,9 +366,10 @@ S_LIGHTS_DIFFUSE_SHADOWS = st.declare("lighting.shade_lights/diffuse+shadows", s
 
 @njit(**INTERNAL)
 def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, ambient, lights,
-              eye, smap, sinfo, blk, rgb):
+              eye, smap, sinfo, blk, ab, rgb):
     """The tile loop's call: the variant of shade_lights for this block (specular or not, shadow
-    maps present or not), then the area lights' stage when the table holds one."""
+    maps present or not), then the area lights' stage when the table holds one (ab: its
+    (32, >= m) scratch)."""
     if smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_LIGHTS_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin,
@@ -391,17 +392,17 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
     if areas and soft and smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_AREA_SOFT, (m, pos, nrm, f, face_normals, kd, ks, shin, lights, eye,
-                                         smap, sinfo, blk, rgb))
+                                         smap, sinfo, blk, ab, rgb))
         else:
             st.invoke(tab, S_AREA_DIFFUSE_SOFT, (m, pos, nrm, f, face_normals, kd, None, shin,
-                                                 lights, eye, smap, sinfo, blk, rgb))
+                                                 lights, eye, smap, sinfo, blk, ab, rgb))
     elif areas:
         if specular:
             st.invoke(tab, S_AREA, (m, pos, nrm, None, None, kd, ks, shin, lights, eye, None,
-                                    None, blk, rgb))
+                                    None, blk, ab, rgb))
         else:
             st.invoke(tab, S_AREA_DIFFUSE, (m, pos, nrm, None, None, kd, None, shin, lights, eye,
-                                            None, None, blk, rgb))
+                                            None, None, blk, ab, rgb))
 
 
 # the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
