@@ -323,7 +323,7 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=
 
 
 def soft_share(row, pos, n, gn, v, p, smap, sinfo):
-    """rasterizer.tiles.area_light.soft_visibility in float64 NumPy: the (diffuse, specular) lit
+    """rasterizer.tiles.area_light.soft_pass in float64 NumPy: the (diffuse, specular) lit
     shares (k,) of points pos under area light row `row` (float32 light table), n unit normals,
     gn geometric normals, v unit view directions, p the shininess; each map's bilinear lookup
     is shadow_factor's (a one-map row of that map)."""

@@ -33,7 +33,7 @@ NT, NP_ = LTC.shape[0], LTC.shape[1]
 
 def map_views(light, lo, hi, reach=2) -> list:
     """The soft shadow's maps for scene bounds lo, hi: [(eye, axis, up, tan of the half field
-    of view)], in the kernel's order (rasterizer.tiles.area_light.soft_visibility): the centres
+    of view)], in the kernel's order (rasterizer.tiles.area_light.soft_pass): the centres
     of the n x n cells of the rectangle, cell (a, b) at index a·n + b, looking along the normal
     (then along -normal for the back side of a two-sided light). Each map's square field of
     view is fitted to the bounds' corners in front of its plane (plus `reach` texels for the
