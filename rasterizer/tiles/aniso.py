@@ -104,6 +104,9 @@ def _walk_taps(data, levels, l0, nlev, wrap, max_aniso, uv, duv, m, out):
         lb = min(la + 1, nlev - 1)
         ta = F(1) - F(lod - la)
         tb = F(1) - ta
+        # level b weighs 0 where lod is whole (clamped to 0 above all: a footprint of less than
+        # a texel per tap): adding its 0 * (finite texels) changes no bit, so it is skipped
+        both = nlev > 1 and tb != F(0)
         offa, wa, ha = levels[l0 + la, 0], levels[l0 + la, 1], levels[l0 + la, 2]
         offb, wb, hb = levels[l0 + lb, 0], levels[l0 + lb, 1], levels[l0 + lb, 2]
         u = np.float64(uv[0, i])
@@ -116,7 +119,7 @@ def _walk_taps(data, levels, l0, nlev, wrap, max_aniso, uv, duv, m, out):
             r = r + _bilinear(data, offa, wa, ha, ch, 0, ud, vd, wrap) * ta
             g = g + _bilinear(data, offa, wa, ha, ch, c1, ud, vd, wrap) * ta
             b = b + _bilinear(data, offa, wa, ha, ch, c2, ud, vd, wrap) * ta
-            if nlev > 1:
+            if both:
                 r = r + _bilinear(data, offb, wb, hb, ch, 0, ud, vd, wrap) * tb
                 g = g + _bilinear(data, offb, wb, hb, ch, c1, ud, vd, wrap) * tb
                 b = b + _bilinear(data, offb, wb, hb, ch, c2, ud, vd, wrap) * tb
