@@ -37,11 +37,9 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LX_AX, LX_AZ, LX_B, LX_BX, LX_BZ, LX_DX, LX_DY, LX_DZ,
-                                    LX_G, LX_PX, LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TWO_SIDED,
-                                    LX_TYPE)
+from rasterizer.core.limits import LX_B, LX_G, LX_R, LX_SHADOW, LX_TWO_SIDED, LX_TYPE
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, I64_1, NONE
-from rasterizer.tiles.area_soft import _unit_nv, f64_row, soft_pass
+from rasterizer.tiles.area_soft import _unit_nv, f64_row, light_frame, soft_pass
 from rasterizer.prepare.area_lights import LTC, NP_, NT, P_MAX, THETA_MAX  # noqa: F401
 from rasterizer.scene.lights import LIGHT_AREA
 
@@ -117,10 +115,7 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
     same arithmetic as shade_area's (so the same values), as one branch-free loop LLVM
     vectorizes (libm's atan2 per edge was most of the stage's time). shade_area does the
     others (_unclipped tells them apart). -> how many samples it left to shade_area."""
-    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
     I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
     left = 0
     for k in range(m):
@@ -188,10 +183,7 @@ def specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, add, blk, rgb):
     _ltc_prepass(m, pos, nrm, eye, j0, j1, wp, blk)
     M00, M02, M11, M20, NRM, FLAG = (f64_row(blk, 0), f64_row(blk, 1), f64_row(blk, 2),
                                      f64_row(blk, 3), f64_row(blk, 4), f64_row(blk, 5))
-    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
     two = L[LX_TWO_SIDED] != F(0)
     I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
     ks0, ks1, ks2 = ks[0], ks[1], ks[2]
@@ -333,10 +325,7 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
         L = lights[j]
         if L[LX_TYPE] != LIGHT_AREA:
             continue
-        cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-        lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-        wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-        hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+        cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
         two = L[LX_TWO_SIDED] != F(0)
         I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
         ax_ = wy * hz - wz * hy

@@ -24,6 +24,15 @@ FASTMATH = {"contract"}      # why not more: see shade.py
 
 
 @njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def light_frame(L):
+    """Area light row L's centre c, unit normal n_L and half-axes w, h, float64."""
+    return (np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ]),
+            np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ]),
+            np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ]),
+            np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ]))
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
 def f64_row(blk, r):
     """Row r of float64s (the float32 rows 2r, 2r + 1) of the (12, >= m) block scratch blk."""
     return blk[2 * r:2 * r + 2].reshape(2 * blk.shape[1]).view(np.float64)
@@ -58,10 +67,7 @@ def _cell_geometry(m, pos, nrm, eye, L, row, su, sv, back, spec, bias0, slope, a
     U, V, REF, IN, G, NDL, CH = (f64_row(ab, 0), f64_row(ab, 1), f64_row(ab, 2), f64_row(ab, 3),
                                  f64_row(ab, 4), f64_row(ab, 5), f64_row(ab, 6))
     GX, GY, GZ = f64_row(ab, 13), f64_row(ab, 14), f64_row(ab, 15)
-    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
     ex, ey, ez = eye[0], eye[1], eye[2]
     q0, q1, q2, q3, q4, q5, q6, q7 = row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7]
     q12, q13, q14, q15 = row[12], row[13], row[14], row[15]
