@@ -339,7 +339,7 @@ def light_terms(scene_lights, pos, gn=None, lights=None, visibility=None, every=
 
 
 def soft_share(row, pos, n, gn, v, p, smap, sinfo, a2=None):
-    """rasterizer.tiles.area_light.soft_visibility in float64 NumPy: the (diffuse, specular) lit
+    """rasterizer.tiles.area_light.soft_pass in float64 NumPy: the (diffuse, specular) lit
     shares (k,) of points pos under area light row `row` (float32 light table), n unit normals,
     gn geometric normals, v unit view directions, p the shininess (a2: instead, shader pbr's
     GGX a² per point, the specular weights D·Vis·(n·l)); each map's bilinear lookup is

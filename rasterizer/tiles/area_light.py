@@ -1,5 +1,6 @@
 """Blinn-Phong under rectangle area lights: the exact clipped polygon integral for the diffuse
-term, linearly transformed cosines (Heitz et al. 2016) for the specular one. No shadows.
+term, linearly transformed cosines (Heitz et al. 2016) for the specular one; soft shadows
+(their lit shares) in rasterizer.tiles.area_soft.
 
 An area light (rasterizer.scene.lights.AreaLight) is a rectangle of uniform radiance L with corners p_i,
 emitting on its normal's side (both with two_sided). At a shading point x with unit normal n
@@ -36,12 +37,9 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
-from rasterizer.core.limits import (LX_AREA_MAPS, LX_AX, LX_AZ, LX_B, LX_BIAS, LX_BX,
-                                    LX_BZ, LX_DX, LX_DY, LX_DZ, LX_G, LX_PX, LX_PY, LX_PZ, LX_R,
-                                    LX_SHADOW, LX_SLOPE, LX_TWO_SIDED, LX_TYPE, SM_DEPTH,
-                                    SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
+from rasterizer.core.limits import LX_B, LX_G, LX_R, LX_SHADOW, LX_TWO_SIDED, LX_TYPE
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, I64_1, NONE
-from rasterizer.tiles.shade import bias_ref, pcf_bilinear
+from rasterizer.tiles.area_soft import _unit_nv, f64_row, light_frame, soft_pass
 from rasterizer.prepare.area_lights import LTC, NP_, NT, P_MAX, THETA_MAX  # noqa: F401
 from rasterizer.scene.lights import LIGHT_AREA
 
@@ -103,10 +101,11 @@ def _edge_v(ax, ay, az, bx, by, bz, nx, ny, nz):
 def _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz, nx, ny, nz):
     """Whether every corner of the quad (relative corners as in shade_area) is above the
     horizon n·a >= 0: the diffuse polygon needs no clipping."""
-    return ((dx - wx - hx) * nx + (dy - wy - hy) * ny + (dz - wz - hz) * nz >= 0.0
-            and (dx - wx + hx) * nx + (dy - wy + hy) * ny + (dz - wz + hz) * nz >= 0.0
-            and (dx + wx + hx) * nx + (dy + wy + hy) * ny + (dz + wz + hz) * nz >= 0.0
-            and (dx + wx - hx) * nx + (dy + wy - hy) * ny + (dz + wz - hz) * nz >= 0.0)
+    # & rather than `and`: short-circuit branches keep LLVM from vectorizing diffuse_pass
+    return (((dx - wx - hx) * nx + (dy - wy - hy) * ny + (dz - wz - hz) * nz >= 0.0)
+            & ((dx - wx + hx) * nx + (dy - wy + hy) * ny + (dz - wz + hz) * nz >= 0.0)
+            & ((dx + wx + hx) * nx + (dy + wy + hy) * ny + (dz + wz + hz) * nz >= 0.0)
+            & ((dx + wx - hx) * nx + (dy + wy - hy) * ny + (dz + wz - hz) * nz >= 0.0))
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -116,10 +115,7 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
     same arithmetic as shade_area's (so the same values), as one branch-free loop LLVM
     vectorizes (libm's atan2 per edge was most of the stage's time). shade_area does the
     others (_unclipped tells them apart). -> how many samples it left to shade_area."""
-    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
     I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
     left = 0
     for k in range(m):
@@ -131,8 +127,8 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
         usable = n2 > 1e-30
         ni = 1.0 / math.sqrt(n2 if usable else 1.0)
         nx, ny, nz = nx * ni, ny * ni, nz * ni
-        good = side > 0.0 and usable and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
-                                                    nx, ny, nz)
+        good = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                  nx, ny, nz)
         a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
         a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
         a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
@@ -150,6 +146,100 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
         rgb[2, k] = r2 if good else rgb[2, k]
         left += 0 if good else 1
     return left
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _ltc_prepass(m, pos, nrm, eye, j0, j1, wp, blk):
+    """The scalar part of specular_pass: each sample's fit-table entry (acos, exp, the table's
+    gathers) -> float64 rows 0-4 of blk (m00, m02, m11, m20, norm)."""
+    M00, M02, M11, M20, NRM = (f64_row(blk, 0), f64_row(blk, 1), f64_row(blk, 2),
+                               f64_row(blk, 3), f64_row(blk, 4))
+    ex, ey, ez = eye[0], eye[1], eye[2]
+    for k in range(m):
+        _, _, _, nx, ny, nz, usable, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
+        cv = vx * nx + vy * ny + vz * nz
+        if usable and cv == cv:
+            M00[k], M02[k], M11[k], M20[k], NRM[k] = ltc_lookup(cv, j0, j1, wp)
+        else:                               # specular_pass leaves these to shade_area
+            M00[k] = M02[k] = M11[k] = M20[k] = NRM[k] = 0.0
+
+
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _up(x, y, z):
+    # clipped_sum's horizon test n·a >= 0 for n = (0, 0, 1), written as it evaluates there
+    return x * 0.0 + y * 0.0 + z * 1.0 >= 0.0
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, add, blk, rgb):
+    """The LTC specular term of area light row L for the samples whose transformed polygon
+    needs no clipping (in front of the light, a usable normal, every corner at z >= 0): the
+    arithmetic of shade_area's loop in one branch-free loop LLVM vectorizes (the tangent
+    frame's fallback and the degenerate edges as selects, atan2_pos for libm's atan2), after
+    a scalar pre-pass for the fit table. Float64 row 5 of blk <- 2 where it added the term to
+    rgb (add, and diffuse_pass did the sample's diffuse term: the same order of additions as
+    shade_area), 1 where it only stored the term, float32, in float64 row 0 (the shadowed
+    variant scales it, and shade_area adds it after a diffuse term of its own), else 0."""
+    _ltc_prepass(m, pos, nrm, eye, j0, j1, wp, blk)
+    M00, M02, M11, M20, NRM, FLAG = (f64_row(blk, 0), f64_row(blk, 1), f64_row(blk, 2),
+                                     f64_row(blk, 3), f64_row(blk, 4), f64_row(blk, 5))
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
+    two = L[LX_TWO_SIDED] != F(0)
+    I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
+    ks0, ks1, ks2 = ks[0], ks[1], ks[2]
+    ex, ey, ez = eye[0], eye[1], eye[2]     # (read in the loop, they would keep it scalar)
+    for k in range(m):
+        px, py, pz, nx, ny, nz, usable, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
+        dx, dy, dz = cx - px, cy - py, cz - pz
+        side = -(dx * lnx + dy * lny + dz * lnz)
+        front = (side > 0.0) | (two & (side < 0.0))
+        dgood = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                   nx, ny, nz)
+        cv = vx * nx + vy * ny + vz * nz
+        tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
+        t2 = tx * tx + ty * ty + tz * tz
+        sg = 1.0 if nz >= 0.0 else -1.0       # the tangent when v is along n (shade_area's)
+        a = -1.0 / (sg + nz)
+        fx, fy, fz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
+        along = not t2 > 1e-24
+        tx, ty, tz = (fx if along else tx), (fy if along else ty), (fz if along else tz)
+        t2 = fx * fx + fy * fy + fz * fz if along else t2
+        ti = 1.0 / math.sqrt(t2)
+        tx, ty, tz = tx * ti, ty * ti, tz * ti
+        bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        m00, m02, m11, m20 = M00[k], M02[k], M11[k], M20[k]
+        a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
+        a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
+        a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
+        a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
+        l0x, l0y, l0z = (a0x * tx + a0y * ty + a0z * tz, a0x * bx + a0y * by + a0z * bz,
+                         a0x * nx + a0y * ny + a0z * nz)
+        l1x, l1y, l1z = (a1x * tx + a1y * ty + a1z * tz, a1x * bx + a1y * by + a1z * bz,
+                         a1x * nx + a1y * ny + a1z * nz)
+        l2x, l2y, l2z = (a2x * tx + a2y * ty + a2z * tz, a2x * bx + a2y * by + a2z * bz,
+                         a2x * nx + a2y * ny + a2z * nz)
+        l3x, l3y, l3z = (a3x * tx + a3y * ty + a3z * tz, a3x * bx + a3y * by + a3z * bz,
+                         a3x * nx + a3y * ny + a3z * nz)
+        w0x, w0y, w0z = m00 * l0x + m02 * l0z, m11 * l0y, m20 * l0x + l0z
+        w1x, w1y, w1z = m00 * l1x + m02 * l1z, m11 * l1y, m20 * l1x + l1z
+        w2x, w2y, w2z = m00 * l2x + m02 * l2z, m11 * l2y, m20 * l2x + l2z
+        w3x, w3y, w3z = m00 * l3x + m02 * l3z, m11 * l3y, m20 * l3x + l3z
+        good = (front & usable & (cv == cv) & _up(w0x, w0y, w0z) & _up(w1x, w1y, w1z)
+                & _up(w2x, w2y, w2z) & _up(w3x, w3y, w3z))
+        t = (_edge_v(w0x, w0y, w0z, w1x, w1y, w1z, 0.0, 0.0, 1.0)
+             + _edge_v(w1x, w1y, w1z, w2x, w2y, w2z, 0.0, 0.0, 1.0)
+             + _edge_v(w2x, w2y, w2z, w3x, w3y, w3z, 0.0, 0.0, 1.0)
+             + _edge_v(w3x, w3y, w3z, w0x, w0y, w0z, 0.0, 0.0, 1.0))
+        sp = F(NRM[k] * abs(t) * INV_2PI)
+        put = good & add & dgood
+        r0 = min(rgb[0, k] + ks0 * min(I0 * sp, F(1e30)), F(1e37))
+        r1 = min(rgb[1, k] + ks1 * min(I1 * sp, F(1e30)), F(1e37))
+        r2 = min(rgb[2, k] + ks2 * min(I2 * sp, F(1e30)), F(1e37))
+        rgb[0, k] = r0 if put else rgb[0, k]
+        rgb[1, k] = r1 if put else rgb[1, k]
+        rgb[2, k] = r2 if put else rgb[2, k]
+        M00[k] = np.float64(sp)
+        FLAG[k] = 2.0 if put else (1.0 if good else 0.0)
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -221,204 +311,27 @@ def shininess_row(p):
     return j0, j0 + 1, s - j0
 
 
-@njit(fastmath=FASTMATH, **INTERNAL)
-def map_lit(x, y, z, cos_t, row, bias0, slope, smap):
-    """The bilinear 2x2 lit share of world point (x, y, z) (float64) in the perspective map of
-    shadow-table row `row`; 1 outside the map's frustum."""
-    cw = row[12] * x + row[13] * y + row[14] * z + row[15]
-    if not cw > 0.0:
-        return F(1)
-    res = np.int64(row[SM_RES])
-    resf = np.float64(res)
-    u = ((row[0] * x + row[1] * y + row[2] * z + row[3]) / cw * 0.5 + 0.5) * resf
-    v = (0.5 - (row[4] * x + row[5] * y + row[6] * z + row[7]) / cw * 0.5) * resf
-    if not (u >= 0.0 and u < resf and v >= 0.0 and v < resf):
-        return F(1)
-    d = row[SM_DEPTH] * x + row[SM_DEPTH + 1] * y + row[SM_DEPTH + 2] * z + row[SM_DEPTH + 3]
-    ref = bias_ref(cos_t, d, row[SM_TEXEL_A], row[SM_TEXEL_B], bias0, slope)
-    return pcf_bilinear(u, v, res, np.int64(row[SM_OFFSET]), ref, smap)
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, p, a2, spec, L, smap,
-                    sinfo):
-    """(diffuse, specular) lit shares in [0, 1] of shading point x = (px, py, pz) (float64; n its
-    unit normal, g its geometric normal, v the unit view direction, p the shininess; a2 None, or
-    shader pbr's GGX a² (then the specular weights are ggx_weight's, not n·h^p)) under area
-    light row L: the n x n maps of L (rendered from the centres y_i of an n x n grid of cells of
-    the rectangle, looking along its normal; the back side's n x n follow for a two-sided light),
-    each looked up with the bilinear 2x2 filter, averaged with the weights of the integrands the
-    unshadowed terms integrate,
-        w_i = max(0, n·l_i) |n_L·l_i| / r_i²  (diffuse),  max(0, n·h_i)^p [n·l_i > 0] |n_L·l_i| / r_i²
-    (specular; without spec: the diffuse share), l_i = (y_i - x)/r_i, h_i = normalize(l_i + v).
-    So the shadowed term is the exact unshadowed one times the share of its integrand the maps
-    see lit (a ratio estimator; its error is the accuracy study's). A point no cell reaches
-    (every weight 0) takes the share weighted by |n_L·l_i| / r_i² alone."""
-    n = np.int64(L[LX_AREA_MAPS])
-    cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
-    lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
-    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
-    m0 = np.int64(L[LX_SHADOW])
-    if (px - cx) * lnx + (py - cy) * lny + (pz - cz) * lnz < 0.0:
-        m0 += n * n                         # behind a two-sided light: the back side's maps
-    bias0 = np.float64(L[LX_BIAS])
-    slope = np.float64(L[LX_SLOPE]) * 1.5    # the bilinear filter's reach, 1.5 texels
-    sd = td = s0 = t0 = ss = ts = 0.0
-    inv_n = 1.0 / np.float64(n)
-    for a in range(n):
-        su = (2.0 * a + 1.0) * inv_n - 1.0
-        for b in range(n):
-            sv = (2.0 * b + 1.0) * inv_n - 1.0
-            lx = cx + su * wx + sv * hx - px
-            ly = cy + su * wy + sv * hy - py
-            lz = cz + su * wz + sv * hz - pz
-            r2 = lx * lx + ly * ly + lz * lz
-            if not r2 > 1e-300:
-                continue
-            ri = 1.0 / math.sqrt(r2)
-            lx, ly, lz = lx * ri, ly * ri, lz * ri
-            g = abs(lx * lnx + ly * lny + lz * lnz) * ri * ri
-            ndl = nx * lx + ny * ly + nz * lz
-            cos_t = abs(gx * lx + gy * ly + gz * lz)
-            vis = np.float64(map_lit(px, py, pz, cos_t, sinfo[m0 + a * n + b], bias0, slope,
-                                     smap))
-            s0 += g * vis
-            t0 += g
-            if ndl > 0.0:
-                sd += ndl * g * vis
-                td += ndl * g
-                if spec:
-                    hx_, hy_, hz_ = lx + vx, ly + vy, lz + vz
-                    hl = math.sqrt(hx_ * hx_ + hy_ * hy_ + hz_ * hz_)
-                    ch = (nx * hx_ + ny * hy_ + nz * hz_) / hl if hl > 1e-30 else 0.0
-                    if a2 is None:
-                        ws = math.pow(max(ch, 0.0), p) * g
-                    else:
-                        ws = ggx_weight(ch, ndl, nx * vx + ny * vy + nz * vz, a2) * g
-                    ss += ws * vis
-                    ts += ws
-    vd = sd / td if td > 0.0 else (s0 / t0 if t0 > 0.0 else 1.0)
-    vs = ss / ts if ts > 0.0 else vd
-    return F(vd), F(vs)
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def ggx_weight(ndh, ndl, ndv, a2):
-    """D·Vis·(n·l) of shader pbr (rasterizer.tiles.pbr; float64, F = 1): the soft shadow's
-    specular weight of a light cell under the GGX lobe."""
-    ndh = min(max(ndh, 0.0), 1.0)
-    ndl = min(max(ndl, 0.0), 1.0)
-    ndv = min(max(ndv, 0.0), 1.0)
-    dd = ndh * ndh * (a2 - 1.0) + 1.0
-    den = (ndl * math.sqrt(ndv * ndv * (1.0 - a2) + a2)
-           + ndv * math.sqrt(ndl * ndl * (1.0 - a2) + a2))
-    if not den > 0.0:
-        return 0.0
-    return a2 / (math.pi * dd * dd) * 0.5 / den * ndl
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def view_frame(nx, ny, nz, vx, vy, vz):
-    """(n·v, t, b): the LTC's frame at unit normal n, unit view v (t along v's tangential
-    part; any tangent when v is along n)."""
-    cv = vx * nx + vy * ny + vz * nz
-    tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
-    t2 = tx * tx + ty * ty + tz * tz
-    if not t2 > 1e-24:
-        # view along the normal: any tangent (Duff et al. 2017 basis)
-        sg = 1.0 if nz >= 0.0 else -1.0
-        a = -1.0 / (sg + nz)
-        tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
-        t2 = tx * tx + ty * ty + tz * tz
-    ti = 1.0 / math.sqrt(t2)
-    tx, ty, tz = tx * ti, ty * ti, tz * ti
-    bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-    return cv, tx, ty, tz, bx, by, bz
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11, m20):
-    """|Σ θ'_i ĝ'_i,z| of quad q (corners relative to the shading point) in the frame t, b, n,
-    transformed by M⁻¹ = [[m00, 0, m02], [0, m11, 0], [m20, 0, 1]] and clipped to z >= 0:
-    2π × the LTC's integral over the polygon."""
-    w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    for i in range(4):
-        ax, ay, az = _corner(i, q)
-        lx = ax * tx + ay * ty + az * tz
-        ly = ax * bx + ay * by + az * bz
-        lz = ax * nx + ay * ny + az * nz
-        w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
-    return abs(clipped_sum(w, 0.0, 0.0, 1.0))
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def corners_of(dx, dy, dz, wx, wy, wz, hx, hy, hz):
-    """The quad's corners relative to the shading point (d: the centre's), in the order
-    0, 3, 2, 1 of AreaLight.corners (see the sign test), as clipped_sum's 12-tuple."""
-    return (dx - wx - hx, dy - wy - hy, dz - wz - hz,
-            dx - wx + hx, dy - wy + hy, dz - wz + hz,
-            dx + wx + hx, dy + wy + hy, dz + wz + hz,
-            dx + wx - hx, dy + wy - hy, dz + wz - hz)
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def rect_of(L):
-    """Area light row L in float64: its centre c, normal n_L, half edges w and h (12 values),
-    whether it is two-sided, and whether its area is > 0."""
-    wx, wy, wz = np.float64(L[LX_AX]), np.float64(L[LX_AX + 1]), np.float64(L[LX_AZ])
-    hx, hy, hz = np.float64(L[LX_BX]), np.float64(L[LX_BX + 1]), np.float64(L[LX_BZ])
-    ax_ = wy * hz - wz * hy
-    ay_ = wz * hx - wx * hz
-    az_ = wx * hy - wy * hx
-    return (np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ]),
-            np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ]),
-            wx, wy, wz, hx, hy, hz, L[LX_TWO_SIDED] != F(0),
-            ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0)
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def facing(k, pos, nrm, cx, cy, cz, lnx, lny, lnz, two):
-    """Sample k against the light of centre c, normal n_L: (lit, x, d = c − x, (x − c)·n_L,
-    unit n) in float64; lit is False on the light's plane, behind a one-sided light or for a
-    zero normal (the other values then unset)."""
-    px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
-    dx, dy, dz = cx - px, cy - py, cz - pz
-    side = -(dx * lnx + dy * lny + dz * lnz)
-    nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
-    n2 = nx * nx + ny * ny + nz * nz
-    if not (side > 0.0 or (two and side < 0.0)) or not n2 > 1e-30:
-        return False, px, py, pz, dx, dy, dz, side, nx, ny, nz
-    ni = 1.0 / math.sqrt(n2)
-    return True, px, py, pz, dx, dy, dz, side, nx * ni, ny * ni, nz * ni
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def area_flags(lights):
-    """(any area light, any with a soft shadow) in a light table."""
-    areas = False
-    soft = False
-    for j in range(lights.shape[0]):
-        areas |= lights[j, LX_TYPE] == LIGHT_AREA
-        soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
-    return areas, soft
-
-
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, rgb):
+def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, blk,
+               ab, rgb):
     """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
     (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
     (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
-    scaled by soft_visibility (f: each sample's triangle, face_normals[f] its geometric normal)."""
+    scaled by soft_pass's shares (f: each sample's triangle, face_normals[f] its geometric
+    normal). blk (12, >= m) and ab (32, >= m) float32: scratch (specular_pass's, soft_pass's)."""
     j0, j1, wp = shininess_row(shininess)
     pw = np.float64(shininess)
     for j in range(lights.shape[0]):
         L = lights[j]
         if L[LX_TYPE] != LIGHT_AREA:
             continue
-        cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz, two, nonzero = rect_of(L)
+        cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
+        two = L[LX_TWO_SIDED] != F(0)
         I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
-        if not nonzero:
+        ax_ = wy * hz - wz * hy
+        ay_ = wz * hx - wx * hz
+        az_ = wx * hy - wy * hx
+        if not ax_ * ax_ + ay_ * ay_ + az_ * az_ > 0.0:
             continue                        # zero area: exactly nothing (no rounding residue)
         soft = False
         if smap is not None:
@@ -426,38 +339,73 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
         if not soft:
             if diffuse_pass(m, pos, nrm, kd, L, rgb) == 0 and ks is None:
                 continue                    # every sample done
+        if ks is not None:
+            specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, not soft, blk, rgb)
+        if soft:
+            soft_pass(m, pos, nrm, f, face_normals, eye, pw, ks is not None, L, smap, sinfo, ab)
+        SPEC, FLAG, VD, VS = f64_row(blk, 0), f64_row(blk, 5), f64_row(ab, 7), f64_row(ab, 8)
         for k in range(m):
-            lit, px, py, pz, dx, dy, dz, side, nx, ny, nz = facing(k, pos, nrm, cx, cy, cz, lnx,
-                                                                   lny, lnz, two)
-            if not lit:
+            px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+            dx, dy, dz = cx - px, cy - py, cz - pz
+            side = -(dx * lnx + dy * lny + dz * lnz)          # (x - c)·n_L
+            if not (side > 0.0 or (two and side < 0.0)):
                 continue
-            q = corners_of(dx, dy, dz, wx, wy, wz, hx, hy, hz)
+            nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+            n2 = nx * nx + ny * ny + nz * nz
+            if not n2 > 1e-30:
+                continue
+            ni = 1.0 / math.sqrt(n2)
+            nx, ny, nz = nx * ni, ny * ni, nz * ni
+            # corners in the order 0, 3, 2, 1 of AreaLight.corners (see the sign test)
+            q = (dx - wx - hx, dy - wy - hy, dz - wz - hz,
+                 dx - wx + hx, dy - wy + hy, dz - wz + hz,
+                 dx + wx + hx, dy + wy + hy, dz + wz + hz,
+                 dx + wx - hx, dy + wy - hy, dz + wz - hz)
             done = not soft and side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
                                                           nx, ny, nz)   # diffuse_pass's
+            sflag = FLAG[k] if ks is not None else 0.0          # specular_pass's
+            if done and (ks is None or sflag == 2.0):
+                continue
             e = F(0) if done else F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
             vs = F(1)
             if soft:
-                vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
-                vl = math.sqrt(vx * vx + vy * vy + vz * vz)
-                vi = 1.0 / vl if vl > 1e-30 else 0.0
-                g = f[k]
-                vd, vs = soft_visibility(px, py, pz, nx, ny, nz, face_normals[g, 0],
-                                         face_normals[g, 1], face_normals[g, 2], vx * vi, vy * vi,
-                                         vz * vi, pw, None, ks is not None, L, smap, sinfo)
-                e *= vd
+                vs = F(VS[k])
+                e *= F(VD[k])
             if not done:
                 rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
-            if ks is not None:
+            if ks is not None and sflag == 1.0:
+                s = F(SPEC[k]) * vs
+                rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
+                rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
+                rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
+            elif ks is not None:
                 vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
                 vl = math.sqrt(vx * vx + vy * vy + vz * vz)
                 vi = 1.0 / vl if vl > 1e-30 else 0.0
                 vx, vy, vz = vx * vi, vy * vi, vz * vi
-                cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
+                cv = vx * nx + vy * ny + vz * nz
+                tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
+                t2 = tx * tx + ty * ty + tz * tz
+                if not t2 > 1e-24:
+                    # view along the normal: any tangent (Duff et al. 2017 basis)
+                    sg = 1.0 if nz >= 0.0 else -1.0
+                    a = -1.0 / (sg + nz)
+                    tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
+                    t2 = tx * tx + ty * ty + tz * tz
+                ti = 1.0 / math.sqrt(t2)
+                tx, ty, tz = tx * ti, ty * ti, tz * ti
+                bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
                 m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
-                s = F(norm * ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11,
-                                         m20) * INV_2PI) * vs
+                w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                for i in range(4):
+                    ax, ay, az = _corner(i, q)
+                    lx = ax * tx + ay * ty + az * tz
+                    ly = ax * bx + ay * by + az * bz
+                    lz = ax * nx + ay * ny + az * nz
+                    w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
+                s = F(norm * abs(clipped_sum(w, 0.0, 0.0, 1.0)) * INV_2PI) * vs
                 rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
@@ -478,8 +426,8 @@ def _put(w, i, x, y, z):
 _ARGS = (I64, F32_2, F32_2)
 _SOFT = (I64_1, F32_2)
 _TAIL = (F32, F32_2, F32_1)
-_MAPS = (F32_1, F64_2, F32_2)
-_HARD = (NONE, NONE, F32_2)
+_MAPS = (F32_1, F64_2, F32_2, F32_2, F32_2)
+_HARD = (NONE, NONE, F32_2, F32_2, F32_2)
 S_AREA = st.declare("area_light.shade_area", shade_area,
                     _ARGS + (NONE, NONE, F32_2, F32_1) + _TAIL + _HARD)
 S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area,

@@ -39,8 +39,7 @@ from rasterizer.core.limits import (LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
 from rasterizer.scene.lights import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT
-from rasterizer.tiles.area_light import area_flags
-from rasterizer.tiles.area_pbr import S_AREA_PBR, S_AREA_PBR_SOFT
+from rasterizer.tiles.area_pbr import S_AREA_PBR, S_AREA_PBR_SOFT, area_flags
 from rasterizer.tiles.lighting import shadow_block, unit_nv
 
 F = np.float32
