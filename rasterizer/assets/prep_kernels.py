@@ -130,18 +130,11 @@ def _mip_chain(data, dims, offs, idx, wgt, toff, flags, s0, s1):
         fr = flags[lv, 0]
         fc = flags[lv, 1]
         off = offs[lv]
-        if fr[4] and fr[5] and fc[4] and fc[5] and lv == 1:      # both axes halve: 2 x 2 taps
+        if fr[4] and fr[5] and fc[4] and fc[5]:      # both axes halve: 2 x 2 taps
             for k in prange(mh):
                 for q in range(mw):
                     for ch in range(c):
-                        v = _halved(base, k, q, ch)
-                        dst[k, q, ch] = v
-                        data[off + (k * mw + q) * c + ch] = v
-        elif fr[4] and fr[5] and fc[4] and fc[5]:
-            for k in prange(mh):
-                for q in range(mw):
-                    for ch in range(c):
-                        v = _halved(prev, k, q, ch)
+                        v = _halved(base, k, q, ch) if lv == 1 else _halved(prev, k, q, ch)
                         dst[k, q, ch] = v
                         data[off + (k * mw + q) * c + ch] = v
         else:
