@@ -80,6 +80,12 @@ def _verts(fr, pos, k):
 
 
 @njit(**INTERNAL_NRT)
+def _tiling(fr, k):
+    # map k's resolution, tiles per row and first tile of the pass
+    return fr.mi[k, MI_RES], fr.mi[k, MI_TILES_X], fr.mi[k, MI_TILE0]
+
+
+@njit(**INTERNAL_NRT)
 def _clips(fr, k):
     c0 = fr.mi[k, MI_CLIP0]
     c1 = c0 + fr.mo[k, MO_CLIPPED]
@@ -129,9 +135,7 @@ def setup_maps(state, w, tab, pos, faces, fr, ent, counts, tile, order):
         if i >= m:
             break
         k = order[i]
-        res = fr.mi[k, MI_RES]
-        tiles_x = fr.mi[k, MI_TILES_X]
-        t0 = fr.mi[k, MI_TILE0]
+        res, tiles_x, t0 = _tiling(fr, k)
         counts[t0:t0 + tiles_x * tiles_x] = 0
         fr.est[k, :] = 0
         fr.mo[k, MO_ENTRIES] = 0
@@ -181,9 +185,7 @@ def fill_maps(state, w, fr, ent, cursor, items, tile, order):
         if i >= m:
             break
         k = order[i]
-        res = fr.mi[k, MI_RES]
-        tiles_x = fr.mi[k, MI_TILES_X]
-        t0 = fr.mi[k, MI_TILE0]
+        res, tiles_x, t0 = _tiling(fr, k)
         e0 = fr.mi[k, MI_ENTRY0]
         cur = cursor[t0:t0 + tiles_x * tiles_x]
         _walk(ent.estat, ent.edges, ent.bbox, tile, tiles_x, res, res, e0,
