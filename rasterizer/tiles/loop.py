@@ -504,6 +504,32 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
 _ONES: dict = {}        # tiles -> all-ones flags (an output the frame does not write)
 
 
+@njit(cache=True, inline="always")
+def _stable_order_desc(key):
+    # np.argsort(-key, kind="mergesort") as a bottom-up merge sort of indices: a stable order is
+    # unique, so the result is the same; written out because numba's argsort costs ~2.5 s of
+    # compile on a cold start for a list of at most a few thousand tiles
+    n = key.shape[0]
+    a = np.arange(n)
+    b = np.empty(n, np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid = min(lo + width, n)
+            hi = min(lo + 2 * width, n)
+            i, j = lo, mid
+            for k in range(lo, hi):
+                if i < mid and (j >= hi or key[a[i]] >= key[a[j]]):
+                    b[k] = a[i]
+                    i += 1
+                else:
+                    b[k] = a[j]
+                    j += 1
+        a, b = b, a
+        width *= 2
+    return a
+
+
 @njit(cache=True, error_model="numpy")
 def _tile_order(bin_off, c0, c1, c2):
     # tile_order: cost = entries + 8 if any; the tiles by cost, dearest first (stable); the
@@ -514,7 +540,7 @@ def _tile_order(bin_off, c0, c1, c2):
     for t in range(n):
         w = bin_off[t + 1] - bin_off[t]
         cost[t] = w + 8 if w > 0 else 0
-    order = np.argsort(-cost, kind="mergesort")
+    order = _stable_order_desc(cost)
     half2 = cost.sum() / 2.0
     half, run = 0, 0
     for t in range(n):
