@@ -13,6 +13,9 @@ in time) leave at once when they do, and only workers that entered are waited fo
 takes an item never changes what the item writes (each tile writes only its own pixels), so
 images are bitwise identical for any thread count.
 
+`order_tiles()` is the kernel of the tile loop's list (tiles.loop.tile_order): tiles by estimated
+cost, split so that the two ends of the list (take_two_ended) finish together.
+
 `cycles()` reads the CPU's time-stamp counter (llvm.readcyclecounter) for the optional per-phase
 profile of the tile loop; `cycles_per_second()` calibrates it against perf_counter.
 """
@@ -194,3 +197,60 @@ class Pool:
 
 
 POOL = Pool()
+
+
+@njit(cache=True, inline="always")
+def _stable_order_desc(key):
+    # np.argsort(-key, kind="mergesort") as a bottom-up merge sort of indices: a stable order is
+    # unique, so the result is the same; written out because numba's argsort costs ~2.5 s of
+    # compile on a cold start for a list of at most a few thousand tiles
+    n = key.shape[0]
+    a = np.arange(n)
+    b = np.empty(n, np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid = min(lo + width, n)
+            hi = min(lo + 2 * width, n)
+            i, j = lo, mid
+            for k in range(lo, hi):
+                if i < mid and (j >= hi or key[a[i]] >= key[a[j]]):
+                    b[k] = a[i]
+                    i += 1
+                else:
+                    b[k] = a[j]
+                    j += 1
+        a, b = b, a
+        width *= 2
+    return a
+
+
+@njit(cache=True, error_model="numpy")
+def order_tiles(bin_off, c0, c1, c2):
+    # tile_order: cost = entries + 8 if any; the tiles by cost, dearest first (stable); the
+    # split at the first tile (row-major) whose running cost reaches half the total; tiles
+    # with no entries that are clean in c0, c1 and c2 left out
+    n = bin_off.shape[0] - 1
+    cost = np.empty(n, np.int64)
+    for t in range(n):
+        w = bin_off[t + 1] - bin_off[t]
+        cost[t] = w + 8 if w > 0 else 0
+    order = _stable_order_desc(cost)
+    half2 = cost.sum() / 2.0
+    half, run = 0, 0
+    for t in range(n):
+        run += cost[t]
+        if run >= half2:
+            half = t
+            break
+    out = np.empty(n, np.int64)
+    k = 0
+    for back in range(2):
+        for i in range(n):
+            t = order[i] if back == 0 else order[n - 1 - i]
+            if cost[t] == 0 and c0[t] != 0 and c1[t] != 0 and c2[t] != 0:
+                continue
+            if (t <= half) == (back == 0):
+                out[k] = t
+                k += 1
+    return out[:k]

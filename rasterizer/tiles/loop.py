@@ -58,7 +58,7 @@ from rasterizer.core.limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES,
                                     TS_COLUMNS, TS_COVERED, TS_SHADED)
 from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from rasterizer.tiles.encode import encode_row
-from rasterizer.core.sched import cycles, enter, take_two_ended
+from rasterizer.core.sched import cycles, enter, order_tiles, take_two_ended
 from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
                                     I32_2, I64, I64_1, I64_2, NONE, U8_1, U8_3, invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
@@ -479,6 +479,8 @@ class Scratch:
 SCRATCH = Scratch()
 
 
+
+
 def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     """The tiles in the order the workers take them: the image split at the tile (in row-major
     order) where the estimated cost (bin entries + 8 for the write-out of a non-empty tile)
@@ -490,7 +492,7 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
     only which worker renders a tile.
     clean: per-tile flags (int8, 1 = already holds what an empty tile writes) of every output
     the frame writes; a tile with an empty bin that is clean in all of them is left out.
-    One kernel call (_tile_order; the NumPy steps it replaces took ~0.09 ms a frame)."""
+    One kernel call (sched.order_tiles; the NumPy steps it replaces took ~0.09 ms a frame)."""
     from rasterizer.core.jit import call
     n = bin_off.shape[0] - 1
     ones = _ONES.get(n)
@@ -498,67 +500,10 @@ def tile_order(bin_off: np.ndarray, clean=()) -> np.ndarray:
         ones = _ONES[n] = np.ones(n, np.int8)
     flags = list(clean) if clean else [np.zeros(n, np.int8)]
     flags += [ones] * (3 - len(flags))
-    return call("tiles.tile_order", _tile_order, bin_off, *flags)
+    return call("tiles.tile_order", order_tiles, bin_off, *flags)
 
 
 _ONES: dict = {}        # tiles -> all-ones flags (an output the frame does not write)
-
-
-@njit(cache=True, inline="always")
-def _stable_order_desc(key):
-    # np.argsort(-key, kind="mergesort") as a bottom-up merge sort of indices: a stable order is
-    # unique, so the result is the same; written out because numba's argsort costs ~2.5 s of
-    # compile on a cold start for a list of at most a few thousand tiles
-    n = key.shape[0]
-    a = np.arange(n)
-    b = np.empty(n, np.int64)
-    width = 1
-    while width < n:
-        for lo in range(0, n, 2 * width):
-            mid = min(lo + width, n)
-            hi = min(lo + 2 * width, n)
-            i, j = lo, mid
-            for k in range(lo, hi):
-                if i < mid and (j >= hi or key[a[i]] >= key[a[j]]):
-                    b[k] = a[i]
-                    i += 1
-                else:
-                    b[k] = a[j]
-                    j += 1
-        a, b = b, a
-        width *= 2
-    return a
-
-
-@njit(cache=True, error_model="numpy")
-def _tile_order(bin_off, c0, c1, c2):
-    # tile_order: cost = entries + 8 if any; the tiles by cost, dearest first (stable); the
-    # split at the first tile (row-major) whose running cost reaches half the total; tiles
-    # with no entries that are clean in c0, c1 and c2 left out
-    n = bin_off.shape[0] - 1
-    cost = np.empty(n, np.int64)
-    for t in range(n):
-        w = bin_off[t + 1] - bin_off[t]
-        cost[t] = w + 8 if w > 0 else 0
-    order = _stable_order_desc(cost)
-    half2 = cost.sum() / 2.0
-    half, run = 0, 0
-    for t in range(n):
-        run += cost[t]
-        if run >= half2:
-            half = t
-            break
-    out = np.empty(n, np.int64)
-    k = 0
-    for back in range(2):
-        for i in range(n):
-            t = order[i] if back == 0 else order[n - 1 - i]
-            if cost[t] == 0 and c0[t] != 0 and c1[t] != 0 and c2[t] != 0:
-                continue
-            if (t <= half) == (back == 0):
-                out[k] = t
-                k += 1
-    return out[:k]
 
 
 def stages_for(mat_i, tex_i, vis, image8, fverts, prof, shading=True, light_table=False,
