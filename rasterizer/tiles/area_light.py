@@ -279,6 +279,25 @@ def clipped_sum(q, nx, ny, nz):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
+def view_frame(nx, ny, nz, vx, vy, vz):
+    """(n·v, t, b): the LTC's frame at unit normal n, unit view v (t along v's tangential
+    part; any tangent when v is along n)."""
+    cv = vx * nx + vy * ny + vz * nz
+    tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
+    t2 = tx * tx + ty * ty + tz * tz
+    if not t2 > 1e-24:
+        # view along the normal: any tangent (Duff et al. 2017 basis)
+        sg = 1.0 if nz >= 0.0 else -1.0
+        a = -1.0 / (sg + nz)
+        tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
+        t2 = tx * tx + ty * ty + tz * tz
+    ti = 1.0 / math.sqrt(t2)
+    tx, ty, tz = tx * ti, ty * ti, tz * ti
+    bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+    return cv, tx, ty, tz, bx, by, bz
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
 def ltc_lookup(cos_v, j0, j1, wp):
     """(m00, m02, m11, m20, norm) at view angle acos(cos_v), between shininess rows j0, j1."""
     th = math.acos(min(max(cos_v, 0.0), 1.0))
@@ -385,18 +404,7 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 vl = math.sqrt(vx * vx + vy * vy + vz * vz)
                 vi = 1.0 / vl if vl > 1e-30 else 0.0
                 vx, vy, vz = vx * vi, vy * vi, vz * vi
-                cv = vx * nx + vy * ny + vz * nz
-                tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
-                t2 = tx * tx + ty * ty + tz * tz
-                if not t2 > 1e-24:
-                    # view along the normal: any tangent (Duff et al. 2017 basis)
-                    sg = 1.0 if nz >= 0.0 else -1.0
-                    a = -1.0 / (sg + nz)
-                    tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
-                    t2 = tx * tx + ty * ty + tz * tz
-                ti = 1.0 / math.sqrt(t2)
-                tx, ty, tz = tx * ti, ty * ti, tz * ti
-                bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+                cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
                 m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
                 w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                 for i in range(4):

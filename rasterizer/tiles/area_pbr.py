@@ -50,7 +50,7 @@ from rasterizer.core.limits import (LX_AREA_MAPS, LX_AX, LX_AZ, LX_BIAS, LX_BX, 
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64, I64_1, NONE
 from rasterizer.prepare.area_lights import LTC_GGX, NR_G, NT_G, R_MIN_G, THETA_MAX_G
 from rasterizer.scene.lights import LIGHT_AREA
-from rasterizer.tiles.area_light import _corner, _put, clipped_sum
+from rasterizer.tiles.area_light import _corner, _put, clipped_sum, view_frame
 from rasterizer.tiles.shade import bias_ref, pcf_bilinear
 
 F = np.float32
@@ -150,25 +150,6 @@ def ggx_weight(ndh, ndl, ndv, a2):
     if not den > 0.0:
         return 0.0
     return a2 / (math.pi * dd * dd) * 0.5 / den * ndl
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def view_frame(nx, ny, nz, vx, vy, vz):
-    """(n·v, t, b): the LTC's frame at unit normal n, unit view v (t along v's tangential
-    part; any tangent when v is along n)."""
-    cv = vx * nx + vy * ny + vz * nz
-    tx, ty, tz = vx - cv * nx, vy - cv * ny, vz - cv * nz
-    t2 = tx * tx + ty * ty + tz * tz
-    if not t2 > 1e-24:
-        # view along the normal: any tangent (Duff et al. 2017 basis)
-        sg = 1.0 if nz >= 0.0 else -1.0
-        a = -1.0 / (sg + nz)
-        tx, ty, tz = 1.0 + sg * nx * nx * a, sg * nx * ny * a, -sg * nx
-        t2 = tx * tx + ty * ty + tz * tz
-    ti = 1.0 / math.sqrt(t2)
-    tx, ty, tz = tx * ti, ty * ti, tz * ti
-    bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-    return cv, tx, ty, tz, bx, by, bz
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
