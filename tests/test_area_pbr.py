@@ -189,8 +189,7 @@ def test_table_is_the_scripts_fit():
     """Two entries of the shipped GGX table refitted by rasterizer.prepare.ltc_fit_ggx from the
     same start (the rougher neighbour) agree with it; norm is the GGX albedo without Fresnel
     (1 for a sharp lobe seen head-on)."""
-    pytest.importorskip("scipy")
-    from rasterizer.prepare import ltc_fit_ggx as fit
+    from rasterizer.prepare import ltc_fit_ggx as fit     # needs scipy (a test dependency)
     table = np.load(fit.TABLE)["ltc"]
     for i, j in ((0, 5), (20, 12)):
         got, _ = fit.fit_entry(fit.thetas()[i], fit.roughnesses()[j], table[i, j + 1, :4])

@@ -298,6 +298,21 @@ def view_frame(nx, ny, nz, vx, vy, vz):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
+def ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11, m20):
+    """|Σ θ'_i ĝ'_i,z| of quad q (corners relative to the shading point) in the frame t, b, n,
+    transformed by M⁻¹ = [[m00, 0, m02], [0, m11, 0], [m20, 0, 1]] and clipped to z >= 0:
+    2π × the LTC's integral over the polygon."""
+    w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(4):
+        ax, ay, az = _corner(i, q)
+        lx = ax * tx + ay * ty + az * tz
+        ly = ax * bx + ay * by + az * bz
+        lz = ax * nx + ay * ny + az * nz
+        w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
+    return abs(clipped_sum(w, 0.0, 0.0, 1.0))
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
 def ltc_lookup(cos_v, j0, j1, wp):
     """(m00, m02, m11, m20, norm) at view angle acos(cos_v), between shininess rows j0, j1."""
     th = math.acos(min(max(cos_v, 0.0), 1.0))
@@ -406,14 +421,8 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 vx, vy, vz = vx * vi, vy * vi, vz * vi
                 cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
                 m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
-                w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                for i in range(4):
-                    ax, ay, az = _corner(i, q)
-                    lx = ax * tx + ay * ty + az * tz
-                    ly = ax * bx + ay * by + az * bz
-                    lz = ax * nx + ay * ny + az * nz
-                    w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
-                s = F(norm * abs(clipped_sum(w, 0.0, 0.0, 1.0)) * INV_2PI) * vs
+                s = F(norm * ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11,
+                                         m20) * INV_2PI) * vs
                 rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))

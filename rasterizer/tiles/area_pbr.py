@@ -50,7 +50,7 @@ from rasterizer.core.limits import (LX_AREA_MAPS, LX_AX, LX_AZ, LX_BIAS, LX_BX, 
 from rasterizer.core.stages import F32_1, F32_2, F64_2, I64, I64_1, NONE
 from rasterizer.prepare.area_lights import LTC_GGX, NR_G, NT_G, R_MIN_G, THETA_MAX_G
 from rasterizer.scene.lights import LIGHT_AREA
-from rasterizer.tiles.area_light import _corner, _put, clipped_sum, view_frame
+from rasterizer.tiles.area_light import clipped_sum, ltc_polygon, view_frame
 from rasterizer.tiles.shade import bias_ref, pcf_bilinear
 
 F = np.float32
@@ -150,21 +150,6 @@ def ggx_weight(ndh, ndl, ndv, a2):
     if not den > 0.0:
         return 0.0
     return a2 / (math.pi * dd * dd) * 0.5 / den * ndl
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11, m20):
-    """|Σ θ'_i ĝ'_i,z| of quad q (corners relative to the shading point) in the frame t, b, n,
-    transformed by M⁻¹ = [[m00, 0, m02], [0, m11, 0], [m20, 0, 1]] and clipped to z >= 0:
-    2π × the LTC's integral over the polygon."""
-    w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    for i in range(4):
-        ax, ay, az = _corner(i, q)
-        lx = ax * tx + ay * ty + az * tz
-        ly = ax * bx + ay * by + az * bz
-        lz = ax * nx + ay * ny + az * nz
-        w = _put(w, i, m00 * lx + m02 * lz, m11 * ly, m20 * lx + lz)
-    return abs(clipped_sum(w, 0.0, 0.0, 1.0))
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
