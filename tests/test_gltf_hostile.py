@@ -92,7 +92,7 @@ _DELETE = object()
 _JSON = st.recursive(
     st.none() | st.booleans() | st.integers(-2**70, 2**70) | st.sampled_from(
         [0, 1, -1, 2, 3, 4, 5, 6, 7, 5121, 5123, 5125, 5126, 9728, 9987, 10497, 33071, 2**31,
-         2**64]) | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=6)
+         2**64, 10**400, -10**400]) | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=6)
     | st.sampled_from(["SCALAR", "VEC3", "VEC4", "MAT4", "BLEND", "MASK", "spot", "point",
                        "perspective", "orthographic", "data:,", "x.bin"]),
     lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=4), inner,
@@ -219,6 +219,11 @@ def test_bad_lights_name_the_key(tmp_path, light, message):
     (lambda d: d.update(materials=[{"pbrMetallicRoughness": {"baseColorFactor": "red"}}]),
      r"materials\[0\]\.baseColorFactor: expected 4 finite number"),
     (lambda d: d.update(materials=[5]), r"materials\[0\]: expected an object"),
+    # JSON integers of 400 digits: float() of them overflows, so they are not finite numbers
+    (lambda d: d["nodes"][0].update(translation=[10 ** 400, 0, 0]),
+     r"nodes\[0\]: translation, rotation, scale must be 3, 4 and 3 finite numbers"),
+    (lambda d: d.update(materials=[{"pbrMetallicRoughness": {"metallicFactor": -10 ** 400}}]),
+     r"materials\[0\]\.metallicFactor: expected 1 finite number"),
 ])
 def test_wrong_types_name_the_key(tmp_path, mutate, message):
     """The sites the fuzz test above found first, each with its exact message; the CLI exits 2

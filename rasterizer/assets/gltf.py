@@ -27,7 +27,7 @@ import numpy as np
 from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, read_checked
 from rasterizer.core.limits import MAX_IMAGE_BYTES, MAX_MESH_BYTES
-from rasterizer.assets.gltf_json import Reader, flag, is_int, show
+from rasterizer.assets.gltf_json import Reader, finite, flag, is_int, show
 
 __all__ = ["GltfFile", "GltfPart", "read_gltf", "is_gltf", "WRAP_MODES", "filter_of"]
 
@@ -241,14 +241,10 @@ def _material(r, i, m):
     ext = r.obj(m.get("extensions"), f"{where}.extensions", {})
 
     def num(v, lo, hi, name, n=None):
-        if n is None and (is_int(v) or isinstance(v, float)) and math.isfinite(float(v)):
-            a = np.float64(v)
-        elif n is not None and isinstance(v, list) and len(v) == n and all(
-                (is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
-            a = np.array([float(x) for x in v], np.float64)
-        else:
+        a = finite(v, n)
+        if a is None:
             r.fail(f"{where}.{name}: expected {n or 1} finite number(s), got {show(v)}")
-        return np.clip(a, lo, hi)
+        return np.clip(np.float64(a) if n is None else a, lo, hi)
     emissive = num(m.get("emissiveFactor", [0, 0, 0]), 0, np.inf, "emissiveFactor", 3)
     strength = ext.get("KHR_materials_emissive_strength")
     if strength is not None:
@@ -293,8 +289,8 @@ def _camera(r, ci, node_name, M):
     if c.get("type") == "perspective":
         p = r.obj(c.get("perspective"), f"{w}.perspective", {})
         yfov, znear = p.get("yfov", 0.8), p.get("znear", 0.01)
-        if not all((is_int(x) or isinstance(x, float)) and math.isfinite(x) for x in (yfov, znear)) \
-                or not (0 < yfov < math.pi) or not znear > 0:
+        if finite(yfov) is None or finite(znear) is None or not (0 < yfov < math.pi) \
+                or not znear > 0:
             r.fail(f"{w}.perspective: yfov {show(yfov)} must be in (0, pi) and znear "
                    f"{show(znear)} > 0")
         zfar, aspect = p.get("zfar"), p.get("aspectRatio")

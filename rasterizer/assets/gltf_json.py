@@ -16,7 +16,7 @@ from rasterizer.core.errors import SceneError
 from rasterizer.core.files import BadFile, read_checked
 from rasterizer.core.limits import MAX_MESH_BYTES
 
-__all__ = ["Reader", "COMPONENTS", "flag", "is_int", "show"]
+__all__ = ["Reader", "COMPONENTS", "finite", "flag", "is_int", "show"]
 
 COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
               5126: np.float32}
@@ -25,6 +25,24 @@ _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "M
 
 def is_int(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
+
+
+def finite(v, n=None):
+    """v as a float (n None) or an (n,) float64 array when it is a finite JSON number or a list
+    of n of them, else None. An integer too large for a float (JSON allows 400 digits) is not
+    finite."""
+    if n is None:
+        if not (is_int(v) or isinstance(v, float)):
+            return None
+        try:
+            x = float(v)
+        except OverflowError:
+            return None
+        return x if math.isfinite(x) else None
+    if not isinstance(v, list) or len(v) != n:
+        return None
+    xs = [finite(x) for x in v]
+    return None if None in xs else np.array(xs, np.float64)
 
 
 def show(v) -> str:
@@ -115,17 +133,16 @@ class Reader:
 
     def number(self, v, where, lo=-math.inf, hi=math.inf, what=None):
         """A finite JSON number in [lo, hi]; `what` says the range in the message."""
-        if is_int(v) or isinstance(v, float):
-            x = float(v)
-            if math.isfinite(x) and lo <= x <= hi:
-                return x
+        x = finite(v)
+        if x is not None and lo <= x <= hi:
+            return x
         self.fail(f"{where}: {show(v)}: expected {what or f'a finite number in [{lo}, {hi}]'}")
 
     def numbers(self, v, n, where):
         """n finite JSON numbers as float64."""
-        if isinstance(v, list) and len(v) == n and all(
-                (is_int(x) or isinstance(x, float)) and math.isfinite(float(x)) for x in v):
-            return np.array([float(x) for x in v], np.float64)
+        a = finite(v, n)
+        if a is not None:
+            return a
         self.fail(f"{where}: {show(v)}: expected {n} finite numbers")
 
     def item(self, key, index, where):
