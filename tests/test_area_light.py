@@ -131,13 +131,13 @@ def test_a_sample_shades_the_same_alone_and_in_a_block():
         for ks in (None, np.array([0.3, 0.4, 0.5], f32)):
             block = np.full((3, m), 0.1, f32)
             shade_area(m, pos, nrm, None, None, kd, ks, f32(p), tab, eye, None, None,
-                       np.zeros((12, m), f32), np.zeros((32, m), f32), block)
+                       np.zeros((12, m), f32), np.zeros((48, m), f32), block)
             alone = np.full((3, m), 0.1, f32)
             for k in range(m):
                 one = alone[:, k:k + 1].copy()
                 shade_area(1, pos[:, k:k + 1].copy(), nrm[:, k:k + 1].copy(), None, None,
                            kd[:, k:k + 1].copy(), ks, f32(p), tab, eye, None, None,
-                           np.zeros((12, 1), f32), np.zeros((32, 1), f32), one)
+                           np.zeros((12, 1), f32), np.zeros((48, 1), f32), one)
                 alone[:, k] = one[:, 0]
             assert np.array_equal(block, alone), (p, ks is None)
             assert np.isfinite(block).all() and (block > 0.1).any()
@@ -300,6 +300,20 @@ def test_soft_shadow_kernel_matches_its_float64_twin(two_sided):
     share = a[..., 0][open_[..., 0] > 1e-3] / open_[..., 0][open_[..., 0] > 1e-3]
     assert (share < 0.02).sum() > 20 and ((share > 0.1) & (share < 0.9)).sum() > 20
     assert (share > 0.999).sum() > 200 and share.max() < 1 + 1e-5
+
+
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_soft_shadow_same_bytes_for_any_tile_size_and_thread_count(two_sided):
+    """The soft shadow skips a map's taps where every lookup of a shading block is lit or every
+    one dark (rasterizer.tiles.area_soft._cell_class); blocks change with the tile size, the
+    bytes do not (umbra, penumbra and lit floor in one image)."""
+    def frame(tile, threads):
+        sc = soft_scene({"maps": 3, "resolution": 256}, two_sided=two_sided)
+        sc.render.tile_size = tile
+        return rz.render(sc, threads=threads).color
+    a = frame(8, 1)
+    assert np.array_equal(a, frame(64, 2)) and np.array_equal(a, frame(16, 2))
+    assert a.max() > 0
 
 
 def test_soft_shadow_against_the_ray_cast_monte_carlo():

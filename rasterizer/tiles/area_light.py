@@ -149,6 +149,51 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
+def soft_unclipped_pass(m, pos, nrm, kd, ks, L, blk, ab, rgb):
+    """shade_area's soft-shadowed terms of area light row L for the samples whose diffuse
+    polygon needs no clipping (diffuse_pass's) and whose specular term, if any, specular_pass
+    stored (row 5 of blk = 1): the diffuse term times soft_pass's diffuse share, then the
+    specular one times its specular share, in shade_area's order and arithmetic, as one branch-
+    free loop (diffuse_pass's edges). shade_area's loop does the others (soft_done tells them
+    apart)."""
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
+    I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
+    SPEC, FLAG, VD, VS = f64_row(blk, 0), f64_row(blk, 5), f64_row(ab, 7), f64_row(ab, 8)
+    for k in range(m):
+        px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+        dx, dy, dz = cx - px, cy - py, cz - pz
+        side = -(dx * lnx + dy * lny + dz * lnz)
+        nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+        n2 = nx * nx + ny * ny + nz * nz
+        usable = n2 > 1e-30
+        ni = 1.0 / math.sqrt(n2 if usable else 1.0)
+        nx, ny, nz = nx * ni, ny * ni, nz * ni
+        good = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                                  nx, ny, nz)
+        a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
+        a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
+        a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
+        a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
+        t = (_edge_v(a0x, a0y, a0z, a1x, a1y, a1z, nx, ny, nz)
+             + _edge_v(a1x, a1y, a1z, a2x, a2y, a2z, nx, ny, nz)
+             + _edge_v(a2x, a2y, a2z, a3x, a3y, a3z, nx, ny, nz)
+             + _edge_v(a3x, a3y, a3z, a0x, a0y, a0z, nx, ny, nz))
+        e = F(abs(0.5 * t)) * F(VD[k])
+        r0 = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
+        r1 = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
+        r2 = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
+        if ks is not None:
+            s = F(SPEC[k]) * F(VS[k])
+            r0 = min(r0 + ks[0] * min(I0 * s, F(1e30)), F(1e37))
+            r1 = min(r1 + ks[1] * min(I1 * s, F(1e30)), F(1e37))
+            r2 = min(r2 + ks[2] * min(I2 * s, F(1e30)), F(1e37))
+            good = good & (FLAG[k] == 1.0)
+        rgb[0, k] = r0 if good else rgb[0, k]
+        rgb[1, k] = r1 if good else rgb[1, k]
+        rgb[2, k] = r2 if good else rgb[2, k]
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
 def _ltc_prepass(m, pos, nrm, eye, j0, j1, wp, blk):
     """The scalar part of specular_pass: each sample's fit-table entry (acos, exp, the table's
     gathers) -> float64 rows 0-4 of blk (m00, m02, m11, m20, norm)."""
@@ -352,7 +397,7 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
     (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
     (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
     scaled by soft_pass's shares (f: each sample's triangle, face_normals[f] its geometric
-    normal). blk (12, >= m) and ab (32, >= m) float32: scratch (specular_pass's, soft_pass's)."""
+    normal). blk (12, >= m) and ab (48, >= m) float32: scratch (specular_pass's, soft_pass's)."""
     j0, j1, wp = shininess_row(shininess)
     pw = np.float64(shininess)
     for j in range(lights.shape[0]):
@@ -377,6 +422,7 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
             specular_pass(m, pos, nrm, eye, ks, L, j0, j1, wp, not soft, blk, rgb)
         if soft:
             soft_pass(m, pos, nrm, f, face_normals, eye, pw, ks is not None, L, smap, sinfo, ab)
+            soft_unclipped_pass(m, pos, nrm, kd, ks, L, blk, ab, rgb)
         SPEC, FLAG, VD, VS = f64_row(blk, 0), f64_row(blk, 5), f64_row(ab, 7), f64_row(ab, 8)
         for k in range(m):
             px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
@@ -395,11 +441,12 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                  dx - wx + hx, dy - wy + hy, dz - wz + hz,
                  dx + wx + hx, dy + wy + hy, dz + wz + hz,
                  dx + wx - hx, dy + wy - hy, dz + wz - hz)
-            done = not soft and side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
-                                                          nx, ny, nz)   # diffuse_pass's
+            done = side > 0.0 and _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
+                                             nx, ny, nz)   # diffuse_pass's
             sflag = FLAG[k] if ks is not None else 0.0          # specular_pass's
-            if done and (ks is None or sflag == 2.0):
-                continue
+            if done and (ks is None or sflag == (1.0 if soft else 2.0)):
+                continue                    # soft: done by soft_unclipped_pass
+            done = done and not soft
             e = F(0) if done else F(abs(0.5 * clipped_sum(q, nx, ny, nz)))
             vs = F(1)
             if soft:

@@ -59,7 +59,23 @@ _bias_ref = njit(fastmath=FASTMATH, inline="always", **INTERNAL)(bias_ref.py_fun
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def _cell_geometry(m, pos, nrm, eye, L, row, su, sv, back, spec, bias0, slope, ab):
+def _sample_frames(m, pos, nrm, eye, L, ab):
+    """soft_pass's per-sample inputs that no cell changes (_unit_nv's unit normal and view
+    direction, whether the sample is behind the light) -> ab's float64 rows 16-22 (one branch-
+    free loop, so that each cell's loop does not repeat their square roots and divisions)."""
+    NX, NY, NZ, VX, VY, VZ, BH = (f64_row(ab, 16), f64_row(ab, 17), f64_row(ab, 18),
+                                  f64_row(ab, 19), f64_row(ab, 20), f64_row(ab, 21),
+                                  f64_row(ab, 22))
+    cx, cy, cz, lnx, lny, lnz = light_frame(L)[:6]
+    ex, ey, ez = eye[0], eye[1], eye[2]
+    for k in range(m):
+        px, py, pz, nx, ny, nz, _, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
+        NX[k], NY[k], NZ[k], VX[k], VY[k], VZ[k] = nx, ny, nz, vx, vy, vz
+        BH[k] = 1.0 if (px - cx) * lnx + (py - cy) * lny + (pz - cz) * lnz < 0.0 else 0.0
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _cell_geometry(m, pos, L, row, su, sv, back, spec, bias0, slope, ab):
     """Cell (su, sv) of soft_pass, the branch-free part (LLVM vectorizes it): per sample the
     direction to the cell's centre, its weights and the map lookup's texel position and
     reference depth -> ab's float64 rows U, V, REF, IN (0: no weight, 1: outside the map, so
@@ -67,21 +83,25 @@ def _cell_geometry(m, pos, nrm, eye, L, row, su, sv, back, spec, bias0, slope, a
     U, V, REF, IN, G, NDL, CH = (f64_row(ab, 0), f64_row(ab, 1), f64_row(ab, 2), f64_row(ab, 3),
                                  f64_row(ab, 4), f64_row(ab, 5), f64_row(ab, 6))
     GX, GY, GZ = f64_row(ab, 13), f64_row(ab, 14), f64_row(ab, 15)
+    NX, NY, NZ, VX, VY, VZ, BH = (f64_row(ab, 16), f64_row(ab, 17), f64_row(ab, 18),
+                                  f64_row(ab, 19), f64_row(ab, 20), f64_row(ab, 21),
+                                  f64_row(ab, 22))
     cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
-    ex, ey, ez = eye[0], eye[1], eye[2]
     q0, q1, q2, q3, q4, q5, q6, q7 = row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7]
     q12, q13, q14, q15 = row[12], row[13], row[14], row[15]
     d0, d1, d2, d3 = row[SM_DEPTH], row[SM_DEPTH + 1], row[SM_DEPTH + 2], row[SM_DEPTH + 3]
     ta, tb = row[SM_TEXEL_A], row[SM_TEXEL_B]
     resf = np.float64(np.int64(row[SM_RES]))
+    yx, yy, yz = cx + su * wx + sv * hx, cy + su * wy + sv * hy, cz + su * wz + sv * hz
+    bk = 1.0 if back else 0.0
     for k in range(m):
-        px, py, pz, nx, ny, nz, _, vx, vy, vz = _unit_nv(k, pos, nrm, ex, ey, ez)
-        behind = (px - cx) * lnx + (py - cy) * lny + (pz - cz) * lnz < 0.0
-        lx = cx + su * wx + sv * hx - px
-        ly = cy + su * wy + sv * hy - py
-        lz = cz + su * wz + sv * hz - pz
+        px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+        nx, ny, nz, vx, vy, vz = NX[k], NY[k], NZ[k], VX[k], VY[k], VZ[k]
+        lx = yx - px
+        ly = yy - py
+        lz = yz - pz
         r2 = lx * lx + ly * ly + lz * lz
-        ok = (r2 > 1e-300) & (behind == back)
+        ok = (r2 > 1e-300) & (BH[k] == bk)
         ri = 1.0 / math.sqrt(r2 if ok else 1.0)
         lx, ly, lz = lx * ri, ly * ri, lz * ri
         G[k] = abs(lx * lnx + ly * lny + lz * lnz) * ri * ri
@@ -102,8 +122,54 @@ def _cell_geometry(m, pos, nrm, eye, L, row, su, sv, back, spec, bias0, slope, a
             CH[k] = ch if hok else 0.0
 
 
+MIXED, LIT, DARK = 0, 1, 2
+
+
 @njit(fastmath=FASTMATH, **INTERNAL)
-def _cell_taps(m, row, p, spec, smap, ab):
+def _cell_class(m, row, smap, ab):
+    """Whether every lookup of a cell (the samples with IN = 2) is lit (LIT: each of its 2x2
+    taps passes, so pcf_bilinear returns exactly 1), dark (DARK: exactly 0) or either (MIXED),
+    from the texels that any of them reads: the taps lie in the rectangle of the samples'
+    extreme texel positions (floor and clamp are monotone), and the reference depths compare
+    against the rectangle's texels as a tap compares them (float32, ref <= texel). A
+    rectangle larger than the taps themselves is not scanned (MIXED)."""
+    U, V, REF, IN = f64_row(ab, 0), f64_row(ab, 1), f64_row(ab, 2), f64_row(ab, 3)
+    umin = vmin = np.inf
+    umax = vmax = -np.inf
+    rmin = F(np.inf)
+    rmax = F(-np.inf)
+    count = 0
+    for k in range(m):
+        if IN[k] == 2.0:
+            u, v, r = U[k], V[k], F(REF[k])
+            if not r == r:
+                return MIXED
+            umin, umax, vmin, vmax = min(umin, u), max(umax, u), min(vmin, v), max(vmax, v)
+            rmin, rmax = min(rmin, r), max(rmax, r)
+            count += 1
+    if count == 0:
+        return LIT                          # no lookups at all
+    res, off = np.int64(row[SM_RES]), np.int64(row[SM_OFFSET])
+    i0 = min(max(np.int64(math.floor(umin - 0.5)), 0), res - 1)
+    i1 = min(max(np.int64(math.floor(umax - 0.5)) + 1, 0), res - 1)
+    j0 = min(max(np.int64(math.floor(vmin - 0.5)), 0), res - 1)
+    j1 = min(max(np.int64(math.floor(vmax - 0.5)) + 1, 0), res - 1)
+    if (i1 - i0 + 1) * (j1 - j0 + 1) > 4 * count:
+        return MIXED
+    lit = dark = True
+    for j in range(j0, j1 + 1):
+        base = off + j * res
+        for i in range(i0, i1 + 1):
+            t = smap[base + i]
+            lit &= rmax <= t
+            dark &= rmin > t
+        if not (lit or dark):
+            return MIXED
+    return LIT if lit else DARK
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _cell_taps(m, row, p, spec, smap, cls, ab):
     """Cell of soft_pass, the scalar part: the map's 2x2 taps (gathers) and the specular
     weight's pow, summed into ab's float64 rows S0, T0, SD, TD, SS, TS."""
     U, V, REF, IN, G, NDL, CH = (f64_row(ab, 0), f64_row(ab, 1), f64_row(ab, 2), f64_row(ab, 3),
@@ -116,7 +182,10 @@ def _cell_taps(m, row, p, spec, smap, ab):
             continue
         vis = 1.0
         if IN[k] == 2.0:
-            vis = np.float64(pcf_bilinear(U[k], V[k], res, off, F(REF[k]), smap))
+            if cls == MIXED:
+                vis = np.float64(pcf_bilinear(U[k], V[k], res, off, F(REF[k]), smap))
+            else:
+                vis = 1.0 if cls == LIT else 0.0
         g = G[k]
         ndl = NDL[k]
         S0[k] += g * vis
@@ -133,7 +202,7 @@ def _cell_taps(m, row, p, spec, smap, ab):
 @njit(fastmath=FASTMATH, **INTERNAL)
 def soft_pass(m, pos, nrm, f, face_normals, eye, p, spec, L, smap, sinfo, ab):
     """The (diffuse, specular) lit shares in [0, 1] of samples :m under area light row L ->
-    float32 values in ab's float64 rows 7 and 8 (ab: (32, >= m) float32 scratch; f: each
+    float32 values in ab's float64 rows 7 and 8 (ab: (48, >= m) float32 scratch; f: each
     sample's triangle, face_normals[f] its geometric normal; p the shininess). The n x n maps
     of L (rendered from the centres y_i of an n x n grid of cells of the rectangle, looking
     along its normal; the back side's n x n follow for a two-sided light, used by the points
@@ -144,8 +213,9 @@ def soft_pass(m, pos, nrm, f, face_normals, eye, p, spec, L, smap, sinfo, ab):
     So the shadowed term is the exact unshadowed one times the share of its integrand the maps
     see lit (a ratio estimator; its error is the accuracy study's). A point no cell reaches
     (every weight 0) takes the share weighted by |n_L·l_i| / r_i² alone. Cell by cell over the
-    block (a vectorized loop for the geometry, a scalar one for the taps); each sample sums its
-    cells in the order a per-sample loop would."""
+    block: a vectorized loop for the geometry, a scalar one for the taps, whose gathers are
+    skipped where _cell_class finds every lookup of the cell lit or every one dark (the 2x2
+    filter's exact 1 or 0); each sample sums its cells in the order a per-sample loop would."""
     S0, T0, SD, TD, SS, TS = (f64_row(ab, 7), f64_row(ab, 8), f64_row(ab, 9), f64_row(ab, 10),
                               f64_row(ab, 11), f64_row(ab, 12))
     GX, GY, GZ = f64_row(ab, 13), f64_row(ab, 14), f64_row(ab, 15)
@@ -153,6 +223,7 @@ def soft_pass(m, pos, nrm, f, face_normals, eye, p, spec, L, smap, sinfo, ab):
         g = f[k]
         GX[k], GY[k], GZ[k] = face_normals[g, 0], face_normals[g, 1], face_normals[g, 2]
         S0[k] = T0[k] = SD[k] = TD[k] = SS[k] = TS[k] = 0.0
+    _sample_frames(m, pos, nrm, eye, L, ab)
     n = np.int64(L[LX_AREA_MAPS])
     bias0 = np.float64(L[LX_BIAS])
     slope = np.float64(L[LX_SLOPE]) * 1.5    # the bilinear filter's reach, 1.5 texels
@@ -164,9 +235,8 @@ def soft_pass(m, pos, nrm, f, face_normals, eye, p, spec, L, smap, sinfo, ab):
             for b in range(n):
                 sv = (2.0 * b + 1.0) * inv_n - 1.0
                 row = sinfo[m0 + a * n + b]
-                _cell_geometry(m, pos, nrm, eye, L, row, su, sv, side == 1, spec, bias0, slope,
-                               ab)
-                _cell_taps(m, row, p, spec, smap, ab)
+                _cell_geometry(m, pos, L, row, su, sv, side == 1, spec, bias0, slope, ab)
+                _cell_taps(m, row, p, spec, smap, _cell_class(m, row, smap, ab), ab)
     for k in range(m):
         sd, td, s0, t0, ss, ts = SD[k], TD[k], S0[k], T0[k], SS[k], TS[k]
         vd = sd / td if td > 0.0 else (s0 / t0 if t0 > 0.0 else 1.0)
