@@ -206,7 +206,7 @@ def converged(light, pos, n, v, shininess, k0=64, k_max=256, tol=1.0 / 1024, pbr
 
 def kernel_terms(light, pos, n, v, shininess):
     """(diffuse, specular) per point from the renderer's kernel (kd = ks = 1, radiance 1)."""
-    from rasterizer.tiles.area_light import shade_area
+    from rasterizer.tiles.area_light import AREA_ROWS, shade_area
     from rasterizer.tiles.lighting import light_table
     from rasterizer.scene import AreaLight, Lights
     L = AreaLight(position=light.position, normal=light.normal, size=light.size, up=light.up,
@@ -219,7 +219,7 @@ def kernel_terms(light, pos, n, v, shininess):
     ones = np.ones((3, m), f32)
     # the eye one unit along v from each point: the kernel takes one eye per call
     out = np.zeros((2, m))
-    blk, ab = np.zeros((12, 1), f32), np.zeros((32, 1), f32)
+    blk, ab = np.zeros((12, 1), f32), np.zeros((AREA_ROWS, 1), f32)
     for i in range(m):
         eye = (np.asarray(pos[i]) + np.asarray(v[i])).astype(f32)
         rgb = np.zeros((3, 1), f32)

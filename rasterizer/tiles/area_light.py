@@ -39,7 +39,7 @@ from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import LX_B, LX_G, LX_R, LX_SHADOW, LX_TWO_SIDED, LX_TYPE
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, I64_1, NONE
-from rasterizer.tiles.area_soft import _unit_nv, f64_row, light_frame, soft_pass
+from rasterizer.tiles.area_soft import AREA_ROWS, _unit_nv, f64_row, light_frame, soft_pass  # noqa: F401
 from rasterizer.prepare.area_lights import LTC, NP_, NT, P_MAX, THETA_MAX  # noqa: F401
 from rasterizer.scene.lights import LIGHT_AREA
 
@@ -397,7 +397,8 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
     (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
     (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
     scaled by soft_pass's shares (f: each sample's triangle, face_normals[f] its geometric
-    normal). blk (12, >= m) and ab (48, >= m) float32: scratch (specular_pass's, soft_pass's)."""
+    normal). blk (12, >= m) and ab (AREA_ROWS, >= m) float32: scratch (specular_pass's,
+    soft_pass's)."""
     j0, j1, wp = shininess_row(shininess)
     pw = np.float64(shininess)
     for j in range(lights.shape[0]):

@@ -21,6 +21,7 @@ from rasterizer.tiles.shade import bias_ref, pcf_bilinear
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
+AREA_ROWS = 48               # float32 rows of the area lights' block scratch (ab)
 
 
 @njit(fastmath=FASTMATH, inline="always", **INTERNAL)
@@ -202,7 +203,7 @@ def _cell_taps(m, row, p, spec, smap, cls, ab):
 @njit(fastmath=FASTMATH, **INTERNAL)
 def soft_pass(m, pos, nrm, f, face_normals, eye, p, spec, L, smap, sinfo, ab):
     """The (diffuse, specular) lit shares in [0, 1] of samples :m under area light row L ->
-    float32 values in ab's float64 rows 7 and 8 (ab: (48, >= m) float32 scratch; f: each
+    float32 values in ab's float64 rows 7 and 8 (ab: (AREA_ROWS, >= m) float32 scratch; f: each
     sample's triangle, face_normals[f] its geometric normal; p the shininess). The n x n maps
     of L (rendered from the centres y_i of an n x n grid of cells of the rectangle, looking
     along its normal; the back side's n x n follow for a two-sided light, used by the points

@@ -369,7 +369,7 @@ def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, amb
               eye, smap, sinfo, blk, ab, rgb):
     """The tile loop's call: the variant of shade_lights for this block (specular or not, shadow
     maps present or not), then the area lights' stage when the table holds one (ab: its
-    (48, >= m) scratch)."""
+    (AREA_ROWS, >= m) scratch)."""
     if smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_LIGHTS_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin,

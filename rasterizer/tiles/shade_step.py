@@ -21,6 +21,7 @@ from numba import njit
 
 from rasterizer.core import stages as st
 from rasterizer.tiles.aniso import S_SAMPLE_ANISO
+from rasterizer.tiles.area_soft import AREA_ROWS
 from rasterizer.tiles.interpolate import (lerp_block, normal_block, tangent_block,
                                           uv_derivatives_block, vertex_rows, weights_block)
 from rasterizer.core.jit import INTERNAL
@@ -58,8 +59,8 @@ F = np.float32
 R_POS, R_NRM, R_UV, R_COL, R_TAN, R_UVL, R_DUV, R_KD, R_NMT = 0, 3, 6, 8, 11, 15, 17, 21, 24
 R_H0, R_HU, R_HV, R_SUV, R_BLK, R_RGB, R_W, R_WTS, R_ALP = 27, 30, 33, 36, 38, 50, 53, 56, 59
 R_MRA, R_EM, R_TX = 62, 65, 68       # pbr: metallic, roughness, occlusion; emissive; a texel
-R_AREA = 71                          # area lights' scratch (48 rows)
-BLOCK_ROWS = 119
+R_AREA = 71                          # area lights' scratch (AREA_ROWS rows)
+BLOCK_ROWS = R_AREA + AREA_ROWS
 # rows of a worker's int64 block scratch: object index, texture taps, mip level, vertex indices
 I_OBJ, I_TAPS, I_LEV, I_V = 0, 1, 5, 6
 BLOCK_IROWS = 9
@@ -374,7 +375,7 @@ def shade_code(tab, code, mt, m, f, attrs, mats, B, counts):
         if mats.lights.shape[0] > 0:       # directional / spot lights or shadows
             shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs.face_normals, kd,
                       ka, ks, shin, amb, mats.lights, eye, mats.shadow_maps, mats.map_table, blk,
-                      B[R_AREA:R_AREA + 48], rgb)
+                      B[R_AREA:R_AREA + AREA_ROWS], rgb)
         elif mat_i[mt, MI_SPECULAR]:
             invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, amb, mats.light_pos,
                                         mats.light_int, eye, blk, rgb))
