@@ -145,12 +145,22 @@ def test_a_warm_cache_prepares_a_scene_without_building_anything(cache_dir, tmp_
 WRITER = """
 import sys, numpy as np
 from rasterizer.assets import asset_cache as assetcache
-seed, rounds = int(sys.argv[1]), int(sys.argv[2])
+seed, rounds, through = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "through"
+assetcache.WRITE_THROUGH_BYTES = 1 << 16
 bad = 0
 for r in range(rounds):
     for k in range(4):                       # the same 4 names in both processes
         arrays = [np.full((20000, 3), k, np.float32), np.arange(k + 1)]
         name = assetcache.key("race", k)
+        if through:                          # made inside the entry's file (fetch_into)
+            def make(alloc):
+                big = alloc(60000, np.float32)
+                big[:] = k
+                return [big, np.arange(k + 1)]
+            got = assetcache.fetch_into(name, make)
+            got[0] = got[0].reshape(20000, 3)
+            bad += not (np.array_equal(got[0], arrays[0]) and np.array_equal(got[1], arrays[1]))
+            continue
         got = assetcache.load(name)
         if got is not None and not (np.array_equal(got[0], arrays[0]) and
                                     np.array_equal(got[1], arrays[1])):
@@ -160,10 +170,11 @@ print(bad)
 """
 
 
-def test_two_processes_filling_the_cache_at_once(tmp_path):
+@pytest.mark.parametrize("how", ["store", "through"])
+def test_two_processes_filling_the_cache_at_once(tmp_path, how):
     env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(tmp_path))
     env.pop("RASTER_ASSET_CACHE_BYTES", None)
-    procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(s), "15"], env=env,
+    procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(s), "15", how], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for s in range(2)]
     outs = [p.communicate(timeout=120) for p in procs]
@@ -241,3 +252,65 @@ def test_cache_info_and_clear_commands(tmp_path):
     assert json.loads(raster("info", "--json").stdout)["assets"]["entries"] == 0
     bad = raster("wipe")
     assert bad.returncode == 2 and "wipe" in bad.stderr
+
+
+def _packed(tex_params):
+    from rasterizer.prepare.prepared import pack_texture
+    memo.CACHE.clear()
+    p = pack_texture(Texture(type="checker", params=dict(tex_params)), True)
+    return p.data, p.levels
+
+
+def _folder_names(folder):
+    return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
+
+
+def test_a_big_chain_is_made_inside_its_entry(cache_dir, monkeypatch):
+    """A chain of WRITE_THROUGH_BYTES or more is built inside its entry's file: the entry then
+    holds the same bytes as without a cache, reads back equal in a later fetch, and the caller's
+    arrays are copy-on-write (writing them changes neither the file nor a later read)."""
+    params = {"size": 64, "scale": 4}
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", "0")
+    want = [a.tobytes() for a in _packed(params)]
+    monkeypatch.delenv("RASTER_ASSET_CACHE_BYTES")
+    monkeypatch.setattr(assetcache, "WRITE_THROUGH_BYTES", 1 << 12)        # 64^2 RGB chain: 64 KiB
+    made = []
+    real = assetcache._Through.alloc
+    monkeypatch.setattr(assetcache._Through, "alloc",
+                        lambda self, n, dt: made.append(n) or real(self, n, dt))
+    data, levels = _packed(params)
+    assert made and [data.tobytes(), levels.tobytes()] == want
+    [entry] = [n for n in _folder_names(cache_dir) if n != ".lock"]       # no temporary file left
+    name = entry[:-len(".asset")]
+    data[:] = -1.0                                           # the caller's copy-on-write views
+    assert [a.tobytes() for a in assetcache.load(name)] == want
+    made.clear()
+    again = _packed(params)
+    assert not made and [a.tobytes() for a in again] == want              # a hit: nothing built
+
+
+@pytest.mark.parametrize("case", ["over the bound", "unwritable", "make fails"])
+def test_a_chain_made_in_place_that_cannot_be_kept(cache_dir, tmp_path, monkeypatch, case):
+    """Over the size bound, with an unwritable folder, or when making it fails, a written-through
+    chain leaves no file behind (and no error, but make()'s own)."""
+    params = {"size": 64, "scale": 4}
+    monkeypatch.setattr(assetcache, "WRITE_THROUGH_BYTES", 1 << 12)
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", "0")
+    want = [a.tobytes() for a in _packed(params)]
+    monkeypatch.delenv("RASTER_ASSET_CACHE_BYTES")
+    if case == "over the bound":
+        monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", "66000")      # the 65 532-byte chain fits, its entry not
+        assert [a.tobytes() for a in _packed(params)] == want
+        assert _folder_names(cache_dir) in ([], [".lock"])
+    elif case == "unwritable":
+        blocker = tmp_path / "file"
+        blocker.write_text("x")
+        monkeypatch.setattr(_env, "CACHE_DIR", str(blocker))
+        assert [a.tobytes() for a in _packed(params)] == want
+    else:
+        def make(alloc):
+            alloc(1 << 12, np.float32)[:] = 1
+            raise KeyError("inside make")
+        with pytest.raises(KeyError, match="inside make"):
+            assetcache.fetch_into(assetcache.key("fails"), make)
+        assert _folder_names(cache_dir) == []

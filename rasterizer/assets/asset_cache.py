@@ -7,7 +7,7 @@ parameter, and the package's source hash (so an edit to a generator is never ans
 entry). Arrays come back bit for bit as they were made.
 
 Entries are written through atomic.write_file (a temporary file renamed into place), and the
-folder is changed only under a filelock, so two processes filling the cache at once each see
+folder is changed only under an exclusive lock on its .lock file, so two processes filling the cache at once each see
 either no entry or a complete one. The folder is kept under a size bound (ASSET_CACHE_BYTES,
 RASTER_ASSET_CACHE_BYTES overrides it; 0 turns the cache off): after a write the least recently
 used entries (a hit touches its entry) are removed until it fits. An entry that cannot be read
@@ -135,17 +135,64 @@ def store(name: str, arrays) -> bool:
     arrays = [np.asarray(a, order="C") for a in arrays]
     if any(a.dtype.kind not in "biuf" for a in arrays) or sum(a.nbytes for a in arrays) > lim:
         return False
-    from filelock import FileLock, Timeout
     from rasterizer.core.atomic import write_file
     from rasterizer.core.errors import RenderError
     try:
         base.mkdir(parents=True, exist_ok=True)
-        with FileLock(str(base / LOCK_NAME), timeout=LOCK_SECONDS):
+        with _FolderLock(base):
             write_file(base / f"{name}{SUFFIX}", lambda tmp: _write(tmp, arrays))
             _trim(base, lim)
-    except (OSError, RenderError, Timeout):
+    except (OSError, RenderError, TimeoutError):
         return False
     return True
+
+
+class _FolderLock:
+    """The folder's exclusive lock (its .lock file), waited for at most LOCK_SECONDS
+    (TimeoutError then). POSIX: fcntl.flock, which the kernel releases when the holder dies;
+    elsewhere the filelock package (importing it costs ~15-30 ms, which every process that
+    filled the cache paid)."""
+
+    def __init__(self, base: Path):
+        self.path = str(base / LOCK_NAME)
+        self.fd = None
+        self.other = None
+
+    def __enter__(self):
+        try:
+            import fcntl
+        except ImportError:
+            from filelock import FileLock, Timeout
+            self.other = FileLock(self.path, timeout=LOCK_SECONDS)
+            try:
+                self.other.acquire()
+            except Timeout:
+                raise TimeoutError(self.path) from None
+            return self
+        import time
+        self.fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+        give_up = time.monotonic() + LOCK_SECONDS
+        while True:
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return self
+            except BlockingIOError:
+                if time.monotonic() > give_up:
+                    self.__exit__()
+                    raise TimeoutError(self.path) from None
+                time.sleep(0.005)
+            except OSError:
+                self.__exit__()
+                raise
+
+    def __exit__(self, *exc):
+        if self.other is not None:
+            self.other.release()
+            self.other = None
+        if self.fd is not None:
+            os.close(self.fd)               # closing releases the flock
+            self.fd = None
+        return False
 
 
 # An entry: MAGIC, the header's length (8 bytes, little-endian), the JSON header
@@ -199,8 +246,13 @@ def _read(path) -> list[np.ndarray]:
     head = json.loads(bytes(buf[len(MAGIC) + 8:len(MAGIC) + 8 + n]))
     if head["bytes"] != size:
         raise ValueError("truncated entry")
+    return _views(buf, head["arrays"], size)
+
+
+def _views(buf, specs, size) -> list[np.ndarray]:
+    """The arrays `specs` ([dtype, shape, offset] each) of an entry's mapped bytes."""
     out = []
-    for dtype, shape, off in head["arrays"]:
+    for dtype, shape, off in specs:
         dt = np.dtype(dtype)
         if dt.kind not in "biuf":
             raise ValueError("unexpected dtype")
@@ -222,6 +274,124 @@ def fetch(name: str | None, make):
     value = make()
     store(name, value)
     return value
+
+
+def fetch_into(name: str | None, make):
+    """fetch() for a make(alloc) that takes its largest array from alloc(count, dtype) (a 1-D
+    array to fill; at most one such call gets a file-backed one). An array of WRITE_THROUGH_BYTES
+    or more is then made straight inside the new entry's temporary file (a shared memory map), so
+    storing it copies nothing: the rest of the entry is written around it, and the file renamed
+    into place under the folder lock, like store(). The caller gets copy-on-write views of that
+    file, as from load(): its writes never reach the entry. Whenever that cannot be done (the
+    cache off or not writable, the array not among make()'s results), the arrays are the plain
+    ones and store() keeps them as before."""
+    if name is None:
+        return make(_plain)
+    got = load(name)
+    if got is not None:
+        return got
+    base, lim = folder(), limit()
+    if base is None or lim == 0:
+        return make(_plain)
+    out = _Through(base)
+    try:
+        value = make(out.alloc)
+    except BaseException:
+        out.discard()
+        raise
+    return out.finish(name, value, lim)
+
+
+WRITE_THROUGH_BYTES = 4 << 20        # smaller arrays are written by store(); a copy costs little
+THROUGH_ROOM = 4096                  # the header's room before a written-through array
+
+
+def _plain(count, dtype):
+    return np.empty(int(count), dtype)
+
+
+class _Through:
+    """One entry being made in place (fetch_into)."""
+
+    def __init__(self, base: Path):
+        self.base = base
+        self.tmp = self.fd = self.big = None
+
+    def alloc(self, count, dtype):
+        dtype = np.dtype(dtype)
+        nbytes = int(count) * dtype.itemsize
+        if self.big is not None or nbytes < WRITE_THROUGH_BYTES or nbytes > limit():
+            return _plain(count, dtype)
+        import mmap
+        import secrets
+        try:
+            self.base.mkdir(parents=True, exist_ok=True)
+            tmp = self.base / f".{secrets.token_hex(8)}.tmp{SUFFIX}"     # _trim's stale pattern
+            self.fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o644)
+            self.tmp = tmp
+            os.ftruncate(self.fd, THROUGH_ROOM + nbytes)
+            buf = mmap.mmap(self.fd, THROUGH_ROOM + nbytes, mmap.MAP_SHARED,
+                            mmap.PROT_READ | mmap.PROT_WRITE)
+        except (OSError, ValueError, AttributeError):      # (no MAP_SHARED on some systems)
+            self.discard()
+            return _plain(count, dtype)
+        self.big = np.frombuffer(buf, dtype, int(count), THROUGH_ROOM)
+        return self.big
+
+    def finish(self, name, value, lim):
+        arrays = [np.asarray(a, order="C") for a in value]
+        at = [i for i, a in enumerate(arrays) if self.big is not None and a is self.big]
+        if not at:
+            self.discard()
+            store(name, arrays)
+            return value
+        got = value
+        try:
+            specs, total = self._fill(arrays, at[0])
+            import mmap
+            got = _views(mmap.mmap(self.fd, total, access=mmap.ACCESS_COPY), specs, total)
+            if total <= lim:
+                with _FolderLock(self.base):
+                    os.replace(self.tmp, self.base / f"{name}{SUFFIX}")
+                    self.tmp = None
+                    _trim(self.base, lim)
+        except (OSError, ValueError, TimeoutError):
+            pass                    # not stored: the arrays are still good
+        self.discard()
+        return got
+
+    def _fill(self, arrays, big):
+        """Write every array but the big one after it, then the header; -> (specs, size)."""
+        import json
+        specs, off = [], THROUGH_ROOM + arrays[big].nbytes
+        for i, a in enumerate(arrays):
+            if a.dtype.kind not in "biuf":
+                raise ValueError("unexpected dtype")
+            if i == big:
+                specs.append([a.dtype.str, list(a.shape), THROUGH_ROOM])
+                continue
+            off = -(-off // ALIGN) * ALIGN
+            specs.append([a.dtype.str, list(a.shape), off])
+            if a.size:
+                os.pwrite(self.fd, a.data, off)
+            off += a.nbytes
+        os.ftruncate(self.fd, off)
+        header = json.dumps({"arrays": specs, "bytes": off}).encode()
+        if len(MAGIC) + 8 + len(header) > THROUGH_ROOM:
+            raise ValueError("header too long")
+        os.pwrite(self.fd, MAGIC + len(header).to_bytes(8, "little") + header, 0)
+        return specs, off
+
+    def discard(self):
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+        if self.tmp is not None:
+            try:
+                os.unlink(self.tmp)
+            except OSError:
+                pass
+            self.tmp = None
 
 
 def entries(base: Path | None = None) -> list[os.DirEntry]:
@@ -283,9 +453,8 @@ def clear() -> int:
     base = folder()
     if base is None or not base.is_dir():
         return 0
-    from filelock import FileLock
     removed = 0
-    with FileLock(str(base / LOCK_NAME), timeout=LOCK_SECONDS):
+    with _FolderLock(base):
         for e in entries(base):
             try:
                 os.unlink(e.path)

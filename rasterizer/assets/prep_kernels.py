@@ -191,14 +191,19 @@ def _fill_chain(data, h, w, c):
     return table
 
 
-def packed_mips(img: np.ndarray):
+def _empty(count, dtype):
+    return np.empty(count, dtype)
+
+
+def packed_mips(img: np.ndarray, alloc=None):
     """(data, table) of img's whole mip chain packed flat (pack_levels of sampler.build_mips:
-    the same bytes), built by the kernel."""
+    the same bytes), built by the kernel; data from alloc(count, dtype) when given (the asset
+    cache's write-through entry, asset_cache.fetch_into)."""
     img = np.asarray(img)
     if img.ndim == 2:
         img = img[:, :, None]
     h, w, c = img.shape
-    data = np.empty(chain_layout(h, w, c)[2], F32)
+    data = (alloc or _empty)(chain_layout(h, w, c)[2], F32)
     data[:h * w * c].reshape(h, w, c)[...] = img
     return data, _fill_chain(data, h, w, c)
 
@@ -215,18 +220,19 @@ def build_mips(img: np.ndarray) -> list[np.ndarray]:
     return levels
 
 
-def packed_procedural(kind: str, params: dict):
+def packed_procedural(kind: str, params: dict, alloc=None):
     """(data, table) of procedural texture `kind`'s packed mip chain: its generator kernel writes
-    level 0 straight into the packed array (a generator without one: its image, then packed)."""
+    level 0 straight into the packed array (a generator without one: its image, then packed);
+    data from alloc(count, dtype) when given, as in packed_mips."""
     fn = FAST.get(kind)
     if fn is None:
-        return packed_mips(PROCEDURAL[kind](**params))
+        return packed_mips(PROCEDURAL[kind](**params), alloc)
     made = []
 
-    def alloc(h, w, c):
-        made.append((np.empty(chain_layout(h, w, c)[2], F32), h, w, c))
+    def level0(h, w, c):
+        made.append(((alloc or _empty)(chain_layout(h, w, c)[2], F32), h, w, c))
         return made[0][0][:h * w * c].reshape(h, w, c)
-    fn(**params, alloc=alloc)
+    fn(**params, alloc=level0)
     data, h, w, c = made[0]
     return data, _fill_chain(data, h, w, c)
 

@@ -322,13 +322,14 @@ class Texture:
             self._mips = memo.cached(key, make, lambda v: [a.copy() for a in v], _nbytes)
         return self._mips
 
-    def packed_mips(self):
+    def packed_mips(self, alloc=None):
         """(data, table) of this texture's mip chain packed flat (level 0 first), by the
-        preparation kernels; a procedural texture's generator writes level 0 in place."""
+        preparation kernels; a procedural texture's generator writes level 0 in place; data from
+        alloc(count, dtype) when given (asset_cache.fetch_into)."""
         from rasterizer.assets import prep_kernels
         if self._array is None and self._image is None and self.type in PROCEDURAL:
-            return prep_kernels.packed_procedural(self.type, self.params)
-        return prep_kernels.packed_mips(self.image())
+            return prep_kernels.packed_procedural(self.type, self.params, alloc)
+        return prep_kernels.packed_mips(self.image(), alloc)
 
     def content_key(self):
         """What this texture's texels are made from, for cache keys: its file's digest and srgb,
@@ -346,6 +347,12 @@ class Texture:
         file bytes or generator parameters (in-memory arrays are not cached)."""
         ck = self.content_key() if self._array is None else None
         return assetcache.fetch(None if ck is None else assetcache.key(kind, *ck), make)
+
+    def _on_disk_into(self, kind, make):
+        """_on_disk for a make(alloc) whose big array comes from alloc(count, dtype): made
+        inside the cache entry's file (asset_cache.fetch_into)."""
+        ck = self.content_key() if self._array is None else None
+        return assetcache.fetch_into(None if ck is None else assetcache.key(kind, *ck), make)
 
     def _procedural_key(self):
         import json

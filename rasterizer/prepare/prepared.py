@@ -80,15 +80,15 @@ def pack_texture(tex, mipmaps: bool, derive=None, image=None) -> PackedTexture:
     if derive is not None:
         kind, fn = derive
 
-        def make():
+        def make(alloc=None):
             from rasterizer.assets.prep_kernels import packed_mips
             img = fn(tex)
-            return list(packed_mips(img) if mipmaps else pack_levels([img]))
-        data, table = (tex._on_disk(f"packed-{kind}-{int(bool(mipmaps))}", make) if kind
+            return list(packed_mips(img, alloc) if mipmaps else pack_levels([img]))
+        data, table = (tex._on_disk_into(f"packed-{kind}-{int(bool(mipmaps))}", make) if kind
                        else make())
     elif mipmaps:
-        data, table = tex._on_disk("packed", lambda: list(
-            pack_levels(tex._mips) if tex._mips is not None else tex.packed_mips()))
+        data, table = tex._on_disk_into("packed", lambda alloc: list(
+            pack_levels(tex._mips) if tex._mips is not None else tex.packed_mips(alloc)))
     else:
         data, table = pack_levels([tex.image()])
     return PackedTexture(data, table, flt, wrap, max_anisotropy=tex.max_anisotropy)
