@@ -2,7 +2,7 @@
 chains of odd, even, tall, wide and single-texel images, also packed flat and with a procedural
 texture's level 0 generated in place; every procedural texture that has a
 kernel over sizes, scales (integer and not), colours, seeds and octaves; face normals including
-degenerate faces."""
+degenerate faces; 8-bit images converted to float by table look-up against the arithmetic."""
 import numpy as np
 import pytest
 
@@ -39,7 +39,7 @@ def test_the_packed_chain_is_the_oracle_chain_packed(shape):
 
 
 @pytest.mark.parametrize("kernels", [True, False])
-@pytest.mark.parametrize("kind", sorted(prepkernels.FAST) + ["waves", "leaf"])
+@pytest.mark.parametrize("kind", sorted(set(prepkernels.FAST) | {"waves", "leaf"}))
 def test_a_procedural_chain_is_its_image_mipped_and_packed(kind, kernels, monkeypatch):
     """The generator writes level 0 straight into the packed array (or, small or without a
     kernel, its NumPy image is copied there): the same bytes as the oracle image's chain."""
@@ -66,7 +66,7 @@ def test_procedural_kernels_are_the_numpy_generators(kind, case):
     kw = dict(CASES[case])
     if kind == "bricks_normal":
         kw["mortar"] = (0.08, 0.13, 0.3, 0.02, 0.5)[case]
-    if kind in ("checker", "grid", "noise"):
+    if kind in ("checker", "grid", "noise", "leaf"):
         kw["colors"] = [[0.2, 0.5, 0.9], [1.0, 0.0, 0.25]] if case % 2 else [0.3, 0.7]
     if kind == "grid":
         kw["line_width"] = (0.05, 0.2, 0.01, 0.5, 0.1)[case]
@@ -119,3 +119,17 @@ def test_face_normal_kernel_is_the_numpy_one():
     assert not got[:20].any() and np.all((ln == 0) | (np.abs(ln - 1) < 1e-6))
     assert np.count_nonzero(ln) > 1900
     assert prepkernels.face_normals(p, f[:0]).shape == (0, 3)
+
+
+@pytest.mark.parametrize("channels", [1, 2, 3, 4])
+@pytest.mark.parametrize("srgb", [True, False])
+def test_8bit_images_by_table_are_the_arithmetic(channels, srgb, monkeypatch):
+    """Large 8-bit images are converted by looking each code up in _table8; the bytes are those
+    of the per-value arithmetic (sRGB decode, /255, grey + alpha to RGBA) on every code."""
+    from rasterizer.assets import images
+    arr = np.random.default_rng(channels).integers(0, 256, (30, 300, channels), dtype=np.uint8)
+    arr[0, :256] = np.arange(256, dtype=np.uint8)[:, None]            # every code in every channel
+    monkeypatch.setattr(images, "_TABLE_TEXELS", 1)
+    got = images._normalise_pixels(arr, srgb)
+    monkeypatch.setattr(images, "_TABLE_TEXELS", 1 << 40)
+    assert _same(got, images._normalise_pixels(arr, srgb))

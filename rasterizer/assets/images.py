@@ -44,9 +44,10 @@ def linear_to_srgb(x) -> np.ndarray:
 # ----------------------------------------------------------------------------- image files
 
 _ROWS_VALUES = 1 << 20             # values converted per block of rows (bounded float64 temporaries)
+_TABLE_TEXELS = 1 << 12            # 8-bit images this large are converted by table look-up
 
 
-def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
+def _normalise_pixels(arr: np.ndarray, srgb: bool, lookup: bool = True) -> np.ndarray:
     arr = np.asarray(arr)
     if arr.ndim == 4:              # animated / multi-page: first frame
         arr = arr[0]
@@ -68,6 +69,13 @@ def _normalise_pixels(arr: np.ndarray, srgb: bool) -> np.ndarray:
     integer = kind in "bui"                # float files (EXR/float TIFF) are already linear
     h, w, c = arr.shape
     out = np.empty((h, w, 4 if c == 2 else c), np.float32)
+    if lookup and arr.dtype == np.uint8 and h * w >= _TABLE_TEXELS:
+        # elementwise, so each 8-bit code's value is the conversion below applied to that code:
+        # look the codes up in _table8 (which is that conversion of 0..255), ~3x faster
+        table = _table8(c, srgb)
+        for k, src in enumerate((0, 0, 0, 1) if c == 2 else range(c)):
+            out[:, :, k] = table[k][arr[:, :, src]]
+        return out
     step = max(1, _ROWS_VALUES // (w * c))
     for r in range(0, h, step):            # elementwise, so blocks give the same values
         block = arr[r:r + step].astype(np.float64)
@@ -176,7 +184,7 @@ def _read_pixels(path) -> np.ndarray:
 def _table8(channels: int, srgb: bool) -> np.ndarray:
     """(C, 256) float32: the exact per-channel values _normalise_pixels gives each 8-bit code."""
     ramp = np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], channels, axis=2)
-    return np.ascontiguousarray(_normalise_pixels(ramp, srgb)[0].T, dtype=np.float32)
+    return np.ascontiguousarray(_normalise_pixels(ramp, srgb, lookup=False)[0].T, dtype=np.float32)
 
 
 def _as8(arr):

@@ -433,7 +433,28 @@ def bricks_normal(size=512, scale=4, mortar=0.08, alloc=None) -> np.ndarray:
     return out
 
 
-FAST = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal}
+def leaf(size=256, scale=1, colors=((0.05, 0.3, 0.02), (0.3, 0.6, 0.1)), alloc=None) -> np.ndarray:
+    """procedural.leaf with the terms that depend on one axis only (the outline's half width on
+    the row, the midrib on the column) evaluated once per row or column and broadcast: the same
+    elementwise operations on the same values (no kernel: sin, exp and ** stay NumPy's)."""
+    w, h = _size(size)
+    a, b = _two_colors(colors)
+    u, v = _texel_uv(w, h)
+    x = 2.0 * ((u * scale) % 1.0) - 1.0                    # (1, w)
+    y = 2.0 * ((v * scale) % 1.0) - 1.0                    # (h, 1)
+    half = 0.8 * np.sin(np.pi * np.clip((y + 1.0) / 2.0, 0.0, 1.0)) ** 0.7
+    inside = (np.abs(x) < half) & (np.abs(y) < 0.95)
+    vein = np.exp(-(x / 0.04) ** 2) + 0.6 * np.exp(-((((y - np.abs(x)) * 6.0) % 1.0 - 0.5) / 0.06)
+                                                    ** 2)
+    t = np.clip(1.0 - vein, 0.0, 1.0)[:, :, None]
+    out = _out(alloc, h, w, 4)
+    out[:, :, :3] = a + (b - a) * t
+    out[:, :, 3] = inside
+    return out
+
+
+FAST = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal,
+        "leaf": leaf}
 
 
 def generate(kind: str, params: dict) -> np.ndarray:
