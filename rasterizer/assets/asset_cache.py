@@ -1,5 +1,6 @@
 """Prepared assets cached on disk, content-addressed: mip chains, decoded image files, procedural
-textures and displaced (tessellated) meshes, so a second process skips their preparation.
+textures and prepared objects (displaced, tessellated meshes with their normals and tangents), so a
+second process skips their preparation.
 
 An entry is a file of exact arrays (a JSON header, then raw bytes) under <kernel cache>/assets/, named by the SHA-256 of what it
 was made from: its kind, the input bytes (an image file's bytes, a mesh's arrays), every

@@ -75,9 +75,8 @@ def _displace(obj, m, scene, stats):
         md, _info = tess_kernels.displace(mt, height, d.scale, d.midlevel)
         return _mesh_arrays(md)
 
-    parts = _displacement_inputs(obj, m, scene)
-    md = _mesh_of(assetcache.fetch(None if parts is None else assetcache.key("displaced", *parts),
-                                   make), m.name)
+    # not cached by itself: object_arrays keeps the whole prepared object, these arrays included
+    md = _mesh_of(make(), m.name)
     stats["tessellated_triangles"] += md.triangle_count
     return md
 
