@@ -163,7 +163,9 @@ def test_spot_light_cone_and_falloff():
     assert (g[cos_axis < co - 1e-3] == 0).all()
 
 
-@pytest.mark.parametrize("shadow", [None, {"resolution": 256, "pcf": 3}, {"resolution": 256, "pcf": 2}])
+# resolution 16: most taps lie on a map's edge or a cube face's border (clamped taps)
+@pytest.mark.parametrize("shadow", [None, {"resolution": 256, "pcf": 3},
+                                    {"resolution": 256, "pcf": 2}, {"resolution": 16, "pcf": 2}])
 def test_fast_kernel_matches_float64_oracle(shadow):
     lights = {"ambient": 0.1, "spots": [dict(SPOT)], "directional": [dict(SUN)],
               "points": [dict(BULB)]}

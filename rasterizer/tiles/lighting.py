@@ -122,15 +122,16 @@ def pcf_box(i0, j0, r, res, off, ref, smap):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
+def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, T, out):
     """out[k] <- the lit share of samples 0..m-1 of a block under light row L with the bilinear
-    2x2 filter (L[LX_PCF] == 2), in three passes over the block so that the arithmetic runs in
-    vector loops: (1) cos_t per sample (the face normal gathered; l as shade_lights computes it)
-    into out; (2) branch-free, vectorized: the projection into the map (a point light's cube
-    face by selects from the major axis, see _cube_uvd), the bias folded into the float32
-    reference depth, u and v (float32 texel coordinates, -1 outside the map) into U and V,
-    the reference into out; (3) the four taps (gathers) and their bilinear weights
-    (pcf_bilinear). U, V: float32 scratch rows of >= m."""
+    2x2 filter (L[LX_PCF] == 2), in passes over the block so that the arithmetic runs in vector
+    loops: (1) cos_t per sample (the face normal gathered; l as shade_lights computes it) into
+    out; (2) branch-free, vectorized: the projection into the map (a point light's cube face by
+    selects from the major axis, see _cube_uvd), the bias folded into the float32 reference
+    depth, u and v (float32 texel coordinates, -1 outside the map) into U and V, the reference
+    into out, the face's first texel into T; (3) the taps' index and weights (_tap_index,
+    vectorized); (4) the four taps (scalar gathers: Zen 2's vector gathers are slower) and
+    their bilinear weights (_tap_blend). U, V, T: float32 scratch rows of >= m (T holds int32s)."""
     m0 = np.int64(L[LX_SHADOW])
     point = L[LX_TYPE] == LIGHT_POINT
     px, py, pz = L[LX_PX], L[LX_PY], L[LX_PZ]
@@ -141,14 +142,17 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
     bias0 = np.float64(L[LX_BIAS])
     slope = np.float64(L[LX_SLOPE]) * 1.5    # the filter's reach, (pcf + 1)/2 = 1.5 texels
     ta, tb = row[SM_TEXEL_A], row[SM_TEXEL_B]
+    # texel index within the light's maps: < 6 * MAX_SHADOW_RESOLUTION^2 < 2^31
+    I = T.view(np.int32)
     if point:
         qx, qy, qz = np.float64(px), np.float64(py), np.float64(pz)
         # a cube face's projection is its view's signed axis permutation and the shared
         # perspective: P00 and P11 are face 0's (+X: view x = z, view y = y) vp[0, 2], vp[1, 1]
         p00, p11 = row[2], row[5]
+        face_size = np.int32(res * res)      # the faces lie one after another (frame.shadows)
         for k in range(m):
-            xv, yv, d = _cube_uvd(np.float64(pos[0, k]) - qx, np.float64(pos[1, k]) - qy,
-                                  np.float64(pos[2, k]) - qz)
+            xv, yv, d, face = _cube_uvd(np.float64(pos[0, k]) - qx, np.float64(pos[1, k]) - qy,
+                                        np.float64(pos[2, k]) - qz)
             dv = d if d > 0.0 else 1.0
             u = (p00 * xv / dv * 0.5 + 0.5) * resf
             v = (0.5 - p11 * yv / dv * 0.5) * resf
@@ -156,6 +160,7 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
             out[k] = bias_ref(out[k], d, ta, tb, bias0, slope)
             U[k] = F(u) if ok else F(-1)
             V[k] = F(v)
+            I[k] = face * face_size
     else:
         r0, r1, r2, r3 = row[0], row[1], row[2], row[3]
         r4, r5, r6, r7 = row[4], row[5], row[6], row[7]
@@ -174,26 +179,63 @@ def shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
             out[k] = bias_ref(out[k], d, ta, tb, bias0, slope)
             U[k] = F(u) if ok else F(-1)
             V[k] = F(v)
-    for k in range(m):
-        u = U[k]
-        if u < F(0):
-            out[k] = F(1)
-            continue
-        off = np.int64(row[SM_OFFSET])
-        if point:
-            off = np.int64(sinfo[m0 + _cube_face_of(pos[0, k], pos[1, k], pos[2, k], px, py, pz),
-                                 SM_OFFSET])
-        out[k] = pcf_bilinear(np.float64(u), np.float64(V[k]), res, off, out[k], smap)
+            I[k] = np.int32(0)
+    _tap_index(m, res, U, V, I)
+    _tap_blend(m, res, np.int64(row[SM_OFFSET]), I, U, V, smap, out)
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def shadow_block(m, pos, f, face_normals, L, smap, sinfo, U, V, out):
+def _tap_index(m, res, U, V, I):
+    """I[k] += the top-left tap's texel (j0 * res + i0), U[k] <- fx (-1 outside the map),
+    V[k] <- fy, for shade.pcf_bilinear's taps and weights of (U, V) in float32 and int32 (exact:
+    u - 0.5 and its floor and fraction are exact in float32 for u >= 0.5, and below that the
+    clamped taps coincide). A tap past the edge clamps to it: there the pair's weight becomes 0
+    (i0 = -1 -> 0) or 1 (i0 = res - 1 -> res - 2), which gives the clamped texel's 0/1 exactly, so
+    the other taps are always I + 1, I + res, I + res + 1."""
+    hi = np.int32(res - 2)
+    r32 = np.int32(res)
+    for k in range(m):
+        u = U[k]
+        ok = u >= F(0)
+        s = (u if ok else F(0.5)) - F(0.5)
+        t = (V[k] if ok else F(0.5)) - F(0.5)
+        sf = np.floor(s)
+        tf = np.floor(t)
+        i0 = np.int32(sf)
+        j0 = np.int32(tf)
+        fx = F(0) if i0 < np.int32(0) else (F(1) if i0 > hi else s - sf)
+        fy = F(0) if j0 < np.int32(0) else (F(1) if j0 > hi else t - tf)
+        I[k] = I[k] + min(max(j0, np.int32(0)), hi) * r32 + min(max(i0, np.int32(0)), hi)
+        U[k] = fx if ok else F(-1)
+        V[k] = fy
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def _tap_blend(m, res, off, I, U, V, smap, out):
+    """out[k] <- the bilinear 2x2 lit share of reference depth out[k] at _tap_index's taps
+    (off: the light's first map; 1 where U[k] < 0, outside the map)."""
+    for k in range(m):
+        i = off + np.int64(I[k])
+        ref = out[k]
+        c00 = F(1) if ref <= smap[i] else F(0)
+        c10 = F(1) if ref <= smap[i + 1] else F(0)
+        c01 = F(1) if ref <= smap[i + res] else F(0)
+        c11 = F(1) if ref <= smap[i + res + 1] else F(0)
+        fx = U[k]
+        fy = V[k]
+        top = c00 + fx * (c10 - c00)
+        bottom = c01 + fx * (c11 - c01)
+        out[k] = top + fy * (bottom - top) if fx >= F(0) else F(1)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def shadow_block(m, pos, f, face_normals, L, smap, sinfo, U, V, T, out):
     """out[k] <- the lit share of samples 0..m-1 of a block under light row L's shadow map with
     its filter: the bilinear 2x2 (pcf 2) in block passes (shadow_block_bilinear), the boxes per
-    sample (shadow_visibility). Every shader's lookup (Blinn-Phong, pbr). U, V: float32 scratch
-    rows of >= m."""
+    sample (shadow_visibility). Every shader's lookup (Blinn-Phong, pbr). U, V, T: float32
+    scratch rows of >= m."""
     if L[LX_PCF] == F(2):
-        shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, out)
+        shadow_block_bilinear(m, pos, f, face_normals, L, smap, sinfo, U, V, T, out)
         return
     face_cos(m, pos, f, face_normals, L, out)
     for k in range(m):
@@ -223,9 +265,9 @@ def face_cos(m, pos, f, face_normals, L, out):
 
 @njit(fastmath=FASTMATH, **INTERNAL)
 def _cube_uvd(vx, vy, vz):
-    """(view x, view y, depth) of light -> point vector v on its cube face (cube_face's choice
-    and ties; the faces' views as rasterizer.frame.shadows.CUBE_FACES makes them), by selects
-    only."""
+    """(view x, view y, depth, face) of light -> point vector v on its cube face (cube_face's
+    choice and ties; the faces' views as rasterizer.frame.shadows.CUBE_FACES makes them), by
+    selects only."""
     ax, ay, az = abs(vx), abs(vy), abs(vz)
     on_x = ax >= ay and ax >= az
     on_y = not on_x and ay >= az
@@ -234,13 +276,9 @@ def _cube_uvd(vx, vy, vz):
                                                   else (-vx if vz >= 0.0 else vx))
     yv = vz if on_y else vy
     d = ax if on_x else (ay if on_y else az)
-    return xv, yv, d
-
-
-@njit(fastmath=FASTMATH, **INTERNAL)
-def _cube_face_of(x, y, z, px, py, pz):
-    return cube_face(np.float64(x) - np.float64(px), np.float64(y) - np.float64(py),
-                     np.float64(z) - np.float64(pz))
+    neg = np.int32(1) if (vx < 0.0 if on_x else (vy < 0.0 if on_y else vz < 0.0)) else np.int32(0)
+    face = (np.int32(0) if on_x else (np.int32(2) if on_y else np.int32(4))) + neg
+    return xv, yv, d, face
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
@@ -303,8 +341,8 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
         if smap is not None:
             shadowed = L[LX_SHADOW] >= F(0)
         if shadowed:
-            # Att and Ndh are free until the loop below writes them
-            shadow_block(m, pos, f, face_normals, L, smap, sinfo, Att, Ndh, Spec)
+            # Att, Ndh and rgb are free until the loops below write them
+            shadow_block(m, pos, f, face_normals, L, smap, sinfo, Att, Ndh, rgb[0], Spec)
         for k in range(m):
             if directional:
                 lx, ly, lz = -dx, -dy, -dz

@@ -136,7 +136,7 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
     """L (module docstring) for samples :m -> rgb. kd (3, >= m) base colour; mra rows
     metallic, roughness, occlusion; em (3, >= m) emissive; smap/sinfo None: no light has a
     shadow map (the lookup is compiled out). blk (12, >= m) scratch: unit n, v (rows 0-5), the
-    sum (6-8), what arrives (9), the shadow lookup's (10, 11)."""
+    sum (6-8), what arrives (9), the shadow lookup's (10, 11; and rgb row 0 until the end)."""
     _setup(m, pos, nrm, kd, mra, em, ambient, eye, blk)
     for j in range(lights.shape[0]):
         L = lights[j]
@@ -146,7 +146,8 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
         if smap is not None:
             shadowed = L[LX_SHADOW] >= F(0)
         if shadowed:
-            shadow_block(m, pos, f, face_normals, L, smap, sinfo, blk[10], blk[11], blk[9])
+            shadow_block(m, pos, f, face_normals, L, smap, sinfo, blk[10], blk[11], rgb[0],
+                         blk[9])
         _arrival(m, pos, L, shadowed, blk[9])
         _add_light(m, pos, L, kd, mra, blk)
     for c in range(3):
