@@ -399,6 +399,30 @@ def test_over_budget_is_refused_before_rendering():
     assert "\n" not in msg
 
 
+def test_the_budget_counts_every_workers_per_sample_buffers():
+    import numba
+    workers = numba.config.NUMBA_NUM_THREADS
+    s = scene(samples=16, w=16, h=16)
+    s.add(quad(-1, -1, 1, 1, 0), material=glass((1, 1, 1), 0.5))
+    stats = rz.render(s).stats
+    # a 16 x 16 view in one 64-pixel tile at 16 spp: a band is one tile row (1,024 samples),
+    # 2 triangles x 16 pixels x 16 samples = 512 fragments of 84 bytes; per worker also the run
+    # bounds (65,537 int64), the sums (1,024 x 9 float64), colour and alpha (4 x 65,536 float32),
+    # slots (65,536 int32) and the weights (256 float64) of a 64 x 64 tile
+    lists = 512 * 84
+    per_sample = 65537 * 8 + 1024 * 9 * 8 + 65536 * (16 + 4) + 256 * 8
+    assert stats["fragment_bound_per_tile"] == 512
+    assert stats["fragment_scratch_bytes"] == workers * (lists + per_sample)
+    # a limit the fragment lists alone fit in, the per-sample buffers not
+    s = scene(samples=16, w=16, h=16, memory_limit=workers * (lists + per_sample // 2))
+    s.add(quad(-1, -1, 1, 1, 0), material=glass((1, 1, 1), 0.5))
+    with pytest.raises(rz.SceneError) as e:
+        rz.render(s)
+    assert str(e.value).startswith("render.memory_limit: the transparent layers need up to 512 "
+                                   "fragments in one tile band, ") and \
+        f"of fragment lists and per-sample sums for {workers} workers" in str(e.value)
+
+
 # ----------------------------------------------------------------------------- shadows
 
 def _shadow_scene(material):

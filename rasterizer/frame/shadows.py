@@ -537,8 +537,8 @@ class ShadowMaps:
         if sc is None or sc[0].shape[0] != nw:
             sc = self._mask_scratch = (np.zeros((nw, FI_ROWS, TILE_BLOCK), np.int64),
                                        np.zeros((nw, FF_ROWS, TILE_BLOCK), F32))
-        oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_ACC, _NO_PC, _NO_PS,
-                           _NO_ALPHA)
+        oit = Transparency(split, _NO_METHOD, sc[0], sc[1], _NO_CNT, _NO_ACC, _NO_WZ, _NO_PC,
+                           _NO_PS, _NO_ALPHA)
         res = int(fr.mi[0, maps_front.MI_RES])
         tx = int(fr.mi[0, maps_front.MI_TILES_X])
         bins = pipeline.Bins(bin_off, items, ent.orig, ent.edges, ent.bbox, ent.zplane, None,
@@ -559,6 +559,7 @@ class ShadowMaps:
 _NO_METHOD = np.zeros(3, np.int64)
 _NO_CNT = np.zeros((0, 0), np.int64)
 _NO_ACC = np.zeros((0, 0, 9), np.float64)
+_NO_WZ = np.zeros((0, 0), np.float64)
 _NO_PC = np.zeros((0, 4, 0), F32)
 _NO_PS = np.zeros((0, 0), np.int32)
 _NO_ALPHA = np.zeros((0, 0), F32)

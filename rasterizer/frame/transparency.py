@@ -8,8 +8,8 @@ tile-loop kernels). Per frame, after the front end:
   fragment_bound  an upper bound of the blend fragments one band of a tile's rows can hold (the
                   blend entries' bounding boxes clipped to the band, times the samples per
                   pixel), the most of any band: every worker's fragment scratch holds that many,
-                  so a band never runs out; over the memory budget the frame is refused before
-                  the tile loop;
+                  so a band never runs out; over the memory budget (with the workers'
+                  per-sample buffers, sample_bytes) the frame is refused before the tile loop;
   frame_input     the tile loop's `oit` tuple.
 """
 import numpy as np
@@ -74,6 +74,15 @@ def fragment_bound(bin_off, items, split, bbox, tile, tiles_x, width, height, sp
     return best * int(spp)
 
 
+def sample_bytes(tile_samples, band_samples) -> int:
+    """Bytes of one worker's per-sample blend buffers (FragmentScratch.get's arrays after the
+    two fragment lists): run bounds (int64 per tile sample + 1), the sums (9 float64 per band
+    sample), the composited colour and alpha (4 float32) and slots (int32) per tile sample, and
+    weighted OIT's TILE_BLOCK float64 weights."""
+    return (tile_samples + 1) * 8 + band_samples * 9 * 8 + tile_samples * (4 * 4 + 4) \
+        + TILE_BLOCK * 8
+
+
 class FragmentScratch:
     """Per-worker fragment lists and per-sample buffers, kept between frames and grown (never
     shrunk) when a frame needs more."""
@@ -94,6 +103,7 @@ class FragmentScratch:
                            np.zeros((workers, FF_ROWS, c), np.float32),
                            np.zeros((workers, tile_samples + 1), np.int64),
                            np.zeros((workers, band_samples, 9), np.float64),
+                           np.zeros((workers, TILE_BLOCK), np.float64),
                            np.zeros((workers, 4, tile_samples), np.float32),
                            np.zeros((workers, tile_samples), np.int32))
         return self.arrays
@@ -102,10 +112,11 @@ class FragmentScratch:
 SCRATCH = FragmentScratch()
 
 
-def check_budget(bound, workers, limit):
-    """SceneError (one line) when the workers' fragment scratch for `bound` fragments per band
-    exceeds the memory limit (render.memory_limit, or MEMORY_SHARE of the available memory)."""
-    need = max(bound, TILE_BLOCK) * workers * BUDGET_FRAGMENT_BYTES
+def check_budget(bound, workers, limit, per_worker):
+    """SceneError (one line) when the workers' fragment scratch for `bound` fragments per band,
+    with per_worker bytes of per-sample buffers each (sample_bytes), exceeds the memory limit
+    (render.memory_limit, or MEMORY_SHARE of the available memory). -> the bytes."""
+    need = (max(bound, TILE_BLOCK) * BUDGET_FRAGMENT_BYTES + per_worker) * workers
     given = limit is not None
     if limit is None:
         from rasterizer.scene.budget import default_limit
@@ -113,9 +124,10 @@ def check_budget(bound, workers, limit):
     if need > limit:
         source = "render.memory_limit" if given else f"{MEMORY_SHARE:.0%} of the available memory"
         raise SceneError(f"the transparent layers need up to {bound:,} fragments in one tile band, "
-                         f"{size_text(need)} of fragment lists for {workers} workers; the limit "
-                         f"is {size_text(limit)} ({source}); raise it, or use fewer or smaller "
-                         f"transparent layers, fewer samples or a smaller render.tile_size",
+                         f"{size_text(need)} of fragment lists and per-sample sums for {workers} "
+                         f"workers; the limit is {size_text(limit)} ({source}); raise it, or use "
+                         f"fewer or smaller transparent layers, fewer samples or a smaller "
+                         f"render.tile_size",
                          key="render.memory_limit")
     return need
 
@@ -127,11 +139,12 @@ def frame_input(bins, tri_mat, mat_i, render, workers, alpha_px):
     S = bins.offs.shape[0]
     bound = fragment_bound(bins.bin_off, items, split, bins.bbox, bins.tile, bins.tiles_x,
                            alpha_px.shape[1], alpha_px.shape[0], S)
-    need = check_budget(bound, workers, render.memory_limit)
     band = band_rows(bins.tile, S)
-    fi, ff, cnt, acc, pc, ps = SCRATCH.get(workers, bins.tile * bins.tile * S,
-                                           band * bins.tile * S, bound)
+    tile_samples, band_samples = bins.tile * bins.tile * S, band * bins.tile * S
+    need = check_budget(bound, workers, render.memory_limit,
+                        sample_bytes(tile_samples, band_samples))
+    fi, ff, cnt, acc, wz, pc, ps = SCRATCH.get(workers, tile_samples, band_samples, bound)
     method = np.array([_METHODS[render.transparency], render.k_buffer, band], np.int64)
     has_blend = bool((mat_i[:, MI_ALPHA_MODE] == ALPHA_BLEND).any())
     stats = {"fragment_bound_per_tile": bound, "fragment_scratch_bytes": need if has_blend else 0}
-    return items, Transparency(split, method, fi, ff, cnt, acc, pc, ps, alpha_px), stats
+    return items, Transparency(split, method, fi, ff, cnt, acc, wz, pc, ps, alpha_px), stats

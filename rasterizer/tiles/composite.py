@@ -12,6 +12,8 @@ exact - or its K nearest selected to its front - k_buffer - and composited from 
 """
 from rasterizer.core import env as _env  # noqa: F401
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -30,16 +32,55 @@ FF_Z, FF_W, FF_C, FF_OZ = 0, 1, 4, 8
 FF_ROWS = 9
 
 
+class Work(NamedTuple):
+    """One worker's arrays of the blend pass (rasterizer.tiles.oit.blend_tile builds it from the
+    tile scratch and the Transparency input for worker w)."""
+    zt: np.ndarray        # float32 tile depth keys of the opaque surfaces
+    et: np.ndarray        # int32 their winning bin entries (1-based, 0: none)
+    pl: np.ndarray        # float64 barycentric planes per bin entry
+    have: np.ndarray      # bool: plane made
+    span: np.ndarray      # int64 per-sample row spans (oit._row_spans)
+    B: np.ndarray         # float32 shading block scratch
+    BI: np.ndarray        # int64 shading block scratch
+    fi: np.ndarray        # int64 fragment rows FI_*
+    ff: np.ndarray        # float32 fragment rows FF_*
+    cnt: np.ndarray       # int64 per-sample run bounds or counts
+    acc: np.ndarray       # float64 (band samples, 9) per-sample sums
+    wz: np.ndarray        # float64 weighted OIT's a * w of a block of fragments
+    pc: np.ndarray        # float32 (4, tile samples) composited colour + alpha
+    ps: np.ndarray        # int32 slots of pc
+
+
 @njit(**INTERNAL)
-def _weight(z, depth):
+def _weight_of(d):
     # McGuire and Bavoil 2013, eq. (7): w = clamp(10 / (1e-5 + (|d|/5)^2 + (|d|/200)^6), 1e-2,
     # 3e3) of the view depth d (times alpha, by the caller)
-    zk = np.float64(z)
-    d = (zk * (depth[1] - depth[0]) + (depth[1] + depth[0])) / 2.0 if depth[2] != 0.0 \
-        else -1.0 / zk
     d = abs(d)
     w = 10.0 / (1e-5 + (d / 5.0) ** 2 + (d / 200.0) ** 6)
     return min(max(w, 1e-2), 3e3)
+
+
+@njit(**INTERNAL)
+def _weights(i0, i1, off, pixel_rate, depth, wk, src, ra):
+    """wk.wz[i - i0] <- a * w of fragments i0..i1-1 (alpha src[ra] at the shading entry - off,
+    w of the view depth of the depth key), in loops of their own so that they vectorize."""
+    fi, ff, wz = wk.fi, wk.ff, wk.wz
+    near, far = depth[0], depth[1]
+    if pixel_rate:
+        for i in range(i0, i1):
+            zk = np.float64(ff[FF_Z, i])
+            d = (zk * (far - near) + (far + near)) / 2.0 if depth[2] != 0.0 else -1.0 / zk
+            wz[i - i0] = np.float64(src[ra, fi[FI_Q, i] - off]) * _weight_of(d)
+        return
+    z, a = ff[FF_W + 2], src[ra]
+    if depth[2] != 0.0:
+        for i in range(i0, i1):
+            zk = np.float64(z[i])
+            wz[i - i0] = np.float64(a[i - off]) * _weight_of(
+                (zk * (far - near) + (far + near)) / 2.0)
+    else:
+        for i in range(i0, i1):
+            wz[i - i0] = np.float64(a[i - off]) * _weight_of(-1.0 / np.float64(z[i]))
 
 
 @njit(**INTERNAL)
@@ -156,28 +197,36 @@ def start_sums(nloc, code, acc, cnt):
 
 
 @njit(**INTERNAL)
-def accumulate(i0, i1, off, method, depth, pixel_rate, fi, ff, src, rc, ra, acc, cnt):
-    """Fragments i0..i1-1 straight into per-sample sums, in arrival order (no per-sample runs);
-    a fragment's colour and alpha are src rows rc..rc+2 and ra at its shading entry - off.
+def accumulate(i0, i1, off, method, depth, pixel_rate, wk, src, rc, ra):
+    """Fragments i0..i1-1 straight into per-sample sums wk.acc, in arrival order (no per-sample
+    runs); a fragment's colour and alpha are src rows rc..rc+2 and ra at its shading entry - off.
     Weighted: acc[k] = Σ w·a·c (3), Σ w·a, Π (1 − a). Exact and k_buffer, when every sample's
     fragments arrived in (depth key, triangle) order (its run is then sorted as is, and its K
     nearest are its first K: _in_order's operations in its order): acc[k] = r, g, b, T front
     to back over the first K (cnt[k]: arrivals), then Σ a·c (3), Σ a, Π (1 − a) of the rest."""
+    fi, acc, cnt, wz = wk.fi, wk.acc, wk.cnt, wk.wz
     code = method[0]
+    if code == OIT_WEIGHTED:
+        for c0 in range(i0, i1, wz.shape[0]):
+            c1 = min(i1, c0 + wz.shape[0])
+            _weights(c0, c1, off, pixel_rate, depth, wk, src, ra)
+            for i in range(c0, c1):
+                k = fi[FI_K, i]
+                p = (fi[FI_Q, i] if pixel_rate else i) - off
+                wa = wz[i - c0]
+                acc[k, 0] += wa * src[rc, p]
+                acc[k, 1] += wa * src[rc + 1, p]
+                acc[k, 2] += wa * src[rc + 2, p]
+                acc[k, 3] += wa
+                acc[k, 4] *= 1.0 - np.float64(src[ra, p])
+        return
     K = method[1] if code != OIT_EXACT else i1 + 1
     for i in range(i0, i1):
         k = fi[FI_K, i]
         p = (fi[FI_Q, i] if pixel_rate else i) - off
         a = np.float64(src[ra, p])
         cr, cg, cb = src[rc, p], src[rc + 1, p], src[rc + 2, p]
-        if code == OIT_WEIGHTED:
-            wa = a * _weight(ff[FF_Z, i] if pixel_rate else ff[FF_W + 2, i], depth)
-            acc[k, 0] += wa * cr
-            acc[k, 1] += wa * cg
-            acc[k, 2] += wa * cb
-            acc[k, 3] += wa
-            acc[k, 4] *= 1.0 - a
-        elif cnt[k] < K:
+        if cnt[k] < K:
             T = acc[k, 3]
             acc[k, 0] += T * a * cr
             acc[k, 1] += T * a * cg
@@ -213,18 +262,18 @@ def _summed(k, code, K, acc, cnt):
 
 
 @njit(**INTERNAL)
-def composite(k0, nloc, n, ordered, method, depth, pixel_rate, slot, lc, bg, fi, ff, cnt, acc,
-               pc, ps):
+def composite(k0, nloc, n, ordered, method, depth, pixel_rate, slot, lc, bg, wk):
     """Composite the band's n fragments (tile samples k0..k0+nloc-1) over the opaque colours
-    (slot -> lc, or bg) -> pc, ps (see blend_tile): from per-sample sums when the method needs no
-    order (weighted) or the fragments arrived in order (accumulate; summed while shading, unless
+    (slot -> lc, or bg) -> wk.pc, wk.ps (see blend_tile): from per-sample sums when the method
+    needs no order (weighted) or the fragments arrived in order (accumulate; summed while shading, unless
     with per-pixel shading), else per sample run (_gather), sorted (exact) or its K nearest
     selected (k_buffer)."""
+    fi, ff, cnt, acc, pc, ps = wk.fi, wk.ff, wk.cnt, wk.acc, wk.pc, wk.ps
     code = method[0]
     K = method[1] if code != OIT_EXACT else n + 1
     direct = code == OIT_WEIGHTED or ordered
     if direct and pixel_rate:
-        accumulate(0, n, 0, method, depth, True, fi, ff, ff, FF_C, FF_C + 3, acc, cnt)
+        accumulate(0, n, 0, method, depth, True, wk, ff, FF_C, FF_C + 3)
     elif not direct:
         _gather(nloc, n, pixel_rate, fi, ff, cnt)
     for k in range(nloc):

@@ -41,13 +41,13 @@ from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import (ALPHA_BLEND, ATTR_UV, MF_CUTOFF, MF_OPACITY, MI_ALPHA_MODE,
                                     MI_ALPHA_TEX, MI_MIPMAPS, OIT_WEIGHTED,
                                     SUBPIXEL, SUBPIXEL_F, TILE_BLOCK, TS_FRAGMENTS)
-from rasterizer.tiles.composite import (FF_C, FF_W, FF_Z, FI_K, FI_Q, FI_SF, FI_SI, accumulate,
-                                        composite, start_sums)
+from rasterizer.tiles.composite import (FF_C, FF_W, FF_Z, FI_K, FI_Q, FI_SF, FI_SI, Work,
+                                        accumulate, composite, start_sums)
 from rasterizer.tiles.raster import _bary_eval, bary_of, bary_plane
 from typing import NamedTuple
 
-from rasterizer.core.stages import (F32_1, F32_2, F32_3, F64_3, I32_2, I64, I64_1, I64_2, I64_3,
-                                    invoke, named_of)
+from rasterizer.core.stages import (F32_1, F32_2, F32_3, F64_2, F64_3, I32_2, I64, I64_1, I64_2,
+                                    I64_3, invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
 from rasterizer.tiles.shade_step import (ATTRIBUTES, F_SHADE_MATERIAL, MATERIALS, R_ALP, R_DUV,
                                          R_RGB, R_UV, R_WTS, S_INTERPOLATE, SCR, SF_RGB, SF_Z,
@@ -66,12 +66,27 @@ class Transparency(NamedTuple):
     ff: np.ndarray        # (W, FF_ROWS, n) float32 fragment rows
     cnt: np.ndarray       # (W, tile samples + 1) int64 per-sample run bounds or counts
     acc: np.ndarray       # (W, band samples, 9) float64 per-sample sums (blend_tile)
+    wz: np.ndarray        # (W, TILE_BLOCK) float64 weighted OIT's a * w of a block
     pc: np.ndarray        # (W, 4, tile samples) float32 composited colour + alpha
     ps: np.ndarray        # (W, tile samples) int32 slots of pc (sample k -> k)
     alpha: np.ndarray     # (H, W) float32 per-pixel alpha (NaN where no blend entry)
 
 
-OIT = named_of(Transparency, I64_2, I64_1, I64_3, F32_3, I64_2, F64_3, F32_3, I32_2, F32_2)
+OIT = named_of(Transparency, I64_2, I64_1, I64_3, F32_3, I64_2, F64_3, F64_2, F32_3, I32_2,
+               F32_2)
+
+
+class Band(NamedTuple):
+    """The rows by0..by1-1 of tile (px0, py0) .. (px1, ...) that blend_tile takes at once: bin
+    entries from j0, band-local samples from tile sample base, tw pixels a row."""
+    px0: int
+    py0: int
+    px1: int
+    by0: int
+    by1: int
+    j0: int
+    base: int
+    tw: int
 
 
 @njit(**INTERNAL)
@@ -124,8 +139,10 @@ def alpha_block(tab, mt, m, f, idx, b0, b1, geo, attrs, mats, B, BI):
 
 
 @njit(**INTERNAL)
-def _mask_commit(tab, mt, m, jl, geo, attrs, mats, fi, ff, zt, et, B, BI):
-    # the gathered candidates :m of one entry: covered where alpha >= cutoff
+def _mask_commit(tab, mt, m, jl, geo, attrs, mats, fi, ff, win, B, BI):
+    # the gathered candidates :m of one entry: covered where alpha >= cutoff (win: the depth
+    # keys and winners)
+    zt, et = win
     alpha_block(tab, mt, m, fi[FI_SF][:m], fi[FI_SI][:m], ff[FF_W][:m], ff[FF_W + 1][:m], geo,
                 attrs, mats, B, BI)
     cut = mats.mat_f[mt, MF_CUTOFF]
@@ -182,10 +199,11 @@ def mask_tile(tab, t, w, geo, attrs, mats, scr, oit):
                     ff[FF_Z, m] = z
                     m += 1
                     if m == TILE_BLOCK:
-                        _mask_commit(tab, mt, m, jr + 1, geo, attrs, mats, fi, ff, zt, et, B, BI)
+                        _mask_commit(tab, mt, m, jr + 1, geo, attrs, mats, fi, ff, (zt, et), B,
+                                     BI)
                         m = 0
         if m > 0:
-            _mask_commit(tab, mt, m, jr + 1, geo, attrs, mats, fi, ff, zt, et, B, BI)
+            _mask_commit(tab, mt, m, jr + 1, geo, attrs, mats, fi, ff, (zt, et), B, BI)
 
 
 @njit(**INTERNAL)
@@ -219,19 +237,20 @@ def _row_spans(e, edges, x0, nx, SY, offs, span):
 
 
 @njit(**INTERNAL)
-def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo, zt, et, pl, have, span, fi, ff, acc):
-    """The blend fragments of the tile's rows by0..by1-1 (a band; tile origin px0, py0) in front
+def _fragments(band, jb, j1, track, geo, wk):
+    """The blend fragments of the band's rows (its bin entries jb..j1-1) in front
     of the opaque surfaces, entry by entry in row, pixel, sample order (a row's covered pixels
     from _row_spans, cover()'s depth key): FI_K (band-local sample) and the shading list
     (FI_SI, FI_SF, FF_W..): one entry per fragment, or with per-pixel shading one per pixel and
     triangle (at the pixel centre when inside, else at its first visible sample; FI_Q, FF_Z:
-    the fragment's entry and depth key). acc: _arrived's. -> (fragments, shading entries,
-    whether every sample's fragments arrived in (depth key, triangle) order)."""
+    the fragment's entry and depth key). With track, _arrived's order in wk.acc. -> (fragments,
+    shading entries, whether every sample's fragments arrived in (depth key, triangle) order)."""
     bin_items, orig, edges, bbox, zplane = geo.bin_items, geo.orig, geo.edges, geo.bbox, geo.zplane
     offs, width, pixel_rate = geo.offs, geo.width, geo.pixel_rate
+    px0, py0, px1, by0, by1, j0, base, tw = band
+    zt, et, pl, have, span, fi, ff, acc = wk.zt, wk.et, wk.pl, wk.have, wk.span, wk.fi, wk.ff, \
+        wk.acc
     S = offs.shape[0]
-    tw = px1 - px0
-    base = (by0 - py0) * tw * S
     cap = fi.shape[1]
     n = 0
     nq = 0
@@ -251,8 +270,8 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo, zt, et, pl, have, span,
             a, b = _row_spans(e, edges, x0, x1 - x0 + 1, y * SUBPIXEL, offs, span)
             if S == 1 and not pixel_rate:
                 if a < b:
-                    n, ordered = _row_one(e, f, jr, j0, x0 + a, x0 + b, y, px0, py0, tw, base,
-                                          n, ordered, geo, zt, et, pl, have, fi, ff, acc)
+                    n, ordered = _row_one(e, f, jr, x0 + a, x0 + b, y, n, ordered, track,
+                                          band, geo, wk)
                     nq = n
                 continue
             for i in range(a, b):
@@ -296,7 +315,8 @@ def _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo, zt, et, pl, have, span,
                     if pixel_rate:
                         fi[FI_Q, n] = qp
                         ff[FF_Z, n] = z
-                    ordered = _arrived(acc, k, z, fl, ordered)
+                    if track:
+                        ordered = _arrived(acc, k, z, fl, ordered)
                     n += 1
     return n, nq, ordered
 
@@ -314,13 +334,15 @@ def _arrived(acc, k, z, fl, ordered):
 
 
 @njit(**INTERNAL)
-def _row_one(e, f, jr, j0, xa, xb, y, px0, py0, tw, base, n, ordered, geo, zt, et, pl, have, fi,
-             ff, acc):
-    """_fragments' work for pixels xa .. xb-1 of row y (inside entry e) at one sample per pixel
+def _row_one(e, f, jr, xa, xb, y, n, ordered, track, band, geo, wk):
+    """_fragments' work for pixels xa .. xb-1 of row y (inside entry e, triangle f, band-local
+    entry jr; n fragments so far, track and ordered: _arrived's) at one sample per pixel
     and per-sample shading, the row's constants hoisted: dx and the sample's x step by exactly
     1 per pixel (multiples of 1/SUBPIXEL_F: the sums are exact, the float64s cover() and
     _bary_eval compute), the plane coefficients and their y terms in registers. -> (n,
     ordered)."""
+    px0, py0, j0, base, tw = band.px0, band.py0, band.j0, band.base, band.tw
+    zt, et, pl, have, fi, ff, acc = wk.zt, wk.et, wk.pl, wk.have, wk.fi, wk.ff, wk.acc
     zplane, offs, cap = geo.zplane, geo.offs, fi.shape[1]
     SX = xa * SUBPIXEL + offs[0, 0]
     SY = y * SUBPIXEL + offs[0, 1]
@@ -350,7 +372,8 @@ def _row_one(e, f, jr, j0, xa, xb, y, px0, py0, tw, base, n, ordered, geo, zt, e
             ff[FF_W + 2, n] = z
             k = lp - base
             fi[FI_K, n] = k
-            ordered = _arrived(acc, k, z, fl, ordered)
+            if track:
+                ordered = _arrived(acc, k, z, fl, ordered)
             n += 1
         dx += 1.0
         sx += 1.0
@@ -360,10 +383,11 @@ def _row_one(e, f, jr, j0, xa, xb, y, px0, py0, tw, base, n, ordered, geo, zt, e
 
 
 @njit(**INTERNAL)
-def _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts, sums, method, acc, cnt):
+def _shade_list(tab, nq, geo, attrs, mats, counts, sums, method, wk):
     """Shade the shading list in its own order, in runs of one material (an entry's fragments
     are contiguous) of up to TILE_BLOCK -> each entry's colour and alpha: summed straight from
     the block (sums: accumulate, when entry q is fragment q), else into ff rows FF_C..FF_C+3."""
+    fi, ff, B, BI = wk.fi, wk.ff, wk.B, wk.BI
     tri_mat = attrs.tri_mat
     mat_i, mat_f = mats.mat_i, mats.mat_f
     q0 = 0
@@ -385,8 +409,7 @@ def _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts, sums, method, 
             for k in range(m):
                 B[R_ALP, k] = op
         if sums:
-            accumulate(q0, q1, q0, method, mats.depth, False, fi, ff, B, R_RGB, R_ALP, acc,
-                        cnt)
+            accumulate(q0, q1, q0, method, mats.depth, False, wk, B, R_RGB, R_ALP)
         else:
             for c in range(3):
                 for k in range(m):
@@ -407,28 +430,29 @@ def blend_tile(tab, t, w, geo, attrs, mats, bg, scr, oit, counts):
     j0, jb, j1 = geo.bin_off[t], oit.split[t, 1], geo.bin_off[t + 1]
     sf, si = scr.floats[w], scr.ints[w]
     zt, et, slot, lc = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_RGB:SF_RGB + 3]
-    pl, have, B, BI, span = scr.planes[w], scr.have[w], scr.block[w], scr.iblock[w], scr.lanes[w]
-    method, fi, ff, cnt, acc = oit.method, oit.fi[w], oit.ff[w], oit.cnt[w], oit.acc[w]
-    pc, ps, apx = oit.pc[w], oit.ps[w], oit.alpha
+    method, apx, acc, pc = oit.method, oit.alpha, oit.acc[w], oit.pc[w]
+    wk = Work(zt, et, scr.planes[w], scr.have[w], scr.lanes[w], scr.block[w], scr.iblock[w],
+              oit.fi[w], oit.ff[w], oit.cnt[w], acc, oit.wz[w], pc, oit.ps[w])
     S = geo.offs.shape[0]
     tw = px1 - px0
-    band = method[2]
-    for by0 in range(py0, py1, band):
-        by1 = min(by0 + band, py1)
+    rows = method[2]
+    track = method[0] != OIT_WEIGHTED          # weighted needs no arrival order
+    for by0 in range(py0, py1, rows):
+        by1 = min(by0 + rows, py1)
         nloc = (by1 - by0) * tw * S
-        for k in range(nloc):
-            acc[k, 0] = -np.inf
-            acc[k, 1] = -1.0
-        n, nq, ordered = _fragments(px0, py0, px1, by0, by1, j0, jb, j1, geo, zt, et, pl, have,
-                                    span, fi, ff, acc)
+        base = (by0 - py0) * tw * S
+        if track:
+            for k in range(nloc):
+                acc[k, 0] = -np.inf
+                acc[k, 1] = -1.0
+        n, nq, ordered = _fragments(Band(px0, py0, px1, by0, by1, j0, base, tw), jb, j1, track,
+                                    geo, wk)
         counts[TS_FRAGMENTS] += n
-        direct = method[0] == OIT_WEIGHTED or ordered
+        direct = not track or ordered
         if direct:
-            start_sums(nloc, method[0], acc, cnt)
-        _shade_list(tab, nq, geo, attrs, mats, fi, ff, B, BI, counts,
-                    direct and not geo.pixel_rate, method, acc, cnt)
-        composite((by0 - py0) * tw * S, nloc, n, ordered, method, mats.depth, geo.pixel_rate,
-                   slot, lc, bg, fi, ff, cnt, acc, pc, ps)
+            start_sums(nloc, method[0], acc, wk.cnt)
+        _shade_list(tab, nq, geo, attrs, mats, counts, direct and not geo.pixel_rate, method, wk)
+        composite(base, nloc, n, ordered, method, mats.depth, geo.pixel_rate, slot, lc, bg, wk)
     inv = 1.0 / S
     for y in range(py0, py1):
         for x in range(px0, px1):
