@@ -251,8 +251,9 @@ def uv_interpolation_study(width=64, height=64, tilt_deg=70.0, texels=1024) -> d
     for mode in ("perspective", "affine"):
         res = np.zeros((2, idx.size), np.float32)
         aw = np.ascontiguousarray(clip[:, 3]) if mode == "affine" else None
-        call("interpolate.interpolate", interpolate.interpolate, idx, tri, b0, b1, faces, aw,
-             None, None, None, uv, None, None, None, d3, d3, res, d3, d4, d2)
+        call("interpolate.interpolate", interpolate.interpolate,
+             interpolate.VisSamples(idx, tri, b0, b1), faces, aw, None, None, None, uv, None,
+             None, None, interpolate.AttrRows(d3, d3, res, d3, d4, d2))
         err = np.hypot(*(res.astype(np.float64) - exact.T))
         out[mode] = {"rms": float(np.sqrt(np.mean(err ** 2))), "max": float(err.max()),
                      "rms_texels": float(np.sqrt(np.mean(err ** 2))) * texels,

@@ -45,7 +45,8 @@ def _blinn_phong(pos, nrm, kd, ks, m=None):
     lp = np.array([[3, 4, 5], [-4, 2, 1]], F)
     li = np.array([[30, 30, 30], [10, 20, 30]], F)
     rgb = np.zeros((3, pos.shape[1]), F)
-    shade.shade_blinn_phong(n, pos, nrm, kd, np.full(3, 0.05, F), ks, F(37.5),
+    surf = shade.Surface(pos, nrm, np.zeros(pos.shape[1], np.int64), np.zeros((1, 3), F), kd)
+    shade.shade_blinn_phong(n, surf, np.full(3, 0.05, F), ks, F(37.5),
                             np.full(3, 0.2, F), lp, li, np.array([0, 0, 8], F),
                             np.zeros((12, pos.shape[1]), F), rgb)
     return rgb[:, :n]

@@ -75,14 +75,14 @@ def test_normal_shader_compiles_no_texture_tangent_or_tessellation_code():
 def test_untextured_blinn_phong_has_no_texture_code_and_specular_is_a_variant():
     r = _probe(_scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2]}))
     (args,) = r["sigs"]["shade_blinn_phong"]
-    assert args[5] != "none"                    # ks given: the specular variant
+    assert args[3] != "none"                    # ks given: the specular variant
     assert r["sigs"]["sample_block"] == []
     assert r["stats"]["samples_lit"] == r["stats"]["samples_shaded"] > 0
     assert r["stats"]["samples_textured"] == 0
     # ks = 0: the diffuse-only variant (ks None), the specular term compiled out
     r = _probe(_scene({"shader": "blinn_phong", "color": [0.8, 0.3, 0.2], "ks": 0}))
     (args,) = r["sigs"]["shade_blinn_phong"]
-    assert args[5] == "none"
+    assert args[3] == "none"
 
 
 def test_textured_scene_compiles_the_sampler_it_uses():

@@ -394,7 +394,7 @@ def test_scene_without_shadows_compiles_and_runs_no_shadow_code():
     # a spot light without a shadow: the light-type kernel with the lookup compiled out
     assert len(spot["lights"]) == 2                # specular (ball) and diffuse (floor) variants
     for sig in spot["lights"]:
-        assert sig[12] == "none" and sig[13] == "none"        # smap, sinfo
+        assert sig[8] == "none" and sig[9] == "none"          # smap, sinfo
     assert not spot["shadows_module"] and not any("shadow" in s for s in spot["stages"])
     # ... and not the seed's point-light kernel, which such a frame never calls
     for sc in (spot, shadowed):

@@ -65,11 +65,12 @@ def aov_pass(geo, aovs, vis, cam, threads, alpha_px=None):
 
 def _interpolate_aovs(p, vis, vis_idx, want, bufs, dummy3, dummy2):
     """The AOV attributes at each pixel's nearest sample (interpolate.interpolate)."""
-    call("interpolate.interpolate", interpolate.interpolate, vis_idx,
-         vis.tri_id.reshape(-1), vis.b0.reshape(-1), vis.b1.reshape(-1), p.faces,
-         None, p.face_normals if "normal" in want else None,
+    samples = interpolate.VisSamples(vis_idx, vis.tri_id.reshape(-1), vis.b0.reshape(-1),
+                                     vis.b1.reshape(-1))
+    out = interpolate.AttrRows(bufs.get("position", dummy3), bufs.get("normal", dummy3),
+                               bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
+    call("interpolate.interpolate", interpolate.interpolate, samples, p.faces, None,
+         p.face_normals if "normal" in want else None,
          p.positions if "position" in want else None,
          p.normals if "normal" in want else None,
-         p.uvs if "uv" in want else None, None, None, None,
-         bufs.get("position", dummy3), bufs.get("normal", dummy3),
-         bufs.get("uv", dummy2), dummy3, dummy3, dummy2)
+         p.uvs if "uv" in want else None, None, None, None, out)

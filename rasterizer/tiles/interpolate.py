@@ -8,6 +8,8 @@ passed as None and their code is compiled out of that specialisation.
 """
 from rasterizer.core import env as _env  # noqa: F401
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -97,10 +99,29 @@ def tangent_block(m, v, w0, w1, w2, tan, out):
         out[3, k] = F(1) if tan[v[0, k], 3] >= F(0) else F(-1)
 
 
+class VisSamples(NamedTuple):
+    """Samples of a frame-wide visibility buffer: their indices into it and its rows."""
+    idx: np.ndarray       # (n,) int64 the samples' indices
+    tri_id: np.ndarray    # (S,) int32 triangle + 1 per sample (0: none)
+    b0: np.ndarray        # (S,) float32 perspective-correct barycentrics b0, b1
+    b1: np.ndarray
+
+
+class AttrRows(NamedTuple):
+    """interpolate's outputs, (C, >= n) float32 rows, one per component (only the requested
+    attributes' rows are written; the others may be empty placeholders)."""
+    pos: np.ndarray       # (3, n)
+    nrm: np.ndarray       # (3, n)
+    uv: np.ndarray        # (2, n)
+    col: np.ndarray       # (3, n)
+    tan: np.ndarray       # (4, n) tangent xyz + handedness
+    uvlen: np.ndarray     # (2, n)
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH, error_model="numpy")
-def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, col, tan, uvlen,
-                out_pos, out_nrm, out_uv, out_col, out_tan, out_uvlen):
-    """attr(sample) = b0*a[v0] + b1*a[v1] + b2*a[v2] for each requested attribute.
+def interpolate(vis, faces, affine_w, face_nrm, pos, nrm, uv, col, tan, uvlen, out):
+    """attr(sample) = b0*a[v0] + b1*a[v1] + b2*a[v2] for each requested attribute (given, not
+    None) of the samples vis (VisSamples) -> its rows of out (AttrRows).
 
     affine_w: clip w per vertex to turn the perspective-correct weights into screen-space (affine)
     ones, the course's shortcut (accuracy knob); None for perspective-correct.
@@ -108,6 +129,8 @@ def interpolate(idx, tri_id, vb0, vb1, faces, affine_w, face_nrm, pos, nrm, uv, 
     tan (V,4): tangent xyz + handedness (the sign of the provoking vertex is kept); uvlen (V,2):
     |dP/du|, |dP/dv| for physically scaled bump mapping.
     """
+    idx, tri_id, vb0, vb1 = vis
+    out_pos, out_nrm, out_uv, out_col, out_tan, out_uvlen = out
     n = idx.shape[0]
     # fixed blocks of samples, not prange's per-thread chunks (see shade.SHADE_BLOCK)
     for blk in prange((n + SAMPLE_BLOCK - 1) // SAMPLE_BLOCK):

@@ -48,10 +48,10 @@ from rasterizer.core.limits import (LX_B, LX_BIAS, LX_COS_INNER, LX_COS_OUTER, L
                                     LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW,
                                     LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH,
                                     SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
-from rasterizer.tiles.shade import bias_ref, pcf_bilinear, spec_pow_block
+from rasterizer.tiles.shade import SURFACE, bias_ref, pcf_bilinear, spec_pow_block
 from rasterizer.scene.lights import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT,
                                      light_key as _one_key)
-from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64_1, NONE
+from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, NONE
 from rasterizer.prepare.pack import LightTables
 
 F = np.float32
@@ -308,15 +308,16 @@ def _start_block(m, pos, nrm, ka, ambient, eye, blk):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, lights, eye, smap,
-                 sinfo, blk, rgb):
+def shade_lights(m, surf, ka, ks, shininess, ambient, lights, eye, smap, sinfo, blk, rgb):
     """L = ka*Ia + sum_lights [ kd*E*max(0, n.l) + ks*E*max(0, n.h)^p ] (see the module
     docstring for l and E per light type, and the shadow factor).
 
-    f: each sample's triangle (its geometric normal face_normals[f] sets the slope bias).
+    surf: the block's shade.Surface; each sample's triangle f (its geometric normal
+    face_normals[f] sets the slope bias).
     ks None: no specular term (compiled out). smap/sinfo None: no light has a shadow map, the
     lookup is compiled out. blk (12, >= m) scratch; rows as shade.shade_blinn_phong, Spec
     holding the shadow factor until the specular power overwrites it."""
+    pos, nrm, f, face_normals, kd = surf
     nl = lights.shape[0]
     pn = np.int64(shininess)
     frac = shininess - F(pn)
@@ -390,7 +391,7 @@ def shade_lights(m, pos, nrm, f, face_normals, kd, ka, ks, shininess, ambient, l
 
 
 # the stage variants: specular or not x shadow maps or not
-_HEAD = (st.I64, F32_2, F32_2, I64_1, F32_2, F32_2, F32_1)
+_HEAD = (st.I64, SURFACE, F32_1)
 _MID = (F32, F32_1, F32_2, F32_1)
 S_LIGHTS = st.declare("lighting.shade_lights", shade_lights,
                       _HEAD + (F32_1,) + _MID + (NONE, NONE, F32_2, F32_2))
@@ -403,25 +404,26 @@ S_LIGHTS_DIFFUSE_SHADOWS = st.declare("lighting.shade_lights/diffuse+shadows", s
 
 
 @njit(**INTERNAL)
-def shade_lit(tab, specular, m, pos, nrm, f, face_normals, kd, ka, ks, shin, ambient, lights,
-              eye, smap, sinfo, blk, ab, rgb):
+def shade_lit(tab, specular, m, surf, ka, ks, shin, ambient, mats, blk, ab, rgb):
     """The tile loop's call: the variant of shade_lights for this block (specular or not, shadow
-    maps present or not), then the area lights' stage when the table holds one (ab: its
+    maps present or not; the light table, eye and maps from mats, the frame's
+    prepare.pack.Materials), then the area lights' stage when the table holds one (ab: its
     (32, >= m) scratch)."""
+    lights, eye, smap, sinfo = mats.lights, mats.eye, mats.shadow_maps, mats.map_table
+    pos, nrm, f, face_normals, kd = surf
     if smap.shape[0] > 0:
         if specular:
-            st.invoke(tab, S_LIGHTS_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin,
-                                              ambient, lights, eye, smap, sinfo, blk, rgb))
+            st.invoke(tab, S_LIGHTS_SHADOWS, (m, surf, ka, ks, shin, ambient, lights, eye, smap,
+                                              sinfo, blk, rgb))
         else:
-            st.invoke(tab, S_LIGHTS_DIFFUSE_SHADOWS, (m, pos, nrm, f, face_normals, kd, ka, None,
-                                                      shin, ambient, lights, eye, smap, sinfo,
-                                                      blk, rgb))
+            st.invoke(tab, S_LIGHTS_DIFFUSE_SHADOWS, (m, surf, ka, None, shin, ambient, lights,
+                                                      eye, smap, sinfo, blk, rgb))
     elif specular:
-        st.invoke(tab, S_LIGHTS, (m, pos, nrm, f, face_normals, kd, ka, ks, shin, ambient, lights,
-                                  eye, None, None, blk, rgb))
+        st.invoke(tab, S_LIGHTS, (m, surf, ka, ks, shin, ambient, lights, eye, None, None, blk,
+                                  rgb))
     else:
-        st.invoke(tab, S_LIGHTS_DIFFUSE, (m, pos, nrm, f, face_normals, kd, ka, None, shin,
-                                          ambient, lights, eye, None, None, blk, rgb))
+        st.invoke(tab, S_LIGHTS_DIFFUSE, (m, surf, ka, None, shin, ambient, lights, eye, None,
+                                          None, blk, rgb))
     areas = False
     soft = False
     for j in range(lights.shape[0]):

@@ -49,9 +49,9 @@ from typing import NamedTuple
 from rasterizer.core.stages import (F32_1, F32_2, F32_3, F64_2, F64_3, I32_2, I64, I64_1, I64_2,
                                     I64_3, invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
-from rasterizer.tiles.shade_step import (ATTRIBUTES, F_SHADE_MATERIAL, MATERIALS, R_ALP, R_DUV,
-                                         R_RGB, R_UV, R_WTS, S_INTERPOLATE, SCR, SF_RGB, SF_Z,
-                                         SI_SLOT, SI_WIN, sample_texture)
+from rasterizer.tiles.shade_step import (ATTRIBUTES, BlockSamples, F_SHADE_MATERIAL, MATERIALS,
+                                         R_ALP, R_DUV, R_RGB, R_UV, R_WTS, S_INTERPOLATE, SCR,
+                                         SF_RGB, SF_Z, SI_SLOT, SI_WIN, sample_texture)
 
 F = np.float32
 
@@ -398,9 +398,10 @@ def _shade_list(tab, nq, geo, attrs, mats, counts, sums, method, wk):
         while q1 < lim and tri_mat[fi[FI_SF, q1]] == mt:
             q1 += 1
         m = q1 - q0
-        invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, fi[FI_SF][q0:q1], fi[FI_SI][q0:q1],
-                                       ff[FF_W][q0:q1], ff[FF_W + 1][q0:q1], ff[FF_W + 2][q0:q1],
-                                       geo, attrs, mats, B, BI, counts, None, np.int64(0)))
+        smp = BlockSamples(fi[FI_SF][q0:q1], fi[FI_SI][q0:q1], ff[FF_W][q0:q1],
+                           ff[FF_W + 1][q0:q1], ff[FF_W + 2][q0:q1])
+        invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, smp, geo, attrs, mats, B, BI, counts, None,
+                                       np.int64(0)))
         op = mat_f[mt, MF_OPACITY]
         if mat_i[mt, MI_ALPHA_TEX] >= 0 and mat_i[mt, MI_ALPHA_MODE] == ALPHA_BLEND:
             for k in range(m):

@@ -37,10 +37,11 @@ from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import (LX_COS_INNER, LX_COS_OUTER, LX_DX, LX_DY, LX_DZ, LX_PX,
                                     LX_PY, LX_PZ, LX_R, LX_SHADOW, LX_TYPE, PBR_MIN_ROUGHNESS)
-from rasterizer.core.stages import F32_1, F32_2, F64_2, I64_1, NONE
+from rasterizer.core.stages import F32_1, F32_2, F64_2, NONE
 from rasterizer.scene.lights import LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_SPOT
 from rasterizer.tiles.area_pbr import S_AREA_PBR, S_AREA_PBR_SOFT, area_flags
 from rasterizer.tiles.lighting import shadow_block, unit_nv
+from rasterizer.tiles.shade import SURFACE
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
@@ -131,12 +132,13 @@ def _add_light(m, pos, L, kd, mra, blk):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, smap, sinfo, blk,
-              rgb):
-    """L (module docstring) for samples :m -> rgb. kd (3, >= m) base colour; mra rows
+def shade_pbr(m, surf, mra, em, ambient, lights, eye, smap, sinfo, blk, rgb):
+    """L (module docstring) for samples :m -> rgb. surf: the block's shade.Surface (its kd the
+    base colour); mra rows
     metallic, roughness, occlusion; em (3, >= m) emissive; smap/sinfo None: no light has a
     shadow map (the lookup is compiled out). blk (12, >= m) scratch: unit n, v (rows 0-5), the
     sum (6-8), what arrives (9), the shadow lookup's (10, 11; and rgb row 0 until the end)."""
+    pos, nrm, f, face_normals, kd = surf
     _setup(m, pos, nrm, kd, mra, em, ambient, eye, blk)
     for j in range(lights.shape[0]):
         L = lights[j]
@@ -155,23 +157,24 @@ def shade_pbr(m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, s
             rgb[c, k] = min(blk[6 + c, k], F(1e37))
 
 
-_HEAD = (st.I64, F32_2, F32_2, I64_1, F32_2, F32_2, F32_2, F32_2, F32_1, F32_2, F32_1)
+_HEAD = (st.I64, SURFACE, F32_2, F32_2, F32_1, F32_2, F32_1)
 S_PBR = st.declare("pbr.shade_pbr", shade_pbr, _HEAD + (NONE, NONE, F32_2, F32_2))
 S_PBR_SHADOWS = st.declare("pbr.shade_pbr/shadows", shade_pbr,
                            _HEAD + (F32_1, F64_2, F32_2, F32_2))
 
 
 @njit(**INTERNAL)
-def shade_pbr_lit(tab, m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye, smap,
-                  sinfo, blk, rgb):
-    """The tile loop's call: the variant of shade_pbr for this frame (shadow maps or not), then
-    the area lights' stage (tiles.area_pbr; its soft-shadow variant) when the table holds one."""
+def shade_pbr_lit(tab, m, surf, mra, em, ambient, mats, blk, rgb):
+    """The tile loop's call: the variant of shade_pbr for this frame (shadow maps or not; the
+    light table, eye and maps from mats, the frame's prepare.pack.Materials), then the area
+    lights' stage (tiles.area_pbr; its soft-shadow variant) when the table holds one."""
+    lights, eye, smap, sinfo = mats.lights, mats.eye, mats.shadow_maps, mats.map_table
+    pos, nrm, f, face_normals, kd = surf
     if smap.shape[0] > 0:
-        st.invoke(tab, S_PBR_SHADOWS, (m, pos, nrm, f, face_normals, kd, mra, em, ambient,
-                                       lights, eye, smap, sinfo, blk, rgb))
+        st.invoke(tab, S_PBR_SHADOWS, (m, surf, mra, em, ambient, lights, eye, smap, sinfo, blk,
+                                       rgb))
     else:
-        st.invoke(tab, S_PBR, (m, pos, nrm, f, face_normals, kd, mra, em, ambient, lights, eye,
-                               None, None, blk, rgb))
+        st.invoke(tab, S_PBR, (m, surf, mra, em, ambient, lights, eye, None, None, blk, rgb))
     areas, soft = area_flags(lights)
     if areas and soft and smap.shape[0] > 0:
         st.invoke(tab, S_AREA_PBR_SOFT, (m, pos, nrm, f, face_normals, kd, mra, lights, eye, smap,

@@ -28,9 +28,36 @@ F = np.float32
 # every NaN/inf check exact.
 FASTMATH = {"contract"}
 
+from typing import NamedTuple  # noqa: E402
+
 from rasterizer.core.jit import INTERNAL  # noqa: E402
 from rasterizer.core.limits import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, MAX_SLOPE_TAN,
-                                    SHADE_BLOCK, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
+                                    SHADE_BLOCK, TI_COLUMNS, TI_FILTER, TI_LEVEL0, TI_NLEVELS,
+                                    TI_WRAP, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT)
+from rasterizer.core.stages import F32_2, I64_1, named_of  # noqa: E402
+
+
+class Surface(NamedTuple):
+    """A block's per-sample shading inputs, (C, >= m) rows (the tile loop's interpolation and
+    kd steps fill them, rasterizer.tiles.shade_step): what every lit shader reads."""
+    pos: np.ndarray           # (3, >= m) float32 world positions
+    nrm: np.ndarray           # (3, >= m) float32 world normals (not yet unit)
+    f: np.ndarray             # (>= m,) int64 each sample's triangle
+    face_normals: np.ndarray  # (F, 3) float32 the triangles' geometric normals
+    kd: np.ndarray            # (3, >= m) float32 diffuse colour (base colour for pbr)
+
+
+SURFACE = named_of(Surface, F32_2, F32_2, I64_1, F32_2, F32_2)
+
+
+class Heights(NamedTuple):
+    """A bump map sampled at (u, v), (u + 1/w, v) and (u, v + 1/h): (3, >= m) rows, row 0 used."""
+    h0: np.ndarray
+    hu: np.ndarray
+    hv: np.ndarray
+
+
+HEIGHTS = named_of(Heights, F32_2, F32_2, F32_2)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -85,10 +112,10 @@ def _lod(duv, k, w, h):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def sample_block(data, lut, levels, l0, nlev, filt, wrap, uv, duv, use_duv, m, out, taps, wts,
-                 lev):
-    """Texture lookups for uvs uv[:, :m] -> out[:, :m] (RGB); the texture's mip levels are rows
-    l0 .. l0 + nlev - 1 of `levels`. duv (4, >= m): uv derivatives for the mip level, given when
+def sample_block(data, lut, levels, trow, uv, duv, use_duv, m, out, taps, wts, lev):
+    """Texture lookups for uvs uv[:, :m] -> out[:, :m] (RGB) of the texture whose packed row
+    (limits.TI_*) is trow: its filter, wrap and mip levels (rows TI_LEVEL0 .. + TI_NLEVELS - 1
+    of `levels`). duv (4, >= m): uv derivatives for the mip level, given when
     use_duv (the material computes them); only trilinear reads them (the rule, here alone). lut: None for float32 texels, else the (C, 256) decode table of 8-bit
     texels. taps (4, >= m) int64, wts (3, >= m) float32, lev (>= m) int64: scratch.
 
@@ -98,6 +125,7 @@ def sample_block(data, lut, levels, l0, nlev, filt, wrap, uv, duv, use_duv, m, o
     the NumPy reference sampler (textures.sample_reference, tested): tap indices and weights
     first, then one gather + lerp loop per channel (and per mip level for trilinear); every
     loop is branch-free so LLVM vectorizes it. Single-channel textures replicate to RGB."""
+    l0, nlev, filt, wrap = trow[TI_LEVEL0], trow[TI_NLEVELS], trow[TI_FILTER], trow[TI_WRAP]
     tri = filt == FILTER_TRILINEAR and nlev > 1
     ch = levels[l0, 3]
     for i in range(m):
@@ -164,9 +192,12 @@ def sample_batch(data, levels, uv, duv, filt, wrap, out, lut=None):
     use = duv is not None and duv.shape[1] > 0
     d = np.ascontiguousarray(duv, dtype=F) if use else np.zeros((4, max(n, 1)), F)
     res = np.empty((3, max(n, 1)), F)
-    sample_block(data, lut, np.ascontiguousarray(levels, dtype=np.int64), 0, levels.shape[0],
-                 int(filt), int(wrap), uv, d, use, n, res, np.empty((4, max(n, 1)), np.int64),
-                 np.empty((3, max(n, 1)), F), np.empty(max(n, 1), np.int64))
+    trow = np.zeros(TI_COLUMNS, np.int64)
+    trow[TI_LEVEL0], trow[TI_NLEVELS], trow[TI_FILTER], trow[TI_WRAP] = (0, levels.shape[0],
+                                                                          int(filt), int(wrap))
+    sample_block(data, lut, np.ascontiguousarray(levels, dtype=np.int64), trow, uv, d, use, n, res,
+                 np.empty((4, max(n, 1)), np.int64), np.empty((3, max(n, 1)), F),
+                 np.empty(max(n, 1), np.int64))
     out[:, :n] = res[:, :n]
 
 
@@ -188,14 +219,15 @@ def shade_normal(m, nrm, rgb):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_blinn_phong(m, pos, nrm, kd, ka, ks, shininess, ambient, light_pos, light_int, eye,
-                      blk, rgb):
+def shade_blinn_phong(m, surf, ka, ks, shininess, ambient, light_pos, light_int, eye, blk, rgb):
     """L = ka*Ia + sum_lights [ kd*(I/r^2)*max(0, n.l) + ks*(I/r^2)*max(0, n.h)^p ]
 
-    kd (3, >= m): per sample (the material colour, a vertex colour and/or texel). ks is None
+    surf: the block's Surface (its pos, nrm and kd are read; kd per sample: the material colour,
+    a vertex colour and/or texel). ks is None
     when the material has no specular (that term is compiled out). A light exactly at the
     shading point adds nothing; zero-length vectors normalise to zero, so no NaN/inf can reach
     the image. blk (12, >= m): scratch. The light loop is outside the sample loops."""
+    pos, nrm, kd = surf.pos, surf.nrm, surf.kd
     nl = light_pos.shape[0]
     pn = np.int64(shininess)
     frac = shininess - F(pn)
@@ -358,13 +390,14 @@ def apply_normal_map(m, nrm, tan, texel, strength, flip_green, per_pixel, obj_nm
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def apply_bump(m, nrm, tan, h0s, hus, hvs, uvlen, c1, c2, per_pixel, pos, disp, mid):
+def apply_bump(m, nrm, tan, hts, uvlen, c1, c2, per_pixel, pos, disp, mid):
     """Seed section 5: dp/du = c1*[h(u+1/w,v) - h(u,v)], dp/dv = c2*[h(u,v+1/h) - h(u,v)],
-    n' = normalize(TBN . (-dp/du, -dp/dv, 1)). h0s, hus, hvs: the height map sampled (bilinear,
-    by sample_block; row 0 used) at (u, v), (u + 1/w, v) and (u, v + 1/h). With uvlen
+    n' = normalize(TBN . (-dp/du, -dp/dv, 1)). hts: the Heights, the height map sampled
+    (bilinear, by sample_block) at (u, v), (u + 1/w, v) and (u, v + 1/h). With uvlen
     (|dP/du|, |dP/dv| per sample) c1, c2 are height_scale * texels and the slope is a true
     world-space one. With pos given, the shading point also moves by disp * (h - mid) * n (the
     course's shading-only 'displacement'). nrm (and pos) are updated in place."""
+    h0s, hus, hvs = hts.h0, hts.hu, hts.hv
     for k in range(m):
         h0 = h0s[0, k]
         hu = hus[0, k]

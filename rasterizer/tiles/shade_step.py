@@ -41,8 +41,8 @@ from rasterizer.core.limits import (ATTR_COLOR, ATTR_NORMAL, ATTR_POSITION, ATTR
                                     TILE_BLOCK, TS_BUMPED, TS_LIT, TS_NORMAL_MAPPED, TS_TEXTURED)
 from rasterizer.core.limits import ALPHA_BLEND, MI_ALPHA_MODE, MI_ALPHA_TEX
 from rasterizer.core.sched import cycles
-from rasterizer.tiles.shade import (apply_bump, apply_normal_map, sample_block, shade_blinn_phong,
-                                    shade_normal)
+from rasterizer.tiles.shade import (HEIGHTS, SURFACE, Heights, Surface, apply_bump,
+                                    apply_normal_map, sample_block, shade_blinn_phong, shade_normal)
 from typing import NamedTuple
 
 from rasterizer.core.stages import (B_2, BOOL, F32, F32_1, F32_2, F32_3, F64, F64_1, F64_2,
@@ -95,6 +95,17 @@ SF_Z, SF_W, SF_RGB, SF_SW = 0, 1, 4, 7
 SI_WIN, SI_SLOT, SI_ORDER = 0, 1, 2
 # rows of TileScratch.lists: frame sample index, triangle; [SL_RES, :3] the listing's counts
 SL_IDX, SL_TRI, SL_RES = 0, 1, 2
+
+class BlockSamples(NamedTuple):
+    """One block of one material's listed samples (shade_tile's runs), TILE_BLOCK at most."""
+    f: np.ndarray         # int64 triangle
+    idx: np.ndarray       # int64 frame sample index
+    b0: np.ndarray        # float32 perspective-correct barycentrics b0, b1
+    b1: np.ndarray
+    z: np.ndarray         # float32 depth key
+
+
+BLOCK_SAMPLES = named_of(BlockSamples, I64_1, I64_1, F32_1, F32_1, F32_1)
 
 SCR = named_of(TileScratch, F32_3, I32_3, I64_3, F64_3, B_2, I64_3, F32_3, I64_3, I64_2, F32_2,
                I64_3)
@@ -149,7 +160,7 @@ def shade_depth(m, z, near, far, ortho, rgb):
 S_INTERPOLATE = st.declare("tile_shade.interpolate_rows", interpolate_rows,
                            (I64, I64, BOOL, I64_1, I64_1, F32_1, F32_1, GEOMETRY, ATTRIBUTES,
                             F32_2, I64_2))
-_SAMPLE_TAIL = (I64_2, I64, I64, I64, I64, F32_2, F32_2, BOOL, I64, F32_2, I64_2, F32_2, I64_1)
+_SAMPLE_TAIL = (I64_2, I64_1, F32_2, F32_2, BOOL, I64, F32_2, I64_2, F32_2, I64_1)
 S_SAMPLE = st.declare("shade.sample_block", sample_block, (F32_1, NONE) + _SAMPLE_TAIL)
 S_SAMPLE_U8 = st.declare("shade.sample_block/u8", sample_block, (U8_1, F32_2) + _SAMPLE_TAIL)
 _NMAP_ARGS = (I64, F32_2, F32_2, F32_2, F32, BOOL, BOOL)
@@ -159,7 +170,7 @@ S_NMAP_OBJECT = st.declare("shade.apply_normal_map/object", apply_normal_map,
 
 
 def _bump_args(uvlen, pos):
-    return (I64, F32_2, F32_2, F32_2, F32_2, F32_2, uvlen, F32, F32, BOOL, pos, F32, F32)
+    return (I64, F32_2, F32_2, HEIGHTS, uvlen, F32, F32, BOOL, pos, F32, F32)
 
 
 S_BUMP = st.declare("shade.apply_bump", apply_bump, _bump_args(NONE, NONE))
@@ -169,7 +180,7 @@ S_BUMP_SCALED_MOVES = st.declare("shade.apply_bump/scaled+moves", apply_bump,
                                  _bump_args(F32_2, F32_2))
 S_NORMAL = st.declare("shade.shade_normal", shade_normal, (I64, F32_2, F32_2))
 S_DEPTH = st.declare("tile_shade.shade_depth", shade_depth, (I64, F32_1, F64, F64, BOOL, F32_2))
-_BP_HEAD = (I64, F32_2, F32_2, F32_2, F32_1)
+_BP_HEAD = (I64, SURFACE, F32_1)
 _BP_TAIL = (F32, F32_1, F32_2, F32_2, F32_1, F32_2, F32_2)
 S_BLINN_PHONG = st.declare("shade.shade_blinn_phong", shade_blinn_phong,
                            _BP_HEAD + (F32_1,) + _BP_TAIL)
@@ -193,21 +204,18 @@ def sample_texture(tab, ti, mats, uv, duv, use_duv, m, out, BI, wts):
     material computes uv derivatives duv (MI_MIPMAPS: some texture of it needs them,
     limits.DERIVATIVE_FILTERS); each filter's kernel decides what it does with them."""
     tex_i, levels = mats.tex_i, mats.levels
-    l0 = tex_i[ti, TI_LEVEL0]
-    nl = tex_i[ti, TI_NLEVELS]
-    filt = tex_i[ti, TI_FILTER]
-    wrap = tex_i[ti, TI_WRAP]
-    lr = tex_i[ti, TI_LUT]
+    trow = tex_i[ti]
+    lr = trow[TI_LUT]
     taps = BI[I_TAPS:I_TAPS + 4]
-    if filt == FILTER_ANISOTROPIC:        # float32 mip chain, always with uv derivatives
-        invoke(tab, S_SAMPLE_ANISO, (mats.atlas_f, levels, l0, nl, wrap, tex_i[ti, TI_ANISO], uv,
-                                     duv, m, out))
+    if trow[TI_FILTER] == FILTER_ANISOTROPIC:     # float32 mip chain, always with uv derivatives
+        invoke(tab, S_SAMPLE_ANISO, (mats.atlas_f, levels, trow[TI_LEVEL0], trow[TI_NLEVELS],
+                                     trow[TI_WRAP], trow[TI_ANISO], uv, duv, m, out))
     elif lr >= 0:
-        invoke(tab, S_SAMPLE_U8, (mats.atlas_u8, mats.luts[lr], levels, l0, nl, filt, wrap, uv, duv,
-                                  use_duv, m, out, taps, wts, BI[I_LEV]))
+        invoke(tab, S_SAMPLE_U8, (mats.atlas_u8, mats.luts[lr], levels, trow, uv, duv, use_duv, m,
+                                  out, taps, wts, BI[I_LEV]))
     else:
-        invoke(tab, S_SAMPLE, (mats.atlas_f, None, levels, l0, nl, filt, wrap, uv, duv, use_duv, m,
-                               out, taps, wts, BI[I_LEV]))
+        invoke(tab, S_SAMPLE, (mats.atlas_f, None, levels, trow, uv, duv, use_duv, m, out, taps,
+                               wts, BI[I_LEV]))
 
 
 @njit(**INTERNAL)
@@ -303,19 +311,19 @@ def surface_detail(tab, mt, m, f, attrs, mats, B, BI, counts, mip):
         c1, c2 = mat_f[mt, MF_BUMP_C1], mat_f[mt, MF_BUMP_C2]
         disp, mid = mat_f[mt, MF_DISP], mat_f[mt, MF_MID]
         moves = mat_i[mt, MI_BUMP_MOVES] != 0
+        hts = Heights(h0, hu, hv)
         if mat_i[mt, MI_BUMP_SCALED]:
             if moves:
-                invoke(tab, S_BUMP_SCALED_MOVES, (m, nrm, tan, h0, hu, hv, uvl, c1, c2, per_pixel,
-                                                  pos, disp, mid))
+                invoke(tab, S_BUMP_SCALED_MOVES, (m, nrm, tan, hts, uvl, c1, c2, per_pixel, pos,
+                                                  disp, mid))
             else:
-                invoke(tab, S_BUMP_SCALED, (m, nrm, tan, h0, hu, hv, uvl, c1, c2, per_pixel,
-                                            None, disp, mid))
+                invoke(tab, S_BUMP_SCALED, (m, nrm, tan, hts, uvl, c1, c2, per_pixel, None, disp,
+                                            mid))
         elif moves:
-            invoke(tab, S_BUMP_MOVES, (m, nrm, tan, h0, hu, hv, None, c1, c2, per_pixel, pos,
-                                       disp, mid))
+            invoke(tab, S_BUMP_MOVES, (m, nrm, tan, hts, None, c1, c2, per_pixel, pos, disp,
+                                       mid))
         else:
-            invoke(tab, S_BUMP, (m, nrm, tan, h0, hu, hv, None, c1, c2, per_pixel, None, disp,
-                                 mid))
+            invoke(tab, S_BUMP, (m, nrm, tan, hts, None, c1, c2, per_pixel, None, disp, mid))
         counts[TS_BUMPED] += m
 
 
@@ -360,7 +368,8 @@ def shade_code(tab, code, mt, m, f, attrs, mats, B, counts):
     """Material mt's shader (colour, Blinn-Phong or pbr) on samples :m -> B[R_RGB:R_RGB + 3]."""
     mat_i, mat_f = mats.mat_i, mats.mat_f
     ambient, eye = mats.ambient, mats.eye
-    rgb, pos, nrm, kd = B[R_RGB:R_RGB + 3], B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], B[R_KD:R_KD + 3]
+    rgb, kd = B[R_RGB:R_RGB + 3], B[R_KD:R_KD + 3]
+    surf = Surface(B[R_POS:R_POS + 3], B[R_NRM:R_NRM + 3], f, attrs.face_normals, kd)
     if code == SHADER_COLOR:
         for c in range(3):
             for k in range(m):
@@ -372,32 +381,31 @@ def shade_code(tab, code, mt, m, f, attrs, mats, B, counts):
         ka_kd = mat_i[mt, MI_KA_KD] != 0   # ka = kd: the kernels add 0·0, kd·Ia comes after
         amb = ka if ka_kd else ambient
         if mats.lights.shape[0] > 0:       # directional / spot lights or shadows
-            shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, pos, nrm, f, attrs.face_normals, kd,
-                      ka, ks, shin, amb, mats.lights, eye, mats.shadow_maps, mats.map_table, blk,
+            shade_lit(tab, mat_i[mt, MI_SPECULAR] != 0, m, surf, ka, ks, shin, amb, mats, blk,
                       B[R_AREA:R_AREA + 32], rgb)
         elif mat_i[mt, MI_SPECULAR]:
-            invoke(tab, S_BLINN_PHONG, (m, pos, nrm, kd, ka, ks, shin, amb, mats.light_pos,
+            invoke(tab, S_BLINN_PHONG, (m, surf, ka, ks, shin, amb, mats.light_pos,
                                         mats.light_int, eye, blk, rgb))
         else:
-            invoke(tab, S_BLINN_PHONG_DIFFUSE, (m, pos, nrm, kd, ka, None, shin, amb,
-                                                mats.light_pos, mats.light_int, eye, blk, rgb))
+            invoke(tab, S_BLINN_PHONG_DIFFUSE, (m, surf, ka, None, shin, amb, mats.light_pos,
+                                                mats.light_int, eye, blk, rgb))
         if ka_kd:
             for c in range(3):
                 for k in range(m):
                     rgb[c, k] = min(rgb[c, k] + kd[c, k] * ambient[c], F(1e37))
         counts[TS_LIT] += m
     elif code == SHADER_PBR:
-        shade_pbr_lit(tab, m, pos, nrm, f, attrs.face_normals, kd, B[R_MRA:R_MRA + 3],
-                      B[R_EM:R_EM + 3], ambient, mats.lights, eye, mats.shadow_maps,
-                      mats.map_table, B[R_BLK:R_BLK + 12], rgb)
+        shade_pbr_lit(tab, m, surf, B[R_MRA:R_MRA + 3], B[R_EM:R_EM + 3], ambient, mats,
+                      B[R_BLK:R_BLK + 12], rgb)
         counts[TS_LIT] += m
 
 
 @njit(**INTERNAL)
-def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, counts, prof, w):
-    """Shade samples :m of material mt (triangle f, frame sample index idx, barycentrics b0, b1,
-    depth key z) -> B[R_RGB:R_RGB + 3]: interpolation, surface detail, kd, the shader.
-    counts: the tile's stats row (which effects ran)."""
+def shade_material(tab, mt, m, smp, geo, attrs, mats, B, BI, counts, prof, w):
+    """Shade samples :m of material mt (smp: their BlockSamples) -> B[R_RGB:R_RGB + 3]:
+    interpolation, surface detail, kd, the shader. counts: the tile's stats row (which effects
+    ran)."""
+    f, idx, b0, b1, z = smp
     mat_i, depth = mats.mat_i, mats.depth
     code = mat_i[mt, MI_SHADER]
     rgb = B[R_RGB:R_RGB + 3]
@@ -434,8 +442,7 @@ def shade_material(tab, mt, m, f, idx, b0, b1, z, geo, attrs, mats, B, BI, count
     tick_phase(prof, w, PH_SHADE, c0)
 
 
-_SM = (I64_1, I64, I64, I64_1, I64_1, F32_1, F32_1, F32_1, GEOMETRY, ATTRIBUTES, MATERIALS, F32_2,
-       I64_2, I64_1)
+_SM = (I64_1, I64, I64, BLOCK_SAMPLES, GEOMETRY, ATTRIBUTES, MATERIALS, F32_2, I64_2, I64_1)
 F_SHADE_MATERIAL, SHADE_MATERIAL = st.declare_family("tile_shade.shade_material", shade_material,
                                                      [_SM + (NONE, I64), _SM + (I64_2, I64)])
 
@@ -486,9 +493,10 @@ def shade_tile(tab, n, nloc, geo, attrs, mats, scr, w, counts, prof):
         for q0 in range(moff[mt], moff[mt + 1], TILE_BLOCK):
             m = min(TILE_BLOCK, moff[mt + 1] - q0)
             q1 = q0 + m
-            invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, src_f[q0:q1], src_i[q0:q1],
-                                           src_w[0][q0:q1], src_w[1][q0:q1], src_w[2][q0:q1],
-                                           geo, attrs, mats, B, BI, counts, prof, w))
+            smp = BlockSamples(src_f[q0:q1], src_i[q0:q1], src_w[0][q0:q1], src_w[1][q0:q1],
+                               src_w[2][q0:q1])
+            invoke(tab, F_SHADE_MATERIAL, (tab, mt, m, smp, geo, attrs, mats, B, BI, counts, prof,
+                                           w))
             for c in range(3):
                 for k in range(m):
                     lc[c, q0 + k] = rgb[c, k]
