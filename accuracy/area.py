@@ -206,7 +206,7 @@ def converged(light, pos, n, v, shininess, k0=64, k_max=256, tol=1.0 / 1024, pbr
 
 def kernel_terms(light, pos, n, v, shininess):
     """(diffuse, specular) per point from the renderer's kernel (kd = ks = 1, radiance 1)."""
-    from rasterizer.tiles.area_light import AREA_ROWS, shade_area
+    from rasterizer.tiles.area_light import AREA_ROWS, block_surface, shade_area
     from rasterizer.tiles.lighting import light_table
     from rasterizer.scene import AreaLight, Lights
     L = AreaLight(position=light.position, normal=light.normal, size=light.size, up=light.up,
@@ -223,13 +223,13 @@ def kernel_terms(light, pos, n, v, shininess):
     for i in range(m):
         eye = (np.asarray(pos[i]) + np.asarray(v[i])).astype(f32)
         rgb = np.zeros((3, 1), f32)
-        shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), None, None, ones[:, :1].copy(),
-                   None, f32(shininess), tab, eye, None, None, blk, ab, rgb)
+        pi, ni = P[:, i:i + 1].copy(), N[:, i:i + 1].copy()
+        shade_area(1, block_surface(pi, ni, ones[:, :1].copy()), None, f32(shininess), tab, eye,
+                   None, None, blk, ab, rgb)
         out[0, i] = rgb[0, 0]
         rgb2 = np.zeros((3, 1), f32)
-        shade_area(1, P[:, i:i + 1].copy(), N[:, i:i + 1].copy(), None, None,
-                   np.zeros((3, 1), f32), np.ones(3, f32), f32(shininess), tab, eye, None, None,
-                   blk, ab, rgb2)
+        shade_area(1, block_surface(pi, ni, np.zeros((3, 1), f32)), np.ones(3, f32),
+                   f32(shininess), tab, eye, None, None, blk, ab, rgb2)
         out[1, i] = rgb2[0, 0]
     return out[0], out[1]
 

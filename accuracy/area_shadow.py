@@ -110,7 +110,7 @@ def study_scene(width, height, shadow):
 def kernel_diffuse(renderer, pos, n, tri, eye):
     """The renderer's area-light kernel's diffuse term at points pos with normals n (kd = 1,
     radiance 1, the renderer's current shadow maps) -> float64 (n,)."""
-    from rasterizer.tiles.area_light import AREA_ROWS, shade_area
+    from rasterizer.tiles.area_light import AREA_ROWS, block_surface, shade_area
     table, smap, sinfo = renderer.shadow_maps.out
     tab = table.copy()
     tab[:, 7:10] = 1.0                   # LX_R..LX_B: radiance 1
@@ -122,8 +122,8 @@ def kernel_diffuse(renderer, pos, n, tri, eye):
     f = np.ascontiguousarray(tri, np.int64)
     e = np.asarray(eye, f32)
     rgb = np.zeros((3, m), f32)
-    shade_area(m, P, N, f, fn, np.ones((3, m), f32), None, f32(1), tab, e, smap, sinfo,
-               np.zeros((12, m), f32), np.zeros((AREA_ROWS, m), f32), rgb)
+    shade_area(m, block_surface(P, N, np.ones((3, m), f32), f, fn), None, f32(1), tab, e, smap,
+               sinfo, np.zeros((12, m), f32), np.zeros((AREA_ROWS, m), f32), rgb)
     return rgb[0].astype(np.float64)
 
 

@@ -6,6 +6,7 @@ which tests every triangle (tests/test_area_shadow.py compares the two)."""
 from rasterizer.core import env as _env  # noqa: F401
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -37,8 +38,21 @@ def _box_hit(lo, hi, i, px, py, pz, ix, iy, iz, tmax, eps):
     return True
 
 
+class Hierarchy(NamedTuple):
+    """The bounding volume hierarchy blocked_kernel walks (accuracy.visibility.build_bvh)."""
+    lo: np.ndarray       # (N, 3) float64 box minima
+    hi: np.ndarray       # (N, 3) float64 box maxima
+    node: np.ndarray     # (N, 3) int64 right child, start in order, count (0: an inner node)
+    order: np.ndarray    # (F,) int64 the leaves' triangles
+    tri: np.ndarray      # (F, 3, 3) float64 the triangles' corners
+
+
 @njit(cache=True)
-def _segment(lo, hi, node, order, tri, px, py, pz, qx, qy, qz, eps, own, stack):
+def _segment(bvh, p, q, eps, own, stack):
+    """Whether the segment p -> q (3-tuples) crosses a triangle other than `own`."""
+    lo, hi, node, order, tri = bvh
+    px, py, pz = p
+    qx, qy, qz = q
     dx, dy, dz = qx - px, qy - py, qz - pz
     ln = math.sqrt(dx * dx + dy * dy + dz * dz)
     if not ln > 0.0:
@@ -91,8 +105,9 @@ def _segment(lo, hi, node, order, tri, px, py, pz, qx, qy, qz, eps, own, stack):
 def blocked_kernel(lo, hi, node, order, tri, pts, targets, eps, own, out):
     """out[i, s] <- the segment pts[i] -> targets[s] is blocked (see the module docstring)."""
     n = pts.shape[0]
+    bvh = Hierarchy(lo, hi, node, order, tri)
     for i in prange(n):
         stack = np.empty(STACK, np.int64)
         for s in range(targets.shape[0]):
-            out[i, s] = _segment(lo, hi, node, order, tri, pts[i, 0], pts[i, 1], pts[i, 2],
-                                 targets[s, 0], targets[s, 1], targets[s, 2], eps, own[i], stack)
+            out[i, s] = _segment(bvh, (pts[i, 0], pts[i, 1], pts[i, 2]),
+                                 (targets[s, 0], targets[s, 1], targets[s, 2]), eps, own[i], stack)

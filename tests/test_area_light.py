@@ -109,7 +109,7 @@ def test_a_sample_shades_the_same_alone_and_in_a_block():
     rest give each sample the same bits whether it is shaded in a block of 512 (the vector
     body) or alone (the scalar remainder), lights in front of, behind and beside the points,
     normals all round (clipped and unclipped polygons), shininess 0 to 1e4, ks or not."""
-    from rasterizer.tiles.area_light import AREA_ROWS, shade_area
+    from rasterizer.tiles.area_light import AREA_ROWS, block_surface, shade_area
     from rasterizer.tiles.lighting import light_table
     f32 = np.float32
     rng = np.random.default_rng(5)
@@ -130,14 +130,15 @@ def test_a_sample_shades_the_same_alone_and_in_a_block():
     for p in (0.0, 20.0, 1e4):
         for ks in (None, np.array([0.3, 0.4, 0.5], f32)):
             block = np.full((3, m), 0.1, f32)
-            shade_area(m, pos, nrm, None, None, kd, ks, f32(p), tab, eye, None, None,
+            shade_area(m, block_surface(pos, nrm, kd), ks, f32(p), tab, eye, None, None,
                        np.zeros((12, m), f32), np.zeros((AREA_ROWS, m), f32), block)
             alone = np.full((3, m), 0.1, f32)
             for k in range(m):
                 one = alone[:, k:k + 1].copy()
-                shade_area(1, pos[:, k:k + 1].copy(), nrm[:, k:k + 1].copy(), None, None,
-                           kd[:, k:k + 1].copy(), ks, f32(p), tab, eye, None, None,
-                           np.zeros((12, 1), f32), np.zeros((AREA_ROWS, 1), f32), one)
+                one_surf = block_surface(pos[:, k:k + 1].copy(), nrm[:, k:k + 1].copy(),
+                                         kd[:, k:k + 1].copy())
+                shade_area(1, one_surf, ks, f32(p), tab, eye, None, None, np.zeros((12, 1), f32),
+                           np.zeros((AREA_ROWS, 1), f32), one)
                 alone[:, k] = one[:, 0]
             assert np.array_equal(block, alone), (p, ks is None)
             assert np.isfinite(block).all() and (block > 0.1).any()

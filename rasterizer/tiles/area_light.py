@@ -38,10 +38,12 @@ from numba import njit
 from rasterizer.core import stages as st
 from rasterizer.core.jit import INTERNAL
 from rasterizer.core.limits import LX_B, LX_G, LX_R, LX_SHADOW, LX_TWO_SIDED, LX_TYPE
-from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, I64_1, NONE
-from rasterizer.tiles.area_soft import AREA_ROWS, _unit_nv, f64_row, light_frame, soft_pass  # noqa: F401
+from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, I64, NONE
+from rasterizer.tiles.area_soft import AREA_ROWS  # noqa: F401  (the callers' import)
+from rasterizer.tiles.area_soft import _unit_nv, f64_row, light_frame, soft_pass
 from rasterizer.prepare.area_lights import LTC, NP_, NT, P_MAX, THETA_MAX  # noqa: F401
 from rasterizer.scene.lights import LIGHT_AREA
+from rasterizer.tiles.shade import SURFACE, Surface
 
 F = np.float32
 FASTMATH = {"contract"}      # why not more: see shade.py
@@ -343,10 +345,13 @@ def view_frame(nx, ny, nz, vx, vy, vz):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11, m20):
-    """|Σ θ'_i ĝ'_i,z| of quad q (corners relative to the shading point) in the frame t, b, n,
-    transformed by M⁻¹ = [[m00, 0, m02], [0, m11, 0], [m20, 0, 1]] and clipped to z >= 0:
-    2π × the LTC's integral over the polygon."""
+def ltc_polygon(q, frame, minv):
+    """|Σ θ'_i ĝ'_i,z| of quad q (corners relative to the shading point) in the frame
+    (tx, ty, tz, bx, by, bz, nx, ny, nz) = t, b, n, transformed by M⁻¹ = [[m00, 0, m02],
+    [0, m11, 0], [m20, 0, 1]], minv = (m00, m02, m11, m20), and clipped to z >= 0: 2π × the
+    LTC's integral over the polygon."""
+    tx, ty, tz, bx, by, bz, nx, ny, nz = frame
+    m00, m02, m11, m20 = minv
     w = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for i in range(4):
         ax, ay, az = _corner(i, q)
@@ -391,14 +396,14 @@ def shininess_row(p):
 
 
 @njit(_nrt=False, cache=True, fastmath=FASTMATH, error_model="numpy")
-def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, smap, sinfo, blk,
-               ab, rgb):
+def shade_area(m, surf, ks, shininess, lights, eye, smap, sinfo, blk, ab, rgb):
     """rgb[:, :m] += the area lights' (rows of type LIGHT_AREA) diffuse and, unless ks is None
-    (compiled out), specular terms; see the module docstring. smap/sinfo None: no soft shadows
-    (compiled out; f, face_normals None too), else a row with LX_SHADOW >= 0 has its terms
-    scaled by soft_pass's shares (f: each sample's triangle, face_normals[f] its geometric
-    normal). blk (12, >= m) and ab (AREA_ROWS, >= m) float32: scratch (specular_pass's,
-    soft_pass's)."""
+    (compiled out), specular terms; see the module docstring. surf: the block's shade.Surface
+    (pos, nrm, kd read; f, face_normals only by the soft shadows). smap/sinfo None: no soft
+    shadows (compiled out), else a row with LX_SHADOW >= 0 has its terms scaled by soft_pass's
+    shares (f: each sample's triangle, face_normals[f] its geometric normal). blk (12, >= m)
+    and ab (AREA_ROWS, >= m) float32: scratch (specular_pass's, soft_pass's)."""
+    pos, nrm, f, face_normals, kd = surf
     j0, j1, wp = shininess_row(shininess)
     pw = np.float64(shininess)
     for j in range(lights.shape[0]):
@@ -469,8 +474,8 @@ def shade_area(m, pos, nrm, f, face_normals, kd, ks, shininess, lights, eye, sma
                 vx, vy, vz = vx * vi, vy * vi, vz * vi
                 cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
                 m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
-                s = F(norm * ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11,
-                                         m20) * INV_2PI) * vs
+                s = F(norm * ltc_polygon(q, (tx, ty, tz, bx, by, bz, nx, ny, nz),
+                                         (m00, m02, m11, m20)) * INV_2PI) * vs
                 rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
@@ -488,19 +493,25 @@ def _put(w, i, x, y, z):
     return w[:9] + (x, y, z)
 
 
-_ARGS = (I64, F32_2, F32_2)
-_SOFT = (I64_1, F32_2)
 _TAIL = (F32, F32_2, F32_1)
 _MAPS = (F32_1, F64_2, F32_2, F32_2, F32_2)
 _HARD = (NONE, NONE, F32_2, F32_2, F32_2)
-S_AREA = st.declare("area_light.shade_area", shade_area,
-                    _ARGS + (NONE, NONE, F32_2, F32_1) + _TAIL + _HARD)
+S_AREA = st.declare("area_light.shade_area", shade_area, (I64, SURFACE, F32_1) + _TAIL + _HARD)
 S_AREA_DIFFUSE = st.declare("area_light.shade_area/diffuse", shade_area,
-                            _ARGS + (NONE, NONE, F32_2, NONE) + _TAIL + _HARD)
+                            (I64, SURFACE, NONE) + _TAIL + _HARD)
 S_AREA_SOFT = st.declare("area_light.shade_area/soft", shade_area,
-                         _ARGS + _SOFT + (F32_2, F32_1) + _TAIL + _MAPS)
+                         (I64, SURFACE, F32_1) + _TAIL + _MAPS)
 S_AREA_DIFFUSE_SOFT = st.declare("area_light.shade_area/diffuse+soft", shade_area,
-                                 _ARGS + _SOFT + (F32_2, NONE) + _TAIL + _MAPS)
+                                 (I64, SURFACE, NONE) + _TAIL + _MAPS)
+
+
+def block_surface(pos, nrm, kd, f=None, face_normals=None) -> Surface:
+    """The Surface of shade_area's call from Python (tests, the accuracy studies): (C, m)
+    float32 rows; f and face_normals, read only by the soft shadows, default to placeholders."""
+    m = pos.shape[1]
+    f = np.zeros(m, np.int64) if f is None else f
+    face_normals = np.zeros((1, 3), np.float32) if face_normals is None else face_normals
+    return Surface(pos, nrm, f, face_normals, kd)
 
 
 def slots(specular_flags, soft=False) -> list:

@@ -78,12 +78,12 @@ def map_lit(x, y, z, cos_t, row, bias0, slope, smap):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, a2, L, smap, sinfo):
-    """(diffuse, specular) lit shares in [0, 1] of shading point x = (px, py, pz) (float64; n its
-    unit normal, g its geometric normal, v the unit view direction, a2 shader pbr's GGX a²) under
-    area
-    light row L: the n x n maps of L (rendered from the centres y_i of an n x n grid of cells of
-    the rectangle, looking along its normal; the back side's n x n follow for a two-sided light),
+def soft_visibility(x, n_, g_, v, a2, L, smap, sinfo):
+    """(diffuse, specular) lit shares in [0, 1] of shading point x = (px, py, pz) (float64; n_ its
+    unit normal, g_ its geometric normal, v the unit view direction, 3-tuples; a2 shader pbr's
+    GGX a²) under area light row L: the n x n maps of L (rendered from the centres y_i of an
+    n x n grid of cells of the rectangle, looking along its normal; the back side's n x n follow
+    for a two-sided light),
     each looked up with the bilinear 2x2 filter, averaged with the weights of the integrands the
     unshadowed terms integrate,
         w_i = max(0, n·l_i) |n_L·l_i| / r_i²  (diffuse),  D·Vis·(n·l_i) |n_L·l_i| / r_i²
@@ -92,6 +92,10 @@ def soft_visibility(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, a2, L, smap,
     So the shadowed term is the exact unshadowed one times the share of its integrand the maps
     see lit (a ratio estimator; its error is the accuracy study's). A point no cell reaches
     (every weight 0) takes the share weighted by |n_L·l_i| / r_i² alone."""
+    px, py, pz = x
+    nx, ny, nz = n_
+    gx, gy, gz = g_
+    vx, vy, vz = v
     n = np.int64(L[LX_AREA_MAPS])
     cx, cy, cz = np.float64(L[LX_PX]), np.float64(L[LX_PY]), np.float64(L[LX_PZ])
     lnx, lny, lnz = np.float64(L[LX_DX]), np.float64(L[LX_DY]), np.float64(L[LX_DZ])
@@ -260,14 +264,15 @@ def shade_area_pbr(m, pos, nrm, f, face_normals, kd, mra, lights, eye, smap, sin
             rough = min(max(np.float64(mra[1, k]), PBR_MIN_ROUGHNESS), 1.0)
             cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
             m00, m02, m11, m20, norm, fres = ggx_lookup(cv, rough)
-            s = ltc_polygon(q, tx, ty, tz, bx, by, bz, nx, ny, nz, m00, m02, m11, m20) * INV_2PI
+            s = ltc_polygon(q, (tx, ty, tz, bx, by, bz, nx, ny, nz),
+                            (m00, m02, m11, m20)) * INV_2PI
             cover = min(max(s, 0.0), 1.0)   # the share of the lobe the light covers
             if soft:
                 g = f[k]
                 a2 = rough * rough * rough * rough
-                vd, vs = soft_visibility(px, py, pz, nx, ny, nz, face_normals[g, 0],
-                                         face_normals[g, 1], face_normals[g, 2], vx, vy, vz, a2, L,
-                                         smap, sinfo)
+                vd, vs = soft_visibility((px, py, pz), (nx, ny, nz),
+                                         (face_normals[g, 0], face_normals[g, 1],
+                                          face_normals[g, 2]), (vx, vy, vz), a2, L, smap, sinfo)
                 e *= np.float64(vd)
                 s *= np.float64(vs)
             # Schlick's F of the diffuse mix, at the direction of the light's centre

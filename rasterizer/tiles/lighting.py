@@ -410,7 +410,6 @@ def shade_lit(tab, specular, m, surf, ka, ks, shin, ambient, mats, blk, ab, rgb)
     prepare.pack.Materials), then the area lights' stage when the table holds one (ab: its
     (AREA_ROWS, >= m) scratch)."""
     lights, eye, smap, sinfo = mats.lights, mats.eye, mats.shadow_maps, mats.map_table
-    pos, nrm, f, face_normals, kd = surf
     if smap.shape[0] > 0:
         if specular:
             st.invoke(tab, S_LIGHTS_SHADOWS, (m, surf, ka, ks, shin, ambient, lights, eye, smap,
@@ -431,18 +430,17 @@ def shade_lit(tab, specular, m, surf, ka, ks, shin, ambient, mats, blk, ab, rgb)
         soft |= lights[j, LX_TYPE] == LIGHT_AREA and lights[j, LX_SHADOW] >= F(0)
     if areas and soft and smap.shape[0] > 0:
         if specular:
-            st.invoke(tab, S_AREA_SOFT, (m, pos, nrm, f, face_normals, kd, ks, shin, lights, eye,
-                                         smap, sinfo, blk, ab, rgb))
+            st.invoke(tab, S_AREA_SOFT, (m, surf, ks, shin, lights, eye, smap, sinfo, blk, ab,
+                                         rgb))
         else:
-            st.invoke(tab, S_AREA_DIFFUSE_SOFT, (m, pos, nrm, f, face_normals, kd, None, shin,
-                                                 lights, eye, smap, sinfo, blk, ab, rgb))
+            st.invoke(tab, S_AREA_DIFFUSE_SOFT, (m, surf, None, shin, lights, eye, smap, sinfo, blk,
+                                                 ab, rgb))
     elif areas:
         if specular:
-            st.invoke(tab, S_AREA, (m, pos, nrm, None, None, kd, ks, shin, lights, eye, None,
-                                    None, blk, ab, rgb))
+            st.invoke(tab, S_AREA, (m, surf, ks, shin, lights, eye, None, None, blk, ab, rgb))
         else:
-            st.invoke(tab, S_AREA_DIFFUSE, (m, pos, nrm, None, None, kd, None, shin, lights, eye,
-                                            None, None, blk, ab, rgb))
+            st.invoke(tab, S_AREA_DIFFUSE, (m, surf, None, shin, lights, eye, None, None, blk, ab,
+                                            rgb))
 
 
 # the light table and shadow maps of a scene of unshadowed point lights (the seed's kernel runs)
