@@ -243,13 +243,13 @@ def _fragments(band, jb, j1, track, geo, wk):
     from _row_spans, cover()'s depth key): FI_K (band-local sample) and the shading list
     (FI_SI, FI_SF, FF_W..): one entry per fragment, or with per-pixel shading one per pixel and
     triangle (at the pixel centre when inside, else at its first visible sample; FI_Q, FF_Z:
-    the fragment's entry and depth key). With track, _arrived's order in wk.acc. -> (fragments,
+    the fragment's entry and depth key). With track, _arrived's record. -> (fragments,
     shading entries, whether every sample's fragments arrived in (depth key, triangle) order)."""
     bin_items, orig, edges, bbox, zplane = geo.bin_items, geo.orig, geo.edges, geo.bbox, geo.zplane
     offs, width, pixel_rate = geo.offs, geo.width, geo.pixel_rate
     px0, py0, px1, by0, by1, j0, base, tw = band
-    zt, et, pl, have, span, fi, ff, acc = wk.zt, wk.et, wk.pl, wk.have, wk.span, wk.fi, wk.ff, \
-        wk.acc
+    zt, et, pl, have, span, fi, ff = wk.zt, wk.et, wk.pl, wk.have, wk.span, wk.fi, wk.ff
+    lz, lf = wk.pc[0][base:], wk.ps[base:]
     S = offs.shape[0]
     cap = fi.shape[1]
     n = 0
@@ -258,7 +258,6 @@ def _fragments(band, jb, j1, track, geo, wk):
     for j in range(jb, j1):
         e = bin_items[j]
         f = np.int64(orig[e])
-        fl = np.float64(f)
         jr = j - j0
         x0 = max(np.int64(bbox[e, 0]), px0)
         y0 = max(np.int64(bbox[e, 1]), by0)
@@ -316,20 +315,21 @@ def _fragments(band, jb, j1, track, geo, wk):
                         fi[FI_Q, n] = qp
                         ff[FF_Z, n] = z
                     if track:
-                        ordered = _arrived(acc, k, z, fl, ordered)
+                        ordered = _arrived(lz, lf, k, z, f, ordered)
                     n += 1
     return n, nq, ordered
 
 
 @njit(**INTERNAL)
-def _arrived(acc, k, z, fl, ordered):
-    """Record band sample k's fragment (depth key z, triangle fl) in acc[k, 0:2] (its last one;
-    -inf and -1 before the first) -> ordered and whether it arrived behind that last one."""
-    lz = acc[k, 0]
-    if not (lz < z or (lz == z and acc[k, 1] < fl)):
+def _arrived(lz, lf, k, z, f, ordered):
+    """Record band sample k's fragment (depth key z, triangle f) as its last one in lz[k], lf[k]
+    (the band's own part of the composite's outputs pc[0] and ps, free until the composite
+    writes them: -inf and -1 before the first) -> ordered and whether it arrived behind the
+    last one."""
+    if not (lz[k] < z or (lz[k] == z and lf[k] < f)):
         ordered = False
-    acc[k, 0] = z
-    acc[k, 1] = fl
+    lz[k] = z
+    lf[k] = np.int32(f)
     return ordered
 
 
@@ -337,13 +337,15 @@ def _arrived(acc, k, z, fl, ordered):
 def _row_one(e, f, jr, xa, xb, y, n, ordered, track, band, geo, wk):
     """_fragments' work for pixels xa .. xb-1 of row y (inside entry e, triangle f, band-local
     entry jr; n fragments so far, track and ordered: _arrived's) at one sample per pixel
-    and per-sample shading, the row's constants hoisted: dx and the sample's x step by exactly
-    1 per pixel (multiples of 1/SUBPIXEL_F: the sums are exact, the float64s cover() and
-    _bary_eval compute), the plane coefficients and their y terms in registers. -> (n,
+    and per-sample shading, in loops that vectorize: every pixel is first written as a
+    fragment, then those not in front of the opaque surface are dropped in place (in_front's
+    rule; a pass only when some depth key is not strictly nearer). The row's constants are
+    hoisted: a pixel's dx and sample x are the first pixel's plus its index (multiples of
+    1/SUBPIXEL_F: the sums are exact, the float64s cover() and _bary_eval compute). -> (n,
     ordered)."""
     px0, py0, j0, base, tw = band.px0, band.py0, band.j0, band.base, band.tw
-    zt, et, pl, have, fi, ff, acc = wk.zt, wk.et, wk.pl, wk.have, wk.fi, wk.ff, wk.acc
-    zplane, offs, cap = geo.zplane, geo.offs, fi.shape[1]
+    zt, et, pl, have, fi, ff = wk.zt, wk.et, wk.pl, wk.have, wk.fi, wk.ff
+    zplane, offs = geo.zplane, geo.offs
     SX = xa * SUBPIXEL + offs[0, 0]
     SY = y * SUBPIXEL + offs[0, 1]
     k0, dzdx = zplane[e, 0], zplane[e, 1]
@@ -358,28 +360,47 @@ def _row_one(e, f, jr, xa, xb, y, n, ordered, track, band, geo, wk):
     c0, c1, c2 = pl[jr, 2] * sy, pl[jr, 5] * sy, pl[jr, 8] * sy
     lp = (y - py0) * tw + (xa - px0)
     pix = y * geo.width + xa
-    fl = np.float64(f)
-    for _ in range(xb - xa):
-        z = np.float32((k0 + dzdx * dx) + zy)
-        if in_front(z, f, lp, zt, et, j0, geo.bin_items, geo.orig):
-            if n >= cap:                # never: the scratch holds the tile's bound
-                return n, ordered
-            b0, b1, c = bary_of((p0 + p1 * sx) + c0, (p3 + p4 * sx) + c1, (p6 + p7 * sx) + c2)
-            fi[FI_SI, n] = pix
-            fi[FI_SF, n] = f
-            ff[FF_W, n] = np.float32(b0)
-            ff[FF_W + 1, n] = np.float32(b1)
-            ff[FF_W + 2, n] = z
-            k = lp - base
-            fi[FI_K, n] = k
-            if track:
-                ordered = _arrived(acc, k, z, fl, ordered)
-            n += 1
-        dx += 1.0
-        sx += 1.0
-        lp += 1
-        pix += 1
-    return n, ordered
+    m = min(xb - xa, fi.shape[1] - n)  # never less: the scratch holds the tile's bound
+    zs, w0, w1 = ff[FF_W + 2][n:n + m], ff[FF_W][n:n + m], ff[FF_W + 1][n:n + m]
+    for i in range(m):
+        d = np.float64(i)
+        b0, b1, c = bary_of((p0 + p1 * (sx + d)) + c0, (p3 + p4 * (sx + d)) + c1,
+                            (p6 + p7 * (sx + d)) + c2)
+        zs[i] = np.float32((k0 + dzdx * (dx + d)) + zy)
+        w0[i] = np.float32(b0)
+        w1[i] = np.float32(b1)
+    si, sf, sk = fi[FI_SI][n:n + m], fi[FI_SF][n:n + m], fi[FI_K][n:n + m]
+    for i in range(m):
+        si[i] = pix + i
+        sf[i] = f
+        sk[i] = lp - base + i
+    zr = zt[lp:lp + m]
+    nearer = 0
+    for i in range(m):
+        nearer += 1 if zs[i] < zr[i] else 0
+    kept = m
+    if nearer < m:
+        kept = 0
+        for i in range(m):
+            if in_front(zs[i], f, lp + i, zt, et, j0, geo.bin_items, geo.orig):
+                zs[kept], w0[kept], w1[kept] = zs[i], w0[i], w1[i]
+                si[kept], sk[kept] = si[i], sk[i]
+                kept += 1
+    if track and kept == m:             # samples lp - base.. in a row: a loop that vectorizes
+        lz, lf = wk.pc[0][lp:lp + m], wk.ps[lp:lp + m]
+        f32 = np.int32(f)
+        late = 0
+        for i in range(m):
+            z = zs[i]
+            late += 0 if (lz[i] < z) | ((lz[i] == z) & (lf[i] < f32)) else 1
+            lz[i] = z
+            lf[i] = f32
+        ordered = ordered and late == 0
+    elif track:
+        lz, lf = wk.pc[0][base:], wk.ps[base:]
+        for i in range(kept):
+            ordered = _arrived(lz, lf, sk[i], zs[i], f, ordered)
+    return n + kept, ordered
 
 
 @njit(**INTERNAL)
@@ -441,10 +462,10 @@ def blend_tile(tab, t, w, geo, attrs, mats, bg, scr, oit, counts):
         by1 = min(by0 + rows, py1)
         nloc = (by1 - by0) * tw * S
         base = (by0 - py0) * tw * S
-        if track:
-            for k in range(nloc):
-                acc[k, 0] = -np.inf
-                acc[k, 1] = -1.0
+        if track:                               # _arrived's record
+            for k in range(base, base + nloc):
+                pc[0, k] = -np.inf
+                wk.ps[k] = -1
         n, nq, ordered = _fragments(Band(px0, py0, px1, by0, by1, j0, base, tw), jb, j1, track,
                                     geo, wk)
         counts[TS_FRAGMENTS] += n
