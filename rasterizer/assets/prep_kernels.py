@@ -33,8 +33,11 @@ MIN_WORK = {"mips": 1 << 18, "texture": 1 << 17, "faces": 100_000}
 
 
 def use_kernel(what: str, work: int) -> bool:
-    """Whether `work` items of `what` go to the kernel (else to the NumPy oracle)."""
-    return work >= MIN_WORK[what]
+    """Whether `work` items of `what` go to the kernel (else to the NumPy oracle). Not during a
+    cold start (jit.cold_start: the kernel cache was empty and the helper process runs):
+    compiling these kernels would take ~7 s of CPU, NumPy takes a few hundred ms for the
+    default scene's textures, and the prepared assets are kept in the asset cache anyway."""
+    return work >= MIN_WORK[what] and not jit.cold_start()
 
 # ----------------------------------------------------------------------------- mip chains
 

@@ -103,7 +103,23 @@ def _refresh_target():
     finally:
         for name in hidden:
             del sys.modules[name]
+    if _target["no_blas"]:
+        _plain_shape_errors()
     _target["ready"] = True
+
+
+def _plain_shape_errors():
+    """An array assigned to a slice (a[i:j] = b) checks the shapes, and numba's CPU message for a
+    mismatch formats both shapes with its string functions: compiling that error path (str,
+    repr, concatenation of integers) costs ~1 s of a cold start, for a message no render ever
+    shows. The command-line processes (init_target_without_blas) use numba's generic message
+    instead ("cannot assign slice from input of different size")."""
+    from numba.core.typing.templates import builtin_registry
+    from numba.np import arrayobj
+    for t in builtin_registry.functions:
+        if getattr(t, "key", None) is arrayobj.raise_with_shape_context and \
+                t._overload_func is arrayobj.ol_raise_with_shape_context_cpu:
+            t._overload_func = staticmethod(arrayobj.ol_raise_with_shape_context_generic)
 
 
 def lazy_cache_loads():
@@ -229,6 +245,53 @@ def _stub_numba_envs():
     environment._rebuild_env = _rebuild_env
 
 
+def fast_target_flags():
+    """numba looks each overload up in a cache keyed by, among others, the compile flags
+    (a TargetConfig), whose hash and equality build a dict of all ~40 options through
+    properties on every lookup: ~6 % of a cold start's compile time. The hash is that of the
+    sorted option names (constant per class) and two flag sets with the same explicitly set
+    values are equal; both answered here without building the dicts, anything else by numba
+    (same results). Installed when this module is imported."""
+    from numba.core.targetconfig import TargetConfig
+    own_eq = TargetConfig.__eq__
+    if getattr(own_eq, "_raster_fast", False):
+        return
+    hashes: dict = {}
+
+    def __hash__(self):
+        cls = type(self)
+        h = hashes.get(cls)
+        if h is None:
+            h = hashes[cls] = hash(tuple(sorted(self.values())))
+        return h
+
+    def __eq__(self, other):
+        if self is other or (type(other) is type(self) and self._values == other._values):
+            return True
+        return own_eq(self, other)
+
+    __eq__._raster_fast = True
+    TargetConfig.__hash__, TargetConfig.__eq__ = __hash__, __eq__
+
+
+fast_target_flags()
+
+
+def _plain_error_messages():
+    """numba formats the message of every typing or lowering error it raises, most of which it
+    catches itself while it tries overloads, through colorama when that is installed: each
+    message wraps and unwraps sys.stdout and sys.stderr (~3 % of a cold start). The messages'
+    text is kept, without the terminal colours."""
+    from numba.core import errors
+
+    class Plain(errors._DummyColorScheme):
+        def _same(self, msg):
+            return msg
+        code = errmsg = filename = indicate = highlight = reset = _same
+
+    errors._termcolor_inst = Plain()
+
+
 def own_process():
     """Trim numba for a process that runs only this package's kernels: the `raster` command
     (env.OWN_PROCESS, set by its entry point), applied when this module is imported there.
@@ -238,7 +301,9 @@ def own_process():
     - the entry points of every installed distribution are not scanned for numba extensions
       at the first kernel call: these kernels use none;
     - numba's own modules that cached kernels name only for unused globals are not imported
-      (_stub_numba_envs)."""
+      (_stub_numba_envs);
+    - numba's error messages, mostly raised and caught inside its overload search, are made
+      without terminal colours (_plain_error_messages)."""
     import llvmlite.binding as ll
     from numba.core import entrypoints
     init_target_without_blas()
@@ -248,6 +313,7 @@ def own_process():
             ll.ffi.unregister_lock_callback(acq, rel)
     entrypoints._already_initialized = True
     _stub_numba_envs()
+    _plain_error_messages()
 
 
 def init_target_without_blas():
@@ -298,7 +364,13 @@ class _Helper:
         self.process = process
         self.prefixes = tuple(prefixes)
         self.done = set()                     # kernel names it reported finished
+        self.plan = None                      # the names it will compile, once it said so
         self.cv = threading.Condition()
+
+    def owes(self, name) -> bool:
+        """Whether the helper has still to compile `name` (or may: no plan yet)."""
+        return name.startswith(self.prefixes) and name not in self.done and \
+            (self.plan is None or name in self.plan)
 
 
 def defer(process, prefixes):
@@ -310,6 +382,14 @@ def defer(process, prefixes):
     h = _Helper(process, prefixes)
     _deferred.append(h)
     return h
+
+
+def helper_plan(handle, names):
+    """The helper process will compile the kernels `names` next: kernels of its prefixes in
+    none of its plans are not waited for."""
+    with handle.cv:
+        handle.plan = (handle.plan or set()) | set(names)
+        handle.cv.notify_all()
 
 
 def helper_done(handle, name):
@@ -324,11 +404,11 @@ def helper_done(handle, name):
 
 def _wait_for_helpers(name):
     for h in list(_deferred):
-        if not name.startswith(h.prefixes):
+        if not h.owes(name):
             continue
         t0 = time.perf_counter()
         with h.cv:
-            ok = h.cv.wait_for(lambda: name in h.done or h.process.poll() is not None,
+            ok = h.cv.wait_for(lambda: not h.owes(name) or h.process.poll() is not None,
                                timeout=600)
         if not ok:                  # stuck: compile here instead
             h.process.kill()
@@ -348,9 +428,18 @@ def helpers_running() -> bool:
     return bool(_deferred)
 
 
+_helper_process = [False]
+
+
+def cold_start() -> bool:
+    """A cold start is under way: this process started a cold-start helper process
+    (helpers_running) or is that helper (set by rasterizer.frame.precompile)."""
+    return _helper_process[0] or bool(_deferred)
+
+
 def deferred(name) -> bool:
     """True when a helper process is (still) to compile kernel `name`."""
-    return any(name.startswith(h.prefixes) and name not in h.done for h in _deferred)
+    return any(h.owes(name) for h in _deferred)
 
 
 try:
@@ -432,7 +521,7 @@ def compile_variant(name, dispatcher, sig, key=None):
     if _deferred:
         _wait_for_helpers(name)
     hits = sum(dispatcher.stats.cache_hits.values())
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     lock = _CompileLock(name.split("/")[0])
     try:
         dispatcher.compile(sig)
@@ -440,7 +529,10 @@ def compile_variant(name, dispatcher, sig, key=None):
         lock.close()
     dt = time.perf_counter() - t0
     source = "cache" if sum(dispatcher.stats.cache_hits.values()) > hits else "compiled"
-    _seen[key] = {"seconds": dt, "source": source}
+    _seen[key] = {"seconds": dt, "source": source, "cpu": time.thread_time() - c0}
+    if os.environ.get("RASTER_JIT_TRACE"):
+        with open(os.environ["RASTER_JIT_TRACE"], "a") as fh:
+            fh.write(f"{os.getpid()} {name} {source} {t0:.3f} {t0 + dt:.3f} {_seen[key]['cpu']:.3f}\n")
     _new.add(key)
     _used.add(key)
     _jit_total[0] += dt
@@ -503,5 +595,5 @@ def seen():
 
 def records(keys):
     """[{"kernel", "source", "seconds"}] of the given variant keys (see new_variants)."""
-    return [{"kernel": k[0], "source": _seen[k]["source"], "seconds": round(_seen[k]["seconds"], 4)}
-            for k in keys if k in _seen]
+    return [{"kernel": k[0], "source": _seen[k]["source"], "seconds": round(_seen[k]["seconds"], 4),
+             "cpu_s": round(_seen[k].get("cpu", 0.0), 4)} for k in keys if k in _seen]

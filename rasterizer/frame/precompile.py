@@ -23,9 +23,13 @@ from rasterizer.core import jit
 from rasterizer.frame.progress import (_light_slots, _light_table, _oit, cache_is_cold,  # noqa: F401
                                        expected_kernels, jit_cache_dir)
 
+# the tile function and the sample listing too: the two processes then compile about the
+# same share of the default scene's kernels (this process keeps raster, which the shadow maps'
+# depth pass needs early)
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
-                  "lighting.", "area_light.", "aniso.", "pbr.", "area_pbr.")
+                  "lighting.", "area_light.", "aniso.", "pbr.", "area_pbr.", "tiles.list_samples",
+                  "tiles.render_tile")
 
 
 def helper_slots(R, encode8=True):
@@ -64,11 +68,14 @@ def start(specs):
 
 
 def _relay(proc, handle):
-    """Each "done <kernel>" line of the helper -> jit (waiting compiles, progress)."""
+    """The helper's "plan <kernel>..." line and each "done <kernel>" line -> jit (waiting
+    compiles, progress)."""
     try:
         for line in proc.stdout:
             parts = line.split()
-            if len(parts) == 2 and parts[0] == "done":
+            if parts and parts[0] == "plan":
+                jit.helper_plan(handle, parts[1:])
+            elif len(parts) == 2 and parts[0] == "done":
                 jit.helper_done(handle, parts[1])
     except (OSError, ValueError):
         pass
@@ -86,17 +93,21 @@ def _main():
     from rasterizer.frame.renderer import Renderer
     from rasterizer.scene import load_scene
     jit.init_target_without_blas()
+    jit._helper_process[0] = True
     done = set()
     for source, overrides, assets in json.load(sys.stdin):
         try:
             R = Renderer(load_scene(source, overrides=overrides, assets=assets))
         except Exception:           # the main process reports scene errors itself
             continue
-        for slot in helper_slots(R):
-            if slot not in done:
-                stages.address(slot)
-                done.add(slot)
-                print("done", stages.STAGES[slot].name, flush=True)
+        todo = [s for s in helper_slots(R) if s not in done]
+        # what it compiles next, first: the main process compiles any other variant of these
+        # kernels' names (another output type, AOVs) itself instead of waiting for this one
+        print("plan", *[stages.STAGES[s].name for s in todo], flush=True)
+        for slot in todo:
+            stages.address(slot)
+            done.add(slot)
+            print("done", stages.STAGES[slot].name, flush=True)
     return 0
 
 

@@ -166,7 +166,8 @@ def setup_maps(state, w, tab, pos, faces, fr, ent, counts, tile, order):
                        ent.zplane[e0:e0 + ne], ent.estat[e0:e0 + ne], None)
         invoke(tab, F_SETUP_FACES, (np.int64(0), np.int64(nf), direct, faces, verts, view,
                                     clips, part, fr.est[k]))
-        count_range(part.estat, part.edges, part.bbox, tile, tiles_x, res, res, 0, ne,
+        # an int64 start (not the literal 0): the main view's compiled variant of count_range
+        count_range(part.estat, part.edges, part.bbox, tile, tiles_x, res, res, np.int64(0), ne,
                     counts[t0:t0 + tiles_x * tiles_x])
         fr.mo[k, MO_ENTRIES] = ne
     return True

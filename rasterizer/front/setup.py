@@ -169,10 +169,11 @@ def _project_range(verts, view, v0, v1):
     outside = 0
     for v in range(v0, v1):
         if transform:
-            x = _mvp_row(pos, mvp, v, 0)
-            y = _mvp_row(pos, mvp, v, 1)
-            z = _mvp_row(pos, mvp, v, 2)
-            w = _mvp_row(pos, mvp, v, 3)
+            # int64 rows, not literals: one compiled variant instead of four
+            x = _mvp_row(pos, mvp, v, np.int64(0))
+            y = _mvp_row(pos, mvp, v, np.int64(1))
+            z = _mvp_row(pos, mvp, v, np.int64(2))
+            w = _mvp_row(pos, mvp, v, np.int64(3))
             xs = np.float32(x)
             ys = np.float32(y)
             zs = np.float32(z)
