@@ -169,7 +169,6 @@ def _project_range(verts, view, v0, v1):
     outside = 0
     for v in range(v0, v1):
         if transform:
-            # int64 rows, not literals: one compiled variant instead of four
             x = _mvp_row(pos, mvp, v, np.int64(0))
             y = _mvp_row(pos, mvp, v, np.int64(1))
             z = _mvp_row(pos, mvp, v, np.int64(2))
