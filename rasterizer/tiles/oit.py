@@ -416,7 +416,13 @@ def _shade_list(tab, nq, geo, attrs, mats, counts, sums, method, wk):
         mt = np.int64(tri_mat[fi[FI_SF, q0]])
         lim = min(nq, q0 + TILE_BLOCK)
         q1 = q0 + 1
-        while q1 < lim and tri_mat[fi[FI_SF, q1]] == mt:
+        fp = fi[FI_SF, q0]
+        while q1 < lim:                 # the material looked up where the triangle changes
+            fq = fi[FI_SF, q1]
+            if fq != fp:
+                if tri_mat[fq] != mt:
+                    break
+                fp = fq
             q1 += 1
         m = q1 - q0
         smp = BlockSamples(fi[FI_SF][q0:q1], fi[FI_SI][q0:q1], ff[FF_W][q0:q1],
