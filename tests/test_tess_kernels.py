@@ -125,3 +125,36 @@ def test_small_meshes_take_the_numpy_oracle(monkeypatch):
     tess_kernels.subdivide(mesh, 1)                          # 320 triangles: the oracle
     tess_kernels.displace(mesh, _heights, 0.1)               # 42 vertices: the oracle
     assert calls == []
+
+
+@pytest.mark.parametrize("filt", ["nearest", "bilinear"])
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "mirror"])
+def test_heights_sampled_in_the_kernel_are_the_reference_samplers(filt, wrap):
+    """With height_map given, the displacement kernel samples the heights itself: the bytes and
+    info of the oracle displacing by sampler.sample_reference of that image, for uvs inside,
+    outside and on the edges of [0, 1] and non-finite ones (read as 0)."""
+    from rasterizer.assets.sampler import sample_reference
+    mesh = tessellate.subdivide(meshes.uv_sphere(1.0, 24, 12), 1, curved=True)
+    uv = mesh.uvs.copy()
+    uv[::7] = uv[::7] * 3.7 - 1.3
+    uv[1::11] = [1.0, 0.0]
+    uv[2::13, 0] = np.nan
+    uv[3::17, 1] = np.inf
+    mesh = Mesh(mesh.positions, mesh.faces, mesh.normals, uv, mesh.colors, mesh.name)
+    img = np.random.default_rng(5).random((13, 29)).astype(np.float32)
+
+    def height(uvs):
+        return sample_reference(img, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
+    want, winfo = tessellate.displace(mesh, height, 0.15, 0.4)
+    got, ginfo = tess_kernels.displace(mesh, height, 0.15, 0.4, height_map=(img, filt, wrap))
+    _same_mesh(want, got)
+    assert winfo == ginfo
+
+
+def test_a_height_map_with_non_finite_heights_is_the_oracles_error():
+    mesh = tessellate.subdivide(meshes.uv_sphere(1.0, 24, 12), 1, curved=True)
+    img = np.full((4, 4), np.inf, np.float32)
+    with pytest.raises(Exception) as want:
+        tessellate.displace(mesh, lambda uv: np.full(len(uv), np.inf), 0.1)
+    with pytest.raises(type(want.value), match=str(want.value)[:40]):
+        tess_kernels.displace(mesh, None, 0.1, height_map=(img, "nearest", "repeat"))

@@ -72,7 +72,8 @@ def _displace(obj, m, scene, stats):
 
         def height(uvs):
             return sample_reference(himg, uvs[:, 0], uvs[:, 1], filt, wrap)[..., 0]
-        md, _info = tess_kernels.displace(mt, height, d.scale, d.midlevel)
+        md, _info = tess_kernels.displace(mt, height, d.scale, d.midlevel,
+                                          height_map=(himg, filt, wrap))
         return _mesh_arrays(md)
 
     # not cached by itself: object_arrays keeps the whole prepared object, these arrays included

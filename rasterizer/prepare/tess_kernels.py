@@ -317,11 +317,72 @@ def _fallbacks(normals, g, ng):
     return fb
 
 
+FILTER_CODES = {"nearest": 0, "bilinear": 1}     # height maps: vertices have no footprint
+WRAP_CODES = {"repeat": 0, "mirror": 1, "clamp": 2}
+
+
 @njit(**OPTS)
-def _displace(p, faces, h, scale, midlevel, normals):
+def _wrap_index(i, n, wrap):
+    """sampler._wrap_index of one texel index."""
+    if wrap == 0:
+        return i % n
+    if wrap == 1:
+        m = i % (2 * n)
+        return m if m < n else 2 * n - 1 - m
+    return min(max(i, 0), n - 1)
+
+
+@njit(**OPTS)
+def _reduced(t, wrap):
+    """sampler._safe then sampler._reduce of one coordinate (float64)."""
+    if not np.isfinite(t):
+        t = 0.0
+    if wrap == 0:
+        return t - np.floor(t)
+    if wrap == 1:
+        return t - 2.0 * np.floor(t * 0.5)
+    return min(max(t, -1.0), 2.0)
+
+
+@njit(**OPTS)
+def _heights(img, uv, filt, wrap):
+    """sampler.sample_reference(img, u, v, nearest | bilinear, wrap)[..., 0] at each row of uv:
+    the same float64 operations in the same order (img (H, W) float32)."""
+    hh = img.shape[0]
+    ww = img.shape[1]
+    out = np.empty(uv.shape[0])
+    for i in range(uv.shape[0]):
+        u = _reduced(np.float64(uv[i, 0]), wrap)
+        v = _reduced(np.float64(uv[i, 1]), wrap)
+        if filt == 0:
+            col = _wrap_index(np.int64(np.floor(u * ww)), ww, wrap)
+            row = hh - 1 - _wrap_index(np.int64(np.floor(v * hh)), hh, wrap)
+            out[i] = np.float64(img[row, col])
+            continue
+        x = u * ww - 0.5
+        y = v * hh - 0.5
+        x0 = np.floor(x)
+        y0 = np.floor(y)
+        fx = x - x0
+        fy = y - y0
+        c0 = _wrap_index(np.int64(x0), ww, wrap)
+        c1 = _wrap_index(np.int64(x0) + 1, ww, wrap)
+        r0 = hh - 1 - _wrap_index(np.int64(y0), hh, wrap)
+        r1 = hh - 1 - _wrap_index(np.int64(y0) + 1, hh, wrap)
+        out[i] = ((((1 - fx) * (1 - fy)) * np.float64(img[r0, c0])
+                   + (fx * (1 - fy)) * np.float64(img[r0, c1]))
+                  + ((1 - fx) * fy) * np.float64(img[r1, c0])) + (fx * fy) * np.float64(img[r1, c1])
+    return out
+
+
+@njit(**OPTS)
+def _displace(p, faces, h, scale, midlevel, normals, himg, uv, codes):
     """tessellate.displace's arrays (area weighting) -> (positions, normals, seam groups,
-    groups, largest displacement)."""
+    groups, largest displacement, heights). h None: the heights are sampled here from the
+    height map himg at uv (codes: filter, wrap; see _heights)."""
     nv = p.shape[0]
+    if h is None:
+        h = _heights(himg, uv, codes[0], codes[1])
     g, rep, ng = _weld(p)
     count = np.zeros(ng, np.int64)
     hsum = np.zeros(ng)
@@ -358,28 +419,41 @@ def _displace(p, faces, h, scale, midlevel, normals):
     for q in range(ng):
         if count[q] > 1:
             seams += 1
-    return pos, nrm, seams, ng, moved
+    return pos, nrm, seams, ng, moved, h
 
 
-def displace(mesh: Mesh, height_fn, scale: float, midlevel: float = 0.0, weighting: str = "area"):
+def displace(mesh: Mesh, height_fn, scale: float, midlevel: float = 0.0, weighting: str = "area",
+             height_map=None):
     """tessellate.displace (the oracle: same arguments, bytes and info) with its welding and
-    normals in a kernel; "max" weighting, small meshes and bad arguments go to the oracle."""
+    normals in a kernel; "max" weighting, small meshes and bad arguments go to the oracle.
+    height_map (image (H, W) float32, filter, wrap): height_fn is sampler.sample_reference of
+    that image, which the kernel then does itself (nearest and bilinear)."""
     nv = mesh.positions.shape[0]
     if weighting != "area" or mesh.uvs is None or nv < MIN_WORK:
         return tessellate.displace(mesh, height_fn, scale, midlevel, weighting)
     scale, midlevel = float(scale), float(midlevel)
     if not (np.isfinite(scale) and np.isfinite(midlevel)):
         return tessellate.displace(mesh, height_fn, scale, midlevel, weighting)
-    h = np.asarray(height_fn(mesh.uvs.astype(np.float64)), dtype=np.float64)
-    if h.shape != (nv,) and h.size == nv:
-        h = h.reshape(-1)
-    if h.shape != (nv,) or not np.isfinite(h).all():
-        return tessellate.displace(mesh, lambda uv: h, scale, midlevel, weighting)   # its error
+    himg, uv, codes = np.zeros((1, 1), F32), np.zeros((0, 2)), np.zeros(2, np.int64)
+    h = None
+    if height_map is not None and height_map[1] in FILTER_CODES and height_map[2] in WRAP_CODES \
+            and np.ndim(height_map[0]) == 2 and np.size(height_map[0]):
+        himg = np.ascontiguousarray(height_map[0], F32)
+        uv = np.ascontiguousarray(mesh.uvs, np.float64)      # as the oracle reads them
+        codes = np.array([FILTER_CODES[height_map[1]], WRAP_CODES[height_map[2]]], np.int64)
+    else:
+        h = np.asarray(height_fn(mesh.uvs.astype(np.float64)), dtype=np.float64)
+        if h.shape != (nv,) and h.size == nv:
+            h = h.reshape(-1)
+        if h.shape != (nv,) or not np.isfinite(h).all():
+            return tessellate.displace(mesh, lambda uv: h, scale, midlevel, weighting)  # its error
+        h = np.ascontiguousarray(h)
     normals = None if mesh.normals is None else np.ascontiguousarray(mesh.normals, F32)
-    pos, nrm, seams, ng, moved = jit.call(
+    pos, nrm, seams, ng, moved, h = jit.call(
         "prep_displace", _displace, np.ascontiguousarray(mesh.positions, F32),
-        np.ascontiguousarray(mesh.faces, np.int64), np.ascontiguousarray(h), scale, midlevel,
-        normals)
+        np.ascontiguousarray(mesh.faces, np.int64), h, scale, midlevel, normals, himg, uv, codes)
+    if not np.isfinite(h).all():
+        return tessellate.displace(mesh, lambda uv: h, scale, midlevel, weighting)      # its error
     out = Mesh(pos, mesh.faces.copy(), nrm, mesh.uvs.copy(),
                None if mesh.colors is None else mesh.colors.copy(), mesh.name)
     info = {"vertices": int(nv), "triangles": int(mesh.faces.shape[0]),
