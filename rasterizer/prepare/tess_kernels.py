@@ -26,6 +26,7 @@ from numba import njit
 
 from rasterizer.assets.meshes import Mesh
 from rasterizer.core import jit
+from rasterizer.core.limits import FILTER_BILINEAR, FILTER_NEAREST, WRAP_CLAMP, WRAP_MIRROR, WRAP_REPEAT
 from rasterizer.prepare import tessellate
 
 F32 = np.float32
@@ -317,16 +318,17 @@ def _fallbacks(normals, g, ng):
     return fb
 
 
-FILTER_CODES = {"nearest": 0, "bilinear": 1}     # height maps: vertices have no footprint
-WRAP_CODES = {"repeat": 0, "mirror": 1, "clamp": 2}
+# height maps: nearest and bilinear only (vertices have no screen footprint)
+FILTER_CODES = {"nearest": FILTER_NEAREST, "bilinear": FILTER_BILINEAR}
+WRAP_CODES = {"repeat": WRAP_REPEAT, "clamp": WRAP_CLAMP, "mirror": WRAP_MIRROR}
 
 
 @njit(**OPTS)
 def _wrap_index(i, n, wrap):
-    """sampler._wrap_index of one texel index."""
-    if wrap == 0:
+    """sampler._wrap_index of one texel index (any i: Python's modulo, as np.mod)."""
+    if wrap == WRAP_REPEAT:
         return i % n
-    if wrap == 1:
+    if wrap == WRAP_MIRROR:
         m = i % (2 * n)
         return m if m < n else 2 * n - 1 - m
     return min(max(i, 0), n - 1)
@@ -337,9 +339,9 @@ def _reduced(t, wrap):
     """sampler._safe then sampler._reduce of one coordinate (float64)."""
     if not np.isfinite(t):
         t = 0.0
-    if wrap == 0:
+    if wrap == WRAP_REPEAT:
         return t - np.floor(t)
-    if wrap == 1:
+    if wrap == WRAP_MIRROR:
         return t - 2.0 * np.floor(t * 0.5)
     return min(max(t, -1.0), 2.0)
 
@@ -354,7 +356,7 @@ def _heights(img, uv, filt, wrap):
     for i in range(uv.shape[0]):
         u = _reduced(np.float64(uv[i, 0]), wrap)
         v = _reduced(np.float64(uv[i, 1]), wrap)
-        if filt == 0:
+        if filt == FILTER_NEAREST:
             col = _wrap_index(np.int64(np.floor(u * ww)), ww, wrap)
             row = hh - 1 - _wrap_index(np.int64(np.floor(v * hh)), hh, wrap)
             out[i] = np.float64(img[row, col])
