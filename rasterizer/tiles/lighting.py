@@ -48,7 +48,8 @@ from rasterizer.core.limits import (LX_B, LX_BIAS, LX_COS_INNER, LX_COS_OUTER, L
                                     LX_PCF, LX_PX, LX_PY, LX_PZ, LX_R, LX_COLUMNS, LX_SHADOW,
                                     LX_SLOPE, LX_TYPE, MAX_SLOPE_TAN, SM_COLUMNS, SM_DEPTH,
                                     SM_OFFSET, SM_RES, SM_TEXEL_A, SM_TEXEL_B)
-from rasterizer.tiles.shade import SURFACE, bias_ref, pcf_bilinear, spec_pow_block
+from rasterizer.tiles.shade import (SURFACE, add_diffuse, add_specular, bias_ref, half_cos,
+                                    spec_pow_block)
 from rasterizer.scene.lights import (LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT,
                                      light_key as _one_key)
 from rasterizer.core.stages import F32, F32_1, F32_2, F64_2, NONE
@@ -286,11 +287,13 @@ def unit_nv(m, pos, nrm, eye, blk):
     """blk rows 0-2 <- the unit normals of samples :m, rows 3-5 <- their unit directions to the
     eye (zero vectors stay zero). Every shader's first step (Blinn-Phong, pbr)."""
     eps = F(1e-30)
+    # two loops: each vectorizes (few rows to check for overlap, see shade.shade_blinn_phong)
     for k in range(m):
         nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
         n2 = nx * nx + ny * ny + nz * nz
         ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
         blk[0, k], blk[1, k], blk[2, k] = nx * ninv, ny * ninv, nz * ninv
+    for k in range(m):
         vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
         v2 = vx * vx + vy * vy + vz * vz
         vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
@@ -316,14 +319,15 @@ def shade_lights(m, surf, ka, ks, shininess, ambient, lights, eye, smap, sinfo, 
     face_normals[f] sets the slope bias).
     ks None: no specular term (compiled out). smap/sinfo None: no light has a shadow map, the
     lookup is compiled out. blk (12, >= m) scratch; rows as shade.shade_blinn_phong, Spec
-    holding the shadow factor until the specular power overwrites it."""
+    holding the shadow factor until Att takes it; rgb's rows hold l (and the lookup's scratch)
+    until the end."""
     pos, nrm, f, face_normals, kd = surf
     nl = lights.shape[0]
     pn = np.int64(shininess)
     frac = shininess - F(pn)
     eps = F(1e-30)
-    Nx, Ny, Nz, Vx, Vy, Vz = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
     R, G, B, Att, Ndh, Spec = blk[6], blk[7], blk[8], blk[9], blk[10], blk[11]
+    Lx, Ly, Lz = rgb[0], rgb[1], rgb[2]      # free until the end (the lookup's T is rgb[0])
     _start_block(m, pos, nrm, ka, ambient, eye, blk)
     for j in range(nl):
         L = lights[j]
@@ -363,27 +367,16 @@ def shade_lights(m, surf, ka, ks, shininess, ambient, lights, eye, smap, sinfo, 
                     t = min(max((cd - co) * cone_inv, F(0)), F(1)) if ci > co else (
                         F(1) if cd >= co else F(0))
                     att *= t * t * (F(3) - F(2) * t)
-            if shadowed:
-                att *= Spec[k]
-            ndl = max(F(0), Nx[k] * lx + Ny[k] * ly + Nz[k] * lz)
-            kr, kg, kb = kd[0, k], kd[1, k], kd[2, k]
-            # capped so that enormous intensities stay finite (inf * 0 would be NaN)
-            R[k] += kr * min(I0 * att, F(1e30)) * ndl
-            G[k] += kg * min(I1 * att, F(1e30)) * ndl
-            B[k] += kb * min(I2 * att, F(1e30)) * ndl
-            if ks is not None:
-                hx, hy, hz = lx + Vx[k], ly + Vy[k], lz + Vz[k]
-                h2 = hx * hx + hy * hy + hz * hz
-                hinv = F(1) / F(math.sqrt(h2)) if h2 > eps else F(0)
-                Ndh[k] = max(F(0), (Nx[k] * hx + Ny[k] * hy + Nz[k] * hz) * hinv)
-                Att[k] = att
-        if ks is not None:
-            spec_pow_block(Ndh, Spec, m, pn, frac)
+            Att[k] = att
+            Lx[k], Ly[k], Lz[k] = lx, ly, lz
+        if shadowed:
             for k in range(m):
-                sp = Spec[k]
-                R[k] += ks[0] * min(I0 * Att[k], F(1e30)) * sp
-                G[k] += ks[1] * min(I1 * Att[k], F(1e30)) * sp
-                B[k] += ks[2] * min(I2 * Att[k], F(1e30)) * sp
+                Att[k] *= Spec[k]
+        add_diffuse(m, blk, rgb, kd, I0, I1, I2)
+        if ks is not None:
+            half_cos(m, blk, rgb)
+            spec_pow_block(Ndh, Spec, m, pn, frac)
+            add_specular(m, blk, ks, I0, I1, I2)
     for k in range(m):
         rgb[0, k] = min(R[k], F(1e37))
         rgb[1, k] = min(G[k], F(1e37))

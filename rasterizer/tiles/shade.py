@@ -226,7 +226,8 @@ def shade_blinn_phong(m, surf, ka, ks, shininess, ambient, light_pos, light_int,
     a vertex colour and/or texel). ks is None
     when the material has no specular (that term is compiled out). A light exactly at the
     shading point adds nothing; zero-length vectors normalise to zero, so no NaN/inf can reach
-    the image. blk (12, >= m): scratch. The light loop is outside the sample loops."""
+    the image. blk (12, >= m): scratch; rgb's rows hold each light's l until the end. The light
+    loop is outside the sample loops."""
     pos, nrm, kd = surf.pos, surf.nrm, surf.kd
     nl = light_pos.shape[0]
     pn = np.int64(shininess)
@@ -234,51 +235,89 @@ def shade_blinn_phong(m, surf, ka, ks, shininess, ambient, light_pos, light_int,
     eps = F(1e-30)
     Nx, Ny, Nz, Vx, Vy, Vz = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
     R, G, B, Att, Ndh, Spec = blk[6], blk[7], blk[8], blk[9], blk[10], blk[11]
+    Lx, Ly, Lz = rgb[0], rgb[1], rgb[2]          # free until the end
+    # Every loop reads and writes few rows: LLVM checks at run time that the rows it vectorizes
+    # over do not overlap, and gives up (scalar code) beyond 8 such checks per loop.
     for k in range(m):
         nx, ny, nz = nrm[0, k], nrm[1, k], nrm[2, k]
         n2 = nx * nx + ny * ny + nz * nz
         ninv = F(1) / F(math.sqrt(n2)) if n2 > eps else F(0)
         Nx[k], Ny[k], Nz[k] = nx * ninv, ny * ninv, nz * ninv
+    for k in range(m):
         vx, vy, vz = eye[0] - pos[0, k], eye[1] - pos[1, k], eye[2] - pos[2, k]
         v2 = vx * vx + vy * vy + vz * vz
         vinv = F(1) / F(math.sqrt(v2)) if v2 > eps else F(0)
         Vx[k], Vy[k], Vz[k] = vx * vinv, vy * vinv, vz * vinv
+    for k in range(m):
         R[k], G[k], B[k] = ka[0] * ambient[0], ka[1] * ambient[1], ka[2] * ambient[2]
     for j in range(nl):
         I0, I1, I2 = light_int[j, 0], light_int[j, 1], light_int[j, 2]
+        qx, qy, qz = light_pos[j, 0], light_pos[j, 1], light_pos[j, 2]
         for k in range(m):
-            lx = light_pos[j, 0] - pos[0, k]
-            ly = light_pos[j, 1] - pos[1, k]
-            lz = light_pos[j, 2] - pos[2, k]
+            lx = qx - pos[0, k]
+            ly = qy - pos[1, k]
+            lz = qz - pos[2, k]
             r2 = lx * lx + ly * ly + lz * lz
             ok = r2 > eps
             rs = r2 if ok else F(1)
             linv = F(1) / F(math.sqrt(rs))
-            att = F(1) / rs if ok else F(0)
-            lx, ly, lz = lx * linv, ly * linv, lz * linv
-            ndl = max(F(0), Nx[k] * lx + Ny[k] * ly + Nz[k] * lz)
-            kr, kg, kb = kd[0, k], kd[1, k], kd[2, k]
-            # capped so that enormous intensities stay finite (inf * 0 would be NaN)
-            R[k] += kr * min(I0 * att, F(1e30)) * ndl
-            G[k] += kg * min(I1 * att, F(1e30)) * ndl
-            B[k] += kb * min(I2 * att, F(1e30)) * ndl
-            if ks is not None:
-                hx, hy, hz = lx + Vx[k], ly + Vy[k], lz + Vz[k]
-                h2 = hx * hx + hy * hy + hz * hz
-                hinv = F(1) / F(math.sqrt(h2)) if h2 > eps else F(0)
-                Ndh[k] = max(F(0), (Nx[k] * hx + Ny[k] * hy + Nz[k] * hz) * hinv)
-                Att[k] = att
+            Att[k] = F(1) / rs if ok else F(0)
+            Lx[k], Ly[k], Lz[k] = lx * linv, ly * linv, lz * linv
+        add_diffuse(m, blk, rgb, kd, I0, I1, I2)
         if ks is not None:
+            half_cos(m, blk, rgb)
             spec_pow_block(Ndh, Spec, m, pn, frac)
-            for k in range(m):
-                sp = Spec[k]
-                R[k] += ks[0] * min(I0 * Att[k], F(1e30)) * sp
-                G[k] += ks[1] * min(I1 * Att[k], F(1e30)) * sp
-                B[k] += ks[2] * min(I2 * Att[k], F(1e30)) * sp
+            add_specular(m, blk, ks, I0, I1, I2)
     for k in range(m):
         rgb[0, k] = min(R[k], F(1e37))
         rgb[1, k] = min(G[k], F(1e37))
         rgb[2, k] = min(B[k], F(1e37))
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def add_diffuse(m, blk, lrows, kd, I0, I1, I2):
+    """blk's R, G, B += kd * min(I * att, 1e30) * max(0, n.l) of one light of intensity (I0, I1,
+    I2): n and att from blk's rows (as shade_blinn_phong), l from lrows (3, >= m); Spec
+    scratch. The cap keeps enormous intensities finite (inf * 0 would be NaN). One loop per
+    channel (see shade_blinn_phong)."""
+    Nx, Ny, Nz, R, G, B, Att, Ndl = blk[0], blk[1], blk[2], blk[6], blk[7], blk[8], blk[9], blk[11]
+    Lx, Ly, Lz = lrows[0], lrows[1], lrows[2]
+    for k in range(m):
+        Ndl[k] = max(F(0), Nx[k] * Lx[k] + Ny[k] * Ly[k] + Nz[k] * Lz[k])
+    kr, kg, kb = kd[0], kd[1], kd[2]
+    for k in range(m):
+        R[k] += kr[k] * min(I0 * Att[k], F(1e30)) * Ndl[k]
+    for k in range(m):
+        G[k] += kg[k] * min(I1 * Att[k], F(1e30)) * Ndl[k]
+    for k in range(m):
+        B[k] += kb[k] * min(I2 * Att[k], F(1e30)) * Ndl[k]
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def half_cos(m, blk, lrows):
+    """blk's Ndh <- max(0, n.h), h = normalize(l + v) (zero-length h: 0); n, v from blk, l from
+    lrows."""
+    Nx, Ny, Nz, Vx, Vy, Vz, Ndh = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5], blk[10]
+    Lx, Ly, Lz = lrows[0], lrows[1], lrows[2]
+    eps = F(1e-30)
+    for k in range(m):
+        hx, hy, hz = Lx[k] + Vx[k], Ly[k] + Vy[k], Lz[k] + Vz[k]
+        h2 = hx * hx + hy * hy + hz * hz
+        hinv = F(1) / F(math.sqrt(h2)) if h2 > eps else F(0)
+        Ndh[k] = max(F(0), (Nx[k] * hx + Ny[k] * hy + Nz[k] * hz) * hinv)
+
+
+@njit(fastmath=FASTMATH, **INTERNAL)
+def add_specular(m, blk, ks, I0, I1, I2):
+    """blk's R, G, B += ks * min(I * att, 1e30) * spec of one light (att, spec: blk's rows)."""
+    R, G, B, Att, Spec = blk[6], blk[7], blk[8], blk[9], blk[11]
+    s0, s1, s2 = ks[0], ks[1], ks[2]
+    for k in range(m):
+        R[k] += s0 * min(I0 * Att[k], F(1e30)) * Spec[k]
+    for k in range(m):
+        G[k] += s1 * min(I1 * Att[k], F(1e30)) * Spec[k]
+    for k in range(m):
+        B[k] += s2 * min(I2 * Att[k], F(1e30)) * Spec[k]
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
