@@ -64,7 +64,10 @@ def test_normal_shader_compiles_no_texture_tangent_or_tessellation_code():
               "encode_tile"):
         assert sigs[k] == [], f"{k} was compiled for a normal-shaded scene"
     (worker,) = sigs["tiles_worker"]
-    assert worker[-4:] == ["none"] * 4          # fverts, vis, image8, prof
+    from rasterizer.core.stages import NONE, named_of
+    from rasterizer.tiles.loop import Options
+    # the tile loop's optional inputs (fverts, vis, prof, oit): all none
+    assert worker[-1] == str(named_of(Options, NONE, NONE, NONE, NONE))
     assert r["stats"]["samples_shaded"] > 0 and r["stats"]["samples_textured"] == 0
     assert r["stats"]["samples_lit"] == 0
     assert "rasterizer.prepare.tangents" not in r["modules"]

@@ -102,6 +102,7 @@ F32_3, U8_3 = array(types.float32, 3), array(types.uint8, 3)
 I32_3, I64_3, F64_3, B_2 = (array(types.int32, 3), array(types.int64, 3), array(types.float64, 3),
                             array(types.boolean, 2))
 F64_4 = array(types.float64, 4)
+BOX = types.UniTuple(I64, 4)    # a tile's pixels (px0, py0, px1, py1), px1/py1 exclusive
 
 
 def named_of(cls, *items):

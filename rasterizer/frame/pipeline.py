@@ -418,8 +418,8 @@ def run_tiles(bins, clip, faces, width, height, pixel_rate, attrs, mats, outp, v
     clean = ([outp.color_clean] if linear else []) + \
         ([outp.image_clean] if outp.image8 is not None else []) + \
         ([vis.clean] if vis is not None else [])
-    args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr, bins.fverts, vis,
-            prof, oit)
+    args = (loop.tile_order(bins.bin_off, clean), geo, attrs, mats, outp, scr,
+            loop.Options(bins.fverts, vis, prof, oit))
     if helpers_running() and any(deferred(stages.STAGES[s].name) for s in slots):
         # cold start with a helper process: this process's own stages and the worker first,
         # the helper's last (by then it should have them in the cache)

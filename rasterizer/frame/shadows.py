@@ -148,7 +148,7 @@ def depth_worker(state, w, tab, order, maps, scr, out, clean, casters):
                              maps.zplane, maps.offs, zw)
             else:
                 jr = casters.oit.split[t, 0]
-                stages.invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, maps.bin_items,
+                stages.invoke(tab, S_RASTER, ((px0, py0, px1, py1), j0, jr, maps.bin_items,
                                               maps.edges, maps.bbox, maps.zplane, maps.offs,
                                               None, zw, ew, so))
                 if casters.oit.split[t, 1] > jr:

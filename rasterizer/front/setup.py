@@ -182,18 +182,12 @@ def _project_range(verts, view, v0, v1):
             clip[v, 2] = zs
             clip[v, 3] = ws
         else:
-            xs = clip[v, 0]
-            ys = clip[v, 1]
-            zs = clip[v, 2]
-            ws = clip[v, 3]
+            xs, ys, zs, ws = clip[v, 0], clip[v, 1], clip[v, 2], clip[v, 3]
             x = np.float64(xs)
             y = np.float64(ys)
             z = np.float64(zs)
             w = np.float64(ws)
-        x32 = np.float64(xs)
-        y32 = np.float64(ys)
-        z32 = np.float64(zs)
-        w32 = np.float64(ws)
+        x32, y32, z32, w32 = np.float64(xs), np.float64(ys), np.float64(zs), np.float64(ws)
         vK[v] = np.nan
         c = _code64(x, y, z, w, gx, gy)
         # finiteness without branches: a - a is 0 exactly for a finite a, NaN otherwise
@@ -242,9 +236,7 @@ def classify(faces, code, status):
     """AND of the vertex outcodes != 0 -> outside one plane, OR != 0 -> needs clipping.
     -> (rejected, to clip, non-finite) triangle counts. Only runs when some vertex lies outside
     a plane (vertex_worker), so it is serial."""
-    n_rej = 0
-    n_clip = 0
-    n_bad = 0
+    n_rej = n_clip = n_bad = 0
     for f in range(faces.shape[0]):
         c0 = code[faces[f, 0]]
         c1 = code[faces[f, 1]]
@@ -373,9 +365,11 @@ def _culled(area, cull, e, estat):
 
 
 @njit(**INTERNAL_NRT)
-def _finish(e, K, x0, y0, xa, ya, xb, yb, unit, xmin, ymin, xmax, ymax, bbox, zplane, estat):
-    """Depth plane over window positions (x0,y0), (xa,ya), (xb,yb) in pixels, and the bbox.
+def _finish(e, K, xs, ys, unit, box, bbox, zplane, estat):
+    """Depth plane over window positions xs, ys = (x0, xa, xb), (y0, ya, yb) in pixels, and the
+    bbox box = (xmin, ymin, xmax, ymax).
     zplane = (k0, dk/dx, dk/dy, x0*unit, y0*unit): the reference point in 1/256 px."""
+    (x0, xa, xb), (y0, ya, yb), (xmin, ymin, xmax, ymax) = xs, ys, box
     x1 = xa - x0
     y1 = ya - y0
     x2 = xb - x0
@@ -424,8 +418,9 @@ def _setup_float(v, e, width, height, cull, ortho, bbox, zplane, estat, fverts):
     for k in range(3):
         fverts[e, 2 * k] = xs[k]
         fverts[e, 2 * k + 1] = ys[k]
-    _finish(e, K, np.float64(xs[0]), np.float64(ys[0]), np.float64(xs[1]), np.float64(ys[1]),
-            np.float64(xs[2]), np.float64(ys[2]), SUBPIXEL_F, xmin, ymin, xmax, ymax, bbox, zplane, estat)
+    _finish(e, K, (np.float64(xs[0]), np.float64(xs[1]), np.float64(xs[2])),
+            (np.float64(ys[0]), np.float64(ys[1]), np.float64(ys[2])), SUBPIXEL_F,
+            (xmin, ymin, xmax, ymax), bbox, zplane, estat)
 
 
 @njit(**INTERNAL_NRT)
@@ -461,16 +456,16 @@ def _setup_one(p, e, width, height, cull, ortho, snap, offs, edges, bbox, zplane
         K0, K1, K2 = p[0, 2] / w0, p[1, 2] / w1, p[2, 2] / w2
     else:
         K0, K1, K2 = -1.0 / w0, -1.0 / w1, -1.0 / w2
-    _setup_snapped(_snap(p[0, 0], w0, width, snap), _snap(p[0, 1], w0, -height, snap), K0,
-                   _snap(p[1, 0], w1, width, snap), _snap(p[1, 1], w1, -height, snap), K1,
-                   _snap(p[2, 0], w2, width, snap), _snap(p[2, 1], w2, -height, snap), K2,
-                   e, width, height, cull, offs, edges, bbox, zplane, estat)
+    _setup_snapped((_snap(p[0, 0], w0, width, snap), _snap(p[1, 0], w1, width, snap),
+                    _snap(p[2, 0], w2, width, snap)), (_snap(p[0, 1], w0, -height, snap),
+                   _snap(p[1, 1], w1, -height, snap), _snap(p[2, 1], w2, -height, snap)),
+                   (K0, K1, K2), e, (width, height, cull), offs, edges, bbox, zplane, estat)
 
 
 @njit(**INTERNAL_NRT)
-def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, offs, edges, bbox,
-                   zplane, estat):
-    # snapped window positions (1/256 px) and depth keys of the three vertices
+def _setup_snapped(X, Y, K, e, view, offs, edges, bbox, zplane, estat):
+    # the three vertices' snapped window positions X, Y (1/256 px) and depth keys K
+    (X0, X1, X2), (Y0, Y1, Y2), (K0, K1, K2), (width, height, cull) = X, Y, K, view
     area = (X1 - X0) * (Y2 - Y0) - (Y1 - Y0) * (X2 - X0)
     if _culled(area, cull, e, estat):
         return
@@ -505,8 +500,9 @@ def _setup_snapped(X0, Y0, K0, X1, Y1, K1, X2, Y2, K2, e, width, height, cull, o
     _edge(edges, e, np.int64(0), X0, Y0, X1, Y1)
     _edge(edges, e, np.int64(1), X1, Y1, X2, Y2)
     _edge(edges, e, np.int64(2), X2, Y2, X0, Y0)
-    _finish(e, (K0, K1, K2), X0 / SUBPIXEL_F, Y0 / SUBPIXEL_F, X1 / SUBPIXEL_F, Y1 / SUBPIXEL_F,
-            X2 / SUBPIXEL_F, Y2 / SUBPIXEL_F, SUBPIXEL_F, xmin, ymin, xmax, ymax, bbox, zplane, estat)
+    _finish(e, (K0, K1, K2), (X0 / SUBPIXEL_F, X1 / SUBPIXEL_F, X2 / SUBPIXEL_F),
+            (Y0 / SUBPIXEL_F, Y1 / SUBPIXEL_F, Y2 / SUBPIXEL_F), SUBPIXEL_F,
+            (xmin, ymin, xmax, ymax), bbox, zplane, estat)
 
 
 @njit(**INTERNAL_NRT)
@@ -565,8 +561,9 @@ def _setup_range(f0, f1, direct, faces, verts, view, clips, ent, fverts, est):
                 if not (K0 == K0 and K1 == K1 and K2 == K2):
                     estat[e] = E_ZERO_AREA        # a vertex with w <= 0: a degenerate point
                 else:
-                    _setup_snapped(vX[i0], vY[i0], K0, vX[i1], vY[i1], K1, vX[i2], vY[i2], K2,
-                                   e, width, height, cull, offs, edges, bbox, zplane, estat)
+                    _setup_snapped((vX[i0], vX[i1], vX[i2]), (vY[i0], vY[i1], vY[i2]),
+                                   (K0, K1, K2), e, (width, height, cull), offs, edges, bbox,
+                                   zplane, estat)
             else:
                 v = np.empty((3, 4))
                 for k in range(3):

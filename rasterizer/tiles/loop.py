@@ -59,7 +59,7 @@ from rasterizer.core.limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES,
 from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
 from rasterizer.tiles.encode import encode_row
 from rasterizer.core.sched import cycles, enter, order_tiles, take_two_ended
-from rasterizer.core.stages import (BOOL, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
+from rasterizer.core.stages import (BOOL, BOX, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
                                     I32_2, I64, I64_1, I64_2, NONE, U8_1, U8_3, invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
 from rasterizer.tiles.shade_step import (ATTRIBUTES, BLOCK_IROWS, BLOCK_ROWS, MATERIALS, SCR,
@@ -216,8 +216,10 @@ def _resolve_px(lp, S, inv, slot, lc, bg):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
-    """Box filter (_resolve_px) of the tile's samples into its pixels of the linear image."""
+def resolve_tile(box, S, slot, lc, bg, color):
+    """Box filter (_resolve_px) of the tile's samples into its pixels (box: px0, py0, px1,
+    py1) of the linear image."""
+    px0, py0, px1, py1 = box
     tw = px1 - px0
     inv = 1.0 / S
     for y in range(py0, py1):
@@ -229,12 +231,12 @@ def resolve_tile(px0, py0, px1, py1, S, slot, lc, bg, color):
 
 
 @njit(fastmath=FASTMATH, **INTERNAL)
-def encode_tile(px0, py0, px1, py1, S, slot, lc, bg, color, image8, srgb, scale, base, thr,
-                tmp):
+def encode_tile(box, S, slot, lc, bg, color, image8, srgb, scale, base, thr, tmp):
     """resolve_tile row by row into tmp (float32, >= 3 * tile width), then the row's bytes into
     image8 (encode.encode_row, in place in tmp: the bytes of output.encode8 of those values).
     The linear image gets the row too unless it is the empty (0, 0, 3) stand-in of a frame
     that asked only for 8-bit output (Renderer.render(linear=False))."""
+    px0, py0, px1, py1 = box
     tw = px1 - px0
     n = tw * 3
     inv = 1.0 / S
@@ -253,8 +255,9 @@ def encode_tile(px0, py0, px1, py1, S, slot, lc, bg, color, image8, srgb, scale,
 
 
 @njit(**INTERNAL)
-def fill_tile(px0, py0, px1, py1, bg, color):
+def fill_tile(box, bg, color):
     """The background into the tile's pixels, row by row as flat runs of floats."""
+    px0, py0, px1, py1 = box
     n = (px1 - px0) * 3
     b0, b1, b2 = bg[0], bg[1], bg[2]
     for y in range(py0, py1):
@@ -266,9 +269,10 @@ def fill_tile(px0, py0, px1, py1, bg, color):
 
 
 @njit(**INTERNAL)
-def fill8_tile(px0, py0, px1, py1, bg, image8, srgb, scale, base, thr, tmp):
+def fill8_tile(box, bg, image8, srgb, scale, base, thr, tmp):
     """An empty tile's 8-bit pixels: the background encoded once (encode.encode_row, the bytes
     every background pixel gets), then a block fill of those three bytes."""
+    px0, py0, px1, py1 = box
     first = image8[py0, px0]
     encode_row(bg, 3, srgb, scale, base, thr, tmp, first)
     n = (px1 - px0) * 3
@@ -284,17 +288,17 @@ def fill8_tile(px0, py0, px1, py1, bg, image8, srgb, scale, base, thr, tmp):
 # ---------------------------------------------------------------------------------------------
 # the stages (slots of the address table) with their declared argument types
 # ---------------------------------------------------------------------------------------------
-_RASTER_ARGS = (I64, I64, I64, I64, I64, I64, I32_1, I64_2, I32_2, F64_2, I64_2)
+_RASTER_ARGS = (BOX, I64, I64, I32_1, I64_2, I32_2, F64_2, I64_2)
 S_RASTER = st.declare("raster.raster_tile", raster_tile, _RASTER_ARGS + (NONE, F32_1, I32_1, I64_2))
 S_RASTER_FLOAT = st.declare("raster.raster_tile/float", raster_tile,
                             _RASTER_ARGS + (F32_2, F32_1, I32_1, I64_2))
 S_LIST = st.declare("tiles.list_samples", list_samples, (I64, I64, GEOMETRY, SCR, NONE))
 S_LIST_VIS = st.declare("tiles.list_samples/vis", list_samples, (I64, I64, GEOMETRY, SCR, VIS))
 S_RESOLVE = st.declare("tiles.resolve_tile", resolve_tile,
-                       (I64, I64, I64, I64, I64, I32_1, F32_2, F32_1, F32_3))
+                       (BOX, I64, I32_1, F32_2, F32_1, F32_3))
 S_ENCODE = st.declare("tiles.encode_tile", encode_tile,
-                      (I64, I64, I64, I64, I64, I32_1, F32_2, F32_1, F32_3, U8_3, BOOL, F32,
-                       U8_1, F32_1, F32_1))
+                      (BOX, I64, I32_1, F32_2, F32_1, F32_3, U8_3, BOOL, F32, U8_1, F32_1,
+                       F32_1))
 # ---------------------------------------------------------------------------------------------
 # one tile, and the loop over tiles
 # ---------------------------------------------------------------------------------------------
@@ -336,18 +340,18 @@ def _samples(geo, t):
 def _cover(tab, t, w, geo, attrs, mats, scr, fverts, vis, prof, oit):
     """Steps 1 and 2 of a tile with bin entries - raster, the alpha test, the listing - into
     worker w's scratch (its listing's counts: scr.lists[w][SL_RES, :3])."""
-    px0, py0, px1, py1 = tile_box(geo, t)
+    box = tile_box(geo, t)
     j0 = geo.bin_off[t]
     j1 = geo.bin_off[t + 1]
     c0 = cycles() if prof is not None else 0
     zt, et, have, so = scr.floats[w][SF_Z], scr.ints[w][SI_WIN], scr.have[w], scr.lanes[w]
     jr = j1 if oit is None else oit.split[t, 0]      # the opaque entries come first
     if fverts is None:
-        invoke(tab, S_RASTER, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
-                               geo.bbox, geo.zplane, geo.offs, None, zt, et, so))
+        invoke(tab, S_RASTER, (box, j0, jr, geo.bin_items, geo.edges, geo.bbox, geo.zplane,
+                               geo.offs, None, zt, et, so))
     else:
-        invoke(tab, S_RASTER_FLOAT, (px0, py0, px1, py1, j0, jr, geo.bin_items, geo.edges,
-                                     geo.bbox, geo.zplane, geo.offs, fverts, zt, et, so))
+        invoke(tab, S_RASTER_FLOAT, (box, j0, jr, geo.bin_items, geo.edges, geo.bbox,
+                                     geo.zplane, geo.offs, fverts, zt, et, so))
     for j in range(j1 - j0):
         have[j] = False
     if oit is not None and oit.split[t, 1] > jr:
@@ -365,7 +369,7 @@ def _cover(tab, t, w, geo, attrs, mats, scr, fverts, vis, prof, oit):
 def _write_out(tab, t, w, geo, attrs, mats, outp, image8, scr, prof, oit, counts):
     """Step 4 of a shaded tile: the blend pass when it has blend entries, then the resolve (and
     the 8-bit encode in the same pass, image8 given) into the frame's images."""
-    px0, py0, px1, py1 = tile_box(geo, t)
+    box = tile_box(geo, t)
     S = geo.offs.shape[0]
     c0 = cycles() if prof is not None else 0
     rs, rc = scr.ints[w][SI_SLOT], scr.floats[w][SF_RGB:SF_RGB + 3]
@@ -373,12 +377,12 @@ def _write_out(tab, t, w, geo, attrs, mats, outp, image8, scr, prof, oit, counts
         invoke(tab, S_BLEND, (tab, t, w, geo, attrs, mats, outp.bg, scr, oit, counts))
         rs, rc = oit.ps[w], oit.pc[w][:3]
     if image8 is None:
-        invoke(tab, S_RESOLVE, (px0, py0, px1, py1, S, rs, rc, outp.bg, outp.color))
+        invoke(tab, S_RESOLVE, (box, S, rs, rc, outp.bg, outp.color))
         outp.color_clean[t] = 0
     else:
         # resolve and encode in one pass over the tile (the linear image unless 8-bit only)
-        invoke(tab, S_ENCODE, (px0, py0, px1, py1, S, rs, rc, outp.bg, outp.color, image8,
-                               outp.srgb, outp.scale, outp.base8, outp.thr8, scr.row[w]))
+        invoke(tab, S_ENCODE, (box, S, rs, rc, outp.bg, outp.color, image8, outp.srgb,
+                               outp.scale, outp.base8, outp.thr8, scr.row[w]))
         outp.image_clean[t] = 0
         if outp.color.shape[0] > 0:
             outp.color_clean[t] = 0
@@ -404,13 +408,12 @@ def _clear_vis(t, geo, vis):
 def _fill_empty(t, geo, outp, image8, tmp):
     """The background into an empty tile's pixels of the linear image (unless the frame asked
     only for 8-bit output) and of image8, where they do not hold it yet."""
-    px0, py0, px1, py1 = tile_box(geo, t)
+    box = tile_box(geo, t)
     if outp.color.shape[0] > 0 and not outp.color_clean[t]:
-        fill_tile(px0, py0, px1, py1, outp.bg, outp.color)
+        fill_tile(box, outp.bg, outp.color)
         outp.color_clean[t] = 1
     if image8 is not None and not outp.image_clean[t]:
-        fill8_tile(px0, py0, px1, py1, outp.bg, image8, outp.srgb, outp.scale, outp.base8,
-                   outp.thr8, tmp)
+        fill8_tile(box, outp.bg, image8, outp.srgb, outp.scale, outp.base8, outp.thr8, tmp)
         outp.image_clean[t] = 1
 
 
@@ -423,14 +426,23 @@ F_RENDER_TILE, RENDER_TILE = st.declare_family(
      for k in range(32)])
 
 
+class Options(NamedTuple):
+    """The tile loop's optional inputs, each None when the frame has none (compiled out)."""
+    fverts: object           # (E, 6) float32 window coordinates: the float32 coverage variant
+    vis: object              # visibility.VisBuffers to write
+    prof: object             # (workers, phases) int64 phase ticks (the instrumented loop)
+    oit: object              # the transparency input (rasterizer.tiles.oit)
+
+
 @njit(_nrt=False, nogil=True, cache=True, error_model="numpy")
-def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, fverts, vis, prof, oit):
+def tiles_worker(state, w, tab, order, geo, attrs, mats, outp, scr, opt):
     """The frame's tile loop as a worker of the pool (rasterizer.core.sched): the next tile of `order`
     from the shared counter (from the front or the back, sched.take_two_ended) until all are
-    done."""
+    done. opt: the frame's Options."""
     if not enter(state):
         return False
     n = order.shape[0]
+    fverts, vis, prof, oit = opt.fverts, opt.vis, opt.prof, opt.oit
     while True:
         it = take_two_ended(state, w, n)
         if it < 0:

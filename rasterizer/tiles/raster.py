@@ -308,11 +308,13 @@ def _block_class(r0, r1, r2, d0, d1, d2, v0, v1, v2, n, h):
 
 
 @njit(**INTERNAL)
-def _raster_one(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, ox, oy, zt, et):
-    """One sample per pixel, exact edges: the entry's pixels [x0, x1] x [y0, y1] in blocks of
+def _raster_one(e, jl, rect, py0, tw, lp0, edges, zplane, ox, oy, zt, et):
+    """One sample per pixel, exact edges: the entry's pixels rect = (x0, y0, x1, y1), [x0, x1] x
+    [y0, y1], in blocks of
     BLOCK rows x LANES pixels (a block bigger than one run is classified first: rejected
     blocks are skipped, accepted ones take depth_run_in, with no edge tests), each block row
     one vector run. lp0: the tile-local sample index of pixel (x0, py0)."""
+    x0, y0, x1, y1 = rect
     A0 = edges[e, 0]
     B0 = edges[e, 1]
     A1 = edges[e, 3]
@@ -352,11 +354,12 @@ def _raster_one(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, ox, oy, zt, 
 
 
 @njit(**INTERNAL)
-def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, et, so):
-    """Several samples per pixel, exact edges: each row of [x0, x1] x [y0, y1] in vector runs
+def _raster_table(e, jl, rect, py0, tw, lp0, edges, zplane, offs, zt, et, so):
+    """Several samples per pixel, exact edges: each row of rect = (x0, y0, x1, y1) in vector runs
     over lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
     q = p*S + s holds pixel p's sample s relative to the group's first pixel - its edge offsets
     (so[0..2]), x and y in pixels (so[3], so[4], float64). lp0: as _raster_one's, in samples."""
+    x0, y0, x1, y1 = rect
     S = offs.shape[0]
     sf = so.view(np.float64)
     G = max(S, LANES)
@@ -392,8 +395,10 @@ def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, 
 
 
 @njit(**INTERNAL)
-def _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et):
-    """The accuracy ladder's float32 edge functions (no tie rule), one sample at a time."""
+def _raster_float(e, jl, rect, px0, py0, tw, zplane, offs, fverts, zt, et):
+    """The accuracy ladder's float32 edge functions (no tie rule), one sample at a time, over
+    rect = (x0, y0, x1, y1)."""
+    x0, y0, x1, y1 = rect
     S = offs.shape[0]
     k0, dzdx, dzdy = zplane[e, 0], zplane[e, 1], zplane[e, 2]
     X0 = np.int64(zplane[e, 3])
@@ -415,16 +420,16 @@ def _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt,
 
 
 @njit(**INTERNAL)
-def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et,
-                so):
-    """Coverage and depth of bin entries j0..j1-1 (bin_items) over the pixels [px0, px1) x
-    [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
+def raster_tile(box, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et, so):
+    """Coverage and depth of bin entries j0..j1-1 (bin_items) over the tile's pixels box =
+    (px0, py0, px1, py1), [px0, px1) x [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
     j - j0 + 1 of its winner (0 where empty). fverts is None for the exact int64 path; (E,6)
     float32 window coordinates select the accuracy-ladder variant with float32 edge functions
     and no tie rule (cracks/double hits). so: (5, >= max(S, LANES)) int64 scratch. The exact
     path evaluates each bbox row in vector runs of LANES samples (_raster_one in trivially
     accepted and rejected blocks at one sample per pixel, _raster_table above); zt and et need
     LANES elements of slack past the tile's samples."""
+    px0, py0, px1, py1 = box
     S = offs.shape[0]
     tw = px1 - px0
     for i in range(tw * (py1 - py0) * S):
@@ -433,15 +438,15 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
     for j in range(j0, j1):
         e = bin_items[j]
         jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
-        x0, y0, x1, y1 = _in_tile(bbox, e, px0, py0, px1, py1)
+        rect = _in_tile(bbox, e, px0, py0, px1, py1)
         if fverts is not None:
-            _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et)
+            _raster_float(e, jl, rect, px0, py0, tw, zplane, offs, fverts, zt, et)
         elif S == 1:
-            _raster_one(e, jl, x0, y0, x1, y1, py0, tw, x0 - px0, edges, zplane, offs[0, 0],
+            _raster_one(e, jl, rect, py0, tw, rect[0] - px0, edges, zplane, offs[0, 0],
                         offs[0, 1], zt, et)
         else:
-            _raster_table(e, jl, x0, y0, x1, y1, py0, tw, (x0 - px0) * S, edges, zplane, offs,
-                          zt, et, so)
+            _raster_table(e, jl, rect, py0, tw, (rect[0] - px0) * S, edges, zplane, offs, zt,
+                          et, so)
 
 
 @njit(**INTERNAL)
@@ -462,6 +467,6 @@ def raster_depth(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, off
         zt[i] = ZMAX
     for j in range(j0, j1):
         e = bin_items[j]
-        x0, y0, x1, y1 = _in_tile(bbox, e, px0, py0, px1, py1)
-        _raster_one(e, np.int32(0), x0, y0, x1, y1, py0, tw, x0 - px0, edges, zplane,
-                    offs[0, 0], offs[0, 1], zt, None)
+        rect = _in_tile(bbox, e, px0, py0, px1, py1)
+        _raster_one(e, np.int32(0), rect, py0, tw, rect[0] - px0, edges, zplane, offs[0, 0],
+                    offs[0, 1], zt, None)
