@@ -5,7 +5,8 @@ import numpy as np
 from numba import njit
 
 from rasterizer.core.limits import SUBPIXEL, SUBPIXEL_F
-from rasterizer.tiles.raster import LANES, depth_run, depth_run_in, depth_run_table
+from rasterizer.tiles.raster import (LANES, _bary_eval, bary_run, depth_run, depth_run_in,
+                                     depth_run_table)
 
 
 @njit(cache=False)
@@ -90,3 +91,49 @@ def test_lane_table_runs_match_the_scalar_loop():
         _run_table(z2, e2, base, r, lt, o, n, DX, DY, k0, dzdx, dzdy, np.int32(3))
         assert np.array_equal(z2.view(np.int32), want[0].view(np.int32))
         assert np.array_equal(e2, want[1])
+
+
+@njit(cache=False)
+def _bary(w0, w1, at, pl, r, sx, sy, n):
+    return bary_run(w0, w1, at, pl, r, sx, sy, n)
+
+
+@njit(cache=False)
+def _bary_scalar(pl, r, sx, sy):
+    return _bary_eval(pl, r, sx, sy)
+
+
+def test_barycentric_runs_match_the_scalar_formula():
+    """raster.bary_run (the listing's vector barycentrics at one sample per pixel) against
+    _bary_eval per sample: the same float32 b0, b1 bits wherever it reports no clamped lane,
+    and a report exactly when some lane below n is clamped or degenerate."""
+    rng = np.random.default_rng(11)
+    seen = {0: 0, 1: 0}
+    for trial in range(400):
+        pl = rng.normal(size=(3, 9)) * rng.choice([1e-3, 1.0, 1e4], 9)
+        r = int(rng.integers(0, 3))
+        if trial % 5 == 0:                                  # a plane that stays inside
+            pl[r, [1, 2, 4, 5, 7, 8]] *= 1e-6
+            pl[r, [0, 3, 6]] = np.abs(pl[r, [0, 3, 6]]) + 1.0
+        if trial % 11 == 0:                                 # zero sum: the degenerate branch
+            pl[r] = 0.0
+        if trial % 13 == 0:
+            pl[r, 0] = np.inf
+        x = int(rng.integers(0, 4096))
+        sx = (x * SUBPIXEL + int(rng.integers(0, SUBPIXEL))) / SUBPIXEL_F
+        sy = (int(rng.integers(0, 4096)) * SUBPIXEL + 128) / SUBPIXEL_F
+        n = int(rng.integers(1, LANES + 1))
+        at = int(rng.integers(0, 8))
+        w0 = np.full(at + 2 * LANES, np.float32(7), np.float32)
+        w1 = w0.copy()
+        bad = _bary(w0, w1, at, pl, r, sx, sy, n)
+        want = [_bary_scalar(pl, r, sx + i, sy) for i in range(n)]
+        assert bad == int(any(c for _, _, c in want)), trial
+        seen[bad] += 1
+        if not bad:
+            assert np.array_equal(w0[at:at + n].view(np.int32),
+                                  np.float32([b0 for b0, _, _ in want]).view(np.int32))
+            assert np.array_equal(w1[at:at + n].view(np.int32),
+                                  np.float32([b1 for _, b1, _ in want]).view(np.int32))
+        assert (w0[:at] == 7).all() and (w0[at + LANES:] == 7).all()
+    assert min(seen.values()) > 40, seen

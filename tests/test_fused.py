@@ -158,3 +158,30 @@ def test_thread_count_is_the_number_of_workers_the_tile_loop_may_use():
     # a second worker that is not scheduled before the tiles run out never enters the gate
     assert 1 <= sched.POOL.last_entered <= 2
     assert np.array_equal(two.image8, one8)
+
+
+def test_one_sample_listing_equals_the_per_sample_one():
+    """At one sample per pixel the listing goes in runs of pixels with one winner (vector
+    barycentrics); with the visibility buffer asked for it goes sample by sample. Both give the
+    same image bit for bit and the same counts, here with tiny far triangles, a ground plane
+    through the near plane (clipped, float64 planes) and grazing faces (clamped barycentrics)."""
+    sc = rasterizer.load_scene({
+        "render": {"width": 173, "height": 97, "samples": 1, "tile_size": 32},
+        "camera": {"eye": [0, 0.3, 3], "target": [0, 0, 0], "near": 0.05},
+        "lights": {"ambient": 0.3, "points": [{"position": [2, 3, 4], "intensity": 30}]},
+        "objects": [{"primitive": {"type": "uv_sphere", "segments": 96, "rings": 48},
+                     "transform": {"translate": [0.4, 0.2, -6], "scale": 0.3},
+                     "material": {"shader": "blinn_phong", "color": TEX}},
+                    {"primitive": {"type": "plane", "size": 400},
+                     "transform": {"translate": [0, -0.5, 0]},
+                     "material": {"shader": "blinn_phong", "color": TEX}},
+                    {"primitive": {"type": "cube", "size": 0.8},
+                     "transform": {"translate": [-0.6, 0.1, 0.5], "rotate": [0, 44.9, 0]},
+                     "material": {"shader": "normal"}}]})
+    R = rasterizer.Renderer(sc)
+    f = R.render()
+    g = R.render(visibility=True)
+    assert np.array_equal(f.color.view(np.int32), g.color.view(np.int32))
+    for k in ("samples_covered", "samples_shaded", "bary_clamped"):
+        assert f.stats[k] == g.stats[k], k
+    assert f.stats["bary_clamped"] > 0 and f.stats["samples_covered"] > 5000

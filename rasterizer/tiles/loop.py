@@ -8,10 +8,11 @@ a worker renders mostly the same rows of the image frame after frame, whose cach
 still in its core's cache. Per tile, with every buffer tile-local and in cache:
 
   1. raster     coverage and depth of the tile's bin entries (raster.raster_tile);
-  2. list       the samples to shade, with triangle and perspective-correct barycentrics: every
-                covered sample, or with per-pixel shading (MSAA) the first sample of each
-                triangle in a pixel, weighted at the pixel centre when that lies inside; the
-                frame-wide visibility buffer is written here only when asked for (vis);
+  2. list       the samples to shade (rasterizer.tiles.listing), with triangle and
+                perspective-correct barycentrics: every covered sample, or with per-pixel
+                shading (MSAA) the first sample of each triangle in a pixel, weighted at the
+                pixel centre when that lies inside; the frame-wide visibility buffer is written
+                here only when asked for (vis);
   3. shade      the list sorted by material and shaded in blocks of TILE_BLOCK samples: the
                 attributes that material uses, uv derivatives, texture lookups, normal/bump
                 maps, its shader (rasterizer.tiles.shade_step, calling the interpolate.py, shade.py
@@ -54,17 +55,18 @@ from rasterizer.core.limits import (FILTER_ANISOTROPIC, MI_ATTRS, MI_BUMP_MOVES,
                                     MI_BUMP_TEX, MI_KD_TEX, MI_NMAP_OBJECT, MI_NMAP_TEX, MI_SHADER,
                                     MI_SPECULAR, PH_LIST, PH_RASTER, PH_RESOLVE, SHADER_BLINN_PHONG,
                                     SHADER_COLOR, SHADER_DEPTH, SHADER_NORMAL, SHADER_REFERENCE,
-                                    SUBPIXEL, SUBPIXEL_F, TI_FILTER, TI_LUT, TILE_BLOCK, TS_CLAMPED,
-                                    TS_COLUMNS, TS_COVERED, TS_SHADED)
-from rasterizer.tiles.raster import LANES, ZMAX, _bary_eval, bary_plane, raster_tile
+                                    TI_FILTER, TI_LUT, TILE_BLOCK, TS_CLAMPED, TS_COLUMNS,
+                                    TS_COVERED, TS_SHADED)
+from rasterizer.tiles.listing import list_samples
+from rasterizer.tiles.raster import LANES, ZMAX, raster_tile
 from rasterizer.tiles.encode import encode_row
 from rasterizer.core.sched import cycles, enter, order_tiles, take_two_ended
 from rasterizer.core.stages import (BOOL, BOX, F32, F32_1, F32_2, F32_3, F64_2, I8_1, I32_1,
                                     I32_2, I64, I64_1, I64_2, NONE, U8_1, U8_3, invoke, named_of)
 from rasterizer.front.binning import GEOMETRY, tile_box
 from rasterizer.tiles.shade_step import (ATTRIBUTES, BLOCK_IROWS, BLOCK_ROWS, MATERIALS, SCR,
-                                         SF_RGB, SF_W, SF_Z, SHADE_MATERIAL, SI_SLOT, SI_WIN,
-                                         SL_IDX, SL_RES, SL_TRI, S_BLINN_PHONG,
+                                         SF_RGB, SF_Z, SHADE_MATERIAL, SI_SLOT, SI_WIN, SL_RES,
+                                         S_BLINN_PHONG,
                                          S_BLINN_PHONG_DIFFUSE, S_BUMP, S_BUMP_MOVES,
                                          S_BUMP_SCALED, S_BUMP_SCALED_MOVES, S_DEPTH,
                                          S_INTERPOLATE, S_NMAP, S_NMAP_OBJECT, S_NORMAL, S_SAMPLE,
@@ -99,91 +101,6 @@ def outputs_type(image8):
     """The numba type of an Outputs with (image8 true) or without the 8-bit image."""
     return named_of(Outputs, F32_3, F32_1, I8_1, I8_1, U8_3 if image8 else NONE, BOOL, F32, U8_1,
                     F32_1, I64_2)
-
-
-# ---------------------------------------------------------------------------------------------
-# 2. list the samples to shade
-# ---------------------------------------------------------------------------------------------
-@njit(**INTERNAL)
-def list_samples(t, w, geo, scr, vis):
-    """Tile t's winners (worker w's et, zt) -> the list of samples to shade: L_i frame sample
-    (y * W + x) * S + s, L_f triangle, L_w rows b0, b1, zkey; slot[local sample] = its entry
-    (shared per pixel and triangle with per-pixel shading) or -1 (background). Planes are made
-    once per bin entry that won a sample (pl, have; raster.bary_plane). vis: None, or the
-    frame's visibility buffers, written for every sample of the tile (b0/b1 at the sample).
-    res[:3] <- (covered samples, clamped barycentrics, list length)."""
-    px0, py0, px1, py1 = tile_box(geo, t)
-    j0, sf, si, sl = geo.bin_off[t], scr.floats[w], scr.ints[w], scr.lists[w]
-    zt, et, slot, L_w = sf[SF_Z], si[SI_WIN], si[SI_SLOT], sf[SF_W:SF_W + 3]
-    L_i, L_f, res, pl, have = sl[SL_IDX], sl[SL_TRI], sl[SL_RES], scr.planes[w], scr.have[w]
-    offs, width, bin_items, orig = geo.offs, geo.width, geo.bin_items, geo.orig
-    pixel_rate, S, tw = geo.pixel_rate, offs.shape[0], px1 - px0
-    n = 0
-    covered = 0
-    clamped = 0
-    for y in range(py0, py1):
-        for x in range(px0, px1):
-            lp = ((y - py0) * tw + (x - px0)) * S
-            pix = (y * width + x) * S
-            for s in range(S):
-                j = et[lp + s] - 1
-                if vis is not None:
-                    vis.zkey[pix + s] = zt[lp + s]
-                if j < 0:
-                    slot[lp + s] = -1
-                    if vis is not None:
-                        vis.tri_id[pix + s] = 0
-                        vis.b0[pix + s] = 0.0
-                        vis.b1[pix + s] = 0.0
-                    continue
-                f = np.int64(orig[bin_items[j0 + j]])
-                covered += 1
-                if not have[j]:
-                    bary_plane(geo.clip, geo.faces, f, geo.clipped, width, geo.height, pl, j)
-                    have[j] = True
-                sx = (x * SUBPIXEL + offs[s, 0]) / SUBPIXEL_F
-                sy = (y * SUBPIXEL + offs[s, 1]) / SUBPIXEL_F
-                b0 = 0.0
-                b1 = 0.0
-                c = 0
-                if vis is not None or not pixel_rate:
-                    b0, b1, c = _bary_eval(pl, j, sx, sy)
-                if vis is not None:
-                    vis.tri_id[pix + s] = f + 1
-                    vis.b0[pix + s] = np.float32(b0)
-                    vis.b1[pix + s] = np.float32(b1)
-                if not pixel_rate:
-                    clamped += c
-                    q = n
-                    n += 1
-                else:
-                    # one shaded sample per pixel and triangle: the first one it covers
-                    q = -1
-                    for k in range(s):
-                        qk = slot[lp + k]
-                        if qk >= 0 and L_f[qk] == f:
-                            q = qk
-                            break
-                    if q >= 0:
-                        slot[lp + s] = q
-                        continue
-                    q = n
-                    n += 1
-                    # at the pixel centre when it lies inside (a fully covered pixel is shaded
-                    # exactly there), else at this covered sample, like centroid sampling
-                    b0, b1, c = _bary_eval(pl, j, x + 0.5, y + 0.5)
-                    if c:
-                        b0, b1, c = _bary_eval(pl, j, sx, sy)
-                        clamped += c
-                L_i[q] = pix + s
-                L_f[q] = f
-                L_w[0, q] = np.float32(b0)
-                L_w[1, q] = np.float32(b1)
-                L_w[2, q] = zt[lp + s]
-                slot[lp + s] = q
-    res[0] = covered
-    res[1] = clamped
-    res[2] = n
 
 
 # ---------------------------------------------------------------------------------------------

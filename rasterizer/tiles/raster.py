@@ -21,6 +21,7 @@ from rasterizer.core import env as _env  # noqa: F401
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 from rasterizer.core.jit import INTERNAL
@@ -242,6 +243,66 @@ def _bary_eval(pl, r, sx, sy):
     return bary_of(pl[r, 0] + pl[r, 1] * sx + pl[r, 2] * sy,
                    pl[r, 3] + pl[r, 4] * sx + pl[r, 5] * sy,
                    pl[r, 6] + pl[r, 7] * sx + pl[r, 8] * sy)
+
+
+@intrinsic
+def bary_run(typingctx, w0, w1, at, pl, r, sx, sy, n):
+    """One sample per pixel: the barycentrics (bary_of) of plane row r of pl at the samples
+    (sx + i, sy) of a row's run of LANES pixels as LLVM vector operations; float32 b0 and b1
+    stored at w0[at + i], w1[at + i] for every lane (LANES elements of slack from at). Lane
+    i's plane values, sum, 1 / sum and products are the scalar formula's IEEE operations in its
+    order (_bary_eval, sx + i exact), so bit for bit the same. -> 1 when a lane i < n needs
+    bary_of's other branches (a sum that is zero or not finite, a barycentric outside [0, 1]):
+    the caller redoes the run with the scalar code; else 0."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(w0, types.float32) and _arr1(w1, types.float32)
+            and isinstance(pl, types.Array) and pl.dtype == f64 and pl.ndim == 2
+            and pl.layout == "C"):
+        return None
+    sig = i64(w0, w1, i64, pl, i64, f64, f64, i64)
+
+    def codegen(context, builder, signature, args):
+        w0_, w1_, at_, pl_, r_, sx_, sy_, n_ = args
+        vi64, vf64, vf32 = _vtypes()[:3]
+        aty = signature.args[3]
+        arr = context.make_array(aty)(context, builder, pl_)
+        k64 = ir.IntType(64)
+        c = [builder.load(cgutils.get_item_pointer(context, builder, aty, arr,
+                                                   [r_, ir.Constant(k64, k)]))
+             for k in range(9)]
+        sxv = builder.fadd(_splat(builder, sx_, vf64),
+                           ir.Constant(vf64, [float(i) for i in range(LANES)]))
+
+        def plane(k):
+            # (pl[r, 3k] + pl[r, 3k+1] * sx) + pl[r, 3k+2] * sy
+            return builder.fadd(builder.fadd(_splat(builder, c[3 * k], vf64),
+                                             builder.fmul(_splat(builder, c[3 * k + 1], vf64),
+                                                          sxv)),
+                                _splat(builder, builder.fmul(c[3 * k + 2], sy_), vf64))
+
+        a0, a1, a2 = plane(0), plane(1), plane(2)
+        s = builder.fadd(builder.fadd(a0, a1), a2)
+        zero = ir.Constant(vf64, [0.0] * LANES)
+        one = ir.Constant(vf64, [1.0] * LANES)
+        # s != 0 and finite (s - s is 0 exactly when s is finite)
+        ok = builder.and_(builder.fcmp_ordered("!=", s, zero),
+                          builder.fcmp_ordered("==", builder.fsub(s, s), zero))
+        inv = builder.fdiv(one, s)
+        b = [builder.fmul(a, inv) for a in (a0, a1, a2)]
+        out = builder.not_(ok)
+        for bk in b:
+            out = builder.or_(out, builder.or_(builder.fcmp_ordered("<", bk, zero),
+                                               builder.fcmp_ordered(">", bk, one)))
+        lane = ir.Constant(vi64, list(range(LANES)))
+        out = builder.and_(out, builder.icmp_signed("<", lane, _splat(builder, n_, vi64)))
+        for wk, wa, bk in ((w0_, signature.args[0], b[0]), (w1_, signature.args[1], b[1])):
+            builder.store(builder.fptrunc(bk, vf32), _vptr(context, builder, wa, wk, at_, vf32),
+                          align=4)
+        bits = builder.bitcast(out, ir.IntType(LANES))
+        return builder.zext(builder.icmp_unsigned("!=", bits, ir.Constant(ir.IntType(LANES), 0)),
+                            k64)
+
+    return sig, codegen
 
 
 @njit(**INTERNAL)
