@@ -191,14 +191,19 @@ def _fill_chain(data, h, w, c):
     return table
 
 
-def packed_mips(img: np.ndarray):
+def _empty(count, dtype):
+    return np.empty(count, dtype)
+
+
+def packed_mips(img: np.ndarray, alloc=None):
     """(data, table) of img's whole mip chain packed flat (pack_levels of sampler.build_mips:
-    the same bytes), built by the kernel."""
+    the same bytes), built by the kernel; data from alloc(count, dtype) when given (the asset
+    cache's write-through entry, asset_cache.fetch_into)."""
     img = np.asarray(img)
     if img.ndim == 2:
         img = img[:, :, None]
     h, w, c = img.shape
-    data = np.empty(chain_layout(h, w, c)[2], F32)
+    data = (alloc or _empty)(chain_layout(h, w, c)[2], F32)
     data[:h * w * c].reshape(h, w, c)[...] = img
     return data, _fill_chain(data, h, w, c)
 
@@ -215,18 +220,19 @@ def build_mips(img: np.ndarray) -> list[np.ndarray]:
     return levels
 
 
-def packed_procedural(kind: str, params: dict):
+def packed_procedural(kind: str, params: dict, alloc=None):
     """(data, table) of procedural texture `kind`'s packed mip chain: its generator kernel writes
-    level 0 straight into the packed array (a generator without one: its image, then packed)."""
+    level 0 straight into the packed array (a generator without one: its image, then packed);
+    data from alloc(count, dtype) when given, as in packed_mips."""
     fn = FAST.get(kind)
     if fn is None:
-        return packed_mips(PROCEDURAL[kind](**params))
+        return packed_mips(PROCEDURAL[kind](**params), alloc)
     made = []
 
-    def alloc(h, w, c):
-        made.append((np.empty(chain_layout(h, w, c)[2], F32), h, w, c))
+    def level0(h, w, c):
+        made.append(((alloc or _empty)(chain_layout(h, w, c)[2], F32), h, w, c))
         return made[0][0][:h * w * c].reshape(h, w, c)
-    fn(**params, alloc=alloc)
+    fn(**params, alloc=level0)
     data, h, w, c = made[0]
     return data, _fill_chain(data, h, w, c)
 
@@ -427,7 +433,28 @@ def bricks_normal(size=512, scale=4, mortar=0.08, alloc=None) -> np.ndarray:
     return out
 
 
-FAST = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal}
+def leaf(size=256, scale=1, colors=((0.05, 0.3, 0.02), (0.3, 0.6, 0.1)), alloc=None) -> np.ndarray:
+    """procedural.leaf with the terms that depend on one axis only (the outline's half width on
+    the row, the midrib on the column) evaluated once per row or column and broadcast: the same
+    elementwise operations on the same values (no kernel: sin, exp and ** stay NumPy's)."""
+    w, h = _size(size)
+    a, b = _two_colors(colors)
+    u, v = _texel_uv(w, h)
+    x = 2.0 * ((u * scale) % 1.0) - 1.0                    # (1, w)
+    y = 2.0 * ((v * scale) % 1.0) - 1.0                    # (h, 1)
+    half = 0.8 * np.sin(np.pi * np.clip((y + 1.0) / 2.0, 0.0, 1.0)) ** 0.7
+    inside = (np.abs(x) < half) & (np.abs(y) < 0.95)
+    vein = np.exp(-(x / 0.04) ** 2) + 0.6 * np.exp(-((((y - np.abs(x)) * 6.0) % 1.0 - 0.5) / 0.06)
+                                                    ** 2)
+    t = np.clip(1.0 - vein, 0.0, 1.0)[:, :, None]
+    out = _out(alloc, h, w, 4)
+    out[:, :, :3] = a + (b - a) * t
+    out[:, :, 3] = inside
+    return out
+
+
+FAST = {"checker": checker, "grid": grid, "noise": noise, "bricks_normal": bricks_normal,
+        "leaf": leaf}
 
 
 def generate(kind: str, params: dict) -> np.ndarray:
