@@ -408,7 +408,7 @@ def shade_lit(tab, specular, m, surf, ka, ks, shin, ambient, mats, blk, ab, rgb)
     """The tile loop's call: the variant of shade_lights for this block (specular or not, shadow
     maps present or not; the light table, eye and maps from mats, the frame's
     prepare.pack.Materials), then the area lights' stage when the table holds one (ab: its
-    (32, >= m) scratch)."""
+    (AREA_ROWS, >= m) scratch)."""
     lights, eye, smap, sinfo = mats.lights, mats.eye, mats.shadow_maps, mats.map_table
     pos, nrm, f, face_normals, kd = surf
     if smap.shape[0] > 0:
