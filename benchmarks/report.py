@@ -210,6 +210,18 @@ def jit(res):
                      _ms(r["frame_s"] * 1e3), f"{r['wall_s']:.2f}", "; ".join(note)])
     lines.append(_table(["process", "first-frame compile s", "cache load s", "frame ms (excl. JIT)",
                          "process wall s", "note"], rows))
+    cold = next((r for r in j["runs"] if r["run"] == "cold" and r.get("compile_cpu")), None)
+    if cold:
+        lines.append("")
+        lines.append("Cold start, compile CPU time per process (thread time of each compiled "
+                     "variant; dearest kernels):")
+        lines.append("")
+        for side in ("main", "helper"):
+            c = cold["compile_cpu"].get(side)
+            if c:
+                top = ", ".join(f"{k} {s:.2f}" for k, s in c["kernels"][:6])
+                lines.append(f"- {side} process: {c['compile_cpu_s']:.2f} s over "
+                             f"{len(c['kernels'])} kernels ({top})")
     if j.get("import_rasterizer_s") is not None:
         lines += ["", f"`python -c 'import rasterizer'` alone: {j['import_rasterizer_s']:.2f} s."]
     return lines

@@ -281,13 +281,47 @@ print(json.dumps({"stats": {k: f.stats[k] for k in ("jit_compile_s", "jit_cache_
 """
 
 
+def _jit_trace(path, pid):
+    """The compile trace (RASTER_JIT_TRACE lines: pid, kernel, source, start, end, cpu s) of the
+    process `pid` and its helper: {"main"/"helper": {"compile_cpu_s", "kernels": [[kernel, cpu
+    s], ...] dearest first}}."""
+    out = {}
+    try:
+        lines = [ln.split() for ln in open(path)]
+    except OSError:
+        return out
+    for ln in lines:
+        if len(ln) != 6 or ln[2] != "compiled":
+            continue
+        side = out.setdefault("main" if ln[0] == str(pid) else "helper",
+                              {"compile_cpu_s": 0.0, "kernels": []})
+        side["compile_cpu_s"] += float(ln[5])
+        side["kernels"].append([ln[1], float(ln[5])])
+    for side in out.values():
+        side["compile_cpu_s"] = round(side["compile_cpu_s"], 2)
+        side["kernels"].sort(key=lambda k: -k[1])
+    return out
+
+
 def _jit_process(cmd, env, label):
+    trace = Path(env["RASTER_CACHE_DIR"]).parent / f"jit-trace-{label}.txt"
+    trace.unlink(missing_ok=True)
+    env = dict(env, RASTER_JIT_TRACE=str(trace))
     t0 = time.perf_counter()
     try:
-        p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=str(REPO), timeout=1200)
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=env, cwd=str(REPO))
+        try:
+            out, err = proc.communicate(timeout=1200)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            raise
+        p = subprocess.CompletedProcess(cmd, proc.returncode, out, err)
     except (OSError, subprocess.SubprocessError) as e:
         return {"run": label, "error": f"{type(e).__name__}: {e}"}
     wall = time.perf_counter() - t0
+    cpu = _jit_trace(trace, proc.pid)
     if p.returncode != 0:
         tail = " | ".join((p.stderr or p.stdout).strip().splitlines()[-2:])
         return {"run": label, "error": f"exit {p.returncode}: {tail}"[:400], "wall_s": round(wall, 3)}
@@ -306,7 +340,8 @@ def _jit_process(cmd, env, label):
             "variants_loaded": sum(1 for v in variants if v.get("source") == "cache"),
             "jit_compile_s": round(float(st.get("jit_compile_s", 0.0)), 3),
             "jit_cache_load_s": round(float(st.get("jit_cache_load_s", 0.0)), 3),
-            "frame_s": round(float(st.get("timings", {}).get("frame", 0.0)), 4)}
+            "frame_s": round(float(st.get("timings", {}).get("frame", 0.0)), 4),
+            "compile_cpu": cpu}
 
 
 def jit(ctx):

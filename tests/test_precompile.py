@@ -134,3 +134,36 @@ def test_compile_lock_excludes_other_processes_per_kernel(tmp_path):
         assert waited(same) > 0.5
     finally:
         _env.CACHE_DIR = old
+
+
+def test_the_main_process_waits_only_for_kernels_in_the_helpers_plan():
+    """A kernel of the helper's prefixes that the helper did not plan (another variant: an AOV
+    frame's listing, a linear output's resolve) is compiled by the main process at once, not
+    after the helper exits; a planned one is waited for until the helper reports it done."""
+    p = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        h = jit.defer(p, ("tiles.render_tile", "shade."))
+        assert jit.cold_start() and jit.deferred("tiles.render_tile/4")   # no plan yet: may owe it
+        jit.helper_plan(h, ["tiles.render_tile/4", "shade.sample_block"])
+        assert jit.deferred("tiles.render_tile/4") and jit.deferred("shade.sample_block")
+        assert not jit.deferred("tiles.render_tile/6")      # not planned: compiled here
+        assert not jit.deferred("raster.raster_tile")        # not the helper's prefix
+        jit.helper_done(h, "tiles.render_tile/4")
+        assert not jit.deferred("tiles.render_tile/4") and jit.deferred("shade.sample_block")
+    finally:
+        p.kill()
+        p.wait()
+        jit._deferred.remove(h)
+    assert not jit.deferred("shade.sample_block")
+
+
+def test_preparation_uses_the_numpy_oracles_during_a_cold_start():
+    """While the cold-start helper compiles, preparation runs its NumPy oracles (the same bytes)
+    instead of compiling its kernels on the first frame's critical path."""
+    from rasterizer.assets import prep_kernels
+    assert prep_kernels.use_kernel("mips", 1 << 22)
+    jit._helper_process[0] = True
+    try:
+        assert jit.cold_start() and not prep_kernels.use_kernel("mips", 1 << 22)
+    finally:
+        jit._helper_process[0] = False

@@ -4,12 +4,14 @@ Numba compiles one kernel at a time per process (a global compiler lock). A fram
 separately compiled units (the tile loop's stages, rasterizer.core.stages, and the front end's
 kernels), so two processes can compile them at the same time into the shared on-disk cache.
 start() launches `python -m rasterizer.frame.precompile`, which prepares the same scenes and compiles
-the shading stages their materials use (HELPER_KERNELS: interpolation, texture sampling, surface
-detail, shaders and the light-type kernels, resolve, 8-bit encode) straight from their declared
-signatures - no frame is rendered - while this process renders and compiles the front end,
-raster, sample listing and the tile loop itself. jit.compile_variant() waits for the helper
-before it would compile one of the helper's kernels, so each is compiled once, by one process,
-and then loaded from the cache. The helper reports each kernel it finished on its stdout, which
+the shading stages their materials use and the tile function (HELPER_KERNELS: interpolation,
+texture sampling, surface detail, shaders and the light-type kernels, resolve, 8-bit encode,
+render_tile) straight from their declared signatures - no frame is rendered - while this
+process renders and compiles the front end, the shadow maps, raster, sample listing and the
+tile loop's worker. jit.compile_variant() waits for the helper before it would compile one of
+the helper's kernels, so each is compiled once, by one process, and then loaded from the cache;
+the helper first says which kernels it will compile (a "plan" line), and any other variant of
+those names (another output type, AOVs) the main process compiles itself. The helper reports each kernel it finished on its stdout, which
 feeds this process's progress count.
 """
 import atexit
@@ -23,13 +25,12 @@ from rasterizer.core import jit
 from rasterizer.frame.progress import (_light_slots, _light_table, _oit, cache_is_cold,  # noqa: F401
                                        expected_kernels, jit_cache_dir)
 
-# the tile function and the sample listing too: the two processes then compile about the
-# same share of the default scene's kernels (this process keeps raster, which the shadow maps'
-# depth pass needs early)
+# the tile function too: the two processes then compile about the same share of the default
+# scene's kernels (~19 s of CPU each; this process keeps raster, which the shadow maps' depth
+# pass needs early, and the sample listing)
 HELPER_KERNELS = ("tile_shade.interpolate_rows", "tile_shade.shade_material",
                   "tile_shade.shade_depth", "tiles.resolve_tile", "tiles.encode_tile", "shade.",
-                  "lighting.", "area_light.", "aniso.", "pbr.", "area_pbr.", "tiles.list_samples",
-                  "tiles.render_tile")
+                  "lighting.", "area_light.", "aniso.", "pbr.", "area_pbr.", "tiles.render_tile")
 
 
 def helper_slots(R, encode8=True):
