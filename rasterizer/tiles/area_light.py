@@ -110,6 +110,32 @@ def _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz, nx, ny, nz):
             & ((dx + wx - hx) * nx + (dy + wy - hy) * ny + (dz + wz - hz) * nz >= 0.0))
 
 
+@njit(fastmath=FASTMATH, inline="always", **INTERNAL)
+def _unclipped_e(k, pos, nrm, fr):
+    """(whether sample k needs no clipping: in front of the light of frame fr = light_frame(L),
+    a usable normal, every corner above the horizon; its diffuse polygon integral e, float32)
+    for the branch-free passes: shade_area's arithmetic without branches or calls."""
+    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = fr
+    px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
+    dx, dy, dz = cx - px, cy - py, cz - pz
+    side = -(dx * lnx + dy * lny + dz * lnz)
+    nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
+    n2 = nx * nx + ny * ny + nz * nz
+    usable = n2 > 1e-30
+    ni = 1.0 / math.sqrt(n2 if usable else 1.0)
+    nx, ny, nz = nx * ni, ny * ni, nz * ni
+    good = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz, nx, ny, nz)
+    a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
+    a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
+    a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
+    a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
+    t = (_edge_v(a0x, a0y, a0z, a1x, a1y, a1z, nx, ny, nz)
+         + _edge_v(a1x, a1y, a1z, a2x, a2y, a2z, nx, ny, nz)
+         + _edge_v(a2x, a2y, a2z, a3x, a3y, a3z, nx, ny, nz)
+         + _edge_v(a3x, a3y, a3z, a0x, a0y, a0z, nx, ny, nz))
+    return good, F(abs(0.5 * t))
+
+
 @njit(fastmath=FASTMATH, **INTERNAL)
 def diffuse_pass(m, pos, nrm, kd, L, rgb):
     """rgb[:, :m] += the diffuse term of area light row L for the samples that need no
@@ -117,29 +143,11 @@ def diffuse_pass(m, pos, nrm, kd, L, rgb):
     same arithmetic as shade_area's (so the same values), as one branch-free loop LLVM
     vectorizes (libm's atan2 per edge was most of the stage's time). shade_area does the
     others (_unclipped tells them apart). -> how many samples it left to shade_area."""
-    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
+    fr = light_frame(L)
     I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
     left = 0
     for k in range(m):
-        px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
-        dx, dy, dz = cx - px, cy - py, cz - pz
-        side = -(dx * lnx + dy * lny + dz * lnz)
-        nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
-        n2 = nx * nx + ny * ny + nz * nz
-        usable = n2 > 1e-30
-        ni = 1.0 / math.sqrt(n2 if usable else 1.0)
-        nx, ny, nz = nx * ni, ny * ni, nz * ni
-        good = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
-                                                  nx, ny, nz)
-        a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
-        a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
-        a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
-        a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
-        t = (_edge_v(a0x, a0y, a0z, a1x, a1y, a1z, nx, ny, nz)
-             + _edge_v(a1x, a1y, a1z, a2x, a2y, a2z, nx, ny, nz)
-             + _edge_v(a2x, a2y, a2z, a3x, a3y, a3z, nx, ny, nz)
-             + _edge_v(a3x, a3y, a3z, a0x, a0y, a0z, nx, ny, nz))
-        e = F(abs(0.5 * t))
+        good, e = _unclipped_e(k, pos, nrm, fr)
         r0 = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
         r1 = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
         r2 = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
@@ -156,31 +164,13 @@ def soft_unclipped_pass(m, pos, nrm, kd, ks, L, blk, ab, rgb):
     polygon needs no clipping (diffuse_pass's) and whose specular term, if any, specular_pass
     stored (row 5 of blk = 1): the diffuse term times soft_pass's diffuse share, then the
     specular one times its specular share, in shade_area's order and arithmetic, as one branch-
-    free loop (diffuse_pass's edges). shade_area's loop does the others (soft_done tells them
-    apart)."""
-    cx, cy, cz, lnx, lny, lnz, wx, wy, wz, hx, hy, hz = light_frame(L)
+    free loop (_unclipped_e, as diffuse_pass). shade_area's loop does the others."""
+    fr = light_frame(L)
     I0, I1, I2 = L[LX_R], L[LX_G], L[LX_B]
     SPEC, FLAG, VD, VS = f64_row(blk, 0), f64_row(blk, 5), f64_row(ab, 7), f64_row(ab, 8)
     for k in range(m):
-        px, py, pz = np.float64(pos[0, k]), np.float64(pos[1, k]), np.float64(pos[2, k])
-        dx, dy, dz = cx - px, cy - py, cz - pz
-        side = -(dx * lnx + dy * lny + dz * lnz)
-        nx, ny, nz = np.float64(nrm[0, k]), np.float64(nrm[1, k]), np.float64(nrm[2, k])
-        n2 = nx * nx + ny * ny + nz * nz
-        usable = n2 > 1e-30
-        ni = 1.0 / math.sqrt(n2 if usable else 1.0)
-        nx, ny, nz = nx * ni, ny * ni, nz * ni
-        good = (side > 0.0) & usable & _unclipped(dx, dy, dz, wx, wy, wz, hx, hy, hz,
-                                                  nx, ny, nz)
-        a0x, a0y, a0z = dx - wx - hx, dy - wy - hy, dz - wz - hz
-        a1x, a1y, a1z = dx - wx + hx, dy - wy + hy, dz - wz + hz
-        a2x, a2y, a2z = dx + wx + hx, dy + wy + hy, dz + wz + hz
-        a3x, a3y, a3z = dx + wx - hx, dy + wy - hy, dz + wz - hz
-        t = (_edge_v(a0x, a0y, a0z, a1x, a1y, a1z, nx, ny, nz)
-             + _edge_v(a1x, a1y, a1z, a2x, a2y, a2z, nx, ny, nz)
-             + _edge_v(a2x, a2y, a2z, a3x, a3y, a3z, nx, ny, nz)
-             + _edge_v(a3x, a3y, a3z, a0x, a0y, a0z, nx, ny, nz))
-        e = F(abs(0.5 * t)) * F(VD[k])
+        good, e = _unclipped_e(k, pos, nrm, fr)
+        e = e * F(VD[k])
         r0 = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
         r1 = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
         r2 = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
@@ -462,20 +452,17 @@ def shade_area(m, surf, ks, shininess, lights, eye, smap, sinfo, blk, ab, rgb):
                 rgb[0, k] = min(rgb[0, k] + kd[0, k] * min(I0 * e, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + kd[1, k] * min(I1 * e, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + kd[2, k] * min(I2 * e, F(1e30)), F(1e37))
-            if ks is not None and sflag == 1.0:
-                s = F(SPEC[k]) * vs
-                rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
-                rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
-                rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
-            elif ks is not None:
-                vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
-                vl = math.sqrt(vx * vx + vy * vy + vz * vz)
-                vi = 1.0 / vl if vl > 1e-30 else 0.0
-                vx, vy, vz = vx * vi, vy * vi, vz * vi
-                cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
-                m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
-                s = F(norm * ltc_polygon(q, (tx, ty, tz, bx, by, bz, nx, ny, nz),
-                                         (m00, m02, m11, m20)) * INV_2PI) * vs
+            if ks is not None:
+                s = F(SPEC[k]) * vs                             # specular_pass's
+                if sflag != 1.0:
+                    vx, vy, vz = eye[0] - px, eye[1] - py, eye[2] - pz
+                    vl = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    vi = 1.0 / vl if vl > 1e-30 else 0.0
+                    vx, vy, vz = vx * vi, vy * vi, vz * vi
+                    cv, tx, ty, tz, bx, by, bz = view_frame(nx, ny, nz, vx, vy, vz)
+                    m00, m02, m11, m20, norm = ltc_lookup(cv, j0, j1, wp)
+                    s = F(norm * ltc_polygon(q, (tx, ty, tz, bx, by, bz, nx, ny, nz),
+                                             (m00, m02, m11, m20)) * INV_2PI) * vs
                 rgb[0, k] = min(rgb[0, k] + ks[0] * min(I0 * s, F(1e30)), F(1e37))
                 rgb[1, k] = min(rgb[1, k] + ks[1] * min(I1 * s, F(1e30)), F(1e37))
                 rgb[2, k] = min(rgb[2, k] + ks[2] * min(I2 * s, F(1e30)), F(1e37))
