@@ -187,29 +187,16 @@ def _merge(r, g, b_, T, sr, sg, sb, sa, tr):
 
 @njit(**INTERNAL)
 def start_sums(nloc, code, acc, cnt):
-    # accumulate's sums of band samples :nloc before the first fragment (those it uses: exact
+    # accumulate's sums of band samples :nloc before the first fragment, those it reads (exact
     # never merges a rest, weighted counts no arrivals)
-    if code == OIT_EXACT:
-        for k in range(nloc):
-            acc[k, 0] = 0.0
-            acc[k, 1] = 0.0
-            acc[k, 2] = 0.0
-            acc[k, 3] = 1.0
-            cnt[k] = 0
-    elif code == OIT_WEIGHTED:
-        for k in range(nloc):
-            acc[k, 0] = 0.0
-            acc[k, 1] = 0.0
-            acc[k, 2] = 0.0
-            acc[k, 3] = 0.0
-            acc[k, 4] = 1.0
-    else:
-        for k in range(nloc):
-            for c in range(9):
-                acc[k, c] = 0.0
-            acc[k, 3] = 1.0
+    used = 5 if code == OIT_WEIGHTED else 4 if code == OIT_EXACT else 9
+    for k in range(nloc):
+        for c in range(used):
+            acc[k, c] = 0.0
+        acc[k, 4 if code == OIT_WEIGHTED else 3] = 1.0
+        if used == 9:
             acc[k, 8] = 1.0
-            cnt[k] = 0
+        cnt[k] = 0
 
 
 @njit(**INTERNAL)
