@@ -203,7 +203,7 @@ def jit(res):
             note.append(f"{r['variants_compiled']} variants compiled here, "
                         f"{r['variants_loaded']} loaded")
         if r.get("helper_process"):
-            note.append(f"shading half compiled by the helper process (waited "
+            note.append(f"shading stages compiled by the helper process (waited "
                         f"{r['helper_wait_s']:.2f} s for it)")
         rows.append([r["run"] + (" (empty RASTER_CACHE_DIR)" if r["run"] == "cold" else " (cache from the cold run)"),
                      f"{r['jit_compile_s']:.2f}", f"{r['jit_cache_load_s']:.2f}",

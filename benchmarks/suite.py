@@ -334,7 +334,8 @@ def _jit_process(cmd, env, label):
     variants = st.get("jit_variants", [])
     waits = [v["seconds"] for v in variants if v.get("kernel") == "precompile.helper"]
     return {"run": label, "wall_s": round(wall, 3),
-            "helper_process": bool(waits), "helper_wait_s": round(float(sum(waits)), 3),
+            "helper_process": bool(waits) or "helper" in cpu,
+            "helper_wait_s": round(float(sum(waits)), 3),
             "variants_compiled": sum(1 for v in variants if v.get("source") == "compiled"
                                      and v.get("kernel") != "precompile.helper"),
             "variants_loaded": sum(1 for v in variants if v.get("source") == "cache"),

@@ -265,3 +265,27 @@ def test_every_section_row_runs_something_and_is_listed():
         assert f"  {sec.name:<16} {sec.help[0]}" in HELP
     assert len({s.key for s in SECTIONS}) == len({s.name for s in SECTIONS}) == len(SECTIONS)
     assert suite.all_names()[-len(SECTIONS):] == [s.name for s in SECTIONS]
+
+
+def test_jit_section_reports_each_processs_compile_cpu(tmp_path):
+    """The cold row names the main process's and the helper's compile CPU time and their
+    dearest kernels, read from the compile trace (RASTER_JIT_TRACE lines: pid, kernel, source,
+    start, end, cpu s); cache loads do not count."""
+    from benchmarks import report, suite
+    trace = tmp_path / "trace.txt"
+    trace.write_text("11 maps.setup_maps compiled 1.0 4.0 3.25\n"
+                     "12 lighting.shade_lights/shadows compiled 2.0 8.0 5.5\n"
+                     "11 raster.raster_tile compiled 4.0 6.0 1.75\n"
+                     "11 tiles.encode_tile cache 8.0 8.1 0.01\n")
+    cpu = suite._jit_trace(trace, 11)
+    assert cpu == {"main": {"compile_cpu_s": 5.0, "kernels": [["maps.setup_maps", 3.25],
+                                                             ["raster.raster_tile", 1.75]]},
+                   "helper": {"compile_cpu_s": 5.5,
+                              "kernels": [["lighting.shade_lights/shadows", 5.5]]}}
+    run = {"run": "cold", "wall_s": 20.0, "helper_process": True, "helper_wait_s": 0.5,
+           "variants_compiled": 2, "variants_loaded": 1, "jit_compile_s": 9.0,
+           "jit_cache_load_s": 0.1, "frame_s": 0.1, "compile_cpu": cpu}
+    text = "\n".join(report.jit({"jit": {"scene": "built-in default scene", "command": "c",
+                                         "runs": [run]}}))
+    assert "- main process: 5.00 s over 2 kernels (maps.setup_maps 3.25, raster.raster_tile 1.75)" in text
+    assert "- helper process: 5.50 s over 1 kernels (lighting.shade_lights/shadows 5.50)" in text
