@@ -506,7 +506,8 @@ def test_scene_without_transparency_compiles_and_runs_none_of_it():
     assert p.returncode == 0, p.stderr[-2000:]
     opaque, blend, mask = json.loads(p.stdout.strip().splitlines()[-1])
     assert opaque["mask"] == 0 and opaque["blend"] == 0 and not opaque["frame_side"]
-    assert [sig[-1] for sig in opaque["worker"]] == ["none"]
+    # the tile loop's Options: fverts, vis, prof and oit all None
+    assert [sig[-1] for sig in opaque["worker"]] == ["Options(none x 4)"]
     assert not any(k.startswith("oit.") for k in opaque["kernels"])
     assert not any("transparency" in s or "alpha_mask" in s for s in opaque["stages"])
     assert blend["blend"] == 1 and blend["frame_side"]
