@@ -314,3 +314,20 @@ def test_a_chain_made_in_place_that_cannot_be_kept(cache_dir, tmp_path, monkeypa
         with pytest.raises(KeyError, match="inside make"):
             assetcache.fetch_into(assetcache.key("fails"), make)
         assert _folder_names(cache_dir) == []
+
+
+def test_a_full_disk_makes_the_chain_in_memory(cache_dir, monkeypatch):
+    """When the entry's blocks cannot be reserved (a full disk), the chain is made in memory as
+    without a cache, and no file is left behind."""
+    params = {"size": 64, "scale": 4}
+    monkeypatch.setattr(assetcache, "WRITE_THROUGH_BYTES", 1 << 12)
+    monkeypatch.setenv("RASTER_ASSET_CACHE_BYTES", "0")
+    want = [a.tobytes() for a in _packed(params)]
+    monkeypatch.delenv("RASTER_ASSET_CACHE_BYTES")
+
+    def full(fd, off, n):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(os, "posix_fallocate", full)
+    monkeypatch.setattr(assetcache, "store", lambda name, arrays: False)     # nor by store()
+    assert [a.tobytes() for a in _packed(params)] == want
+    assert _folder_names(cache_dir) == []

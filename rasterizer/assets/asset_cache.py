@@ -330,10 +330,12 @@ class _Through:
             tmp = self.base / f".{secrets.token_hex(8)}.tmp{SUFFIX}"     # _trim's stale pattern
             self.fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o644)
             self.tmp = tmp
-            os.ftruncate(self.fd, THROUGH_ROOM + nbytes)
+            # blocks reserved now: a full disk is an OSError here, never a SIGBUS when the
+            # generator writes a page of the map
+            os.posix_fallocate(self.fd, 0, THROUGH_ROOM + nbytes)
             buf = mmap.mmap(self.fd, THROUGH_ROOM + nbytes, mmap.MAP_SHARED,
                             mmap.PROT_READ | mmap.PROT_WRITE)
-        except (OSError, ValueError, AttributeError):      # (no MAP_SHARED on some systems)
+        except (OSError, ValueError, AttributeError):      # (no posix_fallocate, MAP_SHARED)
             self.discard()
             return _plain(count, dtype)
         self.big = np.frombuffer(buf, dtype, int(count), THROUGH_ROOM)
