@@ -36,9 +36,7 @@ def list_samples(t, w, geo, scr, vis):
     L_i, L_f, res, pl, have = sl[SL_IDX], sl[SL_TRI], sl[SL_RES], scr.planes[w], scr.have[w]
     offs, width, bin_items, orig = geo.offs, geo.width, geo.bin_items, geo.orig
     pixel_rate, S, tw = geo.pixel_rate, offs.shape[0], px1 - px0
-    n = 0
-    covered = 0
-    clamped = 0
+    n = covered = clamped = 0
     for y in range(py0, py1):
         for x in range(px0, px1):
             lp = ((y - py0) * tw + (x - px0)) * S
