@@ -405,23 +405,27 @@ class _Batch:
     def run_cluster(self, d: Dist):
         from raster_dask import worker
         from raster_dask.cluster import describe
-        from raster_dask.run import Runner, Task
+        from raster_dask.run import Batcher, Runner
         # the cluster is reached at the first scene that needs rendering: a --resume
         # with everything up to date (or a batch of broken scenes) never starts one
         with contextlib.ExitStack() as stack:
-            runner = None
+            runner = batcher = None
             try:
                 for i, (path, name, out) in enumerate(self.jobs):
                     p = self.prepared(i)
                     if p is None:
+                        if batcher is not None:
+                            batcher.skip()
                         continue
                     if runner is None:
                         client = stack.enter_context(cluster(d))
                         runner = Runner(client, lambda task, r: self.done(task.index, r,
                                                                           r.get("data")))
-                    runner.submit(Task(i, worker.render_image,
-                                       {"bundle": p[1], "label": path, "ext": ".png"}, p[2]))
+                        batcher = Batcher(runner, worker.render_images, len(self.jobs) - i,
+                                          _threads(client))
+                    batcher.add(i, {"bundle": p[1], "label": path, "ext": ".png"}, p[2])
                 if runner is not None:
+                    batcher.flush()
                     runner.drain()
             except BaseException:
                 if runner is not None:
@@ -434,7 +438,7 @@ class _Batch:
                                  traffic=runner.traffic())
                 runner.close()
             else:
-                self.info.update(cluster=None, workers={}, traffic={"tasks": 0})
+                self.info.update(cluster=None, workers={}, traffic={"tasks": 0, "scenes": 0})
 
 
 def render_batch(jobs, ov, assets, threads, d: Dist, resume: bool, out_dir: Path, render_local):
@@ -529,11 +533,20 @@ def resized(bundle, width: int, height: int):
     return dataclasses.replace(bundle, data=data, key=key)
 
 
+def _threads(client) -> int:
+    """The cluster's worker threads now (at least 1)."""
+    try:
+        return max(1, sum(client.nthreads().values()))
+    except Exception:  # noqa: BLE001 - a scheduler hiccup: assume one
+        return 1
+
+
 def render_images(d: Dist, items, what: str) -> list:
-    """[(bundle, label, local files)] rendered once each on the cluster; -> [(index, result)]
-    in the order of items (result: see raster_dask.worker.render_image)."""
+    """[(bundle, label, local files)] rendered once each on the cluster, several scenes per
+    task; -> [(index, result)] in the order of items (result: see
+    raster_dask.worker.render_image)."""
     from raster_dask import worker
-    from raster_dask.run import Runner, Task
+    from raster_dask.run import Batcher, Runner
     out = {}
     with ClusterProgress(f"{what} on {d.where()}", len(items)) as bar:
         def done(task, r):
@@ -542,9 +555,10 @@ def render_images(d: Dist, items, what: str) -> list:
         with cluster(d) as client:
             runner = Runner(client, done)
             try:
+                batcher = Batcher(runner, worker.render_images, len(items), _threads(client))
                 for i, (b, label, local) in enumerate(items):
-                    runner.submit(Task(i, worker.render_image,
-                                       {"bundle": b, "label": label, "ext": ".png"}, local))
+                    batcher.add(i, {"bundle": b, "label": label, "ext": ".png"}, local)
+                batcher.flush()
                 runner.drain()
             except BaseException:
                 runner.cancel()

@@ -109,7 +109,7 @@ def load(bundle, blobs, label=None):
     from rasterizer.scene.yamlmap import Ctx
     paths = {sha: _store(sha, data) for sha, data in zip(bundle.blobs(), blobs)}
     root = _root(bundle)
-    scene_file = bmod.materialize(bundle, root, paths.__getitem__)
+    scene_file = bmod.materialize(bundle, root, paths.__getitem__, write_scene=False)
     file, lines, tags = bundle.origin if bundle.origin is not None else (label, {}, {})
     ctx = Ctx(file, dict(lines))
     ctx.tags = dict(tags)
@@ -154,30 +154,55 @@ def _frame_stats(scene, frame) -> dict:
             "jit_cache_load_s": float(st.get("jit_cache_load_s", 0.0))}
 
 
-def render_image(job: dict, *blobs) -> dict:
-    """Render job["bundle"] once and return the image encoded for job["ext"] (".png" unless
-    given) as bytes, with the frame's statistics."""
+def _render_one(job: dict, blobs) -> dict:
+    """One scene (see render_image), the caller holding _LOCK."""
     from rasterizer import Renderer
     from rasterizer.frame import output
     from rasterizer.core.errors import RenderError, SceneError
     t0 = time.perf_counter()
-    with _LOCK:
-        try:
-            scene, _ = load(job["bundle"], blobs, job.get("label"))
-            ext = job.get("ext", ".png")
-            frame = Renderer(scene).render(threads=job.get("threads", 1),
-                                           encode8=output.is_8bit(ext))
+    try:
+        scene, _ = load(job["bundle"], blobs, job.get("label"))
+        ext = job.get("ext", ".png")
+        eight = output.is_8bit("out" + ext)
+        # the in-process command's frame: with an 8-bit output only the 8-bit image is made,
+        # in the tile loop
+        frame = Renderer(scene).render(threads=job.get("threads", 1), encode8=eight,
+                                       linear=not eight)
+        if ext == ".png":
+            data = output.png_bytes(frame.image8)
+        else:
             tmp = _workdir() / f"out-{os.getpid()}-{threading.get_ident()}{ext}"
             try:
-                output.save_image(tmp, frame.color, scene.render.color_space,
-                                  scene.render.exposure, frame.image8)
+                output.save_image(tmp, None if eight else frame.color,
+                                  scene.render.color_space, scene.render.exposure, frame.image8)
                 data = tmp.read_bytes()
             finally:
                 tmp.unlink(missing_ok=True)
-        except (SceneError, RenderError) as e:
-            return _failure(e, job)
+    except (SceneError, RenderError) as e:
+        return _failure(e, job)
     return {"ok": True, "data": data, "stats": _frame_stats(scene, frame),
             "notes": _notes(scene, job), "seconds": time.perf_counter() - t0,
+            "worker": worker_info()}
+
+
+def render_image(job: dict, *blobs) -> dict:
+    """Render job["bundle"] once and return the image encoded for job["ext"] (".png" unless
+    given) as bytes, with the frame's statistics."""
+    with _LOCK:
+        return _render_one(job, blobs)
+
+
+def render_images(job: dict, *blobs) -> dict:
+    """Several scenes in one task: job["items"] are render_image jobs, the blobs those of
+    job["shas"] (every file of every item, once); -> {"ok", "results": [render_image's result
+    per item, in order], "seconds", "worker"}. One task per scene would pay the scheduler's
+    round trip (~3 ms idle, tens of ms on a loaded machine) for each ~20 ms scene."""
+    t0 = time.perf_counter()
+    by_sha = dict(zip(job["shas"], blobs))
+    with _LOCK:
+        results = [_render_one(item, [by_sha[s] for s in item["bundle"].blobs()])
+                   for item in job["items"]]
+    return {"ok": True, "results": results, "seconds": time.perf_counter() - t0,
             "worker": worker_info()}
 
 

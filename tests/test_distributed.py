@@ -231,6 +231,44 @@ def test_take_shard_union_is_the_whole_and_order_free():
             [list(reversed(p)) for p in parts]
 
 
+def test_batcher_sends_every_scene_once_in_order_with_a_short_tail():
+    """Scenes go to the cluster several per task: each exactly once, in order, tasks of at
+    most `cap` scenes starting small (every worker busy at once) and ending with single scenes
+    (workers finish together); skipped scenes shrink the groups that follow."""
+    from raster_dask.run import Batcher
+
+    class Runner:
+        def __init__(self):
+            self.tasks = []
+
+        def submit(self, task):
+            self.tasks.append(task)
+
+    for total, workers, skips in ((50, 2, ()), (7, 4, ()), (1, 2, ()), (30, 2, range(0, 30, 3))):
+        r = Runner()
+        b = Batcher(r, fn=None, total=total, workers=workers, cap=8, wait_s=1e9)
+        for i in range(total):
+            if i in skips:
+                b.skip()
+            else:
+                b.add(i, {"i": i}, {f"sha{i}": i})
+        b.flush()
+        sizes = [len(t.parts) for t in r.tasks]
+        assert [i for t in r.tasks for i in t.parts] == [i for i in range(total) if i not in skips]
+        assert all(t.index == t.parts[0] and t.frames == len(t.parts) for t in r.tasks)
+        assert [j["i"] for t in r.tasks for j in t.job["items"]] == \
+            [i for t in r.tasks for i in t.parts]
+        assert all(set(t.local) == {f"sha{i}" for i in t.parts} for t in r.tasks)
+        assert max(sizes) <= 8 and sizes[:workers] == [min(2, s) for s in sizes[:workers]]
+        assert sizes[-1] == 1
+    assert len(Runner().tasks) == 0
+    r = Runner()
+    b = Batcher(r, fn=None, total=50, workers=2)
+    for i in range(50):
+        b.add(i, {}, {})
+    assert len(r.tasks) < 20              # 50 scenes in ~16 tasks, not 50
+
+
 # ----------------------------------------------------------------------------- in process
 
 def test_shard_union_equals_the_whole_batch(tmp_path, monkeypatch):
@@ -329,7 +367,11 @@ def test_batch_on_cluster_is_bit_identical_and_reports_failures(tmp_path, cluste
     assert pngs(tmp_path / "remote") == pngs(tmp_path / "local")
     assert len(pngs(tmp_path / "remote")) == 7 and leftovers(tmp_path / "remote") == []
     assert {r["worker"] for r in doc["results"] if r["ok"]} <= set(doc["workers"])
-    assert sum(w["tasks"] for w in doc["workers"].values()) == 9  # + corrupt texture, bad mesh
+    # every scene the client passed (7 rendered + corrupt texture, bad mesh) went out once,
+    # several to a task
+    assert doc["traffic"]["scenes"] == 9 and doc["traffic"]["tasks"] < 9
+    assert sum(w["frames"] for w in doc["workers"].values()) == 7
+    assert sum(w["tasks"] for w in doc["workers"].values()) == doc["traffic"]["tasks"]
     # every file the scenes use went to the cluster, once
     assert doc["traffic"]["blob_bytes"] == len(junk) + (tmp_path / "bad" / "garbage.obj").stat(
         ).st_size + sum(p.stat().st_size for p in (tmp_path / "proj").rglob("*") if p.is_file()
@@ -392,7 +434,7 @@ def test_resume_renders_only_what_is_missing(tmp_path, cluster):
     doc = json.loads(res.stdout)
     skipped = sorted(Path(r["output"]).name for r in doc["results"] if r.get("skipped"))
     assert skipped == ["s00.png", "s04.png", "s05.png"] and doc["skipped"] == 3
-    assert doc["traffic"]["tasks"] == 3
+    assert doc["traffic"]["scenes"] == 3
     after = pngs(tmp_path / "out")
     assert after["s01.png"] == before["s01.png"] and after["s02.png"] == before["s02.png"]
     assert after["s03.png"] != before["s03.png"]
