@@ -241,8 +241,8 @@ def render_batch(scenes, out_dir, width, height, samples, overrides, assets, thr
         if d.enabled:
             w = info.get("workers", {})
             note(f"{len(w)} worker(s): " + ", ".join(
-                f"{a} {v['frames']} scene(s) in {v['tasks']} task(s)" + ("" if v["connected"] else " (lost)")
-                for a, v in w.items()))
+                f"{a} {v['frames']} scene(s) in {v['tasks']} task(s)"
+                + ("" if v["connected"] else " (lost)") for a, v in w.items()))
     return 1 if failed else 0
 
 
