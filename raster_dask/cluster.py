@@ -44,8 +44,13 @@ def local_cluster(n_workers: int, **kw):
     from distributed import LocalCluster
     env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
            "OPENBLAS_NUM_THREADS": "1"}
-    # keep file blobs on every worker that fetched them (no replica reduction)
-    with dask.config.set({"distributed.scheduler.active-memory-manager.start": False}):
+    # keep file blobs on every worker that fetched them (no replica reduction); no statistical
+    # profiler (a thread sampling the task's stack every 10 ms, for a dashboard this cluster
+    # does not serve) and no GIL-contention sampling: together ~10 % of a worker's CPU in a
+    # batch of small scenes
+    with dask.config.set({"distributed.scheduler.active-memory-manager.start": False,
+                          "distributed.worker.profile.enabled": False,
+                          "distributed.admin.system-monitor.gil.enabled": False}):
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                             host="127.0.0.1", scheduler_port=0, dashboard_address=None,
                             worker_dashboard_address=None, silence_logs=logging.CRITICAL,
