@@ -109,7 +109,7 @@ def load(bundle, blobs, label=None):
     from rasterizer.scene.yamlmap import Ctx
     paths = {sha: _store(sha, data) for sha, data in zip(bundle.blobs(), blobs)}
     root = _root(bundle)
-    scene_file = bmod.materialize(bundle, root, paths.__getitem__, write_scene=False)
+    scene_file = bmod.materialize(bundle, root, paths.__getitem__)
     file, lines, tags = bundle.origin if bundle.origin is not None else (label, {}, {})
     ctx = Ctx(file, dict(lines))
     ctx.tags = dict(tags)
@@ -168,8 +168,10 @@ def _render_one(job: dict, blobs) -> dict:
         # in the tile loop
         frame = Renderer(scene).render(threads=job.get("threads", 1), encode8=eight,
                                        linear=not eight)
-        if ext == ".png":
-            data = output.png_bytes(frame.image8)
+        if ext == ".png":         # the bytes save_image writes, made in memory
+            buf = io.BytesIO()
+            output._save_png(buf, frame.image8)
+            data = buf.getvalue()
         else:
             tmp = _workdir() / f"out-{os.getpid()}-{threading.get_ident()}{ext}"
             try:

@@ -126,14 +126,6 @@ def _save_png(path, rgb8):
     Image.fromarray(np.ascontiguousarray(rgb8)).save(path, format="PNG", compress_level=1)
 
 
-def png_bytes(rgb8) -> bytes:
-    """The bytes save_image writes to a .png for the 8-bit image rgb8, made in memory."""
-    import io
-    buf = io.BytesIO()
-    _save_png(buf, rgb8)
-    return buf.getvalue()
-
-
 def visualise_aov(name, a) -> np.ndarray:
     """AOV -> uint8 RGB picture: depth near=bright, normal (n+1)/2, ids hashed to colours, alpha
     as grey."""

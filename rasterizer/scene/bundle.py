@@ -320,12 +320,11 @@ def _place(found: Path, key: str, files: dict, local: dict) -> str:
     return group + Path(found).name
 
 
-def materialize(bundle: Bundle, root, blob_path, write_scene=True) -> Path:
+def materialize(bundle: Bundle, root, blob_path) -> Path:
     """Write the bundle's scene folder under `root`: every file, each taken from blob_path(sha256)
     (a local file with that content: hard-linked, or copied across file systems), and
-    scene.yaml (unless a mesh file is the scene, or write_scene is False). -> the scene file's
-    path (build it from bundle.data with build.check_data: the YAML is a rendition for people,
-    which a Dask worker does not write)."""
+    scene.yaml (unless a mesh file is the scene). -> the scene file's path (build it from
+    bundle.data with build.check_data: the YAML is a rendition for people)."""
     root = Path(root)
     for rel, sha in bundle.files:
         dest = root / rel
@@ -340,7 +339,7 @@ def materialize(bundle: Bundle, root, blob_path, write_scene=True) -> Path:
             shutil.copyfile(src, tmp)
         os.replace(tmp, dest)
     scene = root / bundle.scene_file
-    if write_scene and not scene.is_file():
+    if not scene.is_file():
         root.mkdir(parents=True, exist_ok=True)
         tmp = root / f".{SCENE_FILE}.{os.getpid()}.part"
         tmp.write_text(bundle.yaml(), encoding="utf-8")
