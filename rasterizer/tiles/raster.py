@@ -21,6 +21,7 @@ from rasterizer.core import env as _env  # noqa: F401
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 from rasterizer.core.jit import INTERNAL
@@ -244,6 +245,66 @@ def _bary_eval(pl, r, sx, sy):
                    pl[r, 6] + pl[r, 7] * sx + pl[r, 8] * sy)
 
 
+@intrinsic
+def bary_run(typingctx, w0, w1, at, pl, r, sx, sy, n):
+    """One sample per pixel: the barycentrics (bary_of) of plane row r of pl at the samples
+    (sx + i, sy) of a row's run of LANES pixels as LLVM vector operations; float32 b0 and b1
+    stored at w0[at + i], w1[at + i] for every lane (LANES elements of slack from at). Lane
+    i's plane values, sum, 1 / sum and products are the scalar formula's IEEE operations in its
+    order (_bary_eval, sx + i exact), so bit for bit the same. -> 1 when a lane i < n needs
+    bary_of's other branches (a sum that is zero or not finite, a barycentric outside [0, 1]):
+    the caller redoes the run with the scalar code; else 0."""
+    i64, f64 = types.int64, types.float64
+    if not (_arr1(w0, types.float32) and _arr1(w1, types.float32)
+            and isinstance(pl, types.Array) and pl.dtype == f64 and pl.ndim == 2
+            and pl.layout == "C"):
+        return None
+    sig = i64(w0, w1, i64, pl, i64, f64, f64, i64)
+
+    def codegen(context, builder, signature, args):
+        w0_, w1_, at_, pl_, r_, sx_, sy_, n_ = args
+        vi64, vf64, vf32 = _vtypes()[:3]
+        aty = signature.args[3]
+        arr = context.make_array(aty)(context, builder, pl_)
+        k64 = ir.IntType(64)
+        c = [builder.load(cgutils.get_item_pointer(context, builder, aty, arr,
+                                                   [r_, ir.Constant(k64, k)]))
+             for k in range(9)]
+        sxv = builder.fadd(_splat(builder, sx_, vf64),
+                           ir.Constant(vf64, [float(i) for i in range(LANES)]))
+
+        def plane(k):
+            # (pl[r, 3k] + pl[r, 3k+1] * sx) + pl[r, 3k+2] * sy
+            return builder.fadd(builder.fadd(_splat(builder, c[3 * k], vf64),
+                                             builder.fmul(_splat(builder, c[3 * k + 1], vf64),
+                                                          sxv)),
+                                _splat(builder, builder.fmul(c[3 * k + 2], sy_), vf64))
+
+        a0, a1, a2 = plane(0), plane(1), plane(2)
+        s = builder.fadd(builder.fadd(a0, a1), a2)
+        zero = ir.Constant(vf64, [0.0] * LANES)
+        one = ir.Constant(vf64, [1.0] * LANES)
+        # s != 0 and finite (s - s is 0 exactly when s is finite)
+        ok = builder.and_(builder.fcmp_ordered("!=", s, zero),
+                          builder.fcmp_ordered("==", builder.fsub(s, s), zero))
+        inv = builder.fdiv(one, s)
+        b = [builder.fmul(a, inv) for a in (a0, a1, a2)]
+        out = builder.not_(ok)
+        for bk in b:
+            out = builder.or_(out, builder.or_(builder.fcmp_ordered("<", bk, zero),
+                                               builder.fcmp_ordered(">", bk, one)))
+        lane = ir.Constant(vi64, list(range(LANES)))
+        out = builder.and_(out, builder.icmp_signed("<", lane, _splat(builder, n_, vi64)))
+        for wk, wa, bk in ((w0_, signature.args[0], b[0]), (w1_, signature.args[1], b[1])):
+            builder.store(builder.fptrunc(bk, vf32), _vptr(context, builder, wa, wk, at_, vf32),
+                          align=4)
+        bits = builder.bitcast(out, ir.IntType(LANES))
+        return builder.zext(builder.icmp_unsigned("!=", bits, ir.Constant(ir.IntType(LANES), 0)),
+                            k64)
+
+    return sig, codegen
+
+
 @njit(**INTERNAL)
 def bary_of(a0, a1, a2):
     """-> (b0, b1, clamped) of the plane values a0, a1, a2 at a sample (_bary_eval)."""
@@ -308,11 +369,13 @@ def _block_class(r0, r1, r2, d0, d1, d2, v0, v1, v2, n, h):
 
 
 @njit(**INTERNAL)
-def _raster_one(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, ox, oy, zt, et):
-    """One sample per pixel, exact edges: the entry's pixels [x0, x1] x [y0, y1] in blocks of
+def _raster_one(e, jl, rect, py0, tw, lp0, edges, zplane, ox, oy, zt, et):
+    """One sample per pixel, exact edges: the entry's pixels rect = (x0, y0, x1, y1), [x0, x1] x
+    [y0, y1], in blocks of
     BLOCK rows x LANES pixels (a block bigger than one run is classified first: rejected
     blocks are skipped, accepted ones take depth_run_in, with no edge tests), each block row
     one vector run. lp0: the tile-local sample index of pixel (x0, py0)."""
+    x0, y0, x1, y1 = rect
     A0 = edges[e, 0]
     B0 = edges[e, 1]
     A1 = edges[e, 3]
@@ -352,11 +415,12 @@ def _raster_one(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, ox, oy, zt, 
 
 
 @njit(**INTERNAL)
-def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, et, so):
-    """Several samples per pixel, exact edges: each row of [x0, x1] x [y0, y1] in vector runs
+def _raster_table(e, jl, rect, py0, tw, lp0, edges, zplane, offs, zt, et, so):
+    """Several samples per pixel, exact edges: each row of rect = (x0, y0, x1, y1) in vector runs
     over lane tables of a group of P pixels x S samples (G = max(S, LANES) lanes): lane
     q = p*S + s holds pixel p's sample s relative to the group's first pixel - its edge offsets
     (so[0..2]), x and y in pixels (so[3], so[4], float64). lp0: as _raster_one's, in samples."""
+    x0, y0, x1, y1 = rect
     S = offs.shape[0]
     sf = so.view(np.float64)
     G = max(S, LANES)
@@ -392,8 +456,10 @@ def _raster_table(e, jl, x0, y0, x1, y1, py0, tw, lp0, edges, zplane, offs, zt, 
 
 
 @njit(**INTERNAL)
-def _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et):
-    """The accuracy ladder's float32 edge functions (no tie rule), one sample at a time."""
+def _raster_float(e, jl, rect, px0, py0, tw, zplane, offs, fverts, zt, et):
+    """The accuracy ladder's float32 edge functions (no tie rule), one sample at a time, over
+    rect = (x0, y0, x1, y1)."""
+    x0, y0, x1, y1 = rect
     S = offs.shape[0]
     k0, dzdx, dzdy = zplane[e, 0], zplane[e, 1], zplane[e, 2]
     X0 = np.int64(zplane[e, 3])
@@ -415,16 +481,16 @@ def _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt,
 
 
 @njit(**INTERNAL)
-def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et,
-                so):
-    """Coverage and depth of bin entries j0..j1-1 (bin_items) over the pixels [px0, px1) x
-    [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
+def raster_tile(box, j0, j1, bin_items, edges, bbox, zplane, offs, fverts, zt, et, so):
+    """Coverage and depth of bin entries j0..j1-1 (bin_items) over the tile's pixels box =
+    (px0, py0, px1, py1), [px0, px1) x [py0, py1): zt <- nearest depth key per tile sample (ZMAX where empty), et <- bin position
     j - j0 + 1 of its winner (0 where empty). fverts is None for the exact int64 path; (E,6)
     float32 window coordinates select the accuracy-ladder variant with float32 edge functions
     and no tie rule (cracks/double hits). so: (5, >= max(S, LANES)) int64 scratch. The exact
     path evaluates each bbox row in vector runs of LANES samples (_raster_one in trivially
     accepted and rejected blocks at one sample per pixel, _raster_table above); zt and et need
     LANES elements of slack past the tile's samples."""
+    px0, py0, px1, py1 = box
     S = offs.shape[0]
     tw = px1 - px0
     for i in range(tw * (py1 - py0) * S):
@@ -433,15 +499,15 @@ def raster_tile(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, offs
     for j in range(j0, j1):
         e = bin_items[j]
         jl = np.int32(j - j0 + 1)       # et holds the bin position: planes are per entry
-        x0, y0, x1, y1 = _in_tile(bbox, e, px0, py0, px1, py1)
+        rect = _in_tile(bbox, e, px0, py0, px1, py1)
         if fverts is not None:
-            _raster_float(e, jl, x0, y0, x1, y1, px0, py0, tw, zplane, offs, fverts, zt, et)
+            _raster_float(e, jl, rect, px0, py0, tw, zplane, offs, fverts, zt, et)
         elif S == 1:
-            _raster_one(e, jl, x0, y0, x1, y1, py0, tw, x0 - px0, edges, zplane, offs[0, 0],
+            _raster_one(e, jl, rect, py0, tw, rect[0] - px0, edges, zplane, offs[0, 0],
                         offs[0, 1], zt, et)
         else:
-            _raster_table(e, jl, x0, y0, x1, y1, py0, tw, (x0 - px0) * S, edges, zplane, offs,
-                          zt, et, so)
+            _raster_table(e, jl, rect, py0, tw, (rect[0] - px0) * S, edges, zplane, offs, zt,
+                          et, so)
 
 
 @njit(**INTERNAL)
@@ -462,6 +528,6 @@ def raster_depth(px0, py0, px1, py1, j0, j1, bin_items, edges, bbox, zplane, off
         zt[i] = ZMAX
     for j in range(j0, j1):
         e = bin_items[j]
-        x0, y0, x1, y1 = _in_tile(bbox, e, px0, py0, px1, py1)
-        _raster_one(e, np.int32(0), x0, y0, x1, y1, py0, tw, x0 - px0, edges, zplane,
-                    offs[0, 0], offs[0, 1], zt, None)
+        rect = _in_tile(bbox, e, px0, py0, px1, py1)
+        _raster_one(e, np.int32(0), rect, py0, tw, rect[0] - px0, edges, zplane, offs[0, 0],
+                    offs[0, 1], zt, None)
