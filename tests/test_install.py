@@ -8,14 +8,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
+# One cached kernel of the package (the tile loop's tile order), compiled in the fresh cache: a whole
+# render would compile every stage (~30 s of the suite per test) to show the same placement.
 _PROBE = r"""
-import sys, rasterizer
+import numpy as np, rasterizer
 from rasterizer import _env
-f = rasterizer.render(rasterizer.load_scene({"render": {"width": 16, "height": 12},
-                                             "objects": [{"primitive": {"type": "cube"}}]}),
-                      visibility=True)
+from rasterizer.core import sched
+bins = np.array([0, 3, 3, 7, 8], np.int64)
+clean = np.ones(4, np.int64)
 print(_env.CACHE_DIR)
-print(int((f.visibility.tri_id > 0).sum()))
+print(len(sched.order_tiles(bins, clean, clean, clean)))
 """
 
 
@@ -31,9 +33,9 @@ def test_unusable_cache_dir_falls_back_to_a_temporary_one(tmp_path):
     blocker.write_text("x")
     r = _run({"RASTER_CACHE_DIR": str(blocker / "cache")}, tmp_path, ROOT)
     assert r.returncode == 0, r.stderr[-1500:]
-    cache_dir, covered = r.stdout.split()
+    cache_dir, tiles = r.stdout.split()
     assert "raster-numba" in cache_dir and not cache_dir.startswith(str(blocker))
-    assert int(covered) > 0
+    assert int(tiles) == 3          # the kernel ran: the three tiles with entries, the empty one left out
 
 
 def test_no_cache_files_in_the_source_tree(tmp_path):
@@ -47,3 +49,4 @@ def test_no_cache_files_in_the_source_tree(tmp_path):
     assert r.stdout.split()[0] == str(cache / _env.source_hash(str(src / "rasterizer")))
     assert not [p for p in (src / "rasterizer").rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert list(cache.rglob("*.nbi"))
+    assert r.stdout.split()[1] == "3"
